@@ -1,0 +1,120 @@
+"""``skeletor-rig``: the headless rigger.
+
+::
+
+    skeletor-rig MESH --sketch SKETCH.json --report REPORT.json [--preview R.png]
+                 [--pose POSE.json --posed OUT.obj [--deform lbs|laplacian]]
+                 [--out OUT.glb [--animate] [--articulation-only] [--part-colours]]
+
+Exit status 0 on success, 2 with a one-line message on bad input, 1 on an
+unexpected internal error (with the traceback, to report it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from .errors import SkeletorError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="skeletor-rig",
+        description="Rig a mesh from a sketch session (Zheng 2011) without opening the app.")
+    p.add_argument("mesh", help="mesh file (OBJ, PLY, STL, OFF, GLB, glTF)")
+    p.add_argument("--sketch", required=True, help="sketch session (skeletor-sketch/1)")
+    p.add_argument("--report", help="write the rig report (skeletor-report/1) here")
+    p.add_argument("--until", default="skinning",
+                   choices=("sketch", "segmentation", "skeleton", "skinning"),
+                   help="stop after this stage (default: the whole rig)")
+    p.add_argument("--preview", help="write a picture of the rig (PNG), seen from the first "
+                                     "stroke's camera")
+    p.add_argument("--pose", help="pose file (skeletor-pose/1) to apply to the rig")
+    p.add_argument("--posed", help="write the posed mesh here (OBJ, PLY, STL, OFF)")
+    p.add_argument("--deform", default="laplacian", choices=("lbs", "laplacian"),
+                   help="deformation for --posed: plain LBS or LBS with the Laplacian "
+                        "correction (default)")
+    p.add_argument("--out", help="export the rig as binary glTF (.glb)")
+    p.add_argument("--animate", action="store_true",
+                   help="with --out and --pose: export the pose as an animation from rest")
+    p.add_argument("--articulation-only", action="store_true",
+                   help="with --out: export articulation joints only (node weights merged)")
+    p.add_argument("--part-colours", action="store_true",
+                   help="with --out: colour vertices by part (COLOR_0)")
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        run(args)
+    except SkeletorError as exc:
+        print(f"skeletor-rig: {exc}", file=sys.stderr)
+        return 2
+    except (OSError, ValueError) as exc:
+        # bad paths and parameter values are input errors too
+        print(f"skeletor-rig: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run(args) -> dict:
+    from .io import load_mesh_detailed, read_sketch
+    from .io.report import build_report, write_report
+    from .pipeline import rig
+
+    if (args.posed or args.animate) and not args.pose:
+        raise SkeletorError("--posed and --animate need --pose POSE.json")
+    if args.posed and args.until != "skinning":
+        raise SkeletorError("--posed needs the whole rig (drop --until)")
+    t0 = time.perf_counter()
+    loaded = load_mesh_detailed(args.mesh)
+    t_load = time.perf_counter() - t0
+    session = read_sketch(args.sketch)
+    result = rig(loaded.mesh, session, until=args.until)
+    extra = {"load": t_load}
+
+    drags = None
+    pose = None
+    if args.pose:
+        from .deform import pose_from_drags
+        from .io import read_pose
+
+        drags = read_pose(args.pose)
+        pose = pose_from_drags(result.skeleton, drags)
+    if args.posed:
+        from .deform import deform_mesh
+        from .io import save_mesh
+
+        t = time.perf_counter()
+        posed = deform_mesh(loaded.mesh, result.skeleton, result.weights, pose, method=args.deform)
+        save_mesh(args.posed, loaded.mesh, posed)
+        extra["pose"] = time.perf_counter() - t
+    if args.out:
+        from .io.gltf import export_glb
+
+        t = time.perf_counter()
+        export_glb(args.out, loaded.mesh, result.skeleton, result.weights,
+                   segmentation=result.segmentation, pose=pose, animate=args.animate,
+                   articulation_only=args.articulation_only, part_colours=args.part_colours)
+        extra["export"] = time.perf_counter() - t
+
+    report = build_report(result, mesh_path=os.path.relpath(args.mesh) if args.mesh else None,
+                          extra_timings=extra, notes=loaded.notes)
+    if args.report:
+        write_report(args.report, report)
+    if args.preview:
+        try:
+            from app.preview import render_preview
+        except ImportError as exc:
+            raise SkeletorError(
+                f"--preview needs the app's rendering (pip install -e '.[app]'): {exc}") from None
+        render_preview(args.preview, result)
+    return report
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,239 @@
+"""Loading meshes: OBJ, PLY, STL, OFF and GLB/glTF through trimesh.
+
+The loader keeps the file's coordinates and every connected component, and
+cleans what would break the pipeline: polygons are triangulated, exactly
+duplicated vertices merged, degenerate and duplicated faces and unreferenced
+vertices dropped.  What it changed is recorded in :attr:`Mesh.notes` (shown to
+the user) and the origin of each vertex in :class:`LoadedMesh`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MeshLoadError
+from ..types import Mesh
+
+#: Extensions the loader accepts, lower case.
+MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+
+
+@dataclass(frozen=True, eq=False)
+class LoadedMesh:
+    """A mesh and what the loader did to the file's data.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    source_vertex : (V,) int64
+        For each mesh vertex, the index of the first file vertex it came from
+        (the file's vertices as trimesh reads them, after triangulation).
+    notes : tuple of str
+        Plain-language remarks: faces dropped, vertices merged, holes, components.
+    """
+
+    mesh: Mesh
+    source_vertex: np.ndarray
+    notes: tuple
+
+
+def load_mesh(path) -> Mesh:
+    """Load a triangle mesh from ``path``; see :func:`load_mesh_detailed`."""
+    return load_mesh_detailed(path).mesh
+
+
+def load_mesh_detailed(path) -> LoadedMesh:
+    """Load a mesh file and clean it for the pipeline.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        An OBJ, PLY, STL, OFF, GLB or glTF file.
+
+    Returns
+    -------
+    LoadedMesh
+
+    Raises
+    ------
+    MeshLoadError
+        The file is missing, unreadable, empty, a point cloud, has no faces,
+        or has NaN or infinite coordinates.  The message names the file.
+    """
+    path = os.fspath(path)
+    name = os.path.basename(path) or path
+    if not os.path.isfile(path):
+        raise MeshLoadError(f"{name}: no such file")
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in MESH_EXTENSIONS:
+        raise MeshLoadError(
+            f"{name}: unsupported mesh format {ext or '(no extension)'}; "
+            f"use one of {', '.join(MESH_EXTENSIONS)}"
+        )
+    if os.path.getsize(path) == 0:
+        raise MeshLoadError(f"{name}: the file is empty")
+    vertices, faces = _read_arrays(path, name, ext)
+    return clean_mesh(vertices, faces, path=path)
+
+
+def _read_arrays(path: str, name: str, ext: str) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    try:
+        # for OBJ, keep the file's own vertex list (no splitting at UV or normal seams)
+        kwargs = {"maintain_order": True} if ext == ".obj" else {}
+        loaded = trimesh.load(path, process=False, force=None, **kwargs)
+    except Exception as exc:  # trimesh raises many kinds for bad files
+        raise MeshLoadError(f"{name}: cannot read the file as {ext[1:].upper()} ({exc})") from None
+
+    if isinstance(loaded, trimesh.Scene):
+        # apply each node's transform, as a viewer would show the scene
+        meshes = []
+        for node in loaded.graph.nodes_geometry:
+            transform, geom_name = loaded.graph[node]
+            geom = loaded.geometry[geom_name]
+            if isinstance(geom, trimesh.Trimesh):
+                g = geom.copy()
+                g.apply_transform(transform)
+                meshes.append(g)
+        if not meshes:
+            if any(isinstance(g, trimesh.PointCloud) for g in loaded.geometry.values()):
+                raise MeshLoadError(f"{name}: the file holds a point cloud, not a mesh with faces")
+            raise MeshLoadError(f"{name}: the file holds no mesh (empty or unreadable)")
+        vertices = np.concatenate([m.vertices for m in meshes])
+        offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+        faces = np.concatenate([m.faces + o for m, o in zip(meshes, offsets)])
+    elif isinstance(loaded, trimesh.PointCloud):
+        raise MeshLoadError(f"{name}: the file holds a point cloud, not a mesh with faces")
+    elif isinstance(loaded, trimesh.Trimesh):
+        vertices, faces = loaded.vertices, loaded.faces
+    else:
+        raise MeshLoadError(f"{name}: the file holds {type(loaded).__name__}, not a triangle mesh")
+    vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    return vertices, faces
+
+
+def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
+    """Clean raw arrays into a :class:`Mesh` the pipeline can use.
+
+    Parameters
+    ----------
+    vertices : (N, 3) float
+    faces : (M, 3) int
+    path : str, optional
+        Named in error messages and kept on the mesh.
+    """
+    name = os.path.basename(path) if path else "mesh"
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise MeshLoadError(f"{name}: vertices must have shape (N, 3), got {vertices.shape}")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise MeshLoadError(f"{name}: faces must be triangles, shape (M, 3), got {faces.shape}")
+    if len(vertices) == 0:
+        raise MeshLoadError(f"{name}: the mesh has no vertices")
+    if len(faces) == 0:
+        raise MeshLoadError(f"{name}: the mesh has no faces (a point cloud?)")
+    bad = ~np.isfinite(vertices).all(axis=1)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise MeshLoadError(
+            f"{name}: {int(bad.sum())} vertices have NaN or infinite coordinates "
+            f"(first: vertex {first})"
+        )
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise MeshLoadError(
+            f"{name}: faces refer to vertex {int(faces.max())} but there are only "
+            f"{len(vertices)} vertices"
+        )
+    notes = []
+
+    # merge exact duplicates, keeping the order of first occurrence
+    _, first, inverse = np.unique(vertices, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    merged_vertices = vertices[first[order]]
+    merged_source = first[order]
+    faces = rank[inverse[faces]]
+    n_merged = len(vertices) - len(merged_vertices)
+    if n_merged:
+        notes.append(f"merged {n_merged} duplicate vertices")
+
+    # degenerate faces: repeated index or (numerically) zero area
+    tri = merged_vertices[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    diag = float(np.linalg.norm(np.ptp(merged_vertices, axis=0))) or 1.0
+    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
+    degenerate = repeated | (area2 <= 1e-14 * diag * diag)
+    if degenerate.any():
+        notes.append(f"dropped {int(degenerate.sum())} degenerate faces")
+        faces = faces[~degenerate]
+    if len(faces) == 0:
+        raise MeshLoadError(f"{name}: every face is degenerate (zero area); nothing to rig")
+
+    # duplicated faces (same three vertices in any order), keep the first
+    _, keep = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
+    if len(keep) < len(faces):
+        notes.append(f"dropped {len(faces) - len(keep)} duplicate faces")
+        faces = faces[np.sort(keep)]
+
+    # unreferenced vertices
+    used = np.zeros(len(merged_vertices), bool)
+    used[faces.ravel()] = True
+    if not used.all():
+        notes.append(f"dropped {int((~used).sum())} vertices used by no face")
+        remap = np.cumsum(used) - 1
+        faces = remap[faces]
+        merged_vertices = merged_vertices[used]
+        merged_source = merged_source[used]
+
+    mesh = Mesh(merged_vertices, faces, path=path)
+    if mesh.n_components > 1:
+        notes.append(f"{mesh.n_components} separate pieces (connected components)")
+    n_holes = _count_loops(mesh.boundary_edges)
+    if n_holes:
+        notes.append(f"{n_holes} holes (open boundary loops)")
+    return LoadedMesh(mesh=mesh, source_vertex=merged_source.astype(np.int64), notes=tuple(notes))
+
+
+def _count_loops(edges: np.ndarray) -> int:
+    """Number of connected chains of boundary edges."""
+    if len(edges) == 0:
+        return 0
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    verts, inv = np.unique(edges.ravel(), return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    g = coo_matrix((np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(len(verts), len(verts)))
+    return int(connected_components(g, directed=False)[0])
+
+
+def save_mesh(path, mesh: Mesh, vertices=None) -> None:
+    """Write ``mesh`` (optionally with other vertex positions) as OBJ, PLY, STL or OFF.
+
+    Vertices are written in the mesh's order, so a posed mesh written here
+    lines up with the rig report's mesh vertex for vertex.
+    """
+    path = os.fspath(path)
+    verts = mesh.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
+    if verts.shape != mesh.vertices.shape:
+        raise ValueError(f"vertices must have shape {mesh.vertices.shape}, got {verts.shape}")
+    ext = os.path.splitext(path)[1].lower()
+    if ext == ".obj":
+        # write by hand: trimesh's exporter may reorder or merge vertices
+        with open(path, "w", encoding="ascii") as fh:
+            fh.write("# written by skeletor-rig\n")
+            np.savetxt(fh, verts, fmt="v %.9g %.9g %.9g")
+            np.savetxt(fh, mesh.faces + 1, fmt="f %d %d %d")
+        return
+    import trimesh
+
+    tm = trimesh.Trimesh(vertices=verts, faces=mesh.faces, process=False)
+    tm.export(path)

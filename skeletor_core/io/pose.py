@@ -1,0 +1,70 @@
+"""Pose files: read and write ``skeletor-pose/1`` (``spec/pose-format.md``)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+
+from ..errors import PoseFormatError
+
+FORMAT = "skeletor-pose/1"
+
+
+def read_pose(path) -> list[tuple[int, np.ndarray]]:
+    """Read a pose file as a list of ``(joint, target)`` drags, in order.
+
+    Raises
+    ------
+    PoseFormatError
+        The file is unreadable or breaks the format; the message names the
+        file, the field and the drag index.
+    """
+    path = os.fspath(path)
+    name = os.path.basename(path)
+    try:
+        with open(path, "r", encoding="utf-8") as fh:
+            data = json.load(fh)
+    except FileNotFoundError:
+        raise PoseFormatError(f"{name}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PoseFormatError(f"{name}: cannot read the file ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise PoseFormatError(f"{name}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    return drags_from_dict(data, source=name)
+
+
+def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
+    if not isinstance(data, dict):
+        raise PoseFormatError(f"{source}: the top level must be a JSON object")
+    if data.get("format") != FORMAT:
+        raise PoseFormatError(
+            f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
+    drags = data.get("drags")
+    if not isinstance(drags, list):
+        raise PoseFormatError(f"{source}: field 'drags' must be a list")
+    out = []
+    for i, d in enumerate(drags):
+        if not isinstance(d, dict):
+            raise PoseFormatError(f"{source}: drag {i}: must be an object with 'joint' and 'target'")
+        j = d.get("joint")
+        if not isinstance(j, int) or isinstance(j, bool) or j < 0:
+            raise PoseFormatError(f"{source}: drag {i}: field 'joint' must be a joint index >= 0")
+        t = d.get("target")
+        if not (isinstance(t, list) and len(t) == 3 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in t)):
+            raise PoseFormatError(f"{source}: drag {i}: field 'target' must be 3 finite numbers")
+        out.append((j, np.array(t, dtype=np.float64)))
+    return out
+
+
+def write_pose(path, drags) -> None:
+    """Write drags ``[(joint, target), ...]`` as a pose file."""
+    data = {"format": FORMAT,
+            "drags": [{"joint": int(j), "target": [float(x) for x in t]} for j, t in drags]}
+    with open(os.fspath(path), "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=1)
+        fh.write("\n")

@@ -1,0 +1,79 @@
+"""The rig report: ``skeletor-report/1`` (``spec/report-format.md``)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+FORMAT = "skeletor-report/1"
+
+
+def _round(values, digits: int = 6):
+    return np.round(np.asarray(values, dtype=np.float64), digits).tolist()
+
+
+def build_report(result, mesh_path: str | None = None, extra_timings: dict | None = None,
+                 notes=()) -> dict:
+    """The report of a :class:`~skeletor_core.pipeline.RigResult` as a JSON-ready dict.
+
+    Stages that did not run are left out (the format requires ``mesh``,
+    ``strokes`` and ``reference_bones`` first; later stages add theirs).
+    """
+    mesh = result.mesh
+    report = {
+        "format": FORMAT,
+        "mesh": {"path": mesh_path if mesh_path is not None else (mesh.path or ""),
+                 "vertices": int(mesh.n_vertices), "faces": int(mesh.n_faces)},
+    }
+    if notes:
+        report["mesh"]["notes"] = list(notes)
+    analysis = result.analysis
+    if analysis is not None:
+        report["strokes"] = {"count": len(result.session.strokes),
+                             "hit": int(sum(bool(h) for h in analysis.hit))}
+        report["sketched_bones"] = [
+            {"points": _round(b.points), "stroke": b.stroke, "piece": b.piece}
+            for b in analysis.sketched_bones
+        ]
+        report["reference_bones"] = [
+            {"points": _round(b.points), "strokes": list(b.strokes),
+             "seed_faces": int(len(b.seed_faces))}
+            for b in analysis.reference_bones
+        ]
+    seg = result.segmentation
+    if seg is not None:
+        report["segments"] = {
+            "count": int(seg.count),
+            "face_labels": seg.face_labels.tolist(),
+            "boundaries": [
+                {"kind": b.kind, "parts": list(b.parts), "centre": _round(b.centre),
+                 "perimeter": round(float(b.perimeter), 6), "vertices": int(len(b.loop))}
+                for b in seg.boundaries
+            ],
+        }
+    sk = result.skeleton
+    if sk is not None:
+        report["joints"] = [
+            {"position": _round(sk.positions[j]),
+             "parent": None if sk.parents[j] < 0 else int(sk.parents[j]),
+             "kind": sk.kinds[j], "name": sk.names[j], "part": int(sk.parts[j])}
+            for j in range(sk.n_joints)
+        ]
+    if result.metrics:
+        report["metrics"] = {k: round(float(v), 6) for k, v in result.metrics.items()}
+    timings = dict(result.timings_s)
+    if extra_timings:
+        timings.update(extra_timings)
+    if timings:
+        timings["total"] = sum(v for k, v in timings.items() if k != "total")
+        report["timings_s"] = {k: round(float(v), 4) for k, v in timings.items()}
+    return report
+
+
+def write_report(path, report: dict) -> None:
+    """Write a report as JSON."""
+    with open(os.fspath(path), "w", encoding="utf-8") as fh:
+        json.dump(report, fh, indent=1)
+        fh.write("\n")

@@ -1,0 +1,208 @@
+"""Every threshold of the method, in one place, with its thesis default.
+
+Each field carries metadata: ``section`` (the thesis section that introduces
+it), ``thesis`` (the value the thesis states, or ``None`` where it gives none
+and we chose one) and ``doc``.  Lengths are fractions of the mesh's bounding
+box diagonal (:attr:`skeletor_core.types.Mesh.scale`) unless a field says
+otherwise, so that results do not change when the mesh is scaled.
+
+Use :func:`describe` to list them (the app's parameter panel does) and
+``dataclasses.replace`` to change one::
+
+    p = Params()
+    p = dataclasses.replace(p, clustering=dataclasses.replace(p.clustering, max_angle_deg=30))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+
+def _p(default, section: str, doc: str, thesis=..., **extra):
+    """A parameter field: ``thesis`` defaults to ``default`` (the thesis' own value)."""
+    meta = {"section": section, "doc": doc, "thesis": default if thesis is ... else thesis}
+    meta.update(extra)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ProjectionParams:
+    """Deriving sketched bones from strokes (4.2.1-4.2.2)."""
+
+    distance_tolerance: float = _p(
+        0.2, "4.2.2",
+        "delta of the reference-count vote: layer distances within this fraction of "
+        "ds[i] count as similar to it",
+        thesis=None)
+    max_screen_step: float = _p(
+        3.0, "4.2.1",
+        "stroke points are resampled so that consecutive points are at most this many "
+        "pixels apart before projection",
+        thesis=None)
+    min_points: int = _p(
+        2, "4.2.1",
+        "a run of consecutive hitting rays shorter than this is dropped (a stroke is split "
+        "where its rays miss the mesh)",
+        thesis=None)
+
+
+@dataclass(frozen=True)
+class SmoothingParams:
+    """Sketched-bone smoothing (4.2.3), also used for skeleton bones (6.2.3)."""
+
+    angle_deg: float = _p(
+        160.0, "4.2.3",
+        "theta: a point whose angle v[i-1] v[i] v[i+1] is below this is moved", thesis=None)
+    step: float = _p(
+        0.5, "4.2.3",
+        "delta: a point moves delta*d toward the chord v[i-1] v[i+1] (d its distance to it)",
+        thesis=None)
+    distance: float = _p(
+        0.002, "4.2.3",
+        "epsilon: a point farther than this from its chord is moved again (fraction of the "
+        "mesh scale)", thesis=None)
+    max_iterations: int = _p(400, "4.2.3", "iteration limit of the smoothing loop")
+
+
+@dataclass(frozen=True)
+class TopologyParams:
+    """Douglas-Peucker topology check (4.3)."""
+
+    split_angle_deg: float = _p(
+        100.0, "4.3",
+        "ang: a polyline is split at its farthest point from the chord when the angle there "
+        "is below this")
+    min_piece_fraction: float = _p(
+        0.1, "4.3",
+        "a split is not made when a piece would be shorter than this fraction of the polyline",
+        thesis=None)
+
+
+@dataclass(frozen=True)
+class ClusteringParams:
+    """Clustering sketched bones into reference bones (4.4)."""
+
+    max_angle_deg: float = _p(
+        45.0, "4.4", "orientation: bones whose end-to-end lines form at most this angle group")
+    overlap_fraction: float = _p(
+        0.5, "4.4",
+        "overlapping: the closest points on the base bone to the active bone's ends must be "
+        "at least this fraction of either bone's length apart")
+    plane_band: float = _p(
+        0.01, "4.4",
+        "locality: triangles within this distance of the cutting plane (fraction of the mesh "
+        "scale) form a bone's cross-section", thesis=None)
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    """Multiple-region growing (ch. 5)."""
+
+    metric: str = _p(
+        "5.4.6", "5.4.6", "which metric orders the region growing: '5.4.6' or '5.4.2'",
+        choices=("5.4.6", "5.4.2"))
+    weights_546: tuple = _p(
+        (0.4, 0.2, 0.2, 0.2), "5.4.6",
+        "w1..w4 of Eq. 5.4.6: curvature C, bone distance D_B, orientation f1, boundary f2 "
+        "(footnote 12)")
+    weights_542: tuple = _p(
+        (0.2, 0.4, 0.2, 0.2), "5.4.2",
+        "w1..w4 of Eq. 5.4.2: centre distance, normal change, curvature C, bone distance D_B "
+        "(footnote 10)")
+
+
+@dataclass(frozen=True)
+class SkeletonParams:
+    """Bones by level-set diagrams and skeleton construction (ch. 6)."""
+
+    open_boundary_min_perimeter: float = _p(
+        0.05, "6.2.2",
+        "open-end boundaries shorter than this (fraction of the mesh scale) are ignored "
+        "(Figure 6-3)", thesis=None)
+    band_width: float = _p(
+        0.5, "6.2.2",
+        "width of a level band as a fraction of the part's mean radius: the number of bands "
+        "follows the part's size", thesis=None)
+    dp_split_angle_deg: float = _p(
+        100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+
+
+@dataclass(frozen=True)
+class SkinningParams:
+    """Skin mapping and blend weights (6.2.4)."""
+
+    max_influences: int = _p(4, "6.2.4", "influences per vertex", thesis=None)
+
+
+@dataclass(frozen=True)
+class DeformParams:
+    """Posing: LBS with Laplacian correction (2.6, 7.1)."""
+
+    constraint_weight: float = _p(
+        1.0, "2.6.2", "omega of Eq. 2.6.7: weight of the positional constraints", thesis=None)
+    laplacian: str = _p(
+        "cotangent", "2.6.2", "'uniform' (Eq. 2.6.5, D - A) or 'cotangent'", thesis="uniform",
+        choices=("uniform", "cotangent"))
+    roi_rings: int = _p(
+        3, "7.1",
+        "the region of interest grows this many edge rings beyond the vertices whose "
+        "weights blend affected and unaffected joints", thesis=None)
+
+
+@dataclass(frozen=True)
+class Params:
+    """All parameters of the pipeline, grouped by stage."""
+
+    projection: ProjectionParams = field(default_factory=ProjectionParams)
+    smoothing: SmoothingParams = field(default_factory=SmoothingParams)
+    topology: TopologyParams = field(default_factory=TopologyParams)
+    clustering: ClusteringParams = field(default_factory=ClusteringParams)
+    segmentation: SegmentationParams = field(default_factory=SegmentationParams)
+    skeleton: SkeletonParams = field(default_factory=SkeletonParams)
+    skinning: SkinningParams = field(default_factory=SkinningParams)
+    deform: DeformParams = field(default_factory=DeformParams)
+
+
+def describe(params: Params | None = None) -> list[dict]:
+    """Every parameter as a dict: ``group``, ``name``, ``value``, ``default``,
+    ``thesis``, ``section``, ``doc`` (and ``choices`` where it has them)."""
+    params = params or Params()
+    out = []
+    for group in fields(params):
+        sub = getattr(params, group.name)
+        for f in fields(sub):
+            row = {
+                "group": group.name,
+                "name": f.name,
+                "value": getattr(sub, f.name),
+                "default": f.default,
+            }
+            row.update(f.metadata)
+            out.append(row)
+    return out
+
+
+def with_value(params: Params, group: str, name: str, value) -> Params:
+    """A copy of ``params`` with one parameter changed, validated by type."""
+    if not any(f.name == group for f in fields(params)):
+        raise ValueError(f"unknown parameter group {group!r}")
+    sub = getattr(params, group)
+    spec = {f.name: f for f in fields(sub)}
+    if name not in spec:
+        raise ValueError(f"unknown parameter {group}.{name}")
+    default = spec[name].default
+    choices = spec[name].metadata.get("choices")
+    if choices is not None and value not in choices:
+        raise ValueError(f"{group}.{name} must be one of {choices}, got {value!r}")
+    if isinstance(default, bool):
+        value = bool(value)
+    elif isinstance(default, int):
+        value = int(value)
+    elif isinstance(default, float):
+        value = float(value)
+    elif isinstance(default, tuple):
+        value = tuple(float(x) for x in value)
+        if len(value) != len(default):
+            raise ValueError(f"{group}.{name} must hold {len(default)} numbers")
+    return replace(params, **{group: replace(sub, **{name: value})})
+

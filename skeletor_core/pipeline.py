@@ -1,0 +1,112 @@
+"""The whole method as one call: strokes to a skinned skeleton.
+
+Each stage is a free function of its own subpackage; this module only runs
+them in order and times them.  The app's worker thread and the command-line
+rigger both go through :func:`rig`, so the app and ``skeletor-rig`` build the
+same rig from the same session.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from .errors import RigError
+from .params import Params
+from .types import Mesh, Segmentation, SketchSession, Skeleton, SkinWeights
+
+#: The stages in order; ``rig(..., until=...)`` stops after the named one.
+STAGES = ("sketch", "segmentation", "skeleton", "skinning")
+
+
+@dataclass
+class RigResult:
+    """Everything the pipeline decided.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    session : SketchSession
+    analysis : skeletor_core.sketch.SketchAnalysis or None
+        Sketched bones, reference bones and which strokes hit the mesh.
+    segmentation : Segmentation or None
+    skeleton : Skeleton or None
+    weights : SkinWeights or None
+    metrics : dict
+        ``smoothness_error`` (E_smo, mean over bones) and
+        ``skin_mapping_error`` (E_ori, mean over joints) once computed.
+    timings_s : dict
+        Wall-clock seconds of each stage.
+    """
+
+    mesh: Mesh
+    session: SketchSession
+    analysis: object = None
+    segmentation: Segmentation | None = None
+    skeleton: Skeleton | None = None
+    weights: SkinWeights | None = None
+    metrics: dict = field(default_factory=dict)
+    timings_s: dict = field(default_factory=dict)
+
+
+def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
+        until: str = "skinning", progress=None) -> RigResult:
+    """Run the pipeline on a mesh and a sketch session.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    session : SketchSession
+    params : Params, optional
+        Thesis defaults when omitted.
+    until : str
+        Last stage to run, one of :data:`STAGES`.
+    progress : callable, optional
+        Called as ``progress(stage_name, fraction_done)`` before each stage.
+
+    Raises
+    ------
+    RigError
+        A stage cannot go on, e.g. no stroke hit the mesh.
+    """
+    if until not in STAGES:
+        raise ValueError(f"until must be one of {STAGES}, got {until!r}")
+    params = params or Params()
+    result = RigResult(mesh=mesh, session=session)
+    last = STAGES.index(until)
+
+    def step(i: int, name: str, fn):
+        if progress is not None:
+            progress(name, i / (last + 1))
+        t0 = time.perf_counter()
+        out = fn()
+        result.timings_s[name] = time.perf_counter() - t0
+        return out
+
+    from .sketch import analyse_sketch
+
+    result.analysis = step(0, "sketch", lambda: analyse_sketch(mesh, session.strokes, params))
+    if last >= 1:
+        if not result.analysis.reference_bones:
+            raise RigError("no stroke hit the mesh, so there is no bone to build a rig from")
+        from .segmentation import segment
+
+        result.segmentation = step(1, "segmentation", lambda: segment(
+            mesh, result.analysis.reference_bones, params))
+    if last >= 2:
+        from .skeleton import extract_skeleton
+
+        result.skeleton = step(2, "skeleton", lambda: extract_skeleton(
+            mesh, result.segmentation, result.analysis.reference_bones, params))
+    if last >= 3:
+        from .skeleton.metrics import skin_mapping_error, smoothness_error
+        from .skinning import skin
+
+        result.weights = step(3, "skinning", lambda: skin(
+            mesh, result.segmentation, result.skeleton, params))
+        result.metrics["smoothness_error"] = float(smoothness_error(result.skeleton)[1])
+        result.metrics["skin_mapping_error"] = float(
+            skin_mapping_error(mesh, result.skeleton, result.weights)[1])
+    if progress is not None:
+        progress("done", 1.0)
+    return result

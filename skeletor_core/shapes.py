@@ -1,0 +1,330 @@
+"""Generated shapes with known answers, for tests, benchmarks and the bundled model.
+
+Two generators:
+
+* :func:`tube` sweeps a circle of (possibly varying) radius along a polyline
+  with rotation-minimising frames and closes the ends: cylinders, bent tubes,
+  grooved tubes.  Exact, watertight, numpy only.
+* :func:`implicit_surface` contours a signed-distance function with marching
+  cubes (scikit-image) and returns a watertight mesh: unions of capsules such
+  as a T, a hand with fingers or a mannequin, with smooth junctions the way
+  real characters have them.
+
+Both return :class:`~skeletor_core.types.Mesh`.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .types import Camera, Mesh, Stroke
+
+# --------------------------------------------------------------------------- swept tubes
+
+
+def _resample_polyline(path: np.ndarray, step: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(2, int(np.ceil(s[-1] / step)) + 1)
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, path[:, k]) for k in range(3)], axis=1), t
+
+
+def tube(
+    path: Sequence,
+    radius: float | Callable[[np.ndarray], np.ndarray],
+    sections: int = 32,
+    ring_step: float | None = None,
+    caps: str = "round",
+) -> Mesh:
+    """A closed tube swept along a polyline.
+
+    Parameters
+    ----------
+    path : (P, 3) float
+        The tube's axis.  Bends should be rounded (their radius larger than
+        the tube's) or the surface folds over itself.
+    radius : float or callable
+        Constant radius, or a function of arc length ``s`` (an array) that
+        returns the radius there (a groove, a taper).
+    sections : int
+        Vertices around each ring.
+    ring_step : float, optional
+        Spacing of rings along the axis; default: the ring's edge length.
+    caps : {"round", "flat"}
+        Hemispherical or flat ends.
+
+    Returns
+    -------
+    Mesh
+        Watertight, outward-facing.
+    """
+    path = np.asarray(path, dtype=np.float64)
+    rfun = radius if callable(radius) else (lambda s, r=float(radius): np.full_like(s, r))
+    r0 = float(np.max(rfun(np.array([0.0]))))
+    step = ring_step or (2 * np.pi * r0 / sections)
+    axis, s = _resample_polyline(path, step)
+    rad = np.asarray(rfun(s), dtype=np.float64)
+    tangents = np.gradient(axis, axis=0)
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    # rotation-minimising frames by double reflection (Wang et al. 2008)
+    t0 = tangents[0]
+    helper = np.array([1.0, 0.0, 0.0]) if abs(t0[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    n0 = np.cross(t0, helper)
+    n0 /= np.linalg.norm(n0)
+    normals = [n0]
+    for i in range(len(axis) - 1):
+        v1 = axis[i + 1] - axis[i]
+        c1 = v1 @ v1
+        rl = normals[-1] - (2 / c1) * (v1 @ normals[-1]) * v1
+        tl = tangents[i] - (2 / c1) * (v1 @ tangents[i]) * v1
+        v2 = tangents[i + 1] - tl
+        c2 = v2 @ v2
+        nn = rl - (2 / c2) * (v2 @ rl) * v2 if c2 > 1e-20 else rl
+        normals.append(nn / np.linalg.norm(nn))
+    normals = np.array(normals)
+    binormals = np.cross(tangents, normals)
+    ang = np.linspace(0, 2 * np.pi, sections, endpoint=False)
+    ca, sa = np.cos(ang), np.sin(ang)
+
+    rings = []  # list of (centre, tangent, normal, binormal, radius)
+    n_cap = max(2, sections // 4) if caps == "round" else 0
+    for k in range(n_cap, 0, -1):  # start cap
+        phi = 0.5 * np.pi * k / (n_cap + 0)
+        rings.append((axis[0] - tangents[0] * rad[0] * np.sin(phi), normals[0], binormals[0],
+                      rad[0] * np.cos(phi)))
+    for i in range(len(axis)):
+        rings.append((axis[i], normals[i], binormals[i], rad[i]))
+    for k in range(1, n_cap + 1):  # end cap
+        phi = 0.5 * np.pi * k / (n_cap + 0)
+        rings.append((axis[-1] + tangents[-1] * rad[-1] * np.sin(phi), normals[-1], binormals[-1],
+                      rad[-1] * np.cos(phi)))
+    # the outermost cap rings collapse to points: replace them by pole vertices
+    keep = [r for r in rings if r[3] > 1e-9 * r0]
+    verts = []
+    for c, nrm, bin_, r in keep:
+        verts.append(c + r * (ca[:, None] * nrm + sa[:, None] * bin_))
+    verts = np.concatenate(verts)
+    nr = len(keep)
+    start_pole = axis[0] - tangents[0] * rad[0] if caps == "round" else axis[0]
+    end_pole = axis[-1] + tangents[-1] * rad[-1] if caps == "round" else axis[-1]
+    verts = np.concatenate([verts, start_pole[None], end_pole[None]])
+    sp, ep = nr * sections, nr * sections + 1
+    faces = []
+    j = np.arange(sections)
+    jn = (j + 1) % sections
+    for i in range(nr - 1):
+        a = i * sections + j
+        b = i * sections + jn
+        c = (i + 1) * sections + j
+        d = (i + 1) * sections + jn
+        faces.append(np.stack([a, c, b], axis=1))
+        faces.append(np.stack([b, c, d], axis=1))
+    faces.append(np.stack([np.full(sections, sp), j, jn], axis=1))
+    last = (nr - 1) * sections
+    faces.append(np.stack([np.full(sections, ep), last + jn, last + j], axis=1))
+    faces = np.concatenate(faces)
+    mesh = Mesh(verts, faces)
+    return _outward(mesh)
+
+
+def _outward(mesh: Mesh) -> Mesh:
+    """Flip all faces when the signed volume is negative."""
+    tri = mesh.vertices[mesh.faces]
+    vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0
+    if vol < 0:
+        return Mesh(mesh.vertices, mesh.faces[:, ::-1], mesh.path)
+    return mesh
+
+
+def cylinder(length: float = 2.0, radius: float = 0.2, axis=(0.0, 1.0, 0.0),
+             centre=(0.0, 0.0, 0.0), sections: int = 32, caps: str = "round") -> Mesh:
+    """A straight tube centred at ``centre`` along ``axis``."""
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    c = np.asarray(centre, float)
+    return tube([c - a * length / 2, c + a * length / 2], radius, sections, caps=caps)
+
+
+def bent_path(length_a: float, length_b: float, angle_deg: float, bend_radius: float,
+              n_arc: int = 24) -> np.ndarray:
+    """A polyline: a straight run up ``+y``, a circular bend, a straight run.
+
+    ``angle_deg`` is the turn (90 gives an L); the bend is in the x-y plane
+    and the corner of the two straight lines' extensions is at the origin.
+    """
+    th = np.radians(angle_deg)
+    off = bend_radius * np.tan(th / 2)  # the arc's ends lie this far from the corner
+    d1 = np.array([0.0, 1.0, 0.0])
+    d2 = np.array([np.sin(th), np.cos(th), 0.0])
+    p_start = -d1 * length_a
+    a_end = -d1 * off
+    p_end = d2 * length_b
+    centre = a_end + np.array([bend_radius, 0.0, 0.0])
+    v = a_end - centre
+    arc = []
+    for t in np.linspace(0, 1, n_arc):
+        phi = -t * th
+        rot = np.array([[np.cos(phi), -np.sin(phi), 0], [np.sin(phi), np.cos(phi), 0], [0, 0, 1]])
+        arc.append(centre + rot @ v)
+    arc = np.array(arc)
+    return np.concatenate([p_start[None], arc, p_end[None]])
+
+
+def bent_tube(length_a: float = 1.0, length_b: float = 1.0, angle_deg: float = 90.0,
+              radius: float = 0.15, bend_radius: float | None = None,
+              sections: int = 32) -> Mesh:
+    """A tube with one bend; see :func:`bent_path` (the bend's corner is at the origin)."""
+    bend_radius = bend_radius if bend_radius is not None else 1.5 * radius
+    return tube(bent_path(length_a, length_b, angle_deg, bend_radius), radius, sections)
+
+
+def grooved_tube(length: float = 2.0, radius: float = 0.2, groove_at: float = 0.7,
+                 depth: float = 0.5, width: float = 0.08, sections: int = 32) -> Mesh:
+    """A straight tube along ``+y`` from ``y = -length/2`` with a concave groove.
+
+    The groove is centred ``groove_at`` of the way along (at
+    ``y = -length/2 + groove_at*length``), narrows the radius by the fraction
+    ``depth`` and has the Gaussian half-width ``width`` (absolute units).
+    """
+    y0 = -length / 2
+
+    def rfun(s):
+        return radius * (1 - depth * np.exp(-0.5 * ((s - groove_at * length) / width) ** 2))
+
+    step = min(2 * np.pi * radius / sections, width / 3)
+    return tube([[0, y0, 0], [0, y0 + length, 0]], rfun, sections, ring_step=step)
+
+
+# --------------------------------------------------------------------------- implicit shapes
+
+
+def capsule_sdf(points: np.ndarray, a, b, r: float) -> np.ndarray:
+    """Signed distance of ``points`` (N, 3) to the capsule with axis ``a b`` and radius ``r``."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    ab = b - a
+    t = np.clip(((points - a) @ ab) / (ab @ ab), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * ab), axis=1) - r
+
+
+def smooth_union(d: np.ndarray, blend: float) -> np.ndarray:
+    """Smooth minimum over the first axis of ``d`` (K, N) (exponential blend)."""
+    if blend <= 0:
+        return d.min(axis=0)
+    m = d.min(axis=0)
+    return m - blend * np.log(np.exp(-(d - m) / blend).sum(axis=0))
+
+
+def capsules_sdf(capsules: Sequence, blend: float = 0.0) -> Callable[[np.ndarray], np.ndarray]:
+    """The SDF of a (smooth) union of capsules ``[(a, b, r), ...]``."""
+
+    def sdf(points):
+        return smooth_union(np.stack([capsule_sdf(points, a, b, r) for a, b, r in capsules]), blend)
+
+    return sdf
+
+
+def implicit_surface(sdf: Callable[[np.ndarray], np.ndarray], bounds, resolution: float,
+                     smooth_iterations: int = 10) -> Mesh:
+    """Contour ``sdf = 0`` by marching cubes into a watertight mesh.
+
+    Parameters
+    ----------
+    sdf : callable
+        Maps (N, 3) points to (N,) signed distances, negative inside.
+    bounds : (2, 3) float
+        Box to sample; it must contain the whole surface with a margin.
+    resolution : float
+        Grid spacing.
+    smooth_iterations : int
+        Taubin smoothing passes (keeps volume) to even out the marching-cubes
+        triangles; 0 to skip.
+    """
+    from skimage.measure import marching_cubes
+
+    bounds = np.asarray(bounds, dtype=np.float64)
+    axes = [np.arange(bounds[0, k], bounds[1, k] + resolution, resolution) for k in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    values = sdf(grid).reshape(len(axes[0]), len(axes[1]), len(axes[2]))
+    verts, faces, _, _ = marching_cubes(values, level=0.0, spacing=(resolution,) * 3)
+    verts = verts + bounds[0]
+    faces = faces[:, ::-1]  # skimage winds inward for negative-inside fields
+    import trimesh
+
+    tm = trimesh.Trimesh(verts, faces, process=True)
+    tm.update_faces(tm.nondegenerate_faces())
+    tm.remove_unreferenced_vertices()
+    if smooth_iterations:
+        trimesh.smoothing.filter_taubin(tm, iterations=smooth_iterations)
+    # keep the largest piece only (marching cubes may leave specks at thin places)
+    parts = tm.split(only_watertight=False)
+    if len(parts) > 1:
+        tm = max(parts, key=lambda p: len(p.faces))
+    return _outward(Mesh(np.asarray(tm.vertices), np.asarray(tm.faces)))
+
+
+def t_shape(arm: float = 1.0, radius: float = 0.15, blend: float = 0.03,
+            resolution: float | None = None) -> Mesh:
+    """Three tubes meeting at the origin: arms along ``-x``, ``+x`` and ``-y``."""
+    caps = [((0, 0, 0), (-arm, 0, 0), radius), ((0, 0, 0), (arm, 0, 0), radius),
+            ((0, 0, 0), (0, -arm, 0), radius)]
+    m = arm + radius + 0.1
+    res = resolution or radius / 6
+    return implicit_surface(capsules_sdf(caps, blend), [[-m, -m, -radius - 0.1],
+                                                        [m, radius + 0.1, radius + 0.1]], res)
+
+
+def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_radius: float = 0.08,
+                      gap: float = 0.05, palm_radius: float = 0.25, blend: float = 0.02,
+                      resolution: float | None = None) -> tuple[Mesh, list]:
+    """A palm capsule with parallel fingers along ``+y``; returns the mesh and the finger axes.
+
+    ``gap`` is the free space between neighbouring fingers (the fake-adjacent
+    case of Figure 4-9c when small).
+    """
+    pitch = 2 * finger_radius + gap
+    xs = (np.arange(n_fingers) - (n_fingers - 1) / 2) * pitch
+    half = max(xs.max() + finger_radius, palm_radius)
+    palm = ((-half + palm_radius * 0.5, 0, 0), (half - palm_radius * 0.5, 0, 0), palm_radius)
+    fingers = [((x, palm_radius * 0.5, 0), (x, palm_radius * 0.5 + finger_length, 0),
+                finger_radius) for x in xs]
+    caps = [palm] + fingers
+    res = resolution or finger_radius / 4
+    lo = [-half - palm_radius - 0.1, -palm_radius - 0.1, -palm_radius - 0.1]
+    hi = [half + palm_radius + 0.1, palm_radius + finger_length + finger_radius + 0.1,
+          palm_radius + 0.1]
+    mesh = implicit_surface(capsules_sdf(caps, blend), [lo, hi], res)
+    return mesh, [(np.array(a), np.array(b)) for a, b, _ in fingers]
+
+
+# --------------------------------------------------------------------------- strokes
+
+
+def camera_looking_at(target, direction=(0.0, 0.0, -1.0), up=(0.0, 1.0, 0.0),
+                      distance: float = 10.0, parallel_scale: float = 1.5,
+                      window_size=(800, 600), parallel: bool = True,
+                      view_angle: float = 30.0) -> Camera:
+    """A camera looking along ``direction`` at ``target`` from ``distance`` away."""
+    target = np.asarray(target, float)
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    return Camera(position=target - d * distance, focal_point=target, view_up=up,
+                  parallel_projection=parallel, parallel_scale=parallel_scale,
+                  view_angle=view_angle, window_size=window_size)
+
+
+def stroke_along(camera: Camera, points3d, n: int = 40, jitter: float = 0.0,
+                 seed: int = 0) -> Stroke:
+    """The stroke a user would draw over the 3D polyline ``points3d`` under ``camera``.
+
+    The polyline is resampled to ``n`` points, projected to the screen and
+    optionally jittered by ``jitter`` pixels (Gaussian).
+    """
+    pts = np.asarray(points3d, float)
+    res, _ = _resample_polyline(pts, max(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+                                         / max(n - 1, 1), 1e-12))
+    pix, _ = camera.project(res)
+    if jitter:
+        pix = pix + np.random.default_rng(seed).normal(0, jitter, pix.shape)
+    return Stroke(camera, pix)

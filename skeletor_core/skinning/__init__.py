@@ -1,0 +1,6 @@
+"""Skin mapping and blend weights (thesis 6.2.4, Eq. 6.2.2).
+
+Contract used by the pipeline and the app:
+
+* ``skin(mesh, segmentation, skeleton, params=None) -> SkinWeights``.
+"""
