@@ -125,6 +125,8 @@ class SkeletonParams:
         "follows the part's size", thesis=None)
     dp_split_angle_deg: float = _p(
         100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+    max_bands: int = _p(
+        256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
 
 
 @dataclass(frozen=True)

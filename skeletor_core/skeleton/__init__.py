@@ -7,3 +7,7 @@ Contract used by the pipeline and the app:
 * ``metrics.skin_mapping_error(mesh, skeleton, weights) -> (per_joint, mean)``:
   E_ori, Eq. 6.4.2-6.4.4.
 """
+
+from .extract import extract_skeleton, joint_names, part_homes
+
+__all__ = ["extract_skeleton", "joint_names", "part_homes"]

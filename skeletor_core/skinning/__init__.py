@@ -4,3 +4,7 @@ Contract used by the pipeline and the app:
 
 * ``skin(mesh, segmentation, skeleton, params=None) -> SkinWeights``.
 """
+
+from .weights import part_nodes, segment_joint, skin
+
+__all__ = ["skin", "part_nodes", "segment_joint"]

@@ -1,0 +1,804 @@
+"""Skeleton extraction (thesis 6.2.2-6.2.3): bones per part, junctions, smoothing, assembly.
+
+The steps, per connected mesh component that holds a reference bone:
+
+1. **Part types** (6.2.2).  The ends of a part are its segment boundaries
+   (shared with another part) and its open-end boundaries (holes of the mesh)
+   whose perimeter is at least ``params.skeleton.open_boundary_min_perimeter``
+   of the mesh scale; smaller holes (eyes, Figure 6-3) are ignored.  A part
+   with one end is a *1-end* part, two ends *2-end*, more *multiple-end*.
+   Parts are linked through their segment boundaries; where two parts touch
+   through several loops, or the parts of a component form a cycle, only the
+   boundaries of a maximum-perimeter spanning tree of the parts count, so the
+   skeleton is a tree (the other loops stay ordinary surface).
+2. **Bones by level-set diagrams** (6.2.2, Figure 6-4).  The geodesic distance
+   over the part from a boundary loop (multi-source Dijkstra on the part's
+   edge graph) is cut into level bands, as many as the part's length divided
+   by ``band_width`` times its mean radius (so the count follows the part's
+   size); each band's connected pieces become nodes at their centroids, and
+   the bone is the chain of nodes from the boundary's centre outward along the
+   Reeb graph of the bands (:mod:`.levelsets`).
+
+   * 1-end part: from its boundary to its far end (the farthest piece), where
+     an ``end`` joint is placed.
+   * 2-end part: the field is ``d_A / (d_A + d_B)`` of the distances from the
+     two loops, whose level sets start on one boundary and end on the other,
+     so the bone runs from one boundary centre to the other with every node
+     on a closed cross-section (a distance from one loop alone would cut the
+     far boundary obliquely).
+   * multiple-end part: a bone from every end toward the part's far side; the
+     junction joint is the point with the least summed distance to all these
+     bones (a Weiszfeld iteration over the closest points on them), and each
+     bone is cut at its point nearest the junction and connected to it.
+   * a part without any end (a whole component stroked once): the bone runs
+     between the two extremities found by a double geodesic sweep, both
+     ``end`` joints.
+3. **Smoothing** (6.2.3) of every bone with the 4.2.3 operator (tips fixed),
+   constrained so that no node leaves the mesh: a node that the smoothing
+   moved outside goes back toward its position before smoothing until it is
+   inside and stays there while the others continue.  Centroids that lie
+   outside to begin with (the band of a bent, concave part) are first moved
+   inside.
+4. **Douglas-Peucker split** (4.3 as used in 6.2.3): where a bone bends by
+   more than ``dp_split_angle_deg`` a node becomes a joint (the ankle of
+   Figure 4-8).  Such a joint splits the part's bone in two exactly as a
+   segment boundary would, so its kind is ``boundary`` (the report format
+   has no other kind for an articulation between two bones of one chain).
+5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
+   their common boundary.  The root of each tree is the junction of its
+   largest part (by area) that has one, or else the centre-most articulation
+   joint (least eccentricity along the tree); a boundary joint between two
+   1-end parts is not chosen, so that each 1-end part hangs below its
+   boundary joint and can turn rigidly about it.  Joints are numbered
+   breadth-first from the root, so parents come before their children.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
+from scipy.sparse import coo_matrix
+
+from ..params import Params
+from ..types import Mesh, Segmentation, Skeleton
+from . import _lines
+from .geometry import first_hit, move_inside, points_inside, polyline_closest
+from .levelsets import LevelSets, PartMesh, geodesic_distance, level_sets, part_mesh
+
+
+# --------------------------------------------------------------------------- containers
+
+
+@dataclass
+class _Joint:
+    position: np.ndarray
+    kind: str
+    part: int
+
+
+@dataclass
+class _Bone:
+    part: int
+    head: int  # joint index
+    tail: int  # joint index
+    nodes: np.ndarray  # (m, 3) interior points, head to tail order
+
+
+@dataclass
+class _State:
+    joints: list = field(default_factory=list)
+    bones: list = field(default_factory=list)
+    part_kind: dict = field(default_factory=dict)  # part -> number of ends
+    part_area: dict = field(default_factory=dict)
+
+    def add_joint(self, position, kind, part) -> int:
+        self.joints.append(_Joint(np.asarray(position, dtype=np.float64), kind, int(part)))
+        return len(self.joints) - 1
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _validate(mesh, segmentation, reference_bones):
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
+    if not isinstance(segmentation, Segmentation):
+        raise TypeError(f"segmentation must be a Segmentation, got {type(segmentation).__name__}")
+    if len(segmentation.face_labels) != mesh.n_faces:
+        raise ValueError(
+            f"segmentation.face_labels must have shape ({mesh.n_faces},) (one label per face), "
+            f"got {segmentation.face_labels.shape}")
+    if len(reference_bones) != segmentation.count:
+        raise ValueError(
+            f"reference_bones must hold one bone per part ({segmentation.count}), "
+            f"got {len(reference_bones)}")
+    for i, b in enumerate(segmentation.boundaries):
+        if len(b.loop) and (b.loop.min() < 0 or b.loop.max() >= mesh.n_vertices):
+            raise ValueError(f"segmentation.boundaries[{i}].loop indexes vertices outside "
+                             f"0..{mesh.n_vertices - 1}")
+
+
+def part_homes(mesh: Mesh, segmentation: Segmentation, reference_bones) -> np.ndarray:
+    """The connected component each part's skeleton lives on.
+
+    A part lives on the component that holds most of its reference bone's
+    seed triangles (4.2.1: the triangles its strokes' rays hit), or, for a
+    bone without seeds, most of its faces.  Faces of the part on other
+    components (a whole seedless component joined to the nearest bone by the
+    segmentation) get no bone of their own.
+
+    Returns
+    -------
+    (count,) int64
+        Component per part, -1 for a part without faces.
+    """
+    comp = mesh.face_components
+    labels = segmentation.face_labels
+    homes = np.full(segmentation.count, -1, dtype=np.int64)
+    nc = mesh.n_components
+    for p in range(segmentation.count):
+        seeds = np.asarray(reference_bones[p].seed_faces, dtype=np.int64)
+        seeds = seeds[(seeds >= 0) & (seeds < mesh.n_faces)]
+        seeds = seeds[labels[seeds] == p] if len(seeds) else seeds
+        if len(seeds):
+            homes[p] = int(np.argmax(np.bincount(comp[seeds], minlength=nc)))
+        else:
+            own = comp[labels == p]
+            if len(own):
+                homes[p] = int(np.argmax(np.bincount(own, minlength=nc)))
+    return homes
+
+
+# --------------------------------------------------------------------------- main entry
+
+
+def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
+                     params: Params | None = None) -> Skeleton:
+    """Build the skeleton of a segmented mesh (thesis ch. 6).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    segmentation : Segmentation
+        One part per reference bone, with its boundary loops.
+    reference_bones : sequence of ReferenceBone
+        ``reference_bones[i]`` grew part ``i``; their seed triangles tell which
+        connected component a part's bone lives on.
+    params : Params, optional
+
+    Returns
+    -------
+    Skeleton
+        A forest with one tree per connected component that holds a reference
+        bone; kinds ``junction``, ``boundary``, ``end`` and ``node``; names
+        ``"<side>part<p>_<i>"`` (see :func:`joint_names`).
+    """
+    params = params or Params()
+    _validate(mesh, segmentation, reference_bones)
+    sp = params.skeleton
+    scale = mesh.scale
+    labels = segmentation.face_labels
+    comp = mesh.face_components
+    vcomp = _vertex_components(mesh)
+    homes = part_homes(mesh, segmentation, reference_bones)
+    state = _State()
+
+    for c in np.unique(homes[homes >= 0]):
+        parts_here = [int(p) for p in np.flatnonzero(homes == c)]
+        ends = _select_boundaries(segmentation, parts_here, vcomp, int(c),
+                                  sp.open_boundary_min_perimeter * scale)
+        boundary_joint = {}
+        for bi in sorted({bi for p in parts_here for bi in ends[p]}):
+            b = segmentation.boundaries[bi]
+            kind = "boundary" if b.kind == "segment" else "end"
+            boundary_joint[bi] = state.add_joint(b.centre, kind, b.parts[0])
+        for p in parts_here:
+            faces = np.flatnonzero((labels == p) & (comp == c))
+            if len(faces) == 0:
+                continue
+            pm = part_mesh(mesh, faces)
+            state.part_area[p] = pm.area
+            state.part_kind[p] = len(ends[p])
+            _part_bones(mesh, pm, p, [segmentation.boundaries[bi] for bi in ends[p]],
+                        [boundary_joint[bi] for bi in ends[p]], reference_bones[p], state, sp)
+
+    _fix_tips_inside(mesh, state)
+    _smooth_bones(mesh, state, params)
+    _split_bones(state, params)
+    return _assemble(mesh, state)
+
+
+# --------------------------------------------------------------------------- part types
+
+
+def _vertex_components(mesh: Mesh) -> np.ndarray:
+    vc = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    vc[mesh.faces.ravel()] = np.repeat(mesh.face_components, 3)
+    return vc
+
+
+def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.ndarray,
+                       c: int, min_open: float) -> dict:
+    """The ends of each part of component ``c``: boundary indices per part.
+
+    Open-end loops shorter than ``min_open`` are dropped; segment loops are
+    kept only on a maximum-perimeter spanning forest of the part graph.
+    """
+    here = set(parts_here)
+    ends = {p: [] for p in parts_here}
+    best = {}  # (p, q) -> (perimeter, index)
+    for i, b in enumerate(segmentation.boundaries):
+        if len(b.loop) == 0 or vcomp[b.loop[0]] != c:
+            continue
+        if b.kind == "open":
+            p = b.parts[0]
+            if p in here and b.perimeter >= min_open:
+                ends[p].append(i)
+            continue
+        p, q = b.parts
+        if p in here and q in here and p != q:
+            key = (min(p, q), max(p, q))
+            if key not in best or b.perimeter > best[key][0]:
+                best[key] = (b.perimeter, i)
+    if best:
+        keys = sorted(best)
+        idx = {p: k for k, p in enumerate(parts_here)}
+        rows = [idx[a] for a, _ in keys]
+        cols = [idx[b] for _, b in keys]
+        per = np.array([best[k][0] for k in keys])
+        # minimum spanning tree of 1/perimeter = maximum spanning tree of perimeter
+        w = 1.0 / np.maximum(per, 1e-300)
+        w = w / w.max() + 1e-9
+        g = coo_matrix((w, (rows, cols)), shape=(len(parts_here),) * 2).tocsr()
+        t = minimum_spanning_tree(g).tocoo()
+        chosen = {(min(parts_here[a], parts_here[b]), max(parts_here[a], parts_here[b]))
+                  for a, b in zip(t.row, t.col)}
+        for k in keys:
+            if k in chosen:
+                i = best[k][1]
+                ends[k[0]].append(i)
+                ends[k[1]].append(i)
+    for p in ends:
+        ends[p].sort()
+    return ends
+
+
+# --------------------------------------------------------------------------- bones of a part
+
+
+def _band_count(length: float, area: float, part: PartMesh, sp) -> int:
+    """Bands of a level-set diagram: the part's length over ``band_width`` radii.
+
+    The mean radius of a tube-like part is its area over ``2 pi`` times its
+    length.  Bands are never thinner than 1.5 mean edge lengths, so that every
+    band has vertices to form its pieces from.
+    """
+    if not np.isfinite(length) or length <= 0:
+        return 1
+    radius = area / (2 * np.pi * length)
+    g = part.graph
+    mean_edge = float(g.data.mean()) if g.nnz else length
+    width = max(sp.band_width * radius, 1.5 * mean_edge)
+    return int(np.clip(np.ceil(length / width), 2, sp.max_bands))
+
+
+def _source_piece(ls: LevelSets, local_sources: np.ndarray) -> int:
+    vp = ls.vertex_piece[local_sources[local_sources >= 0]]
+    vp = vp[vp >= 0]
+    if len(vp) == 0:
+        return int(np.argmin(ls.band))
+    return int(np.argmax(np.bincount(vp)))
+
+
+def _farthest_piece(ls: LevelSets, source: int) -> int:
+    reach = np.isfinite(ls.reachable(source))
+    cand = np.flatnonzero(reach)
+    top = cand[ls.band[cand] == ls.band[cand].max()]
+    return int(top[np.argmax(ls.weight[top])])
+
+
+def _chain(ls: LevelSets, source: int, target: int) -> np.ndarray:
+    return ls.centroid[ls.path(source, target)]
+
+
+def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_bone,
+                state: _State, sp) -> None:
+    """Append the bones of part ``p`` (and its end / junction joints) to ``state``."""
+    n_ends = len(boundaries)
+    area = pm.area
+    if n_ends == 0:
+        # a whole component: a double sweep finds a first extremity; the chain
+        # from it gives both ends' directions, and the field between the two
+        # tips found along them is symmetric, so the bone runs tip to tip
+        start = pm.local(_nearest_vertex(mesh, pm, ref_bone.points[-1]))
+        d0 = geodesic_distance(pm, [int(start)])
+        a = int(np.argmax(np.where(np.isfinite(d0), d0, -1)))
+        da = geodesic_distance(pm, [a])
+        chain, length = _lsd_chain(pm, da, [a], area, sp)
+        if len(chain) < 2:
+            return
+        radius = area / (2 * np.pi * max(length, 1e-300))
+        far = int(np.argmax(np.where(np.isfinite(da), da, -1)))
+        # twice: the first chain is distorted near the off-axis extremity
+        for _ in range(2):
+            ta = _tip_vertex(mesh, pm, chain[::-1], radius, fallback=a)
+            tb = _tip_vertex(mesh, pm, chain, radius, fallback=far)
+            new = _two_source_chain(pm, ta, tb, area, sp)
+            if new is None or len(new) < 2:
+                break
+            chain = new
+        h = state.add_joint(chain[0], "end", p)
+        t = state.add_joint(chain[-1], "end", p)
+        state.bones.append(_Bone(p, h, t, chain[1:-1]))
+        return
+
+    loops = [pm.local(b.loop) for b in boundaries]
+    if n_ends == 1:
+        _one_end_bone(mesh, pm, p, loops[0], joints[0], area, state, sp)
+        return
+
+    if n_ends == 2:
+        chain = _two_source_chain(pm, loops[0], loops[1], area, sp)
+        if chain is None:
+            # the two ends are not connected inside the part: one bone each
+            for loop, j in zip(loops, joints):
+                _one_end_bone(mesh, pm, p, loop, j, area, state, sp)
+            return
+        state.bones.append(_Bone(p, joints[0], joints[1], chain))
+        return
+
+    # multiple-end part: a bone from every end, a junction joint where they meet
+    polylines = []
+    for loop, b in zip(loops, boundaries):
+        d = geodesic_distance(pm, loop)
+        fin = np.isfinite(d)
+        length = float(d[fin].max()) if fin.any() else 0.0
+        ls = level_sets(pm, d, _band_count(length, area, pm, sp))
+        src = _source_piece(ls, loop)
+        chain = _chain(ls, src, _farthest_piece(ls, src))
+        polylines.append(np.vstack([b.centre[None], chain]))
+    junction = _junction_point(polylines)
+    jpos = junction
+    if not points_inside(mesh, junction[None])[0]:
+        # the least-distance point fell outside a concave part: take the nearest inside node
+        allpts = np.vstack([pl[1:] for pl in polylines])
+        ins = points_inside(mesh, allpts)
+        if ins.any():
+            cand = allpts[ins]
+            jpos = cand[np.argmin(np.linalg.norm(cand - junction, axis=1))]
+    jj = state.add_joint(jpos, "junction", p)
+    for pl, j in zip(polylines, joints):
+        _, seg, t, _ = polyline_closest(pl, jpos)
+        keep = pl[1:seg + 1]  # interior nodes up to the cut (the head is the boundary joint)
+        if t > 0.5 and seg + 1 < len(pl):
+            keep = pl[1:seg + 2]
+        spacing = np.linalg.norm(np.diff(pl, axis=0), axis=1).mean() if len(pl) > 1 else 0.0
+        keep = keep[np.linalg.norm(keep - jpos, axis=1) > 0.5 * spacing]
+        state.bones.append(_Bone(p, j, jj, keep))
+
+
+def _lsd_chain(pm: PartMesh, d: np.ndarray, sources, area: float, sp):
+    """Chain of band centroids of the distance field ``d`` from its sources to its far end."""
+    fin = np.isfinite(d)
+    length = float(d[fin].max()) if fin.any() else 0.0
+    ls = level_sets(pm, d, _band_count(length, area, pm, sp))
+    src = _source_piece(ls, np.asarray(sources, dtype=np.int64))
+    return _chain(ls, src, _farthest_piece(ls, src)), length
+
+
+def _two_source_chain(pm: PartMesh, src_a, src_b, area: float, sp):
+    """Band centroids from source set A to source set B, half from each side.
+
+    The level sets of the geodesic distance from a loop (or a tip) are closed
+    cross-sections near it and follow bends well, but they reach the far end
+    obliquely.  So the bone takes the nodes of the distance from A over the
+    half of the way nearer A and those of the distance from B over the other
+    half: every node is the centroid of a cross-section whose source is near.
+    Returns None when A and B are not connected inside the part.
+    """
+    src_a = np.asarray(src_a, dtype=np.int64)
+    src_b = np.asarray(src_b, dtype=np.int64)
+    src_a, src_b = src_a[src_a >= 0], src_b[src_b >= 0]
+    if len(src_a) == 0 or len(src_b) == 0:
+        return None
+    da = geodesic_distance(pm, src_a)
+    length = float(np.median(da[src_b]))
+    if not np.isfinite(length) or length <= 0:
+        return None
+    db = geodesic_distance(pm, src_b)
+    n = _band_count(length, area, pm, sp)
+    halves = []
+    for d, other, s_from, s_to in ((da, db, src_a, src_b), (db, da, src_b, src_a)):
+        fin = np.isfinite(d)
+        top = float(d[fin].max())
+        width = length / n
+        ls = level_sets(pm, d, max(int(np.ceil(top / width)), 1), fmax=top)
+        path = np.array(ls.path(_source_piece(ls, s_from), _source_piece(ls, s_to)))
+        # a piece belongs to this half when its vertices are nearer this side on average
+        vp = ls.vertex_piece
+        ok = (vp >= 0) & np.isfinite(other) & fin
+        cnt = np.bincount(vp[ok], minlength=ls.n_pieces)
+        mine = np.bincount(vp[ok], weights=d[ok], minlength=ls.n_pieces)
+        theirs = np.bincount(vp[ok], weights=other[ok], minlength=ls.n_pieces)
+        near = mine[path] <= theirs[path]
+        near &= cnt[path] > 0
+        halves.append(ls.centroid[path[near]])
+    return np.vstack([halves[0], halves[1][::-1]])
+
+
+def _tip_vertex(mesh: Mesh, pm: PartMesh, chain: np.ndarray, radius: float,
+                fallback: int) -> np.ndarray:
+    """The part vertices around the point where the bone's end direction leaves the surface.
+
+    The geodesic level sets of a loop (or a point) reach a part's far cap
+    obliquely when the part bends or the source is off its axis, so the
+    farthest vertex, and the nodes near it, are off the axis.  The tip is
+    found instead by following the body's direction (between the nodes two
+    and four radii before the end, at most 30% and 60% of the bone) out of
+    the mesh with a ray from inside.
+    """
+    if len(chain) < 2:
+        return np.array([fallback])
+    seg = np.linalg.norm(np.diff(chain, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    total = arc[-1]
+    if total <= 0:
+        return np.array([fallback])
+    # the direction of the body just before the cap (whose nodes are off the axis)
+    k1 = _node_at(arc, total - min(2.0 * radius, 0.3 * total))
+    k2 = _node_at(arc, total - min(4.0 * radius, 0.6 * total))
+    k1 = min(max(k1, 1), len(chain) - 1)
+    k2 = min(k2, k1 - 1)
+    origin = chain[k1]
+    u = chain[k1] - chain[k2]
+    nu = np.linalg.norm(u)
+    if nu <= 0:
+        return np.array([fallback])
+    u = u / nu
+    hit = first_hit(mesh, origin, u)
+    if hit is None:
+        return np.array([fallback])
+    # a small patch around the exit point, not one vertex: its distance field is
+    # symmetric about the axis whatever vertex happens to lie nearest the hit
+    d = np.linalg.norm(pm.positions - hit, axis=1)
+    patch = np.flatnonzero(d <= max(0.5 * radius, d.min()))
+    return patch
+
+
+def _node_at(arc: np.ndarray, s: float) -> int:
+    return int(np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(arc) - 1))
+
+
+def _one_end_bone(mesh, pm, p, loop, joint, area, state, sp):
+    """Bone of a 1-end part: from its boundary loop to its tip, ending in an end joint."""
+    d = geodesic_distance(pm, loop)
+    if not np.isfinite(d).any():
+        return
+    chain, length = _lsd_chain(pm, d, loop, area, sp)
+    radius = area / (2 * np.pi * max(length, 1e-300))
+    tip = _tip_vertex(mesh, pm, chain, radius,
+                      fallback=int(np.argmax(np.where(np.isfinite(d), d, -1))))
+    chain2 = _two_source_chain(pm, loop, tip, area, sp)
+    if chain2 is not None and len(chain2) >= 2:
+        chain = chain2
+    t = state.add_joint(chain[-1], "end", p)
+    state.bones.append(_Bone(p, joint, t, chain[:-1]))
+
+
+def _nearest_vertex(mesh: Mesh, pm: PartMesh, point) -> int:
+    d = np.linalg.norm(pm.positions - np.asarray(point, float), axis=1)
+    return int(pm.vertices[int(np.argmin(d))])
+
+
+def _junction_point(polylines: list, iterations: int = 50) -> np.ndarray:
+    """The point with the least summed distance to all polylines (Weiszfeld iteration).
+
+    Starts from the polyline point with the least summed distance and moves
+    to the distance-weighted mean of the closest points on the polylines.
+    """
+    from .geometry import polyline_distances
+
+    pts = np.vstack(polylines)
+    total = sum(polyline_distances(pl, pts) for pl in polylines)
+    x = pts[int(np.argmin(total))].copy()
+    scale = np.ptp(pts, axis=0).max() + 1e-300
+    for _ in range(iterations):
+        closest = []
+        dist = []
+        for pl in polylines:
+            c, _, _, d = polyline_closest(pl, x)
+            closest.append(c)
+            dist.append(max(d, 1e-9 * scale))
+        w = 1.0 / np.array(dist)
+        nx = (np.array(closest) * w[:, None]).sum(axis=0) / w.sum()
+        if np.linalg.norm(nx - x) < 1e-9 * scale:
+            x = nx
+            break
+        x = nx
+    return x
+
+
+# --------------------------------------------------------------------------- smoothing, DP
+
+
+def _fix_tips_inside(mesh: Mesh, state: _State) -> None:
+    """Move tip joints (boundary centres, ends) that lie outside toward their bone."""
+    if not state.joints:
+        return
+    pos = np.array([j.position for j in state.joints])
+    inside = points_inside(mesh, pos)
+    if inside.all():
+        return
+    toward = np.full_like(pos, np.nan)
+    for b in state.bones:
+        if len(b.nodes):
+            toward[b.head] = b.nodes[0]
+            toward[b.tail] = b.nodes[-1]
+        else:
+            toward[b.head] = state.joints[b.tail].position
+            toward[b.tail] = state.joints[b.head].position
+    new = move_inside(mesh, pos, toward=toward, inside=inside.copy())
+    for j, q in zip(state.joints, new):
+        j.position = q
+
+
+def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
+    """4.2.3 smoothing of every bone at once, constrained to the inside of the mesh."""
+    sm = params.smoothing
+    lines = []
+    for b in state.bones:
+        lines.append(np.vstack([state.joints[b.head].position[None], b.nodes,
+                                state.joints[b.tail].position[None]]))
+    if not lines:
+        return
+    sizes = np.array([len(l) for l in lines])
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    pts = np.vstack(lines)
+    n = len(pts)
+    idx = np.arange(n)
+    first = np.zeros(n, bool)
+    last = np.zeros(n, bool)
+    first[start] = True
+    last[start + sizes - 1] = True
+    movable = ~(first | last)
+    prev_idx = np.where(first, idx, idx - 1)
+    next_idx = np.where(last, idx, idx + 1)
+    # centroids of bands that lie outside (a concave cross-section) start inside
+    ins = np.ones(n, bool)
+    ins[movable] = points_inside(mesh, pts[movable])
+    if not ins.all():
+        toward = np.full_like(pts, np.nan)
+        pts = move_inside(mesh, pts, toward=toward, inside=ins)
+    original = pts.copy()
+    eps = sm.distance * mesh.scale
+    free = movable.copy()
+    for _round in range(4):
+        cur = pts.copy()
+        for _ in range(sm.max_iterations):
+            cur, moved = _lines.smooth_step(cur, prev_idx, next_idx, free, sm.angle_deg,
+                                            sm.step, eps)
+            if not moved.any():
+                break
+        check = np.flatnonzero(free & np.any(cur != pts, axis=1))
+        if len(check) == 0:
+            pts = cur
+            break
+        ok = points_inside(mesh, cur[check])
+        if ok.all():
+            pts = cur
+            break
+        bad = check[~ok]
+        # pull the offenders back toward where they were before smoothing, and fix them
+        for frac in (0.5, 0.25, 0.125, 0.0):
+            trial = original[bad] + frac * (cur[bad] - original[bad])
+            good = points_inside(mesh, trial) if frac > 0 else np.ones(len(bad), bool)
+            cur[bad[good]] = trial[good]
+            bad = bad[~good]
+            if len(bad) == 0:
+                break
+        fixed_now = check[~ok]
+        free[fixed_now] = False
+        pts = cur
+    for b, s, m in zip(state.bones, start, sizes):
+        b.nodes = pts[s + 1:s + m - 1].copy()
+
+
+def _split_bones(state: _State, params: Params) -> None:
+    """Douglas-Peucker split of bones at large bends: nodes there become joints."""
+    angle = params.skeleton.dp_split_angle_deg
+    frac = params.topology.min_piece_fraction
+    out = []
+    for b in state.bones:
+        line = np.vstack([state.joints[b.head].position[None], b.nodes,
+                          state.joints[b.tail].position[None]])
+        splits = _lines.douglas_peucker_splits(line, angle, frac)
+        if not splits:
+            out.append(b)
+            continue
+        cuts = [0] + splits + [len(line) - 1]
+        ids = {0: b.head, len(line) - 1: b.tail}
+        for k in splits:
+            ids[k] = state.add_joint(line[k], "boundary", b.part)
+        for s, e in zip(cuts[:-1], cuts[1:]):
+            out.append(_Bone(b.part, ids[s], ids[e], line[s + 1:e].copy()))
+    state.bones = out
+
+
+# --------------------------------------------------------------------------- assembly
+
+
+def _assemble(mesh: Mesh, state: _State) -> Skeleton:
+    joints = state.joints
+    pos = [j.position for j in joints]
+    kinds = [j.kind for j in joints]
+    parts = [j.part for j in joints]
+    edges = []  # (a, b, part)
+    for b in state.bones:
+        chain = [b.head]
+        for q in b.nodes:
+            pos.append(q)
+            kinds.append("node")
+            parts.append(b.part)
+            chain.append(len(pos) - 1)
+        chain.append(b.tail)
+        for a, c in zip(chain[:-1], chain[1:]):
+            if a != c:
+                edges.append((a, c, b.part))
+    n = len(pos)
+    if n == 0:
+        return Skeleton(np.zeros((0, 3)), np.zeros(0, np.int64), (), np.zeros(0, np.int64), ())
+    pos = np.array(pos)
+    adj = [[] for _ in range(n)]
+    for a, c, p in edges:
+        adj[a].append((c, p))
+        adj[c].append((a, p))
+    used = np.array([len(a) > 0 for a in adj])
+    # joints that ended up on no bone (degenerate parts) are dropped
+    comp = -np.ones(n, dtype=np.int64)
+    ncomp = 0
+    for s in range(n):
+        if comp[s] >= 0 or not used[s]:
+            continue
+        stack = [s]
+        comp[s] = ncomp
+        while stack:
+            u = stack.pop()
+            for v, _ in adj[u]:
+                if comp[v] < 0:
+                    comp[v] = ncomp
+                    stack.append(v)
+        ncomp += 1
+
+    order, parent, seg_part = [], {}, {}
+    for c in range(ncomp):
+        members = np.flatnonzero(comp == c)
+        root = _choose_root(members, kinds, parts, adj, pos, state)
+        parent[root] = -1
+        seg_part[root] = _root_part(root, kinds, parts, adj, state)
+        queue = [root]
+        seen = {root}
+        head = 0
+        while head < len(queue):
+            u = queue[head]
+            head += 1
+            for v, p in adj[u]:
+                if v not in seen:
+                    seen.add(v)
+                    parent[v] = u
+                    seg_part[v] = p
+                    queue.append(v)
+        order.extend(queue)
+    new_index = {old: k for k, old in enumerate(order)}
+    positions = pos[order]
+    parents = np.array([-1 if parent[o] < 0 else new_index[parent[o]] for o in order],
+                       dtype=np.int64)
+    kinds_out = []
+    for o in order:
+        k = kinds[o]
+        deg = len(adj[o])
+        if k == "node" and deg != 2:
+            k = "end" if deg == 1 else "junction"
+        kinds_out.append(k)
+    parts_out = np.array([seg_part[o] for o in order], dtype=np.int64)
+    names = joint_names(positions, parents, tuple(kinds_out), parts_out)
+    return Skeleton(positions, parents, tuple(kinds_out), parts_out, names)
+
+
+def _choose_root(members, kinds, parts, adj, pos, state) -> int:
+    """Junction of the largest part, or the centre-most articulation joint."""
+    junctions = [m for m in members if kinds[m] == "junction"]
+    if junctions:
+        return int(max(junctions, key=lambda m: (state.part_area.get(parts[m], 0.0), -m)))
+    art = [int(m) for m in members if kinds[m] != "node"]
+    if not art:
+        return int(members[0])
+
+    def both_one_end(m):
+        ps = {p for _, p in adj[m]}
+        return kinds[m] == "boundary" and len(ps) == 2 and all(
+            state.part_kind.get(p, 0) <= 1 for p in ps)
+
+    cand = [m for m in art if not both_one_end(m)] or art
+    # eccentricity along the tree, by Euclidean segment lengths
+    idx = {int(m): k for k, m in enumerate(members)}
+    rows, cols, w = [], [], []
+    for m in members:
+        for v, _ in adj[m]:
+            rows.append(idx[int(m)])
+            cols.append(idx[int(v)])
+            w.append(np.linalg.norm(pos[m] - pos[v]) + 1e-12)
+    g = coo_matrix((w, (rows, cols)), shape=(len(members),) * 2).tocsr()
+    d = dijkstra(g, directed=False, indices=[idx[m] for m in cand])
+    ecc = d.max(axis=1)
+    area = np.array([max(state.part_area.get(p, 0.0) for _, p in adj[m]) for m in cand])
+    best = np.lexsort((-area, np.round(ecc / (ecc.max() + 1e-300), 9)))[0]
+    return int(cand[best])
+
+
+def _root_part(root, kinds, parts, adj, state) -> int:
+    """The part a root belongs to: its own part, or for a boundary root the part
+    that is not a 1-end part (the largest one on a tie)."""
+    ps = sorted({p for _, p in adj[root]})
+    if kinds[root] in ("junction", "node") or len(ps) <= 1:
+        return int(parts[root]) if not ps or parts[root] in ps else int(ps[0])
+    return int(max(ps, key=lambda p: (state.part_kind.get(p, 0) > 1,
+                                      state.part_area.get(p, 0.0), -p)))
+
+
+def joint_names(positions: np.ndarray, parents: np.ndarray, kinds: tuple,
+                parts: np.ndarray) -> tuple:
+    """Readable joint names: ``"<side>part<p>_<i>"``.
+
+    ``p`` is the part of the segment ending at the joint and ``i`` counts the
+    part's joints from the root outward.  ``<side>`` is ``"l_"``, ``"r_"`` or
+    ``"c_"`` when the part has a mirror image across the skeleton's
+    left-right plane (the plane through the root, normal to the axis along
+    which the joints spread most symmetrically: the file's x axis for the
+    usual characters facing +z), ``c_`` for parts on that plane, and empty
+    when the skeleton is not symmetric; the side of x > root is ``l``, a
+    character's left when it faces +z.
+    """
+    n = len(positions)
+    if n == 0:
+        return ()
+    root = int(np.flatnonzero(parents < 0)[0])
+    side = _part_sides(positions, parts, positions[root])
+    counter = {}
+    names = []
+    for j in range(n):
+        p = int(parts[j])
+        i = counter.get(p, 0)
+        counter[p] = i + 1
+        names.append(f"{side.get(p, '')}part{p}_{i}")
+    return tuple(names)
+
+
+def _part_sides(positions, parts, origin) -> dict:
+    """Left/right/centre per part by mirror matching across ``x = origin.x``."""
+    ups = np.unique(parts)
+    if len(ups) < 2:
+        return {}
+    cent = np.array([positions[parts == p].mean(axis=0) for p in ups])
+    extent = np.ptp(positions, axis=0).max() + 1e-300
+    x0 = origin[0]
+    mirrored = cent.copy()
+    mirrored[:, 0] = 2 * x0 - mirrored[:, 0]
+    d = np.linalg.norm(mirrored[:, None] - cent[None], axis=2)
+    tol = 0.05 * extent
+    out = {}
+    matched = 0
+    for k, p in enumerate(ups):
+        off = (cent[k, 0] - x0) / extent
+        if abs(off) < 0.03:
+            out[int(p)] = "c_"
+            continue
+        others = d[k].copy()
+        others[k] = np.inf
+        if others.min() < tol:
+            out[int(p)] = "l_" if off > 0 else "r_"
+            matched += 1
+    if matched < 2:
+        return {}
+    return out
