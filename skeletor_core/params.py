@@ -134,6 +134,10 @@ class SkinningParams:
     """Skin mapping and blend weights (6.2.4)."""
 
     max_influences: int = _p(4, "6.2.4", "influences per vertex", thesis=None)
+    blend_radii: float = _p(
+        1.5, "6.2.4",
+        "length of the blend zone at an articulation, in local radii (the joint's distance "
+        "to the surface); on the parent side only at a part boundary", thesis=None)
 
 
 @dataclass(frozen=True)

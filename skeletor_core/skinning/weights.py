@@ -40,6 +40,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..params import Params
+from ..skeleton.levelsets import geodesic_distance, part_mesh
 from ..types import Mesh, Segmentation, Skeleton, SkinWeights
 
 MAX_INFLUENCES = 4
@@ -132,86 +133,223 @@ def _part_homes(mesh: Mesh, skeleton: Skeleton, vcomp: np.ndarray) -> dict:
     return homes
 
 
-def _stencils(skeleton: Skeleton, part: int, nodes: np.ndarray):
-    """Per node of ``part``: its candidate segments and how to blend them.
+class _Chains:
+    """The bones of a skeleton (chains between articulation joints) as arrays.
 
-    Returns arrays over the nodes: ``seg`` (K, 4) weight joints (-1 unused),
-    ``dirs`` (K, 4, 3) unit directions from the node along each segment,
-    ``half`` (K, 4) half segment lengths, ``n_same`` (K,) number of same-part
-    segments (first slots), ``other`` (K,) slot of a child-part segment to blend
-    toward on the parent side (-1 if none) and ``host_half`` (K,).
+    Attributes
+    ----------
+    chain_of : (J,) int64
+        Chain of the segment ``parent(j) -> j`` (-1 for roots).
+    arc : (J,) float64
+        Arc length of joint ``j`` along that chain, from its first joint.
+    length : (C,) float64
+    ends : (C, 2) int64
+        First and last joint of each chain.
+    inward : (C, 2, 3) float64
+        Unit direction from each end into the chain (toward its neighbour node).
+    """
+
+    def __init__(self, skeleton: Skeleton):
+        nj = skeleton.n_joints
+        self.chain_of = -np.ones(nj, dtype=np.int64)
+        self.arc = np.zeros(nj)
+        chains = skeleton.bones()
+        self.length = np.zeros(len(chains))
+        self.ends = np.zeros((len(chains), 2), dtype=np.int64)
+        self.inward = np.zeros((len(chains), 2, 3))
+        pos = skeleton.positions
+        for c, ch in enumerate(chains):
+            seg = np.linalg.norm(np.diff(pos[ch], axis=0), axis=1)
+            arc = np.concatenate([[0.0], np.cumsum(seg)])
+            self.chain_of[ch[1:]] = c
+            self.arc[ch[1:]] = arc[1:]
+            self.length[c] = arc[-1]
+            self.ends[c] = (ch[0], ch[-1])
+            for side, (a, b) in enumerate(((ch[0], ch[1]), (ch[-1], ch[-2]))):
+                d = pos[b] - pos[a]
+                ln = np.linalg.norm(d)
+                self.inward[c, side] = d / ln if ln > 0 else 0.0
+
+
+def _end_blends(skeleton: Skeleton, chains: _Chains, part_of_chain: np.ndarray,
+                radius: np.ndarray, blend_radii: float):
+    """How each chain blends into the next bone of its own part at its two ends.
+
+    At an articulation inside a part (a Douglas-Peucker joint) the two bones
+    share the weight half and half at the joint and each keeps all of it
+    ``zone`` away, measured across the plane that bisects the two bones'
+    directions there (so the inner side of a sharp bend is measured right).
+    Free ends, junctions (blended by the node stencil) and part boundaries
+    (blended by :func:`_boundary_blends`) get factor 0.
+
+    Returns
+    -------
+    factor : (C, 2) float64
+        Weight that flows to the neighbour bone at distance 0 (0.5 or 0).
+    target : (C, 2) int64
+        The joint carrying the neighbour segment's transform.
+    zone : (C, 2) float64
+    normal : (C, 2, 3) float64
+        Unit normal of the bisecting plane, pointing into the chain.
     """
     pos = skeleton.positions
-    k = len(nodes)
-    seg = -np.ones((k, MAX_INFLUENCES), dtype=np.int64)
-    dirs = np.zeros((k, MAX_INFLUENCES, 3))
-    half = np.ones((k, MAX_INFLUENCES))
-    n_same = np.zeros(k, dtype=np.int64)
-    other = -np.ones(k, dtype=np.int64)
-    host_half = np.ones(k)
-    for i, n in enumerate(nodes):
-        same = []  # (weight joint, other end)
-        par = int(skeleton.parents[n])
-        if par >= 0 and skeleton.parts[n] == part:
-            same.append((int(n), par))
-        others = []
-        for c in skeleton.children[n]:
+    nc = len(chains.length)
+    factor = np.zeros((nc, 2))
+    target = np.zeros((nc, 2), dtype=np.int64)
+    zone = np.ones((nc, 2))
+    normal = chains.inward.copy()
+    for c in range(nc):
+        p = part_of_chain[c]
+        for side, a in enumerate(chains.ends[c]):
+            a = int(a)
+            incident = []  # (weight joint, part, other end) of segments at a, not in chain c
+            par = int(skeleton.parents[a])
+            if par >= 0 and chains.chain_of[a] != c:
+                incident.append((a, int(skeleton.parts[a]), par))
+            for ch in skeleton.children[a]:
+                if chains.chain_of[ch] != c:
+                    incident.append((int(ch), int(skeleton.parts[ch]), int(ch)))
+            if len(incident) != 1 or incident[0][1] != p:
+                continue
+            wj, _, other = incident[0]
+            d_out = pos[other] - pos[a]
+            ln = np.linalg.norm(d_out)
+            n = chains.inward[c, side] - (d_out / ln if ln > 0 else 0.0)
+            ln = np.linalg.norm(n)
+            if ln > 0:
+                normal[c, side] = n / ln
+            factor[c, side] = 0.5
+            target[c, side] = wj
+            zone[c, side] = max(min(blend_radii * radius[a], 0.5 * chains.length[c]), 1e-12)
+    return factor, target, zone, normal
+
+
+def _boundary_blends(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
+                     blend_radii: float) -> dict:
+    """The blends of part boundaries, on the parent (host) side.
+
+    For every joint between two parts, the segment boundary between them
+    nearest to it: the host part's vertices blend toward the child part's first
+    segment by their geodesic distance over the host part from the boundary
+    loop, fully at the loop and not at all ``blend_radii`` loop radii away.
+
+    Returns
+    -------
+    dict
+        host part -> list of ``(loop, target joint, zone)``.
+    """
+    out = {}
+    bounds = [b for b in segmentation.boundaries if b.kind == "segment"]
+    if not bounds:
+        return out
+    pos = skeleton.positions
+    for a in range(skeleton.n_joints):
+        host = int(skeleton.parts[a])
+        for c in skeleton.children[a]:
+            q = int(skeleton.parts[c])
+            if q == host:
+                continue
+            key = (min(host, q), max(host, q))
+            cand = [b for b in bounds if tuple(sorted(b.parts)) == key]
+            if not cand:
+                continue
+            b = min(cand, key=lambda b: np.linalg.norm(b.centre - pos[a]))
+            zone = max(blend_radii * b.perimeter / (2 * np.pi), 1e-12)
+            out.setdefault(host, []).append((b.loop, int(c), zone))
+    return out
+
+
+def _node_weights(skeleton: Skeleton, chains: _Chains, part: int, nodes: np.ndarray,
+                  k: np.ndarray, x: np.ndarray):
+    """Eq. 6.2.2 among the segments at each vertex's node, within its own bone.
+
+    Parameters
+    ----------
+    nodes : (K,) int64
+        The part's joints and nodes.
+    k : (N,) int64
+        Index into ``nodes`` of each vertex's nearest node.
+    x : (N, 3) float64
+        Vertex minus node position.
+
+    Returns
+    -------
+    joints : (N, 4) int64
+    weights : (N, 4) float64
+    chain : (N,) int64
+        The bone the vertex lies along (-1 at a junction: no end blend).
+    """
+    pos = skeleton.positions
+    n = len(k)
+    joints = np.zeros((n, MAX_INFLUENCES), dtype=np.int64)
+    weights = np.zeros((n, MAX_INFLUENCES))
+    chain = -np.ones(n, dtype=np.int64)
+    # the segments of this part at each node: (weight joint, other end)
+    segs = []
+    for nd in nodes:
+        nd = int(nd)
+        lst = []
+        par = int(skeleton.parents[nd])
+        if par >= 0 and skeleton.parts[nd] == part:
+            lst.append((nd, par))
+        for c in skeleton.children[nd]:
             if skeleton.parts[c] == part:
-                same.append((int(c), int(c)))
-            else:
-                others.append((int(c), int(c)))
-        is_host = skeleton.parts[n] == part
-        if not same:
-            # a part that only touches this joint (should not happen): follow the joint
-            same.append((int(n), int(n)))
-        same = same[:MAX_INFLUENCES]
-        slots = list(same)
-        if is_host and others and len(slots) < MAX_INFLUENCES:
-            # a boundary joint on the parent side: blend toward the child part
-            slots.append(others[0])
-            other[i] = len(slots) - 1
-        n_same[i] = len(same)
-        for s, (wj, end) in enumerate(slots):
-            seg[i, s] = wj
-            v = pos[end] - pos[n]
-            ln = np.linalg.norm(v)
-            dirs[i, s] = v / ln if ln > 0 else 0.0
-            half[i, s] = max(0.5 * ln, 1e-12)
-        host_half[i] = half[i, :len(same)].min()
-    return seg, dirs, half, n_same, other, host_half
+                lst.append((int(c), int(c)))
+        if not lst:
+            lst.append((nd, nd))
+        segs.append(lst)
+    counts = np.array([len(l) for l in segs])
+    cnt = counts[k]
 
+    def seg_arrays(slot):
+        wj = np.array([l[min(slot, len(l) - 1)][0] for l in segs], dtype=np.int64)
+        other = np.array([l[min(slot, len(l) - 1)][1] for l in segs], dtype=np.int64)
+        d = pos[other] - pos[nodes]
+        ln = np.linalg.norm(d, axis=1)
+        dn = np.divide(d, ln[:, None], out=np.zeros_like(d), where=ln[:, None] > 0)
+        return wj, other, dn, np.maximum(0.5 * ln, 1e-12)
 
-def _blend(x: np.ndarray, seg, dirs, half, n_same, other, host_half):
-    """Weights (N, 4) for offsets ``x`` (N, 3) from their nodes, given stencil rows."""
-    n = len(x)
-    w = np.zeros((n, MAX_INFLUENCES))
-    u = np.einsum("nd,nsd->ns", x, dirs) / half  # projection in half-lengths
-    one = n_same == 1
-    w[one, 0] = 1.0
-    two = n_same == 2
-    if two.any():
-        d = dirs[two, 1] - dirs[two, 0]
+    # one segment: weight 1; the vertex lies along that segment's bone
+    for ncount in (1, 2):
+        rows = np.flatnonzero(cnt == ncount)
+        if len(rows) == 0:
+            continue
+        w0, o0, d0, h0 = (a[k[rows]] for a in seg_arrays(0))
+        if ncount == 1:
+            joints[rows, 0] = w0
+            weights[rows, 0] = 1.0
+            chain[rows] = chains.chain_of[w0]
+            continue
+        w1, o1, d1, h1 = (a[k[rows]] for a in seg_arrays(1))
+        d = d1 - d0
         ln = np.linalg.norm(d, axis=1, keepdims=True)
         d = np.divide(d, ln, out=np.zeros_like(d), where=ln > 0)
-        xp = np.einsum("nd,nd->n", x[two], d)
-        s = np.where(xp > 0, xp / half[two, 1], xp / half[two, 0])
-        w1 = _smoothstep((s + 1.0) / 2.0)
-        w[two, 1] = w1
-        w[two, 0] = 1.0 - w1
-    many = n_same >= 3
-    if many.any():
-        slot = np.arange(MAX_INFLUENCES)[None, :] < n_same[many, None]
-        raw = np.where(slot, np.maximum(u[many], 0.0) ** 4 + 1e-6, 0.0)
-        w[many] = raw / raw.sum(axis=1, keepdims=True)
-    blend = other >= 0
-    if blend.any():
-        rows = np.flatnonzero(blend)
-        sl = other[rows]
-        t = np.maximum(0.0, -np.einsum("nd,nd->n", x[rows], dirs[rows, sl])) / host_half[rows]
-        beta = 1.0 - _smoothstep(t)
-        w[rows] *= (1.0 - beta)[:, None]
-        w[rows, sl] = beta
-    return w
+        xp = np.einsum("nd,nd->n", x[rows], d)
+        same_chain = chains.chain_of[w0] == chains.chain_of[w1]
+        # inside a bone: smooth blend between the two segments (node cells meet at s = +-1)
+        sv = np.where(xp > 0, xp / h1, xp / h0)
+        wb = _smoothstep((sv + 1.0) / 2.0)
+        # at an articulation between two bones: the side the vertex is on; the
+        # end blend of its bone takes over across the joint
+        wb = np.where(same_chain, wb, (xp > 0).astype(float))
+        joints[rows, 0] = w0
+        joints[rows, 1] = w1
+        weights[rows, 0] = 1.0 - wb
+        weights[rows, 1] = wb
+        chain[rows] = chains.chain_of[np.where(xp > 0, w1, w0)]
+    # a junction: each segment by its projection
+    rows = np.flatnonzero(cnt >= 3)
+    if len(rows):
+        m = min(int(cnt[rows].max()), MAX_INFLUENCES)
+        raw = np.zeros((len(rows), m))
+        for slot in range(m):
+            wj, _, dn, hh = (a[k[rows]] for a in seg_arrays(slot))
+            u = np.einsum("nd,nd->n", x[rows], dn) / hh
+            valid = slot < cnt[rows]
+            raw[:, slot] = np.where(valid, np.maximum(u, 0.0) ** 4 + 1e-6, 0.0)
+            joints[rows, slot] = np.where(valid, wj, 0)
+        weights[rows, :m] = raw / raw.sum(axis=1, keepdims=True)
+    return joints, weights, chain
 
 
 def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
@@ -260,6 +398,14 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     regular &= np.isin(vpart, np.array(sorted(nodes_of), dtype=np.int64))
 
     pos = skeleton.positions
+    chains = _Chains(skeleton)
+    part_of_chain = np.array([int(skeleton.parts[ch[1]]) for ch in skeleton.bones()],
+                             dtype=np.int64)
+    # local radius at each joint: its distance to the surface
+    radius, _ = cKDTree(mesh.vertices).query(pos)
+    factor, target, zone, normal = _end_blends(skeleton, chains, part_of_chain, radius,
+                                               params.skinning.blend_radii)
+    boundary = _boundary_blends(mesh, segmentation, skeleton, params.skinning.blend_radii)
     for p, nodes in nodes_of.items():
         verts = np.flatnonzero(regular & (vpart == p))
         if len(verts) == 0:
@@ -267,11 +413,55 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
         tree = cKDTree(pos[nodes])
         _, k = tree.query(mesh.vertices[verts])
         k = np.asarray(k, dtype=np.int64)
-        seg, dirs, half, n_same, other, host_half = _stencils(skeleton, p, nodes)
         x = mesh.vertices[verts] - pos[nodes[k]]
-        w = _blend(x, seg[k], dirs[k], half[k], n_same[k], other[k], host_half[k])
-        joints[verts] = np.maximum(seg[k], 0)
-        weights[verts] = np.where(seg[k] >= 0, w, 0.0)
+        jn, wn, ch = _node_weights(skeleton, chains, p, nodes, k, x)
+        betas, targets = [], []
+        # articulations inside the part at the two ends of the vertex's bone
+        ok = ch >= 0
+        if len(chains.length) and ok.any():
+            c = np.where(ok, ch, 0)
+            rel = mesh.vertices[verts][:, None, :] - pos[chains.ends[c]]
+            dist = np.maximum(np.einsum("nsd,nsd->ns", rel, normal[c]), 0.0)
+            beta = factor[c] * (1.0 - _smoothstep(dist / zone[c]))
+            beta = np.where(ok[:, None], beta, 0.0)
+            betas += [beta[:, 0], beta[:, 1]]
+            targets += [target[c, 0], target[c, 1]]
+        # part boundaries where this part is the parent side
+        if p in boundary:
+            # the child parts' total share is the strongest boundary's falloff (1 on
+            # any loop), split among the boundaries by inverse distance, so that it
+            # is exactly 1 toward the child at each loop even where loops meet
+            pm = part_mesh(mesh, np.flatnonzero(segmentation.face_labels == p))
+            local = pm.local(verts)
+            falloff, inv = [], []
+            for loop, tj, zn in boundary[p]:
+                d = geodesic_distance(pm, pm.local(loop))
+                dv = np.where(local >= 0, d[np.maximum(local, 0)], np.inf)
+                dv = np.where(np.isfinite(dv), dv, zn)
+                f = 1.0 - _smoothstep(dv / zn)
+                falloff.append(f)
+                inv.append(f / np.maximum(dv, 1e-12 * zn))
+                targets.append(np.full(len(verts), tj, dtype=np.int64))
+            falloff = np.stack(falloff, axis=1)
+            inv = np.stack(inv, axis=1)
+            share = falloff.max(axis=1, keepdims=True)
+            split = np.divide(inv, inv.sum(axis=1, keepdims=True), out=np.zeros_like(inv),
+                              where=inv.sum(axis=1, keepdims=True) > 0)
+            betas += list((share * split).T)
+        if betas:
+            beta = np.stack(betas, axis=1)
+            total = beta.sum(axis=1, keepdims=True)
+            beta = np.where(total > 1.0, beta / np.maximum(total, 1e-300), beta)
+            tj = np.stack(targets, axis=1)
+        else:
+            beta = np.zeros((len(verts), 0))
+            tj = np.zeros((len(verts), 0), dtype=np.int64)
+        keep = 1.0 - beta.sum(axis=1)
+        all_j = np.hstack([jn, tj])
+        all_w = np.hstack([wn * keep[:, None], beta])
+        all_j, all_w = _merge_top(all_j, all_w)
+        joints[verts] = all_j
+        weights[verts] = all_w
         nearest[verts] = nodes[k]
 
     _rigid_leftovers(mesh, skeleton, vpart, vcomp, regular, joints, weights, nearest)
@@ -315,6 +505,19 @@ def _rigid_leftovers(mesh, skeleton, vpart, vcomp, regular, joints, weights, nea
         joints[verts, 0] = wj
         weights[verts, 0] = 1.0
         nearest[verts] = j
+
+
+def _merge_top(j: np.ndarray, w: np.ndarray):
+    """Merge duplicate joints of each row of ``(N, M)`` arrays and keep the 4 largest."""
+    m = j.shape[1]
+    w = w.copy()
+    for a in range(m):
+        for b in range(a + 1, m):
+            same = (j[:, a] == j[:, b]) & (w[:, b] > 0)
+            w[same, a] += w[same, b]
+            w[same, b] = 0.0
+    order = np.argsort(-w, axis=1, kind="stable")[:, :MAX_INFLUENCES]
+    return np.take_along_axis(j, order, axis=1), np.take_along_axis(w, order, axis=1)
 
 
 def _finish(joints, weights, nearest, max_inf) -> SkinWeights:
