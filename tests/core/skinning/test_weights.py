@@ -108,6 +108,13 @@ def test_weights_change_smoothly_across_part_boundaries(rigs, name):
         # edges at the loop whose vertices touch only these two parts
         at = (np.isin(e[:, 0], b.loop) | np.isin(e[:, 1], b.loop))
         at &= ((mask[e[:, 0]] | mask[e[:, 1]]) & ~pair) == 0
+        # away from the host's other boundaries, where two blend zones meet (a crotch)
+        others = [o.loop for o in seg.boundaries if o is not b and host in o.parts]
+        if others:
+            from scipy.spatial import cKDTree
+
+            d, _ = cKDTree(mesh.vertices[np.concatenate(others)]).query(mesh.vertices[e[:, 0]])
+            at &= d > b.perimeter / (2 * np.pi)
         jump = np.abs(share[e[at, 0]] - share[e[at, 1]])[:, [host, child]].max(axis=1)
         # the shares blend over a zone of several edges, never switching across one edge
         assert np.percentile(jump, 95) < 0.3, (b.parts, np.percentile(jump, 95))
