@@ -7,21 +7,26 @@ from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[2] / "skeletor_core"
 BANNED = ("PySide6", "PySide2", "PyQt5", "PyQt6", "qtpy", "pyvista", "pyvistaqt", "vtk",
-          "vtkmodules", "app")
+          "vtkmodules")
+# the app may be imported lazily, inside a function, for an option that asks for it
+# (``skeletor-rig --preview``), never at module level
+BANNED_AT_MODULE_LEVEL = BANNED + ("app",)
 
 
 def test_no_gui_import_in_source():
     offenders = []
     for path in CORE.rglob("*.py"):
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        top_level = {id(n) for n in tree.body}
         for node in ast.walk(tree):
             names = []
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names = [node.module]
+            banned = BANNED_AT_MODULE_LEVEL if id(node) in top_level else BANNED
             for name in names:
-                if name.split(".")[0] in BANNED:
+                if name.split(".")[0] in banned:
                     offenders.append(f"{path.relative_to(CORE.parent)}:{node.lineno} {name}")
     assert not offenders, "skeletor_core must stay headless:\n" + "\n".join(offenders)
 
