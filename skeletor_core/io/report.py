@@ -62,7 +62,10 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
             for j in range(sk.n_joints)
         ]
     if result.metrics:
-        report["metrics"] = {k: round(float(v), 6) for k, v in result.metrics.items()}
+        # a metric that covers nothing (E_ori of a skeleton without bone nodes) is null:
+        # JSON has no NaN
+        report["metrics"] = {k: (round(float(v), 6) if np.isfinite(v) else None)
+                             for k, v in result.metrics.items()}
     timings = dict(result.timings_s)
     if extra_timings:
         timings.update(extra_timings)

@@ -1,0 +1,41 @@
+"""``skeletor-rig --preview``: the off-screen picture of a rig (app/preview.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skeletor_core import shapes
+from skeletor_core.pipeline import RigResult
+from skeletor_core.skeleton import extract_skeleton
+from skeletor_core.types import SketchSession
+
+from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
+
+
+def test_preview_draws_parts_bones_and_joints_from_the_first_stroke_camera(tmp_path):
+    pytest.importorskip("pyvista")
+    from app.preview import render_preview
+
+    mesh = shapes.bent_tube(1.0, 1.0, 90.0, radius=0.15)
+    c = mesh.face_centroids
+    labels = (c[:, 0] + c[:, 1] > 0).astype(np.int64)
+    seg = segmentation_from_labels(mesh, labels)
+    sk = extract_skeleton(mesh, seg, reference_bones_for(
+        mesh, labels, [[[0, -1, 0], [0, 0, 0]], [[0, 0, 0], [1, 0, 0]]]))
+    cam = shapes.camera_looking_at((0.3, -0.3, 0.0), parallel_scale=0.9, window_size=(320, 240))
+    session = SketchSession((shapes.stroke_along(cam, [[0, -1, 0], [0, 0, 0]]),))
+    out = tmp_path / "rig.png"
+    render_preview(out, RigResult(mesh=mesh, session=session, segmentation=seg, skeleton=sk))
+    from PIL import Image
+
+    img = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    assert img.shape == (240, 320, 3)
+    background = np.all(img == 255, axis=2)
+    assert 0.05 < 1 - background.mean() < 0.9  # the tube fills part of the view
+    # two part colours, dark bone lines and the joints' colours are visible
+    fg = img[~background]
+    assert len(np.unique(fg // 32, axis=0)) > 4
+    assert (fg.max(axis=1) < 100).sum() > 20
+    end_blue = (fg[:, 2] > 150) & (fg[:, 0] < 90)
+    assert end_blue.sum() > 5
