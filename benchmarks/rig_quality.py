@@ -1,0 +1,356 @@
+"""Skeleton quality against artist rigs (issue 4): CD-J2J, CD-J2B, CD-B2B, joint precision/recall.
+
+On every shared RigNet model (``rignet/ID_remesh.obj`` with ``ID_ori_rig.txt``)
+and rigged model (``rigged/NAME.obj`` with ``NAME.tgf``), for the careful,
+quick and messy sketch sessions, three skeletons are compared with the
+artist's, all in percent of the mesh's longest bounding-box side:
+
+* ``skeletor``: the whole method (sketch analysis, segmentation, skeleton);
+  its joints are those whose kind is not ``node``, its bones every
+  parent-child segment;
+* ``strokes``: the floor of the strokes alone: each stroke point's ray
+  midpoint between the first two surface layers, in order, as a bone, and
+  the stroke's two ends as joints;
+* ``contraction``: skeletor's mesh contraction (Au et al. 2008, the method the
+  thesis compares with in 6.5; the ``skeletor`` package of navis-org,
+  ``pip install skeletor``, optional): every vertex of its skeleton is a joint,
+  since it has no notion of articulation.  Independent of the session.
+
+Metrics:
+
+* CD-J2J: symmetric mean nearest-joint distance;
+* CD-J2B: symmetric mean distance from each skeleton's joints to the other's bones;
+* CD-B2B: symmetric mean nearest distance between points sampled every 0.5%
+  of the longest side along both skeletons' bones;
+* precision / recall: predicted and artist joints matched one to one
+  (Hungarian, on distance); a pair counts when closer than the artist
+  joint's local radius (the mean length of 8 rays from the joint,
+  perpendicular to its bone, to the surface).
+
+Goals (means over models): careful CD-J2J <= 2.0, CD-B2B <= 1.3,
+recall >= 0.85; quick and messy CD-J2J <= 2.5, CD-B2B <= 1.4, recall >= 0.75;
+precision >= 0.6 everywhere.
+
+Run from the project root::
+
+    python benchmarks/rig_quality.py [--styles careful quick messy] [--models 11814 hand]
+                                     [--no-contraction] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from skeletor_core.io import load_mesh, read_sketch  # noqa: E402
+
+SHARED = Path(os.environ.get("SKELETOR_SHARED_DATA", ROOT.parent / "shared" / "data"))
+RIGNET_IDS = ("11814", "1347", "15930", "17364", "2982", "8184", "8330", "9000")
+RIGGED = ("hand", "elephant", "wolf")
+STYLES = ("careful", "quick", "messy")
+GOALS = {"careful": (2.0, 1.3, 0.85), "quick": (2.5, 1.4, 0.75), "messy": (2.5, 1.4, 0.75)}
+
+
+# --------------------------------------------------------------------------- ground truth
+
+
+def load_rignet_rig(path):
+    """Artist joints (J, 3) and bones (B, 2) of a RigNet rig, ``*_dup_*`` joints merged."""
+    pos, edges = {}, []
+    for line in Path(path).read_text().splitlines():
+        parts = line.split()
+        if not parts:
+            continue
+        if parts[0] == "joints":
+            pos[parts[1]] = np.array([float(x) for x in parts[2:5]])
+        elif parts[0] == "hier":
+            edges.append((parts[1], parts[2]))
+
+    def base(name):
+        return name.split("_dup_")[0] if "_dup_" in name else name
+
+    names = sorted({base(n) for n in pos})
+    index = {n: i for i, n in enumerate(names)}
+    joints = np.array([pos[n] for n in names])
+    bones = sorted({(index[base(a)], index[base(b)]) for a, b in edges if base(a) != base(b)})
+    return joints, np.array(bones, dtype=np.int64).reshape(-1, 2)
+
+
+def load_tgf(path):
+    """Joints (J, 3) and bones (B, 2) of a ``.tgf`` rig (1-based, ``#`` between)."""
+    joints, bones, section = [], [], 0
+    for line in Path(path).read_text().splitlines():
+        s = line.split()
+        if not s:
+            continue
+        if s[0] == "#":
+            section = 1
+            continue
+        if section == 0:
+            joints.append([float(x) for x in s[1:4]])
+        else:
+            bones.append((int(s[0]) - 1, int(s[1]) - 1))
+    return np.array(joints), np.array(bones, dtype=np.int64).reshape(-1, 2)
+
+
+def models():
+    """(name, mesh path, joints, bones, sketch path pattern) of every available model."""
+    out = []
+    for mid in RIGNET_IDS:
+        mesh = SHARED / "rignet" / f"{mid}_remesh.obj"
+        rig = SHARED / "rignet" / f"{mid}_ori_rig.txt"
+        if mesh.exists() and rig.exists():
+            j, b = load_rignet_rig(rig)
+            out.append((mid, mesh, j, b, SHARED / "rignet" / "sketches" / f"{mid}.{{}}.sketch.json"))
+    for name in RIGGED:
+        mesh = SHARED / "rigged" / f"{name}.obj"
+        rig = SHARED / "rigged" / f"{name}.tgf"
+        if mesh.exists() and rig.exists():
+            j, b = load_tgf(rig)
+            out.append((name, mesh, j, b, SHARED / "rigged" / "sketches" / f"{name}.{{}}.sketch.json"))
+    return out
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def sample_bones(joints, bones, step):
+    """Points every ``step`` along every bone (both ends included)."""
+    pts = [joints]
+    for a, b in bones:
+        length = np.linalg.norm(joints[b] - joints[a])
+        n = int(np.ceil(length / step))
+        if n > 1:
+            t = np.linspace(0, 1, n + 1)[1:-1, None]
+            pts.append(joints[a] + t * (joints[b] - joints[a]))
+    return np.vstack(pts)
+
+
+def point_to_bones(points, joints, bones):
+    """(N,) distance of each point to the nearest bone segment (or joint if no bones)."""
+    if len(bones) == 0:
+        return cKDTree(joints).query(points)[0]
+    a = joints[bones[:, 0]]
+    ab = joints[bones[:, 1]] - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    out = np.empty(len(points))
+    for s in range(0, len(points), 512):
+        p = points[s:s + 512]
+        t = np.clip(np.einsum("nbd,bd->nb", p[:, None] - a[None], ab) / ab2, 0, 1)
+        c = a[None] + t[..., None] * ab[None]
+        out[s:s + 512] = np.linalg.norm(c - p[:, None], axis=2).min(axis=1)
+    return out
+
+
+def local_radius(mesh, joints, bones, n_rays=8):
+    """Mean distance from each joint to the surface along rays perpendicular to its bone."""
+    parent = {int(b): int(a) for a, b in bones}
+    child = {}
+    for a, b in bones:
+        child.setdefault(int(a), int(b))
+    dirs = []
+    for j in range(len(joints)):
+        other = parent.get(j, child.get(j))
+        d = joints[j] - joints[other] if other is not None else np.array([0.0, 1.0, 0.0])
+        n = np.linalg.norm(d)
+        dirs.append(d / n if n > 0 else np.array([0.0, 1.0, 0.0]))
+    dirs = np.array(dirs)
+    helper = np.where(np.abs(dirs[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    e1 = np.cross(dirs, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(dirs, e1)
+    ang = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    rays = (np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None])
+    origins = np.repeat(joints, n_rays, axis=0)
+    locs, ray, _ = mesh.trimesh().ray.intersects_location(origins, rays.reshape(-1, 3),
+                                                          multiple_hits=False)
+    dist = np.full(len(origins), np.nan)
+    dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
+    dist = dist.reshape(len(joints), n_rays)
+    radius = np.nanmean(np.where(np.isfinite(dist), dist, np.nan), axis=1)
+    fallback = cKDTree(mesh.vertices).query(joints)[0]
+    return np.where(np.isfinite(radius), radius, fallback)
+
+
+def compare(pred_joints, pred_bones, pred_all, gt_joints, gt_bones, radius, side):
+    """CD-J2J, CD-J2B, CD-B2B (percent of ``side``), precision, recall."""
+    if len(pred_joints) == 0:
+        return dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=0.0, recall=0.0,
+                    n_pred=0, n_gt=len(gt_joints))
+    d_pg = cKDTree(gt_joints).query(pred_joints)[0]
+    d_gp = cKDTree(pred_joints).query(gt_joints)[0]
+    j2j = 0.5 * (d_pg.mean() + d_gp.mean())
+    j2b = 0.5 * (point_to_bones(pred_joints, gt_joints, gt_bones).mean()
+                 + point_to_bones(gt_joints, pred_all, pred_bones).mean())
+    step = 0.005 * side
+    sp = sample_bones(pred_all, pred_bones, step)
+    sg = sample_bones(gt_joints, gt_bones, step)
+    b2b = 0.5 * (cKDTree(sg).query(sp)[0].mean() + cKDTree(sp).query(sg)[0].mean())
+    cost = np.linalg.norm(pred_joints[:, None] - gt_joints[None], axis=2)
+    r, c = linear_sum_assignment(cost)
+    hits = int((cost[r, c] < radius[c]).sum())
+    return dict(j2j=100 * j2j / side, j2b=100 * j2b / side, b2b=100 * b2b / side,
+                precision=hits / len(pred_joints), recall=hits / len(gt_joints),
+                n_pred=len(pred_joints), n_gt=len(gt_joints))
+
+
+# --------------------------------------------------------------------------- the three methods
+
+
+def skeletor_method(mesh, session):
+    from skeletor_core.pipeline import rig
+
+    result = rig(mesh, session, until="skeleton")
+    sk = result.skeleton
+    art = np.array([j for j in range(sk.n_joints) if sk.kinds[j] != "node"], dtype=np.int64)
+    child = np.flatnonzero(sk.parents >= 0)
+    bones = np.stack([sk.parents[child], child], axis=1)
+    return sk.positions[art], bones, sk.positions, result.timings_s
+
+
+def strokes_method(mesh, session):
+    """Each stroke's ray midpoints (first two layers) as a bone; its ends as joints."""
+    joints, bones, allpts = [], [], []
+    tm = mesh.trimesh()
+    for st in session.strokes:
+        o, d = st.camera.rays(st.points)
+        locs, ray, _ = tm.ray.intersects_location(o, d, multiple_hits=True)
+        pts = []
+        for i in range(len(o)):
+            sel = ray == i
+            if not sel.any():
+                continue
+            hits = locs[sel]
+            order = np.argsort((hits - o[i]) @ d[i])
+            hits = hits[order]
+            pts.append(0.5 * (hits[0] + hits[1]) if len(hits) > 1 else hits[0])
+        if len(pts) < 2:
+            continue
+        pts = np.array(pts)
+        base = sum(len(p) for p in allpts)
+        allpts.append(pts)
+        bones += [(base + k, base + k + 1) for k in range(len(pts) - 1)]
+        joints += [pts[0], pts[-1]]
+    if not allpts:
+        return np.zeros((0, 3)), np.zeros((0, 2), np.int64), np.zeros((0, 3))
+    return np.array(joints), np.array(bones, dtype=np.int64), np.vstack(allpts)
+
+
+def contraction_method(mesh):
+    """skeletor's mesh contraction (Au et al. 2008) and its wavefront skeletonisation."""
+    import skeletor as sk
+    import trimesh
+
+    tm = trimesh.Trimesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), process=False)
+    fixed = sk.pre.fix_mesh(tm, remove_disconnected=5, inplace=False)
+    # the package's documented defaults: contraction to epsilon 0.1, then one wave
+    cont = sk.pre.contract(fixed, epsilon=0.1, iter_lim=100, progress=False)
+    skel = sk.skeletonize.by_wavefront(cont, waves=1, step_size=1, progress=False)
+    pts = np.asarray(skel.vertices)
+    edges = np.asarray(skel.edges, dtype=np.int64).reshape(-1, 2)
+    return pts, edges, pts
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--styles", nargs="+", default=list(STYLES))
+    ap.add_argument("--models", nargs="+")
+    ap.add_argument("--no-contraction", action="store_true")
+    ap.add_argument("--json", help="write every row here")
+    args = ap.parse_args(argv)
+
+    have_contraction = not args.no_contraction
+    if have_contraction:
+        try:
+            import skeletor  # noqa: F401
+        except ImportError:
+            print("skeletor (navis-org) is not installed: pip install skeletor; "
+                  "the contraction column is left out")
+            have_contraction = False
+
+    rows = []
+    for name, mesh_path, gt_j, gt_b, sketch_pattern in models():
+        if args.models and name not in args.models:
+            continue
+        mesh = load_mesh(mesh_path)
+        side = float(np.max(mesh.bounds[1] - mesh.bounds[0]))
+        radius = local_radius(mesh, gt_j, gt_b)
+        if have_contraction:
+            t = time.perf_counter()
+            try:
+                pj, pb, pa = contraction_method(mesh)
+                m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
+            except Exception as exc:  # the package fails on some meshes: report it
+                print(f"{name}: contraction failed: {exc}")
+                m = dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=np.nan, recall=np.nan)
+            m.update(model=name, style="-", method="contraction", seconds=time.perf_counter() - t)
+            rows.append(m)
+        for style in args.styles:
+            spath = Path(str(sketch_pattern).format(style))
+            if not spath.exists():
+                continue
+            session = read_sketch(spath)
+            pj, pb, pa = strokes_method(mesh, session)
+            m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
+            m.update(model=name, style=style, method="strokes")
+            rows.append(m)
+            t = time.perf_counter()
+            try:
+                pj, pb, pa, timings = skeletor_method(mesh, session)
+                m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
+            except Exception as exc:
+                print(f"{name} {style}: skeletor failed: {type(exc).__name__}: {exc}")
+                m = dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=0.0, recall=0.0)
+            m.update(model=name, style=style, method="skeletor", seconds=time.perf_counter() - t)
+            rows.append(m)
+        print(f"  done {name}", file=sys.stderr)
+
+    report(rows, args.styles)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=1, default=float)
+
+
+def report(rows, styles):
+    keys = ("j2j", "j2b", "b2b", "precision", "recall")
+    head = f"{'model':>9} {'style':>8} {'method':>12} | {'J2J':>6} {'J2B':>6} {'B2B':>6} " \
+           f"{'prec':>5} {'rec':>5} | {'pred':>4} {'gt':>4}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['model']:>9} {r['style']:>8} {r['method']:>12} | {r['j2j']:6.2f} "
+              f"{r['j2b']:6.2f} {r['b2b']:6.2f} {r['precision']:5.2f} {r['recall']:5.2f} | "
+              f"{r.get('n_pred', 0):>4} {r.get('n_gt', 0):>4}")
+    print()
+    print("means over models")
+    print(f"{'style':>8} {'method':>12} | {'J2J':>6} {'J2B':>6} {'B2B':>6} {'prec':>5} "
+          f"{'rec':>5} | goal J2J/B2B/rec, prec>=0.6")
+    for style in list(styles) + ["-"]:
+        for method in ("skeletor", "strokes", "contraction"):
+            sel = [r for r in rows if r["style"] == style and r["method"] == method]
+            if not sel:
+                continue
+            mean = {k: float(np.nanmean([r[k] for r in sel])) for k in keys}
+            goal = GOALS.get(style)
+            g = f"{goal[0]}/{goal[1]}/{goal[2]}" if goal else ""
+            print(f"{style:>8} {method:>12} | {mean['j2j']:6.2f} {mean['j2b']:6.2f} "
+                  f"{mean['b2b']:6.2f} {mean['precision']:5.2f} {mean['recall']:5.2f} | {g}"
+                  f"  (n={len(sel)})")
+
+
+if __name__ == "__main__":
+    main()
