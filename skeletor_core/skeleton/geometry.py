@@ -156,7 +156,9 @@ def edge_graph(vertices: np.ndarray, faces: np.ndarray, n_vertices: int) -> csr_
     (n_vertices, n_vertices) csr_matrix
     """
     e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    e = np.unique(np.sort(e, axis=1), axis=0)
+    lo, hi = e.min(axis=1), e.max(axis=1)
+    key = np.unique(lo * np.int64(n_vertices) + hi)  # 1-D keys: much faster than axis=0
+    e = np.stack([key // n_vertices, key % n_vertices], axis=1)
     e = e[e[:, 0] != e[:, 1]]
     w = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1)
     # a zero-length edge would read as "no edge" in a sparse matrix

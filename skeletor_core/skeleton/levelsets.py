@@ -265,7 +265,8 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
         step = np.arange(int(o2[-1])) - o2[np.repeat(np.arange(len(multi)), c - 1)]
         n1 = offset[rep2] + step
         pa, pb = node_piece[n1], node_piece[n1 + 1]
-        pairs = np.unique(np.stack([np.minimum(pa, pb), np.maximum(pa, pb)], axis=1), axis=0)
+        key = np.unique(np.minimum(pa, pb) * np.int64(n_pieces) + np.maximum(pa, pb))
+        pairs = np.stack([key // n_pieces, key % n_pieces], axis=1)
         pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     else:
         pairs = np.zeros((0, 2), dtype=np.int64)
