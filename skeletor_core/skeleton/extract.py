@@ -9,7 +9,8 @@ The steps, per connected mesh component that holds a reference bone:
    with one end is a *1-end* part, two ends *2-end*, more *multiple-end*.
    Parts are linked through their segment boundaries; where two parts touch
    through several loops, or the parts of a component form a cycle, only the
-   boundaries of a maximum-perimeter spanning tree of the parts count, so the
+   boundaries of a spanning tree of the parts count, the loops that sit best
+   where the two reference bones meet (:func:`_select_boundaries`), so the
    skeleton is a tree (the other loops stay ordinary surface).
 2. **Bones by level-set diagrams** (6.2.2, Figure 6-4).  The geodesic distance
    over the part from a boundary loop (multi-source Dijkstra on the part's
@@ -188,7 +189,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     for c in np.unique(homes[homes >= 0]):
         parts_here = [int(p) for p in np.flatnonzero(homes == c)]
         ends = _select_boundaries(segmentation, parts_here, vcomp, int(c),
-                                  sp.open_boundary_min_perimeter * scale)
+                                  sp.open_boundary_min_perimeter * scale, reference_bones)
         boundary_joint = {}
         for bi in sorted({bi for p in parts_here for bi in ends[p]}):
             b = segmentation.boundaries[bi]
@@ -220,15 +221,24 @@ def _vertex_components(mesh: Mesh) -> np.ndarray:
 
 
 def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.ndarray,
-                       c: int, min_open: float) -> dict:
+                       c: int, min_open: float, reference_bones) -> dict:
     """The ends of each part of component ``c``: boundary indices per part.
 
-    Open-end loops shorter than ``min_open`` are dropped; segment loops are
-    kept only on a maximum-perimeter spanning forest of the part graph.
+    Open-end loops shorter than ``min_open`` are dropped.  Parts touch in more
+    places than their bones connect (two fingers side by side, an arm along
+    the chest, a second small loop where a region wrapped round): a segment
+    loop counts as a connection when it sits where the two reference bones
+    meet, an end of one at the other (Figure 4-9a's adjacent bones: end to
+    end, or end to side for a T).  Its score is
+    ``min(d_end(p) + d_line(q), d_line(p) + d_end(q))`` for the loop's centre,
+    and the loops of a minimum-score spanning tree of the parts are used, so
+    the skeleton is a tree connecting every part.
     """
+    from .geometry import polyline_distances
+
     here = set(parts_here)
     ends = {p: [] for p in parts_here}
-    best = {}  # (p, q) -> (perimeter, index)
+    best = {}  # (p, q) -> (score, index)
     for i, b in enumerate(segmentation.boundaries):
         if len(b.loop) == 0 or vcomp[b.loop[0]] != c:
             continue
@@ -240,17 +250,17 @@ def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.n
         p, q = b.parts
         if p in here and q in here and p != q:
             key = (min(p, q), max(p, q))
-            if key not in best or b.perimeter > best[key][0]:
-                best[key] = (b.perimeter, i)
+            score = _contact_score(b.centre, reference_bones[key[0]].points,
+                                   reference_bones[key[1]].points, polyline_distances)
+            if key not in best or score < best[key][0]:
+                best[key] = (score, i)
     if best:
         keys = sorted(best)
         idx = {p: k for k, p in enumerate(parts_here)}
         rows = [idx[a] for a, _ in keys]
         cols = [idx[b] for _, b in keys]
-        per = np.array([best[k][0] for k in keys])
-        # minimum spanning tree of 1/perimeter = maximum spanning tree of perimeter
-        w = 1.0 / np.maximum(per, 1e-300)
-        w = w / w.max() + 1e-9
+        sc = np.array([best[k][0] for k in keys])
+        w = sc / max(float(sc.max()), 1e-300) + 1e-6  # > 0: a zero reads as no edge
         g = coo_matrix((w, (rows, cols)), shape=(len(parts_here),) * 2).tocsr()
         t = minimum_spanning_tree(g).tocoo()
         chosen = {(min(parts_here[a], parts_here[b]), max(parts_here[a], parts_here[b]))
@@ -263,6 +273,19 @@ def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.n
     for p in ends:
         ends[p].sort()
     return ends
+
+
+def _contact_score(centre, bone_p, bone_q, polyline_distances) -> float:
+    """How well a boundary centre sits where two bones meet (0: at an end of both)."""
+    centre = np.asarray(centre, dtype=np.float64)[None]
+
+    def d_end(bone):
+        return float(min(np.linalg.norm(bone[0] - centre), np.linalg.norm(bone[-1] - centre)))
+
+    def d_line(bone):
+        return float(polyline_distances(np.asarray(bone, dtype=np.float64), centre)[0])
+
+    return min(d_end(bone_p) + d_line(bone_q), d_line(bone_p) + d_end(bone_q))
 
 
 # --------------------------------------------------------------------------- bones of a part
@@ -329,6 +352,13 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
             if new is None or len(new) < 2:
                 break
             chain = new
+        # both ends where the reference bone ends (the extent the user drew)
+        ref = np.asarray(ref_bone.points, dtype=np.float64)
+        if np.linalg.norm(chain[0] - ref[0]) > np.linalg.norm(chain[0] - ref[-1]):
+            ref = ref[::-1]
+        chain = _cut_at(_cut_at(chain, ref[-1])[::-1], ref[0])[::-1]
+        if len(chain) < 2:
+            return
         h = state.add_joint(chain[0], "end", p)
         t = state.add_joint(chain[-1], "end", p)
         state.bones.append(_Bone(p, h, t, chain[1:-1]))
@@ -336,15 +366,16 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
 
     loops = [pm.local(b.loop) for b in boundaries]
     if n_ends == 1:
-        _one_end_bone(mesh, pm, p, loops[0], joints[0], area, state, sp)
+        _one_end_bone(mesh, pm, p, loops[0], joints[0], boundaries[0].centre, ref_bone, area,
+                      state, sp)
         return
 
     if n_ends == 2:
         chain = _two_source_chain(pm, loops[0], loops[1], area, sp)
         if chain is None:
             # the two ends are not connected inside the part: one bone each
-            for loop, j in zip(loops, joints):
-                _one_end_bone(mesh, pm, p, loop, j, area, state, sp)
+            for loop, j, b in zip(loops, joints, boundaries):
+                _one_end_bone(mesh, pm, p, loop, j, b.centre, ref_bone, area, state, sp)
             return
         state.bones.append(_Bone(p, joints[0], joints[1], chain))
         return
@@ -359,7 +390,8 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         src = _source_piece(ls, loop)
         chain = _chain(ls, src, _farthest_piece(ls, src))
         polylines.append(np.vstack([b.centre[None], chain]))
-    junction = _junction_point(polylines)
+    # the part's bones: the one from every end, and the one the user drew for it
+    junction = _junction_point(polylines + [np.asarray(ref_bone.points, dtype=np.float64)])
     jpos = junction
     if not points_inside(mesh, junction[None])[0]:
         # the least-distance point fell outside a concave part: take the nearest inside node
@@ -471,20 +503,65 @@ def _node_at(arc: np.ndarray, s: float) -> int:
     return int(np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(arc) - 1))
 
 
-def _one_end_bone(mesh, pm, p, loop, joint, area, state, sp):
-    """Bone of a 1-end part: from its boundary loop to its tip, ending in an end joint."""
+def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
+    """Bone of a 1-end part: from its boundary loop to its far end, ending in an end joint.
+
+    The far end is the branch of the level-set diagram the part's reference
+    bone points to (the leaf piece nearest the bone's far end: the snout, not
+    an ear), and the bone stops where the reference bone stops, the point of
+    the chain nearest the bone's far end: the extent of the bone the user
+    drew (a stroke that overshoots the mesh ends at its tip).
+    """
     d = geodesic_distance(pm, loop)
     if not np.isfinite(d).any():
         return
-    chain, length = _lsd_chain(pm, d, loop, area, sp)
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    far_ref = ref[0] if (np.linalg.norm(ref[0] - centre) > np.linalg.norm(ref[-1] - centre)) \
+        else ref[-1]
+    fin = np.isfinite(d)
+    length = float(d[fin].max())
+    ls = level_sets(pm, d, _band_count(length, area, pm, sp))
+    src = _source_piece(ls, loop)
+    leaf = _leaf_toward(ls, src, far_ref)
+    chain = _chain(ls, src, leaf)
     radius = area / (2 * np.pi * max(length, 1e-300))
     tip = _tip_vertex(mesh, pm, chain, radius,
-                      fallback=int(np.argmax(np.where(np.isfinite(d), d, -1))))
+                      fallback=int(np.argmax(np.where(fin, d, -1))))
     chain2 = _two_source_chain(pm, loop, tip, area, sp)
     if chain2 is not None and len(chain2) >= 2:
         chain = chain2
+    chain = _cut_at(np.vstack([centre[None], chain]), far_ref)[1:]
+    if len(chain) == 0:
+        return
     t = state.add_joint(chain[-1], "end", p)
     state.bones.append(_Bone(p, joint, t, chain[:-1]))
+
+
+def _leaf_toward(ls: LevelSets, source: int, point) -> int:
+    """The leaf piece (no neighbour in a higher band) nearest ``point``, reachable from source."""
+    reach = np.isfinite(ls.reachable(source))
+    g = ls.graph.tocoo()
+    higher = np.zeros(ls.n_pieces, dtype=bool)
+    up = ls.band[g.col] > ls.band[g.row]
+    higher[g.row[up]] = True
+    cand = np.flatnonzero(reach & ~higher)
+    if len(cand) == 0:
+        return _farthest_piece(ls, source)
+    d = np.linalg.norm(ls.centroid[cand] - np.asarray(point, float), axis=1)
+    return int(cand[np.argmin(d)])
+
+
+def _cut_at(chain: np.ndarray, point) -> np.ndarray:
+    """The chain from its start up to its point nearest ``point`` (that point last)."""
+    if len(chain) < 2:
+        return chain
+    c, seg, t, _ = polyline_closest(chain, np.asarray(point, dtype=np.float64))
+    if seg == len(chain) - 2 and t >= 1.0:
+        return chain
+    head = chain[:seg + 1]
+    if np.linalg.norm(c - head[-1]) > 1e-9 * (np.ptp(chain, axis=0).max() + 1e-300):
+        head = np.vstack([head, c[None]])
+    return head
 
 
 def _nearest_vertex(mesh: Mesh, pm: PartMesh, point) -> int:

@@ -12,12 +12,12 @@ from .synthetic import (label_by_nearest_polyline, reference_bones_for,
 def _cylinder_case(mesh):
     labels = np.zeros(mesh.n_faces, dtype=np.int64)
     return mesh, segmentation_from_labels(mesh, labels), reference_bones_for(
-        mesh, labels, [[[0, -1, 0], [0, 1, 0]]])
+        mesh, labels, [[[0, -1.2, 0], [0, 1.2, 0]]])
 
 
 @pytest.fixture(scope="session")
 def cylinder_case(cylinder):
-    """The tube stroked once: one part, no boundary."""
+    """The tube stroked once from tip to tip: one part, no boundary."""
     return _cylinder_case(cylinder)
 
 
@@ -27,7 +27,7 @@ def l_case(l_tube):
     c = l_tube.face_centroids
     labels = (c[:, 0] + c[:, 1] > 0).astype(np.int64)
     return l_tube, segmentation_from_labels(l_tube, labels), reference_bones_for(
-        l_tube, labels, [[[0, -1, 0], [0, 0, 0]], [[0, 0, 0], [1, 0, 0]]])
+        l_tube, labels, [[[0, -1.15, 0], [0, 0, 0]], [[0, 0, 0], [1.15, 0, 0]]])
 
 
 @pytest.fixture(scope="session")
@@ -36,8 +36,8 @@ def t_case(t_shape):
     c = t_shape.face_centroids
     r = np.linalg.norm(c, axis=1)
     labels = np.where(r < 0.3, 0, np.where(c[:, 1] < -0.2, 3, np.where(c[:, 0] < 0, 1, 2)))
-    bones = [[[0, 0, 0], [0, -0.1, 0]], [[0, 0, 0], [-1, 0, 0]], [[0, 0, 0], [1, 0, 0]],
-             [[0, 0, 0], [0, -1, 0]]]
+    bones = [[[0, 0, 0], [0, -0.1, 0]], [[0, 0, 0], [-1.15, 0, 0]], [[0, 0, 0], [1.15, 0, 0]],
+             [[0, 0, 0], [0, -1.15, 0]]]
     return t_shape, segmentation_from_labels(t_shape, labels), reference_bones_for(
         t_shape, labels, bones)
 

@@ -61,6 +61,22 @@ def test_straight_tube_is_smooth(cylinder_skeleton):
     assert mean < 1e-3
 
 
+def test_bone_stops_where_the_user_stopped_the_stroke(cylinder, l_tube):
+    # a tube stroked over its lower half only: the bone ends where the stroke does
+    labels = np.zeros(cylinder.n_faces, dtype=np.int64)
+    sk = extract_skeleton(cylinder, segmentation_from_labels(cylinder, labels),
+                          reference_bones_for(cylinder, labels, [[[0, -1.2, 0], [0, 0.1, 0]]]))
+    ends = sk.positions[[j for j in range(sk.n_joints) if sk.kinds[j] == "end"]]
+    assert np.allclose(np.sort(ends[:, 1]), [-1.2, 0.1], atol=0.06)
+    # a 1-end part whose stroke stops short of the tip
+    c = l_tube.face_centroids
+    labels = (c[:, 0] + c[:, 1] > 0).astype(np.int64)
+    sk = extract_skeleton(l_tube, segmentation_from_labels(l_tube, labels), reference_bones_for(
+        l_tube, labels, [[[0, -1.15, 0], [0, 0, 0]], [[0, 0, 0], [0.6, 0, 0]]]))
+    tip = sk.positions[[j for j in range(sk.n_joints) if sk.kinds[j] == "end"]]
+    assert np.min(np.linalg.norm(tip - [0.6, 0, 0], axis=1)) < 0.05
+
+
 def test_band_count_follows_the_part_size():
     short = shapes.cylinder(1.0, 0.2)
     long = shapes.cylinder(3.0, 0.2)
@@ -68,7 +84,7 @@ def test_band_count_follows_the_part_size():
     for mesh in (short, long):
         labels = np.zeros(mesh.n_faces, dtype=np.int64)
         sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                              reference_bones_for(mesh, labels, [[[0, -1, 0], [0, 1, 0]]]))
+                              reference_bones_for(mesh, labels, [[[0, -2, 0], [0, 2, 0]]]))
         counts.append(sk.n_joints)
     assert counts[1] > 2 * counts[0]
 
@@ -93,7 +109,7 @@ def test_sharp_bend_in_one_part_is_split_by_douglas_peucker():
     labels = np.zeros(mesh.n_faces, dtype=np.int64)
     d2 = np.array([np.sin(np.radians(120)), np.cos(np.radians(120)), 0.0])
     sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, [[[0, -1, 0], [0, 0, 0], d2]]))
+                          reference_bones_for(mesh, labels, [[[0, -1.15, 0], [0, 0, 0], 1.15 * d2]]))
     art = _articulations(sk)
     inner = [j for j in art if sk.kinds[j] != "end"]
     assert len(inner) == 1, [sk.kinds[j] for j in art]
@@ -180,7 +196,7 @@ def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylind
     seg = segmentation_from_labels(holed, labels)
     opens = sorted(b.perimeter for b in seg.boundaries if b.kind == "open")
     assert len(opens) == 2
-    bones = reference_bones_for(holed, labels, [[[0, -1, 0], [0, 1, 0]]])
+    bones = reference_bones_for(holed, labels, [[[0, -1.2, 0], [0, 1.2, 0]]])
 
     def with_threshold(perimeter):
         p = Params()
