@@ -125,6 +125,10 @@ class SkeletonParams:
         "follows the part's size", thesis=None)
     dp_split_angle_deg: float = _p(
         100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+    dp_min_piece_radii: float = _p(
+        2.0, "6.2.3",
+        "a Douglas-Peucker joint is inserted only where both pieces are at least this many "
+        "local radii (the joint's distance to the surface) long", thesis=None)
     max_bands: int = _p(
         256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
 

@@ -207,7 +207,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
 
     _fix_tips_inside(mesh, state)
     _smooth_bones(mesh, state, params)
-    _split_bones(state, params)
+    _split_bones(mesh, state, params)
     return _assemble(mesh, state)
 
 
@@ -682,15 +682,37 @@ def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
         b.nodes = pts[s + 1:s + m - 1].copy()
 
 
-def _split_bones(state: _State, params: Params) -> None:
-    """Douglas-Peucker split of bones at large bends: nodes there become joints."""
+def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
+    """Douglas-Peucker split of bones at large bends: nodes there become joints.
+
+    A split is kept only when both pieces it leaves are at least
+    ``dp_min_piece_radii`` local radii long (the split point's distance to
+    the surface): a bend over less than the limb's thickness is the wobble
+    of the level-set centroids where a part is thick, not an articulation.
+    """
+    from .geometry import _vertex_tree
+
     angle = params.skeleton.dp_split_angle_deg
     frac = params.topology.min_piece_fraction
+    min_radii = params.skeleton.dp_min_piece_radii
+    tree = _vertex_tree(mesh)
     out = []
     for b in state.bones:
         line = np.vstack([state.joints[b.head].position[None], b.nodes,
                           state.joints[b.tail].position[None]])
         splits = _lines.douglas_peucker_splits(line, angle, frac)
+        if splits and min_radii > 0:
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0),
+                                                                   axis=1))])
+            radius, _ = tree.query(line[splits])
+            kept = []
+            last = 0.0
+            for k, r in zip(splits, radius):
+                nxt = arc[-1]
+                if arc[k] - last >= min_radii * r and nxt - arc[k] >= min_radii * r:
+                    kept.append(k)
+                    last = arc[k]
+            splits = kept
         if not splits:
             out.append(b)
             continue
