@@ -685,7 +685,8 @@ def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
 def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
     """Douglas-Peucker split of bones at large bends: nodes there become joints.
 
-    A split is kept only when both pieces it leaves are at least
+    The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
+    checked.  A split is kept only when both pieces it leaves are at least
     ``dp_min_piece_radii`` local radii long (the split point's distance to
     the surface): a bend over less than the limb's thickness is the wobble
     of the level-set centroids where a part is thick, not an articulation.
@@ -698,6 +699,11 @@ def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
     tree = _vertex_tree(mesh)
     out = []
     for b in state.bones:
+        if state.part_kind.get(b.part, 0) > 2:
+            # the bones of a multiple-end part bend where they were cut at the
+            # junction; that is no articulation
+            out.append(b)
+            continue
         line = np.vstack([state.joints[b.head].position[None], b.nodes,
                           state.joints[b.tail].position[None]])
         splits = _lines.douglas_peucker_splits(line, angle, frac)
