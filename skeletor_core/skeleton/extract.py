@@ -359,6 +359,10 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         chain = _cut_at(_cut_at(chain, ref[-1])[::-1], ref[0])[::-1]
         if len(chain) < 2:
             return
+        if _inside_part(mesh, pm, ref[0]):
+            chain = np.vstack([ref[0][None], chain])
+        if _inside_part(mesh, pm, ref[-1]):
+            chain = np.vstack([chain, ref[-1][None]])
         h = state.add_joint(chain[0], "end", p)
         t = state.add_joint(chain[-1], "end", p)
         state.bones.append(_Bone(p, h, t, chain[1:-1]))
@@ -510,7 +514,9 @@ def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
     bone points to (the leaf piece nearest the bone's far end: the snout, not
     an ear), and the bone stops where the reference bone stops, the point of
     the chain nearest the bone's far end: the extent of the bone the user
-    drew (a stroke that overshoots the mesh ends at its tip).
+    drew (a stroke that overshoots the mesh ends at its tip).  When the
+    reference bone's end lies inside the mesh on this part, the end joint is
+    put there, where the user's stroke ended.
     """
     d = geodesic_distance(pm, loop)
     if not np.isfinite(d).any():
@@ -533,8 +539,24 @@ def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
     chain = _cut_at(np.vstack([centre[None], chain]), far_ref)[1:]
     if len(chain) == 0:
         return
-    t = state.add_joint(chain[-1], "end", p)
+    end = chain[-1]
+    if _inside_part(mesh, pm, far_ref):
+        # the stroke's end lies inside this part: the user put the end joint there
+        end = far_ref
+        chain = np.vstack([chain, end[None]])
+    t = state.add_joint(end, "end", p)
     state.bones.append(_Bone(p, joint, t, chain[:-1]))
+
+
+def _inside_part(mesh: Mesh, pm: PartMesh, point) -> bool:
+    """Whether a point lies inside the mesh, nearer this part's surface than any other's."""
+    from .geometry import _vertex_tree
+
+    point = np.asarray(point, dtype=np.float64)
+    _, v = _vertex_tree(mesh).query(point)
+    if pm.local([int(v)])[0] < 0:
+        return False
+    return bool(points_inside(mesh, point[None])[0])
 
 
 def _leaf_toward(ls: LevelSets, source: int, point) -> int:
