@@ -29,8 +29,10 @@ The steps, per connected mesh component that holds a reference bone:
      far boundary obliquely).
    * multiple-end part: a bone from every end toward the part's far side; the
      junction joint is the point with the least summed distance to all these
-     bones (a Weiszfeld iteration over the closest points on them), and each
-     bone is cut at its point nearest the junction and connected to it.
+     bones and the part's reference bone (a Weiszfeld iteration over the
+     closest points on them), moved onto the reference bone (the bone the
+     user drew through a chest or a pelvis is where the limbs attach), and
+     each bone is cut at its point nearest the junction and connected to it.
    * a part without any end (a whole component stroked once): the bone runs
      between the two extremities found by a double geodesic sweep, both
      ``end`` joints.
@@ -394,8 +396,12 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         src = _source_piece(ls, loop)
         chain = _chain(ls, src, _farthest_piece(ls, src))
         polylines.append(np.vstack([b.centre[None], chain]))
-    # the part's bones: the one from every end, and the one the user drew for it
-    junction = _junction_point(polylines + [np.asarray(ref_bone.points, dtype=np.float64)])
+    # the least-distance point of the part's bones (the one from every end and the
+    # one the user drew for it), taken on the drawn bone: the user's bone through
+    # a multiple-end part (a chest, a pelvis) is where its limbs attach
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    junction = _junction_point(polylines + [ref])
+    junction = polyline_closest(ref, junction)[0]
     jpos = junction
     if not points_inside(mesh, junction[None])[0]:
         # the least-distance point fell outside a concave part: take the nearest inside node
