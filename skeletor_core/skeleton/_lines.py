@@ -15,15 +15,13 @@ def smooth_step(points: np.ndarray, prev_idx: np.ndarray, next_idx: np.ndarray,
                 movable: np.ndarray, angle_deg: float, step: float, distance: float):
     """One sweep of the 4.2.3 operator over many polylines at once.
 
-    A point whose angle ``v[i-1] v[i] v[i+1]`` is below theta moves by
-    ``delta * d`` toward the chord ``v[i-1] v[i+1]`` (d its distance to it),
-    and the move is repeated while d stays above epsilon ("if d > epsilon, we
-    perform the smoothing operation at point v_i again"): k repetitions leave
-    it at ``foot + (1 - delta)^k (v - foot)``, k the smallest that brings d to
-    epsilon or below.  Points with an angle at or above theta are smooth
-    enough and stay.  The sweep moves the points at even positions first and
-    then the odd ones, so that no two neighbours move on the same stale chord
-    (the order of a sequential pass).
+    A point whose angle ``v[i-1] v[i] v[i+1]`` is below theta and whose
+    distance d to the chord ``v[i-1] v[i+1]`` is above epsilon moves by
+    ``delta * d`` toward the chord ("if d > epsilon, we perform the smoothing
+    operation at point v_i again": it is smoothed again in the next sweep).
+    The sweep moves the points at even positions first and then the odd
+    ones, so that no two neighbours move on the same stale chord (the order
+    of a sequential pass).
 
     Parameters
     ----------
@@ -67,17 +65,11 @@ def smooth_step(points: np.ndarray, prev_idx: np.ndarray, next_idx: np.ndarray,
         den = np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1)
         cosang = np.einsum("ij,ij->i", u, w) / np.maximum(den, 1e-300)
         ang = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))
-        move = (ang < angle_deg) & (d > 0) & (den > 0)
+        move = (ang < angle_deg) & (d > distance) & (d > 0) & (den > 0)
         if not move.any():
             continue
-        if shrink <= 0:
-            factor = np.zeros(move.sum())
-        else:
-            ratio = np.maximum(distance, 1e-300) / d[move]
-            k = np.maximum(1, np.ceil(np.log(np.minimum(ratio, 1.0)) / np.log(shrink)))
-            factor = shrink ** k
         idx = sel[move]
-        out[idx] = foot[move] + factor[:, None] * off[move]
+        out[idx] = foot[move] + shrink * off[move]
         moved_any[idx] = True
     return out, moved_any
 
