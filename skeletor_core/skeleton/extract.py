@@ -376,7 +376,8 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
                       state, sp)
         return
 
-    if n_ends == 2:
+    free = _free_end(boundaries, ref_bone, area)
+    if n_ends == 2 and free is None:
         chain = _two_source_chain(pm, loops[0], loops[1], area, sp)
         if chain is None:
             # the two ends are not connected inside the part: one bone each
@@ -388,6 +389,8 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
 
     # multiple-end part: a bone from every end, a junction joint where they meet
     polylines = []
+    free_chain = None
+    far_from_free = -1.0
     for loop, b in zip(loops, boundaries):
         d = geodesic_distance(pm, loop)
         fin = np.isfinite(d)
@@ -396,6 +399,12 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         src = _source_piece(ls, loop)
         chain = _chain(ls, src, _farthest_piece(ls, src))
         polylines.append(np.vstack([b.centre[None], chain]))
+        if free is not None:
+            # the free end's bone follows the diagram of the end farthest from it
+            dist = float(np.linalg.norm(b.centre - free))
+            if dist > far_from_free:
+                far_from_free = dist
+                free_chain = _chain(ls, src, _leaf_toward(ls, src, free))
     # the least-distance point of the part's bones (the one from every end and the
     # one the user drew for it), taken on the drawn bone: the user's bone through
     # a multiple-end part (a chest, a pelvis) is where its limbs attach
@@ -419,6 +428,43 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         spacing = np.linalg.norm(np.diff(pl, axis=0), axis=1).mean() if len(pl) > 1 else 0.0
         keep = keep[np.linalg.norm(keep - jpos, axis=1) > 0.5 * spacing]
         state.bones.append(_Bone(p, j, jj, keep))
+    if free_chain is not None and len(free_chain) >= 1:
+        # from the junction along the diagram to where the part's stroke ends
+        _, seg, t, _ = polyline_closest(free_chain, jpos) if len(free_chain) > 1 else (
+            None, 0, 0.0, None)
+        tail = free_chain[seg + 1:] if len(free_chain) > 1 else free_chain
+        tail = _cut_at(np.vstack([jpos[None], tail]), free)[1:]
+        if len(tail):
+            end = tail[-1]
+            if _inside_part(mesh, pm, free, end):
+                end = free
+                tail = np.vstack([tail, free[None]])
+            t_end = state.add_joint(end, "end", p)
+            state.bones.append(_Bone(p, jj, t_end, tail[:-1]))
+
+
+def _free_end(boundaries: list, ref_bone, area: float):
+    """The end of the part's reference bone that no boundary of the part covers, or None.
+
+    A part whose boundaries all lie at one end of its bone (a leg touching the
+    pelvis and the other leg at the hip) still has a free far end: the end of
+    its reference bone farther than a third of the bone's length, and two part
+    radii, from every boundary centre.
+    """
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    length = float(np.linalg.norm(np.diff(ref, axis=0), axis=1).sum())
+    if not boundaries or length <= 0:
+        return None
+    radius = area / (2 * np.pi * length)
+    centres = np.array([b.centre for b in boundaries])
+    best, best_d = None, -1.0
+    for e in (ref[0], ref[-1]):
+        d = float(np.linalg.norm(centres - e, axis=1).min())
+        if d > best_d:
+            best, best_d = e, d
+    if best_d > max(length / 3.0, 2.0 * radius):
+        return best
+    return None
 
 
 def _lsd_chain(pm: PartMesh, d: np.ndarray, sources, area: float, sp):

@@ -210,13 +210,13 @@ def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylind
     assert len(sk.bones()) == 1
     top = sk.positions[art][np.argmax(sk.positions[art][:, 1])]
     assert abs(top[1] - 1.1) < 0.1 and np.linalg.norm(top[[0, 2]]) < 0.02
-    # threshold below both: the part has two ends, its bone runs between the two
-    # holes and the far tip is lost (the wrong topology of Figure 6-3)
+    # threshold below both: the small hole starts a bone as well, an extra branch
+    # off the tube's bone (the extra bones of Figure 6-3)
     sk = extract_skeleton(holed, seg, bones, with_threshold(0.5 * opens[0]))
     art = _articulations(sk)
-    assert [sk.kinds[j] for j in art].count("end") == 2
+    kinds = [sk.kinds[j] for j in art]
+    assert kinds.count("junction") == 1 and kinds.count("end") == 3
     assert min(np.linalg.norm(sk.positions[art] - [0.2, 0.0, 0.0], axis=1)) < 0.1
-    assert sk.positions[:, 1].min() > -0.5
 
 
 def test_bad_input_is_rejected(cylinder_case):
