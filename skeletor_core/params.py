@@ -27,12 +27,13 @@ def _p(default, section: str, doc: str, thesis=..., **extra):
 
 @dataclass(frozen=True)
 class ProjectionParams:
-    """Deriving sketched bones from strokes (4.2.1-4.2.2)."""
+    """Deriving sketched bones from strokes (4.2.1-4.2.2, footnote 4)."""
 
     distance_tolerance: float = _p(
         0.2, "4.2.2",
-        "delta of the reference-count vote: layer distances within this fraction of "
-        "ds[i] count as similar to it",
+        "delta of the reference-count vote: ds[j] counts for ds[i] when |ds[j] - ds[i]| < "
+        "delta*ds[i]; a point whose layer distance exceeds the voted distance by more than "
+        "this fraction is re-placed from the front layer",
         thesis=None)
     max_screen_step: float = _p(
         3.0, "4.2.1",
@@ -43,6 +44,11 @@ class ProjectionParams:
         2, "4.2.1",
         "a run of consecutive hitting rays shorter than this is dropped (a stroke is split "
         "where its rays miss the mesh)",
+        thesis=None)
+    coincident_hits: float = _p(
+        1e-6, "footnote 4",
+        "hits along one ray closer than this (fraction of the mesh scale) are one surface "
+        "layer (a ray through an edge or a vertex reports every face there)",
         thesis=None)
 
 
@@ -59,8 +65,8 @@ class SmoothingParams:
         thesis=None)
     distance: float = _p(
         0.002, "4.2.3",
-        "epsilon: a point farther than this from its chord is moved again (fraction of the "
-        "mesh scale)", thesis=None)
+        "epsilon: a point still farther than this from its chord after a move is moved again "
+        "(fraction of the mesh scale)", thesis=None)
     max_iterations: int = _p(400, "4.2.3", "iteration limit of the smoothing loop")
 
 
@@ -74,20 +80,21 @@ class TopologyParams:
         "is below this")
     min_piece_fraction: float = _p(
         0.1, "4.3",
-        "a split is not made when a piece would be shorter than this fraction of the polyline",
+        "a split is not made when a piece would be shorter than this fraction of the whole "
+        "polyline (a flick at a stroke's end is not a bone)",
         thesis=None)
 
 
 @dataclass(frozen=True)
 class ClusteringParams:
-    """Clustering sketched bones into reference bones (4.4)."""
+    """Clustering sketched bones into reference bones (4.4, merging 4.5)."""
 
     max_angle_deg: float = _p(
         45.0, "4.4", "orientation: bones whose end-to-end lines form at most this angle group")
     overlap_fraction: float = _p(
         0.5, "4.4",
         "overlapping: the closest points on the base bone to the active bone's ends must be "
-        "at least this fraction of either bone's length apart")
+        "at least this fraction of either (the shorter) bone's length apart")
     plane_band: float = _p(
         0.01, "4.4",
         "locality: triangles within this distance of the cutting plane (fraction of the mesh "

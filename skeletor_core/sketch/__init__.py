@@ -8,4 +8,128 @@ Contract used by the pipeline and the app:
 * ``cluster_bones(mesh, sketched_bones, params=None) -> list[ReferenceBone]`` (4.4).
 * ``analyse_sketch(mesh, strokes, params=None) -> SketchAnalysis`` with
   ``sketched_bones``, ``reference_bones`` and ``hit`` (one bool per stroke).
+
+The app calls :func:`project_stroke` once per new stroke and
+:func:`cluster_bones` on all sketched bones after every stroke; the pipeline
+calls :func:`analyse_sketch`, which does both for a whole session.
+
+Modules: :mod:`.projection` (rays, layers, the suitable-distance vote),
+:mod:`.smoothing` (4.2.3, reused by the skeleton stage), :mod:`.topology`
+(Douglas-Peucker, reused by the skeleton stage), :mod:`.clustering` (4.4-4.5).
 """
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import Params
+from ..types import Mesh, SketchedBone, Stroke
+from ._validate import check_mesh, check_params, check_stroke
+from .clustering import cluster_bones
+from .projection import project_screen_points
+from .smoothing import smooth_polyline
+from .topology import douglas_peucker_split
+
+__all__ = ["SketchAnalysis", "project_stroke", "cluster_bones", "analyse_sketch",
+           "smooth_polyline", "douglas_peucker_split"]
+
+
+@dataclass(frozen=True, eq=False)
+class SketchAnalysis:
+    """The result of sketch analysis for a whole session.
+
+    Attributes
+    ----------
+    sketched_bones : tuple of SketchedBone
+        Every piece of every stroke, in stroke order then piece order.
+    reference_bones : tuple of ReferenceBone
+        The merged groups (4.4); reference bone ``i`` seeds mesh part ``i``.
+    hit : tuple of bool
+        One per stroke: whether it gave at least one sketched bone.
+    """
+
+    sketched_bones: tuple
+    reference_bones: tuple
+    hit: tuple
+
+    def __post_init__(self):
+        object.__setattr__(self, "sketched_bones", tuple(self.sketched_bones))
+        object.__setattr__(self, "reference_bones", tuple(self.reference_bones))
+        object.__setattr__(self, "hit", tuple(bool(h) for h in self.hit))
+
+
+def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
+                   stroke_index: int = 0) -> list:
+    """Turn one screen stroke into sketched bones (4.2-4.3).
+
+    The stroke is projected into the mesh (:func:`.projection.project_screen_points`:
+    one run per stretch of rays that hit), each run is smoothed
+    (:func:`.smoothing.smooth_polyline`, epsilon in units of the mesh scale)
+    and split where it bends by Douglas-Peucker (:func:`.topology.douglas_peucker_split`).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    stroke : Stroke
+    params : Params, optional
+        Thesis defaults when omitted.
+    stroke_index : int
+        Recorded in each :class:`SketchedBone` (its index in the session).
+
+    Returns
+    -------
+    list of SketchedBone
+        In drawing order, ``piece`` numbered from 0; empty when the stroke has
+        a single point or misses the mesh (both normal user actions).
+    """
+    check_mesh(mesh)
+    check_stroke(stroke)
+    params = params or Params()
+    check_params(params)
+    if isinstance(stroke_index, bool) or int(stroke_index) != stroke_index or stroke_index < 0:
+        raise ValueError(f"stroke_index must be a non-negative integer, got {stroke_index!r}")
+    sm, tp = params.smoothing, params.topology
+    bones = []
+    for run in project_screen_points(mesh, stroke.camera, stroke.points, params.projection):
+        pts = smooth_polyline(run.points, sm.angle_deg, sm.step, sm.distance * mesh.scale,
+                              sm.max_iterations)
+        for a, b in douglas_peucker_split(pts, tp.split_angle_deg, tp.min_piece_fraction):
+            piece = pts[a:b + 1]
+            if len(piece) < 2 or not np.any(piece != piece[0]):
+                continue
+            bones.append(SketchedBone(points=piece, layer_distance=run.layer_distance[a:b + 1],
+                                      seed_faces=run.seed_faces(a, b + 1),
+                                      stroke=int(stroke_index), piece=len(bones)))
+    return bones
+
+
+def analyse_sketch(mesh: Mesh, strokes, params: Params | None = None) -> SketchAnalysis:
+    """Sketch analysis of a whole session: every stroke projected, then all clustered.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    strokes : sequence of Stroke
+        In drawing order; may be empty.
+    params : Params, optional
+
+    Returns
+    -------
+    SketchAnalysis
+    """
+    check_mesh(mesh)
+    params = params or Params()
+    check_params(params)
+    strokes = tuple(strokes)
+    for i, s in enumerate(strokes):
+        check_stroke(s, f"strokes[{i}]")
+    sketched, hit = [], []
+    for i, s in enumerate(strokes):
+        bones = project_stroke(mesh, s, params, stroke_index=i)
+        hit.append(bool(bones))
+        sketched.extend(bones)
+    reference = cluster_bones(mesh, sketched, params) if sketched else []
+    return SketchAnalysis(sketched_bones=tuple(sketched), reference_bones=tuple(reference),
+                          hit=tuple(hit))

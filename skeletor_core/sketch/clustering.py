@@ -1,0 +1,401 @@
+"""Clustering sketched bones and merging each cluster into a reference bone (4.4, 4.5).
+
+Two sketched bones belong to the same group when all three criteria of 4.4
+hold:
+
+* **orientation**: the lines joining each bone's two ends form an angle of at
+  most 45 degrees (the direction a stroke was drawn in does not matter);
+* **overlapping**: with one bone as the base and the other as the active
+  bone, the closest points on the base to the active bone's two ends are at
+  least 50% of the length of either bone apart (either role, either bone:
+  a short stroke redrawn over part of a long one overlaps it);
+* **locality**: each bone's middle of the overlap (the middle of the part of
+  it between the closest points to the other bone's ends) gets a cutting
+  plane perpendicular to the bone there; the connected piece of the mesh's
+  cross-section by that plane nearest to the middle point is the bone's
+  triangle list, and the two lists must share a triangle.  Two bones in the
+  same limb cut the same ring of triangles; two fingers side by side cut two
+  separate rings (Figure 4-9c).
+
+**Groups are the connected components of this pairwise relation** (single
+linkage): a stroke that duplicates any member of a group joins the group,
+which is what 4.4 asks when it clusters "the new sketched line with the
+existing similar lines" and what a user redrawing a bone several times from
+different views expects.  Each group is then merged as 4.5 describes: start
+from one bone, repeatedly merge in the member that overlaps the merged bone
+most, averaging each node of the overlap with the nearest point of the other
+bone's overlap and keeping the parts beyond it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..types import Mesh, ReferenceBone, SketchedBone
+
+__all__ = [
+    "closest_points_on_polyline",
+    "point_at_arc_length",
+    "sub_polyline",
+    "chord_angle_deg",
+    "overlap_lengths",
+    "overlap_middle",
+    "cross_section_faces",
+    "same_group",
+    "group_bones",
+    "merge_two",
+    "merge_group",
+    "cluster_bones",
+]
+
+
+# --------------------------------------------------------------------------- polyline helpers
+
+
+def _arc(poly: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+
+
+def closest_points_on_polyline(poly, queries):
+    """The closest point of a polyline to each query point.
+
+    Parameters
+    ----------
+    poly : (N, D) float64
+        N >= 1.
+    queries : (Q, D) float64
+
+    Returns
+    -------
+    points : (Q, D) float64
+    arc : (Q,) float64
+        Arc-length position of each closest point along ``poly``.
+    distance : (Q,) float64
+    """
+    poly = np.asarray(poly, dtype=np.float64)
+    q = np.asarray(queries, dtype=np.float64).reshape(-1, poly.shape[1])
+    if len(poly) == 1:
+        d = np.linalg.norm(q - poly[0], axis=1)
+        return np.repeat(poly, len(q), axis=0), np.zeros(len(q)), d
+    a, ab = poly[:-1], np.diff(poly, axis=0)
+    l2 = np.einsum("ij,ij->i", ab, ab)
+    rel = q[:, None, :] - a[None]
+    t = np.divide(np.einsum("qsd,sd->qs", rel, ab), l2, out=np.zeros((len(q), len(a))),
+                  where=l2 > 0)
+    t = np.clip(t, 0.0, 1.0)
+    foot = a[None] + t[..., None] * ab[None]
+    d2 = np.einsum("qsd,qsd->qs", q[:, None] - foot, q[:, None] - foot)
+    j = np.argmin(d2, axis=1)
+    rows = np.arange(len(q))
+    s = _arc(poly)
+    return foot[rows, j], s[j] + t[rows, j] * np.sqrt(l2[j]), np.sqrt(d2[rows, j])
+
+
+def point_at_arc_length(poly, s) -> np.ndarray:
+    """(Q, D) float64: the points of ``poly`` at arc lengths ``s`` (clamped to its ends)."""
+    poly = np.asarray(poly, dtype=np.float64)
+    arc = _arc(poly)
+    s = np.clip(np.atleast_1d(np.asarray(s, dtype=np.float64)), 0.0, arc[-1])
+    return np.stack([np.interp(s, arc, poly[:, k]) for k in range(poly.shape[1])], axis=1)
+
+
+def sub_polyline(poly, s0: float, s1: float) -> np.ndarray:
+    """(M, D) float64: the part of ``poly`` between arc lengths ``s0 <= s1``, M >= 2.
+
+    It starts and ends at the interpolated points at ``s0`` and ``s1`` and
+    keeps the original nodes strictly between them.
+    """
+    poly = np.asarray(poly, dtype=np.float64)
+    arc = _arc(poly)
+    s0, s1 = float(np.clip(s0, 0, arc[-1])), float(np.clip(s1, 0, arc[-1]))
+    inner = poly[(arc > s0) & (arc < s1)]
+    ends = point_at_arc_length(poly, [s0, s1])
+    return np.vstack([ends[:1], inner, ends[1:]])
+
+
+def chord_angle_deg(p, q) -> float:
+    """The angle between the end-to-end lines of two polylines, in [0, 90] degrees.
+
+    Undirected: a bone drawn the other way round has the same orientation.
+    90 when either polyline's ends coincide.
+    """
+    a = np.asarray(p[-1], float) - np.asarray(p[0], float)
+    b = np.asarray(q[-1], float) - np.asarray(q[0], float)
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na == 0 or nb == 0:
+        return 90.0
+    return float(np.degrees(np.arccos(np.clip(abs(a @ b) / (na * nb), 0.0, 1.0))))
+
+
+def overlap_lengths(p, q) -> tuple:
+    """How much two polylines overlap, each taken as the base in turn (4.4).
+
+    Returns
+    -------
+    on_p : float
+        Distance between the closest points on ``p`` to ``q``'s two ends.
+    on_q : float
+        Distance between the closest points on ``q`` to ``p``'s two ends.
+    """
+    cp, _, _ = closest_points_on_polyline(p, np.asarray(q)[[0, -1]])
+    cq, _, _ = closest_points_on_polyline(q, np.asarray(p)[[0, -1]])
+    return float(np.linalg.norm(cp[1] - cp[0])), float(np.linalg.norm(cq[1] - cq[0]))
+
+
+def overlap_interval(p, q) -> tuple:
+    """``(s0, s1)``, ``s0 <= s1``: arc lengths on ``p`` of the closest points to ``q``'s ends."""
+    _, s, _ = closest_points_on_polyline(p, np.asarray(q)[[0, -1]])
+    return float(min(s)), float(max(s))
+
+
+def overlap_middle(p, q) -> tuple:
+    """The middle of ``p``'s overlap with ``q`` and ``p``'s direction there.
+
+    Returns
+    -------
+    middle : (3,) float64
+        The point of ``p`` halfway (by arc length) between the closest points
+        on ``p`` to the ends of ``q``.
+    direction : (3,) float64
+        Unit chord of that overlapping part of ``p`` (of all of ``p`` when
+        the overlap is a single point).
+    """
+    s0, s1 = overlap_interval(p, q)
+    middle = point_at_arc_length(p, 0.5 * (s0 + s1))[0]
+    part = sub_polyline(p, s0, s1)
+    direction = part[-1] - part[0]
+    if np.linalg.norm(direction) == 0:
+        direction = np.asarray(p[-1], float) - np.asarray(p[0], float)
+    n = np.linalg.norm(direction)
+    return middle, (direction / n if n > 0 else direction)
+
+
+# --------------------------------------------------------------------------- locality
+
+
+def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
+    """The connected piece of the mesh's cross-section nearest to a point (4.4 locality).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    point : (3,) float64
+        A point of the cutting plane (the middle of a bone's overlap).
+    normal : (3,) float64
+        The plane's normal (the bone's direction there); need not be unit.
+    band : float
+        Faces within this distance of the plane count as cut by it, >= 0
+        (a slab rather than a plane, so that two bones cutting the same limb
+        at slightly different places still share triangles).
+
+    Returns
+    -------
+    (K,) int64
+        Sorted faces of the edge-connected piece of the cut faces that comes
+        nearest to ``point``; empty when the plane misses the mesh.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    point = np.asarray(point, dtype=np.float64)
+    normal = np.asarray(normal, dtype=np.float64)
+    nn = np.linalg.norm(normal)
+    if nn == 0:
+        raise ValueError("normal must not be the zero vector")
+    normal = normal / nn
+    sd = (mesh.vertices - point) @ normal
+    fs = sd[mesh.faces]
+    cut = np.flatnonzero((fs.min(axis=1) <= band) & (fs.max(axis=1) >= -band))
+    if len(cut) == 0:
+        return cut.astype(np.int64)
+    local = np.full(mesh.n_faces, -1, dtype=np.int64)
+    local[cut] = np.arange(len(cut))
+    nb = local[np.where(mesh.face_neighbors[cut] >= 0, mesh.face_neighbors[cut], 0)]
+    nb[mesh.face_neighbors[cut] < 0] = -1
+    rows = np.repeat(np.arange(len(cut)), 3)
+    cols = nb.ravel()
+    ok = cols >= 0
+    graph = coo_matrix((np.ones(ok.sum(), np.int8), (rows[ok], cols[ok])),
+                       shape=(len(cut), len(cut)))
+    n_pieces, labels = connected_components(graph, directed=False)
+    if n_pieces == 1:
+        return np.sort(cut)
+    from trimesh.triangles import closest_point
+
+    tri = mesh.vertices[mesh.faces[cut]]
+    near = closest_point(tri, np.broadcast_to(point, (len(cut), 3)))
+    dist = np.linalg.norm(near - point, axis=1)
+    piece = labels[int(np.argmin(dist))]
+    return np.sort(cut[labels == piece])
+
+
+# --------------------------------------------------------------------------- grouping
+
+
+def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None) -> bool:
+    """Whether two sketched-bone polylines belong to the same group (4.4).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    p, q : (N, 3), (M, 3) float64
+        The two bones' polylines.
+    params : ClusteringParams, optional
+    details : dict, optional
+        Filled with ``angle_deg``, ``overlap``, ``shorter`` and (when it
+        gets that far) ``shared_faces``, for inspection and tests.
+    """
+    from ..params import ClusteringParams
+
+    params = params or ClusteringParams()
+    info = details if details is not None else {}
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    info["angle_deg"] = chord_angle_deg(p, q)
+    if info["angle_deg"] > params.max_angle_deg:
+        return False
+    on_p, on_q = overlap_lengths(p, q)
+    shorter = min(float(_arc(p)[-1]), float(_arc(q)[-1]))
+    info["overlap"], info["shorter"] = max(on_p, on_q), shorter
+    if not (shorter > 0 and max(on_p, on_q) >= params.overlap_fraction * shorter):
+        return False
+    band = params.plane_band * mesh.scale
+    mp, dp = overlap_middle(p, q)
+    mq, dq = overlap_middle(q, p)
+    fp = cross_section_faces(mesh, mp, dp, band)
+    fq = cross_section_faces(mesh, mq, dq, band)
+    shared = np.intersect1d(fp, fq, assume_unique=True)
+    info["shared_faces"] = int(len(shared))
+    return len(shared) > 0
+
+
+def group_bones(mesh: Mesh, polylines, params=None) -> list:
+    """Groups of bones, as sorted index lists, ordered by their first member.
+
+    The groups are the connected components of :func:`same_group` over all
+    pairs (single linkage; see the module docstring).
+    """
+    n = len(polylines)
+    parent = list(range(n))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            if find(i) == find(j):
+                continue
+            if same_group(mesh, polylines[i], polylines[j], params):
+                parent[find(j)] = find(i)
+    groups: dict = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values(), key=lambda g: g[0])
+
+
+# --------------------------------------------------------------------------- merging
+
+
+def merge_two(p, q, weight_p: float = 1.0, weight_q: float = 1.0) -> np.ndarray:
+    """Merge two overlapping bones into one polyline (4.5).
+
+    ``q`` is first turned to run the same way as ``p``.  The overlap of each
+    (``ov_p``: the part of ``p`` between its closest points to ``q``'s ends;
+    ``ov_q`` likewise) is replaced by the average of every node of ``ov_p``
+    with its nearest point on ``ov_q`` (the thesis pairs nearest nodes; the
+    nearest point of the polyline is the same in the limit of dense nodes and
+    does not zigzag when ``q`` is sampled more coarsely).  The parts of the
+    bones beyond the overlap are kept: the merged bone spans both.
+
+    Parameters
+    ----------
+    p, q : (N, D), (M, D) float64
+    weight_p, weight_q : float
+        Weights of the average, e.g. how many sketched bones each already
+        merges, so that a group's reference bone is the mean of all members.
+
+    Returns
+    -------
+    (K, D) float64
+    """
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    if (p[-1] - p[0]) @ (q[-1] - q[0]) < 0:
+        q = q[::-1]
+    sp, sq = _arc(p), _arc(q)
+    p0, p1 = overlap_interval(p, q)
+    q0, q1 = overlap_interval(q, p)
+    ov_p = sub_polyline(p, p0, p1)
+    ov_q = sub_polyline(q, q0, q1)
+    near, _, _ = closest_points_on_polyline(ov_q, ov_p)
+    w = weight_p / (weight_p + weight_q)
+    middle = w * ov_p + (1.0 - w) * near
+    head_p, head_q = p[sp < p0], q[sq < q0]
+    tail_p, tail_q = p[sp > p1], q[sq > q1]
+    head = head_p if p0 >= q0 else head_q
+    tail = tail_p if (sp[-1] - p1) >= (sq[-1] - q1) else tail_q
+    out = np.vstack([head, middle, tail])
+    keep = np.concatenate([[True], np.any(np.diff(out, axis=0) != 0, axis=1)])
+    return out[keep]
+
+
+def merge_group(polylines, weights=None) -> np.ndarray:
+    """Merge a group of bones into one polyline, two at a time (4.5).
+
+    Starts from the first bone and merges in, each time, the remaining bone
+    that overlaps the merged one most (so that a group linked through a
+    chain of duplicates still merges neighbour by neighbour).
+    """
+    polys = [np.asarray(p, dtype=np.float64) for p in polylines]
+    weights = [1.0] * len(polys) if weights is None else [float(w) for w in weights]
+    merged, wm = polys[0], weights[0]
+    rest = list(range(1, len(polys)))
+    while rest:
+        scores = [max(overlap_lengths(merged, polys[k])) for k in rest]
+        k = rest.pop(int(np.argmax(scores)))
+        merged = merge_two(merged, polys[k], wm, weights[k])
+        wm += weights[k]
+    return merged
+
+
+def cluster_bones(mesh: Mesh, sketched_bones, params=None) -> list:
+    """Cluster sketched bones into reference bones (4.4) and merge each group (4.5).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    sketched_bones : sequence of SketchedBone
+    params : Params, optional
+
+    Returns
+    -------
+    list of ReferenceBone
+        One per group, ordered by each group's first member (so the reference
+        bones of earlier strokes keep their index as strokes are added).  A
+        reference bone carries the union of its members' seed triangles, its
+        strokes and its members' ``(stroke, piece)``.
+    """
+    from ..params import Params
+    from ._validate import check_mesh, check_params
+
+    check_mesh(mesh)
+    params = params or Params()
+    check_params(params)
+    bones = list(sketched_bones)
+    for i, b in enumerate(bones):
+        if not isinstance(b, SketchedBone):
+            raise TypeError(f"sketched_bones[{i}] must be a SketchedBone, got "
+                            f"{type(b).__name__}")
+    out = []
+    for group in group_bones(mesh, [b.points for b in bones], params.clustering):
+        members = [bones[i] for i in group]
+        pts = members[0].points if len(members) == 1 else merge_group([m.points for m in members])
+        seeds = np.unique(np.concatenate([m.seed_faces for m in members]))
+        out.append(ReferenceBone(
+            points=pts, seed_faces=seeds,
+            strokes=tuple(sorted({m.stroke for m in members})),
+            members=tuple((m.stroke, m.piece) for m in members)))
+    return out
