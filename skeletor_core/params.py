@@ -45,6 +45,16 @@ class ProjectionParams:
         "a run of consecutive hitting rays shorter than this is dropped (a stroke is split "
         "where its rays miss the mesh)",
         thesis=None)
+    min_run_fraction: float = _p(
+        0.1, "4.2.1",
+        "a run holding less than this fraction of the stroke's (resampled) points is dropped: "
+        "a stroke that grazes a silhouette or crosses an occluder for a moment makes no bone",
+        thesis=None)
+    max_depth_slope: float = _p(
+        10.0, "4.2.1",
+        "a stroke is also split where two neighbouring placed points lie farther apart along "
+        "the ray than this many times their distance across it (a jump onto another part)",
+        thesis=None)
     coincident_hits: float = _p(
         1e-6, "footnote 4",
         "hits along one ray closer than this (fraction of the mesh scale) are one surface "
@@ -95,10 +105,21 @@ class ClusteringParams:
         0.5, "4.4",
         "overlapping: the closest points on the base bone to the active bone's ends must be "
         "at least this fraction of either (the shorter) bone's length apart")
+    overlap_rule: str = _p(
+        "contained", "4.4",
+        "how '50% of the length of either line' reads: 'either' (of the shorter bone's "
+        "length), 'both' (of the longer's) or 'contained' ('either' when the shorter bone's "
+        "ends both fall inside the longer one, 'both' otherwise)",
+        thesis=None, choices=("either", "both", "contained"))
     plane_band: float = _p(
         0.01, "4.4",
         "locality: triangles within this distance of the cutting plane (fraction of the mesh "
         "scale) form a bone's cross-section", thesis=None)
+    locality_stations: int = _p(
+        3, "4.4",
+        "locality is tested at this many points evenly spread along the overlap (1: its "
+        "middle, as in the thesis; 3: also its quarter points, so that strokes fanning out "
+        "from a shared root do not merge) and must hold at every one", thesis=1)
 
 
 @dataclass(frozen=True)

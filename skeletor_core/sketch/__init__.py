@@ -90,14 +90,16 @@ def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
     check_params(params)
     if isinstance(stroke_index, bool) or int(stroke_index) != stroke_index or stroke_index < 0:
         raise ValueError(f"stroke_index must be a non-negative integer, got {stroke_index!r}")
-    sm, tp = params.smoothing, params.topology
+    sm, tp, pr = params.smoothing, params.topology, params.projection
     bones = []
-    for run in project_screen_points(mesh, stroke.camera, stroke.points, params.projection):
+    for run in project_screen_points(mesh, stroke.camera, stroke.points, pr):
         pts = smooth_polyline(run.points, sm.angle_deg, sm.step, sm.distance * mesh.scale,
                               sm.max_iterations)
+        # a piece is held to the same minimum size as a run of the stroke
+        min_size = max(2, pr.min_points, int(np.ceil(pr.min_run_fraction * run.stroke_points)))
         for a, b in douglas_peucker_split(pts, tp.split_angle_deg, tp.min_piece_fraction):
             piece = pts[a:b + 1]
-            if len(piece) < 2 or not np.any(piece != piece[0]):
+            if len(piece) < min_size or not np.any(piece != piece[0]):
                 continue
             bones.append(SketchedBone(points=piece, layer_distance=run.layer_distance[a:b + 1],
                                       seed_faces=run.seed_faces(a, b + 1),

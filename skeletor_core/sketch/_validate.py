@@ -51,6 +51,8 @@ def check_params(params) -> None:
     _range(pr.distance_tolerance, "params.projection.distance_tolerance", 0, None, lo_open=True)
     _range(pr.max_screen_step, "params.projection.max_screen_step", 0, None, lo_open=True)
     _range(pr.min_points, "params.projection.min_points", 2, None, integer=True)
+    _range(pr.min_run_fraction, "params.projection.min_run_fraction", 0, 1, hi_open=True)
+    _range(pr.max_depth_slope, "params.projection.max_depth_slope", 0, None, lo_open=True)
     _range(pr.coincident_hits, "params.projection.coincident_hits", 0, None)
     _range(sm.angle_deg, "params.smoothing.angle_deg", 0, 180, lo_open=True)
     _range(sm.step, "params.smoothing.step", 0, 1, lo_open=True)
@@ -60,4 +62,8 @@ def check_params(params) -> None:
     _range(tp.min_piece_fraction, "params.topology.min_piece_fraction", 0, 0.5, hi_open=True)
     _range(cl.max_angle_deg, "params.clustering.max_angle_deg", 0, 90)
     _range(cl.overlap_fraction, "params.clustering.overlap_fraction", 0, 1, lo_open=True)
+    _range(cl.locality_stations, "params.clustering.locality_stations", 1, None, integer=True)
+    if cl.overlap_rule not in ("either", "both", "contained"):
+        raise ValueError(f"params.clustering.overlap_rule must be 'either', 'both' or "
+                         f"'contained', got {cl.overlap_rule!r}")
     _range(cl.plane_band, "params.clustering.plane_band", 0, None)

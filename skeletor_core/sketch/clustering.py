@@ -7,15 +7,20 @@ hold:
   most 45 degrees (the direction a stroke was drawn in does not matter);
 * **overlapping**: with one bone as the base and the other as the active
   bone, the closest points on the base to the active bone's two ends are at
-  least 50% of the length of either bone apart (either role, either bone:
-  a short stroke redrawn over part of a long one overlaps it);
+  least 50% of the length of either bone apart (see :func:`overlapping` for
+  how "either" is read);
 * **locality**: each bone's middle of the overlap (the middle of the part of
   it between the closest points to the other bone's ends) gets a cutting
   plane perpendicular to the bone there; the connected piece of the mesh's
   cross-section by that plane nearest to the middle point is the bone's
   triangle list, and the two lists must share a triangle.  Two bones in the
   same limb cut the same ring of triangles; two fingers side by side cut two
-  separate rings (Figure 4-9c).
+  separate rings (Figure 4-9c).  By default the test is made at the quarter
+  points of the overlap as well as its middle and must hold at all three
+  (``ClusteringParams.locality_stations``; 1 is the thesis' middle only):
+  strokes fanning out from a common root, such as fingers drawn from the
+  wrist, share the palm at their middle but not their fingers further on,
+  and they are not duplicates of each other.
 
 **Groups are the connected components of this pairwise relation** (single
 linkage): a stroke that duplicates any member of a group joins the group,
@@ -39,13 +44,15 @@ __all__ = [
     "sub_polyline",
     "chord_angle_deg",
     "overlap_lengths",
-    "overlap_middle",
+    "overlapping",
+    "overlap_stations",
     "cross_section_faces",
     "same_group",
     "group_bones",
     "merge_two",
     "merge_group",
     "cluster_bones",
+    "clear_pair_memo",
 ]
 
 
@@ -142,32 +149,91 @@ def overlap_lengths(p, q) -> tuple:
     return float(np.linalg.norm(cp[1] - cp[0])), float(np.linalg.norm(cq[1] - cq[0]))
 
 
+def overlapping(p, q, fraction: float = 0.5, rule: str = "contained",
+                info: dict | None = None) -> bool:
+    """The overlapping criterion of 4.4.
+
+    Each bone is taken as the base in turn; the overlap is the larger of the
+    two distances between the closest points on the base to the active
+    bone's ends (:func:`overlap_lengths`).  The thesis asks it to be "equal
+    to or larger than 50% of the length of either line", which reads two ways:
+
+    * ``"either"``: at least ``fraction`` of one bone's length (the shorter);
+    * ``"both"``: at least ``fraction`` of each bone's length (the longer);
+    * ``"contained"`` (default): ``"either"`` when both ends of the shorter
+      bone have their closest points strictly inside the longer one (a
+      shorter stroke redrawn over part of a bone, or a duplicate that a gap
+      split into pieces), ``"both"`` otherwise.  Bones that only meet end to
+      end, with one overshooting into the other's short neighbour (a forearm
+      stroke running on into the hand), or that lie side by side beyond each
+      other's ends, then do not count as overlapping.
+    """
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    info = info if info is not None else {}
+    lp, lq = float(_arc(p)[-1]), float(_arc(q)[-1])
+    if min(lp, lq) <= 0:
+        return False
+    on_p, on_q = overlap_lengths(p, q)
+    if rule == "either":
+        ref = min(lp, lq)
+    elif rule == "both":
+        ref = max(lp, lq)
+    elif rule == "contained":
+        long_, short = (p, q) if lp >= lq else (q, p)
+        _, s, _ = closest_points_on_polyline(long_, short[[0, -1]])
+        inside = bool(np.all((s > 0) & (s < max(lp, lq))))
+        ref = min(lp, lq) if inside else max(lp, lq)
+        info["contained"] = inside
+    else:
+        raise ValueError(f"rule must be 'either', 'both' or 'contained', got {rule!r}")
+    info["overlap"], info["reference_length"] = max(on_p, on_q), ref
+    return max(on_p, on_q) >= fraction * ref
+
+
 def overlap_interval(p, q) -> tuple:
     """``(s0, s1)``, ``s0 <= s1``: arc lengths on ``p`` of the closest points to ``q``'s ends."""
     _, s, _ = closest_points_on_polyline(p, np.asarray(q)[[0, -1]])
     return float(min(s)), float(max(s))
 
 
-def overlap_middle(p, q) -> tuple:
-    """The middle of ``p``'s overlap with ``q`` and ``p``'s direction there.
+def overlap_stations(p, q, count: int = 1, reverse: bool = False) -> tuple:
+    """Points along ``p``'s overlap with ``q`` and ``p``'s direction at each.
+
+    Parameters
+    ----------
+    p, q : (N, 3), (M, 3) float64
+    count : int
+        How many stations: at fractions ``k / (count + 1)``, ``k = 1..count``,
+        of the overlap (``count = 1``: its middle, as in 4.4).
+    reverse : bool
+        Number the fractions from the other end (for a bone drawn the other
+        way round, so that station ``k`` of both bones faces the same place).
 
     Returns
     -------
-    middle : (3,) float64
-        The point of ``p`` halfway (by arc length) between the closest points
-        on ``p`` to the ends of ``q``.
-    direction : (3,) float64
-        Unit chord of that overlapping part of ``p`` (of all of ``p`` when
+    points : (count, 3) float64
+        Stations on ``p``, between its closest points to the ends of ``q``.
+    directions : (count, 3) float64
+        Unit chord of ``p`` over a window of one station spacing around each
+        station (the whole overlap for a single station; all of ``p`` when
         the overlap is a single point).
     """
     s0, s1 = overlap_interval(p, q)
-    middle = point_at_arc_length(p, 0.5 * (s0 + s1))[0]
-    part = sub_polyline(p, s0, s1)
-    direction = part[-1] - part[0]
-    if np.linalg.norm(direction) == 0:
-        direction = np.asarray(p[-1], float) - np.asarray(p[0], float)
-    n = np.linalg.norm(direction)
-    return middle, (direction / n if n > 0 else direction)
+    frac = np.arange(1, count + 1) / (count + 1)
+    if reverse:
+        frac = 1.0 - frac
+    s = s0 + frac * (s1 - s0)
+    half = 0.5 * (s1 - s0) / (count + 1) * (2 if count == 1 else 1)
+    points = point_at_arc_length(p, s)
+    a = point_at_arc_length(p, s - half)
+    b = point_at_arc_length(p, s + half)
+    directions = b - a
+    whole = np.asarray(p[-1], float) - np.asarray(p[0], float)
+    n = np.linalg.norm(directions, axis=1)
+    directions[n == 0] = whole
+    n = np.linalg.norm(directions, axis=1, keepdims=True)
+    return points, np.divide(directions, n, out=np.zeros_like(directions), where=n > 0)
 
 
 # --------------------------------------------------------------------------- locality
@@ -194,39 +260,84 @@ def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
         Sorted faces of the edge-connected piece of the cut faces that comes
         nearest to ``point``; empty when the plane misses the mesh.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     point = np.asarray(point, dtype=np.float64)
     normal = np.asarray(normal, dtype=np.float64)
     nn = np.linalg.norm(normal)
     if nn == 0:
         raise ValueError("normal must not be the zero vector")
     normal = normal / nn
-    sd = (mesh.vertices - point) @ normal
-    fs = sd[mesh.faces]
-    cut = np.flatnonzero((fs.min(axis=1) <= band) & (fs.max(axis=1) >= -band))
+    cache = _mesh_cache(mesh)
+    sd = mesh.vertices @ normal - point @ normal
+    # +1 above the slab, -1 below, 0 inside; a face is cut unless wholly above or below
+    side = (sd > band).astype(np.int8) - (sd < -band).astype(np.int8)
+    piece, _ = _nearest_piece(mesh, cache, None, side, point)
+    return np.sort(piece)
+
+
+def _nearest_piece(mesh: Mesh, cache: dict, faces, side, point):
+    """The edge-connected piece of the cut faces among ``faces`` nearest to ``point``.
+
+    ``faces`` None means all faces.  Returns the piece's faces and its
+    distance to ``point`` (inf when nothing is cut).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from trimesh.triangles import closest_point
+
+    f0, f1, f2 = cache["face_columns"]
+    if faces is None:
+        cut = np.flatnonzero(np.abs(side[f0] + side[f1] + side[f2]) != 3)
+    else:
+        cut = faces[np.abs(side[f0[faces]] + side[f1[faces]] + side[f2[faces]]) != 3]
     if len(cut) == 0:
-        return cut.astype(np.int64)
-    local = np.full(mesh.n_faces, -1, dtype=np.int64)
+        return cut, np.inf
+    # exact point-triangle distances only for faces that can be the nearest
+    dc = np.linalg.norm(mesh.face_centroids[cut] - point, axis=1)
+    near = np.flatnonzero(dc <= dc.min() + 2.0 * cache["face_radius"])
+    foot = closest_point(mesh.vertices[mesh.faces[cut[near]]],
+                         np.broadcast_to(point, (len(near), 3)))
+    d = np.linalg.norm(foot - point, axis=1)
+    seed = near[int(np.argmin(d))]
+    local = np.full(mesh.n_faces + 1, -1, dtype=np.int64)  # slot -1 maps "no neighbour"
     local[cut] = np.arange(len(cut))
-    nb = local[np.where(mesh.face_neighbors[cut] >= 0, mesh.face_neighbors[cut], 0)]
-    nb[mesh.face_neighbors[cut] < 0] = -1
+    nb = local[mesh.face_neighbors[cut]]
     rows = np.repeat(np.arange(len(cut)), 3)
     cols = nb.ravel()
     ok = cols >= 0
-    graph = coo_matrix((np.ones(ok.sum(), np.int8), (rows[ok], cols[ok])),
+    graph = coo_matrix((np.ones(int(ok.sum()), np.int8), (rows[ok], cols[ok])),
                        shape=(len(cut), len(cut)))
-    n_pieces, labels = connected_components(graph, directed=False)
-    if n_pieces == 1:
-        return np.sort(cut)
-    from trimesh.triangles import closest_point
+    _, labels = connected_components(graph, directed=False)
+    return cut[labels == labels[seed]], float(d.min())
 
-    tri = mesh.vertices[mesh.faces[cut]]
-    near = closest_point(tri, np.broadcast_to(point, (len(cut), 3)))
-    dist = np.linalg.norm(near - point, axis=1)
-    piece = labels[int(np.argmin(dist))]
-    return np.sort(cut[labels == piece])
+
+_CACHES = None
+
+
+def clear_pair_memo(mesh: Mesh | None = None) -> None:
+    """Forget the remembered pair verdicts of :func:`group_bones` (of one mesh, or all)."""
+    if _CACHES is None:
+        return
+    for m, cache in list(_CACHES.items()):
+        if mesh is None or m is mesh:
+            cache["pairs"].clear()
+
+
+def _mesh_cache(mesh: Mesh) -> dict:
+    """Per-mesh arrays the cross-sections reuse (kept as long as the mesh lives)."""
+    global _CACHES
+    import weakref
+
+    if _CACHES is None:
+        _CACHES = weakref.WeakKeyDictionary()
+    cache = _CACHES.get(mesh)
+    if cache is None:
+        faces = mesh.faces
+        radius = np.linalg.norm(mesh.vertices[faces] - mesh.face_centroids[:, None], axis=2)
+        cache = {"face_columns": tuple(np.ascontiguousarray(faces[:, k]) for k in range(3)),
+                 "face_radius": float(radius.max()) if len(faces) else 0.0,
+                 "pairs": {}}
+        _CACHES[mesh] = cache
+    return cache
 
 
 # --------------------------------------------------------------------------- grouping
@@ -254,28 +365,59 @@ def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None) -> bo
     info["angle_deg"] = chord_angle_deg(p, q)
     if info["angle_deg"] > params.max_angle_deg:
         return False
-    on_p, on_q = overlap_lengths(p, q)
-    shorter = min(float(_arc(p)[-1]), float(_arc(q)[-1]))
-    info["overlap"], info["shorter"] = max(on_p, on_q), shorter
-    if not (shorter > 0 and max(on_p, on_q) >= params.overlap_fraction * shorter):
+    if not overlapping(p, q, params.overlap_fraction, params.overlap_rule, info):
         return False
     band = params.plane_band * mesh.scale
-    mp, dp = overlap_middle(p, q)
-    mq, dq = overlap_middle(q, p)
-    fp = cross_section_faces(mesh, mp, dp, band)
-    fq = cross_section_faces(mesh, mq, dq, band)
-    shared = np.intersect1d(fp, fq, assume_unique=True)
-    info["shared_faces"] = int(len(shared))
-    return len(shared) > 0
+    opposite = (p[-1] - p[0]) @ (q[-1] - q[0]) < 0
+    mp, dp = overlap_stations(p, q, params.locality_stations)
+    mq, dq = overlap_stations(q, p, params.locality_stations, reverse=opposite)
+    info["shared_faces"] = []
+    # the middle first (the thesis' own test, and the one most pairs fail)
+    order = sorted(range(params.locality_stations),
+                   key=lambda k: abs(k - (params.locality_stations - 1) / 2))
+    for k in order:
+        fp = cross_section_faces(mesh, mp[k], dp[k], band)
+        fq = cross_section_faces(mesh, mq[k], dq[k], band)
+        shared = int(len(np.intersect1d(fp, fq, assume_unique=True)))
+        info["shared_faces"].append(shared)
+        if shared == 0:
+            return False
+    return True
 
 
 def group_bones(mesh: Mesh, polylines, params=None) -> list:
     """Groups of bones, as sorted index lists, ordered by their first member.
 
     The groups are the connected components of :func:`same_group` over all
-    pairs (single linkage; see the module docstring).
+    pairs (single linkage; see the module docstring).  The orientation test
+    is made for all pairs at once; the verdict on each pair is remembered
+    per mesh (keyed by the two polylines' contents and the parameters), so
+    that re-clustering after every new stroke, as the app does, only tests
+    the new bones against the others.
     """
-    n = len(polylines)
+    import hashlib
+    from dataclasses import astuple
+
+    from ..params import ClusteringParams
+
+    params = params or ClusteringParams()
+    polys = [np.ascontiguousarray(p, dtype=np.float64) for p in polylines]
+    n = len(polys)
+    if n == 0:
+        return []
+    chords = np.array([p[-1] - p[0] for p in polys])
+    lengths = np.linalg.norm(chords, axis=1)
+    unit = np.divide(chords, lengths[:, None], out=np.zeros_like(chords),
+                     where=lengths[:, None] > 0)
+    cos = np.abs(unit @ unit.T)
+    candidate = (cos >= np.cos(np.radians(params.max_angle_deg)) - 1e-12)
+    candidate &= (lengths[:, None] > 0) & (lengths[None, :] > 0)
+    memo = _mesh_cache(mesh)["pairs"]
+    if len(memo) > 200_000:
+        memo.clear()
+    pkey = astuple(params)
+    keys = [hashlib.blake2b(p.tobytes(), digest_size=16).digest() + bytes(str(p.shape), "ascii")
+            for p in polys]
     parent = list(range(n))
 
     def find(i):
@@ -284,12 +426,16 @@ def group_bones(mesh: Mesh, polylines, params=None) -> list:
             i = parent[i]
         return i
 
-    for i in range(n):
-        for j in range(i + 1, n):
-            if find(i) == find(j):
-                continue
-            if same_group(mesh, polylines[i], polylines[j], params):
-                parent[find(j)] = find(i)
+    for i, j in zip(*np.nonzero(np.triu(candidate, 1))):
+        i, j = int(i), int(j)
+        if find(i) == find(j):
+            continue
+        key = (keys[i], keys[j], pkey)
+        verdict = memo.get(key)
+        if verdict is None:
+            verdict = memo[key] = same_group(mesh, polys[i], polys[j], params)
+        if verdict:
+            parent[find(j)] = find(i)
     groups: dict = {}
     for i in range(n):
         groups.setdefault(find(i), []).append(i)

@@ -14,8 +14,11 @@ The layer distances of one sketched bone are then checked against a
 the body behind, Figure 4-3) loses its second layer and is re-placed from its
 front layer (Figure 4-4).
 
-Rays that miss the mesh are dropped and the stroke is split where they do:
-each run of consecutive hitting rays becomes its own sketched bone.  The seed
+Rays that miss the mesh are dropped and the stroke is split where a gap
+appears: where rays miss, and where the stroke slides from one part onto
+another lying wholly in front of or behind it (the spans between the first
+two layers of neighbouring rays do not overlap, :func:`depth_breaks`); each
+run of consecutive hitting rays becomes its own sketched bone.  The seed
 triangles of a run (footnote 4) are the faces its rays hit in the first two
 layers (only the front one for a re-placed point, whose second layer was
 removed).
@@ -35,6 +38,8 @@ __all__ = [
     "surface_hits",
     "first_two_layers",
     "suitable_distance",
+    "depth_breaks",
+    "slope_breaks",
     "hit_runs",
     "project_screen_points",
 ]
@@ -60,6 +65,8 @@ class ProjectedRun:
         The distance the vote chose for this run.
     screen_index : (N,) int64
         Index of each point among the resampled screen points of the stroke.
+    stroke_points : int
+        How many resampled screen points the whole stroke has.
     """
 
     points: np.ndarray
@@ -69,6 +76,7 @@ class ProjectedRun:
     replaced: np.ndarray
     suitable_distance: float
     screen_index: np.ndarray
+    stroke_points: int = 0
 
     def seed_faces(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         """(K,) int64: sorted unique first-two-layer faces of points ``start:stop``."""
@@ -219,15 +227,83 @@ def suitable_distance(ds, tolerance: float) -> float:
     return float(ds[int(np.argmax(ref))])
 
 
-def hit_runs(hit, min_points: int = 2) -> list:
-    """``(start, stop)`` of each run of consecutive True values at least ``min_points`` long."""
+def depth_breaks(t) -> np.ndarray:
+    """Where a stroke jumps from one solid to another between neighbouring rays.
+
+    Parameters
+    ----------
+    t : (N, 2) float64
+        First and second layer distance of each ray (:func:`first_two_layers`).
+
+    Returns
+    -------
+    (N - 1,) bool
+        True between rays ``i`` and ``i + 1`` whose spans ``[t1, t2]`` between
+        the first two layers do not overlap: the stroke slid off one part
+        onto another one lying wholly in front of or behind it (a finger
+        crossing in front of the thumb), which is a gap in 3D even though
+        every ray hits.  A ray with a single hit spans ``[t1, inf)``.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    if len(t) < 2:
+        return np.zeros(0, dtype=bool)
+    t1 = t[:, 0]
+    t2 = np.where(np.isnan(t[:, 1]), np.inf, t[:, 1])
+    with np.errstate(invalid="ignore"):
+        disjoint = (t1[1:] > t2[:-1]) | (t1[:-1] > t2[1:])
+    return disjoint & ~np.isnan(t1[1:]) & ~np.isnan(t1[:-1])
+
+
+def slope_breaks(points, directions, max_slope: float) -> np.ndarray:
+    """Where consecutive placed points jump in depth.
+
+    Parameters
+    ----------
+    points : (N, 3) float64
+        Placed points of one run, in order.
+    directions : (N, 3) float64
+        Unit ray direction of each.
+    max_slope : float
+        Largest allowed ratio of a step's component along the ray to its
+        component across it.
+
+    Returns
+    -------
+    (N - 1,) bool
+        True where the step from ``i`` to ``i + 1`` is steeper: neighbouring
+        rays 3 pixels apart whose points lie much farther apart in depth
+        belong to different parts (a ray slipped past a silhouette into the
+        part behind, or a second layer suddenly taken from another part).
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if len(p) < 2:
+        return np.zeros(0, dtype=bool)
+    step = np.diff(p, axis=0)
+    along = np.einsum("ij,ij->i", step, np.asarray(directions)[:-1])
+    across = np.linalg.norm(step - along[:, None] * np.asarray(directions)[:-1], axis=1)
+    return np.abs(along) > max_slope * across
+
+
+def hit_runs(hit, min_points: int = 2, breaks=None) -> list:
+    """``(start, stop)`` of each run of consecutive True values at least ``min_points`` long.
+
+    ``breaks`` (N - 1,) bool, optional, also ends a run between ``i`` and ``i + 1``.
+    """
     hit = np.asarray(hit, dtype=bool)
     if not hit.any():
         return []
-    padded = np.concatenate([[False], hit, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(padded))
-    starts, stops = edges[::2], edges[1::2]
-    return [(int(a), int(b)) for a, b in zip(starts, stops) if b - a >= min_points]
+    starts = np.flatnonzero(hit & ~np.concatenate([[False], hit[:-1]]))
+    if breaks is not None and len(hit) > 1:
+        cont = hit[1:] & hit[:-1] & np.asarray(breaks, dtype=bool)
+        starts = np.union1d(starts, np.flatnonzero(cont) + 1)
+    out = []
+    for a in starts:
+        b = a + 1
+        while b < len(hit) and hit[b] and not (breaks is not None and breaks[b - 1]):
+            b += 1
+        if b - a >= min_points:
+            out.append((int(a), int(b)))
+    return out
 
 
 def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
@@ -271,7 +347,8 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     ray, dist, face = surface_hits(mesh, origins, directions, engine=engine)
     t, f = first_two_layers(len(screen), ray, dist, face, params.coincident_hits * mesh.scale)
     runs = []
-    for start, stop in hit_runs(~np.isnan(t[:, 0]), max(2, params.min_points)):
+    min_run = max(2, params.min_points, int(np.ceil(params.min_run_fraction * len(screen))))
+    for start, stop in hit_runs(~np.isnan(t[:, 0]), 2, breaks=depth_breaks(t)):
         t1, t2 = t[start:stop, 0], t[start:stop, 1]
         f1, f2 = f[start:stop, 0], f[start:stop, 1].copy()
         ds = t2 - t1
@@ -284,7 +361,11 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         d = np.where(replaced, d_s, ds)
         f2[replaced] = -1
         pts = origins[start:stop] + t_mid[:, None] * directions[start:stop]
-        runs.append(ProjectedRun(points=pts, layer_distance=d, front_faces=f1, back_faces=f2,
-                                 replaced=replaced, suitable_distance=d_s,
-                                 screen_index=np.arange(start, stop)))
+        jumps = slope_breaks(pts, directions[start:stop], params.max_depth_slope)
+        for a, b in hit_runs(np.ones(len(pts), bool), min_run, breaks=jumps):
+            runs.append(ProjectedRun(points=pts[a:b], layer_distance=d[a:b],
+                                     front_faces=f1[a:b], back_faces=f2[a:b],
+                                     replaced=replaced[a:b], suitable_distance=d_s,
+                                     screen_index=np.arange(start + a, start + b),
+                                     stroke_points=len(screen)))
     return runs
