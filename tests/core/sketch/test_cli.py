@@ -1,0 +1,64 @@
+"""The headless rigger up to the sketch stage: report, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from skeletor_core.cli import main
+from skeletor_core.io import read_sketch, write_sketch
+from skeletor_core.types import SketchSession, Stroke
+from tests.conftest import RESOURCES, ROOT
+
+MESH = RESOURCES / "mannequin.obj"
+SKETCH = RESOURCES / "mannequin.sketch.json"
+
+
+def test_rigger_writes_the_sketch_report(tmp_path):
+    report = tmp_path / "r.json"
+    out = subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(MESH), "--sketch",
+                          str(SKETCH), "--report", str(report), "--until", "sketch"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    r = json.loads(report.read_text())
+    assert r["format"] == "skeletor-report/1"
+    assert r["mesh"]["faces"] > 10000 and r["mesh"]["vertices"] > 5000
+    assert r["strokes"] == {"count": 10, "hit": 10}
+    assert len(r["reference_bones"]) == 10
+    for b in r["reference_bones"]:
+        pts = np.asarray(b["points"])
+        assert pts.ndim == 2 and pts.shape[1] == 3 and len(pts) >= 2
+        assert b["strokes"] and all(isinstance(s, int) for s in b["strokes"])
+    assert "sketch" in r["timings_s"]
+
+
+def test_strokes_that_miss_give_an_empty_sketch_report(tmp_path, capsys):
+    session = read_sketch(SKETCH)
+    cam = session.strokes[0].camera
+    write_sketch(tmp_path / "miss.sketch.json",
+                 SketchSession((Stroke(cam, [[2.0, 2.0], [30.0, 4.0]]), Stroke(cam, [[5.0, 5.0]]))))
+    report = tmp_path / "r.json"
+    assert main([str(MESH), "--sketch", str(tmp_path / "miss.sketch.json"), "--report",
+                 str(report), "--until", "sketch"]) == 0
+    r = json.loads(report.read_text())
+    assert r["strokes"] == {"count": 2, "hit": 0} and r["reference_bones"] == []
+    # the whole rig cannot be built from it: an input error, one line
+    assert main([str(MESH), "--sketch", str(tmp_path / "miss.sketch.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("skeletor-rig:") and "no stroke hit the mesh" in err
+    assert len(err.splitlines()) == 1
+
+
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
+    (tmp_path / "bad.sketch.json").write_text('{"format": "skeletor-sketch/1", "strokes": '
+                                              '[{"points": [[1, 2]]}]}')
+    cases = [
+        [str(tmp_path / "none.obj"), "--sketch", str(SKETCH), "--until", "sketch"],
+        [str(MESH), "--sketch", str(tmp_path / "none.sketch.json"), "--until", "sketch"],
+        [str(MESH), "--sketch", str(tmp_path / "bad.sketch.json"), "--until", "sketch"],
+    ]
+    for argv in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("skeletor-rig:") and len(err.splitlines()) == 1, err

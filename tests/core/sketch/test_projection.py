@@ -1,0 +1,188 @@
+"""Projection of strokes into the mesh (thesis 4.2.1-4.2.2, footnote 4)."""
+
+import numpy as np
+import pytest
+
+from skeletor_core import shapes
+from skeletor_core.params import ProjectionParams
+from skeletor_core.sketch import project_stroke
+from skeletor_core.sketch.projection import (
+    depth_breaks,
+    first_two_layers,
+    hit_runs,
+    project_screen_points,
+    resample_screen_points,
+    slope_breaks,
+    suitable_distance,
+    surface_hits,
+)
+from skeletor_core.types import Camera, Stroke
+
+
+def side_camera(**kw):
+    return shapes.camera_looking_at((0.0, 0.0, 0.0), direction=(0, 0, -1), **kw)
+
+
+def distance_to_y_axis(points):
+    return np.hypot(points[:, 0], points[:, 2])
+
+
+def test_straight_stroke_over_side_on_cylinder_lies_on_axis(cylinder):
+    stroke = shapes.stroke_along(side_camera(), [(0, -0.9, 0), (0, 0.9, 0)], n=40)
+    bones = project_stroke(cylinder, stroke)
+    assert len(bones) == 1
+    bone = bones[0]
+    assert distance_to_y_axis(bone.points).max() < 0.02 * 0.2
+    # it spans the stroke, and every point knows the cylinder's diameter
+    assert bone.points[0, 1] == pytest.approx(-0.9, abs=0.01)
+    assert bone.points[-1, 1] == pytest.approx(0.9, abs=0.01)
+    assert np.allclose(bone.layer_distance, 0.4, rtol=0.02)
+
+
+def test_seed_triangles_are_the_front_and_back_faces_hit(cylinder):
+    stroke = shapes.stroke_along(side_camera(), [(0, -0.5, 0), (0, 0.5, 0)], n=20)
+    bone = project_stroke(cylinder, stroke)[0]
+    centroids = cylinder.face_centroids[bone.seed_faces]
+    assert np.all(np.abs(centroids[:, 1]) < 0.6)
+    # both layers: faces in front (z > 0) and behind (z < 0)
+    assert (centroids[:, 2] > 0.1).any() and (centroids[:, 2] < -0.1).any()
+    assert np.array_equal(bone.seed_faces, np.unique(bone.seed_faces))
+
+
+def test_perspective_camera_lies_on_axis(cylinder):
+    cam = side_camera(parallel=False, distance=5.0, view_angle=30.0)
+    stroke = shapes.stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)], n=40)
+    bones = project_stroke(cylinder, stroke)
+    assert len(bones) == 1
+    assert distance_to_y_axis(bones[0].points).max() < 0.02 * 0.2
+    assert bones[0].points[-1, 1] - bones[0].points[0, 1] == pytest.approx(1.8, abs=0.02)
+
+
+def test_perspective_and_orthographic_rays_follow_the_spec():
+    cam = side_camera(parallel=False, distance=4.0, view_angle=40.0, window_size=(800, 600))
+    o, d = cam.rays([[400.0, 300.0], [800.0, 0.0]])
+    assert np.allclose(o, cam.position)
+    assert np.allclose(d[0], [0, 0, -1])
+    t = np.tan(np.radians(20.0))
+    want = np.array([1.0 * t * 800 / 600, t, -1.0])
+    assert np.allclose(d[1], want / np.linalg.norm(want))
+
+
+def test_stroke_half_off_the_mesh_keeps_its_on_mesh_half(cylinder):
+    stroke = shapes.stroke_along(side_camera(), [(0, 0.0, 0), (0, 2.0, 0)], n=40)
+    bones = project_stroke(cylinder, stroke)
+    assert len(bones) == 1
+    y = bones[0].points[:, 1]
+    assert y.min() == pytest.approx(0.0, abs=0.01)
+    assert 1.1 <= y.max() <= 1.2  # the round cap ends at y = 1.2
+    assert distance_to_y_axis(bones[0].points).max() < 0.01
+
+
+def test_stroke_is_split_where_its_rays_miss(two_fingers):
+    mesh, fingers = two_fingers
+    cam = shapes.camera_looking_at((0, 0.5, 0), parallel_scale=1.0)
+    y = fingers[0][0][1] + 0.5
+    stroke = shapes.stroke_along(cam, [(-0.3, y, 0.0), (0.3, y, 0.0)], n=60)
+    bones = project_stroke(mesh, stroke)
+    assert len(bones) == 2
+    assert [b.piece for b in bones] == [0, 1]
+    for bone, (a, b) in zip(bones, fingers):
+        assert np.all(np.abs(bone.points[:, 0] - a[0]) < 0.09)
+
+
+def test_one_point_stroke_gives_no_bone(cylinder):
+    assert project_stroke(cylinder, Stroke(side_camera(), [[400.0, 300.0]])) == []
+
+
+def test_repeated_point_stroke_gives_no_bone(cylinder):
+    assert project_stroke(cylinder, Stroke(side_camera(), [[400.0, 300.0]] * 5)) == []
+
+
+def test_stroke_that_misses_gives_no_bone(cylinder):
+    stroke = Stroke(side_camera(), [[10.0, 10.0], [60.0, 20.0], [90.0, 40.0]])
+    assert project_stroke(cylinder, stroke) == []
+
+
+def test_camera_looking_away_gives_no_bone(cylinder):
+    cam = Camera(position=(0, 0, 10), focal_point=(0, 0, 20), view_up=(0, 1, 0))
+    assert project_stroke(cylinder, Stroke(cam, [[300.0, 300.0], [500.0, 300.0]])) == []
+
+
+def test_limb_in_front_of_body_is_replaced_from_front_layer():
+    """Figure 4-3: where the arm lies over the body, the second layer is the body's back."""
+    caps = [((-0.8, 0.3, 0.3), (0.8, 0.3, 0.3), 0.1), ((0, -0.5, 0), (0, 0.5, 0), 0.25)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.02),
+                                   [[-1.0, -0.8, -0.4], [1.0, 0.8, 0.5]], 0.025)
+    cam = shapes.camera_looking_at((0, 0, 0))
+    stroke = shapes.stroke_along(cam, [(-0.7, 0.3, 0.3), (0.7, 0.3, 0.3)], n=50)
+    runs = project_screen_points(mesh, cam, stroke.points)
+    assert len(runs) == 1
+    run = runs[0]
+    over_body = np.abs(run.points[:, 0]) < 0.15
+    assert run.replaced[over_body].all() and not run.replaced[np.abs(run.points[:, 0]) > 0.4].any()
+    assert run.suitable_distance == pytest.approx(0.2, rel=0.1)
+    assert np.all(np.abs(run.points[:, 2] - 0.3) < 0.04)
+    assert np.all(run.back_faces[run.replaced] == -1)
+    # without the vote the middle of the first two layers sinks into the body
+    naive = ProjectionParams(distance_tolerance=1e9)
+    sunk = np.vstack([r.points for r in project_screen_points(mesh, cam, stroke.points, naive)])
+    assert np.min(sunk[np.abs(sunk[:, 0]) < 0.15, 2]) < 0.15
+
+
+def test_suitable_distance_vote():
+    ds = np.array([0.2, 0.21, 0.19, 0.2, 0.8, 0.82, 0.2])
+    assert suitable_distance(ds, 0.2) in (0.2, 0.21, 0.19)
+    assert suitable_distance([0.5], 0.2) == 0.5
+    assert np.isnan(suitable_distance([], 0.2))
+    # the vote is relative: scaling every distance scales the answer
+    assert suitable_distance(ds * 7.0, 0.2) == pytest.approx(7.0 * suitable_distance(ds, 0.2))
+
+
+def test_first_two_layers_merge_coincident_hits():
+    ray = np.array([0, 0, 0, 0, 2])
+    dist = np.array([1.0, 1.0 + 1e-9, 2.0, 3.0, 5.0])
+    face = np.array([10, 11, 12, 13, 14])
+    t, f = first_two_layers(3, ray, dist, face, tolerance=1e-6)
+    assert np.allclose(t[0], [1.0, 2.0]) and list(f[0]) == [10, 12]
+    assert np.isnan(t[1]).all() and list(f[1]) == [-1, -1]
+    assert t[2, 0] == 5.0 and np.isnan(t[2, 1])
+
+
+def test_surface_hits_are_sorted_along_each_ray(two_fingers):
+    mesh, fingers = two_fingers
+    y = fingers[0][0][1] + 0.4
+    o = np.array([[-2.0, y, 0.0], [-2.0, y, 0.01], [-2.0, 5.0, 0.0]])
+    d = np.tile([1.0, 0.0, 0.0], (3, 1))
+    ray, dist, face = surface_hits(mesh, o, d)
+    assert set(ray.tolist()) == {0, 1}
+    for r in (0, 1):
+        assert np.all(np.diff(dist[ray == r]) >= 0)
+        assert (ray == r).sum() == 4  # in and out of both fingers
+
+
+def test_surface_hits_checks_shapes(cylinder):
+    with pytest.raises(ValueError, match="origins and directions"):
+        surface_hits(cylinder, np.zeros((2, 3)), np.ones((3, 3)))
+
+
+def test_resample_screen_points():
+    p = resample_screen_points([[0, 0], [10, 0], [10, 0], [10, 4]], 3.0)
+    assert np.allclose(p[0], [0, 0]) and np.allclose(p[-1], [10, 4])
+    assert np.linalg.norm(np.diff(p, axis=0), axis=1).max() <= 3.0 + 1e-9
+    assert len(resample_screen_points([[5, 5]], 3.0)) == 1
+    with pytest.raises(ValueError, match="max_step"):
+        resample_screen_points([[0, 0], [1, 1]], 0.0)
+
+
+def test_runs_and_breaks():
+    hit = np.array([1, 1, 1, 0, 1, 1, 1, 1, 0, 1], bool)
+    assert hit_runs(hit, 2) == [(0, 3), (4, 8)]
+    breaks = np.zeros(9, bool)
+    breaks[5] = True
+    assert hit_runs(hit, 2, breaks) == [(0, 3), (4, 6), (6, 8)]
+    assert hit_runs(np.zeros(4, bool)) == []
+    t = np.array([[1.0, 2.0], [1.5, 2.5], [3.0, 4.0], [3.1, np.nan]])
+    assert depth_breaks(t).tolist() == [False, True, False]
+    pts = np.array([[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0.5]], float)
+    dirs = np.tile([0.0, 0.0, 1.0], (3, 1))
+    assert slope_breaks(pts, dirs, 10.0).tolist() == [False, True]
