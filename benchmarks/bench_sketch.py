@@ -5,7 +5,8 @@ sketched bones after every stroke (``cluster_bones``).  This script replays a
 20-stroke session on one shared model (RigNet 2982, 5.6k faces) subdivided to
 about 22k and 90k faces, and prints, per mesh size, the median over several
 runs of the per-stroke time (projection + clustering), its worst stroke, and
-the one-off costs (ray-engine build, face adjacency) paid on the first stroke,
+the one-off cost of preparing the mesh (ray-engine build, face adjacency:
+``prepare_mesh``, otherwise paid by the first stroke),
 the median projection and clustering time per stroke, and the time to
 cluster the whole session's bones from scratch (what the headless rigger
 does once).
@@ -31,7 +32,7 @@ import numpy as np  # noqa: E402
 
 from skeletor_core.io import load_mesh, read_sketch  # noqa: E402
 from skeletor_core.params import Params  # noqa: E402
-from skeletor_core.sketch import cluster_bones, project_stroke  # noqa: E402
+from skeletor_core.sketch import cluster_bones, prepare_mesh, project_stroke  # noqa: E402
 from skeletor_core.sketch.clustering import clear_pair_memo  # noqa: E402
 from skeletor_core.sketch.projection import resample_screen_points, surface_hits  # noqa: E402
 from skeletor_core.types import Mesh  # noqa: E402
@@ -49,6 +50,12 @@ def subdivided(mesh: Mesh, times: int) -> Mesh:
 
 
 def session_strokes():
+    """The careful session of 2982 (19 strokes, one per bone) and one duplicate.
+
+    The duplicate is the messy session's redraw of a hind-leg chain from a
+    view 25-60 degrees away, the costliest kind of stroke for the clustering
+    (it overlaps several bones, each tested for locality at three stations).
+    """
     careful = read_sketch(SHARED / "rignet" / "sketches" / "2982.careful.sketch.json").strokes
     messy = read_sketch(SHARED / "rignet" / "sketches" / "2982.messy.sketch.json").strokes
     return tuple(careful) + tuple(messy[2:3])  # 19 careful strokes and one duplicate: 20
@@ -69,6 +76,27 @@ def replay(mesh: Mesh, strokes, params: Params):
     return per_stroke, len(bones), len(refs)
 
 
+def parts(mesh: Mesh, strokes, params: Params):
+    """Per-stroke projection and clustering times, and one clustering from scratch."""
+    clear_pair_memo(mesh)
+    bones, tp, tc = [], [], []
+    for i, s in enumerate(strokes):
+        t = time.perf_counter()
+        bones.extend(project_stroke(mesh, s, params, stroke_index=i))
+        tp.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        cluster_bones(mesh, bones, params)
+        tc.append(time.perf_counter() - t)
+    clear_pair_memo(mesh)
+    t = time.perf_counter()
+    cluster_bones(mesh, bones, params)
+    return tp, tc, time.perf_counter() - t
+
+
+def ms(seconds: float) -> float:
+    return seconds * 1e3
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
@@ -82,38 +110,26 @@ def main(argv=None):
     params = Params()
     print(f"session: {len(strokes)} strokes on {path.name} and its subdivisions; "
           f"median of {args.runs} runs")
-    print(f"{'faces':>7} {'first stroke':>13} {'median/stroke':>14} {'worst stroke':>13} "
+    print(f"{'faces':>7} {'prepare':>10} {'median/stroke':>14} {'worst stroke':>13} "
           f"{'project':>8} {'cluster':>8} {'full cluster':>12} {'bones':>6} {'refs':>5}")
     for times in (0, 1, 2):
         mesh = subdivided(base, times)
         t0 = time.perf_counter()
-        first, _, _ = replay(mesh, strokes[:1], params)  # builds Embree scene, adjacency
+        prepare_mesh(mesh)  # Embree scene, adjacency, cross-section arrays
         cold = time.perf_counter() - t0
         medians, worsts, proj, clus, full = [], [], [], [], []
         for _ in range(args.runs):
             per, nb, nr = replay(mesh, strokes, params)
             medians.append(statistics.median(per))
             worsts.append(max(per))
-            # the two parts separately, and a whole-session clustering from scratch
-            clear_pair_memo(mesh)
-            bones, tp, tc = [], [], []
-            for i, s in enumerate(strokes):
-                t = time.perf_counter()
-                bones.extend(project_stroke(mesh, s, params, stroke_index=i))
-                tp.append(time.perf_counter() - t)
-                t = time.perf_counter()
-                cluster_bones(mesh, bones, params)
-                tc.append(time.perf_counter() - t)
+            tp, tc, tf = parts(mesh, strokes, params)
             proj.append(statistics.median(tp))
             clus.append(statistics.median(tc))
-            clear_pair_memo(mesh)
-            t = time.perf_counter()
-            cluster_bones(mesh, bones, params)
-            full.append(time.perf_counter() - t)
-        print(f"{mesh.n_faces:>7} {cold * 1e3:>10.0f} ms {statistics.median(medians) * 1e3:>11.1f} ms "
-              f"{statistics.median(worsts) * 1e3:>10.1f} ms {statistics.median(proj) * 1e3:>5.1f} ms "
-              f"{statistics.median(clus) * 1e3:>5.1f} ms {statistics.median(full) * 1e3:>9.0f} ms "
-              f"{nb:>6} {nr:>5}")
+            full.append(tf)
+        med = statistics.median
+        print(f"{mesh.n_faces:>7} {ms(cold):>7.0f} ms {ms(med(medians)):>11.1f} ms "
+              f"{ms(med(worsts)):>10.1f} ms {ms(med(proj)):>5.1f} ms {ms(med(clus)):>5.1f} ms "
+              f"{ms(med(full)):>9.0f} ms {nb:>6} {nr:>5}")
 
     # ray engines: every ray of the session, all hits, Embree vs trimesh's default
     import trimesh

@@ -33,7 +33,7 @@ from .smoothing import smooth_polyline
 from .topology import douglas_peucker_split
 
 __all__ = ["SketchAnalysis", "project_stroke", "cluster_bones", "analyse_sketch",
-           "smooth_polyline", "douglas_peucker_split"]
+           "prepare_mesh", "smooth_polyline", "douglas_peucker_split"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,6 +58,24 @@ class SketchAnalysis:
         object.__setattr__(self, "sketched_bones", tuple(self.sketched_bones))
         object.__setattr__(self, "reference_bones", tuple(self.reference_bones))
         object.__setattr__(self, "hit", tuple(bool(h) for h in self.hit))
+
+
+def prepare_mesh(mesh: Mesh) -> None:
+    """Build what the sketch stage needs per mesh, so the first stroke is as fast as the rest.
+
+    The ray engine's acceleration structure (Embree's BVH), the face
+    adjacency, face centroids and the cross-section arrays of the clustering
+    are otherwise built on first use.  The app may call this in a worker
+    right after loading a mesh; calling it is never required.
+    """
+    from .clustering import _mesh_cache
+
+    check_mesh(mesh)
+    engine = mesh.trimesh().ray
+    c = mesh.face_centroids[:1]
+    engine.intersects_id(c + 1.0, -np.ones_like(c), multiple_hits=False)
+    mesh.face_neighbors  # noqa: B018 - cached property
+    _mesh_cache(mesh)
 
 
 def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,

@@ -270,44 +270,38 @@ def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
     sd = mesh.vertices @ normal - point @ normal
     # +1 above the slab, -1 below, 0 inside; a face is cut unless wholly above or below
     side = (sd > band).astype(np.int8) - (sd < -band).astype(np.int8)
-    piece, _ = _nearest_piece(mesh, cache, None, side, point)
-    return np.sort(piece)
+    return np.sort(_nearest_piece(mesh, cache, side, point))
 
 
-def _nearest_piece(mesh: Mesh, cache: dict, faces, side, point):
-    """The edge-connected piece of the cut faces among ``faces`` nearest to ``point``.
-
-    ``faces`` None means all faces.  Returns the piece's faces and its
-    distance to ``point`` (inf when nothing is cut).
-    """
-    from scipy.sparse import coo_matrix
+def _nearest_piece(mesh: Mesh, cache: dict, side, point) -> np.ndarray:
+    """The edge-connected piece of the cut faces nearest to ``point`` (unsorted)."""
+    from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
     from trimesh.triangles import closest_point
 
     f0, f1, f2 = cache["face_columns"]
-    if faces is None:
-        cut = np.flatnonzero(np.abs(side[f0] + side[f1] + side[f2]) != 3)
-    else:
-        cut = faces[np.abs(side[f0[faces]] + side[f1[faces]] + side[f2[faces]]) != 3]
+    cut = np.flatnonzero(np.abs(side[f0] + side[f1] + side[f2]) != 3)
     if len(cut) == 0:
-        return cut, np.inf
-    # exact point-triangle distances only for faces that can be the nearest
-    dc = np.linalg.norm(mesh.face_centroids[cut] - point, axis=1)
-    near = np.flatnonzero(dc <= dc.min() + 2.0 * cache["face_radius"])
-    foot = closest_point(mesh.vertices[mesh.faces[cut[near]]],
-                         np.broadcast_to(point, (len(near), 3)))
-    d = np.linalg.norm(foot - point, axis=1)
-    seed = near[int(np.argmin(d))]
+        return cut
+    # components of the cut faces by shared edges (a missing neighbour is a self-loop)
     local = np.full(mesh.n_faces + 1, -1, dtype=np.int64)  # slot -1 maps "no neighbour"
     local[cut] = np.arange(len(cut))
     nb = local[mesh.face_neighbors[cut]]
-    rows = np.repeat(np.arange(len(cut)), 3)
-    cols = nb.ravel()
-    ok = cols >= 0
-    graph = coo_matrix((np.ones(int(ok.sum()), np.int8), (rows[ok], cols[ok])),
-                       shape=(len(cut), len(cut)))
-    _, labels = connected_components(graph, directed=False)
-    return cut[labels == labels[seed]], float(d.min())
+    own = np.repeat(np.arange(len(cut)), 3).reshape(-1, 3)
+    indices = np.where(nb >= 0, nb, own).ravel()
+    graph = csr_matrix((np.ones(len(indices), np.int8), indices,
+                        np.arange(0, len(indices) + 1, 3)), shape=(len(cut), len(cut)))
+    n_pieces, labels = connected_components(graph, directed=True, connection="weak")
+    if n_pieces == 1:
+        return cut
+    # exact point-triangle distances only for the faces that can be the nearest: a
+    # triangle is no farther than its centroid and no nearer than that less its radius
+    dc = np.linalg.norm(mesh.face_centroids[cut] - point, axis=1)
+    near = np.flatnonzero(dc - cache["face_radii"][cut] <= dc.min())
+    foot = closest_point(mesh.vertices[mesh.faces[cut[near]]],
+                         np.broadcast_to(point, (len(near), 3)))
+    seed = near[int(np.argmin(np.linalg.norm(foot - point, axis=1)))]
+    return cut[labels == labels[seed]]
 
 
 _CACHES = None
@@ -334,7 +328,7 @@ def _mesh_cache(mesh: Mesh) -> dict:
         faces = mesh.faces
         radius = np.linalg.norm(mesh.vertices[faces] - mesh.face_centroids[:, None], axis=2)
         cache = {"face_columns": tuple(np.ascontiguousarray(faces[:, k]) for k in range(3)),
-                 "face_radius": float(radius.max()) if len(faces) else 0.0,
+                 "face_radii": radius.max(axis=1),
                  "pairs": {}}
         _CACHES[mesh] = cache
     return cache
