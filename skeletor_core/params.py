@@ -104,7 +104,7 @@ class ClusteringParams:
     overlap_fraction: float = _p(
         0.5, "4.4",
         "overlapping: the closest points on the base bone to the active bone's ends must be "
-        "at least this fraction of either (the shorter) bone's length apart")
+        "at least this fraction of a bone's length apart (which bone: overlap_rule)")
     overlap_rule: str = _p(
         "contained", "4.4",
         "how '50% of the length of either line' reads: 'either' (of the shorter bone's "

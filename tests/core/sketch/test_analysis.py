@@ -164,3 +164,16 @@ def test_every_sketch_parameter_has_a_section_and_a_doc():
     assert named[("clustering", "max_angle_deg")]["thesis"] == 45.0
     assert named[("clustering", "overlap_fraction")]["thesis"] == 0.5
     assert named[("smoothing", "max_iterations")]["thesis"] == 400
+
+
+def test_prepare_mesh_builds_the_caches(cylinder):
+    from skeletor_core.sketch import prepare_mesh
+    from skeletor_core.types import Mesh
+
+    mesh = Mesh(cylinder.vertices, cylinder.faces)
+    prepare_mesh(mesh)
+    assert "face_neighbors" in mesh.__dict__ and "_trimesh" in mesh.__dict__
+    s = shapes.stroke_along(front(), [(0, -0.8, 0), (0, 0.8, 0)])
+    assert len(project_stroke(mesh, s)) == 1
+    with pytest.raises(TypeError, match="mesh"):
+        prepare_mesh(None)

@@ -202,3 +202,15 @@ def test_cluster_bones_rejects_bad_input(cylinder):
     bad = Params(clustering=ClusteringParams(max_angle_deg=100))
     with pytest.raises(ValueError, match="params.clustering.max_angle_deg"):
         cluster_bones(cylinder, [], bad)
+
+
+def test_remembered_verdicts_follow_the_parameters():
+    mesh, fingers = shapes.hand_with_fingers(n_fingers=2, gap=0.12, finger_length=0.6)
+    cam = shapes.camera_looking_at((0, 0.4, 0), parallel_scale=1.0)
+    strokes = [shapes.stroke_along(cam, [(0.0, -0.1, 0.0), (a[0], b[1] - 0.05, 0)], n=40)
+               for a, b in fingers]
+    bones = [b for i, s in enumerate(strokes) for b in project_stroke(mesh, s, None, i)]
+    thesis = Params(clustering=ClusteringParams(locality_stations=1))
+    for _ in range(2):  # the second round answers from the memo
+        assert len(cluster_bones(mesh, bones)) == 2
+        assert len(cluster_bones(mesh, bones, thesis)) == 1
