@@ -27,12 +27,13 @@ def _p(default, section: str, doc: str, thesis=..., **extra):
 
 @dataclass(frozen=True)
 class ProjectionParams:
-    """Deriving sketched bones from strokes (4.2.1-4.2.2)."""
+    """Deriving sketched bones from strokes (4.2.1-4.2.2, footnote 4)."""
 
     distance_tolerance: float = _p(
         0.2, "4.2.2",
-        "delta of the reference-count vote: layer distances within this fraction of "
-        "ds[i] count as similar to it",
+        "delta of the reference-count vote: ds[j] counts for ds[i] when |ds[j] - ds[i]| < "
+        "delta*ds[i]; a point whose layer distance exceeds the voted distance by more than "
+        "this fraction is re-placed from the front layer",
         thesis=None)
     max_screen_step: float = _p(
         3.0, "4.2.1",
@@ -43,6 +44,21 @@ class ProjectionParams:
         2, "4.2.1",
         "a run of consecutive hitting rays shorter than this is dropped (a stroke is split "
         "where its rays miss the mesh)",
+        thesis=None)
+    min_run_fraction: float = _p(
+        0.1, "4.2.1",
+        "a run holding less than this fraction of the stroke's (resampled) points is dropped: "
+        "a stroke that grazes a silhouette or crosses an occluder for a moment makes no bone",
+        thesis=None)
+    max_depth_slope: float = _p(
+        10.0, "4.2.1",
+        "a stroke is also split where two neighbouring placed points lie farther apart along "
+        "the ray than this many times their distance across it (a jump onto another part)",
+        thesis=None)
+    coincident_hits: float = _p(
+        1e-6, "footnote 4",
+        "hits along one ray closer than this (fraction of the mesh scale) are one surface "
+        "layer (a ray through an edge or a vertex reports every face there)",
         thesis=None)
 
 
@@ -59,8 +75,8 @@ class SmoothingParams:
         thesis=None)
     distance: float = _p(
         0.002, "4.2.3",
-        "epsilon: a point farther than this from its chord is moved again (fraction of the "
-        "mesh scale)", thesis=None)
+        "epsilon: a point still farther than this from its chord after a move is moved again "
+        "(fraction of the mesh scale)", thesis=None)
     max_iterations: int = _p(400, "4.2.3", "iteration limit of the smoothing loop")
 
 
@@ -74,24 +90,36 @@ class TopologyParams:
         "is below this")
     min_piece_fraction: float = _p(
         0.1, "4.3",
-        "a split is not made when a piece would be shorter than this fraction of the polyline",
+        "a split is not made when a piece would be shorter than this fraction of the whole "
+        "polyline (a flick at a stroke's end is not a bone)",
         thesis=None)
 
 
 @dataclass(frozen=True)
 class ClusteringParams:
-    """Clustering sketched bones into reference bones (4.4)."""
+    """Clustering sketched bones into reference bones (4.4, merging 4.5)."""
 
     max_angle_deg: float = _p(
         45.0, "4.4", "orientation: bones whose end-to-end lines form at most this angle group")
     overlap_fraction: float = _p(
         0.5, "4.4",
         "overlapping: the closest points on the base bone to the active bone's ends must be "
-        "at least this fraction of either bone's length apart")
+        "at least this fraction of a bone's length apart (which bone: overlap_rule)")
+    overlap_rule: str = _p(
+        "contained", "4.4",
+        "how '50% of the length of either line' reads: 'either' (of the shorter bone's "
+        "length), 'both' (of the longer's) or 'contained' ('either' when the shorter bone's "
+        "ends both fall inside the longer one, 'both' otherwise)",
+        thesis=None, choices=("either", "both", "contained"))
     plane_band: float = _p(
         0.01, "4.4",
         "locality: triangles within this distance of the cutting plane (fraction of the mesh "
         "scale) form a bone's cross-section", thesis=None)
+    locality_stations: int = _p(
+        3, "4.4",
+        "locality is tested at this many points evenly spread along the overlap (1: its "
+        "middle, as in the thesis; 3: also its quarter points, so that strokes fanning out "
+        "from a shared root do not merge) and must hold at every one", thesis=1)
 
 
 @dataclass(frozen=True)
