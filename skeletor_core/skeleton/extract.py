@@ -66,7 +66,8 @@ from scipy.sparse import coo_matrix
 
 from ..params import Params
 from ..types import Mesh, Segmentation, Skeleton
-from . import _lines
+from ..sketch.smoothing import smooth_polyline
+from ..sketch.topology import douglas_peucker_split
 from .geometry import first_hit, move_inside, points_inside, polyline_closest
 from .levelsets import LevelSets, PartMesh, geodesic_distance, level_sets, part_mesh
 
@@ -702,7 +703,12 @@ def _fix_tips_inside(mesh: Mesh, state: _State) -> None:
 
 
 def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
-    """4.2.3 smoothing of every bone at once, constrained to the inside of the mesh."""
+    """4.2.3 smoothing of every bone (the sketch stage's operator), kept inside the mesh.
+
+    Each bone is smoothed with its tips fixed; the nodes that end up outside
+    the mesh go back toward where they were until inside and are fixed there,
+    and the others are smoothed again (at most four rounds).
+    """
     sm = params.smoothing
     lines = []
     for b in state.bones:
@@ -714,14 +720,11 @@ def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
     start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
     pts = np.vstack(lines)
     n = len(pts)
-    idx = np.arange(n)
     first = np.zeros(n, bool)
     last = np.zeros(n, bool)
     first[start] = True
     last[start + sizes - 1] = True
     movable = ~(first | last)
-    prev_idx = np.where(first, idx, idx - 1)
-    next_idx = np.where(last, idx, idx + 1)
     # centroids of bands that lie outside (a concave cross-section) start inside
     ins = np.ones(n, bool)
     ins[movable] = points_inside(mesh, pts[movable])
@@ -733,11 +736,12 @@ def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
     free = movable.copy()
     for _round in range(4):
         cur = pts.copy()
-        for _ in range(sm.max_iterations):
-            cur, moved = _lines.smooth_step(cur, prev_idx, next_idx, free, sm.angle_deg,
-                                            sm.step, eps)
-            if not moved.any():
-                break
+        for s0, m in zip(start, sizes):
+            if m < 3 or not free[s0:s0 + m].any():
+                continue
+            cur[s0:s0 + m] = smooth_polyline(
+                pts[s0:s0 + m], angle_deg=sm.angle_deg, step=sm.step, distance=eps,
+                max_iterations=sm.max_iterations, fixed=~free[s0:s0 + m])
         check = np.flatnonzero(free & np.any(cur != pts, axis=1))
         if len(check) == 0:
             pts = cur
@@ -786,7 +790,7 @@ def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
             continue
         line = np.vstack([state.joints[b.head].position[None], b.nodes,
                           state.joints[b.tail].position[None]])
-        splits = _lines.douglas_peucker_splits(line, angle, frac)
+        splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
         if splits and min_radii > 0:
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0),
                                                                    axis=1))])
