@@ -48,7 +48,7 @@ The steps, per connected mesh component that holds a reference bone:
    segment boundary would, so its kind is ``boundary`` (the report format
    has no other kind for an articulation between two bones of one chain).
 5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
-   their common boundary.  The root of each tree is the junction of its
+   their common boundary (where their bone crosses it, :func:`boundary_centre`).  The root of each tree is the junction of its
    largest part (by area) that has one, or else the centre-most articulation
    joint (least eccentricity along the tree); a boundary joint between two
    1-end parts is not chosen, so that each 1-end part hangs below its
@@ -196,8 +196,11 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         boundary_joint = {}
         for bi in sorted({bi for p in parts_here for bi in ends[p]}):
             b = segmentation.boundaries[bi]
-            kind = "boundary" if b.kind == "segment" else "end"
-            boundary_joint[bi] = state.add_joint(b.centre, kind, b.parts[0])
+            if b.kind == "segment":
+                centre = boundary_centre(mesh, b, [reference_bones[q].points for q in b.parts])
+                boundary_joint[bi] = state.add_joint(centre, "boundary", b.parts[0])
+            else:
+                boundary_joint[bi] = state.add_joint(b.centre, "end", b.parts[0])
         for p in parts_here:
             faces = np.flatnonzero((labels == p) & (comp == c))
             if len(faces) == 0:
@@ -289,6 +292,50 @@ def _contact_score(centre, bone_p, bone_q, polyline_distances) -> float:
         return float(polyline_distances(np.asarray(bone, dtype=np.float64), centre)[0])
 
     return min(d_end(bone_p) + d_line(bone_q), d_line(bone_p) + d_end(bone_q))
+
+
+def boundary_centre(mesh: Mesh, boundary, bones) -> np.ndarray:
+    """The centre of a segment boundary: where the parts' bone crosses it.
+
+    The centre of a cross-section is where the limb's axis passes through
+    it.  The centroid of the boundary loop is that point only when the loop
+    is a planar ring; on the oblique, jagged loops of coarse meshes it falls
+    off the axis.  The reference bones run along the axis (between the first
+    two surface layers, 4.2.1), so the joint is put where one of the two
+    parts' reference bones crosses the loop's least-squares plane, the
+    crossing nearest the loop's centroid; the centroid itself when no bone
+    crosses within a loop radius of it.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    boundary : Boundary
+        A segment boundary.
+    bones : sequence of (N, 3) float64
+        The reference bones of its two parts.
+
+    Returns
+    -------
+    (3,) float64
+    """
+    centre = np.asarray(boundary.centre, dtype=np.float64)
+    pts = mesh.vertices[boundary.loop]
+    if len(pts) < 3:
+        return centre
+    _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+    normal = vt[2]
+    radius = boundary.perimeter / (2 * np.pi)
+    best, best_d = None, radius
+    for bone in bones:
+        bone = np.asarray(bone, dtype=np.float64)
+        sd = (bone - centre) @ normal
+        cross = np.flatnonzero((sd[:-1] * sd[1:] <= 0) & (sd[:-1] != sd[1:]))
+        for i in cross:
+            x = bone[i] + (sd[i] / (sd[i] - sd[i + 1])) * (bone[i + 1] - bone[i])
+            d = float(np.linalg.norm(x - centre))
+            if d < best_d:
+                best, best_d = x, d
+    return centre if best is None else best
 
 
 # --------------------------------------------------------------------------- bones of a part
