@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from skeletor_core import shapes
+
 from .synthetic import (label_by_nearest_polyline, reference_bones_for,
                         segmentation_from_labels)
 
@@ -26,8 +28,15 @@ def l_case(l_tube):
     """The L split at its bend plane (x + y = 0) into two parts."""
     c = l_tube.face_centroids
     labels = (c[:, 0] + c[:, 1] > 0).astype(np.int64)
+    # the strokes' bones follow the tube's axis, split at the bend plane
+    axis = shapes.bent_path(1.0, 1.0, 90.0, 1.5 * 0.15)
+    axis = np.vstack([[0, -1.15, 0], axis[1:-1], [1.15, 0, 0]])
+    side = axis[:, 0] + axis[:, 1] > 0
+    mid = np.array([0.225 * (1 - 2 ** -0.5), -0.225 * (1 - 2 ** -0.5), 0.0])
+    first = np.vstack([axis[~side], mid])
+    second = np.vstack([mid, axis[side]])
     return l_tube, segmentation_from_labels(l_tube, labels), reference_bones_for(
-        l_tube, labels, [[[0, -1.15, 0], [0, 0, 0]], [[0, 0, 0], [1.15, 0, 0]]])
+        l_tube, labels, [first, second])
 
 
 @pytest.fixture(scope="session")
