@@ -33,8 +33,6 @@ The steps, per connected mesh component that holds a reference bone:
      closest points on them), moved onto the reference bone (the bone the
      user drew through a chest or a pelvis is where the limbs attach), and
      each bone is cut at its point nearest the junction and connected to it.
-     A junction within a local radius of one of the part's boundary joints
-     is merged into that joint (the limbs attach at the part's end).
    * a part without any end (a whole component stroked once): the bone runs
      between the two extremities found by a double geodesic sweep, both
      ``end`` joints.
@@ -469,22 +467,8 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         if ins.any():
             cand = allpts[ins]
             jpos = cand[np.argmin(np.linalg.norm(cand - junction, axis=1))]
-    # a junction within a local radius of one of the part's boundary joints is that
-    # joint: the limbs attach at the part's end (a pelvis whose legs meet the spine's
-    # boundary), and two joints there would articulate the same place
-    from .geometry import _vertex_tree
-
-    local_r, _ = _vertex_tree(mesh).query(jpos)
-    near = [np.linalg.norm(state.joints[j].position - jpos) for j in joints]
-    merged = int(np.argmin(near)) if min(near) < local_r else -1
-    if merged >= 0:
-        jj = joints[merged]
-        jpos = state.joints[jj].position
-    else:
-        jj = state.add_joint(jpos, "junction", p)
-    for k, (pl, j) in enumerate(zip(polylines, joints)):
-        if k == merged:
-            continue
+    jj = state.add_joint(jpos, "junction", p)
+    for pl, j in zip(polylines, joints):
         _, seg, t, _ = polyline_closest(pl, jpos)
         keep = pl[1:seg + 1]  # interior nodes up to the cut (the head is the boundary joint)
         if t > 0.5 and seg + 1 < len(pl):
