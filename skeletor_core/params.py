@@ -153,6 +153,10 @@ class SkeletonParams:
         "follows the part's size", thesis=None)
     dp_split_angle_deg: float = _p(
         100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+    dp_min_angle_deg: float = _p(
+        30.0, "6.2.3",
+        "no Douglas-Peucker joint where a bone folds back on itself (angle between its ends "
+        "at the split point below this)", thesis=None)
     dp_min_piece_radii: float = _p(
         2.0, "6.2.3",
         "a Douglas-Peucker joint is inserted only where both pieces are at least this many "

@@ -813,11 +813,20 @@ def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
         b.nodes = pts[s + 1:s + m - 1].copy()
 
 
+def _angle_at(line: np.ndarray, k: int) -> float:
+    u = line[0] - line[k]
+    w = line[-1] - line[k]
+    den = np.linalg.norm(u) * np.linalg.norm(w)
+    return float(np.degrees(np.arccos(np.clip(u @ w / den, -1.0, 1.0)))) if den > 0 else 180.0
+
+
 def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
     """Douglas-Peucker split of bones at large bends: nodes there become joints.
 
     The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
-    checked.  A split is kept only when both pieces it leaves are at least
+    checked.  A split where the bone folds back on itself (an angle below
+    ``dp_min_angle_deg`` between its ends) is not made.  A split is kept
+    only when both pieces it leaves are at least
     ``dp_min_piece_radii`` local radii long (the split point's distance to
     the surface): a bend over less than the limb's thickness is the wobble
     of the level-set centroids where a part is thick, not an articulation.
@@ -838,6 +847,9 @@ def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
         line = np.vstack([state.joints[b.head].position[None], b.nodes,
                           state.joints[b.tail].position[None]])
         splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
+        # a bone folding back on itself (between two boundaries side by side) is no
+        # articulation either
+        splits = [k for k in splits if _angle_at(line, k) >= params.skeleton.dp_min_angle_deg]
         if splits and min_radii > 0:
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0),
                                                                    axis=1))])
