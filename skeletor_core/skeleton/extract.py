@@ -619,11 +619,12 @@ def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
     put there, where the user's stroke ended.
     """
     d = geodesic_distance(pm, loop)
-    if not np.isfinite(d).any():
-        return
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     far_ref = ref[0] if (np.linalg.norm(ref[0] - centre) > np.linalg.norm(ref[-1] - centre)) \
         else ref[-1]
+    if not np.isfinite(d).any() or len(pm.faces) < 8:
+        _stub_bone(mesh, pm, p, joint, far_ref, state)
+        return
     fin = np.isfinite(d)
     length = float(d[fin].max())
     ls = level_sets(pm, d, _band_count(length, area, pm, sp))
@@ -638,6 +639,7 @@ def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
         chain = chain2
     chain = _cut_at(np.vstack([centre[None], chain]), far_ref)[1:]
     if len(chain) == 0:
+        _stub_bone(mesh, pm, p, joint, far_ref, state)
         return
     end = chain[-1]
     if _inside_part(mesh, pm, far_ref, end):
@@ -663,6 +665,19 @@ def _inside_part(mesh: Mesh, pm: PartMesh, point, axis_point) -> bool:
     if pm.local([int(v)])[0] < 0 or depth < 0.3 * axis_depth:
         return False
     return bool(points_inside(mesh, point[None])[0])
+
+
+def _stub_bone(mesh: Mesh, pm: PartMesh, p: int, joint: int, far_ref, state: _State) -> None:
+    """A part too small for a level-set diagram still gets its bone: from its
+    boundary joint to where its stroke ends (or the part's centroid, inside)."""
+    end = np.asarray(far_ref, dtype=np.float64)
+    if not points_inside(mesh, end[None])[0]:
+        centroid = (pm.positions.mean(axis=0))[None]
+        end = move_inside(mesh, centroid, toward=state.joints[joint].position[None])[0]
+    if np.linalg.norm(end - state.joints[joint].position) <= 1e-12 * mesh.scale:
+        return
+    t = state.add_joint(end, "end", p)
+    state.bones.append(_Bone(p, joint, t, np.zeros((0, 3))))
 
 
 def _leaf_toward(ls: LevelSets, source: int, point) -> int:
