@@ -112,13 +112,15 @@ def models():
         rig = SHARED / "rignet" / f"{mid}_ori_rig.txt"
         if mesh.exists() and rig.exists():
             j, b = load_rignet_rig(rig)
-            out.append((mid, mesh, j, b, SHARED / "rignet" / "sketches" / f"{mid}.{{}}.sketch.json"))
+            sketches = SHARED / "rignet" / "sketches" / f"{mid}.{{}}.sketch.json"
+            out.append((mid, mesh, j, b, sketches))
     for name in RIGGED:
         mesh = SHARED / "rigged" / f"{name}.obj"
         rig = SHARED / "rigged" / f"{name}.tgf"
         if mesh.exists() and rig.exists():
             j, b = load_tgf(rig)
-            out.append((name, mesh, j, b, SHARED / "rigged" / "sketches" / f"{name}.{{}}.sketch.json"))
+            sketches = SHARED / "rigged" / "sketches" / f"{name}.{{}}.sketch.json"
+            out.append((name, mesh, j, b, sketches))
     return out
 
 

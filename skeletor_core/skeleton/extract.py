@@ -48,8 +48,9 @@ The steps, per connected mesh component that holds a reference bone:
    segment boundary would, so its kind is ``boundary`` (the report format
    has no other kind for an articulation between two bones of one chain).
 5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
-   their common boundary (where their bone crosses it, :func:`boundary_centre`).  The root of each tree is the junction of its
-   largest part (by area) that has one, or else the centre-most articulation
+   their common boundary (where their bone crosses it, :func:`boundary_centre`).
+   The root of each tree is the junction of its largest part (by area) that
+   has one, or else the centre-most articulation
    joint (least eccentricity along the tree); a boundary joint between two
    1-end parts is not chosen, so that each 1-end part hangs below its
    boundary joint and can turn rigidly about it.  Joints are numbered
@@ -778,7 +779,7 @@ def _smooth_bones(mesh: Mesh, state: _State, params: Params) -> None:
                                 state.joints[b.tail].position[None]]))
     if not lines:
         return
-    sizes = np.array([len(l) for l in lines])
+    sizes = np.array([len(line) for line in lines])
     start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
     pts = np.vstack(lines)
     n = len(pts)

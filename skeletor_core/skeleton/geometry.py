@@ -93,8 +93,6 @@ def move_inside(mesh: Mesh, points, toward=None, inside=None) -> np.ndarray:
         todo = np.flatnonzero(~inside)
     if len(todo) == 0:
         return pts
-    from scipy.spatial import cKDTree
-
     tree = _vertex_tree(mesh)
     _, vid = tree.query(pts[todo])
     nrm = mesh.vertex_normals[vid]

@@ -298,12 +298,12 @@ def _node_weights(skeleton: Skeleton, chains: _Chains, part: int, nodes: np.ndar
         if not lst:
             lst.append((nd, nd))
         segs.append(lst)
-    counts = np.array([len(l) for l in segs])
+    counts = np.array([len(lst) for lst in segs])
     cnt = counts[k]
 
     def seg_arrays(slot):
-        wj = np.array([l[min(slot, len(l) - 1)][0] for l in segs], dtype=np.int64)
-        other = np.array([l[min(slot, len(l) - 1)][1] for l in segs], dtype=np.int64)
+        wj = np.array([lst[min(slot, len(lst) - 1)][0] for lst in segs], dtype=np.int64)
+        other = np.array([lst[min(slot, len(lst) - 1)][1] for lst in segs], dtype=np.int64)
         d = pos[other] - pos[nodes]
         ln = np.linalg.norm(d, axis=1)
         dn = np.divide(d, ln[:, None], out=np.zeros_like(d), where=ln[:, None] > 0)
@@ -522,7 +522,6 @@ def _merge_top(j: np.ndarray, w: np.ndarray):
 
 def _finish(joints, weights, nearest, max_inf) -> SkinWeights:
     """Merge duplicate joints, keep the largest ``max_inf``, renormalise, sort."""
-    n = len(joints)
     # merge duplicates (a joint may appear in two slots)
     for a in range(MAX_INFLUENCES):
         for b in range(a + 1, MAX_INFLUENCES):

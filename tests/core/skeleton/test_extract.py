@@ -108,8 +108,8 @@ def test_sharp_bend_in_one_part_is_split_by_douglas_peucker():
     mesh = shapes.bent_tube(1.0, 1.0, 120.0, radius=0.15)
     labels = np.zeros(mesh.n_faces, dtype=np.int64)
     d2 = np.array([np.sin(np.radians(120)), np.cos(np.radians(120)), 0.0])
-    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, [[[0, -1.15, 0], [0, 0, 0], 1.15 * d2]]))
+    bones = reference_bones_for(mesh, labels, [[[0, -1.15, 0], [0, 0, 0], 1.15 * d2]])
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels), bones)
     art = _articulations(sk)
     inner = [j for j in art if sk.kinds[j] != "end"]
     assert len(inner) == 1, [sk.kinds[j] for j in art]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
 from skeletor_core.skeleton.metrics import (bone_directions, joint_axes, skin_mapping_error,
                                             smoothness_error)
 from skeletor_core.types import Skeleton, SkinWeights
