@@ -7,26 +7,39 @@ neighbours: a vertex follows the bone segments that meet at its node, with
 weights that change smoothly along the bone.
 
 A weight on joint ``j`` means "follows the segment ``parent(j) -> j``" (the
-:class:`~skeletor_core.types.Pose` convention).  At a node ``n`` the
-candidate segments are the ones incident to ``n``:
+:class:`~skeletor_core.types.Pose` convention).  The thesis gives no formula
+for the ``w_j``; the weights here are built in two layers.
+
+Within a bone (Eq. 6.2.2's neighbours of the vertex's node), among the
+node's segments of the vertex's own part:
 
 * one segment (a tip of a bone): weight 1 on it;
-* two segments of the same bone (a node, a joint inside a chain): with ``s``
-  the vertex's position along the bone, -1 at the middle of the segment
-  before ``n`` and +1 at the middle of the segment after it, the segment
-  after gets ``smoothstep((s + 1) / 2)`` and the one before the rest, so the
-  weights are continuous from one node's cell to the next;
-* three or more segments (a junction): each gets
-  ``max(u_s, 0)^4`` (normalised), ``u_s`` the vertex's projection on the
-  segment in half-lengths, so a vertex follows the branch it lies along.
+* two segments of the same bone (a node): with ``s`` the vertex's position
+  along the bone, -1 at the middle of the segment before the node and +1 at
+  the middle of the one after it, the segment after gets
+  ``smoothstep((s + 1) / 2)`` and the one before the rest, so the weights are
+  continuous from one node's cell to the next (a bone can bend node by node,
+  the snake-like control the thesis wants for tails);
+* two segments of different bones (a joint inside a part): the side the
+  vertex is on; the articulation blend below takes over;
+* three or more segments (a junction): each gets ``max(u_s, 0)^4``
+  (normalised), ``u_s`` the vertex's projection on the segment in
+  half-lengths, so a vertex follows the branch it lies along.
 
-Across a boundary between two parts the blend zone lies on the parent side:
-the child part's vertices (the boundary loop included) follow only the child
-part's own segments, and the parent part's vertices near the boundary joint
-blend from the parent segment to the child's first segment, reaching the
-child's weight exactly at the boundary.  So turning a 1-end part (a hand, the
-head) about its boundary joint moves all its vertices rigidly, and the
-weights still change smoothly across the boundary.
+Across articulations, over a zone of ``params.skinning.blend_radii`` local
+radii:
+
+* at a part boundary the zone lies on the parent side: the child part's
+  vertices (the boundary loop included) follow only the child part's own
+  segments, and the parent part's vertices blend toward the child's first
+  segment by their geodesic distance over the parent part from the boundary
+  loop, fully at the loop (where several loops of one part meet, the share
+  is the strongest loop's falloff split among them by inverse distance).  So
+  turning a 1-end part (a hand, the head) about its boundary joint moves all
+  its vertices rigidly, and the weights still change smoothly across the
+  boundary;
+* at a Douglas-Peucker joint inside a part the two bones share half and half
+  at the joint, measured across the plane bisecting them there.
 
 At most four influences per vertex; weights sum to 1.  Parts of components
 without a skeleton (props, loose clothing with no reference bone on them) and
