@@ -213,9 +213,33 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
                         [boundary_joint[bi] for bi in ends[p]], reference_bones[p], state, sp)
 
     _fix_tips_inside(mesh, state)
+    _drop_crowded_nodes(state)
     _smooth_bones(mesh, state, params)
     _split_bones(mesh, state, params)
     return _assemble(mesh, state)
+
+
+def _drop_crowded_nodes(state: _State, fraction: float = 0.4) -> None:
+    """Drop bone nodes closer than ``fraction`` of the bone's median spacing to the
+    previous point (or to the tail): where a chain was cut at a junction or at the
+    end of its stroke, a node can sit right next to a joint, and the kink there is
+    too short for the smoothing's distance test to straighten."""
+    for b in state.bones:
+        if len(b.nodes) == 0:
+            continue
+        line = np.vstack([state.joints[b.head].position[None], b.nodes,
+                          state.joints[b.tail].position[None]])
+        seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+        limit = fraction * float(np.median(seg))
+        keep = []
+        last = line[0]
+        for q in b.nodes:
+            if np.linalg.norm(q - last) >= limit:
+                keep.append(q)
+                last = q
+        while keep and np.linalg.norm(keep[-1] - line[-1]) < limit:
+            keep.pop()
+        b.nodes = np.array(keep).reshape(-1, 3)
 
 
 # --------------------------------------------------------------------------- part types
