@@ -213,8 +213,11 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
                         [boundary_joint[bi] for bi in ends[p]], reference_bones[p], state, sp)
 
     _fix_tips_inside(mesh, state)
+    # smoothing draws nodes together at sharp turns: thin them out and smooth again
+    for _ in range(2):
+        _drop_crowded_nodes(state)
+        _smooth_bones(mesh, state, params)
     _drop_crowded_nodes(state)
-    _smooth_bones(mesh, state, params)
     _split_bones(mesh, state, params)
     return _assemble(mesh, state)
 
