@@ -132,3 +132,16 @@ def test_shared_models_rig(name):
     mesh = load_mesh(mesh_path)
     result = _rig(mesh, read_sketch(sketch))
     _check_rig(mesh, result)
+
+
+@pytest.mark.shared_data
+@pytest.mark.parametrize("mid", ["1", "181", "381"])
+def test_psb_joints_lie_inside_watertight_meshes(mid):
+    from skeletor_core.io import load_mesh, read_sketch
+
+    mesh = load_mesh(shared_data("psb", f"{mid}.off"))
+    result = _rig(mesh, read_sketch(shared_data("psb", "sketches", f"{mid}.sketch.json")))
+    _check_rig(mesh, result)
+    assert mesh.is_watertight
+    assert len(result.skeleton.roots) == 1
+    assert mesh.trimesh().contains(result.skeleton.positions).all()
