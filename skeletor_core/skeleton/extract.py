@@ -33,6 +33,9 @@ The steps, per connected mesh component that holds a reference bone:
      closest points on them), moved onto the reference bone (the bone the
      user drew through a chest or a pelvis is where the limbs attach), and
      each bone is cut at its point nearest the junction and connected to it.
+     Ends that reach the drawn bone far apart (the legs and the arms of a
+     torso stroked from pelvis to neck) get a junction per group, linked
+     along the drawn bone (:func:`_attachment_groups`).
    * a part without any end (a whole component stroked once): the bone runs
      between the two extremities found by a double geodesic sweep, both
      ``end`` joints.
@@ -481,31 +484,26 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
             if dist > far_from_free:
                 far_from_free = dist
                 free_chain = _chain(ls, src, _leaf_toward(ls, src, free))
-    # the least-distance point of the part's bones (the one from every end and the
-    # one the user drew for it), taken on the drawn bone: the user's bone through
-    # a multiple-end part (a chest, a pelvis) is where its limbs attach
     ref = np.asarray(ref_bone.points, dtype=np.float64)
-    junction = _junction_point(polylines + [ref])
-    junction = polyline_closest(ref, junction)[0]
-    jpos = junction
-    if not points_inside(mesh, junction[None])[0]:
-        # the least-distance point fell outside a concave part: take the nearest inside node
-        allpts = np.vstack([pl[1:] for pl in polylines])
-        ins = points_inside(mesh, allpts)
-        if ins.any():
-            cand = allpts[ins]
-            jpos = cand[np.argmin(np.linalg.norm(cand - junction, axis=1))]
-    jj = state.add_joint(jpos, "junction", p)
-    for pl, j in zip(polylines, joints):
-        _, seg, t, _ = polyline_closest(pl, jpos)
-        keep = pl[1:seg + 1]  # interior nodes up to the cut (the head is the boundary joint)
-        if t > 0.5 and seg + 1 < len(pl):
-            keep = pl[1:seg + 2]
-        spacing = np.linalg.norm(np.diff(pl, axis=0), axis=1).mean() if len(pl) > 1 else 0.0
-        keep = keep[np.linalg.norm(keep - jpos, axis=1) > 0.5 * spacing]
-        state.bones.append(_Bone(p, j, jj, keep))
+    groups = _attachment_groups(polylines, ref, area)
+    junctions = []  # (joint index, position, arc position on the reference bone)
+    for members in groups:
+        # the least-distance point of the group's bones and the one the user drew
+        # for the part, taken on the drawn bone: the user's bone through a
+        # multiple-end part (a chest, a pelvis) is where its limbs attach
+        jpos = _junction_position(mesh, [polylines[k] for k in members], ref)
+        jj = state.add_joint(jpos, "junction", p)
+        junctions.append((jj, jpos, _arc_position(ref, jpos)))
+        for k in members:
+            state.bones.append(_Bone(p, joints[k], jj, _trim_at(polylines[k], jpos)))
+    # junctions along the part's bone are linked by it, in order
+    junctions.sort(key=lambda x: x[2])
+    for (ja, pa, sa), (jb, pb, sb) in zip(junctions[:-1], junctions[1:]):
+        state.bones.append(_Bone(p, ja, jb, _ref_between(ref, sa, sb)))
     if free_chain is not None and len(free_chain) >= 1:
-        # from the junction along the diagram to where the part's stroke ends
+        # from the junction nearest the free end along the diagram to where the
+        # part's stroke ends
+        jj, jpos, _ = min(junctions, key=lambda x: np.linalg.norm(x[1] - free))
         _, seg, t, _ = polyline_closest(free_chain, jpos) if len(free_chain) > 1 else (
             None, 0, 0.0, None)
         tail = free_chain[seg + 1:] if len(free_chain) > 1 else free_chain
@@ -517,6 +515,96 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
                 tail = np.vstack([tail, free[None]])
             t_end = state.add_joint(end, "end", p)
             state.bones.append(_Bone(p, jj, t_end, tail[:-1]))
+
+
+def _arc_position(line: np.ndarray, point) -> float:
+    """Arc length along a polyline of its point nearest ``point``."""
+    _, seg, t, _ = polyline_closest(line, np.asarray(point, dtype=np.float64))
+    lengths = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    return float(lengths[:seg].sum() + t * lengths[seg]) if len(lengths) else 0.0
+
+
+def _ref_between(ref: np.ndarray, sa: float, sb: float) -> np.ndarray:
+    """The reference bone's points strictly between arc positions ``sa < sb``."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
+    sel = (arc > sa) & (arc < sb)
+    return ref[sel].copy()
+
+
+def _attachment_groups(polylines: list, ref: np.ndarray, area: float) -> list:
+    """Group the ends of a multiple-end part by where their bones reach its drawn bone.
+
+    Each end's bone meets the part's reference bone somewhere along it (its
+    point nearest the reference bone).  Ends whose meeting points lie close
+    together share one junction; groups farther apart than a quarter of the
+    bone and two part radii get a junction each, linked along the bone: a
+    torso stroked from the pelvis to the neck gets a junction where the legs
+    attach and another where the arms do.  A group of a single end joins its
+    nearest group (a junction joins three or more bones).
+    """
+    n = len(polylines)
+    length = float(np.linalg.norm(np.diff(ref, axis=0), axis=1).sum())
+    if n < 2 or length <= 0:
+        return [list(range(n))]
+    from .geometry import polyline_distances
+
+    pos = []
+    for pl in polylines:
+        d = polyline_distances(ref, pl)
+        pos.append(_arc_position(ref, pl[int(np.argmin(d))]))
+    pos = np.array(pos)
+    radius = area / (2 * np.pi * length)
+    gap = max(0.25 * length, 2.0 * radius)
+    order = np.argsort(pos)
+    groups = [[int(order[0])]]
+    for a, b in zip(order[:-1], order[1:]):
+        if pos[b] - pos[a] > gap:
+            groups.append([int(b)])
+        else:
+            groups[-1].append(int(b))
+    # single ends join the nearest group
+    changed = True
+    while changed and len(groups) > 1:
+        changed = False
+        for gi, g in enumerate(groups):
+            if len(g) == 1:
+                centre = pos[g[0]]
+                others = [(abs(np.mean(pos[h]) - centre), hi) for hi, h in enumerate(groups)
+                          if hi != gi]
+                target = min(others)[1]
+                groups[target] = groups[target] + g
+                groups.pop(gi)
+                changed = True
+                break
+    return groups
+
+
+def _junction_position(mesh: Mesh, polylines: list, ref: np.ndarray) -> np.ndarray:
+    """The least-distance point of the bones and the reference bone, on the reference bone.
+
+    Inside the mesh: a point that falls outside a concave part is replaced by
+    the nearest bone point inside.
+    """
+    junction = _junction_point(polylines + [ref])
+    junction = polyline_closest(ref, junction)[0]
+    if points_inside(mesh, junction[None])[0]:
+        return junction
+    allpts = np.vstack([pl[1:] for pl in polylines if len(pl) > 1] + [ref])
+    ins = points_inside(mesh, allpts)
+    if ins.any():
+        cand = allpts[ins]
+        return cand[np.argmin(np.linalg.norm(cand - junction, axis=1))]
+    return junction
+
+
+def _trim_at(pl: np.ndarray, jpos: np.ndarray) -> np.ndarray:
+    """The interior nodes of an end's bone up to its point nearest the junction."""
+    _, seg, t, _ = polyline_closest(pl, jpos)
+    keep = pl[1:seg + 1]  # the head is the boundary joint
+    if t > 0.5 and seg + 1 < len(pl):
+        keep = pl[1:seg + 2]
+    spacing = np.linalg.norm(np.diff(pl, axis=0), axis=1).mean() if len(pl) > 1 else 0.0
+    return keep[np.linalg.norm(keep - jpos, axis=1) > 0.5 * spacing]
 
 
 def _free_end(boundaries: list, ref_bone, area: float):
