@@ -532,10 +532,10 @@ def _ref_between(ref: np.ndarray, sa: float, sb: float) -> np.ndarray:
 
 
 def _attachment_groups(polylines: list, ref: np.ndarray, area: float) -> list:
-    """Group the ends of a multiple-end part by where their bones reach its drawn bone.
+    """Group the ends of a multiple-end part by where they sit along its drawn bone.
 
-    Each end's bone meets the part's reference bone somewhere along it (its
-    point nearest the reference bone).  Ends whose meeting points lie close
+    Each end (its boundary centre, the first point of its bone) faces the
+    part's reference bone somewhere along it.  Ends whose places lie close
     together share one junction; groups farther apart than a quarter of the
     bone and two part radii get a junction each, linked along the bone: a
     torso stroked from the pelvis to the neck gets a junction where the legs
@@ -546,13 +546,7 @@ def _attachment_groups(polylines: list, ref: np.ndarray, area: float) -> list:
     length = float(np.linalg.norm(np.diff(ref, axis=0), axis=1).sum())
     if n < 2 or length <= 0:
         return [list(range(n))]
-    from .geometry import polyline_distances
-
-    pos = []
-    for pl in polylines:
-        d = polyline_distances(ref, pl)
-        pos.append(_arc_position(ref, pl[int(np.argmin(d))]))
-    pos = np.array(pos)
+    pos = np.array([_arc_position(ref, pl[0]) for pl in polylines])
     radius = area / (2 * np.pi * length)
     gap = max(0.25 * length, 2.0 * radius)
     order = np.argsort(pos)
