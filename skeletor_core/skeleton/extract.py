@@ -488,10 +488,19 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
     groups = _attachment_groups(polylines, ref, area)
     junctions = []  # (joint index, position, arc position on the reference bone)
     for members in groups:
-        # the least-distance point of the group's bones and the one the user drew
-        # for the part, taken on the drawn bone: the user's bone through a
-        # multiple-end part (a chest, a pelvis) is where its limbs attach
-        jpos = _junction_position(mesh, [polylines[k] for k in members], ref)
+        if len(groups) == 1:
+            # the least-distance point of the part's bones and the one the user drew
+            # for it, taken on the drawn bone: the user's bone through a
+            # multiple-end part (a chest, a pelvis) is where its limbs attach
+            jpos = _junction_position(mesh, [polylines[k] for k in members], ref)
+        else:
+            # each end's bone crosses the whole part, so the bones of one group meet
+            # the others' far from the group: its junction is the drawn bone's point
+            # facing the group's ends
+            arc = float(np.mean([_arc_position(ref, polylines[k][0]) for k in members]))
+            jpos = _point_at_arc(ref, arc)
+            if not points_inside(mesh, jpos[None])[0]:
+                jpos = _junction_position(mesh, [polylines[k] for k in members], ref)
         jj = state.add_joint(jpos, "junction", p)
         junctions.append((jj, jpos, _arc_position(ref, jpos)))
         for k in members:
@@ -522,6 +531,13 @@ def _arc_position(line: np.ndarray, point) -> float:
     _, seg, t, _ = polyline_closest(line, np.asarray(point, dtype=np.float64))
     lengths = np.linalg.norm(np.diff(line, axis=0), axis=1)
     return float(lengths[:seg].sum() + t * lengths[seg]) if len(lengths) else 0.0
+
+
+def _point_at_arc(line: np.ndarray, s: float) -> np.ndarray:
+    """The point at arc length ``s`` along a polyline (clamped to its ends)."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    s = float(np.clip(s, 0.0, arc[-1]))
+    return np.array([np.interp(s, arc, line[:, k]) for k in range(line.shape[1])])
 
 
 def _ref_between(ref: np.ndarray, sa: float, sb: float) -> np.ndarray:

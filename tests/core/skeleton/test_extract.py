@@ -151,8 +151,13 @@ def test_mannequin_structure(mannequin_case):
     mesh, seg, bones, names = mannequin_case
     sk = extract_skeleton(mesh, seg, bones)
     kinds = np.array(sk.kinds)
-    # one junction in the spine part, which is the root
-    assert (kinds == "junction").sum() == 1
+    # two junctions in the spine part: where the legs attach (the pelvis) and where
+    # the arms and the head do (the chest); the root is one of them
+    junctions = np.flatnonzero(kinds == "junction")
+    assert len(junctions) == 2
+    assert np.all(sk.parts[junctions] == names.index("spine"))
+    heights = np.sort(sk.positions[junctions, 1])
+    assert abs(heights[0] - 0.92) < 0.08 and abs(heights[1] - 1.33) < 0.1
     assert kinds[0] == "junction" and sk.parts[0] == names.index("spine")
     # free ends: head, two hands, two feet
     assert (kinds == "end").sum() == 5
