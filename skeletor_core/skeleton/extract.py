@@ -20,41 +20,55 @@ The steps, per connected mesh component that holds a reference bone:
    the bone is the chain of nodes from the boundary's centre outward along the
    Reeb graph of the bands (:mod:`.levelsets`).
 
-   * 1-end part: from its boundary to its far end (the farthest piece), where
-     an ``end`` joint is placed.
-   * 2-end part: the field is ``d_A / (d_A + d_B)`` of the distances from the
-     two loops, whose level sets start on one boundary and end on the other,
-     so the bone runs from one boundary centre to the other with every node
-     on a closed cross-section (a distance from one loop alone would cut the
-     far boundary obliquely).
+   The far end of a part is where its reference bone points: the thesis'
+   bone structure is the reference bone's (6.2.2), so the bone follows the
+   branch of the diagram the drawn bone goes to (the snout, not an ear) and
+   stops where the drawn bone stops; when the drawn bone's end lies well
+   inside the part, the end joint is put there.
+
+   * 1-end part: from its boundary to its far end, where an ``end`` joint is
+     placed.  The level sets of one loop reach the far cap obliquely when
+     the part bends, so the bone's last half comes from a second diagram,
+     the distance from the tip (found by following the body's direction out
+     of the mesh), each half from the diagram whose source is near.
+   * 2-end part: from one boundary centre to the other, the first half from
+     the first loop's diagram and the second from the other's.
    * multiple-end part: a bone from every end toward the part's far side; the
      junction joint is the point with the least summed distance to all these
      bones and the part's reference bone (a Weiszfeld iteration over the
      closest points on them), moved onto the reference bone (the bone the
      user drew through a chest or a pelvis is where the limbs attach), and
      each bone is cut at its point nearest the junction and connected to it.
-     Ends that reach the drawn bone far apart (the legs and the arms of a
-     torso stroked from pelvis to neck) get a junction per group, linked
-     along the drawn bone (:func:`_attachment_groups`).
+     Ends that sit far apart along the drawn bone (the legs and the arms of
+     a torso stroked from pelvis to neck) get a junction per group, linked
+     along the drawn bone (:func:`_attachment_groups`).  When every boundary
+     sits at one end of the drawn bone, its other end is a free end with a
+     bone of its own from the junction (:func:`_free_end`).
    * a part without any end (a whole component stroked once): the bone runs
-     between the two extremities found by a double geodesic sweep, both
-     ``end`` joints.
-3. **Smoothing** (6.2.3) of every bone with the 4.2.3 operator (tips fixed),
-   constrained so that no node leaves the mesh: a node that the smoothing
-   moved outside goes back toward its position before smoothing until it is
-   inside and stays there while the others continue.  Centroids that lie
-   outside to begin with (the band of a bent, concave part) are first moved
-   inside.
-4. **Douglas-Peucker split** (4.3 as used in 6.2.3): where a bone bends by
-   more than ``dp_split_angle_deg`` a node becomes a joint (the ankle of
-   Figure 4-8).  Such a joint splits the part's bone in two exactly as a
-   segment boundary would, so its kind is ``boundary`` (the report format
-   has no other kind for an articulation between two bones of one chain).
+     between the part's two tips (a double geodesic sweep, refined along the
+     body's direction), cut where the drawn bone's ends are, both ``end``
+     joints.
+   * a part too small for a diagram: a bone from its boundary to where its
+     stroke ends.
+3. **Smoothing** (6.2.3) of every bone with the 4.2.3 operator of the
+   sketch stage (tips fixed), constrained so that no node leaves the mesh: a
+   node that the smoothing moved outside goes back toward its position before
+   smoothing until it is inside and stays there while the others continue.
+   Centroids that lie outside to begin with (the band of a bent, concave
+   part) are first moved inside; nodes crowded next to a joint are thinned
+   out before and between two smoothing passes.
+4. **Douglas-Peucker split** (4.3 as used in 6.2.3) of the bones of 1-end
+   and 2-end parts: where a bone bends by more than ``dp_split_angle_deg`` a
+   node becomes a joint (the ankle of Figure 4-8), unless a piece would be
+   shorter than ``dp_min_piece_radii`` local radii or the bone folds back on
+   itself.  Such a joint splits the part's bone in two exactly as a segment
+   boundary would, so its kind is ``boundary`` (the report format has no
+   other kind for an articulation between two bones of one chain).
 5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
    their common boundary (where their bone crosses it, :func:`boundary_centre`).
    The root of each tree is the junction of its largest part (by area) that
-   has one, or else the centre-most articulation
-   joint (least eccentricity along the tree); a boundary joint between two
+   has one, or else the centre-most articulation joint (least eccentricity
+   along the tree); a boundary joint between two
    1-end parts is not chosen, so that each 1-end part hangs below its
    boundary joint and can turn rigidly about it.  Joints are numbered
    breadth-first from the root, so parents come before their children.
