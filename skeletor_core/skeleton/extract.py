@@ -349,7 +349,11 @@ def boundary_centre(mesh: Mesh, boundary, bones) -> np.ndarray:
     two surface layers, 4.2.1), so the joint is put where one of the two
     parts' reference bones crosses the loop's least-squares plane, the
     crossing nearest the loop's centroid; the centroid itself when no bone
-    crosses within a loop radius of it.
+    crosses within a loop radius of it.  When both parts' reference bones
+    end within a loop radius of that point, the user drew two bones meeting
+    there (Figure 4-9a's adjacent bones) and the joint is the middle of their
+    two ends: the segmentation decides which parts meet and roughly where,
+    the strokes where exactly.
 
     Parameters
     ----------
@@ -380,7 +384,21 @@ def boundary_centre(mesh: Mesh, boundary, bones) -> np.ndarray:
             d = float(np.linalg.norm(x - centre))
             if d < best_d:
                 best, best_d = x, d
-    return centre if best is None else best
+    point = centre if best is None else best
+    # where both parts' strokes end within a loop radius of it, the user drew the
+    # two bones meeting there (adjacent bones, Figure 4-9a): the joint is the
+    # middle of the two bone ends
+    ends = []
+    for bone in bones:
+        bone = np.asarray(bone, dtype=np.float64)
+        e = np.array([bone[0], bone[-1]])
+        d = np.linalg.norm(e - point, axis=1)
+        if d.min() > radius:
+            return point
+        ends.append(e[int(np.argmin(d))])
+    if len(ends) == 2:
+        return 0.5 * (ends[0] + ends[1])
+    return point
 
 
 # --------------------------------------------------------------------------- bones of a part

@@ -98,12 +98,14 @@ def test_weights_change_smoothly_across_part_boundaries(rigs, name):
     for b in seg.boundaries:
         if b.kind != "segment":
             continue
-        j = int(np.argmin(np.linalg.norm(sk.positions - b.centre, axis=1)))
-        host = int(sk.parts[j])
-        child = [q for q in b.parts if q != host]
-        if len(child) != 1:
+        # the joint where the two parts' segments meet; its own segment is the host's
+        link = [j for j in range(sk.n_joints) if sk.parents[j] >= 0
+                and {int(sk.parts[j])} | {int(sk.parts[c]) for c in sk.children[j]}
+                == set(b.parts)]
+        if len(link) != 1:
             continue
-        child = child[0]
+        host = int(sk.parts[link[0]])
+        child = [q for q in b.parts if q != host][0]
         pair = (1 << host) | (1 << child)
         # edges at the loop whose vertices touch only these two parts
         at = (np.isin(e[:, 0], b.loop) | np.isin(e[:, 1], b.loop))
