@@ -70,6 +70,8 @@ def run(args) -> dict:
         raise SkeletorError("--posed and --animate need --pose POSE.json")
     if args.posed and args.until != "skinning":
         raise SkeletorError("--posed needs the whole rig (drop --until)")
+    if args.out and args.until != "skinning":
+        raise SkeletorError("--out needs the whole rig (drop --until)")
     t0 = time.perf_counter()
     loaded = load_mesh_detailed(args.mesh)
     t_load = time.perf_counter() - t0
