@@ -6,7 +6,13 @@ articulation only + animation + part colours), run the Khronos validator on
 all of them in one go, and print errors, warnings, file sizes, export and
 import times (medians of several runs) and round-trip errors.
 
-    python benchmarks/gltf_export.py [--runs 3] [--keep DIR] [ID ...]
+    python benchmarks/gltf_export.py [--runs 3] [--keep DIR] [--blender] [ID ...]
+
+With ``--blender`` (Blender on the PATH, a manual check) the first model's
+animated all-joints export is also imported headless in Blender
+(``tools/blender_check.py``): the bone and vertex-group counts are printed and
+Blender's evaluated mesh at the last frame is compared with linear blend
+skinning of the pose.
 
 Needs the rig stages (sketch, segmentation, skeleton, skinning) and the
 validator (``npm ci`` in tools/gltf-validator).
@@ -62,16 +68,49 @@ def bone_pose(skeleton, degrees: float = 30.0) -> Pose:
     return Pose(rot)
 
 
+def blender_check(path, mesh, skel, weights, pose) -> None:
+    """Import ``path`` in Blender, print its counts and its deformation error against LBS."""
+    import json
+    import subprocess
+
+    from skeletor_core.io.gltf import _pose_transforms, _skin_vertices
+
+    npy = path.with_suffix(".blender.npy")
+    proc = subprocess.run(["blender", "-b", "--factory-startup", "--python",
+                           str(ROOT / "tools" / "blender_check.py"), "--", str(path), str(npy)],
+                          capture_output=True, text=True, timeout=600)
+    line = [x for x in proc.stdout.splitlines() if x.startswith("BLENDER_CHECK ")]
+    if not line:
+        print("blender check failed:", proc.stdout[-2000:], proc.stderr[-2000:])
+        return
+    info = json.loads(line[0].split(" ", 1)[1])
+    print(f"\nBlender {info['blender']} on {path.name}: {info['armatures']} armature, bones "
+          f"{info['bones']}, vertex groups {info['vertex_groups']}, vertices {info['vertices']}, "
+          f"actions {info['actions']}, colour attributes {info['colour_attributes']}")
+    b = np.load(npy)
+    if b.shape != mesh.vertices.shape:
+        print(f"Blender's mesh has {len(b)} vertices, ours {mesh.n_vertices}")
+        return
+    y_up = np.c_[b[:, 0], b[:, 2], -b[:, 1]]  # Blender is Z up
+    want = _skin_vertices(mesh.vertices, weights, _pose_transforms(skel, pose))
+    err = np.abs(y_up - want).max()
+    print(f"Blender's posed mesh at frame {info.get('evaluated_frame')} vs LBS of the pose: "
+          f"max |diff| {err:.2e} (mesh size {mesh.scale:.3f}), same vertex order")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("ids", nargs="*", default=list(RIGNET_IDS))
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--keep", help="write the exports here instead of a temporary folder")
+    ap.add_argument("--blender", action="store_true",
+                    help="also import one export in Blender and compare its deformation")
     args = ap.parse_args(argv)
     out_dir = Path(args.keep or tempfile.mkdtemp(prefix="gltf_bench_"))
     out_dir.mkdir(parents=True, exist_ok=True)
 
     rows = []
+    blender_case = None
     for model in args.ids:
         mesh = load_mesh(SHARED_DATA / "rignet" / f"{model}_remesh.obj")
         session = read_sketch(SHARED_DATA / "rignet" / "sketches" / f"{model}.careful.sketch.json")
@@ -79,6 +118,8 @@ def main(argv=None) -> int:
         skel, weights, seg = result.skeleton, result.weights, result.segmentation
         pose = bone_pose(skel)
         n_art = articulation_rig(skel)[0].n_joints
+        if blender_case is None:
+            blender_case = (out_dir / f"{model}.all+anim+colours.glb", mesh, skel, weights, pose)
         for name, kw in VARIANTS.items():
             path = out_dir / f"{model}.{name}.glb"
             times = []
@@ -125,6 +166,8 @@ def main(argv=None) -> int:
         for m in s["messages"]:
             print(f"{'':>8}{m['severity']} {m['code']} {m['pointer']}: {m['message']}")
     print(f"\n{len(rows)} files, {bad} errors+warnings in total; files in {out_dir}")
+    if args.blender and blender_case is not None:
+        blender_check(*blender_case)
     return 1 if bad else 0
 
 

@@ -698,3 +698,26 @@ def test_validator_accepts_the_rig_of_every_rignet_model(model, tmp_path):
     assert np.abs(m2.vertices - mesh.vertices).max() <= 1e-6
     assert np.abs(w2.dense(skel.n_joints) - weights.dense(skel.n_joints)).max() <= 1e-4
     assert s2.kinds == skel.kinds
+
+
+def test_cli_writes_a_glb_the_validator_accepts(tmp_path):
+    """``skeletor-rig MESH --sketch S --out OUT.glb`` on the bundled mannequin."""
+    import subprocess
+    import sys
+
+    from tests.conftest import RESOURCES, ROOT
+
+    require_validator()
+    _rig_stages()
+    outs = [tmp_path / "mannequin.glb", tmp_path / "mannequin_art.glb"]
+    for out, extra in zip(outs, ([], ["--articulation-only", "--part-colours"])):
+        proc = subprocess.run(
+            [sys.executable, "-m", "skeletor_core.cli", str(RESOURCES / "mannequin.obj"),
+             "--sketch", str(RESOURCES / "mannequin.sketch.json"), "--out", str(out), *extra],
+            cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+    for summary in validate(*outs):
+        assert problems(summary) == []
+    mesh, skel, weights = import_glb(outs[0])
+    assert mesh.n_vertices == load_mesh_detailed(RESOURCES / "mannequin.obj").mesh.n_vertices
+    assert import_glb(outs[1]).skeleton.n_joints <= skel.n_joints
