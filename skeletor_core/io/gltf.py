@@ -12,7 +12,8 @@ character (checked with the Khronos glTF-Validator in the tests):
   validator asks for, also when the skeleton is a forest); each joint node has
   its rest offset from its parent as local translation and no rotation, so its
   inverse bind matrix is a pure translation by ``-position``;
-* joint names from :attr:`Skeleton.names` (made unique), the joint kind, part
+* joint names from :attr:`Skeleton.names` (made unique; ``part<P>_<i>`` when
+  the skeleton only has the default ``joint_<j>`` names), the joint kind, part
   and source joint in each node's ``extras["skeletor"]``;
 * optionally the pose, baked into the rest pose or as an animation from rest.
 
@@ -188,7 +189,8 @@ def articulation_rig(skeleton: Skeleton, weights: SkinWeights | None = None):
     if weights is not None:
         _check_weights(weights, n, None)
         j4, w4 = _merge_influences(owner[weights.joints], weights.weights)
-        reduced_weights = SkinWeights(j4, w4, owner[weights.nearest])
+        nearest = np.where(weights.nearest >= 0, owner[np.clip(weights.nearest, 0, n - 1)], -1)
+        reduced_weights = SkinWeights(j4, w4, nearest)
     return reduced, reduced_weights, kept, owner
 
 
@@ -325,6 +327,25 @@ class _Blob:
             acc.max = [float(x) for x in flat.max(axis=0)]
         self.gltf.accessors.append(acc)
         return len(self.gltf.accessors) - 1
+
+
+def _joint_names(skeleton: Skeleton, source: np.ndarray) -> list[str]:
+    """The skeleton's names, or ``part<P>_<i>`` when it only has the default ``joint_<j>``.
+
+    ``i`` counts the joints of part ``P`` in skeleton order, so the names say
+    which part a joint belongs to rather than being bare numbers.
+    """
+    names = list(skeleton.names)
+    if names != [f"joint_{int(j)}" for j in source] and names != [
+            f"joint_{k}" for k in range(skeleton.n_joints)]:
+        return names
+    seen: dict[int, int] = {}
+    out = []
+    for part in skeleton.parts:
+        part = int(part)
+        seen[part] = seen.get(part, 0) + 1
+        out.append(f"part{part}_{seen[part]}")
+    return out
 
 
 def _unique_names(names) -> list[str]:
@@ -551,7 +572,7 @@ def export_glb(path, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         attributes=attributes, indices=indices, material=0, mode=4)]))
 
     # -- joints: node 0 is the armature, nodes 1..n_out the joints, then the mesh node
-    names = _unique_names(out_skel.names)
+    names = _unique_names(_joint_names(out_skel, kept))
     rest_offsets = positions - np.where(parents[:, None] >= 0, positions[parents], 0.0)
     gltf.nodes.append(g.Node(name="Armature", children=[int(k) + 1 for k in np.flatnonzero(
         parents < 0)]))
@@ -585,7 +606,14 @@ def export_glb(path, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     gltf.scene = 0
     gltf.buffers.append(g.Buffer(byteLength=len(blob.data)))
     gltf.set_binary_blob(bytes(blob.data))
-    gltf.save_binary(path)
+    # write beside the target and rename, so a failed export never leaves half a file
+    tmp = f"{path}.partial"
+    try:
+        gltf.save_binary(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 def _mesh_name(mesh: Mesh) -> str:

@@ -392,6 +392,26 @@ def test_part_colours_without_segmentation_follow_the_heaviest_joint(t_rig, tmp_
     np.testing.assert_allclose(colours, linear[skel.parts[heaviest]], atol=1e-6)
 
 
+def test_joint_names_say_something_and_are_unique(t_rig, tmp_path):
+    mesh, skel, weights, _ = t_rig
+    unnamed = Skeleton(skel.positions, skel.parents, skel.kinds, skel.parts)  # joint_0...
+    p = tmp_path / "unnamed.glb"
+    export_glb(p, mesh, unnamed, weights)
+    assert import_glb(p).skeleton.names == (
+        "part0_1", "part1_1", "part1_2", "part1_3", "part2_1", "part2_2", "part3_1", "part3_2",
+        "part4_1", "part4_2")
+    q = tmp_path / "unnamed_art.glb"
+    export_glb(q, mesh, unnamed, weights, articulation_only=True)
+    assert import_glb(q).skeleton.names == ("part0_1", "part1_1", "part2_1", "part3_1",
+                                            "part4_1")
+    twice = Skeleton(skel.positions, skel.parents, skel.kinds, skel.parts,
+                     names=("arm",) * 5 + ("leg",) * 5)
+    r = tmp_path / "twice.glb"
+    export_glb(r, mesh, twice, weights)
+    names = import_glb(r).skeleton.names
+    assert len(set(names)) == 10 and names[:2] == ("arm", "arm.1")
+
+
 # --------------------------------------------------------------------------- round trip
 
 
