@@ -76,9 +76,14 @@ def blender_check(path, mesh, skel, weights, pose) -> None:
     from skeletor_core.io.gltf import _pose_transforms, _skin_vertices
 
     npy = path.with_suffix(".blender.npy")
+    # Blender embeds the system Python; keep this interpreter's folder off its PATH or it
+    # picks up this Python's standard library (and no numpy)
+    here = os.path.dirname(sys.executable)
+    env = dict(os.environ, PATH=os.pathsep.join(
+        p for p in os.environ.get("PATH", "").split(os.pathsep) if p and p != here))
     proc = subprocess.run(["blender", "-b", "--factory-startup", "--python",
                            str(ROOT / "tools" / "blender_check.py"), "--", str(path), str(npy)],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, env=env)
     line = [x for x in proc.stdout.splitlines() if x.startswith("BLENDER_CHECK ")]
     if not line:
         print("blender check failed:", proc.stdout[-2000:], proc.stderr[-2000:])
