@@ -729,15 +729,27 @@ def test_cli_writes_a_glb_the_validator_accepts(tmp_path):
 
     require_validator()
     _rig_stages()
-    outs = [tmp_path / "mannequin.glb", tmp_path / "mannequin_art.glb"]
-    for out, extra in zip(outs, ([], ["--articulation-only", "--part-colours"])):
+    from skeletor_core.io import write_pose
+
+    def run(out, *extra):
         proc = subprocess.run(
             [sys.executable, "-m", "skeletor_core.cli", str(RESOURCES / "mannequin.obj"),
              "--sketch", str(RESOURCES / "mannequin.sketch.json"), "--out", str(out), *extra],
             cwd=ROOT, capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stderr
-    for summary in validate(*outs):
-        assert problems(summary) == []
+
+    outs = [tmp_path / "mannequin.glb", tmp_path / "mannequin_art.glb",
+            tmp_path / "mannequin_anim.glb"]
+    run(outs[0])
     mesh, skel, weights = import_glb(outs[0])
     assert mesh.n_vertices == load_mesh_detailed(RESOURCES / "mannequin.obj").mesh.n_vertices
-    assert import_glb(outs[1]).skeleton.n_joints <= skel.n_joints
+    run(outs[1], "--articulation-only", "--part-colours")
+    # drag the first end joint sideways, export that pose as an animation
+    end = skel.kinds.index("end")
+    write_pose(tmp_path / "p.pose.json", [(end, skel.positions[end] + [0.3, 0.0, 0.2])])
+    run(outs[2], "--pose", str(tmp_path / "p.pose.json"), "--animate", "--articulation-only")
+    for summary in validate(*outs):
+        assert problems(summary) == []
+    assert import_glb(outs[1]).skeleton.n_joints < skel.n_joints
+    animated = import_glb(outs[2])
+    assert animated.pose is not None and not animated.pose.is_identity
