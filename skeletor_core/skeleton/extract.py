@@ -487,7 +487,7 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
                       state, sp)
         return
 
-    free = _free_end(boundaries, ref_bone, area)
+    free = _free_end(mesh, boundaries, ref_bone)
     if n_ends == 2 and free is None:
         chain = _two_source_chain(pm, loops[0], loops[1], area, sp)
         if chain is None:
@@ -649,26 +649,34 @@ def _trim_at(pl: np.ndarray, jpos: np.ndarray) -> np.ndarray:
     return keep[np.linalg.norm(keep - jpos, axis=1) > 0.5 * spacing]
 
 
-def _free_end(boundaries: list, ref_bone, area: float):
+def _free_end(mesh: Mesh, boundaries: list, ref_bone):
     """The end of the part's reference bone that no boundary of the part covers, or None.
 
     A part whose boundaries all lie at one end of its bone (a leg touching the
-    pelvis and the other leg at the hip) still has a free far end: the end of
-    its reference bone farther than a third of the bone's length, and two part
-    radii, from every boundary centre.
+    pelvis and the other leg at the hip, a head touching the chest and a
+    front leg) still has a free far end: when every boundary centre faces the
+    same half of the reference bone, the bone's other end is free, provided it
+    lies farther than a third of the bone's length, and two local radii (its
+    distance to the surface), from every boundary centre.
     """
+    from .geometry import _vertex_tree
+
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     length = float(np.linalg.norm(np.diff(ref, axis=0), axis=1).sum())
     if not boundaries or length <= 0:
         return None
-    radius = area / (2 * np.pi * length)
     centres = np.array([b.centre for b in boundaries])
-    best, best_d = None, -1.0
-    for e in (ref[0], ref[-1]):
-        d = float(np.linalg.norm(centres - e, axis=1).min())
-        if d > best_d:
-            best, best_d = e, d
-    if best_d > max(length / 3.0, 2.0 * radius):
+    # where the boundaries sit along the bone: all in one half leaves the other end free
+    pos = np.array([_arc_position(ref, c) for c in centres])
+    if pos.max() < 0.5 * length:
+        best = ref[-1]
+    elif pos.min() > 0.5 * length:
+        best = ref[0]
+    else:
+        return None
+    best_d = float(np.linalg.norm(centres - best, axis=1).min())
+    depth, _ = _vertex_tree(mesh).query(best)
+    if best_d > max(length / 3.0, 2.0 * depth):
         return best
     return None
 

@@ -191,7 +191,7 @@ def test_moving_or_scaling_the_input_moves_the_skeleton_alike(t_case, scale, shi
 def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylinder):
     # punch a small hole in the side of the tube and cut a large one at one cap
     c = cylinder.face_centroids
-    small = np.flatnonzero(np.linalg.norm(c - [0.2, 0.0, 0.0], axis=1) < 0.03)
+    small = np.flatnonzero(np.linalg.norm(c - [0.2, 0.4, 0.0], axis=1) < 0.03)
     large = np.flatnonzero(c[:, 1] > 1.1)
     keep = np.setdiff1d(np.arange(cylinder.n_faces), np.concatenate([small, large]))
     from skeletor_core.types import Mesh
@@ -221,7 +221,7 @@ def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylind
     art = _articulations(sk)
     kinds = [sk.kinds[j] for j in art]
     assert kinds.count("junction") == 1 and kinds.count("end") == 3
-    assert min(np.linalg.norm(sk.positions[art] - [0.2, 0.0, 0.0], axis=1)) < 0.1
+    assert min(np.linalg.norm(sk.positions[art] - [0.2, 0.4, 0.0], axis=1)) < 0.1
 
 
 def test_bad_input_is_rejected(cylinder_case):
