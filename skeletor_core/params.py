@@ -109,6 +109,20 @@ class SegmentationParams:
         (0.2, 0.4, 0.2, 0.2), "5.4.2",
         "w1..w4 of Eq. 5.4.2: centre distance, normal change, curvature C, bone distance D_B "
         "(footnote 10)")
+    distance_unit: str = _p(
+        "scale", "5.4.2",
+        "the length D_B and |p-q| are divided by, so the metric is scale-free: 'scale' (the "
+        "bounding-box diagonal) or 'edge' (the mean edge length)",
+        thesis=None, choices=("scale", "edge"))
+    bone_tolerance: float = _p(
+        0.001, "5.4.2",
+        "reference bones are simplified (Douglas-Peucker) to this deviation (fraction of the "
+        "mesh scale) before distances to them are measured; 0 for exact", thesis=None)
+    connected_parts: bool = _p(
+        True, "5.4.2.3",
+        "a piece of a part cut off from the rest of it on the same connected component (its "
+        "seeds split by another region) is given back to its neighbours by growing again",
+        thesis=None)
 
 
 @dataclass(frozen=True)

@@ -539,10 +539,17 @@ class Boundary:
         The two parts it separates (smaller first); ``(p, -1)`` for an open end.
     loop : (L,) int64
         Vertex indices in order around the loop (not repeated at the end).
+        Where three parts meet, a boundary between two of them is an open
+        chain between the meeting vertices, closed by the straight chord from
+        its last vertex back to its first (see ``segmentation.boundaries``).
     centre : (3,) float64
-        Length-weighted centroid of the loop's edges.
+        Centre of the cut the closed loop spans: its area centroid (a fan of
+        triangles from the mean of its vertices), chord included.
     perimeter : float
-        Length of the loop.
+        Length of the closed loop, chord included.
+    closed : bool
+        True when the loop closes along a mesh edge of the boundary (a whole
+        loop), False for an open chain closed by its chord.
     """
 
     kind: str
@@ -550,6 +557,7 @@ class Boundary:
     loop: np.ndarray
     centre: np.ndarray
     perimeter: float
+    closed: bool = True
 
     def __post_init__(self):
         if self.kind not in ("segment", "open"):
@@ -558,6 +566,7 @@ class Boundary:
         _set(self, "loop", _frozen_array(self.loop, np.int64, "loop", (None,)))
         _set(self, "centre", _frozen_array(self.centre, np.float64, "centre", (3,)))
         _set(self, "perimeter", float(self.perimeter))
+        _set(self, "closed", bool(self.closed))
 
 
 @dataclass(frozen=True, eq=False)

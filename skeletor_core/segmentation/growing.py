@@ -1,0 +1,213 @@
+"""Multiple-region growing over triangles (5.4.2.3) and the boundary-angle term f2 (5.4.5).
+
+The loop is the thesis' steps 2-5: a priority queue holds the candidate
+triangles on the fronts of all regions at once, each with the metric value of
+joining the region of the selected neighbour it was reached from; the globally
+cheapest candidate is taken, joins that neighbour's region, and pushes its
+unselected neighbours.  Everything static (the curvature and distance terms)
+comes precomputed per neighbour pair and per face and region
+(:mod:`.metric`), so the loop only adds numbers and evaluates ``f2``, the one
+term that depends on the regions grown so far.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+
+from ..types import Mesh
+
+__all__ = ["corner_angles", "vertex_angle_sums", "boundary_angle_cost", "grow_regions"]
+
+
+def corner_angles(mesh: Mesh) -> np.ndarray:
+    """(F, 3) float64: the interior angle of each face at each of its vertices (radians)."""
+    tri = mesh.vertices[mesh.faces]
+    out = np.zeros((mesh.n_faces, 3))
+    for k in range(3):
+        a = tri[:, (k + 1) % 3] - tri[:, k]
+        b = tri[:, (k + 2) % 3] - tri[:, k]
+        cross = np.linalg.norm(np.cross(a, b), axis=1)
+        out[:, k] = np.arctan2(cross, np.einsum("ij,ij->i", a, b))
+    return out
+
+
+def vertex_angle_sums(mesh: Mesh, angles: np.ndarray | None = None) -> np.ndarray:
+    """(V,) float64: the total angle of the faces around each vertex (2 pi on a flat interior)."""
+    if angles is None:
+        angles = corner_angles(mesh)
+    return np.bincount(mesh.faces.ravel(), weights=angles.ravel(), minlength=mesh.n_vertices)
+
+
+def boundary_angle_cost(covered_fraction) -> np.ndarray:
+    """``f2 = aug(cos theta)`` of Eq. 5.4.5 from the fraction of a vertex's angle a region covers.
+
+    Reading of the thesis.  Figure 5-11 measures, at the vertex ``V`` the
+    candidate changes, the angle of the region's boundary; "a large angle
+    indicates that the boundary is not sharp" and the smallest cosine gets the
+    highest priority.  Taken literally with the interior angle ``A`` in
+    ``[0, 2 pi]``, ``cos A`` would rate a spike (``A`` small) and a filled
+    notch (``A`` near ``2 pi``) alike, and would make closing a notch the
+    *least* wanted step, which roughens boundaries instead of smoothing them.
+    We therefore measure ``theta = A / 2``, half the region's interior angle
+    at ``V`` after the candidate joins, with ``A`` taken as the fraction
+    ``phi`` of ``V``'s total angle the region then covers (``A = 2 pi phi``,
+    so that curved vertices work as flat ones).  Then:
+
+    * a candidate that starts a spike (Figure 5-11.a, ``V`` new to the region,
+      ``phi`` about 1/6) has ``cos theta`` near +0.87: expensive;
+    * one that continues a straight boundary (``phi`` = 1/2) has cos 0;
+    * one that fills a notch (Figure 5-11.b, c, ``phi`` towards 1) has cos
+      towards -1: cheapest.
+
+    So each front advances as a smooth wave, filling its notches before it
+    grows new tips, and where two fronts compete for a triangle the one it
+    smooths wins: smoother part boundaries, which is what the term is for.
+
+    Parameters
+    ----------
+    covered_fraction : array_like
+        ``phi`` in [0, 1] (clipped).
+
+    Returns
+    -------
+    ndarray
+        ``exp(cos(pi * phi))``, in ``[1/e, e]``.
+    """
+    phi = np.clip(np.asarray(covered_fraction, dtype=np.float64), 0.0, 1.0)
+    return np.exp(np.cos(np.pi * phi))
+
+
+def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
+                 pair_cost: np.ndarray, face_cost: np.ndarray, f2_weight: float = 0.0,
+                 sources=None) -> np.ndarray:
+    """Grow labelled regions over the unlabelled faces, cheapest candidate first.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    labels : (F,) int64
+        Region of each seed face, ``-1`` for faces still to be taken.
+    indptr, indices : CSR face adjacency (:func:`.metric.face_adjacency`).
+    pair_cost : (A,) float64
+        Static cost of taking face ``q = indices[e]`` from its selected
+        neighbour ``p`` (the entry's row), per CSR entry ``e``: the
+        curvature-change (and, for Eq. 5.4.2, normal and length) terms, weighted.
+    face_cost : (F, R) float64
+        Static cost of face ``q`` joining region ``r``: the weighted bone
+        distance and orientation terms.
+    f2_weight : float
+        Weight of the boundary-angle term (:func:`boundary_angle_cost`); 0
+        leaves it out (Eq. 5.4.2).
+    sources : (S,) int64, optional
+        The labelled faces whose unlabelled neighbours start the queue; by
+        default every labelled face (pass the faces next to the unlabelled
+        ones to save time when most faces are labelled already).
+
+    Returns
+    -------
+    (F,) int64
+        Labels; faces that no region can reach (components without a seed)
+        stay ``-1``.
+
+    Notes
+    -----
+    The metric of a candidate is evaluated when it is pushed, that is, each
+    time one of its edge neighbours joins a region; so a triangle whose
+    neighbourhood changes is re-evaluated with its new boundary angle and the
+    best (lowest) entry wins.  The terms are not accumulated along a path
+    (footnote 11: the regions' sources are their moving fronts), so the growth
+    is a flooding: a region crosses an expensive band (a concave fold, faces
+    far from its bone or facing away from it) only when nothing cheaper is left
+    anywhere, and where two regions meet each triangle goes to the one that
+    offers it the lower metric.
+    """
+    lab = np.asarray(labels, dtype=np.int64)
+    nf = mesh.n_faces
+    if lab.shape != (nf,):
+        raise ValueError(f"labels must have shape ({nf},), got {lab.shape}")
+    R = face_cost.shape[1] if face_cost.ndim == 2 else 0
+    if face_cost.shape != (nf, R):
+        raise ValueError(f"face_cost must have shape ({nf}, R), got {face_cost.shape}")
+    if pair_cost.shape != indices.shape:
+        raise ValueError(f"pair_cost must have shape {indices.shape}, got {pair_cost.shape}")
+
+    use_f2 = f2_weight != 0.0
+    # plain Python lists: scalar indexing of lists is several times faster
+    # than of numpy arrays inside the loop
+    L = lab.tolist()
+    L.append(-2)  # sentinel: index -1 (no neighbour) reads -2, never a region
+    ptr = indptr.tolist()
+    nbr = indices.tolist()
+    pc = pair_cost.tolist()
+    fc = face_cost.ravel().tolist()
+    if use_f2:
+        ang = corner_angles(mesh)
+        inv_total = vertex_angle_sums(mesh, ang)
+        inv_total = np.divide(1.0, inv_total, out=np.zeros_like(inv_total), where=inv_total > 0)
+        inv_tot = inv_total.tolist()
+        angl = ang.ravel().tolist()
+        fv = mesh.faces.ravel().tolist()
+        fn = mesh.face_neighbors.ravel().tolist()
+        # angle of region r's faces at vertex v, at index v * R + r
+        seeded = lab >= 0
+        key = mesh.faces[seeded] * R + lab[seeded][:, None]
+        covered = np.bincount(key.ravel(), weights=ang[seeded].ravel(),
+                              minlength=mesh.n_vertices * R).tolist()
+    w2 = float(f2_weight)
+    cos, exp, pi = math.cos, math.exp, math.pi
+    e_min = w2 * math.exp(-1.0)
+    heap = []
+    push = heapq.heappush
+    pop = heapq.heappop
+
+    def f2(q: int, r: int) -> float:
+        b = 3 * q
+        s0 = L[fn[b]] == r
+        s1 = L[fn[b + 1]] == r
+        s2 = L[fn[b + 2]] == r
+        k = s0 + s1 + s2
+        if k == 3:
+            return e_min
+        if k == 1:
+            # Figure 5-11.a/b: the vertex opposite the shared edge (edge j is v_j v_j+1)
+            local = 2 if s0 else (0 if s1 else 1)
+        elif k == 2:
+            # Figure 5-11.c: the common vertex of the two shared edges
+            local = 2 if not s0 else (0 if not s1 else 1)
+        else:
+            # reached across a non-manifold edge only: its least covered vertex
+            local = min(range(3), key=lambda i: covered[fv[b + i] * R + r])
+        v = fv[b + local]
+        phi = (covered[v * R + r] + angl[b + local]) * inv_tot[v]
+        if phi > 1.0:
+            phi = 1.0
+        return w2 * exp(cos(pi * phi))
+
+    def expand(p: int, r: int) -> None:
+        for e in range(ptr[p], ptr[p + 1]):
+            q = nbr[e]
+            if L[q] < 0:
+                c = pc[e] + fc[q * R + r]
+                if use_f2:
+                    c += f2(q, r)
+                push(heap, (c, q, r))
+
+    start = np.flatnonzero(lab >= 0) if sources is None else np.asarray(sources, np.int64)
+    for p in start.tolist():
+        if L[p] >= 0:
+            expand(p, L[p])
+    while heap:
+        _, q, r = pop(heap)
+        if L[q] >= 0:
+            continue
+        L[q] = r
+        if use_f2:
+            b = 3 * q
+            for i in range(3):
+                covered[fv[b + i] * R + r] += angl[b + i]
+        expand(q, r)
+    L.pop()
+    return np.array(L, dtype=np.int64)

@@ -1,0 +1,317 @@
+"""The static terms of the segmentation metrics (Eq. 5.4.2 and Eq. 5.4.6).
+
+Everything here depends only on the mesh and the reference bones, not on how
+the regions have grown so far, so it is computed once, vectorised, before the
+region-growing loop of :mod:`.growing` starts:
+
+* per ordered pair of neighbouring faces ``p -> q`` (``p`` inside a region,
+  ``q`` the candidate): the signed curvature change ``C`` (Eq. 5.4.3), the
+  normal change ``|n_p - n_q|`` and the centre distance ``|p - q|`` of
+  Eq. 5.4.2;
+* per face and reference bone: the distance ``D_B`` from the face to the bone
+  and the orientation term ``f1`` (Eq. 5.4.4).
+
+The only dynamic term, the boundary angle ``f2`` of Eq. 5.4.5, lives in the
+loop.
+
+All lengths are divided by one length of the mesh (see
+:func:`metric_length`), so every term is scale-free and a mesh scaled by 1000
+gets the same labels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..types import Mesh
+
+__all__ = [
+    "face_adjacency",
+    "curvature_change",
+    "normal_change",
+    "centre_distance",
+    "simplify_polyline",
+    "point_polyline_distance",
+    "bone_distances",
+    "orientation_term",
+    "metric_length",
+    "augment",
+]
+
+
+def augment(x):
+    """The augmentation function of the thesis, ``Aug(x) = exp(x)`` (5.4.1).
+
+    It exaggerates the normal and curvature changes so that they dominate the
+    distance terms where they are large.
+    """
+    return np.exp(x)
+
+
+# --------------------------------------------------------------------------- adjacency
+
+
+def face_adjacency(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Symmetric face adjacency across edges, as CSR arrays.
+
+    :attr:`Mesh.face_neighbors` lists one face across each edge; on a
+    non-manifold edge the relation may be one-sided (``q`` lists ``p`` but
+    ``p`` lists another face).  Region growing must be able to cross every
+    listed edge in both directions, or a face of a seeded component could stay
+    unreached, so the relation is symmetrised here.
+
+    Parameters
+    ----------
+    mesh : Mesh
+
+    Returns
+    -------
+    indptr : (F + 1,) int64
+    indices : (A,) int64
+        The neighbours of face ``p`` are ``indices[indptr[p]:indptr[p + 1]]``,
+        sorted, without repetition or ``p`` itself.
+    """
+    nf = mesh.n_faces
+    nb = mesh.face_neighbors
+    rows = np.repeat(np.arange(nf, dtype=np.int64), 3)
+    cols = nb.ravel()
+    ok = (cols >= 0) & (cols != rows)
+    rows, cols = rows[ok], cols[ok]
+    key = np.concatenate([rows * nf + cols, cols * nf + rows])
+    key = np.unique(key)
+    src = key // nf
+    dst = key % nf
+    indptr = np.zeros(nf + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=nf), out=indptr[1:])
+    return indptr, dst
+
+
+def _pair_sources(indptr: np.ndarray) -> np.ndarray:
+    """The source face of each CSR entry."""
+    return np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
+
+
+def curvature_change(mesh: Mesh, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """The signed curvature change ``C(p, q) = n_p . (q_c - p_c) / |q_c - p_c|`` (Eq. 5.4.3).
+
+    Positive where ``q`` lies in front of ``p``'s plane (a concave fold, where
+    the minima rule puts part boundaries), negative on convex folds, zero on a
+    flat surface.  It is a cosine, so it has no unit.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    indptr, indices : CSR adjacency from :func:`face_adjacency`
+
+    Returns
+    -------
+    (A,) float64
+        One value per ordered pair ``p -> q`` (``p`` the region's face).
+    """
+    p = _pair_sources(indptr)
+    q = indices
+    c = mesh.face_centroids
+    d = c[q] - c[p]
+    length = np.linalg.norm(d, axis=1)
+    dot = np.einsum("ij,ij->i", mesh.face_normals[p], d)
+    return np.divide(dot, length, out=np.zeros_like(dot), where=length > 0)
+
+
+def normal_change(mesh: Mesh, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """``|n_p - n_q|`` of Eq. 5.4.2, per ordered pair (unit-free, in [0, 2])."""
+    p = _pair_sources(indptr)
+    n = mesh.face_normals
+    return np.linalg.norm(n[indices] - n[p], axis=1)
+
+
+def centre_distance(mesh: Mesh, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """``|p - q|`` of Eq. 5.4.2: distance between the two faces' centres, per pair."""
+    p = _pair_sources(indptr)
+    c = mesh.face_centroids
+    return np.linalg.norm(c[indices] - c[p], axis=1)
+
+
+# --------------------------------------------------------------------------- bones
+
+
+def simplify_polyline(points, tolerance: float) -> np.ndarray:
+    """Douglas-Peucker simplification of a polyline (kept ends, max deviation ``tolerance``).
+
+    Used only to speed up point-to-bone distances: a smoothed sketched bone of
+    hundreds of points becomes a few segments, and every distance changes by
+    at most ``tolerance``.
+
+    Parameters
+    ----------
+    points : (N, 3) float64
+    tolerance : float
+
+    Returns
+    -------
+    (M, 3) float64
+        A subsequence of ``points`` with the first and last kept.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if n <= 2:
+        return pts.copy()
+    keep = np.zeros(n, bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        seg = pts[i + 1:j]
+        a, b = pts[i], pts[j]
+        ab = b - a
+        L2 = float(ab @ ab)
+        if L2 > 0:
+            t = np.clip((seg - a) @ ab / L2, 0.0, 1.0)
+            dist = np.linalg.norm(seg - (a + t[:, None] * ab), axis=1)
+        else:
+            dist = np.linalg.norm(seg - a, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            m = i + 1 + k
+            keep[m] = True
+            stack.append((i, m))
+            stack.append((m, j))
+    return pts[keep]
+
+
+def point_polyline_distance(points, polyline) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from each point to a polyline, and the nearest point on it.
+
+    Parameters
+    ----------
+    points : (P, 3) float64
+    polyline : (N, 3) float64
+        N >= 1 (a single point is a degenerate bone).
+
+    Returns
+    -------
+    distance : (P,) float64
+    nearest : (P, 3) float64
+    """
+    line = np.asarray(polyline, dtype=np.float64)
+    origin = line[0].copy()
+    # work relative to the bone's first point: the expanded squared distances
+    # below lose precision far from the origin
+    pts = np.asarray(points, dtype=np.float64) - origin
+    line = line - origin
+    if len(line) == 1:
+        diff = pts - line[0]
+        return np.linalg.norm(diff, axis=1), np.broadcast_to(line[0] + origin, pts.shape).copy()
+    a = line[:-1]
+    ab = line[1:] - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    L2 = np.where(L2 > 0, L2, 1.0)
+    best = np.full(len(pts), np.inf)
+    nearest = np.empty_like(pts)
+    # blocks of points keep the (P, S) temporaries small
+    block = max(1, 2_000_000 // max(len(a), 1))
+    for s in range(0, len(pts), block):
+        p = pts[s:s + block]
+        t = np.clip(((p @ ab.T) - np.einsum("ij,ij->i", a, ab)[None, :]) / L2[None, :], 0.0, 1.0)
+        # squared distance |p - a - t ab|^2 without forming (P, S, 3)
+        pa2 = (np.einsum("ij,ij->i", p, p)[:, None] - 2 * (p @ a.T)
+               + np.einsum("ij,ij->i", a, a)[None, :])
+        pab = (p @ ab.T) - np.einsum("ij,ij->i", a, ab)[None, :]
+        d2 = pa2 - 2 * t * pab + t * t * L2[None, :]
+        k = np.argmin(d2, axis=1)
+        rows = np.arange(len(p))
+        near = a[k] + t[rows, k][:, None] * ab[k]
+        nearest[s:s + block] = near + origin
+        best[s:s + block] = np.linalg.norm(p - near, axis=1)
+    return best, nearest
+
+
+def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from each point to each bone and the nearest point on that bone.
+
+    Parameters
+    ----------
+    points : (P, 3) float64
+    bones : sequence of (N_i, 3) float64 polylines
+    tolerance : float
+        Douglas-Peucker tolerance applied to each bone first (0: exact).
+
+    Returns
+    -------
+    distance : (P, R) float64
+    nearest : (P, R, 3) float64
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    R = len(bones)
+    dist = np.empty((len(pts), R))
+    near = np.empty((len(pts), R, 3))
+    for r, line in enumerate(bones):
+        line = np.asarray(line, dtype=np.float64)
+        if tolerance > 0:
+            line = simplify_polyline(line, tolerance)
+        dist[:, r], near[:, r] = point_polyline_distance(pts, line)
+    return dist, near
+
+
+def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
+    """``cos(theta_1)`` of Eq. 5.4.4 for every face and bone.
+
+    ``theta_1`` is the angle between the face's normal and the line from the
+    face to the nearest node of the bone (Figure 5-10).  The line is taken
+    *from the face towards the bone*: on a tube around its bone the normal
+    points away from the axis, ``theta_1`` is about 180 degrees and the cosine
+    about -1, the value of a face that belongs to the bone's part (Figure
+    5-10.b); a face of another limb or of the body beside the bone's end sees
+    the bone's end sideways (``theta_1`` near 90 degrees, cosine near 0) or
+    behind it.  With ``f1 = aug(cos theta_1)`` the right faces are therefore
+    cheap and a limb's region does not leak across the body.
+
+    The "nearest node" is the nearest point of the bone's polyline: the
+    reference bones are densely sampled polylines, where the two coincide;
+    on a sparse polyline the nearest vertex would tilt the line along the
+    bone between vertices and make faces of the bone's own tube look wrong.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    nearest : (F, R, 3) float64
+        Nearest point of each bone to each face centroid (from :func:`bone_distances`).
+
+    Returns
+    -------
+    (F, R) float64
+        In [-1, 1].
+    """
+    c = mesh.face_centroids
+    line = nearest - c[:, None, :]
+    length = np.linalg.norm(line, axis=2)
+    dot = np.einsum("fk,frk->fr", mesh.face_normals, line)
+    return np.divide(dot, length, out=np.zeros_like(dot), where=length > 0)
+
+
+def metric_length(mesh: Mesh, unit: str = "scale") -> float:
+    """The length every distance of the metric is divided by.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    unit : {"scale", "edge"}
+        ``scale``: the bounding-box diagonal (:attr:`Mesh.scale`), the
+        project's length for scale-free thresholds; ``edge``: the mean edge
+        length.
+
+    Returns
+    -------
+    float
+        Positive (1.0 for a mesh of zero extent).
+    """
+    if unit == "scale":
+        L = mesh.scale
+    elif unit == "edge":
+        e = mesh.edges
+        L = float(np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1).mean()) \
+            if len(e) else 0.0
+    else:
+        raise ValueError(f"unit must be 'scale' or 'edge', got {unit!r}")
+    return L if L > 0 else 1.0

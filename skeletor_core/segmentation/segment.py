@@ -1,0 +1,284 @@
+"""``segment``: one part per reference bone by multiple-region growing (ch. 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import Params, SegmentationParams
+from ..types import Mesh, ReferenceBone, Segmentation
+from . import metric
+from .boundaries import find_boundaries
+from .growing import grow_regions
+
+__all__ = ["segment", "SegmentationInputs", "prepare", "resolve_seeds", "metric_costs"]
+
+
+class SegmentationInputs:
+    """The static quantities of a segmentation: adjacency, bone distances, orientation.
+
+    Attributes
+    ----------
+    indptr, indices : CSR face adjacency (:func:`.metric.face_adjacency`)
+    length : float
+        The length distances are divided by (:func:`.metric.metric_length`).
+    distance : (F, R) float64
+        ``D_B``: distance of each face centroid to each reference bone, in
+        units of ``length``.
+    cos_theta1 : (F, R) float64
+        ``cos(theta_1)`` of Eq. 5.4.4 (:func:`.metric.orientation_term`).
+    """
+
+    def __init__(self, indptr, indices, length, distance, cos_theta1):
+        self.indptr = indptr
+        self.indices = indices
+        self.length = length
+        self.distance = distance
+        self.cos_theta1 = cos_theta1
+
+
+def _seg_params(params) -> SegmentationParams:
+    if params is None:
+        return SegmentationParams()
+    if isinstance(params, Params):
+        return params.segmentation
+    if isinstance(params, SegmentationParams):
+        return params
+    raise TypeError(f"params must be Params or SegmentationParams, got {type(params).__name__}")
+
+
+def _check_bones(mesh: Mesh, reference_bones) -> list:
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
+    if mesh.n_faces == 0:
+        raise ValueError("mesh must have at least one face")
+    bones = list(reference_bones)
+    if not bones:
+        raise ValueError("reference_bones must hold at least one ReferenceBone")
+    for i, b in enumerate(bones):
+        if not isinstance(b, ReferenceBone):
+            raise TypeError(f"reference_bones[{i}] must be a ReferenceBone, got {type(b).__name__}")
+        if len(b.points) == 0:
+            raise ValueError(f"reference_bones[{i}].points must hold at least one point")
+        if not np.all(np.isfinite(b.points)):
+            raise ValueError(f"reference_bones[{i}].points must be finite")
+        s = b.seed_faces
+        if s.size and (s.min() < 0 or s.max() >= mesh.n_faces):
+            raise ValueError(
+                f"reference_bones[{i}].seed_faces must index faces 0..{mesh.n_faces - 1}, "
+                f"found {int(s.min())}..{int(s.max())}")
+    return bones
+
+
+def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
+    """Compute everything static the region growing needs (vectorised).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    reference_bones : sequence of ReferenceBone
+    params : Params or SegmentationParams, optional
+
+    Returns
+    -------
+    SegmentationInputs
+    """
+    sp = _seg_params(params)
+    bones = _check_bones(mesh, reference_bones)
+    indptr, indices = metric.face_adjacency(mesh)
+    length = metric.metric_length(mesh, sp.distance_unit)
+    dist, near = metric.bone_distances(mesh.face_centroids, [b.points for b in bones],
+                                       tolerance=sp.bone_tolerance * mesh.scale)
+    cos1 = metric.orientation_term(mesh, near)
+    return SegmentationInputs(indptr, indices, length, dist / length, cos1)
+
+
+def resolve_seeds(mesh: Mesh, reference_bones, distance: np.ndarray) -> np.ndarray:
+    """Initial labels from the bones' seed triangles (5.4.2.3 step 1).
+
+    A triangle claimed by several bones goes to the nearest of them (smallest
+    ``D_B``).  A bone left with no seed (it had none, or every one of its
+    seeds was nearer another bone) is seeded with the unclaimed face nearest
+    to it, so that every bone grows a part, from where it lies.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    reference_bones : sequence of ReferenceBone
+    distance : (F, R) float64
+        ``D_B`` per face and bone.
+
+    Returns
+    -------
+    (F,) int64
+        The bone of each seed face, ``-1`` elsewhere.
+    """
+    R = len(reference_bones)
+    faces = [np.asarray(b.seed_faces, np.int64) for b in reference_bones]
+    f_all = np.concatenate(faces) if faces else np.zeros(0, np.int64)
+    r_all = np.concatenate([np.full(len(f), r, np.int64) for r, f in enumerate(faces)])
+    labels = np.full(mesh.n_faces, -1, np.int64)
+    if len(f_all):
+        d = distance[f_all, r_all]
+        order = np.lexsort((r_all, d, f_all))  # by face, then nearest bone, then index
+        f_s, r_s = f_all[order], r_all[order]
+        first = np.r_[True, f_s[1:] != f_s[:-1]]
+        labels[f_s[first]] = r_s[first]
+    have = np.bincount(labels[labels >= 0], minlength=R)
+    for r in np.flatnonzero(have == 0).tolist():
+        d = np.where(labels < 0, distance[:, r], np.inf)
+        f = int(np.argmin(d)) if np.isfinite(d).any() else int(np.argmin(distance[:, r]))
+        labels[f] = r
+    return labels
+
+
+def metric_costs(mesh: Mesh, inputs: SegmentationInputs, params=None
+                 ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Static costs of the chosen metric: per neighbour pair, per face and bone, and f2's weight.
+
+    Eq. 5.4.6 (default)::
+
+        d = w1 Aug(C(p, q)) + w2 D_B(q, l) + w3 Aug(cos theta_1) + w4 Aug(cos theta)
+
+    Eq. 5.4.2::
+
+        d = w1 |p - q| + w2 Aug(|n_p - n_q|) + w3 Aug(C(p, q)) + w4 D_B(q, l)
+
+    The integrals over the path ``Gamma`` of Eq. 5.4.1/5.4.6 are taken over one
+    step, from the region's triangle ``p`` to the candidate ``q``, as the
+    thesis' own discrete form Eq. 5.4.2 takes them: the values of ``C`` and
+    ``D_B`` at that step, not accumulated along a path from the seeds (the
+    regions' sources are their moving fronts, footnote 11).  Distances are in
+    units of ``inputs.length``.
+
+    Returns
+    -------
+    pair_cost : (A,) float64
+    face_cost : (F, R) float64
+    f2_weight : float
+    """
+    sp = _seg_params(params)
+    ip, ix = inputs.indptr, inputs.indices
+    C = metric.curvature_change(mesh, ip, ix)
+    if sp.metric == "5.4.6":
+        w1, w2, w3, w4 = (float(w) for w in sp.weights_546)
+        pair = w1 * metric.augment(C)
+        face = w2 * inputs.distance + w3 * metric.augment(inputs.cos_theta1)
+        return pair, face, w4
+    if sp.metric == "5.4.2":
+        w1, w2, w3, w4 = (float(w) for w in sp.weights_542)
+        pair = (w1 * metric.centre_distance(mesh, ip, ix) / inputs.length
+                + w2 * metric.augment(metric.normal_change(mesh, ip, ix))
+                + w3 * metric.augment(C))
+        face = w4 * inputs.distance
+        return pair, face, 0.0
+    raise ValueError(f"params.segmentation.metric must be '5.4.6' or '5.4.2', got {sp.metric!r}")
+
+
+def _assign_seedless(mesh: Mesh, labels: np.ndarray, distance: np.ndarray) -> None:
+    """Give every still unlabelled component, whole, to the bone nearest to it (in place)."""
+    todo = labels < 0
+    if not todo.any():
+        return
+    comp = mesh.face_components
+    ids = np.unique(comp[todo])
+    for c in ids.tolist():
+        members = np.flatnonzero(comp == c)
+        labels[members] = int(np.argmin(distance[members].min(axis=0)))
+
+
+def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: SegmentationInputs
+             ) -> np.ndarray:
+    """Faces of the pieces of each part that are cut off from its main piece.
+
+    Per connected component of the mesh and per part, the main piece is the
+    one holding the part's seed nearest to its bone: the bone lies inside the
+    part it was drawn over, while stray seeds (a ray's second layer beyond a
+    crossing limb) lie farther away.  Pieces without a seed rank after, by
+    area.  The others are returned.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ip, ix = inputs.indptr, inputs.indices
+    src = np.repeat(np.arange(mesh.n_faces), np.diff(ip))
+    same = labels[src] == labels[ix]
+    g = csr_matrix((np.ones(int(same.sum()), np.int8), (src[same], ix[same])),
+                   shape=(mesh.n_faces, mesh.n_faces))
+    n, piece = connected_components(g, directed=False)
+    comp = mesh.face_components
+    # one row per piece: its part, mesh component, seeds of its part, area
+    p_part = np.zeros(n, np.int64)
+    p_part[piece] = labels
+    p_comp = np.zeros(n, np.int64)
+    p_comp[piece] = comp
+    own = np.flatnonzero(seeds == labels)
+    p_near = np.full(n, np.inf)
+    np.minimum.at(p_near, piece[own], inputs.distance[own, labels[own]])
+    p_area = np.bincount(piece, weights=mesh.face_areas, minlength=n)
+    order = np.lexsort((-p_area, p_near, p_part, p_comp))
+    grp = p_comp[order] * (labels.max() + 1) + p_part[order]
+    main = np.r_[True, grp[1:] != grp[:-1]]
+    is_island = np.ones(n, bool)
+    is_island[order[main]] = False
+    return np.flatnonzero(is_island[piece])
+
+
+def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
+    """Segment ``mesh`` into one part per reference bone (5.4.2.3).
+
+    Steps 1-5 of 5.4.2.3: the bones' seed triangles start the regions (a
+    triangle claimed by two bones goes to the nearer one); a priority queue
+    holds the unselected neighbours of every region with the metric value of
+    joining it; the globally cheapest is taken, joins the region of the
+    selected neighbour it was reached from, and pushes its own unselected
+    neighbours; until no triangle is left.  The metric is Eq. 5.4.6 by default
+    or Eq. 5.4.2 (``params.segmentation.metric``); see :func:`metric_costs`
+    and :func:`.growing.boundary_angle_cost`.
+
+    Then:
+
+    * connected components of the mesh that hold no seed join, whole, the
+      part whose reference bone is nearest to them;
+    * with ``params.segmentation.connected_parts`` (default), a piece of a
+      part cut off from its main piece on the same component (its seeds lay
+      on both sides of another region, e.g. a stroke's back-layer seeds) is
+      emptied and grown again from its neighbours, so that on a
+      single-component mesh every part is connected;
+    * the boundaries are traced (:func:`.boundaries.find_boundaries`).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    reference_bones : sequence of ReferenceBone
+        Part ``i`` grows from ``reference_bones[i]``.
+    params : Params or SegmentationParams, optional
+        Thesis defaults when omitted.
+
+    Returns
+    -------
+    Segmentation
+        ``count == len(reference_bones)``; every face labelled.
+
+    Raises
+    ------
+    ValueError
+        No reference bone, or seed faces outside the mesh.
+    """
+    sp = _seg_params(params)
+    bones = _check_bones(mesh, reference_bones)
+    inputs = prepare(mesh, bones, sp)
+    seeds = resolve_seeds(mesh, bones, inputs.distance)
+    pair, face, w_f2 = metric_costs(mesh, inputs, sp)
+    labels = grow_regions(mesh, seeds, inputs.indptr, inputs.indices, pair, face, w_f2)
+    _assign_seedless(mesh, labels, inputs.distance)
+    if sp.connected_parts and len(bones) > 1:
+        isl = _islands(mesh, labels, seeds, inputs)
+        if len(isl):
+            labels[isl] = -1
+            ip, ix = inputs.indptr, inputs.indices
+            touching = np.unique(np.concatenate(
+                [ix[ip[f]:ip[f + 1]] for f in isl.tolist()]))
+            labels = grow_regions(mesh, labels, ip, ix, pair, face, w_f2,
+                                  sources=touching[labels[touching] >= 0])
+            _assign_seedless(mesh, labels, inputs.distance)
+    return Segmentation(labels, len(bones), find_boundaries(mesh, labels))

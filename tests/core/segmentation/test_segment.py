@@ -1,0 +1,282 @@
+"""Multiple-region growing on generated shapes with known answers (thesis ch. 5)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from skeletor_core import shapes
+from skeletor_core.params import Params, SegmentationParams
+from skeletor_core.segmentation import segment
+from skeletor_core.segmentation.segment import prepare, resolve_seeds
+from skeletor_core.types import Mesh, ReferenceBone, Segmentation
+
+from .helpers import cut_length, part_pieces, scaled_bone, stroke_bone
+
+W546 = (0.4, 0.2, 0.2, 0.2)
+
+
+def _weights(c=0.4, d=0.2, f1=0.2, f2=0.2) -> SegmentationParams:
+    return SegmentationParams(weights_546=(c, d, f1, f2))
+
+
+def _boundary_y(seg: Segmentation) -> float:
+    (b,) = [b for b in seg.boundaries if b.kind == "segment"]
+    return float(b.centre[1])
+
+
+# --------------------------------------------------------------------------- T and tubes
+
+
+@pytest.fixture(scope="module")
+def t_bones(t_shape):
+    return [stroke_bone(t_shape, (-0.9, 0, 0), (-0.2, 0, 0)),
+            stroke_bone(t_shape, (0.9, 0, 0), (0.2, 0, 0)),
+            stroke_bone(t_shape, (0, -0.9, 0), (0, -0.2, 0))]
+
+
+def test_t_shape_splits_at_the_junction(t_shape, t_bones):
+    """Each arm is cut at the junction: every boundary's centre lies within one tube
+    radius of the axes' meeting point along the axes of both arms it separates, and
+    no boundary vertex is farther than the crotch (the blended crease between two arms
+    lies about 1.7 radii from the meeting point, so no surface cut can be nearer)."""
+    seg = segment(t_shape, t_bones)
+    axes = {0: np.array([-1.0, 0, 0]), 1: np.array([1.0, 0, 0]), 2: np.array([0, -1.0, 0])}
+    radius = 0.15
+    assert seg.count == 3
+    c = t_shape.face_centroids
+    # far from the junction every face belongs to its own arm
+    assert np.all(seg.face_labels[c[:, 0] < -0.4] == 0)
+    assert np.all(seg.face_labels[c[:, 0] > 0.4] == 1)
+    assert np.all(seg.face_labels[c[:, 1] < -0.4] == 2)
+    pairs = sorted(b.parts for b in seg.boundaries if b.kind == "segment")
+    assert pairs == [(0, 1), (0, 2), (1, 2)]
+    for b in seg.boundaries:
+        for p in b.parts:
+            assert abs(b.centre @ axes[p]) < radius, (b.parts, b.centre)
+        assert np.linalg.norm(b.centre) < 1.5 * radius
+        assert np.linalg.norm(t_shape.vertices[b.loop], axis=1).max() < 2.0 * radius
+
+
+def test_t_shape_with_eq_542(t_shape, t_bones):
+    """The earlier metric also gives three arms, but its normal-change term lets regions
+    race along strips of coplanar triangles (the irregular boundaries of Figure 5-4.c
+    that Eq. 5.4.6 removes), so only most of each arm's far half is certain."""
+    seg = segment(t_shape, t_bones, SegmentationParams(metric="5.4.2"))
+    c = t_shape.face_centroids
+    a = t_shape.face_areas
+    for part, far in ((0, c[:, 0] < -0.5), (1, c[:, 0] > 0.5), (2, c[:, 1] < -0.5)):
+        assert a[far & (seg.face_labels == part)].sum() > 0.85 * a[far].sum()
+        assert np.all(seg.face_labels[t_bones[part].seed_faces] == part)
+    rough = cut_length(t_shape, seg.face_labels)
+    assert cut_length(t_shape, segment(t_shape, t_bones).face_labels) < rough
+
+
+@pytest.mark.parametrize("lower", [-0.3, -0.5])
+def test_straight_tube_splits_midway_between_the_bones(cylinder, lower):
+    """No concavity: D_B decides, the boundary is halfway between the bones' ends."""
+    bones = [stroke_bone(cylinder, (0, -0.9, 0), (0, lower, 0)),
+             stroke_bone(cylinder, (0, 0.3, 0), (0, 0.9, 0))]
+    seg = segment(cylinder, bones)
+    middle = (lower + 0.3) / 2
+    assert abs(_boundary_y(seg) - middle) < 0.05  # a quarter of the radius
+    (b,) = seg.boundaries
+    assert abs(b.perimeter - 2 * np.pi * 0.2) < 0.1 * 2 * np.pi * 0.2  # a clean ring
+
+
+def test_straight_tube_irregular_mesh_splits_midway():
+    """The same on a marching-cubes tube, whose triangles have no regular layout."""
+    tube = shapes.implicit_surface(shapes.capsules_sdf([((0, -1, 0), (0, 1, 0), 0.2)]),
+                                   [[-0.4, -1.4, -0.4], [0.4, 1.4, 0.4]], 0.035)
+    bones = [stroke_bone(tube, (0, -0.9, 0), (0, -0.5, 0)),
+             stroke_bone(tube, (0, 0.3, 0), (0, 0.9, 0))]
+    seg = segment(tube, bones)
+    assert abs(_boundary_y(seg) - (-0.1)) < 0.07
+
+
+@pytest.mark.parametrize("lower", [-0.5, -0.3])
+def test_groove_holds_the_boundary_where_the_midpoint_is_elsewhere(grooved_tube, lower):
+    """The minima rule (C): the groove at y = 0.4 wins over the bones' midpoint."""
+    bones = [stroke_bone(grooved_tube, (0, -0.9, 0), (0, lower, 0)),
+             stroke_bone(grooved_tube, (0, 0.6, 0), (0, 0.9, 0))]
+    middle = (lower + 0.6) / 2
+    groove = 0.4
+    for params in (SegmentationParams(), SegmentationParams(metric="5.4.2"),
+                   _weights(f1=0.0, f2=0.0)):  # C and D_B alone
+        assert abs(_boundary_y(segment(grooved_tube, bones, params)) - groove) < 0.06
+    # without C (D_B alone) the same bones split at their midpoint: the groove is C's doing
+    y = _boundary_y(segment(grooved_tube, bones, _weights(c=0.0, f1=0.0, f2=0.0)))
+    assert abs(y - middle) < 0.06
+    assert abs(y - groove) > 0.2
+
+
+# --------------------------------------------------------------------------- the terms f1 and f2
+
+
+@pytest.fixture(scope="module")
+def torso_and_arm():
+    torso = ((0, -0.6, 0), (0, 0.6, 0), 0.35)
+    arm = ((0.3, 0.3, 0), (1.2, 0.3, 0), 0.09)
+    mesh = shapes.implicit_surface(shapes.capsules_sdf([torso, arm], 0.08),
+                                   [[-0.5, -1.0, -0.5], [1.4, 1.0, 0.5]], 0.035)
+    c = mesh.face_centroids
+    on_torso = shapes.capsule_sdf(c, *torso) < shapes.capsule_sdf(c, *arm)
+    return mesh, on_torso
+
+
+def test_f1_keeps_a_limb_from_leaking_across_the_body(torso_and_arm):
+    """Figure 5-10: torso faces near the shoulder are nearer the arm's bone than the
+    torso's axis, so D_B alone lets the arm's region spread over the torso; f1 sees
+    that they face sideways to the arm's bone and keeps them with the torso."""
+    mesh, on_torso = torso_and_arm
+    bones = [stroke_bone(mesh, (0, -0.5, 0), (0, 0.5, 0)),
+             stroke_bone(mesh, (0.5, 0.3, 0), (1.15, 0.3, 0))]
+    arm_area = mesh.face_areas[~on_torso].sum()
+
+    def leak(params):
+        lab = segment(mesh, bones, params).face_labels
+        return mesh.face_areas[on_torso & (lab == 1)].sum()
+
+    without = leak(_weights(f1=0.0))
+    with_f1 = leak(SegmentationParams())
+    assert without > 0.5 * arm_area  # the leak is real
+    assert with_f1 < 0.1 * without
+
+
+def test_f2_smooths_the_boundaries():
+    """Eq. 5.4.5: where nothing else separates two regions (a sphere, both bones near
+    its centre) the fronts meet along a ragged line unless f2 keeps them smooth."""
+    sphere = shapes.implicit_surface(shapes.capsules_sdf([((0, 0, 0), (0, 1e-6, 0), 0.5)]),
+                                     [[-0.7] * 3, [0.7] * 3], 0.04)
+    bones = [stroke_bone(sphere, (0, 0.1, 0), (0, 0.4, 0)),
+             stroke_bone(sphere, (0, -0.1, 0), (0, -0.4, 0))]
+    rough = cut_length(sphere, segment(sphere, bones, _weights(f2=0.0)).face_labels)
+    smooth = cut_length(sphere, segment(sphere, bones).face_labels)
+    assert smooth < 0.85 * rough
+
+
+# --------------------------------------------------------------------------- invariants
+
+
+@pytest.mark.parametrize("metric", ["5.4.6", "5.4.2"])
+def test_scale_invariance(t_shape, t_bones, metric):
+    p = SegmentationParams(metric=metric)
+    ref = segment(t_shape, t_bones, p).face_labels
+    for scale, shift in ((1000.0, (0, 0, 0)), (0.001, (5.0, -3.0, 2.0))):
+        big = t_shape.transformed(scale, shift)
+        bones = [scaled_bone(b, scale, shift) for b in t_bones]
+        got = segment(big, bones, p)
+        np.testing.assert_array_equal(got.face_labels, ref)
+        assert len(got.boundaries) == 3
+
+
+def test_mannequin_every_face_labelled_and_parts_connected(mannequin):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "make_mannequin", Path(__file__).resolve().parents[3] / "resources" / "make_mannequin.py")
+    mm = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mm)
+    bones = [stroke_bone(mannequin, p[0], p[-1], band=0.01) for _, p in mm.bones()]
+    assert mannequin.n_components == 1
+    for metric in ("5.4.6", "5.4.2"):
+        seg = segment(mannequin, bones, SegmentationParams(metric=metric))
+        assert seg.face_labels.shape == (mannequin.n_faces,)
+        assert seg.face_labels.min() >= 0 and seg.count == len(bones)
+        assert np.array_equal(np.unique(seg.face_labels), np.arange(len(bones)))
+        np.testing.assert_array_equal(part_pieces(mannequin, seg.face_labels), 1)
+
+
+def test_split_seeds_give_a_connected_part(cylinder):
+    """A bone whose seeds lie on both sides of another region (a stroke's back-layer
+    seeds beyond a crossing limb) still gives one connected part."""
+    c = cylinder.face_centroids
+    a = stroke_bone(cylinder, (0, -0.9, 0), (0, -0.6, 0))
+    far = np.flatnonzero(c[:, 1] > 0.85)  # seeds of bone 0 beyond bone 1, at the far cap
+    bones = [ReferenceBone(a.points, np.concatenate([a.seed_faces, far])),
+             stroke_bone(cylinder, (0, 0.0, 0), (0, 0.6, 0))]
+    seg = segment(cylinder, bones)
+    np.testing.assert_array_equal(part_pieces(cylinder, seg.face_labels), 1)
+    assert np.all(seg.face_labels[far] == 1)
+    off = dataclasses.replace(SegmentationParams(), connected_parts=False)
+    assert part_pieces(cylinder, segment(cylinder, bones, off).face_labels)[0] == 2
+
+
+# --------------------------------------------------------------------------- seeds and components
+
+
+def test_seed_claimed_by_two_bones_goes_to_the_nearer(cylinder):
+    c = cylinder.face_centroids
+    shared = np.flatnonzero((np.abs(c[:, 1] - 0.3) < 0.05) & (c[:, 2] > 0))
+    bones = [ReferenceBone([[0, -0.9, 0], [0, -0.2, 0]], shared),  # nearer to y=0.3: no
+             ReferenceBone([[0, 0.25, 0], [0, 0.9, 0]], shared)]   # this one is
+    inputs = prepare(cylinder, bones)
+    seeds = resolve_seeds(cylinder, bones, inputs.distance)
+    assert np.all(seeds[shared] == 1)
+    # bone 0 lost every seed: it is seeded at the unclaimed face nearest to it
+    (kept,) = np.flatnonzero(seeds == 0)
+    free = np.setdiff1d(np.arange(cylinder.n_faces), shared)
+    assert kept == free[np.argmin(inputs.distance[free, 0])]
+    seg = segment(cylinder, bones)
+    assert np.array_equal(np.unique(seg.face_labels), [0, 1])
+    assert np.all(seg.face_labels[c[:, 1] < -0.5] == 0)
+
+
+def test_bone_without_seeds_still_grows(cylinder):
+    bones = [ReferenceBone([[0, -0.9, 0], [0, -0.3, 0]], []),
+             stroke_bone(cylinder, (0, 0.3, 0), (0, 0.9, 0))]
+    seg = segment(cylinder, bones)
+    c = cylinder.face_centroids
+    assert np.all(seg.face_labels[c[:, 1] < -0.5] == 0)
+    assert np.all(seg.face_labels[c[:, 1] > 0.5] == 1)
+
+
+def test_component_without_seed_joins_the_nearest_part_whole():
+    a = shapes.cylinder(1.0, 0.1, centre=(0, 0, 0))
+    b = shapes.cylinder(1.0, 0.1, centre=(0.6, 0, 0))   # seedless, nearer bone 1
+    c = shapes.cylinder(1.0, 0.1, centre=(-0.6, 0, 0))  # seedless, nearer bone 0
+    mesh = Mesh(np.concatenate([a.vertices, b.vertices, c.vertices]),
+                np.concatenate([a.faces, b.faces + a.n_vertices,
+                                c.faces + a.n_vertices + b.n_vertices]))
+    fa, fb = a.n_faces, b.n_faces
+    bones = [stroke_bone(a, (-0.02, -0.45, 0), (-0.02, -0.1, 0)),
+             stroke_bone(a, (0.02, 0.1, 0), (0.02, 0.45, 0))]
+    bones = [ReferenceBone(bones[0].points, bones[0].seed_faces),
+             ReferenceBone(bones[1].points + [0.05, 0, 0], bones[1].seed_faces)]
+    seg = segment(mesh, bones)
+    assert set(np.unique(seg.face_labels[:fa])) == {0, 1}
+    assert np.all(seg.face_labels[fa:fa + fb] == 1)
+    assert np.all(seg.face_labels[fa + fb:] == 0)
+    assert seg.face_labels.min() >= 0
+
+
+# --------------------------------------------------------------------------- contract and input
+
+
+def test_metric_is_selectable_and_params_forms(t_shape, t_bones):
+    a = segment(t_shape, t_bones, Params())
+    b = segment(t_shape, t_bones, SegmentationParams())
+    c = segment(t_shape, t_bones, None)
+    np.testing.assert_array_equal(a.face_labels, b.face_labels)
+    np.testing.assert_array_equal(a.face_labels, c.face_labels)
+    d = segment(t_shape, t_bones, SegmentationParams(metric="5.4.2"))
+    assert not np.array_equal(a.face_labels, d.face_labels)
+    with pytest.raises(ValueError, match="metric"):
+        segment(t_shape, t_bones, SegmentationParams(metric="5.4.1"))
+
+
+def test_input_validation(t_shape, t_bones):
+    with pytest.raises(ValueError, match="reference_bones"):
+        segment(t_shape, [])
+    with pytest.raises(ValueError, match=r"reference_bones\[1\].seed_faces"):
+        segment(t_shape, [t_bones[0], ReferenceBone([[0, 0, 0], [1, 0, 0]],
+                                                    [t_shape.n_faces])])
+    with pytest.raises(TypeError, match="mesh"):
+        segment(t_shape.faces, t_bones)
+    with pytest.raises(TypeError, match=r"reference_bones\[0\]"):
+        segment(t_shape, [np.zeros((2, 3))])
+    with pytest.raises(TypeError, match="params"):
+        segment(t_shape, t_bones, {"metric": "5.4.6"})
