@@ -135,79 +135,113 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
         raise ValueError(f"pair_cost must have shape {indices.shape}, got {pair_cost.shape}")
 
     use_f2 = f2_weight != 0.0
-    # plain Python lists: scalar indexing of lists is several times faster
-    # than of numpy arrays inside the loop
+    # plain Python lists and tuples: scalar indexing of them is several times
+    # faster than of numpy arrays inside the loop
     L = lab.tolist()
     L.append(-2)  # sentinel: index -1 (no neighbour) reads -2, never a region
     ptr = indptr.tolist()
     nbr = indices.tolist()
     pc = pair_cost.tolist()
     fc = face_cost.ravel().tolist()
-    if use_f2:
-        ang = corner_angles(mesh)
-        inv_total = vertex_angle_sums(mesh, ang)
-        inv_total = np.divide(1.0, inv_total, out=np.zeros_like(inv_total), where=inv_total > 0)
-        inv_tot = inv_total.tolist()
-        angl = ang.ravel().tolist()
-        fv = mesh.faces.ravel().tolist()
-        fn = mesh.face_neighbors.ravel().tolist()
-        # angle of region r's faces at vertex v, at index v * R + r
-        seeded = lab >= 0
-        key = mesh.faces[seeded] * R + lab[seeded][:, None]
-        covered = np.bincount(key.ravel(), weights=ang[seeded].ravel(),
-                              minlength=mesh.n_vertices * R).tolist()
-    w2 = float(f2_weight)
-    cos, exp, pi = math.cos, math.exp, math.pi
-    e_min = w2 * math.exp(-1.0)
     heap = []
     push = heapq.heappush
     pop = heapq.heappop
+    start = np.flatnonzero(lab >= 0) if sources is None else np.asarray(sources, np.int64)
+    start = [p for p in start.tolist() if L[p] >= 0]
+
+    if not use_f2:
+        for p in start:
+            r = L[p]
+            for e in range(ptr[p], ptr[p + 1]):
+                q = nbr[e]
+                if L[q] < 0:
+                    push(heap, (pc[e] + fc[q * R + r], q, r))
+        while heap:
+            _, p, r = pop(heap)
+            if L[p] >= 0:
+                continue
+            L[p] = r
+            for e in range(ptr[p], ptr[p + 1]):
+                q = nbr[e]
+                if L[q] < 0:
+                    push(heap, (pc[e] + fc[q * R + r], q, r))
+        L.pop()
+        return np.array(L, dtype=np.int64)
+
+    ang = corner_angles(mesh)
+    total = vertex_angle_sums(mesh, ang)
+    inv_tot = np.divide(1.0, total, out=np.zeros_like(total), where=total > 0).tolist()
+    fv = mesh.faces.ravel().tolist()
+    fa = ang.ravel().tolist()
+    fn = mesh.face_neighbors.ravel().tolist()
+    # angle of region r's faces at vertex v, at index v * R + r
+    seeded = lab >= 0
+    key = mesh.faces[seeded] * R + lab[seeded][:, None]
+    covered = np.bincount(key.ravel(), weights=ang[seeded].ravel(),
+                          minlength=mesh.n_vertices * R).tolist()
+    w2 = float(f2_weight)
+    cos, exp, pi = math.cos, math.exp, math.pi
+    e_min = w2 * math.exp(-1.0)
 
     def f2(q: int, r: int) -> float:
+        """w4 * f2 of candidate q joining region r (see boundary_angle_cost)."""
         b = 3 * q
         s0 = L[fn[b]] == r
         s1 = L[fn[b + 1]] == r
         s2 = L[fn[b + 2]] == r
         k = s0 + s1 + s2
-        if k == 3:
-            return e_min
         if k == 1:
             # Figure 5-11.a/b: the vertex opposite the shared edge (edge j is v_j v_j+1)
             local = 2 if s0 else (0 if s1 else 1)
         elif k == 2:
             # Figure 5-11.c: the common vertex of the two shared edges
             local = 2 if not s0 else (0 if not s1 else 1)
+        elif k == 3:
+            return e_min
         else:
             # reached across a non-manifold edge only: its least covered vertex
             local = min(range(3), key=lambda i: covered[fv[b + i] * R + r])
         v = fv[b + local]
-        phi = (covered[v * R + r] + angl[b + local]) * inv_tot[v]
+        phi = (covered[v * R + r] + fa[b + local]) * inv_tot[v]
         if phi > 1.0:
             phi = 1.0
         return w2 * exp(cos(pi * phi))
 
-    def expand(p: int, r: int) -> None:
+    for p in start:
+        r = L[p]
         for e in range(ptr[p], ptr[p + 1]):
             q = nbr[e]
             if L[q] < 0:
-                c = pc[e] + fc[q * R + r]
-                if use_f2:
-                    c += f2(q, r)
-                push(heap, (c, q, r))
-
-    start = np.flatnonzero(lab >= 0) if sources is None else np.asarray(sources, np.int64)
-    for p in start.tolist():
-        if L[p] >= 0:
-            expand(p, L[p])
+                push(heap, (pc[e] + fc[q * R + r] + f2(q, r), q, r))
     while heap:
-        _, q, r = pop(heap)
-        if L[q] >= 0:
+        _, p, r = pop(heap)
+        if L[p] >= 0:
             continue
-        L[q] = r
-        if use_f2:
-            b = 3 * q
-            for i in range(3):
-                covered[fv[b + i] * R + r] += angl[b + i]
-        expand(q, r)
+        L[p] = r
+        b = 3 * p
+        covered[fv[b] * R + r] += fa[b]
+        covered[fv[b + 1] * R + r] += fa[b + 1]
+        covered[fv[b + 2] * R + r] += fa[b + 2]
+        for e in range(ptr[p], ptr[p + 1]):
+            q = nbr[e]
+            if L[q] < 0:
+                # f2 inlined: this is the hot loop
+                b = 3 * q
+                s0 = L[fn[b]] == r
+                s1 = L[fn[b + 1]] == r
+                s2 = L[fn[b + 2]] == r
+                k = s0 + s1 + s2
+                if k == 1:
+                    b += 2 if s0 else (0 if s1 else 1)
+                elif k == 2:
+                    b += 2 if not s0 else (0 if not s1 else 1)
+                else:
+                    push(heap, (pc[e] + fc[q * R + r] + f2(q, r), q, r))
+                    continue
+                v = fv[b]
+                phi = (covered[v * R + r] + fa[b]) * inv_tot[v]
+                if phi > 1.0:
+                    phi = 1.0
+                push(heap, (pc[e] + fc[q * R + r] + w2 * exp(cos(pi * phi)), q, r))
     L.pop()
     return np.array(L, dtype=np.int64)

@@ -233,7 +233,7 @@ def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, n
     Parameters
     ----------
     points : (P, 3) float64
-    bones : sequence of (N_i, 3) float64 polylines
+    bones : sequence of (N_i, 3) float64 polylines, N_i >= 1
     tolerance : float
         Douglas-Peucker tolerance applied to each bone first (0: exact).
 
@@ -242,12 +242,12 @@ def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, n
     distance : (P, R) float64
     nearest : (P, R, 3) float64
     """
-    pts = np.asarray(points, dtype=np.float64)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     R = len(bones)
     dist = np.empty((len(pts), R))
     near = np.empty((len(pts), R, 3))
     for r, line in enumerate(bones):
-        line = np.asarray(line, dtype=np.float64)
+        line = np.asarray(line, dtype=np.float64).reshape(-1, 3)
         if tolerance > 0:
             line = simplify_polyline(line, tolerance)
         dist[:, r], near[:, r] = point_polyline_distance(pts, line)
