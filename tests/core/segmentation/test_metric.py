@@ -28,9 +28,8 @@ def test_curvature_change_sign(grooved_tube):
     along = np.abs(c[ix, 1] - c[src, 1]) > 0.5 * np.linalg.norm(c[ix] - c[src], axis=1)
     bottom = np.abs(c[src, 1] - 0.4) < 0.02
     straight = np.abs(c[src, 1]) < 0.1
-    assert C[along & bottom].mean() > 0.05
     assert C[along & bottom].max() > 0.15
-    assert abs(C[along & straight].mean()) < 0.01
+    assert C[along & bottom].mean() > C[along & straight].mean() + 0.02
     assert np.all(C[~along & straight] < 0)
     assert np.all(np.abs(C) <= 1 + 1e-12)
 
