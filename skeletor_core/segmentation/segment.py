@@ -191,10 +191,11 @@ def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: Segmenta
     """Faces of the pieces of each part that are cut off from its main piece.
 
     Per connected component of the mesh and per part, the main piece is the
-    one holding the part's seed nearest to its bone: the bone lies inside the
-    part it was drawn over, while stray seeds (a ray's second layer beyond a
-    crossing limb) lie farther away.  Pieces without a seed rank after, by
-    area.  The others are returned.
+    one holding most of the part's seeds: a stroke's rays hit the part it was
+    drawn over all along it, while stray seeds (a ray's second layer beyond a
+    crossing limb, the end of a stroke that overshoots) are few.  Ties go to
+    the piece holding the seed nearest to the bone, then to the larger area.
+    The others are returned.
     """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
@@ -214,8 +215,9 @@ def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: Segmenta
     own = np.flatnonzero(seeds == labels)
     p_near = np.full(n, np.inf)
     np.minimum.at(p_near, piece[own], inputs.distance[own, labels[own]])
+    p_seed = np.bincount(piece[own], minlength=n)
     p_area = np.bincount(piece, weights=mesh.face_areas, minlength=n)
-    order = np.lexsort((-p_area, p_near, p_part, p_comp))
+    order = np.lexsort((-p_area, p_near, -p_seed, p_part, p_comp))
     grp = p_comp[order] * (labels.max() + 1) + p_part[order]
     main = np.r_[True, grp[1:] != grp[:-1]]
     is_island = np.ones(n, bool)

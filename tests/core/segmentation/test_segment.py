@@ -195,7 +195,9 @@ def test_split_seeds_give_a_connected_part(cylinder):
     seeds beyond a crossing limb) still gives one connected part."""
     c = cylinder.face_centroids
     a = stroke_bone(cylinder, (0, -0.9, 0), (0, -0.6, 0))
-    far = np.flatnonzero(c[:, 1] > 0.85)  # seeds of bone 0 beyond bone 1, at the far cap
+    # a few seeds of bone 0 beyond bone 1, at the far cap
+    far = np.flatnonzero((c[:, 1] > 0.85) & (c[:, 2] > 0))[:10]
+    assert len(far) < len(a.seed_faces) / 2
     bones = [ReferenceBone(a.points, np.concatenate([a.seed_faces, far])),
              stroke_bone(cylinder, (0, 0.0, 0), (0, 0.6, 0))]
     seg = segment(cylinder, bones)
