@@ -77,10 +77,20 @@ def face_adjacency(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     cols = nb.ravel()
     ok = (cols >= 0) & (cols != rows)
     rows, cols = rows[ok], cols[ok]
-    key = np.concatenate([rows * nf + cols, cols * nf + rows])
-    key = np.unique(key)
-    src = key // nf
-    dst = key % nf
+    # a listed neighbour that does not list the face back (non-manifold edge)
+    one_sided = ~(nb[cols] == rows[:, None]).any(axis=1)
+    if one_sided.any():
+        key = np.concatenate([rows * nf + cols, cols[one_sided] * nf + rows[one_sided]])
+        key = np.unique(key)
+        src = key // nf
+        dst = key % nf
+    else:  # the usual case: rows are already grouped; drop repeats within a row
+        key = rows * nf + cols
+        order = np.lexsort((cols, rows))
+        key = key[order]
+        keep = np.r_[True, key[1:] != key[:-1]]
+        src = rows[order][keep]
+        dst = cols[order][keep]
     indptr = np.zeros(nf + 1, dtype=np.int64)
     np.cumsum(np.bincount(src, minlength=nf), out=indptr[1:])
     return indptr, dst
@@ -223,7 +233,8 @@ def point_polyline_distance(points, polyline) -> tuple[np.ndarray, np.ndarray]:
         rows = np.arange(len(p))
         near = a[k] + t[rows, k][:, None] * ab[k]
         nearest[s:s + block] = near + origin
-        best[s:s + block] = np.linalg.norm(p - near, axis=1)
+        diff = p - near
+        best[s:s + block] = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     return best, nearest
 
 
@@ -285,7 +296,7 @@ def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
     """
     c = mesh.face_centroids
     line = nearest - c[:, None, :]
-    length = np.linalg.norm(line, axis=2)
+    length = np.sqrt(np.einsum("frk,frk->fr", line, line))
     dot = np.einsum("fk,frk->fr", mesh.face_normals, line)
     return np.divide(dot, length, out=np.zeros_like(dot), where=length > 0)
 

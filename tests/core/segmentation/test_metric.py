@@ -144,3 +144,18 @@ def test_grow_regions_validates_shapes(cylinder):
     with pytest.raises(ValueError, match="face_cost"):
         grow_regions(cylinder, np.zeros(cylinder.n_faces, int), ip, ix, np.zeros(len(ix)),
                      np.zeros((3, 1)))
+
+
+def test_face_adjacency_symmetric_on_a_non_manifold_edge():
+    """Three fins on one edge: face_neighbors is one-sided there, the adjacency is not."""
+    v = np.array([[0, 0, 0], [0, 0, 1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0.5]], float)
+    m = Mesh(v, [[0, 1, 2], [1, 0, 3], [0, 1, 4], [1, 0, 5]])
+    ip, ix = metric.face_adjacency(m)
+    src = np.repeat(np.arange(m.n_faces), np.diff(ip))
+    pairs = set(zip(src.tolist(), ix.tolist()))
+    assert all((q, p) in pairs for p, q in pairs)
+    # every fin is reached from a seed on one of them
+    labels = -np.ones(m.n_faces, np.int64)
+    labels[0] = 0
+    out = grow_regions(m, labels, ip, ix, np.zeros(len(ix)), np.zeros((m.n_faces, 1)))
+    assert np.all(out == 0)
