@@ -9,8 +9,9 @@ shins, feet) with the seed triangles a front-view stroke over each would hit.
 For each size: the median over several runs of ``segment`` on a fresh mesh
 (nothing cached: adjacency, normals and centroids computed inside) and on a
 warm one (the mesh's cached quantities already computed, as in the pipeline),
-split into the static precomputation, the region growing and the boundaries;
-and the growth of the cost per face, against F log F.
+in wall-clock seconds and in this process's CPU seconds (the machine may be
+shared), split into the static precomputation, the region growing and the
+boundaries (wall-clock); and the growth of the CPU cost against F log F.
 
 Run from the project root::
 
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 import time
 from pathlib import Path
@@ -83,12 +85,13 @@ def fresh(mesh: Mesh) -> Mesh:
     return Mesh(mesh.vertices, mesh.faces)
 
 
-def time_it(fn, runs: int) -> float:
+def time_it(fn, runs: int, clock=time.perf_counter) -> float:
+    """Median over ``runs`` calls, by ``clock``."""
     out = []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        out.append(time.perf_counter() - t0)
+        out.append(clock() - t0)
     return float(np.median(out))
 
 
@@ -104,7 +107,9 @@ def main(argv=None) -> int:
     meshes.append(("mannequin.obj (bundled)", load_mesh(ROOT / "resources" / "mannequin.obj")))
     polys = bone_polylines(mm)
     params = Params()
-    print(f"{'mesh':28s}{'faces':>8s}{'parts':>6s}{'cold s':>9s}{'warm s':>9s}"
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
+          "(wall-clock figures grow with other processes; cpu s is this process alone)")
+    print(f"{'mesh':28s}{'faces':>8s}{'parts':>6s}{'cold s':>9s}{'warm s':>9s}{'cpu s':>9s}"
           f"{'static':>9s}{'growing':>9s}{'bounds':>9s}{'us/face':>9s}{'/FlogF':>9s}")
     rows = []
     for name, mesh in meshes:
@@ -113,6 +118,7 @@ def main(argv=None) -> int:
         assert seg.face_labels.min() >= 0
         cold = time_it(lambda: segment(fresh(mesh), bones, params), args.runs)
         warm = time_it(lambda: segment(mesh, bones, params), args.runs)
+        cpu = time_it(lambda: segment(mesh, bones, params), args.runs, time.process_time)
         inputs = prepare(mesh, bones, params)
         t_static = time_it(lambda: (prepare(mesh, bones, params),
                                     metric_costs(mesh, inputs, params)), args.runs)
@@ -122,15 +128,16 @@ def main(argv=None) -> int:
                                               pair, face, w), args.runs)
         t_bound = time_it(lambda: find_boundaries(mesh, seg.face_labels), args.runs)
         F = mesh.n_faces
-        rows.append((F, warm))
-        print(f"{name:28s}{F:8d}{len(bones):6d}{cold:9.3f}{warm:9.3f}{t_static:9.3f}"
-              f"{t_grow:9.3f}{t_bound:9.3f}{warm / F * 1e6:9.2f}{warm / (F * np.log(F)) * 1e6:9.3f}",
+        rows.append((F, cpu))
+        print(f"{name:28s}{F:8d}{len(bones):6d}{cold:9.3f}{warm:9.3f}{cpu:9.3f}{t_static:9.3f}"
+              f"{t_grow:9.3f}{t_bound:9.3f}{cpu / F * 1e6:9.2f}{cpu / (F * np.log(F)) * 1e6:9.3f}",
               flush=True)
     (f0, t0), (f1, t1), (f2, t2) = rows[:3]
     print()
-    print(f"growth 5k->20k: time x{t1 / t0:.2f} for faces x{f1 / f0:.2f} "
+    print("growth (cpu s):")
+    print(f"  5k->20k: time x{t1 / t0:.2f} for faces x{f1 / f0:.2f} "
           f"(F log F predicts x{f1 * np.log(f1) / (f0 * np.log(f0)):.2f})")
-    print(f"growth 20k->80k: time x{t2 / t1:.2f} for faces x{f2 / f1:.2f} "
+    print(f"  20k->80k: time x{t2 / t1:.2f} for faces x{f2 / f1:.2f} "
           f"(F log F predicts x{f2 * np.log(f2) / (f1 * np.log(f1)):.2f})")
     return 0
 
