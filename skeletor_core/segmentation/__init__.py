@@ -10,6 +10,25 @@ Contract used by the pipeline and the app:
 Modules: :mod:`.metric` (the static terms, vectorised), :mod:`.growing` (the
 priority-queue growth and the boundary-angle term), :mod:`.segment` (seeds,
 metrics, seedless components, connected parts), :mod:`.boundaries`.
+
+Readings of the thesis where it is ambiguous (each documented where it is
+implemented):
+
+* The integrals over the path ``Gamma`` of Eq. 5.4.6 are taken over one step,
+  from the region's triangle to the candidate, as the thesis' own discrete
+  form Eq. 5.4.2 does; nothing is accumulated from the seeds (footnote 11),
+  so the growth is a flooding in which concave folds (C) are barriers
+  (:func:`.segment.metric_costs`).
+* ``f1`` (Eq. 5.4.4) measures the angle between the normal and the line *from
+  the face to* the nearest point of the bone: -1 (cheap) on a limb around its
+  bone, 0 or more for body faces beside a limb's bone
+  (:func:`.metric.orientation_term`).
+* ``f2`` (Eq. 5.4.5) uses half the region's interior angle at the vertex the
+  candidate changes, so that spikes are expensive and filled notches cheap
+  (:func:`.growing.boundary_angle_cost`).
+* Distances are divided by the mesh's bounding-box diagonal (scale-free).
+* A boundary where three parts meet is an open chain closed by its chord
+  (:mod:`.boundaries`).
 """
 
 from .boundaries import find_boundaries

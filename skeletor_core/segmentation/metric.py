@@ -213,29 +213,33 @@ def point_polyline_distance(points, polyline) -> tuple[np.ndarray, np.ndarray]:
     if len(line) == 1:
         diff = pts - line[0]
         return np.linalg.norm(diff, axis=1), np.broadcast_to(line[0] + origin, pts.shape).copy()
-    a = line[:-1]
-    ab = line[1:] - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    L2 = np.where(L2 > 0, L2, 1.0)
+    # one pass per segment over coordinate columns, keeping the best segment
+    # and parameter per point (bones have few segments after simplification;
+    # this beats (P, S) temporaries with an argmin by a factor of several)
     best = np.full(len(pts), np.inf)
-    nearest = np.empty_like(pts)
-    # blocks of points keep the (P, S) temporaries small
-    block = max(1, 2_000_000 // max(len(a), 1))
-    for s in range(0, len(pts), block):
-        p = pts[s:s + block]
-        t = np.clip(((p @ ab.T) - np.einsum("ij,ij->i", a, ab)[None, :]) / L2[None, :], 0.0, 1.0)
-        # squared distance |p - a - t ab|^2 without forming (P, S, 3)
-        pa2 = (np.einsum("ij,ij->i", p, p)[:, None] - 2 * (p @ a.T)
-               + np.einsum("ij,ij->i", a, a)[None, :])
-        pab = (p @ ab.T) - np.einsum("ij,ij->i", a, ab)[None, :]
-        d2 = pa2 - 2 * t * pab + t * t * L2[None, :]
-        k = np.argmin(d2, axis=1)
-        rows = np.arange(len(p))
-        near = a[k] + t[rows, k][:, None] * ab[k]
-        nearest[s:s + block] = near + origin
-        diff = p - near
-        best[s:s + block] = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    return best, nearest
+    best_t = np.zeros(len(pts))
+    best_k = np.zeros(len(pts), dtype=np.int64)
+    px, py, pz = (np.ascontiguousarray(pts[:, i]) for i in range(3))
+    seg = np.diff(line, axis=0)
+    for k in range(len(seg)):
+        a, ab = line[k], seg[k]
+        L2 = float(ab @ ab)
+        dx, dy, dz = px - a[0], py - a[1], pz - a[2]
+        if L2 > 0:
+            t = (dx * ab[0] + dy * ab[1] + dz * ab[2]) / L2
+            np.clip(t, 0.0, 1.0, out=t)
+            dx -= t * ab[0]
+            dy -= t * ab[1]
+            dz -= t * ab[2]
+        else:
+            t = np.zeros(len(pts))
+        d2 = dx * dx + dy * dy + dz * dz
+        closer = d2 < best
+        np.copyto(best, d2, where=closer)
+        np.copyto(best_t, t, where=closer)
+        np.copyto(best_k, k, where=closer)
+    nearest = line[:-1][best_k] + best_t[:, None] * seg[best_k] + origin
+    return np.sqrt(best), nearest
 
 
 def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
