@@ -10,7 +10,9 @@ the models of a category, and over all models.
 
 Rows: Eq. 5.4.6, Eq. 5.4.2, and the baseline that labels each face by its
 nearest reference bone; plus the anchors measured on the same data (people
-against each other, everything in one part).  Columns ``vs all`` (mean over
+against each other, everything in one part, and annotator 0's own
+segmentation, the floor of the ``vs all`` column for a method that follows
+the strokes exactly).  Columns ``vs all`` (mean over
 every person) and ``vs src`` (against annotator 0, whose parts the strokes
 were drawn on).
 
@@ -188,6 +190,8 @@ def main(argv=None) -> int:
         line["people"] = (float(np.mean(people)) if people else float("nan"),
                           float(np.mean(src_people)) if src_people else float("nan"))
         line["one part"] = evaluate(np.zeros(mesh.n_faces, np.int64), humans)
+        # the best a method that follows the strokes can do against everyone
+        line["annotator 0"] = evaluate(humans[0], humans)
         for name, v in line.items():
             rows.setdefault(name, []).append((mid, *v))
         if args.per_model:
