@@ -177,6 +177,11 @@ class SkeletonParams:
         "local radii (the joint's distance to the surface) long", thesis=None)
     max_bands: int = _p(
         256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
+    joint_meet_radii: float = _p(
+        1.0, "6.2.2",
+        "two parts' reference bones meet end to end at their boundary when their nearest ends "
+        "are closer than this many local radii (the depth of their middle); the boundary "
+        "joint is then the middle of the two ends", thesis=None)
 
 
 @dataclass(frozen=True)

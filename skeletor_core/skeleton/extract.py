@@ -65,7 +65,9 @@ The steps, per connected mesh component that holds a reference bone:
    boundary would, so its kind is ``boundary`` (the report format has no
    other kind for an articulation between two bones of one chain).
 5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
-   their common boundary (where their bone crosses it, :func:`boundary_centre`).
+   their common boundary: where their reference bones meet at it, end to end
+   or end to side, else where their bone crosses it (:func:`boundary_centre`);
+   every bone's node chain is cut to start and end at its joints.
    The root of each tree is the junction of its largest part (by area) that
    has one, or else the centre-most articulation joint (least eccentricity
    along the tree); a boundary joint between two
@@ -215,7 +217,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         for bi in sorted({bi for p in parts_here for bi in ends[p]}):
             b = segmentation.boundaries[bi]
             if b.kind == "segment":
-                centre = boundary_centre(mesh, b, [reference_bones[q].points for q in b.parts])
+                centre = boundary_centre(mesh, b, [reference_bones[q].points for q in b.parts],
+                                         meet_radii=sp.joint_meet_radii)
                 boundary_joint[bi] = state.add_joint(centre, "boundary", b.parts[0])
             else:
                 boundary_joint[bi] = state.add_joint(b.centre, "end", b.parts[0])
@@ -230,6 +233,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
                         [boundary_joint[bi] for bi in ends[p]], reference_bones[p], state, sp)
 
     _fix_tips_inside(mesh, state)
+    _trim_to_joints(state)
     # smoothing draws nodes together at sharp turns: thin them out and smooth again
     for _ in range(2):
         _drop_crowded_nodes(state)
@@ -237,6 +241,41 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     _drop_crowded_nodes(state)
     _split_bones(mesh, state, params)
     return _assemble(mesh, state)
+
+
+def _trim_to_joints(state: _State) -> None:
+    """Start and end every bone's node chain at its joints.
+
+    A level-set chain starts at its boundary loop, but the boundary joint
+    sits where the parts' bones meet (:func:`boundary_centre`), a little
+    before or after the loop along the limb: the nodes of the chain before
+    its point nearest the head joint (and after its point nearest the tail
+    joint) would make the bone run back and forth there.
+    """
+    for b in state.bones:
+        nodes = b.nodes
+        if len(nodes) == 1:
+            # a single node: kept only where it lies between the two joints
+            h, t_ = state.joints[b.head].position, state.joints[b.tail].position
+            ht = t_ - h
+            u = float((nodes[0] - h) @ ht) / max(float(ht @ ht), 1e-300)
+            if not 0.0 < u < 1.0:
+                b.nodes = nodes[:0]
+            continue
+        if len(nodes) < 2:
+            continue
+        _, seg, t, _ = polyline_closest(nodes, state.joints[b.head].position)
+        start = seg + 1 if t > 0 else seg
+        if seg == 0 and t == 0:
+            start = 0
+        nodes = nodes[start:]
+        if len(nodes) >= 2:
+            _, seg, t, _ = polyline_closest(nodes, state.joints[b.tail].position)
+            stop = seg + 1 if t < 1 else seg + 2
+            if seg == len(nodes) - 2 and t >= 1:
+                stop = len(nodes)
+            nodes = nodes[:stop]
+        b.nodes = nodes
 
 
 def _drop_crowded_nodes(state: _State, fraction: float = 0.4) -> None:
@@ -339,21 +378,27 @@ def _contact_score(centre, bone_p, bone_q, polyline_distances) -> float:
     return min(d_end(bone_p) + d_line(bone_q), d_line(bone_p) + d_end(bone_q))
 
 
-def boundary_centre(mesh: Mesh, boundary, bones) -> np.ndarray:
-    """The centre of a segment boundary: where the parts' bone crosses it.
+def boundary_centre(mesh: Mesh, boundary, bones, meet_radii: float = 1.0) -> np.ndarray:
+    """The joint of a segment boundary: where the two parts' bones meet at it.
 
-    The centre of a cross-section is where the limb's axis passes through
-    it.  The centroid of the boundary loop is that point only when the loop
-    is a planar ring; on the oblique, jagged loops of coarse meshes it falls
-    off the axis.  The reference bones run along the axis (between the first
-    two surface layers, 4.2.1), so the joint is put where one of the two
-    parts' reference bones crosses the loop's least-squares plane, the
-    crossing nearest the loop's centroid; the centroid itself when no bone
-    crosses within a loop radius of it.  When both parts' reference bones
-    end within a loop radius of that point, the user drew two bones meeting
-    there (Figure 4-9a's adjacent bones) and the joint is the middle of their
-    two ends: the segmentation decides which parts meet and roughly where,
-    the strokes where exactly.
+    The segmentation says which parts meet and roughly where; the joint is
+    the centre of the articulation between their bones.  The reference
+    bones are the user's statement of where it is (the bone structure of
+    6.2.2 is the reference bones'; Figure 4-9a's adjacent bones meet end to
+    end, or end to side for a T), and the loop's own centroid is a poor
+    centre where three parts meet (the loop is an open chain closed by a
+    chord along the surface) or where the cut zig-zags.  So, in order:
+
+    1. *End to end*: when the two bones have ends closer to each other than
+       ``meet_radii`` local radii (the depth of their middle inside the
+       mesh), the joint is the middle of those two ends (an overshoot of
+       both strokes past the joint cancels out);
+    2. *End to side*: otherwise, the end of one bone nearest the other bone
+       (a limb's root on the side of a torso), when it lies within a loop
+       radius plus a local radius of the loop;
+    3. otherwise the point where one of the two parts' bones crosses the
+       loop's least-squares plane nearest the loop's centroid (within a
+       loop radius of it), or the centroid itself.
 
     Parameters
     ----------
@@ -362,21 +407,47 @@ def boundary_centre(mesh: Mesh, boundary, bones) -> np.ndarray:
         A segment boundary.
     bones : sequence of (N, 3) float64
         The reference bones of its two parts.
+    meet_radii : float
+        How close (in local radii) two bone ends must be to meet end to end.
 
     Returns
     -------
     (3,) float64
     """
+    from .geometry import _vertex_tree
+
     centre = np.asarray(boundary.centre, dtype=np.float64)
     pts = mesh.vertices[boundary.loop]
+    bones = [np.asarray(b, dtype=np.float64).reshape(-1, 3) for b in bones]
+    radius = boundary.perimeter / (2 * np.pi)
+    tree = _vertex_tree(mesh)
+    if len(bones) == 2 and all(len(b) for b in bones):
+        ea = np.array([bones[0][0], bones[0][-1]])
+        eb = np.array([bones[1][0], bones[1][-1]])
+        gap = np.linalg.norm(ea[:, None] - eb[None], axis=2)
+        i, k = np.unravel_index(int(np.argmin(gap)), gap.shape)
+        mid = 0.5 * (ea[i] + eb[k])
+        depth, _ = tree.query(mid)
+        if gap[i, k] <= meet_radii * depth:
+            return mid
+        best, best_d = None, np.inf
+        for own, other in ((ea, bones[1]), (eb, bones[0])):
+            for e in own:
+                d = polyline_closest(other, e)[3] if len(other) > 1 else float(
+                    np.linalg.norm(other[0] - e))
+                if d < best_d:
+                    best, best_d = e, d
+        if best is not None and len(pts):
+            to_loop = float(np.linalg.norm(pts - best, axis=1).min())
+            depth, _ = tree.query(best)
+            if to_loop <= radius + depth:
+                return best.copy()
     if len(pts) < 3:
         return centre
     _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
     normal = vt[2]
-    radius = boundary.perimeter / (2 * np.pi)
     best, best_d = None, radius
     for bone in bones:
-        bone = np.asarray(bone, dtype=np.float64)
         sd = (bone - centre) @ normal
         cross = np.flatnonzero((sd[:-1] * sd[1:] <= 0) & (sd[:-1] != sd[1:]))
         for i in cross:
@@ -384,21 +455,7 @@ def boundary_centre(mesh: Mesh, boundary, bones) -> np.ndarray:
             d = float(np.linalg.norm(x - centre))
             if d < best_d:
                 best, best_d = x, d
-    point = centre if best is None else best
-    # where both parts' strokes end within a loop radius of it, the user drew the
-    # two bones meeting there (adjacent bones, Figure 4-9a): the joint is the
-    # middle of the two bone ends
-    ends = []
-    for bone in bones:
-        bone = np.asarray(bone, dtype=np.float64)
-        e = np.array([bone[0], bone[-1]])
-        d = np.linalg.norm(e - point, axis=1)
-        if d.min() > radius:
-            return point
-        ends.append(e[int(np.argmin(d))])
-    if len(ends) == 2:
-        return 0.5 * (ends[0] + ends[1])
-    return point
+    return centre if best is None else best
 
 
 # --------------------------------------------------------------------------- bones of a part

@@ -208,3 +208,136 @@ def polyline_distances(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
     t = np.clip(np.einsum("qij,ij->qi", rel, ab) / np.where(ab2 > 0, ab2, 1.0), 0.0, 1.0)
     c = a[None] + t[..., None] * ab[None]
     return np.linalg.norm(c - q[:, None, :], axis=2).min(axis=1)
+
+
+def plane_section(mesh: Mesh, origin, normal, faces=None):
+    """The closed curves where a plane cuts the mesh, as oriented segments.
+
+    Each face crossing the plane gives one segment, oriented along
+    ``normal x face_normal`` so that the segments of every closed curve run
+    the same way round (counter-clockwise seen from ``+normal`` around the
+    solid's inside on a consistently oriented mesh).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    origin : (3,) float64
+        A point on the plane.
+    normal : (3,) float64
+        The plane's normal (any length > 0).
+    faces : (F,) int64, optional
+        Only these faces are cut (default: all).
+
+    Returns
+    -------
+    a, b : (S, 3) float64
+        Start and end of each segment.
+    face : (S,) int64
+        The face of each segment.
+    """
+    o = np.asarray(origin, dtype=np.float64)
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    fidx = np.arange(mesh.n_faces) if faces is None else np.asarray(faces, dtype=np.int64)
+    sd_v = (mesh.vertices - o) @ n
+    fv = mesh.faces[fidx]
+    s = sd_v[fv]  # (F, 3)
+    pos = s > 0
+    npos = pos.sum(axis=1)
+    cut = (npos == 1) | (npos == 2)
+    fidx, fv, s, pos = fidx[cut], fv[cut], s[cut], pos[cut]
+    if len(fidx) == 0:
+        z = np.zeros((0, 3))
+        return z, z, np.zeros(0, np.int64)
+    # the lone vertex (the one on its own side) and the two edges from it
+    lone_is_pos = pos.sum(axis=1) == 1
+    lone = np.where(lone_is_pos, np.argmax(pos, axis=1), np.argmin(pos, axis=1))
+    k1 = (lone + 1) % 3
+    k2 = (lone + 2) % 3
+    rows = np.arange(len(fidx))
+    v0 = mesh.vertices[fv[rows, lone]]
+    s0 = s[rows, lone]
+
+    def cross_point(k):
+        vk = mesh.vertices[fv[rows, k]]
+        sk = s[rows, k]
+        t = s0 / (s0 - sk)
+        return v0 + t[:, None] * (vk - v0)
+
+    a = cross_point(k1)
+    b = cross_point(k2)
+    fn = mesh.face_normals[fidx]
+    want = np.cross(n, fn)
+    flip = np.einsum("ij,ij->i", b - a, want) < 0
+    a2 = np.where(flip[:, None], b, a)
+    b2 = np.where(flip[:, None], a, b)
+    return a2, b2, fidx
+
+
+def section_ring_centre(mesh: Mesh, origin, normal, faces=None, max_radius=np.inf):
+    """Centre of the mesh's cross-section around a point: the centroid of the
+    closed curve of the plane section that winds around ``origin``.
+
+    The plane through ``origin`` with the given normal cuts the mesh (or the
+    given faces) in closed curves; the curves that wind around ``origin``
+    (winding number non-zero, summed over the oriented segments) enclose it,
+    and the one enclosing the least area is the cross-section of the limb
+    the point lies in.  Its area centroid (the signed triangle fan of its
+    segments about ``origin``) is returned: the centre of the limb's
+    cross-section there.
+
+    Returns
+    -------
+    centre : (3,) float64 or None
+        None when no curve winds around ``origin`` within ``max_radius``.
+    area : float
+        The curve's enclosed area (``nan`` when None).
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    o = np.asarray(origin, dtype=np.float64)
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    a, b, face = plane_section(mesh, o, n, faces)
+    if len(a) == 0:
+        return None, float("nan")
+    if np.isfinite(max_radius):
+        near = (np.linalg.norm(a - o, axis=1) < max_radius) | (
+            np.linalg.norm(b - o, axis=1) < max_radius)
+        # keep whole curves: a curve is dropped only if none of it is near
+    else:
+        near = np.ones(len(a), bool)
+    # curves: segments of faces sharing an edge (the section of a mesh edge is a
+    # point shared by the two faces' segments)
+    local = np.full(mesh.n_faces, -1, dtype=np.int64)
+    local[face] = np.arange(len(face))
+    nb = mesh.face_neighbors[face]
+    nbl = np.where(nb >= 0, local[np.maximum(nb, 0)], -1)
+    rr = np.repeat(np.arange(len(face)), 3)
+    cc = nbl.ravel()
+    ok = cc >= 0
+    g = coo_matrix((np.ones(int(ok.sum())), (rr[ok], cc[ok])), shape=(len(face),) * 2)
+    ncurve, curve = connected_components(g, directed=False)
+    # winding number of each curve around o, in the plane
+    e1 = np.cross(n, [1.0, 0.0, 0.0])
+    if np.linalg.norm(e1) < 0.5:
+        e1 = np.cross(n, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    ra, rb = a - o, b - o
+    pa = np.stack([ra @ e1, ra @ e2], axis=1)
+    pb = np.stack([rb @ e1, rb @ e2], axis=1)
+    ang = np.arctan2(pa[:, 0] * pb[:, 1] - pa[:, 1] * pb[:, 0],
+                     np.einsum("ij,ij->i", pa, pb))
+    wind = np.bincount(curve, weights=ang, minlength=ncurve) / (2 * np.pi)
+    tri = 0.5 * (pa[:, 0] * pb[:, 1] - pa[:, 1] * pb[:, 0])  # signed fan areas about o
+    area = np.bincount(curve, weights=tri, minlength=ncurve)
+    cen = np.stack([np.bincount(curve, weights=tri * (ra[:, k] + rb[:, k]) / 3.0,
+                                minlength=ncurve) for k in range(3)], axis=1)
+    near_c = np.bincount(curve, weights=near.astype(float), minlength=ncurve) > 0
+    enclosing = (np.abs(wind) > 0.5) & near_c & (np.abs(area) > 0)
+    if not enclosing.any():
+        return None, float("nan")
+    cand = np.flatnonzero(enclosing)
+    best = cand[np.argmin(np.abs(area[cand]))]
+    return o + cen[best] / area[best], float(abs(area[best]))
