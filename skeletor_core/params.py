@@ -161,6 +161,12 @@ class SkeletonParams:
         0.05, "6.2.2",
         "open-end boundaries shorter than this (fraction of the mesh scale) are ignored "
         "(Figure 6-3)", thesis=None)
+    open_end_needs_bone: bool = _p(
+        True, "6.2.2",
+        "an open-end boundary starts a bone only when the part's reference bone reaches it (an "
+        "end within the loop's radius plus the local radius of its centre): the bone "
+        "structure is the reference bone's; False: every large enough hole does (Figure 6-3)",
+        thesis=False)
     band_width: float = _p(
         0.5, "6.2.2",
         "width of a level band as a fraction of the part's mean radius: the number of bands "

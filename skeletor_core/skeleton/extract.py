@@ -88,7 +88,8 @@ from ..params import Params
 from ..types import Mesh, Segmentation, Skeleton
 from ..sketch.smoothing import smooth_polyline
 from ..sketch.topology import douglas_peucker_split
-from .geometry import first_hit, move_inside, points_inside, polyline_closest
+from .geometry import (_vertex_tree, first_hit, move_inside, points_inside,
+                       polyline_closest)
 from .levelsets import LevelSets, PartMesh, geodesic_distance, level_sets, part_mesh
 
 
@@ -212,7 +213,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     for c in np.unique(homes[homes >= 0]):
         parts_here = [int(p) for p in np.flatnonzero(homes == c)]
         ends = _select_boundaries(segmentation, parts_here, vcomp, int(c),
-                                  sp.open_boundary_min_perimeter * scale, reference_bones)
+                                  sp.open_boundary_min_perimeter * scale, reference_bones,
+                                  tree=_vertex_tree(mesh) if sp.open_end_needs_bone else None)
         boundary_joint = {}
         for bi in sorted({bi for p in parts_here for bi in ends[p]}):
             b = segmentation.boundaries[bi]
@@ -311,10 +313,13 @@ def _vertex_components(mesh: Mesh) -> np.ndarray:
 
 
 def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.ndarray,
-                       c: int, min_open: float, reference_bones) -> dict:
+                       c: int, min_open: float, reference_bones, tree=None) -> dict:
     """The ends of each part of component ``c``: boundary indices per part.
 
-    Open-end loops shorter than ``min_open`` are dropped.  Parts touch in more
+    Open-end loops shorter than ``min_open`` are dropped.  With a vertex
+    k-d tree ``tree`` (``params.skeleton.open_end_needs_bone``), so is an
+    open-end loop that the part's reference bone does not reach
+    (:func:`_bone_reaches`).  Parts touch in more
     places than their bones connect (two fingers side by side, an arm along
     the chest, a second small loop where a region wrapped round): a segment
     loop counts as a connection when it sits where the two reference bones
@@ -334,7 +339,8 @@ def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.n
             continue
         if b.kind == "open":
             p = b.parts[0]
-            if p in here and b.perimeter >= min_open:
+            if p in here and b.perimeter >= min_open and (
+                    tree is None or _bone_reaches(b, reference_bones[p].points, tree)):
                 ends[p].append(i)
             continue
         p, q = b.parts
@@ -363,6 +369,27 @@ def _select_boundaries(segmentation: Segmentation, parts_here: list, vcomp: np.n
     for p in ends:
         ends[p].sort()
     return ends
+
+
+def _bone_reaches(boundary, bone, tree) -> bool:
+    """Whether a reference bone reaches an open-end loop: one of its ends lies
+    within the loop's radius plus the local radius (the end's depth) of the
+    loop's centre.
+
+    The thesis drops small holes (Figure 6-3) because every open end starts a
+    bone; the bone structure is the reference bone's (6.2.2), so a hole the
+    user's bone does not run to (the open base of a spike stuck into a body,
+    a large gap in a game model's surface) is no end of the part's bone
+    either, whatever its size, while an opening at the end of the drawn bone
+    (the wrist of the palm in Figure 6-13) still starts one.
+    """
+    bone = np.asarray(bone, dtype=np.float64).reshape(-1, 3)
+    if len(bone) == 0:
+        return False
+    ends = np.array([bone[0], bone[-1]])
+    depth, _ = tree.query(ends)
+    d = np.linalg.norm(ends - np.asarray(boundary.centre, dtype=np.float64), axis=1)
+    return bool(np.any(d <= boundary.perimeter / (2 * np.pi) + depth))
 
 
 def _contact_score(centre, bone_p, bone_q, polyline_distances) -> float:

@@ -203,10 +203,11 @@ def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylind
     assert len(opens) == 2
     bones = reference_bones_for(holed, labels, [[[0, -1.2, 0], [0, 1.2, 0]]])
 
-    def with_threshold(perimeter):
+    def with_threshold(perimeter, needs_bone=False):
         p = Params()
         return dataclasses.replace(p, skeleton=dataclasses.replace(
-            p.skeleton, open_boundary_min_perimeter=perimeter / holed.scale))
+            p.skeleton, open_boundary_min_perimeter=perimeter / holed.scale,
+            open_end_needs_bone=needs_bone))
 
     # threshold between the two: one bone from the large opening to the far tip
     sk = extract_skeleton(holed, seg, bones, with_threshold(0.5 * (opens[0] + opens[1])))
@@ -222,6 +223,15 @@ def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylind
     kinds = [sk.kinds[j] for j in art]
     assert kinds.count("junction") == 1 and kinds.count("end") == 3
     assert min(np.linalg.norm(sk.positions[art] - [0.2, 0.4, 0.0], axis=1)) < 0.1
+    # with open ends only where the reference bone reaches them (the default), the
+    # side hole starts no bone whatever the threshold, while the cut cap at the
+    # stroke's end still does
+    for threshold in (0.5 * opens[0], 0.5 * (opens[0] + opens[1])):
+        sk = extract_skeleton(holed, seg, bones, with_threshold(threshold, needs_bone=True))
+        art = _articulations(sk)
+        assert sorted(sk.kinds[j] for j in art) == ["end", "end"]
+        top = sk.positions[art][np.argmax(sk.positions[art][:, 1])]
+        assert abs(top[1] - 1.1) < 0.1
 
 
 def test_bad_input_is_rejected(cylinder_case):
