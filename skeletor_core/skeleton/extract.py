@@ -556,9 +556,9 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         chain = _cut_at(_cut_at(chain, ref[-1])[::-1], ref[0])[::-1]
         if len(chain) < 2:
             return
-        if _inside_part(mesh, pm, ref[0], chain[0]):
+        if _well_inside(mesh, ref[0], chain[0]):
             chain = np.vstack([ref[0][None], chain])
-        if _inside_part(mesh, pm, ref[-1], chain[-1]):
+        if _well_inside(mesh, ref[-1], chain[-1]):
             chain = np.vstack([chain, ref[-1][None]])
         h = state.add_joint(chain[0], "end", p)
         t = state.add_joint(chain[-1], "end", p)
@@ -635,7 +635,7 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
         tail = _cut_at(np.vstack([jpos[None], tail]), free)[1:]
         if len(tail):
             end = tail[-1]
-            if _inside_part(mesh, pm, free, end):
+            if _well_inside(mesh, free, end):
                 end = free
                 tail = np.vstack([tail, free[None]])
             t_end = state.add_joint(end, "end", p)
@@ -892,7 +892,7 @@ def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
         _stub_bone(mesh, pm, p, joint, far_ref, state)
         return
     end = chain[-1]
-    if _inside_part(mesh, pm, far_ref, end):
+    if _well_inside(mesh, far_ref, end):
         # the stroke's end lies inside this part: the user put the end joint there
         end = far_ref
         chain = np.vstack([chain, end[None]])
@@ -900,19 +900,23 @@ def _one_end_bone(mesh, pm, p, loop, joint, centre, ref_bone, area, state, sp):
     state.bones.append(_Bone(p, joint, t, chain[:-1]))
 
 
-def _inside_part(mesh: Mesh, pm: PartMesh, point, axis_point) -> bool:
-    """Whether a point lies well inside the mesh, nearer this part's surface than any other's.
+def _well_inside(mesh: Mesh, point, axis_point) -> bool:
+    """Whether a point (a stroke's end) lies well inside the mesh.
 
     "Well inside": at least 30% as deep as ``axis_point`` (a bone node
     nearby), so a stroke end on the surface does not make a joint there.
+    Which part's surface is nearest is not asked: where the segmentation
+    left a part as a patch beside its stroke (a short spine stroke whose
+    region grew over the belly), the part's far tip is not where the user
+    ended the bone, the stroke's end is.
     """
     from .geometry import _vertex_tree
 
     point = np.asarray(point, dtype=np.float64)
     tree = _vertex_tree(mesh)
-    depth, v = tree.query(point)
+    depth, _ = tree.query(point)
     axis_depth, _ = tree.query(np.asarray(axis_point, dtype=np.float64))
-    if pm.local([int(v)])[0] < 0 or depth < 0.3 * axis_depth:
+    if depth < 0.3 * axis_depth:
         return False
     return bool(points_inside(mesh, point[None])[0])
 
