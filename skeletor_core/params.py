@@ -183,6 +183,11 @@ class SkeletonParams:
         "local radii (the joint's distance to the surface) long", thesis=None)
     max_bands: int = _p(
         256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
+    junction_merge_radii: float = _p(
+        1.0, "6.2.2",
+        "a junction closer than this many local radii (its depth inside the mesh) to one of "
+        "its bones' boundary joints is that joint: the bones meet there (0: never merge)",
+        thesis=None)
     joint_meet_radii: float = _p(
         1.0, "6.2.2",
         "two parts' reference bones meet end to end at their boundary when their nearest ends "

@@ -617,10 +617,19 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
             jpos = _point_at_arc(ref, arc)
             if not points_inside(mesh, jpos[None])[0]:
                 jpos = _junction_position(mesh, [polylines[k] for k in members], ref)
-        jj = state.add_joint(jpos, "junction", p)
+        # the junction of bones that meet at one of the part's boundary joints (the
+        # chest's bones at the neck's joint, where the arms attach) is that joint
+        jj = _coinciding_joint(mesh, state, [joints[k] for k in members], jpos, ref,
+                               sp.junction_merge_radii)
+        if jj is None:
+            jj = state.add_joint(jpos, "junction", p)
+        else:
+            jpos = state.joints[jj].position
+            state.joints[jj].kind = "junction"
         junctions.append((jj, jpos, _arc_position(ref, jpos)))
         for k in members:
-            state.bones.append(_Bone(p, joints[k], jj, _trim_at(polylines[k], jpos)))
+            if joints[k] != jj:
+                state.bones.append(_Bone(p, joints[k], jj, _trim_at(polylines[k], jpos)))
     # junctions along the part's bone are linked by it, in order
     junctions.sort(key=lambda x: x[2])
     for (ja, pa, sa), (jb, pb, sb) in zip(junctions[:-1], junctions[1:]):
@@ -640,6 +649,37 @@ def _part_bones(mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_
                 tail = np.vstack([tail, free[None]])
             t_end = state.add_joint(end, "end", p)
             state.bones.append(_Bone(p, jj, t_end, tail[:-1]))
+
+
+def _coinciding_joint(mesh: Mesh, state: _State, candidates: list, point, ref,
+                      radii: float):
+    """The boundary joint the junction at ``point`` is, or None.
+
+    A junction closer than ``radii`` local radii (its depth inside the mesh)
+    to one of its bones' boundary joints that sits at an end of the part's
+    reference bone is that joint: the bones meet where the user ended the
+    drawn bone (a chest's bones at the neck's joint, where the arms attach),
+    and two joints there would be one articulation twice, joined by a bone
+    shorter than the limb is thick.  A boundary joint on the side of the
+    drawn bone (a shoulder beside the chest's junction) is a joint of its
+    own, and so are two boundary joints that both qualify.
+    """
+    if radii <= 0 or not candidates:
+        return None
+    point = np.asarray(point, dtype=np.float64)
+    tree = _vertex_tree(mesh)
+    depth, _ = tree.query(point)
+    ref = np.asarray(ref, dtype=np.float64)
+    found = []
+    for j in candidates:
+        q = state.joints[j].position
+        d = float(np.linalg.norm(q - point))
+        end_gap = float(min(np.linalg.norm(q - ref[0]), np.linalg.norm(q - ref[-1])))
+        if d <= radii * depth and end_gap <= radii * tree.query(q)[0]:
+            found.append(j)
+    # two such joints about the junction (the hips under a pelvis stroked from its
+    # middle) are two joints: the junction stays between them
+    return found[0] if len(found) == 1 else None
 
 
 def _arc_position(line: np.ndarray, point) -> float:

@@ -161,8 +161,12 @@ def test_mannequin_structure(mannequin_case):
     assert kinds[0] == "junction" and sk.parts[0] == names.index("spine")
     # free ends: head, two hands, two feet
     assert (kinds == "end").sum() == 5
-    # a boundary joint per segment boundary: head, two shoulders, two elbows, two hips, two knees
-    assert (kinds == "boundary").sum() >= 9
+    # a boundary joint per segment boundary: two shoulders, two elbows, two hips, two
+    # knees, and the head's, which is the chest's junction (the spine stroke ends where
+    # the head's starts, and the spine's bones meet there)
+    assert (kinds == "boundary").sum() >= 8
+    neck = sk.positions[junctions[np.argmax(sk.positions[junctions, 1])]]
+    assert np.linalg.norm(neck - [0, 1.43, 0]) < 0.05
     # left/right names on mirrored limbs
     lefts = [n for n in sk.names if n.startswith("l_")]
     rights = [n for n in sk.names if n.startswith("r_")]

@@ -55,3 +55,4 @@ def test_a_limb_on_the_side_of_a_body_joins_it_at_the_limb_root(t_shape):
     joint = boundary_centre(t_shape, segs[0], bones)
     # the two bones overlap; their nearest ends are 0.08 apart, inside the tube's radius
     assert np.allclose(joint, [0.16, 0, 0], atol=1e-9)
+
