@@ -241,7 +241,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         _drop_crowded_nodes(state)
         _smooth_bones(mesh, state, params)
     _drop_crowded_nodes(state)
-    _split_bones(mesh, state, params)
+    _split_bones(mesh, state, params, reference_bones)
     return _assemble(mesh, state)
 
 
@@ -1129,11 +1129,29 @@ def _angle_at(line: np.ndarray, k: int) -> float:
     return float(np.degrees(np.arccos(np.clip(u @ w / den, -1.0, 1.0)))) if den > 0 else 180.0
 
 
-def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
+def _insert_nearest(line: np.ndarray, point) -> tuple:
+    """The polyline with its point nearest ``point`` made a vertex, and that
+    vertex's index (an existing vertex when the nearest point is one)."""
+    c, seg, t, _ = polyline_closest(line, np.asarray(point, dtype=np.float64))
+    seglen = float(np.linalg.norm(line[seg + 1] - line[seg])) if len(line) > 1 else 0.0
+    if t * seglen <= 1e-9 * max(seglen, 1e-300) or t <= 1e-6:
+        return line, seg
+    if t >= 1 - 1e-6:
+        return line, seg + 1
+    return np.vstack([line[:seg + 1], c[None], line[seg + 1:]]), seg + 1
+
+
+def _split_bones(mesh: Mesh, state: _State, params: Params, reference_bones=None) -> None:
     """Douglas-Peucker split of bones at large bends: nodes there become joints.
 
     The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
-    checked.  A split where the bone folds back on itself (an angle below
+    checked, at ``dp_split_angle_deg`` (the thesis' 100 degrees of 4.3).
+    The part's reference bone is checked too, at the gentler
+    ``dp_stroke_angle_deg``: a stroke drawn along a whole limb chain bends
+    where the user saw the limb bend (an elbow or a knee bent by a few tens
+    of degrees), which the 100 degrees of 4.3, meant to cut a stroke into
+    separate parts, do not see; each such bend becomes a joint at the point
+    of the skeleton bone nearest it.  A split where the bone folds back on itself (an angle below
     ``dp_min_angle_deg`` between its ends) is not made.  A split is kept
     only when both pieces it leaves are at least
     ``dp_min_piece_radii`` local radii long (the split point's distance to
@@ -1155,7 +1173,20 @@ def _split_bones(mesh: Mesh, state: _State, params: Params) -> None:
             continue
         line = np.vstack([state.joints[b.head].position[None], b.nodes,
                           state.joints[b.tail].position[None]])
+        marks = []
+        if reference_bones is not None and params.skeleton.dp_stroke_angle_deg > angle:
+            ref = np.asarray(reference_bones[b.part].points, dtype=np.float64)
+            if len(ref) >= 3:
+                for a, _ in douglas_peucker_split(ref, params.skeleton.dp_stroke_angle_deg,
+                                                  frac)[1:]:
+                    before = len(line)
+                    line, k = _insert_nearest(line, ref[a])
+                    if len(line) > before:
+                        marks = [m + (m >= k) for m in marks]
+                    if 0 < k < len(line) - 1 and k not in marks:
+                        marks.append(k)
         splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
+        splits = sorted(set(splits) | set(marks))
         # a bone folding back on itself (between two boundaries side by side) is no
         # articulation either
         splits = [k for k in splits if _angle_at(line, k) >= params.skeleton.dp_min_angle_deg]

@@ -56,3 +56,41 @@ def test_a_limb_on_the_side_of_a_body_joins_it_at_the_limb_root(t_shape):
     # the two bones overlap; their nearest ends are 0.08 apart, inside the tube's radius
     assert np.allclose(joint, [0.16, 0, 0], atol=1e-9)
 
+
+
+def test_a_stroke_bent_at_an_elbow_gives_a_joint_there():
+    # a limb bent by 40 degrees (140 between its halves), stroked once along its axis:
+    # too gentle for the 100 degrees of 4.3, but the stroke bends there
+    import dataclasses
+
+    from skeletor_core.params import Params
+
+    mesh = shapes.bent_tube(1.0, 1.0, 40.0, radius=0.15)
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
+    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
+                        np.linspace([0, 0, 0], 1.1 * d2, 12)[1:]])
+    bones = reference_bones_for(mesh, labels, [stroke])
+    seg = segmentation_from_labels(mesh, labels)
+    sk = extract_skeleton(mesh, seg, bones)
+    inner = [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+    assert len(inner) == 1
+    assert np.linalg.norm(sk.positions[inner[0]]) < 0.15
+    assert len(sk.bones()) == 2
+    # only the skeleton bone's own bends (the thesis' 100 degrees): no joint
+    p = Params()
+    p = dataclasses.replace(p, skeleton=dataclasses.replace(p.skeleton, dp_stroke_angle_deg=0.0))
+    sk = extract_skeleton(mesh, seg, bones, p)
+    assert [sk.kinds[j] for j in range(sk.n_joints) if sk.kinds[j] != "node"] == ["end", "end"]
+
+
+def test_a_straight_stroke_gives_no_inner_joint(cylinder):
+    labels = np.zeros(cylinder.n_faces, dtype=np.int64)
+    rng = np.random.default_rng(3)
+    # a wobbly but straight stroke along the tube
+    y = np.linspace(-1.15, 1.15, 40)
+    stroke = np.stack([0.01 * rng.standard_normal(40), y, 0.01 * rng.standard_normal(40)], 1)
+    sk = extract_skeleton(cylinder, segmentation_from_labels(cylinder, labels),
+                          reference_bones_for(cylinder, labels, [stroke]))
+    assert sorted(sk.kinds[j] for j in range(sk.n_joints) if sk.kinds[j] != "node") == [
+        "end", "end"]
