@@ -242,6 +242,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         _smooth_bones(mesh, state, params)
     _drop_crowded_nodes(state)
     _split_bones(mesh, state, params, reference_bones)
+    _drop_folds(state, params.skeleton.dp_split_angle_deg)
     return _assemble(mesh, state)
 
 
@@ -277,6 +278,37 @@ def _trim_to_joints(state: _State) -> None:
             if seg == len(nodes) - 2 and t >= 1:
                 stop = len(nodes)
             nodes = nodes[:stop]
+        b.nodes = nodes
+
+
+def _drop_folds(state: _State, min_angle_deg: float = 100.0) -> None:
+    """Drop bone nodes where the bone kinks sharply within one node.
+
+    A node whose angle between its two neighbours is below ``min_angle_deg``
+    (the Douglas-Peucker angle: the bone turns back on itself there, as a
+    chain cut at a junction or at a moved joint leaves a node beyond it) is
+    no point of the bone, and the 4.2.3 smoothing cannot undo it (it moves a
+    node toward the line through its neighbours, and a node beyond both stays
+    beyond them).  Bends that sharp over lengths that make an articulation
+    have become joints already (:func:`_split_bones`); what is left is a
+    kink shorter than the limb is thick.  The sharpest kink goes first, then
+    the angles are measured again.
+    """
+    cos_max = np.cos(np.radians(min_angle_deg))
+    for b in state.bones:
+        nodes = b.nodes
+        while len(nodes):
+            line = np.vstack([state.joints[b.head].position[None], nodes,
+                              state.joints[b.tail].position[None]])
+            u = line[:-2] - line[1:-1]
+            w = line[2:] - line[1:-1]
+            den = np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1)
+            cos = np.where(den > 0, np.einsum("ij,ij->i", u, w) / np.where(den > 0, den, 1.0),
+                           1.0)
+            k = int(np.argmax(cos))
+            if cos[k] <= cos_max:
+                break
+            nodes = np.delete(nodes, k, axis=0)
         b.nodes = nodes
 
 

@@ -94,3 +94,18 @@ def test_a_straight_stroke_gives_no_inner_joint(cylinder):
                           reference_bones_for(cylinder, labels, [stroke]))
     assert sorted(sk.kinds[j] for j in range(sk.n_joints) if sk.kinds[j] != "node") == [
         "end", "end"]
+
+
+def test_a_node_beyond_its_joints_is_dropped_and_a_gentle_bend_kept():
+    from skeletor_core.skeleton.extract import _Bone, _drop_folds, _State
+
+    state = _State()
+    h = state.add_joint([0.0, 0.0, 0.0], "boundary", 0)
+    t = state.add_joint([1.0, 0.0, 0.0], "end", 0)
+    # a node past the tail (the bone runs out and back) and a gentle bend of 20 degrees
+    folded = np.array([[0.3, 0.0, 0.0], [1.2, 0.05, 0.0]])
+    gentle = np.array([[0.5, 0.5 * np.tan(np.radians(10)), 0.0]])
+    state.bones = [_Bone(0, h, t, folded.copy()), _Bone(0, h, t, gentle.copy())]
+    _drop_folds(state, 100.0)
+    assert np.allclose(state.bones[0].nodes, folded[:1])
+    assert np.allclose(state.bones[1].nodes, gentle)
