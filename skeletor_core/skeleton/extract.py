@@ -473,8 +473,6 @@ def boundary_centre(mesh: Mesh, boundary, bones, meet_radii: float = 1.0) -> np.
     -------
     (3,) float64
     """
-    from .geometry import _vertex_tree
-
     centre = np.asarray(boundary.centre, dtype=np.float64)
     pts = mesh.vertices[boundary.loop]
     bones = [np.asarray(b, dtype=np.float64).reshape(-1, 3) for b in bones]
@@ -815,8 +813,6 @@ def _free_end(mesh: Mesh, boundaries: list, ref_bone):
     lies farther than a third of the bone's length, and two local radii (its
     distance to the surface), from every boundary centre.
     """
-    from .geometry import _vertex_tree
-
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     length = float(np.linalg.norm(np.diff(ref, axis=0), axis=1).sum())
     if not boundaries or length <= 0:
@@ -982,8 +978,6 @@ def _well_inside(mesh: Mesh, point, axis_point) -> bool:
     region grew over the belly), the part's far tip is not where the user
     ended the bone, the stroke's end is.
     """
-    from .geometry import _vertex_tree
-
     point = np.asarray(point, dtype=np.float64)
     tree = _vertex_tree(mesh)
     depth, _ = tree.query(point)
@@ -1190,8 +1184,6 @@ def _split_bones(mesh: Mesh, state: _State, params: Params, reference_bones=None
     the surface): a bend over less than the limb's thickness is the wobble
     of the level-set centroids where a part is thick, not an articulation.
     """
-    from .geometry import _vertex_tree
-
     angle = params.skeleton.dp_split_angle_deg
     frac = params.topology.min_piece_fraction
     min_radii = params.skeleton.dp_min_piece_radii

@@ -36,7 +36,7 @@ def test_bones_far_apart_keep_the_joint_on_the_cut(cylinder):
     # strokes that end far from each other and from the cut (farther than the loop's
     # radius plus the tube's) say nothing about the joint: it is where a bone crosses
     # the cut
-    labels, seg = _split_tube(cylinder, -0.3)
+    _, seg = _split_tube(cylinder, -0.3)
     bones = [[[0, -1.2, 0], [0, -0.75, 0]], [[0, 0.15, 0], [0, 1.2, 0]]]
     (b,) = [b for b in seg.boundaries if b.kind == "segment"]
     joint = boundary_centre(cylinder, b, bones)
