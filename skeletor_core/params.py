@@ -193,6 +193,10 @@ class SkeletonParams:
         "a junction closer than this many local radii (its depth inside the mesh) to one of "
         "its bones' boundary joints is that joint: the bones meet there (0: never merge)",
         thesis=None)
+    min_bone_radii: float = _p(
+        0.5, "6.2.3",
+        "a bone shorter than this many local radii (the depth of its joints inside the mesh) "
+        "is collapsed: its two joints are one articulation (0: keep every bone)", thesis=None)
     joint_meet_radii: float = _p(
         1.0, "6.2.2",
         "two parts' reference bones meet end to end at their boundary when their nearest ends "

@@ -243,6 +243,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     _drop_crowded_nodes(state)
     _split_bones(mesh, state, params, reference_bones)
     _drop_folds(state, params.skeleton.dp_split_angle_deg)
+    _collapse_short_bones(mesh, state, params.skeleton.min_bone_radii)
     return _assemble(mesh, state)
 
 
@@ -279,6 +280,87 @@ def _trim_to_joints(state: _State) -> None:
                 stop = len(nodes)
             nodes = nodes[:stop]
         b.nodes = nodes
+
+
+_KIND_RANK = {"junction": 3, "boundary": 2, "end": 1}
+
+
+def _collapse_short_bones(mesh: Mesh, state: _State, radii: float) -> None:
+    """Merge the two joints of every bone shorter than ``radii`` local radii.
+
+    A bone between two articulations (boundary or junction joints) shorter
+    than the limb is thick there (the depth inside the mesh of the thinner
+    of its two joints) is no bone: its two joints are one articulation seen
+    twice (where three strokes meet, each pair of parts puts a joint there).
+    The joint kept is the one of the higher kind (a junction over a
+    boundary joint), at its own place; two of one kind meet halfway.  End
+    joints stay: they are where the user ended a stroke (a toe's short
+    bone), and so does the last bone of a part (its skin maps to its own
+    joints, 6.2.4).  Bones left between the same two joints are kept once.
+    """
+    if radii <= 0 or not state.bones:
+        return
+    tree = _vertex_tree(mesh)
+    alias = list(range(len(state.joints)))
+
+    def find(j):
+        while alias[j] != j:
+            alias[j] = alias[alias[j]]
+            j = alias[j]
+        return j
+
+    order = sorted(range(len(state.bones)), key=lambda i: _bone_length(state, state.bones[i]))
+    # a part keeps at least one bone (its skin maps to its own joints, 6.2.4)
+    per_part = {}
+    for b in state.bones:
+        per_part[b.part] = per_part.get(b.part, 0) + 1
+    dead = set()
+    for i in order:
+        b = state.bones[i]
+        h, t = find(b.head), find(b.tail)
+        if h == t:
+            dead.add(i)
+            continue
+        if "end" in (state.joints[h].kind, state.joints[t].kind) or per_part[b.part] < 2:
+            continue
+        ph, pt = state.joints[h].position, state.joints[t].position
+        line = np.vstack([ph[None], b.nodes, pt[None]])
+        length = float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
+        depth = float(min(tree.query(ph)[0], tree.query(pt)[0]))
+        if length >= radii * depth:
+            continue
+        rh = _KIND_RANK.get(state.joints[h].kind, 0)
+        rt = _KIND_RANK.get(state.joints[t].kind, 0)
+        keep, drop = (h, t) if rh >= rt else (t, h)
+        if rh == rt:
+            state.joints[keep].position = 0.5 * (ph + pt)
+        alias[drop] = keep
+        dead.add(i)
+        per_part[b.part] -= 1
+    bones = []
+    seen = {}
+    for i, b in enumerate(state.bones):
+        if i in dead:
+            continue
+        b.head, b.tail = find(b.head), find(b.tail)
+        if b.head == b.tail:
+            continue
+        key = (min(b.head, b.tail), max(b.head, b.tail))
+        if key in seen:
+            # two bones between the same joints: the one with more nodes stays
+            k = seen[key]
+            if len(b.nodes) > len(bones[k].nodes):
+                bones[k] = b
+            continue
+        seen[key] = len(bones)
+        bones.append(b)
+    state.bones = bones
+
+
+def _bone_length(state: _State, b: _Bone) -> float:
+    line = np.vstack([state.joints[b.head].position[None], b.nodes,
+                      state.joints[b.tail].position[None]])
+    return float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
 
 
 def _drop_folds(state: _State, min_angle_deg: float = 100.0) -> None:

@@ -109,3 +109,35 @@ def test_a_node_beyond_its_joints_is_dropped_and_a_gentle_bend_kept():
     _drop_folds(state, 100.0)
     assert np.allclose(state.bones[0].nodes, folded[:1])
     assert np.allclose(state.bones[1].nodes, gentle)
+
+
+def test_a_bone_shorter_than_the_limb_is_thick_is_collapsed(cylinder):
+    from skeletor_core.skeleton.extract import _Bone, _collapse_short_bones, _State
+
+    def state_with(kind_b):
+        state = _State()
+        lo = state.add_joint([0.0, -1.0, 0.0], "end", 0)
+        a = state.add_joint([0.0, 0.0, 0.0], "boundary", 0)
+        b = state.add_joint([0.0, 0.05, 0.0], kind_b, 1)
+        hi = state.add_joint([0.0, 1.0, 0.0], "end", 1)
+        state.bones = [_Bone(0, lo, a, np.zeros((0, 3))), _Bone(0, a, b, np.zeros((0, 3))),
+                       _Bone(1, b, hi, np.zeros((0, 3)))]
+        return state, (lo, a, b, hi)
+
+    # two boundary joints 0.05 apart in a tube of radius 0.2: one joint halfway
+    state, (lo, a, b, hi) = state_with("boundary")
+    _collapse_short_bones(cylinder, state, 1.0)
+    assert len(state.bones) == 2
+    joints = {j for bone in state.bones for j in (bone.head, bone.tail)}
+    assert joints == {lo, a, hi}
+    assert np.allclose(state.joints[a].position, [0, 0.025, 0])
+    # a junction there is kept where it is
+    state, (lo, a, b, hi) = state_with("junction")
+    _collapse_short_bones(cylinder, state, 1.0)
+    assert {j for bone in state.bones for j in (bone.head, bone.tail)} == {lo, b, hi}
+    assert np.allclose(state.joints[b].position, [0, 0.05, 0])
+    # an end joint next to a boundary joint stays: the user ended a stroke there
+    state, (lo, a, b, hi) = state_with("end")
+    state.bones = state.bones[:2]
+    _collapse_short_bones(cylinder, state, 1.0)
+    assert len(state.bones) == 2
