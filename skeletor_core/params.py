@@ -174,10 +174,12 @@ class SkeletonParams:
     dp_split_angle_deg: float = _p(
         100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
     dp_stroke_angle_deg: float = _p(
-        150.0, "6.2.3",
-        "a joint is also inserted where the part's reference bone bends below this angle "
-        "(Douglas-Peucker on the stroke the user drew along the limb chain); 0 or at most "
-        "dp_split_angle_deg: only the skeleton bone's own bends count", thesis=None)
+        170.0, "6.2.3",
+        "a joint is also inserted where the user's stroke bends below this angle on the screen "
+        "(Douglas-Peucker on the stroke drawn along a limb chain: a bend of 10 degrees or "
+        "more; on the reference bone when no strokes are given), if its pieces are "
+        "dp_min_piece_radii long; 0 or at most dp_split_angle_deg: only the skeleton bone's "
+        "own bends count", thesis=None)
     dp_min_angle_deg: float = _p(
         30.0, "6.2.3",
         "no Douglas-Peucker joint where a bone folds back on itself (angle between its ends "

@@ -97,7 +97,8 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         from .skeleton import extract_skeleton
 
         result.skeleton = step(2, "skeleton", lambda: extract_skeleton(
-            mesh, result.segmentation, result.analysis.reference_bones, params))
+            mesh, result.segmentation, result.analysis.reference_bones, params,
+            strokes=session.strokes))
     if last >= 3:
         from .skeleton.metrics import skin_mapping_error, smoothness_error
         from .skinning import skin

@@ -2,7 +2,8 @@
 
 Contract used by the pipeline and the app:
 
-* ``extract_skeleton(mesh, segmentation, reference_bones, params=None) -> Skeleton``.
+* ``extract_skeleton(mesh, segmentation, reference_bones, params=None, strokes=None) -> Skeleton``
+  (``strokes``: the session's strokes, whose screen bends place joints inside a part).
 * ``metrics.smoothness_error(skeleton) -> (per_bone, mean)``: E_smo, Eq. 6.4.1.
 * ``metrics.skin_mapping_error(mesh, skeleton, weights) -> (per_joint, mean)``:
   E_ori, Eq. 6.4.2-6.4.4.

@@ -59,9 +59,15 @@ The steps, per connected mesh component that holds a reference bone:
    out before and between two smoothing passes.
 4. **Douglas-Peucker split** (4.3 as used in 6.2.3) of the bones of 1-end
    and 2-end parts: where a bone bends by more than ``dp_split_angle_deg`` a
-   node becomes a joint (the ankle of Figure 4-8), unless a piece would be
-   shorter than ``dp_min_piece_radii`` local radii or the bone folds back on
-   itself.  Such a joint splits the part's bone in two exactly as a segment
+   node becomes a joint (the ankle of Figure 4-8), and so does the bone's
+   point nearest a bend of the part's stroke on the screen sharper than
+   ``dp_stroke_angle_deg`` (the elbow of an arm stroked in one go,
+   :func:`_stroke_bends`), unless a piece would be shorter than
+   ``dp_min_piece_radii`` local radii or the bone folds back on itself.
+   Nodes where a bone still kinks sharper than the DP angle within one node
+   are dropped (:func:`_drop_folds`), and a bone between two articulations
+   shorter than ``min_bone_radii`` local radii is collapsed into one joint
+   (:func:`_collapse_short_bones`).  Such a joint splits the part's bone in two exactly as a segment
    boundary would, so its kind is ``boundary`` (the report format has no
    other kind for an articulation between two bones of one chain).
 5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
@@ -180,7 +186,7 @@ def part_homes(mesh: Mesh, segmentation: Segmentation, reference_bones) -> np.nd
 
 
 def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
-                     params: Params | None = None) -> Skeleton:
+                     params: Params | None = None, strokes=None) -> Skeleton:
     """Build the skeleton of a segmented mesh (thesis ch. 6).
 
     Parameters
@@ -192,6 +198,10 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         ``reference_bones[i]`` grew part ``i``; their seed triangles tell which
         connected component a part's bone lives on.
     params : Params, optional
+    strokes : sequence of Stroke, optional
+        The session's strokes (``ReferenceBone.strokes`` index them): where
+        given, the bends the user drew on the screen place joints inside a
+        part (:func:`_stroke_bends`); otherwise the reference bones' bends do.
 
     Returns
     -------
@@ -241,7 +251,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         _drop_crowded_nodes(state)
         _smooth_bones(mesh, state, params)
     _drop_crowded_nodes(state)
-    _split_bones(mesh, state, params, reference_bones)
+    bends = _stroke_bends(mesh, reference_bones, strokes, params)
+    _split_bones(mesh, state, params, bends)
     _drop_folds(state, params.skeleton.dp_split_angle_deg)
     _collapse_short_bones(mesh, state, params.skeleton.min_bone_radii)
     return _assemble(mesh, state)
@@ -1237,6 +1248,82 @@ def _angle_at(line: np.ndarray, k: int) -> float:
     return float(np.degrees(np.arccos(np.clip(u @ w / den, -1.0, 1.0)))) if den > 0 else 180.0
 
 
+def _stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
+    """Where the user's strokes bend, per part: the joints a stroke along a
+    limb chain asks for inside one part.
+
+    A stroke drawn along a whole limb chain bends where the user saw the
+    limb bend (an elbow or a knee bent by a few tens of degrees), which the
+    100 degrees of 4.3, meant to cut a stroke into separate parts, do not
+    see.  Douglas-Peucker (4.3) at the gentler ``dp_stroke_angle_deg`` finds
+    them.  On the screen stroke itself where the strokes are given: the
+    drawing is free there of the depth noise of the projection and of the
+    rounding of the 4.2.3 smoothing and the 4.5 merging; a bend's ray is
+    then taken to the nearest point of the part's reference bone, kept when
+    the ray passes within the local radius of it.  Without strokes the
+    reference bone's own bends are used.
+
+    Returns
+    -------
+    dict
+        Part index -> (K, 3) float64 bend points (parts without bends absent).
+    """
+    angle = params.skeleton.dp_stroke_angle_deg
+    if angle <= params.skeleton.dp_split_angle_deg:
+        return {}
+    frac = params.topology.min_piece_fraction
+    tree = _vertex_tree(mesh)
+    out = {}
+    for p, rb in enumerate(reference_bones):
+        ref = np.asarray(rb.points, dtype=np.float64)
+        if len(ref) < 2:
+            continue
+        found = []
+        if strokes is None:
+            if len(ref) >= 3:
+                found = [ref[a] for a, _ in douglas_peucker_split(ref, angle, frac)[1:]]
+        else:
+            for si in rb.strokes:
+                if not 0 <= si < len(strokes):
+                    continue
+                st = strokes[si]
+                pts = np.asarray(st.points, dtype=np.float64)
+                if len(pts) < 3:
+                    continue
+                flat = np.column_stack([pts, np.zeros(len(pts))])
+                idx = [a for a, _ in douglas_peucker_split(flat, angle, frac)[1:]]
+                if not idx:
+                    continue
+                origins, dirs = st.camera.rays(pts[idx])
+                for o, d in zip(origins, dirs):
+                    q, dist = _ray_polyline_closest(ref, o, d)
+                    depth, _ = tree.query(q)
+                    if dist <= depth:
+                        found.append(q)
+        if found:
+            out[p] = np.array(found)
+    return out
+
+
+def _ray_polyline_closest(line: np.ndarray, origin, direction) -> tuple:
+    """The point of a polyline nearest a line (a ray's), and its distance to it."""
+    o = np.asarray(origin, dtype=np.float64)
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    a = line[:-1]
+    ab = line[1:] - a
+    # distance to the line of points a + t ab: minimise |(I - d d^T)(a + t ab - o)|
+    pa = (a - o) - np.outer((a - o) @ d, d)
+    pab = ab - np.outer(ab @ d, d)
+    den = np.einsum("ij,ij->i", pab, pab)
+    t = np.clip(-np.einsum("ij,ij->i", pa, pab) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    t = np.where(den > 0, t, 0.0)
+    r = pa + t[:, None] * pab
+    dist = np.linalg.norm(r, axis=1)
+    k = int(np.argmin(dist))
+    return a[k] + t[k] * ab[k], float(dist[k])
+
+
 def _insert_nearest(line: np.ndarray, point) -> tuple:
     """The polyline with its point nearest ``point`` made a vertex, and that
     vertex's index (an existing vertex when the nearest point is one)."""
@@ -1249,17 +1336,14 @@ def _insert_nearest(line: np.ndarray, point) -> tuple:
     return np.vstack([line[:seg + 1], c[None], line[seg + 1:]]), seg + 1
 
 
-def _split_bones(mesh: Mesh, state: _State, params: Params, reference_bones=None) -> None:
+def _split_bones(mesh: Mesh, state: _State, params: Params, bends=None) -> None:
     """Douglas-Peucker split of bones at large bends: nodes there become joints.
 
     The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
     checked, at ``dp_split_angle_deg`` (the thesis' 100 degrees of 4.3).
-    The part's reference bone is checked too, at the gentler
-    ``dp_stroke_angle_deg``: a stroke drawn along a whole limb chain bends
-    where the user saw the limb bend (an elbow or a knee bent by a few tens
-    of degrees), which the 100 degrees of 4.3, meant to cut a stroke into
-    separate parts, do not see; each such bend becomes a joint at the point
-    of the skeleton bone nearest it.  A split where the bone folds back on itself (an angle below
+    The bends of the part's strokes (``bends``, part -> points, from
+    :func:`_stroke_bends`) become joints too, at the points of the
+    skeleton bone nearest them.  A split where the bone folds back on itself (an angle below
     ``dp_min_angle_deg`` between its ends) is not made.  A split is kept
     only when both pieces it leaves are at least
     ``dp_min_piece_radii`` local radii long (the split point's distance to
@@ -1270,6 +1354,7 @@ def _split_bones(mesh: Mesh, state: _State, params: Params, reference_bones=None
     frac = params.topology.min_piece_fraction
     min_radii = params.skeleton.dp_min_piece_radii
     tree = _vertex_tree(mesh)
+    bends = bends or {}
     out = []
     for b in state.bones:
         if state.part_kind.get(b.part, 0) > 2:
@@ -1280,17 +1365,13 @@ def _split_bones(mesh: Mesh, state: _State, params: Params, reference_bones=None
         line = np.vstack([state.joints[b.head].position[None], b.nodes,
                           state.joints[b.tail].position[None]])
         marks = []
-        if reference_bones is not None and params.skeleton.dp_stroke_angle_deg > angle:
-            ref = np.asarray(reference_bones[b.part].points, dtype=np.float64)
-            if len(ref) >= 3:
-                for a, _ in douglas_peucker_split(ref, params.skeleton.dp_stroke_angle_deg,
-                                                  frac)[1:]:
-                    before = len(line)
-                    line, k = _insert_nearest(line, ref[a])
-                    if len(line) > before:
-                        marks = [m + (m >= k) for m in marks]
-                    if 0 < k < len(line) - 1 and k not in marks:
-                        marks.append(k)
+        for q in bends.get(b.part, ()):
+            before = len(line)
+            line, k = _insert_nearest(line, q)
+            if len(line) > before:
+                marks = [m + (m >= k) for m in marks]
+            if 0 < k < len(line) - 1 and k not in marks:
+                marks.append(k)
         splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
         splits = sorted(set(splits) | set(marks))
         # a bone folding back on itself (between two boundaries side by side) is no

@@ -141,3 +141,37 @@ def test_a_bone_shorter_than_the_limb_is_thick_is_collapsed(cylinder):
     state.bones = state.bones[:2]
     _collapse_short_bones(cylinder, state, 1.0)
     assert len(state.bones) == 2
+
+
+def _stroked_once(mesh, path, jitter=0.0):
+    """One part, one stroke drawn over ``path`` from the front (-z view)."""
+    from skeletor_core.types import ReferenceBone
+
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    cam = shapes.camera_looking_at([0, 0, 0], direction=(0, 0, -1))
+    stroke = shapes.stroke_along(cam, path, n=60, jitter=jitter, seed=1)
+    # the reference bone: the stroke's rays through the tube's axis (z = 0)
+    o, d = cam.rays(stroke.points)
+    pts = o + ((0.0 - o[:, 2]) / d[:, 2])[:, None] * d
+    bone = ReferenceBone(pts, np.arange(mesh.n_faces), (0,), ((0, 0),))
+    return segmentation_from_labels(mesh, labels), [bone], [stroke]
+
+
+def test_the_screen_stroke_bending_at_an_elbow_gives_a_joint_there():
+    # a limb bent by 20 degrees: no joint from the skeleton bone (100 degrees of 4.3),
+    # one where the stroke drawn over it bends
+    mesh = shapes.bent_tube(1.0, 1.0, 20.0, radius=0.15)
+    d2 = np.array([np.sin(np.radians(20)), np.cos(np.radians(20)), 0.0])
+    path = np.vstack([[0, -1.1, 0], [0, 0, 0], 1.1 * d2])
+    seg, bones, strokes = _stroked_once(mesh, path, jitter=0.5)
+    sk = extract_skeleton(mesh, seg, bones, strokes=strokes)
+    inner = [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+    assert len(inner) == 1
+    assert np.linalg.norm(sk.positions[inner[0]]) < 0.15
+
+
+def test_a_straight_screen_stroke_gives_no_inner_joint(cylinder):
+    seg, bones, strokes = _stroked_once(cylinder, [[0, -1.15, 0], [0, 1.15, 0]], jitter=0.5)
+    sk = extract_skeleton(cylinder, seg, bones, strokes=strokes)
+    assert sorted(sk.kinds[j] for j in range(sk.n_joints) if sk.kinds[j] != "node") == [
+        "end", "end"]
