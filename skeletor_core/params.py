@@ -195,6 +195,12 @@ class SkeletonParams:
         "a junction closer than this many local radii (its depth inside the mesh) to one of "
         "its bones' boundary joints is that joint: the bones meet there (0: never merge)",
         thesis=None)
+    bone_follow_radii: float = _p(
+        1.0, "6.2.2",
+        "a 1-end or 2-end part's level-set bone whose nodes lie farther than this many local "
+        "radii from the part's reference bone (median) follows the reference bone instead: "
+        "the part grew beside its stroke and its level sets trace a patch (0: never)",
+        thesis=None)
     min_bone_radii: float = _p(
         0.5, "6.2.3",
         "a bone shorter than this many local radii (the depth of its joints inside the mesh) "

@@ -246,6 +246,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
 
     _fix_tips_inside(mesh, state)
     _trim_to_joints(state)
+    _follow_drawn_bone(mesh, state, reference_bones, sp.bone_follow_radii)
     # smoothing draws nodes together at sharp turns: thin them out and smooth again
     for _ in range(2):
         _drop_crowded_nodes(state)
@@ -256,6 +257,40 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     _drop_folds(state, params.skeleton.dp_split_angle_deg)
     _collapse_short_bones(mesh, state, params.skeleton.min_bone_radii)
     return _assemble(mesh, state)
+
+
+def _follow_drawn_bone(mesh: Mesh, state: _State, reference_bones, radii: float) -> None:
+    """Let a bone that strays from its part's drawn bone follow the drawn bone.
+
+    The level sets of a part trace the limb's axis where the part is a tube
+    around its stroke.  Where the segmentation grew a part beside its stroke
+    (a patch on a torso's surface, a strip of a palm), their centroids trace
+    the patch instead: when the nodes of a 1-end or 2-end part's bone lie
+    farther than ``radii`` local radii (their depth inside the mesh) from
+    the part's reference bone, on the median, the bone's nodes become the
+    reference bone's points between its two joints (the drawn bone, which
+    4.2.1 puts between the surface layers, inside the limb).  The joints do
+    not move; smoothing and its keep-inside rule follow as for every bone.
+    """
+    from .geometry import polyline_distances
+
+    if radii <= 0:
+        return
+    tree = _vertex_tree(mesh)
+    for b in state.bones:
+        if state.part_kind.get(b.part, 0) > 2 or len(b.nodes) == 0:
+            continue
+        ref = np.asarray(reference_bones[b.part].points, dtype=np.float64)
+        if len(ref) < 2:
+            continue
+        depth, _ = tree.query(b.nodes)
+        stray = polyline_distances(ref, b.nodes) / np.maximum(depth, 1e-300)
+        if np.median(stray) <= radii:
+            continue
+        sa = _arc_position(ref, state.joints[b.head].position)
+        sb = _arc_position(ref, state.joints[b.tail].position)
+        nodes = _ref_between(ref, min(sa, sb), max(sa, sb))
+        b.nodes = nodes[::-1].copy() if sa > sb else nodes
 
 
 def _trim_to_joints(state: _State) -> None:

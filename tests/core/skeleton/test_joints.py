@@ -175,3 +175,28 @@ def test_a_straight_screen_stroke_gives_no_inner_joint(cylinder):
     sk = extract_skeleton(cylinder, seg, bones, strokes=strokes)
     assert sorted(sk.kinds[j] for j in range(sk.n_joints) if sk.kinds[j] != "node") == [
         "end", "end"]
+
+
+def test_a_part_grown_beside_its_stroke_gets_the_drawn_bone(cylinder):
+    # the upper half of the tube's +x side is a part of its own (a patch, not a tube
+    # around its stroke), stroked along the tube's axis: its level sets trace the patch
+    import dataclasses
+
+    from skeletor_core.params import Params
+
+    c = cylinder.face_centroids
+    labels = ((c[:, 1] > 0) & (c[:, 0] > 0)).astype(np.int64)
+    seg = segmentation_from_labels(cylinder, labels)
+    bones = reference_bones_for(cylinder, labels, [np.linspace([0, -1.0, 0], [0, 0, 0], 20),
+                                                   np.linspace([0, 0, 0], [0, 1.0, 0], 20)])
+
+    def off_axis(params=None):
+        sk = extract_skeleton(cylinder, seg, bones, params)
+        own = [j for j in range(sk.n_joints) if sk.parts[j] == 1 and sk.kinds[j] == "node"]
+        assert own
+        return np.linalg.norm(sk.positions[own][:, [0, 2]], axis=1).max()
+
+    assert off_axis() < 0.01
+    p = Params()
+    p = dataclasses.replace(p, skeleton=dataclasses.replace(p.skeleton, bone_follow_radii=0.0))
+    assert off_axis(p) > 0.04
