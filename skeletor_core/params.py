@@ -199,7 +199,9 @@ class SkeletonParams:
         1.0, "6.2.2",
         "a 1-end or 2-end part's level-set bone whose nodes lie farther than this many local "
         "radii from the part's reference bone (median) follows the reference bone instead: "
-        "the part grew beside its stroke and its level sets trace a patch (0: never)",
+        "the part grew beside its stroke and its level sets trace a patch; a multiple-end "
+        "part's bone that far from the line between its joints becomes straight, where "
+        "inside (0: never)",
         thesis=None)
     min_bone_radii: float = _p(
         0.5, "6.2.3",

@@ -269,8 +269,12 @@ def _follow_drawn_bone(mesh: Mesh, state: _State, reference_bones, radii: float)
     farther than ``radii`` local radii (their depth inside the mesh) from
     the part's reference bone, on the median, the bone's nodes become the
     reference bone's points between its two joints (the drawn bone, which
-    4.2.1 puts between the surface layers, inside the limb).  The joints do
-    not move; smoothing and its keep-inside rule follow as for every bone.
+    4.2.1 puts between the surface layers, inside the limb).  A bone of a
+    multiple-end part (from a limb's root to the part's junction, which no
+    drawn bone joins) that strays as far from the straight line between its
+    joints becomes that straight bone, where it stays inside the mesh.  The
+    joints do not move; smoothing and its keep-inside rule follow as for
+    every bone.
     """
     from .geometry import polyline_distances
 
@@ -278,7 +282,18 @@ def _follow_drawn_bone(mesh: Mesh, state: _State, reference_bones, radii: float)
         return
     tree = _vertex_tree(mesh)
     for b in state.bones:
-        if state.part_kind.get(b.part, 0) > 2 or len(b.nodes) == 0:
+        if len(b.nodes) == 0:
+            continue
+        if state.part_kind.get(b.part, 0) > 2:
+            # a bone from a limb's root to the part's junction: the straight bone
+            # between them, where that stays inside
+            h, t = state.joints[b.head].position, state.joints[b.tail].position
+            depth, _ = tree.query(b.nodes)
+            stray = polyline_distances(np.array([h, t]), b.nodes) / np.maximum(depth, 1e-300)
+            if np.median(stray) > radii:
+                line = h + np.linspace(0, 1, 7)[1:-1, None] * (t - h)
+                if points_inside(mesh, line).all():
+                    b.nodes = b.nodes[:0]
             continue
         ref = np.asarray(reference_bones[b.part].points, dtype=np.float64)
         if len(ref) < 2:

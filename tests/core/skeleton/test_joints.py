@@ -200,3 +200,18 @@ def test_a_part_grown_beside_its_stroke_gets_the_drawn_bone(cylinder):
     p = Params()
     p = dataclasses.replace(p, skeleton=dataclasses.replace(p.skeleton, bone_follow_radii=0.0))
     assert off_axis(p) > 0.04
+
+
+def test_a_junction_bone_straying_from_its_line_becomes_straight(cylinder):
+    from skeletor_core.skeleton.extract import _Bone, _follow_drawn_bone, _State
+
+    state = _State()
+    a = state.add_joint([0.0, -0.8, 0.0], "boundary", 0)
+    j = state.add_joint([0.0, 0.0, 0.0], "junction", 0)
+    state.part_kind[0] = 3
+    stray = np.array([[0.12, -0.6, 0.0], [0.14, -0.4, 0.0], [0.12, -0.2, 0.0]])
+    close = np.array([[0.01, -0.6, 0.0], [0.0, -0.4, 0.0], [-0.01, -0.2, 0.0]])
+    state.bones = [_Bone(0, a, j, stray.copy()), _Bone(0, a, j, close.copy())]
+    _follow_drawn_bone(cylinder, state, [], 1.0)
+    assert len(state.bones[0].nodes) == 0
+    assert np.allclose(state.bones[1].nodes, close)
