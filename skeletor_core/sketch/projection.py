@@ -14,6 +14,11 @@ The layer distances of one sketched bone are then checked against a
 the body behind, Figure 4-3) loses its second layer and is re-placed from its
 front layer (Figure 4-4).
 
+Where a part crosses in front of the one the stroke follows (a wing over a
+tail, an ear over a neck), the rays there take the two layers behind the
+occluder that continue the rest of the stroke (:func:`behind_occluders`),
+so the stroke stays on its part.
+
 Rays that miss the mesh are dropped and the stroke is split where a gap
 appears: where rays miss, and where the stroke slides from one part onto
 another lying wholly in front of or behind it (the spans between the first
@@ -36,7 +41,9 @@ __all__ = [
     "ProjectedRun",
     "resample_screen_points",
     "surface_hits",
+    "surface_layers",
     "first_two_layers",
+    "behind_occluders",
     "suitable_distance",
     "depth_breaks",
     "slope_breaks",
@@ -160,6 +167,43 @@ def surface_hits(mesh: Mesh, origins, directions, engine=None):
     return ray[order], dist[order], face[order]
 
 
+def surface_layers(n_rays: int, ray, distance, face, tolerance: float, count: int = 2):
+    """The first ``count`` distinct surface layers of each ray (footnote 4).
+
+    Parameters
+    ----------
+    n_rays : int
+    ray, distance, face : (H,) arrays
+        Hits sorted by ray then distance (:func:`surface_hits`).
+    tolerance : float
+        Hits of one ray closer than this along it are one layer (a ray
+        through an edge reports both faces at the same distance).
+    count : int
+        How many layers to keep, >= 1.
+
+    Returns
+    -------
+    t : (n_rays, count) float64
+        Distance of each layer, NaN where missing.
+    f : (n_rays, count) int64
+        Their faces, -1 where missing.
+    """
+    t = np.full((n_rays, count), np.nan)
+    f = np.full((n_rays, count), -1, dtype=np.int64)
+    if len(ray) == 0:
+        return t, f
+    new_ray = np.concatenate([[True], ray[1:] != ray[:-1]])
+    # a hit starts a new layer when it is the ray's first or clearly behind the previous hit
+    new_layer = new_ray | np.concatenate([[True], np.diff(distance) > tolerance])
+    layer_no = np.cumsum(new_layer)  # global layer counter
+    first_layer_of_ray = np.maximum.accumulate(np.where(new_ray, layer_no, 0))
+    rank = layer_no - first_layer_of_ray  # 0 for the first layer of the ray, 1 for the second...
+    take = new_layer & (rank < count)
+    t[ray[take], rank[take]] = distance[take]
+    f[ray[take], rank[take]] = face[take]
+    return t, f
+
+
 def first_two_layers(n_rays: int, ray, distance, face, tolerance: float):
     """The first two distinct surface layers of each ray (footnote 4).
 
@@ -179,20 +223,76 @@ def first_two_layers(n_rays: int, ray, distance, face, tolerance: float):
     f : (n_rays, 2) int64
         Their faces, -1 where missing.
     """
-    t = np.full((n_rays, 2), np.nan)
-    f = np.full((n_rays, 2), -1, dtype=np.int64)
-    if len(ray) == 0:
-        return t, f
-    new_ray = np.concatenate([[True], ray[1:] != ray[:-1]])
-    # a hit starts a new layer when it is the ray's first or clearly behind the previous hit
-    new_layer = new_ray | np.concatenate([[True], np.diff(distance) > tolerance])
-    layer_no = np.cumsum(new_layer)  # global layer counter
-    first_layer_of_ray = np.maximum.accumulate(np.where(new_ray, layer_no, 0))
-    rank = layer_no - first_layer_of_ray  # 0 for the first layer of the ray, 1 for the second...
-    take = new_layer & (rank < 2)
-    t[ray[take], rank[take]] = distance[take]
-    f[ray[take], rank[take]] = face[take]
-    return t, f
+    return surface_layers(n_rays, ray, distance, face, tolerance, 2)
+
+
+def behind_occluders(layers, min_points: int = 2) -> np.ndarray:
+    """Which pair of layers each ray's point takes, so that a stroke drawn along
+    one part stays on it where another part crosses in front of it.
+
+    The first two layers of a ray are the part the user drew on when the view
+    shows it unoccluded (4.2.2, footnote 4).  A stroke may still cross a part
+    lying in front of the one it follows (a wing over a tail, an ear over a
+    neck): there the first two layers belong to the occluder, the stroke
+    breaks in depth (:func:`depth_breaks`), and the occluded stretch would
+    become a bone on the occluder.  The stroke's longest run of first-layer
+    pairs is the part it follows; walking from it outward, a ray whose first
+    pair does not continue the previous ray's span (its span overlaps it)
+    but lies in front of it takes its first later pair of layers that does,
+    the part behind the occluder.  The walk stops where no pair continues,
+    or where the first pair continues again (the stroke is back in the open).
+
+    Parameters
+    ----------
+    layers : (N, 2K) float64
+        Layer distances along each ray (:func:`surface_layers`, K pairs).
+    min_points : int
+        Shortest run of the first-pair runs counted, and the fewest rays an
+        occluded stretch must hold to be taken behind its occluder.
+
+    Returns
+    -------
+    (N,) int64
+        The pair (0 for the first two layers) of each ray.
+    """
+    layers = np.asarray(layers, dtype=np.float64)
+    n = len(layers)
+    choice = np.zeros(n, dtype=np.int64)
+    if n < 2 or layers.shape[1] < 4:
+        return choice
+    t0 = layers[:, :2]
+    runs = hit_runs(~np.isnan(t0[:, 0]), min_points, breaks=depth_breaks(t0))
+    if len(runs) < 2:
+        return choice
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    pairs = layers.reshape(n, -1, 2)
+    hi_all = np.where(np.isnan(pairs[:, :, 1]), np.inf, pairs[:, :, 1])
+
+    def overlaps(i, k, lo, hi):
+        t1, t2 = pairs[i, k, 0], hi_all[i, k]
+        return not np.isnan(t1) and t1 <= hi and lo <= t2
+
+    for start, step in ((b, 1), (a - 1, -1)):
+        i = start
+        prev = i - step
+        walked = []
+        while 0 <= i < n:
+            lo, hi = pairs[prev, choice[prev], 0], hi_all[prev, choice[prev]]
+            if overlaps(i, 0, lo, hi):
+                break
+            if np.isnan(pairs[i, 0, 0]) or pairs[i, 0, 0] > hi:
+                break  # a miss, or the stroke steps behind: no occluder in front
+            k = next((k for k in range(1, pairs.shape[1]) if overlaps(i, k, lo, hi)), None)
+            if k is None:
+                break
+            choice[i] = k
+            walked.append(i)
+            prev = i
+            i += step
+        if len(walked) < min_points:
+            # a stretch shorter than a run is no occluder crossing: left as it was
+            choice[walked] = 0
+    return choice
 
 
 def suitable_distance(ds, tolerance: float) -> float:
@@ -345,7 +445,12 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         return []
     origins, directions = camera.rays(screen)
     ray, dist, face = surface_hits(mesh, origins, directions, engine=engine)
-    t, f = first_two_layers(len(screen), ray, dist, face, params.coincident_hits * mesh.scale)
+    t_all, f_all = surface_layers(len(screen), ray, dist, face,
+                                  params.coincident_hits * mesh.scale, 8)
+    pair = behind_occluders(t_all, params.min_points)
+    rows = np.arange(len(screen))
+    t = np.stack([t_all[rows, 2 * pair], t_all[rows, 2 * pair + 1]], axis=1)
+    f = np.stack([f_all[rows, 2 * pair], f_all[rows, 2 * pair + 1]], axis=1)
     runs = []
     min_run = max(2, params.min_points, int(np.ceil(params.min_run_fraction * len(screen))))
     for start, stop in hit_runs(~np.isnan(t[:, 0]), 2, breaks=depth_breaks(t)):

@@ -186,3 +186,36 @@ def test_runs_and_breaks():
     pts = np.array([[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0.5]], float)
     dirs = np.tile([0.0, 0.0, 1.0], (3, 1))
     assert slope_breaks(pts, dirs, 10.0).tolist() == [False, True]
+
+
+def test_stroke_stays_on_its_part_behind_an_occluder():
+    """A thin rod crossing in front of a tube: the stroke along the tube stays on it."""
+    from skeletor_core.sketch.projection import behind_occluders
+
+    from skeletor_core.types import Mesh
+
+    body = shapes.tube([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.2)
+    rod = shapes.tube([[0.0, -0.6, 0.6], [0.0, 0.6, 0.6]], 0.06)
+    mesh = Mesh(np.vstack([body.vertices, rod.vertices]),
+                np.vstack([body.faces, rod.faces + body.n_vertices]))
+    assert mesh.n_components == 2
+    cam = shapes.camera_looking_at((0, 0, 0))  # looks along -z, the rod in front
+    stroke = shapes.stroke_along(cam, [(-0.7, 0.0, 0.0), (0.7, 0.0, 0.0)], n=60)
+    runs = project_screen_points(mesh, cam, stroke.points)
+    assert len(runs) == 1
+    assert np.all(np.abs(runs[0].points[:, 2]) < 0.03)
+    assert len(runs[0].points) == len(resample_screen_points(stroke.points, 3.0))
+    # a stroke along the rod (the part in front) is not pushed behind it
+    rod = shapes.stroke_along(cam, [(0.0, -0.5, 0.6), (0.0, 0.5, 0.6)], n=60)
+    runs = project_screen_points(mesh, cam, rod.points)
+    assert np.all(np.abs(np.vstack([r.points for r in runs])[:, 2] - 0.6) < 0.03)
+    # the choice of layer pairs on its own: the middle rays' first pair lies in front
+    layers = np.array([[1.0, 2.0, np.nan, np.nan], [1.0, 2.0, np.nan, np.nan],
+                       [0.2, 0.4, 1.0, 2.0], [0.2, 0.4, 1.0, 2.0],
+                       [1.0, 2.0, np.nan, np.nan], [1.0, 2.0, np.nan, np.nan],
+                       [1.0, 2.0, np.nan, np.nan]])
+    assert behind_occluders(layers).tolist() == [0, 0, 1, 1, 0, 0, 0]
+    # a stroke that steps onto a part behind keeps its first layers there
+    behind = layers.copy()
+    behind[2:4, :2] = [3.0, 4.0]
+    assert behind_occluders(behind).tolist() == [0] * 7
