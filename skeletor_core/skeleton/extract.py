@@ -267,9 +267,10 @@ def _follow_drawn_bone(mesh: Mesh, state: _State, reference_bones, radii: float)
     (a patch on a torso's surface, a strip of a palm), their centroids trace
     the patch instead: when the nodes of a 1-end or 2-end part's bone lie
     farther than ``radii`` local radii (their depth inside the mesh) from
-    the part's reference bone, on the median, the bone's nodes become the
-    reference bone's points between its two joints (the drawn bone, which
-    4.2.1 puts between the surface layers, inside the limb).  A bone of a
+    the part's reference bone, on the median, the bone's nodes move onto the
+    reference bone between its two joints, as many as there were and evenly
+    spread (the drawn bone, which 4.2.1 puts between the surface layers,
+    inside the limb).  A bone of a
     multiple-end part (from a limb's root to the part's junction, which no
     drawn bone joins) that strays as far from the straight line between its
     joints becomes that straight bone, where it stays inside the mesh.  The
@@ -304,8 +305,9 @@ def _follow_drawn_bone(mesh: Mesh, state: _State, reference_bones, radii: float)
             continue
         sa = _arc_position(ref, state.joints[b.head].position)
         sb = _arc_position(ref, state.joints[b.tail].position)
-        nodes = _ref_between(ref, min(sa, sb), max(sa, sb))
-        b.nodes = nodes[::-1].copy() if sa > sb else nodes
+        # as many nodes as the level sets gave, evenly along the drawn bone
+        at = np.linspace(sa, sb, len(b.nodes) + 2)[1:-1]
+        b.nodes = np.array([_point_at_arc(ref, x) for x in at])
 
 
 def _trim_to_joints(state: _State) -> None:
