@@ -212,6 +212,14 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     """
     params = params or Params()
     _validate(mesh, segmentation, reference_bones)
+    if strokes is not None:
+        from ..types import Stroke
+
+        strokes = list(strokes)
+        bad = [i for i, st in enumerate(strokes) if not isinstance(st, Stroke)]
+        if bad:
+            raise TypeError(f"strokes must be Stroke objects, strokes[{bad[0]}] is "
+                            f"{type(strokes[bad[0]]).__name__}")
     sp = params.skeleton
     scale = mesh.scale
     labels = segmentation.face_labels

@@ -246,3 +246,5 @@ def test_bad_input_is_rejected(cylinder_case):
         extract_skeleton(mesh, Segmentation(np.zeros(3, dtype=np.int64), 1), bones)
     with pytest.raises(TypeError, match="mesh"):
         extract_skeleton("mesh.obj", seg, bones)
+    with pytest.raises(TypeError, match=r"strokes\[0\]"):
+        extract_skeleton(mesh, seg, bones, strokes=[np.zeros((3, 2))])
