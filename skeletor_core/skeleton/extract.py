@@ -610,7 +610,10 @@ def boundary_centre(mesh: Mesh, boundary, bones, meet_radii: float = 1.0) -> np.
        radius plus a local radius of the loop;
     3. otherwise the point where one of the two parts' bones crosses the
        loop's least-squares plane nearest the loop's centroid (within a
-       loop radius of it), or the centroid itself.
+       loop radius of it), or the centroid itself; but when that point lies
+       at the surface (less than 30% as deep as the end of rule 2: the loop
+       of a patch grown on a body's side, no cut across a limb), the end of
+       rule 2.
 
     Parameters
     ----------
@@ -647,11 +650,29 @@ def boundary_centre(mesh: Mesh, boundary, bones, meet_radii: float = 1.0) -> np.
                     np.linalg.norm(other[0] - e))
                 if d < best_d:
                     best, best_d = e, d
+        side_end = None
         if best is not None and len(pts):
             to_loop = float(np.linalg.norm(pts - best, axis=1).min())
             depth, _ = tree.query(best)
             if to_loop <= radius + depth:
                 return best.copy()
+            side_end = (best.copy(), depth)
+    else:
+        side_end = None
+    point = _cut_centre(centre, pts, bones, radius)
+    if side_end is not None:
+        # a loop whose centre lies at the surface (a patch grown on a body's side,
+        # not a cut across a limb) has no cross-section to centre a joint in: the
+        # stroke end facing the other part is the better statement of the joint
+        depth, _ = tree.query(point)
+        if depth < 0.3 * side_end[1]:
+            return side_end[0]
+    return point
+
+
+def _cut_centre(centre, pts, bones, radius) -> np.ndarray:
+    """Where a bone crosses the loop's plane nearest its centroid (within a loop
+    radius), or the centroid."""
     if len(pts) < 3:
         return centre
     _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)

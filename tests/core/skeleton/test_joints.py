@@ -215,3 +215,18 @@ def test_a_junction_bone_straying_from_its_line_becomes_straight(cylinder):
     _follow_drawn_bone(cylinder, state, [], 1.0)
     assert len(state.bones[0].nodes) == 0
     assert np.allclose(state.bones[1].nodes, close)
+
+
+def test_a_patch_loop_on_a_side_puts_its_joint_at_the_stroke_end_not_the_surface():
+    # a small patch grown on a long tube's side: its loop's centre lies at the surface,
+    # no cut across a limb, and the patch's stroke ends far from it: the joint is that
+    # stroke's end on the tube's bone
+    tube = shapes.cylinder(4.0, 0.2)
+    c = tube.face_centroids
+    labels = ((c[:, 0] > 0.15) & (np.abs(c[:, 1]) < 0.2)).astype(np.int64)
+    seg = segmentation_from_labels(tube, labels)
+    (b,) = [b for b in seg.boundaries if b.kind == "segment"]
+    assert np.linalg.norm(b.centre[[0, 2]]) > 0.15  # the loop's centre: at the surface
+    bones = [[[0, -1.8, 0], [0, 1.8, 0]], [[0, 1.0, 0], [0.12, 1.0, 0]]]
+    joint = boundary_centre(tube, b, bones)
+    assert np.allclose(joint, [0, 1.0, 0])
