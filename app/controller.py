@@ -1,0 +1,682 @@
+"""The Qt controller: the one place that owns the signals and the rig worker thread.
+
+The window and the viewport never touch the core directly: they call the
+controller, which calls the headless :class:`skeletor_core.session.Session`
+and tells the views what changed through Qt signals.  Building the rig
+(:func:`skeletor_core.pipeline.rig`: sketch analysis, segmentation, skeleton,
+skinning) runs in a :class:`RigWorker` thread with progress, so the window
+keeps responding; a build asked for while one runs is queued and merged.
+
+Errors the user can act on (a file that does not load, a stroke that misses,
+a build that fails) come out as :attr:`Controller.message` (status bar) or
+:attr:`Controller.failed` (a dialog) in plain words; the session is left as
+it was, so the window keeps working.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import time
+import traceback
+import numpy as np
+from PySide6 import QtCore
+
+from skeletor_core.errors import SkeletorError
+from skeletor_core.params import Params, with_value
+from skeletor_core.session import ImportedRig, Session
+from skeletor_core.types import SketchSession, Stroke
+
+#: A build that takes longer than this (seconds) turns "update after each stroke" off.
+AUTO_UPDATE_LIMIT_S = 1.0
+
+#: Extensions of sketch-session files.
+SKETCH_SUFFIXES = (".json",)
+GLTF_SUFFIXES = (".glb", ".gltf")
+
+
+def autosave_path(folder: str, mesh_path: str) -> str:
+    """The autosave file of a mesh: one per mesh file, in the autosave folder."""
+    full = os.path.abspath(mesh_path)
+    stem = os.path.splitext(os.path.basename(full))[0] or "mesh"
+    digest = hashlib.sha1(full.encode("utf-8")).hexdigest()[:10]
+    return os.path.join(folder, f"{stem}-{digest}.autosave.json")
+
+
+class RigWorker(QtCore.QThread):
+    """Runs the pipeline on a snapshot of the session, off the GUI thread.
+
+    Signals carry the ``key`` it was started with, so that a result for
+    strokes that have changed since is recognised.
+    """
+
+    progressed = QtCore.Signal(str, float)
+    succeeded = QtCore.Signal(object, object, float)  # result, key, seconds
+    failed = QtCore.Signal(str, object)                # message, key
+
+    def __init__(self, mesh, sketch: SketchSession, params: Params, key, parent=None):
+        super().__init__(parent)
+        self.mesh = mesh
+        self.sketch = sketch
+        self.params = params
+        self.key = key
+
+    def run(self):
+        from skeletor_core.pipeline import rig
+
+        t0 = time.perf_counter()
+        try:
+            result = rig(self.mesh, self.sketch, self.params,
+                         progress=lambda stage, frac: self.progressed.emit(stage, float(frac)))
+        except SkeletorError as exc:
+            self.failed.emit(str(exc), self.key)
+        except Exception as exc:  # a bug in a stage: say so, keep the window alive
+            traceback.print_exc()
+            self.failed.emit(f"the rig could not be built ({type(exc).__name__}: {exc})",
+                             self.key)
+        else:
+            self.succeeded.emit(result, self.key, time.perf_counter() - t0)
+
+
+class Controller(QtCore.QObject):
+    """Owns the session, the worker thread, autosave and the signals of the app.
+
+    Parameters
+    ----------
+    autosave_dir : str, optional
+        Where autosaved strokes go; no autosave when ``None``.
+    """
+
+    #: A new mesh or session replaced the old one: redraw everything.
+    session_replaced = QtCore.Signal()
+    #: Strokes, sketched bones or reference bones changed.
+    strokes_changed = QtCore.Signal()
+    #: The rig (parts, skeleton) changed or went in or out of date.
+    rig_changed = QtCore.Signal()
+    #: The pose changed: ``(vertices or None)`` the deformed mesh (None: rest).
+    pose_changed = QtCore.Signal()
+    #: Undo/redo availability, modified flag or file name changed.
+    state_changed = QtCore.Signal()
+    #: A build started (True) or ended (False).
+    building = QtCore.Signal(bool)
+    #: Build progress: stage name, fraction done.
+    progress = QtCore.Signal(str, float)
+    #: A message for the status bar: text, level ("info", "warning", "error").
+    message = QtCore.Signal(str, str)
+    #: Something the user asked for failed: summary, plain-words reason (for a dialog).
+    failed = QtCore.Signal(str, str)
+    #: The parameters changed.
+    params_changed = QtCore.Signal()
+    #: A file was opened or saved (its path), for the recent-files list.
+    file_used = QtCore.Signal(str)
+
+    def __init__(self, autosave_dir: str | None = None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.mesh_path: str | None = None
+        self.session_path: str | None = None
+        self.autosave_dir = autosave_dir
+        self.auto_update = True
+        self.auto_update_chosen = False
+        self.last_build_s: float | None = None
+        self.last_stroke_s: float | None = None
+        self.laplacian = True
+        self._worker: RigWorker | None = None
+        self._pending = False
+        self._vertices = None           # deformed vertices, None = rest
+        self._deformer = None
+        self._deformer_rig = None
+
+    # ------------------------------------------------------------------ helpers
+    def _guard(self, what: str, fn, *args, dialog: bool = True, **kwargs):
+        """Run ``fn``; an error becomes a plain message and the state is kept."""
+        try:
+            return fn(*args, **kwargs)
+        except (SkeletorError, OSError, ValueError) as exc:
+            text = str(exc) or type(exc).__name__
+            self.message.emit(f"Could not {what}: {text}", "error")
+            if dialog:
+                self.failed.emit(f"Could not {what}", text)
+        except Exception as exc:  # a bug: report it in plain words and keep going
+            traceback.print_exc(file=sys.stderr)
+            text = f"unexpected error ({type(exc).__name__}: {exc})"
+            self.message.emit(f"Could not {what}: {text}", "error")
+            if dialog:
+                self.failed.emit(f"Could not {what}", text)
+        return None
+
+    @property
+    def display_name(self) -> str:
+        """The name the window title shows: the session file, else the mesh file."""
+        path = self.session_path or self.mesh_path
+        return os.path.basename(path) if path else "untitled"
+
+    @property
+    def modified(self) -> bool:
+        return self.session is not None and self.session.modified
+
+    @property
+    def is_building(self) -> bool:
+        return self._worker is not None
+
+    # ------------------------------------------------------------------ files
+    def open_mesh(self, path: str) -> bool:
+        """Open a mesh file (no strokes). False, with a message, when it fails."""
+        return bool(self._guard(f"open {os.path.basename(path)}", self._open_mesh, path))
+
+    def _open_mesh(self, path, strokes=(), session_path=None, rig=None):
+        from skeletor_core.io import load_mesh_detailed
+
+        loaded = load_mesh_detailed(path)
+        self._replace(Session(loaded.mesh, strokes=strokes, rig=rig), path, session_path)
+        notes = "; ".join(loaded.notes)
+        msg = f"Opened {os.path.basename(path)}: {loaded.mesh.n_vertices} vertices, " \
+              f"{loaded.mesh.n_faces} faces"
+        self.message.emit(msg + (f" ({notes})" if notes else ""), "info")
+        self.file_used.emit(os.path.abspath(session_path or path))
+        if strokes:
+            self._after_strokes(build=True)
+        return True
+
+    def _replace(self, session: Session, mesh_path, session_path):
+        params = self.session.params if self.session is not None else None
+        if params is not None:
+            session.set_params(params)
+        self.session = session
+        self.mesh_path = os.path.abspath(mesh_path) if mesh_path else None
+        self.session_path = os.path.abspath(session_path) if session_path else None
+        self._pending = False
+        self._vertices = None
+        self._deformer = None
+        self._deformer_rig = None
+        self.session_replaced.emit()
+        self.state_changed.emit()
+
+    def open_sketch(self, path: str, on_current_mesh: bool = False) -> bool:
+        """Open a sketch session; its mesh too when it names one that exists.
+
+        ``on_current_mesh`` puts the strokes on the open mesh whatever the
+        session names (``skeletor-studio MESH --sketch SESSION``).
+        """
+        return bool(self._guard(f"open {os.path.basename(path)}", self._open_sketch, path,
+                                on_current_mesh))
+
+    def _open_sketch(self, path, on_current_mesh=False):
+        from skeletor_core.io import read_sketch, resolve_mesh_path
+
+        sketch = read_sketch(path)
+        mesh_path = resolve_mesh_path(sketch, path)
+        if on_current_mesh and self.session is not None:
+            mesh_path = None
+            sketch = SketchSession(sketch.strokes, mesh=None)
+        if mesh_path and os.path.isfile(mesh_path):
+            return self._open_mesh(mesh_path, strokes=sketch.strokes, session_path=path)
+        if self.session is None:
+            raise SkeletorError(
+                f"{os.path.basename(path)} names the mesh {sketch.mesh!r}, which does not "
+                "exist; open the mesh first, then the session")
+        warn = (f"the mesh it names ({sketch.mesh}) was not found, so its strokes are "
+                f"shown on {os.path.basename(self.mesh_path or 'the current mesh')}"
+                if sketch.mesh else None)
+        self._replace(Session(self.session.mesh, params=self.session.params,
+                              strokes=sketch.strokes), self.mesh_path, path)
+        self.message.emit(f"Opened {os.path.basename(path)}: {len(sketch.strokes)} strokes"
+                          + (f" ({warn})" if warn else ""), "warning" if warn else "info")
+        self.file_used.emit(os.path.abspath(path))
+        self._after_strokes(build=True)
+        return True
+
+    def save_sketch(self, path: str | None = None) -> bool:
+        """Write the strokes as a sketch session (``skeletor-sketch/1``)."""
+        path = path or self.session_path
+        if not path:
+            raise ValueError("path is needed for a session that was never saved")
+        return bool(self._guard(f"save {os.path.basename(path)}", self._save_sketch, path))
+
+    def _save_sketch(self, path):
+        from skeletor_core.io import write_sketch
+
+        self._require_session()
+        write_sketch(path, self.session.sketch_session(path, self.mesh_path))
+        self.session.mark_saved()
+        self.session_path = os.path.abspath(path)
+        self._remove_autosave()
+        self.message.emit(f"Saved {self.session.n_strokes} strokes to "
+                          f"{os.path.basename(path)}", "info")
+        self.file_used.emit(self.session_path)
+        self.state_changed.emit()
+        return True
+
+    def open_rigged(self, path: str) -> bool:
+        """Open a rigged glTF to pose it again."""
+        return bool(self._guard(f"open {os.path.basename(path)}", self._open_rigged, path))
+
+    def _open_rigged(self, path):
+        from skeletor_core.io.gltf import import_glb
+
+        rigged = import_glb(path)
+        mesh = rigged.mesh
+        rig = ImportedRig(mesh=mesh, skeleton=rigged.skeleton, weights=rigged.weights,
+                          segmentation=getattr(rigged, "segmentation", None))
+        self._replace(Session(mesh, rig=rig), path, None)
+        self.message.emit(f"Opened the rig in {os.path.basename(path)}: "
+                          f"{rigged.skeleton.n_joints} joints; switch to Pose mode (P) to "
+                          "pose it", "info")
+        self.file_used.emit(os.path.abspath(path))
+        self.rig_changed.emit()
+        return True
+
+    def open_any(self, path: str) -> bool:
+        """Open a dropped or recent file by its kind: session, rigged glTF or mesh."""
+        low = path.lower()
+        if low.endswith(SKETCH_SUFFIXES):
+            return self.open_sketch(path)
+        if low.endswith(GLTF_SUFFIXES) and self._has_skin(path):
+            return self.open_rigged(path)
+        return self.open_mesh(path)
+
+    @staticmethod
+    def _has_skin(path: str) -> bool:
+        try:
+            from pygltflib import GLTF2
+
+            return bool(GLTF2().load(path).skins)
+        except Exception:
+            return False  # let the mesh loader say what is wrong with the file
+
+    def export_glb(self, path: str, animate: bool = False) -> bool:
+        """Export the rig as binary glTF, with the pose as an animation if asked."""
+        return bool(self._guard(f"export {os.path.basename(path)}", self._export_glb, path,
+                                animate))
+
+    def _export_glb(self, path, animate):
+        from skeletor_core.io.gltf import export_glb
+
+        rig = self._require_rig()
+        pose = self.session.pose if self.session.is_posed else None
+        if animate and pose is None:
+            raise SkeletorError("the rig is in its rest pose: pose it first (Pose mode) to "
+                                "export an animation")
+        export_glb(path, self.session.mesh, rig.skeleton, rig.weights,
+                   segmentation=rig.segmentation, pose=pose, animate=animate)
+        extra = " with the pose as an animation" if animate else ""
+        self.message.emit(f"Exported the rig to {os.path.basename(path)}{extra}", "info")
+        return True
+
+    def _require_session(self):
+        if self.session is None:
+            raise SkeletorError("no mesh is open")
+        return self.session
+
+    def _require_rig(self):
+        rig = self._require_session().rig
+        if rig is None:
+            raise SkeletorError("there is no rig yet: draw strokes, then press Build")
+        return rig
+
+    # ------------------------------------------------------------------ autosave
+    def autosave_file(self) -> str | None:
+        if not self.autosave_dir or not self.mesh_path:
+            return None
+        return autosave_path(self.autosave_dir, self.mesh_path)
+
+    def _autosave(self):
+        path = self.autosave_file()
+        if path is None or self.session is None:
+            return
+        if not self.session.modified:
+            self._remove_autosave()
+            return
+        try:
+            from skeletor_core.io import write_sketch
+
+            os.makedirs(self.autosave_dir, exist_ok=True)
+            write_sketch(path, self.session.sketch_session(None, self.mesh_path))
+        except OSError as exc:
+            self.message.emit(f"Could not autosave the strokes: {exc}", "warning")
+
+    def _remove_autosave(self):
+        path = self.autosave_file()
+        if path and os.path.exists(path):
+            try:
+                os.remove(path)
+            except OSError:
+                pass
+
+    def pending_recovery(self) -> SketchSession | None:
+        """Strokes autosaved for the open mesh and never saved, or None."""
+        path = self.autosave_file()
+        if not path or not os.path.isfile(path):
+            return None
+        from skeletor_core.io import read_sketch
+
+        try:
+            sketch = read_sketch(path)
+        except SkeletorError:
+            self._remove_autosave()
+            return None
+        if not sketch.strokes or _same_strokes(sketch.strokes, self.session.strokes):
+            return None
+        return sketch
+
+    def recover(self, sketch: SketchSession) -> None:
+        """Bring back autosaved strokes (one undo step)."""
+        self.session.replace_strokes(sketch.strokes, "Recover autosaved strokes")
+        self.message.emit(f"Recovered {len(sketch.strokes)} unsaved strokes", "info")
+        self._after_strokes(build=True)
+
+    def discard_recovery(self) -> None:
+        self._remove_autosave()
+
+    # ------------------------------------------------------------------ strokes
+    def add_stroke(self, points, camera) -> list:
+        """A stroke was drawn: project it, show its bones, update the rig."""
+        result = self._guard("add the stroke", self._add_stroke, points, camera, dialog=False)
+        return result if result is not None else []
+
+    def _add_stroke(self, points, camera):
+        session = self._require_session()
+        t0 = time.perf_counter()
+        stroke = Stroke(camera=camera, points=np.asarray(points, dtype=np.float64))
+        bones = session.add_stroke(stroke)
+        session.reference_bones  # noqa: B018 (cluster now, inside the timing)
+        self.last_stroke_s = time.perf_counter() - t0
+        if not bones:
+            self.message.emit(
+                f"Stroke {session.n_strokes} missed the model: draw along a limb, over the "
+                "model (Ctrl+Z removes it)", "warning")
+        else:
+            n_ref = len(session.reference_bones)
+            self.message.emit(
+                f"Stroke {session.n_strokes}: {len(bones)} sketched bone"
+                f"{'s' if len(bones) != 1 else ''}, {n_ref} reference bone"
+                f"{'s' if n_ref != 1 else ''}", "info")
+        self._after_strokes(build=bool(bones))
+        return bones
+
+    def delete_stroke(self, index: int) -> None:
+        def delete():
+            self._require_session().delete_stroke(index)
+            self.message.emit(f"Deleted stroke {index + 1} (Ctrl+Z brings it back)", "info")
+            self._after_strokes(build=True)
+            return True
+
+        self._guard("delete the stroke", delete, dialog=False)
+
+    def clear_strokes(self) -> None:
+        session = self._require_session()
+        if session.n_strokes:
+            session.clear_strokes()
+            self.message.emit("Cleared all strokes (Ctrl+Z brings them back)", "info")
+            self._after_strokes(build=False)
+
+    def undo(self) -> bool:
+        session = self.session
+        if session is None or not session.can_undo:
+            return False
+        label = session.undo_label
+        session.undo()
+        self.message.emit(f"Undid: {label}", "info")
+        self._after_history()
+        return True
+
+    def redo(self) -> bool:
+        session = self.session
+        if session is None or not session.can_redo:
+            return False
+        label = session.redo_label
+        session.redo()
+        self.message.emit(f"Redid: {label}", "info")
+        self._after_history()
+        return True
+
+    def _after_history(self):
+        self._vertices = None
+        self.strokes_changed.emit()
+        self._autosave()
+        self.state_changed.emit()
+        self.rig_changed.emit()
+        self._update_pose_vertices()
+        if self.auto_update and not self.session.rig_is_current and self.session.n_strokes:
+            self._request_build(auto=True)
+
+    def _after_strokes(self, build: bool):
+        self.strokes_changed.emit()
+        self._autosave()
+        self.state_changed.emit()
+        self.rig_changed.emit()
+        if self.session.n_strokes == 0 or not any(self.session.hit):
+            return
+        if build and self.auto_update:
+            self._request_build(auto=True)
+
+    # ------------------------------------------------------------------ params
+    @property
+    def params(self) -> Params:
+        return self.session.params if self.session is not None else Params()
+
+    def set_param(self, group: str, name: str, value) -> bool:
+        """Change one thesis parameter: strokes are re-projected, the rig rebuilt."""
+        def change():
+            new = with_value(self.params, group, name, value)
+            self._set_params(new)
+            return True
+
+        return bool(self._guard(f"set {group}.{name}", change, dialog=False))
+
+    def reset_params(self) -> None:
+        self._set_params(Params())
+        self.message.emit("Parameters reset to the thesis defaults", "info")
+
+    def _set_params(self, params: Params):
+        session = self._require_session()
+        if params == session.params:
+            return
+        session.set_params(params)
+        self._deformer = None
+        self.params_changed.emit()
+        self._after_strokes(build=True)
+
+    # ------------------------------------------------------------------ build
+    def build(self) -> None:
+        """Build the rig now (the Build button)."""
+        self._guard("build the rig", self._request_build, auto=False, dialog=False)
+
+    def set_auto_update(self, on: bool) -> None:
+        self.auto_update = bool(on)
+        self.auto_update_chosen = True
+        if on and self.session is not None and not self.session.rig_is_current \
+                and any(self.session.hit):
+            self._request_build(auto=True)
+
+    def _request_build(self, auto: bool):
+        session = self._require_session()
+        if session.n_strokes == 0:
+            if auto:
+                return
+            raise SkeletorError("there are no strokes yet: in Sketch mode (S), drag along "
+                                "each limb and the spine")
+        if not any(session.hit):
+            if auto:
+                return
+            raise SkeletorError("no stroke hit the model, so there is no bone to build "
+                                "from; draw over the model")
+        if session.rig_is_current and not session.imported:
+            if not auto:
+                self.message.emit("The rig is up to date", "info")
+            return
+        if self._worker is not None:
+            self._pending = True
+            return
+        self._start_worker()
+
+    def _start_worker(self):
+        session = self.session
+        worker = RigWorker(session.mesh, session.sketch_session(None, self.mesh_path),
+                           session.params, session.rig_key(), self)
+        worker.session = session
+        worker.progressed.connect(self.progress)
+        worker.succeeded.connect(self._built)
+        worker.failed.connect(self._build_failed)
+        worker.finished.connect(self._worker_done)
+        self._worker = worker
+        self.building.emit(True)
+        self.progress.emit("sketch", 0.0)
+        worker.start()
+
+    def _built(self, result, key, seconds):
+        worker = self.sender()
+        if worker is None or getattr(worker, "session", None) is not self.session:
+            return
+        current = self.session.set_rig(result, key)
+        self.last_build_s = seconds
+        if current:
+            self._vertices = None
+            self._deformer = None
+            seg = result.segmentation
+            self.message.emit(
+                f"Rig built in {seconds:.2f} s: {seg.count} parts, "
+                f"{result.skeleton.n_joints} joints", "info")
+            if seconds > AUTO_UPDATE_LIMIT_S and self.auto_update and not self.auto_update_chosen:
+                self.auto_update = False
+                self.message.emit(
+                    f"Rig built in {seconds:.1f} s; it is slow on this model, so it now "
+                    "updates only when you press Build (Rig menu to change)", "info")
+                self.state_changed.emit()
+            self.rig_changed.emit()
+            self.pose_changed.emit()
+
+    def _build_failed(self, text, key):
+        worker = self.sender()
+        if worker is None or getattr(worker, "session", None) is not self.session:
+            return
+        if key == self.session.rig_key():
+            self.message.emit(f"Could not build the rig: {text}", "error")
+
+    def _worker_done(self):
+        worker = self.sender()
+        if worker is not self._worker:
+            return
+        self._worker = None
+        worker.deleteLater()
+        self.building.emit(False)
+        if self._pending and self.session is not None:
+            self._pending = False
+            if not self.session.rig_is_current and any(self.session.hit):
+                self._start_worker()
+
+    def wait_for_build(self, timeout_ms: int = 60000) -> bool:
+        """Block until no build runs (tests, scripts, closing)."""
+        deadline = time.perf_counter() + timeout_ms / 1000.0
+        while self._worker is not None or self._pending:
+            if time.perf_counter() > deadline:
+                return False
+            worker = self._worker
+            if worker is not None:
+                worker.wait(50)
+            QtCore.QCoreApplication.processEvents()
+        return True
+
+    def shutdown(self):
+        """Stop taking work and wait for the running build (the window is closing)."""
+        self._pending = False
+        worker = self._worker
+        if worker is not None:
+            worker.wait(30000)
+
+    # ------------------------------------------------------------------ pose
+    def set_laplacian(self, on: bool) -> None:
+        """LBS with the Laplacian correction (on) or plain LBS (off)."""
+        self.laplacian = bool(on)
+        self._vertices = None
+        self._update_pose_vertices()
+        self.pose_changed.emit()
+
+    def deformer(self):
+        """The LaplacianDeformer of the current rig (made on first use)."""
+        rig = self._require_rig()
+        if self._deformer is None or self._deformer_rig is not rig:
+            from skeletor_core.deform import LaplacianDeformer
+
+            self._deformer = LaplacianDeformer(self.session.mesh, rig.skeleton, rig.weights,
+                                               self.session.params)
+            self._deformer_rig = rig
+        return self._deformer
+
+    def posed_vertices(self):
+        """(V, 3) of the mesh as posed, or None in the rest pose."""
+        return self._vertices
+
+    def posed_joints(self):
+        session = self.session
+        if session is None or session.rig is None:
+            return None
+        from skeletor_core.deform import posed_joints
+
+        return posed_joints(session.rig.skeleton, session.pose)
+
+    def _deform(self, pose):
+        if pose is None or pose.is_identity:
+            return None
+        d = self.deformer()
+        return d.deform(pose) if self.laplacian else d.lbs(pose)
+
+    def _update_pose_vertices(self):
+        session = self.session
+        if session is None or session.rig is None:
+            self._vertices = None
+            return
+        self._vertices = self._guard("pose the mesh", self._deform, session.pose, dialog=False)
+
+    def begin_drag(self, joint: int) -> bool:
+        def start():
+            session = self._require_session()
+            session.begin_drag(joint)
+            if self.laplacian:
+                self.deformer().select(session.dragging, session.pose)
+            return True
+
+        return bool(self._guard("drag the bone", start, dialog=False))
+
+    def drag_to(self, target) -> None:
+        def move():
+            pose = self.session.drag_to(target)
+            self._vertices = self._deform(pose)
+            self.pose_changed.emit()
+            return True
+
+        self._guard("drag the bone", move, dialog=False)
+
+    def end_drag(self) -> None:
+        if self.session is not None and self.session.end_drag():
+            self.state_changed.emit()
+
+    def reset_bone(self, joint: int) -> None:
+        def reset():
+            if self.session.reset_bone(joint):
+                self._update_pose_vertices()
+                self.pose_changed.emit()
+                self.state_changed.emit()
+            return True
+
+        self._guard("reset the bone", reset, dialog=False)
+
+    def reset_pose(self) -> None:
+        if self.session is not None and self.session.reset_pose():
+            self._vertices = None
+            self.pose_changed.emit()
+            self.state_changed.emit()
+            self.message.emit("Back to the rest pose", "info")
+
+
+def _same_strokes(a, b) -> bool:
+    if len(a) != len(b):
+        return False
+    for s, t in zip(a, b):
+        if s.camera.to_dict() != t.camera.to_dict() or not np.array_equal(s.points, t.points):
+            return False
+    return True
+
+
+__all__ = ["Controller", "RigWorker", "autosave_path"]

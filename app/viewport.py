@@ -1,0 +1,596 @@
+"""The 3D viewport: a ``pyvistaqt.QtInteractor`` with the scene and the mouse modes.
+
+The scene has two layers.  Layer 0 holds what lies on the surface (the mesh,
+its wireframe, the strokes painted on it); layer 1, drawn over it with its
+own depth buffer, holds what lies inside the mesh (sketched and reference
+bones, the skeleton's bones and joints) and the live stroke, so the rig is
+always visible through the skin.
+
+Mouse modes (:class:`Mode`):
+
+* Navigate: VTK's trackball camera (left turns, middle pans, right and the
+  wheel zoom).
+* Sketch: a left drag draws a stroke (a 2D overlay while drawing; on release
+  :attr:`Viewport.stroke_finished` carries its points and the camera it was
+  drawn under); right drag turns the model, middle drag pans, wheel zooms.
+* Pose: hovering and a left drag go to :attr:`Viewport.pose_handler`; a left
+  drag that does not start on a bone turns the model; right, middle and wheel
+  as in Sketch mode.
+
+Stroke points are in render-window pixels, origin top-left, y down, and the
+recorded camera's ``window_size`` is the render window's size in the same
+pixels (Qt's logical pixels times the device pixel ratio), exactly as
+``spec/sketch-format.md`` asks.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+import pyvista as pv
+from pyvistaqt import QtInteractor
+from PySide6 import QtCore, QtGui
+from PySide6.QtCore import QEvent, Qt
+from vtkmodules.util.numpy_support import numpy_to_vtk
+from vtkmodules.vtkRenderingCore import (
+    vtkActor,
+    vtkActor2D,
+    vtkCoordinate,
+    vtkPolyDataMapper,
+    vtkPolyDataMapper2D,
+    vtkRenderer,
+)
+
+from skeletor_core.types import Camera, Mesh
+
+from . import colors
+
+#: What the display toggles switch, in panel order.
+LAYERS = ("mesh", "wireframe", "parts", "bones", "joints", "strokes", "sketched_bones",
+          "reference_bones")
+LAYER_LABELS = {
+    "mesh": "Mesh", "wireframe": "Wireframe", "parts": "Parts", "bones": "Bones",
+    "joints": "Joints", "strokes": "Strokes", "sketched_bones": "Sketched bones",
+    "reference_bones": "Reference bones",
+}
+
+
+class Mode(str, enum.Enum):
+    NAVIGATE = "navigate"
+    SKETCH = "sketch"
+    POSE = "pose"
+
+
+def camera_from_vtk(vtk_camera, window_size) -> Camera:
+    """A :class:`Camera` with the VTK camera's semantics and the window size in pixels."""
+    return Camera(
+        position=vtk_camera.GetPosition(),
+        focal_point=vtk_camera.GetFocalPoint(),
+        view_up=vtk_camera.GetViewUp(),
+        parallel_projection=bool(vtk_camera.GetParallelProjection()),
+        parallel_scale=vtk_camera.GetParallelScale(),
+        view_angle=vtk_camera.GetViewAngle(),
+        window_size=tuple(int(v) for v in window_size),
+    )
+
+
+def event_pixels(pos: QtCore.QPointF, device_pixel_ratio: float) -> np.ndarray:
+    """A Qt mouse position (logical pixels) as render-window pixels, origin top-left."""
+    return np.array([pos.x() * device_pixel_ratio, pos.y() * device_pixel_ratio])
+
+
+def _polylines(polylines, cell_rgb=None) -> pv.PolyData:
+    """One line cell per polyline (each (N, 3), N >= 2), with optional uint8 cell colours."""
+    polylines = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in polylines]
+    polylines = [p for p in polylines if len(p) >= 2]
+    poly = pv.PolyData()
+    if not polylines:
+        return poly
+    points = np.concatenate(polylines)
+    sizes = np.array([len(p) for p in polylines])
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    cells = np.concatenate([np.concatenate([[n], np.arange(s, s + n)])
+                            for s, n in zip(starts, sizes)])
+    poly = pv.PolyData(points, lines=cells.astype(np.int64))
+    if cell_rgb is not None:
+        poly.cell_data["rgb"] = colors.to_uint8(cell_rgb).reshape(-1, 3)
+    return poly
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(V, 3) float32 area-weighted unit normals (fast: bincount, no add.at)."""
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n = len(vertices)
+    idx = faces.ravel()
+    acc = np.empty((n, 3))
+    rep = np.repeat(cross, 3, axis=0)
+    for k in range(3):
+        acc[:, k] = np.bincount(idx, weights=rep[:, k], minlength=n)
+    length = np.linalg.norm(acc, axis=1, keepdims=True)
+    np.divide(acc, length, out=acc, where=length > 0)
+    return acc.astype(np.float32)
+
+
+class _Layer:
+    """One actor with its mapper and data."""
+
+    def __init__(self, renderer, actor=None):
+        self.renderer = renderer
+        self.mapper = vtkPolyDataMapper()
+        self.actor = actor or vtkActor()
+        self.actor.SetMapper(self.mapper)
+        self.actor.SetPickable(False)
+        renderer.AddActor(self.actor)
+        self.data = pv.PolyData()
+        self.mapper.SetInputData(self.data)
+
+    def set_data(self, data: pv.PolyData, rgb: str | None = None, point_rgb: bool = False):
+        self.data = data
+        self.mapper.SetInputData(data)
+        if rgb and data.n_cells and (rgb in data.cell_data or rgb in data.point_data):
+            self.mapper.SetScalarVisibility(True)
+            self.mapper.SetColorModeToDirectScalars()
+            if point_rgb:
+                self.mapper.SetScalarModeToUsePointFieldData()
+            else:
+                self.mapper.SetScalarModeToUseCellFieldData()
+            self.mapper.SelectColorArray(rgb)
+        else:
+            self.mapper.SetScalarVisibility(False)
+
+    @property
+    def prop(self):
+        return self.actor.GetProperty()
+
+
+class Viewport(QtCore.QObject):
+    """The scene and the mouse modes over one ``QtInteractor``.
+
+    Parameters
+    ----------
+    parent : QWidget
+        The widget that will hold :attr:`widget`.
+    """
+
+    #: Emitted on the release of a stroke: ``(points (N, 2) pixels, Camera)``.
+    stroke_finished = QtCore.Signal(object, object)
+    #: Emitted when a left click in Sketch mode drew no stroke.
+    stroke_too_short = QtCore.Signal()
+    #: Emitted when the mode changes (its value).
+    mode_changed = QtCore.Signal(str)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.plotter = QtInteractor(parent, auto_update=False, lighting="none")
+        self.widget = self.plotter
+        self.widget.setMouseTracking(True)
+        self.widget.setFocusPolicy(Qt.StrongFocus)
+        self.widget.setMinimumSize(320, 240)
+        # dropped files go to the window (pyvistaqt would add them to the scene)
+        self.widget.setAcceptDrops(False)
+        self.plotter.set_background(colors.BACKGROUND_BOTTOM, top=colors.BACKGROUND_TOP)
+        self.plotter.renderer.add_light(pv.Light(light_type="headlight", intensity=0.9))
+        self.render_window = self.plotter.ren_win
+        self.renderer = self.plotter.renderer
+        # layer 1: drawn over the mesh with its own depth buffer
+        self.render_window.SetNumberOfLayers(2)
+        self.overlay = vtkRenderer()
+        self.overlay.SetLayer(1)
+        self.overlay.SetInteractive(False)
+        self.overlay.SetActiveCamera(self.renderer.GetActiveCamera())
+        self.render_window.AddRenderer(self.overlay)
+        self.render_window.AddObserver("StartEvent", self._sync_overlay_camera)
+
+        self._mode = Mode.NAVIGATE
+        self.pose_handler = None
+        self._visible = {name: True for name in LAYERS}
+        self._visible["wireframe"] = False
+        self._mesh: Mesh | None = None
+        self._has_parts = False
+        self._sketching = None      # dict while a stroke is drawn
+        self._posing = False        # a left drag on a bone is in progress
+        self._forwarded_left = False
+
+        r0, r1 = self.renderer, self.overlay
+        self.surface = _Layer(r0)
+        self.surface.mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(1.0, 1.0)
+        p = self.surface.prop
+        p.SetColor(*colors.MESH_COLOUR)
+        p.SetInterpolationToGouraud()
+        p.SetAmbient(0.18)
+        p.SetDiffuse(0.82)
+        p.SetSpecular(0.0)
+        self.wireframe = _Layer(r0)
+        p = self.wireframe.prop
+        p.SetRepresentationToWireframe()
+        p.SetColor(*colors.WIREFRAME_COLOUR)
+        p.SetLighting(False)
+        self.strokes = self._line_layer(r0, 3.0, colors.STROKE_COLOUR)
+        self.sketched = self._line_layer(r1, 4.0)
+        self.reference = self._line_layer(r1, 9.0)
+        self.bones = self._line_layer(r1, 6.0)
+        self.joints = _Layer(r1)
+        p = self.joints.prop
+        p.SetRenderPointsAsSpheres(True)
+        p.SetPointSize(12.0 * self.device_pixel_ratio)
+        self.live = self._live_layer()
+
+        self.widget.installEventFilter(self)
+
+    # ------------------------------------------------------------------ setup
+    def _line_layer(self, renderer, width: float, colour=None) -> _Layer:
+        layer = _Layer(renderer)
+        p = layer.prop
+        p.SetRenderLinesAsTubes(True)
+        p.SetLineWidth(width * self.device_pixel_ratio)
+        if colour is not None:
+            p.SetColor(*colour)
+        return layer
+
+    def _live_layer(self):
+        self._live_data = pv.PolyData()
+        mapper = vtkPolyDataMapper2D()
+        coord = vtkCoordinate()
+        coord.SetCoordinateSystemToDisplay()
+        mapper.SetTransformCoordinate(coord)
+        mapper.SetInputData(self._live_data)
+        actor = vtkActor2D()
+        actor.SetMapper(mapper)
+        actor.GetProperty().SetColor(*colors.LIVE_STROKE_COLOUR)
+        actor.GetProperty().SetLineWidth(3.0 * self.device_pixel_ratio)
+        self.overlay.AddViewProp(actor)
+        self._live_mapper = mapper
+        return actor
+
+    def _sync_overlay_camera(self, *_):
+        cam = self.renderer.GetActiveCamera()
+        if self.overlay.GetActiveCamera() is not cam:
+            self.overlay.SetActiveCamera(cam)
+
+    @property
+    def device_pixel_ratio(self) -> float:
+        return float(self.widget.devicePixelRatioF())
+
+    def close(self):
+        self.widget.removeEventFilter(self)
+        self.plotter.close()
+
+    # ------------------------------------------------------------------ camera
+    def camera(self) -> Camera:
+        """The current view as the sketch format records it."""
+        return camera_from_vtk(self.renderer.GetActiveCamera(), self.render_window.GetSize())
+
+    def set_camera(self, camera: Camera) -> None:
+        """Show the view of ``camera`` (its window size is not changed)."""
+        cam = self.renderer.GetActiveCamera()
+        cam.SetPosition(*camera.position)
+        cam.SetFocalPoint(*camera.focal_point)
+        cam.SetViewUp(*camera.view_up)
+        cam.SetParallelProjection(bool(camera.parallel_projection))
+        cam.SetParallelScale(camera.parallel_scale)
+        cam.SetViewAngle(camera.view_angle)
+        self.renderer.ResetCameraClippingRange()
+        self.render()
+
+    def reset_view(self) -> None:
+        """The front view of the model: looking along -z, y up, orthographic, fitted."""
+        if self._mesh is None:
+            return
+        lo, hi = self._mesh.bounds
+        centre = 0.5 * (lo + hi)
+        size = hi - lo
+        w, h = self.render_window.GetSize()
+        aspect = w / h if min(w, h) >= 50 else 1.0  # not laid out yet: refit when shown
+        scale = 0.56 * max(size[1], size[0] / max(aspect, 1e-6), 1e-9)
+        dist = 2.0 * self._mesh.scale + 1e-9
+        cam = self.renderer.GetActiveCamera()
+        cam.SetFocalPoint(*centre)
+        cam.SetPosition(*(centre + np.array([0.0, 0.0, dist])))
+        cam.SetViewUp(0.0, 1.0, 0.0)
+        cam.SetParallelProjection(True)
+        cam.SetParallelScale(scale)
+        cam.SetViewAngle(30.0)
+        self.renderer.ResetCameraClippingRange()
+        self.render()
+
+    def turn(self, azimuth_deg: float = 0.0, elevation_deg: float = 0.0) -> None:
+        """Turn the camera about the focal point (as a right drag would)."""
+        cam = self.renderer.GetActiveCamera()
+        cam.Azimuth(azimuth_deg)
+        cam.Elevation(elevation_deg)
+        cam.OrthogonalizeViewUp()
+        self.renderer.ResetCameraClippingRange()
+        self.render()
+
+    # ------------------------------------------------------------------ mode
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    def set_mode(self, mode) -> None:
+        mode = Mode(mode)
+        if mode == self._mode:
+            return
+        self._cancel_sketch()
+        self._mode = mode
+        cursor = {Mode.NAVIGATE: Qt.OpenHandCursor, Mode.SKETCH: Qt.CrossCursor,
+                  Mode.POSE: Qt.PointingHandCursor}[mode]
+        self.widget.setCursor(cursor)
+        self.mode_changed.emit(mode.value)
+
+    # ------------------------------------------------------------------ scene
+    def render(self) -> None:
+        self.plotter.render()
+
+    def set_mesh(self, mesh: Mesh, reset_view: bool = True) -> None:
+        """Show a new mesh (rest positions); clears parts, bones and strokes."""
+        self._mesh = mesh
+        poly = pv.PolyData.from_regular_faces(np.array(mesh.vertices), np.array(mesh.faces))
+        normals = numpy_to_vtk(vertex_normals(mesh.vertices, mesh.faces), deep=True)
+        normals.SetName("Normals")
+        poly.GetPointData().SetNormals(normals)
+        self._poly = poly
+        self.surface.set_data(poly)
+        self.wireframe.set_data(poly)
+        self._has_parts = False
+        for layer in (self.strokes, self.sketched, self.reference, self.bones, self.joints):
+            layer.set_data(pv.PolyData())
+        self._apply_visibility()
+        if reset_view:
+            self.reset_view()
+        else:
+            self.render()
+
+    def set_vertices(self, vertices: np.ndarray, render: bool = True) -> None:
+        """Move the mesh's vertices (posing); normals follow."""
+        poly = self._poly
+        pts = poly.points
+        pts[:] = vertices
+        poly.GetPoints().Modified()
+        normals = vertex_normals(np.asarray(vertices), self._mesh.faces)
+        arr = poly.GetPointData().GetNormals()
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+
+        vtk_to_numpy(arr)[:] = normals
+        arr.Modified()
+        poly.Modified()
+        if render:
+            self.render()
+
+    def mesh_vertices(self) -> np.ndarray:
+        """(V, 3) float64: the vertex positions shown."""
+        return np.array(self._poly.points, dtype=np.float64)
+
+    def set_parts(self, face_labels, count: int) -> None:
+        """Colour faces by part (``None`` to clear)."""
+        if face_labels is None:
+            self._has_parts = False
+            if "parts" in self._poly.cell_data:
+                del self._poly.cell_data["parts"]
+        else:
+            rgb = colors.to_uint8(colors.palette(max(count, 1)))[np.asarray(face_labels)]
+            self._poly.cell_data["parts"] = rgb
+            self._has_parts = True
+        self._apply_visibility()
+        self.render()
+
+    def set_strokes(self, polylines, selected=()) -> None:
+        """The strokes painted on the surface: one (N, 3) polyline per run of hits."""
+        rgb = [colors.STROKE_SELECTED_COLOUR if k in selected else colors.STROKE_COLOUR
+               for k in range(len(polylines))]
+        keep = [i for i, p in enumerate(polylines) if len(p) >= 2]
+        self.strokes.set_data(_polylines([polylines[i] for i in keep], [rgb[i] for i in keep]),
+                              "rgb")
+        self.render()
+
+    def set_sketch_bones(self, sketched, sketched_rgb, reference, reference_rgb) -> None:
+        """Sketched bones (thin) and reference bones (thick), coloured by cluster."""
+        self.sketched.set_data(_polylines(sketched, sketched_rgb), "rgb")
+        self.reference.set_data(_polylines(reference, reference_rgb), "rgb")
+        self.render()
+
+    def set_skeleton(self, positions, parents, kinds, bone_rgb=None, render: bool = True) -> None:
+        """The skeleton: a segment per joint with a parent, a sphere per joint."""
+        if positions is None:
+            self.bones.set_data(pv.PolyData())
+            self.joints.set_data(pv.PolyData())
+            if render:
+                self.render()
+            return
+        positions = np.asarray(positions, dtype=np.float64)
+        parents = np.asarray(parents)
+        child = np.flatnonzero(parents >= 0)
+        if len(child):
+            lines = np.column_stack([np.full(len(child), 2), parents[child], child]).ravel()
+            seg = pv.PolyData(positions, lines=lines.astype(np.int64))
+            if bone_rgb is None:
+                bone_rgb = np.tile(colors.BONE_COLOUR, (len(child), 1))
+            seg.cell_data["rgb"] = colors.to_uint8(bone_rgb).reshape(-1, 3)
+            self.bones.set_data(seg, "rgb")
+        else:
+            self.bones.set_data(pv.PolyData())
+        pts = pv.PolyData(positions)
+        pts.point_data["rgb"] = colors.to_uint8([colors.JOINT_COLOURS[k] for k in kinds])
+        self.joints.set_data(pts, "rgb", point_rgb=True)
+        if render:
+            self.render()
+
+    def move_skeleton(self, positions, render: bool = False) -> None:
+        """New joint positions for the skeleton shown (posing), same topology."""
+        for layer in (self.bones, self.joints):
+            data = layer.data
+            if data.n_points == len(positions):
+                data.points[:] = positions
+                data.GetPoints().Modified()
+                data.Modified()
+        if render:
+            self.render()
+
+    def set_bone_colours(self, bone_rgb) -> None:
+        data = self.bones.data
+        if data.n_cells and "rgb" in data.cell_data:
+            data.cell_data["rgb"][:] = colors.to_uint8(bone_rgb).reshape(-1, 3)
+            data.Modified()
+            self.render()
+
+    # ------------------------------------------------------------------ display
+    def set_visible(self, name: str, on: bool) -> None:
+        if name not in self._visible:
+            raise ValueError(f"name must be one of {LAYERS}, got {name!r}")
+        self._visible[name] = bool(on)
+        self._apply_visibility()
+        self.render()
+
+    def visible(self, name: str) -> bool:
+        return self._visible[name]
+
+    def set_sketch_layers_shown(self, on: bool) -> None:
+        """Show or hide the rest-pose sketch layers (hidden while posing)."""
+        self._sketch_layers_shown = bool(on)
+        self._apply_visibility()
+        self.render()
+
+    def _apply_visibility(self):
+        v = self._visible
+        sketch = getattr(self, "_sketch_layers_shown", True)
+        self.surface.actor.SetVisibility(v["mesh"])
+        parts = v["parts"] and self._has_parts
+        if parts:
+            self.surface.mapper.SetScalarVisibility(True)
+            self.surface.mapper.SetColorModeToDirectScalars()
+            self.surface.mapper.SetScalarModeToUseCellFieldData()
+            self.surface.mapper.SelectColorArray("parts")
+        else:
+            self.surface.mapper.SetScalarVisibility(False)
+        self.wireframe.actor.SetVisibility(v["wireframe"])
+        self.strokes.actor.SetVisibility(v["strokes"] and sketch)
+        self.sketched.actor.SetVisibility(v["sketched_bones"] and sketch)
+        self.reference.actor.SetVisibility(v["reference_bones"] and sketch)
+        self.bones.actor.SetVisibility(v["bones"])
+        self.joints.actor.SetVisibility(v["joints"])
+
+    # ------------------------------------------------------------------ pictures
+    def screenshot(self, path=None) -> np.ndarray:
+        """Render and read the render window: (H, W, 3) uint8; also written to ``path``."""
+        self.render()
+        img = self.plotter.screenshot(filename=None, return_img=True)
+        img = np.asarray(img)[..., :3]
+        if path is not None:
+            from PySide6.QtGui import QImage
+
+            h, w, _ = img.shape
+            buf = np.ascontiguousarray(img)
+            QImage(buf.data, w, h, 3 * w, QImage.Format_RGB888).save(str(path))
+        return img
+
+    # ------------------------------------------------------------------ live stroke
+    def _set_live(self, points_px) -> None:
+        h = self.render_window.GetSize()[1]
+        if points_px is None or len(points_px) < 2:
+            self._live_data = pv.PolyData()
+        else:
+            p = np.asarray(points_px, dtype=np.float64)
+            xyz = np.column_stack([p[:, 0], h - p[:, 1], np.zeros(len(p))])
+            self._live_data = _polylines([xyz])
+        self._live_mapper.SetInputData(self._live_data)
+        self.render()
+
+    def live_stroke(self) -> np.ndarray | None:
+        """The points of the stroke being drawn, or None."""
+        return None if self._sketching is None else np.array(self._sketching["points"])
+
+    def _cancel_sketch(self):
+        if self._sketching is not None:
+            self._sketching = None
+            self._set_live(None)
+
+    # ------------------------------------------------------------------ events
+    def eventFilter(self, obj, ev):  # noqa: N802 (Qt naming)
+        if obj is not self.widget:
+            return False
+        t = ev.type()
+        if t in (QEvent.KeyPress, QEvent.KeyRelease):
+            # VTK's own keys (w, s, e, q, 3, f...) would fight the app's shortcuts
+            return True
+        if t not in (QEvent.MouseButtonPress, QEvent.MouseButtonRelease, QEvent.MouseMove,
+                     QEvent.MouseButtonDblClick):
+            return False
+        if self._mode == Mode.NAVIGATE:
+            return False
+        px = event_pixels(ev.position(), self.device_pixel_ratio)
+        button = ev.button() if t != QEvent.MouseMove else Qt.NoButton
+        if t == QEvent.MouseButtonDblClick:
+            return button == Qt.LeftButton
+        if t == QEvent.MouseButtonPress:
+            if button == Qt.LeftButton:
+                return self._left_press(px, ev)
+            if button == Qt.RightButton:
+                # in Sketch and Pose the left button is taken: right drag turns the model
+                self._forward_as_left(ev)
+                return True
+            return False
+        if t == QEvent.MouseMove:
+            if self._sketching is not None:
+                self._sketch_move(px)
+                return True
+            if self._posing:
+                self._call_pose("move", px)
+                return True
+            if self._mode == Mode.POSE and not ev.buttons():
+                self._call_pose("hover", px)
+            return False
+        if t == QEvent.MouseButtonRelease:
+            if button == Qt.LeftButton:
+                if self._sketching is not None:
+                    self._sketch_release(px)
+                    return True
+                if self._posing:
+                    self._posing = False
+                    self._call_pose("release", px)
+                    return True
+            return False
+        return False
+
+    def _forward_as_left(self, ev):
+        fake = QtGui.QMouseEvent(QEvent.MouseButtonPress, ev.position(), ev.globalPosition(),
+                                 Qt.LeftButton, Qt.LeftButton, ev.modifiers())
+        self.plotter.mousePressEvent(fake)
+
+    def _left_press(self, px, ev) -> bool:
+        if self._mode == Mode.SKETCH:
+            self._sketching = {"points": [px], "camera": self.camera()}
+            return True
+        if self._mode == Mode.POSE:
+            if self._call_pose("press", px):
+                self._posing = True
+                return True
+            return False  # not on a bone: VTK turns the camera
+        return False
+
+    def _call_pose(self, what: str, px):
+        handler = self.pose_handler
+        if handler is None:
+            return False
+        return getattr(handler, what)(px)
+
+    def _sketch_move(self, px):
+        pts = self._sketching["points"]
+        if np.hypot(*(px - pts[-1])) >= 1.0:
+            pts.append(px)
+            self._set_live(pts)
+
+    def _sketch_release(self, px):
+        s, self._sketching = self._sketching, None
+        pts = s["points"]
+        if np.hypot(*(px - pts[-1])) >= 1.0:
+            pts.append(px)
+        points = np.array(pts, dtype=np.float64)
+        if len(points) < 2 or np.ptp(points, axis=0).max() < 2.0:
+            self._set_live(None)
+            self.stroke_too_short.emit()
+            return
+        # the live line stays up until the stroke's bone is drawn
+        self.stroke_finished.emit(points, s["camera"])
+        self._set_live(None)

@@ -1,0 +1,755 @@
+"""The main window of Skeletor Studio: menus, toolbar, panels, status bar.
+
+The window wires the views (viewport, panels) to the :class:`Controller` and
+redraws the viewport from the session when the controller says something
+changed.  It holds no state of its own beyond what is on screen.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from PySide6 import QtCore, QtGui, QtWidgets
+from PySide6.QtCore import Qt
+
+from skeletor_core.io import MESH_EXTENSIONS
+
+from . import colors, scene
+from .controller import Controller
+from .panels import DisplayPanel, ParamsPanel, StrokePanel
+from .picking import bone_chain, drag_target, pick_segment
+from .settings import Settings
+from .viewport import Mode, Viewport
+
+APP_NAME = "Skeletor Studio"
+MESH_FILTER = "Meshes (" + " ".join(f"*{e}" for e in MESH_EXTENSIONS) + ")"
+SKETCH_FILTER = "Sketch sessions (*.sketch.json *.json)"
+GLB_FILTER = "Rigged glTF (*.glb)"
+ANY_FILTER = ("Meshes, sketch sessions and rigged glTF ("
+              + " ".join(f"*{e}" for e in MESH_EXTENSIONS) + " *.json)")
+
+HOW_TO = """<h3>How to rig a character</h3>
+<ol>
+<li><b>Sketch</b> (S): drag the left button along each limb, the spine and the head,
+one stroke per bone. Each stroke's bone appears inside the model at once.
+Turn the model with the right button, pan with the middle one, zoom with the wheel;
+a stroke drawn again from another side merges with the first.</li>
+<li><b>Build</b> (Ctrl+B, or automatically after each stroke): the model is split into
+coloured parts, and bones and joints appear.</li>
+<li><b>Pose</b> (P): point at a bone (it lights up) and drag it; the mesh follows.</li>
+<li><b>Export</b> (Ctrl+E): a rigged glTF for Blender, three.js or a game engine.</li>
+</ol>
+<p>Ctrl+Z undoes a stroke or a drag; your strokes are autosaved while you work.</p>"""
+
+MODE_HINTS = {
+    Mode.NAVIGATE: "Navigate: left drag turns, middle drag pans, wheel zooms",
+    Mode.SKETCH: "Sketch: drag the left button along a limb; right drag turns the model",
+    Mode.POSE: "Pose: point at a bone and drag it; right drag turns the model",
+}
+
+
+class PoseTool:
+    """Pose mode's mouse handling: hover highlights a bone, a drag turns it.
+
+    The drag target is where the mouse ray meets the plane through the
+    bone's tip parallel to the screen (the tip as it was when the drag
+    began), and the pose follows :func:`skeletor_core.deform.drag`.
+    """
+
+    TOLERANCE_PX = 10.0
+
+    def __init__(self, window: "MainWindow"):
+        self.window = window
+        self.hover_tip: int | None = None
+        self.active: dict | None = None
+
+    @property
+    def _session(self):
+        return self.window.controller.session
+
+    def _pick(self, px) -> int | None:
+        session = self._session
+        if session is None or session.rig is None:
+            return None
+        joints = self.window.controller.posed_joints()
+        vp = self.window.viewport
+        j = pick_segment(vp.camera(), session.rig.skeleton, joints, px,
+                         self.TOLERANCE_PX * vp.device_pixel_ratio)
+        return None if j is None else session.drag_joint_of(j)
+
+    def hover(self, px) -> bool:
+        tip = self._pick(px)
+        if tip != self.hover_tip:
+            self.hover_tip = tip
+            self.window.colour_bones()
+        return False
+
+    def press(self, px) -> bool:
+        self.hover(px)
+        tip = self.hover_tip
+        if tip is None:
+            return False
+        if not self.window.controller.begin_drag(tip):
+            return False
+        vp = self.window.viewport
+        anchor = self.window.controller.posed_joints()[tip]
+        self.active = {"tip": tip, "anchor": anchor, "camera": vp.camera()}
+        self.window.colour_bones()
+        return True
+
+    def move(self, px) -> bool:
+        if self.active is None:
+            return False
+        target = drag_target(self.active["camera"], self.active["anchor"], px)
+        self.window.controller.drag_to(target)
+        return True
+
+    def release(self, px) -> bool:
+        if self.active is None:
+            return False
+        self.move(px)
+        self.active = None
+        self.window.controller.end_drag()
+        self.window.colour_bones()
+        return True
+
+    def highlighted(self) -> tuple[int | None, bool]:
+        """The bone tip to highlight and whether it is being dragged."""
+        if self.active is not None:
+            return self.active["tip"], True
+        return self.hover_tip, False
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    """Skeletor Studio's window.
+
+    Parameters
+    ----------
+    settings : Settings, optional
+        Recent files and the autosave folder (per-user defaults when omitted).
+    """
+
+    def __init__(self, settings: Settings | None = None, parent=None):
+        super().__init__(parent)
+        self.settings = settings or Settings()
+        self.controller = Controller(autosave_dir=self.settings.autosave_dir, parent=self)
+        self.viewport = Viewport(self)
+        self.viewport.pose_handler = PoseTool(self)
+        self.setCentralWidget(self.viewport.widget)
+        self.setAcceptDrops(True)
+        self.setWindowTitle(APP_NAME)
+        self.resize(1280, 820)
+        self.error_box: QtWidgets.QMessageBox | None = None
+        self._painted: dict = {}       # id(stroke) -> (stroke, polylines)
+        self._selected_strokes: list = []
+        self._shown_rig = None
+        self._make_actions()
+        self._make_menus()
+        self._make_toolbar()
+        self._make_docks()
+        self._make_status()
+        self._connect()
+        self.set_mode(Mode.SKETCH)
+        self._refresh_recent()
+
+    # ================================================================== building
+    def _action(self, text, slot=None, shortcut=None, tip=None, checkable=False,
+                checked=False, icon=None) -> QtGui.QAction:
+        act = QtGui.QAction(text, self)
+        if icon is not None:
+            act.setIcon(self.style().standardIcon(icon))
+        if shortcut is not None:
+            if isinstance(shortcut, (list, tuple)):
+                act.setShortcuts([QtGui.QKeySequence(s) for s in shortcut])
+            else:
+                act.setShortcut(QtGui.QKeySequence(shortcut))
+        if tip:
+            act.setStatusTip(tip)
+            act.setToolTip(tip + (f" ({act.shortcut().toString()})" if shortcut else ""))
+        act.setCheckable(checkable)
+        if checkable:
+            act.setChecked(checked)
+        if slot is not None:
+            (act.toggled if checkable else act.triggered).connect(slot)
+        act.setShortcutContext(Qt.WindowShortcut)
+        self.addAction(act)
+        return act
+
+    def _make_actions(self):
+        sp = QtWidgets.QStyle.StandardPixmap
+        a = self._action
+        self.act_open = a("&Open mesh…", lambda: self.open_mesh(), QtGui.QKeySequence.Open,
+                          "Open a mesh (OBJ, PLY, STL, OFF, glTF)", icon=sp.SP_DialogOpenButton)
+        self.act_open_sketch = a("Open &sketch session…", lambda: self.open_sketch(),
+                                 "Ctrl+Shift+O", "Open strokes saved as a sketch session")
+        self.act_open_rig = a("Open rigged &glTF…", lambda: self.open_rigged(), None,
+                              "Open a rigged .glb to pose it again")
+        self.act_save = a("&Save sketch session", lambda: self.save_sketch(),
+                          QtGui.QKeySequence.Save, "Save the strokes (replays with skeletor-rig)",
+                          icon=sp.SP_DialogSaveButton)
+        self.act_save_as = a("Save sketch session &as…", lambda: self.save_sketch(ask=True),
+                             "Ctrl+Shift+S", "Save the strokes under a new name")
+        self.act_export = a("&Export rigged glTF…", lambda: self.export_glb(animate=False),
+                            "Ctrl+E", "Export the mesh, skeleton and skin weights as .glb")
+        self.act_export_anim = a("Export rigged glTF with the pose as an &animation…",
+                                 lambda: self.export_glb(animate=True), "Ctrl+Shift+E",
+                                 "Export the rig with an animation from rest to the pose")
+        self.act_screenshot = a("Save screens&hot…", lambda: self.save_screenshot(), "F12",
+                                "Save a picture of the viewport")
+        self.act_quit = a("&Quit", self.close, QtGui.QKeySequence.Quit)
+
+        self.act_undo = a("&Undo", self.controller.undo, ["Ctrl+Z"], "Undo the last edit",
+                          icon=sp.SP_ArrowBack)
+        self.act_redo = a("&Redo", self.controller.redo, ["Ctrl+Shift+Z", "Ctrl+Y"],
+                          "Redo the last undone edit", icon=sp.SP_ArrowForward)
+        self.act_clear = a("&Clear all strokes", self.controller.clear_strokes, None,
+                           "Remove every stroke (undo brings them back)")
+
+        self.mode_group = QtGui.QActionGroup(self)
+        self.act_modes = {}
+        for mode, text, key, tip in (
+                (Mode.NAVIGATE, "&Navigate", "N", "Turn, pan and zoom the view"),
+                (Mode.SKETCH, "&Sketch", "S", "Draw strokes along the limbs"),
+                (Mode.POSE, "&Pose", "P", "Drag bones to pose the model")):
+            act = a(text, None, key, tip, checkable=True)
+            act.triggered.connect(lambda _=False, m=mode: self.set_mode(m))
+            self.mode_group.addAction(act)
+            self.act_modes[mode] = act
+        self.act_reset_view = a("&Reset view", self.viewport.reset_view, "R",
+                                "Back to the front view of the model")
+
+        self.act_build = a("&Build rig", self.controller.build, "Ctrl+B",
+                           "Segment the mesh, extract the skeleton and skin it")
+        self.act_auto = a("&Update the rig after each stroke", self.controller.set_auto_update,
+                          None, "Rebuild the rig after every stroke", checkable=True,
+                          checked=True)
+        self.act_laplacian = a("&Laplacian correction", self.controller.set_laplacian, "L",
+                               "Pose with LBS plus the Laplacian correction (off: plain LBS)",
+                               checkable=True, checked=True)
+        self.act_reset_bone = a("Reset &bone", self.reset_bone, "Ctrl+R",
+                                "Put the highlighted bone back in its rest orientation")
+        self.act_reset_pose = a("Reset &pose", self.controller.reset_pose, "Ctrl+Shift+R",
+                                "Back to the rest pose")
+        self.act_howto = a("&How to…", self.show_how_to, QtGui.QKeySequence.HelpContents)
+
+    def _make_menus(self):
+        mb = self.menuBar()
+        m = mb.addMenu("&File")
+        m.addAction(self.act_open)
+        m.addAction(self.act_open_sketch)
+        m.addAction(self.act_open_rig)
+        self.recent_menu = m.addMenu("Open &recent")
+        m.addSeparator()
+        m.addAction(self.act_save)
+        m.addAction(self.act_save_as)
+        m.addSeparator()
+        m.addAction(self.act_export)
+        m.addAction(self.act_export_anim)
+        m.addAction(self.act_screenshot)
+        m.addSeparator()
+        m.addAction(self.act_quit)
+        m = mb.addMenu("&Edit")
+        m.addAction(self.act_undo)
+        m.addAction(self.act_redo)
+        m.addSeparator()
+        m.addAction(self.act_clear)
+        m = mb.addMenu("&View")
+        for act in self.act_modes.values():
+            m.addAction(act)
+        m.addSeparator()
+        m.addAction(self.act_reset_view)
+        self.view_menu = m
+        m = mb.addMenu("&Rig")
+        m.addAction(self.act_build)
+        m.addAction(self.act_auto)
+        m.addSeparator()
+        m.addAction(self.act_laplacian)
+        m.addAction(self.act_reset_bone)
+        m.addAction(self.act_reset_pose)
+        m = mb.addMenu("&Help")
+        m.addAction(self.act_howto)
+
+    def _make_toolbar(self):
+        tb = self.addToolBar("Main")
+        tb.setObjectName("main_toolbar")
+        tb.setToolButtonStyle(Qt.ToolButtonTextBesideIcon)
+        tb.addAction(self.act_open)
+        tb.addAction(self.act_save)
+        tb.addSeparator()
+        for act in self.act_modes.values():
+            tb.addAction(act)
+        tb.addSeparator()
+        tb.addAction(self.act_undo)
+        tb.addAction(self.act_redo)
+        tb.addSeparator()
+        tb.addAction(self.act_build)
+        self.auto_box = QtWidgets.QCheckBox("after each stroke")
+        self.auto_box.setChecked(True)
+        self.auto_box.setToolTip(self.act_auto.toolTip())
+        self.auto_box.toggled.connect(self.act_auto.setChecked)
+        self.act_auto.toggled.connect(self.auto_box.setChecked)
+        tb.addWidget(self.auto_box)
+        tb.addSeparator()
+        tb.addAction(self.act_laplacian)
+        tb.addAction(self.act_reset_bone)
+        tb.addAction(self.act_reset_pose)
+        tb.addSeparator()
+        tb.addAction(self.act_export)
+        self.toolbar = tb
+
+    def _make_docks(self):
+        self.stroke_panel = StrokePanel(self.act_undo, self.act_redo)
+        dock = QtWidgets.QDockWidget("Strokes", self)
+        dock.setObjectName("strokes_dock")
+        dock.setWidget(self.stroke_panel)
+        self.addDockWidget(Qt.LeftDockWidgetArea, dock)
+        self.display_panel = DisplayPanel({n: self.viewport.visible(n) for n in
+                                           ("mesh", "wireframe", "parts", "bones", "joints",
+                                            "strokes", "sketched_bones", "reference_bones")})
+        dock2 = QtWidgets.QDockWidget("Display", self)
+        dock2.setObjectName("display_dock")
+        dock2.setWidget(self.display_panel)
+        self.addDockWidget(Qt.RightDockWidgetArea, dock2)
+        self.params_panel = ParamsPanel()
+        dock3 = QtWidgets.QDockWidget("Parameters", self)
+        dock3.setObjectName("params_dock")
+        dock3.setWidget(self.params_panel)
+        self.addDockWidget(Qt.RightDockWidgetArea, dock3)
+        self.view_menu.addSeparator()
+        for d in (dock, dock2, dock3):
+            self.view_menu.addAction(d.toggleViewAction())
+
+    def _make_status(self):
+        sb = self.statusBar()
+        self.status_label = QtWidgets.QLabel()
+        self.status_label.setTextInteractionFlags(Qt.TextSelectableByMouse)
+        sb.addWidget(self.status_label, 1)
+        self.progress_bar = QtWidgets.QProgressBar()
+        self.progress_bar.setRange(0, 100)
+        self.progress_bar.setMaximumWidth(220)
+        self.progress_bar.setFormat("Building: %p%")
+        self.progress_bar.hide()
+        sb.addPermanentWidget(self.progress_bar)
+        self.mode_label = QtWidgets.QLabel()
+        sb.addPermanentWidget(self.mode_label)
+
+    def _connect(self):
+        c = self.controller
+        c.session_replaced.connect(self._on_session_replaced)
+        c.strokes_changed.connect(self._on_strokes_changed)
+        c.rig_changed.connect(self._on_rig_changed)
+        c.pose_changed.connect(self._on_pose_changed)
+        c.state_changed.connect(self._on_state_changed)
+        c.building.connect(self._on_building)
+        c.progress.connect(self._on_progress)
+        c.message.connect(self.show_message)
+        c.failed.connect(self.show_error)
+        c.params_changed.connect(lambda: self.params_panel.set_params(c.params))
+        c.file_used.connect(self._on_file_used)
+        self.viewport.stroke_finished.connect(self._on_stroke)
+        self.viewport.stroke_too_short.connect(
+            lambda: self.show_message("Drag to draw a stroke along a limb", "info"))
+        self.stroke_panel.selection_changed.connect(self._on_stroke_selection)
+        self.stroke_panel.delete_requested.connect(c.delete_stroke)
+        self.stroke_panel.clear_requested.connect(c.clear_strokes)
+        self.display_panel.toggled.connect(self.viewport.set_visible)
+        self.params_panel.edited.connect(c.set_param)
+        self.params_panel.reset_requested.connect(c.reset_params)
+
+    # ================================================================== modes
+    @property
+    def mode(self) -> Mode:
+        return self.viewport.mode
+
+    def set_mode(self, mode) -> None:
+        mode = Mode(mode)
+        self.act_modes[mode].setChecked(True)
+        self.viewport.set_mode(mode)
+        self.mode_label.setText(f"  {mode.value.capitalize()} mode  ")
+        self.viewport.set_sketch_layers_shown(mode != Mode.POSE)
+        if mode == Mode.POSE:
+            session = self.controller.session
+            if session is None or session.rig is None:
+                self.show_message("There is no rig to pose yet: draw strokes in Sketch mode "
+                                  "(S), then Build (Ctrl+B)", "warning")
+            else:
+                self.show_message(MODE_HINTS[mode], "info")
+        else:
+            self.show_message(MODE_HINTS[mode], "info")
+        self._show_pose()
+        self.colour_bones()
+
+    # ================================================================== messages
+    def show_message(self, text: str, level: str = "info") -> None:
+        colour = {"info": "", "warning": "color: #b8860b;", "error": "color: #c0392b;"}
+        self.status_label.setStyleSheet(colour.get(level, ""))
+        self.status_label.setText(text)
+        self._last_message = (text, level)
+
+    def status_text(self) -> str:
+        return self.status_label.text()
+
+    def show_error(self, title: str, text: str) -> None:
+        """A dialog in plain words that does not block the window."""
+        if self.error_box is not None:
+            self.error_box.close()
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Warning, title, text,
+                                    QtWidgets.QMessageBox.Ok, self)
+        box.setWindowModality(Qt.WindowModal)
+        box.setAttribute(Qt.WA_DeleteOnClose, False)
+        self.error_box = box
+        box.open()
+
+    def ask(self, title: str, text: str, buttons, default):
+        """A question with standard buttons; returns the button pressed (tests replace it)."""
+        return QtWidgets.QMessageBox.question(self, title, text, buttons, default)
+
+    def get_open_path(self, title: str, file_filter: str) -> str | None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, title, self._last_dir(),
+                                                        file_filter)
+        return path or None
+
+    def get_save_path(self, title: str, file_filter: str, suggestion: str) -> str | None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+            self, title, os.path.join(self._last_dir(), suggestion), file_filter)
+        return path or None
+
+    def _last_dir(self) -> str:
+        recent = self.settings.recent_files()
+        return os.path.dirname(recent[0]) if recent else os.getcwd()
+
+    def show_how_to(self):
+        QtWidgets.QMessageBox.information(self, "How to", HOW_TO)
+
+    # ================================================================== files
+    def maybe_save(self) -> bool:
+        """Ask before unsaved strokes are dropped; False when the user cancels."""
+        if not self.controller.modified:
+            return True
+        n = self.controller.session.n_strokes
+        B = QtWidgets.QMessageBox.StandardButton
+        answer = self.ask("Unsaved strokes",
+                          f"The {n} strokes on {self.controller.display_name} are not saved.\n"
+                          "Save them as a sketch session first?",
+                          B.Save | B.Discard | B.Cancel, B.Save)
+        if answer == B.Cancel:
+            return False
+        if answer == B.Save:
+            return self.save_sketch()
+        return True
+
+    def open_path(self, path: str) -> bool:
+        """Open a mesh, a sketch session or a rigged glTF, by its kind."""
+        if not self.maybe_save():
+            return False
+        ok = self.controller.open_any(path)
+        if ok:
+            self._offer_recovery()
+        return ok
+
+    def open_mesh(self, path: str | None = None) -> bool:
+        path = path or self.get_open_path("Open mesh", MESH_FILTER)
+        if not path or not self.maybe_save():
+            return False
+        ok = self.controller.open_mesh(path)
+        if ok:
+            self._offer_recovery()
+        return ok
+
+    def open_sketch(self, path: str | None = None) -> bool:
+        path = path or self.get_open_path("Open sketch session", SKETCH_FILTER)
+        if not path or not self.maybe_save():
+            return False
+        ok = self.controller.open_sketch(path)
+        if ok:
+            self._offer_recovery()
+        return ok
+
+    def open_rigged(self, path: str | None = None) -> bool:
+        path = path or self.get_open_path("Open rigged glTF", GLB_FILTER)
+        if not path or not self.maybe_save():
+            return False
+        return self.controller.open_rigged(path)
+
+    def save_sketch(self, path: str | None = None, ask: bool = False) -> bool:
+        c = self.controller
+        if c.session is None:
+            return False
+        if path is None and (ask or not c.session_path):
+            stem = os.path.splitext(os.path.basename(c.mesh_path or "untitled"))[0]
+            path = self.get_save_path("Save sketch session", SKETCH_FILTER,
+                                      f"{stem}.sketch.json")
+            if not path:
+                return False
+        return c.save_sketch(path)
+
+    def export_glb(self, path: str | None = None, animate: bool = False) -> bool:
+        c = self.controller
+        if c.session is None or c.session.rig is None:
+            self.show_message("There is no rig to export yet: draw strokes and Build first",
+                              "warning")
+            return False
+        if path is None:
+            stem = os.path.splitext(os.path.basename(c.mesh_path or "rig"))[0]
+            path = self.get_save_path("Export rigged glTF", GLB_FILTER, f"{stem}.glb")
+            if not path:
+                return False
+        return c.export_glb(path, animate=animate)
+
+    def save_screenshot(self, path: str | None = None) -> bool:
+        if path is None:
+            path = self.get_save_path("Save screenshot", "PNG images (*.png)", "skeletor.png")
+            if not path:
+                return False
+        try:
+            self.viewport.screenshot(path)
+        except (OSError, RuntimeError, ValueError) as exc:
+            self.show_message(f"Could not save the screenshot: {exc}", "error")
+            return False
+        self.show_message(f"Saved a screenshot to {os.path.basename(path)}", "info")
+        return True
+
+    def _offer_recovery(self):
+        sketch = self.controller.pending_recovery()
+        if sketch is None:
+            return
+        B = QtWidgets.QMessageBox.StandardButton
+        answer = self.ask("Recover strokes",
+                          f"{len(sketch.strokes)} strokes on {self.controller.display_name} "
+                          "were not saved last time (the app was closed or stopped before "
+                          "they were saved).\nBring them back?",
+                          B.Yes | B.No, B.Yes)
+        if answer == B.Yes:
+            self.controller.recover(sketch)
+        else:
+            self.controller.discard_recovery()
+
+    def _on_file_used(self, path: str):
+        self.settings.add_recent(path)
+        self._refresh_recent()
+
+    def _refresh_recent(self):
+        self.recent_menu.clear()
+        files = self.settings.recent_files()
+        for path in files:
+            act = self.recent_menu.addAction(os.path.basename(path))
+            act.setToolTip(path)
+            act.setStatusTip(path)
+            act.triggered.connect(lambda _=False, p=path: self.open_path(p))
+        if not files:
+            act = self.recent_menu.addAction("(none yet)")
+            act.setEnabled(False)
+        else:
+            self.recent_menu.addSeparator()
+            self.recent_menu.addAction("Clear the list", self._clear_recent)
+
+    def _clear_recent(self):
+        self.settings.clear_recent()
+        self._refresh_recent()
+
+    # -- drag and drop ------------------------------------------------------------
+    def dragEnterEvent(self, ev):  # noqa: N802
+        if any(u.isLocalFile() for u in ev.mimeData().urls()):
+            ev.acceptProposedAction()
+
+    def dragMoveEvent(self, ev):  # noqa: N802
+        if ev.mimeData().hasUrls():
+            ev.acceptProposedAction()
+
+    def dropEvent(self, ev):  # noqa: N802
+        paths = [u.toLocalFile() for u in ev.mimeData().urls() if u.isLocalFile()]
+        if not paths:
+            return
+        ev.acceptProposedAction()
+        # a mesh and its session dropped together: open the session (it names the mesh)
+        sessions = [p for p in paths if p.lower().endswith(".json")]
+        QtCore.QTimer.singleShot(0, lambda p=(sessions or paths)[0]: self.open_path(p))
+
+    def showEvent(self, ev):  # noqa: N802
+        super().showEvent(ev)
+        if not getattr(self, "_fitted", False):
+            self._fitted = True
+            # the viewport has its real size only now: fit the model to it
+            QtCore.QTimer.singleShot(0, self.viewport.reset_view)
+
+    # -- closing ------------------------------------------------------------------------
+    def closeEvent(self, ev):  # noqa: N802
+        if not self.maybe_save():
+            ev.ignore()
+            return
+        self.controller.shutdown()
+        self.viewport.close()
+        ev.accept()
+
+    # ================================================================== redraw
+    def _on_session_replaced(self):
+        session = self.controller.session
+        self._painted.clear()
+        self._shown_rig = None
+        self.viewport.set_mesh(session.mesh)
+        self.params_panel.set_params(session.params)
+        self._on_strokes_changed()
+        self._on_rig_changed()
+
+    def _on_state_changed(self):
+        c = self.controller
+        session = c.session
+        self.setWindowTitle(f"{c.display_name}[*] — {APP_NAME}")
+        self.setWindowModified(c.modified)
+        undo = session.undo_label if session else None
+        redo = session.redo_label if session else None
+        self.act_undo.setEnabled(undo is not None)
+        self.act_redo.setEnabled(redo is not None)
+        self.act_undo.setText(f"&Undo {undo}" if undo else "&Undo")
+        self.act_redo.setText(f"&Redo {redo}" if redo else "&Redo")
+        self.act_undo.setToolTip(f"Undo {undo} (Ctrl+Z)" if undo else "Nothing to undo")
+        self.act_redo.setToolTip(f"Redo {redo} (Ctrl+Shift+Z)" if redo else "Nothing to redo")
+        self.act_auto.blockSignals(True)
+        self.act_auto.setChecked(c.auto_update)
+        self.act_auto.blockSignals(False)
+        self.auto_box.blockSignals(True)
+        self.auto_box.setChecked(c.auto_update)
+        self.auto_box.blockSignals(False)
+        has_rig = session is not None and session.rig is not None
+        for act in (self.act_export, self.act_export_anim, self.act_reset_pose,
+                    self.act_reset_bone):
+            act.setEnabled(has_rig)
+
+    def _painted_stroke(self, stroke):
+        entry = self._painted.get(id(stroke))
+        if entry is None or entry[0] is not stroke:
+            entry = (stroke, scene.painted_stroke(self.controller.session.mesh, stroke))
+            self._painted[id(stroke)] = entry
+        return entry[1]
+
+    def _on_strokes_changed(self):
+        session = self.controller.session
+        if session is None:
+            return
+        strokes = session.strokes
+        live = {id(s) for s in strokes}
+        for k in [k for k in self._painted if k not in live]:
+            del self._painted[k]
+        selected = set(i for i in self._selected_strokes if i < len(strokes))
+        sketched = session.sketched_bones
+        reference = session.reference_bones
+        cluster = session.cluster_of()
+        s_rgb = scene.sketched_bone_colours(sketched, cluster, len(reference))
+        for k, b in enumerate(sketched):
+            if b.stroke in selected:
+                s_rgb[k] = colors.STROKE_SELECTED_COLOUR
+        r_rgb = colors.darker(scene.cluster_colours(len(reference)), 0.75)
+        self.viewport.set_sketch_bones([b.points for b in sketched], s_rgb,
+                                       [r.points for r in reference], r_rgb)
+        polylines, owner = [], []
+        for i, s in enumerate(strokes):
+            for run in self._painted_stroke(s):
+                polylines.append(run)
+                owner.append(i)
+        sel_runs = {k for k, i in enumerate(owner) if i in selected}
+        self.viewport.set_strokes(polylines, selected=sel_runs)
+        rows = []
+        pal = colors.palette(len(reference))
+        for i in range(len(strokes)):
+            bones = session.stroke_bones(i)
+            if not bones:
+                rows.append(("missed the model", None, False))
+                continue
+            refs = sorted({cluster.get((b.stroke, b.piece)) for b in bones} - {None})
+            text = f"{len(bones)} bone{'s' if len(bones) != 1 else ''}"
+            if refs:
+                text += " → reference " + ", ".join(str(r + 1) for r in refs)
+            rows.append((text, pal[refs[0]] if refs else None, True))
+        self.stroke_panel.set_strokes(rows)
+
+    def _on_stroke_selection(self, rows):
+        self._selected_strokes = list(rows)
+        self._on_strokes_changed()
+
+    def _on_rig_changed(self):
+        session = self.controller.session
+        if session is None:
+            return
+        rig = session.rig
+        if rig is not self._shown_rig:
+            self._shown_rig = rig
+            seg = getattr(rig, "segmentation", None) if rig is not None else None
+            if seg is not None:
+                self.viewport.set_parts(seg.face_labels, seg.count)
+            else:
+                self.viewport.set_parts(None, 0)
+            if rig is not None:
+                sk = rig.skeleton
+                self.viewport.set_skeleton(sk.positions, sk.parents, sk.kinds, render=False)
+            else:
+                self.viewport.set_skeleton(None, None, None, render=False)
+            tool = self.viewport.pose_handler
+            tool.hover_tip = None
+            tool.active = None
+        self._show_pose()
+        self.colour_bones()
+        self._on_state_changed()
+
+    def _show_pose(self):
+        """Show the posed mesh and skeleton (rest in Sketch mode, where strokes are drawn)."""
+        c = self.controller
+        session = c.session
+        if session is None:
+            return
+        rest = self.viewport.mode == Mode.SKETCH or session.rig is None
+        vertices = None if rest else c.posed_vertices()
+        self.viewport.set_vertices(session.mesh.vertices if vertices is None else vertices,
+                                   render=False)
+        if session.rig is not None:
+            joints = session.rig.skeleton.positions if rest else c.posed_joints()
+            self.viewport.move_skeleton(joints)
+        self.viewport.render()
+
+    def _on_pose_changed(self):
+        self._show_pose()
+
+    def colour_bones(self):
+        session = self.controller.session
+        if session is None or session.rig is None:
+            return
+        tip, dragging = self.viewport.pose_handler.highlighted()
+        sk = session.rig.skeleton
+        chain = bone_chain(sk, tip) if (tip is not None and self.mode == Mode.POSE) else ()
+        rgb = scene.bone_colours(sk, chain, colors.BONE_DRAG_COLOUR if dragging
+                                 else colors.BONE_HOVER_COLOUR)
+        self.viewport.set_bone_colours(rgb)
+
+    def _on_building(self, running: bool):
+        self.progress_bar.setVisible(running)
+        self.act_build.setEnabled(True)
+        if running:
+            self.progress_bar.setValue(0)
+
+    def _on_progress(self, stage: str, fraction: float):
+        self.progress_bar.setValue(int(round(100 * fraction)))
+        if stage != "done":
+            self.progress_bar.setFormat(f"{stage.capitalize()}: %p%")
+
+    def _on_stroke(self, points, camera):
+        self.controller.add_stroke(points, camera)
+
+    # ================================================================== pose actions
+    def reset_bone(self):
+        tool = self.viewport.pose_handler
+        tip = tool.hover_tip
+        if tip is None:
+            self.show_message("Point at a bone in Pose mode, then Reset bone (Ctrl+R)",
+                              "info")
+            return
+        self.controller.reset_bone(tip)
+
+
+def bone_screen_point(window: MainWindow, tip: int, fraction: float = 0.6) -> np.ndarray:
+    """A pixel on the bone ending at ``tip`` as it is shown (for tests and scripts)."""
+    c = window.controller
+    sk = c.session.rig.skeleton
+    joints = c.posed_joints()
+    root = sk.bone_root(tip)
+    px, _ = window.viewport.camera().project(joints[[root, tip]])
+    return px[0] + fraction * (px[1] - px[0])
