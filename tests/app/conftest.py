@@ -1,0 +1,185 @@
+"""GUI test setup: an X display (Xvfb when there is none) and a real Studio window.
+
+The embedded VTK viewport needs a real GL surface, which Qt's ``offscreen``
+platform does not give, so the tests run on ``xcb``: on the desktop's X
+display when ``DISPLAY`` is set, else on an Xvfb this session starts (and
+stops).  With neither, every ``gui`` test skips with a message saying so.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.conftest import RESOURCES
+
+_DISPLAY_PROBLEM: str | None = None
+
+
+def _start_xvfb():
+    """Start Xvfb on a free display number; (process, ":N")."""
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen(
+        ["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "1600x1200x24",
+         "-nolisten", "tcp"],
+        pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write_fd)
+    try:
+        ready, _, _ = select.select([read_fd], [], [], 15.0)
+        number = os.read(read_fd, 64).decode().strip() if ready else ""
+    finally:
+        os.close(read_fd)
+    if not number:
+        proc.kill()
+        raise RuntimeError("Xvfb did not report a display number within 15 s")
+    # The QApplication lives until this process exits, after every fixture is torn
+    # down; if Xvfb stopped first, Qt would abort on the lost connection.  A small
+    # watchdog stops Xvfb once this process is gone.
+    subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
+                     start_new_session=True, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL)
+    return proc, f":{number}"
+
+
+_WATCHDOG = """
+import os, signal, sys, time
+parent, xvfb = int(sys.argv[1]), int(sys.argv[2])
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+while alive(parent):
+    time.sleep(0.5)
+if alive(xvfb):
+    os.kill(xvfb, signal.SIGTERM)
+"""
+
+
+@pytest.fixture(scope="session", autouse=True)
+def x_display():
+    """An X display for Qt's xcb platform, set up before the QApplication exists."""
+    global _DISPLAY_PROBLEM
+    proc = None
+    if not os.environ.get("DISPLAY"):
+        if shutil.which("Xvfb") is None:
+            _DISPLAY_PROBLEM = ("the GUI tests need an X display: set DISPLAY, or install "
+                                "Xvfb (apt-get install xvfb) and they start one themselves")
+        else:
+            try:
+                proc, display = _start_xvfb()
+                os.environ["DISPLAY"] = display
+            except (OSError, RuntimeError) as exc:
+                _DISPLAY_PROBLEM = f"could not start Xvfb: {exc}"
+    # the embedded VTK viewport cannot render on Qt's offscreen platform
+    os.environ["QT_QPA_PLATFORM"] = "xcb"
+    yield os.environ.get("DISPLAY")
+    from PySide6.QtWidgets import QApplication
+
+    if proc is not None and QApplication.instance() is None:
+        proc.terminate()  # no Qt connection to it: stop it now (else the watchdog does)
+
+
+@pytest.fixture(autouse=True)
+def _skip_without_display(request):
+    if request.node.get_closest_marker("gui") and _DISPLAY_PROBLEM:
+        pytest.skip(_DISPLAY_PROBLEM)
+
+
+@pytest.fixture
+def studio_home(tmp_path):
+    """A settings and autosave folder of the test's own."""
+    home = tmp_path / "studio-home"
+    home.mkdir()
+    return home
+
+
+def _discard(*_args, **_kwargs):
+    from PySide6.QtWidgets import QMessageBox
+
+    return QMessageBox.StandardButton.Discard
+
+
+@pytest.fixture
+def make_studio(qtbot, studio_home):
+    """Factory of real Studio windows (shown, laid out, fitted); closed at teardown."""
+    from app.main import make_window
+    from app.settings import Settings
+
+    windows = []
+
+    def make(mesh=None, sketch=None, home=None, answer=None):
+        w = make_window(mesh, sketch, settings=Settings(str(home or studio_home)))
+        w.ask = answer or _discard
+        w.resize(1180, 820)
+        w.show()
+        qtbot.waitExposed(w)
+        w.activateWindow()
+        qtbot.waitUntil(w.isActiveWindow, timeout=3000)
+        settle(qtbot)
+        w.viewport.reset_view()
+        windows.append(w)
+        return w
+
+    yield make
+    for w in windows:
+        w.ask = _discard
+        w.controller.wait_for_build()
+        w.close()
+
+
+@pytest.fixture
+def studio(make_studio):
+    """The app as a first-time user sees it: the bundled mannequin, Sketch mode."""
+    return make_studio()
+
+
+def settle(qtbot, ms: int = 30):
+    """Let queued events (layout, paints, signals) run."""
+    from PySide6.QtWidgets import QApplication
+
+    QApplication.processEvents()
+    qtbot.wait(ms)
+    QApplication.processEvents()
+
+
+def to_widget(window, pixels) -> np.ndarray:
+    """Render-window pixels (the sketch format's) to the viewport's logical Qt pixels."""
+    return np.asarray(pixels, dtype=np.float64) / window.viewport.device_pixel_ratio
+
+
+def draw_stroke(qtbot, window, pixels, button=None):
+    """Drag the mouse through ``pixels`` (render-window pixels) on the viewport."""
+    from PySide6.QtCore import QPoint, Qt
+    from PySide6.QtTest import QTest
+
+    button = button or Qt.LeftButton
+    widget = window.viewport.widget
+    pts = [QPoint(int(round(x)), int(round(y))) for x, y in to_widget(window, pixels)]
+    QTest.mouseMove(widget, pts[0])
+    QTest.mousePress(widget, button, Qt.NoModifier, pts[0])
+    for p in pts[1:]:
+        QTest.mouseMove(widget, p)
+    QTest.mouseRelease(widget, button, Qt.NoModifier, pts[-1])
+    settle(qtbot, 10)
+
+
+def limb_pixels(window, a, b, n: int = 25) -> np.ndarray:
+    """Screen points along the 3D segment a -> b under the viewport's current camera."""
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    pts = np.asarray(a, float) + t * (np.asarray(b, float) - np.asarray(a, float))
+    px, _ = window.viewport.camera().project(pts)
+    return px
+
+
+MANNEQUIN = RESOURCES / "mannequin.obj"
+MANNEQUIN_SESSION = RESOURCES / "mannequin.sketch.json"

@@ -1,0 +1,238 @@
+"""The window itself: launch, modes and keys, camera recording, live stroke, files, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QMimeData, QPoint, QPointF, Qt, QUrl
+from PySide6.QtGui import QDropEvent
+from PySide6.QtTest import QTest
+from PySide6.QtWidgets import QApplication, QMessageBox
+
+from app import colors
+from app.viewport import Mode
+from tests.app.conftest import MANNEQUIN, settle, to_widget
+
+pytestmark = pytest.mark.gui
+
+
+def background_fraction(img) -> float:
+    """Share of pixels that are the gradient background (grey-blue, low saturation)."""
+    f = img.astype(float) / 255.0
+    top, bottom = np.array(colors.BACKGROUND_TOP), np.array(colors.BACKGROUND_BOTTOM)
+    h = img.shape[0]
+    t = np.linspace(1.0, 0.0, h)[:, None, None]
+    bg = bottom + t * (top - bottom)
+    return float((np.abs(f - bg).max(axis=2) < 0.03).mean())
+
+
+def test_launch_shows_default_model_in_sketch_mode(studio):
+    assert studio.controller.mesh_path == str(MANNEQUIN)
+    assert "mannequin.obj" in studio.windowTitle()
+    assert not studio.isWindowModified()
+    assert studio.mode == Mode.SKETCH
+    img = studio.viewport.screenshot()
+    w, h = studio.viewport.render_window.GetSize()
+    assert img.shape == (h, w, 3)
+    # the model covers a good part of the view, the rest is background
+    frac = background_fraction(img)
+    assert 0.5 < frac < 0.95
+    # the model is centred: the middle column through the torso is not background
+    mid = img[h // 3: 2 * h // 3, w // 2].astype(float) / 255
+    assert np.mean(np.abs(mid - np.array(colors.MESH_COLOUR)).max(axis=1) < 0.25) > 0.5
+
+
+def test_mode_keys_and_toolbar(studio, qtbot):
+    studio.viewport.widget.setFocus()
+    for key, mode in ((Qt.Key_N, Mode.NAVIGATE), (Qt.Key_P, Mode.POSE), (Qt.Key_S, Mode.SKETCH)):
+        QTest.keyClick(studio.viewport.widget, key)
+        settle(qtbot, 5)
+        assert studio.mode == mode
+        assert studio.act_modes[mode].isChecked()
+    studio.act_modes[Mode.NAVIGATE].trigger()
+    assert studio.viewport.mode == Mode.NAVIGATE
+    assert "Navigate" in studio.mode_label.text()
+
+
+def test_vtk_keys_do_not_reach_the_scene(studio, qtbot):
+    """VTK's own 'w' (wireframe everything) and 'e'/'q' (exit) must not act."""
+    vp = studio.viewport
+    vp.widget.setFocus()
+    for key in (Qt.Key_W, Qt.Key_E, Qt.Key_Q, Qt.Key_3):
+        QTest.keyClick(vp.widget, key)
+    settle(qtbot)
+    assert vp.surface.prop.GetRepresentation() == 2  # still surface
+    assert studio.isVisible()
+
+
+@pytest.mark.parametrize("parallel", [True, False])
+def test_recorded_camera_projects_like_vtk(studio, parallel):
+    """camera() follows the sketch format's VTK semantics: same pixels as VTK's own projection."""
+    vp = studio.viewport
+    vtk_cam = vp.renderer.GetActiveCamera()
+    vtk_cam.SetParallelProjection(parallel)
+    vp.turn(azimuth_deg=35.0, elevation_deg=20.0)
+    vtk_cam.Roll(12.0)
+    vp.render()
+    cam = vp.camera()
+    w, h = vp.render_window.GetSize()
+    assert cam.window_size == (w, h)
+    assert cam.parallel_projection is parallel
+    pts = studio.controller.session.mesh.vertices[::997]
+    ours, _ = cam.project(pts)
+    theirs = []
+    for p in pts:
+        vp.renderer.SetWorldPoint(*p, 1.0)
+        vp.renderer.WorldToDisplay()
+        x, y, _ = vp.renderer.GetDisplayPoint()
+        theirs.append((x, h - y))  # VTK's display y points up from the bottom
+    np.testing.assert_allclose(ours, np.array(theirs), atol=0.5)
+    # and the rays of those pixels pass through the points
+    o, d = cam.rays(ours)
+    off = (pts - o) - ((pts - o) * d).sum(1, keepdims=True) * d
+    assert np.abs(off).max() < 1e-6 * studio.controller.session.mesh.scale * 1e3
+
+
+def test_device_pixel_ratio_scales_points_and_window_size():
+    from app.viewport import camera_from_vtk, event_pixels
+    from vtkmodules.vtkRenderingCore import vtkCamera
+
+    np.testing.assert_allclose(event_pixels(QPointF(100.5, 40.0), 2.0), [201.0, 80.0])
+    cam = camera_from_vtk(vtkCamera(), (1600, 1200))
+    assert cam.window_size == (1600, 1200)
+
+
+def test_live_stroke_is_drawn_as_overlay_while_dragging(studio, qtbot):
+    vp = studio.viewport
+    before = vp.screenshot()
+    w, h = vp.render_window.GetSize()
+    pts = np.column_stack([np.linspace(0.2 * w, 0.8 * w, 30), np.full(30, 0.1 * h)])
+    widget = vp.widget
+    q = [QPoint(int(x), int(y)) for x, y in to_widget(studio, pts)]
+    QTest.mouseMove(widget, q[0])
+    QTest.mousePress(widget, Qt.LeftButton, Qt.NoModifier, q[0])
+    for p in q[1:]:
+        QTest.mouseMove(widget, p)
+    settle(qtbot, 5)
+    live = vp.live_stroke()
+    assert live is not None and len(live) >= 20
+    during = vp.screenshot()
+    row = int(round(0.1 * h))
+    band = during[row - 2: row + 3, int(0.25 * w): int(0.75 * w)].astype(float) / 255
+    yellow = np.abs(band - np.array(colors.LIVE_STROKE_COLOUR)).max(axis=2) < 0.2
+    assert yellow.any(axis=0).mean() > 0.9  # the line runs along the whole drag
+    # Escape-like cancel: switching mode drops the live stroke without adding it
+    studio.set_mode(Mode.NAVIGATE)
+    QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, q[-1])
+    settle(qtbot)
+    assert vp.live_stroke() is None
+    assert studio.controller.session.n_strokes == 0
+    after = vp.screenshot()
+    assert np.abs(after.astype(int) - before.astype(int)).max() < 40
+
+
+def test_right_drag_turns_the_model_in_sketch_mode(studio, qtbot):
+    vp = studio.viewport
+    cam0 = vp.camera()
+    widget = vp.widget
+    w, h = widget.width(), widget.height()
+    a, b = QPoint(w // 2, h // 2), QPoint(w // 2 + 150, h // 2)
+    QTest.mouseMove(widget, a)
+    QTest.mousePress(widget, Qt.RightButton, Qt.NoModifier, a)
+    for k in range(1, 11):
+        QTest.mouseMove(widget, QPoint(a.x() + 15 * k, a.y()))
+    QTest.mouseRelease(widget, Qt.RightButton, Qt.NoModifier, b)
+    settle(qtbot)
+    cam1 = vp.camera()
+    d0 = cam0.focal_point - cam0.position
+    d1 = cam1.focal_point - cam1.position
+    cos = d0 @ d1 / np.linalg.norm(d0) / np.linalg.norm(d1)
+    assert cos < np.cos(np.radians(10))  # turned, not zoomed
+    assert studio.controller.session.n_strokes == 0
+    assert vp.live_stroke() is None
+
+
+def test_wheel_zooms_in_sketch_mode(studio, qtbot):
+    vp = studio.viewport
+    s0 = vp.camera().parallel_scale
+    widget = vp.widget
+    pos = QPointF(widget.width() / 2, widget.height() / 2)
+    from PySide6.QtGui import QWheelEvent
+
+    ev = QWheelEvent(pos, widget.mapToGlobal(pos), QPoint(0, 0), QPoint(0, 120), Qt.NoButton,
+                     Qt.NoModifier, Qt.NoScrollPhase, False)
+    QApplication.sendEvent(widget, ev)
+    settle(qtbot)
+    assert vp.camera().parallel_scale < s0
+
+
+def test_corrupt_file_shows_error_and_window_stays_usable(studio, qtbot, tmp_path):
+    bad = tmp_path / "broken.obj"
+    bad.write_bytes(b"v 0 0 0\nv 1 nan\nf 1 2 3 4 5\n\x00\xff garbage")
+    assert not studio.open_mesh(str(bad))
+    settle(qtbot)
+    box = studio.error_box
+    assert box is not None and box.isVisible()
+    assert "broken.obj" in box.text() + box.informativeText() + box.windowTitle()
+    assert "broken.obj" in studio.status_text()
+    # the model shown before is still there and the window still works
+    assert studio.controller.mesh_path == str(MANNEQUIN)
+    box.close()
+    studio.set_mode(Mode.POSE)
+    studio.set_mode(Mode.SKETCH)
+    assert background_fraction(studio.viewport.screenshot()) < 0.95
+    bad_session = tmp_path / "broken.sketch.json"
+    bad_session.write_text('{"format": "skeletor-sketch/1", "strokes": [{"camera": 3}]}')
+    assert not studio.open_sketch(str(bad_session))
+    settle(qtbot)
+    assert studio.error_box.isVisible() and "stroke 0" in studio.error_box.text()
+    studio.error_box.close()
+    assert studio.open_mesh(str(MANNEQUIN))
+
+
+def test_drop_a_mesh_file_opens_it(studio, qtbot, tmp_path):
+    from skeletor_core import shapes
+    from skeletor_core.io import save_mesh
+
+    path = tmp_path / "tube.obj"
+    save_mesh(path, shapes.cylinder(length=2.0, radius=0.2))
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
+    pos = QPointF(studio.width() / 2, studio.height() / 2)
+    ev = QDropEvent(pos, Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier)
+    studio.dropEvent(ev)
+    qtbot.waitUntil(lambda: studio.controller.mesh_path == str(path), timeout=5000)
+    assert "tube.obj" in studio.windowTitle()
+    assert str(path) == studio.settings.recent_files()[0]
+    # and the recent-files menu offers it
+    texts = [a.text() for a in studio.recent_menu.actions()]
+    assert "tube.obj" in texts
+
+
+def test_screenshot_is_written(studio, tmp_path):
+    path = tmp_path / "shot.png"
+    assert studio.save_screenshot(str(path))
+    from PySide6.QtGui import QImage
+
+    img = QImage(str(path))
+    w, h = studio.viewport.render_window.GetSize()
+    assert (img.width(), img.height()) == (w, h)
+
+
+def test_how_to_text_names_the_modes():
+    from app.window import HOW_TO
+
+    for word in ("Sketch", "Build", "Pose", "Export"):
+        assert word in HOW_TO
+
+
+def test_error_box_does_not_block(studio, qtbot):
+    studio.show_error("Could not open x", "x: no such file")
+    settle(qtbot)
+    assert studio.error_box.isVisible()
+    assert QApplication.activeModalWidget() in (None, studio.error_box)
+    # the window keeps handling events while the box is up
+    studio.set_mode(Mode.NAVIGATE)
+    assert studio.mode == Mode.NAVIGATE
+    studio.error_box.close()
+    assert isinstance(studio.error_box, QMessageBox)
