@@ -9,10 +9,11 @@ stops).  With neither, every ``gui`` test skips with a message saying so.
 from __future__ import annotations
 
 import os
-import select
+import random
 import shutil
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -23,28 +24,39 @@ _DISPLAY_PROBLEM: str | None = None
 
 
 def _start_xvfb():
-    """Start Xvfb on a free display number; (process, ":N")."""
-    read_fd, write_fd = os.pipe()
-    proc = subprocess.Popen(
-        ["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "1600x1200x24",
-         "-nolisten", "tcp"],
-        pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(write_fd)
-    try:
-        ready, _, _ = select.select([read_fd], [], [], 15.0)
-        number = os.read(read_fd, 64).decode().strip() if ready else ""
-    finally:
-        os.close(read_fd)
-    if not number:
-        proc.kill()
-        raise RuntimeError("Xvfb did not report a display number within 15 s")
-    # The QApplication lives until this process exits, after every fixture is torn
-    # down; if Xvfb stopped first, Qt would abort on the lost connection.  A small
-    # watchdog stops Xvfb once this process is gone.
-    subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
-                     start_new_session=True, stdout=subprocess.DEVNULL,
-                     stderr=subprocess.DEVNULL)
-    return proc, f":{number}"
+    """Start Xvfb on a free display number; (process, ":N").
+
+    Numbers are tried from a random start (other test runs on the machine may
+    be starting their own); a server that exits at once (number taken) is
+    retried on the next number.
+    """
+    rng = random.Random(os.getpid())
+    first = rng.randrange(100, 900)
+    for number in range(first, first + 40):
+        if os.path.exists(f"/tmp/.X{number}-lock") or \
+                os.path.exists(f"/tmp/.X11-unix/X{number}"):
+            continue
+        proc = subprocess.Popen(
+            ["Xvfb", f":{number}", "-screen", "0", "1600x1200x24", "-nolisten", "tcp"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if os.path.exists(f"/tmp/.X11-unix/X{number}"):
+                break
+            time.sleep(0.05)
+        if proc.poll() is not None:
+            continue  # lost a race for this number
+        if not os.path.exists(f"/tmp/.X11-unix/X{number}"):
+            proc.kill()
+            raise RuntimeError("Xvfb did not come up within 15 s")
+        # The QApplication lives until this process exits, after every fixture is
+        # torn down; if Xvfb stopped first, Qt would abort on the lost connection.
+        # A small watchdog stops Xvfb once this process is gone.
+        subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
+                         start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+        return proc, f":{number}"
+    raise RuntimeError("found no free X display number")
 
 
 _WATCHDOG = """
