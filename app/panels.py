@@ -80,6 +80,12 @@ class StrokePanel(QtWidgets.QWidget):
         shortcut.activated.connect(self._delete)
         self.set_strokes([])
 
+    def sizeHint(self):  # noqa: N802: the same with or without strokes, so the view keeps its size
+        return QtCore.QSize(240, 420)
+
+    def minimumSizeHint(self):  # noqa: N802
+        return QtCore.QSize(200, 200)
+
     def set_strokes(self, rows) -> None:
         """Rows of ``(text, rgb or None, hit)``, one per stroke."""
         selected = self.selected()

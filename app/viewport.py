@@ -26,13 +26,14 @@ pixels (Qt's logical pixels times the device pixel ratio), exactly as
 from __future__ import annotations
 
 import enum
+import time
 
 import numpy as np
 import pyvista as pv
 from pyvistaqt import QtInteractor
 from PySide6 import QtCore, QtGui
 from PySide6.QtCore import QEvent, Qt
-from vtkmodules.util.numpy_support import numpy_to_vtk
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkRenderingCore import (
     vtkActor,
     vtkActor2D,
@@ -98,19 +99,32 @@ def _polylines(polylines, cell_rgb=None) -> pv.PolyData:
     return poly
 
 
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(V, 3) float32 area-weighted unit normals (fast: bincount, no add.at)."""
-    tri = vertices[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    n = len(vertices)
-    idx = faces.ravel()
-    acc = np.empty((n, 3))
-    rep = np.repeat(cross, 3, axis=0)
-    for k in range(3):
-        acc[:, k] = np.bincount(idx, weights=rep[:, k], minlength=n)
+def vertex_face_incidence(n_vertices: int, faces: np.ndarray):
+    """(V, F) sparse 0/1 matrix: which faces each vertex belongs to."""
+    from scipy.sparse import csr_matrix
+
+    f = np.asarray(faces)
+    rows = f.ravel()
+    cols = np.repeat(np.arange(len(f)), 3)
+    return csr_matrix((np.ones(len(rows), np.float32), (rows, cols)),
+                      shape=(n_vertices, len(f)))
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> np.ndarray:
+    """(V, 3) float32 area-weighted unit normals.
+
+    ``incidence`` (from :func:`vertex_face_incidence`) makes repeated calls on
+    one mesh fast (posing: every frame).
+    """
+    v = np.asarray(vertices, dtype=np.float32)
+    a = v[faces[:, 0]]
+    cross = np.cross(v[faces[:, 1]] - a, v[faces[:, 2]] - a)
+    if incidence is None:
+        incidence = vertex_face_incidence(len(v), faces)
+    acc = np.asarray(incidence @ cross, dtype=np.float32)
     length = np.linalg.norm(acc, axis=1, keepdims=True)
     np.divide(acc, length, out=acc, where=length > 0)
-    return acc.astype(np.float32)
+    return acc
 
 
 class _Layer:
@@ -184,6 +198,12 @@ class Viewport(QtCore.QObject):
         self.render_window.AddObserver("StartEvent", self._sync_overlay_camera)
 
         self._mode = Mode.NAVIGATE
+        self._render_pending = False
+        self._closed = False
+        self._checked_gl = False
+        self.software_gl = False
+        self.frames = 0
+        self.last_frame_s = 0.0
         self.pose_handler = None
         self._visible = {name: True for name in LAYERS}
         self._visible["wireframe"] = False
@@ -254,6 +274,7 @@ class Viewport(QtCore.QObject):
         return float(self.widget.devicePixelRatioF())
 
     def close(self):
+        self._closed = True
         self.widget.removeEventFilter(self)
         self.plotter.close()
 
@@ -322,13 +343,46 @@ class Viewport(QtCore.QObject):
 
     # ------------------------------------------------------------------ scene
     def render(self) -> None:
+        """Ask for a frame: drawn once when the event loop is next idle (changes merge)."""
+        if not self._render_pending:
+            self._render_pending = True
+            QtCore.QTimer.singleShot(0, self._deferred_render)
+
+    def _deferred_render(self):
+        if self._render_pending:
+            self.render_now()
+
+    def render_now(self) -> None:
+        """Draw a frame now."""
+        self._render_pending = False
+        if self._closed:
+            return
+        t0 = time.perf_counter()
         self.plotter.render()
+        if not self._checked_gl:
+            self._checked_gl = True
+            self._adapt_to_gl()
+        self.frames += 1
+        self.last_frame_s = time.perf_counter() - t0
+
+    def _adapt_to_gl(self):
+        """Software OpenGL (llvmpipe, a virtual display): drop multisampling, 3x faster."""
+        try:
+            caps = self.render_window.ReportCapabilities() or ""
+        except Exception:  # not every backend reports
+            caps = ""
+        self.software_gl = any(k in caps.lower() for k in ("llvmpipe", "softpipe", "swrast"))
+        if self.software_gl and self.render_window.GetMultiSamples() > 0:
+            self.render_window.SetMultiSamples(0)
+            self.plotter.render()
 
     def set_mesh(self, mesh: Mesh, reset_view: bool = True) -> None:
         """Show a new mesh (rest positions); clears parts, bones and strokes."""
         self._mesh = mesh
         poly = pv.PolyData.from_regular_faces(np.array(mesh.vertices), np.array(mesh.faces))
-        normals = numpy_to_vtk(vertex_normals(mesh.vertices, mesh.faces), deep=True)
+        self._incidence = vertex_face_incidence(mesh.n_vertices, mesh.faces)
+        normals = numpy_to_vtk(vertex_normals(mesh.vertices, mesh.faces, self._incidence),
+                               deep=True)
         normals.SetName("Normals")
         poly.GetPointData().SetNormals(normals)
         self._poly = poly
@@ -349,10 +403,8 @@ class Viewport(QtCore.QObject):
         pts = poly.points
         pts[:] = vertices
         poly.GetPoints().Modified()
-        normals = vertex_normals(np.asarray(vertices), self._mesh.faces)
+        normals = vertex_normals(vertices, self._mesh.faces, self._incidence)
         arr = poly.GetPointData().GetNormals()
-        from vtkmodules.util.numpy_support import vtk_to_numpy
-
         vtk_to_numpy(arr)[:] = normals
         arr.Modified()
         poly.Modified()
@@ -474,7 +526,7 @@ class Viewport(QtCore.QObject):
     # ------------------------------------------------------------------ pictures
     def screenshot(self, path=None) -> np.ndarray:
         """Render and read the render window: (H, W, 3) uint8; also written to ``path``."""
-        self.render()
+        self.render_now()
         img = self.plotter.screenshot(filename=None, return_img=True)
         img = np.asarray(img)[..., :3]
         if path is not None:

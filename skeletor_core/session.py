@@ -394,8 +394,9 @@ class Session:
         """Show the rig of the current strokes if one was built, else keep the last one."""
         key = self.rig_key()
         rig = self._rigs.get(key)
-        if rig is None and not self._state.strokes and self._imported is not None:
-            rig = self._imported
+        if not self._state.strokes:
+            self._rig = self._imported  # no strokes: no rig, unless one was opened
+            return
         if rig is not None:
             self._rig = rig
 
@@ -465,11 +466,18 @@ class Session:
         return joint
 
     def begin_drag(self, joint: int) -> None:
-        """Start dragging the bone that ends at ``joint`` (its tip, see the pose format)."""
+        """Start dragging ``joint``: the bone ending at it turns about its root joint.
+
+        Raises
+        ------
+        ValueError
+            ``joint`` is a root (no bone ends at it) or not a joint index.
+        """
+        from .deform import select_bone
+
         rig = self._require_rig()
         joint = _check_index(joint, rig.skeleton.n_joints, "joint")
-        if rig.skeleton.bone_root(joint) < 0:
-            raise SkeletorError(f"joint {joint} has no bone root above it to turn about")
+        select_bone(rig.skeleton, joint)  # validates: a root has no bone to turn
         start = self.pose
         self._drag = {"joint": joint, "start": start, "pose": start, "target": None}
 
@@ -509,26 +517,20 @@ class Session:
         self._drag = None
 
     def reset_bone(self, joint: int) -> bool:
-        """Put the bone ending at ``joint`` back to its rest orientation (one undo step).
+        """Put the bone ``joint`` lies on back to its rest orientation (one undo step).
 
-        The rotations of the bone's segments (from its root joint to its tip)
-        become the identity; the bones below keep their own rotations.
+        The bones below keep their own rotations relative to it
+        (:func:`skeletor_core.deform.reset_bone`).  False when it was at rest.
         """
+        from .deform import reset_bone
+
         rig = self._require_rig()
-        sk = rig.skeleton
-        tip = self.drag_joint_of(joint)
-        root = sk.bone_root(tip)
-        chain = []
-        j = tip
-        while j >= 0 and j != root:
-            chain.append(j)
-            j = int(sk.parents[j])
+        joint = _check_index(joint, rig.skeleton.n_joints, "joint")
         pose = self.pose
-        rot = np.array(pose.rotations)
-        if np.allclose(rot[chain], np.eye(3)):
+        new = reset_bone(rig.skeleton, pose, joint)
+        if np.array_equal(new.rotations, pose.rotations):
             return False
-        rot[chain] = np.eye(3)
-        self._push(self._state.strokes, f"Reset {sk.names[tip]}", pose=Pose(rot),
+        self._push(self._state.strokes, f"Reset {rig.skeleton.names[joint]}", pose=new,
                    pose_rig=self._rig)
         return True
 

@@ -185,7 +185,7 @@ def draw_stroke(qtbot, window, pixels, button=None):
     settle(qtbot, 10)
 
 
-def limb_pixels(window, a, b, n: int = 25) -> np.ndarray:
+def limb_pixels(window, a, b, n: int = 12) -> np.ndarray:
     """Screen points along the 3D segment a -> b under the viewport's current camera."""
     t = np.linspace(0.0, 1.0, n)[:, None]
     pts = np.asarray(a, float) + t * (np.asarray(b, float) - np.asarray(a, float))
@@ -195,3 +195,35 @@ def limb_pixels(window, a, b, n: int = 25) -> np.ndarray:
 
 MANNEQUIN = RESOURCES / "mannequin.obj"
 MANNEQUIN_SESSION = RESOURCES / "mannequin.sketch.json"
+
+
+def _mannequin_bones() -> dict:
+    """The bones the bundled mannequin was built around (name -> (start, end))."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_mannequin",
+                                                  RESOURCES / "make_mannequin.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return {name: (np.array(p[0], float), np.array(p[-1], float)) for name, p in mod.bones()}
+
+
+MANNEQUIN_BONES = _mannequin_bones()
+
+
+def colour_near(img, pixel, rgb, radius: int = 4, tol: float = 0.08) -> bool:
+    """Whether a pixel of hue ``rgb`` (any shade of it) is within ``radius`` of ``pixel``."""
+    h, w, _ = img.shape
+    x, y = int(round(pixel[0])), int(round(pixel[1]))
+    patch = img[max(0, y - radius): min(h, y + radius + 1),
+                max(0, x - radius): min(w, x + radius + 1)].reshape(-1, 3).astype(float)
+    return bool(np.any(chroma_distance(patch, rgb) < tol))
+
+
+def chroma_distance(pixels, rgb) -> np.ndarray:
+    """Distance between the chromaticities (colour directions) of pixels and a colour."""
+    p = np.asarray(pixels, float).reshape(-1, 3)
+    c = np.asarray(rgb, float)
+    n = np.linalg.norm(p, axis=1, keepdims=True)
+    pn = np.divide(p, n, out=np.zeros_like(p), where=n > 20.0)  # too dark: no hue
+    return np.linalg.norm(pn - c / np.linalg.norm(c), axis=1) + (n[:, 0] <= 20.0) * 10.0
