@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def make_window(mesh: str | None = None, sketch: str | None = None, settings=None):
-    """Create the window and open the files (what :func:`main` does, minus the event loop).
+    """Create the window and open the files (:func:`main` minus the event loop).
 
     A file that does not open leaves the window up with the error shown (and
     the default model, when nothing else could be opened).
@@ -44,19 +44,20 @@ def make_window(mesh: str | None = None, sketch: str | None = None, settings=Non
         c.open_sketch(sketch, on_current_mesh=c.session is not None)
     if c.session is None:
         c.open_mesh(DEFAULT_MESH)
-    window._offer_recovery()
     return window
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from PySide6 import QtWidgets
+    from PySide6 import QtCore, QtWidgets
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     app.setApplicationName("Skeletor Studio")
     app.setOrganizationName("Skeletor")
     window = make_window(args.mesh, args.sketch)
     window.show()
+    # unsaved strokes from a crash or an unsaved quit: offered once the window is up
+    QtCore.QTimer.singleShot(0, window.offer_recovery)
     return app.exec()
 
 

@@ -169,7 +169,7 @@ class ParamsPanel(QtWidgets.QWidget):
             if editor is None:
                 continue
             label = QtWidgets.QLabel(f"{_LABELS.get(key, row['name'])} (§{row['section']})")
-            tip = row["doc"]
+            tip = f"Thesis §{row['section']}: {row['doc']}"
             thesis = row.get("thesis")
             tip += f"\n\nThesis value: {thesis}" if thesis is not None else \
                 "\n\nThe thesis gives no value; this default is ours."

@@ -274,6 +274,8 @@ class Viewport(QtCore.QObject):
         return float(self.widget.devicePixelRatioF())
 
     def close(self):
+        if self._closed:
+            return
         self._closed = True
         self.widget.removeEventFilter(self)
         self.plotter.close()

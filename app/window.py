@@ -445,7 +445,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         ok = self.controller.open_any(path)
         if ok:
-            self._offer_recovery()
+            self.offer_recovery()
         return ok
 
     def open_mesh(self, path: str | None = None) -> bool:
@@ -454,7 +454,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         ok = self.controller.open_mesh(path)
         if ok:
-            self._offer_recovery()
+            self.offer_recovery()
         return ok
 
     def open_sketch(self, path: str | None = None) -> bool:
@@ -463,7 +463,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         ok = self.controller.open_sketch(path)
         if ok:
-            self._offer_recovery()
+            self.offer_recovery()
         return ok
 
     def open_rigged(self, path: str | None = None) -> bool:
@@ -510,7 +510,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.show_message(f"Saved a screenshot to {os.path.basename(path)}", "info")
         return True
 
-    def _offer_recovery(self):
+    def offer_recovery(self):
+        """Offer back strokes autosaved for the open mesh and never saved."""
         sketch = self.controller.pending_recovery()
         if sketch is None:
             return

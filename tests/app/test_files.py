@@ -1,0 +1,152 @@
+"""Files in the app: sessions, title and unsaved mark, autosave and recovery, closing, params."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from PySide6.QtWidgets import QMessageBox
+
+from skeletor_core.io import read_sketch
+from tests.app.conftest import (MANNEQUIN, MANNEQUIN_BONES, MANNEQUIN_SESSION, draw_stroke,
+                                limb_pixels, settle)
+
+pytestmark = pytest.mark.gui
+
+B = QMessageBox.StandardButton
+
+
+def draw_limbs(qtbot, window, names):
+    for name in names:
+        a, b = MANNEQUIN_BONES[name]
+        draw_stroke(qtbot, window, limb_pixels(window, a, b))
+
+
+def test_title_marks_unsaved_strokes_and_save_clears_it(studio, qtbot, tmp_path):
+    c = studio.controller
+    c.set_auto_update(False)
+    assert studio.windowTitle().startswith("mannequin.obj")
+    assert not studio.isWindowModified()
+    draw_limbs(qtbot, studio, ["thigh_l"])
+    assert studio.isWindowModified()
+    path = tmp_path / "mine.sketch.json"
+    assert studio.save_sketch(str(path))
+    assert not studio.isWindowModified()
+    assert studio.windowTitle().startswith("mine.sketch.json")
+    saved = read_sketch(path)
+    assert len(saved.strokes) == 1
+    # the mesh is named relative to the session file, as the format asks
+    assert os.path.normpath(os.path.join(tmp_path, saved.mesh)) == str(MANNEQUIN)
+    assert saved.strokes[0].camera.to_dict() == c.session.strokes[0].camera.to_dict()
+    # undo back past the save marks it modified again
+    studio.act_undo.trigger()
+    assert studio.isWindowModified()
+
+
+def test_open_session_from_the_command_line(make_studio):
+    w = make_studio(sketch=str(MANNEQUIN_SESSION))
+    w.controller.wait_for_build()
+    s = w.controller.session
+    assert s.n_strokes == 10 and not w.isWindowModified()
+    assert w.controller.mesh_path == str(MANNEQUIN)
+    assert w.controller.session_path == str(MANNEQUIN_SESSION)
+    assert "mannequin.sketch.json" in w.windowTitle()
+
+
+def test_autosave_and_recovery_after_a_crash(make_studio, qtbot, studio_home):
+    w = make_studio()
+    w.controller.set_auto_update(False)
+    draw_limbs(qtbot, w, ["thigh_l", "thigh_r"])
+    auto = w.controller.autosave_file()
+    assert auto and os.path.isfile(auto)
+    data = json.loads(open(auto).read())
+    assert data["format"] == "skeletor-sketch/1" and len(data["strokes"]) == 2
+    assert os.path.abspath(data["mesh"]) == str(MANNEQUIN)
+    strokes = w.controller.session.strokes
+    # "crash": the next start finds the autosave and offers it back
+    asked = []
+
+    def answer(title, text, buttons, default):
+        asked.append(text)
+        return B.Yes
+
+    w2 = make_studio(answer=answer)
+    w2.offer_recovery()
+    assert asked and "2 strokes" in asked[0]
+    s2 = w2.controller.session
+    assert s2.n_strokes == 2 and w2.isWindowModified()
+    for a, b in zip(strokes, s2.strokes):
+        assert a.camera.to_dict() == b.camera.to_dict()
+    # saving removes the autosave
+    w2.save_sketch(str(studio_home / "kept.sketch.json"))
+    assert not os.path.exists(auto)
+
+
+def test_declining_recovery_removes_the_autosave(make_studio, qtbot):
+    w = make_studio()
+    w.controller.set_auto_update(False)
+    draw_limbs(qtbot, w, ["shin_l"])
+    auto = w.controller.autosave_file()
+    assert os.path.isfile(auto)
+    w2 = make_studio(answer=lambda *a: B.No)
+    w2.offer_recovery()
+    assert w2.controller.session.n_strokes == 0
+    assert not os.path.exists(auto)
+
+
+def test_undoing_every_stroke_removes_the_autosave(studio, qtbot):
+    studio.controller.set_auto_update(False)
+    draw_limbs(qtbot, studio, ["shin_r"])
+    auto = studio.controller.autosave_file()
+    assert os.path.isfile(auto)
+    studio.act_undo.trigger()
+    assert not os.path.exists(auto)
+
+
+def test_closing_with_unsaved_strokes_asks_first(studio, qtbot, tmp_path):
+    studio.controller.set_auto_update(False)
+    draw_limbs(qtbot, studio, ["thigh_l"])
+    asked = []
+    studio.ask = lambda title, text, buttons, default: (asked.append(title), B.Cancel)[1]
+    assert not studio.close()
+    assert asked == ["Unsaved strokes"] and studio.isVisible()
+    target = tmp_path / "on-close.sketch.json"
+    studio.get_save_path = lambda *a: str(target)
+    studio.ask = lambda *a: B.Save
+    assert studio.close()
+    assert len(read_sketch(target).strokes) == 1
+
+
+def test_opening_another_mesh_asks_about_unsaved_strokes(studio, qtbot, tmp_path):
+    from skeletor_core import shapes
+    from skeletor_core.io import save_mesh
+
+    studio.controller.set_auto_update(False)
+    draw_limbs(qtbot, studio, ["thigh_l"])
+    path = tmp_path / "tube.obj"
+    save_mesh(path, shapes.cylinder())
+    studio.ask = lambda *a: B.Cancel
+    assert not studio.open_mesh(str(path))
+    assert studio.controller.mesh_path == str(MANNEQUIN)
+    studio.ask = lambda *a: B.Discard
+    assert studio.open_mesh(str(path))
+    assert studio.controller.session.n_strokes == 0
+    assert "tube.obj" in studio.windowTitle()
+
+
+def test_parameter_panel_changes_and_resets(studio, qtbot):
+    c = studio.controller
+    c.set_auto_update(False)
+    draw_limbs(qtbot, studio, ["upper_arm_l"])
+    editor = studio.params_panel.editors[("clustering", "max_angle_deg")]
+    assert editor.value() == pytest.approx(45.0)
+    assert "4.4" in editor.toolTip()
+    editor.setValue(30.0)
+    qtbot.waitUntil(lambda: c.params.clustering.max_angle_deg == 30.0, timeout=3000)
+    assert c.session.params.clustering.max_angle_deg == 30.0
+    assert c.session.n_strokes == 1 and c.session.hit == (True,)
+    studio.params_panel.reset_button.click()
+    settle(qtbot)
+    assert c.params.clustering.max_angle_deg == 45.0
+    assert editor.value() == pytest.approx(45.0)
