@@ -473,10 +473,10 @@ class Session:
         ValueError
             ``joint`` is a root (no bone ends at it) or not a joint index.
         """
-        from .deform import select_bone
-
         rig = self._require_rig()
         joint = _check_index(joint, rig.skeleton.n_joints, "joint")
+        from .deform import select_bone
+
         select_bone(rig.skeleton, joint)  # validates: a root has no bone to turn
         start = self.pose
         self._drag = {"joint": joint, "start": start, "pose": start, "target": None}
