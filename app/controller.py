@@ -432,12 +432,12 @@ class Controller(QtCore.QObject):
         return True
 
     def _after_history(self):
-        self._vertices = None
+        self._update_pose_vertices()
         self.strokes_changed.emit()
         self._autosave()
         self.state_changed.emit()
         self.rig_changed.emit()
-        self._update_pose_vertices()
+        self.pose_changed.emit()
         if self.auto_update and not self.session.rig_is_current and self.session.n_strokes:
             self._request_build(auto=True)
 

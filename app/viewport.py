@@ -208,6 +208,7 @@ class Viewport(QtCore.QObject):
         self._visible = {name: True for name in LAYERS}
         self._visible["wireframe"] = False
         self._mesh: Mesh | None = None
+        self._joint_split = None
         self._has_parts = False
         self._sketching = None      # dict while a stroke is drawn
         self._posing = False        # a left drag on a bone is in progress
@@ -231,10 +232,14 @@ class Viewport(QtCore.QObject):
         self.sketched = self._line_layer(r1, 4.0)
         self.reference = self._line_layer(r1, 9.0)
         self.bones = self._line_layer(r1, 6.0)
-        self.joints = _Layer(r1)
+        self.joints = _Layer(r1)      # articulation joints
         p = self.joints.prop
         p.SetRenderPointsAsSpheres(True)
         p.SetPointSize(12.0 * self.device_pixel_ratio)
+        self.nodes = _Layer(r1)       # interior bone nodes: smaller
+        p = self.nodes.prop
+        p.SetRenderPointsAsSpheres(True)
+        p.SetPointSize(6.0 * self.device_pixel_ratio)
         self.live = self._live_layer()
 
         self.widget.installEventFilter(self)
@@ -391,8 +396,10 @@ class Viewport(QtCore.QObject):
         self.surface.set_data(poly)
         self.wireframe.set_data(poly)
         self._has_parts = False
-        for layer in (self.strokes, self.sketched, self.reference, self.bones, self.joints):
+        for layer in (self.strokes, self.sketched, self.reference, self.bones, self.joints,
+                      self.nodes):
             layer.set_data(pv.PolyData())
+        self._joint_split = None
         self._apply_visibility()
         if reset_view:
             self.reset_view()
@@ -448,12 +455,15 @@ class Viewport(QtCore.QObject):
     def set_skeleton(self, positions, parents, kinds, bone_rgb=None, render: bool = True) -> None:
         """The skeleton: a segment per joint with a parent, a sphere per joint."""
         if positions is None:
-            self.bones.set_data(pv.PolyData())
-            self.joints.set_data(pv.PolyData())
+            for layer in (self.bones, self.joints, self.nodes):
+                layer.set_data(pv.PolyData())
+            self._joint_split = None
+            self._apply_visibility()
             if render:
                 self.render()
             return
-        positions = np.asarray(positions, dtype=np.float64)
+        # a copy: VTK shares the buffer, and posing moves these points in place
+        positions = np.array(positions, dtype=np.float64, copy=True)
         parents = np.asarray(parents)
         child = np.flatnonzero(parents >= 0)
         if len(child):
@@ -465,18 +475,31 @@ class Viewport(QtCore.QObject):
             self.bones.set_data(seg, "rgb")
         else:
             self.bones.set_data(pv.PolyData())
-        pts = pv.PolyData(positions)
-        pts.point_data["rgb"] = colors.to_uint8([colors.JOINT_COLOURS[k] for k in kinds])
-        self.joints.set_data(pts, "rgb", point_rgb=True)
+        is_node = np.array([k == "node" for k in kinds], dtype=bool)
+        self._joint_split = (np.flatnonzero(~is_node), np.flatnonzero(is_node))
+        for layer, idx in zip((self.joints, self.nodes), self._joint_split):
+            if len(idx) == 0:
+                layer.set_data(pv.PolyData())
+                continue
+            pts = pv.PolyData(positions[idx])
+            pts.point_data["rgb"] = colors.to_uint8([colors.JOINT_COLOURS[kinds[i]]
+                                                     for i in idx])
+            layer.set_data(pts, "rgb", point_rgb=True)
+        self._apply_visibility()
         if render:
             self.render()
 
     def move_skeleton(self, positions, render: bool = False) -> None:
         """New joint positions for the skeleton shown (posing), same topology."""
-        for layer in (self.bones, self.joints):
+        positions = np.asarray(positions, dtype=np.float64)
+        targets = [(self.bones, positions)]
+        if self._joint_split is not None:
+            targets += [(self.joints, positions[self._joint_split[0]]),
+                        (self.nodes, positions[self._joint_split[1]])]
+        for layer, pts in targets:
             data = layer.data
-            if data.n_points == len(positions):
-                data.points[:] = positions
+            if data.n_points == len(pts) and len(pts):
+                data.points[:] = pts
                 data.GetPoints().Modified()
                 data.Modified()
         if render:
@@ -524,6 +547,12 @@ class Viewport(QtCore.QObject):
         self.reference.actor.SetVisibility(v["reference_bones"] and sketch)
         self.bones.actor.SetVisibility(v["bones"])
         self.joints.actor.SetVisibility(v["joints"])
+        self.nodes.actor.SetVisibility(v["joints"])
+        # once a skeleton is shown, the sketch's bones step back (thin) so it stays readable
+        rig = self.bones.data.n_cells > 0
+        dpr = self.device_pixel_ratio
+        self.reference.prop.SetLineWidth((3.0 if rig else 9.0) * dpr)
+        self.sketched.prop.SetLineWidth((2.0 if rig else 4.0) * dpr)
 
     # ------------------------------------------------------------------ pictures
     def screenshot(self, path=None) -> np.ndarray:

@@ -1,0 +1,253 @@
+"""Build, Pose, replay and export with the real window and real mouse events."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, Qt
+from PySide6.QtTest import QTest
+
+from app import colors
+from app.viewport import Mode
+from app.window import bone_screen_point
+from tests.app.conftest import (MANNEQUIN, MANNEQUIN_BONES, MANNEQUIN_SESSION, chroma_distance,
+                                colour_near, require_stage, settle, to_widget)
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.gui
+
+
+def require_rig_stages():
+    require_stage("skeletor_core.segmentation", "segment")
+    require_stage("skeletor_core.skeleton", "extract_skeleton")
+    require_stage("skeletor_core.skinning", "skin")
+
+
+@pytest.fixture
+def built(make_studio, qtbot):
+    """The mannequin with its 10-stroke session, rig built in the worker thread."""
+    require_rig_stages()
+    w = make_studio(sketch=str(MANNEQUIN_SESSION))
+    assert w.controller.wait_for_build(120000)
+    settle(qtbot)
+    assert w.controller.session.rig_is_current, w.status_text()
+    return w
+
+
+def part_colours_seen(img, count: int, min_pixels: int = 150) -> int:
+    """How many of the first ``count`` part colours cover at least ``min_pixels`` pixels."""
+    pal = colors.palette(count)
+    px = img.reshape(-1, 3)
+    dist = np.stack([chroma_distance(px, c) for c in pal])     # (count, N)
+    nearest = dist.argmin(axis=0)
+    close = dist.min(axis=0) < 0.06
+    return int(sum(np.count_nonzero(close & (nearest == k)) >= min_pixels
+                   for k in range(count)))
+
+
+def test_build_runs_in_a_worker_and_shows_parts_bones_and_joints(make_studio, qtbot):
+    require_rig_stages()
+    w = make_studio()
+    c = w.controller
+    c.set_auto_update(False)
+    from skeletor_core.io import read_sketch
+
+    c.session.replace_strokes(read_sketch(MANNEQUIN_SESSION).strokes, "Load")
+    c.strokes_changed.emit()
+    ticks = []
+    from PySide6.QtCore import QTimer
+
+    timer = QTimer()
+    timer.timeout.connect(lambda: ticks.append(1))
+    timer.start(20)
+    progress = []
+    c.progress.connect(lambda stage, f: progress.append(stage))
+    w.act_build.trigger()
+    assert c.is_building and w.progress_bar.isVisible()
+    assert c.wait_for_build(120000)
+    timer.stop()
+    settle(qtbot)
+    # the window kept handling events while the rig was built
+    assert len(ticks) >= 5
+    assert {"sketch", "segmentation", "skeleton", "skinning"} <= set(progress)
+    assert not w.progress_bar.isVisible()
+    rig = c.session.rig
+    seg, sk = rig.segmentation, rig.skeleton
+    vp = w.viewport
+    assert seg.count == len(c.session.reference_bones)
+    assert vp.bones.data.n_cells == int((sk.parents >= 0).sum())
+    assert vp.joints.data.n_points + vp.nodes.data.n_points == sk.n_joints
+    assert "parts" in w.status_text() or "Rig built" in w.status_text()
+
+    # joints coloured by kind, over the mesh
+    img = vp.screenshot()
+    cam = vp.camera()
+    px, _ = cam.project(sk.positions)
+    for kind in ("junction", "boundary", "end"):
+        idx = [j for j in range(sk.n_joints) if sk.kinds[j] == kind]
+        if idx:
+            assert sum(colour_near(img, px[j], colors.JOINT_COLOURS[kind], radius=3)
+                       for j in idx) >= 0.6 * len(idx), kind
+
+    # a picture of the parts alone shows at least as many distinct colours as parts
+    for name in ("bones", "joints", "sketched_bones", "reference_bones", "strokes"):
+        w.display_panel.boxes[name].setChecked(False)
+    settle(qtbot)
+    img = vp.screenshot()
+    assert part_colours_seen(img, seg.count) >= seg.count
+    # the parts toggle brings back the plain mesh colour
+    w.display_panel.boxes["parts"].setChecked(False)
+    assert part_colours_seen(vp.screenshot(), seg.count) == 0
+
+
+def forearm_tip(window) -> int:
+    """The articulation joint nearest the left hand: the tip of the left forearm bone."""
+    sk = window.controller.session.rig.skeleton
+    wrist = MANNEQUIN_BONES["forearm_l"][1]
+    art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node" and sk.parents[j] >= 0]
+    return min(art, key=lambda j: np.linalg.norm(sk.positions[j] - wrist))
+
+
+def test_pose_drag_moves_that_limb_only_and_reset_restores(built, qtbot):
+    require_stage("skeletor_core.deform", "drag", "LaplacianDeformer", "posed_joints")
+    w = built
+    c = w.controller
+    vp = w.viewport
+    rest = np.array(c.session.mesh.vertices)
+    w.set_mode(Mode.POSE)
+    tip = forearm_tip(w)
+    sk = c.session.rig.skeleton
+    grab = bone_screen_point(w, tip, 0.7)
+    widget = vp.widget
+    g = QPoint(*np.round(to_widget(w, grab)).astype(int))
+    # hovering highlights the bone
+    QTest.mouseMove(widget, g)
+    settle(qtbot)
+    tool = vp.pose_handler
+    assert tool.hover_tip == tip
+    hover = colors.to_uint8(colors.BONE_HOVER_COLOUR)
+    rgb = vp.bones.data.cell_data["rgb"]
+    child = np.flatnonzero(sk.parents >= 0)
+    assert np.all(rgb[np.flatnonzero(child == tip)[0]] == hover)
+    # drag the hand upward by 120 pixels
+    QTest.mousePress(widget, Qt.LeftButton, Qt.NoModifier, g)
+    for k in range(1, 9):
+        QTest.mouseMove(widget, QPoint(g.x(), g.y() - 15 * k))
+        settle(qtbot, 1)
+    QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, QPoint(g.x(), g.y() - 120))
+    settle(qtbot)
+    assert c.session.is_posed and c.session.undo_label.startswith("Pose")
+    shown = vp.mesh_vertices()
+    moved = np.linalg.norm(shown - rest, axis=1)
+    wrist, elbow = MANNEQUIN_BONES["forearm_l"][1], MANNEQUIN_BONES["forearm_l"][0]
+    hand = np.linalg.norm(rest - wrist, axis=1) < 0.05
+    assert hand.sum() > 20 and np.median(moved[hand]) > 0.05
+    # the rest of the body (farther than 0.15 from the left arm) does not move
+    sh = MANNEQUIN_BONES["upper_arm_l"][0]
+    t = np.clip((rest - sh) @ (wrist - sh) / np.sum((wrist - sh) ** 2), 0.0, 1.0)
+    to_arm = np.linalg.norm(rest - (sh + t[:, None] * (wrist - sh)), axis=1)
+    others = to_arm > 0.15
+    assert others.sum() > 0.7 * len(rest)
+    assert np.abs(moved[others]).max() < 1e-6
+    # the posed joint moved toward the mouse: up on screen
+    cam = vp.camera()
+    before, _ = cam.project(sk.positions[[tip]])
+    after, _ = cam.project(c.posed_joints()[[tip]])
+    assert after[0, 1] < before[0, 1] - 30
+    assert elbow is not None
+    # reset pose restores the rest mesh exactly
+    w.act_reset_pose.trigger()
+    settle(qtbot)
+    np.testing.assert_array_equal(vp.mesh_vertices(), rest)
+    # and undo brings the pose back
+    w.act_undo.trigger()
+    settle(qtbot)
+    assert c.session.is_posed
+    assert np.abs(vp.mesh_vertices() - shown).max() < 1e-9
+
+
+def test_laplacian_toggle_changes_the_deformation_near_the_joint(built, qtbot):
+    require_stage("skeletor_core.deform", "drag", "LaplacianDeformer")
+    w = built
+    c = w.controller
+    tip = forearm_tip(w)
+    sk = c.session.rig.skeleton
+    root = sk.bone_root(tip)
+    c.begin_drag(tip)
+    target = sk.positions[root] + (sk.positions[tip] - sk.positions[root]) @ np.eye(3)[[1, 0, 2]]
+    c.drag_to(target)
+    c.end_drag()
+    w.set_mode(Mode.POSE)
+    with_lap = w.viewport.mesh_vertices()
+    w.act_laplacian.trigger()            # off: plain LBS
+    settle(qtbot)
+    lbs = w.viewport.mesh_vertices()
+    assert not c.laplacian
+    diff = np.linalg.norm(with_lap - lbs, axis=1)
+    assert diff.max() > 1e-4             # the correction does something...
+    assert np.count_nonzero(diff > 1e-9) < 0.2 * len(diff)   # ...near the joint only
+
+
+def test_session_saved_by_the_app_replays_with_skeletor_rig(make_studio, qtbot, tmp_path):
+    """Strokes drawn in the app, saved, replayed headless: the same skeleton."""
+    require_rig_stages()
+    from tests.app.conftest import draw_stroke, limb_pixels
+
+    w = make_studio()
+    c = w.controller
+    c.set_auto_update(False)
+    for name in ("spine", "head", "upper_arm_l", "forearm_l", "upper_arm_r", "forearm_r",
+                 "thigh_l", "shin_l", "thigh_r", "shin_r"):
+        a, b = MANNEQUIN_BONES[name]
+        draw_stroke(qtbot, w, limb_pixels(w, a, b))
+    c.build()
+    assert c.wait_for_build(120000)
+    settle(qtbot)
+    sk = c.session.rig.skeleton
+    path = tmp_path / "drawn.sketch.json"
+    assert w.save_sketch(str(path))
+    report = tmp_path / "report.json"
+    proc = subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(MANNEQUIN), "--sketch",
+                           str(path), "--report", str(report)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    joints = json.loads(report.read_text())["joints"]
+    assert len(joints) == sk.n_joints
+    np.testing.assert_allclose([j["position"] for j in joints], sk.positions, atol=2e-6)
+    assert [j["parent"] if j["parent"] is not None else -1 for j in joints] == sk.parents.tolist()
+    assert [j["kind"] for j in joints] == list(sk.kinds)
+
+
+def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
+    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
+    try:
+        from tests.gltf_validator import problems, require_validator, validate
+    except ImportError:
+        pytest.skip("the glTF validator check (tests/gltf_validator.py) has not landed yet")
+    require_validator()
+    w = built
+    plain = tmp_path / "rig.glb"
+    assert w.export_glb(str(plain))
+    assert plain.stat().st_size > 1000
+    # pose it, then export the pose as an animation
+    c = w.controller
+    tip = forearm_tip(w)
+    sk = c.session.rig.skeleton
+    c.begin_drag(tip)
+    c.drag_to(sk.positions[tip] + [0.0, 0.2, 0.0])
+    c.end_drag()
+    animated = tmp_path / "rig-anim.glb"
+    assert w.export_glb(str(animated), animate=True)
+    for summary in validate(plain, animated):
+        assert problems(summary) == [], summary
+    # the rigged file opens again to be posed
+    assert w.open_rigged(str(plain))
+    settle(qtbot)
+    s = w.controller.session
+    assert s.rig is not None and s.rig.skeleton.n_joints == sk.n_joints
+    w.set_mode(Mode.POSE)
+    assert w.controller.begin_drag(tip)
