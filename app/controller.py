@@ -52,7 +52,7 @@ class RigWorker(QtCore.QThread):
     """
 
     progressed = QtCore.Signal(str, float)
-    succeeded = QtCore.Signal(object, object, float)  # result, key, seconds
+    succeeded = QtCore.Signal(object, object, float, object)  # result, key, seconds, deformer
     failed = QtCore.Signal(str, object)                # message, key
 
     def __init__(self, mesh, sketch: SketchSession, params: Params, key, parent=None):
@@ -76,7 +76,17 @@ class RigWorker(QtCore.QThread):
             self.failed.emit(f"the rig could not be built ({type(exc).__name__}: {exc})",
                              self.key)
         else:
-            self.succeeded.emit(result, self.key, time.perf_counter() - t0)
+            seconds = time.perf_counter() - t0
+            self.succeeded.emit(result, self.key, seconds, self._deformer(result))
+
+    def _deformer(self, result):
+        """The posing solver of the new rig, made here so the first drag does not wait."""
+        try:
+            from skeletor_core.deform import LaplacianDeformer
+
+            return LaplacianDeformer(self.mesh, result.skeleton, result.weights, self.params)
+        except Exception:  # posing reports its own errors when it is used
+            return None
 
 
 class Controller(QtCore.QObject):
@@ -525,7 +535,7 @@ class Controller(QtCore.QObject):
         self.progress.emit("sketch", 0.0)
         worker.start()
 
-    def _built(self, result, key, seconds):
+    def _built(self, result, key, seconds, deformer=None):
         worker = self.sender()
         if worker is None or getattr(worker, "session", None) is not self.session:
             return
@@ -533,7 +543,8 @@ class Controller(QtCore.QObject):
         self.last_build_s = seconds
         if current:
             self._vertices = None
-            self._deformer = None
+            self._deformer = deformer
+            self._deformer_rig = result if deformer is not None else None
             seg = result.segmentation
             self.message.emit(
                 f"Rig built in {seconds:.2f} s: {seg.count} parts, "

@@ -110,21 +110,18 @@ def vertex_face_incidence(n_vertices: int, faces: np.ndarray):
                       shape=(n_vertices, len(f)))
 
 
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> np.ndarray:
-    """(V, 3) float32 area-weighted unit normals.
-
-    ``incidence`` (from :func:`vertex_face_incidence`) makes repeated calls on
-    one mesh fast (posing: every frame).
-    """
+def face_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) float32: each face's edge cross product (twice its area times its normal)."""
     v = np.asarray(vertices, dtype=np.float32)
     a = v[faces[:, 0]]
-    cross = np.cross(v[faces[:, 1]] - a, v[faces[:, 2]] - a)
-    if incidence is None:
-        incidence = vertex_face_incidence(len(v), faces)
-    acc = np.asarray(incidence @ cross, dtype=np.float32)
-    length = np.linalg.norm(acc, axis=1, keepdims=True)
-    np.divide(acc, length, out=acc, where=length > 0)
-    return acc
+    return np.cross(v[faces[:, 1]] - a, v[faces[:, 2]] - a)
+
+
+def normalise_rows(rows: np.ndarray) -> np.ndarray:
+    """Rows scaled to unit length (zero rows stay zero), float32."""
+    rows = np.asarray(rows, dtype=np.float32)
+    length = np.linalg.norm(rows, axis=1, keepdims=True)
+    return np.divide(rows, length, out=np.zeros_like(rows), where=length > 0)
 
 
 class _Layer:
@@ -386,15 +383,11 @@ class Viewport(QtCore.QObject):
     def set_mesh(self, mesh: Mesh, reset_view: bool = True) -> None:
         """Show a new mesh (rest positions); clears parts, bones and strokes."""
         self._mesh = mesh
-        poly = pv.PolyData.from_regular_faces(np.array(mesh.vertices), np.array(mesh.faces))
         self._incidence = vertex_face_incidence(mesh.n_vertices, mesh.faces)
-        normals = numpy_to_vtk(vertex_normals(mesh.vertices, mesh.faces, self._incidence),
-                               deep=True)
-        normals.SetName("Normals")
-        poly.GetPointData().SetNormals(normals)
-        self._poly = poly
-        self.surface.set_data(poly)
-        self.wireframe.set_data(poly)
+        self._shown = np.array(mesh.vertices, dtype=np.float64)
+        self._cross = face_cross(self._shown, mesh.faces)
+        self._normals = normalise_rows(np.asarray(self._incidence @ self._cross))
+        self._build_surface(None, 0)
         self._has_parts = False
         for layer in (self.strokes, self.sketched, self.reference, self.bones, self.joints,
                       self.nodes):
@@ -406,34 +399,83 @@ class Viewport(QtCore.QObject):
         else:
             self.render()
 
+    def _build_surface(self, face_labels, count: int) -> None:
+        """The surface's polydata, split along part boundaries when parts are coloured.
+
+        Part colours are per-vertex colours of a mesh whose vertices are
+        duplicated where parts meet, so each face is one solid colour.  (VTK's
+        per-cell colours rebuild the whole vertex buffer on every change of
+        the points, which halves the frame rate while posing.)  Normals are
+        those of the original mesh, so shading has no seams.
+        """
+        mesh = self._mesh
+        if face_labels is None:
+            index = np.arange(mesh.n_vertices)
+            faces = np.array(mesh.faces)
+            rgb = None
+        else:
+            labels = np.asarray(face_labels, dtype=np.int64)
+            corner_keys = mesh.faces * count + labels[:, None]
+            keys, inverse = np.unique(corner_keys.ravel(), return_inverse=True)
+            index = keys // count
+            faces = inverse.reshape(-1, 3)
+            rgb = colors.to_uint8(colors.palette(max(count, 1)))[keys % count]
+        self._index = index
+        poly = pv.PolyData.from_regular_faces(self._shown[index], faces)
+        arr = numpy_to_vtk(self._normals[index], deep=True)
+        arr.SetName("Normals")
+        poly.GetPointData().SetNormals(arr)
+        if rgb is not None:
+            poly.point_data["parts"] = rgb
+        self._poly = poly
+        self.surface.set_data(poly)
+        self.wireframe.set_data(poly)
+
     def set_vertices(self, vertices: np.ndarray, render: bool = True) -> None:
-        """Move the mesh's vertices (posing); normals follow."""
+        """Move the mesh's vertices (posing); normals follow.
+
+        Parameters
+        ----------
+        vertices : (V, 3) float64
+            In the mesh's vertex order.
+        """
+        vertices = np.asarray(vertices, dtype=np.float64)
+        faces = self._mesh.faces
+        moved = np.flatnonzero(np.any(vertices != self._shown, axis=1))
+        if len(moved) == 0:
+            if render:
+                self.render()
+            return
+        if len(moved) > len(vertices) // 3:
+            self._cross = face_cross(vertices, faces)
+            self._normals = normalise_rows(np.asarray(self._incidence @ self._cross))
+        else:
+            # posing moves a limb: only the normals around the moved vertices change
+            touched = np.unique(self._incidence[moved].indices)
+            self._cross[touched] = face_cross(vertices, faces[touched])
+            around = np.unique(faces[touched])
+            self._normals[around] = normalise_rows(
+                np.asarray(self._incidence[around] @ self._cross))
+        self._shown = vertices.copy()
         poly = self._poly
-        pts = poly.points
-        pts[:] = vertices
+        index = self._index
+        poly.points[:] = vertices[index]
         poly.GetPoints().Modified()
-        normals = vertex_normals(vertices, self._mesh.faces, self._incidence)
         arr = poly.GetPointData().GetNormals()
-        vtk_to_numpy(arr)[:] = normals
+        vtk_to_numpy(arr)[:] = self._normals[index]
         arr.Modified()
         poly.Modified()
         if render:
             self.render()
 
     def mesh_vertices(self) -> np.ndarray:
-        """(V, 3) float64: the vertex positions shown."""
-        return np.array(self._poly.points, dtype=np.float64)
+        """(V, 3) float64: the vertex positions shown, in the mesh's order."""
+        return self._shown.copy()
 
     def set_parts(self, face_labels, count: int) -> None:
         """Colour faces by part (``None`` to clear)."""
-        if face_labels is None:
-            self._has_parts = False
-            if "parts" in self._poly.cell_data:
-                del self._poly.cell_data["parts"]
-        else:
-            rgb = colors.to_uint8(colors.palette(max(count, 1)))[np.asarray(face_labels)]
-            self._poly.cell_data["parts"] = rgb
-            self._has_parts = True
+        self._has_parts = face_labels is not None
+        self._build_surface(face_labels, count)
         self._apply_visibility()
         self.render()
 
@@ -537,7 +579,7 @@ class Viewport(QtCore.QObject):
         if parts:
             self.surface.mapper.SetScalarVisibility(True)
             self.surface.mapper.SetColorModeToDirectScalars()
-            self.surface.mapper.SetScalarModeToUseCellFieldData()
+            self.surface.mapper.SetScalarModeToUsePointFieldData()
             self.surface.mapper.SelectColorArray("parts")
         else:
             self.surface.mapper.SetScalarVisibility(False)

@@ -236,3 +236,28 @@ def test_error_box_does_not_block(studio, qtbot):
     assert studio.mode == Mode.NAVIGATE
     studio.error_box.close()
     assert isinstance(studio.error_box, QMessageBox)
+
+
+def test_moving_some_vertices_updates_their_normals_like_a_full_recompute(studio):
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    from app.viewport import face_cross, normalise_rows, vertex_face_incidence
+
+    vp = studio.viewport
+    mesh = studio.controller.session.mesh
+    v = np.array(mesh.vertices)
+    arm = v[:, 0] > 0.45                      # the left forearm and hand
+    c, s = np.cos(0.6), np.sin(0.6)
+    pivot = np.array([0.45, 1.0, 0.0])
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    v[arm] = (v[arm] - pivot) @ rot.T + pivot
+    vp.set_vertices(v)
+    inc = vertex_face_incidence(mesh.n_vertices, mesh.faces)
+    full = normalise_rows(np.asarray(inc @ face_cross(v, mesh.faces)))
+    shown = vtk_to_numpy(vp._poly.GetPointData().GetNormals())
+    np.testing.assert_allclose(shown, full[vp._index], atol=1e-5)
+    np.testing.assert_array_equal(vp.mesh_vertices(), v)
+    vp.set_vertices(mesh.vertices)            # back: the rest normals
+    rest = normalise_rows(np.asarray(inc @ face_cross(mesh.vertices, mesh.faces)))
+    np.testing.assert_allclose(vtk_to_numpy(vp._poly.GetPointData().GetNormals()),
+                               rest[vp._index], atol=1e-5)
