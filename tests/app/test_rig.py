@@ -251,3 +251,58 @@ def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
     assert s.rig is not None and s.rig.skeleton.n_joints == sk.n_joints
     w.set_mode(Mode.POSE)
     assert w.controller.begin_drag(tip)
+
+
+def test_the_rig_follows_each_stroke_when_asked(make_studio, qtbot):
+    require_rig_stages()
+    from tests.app.conftest import draw_stroke, limb_pixels
+
+    w = make_studio()
+    c = w.controller
+    assert c.auto_update and w.auto_box.isChecked()
+    for name in ("spine", "thigh_l", "thigh_r"):
+        a, b = MANNEQUIN_BONES[name]
+        draw_stroke(qtbot, w, limb_pixels(w, a, b))
+    # builds asked for while one runs are merged: the last one is for all three strokes
+    assert c.is_building or c.session.rig_is_current
+    assert c.wait_for_build(120000)
+    settle(qtbot)
+    assert c.session.rig_is_current
+    assert c.session.rig.segmentation.count == 3
+    assert w.viewport.bones.data.n_cells > 0
+
+
+def test_reset_bone_on_the_highlighted_bone(built, qtbot):
+    require_stage("skeletor_core.deform", "drag", "reset_bone")
+    w = built
+    c = w.controller
+    tip = forearm_tip(w)
+    sk = c.session.rig.skeleton
+    c.begin_drag(tip)
+    c.drag_to(sk.positions[tip] + [0.0, 0.25, 0.0])
+    c.end_drag()
+    w.set_mode(Mode.POSE)
+    settle(qtbot)
+    QTest.mouseMove(w.viewport.widget,
+                    QPoint(*np.round(to_widget(w, bone_screen_point(w, tip, 0.6))).astype(int)))
+    settle(qtbot)
+    assert w.viewport.pose_handler.hover_tip == tip
+    w.act_reset_bone.trigger()
+    settle(qtbot)
+    assert not c.session.is_posed
+    np.testing.assert_allclose(w.viewport.mesh_vertices(), c.session.mesh.vertices, atol=1e-9)
+    assert c.session.undo_label.startswith("Reset")
+
+
+def test_drop_a_sketch_session_opens_it_with_its_mesh(studio, qtbot):
+    require_rig_stages()
+    from PySide6.QtCore import QMimeData, QPointF, QUrl
+    from PySide6.QtGui import QDropEvent
+
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(MANNEQUIN_SESSION))])
+    ev = QDropEvent(QPointF(20, 20), Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier)
+    studio.dropEvent(ev)
+    qtbot.waitUntil(lambda: studio.controller.session.n_strokes == 10, timeout=5000)
+    assert studio.controller.session_path == str(MANNEQUIN_SESSION)
+    assert studio.controller.wait_for_build(120000)

@@ -120,3 +120,90 @@ def test_stroke_list_select_delete_clear(studio, qtbot):
     assert c.session.n_strokes == 0 and panel.empty.isVisible()
     studio.act_undo.trigger()
     assert c.session.n_strokes == 1
+
+
+def test_build_with_only_missed_strokes_says_why(studio, qtbot):
+    c = studio.controller
+    w, h = studio.viewport.render_window.GetSize()
+    pts = np.column_stack([np.linspace(0.02 * w, 0.15 * w, 20), np.full(20, 0.05 * h)])
+    draw_stroke(qtbot, studio, pts)
+    studio.act_build.trigger()
+    settle(qtbot)
+    assert not c.is_building
+    assert "no stroke hit" in studio.status_text()
+    # and the window goes on: a stroke on the model works
+    a, b = MANNEQUIN_BONES["thigh_l"]
+    c.set_auto_update(False)
+    draw_stroke(qtbot, studio, limb_pixels(studio, a, b))
+    assert c.session.hit == (False, True)
+
+
+DPR_SCRIPT = r"""
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from PySide6 import QtWidgets
+from PySide6.QtCore import QPoint, Qt
+from PySide6.QtTest import QTest
+app = QtWidgets.QApplication(sys.argv[:1])
+from app.main import make_window
+from app.settings import Settings
+w = make_window(settings=Settings(sys.argv[2]))
+w.resize(900, 700)
+w.show()
+for _ in range(50):
+    app.processEvents()
+w.viewport.reset_view()
+app.processEvents()
+vp = w.viewport
+c = w.controller
+c.set_auto_update(False)
+dpr = vp.device_pixel_ratio
+a, b = np.array(json.loads(sys.argv[3]))
+t = np.linspace(0, 1, 12)[:, None]
+px, _ = vp.camera().project(a + t * (b - a))
+pts = [QPoint(int(round(x / dpr)), int(round(y / dpr))) for x, y in px]
+QTest.mouseMove(vp.widget, pts[0])
+QTest.mousePress(vp.widget, Qt.LeftButton, Qt.NoModifier, pts[0])
+for p in pts[1:]:
+    QTest.mouseMove(vp.widget, p)
+QTest.mouseRelease(vp.widget, Qt.LeftButton, Qt.NoModifier, pts[-1])
+app.processEvents()
+s = c.session
+bones = s.stroke_bones(0) if s.n_strokes else []
+out = {"dpr": dpr, "widget": [vp.widget.width(), vp.widget.height()],
+       "render_window": list(vp.render_window.GetSize()),
+       "camera_size": list(s.strokes[0].camera.window_size) if s.n_strokes else None,
+       "first_point": s.strokes[0].points[0].tolist() if s.n_strokes else None,
+       "expected_first": [float(pts[0].x() * dpr), float(pts[0].y() * dpr)],
+       "bone_mid_distance": float(np.linalg.norm(bones[0].points - (a + b) / 2, axis=1).min())
+       if bones else None}
+print(json.dumps(out))
+w.ask = lambda *a: QtWidgets.QMessageBox.StandardButton.Discard
+w.close()
+import shiboken6
+shiboken6.delete(app)
+"""
+
+
+def test_strokes_are_recorded_in_render_window_pixels_at_device_pixel_ratio_2(tmp_path):
+    """With a 2x screen scale the camera's window_size and the points are device pixels."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    a, b = MANNEQUIN_BONES["thigh_r"]
+    env = dict(os.environ, QT_SCALE_FACTOR="2", QT_QPA_PLATFORM="xcb")
+    proc = subprocess.run([sys.executable, "-c", DPR_SCRIPT, str(ROOT), str(tmp_path),
+                           json.dumps([a.tolist(), b.tolist()])], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["dpr"] == 2.0
+    assert out["render_window"] == [2 * out["widget"][0], 2 * out["widget"][1]]
+    assert out["camera_size"] == out["render_window"]
+    np.testing.assert_allclose(out["first_point"], out["expected_first"], atol=1.0)
+    assert out["bone_mid_distance"] is not None and out["bone_mid_distance"] < 0.05
