@@ -269,7 +269,9 @@ class Controller(QtCore.QObject):
         mesh = rigged.mesh
         rig = ImportedRig(mesh=mesh, skeleton=rigged.skeleton, weights=rigged.weights,
                           segmentation=getattr(rigged, "segmentation", None))
-        self._replace(Session(mesh, rig=rig), path, None)
+        # a file with an animation opens in the pose it ends in
+        self._replace(Session(mesh, rig=rig, pose=getattr(rigged, "pose", None)), path, None)
+        self._update_pose_vertices()
         self.message.emit(f"Opened the rig in {os.path.basename(path)}: "
                           f"{rigged.skeleton.n_joints} joints; switch to Pose mode (P) to "
                           "pose it", "info")
@@ -308,9 +310,18 @@ class Controller(QtCore.QObject):
         if animate and pose is None:
             raise SkeletorError("the rig is in its rest pose: pose it first (Pose mode) to "
                                 "export an animation")
+        # without the animation, a pose is baked in as shown (with the Laplacian
+        # correction when it is on); with it, the rest pose and a clip to the pose
+        baked = None if (animate or pose is None) else self._deform(pose)
         export_glb(path, self.session.mesh, rig.skeleton, rig.weights,
-                   segmentation=rig.segmentation, pose=pose, animate=animate)
-        extra = " with the pose as an animation" if animate else ""
+                   segmentation=rig.segmentation, pose=pose, animate=animate,
+                   posed_vertices=baked)
+        if animate:
+            extra = " with an animation from rest to the pose"
+        elif pose is not None:
+            extra = " in the current pose"
+        else:
+            extra = ""
         self.message.emit(f"Exported the rig to {os.path.basename(path)}{extra}", "info")
         return True
 

@@ -98,6 +98,8 @@ class Session:
         the saved state, so the session starts unmodified.
     rig : RigResult or ImportedRig, optional
         A rig to start with (e.g. read from a rigged glTF).
+    pose : Pose, optional
+        The pose of ``rig`` to start in (a glTF's animation end pose).
 
     Notes
     -----
@@ -106,7 +108,8 @@ class Session:
     it re-projects the strokes and makes the rig out of date.
     """
 
-    def __init__(self, mesh: Mesh, params: Params | None = None, strokes=(), rig=None):
+    def __init__(self, mesh: Mesh, params: Params | None = None, strokes=(), rig=None,
+                 pose: Pose | None = None):
         if not isinstance(mesh, Mesh):
             raise TypeError(f"mesh must be a skeletor_core.types.Mesh, got {type(mesh).__name__}")
         self.mesh = mesh
@@ -120,7 +123,13 @@ class Session:
         self._rig = None                       # the rig shown and posed (may be out of date)
         self._imported = rig
         strokes = tuple(self._check_stroke(s, f"strokes[{i}]") for i, s in enumerate(strokes))
-        entry = HistoryEntry(tuple((next(self._ids), s) for s in strokes), None, None, "Open")
+        if pose is not None:
+            if rig is None:
+                raise ValueError("pose needs the rig it belongs to (rig=...)")
+            if not isinstance(pose, Pose) or pose.rotations.shape[0] != rig.skeleton.n_joints:
+                raise ValueError(f"pose must be a Pose with {rig.skeleton.n_joints} rotations")
+        entry = HistoryEntry(tuple((next(self._ids), s) for s in strokes), pose,
+                             rig if pose is not None else None, "Open")
         self._history = [entry]
         self._index = 0
         self._saved = entry.strokes

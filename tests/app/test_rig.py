@@ -240,17 +240,27 @@ def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
     c.begin_drag(tip)
     c.drag_to(sk.positions[tip] + [0.0, 0.2, 0.0])
     c.end_drag()
+    posed_tip = c.posed_joints()[tip]
+    baked = tmp_path / "rig-posed.glb"
+    assert w.export_glb(str(baked))
+    assert "current pose" in w.status_text()
     animated = tmp_path / "rig-anim.glb"
     assert w.export_glb(str(animated), animate=True)
-    for summary in validate(plain, animated):
+    for summary in validate(plain, baked, animated):
         assert problems(summary) == [], summary
-    # the rigged file opens again to be posed
-    assert w.open_rigged(str(plain))
+    # the rigged file opens again to be posed, in the pose its animation ends in
+    assert w.open_rigged(str(animated))
     settle(qtbot)
     s = w.controller.session
     assert s.rig is not None and s.rig.skeleton.n_joints == sk.n_joints
+    assert s.is_posed
+    np.testing.assert_allclose(w.controller.posed_joints()[tip], posed_tip, atol=1e-4)
     w.set_mode(Mode.POSE)
     assert w.controller.begin_drag(tip)
+    w.controller.drag_to(sk.positions[tip] + [0.0, -0.2, 0.0])
+    w.controller.end_drag()
+    settle(qtbot)
+    assert np.abs(w.viewport.mesh_vertices() - s.mesh.vertices).max() > 0.01
 
 
 def test_the_rig_follows_each_stroke_when_asked(make_studio, qtbot):
