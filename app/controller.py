@@ -89,6 +89,25 @@ class RigWorker(QtCore.QThread):
             return None
 
 
+class WarmUp(QtCore.QThread):
+    """Builds a new mesh's ray engine and caches off the GUI thread, so the first
+    stroke is as quick as the next ones (:func:`skeletor_core.sketch.prepare_mesh`)."""
+
+    def __init__(self, mesh, parent=None):
+        super().__init__(parent)
+        self.mesh = mesh
+
+    def run(self):
+        try:
+            from skeletor_core.sketch import prepare_mesh
+        except ImportError:
+            return
+        try:
+            prepare_mesh(self.mesh)
+        except Exception:  # never needed for correctness: the first stroke builds it
+            traceback.print_exc()
+
+
 class Controller(QtCore.QObject):
     """Owns the session, the worker thread, autosave and the signals of the app.
 
@@ -137,6 +156,7 @@ class Controller(QtCore.QObject):
         self._vertices = None           # deformed vertices, None = rest
         self._deformer = None
         self._deformer_rig = None
+        self._warmups = []
 
     # ------------------------------------------------------------------ helpers
     def _guard(self, what: str, fn, *args, dialog: bool = True, **kwargs):
@@ -200,6 +220,11 @@ class Controller(QtCore.QObject):
         self._vertices = None
         self._deformer = None
         self._deformer_rig = None
+        warm = WarmUp(session.mesh, self)
+        warm.finished.connect(lambda w=warm: self._warmups.remove(w) if w in self._warmups
+                              else None)
+        self._warmups.append(warm)
+        warm.start()
         self.session_replaced.emit()
         self.state_changed.emit()
 
@@ -606,6 +631,8 @@ class Controller(QtCore.QObject):
         worker = self._worker
         if worker is not None:
             worker.wait(30000)
+        for warm in list(self._warmups):
+            warm.wait(30000)
 
     # ------------------------------------------------------------------ pose
     def set_laplacian(self, on: bool) -> None:
