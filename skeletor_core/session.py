@@ -34,10 +34,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .errors import SkeletorError
-from .params import Params
+from .params import DeformParams, Params
 from .types import Mesh, Pose, SketchSession, Stroke
 
 __all__ = ["Session", "HistoryEntry", "ImportedRig"]
+
+#: Parameter groups that change a stroke's sketched bones (the rest act later).
+_PROJECTION_GROUPS = ("projection", "smoothing", "topology")
 
 #: How many edits the undo history keeps.
 HISTORY_LIMIT = 500
@@ -337,14 +340,18 @@ class Session:
             raise TypeError(f"params must be a Params, got {type(params).__name__}")
         if params == self._params:
             return
-        self._params = params
-        self._bones.clear()
+        old, self._params = self._params, params
+        if any(getattr(old, g) != getattr(params, g) for g in _PROJECTION_GROUPS):
+            self._bones.clear()
         self._sync_rig()
 
     # --------------------------------------------------------------- rig
     def rig_key(self) -> tuple:
-        """A hashable key of what a rig is built from: the strokes and the parameters."""
-        return (self.stroke_ids, self._params)
+        """A hashable key of what a rig is built from: the strokes and the parameters.
+
+        Posing parameters (``params.deform``) are left out: they do not change the rig.
+        """
+        return (self.stroke_ids, replace(self._params, deform=DeformParams()))
 
     def sketch_session(self, session_path=None, mesh_path=None) -> SketchSession:
         """The strokes as a :class:`SketchSession` (the shared file format).

@@ -146,6 +146,10 @@ def test_params_reproject_and_outdate_the_rig(cylinder, tube_rig):
     assert after[0] is not before[0]  # re-projected with the new resampling
     s.set_params(Params())
     assert same_bones(s.sketched_bones, before)
+    # posing parameters leave the rig current and the bones as they were
+    kept = s.sketched_bones
+    s.set_params(with_value(Params(), "deform", "laplacian", "uniform"))
+    assert s.rig_is_current and s.sketched_bones[0] is kept[0]
 
 
 def test_undo_brings_back_the_rig_of_the_earlier_strokes(cylinder, tube_rig):
