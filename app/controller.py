@@ -20,6 +20,7 @@ import os
 import sys
 import time
 import traceback
+
 import numpy as np
 from PySide6 import QtCore
 
@@ -71,7 +72,7 @@ class RigWorker(QtCore.QThread):
                          progress=lambda stage, frac: self.progressed.emit(stage, float(frac)))
         except SkeletorError as exc:
             self.failed.emit(str(exc), self.key)
-        except Exception as exc:  # a bug in a stage: say so, keep the window alive
+        except Exception as exc:  # noqa: BLE001 (a bug in a stage: say so, keep the window)
             traceback.print_exc()
             self.failed.emit(f"the rig could not be built ({type(exc).__name__}: {exc})",
                              self.key)
@@ -85,7 +86,7 @@ class RigWorker(QtCore.QThread):
             from skeletor_core.deform import LaplacianDeformer
 
             return LaplacianDeformer(self.mesh, result.skeleton, result.weights, self.params)
-        except Exception:  # posing reports its own errors when it is used
+        except Exception:  # noqa: BLE001 (posing reports its own errors when used)
             return None
 
 
@@ -104,7 +105,7 @@ class WarmUp(QtCore.QThread):
             return
         try:
             prepare_mesh(self.mesh)
-        except Exception:  # never needed for correctness: the first stroke builds it
+        except Exception:  # noqa: BLE001 (only a warm-up: the first stroke builds it)
             traceback.print_exc()
 
 
@@ -168,7 +169,7 @@ class Controller(QtCore.QObject):
             self.message.emit(f"Could not {what}: {text}", "error")
             if dialog:
                 self.failed.emit(f"Could not {what}", text)
-        except Exception as exc:  # a bug: report it in plain words and keep going
+        except Exception as exc:  # noqa: BLE001 (a bug: say it in plain words, go on)
             traceback.print_exc(file=sys.stderr)
             text = f"unexpected error ({type(exc).__name__}: {exc})"
             self.message.emit(f"Could not {what}: {text}", "error")
@@ -319,8 +320,8 @@ class Controller(QtCore.QObject):
             from pygltflib import GLTF2
 
             return bool(GLTF2().load(path).skins)
-        except Exception:
-            return False  # let the mesh loader say what is wrong with the file
+        except Exception:  # noqa: BLE001 (the mesh loader then says what is wrong)
+            return False
 
     def export_glb(self, path: str, animate: bool = False) -> bool:
         """Export the rig as binary glTF, with the pose as an animation if asked."""

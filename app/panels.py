@@ -36,7 +36,7 @@ _LABELS = {
 
 def _swatch(rgb) -> QtGui.QIcon:
     pix = QtGui.QPixmap(12, 12)
-    r, g, b = (int(round(255 * c)) for c in rgb)
+    r, g, b = (round(255 * c) for c in rgb)
     pix.fill(QtGui.QColor(r, g, b))
     return QtGui.QIcon(pix)
 
@@ -80,10 +80,10 @@ class StrokePanel(QtWidgets.QWidget):
         shortcut.activated.connect(self._delete)
         self.set_strokes([])
 
-    def sizeHint(self):  # noqa: N802: the same with or without strokes, so the view keeps its size
+    def sizeHint(self):  # the same with or without strokes, so the view keeps its size
         return QtCore.QSize(240, 420)
 
-    def minimumSizeHint(self):  # noqa: N802
+    def minimumSizeHint(self):
         return QtCore.QSize(200, 200)
 
     def set_strokes(self, rows) -> None:

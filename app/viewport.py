@@ -30,9 +30,9 @@ import time
 
 import numpy as np
 import pyvista as pv
-from pyvistaqt import QtInteractor
 from PySide6 import QtCore, QtGui
 from PySide6.QtCore import QEvent, Qt
+from pyvistaqt import QtInteractor
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkRenderingCore import (
     vtkActor,
@@ -373,7 +373,7 @@ class Viewport(QtCore.QObject):
         """Software OpenGL (llvmpipe, a virtual display): drop multisampling, 3x faster."""
         try:
             caps = self.render_window.ReportCapabilities() or ""
-        except Exception:  # not every backend reports
+        except Exception:  # noqa: BLE001 (not every backend reports)
             caps = ""
         self.software_gl = any(k in caps.lower() for k in ("llvmpipe", "softpipe", "swrast"))
         if self.software_gl and self.render_window.GetMultiSamples() > 0:
@@ -632,7 +632,7 @@ class Viewport(QtCore.QObject):
             self._set_live(None)
 
     # ------------------------------------------------------------------ events
-    def eventFilter(self, obj, ev):  # noqa: N802 (Qt naming)
+    def eventFilter(self, obj, ev):
         if obj is not self.widget:
             return False
         t = ev.type()

@@ -59,7 +59,7 @@ class PoseTool:
 
     TOLERANCE_PX = 10.0
 
-    def __init__(self, window: "MainWindow"):
+    def __init__(self, window: MainWindow):
         self.window = window
         self.hover_tip: int | None = None
         self.active: dict | None = None
@@ -550,15 +550,15 @@ class MainWindow(QtWidgets.QMainWindow):
         self._refresh_recent()
 
     # -- drag and drop ------------------------------------------------------------
-    def dragEnterEvent(self, ev):  # noqa: N802
+    def dragEnterEvent(self, ev):
         if any(u.isLocalFile() for u in ev.mimeData().urls()):
             ev.acceptProposedAction()
 
-    def dragMoveEvent(self, ev):  # noqa: N802
+    def dragMoveEvent(self, ev):
         if ev.mimeData().hasUrls():
             ev.acceptProposedAction()
 
-    def dropEvent(self, ev):  # noqa: N802
+    def dropEvent(self, ev):
         paths = [u.toLocalFile() for u in ev.mimeData().urls() if u.isLocalFile()]
         if not paths:
             return
@@ -567,7 +567,7 @@ class MainWindow(QtWidgets.QMainWindow):
         sessions = [p for p in paths if p.lower().endswith(".json")]
         QtCore.QTimer.singleShot(0, lambda p=(sessions or paths)[0]: self.open_path(p))
 
-    def showEvent(self, ev):  # noqa: N802
+    def showEvent(self, ev):
         super().showEvent(ev)
         if not getattr(self, "_fitted", False):
             self._fitted = True
@@ -575,7 +575,7 @@ class MainWindow(QtWidgets.QMainWindow):
             QtCore.QTimer.singleShot(0, self.viewport.reset_view)
 
     # -- closing ------------------------------------------------------------------------
-    def closeEvent(self, ev):  # noqa: N802
+    def closeEvent(self, ev):
         if not self.maybe_save():
             ev.ignore()
             return
@@ -632,7 +632,7 @@ class MainWindow(QtWidgets.QMainWindow):
         live = {id(s) for s in strokes}
         for k in [k for k in self._painted if k not in live]:
             del self._painted[k]
-        selected = set(i for i in self._selected_strokes if i < len(strokes))
+        selected = {i for i in self._selected_strokes if i < len(strokes)}
         sketched = session.sketched_bones
         reference = session.reference_bones
         cluster = session.cluster_of()
@@ -728,7 +728,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.progress_bar.setValue(0)
 
     def _on_progress(self, stage: str, fraction: float):
-        self.progress_bar.setValue(int(round(100 * fraction)))
+        self.progress_bar.setValue(round(100 * fraction))
         if stage != "done":
             self.progress_bar.setFormat(f"{stage.capitalize()}: %p%")
 

@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from xdisplay import ensure_display, stop_display  # noqa: E402
+from xdisplay import ensure_display, stop_display
 
 LIMBS = ("spine", "head", "upper_arm_l", "forearm_l", "upper_arm_r", "forearm_r", "thigh_l",
          "shin_l", "thigh_r", "shin_r")
@@ -71,7 +71,7 @@ class Events:
         from PySide6.QtCore import QPoint
 
         p = np.asarray(pixel, float) / self.vp.device_pixel_ratio
-        return QPoint(int(round(p[0])), int(round(p[1])))
+        return QPoint(round(p[0]), round(p[1]))
 
 
 def limb_pixels(window, a, b, n=20):
@@ -129,7 +129,7 @@ def bench_launch(runs: int) -> dict:
         env = dict(os.environ, SKELETOR_STUDIO_HOME=tempfile.mkdtemp(prefix="bench-launch-"))
         t0 = time.time()
         out = subprocess.run([sys.executable, "-c", CHILD, repr(t0), str(ROOT)], cwd=ROOT,
-                             env=env, capture_output=True, text=True, timeout=120)
+                             env=env, capture_output=True, text=True, timeout=120, check=False)
         if out.returncode != 0:
             raise RuntimeError(out.stderr[-2000:])
         total, imp, win = (float(x) for x in out.stdout.split()[-3:])
@@ -196,7 +196,7 @@ def bench_pose(app, mm, vertices: int, steps: int = 60) -> dict:
     w.set_mode(Mode.POSE)
     ev = Events(app, w)
     sk = c.session.rig.skeleton
-    bones = dict((n, (np.array(p[0]), np.array(p[-1]))) for n, p in mm.bones())
+    bones = {n: (np.array(p[0]), np.array(p[-1])) for n, p in mm.bones()}
     art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node" and sk.parents[j] >= 0]
     tip = min(art, key=lambda j: np.linalg.norm(sk.positions[j] - bones["forearm_l"][1]))
     results = {"vertices": mesh.n_vertices, "faces": mesh.n_faces, "build_s": build_s,
@@ -277,7 +277,7 @@ def run(args) -> dict:
     from PySide6 import QtWidgets
 
     mm = make_mannequin_module()
-    bones = dict((n, (np.array(p[0]), np.array(p[-1]))) for n, p in mm.bones())
+    bones = {n: (np.array(p[0]), np.array(p[-1])) for n, p in mm.bones()}
     launch = bench_launch(args.runs)
     print(f"launch to interactive window: {launch['launch_s']:.2f} s median of {args.runs} "
           f"(Qt up {launch['qt_up_s']:.2f} s, window and mesh made "

@@ -29,7 +29,7 @@ from __future__ import annotations
 import itertools
 import os
 from collections import OrderedDict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -37,7 +37,7 @@ from .errors import SkeletorError
 from .params import DeformParams, Params
 from .types import Mesh, Pose, SketchSession, Stroke
 
-__all__ = ["Session", "HistoryEntry", "ImportedRig"]
+__all__ = ["HistoryEntry", "ImportedRig", "Session"]
 
 #: Parameter groups that change a stroke's sketched bones (the rest act later).
 _PROJECTION_GROUPS = ("projection", "smoothing", "topology")
@@ -82,10 +82,10 @@ class ImportedRig:
     skeleton: object
     weights: object
     segmentation: object = None
-    session: SketchSession = SketchSession()
+    session: SketchSession = field(default_factory=SketchSession)
     analysis: object = None
-    metrics: dict = None
-    timings_s: dict = None
+    metrics: dict = field(default_factory=dict)
+    timings_s: dict = field(default_factory=dict)
 
 
 class Session:

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from xdisplay import ensure_display, stop_display  # noqa: E402
+from xdisplay import ensure_display, stop_display
 
 STROKES = ("spine", "head", "upper_arm_l", "forearm_l", "upper_arm_r", "forearm_r",
            "thigh_l", "shin_l", "thigh_r", "shin_r")
@@ -59,7 +59,7 @@ class Driver:
         from PySide6.QtCore import QPoint
 
         p = np.asarray(pixel, float) / self.window.viewport.device_pixel_ratio
-        return QPoint(int(round(p[0])), int(round(p[1])))
+        return QPoint(round(p[0]), round(p[1]))
 
     def limb(self, a, b, n: int = 24, wobble: float = 1.5, seed: int = 0):
         t = np.linspace(0.0, 1.0, n)[:, None]

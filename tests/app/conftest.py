@@ -176,7 +176,7 @@ def draw_stroke(qtbot, window, pixels, button=None):
 
     button = button or Qt.LeftButton
     widget = window.viewport.widget
-    pts = [QPoint(int(round(x)), int(round(y))) for x, y in to_widget(window, pixels)]
+    pts = [QPoint(round(x), round(y)) for x, y in to_widget(window, pixels)]
     QTest.mouseMove(widget, pts[0])
     QTest.mousePress(widget, button, Qt.NoModifier, pts[0])
     for p in pts[1:]:
@@ -214,7 +214,7 @@ MANNEQUIN_BONES = _mannequin_bones()
 def colour_near(img, pixel, rgb, radius: int = 4, tol: float = 0.08) -> bool:
     """Whether a pixel of hue ``rgb`` (any shade of it) is within ``radius`` of ``pixel``."""
     h, w, _ = img.shape
-    x, y = int(round(pixel[0])), int(round(pixel[1]))
+    x, y = round(pixel[0]), round(pixel[1])
     patch = img[max(0, y - radius): min(h, y + radius + 1),
                 max(0, x - radius): min(w, x + radius + 1)].reshape(-1, 3).astype(float)
     return bool(np.any(chroma_distance(patch, rgb) < tol))

@@ -9,8 +9,14 @@ import pytest
 from PySide6.QtWidgets import QMessageBox
 
 from skeletor_core.io import read_sketch
-from tests.app.conftest import (MANNEQUIN, MANNEQUIN_BONES, MANNEQUIN_SESSION, draw_stroke,
-                                limb_pixels, settle)
+from tests.app.conftest import (
+    MANNEQUIN,
+    MANNEQUIN_BONES,
+    MANNEQUIN_SESSION,
+    draw_stroke,
+    limb_pixels,
+    settle,
+)
 
 pytestmark = pytest.mark.gui
 
@@ -60,7 +66,8 @@ def test_autosave_and_recovery_after_a_crash(make_studio, qtbot, studio_home):
     draw_limbs(qtbot, w, ["thigh_l", "thigh_r"])
     auto = w.controller.autosave_file()
     assert auto and os.path.isfile(auto)
-    data = json.loads(open(auto).read())
+    with open(auto, encoding="utf-8") as fh:
+        data = json.load(fh)
     assert data["format"] == "skeletor-sketch/1" and len(data["strokes"]) == 2
     assert os.path.abspath(data["mesh"]) == str(MANNEQUIN)
     strokes = w.controller.session.strokes

@@ -14,8 +14,16 @@ from PySide6.QtTest import QTest
 from app import colors
 from app.viewport import Mode
 from app.window import bone_screen_point
-from tests.app.conftest import (MANNEQUIN, MANNEQUIN_BONES, MANNEQUIN_SESSION, chroma_distance,
-                                colour_near, require_stage, settle, to_widget)
+from tests.app.conftest import (
+    MANNEQUIN,
+    MANNEQUIN_BONES,
+    MANNEQUIN_SESSION,
+    chroma_distance,
+    colour_near,
+    require_stage,
+    settle,
+    to_widget,
+)
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.gui
@@ -213,7 +221,7 @@ def test_session_saved_by_the_app_replays_with_skeletor_rig(make_studio, qtbot, 
     report = tmp_path / "report.json"
     proc = subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(MANNEQUIN), "--sketch",
                            str(path), "--report", str(report)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+                          text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr
     joints = json.loads(report.read_text())["joints"]
     assert len(joints) == sk.n_joints

@@ -22,7 +22,7 @@ def test_painted_stroke_lies_on_the_front_surface(cylinder):
 
 def test_painted_stroke_breaks_where_rays_miss(cylinder):
     cam = camera_looking_at((0, 0, 0), distance=5.0, parallel_scale=1.5)
-    w, h = cam.window_size
+    w, _ = cam.window_size
     px, _ = cam.project(np.array([[0, -0.5, 0], [0, 0.5, 0]]))
     # across the tube: left of it, over it, right of it
     pts = np.column_stack([np.linspace(w * 0.2, w * 0.8, 60), np.full(60, px[0, 1])])

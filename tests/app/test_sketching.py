@@ -199,7 +199,7 @@ def test_strokes_are_recorded_in_render_window_pixels_at_device_pixel_ratio_2(tm
     env = dict(os.environ, QT_SCALE_FACTOR="2", QT_QPA_PLATFORM="xcb")
     proc = subprocess.run([sys.executable, "-c", DPR_SCRIPT, str(ROOT), str(tmp_path),
                            json.dumps([a.tolist(), b.tolist()])], env=env, cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["dpr"] == 2.0

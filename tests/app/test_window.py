@@ -94,8 +94,9 @@ def test_recorded_camera_projects_like_vtk(studio, parallel):
 
 
 def test_device_pixel_ratio_scales_points_and_window_size():
-    from app.viewport import camera_from_vtk, event_pixels
     from vtkmodules.vtkRenderingCore import vtkCamera
+
+    from app.viewport import camera_from_vtk, event_pixels
 
     np.testing.assert_allclose(event_pixels(QPointF(100.5, 40.0), 2.0), [201.0, 80.0])
     cam = camera_from_vtk(vtkCamera(), (1600, 1200))
@@ -117,7 +118,7 @@ def test_live_stroke_is_drawn_as_overlay_while_dragging(studio, qtbot):
     live = vp.live_stroke()
     assert live is not None and len(live) >= 20
     during = vp.screenshot()
-    row = int(round(0.1 * h))
+    row = round(0.1 * h)
     band = during[row - 2: row + 3, int(0.25 * w): int(0.75 * w)].astype(float) / 255
     yellow = np.abs(band - np.array(colors.LIVE_STROKE_COLOUR)).max(axis=2) < 0.2
     assert yellow.any(axis=0).mean() > 0.9  # the line runs along the whole drag

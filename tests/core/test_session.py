@@ -13,7 +13,7 @@ from skeletor_core.pipeline import RigResult
 from skeletor_core.session import Session
 from skeletor_core.shapes import camera_looking_at, stroke_along
 from skeletor_core.sketch import analyse_sketch
-from skeletor_core.types import Segmentation, SketchSession, Skeleton, SkinWeights, Stroke
+from skeletor_core.types import Segmentation, Skeleton, SketchSession, SkinWeights, Stroke
 
 
 def require_stage(module: str, *names: str):
@@ -158,7 +158,7 @@ def test_undo_brings_back_the_rig_of_the_earlier_strokes(cylinder, tube_rig):
     assert s.set_rig(tube_rig, key1)
     s.add_stroke(tube_stroke((0, 0.1, 0), (0, 0.9, 0)))
     assert not s.rig_is_current and s.rig is tube_rig
-    other = RigResult(**{**tube_rig.__dict__})
+    other = RigResult(**tube_rig.__dict__)
     assert not s.set_rig(other, key1)  # a late result for older strokes is kept, not shown
     s.undo()
     assert s.rig_is_current and s.rig is other
