@@ -75,9 +75,6 @@ class StrokePanel(QtWidgets.QWidget):
         lay.addWidget(self.empty)
         lay.addWidget(self.list, 1)
         lay.addLayout(buttons)
-        shortcut = QtGui.QShortcut(QtGui.QKeySequence.Delete, self.list)
-        shortcut.setContext(QtCore.Qt.WidgetShortcut)
-        shortcut.activated.connect(self._delete)
         self.set_strokes([])
 
     def sizeHint(self):  # the same with or without strokes, so the view keeps its size

@@ -205,6 +205,9 @@ class MainWindow(QtWidgets.QMainWindow):
                           "Redo the last undone edit", icon=sp.SP_ArrowForward)
         self.act_clear = a("&Clear all strokes", self.controller.clear_strokes, None,
                            "Remove every stroke (undo brings them back)")
+        self.act_delete = a("&Delete selected strokes", self.delete_selected_strokes,
+                            QtGui.QKeySequence.Delete,
+                            "Remove the strokes selected in the Strokes panel")
 
         self.mode_group = QtGui.QActionGroup(self)
         self.act_modes = {}
@@ -253,6 +256,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.addAction(self.act_undo)
         m.addAction(self.act_redo)
         m.addSeparator()
+        m.addAction(self.act_delete)
         m.addAction(self.act_clear)
         m = mb.addMenu("&View")
         for act in self.act_modes.values():
@@ -734,6 +738,14 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _on_stroke(self, points, camera):
         self.controller.add_stroke(points, camera)
+
+    def delete_selected_strokes(self):
+        rows = self.stroke_panel.selected()
+        if not rows:
+            self.show_message("Select strokes in the Strokes panel to delete them", "info")
+            return
+        for row in reversed(rows):
+            self.controller.delete_stroke(row)
 
     # ================================================================== pose actions
     def reset_bone(self):

@@ -106,14 +106,23 @@ def test_stroke_list_select_delete_clear(studio, qtbot):
         a, b = MANNEQUIN_BONES[name]
         draw_stroke(qtbot, studio, limb_pixels(studio, a, b))
     panel = studio.stroke_panel
+    first_x = c.session.strokes[0].points[0, 0]
     panel.list.item(1).setSelected(True)
     settle(qtbot)
     assert studio._selected_strokes == [1]
     # the selected stroke's bone is drawn highlighted
     rgb = studio.viewport.sketched.data.cell_data["rgb"]
     np.testing.assert_array_equal(rgb[1], colors.to_uint8(colors.STROKE_SELECTED_COLOUR))
+    studio.viewport.widget.setFocus()
+    QTest.keyClick(studio.viewport.widget, Qt.Key_Delete)   # Del deletes the selection
+    settle(qtbot)
+    assert c.session.n_strokes == 1
+    assert c.session.strokes[0].points[0, 0] == pytest.approx(first_x)
+    panel.list.item(0).setSelected(True)
     panel.delete_button.click()
     settle(qtbot)
+    assert c.session.n_strokes == 0
+    studio.act_undo.trigger()
     assert c.session.n_strokes == 1
     panel.clear_button.click()
     settle(qtbot)
