@@ -228,6 +228,7 @@ def bench_pose(app, mm, vertices: int, steps: int = 60) -> dict:
         render_times = []
         frames0 = w.viewport.frames
         t0 = time.perf_counter()
+        cpu0 = time.process_time()
         for k in range(1, steps + 1):
             ang = np.pi * k / steps
             p = grab + 110.0 * np.array([np.sin(ang), -(1 - np.cos(ang))])
@@ -236,6 +237,7 @@ def bench_pose(app, mm, vertices: int, steps: int = 60) -> dict:
             ev.wait_frame(frames)
             render_times.append(w.viewport.last_frame_s)
         elapsed = time.perf_counter() - t0
+        cpu = time.process_time() - cpu0
         n_frames = w.viewport.frames - frames0
         QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, ev.q(p))
         ev.idle()
@@ -244,6 +246,9 @@ def bench_pose(app, mm, vertices: int, steps: int = 60) -> dict:
         results[key] = {
             "fps": n_frames / elapsed,
             "frame_ms": 1000 * elapsed / max(n_frames, 1),
+            # CPU time of the whole process (GL threads too) per frame: the frame rate
+            # the app would reach with the CPU to itself is about 1000 / cpu_ms
+            "cpu_ms": 1000 * cpu / max(n_frames, 1),
             "deform_ms": 1000 * statistics.median(deform_times),
             "render_ms": 1000 * statistics.median(render_times),
             "press_select_ms": 1000 * press_s,
@@ -295,8 +300,10 @@ def run(args) -> dict:
     for key, label in (("laplacian", "LBS + Laplacian correction"), ("lbs", "plain LBS")):
         r = pose[key]
         print(f"  {label:28s} {r['fps']:5.1f} fps  ({r['frame_ms']:.0f} ms a frame: deform "
-              f"{r['deform_ms']:.0f} ms, render {r['render_ms']:.0f} ms; select on press "
-              f"{r['press_select_ms']:.0f} ms)")
+              f"{r['deform_ms']:.0f} ms, render {r['render_ms']:.0f} ms; {r['cpu_ms']:.0f} ms "
+              f"of CPU a frame; select on press {r['press_select_ms']:.0f} ms)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"  (load average {load:.1f} on {os.cpu_count()} cores while measuring)")
     return {"launch": launch, "stroke": stroke, "pose": pose}
 
 
