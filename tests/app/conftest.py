@@ -77,11 +77,31 @@ if alive(xvfb):
 """
 
 
+def _display_reachable(display: str) -> bool:
+    """Whether a local X display (":N") answers on its socket; remote ones are trusted."""
+    import re
+    import socket
+
+    m = re.fullmatch(r"(?:unix)?:(\d+)(?:\.\d+)?", display.strip())
+    if not m:
+        return True
+    path = f"/tmp/.X11-unix/X{m.group(1)}"
+    try:
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+            s.settimeout(2.0)
+            s.connect(path)
+        return True
+    except OSError:
+        return False
+
+
 @pytest.fixture(scope="session", autouse=True)
 def x_display():
     """An X display for Qt's xcb platform, set up before the QApplication exists."""
     global _DISPLAY_PROBLEM
     proc = None
+    if os.environ.get("DISPLAY") and not _display_reachable(os.environ["DISPLAY"]):
+        del os.environ["DISPLAY"]   # a stale DISPLAY: Qt would abort on it
     if not os.environ.get("DISPLAY"):
         if shutil.which("Xvfb") is None:
             _DISPLAY_PROBLEM = ("the GUI tests need an X display: set DISPLAY, or install "
