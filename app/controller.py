@@ -158,6 +158,7 @@ class Controller(QtCore.QObject):
         self._deformer = None
         self._deformer_rig = None
         self._warmups = []
+        self._joints_cache = None
 
     # ------------------------------------------------------------------ helpers
     def _guard(self, what: str, fn, *args, dialog: bool = True, **kwargs):
@@ -659,12 +660,19 @@ class Controller(QtCore.QObject):
         return self._vertices
 
     def posed_joints(self):
+        """(J, 3) joint positions under the current pose (cached per pose), or None."""
         session = self.session
         if session is None or session.rig is None:
             return None
+        pose = session.pose
+        cached = self._joints_cache
+        if cached is not None and cached[0] is pose and cached[1] is session.rig:
+            return cached[2]
         from skeletor_core.deform import posed_joints
 
-        return posed_joints(session.rig.skeleton, session.pose)
+        joints = posed_joints(session.rig.skeleton, pose)
+        self._joints_cache = (pose, session.rig, joints)
+        return joints
 
     def _deform(self, pose):
         if pose is None or pose.is_identity:

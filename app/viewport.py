@@ -386,6 +386,7 @@ class Viewport(QtCore.QObject):
         self._incidence = vertex_face_incidence(mesh.n_vertices, mesh.faces)
         self._shown = np.array(mesh.vertices, dtype=np.float64)
         self._cross = face_cross(self._shown, mesh.faces)
+        self._moved_cache = None
         self._normals = normalise_rows(np.asarray(self._incidence @ self._cross))
         self._build_surface(None, 0)
         self._has_parts = False
@@ -451,11 +452,16 @@ class Viewport(QtCore.QObject):
             self._normals = normalise_rows(np.asarray(self._incidence @ self._cross))
         else:
             # posing moves a limb: only the normals around the moved vertices change
-            touched = np.unique(self._incidence[moved].indices)
+            # (a drag moves the same vertices every frame: their neighbourhood is kept)
+            cached = self._moved_cache
+            if cached is None or not np.array_equal(cached[0], moved):
+                touched = np.unique(self._incidence[moved].indices)
+                around = np.unique(faces[touched])
+                cached = (moved, touched, around, self._incidence[around])
+                self._moved_cache = cached
+            _, touched, around, inc_around = cached
             self._cross[touched] = face_cross(vertices, faces[touched])
-            around = np.unique(faces[touched])
-            self._normals[around] = normalise_rows(
-                np.asarray(self._incidence[around] @ self._cross))
+            self._normals[around] = normalise_rows(np.asarray(inc_around @ self._cross))
         self._shown = vertices.copy()
         poly = self._poly
         index = self._index
