@@ -110,6 +110,12 @@ def vertex_face_incidence(n_vertices: int, faces: np.ndarray):
                       shape=(n_vertices, len(f)))
 
 
+def signed_volume(mesh: Mesh) -> float:
+    """Volume enclosed by a closed mesh, positive when its faces wind outward."""
+    v = mesh.vertices[mesh.faces]
+    return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0)
+
+
 def face_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F, 3) float32: each face's edge cross product (twice its area times its normal)."""
     v = np.asarray(vertices, dtype=np.float32)
@@ -388,6 +394,10 @@ class Viewport(QtCore.QObject):
         self._cross = face_cross(self._shown, mesh.faces)
         self._moved_cache = None
         self._normals = normalise_rows(np.asarray(self._incidence @ self._cross))
+        # a closed surface facing outward never shows its back faces: skip drawing them
+        # (a quarter of the frame on software GL); open or inside-out meshes keep both sides
+        self.surface.prop.SetBackfaceCulling(bool(mesh.is_watertight and
+                                                  signed_volume(mesh) > 0))
         self._build_surface(None, 0)
         self._has_parts = False
         for layer in (self.strokes, self.sketched, self.reference, self.bones, self.joints,

@@ -262,3 +262,20 @@ def test_moving_some_vertices_updates_their_normals_like_a_full_recompute(studio
     rest = normalise_rows(np.asarray(inc @ face_cross(mesh.vertices, mesh.faces)))
     np.testing.assert_allclose(vtk_to_numpy(vp._poly.GetPointData().GetNormals()),
                                rest[vp._index], atol=1e-5)
+
+
+def test_back_faces_are_culled_only_on_closed_outward_meshes(studio, tmp_path):
+    from app.viewport import signed_volume
+    from skeletor_core.io import load_mesh
+    from skeletor_core.types import Mesh
+
+    mesh = load_mesh(MANNEQUIN)
+    assert mesh.is_watertight and signed_volume(mesh) > 0
+    assert studio.viewport.surface.prop.GetBackfaceCulling()
+    inside_out = Mesh(mesh.vertices, mesh.faces[:, ::-1])
+    studio.viewport.set_mesh(inside_out)
+    assert not studio.viewport.surface.prop.GetBackfaceCulling()
+    holed = Mesh(mesh.vertices, mesh.faces[50:])
+    assert not holed.is_watertight
+    studio.viewport.set_mesh(holed)
+    assert not studio.viewport.surface.prop.GetBackfaceCulling()
