@@ -665,6 +665,8 @@ class Controller(QtCore.QObject):
         if session is None or session.rig is None:
             return None
         pose = session.pose
+        if pose is None or pose.is_identity:
+            return session.rig.skeleton.positions
         cached = self._joints_cache
         if cached is not None and cached[0] is pose and cached[1] is session.rig:
             return cached[2]

@@ -230,18 +230,40 @@ def test_session_saved_by_the_app_replays_with_skeletor_rig(make_studio, qtbot, 
     assert [j["kind"] for j in joints] == list(sk.kinds)
 
 
-def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
-    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
+def _validator():
     try:
         from tests.gltf_validator import problems, require_validator, validate
     except ImportError:
         pytest.skip("the glTF validator check (tests/gltf_validator.py) has not landed yet")
     require_validator()
+    return problems, validate
+
+
+def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
+    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
+    problems, validate = _validator()
     w = built
     plain = tmp_path / "rig.glb"
     assert w.export_glb(str(plain))
     assert plain.stat().st_size > 1000
-    # pose it, then export the pose as an animation
+    for summary in validate(plain):
+        assert problems(summary) == [], summary
+    # the rigged file opens again, with its skeleton
+    built_sk = w.controller.session.rig.skeleton
+    assert w.open_rigged(str(plain))
+    settle(qtbot)
+    sk = w.controller.session.rig.skeleton
+    assert sk.n_joints == built_sk.n_joints and sk.kinds == built_sk.kinds
+    np.testing.assert_allclose(sk.positions, built_sk.positions, atol=1e-5)
+    assert "rig.glb" in w.windowTitle()
+    assert w.viewport.bones.data.n_cells == int((sk.parents >= 0).sum())
+
+
+def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path):
+    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
+    require_stage("skeletor_core.deform", "drag", "LaplacianDeformer", "posed_joints")
+    problems, validate = _validator()
+    w = built
     c = w.controller
     tip = forearm_tip(w)
     sk = c.session.rig.skeleton
@@ -254,7 +276,7 @@ def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
     assert "current pose" in w.status_text()
     animated = tmp_path / "rig-anim.glb"
     assert w.export_glb(str(animated), animate=True)
-    for summary in validate(plain, baked, animated):
+    for summary in validate(baked, animated):
         assert problems(summary) == [], summary
     # the rigged file opens again to be posed, in the pose its animation ends in
     assert w.open_rigged(str(animated))
