@@ -9,6 +9,7 @@ from skeletor_core import shapes
 from skeletor_core.pipeline import RigResult
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.types import SketchSession
+
 from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
 
 
