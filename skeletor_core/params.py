@@ -147,6 +147,31 @@ class DeformParams:
         3, "7.1",
         "the region of interest grows this many edge rings beyond the vertices whose "
         "weights blend affected and unaffected joints", thesis=None)
+    roi_extent: float = _p(
+        2.5, "7.1",
+        "the region of interest also holds every vertex within this many local limb radii "
+        "(geodesic distance) of the blending vertices, so that the rigid LBS pieces left "
+        "outside it do not overlap at large bends", thesis=None)
+    rotation_weights: str = _p(
+        "smooth", "7.1",
+        "weights that blend the joint rotations turning each differential coordinate: "
+        "'skin' (the vertex's own skin weights) or 'smooth' (the skin weights filled in "
+        "smoothly over the region of interest from its border)", thesis=None,
+        choices=("smooth", "skin"))
+    rotate_coordinates: bool = _p(
+        True, "7.1",
+        "rotate each vertex's Laplacian coordinate by its blended LBS rotation before solving "
+        "(plain coordinates do not turn with the limb and shear the surface)", thesis=None)
+    preserve_volume: bool = _p(
+        True, "2.6.3",
+        "after the solve, move the region of interest along its normals (most at the "
+        "blending vertices, nothing at the anchors) so that each closed component keeps its "
+        "rest volume, which Laplacian deformation alone loses (2.6.3)", thesis=None)
+    solver: str = _p(
+        "auto", "7.1",
+        "sparse solver for the factored system: 'auto' (CHOLMOD, then cholespy, when "
+        "installed, else SuperLU), 'superlu', 'cholmod' or 'cholespy'", thesis="cholmod",
+        choices=("auto", "superlu", "cholmod", "cholespy"))
 
 
 @dataclass(frozen=True)

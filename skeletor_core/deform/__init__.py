@@ -8,4 +8,46 @@ Contract used by the pipeline, the CLI and the app:
 * ``linear_blend_skinning(vertices, skeleton, weights, pose) -> (V, 3)``.
 * ``LaplacianDeformer``: factor when a bone is selected, solve per frame.
 * ``deform_mesh(mesh, skeleton, weights, pose, method="laplacian", params=None) -> (V, 3)``.
+
+Also: ``select_bone`` (root, tip, dynamic and fixed joints of 7.1),
+``reset_bone``, ``reset_pose``, and the quality measures of
+:mod:`skeletor_core.deform.intersections` (self-intersecting triangle pairs,
+enclosed volume, edge-length change).
 """
+
+from .intersections import (
+    count_self_intersections,
+    edge_length_change,
+    enclosed_volume,
+    self_intersecting_pairs,
+)
+from .laplacian import LaplacianDeformer, deform_mesh
+from .lbs import linear_blend_skinning
+from .pose import (
+    BoneSelection,
+    drag,
+    joint_transforms,
+    pose_from_drags,
+    posed_joints,
+    reset_bone,
+    reset_pose,
+    select_bone,
+)
+
+__all__ = [
+    "BoneSelection",
+    "LaplacianDeformer",
+    "count_self_intersections",
+    "deform_mesh",
+    "drag",
+    "edge_length_change",
+    "enclosed_volume",
+    "joint_transforms",
+    "linear_blend_skinning",
+    "pose_from_drags",
+    "posed_joints",
+    "reset_bone",
+    "reset_pose",
+    "select_bone",
+    "self_intersecting_pairs",
+]

@@ -1,0 +1,676 @@
+"""Laplacian correction of linear blend skinning (thesis 2.6.2, Eq. 2.6.5-2.6.7, and 7.1).
+
+LBS is fast and rigid away from the joints but folds the skin where the
+weights blend transforms that have turned apart (Figure 7-4).  The thesis
+keeps the LBS result as positional constraints and lets a region of interest
+(ROI) around the affected joints be rebuilt from its differential coordinates
+by least squares (Eq. 2.6.7)::
+
+    | L        |       | delta    |
+    | w I_m  0 |  x  = | w C_1:m  |
+
+Here:
+
+* **ROI**: the vertices whose closed one-ring is weighted to joints whose
+  transforms differ (they blend moved and unmoved transforms, or sit on a
+  seam between two rigidly moving sets), grown by ``params.deform.roi_rings``
+  edge rings.  They are free.
+* **Anchors**: the one-ring of vertices around the ROI.  They carry the
+  positional constraints ``w (x - C)`` with ``C`` their LBS positions; every
+  other vertex keeps its LBS position exactly (there the rotated differential
+  coordinates are met exactly by LBS, which is rigid there).
+* **Laplacian**: uniform (Eq. 2.6.3/2.6.5, ``I - D^-1 A``) or cotangent,
+  built on the rest mesh.
+* **Rotated coordinates**: plain Laplacian coordinates keep their rest
+  direction and shear the surface under a large rotation; each vertex's
+  coordinate is turned by its blended LBS rotation (the normalised weighted
+  sum of its joints' rotation quaternions) before solving.
+* **Factor once, solve per frame**: the normal matrix ``L^T L + w^2 S^T S``
+  depends on the ROI only, so it is factored when a bone is selected and each
+  frame solves three right-hand sides (x, y, z).  The unknown is the
+  correction to LBS, so the rest pose (and any rigid motion) returns LBS
+  itself, bit for bit at rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial.transform import Rotation
+
+from ..params import Params
+from ..types import Mesh, Pose, Skeleton, SkinWeights
+from .lbs import _check_weights, apply_blended, blend_transforms, weight_matrix
+from .pose import BoneSelection, _check_pose, joint_transforms, select_bone, transform_classes
+from .solvers import factorize
+
+__all__ = [
+    "vertex_adjacency",
+    "uniform_laplacian",
+    "cotangent_laplacian",
+    "laplacian_matrix",
+    "grow_rings",
+    "mixed_vertices",
+    "blended_rotations",
+    "rotate_vectors",
+    "LaplacianDeformer",
+    "deform_mesh",
+]
+
+
+# --------------------------------------------------------------------------- operators
+
+
+def vertex_adjacency(n_vertices: int, faces) -> sparse.csr_matrix:
+    """Vertex-vertex adjacency of a triangle mesh (Eq. 2.6.5's ``A``).
+
+    Parameters
+    ----------
+    n_vertices : int
+    faces : (F, 3) int64
+
+    Returns
+    -------
+    A : (V, V) scipy.sparse.csr_matrix of float64
+        1 where an edge joins two vertices, symmetric, zero diagonal.
+    """
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    i = f[:, [0, 1, 2, 1, 2, 0]].ravel()
+    j = f[:, [1, 2, 0, 0, 1, 2]].ravel()
+    a = sparse.csr_matrix((np.ones(len(i)), (i, j)), shape=(n_vertices, n_vertices))
+    a.data[:] = 1.0  # duplicates summed: back to 1
+    a.setdiag(0.0)
+    a.eliminate_zeros()
+    return a
+
+
+def uniform_laplacian(n_vertices: int, faces) -> sparse.csr_matrix:
+    """The uniform Laplacian ``I - D^-1 A`` (Eq. 2.6.3 and 2.6.5).
+
+    ``(L x)_i = x_i - mean of its neighbours``: the thesis' delta coordinate.
+    Isolated vertices get a zero row.
+
+    Returns
+    -------
+    L : (V, V) scipy.sparse.csr_matrix
+    """
+    a = vertex_adjacency(n_vertices, faces)
+    deg = np.asarray(a.sum(axis=1)).ravel()
+    inv = np.divide(1.0, deg, out=np.zeros_like(deg), where=deg > 0)
+    eye = sparse.diags((deg > 0).astype(np.float64))
+    return (eye - sparse.diags(inv) @ a).tocsr()
+
+
+def cotangent_laplacian(vertices, faces) -> sparse.csr_matrix:
+    """The cotangent Laplacian: ``L_ij = -(cot a_ij + cot b_ij) / 2``, rows summing to 0.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+
+    Returns
+    -------
+    L : (V, V) scipy.sparse.csr_matrix
+        Symmetric; ``(L x)_i`` approximates ``area_i * H_i n_i`` (twice the
+        area-weighted mean curvature normal).  Degenerate triangles add no
+        weight.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    n = len(v)
+    rows, cols, vals = [], [], []
+    for k in range(3):
+        i, j, o = f[:, (k + 1) % 3], f[:, (k + 2) % 3], f[:, k]  # edge i-j opposite o
+        e1 = v[i] - v[o]
+        e2 = v[j] - v[o]
+        cross = np.linalg.norm(np.cross(e1, e2), axis=1)
+        dot = np.einsum("ij,ij->i", e1, e2)
+        cot = np.divide(dot, cross, out=np.zeros_like(dot), where=cross > 1e-300)
+        w = 0.5 * cot
+        rows += [i, j]
+        cols += [j, i]
+        vals += [-w, -w]
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    vals = np.concatenate(vals)
+    off = sparse.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    diag = -np.asarray(off.sum(axis=1)).ravel()
+    return (off + sparse.diags(diag)).tocsr()
+
+
+def laplacian_matrix(mesh: Mesh, kind: str = "cotangent") -> sparse.csr_matrix:
+    """The rest mesh's Laplacian of the given kind (``"uniform"`` or ``"cotangent"``)."""
+    if kind == "uniform":
+        return uniform_laplacian(mesh.n_vertices, mesh.faces)
+    if kind == "cotangent":
+        return cotangent_laplacian(mesh.vertices, mesh.faces)
+    raise ValueError(f"laplacian must be 'uniform' or 'cotangent', got {kind!r}")
+
+
+# --------------------------------------------------------------------------- region of interest
+
+
+def grow_rings(adjacency: sparse.spmatrix, mask, rings: int) -> np.ndarray:
+    """``mask`` grown by ``rings`` edge rings.
+
+    Parameters
+    ----------
+    adjacency : (V, V) sparse matrix
+    mask : (V,) bool
+    rings : int
+
+    Returns
+    -------
+    (V,) bool
+    """
+    out = np.asarray(mask, dtype=bool).copy()
+    for _ in range(int(rings)):
+        grown = out | (adjacency @ out.astype(np.float64) > 0)
+        if np.array_equal(grown, out):
+            break
+        out = grown
+    return out
+
+
+def _ring_incidence(adjacency: sparse.spmatrix, W: sparse.spmatrix) -> sparse.csr_matrix:
+    """(V, J) pattern: the joints weighted on the closed one-ring of each vertex."""
+    pattern = W.copy()
+    pattern.data[:] = 1.0
+    ring = (adjacency + sparse.identity(adjacency.shape[0], format="csr")) @ pattern
+    ring = sparse.csr_matrix(ring)
+    ring.sum_duplicates()
+    ring.sort_indices()
+    return ring
+
+
+def mixed_vertices(ring_incidence: sparse.csr_matrix, labels) -> np.ndarray:
+    """Vertices whose closed one-ring is weighted to joints of different transform classes.
+
+    Parameters
+    ----------
+    ring_incidence : (V, J) scipy.sparse.csr_matrix
+        Non-zero where joint ``j`` has weight on a vertex of ``v``'s closed
+        one-ring.
+    labels : (J,) int
+        Transform class of each joint (:func:`~skeletor_core.deform.pose.transform_classes`).
+
+    Returns
+    -------
+    (V,) bool
+    """
+    labels = np.asarray(labels)
+    r = ring_incidence
+    out = np.zeros(r.shape[0], dtype=bool)
+    if r.nnz == 0:
+        return out
+    lab = labels[r.indices]
+    counts = np.diff(r.indptr)
+    nonempty = counts > 0
+    starts = r.indptr[:-1][nonempty]
+    mins = np.minimum.reduceat(lab, starts)
+    maxs = np.maximum.reduceat(lab, starts)
+    out[nonempty] = mins != maxs
+    return out
+
+
+def _canonical(keys: np.ndarray) -> np.ndarray:
+    """For (J, k) keys: the smallest index with the same key, per row."""
+    keys = np.asarray(keys).reshape(len(keys), -1)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return first[np.asarray(inverse).ravel()].astype(np.int64)
+
+
+def _refine(a, b) -> np.ndarray:
+    """The common refinement of two joint partitions (canonical labels)."""
+    return _canonical(np.stack([np.asarray(a), np.asarray(b)], axis=1))
+
+
+def _is_coarser_or_equal(new, old) -> bool:
+    """True when every class of ``old`` (canonical labels) lies inside one class of ``new``."""
+    new = np.asarray(new)
+    return bool(np.all(new[np.asarray(old)] == new))
+
+
+# --------------------------------------------------------------------------- rotations
+
+
+def blended_rotations(joints, weights, rotations) -> np.ndarray:
+    """Each vertex's blended LBS rotation as a unit quaternion.
+
+    The normalised weighted sum of its joints' rotation quaternions, each
+    turned into the hemisphere of the vertex's heaviest joint.
+
+    Parameters
+    ----------
+    joints : (N, K) int64
+    weights : (N, K) float64
+    rotations : (J, 3, 3) float64
+        The rotation part ``A_j`` of each joint transform.
+
+    Returns
+    -------
+    quaternions : (N, 4) float64
+        ``(x, y, z, w)``, unit length.
+    """
+    q = Rotation.from_matrix(np.asarray(rotations, dtype=np.float64)).as_quat()
+    # exact identity for exact identity rotations
+    ident = np.all(np.asarray(rotations) == np.eye(3), axis=(1, 2))
+    q[ident] = (0.0, 0.0, 0.0, 1.0)
+    qj = q[np.asarray(joints)]  # (N, K, 4)
+    w = np.asarray(weights, dtype=np.float64)
+    ref = qj[np.arange(len(w)), np.argmax(w, axis=1)]  # (N, 4)
+    sign = np.where(np.einsum("nkc,nc->nk", qj, ref) < 0, -1.0, 1.0)
+    out = np.einsum("nk,nkc->nc", w * sign, qj)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    bad = norm[:, 0] <= 1e-12
+    out = np.divide(out, norm, out=np.zeros_like(out), where=norm > 1e-12)
+    out[bad] = ref[bad]
+    return out
+
+
+def rotate_vectors(quaternions, vectors) -> np.ndarray:
+    """Turn each vector by its unit quaternion ``(x, y, z, w)``.
+
+    Parameters
+    ----------
+    quaternions : (N, 4) float64
+    vectors : (N, 3) float64
+
+    Returns
+    -------
+    (N, 3) float64
+    """
+    q = np.asarray(quaternions, dtype=np.float64)
+    v = np.asarray(vectors, dtype=np.float64)
+    u = q[:, :3]
+    t = 2.0 * np.cross(u, v)
+    return v + q[:, 3:4] * t + np.cross(u, t)
+
+
+# --------------------------------------------------------------------------- the deformer
+
+
+class LaplacianDeformer:
+    """LBS with the Laplacian correction: factor once per selected bone, solve per frame.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The rest mesh.
+    skeleton : Skeleton
+    weights : SkinWeights
+        One row per mesh vertex.
+    params : Params, optional
+        ``params.deform`` gives the Laplacian kind, the constraint weight
+        ``w``, the ROI rings, whether coordinates are rotated and the solver.
+    solver : str, optional
+        Overrides ``params.deform.solver``.
+
+    Attributes
+    ----------
+    n_factorizations : int
+        How many times a system was factored (a drag of the selected bone
+        through any number of angles factors once, at :meth:`select`).
+    selection : BoneSelection or None
+        The selected bone.
+    roi : (R,) int64
+        The free vertices of the current factor.
+    anchors : (A,) int64
+        The constrained vertices of the current factor.
+    backend : str or None
+        The solver backend of the current factor.
+
+    Examples
+    --------
+    >>> deformer = LaplacianDeformer(mesh, skeleton, weights)      # doctest: +SKIP
+    >>> deformer.select(tip)                                       # doctest: +SKIP
+    >>> for target in mouse_targets:                               # doctest: +SKIP
+    ...     pose = drag(skeleton, pose0, tip, target)
+    ...     vertices = deformer.deform(pose)                       # solve only
+    """
+
+    def __init__(self, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
+                 params: Params | None = None, solver: str | None = None):
+        if not isinstance(mesh, Mesh):
+            raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
+        if not isinstance(skeleton, Skeleton):
+            raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
+        _check_weights(weights, mesh.n_vertices, skeleton.n_joints)
+        params = params or Params()
+        p = params.deform
+        if p.laplacian not in ("uniform", "cotangent"):
+            raise ValueError(f"params.deform.laplacian must be 'uniform' or 'cotangent', "
+                             f"got {p.laplacian!r}")
+        if not p.constraint_weight > 0:
+            raise ValueError(f"params.deform.constraint_weight must be > 0, "
+                             f"got {p.constraint_weight}")
+        if p.roi_rings < 0:
+            raise ValueError(f"params.deform.roi_rings must be >= 0, got {p.roi_rings}")
+        self.mesh = mesh
+        self.skeleton = skeleton
+        self.weights = weights
+        self.kind = p.laplacian
+        self.omega = float(p.constraint_weight)
+        self.rings = int(p.roi_rings)
+        self.rotate = bool(p.rotate_coordinates)
+        self.rotation_weights = p.rotation_weights
+        if self.rotation_weights not in ("smooth", "skin"):
+            raise ValueError(f"params.deform.rotation_weights must be 'smooth' or 'skin', "
+                             f"got {self.rotation_weights!r}")
+        if p.roi_extent < 0:
+            raise ValueError(f"params.deform.roi_extent must be >= 0, got {p.roi_extent}")
+        self.extent = float(p.roi_extent)
+        self.keep_volume = bool(p.preserve_volume)
+        self.solver = solver or p.solver
+        self._scale = mesh.scale if mesh.scale > 0 else 1.0
+        self._W = weight_matrix(weights, skeleton.n_joints)
+        self._adj = vertex_adjacency(mesh.n_vertices, mesh.faces)
+        self._L = laplacian_matrix(mesh, self.kind)
+        self._ring = _ring_incidence(self._adj, self._W)
+        e = mesh.edges
+        length = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
+        length = np.maximum(length, 1e-12 * self._scale)
+        self._edge_graph = sparse.csr_matrix(
+            (np.concatenate([length, length]), (np.concatenate([e[:, 0], e[:, 1]]),
+                                                 np.concatenate([e[:, 1], e[:, 0]]))),
+            shape=(mesh.n_vertices, mesh.n_vertices))
+        self.n_factorizations = 0
+        self.selection: BoneSelection | None = None
+        self.backend = None
+        self._labels = None
+        self._set_empty()
+
+    # -- factoring -------------------------------------------------------------
+    def _set_empty(self):
+        self.roi = np.zeros(0, dtype=np.int64)
+        self.anchors = np.zeros(0, dtype=np.int64)
+        self._idx = np.zeros(0, dtype=np.int64)
+        self._factor = None
+        self._volume = None
+
+    def _classes(self, transforms) -> np.ndarray:
+        return transform_classes(transforms, self._scale)
+
+    def _factorize(self, labels) -> None:
+        labels = _canonical(np.asarray(labels)[:, None])
+        self._labels = labels
+        mixed = mixed_vertices(self._ring, labels)
+        if not mixed.any():
+            self._set_empty()
+            return
+        roi = grow_rings(self._adj, self._grow_geodesic(mixed), self.rings)
+        support = grow_rings(self._adj, roi, 1)
+        constrained = support & ~roi
+        idx = np.flatnonzero(support)
+        # a connected piece of the support with no anchor (the ROI swallowed a
+        # whole component) would float: constrain its vertices that do not
+        # blend, or all of them when every one does
+        sub = self._adj[idx][:, idx]
+        n_comp, comp = connected_components(sub, directed=False)
+        has_anchor = np.zeros(n_comp, dtype=bool)
+        has_anchor[comp[constrained[idx]]] = True
+        for c in np.flatnonzero(~has_anchor):
+            members = idx[comp == c]
+            calm = members[~mixed[members]]
+            constrained[calm if len(calm) else members] = True
+        L_S = self._L[idx]
+        L_SS = L_S[:, idx]
+        cmask = constrained[idx].astype(np.float64)
+        M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * cmask)).tocsc()
+        self._factor = factorize(M, self.solver)
+        self.n_factorizations += 1
+        self.backend = self._factor.backend
+        self._idx = idx
+        self.roi = np.flatnonzero(roi)
+        self.anchors = np.flatnonzero(constrained)
+        self._L_S = L_S.tocsr()
+        self._L_SS_T = L_SS.T.tocsr()
+        self._delta = self._L_S @ self.mesh.vertices  # rest differential coordinates
+        self._wj = self.weights.joints[idx]
+        self._ww = self.weights.weights[idx]
+        if self.rotation_weights == "smooth":
+            # the skin weights extended over the ROI by the same least squares with
+            # a zero target (a biharmonic-like fill), reusing the factor
+            W_full = self._W
+            cols = np.unique(W_full[idx].indices)
+            Wc = W_full[:, cols]
+            W_S = np.asarray(Wc[idx].todense())
+            fill = W_S + self._factor.solve(-(self._L_SS_T @ np.asarray(
+                (self._L_S @ Wc).todense())))
+            fill = np.clip(fill, 0.0, None)
+            total = fill.sum(axis=1, keepdims=True)
+            fill = np.where(total > 0, fill / np.where(total > 0, total, 1.0), W_S)
+            self._wj = np.broadcast_to(cols, fill.shape)
+            self._ww = fill
+        self._volume = self._volume_setup(idx, mixed, constrained) if self.keep_volume else None
+
+    # -- volume ----------------------------------------------------------------
+    def _volume_setup(self, idx, mixed, constrained):
+        """What the per-frame volume restoration needs, or None when nothing is closed.
+
+        The closed components the ROI touches keep their rest volume: after the
+        solve the ROI vertices move along their normals by ``h * phi``, with
+        ``phi`` 1 on the blending vertices, 0 on the anchors and smooth in
+        between, and ``h`` per component chosen so the signed volume is the rest
+        one (two Newton steps).
+        """
+        mesh = self.mesh
+        fcomp = mesh.face_components
+        n_comp = mesh.n_components
+        closed = np.ones(n_comp, dtype=bool)
+        open_faces = np.flatnonzero((mesh.face_neighbors < 0).any(axis=1))
+        closed[fcomp[open_faces]] = False
+        vcomp = np.full(mesh.n_vertices, -1, dtype=np.int64)
+        vcomp[mesh.faces.ravel()] = np.repeat(fcomp, 3)
+        comps = np.unique(vcomp[idx])
+        comps = comps[(comps >= 0) & closed[comps]] if len(comps) else comps
+        if len(comps) == 0:
+            return None
+        local = np.full(n_comp, -1, dtype=np.int64)
+        local[comps] = np.arange(len(comps))
+        faces_aff = np.flatnonzero(local[fcomp] >= 0)
+        in_s = np.zeros(mesh.n_vertices, dtype=bool)
+        in_s[idx] = True
+        faces_s = faces_aff[in_s[mesh.faces[faces_aff]].any(axis=1)]
+        pos = np.full(mesh.n_vertices, -1, dtype=np.int64)
+        pos[idx] = np.arange(len(idx))
+        fv = pos[mesh.faces[faces_s]]  # (Fs, 3) positions in idx, -1 outside
+        rows = fv.ravel()
+        cols = np.repeat(np.arange(len(faces_s)), 3)
+        ok = rows >= 0
+        incidence = sparse.csr_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])),
+                                      shape=(len(idx), len(faces_s)))
+        # profile: 1 on blending vertices, 0 on anchors, smooth by geodesic distance
+        sub = self._edge_graph[idx][:, idx]
+        free_s = ~constrained[idx]
+        anchors_s = np.flatnonzero(constrained[idx])
+        mixed_s = np.flatnonzero(mixed[idx] & free_s)
+        phi = np.zeros(len(idx))
+        if len(anchors_s) and len(mixed_s):
+            da = dijkstra(sub, indices=anchors_s, min_only=True)
+            dm = dijkstra(sub, indices=mixed_s, min_only=True)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = np.where(np.isfinite(da) & np.isfinite(dm), da / (da + dm), 0.0)
+            t = np.clip(np.nan_to_num(t), 0.0, 1.0)
+            phi = t * t * (3.0 - 2.0 * t)
+        phi[~free_s] = 0.0
+        vol_comp = local[vcomp[idx]]
+        phi[vol_comp < 0] = 0.0
+        if not phi.any():
+            return None
+        setup = {
+            "faces_aff": faces_aff, "faces_aff_comp": local[fcomp[faces_aff]],
+            "faces_s": faces_s, "faces_s_comp": local[fcomp[faces_s]],
+            "incidence": incidence, "phi": phi, "vcomp": np.maximum(vol_comp, 0),
+            "n": len(comps),
+        }
+        setup["target"] = self._component_volumes(mesh.vertices, setup)
+        return setup
+
+    @staticmethod
+    def _face_volumes(x, faces):
+        tri = x[faces]
+        return np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0
+
+    def _component_volumes(self, x, setup):
+        f = self.mesh.faces[setup["faces_aff"]]
+        return np.bincount(setup["faces_aff_comp"], self._face_volumes(x, f),
+                           minlength=setup["n"])
+
+    def _restore_volume(self, x):
+        setup = self._volume
+        faces = self.mesh.faces
+        fs = faces[setup["faces_s"]]
+        vol = self._component_volumes(x, setup)
+        old = np.bincount(setup["faces_s_comp"], self._face_volumes(x, fs), minlength=setup["n"])
+        phi = setup["phi"]
+        for _ in range(2):
+            deficit = setup["target"] - vol
+            if not np.any(deficit):
+                return
+            tri = x[fs]
+            cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            acc = setup["incidence"] @ cross  # (S, 3): sum of face cross products
+            g = np.linalg.norm(acc, axis=1)
+            normal = np.divide(acc, g[:, None], out=np.zeros_like(acc), where=g[:, None] > 0)
+            rate = np.bincount(setup["vcomp"], phi * g / 6.0, minlength=setup["n"])
+            h = np.divide(deficit, rate, out=np.zeros_like(deficit), where=rate > 0)
+            x[self._idx] += (h[setup["vcomp"]] * phi)[:, None] * normal
+            new = np.bincount(setup["faces_s_comp"], self._face_volumes(x, fs),
+                              minlength=setup["n"])
+            vol = vol - old + new
+            old = new
+
+    def _grow_geodesic(self, mixed: np.ndarray) -> np.ndarray:
+        """``mixed`` and every vertex within ``extent`` local radii of it (geodesically).
+
+        The local radius of a connected piece of ``mixed`` is the median
+        distance of its vertices to their nearest joint: about the limb's
+        radius at the joint.
+        """
+        if self.extent <= 0 or not mixed.any():
+            return mixed
+        from scipy.spatial import cKDTree
+
+        seeds = np.flatnonzero(mixed)
+        dist, _ = cKDTree(self.skeleton.positions).query(self.mesh.vertices[seeds])
+        sub = self._adj[seeds][:, seeds]
+        n_comp, comp = connected_components(sub, directed=False)
+        out = mixed.copy()
+        for c in range(n_comp):
+            members = seeds[comp == c]
+            radius = float(np.median(dist[comp == c]))
+            if radius <= 0:
+                continue
+            d = dijkstra(self._edge_graph, indices=members, min_only=True,
+                         limit=self.extent * radius)
+            out |= np.isfinite(d)
+        return out
+
+    def select(self, joint: int, pose: Pose | None = None) -> BoneSelection:
+        """Select the bone ending at ``joint`` and factor its region of interest.
+
+        The ROI covers the vertices that blend the bone's dynamic joints with
+        the fixed ones, and also those that already blend joints ``pose`` has
+        turned apart, so that earlier drags keep their correction while this
+        bone is dragged.
+
+        Parameters
+        ----------
+        joint : int
+            The tip joint to drag (see :func:`~skeletor_core.deform.pose.select_bone`).
+        pose : Pose, optional
+            The current pose (rest when omitted).
+
+        Returns
+        -------
+        BoneSelection
+        """
+        sel = select_bone(self.skeleton, joint)
+        pose = _check_pose(self.skeleton, pose)
+        labels = self._classes(joint_transforms(self.skeleton, pose))
+        dynamic = np.zeros(self.skeleton.n_joints, dtype=np.int64)
+        dynamic[sel.dynamic] = 1
+        self._factorize(_refine(labels, dynamic))
+        self.selection = sel
+        return sel
+
+    def prepare(self, pose: Pose) -> None:
+        """Factor for the joints ``pose`` turns apart, with no bone selected."""
+        pose = _check_pose(self.skeleton, pose)
+        self.selection = None
+        self._factorize(self._classes(joint_transforms(self.skeleton, pose)))
+
+    # -- per frame ---------------------------------------------------------------
+    def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
+        """Plain LBS of the whole mesh, (V, 3) float64."""
+        if transforms is None:
+            transforms = joint_transforms(self.skeleton, _check_pose(self.skeleton, pose))
+        return apply_blended(self.mesh.vertices, blend_transforms(self._W, transforms))
+
+    def deform(self, pose: Pose | None) -> np.ndarray:
+        """The posed mesh: LBS, then the Laplacian correction of the ROI.
+
+        Only solves with the current factor; factors again (and counts it)
+        only when ``pose`` turns apart joints the current factor does not
+        cover, e.g. a first call without :meth:`select`.
+
+        Parameters
+        ----------
+        pose : Pose or None
+            ``None``: the rest pose.
+
+        Returns
+        -------
+        vertices : (V, 3) float64
+            In the mesh's vertex order.
+        """
+        pose = _check_pose(self.skeleton, pose)
+        T = joint_transforms(self.skeleton, pose)
+        labels = self._classes(T)
+        if self._labels is None:
+            self._factorize(labels)
+        elif not _is_coarser_or_equal(labels, self._labels):
+            self._factorize(_refine(labels, self._labels))
+        x = self.lbs(transforms=T)
+        if len(self._idx) == 0:
+            return x
+        delta = self._delta
+        if self.rotate:
+            q = blended_rotations(self._wj, self._ww, T[:, :, :3])
+            delta = rotate_vectors(q, delta)
+        rhs = self._L_SS_T @ (delta - self._L_S @ x)
+        x[self._idx] += self._factor.solve(rhs)
+        if self._volume is not None:
+            self._restore_volume(x)
+        return x
+
+
+def deform_mesh(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, pose: Pose | None,
+                method: str = "laplacian", params: Params | None = None) -> np.ndarray:
+    """Pose a mesh once: plain LBS or LBS with the Laplacian correction.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    skeleton : Skeleton
+    weights : SkinWeights
+    pose : Pose or None
+        ``None``: the rest pose.
+    method : {"laplacian", "lbs"}
+    params : Params, optional
+
+    Returns
+    -------
+    vertices : (V, 3) float64
+        In the mesh's vertex order (the rig report's).
+    """
+    if method == "lbs":
+        from .lbs import linear_blend_skinning
+
+        return linear_blend_skinning(mesh.vertices, skeleton, weights, pose)
+    if method == "laplacian":
+        return LaplacianDeformer(mesh, skeleton, weights, params).deform(pose)
+    raise ValueError(f"method must be 'laplacian' or 'lbs', got {method!r}")

@@ -1,0 +1,410 @@
+"""The pose model: rotations composed down the skeleton, drags, bone selection (7.1).
+
+A :class:`~skeletor_core.types.Pose` holds one rotation per joint and node.
+``rotations[j]`` turns the segment ``parent(j) -> j`` and the whole subtree
+of ``j`` about the rest position of ``parent(j)``, in the parent's rest frame,
+and the transforms compose down the hierarchy::
+
+    T_root = Rot(R_root about r_root)
+    T_j    = T_parent(j) o Rot(R_j about r_parent(j))
+
+A vertex weighted to joint ``j`` moves by ``T_j`` (the segment ending at ``j``).
+
+Posing in the thesis (7.1): selecting a bone gives its *root joint* (fixed)
+and its *tip joint* (rotated about the root); the root divides the bones into
+fixed ones and the *dynamic* ones below it, which move.  A drag
+(``spec/pose-format.md``) turns the tip toward a 3D point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..types import Pose, Skeleton
+
+__all__ = [
+    "BoneSelection",
+    "joint_transforms",
+    "posed_joints",
+    "rotation_between",
+    "drag_pivot",
+    "select_bone",
+    "drag",
+    "pose_from_drags",
+    "reset_bone",
+    "reset_pose",
+    "transform_classes",
+]
+
+
+def _check_skeleton(skeleton) -> None:
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
+
+
+def _check_pose(skeleton: Skeleton, pose) -> Pose:
+    if pose is None:
+        return Pose.identity(skeleton.n_joints)
+    if not isinstance(pose, Pose):
+        raise TypeError(f"pose must be a Pose, got {type(pose).__name__}")
+    if pose.rotations.shape != (skeleton.n_joints, 3, 3):
+        raise ValueError(
+            f"pose.rotations must have shape ({skeleton.n_joints}, 3, 3) for this skeleton, "
+            f"got {pose.rotations.shape}")
+    return pose
+
+
+def _check_joint(skeleton: Skeleton, joint, name: str = "joint") -> int:
+    if isinstance(joint, (bool, np.bool_)) or not isinstance(joint, (int, np.integer)):
+        raise TypeError(f"{name} must be an int joint index, got {joint!r}")
+    j = int(joint)
+    if not 0 <= j < skeleton.n_joints:
+        raise ValueError(f"{name} must be a joint index in 0..{skeleton.n_joints - 1}, got {j}")
+    return j
+
+
+# --------------------------------------------------------------------------- transforms
+
+
+def joint_transforms(skeleton: Skeleton, pose: Pose | None = None) -> np.ndarray:
+    """The rigid transform ``T_j`` of every joint under a pose.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    pose : Pose, optional
+        The rest pose when omitted.
+
+    Returns
+    -------
+    transforms : (J, 3, 4) float64
+        ``[A_j | t_j]``: a point ``x`` of the segment ending at ``j`` goes to
+        ``A_j @ x + t_j``.  ``A_j`` is a rotation.  The rest pose gives
+        ``[I | 0]`` exactly.
+    """
+    _check_skeleton(skeleton)
+    pose = _check_pose(skeleton, pose)
+    n = skeleton.n_joints
+    rot = pose.rotations
+    rest = skeleton.positions
+    parents = skeleton.parents
+    A = np.empty((n, 3, 3))
+    t = np.empty((n, 3))
+    for j in range(n):  # parents come first
+        p = int(parents[j])
+        c = rest[p] if p >= 0 else rest[j]
+        r = rot[j]
+        # Rot(R about c): x -> R x + (c - R c)
+        tr = c - r @ c
+        if p < 0:
+            A[j] = r
+            t[j] = tr
+        else:
+            A[j] = A[p] @ r
+            t[j] = A[p] @ tr + t[p]
+    return np.concatenate([A, t[:, :, None]], axis=2)
+
+
+def posed_joints(skeleton: Skeleton, pose: Pose | None = None,
+                 transforms: np.ndarray | None = None) -> np.ndarray:
+    """Posed joint positions ``T_j(r_j)``.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    pose : Pose, optional
+    transforms : (J, 3, 4) float64, optional
+        Already computed :func:`joint_transforms` of ``pose``.
+
+    Returns
+    -------
+    positions : (J, 3) float64
+    """
+    if transforms is None:
+        transforms = joint_transforms(skeleton, pose)
+    r = skeleton.positions
+    return np.einsum("jab,jb->ja", transforms[:, :, :3], r) + transforms[:, :, 3]
+
+
+def transform_classes(transforms: np.ndarray, scale: float = 1.0, tol: float = 1e-10) -> np.ndarray:
+    """Label joints whose transforms are equal (they move as one rigid body).
+
+    Parameters
+    ----------
+    transforms : (J, 3, 4) float64
+    scale : float
+        Length that makes the translation tolerance scale-free.
+    tol : float
+        Rotation entries and translations (relative to ``scale``) within this
+        are equal.
+
+    Returns
+    -------
+    labels : (J,) int64
+        ``labels[a] == labels[b]`` exactly when ``T_a`` equals ``T_b``; the
+        label of a class is its smallest joint index.
+    """
+    T = np.asarray(transforms, dtype=np.float64)
+    n = len(T)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    flat = T.reshape(n, 12).copy()
+    flat[:, [3, 7, 11]] /= max(float(scale), 1e-300)
+    diff = np.abs(flat[:, None, :] - flat[None, :, :]).max(axis=2)
+    same = diff <= tol
+    # the first equal joint of each row; equality within tol is transitive in practice
+    return np.argmax(same, axis=1).astype(np.int64)
+
+
+# --------------------------------------------------------------------------- rotations
+
+
+def rotation_between(u, v) -> np.ndarray:
+    """The smallest rotation turning direction ``u`` into direction ``v``.
+
+    Parameters
+    ----------
+    u, v : (3,) float64
+        Non-zero vectors; only their directions matter.
+
+    Returns
+    -------
+    R : (3, 3) float64
+        ``R @ u/|u| == v/|v|``; about ``u x v`` by the angle between them.
+        Opposite vectors give a half turn about an axis perpendicular to ``u``.
+    """
+    u = np.asarray(u, dtype=np.float64).reshape(3)
+    v = np.asarray(v, dtype=np.float64).reshape(3)
+    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+    if not (nu > 0 and nv > 0 and np.isfinite(nu) and np.isfinite(nv)):
+        raise ValueError("rotation_between needs two finite non-zero vectors")
+    a, b = u / nu, v / nv
+    c = float(a @ b)
+    k = np.cross(a, b)
+    if c < -1.0 + 1e-12:
+        # half turn about any axis perpendicular to a
+        helper = np.eye(3)[int(np.argmin(np.abs(a)))]
+        axis = np.cross(a, helper)
+        axis /= np.linalg.norm(axis)
+        return 2.0 * np.outer(axis, axis) - np.eye(3)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + K + (K @ K) / (1.0 + c)
+
+
+def _orthonormalise(r: np.ndarray) -> np.ndarray:
+    """The nearest rotation (polar factor), to stop drift over many drags."""
+    u, _, vt = np.linalg.svd(r)
+    out = u @ vt
+    if np.linalg.det(out) < 0:
+        u[:, -1] *= -1
+        out = u @ vt
+    return out
+
+
+# --------------------------------------------------------------------------- selection
+
+
+@dataclass(frozen=True)
+class BoneSelection:
+    """What selecting a bone means for posing (7.1).
+
+    Attributes
+    ----------
+    root : int
+        The root joint of the bone: the fixed pivot of the rotation (the
+        nearest ancestor of the tip that is not a ``node``).
+    tip : int
+        The joint that is dragged.
+    first : int
+        The first joint after ``root`` on the path to ``tip``: its rotation is
+        the one a drag sets, so that the root's other branches stay still.
+    path : (K,) int64
+        Joints from ``first`` down to ``tip``.
+    dynamic : (D,) int64
+        Joints whose transform a drag changes: ``first`` and its subtree
+        (the dynamic bones end at them).
+    fixed : (J - D,) int64
+        Every other joint (the fixed bones).
+    """
+
+    root: int
+    tip: int
+    first: int
+    path: np.ndarray
+    dynamic: np.ndarray
+    fixed: np.ndarray
+
+
+def drag_pivot(skeleton: Skeleton, joint: int) -> int:
+    """The pivot of a drag of ``joint``: its nearest ancestor whose kind is not ``node``.
+
+    When every ancestor is a node, the tree's root is the pivot (it does not
+    move either).
+
+    Raises
+    ------
+    ValueError
+        ``joint`` is a root: no bone ends at it.
+    """
+    _check_skeleton(skeleton)
+    j = _check_joint(skeleton, joint)
+    parents = skeleton.parents
+    if parents[j] < 0:
+        raise ValueError(f"joint {j} is a root of the skeleton: no bone ends at it to drag")
+    p = int(parents[j])
+    while skeleton.kinds[p] == "node" and parents[p] >= 0:
+        p = int(parents[p])
+    return p
+
+
+def select_bone(skeleton: Skeleton, joint: int) -> BoneSelection:
+    """Select the bone that ends at (or passes through) ``joint`` (7.1).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    joint : int
+        The tip joint to drag; a bone node selects the bone it lies on, with
+        itself as the tip.
+
+    Returns
+    -------
+    BoneSelection
+    """
+    root = drag_pivot(skeleton, joint)
+    tip = int(joint)
+    path = [tip]
+    while int(skeleton.parents[path[-1]]) != root:
+        path.append(int(skeleton.parents[path[-1]]))
+    path = np.array(path[::-1], dtype=np.int64)
+    first = int(path[0])
+    dynamic = skeleton.subtree(first)
+    fixed = np.setdiff1d(np.arange(skeleton.n_joints), dynamic)
+    return BoneSelection(root=root, tip=tip, first=first, path=path, dynamic=dynamic,
+                         fixed=fixed)
+
+
+# --------------------------------------------------------------------------- drags
+
+
+def drag(skeleton: Skeleton, pose: Pose | None, joint: int, target) -> Pose:
+    """Turn ``joint`` toward ``target`` about its bone's root (``spec/pose-format.md``).
+
+    The pivot is the nearest ancestor of ``joint`` that is not a ``node``;
+    it stays fixed.  The rotation is the smallest one turning the posed
+    direction pivot -> joint into pivot -> target.  It is applied to the first
+    joint after the pivot on the path to ``joint`` (composed with the rotation
+    it already has), so ``joint`` and everything below that first joint
+    follow, and the pivot's other branches do not move.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    pose : Pose or None
+        The current pose (``None``: the rest pose); drags compose on it.
+    joint : int
+        The joint to drag (not a root).
+    target : (3,) float64
+        A point in mesh coordinates; only its direction from the pivot matters.
+
+    Returns
+    -------
+    Pose
+        A new pose; ``pose`` is not changed.
+
+    Raises
+    ------
+    ValueError
+        ``joint`` is a root or out of range, ``target`` is not 3 finite
+        numbers, or ``target`` (or ``joint``) lies on the pivot so the
+        direction is undefined.
+    """
+    _check_skeleton(skeleton)
+    pose = _check_pose(skeleton, pose)
+    sel = select_bone(skeleton, joint)
+    tgt = np.asarray(target, dtype=np.float64)
+    if tgt.shape != (3,) or not np.all(np.isfinite(tgt)):
+        raise ValueError(f"target must be 3 finite numbers, got shape {tgt.shape}")
+    T = joint_transforms(skeleton, pose)
+    P = posed_joints(skeleton, transforms=T)
+    pivot = P[sel.root]
+    u = P[sel.tip] - pivot
+    v = tgt - pivot
+    eps = 1e-12 * max(1.0, float(np.abs(skeleton.positions).max(initial=0.0)))
+    if np.linalg.norm(v) <= eps:
+        raise ValueError(f"target lies on the pivot joint {sel.root}: no direction to turn to")
+    if np.linalg.norm(u) <= eps:
+        raise ValueError(f"joint {sel.tip} lies on its pivot joint {sel.root}: it cannot turn")
+    r_world = rotation_between(u, v)
+    # T_first = T_root o Rot(R_first about r_root); turning its subtree by r_world
+    # about the posed pivot gives R_first' = A_root^T r_world A_root R_first.
+    a_root = T[sel.root, :, :3]
+    rotations = np.array(pose.rotations)
+    rotations[sel.first] = _orthonormalise(a_root.T @ r_world @ a_root @ rotations[sel.first])
+    return Pose(rotations)
+
+
+def pose_from_drags(skeleton: Skeleton, drags) -> Pose:
+    """Apply drags in order, starting from the rest pose (``spec/pose-format.md``).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    drags : sequence of (int, (3,) float64)
+        ``(joint, target)`` pairs as :func:`skeletor_core.io.read_pose` returns.
+
+    Returns
+    -------
+    Pose
+    """
+    _check_skeleton(skeleton)
+    pose = Pose.identity(skeleton.n_joints)
+    for i, item in enumerate(drags):
+        try:
+            joint, target = item
+        except (TypeError, ValueError):
+            raise ValueError(f"drags[{i}] must be a (joint, target) pair, got {item!r}") from None
+        try:
+            pose = drag(skeleton, pose, joint, target)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"drags[{i}]: {exc}") from None
+    return pose
+
+
+def reset_bone(skeleton: Skeleton, pose: Pose, joint: int) -> Pose:
+    """Undo the rotations of the bone ``joint`` lies on (it ends at or passes through it).
+
+    Every joint of that bone after its root (the first joint, the nodes and
+    the bone's end joint) gets the identity rotation back; the bones below
+    keep their own rotations, relative to it.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    pose : Pose
+    joint : int
+        Any joint of the bone other than its root.
+
+    Returns
+    -------
+    Pose
+    """
+    _check_skeleton(skeleton)
+    pose = _check_pose(skeleton, pose)
+    sel = select_bone(skeleton, joint)
+    # the whole bone: from first down through nodes to the next articulation
+    chain = [sel.first]
+    while skeleton.kinds[chain[-1]] == "node" and len(skeleton.children[chain[-1]]) == 1:
+        chain.append(int(skeleton.children[chain[-1]][0]))
+    chain = set(chain) | set(int(k) for k in sel.path)
+    rotations = np.array(pose.rotations)
+    rotations[sorted(chain)] = np.eye(3)
+    return Pose(rotations)
+
+
+def reset_pose(skeleton: Skeleton) -> Pose:
+    """The rest pose of ``skeleton`` (every rotation the identity)."""
+    _check_skeleton(skeleton)
+    return Pose.identity(skeleton.n_joints)
