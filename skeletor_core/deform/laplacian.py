@@ -13,8 +13,13 @@ Here:
 
 * **ROI**: the vertices whose closed one-ring is weighted to joints whose
   transforms differ (they blend moved and unmoved transforms, or sit on a
-  seam between two rigidly moving sets), grown by ``params.deform.roi_rings``
-  edge rings.  They are free.
+  seam between two rigidly moving sets), grown geodesically by
+  ``params.deform.roi_extent`` local limb radii (the median distance of those
+  vertices to their nearest joint), then by ``params.deform.roi_rings`` edge
+  rings.  They are free.  The geodesic growth is what makes the correction
+  work at large bends: the rigid LBS pieces left outside the ROI must not
+  overlap, and at a bend of angle a they overlap out to about
+  ``r tan(a / 2)`` from the joint (2.4 radii at 135 degrees).
 * **Anchors**: the one-ring of vertices around the ROI.  They carry the
   positional constraints ``w (x - C)`` with ``C`` their LBS positions; every
   other vertex keeps its LBS position exactly (there the rotated differential
@@ -24,12 +29,26 @@ Here:
 * **Rotated coordinates**: plain Laplacian coordinates keep their rest
   direction and shear the surface under a large rotation; each vertex's
   coordinate is turned by its blended LBS rotation (the normalised weighted
-  sum of its joints' rotation quaternions) before solving.
+  sum of its joints' rotation quaternions) before solving.  With
+  ``rotation_weights="smooth"`` (default) the blending weights are the skin
+  weights filled in over the ROI from its border by the same least squares
+  (a biharmonic-like fill that reuses the factor), so the rotation turns
+  gradually across the whole ROI instead of inside the narrow band where the
+  skin weights blend; ``"skin"`` uses each vertex's own skin weights.
 * **Factor once, solve per frame**: the normal matrix ``L^T L + w^2 S^T S``
   depends on the ROI only, so it is factored when a bone is selected and each
   frame solves three right-hand sides (x, y, z).  The unknown is the
   correction to LBS, so the rest pose (and any rigid motion) returns LBS
   itself, bit for bit at rest.
+* **Volume** (``params.deform.preserve_volume``): the thesis notes (2.6.3)
+  that Laplacian deformation does not keep volume; rebuilding a bend from
+  its differential coordinates with the rigid limbs fixed rounds the corner
+  and shortens the limb's axis (13 % of a tube's volume at 90 degrees).
+  After the solve the ROI of each closed component moves away from the
+  skeleton, most at the blending vertices, least where the bend squeezed
+  the surface and not at all at the anchors, by the amount that gives the
+  component its rest volume back (two Newton steps, a few vector operations
+  per frame).  Open components are left as solved.
 """
 
 from __future__ import annotations
@@ -44,6 +63,12 @@ from ..types import Mesh, Pose, Skeleton, SkinWeights
 from .lbs import _check_weights, apply_blended, blend_transforms, weight_matrix
 from .pose import BoneSelection, _check_pose, joint_transforms, select_bone, transform_classes
 from .solvers import factorize
+
+#: ring-averaging passes over the squeeze ratio of the volume restoration
+SQUEEZE_SMOOTHING = 10
+#: the volume offset is scaled by (smoothed area ratio, at most 1) to this power,
+#: so that the squeezed inside of a bend, where there is no room, grows least
+SQUEEZE_POWER = 4
 
 __all__ = [
     "vertex_adjacency",
@@ -289,6 +314,50 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     return v + q[:, 3:4] * t + np.cross(u, t)
 
 
+def _away_from_skeleton(points, skeleton: Skeleton, fallback) -> np.ndarray:
+    """Unit directions from the nearest point of the skeleton's segments to each point.
+
+    Parameters
+    ----------
+    points : (N, 3) float64
+    skeleton : Skeleton
+    fallback : (N, 3) float64
+        Used (normalised) where a point lies on the skeleton.
+
+    Returns
+    -------
+    (N, 3) float64
+    """
+    pos = skeleton.positions
+    child = np.flatnonzero(skeleton.parents >= 0)
+    if len(child):
+        a = pos[skeleton.parents[child]]
+        b = pos[child]
+    else:
+        a = b = pos[:1]
+    best = np.full(len(points), np.inf)
+    out = np.zeros_like(points)
+    chunk = max(1, 2_000_000 // max(len(a), 1))
+    ab = b - a
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    for s in range(0, len(points), chunk):
+        p = points[s:s + chunk]
+        t = np.einsum("pij,ij->pi", p[:, None, :] - a[None], ab)
+        t = np.clip(np.divide(t, ab2, out=np.zeros_like(t), where=ab2 > 0), 0.0, 1.0)
+        near = a[None] + t[:, :, None] * ab[None]
+        d = np.linalg.norm(p[:, None, :] - near, axis=2)
+        k = np.argmin(d, axis=1)
+        r = np.arange(len(p))
+        out[s:s + chunk] = p - near[r, k]
+        best[s:s + chunk] = d[r, k]
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    fb = np.asarray(fallback, dtype=np.float64)
+    fbl = np.linalg.norm(fb, axis=1, keepdims=True)
+    fb = np.divide(fb, fbl, out=np.zeros_like(fb), where=fbl > 0)
+    return np.where(length > 1e-12 * max(1.0, float(best.max(initial=0.0))),
+                    out / np.where(length > 0, length, 1.0), fb)
+
+
 # --------------------------------------------------------------------------- the deformer
 
 
@@ -507,6 +576,15 @@ class LaplacianDeformer:
             "n": len(comps),
         }
         setup["target"] = self._component_volumes(mesh.vertices, setup)
+        tri = mesh.vertices[mesh.faces[faces_s]]
+        acc = incidence @ np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        g = np.linalg.norm(acc, axis=1)
+        setup["g_rest"] = g
+        ring = self._adj[idx][:, idx] + sparse.identity(len(idx), format="csr")
+        setup["smooth"] = sparse.diags(1.0 / np.asarray(ring.sum(axis=1)).ravel()) @ ring
+        # the offset goes straight away from the skeleton, not along the normals
+        # of the surface's small detail (offsets along ridge flanks fold them)
+        setup["normals"] = _away_from_skeleton(mesh.vertices[idx], self.skeleton, acc)
         return setup
 
     @staticmethod
@@ -519,25 +597,34 @@ class LaplacianDeformer:
         return np.bincount(setup["faces_aff_comp"], self._face_volumes(x, f),
                            minlength=setup["n"])
 
-    def _restore_volume(self, x):
+    def _restore_volume(self, x, q):
+        """Move the ROI along its turned rest normals until each closed component
+        has its rest volume again (two Newton steps on the offset ``h``)."""
         setup = self._volume
-        faces = self.mesh.faces
-        fs = faces[setup["faces_s"]]
+        fs = self.mesh.faces[setup["faces_s"]]
         vol = self._component_volumes(x, setup)
+        if not np.any(setup["target"] - vol):
+            return
+        direction = rotate_vectors(q, setup["normals"])
+        tri = x[fs]
+        acc = setup["incidence"] @ np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        # where the surface got squeezed (the inside of a bend) there is no room to grow
+        ratio = np.divide(np.linalg.norm(acc, axis=1), setup["g_rest"],
+                          out=np.zeros(len(acc)), where=setup["g_rest"] > 0)
+        ratio = np.clip(ratio, 0.0, 1.0)
+        for _ in range(SQUEEZE_SMOOTHING):
+            ratio = setup["smooth"] @ ratio
+        phi = setup["phi"] * ratio ** SQUEEZE_POWER
         old = np.bincount(setup["faces_s_comp"], self._face_volumes(x, fs), minlength=setup["n"])
-        phi = setup["phi"]
-        for _ in range(2):
+        for step in range(2):
             deficit = setup["target"] - vol
-            if not np.any(deficit):
-                return
-            tri = x[fs]
-            cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            acc = setup["incidence"] @ cross  # (S, 3): sum of face cross products
-            g = np.linalg.norm(acc, axis=1)
-            normal = np.divide(acc, g[:, None], out=np.zeros_like(acc), where=g[:, None] > 0)
-            rate = np.bincount(setup["vcomp"], phi * g / 6.0, minlength=setup["n"])
+            if step:
+                tri = x[fs]
+                acc = setup["incidence"] @ np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            rate = np.bincount(setup["vcomp"], phi * np.einsum("ij,ij->i", acc, direction) / 6.0,
+                               minlength=setup["n"])
             h = np.divide(deficit, rate, out=np.zeros_like(deficit), where=rate > 0)
-            x[self._idx] += (h[setup["vcomp"]] * phi)[:, None] * normal
+            x[self._idx] += (h[setup["vcomp"]] * phi)[:, None] * direction
             new = np.bincount(setup["faces_s_comp"], self._face_volumes(x, fs),
                               minlength=setup["n"])
             vol = vol - old + new
@@ -638,13 +725,15 @@ class LaplacianDeformer:
         if len(self._idx) == 0:
             return x
         delta = self._delta
-        if self.rotate:
+        q = None
+        if self.rotate or self._volume is not None:
             q = blended_rotations(self._wj, self._ww, T[:, :, :3])
+        if self.rotate:
             delta = rotate_vectors(q, delta)
         rhs = self._L_SS_T @ (delta - self._L_S @ x)
         x[self._idx] += self._factor.solve(rhs)
         if self._volume is not None:
-            self._restore_volume(x)
+            self._restore_volume(x, q)
         return x
 
 

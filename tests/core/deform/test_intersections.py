@@ -1,0 +1,117 @@
+"""The self-intersection counter and the volume and edge-length measures."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from skeletor_core import shapes
+from skeletor_core.deform import (
+    count_self_intersections,
+    edge_length_change,
+    enclosed_volume,
+    self_intersecting_pairs,
+)
+from skeletor_core.deform.intersections import (
+    candidate_pairs,
+    occupied_volume,
+    triangles_intersect,
+)
+
+
+def tri(*pts):
+    return np.array(pts, dtype=np.float64)[None]
+
+
+def test_two_crossing_triangles():
+    a = tri([0, 0, 0], [2, 0, 0], [0, 2, 0])
+    b = tri([0.5, 0.5, -1], [0.5, 0.5, 1], [1.5, 1.5, 0])  # pierces a
+    assert triangles_intersect(a, b).tolist() == [True]
+    assert triangles_intersect(b, a).tolist() == [True]
+    c = b + np.array([0, 0, 5.0])  # same, lifted clear of a's plane
+    assert triangles_intersect(a, c).tolist() == [False]
+    d = tri([3, 3, -1], [3, 3, 1], [4, 4, 0])  # crosses a's plane beside it
+    assert triangles_intersect(a, d).tolist() == [False]
+
+
+def test_coplanar_and_touching_cases():
+    a = tri([0, 0, 0], [2, 0, 0], [0, 2, 0])
+    overlap = tri([0.5, 0.5, 0], [3, 0.5, 0], [0.5, 3, 0])
+    inside = tri([0.2, 0.2, 0], [0.6, 0.2, 0], [0.2, 0.6, 0])
+    apart = tri([5, 5, 0], [6, 5, 0], [5, 6, 0])
+    got = triangles_intersect(np.concatenate([a, a, a]), np.concatenate([overlap, inside, apart]))
+    assert got.tolist() == [True, True, False]
+
+
+def test_vectorised_over_random_pairs_agrees_with_a_segment_test(rng):
+    """Each hit must have an edge of one triangle crossing the other (checked one by one)."""
+    t1 = rng.normal(size=(400, 3, 3))
+    t2 = rng.normal(size=(400, 3, 3))
+    hit = triangles_intersect(t1, t2)
+
+    def seg_hits(p, q, t):
+        n = np.cross(t[1] - t[0], t[2] - t[0])
+        dp, dq = n @ (p - t[0]), n @ (q - t[0])
+        if dp * dq > 0 or dp == dq:
+            return False
+        x = p + (q - p) * dp / (dp - dq)
+        c = [np.dot(np.cross(t[(k + 1) % 3] - t[k], x - t[k]), n) for k in range(3)]
+        return all(v >= 0 for v in c) or all(v <= 0 for v in c)
+
+    ref = [any(seg_hits(a[i], a[(i + 1) % 3], b) for i in range(3)) or
+           any(seg_hits(b[i], b[(i + 1) % 3], a) for i in range(3)) for a, b in zip(t1, t2)]
+    assert hit.tolist() == ref
+    assert 20 < hit.sum() < 380
+
+
+def test_pairs_that_share_a_vertex_are_skipped():
+    # two triangles sharing vertex 0 that also cross each other elsewhere
+    v = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [1, 1, -1], [0.3, 0.3, 1.0]], float)
+    f = np.array([[0, 1, 2], [0, 3, 4]])
+    assert triangles_intersect(v[f[:1]], v[f[1:]]).tolist() == [True]
+    assert len(candidate_pairs(v, f)) == 0
+    assert count_self_intersections(v, f) == 0
+    # the same crossing without the shared vertex counts
+    v2 = np.concatenate([v, [[0.0, 0.0, 0.0]]])
+    f2 = np.array([[0, 1, 2], [5, 3, 4]])
+    assert count_self_intersections(v2, f2) == 1
+    assert self_intersecting_pairs(v2, f2).tolist() == [[0, 1]]
+
+
+def test_clean_meshes_have_none_and_overlapping_ones_do():
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    assert count_self_intersections(sphere.vertices, sphere.faces) == 0
+    tube = shapes.cylinder()
+    assert count_self_intersections(tube.vertices, tube.faces) == 0
+    # two spheres overlapping: their surfaces cross along a circle
+    b = sphere.vertices + [1.0, 0, 0]
+    v = np.concatenate([sphere.vertices, b])
+    f = np.concatenate([sphere.faces, sphere.faces + len(sphere.vertices)])
+    n = count_self_intersections(v, f)
+    assert n > 20
+
+
+def test_volumes():
+    sphere = trimesh.creation.icosphere(subdivisions=4)
+    exact = sphere.volume
+    assert np.isclose(enclosed_volume(sphere.vertices, sphere.faces), exact, rtol=1e-12)
+    assert np.isclose(occupied_volume(sphere.vertices, sphere.faces), exact, rtol=5e-3)
+    # two overlapping unit spheres: the signed volume counts the lens twice,
+    # the occupied volume once
+    v = np.concatenate([sphere.vertices, sphere.vertices + [1.0, 0, 0]])
+    f = np.concatenate([sphere.faces, sphere.faces + len(sphere.vertices)])
+    lens = 5 * np.pi / 12  # two unit spheres whose centres are 1 apart
+    assert np.isclose(enclosed_volume(v, f), 2 * exact, rtol=1e-12)
+    assert np.isclose(occupied_volume(v, f), 2 * exact - lens, rtol=1e-2)
+    with pytest.raises(ValueError, match="resolution"):
+        occupied_volume(v, f, resolution=1)
+
+
+def test_edge_length_change():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    e = np.array([[0, 1], [0, 2], [1, 2]])
+    p = v * [2.0, 1.0, 1.0]
+    ch = edge_length_change(v, p, e)
+    assert np.allclose(ch, [1.0, 0.0, np.sqrt(5) / np.sqrt(2) - 1])
+    assert np.allclose(edge_length_change(v, p, e, mask=[True, True, False]), [1.0])
+    with pytest.raises(ValueError, match="mask"):
+        edge_length_change(v, p, e, mask=[True])

@@ -1,0 +1,242 @@
+"""LBS with the Laplacian correction (Eq. 2.6.5-2.6.7, thesis 7.1)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from skeletor_core.deform import (
+    LaplacianDeformer,
+    count_self_intersections,
+    deform_mesh,
+    drag,
+    enclosed_volume,
+    linear_blend_skinning,
+)
+from skeletor_core.deform.intersections import occupied_volume
+from skeletor_core.deform.laplacian import (
+    cotangent_laplacian,
+    mixed_vertices,
+    uniform_laplacian,
+    vertex_adjacency,
+)
+from skeletor_core.deform.solvers import available_backends, factorize
+from skeletor_core.params import Params
+from skeletor_core.types import Mesh, Pose
+
+from .conftest import bend_target
+
+
+def params_with(**deform):
+    p = Params()
+    return dataclasses.replace(p, deform=dataclasses.replace(p.deform, **deform))
+
+
+# --------------------------------------------------------------------------- operators
+
+
+def test_uniform_laplacian_gives_the_thesis_delta_coordinates(arm):
+    m = arm.mesh
+    L = uniform_laplacian(m.n_vertices, m.faces)
+    A = vertex_adjacency(m.n_vertices, m.faces)
+    i = 100
+    nb = A[i].indices
+    assert np.allclose((L @ m.vertices)[i], m.vertices[i] - m.vertices[nb].mean(axis=0))
+    assert np.allclose(L @ np.ones(m.n_vertices), 0)
+
+
+def test_cotangent_laplacian_is_symmetric_and_exact_on_linear_functions():
+    # a flat, irregular grid: interior rows vanish on linear functions
+    rng = np.random.default_rng(0)
+    g = np.stack(np.meshgrid(np.arange(8.0), np.arange(8.0)), axis=-1).reshape(-1, 2)
+    g[(g[:, 0] > 0) & (g[:, 0] < 7) & (g[:, 1] > 0) & (g[:, 1] < 7)] += \
+        rng.uniform(-0.2, 0.2, size=(36, 2))
+    v = np.column_stack([g, np.zeros(len(g))])
+    faces = []
+    for r in range(7):
+        for c in range(7):
+            a, b, d, e = r * 8 + c, r * 8 + c + 1, (r + 1) * 8 + c, (r + 1) * 8 + c + 1
+            faces += [[a, b, e], [a, e, d]]
+    L = cotangent_laplacian(v, np.array(faces))
+    assert abs(L - L.T).max() < 1e-12
+    assert np.allclose(L @ np.ones(len(v)), 0)
+    interior = np.flatnonzero((g[:, 0] > 0.5) & (g[:, 0] < 6.5) & (g[:, 1] > 0.5) & (g[:, 1] < 6.5))
+    f = 2.0 * v[:, 0] - 3.0 * v[:, 1] + 1.0
+    assert np.abs((L @ f)[interior]).max() < 1e-10
+
+
+def test_mixed_vertices_are_where_moved_and_unmoved_weights_meet(arm):
+    d = LaplacianDeformer(arm.mesh, arm.skeleton, arm.weights)
+    n = arm.skeleton.n_joints
+    labels = np.where(np.arange(n) > arm.elbow, 1, 0)
+    mixed = mixed_vertices(d._ring, labels)
+    y = arm.mesh.vertices[:, 1]
+    assert mixed.any()
+    assert np.all(np.abs(y[mixed]) < 0.15 + 0.05)
+    assert mixed[np.abs(y) < 0.1].all()
+    assert not mixed_vertices(d._ring, np.zeros(n, dtype=int)).any()
+
+
+# --------------------------------------------------------------------------- identity
+
+
+@pytest.mark.parametrize("laplacian", ["uniform", "cotangent"])
+def test_identity_pose_returns_the_rest_positions(arm, laplacian):
+    m = arm.mesh
+    p = params_with(laplacian=laplacian)
+    rest = Pose.identity(arm.skeleton.n_joints)
+    out = deform_mesh(m, arm.skeleton, arm.weights, rest, method="laplacian", params=p)
+    assert np.abs(out - m.vertices).max() <= 1e-9 * m.scale
+    assert np.array_equal(deform_mesh(m, arm.skeleton, arm.weights, rest, method="lbs"),
+                          m.vertices)
+    # with a bone selected the solve really runs on the ROI, and still gives the rest mesh,
+    # also after dragging away and back
+    d = LaplacianDeformer(m, arm.skeleton, arm.weights, p)
+    d.select(arm.tip)
+    assert len(d.roi) > 100
+    assert np.abs(d.deform(rest) - m.vertices).max() <= 1e-9 * m.scale
+    d.deform(drag(arm.skeleton, None, arm.tip, bend_target(arm, 70)))
+    assert np.abs(d.deform(None) - m.vertices).max() <= 1e-9 * m.scale
+
+
+def test_a_rigid_motion_of_everything_stays_rigid(arm):
+    sk = arm.skeleton
+    R = np.broadcast_to(np.eye(3), (sk.n_joints, 3, 3)).copy()
+    R[0] = Rotation.from_rotvec([0.3, -0.7, 0.2]).as_matrix()
+    pose = Pose(R)
+    lbs = linear_blend_skinning(arm.mesh.vertices, sk, arm.weights, pose)
+    out = deform_mesh(arm.mesh, sk, arm.weights, pose)
+    assert np.abs(out - lbs).max() <= 1e-9 * arm.mesh.scale
+
+
+# --------------------------------------------------------------------------- quality
+
+
+@pytest.mark.parametrize("angle", [90.0, 135.0])
+def test_bent_tube_has_fewer_intersections_and_keeps_its_volume(arm, angle):
+    m, sk = arm.mesh, arm.skeleton
+    pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+    lbs = linear_blend_skinning(m.vertices, sk, arm.weights, pose)
+    lap = deform_mesh(m, sk, arm.weights, pose)
+    n_lbs = count_self_intersections(lbs, m.faces)
+    n_lap = count_self_intersections(lap, m.faces)
+    assert n_lbs >= 40  # LBS folds the inside of the elbow
+    assert n_lap <= 0.2 * n_lbs
+    # volume: the space enclosed, overlaps counted once (the signed volume would
+    # count LBS's interpenetration twice and so reward it)
+    v0 = enclosed_volume(m.vertices, m.faces)
+    err_lbs = abs(occupied_volume(lbs, m.faces) / v0 - 1)
+    err_lap = abs(occupied_volume(lap, m.faces) / v0 - 1)
+    assert err_lbs > 0.015
+    assert err_lap < 0.5 * err_lbs
+    # the rigid parts far from the elbow are LBS's
+    far = np.abs(m.vertices[:, 1]) > 0.8
+    assert np.abs(lap[far] - lbs[far]).max() <= 1e-9 * m.scale
+
+
+def _detail_error(mesh, x, roi):
+    """Relative error of the normal part of each ROI vertex's uniform Laplacian coordinate."""
+    L = uniform_laplacian(mesh.n_vertices, mesh.faces)
+
+    def h(pos):
+        return np.einsum("ij,ij->i", L @ pos, Mesh(pos, mesh.faces).vertex_normals)
+
+    h0, h1 = h(mesh.vertices)[roi], h(x)[roi]
+    return np.median(np.abs(h1 - h0)) / np.median(np.abs(h0)), np.corrcoef(h0, h1)[0, 1]
+
+
+def test_rotated_coordinates_keep_surface_detail_under_a_120_degree_bend(ridged_arm):
+    rig = ridged_arm
+    pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, 120))
+    out = {}
+    for rotate in (True, False):
+        d = LaplacianDeformer(rig.mesh, rig.skeleton, rig.weights,
+                              params_with(rotate_coordinates=rotate, preserve_volume=False))
+        d.select(rig.tip)
+        out[rotate] = _detail_error(rig.mesh, d.deform(pose), d.roi)
+    (err_rot, corr_rot), (err_plain, corr_plain) = out[True], out[False]
+    assert err_rot < 0.15
+    assert err_plain > 2 * err_rot
+    assert corr_rot > 0.93
+    assert corr_plain < 0.85
+
+
+# --------------------------------------------------------------------------- factor once
+
+
+def test_dragging_through_20_angles_factors_once(arm):
+    sk = arm.skeleton
+    d = LaplacianDeformer(arm.mesh, sk, arm.weights)
+    d.select(arm.tip)
+    assert d.n_factorizations == 1
+    previous = None
+    for angle in np.linspace(5, 140, 20):
+        pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+        x = d.deform(pose)
+        assert previous is None or not np.allclose(x, previous)
+        previous = x
+    assert d.n_factorizations == 1
+    # without select, the first frame factors and the rest only solve
+    d2 = LaplacianDeformer(arm.mesh, sk, arm.weights)
+    pose = None
+    for angle in np.linspace(5, 140, 20):
+        pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+        d2.deform(pose)
+    assert d2.n_factorizations == 1
+    assert np.allclose(d2.deform(pose), d.deform(pose), atol=1e-9 * arm.mesh.scale)
+
+
+def test_a_pose_beyond_the_factored_region_factors_again(arm):
+    sk = arm.skeleton
+    d = LaplacianDeformer(arm.mesh, sk, arm.weights)
+    d.select(arm.tip)
+    pose = drag(sk, None, arm.tip, bend_target(arm, 60))
+    R = np.array(pose.rotations)
+    R[2] = Rotation.from_rotvec([0.0, 0.0, 0.4]).as_matrix()  # the segment node 1 -> elbow
+    pose = Pose(R)
+    x = d.deform(pose)
+    assert d.n_factorizations == 2
+    fresh = deform_mesh(arm.mesh, sk, arm.weights, pose)
+    assert np.abs(x - fresh).max() <= 1e-6 * arm.mesh.scale
+    # selecting with the current pose keeps the earlier bend corrected too
+    d.select(arm.tip, pose)
+    assert d.n_factorizations == 3
+    assert np.abs(d.deform(pose) - fresh).max() <= 1e-6 * arm.mesh.scale
+
+
+# --------------------------------------------------------------------------- solvers
+
+
+@pytest.mark.parametrize("backend", ["cholmod", "cholespy"])
+def test_optional_solvers_give_the_same_result(arm, backend):
+    if backend not in available_backends():
+        pytest.skip(f"{backend} is not installed")
+    sk = arm.skeleton
+    pose = drag(sk, None, arm.tip, bend_target(arm, 110))
+    ref = LaplacianDeformer(arm.mesh, sk, arm.weights, params_with(solver="superlu"))
+    ref.select(arm.tip)
+    other = LaplacianDeformer(arm.mesh, sk, arm.weights, params_with(solver=backend))
+    other.select(arm.tip)
+    assert other.backend == backend and ref.backend == "superlu"
+    assert np.abs(other.deform(pose) - ref.deform(pose)).max() <= 1e-9 * arm.mesh.scale
+
+
+def test_factorize_validates():
+    from scipy import sparse
+
+    with pytest.raises(ValueError, match="backend"):
+        factorize(sparse.identity(3), "magic")
+    f = factorize(sparse.identity(3) * 2.0, "superlu")
+    assert np.allclose(f.solve(np.ones((3, 3))), 0.5)
+    with pytest.raises(ValueError, match="rhs"):
+        f.solve(np.ones(4))
+
+
+def test_deform_mesh_validates(arm):
+    with pytest.raises(ValueError, match="method"):
+        deform_mesh(arm.mesh, arm.skeleton, arm.weights, None, method="dqs")
+    with pytest.raises(ValueError, match="laplacian"):
+        LaplacianDeformer(arm.mesh, arm.skeleton, arm.weights, params_with(laplacian="fancy"))
+    with pytest.raises(ValueError, match="constraint_weight"):
+        LaplacianDeformer(arm.mesh, arm.skeleton, arm.weights, params_with(constraint_weight=0))
