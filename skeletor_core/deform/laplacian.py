@@ -314,6 +314,22 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     return v + q[:, 3:4] * t + np.cross(u, t)
 
 
+def _cross3(a, b):
+    """Row-wise cross product of (N, 3) arrays (faster than ``np.cross`` for small rows)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def _det3(a, b, c):
+    """Row-wise ``a . (b x c)`` of (N, 3) arrays: six times a tetrahedron's signed volume."""
+    return (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
+            + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
+            + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
+
+
 def _away_from_skeleton(points, skeleton: Skeleton, fallback) -> np.ndarray:
     """Unit directions from the nearest point of the skeleton's segments to each point.
 
@@ -520,10 +536,12 @@ class LaplacianDeformer:
         """What the per-frame volume restoration needs, or None when nothing is closed.
 
         The closed components the ROI touches keep their rest volume: after the
-        solve the ROI vertices move along their normals by ``h * phi``, with
+        solve the ROI vertices move straight away from the skeleton (the rest
+        direction, turned by the vertex's blended rotation) by ``h * phi``, with
         ``phi`` 1 on the blending vertices, 0 on the anchors and smooth in
-        between, and ``h`` per component chosen so the signed volume is the rest
-        one (two Newton steps).
+        between (lowered per frame where the bend squeezes the surface), and
+        ``h`` per component chosen so the signed volume is the rest one (two
+        Newton steps).
         """
         mesh = self.mesh
         fcomp = mesh.face_components
@@ -569,15 +587,33 @@ class LaplacianDeformer:
         phi[vol_comp < 0] = 0.0
         if not phi.any():
             return None
+        # faces off the support move rigidly with one transform class each: their
+        # volume under (R, t) is det(a,b,c) + t . R (a x b + b x c + c x a), summed
+        # per (component, class) once here
+        faces_out = faces_aff[~in_s[mesh.faces[faces_aff]].any(axis=1)]
+        fo = mesh.faces[faces_out]
+        heaviest = self.weights.joints[fo[:, 0], np.argmax(self.weights.weights[fo[:, 0]], axis=1)]
+        rep = self._labels[heaviest]
+        key = local[fcomp[faces_out]] * self.skeleton.n_joints + rep
+        groups, inverse = np.unique(key, return_inverse=True)
+        tri = mesh.vertices[fo]
+        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
         setup = {
-            "faces_aff": faces_aff, "faces_aff_comp": local[fcomp[faces_aff]],
             "faces_s": faces_s, "faces_s_comp": local[fcomp[faces_s]],
             "incidence": incidence, "phi": phi, "vcomp": np.maximum(vol_comp, 0),
             "n": len(comps),
+            "group_comp": groups // self.skeleton.n_joints,
+            "group_joint": groups % self.skeleton.n_joints,
+            "group_det": np.bincount(inverse, _det3(a, b, c), minlength=len(groups)),
+            "group_n": np.stack([np.bincount(inverse, w, minlength=len(groups)) for w in
+                                 (_cross3(a, b) + _cross3(b, c) + _cross3(c, a)).T], axis=1),
         }
-        setup["target"] = self._component_volumes(mesh.vertices, setup)
+        rest_T = np.zeros((self.skeleton.n_joints, 3, 4))
+        rest_T[:, :, :3] = np.eye(3)
         tri = mesh.vertices[mesh.faces[faces_s]]
-        acc = incidence @ np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        setup["target"] = self._rigid_volumes(rest_T, setup) + np.bincount(
+            setup["faces_s_comp"], _det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=len(comps))
+        acc = incidence @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         g = np.linalg.norm(acc, axis=1)
         setup["g_rest"] = g
         ring = self._adj[idx][:, idx] + sparse.identity(len(idx), format="csr")
@@ -588,26 +624,30 @@ class LaplacianDeformer:
         return setup
 
     @staticmethod
-    def _face_volumes(x, faces):
-        tri = x[faces]
-        return np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0
+    def _rigid_volumes(T, setup):
+        """Six times the volume of the rigidly moving faces, per component."""
+        R = T[setup["group_joint"], :, :3]
+        t = T[setup["group_joint"], :, 3]
+        moved = setup["group_det"] + np.einsum("gi,gij,gj->g", t, R, setup["group_n"])
+        return np.bincount(setup["group_comp"], moved, minlength=setup["n"])
 
-    def _component_volumes(self, x, setup):
-        f = self.mesh.faces[setup["faces_aff"]]
-        return np.bincount(setup["faces_aff_comp"], self._face_volumes(x, f),
-                           minlength=setup["n"])
+    def _restore_volume(self, x, q, T):
+        """Move the ROI away from the skeleton until each closed component has its
+        rest volume again (two Newton steps on the offset ``h``).
 
-    def _restore_volume(self, x, q):
-        """Move the ROI along its turned rest normals until each closed component
-        has its rest volume again (two Newton steps on the offset ``h``)."""
+        Volumes are kept as six times the signed volume throughout.
+        """
         setup = self._volume
+        n = setup["n"]
         fs = self.mesh.faces[setup["faces_s"]]
-        vol = self._component_volumes(x, setup)
+        fcomp = setup["faces_s_comp"]
+        rigid = self._rigid_volumes(T, setup)
+        tri = x[fs]
+        vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=n)
         if not np.any(setup["target"] - vol):
             return
         direction = rotate_vectors(q, setup["normals"])
-        tri = x[fs]
-        acc = setup["incidence"] @ np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        acc = setup["incidence"] @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         # where the surface got squeezed (the inside of a bend) there is no room to grow
         ratio = np.divide(np.linalg.norm(acc, axis=1), setup["g_rest"],
                           out=np.zeros(len(acc)), where=setup["g_rest"] > 0)
@@ -615,20 +655,18 @@ class LaplacianDeformer:
         for _ in range(SQUEEZE_SMOOTHING):
             ratio = setup["smooth"] @ ratio
         phi = setup["phi"] * ratio ** SQUEEZE_POWER
-        old = np.bincount(setup["faces_s_comp"], self._face_volumes(x, fs), minlength=setup["n"])
         for step in range(2):
-            deficit = setup["target"] - vol
             if step:
-                tri = x[fs]
-                acc = setup["incidence"] @ np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            rate = np.bincount(setup["vcomp"], phi * np.einsum("ij,ij->i", acc, direction) / 6.0,
-                               minlength=setup["n"])
+                acc = setup["incidence"] @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            # d(6 V)/dh = sum phi (acc . direction): acc / 6 is dV/dx at each vertex
+            rate = np.bincount(setup["vcomp"], phi * np.einsum("ij,ij->i", acc, direction),
+                               minlength=n)
+            deficit = setup["target"] - vol
             h = np.divide(deficit, rate, out=np.zeros_like(deficit), where=rate > 0)
             x[self._idx] += (h[setup["vcomp"]] * phi)[:, None] * direction
-            new = np.bincount(setup["faces_s_comp"], self._face_volumes(x, fs),
-                              minlength=setup["n"])
-            vol = vol - old + new
-            old = new
+            tri = x[fs]
+            vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
+                                      minlength=n)
 
     def _grow_geodesic(self, mixed: np.ndarray) -> np.ndarray:
         """``mixed`` and every vertex within ``extent`` local radii of it (geodesically).
@@ -733,7 +771,7 @@ class LaplacianDeformer:
         rhs = self._L_SS_T @ (delta - self._L_S @ x)
         x[self._idx] += self._factor.solve(rhs)
         if self._volume is not None:
-            self._restore_volume(x, q)
+            self._restore_volume(x, q, T)
         return x
 
 

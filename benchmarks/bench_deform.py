@@ -1,0 +1,77 @@
+"""Per-frame cost of posing: pose update + LBS + Laplacian solve (issue 5).
+
+Goal: under 33 ms per frame at about 20k vertices (30 frames per second) and
+the factorisation under 1 s there.  The meshes are tubes of about 5k, 20k and
+80k vertices with a joint chain on their axis and weights blending over one
+radius at the elbow; a frame drags the tip to a new angle (as the mouse
+would), computes LBS and solves the factored system (with the volume
+restoration), for each solver backend installed.
+
+Run: ``python benchmarks/bench_deform.py`` (medians of repeated runs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from skeletor_core import shapes  # noqa: E402
+from skeletor_core.deform import LaplacianDeformer, drag, linear_blend_skinning  # noqa: E402
+from skeletor_core.deform.solvers import available_backends  # noqa: E402
+from skeletor_core.params import Params  # noqa: E402
+from tests.core.deform.conftest import bend_target, tube_rig  # noqa: E402
+
+SIZES = {"5k": (48, 0.02), "20k": (96, 0.01), "80k": (192, 0.005)}
+
+
+def make_rig(sections, step):
+    mesh = shapes.tube([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]], 0.15, sections=sections,
+                       ring_step=step)
+    return tube_rig(mesh=mesh)
+
+
+def median_time(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def main():
+    backends = available_backends()
+    print(f"solver backends installed: {', '.join(backends)}")
+    print(f"{'mesh':>5} {'vertices':>8} {'ROI':>6} {'backend':>9} {'factor ms':>9} "
+          f"{'frame ms':>8} {'LBS-only ms':>11}")
+    for name, (sections, step) in SIZES.items():
+        rig = make_rig(sections, step)
+        sk = rig.skeleton
+        angles = np.linspace(10, 140, 25)
+        targets = [bend_target(rig, a) for a in angles]
+        lbs_ms = 1e3 * median_time(lambda: linear_blend_skinning(
+            rig.mesh.vertices, sk, rig.weights, drag(sk, None, rig.tip, targets[5])), 10)
+        for backend in backends:
+            p = Params()
+            p = dataclasses.replace(p, deform=dataclasses.replace(p.deform, solver=backend))
+            d = LaplacianDeformer(rig.mesh, sk, rig.weights, p)
+            factor = median_time(lambda: d.select(rig.tip), 3)
+            d.deform(drag(sk, None, rig.tip, targets[0]))  # warm up
+            frames = []
+            for t in targets:
+                t0 = time.perf_counter()
+                d.deform(drag(sk, None, rig.tip, t))
+                frames.append(time.perf_counter() - t0)
+            print(f"{name:>5} {rig.mesh.n_vertices:>8} {len(d.roi):>6} {backend:>9} "
+                  f"{1e3 * factor:>9.1f} {1e3 * np.median(frames):>8.1f} {lbs_ms:>11.1f}")
+
+
+if __name__ == "__main__":
+    main()
