@@ -500,6 +500,10 @@ class LaplacianDeformer:
             members = idx[comp == c]
             calm = members[~mixed[members]]
             constrained[calm if len(calm) else members] = True
+        # every rigid piece the ROI reaches must be held somewhere, or the solve
+        # would ignore its motion: where the ROI swallowed the whole end of a limb
+        # (a hand, a low-poly forearm), hold the half of it farthest from the blend
+        self._hold_swallowed_pieces(labels, mixed, roi, constrained, idx, comp)
         L_S = self._L[idx]
         L_SS = L_S[:, idx]
         cmask = constrained[idx].astype(np.float64)
@@ -508,7 +512,7 @@ class LaplacianDeformer:
         self.n_factorizations += 1
         self.backend = self._factor.backend
         self._idx = idx
-        self.roi = np.flatnonzero(roi)
+        self.roi = np.flatnonzero(roi & ~constrained)
         self.anchors = np.flatnonzero(constrained)
         self._L_S = L_S.tocsr()
         self._L_SS_T = L_SS.T.tocsr()
@@ -667,6 +671,34 @@ class LaplacianDeformer:
             tri = x[fs]
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)
+
+    def _hold_swallowed_pieces(self, labels, mixed, roi, constrained, idx, comp) -> None:
+        W = self._W
+        lab = labels[W.indices]
+        starts = W.indptr[:-1]
+        counts = np.diff(W.indptr)
+        pure = np.full(W.shape[0], -1, dtype=np.int64)
+        ok = counts > 0
+        lo = np.minimum.reduceat(lab, starts[ok]) if ok.any() else np.zeros(0, np.int64)
+        hi = np.maximum.reduceat(lab, starts[ok]) if ok.any() else np.zeros(0, np.int64)
+        pure[np.flatnonzero(ok)[lo == hi]] = lo[lo == hi]
+        vcomp = np.full(W.shape[0], -1, dtype=np.int64)
+        vcomp[idx] = comp
+        free = roi & ~constrained & ~mixed & (pure >= 0)
+        held = constrained & (pure >= 0)
+        key_held = set(zip(vcomp[held].tolist(), pure[held].tolist()))
+        for c, k in set(zip(vcomp[free].tolist(), pure[free].tolist())):
+            if (c, k) in key_held:
+                continue
+            piece = np.flatnonzero(free & (vcomp == c) & (pure == k))
+            sources = np.flatnonzero(mixed & (vcomp == c))
+            if len(sources) == 0:
+                constrained[piece] = True
+                continue
+            d = dijkstra(self._edge_graph, indices=sources, min_only=True)[piece]
+            finite = np.isfinite(d)
+            far = d >= 0.5 * d[finite].max() if finite.any() else np.ones(len(piece), bool)
+            constrained[piece[far | ~finite]] = True
 
     def _grow_geodesic(self, mixed: np.ndarray) -> np.ndarray:
         """``mixed`` and every vertex within ``extent`` local radii of it (geodesically).
