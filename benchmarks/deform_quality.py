@@ -1,9 +1,9 @@
 """Deformation quality on real characters: LBS against LBS + Laplacian correction (issue 5).
 
-For every limb joint (elbow or knee: the middle joint of a chain of at least
-three articulation joints hanging from a branching joint) of each model, the
-lower limb is bent by 90 and 135 degrees about that joint, and for plain LBS
-and for LBS with the Laplacian correction the script reports:
+For every limb joint (elbow or knee: see :func:`limb_joints`) of each model,
+the lower limb is bent by 90 and 135 degrees about that joint (about the
+left-right axis, in the sense where it does not run into the body), and for
+plain LBS and for LBS with the Laplacian correction the script reports:
 
 * ``pairs``: self-intersecting triangle pairs (sharing no vertex) — minus
   those already in the rest mesh, which are the model's own (clothes, eyes);
@@ -47,7 +47,6 @@ from skeletor_core.deform import (  # noqa: E402
     self_intersecting_pairs,
 )
 from skeletor_core.deform.intersections import occupied_volume  # noqa: E402
-from skeletor_core.deform.laplacian import mixed_vertices  # noqa: E402
 from skeletor_core.deform.pose import select_bone  # noqa: E402
 from skeletor_core.types import Skeleton, SkinWeights  # noqa: E402
 
@@ -174,7 +173,12 @@ def pipeline_rigs(models):
 
 
 def limb_joints(sk: Skeleton):
-    """(joint, child) pairs to bend: the middle of chains of >= 3 articulations below a branch."""
+    """(joint, child) pairs to bend: elbows and knees.
+
+    The middle joint of a chain of at least three articulations that hangs from
+    a branching joint (shoulder, hip), ends at a free end (hand, foot) and lies
+    off the mid-plane (x = median joint x) where necks and tails are.
+    """
     art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node"]
     out = []
     for j in art:
@@ -193,9 +197,16 @@ def limb_joints(sk: Skeleton):
             down.append(c)
         if len(sk.children[j]) != 1 or len(up) < 1 or len(down) < 1:
             continue
+        if len(sk.children[down[-1]]) != 0:  # the chain must end at a free end (hand, foot)
+            continue
         chain = up[::-1] + [j] + down
         if len(chain) >= 3 and chain[len(chain) // 2] == j:
             out.append((j, int(sk.children[j][0])))
+    # elbows and knees come in mirrored pairs off the character's mid-plane; a neck
+    # or a tail lies on it (the mid-plane is taken as the skeleton's median x)
+    mid = float(np.median(sk.positions[:, 0]))
+    width = float(np.ptp(sk.positions, axis=0).max())
+    out = [(j, c) for j, c in out if abs(sk.positions[j, 0] - mid) > 0.05 * width]
     # skip duplicate joints at the same spot
     uniq, seen = [], set()
     for j, c in out:
@@ -206,17 +217,21 @@ def limb_joints(sk: Skeleton):
     return uniq
 
 
-def bend_target(sk, joint, child, angle):
-    d = sk.positions[child] - sk.positions[joint]
-    up = sk.positions[joint] - sk.positions[sk.parents[joint]]
-    axis = np.cross(up, d)
-    if np.linalg.norm(axis) < 1e-3 * np.linalg.norm(d) * np.linalg.norm(up):
-        helper = np.eye(3)[int(np.argmin(np.abs(d)))]
-        axis = np.cross(d, helper)
-    axis /= np.linalg.norm(axis)
+def bend_targets(sk, joint, child, angle):
+    """The two targets that bend the lower limb by ``angle`` the way elbows and knees bend.
+
+    The axis is the character's left-right axis (x) unless the limb lies along
+    it (arms in a T-pose), then the vertical (y); both senses are returned.
+    """
     from scipy.spatial.transform import Rotation
 
-    return sk.positions[joint] + Rotation.from_rotvec(np.radians(angle) * axis).apply(d)
+    d = sk.positions[child] - sk.positions[joint]
+    unit = d / np.linalg.norm(d)
+    axis = np.array([1.0, 0.0, 0.0]) if abs(unit[0]) < 0.7 else np.array([0.0, 1.0, 0.0])
+    axis = axis - (axis @ unit) * unit
+    axis /= np.linalg.norm(axis)
+    return [sk.positions[joint] + Rotation.from_rotvec(s * np.radians(angle) * axis).apply(d)
+            for s in (1.0, -1.0)]
 
 
 # --------------------------------------------------------------------------- measures
@@ -229,9 +244,11 @@ def closed_components(mesh):
     return np.flatnonzero(closed[fcomp])
 
 
-def measure(mesh, x, rest_pairs, closed_faces, v0, near_edges):
+def measure(mesh, x, rest_pairs, closed_faces, v0, near_edges, near_faces=None):
     pairs = self_intersecting_pairs(x, mesh.faces)
     key = set(map(tuple, pairs.tolist())) - rest_pairs
+    if near_faces is not None:
+        key = {k for k in key if near_faces[k[0]] or near_faces[k[1]]}
     dv = "-"
     if len(closed_faces):
         dv = 100.0 * (occupied_volume(x, mesh.faces[closed_faces]) / v0 - 1.0)
@@ -244,7 +261,24 @@ def main(argv=None):
     ap.add_argument("--rigs", default="artist,pipeline")
     ap.add_argument("--models", default="", help="comma-separated names (default: all)")
     ap.add_argument("--max-joints", type=int, default=4, help="limb joints per model")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="change a deform parameter, e.g. --set roi_extent=1.5")
+    ap.add_argument("--quiet", action="store_true", help="print the totals only")
+    ap.add_argument("--near-only", action="store_true",
+                    help="count only pairs with a triangle near the bent joint")
     args = ap.parse_args(argv)
+    from skeletor_core.params import Params, with_value
+
+    params = Params()
+    for item in args.set:
+        key, value = item.split("=", 1)
+        if value in ("true", "false"):
+            value = value == "true"
+        elif key in ("laplacian", "rotation_weights", "solver"):
+            pass
+        else:
+            value = float(value)
+        params = with_value(params, "deform", key, value)
     models = set(filter(None, args.models.split(",")))
     sources = []
     if "artist" in args.rigs:
@@ -263,12 +297,12 @@ def main(argv=None):
             closed_faces = closed_components(mesh)
             v0 = occupied_volume(mesh.vertices, mesh.faces[closed_faces]) \
                 if len(closed_faces) else None
-            deformer = LaplacianDeformer(mesh, sk, w)
+            deformer = LaplacianDeformer(mesh, sk, w, params)
             for joint, child in limb_joints(sk)[:args.max_joints]:
                 sel = select_bone(sk, child)
                 labels = np.zeros(sk.n_joints, dtype=np.int64)
                 labels[sel.dynamic] = 1
-                blend = mixed_vertices(deformer._ring, labels)
+                blend = deformer.mixed(labels)
                 if not blend.any():
                     continue
                 radius = float(np.median(np.linalg.norm(
@@ -278,18 +312,30 @@ def main(argv=None):
                 e = mesh.edges
                 near_edges = e[near[e[:, 0]] & near[e[:, 1]]]
                 deformer.select(child)
+                far_faces = ~near[mesh.faces].any(axis=1)
                 for angle in ANGLES:
-                    pose = drag(sk, None, child, bend_target(sk, joint, child, angle))
+                    # of the two senses, the one where the lower limb does not run into
+                    # the rest of the body (fewer LBS pairs away from the joint)
+                    best = None
+                    for target in bend_targets(sk, joint, child, angle):
+                        trial = drag(sk, None, child, target)
+                        pr = self_intersecting_pairs(deformer.lbs(trial), mesh.faces)
+                        hits = int((far_faces[pr[:, 0]] & far_faces[pr[:, 1]]).sum())
+                        if best is None or hits < best[0]:
+                            best = (hits, trial)
+                    pose = best[1]
                     t0 = time.perf_counter()
                     lap = deformer.deform(pose)
                     lbs = deformer.lbs(pose)
-                    a = measure(mesh, lbs, rest_pairs, closed_faces, v0, near_edges)
-                    b = measure(mesh, lap, rest_pairs, closed_faces, v0, near_edges)
+                    nf = near[mesh.faces].any(axis=1) if args.near_only else None
+                    a = measure(mesh, lbs, rest_pairs, closed_faces, v0, near_edges, nf)
+                    b = measure(mesh, lap, rest_pairs, closed_faces, v0, near_edges, nf)
                     ratio = b[0] / a[0] if a[0] else float("nan")
                     fmt = (lambda v: f"{v:6.1f}" if isinstance(v, float) else f"{v:>6}")
-                    print(f"{name:<15} {kind:<8} {sk.names[joint][:14]:<14} {angle:>4.0f} | "
-                          f"{a[0]:>9} {fmt(a[1])} {a[2]:6.1f} | {b[0]:>9} {fmt(b[1])} "
-                          f"{b[2]:6.1f} | {ratio:5.2f}")
+                    if not args.quiet:
+                        print(f"{name:<15} {kind:<8} {sk.names[joint][:14]:<14} {angle:>4.0f} | "
+                              f"{a[0]:>9} {fmt(a[1])} {a[2]:6.1f} | {b[0]:>9} {fmt(b[1])} "
+                              f"{b[2]:6.1f} | {ratio:5.2f}")
                     rows.append((kind, a[0], b[0]))
     for kind in sorted({r[0] for r in rows}):
         tot_a = sum(r[1] for r in rows if r[0] == kind)

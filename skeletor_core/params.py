@@ -147,6 +147,11 @@ class DeformParams:
         3, "7.1",
         "the region of interest grows this many edge rings beyond the vertices whose "
         "weights blend affected and unaffected joints", thesis=None)
+    blend_tolerance: float = _p(
+        0.05, "7.1",
+        "a vertex seeds the region of interest when no rigidly moving set of joints holds more "
+        "than 1 - this of its skin weight (or it sits on a seam between hard weights)",
+        thesis=None)
     roi_extent: float = _p(
         2.5, "7.1",
         "the region of interest also holds every vertex within this many local limb radii "

@@ -11,15 +11,19 @@ by least squares (Eq. 2.6.7)::
 
 Here:
 
-* **ROI**: the vertices whose closed one-ring is weighted to joints whose
-  transforms differ (they blend moved and unmoved transforms, or sit on a
-  seam between two rigidly moving sets), grown geodesically by
+* **ROI**: the vertices where LBS blends transforms that differ (no single
+  rigidly moving set of joints holds more than ``1 - blend_tolerance`` of
+  their weight, or they sit on a seam between hard weights), grown
+  geodesically by
   ``params.deform.roi_extent`` local limb radii (the median distance of those
   vertices to their nearest joint), then by ``params.deform.roi_rings`` edge
   rings.  They are free.  The geodesic growth is what makes the correction
   work at large bends: the rigid LBS pieces left outside the ROI must not
   overlap, and at a bend of angle a they overlap out to about
-  ``r tan(a / 2)`` from the joint (2.4 radii at 135 degrees).
+  ``r tan(a / 2)`` from the joint (2.4 radii at 135 degrees).  The growth
+  stops at half the shortest bone blended there, and where the ROI still
+  swallows the whole end of a limb (low-poly meshes) the half of that piece
+  farthest from the blend is held at LBS, so every moving piece is held.
 * **Anchors**: the one-ring of vertices around the ROI.  They carry the
   positional constraints ``w (x - C)`` with ``C`` their LBS positions; every
   other vertex keeps its LBS position exactly (there the rotated differential
@@ -199,45 +203,49 @@ def grow_rings(adjacency: sparse.spmatrix, mask, rings: int) -> np.ndarray:
     return out
 
 
-def _ring_incidence(adjacency: sparse.spmatrix, W: sparse.spmatrix) -> sparse.csr_matrix:
-    """(V, J) pattern: the joints weighted on the closed one-ring of each vertex."""
-    pattern = W.copy()
-    pattern.data[:] = 1.0
-    ring = (adjacency + sparse.identity(adjacency.shape[0], format="csr")) @ pattern
-    ring = sparse.csr_matrix(ring)
-    ring.sum_duplicates()
-    ring.sort_indices()
-    return ring
+def mixed_vertices(W: sparse.spmatrix, adjacency: sparse.spmatrix, labels,
+                   tolerance: float = 0.0) -> np.ndarray:
+    """Vertices where LBS blends transforms that differ: the seeds of the ROI.
 
-
-def mixed_vertices(ring_incidence: sparse.csr_matrix, labels) -> np.ndarray:
-    """Vertices whose closed one-ring is weighted to joints of different transform classes.
+    A vertex is mixed when no single transform class holds more than
+    ``1 - tolerance`` of its weight, or when an edge joins it to a vertex
+    whose heaviest class is another one (a seam between hard weights).
 
     Parameters
     ----------
-    ring_incidence : (V, J) scipy.sparse.csr_matrix
-        Non-zero where joint ``j`` has weight on a vertex of ``v``'s closed
-        one-ring.
+    W : (V, J) sparse matrix
+        Skin weights (:func:`~skeletor_core.deform.lbs.weight_matrix`).
+    adjacency : (V, V) sparse matrix
     labels : (J,) int
-        Transform class of each joint (:func:`~skeletor_core.deform.pose.transform_classes`).
+        Transform class of each joint (equal labels: equal transforms), with
+        values in ``0..J-1`` (:func:`~skeletor_core.deform.pose.transform_classes`).
+    tolerance : float
+        Weight outside the heaviest class that still counts as rigid.
 
     Returns
     -------
     (V,) bool
     """
-    labels = np.asarray(labels)
-    r = ring_incidence
-    out = np.zeros(r.shape[0], dtype=bool)
-    if r.nnz == 0:
-        return out
-    lab = labels[r.indices]
-    counts = np.diff(r.indptr)
-    nonempty = counts > 0
-    starts = r.indptr[:-1][nonempty]
-    mins = np.minimum.reduceat(lab, starts)
-    maxs = np.maximum.reduceat(lab, starts)
-    out[nonempty] = mins != maxs
-    return out
+    W = sparse.csr_matrix(W)
+    if W.nnz == 0:
+        return np.zeros(W.shape[0], dtype=bool)
+    dominant, heaviest = _dominant_class(W, labels)
+    mixed = heaviest < 1.0 - tolerance - 1e-12
+    a = sparse.triu(adjacency, k=1).tocoo()
+    seam = dominant[a.row] != dominant[a.col]
+    mixed[a.row[seam]] = True
+    mixed[a.col[seam]] = True
+    return mixed
+
+
+def _dominant_class(W: sparse.csr_matrix, labels):
+    """Per vertex: the transform class holding most of its weight, and that weight."""
+    labels = np.asarray(labels, dtype=np.int64)
+    C = sparse.csr_matrix((W.data.copy(), labels[W.indices], W.indptr.copy()), shape=W.shape)
+    C.sum_duplicates()
+    heaviest = np.asarray(C.max(axis=1).todense()).ravel()
+    dominant = np.asarray(C.argmax(axis=1)).ravel()
+    return dominant, heaviest
 
 
 def _canonical(keys: np.ndarray) -> np.ndarray:
@@ -453,7 +461,7 @@ class LaplacianDeformer:
         self._W = weight_matrix(weights, skeleton.n_joints)
         self._adj = vertex_adjacency(mesh.n_vertices, mesh.faces)
         self._L = laplacian_matrix(mesh, self.kind)
-        self._ring = _ring_incidence(self._adj, self._W)
+        self.blend_tolerance = float(p.blend_tolerance)
         e = mesh.edges
         length = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
         length = np.maximum(length, 1e-12 * self._scale)
@@ -481,7 +489,7 @@ class LaplacianDeformer:
     def _factorize(self, labels) -> None:
         labels = _canonical(np.asarray(labels)[:, None])
         self._labels = labels
-        mixed = mixed_vertices(self._ring, labels)
+        mixed = self.mixed(labels)
         if not mixed.any():
             self._set_empty()
             return
@@ -672,16 +680,14 @@ class LaplacianDeformer:
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)
 
+    def mixed(self, labels) -> np.ndarray:
+        """(V,) bool: the vertices that blend joints of different classes ``labels``."""
+        return mixed_vertices(self._W, self._adj, labels, self.blend_tolerance)
+
     def _hold_swallowed_pieces(self, labels, mixed, roi, constrained, idx, comp) -> None:
         W = self._W
-        lab = labels[W.indices]
-        starts = W.indptr[:-1]
-        counts = np.diff(W.indptr)
-        pure = np.full(W.shape[0], -1, dtype=np.int64)
-        ok = counts > 0
-        lo = np.minimum.reduceat(lab, starts[ok]) if ok.any() else np.zeros(0, np.int64)
-        hi = np.maximum.reduceat(lab, starts[ok]) if ok.any() else np.zeros(0, np.int64)
-        pure[np.flatnonzero(ok)[lo == hi]] = lo[lo == hi]
+        dominant, heaviest = _dominant_class(W, labels)
+        pure = np.where(heaviest >= 1.0 - self.blend_tolerance - 1e-12, dominant, -1)
         vcomp = np.full(W.shape[0], -1, dtype=np.int64)
         vcomp[idx] = comp
         free = roi & ~constrained & ~mixed & (pure >= 0)
@@ -716,14 +722,34 @@ class LaplacianDeformer:
         sub = self._adj[seeds][:, seeds]
         n_comp, comp = connected_components(sub, directed=False)
         out = mixed.copy()
+        bone = self._bone_lengths()
+        W = self._W
         for c in range(n_comp):
             members = seeds[comp == c]
             radius = float(np.median(dist[comp == c]))
             if radius <= 0:
                 continue
-            d = dijkstra(self._edge_graph, indices=members, min_only=True,
-                         limit=self.extent * radius)
+            # never past half of the shortest bone blended here, or the ROI of a
+            # thick, short limb would swallow it whole and leave it unconstrained
+            sub_w = W[members]
+            joints = np.unique(sub_w.indices[sub_w.data >= 0.1])
+            lengths = bone[joints]
+            lengths = lengths[lengths > 0]
+            limit = self.extent * radius
+            if len(lengths):
+                limit = min(limit, 0.5 * float(lengths.min()))
+            d = dijkstra(self._edge_graph, indices=members, min_only=True, limit=limit)
             out |= np.isfinite(d)
+        return out
+
+    def _bone_lengths(self) -> np.ndarray:
+        """(J,) float64: the length of the bone (articulation to articulation) each
+        segment ``parent(j) -> j`` belongs to; 0 for roots."""
+        sk = self.skeleton
+        out = np.zeros(sk.n_joints)
+        for chain in sk.bones():
+            length = float(np.linalg.norm(np.diff(sk.positions[chain], axis=0), axis=1).sum())
+            out[chain[1:]] = length
         return out
 
     def select(self, joint: int, pose: Pose | None = None) -> BoneSelection:

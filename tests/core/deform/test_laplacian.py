@@ -70,12 +70,23 @@ def test_mixed_vertices_are_where_moved_and_unmoved_weights_meet(arm):
     d = LaplacianDeformer(arm.mesh, arm.skeleton, arm.weights)
     n = arm.skeleton.n_joints
     labels = np.where(np.arange(n) > arm.elbow, 1, 0)
-    mixed = mixed_vertices(d._ring, labels)
+    mixed = d.mixed(labels)
     y = arm.mesh.vertices[:, 1]
     assert mixed.any()
-    assert np.all(np.abs(y[mixed]) < 0.15 + 0.05)
+    assert np.all(np.abs(y[mixed]) < 0.15)
     assert mixed[np.abs(y) < 0.1].all()
-    assert not mixed_vertices(d._ring, np.zeros(n, dtype=int)).any()
+    assert not d.mixed(np.zeros(n, dtype=int)).any()
+    # hard weights: the seam itself
+    from skeletor_core.deform.lbs import weight_matrix
+
+    hard = (y > 0).astype(int) + 3  # joint 3 above the elbow, joint 2 below... as labels:
+    W = np.zeros((len(y), n))
+    W[np.arange(len(y)), np.where(y > 0, 3, 2)] = 1.0
+    from scipy import sparse
+
+    seam = mixed_vertices(sparse.csr_matrix(W), vertex_adjacency(len(y), arm.mesh.faces), labels)
+    assert seam.any() and np.all(np.abs(y[seam]) < 0.05)
+    del hard, weight_matrix
 
 
 # --------------------------------------------------------------------------- identity
