@@ -168,10 +168,11 @@ class DeformParams:
         "rotate each vertex's Laplacian coordinate by its blended LBS rotation before solving "
         "(plain coordinates do not turn with the limb and shear the surface)", thesis=None)
     preserve_volume: bool = _p(
-        True, "2.6.3",
-        "after the solve, move the region of interest along its normals (most at the "
+        False, "2.6.3",
+        "after the solve, move the region of interest away from the skeleton (most at the "
         "blending vertices, nothing at the anchors) so that each closed component keeps its "
-        "rest volume, which Laplacian deformation alone loses (2.6.3)", thesis=None)
+        "rest volume, which Laplacian deformation alone loses (2.6.3); off by default: on "
+        "real characters the swelling adds self-intersections", thesis=None)
     solver: str = _p(
         "auto", "7.1",
         "sparse solver for the factored system: 'auto' (CHOLMOD, then cholespy, when "

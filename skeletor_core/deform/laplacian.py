@@ -44,7 +44,7 @@ Here:
   frame solves three right-hand sides (x, y, z).  The unknown is the
   correction to LBS, so the rest pose (and any rigid motion) returns LBS
   itself, bit for bit at rest.
-* **Volume** (``params.deform.preserve_volume``): the thesis notes (2.6.3)
+* **Volume** (``params.deform.preserve_volume``, off by default): the thesis notes (2.6.3)
   that Laplacian deformation does not keep volume; rebuilding a bend from
   its differential coordinates with the rigid limbs fixed rounds the corner
   and shortens the limb's axis (13 % of a tube's volume at 90 degrees).
@@ -52,7 +52,10 @@ Here:
   skeleton, most at the blending vertices, least where the bend squeezed
   the surface and not at all at the anchors, by the amount that gives the
   component its rest volume back (two Newton steps, a few vector operations
-  per frame).  Open components are left as solved.
+  per frame; no vertex moves more than half its distance to the skeleton).
+  Open components are left as solved.  It keeps a tube's volume, but on the
+  RigNet characters the swelling runs into neighbouring parts (fingers, the
+  body) and adds self-intersections, so it is an option.
 """
 
 from __future__ import annotations
@@ -73,6 +76,8 @@ SQUEEZE_SMOOTHING = 10
 #: the volume offset is scaled by (smoothed area ratio, at most 1) to this power,
 #: so that the squeezed inside of a bend, where there is no room, grows least
 SQUEEZE_POWER = 4
+#: no vertex moves farther than this fraction of its distance to the skeleton
+VOLUME_CAP = 0.5
 
 __all__ = [
     "vertex_adjacency",
@@ -378,8 +383,9 @@ def _away_from_skeleton(points, skeleton: Skeleton, fallback) -> np.ndarray:
     fb = np.asarray(fallback, dtype=np.float64)
     fbl = np.linalg.norm(fb, axis=1, keepdims=True)
     fb = np.divide(fb, fbl, out=np.zeros_like(fb), where=fbl > 0)
-    return np.where(length > 1e-12 * max(1.0, float(best.max(initial=0.0))),
-                    out / np.where(length > 0, length, 1.0), fb)
+    direction = np.where(length > 1e-12 * max(1.0, float(best.max(initial=0.0))),
+                         out / np.where(length > 0, length, 1.0), fb)
+    return direction, best
 
 
 # --------------------------------------------------------------------------- the deformer
@@ -632,7 +638,8 @@ class LaplacianDeformer:
         setup["smooth"] = sparse.diags(1.0 / np.asarray(ring.sum(axis=1)).ravel()) @ ring
         # the offset goes straight away from the skeleton, not along the normals
         # of the surface's small detail (offsets along ridge flanks fold them)
-        setup["normals"] = _away_from_skeleton(mesh.vertices[idx], self.skeleton, acc)
+        setup["normals"], setup["depth"] = _away_from_skeleton(mesh.vertices[idx],
+                                                               self.skeleton, acc)
         return setup
 
     @staticmethod
@@ -667,6 +674,7 @@ class LaplacianDeformer:
         for _ in range(SQUEEZE_SMOOTHING):
             ratio = setup["smooth"] @ ratio
         phi = setup["phi"] * ratio ** SQUEEZE_POWER
+        total = np.zeros(len(phi))
         for step in range(2):
             if step:
                 acc = setup["incidence"] @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -675,7 +683,11 @@ class LaplacianDeformer:
                                minlength=n)
             deficit = setup["target"] - vol
             h = np.divide(deficit, rate, out=np.zeros_like(deficit), where=rate > 0)
-            x[self._idx] += (h[setup["vcomp"]] * phi)[:, None] * direction
+            step_len = h[setup["vcomp"]] * phi
+            cap = VOLUME_CAP * setup["depth"] - total
+            step_len = np.clip(step_len, -np.maximum(cap, 0), np.maximum(cap, 0))
+            total += np.abs(step_len)
+            x[self._idx] += step_len[:, None] * direction
             tri = x[fs]
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)

@@ -125,25 +125,40 @@ def test_a_rigid_motion_of_everything_stays_rigid(arm):
 
 
 @pytest.mark.parametrize("angle", [90.0, 135.0])
-def test_bent_tube_has_fewer_intersections_and_keeps_its_volume(arm, angle):
+@pytest.mark.parametrize("preserve_volume", [False, True])
+def test_bent_tube_has_fewer_intersections(arm, angle, preserve_volume):
     m, sk = arm.mesh, arm.skeleton
     pose = drag(sk, None, arm.tip, bend_target(arm, angle))
     lbs = linear_blend_skinning(m.vertices, sk, arm.weights, pose)
-    lap = deform_mesh(m, sk, arm.weights, pose)
+    lap = deform_mesh(m, sk, arm.weights, pose,
+                      params=params_with(preserve_volume=preserve_volume))
     n_lbs = count_self_intersections(lbs, m.faces)
     n_lap = count_self_intersections(lap, m.faces)
     assert n_lbs >= 40  # LBS folds the inside of the elbow
     assert n_lap <= 0.2 * n_lbs
-    # volume: the space enclosed, overlaps counted once (the signed volume would
-    # count LBS's interpenetration twice and so reward it)
-    v0 = enclosed_volume(m.vertices, m.faces)
-    err_lbs = abs(occupied_volume(lbs, m.faces) / v0 - 1)
-    err_lap = abs(occupied_volume(lap, m.faces) / v0 - 1)
-    assert err_lbs > 0.015
-    assert err_lap < 0.5 * err_lbs
     # the rigid parts far from the elbow are LBS's
     far = np.abs(m.vertices[:, 1]) > 0.8
     assert np.abs(lap[far] - lbs[far]).max() <= 1e-9 * m.scale
+
+
+@pytest.mark.parametrize("angle", [90.0, 135.0])
+def test_bent_tube_keeps_its_volume_with_the_volume_option(arm, angle):
+    """Volume: the space enclosed, overlaps counted once (the signed volume would
+    count LBS's interpenetration twice and so reward it)."""
+    m, sk = arm.mesh, arm.skeleton
+    pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+    lbs = linear_blend_skinning(m.vertices, sk, arm.weights, pose)
+    lap = deform_mesh(m, sk, arm.weights, pose, params=params_with(preserve_volume=True))
+    plain = deform_mesh(m, sk, arm.weights, pose, params=params_with(preserve_volume=False))
+    v0 = enclosed_volume(m.vertices, m.faces)
+    err_lbs = abs(occupied_volume(lbs, m.faces) / v0 - 1)
+    err_lap = abs(occupied_volume(lap, m.faces) / v0 - 1)
+    err_plain = abs(occupied_volume(plain, m.faces) / v0 - 1)
+    assert err_lbs > 0.015
+    assert err_lap < 0.5 * err_lbs
+    # without it the rebuilt bend rounds the corner and the tube loses more than LBS
+    # (thesis 2.6.3: Laplacian deformation does not keep volume)
+    assert err_plain > err_lbs
 
 
 def _detail_error(mesh, x, roi):
