@@ -7,6 +7,7 @@ plain LBS and for LBS with the Laplacian correction the script reports:
 
 * ``pairs``: self-intersecting triangle pairs (sharing no vertex) — minus
   those already in the rest mesh, which are the model's own (clothes, eyes);
+  the totals also count the pairs within one connected component apart;
 * ``dV%``: change of the occupied volume (overlaps counted once) of the
   closed components, in percent of their rest volume ("-" when none is closed);
 * ``edge%``: the largest relative edge-length change among the edges within
@@ -253,7 +254,9 @@ def measure(mesh, x, rest_pairs, closed_faces, v0, near_edges, near_faces=None):
     if len(closed_faces):
         dv = 100.0 * (occupied_volume(x, mesh.faces[closed_faces]) / v0 - 1.0)
     edge = 100.0 * float(edge_length_change(mesh.vertices, x, near_edges).max(initial=0.0))
-    return len(key), dv, edge
+    fc = mesh.face_components
+    same = sum(1 for a, b in key if fc[a] == fc[b])
+    return len(key), dv, edge, same
 
 
 def main(argv=None):
@@ -336,7 +339,7 @@ def main(argv=None):
                         print(f"{name:<15} {kind:<8} {sk.names[joint][:14]:<14} {angle:>4.0f} | "
                               f"{a[0]:>9} {fmt(a[1])} {a[2]:6.1f} | {b[0]:>9} {fmt(b[1])} "
                               f"{b[2]:6.1f} | {ratio:5.2f}")
-                    rows.append((kind, a[0], b[0]))
+                    rows.append((kind, a[0], b[0], a[3], b[3]))
     for kind in sorted({r[0] for r in rows}):
         tot_a = sum(r[1] for r in rows if r[0] == kind)
         tot_b = sum(r[2] for r in rows if r[0] == kind)
@@ -344,6 +347,11 @@ def main(argv=None):
         n = sum(1 for r in rows if r[0] == kind)
         print(f"{kind}: total pairs LBS {tot_a}, Laplacian {tot_b} "
               f"(ratio {tot_b / max(tot_a, 1):.2f}); goal (<= 1/5 of LBS) met in {n_ok}/{n} bends")
+        in_a = sum(r[3] for r in rows if r[0] == kind)
+        in_b = sum(r[4] for r in rows if r[0] == kind)
+        print(f"{kind}: pairs within one connected component: LBS {in_a}, Laplacian {in_b} "
+              f"(ratio {in_b / max(in_a, 1):.2f}); the rest are between separate parts "
+              f"(eyes, clothes, limbs modelled apart)")
 
 
 if __name__ == "__main__":
