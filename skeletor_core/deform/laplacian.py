@@ -39,6 +39,11 @@ Here:
   (a biharmonic-like fill that reuses the factor), so the rotation turns
   gradually across the whole ROI instead of inside the narrow band where the
   skin weights blend; ``"skin"`` uses each vertex's own skin weights.
+* **Separate parts**: where a solved vertex lies within two median edge
+  lengths of another connected component (eyes, clothes, a limb modelled
+  apart), a virtual edge to the nearest vertex there joins the system with
+  its rotated rest vector as target, so touching parts bend together instead
+  of cutting through each other.
 * **Factor once, solve per frame**: the normal matrix ``L^T L + w^2 S^T S``
   depends on the ROI only, so it is factored when a bone is selected and each
   frame solves three right-hand sides (x, y, z).  The unknown is the
@@ -78,6 +83,9 @@ SQUEEZE_SMOOTHING = 10
 SQUEEZE_POWER = 4
 #: no vertex moves farther than this fraction of its distance to the skeleton
 VOLUME_CAP = 0.5
+#: weight of the virtual edges that keep touching components together (against 1
+#: for the Laplacian rows): 3 gave the fewest self-intersections on the RigNet models
+GLUE = 3.0
 
 __all__ = [
     "vertex_adjacency",
@@ -479,6 +487,7 @@ class LaplacianDeformer:
         self.selection: BoneSelection | None = None
         self.backend = None
         self._labels = None
+        self._tree = None
         self._set_empty()
 
     # -- factoring -------------------------------------------------------------
@@ -519,6 +528,12 @@ class LaplacianDeformer:
         # (a hand, a low-poly forearm), hold the half of it farthest from the blend
         self._hold_swallowed_pieces(labels, mixed, roi, constrained, idx, comp)
         L_S = self._L[idx]
+        self._rot_index = np.arange(len(idx))
+        glue = self._glue_rows(idx)
+        if glue is not None:
+            rows, owner = glue
+            L_S = sparse.vstack([L_S, rows]).tocsr()
+            self._rot_index = np.concatenate([self._rot_index, owner])
         L_SS = L_S[:, idx]
         cmask = constrained[idx].astype(np.float64)
         M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * cmask)).tocsc()
@@ -548,6 +563,54 @@ class LaplacianDeformer:
             self._wj = np.broadcast_to(cols, fill.shape)
             self._ww = fill
         self._volume = self._volume_setup(idx, mixed, constrained) if self.keep_volume else None
+
+    def _glue_rows(self, idx):
+        """Rows that keep separate parts touching each other together (eyes, clothes).
+
+        Game characters are often several connected components that touch or
+        pass into each other.  Solved one by one, each would bend its own way
+        and cut through its neighbour, so every solved vertex ``v`` within two
+        median edge lengths of another component gets a "virtual edge" to the
+        nearest vertex ``u`` there, with the target ``R_v (v - u)`` like any
+        other differential coordinate (``R_v`` its blended rotation).
+
+        Returns
+        -------
+        (sparse (E, V) rows, (E,) positions in ``idx`` whose rotation turns them) or None
+        """
+        mesh = self.mesh
+        if mesh.n_components < 2:
+            return None
+        vcomp = np.full(mesh.n_vertices, -1, dtype=np.int64)
+        vcomp[mesh.faces.ravel()] = np.repeat(mesh.face_components, 3)
+        if len(np.unique(vcomp[vcomp >= 0])) < 2:
+            return None
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            self._tree = cKDTree(mesh.vertices)
+            e = mesh.edges
+            self._glue_distance = 2.0 * float(np.median(np.linalg.norm(
+                mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)))
+        k = min(16, mesh.n_vertices)
+        dist, nn = self._tree.query(mesh.vertices[idx], k=k,
+                                    distance_upper_bound=self._glue_distance)
+        dist = dist.reshape(len(idx), k)
+        nn = nn.reshape(len(idx), k)
+        ok = np.isfinite(dist) & (nn < mesh.n_vertices)
+        other = ok & (vcomp[np.minimum(nn, mesh.n_vertices - 1)] != vcomp[idx][:, None])
+        has = other.any(axis=1)
+        if not has.any():
+            return None
+        first = np.argmax(other, axis=1)[has]
+        v = idx[has]
+        u = nn[has][np.arange(has.sum()), first]
+        n = len(v)
+        rows = sparse.csr_matrix(
+            (GLUE * np.concatenate([np.ones(n), -np.ones(n)]),
+             (np.concatenate([np.arange(n), np.arange(n)]), np.concatenate([v, u]))),
+            shape=(n, mesh.n_vertices))
+        return rows, np.flatnonzero(has)
 
     # -- volume ----------------------------------------------------------------
     def _volume_setup(self, idx, mixed, constrained):
@@ -837,7 +900,7 @@ class LaplacianDeformer:
         if self.rotate or self._volume is not None:
             q = blended_rotations(self._wj, self._ww, T[:, :, :3])
         if self.rotate:
-            delta = rotate_vectors(q, delta)
+            delta = rotate_vectors(q[self._rot_index], delta)
         rhs = self._L_SS_T @ (delta - self._L_S @ x)
         x[self._idx] += self._factor.solve(rhs)
         if self._volume is not None:
