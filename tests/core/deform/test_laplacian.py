@@ -266,3 +266,34 @@ def test_deform_mesh_validates(arm):
         LaplacianDeformer(arm.mesh, arm.skeleton, arm.weights, params_with(laplacian="fancy"))
     with pytest.raises(ValueError, match="constraint_weight"):
         LaplacianDeformer(arm.mesh, arm.skeleton, arm.weights, params_with(constraint_weight=0))
+
+
+def test_touching_components_are_glued_and_rest_is_exact(arm):
+    """A sleeve (a second component) around the elbow: virtual edges tie it to the arm."""
+    from skeletor_core import shapes
+
+    from .conftest import tube_rig
+
+    sleeve = shapes.tube([[0.0, -0.35, 0.0], [0.0, 0.35, 0.0]], 0.165, sections=32,
+                         caps="flat")
+    open_faces = sleeve.faces[(sleeve.faces < sleeve.n_vertices - 2).all(axis=1)]
+    v = np.concatenate([arm.mesh.vertices, sleeve.vertices])
+    f = np.concatenate([arm.mesh.faces, open_faces + arm.mesh.n_vertices])
+    mesh = Mesh(v, f)
+    assert mesh.n_components == 2 and count_self_intersections(v, f) == 0
+    rig = tube_rig(mesh=mesh)
+    d = LaplacianDeformer(mesh, rig.skeleton, rig.weights)
+    d.select(rig.tip)
+    n_rows = d._L_S.shape[0]
+    assert n_rows > len(d._idx)  # glue rows were added
+    glue = d._L_S[len(d._idx):]
+    comp = np.repeat(mesh.face_components, 3)
+    vcomp = np.empty(mesh.n_vertices, dtype=np.int64)
+    vcomp[mesh.faces.ravel()] = comp
+    for r in range(glue.shape[0]):
+        a, b = glue[r].indices
+        assert vcomp[a] != vcomp[b]
+    assert np.abs(d.deform(None) - v).max() <= 1e-9 * mesh.scale
+    pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, 90))
+    lbs = linear_blend_skinning(v, rig.skeleton, rig.weights, pose)
+    assert count_self_intersections(d.deform(pose), f) < count_self_intersections(lbs, f)
