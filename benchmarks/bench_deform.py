@@ -56,13 +56,13 @@ def main():
         sk = rig.skeleton
         angles = np.linspace(10, 140, 25)
         targets = [bend_target(rig, a) for a in angles]
-        lbs_ms = 1e3 * median_time(lambda: linear_blend_skinning(
-            rig.mesh.vertices, sk, rig.weights, drag(sk, None, rig.tip, targets[5])), 10)
+        lbs_ms = 1e3 * median_time(lambda rig=rig, sk=sk, t=targets[5]: linear_blend_skinning(
+            rig.mesh.vertices, sk, rig.weights, drag(sk, None, rig.tip, t)), 10)
         for backend in backends:
             p = Params()
             p = dataclasses.replace(p, deform=dataclasses.replace(p.deform, solver=backend))
             d = LaplacianDeformer(rig.mesh, sk, rig.weights, p)
-            factor = median_time(lambda: d.select(rig.tip), 3)
+            factor = median_time(lambda d=d, tip=rig.tip: d.select(tip), 3)
             d.deform(drag(sk, None, rig.tip, targets[0]))  # warm up
             frames = []
             for t in targets:

@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +41,6 @@ sys.path.insert(0, str(ROOT))
 
 from skeletor_core.deform import (  # noqa: E402
     LaplacianDeformer,
-    count_self_intersections,
     drag,
     edge_length_change,
     self_intersecting_pairs,
@@ -327,7 +325,6 @@ def main(argv=None):
                         if best is None or hits < best[0]:
                             best = (hits, trial)
                     pose = best[1]
-                    t0 = time.perf_counter()
                     lap = deformer.deform(pose)
                     lbs = deformer.lbs(pose)
                     nf = near[mesh.faces].any(axis=1) if args.near_only else None

@@ -27,7 +27,7 @@ BACKENDS = ("superlu", "cholmod", "cholespy")
 def _has_cholmod() -> bool:
     try:
         from sksparse.cholmod import cholesky  # noqa: F401
-    except Exception:  # ImportError, or a broken SuiteSparse build
+    except (ImportError, OSError):  # not installed, or a broken SuiteSparse library
         return False
     return True
 
@@ -35,7 +35,7 @@ def _has_cholmod() -> bool:
 def _has_cholespy() -> bool:
     try:
         import cholespy  # noqa: F401
-    except Exception:
+    except (ImportError, OSError):
         return False
     return True
 
