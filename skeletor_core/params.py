@@ -167,6 +167,16 @@ class SkeletonParams:
         "follows the part's size", thesis=None)
     dp_split_angle_deg: float = _p(
         100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+    dp_min_angle_deg: float = _p(
+        30.0, "6.2.3",
+        "no Douglas-Peucker joint where a bone folds back on itself (angle between its ends "
+        "at the split point below this)", thesis=None)
+    dp_min_piece_radii: float = _p(
+        2.0, "6.2.3",
+        "a Douglas-Peucker joint is inserted only where both pieces are at least this many "
+        "local radii (the joint's distance to the surface) long", thesis=None)
+    max_bands: int = _p(
+        256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
 
 
 @dataclass(frozen=True)
@@ -174,6 +184,10 @@ class SkinningParams:
     """Skin mapping and blend weights (6.2.4)."""
 
     max_influences: int = _p(4, "6.2.4", "influences per vertex", thesis=None)
+    blend_radii: float = _p(
+        1.5, "6.2.4",
+        "length of the blend zone at an articulation, in local radii (the joint's distance "
+        "to the surface); on the parent side only at a part boundary", thesis=None)
 
 
 @dataclass(frozen=True)
