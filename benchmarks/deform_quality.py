@@ -20,9 +20,9 @@ Rigs:
 
 * ``artist``: the RigNet models' own skeletons and skin weights
   (``rignet/ID_ori.obj`` + ``ID_ori_rig.txt``).
-* ``pipeline``: the rig this project builds from the careful sketch session of
-  each rigged/ and RigNet model (skeleton + skinning stages), when they are
-  implemented.
+* ``pipeline``: the rig this project builds (sketch, segmentation, skeleton
+  and skinning stages) from the bundled mannequin's session and the careful
+  sketch session of each rigged/ and RigNet model (``ID_remesh.obj``).
 
 Run: ``python benchmarks/deform_quality.py [--rigs artist,pipeline] [--models 11814,hand]``
 """
@@ -146,8 +146,10 @@ def pipeline_rigs(models):
     from skeletor_core.io import load_mesh, read_sketch
     from skeletor_core.pipeline import rig
 
-    cases = [(n, SHARED / "rigged" / f"{n}.obj", SHARED / "rigged" / "sketches" /
-              f"{n}.careful.sketch.json") for n in RIGGED]
+    cases = [("mannequin", ROOT / "resources" / "mannequin.obj",
+              ROOT / "resources" / "mannequin.sketch.json")]
+    cases += [(n, SHARED / "rigged" / f"{n}.obj", SHARED / "rigged" / "sketches" /
+               f"{n}.careful.sketch.json") for n in RIGGED]
     cases += [(m, SHARED / "rignet" / f"{m}_remesh.obj", SHARED / "rignet" / "sketches" /
                f"{m}.careful.sketch.json") for m in RIGNET_IDS]
     for name, obj, sketch in cases:
@@ -174,46 +176,42 @@ def pipeline_rigs(models):
 def limb_joints(sk: Skeleton):
     """(joint, child) pairs to bend: elbows and knees.
 
-    The middle joint of a chain of at least three articulations that hangs from
-    a branching joint (shoulder, hip), ends at a free end (hand, foot) and lies
-    off the mid-plane (x = median joint x) where necks and tails are.
+    For each free end, the articulations (non-node joints) above it up to the
+    first branching one (shoulder girdle, pelvis) form the limb
+    ``[branch, a_1 .. a_k, end]``; its elbow or knee is ``a_i`` with
+    ``i = ceil((k + 1) / 2)`` (the middle one, or the lower of the two for
+    ``shoulder, elbow``), bent by dragging the next articulation below it.
+    Limbs on the mid-plane (x = median joint x), where necks and tails are,
+    are left out, and so are joints at the same spot as one already taken.
     """
-    art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node"]
-    out = []
-    for j in art:
-        if sk.parents[j] < 0:
-            continue
-        # walk up through single-child articulation chains to the branch
-        up = []
-        p = int(sk.parents[j])
-        while p >= 0 and len(sk.children[p]) == 1:
-            up.append(p)
-            p = int(sk.parents[p])
-        down = []
-        c = j
-        while len(sk.children[c]) == 1:
-            c = int(sk.children[c][0])
-            down.append(c)
-        if len(sk.children[j]) != 1 or len(up) < 1 or len(down) < 1:
-            continue
-        if len(sk.children[down[-1]]) != 0:  # the chain must end at a free end (hand, foot)
-            continue
-        chain = up[::-1] + [j] + down
-        if len(chain) >= 3 and chain[len(chain) // 2] == j:
-            out.append((j, int(sk.children[j][0])))
-    # elbows and knees come in mirrored pairs off the character's mid-plane; a neck
-    # or a tail lies on it (the mid-plane is taken as the skeleton's median x)
+    from skeletor_core.deform.pose import drag_pivot
+
     mid = float(np.median(sk.positions[:, 0]))
     width = float(np.ptp(sk.positions, axis=0).max())
-    out = [(j, c) for j, c in out if abs(sk.positions[j, 0] - mid) > 0.05 * width]
-    # skip duplicate joints at the same spot
-    uniq, seen = [], set()
-    for j, c in out:
-        key = tuple(np.round(sk.positions[j], 6))
-        if key not in seen and np.linalg.norm(sk.positions[c] - sk.positions[j]) > 0:
-            seen.add(key)
-            uniq.append((j, c))
-    return uniq
+    out, seen = [], set()
+    for e in range(sk.n_joints):
+        if len(sk.children[e]) or sk.parents[e] < 0:
+            continue
+        chain = [e]  # end, a_k, ..., a_1
+        while sk.parents[chain[-1]] >= 0:
+            p = drag_pivot(sk, chain[-1])
+            if p == chain[-1] or len(sk.children[p]) != 1 or sk.parents[p] < 0:
+                break
+            chain.append(p)
+        k = len(chain) - 1
+        if k < 1:
+            continue
+        up = chain[::-1]  # a_1 .. a_k, end
+        i = int(np.ceil((k + 1) / 2))
+        joint, child = up[i - 1], up[i]
+        key = tuple(np.round(sk.positions[joint], 6))
+        if abs(sk.positions[joint, 0] - mid) <= 0.05 * width or key in seen:
+            continue
+        if np.linalg.norm(sk.positions[child] - sk.positions[joint]) == 0:
+            continue
+        seen.add(key)
+        out.append((joint, child))
+    return out
 
 
 def bend_targets(sk, joint, child, angle):
