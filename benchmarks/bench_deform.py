@@ -4,8 +4,9 @@ Goal: under 33 ms per frame at about 20k vertices (30 frames per second) and
 the factorisation under 1 s there.  The meshes are tubes of about 5k, 20k and
 80k vertices with a joint chain on their axis and weights blending over one
 radius at the elbow; a frame drags the tip to a new angle (as the mouse
-would), computes LBS and solves the factored system (with the volume
-restoration), for each solver backend installed.
+would), computes LBS and solves the factored system, for each solver backend
+installed.  A last row does the same on the bundled mannequin (about 10k
+vertices) with the rig the pipeline builds from its sketch session, at a knee.
 
 Run: ``python benchmarks/bench_deform.py`` (medians of repeated runs).
 """
@@ -21,6 +22,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+from pathlib import Path  # noqa: E402
+
+ROOT_PATH = Path(ROOT)
 
 from skeletor_core import shapes  # noqa: E402
 from skeletor_core.deform import LaplacianDeformer, drag, linear_blend_skinning  # noqa: E402
@@ -73,5 +77,40 @@ def main():
                   f"{1e3 * factor:>9.1f} {1e3 * np.median(frames):>8.1f} {lbs_ms:>11.1f}")
 
 
+def mannequin_row(backends):
+    """The bundled mannequin with the rig the pipeline builds from its session: a knee."""
+    from skeletor_core.io import load_mesh, read_sketch
+    from skeletor_core.pipeline import rig
+
+    res = ROOT_PATH / "resources"
+    mesh = load_mesh(res / "mannequin.obj")
+    result = rig(mesh, read_sketch(res / "mannequin.sketch.json"))
+    sk = result.skeleton
+    # the left leg's end joint: the lowest end on the +x side
+    ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end" and sk.positions[j, 0] > 0]
+    tip = min(ends, key=lambda j: sk.positions[j, 1])
+    from skeletor_core.deform.pose import drag_pivot
+    from scipy.spatial.transform import Rotation
+
+    knee = drag_pivot(sk, tip)
+    d0 = sk.positions[tip] - sk.positions[knee]
+    targets = [sk.positions[knee] + Rotation.from_rotvec([np.radians(a), 0, 0]).apply(d0)
+               for a in np.linspace(10, 140, 25)]
+    for backend in backends:
+        p = Params()
+        p = dataclasses.replace(p, deform=dataclasses.replace(p.deform, solver=backend))
+        d = LaplacianDeformer(mesh, sk, result.weights, p)
+        factor = median_time(lambda d=d: d.select(tip), 3)
+        d.deform(drag(sk, None, tip, targets[0]))
+        frames = []
+        for t in targets:
+            t0 = time.perf_counter()
+            d.deform(drag(sk, None, tip, t))
+            frames.append(time.perf_counter() - t0)
+        print(f"{'mann.':>5} {mesh.n_vertices:>8} {len(d.roi):>6} {backend:>9} "
+              f"{1e3 * factor:>9.1f} {1e3 * np.median(frames):>8.1f} {'':>11}")
+
+
 if __name__ == "__main__":
     main()
+    mannequin_row(available_backends())

@@ -152,10 +152,32 @@ def transform_classes(transforms: np.ndarray, scale: float = 1.0, tol: float = 1
         return np.zeros(0, dtype=np.int64)
     flat = T.reshape(n, 12).copy()
     flat[:, [3, 7, 11]] /= max(float(scale), 1e-300)
-    diff = np.abs(flat[:, None, :] - flat[None, :, :]).max(axis=2)
-    same = diff <= tol
-    # the first equal joint of each row; equality within tol is transitive in practice
-    return np.argmax(same, axis=1).astype(np.int64)
+    # equal transforms have equal projections on any direction: sort by one and
+    # compare each joint with the class representatives among its neighbours in
+    # that order (no J x J table)
+    direction = np.linspace(1.0, 2.0, 12)
+    proj = flat @ direction
+    order = np.argsort(proj, kind="stable")
+    slack = tol * direction.sum()
+    labels = np.empty(n, dtype=np.int64)
+    reps = []  # (projection, joint) of the classes met so far, in sorted order
+    for j in order:
+        label = -1
+        for k in range(len(reps) - 1, -1, -1):
+            pk, rk = reps[k]
+            if proj[j] - pk > slack:
+                break
+            if np.abs(flat[j] - flat[rk]).max() <= tol:
+                label = rk
+                break
+        if label < 0:
+            reps.append((proj[j], int(j)))
+            label = int(j)
+        labels[j] = label
+    # the label of a class is its smallest joint index
+    first = np.full(n, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n))
+    return first[labels]
 
 
 # --------------------------------------------------------------------------- rotations

@@ -170,3 +170,16 @@ def test_reset_bone_and_pose(branching_skeleton):
     assert np.allclose(undone.rotations[4], pose.rotations[4])
     rest = reset_pose(sk)
     assert rest.is_identity and rest.rotations.shape == (7, 3, 3)
+
+
+def test_transform_classes_group_equal_transforms(branching_skeleton):
+    from skeletor_core.deform.pose import transform_classes
+
+    sk = branching_skeleton
+    assert transform_classes(joint_transforms(sk, None)).tolist() == [0] * 7
+    pose = drag(sk, None, 5, [0.6, 0.5, 0.0])  # joints 4 and 5 turn together
+    labels = transform_classes(joint_transforms(sk, pose), scale=2.0)
+    assert labels.tolist() == [0, 0, 0, 0, 4, 4, 0]
+    pose = drag(sk, pose, 2, [-0.5, -0.8, 0.0])  # 1 and 2 turn another way
+    labels = transform_classes(joint_transforms(sk, pose), scale=2.0)
+    assert labels.tolist() == [0, 1, 1, 0, 4, 4, 0]
