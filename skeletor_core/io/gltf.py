@@ -230,28 +230,12 @@ def _normalised_float32(w: np.ndarray) -> np.ndarray:
 
 
 def _pose_transforms(skeleton: Skeleton, pose: Pose) -> np.ndarray:
-    """(J, 4, 4) float64: the world transform ``T_j`` of every joint under ``pose``.
+    """(J, 4, 4) float64: the deform stage's ``T_j`` of every joint, as 4x4 matrices."""
+    from ..deform.pose import joint_transforms
 
-    ``T_j = T_parent(j) @ translate(p_parent) @ R_j @ translate(-p_parent)``;
-    a root turns about itself.
-    """
-    n = skeleton.n_joints
-    pos = skeleton.positions
-    out = np.empty((n, 4, 4))
-    for j in range(n):
-        p = int(skeleton.parents[j])
-        pivot = pos[p] if p >= 0 else pos[j]
-        local = np.eye(4)
-        local[:3, :3] = pose.rotations[j]
-        local[:3, 3] = pivot - pose.rotations[j] @ pivot
-        out[j] = out[p] @ local if p >= 0 else local
+    out = np.tile(np.eye(4), (skeleton.n_joints, 1, 1))
+    out[:, :3, :] = joint_transforms(skeleton, pose)
     return out
-
-
-def _skin_vertices(vertices: np.ndarray, weights: SkinWeights, transforms: np.ndarray) -> np.ndarray:
-    """Linear blend skinning of ``vertices`` (V, 3) with world ``transforms`` (J, 4, 4)."""
-    m = np.einsum("vk,vkab->vab", weights.weights, transforms[weights.joints][:, :, :3, :])
-    return np.einsum("vab,vb->va", m[:, :, :3], vertices) + m[:, :, 3]
 
 
 # --------------------------------------------------------------------------- colours
@@ -522,8 +506,13 @@ def export_glb(path, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         transforms = _pose_transforms(skeleton, pose)
         full_positions = np.einsum("jab,jb->ja", transforms[:, :3, :3],
                                    skeleton.positions) + transforms[:, :3, 3]
-        vertices = posed_vertices if posed_vertices is not None else _skin_vertices(
-            mesh.vertices, weights, transforms)
+        if posed_vertices is not None:
+            vertices = posed_vertices
+        else:
+            from ..deform.lbs import linear_blend_skinning
+
+            vertices = linear_blend_skinning(mesh.vertices, skeleton, weights,
+                                             transforms=transforms[:, :3, :])
 
     if articulation_only:
         out_skel, out_weights, kept, _ = articulation_rig(skeleton, weights)
