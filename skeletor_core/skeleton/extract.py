@@ -5,7 +5,9 @@ The steps, per connected mesh component that holds a reference bone:
 1. **Part types** (6.2.2).  The ends of a part are its segment boundaries
    (shared with another part) and its open-end boundaries (holes of the mesh)
    whose perimeter is at least ``params.skeleton.open_boundary_min_perimeter``
-   of the mesh scale; smaller holes (eyes, Figure 6-3) are ignored.  A part
+   of the mesh scale; smaller holes (eyes, Figure 6-3) are ignored, and so
+   are holes the part's reference bone does not run to (the open base of a
+   spike; ``open_end_needs_bone``).  A part
    with one end is a *1-end* part, two ends *2-end*, more *multiple-end*.
    Parts are linked through their segment boundaries; where two parts touch
    through several loops, or the parts of a component form a cycle, only the
@@ -39,6 +41,8 @@ The steps, per connected mesh component that holds a reference bone:
      closest points on them), moved onto the reference bone (the bone the
      user drew through a chest or a pelvis is where the limbs attach), and
      each bone is cut at its point nearest the junction and connected to it.
+     A junction within a local radius of the one boundary joint at an end of
+     the drawn bone is that joint (:func:`_coinciding_joint`).
      Ends that sit far apart along the drawn bone (the legs and the arms of
      a torso stroked from pelvis to neck) get a junction per group, linked
      along the drawn bone (:func:`_attachment_groups`).  When every boundary
@@ -50,6 +54,12 @@ The steps, per connected mesh component that holds a reference bone:
      joints.
    * a part too small for a diagram: a bone from its boundary to where its
      stroke ends.
+
+   Where a 1-end or 2-end part's level-set nodes stray more than
+   ``bone_follow_radii`` local radii from its drawn bone (the part grew
+   beside its stroke), the bone follows the drawn bone; a multiple-end
+   part's bone that far from the line between its joints is made straight
+   (:func:`_follow_drawn_bone`).
 3. **Smoothing** (6.2.3) of every bone with the 4.2.3 operator of the
    sketch stage (tips fixed), constrained so that no node leaves the mesh: a
    node that the smoothing moved outside goes back toward its position before
@@ -67,9 +77,10 @@ The steps, per connected mesh component that holds a reference bone:
    Nodes where a bone still kinks sharper than the DP angle within one node
    are dropped (:func:`_drop_folds`), and a bone between two articulations
    shorter than ``min_bone_radii`` local radii is collapsed into one joint
-   (:func:`_collapse_short_bones`).  Such a joint splits the part's bone in two exactly as a segment
-   boundary would, so its kind is ``boundary`` (the report format has no
-   other kind for an articulation between two bones of one chain).
+   (:func:`_collapse_short_bones`).  A Douglas-Peucker joint splits the
+   part's bone in two exactly as a segment boundary would, so its kind is
+   ``boundary`` (the report format has no other kind for an articulation
+   between two bones of one chain).
 5. **Assembly** (6.2.3).  Neighbouring parts share the joint at the centre of
    their common boundary: where their reference bones meet at it, end to end
    or end to side, else where their bone crosses it (:func:`boundary_centre`);
@@ -87,17 +98,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
 from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
 
 from ..params import Params
-from ..types import Mesh, Segmentation, Skeleton
 from ..sketch.smoothing import smooth_polyline
 from ..sketch.topology import douglas_peucker_split
-from .geometry import (_vertex_tree, first_hit, move_inside, points_inside,
-                       polyline_closest)
+from ..types import Mesh, Segmentation, Skeleton
+from .geometry import _vertex_tree, first_hit, move_inside, points_inside, polyline_closest
 from .levelsets import LevelSets, PartMesh, geodesic_distance, level_sets, part_mesh
-
 
 # --------------------------------------------------------------------------- containers
 

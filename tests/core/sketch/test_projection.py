@@ -191,7 +191,6 @@ def test_runs_and_breaks():
 def test_stroke_stays_on_its_part_behind_an_occluder():
     """A thin rod crossing in front of a tube: the stroke along the tube stays on it."""
     from skeletor_core.sketch.projection import behind_occluders
-
     from skeletor_core.types import Mesh
 
     body = shapes.tube([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.2)
