@@ -35,6 +35,18 @@ class ProjectionParams:
         "delta*ds[i]; a point whose layer distance exceeds the voted distance by more than "
         "this fraction is re-placed from the front layer",
         thesis=None)
+    suitable_at_most_mean: bool = _p(
+        True, "4.2.2",
+        "only a layer distance not above the stroke's mean (footnote 5's d-bar, the thesis' "
+        "first rule: points farther than the mean lose their back layer) can win the vote; "
+        "False: any distance can",
+        thesis=None)
+    replace_after_jumps: bool = _p(
+        True, "4.2.2",
+        "only points whose layer distance is reached from the suitable one through a jump "
+        "('great change in some position') are re-placed; a limb thickening gradually toward "
+        "the body keeps its back layer.  False: every point farther than the tolerance is",
+        thesis=None)
     max_screen_step: float = _p(
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "
@@ -52,9 +64,16 @@ class ProjectionParams:
         thesis=None)
     max_depth_slope: float = _p(
         10.0, "4.2.1",
-        "a stroke is also split where two neighbouring placed points lie farther apart along "
-        "the ray than this many times their distance across it (a jump onto another part)",
+        "the front layer jumps (the stroke left the surface it was drawn on) where two "
+        "neighbouring front hits lie farther apart along the ray than this many times their "
+        "distance across it",
         thesis=None)
+    surface_jumps: str = _p(
+        "drop", "4.2.1",
+        "what becomes of the pieces of a stroke beyond a jump onto another part in front or "
+        "behind: 'drop' (only the run's main surface is kept: an overshooting end or an "
+        "occluder crossed is not the bone drawn) or 'split' (each piece its own run)",
+        thesis=None, choices=("drop", "split"))
     coincident_hits: float = _p(
         1e-6, "footnote 4",
         "hits along one ray closer than this (fraction of the mesh scale) are one surface "
@@ -106,11 +125,33 @@ class ClusteringParams:
         "overlapping: the closest points on the base bone to the active bone's ends must be "
         "at least this fraction of a bone's length apart (which bone: overlap_rule)")
     overlap_rule: str = _p(
-        "contained", "4.4",
+        "either", "4.4",
         "how '50% of the length of either line' reads: 'either' (of the shorter bone's "
         "length), 'both' (of the longer's) or 'contained' ('either' when the shorter bone's "
         "ends both fall inside the longer one, 'both' otherwise)",
-        thesis=None, choices=("either", "both", "contained"))
+        choices=("either", "both", "contained"))
+    overlap_mutual: bool = _p(
+        True, "4.4",
+        "the overlap is the shorter of the two bones' overlapping segments (each bone has "
+        "one, as the locality test needs), not the longer", thesis=None)
+    overlap_longer_fraction: float = _p(
+        1 / 3, "4.4",
+        "the overlap must also be at least this fraction of the longer bone: a short stroke "
+        "inside a long one's extent (a neck in the torso stroke's overshoot, a breast beside "
+        "the sternum) draws another part, a redrawn bone covers much of the bone; 0: off",
+        thesis=None)
+    same_limb_factor: float = _p(
+        0.5, "4.4",
+        "overlapping bones must run inside the same limb: the same_limb_quantile of the "
+        "distances from each bone's overlap to the other bone at most this many layer "
+        "distances of the thicker bone (0.5: within the limb's radius); 0: off",
+        thesis=None)
+    same_limb_quantile: float = _p(
+        0.25, "4.4",
+        "which quantile of the node-to-bone distances over the overlap is compared (a low "
+        "one: a redrawn chain whose part inside the body lies elsewhere from each view still "
+        "runs inside the same limb along the rest)",
+        thesis=None)
     plane_band: float = _p(
         0.01, "4.4",
         "locality: triangles within this distance of the cutting plane (fraction of the mesh "

@@ -54,6 +54,9 @@ def check_params(params) -> None:
     _range(pr.min_run_fraction, "params.projection.min_run_fraction", 0, 1, hi_open=True)
     _range(pr.max_depth_slope, "params.projection.max_depth_slope", 0, None, lo_open=True)
     _range(pr.coincident_hits, "params.projection.coincident_hits", 0, None)
+    if pr.surface_jumps not in ("drop", "split"):
+        raise ValueError(f"params.projection.surface_jumps must be 'drop' or 'split', got "
+                         f"{pr.surface_jumps!r}")
     _range(sm.angle_deg, "params.smoothing.angle_deg", 0, 180, lo_open=True)
     _range(sm.step, "params.smoothing.step", 0, 1, lo_open=True)
     _range(sm.distance, "params.smoothing.distance", 0, None)
@@ -67,3 +70,6 @@ def check_params(params) -> None:
         raise ValueError(f"params.clustering.overlap_rule must be 'either', 'both' or "
                          f"'contained', got {cl.overlap_rule!r}")
     _range(cl.plane_band, "params.clustering.plane_band", 0, None)
+    _range(cl.overlap_longer_fraction, "params.clustering.overlap_longer_fraction", 0, 1)
+    _range(cl.same_limb_factor, "params.clustering.same_limb_factor", 0, None)
+    _range(cl.same_limb_quantile, "params.clustering.same_limb_quantile", 0, 1)

@@ -5,22 +5,36 @@ hold:
 
 * **orientation**: the lines joining each bone's two ends form an angle of at
   most 45 degrees (the direction a stroke was drawn in does not matter);
-* **overlapping**: with one bone as the base and the other as the active
-  bone, the closest points on the base to the active bone's two ends are at
-  least 50% of the length of either bone apart (see :func:`overlapping` for
-  how "either" is read);
-* **locality**: each bone's middle of the overlap (the middle of the part of
-  it between the closest points to the other bone's ends) gets a cutting
-  plane perpendicular to the bone there; the connected piece of the mesh's
-  cross-section by that plane nearest to the middle point is the bone's
-  triangle list, and the two lists must share a triangle.  Two bones in the
-  same limb cut the same ring of triangles; two fingers side by side cut two
-  separate rings (Figure 4-9c).  By default the test is made at the quarter
-  points of the overlap as well as its middle and must hold at all three
+* **overlapping** ("the same stretch of the same limb"): with one bone as
+  the base and the other as the active bone, the closest points on the
+  base to the active bone's two ends bound the base's overlapping segment;
+  the shorter of the two bones' segments must be at least 50% of the
+  shorter bone's length (the thesis' rule, :func:`overlapping`) and, by
+  default, a third of the longer one's, and the two bones must run inside
+  the same limb: over their overlap they come within the limb's radius of
+  each other, half its layer distance (:func:`same_limb`);
+* **locality** ("the same region of the mesh"): each bone's middle of the
+  overlap gets a cutting plane perpendicular to the bone there; the piece
+  of the mesh's cross-section by that plane whose loop encloses the middle
+  point (the ring of the limb the bone runs in) is the bone's triangle
+  list, and the two lists must share a triangle
+  (:func:`cross_section_faces`).  Two bones in the same limb cut the same
+  ring of triangles; two fingers side by side cut two separate rings
+  (Figure 4-9c).  By default the test is made at the quarter points of the
+  overlap as well as its middle and must hold at all three
   (``ClusteringParams.locality_stations``; 1 is the thesis' middle only):
   strokes fanning out from a common root, such as fingers drawn from the
   wrist, share the palm at their middle but not their fingers further on,
   and they are not duplicates of each other.
+
+Each test is what 4.4 says the criterion is for; the thesis' own wording
+of the overlap rule alone ("50% of the length of either line") lets a short
+stroke anywhere along a long one's extent count as overlapping it (a neck
+in the torso stroke's overshoot, a breast or shoulder stroke beside the
+sternum, a leg parallel to a head stroke at the other end of the body, two
+legs side by side), and a cutting plane through the body then finds the
+same body ring for both; PSB sessions, one stroke per part, merged such
+strokes into one bone.
 
 **Groups are the connected components of this pairwise relation** (single
 linkage): a stroke that duplicates any member of a group joins the group,
@@ -149,24 +163,50 @@ def overlap_lengths(p, q) -> tuple:
     return float(np.linalg.norm(cp[1] - cp[0])), float(np.linalg.norm(cq[1] - cq[0]))
 
 
-def overlapping(p, q, fraction: float = 0.5, rule: str = "contained",
-                info: dict | None = None) -> bool:
+def overlapping(p, q, fraction: float = 0.5, rule: str = "either",
+                info: dict | None = None, mutual: bool = True,
+                longer_fraction: float = 0.0) -> bool:
     """The overlapping criterion of 4.4.
 
-    Each bone is taken as the base in turn; the overlap is the larger of the
-    two distances between the closest points on the base to the active
-    bone's ends (:func:`overlap_lengths`).  The thesis asks it to be "equal
+    Each bone is taken as the base in turn: the closest points on the base
+    to the active bone's two ends bound the base's overlapping segment
+    (:func:`overlap_lengths`).  The thesis asks their distance to be "equal
     to or larger than 50% of the length of either line", which reads two ways:
 
-    * ``"either"``: at least ``fraction`` of one bone's length (the shorter);
+    * ``"either"`` (default): at least ``fraction`` of one bone's length
+      (the shorter);
     * ``"both"``: at least ``fraction`` of each bone's length (the longer);
-    * ``"contained"`` (default): ``"either"`` when both ends of the shorter
-      bone have their closest points strictly inside the longer one (a
-      shorter stroke redrawn over part of a bone, or a duplicate that a gap
-      split into pieces), ``"both"`` otherwise.  Bones that only meet end to
-      end, with one overshooting into the other's short neighbour (a forearm
-      stroke running on into the hand), or that lie side by side beyond each
-      other's ends, then do not count as overlapping.
+    * ``"contained"``: ``"either"`` when both ends of the shorter bone have
+      their closest points strictly inside the longer one, ``"both"``
+      otherwise.
+
+    Two further conditions make the test say what 4.4 uses it for, that the
+    two bones draw *the same stretch* of the mesh:
+
+    * ``mutual`` (default True): the overlap is the *shorter* of the two
+      overlapping segments, not the longer.  4.4's locality test takes the
+      middle of "the projected overlapping segment of each of the two
+      sketched bones", so both must have one.  Taking the longer would let a
+      leg overlap a head stroke lying parallel to it at the other end of the
+      body: the leg's ends project onto the whole head stroke while the head
+      stroke's ends project onto a single point of the leg.
+    * ``longer_fraction`` (default 0, off here; see
+      :class:`~skeletor_core.params.ClusteringParams`): the overlap must
+      also be at least this fraction of the *longer* bone.  With "either"
+      alone any short stroke inside a long one's extent overlaps it (a neck
+      stroke inside the torso stroke's overshoot, a stroke along a breast or
+      a shoulder beside the sternum); a redrawn bone covers a good part of
+      the bone it redraws, even when a gap or a bend cut one of them short.
+
+    Parameters
+    ----------
+    p, q : (N, D), (M, D) float64
+    fraction : float
+    rule : {"either", "both", "contained"}
+    info : dict, optional
+        Filled with ``overlap``, ``reference_length`` (and ``contained``).
+    mutual : bool
+    longer_fraction : float
     """
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
@@ -187,8 +227,60 @@ def overlapping(p, q, fraction: float = 0.5, rule: str = "contained",
         info["contained"] = inside
     else:
         raise ValueError(f"rule must be 'either', 'both' or 'contained', got {rule!r}")
-    info["overlap"], info["reference_length"] = max(on_p, on_q), ref
-    return max(on_p, on_q) >= fraction * ref
+    ov = min(on_p, on_q) if mutual else max(on_p, on_q)
+    info["overlap"], info["reference_length"] = ov, ref
+    return ov >= fraction * ref and ov >= longer_fraction * max(lp, lq)
+
+
+def same_limb(p, q, thickness_p, thickness_q, factor: float = 0.5, quantile: float = 0.25,
+              info: dict | None = None) -> bool:
+    """Whether two overlapping bones run inside the same limb (4.4, overlapping).
+
+    Each node of a bone's overlapping segment is measured against the other
+    bone; the ``quantile`` of those distances (taken for each bone in turn,
+    the larger kept) must not exceed ``factor`` times the limb's thickness
+    there, the median layer distance ``d`` (4.2.2: the depth of the limb
+    along the ray, its diameter) of the thicker bone over its overlapping
+    segment.  With ``factor = 0.5`` the other bone must come within the
+    limb's radius: inside the limb.
+
+    This is what "overlap each other ... in the 3D space" asks of two bones
+    beyond their extents along each other: two strokes redrawing one limb
+    both lie inside it (the middle of its two layers, seen from two views),
+    while strokes along two neighbouring parts that happen to lie parallel
+    (two legs, a leg and the head, the two breasts or shoulders on a chest)
+    lie a part's width or more apart.  A quantile rather than the median
+    lets a redrawn chain pass whose part inside the body was placed
+    differently from each view (the two layers of a ray through the pelvis
+    differ with the view) while its limb part coincides.
+
+    Parameters
+    ----------
+    p, q : (N, 3), (M, 3) float64
+    thickness_p, thickness_q : (N,), (M,) float64
+        Layer distance of each node (:attr:`SketchedBone.layer_distance`).
+    factor : float
+        > 0.
+    quantile : float
+        In [0, 1].
+    info : dict, optional
+        Filled with ``separation`` and ``thickness``.
+    """
+    info = info if info is not None else {}
+    seps, thick = [], []
+    for x, y, tx in ((p, q, thickness_p), (q, p, thickness_q)):
+        x = np.asarray(x, dtype=np.float64)
+        tx = np.asarray(tx, dtype=np.float64)
+        s0, s1 = overlap_interval(x, y)
+        arc = _arc(x)
+        inside = (arc >= s0) & (arc <= s1)
+        if not inside.any():
+            inside = np.arange(len(x)) == int(np.argmin(np.abs(arc - 0.5 * (s0 + s1))))
+        _, _, d = closest_points_on_polyline(y, x[inside])
+        seps.append(float(np.quantile(d, quantile)))
+        thick.append(float(np.median(tx[inside])))
+    info["separation"], info["thickness"] = max(seps), max(thick)
+    return max(seps) <= factor * max(thick)
 
 
 def overlap_interval(p, q) -> tuple:
@@ -240,7 +332,20 @@ def overlap_stations(p, q, count: int = 1, reverse: bool = False) -> tuple:
 
 
 def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
-    """The connected piece of the mesh's cross-section nearest to a point (4.4 locality).
+    """The triangles of the mesh's cross-section around a point (4.4 locality).
+
+    The cutting plane through ``point`` with normal ``normal`` cuts the
+    mesh; the faces within ``band`` of it, grouped into edge-connected
+    pieces, are the candidate triangle lists.  The list of ``point`` is the
+    piece whose section loop *encloses* it (winding number of the piece's
+    exact plane section around the point, in the plane): the ring of the
+    limb the bone runs in, "the neighboring mesh triangles ... to the middle
+    point" of 4.4.  Where several pieces enclose it (a hollow shape), the
+    nearest of them; where none does (the point lies outside the mesh), the
+    piece that comes nearest.  Taking the nearest piece always would let a
+    bone running along a limb pick a small feature closer to its middle
+    than the limb's own wall (a spike, a fold), and a redrawn bone of the
+    same limb pick the wall: they would share nothing.
 
     Parameters
     ----------
@@ -257,8 +362,7 @@ def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
     Returns
     -------
     (K,) int64
-        Sorted faces of the edge-connected piece of the cut faces that comes
-        nearest to ``point``; empty when the plane misses the mesh.
+        Sorted faces of the piece; empty when the plane misses the mesh.
     """
     point = np.asarray(point, dtype=np.float64)
     normal = np.asarray(normal, dtype=np.float64)
@@ -268,18 +372,18 @@ def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
     normal = normal / nn
     cache = _mesh_cache(mesh)
     sd = mesh.vertices @ normal - point @ normal
-    # +1 above the slab, -1 below, 0 inside; a face is cut unless wholly above or below
-    side = (sd > band).astype(np.int8) - (sd < -band).astype(np.int8)
-    return np.sort(_nearest_piece(mesh, cache, side, point))
+    return np.sort(_ring_piece(mesh, cache, sd, band, point, normal))
 
 
-def _nearest_piece(mesh: Mesh, cache: dict, side, point) -> np.ndarray:
-    """The edge-connected piece of the cut faces nearest to ``point`` (unsorted)."""
+def _ring_piece(mesh: Mesh, cache: dict, sd, band: float, point, normal) -> np.ndarray:
+    """The piece of the slab-cut faces around ``point`` (unsorted), see cross_section_faces."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
     from trimesh.triangles import closest_point
 
     f0, f1, f2 = cache["face_columns"]
+    # +1 above the slab, -1 below, 0 inside; a face is cut unless wholly above or below
+    side = (sd > band).astype(np.int8) - (sd < -band).astype(np.int8)
     cut = np.flatnonzero(np.abs(side[f0] + side[f1] + side[f2]) != 3)
     if len(cut) == 0:
         return cut
@@ -294,14 +398,60 @@ def _nearest_piece(mesh: Mesh, cache: dict, side, point) -> np.ndarray:
     n_pieces, labels = connected_components(graph, directed=True, connection="weak")
     if n_pieces == 1:
         return cut
+    enclosing = _enclosing_pieces(mesh, cut, labels, n_pieces, sd, point, normal)
     # exact point-triangle distances only for the faces that can be the nearest: a
     # triangle is no farther than its centroid and no nearer than that less its radius
-    dc = np.linalg.norm(mesh.face_centroids[cut] - point, axis=1)
-    near = np.flatnonzero(dc - cache["face_radii"][cut] <= dc.min())
+    cand = np.flatnonzero(np.isin(labels, enclosing)) if len(enclosing) else np.arange(len(cut))
+    dc = np.linalg.norm(mesh.face_centroids[cut[cand]] - point, axis=1)
+    near = cand[dc - cache["face_radii"][cut[cand]] <= dc.min()]
     foot = closest_point(mesh.vertices[mesh.faces[cut[near]]],
                          np.broadcast_to(point, (len(near), 3)))
     seed = near[int(np.argmin(np.linalg.norm(foot - point, axis=1)))]
     return cut[labels == labels[seed]]
+
+
+def _enclosing_pieces(mesh: Mesh, cut, labels, n_pieces: int, sd, point, normal) -> np.ndarray:
+    """Labels of the pieces whose exact plane section winds around ``point``.
+
+    Each cut face that the plane itself crosses contributes the segment of
+    its crossing, oriented along ``face normal x plane normal`` (so that the
+    segments of a closed surface run round each loop the same way); the
+    angles the segments subtend at ``point``, summed per piece, are 2 pi
+    times its winding number.
+    """
+    tri = mesh.faces[cut]
+    s = sd[tri]  # (K, 3)
+    pos = s > 0
+    crossing = pos.any(axis=1) & ~pos.all(axis=1)
+    if not crossing.any():
+        return np.zeros(0, dtype=np.int64)
+    tri, s, pos = tri[crossing], s[crossing], pos[crossing]
+    lab = labels[crossing]
+    v = mesh.vertices[tri]  # (C, 3, 3)
+    a_i, b_i = np.array([0, 1, 2]), np.array([1, 2, 0])
+    edge_cross = pos[:, a_i] != pos[:, b_i]  # (C, 3): exactly two per face
+    sa, sb = s[:, a_i], s[:, b_i]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(edge_cross, sa / (sa - sb), 0.0)
+    pts = v[:, a_i] + t[..., None] * (v[:, b_i] - v[:, a_i])  # (C, 3, 3)
+    order = np.argsort(~edge_cross, axis=1, kind="stable")[:, :2]
+    rows = np.arange(len(tri))[:, None]
+    e0, e1 = pts[rows, order[:, :1]][:, 0], pts[rows, order[:, 1:2]][:, 0]
+    fn = mesh.face_normals[cut[crossing]]
+    tangent = np.cross(fn, normal)
+    flip = np.einsum("ij,ij->i", e1 - e0, tangent) < 0
+    e0, e1 = np.where(flip[:, None], e1, e0), np.where(flip[:, None], e0, e1)
+    # 2D coordinates in the plane, relative to the point
+    u = np.cross(normal, [1.0, 0.0, 0.0])
+    if np.linalg.norm(u) < 1e-6:
+        u = np.cross(normal, [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    w = np.cross(normal, u)
+    r0, r1 = e0 - point, e1 - point
+    x0, y0, x1, y1 = r0 @ u, r0 @ w, r1 @ u, r1 @ w
+    angle = np.arctan2(x0 * y1 - y0 * x1, x0 * x1 + y0 * y1)
+    winding = np.bincount(lab, weights=angle, minlength=n_pieces) / (2 * np.pi)
+    return np.flatnonzero(np.abs(winding) > 0.5)
 
 
 _CACHES = None
@@ -337,8 +487,14 @@ def _mesh_cache(mesh: Mesh) -> dict:
 # --------------------------------------------------------------------------- grouping
 
 
-def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None) -> bool:
+def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None,
+               thickness_p=None, thickness_q=None) -> bool:
     """Whether two sketched-bone polylines belong to the same group (4.4).
+
+    The tests, cheapest first: orientation (:func:`chord_angle_deg`),
+    overlapping (:func:`overlapping`, then :func:`same_limb` when both
+    thicknesses are given), locality (:func:`cross_section_faces` at
+    ``params.locality_stations`` stations of the overlap, the middle first).
 
     Parameters
     ----------
@@ -347,8 +503,12 @@ def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None) -> bo
         The two bones' polylines.
     params : ClusteringParams, optional
     details : dict, optional
-        Filled with ``angle_deg``, ``overlap``, ``shorter`` and (when it
-        gets that far) ``shared_faces``, for inspection and tests.
+        Filled with ``angle_deg``, ``overlap``, ``reference_length``,
+        ``separation`` and ``thickness`` and ``shared_faces`` (as far as
+        the tests get), for inspection and tests.
+    thickness_p, thickness_q : (N,), (M,) float64, optional
+        The bones' layer distances; without them :func:`same_limb` is not
+        applied.
     """
     from ..params import ClusteringParams
 
@@ -359,7 +519,12 @@ def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None) -> bo
     info["angle_deg"] = chord_angle_deg(p, q)
     if info["angle_deg"] > params.max_angle_deg:
         return False
-    if not overlapping(p, q, params.overlap_fraction, params.overlap_rule, info):
+    if not overlapping(p, q, params.overlap_fraction, params.overlap_rule, info,
+                       params.overlap_mutual, params.overlap_longer_fraction):
+        return False
+    if (params.same_limb_factor > 0 and thickness_p is not None and thickness_q is not None
+            and not same_limb(p, q, thickness_p, thickness_q, params.same_limb_factor,
+                              params.same_limb_quantile, info)):
         return False
     band = params.plane_band * mesh.scale
     opposite = (p[-1] - p[0]) @ (q[-1] - q[0]) < 0
@@ -379,15 +544,23 @@ def same_group(mesh: Mesh, p, q, params=None, details: dict | None = None) -> bo
     return True
 
 
-def group_bones(mesh: Mesh, polylines, params=None) -> list:
+def group_bones(mesh: Mesh, polylines, params=None, thicknesses=None) -> list:
     """Groups of bones, as sorted index lists, ordered by their first member.
 
     The groups are the connected components of :func:`same_group` over all
     pairs (single linkage; see the module docstring).  The orientation test
     is made for all pairs at once; the verdict on each pair is remembered
-    per mesh (keyed by the two polylines' contents and the parameters), so
-    that re-clustering after every new stroke, as the app does, only tests
-    the new bones against the others.
+    per mesh (keyed by the two polylines' contents, their thicknesses and
+    the parameters), so that re-clustering after every new stroke, as the
+    app does, only tests the new bones against the others.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    polylines : sequence of (N_i, 3) float64
+    params : ClusteringParams, optional
+    thicknesses : sequence of (N_i,) float64, optional
+        Layer distance per node of each bone, for :func:`same_limb`.
     """
     import hashlib
     from dataclasses import astuple
@@ -399,6 +572,12 @@ def group_bones(mesh: Mesh, polylines, params=None) -> list:
     n = len(polys)
     if n == 0:
         return []
+    if thicknesses is None:
+        thick = [None] * n
+    else:
+        thick = [np.ascontiguousarray(t, dtype=np.float64) for t in thicknesses]
+        if len(thick) != n or any(t.shape != (len(p),) for t, p in zip(thick, polys)):
+            raise ValueError("thicknesses must hold one (N_i,) array per polyline")
     chords = np.array([p[-1] - p[0] for p in polys])
     lengths = np.linalg.norm(chords, axis=1)
     unit = np.divide(chords, lengths[:, None], out=np.zeros_like(chords),
@@ -410,8 +589,9 @@ def group_bones(mesh: Mesh, polylines, params=None) -> list:
     if len(memo) > 200_000:
         memo.clear()
     pkey = astuple(params)
-    keys = [hashlib.blake2b(p.tobytes(), digest_size=16).digest() + bytes(str(p.shape), "ascii")
-            for p in polys]
+    keys = [hashlib.blake2b(p.tobytes() + (b"" if t is None else b"|" + t.tobytes()),
+                            digest_size=16).digest() + bytes(str(p.shape), "ascii")
+            for p, t in zip(polys, thick)]
     parent = list(range(n))
 
     def find(i):
@@ -427,7 +607,8 @@ def group_bones(mesh: Mesh, polylines, params=None) -> list:
         key = (keys[i], keys[j], pkey)
         verdict = memo.get(key)
         if verdict is None:
-            verdict = memo[key] = same_group(mesh, polys[i], polys[j], params)
+            verdict = memo[key] = same_group(mesh, polys[i], polys[j], params, None,
+                                             thick[i], thick[j])
         if verdict:
             parent[find(j)] = find(i)
     groups: dict = {}
@@ -530,7 +711,8 @@ def cluster_bones(mesh: Mesh, sketched_bones, params=None) -> list:
             raise TypeError(f"sketched_bones[{i}] must be a SketchedBone, got "
                             f"{type(b).__name__}")
     out = []
-    for group in group_bones(mesh, [b.points for b in bones], params.clustering):
+    for group in group_bones(mesh, [b.points for b in bones], params.clustering,
+                             [b.layer_distance for b in bones]):
         members = [bones[i] for i in group]
         pts = members[0].points if len(members) == 1 else merge_group([m.points for m in members])
         seeds = np.unique(np.concatenate([m.seed_faces for m in members]))

@@ -38,9 +38,11 @@ __all__ = [
     "surface_hits",
     "first_two_layers",
     "suitable_distance",
+    "gradual_from_suitable",
     "depth_breaks",
     "slope_breaks",
     "hit_runs",
+    "main_surface",
     "project_screen_points",
 ]
 
@@ -195,7 +197,7 @@ def first_two_layers(n_rays: int, ray, distance, face, tolerance: float):
     return t, f
 
 
-def suitable_distance(ds, tolerance: float) -> float:
+def suitable_distance(ds, tolerance: float, at_most_mean: bool = True) -> float:
     """The reference-count vote of 4.2.2.
 
     ``ref[i]`` counts the distances ``ds[j]`` similar to ``ds[i]``, i.e. with
@@ -208,12 +210,28 @@ def suitable_distance(ds, tolerance: float) -> float:
     which gives the vote its stated purpose: the most common layer distance
     of the stroke, robust to the few rays that ran on through another part.
 
+    With ``at_most_mean`` (the default) only distances not above the mean
+    ``d_bar`` of footnote 5 can win the vote.  4.2.2 states the rule twice:
+    first (and again in step 3 of its list) "we remove the second layer from
+    those projections whose distance between two layers is larger than
+    average distance value", then the vote as the way to pick the distance
+    to re-place them with.  Both say that the long distances are the
+    suspect ones (the ray ran on through another part, Figures 4-3 and 4-4).
+    A relative tolerance alone favours them: a long run of rays through a
+    thick body varies little *relative* to its length, while the limb's own
+    thin distances vary more, so an arm lying over the torso for a third of
+    its stroke could win the vote with the torso's depth and never be
+    re-placed.  Capping the winner at the mean keeps the vote's robustness
+    and the thesis' direction.
+
     Parameters
     ----------
     ds : (n,) float64
         Finite, non-negative layer distances.
     tolerance : float
         delta, the relative error tolerance.
+    at_most_mean : bool
+        Only distances ``<= mean(ds)`` may be chosen.
 
     Returns
     -------
@@ -224,7 +242,46 @@ def suitable_distance(ds, tolerance: float) -> float:
     if len(ds) == 0:
         return float("nan")
     ref = (np.abs(ds[None, :] - ds[:, None]) < tolerance * ds[:, None]).sum(axis=1)
+    if at_most_mean:
+        ref = np.where(ds <= ds.mean() * (1 + 1e-12), ref, -1)
     return float(ds[int(np.argmax(ref))])
+
+
+def gradual_from_suitable(ds, d_s: float, tolerance: float) -> np.ndarray:
+    """Which layer distances of a run vary gradually from the suitable distance.
+
+    4.2.2 removes the back layer where "the value contains great change in
+    some position ... if the projection contains large distance change, it
+    means that the topology has great change within that region".  A run is
+    cut where ``d`` jumps between neighbouring rays by more than
+    ``tolerance`` (relative to the smaller of the two); the stretches that
+    hold a distance within ``tolerance`` of ``d_s`` are the suitable ones,
+    and every ray in them varies gradually from it: a limb that thickens
+    toward the body (a leg up to the hip) keeps its back layer all along,
+    while the rays past a jump onto the body behind (Figure 4-4) do not.
+
+    Parameters
+    ----------
+    ds : (N,) float64
+        Layer distances in stroke order, NaN where a ray has one layer.
+    d_s : float
+        The suitable distance (:func:`suitable_distance`).
+    tolerance : float
+        delta.
+
+    Returns
+    -------
+    (N,) bool
+        True for rays in a suitable stretch (False where ``ds`` is NaN).
+    """
+    ds = np.asarray(ds, dtype=np.float64)
+    if len(ds) == 0:
+        return np.zeros(0, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        jump = ~(np.abs(np.diff(ds)) <= tolerance * np.minimum(ds[1:], ds[:-1]))
+        stretch = np.concatenate([[0], np.cumsum(jump)])
+        close = np.abs(ds - d_s) <= tolerance * d_s
+    return np.isin(stretch, stretch[close]) & np.isfinite(ds)
 
 
 def depth_breaks(t) -> np.ndarray:
@@ -306,6 +363,68 @@ def hit_runs(hit, min_points: int = 2, breaks=None) -> list:
     return out
 
 
+def main_surface(t, front, directions, max_slope: float) -> np.ndarray:
+    """The rays of one unbroken stretch of hits that lie on the stretch's main surface.
+
+    Between neighbouring rays the stroke leaves the surface it was drawn on
+    where it jumps onto a part lying wholly in front of or behind it
+    (:func:`depth_breaks`) or where the front layer, the surface the user
+    sees under the pen, jumps in depth (:func:`slope_breaks` of the front
+    hits).  Those breaks cut the stretch into pieces; the piece with the
+    most rays is the surface the stroke was drawn along, and a piece beyond
+    a fragment counts as the same surface when its front layer continues
+    the last kept ray's without a jump (a stroke along a thumb that crosses
+    behind a finger for a moment).  The other pieces are the overshooting
+    ends of a stroke drawn past its part onto a neighbour in front or
+    behind, or the part crossed in front of it: they are not the bone the
+    user drew and are dropped, seeds and all.
+
+    Parameters
+    ----------
+    t : (N, 2) float64
+        First and second layer distance of each ray, all rays hitting.
+    front : (N, 3) float64
+        The front hit of each ray.
+    directions : (N, 3) float64
+        Unit ray directions.
+    max_slope : float
+        See :func:`slope_breaks`.
+
+    Returns
+    -------
+    (N,) bool
+        The rays kept.
+    """
+    n = len(t)
+    keep = np.zeros(n, dtype=bool)
+    if n == 0:
+        return keep
+    brk = depth_breaks(t) | slope_breaks(front, directions, max_slope)
+    pieces = hit_runs(np.ones(n, bool), 1, breaks=brk)
+    sizes = [b - a for a, b in pieces]
+    m = int(np.argmax(sizes))
+    a, b = pieces[m]
+    keep[a:b] = True
+
+    def continues(i, j):
+        step = front[j] - front[i]
+        along = abs(step @ directions[j])
+        across = np.linalg.norm(step - (step @ directions[j]) * directions[j])
+        return along <= max_slope * across
+
+    last = a  # walk back from the main piece
+    for pa, pb in reversed(pieces[:m]):
+        if continues(last, pb - 1):
+            keep[pa:pb] = True
+            last = pa
+    last = b - 1  # and on past it
+    for pa, pb in pieces[m + 1:]:
+        if continues(last, pa):
+            keep[pa:pb] = True
+            last = pb - 1
+    return keep
+
+
 def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                           engine=None) -> list:
     """Project one stroke's screen points into the mesh (4.2.1-4.2.2).
@@ -328,6 +447,12 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
 
     Notes
     -----
+    The stroke is split where its rays miss the mesh.  Within each run of
+    hits, only the rays on the run's main surface are kept
+    (:func:`main_surface`, ``params.surface_jumps = "drop"``): the pieces
+    of the stroke that jumped onto another part in front or behind are
+    dropped.  With ``"split"`` they become runs of their own instead.
+
     A point whose layer distance ``d`` exceeds the suitable distance
     ``d_s`` of its run by more than the vote's own tolerance
     (``d > (1 + delta) d_s``) is re-placed at ``front + d_s / 2`` along its
@@ -335,7 +460,10 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     Distances within the tolerance count as "the same" in the vote, so they
     are not treated as errors.  A ray that meets only one surface (an open
     mesh) is treated the same way.  A run in which no ray meets two layers
-    has no suitable distance and is dropped.
+    has no suitable distance and is dropped.  The re-placed points make the
+    bone continuous where the second layer jumps (the thesis keeps one bone
+    there: "great change" of ``d`` is what the re-placement is for), so a
+    run is not split again where only its middle points jump.
     """
     from ..params import ProjectionParams
 
@@ -348,24 +476,41 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     t, f = first_two_layers(len(screen), ray, dist, face, params.coincident_hits * mesh.scale)
     runs = []
     min_run = max(2, params.min_points, int(np.ceil(params.min_run_fraction * len(screen))))
-    for start, stop in hit_runs(~np.isnan(t[:, 0]), 2, breaks=depth_breaks(t)):
-        t1, t2 = t[start:stop, 0], t[start:stop, 1]
-        f1, f2 = f[start:stop, 0], f[start:stop, 1].copy()
+    hit = ~np.isnan(t[:, 0])
+    front = origins + np.where(hit, t[:, 0], 0.0)[:, None] * directions
+    if params.surface_jumps == "drop":
+        groups = []
+        for start, stop in hit_runs(hit, 2):
+            keep = main_surface(t[start:stop], front[start:stop], directions[start:stop],
+                                params.max_depth_slope)
+            groups.append(start + np.flatnonzero(keep))
+    elif params.surface_jumps == "split":
+        brk = depth_breaks(t)
+        if len(t) > 1:
+            brk |= slope_breaks(front, directions, params.max_depth_slope) & hit[1:] & hit[:-1]
+        groups = [np.arange(a, b) for a, b in hit_runs(hit, 2, breaks=brk)]
+    else:
+        raise ValueError(f"params.projection.surface_jumps must be 'drop' or 'split', got "
+                         f"{params.surface_jumps!r}")
+    for idx in groups:
+        if len(idx) < min_run:
+            continue
+        t1, t2 = t[idx, 0], t[idx, 1]
+        f1, f2 = f[idx, 0], f[idx, 1].copy()
         ds = t2 - t1
         finite = ~np.isnan(ds)
-        d_s = suitable_distance(ds[finite], params.distance_tolerance)
+        d_s = suitable_distance(ds[finite], params.distance_tolerance,
+                                params.suitable_at_most_mean)
         if not np.isfinite(d_s):
             continue
         replaced = ~finite | (np.where(finite, ds, 0.0) > (1.0 + params.distance_tolerance) * d_s)
+        if params.replace_after_jumps:
+            replaced &= ~finite | ~gradual_from_suitable(ds, d_s, params.distance_tolerance)
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
         d = np.where(replaced, d_s, ds)
         f2[replaced] = -1
-        pts = origins[start:stop] + t_mid[:, None] * directions[start:stop]
-        jumps = slope_breaks(pts, directions[start:stop], params.max_depth_slope)
-        for a, b in hit_runs(np.ones(len(pts), bool), min_run, breaks=jumps):
-            runs.append(ProjectedRun(points=pts[a:b], layer_distance=d[a:b],
-                                     front_faces=f1[a:b], back_faces=f2[a:b],
-                                     replaced=replaced[a:b], suitable_distance=d_s,
-                                     screen_index=np.arange(start + a, start + b),
-                                     stroke_points=len(screen)))
+        pts = origins[idx] + t_mid[:, None] * directions[idx]
+        runs.append(ProjectedRun(points=pts, layer_distance=d, front_faces=f1, back_faces=f2,
+                                 replaced=replaced, suitable_distance=d_s, screen_index=idx,
+                                 stroke_points=len(screen)))
     return runs

@@ -82,7 +82,7 @@ def test_fingers_drawn_from_a_shared_root_do_not_merge():
     # strokes fanning out from the palm share it at their middle, not further on
     mesh, fingers = shapes.hand_with_fingers(n_fingers=2, gap=0.12, finger_length=0.6)
     cam = shapes.camera_looking_at((0, 0.4, 0), parallel_scale=1.0)
-    strokes = [shapes.stroke_along(cam, [(0.0, -0.1, 0.0), (a[0], b[1] - 0.05, 0)], n=40)
+    strokes = [shapes.stroke_along(cam, [(0.0, -0.2, 0.0), (a[0], b[1] - 0.05, 0)], n=40)
                for a, b in fingers]
     an = analyse_sketch(mesh, strokes)
     p, q = (b.points for b in an.sketched_bones)
@@ -207,7 +207,7 @@ def test_cluster_bones_rejects_bad_input(cylinder):
 def test_remembered_verdicts_follow_the_parameters():
     mesh, fingers = shapes.hand_with_fingers(n_fingers=2, gap=0.12, finger_length=0.6)
     cam = shapes.camera_looking_at((0, 0.4, 0), parallel_scale=1.0)
-    strokes = [shapes.stroke_along(cam, [(0.0, -0.1, 0.0), (a[0], b[1] - 0.05, 0)], n=40)
+    strokes = [shapes.stroke_along(cam, [(0.0, -0.2, 0.0), (a[0], b[1] - 0.05, 0)], n=40)
                for a, b in fingers]
     bones = [b for i, s in enumerate(strokes) for b in project_stroke(mesh, s, None, i)]
     thesis = Params(clustering=ClusteringParams(locality_stations=1))
