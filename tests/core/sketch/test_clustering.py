@@ -16,6 +16,7 @@ from skeletor_core.sketch.clustering import (
     overlap_lengths,
     overlapping,
     same_group,
+    same_limb,
 )
 from skeletor_core.types import SketchedBone
 
@@ -214,3 +215,90 @@ def test_remembered_verdicts_follow_the_parameters():
     for _ in range(2):  # the second round answers from the memo
         assert len(cluster_bones(mesh, bones)) == 2
         assert len(cluster_bones(mesh, bones, thesis)) == 1
+
+
+def test_overlap_is_measured_on_both_bones():
+    # the ends of p project onto a stretch of q, but both ends of q onto p's end
+    p = np.array([[0.6, 0, 0], [1.0, 0, 0]])
+    q = np.array([[1.2, -0.5, 0], [2.0, 0.5, 0]])
+    assert overlap_lengths(p, q)[0] == 0.0 and overlap_lengths(p, q)[1] > 0.2
+    assert overlapping(p, q, 0.5, "either", mutual=False)
+    assert not overlapping(p, q, 0.5, "either")
+
+
+def test_a_short_stroke_within_a_long_ones_extent_needs_a_third_of_it():
+    long_ = line((0, 0, 0), (1, 0, 0))
+    neck = line((0.8, 0.02, 0), (0.95, 0.02, 0))      # inside the long stroke's overshoot
+    redraw = line((0.2, 0.02, 0), (0.7, 0.02, 0))     # half of it drawn again
+    assert overlapping(long_, neck, 0.5, "either")
+    assert not overlapping(long_, neck, 0.5, "either", longer_fraction=1 / 3)
+    assert overlapping(long_, redraw, 0.5, "either", longer_fraction=1 / 3)
+
+
+def test_same_limb_needs_the_bones_within_the_limb_radius():
+    p = line((0, 0, 0), (1, 0, 0))
+    thick = np.full(len(p), 0.2)  # a limb 0.2 across: radius 0.1
+    info = {}
+    assert same_limb(p, line((0, 0.05, 0), (1, 0.05, 0)), thick, thick, info=info)
+    assert info["separation"] == pytest.approx(0.05) and info["thickness"] == pytest.approx(0.2)
+    assert not same_limb(p, line((0, 0.3, 0), (1, 0.3, 0)), thick, thick)
+    # a redrawn chain whose part inside the body lies elsewhere still passes
+    chain = line((0, 0, 0), (1, 0, 0))
+    chain[:18, 1] = 0.3
+    assert same_limb(p, chain, thick, thick)
+    assert not same_limb(p, chain, thick, thick, quantile=0.5)
+
+
+@pytest.fixture(scope="module")
+def chest():
+    caps = [((0.0, -0.6, 0.0), (0.0, 0.6, 0.0), 0.3)]
+    return shapes.implicit_surface(shapes.capsules_sdf(caps, 0.0),
+                                   [[-0.4, -1.0, -0.4], [0.4, 1.0, 0.4]], 0.03)
+
+
+def test_strokes_of_parts_lying_within_the_torso_do_not_merge_with_it(chest):
+    # a stroke down the torso and two short ones over the breasts, from the front
+    cam = view(0)
+    torso = shapes.stroke_along(cam, [(0, -0.8, 0.3), (0, 0.8, 0.3)], n=60)
+    left = shapes.stroke_along(cam, [(-0.15, 0.1, 0.3), (-0.15, 0.35, 0.3)], n=15)
+    right = shapes.stroke_along(cam, [(0.15, 0.1, 0.3), (0.15, 0.35, 0.3)], n=15)
+    an = analyse_sketch(chest, [torso, left, right])
+    assert [r.strokes for r in an.reference_bones] == [(0,), (1,), (2,)]
+    t, a, b = an.sketched_bones
+    info = {}
+    # each breast lies inside the torso's limb, but covers too little of it
+    assert not same_group(chest, t.points, a.points, None, info, t.layer_distance,
+                          a.layer_distance)
+    torso_length = np.linalg.norm(np.diff(t.points, axis=0), axis=1).sum()
+    assert info["overlap"] < torso_length / 3 and "separation" not in info
+    # the two breasts cover each other but lie a breast apart, beyond the radius
+    info = {}
+    assert not same_group(chest, a.points, b.points, None, info, a.layer_distance,
+                          b.layer_distance)
+    assert info["separation"] > 0.5 * info["thickness"] and "shared_faces" not in info
+    # a redraw of most of the torso from 40 degrees away still merges with it
+    redo = shapes.stroke_along(view(40), [(0, -0.5, 0), (0, 0.5, 0)], n=40, jitter=1.0)
+    an = analyse_sketch(chest, [torso, left, right, redo])
+    assert [r.strokes for r in an.reference_bones] == [(0, 3), (1,), (2,)]
+
+
+def test_cross_section_takes_the_ring_around_the_point_not_the_nearest_piece():
+    # a tube with a small separate ball inside it, near its axis (an eye in a head)
+    from skeletor_core.types import Mesh
+
+    tube = shapes.implicit_surface(shapes.capsules_sdf([((0, -0.8, 0), (0, 0.8, 0), 0.3)], 0),
+                                   [[-0.4, -1.2, -0.4], [0.4, 1.2, 0.4]], 0.04)
+    ball = shapes.implicit_surface(shapes.capsules_sdf([((0.12, -0.01, 0), (0.12, 0.01, 0), 0.05)], 0),
+                                   [[0.0, -0.1, -0.1], [0.24, 0.1, 0.1]], 0.01)
+    mesh = Mesh(np.vstack([tube.vertices, ball.vertices]),
+                np.vstack([tube.faces, ball.faces + len(tube.vertices)]))
+    faces = cross_section_faces(mesh, (0, 0, 0), (0, 1, 0), 0.01 * mesh.scale)
+    assert len(faces) and np.all(faces < tube.n_faces)
+    r = np.hypot(mesh.face_centroids[faces, 0], mesh.face_centroids[faces, 2])
+    assert np.all(r > 0.25)
+    # from inside the ball, its own ring
+    faces = cross_section_faces(mesh, (0.12, 0, 0), (0, 1, 0), 0.01 * mesh.scale)
+    assert len(faces) and np.all(faces >= tube.n_faces)
+    # outside the mesh: the nearest piece, as before
+    faces = cross_section_faces(mesh, (0.6, 0, 0), (0, 1, 0), 0.01 * mesh.scale)
+    assert len(faces) and np.all(faces < tube.n_faces)

@@ -4,12 +4,14 @@ import numpy as np
 import pytest
 
 from skeletor_core import shapes
-from skeletor_core.params import ProjectionParams
+from skeletor_core.params import Params, ProjectionParams
 from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (
     depth_breaks,
     first_two_layers,
+    gradual_from_suitable,
     hit_runs,
+    main_surface,
     project_screen_points,
     resample_screen_points,
     slope_breaks,
@@ -186,3 +188,68 @@ def test_runs_and_breaks():
     pts = np.array([[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0.5]], float)
     dirs = np.tile([0.0, 0.0, 1.0], (3, 1))
     assert slope_breaks(pts, dirs, 10.0).tolist() == [False, True]
+
+
+@pytest.fixture(scope="module")
+def arm_before_body():
+    """A thin arm (radius 0.08, along x, x in [0.1, 1]) in front of a body (radius 0.25).
+
+    The arm joins the body by a strut away from the line y = 0 (so the mesh is one piece).
+    """
+    caps = [((0.1, 0.0, 0.5), (1.0, 0.0, 0.5), 0.08), ((0.0, -0.6, 0.0), (0.0, 0.6, 0.0), 0.25),
+            ((1.0, 0.0, 0.5), (1.0, -0.45, 0.5), 0.05), ((1.0, -0.45, 0.5), (0.1, -0.45, 0.0), 0.05)]
+    return shapes.implicit_surface(shapes.capsules_sdf(caps, 0.0),
+                                   [[-0.4, -0.9, -0.4], [1.2, 0.9, 0.7]], 0.02)
+
+
+def test_stroke_overshooting_onto_a_part_behind_keeps_only_its_own_part(arm_before_body):
+    mesh = arm_before_body
+    cam = shapes.camera_looking_at((0.4, 0.0, 0.0))
+    # along the arm and on past its end (x = 0.02) over the body behind
+    stroke = shapes.stroke_along(cam, [(0.95, 0.0, 0.5), (-0.2, 0.0, 0.5)], n=60)
+    bones = project_stroke(mesh, stroke)
+    assert len(bones) == 1
+    pts = bones[0].points
+    assert np.all(np.abs(pts[:, 2] - 0.5) < 0.05) and pts[:, 0].min() > 0.0
+    # no seed on the body
+    assert np.all(mesh.face_centroids[bones[0].seed_faces][:, 2] > 0.35)
+    # with "split" the overshoot becomes a bone of its own, inside the body
+    split = Params(projection=ProjectionParams(surface_jumps="split"))
+    bones = project_stroke(mesh, stroke, split)
+    assert len(bones) == 2 and np.all(np.abs(bones[1].points[:, 2]) < 0.05)
+
+
+def test_main_surface_keeps_a_stroke_crossing_behind_an_occluder():
+    # rays 0-9 and 14-19 on one surface (depth 5), rays 10-13 on an occluder in front
+    n = 20
+    t = np.column_stack([np.full(n, 5.0), np.full(n, 6.0)])
+    t[10:14] = [1.0, 1.5]
+    directions = np.tile([0.0, 0.0, -1.0], (n, 1))
+    front = np.column_stack([np.arange(n) * 0.01, np.zeros(n), -t[:, 0]])
+    keep = main_surface(t, front, directions, 10.0)
+    assert keep.tolist() == [True] * 10 + [False] * 4 + [True] * 6
+    # an overshoot onto a part behind the end of the stroke
+    t[10:14] = [5.0, 6.0]
+    t[16:] = [9.0, 9.5]
+    front = np.column_stack([np.arange(n) * 0.01, np.zeros(n), -t[:, 0]])
+    assert main_surface(t, front, directions, 10.0).tolist() == [True] * 16 + [False] * 4
+
+
+def test_suitable_distance_is_not_the_body_behind_a_limb():
+    # an arm lying over a torso for a third of its stroke: the torso's long distances
+    # are the tighter cluster, but they are the ones the back layer ran on through
+    arm = np.tile([0.012, 0.02, 0.03], 6)  # a thin limb's distances vary more, relatively
+    torso = np.linspace(0.69, 0.71, 10)
+    ds = np.concatenate([torso, arm])
+    assert suitable_distance(ds, 0.2, at_most_mean=False) > 0.6
+    assert suitable_distance(ds, 0.2) < 0.04
+
+
+def test_only_points_past_a_jump_of_the_layer_distance_are_replaced():
+    taper = np.linspace(0.3, 0.07, 66)  # a leg thickening toward the hip
+    d_s = suitable_distance(taper, 0.2)
+    assert gradual_from_suitable(taper, d_s, 0.2).all()
+    jump = np.concatenate([np.full(10, 0.7), np.linspace(0.02, 0.03, 18)])
+    ok = gradual_from_suitable(jump, suitable_distance(jump, 0.2), 0.2)
+    assert ok.tolist() == [False] * 10 + [True] * 18
+    assert not gradual_from_suitable([0.1, np.nan, 0.1], 0.1, 0.2)[1]
