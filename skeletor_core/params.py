@@ -187,6 +187,13 @@ class SegmentationParams:
         0.001, "5.4.2",
         "reference bones are simplified (Douglas-Peucker) to this deviation (fraction of the "
         "mesh scale) before distances to them are measured; 0 for exact", thesis=None)
+    bone_end_margin: float = _p(
+        0.1, "5.4.2.3",
+        "fraction of each reference bone's length at each end that the distance and "
+        "orientation terms and the seeds leave out: a stroke's ends over- or undershoot, and "
+        "a bone poking into the neighbouring part claims its faces while one stopping short "
+        "still floods to its end; 0: the whole bone",
+        thesis=None)
     connected_parts: bool = _p(
         True, "5.4.2.3",
         "a piece of a part cut off from the rest of it on the same connected component (its "

@@ -10,7 +10,8 @@ from . import metric
 from .boundaries import find_boundaries
 from .growing import grow_regions
 
-__all__ = ["segment", "SegmentationInputs", "prepare", "resolve_seeds", "metric_costs"]
+__all__ = ["segment", "SegmentationInputs", "prepare", "resolve_seeds", "metric_costs",
+           "trim_bone_ends"]
 
 
 class SegmentationInputs:
@@ -67,6 +68,74 @@ def _check_bones(mesh: Mesh, reference_bones) -> list:
                 f"reference_bones[{i}].seed_faces must index faces 0..{mesh.n_faces - 1}, "
                 f"found {int(s.min())}..{int(s.max())}")
     return bones
+
+
+def _arc_positions(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """Arc-length position along ``points`` (N, 3) of the closest point to each query (Q, 3)."""
+    a, ab = points[:-1], np.diff(points, axis=0)
+    l2 = np.einsum("ij,ij->i", ab, ab)
+    rel = queries[:, None, :] - a[None]
+    t = np.clip(np.divide(np.einsum("qsd,sd->qs", rel, ab), l2, out=np.zeros((len(queries), len(a))),
+                          where=l2 > 0), 0.0, 1.0)
+    foot = a[None] + t[..., None] * ab[None]
+    d2 = np.einsum("qsd,qsd->qs", queries[:, None] - foot, queries[:, None] - foot)
+    j = np.argmin(d2, axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(np.sqrt(l2))])
+    return arc[j] + t[np.arange(len(queries)), j] * np.sqrt(l2[j])
+
+
+def trim_bone_ends(mesh: Mesh, reference_bones, margin: float) -> list:
+    """The reference bones without the last ``margin`` of their length at each end.
+
+    The ends of a freehand stroke are where it is least reliable: the pen
+    over- or undershoots the part it follows (the PSB sessions' simulated
+    user does, by design), and a stroke drawn past a joint runs on into the
+    neighbouring part, where its bone and the triangles its rays hit (seeds)
+    claim that part's faces (a finger's bone poking into the palm, a thumb's
+    into the ball of the thumb).  The region growing is not symmetric in
+    this: a part whose bone stops short of its end still floods to it (the
+    faces beyond a bone's end are near no other bone), but a bone that
+    pokes into a neighbour cannot be pulled back.  So the distance and
+    orientation terms (``D_B``, ``f1``) and the seeds use each bone without
+    its end stretches; a bone whose seeds all lie in them keeps its seeds.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    reference_bones : sequence of ReferenceBone
+    margin : float
+        In [0, 0.5): the fraction of each bone's length left out at each end.
+
+    Returns
+    -------
+    list of ReferenceBone
+        The same bones when ``margin`` is 0 or a bone has no length.
+    """
+    if not 0 <= margin < 0.5:
+        raise ValueError(f"margin must be in [0, 0.5), got {margin}")
+    out = []
+    for b in reference_bones:
+        pts = np.asarray(b.points, dtype=np.float64)
+        if margin == 0 or len(pts) < 2:
+            out.append(b)
+            continue
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        length = arc[-1]
+        if length <= 0:
+            out.append(b)
+            continue
+        s0, s1 = margin * length, (1.0 - margin) * length
+        inner = pts[(arc > s0) & (arc < s1)]
+        ends = np.stack([np.interp([s0, s1], arc, pts[:, k]) for k in range(3)], axis=1)
+        trimmed = np.vstack([ends[:1], inner, ends[1:]])
+        seeds = np.asarray(b.seed_faces, dtype=np.int64)
+        if len(seeds):
+            s = _arc_positions(pts, mesh.face_centroids[seeds])
+            keep = (s >= s0) & (s <= s1)
+            if keep.any():
+                seeds = seeds[keep]
+        out.append(ReferenceBone(trimmed, seeds, strokes=b.strokes, members=b.members))
+    return out
 
 
 def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
@@ -228,7 +297,9 @@ def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: Segmenta
 def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
     """Segment ``mesh`` into one part per reference bone (5.4.2.3).
 
-    Steps 1-5 of 5.4.2.3: the bones' seed triangles start the regions (a
+    Each bone's end stretches (``params.segmentation.bone_end_margin`` of its
+    length) are left out first (:func:`trim_bone_ends`).  Then steps 1-5 of
+    5.4.2.3: the bones' seed triangles start the regions (a
     triangle claimed by two bones goes to the nearer one); a priority queue
     holds the unselected neighbours of every region with the metric value of
     joining it; the globally cheapest is taken, joins the region of the
@@ -267,7 +338,7 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
         No reference bone, or seed faces outside the mesh.
     """
     sp = _seg_params(params)
-    bones = _check_bones(mesh, reference_bones)
+    bones = trim_bone_ends(mesh, _check_bones(mesh, reference_bones), sp.bone_end_margin)
     inputs = prepare(mesh, bones, sp)
     seeds = resolve_seeds(mesh, bones, inputs.distance)
     pair, face, w_f2 = metric_costs(mesh, inputs, sp)

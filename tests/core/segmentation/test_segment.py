@@ -10,7 +10,7 @@ import pytest
 from skeletor_core import shapes
 from skeletor_core.params import Params, SegmentationParams
 from skeletor_core.segmentation import segment
-from skeletor_core.segmentation.segment import prepare, resolve_seeds
+from skeletor_core.segmentation.segment import prepare, resolve_seeds, trim_bone_ends
 from skeletor_core.types import Mesh, ReferenceBone, Segmentation
 
 from .helpers import cut_length, part_pieces, scaled_bone, stroke_bone
@@ -18,8 +18,13 @@ from .helpers import cut_length, part_pieces, scaled_bone, stroke_bone
 W546 = (0.4, 0.2, 0.2, 0.2)
 
 
-def _weights(c=0.4, d=0.2, f1=0.2, f2=0.2) -> SegmentationParams:
-    return SegmentationParams(weights_546=(c, d, f1, f2))
+def _weights(c=0.4, d=0.2, f1=0.2, f2=0.2, margin=None) -> SegmentationParams:
+    p = SegmentationParams(weights_546=(c, d, f1, f2))
+    return p if margin is None else dataclasses.replace(p, bone_end_margin=margin)
+
+
+# the whole bones, for tests of one term or step with bones built to the purpose
+WHOLE = SegmentationParams(bone_end_margin=0.0)
 
 
 def _boundary_y(seg: Segmentation) -> float:
@@ -139,10 +144,43 @@ def test_f1_keeps_a_limb_from_leaking_across_the_body(torso_and_arm):
         lab = segment(mesh, bones, params).face_labels
         return mesh.face_areas[on_torso & (lab == 1)].sum()
 
-    without = leak(_weights(f1=0.0))
-    with_f1 = leak(SegmentationParams())
+    without = leak(_weights(f1=0.0, margin=0.0))
+    with_f1 = leak(WHOLE)
     assert without > 0.5 * arm_area  # the leak is real
     assert with_f1 < 0.1 * without
+
+
+def test_a_bone_drawn_into_the_body_claims_less_of_it_without_its_ends(torso_and_arm):
+    """A stroke drawn past the shoulder onto the torso: the arm's bone and seeds there
+    claim torso faces; without its end stretches (bone_end_margin) far fewer."""
+    mesh, on_torso = torso_and_arm
+    for start, factor in ((0.35, 0.1), (0.2, 0.8)):
+        bones = [stroke_bone(mesh, (0, -0.7, 0), (0, 0.7, 0)),
+                 stroke_bone(mesh, (start, 0.3, 0), (1.25, 0.3, 0))]
+
+        def claimed(params):
+            lab = segment(mesh, bones, params).face_labels
+            return mesh.face_areas[on_torso & (lab == 1)].sum()
+
+        assert claimed(SegmentationParams()) < factor * claimed(WHOLE)
+
+
+def test_trim_bone_ends():
+    mesh = shapes.implicit_surface(shapes.capsules_sdf([((0, -1, 0), (0, 1, 0), 0.2)]),
+                                   [[-0.4, -1.4, -0.4], [0.4, 1.4, 0.4]], 0.05)
+    bone = stroke_bone(mesh, (0, -1, 0), (0, 1, 0))
+    (t,) = trim_bone_ends(mesh, [bone], 0.1)
+    assert t.points[0, 1] == pytest.approx(-0.8) and t.points[-1, 1] == pytest.approx(0.8)
+    y = mesh.face_centroids[t.seed_faces, 1]
+    assert y.min() >= -0.8 - 1e-9 and y.max() <= 0.8 + 1e-9
+    assert set(t.seed_faces) < set(bone.seed_faces)
+    assert trim_bone_ends(mesh, [bone], 0.0)[0] is bone
+    # a bone whose seeds all lie at its ends keeps them
+    ends = bone.seed_faces[np.abs(mesh.face_centroids[bone.seed_faces, 1]) > 0.9]
+    (t,) = trim_bone_ends(mesh, [ReferenceBone(bone.points, ends)], 0.1)
+    assert np.array_equal(t.seed_faces, ends)
+    with pytest.raises(ValueError, match="margin"):
+        trim_bone_ends(mesh, [bone], 0.5)
 
 
 def test_f2_smooths_the_boundaries():
@@ -200,10 +238,10 @@ def test_split_seeds_give_a_connected_part(cylinder):
     assert len(far) < len(a.seed_faces) / 2
     bones = [ReferenceBone(a.points, np.concatenate([a.seed_faces, far])),
              stroke_bone(cylinder, (0, 0.0, 0), (0, 0.6, 0))]
-    seg = segment(cylinder, bones)
+    seg = segment(cylinder, bones, WHOLE)
     np.testing.assert_array_equal(part_pieces(cylinder, seg.face_labels), 1)
     assert np.all(seg.face_labels[far] == 1)
-    off = dataclasses.replace(SegmentationParams(), connected_parts=False)
+    off = dataclasses.replace(WHOLE, connected_parts=False)
     assert part_pieces(cylinder, segment(cylinder, bones, off).face_labels)[0] == 2
 
 
@@ -222,7 +260,7 @@ def test_seed_claimed_by_two_bones_goes_to_the_nearer(cylinder):
     (kept,) = np.flatnonzero(seeds == 0)
     free = np.setdiff1d(np.arange(cylinder.n_faces), shared)
     assert kept == free[np.argmin(inputs.distance[free, 0])]
-    seg = segment(cylinder, bones)
+    seg = segment(cylinder, bones, WHOLE)
     assert np.array_equal(np.unique(seg.face_labels), [0, 1])
     assert np.all(seg.face_labels[c[:, 1] < -0.5] == 0)
 
