@@ -5,7 +5,7 @@ sketched bones after every stroke (``cluster_bones``).  This script replays a
 20-stroke session on one shared model (RigNet 2982, 5.6k faces) subdivided to
 about 22k and 90k faces, and prints, per mesh size, the median over several
 runs of the per-stroke time (projection + clustering), its worst stroke, and
-the one-off cost of preparing the mesh (ray-engine build, face adjacency:
+the CPU time of that worst stroke (the machine may be shared), the one-off cost of preparing the mesh (ray-engine build, face adjacency:
 ``prepare_mesh``, otherwise paid by the first stroke),
 the median projection and clustering time per stroke, and the time to
 cluster the whole session's bones from scratch (what the headless rigger
@@ -62,18 +62,19 @@ def session_strokes():
 
 
 def replay(mesh: Mesh, strokes, params: Params):
-    """Seconds per stroke (projection + clustering of all bones so far).
+    """Seconds per stroke (projection + clustering of all bones so far), wall and CPU.
 
     Starts with no remembered pair verdicts, as a fresh session in the app.
     """
     clear_pair_memo(mesh)
-    bones, per_stroke = [], []
+    bones, per_stroke, cpu = [], [], []
     for i, s in enumerate(strokes):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         bones.extend(project_stroke(mesh, s, params, stroke_index=i))
         refs = cluster_bones(mesh, bones, params)
         per_stroke.append(time.perf_counter() - t0)
-    return per_stroke, len(bones), len(refs)
+        cpu.append(time.process_time() - c0)
+    return per_stroke, cpu, len(bones), len(refs)
 
 
 def parts(mesh: Mesh, strokes, params: Params):
@@ -111,24 +112,27 @@ def main(argv=None):
     print(f"session: {len(strokes)} strokes on {path.name} and its subdivisions; "
           f"median of {args.runs} runs")
     print(f"{'faces':>7} {'prepare':>10} {'median/stroke':>14} {'worst stroke':>13} "
-          f"{'project':>8} {'cluster':>8} {'full cluster':>12} {'bones':>6} {'refs':>5}")
+          f"{'(CPU)':>8} {'project':>8} {'cluster':>8} {'full cluster':>12} {'bones':>6} "
+          f"{'refs':>5}")
     for times in (0, 1, 2):
         mesh = subdivided(base, times)
         t0 = time.perf_counter()
         prepare_mesh(mesh)  # Embree scene, adjacency, cross-section arrays
         cold = time.perf_counter() - t0
-        medians, worsts, proj, clus, full = [], [], [], [], []
+        medians, worsts, worst_cpu, proj, clus, full = [], [], [], [], [], []
         for _ in range(args.runs):
-            per, nb, nr = replay(mesh, strokes, params)
+            per, cpu, nb, nr = replay(mesh, strokes, params)
             medians.append(statistics.median(per))
             worsts.append(max(per))
+            worst_cpu.append(max(cpu))
             tp, tc, tf = parts(mesh, strokes, params)
             proj.append(statistics.median(tp))
             clus.append(statistics.median(tc))
             full.append(tf)
         med = statistics.median
         print(f"{mesh.n_faces:>7} {ms(cold):>7.0f} ms {ms(med(medians)):>11.1f} ms "
-              f"{ms(med(worsts)):>10.1f} ms {ms(med(proj)):>5.1f} ms {ms(med(clus)):>5.1f} ms "
+              f"{ms(med(worsts)):>10.1f} ms {ms(med(worst_cpu)):>5.1f} ms "
+              f"{ms(med(proj)):>5.1f} ms {ms(med(clus)):>5.1f} ms "
               f"{ms(med(full)):>9.0f} ms {nb:>6} {nr:>5}")
 
     # ray engines: every ray of the session, all hits, Embree vs trimesh's default

@@ -153,7 +153,7 @@ class ClusteringParams:
         "runs inside the same limb along the rest)",
         thesis=None)
     plane_band: float = _p(
-        0.01, "4.4",
+        0.003, "4.4",
         "locality: triangles within this distance of the cutting plane (fraction of the mesh "
         "scale) form a bone's cross-section", thesis=None)
     locality_stations: int = _p(

@@ -370,27 +370,52 @@ def cross_section_faces(mesh: Mesh, point, normal, band: float) -> np.ndarray:
     if nn == 0:
         raise ValueError("normal must not be the zero vector")
     normal = normal / nn
-    cache = _mesh_cache(mesh)
-    sd = mesh.vertices @ normal - point @ normal
-    return np.sort(_ring_piece(mesh, cache, sd, band, point, normal))
+    return np.sort(_ring_piece(mesh, _mesh_cache(mesh), point, normal, band))
 
 
-def _ring_piece(mesh: Mesh, cache: dict, sd, band: float, point, normal) -> np.ndarray:
-    """The piece of the slab-cut faces around ``point`` (unsorted), see cross_section_faces."""
+def _ring_piece(mesh: Mesh, cache: dict, point, normal, band: float) -> np.ndarray:
+    """The piece of the slab-cut faces around ``point`` (unsorted), see cross_section_faces.
+
+    Only faces whose bounding sphere (centroid, farthest vertex) reaches the
+    slab are tested vertex by vertex, and the pieces are found among the cut
+    faces alone, so that the cost follows the size of the cut rather than
+    of the mesh.
+    """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
     from trimesh.triangles import closest_point
 
-    f0, f1, f2 = cache["face_columns"]
-    # +1 above the slab, -1 below, 0 inside; a face is cut unless wholly above or below
-    side = (sd > band).astype(np.int8) - (sd < -band).astype(np.int8)
-    cut = np.flatnonzero(np.abs(side[f0] + side[f1] + side[f2]) != 3)
+    offset = point @ normal
+    # cells of a coarse grid the slab reaches, then their faces whose sphere it reaches
+    cell_d = np.abs(cache["cell_centres"] @ normal - offset)
+    cells = np.flatnonzero(cell_d <= cache["cell_reach"] + band)
+    if len(cells) == 0:
+        return cells
+    starts, counts = cache["cell_start"][cells], cache["cell_count"][cells]
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    rel = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    cand = cache["cell_faces"][np.repeat(starts, counts) + rel]
+    dc = cache["centroids"][cand] @ normal - offset
+    cand = np.sort(cand[np.abs(dc) <= cache["face_radii"][cand] + band])
+    if len(cand) == 0:
+        return cand
+    tri = mesh.faces[cand]
+    vsd = cache["vertices"] @ normal - offset  # signed distance of every vertex
+    sd = vsd[tri]  # (C, 3)
+    # a face is cut unless wholly above or below the slab
+    cut_mask = ~((sd > band).all(axis=1) | (sd < -band).all(axis=1))
+    cut = cand[cut_mask]
     if len(cut) == 0:
         return cut
+    sd = sd[cut_mask]
     # components of the cut faces by shared edges (a missing neighbour is a self-loop)
-    local = np.full(mesh.n_faces + 1, -1, dtype=np.int64)  # slot -1 maps "no neighbour"
-    local[cut] = np.arange(len(cut))
-    nb = local[mesh.face_neighbors[cut]]
+    with cache["lock"]:  # the scratch is -1 everywhere between calls; slot -1: "no neighbour"
+        local = cache["scratch"]
+        local[cut] = np.arange(len(cut))
+        nb = local[mesh.face_neighbors[cut]]
+        local[cut] = -1
     own = np.repeat(np.arange(len(cut)), 3).reshape(-1, 3)
     indices = np.where(nb >= 0, nb, own).ravel()
     graph = csr_matrix((np.ones(len(indices), np.int8), indices,
@@ -398,60 +423,75 @@ def _ring_piece(mesh: Mesh, cache: dict, sd, band: float, point, normal) -> np.n
     n_pieces, labels = connected_components(graph, directed=True, connection="weak")
     if n_pieces == 1:
         return cut
-    enclosing = _enclosing_pieces(mesh, cut, labels, n_pieces, sd, point, normal)
+    enclosing = _enclosing_pieces(mesh, cut, sd, labels, n_pieces, point, normal)
+    if len(enclosing) == 1:
+        return cut[labels == enclosing[0]]
     # exact point-triangle distances only for the faces that can be the nearest: a
     # triangle is no farther than its centroid and no nearer than that less its radius
-    cand = np.flatnonzero(np.isin(labels, enclosing)) if len(enclosing) else np.arange(len(cut))
-    dc = np.linalg.norm(mesh.face_centroids[cut[cand]] - point, axis=1)
-    near = cand[dc - cache["face_radii"][cut[cand]] <= dc.min()]
+    sel = np.flatnonzero(np.isin(labels, enclosing)) if len(enclosing) else np.arange(len(cut))
+    dist = np.linalg.norm(cache["centroids"][cut[sel]] - point, axis=1)
+    near = sel[dist - cache["face_radii"][cut[sel]] <= dist.min()]
     foot = closest_point(mesh.vertices[mesh.faces[cut[near]]],
                          np.broadcast_to(point, (len(near), 3)))
     seed = near[int(np.argmin(np.linalg.norm(foot - point, axis=1)))]
     return cut[labels == labels[seed]]
 
 
-def _enclosing_pieces(mesh: Mesh, cut, labels, n_pieces: int, sd, point, normal) -> np.ndarray:
-    """Labels of the pieces whose exact plane section winds around ``point``.
+def _enclosing_pieces(mesh: Mesh, cut, sd, labels, n_pieces: int, point, normal) -> np.ndarray:
+    """Labels of the pieces whose exact plane section loops around ``point``.
 
-    Each cut face that the plane itself crosses contributes the segment of
-    its crossing, oriented along ``face normal x plane normal`` (so that the
-    segments of a closed surface run round each loop the same way); the
-    angles the segments subtend at ``point``, summed per piece, are 2 pi
-    times its winding number.
+    The point-in-polygon ray test, in the cutting plane: a ray from
+    ``point`` along a direction ``u`` of the plane crosses a closed loop
+    around the point an odd number of times and any other loop an even
+    number of times.  Only the faces crossed both by the cutting plane and
+    by the plane through the ray (normal ``w = normal x u``) can hold a
+    segment that the ray crosses, so only theirs are computed.
+
+    Parameters
+    ----------
+    cut : (K,) int64
+        The cut faces.
+    sd : (K, 3) float64
+        Signed distances of their vertices from the cutting plane.
+    labels : (K,) int64
+        Their pieces.
     """
-    tri = mesh.faces[cut]
-    s = sd[tri]  # (K, 3)
-    pos = s > 0
-    crossing = pos.any(axis=1) & ~pos.all(axis=1)
-    if not crossing.any():
-        return np.zeros(0, dtype=np.int64)
-    tri, s, pos = tri[crossing], s[crossing], pos[crossing]
-    lab = labels[crossing]
-    v = mesh.vertices[tri]  # (C, 3, 3)
-    a_i, b_i = np.array([0, 1, 2]), np.array([1, 2, 0])
-    edge_cross = pos[:, a_i] != pos[:, b_i]  # (C, 3): exactly two per face
-    sa, sb = s[:, a_i], s[:, b_i]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(edge_cross, sa / (sa - sb), 0.0)
-    pts = v[:, a_i] + t[..., None] * (v[:, b_i] - v[:, a_i])  # (C, 3, 3)
-    order = np.argsort(~edge_cross, axis=1, kind="stable")[:, :2]
-    rows = np.arange(len(tri))[:, None]
-    e0, e1 = pts[rows, order[:, :1]][:, 0], pts[rows, order[:, 1:2]][:, 0]
-    fn = mesh.face_normals[cut[crossing]]
-    tangent = np.cross(fn, normal)
-    flip = np.einsum("ij,ij->i", e1 - e0, tangent) < 0
-    e0, e1 = np.where(flip[:, None], e1, e0), np.where(flip[:, None], e0, e1)
-    # 2D coordinates in the plane, relative to the point
     u = np.cross(normal, [1.0, 0.0, 0.0])
     if np.linalg.norm(u) < 1e-6:
         u = np.cross(normal, [0.0, 1.0, 0.0])
     u /= np.linalg.norm(u)
     w = np.cross(normal, u)
-    r0, r1 = e0 - point, e1 - point
-    x0, y0, x1, y1 = r0 @ u, r0 @ w, r1 @ u, r1 @ w
-    angle = np.arctan2(x0 * y1 - y0 * x1, x0 * x1 + y0 * y1)
-    winding = np.bincount(lab, weights=angle, minlength=n_pieces) / (2 * np.pi)
-    return np.flatnonzero(np.abs(winding) > 0.5)
+    pos = sd > 0
+    crossing = pos.any(axis=1) & ~pos.all(axis=1)
+    if not crossing.any():
+        return np.zeros(0, dtype=np.int64)
+    idx = np.flatnonzero(crossing)
+    v = mesh.vertices[mesh.faces[cut[idx]]] - point  # (C, 3, 3)
+    sw = v @ w
+    near_ray = (sw > 0).any(axis=1) & (sw <= 0).any(axis=1)
+    idx, v, sw = idx[near_ray], v[near_ray], sw[near_ray]
+    if len(idx) == 0:
+        return np.zeros(0, dtype=np.int64)
+    s, p_ = sd[idx], pos[idx]
+    a_i, b_i = np.array([0, 1, 2]), np.array([1, 2, 0])
+    edge_cross = p_[:, a_i] != p_[:, b_i]  # (C, 3): exactly two per face
+    sa, sb = s[:, a_i], s[:, b_i]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(edge_cross, sa / (sa - sb), 0.0)
+    x = v @ u
+    # plane-section points on the crossed edges, in (x along u, y along w)
+    px = x[:, a_i] + t * (x[:, b_i] - x[:, a_i])
+    py = sw[:, a_i] + t * (sw[:, b_i] - sw[:, a_i])
+    skip = np.argmin(edge_cross, axis=1)  # the edge not crossed
+    rows = np.arange(len(idx))
+    i0, i1 = (skip + 1) % 3, (skip + 2) % 3
+    x0, y0, x1, y1 = px[rows, i0], py[rows, i0], px[rows, i1], py[rows, i1]
+    straddle = (y0 > 0) != (y1 > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        xr = x0 + (x1 - x0) * (-y0) / (y1 - y0)
+    hits = straddle & (xr > 0)
+    count = np.bincount(labels[idx[hits]], minlength=n_pieces)
+    return np.flatnonzero(count % 2 == 1)
 
 
 _CACHES = None
@@ -466,9 +506,37 @@ def clear_pair_memo(mesh: Mesh | None = None) -> None:
             cache["pairs"].clear()
 
 
+def _face_grid(centroids: np.ndarray, radii: np.ndarray, per_cell: int = 4) -> dict:
+    """A coarse grid over the face centroids, about ``per_cell`` faces a cell.
+
+    Each cell keeps its faces (``cell_faces[cell_start:cell_start + cell_count]``),
+    its centre and its reach: the half diagonal of the cell plus the largest
+    radius of its faces, so that a plane farther than that from the centre
+    cuts none of them.
+    """
+    n = max(len(centroids), 1)
+    lo, hi = centroids.min(axis=0), centroids.max(axis=0)
+    side = max(1, int(round((n / per_cell) ** (1 / 3))))
+    size = np.maximum((hi - lo) / side, 1e-12)
+    ijk = np.minimum(((centroids - lo) / size).astype(np.int64), side - 1)
+    cell = (ijk[:, 0] * side + ijk[:, 1]) * side + ijk[:, 2]
+    order = np.argsort(cell, kind="stable")
+    count = np.bincount(cell, minlength=side ** 3)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    g = np.arange(side)
+    ci, cj, ck = np.meshgrid(g, g, g, indexing="ij")
+    centres = lo + (np.stack([ci.ravel(), cj.ravel(), ck.ravel()], axis=1) + 0.5) * size
+    reach = np.zeros(side ** 3)
+    np.maximum.at(reach, cell, radii)
+    reach += 0.5 * float(np.linalg.norm(size))
+    return {"cell_faces": order, "cell_start": start, "cell_count": count,
+            "cell_centres": centres, "cell_reach": reach}
+
+
 def _mesh_cache(mesh: Mesh) -> dict:
     """Per-mesh arrays the cross-sections reuse (kept as long as the mesh lives)."""
     global _CACHES
+    import threading
     import weakref
 
     if _CACHES is None:
@@ -477,9 +545,14 @@ def _mesh_cache(mesh: Mesh) -> dict:
     if cache is None:
         faces = mesh.faces
         radius = np.linalg.norm(mesh.vertices[faces] - mesh.face_centroids[:, None], axis=2)
-        cache = {"face_columns": tuple(np.ascontiguousarray(faces[:, k]) for k in range(3)),
-                 "face_radii": radius.max(axis=1),
+        radii = radius.max(axis=1)
+        cache = {"centroids": np.ascontiguousarray(mesh.face_centroids),
+                 "vertices": np.ascontiguousarray(mesh.vertices),
+                 "scratch": np.full(mesh.n_faces + 1, -1, dtype=np.int64),
+                 "lock": threading.Lock(),
+                 "face_radii": radii,
                  "pairs": {}}
+        cache.update(_face_grid(mesh.face_centroids, radii))
         _CACHES[mesh] = cache
     return cache
 
