@@ -163,6 +163,7 @@ def main(argv=None) -> int:
     }
     rows = {}  # method -> list of (id, err_all, err_src)
     timing = {m: [] for m in methods}
+    counts = []  # (strokes, reference bones, strokes sharing a bone with another)
     for mid in ids:
         mesh = load_mesh(PSB / f"{mid}.off")
         humans = human_segmentations(mid)
@@ -173,6 +174,8 @@ def main(argv=None) -> int:
         analysis = analyse_sketch(mesh, session.strokes, params)
         bones = (per_stroke_bones(analysis, len(session.strokes)) if args.per_stroke
                  else analysis.reference_bones)
+        merged = sum(len(b.strokes) - 1 for b in analysis.reference_bones)
+        counts.append((len(session.strokes), len(analysis.reference_bones), merged))
         line = {}
         for name, p in methods.items():
             t0 = time.perf_counter()
@@ -196,8 +199,8 @@ def main(argv=None) -> int:
             rows.setdefault(name, []).append((mid, *v))
         if args.per_model:
             cells = "  ".join(f"{n}={v[0]:.3f}/{v[1]:.3f}" for n, v in line.items())
-            print(f"{mid:4d} {category_of(mid):9s} F={mesh.n_faces:6d} parts={len(bones):2d}  {cells}",
-                  flush=True)
+            print(f"{mid:4d} {category_of(mid):9s} F={mesh.n_faces:6d} strokes={counts[-1][0]:2d} "
+                  f"parts={len(bones):2d}  {cells}", flush=True)
 
     names = list(rows)
     cats = [c for c in CATEGORIES if any(category_of(r[0]) == c for r in rows[names[0]])]
@@ -216,7 +219,11 @@ def main(argv=None) -> int:
         allv = np.array([(r[1], r[2]) for r in arr])
         cells += f"{np.nanmean(allv[:, 0]):8.3f}{np.nanmean(allv[:, 1]):8.3f}"
         print(f"{name:14s}{cells}")
+    n_strokes, n_refs, n_merged = (sum(c[k] for c in counts) for k in range(3))
     print()
+    print(f"reference bones: {n_refs} for {n_strokes} strokes (one per part of annotator 0); "
+          f"{n_merged} strokes merged into another stroke's bone"
+          + (" (--per-stroke: one bone per stroke used)" if args.per_stroke else ""))
     for name, t in timing.items():
         print(f"{name}: segmentation median {np.median(t) * 1000:.0f} ms over {len(t)} models")
     return 0
