@@ -27,6 +27,12 @@ implemented):
   candidate changes, so that spikes are expensive and filled notches cheap
   (:func:`.growing.boundary_angle_cost`).
 * Distances are divided by the mesh's bounding-box diagonal (scale-free).
+* Each reference bone's end stretches (10% of its length) are left out of
+  ``D_B``, ``f1`` and the seeds: a freehand stroke's ends over- or
+  undershoot, and a bone drawn past a joint claims the neighbour's faces
+  while one stopping short still floods to its end
+  (:func:`.segment.trim_bone_ends`; not in the thesis, ``bone_end_margin = 0``
+  restores it).
 * A boundary where three parts meet is an open chain closed by its chord
   (:mod:`.boundaries`).
 """

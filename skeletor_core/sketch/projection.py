@@ -9,19 +9,25 @@ of the sketched bone is the middle of the two layers, and the distance between
 them is the point's layer distance ``d``.
 
 The layer distances of one sketched bone are then checked against a
-"suitable distance" found by the reference-count vote of 4.2.2: a point whose
-``d`` is clearly larger than it (the ray left the limb and went on through
-the body behind, Figure 4-3) loses its second layer and is re-placed from its
-front layer (Figure 4-4).
+"suitable distance" found by the reference-count vote of 4.2.2, whose winner
+is at most the run's mean distance (the thesis' first rule: distances above
+the mean are the suspect ones).  A point whose ``d`` is clearly larger than
+it, reached through a jump of ``d`` (the ray left the limb and went on
+through the body behind, Figure 4-3), loses its second layer and is
+re-placed from its front layer (Figure 4-4); a limb that thickens gradually
+toward the body keeps its back layer (:func:`gradual_from_suitable`).
 
-Rays that miss the mesh are dropped and the stroke is split where a gap
-appears: where rays miss, and where the stroke slides from one part onto
-another lying wholly in front of or behind it (the spans between the first
-two layers of neighbouring rays do not overlap, :func:`depth_breaks`); each
-run of consecutive hitting rays becomes its own sketched bone.  The seed
-triangles of a run (footnote 4) are the faces its rays hit in the first two
-layers (only the front one for a re-placed point, whose second layer was
-removed).
+Rays that miss the mesh are dropped and the stroke is split where they do;
+each run of consecutive hitting rays becomes its own sketched bone.  Within
+a run, the pieces of the stroke beyond a jump onto another part lying
+wholly in front of or behind the surface it was drawn along (the spans
+between the first two layers of neighbouring rays do not overlap,
+:func:`depth_breaks`, or the front layer jumps in depth,
+:func:`slope_breaks`) are dropped (:func:`main_surface`): an overshooting
+end drawn on past the part over a neighbour, or a part crossed in front of
+it.  The seed triangles of a run (footnote 4) are the faces its rays hit in
+the first two layers (only the front one for a re-placed point, whose
+second layer was removed).
 """
 
 from __future__ import annotations
@@ -329,8 +335,8 @@ def slope_breaks(points, directions, max_slope: float) -> np.ndarray:
     (N - 1,) bool
         True where the step from ``i`` to ``i + 1`` is steeper: neighbouring
         rays 3 pixels apart whose points lie much farther apart in depth
-        belong to different parts (a ray slipped past a silhouette into the
-        part behind, or a second layer suddenly taken from another part).
+        belong to different parts.  :func:`main_surface` applies it to the
+        front hits (the pen slipped past a silhouette onto the part behind).
     """
     p = np.asarray(points, dtype=np.float64)
     if len(p) < 2:
