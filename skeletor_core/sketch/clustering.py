@@ -276,7 +276,10 @@ def same_limb(p, q, thickness_p, thickness_q, factor: float = 0.5, quantile: flo
         inside = (arc >= s0) & (arc <= s1)
         if not inside.any():
             inside = np.arange(len(x)) == int(np.argmin(np.abs(arc - 0.5 * (s0 + s1))))
-        _, _, d = closest_points_on_polyline(y, x[inside])
+        nodes = np.flatnonzero(inside)
+        if len(nodes) > 64:  # evenly spread nodes are enough for a quantile
+            nodes = nodes[np.linspace(0, len(nodes) - 1, 64).round().astype(np.int64)]
+        _, _, d = closest_points_on_polyline(y, x[nodes])
         seps.append(float(np.quantile(d, quantile)))
         thick.append(float(np.median(tx[inside])))
     info["separation"], info["thickness"] = max(seps), max(thick)
