@@ -98,6 +98,11 @@ def trim_bone_ends(mesh: Mesh, reference_bones, margin: float) -> list:
     pokes into a neighbour cannot be pulled back.  So the distance and
     orientation terms (``D_B``, ``f1``) and the seeds use each bone without
     its end stretches; a bone whose seeds all lie in them keeps its seeds.
+    The orientation term is the one this matters most for (on PSB the gain
+    comes mostly from it): 5.4.2.1 grounds ``f1`` on a tube's surface being
+    perpendicular to its bone "despite the two end regions", and around a
+    bone's end, overshooting or not, the faces of the neighbouring part are
+    as perpendicular to it as the limb's own.
 
     Parameters
     ----------
