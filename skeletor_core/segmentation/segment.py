@@ -343,6 +343,9 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
         No reference bone, or seed faces outside the mesh.
     """
     sp = _seg_params(params)
+    if not 0 <= sp.bone_end_margin < 0.5:
+        raise ValueError(f"params.segmentation.bone_end_margin must be in [0, 0.5), got "
+                         f"{sp.bone_end_margin!r}")
     bones = trim_bone_ends(mesh, _check_bones(mesh, reference_bones), sp.bone_end_margin)
     inputs = prepare(mesh, bones, sp)
     seeds = resolve_seeds(mesh, bones, inputs.distance)

@@ -181,6 +181,8 @@ def test_trim_bone_ends():
     assert np.array_equal(t.seed_faces, ends)
     with pytest.raises(ValueError, match="margin"):
         trim_bone_ends(mesh, [bone], 0.5)
+    with pytest.raises(ValueError, match="params.segmentation.bone_end_margin"):
+        segment(mesh, [bone], SegmentationParams(bone_end_margin=-0.1))
 
 
 def test_f2_smooths_the_boundaries():

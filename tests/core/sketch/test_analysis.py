@@ -126,6 +126,9 @@ BAD_PARAMS = [
     ("clustering", "overlap_fraction", 0.0),
     ("clustering", "plane_band", -0.01),
     ("clustering", "locality_stations", 0),
+    ("clustering", "overlap_longer_fraction", 1.5),
+    ("clustering", "same_limb_factor", -1.0),
+    ("clustering", "same_limb_quantile", 2.0),
 ]
 
 
@@ -177,3 +180,13 @@ def test_prepare_mesh_builds_the_caches(cylinder):
     assert len(project_stroke(mesh, s)) == 1
     with pytest.raises(TypeError, match="mesh"):
         prepare_mesh(None)
+
+
+def test_unknown_surface_jumps_is_rejected_by_name(cylinder):
+    import dataclasses
+
+    p = Params()
+    bad = dataclasses.replace(p, projection=dataclasses.replace(p.projection, surface_jumps="x"))
+    s = shapes.stroke_along(front(), [(0, -0.8, 0), (0, 0.8, 0)])
+    with pytest.raises(ValueError, match="params.projection.surface_jumps"):
+        project_stroke(cylinder, s, bad)
