@@ -215,6 +215,16 @@ class SkeletonParams:
         "follows the part's size", thesis=None)
     dp_split_angle_deg: float = _p(
         100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+    dp_min_angle_deg: float = _p(
+        30.0, "6.2.3",
+        "no Douglas-Peucker joint where a bone folds back on itself (angle between its ends "
+        "at the split point below this)", thesis=None)
+    dp_min_piece_radii: float = _p(
+        2.0, "6.2.3",
+        "a Douglas-Peucker joint is inserted only where both pieces are at least this many "
+        "local radii (the joint's distance to the surface) long", thesis=None)
+    max_bands: int = _p(
+        256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
 
 
 @dataclass(frozen=True)
@@ -222,6 +232,10 @@ class SkinningParams:
     """Skin mapping and blend weights (6.2.4)."""
 
     max_influences: int = _p(4, "6.2.4", "influences per vertex", thesis=None)
+    blend_radii: float = _p(
+        1.5, "6.2.4",
+        "length of the blend zone at an articulation, in local radii (the joint's distance "
+        "to the surface); on the parent side only at a part boundary", thesis=None)
 
 
 @dataclass(frozen=True)
@@ -237,6 +251,37 @@ class DeformParams:
         3, "7.1",
         "the region of interest grows this many edge rings beyond the vertices whose "
         "weights blend affected and unaffected joints", thesis=None)
+    blend_tolerance: float = _p(
+        0.05, "7.1",
+        "a vertex seeds the region of interest when no rigidly moving set of joints holds more "
+        "than 1 - this of its skin weight (or it sits on a seam between hard weights)",
+        thesis=None)
+    roi_extent: float = _p(
+        2.5, "7.1",
+        "the region of interest also holds every vertex within this many local limb radii "
+        "(geodesic distance) of the blending vertices, so that the rigid LBS pieces left "
+        "outside it do not overlap at large bends", thesis=None)
+    rotation_weights: str = _p(
+        "smooth", "7.1",
+        "weights that blend the joint rotations turning each differential coordinate: "
+        "'skin' (the vertex's own skin weights) or 'smooth' (the skin weights filled in "
+        "smoothly over the region of interest from its border)", thesis=None,
+        choices=("smooth", "skin"))
+    rotate_coordinates: bool = _p(
+        True, "7.1",
+        "rotate each vertex's Laplacian coordinate by its blended LBS rotation before solving "
+        "(plain coordinates do not turn with the limb and shear the surface)", thesis=None)
+    preserve_volume: bool = _p(
+        False, "2.6.3",
+        "after the solve, move the region of interest away from the skeleton (most at the "
+        "blending vertices, nothing at the anchors) so that each closed component keeps its "
+        "rest volume, which Laplacian deformation alone loses (2.6.3); off by default: on "
+        "real characters the swelling adds self-intersections", thesis=None)
+    solver: str = _p(
+        "auto", "7.1",
+        "sparse solver for the factored system: 'auto' (CHOLMOD, then cholespy, when "
+        "installed, else SuperLU), 'superlu', 'cholmod' or 'cholespy'", thesis="cholmod",
+        choices=("auto", "superlu", "cholmod", "cholespy"))
 
 
 @dataclass(frozen=True)
