@@ -257,8 +257,43 @@ def _dominant_class(W: sparse.csr_matrix, labels):
     C = sparse.csr_matrix((W.data.copy(), labels[W.indices], W.indptr.copy()), shape=W.shape)
     C.sum_duplicates()
     heaviest = np.asarray(C.max(axis=1).todense()).ravel()
-    dominant = np.asarray(C.argmax(axis=1)).ravel()
+    dominant = _row_argmax(C)
     return dominant, heaviest
+
+
+def _row_argmax(C: sparse.csr_matrix) -> np.ndarray:
+    """``C.argmax(axis=1)`` of a canonical CSR matrix, vectorised (SciPy loops over rows).
+
+    The column of each row's largest entry, the first in storage order among
+    equal ones, 0 for an empty row; rows whose stored maximum is not positive
+    and that have implicit zeros (never skin weights) are left to SciPy, so
+    the result is SciPy's exactly.
+
+    Parameters
+    ----------
+    C : (R, N) scipy.sparse.csr_matrix
+        With no duplicate entries (``sum_duplicates`` done).
+
+    Returns
+    -------
+    (R,) int64
+    """
+    n_rows, n_cols = C.shape
+    counts = np.diff(C.indptr)
+    out = np.zeros(n_rows, dtype=np.int64)
+    filled = np.flatnonzero(counts > 0)
+    if len(filled) == 0:
+        return out
+    row_max = np.full(n_rows, -np.inf)
+    row_max[filled] = np.maximum.reduceat(C.data, C.indptr[filled])
+    row_of = np.repeat(np.arange(n_rows), counts)
+    at_max = np.flatnonzero(C.data == row_max[row_of])
+    rows, first = np.unique(row_of[at_max], return_index=True)
+    out[rows] = C.indices[at_max[first]]
+    odd = np.flatnonzero((counts > 0) & ~(row_max > 0) & (counts < n_cols))
+    if len(odd):
+        out[odd] = np.asarray(C[odd].argmax(axis=1)).ravel()
+    return out
 
 
 def _canonical(keys: np.ndarray) -> np.ndarray:

@@ -89,6 +89,25 @@ def test_mixed_vertices_are_where_moved_and_unmoved_weights_meet(arm):
     del hard, weight_matrix
 
 
+def test_row_argmax_is_scipys_argmax():
+    """The vectorised row argmax of the ROI seeds gives SciPy's answer, ties and all."""
+    from scipy import sparse
+
+    from skeletor_core.deform.laplacian import _row_argmax
+
+    rng = np.random.default_rng(3)
+    dense = rng.integers(0, 4, size=(300, 7)).astype(np.float64) / 3.0   # many ties
+    dense[rng.random(dense.shape) < 0.5] = 0.0
+    dense[10] = 0.0                                   # an empty row
+    dense[11] = [-1.0, 0, 0, -2.0, 0, 0, 0]           # negative with implicit zeros
+    dense[12] = [-1.0, -3.0, -1.0, -2.0, -1.0, -1.0, -5.0]  # full and negative
+    dense[13] = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]   # full, all tied
+    C = sparse.csr_matrix(dense)
+    C.sum_duplicates()
+    np.testing.assert_array_equal(_row_argmax(C), np.asarray(C.argmax(axis=1)).ravel())
+    np.testing.assert_array_equal(_row_argmax(sparse.csr_matrix(np.zeros((4, 3)))), 0)
+
+
 # --------------------------------------------------------------------------- identity
 
 
