@@ -680,7 +680,15 @@ class Controller(QtCore.QObject):
         if pose is None or pose.is_identity:
             return None
         d = self.deformer()
-        return d.deform(pose) if self.laplacian else d.lbs(pose)
+        if self.laplacian:
+            return d.deform(pose)
+        # plain LBS: the joint transforms once, for the mesh and the joints shown
+        from skeletor_core.deform import joint_transforms, posed_joints
+
+        rig = self.session.rig
+        transforms = joint_transforms(rig.skeleton, pose)
+        self._joints_cache = (pose, rig, posed_joints(rig.skeleton, transforms=transforms))
+        return d.lbs(transforms=transforms)
 
     def _update_pose_vertices(self):
         session = self.session

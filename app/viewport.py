@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import enum
 import time
+import traceback
 
 import numpy as np
 import pyvista as pv
@@ -199,6 +200,11 @@ class Viewport(QtCore.QObject):
         self.overlay.SetActiveCamera(self.renderer.GetActiveCamera())
         self.render_window.AddRenderer(self.overlay)
         self.render_window.AddObserver("StartEvent", self._sync_overlay_camera)
+        # no frustum culling: it recomputes the bounds of every actor each frame (all
+        # the cells of the posed mesh) to skip what is off screen, and the scene is a
+        # handful of actors that are all in view
+        for ren in (self.renderer, self.overlay):
+            ren.GetCullers().RemoveAllItems()
 
         self._mode = Mode.NAVIGATE
         self._render_pending = False
@@ -208,6 +214,7 @@ class Viewport(QtCore.QObject):
         self.frames = 0
         self.last_frame_s = 0.0
         self.pose_handler = None
+        self._frame_hooks = []
         self._visible = {name: True for name in LAYERS}
         self._visible["wireframe"] = False
         self._mesh: Mesh | None = None
@@ -358,15 +365,34 @@ class Viewport(QtCore.QObject):
             self._render_pending = True
             QtCore.QTimer.singleShot(0, self._deferred_render)
 
+    @property
+    def render_pending(self) -> bool:
+        """True while a frame has been asked for and not drawn yet."""
+        return self._render_pending
+
+    def add_frame_hook(self, hook) -> None:
+        """Call ``hook()`` before each frame is drawn, to bring the scene up to date.
+
+        Mouse drags use it to do their work once per frame with the latest
+        mouse position, however many moves arrived since the last frame.
+        """
+        self._frame_hooks.append(hook)
+
     def _deferred_render(self):
         if self._render_pending:
             self.render_now()
 
     def render_now(self) -> None:
-        """Draw a frame now."""
-        self._render_pending = False
+        """Bring the scene up to date (the frame hooks) and draw a frame now."""
         if self._closed:
+            self._render_pending = False
             return
+        for hook in list(self._frame_hooks):
+            try:
+                hook()
+            except Exception:  # noqa: BLE001 (a broken hook must not stop the drawing)
+                traceback.print_exc()
+        self._render_pending = False
         t0 = time.perf_counter()
         self.plotter.render()
         if not self._checked_gl:
@@ -432,15 +458,32 @@ class Viewport(QtCore.QObject):
             faces = inverse.reshape(-1, 3)
             rgb = colors.to_uint8(colors.palette(max(count, 1)))[keys % count]
         self._index = index
-        poly = pv.PolyData.from_regular_faces(self._shown[index], faces)
+        self._identity_index = face_labels is None
+        # float32 as drawn: the points go to the GPU without a conversion pass
+        poly = pv.PolyData.from_regular_faces(self._shown[index].astype(np.float32), faces)
         arr = numpy_to_vtk(self._normals[index], deep=True)
         arr.SetName("Normals")
         poly.GetPointData().SetNormals(arr)
         if rgb is not None:
             poly.point_data["parts"] = rgb
         self._poly = poly
+        # views of the VTK arrays, written in place when vertices move
+        self._points_vtk = poly.GetPoints()
+        self._points_data = self._points_vtk.GetData()
+        self._points_view = vtk_to_numpy(self._points_data)
+        self._normals_vtk = arr
+        self._normals_view = vtk_to_numpy(arr)
+        self._moved_cache = None
         self.surface.set_data(poly)
         self.wireframe.set_data(poly)
+
+    def _rows_of(self, vertices: np.ndarray) -> np.ndarray:
+        """The rows of the drawn polydata that show the mesh vertices ``vertices``."""
+        if self._identity_index:
+            return vertices
+        mask = np.zeros(self._mesh.n_vertices, dtype=bool)
+        mask[vertices] = True
+        return np.flatnonzero(mask[self._index])
 
     def set_vertices(self, vertices: np.ndarray, render: bool = True) -> None:
         """Move the mesh's vertices (posing); normals follow.
@@ -451,36 +494,45 @@ class Viewport(QtCore.QObject):
             In the mesh's vertex order.
         """
         vertices = np.asarray(vertices, dtype=np.float64)
+        if vertices.shape != self._shown.shape:
+            raise ValueError(f"vertices must have shape {self._shown.shape}, "
+                             f"got {vertices.shape}")
         faces = self._mesh.faces
         moved = np.flatnonzero(np.any(vertices != self._shown, axis=1))
         if len(moved) == 0:
             if render:
                 self.render()
             return
+        index = self._index
         if len(moved) > len(vertices) // 3:
             self._cross = face_cross(vertices, faces)
             self._normals = normalise_rows(np.asarray(self._incidence @ self._cross))
+            self._shown[:] = vertices
+            self._points_view[:] = vertices[index]
+            self._normals_view[:] = self._normals[index]
         else:
-            # posing moves a limb: only the normals around the moved vertices change
-            # (a drag moves the same vertices every frame: their neighbourhood is kept)
+            # posing moves a limb: only the moved vertices and the normals around them
+            # change (a drag moves the same vertices every frame: their neighbourhood
+            # and its rows in the drawn polydata are kept)
             cached = self._moved_cache
             if cached is None or not np.array_equal(cached[0], moved):
                 touched = np.unique(self._incidence[moved].indices)
                 around = np.unique(faces[touched])
-                cached = (moved, touched, around, self._incidence[around])
+                rows_moved = self._rows_of(moved)
+                rows_around = self._rows_of(around)
+                cached = (moved, touched, around, self._incidence[around], rows_moved,
+                          index[rows_moved], rows_around, index[rows_around])
                 self._moved_cache = cached
-            _, touched, around, inc_around = cached
+            _, touched, around, inc_around, rows_m, src_m, rows_a, src_a = cached
             self._cross[touched] = face_cross(vertices, faces[touched])
             self._normals[around] = normalise_rows(np.asarray(inc_around @ self._cross))
-        self._shown = vertices.copy()
-        poly = self._poly
-        index = self._index
-        poly.points[:] = vertices[index]
-        poly.GetPoints().Modified()
-        arr = poly.GetPointData().GetNormals()
-        vtk_to_numpy(arr)[:] = self._normals[index]
-        arr.Modified()
-        poly.Modified()
+            self._shown[moved] = vertices[moved]
+            self._points_view[rows_m] = vertices[src_m]
+            self._normals_view[rows_a] = self._normals[src_a]
+        self._points_data.Modified()
+        self._points_vtk.Modified()
+        self._normals_vtk.Modified()
+        self._poly.Modified()
         if render:
             self.render()
 

@@ -55,6 +55,12 @@ class PoseTool:
     The drag target is where the mouse ray meets the plane through the
     bone's tip parallel to the screen (the tip as it was when the drag
     began), and the pose follows :func:`skeletor_core.deform.drag`.
+
+    Mouse moves only record the latest position and ask for a frame; the
+    mesh is deformed once per frame drawn (:meth:`apply_pending`, a frame
+    hook of the viewport), for the latest position, however many moves came
+    in since the last frame.  The release deforms for its own position at
+    once, so the drag ends exactly where the mouse let go.
     """
 
     TOLERANCE_PX = 10.0
@@ -101,14 +107,24 @@ class PoseTool:
     def move(self, px) -> bool:
         if self.active is None:
             return False
-        target = drag_target(self.active["camera"], self.active["anchor"], px)
-        self.window.controller.drag_to(target)
+        self.active["pending"] = np.array(px, dtype=np.float64)
+        self.window.viewport.render()
         return True
+
+    def apply_pending(self) -> None:
+        """Deform for the latest mouse position of the drag, if it has not been yet."""
+        active = self.active
+        if active is None or active.get("pending") is None:
+            return
+        px, active["pending"] = active["pending"], None
+        target = drag_target(active["camera"], active["anchor"], px)
+        self.window.controller.drag_to(target)
 
     def release(self, px) -> bool:
         if self.active is None:
             return False
-        self.move(px)
+        self.active["pending"] = np.array(px, dtype=np.float64)
+        self.apply_pending()
         self.active = None
         self.window.controller.end_drag()
         self.window.colour_bones()
@@ -136,6 +152,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.controller = Controller(autosave_dir=self.settings.autosave_dir, parent=self)
         self.viewport = Viewport(self)
         self.viewport.pose_handler = PoseTool(self)
+        self.viewport.add_frame_hook(self.viewport.pose_handler.apply_pending)
         self.setCentralWidget(self.viewport.widget)
         self.setAcceptDrops(True)
         self.setWindowTitle(APP_NAME)

@@ -399,12 +399,10 @@ def bench_pose(app, session_file: Path, passes: int = 3, steps: int = 60,
             while feeder.is_alive():
                 ev.wait_frame(vp.frames, timeout=0.05)
             t_last = feeder.posted[-1][0]
-            # the frames drawn until one is drawn after the last move has been handled
+            # the frames drawn until the one showing the last move (moves still queued
+            # are handled first; a frame is then pending until drawn)
             app.sendPostedEvents()
-            frames_after = vp.frames
-            ev.wait_frame(frames_after, timeout=5.0)
-            while getattr(vp, "_render_pending", False) or \
-                    getattr(c, "drag_pending", lambda: False)():
+            while vp._render_pending:
                 ev.wait_frame(vp.frames, timeout=1.0)
             t_end = time.perf_counter()
             elapsed = t_end - t0
