@@ -1,4 +1,4 @@
-"""The 3D viewport: a ``pyvistaqt.QtInteractor`` with the scene and the mouse modes.
+"""The 3D viewport: a VTK view (:mod:`app.vtkview`) with the scene and the mouse modes.
 
 The scene has two layers.  Layer 0 holds what lies on the surface (the mesh,
 its wireframe, the strokes painted on it); layer 1, drawn over it with its
@@ -33,12 +33,12 @@ import numpy as np
 import pyvista as pv
 from PySide6 import QtCore, QtGui
 from PySide6.QtCore import QEvent, Qt
-from pyvistaqt import QtInteractor
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkRenderingCore import (
     vtkActor,
     vtkActor2D,
     vtkCoordinate,
+    vtkLight,
     vtkPolyDataMapper,
     vtkPolyDataMapper2D,
     vtkRenderer,
@@ -47,6 +47,7 @@ from vtkmodules.vtkRenderingCore import (
 from skeletor_core.types import Camera, Mesh
 
 from . import colors
+from .vtkview import make_view
 
 #: What the display toggles switch, in panel order.
 LAYERS = ("mesh", "wireframe", "parts", "bones", "joints", "strokes", "sketched_bones",
@@ -164,7 +165,7 @@ class _Layer:
 
 
 class Viewport(QtCore.QObject):
-    """The scene and the mouse modes over one ``QtInteractor``.
+    """The scene and the mouse modes over one VTK view (:func:`app.vtkview.make_view`).
 
     Parameters
     ----------
@@ -181,17 +182,24 @@ class Viewport(QtCore.QObject):
 
     def __init__(self, parent=None):
         super().__init__(parent)
-        self.plotter = QtInteractor(parent, auto_update=False, lighting="none")
-        self.widget = self.plotter
+        self.view = make_view(parent)
+        self.widget = self.view.widget
         self.widget.setMouseTracking(True)
         self.widget.setFocusPolicy(Qt.StrongFocus)
         self.widget.setMinimumSize(320, 240)
         # dropped files go to the window (pyvistaqt would add them to the scene)
         self.widget.setAcceptDrops(False)
-        self.plotter.set_background(colors.BACKGROUND_BOTTOM, top=colors.BACKGROUND_TOP)
-        self.plotter.renderer.add_light(pv.Light(light_type="headlight", intensity=0.9))
-        self.render_window = self.plotter.ren_win
-        self.renderer = self.plotter.renderer
+        self.render_window = self.view.render_window
+        self.renderer = self.view.renderer
+        self.renderer.SetBackground(*colors.BACKGROUND_BOTTOM)
+        self.renderer.SetBackground2(*colors.BACKGROUND_TOP)
+        self.renderer.GradientBackgroundOn()
+        self.renderer.AutomaticLightCreationOff()
+        self.renderer.RemoveAllLights()
+        light = vtkLight()
+        light.SetLightTypeToHeadlight()
+        light.SetIntensity(0.9)
+        self.renderer.AddLight(light)
         # layer 1: drawn over the mesh with its own depth buffer
         self.render_window.SetNumberOfLayers(2)
         self.overlay = vtkRenderer()
@@ -285,6 +293,11 @@ class Viewport(QtCore.QObject):
             self.overlay.SetActiveCamera(cam)
 
     @property
+    def backend(self) -> str:
+        """How frames reach the screen: ``"native"`` or ``"qt"`` (:mod:`app.vtkview`)."""
+        return self.view.name
+
+    @property
     def device_pixel_ratio(self) -> float:
         return float(self.widget.devicePixelRatioF())
 
@@ -293,7 +306,7 @@ class Viewport(QtCore.QObject):
             return
         self._closed = True
         self.widget.removeEventFilter(self)
-        self.plotter.close()
+        self.view.close()
 
     # ------------------------------------------------------------------ camera
     def camera(self) -> Camera:
@@ -394,7 +407,8 @@ class Viewport(QtCore.QObject):
                 traceback.print_exc()
         self._render_pending = False
         t0 = time.perf_counter()
-        self.plotter.render()
+        if not self.view.render():
+            return  # not shown yet: the first paint draws it
         if not self._checked_gl:
             self._checked_gl = True
             self._adapt_to_gl()
@@ -410,7 +424,7 @@ class Viewport(QtCore.QObject):
         self.software_gl = any(k in caps.lower() for k in ("llvmpipe", "softpipe", "swrast"))
         if self.software_gl and self.render_window.GetMultiSamples() > 0:
             self.render_window.SetMultiSamples(0)
-            self.plotter.render()
+            self.view.render()
 
     def set_mesh(self, mesh: Mesh, reset_view: bool = True) -> None:
         """Show a new mesh (rest positions); clears parts, bones and strokes."""
@@ -668,8 +682,7 @@ class Viewport(QtCore.QObject):
     def screenshot(self, path=None) -> np.ndarray:
         """Render and read the render window: (H, W, 3) uint8; also written to ``path``."""
         self.render_now()
-        img = self.plotter.screenshot(filename=None, return_img=True)
-        img = np.asarray(img)[..., :3]
+        img = self.view.image()
         if path is not None:
             from PySide6.QtGui import QImage
 
@@ -749,7 +762,7 @@ class Viewport(QtCore.QObject):
     def _forward_as_left(self, ev):
         fake = QtGui.QMouseEvent(QEvent.MouseButtonPress, ev.position(), ev.globalPosition(),
                                  Qt.LeftButton, Qt.LeftButton, ev.modifiers())
-        self.plotter.mousePressEvent(fake)
+        self.widget.mousePressEvent(fake)
 
     def _left_press(self, px, ev) -> bool:
         if self._mode == Mode.SKETCH:

@@ -33,12 +33,37 @@ def ensure_display(size: str = "1920x1200x24"):
             time.sleep(0.05)
         if proc.poll() is None:
             os.environ["DISPLAY"] = f":{number}"
+            # the server stops once this process is gone (a crash included), after every
+            # X connection in it has closed: VTK's GLX loader keeps one until the very
+            # end, and a server that goes first makes it end the process with an X error
+            subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
+                             start_new_session=True, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
             return proc
     sys.exit("could not start Xvfb")
 
 
+_WATCHDOG = """
+import os, signal, sys, time
+parent, server = int(sys.argv[1]), int(sys.argv[2])
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+while alive(parent):
+    time.sleep(0.2)
+if alive(server):
+    os.kill(server, signal.SIGTERM)
+"""
+
+
 def stop_display(proc) -> None:
-    """Close the app's X connection, then stop the Xvfb started by :func:`ensure_display`."""
+    """Close the app's X connection; the Xvfb of :func:`ensure_display` stops when this
+    process exits (its watchdog stops it then), not before."""
     try:
         from PySide6.QtWidgets import QApplication
 
@@ -49,9 +74,4 @@ def stop_display(proc) -> None:
             shiboken6.delete(app)
     except ImportError:
         pass
-    if proc is not None:
-        proc.terminate()
-        try:
-            proc.wait(5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    del proc
