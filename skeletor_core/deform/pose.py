@@ -89,22 +89,39 @@ def joint_transforms(skeleton: Skeleton, pose: Pose | None = None) -> np.ndarray
     n = skeleton.n_joints
     rot = pose.rotations
     rest = skeleton.positions
-    parents = skeleton.parents
-    A = np.empty((n, 3, 3))
-    t = np.empty((n, 3))
-    for j in range(n):  # parents come first
-        p = int(parents[j])
-        c = rest[p] if p >= 0 else rest[j]
-        r = rot[j]
-        # Rot(R about c): x -> R x + (c - R c)
-        tr = c - r @ c
-        if p < 0:
-            A[j] = r
-            t[j] = tr
-        else:
-            A[j] = A[p] @ r
-            t[j] = A[p] @ tr + t[p]
-    return np.concatenate([A, t[:, :, None]], axis=2)
+    parents = skeleton.parents.tolist()
+    out = np.zeros((n, 3, 4))
+    out[:, :, :3] = np.eye(3)
+    # A joint whose rotation is the identity has its parent's transform (or [I | 0] at a
+    # root): T_p o Rot(I about c) is T_p itself, entry for entry (x 1 and + 0 are exact),
+    # so only the turned joints are composed, in order (parents come first), and the
+    # others copy the transform of their nearest turned ancestor.
+    turned = np.any(rot != np.eye(3), axis=(1, 2)).tolist()
+    if not any(turned):
+        return out
+    source = [-1] * n   # the joint whose transform j has (-1: the identity)
+    for j in range(n):
+        p = parents[j]
+        if turned[j]:
+            s = source[p] if p >= 0 else -1
+            c = rest[p] if p >= 0 else rest[j]
+            r = rot[j]
+            # Rot(R about c): x -> R x + (c - R c)
+            tr = c - r @ c
+            if s < 0:
+                out[j, :, :3] = r
+                out[j, :, 3] = tr
+            else:
+                a = out[s, :, :3]
+                out[j, :, :3] = a @ r
+                out[j, :, 3] = a @ tr + out[s, :, 3]
+            source[j] = j
+        elif p >= 0:
+            source[j] = source[p]
+    source = np.array(source)
+    copied = np.flatnonzero((source >= 0) & (source != np.arange(n)))
+    out[copied] = out[source[copied]]
+    return out
 
 
 def posed_joints(skeleton: Skeleton, pose: Pose | None = None,
@@ -160,8 +177,20 @@ def transform_classes(transforms: np.ndarray, scale: float = 1.0, tol: float = 1
     order = np.argsort(proj, kind="stable")
     slack = tol * direction.sum()
     labels = np.empty(n, dtype=np.int64)
+    # a joint with the very same transform (bit for bit, finite) as one met before gets
+    # its label, which the scan below would find first: posed skeletons have only a few
+    # distinct transforms, so most joints skip the scan
+    raw = np.ascontiguousarray(flat).tobytes()
+    width = flat.shape[1] * flat.itemsize
+    same = [raw[k * width:(k + 1) * width] for k in range(n)]
+    finite = np.isfinite(flat).all(axis=1).tolist()
+    seen = {}
     reps = []  # (projection, joint) of the classes met so far, in sorted order
     for j in order:
+        known = seen.get(same[j])
+        if known is not None:
+            labels[j] = known
+            continue
         label = -1
         for k in range(len(reps) - 1, -1, -1):
             pk, rk = reps[k]
@@ -174,6 +203,8 @@ def transform_classes(transforms: np.ndarray, scale: float = 1.0, tol: float = 1
             reps.append((proj[j], int(j)))
             label = int(j)
         labels[j] = label
+        if finite[j]:
+            seen[same[j]] = label
     # the label of a class is its smallest joint index
     first = np.full(n, n, dtype=np.int64)
     np.minimum.at(first, labels, np.arange(n))

@@ -183,3 +183,83 @@ def test_transform_classes_group_equal_transforms(branching_skeleton):
     pose = drag(sk, pose, 2, [-0.5, -0.8, 0.0])  # 1 and 2 turn another way
     labels = transform_classes(joint_transforms(sk, pose), scale=2.0)
     assert labels.tolist() == [0, 1, 1, 0, 4, 4, 0]
+
+
+# --------------------------------------------------------------------------- reference loops
+def _reference_joint_transforms(sk, pose):
+    """The plain loop over every joint (what joint_transforms computes, joint by joint)."""
+    n = sk.n_joints
+    A, t = np.empty((n, 3, 3)), np.empty((n, 3))
+    for j in range(n):
+        p = int(sk.parents[j])
+        c = sk.positions[p] if p >= 0 else sk.positions[j]
+        r = pose.rotations[j]
+        tr = c - r @ c
+        if p < 0:
+            A[j], t[j] = r, tr
+        else:
+            A[j], t[j] = A[p] @ r, A[p] @ tr + t[p]
+    return np.concatenate([A, t[:, :, None]], axis=2)
+
+
+def _reference_transform_classes(T, scale=1.0, tol=1e-10):
+    """The scan over every joint (no shortcut for repeated transforms)."""
+    n = len(T)
+    flat = np.asarray(T, dtype=np.float64).reshape(n, 12).copy()
+    flat[:, [3, 7, 11]] /= max(float(scale), 1e-300)
+    direction = np.linspace(1.0, 2.0, 12)
+    proj = flat @ direction
+    slack = tol * direction.sum()
+    labels, reps = np.empty(n, dtype=np.int64), []
+    for j in np.argsort(proj, kind="stable"):
+        label = -1
+        for k in range(len(reps) - 1, -1, -1):
+            pk, rk = reps[k]
+            if proj[j] - pk > slack:
+                break
+            if np.abs(flat[j] - flat[rk]).max() <= tol:
+                label = rk
+                break
+        if label < 0:
+            reps.append((proj[j], int(j)))
+            label = int(j)
+        labels[j] = label
+    first = np.full(n, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n))
+    return first[labels]
+
+
+def _random_tree(rng, n=60):
+    parents = [-1] + [int(rng.integers(0, j)) for j in range(1, n)]
+    from skeletor_core.types import Skeleton
+
+    return Skeleton(rng.normal(size=(n, 3)), parents, ("node",) * n,
+                    np.zeros(n, dtype=np.int64))
+
+
+def test_joint_transforms_and_classes_equal_the_joint_by_joint_loops():
+    """Only turned joints are composed and repeated transforms labelled at once: the
+    results are those of the plain loops, to the last bit."""
+    from scipy.spatial.transform import Rotation
+
+    from skeletor_core.deform.pose import transform_classes
+
+    rng = np.random.default_rng(11)
+    for trial in range(12):
+        sk = _random_tree(rng)
+        R = np.broadcast_to(np.eye(3), (sk.n_joints, 3, 3)).copy()
+        turned = rng.random(sk.n_joints) < (0.05, 0.3, 1.0)[trial % 3]
+        R[turned] = Rotation.random(int(turned.sum()), random_state=rng).as_matrix()
+        if trial == 4:
+            R[5] = R[2]   # the same rotation on two joints
+        pose = Pose(R)
+        T = joint_transforms(sk, pose)
+        ref = _reference_joint_transforms(sk, pose)
+        assert np.array_equal(T, ref)
+        # equal transforms, and some a hair (within tolerance) from another
+        T2 = T.copy()
+        T2[3] += 1e-12
+        T2[[7, 8]] = np.nan   # never equal to anything, themselves included
+        for scale in (1.0, 2.5):
+            np.testing.assert_array_equal(transform_classes(T2, scale),
+                                          _reference_transform_classes(T2, scale))
