@@ -411,14 +411,15 @@ def bench_pose(app, session_file: Path, passes: int = 3, steps: int = 60,
             n_frames = max(vp.frames - frames0, 1)
             n_deforms = len(deform_times)
             last_px = feeder.posted[-1][1] * vp.device_pixel_ratio
-            QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, ev.q(last_px))
-            ev.idle()
-            # the mesh shown is the deformation of the last mouse position
+            # the mouse has stopped, the button is still down: the mesh shown is the
+            # deformation of the last mouse position
             target = drag_target(camera, anchor, last_px)
             expected = drag(sk, start_pose, tip, target)
             shown_ok = bool(np.allclose(c.session.pose.rotations, expected.rotations,
                                         atol=1e-9) and
                             np.allclose(vp.mesh_vertices(), c.posed_vertices(), atol=1e-9))
+            QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, ev.q(last_px))
+            ev.idle()
             stream.append({
                 "fps": n_frames / elapsed,
                 "cpu_ms": 1000 * cpu / n_frames,
