@@ -99,8 +99,13 @@ class Driver:
 
 
 def save_window(window, path: Path, width: int = 1200):
+    from PySide6.QtWidgets import QApplication
+
     window.viewport.render_now()
-    img = window.grab().toImage()
+    QApplication.processEvents()
+    # the pixels the X server shows: the viewport draws into its own native window,
+    # which QWidget.grab() (Qt's own painting) does not contain
+    img = window.screen().grabWindow(window.winId()).toImage()
     if img.width() > width:
         from PySide6.QtCore import Qt
 

@@ -279,3 +279,27 @@ def test_back_faces_are_culled_only_on_closed_outward_meshes(studio, tmp_path):
     assert not holed.is_watertight
     studio.viewport.set_mesh(holed)
     assert not studio.viewport.surface.prop.GetBackfaceCulling()
+
+
+def test_the_screen_shows_what_the_viewport_drew(studio, qtbot):
+    """The X server's pixels of the viewport are the render window's frame.
+
+    Whichever way frames reach the screen (:mod:`app.vtkview`), what the user
+    sees must be the frame VTK drew, not a stale or blank window.
+    """
+    drawn = studio.viewport.screenshot()
+    QApplication.processEvents()
+    settle(qtbot, 100)
+    widget = studio.viewport.widget
+    shot = studio.screen().grabWindow(widget.winId()).toImage()
+    h, w, _ = drawn.shape
+    if (shot.width(), shot.height()) != (w, h):
+        pytest.skip(f"screen grab is {shot.width()}x{shot.height()}, frame {w}x{h} (scaled display)")
+    from PySide6.QtGui import QImage
+
+    shot = shot.convertToFormat(QImage.Format.Format_RGB888)
+    seen = np.frombuffer(shot.constBits(), np.uint8).reshape(h, shot.bytesPerLine())[:, : 3 * w]
+    seen = seen.reshape(h, w, 3).astype(int)
+    # the model is there (not just background) and the pixels agree with the frame
+    assert background_fraction(seen.astype(np.uint8)) < 0.95
+    assert np.mean(np.abs(seen - drawn.astype(int)).max(axis=2) > 24) < 0.02
