@@ -73,7 +73,7 @@ def blender_check(path, mesh, skel, weights, pose) -> None:
     import json
     import subprocess
 
-    from skeletor_core.io.gltf import _pose_transforms, _skin_vertices
+    from skeletor_core.deform.lbs import linear_blend_skinning
 
     npy = path.with_suffix(".blender.npy")
     # Blender embeds the system Python; keep this interpreter's folder off its PATH or it
@@ -97,7 +97,7 @@ def blender_check(path, mesh, skel, weights, pose) -> None:
         print(f"Blender's mesh has {len(b)} vertices, ours {mesh.n_vertices}")
         return
     y_up = np.c_[b[:, 0], b[:, 2], -b[:, 1]]  # Blender is Z up
-    want = _skin_vertices(mesh.vertices, weights, _pose_transforms(skel, pose))
+    want = linear_blend_skinning(mesh.vertices, skel, weights, pose)
     err = np.abs(y_up - want).max()
     print(f"Blender's posed mesh at frame {info.get('evaluated_frame')} vs LBS of the pose: "
           f"max |diff| {err:.2e} (mesh size {mesh.scale:.3f}), same vertex order")
