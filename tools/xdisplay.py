@@ -8,39 +8,62 @@ display when ``DISPLAY`` is set and else on an Xvfb they start.
 from __future__ import annotations
 
 import os
+import random
 import shutil
 import subprocess
 import sys
 import time
 
 
+def start_xvfb(size: str = "1600x1200x24", first: int | None = None):
+    """Start Xvfb on a free display number; ``(process, ":N")``.
+
+    Numbers are tried from ``first`` (default: one derived from this process's id,
+    since other runs on the machine may be starting their own); a server that
+    exits at once (number taken) is retried on the next number.  A small watchdog
+    stops the server once this process is gone (a crash included), after every X
+    connection in it has closed: Qt's and VTK's GLX loader keep theirs until the
+    very end, and a server that went first would end the process with an X error.
+    """
+    if first is None:
+        first = 180 + random.Random(os.getpid()).randrange(700)
+    for number in range(first, first + 40):
+        if os.path.exists(f"/tmp/.X{number}-lock") or \
+                os.path.exists(f"/tmp/.X11-unix/X{number}"):
+            continue
+        proc = subprocess.Popen(
+            ["Xvfb", f":{number}", "-screen", "0", size, "-nolisten", "tcp"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if os.path.exists(f"/tmp/.X11-unix/X{number}"):
+                break
+            time.sleep(0.05)
+        if proc.poll() is not None:
+            continue  # lost a race for this number
+        if not os.path.exists(f"/tmp/.X11-unix/X{number}"):
+            proc.kill()
+            raise RuntimeError("Xvfb did not come up within 15 s")
+        subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
+                         start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+        return proc, f":{number}"
+    raise RuntimeError("found no free X display number")
+
+
 def ensure_display(size: str = "1920x1200x24"):
-    """Use ``DISPLAY`` or start an Xvfb; returns the Xvfb process (or None) to stop later."""
+    """Use ``DISPLAY`` or start an Xvfb; returns the Xvfb process (or None)."""
     os.environ["QT_QPA_PLATFORM"] = "xcb"
     if os.environ.get("DISPLAY"):
         return None
     if shutil.which("Xvfb") is None:
         sys.exit("this script needs an X display: set DISPLAY or install Xvfb")
-    start = 180 + os.getpid() % 500
-    for number in range(start, start + 60):
-        if os.path.exists(f"/tmp/.X11-unix/X{number}") or os.path.exists(f"/tmp/.X{number}-lock"):
-            continue
-        proc = subprocess.Popen(["Xvfb", f":{number}", "-screen", "0", size, "-nolisten", "tcp"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        for _ in range(300):
-            if os.path.exists(f"/tmp/.X11-unix/X{number}") or proc.poll() is not None:
-                break
-            time.sleep(0.05)
-        if proc.poll() is None:
-            os.environ["DISPLAY"] = f":{number}"
-            # the server stops once this process is gone (a crash included), after every
-            # X connection in it has closed: VTK's GLX loader keeps one until the very
-            # end, and a server that goes first makes it end the process with an X error
-            subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
-                             start_new_session=True, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
-            return proc
-    sys.exit("could not start Xvfb")
+    try:
+        proc, display = start_xvfb(size)
+    except (OSError, RuntimeError) as exc:
+        sys.exit(f"could not start Xvfb: {exc}")
+    os.environ["DISPLAY"] = display
+    return proc
 
 
 _WATCHDOG = """

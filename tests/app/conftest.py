@@ -11,70 +11,17 @@ from __future__ import annotations
 import os
 import random
 import shutil
-import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
 from tests.conftest import RESOURCES
 
+sys.path.insert(0, str(RESOURCES.parent / "tools"))
+from xdisplay import start_xvfb
+
 _DISPLAY_PROBLEM: str | None = None
-
-
-def _start_xvfb():
-    """Start Xvfb on a free display number; (process, ":N").
-
-    Numbers are tried from a random start (other test runs on the machine may
-    be starting their own); a server that exits at once (number taken) is
-    retried on the next number.
-    """
-    rng = random.Random(os.getpid())
-    first = rng.randrange(100, 900)
-    for number in range(first, first + 40):
-        if os.path.exists(f"/tmp/.X{number}-lock") or \
-                os.path.exists(f"/tmp/.X11-unix/X{number}"):
-            continue
-        proc = subprocess.Popen(
-            ["Xvfb", f":{number}", "-screen", "0", "1600x1200x24", "-nolisten", "tcp"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 15.0
-        while time.monotonic() < deadline and proc.poll() is None:
-            if os.path.exists(f"/tmp/.X11-unix/X{number}"):
-                break
-            time.sleep(0.05)
-        if proc.poll() is not None:
-            continue  # lost a race for this number
-        if not os.path.exists(f"/tmp/.X11-unix/X{number}"):
-            proc.kill()
-            raise RuntimeError("Xvfb did not come up within 15 s")
-        # The QApplication lives until this process exits, after every fixture is
-        # torn down; if Xvfb stopped first, Qt would abort on the lost connection.
-        # A small watchdog stops Xvfb once this process is gone.
-        subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(proc.pid)],
-                         start_new_session=True, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)
-        return proc, f":{number}"
-    raise RuntimeError("found no free X display number")
-
-
-_WATCHDOG = """
-import os, signal, sys, time
-parent, xvfb = int(sys.argv[1]), int(sys.argv[2])
-def alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-while alive(parent):
-    time.sleep(0.5)
-if alive(xvfb):
-    os.kill(xvfb, signal.SIGTERM)
-"""
 
 
 def _display_reachable(display: str) -> bool:
@@ -108,7 +55,7 @@ def x_display():
                                 "Xvfb (apt-get install xvfb) and they start one themselves")
         else:
             try:
-                proc, display = _start_xvfb()
+                proc, display = start_xvfb(first=random.Random(os.getpid()).randrange(100, 900))
                 os.environ["DISPLAY"] = display
             except (OSError, RuntimeError) as exc:
                 _DISPLAY_PROBLEM = f"could not start Xvfb: {exc}"
