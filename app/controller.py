@@ -417,6 +417,26 @@ class Controller(QtCore.QObject):
     def discard_recovery(self) -> None:
         self._remove_autosave()
 
+    def forget_autosave(self, path: str | None) -> None:
+        """Remove the autosave ``path`` the user chose to discard.
+
+        The window takes :meth:`autosave_file` when the user answers Discard
+        and calls this once the strokes are really dropped (the window closed,
+        another file opened), so that a discarded drawing is not offered for
+        recovery at the next start.  Only a file in :attr:`autosave_dir` is
+        removed.
+        """
+        if not path or not self.autosave_dir:
+            return
+        folder = os.path.abspath(self.autosave_dir)
+        full = os.path.abspath(path)
+        if os.path.dirname(full) != folder or not os.path.isfile(full):
+            return
+        try:
+            os.remove(full)
+        except OSError:
+            pass
+
     # ------------------------------------------------------------------ strokes
     def add_stroke(self, points, camera) -> list:
         """A stroke was drawn: project it, show its bones, update the rig."""

@@ -158,6 +158,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.setWindowTitle(APP_NAME)
         self.resize(1280, 820)
         self.error_box: QtWidgets.QMessageBox | None = None
+        self._discarded_autosave: str | None = None   # see maybe_save
         self._painted: dict = {}       # id(stroke) -> (stroke, polylines)
         self._selected_strokes: list = []
         self._shown_rig = None
@@ -445,7 +446,14 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # ================================================================== files
     def maybe_save(self) -> bool:
-        """Ask before unsaved strokes are dropped; False when the user cancels."""
+        """Ask before unsaved strokes are dropped; False when the user cancels.
+
+        On Discard the autosave of those strokes is noted, and removed by
+        :meth:`_drop_discarded` once they are really gone (the window closes
+        or another file opened); until then, and after a crash or a quit
+        nobody answered, it stays to be offered back at the next start.
+        """
+        self._discarded_autosave = None
         if not self.controller.modified:
             return True
         n = self.controller.session.n_strokes
@@ -458,40 +466,49 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         if answer == B.Save:
             return self.save_sketch()
+        self._discarded_autosave = self.controller.autosave_file()
         return True
+
+    def _drop_discarded(self, dropped: bool = True) -> None:
+        """The strokes the user discarded are gone (``dropped``): remove their autosave.
+
+        With ``dropped`` False (the file to open instead did not open, so the
+        strokes are still on screen) the autosave is kept.
+        """
+        path, self._discarded_autosave = self._discarded_autosave, None
+        if dropped and path:
+            self.controller.forget_autosave(path)
+
+    def _opened(self, ok: bool) -> bool:
+        """After asking and opening: drop what was discarded, offer a recovery."""
+        self._drop_discarded(ok)
+        if ok:
+            self.offer_recovery()
+        return ok
 
     def open_path(self, path: str) -> bool:
         """Open a mesh, a sketch session or a rigged glTF, by its kind."""
         if not self.maybe_save():
             return False
-        ok = self.controller.open_any(path)
-        if ok:
-            self.offer_recovery()
-        return ok
+        return self._opened(self.controller.open_any(path))
 
     def open_mesh(self, path: str | None = None) -> bool:
         path = path or self.get_open_path("Open mesh", MESH_FILTER)
         if not path or not self.maybe_save():
             return False
-        ok = self.controller.open_mesh(path)
-        if ok:
-            self.offer_recovery()
-        return ok
+        return self._opened(self.controller.open_mesh(path))
 
     def open_sketch(self, path: str | None = None) -> bool:
         path = path or self.get_open_path("Open sketch session", SKETCH_FILTER)
         if not path or not self.maybe_save():
             return False
-        ok = self.controller.open_sketch(path)
-        if ok:
-            self.offer_recovery()
-        return ok
+        return self._opened(self.controller.open_sketch(path))
 
     def open_rigged(self, path: str | None = None) -> bool:
         path = path or self.get_open_path("Open rigged glTF", GLB_FILTER)
         if not path or not self.maybe_save():
             return False
-        return self.controller.open_rigged(path)
+        return self._opened(self.controller.open_rigged(path))
 
     def save_sketch(self, path: str | None = None, ask: bool = False) -> bool:
         c = self.controller
@@ -601,6 +618,7 @@ class MainWindow(QtWidgets.QMainWindow):
             ev.ignore()
             return
         self.controller.shutdown()
+        self._drop_discarded()
         self.viewport.close()
         ev.accept()
 

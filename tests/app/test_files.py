@@ -102,6 +102,85 @@ def test_declining_recovery_removes_the_autosave(make_studio, qtbot):
     assert not os.path.exists(auto)
 
 
+def _recording(answer, asked):
+    """An ``ask`` that records each question's title and answers ``answer``."""
+    def ask(title, text, buttons, default):
+        asked.append(title)
+        return answer
+    return ask
+
+
+def _relaunch_offers(make_studio, mesh=None):
+    """Start the app again as ``skeletor-studio`` does and say what recovery it offers.
+
+    Returns the titles of the questions asked and the window (which answered
+    Yes to a recovery offer).
+    """
+    asked = []
+    w = make_studio(mesh, answer=_recording(B.Yes, asked))
+    w.offer_recovery()      # what main() runs once the window is up
+    return asked, w
+
+
+def test_discard_on_quit_means_no_recovery_at_the_next_start(make_studio, qtbot):
+    w = make_studio()
+    w.controller.set_auto_update(False)
+    draw_limbs(qtbot, w, ["thigh_l"])
+    auto = w.controller.autosave_file()
+    assert os.path.isfile(auto)
+    asked = []
+    w.ask = _recording(B.Discard, asked)
+    assert w.close()
+    assert asked == ["Unsaved strokes"]
+    assert not os.path.exists(auto)
+    offers, w2 = _relaunch_offers(make_studio)
+    assert offers == []
+    assert w2.controller.session.n_strokes == 0 and not w2.isWindowModified()
+
+
+def test_without_discard_the_strokes_are_offered_back(make_studio, qtbot):
+    """A crash (no close at all), or a quit cancelled and then a crash: recovery offered."""
+    w = make_studio()
+    w.controller.set_auto_update(False)
+    draw_limbs(qtbot, w, ["thigh_l", "shin_l"])
+    auto = w.controller.autosave_file()
+    asked = []
+    w.ask = _recording(B.Cancel, asked)
+    assert not w.close()
+    assert asked == ["Unsaved strokes"] and w.isVisible()
+    assert os.path.isfile(auto)
+    # the process dies here: no close, no answer
+    offers, w2 = _relaunch_offers(make_studio)
+    assert offers == ["Recover strokes"]
+    assert w2.controller.session.n_strokes == 2 and w2.isWindowModified()
+    for a, b in zip(w.controller.session.strokes, w2.controller.session.strokes):
+        assert a.camera.to_dict() == b.camera.to_dict()
+
+
+def test_discard_when_opening_another_mesh_drops_that_mesh_autosave(make_studio, qtbot,
+                                                                    tmp_path):
+    from skeletor_core import shapes
+    from skeletor_core.io import save_mesh
+
+    w = make_studio()
+    w.controller.set_auto_update(False)
+    draw_limbs(qtbot, w, ["thigh_l"])
+    auto = w.controller.autosave_file()
+    assert os.path.isfile(auto)
+    # the other file does not open: the strokes stay on screen, so does their autosave
+    w.ask = lambda *a: B.Discard
+    assert not w.open_mesh(str(tmp_path / "missing.obj"))
+    assert w.controller.session.n_strokes == 1 and os.path.isfile(auto)
+    assert w.error_box is not None and w.error_box.isVisible()
+    w.error_box.close()
+    tube = tmp_path / "tube.obj"
+    save_mesh(tube, shapes.cylinder())
+    assert w.open_mesh(str(tube))
+    assert not os.path.exists(auto)
+    offers, _ = _relaunch_offers(make_studio)
+    assert offers == []
+
+
 def test_undoing_every_stroke_removes_the_autosave(studio, qtbot):
     studio.controller.set_auto_update(False)
     draw_limbs(qtbot, studio, ["shin_r"])
