@@ -18,7 +18,14 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from skeletor_core.errors import GltfError
 from skeletor_core.io import load_mesh_detailed
-from skeletor_core.io.gltf import articulation_rig, export_glb, import_glb, part_palette
+from skeletor_core.io.gltf import (
+    articulation_rig,
+    dominant_joints,
+    export_glb,
+    import_glb,
+    part_palette,
+    rig_segmentation,
+)
 from skeletor_core.types import Mesh, Pose, Segmentation, Skeleton, SkinWeights
 from tests.conftest import RIGNET_IDS, shared_data
 from tests.gltf_validator import problems, require_validator, validate
@@ -651,6 +658,100 @@ def test_import_of_a_foreign_rig_without_extras(t_rig, tmp_path):
     assert rigged.skeleton.kinds == ("junction", "boundary", "boundary", "end", "boundary",
                                      "boundary", "boundary", "end", "boundary", "end")
     np.testing.assert_allclose(rigged.skeleton.positions, skel.positions, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- parts of an imported rig
+
+
+def _face_mode(vertex_labels, faces, fallback):
+    """The label two or three of a face's vertices share, else ``fallback``."""
+    a, b, c = vertex_labels[faces].T
+    return np.where((a == b) | (a == c), a, np.where(b == c, b, fallback))
+
+
+def test_imported_parts_come_from_the_part_colours(t_rig, tmp_path):
+    mesh, skel, weights, seg = t_rig
+    p = tmp_path / "coloured.glb"
+    export_glb(p, mesh, skel, weights, segmentation=seg, part_colours=True)
+    got = import_glb(p).segmentation
+    assert got.count == seg.count and len(got.face_labels) == mesh.n_faces
+    # the part each vertex was written with: the label most of its faces carry
+    counts = np.zeros((mesh.n_vertices, seg.count))
+    np.add.at(counts, (mesh.faces.ravel(), np.repeat(seg.face_labels, 3)), 1)
+    vertex = np.argmax(counts, axis=1)
+    a, b, c = vertex[mesh.faces].T
+    agreed = (a == b) | (a == c) | (b == c)
+    np.testing.assert_array_equal(got.face_labels[agreed],
+                                  _face_mode(vertex, mesh.faces, -1)[agreed])
+    assert np.mean(got.face_labels == seg.face_labels) > 0.99
+
+
+def test_imported_parts_without_colours_come_from_the_skin(t_rig, tmp_path):
+    mesh, skel, weights, seg = t_rig
+    p = tmp_path / "plain.glb"
+    export_glb(p, mesh, skel, weights, segmentation=seg)
+    rigged = import_glb(p)
+    assert rigged.colours is None
+    got = rigged.segmentation
+    assert got.count == seg.count
+    assert np.mean(got.face_labels == seg.face_labels) > 0.97
+    # a face all of whose vertices follow one part's segments only is in that part
+    part_w = np.zeros((mesh.n_vertices, seg.count))
+    rows = np.repeat(np.arange(mesh.n_vertices), 4)
+    np.add.at(part_w, (rows, skel.parts[weights.joints].ravel()), weights.weights.ravel())
+    pure = part_w.max(axis=1) >= 1 - 1e-6
+    only = np.argmax(part_w, axis=1)
+    rigid = pure[mesh.faces].all(axis=1) & (only[mesh.faces] == only[mesh.faces][:, :1]).all(1)
+    assert rigid.sum() > mesh.n_faces // 10, rigid.sum()
+    np.testing.assert_array_equal(got.face_labels[rigid], only[mesh.faces[rigid, 0]])
+    # the same as asking for it directly
+    again = rig_segmentation(mesh, skel, weights)
+    np.testing.assert_array_equal(again.face_labels, got.face_labels)
+
+
+def test_colours_that_are_not_part_colours_are_not_read_as_parts(t_rig):
+    mesh, skel, weights, _ = t_rig
+    plain = rig_segmentation(mesh, skel, weights)
+    painted = np.random.default_rng(3).random((mesh.n_vertices, 3))
+    np.testing.assert_array_equal(
+        rig_segmentation(mesh, skel, weights, colours=painted).face_labels, plain.face_labels)
+    with pytest.raises(ValueError, match="colours must have shape"):
+        rig_segmentation(mesh, skel, weights, colours=painted[:10])
+
+
+def test_foreign_rig_parts_are_the_bones_of_the_dominant_joints(t_rig, tmp_path):
+    mesh, skel, weights, seg = t_rig
+    good = tmp_path / "good.glb"
+    export_glb(good, mesh, skel, weights, segmentation=seg, part_colours=True)
+    bare = tmp_path / "bare.glb"
+
+    def strip(doc):
+        for node in doc["nodes"]:
+            node.pop("extras", None)
+        doc["scenes"][0].pop("extras", None)
+
+    _tamper_json(good, bare, strip)
+    rigged = import_glb(bare)
+    assert rigged.colours is not None  # COLOR_0 is there, but nothing says it is parts
+    got = rigged.segmentation
+    # without kinds every joint is an articulation: a bone per segment, so faces share
+    # a label exactly when they share a dominant joint
+    dominant = dominant_joints(mesh.faces, rigged.weights, rigged.skeleton.n_joints)
+    used = np.unique(dominant)
+    assert got.count == len(used) > 1
+    pairs = np.unique(np.stack([dominant, got.face_labels]), axis=1)
+    assert pairs.shape[1] == len(used) == len(np.unique(got.face_labels))
+
+
+def test_dominant_joint_sums_each_joints_weight_over_the_face():
+    faces = np.array([[0, 1, 2], [1, 2, 3]])
+    weights = SkinWeights(np.array([[0, 1, 0, 0], [1, 2, 0, 0], [2, 1, 0, 0], [2, 0, 0, 0]]),
+                          np.array([[0.6, 0.4, 0, 0], [0.5, 0.5, 0, 0], [0.7, 0.3, 0, 0],
+                                    [1.0, 0, 0, 0]]),
+                          np.array([0, 1, 2, 2]))
+    # face 0: joint 0 0.6, joint 1 0.4 + 0.5 + 0.3 = 1.2, joint 2 0.5 + 0.7 = 1.2 (tie: 1)
+    # face 1: joint 1 0.8, joint 2 2.2
+    np.testing.assert_array_equal(dominant_joints(faces, weights, 3), [1, 2])
 
 
 def test_export_validates_its_input(t_rig, tmp_path):
