@@ -295,7 +295,7 @@ class Controller(QtCore.QObject):
         rigged = import_glb(path)
         mesh = rigged.mesh
         rig = ImportedRig(mesh=mesh, skeleton=rigged.skeleton, weights=rigged.weights,
-                          segmentation=getattr(rigged, "segmentation", None))
+                          segmentation=rigged.segmentation)
         # a file with an animation opens in the pose it ends in
         self._replace(Session(mesh, rig=rig, pose=getattr(rigged, "pose", None)), path, None)
         self._update_pose_vertices()

@@ -259,6 +259,38 @@ def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
     assert w.viewport.bones.data.n_cells == int((sk.parents >= 0).sum())
 
 
+def test_a_rigged_glb_opened_again_shows_its_parts(built, make_studio, qtbot, tmp_path):
+    """``skeletor-studio rig.glb``: the mesh comes back coloured by part, like the fresh rig."""
+    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
+    layers = ("bones", "joints", "sketched_bones", "reference_bones", "strokes")
+    w = built
+    seg = w.controller.session.rig.segmentation
+    for name in layers:
+        w.display_panel.boxes[name].setChecked(False)
+    settle(qtbot)
+    fresh_seen = part_colours_seen(w.viewport.screenshot(), seg.count)
+    path = tmp_path / "rig.glb"
+    assert w.export_glb(str(path))
+    assert w.close()
+    w2 = make_studio(mesh=str(path))
+    settle(qtbot)
+    s = w2.controller.session
+    assert s.imported and s.rig is not None
+    seg2 = s.rig.segmentation
+    assert seg2 is not None and seg2.count == seg.count
+    # each face's dominant joint's part is the part the face was built in, but at a
+    # few faces along the part boundaries, where the skin weights blend
+    assert np.mean(seg2.face_labels == seg.face_labels) > 0.95
+    for name in layers:
+        w2.display_panel.boxes[name].setChecked(False)
+    settle(qtbot)
+    seen = part_colours_seen(w2.viewport.screenshot(), seg2.count)
+    assert seen > 1 and seen >= fresh_seen - 1, (seen, fresh_seen)
+    # the colours are the Parts layer's: without it the mesh is plain
+    w2.display_panel.boxes["parts"].setChecked(False)
+    assert part_colours_seen(w2.viewport.screenshot(), seg2.count) == 0
+
+
 def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path):
     require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
     require_stage("skeletor_core.deform", "drag", "LaplacianDeformer", "posed_joints")
