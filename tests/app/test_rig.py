@@ -289,6 +289,13 @@ def test_a_rigged_glb_opened_again_shows_its_parts(built, make_studio, qtbot, tm
     # the colours are the Parts layer's: without it the mesh is plain
     w2.display_panel.boxes["parts"].setChecked(False)
     assert part_colours_seen(w2.viewport.screenshot(), seg2.count) == 0
+    # File > Open rigged glTF gives the same parts
+    w2.display_panel.boxes["parts"].setChecked(True)
+    assert w2.open_rigged(str(path))
+    settle(qtbot)
+    np.testing.assert_array_equal(w2.controller.session.rig.segmentation.face_labels,
+                                  seg2.face_labels)
+    assert part_colours_seen(w2.viewport.screenshot(), seg2.count) >= seen - 1 > 0
 
 
 def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path):
