@@ -208,7 +208,8 @@ class Controller(QtCore.QObject):
         self.message.emit(msg + (f" ({notes})" if notes else ""), "info")
         self.file_used.emit(os.path.abspath(session_path or path))
         if strokes:
-            self._after_strokes(build=True)
+            # a crash autosave of this mesh stays until it has been offered back
+            self._after_strokes(build=True, autosave=False)
         return True
 
     def _replace(self, session: Session, mesh_path, session_path):
@@ -261,7 +262,7 @@ class Controller(QtCore.QObject):
         self.message.emit(f"Opened {os.path.basename(path)}: {len(sketch.strokes)} strokes"
                           + (f" ({warn})" if warn else ""), "warning" if warn else "info")
         self.file_used.emit(os.path.abspath(path))
-        self._after_strokes(build=True)
+        self._after_strokes(build=True, autosave=False)
         return True
 
     def save_sketch(self, path: str | None = None) -> bool:
@@ -509,9 +510,10 @@ class Controller(QtCore.QObject):
         if self.auto_update and not self.session.rig_is_current and self.session.n_strokes:
             self._request_build(auto=True)
 
-    def _after_strokes(self, build: bool):
+    def _after_strokes(self, build: bool, autosave: bool = True):
         self.strokes_changed.emit()
-        self._autosave()
+        if autosave:
+            self._autosave()
         self.state_changed.emit()
         self.rig_changed.emit()
         if self.session.n_strokes == 0 or not any(self.session.hit):

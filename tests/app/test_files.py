@@ -157,6 +157,28 @@ def test_without_discard_the_strokes_are_offered_back(make_studio, qtbot):
         assert a.camera.to_dict() == b.camera.to_dict()
 
 
+def test_reopening_the_saved_session_after_a_crash_offers_the_newer_strokes(make_studio, qtbot,
+                                                                          tmp_path):
+    """The usual way back after a crash is to open the session again: the strokes drawn
+    since it was saved must still be offered, not wiped by opening it."""
+    w = make_studio()
+    w.controller.set_auto_update(False)
+    draw_limbs(qtbot, w, ["thigh_l"])
+    saved = tmp_path / "work.sketch.json"
+    assert w.save_sketch(str(saved))
+    draw_limbs(qtbot, w, ["shin_l"])
+    auto = w.controller.autosave_file()
+    assert os.path.isfile(auto)
+    # the process dies here; the user opens the session they saved
+    asked = []
+    w2 = make_studio(sketch=str(saved), answer=_recording(B.Yes, asked))
+    assert w2.controller.session.n_strokes == 1
+    assert os.path.isfile(auto)
+    w2.offer_recovery()
+    assert asked == ["Recover strokes"]
+    assert w2.controller.session.n_strokes == 2 and w2.isWindowModified()
+
+
 def test_discard_when_opening_another_mesh_drops_that_mesh_autosave(make_studio, qtbot,
                                                                     tmp_path):
     from skeletor_core import shapes
