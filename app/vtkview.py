@@ -23,10 +23,15 @@ yet: not shown), ``image()`` and ``close()``.
 
 from __future__ import annotations
 
+import math
 import os
+import sys
 
 import numpy as np
-from PySide6 import QtGui, QtWidgets
+from PySide6 import QtCore, QtGui, QtWidgets
+
+#: Qt's event for a change of a window's device pixel ratio (Qt 6.6 and later)
+_DPR_CHANGE = getattr(QtCore.QEvent.Type, "DevicePixelRatioChange", None)
 
 #: The environment variable that chooses the display path.
 ENV_VAR = "SKELETOR_STUDIO_VIEWPORT"
@@ -50,15 +55,26 @@ def choose_view(choice: str | None = None) -> str:
         Default: the ``SKELETOR_STUDIO_VIEWPORT`` environment variable, else
         ``"auto"`` (``"native"`` on X11 when VTK was built with X, else ``"qt"``).
     """
-    if choice is None:
+    from_env = choice is None
+    if from_env:
         choice = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
     if choice not in CHOICES:
-        raise ValueError(f"{ENV_VAR} must be one of {CHOICES}, got {choice!r}")
-    if choice != "auto":
-        return choice
+        if not from_env:
+            raise ValueError(f"choice must be one of {CHOICES}, got {choice!r}")
+        # a typo in the environment must not stop the app from starting
+        print(f"skeletor-studio: {ENV_VAR}={choice!r} is not one of {CHOICES}; "
+              "using 'auto'", file=sys.stderr)
+        choice = "auto"
     app = QtGui.QGuiApplication.instance()
     platform = app.platformName() if app is not None else ""
-    return "native" if platform == "xcb" and _has_x_render_window() else "qt"
+    native_ok = platform == "xcb" and _has_x_render_window()
+    if choice == "native" and not native_ok:
+        print(f"skeletor-studio: {ENV_VAR}=native needs X11 (Qt platform 'xcb', this is "
+              f"{platform!r}); using 'qt'", file=sys.stderr)
+        return "qt"
+    if choice != "auto":
+        return choice
+    return "native" if native_ok else "qt"
 
 
 def make_view(parent: QtWidgets.QWidget, choice: str | None = None):
@@ -129,6 +145,7 @@ def _native_widget_class():
         vtkmodules.qt.PyQtImpl = "PySide6"
     vtkmodules.qt.QVTKRWIBase = "QWidget"
     from vtkmodules.qt.QVTKRenderWindowInteractor import QVTKRenderWindowInteractor
+    from vtkmodules.vtkRenderingCore import vtkRenderWindow
 
     class NativeWidget(QVTKRenderWindowInteractor):
         """The viewport's native window; VTK renders into it, Qt never paints it."""
@@ -153,8 +170,25 @@ def _native_widget_class():
                 self._Iren.Render()
 
         def resizeEvent(self, ev):
-            if not self._closed:
-                super().resizeEvent(ev)
+            # VTK's own handler rounds half to even (Python's round) where Qt sizes the
+            # X window rounding half up: at a fractional scale the frame came out one
+            # pixel short of the window
+            if self._closed:
+                return
+            scale = self._getPixelRatio()
+            w = math.floor(scale * self.width() + 0.5)
+            h = math.floor(scale * self.height() + 0.5)
+            self._RenderWindow.SetDPI(math.floor(72 * scale + 0.5))
+            vtkRenderWindow.SetSize(self._RenderWindow, w, h)
+            self._Iren.SetSize(w, h)
+            self._Iren.ConfigureEvent()
+            self.update()
+
+        def event(self, ev):
+            # moved to a screen of another scale: the logical size stays, the pixels change
+            if ev.type() == _DPR_CHANGE and not self._closed:
+                self.resizeEvent(None)
+            return super().event(ev)
 
         def finalize(self):
             if not self._closed:

@@ -300,6 +300,26 @@ def test_the_screen_shows_what_the_viewport_drew(studio, qtbot):
     shot = shot.convertToFormat(QImage.Format.Format_RGB888)
     seen = np.frombuffer(shot.constBits(), np.uint8).reshape(h, shot.bytesPerLine())[:, : 3 * w]
     seen = seen.reshape(h, w, 3).astype(int)
+    # only what lies on the screen has pixels (a large window at a high scale can
+    # reach past the virtual screen's edge)
+    top_left = widget.mapToGlobal(QPoint(0, 0))
+    screen = studio.screen().geometry()
+    dpr = widget.devicePixelRatioF()
+    rows = min(h, int((screen.bottom() + 1 - top_left.y()) * dpr))
+    cols = min(w, int((screen.right() + 1 - top_left.x()) * dpr))
+    assert rows > h // 2 and cols > w // 2
+    seen, drawn = seen[:rows, :cols], drawn[:rows, :cols].astype(int)
     # the model is there (not just background) and the pixels agree with the frame
     assert background_fraction(seen.astype(np.uint8)) < 0.95
-    assert np.mean(np.abs(seen - drawn.astype(int)).max(axis=2) > 24) < 0.02
+    assert np.mean(np.abs(seen - drawn).max(axis=2) > 24) < 0.02
+
+
+def test_viewport_choice_from_the_environment_falls_back_instead_of_failing(monkeypatch):
+    from app import vtkview
+
+    monkeypatch.setenv(vtkview.ENV_VAR, "natvie")
+    assert vtkview.choose_view() in ("native", "qt")   # a typo: the automatic choice
+    monkeypatch.setenv(vtkview.ENV_VAR, "qt")
+    assert vtkview.choose_view() == "qt"
+    with pytest.raises(ValueError, match="choice"):
+        vtkview.choose_view("natvie")
