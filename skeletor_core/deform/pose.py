@@ -177,8 +177,8 @@ def transform_classes(transforms: np.ndarray, scale: float = 1.0, tol: float = 1
     order = np.argsort(proj, kind="stable")
     slack = tol * direction.sum()
     labels = np.empty(n, dtype=np.int64)
-    # a joint with the very same transform (bit for bit, finite) as one met before gets
-    # its label, which the scan below would find first: posed skeletons have only a few
+    # a joint with the very same transform (bit for bit, finite) as one met since the
+    # last new representative gets its label, which the scan below would find: posed skeletons have only a few
     # distinct transforms, so most joints skip the scan
     raw = np.ascontiguousarray(flat).tobytes()
     width = flat.shape[1] * flat.itemsize
@@ -202,6 +202,9 @@ def transform_classes(transforms: np.ndarray, scale: float = 1.0, tol: float = 1
         if label < 0:
             reps.append((proj[j], int(j)))
             label = int(j)
+            # the scan's answer depends on the representatives only: a new one may be
+            # nearer to a transform met before ("within tol" is not transitive)
+            seen.clear()
         labels[j] = label
         if finite[j]:
             seen[same[j]] = label
