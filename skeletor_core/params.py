@@ -306,6 +306,13 @@ class DeformParams:
         True, "7.1",
         "rotate each vertex's Laplacian coordinate by its blended LBS rotation before solving "
         "(plain coordinates do not turn with the limb and shear the surface)", thesis=None)
+    rotation_iterations: int = _p(
+        0, "7.1",
+        "local-global (as-rigid-as-possible, Sorkine & Alexa 2007; not from the thesis) "
+        "refinements of the rotations of the differential coordinates: each fits every "
+        "support vertex's rotation to its one-ring in the current solution and solves "
+        "again with the same factor for the ARAP targets (one more solve per iteration); "
+        "0: the blended LBS rotations only", thesis=None)
     preserve_volume: bool = _p(
         False, "2.6.3",
         "after the solve, move the region of interest away from the skeleton (most at the "

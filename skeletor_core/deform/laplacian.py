@@ -49,6 +49,19 @@ Here:
   frame solves three right-hand sides (x, y, z).  The unknown is the
   correction to LBS, so the rest pose (and any rigid motion) returns LBS
   itself, bit for bit at rest.
+* **Rotation refinement** (``params.deform.rotation_iterations``, not from
+  the thesis): local-global iterations in the manner of as-rigid-as-possible
+  modelling (Sorkine & Alexa 2007) on the same factor.  The local step fits
+  each support vertex's rotation to its one-ring edges in the current
+  solution against rest (weighted least squares; the nearest rotation found
+  from Horn's quaternion matrix by power iteration, started from the blended
+  rotation, which needs no SVD and has no reflections); the global step
+  solves again for the ARAP targets ``sum_j w_ij (R_i + R_j) / 2 (v_i - v_j)``
+  (the rotated coordinate plus the part where neighbouring rotations differ,
+  that part left out at vertices whose one-ring has a negative cotangent
+  weight: there the ARAP energy is not convex and the iteration runs away on
+  remeshed characters).  It keeps the bend's edges and volume closer to rest
+  on well-shaped meshes; each iteration costs one more solve.
 * **Volume** (``params.deform.preserve_volume``, off by default): the thesis notes (2.6.3)
   that Laplacian deformation does not keep volume; rebuilding a bend from
   its differential coordinates with the rigid limbs fixed rounds the corner
@@ -86,6 +99,10 @@ VOLUME_CAP = 0.5
 #: weight of the virtual edges that keep touching components together (against 1
 #: for the Laplacian rows): 3 gave the fewest self-intersections on the RigNet models
 GLUE = 3.0
+#: squarings of the shifted Horn matrix in the rotation fit: 2**5 = 32 power steps
+#: from the previous rotation (within 1e-10 of the SVD's in the median on random
+#: stretched rotations started 0.3 rad away, 1e-5 at the 95th percentile)
+POLAR_SQUARINGS = 5
 
 __all__ = [
     "vertex_adjacency",
@@ -96,6 +113,7 @@ __all__ = [
     "mixed_vertices",
     "blended_rotations",
     "rotate_vectors",
+    "fit_rotations",
     "LaplacianDeformer",
     "deform_mesh",
 ]
@@ -370,6 +388,75 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     return v + q[:, 3:4] * t + np.cross(u, t)
 
 
+def fit_rotations(A, initial, squarings: int = POLAR_SQUARINGS) -> np.ndarray:
+    """The rotation nearest each 3x3 matrix: ``argmax_R tr(R^T A_i)``, ``det R = +1``.
+
+    The rotational part of the polar decomposition with reflections excluded
+    (what the SVD ``A = U S V^T`` gives as ``U diag(1, 1, det(U V^T)) V^T``),
+    as a quaternion: Horn's (1987) closed form makes it the eigenvector of
+    the largest eigenvalue of a symmetric 4x4 matrix ``N(A)``, always a
+    proper rotation.  That eigenvector is found by power iteration on the
+    shifted matrix ``M = N / c + I`` (``c = sqrt(3) |A|_F`` bounds the
+    eigenvalues, so ``M`` is positive semi-definite), started from
+    ``initial`` (the blended LBS rotation or the previous fit, so near the
+    answer): ``M`` is squared ``squarings`` times and applied once, i.e.
+    ``2**squarings`` power steps for a few batched 4x4 products.  NumPy's
+    batched SVD takes about 2-3 ms per thousand matrices, twenty times more.
+    A symmetric ``A`` (a one-ring that has not turned) with the identity as
+    start gives the identity (``M`` has exact zeros between the real and the
+    vector part).
+
+    Parameters
+    ----------
+    A : (N, 3, 3) float64
+        ``A_i = sum_j w_ij e'_ij e_ij^T``: current edges times rest edges.
+    initial : (N, 4) float64
+        Unit quaternions ``(x, y, z, w)`` to start from.
+    squarings : int
+
+    Returns
+    -------
+    quaternions : (N, 4) float64
+        ``(x, y, z, w)``, unit length (``initial`` where ``A`` is zero).
+    """
+    A = np.asarray(A, dtype=np.float64)
+    q = np.asarray(initial, dtype=np.float64)
+    if A.ndim != 3 or A.shape[1:] != (3, 3):
+        raise ValueError(f"A must have shape (N, 3, 3), got {A.shape}")
+    if q.shape != (len(A), 4):
+        raise ValueError(f"initial must have shape ({len(A)}, 4), got {q.shape}")
+    # S_ab = sum rest_a current_b; N in the (x, y, z, w) order
+    S = np.swapaxes(A, 1, 2)
+    sxx, sxy, sxz = S[:, 0, 0], S[:, 0, 1], S[:, 0, 2]
+    syx, syy, syz = S[:, 1, 0], S[:, 1, 1], S[:, 1, 2]
+    szx, szy, szz = S[:, 2, 0], S[:, 2, 1], S[:, 2, 2]
+    M = np.empty((len(A), 4, 4))
+    M[:, 3, 3] = sxx + syy + szz
+    M[:, 3, 0] = M[:, 0, 3] = syz - szy
+    M[:, 3, 1] = M[:, 1, 3] = szx - sxz
+    M[:, 3, 2] = M[:, 2, 3] = sxy - syx
+    M[:, 0, 0] = sxx - syy - szz
+    M[:, 0, 1] = M[:, 1, 0] = sxy + syx
+    M[:, 0, 2] = M[:, 2, 0] = szx + sxz
+    M[:, 1, 1] = -sxx + syy - szz
+    M[:, 1, 2] = M[:, 2, 1] = syz + szy
+    M[:, 2, 2] = -sxx - syy + szz
+    c = np.sqrt(3.0 * np.einsum("nij,nij->n", A, A))
+    zero = c <= 0
+    M /= np.where(zero, 1.0, c)[:, None, None]
+    diag = (slice(None), [0, 1, 2, 3], [0, 1, 2, 3])
+    M[diag] += 1.0
+    for _ in range(int(squarings)):
+        M = np.matmul(M, M)
+        M /= M[diag].sum(axis=1)[:, None, None]
+    out = np.einsum("nij,nj->ni", M, q)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    bad = zero | (norm[:, 0] <= 1e-300)
+    out = np.divide(out, norm, out=np.zeros_like(out), where=~bad[:, None])
+    out[bad] = q[bad]
+    return out
+
+
 def _cross3(a, b):
     """Row-wise cross product of (N, 3) arrays (faster than ``np.cross`` for small rows)."""
     out = np.empty_like(a)
@@ -505,6 +592,10 @@ class LaplacianDeformer:
             raise ValueError(f"params.deform.roi_extent must be >= 0, got {p.roi_extent}")
         self.extent = float(p.roi_extent)
         self.keep_volume = bool(p.preserve_volume)
+        if p.rotation_iterations < 0:
+            raise ValueError(f"params.deform.rotation_iterations must be >= 0, "
+                             f"got {p.rotation_iterations}")
+        self.rotation_iterations = int(p.rotation_iterations)
         self.solver = solver or p.solver
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
         self._W = weight_matrix(weights, skeleton.n_joints)
@@ -532,6 +623,7 @@ class LaplacianDeformer:
         self._idx = np.zeros(0, dtype=np.int64)
         self._factor = None
         self._volume = None
+        self._rigidity = None
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -598,6 +690,69 @@ class LaplacianDeformer:
             self._wj = np.broadcast_to(cols, fill.shape)
             self._ww = fill
         self._volume = self._volume_setup(idx, mixed, constrained) if self.keep_volume else None
+        self._rigidity = self._rigidity_setup(idx) if self.rotation_iterations else None
+
+    def _rigidity_setup(self, idx):
+        """What the local-global refinement of the rotations needs per frame.
+
+        Every support vertex ``i`` and neighbour ``j`` (inside the support or
+        not) give a rest edge ``e_ij = v_i - v_j``.  The local step fits
+        ``R_i`` to them with the weights ``max(-L_ij, 0)`` (cotangent weights
+        of obtuse triangles dropped; uniform weights where none is left).
+        The global step's target for row ``i`` is the ARAP one,
+        ``sum_j -L_ij (R_i + R_j) / 2 e_ij``, written as the rotated
+        coordinate plus the correction ``sum_j -L_ij (R_j - R_i) / 2 e_ij`` so
+        that equal rotations give it exactly; the correction is left out at
+        vertices with a negative weight in their row, where the ARAP energy is
+        not convex and the iteration runs away on poorly shaped (remeshed)
+        characters.
+        """
+        rows = self._L[idx].tocoo()
+        off = rows.col != idx[rows.row]
+        i, j = rows.row[off], rows.col[off]
+        lw = -rows.data[off]
+        w = np.maximum(lw, 0.0)
+        flat = np.bincount(i, w, minlength=len(idx))[i] <= 0
+        w[flat] = 1.0
+        e = np.arange(len(i))
+        fit = sparse.csr_matrix((w, (i, e)), shape=(len(idx), len(i)))
+        concave = np.zeros(len(idx), dtype=bool)
+        concave[i[lw < 0]] = True
+        cw = np.where(concave[i], 0.0, 0.5 * lw)
+        keep = cw != 0
+        correction = sparse.csr_matrix((cw[keep], (i[keep], np.arange(keep.sum()))),
+                                       shape=(len(idx), int(keep.sum())))
+        pos = np.full(self.mesh.n_vertices, -1, dtype=np.int64)
+        pos[idx] = np.arange(len(idx))
+        jp = pos[j]
+        # a neighbour outside the support moves rigidly with its LBS transform;
+        # its rotation is taken as the vertex's own (no correction from that edge)
+        jp = np.where(jp >= 0, jp, i)
+        rest = self.mesh.vertices[idx[i]] - self.mesh.vertices[j]
+        return {"i": idx[i], "j": j, "fit": fit, "rest": rest, "correction": correction,
+                "ip": i[keep], "jp": jp[keep], "rest_c": rest[keep]}
+
+    def _local_rotations(self, x, q):
+        """The local step: each support vertex's rotation that best turns its rest
+        one-ring edges into those of ``x`` (weighted least squares), from ``q``.
+
+        Returns (len(idx), 4) quaternions."""
+        r = self._rigidity
+        e = x[r["i"]] - x[r["j"]]
+        outer = (e[:, :, None] * r["rest"][:, None, :]).reshape(len(e), 9)
+        A = (r["fit"] @ outer).reshape(-1, 3, 3)
+        return fit_rotations(A, q)
+
+    def _arap_targets(self, q):
+        """The global step's targets for the rotations ``q`` ((len(idx), 4)):
+        ``R_i delta_i + sum_j c_ij (R_j - R_i) e_ij`` (see :meth:`_rigidity_setup`)."""
+        r = self._rigidity
+        delta = rotate_vectors(q[self._rot_index], self._delta)
+        if len(r["ip"]):
+            e = r["rest_c"]
+            diff = rotate_vectors(q[r["jp"]], e) - rotate_vectors(q[r["ip"]], e)
+            delta[:len(self._idx)] += r["correction"] @ diff
+        return delta
 
     def _glue_rows(self, idx):
         """Rows that keep separate parts touching each other together (eyes, clothes).
@@ -936,8 +1091,18 @@ class LaplacianDeformer:
             q = blended_rotations(self._wj, self._ww, T[:, :, :3])
         if self.rotate:
             delta = rotate_vectors(q[self._rot_index], delta)
-        rhs = self._L_SS_T @ (delta - self._L_S @ x)
-        x[self._idx] += self._factor.solve(rhs)
+        base = self._L_S @ x
+        lbs = x[self._idx]
+        x[self._idx] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
+        if self._rigidity is not None:
+            # local-global (ARAP) refinement: fit each support vertex's rotation to its
+            # one-ring in the solution, rebuild the targets with it, solve again with
+            # the same factor
+            qk = q if self.rotate else np.tile([0.0, 0.0, 0.0, 1.0], (len(self._idx), 1))
+            for _ in range(self.rotation_iterations):
+                qk = self._local_rotations(x, qk)
+                delta = self._arap_targets(qk)
+                x[self._idx] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
         if self._volume is not None:
             self._restore_volume(x, q, T)
         return x

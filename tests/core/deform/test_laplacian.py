@@ -316,3 +316,100 @@ def test_touching_components_are_glued_and_rest_is_exact(arm):
     pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, 90))
     lbs = linear_blend_skinning(v, rig.skeleton, rig.weights, pose)
     assert count_self_intersections(d.deform(pose), f) < count_self_intersections(lbs, f)
+
+
+# --------------------------------------------------------------------------- rotation refinement
+
+
+def _nearest_rotations_by_svd(A):
+    U, _, Vt = np.linalg.svd(A)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.ones((len(A), 3))
+    D[:, 2] = d
+    return np.einsum("nij,nj,njk->nik", U, D, Vt)
+
+
+def test_fit_rotations_is_the_svds_nearest_rotation_without_reflections():
+    from skeletor_core.deform.laplacian import fit_rotations
+
+    rng = np.random.default_rng(3)
+    n = 400
+    truth = Rotation.random(n, random_state=4)
+    # one-ring covariances: turned and stretched (singular values 0.5 .. 1.5), some
+    # flat (rank 2) and some reflected (det < 0)
+    frame = Rotation.random(n, random_state=5).as_matrix()
+    sing = rng.uniform(0.5, 1.5, size=(n, 3))
+    sing[:50, 2] = 1e-9
+    sing[50:100, 2] *= -0.2
+    stretch = np.einsum("nij,nj,nkj->nik", frame, sing, frame)
+    A = np.einsum("nij,njk->nik", truth.as_matrix(), stretch)
+    assert (np.linalg.det(A[50:100]) < 0).any()
+    start = truth * Rotation.from_rotvec(0.3 * rng.normal(size=(n, 3)) / np.sqrt(3))
+    q = fit_rotations(A, start.as_quat())
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0)
+    R = Rotation.from_quat(q).as_matrix()
+    assert np.all(np.linalg.det(R) > 0)
+    best = _nearest_rotations_by_svd(A)
+    err = np.abs(R - best).max(axis=(1, 2))
+    assert np.median(err[100:]) < 1e-9
+    assert np.median(err[:100]) < 1e-5  # flat or reflected: slower
+    assert np.quantile(err, 0.95) < 1e-4
+    # where the nearest rotation is nearly ambiguous, the fit is still nearly as close
+    gap = (np.einsum("nij,nij->n", best, A) - np.einsum("nij,nij->n", R, A))
+    assert np.all(gap <= 1e-5 * np.linalg.norm(A, axis=(1, 2)))
+    # a symmetric matrix (an unturned one-ring) from the identity gives it exactly
+    S = 0.5 * (stretch[100:110] + np.swapaxes(stretch[100:110], 1, 2))
+    q = fit_rotations(S, np.tile([0.0, 0.0, 0.0, 1.0], (10, 1)))
+    assert np.array_equal(q, np.tile([0.0, 0.0, 0.0, 1.0], (10, 1)))
+    with pytest.raises(ValueError, match="A must"):
+        fit_rotations(np.ones((3, 3)), np.ones((1, 4)))
+    with pytest.raises(ValueError, match="initial"):
+        fit_rotations(A, np.ones((n, 3)))
+
+
+def test_rotation_iterations_keep_rest_and_rigid_motions_exact(arm):
+    m, sk = arm.mesh, arm.skeleton
+    p = params_with(rotation_iterations=3)
+    d = LaplacianDeformer(m, sk, arm.weights, p)
+    d.select(arm.tip)
+    assert d._rigidity is not None and len(d.roi) > 100
+    rest = Pose.identity(sk.n_joints)
+    assert np.abs(d.deform(rest) - m.vertices).max() <= 1e-9 * m.scale
+    d.deform(drag(sk, None, arm.tip, bend_target(arm, 110)))
+    assert np.abs(d.deform(None) - m.vertices).max() <= 1e-9 * m.scale
+    # every joint turned alike, with the bent bone's factor still in place: rigid
+    R = np.broadcast_to(np.eye(3), (sk.n_joints, 3, 3)).copy()
+    R[0] = Rotation.from_rotvec([0.3, -0.7, 0.2]).as_matrix()
+    pose = Pose(R)
+    lbs = linear_blend_skinning(m.vertices, sk, arm.weights, pose)
+    assert np.abs(d.deform(pose) - lbs).max() <= 1e-9 * m.scale
+    assert d.n_factorizations == 1
+    with pytest.raises(ValueError, match="rotation_iterations"):
+        LaplacianDeformer(m, sk, arm.weights, params_with(rotation_iterations=-1))
+
+
+@pytest.mark.parametrize("angle", [90.0, 135.0])
+def test_rotation_iterations_keep_the_bent_tube_more_rigid(arm, angle):
+    """The ARAP refinement: no more self-intersections, edges near the elbow
+    stretched or squeezed less, less volume lost, and the factor reused."""
+    from skeletor_core.deform import edge_length_change
+
+    m, sk = arm.mesh, arm.skeleton
+    pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+    near = np.abs(m.vertices[:, 1]) < 0.3
+    e = m.edges
+    near_edges = e[near[e[:, 0]] & near[e[:, 1]]]
+    v0 = enclosed_volume(m.vertices, m.faces)
+    out = {}
+    for k in (0, 2):
+        d = LaplacianDeformer(m, sk, arm.weights, params_with(rotation_iterations=k))
+        d.select(arm.tip)
+        x = d.deform(pose)
+        assert d.n_factorizations == 1
+        out[k] = (count_self_intersections(x, m.faces),
+                  edge_length_change(m.vertices, x, near_edges).max(),
+                  abs(occupied_volume(x, m.faces) / v0 - 1))
+    (n0, edge0, vol0), (n2, edge2, vol2) = out[0], out[2]
+    assert n2 <= n0
+    assert edge2 < 0.85 * edge0
+    assert vol2 < 0.8 * vol0
