@@ -8,11 +8,13 @@ would), computes LBS and solves the factored system, for each solver backend
 installed.  A last row does the same on the bundled mannequin (about 10k
 vertices) with the rig the pipeline builds from its sketch session, at a knee.
 
-Run: ``python benchmarks/bench_deform.py`` (medians of repeated runs).
+Run: ``python benchmarks/bench_deform.py [--set rotation_iterations=1]
+[--backends cholmod]`` (medians of repeated runs).
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import os
 import sys
@@ -50,8 +52,29 @@ def median_time(fn, repeat):
     return float(np.median(times))
 
 
-def main():
-    backends = available_backends()
+def parse(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="change a deform parameter, e.g. --set rotation_iterations=1")
+    ap.add_argument("--backends", default="",
+                    help="comma-separated solver backends (default: every one installed)")
+    args = ap.parse_args(argv)
+    from skeletor_core.params import with_value
+
+    params = Params()
+    for item in args.set:
+        key, value = item.split("=", 1)
+        if value in ("true", "false"):
+            value = value == "true"
+        elif key not in ("laplacian", "rotation_weights", "solver"):
+            value = float(value)
+        params = with_value(params, "deform", key, value)
+    backends = [b for b in available_backends()
+                if not args.backends or b in args.backends.split(",")]
+    return params, backends
+
+
+def main(base, backends):
     print(f"solver backends installed: {', '.join(backends)}")
     print(f"{'mesh':>5} {'vertices':>8} {'ROI':>6} {'backend':>9} {'factor ms':>9} "
           f"{'frame ms':>8} {'LBS-only ms':>11}")
@@ -63,8 +86,7 @@ def main():
         lbs_ms = 1e3 * median_time(lambda rig=rig, sk=sk, t=targets[5]: linear_blend_skinning(
             rig.mesh.vertices, sk, rig.weights, drag(sk, None, rig.tip, t)), 10)
         for backend in backends:
-            p = Params()
-            p = dataclasses.replace(p, deform=dataclasses.replace(p.deform, solver=backend))
+            p = dataclasses.replace(base, deform=dataclasses.replace(base.deform, solver=backend))
             d = LaplacianDeformer(rig.mesh, sk, rig.weights, p)
             factor = median_time(lambda d=d, tip=rig.tip: d.select(tip), 3)
             d.deform(drag(sk, None, rig.tip, targets[0]))  # warm up
@@ -77,7 +99,7 @@ def main():
                   f"{1e3 * factor:>9.1f} {1e3 * np.median(frames):>8.1f} {lbs_ms:>11.1f}")
 
 
-def mannequin_row(backends):
+def mannequin_row(base, backends):
     """The bundled mannequin with the rig the pipeline builds from its session: a knee."""
     from skeletor_core.io import load_mesh, read_sketch
     from skeletor_core.pipeline import rig
@@ -97,8 +119,7 @@ def mannequin_row(backends):
     targets = [sk.positions[knee] + Rotation.from_rotvec([np.radians(a), 0, 0]).apply(d0)
                for a in np.linspace(10, 140, 25)]
     for backend in backends:
-        p = Params()
-        p = dataclasses.replace(p, deform=dataclasses.replace(p.deform, solver=backend))
+        p = dataclasses.replace(base, deform=dataclasses.replace(base.deform, solver=backend))
         d = LaplacianDeformer(mesh, sk, result.weights, p)
         factor = median_time(lambda d=d: d.select(tip), 3)
         d.deform(drag(sk, None, tip, targets[0]))
@@ -112,5 +133,6 @@ def mannequin_row(backends):
 
 
 if __name__ == "__main__":
-    main()
-    mannequin_row(available_backends())
+    params, backends = parse()
+    main(params, backends)
+    mannequin_row(params, backends)

@@ -12,7 +12,10 @@ plain LBS and for LBS with the Laplacian correction the script reports:
   closed components, in percent of their rest volume ("-" when none is closed);
 * ``edge%``: the largest relative edge-length change among the edges within
   ``NEAR`` local radii of the joint (the local radius is the median distance
-  of the vertices that blend across the joint to the joint).
+  of the vertices that blend across the joint to the joint);
+* ``move``: how far the Laplacian result moves any vertex from its LBS
+  position, in local radii (a correction of the bend needs about one; many
+  means a piece of the limb swung away).
 
 Goal: the Laplacian version has at most a fifth of LBS's intersecting pairs.
 
@@ -286,7 +289,8 @@ def main(argv=None):
         sources.append(pipeline_rigs(models))
     rows = []
     header = (f"{'model':<15} {'rig':<8} {'joint':<14} {'deg':>4} | {'LBS pairs':>9} "
-              f"{'dV%':>6} {'edge%':>6} | {'Lap pairs':>9} {'dV%':>6} {'edge%':>6} | {'ratio':>5}")
+              f"{'dV%':>6} {'edge%':>6} | {'Lap pairs':>9} {'dV%':>6} {'edge%':>6} {'move':>5} | "
+              f"{'ratio':>5}")
     print(header)
     print("-" * len(header))
     for source in sources:
@@ -329,12 +333,13 @@ def main(argv=None):
                     a = measure(mesh, lbs, rest_pairs, closed_faces, v0, near_edges, nf)
                     b = measure(mesh, lap, rest_pairs, closed_faces, v0, near_edges, nf)
                     ratio = b[0] / a[0] if a[0] else float("nan")
+                    move = float(np.linalg.norm(lap - lbs, axis=1).max()) / radius
                     fmt = (lambda v: f"{v:6.1f}" if isinstance(v, float) else f"{v:>6}")
                     if not args.quiet:
                         print(f"{name:<15} {kind:<8} {sk.names[joint][:14]:<14} {angle:>4.0f} | "
                               f"{a[0]:>9} {fmt(a[1])} {a[2]:6.1f} | {b[0]:>9} {fmt(b[1])} "
-                              f"{b[2]:6.1f} | {ratio:5.2f}")
-                    rows.append((kind, a[0], b[0], a[3], b[3]))
+                              f"{b[2]:6.1f} {move:5.1f} | {ratio:5.2f}")
+                    rows.append((kind, a[0], b[0], a[3], b[3], move, a[1], b[1]))
     for kind in sorted({r[0] for r in rows}):
         tot_a = sum(r[1] for r in rows if r[0] == kind)
         tot_b = sum(r[2] for r in rows if r[0] == kind)
@@ -342,6 +347,14 @@ def main(argv=None):
         n = sum(1 for r in rows if r[0] == kind)
         print(f"{kind}: total pairs LBS {tot_a}, Laplacian {tot_b} "
               f"(ratio {tot_b / max(tot_a, 1):.2f}); goal (<= 1/5 of LBS) met in {n_ok}/{n} bends")
+        dv = np.array([(r[6], r[7]) for r in rows if r[0] == kind and r[7] != "-"])
+        if len(dv):
+            print(f"{kind}: dV% LBS {dv[:, 0].min():.1f}..{dv[:, 0].max():.1f} (median |dV| "
+                  f"{np.median(np.abs(dv[:, 0])):.2f}), Laplacian {dv[:, 1].min():.1f}.."
+                  f"{dv[:, 1].max():.1f} (median |dV| {np.median(np.abs(dv[:, 1])):.2f})")
+        mv = np.array([r[5] for r in rows if r[0] == kind])
+        print(f"{kind}: Laplacian's largest move from LBS: median {np.median(mv):.1f}, "
+              f"max {mv.max():.1f} local radii; over 3 radii in {int((mv > 3).sum())}/{n} bends")
         in_a = sum(r[3] for r in rows if r[0] == kind)
         in_b = sum(r[4] for r in rows if r[0] == kind)
         print(f"{kind}: pairs within one connected component: LBS {in_a}, Laplacian {in_b} "
