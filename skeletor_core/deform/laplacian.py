@@ -388,6 +388,28 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     return v + q[:, 3:4] * t + np.cross(u, t)
 
 
+def _horn_matrix() -> np.ndarray:
+    """(9, 16): Horn's symmetric 4x4 matrix (``(x, y, z, w)`` order) of a 3x3
+    matrix ``A`` as ``A.ravel() @ this``, with ``S = A^T`` (rest times current)."""
+    # entries of N as signed sums of S_ab; A_ab = S_ba
+    terms = {(3, 3): ((0, 0, 1), (1, 1, 1), (2, 2, 1)),
+             (3, 0): ((1, 2, 1), (2, 1, -1)), (3, 1): ((2, 0, 1), (0, 2, -1)),
+             (3, 2): ((0, 1, 1), (1, 0, -1)),
+             (0, 0): ((0, 0, 1), (1, 1, -1), (2, 2, -1)), (0, 1): ((0, 1, 1), (1, 0, 1)),
+             (0, 2): ((2, 0, 1), (0, 2, 1)), (1, 1): ((0, 0, -1), (1, 1, 1), (2, 2, -1)),
+             (1, 2): ((1, 2, 1), (2, 1, 1)), (2, 2): ((0, 0, -1), (1, 1, -1), (2, 2, 1))}
+    P = np.zeros((9, 16))
+    for (r, c), entries in terms.items():
+        for a, b, sign in entries:
+            P[3 * b + a, 4 * r + c] += sign
+            if r != c:
+                P[3 * b + a, 4 * c + r] += sign
+    return P
+
+
+_HORN = _horn_matrix()
+
+
 def fit_rotations(A, initial, squarings: int = POLAR_SQUARINGS) -> np.ndarray:
     """The rotation nearest each 3x3 matrix: ``argmax_R tr(R^T A_i)``, ``det R = +1``.
 
@@ -425,30 +447,15 @@ def fit_rotations(A, initial, squarings: int = POLAR_SQUARINGS) -> np.ndarray:
         raise ValueError(f"A must have shape (N, 3, 3), got {A.shape}")
     if q.shape != (len(A), 4):
         raise ValueError(f"initial must have shape ({len(A)}, 4), got {q.shape}")
-    # S_ab = sum rest_a current_b; N in the (x, y, z, w) order
-    S = np.swapaxes(A, 1, 2)
-    sxx, sxy, sxz = S[:, 0, 0], S[:, 0, 1], S[:, 0, 2]
-    syx, syy, syz = S[:, 1, 0], S[:, 1, 1], S[:, 1, 2]
-    szx, szy, szz = S[:, 2, 0], S[:, 2, 1], S[:, 2, 2]
-    M = np.empty((len(A), 4, 4))
-    M[:, 3, 3] = sxx + syy + szz
-    M[:, 3, 0] = M[:, 0, 3] = syz - szy
-    M[:, 3, 1] = M[:, 1, 3] = szx - sxz
-    M[:, 3, 2] = M[:, 2, 3] = sxy - syx
-    M[:, 0, 0] = sxx - syy - szz
-    M[:, 0, 1] = M[:, 1, 0] = sxy + syx
-    M[:, 0, 2] = M[:, 2, 0] = szx + sxz
-    M[:, 1, 1] = -sxx + syy - szz
-    M[:, 1, 2] = M[:, 2, 1] = syz + szy
-    M[:, 2, 2] = -sxx - syy + szz
+    M = (A.reshape(len(A), 9) @ _HORN).reshape(len(A), 4, 4)
     c = np.sqrt(3.0 * np.einsum("nij,nij->n", A, A))
     zero = c <= 0
     M /= np.where(zero, 1.0, c)[:, None, None]
-    diag = (slice(None), [0, 1, 2, 3], [0, 1, 2, 3])
-    M[diag] += 1.0
+    M[:, [0, 1, 2, 3], [0, 1, 2, 3]] += 1.0
+    # the eigenvalues of M lie in [0, 2] and the largest is at least 1: its
+    # powers neither overflow nor lose the leading direction
     for _ in range(int(squarings)):
         M = np.matmul(M, M)
-        M /= M[diag].sum(axis=1)[:, None, None]
     out = np.einsum("nij,nj->ni", M, q)
     norm = np.linalg.norm(out, axis=1, keepdims=True)
     bad = zero | (norm[:, 0] <= 1e-300)
@@ -714,14 +721,10 @@ class LaplacianDeformer:
         w = np.maximum(lw, 0.0)
         flat = np.bincount(i, w, minlength=len(idx))[i] <= 0
         w[flat] = 1.0
-        e = np.arange(len(i))
-        fit = sparse.csr_matrix((w, (i, e)), shape=(len(idx), len(i)))
         concave = np.zeros(len(idx), dtype=bool)
         concave[i[lw < 0]] = True
         cw = np.where(concave[i], 0.0, 0.5 * lw)
         keep = cw != 0
-        correction = sparse.csr_matrix((cw[keep], (i[keep], np.arange(keep.sum()))),
-                                       shape=(len(idx), int(keep.sum())))
         pos = np.full(self.mesh.n_vertices, -1, dtype=np.int64)
         pos[idx] = np.arange(len(idx))
         jp = pos[j]
@@ -729,29 +732,56 @@ class LaplacianDeformer:
         # its rotation is taken as the vertex's own (no correction from that edge)
         jp = np.where(jp >= 0, jp, i)
         rest = self.mesh.vertices[idx[i]] - self.mesh.vertices[j]
-        return {"i": idx[i], "j": j, "fit": fit, "rest": rest, "correction": correction,
-                "ip": i[keep], "jp": jp[keep], "rest_c": rest[keep]}
+        # sum_j c_ij R_j e_ij as one product: entry (i, 3 j + b) = c_ij e_ij[b] times
+        # the stacked rotations' rows (3 j + b, a) = R_j[a, b]
+        n = len(idx)
+        ik, jk, ck, ek = i[keep], jp[keep], cw[keep], rest[keep]
+        turned = sparse.csr_matrix(
+            ((ck[:, None] * ek).ravel(), (np.repeat(ik, 3), (3 * jk[:, None] + np.arange(3)).ravel())),
+            shape=(n, 3 * n))
+        identity = np.tile(np.eye(3), (n, 1))
+        # the local step's covariances sum_j w_ij (x_i - x_j)(v_i - v_j)^T, expanded as
+        # d_i x_i v_i^T - x_i (W v)_i^T - (W x)_i v_i^T + (W (x v^T))_i over the
+        # vertices the one-rings reach, coordinates taken about the support's centroid
+        reach, col = np.unique(np.concatenate([idx, j]), return_inverse=True)
+        W = sparse.csr_matrix((w, (i, col[len(idx):])), shape=(n, len(reach)))
+        own_col = col[:len(idx)]
+        centre = self.mesh.vertices[idx].mean(axis=0)
+        v = self.mesh.vertices[reach] - centre
+        cov = {"reach": reach, "W": W, "own": own_col, "degree": np.asarray(W.sum(axis=1)),
+               "v": v, "Wv": W @ v, "vi": v[own_col]}
+        return {"cov": cov, "turned": turned,
+                # sum_j c_ij e_ij, by the same product (so that it is exact at rest)
+                "own": turned @ identity}
 
     def _local_rotations(self, x, q):
         """The local step: each support vertex's rotation that best turns its rest
         one-ring edges into those of ``x`` (weighted least squares), from ``q``.
 
         Returns (len(idx), 4) quaternions."""
-        r = self._rigidity
-        e = x[r["i"]] - x[r["j"]]
-        outer = (e[:, :, None] * r["rest"][:, None, :]).reshape(len(e), 9)
-        A = (r["fit"] @ outer).reshape(-1, 3, 3)
+        c = self._rigidity["cov"]
+        xr = x[c["reach"]]
+        xr -= xr[c["own"]].mean(axis=0)
+        v = c["v"]
+        xv = (xr[:, :, None] * v[:, None, :]).reshape(len(xr), 9)
+        mixed = (xr[c["own"]][:, :, None] * c["Wv"][:, None, :]
+                 + (c["W"] @ xr)[:, :, None] * c["vi"][:, None, :])
+        # (an unmoved one-ring gives an exactly symmetric A: the mixed terms are then
+        # a matrix plus its transpose)
+        A = (c["degree"] * xv[c["own"]] + c["W"] @ xv).reshape(-1, 3, 3) - mixed
         return fit_rotations(A, q)
 
     def _arap_targets(self, q):
         """The global step's targets for the rotations ``q`` ((len(idx), 4)):
-        ``R_i delta_i + sum_j c_ij (R_j - R_i) e_ij`` (see :meth:`_rigidity_setup`)."""
+        ``R_i delta_i + sum_j c_ij R_j e_ij - R_i sum_j c_ij e_ij`` (see
+        :meth:`_rigidity_setup`)."""
         r = self._rigidity
+        n = len(self._idx)
+        R = Rotation.from_quat(q).as_matrix()
+        R[np.all(q == (0.0, 0.0, 0.0, 1.0), axis=1)] = np.eye(3)
         delta = rotate_vectors(q[self._rot_index], self._delta)
-        if len(r["ip"]):
-            e = r["rest_c"]
-            diff = rotate_vectors(q[r["jp"]], e) - rotate_vectors(q[r["ip"]], e)
-            delta[:len(self._idx)] += r["correction"] @ diff
+        delta[:n] += r["turned"] @ np.swapaxes(R, 1, 2).reshape(3 * n, 3)
+        delta[:n] -= rotate_vectors(q, r["own"])
         return delta
 
     def _glue_rows(self, idx):
