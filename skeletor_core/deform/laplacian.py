@@ -58,10 +58,13 @@ Here:
   rotation, which needs no SVD and has no reflections); the global step
   solves again for the ARAP targets ``sum_j w_ij (R_i + R_j) / 2 (v_i - v_j)``
   (the rotated coordinate plus the part where neighbouring rotations differ,
-  that part left out at vertices whose one-ring has a negative cotangent
-  weight: there the ARAP energy is not convex and the iteration runs away on
-  remeshed characters).  It keeps the bend's edges and volume closer to rest
-  on well-shaped meshes; each iteration costs one more solve.
+  that part left out at vertices with strongly negative cotangent weights:
+  there the ARAP energy is far from convex and the iteration runs away on
+  remeshed characters).  It keeps the bend's edges and volume closer to rest;
+  each iteration costs one more solve and a rotation fit (about 9 ms at 20k
+  vertices), and on low-poly characters whose ROI holds a whole limb end
+  more iterations let that piece swing away from LBS, so one is the most
+  useful.
 * **Volume** (``params.deform.preserve_volume``, off by default): the thesis notes (2.6.3)
   that Laplacian deformation does not keep volume; rebuilding a bend from
   its differential coordinates with the rigid limbs fixed rounds the corner
@@ -103,6 +106,13 @@ GLUE = 3.0
 #: from the previous rotation (within 1e-10 of the SVD's in the median on random
 #: stretched rotations started 0.3 rad away, 1e-5 at the 95th percentile)
 POLAR_SQUARINGS = 5
+#: the rotation refinement leaves the neighbour-rotation part of the ARAP target
+#: out at vertices whose negative cotangent weights add up to more than this
+#: fraction of their positive ones: there the ARAP energy is far from convex and
+#: the iteration runs away (remeshed RigNet characters have rows up to 0.5; a
+#: jittered tube, whose mildly obtuse triangles need the full target at 135
+#: degrees, stays under 0.1)
+NEGATIVE_WEIGHT = 0.2
 
 __all__ = [
     "vertex_adjacency",
@@ -423,7 +433,7 @@ def fit_rotations(A, initial, squarings: int = POLAR_SQUARINGS) -> np.ndarray:
     ``initial`` (the blended LBS rotation or the previous fit, so near the
     answer): ``M`` is squared ``squarings`` times and applied once, i.e.
     ``2**squarings`` power steps for a few batched 4x4 products.  NumPy's
-    batched SVD takes about 2-3 ms per thousand matrices, twenty times more.
+    batched SVD takes about 2-3 ms per thousand matrices, ten times more.
     A symmetric ``A`` (a one-ring that has not turned) with the identity as
     start gives the identity (``M`` has exact zeros between the real and the
     vector part).
@@ -710,9 +720,9 @@ class LaplacianDeformer:
         ``sum_j -L_ij (R_i + R_j) / 2 e_ij``, written as the rotated
         coordinate plus the correction ``sum_j -L_ij (R_j - R_i) / 2 e_ij`` so
         that equal rotations give it exactly; the correction is left out at
-        vertices with a negative weight in their row, where the ARAP energy is
-        not convex and the iteration runs away on poorly shaped (remeshed)
-        characters.
+        vertices whose negative weights outweigh ``NEGATIVE_WEIGHT`` times
+        their positive ones, where the ARAP energy is far from convex and the
+        iteration runs away on poorly shaped (remeshed) characters.
         """
         rows = self._L[idx].tocoo()
         off = rows.col != idx[rows.row]
@@ -721,8 +731,9 @@ class LaplacianDeformer:
         w = np.maximum(lw, 0.0)
         flat = np.bincount(i, w, minlength=len(idx))[i] <= 0
         w[flat] = 1.0
-        concave = np.zeros(len(idx), dtype=bool)
-        concave[i[lw < 0]] = True
+        negative = np.bincount(i, np.maximum(-lw, 0.0), minlength=len(idx))
+        positive = np.bincount(i, np.maximum(lw, 0.0), minlength=len(idx))
+        concave = negative > NEGATIVE_WEIGHT * positive
         cw = np.where(concave[i], 0.0, 0.5 * lw)
         keep = cw != 0
         pos = np.full(self.mesh.n_vertices, -1, dtype=np.int64)
@@ -736,9 +747,9 @@ class LaplacianDeformer:
         # the stacked rotations' rows (3 j + b, a) = R_j[a, b]
         n = len(idx)
         ik, jk, ck, ek = i[keep], jp[keep], cw[keep], rest[keep]
-        turned = sparse.csr_matrix(
-            ((ck[:, None] * ek).ravel(), (np.repeat(ik, 3), (3 * jk[:, None] + np.arange(3)).ravel())),
-            shape=(n, 3 * n))
+        cols = (3 * jk[:, None] + np.arange(3)).ravel()
+        turned = sparse.csr_matrix(((ck[:, None] * ek).ravel(), (np.repeat(ik, 3), cols)),
+                                   shape=(n, 3 * n))
         identity = np.tile(np.eye(3), (n, 1))
         # the local step's covariances sum_j w_ij (x_i - x_j)(v_i - v_j)^T, expanded as
         # d_i x_i v_i^T - x_i (W v)_i^T - (W x)_i v_i^T + (W (x v^T))_i over the

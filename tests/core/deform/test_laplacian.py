@@ -413,3 +413,29 @@ def test_rotation_iterations_keep_the_bent_tube_more_rigid(arm, angle):
     assert n2 <= n0
     assert edge2 < 0.85 * edge0
     assert vol2 < 0.8 * vol0
+
+
+def test_rotation_iterations_on_a_tube_with_obtuse_triangles():
+    """Rings jittered along the axis make obtuse triangles (negative cotangent
+    weights); the refinement must still help there, not fold the elbow."""
+    from .conftest import tube_rig
+
+    base = tube_rig().mesh
+    v = base.vertices.copy()
+    e = base.edges
+    h = np.median(np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1))
+    side = np.abs(v[:, 1]) < 0.95
+    v[side, 1] += np.random.default_rng(0).uniform(-0.45, 0.45, side.sum()) * h
+    mesh = Mesh(v, base.faces)
+    assert (cotangent_laplacian(v, mesh.faces).data > 1e-12).sum() > 0.1 * len(e)
+    rig = tube_rig(mesh=mesh)
+    pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, 135))
+    v0 = enclosed_volume(v, mesh.faces)
+    out = {}
+    for k in (0, 2):
+        x = deform_mesh(mesh, rig.skeleton, rig.weights, pose,
+                        params=params_with(rotation_iterations=k))
+        out[k] = (count_self_intersections(x, mesh.faces),
+                  abs(occupied_volume(x, mesh.faces) / v0 - 1))
+    assert out[2][0] <= out[0][0]
+    assert out[2][1] < 0.8 * out[0][1]
