@@ -5,6 +5,11 @@
     skeletor-rig MESH --sketch SKETCH.json --report REPORT.json [--preview R.png]
                  [--pose POSE.json --posed OUT.obj [--deform lbs|laplacian]]
                  [--out OUT.glb [--animate] [--articulation-only] [--part-colours]]
+                 [--set GROUP.NAME=VALUE ...]
+
+``--set`` changes one parameter of :mod:`skeletor_core.params` (for example
+``--set topology.split_angle_deg=120`` or ``--set deform.rotation_iterations=1``);
+``--set list`` prints them all with their defaults and thesis sections.
 
 Exit status 0 on success, 2 with a one-line message on bad input, 1 on an
 unexpected internal error (with the traceback, to report it).
@@ -44,10 +49,63 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --out: export articulation joints only (node weights merged)")
     p.add_argument("--part-colours", action="store_true",
                    help="with --out: colour vertices by part (COLOR_0)")
+    p.add_argument("--set", action="append", default=[], metavar="GROUP.NAME=VALUE",
+                   dest="settings",
+                   help="change a parameter (repeatable); '--set list' prints them all")
     return p
 
 
+_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
+
+
+def parse_settings(settings) -> "Params":
+    """:class:`~skeletor_core.params.Params` with each ``GROUP.NAME=VALUE`` applied."""
+    from dataclasses import fields
+
+    from .params import Params, with_value
+
+    params = Params()
+    for item in settings:
+        key, sep, text = item.partition("=")
+        group, dot, name = key.strip().partition(".")
+        if not sep or not dot or not group or not name:
+            raise SkeletorError(f"--set {item!r}: write GROUP.NAME=VALUE, e.g. "
+                                "topology.split_angle_deg=120 ('--set list' shows them)")
+        sub = getattr(params, group, None)
+        spec = {f.name: f for f in fields(sub)} if sub is not None and group in {
+            f.name for f in fields(params)} else {}
+        if name not in spec:
+            raise SkeletorError(f"--set {item!r}: unknown parameter {group}.{name} "
+                                "('--set list' shows them)")
+        default, text = spec[name].default, text.strip()
+        try:
+            if isinstance(default, bool):
+                if text.lower() not in _TRUE + _FALSE:
+                    raise ValueError(f"{group}.{name} is true or false, got {text!r}")
+                value = text.lower() in _TRUE
+            elif isinstance(default, tuple):
+                value = tuple(float(x) for x in text.split(","))
+            else:
+                value = text
+            params = with_value(params, group, name, value)
+        except ValueError as exc:
+            raise SkeletorError(f"--set {item!r}: {exc}") from None
+    return params
+
+
+def _print_params() -> None:
+    from .params import describe
+
+    for row in describe():
+        where = f"§{row['section']}" if row.get("section") else ""
+        print(f"{row['group']}.{row['name']} = {row['default']!r}  {where}")
+
+
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--set=list" in argv or any(a == "--set" and b == "list" for a, b in zip(argv, argv[1:])):
+        _print_params()
+        return 0
     args = build_parser().parse_args(argv)
     try:
         run(args)
@@ -66,6 +124,8 @@ def run(args) -> dict:
     from .io.report import build_report, write_report
     from .pipeline import rig
 
+    params = parse_settings(getattr(args, "settings", []) or [])
+
     if (args.posed or args.animate) and not args.pose:
         raise SkeletorError("--posed and --animate need --pose POSE.json")
     if args.posed and args.until != "skinning":
@@ -76,7 +136,7 @@ def run(args) -> dict:
     loaded = load_mesh_detailed(args.mesh)
     t_load = time.perf_counter() - t0
     session = read_sketch(args.sketch)
-    result = rig(loaded.mesh, session, until=args.until)
+    result = rig(loaded.mesh, session, params=params, until=args.until)
     extra = {"load": t_load}
 
     drags = None
@@ -92,7 +152,8 @@ def run(args) -> dict:
         from .io import save_mesh
 
         t = time.perf_counter()
-        posed = deform_mesh(loaded.mesh, result.skeleton, result.weights, pose, method=args.deform)
+        posed = deform_mesh(loaded.mesh, result.skeleton, result.weights, pose,
+                            method=args.deform, params=params)
         save_mesh(args.posed, loaded.mesh, posed)
         extra["pose"] = time.perf_counter() - t
     if args.out:

@@ -15,6 +15,7 @@ from skeletor_core.deform import (
     select_bone,
 )
 from skeletor_core.io import write_pose
+from skeletor_core.params import Params, with_value
 
 from ...conftest import RESOURCES, ROOT
 
@@ -95,11 +96,13 @@ def test_skeletor_rig_writes_the_posed_mesh(mannequin_rig, tmp_path):
     pose_path = tmp_path / "bend.pose.json"
     write_pose(pose_path, [(tip, bend_target(sk, root, tip, 90))])
     outs = {}
-    for method in ("lbs", "laplacian"):
+    for method, extra in (("lbs", []), ("laplacian", []),
+                          ("arap", ["--set", "deform.rotation_iterations=1"])):
         out = tmp_path / f"posed_{method}.obj"
         cmd = [sys.executable, "-m", "skeletor_core.cli", str(RESOURCES / "mannequin.obj"),
                "--sketch", str(RESOURCES / "mannequin.sketch.json"), "--pose", str(pose_path),
-               "--posed", str(out), "--deform", method]
+               "--posed", str(out), "--deform", "lbs" if method == "lbs" else "laplacian",
+               *extra]
         done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stderr
         outs[method] = read_obj(out)
@@ -109,6 +112,11 @@ def test_skeletor_rig_writes_the_posed_mesh(mannequin_rig, tmp_path):
     pose = drag(sk, None, tip, bend_target(sk, root, tip, 90))
     want = deform_mesh(r.mesh, sk, r.weights, pose)
     assert np.abs(outs["laplacian"][0] - want).max() <= 1e-6 * r.mesh.scale
+    # --set reaches the deformation: one rotation refinement gives its own result
+    want_arap = deform_mesh(r.mesh, sk, r.weights, pose,
+                            params=with_value(Params(), "deform", "rotation_iterations", 1))
+    assert np.abs(outs["arap"][0] - want_arap).max() <= 1e-6 * r.mesh.scale
+    assert np.abs(want_arap - want).max() > 1e-4 * r.mesh.scale
     want_lbs = linear_blend_skinning(r.mesh.vertices, sk, r.weights, pose)
     assert np.abs(outs["lbs"][0] - want_lbs).max() <= 1e-6 * r.mesh.scale
     # the pose moved the limb and nothing far from it

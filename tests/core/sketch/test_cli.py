@@ -62,3 +62,37 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip()
         assert err.startswith("skeletor-rig:") and len(err.splitlines()) == 1, err
+
+
+def test_set_changes_a_thesis_parameter(tmp_path, capsys):
+    """``--set topology.split_angle_deg=175`` splits the strokes at every slight bend
+    (4.3), so the mannequin's ten strokes give more reference bones."""
+    counts = {}
+    for value in ("100", "175"):
+        report = tmp_path / f"r{value}.json"
+        assert main([str(MESH), "--sketch", str(SKETCH), "--report", str(report), "--until",
+                     "sketch", "--set", f"topology.split_angle_deg={value}"]) == 0
+        counts[value] = len(json.loads(report.read_text())["reference_bones"])
+    assert counts["100"] == 10 and counts["175"] > 15
+    assert main(["--set", "list"]) == 0
+    listed = capsys.readouterr().out
+    assert "topology.split_angle_deg = 100.0  §4.3" in listed
+    assert "deform.rotation_iterations = 0" in listed
+
+
+def test_set_rejects_what_it_cannot_apply_by_name(capsys):
+    cases = {
+        "topology.split_angle=120": "unknown parameter topology.split_angle",
+        "topology.split_angle_deg": "GROUP.NAME=VALUE",
+        "nogroup.x=1": "unknown parameter nogroup.x",
+        "split_angle_deg=120": "GROUP.NAME=VALUE",
+        "topology.split_angle_deg=wide": "could not convert",
+        "deform.preserve_volume=maybe": "true or false",
+        "segmentation.metric=9.9.9": "segmentation.metric must be one of",
+    }
+    for setting, message in cases.items():
+        assert main([str(MESH), "--sketch", str(SKETCH), "--until", "sketch",
+                     "--set", setting]) == 2, setting
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("skeletor-rig: --set") and message in err, err
+        assert len(err.splitlines()) == 1
