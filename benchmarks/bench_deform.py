@@ -31,7 +31,6 @@ ROOT_PATH = Path(ROOT)
 from skeletor_core import shapes  # noqa: E402
 from skeletor_core.deform import LaplacianDeformer, drag, linear_blend_skinning  # noqa: E402
 from skeletor_core.deform.solvers import available_backends  # noqa: E402
-from skeletor_core.params import Params  # noqa: E402
 from tests.core.deform.conftest import bend_target, tube_rig  # noqa: E402
 
 SIZES = {"5k": (48, 0.02), "20k": (96, 0.01), "80k": (192, 0.005)}
@@ -59,16 +58,11 @@ def parse(argv=None):
     ap.add_argument("--backends", default="",
                     help="comma-separated solver backends (default: every one installed)")
     args = ap.parse_args(argv)
-    from skeletor_core.params import with_value
+    from skeletor_core.cli import parse_settings
 
-    params = Params()
-    for item in args.set:
-        key, value = item.split("=", 1)
-        if value in ("true", "false"):
-            value = value == "true"
-        elif key not in ("laplacian", "rotation_weights", "solver"):
-            value = float(value)
-        params = with_value(params, "deform", key, value)
+    # NAME=VALUE of the deform group, parsed as skeletor-rig --set parses it
+    params = parse_settings([s if "." in s.split("=", 1)[0] else f"deform.{s}"
+                             for s in args.set])
     backends = [b for b in available_backends()
                 if not args.backends or b in args.backends.split(",")]
     return params, backends

@@ -269,18 +269,11 @@ def main(argv=None):
     ap.add_argument("--near-only", action="store_true",
                     help="count only pairs with a triangle near the bent joint")
     args = ap.parse_args(argv)
-    from skeletor_core.params import Params, with_value
+    from skeletor_core.cli import parse_settings
 
-    params = Params()
-    for item in args.set:
-        key, value = item.split("=", 1)
-        if value in ("true", "false"):
-            value = value == "true"
-        elif key in ("laplacian", "rotation_weights", "solver"):
-            pass
-        else:
-            value = float(value)
-        params = with_value(params, "deform", key, value)
+    # NAME=VALUE of the deform group, parsed as skeletor-rig --set parses it
+    params = parse_settings([s if "." in s.split("=", 1)[0] else f"deform.{s}"
+                             for s in args.set])
     models = set(filter(None, args.models.split(",")))
     sources = []
     if "artist" in args.rigs:
