@@ -239,17 +239,7 @@ def _split_cycle(mesh: Mesh, p: int, verts: list, others: list) -> list:
     s = next(i for i in range(m) if others[i] != others[i - 1])
     verts = verts[s:] + verts[:s]
     others = others[s:] + others[:s]
-    verts = verts + [verts[0]]
-    out = []
-    i = 0
-    while i < m:
-        j = i
-        while j + 1 < m and others[j + 1] == others[i]:
-            j += 1
-        if _keep(p, others[i]):
-            out.append(_make(mesh, p, others[i], verts[i:j + 2], False))
-        i = j + 1
-    return out
+    return _split_chain(mesh, p, verts + [verts[0]], others)
 
 
 def _split_chain(mesh: Mesh, p: int, verts: list, others: list) -> list:

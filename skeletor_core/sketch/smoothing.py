@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._validate import check_polyline
+
 __all__ = ["smooth_polyline", "polyline_angles"]
 
 
@@ -82,13 +84,7 @@ def smooth_polyline(points, angle_deg: float = 160.0, step: float = 0.5,
     (N, D) float64
         The smoothed polyline (a new array).
     """
-    p = np.array(points, dtype=np.float64)
-    if p.ndim != 2:
-        raise ValueError(f"points must have shape (N, D), got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("points must be finite (found NaN or infinity)")
-    if not 0 < angle_deg <= 180:
-        raise ValueError(f"angle_deg must be in (0, 180], got {angle_deg}")
+    p = check_polyline(points, angle_deg)
     if not 0 < step <= 1:
         raise ValueError(f"step must be in (0, 1], got {step}")
     if not distance >= 0:

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._validate import check_polyline
+
 __all__ = ["douglas_peucker_split", "split_polyline"]
 
 
@@ -44,13 +46,7 @@ def douglas_peucker_split(points, angle_deg: float = 100.0,
         neighbouring pieces share their split point.  ``[(0, N-1)]`` when
         nothing splits.
     """
-    p = np.asarray(points, dtype=np.float64)
-    if p.ndim != 2:
-        raise ValueError(f"points must have shape (N, D), got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("points must be finite (found NaN or infinity)")
-    if not 0 < angle_deg <= 180:
-        raise ValueError(f"angle_deg must be in (0, 180], got {angle_deg}")
+    p = check_polyline(points, angle_deg)
     if not 0 <= min_piece_fraction < 0.5:
         raise ValueError(f"min_piece_fraction must be in [0, 0.5), got {min_piece_fraction}")
     n = len(p)
