@@ -194,17 +194,3 @@ def chroma_distance(pixels, rgb) -> np.ndarray:
     n = np.linalg.norm(p, axis=1, keepdims=True)
     pn = np.divide(p, n, out=np.zeros_like(p), where=n > 20.0)  # too dark: no hue
     return np.linalg.norm(pn - c / np.linalg.norm(c), axis=1) + (n[:, 0] <= 20.0) * 10.0
-
-
-def require_stage(module: str, *names: str):
-    """Skip, saying why, while a core stage the test drives has not landed on this branch."""
-    import importlib
-
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as exc:
-        pytest.skip(f"{module} is not available yet ({exc})")
-    missing = [n for n in names if not hasattr(mod, n)]
-    if missing:
-        pytest.skip(f"{module} does not provide {', '.join(missing)} yet (its stage has not "
-                    "landed on this branch)")

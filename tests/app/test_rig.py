@@ -20,7 +20,6 @@ from tests.app.conftest import (
     MANNEQUIN_SESSION,
     chroma_distance,
     colour_near,
-    require_stage,
     settle,
     to_widget,
 )
@@ -29,16 +28,10 @@ from tests.conftest import ROOT
 pytestmark = pytest.mark.gui
 
 
-def require_rig_stages():
-    require_stage("skeletor_core.segmentation", "segment")
-    require_stage("skeletor_core.skeleton", "extract_skeleton")
-    require_stage("skeletor_core.skinning", "skin")
-
 
 @pytest.fixture
 def built(make_studio, qtbot):
     """The mannequin with its 10-stroke session, rig built in the worker thread."""
-    require_rig_stages()
     w = make_studio(sketch=str(MANNEQUIN_SESSION))
     assert w.controller.wait_for_build(120000)
     settle(qtbot)
@@ -58,7 +51,6 @@ def part_colours_seen(img, count: int, min_pixels: int = 150) -> int:
 
 
 def test_build_runs_in_a_worker_and_shows_parts_bones_and_joints(make_studio, qtbot):
-    require_rig_stages()
     w = make_studio()
     c = w.controller
     c.set_auto_update(False)
@@ -121,7 +113,6 @@ def forearm_tip(window) -> int:
 
 
 def test_pose_drag_moves_that_limb_only_and_reset_restores(built, qtbot):
-    require_stage("skeletor_core.deform", "drag", "LaplacianDeformer", "posed_joints")
     w = built
     c = w.controller
     vp = w.viewport
@@ -179,7 +170,6 @@ def test_pose_drag_moves_that_limb_only_and_reset_restores(built, qtbot):
 
 
 def test_laplacian_toggle_changes_the_deformation_near_the_joint(built, qtbot):
-    require_stage("skeletor_core.deform", "drag", "LaplacianDeformer")
     w = built
     c = w.controller
     tip = forearm_tip(w)
@@ -202,7 +192,6 @@ def test_laplacian_toggle_changes_the_deformation_near_the_joint(built, qtbot):
 
 def test_session_saved_by_the_app_replays_with_skeletor_rig(make_studio, qtbot, tmp_path):
     """Strokes drawn in the app, saved, replayed headless: the same skeleton."""
-    require_rig_stages()
     from tests.app.conftest import draw_stroke, limb_pixels
 
     w = make_studio()
@@ -231,16 +220,13 @@ def test_session_saved_by_the_app_replays_with_skeletor_rig(make_studio, qtbot, 
 
 
 def _validator():
-    try:
-        from tests.gltf_validator import problems, require_validator, validate
-    except ImportError:
-        pytest.skip("the glTF validator check (tests/gltf_validator.py) has not landed yet")
+    from tests.gltf_validator import problems, require_validator, validate
+
     require_validator()
     return problems, validate
 
 
 def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
-    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
     problems, validate = _validator()
     w = built
     plain = tmp_path / "rig.glb"
@@ -261,7 +247,6 @@ def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
 
 def test_a_rigged_glb_opened_again_shows_its_parts(built, make_studio, qtbot, tmp_path):
     """``skeletor-studio rig.glb``: the mesh comes back coloured by part, like the fresh rig."""
-    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
     layers = ("bones", "joints", "sketched_bones", "reference_bones", "strokes")
     w = built
     seg = w.controller.session.rig.segmentation
@@ -299,8 +284,6 @@ def test_a_rigged_glb_opened_again_shows_its_parts(built, make_studio, qtbot, tm
 
 
 def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path):
-    require_stage("skeletor_core.io.gltf", "export_glb", "import_glb")
-    require_stage("skeletor_core.deform", "drag", "LaplacianDeformer", "posed_joints")
     problems, validate = _validator()
     w = built
     c = w.controller
@@ -333,7 +316,6 @@ def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path)
 
 
 def test_the_rig_follows_each_stroke_when_asked(make_studio, qtbot):
-    require_rig_stages()
     from tests.app.conftest import draw_stroke, limb_pixels
 
     w = make_studio()
@@ -352,7 +334,6 @@ def test_the_rig_follows_each_stroke_when_asked(make_studio, qtbot):
 
 
 def test_reset_bone_on_the_highlighted_bone(built, qtbot):
-    require_stage("skeletor_core.deform", "drag", "reset_bone")
     w = built
     c = w.controller
     tip = forearm_tip(w)
@@ -374,7 +355,6 @@ def test_reset_bone_on_the_highlighted_bone(built, qtbot):
 
 
 def test_drop_a_sketch_session_opens_it_with_its_mesh(studio, qtbot):
-    require_rig_stages()
     from PySide6.QtCore import QMimeData, QPointF, QUrl
     from PySide6.QtGui import QDropEvent
 

@@ -16,14 +16,6 @@ from skeletor_core.sketch import analyse_sketch
 from skeletor_core.types import Segmentation, Skeleton, SketchSession, SkinWeights, Stroke
 
 
-def require_stage(module: str, *names: str):
-    """Skip, saying why, while the stage a test drives has not landed on this branch."""
-    mod = pytest.importorskip(module)
-    missing = [n for n in names if not hasattr(mod, n)]
-    if missing:
-        pytest.skip(f"{module} does not provide {', '.join(missing)} yet")
-
-
 def same_bones(a, b) -> bool:
     return len(a) == len(b) and all(
         x.points.shape == y.points.shape and np.allclose(x.points, y.points) for x, y in zip(a, b))
@@ -167,7 +159,6 @@ def test_undo_brings_back_the_rig_of_the_earlier_strokes(cylinder, tube_rig):
 
 
 def test_pose_drag_undo_and_resets(cylinder, tube_rig):
-    require_stage("skeletor_core.deform", "drag", "posed_joints", "reset_bone", "select_bone")
     s = Session(cylinder, strokes=[tube_stroke()])
     s.set_rig(tube_rig, s.rig_key())
     assert s.pose.is_identity and not s.is_posed

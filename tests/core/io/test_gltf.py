@@ -26,7 +26,7 @@ from skeletor_core.io.gltf import (
     part_palette,
     rig_segmentation,
 )
-from skeletor_core.types import Mesh, Pose, Segmentation, Skeleton, SkinWeights
+from skeletor_core.types import Pose, Segmentation, Skeleton, SkinWeights
 from tests.conftest import RIGNET_IDS, shared_data
 from tests.gltf_validator import problems, require_validator, validate
 
@@ -784,22 +784,10 @@ def test_export_validates_its_input(t_rig, tmp_path):
 # --------------------------------------------------------------------------- real rigs
 
 
-def _rig_stages():
-    try:
-        from skeletor_core.pipeline import rig  # noqa: F401
-        from skeletor_core.segmentation import segment  # noqa: F401
-        from skeletor_core.sketch import analyse_sketch  # noqa: F401
-        from skeletor_core.skeleton import extract_skeleton  # noqa: F401
-        from skeletor_core.skinning import skin  # noqa: F401
-    except ImportError as exc:
-        pytest.skip(f"the rig stages have not landed yet ({exc})")
-
-
 @pytest.mark.shared_data
 @pytest.mark.parametrize("model", RIGNET_IDS)
 def test_validator_accepts_the_rig_of_every_rignet_model(model, tmp_path):
     require_validator()
-    _rig_stages()
     from skeletor_core.io import load_mesh, read_sketch
     from skeletor_core.pipeline import rig
 
@@ -829,7 +817,6 @@ def test_cli_writes_a_glb_the_validator_accepts(tmp_path):
     from tests.conftest import RESOURCES, ROOT
 
     require_validator()
-    _rig_stages()
     from skeletor_core.io import write_pose
 
     def run(out, *extra):

@@ -15,12 +15,8 @@ from .lbs import lbs, rotation
 
 
 def _rig(mesh, session):
-    try:
-        from skeletor_core.pipeline import rig
-        from skeletor_core.segmentation import segment  # noqa: F401
-        from skeletor_core.sketch import analyse_sketch  # noqa: F401
-    except ImportError as exc:  # the other stages are not on this branch yet
-        pytest.skip(f"pipeline stage missing: {exc}")
+    from skeletor_core.pipeline import rig
+
     return rig(mesh, session)
 
 
@@ -86,11 +82,6 @@ def test_mannequin_one_end_parts_turn_rigidly(mannequin, mannequin_rig):
 
 
 def test_cli_writes_the_whole_report_and_a_preview(tmp_path):
-    try:
-        from skeletor_core.segmentation import segment  # noqa: F401
-        from skeletor_core.sketch import analyse_sketch  # noqa: F401
-    except ImportError as exc:
-        pytest.skip(f"pipeline stage missing: {exc}")
     report = tmp_path / "r.json"
     preview = tmp_path / "r.png"
     args = [sys.executable, "-m", "skeletor_core.cli", str(ROOT / "resources" / "mannequin.obj"),
