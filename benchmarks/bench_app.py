@@ -66,8 +66,10 @@ LIMBS = ("spine", "head", "upper_arm_l", "forearm_l", "upper_arm_r", "forearm_r"
 
 
 def make_mannequin_module(root: Path = ROOT):
-    spec = importlib.util.spec_from_file_location("make_mannequin",
-                                                  root / "resources" / "make_mannequin.py")
+    path = root / "tools" / "make_mannequin.py"
+    if not path.exists():  # a baseline from before the script moved out of resources/
+        path = root / "resources" / "make_mannequin.py"
+    spec = importlib.util.spec_from_file_location("make_mannequin", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -137,7 +139,7 @@ def limb_pixels(window, a, b, n=20):
 def new_window(app, **kwargs):
     from PySide6 import QtWidgets
 
-    from app.main import make_window
+    from skeletor_studio.main import make_window
 
     w = make_window(**kwargs)
     w.ask = lambda *a: QtWidgets.QMessageBox.StandardButton.Discard
@@ -155,11 +157,16 @@ def new_window(app, **kwargs):
 CHILD = r"""
 import os, sys, time
 t0 = float(sys.argv[1])
-sys.path.insert(0, sys.argv[2])
+sys.path[:0] = [os.path.join(sys.argv[2], "app"), sys.argv[2]]
 from PySide6 import QtWidgets
 app = QtWidgets.QApplication(sys.argv[:1])
 t_import = time.time()
-from app.main import make_window
+try:
+    from skeletor_studio.main import make_window
+except ImportError:  # a baseline from before the GUI package had its own name
+    import app
+    sys.modules["skeletor_studio"] = app
+    from skeletor_studio.main import make_window
 w = make_window()
 w.show()
 t_window = time.time()
@@ -286,9 +293,9 @@ def bench_pose(app, session_file: Path, passes: int = 3, steps: int = 60,
     from PySide6.QtCore import Qt
     from PySide6.QtTest import QTest
 
-    from app.picking import drag_target
-    from app.viewport import Mode
-    from app.window import bone_screen_point
+    from skeletor_studio.picking import drag_target
+    from skeletor_studio.viewport import Mode
+    from skeletor_studio.window import bone_screen_point
     from skeletor_core.deform import drag
 
     mm = make_mannequin_module()
@@ -442,7 +449,12 @@ def bench_pose(app, session_file: Path, passes: int = 3, steps: int = 60,
 def child_main(args) -> int:
     """Run the stroke and pose sections for the code at ``args.root``; JSON on stdout."""
     root = Path(args.root).resolve()
-    sys.path.insert(0, str(root))
+    sys.path[:0] = [str(root / "app"), str(root)]
+    try:
+        import skeletor_studio  # noqa: F401
+    except ImportError:  # a baseline from before the GUI package had its own name
+        import app
+        sys.modules["skeletor_studio"] = app
     os.environ["SKELETOR_STUDIO_HOME"] = tempfile.mkdtemp(prefix="bench-app-")
     from PySide6 import QtWidgets
 
@@ -551,7 +563,7 @@ def main(argv=None) -> int:
 
 
 def run(args) -> dict:
-    sys.path.insert(0, str(ROOT))
+    sys.path[:0] = [str(ROOT / "app"), str(ROOT)]
     work = Path(tempfile.mkdtemp(prefix="bench-app-"))
     session = make_pose_files(args.vertices, work) if "pose" in args.sections else work
     trees = {"": ROOT}

@@ -28,7 +28,7 @@ from pathlib import Path  # noqa: E402
 
 ROOT_PATH = Path(ROOT)
 
-from skeletor_core import shapes  # noqa: E402
+from tests import shapes  # noqa: E402
 from skeletor_core.deform import LaplacianDeformer, drag, linear_blend_skinning  # noqa: E402
 from skeletor_core.deform.solvers import available_backends  # noqa: E402
 from tests.core.deform.conftest import bend_target, tube_rig  # noqa: E402

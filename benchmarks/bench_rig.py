@@ -76,7 +76,7 @@ def main(argv=None):
             mp = Path(tmp) / "mesh.obj"
             save_mesh(mp, m)
             t = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(mp), "--sketch",
+            subprocess.run([sys.executable, "-m", "skeletor_studio.rig_cli", str(mp), "--sketch",
                             str(sketch_path), "--report", str(Path(tmp) / "r.json")],
                            cwd=ROOT, check=True, capture_output=True)
             cli = time.perf_counter() - t

@@ -1,6 +1,6 @@
 """Speed of segmentation alone, at about 5k, 20k and 80k faces with 15 parts.
 
-The model is the bundled mannequin's generator (``resources/make_mannequin.py``)
+The model is the bundled mannequin's generator (``tools/make_mannequin.py``)
 contoured coarsely (about 5k faces) and subdivided (each triangle into four)
 to 20k and 80k faces, plus the bundled 20k-face mannequin itself.  Fifteen
 reference bones (pelvis, chest, head, upper arms, forearms, hands, thighs,
@@ -42,7 +42,7 @@ from skeletor_core.types import Mesh, ReferenceBone  # noqa: E402
 
 def _mannequin_module():
     spec = importlib.util.spec_from_file_location("make_mannequin",
-                                                  ROOT / "resources" / "make_mannequin.py")
+                                                  ROOT / "tools" / "make_mannequin.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="skeletor-rig",
         description="Rig a mesh from a sketch session (Zheng 2011) without opening the app.")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     p.add_argument("mesh", help="mesh file (OBJ, PLY, STL, OFF, GLB, glTF)")
     p.add_argument("--sketch", required=True, help="sketch session (skeletor-sketch/1)")
     p.add_argument("--report", help="write the rig report (skeletor-report/1) here")
@@ -53,6 +54,12 @@ def build_parser() -> argparse.ArgumentParser:
                    dest="settings",
                    help="change a parameter (repeatable); '--set list' prints them all")
     return p
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
 
 
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -101,14 +108,20 @@ def _print_params() -> None:
         print(f"{row['group']}.{row['name']} = {row['default']!r}  {where}")
 
 
-def main(argv=None) -> int:
+def main(argv=None, render_preview=None) -> int:
+    """Run ``skeletor-rig``; the exit status.
+
+    ``render_preview(path, result)`` draws ``--preview``: rendering is a GUI
+    concern, so the installed command (:mod:`skeletor_studio.rig_cli`) passes
+    the app's renderer in and the core never imports it.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
     if "--set=list" in argv or any(a == "--set" and b == "list" for a, b in zip(argv, argv[1:])):
         _print_params()
         return 0
     args = build_parser().parse_args(argv)
     try:
-        run(args)
+        run(args, render_preview=render_preview)
     except SkeletorError as exc:
         print(f"skeletor-rig: {exc}", file=sys.stderr)
         return 2
@@ -119,7 +132,7 @@ def main(argv=None) -> int:
     return 0
 
 
-def run(args) -> dict:
+def run(args, render_preview=None) -> dict:
     from .io import load_mesh_detailed, read_sketch
     from .io.report import build_report, write_report
     from .pipeline import rig
@@ -170,11 +183,9 @@ def run(args) -> dict:
     if args.report:
         write_report(args.report, report)
     if args.preview:
-        try:
-            from app.preview import render_preview
-        except ImportError as exc:
-            raise SkeletorError(
-                f"--preview needs the app's rendering (pip install -e '.[app]'): {exc}") from None
+        if render_preview is None:
+            raise SkeletorError("--preview needs the renderer of the skeletor-rig command "
+                                "(this entry point has none)")
         render_preview(args.preview, result)
     return report
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 
 ROOT = Path(__file__).resolve().parents[1]
 RESOURCES = ROOT / "resources"

@@ -23,6 +23,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "app"))
 sys.path.insert(0, str(ROOT / "tools"))
 
 from xdisplay import ensure_display, stop_display
@@ -35,7 +36,7 @@ def mannequin_bones() -> dict:
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("make_mannequin",
-                                                  ROOT / "resources" / "make_mannequin.py")
+                                                  ROOT / "tools" / "make_mannequin.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return {name: (np.array(p[0], float), np.array(p[-1], float)) for name, p in mod.bones()}
@@ -131,9 +132,9 @@ def main(argv=None) -> int:
 def run(out: Path) -> int:
     from PySide6 import QtWidgets
 
-    from app.main import make_window
-    from app.viewport import Mode
-    from app.window import bone_screen_point
+    from skeletor_studio.main import make_window
+    from skeletor_studio.viewport import Mode
+    from skeletor_studio.window import bone_screen_point
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     w = make_window()

@@ -91,8 +91,8 @@ def _discard(*_args, **_kwargs):
 @pytest.fixture
 def make_studio(qtbot, studio_home):
     """Factory of real Studio windows (shown, laid out, fitted); closed at teardown."""
-    from app.main import make_window
-    from app.settings import Settings
+    from skeletor_studio.main import make_window
+    from skeletor_studio.settings import Settings
 
     windows = []
 
@@ -169,7 +169,7 @@ def _mannequin_bones() -> dict:
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("make_mannequin",
-                                                  RESOURCES / "make_mannequin.py")
+                                                  RESOURCES.parent / "tools" / "make_mannequin.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return {name: (np.array(p[0], float), np.array(p[-1], float)) for name, p in mod.bones()}

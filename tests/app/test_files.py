@@ -181,7 +181,7 @@ def test_reopening_the_saved_session_after_a_crash_offers_the_newer_strokes(make
 
 def test_discard_when_opening_another_mesh_drops_that_mesh_autosave(make_studio, qtbot,
                                                                     tmp_path):
-    from skeletor_core import shapes
+    from tests import shapes
     from skeletor_core.io import save_mesh
 
     w = make_studio()
@@ -227,7 +227,7 @@ def test_closing_with_unsaved_strokes_asks_first(studio, qtbot, tmp_path):
 
 
 def test_opening_another_mesh_asks_about_unsaved_strokes(studio, qtbot, tmp_path):
-    from skeletor_core import shapes
+    from tests import shapes
     from skeletor_core.io import save_mesh
 
     studio.controller.set_auto_update(False)

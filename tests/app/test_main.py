@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
-from app.main import DEFAULT_MESH, build_parser
+from skeletor_studio.main import DEFAULT_MESH, build_parser
 from tests.conftest import ROOT
 
 
@@ -17,10 +18,11 @@ def test_arguments():
 
 
 def test_default_model_is_the_bundled_mannequin():
-    assert DEFAULT_MESH == str(ROOT / "resources" / "mannequin.obj")
+    # the checkout's resources/ folder is the package data of skeletor_studio.resources
+    assert Path(DEFAULT_MESH).resolve() == (ROOT / "resources" / "mannequin.obj").resolve()
 
 
 def test_help_runs_without_a_display():
-    out = subprocess.run([sys.executable, "-m", "app.main", "--help"], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "skeletor_studio.main", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=60, check=False)
     assert out.returncode == 0 and "skeletor-studio" in out.stdout

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.picking import bone_chain, drag_target, pick_segment, segment_distances
-from skeletor_core.shapes import camera_looking_at
+from skeletor_studio.picking import bone_chain, drag_target, pick_segment, segment_distances
+from tests.shapes import camera_looking_at
 from skeletor_core.types import Skeleton
 
 

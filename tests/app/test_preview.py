@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.pipeline import RigResult
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.types import SketchSession
@@ -15,7 +15,7 @@ from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from
 
 def test_preview_draws_parts_bones_and_joints_from_the_first_stroke_camera(tmp_path):
     pytest.importorskip("pyvista")
-    from app.preview import render_preview
+    from skeletor_studio.preview import render_preview
 
     mesh = shapes.bent_tube(1.0, 1.0, 90.0, radius=0.15)
     c = mesh.face_centroids

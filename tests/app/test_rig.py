@@ -11,9 +11,9 @@ import pytest
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtTest import QTest
 
-from app import colors
-from app.viewport import Mode
-from app.window import bone_screen_point
+from skeletor_studio import colors
+from skeletor_studio.viewport import Mode
+from skeletor_studio.window import bone_screen_point
 from tests.app.conftest import (
     MANNEQUIN,
     MANNEQUIN_BONES,
@@ -208,7 +208,7 @@ def test_session_saved_by_the_app_replays_with_skeletor_rig(make_studio, qtbot, 
     path = tmp_path / "drawn.sketch.json"
     assert w.save_sketch(str(path))
     report = tmp_path / "report.json"
-    proc = subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(MANNEQUIN), "--sketch",
+    proc = subprocess.run([sys.executable, "-m", "skeletor_studio.rig_cli", str(MANNEQUIN), "--sketch",
                            str(path), "--report", str(report)], cwd=ROOT, capture_output=True,
                           text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr

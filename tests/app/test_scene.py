@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app import colors, scene
-from skeletor_core.shapes import camera_looking_at, stroke_along
+from skeletor_studio import colors, scene
+from tests.shapes import camera_looking_at, stroke_along
 from skeletor_core.types import Skeleton, Stroke
 
 

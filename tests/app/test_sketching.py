@@ -7,7 +7,7 @@ import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtTest import QTest
 
-from app import colors
+from skeletor_studio import colors
 from tests.app.conftest import MANNEQUIN_BONES, colour_near, draw_stroke, limb_pixels, settle
 
 pytestmark = pytest.mark.gui
@@ -155,8 +155,8 @@ from PySide6 import QtWidgets
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtTest import QTest
 app = QtWidgets.QApplication(sys.argv[:1])
-from app.main import make_window
-from app.settings import Settings
+from skeletor_studio.main import make_window
+from skeletor_studio.settings import Settings
 w = make_window(settings=Settings(sys.argv[2]))
 w.resize(900, 700)
 w.show()

@@ -9,8 +9,8 @@ from PySide6.QtGui import QDropEvent
 from PySide6.QtTest import QTest
 from PySide6.QtWidgets import QApplication, QMessageBox
 
-from app import colors
-from app.viewport import Mode
+from skeletor_studio import colors
+from skeletor_studio.viewport import Mode
 from tests.app.conftest import MANNEQUIN, settle, to_widget
 
 pytestmark = pytest.mark.gui
@@ -96,7 +96,7 @@ def test_recorded_camera_projects_like_vtk(studio, parallel):
 def test_device_pixel_ratio_scales_points_and_window_size():
     from vtkmodules.vtkRenderingCore import vtkCamera
 
-    from app.viewport import camera_from_vtk, event_pixels
+    from skeletor_studio.viewport import camera_from_vtk, event_pixels
 
     np.testing.assert_allclose(event_pixels(QPointF(100.5, 40.0), 2.0), [201.0, 80.0])
     cam = camera_from_vtk(vtkCamera(), (1600, 1200))
@@ -192,7 +192,7 @@ def test_corrupt_file_shows_error_and_window_stays_usable(studio, qtbot, tmp_pat
 
 
 def test_drop_a_mesh_file_opens_it(studio, qtbot, tmp_path):
-    from skeletor_core import shapes
+    from tests import shapes
     from skeletor_core.io import save_mesh
 
     path = tmp_path / "tube.obj"
@@ -221,7 +221,7 @@ def test_screenshot_is_written(studio, tmp_path):
 
 
 def test_how_to_text_names_the_modes():
-    from app.window import HOW_TO
+    from skeletor_studio.window import HOW_TO
 
     for word in ("Sketch", "Build", "Pose", "Export"):
         assert word in HOW_TO
@@ -242,7 +242,7 @@ def test_error_box_does_not_block(studio, qtbot):
 def test_moving_some_vertices_updates_their_normals_like_a_full_recompute(studio):
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
-    from app.viewport import face_cross, normalise_rows, vertex_face_incidence
+    from skeletor_studio.viewport import face_cross, normalise_rows, vertex_face_incidence
 
     vp = studio.viewport
     mesh = studio.controller.session.mesh
@@ -265,7 +265,7 @@ def test_moving_some_vertices_updates_their_normals_like_a_full_recompute(studio
 
 
 def test_back_faces_are_culled_only_on_closed_outward_meshes(studio, tmp_path):
-    from app.viewport import signed_volume
+    from skeletor_studio.viewport import signed_volume
     from skeletor_core.io import load_mesh
     from skeletor_core.types import Mesh
 
@@ -315,7 +315,7 @@ def test_the_screen_shows_what_the_viewport_drew(studio, qtbot):
 
 
 def test_viewport_choice_from_the_environment_falls_back_instead_of_failing(monkeypatch):
-    from app import vtkview
+    from skeletor_studio import vtkview
 
     monkeypatch.setenv(vtkview.ENV_VAR, "natvie")
     assert vtkview.choose_view() in ("native", "qt")   # a typo: the automatic choice

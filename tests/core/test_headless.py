@@ -1,4 +1,4 @@
-"""The core stays headless: no Qt, pyvista or VTK, ever (the napari rule)."""
+"""The core stays headless: no Qt, pyvista, VTK or GUI package, ever (the napari rule)."""
 
 import ast
 import subprocess
@@ -6,27 +6,24 @@ import sys
 from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[2] / "skeletor_core"
+# the GUI package too, even lazily inside a function: what needs it (``skeletor-rig
+# --preview``) is handed in by the GUI side (skeletor_studio.rig_cli)
 BANNED = ("PySide6", "PySide2", "PyQt5", "PyQt6", "qtpy", "pyvista", "pyvistaqt", "vtk",
-          "vtkmodules")
-# the app may be imported lazily, inside a function, for an option that asks for it
-# (``skeletor-rig --preview``), never at module level
-BANNED_AT_MODULE_LEVEL = BANNED + ("app",)
+          "vtkmodules", "skeletor_studio", "app")
 
 
 def test_no_gui_import_in_source():
     offenders = []
     for path in CORE.rglob("*.py"):
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-        top_level = {id(n) for n in tree.body}
         for node in ast.walk(tree):
             names = []
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names = [node.module]
-            banned = BANNED_AT_MODULE_LEVEL if id(node) in top_level else BANNED
             for name in names:
-                if name.split(".")[0] in banned:
+                if name.split(".")[0] in BANNED:
                     offenders.append(f"{path.relative_to(CORE.parent)}:{node.lineno} {name}")
     assert not offenders, "skeletor_core must stay headless:\n" + "\n".join(offenders)
 

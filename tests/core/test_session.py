@@ -11,7 +11,7 @@ from skeletor_core.errors import SkeletorError
 from skeletor_core.params import Params, with_value
 from skeletor_core.pipeline import RigResult
 from skeletor_core.session import Session
-from skeletor_core.shapes import camera_looking_at, stroke_along
+from tests.shapes import camera_looking_at, stroke_along
 from skeletor_core.sketch import analyse_sketch
 from skeletor_core.types import Segmentation, Skeleton, SketchSession, SkinWeights, Stroke
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.types import Camera, Mesh, Pose, Skeleton, Stroke
 
 

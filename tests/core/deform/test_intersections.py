@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.deform import (
     count_self_intersections,
     edge_length_change,

@@ -289,7 +289,7 @@ def test_deform_mesh_validates(arm):
 
 def test_touching_components_are_glued_and_rest_is_exact(arm):
     """A sleeve (a second component) around the elbow: virtual edges tie it to the arm."""
-    from skeletor_core import shapes
+    from tests import shapes
 
     from .conftest import tube_rig
 

@@ -99,7 +99,7 @@ def test_skeletor_rig_writes_the_posed_mesh(mannequin_rig, tmp_path):
     for method, extra in (("lbs", []), ("laplacian", []),
                           ("arap", ["--set", "deform.rotation_iterations=1"])):
         out = tmp_path / f"posed_{method}.obj"
-        cmd = [sys.executable, "-m", "skeletor_core.cli", str(RESOURCES / "mannequin.obj"),
+        cmd = [sys.executable, "-m", "skeletor_studio.rig_cli", str(RESOURCES / "mannequin.obj"),
                "--sketch", str(RESOURCES / "mannequin.sketch.json"), "--pose", str(pose_path),
                "--posed", str(out), "--deform", "lbs" if method == "lbs" else "laplacian",
                *extra]

@@ -821,7 +821,7 @@ def test_cli_writes_a_glb_the_validator_accepts(tmp_path):
 
     def run(out, *extra):
         proc = subprocess.run(
-            [sys.executable, "-m", "skeletor_core.cli", str(RESOURCES / "mannequin.obj"),
+            [sys.executable, "-m", "skeletor_studio.rig_cli", str(RESOURCES / "mannequin.obj"),
              "--sketch", str(RESOURCES / "mannequin.sketch.json"), "--out", str(out), *extra],
             cwd=ROOT, capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stderr

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.errors import MeshLoadError
 from skeletor_core.io import load_mesh, load_mesh_detailed, save_mesh
 from tests.conftest import RESOURCES, shared_data

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.segmentation import find_boundaries
 from skeletor_core.segmentation.boundaries import loop_centre
 from skeletor_core.types import Mesh

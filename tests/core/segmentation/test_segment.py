@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.params import Params, SegmentationParams
 from skeletor_core.segmentation import segment
 from skeletor_core.segmentation.segment import prepare, resolve_seeds, trim_bone_ends
@@ -217,7 +217,7 @@ def test_mannequin_every_face_labelled_and_parts_connected(mannequin):
     from pathlib import Path
 
     spec = importlib.util.spec_from_file_location(
-        "make_mannequin", Path(__file__).resolve().parents[3] / "resources" / "make_mannequin.py")
+        "make_mannequin", Path(__file__).resolve().parents[3] / "tools" / "make_mannequin.py")
     mm = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mm)
     bones = [stroke_bone(mannequin, p[0], p[-1], band=0.01) for _, p in mm.bones()]

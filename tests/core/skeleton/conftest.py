@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 
 from .synthetic import (label_by_nearest_polyline, reference_bones_for,
                         segmentation_from_labels)
@@ -52,11 +52,11 @@ def t_case(t_shape):
 
 
 def mannequin_bones():
-    """The bones of the bundled mannequin's careful session (resources/make_mannequin.py)."""
+    """The bones of the bundled mannequin's careful session (tools/make_mannequin.py)."""
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[3] / "resources" / "make_mannequin.py"
+    path = Path(__file__).resolve().parents[3] / "tools" / "make_mannequin.py"
     spec = importlib.util.spec_from_file_location("make_mannequin", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

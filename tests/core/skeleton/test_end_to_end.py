@@ -84,7 +84,7 @@ def test_mannequin_one_end_parts_turn_rigidly(mannequin, mannequin_rig):
 def test_cli_writes_the_whole_report_and_a_preview(tmp_path):
     report = tmp_path / "r.json"
     preview = tmp_path / "r.png"
-    args = [sys.executable, "-m", "skeletor_core.cli", str(ROOT / "resources" / "mannequin.obj"),
+    args = [sys.executable, "-m", "skeletor_studio.rig_cli", str(ROOT / "resources" / "mannequin.obj"),
             "--sketch", str(ROOT / "resources" / "mannequin.sketch.json"),
             "--report", str(report)]
     try:

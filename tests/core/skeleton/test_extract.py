@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.params import Params
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.skeleton.metrics import smoothness_error

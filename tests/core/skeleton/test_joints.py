@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.skeleton.extract import boundary_centre
 

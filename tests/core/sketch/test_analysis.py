@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.params import Params, with_value
 from skeletor_core.sketch import SketchAnalysis, analyse_sketch, project_stroke
 from skeletor_core.types import Camera, Stroke

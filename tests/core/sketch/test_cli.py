@@ -17,7 +17,7 @@ SKETCH = RESOURCES / "mannequin.sketch.json"
 
 def test_rigger_writes_the_sketch_report(tmp_path):
     report = tmp_path / "r.json"
-    out = subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(MESH), "--sketch",
+    out = subprocess.run([sys.executable, "-m", "skeletor_studio.rig_cli", str(MESH), "--sketch",
                           str(SKETCH), "--report", str(report), "--until", "sketch"],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

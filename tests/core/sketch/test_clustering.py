@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.params import ClusteringParams, Params
 from skeletor_core.sketch import analyse_sketch, cluster_bones, project_stroke
 from skeletor_core.sketch.clustering import (

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from skeletor_core import shapes
+from tests import shapes
 from skeletor_core.params import Params, ProjectionParams
 from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (

@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .types import Camera, Mesh, Stroke
+from skeletor_core.types import Camera, Mesh, Stroke
 
 # --------------------------------------------------------------------------- swept tubes
 

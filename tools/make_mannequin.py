@@ -6,7 +6,7 @@ marching cubes.  Y is up, the feet stand on y = 0, the figure faces +z and is
 1.75 units tall.  The sketch session draws one stroke per bone from the front,
 as a careful user would: spine, head, upper arms, forearms, thighs, shins.
 
-Run from the project root:  python resources/make_mannequin.py
+Run from the project root:  python tools/make_mannequin.py
 It rewrites resources/mannequin.obj and resources/mannequin.sketch.json.
 """
 
@@ -17,10 +17,11 @@ import sys
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.join(ROOT, "resources")
+sys.path.insert(0, ROOT)
 
-from skeletor_core import shapes  # noqa: E402
+from tests import shapes  # noqa: E402
 from skeletor_core.io import save_mesh, write_sketch  # noqa: E402
 from skeletor_core.types import SketchSession  # noqa: E402
 

@@ -1,0 +1,32 @@
+"""The installed ``skeletor-rig`` command: the core's headless rigger plus ``--preview``.
+
+:func:`skeletor_core.cli.main` does the rigging; this wrapper only hands it
+the app's off-screen renderer, so the core never imports the GUI package.
+Rendering needs the ``app`` extra (pyvista, VTK); without it every other
+option still works and ``--preview`` says what to install.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from skeletor_core.cli import main as core_main
+from skeletor_core.errors import SkeletorError
+
+
+def render_preview(path, result) -> None:
+    """:func:`skeletor_studio.preview.render_preview`, imported only when asked for."""
+    try:
+        from .preview import render_preview as render
+    except ImportError as exc:
+        raise SkeletorError(f"--preview needs pyvista and VTK (pip install "
+                            f"'skeletor-studio[app]'): {exc}") from None
+    render(path, result)
+
+
+def main(argv=None) -> int:
+    return core_main(argv, render_preview=render_preview)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
