@@ -329,6 +329,64 @@ class DeformParams:
 
 
 @dataclass(frozen=True)
+class SymmetryParams:
+    """The mesh's mirror plane for drawing one side (issue 16; this project's own, not the
+    thesis')."""
+
+    samples: int = _p(
+        4000, "issue 16",
+        "area-uniform surface samples the plane is matched on (more: a finer residual, "
+        "slower)", thesis=None, range=(200, 200000))
+    fit_samples: int = _p(
+        1000, "issue 16",
+        "of those, how many are reflected at each refinement step", thesis=None,
+        range=(50, 200000))
+    coarse_samples: int = _p(
+        250, "issue 16",
+        "of those, how many score each candidate direction of the coarse search",
+        thesis=None, range=(20, 200000))
+    directions: int = _p(
+        300, "issue 16",
+        "candidate plane normals spread over a hemisphere for the coarse search (the "
+        "principal axes and the file's axes are added)", thesis=None, range=(0, 5000))
+    refine: int = _p(
+        4, "issue 16",
+        "the best this many distinct candidates are refined (reflective ICP)", thesis=None,
+        range=(1, 50))
+    distinct_deg: float = _p(
+        15.0, "issue 16",
+        "refined candidates differ by at least this angle", thesis=None, range=(0.0, 90.0))
+    shrink_steps: int = _p(
+        5, "issue 16",
+        "refinement steps over which the matching distance shrinks from "
+        "coarse_tolerance_factor tolerances to one (each candidate gets these on the coarse "
+        "samples, the best one then up to 'iterations' on the fit samples)", thesis=None,
+        range=(1, 100))
+    iterations: int = _p(
+        20, "issue 16",
+        "refinement steps of the best candidate at most (it stops once the plane holds "
+        "still)", thesis=None, range=(1, 1000))
+    tolerance: float = _p(
+        0.01, "issue 16",
+        "a surface sample mirrors onto the surface when its mirror image lies within this "
+        "distance (fraction of the mesh scale) of another sample facing the same way",
+        thesis=None, range=(1e-5, 0.5))
+    coarse_tolerance_factor: float = _p(
+        4.0, "issue 16",
+        "matching distance of the coarse search and the first refinement steps, in "
+        "tolerances (a plane through the centroid may sit off the true one)", thesis=None,
+        range=(1.0, 100.0))
+    max_normal_angle_deg: float = _p(
+        45.0, "issue 16",
+        "a mirrored sample and its match must face the same way within this angle",
+        thesis=None, range=(0.0, 180.0))
+    min_confidence: float = _p(
+        0.75, "issue 16",
+        "a mesh has a mirror plane when at least this fraction of its surface area mirrors "
+        "onto the surface; below, strokes apply as drawn", thesis=None, range=(0.0, 1.0))
+
+
+@dataclass(frozen=True)
 class Params:
     """All parameters of the pipeline, grouped by stage."""
 
@@ -340,6 +398,7 @@ class Params:
     skeleton: SkeletonParams = field(default_factory=SkeletonParams)
     skinning: SkinningParams = field(default_factory=SkinningParams)
     deform: DeformParams = field(default_factory=DeformParams)
+    symmetry: SymmetryParams = field(default_factory=SymmetryParams)
 
 
 def describe(params: Params | None = None) -> list[dict]:

@@ -328,3 +328,43 @@ def stroke_along(camera: Camera, points3d, n: int = 40, jitter: float = 0.0,
     if jitter:
         pix = pix + np.random.default_rng(seed).normal(0, jitter, pix.shape)
     return Stroke(camera, pix)
+
+
+# --------------------------------------------------------------------------- symmetry
+
+
+def figure(arm_raise_deg: float = 0.0, accessory: bool = False,
+           resolution: float = 0.03) -> Mesh:
+    """A standing figure of capsules, mirror-symmetric across ``x = 0`` and nothing else.
+
+    Y up, facing +z (feet and a nose forward, so that it is not symmetric front
+    to back), 1.8 tall, arms down at 45 degrees.  ``arm_raise_deg`` lifts its
+    left (+x) arm sideways by that angle (in the front-back plane of its
+    limbs); ``accessory`` hangs a bag on its right hip.  Both break the
+    symmetry a little, as a real model's pose or props do.
+    """
+    caps = [((0.0, 0.95, 0.0), (0.0, 1.35, 0.0), 0.15),     # torso
+            ((0.0, 1.58, 0.0), (0.0, 1.66, 0.0), 0.11),     # head
+            ((0.0, 1.60, 0.09), (0.0, 1.60, 0.14), 0.025)]  # nose
+    for side in (-1.0, 1.0):
+        angle = np.radians(45.0 + (arm_raise_deg if side > 0 else 0.0))
+        sh = np.array([0.2 * side, 1.36, 0.0])
+        hand = sh + 0.62 * np.array([np.sin(angle) * side, -np.cos(angle), 0.0])
+        hip, ankle = np.array([0.09 * side, 0.9, 0.0]), np.array([0.11 * side, 0.08, 0.0])
+        caps += [(sh, hand, 0.05), (hip, ankle, 0.07),
+                 (ankle, ankle + np.array([0.0, -0.02, 0.16]), 0.045)]
+    if accessory:
+        caps.append(((-0.2, 0.95, 0.06), (-0.2, 0.78, 0.06), 0.07))
+    return implicit_surface(capsules_sdf(caps, blend=0.02),
+                            [[-1.0, -0.1, -0.3], [1.0, 1.9, 0.35]], resolution)
+
+
+def chiral_chain(resolution: float = 0.03) -> Mesh:
+    """Four capsules of different lengths along x, y, z and back across: no plane maps it
+    onto itself (its mirror image is the other-handed chain), and none holds more than two
+    of its pieces."""
+    pts = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 0.8, 0.0), (1.0, 0.8, 0.7), (0.6, 1.2, 0.7)]
+    radii = (0.12, 0.1, 0.09, 0.08)
+    caps = [(pts[k], pts[k + 1], radii[k]) for k in range(4)]
+    return implicit_surface(capsules_sdf(caps, blend=0.02),
+                            [[-0.25, -0.25, -0.25], [1.25, 1.45, 0.95]], resolution)
