@@ -86,10 +86,11 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial.transform import Rotation
 
+from ..checks import check_mesh, check_pose, check_skeleton, check_weights
 from ..params import Params
 from ..types import Mesh, Pose, Skeleton, SkinWeights
-from .lbs import _check_weights, apply_blended, blend_transforms, weight_matrix
-from .pose import BoneSelection, _check_pose, joint_transforms, select_bone, transform_classes
+from .lbs import apply_blended, blend_transforms, weight_matrix
+from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
 from .solvers import factorize
 
 #: ring-averaging passes over the squeeze ratio of the volume restoration
@@ -579,11 +580,9 @@ class LaplacianDeformer:
 
     def __init__(self, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                  params: Params | None = None, solver: str | None = None):
-        if not isinstance(mesh, Mesh):
-            raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
-        if not isinstance(skeleton, Skeleton):
-            raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
-        _check_weights(weights, mesh.n_vertices, skeleton.n_joints)
+        check_mesh(mesh)
+        check_skeleton(skeleton)
+        check_weights(weights, mesh.n_vertices, skeleton.n_joints)
         params = params or Params()
         p = params.deform
         if p.laplacian not in ("uniform", "cotangent"):
@@ -1078,7 +1077,7 @@ class LaplacianDeformer:
         BoneSelection
         """
         sel = select_bone(self.skeleton, joint)
-        pose = _check_pose(self.skeleton, pose)
+        pose = check_pose(pose, self.skeleton.n_joints)
         labels = self._classes(joint_transforms(self.skeleton, pose))
         dynamic = np.zeros(self.skeleton.n_joints, dtype=np.int64)
         dynamic[sel.dynamic] = 1
@@ -1088,7 +1087,7 @@ class LaplacianDeformer:
 
     def prepare(self, pose: Pose) -> None:
         """Factor for the joints ``pose`` turns apart, with no bone selected."""
-        pose = _check_pose(self.skeleton, pose)
+        pose = check_pose(pose, self.skeleton.n_joints)
         self.selection = None
         self._factorize(self._classes(joint_transforms(self.skeleton, pose)))
 
@@ -1096,7 +1095,7 @@ class LaplacianDeformer:
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
         """Plain LBS of the whole mesh, (V, 3) float64."""
         if transforms is None:
-            transforms = joint_transforms(self.skeleton, _check_pose(self.skeleton, pose))
+            transforms = joint_transforms(self.skeleton, check_pose(pose, self.skeleton.n_joints))
         return apply_blended(self.mesh.vertices, blend_transforms(self._W, transforms))
 
     def deform(self, pose: Pose | None) -> np.ndarray:
@@ -1116,7 +1115,7 @@ class LaplacianDeformer:
         vertices : (V, 3) float64
             In the mesh's vertex order.
         """
-        pose = _check_pose(self.skeleton, pose)
+        pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
         labels = self._classes(T)
         if self._labels is None:

@@ -12,22 +12,11 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
+from ..checks import check_skeleton, check_vertices, check_weights
 from ..types import Pose, Skeleton, SkinWeights
 from .pose import joint_transforms
 
 __all__ = ["weight_matrix", "linear_blend_skinning", "blend_transforms", "apply_blended"]
-
-
-def _check_weights(weights, n_vertices: int, n_joints: int) -> None:
-    if not isinstance(weights, SkinWeights):
-        raise TypeError(f"weights must be SkinWeights, got {type(weights).__name__}")
-    if len(weights.joints) != n_vertices:
-        raise ValueError(
-            f"weights must hold one row per vertex ({n_vertices}), got {len(weights.joints)}")
-    if weights.joints.size and (weights.joints.min() < 0 or weights.joints.max() >= n_joints):
-        raise ValueError(
-            f"weights.joints must index joints 0..{n_joints - 1}, found "
-            f"{int(weights.joints.min())}..{int(weights.joints.max())}")
 
 
 def weight_matrix(weights: SkinWeights, n_joints: int) -> sparse.csr_matrix:
@@ -109,12 +98,9 @@ def linear_blend_skinning(vertices, skeleton: Skeleton, weights: SkinWeights,
     posed : (V, 3) float64
         The rest positions themselves (bit for bit) under the rest pose.
     """
-    v = np.asarray(vertices, dtype=np.float64)
-    if v.ndim != 2 or v.shape[1] != 3:
-        raise ValueError(f"vertices must have shape (V, 3), got {v.shape}")
-    if not isinstance(skeleton, Skeleton):
-        raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
-    _check_weights(weights, len(v), skeleton.n_joints)
+    v = check_vertices(vertices)
+    check_skeleton(skeleton)
+    check_weights(weights, len(v), skeleton.n_joints)
     if transforms is None:
         transforms = joint_transforms(skeleton, pose)
     elif np.shape(transforms) != (skeleton.n_joints, 3, 4):

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import check_joint, check_pose, check_skeleton
 from ..types import Pose, Skeleton
 
 __all__ = [
@@ -37,32 +38,6 @@ __all__ = [
     "reset_pose",
     "transform_classes",
 ]
-
-
-def _check_skeleton(skeleton) -> None:
-    if not isinstance(skeleton, Skeleton):
-        raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
-
-
-def _check_pose(skeleton: Skeleton, pose) -> Pose:
-    if pose is None:
-        return Pose.identity(skeleton.n_joints)
-    if not isinstance(pose, Pose):
-        raise TypeError(f"pose must be a Pose, got {type(pose).__name__}")
-    if pose.rotations.shape != (skeleton.n_joints, 3, 3):
-        raise ValueError(
-            f"pose.rotations must have shape ({skeleton.n_joints}, 3, 3) for this skeleton, "
-            f"got {pose.rotations.shape}")
-    return pose
-
-
-def _check_joint(skeleton: Skeleton, joint, name: str = "joint") -> int:
-    if isinstance(joint, (bool, np.bool_)) or not isinstance(joint, (int, np.integer)):
-        raise TypeError(f"{name} must be an int joint index, got {joint!r}")
-    j = int(joint)
-    if not 0 <= j < skeleton.n_joints:
-        raise ValueError(f"{name} must be a joint index in 0..{skeleton.n_joints - 1}, got {j}")
-    return j
 
 
 # --------------------------------------------------------------------------- transforms
@@ -84,8 +59,8 @@ def joint_transforms(skeleton: Skeleton, pose: Pose | None = None) -> np.ndarray
         ``A_j @ x + t_j``.  ``A_j`` is a rotation.  The rest pose gives
         ``[I | 0]`` exactly.
     """
-    _check_skeleton(skeleton)
-    pose = _check_pose(skeleton, pose)
+    check_skeleton(skeleton)
+    pose = check_pose(pose, skeleton.n_joints)
     n = skeleton.n_joints
     rot = pose.rotations
     rest = skeleton.positions
@@ -304,8 +279,8 @@ def drag_pivot(skeleton: Skeleton, joint: int) -> int:
     ValueError
         ``joint`` is a root: no bone ends at it.
     """
-    _check_skeleton(skeleton)
-    j = _check_joint(skeleton, joint)
+    check_skeleton(skeleton)
+    j = check_joint(joint, skeleton.n_joints)
     parents = skeleton.parents
     if parents[j] < 0:
         raise ValueError(f"joint {j} is a root of the skeleton: no bone ends at it to drag")
@@ -377,8 +352,8 @@ def drag(skeleton: Skeleton, pose: Pose | None, joint: int, target) -> Pose:
         numbers, or ``target`` (or ``joint``) lies on the pivot so the
         direction is undefined.
     """
-    _check_skeleton(skeleton)
-    pose = _check_pose(skeleton, pose)
+    check_skeleton(skeleton)
+    pose = check_pose(pose, skeleton.n_joints)
     sel = select_bone(skeleton, joint)
     tgt = np.asarray(target, dtype=np.float64)
     if tgt.shape != (3,) or not np.all(np.isfinite(tgt)):
@@ -415,7 +390,7 @@ def pose_from_drags(skeleton: Skeleton, drags) -> Pose:
     -------
     Pose
     """
-    _check_skeleton(skeleton)
+    check_skeleton(skeleton)
     pose = Pose.identity(skeleton.n_joints)
     for i, item in enumerate(drags):
         try:
@@ -447,8 +422,8 @@ def reset_bone(skeleton: Skeleton, pose: Pose, joint: int) -> Pose:
     -------
     Pose
     """
-    _check_skeleton(skeleton)
-    pose = _check_pose(skeleton, pose)
+    check_skeleton(skeleton)
+    pose = check_pose(pose, skeleton.n_joints)
     sel = select_bone(skeleton, joint)
     # the whole bone: from first down through nodes to the next articulation
     chain = [sel.first]
@@ -462,5 +437,5 @@ def reset_bone(skeleton: Skeleton, pose: Pose, joint: int) -> Pose:
 
 def reset_pose(skeleton: Skeleton) -> Pose:
     """The rest pose of ``skeleton`` (every rotation the identity)."""
-    _check_skeleton(skeleton)
+    check_skeleton(skeleton)
     return Pose.identity(skeleton.n_joints)

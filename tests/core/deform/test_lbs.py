@@ -56,7 +56,7 @@ def test_rejects_bad_input(arm):
     v = arm.mesh.vertices
     with pytest.raises(ValueError, match="vertices"):
         linear_blend_skinning(v[:, :2], arm.skeleton, arm.weights)
-    with pytest.raises(ValueError, match="one row per vertex"):
+    with pytest.raises(ValueError, match="one row per mesh vertex"):
         linear_blend_skinning(v[:10], arm.skeleton, arm.weights)
     bad = SkinWeights(np.full_like(arm.weights.joints, 99), arm.weights.weights,
                       arm.weights.nearest)
