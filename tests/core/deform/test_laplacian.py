@@ -15,12 +15,12 @@ from skeletor_core.deform import (
     linear_blend_skinning,
 )
 from skeletor_core.deform.intersections import occupied_volume
-from skeletor_core.deform.laplacian import (
+from skeletor_core.deform.operators import (
     cotangent_laplacian,
-    mixed_vertices,
     uniform_laplacian,
     vertex_adjacency,
 )
+from skeletor_core.deform.roi import mixed_vertices
 from skeletor_core.deform.solvers import available_backends, factorize
 from skeletor_core.params import Params
 from skeletor_core.types import Mesh, Pose
@@ -93,7 +93,7 @@ def test_row_argmax_is_scipys_argmax():
     """The vectorised row argmax of the ROI seeds gives SciPy's answer, ties and all."""
     from scipy import sparse
 
-    from skeletor_core.deform.laplacian import _row_argmax
+    from skeletor_core.deform.roi import _row_argmax
 
     rng = np.random.default_rng(3)
     dense = rng.integers(0, 4, size=(300, 7)).astype(np.float64) / 3.0   # many ties
@@ -330,7 +330,7 @@ def _nearest_rotations_by_svd(A):
 
 
 def test_fit_rotations_is_the_svds_nearest_rotation_without_reflections():
-    from skeletor_core.deform.laplacian import fit_rotations
+    from skeletor_core.deform.rotations import fit_rotations
 
     rng = np.random.default_rng(3)
     n = 400
