@@ -30,11 +30,12 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
+from skeletor_core.geometry.polylines import resample  # noqa: E402
 from skeletor_core.io import load_mesh, read_sketch  # noqa: E402
 from skeletor_core.params import Params  # noqa: E402
 from skeletor_core.sketch import cluster_bones, prepare_mesh, project_stroke  # noqa: E402
 from skeletor_core.sketch.clustering import clear_pair_memo  # noqa: E402
-from skeletor_core.sketch.projection import resample_screen_points, surface_hits  # noqa: E402
+from skeletor_core.sketch.projection import surface_hits  # noqa: E402
 from skeletor_core.types import Mesh  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "data"
@@ -140,7 +141,7 @@ def main(argv=None):
     from trimesh.ray.ray_triangle import RayMeshIntersector
 
     mesh = subdivided(base, 2)
-    rays = [s.camera.rays(resample_screen_points(s.points, params.projection.max_screen_step))
+    rays = [s.camera.rays(resample(s.points, params.projection.max_screen_step))
             for s in strokes]
     engines = {"embree": mesh.trimesh().ray,
                "default": RayMeshIntersector(trimesh.Trimesh(mesh.vertices, mesh.faces,

@@ -260,6 +260,87 @@ class SkeletonParams:
         "two parts' reference bones meet end to end at their boundary when their nearest ends "
         "are closer than this many local radii (the depth of their middle); the boundary "
         "joint is then the middle of the two ends", thesis=None)
+    surface_loop_depth: float = _p(
+        0.3, "6.2.2",
+        "a segment boundary whose cut centre is less than this fraction as deep inside the "
+        "mesh as the stroke end facing the other part lies at the surface (a patch grown on "
+        "a body's side, no cut across a limb): the joint goes to that stroke end",
+        thesis=None)
+    min_bands: int = _p(
+        2, "6.2.2", "a level-set diagram has at least this many bands", thesis=None)
+    band_min_edges: float = _p(
+        1.5, "6.2.2",
+        "a level band is never thinner than this many mean edge lengths of the part, so that "
+        "every band has vertices to form its pieces from", thesis=None)
+    min_part_faces: int = _p(
+        8, "6.2.2",
+        "a 1-end part of fewer faces is too small for a level-set diagram: its bone runs "
+        "straight from its boundary joint to where its stroke ends", thesis=None)
+    tip_direction_radii: float = _p(
+        2.0, "6.2.2",
+        "the far tip of a part is where the body's direction leaves the mesh, the direction "
+        "taken between the chain's nodes this many and twice this many local radii before "
+        "its end (the cap's own nodes are off the axis)", thesis=None)
+    tip_direction_fraction: float = _p(
+        0.3, "6.2.2",
+        "... but at most this fraction (and twice it) of the chain's length before its end",
+        thesis=None)
+    tip_patch_radii: float = _p(
+        0.5, "6.2.2",
+        "the tip is the patch of part vertices within this many local radii of the exit "
+        "point, not one vertex, so that its distance field is symmetric about the axis",
+        thesis=None)
+    tip_sweeps: int = _p(
+        2, "6.2.2",
+        "a whole component stroked once: how many times its bone is rebuilt between the two "
+        "tips found along the previous bone (the first is distorted near an off-axis "
+        "extremity)", thesis=None)
+    stroke_end_depth: float = _p(
+        0.3, "6.2.2",
+        "a stroke end lying inside the mesh becomes a part's end joint when it is at least "
+        "this fraction as deep as the bone's node nearby (a stroke end on the surface does "
+        "not)", thesis=None)
+    attachment_gap_fraction: float = _p(
+        0.25, "6.2.2",
+        "the ends of a multiple-end part get a junction per group when the groups sit "
+        "farther apart along its drawn bone than this fraction of the bone (and "
+        "attachment_gap_radii part radii): the legs and the arms of a torso stroked from "
+        "pelvis to neck", thesis=None)
+    attachment_gap_radii: float = _p(
+        2.0, "6.2.2", "... and farther than this many mean radii of the part", thesis=None)
+    free_end_fraction: float = _p(
+        1 / 3, "6.2.2",
+        "the end of a multiple-end part's drawn bone that no boundary covers is a free end "
+        "with a bone of its own when it lies farther than this fraction of the drawn bone "
+        "(and free_end_radii local radii) from every boundary centre", thesis=None)
+    free_end_radii: float = _p(
+        2.0, "6.2.2", "... and farther than this many local radii", thesis=None)
+    junction_iterations: int = _p(
+        50, "6.2.2",
+        "Weiszfeld iterations for the junction point, the least summed distance to the "
+        "bones of a multiple-end part and its drawn bone", thesis=None)
+    junction_gap_spacing: float = _p(
+        0.5, "6.2.2",
+        "the nodes of a bone cut at a junction that lie closer to the junction than this "
+        "fraction of the bone's mean node spacing are dropped", thesis=None)
+    smoothing_passes: int = _p(
+        2, "6.2.3",
+        "the bones are smoothed this many times, crowded nodes thinned out before each pass "
+        "(the smoothing draws nodes together at sharp turns)", thesis=None)
+    crowded_node_fraction: float = _p(
+        0.4, "6.2.3",
+        "a bone node closer than this fraction of the bone's median node spacing to the "
+        "previous point (or to the tail) is dropped: a node next to a joint makes a kink too "
+        "short for the smoothing's distance test", thesis=None)
+    inside_rounds: int = _p(
+        4, "6.2.3",
+        "rounds of the keep-inside smoothing: the nodes the smoothing moved outside go back "
+        "toward their place before smoothing and are fixed, the others are smoothed again",
+        thesis=None)
+    stroke_bend_radii: float = _p(
+        1.0, "6.2.3",
+        "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
+        "ray passes within this many local radii of it", thesis=None)
 
 
 @dataclass(frozen=True)

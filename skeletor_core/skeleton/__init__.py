@@ -7,8 +7,15 @@ Contract used by the pipeline and the app:
 * ``metrics.smoothness_error(skeleton) -> (per_bone, mean)``: E_smo, Eq. 6.4.1.
 * ``metrics.skin_mapping_error(mesh, skeleton, weights) -> (per_joint, mean)``:
   E_ori, Eq. 6.4.2-6.4.4.
+
+The modules, in the order of the method: :mod:`.extract` (the entry),
+:mod:`.part_types`, :mod:`.part_bones` (with :mod:`.levelsets` and
+:mod:`.junctions`), :mod:`.smoothing`, :mod:`.splitting`, :mod:`.assembly`;
+:mod:`.state` holds the skeleton under construction.
 """
 
-from .extract import extract_skeleton, joint_names, part_homes
+from .assembly import joint_names
+from .extract import extract_skeleton
+from .part_types import part_homes
 
 __all__ = ["extract_skeleton", "joint_names", "part_homes"]

@@ -1,4 +1,4 @@
-"""Level-set diagrams (LSD, thesis 2.4.3 and 6.2.2) over one mesh part.
+"""Level-set diagrams (LSD, thesis 2.4.3 and 6.2.2) over one mesh part, and their bones.
 
 A scalar field on the part's vertices (the geodesic distance from a boundary
 loop) is cut into level bands.  The connected pieces of each band are the
@@ -12,6 +12,12 @@ vertices that fall in the band: a triangle belongs to every band its value
 range overlaps, and two triangles sharing an edge are connected in band k
 when the edge's value range overlaps band k.  So a band thinner than an edge
 still gives one closed ring on a tube, never a scatter of fragments.
+
+The geodesic distance from a boundary loop is cut into as many bands as the
+part's length over ``band_width`` mean radii (:func:`band_count`); the bone
+of a loop is the chain of piece centroids from its source piece outward
+(:func:`lsd_chain`), or between two sources, each half from the diagram
+whose source is near (:func:`two_source_chain`).
 """
 
 from __future__ import annotations
@@ -20,101 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra, shortest_path
+from scipy.sparse.csgraph import connected_components, shortest_path
 
-
-@dataclass
-class PartMesh:
-    """One part of a mesh with local vertex numbering.
-
-    Attributes
-    ----------
-    faces : (F,) int64
-        Global face indices of the part.
-    vertices : (n,) int64
-        Global vertex indices (sorted) used by those faces.
-    local_faces : (F, 3) int64
-        The faces over ``0..n-1``.
-    positions : (n, 3) float64
-    face_adjacency : (A, 2) int64
-        Pairs of local face indices sharing an edge (each pair once).
-    adjacency_edge : (A, 2) int64
-        The shared edge of each pair, as local vertex indices.
-    graph : csr_matrix
-        The edge graph over local vertices, weighted by length.
-    areas : (F,) float64
-    """
-
-    faces: np.ndarray
-    vertices: np.ndarray
-    local_faces: np.ndarray
-    positions: np.ndarray
-    face_adjacency: np.ndarray
-    adjacency_edge: np.ndarray
-    graph: object
-    areas: np.ndarray
-
-    @property
-    def area(self) -> float:
-        return float(self.areas.sum())
-
-    def local(self, global_vertices) -> np.ndarray:
-        """Local indices of global vertices (-1 where not in the part)."""
-        g = np.asarray(global_vertices, dtype=np.int64)
-        pos = np.searchsorted(self.vertices, g)
-        pos = np.clip(pos, 0, len(self.vertices) - 1)
-        ok = self.vertices[pos] == g
-        return np.where(ok, pos, -1)
-
-
-def part_mesh(mesh, faces: np.ndarray) -> PartMesh:
-    """Build the :class:`PartMesh` of the given global faces of ``mesh``."""
-    from .geometry import edge_graph
-
-    faces = np.asarray(faces, dtype=np.int64)
-    fv = mesh.faces[faces]
-    verts, inv = np.unique(fv.ravel(), return_inverse=True)
-    local_faces = inv.reshape(-1, 3)
-    pos = mesh.vertices[verts]
-    # face adjacency inside the part, from the mesh's global neighbours
-    glob_to_local = np.full(mesh.n_faces, -1, dtype=np.int64)
-    glob_to_local[faces] = np.arange(len(faces))
-    nb = mesh.face_neighbors[faces]  # (F, 3), across edge k = (v_k, v_k+1)
-    nb_local = np.where(nb >= 0, glob_to_local[np.maximum(nb, 0)], -1)
-    rows = np.repeat(np.arange(len(faces)), 3)
-    cols = nb_local.ravel()
-    kk = np.tile(np.arange(3), len(faces))
-    keep = (cols >= 0) & (rows < cols)
-    rows, cols, kk = rows[keep], cols[keep], kk[keep]
-    ea = local_faces[rows, kk]
-    eb = local_faces[rows, (kk + 1) % 3]
-    return PartMesh(
-        faces=faces, vertices=verts, local_faces=local_faces, positions=pos,
-        face_adjacency=np.stack([rows, cols], axis=1),
-        adjacency_edge=np.stack([ea, eb], axis=1),
-        graph=edge_graph(pos, local_faces, len(verts)),
-        areas=np.asarray(mesh.face_areas)[faces],
-    )
-
-
-def geodesic_distance(part: PartMesh, sources) -> np.ndarray:
-    """Multi-source Dijkstra distance over the part's edge graph.
-
-    Parameters
-    ----------
-    sources : (S,) int64
-        Local vertex indices (a boundary loop, or one vertex).
-
-    Returns
-    -------
-    (n,) float64
-        ``inf`` for vertices not connected to any source inside the part.
-    """
-    src = np.unique(np.asarray(sources, dtype=np.int64))
-    src = src[src >= 0]
-    if len(src) == 0:
-        return np.full(len(part.vertices), np.inf)
-    return dijkstra(part.graph, directed=False, indices=src, min_only=True)
+from ..geometry.geodesics import PartMesh, geodesic_distance
+from ..params import SkeletonParams
 
 
 @dataclass
@@ -277,3 +192,113 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
                     shape=(n_pieces, n_pieces)).tocsr()
     return LevelSets(n_bands=n_bands, width=width, band=band, centroid=cent, weight=weight,
                      vertex_piece=vp, graph=pg)
+
+
+# --------------------------------------------------------------------------- bones from diagrams
+
+
+def band_count(length: float, area: float, part: PartMesh, sp: SkeletonParams) -> int:
+    """Bands of a level-set diagram: the part's length over ``band_width`` radii.
+
+    The mean radius of a tube-like part is its area over ``2 pi`` times its
+    length.  Bands are never thinner than ``band_min_edges`` mean edge
+    lengths, so that every band has vertices to form its pieces from.
+    """
+    if not np.isfinite(length) or length <= 0:
+        return 1
+    radius = area / (2 * np.pi * length)
+    g = part.graph
+    mean_edge = float(g.data.mean()) if g.nnz else length
+    width = max(sp.band_width * radius, sp.band_min_edges * mean_edge)
+    return int(np.clip(np.ceil(length / width), sp.min_bands, sp.max_bands))
+
+
+def source_piece(ls: LevelSets, local_sources: np.ndarray) -> int:
+    """The piece most of the source vertices fall in (the lowest band if none)."""
+    vp = ls.vertex_piece[local_sources[local_sources >= 0]]
+    vp = vp[vp >= 0]
+    if len(vp) == 0:
+        return int(np.argmin(ls.band))
+    return int(np.argmax(np.bincount(vp)))
+
+
+def farthest_piece(ls: LevelSets, source: int) -> int:
+    """The largest piece of the highest band reachable from ``source``."""
+    reach = np.isfinite(ls.reachable(source))
+    cand = np.flatnonzero(reach)
+    top = cand[ls.band[cand] == ls.band[cand].max()]
+    return int(top[np.argmax(ls.weight[top])])
+
+
+def leaf_toward(ls: LevelSets, source: int, point) -> int:
+    """The leaf piece (no neighbour in a higher band) nearest ``point``, reachable from source."""
+    reach = np.isfinite(ls.reachable(source))
+    g = ls.graph.tocoo()
+    higher = np.zeros(ls.n_pieces, dtype=bool)
+    up = ls.band[g.col] > ls.band[g.row]
+    higher[g.row[up]] = True
+    cand = np.flatnonzero(reach & ~higher)
+    if len(cand) == 0:
+        return farthest_piece(ls, source)
+    d = np.linalg.norm(ls.centroid[cand] - np.asarray(point, float), axis=1)
+    return int(cand[np.argmin(d)])
+
+
+def chain(ls: LevelSets, source: int, target: int) -> np.ndarray:
+    """(m, 3): the centroids of the pieces on the Reeb-graph path from source to target."""
+    return ls.centroid[ls.path(source, target)]
+
+
+def distance_diagram(pm: PartMesh, d: np.ndarray, area: float, sp: SkeletonParams):
+    """The level sets of the distance field ``d`` over the part, and the field's length."""
+    fin = np.isfinite(d)
+    length = float(d[fin].max()) if fin.any() else 0.0
+    return level_sets(pm, d, band_count(length, area, pm, sp)), length
+
+
+def lsd_chain(pm: PartMesh, d: np.ndarray, sources, area: float, sp: SkeletonParams):
+    """Chain of band centroids of the distance field ``d`` from its sources to its far end,
+    and the field's length."""
+    ls, length = distance_diagram(pm, d, area, sp)
+    src = source_piece(ls, np.asarray(sources, dtype=np.int64))
+    return chain(ls, src, farthest_piece(ls, src)), length
+
+
+def two_source_chain(pm: PartMesh, src_a, src_b, area: float, sp: SkeletonParams):
+    """Band centroids from source set A to source set B, half from each side.
+
+    The level sets of the geodesic distance from a loop (or a tip) are closed
+    cross-sections near it and follow bends well, but they reach the far end
+    obliquely.  So the bone takes the nodes of the distance from A over the
+    half of the way nearer A and those of the distance from B over the other
+    half: every node is the centroid of a cross-section whose source is near.
+    Returns None when A and B are not connected inside the part.
+    """
+    src_a = np.asarray(src_a, dtype=np.int64)
+    src_b = np.asarray(src_b, dtype=np.int64)
+    src_a, src_b = src_a[src_a >= 0], src_b[src_b >= 0]
+    if len(src_a) == 0 or len(src_b) == 0:
+        return None
+    da = geodesic_distance(pm, src_a)
+    length = float(np.median(da[src_b]))
+    if not np.isfinite(length) or length <= 0:
+        return None
+    db = geodesic_distance(pm, src_b)
+    n = band_count(length, area, pm, sp)
+    halves = []
+    for d, other, s_from, s_to in ((da, db, src_a, src_b), (db, da, src_b, src_a)):
+        fin = np.isfinite(d)
+        top = float(d[fin].max())
+        width = length / n
+        ls = level_sets(pm, d, max(int(np.ceil(top / width)), 1), fmax=top)
+        path = np.array(ls.path(source_piece(ls, s_from), source_piece(ls, s_to)))
+        # a piece belongs to this half when its vertices are nearer this side on average
+        vp = ls.vertex_piece
+        ok = (vp >= 0) & np.isfinite(other) & fin
+        cnt = np.bincount(vp[ok], minlength=ls.n_pieces)
+        mine = np.bincount(vp[ok], weights=d[ok], minlength=ls.n_pieces)
+        theirs = np.bincount(vp[ok], weights=other[ok], minlength=ls.n_pieces)
+        near = mine[path] <= theirs[path]
+        near &= cnt[path] > 0
+        halves.append(ls.centroid[path[near]])
+    return np.vstack([halves[0], halves[1][::-1]])

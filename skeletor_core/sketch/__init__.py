@@ -14,8 +14,9 @@ The app calls :func:`project_stroke` once per new stroke and
 calls :func:`analyse_sketch`, which does both for a whole session.
 
 Modules: :mod:`.projection` (rays, layers, the suitable-distance vote),
-:mod:`.smoothing` (4.2.3, reused by the skeleton stage), :mod:`.topology`
-(Douglas-Peucker, reused by the skeleton stage), :mod:`.clustering` (4.4-4.5).
+:mod:`.clustering` (4.4-4.5); the 4.2.3 smoothing and the 4.3
+Douglas-Peucker split, which the skeleton stage uses too, are polyline tools
+of :mod:`skeletor_core.geometry.polylines`.
 """
 
 from __future__ import annotations
@@ -24,16 +25,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.polylines import douglas_peucker_split, smooth_polyline
 from ..params import Params
 from ..types import Mesh, SketchedBone, Stroke
 from ._validate import check_mesh, check_params, check_stroke
 from .clustering import cluster_bones
 from .projection import project_screen_points
-from .smoothing import smooth_polyline
-from .topology import douglas_peucker_split
 
 __all__ = ["SketchAnalysis", "project_stroke", "cluster_bones", "analyse_sketch",
-           "prepare_mesh", "smooth_polyline", "douglas_peucker_split"]
+           "prepare_mesh"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,8 +84,9 @@ def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
 
     The stroke is projected into the mesh (:func:`.projection.project_screen_points`:
     one run per stretch of rays that hit), each run is smoothed
-    (:func:`.smoothing.smooth_polyline`, epsilon in units of the mesh scale)
-    and split where it bends by Douglas-Peucker (:func:`.topology.douglas_peucker_split`).
+    (:func:`~skeletor_core.geometry.polylines.smooth_polyline`, epsilon in units of the mesh
+    scale) and split where it bends by Douglas-Peucker
+    (:func:`~skeletor_core.geometry.polylines.douglas_peucker_split`).
 
     Parameters
     ----------

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ..types import Mesh, Stroke
 
 
@@ -14,18 +12,6 @@ def check_mesh(mesh) -> None:
         raise TypeError(f"mesh must be a skeletor_core.types.Mesh, got {type(mesh).__name__}")
     if mesh.n_faces == 0:
         raise ValueError("mesh must have at least one face")
-
-
-def check_polyline(points, angle_deg) -> np.ndarray:
-    """``points`` as a new (N, D) float64 array, and ``angle_deg`` in (0, 180]."""
-    p = np.array(points, dtype=np.float64)
-    if p.ndim != 2:
-        raise ValueError(f"points must have shape (N, D), got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("points must be finite (found NaN or infinity)")
-    if not 0 < angle_deg <= 180:
-        raise ValueError(f"angle_deg must be in (0, 180], got {angle_deg}")
-    return p
 
 
 def check_stroke(stroke, name: str = "stroke") -> None:

@@ -50,12 +50,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.polylines import arc_lengths, closest_points, point_at_arc_length, sub_polyline
 from ..types import Mesh, ReferenceBone, SketchedBone
 
 __all__ = [
-    "closest_points_on_polyline",
-    "point_at_arc_length",
-    "sub_polyline",
     "chord_angle_deg",
     "overlap_lengths",
     "overlapping",
@@ -68,70 +66,6 @@ __all__ = [
     "cluster_bones",
     "clear_pair_memo",
 ]
-
-
-# --------------------------------------------------------------------------- polyline helpers
-
-
-def _arc(poly: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
-
-
-def closest_points_on_polyline(poly, queries):
-    """The closest point of a polyline to each query point.
-
-    Parameters
-    ----------
-    poly : (N, D) float64
-        N >= 1.
-    queries : (Q, D) float64
-
-    Returns
-    -------
-    points : (Q, D) float64
-    arc : (Q,) float64
-        Arc-length position of each closest point along ``poly``.
-    distance : (Q,) float64
-    """
-    poly = np.asarray(poly, dtype=np.float64)
-    q = np.asarray(queries, dtype=np.float64).reshape(-1, poly.shape[1])
-    if len(poly) == 1:
-        d = np.linalg.norm(q - poly[0], axis=1)
-        return np.repeat(poly, len(q), axis=0), np.zeros(len(q)), d
-    a, ab = poly[:-1], np.diff(poly, axis=0)
-    l2 = np.einsum("ij,ij->i", ab, ab)
-    rel = q[:, None, :] - a[None]
-    t = np.divide(np.einsum("qsd,sd->qs", rel, ab), l2, out=np.zeros((len(q), len(a))),
-                  where=l2 > 0)
-    t = np.clip(t, 0.0, 1.0)
-    foot = a[None] + t[..., None] * ab[None]
-    d2 = np.einsum("qsd,qsd->qs", q[:, None] - foot, q[:, None] - foot)
-    j = np.argmin(d2, axis=1)
-    rows = np.arange(len(q))
-    s = _arc(poly)
-    return foot[rows, j], s[j] + t[rows, j] * np.sqrt(l2[j]), np.sqrt(d2[rows, j])
-
-
-def point_at_arc_length(poly, s) -> np.ndarray:
-    """(Q, D) float64: the points of ``poly`` at arc lengths ``s`` (clamped to its ends)."""
-    poly = np.asarray(poly, dtype=np.float64)
-    arc = _arc(poly)
-    s = np.clip(np.atleast_1d(np.asarray(s, dtype=np.float64)), 0.0, arc[-1])
-    return np.stack([np.interp(s, arc, poly[:, k]) for k in range(poly.shape[1])], axis=1)
-
-
-def sub_polyline(poly, s0: float, s1: float) -> np.ndarray:
-    """(M, D) float64: the part of ``poly`` between arc lengths ``s0 <= s1``, M >= 2.
-
-    It starts and ends at the interpolated points at ``s0`` and ``s1`` and
-    keeps the original nodes strictly between them.
-    """
-    poly = np.asarray(poly, dtype=np.float64)
-    arc = _arc(poly)
-    s0, s1 = float(np.clip(s0, 0, arc[-1])), float(np.clip(s1, 0, arc[-1]))
-    inner = poly[(arc > s0) & (arc < s1)]
-    ends = point_at_arc_length(poly, [s0, s1])
-    return np.vstack([ends[:1], inner, ends[1:]])
 
 
 def chord_angle_deg(p, q) -> float:
@@ -158,8 +92,8 @@ def overlap_lengths(p, q) -> tuple:
     on_q : float
         Distance between the closest points on ``q`` to ``p``'s two ends.
     """
-    cp, _, _ = closest_points_on_polyline(p, np.asarray(q)[[0, -1]])
-    cq, _, _ = closest_points_on_polyline(q, np.asarray(p)[[0, -1]])
+    cp, _, _ = closest_points(p, np.asarray(q)[[0, -1]])
+    cq, _, _ = closest_points(q, np.asarray(p)[[0, -1]])
     return float(np.linalg.norm(cp[1] - cp[0])), float(np.linalg.norm(cq[1] - cq[0]))
 
 
@@ -211,7 +145,7 @@ def overlapping(p, q, fraction: float = 0.5, rule: str = "either",
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     info = info if info is not None else {}
-    lp, lq = float(_arc(p)[-1]), float(_arc(q)[-1])
+    lp, lq = float(arc_lengths(p)[-1]), float(arc_lengths(q)[-1])
     if min(lp, lq) <= 0:
         return False
     on_p, on_q = overlap_lengths(p, q)
@@ -221,7 +155,7 @@ def overlapping(p, q, fraction: float = 0.5, rule: str = "either",
         ref = max(lp, lq)
     elif rule == "contained":
         long_, short = (p, q) if lp >= lq else (q, p)
-        _, s, _ = closest_points_on_polyline(long_, short[[0, -1]])
+        _, s, _ = closest_points(long_, short[[0, -1]])
         inside = bool(np.all((s > 0) & (s < max(lp, lq))))
         ref = min(lp, lq) if inside else max(lp, lq)
         info["contained"] = inside
@@ -272,14 +206,14 @@ def same_limb(p, q, thickness_p, thickness_q, factor: float = 0.5, quantile: flo
         x = np.asarray(x, dtype=np.float64)
         tx = np.asarray(tx, dtype=np.float64)
         s0, s1 = overlap_interval(x, y)
-        arc = _arc(x)
+        arc = arc_lengths(x)
         inside = (arc >= s0) & (arc <= s1)
         if not inside.any():
             inside = np.arange(len(x)) == int(np.argmin(np.abs(arc - 0.5 * (s0 + s1))))
         nodes = np.flatnonzero(inside)
         if len(nodes) > 64:  # evenly spread nodes are enough for a quantile
             nodes = nodes[np.linspace(0, len(nodes) - 1, 64).round().astype(np.int64)]
-        _, _, d = closest_points_on_polyline(y, x[nodes])
+        _, _, d = closest_points(y, x[nodes])
         seps.append(float(np.quantile(d, quantile)))
         thick.append(float(np.median(tx[inside])))
     info["separation"], info["thickness"] = max(seps), max(thick)
@@ -288,7 +222,7 @@ def same_limb(p, q, thickness_p, thickness_q, factor: float = 0.5, quantile: flo
 
 def overlap_interval(p, q) -> tuple:
     """``(s0, s1)``, ``s0 <= s1``: arc lengths on ``p`` of the closest points to ``q``'s ends."""
-    _, s, _ = closest_points_on_polyline(p, np.asarray(q)[[0, -1]])
+    _, s, _ = closest_points(p, np.asarray(q)[[0, -1]])
     return float(min(s)), float(max(s))
 
 
@@ -722,12 +656,12 @@ def merge_two(p, q, weight_p: float = 1.0, weight_q: float = 1.0) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64)
     if (p[-1] - p[0]) @ (q[-1] - q[0]) < 0:
         q = q[::-1]
-    sp, sq = _arc(p), _arc(q)
+    sp, sq = arc_lengths(p), arc_lengths(q)
     p0, p1 = overlap_interval(p, q)
     q0, q1 = overlap_interval(q, p)
     ov_p = sub_polyline(p, p0, p1)
     ov_q = sub_polyline(q, q0, q1)
-    near, _, _ = closest_points_on_polyline(ov_q, ov_p)
+    near, _, _ = closest_points(ov_q, ov_p)
     w = weight_p / (weight_p + weight_q)
     middle = w * ov_p + (1.0 - w) * near
     head_p, head_q = p[sp < p0], q[sq < q0]

@@ -41,11 +41,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.polylines import resample
 from ..types import Camera, Mesh
 
 __all__ = [
     "ProjectedRun",
-    "resample_screen_points",
     "surface_hits",
     "surface_layers",
     "first_two_layers",
@@ -97,39 +97,6 @@ class ProjectedRun:
         """(K,) int64: sorted unique first-two-layer faces of points ``start:stop``."""
         f = np.concatenate([self.front_faces[start:stop], self.back_faces[start:stop]])
         return np.unique(f[f >= 0])
-
-
-def resample_screen_points(points, max_step: float) -> np.ndarray:
-    """Insert points along a screen polyline so no two neighbours are farther apart.
-
-    Parameters
-    ----------
-    points : (N, 2) float64
-        Pixel coordinates in drawing order.
-    max_step : float
-        Largest allowed distance between consecutive output points, pixels.
-
-    Returns
-    -------
-    (M, 2) float64
-        The original points (consecutive repeats removed) with evenly spaced
-        points inserted on every longer segment.
-    """
-    if not max_step > 0:
-        raise ValueError(f"max_step must be > 0, got {max_step}")
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(p) > 1:
-        keep = np.concatenate([[True], np.any(np.diff(p, axis=0) != 0, axis=1)])
-        p = p[keep]
-    if len(p) < 2:
-        return p.copy()
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    n_sub = np.maximum(1, np.ceil(seg / max_step - 1e-9).astype(np.int64))
-    seg_of = np.repeat(np.arange(len(seg)), n_sub)
-    k = np.arange(n_sub.sum()) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
-    t = k / n_sub[seg_of]
-    out = p[seg_of] + t[:, None] * (p[seg_of + 1] - p[seg_of])
-    return np.vstack([out, p[-1:]])
 
 
 def surface_hits(mesh: Mesh, origins, directions, engine=None):
@@ -574,7 +541,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     from ..params import ProjectionParams
 
     params = params or ProjectionParams()
-    screen = resample_screen_points(points, params.max_screen_step)
+    screen = resample(points, params.max_screen_step)
     if len(screen) < max(2, params.min_points):
         return []
     origins, directions = camera.rays(screen)

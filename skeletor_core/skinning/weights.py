@@ -52,8 +52,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry.geodesics import geodesic_distance, part_mesh
+from ..geometry.surface import depth, vertex_components, vertex_tree
 from ..params import Params
-from ..skeleton.levelsets import geodesic_distance, part_mesh
 from ..types import Mesh, Segmentation, Skeleton, SkinWeights
 
 MAX_INFLUENCES = 4
@@ -134,8 +135,7 @@ def _vertex_parts(mesh: Mesh, labels: np.ndarray, skeleton: Skeleton, count: int
 
 def _part_homes(mesh: Mesh, skeleton: Skeleton, vcomp: np.ndarray) -> dict:
     """Component of each part's skeleton: where the vertices nearest its joints are."""
-    tree = cKDTree(mesh.vertices)
-    _, near = tree.query(skeleton.positions)
+    _, near = vertex_tree(mesh).query(skeleton.positions)
     homes = {}
     for p in np.unique(skeleton.parts):
         own = np.flatnonzero(skeleton.parts == p)
@@ -394,8 +394,7 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     labels = segmentation.face_labels
     count = max(int(segmentation.count), int(skeleton.parts.max()) + 1)
     nv = mesh.n_vertices
-    vcomp = np.full(nv, -1, dtype=np.int64)
-    vcomp[mesh.faces.ravel()] = np.repeat(mesh.face_components, 3)
+    vcomp = vertex_components(mesh)
     vpart = _vertex_parts(mesh, labels, skeleton, count)
     homes = _part_homes(mesh, skeleton, vcomp)
     nodes_of = part_nodes(skeleton)
@@ -415,7 +414,7 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     part_of_chain = np.array([int(skeleton.parts[ch[1]]) for ch in skeleton.bones()],
                              dtype=np.int64)
     # local radius at each joint: its distance to the surface
-    radius, _ = cKDTree(mesh.vertices).query(pos)
+    radius = depth(mesh, pos)
     factor, target, zone, normal = _end_blends(skeleton, chains, part_of_chain, radius,
                                                params.skinning.blend_radii)
     boundary = _boundary_blends(mesh, segmentation, skeleton, params.skinning.blend_radii)

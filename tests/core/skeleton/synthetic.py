@@ -33,7 +33,7 @@ def reference_bones_for(mesh: Mesh, labels, polylines) -> list:
 
 def label_by_nearest_polyline(mesh: Mesh, polylines) -> np.ndarray:
     """Label each face by the nearest polyline (a stand-in segmentation)."""
-    from skeletor_core.skeleton.geometry import polyline_distances
+    from skeletor_core.geometry.polylines import polyline_distances
 
     c = mesh.face_centroids
     d = np.stack([polyline_distances(np.asarray(pl, float), c) for pl in polylines], axis=1)

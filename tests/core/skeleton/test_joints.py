@@ -6,7 +6,7 @@ import numpy as np
 
 from tests import shapes
 from skeletor_core.skeleton import extract_skeleton
-from skeletor_core.skeleton.extract import boundary_centre
+from skeletor_core.skeleton.part_types import boundary_centre
 
 from .synthetic import reference_bones_for, segmentation_from_labels
 
@@ -97,49 +97,51 @@ def test_a_straight_stroke_gives_no_inner_joint(cylinder):
 
 
 def test_a_node_beyond_its_joints_is_dropped_and_a_gentle_bend_kept():
-    from skeletor_core.skeleton.extract import _Bone, _drop_folds, _State
+    from skeletor_core.skeleton.splitting import drop_folds
+    from skeletor_core.skeleton.state import Bone, State
 
-    state = _State()
+    state = State()
     h = state.add_joint([0.0, 0.0, 0.0], "boundary", 0)
     t = state.add_joint([1.0, 0.0, 0.0], "end", 0)
     # a node past the tail (the bone runs out and back) and a gentle bend of 20 degrees
     folded = np.array([[0.3, 0.0, 0.0], [1.2, 0.05, 0.0]])
     gentle = np.array([[0.5, 0.5 * np.tan(np.radians(10)), 0.0]])
-    state.bones = [_Bone(0, h, t, folded.copy()), _Bone(0, h, t, gentle.copy())]
-    _drop_folds(state, 100.0)
+    state.bones = [Bone(0, h, t, folded.copy()), Bone(0, h, t, gentle.copy())]
+    drop_folds(state, 100.0)
     assert np.allclose(state.bones[0].nodes, folded[:1])
     assert np.allclose(state.bones[1].nodes, gentle)
 
 
 def test_a_bone_shorter_than_the_limb_is_thick_is_collapsed(cylinder):
-    from skeletor_core.skeleton.extract import _Bone, _collapse_short_bones, _State
+    from skeletor_core.skeleton.splitting import collapse_short_bones
+    from skeletor_core.skeleton.state import Bone, State
 
     def state_with(kind_b):
-        state = _State()
+        state = State()
         lo = state.add_joint([0.0, -1.0, 0.0], "end", 0)
         a = state.add_joint([0.0, 0.0, 0.0], "boundary", 0)
         b = state.add_joint([0.0, 0.05, 0.0], kind_b, 1)
         hi = state.add_joint([0.0, 1.0, 0.0], "end", 1)
-        state.bones = [_Bone(0, lo, a, np.zeros((0, 3))), _Bone(0, a, b, np.zeros((0, 3))),
-                       _Bone(1, b, hi, np.zeros((0, 3)))]
+        state.bones = [Bone(0, lo, a, np.zeros((0, 3))), Bone(0, a, b, np.zeros((0, 3))),
+                       Bone(1, b, hi, np.zeros((0, 3)))]
         return state, (lo, a, b, hi)
 
     # two boundary joints 0.05 apart in a tube of radius 0.2: one joint halfway
     state, (lo, a, b, hi) = state_with("boundary")
-    _collapse_short_bones(cylinder, state, 1.0)
+    collapse_short_bones(cylinder, state, 1.0)
     assert len(state.bones) == 2
     joints = {j for bone in state.bones for j in (bone.head, bone.tail)}
     assert joints == {lo, a, hi}
     assert np.allclose(state.joints[a].position, [0, 0.025, 0])
     # a junction there is kept where it is
     state, (lo, a, b, hi) = state_with("junction")
-    _collapse_short_bones(cylinder, state, 1.0)
+    collapse_short_bones(cylinder, state, 1.0)
     assert {j for bone in state.bones for j in (bone.head, bone.tail)} == {lo, b, hi}
     assert np.allclose(state.joints[b].position, [0, 0.05, 0])
     # an end joint next to a boundary joint stays: the user ended a stroke there
     state, (lo, a, b, hi) = state_with("end")
     state.bones = state.bones[:2]
-    _collapse_short_bones(cylinder, state, 1.0)
+    collapse_short_bones(cylinder, state, 1.0)
     assert len(state.bones) == 2
 
 
@@ -203,16 +205,17 @@ def test_a_part_grown_beside_its_stroke_gets_the_drawn_bone(cylinder):
 
 
 def test_a_junction_bone_straying_from_its_line_becomes_straight(cylinder):
-    from skeletor_core.skeleton.extract import _Bone, _follow_drawn_bone, _State
+    from skeletor_core.skeleton.smoothing import follow_drawn_bone
+    from skeletor_core.skeleton.state import Bone, State
 
-    state = _State()
+    state = State()
     a = state.add_joint([0.0, -0.8, 0.0], "boundary", 0)
     j = state.add_joint([0.0, 0.0, 0.0], "junction", 0)
     state.part_kind[0] = 3
     stray = np.array([[0.12, -0.6, 0.0], [0.14, -0.4, 0.0], [0.12, -0.2, 0.0]])
     close = np.array([[0.01, -0.6, 0.0], [0.0, -0.4, 0.0], [-0.01, -0.2, 0.0]])
-    state.bones = [_Bone(0, a, j, stray.copy()), _Bone(0, a, j, close.copy())]
-    _follow_drawn_bone(cylinder, state, [], 1.0)
+    state.bones = [Bone(0, a, j, stray.copy()), Bone(0, a, j, close.copy())]
+    follow_drawn_bone(cylinder, state, [], 1.0)
     assert len(state.bones[0].nodes) == 0
     assert np.allclose(state.bones[1].nodes, close)
 

@@ -8,7 +8,6 @@ from skeletor_core.params import ClusteringParams, Params
 from skeletor_core.sketch import analyse_sketch, cluster_bones, project_stroke
 from skeletor_core.sketch.clustering import (
     chord_angle_deg,
-    closest_points_on_polyline,
     cross_section_faces,
     group_bones,
     merge_group,
@@ -153,11 +152,8 @@ def test_orientation_is_undirected():
     assert chord_angle_deg(a, line((0, 0, 0), (0, 0, 0))) == 90.0
 
 
-def test_closest_points_and_overlap_lengths():
+def test_overlap_lengths():
     p = line((0, 0, 0), (2, 0, 0), n=3)
-    pts, s, d = closest_points_on_polyline(p, [[0.5, 1, 0], [-1, 0, 0], [3, 0, 0]])
-    assert np.allclose(pts, [[0.5, 0, 0], [0, 0, 0], [2, 0, 0]])
-    assert np.allclose(s, [0.5, 0, 2]) and np.allclose(d, [1, 1, 1])
     on_p, on_q = overlap_lengths(p, line((0.5, 0.1, 0), (1.5, 0.1, 0)))
     assert on_p == pytest.approx(1.0) and on_q == pytest.approx(1.0)
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from tests import shapes
+from skeletor_core.geometry.polylines import resample
 from skeletor_core.params import Params, ProjectionParams
 from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (
@@ -13,7 +14,6 @@ from skeletor_core.sketch.projection import (
     hit_runs,
     main_surface,
     project_screen_points,
-    resample_screen_points,
     slope_breaks,
     suitable_distance,
     surface_hits,
@@ -167,15 +167,6 @@ def test_surface_hits_checks_shapes(cylinder):
         surface_hits(cylinder, np.zeros((2, 3)), np.ones((3, 3)))
 
 
-def test_resample_screen_points():
-    p = resample_screen_points([[0, 0], [10, 0], [10, 0], [10, 4]], 3.0)
-    assert np.allclose(p[0], [0, 0]) and np.allclose(p[-1], [10, 4])
-    assert np.linalg.norm(np.diff(p, axis=0), axis=1).max() <= 3.0 + 1e-9
-    assert len(resample_screen_points([[5, 5]], 3.0)) == 1
-    with pytest.raises(ValueError, match="max_step"):
-        resample_screen_points([[0, 0], [1, 1]], 0.0)
-
-
 def test_runs_and_breaks():
     hit = np.array([1, 1, 1, 0, 1, 1, 1, 1, 0, 1], bool)
     assert hit_runs(hit, 2) == [(0, 3), (4, 8)]
@@ -205,7 +196,7 @@ def test_stroke_stays_on_its_part_behind_an_occluder():
     runs = project_screen_points(mesh, cam, stroke.points)
     assert len(runs) == 1
     assert np.all(np.abs(runs[0].points[:, 2]) < 0.03)
-    assert len(runs[0].points) == len(resample_screen_points(stroke.points, 3.0))
+    assert len(runs[0].points) == len(resample(stroke.points, 3.0))
     # a stroke along the rod (the part in front) is not pushed behind it
     rod = shapes.stroke_along(cam, [(0.0, -0.5, 0.6), (0.0, 0.5, 0.6)], n=60)
     runs = project_screen_points(mesh, cam, rod.points)

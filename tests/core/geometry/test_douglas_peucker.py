@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from skeletor_core.sketch.topology import douglas_peucker_split, split_polyline
+from skeletor_core.geometry.polylines import douglas_peucker_split, split_polyline
 
 
 def polyline(*corners, n=20):

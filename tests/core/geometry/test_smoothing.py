@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from skeletor_core.sketch.smoothing import polyline_angles, smooth_polyline
+from skeletor_core.geometry.polylines import polyline_angles, smooth_polyline
 
 
 def zigzag(n=41, amp=0.05):

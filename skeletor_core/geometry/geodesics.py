@@ -1,0 +1,138 @@
+"""Geodesic distances over a mesh or a part of it, on the edge graph.
+
+A :class:`PartMesh` is built once per part (local numbering, face adjacency,
+the length-weighted edge graph) and answers many distance queries: the
+level-set diagrams of the skeleton stage (6.2.2) and the blend zones of the
+skinning (6.2.4) both measure geodesic distance from a boundary loop this way
+(multi-source Dijkstra, as the thesis does on the mesh's edges).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+__all__ = ["PartMesh", "edge_graph", "geodesic_distance", "part_mesh"]
+
+
+def edge_graph(vertices: np.ndarray, faces: np.ndarray, n_vertices: int) -> csr_matrix:
+    """Symmetric sparse graph of the faces' edges, weighted by edge length.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+        Faces over ``0..n_vertices-1``.
+    n_vertices : int
+
+    Returns
+    -------
+    (n_vertices, n_vertices) csr_matrix
+    """
+    e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    lo, hi = e.min(axis=1), e.max(axis=1)
+    key = np.unique(lo * np.int64(n_vertices) + hi)  # 1-D keys: much faster than axis=0
+    e = np.stack([key // n_vertices, key % n_vertices], axis=1)
+    e = e[e[:, 0] != e[:, 1]]
+    w = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1)
+    # a zero-length edge would read as "no edge" in a sparse matrix
+    w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, 1e-300))
+    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
+                                              np.concatenate([e[:, 1], e[:, 0]]))),
+                   shape=(n_vertices, n_vertices))
+    return g.tocsr()
+
+
+@dataclass(frozen=True, eq=False)
+class PartMesh:
+    """One part of a mesh with local vertex numbering.
+
+    Attributes
+    ----------
+    faces : (F,) int64
+        Global face indices of the part.
+    vertices : (n,) int64
+        Global vertex indices (sorted) used by those faces.
+    local_faces : (F, 3) int64
+        The faces over ``0..n-1``.
+    positions : (n, 3) float64
+    face_adjacency : (A, 2) int64
+        Pairs of local face indices sharing an edge (each pair once).
+    adjacency_edge : (A, 2) int64
+        The shared edge of each pair, as local vertex indices.
+    graph : csr_matrix
+        The edge graph over local vertices, weighted by length.
+    areas : (F,) float64
+    """
+
+    faces: np.ndarray
+    vertices: np.ndarray
+    local_faces: np.ndarray
+    positions: np.ndarray
+    face_adjacency: np.ndarray
+    adjacency_edge: np.ndarray
+    graph: object
+    areas: np.ndarray
+
+    @property
+    def area(self) -> float:
+        return float(self.areas.sum())
+
+    def local(self, global_vertices) -> np.ndarray:
+        """Local indices of global vertices (-1 where not in the part)."""
+        g = np.asarray(global_vertices, dtype=np.int64)
+        pos = np.searchsorted(self.vertices, g)
+        pos = np.clip(pos, 0, len(self.vertices) - 1)
+        ok = self.vertices[pos] == g
+        return np.where(ok, pos, -1)
+
+
+def part_mesh(mesh, faces: np.ndarray) -> PartMesh:
+    """Build the :class:`PartMesh` of the given global faces of ``mesh``."""
+    faces = np.asarray(faces, dtype=np.int64)
+    fv = mesh.faces[faces]
+    verts, inv = np.unique(fv.ravel(), return_inverse=True)
+    local_faces = inv.reshape(-1, 3)
+    pos = mesh.vertices[verts]
+    # face adjacency inside the part, from the mesh's global neighbours
+    glob_to_local = np.full(mesh.n_faces, -1, dtype=np.int64)
+    glob_to_local[faces] = np.arange(len(faces))
+    nb = mesh.face_neighbors[faces]  # (F, 3), across edge k = (v_k, v_k+1)
+    nb_local = np.where(nb >= 0, glob_to_local[np.maximum(nb, 0)], -1)
+    rows = np.repeat(np.arange(len(faces)), 3)
+    cols = nb_local.ravel()
+    kk = np.tile(np.arange(3), len(faces))
+    keep = (cols >= 0) & (rows < cols)
+    rows, cols, kk = rows[keep], cols[keep], kk[keep]
+    ea = local_faces[rows, kk]
+    eb = local_faces[rows, (kk + 1) % 3]
+    return PartMesh(
+        faces=faces, vertices=verts, local_faces=local_faces, positions=pos,
+        face_adjacency=np.stack([rows, cols], axis=1),
+        adjacency_edge=np.stack([ea, eb], axis=1),
+        graph=edge_graph(pos, local_faces, len(verts)),
+        areas=np.asarray(mesh.face_areas)[faces],
+    )
+
+
+def geodesic_distance(part: PartMesh, sources) -> np.ndarray:
+    """Multi-source Dijkstra distance over the part's edge graph.
+
+    Parameters
+    ----------
+    sources : (S,) int64
+        Local vertex indices (a boundary loop, or one vertex).
+
+    Returns
+    -------
+    (n,) float64
+        ``inf`` for vertices not connected to any source inside the part.
+    """
+    src = np.unique(np.asarray(sources, dtype=np.int64))
+    src = src[src >= 0]
+    if len(src) == 0:
+        return np.full(len(part.vertices), np.inf)
+    return dijkstra(part.graph, directed=False, indices=src, min_only=True)

@@ -1,0 +1,505 @@
+"""Polylines: arc length, closest points, sub-polylines, smoothing and Douglas-Peucker.
+
+A polyline is an ``(N, D)`` float64 array of points in order.  The sketch
+stage (ch. 4) and the skeleton stage (ch. 6) measure, cut, smooth and split
+polylines the same way, so the tools live here once: the 4.2.3 smoothing
+smooths sketched bones and skeleton bones (6.2.3), and the 4.3
+Douglas-Peucker check splits strokes and places joints on skeleton bones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "angle_at",
+    "arc_lengths",
+    "arc_position",
+    "check_polyline",
+    "closest_point",
+    "closest_points",
+    "cut_at",
+    "douglas_peucker_split",
+    "insert_nearest",
+    "point_at_arc_length",
+    "points_between",
+    "polyline_angles",
+    "polyline_distances",
+    "polyline_length",
+    "ray_closest",
+    "resample",
+    "smooth_polyline",
+    "split_polyline",
+    "sub_polyline",
+    "unit",
+]
+
+
+def check_polyline(points, angle_deg) -> np.ndarray:
+    """``points`` as a new (N, D) float64 array, and ``angle_deg`` in (0, 180]."""
+    p = np.array(points, dtype=np.float64)
+    if p.ndim != 2:
+        raise ValueError(f"points must have shape (N, D), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points must be finite (found NaN or infinity)")
+    if not 0 < angle_deg <= 180:
+        raise ValueError(f"angle_deg must be in (0, 180], got {angle_deg}")
+    return p
+
+
+# --------------------------------------------------------------------------- measuring
+
+
+def arc_lengths(poly) -> np.ndarray:
+    """(N,) float64: the arc length of every point from the first (0 for the first)."""
+    p = np.asarray(poly, dtype=np.float64)
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+
+
+def polyline_length(poly) -> float:
+    """The total length of a polyline (0 for fewer than two points)."""
+    p = np.asarray(poly, dtype=np.float64)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def unit(vectors) -> np.ndarray:
+    """Vectors (..., D) scaled to length 1 along the last axis; zero vectors stay zero."""
+    v = np.asarray(vectors, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def _feet(poly: np.ndarray, q: np.ndarray):
+    """Foot of every query on every segment: ``(foot (Q, S, D), t (Q, S), dist (Q, S))``."""
+    a = poly[:-1]
+    ab = poly[1:] - a
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    rel = q[:, None, :] - a[None]
+    t = np.clip(np.einsum("qij,ij->qi", rel, ab) / np.where(ab2 > 0, ab2, 1.0), 0.0, 1.0)
+    foot = a[None] + t[..., None] * ab[None]
+    return foot, t, np.linalg.norm(foot - q[:, None, :], axis=2)
+
+
+def closest_point(poly, q):
+    """Closest point on a polyline to one point ``q``.
+
+    Parameters
+    ----------
+    poly : (N, D) float64, N >= 1
+    q : (D,) float64
+
+    Returns
+    -------
+    point : (D,) float64
+    segment : int
+        Index ``i`` of the segment ``poly[i] -> poly[i+1]`` (0 for N == 1).
+    t : float
+        Position along that segment, 0..1.
+    distance : float
+    """
+    poly = np.asarray(poly, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    if len(poly) == 1:
+        return poly[0].copy(), 0, 0.0, float(np.linalg.norm(poly[0] - q))
+    foot, t, d = _feet(poly, q[None])
+    i = int(np.argmin(d[0]))
+    return foot[0, i], i, float(t[0, i]), float(d[0, i])
+
+
+def closest_points(poly, queries):
+    """The closest point of a polyline to each query point.
+
+    Parameters
+    ----------
+    poly : (N, D) float64
+        N >= 1.
+    queries : (Q, D) float64
+
+    Returns
+    -------
+    points : (Q, D) float64
+    arc : (Q,) float64
+        Arc-length position of each closest point along ``poly``.
+    distance : (Q,) float64
+    """
+    poly = np.asarray(poly, dtype=np.float64)
+    q = np.asarray(queries, dtype=np.float64).reshape(-1, poly.shape[1])
+    if len(poly) == 1:
+        d = np.linalg.norm(q - poly[0], axis=1)
+        return np.repeat(poly, len(q), axis=0), np.zeros(len(q)), d
+    foot, t, d = _feet(poly, q)
+    j = np.argmin(d, axis=1)
+    rows = np.arange(len(q))
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    return foot[rows, j], s[j] + t[rows, j] * seg[j], d[rows, j]
+
+
+def polyline_distances(poly, queries) -> np.ndarray:
+    """(Q,) distance of each query point to the polyline ``poly`` (N, D)."""
+    poly = np.asarray(poly, dtype=np.float64)
+    q = np.asarray(queries, dtype=np.float64).reshape(-1, poly.shape[1])
+    if len(poly) == 1:
+        return np.linalg.norm(q - poly[0], axis=1)
+    return _feet(poly, q)[2].min(axis=1)
+
+
+def arc_position(poly, point) -> float:
+    """Arc length along a polyline of its point nearest ``point``."""
+    poly = np.asarray(poly, dtype=np.float64)
+    _, seg, t, _ = closest_point(poly, point)
+    lengths = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    return float(lengths[:seg].sum() + t * lengths[seg]) if len(lengths) else 0.0
+
+
+def point_at_arc_length(poly, s) -> np.ndarray:
+    """The points of ``poly`` at arc lengths ``s`` (clamped to its ends).
+
+    Returns ``(Q, D)`` for an array ``s`` and ``(D,)`` for a scalar.
+    """
+    poly = np.asarray(poly, dtype=np.float64)
+    arc = arc_lengths(poly)
+    scalar = np.ndim(s) == 0
+    s = np.clip(np.atleast_1d(np.asarray(s, dtype=np.float64)), 0.0, arc[-1])
+    out = np.stack([np.interp(s, arc, poly[:, k]) for k in range(poly.shape[1])], axis=1)
+    return out[0] if scalar else out
+
+
+def sub_polyline(poly, s0: float, s1: float) -> np.ndarray:
+    """(M, D) float64: the part of ``poly`` between arc lengths ``s0 <= s1``, M >= 2.
+
+    It starts and ends at the interpolated points at ``s0`` and ``s1`` and
+    keeps the original nodes strictly between them.
+    """
+    poly = np.asarray(poly, dtype=np.float64)
+    arc = arc_lengths(poly)
+    s0, s1 = float(np.clip(s0, 0, arc[-1])), float(np.clip(s1, 0, arc[-1]))
+    inner = poly[(arc > s0) & (arc < s1)]
+    ends = point_at_arc_length(poly, [s0, s1])
+    return np.vstack([ends[:1], inner, ends[1:]])
+
+
+def points_between(poly, s0: float, s1: float) -> np.ndarray:
+    """The polyline's own points strictly between arc lengths ``s0 < s1``."""
+    poly = np.asarray(poly, dtype=np.float64)
+    arc = arc_lengths(poly)
+    return poly[(arc > s0) & (arc < s1)].copy()
+
+
+def cut_at(poly, point) -> np.ndarray:
+    """The polyline from its start up to its point nearest ``point`` (that point last)."""
+    poly = np.asarray(poly, dtype=np.float64)
+    if len(poly) < 2:
+        return poly
+    c, seg, t, _ = closest_point(poly, point)
+    if seg == len(poly) - 2 and t >= 1.0:
+        return poly
+    head = poly[:seg + 1]
+    if np.linalg.norm(c - head[-1]) > 1e-9 * (np.ptp(poly, axis=0).max() + 1e-300):
+        head = np.vstack([head, c[None]])
+    return head
+
+
+def insert_nearest(poly, point) -> tuple:
+    """The polyline with its point nearest ``point`` made a vertex, and that
+    vertex's index (an existing vertex when the nearest point is one)."""
+    poly = np.asarray(poly, dtype=np.float64)
+    c, seg, t, _ = closest_point(poly, point)
+    seglen = float(np.linalg.norm(poly[seg + 1] - poly[seg])) if len(poly) > 1 else 0.0
+    if t * seglen <= 1e-9 * max(seglen, 1e-300) or t <= 1e-6:
+        return poly, seg
+    if t >= 1 - 1e-6:
+        return poly, seg + 1
+    return np.vstack([poly[:seg + 1], c[None], poly[seg + 1:]]), seg + 1
+
+
+def ray_closest(poly, origin, direction) -> tuple:
+    """The point of a polyline (N >= 2) nearest a ray's line, and its distance to it."""
+    poly = np.asarray(poly, dtype=np.float64)
+    o = np.asarray(origin, dtype=np.float64)
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    a = poly[:-1]
+    ab = poly[1:] - a
+    # distance to the line of points a + t ab: minimise |(I - d d^T)(a + t ab - o)|
+    pa = (a - o) - np.outer((a - o) @ d, d)
+    pab = ab - np.outer(ab @ d, d)
+    den = np.einsum("ij,ij->i", pab, pab)
+    t = np.clip(-np.einsum("ij,ij->i", pa, pab) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    t = np.where(den > 0, t, 0.0)
+    r = pa + t[:, None] * pab
+    dist = np.linalg.norm(r, axis=1)
+    k = int(np.argmin(dist))
+    return a[k] + t[k] * ab[k], float(dist[k])
+
+
+def resample(points, max_step: float) -> np.ndarray:
+    """Insert points along a polyline so no two neighbours are farther apart.
+
+    Parameters
+    ----------
+    points : (N, D) float64
+        In order.
+    max_step : float
+        Largest allowed distance between consecutive output points, > 0.
+
+    Returns
+    -------
+    (M, D) float64
+        The original points (consecutive repeats removed) with evenly spaced
+        points inserted on every longer segment.
+    """
+    if not max_step > 0:
+        raise ValueError(f"max_step must be > 0, got {max_step}")
+    p = np.asarray(points, dtype=np.float64)
+    p = p.reshape(-1, p.shape[-1] if p.ndim > 1 else 2)
+    if len(p) > 1:
+        keep = np.concatenate([[True], np.any(np.diff(p, axis=0) != 0, axis=1)])
+        p = p[keep]
+    if len(p) < 2:
+        return p.copy()
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    n_sub = np.maximum(1, np.ceil(seg / max_step - 1e-9).astype(np.int64))
+    seg_of = np.repeat(np.arange(len(seg)), n_sub)
+    k = np.arange(n_sub.sum()) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
+    t = k / n_sub[seg_of]
+    out = p[seg_of] + t[:, None] * (p[seg_of + 1] - p[seg_of])
+    return np.vstack([out, p[-1:]])
+
+
+# --------------------------------------------------------------------------- angles, smoothing
+
+
+def polyline_angles(points) -> np.ndarray:
+    """The angle at every interior point, in degrees.
+
+    Parameters
+    ----------
+    points : (N, D) float64
+
+    Returns
+    -------
+    (N - 2,) float64
+        ``angle(v[i-1] - v[i], v[i+1] - v[i])`` for ``i = 1..N-2``: 180 on a
+        straight line, small at a sharp spike; NaN where a neighbour
+        coincides with the point.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if len(p) < 3:
+        return np.zeros(0)
+    u = p[:-2] - p[1:-1]
+    w = p[2:] - p[1:-1]
+    nu = np.linalg.norm(u, axis=1)
+    nw = np.linalg.norm(w, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.einsum("ij,ij->i", u, w) / (nu * nw)
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def angle_at(poly, k: int) -> float:
+    """The angle at ``poly[k]`` between the polyline's two ends, in degrees (180 if
+    an end coincides with it)."""
+    u = poly[0] - poly[k]
+    w = poly[-1] - poly[k]
+    den = np.linalg.norm(u) * np.linalg.norm(w)
+    return float(np.degrees(np.arccos(np.clip(u @ w / den, -1.0, 1.0)))) if den > 0 else 180.0
+
+
+def smooth_polyline(points, angle_deg: float = 160.0, step: float = 0.5,
+                    distance: float = 0.0, max_iterations: int = 400,
+                    fixed=None, constrain=None) -> np.ndarray:
+    """Smooth a polyline the way 4.2.3 smooths a sketched bone (Figure 4-6).
+
+    Every interior point ``v[i]`` whose angle ``a = angle v[i-1] v[i] v[i+1]``
+    is below ``angle_deg`` (theta) moves toward the line ``v[i-1] v[i+1]``,
+    along the perpendicular to it, by ``step * d`` (delta * d), ``d`` being
+    its distance to that line.  A point that is still farther than
+    ``distance`` (epsilon) from its line is smoothed again in the next
+    iteration; the loop stops when no point moves or after
+    ``max_iterations`` iterations (400 in the thesis).
+
+    The two ends never move.  One iteration treats the odd interior points,
+    then the even ones (a red-black sweep: each point sees its neighbours'
+    newest positions, as in the thesis' point-by-point loop, and the update
+    stays stable for any ``step`` in (0, 1]).
+
+    Parameters
+    ----------
+    points : (N, D) float64
+        The polyline, in order.
+    angle_deg : float
+        theta, in degrees, in (0, 180].
+    step : float
+        delta, in (0, 1].
+    distance : float
+        epsilon, >= 0, in the units of ``points``.
+    max_iterations : int
+        >= 0.
+    fixed : (N,) bool or sequence of int, optional
+        Points that must not move (besides the two ends).
+    constrain : callable, optional
+        ``constrain(candidate, previous, index) -> accepted``, all ``(M, D)``
+        but ``index`` ``(M,)``: called with the proposed new positions of
+        the points about to move, their current positions and their indices;
+        it returns the positions to use (e.g. ``previous`` for a candidate
+        outside the mesh, or the candidate pulled back inside).
+
+    Returns
+    -------
+    (N, D) float64
+        The smoothed polyline (a new array).
+    """
+    p = check_polyline(points, angle_deg)
+    if not 0 < step <= 1:
+        raise ValueError(f"step must be in (0, 1], got {step}")
+    if not distance >= 0:
+        raise ValueError(f"distance must be >= 0, got {distance}")
+    if int(max_iterations) != max_iterations or max_iterations < 0:
+        raise ValueError(f"max_iterations must be a non-negative integer, got {max_iterations}")
+    n = len(p)
+    if n < 3 or max_iterations == 0:
+        return p
+    movable = np.ones(n, dtype=bool)
+    movable[[0, -1]] = False
+    if fixed is not None:
+        fx = np.asarray(fixed)
+        if fx.dtype == bool:
+            if fx.shape != (n,):
+                raise ValueError(f"fixed must have shape ({n},) as a mask, got {fx.shape}")
+            movable &= ~fx
+        else:
+            fx = fx.astype(np.int64).ravel()
+            if fx.size and (fx.min() < -n or fx.max() >= n):
+                raise ValueError(f"fixed indices must lie in 0..{n - 1}")
+            movable[fx] = False
+    cos_theta = np.cos(np.radians(angle_deg))
+    parities = [np.arange(1, n - 1, 2), np.arange(2, n - 1, 2)]
+    parities = [idx[movable[idx]] for idx in parities]
+
+    for it in range(int(max_iterations)):
+        moved_any = False
+        for idx in parities:
+            if len(idx) == 0:
+                continue
+            a, b, c = p[idx - 1], p[idx], p[idx + 1]
+            u, w = a - b, c - b
+            nu = np.linalg.norm(u, axis=1)
+            nw = np.linalg.norm(w, axis=1)
+            ok = (nu > 0) & (nw > 0)
+            cos_a = np.full(len(idx), 1.0)
+            cos_a[ok] = np.einsum("ij,ij->i", u[ok], w[ok]) / (nu[ok] * nw[ok])
+            # foot of the perpendicular from b on the line a-c (a itself if a == c)
+            chord = c - a
+            l2 = np.einsum("ij,ij->i", chord, chord)
+            s = np.divide(np.einsum("ij,ij->i", b - a, chord), l2, out=np.zeros(len(idx)),
+                          where=l2 > 0)
+            foot = a + s[:, None] * chord
+            to_line = foot - b
+            d = np.linalg.norm(to_line, axis=1)
+            move = ok & (cos_a > cos_theta) & (d > 0)
+            if it > 0:
+                move &= d > distance
+            if not move.any():
+                continue
+            sel = idx[move]
+            cand = b[move] + step * to_line[move]
+            if constrain is not None:
+                cand = np.asarray(constrain(cand, b[move].copy(), sel), dtype=np.float64)
+                if cand.shape != (len(sel), p.shape[1]):
+                    raise ValueError(f"constrain must return shape {(len(sel), p.shape[1])}, "
+                                     f"got {cand.shape}")
+            if np.any(cand != p[sel]):
+                moved_any = True
+            p[sel] = cand
+        if not moved_any:
+            break
+    return p
+
+
+# --------------------------------------------------------------------------- Douglas-Peucker
+
+
+def douglas_peucker_split(points, angle_deg: float = 100.0,
+                          min_piece_fraction: float = 0.0) -> list:
+    """Where to split a polyline into topologically separate pieces (4.3, Figure 4-7).
+
+    A polyline with ends ``p_s`` and ``p_e`` is split at the point ``p``
+    farthest from the line ``p_s p_e`` when the angle ``p_s p p_e`` is below
+    ``angle_deg`` (100 degrees in the thesis: a user sees separate parts
+    where a region bends by about 90 degrees or more); each piece is checked
+    again the same way.  Minor wobble never makes a far point with a small
+    angle, so only the global bends split.
+
+    Parameters
+    ----------
+    points : (N, D) float64
+        The polyline, in order.
+    angle_deg : float
+        ``ang``, in (0, 180].
+    min_piece_fraction : float
+        Split points are only looked for where both new pieces are at least
+        this fraction of the whole polyline's length long, in [0, 0.5).
+        A hook at a stroke's end is then not a bone of its own, and it does
+        not hide a real bend elsewhere in the piece either.
+
+    Returns
+    -------
+    list of (int, int)
+        ``(first, last)`` point indices of each piece, inclusive, in order;
+        neighbouring pieces share their split point.  ``[(0, N-1)]`` when
+        nothing splits.
+    """
+    p = check_polyline(points, angle_deg)
+    if not 0 <= min_piece_fraction < 0.5:
+        raise ValueError(f"min_piece_fraction must be in [0, 0.5), got {min_piece_fraction}")
+    n = len(p)
+    if n < 3:
+        return [(0, max(n - 1, 0))]
+    s = arc_lengths(p)
+    min_len = min_piece_fraction * s[-1]
+    cos_limit = np.cos(np.radians(angle_deg))
+    pieces = []
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        k = _split_point(p, s, a, b, min_len, cos_limit)
+        if k is None:
+            pieces.append((a, b))
+        else:
+            # the later half first on the stack's bottom so pieces come out in order
+            stack.append((k, b))
+            stack.append((a, k))
+    return pieces
+
+
+def _split_point(p, s, a, b, min_len, cos_limit):
+    """The index where piece ``a..b`` splits, or None."""
+    if b - a < 2:
+        return None
+    cand = np.arange(a + 1, b)
+    cand = cand[(s[cand] - s[a] >= min_len) & (s[b] - s[cand] >= min_len)]
+    if len(cand) == 0:
+        return None
+    ps, pe = p[a], p[b]
+    chord = pe - ps
+    l2 = chord @ chord
+    rel = p[cand] - ps
+    if l2 > 0:
+        t = rel @ chord / l2
+        dist = np.linalg.norm(rel - t[:, None] * chord, axis=1)
+    else:  # a closed loop: the farthest point from the shared end
+        dist = np.linalg.norm(rel, axis=1)
+    k = int(cand[np.argmax(dist)])
+    u, w = ps - p[k], pe - p[k]
+    nu, nw = np.linalg.norm(u), np.linalg.norm(w)
+    if nu == 0 or nw == 0:
+        return None
+    # angle < ang  <=>  cos(angle) > cos(ang)
+    return k if (u @ w) / (nu * nw) > cos_limit else None
+
+
+def split_polyline(points, angle_deg: float = 100.0, min_piece_fraction: float = 0.0) -> list:
+    """The pieces of :func:`douglas_peucker_split` as arrays (each ``(M, D)``, M >= 2)."""
+    p = np.asarray(points, dtype=np.float64)
+    return [p[a:b + 1].copy() for a, b in douglas_peucker_split(p, angle_deg,
+                                                                min_piece_fraction)]

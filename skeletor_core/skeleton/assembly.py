@@ -1,0 +1,198 @@
+"""Assembly (thesis 6.2.3): the joints and bones of every part as one skeleton forest.
+
+Neighbouring parts share the joint at the centre of their common boundary
+(:func:`.part_types.boundary_centre`); every bone's node chain was cut to
+start and end at its joints.  The root of each tree is the junction of its
+largest part (by area) that has one, or else the centre-most articulation
+joint (least eccentricity along the tree); a boundary joint between two 1-end
+parts is not chosen, so that each 1-end part hangs below its boundary joint
+and can turn rigidly about it.  Joints are numbered breadth-first from the
+root, so parents come before their children.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from ..types import Skeleton
+from .state import State
+
+
+def assemble(state: State) -> Skeleton:
+    """The skeleton of ``state``: one tree per connected group of bones."""
+    joints = state.joints
+    pos = [j.position for j in joints]
+    kinds = [j.kind for j in joints]
+    parts = [j.part for j in joints]
+    edges = []  # (a, b, part)
+    for b in state.bones:
+        chain = [b.head]
+        for q in b.nodes:
+            pos.append(q)
+            kinds.append("node")
+            parts.append(b.part)
+            chain.append(len(pos) - 1)
+        chain.append(b.tail)
+        for a, c in itertools.pairwise(chain):
+            if a != c:
+                edges.append((a, c, b.part))
+    n = len(pos)
+    if n == 0:
+        return Skeleton(np.zeros((0, 3)), np.zeros(0, np.int64), (), np.zeros(0, np.int64), ())
+    pos = np.array(pos)
+    adj = [[] for _ in range(n)]
+    for a, c, p in edges:
+        adj[a].append((c, p))
+        adj[c].append((a, p))
+    used = np.array([len(a) > 0 for a in adj])
+    # joints that ended up on no bone (degenerate parts) are dropped
+    comp = -np.ones(n, dtype=np.int64)
+    ncomp = 0
+    for s in range(n):
+        if comp[s] >= 0 or not used[s]:
+            continue
+        stack = [s]
+        comp[s] = ncomp
+        while stack:
+            u = stack.pop()
+            for v, _ in adj[u]:
+                if comp[v] < 0:
+                    comp[v] = ncomp
+                    stack.append(v)
+        ncomp += 1
+
+    order, parent, seg_part = [], {}, {}
+    for c in range(ncomp):
+        members = np.flatnonzero(comp == c)
+        root = _choose_root(members, kinds, parts, adj, pos, state)
+        parent[root] = -1
+        seg_part[root] = _root_part(root, kinds, parts, adj, state)
+        queue = [root]
+        seen = {root}
+        head = 0
+        while head < len(queue):
+            u = queue[head]
+            head += 1
+            for v, p in adj[u]:
+                if v not in seen:
+                    seen.add(v)
+                    parent[v] = u
+                    seg_part[v] = p
+                    queue.append(v)
+        order.extend(queue)
+    new_index = {old: k for k, old in enumerate(order)}
+    positions = pos[order]
+    parents = np.array([-1 if parent[o] < 0 else new_index[parent[o]] for o in order],
+                       dtype=np.int64)
+    kinds_out = []
+    for o in order:
+        k = kinds[o]
+        deg = len(adj[o])
+        if k == "node" and deg != 2:
+            k = "end" if deg == 1 else "junction"
+        kinds_out.append(k)
+    parts_out = np.array([seg_part[o] for o in order], dtype=np.int64)
+    names = joint_names(positions, parents, tuple(kinds_out), parts_out)
+    return Skeleton(positions, parents, tuple(kinds_out), parts_out, names)
+
+
+def _choose_root(members, kinds, parts, adj, pos, state) -> int:
+    """Junction of the largest part, or the centre-most articulation joint."""
+    junctions = [m for m in members if kinds[m] == "junction"]
+    if junctions:
+        return int(max(junctions, key=lambda m: (state.part_area.get(parts[m], 0.0), -m)))
+    art = [int(m) for m in members if kinds[m] != "node"]
+    if not art:
+        return int(members[0])
+
+    def both_one_end(m):
+        ps = {p for _, p in adj[m]}
+        return kinds[m] == "boundary" and len(ps) == 2 and all(
+            state.part_kind.get(p, 0) <= 1 for p in ps)
+
+    cand = [m for m in art if not both_one_end(m)] or art
+    # eccentricity along the tree, by Euclidean segment lengths
+    idx = {int(m): k for k, m in enumerate(members)}
+    rows, cols, w = [], [], []
+    for m in members:
+        for v, _ in adj[m]:
+            rows.append(idx[int(m)])
+            cols.append(idx[int(v)])
+            w.append(np.linalg.norm(pos[m] - pos[v]) + 1e-12)
+    g = coo_matrix((w, (rows, cols)), shape=(len(members),) * 2).tocsr()
+    d = dijkstra(g, directed=False, indices=[idx[m] for m in cand])
+    ecc = d.max(axis=1)
+    area = np.array([max(state.part_area.get(p, 0.0) for _, p in adj[m]) for m in cand])
+    best = np.lexsort((-area, np.round(ecc / (ecc.max() + 1e-300), 9)))[0]
+    return int(cand[best])
+
+
+def _root_part(root, kinds, parts, adj, state) -> int:
+    """The part a root belongs to: its own part, or for a boundary root the part
+    that is not a 1-end part (the largest one on a tie)."""
+    ps = sorted({p for _, p in adj[root]})
+    if kinds[root] in ("junction", "node") or len(ps) <= 1:
+        return int(parts[root]) if not ps or parts[root] in ps else int(ps[0])
+    return int(max(ps, key=lambda p: (state.part_kind.get(p, 0) > 1,
+                                      state.part_area.get(p, 0.0), -p)))
+
+
+def joint_names(positions: np.ndarray, parents: np.ndarray, kinds: tuple,
+                parts: np.ndarray) -> tuple:
+    """Readable joint names: ``"<side>part<p>_<i>"``.
+
+    ``p`` is the part of the segment ending at the joint and ``i`` counts the
+    part's joints from the root outward.  ``<side>`` is ``"l_"``, ``"r_"`` or
+    ``"c_"`` when the part has a mirror image across the skeleton's
+    left-right plane (the plane through the root, normal to the axis along
+    which the joints spread most symmetrically: the file's x axis for the
+    usual characters facing +z), ``c_`` for parts on that plane, and empty
+    when the skeleton is not symmetric; the side of x > root is ``l``, a
+    character's left when it faces +z.
+    """
+    n = len(positions)
+    if n == 0:
+        return ()
+    root = int(np.flatnonzero(parents < 0)[0])
+    side = _part_sides(positions, parts, positions[root])
+    counter = {}
+    names = []
+    for j in range(n):
+        p = int(parts[j])
+        i = counter.get(p, 0)
+        counter[p] = i + 1
+        names.append(f"{side.get(p, '')}part{p}_{i}")
+    return tuple(names)
+
+
+def _part_sides(positions, parts, origin) -> dict:
+    """Left/right/centre per part by mirror matching across ``x = origin.x``."""
+    ups = np.unique(parts)
+    if len(ups) < 2:
+        return {}
+    cent = np.array([positions[parts == p].mean(axis=0) for p in ups])
+    extent = np.ptp(positions, axis=0).max() + 1e-300
+    x0 = origin[0]
+    mirrored = cent.copy()
+    mirrored[:, 0] = 2 * x0 - mirrored[:, 0]
+    d = np.linalg.norm(mirrored[:, None] - cent[None], axis=2)
+    tol = 0.05 * extent
+    out = {}
+    matched = 0
+    for k, p in enumerate(ups):
+        off = (cent[k, 0] - x0) / extent
+        if abs(off) < 0.03:
+            out[int(p)] = "c_"
+            continue
+        others = d[k].copy()
+        others[k] = np.inf
+        if others.min() < tol:
+            out[int(p)] = "l_" if off > 0 else "r_"
+            matched += 1
+    if matched < 2:
+        return {}
+    return out

@@ -1,0 +1,224 @@
+"""Junctions of multiple-end parts (thesis 6.2.2): where the bones of a part's ends meet.
+
+The junction joint is the point with the least summed distance to all the
+part's end bones and its reference bone (a Weiszfeld iteration over the
+closest points on them), moved onto the reference bone: the bone the user
+drew through a chest or a pelvis is where the limbs attach.  Ends that sit
+far apart along the drawn bone (the legs and the arms of a torso stroked from
+pelvis to neck) get a junction per group, linked along the drawn bone.  A
+junction within a local radius of the one boundary joint at an end of the
+drawn bone is that joint.  When every boundary sits at one end of the drawn
+bone, its other end is a free end with a bone of its own.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ..geometry.polylines import (
+    arc_position,
+    closest_point,
+    point_at_arc_length,
+    polyline_distances,
+    polyline_length,
+)
+from ..geometry.surface import depth, points_inside
+from ..params import SkeletonParams
+from ..types import Mesh
+from .state import State
+
+
+def free_end(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams):
+    """The end of the part's reference bone that no boundary of the part covers, or None.
+
+    A part whose boundaries all lie at one end of its bone (a leg touching the
+    pelvis and the other leg at the hip, a head touching the chest and a
+    front leg) still has a free far end: when every boundary centre faces the
+    same half of the reference bone, the bone's other end is free, provided it
+    lies farther than ``free_end_fraction`` of the bone's length, and
+    ``free_end_radii`` local radii (its distance to the surface), from every
+    boundary centre.
+    """
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    length = polyline_length(ref)
+    if not boundaries or length <= 0:
+        return None
+    centres = np.array([b.centre for b in boundaries])
+    # where the boundaries sit along the bone: all in one half leaves the other end free
+    pos = np.array([arc_position(ref, c) for c in centres])
+    if pos.max() < 0.5 * length:
+        best = ref[-1]
+    elif pos.min() > 0.5 * length:
+        best = ref[0]
+    else:
+        return None
+    best_d = float(np.linalg.norm(centres - best, axis=1).min())
+    if best_d > max(sp.free_end_fraction * length, sp.free_end_radii * depth(mesh, best)):
+        return best
+    return None
+
+
+def attachment_groups(polylines: list, ref: np.ndarray, area: float,
+                      sp: SkeletonParams) -> list:
+    """Group the ends of a multiple-end part by where they sit along its drawn bone.
+
+    Each end (its boundary centre, the first point of its bone) faces the
+    part's reference bone somewhere along it.  Ends whose places lie close
+    together share one junction; groups farther apart than
+    ``attachment_gap_fraction`` of the bone and ``attachment_gap_radii`` part
+    radii get a junction each, linked along the bone: a torso stroked from
+    the pelvis to the neck gets a junction where the legs attach and another
+    where the arms do.  A group of a single end joins its nearest group (a
+    junction joins three or more bones).
+    """
+    n = len(polylines)
+    length = polyline_length(ref)
+    if n < 2 or length <= 0:
+        return [list(range(n))]
+    pos = np.array([arc_position(ref, pl[0]) for pl in polylines])
+    radius = area / (2 * np.pi * length)
+    gap = max(sp.attachment_gap_fraction * length, sp.attachment_gap_radii * radius)
+    order = np.argsort(pos)
+    groups = [[int(order[0])]]
+    for a, b in itertools.pairwise(order):
+        if pos[b] - pos[a] > gap:
+            groups.append([int(b)])
+        else:
+            groups[-1].append(int(b))
+    # single ends join the nearest group
+    changed = True
+    while changed and len(groups) > 1:
+        changed = False
+        for gi, g in enumerate(groups):
+            if len(g) == 1:
+                centre = pos[g[0]]
+                others = [(abs(np.mean(pos[h]) - centre), hi) for hi, h in enumerate(groups)
+                          if hi != gi]
+                target = min(others)[1]
+                groups[target] = groups[target] + g
+                groups.pop(gi)
+                changed = True
+                break
+    return groups
+
+
+def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref: np.ndarray,
+                   only_group: bool, p: int, sp: SkeletonParams) -> tuple:
+    """The junction joint of one group of a part's ends, added to ``state``.
+
+    With one group, the least-distance point of the part's bones and the one
+    the user drew for it, taken on the drawn bone (:func:`junction_position`).
+    With several, each end's bone crosses the whole part, so the bones of one
+    group meet the others' far from the group: its junction is the drawn
+    bone's point facing the group's ends.  The junction of bones that meet at
+    one of the part's boundary joints (the chest's bones at the neck's joint,
+    where the arms attach) is that joint (:func:`coinciding_joint`).
+
+    Returns
+    -------
+    joint : int
+    position : (3,) float64
+    arc : float
+        Its arc position along ``ref``.
+    """
+    if only_group:
+        jpos = junction_position(mesh, polylines, ref, sp)
+    else:
+        arc = float(np.mean([arc_position(ref, pl[0]) for pl in polylines]))
+        jpos = point_at_arc_length(ref, arc)
+        if not points_inside(mesh, jpos[None])[0]:
+            jpos = junction_position(mesh, polylines, ref, sp)
+    jj = coinciding_joint(mesh, state, joints, jpos, ref, sp.junction_merge_radii)
+    if jj is None:
+        jj = state.add_joint(jpos, "junction", p)
+    else:
+        jpos = state.joints[jj].position
+        state.joints[jj].kind = "junction"
+    return jj, jpos, arc_position(ref, jpos)
+
+
+def coinciding_joint(mesh: Mesh, state: State, candidates: list, point, ref, radii: float):
+    """The boundary joint the junction at ``point`` is, or None.
+
+    A junction closer than ``radii`` local radii (its depth inside the mesh)
+    to one of its bones' boundary joints that sits at an end of the part's
+    reference bone is that joint: the bones meet where the user ended the
+    drawn bone (a chest's bones at the neck's joint, where the arms attach),
+    and two joints there would be one articulation twice, joined by a bone
+    shorter than the limb is thick.  A boundary joint on the side of the
+    drawn bone (a shoulder beside the chest's junction) is a joint of its
+    own, and so are two boundary joints that both qualify.
+    """
+    if radii <= 0 or not candidates:
+        return None
+    point = np.asarray(point, dtype=np.float64)
+    point_depth = depth(mesh, point)
+    ref = np.asarray(ref, dtype=np.float64)
+    found = []
+    for j in candidates:
+        q = state.joints[j].position
+        d = float(np.linalg.norm(q - point))
+        end_gap = float(min(np.linalg.norm(q - ref[0]), np.linalg.norm(q - ref[-1])))
+        if d <= radii * point_depth and end_gap <= radii * depth(mesh, q):
+            found.append(j)
+    # two such joints about the junction (the hips under a pelvis stroked from its
+    # middle) are two joints: the junction stays between them
+    return found[0] if len(found) == 1 else None
+
+
+def junction_position(mesh: Mesh, polylines: list, ref: np.ndarray,
+                      sp: SkeletonParams) -> np.ndarray:
+    """The least-distance point of the bones and the reference bone, on the reference bone.
+
+    Inside the mesh: a point that falls outside a concave part is replaced by
+    the nearest bone point inside.
+    """
+    junction = junction_point(polylines + [ref], sp.junction_iterations)
+    junction = closest_point(ref, junction)[0]
+    if points_inside(mesh, junction[None])[0]:
+        return junction
+    allpts = np.vstack([pl[1:] for pl in polylines if len(pl) > 1] + [ref])
+    ins = points_inside(mesh, allpts)
+    if ins.any():
+        cand = allpts[ins]
+        return cand[np.argmin(np.linalg.norm(cand - junction, axis=1))]
+    return junction
+
+
+def junction_point(polylines: list, iterations: int) -> np.ndarray:
+    """The point with the least summed distance to all polylines (Weiszfeld iteration).
+
+    Starts from the polyline point with the least summed distance and moves
+    to the distance-weighted mean of the closest points on the polylines.
+    """
+    pts = np.vstack(polylines)
+    total = sum(polyline_distances(pl, pts) for pl in polylines)
+    x = pts[int(np.argmin(total))].copy()
+    scale = np.ptp(pts, axis=0).max() + 1e-300
+    for _ in range(iterations):
+        closest = []
+        dist = []
+        for pl in polylines:
+            c, _, _, d = closest_point(pl, x)
+            closest.append(c)
+            dist.append(max(d, 1e-9 * scale))
+        w = 1.0 / np.array(dist)
+        nx = (np.array(closest) * w[:, None]).sum(axis=0) / w.sum()
+        if np.linalg.norm(nx - x) < 1e-9 * scale:
+            x = nx
+            break
+        x = nx
+    return x
+
+
+def trim_at(pl: np.ndarray, jpos: np.ndarray, sp: SkeletonParams) -> np.ndarray:
+    """The interior nodes of an end's bone up to its point nearest the junction, without
+    those closer to the junction than ``junction_gap_spacing`` of the mean node spacing."""
+    _, seg, t, _ = closest_point(pl, jpos)
+    keep = pl[1:seg + 1]  # the head is the boundary joint
+    if t > 0.5 and seg + 1 < len(pl):
+        keep = pl[1:seg + 2]
+    spacing = np.linalg.norm(np.diff(pl, axis=0), axis=1).mean() if len(pl) > 1 else 0.0
+    return keep[np.linalg.norm(keep - jpos, axis=1) > sp.junction_gap_spacing * spacing]

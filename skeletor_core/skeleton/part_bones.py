@@ -1,0 +1,308 @@
+"""Bones by level-set diagrams (thesis 6.2.2, Figure 6-4), one function per part type.
+
+The far end of a part is where its reference bone points: the thesis' bone
+structure is the reference bone's (6.2.2), so the bone follows the branch of
+the diagram the drawn bone goes to (the snout, not an ear) and stops where
+the drawn bone stops; when the drawn bone's end lies well inside the part,
+the end joint is put there.
+
+* a part without any end (a whole component stroked once,
+  :func:`whole_component_bone`): the bone runs between the part's two tips (a
+  double geodesic sweep, refined along the body's direction), cut where the
+  drawn bone's ends are, both ``end`` joints;
+* 1-end part (:func:`one_end_bone`): from its boundary to its far end, where
+  an ``end`` joint is placed; the bone's last half comes from a second
+  diagram, the distance from the tip (found by following the body's
+  direction out of the mesh, :func:`tip_vertex`);
+* 2-end part (:func:`two_end_bone`): from one boundary centre to the other,
+  each half from the diagram of the nearer loop;
+* multiple-end part (:func:`multiple_end_bones`): a bone from every end
+  toward the part's far side, meeting at junctions (:mod:`.junctions`);
+* a part too small for a diagram (:func:`stub_bone`): a bone from its
+  boundary to where its stroke ends.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ..geometry.geodesics import PartMesh, geodesic_distance
+from ..geometry.polylines import arc_lengths, closest_point, cut_at, points_between
+from ..geometry.surface import depth, first_hit, move_inside, points_inside
+from ..params import SkeletonParams
+from ..types import Mesh
+from . import junctions
+from .levelsets import (
+    chain,
+    distance_diagram,
+    farthest_piece,
+    leaf_toward,
+    lsd_chain,
+    source_piece,
+    two_source_chain,
+)
+from .state import Bone, State
+
+
+def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list, ref_bone,
+               state: State, sp: SkeletonParams) -> None:
+    """Append the bones of part ``p`` (and its end / junction joints) to ``state``.
+
+    ``boundaries`` are the part's ends (:func:`.part_types.select_boundaries`)
+    and ``joints`` their joints in ``state``.
+    """
+    n_ends = len(boundaries)
+    if n_ends == 0:
+        whole_component_bone(mesh, pm, p, ref_bone, state, sp)
+        return
+    loops = [pm.local(b.loop) for b in boundaries]
+    if n_ends == 1:
+        one_end_bone(mesh, pm, p, loops[0], joints[0], boundaries[0].centre, ref_bone,
+                     state, sp)
+        return
+    free = junctions.free_end(mesh, boundaries, ref_bone, sp)
+    if n_ends == 2 and free is None:
+        two_end_bone(mesh, pm, p, loops, joints, boundaries, ref_bone, state, sp)
+        return
+    multiple_end_bones(mesh, pm, p, loops, joints, boundaries, ref_bone, free, state, sp)
+
+
+def whole_component_bone(mesh: Mesh, pm: PartMesh, p: int, ref_bone, state: State,
+                         sp: SkeletonParams) -> None:
+    """The bone of a part without ends: a whole component stroked once.
+
+    A double sweep finds a first extremity; the chain from it gives both
+    ends' directions, and the field between the two tips found along them is
+    symmetric, so the bone runs tip to tip.  It is cut where the reference
+    bone ends (the extent the user drew).
+    """
+    area = pm.area
+    start = pm.local(_nearest_vertex(pm, ref_bone.points[-1]))
+    d0 = geodesic_distance(pm, [int(start)])
+    a = int(np.argmax(np.where(np.isfinite(d0), d0, -1)))
+    da = geodesic_distance(pm, [a])
+    line, length = lsd_chain(pm, da, [a], area, sp)
+    if len(line) < 2:
+        return
+    radius = area / (2 * np.pi * max(length, 1e-300))
+    far = int(np.argmax(np.where(np.isfinite(da), da, -1)))
+    # the first chain is distorted near the off-axis extremity
+    for _ in range(sp.tip_sweeps):
+        ta = tip_vertex(mesh, pm, line[::-1], radius, a, sp)
+        tb = tip_vertex(mesh, pm, line, radius, far, sp)
+        new = two_source_chain(pm, ta, tb, area, sp)
+        if new is None or len(new) < 2:
+            break
+        line = new
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    if np.linalg.norm(line[0] - ref[0]) > np.linalg.norm(line[0] - ref[-1]):
+        ref = ref[::-1]
+    line = cut_at(cut_at(line, ref[-1])[::-1], ref[0])[::-1]
+    if len(line) < 2:
+        return
+    if well_inside(mesh, ref[0], line[0], sp):
+        line = np.vstack([ref[0][None], line])
+    if well_inside(mesh, ref[-1], line[-1], sp):
+        line = np.vstack([line, ref[-1][None]])
+    h = state.add_joint(line[0], "end", p)
+    t = state.add_joint(line[-1], "end", p)
+    state.bones.append(Bone(p, h, t, line[1:-1]))
+
+
+def one_end_bone(mesh: Mesh, pm: PartMesh, p: int, loop, joint: int, centre, ref_bone,
+                 state: State, sp: SkeletonParams) -> None:
+    """Bone of a 1-end part: from its boundary loop to its far end, ending in an end joint.
+
+    The far end is the branch of the level-set diagram the part's reference
+    bone points to (the leaf piece nearest the bone's far end: the snout, not
+    an ear), and the bone stops where the reference bone stops, the point of
+    the chain nearest the bone's far end: the extent of the bone the user
+    drew (a stroke that overshoots the mesh ends at its tip).  When the
+    reference bone's end lies inside the mesh on this part, the end joint is
+    put there, where the user's stroke ended.
+    """
+    area = pm.area
+    d = geodesic_distance(pm, loop)
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    far_ref = ref[0] if (np.linalg.norm(ref[0] - centre) > np.linalg.norm(ref[-1] - centre)) \
+        else ref[-1]
+    if not np.isfinite(d).any() or len(pm.faces) < sp.min_part_faces:
+        stub_bone(mesh, pm, p, joint, far_ref, state)
+        return
+    fin = np.isfinite(d)
+    ls, length = distance_diagram(pm, d, area, sp)
+    src = source_piece(ls, loop)
+    line = chain(ls, src, leaf_toward(ls, src, far_ref))
+    radius = area / (2 * np.pi * max(length, 1e-300))
+    tip = tip_vertex(mesh, pm, line, radius, int(np.argmax(np.where(fin, d, -1))), sp)
+    line2 = two_source_chain(pm, loop, tip, area, sp)
+    if line2 is not None and len(line2) >= 2:
+        line = line2
+    line = cut_at(np.vstack([centre[None], line]), far_ref)[1:]
+    if len(line) == 0:
+        stub_bone(mesh, pm, p, joint, far_ref, state)
+        return
+    end = line[-1]
+    if well_inside(mesh, far_ref, end, sp):
+        # the stroke's end lies inside this part: the user put the end joint there
+        end = far_ref
+        line = np.vstack([line, end[None]])
+    t = state.add_joint(end, "end", p)
+    state.bones.append(Bone(p, joint, t, line[:-1]))
+
+
+def two_end_bone(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
+                 boundaries: list, ref_bone, state: State, sp: SkeletonParams) -> None:
+    """Bone of a 2-end part: from one boundary centre to the other, each half from the
+    diagram of the nearer loop; where the two ends are not connected inside the part,
+    a 1-end bone from each."""
+    line = two_source_chain(pm, loops[0], loops[1], pm.area, sp)
+    if line is None:
+        for loop, j, b in zip(loops, joints, boundaries):
+            one_end_bone(mesh, pm, p, loop, j, b.centre, ref_bone, state, sp)
+        return
+    state.bones.append(Bone(p, joints[0], joints[1], line))
+
+
+def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
+                       boundaries: list, ref_bone, free, state: State,
+                       sp: SkeletonParams) -> None:
+    """Bones of a multiple-end part: a bone from every end, junction joints where they meet.
+
+    Each end's bone runs from its boundary centre toward the part's far side
+    (its level-set chain).  The ends are grouped by where they face the drawn
+    bone (:func:`.junctions.attachment_groups`); each group meets at a
+    junction (:func:`.junctions.group_junction`), each of its bones is cut at
+    its point nearest the junction (:func:`.junctions.trim_at`) and the
+    junctions are linked along the drawn bone.  A free end of the drawn bone
+    (:func:`.junctions.free_end`) gets a bone of its own from the nearest
+    junction, along the diagram of the end farthest from it.
+    """
+    area = pm.area
+    polylines = []
+    free_chain = None
+    far_from_free = -1.0
+    for loop, b in zip(loops, boundaries):
+        ls, _ = distance_diagram(pm, geodesic_distance(pm, loop), area, sp)
+        src = source_piece(ls, loop)
+        polylines.append(np.vstack([b.centre[None], chain(ls, src, farthest_piece(ls, src))]))
+        if free is not None:
+            # the free end's bone follows the diagram of the end farthest from it
+            dist = float(np.linalg.norm(b.centre - free))
+            if dist > far_from_free:
+                far_from_free = dist
+                free_chain = chain(ls, src, leaf_toward(ls, src, free))
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    groups = junctions.attachment_groups(polylines, ref, area, sp)
+    found = []  # (joint index, position, arc position on the reference bone)
+    for members in groups:
+        jj, jpos, arc = junctions.group_junction(mesh, state, [polylines[k] for k in members],
+                                                 [joints[k] for k in members], ref,
+                                                 len(groups) == 1, p, sp)
+        found.append((jj, jpos, arc))
+        for k in members:
+            if joints[k] != jj:
+                state.bones.append(Bone(p, joints[k], jj,
+                                        junctions.trim_at(polylines[k], jpos, sp)))
+    # junctions along the part's bone are linked by it, in order
+    found.sort(key=lambda x: x[2])
+    for (ja, _, sa), (jb, _, sb) in itertools.pairwise(found):
+        state.bones.append(Bone(p, ja, jb, points_between(ref, sa, sb)))
+    if free_chain is not None and len(free_chain) >= 1:
+        _free_end_bone(mesh, p, free_chain, free, found, state, sp)
+
+
+def _free_end_bone(mesh: Mesh, p: int, free_chain, free, found: list, state: State,
+                   sp: SkeletonParams) -> None:
+    """From the junction nearest the free end along the diagram to where the part's
+    stroke ends."""
+    jj, jpos, _ = min(found, key=lambda x: np.linalg.norm(x[1] - free))
+    _, seg, _, _ = closest_point(free_chain, jpos) if len(free_chain) > 1 else (
+        None, 0, 0.0, None)
+    tail = free_chain[seg + 1:] if len(free_chain) > 1 else free_chain
+    tail = cut_at(np.vstack([jpos[None], tail]), free)[1:]
+    if len(tail):
+        end = tail[-1]
+        if well_inside(mesh, free, end, sp):
+            end = free
+            tail = np.vstack([tail, free[None]])
+        t_end = state.add_joint(end, "end", p)
+        state.bones.append(Bone(p, jj, t_end, tail[:-1]))
+
+
+def stub_bone(mesh: Mesh, pm: PartMesh, p: int, joint: int, far_ref, state: State) -> None:
+    """A part too small for a level-set diagram still gets its bone: from its
+    boundary joint to where its stroke ends (or the part's centroid, inside)."""
+    end = np.asarray(far_ref, dtype=np.float64)
+    if not points_inside(mesh, end[None])[0]:
+        centroid = (pm.positions.mean(axis=0))[None]
+        end = move_inside(mesh, centroid, toward=state.joints[joint].position[None])[0]
+    if np.linalg.norm(end - state.joints[joint].position) <= 1e-12 * mesh.scale:
+        return
+    t = state.add_joint(end, "end", p)
+    state.bones.append(Bone(p, joint, t, np.zeros((0, 3))))
+
+
+def tip_vertex(mesh: Mesh, pm: PartMesh, line: np.ndarray, radius: float, fallback: int,
+               sp: SkeletonParams) -> np.ndarray:
+    """The part vertices around the point where the bone's end direction leaves the surface.
+
+    The geodesic level sets of a loop (or a point) reach a part's far cap
+    obliquely when the part bends or the source is off its axis, so the
+    farthest vertex, and the nodes near it, are off the axis.  The tip is
+    found instead by following the body's direction (between the nodes
+    ``tip_direction_radii`` and twice that many radii before the end, at most
+    ``tip_direction_fraction`` and twice that of the bone) out of the mesh
+    with a ray from inside.
+    """
+    if len(line) < 2:
+        return np.array([fallback])
+    arc = arc_lengths(line)
+    total = arc[-1]
+    if total <= 0:
+        return np.array([fallback])
+    # the direction of the body just before the cap (whose nodes are off the axis)
+    near, frac = sp.tip_direction_radii, sp.tip_direction_fraction
+    k1 = _node_at(arc, total - min(near * radius, frac * total))
+    k2 = _node_at(arc, total - min(2 * near * radius, 2 * frac * total))
+    k1 = min(max(k1, 1), len(line) - 1)
+    k2 = min(k2, k1 - 1)
+    origin = line[k1]
+    u = line[k1] - line[k2]
+    nu = np.linalg.norm(u)
+    if nu <= 0:
+        return np.array([fallback])
+    hit = first_hit(mesh, origin, u / nu)
+    if hit is None:
+        return np.array([fallback])
+    # a small patch around the exit point, not one vertex: its distance field is
+    # symmetric about the axis whatever vertex happens to lie nearest the hit
+    d = np.linalg.norm(pm.positions - hit, axis=1)
+    return np.flatnonzero(d <= max(sp.tip_patch_radii * radius, d.min()))
+
+
+def _node_at(arc: np.ndarray, s: float) -> int:
+    return int(np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(arc) - 1))
+
+
+def well_inside(mesh: Mesh, point, axis_point, sp: SkeletonParams) -> bool:
+    """Whether a point (a stroke's end) lies well inside the mesh.
+
+    "Well inside": at least ``stroke_end_depth`` as deep as ``axis_point`` (a
+    bone node nearby), so a stroke end on the surface does not make a joint
+    there.  Which part's surface is nearest is not asked: where the
+    segmentation left a part as a patch beside its stroke (a short spine
+    stroke whose region grew over the belly), the part's far tip is not
+    where the user ended the bone, the stroke's end is.
+    """
+    point = np.asarray(point, dtype=np.float64)
+    if depth(mesh, point) < sp.stroke_end_depth * depth(mesh, axis_point):
+        return False
+    return bool(points_inside(mesh, point[None])[0])
+
+
+def _nearest_vertex(pm: PartMesh, point) -> int:
+    d = np.linalg.norm(pm.positions - np.asarray(point, float), axis=1)
+    return int(pm.vertices[int(np.argmin(d))])

@@ -1,0 +1,240 @@
+"""Part types (thesis 6.2.2): the ends of every part, and the joints at its boundaries.
+
+The ends of a part are its segment boundaries (shared with another part) and
+its open-end boundaries (holes of the mesh) whose perimeter is at least
+``open_boundary_min_perimeter`` of the mesh scale; smaller holes (eyes,
+Figure 6-3) are ignored, and so are holes the part's reference bone does not
+run to (``open_end_needs_bone``).  A part with one end is a *1-end* part, two
+ends *2-end*, more *multiple-end*.  Where two parts touch through several
+loops, or the parts of a component form a cycle, only the loops of a
+spanning tree of the parts count, those that sit best where the two reference
+bones meet (:func:`select_boundaries`), so the skeleton is a tree.  The joint
+of a segment boundary is where the two parts' bones meet at it
+(:func:`boundary_centre`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import minimum_spanning_tree
+
+from ..geometry.polylines import closest_point, polyline_distances
+from ..geometry.surface import depth
+from ..params import SkeletonParams
+from ..types import Mesh, Segmentation
+
+
+def part_homes(mesh: Mesh, segmentation: Segmentation, reference_bones) -> np.ndarray:
+    """The connected component each part's skeleton lives on.
+
+    A part lives on the component that holds most of its reference bone's
+    seed triangles (4.2.1: the triangles its strokes' rays hit), or, for a
+    bone without seeds, most of its faces.  Faces of the part on other
+    components (a whole seedless component joined to the nearest bone by the
+    segmentation) get no bone of their own.
+
+    Returns
+    -------
+    (count,) int64
+        Component per part, -1 for a part without faces.
+    """
+    comp = mesh.face_components
+    labels = segmentation.face_labels
+    homes = np.full(segmentation.count, -1, dtype=np.int64)
+    nc = mesh.n_components
+    for p in range(segmentation.count):
+        seeds = np.asarray(reference_bones[p].seed_faces, dtype=np.int64)
+        seeds = seeds[(seeds >= 0) & (seeds < mesh.n_faces)]
+        seeds = seeds[labels[seeds] == p] if len(seeds) else seeds
+        if len(seeds):
+            homes[p] = int(np.argmax(np.bincount(comp[seeds], minlength=nc)))
+        else:
+            own = comp[labels == p]
+            if len(own):
+                homes[p] = int(np.argmax(np.bincount(own, minlength=nc)))
+    return homes
+
+
+def select_boundaries(mesh: Mesh, segmentation: Segmentation, parts_here: list,
+                      vcomp: np.ndarray, c: int, reference_bones,
+                      sp: SkeletonParams) -> dict:
+    """The ends of each part of component ``c``: boundary indices per part.
+
+    Open-end loops shorter than ``open_boundary_min_perimeter`` are dropped,
+    and with ``open_end_needs_bone`` so is an open-end loop that the part's
+    reference bone does not reach (:func:`_bone_reaches`).  Parts touch in
+    more places than their bones connect (two fingers side by side, an arm
+    along the chest, a second small loop where a region wrapped round): a
+    segment loop counts as a connection when it sits where the two reference
+    bones meet, an end of one at the other (Figure 4-9a's adjacent bones: end
+    to end, or end to side for a T).  Its score is
+    ``min(d_end(p) + d_line(q), d_line(p) + d_end(q))`` for the loop's centre,
+    and the loops of a minimum-score spanning tree of the parts are used, so
+    the skeleton is a tree connecting every part.
+    """
+    min_open = sp.open_boundary_min_perimeter * mesh.scale
+    needs_bone = sp.open_end_needs_bone
+    here = set(parts_here)
+    ends = {p: [] for p in parts_here}
+    best = {}  # (p, q) -> (score, index)
+    for i, b in enumerate(segmentation.boundaries):
+        if len(b.loop) == 0 or vcomp[b.loop[0]] != c:
+            continue
+        if b.kind == "open":
+            p = b.parts[0]
+            if p in here and b.perimeter >= min_open and (
+                    not needs_bone or _bone_reaches(mesh, b, reference_bones[p].points)):
+                ends[p].append(i)
+            continue
+        p, q = b.parts
+        if p in here and q in here and p != q:
+            key = (min(p, q), max(p, q))
+            score = _contact_score(b.centre, reference_bones[key[0]].points,
+                                   reference_bones[key[1]].points)
+            if key not in best or score < best[key][0]:
+                best[key] = (score, i)
+    if best:
+        keys = sorted(best)
+        idx = {p: k for k, p in enumerate(parts_here)}
+        rows = [idx[a] for a, _ in keys]
+        cols = [idx[b] for _, b in keys]
+        sc = np.array([best[k][0] for k in keys])
+        w = sc / max(float(sc.max()), 1e-300) + 1e-6  # > 0: a zero reads as no edge
+        g = coo_matrix((w, (rows, cols)), shape=(len(parts_here),) * 2).tocsr()
+        t = minimum_spanning_tree(g).tocoo()
+        chosen = {(min(parts_here[a], parts_here[b]), max(parts_here[a], parts_here[b]))
+                  for a, b in zip(t.row, t.col)}
+        for k in keys:
+            if k in chosen:
+                i = best[k][1]
+                ends[k[0]].append(i)
+                ends[k[1]].append(i)
+    for found in ends.values():
+        found.sort()
+    return ends
+
+
+def _bone_reaches(mesh: Mesh, boundary, bone) -> bool:
+    """Whether a reference bone reaches an open-end loop: one of its ends lies
+    within the loop's radius plus the local radius (the end's depth) of the
+    loop's centre.
+
+    The thesis drops small holes (Figure 6-3) because every open end starts a
+    bone; the bone structure is the reference bone's (6.2.2), so a hole the
+    user's bone does not run to (the open base of a spike stuck into a body,
+    a large gap in a game model's surface) is no end of the part's bone
+    either, whatever its size, while an opening at the end of the drawn bone
+    (the wrist of the palm in Figure 6-13) still starts one.
+    """
+    bone = np.asarray(bone, dtype=np.float64).reshape(-1, 3)
+    if len(bone) == 0:
+        return False
+    ends = np.array([bone[0], bone[-1]])
+    d = np.linalg.norm(ends - np.asarray(boundary.centre, dtype=np.float64), axis=1)
+    return bool(np.any(d <= boundary.perimeter / (2 * np.pi) + depth(mesh, ends)))
+
+
+def _contact_score(centre, bone_p, bone_q) -> float:
+    """How well a boundary centre sits where two bones meet (0: at an end of both)."""
+    centre = np.asarray(centre, dtype=np.float64)[None]
+
+    def d_end(bone):
+        return float(min(np.linalg.norm(bone[0] - centre), np.linalg.norm(bone[-1] - centre)))
+
+    def d_line(bone):
+        return float(polyline_distances(np.asarray(bone, dtype=np.float64), centre)[0])
+
+    return min(d_end(bone_p) + d_line(bone_q), d_line(bone_p) + d_end(bone_q))
+
+
+def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = None) -> np.ndarray:
+    """The joint of a segment boundary: where the two parts' bones meet at it.
+
+    The segmentation says which parts meet and roughly where; the joint is
+    the centre of the articulation between their bones.  The reference
+    bones are the user's statement of where it is (the bone structure of
+    6.2.2 is the reference bones'; Figure 4-9a's adjacent bones meet end to
+    end, or end to side for a T), and the loop's own centroid is a poor
+    centre where three parts meet (the loop is an open chain closed by a
+    chord along the surface) or where the cut zig-zags.  So, in order:
+
+    1. *End to end*: when the two bones have ends closer to each other than
+       ``joint_meet_radii`` local radii (the depth of their middle inside the
+       mesh), the joint is the middle of those two ends (an overshoot of
+       both strokes past the joint cancels out);
+    2. *End to side*: otherwise, the end of one bone nearest the other bone
+       (a limb's root on the side of a torso), when it lies within a loop
+       radius plus a local radius of the loop;
+    3. otherwise the point where one of the two parts' bones crosses the
+       loop's least-squares plane nearest the loop's centroid (within a
+       loop radius of it), or the centroid itself; but when that point lies
+       at the surface (less than ``surface_loop_depth`` as deep as the end
+       of rule 2: the loop of a patch grown on a body's side, no cut across
+       a limb), the end of rule 2.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    boundary : Boundary
+        A segment boundary.
+    bones : sequence of (N, 3) float64
+        The reference bones of its two parts.
+    sp : SkeletonParams, optional
+
+    Returns
+    -------
+    (3,) float64
+    """
+    sp = sp or SkeletonParams()
+    centre = np.asarray(boundary.centre, dtype=np.float64)
+    pts = mesh.vertices[boundary.loop]
+    bones = [np.asarray(b, dtype=np.float64).reshape(-1, 3) for b in bones]
+    radius = boundary.perimeter / (2 * np.pi)
+    side_end = None
+    if len(bones) == 2 and all(len(b) for b in bones):
+        ea = np.array([bones[0][0], bones[0][-1]])
+        eb = np.array([bones[1][0], bones[1][-1]])
+        gap = np.linalg.norm(ea[:, None] - eb[None], axis=2)
+        i, k = np.unravel_index(int(np.argmin(gap)), gap.shape)
+        mid = 0.5 * (ea[i] + eb[k])
+        if gap[i, k] <= sp.joint_meet_radii * depth(mesh, mid):
+            return mid
+        best, best_d = None, np.inf
+        for own, other in ((ea, bones[1]), (eb, bones[0])):
+            for e in own:
+                d = closest_point(other, e)[3]
+                if d < best_d:
+                    best, best_d = e, d
+        if best is not None and len(pts):
+            to_loop = float(np.linalg.norm(pts - best, axis=1).min())
+            best_depth = depth(mesh, best)
+            if to_loop <= radius + best_depth:
+                return best.copy()
+            side_end = (best.copy(), best_depth)
+    point = _cut_centre(centre, pts, bones, radius)
+    # a loop whose centre lies at the surface (a patch grown on a body's side, not a
+    # cut across a limb) has no cross-section to centre a joint in: the stroke end
+    # facing the other part is the better statement of the joint
+    if side_end is not None and depth(mesh, point) < sp.surface_loop_depth * side_end[1]:
+        return side_end[0]
+    return point
+
+
+def _cut_centre(centre, pts, bones, radius) -> np.ndarray:
+    """Where a bone crosses the loop's plane nearest its centroid (within a loop
+    radius), or the centroid."""
+    if len(pts) < 3:
+        return centre
+    _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+    normal = vt[2]
+    best, best_d = None, radius
+    for bone in bones:
+        sd = (bone - centre) @ normal
+        cross = np.flatnonzero((sd[:-1] * sd[1:] <= 0) & (sd[:-1] != sd[1:]))
+        for i in cross:
+            x = bone[i] + (sd[i] / (sd[i] - sd[i + 1])) * (bone[i + 1] - bone[i])
+            d = float(np.linalg.norm(x - centre))
+            if d < best_d:
+                best, best_d = x, d
+    return centre if best is None else best

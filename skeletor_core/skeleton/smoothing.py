@@ -1,0 +1,216 @@
+"""Smoothing of the bones (thesis 6.2.3), kept inside the mesh.
+
+Before smoothing, tip joints that lie outside move inside
+(:func:`fix_tips_inside`), every chain is cut to start and end at its joints
+(:func:`trim_to_joints`) and a bone that strays from its part's drawn bone
+follows the drawn bone (:func:`follow_drawn_bone`).  Then every bone is
+smoothed with the 4.2.3 operator of the sketch stage, tips fixed
+(:func:`smooth_bones`): a node that the smoothing moved outside goes back
+toward its position before smoothing until it is inside and stays there
+while the others continue.  Nodes crowded next to a joint are thinned out
+before and between the passes (:func:`drop_crowded_nodes`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry.polylines import (
+    arc_position,
+    closest_point,
+    point_at_arc_length,
+    polyline_distances,
+    smooth_polyline,
+)
+from ..geometry.surface import depth, move_inside, points_inside
+from ..params import Params
+from ..types import Mesh
+from .state import State
+
+# the straight bone of a multiple-end part is checked inside at this many points
+_STRAIGHT_SAMPLES = 5
+# fractions of the way back to its place before smoothing tried for a node outside
+_BACK_OFF = (0.5, 0.25, 0.125, 0.0)
+
+
+def fix_tips_inside(mesh: Mesh, state: State) -> None:
+    """Move tip joints (boundary centres, ends) that lie outside toward their bone."""
+    if not state.joints:
+        return
+    pos = np.array([j.position for j in state.joints])
+    inside = points_inside(mesh, pos)
+    if inside.all():
+        return
+    toward = np.full_like(pos, np.nan)
+    for b in state.bones:
+        if len(b.nodes):
+            toward[b.head] = b.nodes[0]
+            toward[b.tail] = b.nodes[-1]
+        else:
+            toward[b.head] = state.joints[b.tail].position
+            toward[b.tail] = state.joints[b.head].position
+    new = move_inside(mesh, pos, toward=toward, inside=inside.copy())
+    for j, q in zip(state.joints, new):
+        j.position = q
+
+
+def trim_to_joints(state: State) -> None:
+    """Start and end every bone's node chain at its joints.
+
+    A level-set chain starts at its boundary loop, but the boundary joint
+    sits where the parts' bones meet (:func:`.part_types.boundary_centre`), a
+    little before or after the loop along the limb: the nodes of the chain
+    before its point nearest the head joint (and after its point nearest the
+    tail joint) would make the bone run back and forth there.
+    """
+    for b in state.bones:
+        nodes = b.nodes
+        if len(nodes) == 1:
+            # a single node: kept only where it lies between the two joints
+            h, t_ = state.joints[b.head].position, state.joints[b.tail].position
+            ht = t_ - h
+            u = float((nodes[0] - h) @ ht) / max(float(ht @ ht), 1e-300)
+            if not 0.0 < u < 1.0:
+                b.nodes = nodes[:0]
+            continue
+        if len(nodes) < 2:
+            continue
+        _, seg, t, _ = closest_point(nodes, state.joints[b.head].position)
+        start = seg + 1 if t > 0 else seg
+        if seg == 0 and t == 0:
+            start = 0
+        nodes = nodes[start:]
+        if len(nodes) >= 2:
+            _, seg, t, _ = closest_point(nodes, state.joints[b.tail].position)
+            stop = seg + 1 if t < 1 else seg + 2
+            if seg == len(nodes) - 2 and t >= 1:
+                stop = len(nodes)
+            nodes = nodes[:stop]
+        b.nodes = nodes
+
+
+def follow_drawn_bone(mesh: Mesh, state: State, reference_bones, radii: float) -> None:
+    """Let a bone that strays from its part's drawn bone follow the drawn bone.
+
+    The level sets of a part trace the limb's axis where the part is a tube
+    around its stroke.  Where the segmentation grew a part beside its stroke
+    (a patch on a torso's surface, a strip of a palm), their centroids trace
+    the patch instead: when the nodes of a 1-end or 2-end part's bone lie
+    farther than ``radii`` local radii (their depth inside the mesh) from
+    the part's reference bone, on the median, the bone's nodes move onto the
+    reference bone between its two joints, as many as there were and evenly
+    spread (the drawn bone, which 4.2.1 puts between the surface layers,
+    inside the limb).  A bone of a multiple-end part (from a limb's root to
+    the part's junction, which no drawn bone joins) that strays as far from
+    the straight line between its joints becomes that straight bone, where
+    it stays inside the mesh.  The joints do not move.
+    """
+    if radii <= 0:
+        return
+    for b in state.bones:
+        if len(b.nodes) == 0:
+            continue
+        if state.part_kind.get(b.part, 0) > 2:
+            # a bone from a limb's root to the part's junction: the straight bone
+            # between them, where that stays inside
+            h, t = state.joints[b.head].position, state.joints[b.tail].position
+            stray = polyline_distances(np.array([h, t]), b.nodes) / np.maximum(
+                depth(mesh, b.nodes), 1e-300)
+            if np.median(stray) > radii:
+                line = h + np.linspace(0, 1, _STRAIGHT_SAMPLES + 2)[1:-1, None] * (t - h)
+                if points_inside(mesh, line).all():
+                    b.nodes = b.nodes[:0]
+            continue
+        ref = np.asarray(reference_bones[b.part].points, dtype=np.float64)
+        if len(ref) < 2:
+            continue
+        stray = polyline_distances(ref, b.nodes) / np.maximum(depth(mesh, b.nodes), 1e-300)
+        if np.median(stray) <= radii:
+            continue
+        sa = arc_position(ref, state.joints[b.head].position)
+        sb = arc_position(ref, state.joints[b.tail].position)
+        # as many nodes as the level sets gave, evenly along the drawn bone
+        b.nodes = point_at_arc_length(ref, np.linspace(sa, sb, len(b.nodes) + 2)[1:-1])
+
+
+def drop_crowded_nodes(state: State, fraction: float) -> None:
+    """Drop bone nodes closer than ``fraction`` of the bone's median spacing to the
+    previous point (or to the tail): where a chain was cut at a junction or at the
+    end of its stroke, a node can sit right next to a joint, and the kink there is
+    too short for the smoothing's distance test to straighten."""
+    for b in state.bones:
+        if len(b.nodes) == 0:
+            continue
+        line = state.line(b)
+        seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+        limit = fraction * float(np.median(seg))
+        keep = []
+        last = line[0]
+        for q in b.nodes:
+            if np.linalg.norm(q - last) >= limit:
+                keep.append(q)
+                last = q
+        while keep and np.linalg.norm(keep[-1] - line[-1]) < limit:
+            keep.pop()
+        b.nodes = np.array(keep).reshape(-1, 3)
+
+
+def smooth_bones(mesh: Mesh, state: State, params: Params) -> None:
+    """4.2.3 smoothing of every bone (the sketch stage's operator), kept inside the mesh.
+
+    Each bone is smoothed with its tips fixed; the nodes that end up outside
+    the mesh go back toward where they were until inside and are fixed there,
+    and the others are smoothed again (at most ``inside_rounds`` rounds).
+    """
+    sm = params.smoothing
+    lines = [state.line(b) for b in state.bones]
+    if not lines:
+        return
+    sizes = np.array([len(line) for line in lines])
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    pts = np.vstack(lines)
+    n = len(pts)
+    first = np.zeros(n, bool)
+    last = np.zeros(n, bool)
+    first[start] = True
+    last[start + sizes - 1] = True
+    movable = ~(first | last)
+    # centroids of bands that lie outside (a concave cross-section) start inside
+    ins = np.ones(n, bool)
+    ins[movable] = points_inside(mesh, pts[movable])
+    if not ins.all():
+        toward = np.full_like(pts, np.nan)
+        pts = move_inside(mesh, pts, toward=toward, inside=ins)
+    original = pts.copy()
+    eps = sm.distance * mesh.scale
+    free = movable.copy()
+    for _round in range(params.skeleton.inside_rounds):
+        cur = pts.copy()
+        for s0, m in zip(start, sizes):
+            if m < 3 or not free[s0:s0 + m].any():
+                continue
+            cur[s0:s0 + m] = smooth_polyline(
+                pts[s0:s0 + m], angle_deg=sm.angle_deg, step=sm.step, distance=eps,
+                max_iterations=sm.max_iterations, fixed=~free[s0:s0 + m])
+        check = np.flatnonzero(free & np.any(cur != pts, axis=1))
+        if len(check) == 0:
+            pts = cur
+            break
+        ok = points_inside(mesh, cur[check])
+        if ok.all():
+            pts = cur
+            break
+        bad = check[~ok]
+        # pull the offenders back toward where they were before smoothing, and fix them
+        for frac in _BACK_OFF:
+            trial = original[bad] + frac * (cur[bad] - original[bad])
+            good = points_inside(mesh, trial) if frac > 0 else np.ones(len(bad), bool)
+            cur[bad[good]] = trial[good]
+            bad = bad[~good]
+            if len(bad) == 0:
+                break
+        fixed_now = check[~ok]
+        free[fixed_now] = False
+        pts = cur
+    for b, s, m in zip(state.bones, start, sizes):
+        b.nodes = pts[s + 1:s + m - 1].copy()

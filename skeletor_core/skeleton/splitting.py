@@ -1,0 +1,257 @@
+"""Joints inside a part (thesis 6.2.3): the Douglas-Peucker split, folds, short bones.
+
+Douglas-Peucker (4.3 as used in 6.2.3) on the bones of 1-end and 2-end
+parts: where a bone bends by more than ``dp_split_angle_deg`` a node becomes
+a joint (the ankle of Figure 4-8), and so does the bone's point nearest a
+bend of the part's stroke on the screen sharper than ``dp_stroke_angle_deg``
+(the elbow of an arm stroked in one go, :func:`stroke_bends`), unless a piece
+would be shorter than ``dp_min_piece_radii`` local radii or the bone folds
+back on itself (:func:`split_bones`).  Nodes where a bone still kinks sharper
+than the DP angle within one node are dropped (:func:`drop_folds`), and a
+bone between two articulations shorter than ``min_bone_radii`` local radii is
+collapsed into one joint (:func:`collapse_short_bones`).  A Douglas-Peucker
+joint splits the part's bone in two exactly as a segment boundary would, so
+its kind is ``boundary``.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ..geometry.polylines import (
+    angle_at,
+    arc_lengths,
+    douglas_peucker_split,
+    insert_nearest,
+    polyline_length,
+    ray_closest,
+)
+from ..geometry.surface import depth
+from ..params import Params
+from ..types import Mesh
+from .state import Bone, State
+
+_KIND_RANK = {"junction": 3, "boundary": 2, "end": 1}
+
+
+def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
+    """Where the user's strokes bend, per part: the joints a stroke along a
+    limb chain asks for inside one part.
+
+    A stroke drawn along a whole limb chain bends where the user saw the
+    limb bend (an elbow or a knee bent by a few tens of degrees), which the
+    100 degrees of 4.3, meant to cut a stroke into separate parts, do not
+    see.  Douglas-Peucker (4.3) at the gentler ``dp_stroke_angle_deg`` finds
+    them.  On the screen stroke itself where the strokes are given: the
+    drawing is free there of the depth noise of the projection and of the
+    rounding of the 4.2.3 smoothing and the 4.5 merging; a bend's ray is
+    then taken to the nearest point of the part's reference bone, kept when
+    the ray passes within ``stroke_bend_radii`` local radii of it.  Without
+    strokes the reference bone's own bends are used.
+
+    Returns
+    -------
+    dict
+        Part index -> (K, 3) float64 bend points (parts without bends absent).
+    """
+    sp = params.skeleton
+    angle = sp.dp_stroke_angle_deg
+    if angle <= sp.dp_split_angle_deg:
+        return {}
+    frac = params.topology.min_piece_fraction
+    out = {}
+    for p, rb in enumerate(reference_bones):
+        ref = np.asarray(rb.points, dtype=np.float64)
+        if len(ref) < 2:
+            continue
+        found = []
+        if strokes is None:
+            if len(ref) >= 3:
+                found = [ref[a] for a, _ in douglas_peucker_split(ref, angle, frac)[1:]]
+        else:
+            for si in rb.strokes:
+                if not 0 <= si < len(strokes):
+                    continue
+                st = strokes[si]
+                pts = np.asarray(st.points, dtype=np.float64)
+                if len(pts) < 3:
+                    continue
+                flat = np.column_stack([pts, np.zeros(len(pts))])
+                idx = [a for a, _ in douglas_peucker_split(flat, angle, frac)[1:]]
+                if not idx:
+                    continue
+                origins, dirs = st.camera.rays(pts[idx])
+                for o, d in zip(origins, dirs):
+                    q, dist = ray_closest(ref, o, d)
+                    if dist <= sp.stroke_bend_radii * depth(mesh, q):
+                        found.append(q)
+        if found:
+            out[p] = np.array(found)
+    return out
+
+
+def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
+    """Douglas-Peucker split of bones at large bends: nodes there become joints.
+
+    The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
+    checked, at ``dp_split_angle_deg`` (the thesis' 100 degrees of 4.3).
+    The bends of the part's strokes (``bends``, part -> points, from
+    :func:`stroke_bends`) become joints too, at the points of the skeleton
+    bone nearest them.  A split where the bone folds back on itself (an
+    angle below ``dp_min_angle_deg`` between its ends) is not made.  A split
+    is kept only when both pieces it leaves are at least
+    ``dp_min_piece_radii`` local radii long (the split point's distance to
+    the surface): a bend over less than the limb's thickness is the wobble
+    of the level-set centroids where a part is thick, not an articulation.
+    """
+    sp = params.skeleton
+    angle = sp.dp_split_angle_deg
+    frac = params.topology.min_piece_fraction
+    min_radii = sp.dp_min_piece_radii
+    bends = bends or {}
+    out = []
+    for b in state.bones:
+        if state.part_kind.get(b.part, 0) > 2:
+            # the bones of a multiple-end part bend where they were cut at the
+            # junction; that is no articulation
+            out.append(b)
+            continue
+        line = state.line(b)
+        marks = []
+        for q in bends.get(b.part, ()):
+            before = len(line)
+            line, k = insert_nearest(line, q)
+            if len(line) > before:
+                marks = [m + (m >= k) for m in marks]
+            if 0 < k < len(line) - 1 and k not in marks:
+                marks.append(k)
+        splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
+        splits = sorted(set(splits) | set(marks))
+        # a bone folding back on itself (between two boundaries side by side) is no
+        # articulation either
+        splits = [k for k in splits if angle_at(line, k) >= sp.dp_min_angle_deg]
+        if splits and min_radii > 0:
+            arc = arc_lengths(line)
+            radius = depth(mesh, line[splits])
+            kept = []
+            last = 0.0
+            for k, r in zip(splits, radius):
+                nxt = arc[-1]
+                if arc[k] - last >= min_radii * r and nxt - arc[k] >= min_radii * r:
+                    kept.append(k)
+                    last = arc[k]
+            splits = kept
+        if not splits:
+            out.append(b)
+            continue
+        cuts = [0] + splits + [len(line) - 1]
+        ids = {0: b.head, len(line) - 1: b.tail}
+        for k in splits:
+            ids[k] = state.add_joint(line[k], "boundary", b.part)
+        for s, e in itertools.pairwise(cuts):
+            out.append(Bone(b.part, ids[s], ids[e], line[s + 1:e].copy()))
+    state.bones = out
+
+
+def drop_folds(state: State, min_angle_deg: float) -> None:
+    """Drop bone nodes where the bone kinks sharply within one node.
+
+    A node whose angle between its two neighbours is below ``min_angle_deg``
+    (the Douglas-Peucker angle: the bone turns back on itself there, as a
+    chain cut at a junction or at a moved joint leaves a node beyond it) is
+    no point of the bone, and the 4.2.3 smoothing cannot undo it (it moves a
+    node toward the line through its neighbours, and a node beyond both stays
+    beyond them).  Bends that sharp over lengths that make an articulation
+    have become joints already (:func:`split_bones`); what is left is a
+    kink shorter than the limb is thick.  The sharpest kink goes first, then
+    the angles are measured again.
+    """
+    cos_max = np.cos(np.radians(min_angle_deg))
+    for b in state.bones:
+        nodes = b.nodes
+        while len(nodes):
+            line = np.vstack([state.joints[b.head].position[None], nodes,
+                              state.joints[b.tail].position[None]])
+            u = line[:-2] - line[1:-1]
+            w = line[2:] - line[1:-1]
+            den = np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1)
+            cos = np.where(den > 0, np.einsum("ij,ij->i", u, w) / np.where(den > 0, den, 1.0),
+                           1.0)
+            k = int(np.argmax(cos))
+            if cos[k] <= cos_max:
+                break
+            nodes = np.delete(nodes, k, axis=0)
+        b.nodes = nodes
+
+
+def collapse_short_bones(mesh: Mesh, state: State, radii: float) -> None:
+    """Merge the two joints of every bone shorter than ``radii`` local radii.
+
+    A bone between two articulations (boundary or junction joints) shorter
+    than the limb is thick there (the depth inside the mesh of the thinner
+    of its two joints) is no bone: its two joints are one articulation seen
+    twice (where three strokes meet, each pair of parts puts a joint there).
+    The joint kept is the one of the higher kind (a junction over a
+    boundary joint), at its own place; two of one kind meet halfway.  End
+    joints stay: they are where the user ended a stroke (a toe's short
+    bone), and so does the last bone of a part (its skin maps to its own
+    joints, 6.2.4).  Bones left between the same two joints are kept once.
+    """
+    if radii <= 0 or not state.bones:
+        return
+    alias = list(range(len(state.joints)))
+
+    def find(j):
+        while alias[j] != j:
+            alias[j] = alias[alias[j]]
+            j = alias[j]
+        return j
+
+    order = sorted(range(len(state.bones)),
+                   key=lambda i: polyline_length(state.line(state.bones[i])))
+    # a part keeps at least one bone (its skin maps to its own joints, 6.2.4)
+    per_part = {}
+    for b in state.bones:
+        per_part[b.part] = per_part.get(b.part, 0) + 1
+    dead = set()
+    for i in order:
+        b = state.bones[i]
+        h, t = find(b.head), find(b.tail)
+        if h == t:
+            dead.add(i)
+            continue
+        if "end" in (state.joints[h].kind, state.joints[t].kind) or per_part[b.part] < 2:
+            continue
+        ph, pt = state.joints[h].position, state.joints[t].position
+        length = polyline_length(np.vstack([ph[None], b.nodes, pt[None]]))
+        thin = float(min(depth(mesh, ph), depth(mesh, pt)))
+        if length >= radii * thin:
+            continue
+        rh = _KIND_RANK.get(state.joints[h].kind, 0)
+        rt = _KIND_RANK.get(state.joints[t].kind, 0)
+        keep, drop = (h, t) if rh >= rt else (t, h)
+        if rh == rt:
+            state.joints[keep].position = 0.5 * (ph + pt)
+        alias[drop] = keep
+        dead.add(i)
+        per_part[b.part] -= 1
+    bones = []
+    seen = {}
+    for i, b in enumerate(state.bones):
+        if i in dead:
+            continue
+        b.head, b.tail = find(b.head), find(b.tail)
+        if b.head == b.tail:
+            continue
+        key = (min(b.head, b.tail), max(b.head, b.tail))
+        if key in seen:
+            # two bones between the same joints: the one with more nodes stays
+            k = seen[key]
+            if len(b.nodes) > len(bones[k].nodes):
+                bones[k] = b
+            continue
+        seen[key] = len(bones)
+        bones.append(b)
+    state.bones = bones

@@ -1,0 +1,52 @@
+"""The skeleton under construction: joints, bones between them, and what each part is.
+
+Every step of the extraction (:mod:`.extract`) adds to or edits one
+:class:`State`; :mod:`.assembly` turns it into a :class:`~skeletor_core.types.Skeleton`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Joint:
+    """An articulation joint: ``kind`` is ``junction``, ``boundary`` or ``end``."""
+
+    position: np.ndarray
+    kind: str
+    part: int
+
+
+@dataclass
+class Bone:
+    """A bone of ``part`` between two joints (indices into :attr:`State.joints`).
+
+    ``nodes`` (m, 3) are its interior points, head to tail.
+    """
+
+    part: int
+    head: int
+    tail: int
+    nodes: np.ndarray
+
+
+@dataclass
+class State:
+    """Joints and bones so far, and per part its number of ends and its area."""
+
+    joints: list = field(default_factory=list)
+    bones: list = field(default_factory=list)
+    part_kind: dict = field(default_factory=dict)  # part -> number of ends
+    part_area: dict = field(default_factory=dict)
+
+    def add_joint(self, position, kind, part) -> int:
+        self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))
+        return len(self.joints) - 1
+
+    def line(self, bone: Bone) -> np.ndarray:
+        """(m + 2, 3): the bone as a polyline, head joint, nodes, tail joint."""
+        return np.vstack([self.joints[bone.head].position[None], bone.nodes,
+                          self.joints[bone.tail].position[None]])
