@@ -35,3 +35,7 @@ class RigError(SkeletorError):
 
 class GltfError(SkeletorError):
     """A glTF file cannot be read as a rigged mesh."""
+
+
+class OutputError(SkeletorError):
+    """An output file cannot be written (no such folder, no permission, disk full...)."""

@@ -68,6 +68,7 @@ import numpy as np
 
 from ..errors import GltfError
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
+from .atomic import atomic_write
 
 __all__ = [
     "FORMAT",
@@ -787,14 +788,10 @@ def export_glb(path, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     gltf.scene = 0
     gltf.buffers.append(g.Buffer(byteLength=len(blob.data)))
     gltf.set_binary_blob(bytes(blob.data))
-    # write beside the target and rename, so a failed export never leaves half a file
-    tmp = f"{path}.partial"
-    try:
-        gltf.save_binary(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    # written beside the target and renamed, so a failed export never leaves half a file
+    data = b"".join(gltf.save_to_bytes())
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)
 
 
 def _mesh_name(mesh: Mesh) -> str:

@@ -14,11 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MeshLoadError
+from ..errors import MeshLoadError, OutputError
 from ..types import Mesh
+from .atomic import atomic_write
+from .files import check_input
 
 #: Extensions the loader accepts, lower case.
 MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+#: Extensions :func:`save_mesh` writes, lower case.
+SAVE_EXTENSIONS = (".obj", ".ply", ".stl", ".off")
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,16 +69,17 @@ def load_mesh_detailed(path) -> LoadedMesh:
     """
     path = os.fspath(path)
     name = os.path.basename(path) or path
-    if not os.path.isfile(path):
-        raise MeshLoadError(f"{name}: no such file")
+    size = check_input(path, MeshLoadError, "mesh file")
     ext = os.path.splitext(path)[1].lower()
     if ext not in MESH_EXTENSIONS:
         raise MeshLoadError(
             f"{name}: unsupported mesh format {ext or '(no extension)'}; "
             f"use one of {', '.join(MESH_EXTENSIONS)}"
         )
-    if os.path.getsize(path) == 0:
+    if size == 0:
         raise MeshLoadError(f"{name}: the file is empty")
+    if ext == ".obj":
+        _check_obj_indices(path, name)
     vertices, faces = _read_arrays(path, name, ext)
     return clean_mesh(vertices, faces, path=path)
 
@@ -86,8 +91,12 @@ def _read_arrays(path: str, name: str, ext: str) -> tuple[np.ndarray, np.ndarray
         # for OBJ, keep the file's own vertex list (no splitting at UV or normal seams)
         kwargs = {"maintain_order": True} if ext == ".obj" else {}
         loaded = trimesh.load(path, process=False, force=None, **kwargs)
-    except Exception as exc:  # trimesh raises many kinds for bad files
-        raise MeshLoadError(f"{name}: cannot read the file as {ext[1:].upper()} ({exc})") from None
+    except OSError as exc:
+        raise MeshLoadError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
+    except Exception:  # trimesh raises many kinds for bad files, with internal messages
+        fmt = "glTF" if ext in (".gltf", ".glb") else ext[1:].upper()
+        raise MeshLoadError(f"{name}: cannot read the file as {fmt}: it is damaged or not "
+                            f"a valid {fmt} file") from None
 
     if isinstance(loaded, trimesh.Scene):
         # apply each node's transform, as a viewer would show the scene
@@ -115,6 +124,57 @@ def _read_arrays(path: str, name: str, ext: str) -> tuple[np.ndarray, np.ndarray
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     return vertices, faces
+
+
+#: Bytes that end a vertex reference of an OBJ face line.
+_OBJ_SEPARATORS = np.zeros(256, dtype=bool)
+_OBJ_SEPARATORS[list(b" \t/\r\n")] = True
+
+
+def _obj_zero_index_line(data: bytes, chunk: int = 1 << 24) -> int | None:
+    """The first line of OBJ text whose face refers to vertex 0, or None.
+
+    OBJ numbers vertices from 1 (negative: from the end), so a 0 is no vertex;
+    readers turn it into -1, the last vertex, silently.  Vectorised over
+    chunks of the bytes: a lone ``0`` (signed or not) between separators, on a
+    line that starts with ``f``.
+    """
+    buf = np.frombuffer(data, dtype=np.uint8)
+    n, sep = len(buf), _OBJ_SEPARATORS
+    last_newline = -1
+    for start in range(0, n, chunk):
+        a = buf[start:start + chunk]
+        newlines = start + np.flatnonzero(a == 10)
+        z = start + np.flatnonzero(a == 48)
+        z = z[sep[buf[np.minimum(z + 1, n - 1)]] | (z + 1 >= n)]
+        if len(z):
+            before = buf[z - 1]
+            signed = ((before == 43) | (before == 45)) & sep[buf[np.maximum(z - 2, 0)]]
+            z = z[(sep[before] & (before != 10) & (before != 13)) | signed]
+        if len(z):
+            starts = np.concatenate([[last_newline], newlines])
+            line_start = starts[np.searchsorted(starts, z) - 1] + 1
+            face = (buf[line_start] == ord("f")) & np.isin(buf[np.minimum(line_start + 1, n - 1)],
+                                                            (32, 9))
+            for p, ls in zip(z[face], line_start[face]):
+                if b"#" not in data[ls:p]:  # not in a comment
+                    return int(np.count_nonzero(buf[:p] == 10)) + 1
+        if len(newlines):
+            last_newline = int(newlines[-1])
+    return None
+
+
+def _check_obj_indices(path: str, name: str) -> None:
+    """Refuse an OBJ face that refers to vertex 0 (readers would wrap it to the last)."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise MeshLoadError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
+    line = _obj_zero_index_line(data)
+    if line is not None:
+        raise MeshLoadError(f"{name}: line {line}: a face refers to vertex 0, but OBJ "
+                            "numbers vertices from 1")
 
 
 def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
@@ -219,21 +279,27 @@ def save_mesh(path, mesh: Mesh, vertices=None) -> None:
     """Write ``mesh`` (optionally with other vertex positions) as OBJ, PLY, STL or OFF.
 
     Vertices are written in the mesh's order, so a posed mesh written here
-    lines up with the rig report's mesh vertex for vertex.
+    lines up with the rig report's mesh vertex for vertex.  The file is
+    written atomically (:mod:`.atomic`): a failed write leaves no file.
     """
     path = os.fspath(path)
     verts = mesh.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
     if verts.shape != mesh.vertices.shape:
         raise ValueError(f"vertices must have shape {mesh.vertices.shape}, got {verts.shape}")
     ext = os.path.splitext(path)[1].lower()
+    if ext not in SAVE_EXTENSIONS:
+        raise OutputError(f"{path}: a mesh is written as {', '.join(SAVE_EXTENSIONS)}; "
+                          f"give the file one of those extensions")
     if ext == ".obj":
         # write by hand: trimesh's exporter may reorder or merge vertices
-        with open(path, "w", encoding="ascii") as fh:
+        with atomic_write(path, encoding="ascii") as fh:
             fh.write("# written by skeletor-rig\n")
             np.savetxt(fh, verts, fmt="v %.9g %.9g %.9g")
             np.savetxt(fh, mesh.faces + 1, fmt="f %d %d %d")
         return
     import trimesh
 
-    tm = trimesh.Trimesh(vertices=verts, faces=mesh.faces, process=False)
-    tm.export(path)
+    data = trimesh.Trimesh(vertices=verts, faces=mesh.faces, process=False).export(
+        file_type=ext[1:])
+    with atomic_write(path, "wb") as fh:
+        fh.write(data.encode("ascii") if isinstance(data, str) else data)

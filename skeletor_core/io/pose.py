@@ -9,6 +9,8 @@ import os
 import numpy as np
 
 from ..errors import PoseFormatError
+from .atomic import atomic_write
+from .files import read_json, short_repr
 
 FORMAT = "skeletor-pose/1"
 
@@ -23,16 +25,8 @@ def read_pose(path) -> list[tuple[int, np.ndarray]]:
         file, the field and the drag index.
     """
     path = os.fspath(path)
-    name = os.path.basename(path)
-    try:
-        with open(path, "r", encoding="utf-8") as fh:
-            data = json.load(fh)
-    except FileNotFoundError:
-        raise PoseFormatError(f"{name}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PoseFormatError(f"{name}: cannot read the file ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise PoseFormatError(f"{name}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    name = os.path.basename(path) or path
+    data = read_json(path, PoseFormatError, "pose file")
     return drags_from_dict(data, source=name)
 
 
@@ -41,7 +35,8 @@ def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
         raise PoseFormatError(f"{source}: the top level must be a JSON object")
     if data.get("format") != FORMAT:
         raise PoseFormatError(
-            f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
+            f"{source}: field 'format' must be {FORMAT!r}, "
+            f"got {short_repr(data.get('format'))}")
     drags = data.get("drags")
     if not isinstance(drags, list):
         raise PoseFormatError(f"{source}: field 'drags' must be a list")
@@ -62,9 +57,9 @@ def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
 
 
 def write_pose(path, drags) -> None:
-    """Write drags ``[(joint, target), ...]`` as a pose file."""
+    """Write drags ``[(joint, target), ...]`` as a pose file (atomically)."""
     data = {"format": FORMAT,
             "drags": [{"joint": int(j), "target": [float(x) for x in t]} for j, t in drags]}
-    with open(os.fspath(path), "w", encoding="utf-8") as fh:
+    with atomic_write(path) as fh:
         json.dump(data, fh, indent=1)
         fh.write("\n")

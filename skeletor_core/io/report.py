@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
+
+from .atomic import atomic_write
 
 FORMAT = "skeletor-report/1"
 
@@ -76,7 +77,8 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
 
 
 def write_report(path, report: dict) -> None:
-    """Write a report as JSON."""
-    with open(os.fspath(path), "w", encoding="utf-8") as fh:
-        json.dump(report, fh, indent=1)
+    """Write a report as JSON (atomically: a failed write leaves no file)."""
+    text = json.dumps(report, indent=1)
+    with atomic_write(path) as fh:
+        fh.write(text)
         fh.write("\n")

@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 
 import numpy as np
 
 from ..errors import SketchFormatError
 from ..types import Camera, SketchSession, Stroke
+from .atomic import atomic_write
+from .files import read_json, short_repr
 
 FORMAT = "skeletor-sketch/1"
 
@@ -25,18 +26,8 @@ def read_sketch(path) -> SketchSession:
         names the file, the field and the stroke index.
     """
     path = os.fspath(path)
-    name = os.path.basename(path)
-    try:
-        with open(path, "r", encoding="utf-8") as fh:
-            data = json.load(fh)
-    except FileNotFoundError:
-        raise SketchFormatError(f"{name}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SketchFormatError(f"{name}: cannot read the file ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise SketchFormatError(
-            f"{name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
-        ) from None
+    name = os.path.basename(path) or path
+    data = read_json(path, SketchFormatError, "sketch session")
     return session_from_dict(data, source=name)
 
 
@@ -46,7 +37,8 @@ def session_from_dict(data, source: str = "sketch") -> SketchSession:
         raise SketchFormatError(f"{source}: the top level must be a JSON object")
     fmt = data.get("format")
     if fmt != FORMAT:
-        raise SketchFormatError(f"{source}: field 'format' must be {FORMAT!r}, got {fmt!r}")
+        raise SketchFormatError(
+            f"{source}: field 'format' must be {FORMAT!r}, got {short_repr(fmt)}")
     mesh = data.get("mesh")
     if mesh is not None and not isinstance(mesh, str):
         raise SketchFormatError(f"{source}: field 'mesh' must be a string path")
@@ -65,7 +57,8 @@ def session_from_dict(data, source: str = "sketch") -> SketchSession:
         for k, p in enumerate(points):
             if not (isinstance(p, list) and len(p) == 2 and all(_is_number(x) for x in p)):
                 raise SketchFormatError(
-                    f"{where}: points[{k}] must be two finite numbers [x, y], got {p!r}"
+                    f"{where}: points[{k}] must be two finite numbers [x, y], "
+                    f"got {short_repr(p)}"
                 )
         out.append(Stroke(camera=camera, points=np.array(points, dtype=np.float64)))
     return SketchSession(strokes=tuple(out), mesh=mesh)
@@ -78,7 +71,8 @@ def _is_number(x) -> bool:
 def _vector(cam: dict, key: str, where: str, n: int) -> list:
     v = cam.get(key)
     if not (isinstance(v, list) and len(v) == n and all(_is_number(x) for x in v)):
-        raise SketchFormatError(f"{where}: field 'camera.{key}' must be {n} finite numbers, got {v!r}")
+        raise SketchFormatError(
+            f"{where}: field 'camera.{key}' must be {n} finite numbers, got {short_repr(v)}")
     return v
 
 
@@ -100,7 +94,8 @@ def _camera(cam, where: str) -> Camera:
         scale = cam.get("parallel_scale")
         if not (_is_number(scale) and scale > 0):
             raise SketchFormatError(
-                f"{where}: field 'camera.parallel_scale' must be a positive number, got {scale!r}"
+                f"{where}: field 'camera.parallel_scale' must be a positive number, "
+                f"got {short_repr(scale)}"
             )
         kwargs["parallel_scale"] = scale
         if _is_number(cam.get("view_angle")):
@@ -109,7 +104,8 @@ def _camera(cam, where: str) -> Camera:
         angle = cam.get("view_angle")
         if not (_is_number(angle) and 0 < angle < 180):
             raise SketchFormatError(
-                f"{where}: field 'camera.view_angle' must be a number in (0, 180), got {angle!r}"
+                f"{where}: field 'camera.view_angle' must be a number in (0, 180), "
+                f"got {short_repr(angle)}"
             )
         kwargs["view_angle"] = angle
         if _is_number(cam.get("parallel_scale")) and cam["parallel_scale"] > 0:
@@ -134,19 +130,10 @@ def session_to_dict(session: SketchSession) -> dict:
 
 def write_sketch(path, session: SketchSession) -> None:
     """Write a session file atomically (a crash never leaves half a file)."""
-    path = os.fspath(path)
     text = json.dumps(session_to_dict(session), indent=1)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".sketch-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path) as fh:
+        fh.write(text)
+        fh.write("\n")
 
 
 def resolve_mesh_path(session: SketchSession, session_path) -> str | None:

@@ -1,0 +1,131 @@
+"""Readers on broken, hostile or odd files: one plain sentence naming the file,
+never an internal message, a recursion error or a hang (issue 14, part 2)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from skeletor_core.errors import MeshLoadError, PoseFormatError, SketchFormatError
+from skeletor_core.io import load_mesh, read_pose, read_sketch, save_mesh
+from skeletor_core.io.mesh import _obj_zero_index_line
+from tests import shapes
+
+TRIANGLES_OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n"
+
+
+def plain(message: str) -> None:
+    """One line, and none of the internal words the old messages leaked."""
+    assert "\n" not in message
+    for leak in ("local variable", "unpack", "inhomogeneous", "Traceback", "exporter",
+                 "object has no attribute", "index out of range"):
+        assert leak not in message, message
+
+
+@pytest.mark.parametrize("face, line", [("f 0 1 2", 6), ("f 1 2 0", 6), ("f 1/0/1 2/1/2 3/1/3", 6),
+                                        ("f 1//1 2//0 3//1", 6), ("f -0 2 3", 6)])
+def test_obj_face_with_index_0_is_refused(tmp_path, face, line):
+    (tmp_path / "zero.obj").write_text(TRIANGLES_OBJ.replace("f 1 2 4", face))
+    with pytest.raises(MeshLoadError, match=rf"zero.obj: line {line}: .*vertex 0") as err:
+        load_mesh(tmp_path / "zero.obj")
+    plain(str(err.value))
+
+
+def test_obj_zero_scan_ignores_coordinates_comments_and_other_numbers():
+    text = (b"v 0 0 0\nvn 0 1 0\nvt 0 0\nf 10 20 30\nf 1 2 3 # 0\nf 100/0.5 2 3\n"
+            b"usemtl 0\n")
+    assert _obj_zero_index_line(text) is None
+    assert _obj_zero_index_line(text + b"f 3 2 0") == 8
+    # the chunks of the scan meet anywhere, even inside a line
+    for chunk in (1, 2, 3, 7, 64):
+        assert _obj_zero_index_line(text + b"f 3 2 0\n", chunk=chunk) == 8
+
+
+def test_a_valid_obj_still_loads(tmp_path):
+    (tmp_path / "ok.obj").write_text(TRIANGLES_OBJ)
+    assert load_mesh(tmp_path / "ok.obj").n_faces == 2
+
+
+def test_broken_gltf_says_it_is_damaged(tmp_path):
+    # a primitive whose POSITION accessor does not exist
+    doc = {"asset": {"version": "2.0"}, "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+           "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}], "scene": 0}
+    (tmp_path / "broken.gltf").write_text(json.dumps(doc))
+    with pytest.raises(MeshLoadError, match="broken.gltf: .*damaged or not a valid glTF") as err:
+        load_mesh(tmp_path / "broken.gltf")
+    plain(str(err.value))
+
+
+def test_broken_off_says_it_is_damaged(tmp_path):
+    # a vertex line with two numbers
+    (tmp_path / "broken.off").write_text("OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n")
+    with pytest.raises(MeshLoadError, match="broken.off: .*damaged or not a valid OFF") as err:
+        load_mesh(tmp_path / "broken.off")
+    plain(str(err.value))
+
+
+@pytest.mark.parametrize("reader, error", [(load_mesh, MeshLoadError),
+                                           (read_sketch, SketchFormatError),
+                                           (read_pose, PoseFormatError)])
+def test_folder_and_fifo_are_named_for_what_they_are(tmp_path, reader, error):
+    folder = tmp_path / "thing.json"
+    folder.mkdir()
+    with pytest.raises(error, match="thing.json: is a folder"):
+        reader(folder)
+    fifo = tmp_path / "pipe.obj"
+    os.mkfifo(fifo)
+    # open() on a FIFO without a writer blocks forever: the reader must not open it
+    with pytest.raises(error, match="pipe.obj: is not a regular file"):
+        reader(fifo)
+
+
+@pytest.mark.parametrize("reader, error", [(read_sketch, SketchFormatError),
+                                           (read_pose, PoseFormatError)])
+def test_json_readers_on_hostile_text(tmp_path, reader, error):
+    cases = {
+        "deep.json": "[" * 100000 + "]" * 100000,
+        "deeper.json": '{"a":' * 50000 + "1" + "}" * 50000,
+        "digits.json": '{"format": ' + "9" * 5000 + "}",
+        "latin1.json": b'{"format": "\xe9"}',
+    }
+    for name, text in cases.items():
+        path = tmp_path / name
+        if isinstance(text, bytes):
+            path.write_bytes(text)
+        else:
+            path.write_text(text)
+        with pytest.raises(error, match=name) as err:
+            reader(path)
+        plain(str(err.value))
+
+
+def test_messages_quote_a_bad_value_briefly(tmp_path):
+    big = {"format": "skeletor-sketch/1",
+           "strokes": [{"camera": {"position": list(range(100000))}, "points": [[1, 2]]}]}
+    (tmp_path / "s.json").write_text(json.dumps(big))
+    with pytest.raises(SketchFormatError) as err:
+        read_sketch(tmp_path / "s.json")
+    assert len(str(err.value)) < 300
+
+
+def test_save_mesh_refuses_an_unknown_extension_and_leaves_no_file(tmp_path):
+    from skeletor_core.errors import OutputError
+
+    mesh = shapes.cylinder()
+    for name in ("posed.xyz", "posed"):
+        with pytest.raises(OutputError, match=r"\.obj, \.ply, \.stl, \.off"):
+            save_mesh(tmp_path / name, mesh)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_saved_formats_keep_the_vertices(tmp_path):
+    mesh = shapes.cylinder()
+    moved = mesh.vertices + np.array([0.0, 1.0, 0.0])
+    for ext in (".obj", ".ply", ".stl", ".off"):
+        save_mesh(tmp_path / f"m{ext}", mesh, moved)
+        back = load_mesh(tmp_path / f"m{ext}")
+        np.testing.assert_allclose(back.bounds, [moved.min(axis=0), moved.max(axis=0)],
+                                   atol=1e-5)
