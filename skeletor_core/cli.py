@@ -11,8 +11,12 @@
 ``--set topology.split_angle_deg=120`` or ``--set deform.rotation_iterations=1``);
 ``--set list`` prints them all with their defaults and thesis sections.
 
-Exit status 0 on success, 2 with a one-line message on bad input, 1 on an
-unexpected internal error (with the traceback, to report it).
+Exit status 0 on success, 2 with a one-line message on bad input, 1 with a
+one-line message on an unexpected internal error (``--debug`` or
+``SKELETOR_DEBUG=1`` prints its traceback and every warning), 130 when
+interrupted (Ctrl-C).  Output paths are checked before any work starts, and
+the outputs are written all together at the end, each atomically: a run
+that fails leaves no new file behind.
 """
 
 from __future__ import annotations
@@ -21,8 +25,12 @@ import argparse
 import os
 import sys
 import time
+import warnings
 
-from .errors import SkeletorError
+from .errors import PoseFormatError, SkeletorError
+
+#: Environment variable that, set to 1, makes an internal error show its traceback.
+DEBUG_ENV = "SKELETOR_DEBUG"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="GROUP.NAME=VALUE",
                    dest="settings",
                    help="change a parameter (repeatable); '--set list' prints them all")
+    p.add_argument("--debug", action="store_true",
+                   help=f"show the traceback of an internal error and every warning (also "
+                        f"{DEBUG_ENV}=1)")
     return p
 
 
@@ -120,20 +131,81 @@ def main(argv=None, render_preview=None) -> int:
         _print_params()
         return 0
     args = build_parser().parse_args(argv)
+    debug = args.debug or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     try:
-        run(args, render_preview=render_preview)
+        with warnings.catch_warnings():
+            if not debug:
+                # numerical warnings of the libraries are no message for a user: the
+                # errors that matter are raised as SkeletorError with a plain sentence
+                warnings.simplefilter("ignore")
+            run(args, render_preview=render_preview)
     except SkeletorError as exc:
-        print(f"skeletor-rig: {exc}", file=sys.stderr)
+        print(f"skeletor-rig: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except (OSError, ValueError) as exc:
-        # bad paths and parameter values are input errors too
-        print(f"skeletor-rig: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print("skeletor-rig: interrupted; no output was written", file=sys.stderr)
+        return 130
+    except MemoryError:
+        if debug:
+            raise
+        print("skeletor-rig: out of memory (the input is too large for this machine)",
+              file=sys.stderr)
+        return 1
+    except Exception as exc:  # the last line of defence before a traceback
+        if debug:
+            raise
+        print(f"skeletor-rig: internal error ({type(exc).__name__}: {_one_line(exc)}); "
+              f"please report it (--debug shows the traceback)", file=sys.stderr)
+        return 1
     return 0
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+#: Output options: (attribute, option, extensions it accepts or None for any).
+_OUTPUTS = (
+    ("report", "--report", None),
+    ("posed", "--posed", None),  # filled in from io.mesh.SAVE_EXTENSIONS
+    ("out", "--out", (".glb",)),
+    ("preview", "--preview", (".png",)),
+)
+
+
+def check_paths(args) -> None:
+    """Check every input and output path before any work starts.
+
+    Inputs must be readable regular files; outputs must have an extension
+    their writer knows, lie in an existing folder that takes a new file, be
+    no folder or device, and differ from each other and from the inputs.
+    The mesh's and the session's contents are checked by their readers.
+    """
+    from .io.atomic import check_writable
+    from .io.mesh import SAVE_EXTENSIONS
+
+    inputs = {"the mesh": args.mesh, "--sketch": args.sketch, "--pose": args.pose}
+    seen = {os.path.realpath(p): what for what, p in inputs.items() if p}
+    for attr, option, exts in _OUTPUTS:
+        path = getattr(args, attr, None)
+        if not path:
+            continue
+        exts = SAVE_EXTENSIONS if attr == "posed" else exts
+        ext = os.path.splitext(path)[1].lower()
+        if exts is not None and ext not in exts:
+            raise SkeletorError(f"{option} {path}: the file name must end in "
+                                f"{' or '.join(exts)}")
+        real = os.path.realpath(path)
+        if real in seen:
+            raise SkeletorError(f"{option} {path}: the same file as {seen[real]}; give "
+                                "another name")
+        seen[real] = option
+        check_writable(path, option)
 
 
 def run(args, render_preview=None) -> dict:
     from .io import load_mesh_detailed, read_sketch
+    from .io.atomic import staged
     from .io.report import build_report, write_report
     from .pipeline import rig
 
@@ -145,48 +217,62 @@ def run(args, render_preview=None) -> dict:
         raise SkeletorError("--posed needs the whole rig (drop --until)")
     if args.out and args.until != "skinning":
         raise SkeletorError("--out needs the whole rig (drop --until)")
-    t0 = time.perf_counter()
-    loaded = load_mesh_detailed(args.mesh)
-    t_load = time.perf_counter() - t0
+    if args.preview and render_preview is None:
+        raise SkeletorError("--preview needs the renderer of the skeletor-rig command "
+                            "(this entry point has none)")
+    check_paths(args)
+    # the small files first: a bad session or pose fails before the mesh loads
     session = read_sketch(args.sketch)
-    result = rig(loaded.mesh, session, params=params, until=args.until)
-    extra = {"load": t_load}
-
     drags = None
-    pose = None
     if args.pose:
-        from .deform import pose_from_drags
         from .io import read_pose
 
         drags = read_pose(args.pose)
-        pose = pose_from_drags(result.skeleton, drags)
-    if args.posed:
-        from .deform import deform_mesh
-        from .io import save_mesh
+    t0 = time.perf_counter()
+    loaded = load_mesh_detailed(args.mesh)
+    t_load = time.perf_counter() - t0
+    result = rig(loaded.mesh, session, params=params, until=args.until)
+    extra = {"load": t_load}
 
-        t = time.perf_counter()
-        posed = deform_mesh(loaded.mesh, result.skeleton, result.weights, pose,
-                            method=args.deform, params=params)
-        save_mesh(args.posed, loaded.mesh, posed)
-        extra["pose"] = time.perf_counter() - t
-    if args.out:
-        from .io.gltf import export_glb
+    pose = None
+    if drags is not None:
+        from .deform import pose_from_drags
 
-        t = time.perf_counter()
-        export_glb(args.out, loaded.mesh, result.skeleton, result.weights,
-                   segmentation=result.segmentation, pose=pose, animate=args.animate,
-                   articulation_only=args.articulation_only, part_colours=args.part_colours)
-        extra["export"] = time.perf_counter() - t
+        try:
+            pose = pose_from_drags(result.skeleton, drags)
+        except ValueError as exc:
+            raise PoseFormatError(f"{os.path.basename(args.pose)}: {exc}") from None
+    # every output is written beside its target and renamed at the end of the block,
+    # all of them or none
+    with staged():
+        if args.posed:
+            from .deform import deform_mesh
+            from .io import save_mesh
 
-    report = build_report(result, mesh_path=os.path.relpath(args.mesh) if args.mesh else None,
-                          extra_timings=extra, notes=loaded.notes)
-    if args.report:
-        write_report(args.report, report)
-    if args.preview:
-        if render_preview is None:
-            raise SkeletorError("--preview needs the renderer of the skeletor-rig command "
-                                "(this entry point has none)")
-        render_preview(args.preview, result)
+            t = time.perf_counter()
+            posed = deform_mesh(loaded.mesh, result.skeleton, result.weights, pose,
+                                method=args.deform, params=params)
+            save_mesh(args.posed, loaded.mesh, posed)
+            extra["pose"] = time.perf_counter() - t
+        if args.out:
+            from .io.gltf import export_glb
+
+            t = time.perf_counter()
+            export_glb(args.out, loaded.mesh, result.skeleton, result.weights,
+                       segmentation=result.segmentation, pose=pose, animate=args.animate,
+                       articulation_only=args.articulation_only,
+                       part_colours=args.part_colours)
+            extra["export"] = time.perf_counter() - t
+        if args.preview:
+            from .io.atomic import atomic_path
+
+            with atomic_path(args.preview) as tmp:
+                render_preview(tmp, result)
+        report = build_report(result,
+                              mesh_path=os.path.relpath(args.mesh) if args.mesh else None,
+                              extra_timings=extra, notes=loaded.notes)
+        if args.report:
+            write_report(args.report, report)
     return report
 
 

@@ -49,6 +49,17 @@ class RigResult:
     timings_s: dict = field(default_factory=dict)
 
 
+def _no_bone_message(strokes) -> str:
+    """Why a session gives no reference bone, in the user's words."""
+    if not strokes:
+        return "the sketch has no strokes: draw at least one stroke along a limb"
+    if all(len(s.points) < 2 for s in strokes):
+        return ("every stroke of the sketch is a single point (a click, not a stroke): draw "
+                "strokes along the limbs")
+    return ("no stroke hit the mesh, so there is no bone to build a rig from (were the "
+            "strokes drawn on another model, or at another scale?)")
+
+
 def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         until: str = "skinning", progress=None) -> RigResult:
     """Run the pipeline on a mesh and a sketch session.
@@ -88,7 +99,7 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     result.analysis = step(0, "sketch", lambda: analyse_sketch(mesh, session.strokes, params))
     if last >= 1:
         if not result.analysis.reference_bones:
-            raise RigError("no stroke hit the mesh, so there is no bone to build a rig from")
+            raise RigError(_no_bone_message(session.strokes))
         from .segmentation import segment
 
         result.segmentation = step(1, "segmentation", lambda: segment(

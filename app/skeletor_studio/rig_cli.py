@@ -8,6 +8,7 @@ option still works and ``--preview`` says what to install.
 
 from __future__ import annotations
 
+import os
 import sys
 
 from skeletor_core.cli import main as core_main
@@ -15,7 +16,15 @@ from skeletor_core.errors import SkeletorError
 
 
 def render_preview(path, result) -> None:
-    """:func:`skeletor_studio.preview.render_preview`, imported only when asked for."""
+    """:func:`skeletor_studio.preview.render_preview`, imported only when asked for.
+
+    Without an X display (a server, CI), VTK's default X window only prints a
+    "bad X server connection" warning before it falls back; off-screen EGL is
+    asked for up front instead, unless the user chose a window class.
+    """
+    if (sys.platform.startswith("linux") and not os.environ.get("DISPLAY")
+            and not os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     try:
         from .preview import render_preview as render
     except ImportError as exc:

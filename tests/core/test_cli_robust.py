@@ -1,0 +1,283 @@
+"""skeletor-rig on inputs that used to break it: exit 2 with one line, no traceback,
+no file left behind (issue 14, part 2).  Each case is a generated input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from skeletor_core import cli
+from skeletor_core.errors import OutputError
+from skeletor_core.io import save_mesh, write_pose, write_sketch
+from skeletor_core.types import SketchSession, Stroke
+from tests import shapes
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def tube():
+    return shapes.cylinder(length=2.0, radius=0.2)
+
+
+@pytest.fixture
+def case(tmp_path, tube):
+    """A folder with a tube, a one-stroke session along it and a pose; returns paths."""
+    cam = shapes.camera_looking_at((0, 0, 0), parallel_scale=1.2)
+    save_mesh(tmp_path / "tube.obj", tube)
+    write_sketch(tmp_path / "s.sketch.json",
+                 SketchSession((shapes.stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)]),)))
+    write_pose(tmp_path / "p.pose.json", [(3, np.array([1.0, 1.0, 0.0]))])
+    return tmp_path
+
+
+def files(folder) -> set:
+    return {p.name for p in folder.iterdir()}
+
+
+def _no_render(path, result):
+    raise AssertionError("nothing is rendered in these tests")
+
+
+def run(capsys, *argv) -> tuple[int, str]:
+    code = cli.main([str(a) for a in argv], render_preview=_no_render)
+    return code, capsys.readouterr().err
+
+
+def assert_one_line(err: str, *words) -> None:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("skeletor-rig: ") and "Traceback" not in err
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+# --------------------------------------------------------------------------- tracebacks
+
+
+@pytest.mark.parametrize("which", ["sketch", "pose"])
+def test_deeply_nested_json_is_one_line(case, capsys, which):
+    (case / "deep.json").write_text("[" * 100000 + "]" * 100000)
+    before = files(case)
+    if which == "sketch":
+        argv = [case / "tube.obj", "--sketch", case / "deep.json"]
+    else:
+        argv = [case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
+                case / "deep.json", "--posed", case / "posed.obj"]
+    code, err = run(capsys, *argv)
+    assert code == 2
+    assert_one_line(err, "deep.json", "nested too deeply")
+    assert files(case) == before
+
+
+def test_ctrl_c_prints_one_line_and_leaves_no_file(case, capsys, monkeypatch):
+    from skeletor_core.io import gltf
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    # interrupted while the outputs are written: the posed mesh is already on disk
+    monkeypatch.setattr(gltf, "export_glb", interrupted)
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
+                    case / "p.pose.json", "--posed", case / "posed.obj", "--out",
+                    case / "rig.glb", "--report", case / "r.json")
+    assert code == 130
+    assert_one_line(err, "interrupted")
+    assert files(case) == before
+
+
+def test_ctrl_c_of_a_real_process(case):
+    """A real SIGINT while the rig is built: one line, status 130, no file."""
+    import signal
+
+    # the process says when it is inside the rig, and the rig then waits for the signal
+    script = (
+        "import sys, time\n"
+        "from skeletor_core import cli, pipeline\n"
+        "def slow(*args, **kwargs):\n"
+        "    print('rigging', flush=True)\n"
+        "    time.sleep(60)\n"
+        "pipeline.rig = slow\n"
+        "sys.exit(cli.main(sys.argv[1:]))\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    before = files(case)
+    proc = subprocess.Popen([sys.executable, "-c", script, str(case / "tube.obj"), "--sketch",
+                             str(case / "s.sketch.json"), "--report", str(case / "r.json")],
+                            cwd=case, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        assert proc.stdout.readline().strip() == "rigging"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert_one_line(err, "interrupted")
+    assert files(case) == before
+
+
+def test_internal_error_is_one_line_unless_debug(case, capsys, monkeypatch):
+    from skeletor_core import pipeline
+
+    def broken(*args, **kwargs):
+        raise IndexError("index 7 is out of bounds for axis 0 with size 3")
+
+    monkeypatch.setattr(pipeline, "rig", broken)
+    argv = [case / "tube.obj", "--sketch", case / "s.sketch.json"]
+    code, err = run(capsys, *argv)
+    assert code == 1
+    assert_one_line(err, "internal error", "IndexError", "--debug")
+    with pytest.raises(IndexError):
+        cli.main([str(a) for a in argv] + ["--debug"])
+    monkeypatch.setenv(cli.DEBUG_ENV, "1")
+    with pytest.raises(IndexError):
+        cli.main([str(a) for a in argv])
+
+
+def test_library_warnings_do_not_reach_stderr(case, capsys, monkeypatch):
+    from skeletor_core import pipeline
+
+    real = pipeline.rig
+
+    def noisy(*args, **kwargs):
+        np.float64(1e308) * 10.0
+        warnings.warn("something numerical", RuntimeWarning, stacklevel=1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "rig", noisy)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json")
+    assert code == 0 and err == ""
+
+
+# --------------------------------------------------------------------------- output left behind
+
+
+def test_failing_out_leaves_no_posed_file_and_names_no_internal_file(case, capsys):
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
+                    case / "p.pose.json", "--posed", case / "posed.obj", "--out",
+                    case / "nodir" / "OUT.glb")
+    assert code == 2
+    assert_one_line(err, "--out", "OUT.glb", "does not exist")
+    assert ".partial" not in err and ".tmp" not in err
+    assert files(case) == before
+
+
+def test_failing_report_leaves_neither_glb_nor_posed_mesh(case, capsys, monkeypatch):
+    from skeletor_core.io import report
+
+    def full_disk(path, rep):
+        raise OutputError(f"{path}: cannot write the file (No space left on device)")
+
+    monkeypatch.setattr(report, "write_report", full_disk)
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
+                    case / "p.pose.json", "--posed", case / "posed.obj", "--out",
+                    case / "rig.glb", "--report", case / "r.json")
+    assert code == 2
+    assert_one_line(err, "r.json", "No space left")
+    assert files(case) == before
+
+
+@pytest.mark.parametrize("name", ["posed.xyz", "posed"])
+def test_posed_without_a_mesh_extension_is_refused_up_front(case, capsys, name):
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
+                    case / "p.pose.json", "--posed", case / name)
+    assert code == 2
+    assert_one_line(err, "--posed", name, ".obj")
+    assert "exporter" not in err
+    assert files(case) == before
+
+
+@pytest.mark.parametrize("option, name, words", [
+    ("--out", "rig.obj", [".glb"]),
+    ("--report", ".", ["folder"]),
+    ("--report", "s.sketch.json", ["same file as --sketch"]),
+    ("--preview", "nodir/p.png", ["does not exist"]),
+])
+def test_output_paths_are_checked_before_the_mesh_is_loaded(case, capsys, monkeypatch,
+                                                           option, name, words):
+    from skeletor_core import io
+
+    def never(*args, **kwargs):
+        raise AssertionError("the mesh was loaded before the output paths were checked")
+
+    monkeypatch.setattr(io, "load_mesh_detailed", never)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", option,
+                    case / name)
+    assert code == 2
+    assert_one_line(err, option, *words)
+
+
+def test_a_device_is_never_replaced(case, capsys):
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--report",
+                    os.devnull)
+    assert code == 2
+    assert_one_line(err, "not a regular file")
+    assert os.path.exists(os.devnull) and not os.path.isfile(os.devnull)
+
+
+def test_every_output_of_a_good_run_is_complete(case, capsys):
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
+                    case / "p.pose.json", "--posed", case / "posed.ply", "--out",
+                    case / "rig.glb", "--report", case / "r.json")
+    assert code == 0, err
+    assert json.loads((case / "r.json").read_text())["format"] == "skeletor-report/1"
+    assert (case / "rig.glb").read_bytes()[:4] == b"glTF"
+    # no temporary file is left beside them
+    assert files(case) == {"tube.obj", "s.sketch.json", "p.pose.json", "posed.ply",
+                           "rig.glb", "r.json"}
+    mode = os.stat(case / "r.json").st_mode & 0o777
+    umask = os.umask(0)
+    os.umask(umask)
+    assert mode == 0o666 & ~umask
+
+
+# --------------------------------------------------------------------------- messages
+
+
+def test_empty_and_single_point_sessions_say_what_is_wrong(case, capsys):
+    cam = shapes.camera_looking_at((0, 0, 0), parallel_scale=1.2)
+    write_sketch(case / "empty.sketch.json", SketchSession(()))
+    write_sketch(case / "taps.sketch.json",
+                 SketchSession((Stroke(cam, [[400, 300]]), Stroke(cam, [[410, 200]]))))
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "empty.sketch.json")
+    assert code == 2
+    assert_one_line(err, "no strokes")
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "taps.sketch.json")
+    assert code == 2
+    assert_one_line(err, "single point")
+    assert "hit" not in err
+
+
+def test_a_folder_or_a_pipe_as_the_mesh(case, capsys):
+    (case / "model.obj").mkdir()
+    code, err = run(capsys, case / "model.obj", "--sketch", case / "s.sketch.json")
+    assert code == 2
+    assert_one_line(err, "model.obj", "folder")
+    r, w = os.pipe()  # what a process substitution <(cat tube.obj) hands over
+    try:
+        code, err = run(capsys, f"/dev/fd/{r}", "--sketch", case / "s.sketch.json")
+    finally:
+        os.close(r)
+        os.close(w)
+    assert code == 2
+    assert_one_line(err, "not a regular file", "pipe")
+    assert "no such file" not in err
+
+
+def test_a_fifo_as_the_sketch_does_not_block(case):
+    os.mkfifo(case / "s.fifo.json")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    out = subprocess.run([sys.executable, "-m", "skeletor_core.cli", str(case / "tube.obj"),
+                          "--sketch", str(case / "s.fifo.json")], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 2
+    assert_one_line(out.stderr, "s.fifo.json", "not a regular file")
