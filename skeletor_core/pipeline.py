@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 
 from .errors import RigError
-from .params import Params
+from .params import Params, check_params
 from .types import Mesh, Segmentation, SketchSession, Skeleton, SkinWeights
 
 #: The stages in order; ``rig(..., until=...)`` stops after the named one.
@@ -83,6 +83,7 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     if until not in STAGES:
         raise ValueError(f"until must be one of {STAGES}, got {until!r}")
     params = params or Params()
+    check_params(params)  # every range once, before any stage runs
     result = RigResult(mesh=mesh, session=session)
     last = STAGES.index(until)
 
