@@ -690,7 +690,7 @@ class MainWindow(QtWidgets.QMainWindow):
         sel_runs = {k for k, i in enumerate(owner) if i in selected}
         self.viewport.set_strokes(polylines, selected=sel_runs)
         rows = []
-        pal = colors.palette(len(reference))
+        pal = colors.part_palette(len(reference))
         for i in range(len(strokes)):
             bones = session.stroke_bones(i)
             if not bones:

@@ -41,7 +41,7 @@ def built(make_studio, qtbot):
 
 def part_colours_seen(img, count: int, min_pixels: int = 150) -> int:
     """How many of the first ``count`` part colours cover at least ``min_pixels`` pixels."""
-    pal = colors.palette(count)
+    pal = colors.part_palette(count)
     px = img.reshape(-1, 3)
     dist = np.stack([chroma_distance(px, c) for c in pal])     # (count, N)
     nearest = dist.argmin(axis=0)
