@@ -61,7 +61,7 @@ def _no_bone_message(strokes) -> str:
 
 
 def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
-        until: str = "skinning", progress=None) -> RigResult:
+        until: str = "skinning", progress=None, analysis=None) -> RigResult:
     """Run the pipeline on a mesh and a sketch session.
 
     Parameters
@@ -74,6 +74,11 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         Last stage to run, one of :data:`STAGES`.
     progress : callable, optional
         Called as ``progress(stage_name, fraction_done)`` before each stage.
+    analysis : skeletor_core.sketch.SketchAnalysis, optional
+        The sketch stage's result for ``session.strokes`` under ``params``,
+        when the caller has it already (the app's
+        :attr:`~skeletor_core.session.Session.analysis`, computed stroke by
+        stroke as they were drawn): the stage is then not run again.
 
     Raises
     ------
@@ -82,6 +87,14 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     """
     if until not in STAGES:
         raise ValueError(f"until must be one of {STAGES}, got {until!r}")
+    from .sketch import SketchAnalysis, analyse_sketch
+
+    if analysis is not None:
+        if not isinstance(analysis, SketchAnalysis):
+            raise TypeError(f"analysis must be a SketchAnalysis, got {type(analysis).__name__}")
+        if len(analysis.hit) != len(session.strokes):
+            raise ValueError(f"analysis is of {len(analysis.hit)} strokes but the session "
+                             f"has {len(session.strokes)}")
     params = params or Params()
     check_params(params)  # every range once, before any stage runs
     result = RigResult(mesh=mesh, session=session)
@@ -95,9 +108,8 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         result.timings_s[name] = time.perf_counter() - t0
         return out
 
-    from .sketch import analyse_sketch
-
-    result.analysis = step(0, "sketch", lambda: analyse_sketch(mesh, session.strokes, params))
+    result.analysis = step(0, "sketch", lambda: analysis if analysis is not None
+                           else analyse_sketch(mesh, session.strokes, params))
     if last >= 1:
         if not result.analysis.reference_bones:
             raise RigError(_no_bone_message(session.strokes))
