@@ -35,21 +35,11 @@ def test_part_palette_rejects_a_bad_count(n):
         core.part_palette(n)
 
 
-def test_exported_part_colours_are_the_window_colours(cylinder, tmp_path):
+def test_exported_part_colours_are_the_window_colours(tube_rig, tmp_path):
     """COLOR_0 of a glTF export holds the window's colour of each part (linear RGB)."""
-    from skeletor_core.types import Segmentation, Skeleton, SkinWeights
-
-    mesh = cylinder
-    sk = Skeleton(positions=[[0, -1, 0], [0, 0, 0], [0, 1, 0]], parents=[-1, 0, 1],
-                  kinds=("end", "boundary", "end"), parts=[0, 0, 1])
-    upper = mesh.vertices[:, 1] >= 0
-    j = np.where(upper, 2, 1)
-    weights = SkinWeights(joints=np.column_stack([j, np.zeros((len(j), 3), int)]),
-                          weights=np.column_stack([np.ones(len(j)), np.zeros((len(j), 3))]),
-                          nearest=j)
-    seg = Segmentation((mesh.face_centroids[:, 1] >= 0).astype(int), 2)
     path = tmp_path / "tube.glb"
-    gltf.export_glb(path, mesh, sk, weights, segmentation=seg, part_colours=True)
+    gltf.export_glb(path, tube_rig.mesh, tube_rig.skeleton, tube_rig.weights,
+                    segmentation=tube_rig.segmentation, part_colours=True)
     got = gltf.import_glb(path).colours
     srgb = np.where(got <= 0.0031308, got * 12.92, 1.055 * np.power(got, 1 / 2.4) - 0.055)
     seen = np.unique(np.round(srgb, 4), axis=0)
