@@ -35,6 +35,12 @@ Run from the project root::
 
     python benchmarks/rig_quality.py [--styles careful quick messy] [--models 11814 hand]
                                      [--no-contraction] [--json out.json]
+
+With ``--styles careful half`` it also compares drawing one side (the
+``half`` sessions, ``"mirror": true``) with the careful session (issue 16):
+J2J, J2B, B2B as ratios, recall as a difference, the mirror error (each
+articulation joint reflected across the mesh's plane, its distance to the
+nearest one, percent of the longest side) and the strokes drawn.
 """
 
 from __future__ import annotations
@@ -218,7 +224,24 @@ def skeletor_method(mesh, session):
     art = np.array([j for j in range(sk.n_joints) if sk.kinds[j] != "node"], dtype=np.int64)
     child = np.flatnonzero(sk.parents >= 0)
     bones = np.stack([sk.parents[child], child], axis=1)
-    return sk.positions[art], bones, sk.positions, result.timings_s
+    return sk.positions[art], bones, sk.positions, result.timings_s, mirror_stats(mesh, result)
+
+
+def mirror_stats(mesh, result):
+    """Mirror error of a rig (issue 16): each articulation joint reflected across the
+    mesh's plane, its distance to the nearest articulation joint, mean and max in percent
+    of the longest side; and the plane's confidence.  Empty without a plane."""
+    from skeletor_core.mirror import mirror_error
+    from skeletor_core.symmetry import find_symmetry_plane
+
+    plane = find_symmetry_plane(mesh)
+    if plane is None or result.skeleton is None:
+        return {}
+    side = float(np.max(mesh.bounds[1] - mesh.bounds[0]))
+    err = 100 * mirror_error(plane, result.skeleton) / side
+    return dict(mirror=float(err.mean()) if len(err) else np.nan,
+                mirror_max=float(err.max()) if len(err) else np.nan,
+                plane_confidence=plane.confidence)
 
 
 def strokes_method(mesh, session):
@@ -312,16 +335,22 @@ def main(argv=None):
             rows.append(m)
             t = time.perf_counter()
             try:
-                pj, pb, pa, timings = skeletor_method(mesh, session)
+                pj, pb, pa, timings, extra = skeletor_method(mesh, session)
                 m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
+                m.update(extra)
             except Exception as exc:
                 print(f"{name} {style}: skeletor failed: {type(exc).__name__}: {exc}")
                 m = dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=0.0, recall=0.0)
-            m.update(model=name, style=style, method="skeletor", seconds=time.perf_counter() - t)
+            m.update(model=name, style=style, method="skeletor", seconds=time.perf_counter() - t,
+                     strokes_drawn=len(session.strokes), mirror_session=session.mirror)
+            if style == "half" and "mirror" not in m:
+                m["mirror_noop"] = mirror_changes_nothing(mesh, session)
             rows.append(m)
         print(f"  done {name}", file=sys.stderr)
 
     report(rows, args.styles)
+    if "half" in args.styles and "careful" in args.styles:
+        mirror_report(rows)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1, default=float)
@@ -354,5 +383,67 @@ def report(rows, styles):
                   f"  (n={len(sel)})")
 
 
+def mirror_changes_nothing(mesh, session) -> bool:
+    """On a mesh without a plane, mirror mode leaves the rig exactly as drawn."""
+    import dataclasses
+
+    from skeletor_core.pipeline import rig
+
+    a = rig(mesh, dataclasses.replace(session, mirror=False), until="skeleton").skeleton
+    b = rig(mesh, dataclasses.replace(session, mirror=True), until="skeleton").skeleton
+    return bool(np.array_equal(a.positions, b.positions) and np.array_equal(a.parents, b.parents))
+
+
+def mirror_report(rows):
+    """Drawing one side (issue 16): the half session against the careful one, per model."""
+    by = {(r["model"], r["style"]): r for r in rows if r["method"] == "skeletor"}
+    print()
+    print("mirror mode: half (one side drawn, \"mirror\": true) against careful")
+    head = (f"{'model':>9} {'mirror':>6} | {'J2J':>11} {'J2B':>11} {'B2B':>11} | "
+            f"{'recall':>11} | {'mirror err':>11} {'careful':>7} | {'strokes':>9}")
+    print(head)
+    print("-" * len(head))
+    sym, flat = [], []
+    for model in dict.fromkeys(r["model"] for r in rows):
+        h, c = by.get((model, "half")), by.get((model, "careful"))
+        if h is None or c is None:
+            continue
+        ratio = {k: h[k] / c[k] if c[k] else np.nan for k in ("j2j", "j2b", "b2b")}
+        strokes = h["strokes_drawn"] / c["strokes_drawn"]
+        (sym if h.get("mirror_session") else flat).append((h, c, ratio, strokes))
+        err = f"{h.get('mirror', np.nan):5.2f}/{h.get('mirror_max', np.nan):5.2f}"
+        print(f"{model:>9} {str(bool(h.get('mirror_session'))):>6} | "
+              + " ".join(f"{h[k]:5.2f} {ratio[k]:5.2f}" for k in ("j2j", "j2b", "b2b"))
+              + f" | {h['recall']:5.2f} {h['recall'] - c['recall']:+5.2f} | {err:>11} "
+              f"{c.get('mirror', np.nan):7.2f} | {h['strokes_drawn']:3d} {strokes:5.2f}")
+    print("  (each metric: the half session's value, then half/careful; recall: value, half - "
+          "careful; mirror err: mean/max % of the longest side, careful's mean beside)")
+    if sym:
+        def mean(vals):
+            return float(np.nanmean(vals))
+
+        print(f"symmetric models (n={len(sym)}), goals: ratios <= 1.10, recall >= -0.05, "
+              "mirror err < 0.5, strokes ~0.6")
+        for k in ("j2j", "j2b", "b2b"):
+            vals = [r[2][k] for r in sym]
+            print(f"  {k.upper()} half/careful: mean {mean(vals):.3f}  worst {np.nanmax(vals):.3f}"
+                  f"  (of the means: {mean([r[0][k] for r in sym]) / mean([r[1][k] for r in sym]):.3f})")
+        dr = [r[0]["recall"] - r[1]["recall"] for r in sym]
+        print(f"  recall half - careful: mean {mean(dr):+.3f}  worst {np.nanmin(dr):+.3f}")
+        me = [r[0].get("mirror", np.nan) for r in sym]
+        mx = [r[0].get("mirror_max", np.nan) for r in sym]
+        print(f"  mirror error: mean {mean(me):.3f}  worst model mean {np.nanmax(me):.3f}  "
+              f"largest joint {np.nanmax(mx):.3f}  (careful rigs: "
+              f"{mean([r[1].get('mirror', np.nan) for r in sym]):.3f})")
+        st = [r[3] for r in sym]
+        print(f"  strokes half/careful: mean {mean(st):.3f}  "
+              f"(total {sum(r[0]['strokes_drawn'] for r in sym)} / "
+              f"{sum(r[1]['strokes_drawn'] for r in sym)})")
+    for h, _, _, _ in flat:
+        print(f"not symmetric: {h['model']}: no plane; the same session with \"mirror\": true "
+              f"gives {'the same' if h.get('mirror_noop') else 'ANOTHER'} rig")
+
+
 if __name__ == "__main__":
     main()
+

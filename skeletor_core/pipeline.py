@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 
 from .errors import RigError
-from .params import Params, check_params
+from .params import Params
 from .types import Mesh, Segmentation, SketchSession, Skeleton, SkinWeights
 
 #: The stages in order; ``rig(..., until=...)`` stops after the named one.
@@ -37,6 +37,9 @@ class RigResult:
         ``skin_mapping_error`` (E_ori, mean over joints) once computed.
     timings_s : dict
         Wall-clock seconds of each stage.
+    mirror : skeletor_core.mirror.MirrorMode or None
+        For a session drawn on one side (``"mirror": true``): the plane, the
+        mirrored strokes, each part's and joint's mirror image.
     """
 
     mesh: Mesh
@@ -47,6 +50,7 @@ class RigResult:
     weights: SkinWeights | None = None
     metrics: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
+    mirror: object = None
 
 
 def _no_bone_message(strokes) -> str:
@@ -61,7 +65,7 @@ def _no_bone_message(strokes) -> str:
 
 
 def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
-        until: str = "skinning", progress=None, analysis=None) -> RigResult:
+        until: str = "skinning", progress=None) -> RigResult:
     """Run the pipeline on a mesh and a sketch session.
 
     Parameters
@@ -74,11 +78,6 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         Last stage to run, one of :data:`STAGES`.
     progress : callable, optional
         Called as ``progress(stage_name, fraction_done)`` before each stage.
-    analysis : skeletor_core.sketch.SketchAnalysis, optional
-        The sketch stage's result for ``session.strokes`` under ``params``,
-        when the caller has it already (the app's
-        :attr:`~skeletor_core.session.Session.analysis`, computed stroke by
-        stroke as they were drawn): the stage is then not run again.
 
     Raises
     ------
@@ -87,16 +86,7 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     """
     if until not in STAGES:
         raise ValueError(f"until must be one of {STAGES}, got {until!r}")
-    from .sketch import SketchAnalysis, analyse_sketch
-
-    if analysis is not None:
-        if not isinstance(analysis, SketchAnalysis):
-            raise TypeError(f"analysis must be a SketchAnalysis, got {type(analysis).__name__}")
-        if len(analysis.hit) != len(session.strokes):
-            raise ValueError(f"analysis is of {len(analysis.hit)} strokes but the session "
-                             f"has {len(session.strokes)}")
     params = params or Params()
-    check_params(params)  # every range once, before any stage runs
     result = RigResult(mesh=mesh, session=session)
     last = STAGES.index(until)
 
@@ -108,30 +98,47 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         result.timings_s[name] = time.perf_counter() - t0
         return out
 
-    result.analysis = step(0, "sketch", lambda: analysis if analysis is not None
-                           else analyse_sketch(mesh, session.strokes, params))
+    from .sketch import analyse_sketch
+
+    strokes = session.strokes
+    if session.mirror:
+        from .mirror import MirrorMode
+
+        # the drawn strokes and their mirror images (skeletor_core.mirror); each stage's
+        # result below goes through it to be made symmetric
+        mode = result.mirror = step(0, "mirror", lambda: MirrorMode(mesh, strokes, params))
+        strokes = mode.strokes
+    result.analysis = step(0, "sketch", lambda: analyse_sketch(mesh, strokes, params))
+    if result.mirror is not None:
+        result.mirror.set_reference_bones(result.analysis.reference_bones)
     if last >= 1:
         if not result.analysis.reference_bones:
             raise RigError(_no_bone_message(session.strokes))
         from .segmentation import segment
 
-        result.segmentation = step(1, "segmentation", lambda: segment(
-            mesh, result.analysis.reference_bones, params))
+        result.segmentation = step(1, "segmentation", lambda: _mirrored(
+            result, "segmentation", segment(mesh, result.analysis.reference_bones, params)))
     if last >= 2:
         from .skeleton import extract_skeleton
 
-        result.skeleton = step(2, "skeleton", lambda: extract_skeleton(
-            mesh, result.segmentation, result.analysis.reference_bones, params,
-            strokes=session.strokes))
+        result.skeleton = step(2, "skeleton", lambda: _mirrored(
+            result, "skeleton", extract_skeleton(mesh, result.segmentation,
+                                                 result.analysis.reference_bones, params,
+                                                 strokes=strokes)))
     if last >= 3:
         from .skeleton.metrics import skin_mapping_error, smoothness_error
         from .skinning import skin
 
-        result.weights = step(3, "skinning", lambda: skin(
-            mesh, result.segmentation, result.skeleton, params))
+        result.weights = step(3, "skinning", lambda: _mirrored(result, "weights", skin(
+            mesh, result.segmentation, result.skeleton, params)))
         result.metrics["smoothness_error"] = float(smoothness_error(result.skeleton)[1])
         result.metrics["skin_mapping_error"] = float(
             skin_mapping_error(mesh, result.skeleton, result.weights)[1])
     if progress is not None:
         progress("done", 1.0)
     return result
+
+
+def _mirrored(result: RigResult, stage: str, value):
+    """A stage's result, made symmetric in mirror mode (``MirrorMode.<stage>``)."""
+    return value if result.mirror is None else getattr(result.mirror, stage)(value)

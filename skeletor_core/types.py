@@ -443,13 +443,19 @@ class SketchSession:
     strokes : tuple of Stroke
     mesh : str, optional
         Path of the mesh, relative to the session file, as written in it.
+    mirror : bool
+        The user drew one side of a symmetric model: every stroke also
+        applies mirrored across the mesh's own symmetry plane
+        (``skeletor_core.mirror``).
     """
 
     strokes: tuple = ()
     mesh: str | None = None
+    mirror: bool = False
 
     def __post_init__(self):
         _set(self, "strokes", tuple(self.strokes))
+        _set(self, "mirror", bool(self.mirror))
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,8 +32,13 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
         report["mesh"]["notes"] = list(notes)
     analysis = result.analysis
     if analysis is not None:
-        report["strokes"] = {"count": len(result.session.strokes),
-                             "hit": int(sum(bool(h) for h in analysis.hit))}
+        drawn = len(result.session.strokes)
+        report["strokes"] = {"count": drawn,
+                             "hit": int(sum(bool(h) for h in analysis.hit[:drawn]))}
+        if getattr(result, "mirror", None) is not None:
+            # drawn on one side: the plane, the mirror images (strokes count..), what was
+            # not doubled, and a note where there is no plane
+            report["mirror"] = result.mirror.to_dict()
         report["sketched_bones"] = [
             {"points": _round(b.points), "stroke": b.stroke, "piece": b.piece}
             for b in analysis.sketched_bones

@@ -45,6 +45,9 @@ def session_from_dict(data, source: str = "sketch") -> SketchSession:
     strokes = data.get("strokes")
     if not isinstance(strokes, list):
         raise SketchFormatError(f"{source}: field 'strokes' must be a list")
+    mirror = data.get("mirror", False)
+    if not isinstance(mirror, bool):
+        raise SketchFormatError(f"{source}: field 'mirror' must be true or false, got {mirror!r}")
     out = []
     for i, s in enumerate(strokes):
         where = f"{source}: stroke {i}"
@@ -61,7 +64,7 @@ def session_from_dict(data, source: str = "sketch") -> SketchSession:
                     f"got {short_repr(p)}"
                 )
         out.append(Stroke(camera=camera, points=np.array(points, dtype=np.float64)))
-    return SketchSession(strokes=tuple(out), mesh=mesh)
+    return SketchSession(strokes=tuple(out), mesh=mesh, mirror=mirror)
 
 
 def _is_number(x) -> bool:
@@ -121,6 +124,8 @@ def session_to_dict(session: SketchSession) -> dict:
     data = {"format": FORMAT}
     if session.mesh:
         data["mesh"] = session.mesh
+    if session.mirror:
+        data["mirror"] = True
     data["strokes"] = [
         {"camera": s.camera.to_dict(), "points": np.asarray(s.points).tolist()}
         for s in session.strokes

@@ -104,3 +104,28 @@ def test_shared_sessions_read():
         for style in SKETCH_STYLES:
             s = read_sketch(folder / f"{mid}.{style}.sketch.json")
             assert s.strokes
+
+
+def test_mirror_field(tmp_path):
+    """``"mirror": true`` reads and writes back; absent or false is drawn as is."""
+    cam = Camera(**CAMERA)
+    s = SketchSession(strokes=(Stroke(cam, [[1.0, 2.0]]),), mirror=True)
+    p = tmp_path / "half.sketch.json"
+    write_sketch(p, s)
+    assert json.loads(p.read_text())["mirror"] is True
+    assert read_sketch(p).mirror is True
+    write_sketch(p, SketchSession(strokes=s.strokes))
+    assert "mirror" not in json.loads(p.read_text())
+    assert read_sketch(p).mirror is False
+    assert read_sketch(session_file(tmp_path, [], mirror=False)).mirror is False
+    for bad in ("yes", 1, None):
+        with pytest.raises(SketchFormatError, match="field 'mirror' must be true or false"):
+            read_sketch(session_file(tmp_path, [], mirror=bad))
+
+
+def test_shared_half_sessions_say_mirror():
+    folder = shared_data("rignet", "sketches")
+    for mid in RIGNET_IDS:
+        assert read_sketch(folder / f"{mid}.half.sketch.json").mirror is True
+    # the hand is not symmetric: its half session is the careful one, drawn as is
+    assert read_sketch(shared_data("rigged", "sketches", "hand.half.sketch.json")).mirror is False

@@ -1,0 +1,733 @@
+"""Mirror mode: the user draws one side, the rig gets both (issue 16).
+
+``spec/sketch-format.md``, "Drawing one side": with ``"mirror": true`` every
+stroke also applies mirrored across the mesh's own symmetry plane
+(:func:`skeletor_core.symmetry.find_symmetry_plane`), except a stroke that
+lies on the plane (a spine, a tail).  Not from the thesis; the steps:
+
+1. :func:`plan_mirror`: each drawn stroke gets its mirror image, a stroke
+   like any other: the reflected camera sees the mirrored mesh as the
+   original camera sees the mesh, with the screen flipped left to right
+   (:func:`mirror_stroke`), so its rays are the reflections of the drawn
+   stroke's rays.  A stroke whose every piece is the same bone as its own
+   mirror image, by the clustering's own test (4.4), lies on the plane and
+   is not doubled; the clustering would merge the two anyway.
+2. The method runs on the drawn and mirrored strokes together.  Then the
+   rig is made symmetric, building one side and reflecting it
+   (:func:`symmetrize_segmentation`, :func:`symmetrize_skeleton`,
+   :func:`symmetrize_weights`): a mesh is symmetric only up to its
+   triangles, so the two halves of a run differ a little.  The side the user
+   drew is the one kept.
+
+A mesh without a plane is a normal case: the strokes apply as drawn, and
+:attr:`MirrorPlan.note` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .geometry.polylines import arc_lengths, point_at_arc_length
+from .params import Params
+from .symmetry import SymmetryPlane, find_symmetry_plane
+from .types import Camera, Mesh, Segmentation, Skeleton, SkinWeights, Stroke
+
+__all__ = ["MirrorPlan", "MirrorMode", "mirror_camera", "mirror_stroke", "plan_mirror",
+           "pair_parts", "drawn_parts", "symmetrize_segmentation", "symmetrize_skeleton",
+           "symmetrize_weights", "mirror_error"]
+
+NO_PLANE = "the mesh has no mirror-symmetry plane: the strokes apply as drawn"
+
+
+# --------------------------------------------------------------------------- strokes
+
+
+def mirror_camera(camera: Camera, plane: SymmetryPlane) -> Camera:
+    """The camera reflected across ``plane``.
+
+    Its screen-right is the mirror image of the original's turned around (a
+    reflection reverses handedness), so pixel ``[x, y]`` of the original is
+    pixel ``[W - x, y]`` of this one: see :func:`mirror_stroke`.
+    """
+    return Camera(position=plane.reflect(camera.position)[0],
+                  focal_point=plane.reflect(camera.focal_point)[0],
+                  view_up=plane.reflect_vectors(camera.view_up)[0],
+                  parallel_projection=camera.parallel_projection,
+                  parallel_scale=camera.parallel_scale, view_angle=camera.view_angle,
+                  window_size=camera.window_size)
+
+
+def mirror_stroke(stroke: Stroke, plane: SymmetryPlane) -> Stroke:
+    """The stroke whose rays are the reflections of ``stroke``'s rays across ``plane``.
+
+    Under the reflected camera, ``nx`` changes sign and ``ny`` does not, in
+    both projections (``spec/sketch-format.md``), so each point ``[x, y]``
+    becomes ``[W - x, y]``.  A stroke's kind (a joint edit) is kept.
+    """
+    pts = np.array(stroke.points, dtype=np.float64)
+    pts[:, 0] = stroke.camera.window_size[0] - pts[:, 0]
+    camera = mirror_camera(stroke.camera, plane)
+    kind = getattr(stroke, "kind", None)
+    if kind is not None:
+        return type(stroke)(camera=camera, points=pts, kind=kind)
+    return Stroke(camera=camera, points=pts)
+
+
+@dataclass(frozen=True, eq=False)
+class MirrorPlan:
+    """Which strokes a mirrored session applies.
+
+    Attributes
+    ----------
+    plane : SymmetryPlane or None
+        None: the mesh has none, and ``strokes`` are the drawn ones.
+    strokes : tuple of Stroke
+        The drawn strokes in session order, then the mirror images.
+    mirror_of : tuple of int
+        One per entry of ``strokes``: ``-1`` for a drawn stroke, else the
+        index of the drawn stroke it mirrors.
+    on_plane : tuple of int
+        Drawn strokes that lie on the plane and are not doubled.
+    side : int
+        +1 or -1: the side of the plane (along its normal) the user drew on.
+    note : str
+        Plain words for the report and the status bar where something is
+        worth saying (no plane), else empty.
+    """
+
+    plane: SymmetryPlane | None
+    strokes: tuple
+    mirror_of: tuple
+    on_plane: tuple = ()
+    side: int = 1
+    note: str = ""
+
+    @property
+    def n_drawn(self) -> int:
+        return sum(1 for m in self.mirror_of if m < 0)
+
+    def partner(self) -> np.ndarray:
+        """(S,) int64: each stroke's mirror image in ``strokes`` (itself when on the plane
+        or when it was not doubled)."""
+        out = np.arange(len(self.strokes), dtype=np.int64)
+        for i, m in enumerate(self.mirror_of):
+            if m >= 0:
+                out[i], out[m] = m, i
+        return out
+
+    def to_dict(self) -> dict:
+        """The plan as the rig report's ``mirror`` object."""
+        return {"plane": None if self.plane is None else self.plane.to_dict(),
+                "note": self.note,
+                "mirrored": [{"stroke": i, "mirror_of": m}
+                             for i, m in enumerate(self.mirror_of) if m >= 0],
+                "on_plane": list(self.on_plane)}
+
+
+def _lies_on_plane(mesh: Mesh, bones, plane: SymmetryPlane, params: Params) -> bool:
+    """Whether every sketched bone of a stroke is the same bone as its mirror image (4.4)."""
+    from .sketch.clustering import same_group
+
+    return all(same_group(mesh, b.points, plane.reflect(b.points), params.clustering,
+                          thickness_p=b.layer_distance, thickness_q=b.layer_distance)
+               for b in bones)
+
+
+def plan_mirror(mesh: Mesh, strokes, params: Params | None = None, bones=None) -> MirrorPlan:
+    """The strokes a mirrored session applies: the drawn ones and their mirror images.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    strokes : sequence of Stroke
+        As drawn, in session order.
+    params : Params, optional
+    bones : sequence of list of SketchedBone, optional
+        Each stroke's sketched bones if already projected (the app projects
+        each stroke as it is drawn); projected here otherwise.
+
+    Returns
+    -------
+    MirrorPlan
+        Without a plane, the drawn strokes alone and a note saying so.
+    """
+    from .sketch import project_stroke
+
+    params = params or Params()
+    strokes = tuple(strokes)
+    plane = find_symmetry_plane(mesh, params)
+    if plane is None:
+        return MirrorPlan(None, strokes, (-1,) * len(strokes), note=NO_PLANE)
+    if bones is None:
+        bones = [project_stroke(mesh, s, params, stroke_index=i)
+                 if getattr(s, "kind", "bone") == "bone" else []
+                 for i, s in enumerate(strokes)]
+    mirrored, mirror_of, on_plane = [], [], []
+    lean = 0.0
+    for i, (s, b) in enumerate(zip(strokes, bones)):
+        if getattr(s, "kind", "bone") == "bone":
+            if not b:
+                continue  # it missed the mesh: so would its mirror image
+            if _lies_on_plane(mesh, b, plane, params):
+                on_plane.append(i)
+                continue
+            lean += sum(float(np.sum(plane.signed_distance(x.points))) for x in b)
+        mirrored.append(mirror_stroke(s, plane))
+        mirror_of.append(i)
+    return MirrorPlan(plane, strokes + tuple(mirrored), (-1,) * len(strokes) + tuple(mirror_of),
+                      tuple(on_plane), 1 if lean >= 0 else -1)
+
+
+# --------------------------------------------------------------------------- parts
+
+
+def pair_parts(plan: MirrorPlan, reference_bones, tolerance: float = np.inf) -> np.ndarray:
+    """(P,) int64: the mirror image of each part (itself on the plane), -1 where none.
+
+    Part ``i`` grew from reference bone ``i``; its mirror image is the part
+    whose reference bone merged the mirror images of its sketched bones
+    (a stroke's mirror image splits into the same pieces where the mesh is
+    symmetric): the best match by the Jaccard index of the ``(stroke,
+    piece)`` sets, mutual and at least one half.  Parts left over are paired
+    with the nearest reflected reference bone (mean distance of its points,
+    both ways, mutual and within ``tolerance``).
+    """
+    from .segmentation.metric import point_polyline_distance
+
+    partner = plan.partner()
+    sets = [{(int(a), int(b)) for a, b in rb.members} for rb in reference_bones]
+    mirrored = [{(int(partner[a]), b) for a, b in st} for st in sets]
+    n = len(sets)
+    out = np.full(n, -1, dtype=np.int64)
+    if n == 0:
+        return out
+    score = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            union = len(mirrored[i] | sets[j])
+            score[i, j] = len(mirrored[i] & sets[j]) / union if union else 0.0
+    best = score.argmax(axis=1)
+    for i in range(n):
+        j = int(best[i])
+        if score[i, j] >= 0.5 and int(best[j]) == i:
+            out[i] = j
+    left = [i for i in range(n) if out[i] < 0]
+    if left and plan.plane is not None:
+        dist = np.full((n, n), np.inf)
+        for i in left:
+            ri = plan.plane.reflect(reference_bones[i].points)
+            for j in left:
+                pj = reference_bones[j].points
+                dist[i, j] = 0.5 * (point_polyline_distance(ri, pj)[0].mean()
+                                    + point_polyline_distance(pj, ri)[0].mean())
+        for i in left:
+            j = int(np.argmin(dist[i]))
+            if dist[i, j] <= tolerance and int(np.argmin(dist[j])) == i:
+                out[i] = j
+    return out
+
+
+def drawn_parts(plan: MirrorPlan, reference_bones, part_partner) -> set:
+    """Of each pair of mirrored parts, the one on the drawn side (its reference bone's
+    middle the farther along ``plan.side``): that one is kept, the other rebuilt."""
+    partner = np.asarray(part_partner, dtype=np.int64)
+    lean = [plan.side * float(np.mean(plan.plane.signed_distance(rb.points)))
+            for rb in reference_bones]
+    return {i for i, j in enumerate(partner)
+            if j >= 0 and j != i and (lean[i], -i) > (lean[j], -j)}
+
+
+def _face_mirror(mesh: Mesh, plane: SymmetryPlane) -> np.ndarray:
+    """(F,) int64: the face nearest to each face's mirrored centroid."""
+    tree = cKDTree(mesh.face_centroids)
+    return tree.query(plane.reflect(mesh.face_centroids))[1].astype(np.int64)
+
+
+def symmetrize_segmentation(mesh: Mesh, plane: SymmetryPlane, segmentation: Segmentation,
+                            part_partner, side: int = 1) -> Segmentation:
+    """The segmentation with the far side's labels mirrored from the drawn side.
+
+    A face on the ``-side`` of the plane takes the mirror image of the label
+    of the face at its mirror image; faces of parts without a mirror image
+    keep theirs.  Boundaries are found again.  Returns ``segmentation`` itself
+    when mirroring would empty a part (a clustering that is not symmetric).
+    """
+    from .segmentation.boundaries import find_boundaries
+
+    partner = np.asarray(part_partner, dtype=np.int64)
+    labels = segmentation.face_labels
+    fm = _face_mirror(mesh, plane)
+    far = side * plane.signed_distance(mesh.face_centroids) < 0
+    src = labels[fm]
+    ok = far & (partner[src] >= 0) & (partner[labels] >= 0)
+    new = labels.copy()
+    new[ok] = partner[src[ok]]
+    if np.array_equal(new, labels):
+        return segmentation
+    if len(np.unique(new)) < len(np.unique(labels)):
+        return segmentation
+    return Segmentation(new, segmentation.count, find_boundaries(mesh, new))
+
+
+# --------------------------------------------------------------------------- skeleton
+
+
+def _incident_parts(sk: Skeleton, j: int) -> frozenset:
+    ps = {int(sk.parts[c]) for c in sk.children[j]}
+    if sk.parents[j] >= 0:
+        ps.add(int(sk.parts[j]))
+    return frozenset(ps)
+
+
+def _pair_articulations(sk: Skeleton, plane: SymmetryPlane, partner: np.ndarray) -> dict:
+    """Articulation joint -> its mirror image: the nearest articulation joint to its
+    reflection among those meeting the mirror images of its parts (mutual)."""
+    art = [j for j in range(sk.n_joints) if sk.is_articulation(j) or sk.parents[j] < 0]
+    inc = {j: _incident_parts(sk, j) for j in art}
+    refl = plane.reflect(sk.positions) if sk.n_joints else np.zeros((0, 3))
+    choice = {}
+    for j in art:
+        if any(partner[p] < 0 for p in inc[j]):
+            continue
+        want = frozenset(int(partner[p]) for p in inc[j])
+        cands = [k for k in art if inc[k] == want]
+        if cands:
+            d = np.linalg.norm(sk.positions[cands] - refl[j], axis=1)
+            choice[j] = cands[int(np.argmin(d))]
+    return {j: k for j, k in choice.items() if choice.get(k) == j}
+
+
+def symmetrize_skeleton(plane: SymmetryPlane, skeleton: Skeleton, part_partner, source_parts,
+                        side: int = 1, on_plane: float = 0.0) -> tuple:
+    """The skeleton with its far side rebuilt as the mirror image of its drawn side.
+
+    Every bone (a chain of nodes between articulation joints) is one of:
+
+    * on the drawn side (its part is a drawn-side part, or a part that is its
+      own mirror image, such as the torso, and the bone lies on the drawn
+      side): kept, and its reflection added, between the mirror images of its
+      joints (the joint's partner where it has one, else a new joint);
+    * on the far side: dropped, its drawn-side twin's reflection replaces it;
+    * its own mirror image (a spine on the plane, a bone across it): made
+      symmetric, averaged with its reflection point by point in arc length;
+    * of a part without a mirror image, or of a limb whose two sides the
+      skeleton stage built from different parts (:func:`_match_sides`): kept
+      as built, its joints that have a mirror image moved to it.
+
+    Parameters
+    ----------
+    plane : SymmetryPlane
+    skeleton : Skeleton
+    part_partner : (P,) int
+        Mirror image of each part (itself on the plane), -1 where none.
+    source_parts : collection of int
+        Of each pair of mirrored parts, the one the user drew (kept).
+    side : int
+        +1 or -1: the drawn side of the plane, along its normal.
+    on_plane : float
+        A joint of a part that is its own mirror image (a torso: not an arm)
+        within this distance of the plane is on it, its own mirror image, even
+        where the bones meeting there are not mirror images of each other (a
+        leg joining the root junction on one side and a boundary beside it on
+        the other).
+
+    Returns
+    -------
+    skeleton : Skeleton
+        The same root where it is kept; parents first, as always.
+    partner : (J,) int64
+        The mirror image of every joint and node, -1 where none.
+    unpaired : int
+        Articulation joints without a mirror image (on parts without one).
+    """
+    sk = skeleton
+    partner = np.asarray(part_partner, dtype=np.int64)
+    source_parts = {int(p) for p in source_parts}
+    if sk.n_joints == 0:
+        return sk, np.zeros(0, np.int64), 0
+    chains = [np.asarray(c, dtype=np.int64) for c in sk.bones()]
+    cpart = [int(sk.parts[c[1]]) for c in chains]
+    inc = {}
+    for c, p in zip(chains, cpart):
+        inc.setdefault(int(c[0]), set()).add(p)
+        inc.setdefault(int(c[-1]), set()).add(p)
+    sd = side * plane.signed_distance(sk.positions)
+    pairs = _pair_articulations(sk, plane, partner)
+
+    def selfish(p):
+        return partner[p] == p
+
+    joint_side = {}
+    for j, ps in inc.items():
+        if pairs.get(j) == j or (j not in pairs and any(selfish(p) for p in ps)
+                                 and abs(sd[j]) <= on_plane):
+            joint_side[j] = 0
+            pairs[j] = j
+        elif any(p in source_parts for p in ps):
+            joint_side[j] = 1
+        elif any(partner[p] >= 0 and not selfish(p) for p in ps):
+            joint_side[j] = -1
+        else:
+            joint_side[j] = 1 if sd[j] >= 0 else -1
+
+    # each bone's fate
+    kinds_of = []
+    for c, p in zip(chains, cpart):
+        a, b = int(c[0]), int(c[-1])
+        if partner[p] < 0:
+            kinds_of.append("keep")
+        elif not selfish(p):
+            kinds_of.append("drawn" if p in source_parts else "far")
+        else:
+            sa, sb = joint_side[a], joint_side[b]
+            if sa == 0 and sb == 0:
+                kinds_of.append("self")
+            elif sa * sb < 0:
+                kinds_of.append("across" if pairs.get(a) == b else "keep")
+            else:
+                kinds_of.append("drawn" if sa + sb > 0 else "far")
+    kinds_of = _match_sides(chains, cpart, kinds_of, joint_side, partner)
+
+    # joints: old articulation joints keep their index; new mirror images come after
+    pos = {j: sk.positions[j].copy() for j in inc}
+    kind = {j: sk.kinds[j] for j in inc}
+    image = {}
+    next_id = [sk.n_joints]
+
+    def mirror_of(j):
+        if j in image:
+            return image[j]
+        k = pairs.get(j)
+        if k is None:
+            k = next_id[0]
+            next_id[0] += 1
+            kind[k] = sk.kinds[j]
+        image[j] = k
+        return k
+
+    edges = []  # (a, b, part, nodes (K, 3), tag for node partners)
+    for c, p, what in zip(chains, cpart, kinds_of):
+        a, b = int(c[0]), int(c[-1])
+        line = sk.positions[c]
+        if what == "far":
+            continue
+        if what in ("keep", "bridge"):
+            edges.append((a, b, p, line[1:-1], what))
+        elif what == "self":
+            sym = 0.5 * (line + plane.reflect(line))
+            edges.append((a, b, p, sym[1:-1], ("same", len(edges))))
+        elif what == "across":
+            # each point against the reflection of the point as far along from the other end
+            back = point_at_arc_length(line[::-1], arc_lengths(line))
+            sym = 0.5 * (line + plane.reflect(back))
+            edges.append((a, b, p, sym[1:-1], ("reversed", len(edges))))
+        else:
+            ma, mb = mirror_of(a), mirror_of(b)
+            edges.append((a, b, p, line[1:-1], ("drawn", len(edges) + 1)))
+            edges.append((ma, mb, int(partner[p]), plane.reflect(line[1:-1])
+                          if len(line) > 2 else line[1:-1], ("drawn", len(edges) - 1)))
+    # positions: a joint on the plane onto it, a mirror image at its drawn twin's reflection
+    for j, s in joint_side.items():
+        if s == 0:
+            pos[j] = 0.5 * (pos[j] + plane.reflect(pos[j])[0])
+    for j, k in image.items():
+        if k != j and (joint_side.get(j, 1) > 0 or k >= sk.n_joints):
+            pos[k] = plane.reflect(sk.positions[j])[0]
+    # a bridge hangs from the joint of the reflected limb nearest to where it hung
+    held = {j for e in edges if e[4] != "bridge" for j in e[:2]}
+    for e, (a, b, p, nodes, tag) in enumerate(edges):
+        if tag != "bridge":
+            continue
+        ends = []
+        for j in (a, b):
+            if j not in held and joint_side.get(j, 0) < 0:
+                near = [k for k in held if joint_side.get(k, -1) != 0]
+                j = min(near, key=lambda k: np.linalg.norm(pos[k] - pos[j])) if near else j
+            ends.append(j)
+        edges[e] = (ends[0], ends[1], p, nodes, None)
+    # limbs kept as built: their joints that have a mirror image agree with it all the same
+    kept = {j for e in edges if e[4] == "keep" for j in e[:2]}
+    images = set(image.values())
+    agree = {}
+    for j, k in pairs.items():
+        if (j != k and j in kept and k in kept and joint_side.get(j, 0) > 0
+                and j not in image and k not in images):
+            pos[k] = plane.reflect(sk.positions[j])[0]
+            agree[j] = k
+    edges = [e if e[4] != "keep" else e[:4] + (None,) for e in edges]
+    root = int(sk.roots[0]) if len(sk.roots) else 0
+    if not any(root in (e[0], e[1]) for e in edges):
+        root = image.get(root, root)
+    out, joint_index, node_index = _assemble(root, pos, kind, edges, sk.n_joints)
+    # mirror images of the new skeleton's joints and nodes
+    result = np.full(out.n_joints, -1, dtype=np.int64)
+    for j, k in (list(image.items()) + list(agree.items())
+                 + [(j, j) for j, s in joint_side.items() if s == 0]):
+        if j in joint_index and k in joint_index:
+            result[joint_index[j]] = joint_index[k]
+            result[joint_index[k]] = joint_index[j]
+    for e, (_, _, _, nodes, tag) in enumerate(edges):
+        if tag is None or e not in node_index:
+            continue
+        how, other = tag
+        mine = node_index[e]
+        theirs = node_index.get(other if how == "drawn" else e)
+        if theirs is None or len(theirs) != len(mine):
+            continue
+        if how == "reversed":
+            theirs = theirs[::-1]
+        result[mine] = theirs
+    art = [j for j in range(out.n_joints) if out.is_articulation(j)]
+    return out, result, int(sum(1 for j in art if result[j] < 0))
+
+
+def _match_sides(chains, cpart, kinds_of, joint_side, partner) -> tuple:
+    """Keep as built the limbs whose two sides were built differently.
+
+    The bones off the plane form limbs (connected through joints off the
+    plane).  A far-side limb is dropped, and its drawn-side twin reflected in
+    its place, only where the twin has the same bones of the mirrored parts
+    (as many, of the mirror images of its parts).  A bone of a part on the
+    plane that the skeleton stage hung from one side only (a neck from one
+    shoulder) is kept as a *bridge* and re-hung from the reflected limb.
+    Limbs without a twin stay as built: a reflection would drop bones or
+    double them.
+
+    Returns each chain's fate: ``drawn``, ``far``, ``keep`` or ``bridge``.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    # limbs: the bones joined through joints off the plane (a bone-joint graph's pieces)
+    n = len(chains)
+    members = [i for i, k in enumerate(kinds_of) if k in ("drawn", "far", "keep")]
+    links = [(i, n + int(j)) for i in members for j in (chains[i][0], chains[i][-1])
+             if joint_side.get(int(j), 0) != 0]
+    size = n + 1 + max((b - n for _, b in links), default=0)
+    a, b = (np.array(x, dtype=np.int64) for x in zip(*links)) if links else (
+        np.zeros(0, np.int64), np.zeros(0, np.int64))
+    _, label = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(size, size)),
+                                    directed=False)
+    groups = {}
+    for i in members:
+        groups.setdefault(int(label[i]), []).append(i)
+
+    def limb(i):
+        return partner[cpart[i]] != cpart[i]
+
+    def signature(group):
+        what = {kinds_of[i] for i in group}
+        if len(what) != 1 or "keep" in what:
+            return None
+        far = what == {"far"}
+        parts = sorted({int(partner[cpart[i]]) if far else cpart[i] for i in group if limb(i)})
+        return ("far" if far else "drawn", tuple(parts))
+
+    drawn = {}
+    for g, group in groups.items():
+        sig = signature(group)
+        if sig is not None and sig[0] == "drawn" and sig[1]:
+            drawn.setdefault(sig[1], []).append(g)
+    out = list(kinds_of)
+    matched, bridges = set(), []
+    for g, group in groups.items():
+        sig = signature(group)
+        if sig is None or sig[0] != "far" or not drawn.get(sig[1]):
+            continue
+        twin = drawn[sig[1]].pop()
+        matched.update((g, twin))
+        twin_parts = {cpart[i] for i in groups[twin] if not limb(i)}
+        bridges += [i for i in group if not limb(i) and cpart[i] not in twin_parts]
+    for g, group in groups.items():
+        if g not in matched:
+            for i in group:
+                out[i] = "keep"
+    for i in bridges:
+        out[i] = "bridge"
+    return out
+
+
+def _assemble(root: int, pos: dict, kind: dict, edges: list, n_old: int) -> tuple:
+    """A :class:`Skeleton` from articulation joints and the bones between them.
+
+    Breadth first from ``root`` (then from each joint not reached, lowest
+    first), so parents come first; a bone to a joint already reached is left
+    out (it would close a loop).  Returns the skeleton, the new index of each
+    joint id and the new indices of each bone's nodes (by bone position in
+    ``edges``).
+    """
+    from .skeleton import joint_names
+
+    adj = {}
+    for e, (a, b, _, _, _) in enumerate(edges):
+        if a == b:
+            continue
+        adj.setdefault(a, []).append((e, b, False))
+        adj.setdefault(b, []).append((e, a, True))
+    positions, parents, kinds, parts = [], [], [], []
+    joint_index, node_index = {}, {}
+
+    def emit(p, parent, k, part):
+        positions.append(p)
+        parents.append(parent)
+        kinds.append(k)
+        parts.append(part)
+        return len(positions) - 1
+
+    starts = [root] + sorted(j for j in adj if j != root)
+    for s in starts:
+        if s in joint_index or s not in adj:
+            continue
+        first = [p for e, _, _ in adj[s] for p in [edges[e][2]]]
+        joint_index[s] = emit(pos[s], -1, kind[s], first[0])
+        queue = [s]
+        while queue:
+            u = queue.pop(0)
+            for e, v, backwards in adj[u]:
+                if v in joint_index or e in node_index:
+                    continue
+                _, _, part, nodes, _ = edges[e]
+                nodes = nodes[::-1] if backwards else nodes
+                prev = joint_index[u]
+                ids = []
+                for q in nodes:
+                    prev = emit(q, prev, "node", part)
+                    ids.append(prev)
+                node_index[e] = ids[::-1] if backwards else ids
+                joint_index[v] = emit(pos[v], prev, kind[v], part)
+                queue.append(v)
+    positions = np.array(positions, dtype=np.float64).reshape(-1, 3)
+    parents = np.array(parents, dtype=np.int64)
+    parts = np.array(parts, dtype=np.int64)
+    # a joint left with one bone is an end, with three or more a junction
+    degree = np.zeros(len(positions), dtype=np.int64)
+    for j, p in enumerate(parents):
+        if p >= 0:
+            degree[j] += 1
+            degree[p] += 1
+    kinds = [("end" if d == 1 else "junction") if k == "node" and d != 2 else k
+             for k, d in zip(kinds, degree)]
+    names = joint_names(positions, parents, tuple(kinds), parts)
+    return Skeleton(positions, parents, tuple(kinds), parts, names), joint_index, node_index
+
+
+# --------------------------------------------------------------------------- weights
+
+
+def symmetrize_weights(mesh: Mesh, plane: SymmetryPlane, weights: SkinWeights,
+                       joint_partner, side: int = 1) -> SkinWeights:
+    """Skin weights with the far side's copied from the drawn side, joints mirrored.
+
+    A vertex on the ``-side`` of the plane takes the weights of the vertex
+    nearest to its mirror image, each influence moved to the joint's mirror
+    image; where one of those joints has none, it keeps its own.
+    """
+    partner = np.asarray(joint_partner, dtype=np.int64)
+    v = mesh.vertices
+    far = np.flatnonzero(side * plane.signed_distance(v) < 0)
+    if len(far) == 0 or len(partner) == 0:
+        return weights
+    src = cKDTree(v).query(plane.reflect(v[far]))[1]
+    js, ws = weights.joints[src], weights.weights[src]
+    mapped = partner[js]
+    ok = np.all((mapped >= 0) | (ws == 0), axis=1) & (partner[weights.nearest[src]] >= 0)
+    joints, wts, nearest = (np.array(weights.joints), np.array(weights.weights),
+                            np.array(weights.nearest))
+    rows = far[ok]
+    joints[rows] = np.where(ws[ok] > 0, mapped[ok], 0)
+    wts[rows] = ws[ok]
+    nearest[rows] = partner[weights.nearest[src[ok]]]
+    return SkinWeights(joints, wts, nearest)
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def mirror_error(plane: SymmetryPlane, skeleton: Skeleton) -> np.ndarray:
+    """(A,) float64: each articulation joint reflected, its distance to the nearest
+    articulation joint (the issue's mirror error, without using any pairing)."""
+    art = [j for j in range(skeleton.n_joints) if skeleton.is_articulation(j)]
+    if not art:
+        return np.zeros(0)
+    p = skeleton.positions[art]
+    return cKDTree(p).query(plane.reflect(p))[0]
+
+
+class MirrorMode:
+    """Mirror mode through one run of the pipeline: each stage's result made symmetric.
+
+    ``pipeline.rig`` makes one per mirrored session and hands each stage's
+    result through it::
+
+        mode = MirrorMode(mesh, session.strokes, params)
+        analysis = analyse_sketch(mesh, mode.strokes, params)
+        mode.set_reference_bones(analysis.reference_bones)
+        segmentation = mode.segmentation(segment(...))
+        skeleton = mode.skeleton(extract_skeleton(...))
+        weights = mode.weights(skin(...))
+
+    Without a plane every hook hands its input back unchanged.
+    """
+
+    def __init__(self, mesh: Mesh, strokes, params: Params | None = None):
+        self.mesh = mesh
+        self.params = params or Params()
+        self.plan = plan_mirror(mesh, strokes, self.params)
+        self.part_partner = np.zeros(0, np.int64)
+        self.source_parts = set()
+        self.joint_partner = np.zeros(0, np.int64)
+        self.unpaired_joints = 0
+        self.notes = [self.plan.note] if self.plan.note else []
+
+    @property
+    def plane(self) -> SymmetryPlane | None:
+        return self.plan.plane
+
+    @property
+    def strokes(self) -> tuple:
+        """The drawn strokes, then their mirror images."""
+        return self.plan.strokes
+
+    def set_reference_bones(self, reference_bones) -> None:
+        if self.plane is None:
+            return
+        self.part_partner = pair_parts(self.plan, reference_bones,
+                                       self.params.symmetry.part_match * self.mesh.scale)
+        self.source_parts = drawn_parts(self.plan, reference_bones, self.part_partner)
+        lone = int(np.sum(self.part_partner < 0))
+        if lone:
+            self.notes.append(f"{lone} part(s) without a mirror image are left as built")
+
+    def segmentation(self, segmentation: Segmentation) -> Segmentation:
+        if self.plane is None or not len(self.part_partner):
+            return segmentation
+        return symmetrize_segmentation(self.mesh, self.plane, segmentation, self.part_partner,
+                                       self.plan.side)
+
+    def skeleton(self, skeleton: Skeleton) -> Skeleton:
+        if self.plane is None or not len(self.part_partner):
+            return skeleton
+        skeleton, self.joint_partner, self.unpaired_joints = symmetrize_skeleton(
+            self.plane, skeleton, self.part_partner, self.source_parts, self.plan.side,
+            self.params.symmetry.joint_on_plane * self.mesh.scale)
+        if self.unpaired_joints:
+            self.notes.append(f"{self.unpaired_joints} joint(s) without a mirror image are "
+                              "left as built")
+        return skeleton
+
+    def weights(self, weights: SkinWeights) -> SkinWeights:
+        if self.plane is None or not len(self.joint_partner):
+            return weights
+        return symmetrize_weights(self.mesh, self.plane, weights, self.joint_partner,
+                                  self.plan.side)
+
+    def to_dict(self) -> dict:
+        """What mirror mode did, as the rig report's ``mirror`` object."""
+        out = self.plan.to_dict()
+        out["note"] = "; ".join(self.notes)
+        out["parts"] = [int(p) for p in self.part_partner]
+        out["unpaired_joints"] = int(self.unpaired_joints)
+        return out
