@@ -341,8 +341,13 @@ def bench_pose(app, session_file: Path, passes: int = 3, steps: int = 60,
             ev.wait_frame(vp.frames, timeout=0.05)
         return blocked, time.perf_counter() - t0
 
+    def laplacian_on() -> bool:
+        if hasattr(c, "deformation"):
+            return c.deformation == "laplacian"
+        return c.laplacian      # a baseline from before the session owned the deformation
+
     for laplacian in (True, False):
-        if c.laplacian != laplacian:
+        if laplacian_on() != laplacian:
             w.act_laplacian.trigger()
         rows = []
         for rep in range(passes):

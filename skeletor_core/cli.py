@@ -101,10 +101,8 @@ def parse_settings(settings) -> "Params":
                 if text.lower() not in _TRUE + _FALSE:
                     raise ValueError(f"{group}.{name} is true or false, got {text!r}")
                 value = text.lower() in _TRUE
-            elif isinstance(default, tuple):
-                value = tuple(float(x) for x in text.split(","))
             else:
-                value = text
+                value = text  # numbers and tuples are parsed and checked by with_value
             params = with_value(params, group, name, value)
         except ValueError as exc:
             raise SkeletorError(f"--set {item!r}: {exc}") from None
@@ -112,11 +110,13 @@ def parse_settings(settings) -> "Params":
 
 
 def _print_params() -> None:
-    from .params import describe
+    from .params import describe, interval
 
     for row in describe():
         where = f"§{row['section']}" if row.get("section") else ""
-        print(f"{row['group']}.{row['name']} = {row['default']!r}  {where}")
+        valid = (interval(row) if "range" in row
+                 else " | ".join(row["choices"]) if "choices" in row else "true | false")
+        print(f"{row['group']}.{row['name']} = {row['default']!r}  {valid}  {where}")
 
 
 def main(argv=None, render_preview=None) -> int:
@@ -220,6 +220,13 @@ def run(args, render_preview=None) -> dict:
     if args.preview and render_preview is None:
         raise SkeletorError("--preview needs the renderer of the skeletor-rig command "
                             "(this entry point has none)")
+    if args.posed and args.deform == "laplacian" and params.deform.solver != "auto":
+        from .deform.solvers import available_backends
+
+        if params.deform.solver not in available_backends():
+            raise SkeletorError(f"--set deform.solver={params.deform.solver}: that solver is "
+                                f"not installed here (installed: "
+                                f"{', '.join(available_backends())}); use auto")
     check_paths(args)
     # the small files first: a bad session or pose fails before the mesh loads
     session = read_sketch(args.sketch)

@@ -672,10 +672,15 @@ class MirrorMode:
     Without a plane every hook hands its input back unchanged.
     """
 
-    def __init__(self, mesh: Mesh, strokes, params: Params | None = None):
+    def __init__(self, mesh: Mesh, strokes, params: Params | None = None, analysis=None):
         self.mesh = mesh
         self.params = params or Params()
-        self.plan = plan_mirror(mesh, strokes, self.params)
+        bones = None
+        if analysis is not None:
+            bones = [[] for _ in strokes]
+            for b in analysis.sketched_bones:
+                bones[b.stroke].append(b)
+        self.plan = plan_mirror(mesh, strokes, self.params, bones=bones)
         self.part_partner = np.zeros(0, np.int64)
         self.source_parts = set()
         self.joint_partner = np.zeros(0, np.int64)

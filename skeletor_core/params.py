@@ -6,16 +6,24 @@ and we chose one) and ``doc``.  Lengths are fractions of the mesh's bounding
 box diagonal (:attr:`skeletor_core.types.Mesh.scale`) unless a field says
 otherwise, so that results do not change when the mesh is scaled.
 
-Use :func:`describe` to list them (the app's parameter panel does) and
-``dataclasses.replace`` to change one::
+Every number has a valid ``range`` ``(lo, hi)``, closed unless ``open`` names
+the open end(s) (``"lo"``, ``"hi"`` or ``"both"``); a choice has ``choices``.
+The upper ends also bound the work a value can ask for (iterations, bands,
+stations).  :func:`check_params` checks a whole :class:`Params` once, at the
+public entry of the pipeline; :func:`with_value` checks the one value it sets.
 
-    p = Params()
-    p = dataclasses.replace(p, clustering=dataclasses.replace(p.clustering, max_angle_deg=30))
+Use :func:`describe` to list them (the app's parameter panel does) and
+:func:`with_value` (or ``dataclasses.replace``) to change one::
+
+    p = with_value(Params(), "clustering", "max_angle_deg", 30)
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
 
 
 def _p(default, section: str, doc: str, thesis=..., **extra):
@@ -34,7 +42,7 @@ class ProjectionParams:
         "delta of the reference-count vote: ds[j] counts for ds[i] when |ds[j] - ds[i]| < "
         "delta*ds[i]; a point whose layer distance exceeds the voted distance by more than "
         "this fraction is re-placed from the front layer",
-        thesis=None)
+        thesis=None, range=(0, 10), open="lo")
     suitable_at_most_mean: bool = _p(
         True, "4.2.2",
         "only a layer distance not above the stroke's mean (footnote 5's d-bar, the thesis' "
@@ -51,23 +59,23 @@ class ProjectionParams:
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "
         "pixels apart before projection",
-        thesis=None)
+        thesis=None, range=(0, 100), open="lo")
     min_points: int = _p(
         2, "4.2.1",
         "a run of consecutive hitting rays shorter than this is dropped (a stroke is split "
         "where its rays miss the mesh)",
-        thesis=None)
+        thesis=None, range=(2, 1000))
     min_run_fraction: float = _p(
         0.1, "4.2.1",
         "a run holding less than this fraction of the stroke's (resampled) points is dropped: "
         "a stroke that grazes a silhouette or crosses an occluder for a moment makes no bone",
-        thesis=None)
+        thesis=None, range=(0, 1), open="hi")
     max_depth_slope: float = _p(
         10.0, "4.2.1",
         "the front layer jumps (the stroke left the surface it was drawn on) where two "
         "neighbouring front hits lie farther apart along the ray than this many times their "
         "distance across it",
-        thesis=None)
+        thesis=None, range=(0, 1000000.0), open="lo")
     surface_jumps: str = _p(
         "drop", "4.2.1",
         "what becomes of the pieces of a stroke beyond a jump onto another part in front or "
@@ -78,7 +86,7 @@ class ProjectionParams:
         1e-6, "footnote 4",
         "hits along one ray closer than this (fraction of the mesh scale) are one surface "
         "layer (a ray through an edge or a vertex reports every face there)",
-        thesis=None)
+        thesis=None, range=(0, 0.1))
 
 
 @dataclass(frozen=True)
@@ -87,16 +95,18 @@ class SmoothingParams:
 
     angle_deg: float = _p(
         160.0, "4.2.3",
-        "theta: a point whose angle v[i-1] v[i] v[i+1] is below this is moved", thesis=None)
+        "theta: a point whose angle v[i-1] v[i] v[i+1] is below this is moved", thesis=None,
+        range=(0, 180), open="lo")
     step: float = _p(
         0.5, "4.2.3",
         "delta: a point moves delta*d toward the chord v[i-1] v[i+1] (d its distance to it)",
-        thesis=None)
+        thesis=None, range=(0, 1), open="lo")
     distance: float = _p(
         0.002, "4.2.3",
         "epsilon: a point still farther than this from its chord after a move is moved again "
-        "(fraction of the mesh scale)", thesis=None)
-    max_iterations: int = _p(400, "4.2.3", "iteration limit of the smoothing loop")
+        "(fraction of the mesh scale)", thesis=None, range=(0, 1))
+    max_iterations: int = _p(400, "4.2.3", "iteration limit of the smoothing loop",
+        range=(0, 10000))
 
 
 @dataclass(frozen=True)
@@ -106,12 +116,12 @@ class TopologyParams:
     split_angle_deg: float = _p(
         100.0, "4.3",
         "ang: a polyline is split at its farthest point from the chord when the angle there "
-        "is below this")
+        "is below this", range=(0, 180), open="lo")
     min_piece_fraction: float = _p(
         0.1, "4.3",
         "a split is not made when a piece would be shorter than this fraction of the whole "
         "polyline (a flick at a stroke's end is not a bone)",
-        thesis=None)
+        thesis=None, range=(0, 0.5), open="hi")
 
 
 @dataclass(frozen=True)
@@ -119,11 +129,13 @@ class ClusteringParams:
     """Clustering sketched bones into reference bones (4.4, merging 4.5)."""
 
     max_angle_deg: float = _p(
-        45.0, "4.4", "orientation: bones whose end-to-end lines form at most this angle group")
+        45.0, "4.4", "orientation: bones whose end-to-end lines form at most this angle group",
+        range=(0, 90))
     overlap_fraction: float = _p(
         0.5, "4.4",
         "overlapping: the closest points on the base bone to the active bone's ends must be "
-        "at least this fraction of a bone's length apart (which bone: overlap_rule)")
+        "at least this fraction of a bone's length apart (which bone: overlap_rule)",
+        range=(0, 1), open="lo")
     overlap_rule: str = _p(
         "either", "4.4",
         "how '50% of the length of either line' reads: 'either' (of the shorter bone's "
@@ -139,28 +151,28 @@ class ClusteringParams:
         "the overlap must also be at least this fraction of the longer bone: a short stroke "
         "inside a long one's extent (a neck in the torso stroke's overshoot, a breast beside "
         "the sternum) draws another part, a redrawn bone covers much of the bone; 0: off",
-        thesis=None)
+        thesis=None, range=(0, 1))
     same_limb_factor: float = _p(
         0.5, "4.4",
         "overlapping bones must run inside the same limb: the same_limb_quantile of the "
         "distances from each bone's overlap to the other bone at most this many layer "
         "distances of the thicker bone (0.5: within the limb's radius); 0: off",
-        thesis=None)
+        thesis=None, range=(0, 100))
     same_limb_quantile: float = _p(
         0.25, "4.4",
         "which quantile of the node-to-bone distances over the overlap is compared (a low "
         "one: a redrawn chain whose part inside the body lies elsewhere from each view still "
         "runs inside the same limb along the rest)",
-        thesis=None)
+        thesis=None, range=(0, 1))
     plane_band: float = _p(
         0.003, "4.4",
         "locality: triangles within this distance of the cutting plane (fraction of the mesh "
-        "scale) form a bone's cross-section", thesis=None)
+        "scale) form a bone's cross-section", thesis=None, range=(0, 1))
     locality_stations: int = _p(
         3, "4.4",
         "locality is tested at this many points evenly spread along the overlap (1: its "
         "middle, as in the thesis; 3: also its quarter points, so that strokes fanning out "
-        "from a shared root do not merge) and must hold at every one", thesis=1)
+        "from a shared root do not merge) and must hold at every one", thesis=1, range=(1, 64))
 
 
 @dataclass(frozen=True)
@@ -173,11 +185,11 @@ class SegmentationParams:
     weights_546: tuple = _p(
         (0.4, 0.2, 0.2, 0.2), "5.4.6",
         "w1..w4 of Eq. 5.4.6: curvature C, bone distance D_B, orientation f1, boundary f2 "
-        "(footnote 12)")
+        "(footnote 12)", range=(0, 1000000.0))
     weights_542: tuple = _p(
         (0.2, 0.4, 0.2, 0.2), "5.4.2",
         "w1..w4 of Eq. 5.4.2: centre distance, normal change, curvature C, bone distance D_B "
-        "(footnote 10)")
+        "(footnote 10)", range=(0, 1000000.0))
     distance_unit: str = _p(
         "scale", "5.4.2",
         "the length D_B and |p-q| are divided by, so the metric is scale-free: 'scale' (the "
@@ -186,14 +198,14 @@ class SegmentationParams:
     bone_tolerance: float = _p(
         0.001, "5.4.2",
         "reference bones are simplified (Douglas-Peucker) to this deviation (fraction of the "
-        "mesh scale) before distances to them are measured; 0 for exact", thesis=None)
+        "mesh scale) before distances to them are measured; 0 for exact", thesis=None, range=(0, 1))
     bone_end_margin: float = _p(
         0.1, "5.4.2.3",
         "fraction of each reference bone's length at each end that the distance and "
         "orientation terms and the seeds leave out: a stroke's ends over- or undershoot, and "
         "a bone poking into the neighbouring part claims its faces while one stopping short "
         "still floods to its end; 0: the whole bone",
-        thesis=None)
+        thesis=None, range=(0, 0.5), open="hi")
     connected_parts: bool = _p(
         True, "5.4.2.3",
         "a piece of a part cut off from the rest of it on the same connected component (its "
@@ -208,7 +220,7 @@ class SkeletonParams:
     open_boundary_min_perimeter: float = _p(
         0.05, "6.2.2",
         "open-end boundaries shorter than this (fraction of the mesh scale) are ignored "
-        "(Figure 6-3)", thesis=None)
+        "(Figure 6-3)", thesis=None, range=(0, 10))
     open_end_needs_bone: bool = _p(
         True, "6.2.2",
         "an open-end boundary starts a bone only when the part's reference bone reaches it (an "
@@ -218,31 +230,33 @@ class SkeletonParams:
     band_width: float = _p(
         0.5, "6.2.2",
         "width of a level band as a fraction of the part's mean radius: the number of bands "
-        "follows the part's size", thesis=None)
+        "follows the part's size", thesis=None, range=(0, 100), open="lo")
     dp_split_angle_deg: float = _p(
-        100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)")
+        100.0, "6.2.3", "Douglas-Peucker joint insertion on bones (4.3 applied in 6.2.3)",
+        range=(0, 180), open="lo")
     dp_stroke_angle_deg: float = _p(
         170.0, "6.2.3",
         "a joint is also inserted where the user's stroke bends below this angle on the screen "
         "(Douglas-Peucker on the stroke drawn along a limb chain: a bend of 10 degrees or "
         "more; on the reference bone when no strokes are given), if its pieces are "
         "dp_min_piece_radii long; 0 or at most dp_split_angle_deg: only the skeleton bone's "
-        "own bends count", thesis=None)
+        "own bends count", thesis=None, range=(0, 180))
     dp_min_angle_deg: float = _p(
         30.0, "6.2.3",
         "no Douglas-Peucker joint where a bone folds back on itself (angle between its ends "
-        "at the split point below this)", thesis=None)
+        "at the split point below this)", thesis=None, range=(0, 180))
     dp_min_piece_radii: float = _p(
         2.0, "6.2.3",
         "a Douglas-Peucker joint is inserted only where both pieces are at least this many "
-        "local radii (the joint's distance to the surface) long", thesis=None)
+        "local radii (the joint's distance to the surface) long", thesis=None, range=(0, 100))
     max_bands: int = _p(
-        256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None)
+        256, "6.2.2", "upper limit on the level bands of one level-set diagram", thesis=None,
+        range=(2, 4096))
     junction_merge_radii: float = _p(
         1.0, "6.2.2",
         "a junction closer than this many local radii (its depth inside the mesh) to one of "
         "its bones' boundary joints is that joint: the bones meet there (0: never merge)",
-        thesis=None)
+        thesis=None, range=(0, 100))
     bone_follow_radii: float = _p(
         1.0, "6.2.2",
         "a 1-end or 2-end part's level-set bone whose nodes lie farther than this many local "
@@ -250,108 +264,112 @@ class SkeletonParams:
         "the part grew beside its stroke and its level sets trace a patch; a multiple-end "
         "part's bone that far from the line between its joints becomes straight, where "
         "inside (0: never)",
-        thesis=None)
+        thesis=None, range=(0, 100))
     min_bone_radii: float = _p(
         0.5, "6.2.3",
         "a bone shorter than this many local radii (the depth of its joints inside the mesh) "
-        "is collapsed: its two joints are one articulation (0: keep every bone)", thesis=None)
+        "is collapsed: its two joints are one articulation (0: keep every bone)", thesis=None,
+        range=(0, 100))
     joint_meet_radii: float = _p(
         1.0, "6.2.2",
         "two parts' reference bones meet end to end at their boundary when their nearest ends "
         "are closer than this many local radii (the depth of their middle); the boundary "
-        "joint is then the middle of the two ends", thesis=None)
+        "joint is then the middle of the two ends", thesis=None, range=(0, 100))
     surface_loop_depth: float = _p(
         0.3, "6.2.2",
         "a segment boundary whose cut centre is less than this fraction as deep inside the "
         "mesh as the stroke end facing the other part lies at the surface (a patch grown on "
         "a body's side, no cut across a limb): the joint goes to that stroke end",
-        thesis=None)
+        thesis=None, range=(0, 100))
     min_bands: int = _p(
-        2, "6.2.2", "a level-set diagram has at least this many bands", thesis=None)
+        2, "6.2.2", "a level-set diagram has at least this many bands", thesis=None,
+        range=(2, 4096))
     band_min_edges: float = _p(
         1.5, "6.2.2",
         "a level band is never thinner than this many mean edge lengths of the part, so that "
-        "every band has vertices to form its pieces from", thesis=None)
+        "every band has vertices to form its pieces from", thesis=None, range=(0, 100))
     min_part_faces: int = _p(
         8, "6.2.2",
         "a 1-end part of fewer faces is too small for a level-set diagram: its bone runs "
-        "straight from its boundary joint to where its stroke ends", thesis=None)
+        "straight from its boundary joint to where its stroke ends", thesis=None,
+        range=(1, 1000000))
     tip_direction_radii: float = _p(
         2.0, "6.2.2",
         "the far tip of a part is where the body's direction leaves the mesh, the direction "
         "taken between the chain's nodes this many and twice this many local radii before "
-        "its end (the cap's own nodes are off the axis)", thesis=None)
+        "its end (the cap's own nodes are off the axis)", thesis=None, range=(0, 100))
     tip_direction_fraction: float = _p(
         0.3, "6.2.2",
         "... but at most this fraction (and twice it) of the chain's length before its end",
-        thesis=None)
+        thesis=None, range=(0, 0.5), open="lo")
     tip_patch_radii: float = _p(
         0.5, "6.2.2",
         "the tip is the patch of part vertices within this many local radii of the exit "
         "point, not one vertex, so that its distance field is symmetric about the axis",
-        thesis=None)
+        thesis=None, range=(0, 100))
     tip_sweeps: int = _p(
         2, "6.2.2",
         "a whole component stroked once: how many times its bone is rebuilt between the two "
         "tips found along the previous bone (the first is distorted near an off-axis "
-        "extremity)", thesis=None)
+        "extremity)", thesis=None, range=(0, 10))
     stroke_end_depth: float = _p(
         0.3, "6.2.2",
         "a stroke end lying inside the mesh becomes a part's end joint when it is at least "
         "this fraction as deep as the bone's node nearby (a stroke end on the surface does "
-        "not)", thesis=None)
+        "not)", thesis=None, range=(0, 100))
     attachment_gap_fraction: float = _p(
         0.25, "6.2.2",
         "the ends of a multiple-end part get a junction per group when the groups sit "
         "farther apart along its drawn bone than this fraction of the bone (and "
         "attachment_gap_radii part radii): the legs and the arms of a torso stroked from "
-        "pelvis to neck", thesis=None)
+        "pelvis to neck", thesis=None, range=(0, 1))
     attachment_gap_radii: float = _p(
-        2.0, "6.2.2", "... and farther than this many mean radii of the part", thesis=None)
+        2.0, "6.2.2", "... and farther than this many mean radii of the part", thesis=None,
+        range=(0, 100))
     free_end_fraction: float = _p(
         1 / 3, "6.2.2",
         "the end of a multiple-end part's drawn bone that no boundary covers is a free end "
         "with a bone of its own when it lies farther than this fraction of the drawn bone "
-        "(and free_end_radii local radii) from every boundary centre", thesis=None)
+        "(and free_end_radii local radii) from every boundary centre", thesis=None, range=(0, 1))
     free_end_radii: float = _p(
-        2.0, "6.2.2", "... and farther than this many local radii", thesis=None)
+        2.0, "6.2.2", "... and farther than this many local radii", thesis=None, range=(0, 100))
     junction_iterations: int = _p(
         50, "6.2.2",
         "Weiszfeld iterations for the junction point, the least summed distance to the "
-        "bones of a multiple-end part and its drawn bone", thesis=None)
+        "bones of a multiple-end part and its drawn bone", thesis=None, range=(1, 1000))
     junction_gap_spacing: float = _p(
         0.5, "6.2.2",
         "the nodes of a bone cut at a junction that lie closer to the junction than this "
-        "fraction of the bone's mean node spacing are dropped", thesis=None)
+        "fraction of the bone's mean node spacing are dropped", thesis=None, range=(0, 100))
     smoothing_passes: int = _p(
         2, "6.2.3",
         "the bones are smoothed this many times, crowded nodes thinned out before each pass "
-        "(the smoothing draws nodes together at sharp turns)", thesis=None)
+        "(the smoothing draws nodes together at sharp turns)", thesis=None, range=(0, 100))
     crowded_node_fraction: float = _p(
         0.4, "6.2.3",
         "a bone node closer than this fraction of the bone's median node spacing to the "
         "previous point (or to the tail) is dropped: a node next to a joint makes a kink too "
-        "short for the smoothing's distance test", thesis=None)
+        "short for the smoothing's distance test", thesis=None, range=(0, 1), open="hi")
     inside_rounds: int = _p(
         4, "6.2.3",
         "rounds of the keep-inside smoothing: the nodes the smoothing moved outside go back "
         "toward their place before smoothing and are fixed, the others are smoothed again",
-        thesis=None)
+        thesis=None, range=(0, 100))
     stroke_bend_radii: float = _p(
         1.0, "6.2.3",
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
-        "ray passes within this many local radii of it", thesis=None)
+        "ray passes within this many local radii of it", thesis=None, range=(0, 100))
 
 
 @dataclass(frozen=True)
 class SkinningParams:
     """Skin mapping and blend weights (6.2.4)."""
 
-    max_influences: int = _p(4, "6.2.4", "influences per vertex", thesis=None)
+    max_influences: int = _p(4, "6.2.4", "influences per vertex", thesis=None, range=(1, 4))
     blend_radii: float = _p(
         1.5, "6.2.4",
         "length of the blend zone at an articulation, in local radii (the joint's distance "
-        "to the surface); on the parent side only at a part boundary", thesis=None)
+        "to the surface); on the parent side only at a part boundary", thesis=None, range=(0, 100))
 
 
 @dataclass(frozen=True)
@@ -359,24 +377,25 @@ class DeformParams:
     """Posing: LBS with Laplacian correction (2.6, 7.1)."""
 
     constraint_weight: float = _p(
-        1.0, "2.6.2", "omega of Eq. 2.6.7: weight of the positional constraints", thesis=None)
+        1.0, "2.6.2", "omega of Eq. 2.6.7: weight of the positional constraints", thesis=None,
+        range=(0, 1000000.0), open="lo")
     laplacian: str = _p(
         "cotangent", "2.6.2", "'uniform' (Eq. 2.6.5, D - A) or 'cotangent'", thesis="uniform",
         choices=("uniform", "cotangent"))
     roi_rings: int = _p(
         3, "7.1",
         "the region of interest grows this many edge rings beyond the vertices whose "
-        "weights blend affected and unaffected joints", thesis=None)
+        "weights blend affected and unaffected joints", thesis=None, range=(0, 1000))
     blend_tolerance: float = _p(
         0.05, "7.1",
         "a vertex seeds the region of interest when no rigidly moving set of joints holds more "
         "than 1 - this of its skin weight (or it sits on a seam between hard weights)",
-        thesis=None)
+        thesis=None, range=(0, 1))
     roi_extent: float = _p(
         2.5, "7.1",
         "the region of interest also holds every vertex within this many local limb radii "
         "(geodesic distance) of the blending vertices, so that the rigid LBS pieces left "
-        "outside it do not overlap at large bends", thesis=None)
+        "outside it do not overlap at large bends", thesis=None, range=(0, 100))
     rotation_weights: str = _p(
         "smooth", "7.1",
         "weights that blend the joint rotations turning each differential coordinate: "
@@ -395,7 +414,7 @@ class DeformParams:
         "again with the same factor for the ARAP targets; 0 (default): the blended LBS "
         "rotations only. 1 keeps more volume and meets the 1/5-of-LBS intersection goal in "
         "more bends of the shared models, but each iteration adds about 10 ms per frame at "
-        "20k vertices; more let low-poly limb ends swing away from LBS", thesis=None)
+        "20k vertices; more let low-poly limb ends swing away from LBS", thesis=None, range=(0, 20))
     preserve_volume: bool = _p(
         False, "2.6.3",
         "after the solve, move the region of interest away from the skeleton (most at the "
@@ -494,7 +513,7 @@ class Params:
 
 def describe(params: Params | None = None) -> list[dict]:
     """Every parameter as a dict: ``group``, ``name``, ``value``, ``default``,
-    ``thesis``, ``section``, ``doc`` (and ``choices`` where it has them)."""
+    ``thesis``, ``section``, ``doc``, and ``range`` (and ``open``) or ``choices``."""
     params = params or Params()
     out = []
     for group in fields(params):
@@ -511,8 +530,109 @@ def describe(params: Params | None = None) -> list[dict]:
     return out
 
 
+def interval(meta) -> str:
+    """A valid range as text, e.g. ``(0, 180]``, from a field's metadata or a
+    :func:`describe` row."""
+    lo, hi = meta["range"]
+    opening = meta.get("open", "")
+    left = "(" if opening in ("lo", "both") else "["
+    right = ")" if opening in ("hi", "both") else "]"
+    return f"{left}{lo:g}, {hi:g}{right}"
+
+
+def _in_range(spec, v: float) -> bool:
+    lo, hi = spec.metadata["range"]
+    opening = spec.metadata.get("open", "")
+    above = v > lo if opening in ("lo", "both") else v >= lo
+    below = v < hi if opening in ("hi", "both") else v <= hi
+    return above and below
+
+
+def _real(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) \
+        and math.isfinite(value)
+
+
+def check_value(group: str, spec, value):
+    """``value`` for the field ``spec`` of ``group``, converted to the field's type.
+
+    Raises
+    ------
+    ValueError
+        The value is of the wrong kind or outside the field's range; the
+        message names ``params.GROUP.NAME``, its range and the value.
+    """
+    name = f"params.{group}.{spec.name}"
+    default, meta = spec.default, spec.metadata
+    if isinstance(default, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{name} must be true or false, got {value!r}")
+        return bool(value)
+    if "choices" in meta or isinstance(default, str):
+        choices = meta.get("choices", ())
+        if value not in choices:
+            raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, "
+                             f"got {value!r}")
+        return value
+    if isinstance(default, tuple):
+        try:
+            items = tuple(value)
+        except TypeError:
+            items = (value,)
+        if len(items) != len(default) or not all(_real(x) for x in items):
+            raise ValueError(f"{name} must be {len(default)} finite numbers, got {value!r}")
+        if not all(_in_range(spec, x) for x in items) or not sum(items) > 0:
+            raise ValueError(f"{name} must be {len(default)} numbers in {interval(spec.metadata)}, "
+                             f"not all zero, got {value!r}")
+        return tuple(float(x) for x in items)
+    if isinstance(value, np.generic):
+        value = value.item()
+    integer = isinstance(default, int)
+    kind = "an integer" if integer else "a number"
+    if not _real(value) or (integer and float(value) != int(value)):
+        raise ValueError(f"{name} must be {kind} in {interval(spec.metadata)}, got {value!r}")
+    if not _in_range(spec, value):
+        shown = int(value) if integer else value
+        raise ValueError(f"{name} must be in {interval(spec.metadata)}, got {shown!r}")
+    return int(value) if integer else float(value)
+
+
+def check_params(params, groups=None) -> None:
+    """Check every parameter of ``params`` (or of the named groups) against its range.
+
+    Also the relations between parameters (``skeleton.min_bands`` at most
+    ``skeleton.max_bands``).  Called once at each public entry of the
+    pipeline, so a bad value is refused before any work with a message that
+    names it, not deep inside a stage.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`Params`.
+    ValueError
+        A value is out of its range; the message names the parameter.
+    """
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be a skeletor_core.params.Params, got "
+                        f"{type(params).__name__}")
+    for group in fields(params):
+        if groups is not None and group.name not in groups:
+            continue
+        sub = getattr(params, group.name)
+        for spec in fields(sub):
+            check_value(group.name, spec, getattr(sub, spec.name))
+    sk = params.skeleton
+    if (groups is None or "skeleton" in groups) and sk.min_bands > sk.max_bands:
+        raise ValueError(f"params.skeleton.min_bands must be at most params.skeleton.max_bands "
+                         f"({sk.max_bands}), got {sk.min_bands}")
+
+
 def with_value(params: Params, group: str, name: str, value) -> Params:
-    """A copy of ``params`` with one parameter changed, validated by type."""
+    """A copy of ``params`` with one parameter changed, checked by type and range.
+
+    A number may be given as text (``"0.5"``, ``"1e3"``), as the command line
+    and text fields do; a tuple as a sequence of numbers.
+    """
     if not any(f.name == group for f in fields(params)):
         raise ValueError(f"unknown parameter group {group!r}")
     sub = getattr(params, group)
@@ -520,18 +640,14 @@ def with_value(params: Params, group: str, name: str, value) -> Params:
     if name not in spec:
         raise ValueError(f"unknown parameter {group}.{name}")
     default = spec[name].default
-    choices = spec[name].metadata.get("choices")
-    if choices is not None and value not in choices:
-        raise ValueError(f"{group}.{name} must be one of {choices}, got {value!r}")
-    if isinstance(default, bool):
-        value = bool(value)
-    elif isinstance(default, int):
-        value = int(value)
-    elif isinstance(default, float):
-        value = float(value)
-    elif isinstance(default, tuple):
-        value = tuple(float(x) for x in value)
-        if len(value) != len(default):
-            raise ValueError(f"{group}.{name} must hold {len(default)} numbers")
-    return replace(params, **{group: replace(sub, **{name: value})})
-
+    if isinstance(value, str) and not isinstance(default, (str, bool)) \
+            and "choices" not in spec[name].metadata:
+        try:
+            value = (tuple(float(x) for x in value.split(",")) if isinstance(default, tuple)
+                     else float(value))
+        except ValueError:
+            pass  # check_value names the parameter and the text
+    value = check_value(group, spec[name], value)
+    new = replace(params, **{group: replace(sub, **{name: value})})
+    check_params(new, groups=(group,))  # the relations with the group's other values
+    return new

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 
 from .errors import RigError
-from .params import Params
+from .params import Params, check_params
 from .types import Mesh, Segmentation, SketchSession, Skeleton, SkinWeights
 
 #: The stages in order; ``rig(..., until=...)`` stops after the named one.
@@ -65,7 +65,7 @@ def _no_bone_message(strokes) -> str:
 
 
 def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
-        until: str = "skinning", progress=None) -> RigResult:
+        until: str = "skinning", progress=None, analysis=None) -> RigResult:
     """Run the pipeline on a mesh and a sketch session.
 
     Parameters
@@ -78,6 +78,11 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         Last stage to run, one of :data:`STAGES`.
     progress : callable, optional
         Called as ``progress(stage_name, fraction_done)`` before each stage.
+    analysis : skeletor_core.sketch.SketchAnalysis, optional
+        The sketch stage's result for ``session.strokes`` under ``params``,
+        when the caller has it already (the app's
+        :attr:`~skeletor_core.session.Session.analysis`, computed stroke by
+        stroke as they were drawn): the stage is then not run again.
 
     Raises
     ------
@@ -86,7 +91,16 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     """
     if until not in STAGES:
         raise ValueError(f"until must be one of {STAGES}, got {until!r}")
+    from .sketch import SketchAnalysis, analyse_sketch
+
+    if analysis is not None:
+        if not isinstance(analysis, SketchAnalysis):
+            raise TypeError(f"analysis must be a SketchAnalysis, got {type(analysis).__name__}")
+        if len(analysis.hit) != len(session.strokes):
+            raise ValueError(f"analysis is of {len(analysis.hit)} strokes but the session "
+                             f"has {len(session.strokes)}")
     params = params or Params()
+    check_params(params)  # every range once, before any stage runs
     result = RigResult(mesh=mesh, session=session)
     last = STAGES.index(until)
 
@@ -98,17 +112,18 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         result.timings_s[name] = time.perf_counter() - t0
         return out
 
-    from .sketch import analyse_sketch
-
     strokes = session.strokes
     if session.mirror:
         from .mirror import MirrorMode
 
         # the drawn strokes and their mirror images (skeletor_core.mirror); each stage's
-        # result below goes through it to be made symmetric
-        mode = result.mirror = step(0, "mirror", lambda: MirrorMode(mesh, strokes, params))
-        strokes = mode.strokes
-    result.analysis = step(0, "sketch", lambda: analyse_sketch(mesh, strokes, params))
+        # result below goes through it to be made symmetric.  A given analysis is of the
+        # drawn strokes: their sketched bones are reused, the whole is clustered again
+        mode = result.mirror = step(0, "mirror", lambda: MirrorMode(
+            mesh, strokes, params, analysis=analysis))
+        strokes, analysis = mode.strokes, None
+    result.analysis = step(0, "sketch", lambda: analysis if analysis is not None
+                           else analyse_sketch(mesh, strokes, params))
     if result.mirror is not None:
         result.mirror.set_reference_bones(result.analysis.reference_bones)
     if last >= 1:

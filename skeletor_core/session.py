@@ -3,8 +3,10 @@
 A :class:`Session` is the plain, headless state of one open model.  The app
 turns mouse events into calls on it (``add_stroke`` on a stroke release,
 ``begin_drag``/``drag_to``/``end_drag`` while a bone is dragged) and redraws
-from its properties; it never imports Qt, so the same object drives the tests
-and scripts.  This is the napari split: the model knows nothing of the view.
+when the session says what changed: every edit emits change events
+(:attr:`Session.events`, see :data:`EVENTS`), as napari's models do.  It never
+imports Qt, so the same object drives the tests and scripts: the model knows
+nothing of the view.
 
 What it keeps
 -------------
@@ -15,29 +17,53 @@ What it keeps
 * the rigs built from the strokes (segmentation, skeleton, skin weights), one
   per set of strokes and parameters, so that undoing a stroke brings back the
   rig that went with the strokes before it without a rebuild;
-* the pose of the current rig, changed by drags (``spec/pose-format.md``);
+* the pose of the current rig, changed by drags (``spec/pose-format.md``),
+  the deformation that poses the mesh (:data:`DEFORMATIONS`), its solver and
+  the posed vertices;
 * an undo history over stroke edits and pose edits.
 
 Building a rig takes a while, so the session does not build: the caller runs
-:func:`skeletor_core.pipeline.rig` on :meth:`Session.sketch_session` (the app
-in a worker thread) and hands the result back with :meth:`Session.set_rig`,
-together with the :meth:`Session.rig_key` it was built for.
+:func:`skeletor_core.pipeline.rig` on :meth:`Session.sketch_session` and
+:attr:`Session.analysis` (the app in a worker thread) and hands the result
+back with :meth:`Session.set_rig`, together with the :meth:`Session.rig_key`
+it was built for.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
 from collections import OrderedDict
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .errors import SkeletorError
+from .events import EmitterGroup
 from .params import DeformParams, Params
 from .types import Mesh, Pose, SketchSession, Stroke
 
-__all__ = ["HistoryEntry", "ImportedRig", "Session"]
+__all__ = ["DEFORMATIONS", "EVENTS", "HistoryEntry", "ImportedRig", "Session"]
+
+#: What a :class:`Session` tells its listeners (``session.events.NAME``), in the
+#: order it tells them after an edit; each is emitted once per edit that changed it.
+#:
+#: * ``params_changed``: :attr:`Session.params`;
+#: * ``strokes_changed``: the strokes, or their analysis (:attr:`Session.analysis`:
+#:   sketched and reference bones, which parameters change too);
+#: * ``history_changed``: what undo and redo would do, or :attr:`Session.modified`;
+#: * ``rig_changed``: :attr:`Session.rig` or whether it is current;
+#: * ``deformation_changed``: :attr:`Session.deformation`;
+#: * ``pose_changed``: :attr:`Session.pose` or the posed mesh
+#:   (:meth:`Session.posed_vertices`: a new rig, deformation or posing parameters).
+EVENTS = ("params_changed", "strokes_changed", "history_changed", "rig_changed",
+          "deformation_changed", "pose_changed")
+
+#: How a posed rig moves the mesh: plain linear blend skinning, or LBS with the
+#: Laplacian correction (thesis 2.6, 6.2.4; :mod:`skeletor_core.deform`).
+DEFORMATIONS = ("lbs", "laplacian")
 
 #: Parameter groups that change a stroke's sketched bones (the rest act later).
 _PROJECTION_GROUPS = ("projection", "smoothing", "topology")
@@ -46,6 +72,16 @@ _PROJECTION_GROUPS = ("projection", "smoothing", "topology")
 HISTORY_LIMIT = 500
 #: How many built rigs are kept for undo (each holds a segmentation and weights).
 RIG_CACHE_SIZE = 12
+
+
+def _edit(method):
+    """Run a :class:`Session` method as one edit: its changes are emitted when it returns."""
+    @functools.wraps(method)
+    def run(self, *args, **kwargs):
+        with self._changes():
+            return method(self, *args, **kwargs)
+
+    return run
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,25 +139,40 @@ class Session:
         A rig to start with (e.g. read from a rigged glTF).
     pose : Pose, optional
         The pose of ``rig`` to start in (a glTF's animation end pose).
+    deformation : str
+        How the pose moves the mesh, one of :data:`DEFORMATIONS`.
+
+    Attributes
+    ----------
+    events : EmitterGroup
+        One emitter per kind of change (:data:`EVENTS`):
+        ``session.events.pose_changed.connect(callback)``.
 
     Notes
     -----
     Every method that edits strokes or the pose records an undo step.
-    Changing parameters does not (they are settings, not part of the drawing);
-    it re-projects the strokes and makes the rig out of date.
+    Changing parameters or the deformation does not (they are settings, not
+    part of the drawing); new parameters re-project the strokes and make the
+    rig out of date.
     """
 
     def __init__(self, mesh: Mesh, params: Params | None = None, strokes=(), rig=None,
-                 pose: Pose | None = None):
+                 pose: Pose | None = None, deformation: str = "laplacian"):
         if not isinstance(mesh, Mesh):
             raise TypeError(f"mesh must be a skeletor_core.types.Mesh, got {type(mesh).__name__}")
         self.mesh = mesh
         self._params = params if params is not None else Params()
         if not isinstance(self._params, Params):
             raise TypeError(f"params must be a Params, got {type(self._params).__name__}")
+        self._deformation = _check_deformation(deformation)
+        self.events = EmitterGroup(self, EVENTS)
+        self._depth = 0                        # nesting of edits (see _changes)
         self._ids = itertools.count()
         self._bones: dict[int, list] = {}      # stroke id -> its sketched bones (stroke index 0)
-        self._reference: dict = {}             # key -> list of ReferenceBone
+        self._analyses: dict = {}              # rig key -> SketchAnalysis
+        self._deformer = None                  # (rig, DeformParams, LaplacianDeformer)
+        self._posed = None                     # (pose key, posed vertices)
+        self._joints = None                    # ((rig, pose), posed joint positions)
         self._rigs: OrderedDict = OrderedDict()  # rig key -> RigResult
         self._rig = None                       # the rig shown and posed (may be out of date)
         self._imported = rig
@@ -140,6 +191,46 @@ class Session:
         if rig is not None:
             self._check_rig(rig)
             self._rig = rig
+
+    # ------------------------------------------------------------------ events
+    @contextmanager
+    def _changes(self):
+        """One edit: afterwards, emit each event whose part of the state it changed.
+
+        Edits nest (an edit calling another emits once, at the end of the
+        outer one).  The state is compared before and after, so an edit that
+        changes nothing emits nothing, and no edit can forget an event.
+        """
+        self._depth += 1
+        before = self._tokens() if self._depth == 1 else None
+        try:
+            yield
+        finally:
+            self._depth -= 1
+            if before is not None:
+                after = self._tokens()
+                error = None
+                for name in EVENTS:
+                    if not _same(before[name], after[name]):
+                        try:
+                            self.events[name]()
+                        except Exception as exc:  # noqa: BLE001 (raised again below)
+                            error = error or exc
+                if error is not None:
+                    raise error
+
+    def _tokens(self) -> dict:
+        """What each event is about, as values compared by :func:`_same`."""
+        rig, pose = self._rig, self._shown_pose()
+        return {
+            "params_changed": (self._params,),
+            "strokes_changed": self.rig_key(),
+            "history_changed": (self._state, self.redo_label, self.modified),
+            "rig_changed": (rig, self.rig_is_current),
+            "deformation_changed": (self._deformation,),
+            "pose_changed": (rig, pose, self._deformation, self._params.deform)
+                        if pose is not None and not pose.is_identity else (rig, None),
+        }
 
     # ------------------------------------------------------------------ state
     @property
@@ -169,6 +260,7 @@ class Session:
         """True when the strokes differ from the last opened or saved ones."""
         return not _same_strokes(self._state.strokes, self._saved)
 
+    @_edit
     def mark_saved(self) -> None:
         """Record the current strokes as saved (after writing the session file)."""
         self._saved = self._state.strokes
@@ -181,6 +273,7 @@ class Session:
                             f"{type(stroke).__name__}")
         return stroke
 
+    @_edit
     def add_stroke(self, stroke: Stroke) -> list:
         """Add a stroke: project it into the mesh and record an undo step.
 
@@ -200,19 +293,23 @@ class Session:
         bones = self._project(sid, stroke)
         strokes = self._state.strokes + ((sid, stroke),)
         self._push(strokes, f"Add stroke {len(strokes)}")
+        self.analysis  # noqa: B018 (cluster now: strokes_changed comes with the bones ready)
         return self._indexed(bones, len(strokes) - 1)
 
+    @_edit
     def delete_stroke(self, index: int) -> None:
         """Remove the stroke at ``index`` (0-based) and record an undo step."""
         strokes = self._state.strokes
         index = _check_index(index, len(strokes), "index")
         self._push(strokes[:index] + strokes[index + 1:], f"Delete stroke {index + 1}")
 
+    @_edit
     def clear_strokes(self) -> None:
         """Remove every stroke (one undo step)."""
         if self._state.strokes:
             self._push((), "Clear strokes")
 
+    @_edit
     def replace_strokes(self, strokes, label: str = "Replace strokes") -> None:
         """Set all strokes at once (e.g. a recovered autosave), one undo step."""
         strokes = tuple(self._check_stroke(s, f"strokes[{i}]") for i, s in enumerate(strokes))
@@ -250,6 +347,7 @@ class Session:
         """What :meth:`redo` would redo, or ``None``."""
         return self._history[self._index + 1].label if self.can_redo else None
 
+    @_edit
     def undo(self) -> bool:
         """Go back one edit; False when there is nothing to undo."""
         if not self.can_undo:
@@ -259,6 +357,7 @@ class Session:
         self._sync_rig()
         return True
 
+    @_edit
     def redo(self) -> bool:
         """Re-apply the last undone edit; False when there is nothing to redo."""
         if not self.can_redo:
@@ -297,33 +396,44 @@ class Session:
     @property
     def hit(self) -> tuple:
         """tuple of bool: whether each stroke gave a sketched bone (hit the mesh)."""
-        return tuple(bool(self.stroke_bones(i)) for i in range(self.n_strokes))
+        return tuple(bool(self._project(sid, s)) for sid, s in self._state.strokes)
+
+    @property
+    def analysis(self):
+        """SketchAnalysis: the sketch stage's result for the strokes (thesis ch. 4).
+
+        The same as :func:`skeletor_core.sketch.analyse_sketch` of
+        :attr:`strokes`, made from the projections kept per stroke, so only
+        the clustering runs again after an edit; hand it to
+        :func:`skeletor_core.pipeline.rig` so the build does not redo it.
+        """
+        key = self.rig_key()
+        analysis = self._analyses.get(key)
+        if analysis is None:
+            from .sketch import SketchAnalysis, cluster_bones
+
+            sketched, hit = [], []
+            for i in range(self.n_strokes):
+                bones = self.stroke_bones(i)
+                hit.append(bool(bones))
+                sketched.extend(bones)
+            reference = cluster_bones(self.mesh, sketched, self._params) if sketched else []
+            analysis = SketchAnalysis(sketched_bones=tuple(sketched),
+                                      reference_bones=tuple(reference), hit=tuple(hit))
+            if len(self._analyses) > 64:
+                self._analyses.clear()
+            self._analyses[key] = analysis
+        return analysis
 
     @property
     def sketched_bones(self) -> list:
         """list of SketchedBone: every stroke's bones, in stroke order (thesis 4.2-4.3)."""
-        out = []
-        for i in range(self.n_strokes):
-            out.extend(self.stroke_bones(i))
-        return out
+        return list(self.analysis.sketched_bones)
 
     @property
     def reference_bones(self) -> list:
         """list of ReferenceBone: the sketched bones clustered and merged (thesis 4.4)."""
-        key = (self.stroke_ids, self._params)
-        ref = self._reference.get(key)
-        if ref is None:
-            bones = self.sketched_bones
-            if bones:
-                from .sketch import cluster_bones
-
-                ref = list(cluster_bones(self.mesh, bones, self._params))
-            else:
-                ref = []
-            if len(self._reference) > 64:
-                self._reference.clear()
-            self._reference[key] = ref
-        return ref
+        return list(self.analysis.reference_bones)
 
     def cluster_of(self) -> dict:
         """dict ``(stroke, piece) -> reference bone index`` for every merged sketched bone."""
@@ -334,6 +444,7 @@ class Session:
         return out
 
     # --------------------------------------------------------------- params
+    @_edit
     def set_params(self, params: Params) -> None:
         """Use other parameters: strokes are re-projected and the rig goes out of date."""
         if not isinstance(params, Params):
@@ -386,8 +497,22 @@ class Session:
                 f"rig.weights has {rig.weights.joints.shape[0]} rows but the mesh has "
                 f"{self.mesh.n_vertices} vertices")
 
-    def set_rig(self, result, key) -> bool:
+    @_edit
+    def set_rig(self, result, key, deformer=None, deform_params: DeformParams | None = None
+                ) -> bool:
         """Hand back a rig built for ``key`` (from :meth:`rig_key`).
+
+        Parameters
+        ----------
+        result : RigResult
+        key : tuple
+            The :meth:`rig_key` the build started from.
+        deformer : LaplacianDeformer, optional
+            The posing solver of ``result``, made along with it (the app makes
+            it in its build thread, so that the first drag does not wait).
+        deform_params : DeformParams
+            The ``params.deform`` ``deformer`` was made with (needed with it):
+            it is used only while the session's are the same.
 
         Returns
         -------
@@ -397,12 +522,17 @@ class Session:
         """
         if getattr(result, "skeleton", None) is None:
             raise ValueError("result must be a complete RigResult (run the pipeline to the end)")
+        if deformer is not None and not isinstance(deform_params, DeformParams):
+            raise TypeError("deform_params must be the DeformParams the deformer was made "
+                            f"with, got {type(deform_params).__name__}")
         self._rigs[key] = result
         self._rigs.move_to_end(key)
         while len(self._rigs) > RIG_CACHE_SIZE:
             self._rigs.popitem(last=False)
         if key == self.rig_key():
             self._sync_rig()
+            if deformer is not None and deform_params == self._params.deform:
+                self._deformer = (result, deform_params, deformer)
             return True
         return False
 
@@ -444,29 +574,95 @@ class Session:
             raise SkeletorError("there is no rig to pose yet: draw strokes and build the rig")
         return self._rig
 
+    def _shown_pose(self) -> Pose | None:
+        """The pose object shown (None: rest), compared by identity in :meth:`_tokens`."""
+        if self._rig is None:
+            return None
+        if self._drag is not None:
+            return self._drag["pose"]
+        state = self._state
+        return state.pose if state.pose is not None and state.pose_rig is self._rig else None
+
     @property
     def pose(self) -> Pose | None:
         """The pose of :attr:`rig` (identity rotations for the rest pose), or None."""
         if self._rig is None:
             return None
-        state = self._state
-        if self._drag is not None:
-            return self._drag["pose"]
-        if state.pose is not None and state.pose_rig is self._rig:
-            return state.pose
-        return Pose.identity(self._rig.skeleton.n_joints)
+        pose = self._shown_pose()
+        return pose if pose is not None else Pose.identity(self._rig.skeleton.n_joints)
 
     @property
     def is_posed(self) -> bool:
         pose = self.pose
         return pose is not None and not pose.is_identity
 
-    def posed_joints(self) -> np.ndarray:
-        """(J, 3) float64: joint positions under the current pose."""
+    @property
+    def deformation(self) -> str:
+        """How the pose moves the mesh, one of :data:`DEFORMATIONS`."""
+        return self._deformation
+
+    @_edit
+    def set_deformation(self, method: str) -> None:
+        """Pose the mesh with another deformation (a setting: no undo step)."""
+        self._deformation = _check_deformation(method)
+
+    def deformer(self):
+        """The :class:`~skeletor_core.deform.LaplacianDeformer` of :attr:`rig`.
+
+        Made on first use and kept while the rig and ``params.deform`` stay
+        the same: it holds the factorisation of the bone being dragged.
+        """
+        rig = self._require_rig()
+        cached = self._deformer
+        if cached is None or cached[0] is not rig or cached[1] != self._params.deform:
+            from .deform import LaplacianDeformer
+
+            cached = (rig, self._params.deform,
+                      LaplacianDeformer(self.mesh, rig.skeleton, rig.weights, self._params))
+            self._deformer = cached
+        return cached[2]
+
+    def posed_vertices(self) -> np.ndarray | None:
+        """(V, 3) float64, read-only: the mesh under the pose, or None in the rest pose.
+
+        Deformed with :attr:`deformation` once per pose (kept until the pose,
+        the rig, the deformation or ``params.deform`` changes).
+        """
+        rig, pose = self._rig, self._shown_pose()
+        if rig is None or pose is None or pose.is_identity:
+            return None
+        key = (rig, pose, self._deformation, self._params.deform)
+        if self._posed is not None and _same(self._posed[0], key):
+            return self._posed[1]
+        deformer = self.deformer()
+        if self._deformation == "laplacian":
+            vertices = deformer.deform(pose)
+        else:
+            # the joint transforms once, for the mesh and the joints shown
+            from .deform import joint_transforms, posed_joints
+
+            transforms = joint_transforms(rig.skeleton, pose)
+            self._joints = ((rig, pose), posed_joints(rig.skeleton, transforms=transforms))
+            vertices = deformer.lbs(transforms=transforms)
+        vertices.flags.writeable = False
+        self._posed = (key, vertices)
+        return vertices
+
+    def posed_joints(self) -> np.ndarray | None:
+        """(J, 3) float64: joint positions under the current pose, or None without a rig."""
+        rig, pose = self._rig, self._shown_pose()
+        if rig is None:
+            return None
+        if pose is None or pose.is_identity:
+            return rig.skeleton.positions
+        if self._joints is not None and _same(self._joints[0], (rig, pose)):
+            return self._joints[1]
         from .deform import posed_joints
 
-        rig = self._require_rig()
-        return posed_joints(rig.skeleton, self.pose)
+        joints = posed_joints(rig.skeleton, pose)
+        joints.flags.writeable = False
+        self._joints = ((rig, pose), joints)
+        return joints
 
     def drag_joint_of(self, joint: int) -> int:
         """The joint a drag on the bone ending at ``joint`` moves: the bone's tip.
@@ -481,6 +677,7 @@ class Session:
             joint = int(sk.children[joint][0])
         return joint
 
+    @_edit
     def begin_drag(self, joint: int) -> None:
         """Start dragging ``joint``: the bone ending at it turns about its root joint.
 
@@ -495,13 +692,18 @@ class Session:
 
         select_bone(rig.skeleton, joint)  # validates: a root has no bone to turn
         start = self.pose
-        self._drag = {"joint": joint, "start": start, "pose": start, "target": None}
+        if self._deformation == "laplacian":
+            self.deformer().select(joint, start)  # factor once, solve per frame
+        # "pose" is the pose shown, the one before the drag until the first move
+        self._drag = {"joint": joint, "start": start, "pose": self._shown_pose(),
+                      "target": None}
 
     @property
     def dragging(self) -> int | None:
         """The joint being dragged, or None."""
         return None if self._drag is None else self._drag["joint"]
 
+    @_edit
     def drag_to(self, target) -> Pose:
         """Move the dragged joint toward ``target`` (3,): the pose rotates its bone."""
         from .deform import drag
@@ -517,6 +719,7 @@ class Session:
         self._drag["target"] = target
         return pose
 
+    @_edit
     def end_drag(self) -> bool:
         """Finish the drag; records an undo step when the pose changed."""
         if self._drag is None:
@@ -528,10 +731,12 @@ class Session:
         self._push(self._state.strokes, f"Pose {name}", pose=d["pose"], pose_rig=self._rig)
         return True
 
+    @_edit
     def cancel_drag(self) -> None:
         """Abandon the drag in progress, back to the pose before it."""
         self._drag = None
 
+    @_edit
     def reset_bone(self, joint: int) -> bool:
         """Put the bone ``joint`` lies on back to its rest orientation (one undo step).
 
@@ -550,12 +755,31 @@ class Session:
                    pose_rig=self._rig)
         return True
 
+    @_edit
     def reset_pose(self) -> bool:
         """Back to the rest pose (one undo step); False when already at rest."""
         if self._rig is None or not self.is_posed:
             return False
         self._push(self._state.strokes, "Reset pose", pose=None, pose_rig=None)
         return True
+
+
+#: Values compared by equality in :func:`_same`; anything else by identity.
+_VALUES = (str, int, float, bool, type(None), Params, DeformParams)
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Whether two tuples hold the same things: the same objects, or equal plain values."""
+    return len(a) == len(b) and all(
+        x is y or (type(x) is type(y) and (isinstance(x, _VALUES) and x == y
+                                           or isinstance(x, tuple) and _same(x, y)))
+        for x, y in zip(a, b))
+
+
+def _check_deformation(method) -> str:
+    if not isinstance(method, str) or method not in DEFORMATIONS:
+        raise ValueError(f"deformation must be one of {DEFORMATIONS}, got {method!r}")
+    return method
 
 
 def _same_strokes(a: tuple, b: tuple) -> bool:

@@ -39,6 +39,26 @@ def cylinder():
     return shapes.cylinder(length=2.0, radius=0.2)
 
 
+@pytest.fixture
+def tube_rig(cylinder):
+    """A hand-made two-bone rig of the capped tube (y from -1 to 1): a true rig, known weights."""
+    from skeletor_core.pipeline import RigResult
+    from skeletor_core.types import Segmentation, Skeleton, SketchSession, SkinWeights
+
+    mesh = cylinder
+    sk = Skeleton(positions=[[0, -1, 0], [0, 0, 0], [0, 1, 0]], parents=[-1, 0, 1],
+                  kinds=("end", "boundary", "end"), parts=[0, 0, 1])
+    upper = mesh.vertices[:, 1] >= 0
+    j = np.where(upper, 2, 1)
+    weights = SkinWeights(joints=np.column_stack([j, np.zeros((len(j), 3), int)]),
+                          weights=np.column_stack([np.ones(len(j)), np.zeros((len(j), 3))]),
+                          nearest=j)
+    labels = (mesh.face_centroids[:, 1] >= 0).astype(int)
+    seg = Segmentation(labels, 2)
+    return RigResult(mesh=mesh, session=SketchSession(), segmentation=seg, skeleton=sk,
+                     weights=weights)
+
+
 @pytest.fixture(scope="session")
 def l_tube():
     """An L: a tube up -y..0 then along +x, radius 0.15, bend corner at the origin."""

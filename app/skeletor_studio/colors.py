@@ -1,24 +1,26 @@
-"""Colours of the viewport: parts and clusters, joint kinds, bones, strokes.
+"""Colours of the window: the core's part and joint-kind colours, and the window's own.
 
-Part ``i`` grew from reference bone ``i`` (thesis ch. 5), so a reference
-bone, the sketched bones merged into it and the part it grew share one colour.
-The palette's colours differ in hue, not only in lightness, so that a shaded
-rendering still tells them apart (the GUI tests count them in screenshots).
+The colours that mean something (a part, a joint kind) come from
+:mod:`skeletor_core.colors`, which the ``--preview`` picture and the glTF
+export use too, so the window, the preview and an exported file agree.
+This module adds what only the window draws: background, mesh, bones,
+hover and drag highlights, strokes.
 """
 
 from __future__ import annotations
 
-import colorsys
-
 import numpy as np
 
-#: Joint colour by kind (``skeletor-report/1`` kinds).
-JOINT_COLOURS = {
-    "junction": (0.92, 0.16, 0.16),
-    "boundary": (1.00, 0.78, 0.05),
-    "end": (0.15, 0.80, 0.30),
-    "node": (0.55, 0.72, 1.00),
-}
+from skeletor_core.colors import JOINT_COLOURS, part_palette
+
+__all__ = [
+    "BACKGROUND_BOTTOM", "BACKGROUND_TOP", "BONE_COLOUR", "BONE_DRAG_COLOUR",
+    "BONE_HOVER_COLOUR", "JOINT_COLOURS", "LIVE_STROKE_COLOUR", "MESH_COLOUR",
+    "MISSED_COLOUR", "PREVIEW_BACKGROUND", "PREVIEW_BONE_COLOUR", "PREVIEW_MESH_COLOUR",
+    "STROKE_COLOUR", "STROKE_SELECTED_COLOUR", "WIREFRAME_COLOUR", "darker", "part_palette",
+    "to_uint8",
+]
+
 MESH_COLOUR = (0.80, 0.80, 0.78)
 WIREFRAME_COLOUR = (0.25, 0.25, 0.28)
 BACKGROUND_TOP = (0.32, 0.34, 0.43)
@@ -30,29 +32,10 @@ STROKE_COLOUR = (0.05, 0.05, 0.05)
 STROKE_SELECTED_COLOUR = (1.0, 1.0, 1.0)
 LIVE_STROKE_COLOUR = (1.0, 0.95, 0.2)
 MISSED_COLOUR = (0.45, 0.45, 0.45)
-
-
-def palette(n: int) -> np.ndarray:
-    """``n`` colours of distinct hues.
-
-    Hues step by the golden angle so neighbours in index differ strongly;
-    saturation and value alternate a little to separate colours of close
-    hue when there are many.
-
-    Returns
-    -------
-    (n, 3) float64 in [0, 1]
-    """
-    if n < 0:
-        raise ValueError(f"n must be >= 0, got {n}")
-    golden = 0.618033988749895
-    out = np.empty((n, 3))
-    for i in range(n):
-        h = (0.02 + i * golden) % 1.0
-        s = 0.85 if i % 2 == 0 else 0.65
-        v = 0.95 if (i // 2) % 2 == 0 else 0.80
-        out[i] = colorsys.hsv_to_rgb(h, s, v)
-    return out
+#: The ``--preview`` picture: a light background, so dark bones and a light mesh.
+PREVIEW_BACKGROUND = (1.0, 1.0, 1.0)
+PREVIEW_BONE_COLOUR = (0.1, 0.1, 0.1)
+PREVIEW_MESH_COLOUR = (0.85, 0.85, 0.85)
 
 
 def to_uint8(rgb) -> np.ndarray:
@@ -61,4 +44,5 @@ def to_uint8(rgb) -> np.ndarray:
 
 
 def darker(rgb, factor: float = 0.6) -> np.ndarray:
+    """The colours ``rgb`` scaled toward black by ``factor``."""
     return np.asarray(rgb, dtype=np.float64) * factor

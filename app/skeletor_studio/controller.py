@@ -1,11 +1,16 @@
 """The Qt controller: the one place that owns the signals and the rig worker thread.
 
 The window and the viewport never touch the core directly: they call the
-controller, which calls the headless :class:`skeletor_core.session.Session`
-and tells the views what changed through Qt signals.  Building the rig
-(:func:`skeletor_core.pipeline.rig`: sketch analysis, segmentation, skeleton,
-skinning) runs in a :class:`RigWorker` thread with progress, so the window
-keeps responding; a build asked for while one runs is queued and merged.
+controller, which calls the headless :class:`skeletor_core.session.Session`,
+and read the model through the controller's read-only properties
+(:attr:`Controller.mesh`, :attr:`~Controller.analysis`, :attr:`~Controller.rig`,
+:meth:`~Controller.posed_vertices`...).  The session announces its own
+changes (:data:`skeletor_core.session.EVENTS`); the controller turns each into
+the Qt signal of the same name, on the GUI thread, and adds the app's own
+(files, builds, messages).  Building the rig (:func:`skeletor_core.pipeline.rig`
+on the session's sketch analysis: segmentation, skeleton, skinning) runs in a
+:class:`RigWorker` thread with progress, so the window keeps responding; a
+build asked for while one runs is queued and merged.
 
 Errors the user can act on (a file that does not load, a stroke that misses,
 a build that fails) come out as :attr:`Controller.message` (status bar) or
@@ -32,6 +37,12 @@ from skeletor_core.types import SketchSession, Stroke
 #: A build that takes longer than this (seconds) turns "update after each stroke" off.
 AUTO_UPDATE_LIMIT_S = 1.0
 
+#: The Qt signal of :class:`Controller` each session event
+#: (:data:`skeletor_core.session.EVENTS`) becomes.
+QT_SIGNAL_OF = {"params_changed": "params_changed", "strokes_changed": "strokes_changed",
+                "history_changed": "state_changed", "rig_changed": "rig_changed",
+                "deformation_changed": "deformation_changed", "pose_changed": "pose_changed"}
+
 #: Extensions of sketch-session files.
 SKETCH_SUFFIXES = (".json",)
 GLTF_SUFFIXES = (".glb", ".gltf")
@@ -56,19 +67,21 @@ class RigWorker(QtCore.QThread):
     succeeded = QtCore.Signal(object, object, float, object)  # result, key, seconds, deformer
     failed = QtCore.Signal(str, object)                # message, key
 
-    def __init__(self, mesh, sketch: SketchSession, params: Params, key, parent=None):
+    def __init__(self, mesh, sketch: SketchSession, params: Params, key, analysis=None,
+                 parent=None):
         super().__init__(parent)
         self.mesh = mesh
         self.sketch = sketch
         self.params = params
         self.key = key
+        self.analysis = analysis
 
     def run(self):
         from skeletor_core.pipeline import rig
 
         t0 = time.perf_counter()
         try:
-            result = rig(self.mesh, self.sketch, self.params,
+            result = rig(self.mesh, self.sketch, self.params, analysis=self.analysis,
                          progress=lambda stage, frac: self.progressed.emit(stage, float(frac)))
         except SkeletorError as exc:
             self.failed.emit(str(exc), self.key)
@@ -81,7 +94,8 @@ class RigWorker(QtCore.QThread):
             self.succeeded.emit(result, self.key, seconds, self._deformer(result))
 
     def _deformer(self, result):
-        """The posing solver of the new rig, made here so the first drag does not wait."""
+        """The posing solver of the new rig, made here so the first drag does not wait
+        (the session keeps it: :meth:`Session.set_rig`)."""
         try:
             from skeletor_core.deform import LaplacianDeformer
 
@@ -120,13 +134,16 @@ class Controller(QtCore.QObject):
 
     #: A new mesh or session replaced the old one: redraw everything.
     session_replaced = QtCore.Signal()
-    #: Strokes, sketched bones or reference bones changed.
+    #: Strokes, sketched bones or reference bones changed (the session's event).
     strokes_changed = QtCore.Signal()
-    #: The rig (parts, skeleton) changed or went in or out of date.
+    #: The rig (parts, skeleton) changed or went in or out of date (the session's event).
     rig_changed = QtCore.Signal()
-    #: The pose changed: ``(vertices or None)`` the deformed mesh (None: rest).
+    #: The pose or the posed mesh changed (the session's event).
     pose_changed = QtCore.Signal()
-    #: Undo/redo availability, modified flag or file name changed.
+    #: How the pose deforms the mesh changed (the session's event).
+    deformation_changed = QtCore.Signal()
+    #: Undo/redo availability, modified flag (the session's history_changed), file
+    #: name or the auto-update setting changed.
     state_changed = QtCore.Signal()
     #: A build started (True) or ended (False).
     building = QtCore.Signal(bool)
@@ -136,10 +153,12 @@ class Controller(QtCore.QObject):
     message = QtCore.Signal(str, str)
     #: Something the user asked for failed: summary, plain-words reason (for a dialog).
     failed = QtCore.Signal(str, str)
-    #: The parameters changed.
+    #: The parameters changed (the session's event).
     params_changed = QtCore.Signal()
     #: A file was opened or saved (its path), for the recent-files list.
     file_used = QtCore.Signal(str)
+    #: A session event (session, event type), from any thread; handled on the GUI thread.
+    _session_event = QtCore.Signal(object, str)
 
     def __init__(self, autosave_dir: str | None = None, parent=None):
         super().__init__(parent)
@@ -151,14 +170,12 @@ class Controller(QtCore.QObject):
         self.auto_update_chosen = False
         self.last_build_s: float | None = None
         self.last_stroke_s: float | None = None
-        self.laplacian = True
         self._worker: RigWorker | None = None
         self._pending = False
-        self._vertices = None           # deformed vertices, None = rest
-        self._deformer = None
-        self._deformer_rig = None
         self._warmups = []
-        self._joints_cache = None
+        self._strokes_announced = None  # perf_counter() of the last strokes_changed
+        # a session event emitted in another thread is queued to this object's (the GUI's)
+        self._session_event.connect(self._relay)
 
     # ------------------------------------------------------------------ helpers
     def _guard(self, what: str, fn, *args, dialog: bool = True, **kwargs):
@@ -192,6 +209,72 @@ class Controller(QtCore.QObject):
     def is_building(self) -> bool:
         return self._worker is not None
 
+    # ------------------------------------------------------------------ the model, read-only
+    @property
+    def mesh(self):
+        """The open Mesh, or None."""
+        return self.session.mesh if self.session is not None else None
+
+    @property
+    def strokes(self) -> tuple:
+        """The strokes in drawing order."""
+        return self.session.strokes if self.session is not None else ()
+
+    @property
+    def analysis(self):
+        """The strokes' SketchAnalysis (sketched and reference bones, hits), or None."""
+        return self.session.analysis if self.session is not None else None
+
+    def cluster_of(self) -> dict:
+        """``(stroke, piece) -> reference bone index`` of every merged sketched bone."""
+        return self.session.cluster_of() if self.session is not None else {}
+
+    @property
+    def rig(self):
+        """The rig shown and posed (RigResult or ImportedRig), or None."""
+        return self.session.rig if self.session is not None else None
+
+    @property
+    def undo_label(self) -> str | None:
+        return self.session.undo_label if self.session is not None else None
+
+    @property
+    def redo_label(self) -> str | None:
+        return self.session.redo_label if self.session is not None else None
+
+    @property
+    def deformation(self) -> str:
+        """How the pose deforms the mesh (:data:`skeletor_core.session.DEFORMATIONS`)."""
+        return self.session.deformation if self.session is not None else "laplacian"
+
+    def posed_vertices(self):
+        """(V, 3) of the mesh as posed, or None in the rest pose (or when posing fails)."""
+        if self.session is None:
+            return None
+        return self._guard("pose the mesh", self.session.posed_vertices, dialog=False)
+
+    def posed_joints(self):
+        """(J, 3) joint positions under the current pose, or None without a rig."""
+        return self.session.posed_joints() if self.session is not None else None
+
+    def drag_joint_of(self, joint: int) -> int:
+        """The joint a drag on the bone ending at ``joint`` moves (its tip)."""
+        return self._require_session().drag_joint_of(joint)
+
+    # ------------------------------------------------------------------ session events
+    def _on_session_event(self, event) -> None:
+        """A callback of the session: hand the event to the GUI thread (now, if on it)."""
+        self._session_event.emit(event.source, event.type)
+
+    def _relay(self, session, kind: str) -> None:
+        """A session event, on the GUI thread: the app's part, then the Qt signal."""
+        if session is not self.session:
+            return                      # queued from a session that has been replaced
+        if kind == "strokes_changed":
+            self._strokes_announced = time.perf_counter()
+            self._autosave()
+        getattr(self, QT_SIGNAL_OF[kind]).emit()
+
     # ------------------------------------------------------------------ files
     def open_mesh(self, path: str) -> bool:
         """Open a mesh file (no strokes). False, with a message, when it fails."""
@@ -207,22 +290,23 @@ class Controller(QtCore.QObject):
               f"{loaded.mesh.n_faces} faces"
         self.message.emit(msg + (f" ({notes})" if notes else ""), "info")
         self.file_used.emit(os.path.abspath(session_path or path))
-        if strokes:
-            # a crash autosave of this mesh stays until it has been offered back
-            self._after_strokes(build=True, autosave=False)
+        # a crash autosave of this mesh stays until it has been offered back: opening
+        # makes a new session, so no strokes_changed autosaves over it
+        self._auto_build()
         return True
 
     def _replace(self, session: Session, mesh_path, session_path):
-        params = self.session.params if self.session is not None else None
-        if params is not None:
-            session.set_params(params)
+        old = self.session
+        if old is not None:
+            # the settings carry over to the next model (before listening: no events)
+            session.set_params(old.params)
+            session.set_deformation(old.deformation)
+            old.events.disconnect(self._on_session_event)
+        session.events.connect(self._on_session_event)
         self.session = session
         self.mesh_path = os.path.abspath(mesh_path) if mesh_path else None
         self.session_path = os.path.abspath(session_path) if session_path else None
         self._pending = False
-        self._vertices = None
-        self._deformer = None
-        self._deformer_rig = None
         warm = WarmUp(session.mesh, self)
         warm.finished.connect(lambda w=warm: self._warmups.remove(w) if w in self._warmups
                               else None)
@@ -262,7 +346,7 @@ class Controller(QtCore.QObject):
         self.message.emit(f"Opened {os.path.basename(path)}: {len(sketch.strokes)} strokes"
                           + (f" ({warn})" if warn else ""), "warning" if warn else "info")
         self.file_used.emit(os.path.abspath(path))
-        self._after_strokes(build=True, autosave=False)
+        self._auto_build()
         return True
 
     def save_sketch(self, path: str | None = None) -> bool:
@@ -299,12 +383,10 @@ class Controller(QtCore.QObject):
                           segmentation=rigged.segmentation)
         # a file with an animation opens in the pose it ends in
         self._replace(Session(mesh, rig=rig, pose=getattr(rigged, "pose", None)), path, None)
-        self._update_pose_vertices()
         self.message.emit(f"Opened the rig in {os.path.basename(path)}: "
                           f"{rigged.skeleton.n_joints} joints; switch to Pose mode (P) to "
                           "pose it", "info")
         self.file_used.emit(os.path.abspath(path))
-        self.rig_changed.emit()
         return True
 
     def open_any(self, path: str) -> bool:
@@ -340,7 +422,7 @@ class Controller(QtCore.QObject):
                                 "export an animation")
         # without the animation, a pose is baked in as shown (with the Laplacian
         # correction when it is on); with it, the rest pose and a clip to the pose
-        baked = None if (animate or pose is None) else self._deform(pose)
+        baked = None if (animate or pose is None) else self.session.posed_vertices()
         export_glb(path, self.session.mesh, rig.skeleton, rig.weights,
                    segmentation=rig.segmentation, pose=pose, animate=animate,
                    posed_vertices=baked)
@@ -413,7 +495,7 @@ class Controller(QtCore.QObject):
         """Bring back autosaved strokes (one undo step)."""
         self.session.replace_strokes(sketch.strokes, "Recover autosaved strokes")
         self.message.emit(f"Recovered {len(sketch.strokes)} unsaved strokes", "info")
-        self._after_strokes(build=True)
+        self._auto_build()
 
     def discard_recovery(self) -> None:
         self._remove_autosave()
@@ -448,9 +530,11 @@ class Controller(QtCore.QObject):
         session = self._require_session()
         t0 = time.perf_counter()
         stroke = Stroke(camera=camera, points=np.asarray(points, dtype=np.float64))
+        self._strokes_announced = None
         bones = session.add_stroke(stroke)
-        session.reference_bones  # noqa: B018 (cluster now, inside the timing)
-        self.last_stroke_s = time.perf_counter() - t0
+        # projection and clustering: until the session announced the new analysis
+        # (the views redraw after that)
+        self.last_stroke_s = (self._strokes_announced or time.perf_counter()) - t0
         if not bones:
             self.message.emit(
                 f"Stroke {session.n_strokes} missed the model: draw along a limb, over the "
@@ -461,14 +545,14 @@ class Controller(QtCore.QObject):
                 f"Stroke {session.n_strokes}: {len(bones)} sketched bone"
                 f"{'s' if len(bones) != 1 else ''}, {n_ref} reference bone"
                 f"{'s' if n_ref != 1 else ''}", "info")
-        self._after_strokes(build=bool(bones))
+            self._auto_build()         # a missed stroke changes no bone: no rebuild
         return bones
 
     def delete_stroke(self, index: int) -> None:
         def delete():
             self._require_session().delete_stroke(index)
             self.message.emit(f"Deleted stroke {index + 1} (Ctrl+Z brings it back)", "info")
-            self._after_strokes(build=True)
+            self._auto_build()
             return True
 
         self._guard("delete the stroke", delete, dialog=False)
@@ -478,7 +562,6 @@ class Controller(QtCore.QObject):
         if session.n_strokes:
             session.clear_strokes()
             self.message.emit("Cleared all strokes (Ctrl+Z brings them back)", "info")
-            self._after_strokes(build=False)
 
     def undo(self) -> bool:
         session = self.session
@@ -487,7 +570,7 @@ class Controller(QtCore.QObject):
         label = session.undo_label
         session.undo()
         self.message.emit(f"Undid: {label}", "info")
-        self._after_history()
+        self._auto_build()
         return True
 
     def redo(self) -> bool:
@@ -497,28 +580,13 @@ class Controller(QtCore.QObject):
         label = session.redo_label
         session.redo()
         self.message.emit(f"Redid: {label}", "info")
-        self._after_history()
+        self._auto_build()
         return True
 
-    def _after_history(self):
-        self._update_pose_vertices()
-        self.strokes_changed.emit()
-        self._autosave()
-        self.state_changed.emit()
-        self.rig_changed.emit()
-        self.pose_changed.emit()
-        if self.auto_update and not self.session.rig_is_current and self.session.n_strokes:
-            self._request_build(auto=True)
-
-    def _after_strokes(self, build: bool, autosave: bool = True):
-        self.strokes_changed.emit()
-        if autosave:
-            self._autosave()
-        self.state_changed.emit()
-        self.rig_changed.emit()
-        if self.session.n_strokes == 0 or not any(self.session.hit):
-            return
-        if build and self.auto_update:
+    def _auto_build(self):
+        """After an edit: rebuild the rig when it is out of date and updates are automatic."""
+        session = self.session
+        if self.auto_update and session.n_strokes and any(session.hit):
             self._request_build(auto=True)
 
     # ------------------------------------------------------------------ params
@@ -544,9 +612,7 @@ class Controller(QtCore.QObject):
         if params == session.params:
             return
         session.set_params(params)
-        self._deformer = None
-        self.params_changed.emit()
-        self._after_strokes(build=True)
+        self._auto_build()
 
     # ------------------------------------------------------------------ build
     def build(self) -> None:
@@ -583,8 +649,9 @@ class Controller(QtCore.QObject):
 
     def _start_worker(self):
         session = self.session
+        # the sketch stage ran stroke by stroke in the session: the build goes on from it
         worker = RigWorker(session.mesh, session.sketch_session(None, self.mesh_path),
-                           session.params, session.rig_key(), self)
+                           session.params, session.rig_key(), session.analysis, self)
         worker.session = session
         worker.progressed.connect(self.progress)
         worker.succeeded.connect(self._built)
@@ -599,12 +666,10 @@ class Controller(QtCore.QObject):
         worker = self.sender()
         if worker is None or getattr(worker, "session", None) is not self.session:
             return
-        current = self.session.set_rig(result, key)
+        current = self.session.set_rig(result, key, deformer=deformer,
+                                       deform_params=worker.params.deform)
         self.last_build_s = seconds
         if current:
-            self._vertices = None
-            self._deformer = deformer
-            self._deformer_rig = result if deformer is not None else None
             seg = result.segmentation
             self.message.emit(
                 f"Rig built in {seconds:.2f} s: {seg.count} parts, "
@@ -615,8 +680,6 @@ class Controller(QtCore.QObject):
                     f"Rig built in {seconds:.1f} s; it is slow on this model, so it now "
                     "updates only when you press Build (Rig menu to change)", "info")
                 self.state_changed.emit()
-            self.rig_changed.emit()
-            self.pose_changed.emit()
 
     def _build_failed(self, text, key):
         worker = self.sender()
@@ -659,104 +722,32 @@ class Controller(QtCore.QObject):
             warm.wait(30000)
 
     # ------------------------------------------------------------------ pose
-    def set_laplacian(self, on: bool) -> None:
-        """LBS with the Laplacian correction (on) or plain LBS (off)."""
-        self.laplacian = bool(on)
-        self._vertices = None
-        self._update_pose_vertices()
-        self.pose_changed.emit()
-
-    def deformer(self):
-        """The LaplacianDeformer of the current rig (made on first use)."""
-        rig = self._require_rig()
-        if self._deformer is None or self._deformer_rig is not rig:
-            from skeletor_core.deform import LaplacianDeformer
-
-            self._deformer = LaplacianDeformer(self.session.mesh, rig.skeleton, rig.weights,
-                                               self.session.params)
-            self._deformer_rig = rig
-        return self._deformer
-
-    def posed_vertices(self):
-        """(V, 3) of the mesh as posed, or None in the rest pose."""
-        return self._vertices
-
-    def posed_joints(self):
-        """(J, 3) joint positions under the current pose (cached per pose), or None."""
-        session = self.session
-        if session is None or session.rig is None:
-            return None
-        pose = session.pose
-        if pose is None or pose.is_identity:
-            return session.rig.skeleton.positions
-        cached = self._joints_cache
-        if cached is not None and cached[0] is pose and cached[1] is session.rig:
-            return cached[2]
-        from skeletor_core.deform import posed_joints
-
-        joints = posed_joints(session.rig.skeleton, pose)
-        self._joints_cache = (pose, session.rig, joints)
-        return joints
-
-    def _deform(self, pose):
-        if pose is None or pose.is_identity:
-            return None
-        d = self.deformer()
-        if self.laplacian:
-            return d.deform(pose)
-        # plain LBS: the joint transforms once, for the mesh and the joints shown
-        from skeletor_core.deform import joint_transforms, posed_joints
-
-        rig = self.session.rig
-        transforms = joint_transforms(rig.skeleton, pose)
-        self._joints_cache = (pose, rig, posed_joints(rig.skeleton, transforms=transforms))
-        return d.lbs(transforms=transforms)
-
-    def _update_pose_vertices(self):
-        session = self.session
-        if session is None or session.rig is None:
-            self._vertices = None
-            return
-        self._vertices = self._guard("pose the mesh", self._deform, session.pose, dialog=False)
+    def set_deformation(self, method: str) -> None:
+        """Pose with ``method`` (:data:`skeletor_core.session.DEFORMATIONS`)."""
+        self._guard("change the deformation", lambda: self._require_session().set_deformation(
+            method), dialog=False)
 
     def begin_drag(self, joint: int) -> bool:
         def start():
-            session = self._require_session()
-            session.begin_drag(joint)
-            if self.laplacian:
-                self.deformer().select(session.dragging, session.pose)
+            self._require_session().begin_drag(joint)
             return True
 
         return bool(self._guard("drag the bone", start, dialog=False))
 
     def drag_to(self, target) -> None:
-        def move():
-            pose = self.session.drag_to(target)
-            self._vertices = self._deform(pose)
-            self.pose_changed.emit()
-            return True
-
-        self._guard("drag the bone", move, dialog=False)
+        self._guard("drag the bone", lambda: self._require_session().drag_to(target),
+                    dialog=False)
 
     def end_drag(self) -> None:
-        if self.session is not None and self.session.end_drag():
-            self.state_changed.emit()
+        if self.session is not None:
+            self.session.end_drag()
 
     def reset_bone(self, joint: int) -> None:
-        def reset():
-            if self.session.reset_bone(joint):
-                self._update_pose_vertices()
-                self.pose_changed.emit()
-                self.state_changed.emit()
-            return True
-
-        self._guard("reset the bone", reset, dialog=False)
+        self._guard("reset the bone", lambda: self._require_session().reset_bone(joint),
+                    dialog=False)
 
     def reset_pose(self) -> None:
         if self.session is not None and self.session.reset_pose():
-            self._vertices = None
-            self.pose_changed.emit()
-            self.state_changed.emit()
             self.message.emit("Back to the rest pose", "info")
 
 

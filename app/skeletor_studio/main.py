@@ -69,8 +69,8 @@ def make_window(mesh: str | None = None, sketch: str | None = None, settings=Non
         c.open_any(mesh)
     if sketch:
         # with MESH given the strokes go on it; alone, the session opens the mesh it names
-        c.open_sketch(sketch, on_current_mesh=c.session is not None)
-    if c.session is None:
+        c.open_sketch(sketch, on_current_mesh=c.mesh is not None)
+    if c.mesh is None:
         c.open_mesh(DEFAULT_MESH)
     return window
 
@@ -99,8 +99,8 @@ def _check(app, window) -> int:
     while time.monotonic() < end:
         app.processEvents()
     c = window.controller
-    ok = c.session is not None
-    mesh = c.session.mesh if ok else None
+    mesh = c.mesh
+    ok = mesh is not None
     print(f"{window.windowTitle()}: " + (f"{mesh.n_vertices} vertices, {mesh.n_faces} faces"
                                          if ok else "no mesh open"))
     window.close()

@@ -1,30 +1,17 @@
 """``skeletor-rig --preview R.png``: a picture of the rig, rendered off-screen with pyvista.
 
 The mesh is coloured by part, bones are drawn as lines and joints as spheres
-coloured by kind, seen from the camera of the session's first stroke (the
-view the user drew in).  Rendering lives in the app package: the core stays
-headless and imports this only when the option is given.
+coloured by kind, in the window's colours (:mod:`skeletor_core.colors`), seen
+from the camera of the session's first stroke (the view the user drew in).
+Rendering lives in the app package: the core stays headless and imports this
+only when the option is given.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: Joint colours by kind (RGB 0..1).
-KIND_COLOURS = {
-    "junction": (0.85, 0.1, 0.1),
-    "boundary": (1.0, 0.75, 0.0),
-    "end": (0.1, 0.6, 1.0),
-    "node": (0.25, 0.25, 0.25),
-}
-
-
-def part_colours(n: int) -> np.ndarray:
-    """(n, 3) distinct, light colours (golden-ratio hues)."""
-    import colorsys
-
-    return np.array([colorsys.hsv_to_rgb((0.12 + 0.618034 * i) % 1.0, 0.45, 0.95)
-                     for i in range(max(n, 1))])
+from . import colors
 
 
 def render_preview(path, result, window_size=None) -> None:
@@ -47,14 +34,15 @@ def render_preview(path, result, window_size=None) -> None:
     cam = strokes[0].camera if strokes else None
     size = window_size or (cam.window_size if cam is not None else (800, 600))
     plotter = pv.Plotter(off_screen=True, window_size=list(size))
-    plotter.set_background("white")
+    plotter.set_background(colors.PREVIEW_BACKGROUND)
     seg = result.segmentation
     if seg is not None:
-        colours = (part_colours(seg.count)[seg.face_labels] * 255).astype(np.uint8)
+        colours = colors.to_uint8(colors.part_palette(max(seg.count, 1)))[seg.face_labels]
         surf.cell_data["part"] = colours
         plotter.add_mesh(surf, scalars="part", rgb=True, opacity=0.45, smooth_shading=True)
     else:
-        plotter.add_mesh(surf, color=(0.85, 0.85, 0.85), opacity=0.45, smooth_shading=True)
+        plotter.add_mesh(surf, color=colors.PREVIEW_MESH_COLOUR, opacity=0.45,
+                         smooth_shading=True)
     sk = result.skeleton
     if sk is not None and sk.n_joints:
         child = np.flatnonzero(sk.parents >= 0)
@@ -62,10 +50,10 @@ def render_preview(path, result, window_size=None) -> None:
             pts = np.asarray(sk.positions)
             lines = np.hstack([np.full((len(child), 1), 2), sk.parents[child, None],
                                child[:, None]]).ravel()
-            plotter.add_mesh(pv.PolyData(pts, lines=lines), color=(0.1, 0.1, 0.1),
+            plotter.add_mesh(pv.PolyData(pts, lines=lines), color=colors.PREVIEW_BONE_COLOUR,
                              line_width=3)
         radius = 0.01 * mesh.scale
-        for kind, colour in KIND_COLOURS.items():
+        for kind, colour in colors.JOINT_COLOURS.items():
             sel = [j for j in range(sk.n_joints) if sk.kinds[j] == kind]
             if not sel:
                 continue

@@ -66,7 +66,7 @@ def painted_stroke(mesh: Mesh, stroke: Stroke, lift: float | None = None) -> lis
 
 def cluster_colours(n_reference: int) -> np.ndarray:
     """(R, 3): the colour of each reference bone, the same as its part's."""
-    return colors.palette(n_reference)
+    return colors.part_palette(n_reference)
 
 
 def sketched_bone_colours(sketched, cluster_of: dict, n_reference: int) -> np.ndarray:
@@ -78,7 +78,7 @@ def sketched_bone_colours(sketched, cluster_of: dict, n_reference: int) -> np.nd
     cluster_of : dict ``(stroke, piece) -> reference index``
     n_reference : int
     """
-    pal = colors.palette(n_reference)
+    pal = colors.part_palette(n_reference)
     out = np.empty((len(sketched), 3))
     for k, b in enumerate(sketched):
         r = cluster_of.get((b.stroke, b.piece))

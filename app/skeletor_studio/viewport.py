@@ -470,7 +470,7 @@ class Viewport(QtCore.QObject):
             keys, inverse = np.unique(corner_keys.ravel(), return_inverse=True)
             index = keys // count
             faces = inverse.reshape(-1, 3)
-            rgb = colors.to_uint8(colors.palette(max(count, 1)))[keys % count]
+            rgb = colors.to_uint8(colors.part_palette(max(count, 1)))[keys % count]
         self._index = index
         self._identity_index = face_labels is None
         # float32 as drawn: the points go to the GPU without a conversion pass

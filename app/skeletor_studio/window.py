@@ -1,8 +1,9 @@
 """The main window of Skeletor Studio: menus, toolbar, panels, status bar.
 
 The window wires the views (viewport, panels) to the :class:`Controller` and
-redraws the viewport from the session when the controller says something
-changed.  It holds no state of its own beyond what is on screen.
+redraws the viewport when the controller's signals say what changed, reading
+the model through the controller's read-only properties (never the session
+itself).  It holds no state of its own beyond what is on screen.
 """
 
 from __future__ import annotations
@@ -70,19 +71,15 @@ class PoseTool:
         self.hover_tip: int | None = None
         self.active: dict | None = None
 
-    @property
-    def _session(self):
-        return self.window.controller.session
-
     def _pick(self, px) -> int | None:
-        session = self._session
-        if session is None or session.rig is None:
+        c = self.window.controller
+        rig = c.rig
+        if rig is None:
             return None
-        joints = self.window.controller.posed_joints()
         vp = self.window.viewport
-        j = pick_segment(vp.camera(), session.rig.skeleton, joints, px,
+        j = pick_segment(vp.camera(), rig.skeleton, c.posed_joints(), px,
                          self.TOLERANCE_PX * vp.device_pixel_ratio)
-        return None if j is None else session.drag_joint_of(j)
+        return None if j is None else c.drag_joint_of(j)
 
     def hover(self, px) -> bool:
         tip = self._pick(px)
@@ -245,9 +242,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_auto = a("&Update the rig after each stroke", self.controller.set_auto_update,
                           None, "Rebuild the rig after every stroke", checkable=True,
                           checked=True)
-        self.act_laplacian = a("&Laplacian correction", self.controller.set_laplacian, "L",
+        self.act_laplacian = a("&Laplacian correction", self._set_laplacian, "L",
                                "Pose with LBS plus the Laplacian correction (off: plain LBS)",
-                               checkable=True, checked=True)
+                               checkable=True,
+                               checked=self.controller.deformation == "laplacian")
         self.act_reset_bone = a("Reset &bone", self.reset_bone, "Ctrl+R",
                                 "Put the highlighted bone back in its rest orientation")
         self.act_reset_pose = a("Reset &pose", self.controller.reset_pose, "Ctrl+Shift+R",
@@ -362,6 +360,7 @@ class MainWindow(QtWidgets.QMainWindow):
         c.strokes_changed.connect(self._on_strokes_changed)
         c.rig_changed.connect(self._on_rig_changed)
         c.pose_changed.connect(self._on_pose_changed)
+        c.deformation_changed.connect(self._on_deformation_changed)
         c.state_changed.connect(self._on_state_changed)
         c.building.connect(self._on_building)
         c.progress.connect(self._on_progress)
@@ -391,8 +390,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.mode_label.setText(f"  {mode.value.capitalize()} mode  ")
         self.viewport.set_sketch_layers_shown(mode != Mode.POSE)
         if mode == Mode.POSE:
-            session = self.controller.session
-            if session is None or session.rig is None:
+            if self.controller.rig is None:
                 self.show_message("There is no rig to pose yet: draw strokes in Sketch mode "
                                   "(S), then Build (Ctrl+B)", "warning")
             else:
@@ -456,7 +454,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._discarded_autosave = None
         if not self.controller.modified:
             return True
-        n = self.controller.session.n_strokes
+        n = len(self.controller.strokes)
         B = QtWidgets.QMessageBox.StandardButton
         answer = self.ask("Unsaved strokes",
                           f"The {n} strokes on {self.controller.display_name} are not saved.\n"
@@ -512,7 +510,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def save_sketch(self, path: str | None = None, ask: bool = False) -> bool:
         c = self.controller
-        if c.session is None:
+        if c.mesh is None:
             return False
         if path is None and (ask or not c.session_path):
             stem = os.path.splitext(os.path.basename(c.mesh_path or "untitled"))[0]
@@ -524,7 +522,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def export_glb(self, path: str | None = None, animate: bool = False) -> bool:
         c = self.controller
-        if c.session is None or c.session.rig is None:
+        if c.rig is None:
             self.show_message("There is no rig to export yet: draw strokes and Build first",
                               "warning")
             return False
@@ -624,21 +622,20 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # ================================================================== redraw
     def _on_session_replaced(self):
-        session = self.controller.session
+        c = self.controller
         self._painted.clear()
         self._shown_rig = None
-        self.viewport.set_mesh(session.mesh)
-        self.params_panel.set_params(session.params)
+        self.viewport.set_mesh(c.mesh)
+        self.params_panel.set_params(c.params)
+        self._on_deformation_changed()
         self._on_strokes_changed()
         self._on_rig_changed()
 
     def _on_state_changed(self):
         c = self.controller
-        session = c.session
         self.setWindowTitle(f"{c.display_name}[*] — {APP_NAME}")
         self.setWindowModified(c.modified)
-        undo = session.undo_label if session else None
-        redo = session.redo_label if session else None
+        undo, redo = c.undo_label, c.redo_label
         self.act_undo.setEnabled(undo is not None)
         self.act_redo.setEnabled(redo is not None)
         self.act_undo.setText(f"&Undo {undo}" if undo else "&Undo")
@@ -651,7 +648,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.auto_box.blockSignals(True)
         self.auto_box.setChecked(c.auto_update)
         self.auto_box.blockSignals(False)
-        has_rig = session is not None and session.rig is not None
+        has_rig = c.rig is not None
         for act in (self.act_export, self.act_export_anim, self.act_reset_pose,
                     self.act_reset_bone):
             act.setEnabled(has_rig)
@@ -659,22 +656,22 @@ class MainWindow(QtWidgets.QMainWindow):
     def _painted_stroke(self, stroke):
         entry = self._painted.get(id(stroke))
         if entry is None or entry[0] is not stroke:
-            entry = (stroke, scene.painted_stroke(self.controller.session.mesh, stroke))
+            entry = (stroke, scene.painted_stroke(self.controller.mesh, stroke))
             self._painted[id(stroke)] = entry
         return entry[1]
 
     def _on_strokes_changed(self):
-        session = self.controller.session
-        if session is None:
+        c = self.controller
+        if c.mesh is None:
             return
-        strokes = session.strokes
+        strokes = c.strokes
         live = {id(s) for s in strokes}
         for k in [k for k in self._painted if k not in live]:
             del self._painted[k]
         selected = {i for i in self._selected_strokes if i < len(strokes)}
-        sketched = session.sketched_bones
-        reference = session.reference_bones
-        cluster = session.cluster_of()
+        analysis = c.analysis
+        sketched, reference = analysis.sketched_bones, analysis.reference_bones
+        cluster = c.cluster_of()
         s_rgb = scene.sketched_bone_colours(sketched, cluster, len(reference))
         for k, b in enumerate(sketched):
             if b.stroke in selected:
@@ -690,9 +687,11 @@ class MainWindow(QtWidgets.QMainWindow):
         sel_runs = {k for k, i in enumerate(owner) if i in selected}
         self.viewport.set_strokes(polylines, selected=sel_runs)
         rows = []
-        pal = colors.palette(len(reference))
-        for i in range(len(strokes)):
-            bones = session.stroke_bones(i)
+        pal = colors.part_palette(len(reference))
+        per_stroke = [[] for _ in strokes]
+        for b in sketched:
+            per_stroke[b.stroke].append(b)
+        for bones in per_stroke:
             if not bones:
                 rows.append(("missed the model", None, False))
                 continue
@@ -708,10 +707,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self._on_strokes_changed()
 
     def _on_rig_changed(self):
-        session = self.controller.session
-        if session is None:
+        c = self.controller
+        if c.mesh is None:
             return
-        rig = session.rig
+        rig = c.rig
         if rig is not self._shown_rig:
             self._shown_rig = rig
             seg = getattr(rig, "segmentation", None) if rig is not None else None
@@ -734,27 +733,35 @@ class MainWindow(QtWidgets.QMainWindow):
     def _show_pose(self):
         """Show the posed mesh and skeleton (rest in Sketch mode, where strokes are drawn)."""
         c = self.controller
-        session = c.session
-        if session is None:
+        if c.mesh is None:
             return
-        rest = self.viewport.mode == Mode.SKETCH or session.rig is None
+        rig = c.rig
+        rest = self.viewport.mode == Mode.SKETCH or rig is None
         vertices = None if rest else c.posed_vertices()
-        self.viewport.set_vertices(session.mesh.vertices if vertices is None else vertices,
+        self.viewport.set_vertices(c.mesh.vertices if vertices is None else vertices,
                                    render=False)
-        if session.rig is not None:
-            joints = session.rig.skeleton.positions if rest else c.posed_joints()
+        if rig is not None:
+            joints = rig.skeleton.positions if rest else c.posed_joints()
             self.viewport.move_skeleton(joints)
         self.viewport.render()
 
     def _on_pose_changed(self):
         self._show_pose()
 
+    def _on_deformation_changed(self):
+        self.act_laplacian.blockSignals(True)
+        self.act_laplacian.setChecked(self.controller.deformation == "laplacian")
+        self.act_laplacian.blockSignals(False)
+
+    def _set_laplacian(self, on: bool):
+        self.controller.set_deformation("laplacian" if on else "lbs")
+
     def colour_bones(self):
-        session = self.controller.session
-        if session is None or session.rig is None:
+        rig = self.controller.rig
+        if rig is None:
             return
         tip, dragging = self.viewport.pose_handler.highlighted()
-        sk = session.rig.skeleton
+        sk = rig.skeleton
         chain = bone_chain(sk, tip) if (tip is not None and self.mode == Mode.POSE) else ()
         rgb = scene.bone_colours(sk, chain, colors.BONE_DRAG_COLOUR if dragging
                                  else colors.BONE_HOVER_COLOUR)
@@ -796,7 +803,7 @@ class MainWindow(QtWidgets.QMainWindow):
 def bone_screen_point(window: MainWindow, tip: int, fraction: float = 0.6) -> np.ndarray:
     """A pixel on the bone ending at ``tip`` as it is shown (for tests and scripts)."""
     c = window.controller
-    sk = c.session.rig.skeleton
+    sk = c.rig.skeleton
     joints = c.posed_joints()
     root = sk.bone_root(tip)
     px, _ = window.viewport.camera().project(joints[[root, tip]])

@@ -66,6 +66,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..colors import part_palette  # the part colours of the app too
 from ..errors import GltfError
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
 from .atomic import atomic_write
@@ -248,20 +249,6 @@ def _pose_transforms(skeleton: Skeleton, pose: Pose) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- colours
-
-
-def part_palette(n: int) -> np.ndarray:
-    """(n, 3) float64: distinct sRGB colours in 0..1 for ``n`` parts (cycled after 12).
-
-    Paul Tol's "muted" and "bright" qualitative schemes, chosen to stay
-    distinguishable side by side on a mesh.
-    """
-    base = np.array([
-        [0x44, 0x77, 0xAA], [0xEE, 0x66, 0x77], [0x22, 0x88, 0x33], [0xCC, 0xBB, 0x44],
-        [0x66, 0xCC, 0xEE], [0xAA, 0x33, 0x77], [0x88, 0x22, 0x55], [0x11, 0x77, 0x33],
-        [0xDD, 0xCC, 0x77], [0x33, 0x22, 0x88], [0x44, 0xAA, 0x99], [0xBB, 0xBB, 0xBB],
-    ], dtype=np.float64) / 255.0
-    return base[np.arange(int(n)) % len(base)]
 
 
 def _srgb_to_linear(c: np.ndarray) -> np.ndarray:

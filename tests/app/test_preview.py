@@ -1,15 +1,15 @@
-"""``skeletor-rig --preview``: the off-screen picture of a rig (app/preview.py)."""
+"""``skeletor-rig --preview``: the off-screen picture of a rig (skeletor_studio.preview)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tests import shapes
 from skeletor_core.pipeline import RigResult
 from skeletor_core.skeleton import extract_skeleton
-from skeletor_core.types import SketchSession
-
+from skeletor_core.types import Skeleton, SketchSession
+from tests import shapes
+from tests.app.conftest import colour_near
 from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
 
 
@@ -37,5 +37,32 @@ def test_preview_draws_parts_bones_and_joints_from_the_first_stroke_camera(tmp_p
     fg = img[~background]
     assert len(np.unique(fg // 32, axis=0)) > 4
     assert (fg.max(axis=1) < 100).sum() > 20
-    end_blue = (fg[:, 2] > 150) & (fg[:, 0] < 90)
-    assert end_blue.sum() > 5
+
+
+def test_preview_draws_each_joint_kind_in_the_window_colour(tmp_path):
+    """Free ends were blue in the preview and green in the window: one palette now."""
+    pytest.importorskip("pyvista")
+    from skeletor_studio import colors
+    from skeletor_studio.preview import render_preview
+
+    mesh = shapes.bent_tube(1.0, 1.0, 90.0, radius=0.15)
+    # joints beside the tube, so that no translucent surface tints them
+    sk = Skeleton(positions=[[-0.6, -0.9, 0], [-0.6, -0.3, 0], [-0.6, 0.3, 0], [-0.6, 0.6, 0],
+                             [-0.2, 0.6, 0], [-0.9, 0.6, 0]],
+                  parents=[-1, 0, 1, 2, 3, 3], kinds=("end", "node", "boundary", "junction",
+                                                      "end", "end"), parts=[0, 0, 0, 1, 1, 2])
+    cam = shapes.camera_looking_at((0.0, 0.0, 0.0), parallel_scale=1.2, window_size=(320, 320))
+    session = SketchSession((shapes.stroke_along(cam, [[0, -1, 0], [0, 0, 0]]),))
+    out = tmp_path / "rig.png"
+    render_preview(out, RigResult(mesh=mesh, session=session, skeleton=sk))
+    from PIL import Image
+
+    img = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    px, _ = cam.project(sk.positions)
+    for j, kind in enumerate(sk.kinds):
+        if kind == "node":
+            continue   # drawn small, under the bone line
+        assert colour_near(img, px[j], colors.JOINT_COLOURS[kind], radius=2), (j, kind)
+        for other, rgb in colors.JOINT_COLOURS.items():
+            if other not in (kind, "node"):
+                assert not colour_near(img, px[j], rgb, radius=2), (j, kind, other)

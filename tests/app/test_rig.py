@@ -41,7 +41,7 @@ def built(make_studio, qtbot):
 
 def part_colours_seen(img, count: int, min_pixels: int = 150) -> int:
     """How many of the first ``count`` part colours cover at least ``min_pixels`` pixels."""
-    pal = colors.palette(count)
+    pal = colors.part_palette(count)
     px = img.reshape(-1, 3)
     dist = np.stack([chroma_distance(px, c) for c in pal])     # (count, N)
     nearest = dist.argmin(axis=0)
@@ -57,7 +57,6 @@ def test_build_runs_in_a_worker_and_shows_parts_bones_and_joints(make_studio, qt
     from skeletor_core.io import read_sketch
 
     c.session.replace_strokes(read_sketch(MANNEQUIN_SESSION).strokes, "Load")
-    c.strokes_changed.emit()
     ticks = []
     from PySide6.QtCore import QTimer
 
@@ -184,7 +183,7 @@ def test_laplacian_toggle_changes_the_deformation_near_the_joint(built, qtbot):
     w.act_laplacian.trigger()            # off: plain LBS
     settle(qtbot)
     lbs = w.viewport.mesh_vertices()
-    assert not c.laplacian
+    assert c.deformation == "lbs"
     diff = np.linalg.norm(with_lap - lbs, axis=1)
     assert diff.max() > 1e-4             # the correction does something...
     assert np.count_nonzero(diff > 1e-9) < 0.2 * len(diff)   # ...near the joint only

@@ -34,7 +34,7 @@ def test_painted_stroke_breaks_where_rays_miss(cylinder):
 
 
 def test_palette_hues_are_distinct():
-    pal = colors.palette(24)
+    pal = colors.part_palette(24)
     chroma = pal / np.linalg.norm(pal, axis=1, keepdims=True)
     cos = chroma @ chroma.T
     np.fill_diagonal(cos, 0)

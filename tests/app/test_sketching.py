@@ -34,7 +34,7 @@ def test_three_strokes_then_a_duplicate_from_a_turned_camera(studio, qtbot):
     # drawn in 3D over the mesh, each in its cluster's colour
     img = vp.screenshot()
     cam = vp.camera()
-    pal = colors.palette(3)
+    pal = colors.part_palette(3)
     cluster = s.cluster_of()
     for b in s.sketched_bones:
         px, _ = cam.project(b.points[len(b.points) // 2][None])

@@ -13,29 +13,12 @@ from skeletor_core.pipeline import RigResult
 from skeletor_core.session import Session
 from tests.shapes import camera_looking_at, stroke_along
 from skeletor_core.sketch import analyse_sketch
-from skeletor_core.types import Segmentation, Skeleton, SketchSession, SkinWeights, Stroke
+from skeletor_core.types import SketchSession, Stroke
 
 
 def same_bones(a, b) -> bool:
     return len(a) == len(b) and all(
         x.points.shape == y.points.shape and np.allclose(x.points, y.points) for x, y in zip(a, b))
-
-
-@pytest.fixture
-def tube_rig(cylinder):
-    """A hand-made two-bone rig of the capped tube (y from -1 to 1): a true rig, known weights."""
-    mesh = cylinder
-    sk = Skeleton(positions=[[0, -1, 0], [0, 0, 0], [0, 1, 0]], parents=[-1, 0, 1],
-                  kinds=("end", "boundary", "end"), parts=[0, 0, 1])
-    upper = mesh.vertices[:, 1] >= 0
-    j = np.where(upper, 2, 1)
-    weights = SkinWeights(joints=np.column_stack([j, np.zeros((len(j), 3), int)]),
-                          weights=np.column_stack([np.ones(len(j)), np.zeros((len(j), 3))]),
-                          nearest=j)
-    labels = (mesh.face_centroids[:, 1] >= 0).astype(int)
-    seg = Segmentation(labels, 2)
-    return RigResult(mesh=mesh, session=SketchSession(), segmentation=seg, skeleton=sk,
-                     weights=weights)
 
 
 def tube_stroke(a=(0, -0.8, 0), b=(0, 0.8, 0), direction=(0, 0, -1)):
@@ -200,3 +183,182 @@ def test_input_validation(cylinder):
         s.delete_stroke(0)
     with pytest.raises(TypeError, match="params must be"):
         s.set_params({"clustering": {}})
+
+
+# ---------------------------------------------------------------------------- events
+def recorder(session) -> list:
+    """The event types the session emits, in order."""
+    log = []
+    session.events.connect(lambda event: log.append(event.type))
+    return log
+
+
+def test_emitters_connect_block_and_report_a_broken_callback():
+    from skeletor_core.events import EmitterGroup
+
+    model = object()
+    events = EmitterGroup(model, ("a_changed", "b_changed"))
+    got = []
+    cb = events.a_changed.connect(lambda e: got.append((e.type, e.source)))
+    events.a_changed.connect(cb)           # once only
+    events.a_changed()
+    assert got == [("a_changed", model)]
+    with events.blocked():
+        events.a_changed()
+    with events.a_changed.blocked():
+        events.a_changed()
+    assert len(got) == 1
+    events.a_changed.disconnect(cb)
+    events.a_changed()
+    assert len(got) == 1
+
+    def broken(_event):
+        raise RuntimeError("view bug")
+
+    events.connect(broken)
+    events.b_changed.connect(lambda e: got.append(e.type))
+    with pytest.raises(RuntimeError, match="view bug"):
+        events.b_changed()
+    assert got[-1] == "b_changed"          # the callback after the broken one still ran
+    with pytest.raises(ValueError, match="event name"):
+        EmitterGroup(model, ("connect",))
+    with pytest.raises(TypeError, match="callable"):
+        events.a_changed.connect("not a function")
+
+
+def test_stroke_edits_and_undo_emit_strokes_and_history(cylinder):
+    s = Session(cylinder)
+    log = recorder(s)
+    s.add_stroke(tube_stroke())
+    assert log == ["strokes_changed", "history_changed"]
+    log.clear()
+    s.undo()
+    assert log == ["strokes_changed", "history_changed"]
+    log.clear()
+    assert not s.undo() and log == []      # nothing to undo: nothing changed
+    s.redo()
+    s.mark_saved()
+    assert log == ["strokes_changed", "history_changed", "history_changed"]
+    log.clear()
+    s.set_params(Params())                 # the same parameters: no change
+    s.clear_strokes()
+    assert log == ["strokes_changed", "history_changed"]
+
+
+def test_parameters_emit_what_they_change(cylinder, tube_rig):
+    s = Session(cylinder, strokes=[tube_stroke()])
+    assert s.set_rig(tube_rig, s.rig_key())
+    log = recorder(s)
+    s.set_params(with_value(Params(), "projection", "max_screen_step", 40.0))
+    # new sketched bones, and the rig shown is now out of date
+    assert log == ["params_changed", "strokes_changed", "rig_changed"]
+    log.clear()
+    s.set_params(with_value(s.params, "deform", "laplacian", "uniform"))
+    assert log == ["params_changed"]       # at rest, posing parameters move nothing
+
+
+def test_a_build_and_a_drag_emit_rig_and_pose(cylinder, tube_rig):
+    s = Session(cylinder, strokes=[tube_stroke()])
+    log = recorder(s)
+    assert s.set_rig(tube_rig, s.rig_key())
+    assert log == ["rig_changed", "pose_changed"]   # a new rig, in its rest pose
+    log.clear()
+    s.begin_drag(2)
+    assert log == []                        # a press moves nothing yet
+    s.drag_to([1.0, 0.0, 0.0])
+    s.drag_to([0.8, 0.6, 0.0])
+    assert log == ["pose_changed", "pose_changed"]
+    log.clear()
+    assert s.end_drag()
+    assert log == ["history_changed"]      # the pose shown stays: it is now an undo step
+    log.clear()
+    s.set_deformation("lbs")
+    assert log == ["deformation_changed", "pose_changed"]
+    log.clear()
+    s.set_params(with_value(s.params, "deform", "constraint_weight", 2.0))
+    assert log == ["params_changed", "pose_changed"]   # the posed mesh is made again
+    log.clear()
+    s.undo()
+    assert log == ["history_changed", "pose_changed"]
+    log.clear()
+    s.begin_drag(2)
+    s.drag_to([1.0, 0.0, 0.0])
+    s.cancel_drag()
+    assert log == ["pose_changed", "pose_changed"]
+    log.clear()
+    s.add_stroke(tube_stroke((0, 0.1, 0), (0, 0.9, 0)))
+    assert log == ["strokes_changed", "history_changed", "rig_changed"]   # out of date
+
+
+def test_a_broken_listener_neither_undoes_the_edit_nor_silences_the_others(cylinder):
+    s = Session(cylinder)
+    seen = []
+
+    def broken(_event):
+        raise RuntimeError("view bug")
+
+    s.events.strokes_changed.connect(broken)
+    s.events.history_changed.connect(lambda e: seen.append(e.type))
+    with pytest.raises(RuntimeError, match="view bug"):
+        s.add_stroke(tube_stroke())
+    assert s.n_strokes == 1 and seen == ["history_changed"]
+
+
+def test_the_session_owns_the_posed_mesh(cylinder, tube_rig):
+    from skeletor_core.deform import LaplacianDeformer, linear_blend_skinning
+
+    s = Session(cylinder, strokes=[tube_stroke()])
+    assert s.posed_vertices() is None and s.posed_joints() is None
+    prebuilt = LaplacianDeformer(cylinder, tube_rig.skeleton, tube_rig.weights)
+    assert s.set_rig(tube_rig, s.rig_key(), deformer=prebuilt,
+                     deform_params=Params().deform)
+    assert s.deformer() is prebuilt        # made in the build thread, kept by the session
+    assert s.posed_vertices() is None      # rest
+    np.testing.assert_array_equal(s.posed_joints(), tube_rig.skeleton.positions)
+    s.begin_drag(2)
+    s.drag_to([0.7, 0.7, 0.0])
+    s.end_drag()
+    lap = s.posed_vertices()
+    assert s.posed_vertices() is lap and not lap.flags.writeable   # deformed once a pose
+    np.testing.assert_allclose(lap, prebuilt.deform(s.pose), atol=1e-12)
+    s.set_deformation("lbs")
+    lbs = s.posed_vertices()
+    np.testing.assert_allclose(lbs, linear_blend_skinning(cylinder.vertices, tube_rig.skeleton,
+                                                          tube_rig.weights, s.pose), atol=1e-12)
+    assert np.abs(lbs - lap).max() > 1e-4  # the correction does something
+    s.set_params(with_value(s.params, "deform", "laplacian", "uniform"))
+    assert s.deformer() is not prebuilt    # other posing parameters: another solver
+    with pytest.raises(ValueError, match="deformation must be one of"):
+        s.set_deformation("dqs-typo")
+    # a solver made with other posing parameters than the session's is not used
+    s2 = Session(cylinder, strokes=[tube_stroke()])
+    s2.set_rig(tube_rig, s2.rig_key(), deformer=prebuilt,
+               deform_params=with_value(Params(), "deform", "roi_rings", 5).deform)
+    assert s2.deformer() is not prebuilt
+    with pytest.raises(TypeError, match="deform_params"):
+        s2.set_rig(tube_rig, s2.rig_key(), deformer=prebuilt)
+
+
+def test_the_pipeline_goes_on_from_the_session_analysis(mannequin, mannequin_session,
+                                                        monkeypatch):
+    from skeletor_core import pipeline, sketch
+
+    s = Session(mannequin, strokes=mannequin_session.strokes[:4])
+    analysis = s.analysis
+    assert s.analysis is analysis          # kept until the strokes or parameters change
+    ref = analyse_sketch(mannequin, s.strokes)
+    assert analysis.hit == ref.hit
+    assert same_bones(analysis.sketched_bones, ref.sketched_bones)
+    assert same_bones(analysis.reference_bones, ref.reference_bones)
+
+    def no_second_run(*_args, **_kwargs):
+        raise AssertionError("the sketch stage ran again")
+
+    monkeypatch.setattr(sketch, "analyse_sketch", no_second_run)
+    result = pipeline.rig(mannequin, s.sketch_session(), until="segmentation",
+                          analysis=analysis)
+    assert result.analysis is analysis and result.segmentation.count == len(ref.reference_bones)
+    with pytest.raises(ValueError, match="analysis is of 4 strokes but the session has 3"):
+        pipeline.rig(mannequin, SketchSession(s.strokes[:3]), analysis=analysis)
+    with pytest.raises(TypeError, match="analysis must be a SketchAnalysis"):
+        pipeline.rig(mannequin, s.sketch_session(), analysis=ref.reference_bones)

@@ -134,7 +134,11 @@ BAD_PARAMS = [
 
 @pytest.mark.parametrize("group, name, value", BAD_PARAMS)
 def test_bad_params_are_rejected_by_name(cylinder, group, name, value):
-    params = with_value(Params(), group, name, value)
+    # built around with_value, which refuses them itself, to check the stage's own check
+    params = dataclasses.replace(Params(), **{group: dataclasses.replace(
+        getattr(Params(), group), **{name: value})})
+    with pytest.raises(ValueError, match=f"params.{group}.{name}"):
+        with_value(Params(), group, name, value)
     s = shapes.stroke_along(front(), [(0, -0.8, 0), (0, 0.8, 0)])
     with pytest.raises(ValueError, match=f"params.{group}.{name}"):
         analyse_sketch(cylinder, [s], params)

@@ -76,7 +76,7 @@ def test_set_changes_a_thesis_parameter(tmp_path, capsys):
     assert counts["100"] == 10 and counts["175"] > 15
     assert main(["--set", "list"]) == 0
     listed = capsys.readouterr().out
-    assert "topology.split_angle_deg = 100.0  §4.3" in listed
+    assert "topology.split_angle_deg = 100.0  (0, 180]  §4.3" in listed
     assert "deform.rotation_iterations = 0" in listed
 
 
@@ -86,7 +86,7 @@ def test_set_rejects_what_it_cannot_apply_by_name(capsys):
         "topology.split_angle_deg": "GROUP.NAME=VALUE",
         "nogroup.x=1": "unknown parameter nogroup.x",
         "split_angle_deg=120": "GROUP.NAME=VALUE",
-        "topology.split_angle_deg=wide": "could not convert",
+        "topology.split_angle_deg=wide": "split_angle_deg must be a number in (0, 180]",
         "deform.preserve_volume=maybe": "true or false",
         "segmentation.metric=9.9.9": "segmentation.metric must be one of",
     }
