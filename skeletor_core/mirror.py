@@ -35,9 +35,9 @@ from .params import Params
 from .symmetry import SymmetryPlane, find_symmetry_plane
 from .types import Camera, Mesh, Segmentation, Skeleton, SkinWeights, Stroke
 
-__all__ = ["MirrorPlan", "MirrorMode", "mirror_camera", "mirror_stroke", "plan_mirror",
-           "pair_parts", "drawn_parts", "symmetrize_segmentation", "symmetrize_skeleton",
-           "symmetrize_weights", "mirror_error"]
+__all__ = ["MirrorPlan", "MirrorMode", "mirror_camera", "mirror_stroke", "mirrored_hits",
+           "plan_mirror", "pair_parts", "drawn_parts", "symmetrize_segmentation",
+           "symmetrize_skeleton", "symmetrize_weights", "mirror_error"]
 
 NO_PLANE = "the mesh has no mirror-symmetry plane: the strokes apply as drawn"
 
@@ -74,6 +74,28 @@ def mirror_stroke(stroke: Stroke, plane: SymmetryPlane) -> Stroke:
     if kind is not None:
         return type(stroke)(camera=camera, points=pts, kind=kind)
     return Stroke(camera=camera, points=pts)
+
+
+def mirrored_hits(mesh: Mesh, plane: SymmetryPlane, camera: Camera, points) -> np.ndarray:
+    """(N, 3) float64: the mirror image of where each pixel's ray first meets the surface.
+
+    NaN where the ray misses.  The app draws a stroke's mirror image live from
+    these, projected into the view, while the stroke is being drawn.
+    """
+    origins, directions = camera.rays(points)
+    out = np.full((len(origins), 3), np.nan)
+    if not len(origins):
+        return out
+    locations, ray, _ = mesh.trimesh().ray.intersects_location(origins, directions,
+                                                               multiple_hits=False)
+    if len(ray):
+        depth = np.einsum("ij,ij->i", locations - origins[ray], directions[ray])
+        order = np.lexsort((depth, ray))
+        first = np.ones(len(order), bool)
+        first[1:] = ray[order][1:] != ray[order][:-1]
+        sel = order[first]
+        out[ray[sel]] = plane.reflect(locations[sel])
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,12 +150,31 @@ class MirrorPlan:
 
 
 def _lies_on_plane(mesh: Mesh, bones, plane: SymmetryPlane, params: Params) -> bool:
-    """Whether every sketched bone of a stroke is the same bone as its mirror image (4.4)."""
+    """Whether every sketched bone of a stroke is the same bone as its mirror image (4.4).
+
+    Remembered on the mesh per bone, plane and clustering parameters: the app
+    asks again for every stroke after each edit, and its build once more.
+    """
+    import hashlib
+    from dataclasses import astuple
+
     from .sketch.clustering import same_group
 
-    return all(same_group(mesh, b.points, plane.reflect(b.points), params.clustering,
-                          thickness_p=b.layer_distance, thickness_q=b.layer_distance)
-               for b in bones)
+    memo = mesh.__dict__.setdefault("_on_plane_memo", {})
+    if len(memo) > 10_000:
+        memo.clear()
+    base = (plane.normal.tobytes(), plane.offset, astuple(params.clustering))
+    for b in bones:
+        key = base + (hashlib.blake2b(b.points.tobytes() + b.layer_distance.tobytes(),
+                                      digest_size=16).digest(),)
+        same = memo.get(key)
+        if same is None:
+            same = memo[key] = same_group(mesh, b.points, plane.reflect(b.points),
+                                          params.clustering, thickness_p=b.layer_distance,
+                                          thickness_q=b.layer_distance)
+        if not same:
+            return False
+    return True
 
 
 def plan_mirror(mesh: Mesh, strokes, params: Params | None = None, bones=None) -> MirrorPlan:
@@ -679,7 +720,8 @@ class MirrorMode:
         if analysis is not None:
             bones = [[] for _ in strokes]
             for b in analysis.sketched_bones:
-                bones[b.stroke].append(b)
+                if b.stroke < len(bones):
+                    bones[b.stroke].append(b)
         self.plan = plan_mirror(mesh, strokes, self.params, bones=bones)
         self.part_partner = np.zeros(0, np.int64)
         self.source_parts = set()

@@ -82,7 +82,9 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         The sketch stage's result for ``session.strokes`` under ``params``,
         when the caller has it already (the app's
         :attr:`~skeletor_core.session.Session.analysis`, computed stroke by
-        stroke as they were drawn): the stage is then not run again.
+        stroke as they were drawn): the stage is then not run again.  In mirror
+        mode it may also be of the drawn strokes and then their mirror images
+        (:attr:`skeletor_core.mirror.MirrorPlan.strokes`).
 
     Raises
     ------
@@ -96,7 +98,8 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     if analysis is not None:
         if not isinstance(analysis, SketchAnalysis):
             raise TypeError(f"analysis must be a SketchAnalysis, got {type(analysis).__name__}")
-        if len(analysis.hit) != len(session.strokes):
+        if len(analysis.hit) != len(session.strokes) and not (
+                session.mirror and len(analysis.hit) > len(session.strokes)):
             raise ValueError(f"analysis is of {len(analysis.hit)} strokes but the session "
                              f"has {len(session.strokes)}")
     params = params or Params()
@@ -117,11 +120,14 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         from .mirror import MirrorMode
 
         # the drawn strokes and their mirror images (skeletor_core.mirror); each stage's
-        # result below goes through it to be made symmetric.  A given analysis is of the
-        # drawn strokes: their sketched bones are reused, the whole is clustered again
+        # result below goes through it to be made symmetric.  A given analysis lends its
+        # sketched bones of the drawn strokes; it is used whole when it is of the drawn
+        # and mirrored strokes (the app's), else the sketch stage runs on them all
         mode = result.mirror = step(0, "mirror", lambda: MirrorMode(
             mesh, strokes, params, analysis=analysis))
-        strokes, analysis = mode.strokes, None
+        strokes = mode.strokes
+        if analysis is not None and len(analysis.hit) != len(strokes):
+            analysis = None
     result.analysis = step(0, "sketch", lambda: analysis if analysis is not None
                            else analyse_sketch(mesh, strokes, params))
     if result.mirror is not None:

@@ -13,6 +13,10 @@ What it keeps
 * the mesh and the parameters (:class:`~skeletor_core.params.Params`);
 * the strokes, in drawing order, each with the sketched bones its projection
   gave (thesis 4.2-4.3, computed once per stroke, when it is added);
+* whether the user draws one side only (:attr:`Session.mirror`, the session
+  file's ``"mirror": true``): every stroke then also applies mirrored across
+  the mesh's own symmetry plane (:mod:`skeletor_core.mirror`), and the mirror
+  images come and go with the strokes they mirror (undo removes both);
 * the reference bones of all strokes (4.4), recomputed after every change;
 * the rigs built from the strokes (segmentation, skeleton, skin weights), one
   per set of strokes and parameters, so that undoing a stroke brings back the
@@ -141,6 +145,8 @@ class Session:
         The pose of ``rig`` to start in (a glTF's animation end pose).
     deformation : str
         How the pose moves the mesh, one of :data:`DEFORMATIONS`.
+    mirror : bool
+        Start in mirror mode (an opened session that says ``"mirror": true``).
 
     Attributes
     ----------
@@ -157,7 +163,8 @@ class Session:
     """
 
     def __init__(self, mesh: Mesh, params: Params | None = None, strokes=(), rig=None,
-                 pose: Pose | None = None, deformation: str = "laplacian"):
+                 pose: Pose | None = None, deformation: str = "laplacian",
+                 mirror: bool = False):
         if not isinstance(mesh, Mesh):
             raise TypeError(f"mesh must be a skeletor_core.types.Mesh, got {type(mesh).__name__}")
         self.mesh = mesh
@@ -169,6 +176,9 @@ class Session:
         self._depth = 0                        # nesting of edits (see _changes)
         self._ids = itertools.count()
         self._bones: dict[int, list] = {}      # stroke id -> its sketched bones (stroke index 0)
+        self._mirror = bool(mirror)            # the user draws one side (issue 16)
+        self._mirror_bones: dict = {}          # (stroke id, mirror plane) -> its image's bones
+        self._plans: dict = {}                 # rig key -> MirrorPlan
         self._analyses: dict = {}              # rig key -> SketchAnalysis
         self._deformer = None                  # (rig, DeformParams, LaplacianDeformer)
         self._posed = None                     # (pose key, posed vertices)
@@ -187,6 +197,7 @@ class Session:
         self._history = [entry]
         self._index = 0
         self._saved = entry.strokes
+        self._saved_mirror = self._mirror
         self._drag = None
         if rig is not None:
             self._check_rig(rig)
@@ -257,13 +268,78 @@ class Session:
 
     @property
     def modified(self) -> bool:
-        """True when the strokes differ from the last opened or saved ones."""
-        return not _same_strokes(self._state.strokes, self._saved)
+        """True when the strokes (or mirror mode) differ from the last opened or saved ones."""
+        return (not _same_strokes(self._state.strokes, self._saved)
+                or self._mirror != self._saved_mirror)
 
     @_edit
     def mark_saved(self) -> None:
         """Record the current strokes as saved (after writing the session file)."""
         self._saved = self._state.strokes
+        self._saved_mirror = self._mirror
+
+    # --------------------------------------------------------------- mirror
+    @property
+    def mirror(self) -> bool:
+        """Whether every stroke also applies mirrored across the mesh's symmetry plane."""
+        return self._mirror
+
+    @_edit
+    def set_mirror(self, on: bool) -> None:
+        """Draw one side (``on``) or strokes as drawn: a setting of the whole session (the
+        file's ``"mirror"``), not an undo step; it changes the bones and the rig."""
+        if not isinstance(on, (bool, np.bool_)):
+            raise TypeError(f"mirror must be True or False, got {type(on).__name__}")
+        if bool(on) != self._mirror:
+            self._mirror = bool(on)
+            self._sync_rig()
+
+    @property
+    def mirror_plane(self):
+        """The mesh's mirror plane (:class:`~skeletor_core.symmetry.SymmetryPlane`), or
+        ``None`` when it has none; found once per mesh and parameters."""
+        from .symmetry import find_symmetry_plane
+
+        return find_symmetry_plane(self.mesh, self._params)
+
+    @property
+    def mirror_plan(self):
+        """The :class:`~skeletor_core.mirror.MirrorPlan` of the strokes in mirror mode (the
+        drawn strokes and their mirror images), or ``None`` when mirror mode is off."""
+        if not self._mirror:
+            return None
+        key = self.rig_key()
+        plan = self._plans.get(key)
+        if plan is None:
+            from .mirror import plan_mirror
+
+            bones = [self.stroke_bones(i) for i in range(self.n_strokes)]
+            plan = plan_mirror(self.mesh, self.strokes, self._params, bones=bones)
+            if len(self._plans) > 64:
+                self._plans.clear()
+            self._plans[key] = plan
+        return plan
+
+    def mirror_strokes(self) -> list:
+        """list of (int, Stroke): the mirror image of each doubled stroke, with the index
+        of the stroke it mirrors (empty when mirror mode is off or there is no plane)."""
+        plan = self.mirror_plan
+        if plan is None:
+            return []
+        return [(m, s) for m, s in zip(plan.mirror_of, plan.strokes) if m >= 0]
+
+    def _mirror_image_bones(self, plan, k: int) -> list:
+        """The sketched bones of ``plan.strokes[k]`` (a mirror image), kept per stroke."""
+        sid = self._state.strokes[plan.mirror_of[k]][0]
+        key = (sid, plan.plane.normal.tobytes(), plan.plane.offset)
+        bones = self._mirror_bones.get(key)
+        if bones is None:
+            from .sketch import project_stroke
+
+            bones = list(project_stroke(self.mesh, plan.strokes[k], self._params,
+                                        stroke_index=0))
+            self._mirror_bones[key] = bones
+        return self._indexed(bones, k)
 
     # --------------------------------------------------------------- strokes
     @staticmethod
@@ -385,6 +461,8 @@ class Session:
         alive = {sid for entry in self._history for sid, _ in entry.strokes}
         for sid in [s for s in self._bones if s not in alive]:
             del self._bones[sid]
+        for key in [k for k in self._mirror_bones if k[0] not in alive]:
+            del self._mirror_bones[key]
 
     def stroke_bones(self, index: int) -> list:
         """list of SketchedBone: the sketched bones of the stroke at ``index``."""
@@ -405,7 +483,10 @@ class Session:
         The same as :func:`skeletor_core.sketch.analyse_sketch` of
         :attr:`strokes`, made from the projections kept per stroke, so only
         the clustering runs again after an edit; hand it to
-        :func:`skeletor_core.pipeline.rig` so the build does not redo it.
+        :func:`skeletor_core.pipeline.rig` so the build does not redo it.  In
+        mirror mode it is of the strokes and then their mirror images
+        (:attr:`mirror_plan`): sketched bones of stroke ``n_strokes + k`` and
+        above belong to a mirror image.
         """
         key = self.rig_key()
         analysis = self._analyses.get(key)
@@ -417,6 +498,12 @@ class Session:
                 bones = self.stroke_bones(i)
                 hit.append(bool(bones))
                 sketched.extend(bones)
+            plan = self.mirror_plan
+            if plan is not None:
+                for k in range(self.n_strokes, len(plan.strokes)):
+                    bones = self._mirror_image_bones(plan, k)
+                    hit.append(bool(bones))
+                    sketched.extend(bones)
             reference = cluster_bones(self.mesh, sketched, self._params) if sketched else []
             analysis = SketchAnalysis(sketched_bones=tuple(sketched),
                                       reference_bones=tuple(reference), hit=tuple(hit))
@@ -454,6 +541,7 @@ class Session:
         old, self._params = self._params, params
         if any(getattr(old, g) != getattr(params, g) for g in _PROJECTION_GROUPS):
             self._bones.clear()
+            self._mirror_bones.clear()
         self._sync_rig()
 
     # --------------------------------------------------------------- rig
@@ -462,7 +550,7 @@ class Session:
 
         Posing parameters (``params.deform``) are left out: they do not change the rig.
         """
-        return (self.stroke_ids, replace(self._params, deform=DeformParams()))
+        return (self.stroke_ids, replace(self._params, deform=DeformParams()), self._mirror)
 
     def sketch_session(self, session_path=None, mesh_path=None) -> SketchSession:
         """The strokes as a :class:`SketchSession` (the shared file format).
@@ -486,7 +574,7 @@ class Session:
                     rel = os.path.abspath(mesh_path)
             else:
                 rel = os.path.abspath(mesh_path)
-        return SketchSession(strokes=self.strokes, mesh=rel)
+        return SketchSession(strokes=self.strokes, mesh=rel, mirror=self._mirror)
 
     def _check_rig(self, rig) -> None:
         for name in ("skeleton", "weights"):

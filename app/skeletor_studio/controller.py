@@ -280,11 +280,14 @@ class Controller(QtCore.QObject):
         """Open a mesh file (no strokes). False, with a message, when it fails."""
         return bool(self._guard(f"open {os.path.basename(path)}", self._open_mesh, path))
 
-    def _open_mesh(self, path, strokes=(), session_path=None, rig=None):
+    def _open_mesh(self, path, strokes=(), session_path=None, rig=None, mirror=None):
         from skeletor_core.io import load_mesh_detailed
 
         loaded = load_mesh_detailed(path)
-        self._replace(Session(loaded.mesh, strokes=strokes, rig=rig), path, session_path)
+        # mirror mode carries over to a mesh opened alone; a session file says its own
+        mirror = self.mirror if mirror is None else mirror
+        self._replace(Session(loaded.mesh, strokes=strokes, rig=rig, mirror=mirror), path,
+                      session_path)
         notes = "; ".join(loaded.notes)
         msg = f"Opened {os.path.basename(path)}: {loaded.mesh.n_vertices} vertices, " \
               f"{loaded.mesh.n_faces} faces"
@@ -331,9 +334,10 @@ class Controller(QtCore.QObject):
         mesh_path = resolve_mesh_path(sketch, path)
         if on_current_mesh and self.session is not None:
             mesh_path = None
-            sketch = SketchSession(sketch.strokes, mesh=None)
+            sketch = SketchSession(sketch.strokes, mesh=None, mirror=sketch.mirror)
         if mesh_path and os.path.isfile(mesh_path):
-            return self._open_mesh(mesh_path, strokes=sketch.strokes, session_path=path)
+            return self._open_mesh(mesh_path, strokes=sketch.strokes, session_path=path,
+                                   mirror=sketch.mirror)
         if self.session is None:
             raise SkeletorError(
                 f"{os.path.basename(path)} names the mesh {sketch.mesh!r}, which does not "
@@ -342,7 +346,8 @@ class Controller(QtCore.QObject):
                 f"shown on {os.path.basename(self.mesh_path or 'the current mesh')}"
                 if sketch.mesh else None)
         self._replace(Session(self.session.mesh, params=self.session.params,
-                              strokes=sketch.strokes), self.mesh_path, path)
+                              strokes=sketch.strokes, mirror=sketch.mirror), self.mesh_path,
+                      path)
         self.message.emit(f"Opened {os.path.basename(path)}: {len(sketch.strokes)} strokes"
                           + (f" ({warn})" if warn else ""), "warning" if warn else "info")
         self.file_used.emit(os.path.abspath(path))
@@ -492,7 +497,8 @@ class Controller(QtCore.QObject):
         return sketch
 
     def recover(self, sketch: SketchSession) -> None:
-        """Bring back autosaved strokes (one undo step)."""
+        """Bring back autosaved strokes (one undo step), in the mirror mode they had."""
+        self.session.set_mirror(sketch.mirror)
         self.session.replace_strokes(sketch.strokes, "Recover autosaved strokes")
         self.message.emit(f"Recovered {len(sketch.strokes)} unsaved strokes", "info")
         self._auto_build()
@@ -541,9 +547,17 @@ class Controller(QtCore.QObject):
                 "model (Ctrl+Z removes it)", "warning")
         else:
             n_ref = len(session.reference_bones)
+            mirrored = ""
+            if session.mirror:
+                if session.mirror_plane is None:
+                    mirrored = " (the model has no mirror-symmetry plane: drawn as is)"
+                elif any(m == session.n_strokes - 1 for m, _ in session.mirror_strokes()):
+                    mirrored = " and its mirror image"
+                else:
+                    mirrored = " (on the mirror plane: not doubled)"
             self.message.emit(
                 f"Stroke {session.n_strokes}: {len(bones)} sketched bone"
-                f"{'s' if len(bones) != 1 else ''}, {n_ref} reference bone"
+                f"{'s' if len(bones) != 1 else ''}{mirrored}, {n_ref} reference bone"
                 f"{'s' if n_ref != 1 else ''}", "info")
             self._auto_build()         # a missed stroke changes no bone: no rebuild
         return bones
@@ -582,6 +596,41 @@ class Controller(QtCore.QObject):
         self.message.emit(f"Redid: {label}", "info")
         self._auto_build()
         return True
+
+    # ------------------------------------------------------------------ mirror
+    @property
+    def mirror(self) -> bool:
+        """Mirror mode: strokes drawn on one side also apply mirrored (issue 16)."""
+        return self.session.mirror if self.session is not None else False
+
+    @property
+    def mirror_plane(self):
+        """The open mesh's mirror-symmetry plane, or None (no mesh, or none found)."""
+        return self.session.mirror_plane if self.session is not None else None
+
+    def mirror_strokes(self) -> list:
+        """(drawn stroke index, Stroke) of each mirror image in mirror mode."""
+        return self.session.mirror_strokes() if self.session is not None else []
+
+    def set_mirror(self, on: bool) -> None:
+        """Turn mirror mode on or off (the Mirror toggle); says so when there is no plane."""
+        def change():
+            session = self._require_session()
+            session.set_mirror(bool(on))
+            plane = session.mirror_plane
+            if not on:
+                self.message.emit("Mirror off: strokes apply as drawn", "info")
+            elif plane is None:
+                self.message.emit("Mirror on, but this model has no mirror-symmetry plane: "
+                                  "strokes apply as drawn", "warning")
+            else:
+                self.message.emit("Mirror on: every stroke also applies mirrored across the "
+                                  f"model's symmetry plane (confidence {plane.confidence:.2f})",
+                                  "info")
+            self._auto_build()
+            return True
+
+        self._guard("switch mirror mode", change, dialog=False)
 
     def _auto_build(self):
         """After an edit: rebuild the rig when it is out of date and updates are automatic."""

@@ -229,6 +229,10 @@ class Viewport(QtCore.QObject):
         self._joint_split = None
         self._has_parts = False
         self._sketching = None      # dict while a stroke is drawn
+        #: In mirror mode, ``mirror_hits(pixels (N, 2), camera) -> (N, 3)``: the mirror
+        #: image of each pixel's surface point (NaN where it misses), drawn live beside
+        #: the stroke (:func:`skeletor_core.mirror.mirrored_hits`); None: no mirror image
+        self.mirror_hits = None
         self._posing = False        # a left drag on a bone is in progress
         self._forwarded_left = False
 
@@ -692,20 +696,48 @@ class Viewport(QtCore.QObject):
         return img
 
     # ------------------------------------------------------------------ live stroke
-    def _set_live(self, points_px) -> None:
+    def _set_live(self, points_px, mirror_px=()) -> None:
         h = self.render_window.GetSize()[1]
-        if points_px is None or len(points_px) < 2:
-            self._live_data = pv.PolyData()
-        else:
-            p = np.asarray(points_px, dtype=np.float64)
-            xyz = np.column_stack([p[:, 0], h - p[:, 1], np.zeros(len(p))])
-            self._live_data = _polylines([xyz])
+        lines = [np.asarray(p, dtype=np.float64) for p in
+                 ([] if points_px is None else [points_px]) + list(mirror_px)]
+        lines = [np.column_stack([p[:, 0], h - p[:, 1], np.zeros(len(p))])
+                 for p in lines if len(p) >= 2]
+        self._live_data = _polylines(lines) if lines else pv.PolyData()
         self._live_mapper.SetInputData(self._live_data)
         self.render()
 
     def live_stroke(self) -> np.ndarray | None:
         """The points of the stroke being drawn, or None."""
         return None if self._sketching is None else np.array(self._sketching["points"])
+
+    def live_mirror(self) -> list:
+        """The mirror image of the stroke being drawn, as pixel polylines (mirror mode)."""
+        s = self._sketching
+        if s is None or not s["mirror"]:
+            return []
+        pts = np.array(s["mirror"], dtype=np.float64)
+        ok = np.all(np.isfinite(pts), axis=1)
+        px = np.full((len(pts), 2), np.nan)
+        if ok.any():
+            px[ok] = s["camera"].project(pts[ok])[0]
+        runs, start = [], None
+        for i, good in enumerate(list(ok) + [False]):
+            if good and start is None:
+                start = i
+            elif not good and start is not None:
+                if i - start >= 2:
+                    runs.append(px[start:i])
+                start = None
+        return runs
+
+    def _add_mirror_point(self, px) -> None:
+        s = self._sketching
+        if self.mirror_hits is None:
+            return
+        try:
+            s["mirror"].append(np.asarray(self.mirror_hits(px[None], s["camera"]))[0])
+        except Exception:  # noqa: BLE001 (a live preview only: the stroke itself goes on)
+            self.mirror_hits = None
 
     def _cancel_sketch(self):
         if self._sketching is not None:
@@ -766,7 +798,8 @@ class Viewport(QtCore.QObject):
 
     def _left_press(self, px, ev) -> bool:
         if self._mode == Mode.SKETCH:
-            self._sketching = {"points": [px], "camera": self.camera()}
+            self._sketching = {"points": [px], "camera": self.camera(), "mirror": []}
+            self._add_mirror_point(px)
             return True
         if self._mode == Mode.POSE:
             if self._call_pose("press", px):
@@ -785,7 +818,8 @@ class Viewport(QtCore.QObject):
         pts = self._sketching["points"]
         if np.hypot(*(px - pts[-1])) >= 1.0:
             pts.append(px)
-            self._set_live(pts)
+            self._add_mirror_point(px)
+            self._set_live(pts, self.live_mirror())
 
     def _sketch_release(self, px):
         s, self._sketching = self._sketching, None

@@ -41,6 +41,8 @@ coloured parts, and bones and joints appear.</li>
 <li><b>Pose</b> (P): point at a bone (it lights up) and drag it; the mesh follows.</li>
 <li><b>Export</b> (Ctrl+E): a rigged glTF for Blender, three.js or a game engine.</li>
 </ol>
+<p><b>Mirror</b> (M): on a symmetric model, draw one side only; every stroke also
+applies mirrored across the model's own symmetry plane, and the rig is symmetric.</p>
 <p>Ctrl+Z undoes a stroke or a drag; your strokes are autosaved while you work.</p>"""
 
 MODE_HINTS = {
@@ -236,6 +238,9 @@ class MainWindow(QtWidgets.QMainWindow):
             self.act_modes[mode] = act
         self.act_reset_view = a("&Reset view", self.viewport.reset_view, "R",
                                 "Back to the front view of the model")
+        self.act_mirror = a("&Mirror", self.controller.set_mirror, "M",
+                            "Draw one side: every stroke also applies mirrored across the "
+                            "model's own symmetry plane", checkable=True)
 
         self.act_build = a("&Build rig", self.controller.build, "Ctrl+B",
                            "Segment the mesh, extract the skeleton and skin it")
@@ -274,6 +279,8 @@ class MainWindow(QtWidgets.QMainWindow):
         m.addSeparator()
         m.addAction(self.act_delete)
         m.addAction(self.act_clear)
+        m.addSeparator()
+        m.addAction(self.act_mirror)
         m = mb.addMenu("&View")
         for act in self.act_modes.values():
             m.addAction(act)
@@ -299,6 +306,7 @@ class MainWindow(QtWidgets.QMainWindow):
         tb.addSeparator()
         for act in self.act_modes.values():
             tb.addAction(act)
+        tb.addAction(self.act_mirror)
         tb.addSeparator()
         tb.addAction(self.act_undo)
         tb.addAction(self.act_redo)
@@ -652,6 +660,23 @@ class MainWindow(QtWidgets.QMainWindow):
         for act in (self.act_export, self.act_export_anim, self.act_reset_pose,
                     self.act_reset_bone):
             act.setEnabled(has_rig)
+        self.act_mirror.blockSignals(True)
+        self.act_mirror.setChecked(c.mirror)
+        self.act_mirror.blockSignals(False)
+        self._set_live_mirror()
+
+    def _set_live_mirror(self):
+        """In mirror mode the stroke being drawn shows its mirror image (where the mesh
+        has a plane)."""
+        c = self.controller
+        plane = c.mirror_plane if c.mirror else None
+        if plane is None:
+            self.viewport.mirror_hits = None
+            return
+        from skeletor_core.mirror import mirrored_hits
+
+        mesh = c.mesh
+        self.viewport.mirror_hits = lambda px, cam: mirrored_hits(mesh, plane, cam, px)
 
     def _painted_stroke(self, stroke):
         entry = self._painted.get(id(stroke))
@@ -665,7 +690,10 @@ class MainWindow(QtWidgets.QMainWindow):
         if c.mesh is None:
             return
         strokes = c.strokes
-        live = {id(s) for s in strokes}
+        # mirror mode: each doubled stroke's mirror image, painted and listed with it
+        images = c.mirror_strokes()
+        owner_of = list(range(len(strokes))) + [m for m, _ in images]
+        live = {id(s) for s in strokes} | {id(s) for _, s in images}
         for k in [k for k in self._painted if k not in live]:
             del self._painted[k]
         selected = {i for i in self._selected_strokes if i < len(strokes)}
@@ -674,13 +702,13 @@ class MainWindow(QtWidgets.QMainWindow):
         cluster = c.cluster_of()
         s_rgb = scene.sketched_bone_colours(sketched, cluster, len(reference))
         for k, b in enumerate(sketched):
-            if b.stroke in selected:
+            if owner_of[b.stroke] in selected:
                 s_rgb[k] = colors.STROKE_SELECTED_COLOUR
         r_rgb = colors.darker(scene.cluster_colours(len(reference)), 0.75)
         self.viewport.set_sketch_bones([b.points for b in sketched], s_rgb,
                                        [r.points for r in reference], r_rgb)
         polylines, owner = [], []
-        for i, s in enumerate(strokes):
+        for i, s in list(enumerate(strokes)) + images:
             for run in self._painted_stroke(s):
                 polylines.append(run)
                 owner.append(i)
@@ -689,14 +717,18 @@ class MainWindow(QtWidgets.QMainWindow):
         rows = []
         pal = colors.part_palette(len(reference))
         per_stroke = [[] for _ in strokes]
+        mirrored = {m for m, _ in images}
         for b in sketched:
-            per_stroke[b.stroke].append(b)
-        for bones in per_stroke:
+            if b.stroke < len(strokes):
+                per_stroke[b.stroke].append(b)
+        for i, bones in enumerate(per_stroke):
             if not bones:
                 rows.append(("missed the model", None, False))
                 continue
             refs = sorted({cluster.get((b.stroke, b.piece)) for b in bones} - {None})
             text = f"{len(bones)} bone{'s' if len(bones) != 1 else ''}"
+            if i in mirrored:
+                text += " + mirror image"
             if refs:
                 text += " → reference " + ", ".join(str(r + 1) for r in refs)
             rows.append((text, pal[refs[0]] if refs else None, True))

@@ -195,3 +195,42 @@ def test_shared_half_session_is_symmetric():
     one = rig(mesh, dataclasses.replace(half, mirror=False), until="skeleton")
     assert one.skeleton.kinds.count("end") < r.skeleton.kinds.count("end")
 
+
+
+def test_session_mirror_mode(figure):
+    """The app's session: the toggle is a setting saved with the strokes, the mirror
+    images come and go with the strokes they mirror, and a build from the session's
+    analysis is the headless rigger's."""
+    from skeletor_core.session import Session
+
+    s = Session(figure)
+    seen = []
+    s.events.strokes_changed.connect(lambda *_: seen.append("strokes"))
+    strokes = _left_side_strokes(_front())
+    s.add_stroke(strokes[2])                     # the left arm, mirror off
+    assert len(s.analysis.sketched_bones) == 1 and s.mirror_strokes() == []
+    seen.clear()
+    s.set_mirror(True)
+    assert seen == ["strokes"] and s.mirror and s.modified
+    assert [m for m, _ in s.mirror_strokes()] == [0]
+    assert [b.stroke for b in s.analysis.sketched_bones] == [0, 1]
+    s.add_stroke(strokes[0])                     # the spine: on the plane
+    assert [m for m, _ in s.mirror_strokes()] == [0] and s.mirror_plan.on_plane == (1,)
+    s.add_stroke(strokes[3])                     # the left leg
+    assert [m for m, _ in s.mirror_strokes()] == [0, 2]
+    assert len(s.analysis.hit) == 5
+    s.undo()                                     # the leg and its mirror image go together
+    assert s.n_strokes == 2 and [m for m, _ in s.mirror_strokes()] == [0]
+    assert len(s.analysis.sketched_bones) == 3
+    sketch = s.sketch_session()
+    assert sketch.mirror and len(sketch.strokes) == 2
+    app = rig(figure, sketch, analysis=s.analysis, until="skeleton")
+    headless = rig(figure, sketch, until="skeleton")
+    assert np.array_equal(app.skeleton.positions, headless.skeleton.positions)
+    s.mark_saved()
+    assert not s.modified
+    s.set_mirror(False)
+    assert s.modified and len(s.analysis.sketched_bones) == 2
+    with pytest.raises(TypeError, match="mirror"):
+        s.set_mirror("yes")
+    assert Session(figure, strokes=strokes, mirror=True).modified is False
