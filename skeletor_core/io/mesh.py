@@ -1,10 +1,13 @@
-"""Loading meshes: OBJ, PLY, STL, OFF and GLB/glTF through trimesh.
+"""Loading meshes: OBJ, PLY, STL, OFF (through trimesh) and GLB/glTF.
 
 The loader keeps the file's coordinates and every connected component, and
 cleans what would break the pipeline: polygons are triangulated, exactly
-duplicated vertices merged, degenerate and duplicated faces and unreferenced
-vertices dropped.  What it changed is recorded in :attr:`Mesh.notes` (shown to
-the user) and the origin of each vertex in :class:`LoadedMesh`.
+duplicated vertices merged (so seams of UVs and normals close), degenerate and
+duplicated faces and unreferenced vertices dropped.  The file's own vertices,
+with their normals, UVs, colours and materials, stay in
+:attr:`LoadedMesh.scene` (:mod:`skeletor_core.io.scene`) for the export, each
+mapped to the welded vertex it became.  What the loader changed is recorded in
+:attr:`LoadedMesh.notes` (shown to the user).
 """
 
 from __future__ import annotations
@@ -32,16 +35,24 @@ class LoadedMesh:
     Attributes
     ----------
     mesh : Mesh
+        The welded, cleaned mesh the pipeline works on.
     source_vertex : (V,) int64
         For each mesh vertex, the index of the first file vertex it came from
-        (the file's vertices as trimesh reads them, after triangulation).
+        (file vertices are those of :attr:`scene`, its primitives concatenated).
     notes : tuple of str
         Plain-language remarks: faces dropped, vertices merged, holes, components.
+    scene : Scene or None
+        The model as the file has it: primitives, normals, UVs, colours, materials.
+    vertex_map : (N,) int64 or None
+        For each file vertex, the mesh vertex it became (a vertex that the
+        cleaning dropped maps to the nearest mesh vertex).
     """
 
     mesh: Mesh
     source_vertex: np.ndarray
     notes: tuple
+    scene: object = None
+    vertex_map: np.ndarray | None = None
 
 
 def load_mesh(path) -> Mesh:
@@ -80,50 +91,13 @@ def load_mesh_detailed(path) -> LoadedMesh:
         raise MeshLoadError(f"{name}: the file is empty")
     if ext == ".obj":
         _check_obj_indices(path, name)
-    vertices, faces = _read_arrays(path, name, ext)
-    return clean_mesh(vertices, faces, path=path)
+    from .scene import read_scene
 
-
-def _read_arrays(path: str, name: str, ext: str) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
-
-    try:
-        # for OBJ, keep the file's own vertex list (no splitting at UV or normal seams)
-        kwargs = {"maintain_order": True} if ext == ".obj" else {}
-        loaded = trimesh.load(path, process=False, force=None, **kwargs)
-    except OSError as exc:
-        raise MeshLoadError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
-    except Exception:  # trimesh raises many kinds for bad files, with internal messages
-        fmt = "glTF" if ext in (".gltf", ".glb") else ext[1:].upper()
-        raise MeshLoadError(f"{name}: cannot read the file as {fmt}: it is damaged or not "
-                            f"a valid {fmt} file") from None
-
-    if isinstance(loaded, trimesh.Scene):
-        # apply each node's transform, as a viewer would show the scene
-        meshes = []
-        for node in loaded.graph.nodes_geometry:
-            transform, geom_name = loaded.graph[node]
-            geom = loaded.geometry[geom_name]
-            if isinstance(geom, trimesh.Trimesh):
-                g = geom.copy()
-                g.apply_transform(transform)
-                meshes.append(g)
-        if not meshes:
-            if any(isinstance(g, trimesh.PointCloud) for g in loaded.geometry.values()):
-                raise MeshLoadError(f"{name}: the file holds a point cloud, not a mesh with faces")
-            raise MeshLoadError(f"{name}: the file holds no mesh (empty or unreadable)")
-        vertices = np.concatenate([m.vertices for m in meshes])
-        offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
-        faces = np.concatenate([m.faces + o for m, o in zip(meshes, offsets)])
-    elif isinstance(loaded, trimesh.PointCloud):
-        raise MeshLoadError(f"{name}: the file holds a point cloud, not a mesh with faces")
-    elif isinstance(loaded, trimesh.Trimesh):
-        vertices, faces = loaded.vertices, loaded.faces
-    else:
-        raise MeshLoadError(f"{name}: the file holds {type(loaded).__name__}, not a triangle mesh")
-    vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    return vertices, faces
+    scene, notes = read_scene(path, name, ext)
+    loaded = clean_mesh(scene.positions(), scene.faces(), path=path)
+    return LoadedMesh(mesh=loaded.mesh, source_vertex=loaded.source_vertex,
+                      notes=tuple(notes) + loaded.notes, scene=scene,
+                      vertex_map=loaded.vertex_map)
 
 
 #: Bytes that end a vertex reference of an OBJ face line.
@@ -224,6 +198,7 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     n_merged = len(vertices) - len(merged_vertices)
     if n_merged:
         notes.append(f"merged {n_merged} duplicate vertices")
+    vertex_map = rank[inverse]
 
     # degenerate faces: repeated index or (numerically) zero area
     tri = merged_vertices[faces]
@@ -250,8 +225,14 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
         notes.append(f"dropped {int((~used).sum())} vertices used by no face")
         remap = np.cumsum(used) - 1
         faces = remap[faces]
+        dropped = ~used[vertex_map]
+        vertex_map = remap[vertex_map]
         merged_vertices = merged_vertices[used]
         merged_source = merged_source[used]
+        if dropped.any():
+            from scipy.spatial import cKDTree
+
+            vertex_map[dropped] = cKDTree(merged_vertices).query(vertices[dropped])[1]
 
     mesh = Mesh(merged_vertices, faces, path=path)
     if mesh.n_components > 1:
@@ -259,7 +240,8 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     n_holes = _count_loops(mesh.boundary_edges)
     if n_holes:
         notes.append(f"{n_holes} holes (open boundary loops)")
-    return LoadedMesh(mesh=mesh, source_vertex=merged_source.astype(np.int64), notes=tuple(notes))
+    return LoadedMesh(mesh=mesh, source_vertex=merged_source.astype(np.int64), notes=tuple(notes),
+                      vertex_map=vertex_map.astype(np.int64))
 
 
 def _count_loops(edges: np.ndarray) -> int:
