@@ -497,6 +497,52 @@ class SymmetryParams:
 
 
 @dataclass(frozen=True)
+class NamingParams:
+    """Which joint is which, for humanoid and structural names (this project's own, not the
+    thesis'; lengths are fractions of the skeleton's largest extent)."""
+
+    foot_height_band: float = _p(
+        0.15, "names", "a tip at most this much above the lowest tip can be the other foot; "
+        "tips this low are legs in structural names", thesis=None, range=(0.0, 1.0))
+    min_lateral: float = _p(
+        0.03, "names", "the two feet are at least this far apart sideways", thesis=None,
+        range=(0.0, 1.0))
+    min_leg_height: float = _p(
+        0.2, "names", "the hips are at least this far above the feet", thesis=None,
+        range=(0.0, 1.0))
+    max_spine_tilt_deg: float = _p(
+        45.0, "names", "a biped's spine, hips to head, leans at most this far from up (degrees; "
+        "a quadruped's runs along the ground)", thesis=None, range=(0.0, 90.0))
+    min_hand_height: float = _p(
+        0.25, "names", "a biped's hands are at least this far above its feet (arms that reach "
+        "the ground are front legs)", thesis=None, range=(0.0, 1.0))
+    min_arm_length: float = _p(
+        0.15, "names", "each arm, from the spine to its tip, is at least this long",
+        thesis=None, range=(0.0, 1.0))
+    elbow_fraction: float = _p(
+        0.52, "names", "where the elbow lies along the arm, from the chest junction to the tip "
+        "(human proportions)", thesis=None, range=(0.0, 1.0))
+    wrist_fraction: float = _p(
+        0.8, "names", "where the wrist lies along the arm, from the chest junction to the tip",
+        thesis=None, range=(0.0, 1.0))
+    knee_fraction: float = _p(
+        0.5, "names", "where the knee lies along the leg, from the hips to the tip",
+        thesis=None, range=(0.0, 1.0))
+    ankle_fraction: float = _p(
+        0.9, "names", "where the ankle lies along the leg, from the hips to the tip",
+        thesis=None, range=(0.0, 1.0))
+    limb_fraction_tolerance: float = _p(
+        0.2, "names", "a joint this far (as a fraction of the limb) from the expected place of "
+        "an elbow, wrist, knee or ankle is not taken for it", thesis=None, range=(0.0, 1.0))
+    midline_tolerance: float = _p(
+        0.04, "names", "a chain whose ends lie this close to the symmetry plane is on the "
+        "midline (a spine, a tail, a head: no .L / .R)", thesis=None, range=(0.0, 1.0))
+    mirror_tolerance: float = _p(
+        0.1, "names", "a chain's tip mirrored across the plane lies this close to its "
+        "partner's tip for the two to be a .L / .R pair", thesis=None, range=(0.0, 1.0))
+
+
+@dataclass(frozen=True)
 class Params:
     """All parameters of the pipeline, grouped by stage."""
 
@@ -509,6 +555,7 @@ class Params:
     skinning: SkinningParams = field(default_factory=SkinningParams)
     deform: DeformParams = field(default_factory=DeformParams)
     symmetry: SymmetryParams = field(default_factory=SymmetryParams)
+    naming: NamingParams = field(default_factory=NamingParams)
 
 
 def describe(params: Params | None = None) -> list[dict]:

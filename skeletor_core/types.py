@@ -35,8 +35,9 @@ __all__ = [
     "JOINT_KINDS",
 ]
 
-#: The kinds a skeleton joint can have (``skeletor-report/1``).
-JOINT_KINDS = ("junction", "boundary", "end", "node")
+#: The kinds a skeleton joint can have (``skeletor-report/1``); ``joint`` is an articulation
+#: inside a bone (a tap, a Douglas-Peucker split, the start of a junction's branch).
+JOINT_KINDS = ("junction", "boundary", "end", "node", "joint")
 
 
 def _frozen_array(value, dtype, name: str, shape: tuple | None = None) -> np.ndarray:
@@ -447,15 +448,28 @@ class SketchSession:
         The user drew one side of a symmetric model: every stroke also
         applies mirrored across the mesh's own symmetry plane
         (``skeletor_core.mirror``).
+    orientation : Orientation, optional
+        Which ways the character's up and front point (the file's extra field
+        ``orientation``); glTF's when absent.
+    joint_names : tuple of (str, str)
+        The user's renames of joints, ``(automatic name, new name)`` (the extra
+        field ``joint_names``), applied whenever the rig is rebuilt.
     """
 
     strokes: tuple = ()
     mesh: str | None = None
     mirror: bool = False
+    orientation: "Orientation | None" = None
+    joint_names: tuple = ()
 
     def __post_init__(self):
         _set(self, "strokes", tuple(self.strokes))
         _set(self, "mirror", bool(self.mirror))
+        if self.orientation is not None and not isinstance(self.orientation, Orientation):
+            raise TypeError("orientation must be an Orientation")
+        pairs = tuple((str(a), str(b)) for a, b in (
+            self.joint_names.items() if isinstance(self.joint_names, dict) else self.joint_names))
+        _set(self, "joint_names", pairs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -793,3 +807,61 @@ def as_points(value: Sequence, name: str, dim: int = 3) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (found NaN or infinity)")
     return arr
+
+
+# --------------------------------------------------------------------------- orientation
+
+#: Axis names accepted for an orientation, and their unit vectors.
+AXES = {f"{s}{a}": np.array([float(a == "X"), float(a == "Y"), float(a == "Z")]) * (
+    1.0 if s == "+" else -1.0) for s in "+-" for a in "XYZ"}
+
+
+@dataclass(frozen=True)
+class Orientation:
+    """Which ways the character's up and front point, in the mesh file's coordinates.
+
+    glTF's convention is up ``+Y`` and the front facing ``+Z`` (the default);
+    a Z-up source drawn facing -Y (Blender's habit) is ``up="+Z",
+    front="-Y"``.  The character's left is ``up x front`` (``+X`` for glTF).
+
+    Parameters
+    ----------
+    up, front : str
+        One of ``+X -X +Y -Y +Z -Z``, perpendicular to each other.
+    """
+
+    up: str = "+Y"
+    front: str = "+Z"
+
+    def __post_init__(self):
+        for name in ("up", "front"):
+            value = str(getattr(self, name)).strip().upper()
+            if value in ("X", "Y", "Z"):
+                value = "+" + value
+            if value not in AXES:
+                raise ValueError(f"{name} must be one of {', '.join(AXES)}, got "
+                                 f"{getattr(self, name)!r}")
+            _set(self, name, value)
+        if self.up[1] == self.front[1]:
+            raise ValueError(f"up and front must be different axes, got up={self.up} "
+                             f"front={self.front}")
+
+    @property
+    def up_vector(self) -> np.ndarray:
+        return AXES[self.up].copy()
+
+    @property
+    def front_vector(self) -> np.ndarray:
+        return AXES[self.front].copy()
+
+    @property
+    def left_vector(self) -> np.ndarray:
+        """The character's left: ``up x front``."""
+        return np.cross(self.up_vector, self.front_vector)
+
+    def to_gltf(self) -> np.ndarray:
+        """(3, 3) rotation taking file coordinates to glTF's (left +X, up +Y, front +Z)."""
+        return np.stack([self.left_vector, self.up_vector, self.front_vector])
+
+    def to_dict(self) -> dict:
+        return {"up": self.up, "front": self.front}

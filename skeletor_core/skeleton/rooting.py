@@ -1,0 +1,216 @@
+"""One tree, rooted where an animator expects it, with a joint wherever a part begins.
+
+The level-set skeleton (ch. 6) is a forest when the mesh has several pieces,
+and its root is the junction of the largest part.  An exported rig needs one
+root per skin, a biped's root at its hips, and an articulation joint at
+every part boundary (the exported skin binds a bone's vertices to the joint
+at its head, so a limb must start with a joint of its own).  These steps
+change only the tree's bookkeeping, never the geometry:
+
+* :func:`reroot` hangs the tree from another joint;
+* :func:`join_roots` parents every other tree to the nearest joint of the
+  main one;
+* :func:`promote_part_entries` makes the node where a chain enters another
+  part an articulation joint;
+* :func:`promote_branch_starts` gives each branch of a junction a joint of
+  its own one node out, so that a limb turns about its own joint while the
+  junction (the pelvis, the chest) keeps only the stubs that meet in it.
+
+A skin weight on joint ``j`` means "follows the segment ``parent(j) -> j``"
+(:class:`~skeletor_core.types.SkinWeights`).  Turning a segment around
+re-keys it, so the weights move with it: every vertex follows the same
+piece of bone before and after.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..types import Skeleton, SkinWeights
+
+__all__ = ["reroot", "join_roots", "promote_part_entries", "promote_branch_starts",
+           "restructure"]
+
+
+def restructure(skeleton: Skeleton, weights: SkinWeights | None, parents: np.ndarray,
+                key_map: np.ndarray | None = None, kinds=None, parts=None):
+    """The skeleton with a new tree over the same joints, reordered parents first.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    weights : SkinWeights or None
+    parents : (J,) int64
+        The new parent of each joint (old indices), ``-1`` for roots.
+    key_map : (J,) int64, optional
+        For each old joint, the old index of the joint that keys its segment
+        in the new tree (a turned-around segment is keyed by its other end).
+    kinds : sequence of str, optional
+        New kinds (old order); the old ones by default.
+    parts : (J,) int64, optional
+        New segment parts (old order, keyed as in the new tree).
+
+    Returns
+    -------
+    skeleton : Skeleton
+    weights : SkinWeights or None
+    order : (J,) int64
+        ``order[k]`` is the old index of new joint ``k``.
+    """
+    n = skeleton.n_joints
+    parents = np.asarray(parents, dtype=np.int64)
+    children = [[] for _ in range(n)]
+    for j, p in enumerate(parents):
+        if p >= 0:
+            children[p].append(j)
+    order = []
+    for r in np.flatnonzero(parents < 0):
+        stack = [int(r)]
+        while stack:
+            u = stack.pop()
+            order.append(u)
+            stack.extend(reversed(children[u]))
+    if len(order) != n:
+        raise ValueError("parents must form a forest over every joint")
+    order = np.asarray(order, dtype=np.int64)
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n)
+    new_parents = np.where(parents[order] >= 0, rank[np.maximum(parents[order], 0)], -1)
+    kinds = tuple(skeleton.kinds) if kinds is None else tuple(kinds)
+    parts = skeleton.parts if parts is None else np.asarray(parts, dtype=np.int64)
+    out = Skeleton(positions=skeleton.positions[order], parents=new_parents,
+                   kinds=tuple(kinds[o] for o in order), parts=parts[order],
+                   names=tuple(skeleton.names[o] for o in order))
+    if weights is None:
+        return out, None, order
+    keys = np.arange(n) if key_map is None else np.asarray(key_map, dtype=np.int64)
+    new_weights = SkinWeights(rank[keys[weights.joints]], weights.weights,
+                              rank[weights.nearest])
+    return out, new_weights, order
+
+
+def reroot(skeleton: Skeleton, weights: SkinWeights | None, root: int):
+    """Hang the tree containing ``root`` from ``root``; ``(skeleton, weights, order)``.
+
+    The segments on the path from the old root to ``root`` turn around and are
+    re-keyed by their other end, so each vertex still follows the same piece of
+    bone.  ``root`` keeps its kind and takes the part of its old segment.
+    """
+    root = int(root)
+    parents = skeleton.parents.copy()
+    parts = skeleton.parts.copy()
+    key_map = np.arange(skeleton.n_joints)
+    path = [root]
+    while parents[path[-1]] >= 0:
+        path.append(int(parents[path[-1]]))
+    # path: root, its parent, ..., old root; each (child c, parent p) turns into p under c
+    for c, p in zip(path[:-1], path[1:]):
+        key_map[c] = p
+    new_parts = parts.copy()
+    for c, p in zip(path[:-1], path[1:]):
+        new_parts[p] = parts[c]
+    new_parts[root] = parts[root]
+    for c, p in zip(path[:-1], path[1:]):
+        parents[p] = c
+    parents[root] = -1
+    return restructure(skeleton, weights, parents, key_map, parts=new_parts)
+
+
+def join_roots(skeleton: Skeleton, weights: SkinWeights | None):
+    """One tree: every other tree hangs from the main tree's joint nearest to it.
+
+    The main tree carries the most skin weight (the most joints without
+    weights).  Each other tree is re-rooted at its joint nearest to the main
+    tree and parented to that nearest main-tree joint, so a prop follows the
+    body part it sits on.  Returns ``(skeleton, weights, order)``.
+    """
+    order_total = np.arange(skeleton.n_joints)
+    while len(skeleton.roots) > 1:
+        tree = _tree_of(skeleton)
+        if weights is not None:
+            mass = np.bincount(tree[weights.joints].ravel(), weights=weights.weights.ravel(),
+                               minlength=skeleton.n_joints)
+        else:
+            mass = np.zeros(skeleton.n_joints)
+        mass = mass + 1e-9 * np.bincount(tree, minlength=skeleton.n_joints)
+        main = int(np.argmax(mass))
+        other = int(next(r for r in skeleton.roots if r != main))
+        inside, outside = np.flatnonzero(tree == main), np.flatnonzero(tree == other)
+        d = np.linalg.norm(skeleton.positions[outside][:, None] -
+                           skeleton.positions[inside][None], axis=2)
+        a, b = np.unravel_index(np.argmin(d), d.shape)
+        skeleton, weights, order = reroot(skeleton, weights, int(outside[a]))
+        order_total = order_total[order]
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        parents = skeleton.parents.copy()
+        parents[rank[outside[a]]] = rank[inside[b]]
+        skeleton, weights, order = restructure(skeleton, weights, parents)
+        order_total = order_total[order]
+    return skeleton, weights, order_total
+
+
+def _tree_of(skeleton: Skeleton) -> np.ndarray:
+    """(J,) int64: the root of each joint's tree."""
+    tree = np.empty(skeleton.n_joints, dtype=np.int64)
+    for j in range(skeleton.n_joints):  # parents come first
+        p = skeleton.parents[j]
+        tree[j] = j if p < 0 else tree[p]
+    return tree
+
+
+def promote_part_entries(skeleton: Skeleton) -> Skeleton:
+    """Make an articulation joint of every node where a chain enters another part.
+
+    ``parts[j]`` is the part of the segment ``parent(j) -> j``.  Where it
+    changes from a node's incoming segment to its outgoing one, the node sits
+    on the part boundary: it becomes a ``boundary`` joint.  Where a part
+    begins right at an articulation joint that other parts meet too (a
+    junction on the boundary), the first node of the entering chain becomes
+    the boundary joint, so the entering limb gets a joint of its own to turn
+    about instead of being carried rigidly by the junction.
+    """
+    kinds = list(skeleton.kinds)
+    parts = skeleton.parts
+    parents = skeleton.parents
+    changed = False
+    for j in range(skeleton.n_joints):
+        p = int(parents[j])
+        if p < 0 or parts[j] == parts[p]:
+            continue
+        if kinds[p] == "node":
+            kinds[p] = "boundary"
+            changed = True
+        elif kinds[j] == "node" and len(skeleton.children[p]) > 1:
+            kinds[j] = "boundary"
+            changed = True
+    if not changed:
+        return skeleton
+    return Skeleton(skeleton.positions, parents, tuple(kinds), parts, skeleton.names)
+
+
+def promote_branch_starts(skeleton: Skeleton) -> Skeleton:
+    """Make the first node of every branch of a junction an articulation (kind ``joint``).
+
+    In an exported rig a bone belongs to the joint at its head, and a pose
+    from drags turns each bone about its own root joint.  A junction with
+    several branches would own every branch's first stretch and could turn
+    them only together; with a joint one node out on each branch, a junction
+    keeps the short stubs that meet in it, and every drag of a limb is a
+    rotation of one joint (``spec/pose-format.md``: the pivot is the nearest
+    articulation above the dragged joint).
+    """
+    kinds = list(skeleton.kinds)
+    changed = False
+    for j in range(skeleton.n_joints):
+        kids = skeleton.children[j]
+        if kinds[j] == "node" or len(kids) < 2:
+            continue
+        for c in kids:
+            if kinds[c] == "node":
+                kinds[c] = "joint"
+                changed = True
+    if not changed:
+        return skeleton
+    return Skeleton(skeleton.positions, skeleton.parents, tuple(kinds), skeleton.parts,
+                    skeleton.names)
