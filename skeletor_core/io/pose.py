@@ -15,8 +15,10 @@ from .files import read_json, short_repr
 FORMAT = "skeletor-pose/1"
 
 
-def read_pose(path) -> list[tuple[int, np.ndarray]]:
+def read_pose(path) -> list[tuple[int | str, np.ndarray]]:
     """Read a pose file as a list of ``(joint, target)`` drags, in order.
+
+    ``joint`` is an index into the report's joints or a joint's name.
 
     Raises
     ------
@@ -45,8 +47,12 @@ def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
         if not isinstance(d, dict):
             raise PoseFormatError(f"{source}: drag {i}: must be an object with 'joint' and 'target'")
         j = d.get("joint")
-        if not isinstance(j, int) or isinstance(j, bool) or j < 0:
-            raise PoseFormatError(f"{source}: drag {i}: field 'joint' must be a joint index >= 0")
+        if isinstance(j, str):
+            if not j.strip():
+                raise PoseFormatError(f"{source}: drag {i}: field 'joint' is an empty name")
+        elif not isinstance(j, int) or isinstance(j, bool) or j < 0:
+            raise PoseFormatError(f"{source}: drag {i}: field 'joint' must be a joint index "
+                                  ">= 0 or a joint name")
         t = d.get("target")
         if not (isinstance(t, list) and len(t) == 3 and all(
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
@@ -57,9 +63,11 @@ def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
 
 
 def write_pose(path, drags) -> None:
-    """Write drags ``[(joint, target), ...]`` as a pose file (atomically)."""
+    """Write drags ``[(joint, target), ...]`` as a pose file, atomically (``joint``: index or
+    name)."""
     data = {"format": FORMAT,
-            "drags": [{"joint": int(j), "target": [float(x) for x in t]} for j, t in drags]}
+            "drags": [{"joint": j if isinstance(j, str) else int(j),
+                       "target": [float(x) for x in t]} for j, t in drags]}
     with atomic_write(path) as fh:
         json.dump(data, fh, indent=1)
         fh.write("\n")

@@ -9,7 +9,7 @@ import os
 import numpy as np
 
 from ..errors import SketchFormatError
-from ..types import Camera, SketchSession, Stroke
+from ..types import Camera, Orientation, SketchSession, Stroke
 from .atomic import atomic_write
 from .files import read_json, short_repr
 
@@ -64,7 +64,33 @@ def session_from_dict(data, source: str = "sketch") -> SketchSession:
                     f"got {short_repr(p)}"
                 )
         out.append(Stroke(camera=camera, points=np.array(points, dtype=np.float64)))
-    return SketchSession(strokes=tuple(out), mesh=mesh, mirror=mirror)
+    return SketchSession(strokes=tuple(out), mesh=mesh, mirror=mirror,
+                         orientation=_orientation(data.get("orientation"), source),
+                         joint_names=_joint_names(data.get("joint_names"), source))
+
+
+def _orientation(value, source: str):
+    """The extra field ``orientation`` ({"up": "+Z", "front": "-Y"}), or None."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise SketchFormatError(f"{source}: field 'orientation' must be an object with 'up' and "
+                                "'front'")
+    try:
+        return Orientation(up=value.get("up", "+Y"), front=value.get("front", "+Z"))
+    except ValueError as exc:
+        raise SketchFormatError(f"{source}: field 'orientation': {exc}") from None
+
+
+def _joint_names(value, source: str) -> tuple:
+    """The extra field ``joint_names`` ({automatic name: the user's name}), or ()."""
+    if value is None:
+        return ()
+    if not isinstance(value, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) and v.strip() for k, v in value.items()):
+        raise SketchFormatError(f"{source}: field 'joint_names' must map joint names to "
+                                "non-empty new names")
+    return tuple(value.items())
 
 
 def _is_number(x) -> bool:
@@ -130,6 +156,10 @@ def session_to_dict(session: SketchSession) -> dict:
         {"camera": s.camera.to_dict(), "points": np.asarray(s.points).tolist()}
         for s in session.strokes
     ]
+    if session.orientation is not None:
+        data["orientation"] = session.orientation.to_dict()
+    if session.joint_names:
+        data["joint_names"] = dict(session.joint_names)
     return data
 
 
