@@ -18,12 +18,14 @@ Stages, each a subpackage of free functions over the types in
 
 from .errors import SkeletorError
 from .params import Params
-from .types import (Boundary, Camera, Mesh, Pose, ReferenceBone, Segmentation, SketchedBone,
-                    SketchSession, Skeleton, SkinWeights, Stroke)
+from .pipeline import RigResult, rig
+from .types import (Boundary, Camera, Mesh, Orientation, Pose, ReferenceBone, Segmentation,
+                    SketchedBone, SketchSession, Skeleton, SkinWeights, Stroke)
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "SkeletorError", "Params", "Boundary", "Camera", "Mesh", "Pose", "ReferenceBone",
-    "Segmentation", "SketchedBone", "SketchSession", "Skeleton", "SkinWeights", "Stroke",
+    "rig", "RigResult", "SkeletorError", "Params", "Boundary", "Camera", "Mesh", "Orientation",
+    "Pose", "ReferenceBone", "Segmentation", "SketchedBone", "SketchSession", "Skeleton",
+    "SkinWeights", "Stroke",
 ]

@@ -1,9 +1,14 @@
-"""The whole method as one call: strokes to a skinned skeleton.
+"""The whole method as one call: strokes to a skinned, named skeleton.
 
 Each stage is a free function of its own subpackage; this module only runs
 them in order and times them.  The app's worker thread and the command-line
 rigger both go through :func:`rig`, so the app and ``skeletor-rig`` build the
-same rig from the same session.
+same rig from the same session.  As a library::
+
+    import skeletor_core
+    result = skeletor_core.rig("model.glb", "strokes.sketch.json")
+    result.export("rigged.glb")                   # the model, its look, the rig
+    result.export("posed.glb", pose=[("leftLowerArm", (0.5, 1.2, 0.3))])
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from dataclasses import dataclass, field
 
 from .errors import RigError
 from .params import Params, check_params
-from .types import Mesh, Segmentation, SketchSession, Skeleton, SkinWeights
+from .types import Mesh, Orientation, Pose, Segmentation, SketchSession, Skeleton, SkinWeights
 
 #: The stages in order; ``rig(..., until=...)`` stops after the named one.
 STAGES = ("sketch", "segmentation", "skeleton", "skinning")
@@ -51,6 +56,53 @@ class RigResult:
     metrics: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
     mirror: object = None
+    source: object = None
+    orientation: Orientation = field(default_factory=Orientation)
+    biped: object = None
+
+    def pose(self, drags) -> Pose:
+        """The pose of drags ``[(joint index or name, target), ...]`` (``spec/pose-format.md``)."""
+        from .deform import pose_from_drags
+
+        return pose_from_drags(self._require("skeleton"), drags)
+
+    def deform(self, pose, method: str = "laplacian", params: Params | None = None):
+        """(V, 3): the mesh posed by ``pose`` (a Pose or drags) with ``method``."""
+        from .deform import deform_mesh
+
+        pose = pose if isinstance(pose, Pose) else self.pose(pose)
+        return deform_mesh(self.mesh, self._require("skeleton"), self._require("weights"), pose,
+                           method=method, params=params)
+
+    def export(self, path, pose=None, animate: bool = False, deform: str = "laplacian",
+               keep_nodes: bool = False, part_colours: bool = False, params: Params | None = None):
+        """Write the rigged model as ``.glb`` or ``.gltf``; see :func:`io.gltf_export.export_rig`.
+
+        ``pose`` (a Pose or drags) is baked in as ``deform`` gives it, or with
+        ``animate`` written as an animation from rest.
+        """
+        from .io.gltf_export import export_rig
+
+        pose = None if pose is None else (pose if isinstance(pose, Pose) else self.pose(pose))
+        posed = None if pose is None or animate else self.deform(pose, deform, params)
+        return export_rig(path, self.source if self.source is not None else self.mesh,
+                          self._require("skeleton"), self._require("weights"),
+                          orientation=self.orientation, segmentation=self.segmentation,
+                          pose=pose, animate=animate, posed_vertices=posed,
+                          keep_nodes=keep_nodes, part_colours=part_colours)
+
+    def report(self) -> dict:
+        """The rig report (``skeletor-report/1``) as a dict."""
+        from .io.report import build_report
+
+        return build_report(self, notes=getattr(self.source, "notes", ()))
+
+    def _require(self, name: str):
+        value = getattr(self, name)
+        if value is None:
+            raise RigError(f"the rig has no {name}: run the pipeline through that stage")
+        return value
+
 
 
 def _no_bone_message(strokes) -> str:
@@ -64,14 +116,17 @@ def _no_bone_message(strokes) -> str:
             "strokes drawn on another model, or at another scale?)")
 
 
-def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
-        until: str = "skinning", progress=None, analysis=None) -> RigResult:
+def rig(mesh, session, params: Params | None = None, until: str = "skinning",
+        progress=None, analysis=None, orientation: Orientation | None = None,
+        plane=None) -> RigResult:
     """Run the pipeline on a mesh and a sketch session.
 
     Parameters
     ----------
-    mesh : Mesh
-    session : SketchSession
+    mesh : Mesh, LoadedMesh or path
+        A path is loaded (:func:`skeletor_core.io.load_mesh_detailed`); a
+        LoadedMesh keeps the file's look for :meth:`RigResult.export`.
+    session : SketchSession or path
     params : Params, optional
         Thesis defaults when omitted.
     until : str
@@ -86,6 +141,13 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         mode it may also be of the drawn strokes and then their mirror images
         (:attr:`skeletor_core.mirror.MirrorPlan.strokes`).
 
+    orientation : Orientation, optional
+        The character's up and front, for joint names and the export; the
+        session's, else glTF's (+Y up, front +Z).
+    plane : SymmetryPlane, optional
+        The mesh's left-right symmetry plane, which pairs ``.L`` / ``.R`` names;
+        found from the mesh when omitted (:func:`skeletor_core.symmetry.find_symmetry_plane`).
+
     Raises
     ------
     RigError
@@ -93,6 +155,19 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
     """
     if until not in STAGES:
         raise ValueError(f"until must be one of {STAGES}, got {until!r}")
+    import os
+
+    source = None
+    if isinstance(mesh, (str, os.PathLike)):
+        from .io import load_mesh_detailed
+
+        mesh = load_mesh_detailed(mesh)
+    if not isinstance(mesh, Mesh) and isinstance(getattr(mesh, "mesh", None), Mesh):
+        source, mesh = mesh, mesh.mesh
+    if isinstance(session, (str, os.PathLike)):
+        from .io import read_sketch
+
+        session = read_sketch(session)
     from .sketch import SketchAnalysis, analyse_sketch
 
     if analysis is not None:
@@ -104,7 +179,8 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
                              f"has {len(session.strokes)}")
     params = params or Params()
     check_params(params)  # every range once, before any stage runs
-    result = RigResult(mesh=mesh, session=session)
+    orientation = orientation or session.orientation or Orientation()
+    result = RigResult(mesh=mesh, session=session, source=source, orientation=orientation)
     last = STAGES.index(until)
 
     def step(i: int, name: str, fn):
@@ -146,6 +222,8 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
             result, "skeleton", extract_skeleton(mesh, result.segmentation,
                                                  result.analysis.reference_bones, params,
                                                  strokes=strokes)))
+    if last == 2:
+        result.skeleton, _, result.biped = _animator(result, None, plane, params)
     if last >= 3:
         from .skeleton.metrics import skin_mapping_error, smoothness_error
         from .skinning import skin
@@ -155,6 +233,9 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
         result.metrics["smoothness_error"] = float(smoothness_error(result.skeleton)[1])
         result.metrics["skin_mapping_error"] = float(
             skin_mapping_error(mesh, result.skeleton, result.weights)[1])
+        # the metrics are the thesis' skeleton's; the animator's is the same geometry
+        result.skeleton, result.weights, result.biped = _animator(result, result.weights, plane,
+                                                                  params)
     if progress is not None:
         progress("done", 1.0)
     return result
@@ -163,3 +244,19 @@ def rig(mesh: Mesh, session: SketchSession, params: Params | None = None,
 def _mirrored(result: RigResult, stage: str, value):
     """A stage's result, made symmetric in mirror mode (``MirrorMode.<stage>``)."""
     return value if result.mirror is None else getattr(result.mirror, stage)(value)
+
+
+def _animator(result: RigResult, weights, plane, params: Params):
+    """One tree rooted at a biped's hips, a joint at every part entry, names (and renames)."""
+    from .skeleton.names import animator_skeleton
+
+    renames = dict(result.session.joint_names)
+    if plane is None:
+        from .symmetry import find_symmetry_plane
+
+        plane = find_symmetry_plane(result.mesh, params)
+    try:
+        return animator_skeleton(result.skeleton, weights, result.orientation, plane,
+                                 renames=renames, params=params)
+    except ValueError as exc:  # a rename that repeats a name
+        raise RigError(f"joint names: {exc}") from None

@@ -383,8 +383,9 @@ def pose_from_drags(skeleton: Skeleton, drags) -> Pose:
     Parameters
     ----------
     skeleton : Skeleton
-    drags : sequence of (int, (3,) float64)
-        ``(joint, target)`` pairs as :func:`skeletor_core.io.read_pose` returns.
+    drags : sequence of (int or str, (3,) float64)
+        ``(joint, target)`` pairs as :func:`skeletor_core.io.read_pose` returns;
+        ``joint`` is an index or a name of :attr:`Skeleton.names`.
 
     Returns
     -------
@@ -397,11 +398,24 @@ def pose_from_drags(skeleton: Skeleton, drags) -> Pose:
             joint, target = item
         except (TypeError, ValueError):
             raise ValueError(f"drags[{i}] must be a (joint, target) pair, got {item!r}") from None
+        if isinstance(joint, str):
+            joint = joint_index(skeleton, joint, f"drags[{i}]")
         try:
             pose = drag(skeleton, pose, joint, target)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"drags[{i}]: {exc}") from None
     return pose
+
+
+def joint_index(skeleton: Skeleton, name: str, where: str = "joint") -> int:
+    """The index of the joint called ``name`` (``spec/pose-format.md``: a name survives a
+    rebuild of the rig, an index may not)."""
+    try:
+        return skeleton.names.index(name)
+    except ValueError:
+        close = [n for n in skeleton.names if n.lower() == name.lower()]
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"{where}: the rig has no joint named {name!r}{hint}") from None
 
 
 def reset_bone(skeleton: Skeleton, pose: Pose, joint: int) -> Pose:
