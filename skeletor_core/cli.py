@@ -4,7 +4,8 @@
 
     skeletor-rig MESH --sketch SKETCH.json --report REPORT.json [--preview R.png]
                  [--pose POSE.json --posed OUT.obj [--deform lbs|laplacian]]
-                 [--out OUT.glb [--animate] [--articulation-only] [--part-colours]]
+                 [--out OUT.glb|OUT.gltf [--animate] [--keep-nodes] [--part-colours]]
+                 [--up AXIS --front AXIS]
                  [--set GROUP.NAME=VALUE ...]
 
 ``--set`` changes one parameter of :mod:`skeletor_core.params` (for example
@@ -51,13 +52,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--deform", default="laplacian", choices=("lbs", "laplacian"),
                    help="deformation for --posed: plain LBS or LBS with the Laplacian "
                         "correction (default)")
-    p.add_argument("--out", help="export the rig as binary glTF (.glb)")
+    p.add_argument("--out", help="export the rigged model as glTF: OUT.glb (binary) or "
+                                 "OUT.gltf (with OUT.bin beside it)")
     p.add_argument("--animate", action="store_true",
-                   help="with --out and --pose: export the pose as an animation from rest")
-    p.add_argument("--articulation-only", action="store_true",
-                   help="with --out: export articulation joints only (node weights merged)")
+                   help="with --out and --pose: export the pose as an animation from rest "
+                        "(without it the pose is baked in, deformed as --deform says)")
+    p.add_argument("--keep-nodes", action="store_true",
+                   help="with --out: keep every bone node as a joint (default: the "
+                        "articulation joints only, node weights folded into their bone)")
+    p.add_argument("--articulation-only", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--part-colours", action="store_true",
-                   help="with --out: colour vertices by part (COLOR_0)")
+                   help="with --out: colour vertices by part (COLOR_0) instead of their colours")
+    p.add_argument("--up", metavar="AXIS",
+                   help="the character's up in the mesh file: +X -X +Y -Y +Z -Z (default: the "
+                        "session's, else +Y)")
+    p.add_argument("--front", metavar="AXIS",
+                   help="the way the character faces in the mesh file (default: the session's, "
+                        "else +Z); left is up x front")
     p.add_argument("--set", action="append", default=[], metavar="GROUP.NAME=VALUE",
                    dest="settings",
                    help="change a parameter (repeatable); '--set list' prints them all")
@@ -65,6 +76,33 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"show the traceback of an internal error and every warning (also "
                         f"{DEBUG_ENV}=1)")
     return p
+
+
+def _join_axis_values(argv: list) -> list:
+    """``--front -Y`` as ``--front=-Y``: argparse would take ``-Y`` for an option."""
+    import re
+
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in ("--up", "--front") and i + 1 < len(argv) and \
+                re.fullmatch(r"[+-][xyzXYZ]", argv[i + 1]):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
+def _orientation(args, session):
+    """The orientation from ``--up`` / ``--front``, else the session's, else glTF's."""
+    from .types import Orientation
+
+    base = session.orientation or Orientation()
+    try:
+        return Orientation(up=args.up or base.up, front=args.front or base.front)
+    except ValueError as exc:
+        raise SkeletorError(f"--up/--front: {exc}") from None
 
 
 def _version() -> str:
@@ -130,6 +168,7 @@ def main(argv=None, render_preview=None) -> int:
     if "--set=list" in argv or any(a == "--set" and b == "list" for a, b in zip(argv, argv[1:])):
         _print_params()
         return 0
+    argv = _join_axis_values(argv)
     args = build_parser().parse_args(argv)
     debug = args.debug or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     try:
@@ -168,7 +207,7 @@ def _one_line(exc: BaseException) -> str:
 _OUTPUTS = (
     ("report", "--report", None),
     ("posed", "--posed", None),  # filled in from io.mesh.SAVE_EXTENSIONS
-    ("out", "--out", (".glb",)),
+    ("out", "--out", (".glb", ".gltf")),
     ("preview", "--preview", (".png",)),
 )
 
@@ -235,10 +274,11 @@ def run(args, render_preview=None) -> dict:
         from .io import read_pose
 
         drags = read_pose(args.pose)
+    orientation = _orientation(args, session)
     t0 = time.perf_counter()
     loaded = load_mesh_detailed(args.mesh)
     t_load = time.perf_counter() - t0
-    result = rig(loaded.mesh, session, params=params, until=args.until)
+    result = rig(loaded, session, params=params, until=args.until, orientation=orientation)
     extra = {"load": t_load}
 
     pose = None
@@ -249,26 +289,30 @@ def run(args, render_preview=None) -> dict:
             pose = pose_from_drags(result.skeleton, drags)
         except ValueError as exc:
             raise PoseFormatError(f"{os.path.basename(args.pose)}: {exc}") from None
+    posed = None
+    if args.posed or (args.out and pose is not None and not args.animate):
+        # --posed and a baked --out show the same deformation
+        t = time.perf_counter()
+        posed = result.deform(pose, method=args.deform, params=params)
+        extra["pose"] = time.perf_counter() - t
     # every output is written beside its target and renamed at the end of the block,
     # all of them or none
     with staged():
         if args.posed:
-            from .deform import deform_mesh
             from .io import save_mesh
 
-            t = time.perf_counter()
-            posed = deform_mesh(loaded.mesh, result.skeleton, result.weights, pose,
-                                method=args.deform, params=params)
             save_mesh(args.posed, loaded.mesh, posed)
-            extra["pose"] = time.perf_counter() - t
+        exported = None
         if args.out:
-            from .io.gltf import export_glb
+            from .io.gltf_export import export_rig
 
             t = time.perf_counter()
-            export_glb(args.out, loaded.mesh, result.skeleton, result.weights,
-                       segmentation=result.segmentation, pose=pose, animate=args.animate,
-                       articulation_only=args.articulation_only,
-                       part_colours=args.part_colours)
+            exported = export_rig(args.out, loaded, result.skeleton, result.weights,
+                                  orientation=result.orientation,
+                                  segmentation=result.segmentation, pose=pose,
+                                  animate=args.animate,
+                                  posed_vertices=None if args.animate else posed,
+                                  keep_nodes=args.keep_nodes, part_colours=args.part_colours)
             extra["export"] = time.perf_counter() - t
         if args.preview:
             from .io.atomic import atomic_path
@@ -278,6 +322,8 @@ def run(args, render_preview=None) -> dict:
         report = build_report(result,
                               mesh_path=os.path.relpath(args.mesh) if args.mesh else None,
                               extra_timings=extra, notes=loaded.notes)
+        if exported is not None:
+            report["export"] = exported.to_dict()
         if args.report:
             write_report(args.report, report)
     return report

@@ -181,7 +181,11 @@ def staged():
 
     If the block raises, every file it wrote is removed and no target is
     touched; otherwise they are renamed into place in the order written.
+    Inside another ``staged`` block the renames wait for the outer one.
     """
+    if _PENDING.get() is not None:
+        yield
+        return
     pending: list = []
     token = _PENDING.set(pending)
     try:

@@ -301,7 +301,7 @@ def write_gltf(path, doc: dict, data: bytes) -> list[str]:
     temporary name in the same folder and renamed, so a failed write leaves
     nothing behind.  Returns the paths written.
     """
-    from .atomic import atomic_write
+    from .atomic import atomic_write, staged
 
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
@@ -325,17 +325,10 @@ def write_gltf(path, doc: dict, data: bytes) -> list[str]:
     doc["buffers"] = [{"byteLength": len(data),
                        "uri": urllib.parse.quote(os.path.basename(bin_path))}] if data else []
     text = json.dumps(doc, indent=1, allow_nan=False)
-    written = []
-    try:
+    with staged():  # both files or neither
         if data:
             with atomic_write(bin_path, "wb") as fh:
                 fh.write(bytes(data))
-            written.append(bin_path)
         with atomic_write(path, "w", encoding="utf-8") as fh:
             fh.write(text)
-        written.append(path)
-    except BaseException:
-        for p in written:
-            os.remove(p)
-        raise
-    return written
+    return [bin_path, path] if data else [path]
