@@ -368,3 +368,138 @@ def chiral_chain(resolution: float = 0.03) -> Mesh:
     caps = [(pts[k], pts[k + 1], radii[k]) for k in range(4)]
     return implicit_surface(capsules_sdf(caps, blend=0.02),
                             [[-0.25, -0.25, -0.25], [1.25, 1.45, 0.95]], resolution)
+# --------------------------------------------------------------------------- textured models
+
+
+def png_bytes(rgb: np.ndarray) -> bytes:
+    """A PNG file of an (H, W, 3) uint8 image, written with zlib (no imaging library)."""
+    import struct
+    import zlib
+
+    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
+    h, w, _ = rgb.shape
+    raw = b"".join(b"\x00" + rgb[y].tobytes() for y in range(h))
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(
+            ">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def test_texture(size: int = 64) -> np.ndarray:
+    """(size, size, 3) uint8: a checker over a colour gradient, to see UVs by eye."""
+    y, x = np.mgrid[0:size, 0:size]
+    check = ((x // 8 + y // 8) % 2).astype(float)
+    img = np.stack([x / size, y / size, 0.5 + 0.3 * check], axis=2) * 255
+    return img.astype(np.uint8)
+
+
+def cylindrical_uvs(mesh: Mesh, axis: int = 1):
+    """UVs around ``axis`` with a seam at the back: ``(positions, uvs, faces, welded)``.
+
+    ``u`` is the angle around the axis (through the mesh centre), ``v`` the
+    height.  A face that crosses the seam gets its own copies of the vertices
+    on the far side (``u + 1``), so the UV layout has real seams: positions
+    there repeat, each copy with its own UV.  ``welded[i]`` is the mesh vertex
+    of output vertex ``i``.
+    """
+    v = mesh.vertices
+    c = v.mean(axis=0)
+    a, b = [k for k in range(3) if k != axis]
+    u = (np.arctan2(v[:, a] - c[a], v[:, b] - c[b]) / (2 * np.pi)) + 0.5
+    lo, hi = v[:, axis].min(), v[:, axis].max()
+    t = (v[:, axis] - lo) / (hi - lo)
+    fu = u[mesh.faces]
+    crossing = fu.max(axis=1) - fu.min(axis=1) > 0.5
+    positions = [v]
+    uvs = [np.stack([u, 1.0 - t], axis=1)]
+    welded = [np.arange(mesh.n_vertices)]
+    faces = mesh.faces.copy()
+    extra = {}
+    n = mesh.n_vertices
+    for f in np.flatnonzero(crossing):
+        for k in range(3):
+            vi = int(mesh.faces[f, k])
+            if u[vi] < 0.5:
+                if vi not in extra:
+                    extra[vi] = n + len(extra)
+                faces[f, k] = extra[vi]
+    if extra:
+        ids = np.array(list(extra.keys()))
+        positions.append(v[ids])
+        uvs.append(np.stack([u[ids] + 1.0, 1.0 - t[ids]], axis=1))
+        welded.append(ids)
+    return np.concatenate(positions), np.concatenate(uvs), faces, np.concatenate(welded)
+
+
+def write_textured_obj(mesh: Mesh, folder, name: str = "textured", split_axis: int = 1):
+    """An OBJ + MTL + PNG of ``mesh`` with cylindrical UVs and two materials.
+
+    Faces whose centroid lies above the middle along ``split_axis`` get the
+    textured material ``skin`` (``map_Kd`` the PNG), the others a plain
+    ``cloth`` (``Kd`` only).  Returns the OBJ path.
+    """
+    from pathlib import Path
+
+    folder = Path(folder)
+    positions, uvs, faces, _ = cylindrical_uvs(mesh)
+    png = png_bytes(test_texture())
+    (folder / f"{name}.png").write_bytes(png)
+    (folder / f"{name}.mtl").write_text(
+        f"newmtl skin\nKd 1 1 1\nmap_Kd {name}.png\n\nnewmtl cloth\nKd 0.2 0.3 0.8\nd 1\n")
+    mid = 0.5 * (mesh.vertices[:, split_axis].min() + mesh.vertices[:, split_axis].max())
+    upper = mesh.face_centroids[:, split_axis] > mid
+    lines = [f"mtllib {name}.mtl", f"o {name}"]
+    lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in positions]
+    lines += [f"vt {s:.9g} {1.0 - tv:.9g}" for s, tv in uvs]  # OBJ's v runs up
+    for material, mask in (("skin", upper), ("cloth", ~upper)):
+        lines.append(f"usemtl {material}")
+        lines += [f"f {a + 1}/{a + 1} {b + 1}/{b + 1} {c + 1}/{c + 1}" for a, b, c in faces[mask]]
+    path = folder / f"{name}.obj"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def write_two_material_gltf(mesh: Mesh, path, split_axis: int = 1):
+    """A glTF of ``mesh`` as two primitives (upper and lower half), each with a material.
+
+    The upper one is textured (TEXCOORD_0, an embedded PNG), the lower one a
+    plain red; both carry normals.  Returns the path.
+    """
+    from skeletor_core.io.gltf_file import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, BufferBuilder, \
+        write_gltf
+
+    positions, uvs, faces, welded = cylindrical_uvs(mesh)
+    normals = np.asarray(mesh.vertex_normals)[welded]
+    mid = 0.5 * (mesh.vertices[:, split_axis].min() + mesh.vertices[:, split_axis].max())
+    upper = mesh.face_centroids[:, split_axis] > mid
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{"name": "body", "mesh": 0}], "meshes": [{"name": "body", "primitives": []}],
+           "materials": [
+               {"name": "skin", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+                                                         "metallicFactor": 0.0}},
+               {"name": "cloth", "pbrMetallicRoughness": {
+                   "baseColorFactor": [0.8, 0.1, 0.1, 1.0], "metallicFactor": 0.0}}],
+           "textures": [{"source": 0, "sampler": 0}],
+           "samplers": [{"wrapS": 10497, "wrapT": 10497}]}
+    blob = BufferBuilder(doc)
+    for material, mask in ((0, upper), (1, ~upper)):
+        used = np.unique(faces[mask])
+        remap = np.full(len(positions), -1)
+        remap[used] = np.arange(len(used))
+        attrs = {"POSITION": blob.accessor(positions[used].astype(np.float32), "VEC3",
+                                           ARRAY_BUFFER, bounds=True),
+                 "NORMAL": blob.accessor(normals[used].astype(np.float32), "VEC3", ARRAY_BUFFER)}
+        if material == 0:
+            attrs["TEXCOORD_0"] = blob.accessor(uvs[used].astype(np.float32), "VEC2",
+                                                ARRAY_BUFFER)
+        doc["meshes"][0]["primitives"].append({
+            "attributes": attrs, "material": material,
+            "indices": blob.accessor(remap[faces[mask]].ravel().astype(np.uint32), "SCALAR",
+                                     ELEMENT_ARRAY_BUFFER)})
+    doc["images"] = [{"bufferView": blob.view(png_bytes(test_texture())),
+                      "mimeType": "image/png"}]
+    write_gltf(path, doc, bytes(blob.data))
+    return path

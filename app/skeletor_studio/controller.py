@@ -380,7 +380,7 @@ class Controller(QtCore.QObject):
         return bool(self._guard(f"open {os.path.basename(path)}", self._open_rigged, path))
 
     def _open_rigged(self, path):
-        from skeletor_core.io.gltf import import_glb
+        from skeletor_core.io.gltf_import import import_glb
 
         rigged = import_glb(path)
         mesh = rigged.mesh
@@ -405,11 +405,12 @@ class Controller(QtCore.QObject):
 
     @staticmethod
     def _has_skin(path: str) -> bool:
-        try:
-            from pygltflib import GLTF2
+        from skeletor_core.errors import GltfError
+        from skeletor_core.io.gltf_file import read_gltf
 
-            return bool(GLTF2().load(path).skins)
-        except Exception:  # noqa: BLE001 (the mesh loader then says what is wrong)
+        try:
+            return bool(read_gltf(path).list("skins"))
+        except GltfError:  # the mesh loader then says what is wrong
             return False
 
     def export_glb(self, path: str, animate: bool = False) -> bool:
@@ -418,7 +419,7 @@ class Controller(QtCore.QObject):
                                 animate))
 
     def _export_glb(self, path, animate):
-        from skeletor_core.io.gltf import export_glb
+        from skeletor_core.io.gltf_export import export_glb
 
         rig = self._require_rig()
         pose = self.session.pose if self.session.is_posed else None

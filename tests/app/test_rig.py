@@ -233,13 +233,15 @@ def test_export_glb_passes_the_validator(built, qtbot, tmp_path):
     assert plain.stat().st_size > 1000
     for summary in validate(plain):
         assert problems(summary) == [], summary
-    # the rigged file opens again, with its skeleton
+    # the rigged file opens again, with its skeleton: the articulation joints, by name
     built_sk = w.controller.session.rig.skeleton
+    art = [j for j in range(built_sk.n_joints) if built_sk.kinds[j] != "node"]
     assert w.open_rigged(str(plain))
     settle(qtbot)
     sk = w.controller.session.rig.skeleton
-    assert sk.n_joints == built_sk.n_joints and sk.kinds == built_sk.kinds
-    np.testing.assert_allclose(sk.positions, built_sk.positions, atol=1e-5)
+    assert sk.names == tuple(built_sk.names[j] for j in art)
+    assert sk.kinds == tuple(built_sk.kinds[j] for j in art)
+    np.testing.assert_allclose(sk.positions, built_sk.positions[art], atol=1e-5)
     assert "rig.glb" in w.windowTitle()
     assert w.viewport.bones.data.n_cells == int((sk.parents >= 0).sum())
 
@@ -303,11 +305,12 @@ def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path)
     assert w.open_rigged(str(animated))
     settle(qtbot)
     s = w.controller.session
-    assert s.rig is not None and s.rig.skeleton.n_joints == sk.n_joints
+    assert s.rig is not None and sk.names[tip] in s.rig.skeleton.names
     assert s.is_posed
-    np.testing.assert_allclose(w.controller.posed_joints()[tip], posed_tip, atol=1e-4)
+    again = s.rig.skeleton.names.index(sk.names[tip])
+    np.testing.assert_allclose(w.controller.posed_joints()[again], posed_tip, atol=1e-4)
     w.set_mode(Mode.POSE)
-    assert w.controller.begin_drag(tip)
+    assert w.controller.begin_drag(again)
     w.controller.drag_to(sk.positions[tip] + [0.0, -0.2, 0.0])
     w.controller.end_drag()
     settle(qtbot)

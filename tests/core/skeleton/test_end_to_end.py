@@ -101,7 +101,8 @@ def test_cli_writes_the_whole_report_and_a_preview(tmp_path):
     assert joints and all(set(j) >= {"position", "parent", "kind"} for j in joints)
     assert sum(j["parent"] is None for j in joints) == 1
     assert all(j["parent"] is None or j["parent"] < i for i, j in enumerate(joints))
-    assert {j["kind"] for j in joints} <= {"junction", "boundary", "end", "node"}
+    assert {j["kind"] for j in joints} <= {"junction", "boundary", "end", "node", "joint"}
+    assert len({j["name"] for j in joints}) == len(joints)
     assert len(rep["segments"]["face_labels"]) == rep["mesh"]["faces"]
     assert set(rep["metrics"]) >= {"smoothness_error", "skin_mapping_error"}
     assert set(rep["timings_s"]) >= {"sketch", "segmentation", "skeleton", "skinning", "total"}
