@@ -76,13 +76,13 @@ def test_deeply_nested_json_is_one_line(case, capsys, which):
 
 
 def test_ctrl_c_prints_one_line_and_leaves_no_file(case, capsys, monkeypatch):
-    from skeletor_core.io import gltf
+    from skeletor_core.io import gltf_export
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
     # interrupted while the outputs are written: the posed mesh is already on disk
-    monkeypatch.setattr(gltf, "export_glb", interrupted)
+    monkeypatch.setattr(gltf_export, "export_rig", interrupted)
     before = files(case)
     code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--pose",
                     case / "p.pose.json", "--posed", case / "posed.obj", "--out",
