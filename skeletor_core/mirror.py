@@ -733,6 +733,15 @@ class MirrorMode:
     def plane(self) -> SymmetryPlane | None:
         return self.plan.plane
 
+    def reindex_joints(self, order) -> None:
+        """Follow a reordering of the skeleton's joints (``order[k]``: old index of joint ``k``)."""
+        if not len(self.joint_partner):
+            return
+        order = np.asarray(order, dtype=np.int64)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        self.joint_partner = rank[self.joint_partner[order]]
+
     @property
     def strokes(self) -> tuple:
         """The drawn strokes, then their mirror images."""

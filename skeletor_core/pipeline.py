@@ -256,7 +256,10 @@ def _animator(result: RigResult, weights, plane, params: Params):
 
         plane = find_symmetry_plane(result.mesh, params)
     try:
-        return animator_skeleton(result.skeleton, weights, result.orientation, plane,
-                                 renames=renames, params=params)
+        skeleton, weights, biped, order = animator_skeleton(
+            result.skeleton, weights, result.orientation, plane, renames=renames, params=params)
     except ValueError as exc:  # a rename that repeats a name
         raise RigError(f"joint names: {exc}") from None
+    if result.mirror is not None:
+        result.mirror.reindex_joints(order)
+    return skeleton, weights, biped

@@ -529,12 +529,15 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
     weights : SkinWeights or None
     biped : Biped or None
         Indices into the returned skeleton.
+    order : (J,) int64
+        ``order[k]`` is the index in ``skeleton`` (the input) of joint ``k``.
     """
-    skeleton, weights, _ = join_roots(skeleton, weights)
+    skeleton, weights, order = join_roots(skeleton, weights)
     skeleton = promote_part_entries(skeleton)
     biped = find_biped(skeleton, orientation, plane, params)
     if biped is not None and skeleton.parents[biped.hips] >= 0:
-        skeleton, weights, order = reroot(skeleton, weights, biped.hips)
+        skeleton, weights, turned = reroot(skeleton, weights, biped.hips)
+        order = order[turned]
     skeleton = promote_branch_starts(skeleton)
     biped = find_biped(skeleton, orientation, plane, params)
     names = name_joints(skeleton, orientation, plane, biped, params)
@@ -542,7 +545,7 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
         names = apply_renames(names, renames)
     skeleton = Skeleton(skeleton.positions, skeleton.parents, skeleton.kinds, skeleton.parts,
                         names)
-    return skeleton, weights, biped
+    return skeleton, weights, biped, order
 
 
 def apply_renames(names: tuple, renames: dict) -> tuple:

@@ -9,12 +9,12 @@ import pytest
 from skeletor_studio import colors
 
 from skeletor_core import colors as core
-from skeletor_core.io import gltf
+from skeletor_core.io import gltf_export
 
 
 def test_window_preview_and_gltf_take_their_colours_from_the_core():
     assert colors.part_palette is core.part_palette
-    assert gltf.part_palette is core.part_palette
+    assert gltf_export.part_palette is core.part_palette
     assert colors.JOINT_COLOURS is core.JOINT_COLOURS
 
 
@@ -38,9 +38,11 @@ def test_part_palette_rejects_a_bad_count(n):
 def test_exported_part_colours_are_the_window_colours(tube_rig, tmp_path):
     """COLOR_0 of a glTF export holds the window's colour of each part (linear RGB)."""
     path = tmp_path / "tube.glb"
-    gltf.export_glb(path, tube_rig.mesh, tube_rig.skeleton, tube_rig.weights,
-                    segmentation=tube_rig.segmentation, part_colours=True)
-    got = gltf.import_glb(path).colours
+    gltf_export.export_rig(path, tube_rig.mesh, tube_rig.skeleton, tube_rig.weights,
+                           segmentation=tube_rig.segmentation, part_colours=True)
+    from skeletor_core.io import load_mesh_detailed
+
+    got = load_mesh_detailed(path).scene.primitives[0].colours[:, :3]
     srgb = np.where(got <= 0.0031308, got * 12.92, 1.055 * np.power(got, 1 / 2.4) - 0.055)
     seen = np.unique(np.round(srgb, 4), axis=0)
     dist = np.linalg.norm(seen[:, None] - colors.part_palette(2)[None], axis=2)

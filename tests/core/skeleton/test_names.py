@@ -164,7 +164,7 @@ def test_every_part_entry_and_every_branch_start_is_an_articulation():
 
 def _names(sk, orientation=None, plane=None):
     _, weights = _segment_weights(sk)
-    out, _, biped = animator_skeleton(sk, weights, orientation, plane)
+    out, _, biped, _ = animator_skeleton(sk, weights, orientation, plane)
     return out, biped
 
 
@@ -231,7 +231,7 @@ def test_names_are_unique_and_stable_and_renames_apply():
     assert first.names == again.names
     sk = biped_skeleton()
     _, weights = _segment_weights(sk)
-    renamed, _, _ = animator_skeleton(sk, weights, renames={"leftHand": "L_Hand"})
+    renamed, _, _, _ = animator_skeleton(sk, weights, renames={"leftHand": "L_Hand"})
     assert "L_Hand" in renamed.names and "leftHand" not in renamed.names
     with pytest.raises(ValueError, match="unique"):
         animator_skeleton(sk, weights, renames={"leftHand": "rightHand"})
