@@ -31,11 +31,11 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from skeletor_core.geometry.polylines import resample  # noqa: E402
+from skeletor_core.geometry.surface import surface_hits  # noqa: E402
 from skeletor_core.io import load_mesh, read_sketch  # noqa: E402
 from skeletor_core.params import Params  # noqa: E402
 from skeletor_core.sketch import cluster_bones, prepare_mesh, project_stroke  # noqa: E402
 from skeletor_core.sketch.clustering import clear_pair_memo  # noqa: E402
-from skeletor_core.sketch.projection import surface_hits  # noqa: E402
 from skeletor_core.types import Mesh  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "data"

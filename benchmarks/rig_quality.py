@@ -2,7 +2,7 @@
 
 On every shared RigNet model (``rignet/ID_remesh.obj`` with ``ID_ori_rig.txt``)
 and rigged model (``rigged/NAME.obj`` with ``NAME.tgf``), for the careful,
-quick and messy sketch sessions, three skeletons are compared with the
+quick, messy and taps sketch sessions, three skeletons are compared with the
 artist's, all in percent of the mesh's longest bounding-box side:
 
 * ``skeletor``: the whole method (sketch analysis, segmentation, skeleton);
@@ -27,14 +27,16 @@ Metrics:
   joint's local radius (the mean length of 8 rays from the joint,
   perpendicular to its bone, to the surface).
 
-Goals (means over models): careful CD-J2J <= 2.0, CD-B2B <= 1.3,
-recall >= 0.85; quick and messy CD-J2J <= 2.5, CD-B2B <= 1.4, recall >= 0.75;
-precision >= 0.6 everywhere.
+Goals (issue 12, means over models): in every style CD-J2J, CD-J2B and
+CD-B2B at most the strokes floor's and precision >= 0.65; careful CD-J2J
+<= 1.5 and recall >= 0.9; taps CD-J2J <= 1.6 and recall >= 0.9; quick and
+messy CD-J2J <= 3.0 and recall >= 0.7.  No catastrophes: no model and style
+whose CD-J2J exceeds its floor's by more than half (flagged in the table).
 
 Run from the project root::
 
-    python benchmarks/rig_quality.py [--styles careful quick messy] [--models 11814 hand]
-                                     [--no-contraction] [--json out.json]
+    python benchmarks/rig_quality.py [--styles careful quick messy taps] [--models 11814 hand]
+                                     [--no-contraction] [--json out.json] [--render DIR]
 
 With ``--styles careful half`` it also compares drawing one side (the
 ``half`` sessions, ``"mirror": true``) with the careful session (issue 16):
@@ -64,8 +66,12 @@ from skeletor_core.io import load_mesh, read_sketch  # noqa: E402
 SHARED = Path(os.environ.get("SKELETOR_SHARED_DATA", ROOT.parent / "shared" / "data"))
 RIGNET_IDS = ("11814", "1347", "15930", "17364", "2982", "8184", "8330", "9000")
 RIGGED = ("hand", "elephant", "wolf")
-STYLES = ("careful", "quick", "messy")
-GOALS = {"careful": (2.0, 1.3, 0.85), "quick": (2.5, 1.4, 0.75), "messy": (2.5, 1.4, 0.75)}
+STYLES = ("careful", "quick", "messy", "taps")
+# issue 12's goals per style: J2J at most, recall at least (every style: J2J, J2B and B2B at
+# most the strokes floor's, precision >= 0.65)
+GOALS = {"careful": (1.5, 0.90), "taps": (1.6, 0.90), "quick": (3.0, 0.70),
+         "messy": (3.0, 0.70)}
+MIN_PRECISION = 0.65
 
 
 # --------------------------------------------------------------------------- ground truth
@@ -224,7 +230,7 @@ def skeletor_method(mesh, session):
     art = np.array([j for j in range(sk.n_joints) if sk.kinds[j] != "node"], dtype=np.int64)
     child = np.flatnonzero(sk.parents >= 0)
     bones = np.stack([sk.parents[child], child], axis=1)
-    return sk.positions[art], bones, sk.positions, result.timings_s, mirror_stats(mesh, result)
+    return sk.positions[art], bones, sk.positions, result, mirror_stats(mesh, result)
 
 
 def mirror_stats(mesh, result):
@@ -296,6 +302,9 @@ def main(argv=None):
     ap.add_argument("--models", nargs="+")
     ap.add_argument("--no-contraction", action="store_true")
     ap.add_argument("--json", help="write every row here")
+    ap.add_argument("--render", metavar="DIR",
+                    help="write a PNG per model and style here: the artist's skeleton, the "
+                         "tool's and the strokes floor's over the mesh, in three views")
     args = ap.parse_args(argv)
 
     have_contraction = not args.no_contraction
@@ -329,13 +338,14 @@ def main(argv=None):
             if not spath.exists():
                 continue
             session = read_sketch(spath)
-            pj, pb, pa = strokes_method(mesh, session)
-            m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
+            floor = strokes_method(mesh, session)
+            m = compare(*floor, gt_j, gt_b, radius, side)
             m.update(model=name, style=style, method="strokes")
             rows.append(m)
             t = time.perf_counter()
+            result = None
             try:
-                pj, pb, pa, timings, extra = skeletor_method(mesh, session)
+                pj, pb, pa, result, extra = skeletor_method(mesh, session)
                 m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
                 m.update(extra)
             except Exception as exc:
@@ -346,6 +356,10 @@ def main(argv=None):
             if style == "half" and "mirror" not in m:
                 m["mirror_noop"] = mirror_changes_nothing(mesh, session)
             rows.append(m)
+            if args.render and result is not None:
+                render(Path(args.render) / f"{name}.{style}.png", mesh, gt_j, gt_b, result,
+                       floor, session, f"{name} {style}: tool J2J {m['j2j']:.2f} "
+                       f"R {m['recall']:.2f} | floor J2J {rows[-2]['j2j']:.2f}")
         print(f"  done {name}", file=sys.stderr)
 
     report(rows, args.styles)
@@ -357,27 +371,53 @@ def main(argv=None):
 
 
 def report(rows, styles):
+    """The per-model table (tool and floor side by side) and the means with the goals."""
     keys = ("j2j", "j2b", "b2b", "precision", "recall")
-    head = f"{'model':>9} {'style':>8} {'method':>12} | {'J2J':>6} {'J2B':>6} {'B2B':>6} " \
-           f"{'prec':>5} {'rec':>5} | {'pred':>4} {'gt':>4}"
+    by = {(r["model"], r["style"], r["method"]): r for r in rows}
+    head = (f"{'model':>9} {'style':>8} | {'tool J2J':>8} {'J2B':>5} {'B2B':>5} {'P':>4} "
+            f"{'R':>4} | {'floor J2J':>9} {'J2B':>5} {'B2B':>5} {'P':>4} {'R':>4} | "
+            f"{'pred':>4} {'gt':>3}")
     print(head)
     print("-" * len(head))
-    for r in rows:
-        print(f"{r['model']:>9} {r['style']:>8} {r['method']:>12} | {r['j2j']:6.2f} "
-              f"{r['j2b']:6.2f} {r['b2b']:6.2f} {r['precision']:5.2f} {r['recall']:5.2f} | "
-              f"{r.get('n_pred', 0):>4} {r.get('n_gt', 0):>4}")
+    for (model, style, method), r in by.items():
+        if method != "skeletor":
+            continue
+        f = by[(model, style, "strokes")]
+        flag = "  CATASTROPHE" if r["j2j"] > 1.5 * f["j2j"] else ""
+        print(f"{model:>9} {style:>8} | {r['j2j']:8.2f} {r['j2b']:5.2f} {r['b2b']:5.2f} "
+              f"{r['precision']:4.2f} {r['recall']:4.2f} | {f['j2j']:9.2f} {f['j2b']:5.2f} "
+              f"{f['b2b']:5.2f} {f['precision']:4.2f} {f['recall']:4.2f} | "
+              f"{r.get('n_pred', 0):>4} {r.get('n_gt', 0):>3}{flag}")
     print()
-    print("means over models")
+    print("means over models (goals of issue 12: J2J, J2B, B2B at most the floor's, P >= "
+          f"{MIN_PRECISION}, and per style J2J / R below)")
     print(f"{'style':>8} {'method':>12} | {'J2J':>6} {'J2B':>6} {'B2B':>6} {'prec':>5} "
-          f"{'rec':>5} | goal J2J/B2B/rec, prec>=0.6")
+          f"{'rec':>5} | goals")
     for style in list(styles) + ["-"]:
+        means = {}
         for method in ("skeletor", "strokes", "contraction"):
             sel = [r for r in rows if r["style"] == style and r["method"] == method]
             if not sel:
                 continue
             mean = {k: float(np.nanmean([r[k] for r in sel])) for k in keys}
-            goal = GOALS.get(style)
-            g = f"{goal[0]}/{goal[1]}/{goal[2]}" if goal else ""
+            means[method] = mean
+            g = ""
+            if method == "skeletor" and "strokes" in {m for _, s_, m in by if s_ == style}:
+                floor = {k: float(np.nanmean([r[k] for r in rows if r["style"] == style
+                                               and r["method"] == "strokes"])) for k in keys}
+                j2j_goal, rec_goal = GOALS.get(style, (np.inf, 0.0))
+                worst = max(r["j2j"] / max(by[(r["model"], style, "strokes")]["j2j"], 1e-9)
+                            for r in sel)
+                checks = [
+                    ("J2J<=floor", mean["j2j"] <= floor["j2j"]),
+                    ("J2B<=floor", mean["j2b"] <= floor["j2b"]),
+                    ("B2B<=floor", mean["b2b"] <= floor["b2b"]),
+                    (f"P>={MIN_PRECISION}", mean["precision"] >= MIN_PRECISION),
+                    (f"J2J<={j2j_goal}", mean["j2j"] <= j2j_goal),
+                    (f"R>={rec_goal}", mean["recall"] >= rec_goal),
+                    (f"worst J2J/floor {worst:.2f}<=1.5", worst <= 1.5),
+                ]
+                g = " ".join(f"{label}:{'met' if ok else 'NOT'}" for label, ok in checks)
             print(f"{style:>8} {method:>12} | {mean['j2j']:6.2f} {mean['j2b']:6.2f} "
                   f"{mean['b2b']:6.2f} {mean['precision']:5.2f} {mean['recall']:5.2f} | {g}"
                   f"  (n={len(sel)})")
@@ -444,6 +484,52 @@ def mirror_report(rows):
               f"gives {'the same' if h.get('mirror_noop') else 'ANOTHER'} rig")
 
 
+def render(path, mesh, gt_j, gt_b, result, floor, session, title):
+    """Front, side and top views: mesh (grey), artist (green), tool (red), floor (blue).
+
+    Tool joints are coloured by kind (junction black, boundary orange, end red,
+    joint magenta); the tool's reference bones are thin dashed grey lines, and
+    the taps of the session (their rays' nearest skeleton points) blue crosses.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sk = result.skeleton
+    fj, fb, fa = floor
+    colours = {"junction": "k", "boundary": "orange", "end": "red", "joint": "magenta"}
+    views = (("front (x, y)", 0, 1), ("side (z, y)", 2, 1), ("top (x, z)", 0, 2))
+    fig, axes = plt.subplots(1, 3, figsize=(18, 7))
+    rng = np.random.default_rng(0)
+    verts = mesh.vertices[rng.choice(mesh.n_vertices, min(mesh.n_vertices, 6000),
+                                     replace=False)]
+    for ax, (label, a, b) in zip(axes, views):
+        ax.scatter(verts[:, a], verts[:, b], s=0.3, c="0.8")
+        for rb in result.analysis.reference_bones:
+            ax.plot(rb.points[:, a], rb.points[:, b], "--", c="0.5", lw=0.6)
+        for i, k in gt_b:
+            ax.plot(gt_j[[i, k], a], gt_j[[i, k], b], c="g", lw=2.5, alpha=0.6)
+        ax.scatter(gt_j[:, a], gt_j[:, b], c="g", s=40, alpha=0.6)
+        for i, k in fb:
+            ax.plot(fa[[i, k], a], fa[[i, k], b], c="b", lw=0.8, alpha=0.6)
+        ax.scatter(fj[:, a], fj[:, b], c="b", s=12, marker="s", alpha=0.6)
+        for j in range(sk.n_joints):
+            p = sk.parents[j]
+            if p >= 0:
+                ax.plot(sk.positions[[p, j], a], sk.positions[[p, j], b], c="r", lw=1.2)
+        for j in range(sk.n_joints):
+            if sk.kinds[j] != "node":
+                ax.scatter(sk.positions[j, a], sk.positions[j, b], c=colours[sk.kinds[j]],
+                           s=30, zorder=5, edgecolors="w", linewidths=0.5)
+                ax.annotate(str(j), sk.positions[j, [a, b]], fontsize=6)
+        ax.set_aspect("equal")
+        ax.set_title(label)
+    fig.suptitle(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90, bbox_inches="tight")
+    plt.close(fig)
+
+
 if __name__ == "__main__":
     main()
-

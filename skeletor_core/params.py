@@ -360,6 +360,20 @@ class SkeletonParams:
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
         "ray passes within this many local radii of it", thesis=None, range=(0, 100))
 
+    edit_reach_radii: float = _p(
+        1.5, "6.2.3",
+        "a joint edit (a tap, a move or a removal, sketch-format 'Stroke kinds') reaches the "
+        "skeleton where its ray passes within this many local radii of a bone or a joint (a "
+        "tap on a limb's surface passes within one); farther, it does nothing", thesis=None,
+        range=(0, 100), open="lo")
+    tap_merge_radii: float = _p(
+        1.0, "6.2.3",
+        "a tap within this many local radii of an articulation joint leaves the rig as it is "
+        "(sketch-format: one local radius)", thesis=None, range=(0, 100))
+    tap_snap_radii: float = _p(
+        0.25, "6.2.3",
+        "a tap this close (local radii) to a bone node makes that node the joint, moved to "
+        "the tap's point, instead of adding a joint beside it", thesis=None, range=(0, 100))
 
 @dataclass(frozen=True)
 class SkinningParams:

@@ -13,8 +13,11 @@ same rig from the same session.  As a library::
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from .errors import RigError
 from .params import Params, check_params
@@ -36,6 +39,9 @@ class RigResult:
         Sketched bones, reference bones and which strokes hit the mesh.
     segmentation : Segmentation or None
     skeleton : Skeleton or None
+        After the session's joint edits, when it has any.
+    edits : tuple of skeletor_core.skeleton.EditOutcome
+        What each joint edit of the session did, in session order.
     weights : SkinWeights or None
     metrics : dict
         ``smoothness_error`` (E_smo, mean over bones) and
@@ -52,6 +58,7 @@ class RigResult:
     analysis: object = None
     segmentation: Segmentation | None = None
     skeleton: Skeleton | None = None
+    edits: tuple = ()
     weights: SkinWeights | None = None
     metrics: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
@@ -222,6 +229,12 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
             result, "skeleton", extract_skeleton(mesh, result.segmentation,
                                                  result.analysis.reference_bones, params,
                                                  strokes=strokes)))
+        if session.edits:
+            from .skeleton import apply_edits
+
+            # the joint edits, in session order, on the skeleton of the bone strokes
+            result.skeleton, result.edits = step(2, "edits", lambda: apply_edits(
+                mesh, result.skeleton, session.edits, params))
     if last == 2:
         result.skeleton, _, result.biped = _animator(result, None, plane, params)
     if last >= 3:
@@ -262,4 +275,9 @@ def _animator(result: RigResult, weights, plane, params: Params):
         raise RigError(f"joint names: {exc}") from None
     if result.mirror is not None:
         result.mirror.reindex_joints(order)
+    if result.edits:
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[np.asarray(order, dtype=np.int64)] = np.arange(len(order))
+        result.edits = tuple(e if e.joint is None else dataclasses.replace(
+            e, joint=int(rank[e.joint])) for e in result.edits)
     return skeleton, weights, biped

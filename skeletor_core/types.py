@@ -33,11 +33,16 @@ __all__ = [
     "SkinWeights",
     "Pose",
     "JOINT_KINDS",
+    "STROKE_KINDS",
 ]
 
 #: The kinds a skeleton joint can have (``skeletor-report/1``); ``joint`` is an articulation
 #: inside a bone (a tap, a Douglas-Peucker split, the start of a junction's branch).
 JOINT_KINDS = ("junction", "boundary", "end", "node", "joint")
+
+#: The kinds of stroke (``skeletor-sketch/1``) and how many points each has
+#: (``None``: any number, at least one): a bone stroke, or an edit of the joints.
+STROKE_KINDS = {"bone": None, "joint": 1, "move": 2, "remove": 1}
 
 
 def _frozen_array(value, dtype, name: str, shape: tuple | None = None) -> np.ndarray:
@@ -417,10 +422,16 @@ class Stroke:
     camera : Camera
     points : (N, 2) float64
         Pixel coordinates, origin top-left, y down; N >= 1.
+    kind : str
+        One of :data:`STROKE_KINDS`: ``"bone"`` (drawn along a bone), or a
+        joint edit applied to the built skeleton: ``"joint"`` (a tap, one
+        point), ``"move"`` (press and release, two points), ``"remove"``
+        (one point).
     """
 
     camera: Camera
     points: np.ndarray
+    kind: str = "bone"
 
     def __post_init__(self):
         pts = _frozen_array(self.points, np.float64, "stroke.points", (None, 2))
@@ -428,11 +439,23 @@ class Stroke:
             raise ValueError("stroke.points must hold at least one point")
         if not np.all(np.isfinite(pts)):
             raise ValueError("stroke.points must be finite (found NaN or infinity)")
+        if self.kind not in STROKE_KINDS:
+            raise ValueError(f"stroke.kind must be one of {tuple(STROKE_KINDS)}, "
+                             f"got {self.kind!r}")
+        count = STROKE_KINDS[self.kind]
+        if count is not None and len(pts) != count:
+            raise ValueError(f"a {self.kind!r} stroke has exactly {count} point"
+                             f"{'s' if count > 1 else ''}, got {len(pts)}")
         _set(self, "points", pts)
+
+    @property
+    def is_edit(self) -> bool:
+        """Whether the stroke edits the joints (any kind but ``"bone"``)."""
+        return self.kind != "bone"
 
     def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> "Stroke":
         """The same screen points under the transformed camera."""
-        return Stroke(self.camera.transformed(scale, translation), self.points)
+        return Stroke(self.camera.transformed(scale, translation), self.points, self.kind)
 
 
 @dataclass(frozen=True)
@@ -470,6 +493,12 @@ class SketchSession:
         pairs = tuple((str(a), str(b)) for a, b in (
             self.joint_names.items() if isinstance(self.joint_names, dict) else self.joint_names))
         _set(self, "joint_names", pairs)
+
+    @property
+    def edits(self) -> tuple:
+        """``(index, stroke)`` of every joint edit (stroke kind other than ``"bone"``),
+        in session order: they apply after the skeleton is built from the bone strokes."""
+        return tuple((i, s) for i, s in enumerate(self.strokes) if s.is_edit)
 
 
 @dataclass(frozen=True, eq=False)
@@ -640,7 +669,8 @@ class Skeleton:
     kinds : tuple of str
         One of :data:`JOINT_KINDS` per joint: ``junction`` joins three or more
         bones, ``boundary`` sits at the centre of a boundary between two parts,
-        ``end`` at a free end, ``node`` is an interior node of a bone.
+        ``end`` at a free end, ``node`` is an interior node of a bone, ``joint``
+        an articulation inside a bone (a tap or a bend of it).
     parts : (J,) int64
         The mesh part of the segment ``parent -> j`` (for a root: its own part).
     names : tuple of str

@@ -28,6 +28,7 @@ __all__ = [
     "polyline_length",
     "ray_closest",
     "resample",
+    "segments_ray_closest",
     "smooth_polyline",
     "split_polyline",
     "sub_polyline",
@@ -216,11 +217,33 @@ def insert_nearest(poly, point) -> tuple:
 def ray_closest(poly, origin, direction) -> tuple:
     """The point of a polyline (N >= 2) nearest a ray's line, and its distance to it."""
     poly = np.asarray(poly, dtype=np.float64)
+    point, _, dist = segments_ray_closest(poly[:-1], poly[1:], origin, direction)
+    k = int(np.argmin(dist))
+    return point[k], float(dist[k])
+
+
+def segments_ray_closest(a, b, origin, direction) -> tuple:
+    """The point of each segment ``a[i] -> b[i]`` nearest a ray's line.
+
+    Parameters
+    ----------
+    a, b : (S, 3) float64
+    origin, direction : (3,) float64
+        The ray (``direction`` need not be unit length).
+
+    Returns
+    -------
+    points : (S, 3) float64
+    t : (S,) float64
+        Position of each point along its segment, 0..1.
+    distance : (S,) float64
+        Distance of each point to the ray's line.
+    """
+    a = np.asarray(a, dtype=np.float64)
     o = np.asarray(origin, dtype=np.float64)
     d = np.asarray(direction, dtype=np.float64)
     d = d / np.linalg.norm(d)
-    a = poly[:-1]
-    ab = poly[1:] - a
+    ab = np.asarray(b, dtype=np.float64) - a
     # distance to the line of points a + t ab: minimise |(I - d d^T)(a + t ab - o)|
     pa = (a - o) - np.outer((a - o) @ d, d)
     pab = ab - np.outer(ab @ d, d)
@@ -228,9 +251,7 @@ def ray_closest(poly, origin, direction) -> tuple:
     t = np.clip(-np.einsum("ij,ij->i", pa, pab) / np.where(den > 0, den, 1.0), 0.0, 1.0)
     t = np.where(den > 0, t, 0.0)
     r = pa + t[:, None] * pab
-    dist = np.linalg.norm(r, axis=1)
-    k = int(np.argmin(dist))
-    return a[k] + t[k] * ab[k], float(dist[k])
+    return a + t[:, None] * ab, t, np.linalg.norm(r, axis=1)
 
 
 def resample(points, max_step: float) -> np.ndarray:

@@ -67,6 +67,7 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
              "kind": sk.kinds[j], "name": sk.names[j], "part": int(sk.parts[j])}
             for j in range(sk.n_joints)
         ]
+        report["edits"] = [e.to_dict() for e in result.edits]
     if result.metrics:
         # a metric that covers nothing (E_ori of a skeleton without bone nodes) is null:
         # JSON has no NaN

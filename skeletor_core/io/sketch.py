@@ -9,7 +9,7 @@ import os
 import numpy as np
 
 from ..errors import SketchFormatError
-from ..types import Camera, Orientation, SketchSession, Stroke
+from ..types import STROKE_KINDS, Camera, Orientation, SketchSession, Stroke
 from .atomic import atomic_write
 from .files import read_json, short_repr
 
@@ -63,7 +63,16 @@ def session_from_dict(data, source: str = "sketch") -> SketchSession:
                     f"{where}: points[{k}] must be two finite numbers [x, y], "
                     f"got {short_repr(p)}"
                 )
-        out.append(Stroke(camera=camera, points=np.array(points, dtype=np.float64)))
+        kind = s.get("kind", "bone")
+        if not isinstance(kind, str) or kind not in STROKE_KINDS:
+            raise SketchFormatError(
+                f"{where}: field 'kind' must be one of {', '.join(map(repr, STROKE_KINDS))}, "
+                f"got {short_repr(kind)}")
+        count = STROKE_KINDS[kind]
+        if count is not None and len(points) != count:
+            raise SketchFormatError(f"{where}: a {kind!r} stroke must have exactly {count} "
+                                    f"point{'s' if count > 1 else ''}, got {len(points)}")
+        out.append(Stroke(camera=camera, points=np.array(points, dtype=np.float64), kind=kind))
     return SketchSession(strokes=tuple(out), mesh=mesh, mirror=mirror,
                          orientation=_orientation(data.get("orientation"), source),
                          joint_names=_joint_names(data.get("joint_names"), source))
@@ -153,7 +162,8 @@ def session_to_dict(session: SketchSession) -> dict:
     if session.mirror:
         data["mirror"] = True
     data["strokes"] = [
-        {"camera": s.camera.to_dict(), "points": np.asarray(s.points).tolist()}
+        ({"kind": s.kind} if s.is_edit else {})
+        | {"camera": s.camera.to_dict(), "points": np.asarray(s.points).tolist()}
         for s in session.strokes
     ]
     if session.orientation is not None:

@@ -96,8 +96,21 @@ def assemble(state: State) -> Skeleton:
             k = "end" if deg == 1 else "junction"
         kinds_out.append(k)
     parts_out = np.array([seg_part[o] for o in order], dtype=np.int64)
-    names = joint_names(positions, parents, tuple(kinds_out), parts_out)
-    return Skeleton(positions, parents, tuple(kinds_out), parts_out, names)
+    return named_skeleton(positions, parents, kinds_out, parts_out)
+
+
+def named_skeleton(positions, parents, kinds, parts) -> Skeleton:
+    """A :class:`Skeleton` of these joints with their names (:func:`joint_names`).
+
+    Every skeleton the stage hands on is made here, so a change of the names
+    reaches the built skeleton and the edited one alike.
+    """
+    kinds = tuple(kinds)
+    positions = np.asarray(positions, dtype=np.float64)
+    parents = np.asarray(parents, dtype=np.int64)
+    parts = np.asarray(parts, dtype=np.int64)
+    return Skeleton(positions, parents, kinds, parts,
+                    joint_names(positions, parents, kinds, parts))
 
 
 def _choose_root(members, kinds, parts, adj, pos, state) -> int:

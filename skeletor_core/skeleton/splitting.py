@@ -10,8 +10,8 @@ back on itself (:func:`split_bones`).  Nodes where a bone still kinks sharper
 than the DP angle within one node are dropped (:func:`drop_folds`), and a
 bone between two articulations shorter than ``min_bone_radii`` local radii is
 collapsed into one joint (:func:`collapse_short_bones`).  A Douglas-Peucker
-joint splits the part's bone in two exactly as a segment boundary would, so
-its kind is ``boundary``.
+joint is an articulation inside a part's bone: its kind is ``joint``, as a
+tapped joint's (``skeletor-report/1``).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from ..params import Params
 from ..types import Mesh
 from .state import Bone, State
 
-_KIND_RANK = {"junction": 3, "boundary": 2, "end": 1}
+_KIND_RANK = {"junction": 3, "boundary": 2, "joint": 2, "end": 1}
 
 
 def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
@@ -149,7 +149,7 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
         cuts = [0] + splits + [len(line) - 1]
         ids = {0: b.head, len(line) - 1: b.tail}
         for k in splits:
-            ids[k] = state.add_joint(line[k], "boundary", b.part)
+            ids[k] = state.add_joint(line[k], "joint", b.part)
         for s, e in itertools.pairwise(cuts):
             out.append(Bone(b.part, ids[s], ids[e], line[s + 1:e].copy()))
     state.bones = out

@@ -13,7 +13,7 @@ import numpy as np
 
 @dataclass
 class Joint:
-    """An articulation joint: ``kind`` is ``junction``, ``boundary`` or ``end``."""
+    """An articulation joint: ``kind`` is ``junction``, ``boundary``, ``end`` or ``joint``."""
 
     position: np.ndarray
     kind: str

@@ -101,7 +101,8 @@ def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
     -------
     list of SketchedBone
         In drawing order, ``piece`` numbered from 0; empty when the stroke has
-        a single point or misses the mesh (both normal user actions).
+        a single point, misses the mesh (both normal user actions) or is a
+        joint edit (``stroke.kind`` other than ``"bone"``: it draws no bone).
     """
     check_mesh(mesh)
     check_stroke(stroke)
@@ -109,6 +110,8 @@ def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
     check_params(params)
     if isinstance(stroke_index, bool) or int(stroke_index) != stroke_index or stroke_index < 0:
         raise ValueError(f"stroke_index must be a non-negative integer, got {stroke_index!r}")
+    if stroke.is_edit:
+        return []
     sm, tp, pr = params.smoothing, params.topology, params.projection
     bones = []
     for run in project_screen_points(mesh, stroke.camera, stroke.points, pr):

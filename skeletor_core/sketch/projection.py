@@ -42,11 +42,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.polylines import resample
+from ..geometry.surface import surface_hits
 from ..types import Camera, Mesh
 
 __all__ = [
     "ProjectedRun",
-    "surface_hits",
     "surface_layers",
     "first_two_layers",
     "behind_occluders",
@@ -97,49 +97,6 @@ class ProjectedRun:
         """(K,) int64: sorted unique first-two-layer faces of points ``start:stop``."""
         f = np.concatenate([self.front_faces[start:stop], self.back_faces[start:stop]])
         return np.unique(f[f >= 0])
-
-
-def surface_hits(mesh: Mesh, origins, directions, engine=None):
-    """Every surface hit of every ray, sorted by ray then by distance along it.
-
-    Parameters
-    ----------
-    mesh : Mesh
-    origins, directions : (N, 3) float64
-        Rays; directions need not be unit length.
-    engine : trimesh ray intersector, optional
-        Defaults to ``mesh.trimesh().ray`` (Embree when ``embreex`` is
-        installed, built once per mesh and cached).
-
-    Returns
-    -------
-    ray : (H,) int64
-        The ray of each hit.
-    distance : (H,) float64
-        Distance from the ray's origin along its unit direction.
-    face : (H,) int64
-        The face hit.
-    """
-    origins = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
-    directions = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
-    if origins.shape != directions.shape:
-        raise ValueError(f"origins and directions must have the same shape (N, 3), got "
-                         f"{origins.shape} and {directions.shape}")
-    empty = (np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.int64))
-    if len(origins) == 0 or mesh.n_faces == 0:
-        return empty
-    directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
-    if engine is None:
-        engine = mesh.trimesh().ray
-    face, ray, loc = engine.intersects_id(origins, directions, multiple_hits=True,
-                                          return_locations=True)
-    if len(ray) == 0:
-        return empty
-    ray = np.asarray(ray, dtype=np.int64)
-    face = np.asarray(face, dtype=np.int64)
-    dist = np.einsum("ij,ij->i", np.asarray(loc) - origins[ray], directions[ray])
-    order = np.lexsort((dist, ray))
-    return ray[order], dist[order], face[order]
 
 
 def surface_layers(n_rays: int, ray, distance, face, tolerance: float, count: int = 2):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tests import shapes
 from skeletor_core.geometry.polylines import resample
+from skeletor_core.geometry.surface import surface_hits
 from skeletor_core.params import Params, ProjectionParams
 from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (
@@ -16,9 +16,9 @@ from skeletor_core.sketch.projection import (
     project_screen_points,
     slope_breaks,
     suitable_distance,
-    surface_hits,
 )
 from skeletor_core.types import Camera, Stroke
+from tests import shapes
 
 
 def side_camera(**kw):

@@ -1,0 +1,345 @@
+"""Joint edits on a built skeleton: taps, moves and removals (sketch-format "Stroke kinds").
+
+The user fixes what the method decided with the same view-and-mouse input as
+the strokes, and the edits are saved in the session so that a replay gives
+the same rig.  They apply after the skeleton is built from the bone strokes,
+in session order (:func:`apply_edits`); the skin weights then follow the
+edited skeleton.  An edit changes a few joints and needs no new segmentation,
+so it costs a few ray tests, far less than a build.
+
+* ``joint`` (a tap): an articulation joint (kind ``joint``) where the
+  skeleton passes nearest the pixel's ray, splitting the bone there; a tap
+  within ``tap_merge_radii`` local radii of an articulation joint leaves the
+  rig as it is.
+* ``move``: the articulation joint nearest the first pixel's ray moves to
+  the second pixel's ray, at its depth along the view direction, kept inside
+  the mesh; the nodes of its bones follow, less and less toward their other
+  ends.
+* ``remove``: the articulation joint nearest the pixel's ray becomes a bone
+  node, so its two bones are one; a junction (three or more bones) or a free
+  end cannot be removed.
+
+A ray reaches the skeleton where it passes within ``edit_reach_radii`` local
+radii (the depth inside the mesh) of a bone or a joint; an edit that reaches
+nothing is a normal user action, reported as such.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.polylines import arc_lengths, segments_ray_closest
+from ..geometry.surface import depth, move_inside, points_inside, surface_hits
+from ..params import Params
+from ..types import Mesh, Skeleton, Stroke
+from .assembly import named_skeleton
+
+__all__ = ["EditOutcome", "apply_edits"]
+
+
+@dataclass(frozen=True)
+class EditOutcome:
+    """What one edit did (a row of the report's ``edits``).
+
+    Attributes
+    ----------
+    stroke : int
+        The edit's index among the session's strokes.
+    kind : str
+        ``"joint"``, ``"move"`` or ``"remove"``.
+    applied : bool
+        Whether it changed the rig.
+    joint : int or None
+        The joint it made, moved or removed, as an index into the edited
+        skeleton (``None`` when it did nothing).
+    note : str
+        Why it did nothing, or what it could not do as asked, in plain words
+        (empty when it did what was asked).
+    """
+
+    stroke: int
+    kind: str
+    applied: bool
+    joint: int | None
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        return {"stroke": self.stroke, "kind": self.kind, "applied": self.applied,
+                "joint": self.joint, "note": self.note}
+
+
+class _Rig:
+    """A skeleton being edited: arrays, and a stable id per joint across renumbering."""
+
+    def __init__(self, sk: Skeleton):
+        self.pos = np.array(sk.positions, dtype=np.float64)
+        self.parents = np.array(sk.parents, dtype=np.int64)
+        self.kinds = list(sk.kinds)
+        self.parts = np.array(sk.parts, dtype=np.int64)
+        self.ids = list(range(sk.n_joints))
+        self.next_id = sk.n_joints
+
+    def skeleton(self) -> Skeleton:
+        return named_skeleton(self.pos, self.parents, self.kinds, self.parts)
+
+    def children(self, j: int) -> np.ndarray:
+        return np.flatnonzero(self.parents == j)
+
+    def degree(self, j: int) -> int:
+        return len(self.children(j)) + int(self.parents[j] >= 0)
+
+    def articulations(self) -> np.ndarray:
+        return np.array([j for j, k in enumerate(self.kinds) if k != "node"], dtype=np.int64)
+
+    def chains_at(self, j: int) -> list:
+        """The bones that end at ``j``, each as joint indices from ``j`` to the next
+        articulation joint (or a leaf or root)."""
+        out = []
+        nbrs = list(self.children(j)) + ([int(self.parents[j])] if self.parents[j] >= 0 else [])
+        for nb in nbrs:
+            chain, prev, cur = [j], j, int(nb)
+            while True:
+                chain.append(cur)
+                if self.kinds[cur] != "node":
+                    break
+                nxt = [int(c) for c in self.children(cur) if c != prev]
+                if self.parents[cur] >= 0 and self.parents[cur] != prev:
+                    nxt.append(int(self.parents[cur]))
+                if len(nxt) != 1:
+                    break
+                prev, cur = cur, nxt[0]
+            out.append(chain)
+        return out
+
+    def insert(self, child: int, position) -> int:
+        """A new joint on the segment ``parent(child) -> child``, at index ``child``."""
+        k = int(child)
+        par = int(self.parents[k])
+        shifted = np.where(self.parents >= k, self.parents + 1, self.parents)
+        self.parents = np.insert(shifted, k, par)
+        self.parents[k + 1] = k
+        self.pos = np.insert(self.pos, k, np.asarray(position, dtype=np.float64), axis=0)
+        self.kinds.insert(k, "joint")
+        self.parts = np.insert(self.parts, k, self.parts[k])
+        self.ids.insert(k, self.next_id)
+        self.next_id += 1
+        return k
+
+    def reroot(self, root: int) -> None:
+        """Make ``root`` the root of its tree, numbering breadth-first (parents first)."""
+        n = len(self.kinds)
+        adj = [[] for _ in range(n)]
+        for v in range(n):
+            u = int(self.parents[v])
+            if u >= 0:
+                adj[u].append((v, int(self.parts[v])))
+                adj[v].append((u, int(self.parts[v])))
+        old_root = int(root)
+        while self.parents[old_root] >= 0:
+            old_root = int(self.parents[old_root])
+        order, parent, part = [], {}, {}
+        for r in [int(x) for x in np.flatnonzero(self.parents < 0)]:
+            start = int(root) if r == old_root else r
+            parent[start], part[start] = -1, int(self.parts[start])
+            queue, seen, head = [start], {start}, 0
+            while head < len(queue):
+                u = queue[head]
+                head += 1
+                for v, p in adj[u]:
+                    if v not in seen:
+                        seen.add(v)
+                        parent[v], part[v] = u, p
+                        queue.append(v)
+            order.extend(queue)
+        new = {old: i for i, old in enumerate(order)}
+        self.pos = self.pos[order]
+        self.parents = np.array([-1 if parent[o] < 0 else new[parent[o]] for o in order],
+                                dtype=np.int64)
+        self.kinds = [self.kinds[o] for o in order]
+        self.parts = np.array([part[o] for o in order], dtype=np.int64)
+        self.ids = [self.ids[o] for o in order]
+
+
+def apply_edits(mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = None):
+    """Apply joint edits to a skeleton, in order.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    skeleton : Skeleton
+        As built from the bone strokes.
+    edits : sequence of (int, Stroke)
+        Each edit's index among the session's strokes and the stroke
+        (:attr:`SketchSession.edits`); bone strokes are not edits.
+    params : Params, optional
+
+    Returns
+    -------
+    skeleton : Skeleton
+        The edited skeleton (``skeleton`` itself when there is no edit).
+    outcomes : tuple of EditOutcome
+        One per edit, in order; ``joint`` indexes the edited skeleton.
+    """
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
+    edits = list(edits)
+    for k, item in enumerate(edits):
+        if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], Stroke)
+                and item[1].is_edit):
+            raise TypeError(f"edits[{k}] must be a pair (stroke index, Stroke) of a joint "
+                            f"edit, got {item!r:.80}")
+    if not edits:
+        return skeleton, ()
+    sp = (params or Params()).skeleton
+    rig = _Rig(skeleton)
+    done = []  # (stroke, kind, applied, joint id or None, note)
+    for index, stroke in edits:
+        if rig.pos.shape[0] == 0:
+            done.append((index, stroke.kind, False, None, "the rig has no joints"))
+            continue
+        apply = {"joint": _tap, "move": _move, "remove": _remove}[stroke.kind]
+        applied, joint, note = apply(mesh, rig, stroke, sp)
+        done.append((int(index), stroke.kind, applied,
+                     None if joint is None else rig.ids[joint], note))
+    index_of = {i: k for k, i in enumerate(rig.ids)}
+    outcomes = tuple(EditOutcome(s, kind, ok, None if jid is None else index_of[jid], note)
+                     for s, kind, ok, jid, note in done)
+    return rig.skeleton(), outcomes
+
+
+def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
+    """A joint where the skeleton passes nearest the tap's ray."""
+    o, d = (x[0] for x in stroke.camera.rays(stroke.points))
+    child = np.flatnonzero(rig.parents >= 0)
+    if len(child) == 0:
+        return False, None, "the rig has no bone to put a joint on"
+    q, _, dist = segments_ray_closest(rig.pos[rig.parents[child]], rig.pos[child], o, d)
+    radius = np.maximum(depth(mesh, q), 1e-12 * mesh.scale)
+    # per bone, the segment nearest the ray; of the bones the ray reaches, the nearest
+    # to the eye (a tap on an arm in front of the body means the arm)
+    best = {}
+    for k, c in enumerate(child):
+        bone = _bone_of(rig, int(c))
+        if bone not in best or dist[k] < dist[best[bone]]:
+            best[bone] = k
+    reached = [k for k in best.values() if dist[k] <= sp.edit_reach_radii * radius[k]]
+    if not reached:
+        return False, None, "the tap's ray passes nowhere near the skeleton"
+    k = min(reached, key=lambda i: float((q[i] - o) @ d))
+    point, r, c = q[k], float(radius[k]), int(child[k])
+    art = rig.articulations()
+    gap = np.linalg.norm(rig.pos[art] - point, axis=1)
+    near = int(np.argmin(gap))
+    if gap[near] <= sp.tap_merge_radii * r:
+        return False, None, (f"joint {int(art[near])} is already there (within "
+                             f"{sp.tap_merge_radii:g} local radius)")
+    for x in (int(rig.parents[c]), c):
+        if rig.kinds[x] == "node" and np.linalg.norm(rig.pos[x] - point) <= sp.tap_snap_radii * r:
+            rig.kinds[x] = "joint"
+            rig.pos[x] = point
+            return True, x, ""
+    return True, rig.insert(c, point), ""
+
+
+def _bone_of(rig: _Rig, j: int) -> int:
+    """The articulation joint (or root) a segment's bone starts at, going rootward."""
+    p = int(rig.parents[j])
+    while p >= 0 and rig.kinds[p] == "node" and rig.parents[p] >= 0:
+        p = int(rig.parents[p])
+    # the bone is named by its first articulation joint and its first segment's child
+    first = j
+    while int(rig.parents[first]) != p:
+        first = int(rig.parents[first])
+    return p * (len(rig.kinds) + 1) + first
+
+
+def _picked_joint(mesh: Mesh, rig: _Rig, origin, direction, sp):
+    """The articulation joint nearest a ray, among those it reaches; or None."""
+    art = rig.articulations()
+    if len(art) == 0:
+        return None
+    rel = rig.pos[art] - origin
+    along = rel @ direction
+    dist = np.linalg.norm(rel - along[:, None] * direction[None], axis=1)
+    radius = np.maximum(depth(mesh, rig.pos[art]), 1e-12 * mesh.scale)
+    ok = dist <= sp.edit_reach_radii * radius
+    if not ok.any():
+        return None
+    cand = np.flatnonzero(ok)
+    return int(art[cand[np.lexsort((along[cand], dist[cand]))[0]]])
+
+
+def _move(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
+    """The joint nearest the press's ray to the release's ray, at its depth, inside."""
+    origins, dirs = stroke.camera.rays(stroke.points)
+    j = _picked_joint(mesh, rig, origins[0], dirs[0], sp)
+    if j is None:
+        return False, None, "no joint near where the move started"
+    view = stroke.camera.basis()[0]
+    o, d = origins[1], dirs[1]
+    old = rig.pos[j].copy()
+    # on the release's ray, as deep along the view direction as the joint was
+    s = float((old - o) @ view) / float(d @ view)
+    target = o + s * d
+    note = ""
+    if not points_inside(mesh, target[None])[0]:
+        on_ray = _inside_on_ray(mesh, o, d, s)
+        if on_ray is None:
+            # nothing of the mesh under the release: the inside point on the way back
+            target = move_inside(mesh, target[None], toward=old[None])[0]
+            note = "the release's ray misses the mesh: the joint stops at its surface"
+        else:
+            target = on_ray
+    delta = target - old
+    rig.pos[j] = target
+    # the nodes of its bones follow, fully next to it and not at all at their far ends
+    for chain in rig.chains_at(j):
+        if len(chain) < 3:
+            continue
+        arc = arc_lengths(np.vstack([old[None], rig.pos[chain[1:]]]))
+        if arc[-1] <= 0:
+            continue
+        w = 1.0 - arc[1:-1] / arc[-1]
+        rig.pos[chain[1:-1]] += w[:, None] * delta[None]
+    return True, j, note
+
+
+def _inside_on_ray(mesh: Mesh, origin, direction, s: float):
+    """The middle of the ray's inside stretch (between an entry and an exit) nearest ``s``."""
+    ray, dist, _ = surface_hits(mesh, origin[None], direction[None])
+    dist = np.unique(dist[ray == 0])
+    if len(dist) < 2:
+        return None
+    lo, hi = dist[0:-1:2], dist[1::2]
+    mid = 0.5 * (lo[:len(hi)] + hi)
+    gap = np.where((lo[:len(hi)] <= s) & (s <= hi), 0.0,
+                   np.minimum(np.abs(lo[:len(hi)] - s), np.abs(hi - s)))
+    return origin + mid[int(np.argmin(gap))] * direction
+
+
+def _remove(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
+    """The joint nearest the ray becomes a node: its two bones are one."""
+    o, d = (x[0] for x in stroke.camera.rays(stroke.points))
+    j = _picked_joint(mesh, rig, o, d, sp)
+    if j is None:
+        return False, None, "no joint near where the removal was made"
+    deg = rig.degree(j)
+    if deg >= 3:
+        return False, None, (f"joint {j} is a junction of {deg} bones: only a joint between "
+                             "two bones can be removed")
+    if deg <= 1:
+        return False, None, (f"joint {j} is a free end: only a joint between two bones can be "
+                             "removed")
+    jid = rig.ids[j]
+    rig.kinds[j] = "node"
+    if rig.parents[j] < 0:
+        # a root that is no articulation: the tree hangs from the far end of the longer of
+        # the two bones it joined (a junction or a boundary joint rather than a free end)
+        ends = [c[-1] for c in rig.chains_at(j)]
+        ends.sort(key=lambda e: (rig.degree(e) <= 1, -np.linalg.norm(rig.pos[e] - rig.pos[j])))
+        rig.reroot(ends[0])
+    return True, rig.ids.index(jid), ""

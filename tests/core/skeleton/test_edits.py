@@ -1,0 +1,186 @@
+"""Joint edits (sketch-format "Stroke kinds"): taps, moves and removals on the built rig."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from skeletor_core.geometry.surface import points_inside
+from skeletor_core.io import read_sketch, write_sketch
+from skeletor_core.pipeline import rig
+from skeletor_core.skeleton import apply_edits
+from skeletor_core.types import SketchSession, Stroke
+from tests import shapes
+
+RADIUS = 0.2
+
+
+@pytest.fixture(scope="module")
+def tube():
+    return shapes.cylinder(2.0, RADIUS)
+
+
+def front():
+    return shapes.camera_looking_at([0, 0, 0])
+
+
+def pixel(cam, point):
+    return cam.project(np.asarray(point, float)[None])[0]
+
+
+def articulations(sk):
+    return [j for j in range(sk.n_joints) if sk.kinds[j] != "node"]
+
+
+def stroked_once(tube):
+    return shapes.stroke_along(front(), [[0, -1.1, 0], [0, 1.1, 0]], n=50)
+
+
+def test_a_straight_tube_tapped_at_its_middle_has_a_joint_there_and_two_bones(tube):
+    cam = front()
+    session = SketchSession((stroked_once(tube), Stroke(cam, pixel(cam, [0, 0, 0]), "joint")))
+    result = rig(tube, session)
+    sk = result.skeleton
+    (edit,) = result.edits
+    assert edit.applied and edit.stroke == 1 and edit.kind == "joint"
+    assert sk.kinds[edit.joint] == "joint"
+    assert np.linalg.norm(sk.positions[edit.joint]) < 0.1 * RADIUS
+    assert len(sk.bones()) == 2
+    # the skin follows the edited skeleton: the joint's two bones carry the two halves
+    top = result.weights.joints[np.argmax(tube.vertices[:, 1]), 0]
+    bottom = result.weights.joints[np.argmin(tube.vertices[:, 1]), 0]
+    assert sk.bone_root(top) != sk.bone_root(bottom)
+    # a second tap next to it changes nothing, and says so
+    again = rig(tube, SketchSession(session.strokes + (
+        Stroke(cam, pixel(cam, [0, 0.05, 0]), "joint"),)))
+    assert not again.edits[1].applied and "already there" in again.edits[1].note
+    assert again.skeleton.n_joints == sk.n_joints
+
+
+def test_a_tap_nowhere_near_the_skeleton_is_reported_not_an_error(tube):
+    cam = front()
+    result = rig(tube, SketchSession((stroked_once(tube),
+                                      Stroke(cam, pixel(cam, [0.9, 0, 0]), "joint"))))
+    (edit,) = result.edits
+    assert not edit.applied and edit.joint is None and "nowhere near" in edit.note
+    assert len(result.skeleton.bones()) == 1
+
+
+def test_a_move_puts_the_joint_on_the_target_ray_inside_the_mesh(tube):
+    cam = front()
+    built = rig(tube, SketchSession((stroked_once(tube),
+                                     Stroke(cam, pixel(cam, [0, 0, 0]), "joint"))),
+                until="skeleton")
+    j = built.edits[0].joint
+    old = built.skeleton.positions.copy()
+    # seen from above and in front: the release's ray, at the joint's depth, lies outside
+    # the tube; the joint goes to the ray's stretch inside it
+    view = shapes.camera_looking_at([0, 0, 0], direction=(0, -1, -1))
+    target = np.array([0.0, 0.3, -0.3])
+    assert not points_inside(tube, target[None])[0]
+    move = Stroke(view, np.vstack([pixel(view, [0, 0, 0]), pixel(view, target)]), "move")
+    sk, (out,) = apply_edits(tube, built.skeleton, [(2, move)])
+    assert out.applied and out.joint == j and out.note == ""
+    p = sk.positions[j]
+    o, d = view.rays(move.points[1:])
+    assert np.linalg.norm(np.cross(p - o[0], d[0])) < 1e-9
+    assert points_inside(tube, p[None])[0]
+    assert p[1] > 0.4
+    # the nodes of its bones follow, less toward their far ends
+    parent, child = sk.parents[j], sk.children[j][0]
+    assert sk.positions[parent][1] > old[parent][1] and sk.positions[child][1] > old[child][1]
+    ends = [k for k in articulations(sk) if sk.kinds[k] == "end"]
+    assert np.allclose(sk.positions[ends], old[ends])
+    # a release off the mesh: the joint stops inside, and the report says why
+    miss = Stroke(cam, np.vstack([pixel(cam, [0, 0, 0]), pixel(cam, [0.6, 0, 0])]), "move")
+    sk, (out,) = apply_edits(tube, built.skeleton, [(2, miss)])
+    assert out.applied and "misses" in out.note
+    assert points_inside(tube, sk.positions[j][None])[0]
+
+
+def test_removing_a_joint_merges_its_bones_and_a_junction_is_refused(t_case):
+    from skeletor_core.skeleton import extract_skeleton
+
+    t, seg, bones = t_case
+    sk = extract_skeleton(t, seg, bones)
+    cam = shapes.camera_looking_at([0, -0.3, 0], parallel_scale=1.2)
+    junctions = [j for j in articulations(sk) if sk.kinds[j] == "junction"]
+    assert len(junctions) == 1
+    # the junction cannot go: the report says why
+    remove = Stroke(cam, pixel(cam, sk.positions[junctions[0]]), "remove")
+    same, (out,) = apply_edits(t, sk, [(3, remove)])
+    assert not out.applied and out.joint is None and "junction" in out.note
+    assert same.kinds == sk.kinds
+    # a tapped joint on an arm goes, and its two bones are one again
+    tap = Stroke(cam, pixel(cam, [0.6, 0, 0]), "joint")
+    tapped, (made,) = apply_edits(t, sk, [(3, tap)])
+    assert made.applied and len(tapped.bones()) == len(sk.bones()) + 1
+    remove = Stroke(cam, pixel(cam, tapped.positions[made.joint]), "remove")
+    merged, (gone,) = apply_edits(t, tapped, [(4, remove)])
+    assert gone.applied and gone.joint == made.joint and merged.kinds[gone.joint] == "node"
+    assert len(merged.bones()) == len(sk.bones())
+    # nor can a free end
+    end = next(j for j in articulations(sk) if sk.kinds[j] == "end")
+    _, (out,) = apply_edits(t, sk, [(3, Stroke(cam, pixel(cam, sk.positions[end]), "remove"))])
+    assert not out.applied and "free end" in out.note
+
+
+def test_edits_are_saved_and_replayed_by_the_rigger(tube, tmp_path):
+    from skeletor_core.cli import main
+
+    cam = front()
+    strokes = (stroked_once(tube), Stroke(cam, pixel(cam, [0, -0.4, 0]), "joint"),
+               Stroke(cam, pixel(cam, [0, 0.4, 0]), "joint"),
+               Stroke(cam, np.vstack([pixel(cam, [0, 0.4, 0]), pixel(cam, [0.1, 0.5, 0])]),
+                      "move"),
+               Stroke(cam, pixel(cam, [0, -0.4, 0]), "remove"))
+    path = tmp_path / "edits.sketch.json"
+    write_sketch(path, SketchSession(strokes))
+    data = json.loads(path.read_text())
+    assert [s.get("kind") for s in data["strokes"]] == [None, "joint", "joint", "move", "remove"]
+    session = read_sketch(path)
+    assert [s.kind for s in session.strokes] == ["bone", "joint", "joint", "move", "remove"]
+    expected = rig(tube, session)
+    mesh_path = tmp_path / "tube.obj"
+    tube.trimesh().export(mesh_path)
+    report = tmp_path / "r.json"
+    assert main([str(mesh_path), "--sketch", str(path), "--report", str(report)]) == 0
+    r = json.loads(report.read_text())
+    assert [e["kind"] for e in r["edits"]] == ["joint", "joint", "move", "remove"]
+    assert [e["stroke"] for e in r["edits"]] == [1, 2, 3, 4]
+    assert all(e["applied"] for e in r["edits"])
+    assert np.allclose([j["position"] for j in r["joints"]], expected.skeleton.positions,
+                       atol=1e-5)
+    assert [j["kind"] for j in r["joints"]] == list(expected.skeleton.kinds)
+    assert [e["joint"] for e in r["edits"]] == [e.joint for e in expected.edits]
+
+
+def test_edit_strokes_make_no_bone_and_keep_their_point_count():
+    cam = front()
+    with pytest.raises(ValueError, match="exactly 1 point"):
+        Stroke(cam, [[1.0, 2.0], [3.0, 4.0]], "joint")
+    with pytest.raises(ValueError, match="exactly 2 points"):
+        Stroke(cam, [[1.0, 2.0]], "move")
+    with pytest.raises(ValueError, match="kind"):
+        Stroke(cam, [[1.0, 2.0]], "tap")
+    from skeletor_core.sketch import project_stroke
+
+    tube = shapes.cylinder(2.0, RADIUS)
+    move = Stroke(cam, np.vstack([pixel(cam, [0, -0.5, 0]), pixel(cam, [0, 0.5, 0])]), "move")
+    assert project_stroke(tube, move) == []
+
+
+def test_the_reader_checks_kinds_and_point_counts(tmp_path):
+    from skeletor_core.errors import SketchFormatError
+
+    cam = front().to_dict()
+    for stroke, message in (({"kind": "tap", "points": [[1, 2]]}, "field 'kind'"),
+                            ({"kind": "move", "points": [[1, 2]]}, "exactly 2 points"),
+                            ({"kind": "joint", "points": [[1, 2], [3, 4]]}, "exactly 1 point")):
+        path = tmp_path / "bad.sketch.json"
+        path.write_text(json.dumps({"format": "skeletor-sketch/1",
+                                    "strokes": [dict(stroke, camera=cam)]}))
+        with pytest.raises(SketchFormatError, match=message):
+            read_sketch(path)
