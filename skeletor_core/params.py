@@ -275,6 +275,12 @@ class SkeletonParams:
         "two parts' reference bones meet end to end at their boundary when their nearest ends "
         "are closer than this many local radii (the depth of their middle); the boundary "
         "joint is then the middle of the two ends", thesis=None, range=(0, 100))
+    meeting_centre_radii: float = _p(
+        0.5, "6.2.2",
+        "where two parts' strokes meet end to end, the joint moves to the centre of the "
+        "mesh's section across the bisector of the two bones when that centre lies farther "
+        "than this many local radii from the strokes' point (the strokes cut the inside "
+        "corner of a bend); nearer, the strokes' point stands", thesis=None, range=(0, 100))
     surface_loop_depth: float = _p(
         0.3, "6.2.2",
         "a segment boundary whose cut centre is less than this fraction as deep inside the "
@@ -359,7 +365,12 @@ class SkeletonParams:
         1.0, "6.2.3",
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
         "ray passes within this many local radii of it", thesis=None, range=(0, 100))
-
+    limb_root_radii: float = _p(
+        0.5, "6.2.3",
+        "a limb that leaves a junction of another part gets its own first joint where its "
+        "bone crosses the plane of the two parts' boundary loop, or else this many local "
+        "radii from the junction along it (at most a quarter of the bone)", thesis=None,
+        range=(0, 100), open="lo")
     edit_reach_radii: float = _p(
         1.5, "6.2.3",
         "a joint edit (a tap, a move or a removal, sketch-format 'Stroke kinds') reaches the "
@@ -374,6 +385,7 @@ class SkeletonParams:
         0.25, "6.2.3",
         "a tap this close (local radii) to a bone node makes that node the joint, moved to "
         "the tap's point, instead of adding a joint beside it", thesis=None, range=(0, 100))
+
 
 @dataclass(frozen=True)
 class SkinningParams:

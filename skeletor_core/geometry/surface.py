@@ -212,3 +212,82 @@ def surface_hits(mesh, origins, directions, engine=None):
     order = np.lexsort((dist, ray))
     return ray[order], dist[order], face[order]
 
+
+def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int = 2,
+                       max_shift=None) -> np.ndarray:
+    """Move points to the centre of the mesh's cross-section normal to a direction.
+
+    Each point casts ``rays`` rays in the plane normal to its direction, in
+    opposite pairs; the middle of each pair's chord (first hit to first hit)
+    is where the section is centred along that pair's line.  Summed over the
+    pairs, twice the mean offset of the chord middles is the way to the
+    centre of a circular section (the mean of the projections of a vector on
+    evenly spread lines is half of it), and a few iterations centre a convex
+    one.  A chord longer than twice the shortest (a ray that leaks into
+    another limb or out of a hole) does not vote, and no step goes farther
+    than half the longest chord that votes.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    points : (N, 3) float64
+        Inside the mesh; a point whose rays do not all hit is left where it is.
+    directions : (N, 3) float64
+        The bone's direction at each point (the normal of its section).
+    rays : int
+        Even, >= 4.
+    iterations : int
+    max_shift : (N,) float64, optional
+        Largest total move of each point (default: unbounded).
+
+    Returns
+    -------
+    (N, 3) float64
+    """
+    pts = np.array(points, dtype=np.float64).reshape(-1, 3)
+    n = len(pts)
+    if n == 0 or mesh.n_faces == 0:
+        return pts
+    t = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    tn = np.linalg.norm(t, axis=1, keepdims=True)
+    ok = tn[:, 0] > 0
+    t = np.divide(t, tn, out=np.zeros_like(t), where=tn > 0)
+    helper = np.where(np.abs(t[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = np.cross(t, helper)
+    e1 /= np.maximum(np.linalg.norm(e1, axis=1, keepdims=True), 1e-300)
+    e2 = np.cross(t, e1)
+    half = rays // 2
+    ang = np.arange(half) * np.pi / half
+    u = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
+    start = pts.copy()
+    engine = mesh.trimesh().ray
+    for _ in range(iterations):
+        dirs = np.concatenate([u, -u], axis=1).reshape(-1, 3)  # (n * 2 half, 3)
+        origins = np.repeat(pts, 2 * half, axis=0)
+        locs, ray, _ = engine.intersects_location(origins, dirs, multiple_hits=False)
+        dist = np.full(len(origins), np.nan)
+        if len(ray):
+            dist[ray] = np.einsum("ij,ij->i", locs - origins[ray], dirs[ray])
+        dist = dist.reshape(n, 2, half)
+        a, b = dist[:, 0], dist[:, 1]  # along +u and -u
+        chord = a + b
+        good = np.all(np.isfinite(chord), axis=1) & ok
+        if not good.any():
+            break
+        shortest = np.nanmin(np.where(np.isfinite(chord), chord, np.inf), axis=1)
+        vote = np.isfinite(chord) & (chord <= 2.0 * shortest[:, None])
+        offset = np.where(vote, 0.5 * (a - b), 0.0)
+        count = np.maximum(vote.sum(axis=1), 1)
+        step = 2.0 * np.einsum("nk,nkd->nd", offset, u) / count[:, None]
+        # never farther than half the longest voting chord: the section's size
+        reach = 0.5 * np.nanmax(np.where(vote, chord, np.nan), axis=1)
+        ln = np.linalg.norm(step, axis=1)
+        step *= np.minimum(1.0, reach / np.maximum(ln, 1e-300))[:, None]
+        pts[good] += step[good]
+    if max_shift is not None:
+        shift = pts - start
+        ln = np.linalg.norm(shift, axis=1)
+        lim = np.asarray(max_shift, dtype=np.float64).reshape(-1)
+        scale = np.where(ln > lim, lim / np.maximum(ln, 1e-300), 1.0)
+        pts = start + shift * scale[:, None]
+    return pts

@@ -2,7 +2,8 @@
 
 Neighbouring parts share the joint at the centre of their common boundary
 (:func:`.part_types.boundary_centre`); every bone's node chain was cut to
-start and end at its joints.  The root of each tree is the junction of its
+start and end at its joints, and a limb that leaves a junction of another
+part gets a first joint of its own (:func:`articulate_limb_roots`).  The root of each tree is the junction of its
 largest part (by area) that has one, or else the centre-most articulation
 joint (least eccentricity along the tree); a boundary joint between two 1-end
 parts is not chosen, so that each 1-end part hangs below its boundary joint
@@ -18,8 +19,84 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..types import Skeleton
-from .state import State
+from ..geometry.polylines import arc_lengths, point_at_arc_length
+from ..geometry.surface import depth
+from ..params import SkeletonParams
+from ..types import Mesh, Segmentation, Skeleton
+from .state import Bone, State
+
+
+def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
+                          sp: SkeletonParams) -> None:
+    """Give every limb its own first joint where it leaves a junction of another part.
+
+    A bone of part ``q`` that starts at a joint where three or more bones meet
+    and that belongs to another part (a thigh at the pelvis' junction, a neck
+    at the chest's) would turn only with that joint: a posing tool and the
+    exported glTF move a bone's vertices with the joint at its head, and a
+    junction's bones turn together.  So the bone gets an articulation joint
+    of its own (kind ``boundary``) where it crosses the plane of the boundary
+    loop between the two parts (the least-squares plane of the loop), or,
+    without a crossing in its first half, ``limb_root_radii`` local radii
+    from the junction along it (at most a quarter of the bone); the short
+    bone before it belongs to the junction's part.
+    """
+    degree = np.zeros(len(state.joints), dtype=np.int64)
+    for b in state.bones:
+        degree[b.head] += 1
+        degree[b.tail] += 1
+    out = []
+    for b in state.bones:
+        ends = [j for j in (b.head, b.tail) if degree[j] >= 3 and state.joints[j].part != b.part]
+        if not ends:
+            out.append(b)
+            continue
+        line = state.line(b)
+        at_head = ends[0] == b.head
+        if not at_head:
+            line = line[::-1]
+        jj = ends[0]
+        parent = state.joints[jj].part
+        k, point = _limb_root(mesh, segmentation, line, parent, b.part, sp)
+        h = state.add_joint(point, "boundary", b.part)
+        first = Bone(parent, jj, h, line[1:k].copy())
+        rest = line[k:-1].copy()
+        other = b.tail if at_head else b.head
+        second = Bone(b.part, h, other, rest)
+        if not at_head:
+            second.nodes = rest[::-1].copy()
+            second.head, second.tail = other, h
+        out.extend([first, second])
+    state.bones = out
+
+
+def _limb_root(mesh: Mesh, segmentation: Segmentation, line: np.ndarray, parent: int,
+               part: int, sp: SkeletonParams) -> tuple:
+    """Where a limb's own first joint goes on its bone ``line`` (from the junction):
+    ``(k, point)``, the point lying between ``line[k - 1]`` and ``line[k]``."""
+    arc = arc_lengths(line)
+    total = float(arc[-1])
+    r = float(depth(mesh, line[0]))
+    s = min(sp.limb_root_radii * r, 0.25 * total)
+    key = tuple(sorted((parent, part)))
+    loops = [b for b in segmentation.boundaries
+             if b.kind == "segment" and tuple(sorted(b.parts)) == key and len(b.loop) >= 3]
+    if loops:
+        b = min(loops, key=lambda b: float(np.linalg.norm(b.centre - line[0])))
+        pts = mesh.vertices[b.loop]
+        centre = pts.mean(axis=0)
+        normal = np.linalg.svd(pts - centre, full_matrices=False)[2][2]
+        sd = (line - centre) @ normal
+        cross = np.flatnonzero((sd[:-1] * sd[1:] <= 0) & (sd[:-1] != sd[1:]))
+        for i in cross:
+            x = arc[i] + (sd[i] / (sd[i] - sd[i + 1])) * (arc[i + 1] - arc[i])
+            if 0.0 < x <= 0.5 * total:
+                s = float(x)
+                break
+    s = min(max(s, 1e-6 * total), total * (1 - 1e-6))
+    k = int(np.searchsorted(arc, s, side="right"))
+    k = min(max(k, 1), len(line) - 1)
+    return k, point_at_arc_length(line, s)
 
 
 def assemble(state: State) -> Skeleton:

@@ -12,8 +12,8 @@ Per connected mesh component that holds a reference bone:
    bone, kept inside the mesh.
 4. **Splitting** (4.3 as used in 6.2.3, :mod:`.splitting`): joints where a
    bone or its stroke bends, folds dropped, short bones collapsed.
-5. **Assembly** (6.2.3, :mod:`.assembly`): one forest, parents before
-   children.
+5. **Assembly** (6.2.3, :mod:`.assembly`): every limb's own first joint
+   where it leaves a junction, then one forest, parents before children.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from ..geometry.geodesics import part_mesh
 from ..geometry.surface import vertex_components
 from ..params import Params
 from ..types import Mesh, Segmentation, Skeleton, Stroke
-from .assembly import assemble
+from .assembly import articulate_limb_roots, assemble
 from .part_bones import part_bones
 from .part_types import boundary_centre, part_homes, select_boundaries
 from .smoothing import (
@@ -82,6 +82,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     split_bones(mesh, state, params, stroke_bends(mesh, reference_bones, strokes, params))
     drop_folds(state, sp.dp_split_angle_deg)
     collapse_short_bones(mesh, state, sp.min_bone_radii)
+    articulate_limb_roots(mesh, segmentation, state, sp)
     return assemble(state)
 
 

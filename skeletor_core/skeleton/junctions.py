@@ -70,13 +70,22 @@ def attachment_groups(polylines: list, ref: np.ndarray, area: float,
     ``attachment_gap_fraction`` of the bone and ``attachment_gap_radii`` part
     radii get a junction each, linked along the bone: a torso stroked from
     the pelvis to the neck gets a junction where the legs attach and another
-    where the arms do.  A group of a single end joins its nearest group (a
-    junction joins three or more bones).
+    where the arms do.  A group of a single end at an end of the drawn bone
+    (within that gap of it) is a *terminal*: the drawn bone starts or stops at
+    its boundary joint, no junction there.  Any other group of a single end
+    joins its nearest group (a junction joins three or more bones).
+
+    Returns
+    -------
+    groups : list of list of int
+        End indices per group.
+    terminal : list of bool
+        Per group.
     """
     n = len(polylines)
     length = polyline_length(ref)
     if n < 2 or length <= 0:
-        return [list(range(n))]
+        return [list(range(n))], [False]
     pos = np.array([arc_position(ref, pl[0]) for pl in polylines])
     radius = area / (2 * np.pi * length)
     gap = max(sp.attachment_gap_fraction * length, sp.attachment_gap_radii * radius)
@@ -87,21 +96,29 @@ def attachment_groups(polylines: list, ref: np.ndarray, area: float,
             groups.append([int(b)])
         else:
             groups[-1].append(int(b))
-    # single ends join the nearest group
+    # a single end at an end of the drawn bone is where the bone starts or stops (a
+    # neck at the top of a spine whose legs attach at its bottom); other single ends
+    # join the nearest group
+    terminal = [len(g) == 1 and (pos[g[0]] <= gap or pos[g[0]] >= length - gap)
+                for g in groups]
+    if all(terminal):
+        terminal = [False] * len(groups)
     changed = True
     while changed and len(groups) > 1:
         changed = False
         for gi, g in enumerate(groups):
-            if len(g) == 1:
+            if len(g) == 1 and not terminal[gi]:
                 centre = pos[g[0]]
                 others = [(abs(np.mean(pos[h]) - centre), hi) for hi, h in enumerate(groups)
                           if hi != gi]
                 target = min(others)[1]
                 groups[target] = groups[target] + g
+                terminal[target] = False
                 groups.pop(gi)
+                terminal.pop(gi)
                 changed = True
                 break
-    return groups
+    return groups, terminal
 
 
 def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref: np.ndarray,

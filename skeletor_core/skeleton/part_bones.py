@@ -29,7 +29,8 @@ import itertools
 import numpy as np
 
 from ..geometry.geodesics import PartMesh, geodesic_distance
-from ..geometry.polylines import arc_lengths, closest_point, cut_at, points_between
+from ..geometry.polylines import (arc_lengths, arc_position, closest_point, cut_at,
+                                  points_between)
 from ..geometry.surface import depth, first_hit, move_inside, points_inside
 from ..params import SkeletonParams
 from ..types import Mesh
@@ -126,7 +127,10 @@ def one_end_bone(mesh: Mesh, pm: PartMesh, p: int, loop, joint: int, centre, ref
     area = pm.area
     d = geodesic_distance(pm, loop)
     ref = np.asarray(ref_bone.points, dtype=np.float64)
-    far_ref = ref[0] if (np.linalg.norm(ref[0] - centre) > np.linalg.norm(ref[-1] - centre)) \
+    # the far end of the drawn bone: the one farther from the boundary's joint (the
+    # loop's centroid can lie anywhere on a loop that wraps round a limb's root)
+    near = state.joints[joint].position
+    far_ref = ref[0] if (np.linalg.norm(ref[0] - near) > np.linalg.norm(ref[-1] - near)) \
         else ref[-1]
     if not np.isfinite(d).any() or len(pm.faces) < sp.min_part_faces:
         stub_bone(mesh, pm, p, joint, far_ref, state)
@@ -195,9 +199,13 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
                 far_from_free = dist
                 free_chain = chain(ls, src, leaf_toward(ls, src, free))
     ref = np.asarray(ref_bone.points, dtype=np.float64)
-    groups = junctions.attachment_groups(polylines, ref, area, sp)
+    groups, terminal = junctions.attachment_groups(polylines, ref, area, sp)
     found = []  # (joint index, position, arc position on the reference bone)
-    for members in groups:
+    for members, end in zip(groups, terminal):
+        if end:
+            jpos = state.joints[joints[members[0]]].position
+            found.append((joints[members[0]], jpos, arc_position(ref, jpos)))
+            continue
         jj, jpos, arc = junctions.group_junction(mesh, state, [polylines[k] for k in members],
                                                  [joints[k] for k in members], ref,
                                                  len(groups) == 1, p, sp)

@@ -19,8 +19,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from ..geometry.polylines import closest_point, polyline_distances
-from ..geometry.surface import depth
+from ..geometry.polylines import closest_point, point_at_arc_length, polyline_distances, unit
+from ..geometry.surface import centre_in_sections, depth
 from ..params import SkeletonParams
 from ..types import Mesh, Segmentation
 
@@ -77,15 +77,15 @@ def select_boundaries(mesh: Mesh, segmentation: Segmentation, parts_here: list,
     needs_bone = sp.open_end_needs_bone
     here = set(parts_here)
     ends = {p: [] for p in parts_here}
+    holes = {p: [] for p in parts_here}
     best = {}  # (p, q) -> (score, index)
     for i, b in enumerate(segmentation.boundaries):
         if len(b.loop) == 0 or vcomp[b.loop[0]] != c:
             continue
         if b.kind == "open":
             p = b.parts[0]
-            if p in here and b.perimeter >= min_open and (
-                    not needs_bone or _bone_reaches(mesh, b, reference_bones[p].points)):
-                ends[p].append(i)
+            if p in here and b.perimeter >= min_open:
+                holes[p].append(i)
             continue
         p, q = b.parts
         if p in here and q in here and p != q:
@@ -110,15 +110,23 @@ def select_boundaries(mesh: Mesh, segmentation: Segmentation, parts_here: list,
                 i = best[k][1]
                 ends[k[0]].append(i)
                 ends[k[1]].append(i)
+    for p, found in holes.items():
+        bone = np.asarray(reference_bones[p].points, dtype=np.float64).reshape(-1, 3)
+        segs = [segmentation.boundaries[i].centre for i in ends[p]]
+        for i in found:
+            if not needs_bone or _bone_reaches(mesh, segmentation.boundaries[i], bone, segs):
+                ends[p].append(i)
     for found in ends.values():
         found.sort()
     return ends
 
 
-def _bone_reaches(mesh: Mesh, boundary, bone) -> bool:
+def _bone_reaches(mesh: Mesh, boundary, bone, taken=()) -> bool:
     """Whether a reference bone reaches an open-end loop: one of its ends lies
     within the loop's radius plus the local radius (the end's depth) of the
-    loop's centre.
+    loop's centre, and no segment boundary of the part (centres ``taken``)
+    lies nearer that end (the end is where the part meets its neighbour, and
+    the hole beside it, a gap in the surface there, is no end of its own).
 
     The thesis drops small holes (Figure 6-3) because every open end starts a
     bone; the bone structure is the reference bone's (6.2.2), so a hole the
@@ -132,7 +140,11 @@ def _bone_reaches(mesh: Mesh, boundary, bone) -> bool:
         return False
     ends = np.array([bone[0], bone[-1]])
     d = np.linalg.norm(ends - np.asarray(boundary.centre, dtype=np.float64), axis=1)
-    return bool(np.any(d <= boundary.perimeter / (2 * np.pi) + depth(mesh, ends)))
+    reach = d <= boundary.perimeter / (2 * np.pi) + depth(mesh, ends)
+    if len(taken):
+        nearest = np.linalg.norm(ends[:, None] - np.asarray(taken)[None], axis=2).min(axis=1)
+        reach &= nearest >= d
+    return bool(np.any(reach))
 
 
 def _contact_score(centre, bone_p, bone_q) -> float:
@@ -162,7 +174,8 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
     1. *End to end*: when the two bones have ends closer to each other than
        ``joint_meet_radii`` local radii (the depth of their middle inside the
        mesh), the joint is the middle of those two ends (an overshoot of
-       both strokes past the joint cancels out);
+       both strokes past the joint cancels out), centred in the mesh's
+       section across the bisector of the two bones (:func:`_centred_meeting`);
     2. *End to side*: otherwise, the end of one bone nearest the other bone
        (a limb's root on the side of a torso), when it lies within a loop
        radius plus a local radius of the loop;
@@ -199,7 +212,8 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
         i, k = np.unravel_index(int(np.argmin(gap)), gap.shape)
         mid = 0.5 * (ea[i] + eb[k])
         if gap[i, k] <= sp.joint_meet_radii * depth(mesh, mid):
-            return mid
+            return _centred_meeting(mesh, mid, bones[0] if i == 1 else bones[0][::-1],
+                                    bones[1] if k == 0 else bones[1][::-1], sp)
         best, best_d = None, np.inf
         for own, other in ((ea, bones[1]), (eb, bones[0])):
             for e in own:
@@ -219,6 +233,35 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
     if side_end is not None and depth(mesh, point) < sp.surface_loop_depth * side_end[1]:
         return side_end[0]
     return point
+
+
+def _centred_meeting(mesh: Mesh, point, arriving, leaving, sp: SkeletonParams) -> np.ndarray:
+    """The point where two bones meet end to end, centred in the mesh's section.
+
+    ``arriving`` ends at the meeting and ``leaving`` starts there; the section
+    is normal to the bisector of their directions there (over a local radius
+    or two of each), as a bent limb's cross-section at its joint is.  The
+    point moves only when the centre lies farther than ``meeting_centre_radii``
+    local radii from it.
+    """
+    r = max(float(depth(mesh, point)), 1e-12 * mesh.scale)
+    d_in = arriving[-1] - _point_back(arriving[::-1], 2.0 * r)
+    d_out = _point_back(leaving, 2.0 * r) - leaving[0]
+    normal = unit(d_in) + unit(d_out)
+    if np.linalg.norm(normal) <= 1e-9:
+        return point
+    centred = centre_in_sections(mesh, point[None], normal[None])[0]
+    # within the noise of the drawing (the ray middles are centred in depth already),
+    # the strokes' point stands; a point well off the centre (strokes cut the inside
+    # corner of a bend) moves to it
+    if np.linalg.norm(centred - point) <= sp.meeting_centre_radii * r:
+        return point
+    return centred
+
+
+def _point_back(line: np.ndarray, s: float) -> np.ndarray:
+    """The point of a polyline at arc length ``s`` from its start (its end if shorter)."""
+    return point_at_arc_length(line, s) if len(line) > 1 else line[0]
 
 
 def _cut_centre(centre, pts, bones, radius) -> np.ndarray:

@@ -1,0 +1,45 @@
+"""The skeleton follows the strokes where they say where a joint is, centred in the mesh."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skeletor_core.pipeline import rig
+from skeletor_core.types import SketchSession
+from tests import shapes
+
+RADIUS = 0.15
+
+
+def test_an_l_tube_stroked_in_two_has_its_joint_on_the_bend_axis():
+    tube = shapes.bent_tube(1.0, 1.0, 90.0, radius=RADIUS)
+    cam = shapes.camera_looking_at([0, 0, 0])
+    # the two strokes meet at the corner of the L, off the tube's axis (inside the bend)
+    strokes = (shapes.stroke_along(cam, [[0, -1.05, 0], [0, 0, 0]], n=40, jitter=0.3, seed=2),
+               shapes.stroke_along(cam, [[0, 0, 0], [1.05, 0, 0]], n=40, jitter=0.3, seed=3))
+    sk = rig(tube, SketchSession(strokes), until="skeleton").skeleton
+    inner = [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+    assert len(inner) == 1
+    # the bend's axis point: the middle of the axis' arc (bend radius 1.5 r, the
+    # straight runs' extensions meeting at the origin)
+    bend = 1.5 * RADIUS * (1 - np.sqrt(0.5))
+    axis_point = np.array([bend, -bend, 0.0])
+    assert np.linalg.norm(sk.positions[inner[0]] - axis_point) < 0.1 * RADIUS
+
+
+def test_every_limb_has_its_own_first_joint_where_it_leaves_a_junction(mannequin,
+                                                                         mannequin_session):
+    sk = rig(mannequin, mannequin_session, until="skeleton").skeleton
+    checked = 0
+    for j in range(sk.n_joints):
+        p = sk.parents[j]
+        if p < 0 or sk.parts[j] == sk.parts[p]:
+            continue
+        # the first segment of a part other than its parent's: it leaves an articulation
+        # joint that only its own part's bones leave (no junction of the parent part)
+        head = sk.bone_root(j) if sk.kinds[p] == "node" else p
+        assert sk.kinds[head] != "node"
+        leaving = {int(sk.parts[c]) for c in sk.children[head]}
+        assert leaving == {int(sk.parts[j])}, (j, head, leaving)
+        checked += 1
+    assert checked >= 8
