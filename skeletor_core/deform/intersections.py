@@ -1,7 +1,7 @@
 """Deformation quality measures: self-intersecting triangle pairs, volume, edge lengths.
 
-The self-intersection counter has a bounding-volume broad phase (an R-tree of
-the triangles' axis-aligned boxes, queried for all boxes at once) and an exact
+The self-intersection counter has a bounding-volume broad phase (the
+triangles' axis-aligned boxes entered in a uniform grid) and an exact
 triangle-triangle test in the narrow phase (Moller 1997, "A fast
 triangle-triangle intersection test", vectorised over the candidate pairs,
 with its coplanar case).  Pairs that share a vertex are skipped: neighbouring
@@ -35,7 +35,7 @@ def _check_mesh_arrays(vertices, faces):
     return v, f
 
 
-def candidate_pairs(vertices, faces, pad: float = 0.0) -> np.ndarray:
+def candidate_pairs(vertices, faces, pad: float = 0.0, among=None) -> np.ndarray:
     """Broad phase: pairs of triangles whose bounding boxes overlap.
 
     Parameters
@@ -44,6 +44,9 @@ def candidate_pairs(vertices, faces, pad: float = 0.0) -> np.ndarray:
     faces : (F, 3) int64
     pad : float
         Grow every box by this much on each side.
+    among : (F,) bool, optional
+        Only pairs with at least one triangle in ``among`` (e.g. the faces a
+        bend moved); all pairs when omitted.
 
     Returns
     -------
@@ -51,23 +54,16 @@ def candidate_pairs(vertices, faces, pad: float = 0.0) -> np.ndarray:
         ``i < j``, sorted, pairs sharing a vertex removed.
     """
     v, f = _check_mesh_arrays(vertices, faces)
+    if among is not None:
+        among = np.asarray(among, dtype=bool)
+        if among.shape != (len(f),):
+            raise ValueError(f"among must have shape ({len(f)},), got {among.shape}")
     if len(f) < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    from rtree import index
-
     tri = v[f]
     lo = tri.min(axis=1) - pad
     hi = tri.max(axis=1) + pad
-    prop = index.Property()
-    prop.dimension = 3
-    boxes = np.ascontiguousarray(np.hstack([lo, hi]))
-    tree = index.Index(
-        ((k, tuple(boxes[k]), None) for k in range(len(f))), properties=prop)
-    ids, counts = tree.intersection_v(np.ascontiguousarray(lo), np.ascontiguousarray(hi))
-    a = np.repeat(np.arange(len(f), dtype=np.int64), np.asarray(counts, dtype=np.int64))
-    b = np.asarray(ids, dtype=np.int64)
-    keep = a < b
-    pairs = np.stack([a[keep], b[keep]], axis=1)
+    pairs = _box_pairs(lo, hi, among)
     if len(pairs) == 0:
         return pairs
     fa, fb = f[pairs[:, 0]], f[pairs[:, 1]]
@@ -75,6 +71,74 @@ def candidate_pairs(vertices, faces, pad: float = 0.0) -> np.ndarray:
     pairs = pairs[~share]
     order = np.lexsort((pairs[:, 1], pairs[:, 0]))
     return pairs[order]
+
+
+def _box_pairs(lo, hi, among=None) -> np.ndarray:
+    """All pairs ``i < j`` of closed boxes that overlap, by a uniform grid.
+
+    Every box is entered in the grid cells it overlaps (cells about twice the
+    median box size, larger while that would enter the boxes in more than
+    eight cells each on average); boxes that share a cell are candidates, and
+    the exact box test keeps those that overlap.  Boxes touching at a cell
+    boundary share that cell (the same floor of the same value), so the
+    result is every overlapping pair.
+    """
+    ok = np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)
+    ids = np.flatnonzero(ok)
+    if len(ids) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    lo_k, hi_k = lo[ids], hi[ids]
+    origin = lo_k.min(axis=0)
+    span = float((hi_k.max(axis=0) - origin).max())
+    size = np.maximum(hi_k - lo_k, 0.0).max(axis=1)
+    cell = 2.0 * float(np.median(size))
+    if not cell > 0:
+        cell = span / max(1.0, len(ids) ** (1 / 3)) if span > 0 else 1.0
+    cell = max(cell, span / 2.0e5)  # cell indices stay small integers
+    while True:
+        i0 = np.floor((lo_k - origin) / cell).astype(np.int64)
+        i1 = np.floor((hi_k - origin) / cell).astype(np.int64)
+        width = i1 - i0 + 1
+        count = width.prod(axis=1)
+        if count.sum() <= 8 * len(ids) + 64:
+            break
+        cell *= 2.0
+    total = int(count.sum())
+    box = np.repeat(np.arange(len(ids)), count)
+    local = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+    wy, wz = width[box, 1], width[box, 2]
+    cx = i0[box, 0] + local // (wy * wz)
+    cy = i0[box, 1] + (local // wz) % wy
+    cz = i0[box, 2] + local % wz
+    dims = i1.max(axis=0) + 1
+    key = (cx * dims[1] + cy) * dims[2] + cz
+    if among is not None:
+        sel = np.asarray(among, dtype=bool)[ids]
+        hot = np.unique(key[sel[box]])
+        keep = np.isin(key, hot)
+        key, box = key[keep], box[keep]
+    order = np.argsort(key, kind="stable")
+    key, box = key[order], box[order]
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    ends = np.r_[starts[1:], len(key)]
+    group_end = np.repeat(ends, ends - starts)
+    later = group_end - np.arange(len(key)) - 1
+    first = np.repeat(np.arange(len(key)), later)
+    offset = np.arange(len(first)) - np.repeat(np.cumsum(later) - later, later)
+    a, b, k = box[first], box[first + 1 + offset], key[first]
+    if among is not None:
+        sel = np.asarray(among, dtype=bool)[ids]
+        keep = sel[a] | sel[b]
+        a, b, k = a[keep], b[keep], k[keep]
+    keep = np.all((lo_k[a] <= hi_k[b]) & (lo_k[b] <= hi_k[a]), axis=1)
+    a, b, k = a[keep], b[keep], k[keep]
+    # each overlapping pair is met in every cell both boxes enter: keep it in the one
+    # cell holding the corner max(lo_a, lo_b) of their overlap, which both enter
+    c = np.floor((np.maximum(lo_k[a], lo_k[b]) - origin) / cell).astype(np.int64)
+    once = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2] == k
+    a, b = np.minimum(a[once], b[once]), np.maximum(a[once], b[once])
+    overlap = np.ones(len(a), dtype=bool)
+    return np.stack([ids[a[overlap]], ids[b[overlap]]], axis=1)
 
 
 def _signs_zeroed(d: np.ndarray, eps: np.ndarray) -> np.ndarray:
@@ -194,13 +258,15 @@ def triangles_intersect(t1, t2, eps: float = 1e-12) -> np.ndarray:
     return hit
 
 
-def self_intersecting_pairs(vertices, faces) -> np.ndarray:
+def self_intersecting_pairs(vertices, faces, among=None) -> np.ndarray:
     """Pairs of triangles that intersect and share no vertex.
 
     Parameters
     ----------
     vertices : (V, 3) float64
     faces : (F, 3) int64
+    among : (F,) bool, optional
+        Only pairs with at least one triangle in ``among``.
 
     Returns
     -------
@@ -208,7 +274,7 @@ def self_intersecting_pairs(vertices, faces) -> np.ndarray:
         Face indices, ``i < j``.
     """
     v, f = _check_mesh_arrays(vertices, faces)
-    pairs = candidate_pairs(v, f)
+    pairs = candidate_pairs(v, f, among=among)
     if len(pairs) == 0:
         return pairs
     out = []

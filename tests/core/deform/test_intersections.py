@@ -115,3 +115,26 @@ def test_edge_length_change():
     assert np.allclose(edge_length_change(v, p, e, mask=[True, True, False]), [1.0])
     with pytest.raises(ValueError, match="mask"):
         edge_length_change(v, p, e, mask=[True])
+
+
+def test_broad_phase_finds_every_overlapping_box_pair(rng):
+    """The grid broad phase gives exactly the pairs of overlapping boxes (touching ones
+    included), also with a few huge triangles and with ``among``."""
+    n = 600
+    v = rng.uniform(0, 10, size=(3 * n, 3))
+    v[1::3] = v[::3] + rng.normal(scale=0.4, size=(n, 3))
+    v[2::3] = v[::3] + rng.normal(scale=0.4, size=(n, 3))
+    v[:30] = rng.uniform(0, 10, size=(30, 3))        # ten triangles across the whole cloud
+    v[150:153, 0] = [5.0, 4.0, 4.0]                    # box 50 ends at x = 5 and box 51,
+    v[153:156] = v[150:153] + [1.0, 0.0, 0.0]          # the same moved by 1, starts there
+    f = np.arange(3 * n).reshape(n, 3)
+    tri_ = v[f]
+    lo, hi = tri_.min(axis=1), tri_.max(axis=1)
+    over = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+    ref = np.argwhere(np.triu(over, k=1))
+    got = candidate_pairs(v, f)
+    np.testing.assert_array_equal(got, ref)
+    assert [50, 51] in got.tolist()
+    among = rng.random(n) < 0.1
+    sub = candidate_pairs(v, f, among=among)
+    np.testing.assert_array_equal(sub, ref[among[ref[:, 0]] | among[ref[:, 1]]])
