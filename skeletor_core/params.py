@@ -447,6 +447,37 @@ class DeformParams:
         "blending vertices, nothing at the anchors) so that each closed component keeps its "
         "rest volume, which Laplacian deformation alone loses (2.6.3); off by default: on "
         "real characters the swelling adds self-intersections", thesis=None)
+    guard: bool = _p(
+        True, "7.1",
+        "show LBS instead of a correction that does not follow the skeleton (it moves the "
+        "region farther from LBS than guard_follow of the distance the limb travels) or "
+        "that has more self-intersecting triangle pairs near the joint than LBS, and drop a "
+        "volume restoration that adds pairs; not from the thesis", thesis=None)
+    guard_follow: float = _p(
+        0.1, "7.1",
+        "the guard's limit on how far the correction moves the region from LBS, as a "
+        "fraction of the summed distance the vertices that follow the moved joints travel; "
+        "this project's own", thesis=None, range=(1e-3, 1.0))
+    check_angle_deg: float = _p(
+        90.0, "7.1",
+        "the deformation check bends each articulation joint this far both ways about two "
+        "axes perpendicular to each of its bones (skeletor-rig --check-deform); not from the "
+        "thesis", thesis=None, range=(1.0, 180.0))
+    check_pairs: float = _p(
+        0.25, "7.1",
+        "the check flags a joint where a bend makes more new self-intersecting triangle pairs "
+        "than this fraction of the faces near the joint; this project's own", thesis=None,
+        range=(1e-4, 1.0))
+    check_volume: float = _p(
+        0.5, "7.1",
+        "the check flags a joint where a bend changes the enclosed volume by more than this "
+        "fraction of the volume near the joint; this project's own", thesis=None,
+        range=(1e-3, 10.0))
+    check_stretch: float = _p(
+        3.0, "7.1",
+        "the check flags a joint where a bend stretches or squeezes an edge near the joint by "
+        "more than this fraction of its length; this project's own", thesis=None,
+        range=(1e-3, 100.0))
     solver: str = _p(
         "auto", "7.1",
         "sparse solver for the factored system: 'auto' (CHOLMOD, then cholespy, when "

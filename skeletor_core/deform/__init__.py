@@ -7,9 +7,10 @@ Contract used by the pipeline, the CLI and the app:
 * ``joint_transforms(skeleton, pose) -> (J, 3, 4)``; ``posed_joints(skeleton, pose) -> (J, 3)``.
 * ``linear_blend_skinning(vertices, skeleton, weights, pose) -> (V, 3)``.
 * ``LaplacianDeformer``: factor when a bone is selected, solve per frame.
-* ``deform_mesh(mesh, skeleton, weights, pose, method="laplacian", params=None) -> (V, 3)``.
+* ``dual_quaternion_skinning(vertices, skeleton, weights, pose) -> (V, 3)``.
+* ``deform_mesh(mesh, skeleton, weights, pose, method="laplacian"|"lbs"|"dqs") -> (V, 3)``.
 
-Also: ``select_bone`` (root, tip, dynamic and fixed joints of 7.1),
+Also: ``check.check_deformation`` (the deformation check), ``select_bone`` (root, tip, dynamic and fixed joints of 7.1),
 ``reset_bone``, ``reset_pose``, and the quality measures of
 :mod:`skeletor_core.deform.intersections` (self-intersecting triangle pairs,
 enclosed volume, edge-length change).
@@ -21,7 +22,8 @@ from .intersections import (
     enclosed_volume,
     self_intersecting_pairs,
 )
-from .laplacian import LaplacianDeformer, deform_mesh
+from .dqs import dual_quaternion_skinning
+from .laplacian import METHODS, LaplacianDeformer, deform_mesh
 from .lbs import linear_blend_skinning
 from .pose import (
     BoneSelection,
@@ -35,11 +37,13 @@ from .pose import (
 )
 
 __all__ = [
+    "METHODS",
     "BoneSelection",
     "LaplacianDeformer",
     "count_self_intersections",
     "deform_mesh",
     "drag",
+    "dual_quaternion_skinning",
     "edge_length_change",
     "enclosed_volume",
     "joint_transforms",

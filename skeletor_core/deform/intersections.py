@@ -84,6 +84,13 @@ def _box_pairs(lo, hi, among=None) -> np.ndarray:
     result is every overlapping pair.
     """
     ok = np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)
+    if among is not None:
+        # only boxes that reach the bounding box of the selected ones can pair with them
+        sel = np.asarray(among, dtype=bool) & ok
+        if not sel.any():
+            return np.zeros((0, 2), dtype=np.int64)
+        s_lo, s_hi = lo[sel].min(axis=0), hi[sel].max(axis=0)
+        ok &= np.all((lo <= s_hi) & (hi >= s_lo), axis=1)
     ids = np.flatnonzero(ok)
     if len(ids) < 2:
         return np.zeros((0, 2), dtype=np.int64)

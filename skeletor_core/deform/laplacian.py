@@ -33,10 +33,14 @@ from .operators import ComponentGlue, edge_graph, laplacian_matrix, vertex_adjac
 from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
 from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_labels
 from .rotations import blended_rotations, rotate_vectors, smooth_rotation_weights
+from .intersections import self_intersecting_pairs
 from .solvers import factorize
 from .volume import volume_restoration
 
-__all__ = ["LaplacianDeformer", "deform_mesh"]
+__all__ = ["METHODS", "LaplacianDeformer", "deform_mesh"]
+
+#: the deformers of :func:`deform_mesh` (and ``skeletor-rig --deform``)
+METHODS = ("laplacian", "lbs", "dqs")
 
 
 class LaplacianDeformer:
@@ -110,6 +114,13 @@ class LaplacianDeformer:
         self.rotation_weights = p.rotation_weights
         self.keep_volume = bool(p.preserve_volume)
         self.rotation_iterations = int(p.rotation_iterations)
+        self.guard = bool(p.guard)
+        if not 0 < p.guard_follow <= 1:
+            raise ValueError(f"params.deform.guard_follow must be in (0, 1], got {p.guard_follow}")
+        self.guard_follow = float(p.guard_follow)
+        #: what the last :meth:`deform` showed: "correction", "lbs" (the guard fell back to
+        #: LBS) or "plain" (the guard dropped the volume restoration)
+        self.last_result = "lbs"
         self.solver = solver or p.solver
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
         self._W = weight_matrix(weights, skeleton.n_joints)
@@ -131,6 +142,7 @@ class LaplacianDeformer:
         self.roi = np.zeros(0, dtype=np.int64)
         self.anchors = np.zeros(0, dtype=np.int64)
         self._idx = np.zeros(0, dtype=np.int64)
+        self._cols = np.zeros(0, dtype=np.int64)
         self._factor = None
         self._volume = None
         self._rigidity = None
@@ -138,14 +150,24 @@ class LaplacianDeformer:
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
 
-    def _factorize(self, labels) -> None:
+    def _factorize(self, labels, moving) -> None:
+        """Factor the system of the region where joints of different classes meet.
+
+        ``moving`` (J,) bool marks the joints that may move while this factor
+        is used; a vertex that follows none of them is never solved, so that
+        it keeps its LBS (rest) position exactly.
+        """
         labels = canonical_labels(np.asarray(labels)[:, None])
         self._labels = labels
-        region = self._regions.find(labels)
+        self._moving = np.asarray(moving, dtype=bool).copy()
+        fixed = np.asarray(self._W @ self._moving.astype(np.float64)).ravel() <= 0
+        region = self._regions.find(labels, fixed)
         if region is None:
             self._set_empty()
             return
-        idx, constrained = region.support, region.constrained
+        idx = region.support
+        solved = ~region.fixed[idx]
+        cols = idx[solved]
         L_S = self._L[idx]
         self._rot_index = np.arange(len(idx))
         glue = self._glue.rows(idx)
@@ -153,27 +175,31 @@ class LaplacianDeformer:
             rows, owner = glue
             L_S = sparse.vstack([L_S, rows]).tocsr()
             self._rot_index = np.concatenate([self._rot_index, owner])
-        L_SS = L_S[:, idx]
-        cmask = constrained[idx].astype(np.float64)
+        L_SS = L_S[:, cols]
+        cmask = region.constrained[cols].astype(np.float64)
         M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * cmask)).tocsc()
         self._factor = factorize(M, self.solver)
         self.n_factorizations += 1
         self.backend = self._factor.backend
         self._idx = idx
+        self._cols = cols
+        self._W_cols = self._W[cols]
+        in_cols = np.zeros(self.mesh.n_vertices, dtype=bool)
+        in_cols[cols] = True
+        self._guard_faces = in_cols[self.mesh.faces].any(axis=1)
         self.roi = region.free
         self.anchors = region.anchors
         self._L_S = L_S.tocsr()
         self._L_SS_T = L_SS.T.tocsr()
         self._delta = self._L_S @ self.mesh.vertices  # rest differential coordinates
+        self._wj = self.weights.joints[idx]
+        self._ww = self.weights.weights[idx]
         if self.rotation_weights == "smooth":
-            self._wj, self._ww = smooth_rotation_weights(self._W, idx, self._L_S,
+            self._wj, self._ww = smooth_rotation_weights(self._W, idx, solved, self._L_S,
                                                          self._L_SS_T, self._factor)
-        else:
-            self._wj = self.weights.joints[idx]
-            self._ww = self.weights.weights[idx]
         self._volume = volume_restoration(
             self.mesh, self.skeleton, self.weights, labels, self._adj, self._edge_graph, idx,
-            region.mixed, constrained) if self.keep_volume else None
+            region.mixed, region.constrained | region.fixed) if self.keep_volume else None
         self._rigidity = RotationRefinement(self._L, self.mesh.vertices, idx) \
             if self.rotation_iterations else None
 
@@ -202,10 +228,11 @@ class LaplacianDeformer:
         """
         sel = select_bone(self.skeleton, joint)
         pose = check_pose(pose, self.skeleton.n_joints)
-        labels = self._classes(joint_transforms(self.skeleton, pose))
+        T = joint_transforms(self.skeleton, pose)
+        labels = self._classes(T)
         dynamic = np.zeros(self.skeleton.n_joints, dtype=np.int64)
         dynamic[sel.dynamic] = 1
-        self._factorize(refine_labels(labels, dynamic))
+        self._factorize(refine_labels(labels, dynamic), (dynamic > 0) | _turned(T))
         self.selection = sel
         return sel
 
@@ -213,7 +240,8 @@ class LaplacianDeformer:
         """Factor for the joints ``pose`` turns apart, with no bone selected."""
         pose = check_pose(pose, self.skeleton.n_joints)
         self.selection = None
-        self._factorize(self._classes(joint_transforms(self.skeleton, pose)))
+        T = joint_transforms(self.skeleton, pose)
+        self._factorize(self._classes(T), _turned(T))
 
     # -- per frame ---------------------------------------------------------------
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
@@ -222,7 +250,7 @@ class LaplacianDeformer:
             transforms = joint_transforms(self.skeleton, check_pose(pose, self.skeleton.n_joints))
         return apply_blended(self.mesh.vertices, blend_transforms(self._W, transforms))
 
-    def deform(self, pose: Pose | None) -> np.ndarray:
+    def deform(self, pose: Pose | None, guard: bool | None = None) -> np.ndarray:
         """The posed mesh: LBS, then the Laplacian correction of the ROI.
 
         Only solves with the current factor; factors again (and counts it)
@@ -233,6 +261,14 @@ class LaplacianDeformer:
         ----------
         pose : Pose or None
             ``None``: the rest pose.
+        guard : bool, optional
+            Check the correction before returning it (default
+            ``params.deform.guard``): one that moves the region farther from
+            LBS than ``guard_follow`` of the distance the moving vertices
+            travel (the limb would not follow the skeleton), or that has more
+            self-intersecting triangle pairs near the region than LBS, is
+            replaced by LBS; a volume restoration that adds pairs to the
+            plain correction is dropped.  :attr:`last_result` tells which.
 
         Returns
         -------
@@ -240,15 +276,19 @@ class LaplacianDeformer:
             In the mesh's vertex order.
         """
         pose = check_pose(pose, self.skeleton.n_joints)
+        guard = self.guard if guard is None else bool(guard)
         T = joint_transforms(self.skeleton, pose)
         labels = self._classes(T)
+        turned = _turned(T)
         if self._labels is None:
-            self._factorize(labels)
+            self._factorize(labels, turned)
         elif not is_coarser_or_equal(labels, self._labels):
-            self._factorize(refine_labels(labels, self._labels))
+            self._factorize(refine_labels(labels, self._labels), turned | self._moving)
         x = self.lbs(transforms=T)
-        if len(self._idx) == 0:
+        self.last_result = "lbs"
+        if len(self._cols) == 0:
             return x
+        lbs_all = x.copy() if guard else None
         delta = self._delta
         q = None
         if self.rotate or self._volume is not None:
@@ -256,8 +296,8 @@ class LaplacianDeformer:
         if self.rotate:
             delta = rotate_vectors(q[self._rot_index], delta)
         base = self._L_S @ x
-        lbs = x[self._idx]
-        x[self._idx] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
+        lbs = x[self._cols]
+        x[self._cols] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
         if self._rigidity is not None:
             # local-global (ARAP) refinement: fit each support vertex's rotation to its
             # one-ring in the solution, rebuild the targets with it, solve again with
@@ -266,15 +306,55 @@ class LaplacianDeformer:
             for _ in range(self.rotation_iterations):
                 qk = self._rigidity.local_rotations(x, qk)
                 delta = self._rigidity.targets(qk, self._rot_index, self._delta)
-                x[self._idx] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
+                x[self._cols] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
+        # a vertex that follows only joints at rest in this pose stays exactly at rest,
+        # also where the factor let it move (a joint that was moving is back at rest)
+        still = np.asarray(self._W_cols @ turned.astype(np.float64)).ravel() <= 0
+        if still.any():
+            x[self._cols[still]] = lbs[still]
+        plain = x.copy() if guard and self._volume is not None else None
         if self._volume is not None:
             self._volume.restore(x, q, T)
+            if still.any():
+                x[self._cols[still]] = lbs[still]
+        self.last_result = "correction"
+        if guard:
+            x = self._guarded(x, plain, lbs_all, turned)
         return x
+
+    def _guarded(self, x, plain, lbs, turned):
+        """``x``, or what the guard of :meth:`deform` shows instead."""
+        self.last_result = "correction"
+        rest = self.mesh.vertices
+        moving = np.asarray(self._W @ turned.astype(np.float64)).ravel() >= 0.5
+        travel = float(np.linalg.norm(lbs[moving] - rest[moving], axis=1).sum())
+        off = float(np.linalg.norm(x[self._cols] - lbs[self._cols], axis=1).sum())
+        if travel <= 0 or off > self.guard_follow * travel:
+            self.last_result = "lbs"
+            return lbs
+        faces, among = self.mesh.faces, self._guard_faces
+        n_lbs = len(self_intersecting_pairs(lbs, faces, among=among))
+        n_x = len(self_intersecting_pairs(x, faces, among=among))
+        if plain is not None and n_x > 0:
+            n_plain = len(self_intersecting_pairs(plain, faces, among=among))
+            if n_plain < n_x:
+                x, n_x = plain, n_plain
+                self.last_result = "plain"
+        if n_x > n_lbs:
+            self.last_result = "lbs"
+            return lbs
+        return x
+
+
+def _turned(transforms) -> np.ndarray:
+    """(J,) bool: the joints whose transform is not exactly the rest one ``[I | 0]``."""
+    T = np.asarray(transforms)
+    return np.any(T[:, :, :3] != np.eye(3), axis=(1, 2)) | np.any(T[:, :, 3] != 0, axis=1)
 
 
 def deform_mesh(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, pose: Pose | None,
                 method: str = "laplacian", params: Params | None = None) -> np.ndarray:
-    """Pose a mesh once: plain LBS or LBS with the Laplacian correction.
+    """Pose a mesh once: plain LBS, dual quaternion skinning, or LBS with the correction.
 
     Parameters
     ----------
@@ -283,7 +363,7 @@ def deform_mesh(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, pose: Pose
     weights : SkinWeights
     pose : Pose or None
         ``None``: the rest pose.
-    method : {"laplacian", "lbs"}
+    method : {"laplacian", "lbs", "dqs"}
     params : Params, optional
 
     Returns
@@ -291,10 +371,15 @@ def deform_mesh(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, pose: Pose
     vertices : (V, 3) float64
         In the mesh's vertex order (the rig report's).
     """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    check_mesh(mesh)
     if method == "lbs":
         from .lbs import linear_blend_skinning
 
         return linear_blend_skinning(mesh.vertices, skeleton, weights, pose)
-    if method == "laplacian":
-        return LaplacianDeformer(mesh, skeleton, weights, params).deform(pose)
-    raise ValueError(f"method must be 'laplacian' or 'lbs', got {method!r}")
+    if method == "dqs":
+        from .dqs import dual_quaternion_skinning
+
+        return dual_quaternion_skinning(mesh.vertices, skeleton, weights, pose)
+    return LaplacianDeformer(mesh, skeleton, weights, params).deform(pose)

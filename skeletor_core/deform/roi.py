@@ -173,10 +173,14 @@ class Region:
     mixed : (V,) bool
         The seeds: vertices that blend transforms that differ.
     grown : (V,) bool
-        The seeds grown geodesically and by rings (some may be held below).
+        The seeds grown geodesically and by rings, less the fixed vertices
+        (some may be held below).
     constrained : (V,) bool
-        Anchors: held at their LBS positions (the ring around ``grown``, and
-        the held parts of pieces the growth swallowed).
+        Soft anchors: drawn to their LBS positions (the ring around ``grown``).
+    fixed : (V,) bool
+        Hard anchors: vertices of the support that keep their LBS position
+        exactly (they follow no joint that moves, or they hold a rigid piece
+        the region swallowed).
     support : (S,) int64
         The system's vertices, ``grown`` and its ring, ascending.
     """
@@ -184,17 +188,18 @@ class Region:
     mixed: np.ndarray
     grown: np.ndarray
     constrained: np.ndarray
+    fixed: np.ndarray
     support: np.ndarray
 
     @property
     def free(self) -> np.ndarray:
         """(R,) int64: the solved vertices."""
-        return np.flatnonzero(self.grown & ~self.constrained)
+        return np.flatnonzero(self.grown & ~self.constrained & ~self.fixed)
 
     @property
     def anchors(self) -> np.ndarray:
-        """(A,) int64: the held vertices."""
-        return np.flatnonzero(self.constrained)
+        """(A,) int64: the held vertices of the support, soft or hard."""
+        return self.support[self.constrained[self.support] | self.fixed[self.support]]
 
 
 class RegionFinder:
@@ -235,16 +240,29 @@ class RegionFinder:
         """(V,) bool: the vertices that blend joints of different classes ``labels``."""
         return mixed_vertices(self.W, self.adjacency, labels, self.tolerance)
 
-    def find(self, labels) -> Region | None:
+    def find(self, labels, fixed=None) -> Region | None:
         """The region for the joint classes ``labels`` (canonical), or None when no
-        vertex blends joints of different classes."""
+        vertex blends joints of different classes.
+
+        Parameters
+        ----------
+        labels : (J,) int64
+        fixed : (V,) bool, optional
+            Vertices that must keep their LBS position exactly (those that
+            follow only joints that do not move): never solved, and the region
+            does not grow into them.
+        """
         mixed = self.mixed(labels)
         if not mixed.any():
             return None
         adj = self.adjacency
-        roi = grow_rings(adj, self._grow_geodesic(mixed), self.rings)
+        fixed = np.zeros(len(mixed), dtype=bool) if fixed is None else np.asarray(fixed, bool)
+        roi = grow_rings(adj, self._grow_geodesic(mixed), self.rings) & ~fixed
+        if not roi.any():
+            return None
         support = grow_rings(adj, roi, 1)
-        constrained = support & ~roi
+        hard = support & fixed
+        constrained = support & ~roi & ~fixed
         idx = np.flatnonzero(support)
         # a connected piece of the support with no anchor (the ROI swallowed a
         # whole component) would float: constrain its vertices that do not
@@ -252,7 +270,7 @@ class RegionFinder:
         sub = adj[idx][:, idx]
         n_comp, comp = connected_components(sub, directed=False)
         has_anchor = np.zeros(n_comp, dtype=bool)
-        has_anchor[comp[constrained[idx]]] = True
+        has_anchor[comp[(constrained | hard)[idx]]] = True
         for c in np.flatnonzero(~has_anchor):
             members = idx[comp == c]
             calm = members[~mixed[members]]
@@ -260,30 +278,57 @@ class RegionFinder:
         # every rigid piece the ROI reaches must be held somewhere, or the solve
         # would ignore its motion: where the ROI swallowed the whole end of a limb
         # (a hand, a low-poly forearm), hold the half of it farthest from the blend
-        self._hold_swallowed_pieces(labels, mixed, roi, constrained, idx, comp)
-        return Region(mixed, roi, constrained, idx)
+        self._hold_swallowed_pieces(labels, mixed, roi, constrained | hard, idx, comp,
+                                    out=hard)
+        return Region(mixed, roi, constrained, hard, idx)
 
-    def _hold_swallowed_pieces(self, labels, mixed, roi, constrained, idx, comp) -> None:
+    def _hold_swallowed_pieces(self, labels, mixed, roi, held, idx, comp, out) -> None:
+        """Hold (in ``out``) part of every rigid piece the region swallowed whole.
+
+        A piece is the vertices of the region, in one connected part of the
+        support, whose weight lies (within the tolerance) on one transform
+        class that no anchor holds yet.  Its half farthest from the blending
+        vertices is held (by distance and by count, ties included), from its
+        vertices that do not blend; on a coarse limb end where most of them
+        sit on a seam, the whole piece.  A class that is the heaviest
+        somewhere in the region but nowhere pure has its heaviest vertices
+        held.
+        """
         W = self.W
         dominant, heaviest = dominant_class(W, labels)
         pure = np.where(heaviest >= 1.0 - self.tolerance - 1e-12, dominant, -1)
         vcomp = np.full(W.shape[0], -1, dtype=np.int64)
         vcomp[idx] = comp
-        free = roi & ~constrained & ~mixed & (pure >= 0)
-        held = constrained & (pure >= 0)
-        key_held = set(zip(vcomp[held].tolist(), pure[held].tolist()))
+        free = roi & ~held & (pure >= 0)
+        key_held = set(zip(vcomp[held & (pure >= 0)].tolist(), pure[held & (pure >= 0)].tolist()))
         for c, k in set(zip(vcomp[free].tolist(), pure[free].tolist())):
             if (c, k) in key_held:
                 continue
+            key_held.add((c, k))
             piece = np.flatnonzero(free & (vcomp == c) & (pure == k))
-            sources = np.flatnonzero(mixed & (vcomp == c))
-            if len(sources) == 0:
-                constrained[piece] = True
+            calm = piece[~mixed[piece]]
+            base = calm if len(calm) else piece
+            sources = np.flatnonzero(mixed & (vcomp == c) & (pure != k))
+            keep = base
+            if len(sources):
+                d = dijkstra(self.graph, indices=sources, min_only=True)[base]
+                finite = np.isfinite(d)
+                if finite.any():
+                    # a distance cut alone may hold a single vertex of a coarse piece,
+                    # about which it would turn: at least half of it, ties included
+                    median = np.sort(d[finite])[(finite.sum() - 1) // 2]
+                    keep = base[(d >= min(0.5 * d[finite].max(), median)) | ~finite]
+            if 2 * len(keep) < len(piece):
+                keep = piece
+            out[keep] = True
+        # classes of the region that are nowhere pure: hold their heaviest vertices
+        rest = roi & ~held & ~out
+        key_dom = set(zip(vcomp[held | out].tolist(), dominant[held | out].tolist()))
+        for c, k in set(zip(vcomp[rest].tolist(), dominant[rest].tolist())):
+            if (c, k) in key_held or (c, k) in key_dom:
                 continue
-            d = dijkstra(self.graph, indices=sources, min_only=True)[piece]
-            finite = np.isfinite(d)
-            far = d >= 0.5 * d[finite].max() if finite.any() else np.ones(len(piece), bool)
-            constrained[piece[far | ~finite]] = True
+            cand = rest & (vcomp == c) & (dominant == k)
+            out[cand & (heaviest >= heaviest[cand].max() - 1e-9)] = True
 
     def _grow_geodesic(self, mixed: np.ndarray) -> np.ndarray:
         """``mixed`` and every vertex within ``extent`` local radii of it (geodesically).

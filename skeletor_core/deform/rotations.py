@@ -82,13 +82,14 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     return v + q[:, 3:4] * t + np.cross(u, t)
 
 
-def smooth_rotation_weights(W, idx, L_S, L_SS_T, factor):
+def smooth_rotation_weights(W, idx, solved, L_S, L_SS_T, factor):
     """The skin weights extended over the region by the system's least squares.
 
-    The weights of the support's vertices are the solution of the same
-    least squares as the positions with a zero target (a biharmonic-like fill
-    from the anchors inward), reusing the factor; clipped at zero and
-    normalised, a vertex with nothing left keeps its own weights.
+    The weights of the solved vertices are the solution of the same least
+    squares as the positions with a zero target (a biharmonic-like fill from
+    the anchors inward), reusing the factor; clipped at zero and normalised,
+    a vertex with nothing left keeps its own weights, and so do the vertices
+    that are not solved.
 
     Parameters
     ----------
@@ -96,10 +97,12 @@ def smooth_rotation_weights(W, idx, L_S, L_SS_T, factor):
         Skin weights.
     idx : (S,) int64
         The support.
+    solved : (S,) bool
+        Which of them are unknowns of the system (its columns).
     L_S : (S + E, V) sparse matrix
         The system's rows (Laplacian rows of the support and virtual edges).
-    L_SS_T : (S, S + E) sparse matrix
-        The transpose of ``L_S``'s columns ``idx``.
+    L_SS_T : (U, S + E) sparse matrix
+        The transpose of ``L_S``'s columns ``idx[solved]``.
     factor : Factor
         Of ``L_SS^T L_SS + w^2 C``.
 
@@ -113,11 +116,12 @@ def smooth_rotation_weights(W, idx, L_S, L_SS_T, factor):
     cols = np.unique(W[idx].indices)
     Wc = W[:, cols]
     W_S = np.asarray(Wc[idx].todense())
-    fill = W_S + factor.solve(-(L_SS_T @ np.asarray((L_S @ Wc).todense())))
+    fill = W_S[solved] + factor.solve(-(L_SS_T @ np.asarray((L_S @ Wc).todense())))
     fill = np.clip(fill, 0.0, None)
     total = fill.sum(axis=1, keepdims=True)
-    fill = np.where(total > 0, fill / np.where(total > 0, total, 1.0), W_S)
-    return np.broadcast_to(cols, fill.shape), fill
+    out = W_S.copy()
+    out[solved] = np.where(total > 0, fill / np.where(total > 0, total, 1.0), W_S[solved])
+    return np.broadcast_to(cols, out.shape), out
 
 
 def _horn_matrix() -> np.ndarray:

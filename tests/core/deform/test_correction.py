@@ -1,0 +1,144 @@
+"""What the correction must never do (issue 13): move what LBS keeps still, leave a limb
+behind, or show more self-intersections than LBS."""
+
+import numpy as np
+import pytest
+
+from tests import shapes
+from skeletor_core.deform import (
+    LaplacianDeformer,
+    count_self_intersections,
+    deform_mesh,
+    drag,
+    joint_transforms,
+    linear_blend_skinning,
+    reset_bone,
+)
+from skeletor_core.types import Pose, Skeleton
+
+from .conftest import bend_target, chain_weights
+
+
+def _still(weights, T):
+    """Vertices whose weights involve no joint with a transform other than the rest one."""
+    rest = joint_transforms_rest(len(T))
+    moved = np.any(T != rest, axis=(1, 2))
+    return ~np.any(moved[weights.joints] & (weights.weights > 0), axis=1)
+
+
+def joint_transforms_rest(n):
+    out = np.zeros((n, 3, 4))
+    out[:, :, :3] = np.eye(3)
+    return out
+
+
+@pytest.mark.parametrize("angle", [45.0, 90.0, 135.0])
+def test_vertices_that_follow_no_moved_joint_do_not_move_at_all(arm, angle):
+    """Exactly zero, not small: before, the region of interest also freed the fixed
+    side of the joint, and the solve moved it (up to 70 % of a model's size on the
+    shared rigs)."""
+    m, sk = arm.mesh, arm.skeleton
+    d = LaplacianDeformer(m, sk, arm.weights)
+    d.select(arm.tip)
+    pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+    x = d.deform(pose, guard=False)
+    still = _still(arm.weights, joint_transforms(sk, pose))
+    assert 0.3 * m.n_vertices < still.sum() < 0.7 * m.n_vertices
+    assert len(d.roi) > 100 and np.array_equal(x[still], m.vertices[still])
+    # the correction did work on the moving side
+    lbs = linear_blend_skinning(m.vertices, sk, arm.weights, pose)
+    assert np.abs(x[~still] - lbs[~still]).max() > 0.01
+
+
+def test_a_joint_back_at_rest_keeps_its_vertices_exactly_still(branching_skeleton):
+    """Two bones factored together; one goes back to rest: its side is exactly at rest."""
+    sk = branching_skeleton
+    mesh = shapes.tube([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.12, sections=24, ring_step=0.03)
+    x_axis = mesh.vertices[:, 0]
+    w = chain_weights(np.abs(x_axis), np.array([0.0, 0.5, 1.0]), 0.1)
+    # left half (x < 0) follows joints 1, 2; right half joints 3..5 (same chain shape)
+    joints = w.joints.copy()
+    right = x_axis > 0
+    joints[right] = np.where(joints[right] == 1, 3, np.where(joints[right] == 2, 4, joints[right]))
+    from skeletor_core.types import SkinWeights
+
+    w = SkinWeights(joints, w.weights, joints[:, 0])
+    d = LaplacianDeformer(mesh, sk, w)
+    pose = drag(sk, None, 2, [-0.5, 0.5, 0.0])
+    pose = drag(sk, pose, 5, [0.75, 0.25, 0.0])
+    d.prepare(pose)
+    back = reset_bone(sk, pose, 2)  # the left bone at rest again
+    x = d.deform(back, guard=False)
+    still = _still(w, joint_transforms(sk, back))
+    assert still.sum() > 0.3 * mesh.n_vertices
+    assert np.array_equal(x[still], mesh.vertices[still])
+
+
+@pytest.mark.parametrize("caps", ["flat", "none"])
+def test_a_coarse_limb_end_on_a_seam_follows_its_bone(caps):
+    """A limb end one ring long with hard weights: every vertex of it sits on the seam,
+    so the region swallowed it and nothing held it; it stayed near rest (it missed the
+    rigid turn by 0.6 to 0.7 of the distance it should move)."""
+    mesh = shapes.tube([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]], 0.15, sections=8, ring_step=0.1,
+                       caps=caps)
+    ys = np.array([-1.0, 0.0, 0.95, 1.0])
+    sk = Skeleton(np.stack([np.zeros(4), ys, np.zeros(4)], 1), np.arange(4) - 1,
+                  ("end", "boundary", "boundary", "end"), np.zeros(4, dtype=np.int64))
+    w = chain_weights(mesh.vertices[:, 1], ys, 0.0)
+    d = LaplacianDeformer(mesh, sk, w)
+    d.select(3)
+    pose = drag(sk, None, 3, sk.positions[2] + [1.0, 0.0, 0.0])
+    x = d.deform(pose, guard=False)
+    T = joint_transforms(sk, pose)
+    end = w.joints[:, 0] == 3
+    rigid = mesh.vertices[end] @ T[3, :, :3].T + T[3, :, 3]
+    moved = np.linalg.norm(rigid - mesh.vertices[end], axis=1).mean()
+    assert np.linalg.norm(x[end] - rigid, axis=1).mean() <= 0.1 * moved
+
+
+def test_bent_tube_sweep_never_has_more_pairs_than_lbs(arm):
+    """0 to 135 degrees in steps of 15: never more intersecting pairs than LBS, and at
+    90 and 135 degrees at most a fifth of LBS's."""
+    m, sk = arm.mesh, arm.skeleton
+    d = LaplacianDeformer(m, sk, arm.weights)
+    d.select(arm.tip)
+    for angle in range(0, 136, 15):
+        pose = drag(sk, None, arm.tip, bend_target(arm, angle)) if angle else None
+        n_lap = count_self_intersections(d.deform(pose), m.faces)
+        n_lbs = count_self_intersections(linear_blend_skinning(m.vertices, sk, arm.weights,
+                                                               pose), m.faces)
+        assert n_lap <= n_lbs, angle
+    for angle in (90.0, 135.0):
+        pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+        n_lbs = count_self_intersections(linear_blend_skinning(m.vertices, sk, arm.weights,
+                                                               pose), m.faces)
+        assert n_lbs >= 40
+        assert count_self_intersections(d.deform(pose), m.faces) <= 0.2 * n_lbs
+        assert d.n_factorizations == 1
+
+
+def test_the_guard_shows_lbs_instead_of_a_correction_that_leaves_the_skeleton(arm):
+    m, sk = arm.mesh, arm.skeleton
+    d = LaplacianDeformer(m, sk, arm.weights)
+    d.select(arm.tip)
+    pose = drag(sk, None, arm.tip, bend_target(arm, 90))
+    x = d.deform(pose)
+    assert d.last_result == "correction"
+    lbs = d.lbs(pose)
+    T = joint_transforms(sk, pose)
+    turned = np.any(T != joint_transforms_rest(len(T)), axis=(1, 2))
+    # a correction that swings the region away, or that crosses itself, is not shown
+    away = x.copy()
+    away[d.roi] += 0.5
+    assert np.array_equal(d._guarded(away, None, lbs, turned), lbs)
+    assert d.last_result == "lbs"
+    folded = lbs.copy()
+    folded[d.roi] = lbs[d.roi][::-1]
+    assert count_self_intersections(folded, m.faces) > count_self_intersections(lbs, m.faces)
+    assert np.array_equal(d._guarded(folded, None, lbs, turned), lbs)
+    assert np.array_equal(d._guarded(x, None, lbs, turned), x)
+    assert d.last_result == "correction"
+    # deform_mesh shows what the guard lets through
+    assert np.array_equal(deform_mesh(m, sk, arm.weights, pose), x)
+    assert np.array_equal(deform_mesh(m, sk, arm.weights, Pose.identity(sk.n_joints)),
+                          m.vertices)
