@@ -1,23 +1,29 @@
-"""Deformation quality on real characters: LBS against LBS + Laplacian correction (issue 5).
+"""Deformation quality on real characters: LBS, dual quaternions, Laplacian (issue 13).
 
-For every limb joint (elbow or knee: see :func:`limb_joints`) of each model,
-the lower limb is bent by 90 and 135 degrees about that joint (about the
-left-right axis, in the sense where it does not run into the body), and for
-plain LBS and for LBS with the Laplacian correction the script reports:
+Every articulation joint of each model (``--joints all``, the default; or
+only the elbows and knees of :func:`limb_joints`) is bent by 90 and 135
+degrees (about the left-right axis, in the sense where the limb does not run
+into the body), and for each deformer (``lbs``, ``dqs``, ``laplacian``) the
+script reports per bend:
 
-* ``pairs``: self-intersecting triangle pairs (sharing no vertex) — minus
-  those already in the rest mesh, which are the model's own (clothes, eyes);
-  the totals also count the pairs within one connected component apart;
+* ``pairs``: new self-intersecting triangle pairs (sharing no vertex): those
+  not already in the rest mesh, which are the model's own (clothes, eyes);
 * ``dV%``: change of the occupied volume (overlaps counted once) of the
   closed components, in percent of their rest volume ("-" when none is closed);
 * ``edge%``: the largest relative edge-length change among the edges within
   ``NEAR`` local radii of the joint (the local radius is the median distance
   of the vertices that blend across the joint to the joint);
-* ``move``: how far the Laplacian result moves any vertex from its LBS
-  position, in local radii (a correction of the bend needs about one; many
-  means a piece of the limb swung away).
+* ``miss``: how far the bent limb (the vertices with at least half their
+  weight on the dragged bone's joints) misses the rigid rotation of the
+  bone, as its mean distance from the rigidly turned rest position over the
+  mean distance that turn moves it (0: it follows the drag; a bend fails
+  above ``FOLLOW``);
+* ``far``: the largest displacement, in percent of the model's size, of a
+  vertex with no weight on the moved joints (LBS: exactly 0).
 
-Goal: the Laplacian version has at most a fifth of LBS's intersecting pairs.
+Goals (issue 13): no failed bend; ``far`` exactly 0; the correction's pairs
+at most 1/5 of LBS's over all bends, and in no bend more than LBS's; its
+mean |dV| at most LBS's.
 
 Rigs:
 
@@ -27,7 +33,8 @@ Rigs:
   and skinning stages) from the bundled mannequin's session and the careful
   sketch session of each rigged/ and RigNet model (``ID_remesh.obj``).
 
-Run: ``python benchmarks/deform_quality.py [--rigs artist,pipeline] [--models 11814,hand]``
+Run: ``python benchmarks/deform_quality.py [--rigs artist,pipeline] [--models 11814,hand]
+[--joints all|limbs] [--set NAME=VALUE]``
 """
 
 from __future__ import annotations
@@ -45,7 +52,9 @@ sys.path.insert(0, str(ROOT))
 from skeletor_core.deform import (  # noqa: E402
     LaplacianDeformer,
     drag,
+    dual_quaternion_skinning,
     edge_length_change,
+    joint_transforms,
     self_intersecting_pairs,
 )
 from skeletor_core.deform.intersections import occupied_volume  # noqa: E402
@@ -57,6 +66,8 @@ RIGNET_IDS = ("11814", "1347", "15930", "17364", "2982", "8184", "8330", "9000")
 RIGGED = ("hand", "elephant", "wolf")
 ANGLES = (90.0, 135.0)
 NEAR = 2.5
+FOLLOW = 0.1
+METHODS = ("lbs", "dqs", "laplacian")
 
 
 # --------------------------------------------------------------------------- rigs
@@ -234,6 +245,16 @@ def bend_targets(sk, joint, child, angle):
             for s in (1.0, -1.0)]
 
 
+def articulation_bones(sk: Skeleton):
+    """(pivot, tip) of every bone between articulation joints that has a length."""
+    out = []
+    for chain in sk.bones():
+        a, b = int(chain[0]), int(chain[-1])
+        if np.linalg.norm(sk.positions[b] - sk.positions[a]) > 0:
+            out.append((a, b))
+    return out
+
+
 # --------------------------------------------------------------------------- measures
 
 
@@ -244,32 +265,121 @@ def closed_components(mesh):
     return np.flatnonzero(closed[fcomp])
 
 
-def measure(mesh, x, rest_pairs, closed_faces, v0, near_edges, near_faces=None):
-    pairs = self_intersecting_pairs(x, mesh.faces)
-    key = set(map(tuple, pairs.tolist())) - rest_pairs
-    if near_faces is not None:
-        key = {k for k in key if near_faces[k[0]] or near_faces[k[1]]}
-    dv = "-"
-    if len(closed_faces):
-        dv = 100.0 * (occupied_volume(x, mesh.faces[closed_faces]) / v0 - 1.0)
-    edge = 100.0 * float(edge_length_change(mesh.vertices, x, near_edges).max(initial=0.0))
-    fc = mesh.face_components
-    same = sum(1 for a, b in key if fc[a] == fc[b])
-    return len(key), dv, edge, same
+class Bend:
+    """What one bend is measured against: the rest pairs, volume, the moved limb."""
+
+    def __init__(self, mesh, sk, W, rest_pairs, closed_faces, v0, pivot, tip, deformer):
+        self.mesh, self.sk = mesh, sk
+        self.rest_pairs, self.closed_faces, self.v0 = rest_pairs, closed_faces, v0
+        sel = select_bone(sk, tip)
+        labels = np.zeros(sk.n_joints, dtype=np.int64)
+        labels[sel.dynamic] = 1
+        blend = deformer.mixed(labels)
+        self.ok = bool(blend.any())
+        if not self.ok:
+            return
+        self.radius = float(np.median(np.linalg.norm(
+            mesh.vertices[blend] - sk.positions[pivot], axis=1)))
+        near = np.linalg.norm(mesh.vertices - sk.positions[pivot], axis=1) <= NEAR * self.radius
+        e = mesh.edges
+        self.near_edges = e[near[e[:, 0]] & near[e[:, 1]]]
+        self.far_faces = ~near[mesh.faces].any(axis=1)
+        dyn = np.zeros(sk.n_joints)
+        dyn[sel.dynamic] = 1.0
+        on_dynamic = np.asarray(W @ dyn).ravel()
+        self.limb = on_dynamic >= 0.5     # the vertices that mostly follow the drag
+        self.first = sel.first
+        self.W = W
+
+    def measure(self, x, lbs, T):
+        mesh = self.mesh
+        moved = np.any(x != mesh.vertices, axis=1)
+        among = moved[mesh.faces].any(axis=1)
+        pairs = self_intersecting_pairs(x, mesh.faces, among=among)
+        new = set(map(tuple, pairs.tolist())) - self.rest_pairs
+        dv = "-"
+        if len(self.closed_faces):
+            dv = 100.0 * (occupied_volume(x, mesh.faces[self.closed_faces]) / self.v0 - 1.0)
+        edge = 100.0 * float(edge_length_change(mesh.vertices, x, self.near_edges)
+                             .max(initial=0.0))
+        rest = mesh.vertices[self.limb]
+        rigid = rest @ T[self.first, :, :3].T + T[self.first, :, 3]
+        disp = np.linalg.norm(rigid - rest, axis=1).mean()
+        miss = float(np.linalg.norm(x[self.limb] - rigid, axis=1).mean() / disp) \
+            if disp > 0 else 0.0
+        turned = np.any(T != joint_transforms(self.sk, None), axis=(1, 2)).astype(np.float64)
+        free = np.asarray(self.W @ turned).ravel() == 0
+        far = 100.0 * float(np.linalg.norm(x[free] - mesh.vertices[free], axis=1)
+                            .max(initial=0.0)) / mesh.scale
+        fc = mesh.face_components
+        same = sum(1 for a, b in new if fc[a] == fc[b])
+        return {"pairs": len(new), "dv": dv, "edge": edge, "miss": miss, "far": far,
+                "same": same, "move": float(np.linalg.norm(x - lbs, axis=1).max()) / self.radius}
+
+    def pose(self, deformer, pivot, tip, angle):
+        """Of the two senses, the one where the lower limb does not run into the rest
+        of the body (fewer LBS pairs away from the joint)."""
+        best = None
+        for target in bend_targets(self.sk, pivot, tip, angle):
+            trial = drag(self.sk, None, tip, target)
+            pr = self_intersecting_pairs(deformer.lbs(trial), self.mesh.faces,
+                                         among=self.far_faces)
+            hits = int((self.far_faces[pr[:, 0]] & self.far_faces[pr[:, 1]]).sum())
+            if best is None or hits < best[0]:
+                best = (hits, trial)
+        return best[1]
+
+
+def fmt(v):
+    return f"{v:6.1f}" if isinstance(v, float) else f"{v:>6}"
+
+
+def summary(rows, kind):
+    rows = [r for r in rows if r["kind"] == kind]
+    n = len(rows)
+    if not n:
+        return
+    tot = {m: sum(r[m]["pairs"] for r in rows) for m in METHODS}
+    print(f"{kind}: {n} bends; new pairs LBS {tot['lbs']}, DQS {tot['dqs']} "
+          f"(ratio {tot['dqs'] / max(tot['lbs'], 1):.2f}), Laplacian {tot['laplacian']} "
+          f"(ratio {tot['laplacian'] / max(tot['lbs'], 1):.2f})")
+    for m in METHODS:
+        worse = sum(1 for r in rows if r[m]["pairs"] > r["lbs"]["pairs"])
+        fifth = sum(1 for r in rows if r[m]["pairs"] <= 0.2 * r["lbs"]["pairs"])
+        failed = [r for r in rows if r[m]["miss"] > FOLLOW]
+        far = max(r[m]["far"] for r in rows)
+        print(f"{kind}: {m}: more pairs than LBS in {worse}/{n} bends, at most 1/5 of LBS's in "
+              f"{fifth}/{n}; failed bends (miss > {FOLLOW}) {len(failed)}/{n} (largest miss "
+              f"{max(r[m]['miss'] for r in rows):.2f}); far vertices move up to {far:.3g} %")
+    dv = [r for r in rows if r["lbs"]["dv"] != "-"]
+    if dv:
+        mean = {m: np.mean([abs(r[m]["dv"]) for r in dv]) for m in METHODS}
+        print(f"{kind}: mean |dV| % LBS {mean['lbs']:.2f}, DQS {mean['dqs']:.2f}, "
+              f"Laplacian {mean['laplacian']:.2f} (over {len(dv)} bends with closed parts)")
+    shown = [r["shown"] for r in rows]
+    print(f"{kind}: the guard showed LBS in {shown.count('lbs')}/{n} bends and dropped the "
+          f"volume restoration in {shown.count('plain')}")
+    mv = np.array([r["laplacian"]["move"] for r in rows])
+    print(f"{kind}: Laplacian's largest move from LBS: median {np.median(mv):.1f}, "
+          f"max {mv.max():.1f} local radii")
+    same = {m: sum(r[m]["same"] for r in rows) for m in METHODS}
+    print(f"{kind}: pairs within one connected component: LBS {same['lbs']}, DQS "
+          f"{same['dqs']}, Laplacian {same['laplacian']}")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rigs", default="artist,pipeline")
     ap.add_argument("--models", default="", help="comma-separated names (default: all)")
-    ap.add_argument("--max-joints", type=int, default=4, help="limb joints per model")
+    ap.add_argument("--joints", default="all", choices=("all", "limbs"),
+                    help="bend every articulation joint, or the elbows and knees only")
+    ap.add_argument("--max-joints", type=int, default=0, help="bends per model (0: all)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="change a deform parameter, e.g. --set roi_extent=1.5")
     ap.add_argument("--quiet", action="store_true", help="print the totals only")
-    ap.add_argument("--near-only", action="store_true",
-                    help="count only pairs with a triangle near the bent joint")
     args = ap.parse_args(argv)
     from skeletor_core.cli import parse_settings
+    from skeletor_core.deform.lbs import weight_matrix
 
     # NAME=VALUE of the deform group, parsed as skeletor-rig --set parses it
     params = parse_settings([s if "." in s.split("=", 1)[0] else f"deform.{s}"
@@ -281,9 +391,10 @@ def main(argv=None):
     if "pipeline" in args.rigs:
         sources.append(pipeline_rigs(models))
     rows = []
-    header = (f"{'model':<15} {'rig':<8} {'joint':<14} {'deg':>4} | {'LBS pairs':>9} "
-              f"{'dV%':>6} {'edge%':>6} | {'Lap pairs':>9} {'dV%':>6} {'edge%':>6} {'move':>5} | "
-              f"{'ratio':>5}")
+    header = (f"{'model':<12} {'rig':<8} {'joint':<14} {'deg':>4} | {'LBS':>5} {'dV%':>6} "
+              f"{'edge%':>6} {'miss':>5} | {'DQS':>5} {'dV%':>6} {'edge%':>6} {'miss':>5} | "
+              f"{'Lap':>5} "
+              f"{'dV%':>6} {'edge%':>6} {'miss':>5} {'move':>5} {'far%':>6}")
     print(header)
     print("-" * len(header))
     for source in sources:
@@ -294,65 +405,36 @@ def main(argv=None):
             v0 = occupied_volume(mesh.vertices, mesh.faces[closed_faces]) \
                 if len(closed_faces) else None
             deformer = LaplacianDeformer(mesh, sk, w, params)
-            for joint, child in limb_joints(sk)[:args.max_joints]:
-                sel = select_bone(sk, child)
-                labels = np.zeros(sk.n_joints, dtype=np.int64)
-                labels[sel.dynamic] = 1
-                blend = deformer.mixed(labels)
-                if not blend.any():
+            W = weight_matrix(w, sk.n_joints)
+            bones = limb_joints(sk) if args.joints == "limbs" else articulation_bones(sk)
+            if args.max_joints:
+                bones = bones[:args.max_joints]
+            for pivot, tip in bones:
+                bend = Bend(mesh, sk, W, rest_pairs, closed_faces, v0, pivot, tip, deformer)
+                if not bend.ok:
                     continue
-                radius = float(np.median(np.linalg.norm(
-                    mesh.vertices[blend] - sk.positions[joint], axis=1)))
-                near = np.linalg.norm(mesh.vertices - sk.positions[joint], axis=1) \
-                    <= NEAR * radius
-                e = mesh.edges
-                near_edges = e[near[e[:, 0]] & near[e[:, 1]]]
-                deformer.select(child)
-                far_faces = ~near[mesh.faces].any(axis=1)
+                deformer.select(tip)
                 for angle in ANGLES:
-                    # of the two senses, the one where the lower limb does not run into
-                    # the rest of the body (fewer LBS pairs away from the joint)
-                    best = None
-                    for target in bend_targets(sk, joint, child, angle):
-                        trial = drag(sk, None, child, target)
-                        pr = self_intersecting_pairs(deformer.lbs(trial), mesh.faces)
-                        hits = int((far_faces[pr[:, 0]] & far_faces[pr[:, 1]]).sum())
-                        if best is None or hits < best[0]:
-                            best = (hits, trial)
-                    pose = best[1]
-                    lap = deformer.deform(pose)
-                    lbs = deformer.lbs(pose)
-                    nf = near[mesh.faces].any(axis=1) if args.near_only else None
-                    a = measure(mesh, lbs, rest_pairs, closed_faces, v0, near_edges, nf)
-                    b = measure(mesh, lap, rest_pairs, closed_faces, v0, near_edges, nf)
-                    ratio = b[0] / a[0] if a[0] else float("nan")
-                    move = float(np.linalg.norm(lap - lbs, axis=1).max()) / radius
-                    fmt = (lambda v: f"{v:6.1f}" if isinstance(v, float) else f"{v:>6}")
+                    pose = bend.pose(deformer, pivot, tip, angle)
+                    T = joint_transforms(sk, pose)
+                    lbs = deformer.lbs(transforms=T)
+                    out = {"lbs": lbs, "laplacian": deformer.deform(pose),
+                           "dqs": dual_quaternion_skinning(mesh.vertices, sk, w, transforms=T)}
+                    row = {"kind": kind, "shown": deformer.last_result}
+                    for m in METHODS:
+                        row[m] = bend.measure(out[m], lbs, T)
+                    rows.append(row)
                     if not args.quiet:
-                        print(f"{name:<15} {kind:<8} {sk.names[joint][:14]:<14} {angle:>4.0f} | "
-                              f"{a[0]:>9} {fmt(a[1])} {a[2]:6.1f} | {b[0]:>9} {fmt(b[1])} "
-                              f"{b[2]:6.1f} {move:5.1f} | {ratio:5.2f}")
-                    rows.append((kind, a[0], b[0], a[3], b[3], move, a[1], b[1]))
-    for kind in sorted({r[0] for r in rows}):
-        tot_a = sum(r[1] for r in rows if r[0] == kind)
-        tot_b = sum(r[2] for r in rows if r[0] == kind)
-        n_ok = sum(1 for r in rows if r[0] == kind and r[2] <= 0.2 * r[1])
-        n = sum(1 for r in rows if r[0] == kind)
-        print(f"{kind}: total pairs LBS {tot_a}, Laplacian {tot_b} "
-              f"(ratio {tot_b / max(tot_a, 1):.2f}); goal (<= 1/5 of LBS) met in {n_ok}/{n} bends")
-        dv = np.array([(r[6], r[7]) for r in rows if r[0] == kind and r[7] != "-"])
-        if len(dv):
-            print(f"{kind}: dV% LBS {dv[:, 0].min():.1f}..{dv[:, 0].max():.1f} (median |dV| "
-                  f"{np.median(np.abs(dv[:, 0])):.2f}), Laplacian {dv[:, 1].min():.1f}.."
-                  f"{dv[:, 1].max():.1f} (median |dV| {np.median(np.abs(dv[:, 1])):.2f})")
-        mv = np.array([r[5] for r in rows if r[0] == kind])
-        print(f"{kind}: Laplacian's largest move from LBS: median {np.median(mv):.1f}, "
-              f"max {mv.max():.1f} local radii; over 3 radii in {int((mv > 3).sum())}/{n} bends")
-        in_a = sum(r[3] for r in rows if r[0] == kind)
-        in_b = sum(r[4] for r in rows if r[0] == kind)
-        print(f"{kind}: pairs within one connected component: LBS {in_a}, Laplacian {in_b} "
-              f"(ratio {in_b / max(in_a, 1):.2f}); the rest are between separate parts "
-              f"(eyes, clothes, limbs modelled apart)")
+                        a, d, b = row["lbs"], row["dqs"], row["laplacian"]
+                        print(f"{name[:12]:<12} {kind:<8} {sk.names[pivot][:14]:<14} "
+                              f"{angle:>4.0f} | {a['pairs']:>5} {fmt(a['dv'])} {a['edge']:6.1f}"
+                              f" {a['miss']:5.2f} | {d['pairs']:>5} {fmt(d['dv'])} "
+                              f"{d['edge']:6.1f} "
+                              f"{d['miss']:5.2f} | {b['pairs']:>5} {fmt(b['dv'])} "
+                              f"{b['edge']:6.1f} {b['miss']:5.2f} {b['move']:5.1f} "
+                              f"{b['far']:6.3f} {row['shown']}", flush=True)
+    for kind in sorted({r["kind"] for r in rows}):
+        summary(rows, kind)
 
 
 if __name__ == "__main__":

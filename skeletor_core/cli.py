@@ -3,7 +3,8 @@
 ::
 
     skeletor-rig MESH --sketch SKETCH.json --report REPORT.json [--preview R.png]
-                 [--pose POSE.json --posed OUT.obj [--deform lbs|laplacian]]
+                 [--pose POSE.json --posed OUT.obj] [--deform laplacian|lbs|dqs]
+                 [--check-deform CHECK.json]
                  [--out OUT.glb|OUT.gltf [--animate] [--keep-nodes] [--part-colours]]
                  [--up AXIS --front AXIS]
                  [--set GROUP.NAME=VALUE ...]
@@ -49,9 +50,12 @@ def build_parser() -> argparse.ArgumentParser:
                                      "stroke's camera")
     p.add_argument("--pose", help="pose file (skeletor-pose/1) to apply to the rig")
     p.add_argument("--posed", help="write the posed mesh here (OBJ, PLY, STL, OFF)")
-    p.add_argument("--deform", default="laplacian", choices=("lbs", "laplacian"),
-                   help="deformation for --posed: plain LBS or LBS with the Laplacian "
-                        "correction (default)")
+    p.add_argument("--deform", default="laplacian", choices=("laplacian", "lbs", "dqs"),
+                   help="deformation for --posed and --check-deform: LBS with the Laplacian "
+                        "correction (default), plain LBS, or dual quaternion skinning")
+    p.add_argument("--check-deform", metavar="CHECK.json",
+                   help="bend every articulation joint (deform.check_angle_deg both ways "
+                        "about two axes) and write how badly each deforms here")
     p.add_argument("--out", help="export the rigged model as glTF: OUT.glb (binary) or "
                                  "OUT.gltf (with OUT.bin beside it)")
     p.add_argument("--animate", action="store_true",
@@ -209,6 +213,7 @@ _OUTPUTS = (
     ("posed", "--posed", None),  # filled in from io.mesh.SAVE_EXTENSIONS
     ("out", "--out", (".glb", ".gltf")),
     ("preview", "--preview", (".png",)),
+    ("check_deform", "--check-deform", (".json",)),
 )
 
 
@@ -254,12 +259,15 @@ def run(args, render_preview=None) -> dict:
         raise SkeletorError("--posed and --animate need --pose POSE.json")
     if args.posed and args.until != "skinning":
         raise SkeletorError("--posed needs the whole rig (drop --until)")
+    if getattr(args, "check_deform", None) and args.until != "skinning":
+        raise SkeletorError("--check-deform needs the whole rig (drop --until)")
     if args.out and args.until != "skinning":
         raise SkeletorError("--out needs the whole rig (drop --until)")
     if args.preview and render_preview is None:
         raise SkeletorError("--preview needs the renderer of the skeletor-rig command "
                             "(this entry point has none)")
-    if args.posed and args.deform == "laplacian" and params.deform.solver != "auto":
+    if (args.posed or getattr(args, "check_deform", None)) and args.deform == "laplacian" \
+            and params.deform.solver != "auto":
         from .deform.solvers import available_backends
 
         if params.deform.solver not in available_backends():
@@ -314,6 +322,14 @@ def run(args, render_preview=None) -> dict:
                                   posed_vertices=None if args.animate else posed,
                                   keep_nodes=args.keep_nodes, part_colours=args.part_colours)
             extra["export"] = time.perf_counter() - t
+        if getattr(args, "check_deform", None):
+            from .deform.check import timed_check
+
+            t = time.perf_counter()
+            check = timed_check(loaded.mesh, result.skeleton, result.weights, args.deform,
+                                params, mesh_path=os.path.relpath(args.mesh))
+            write_report(args.check_deform, check)
+            extra["check_deform"] = time.perf_counter() - t
         if args.preview:
             from .io.atomic import atomic_path
 
