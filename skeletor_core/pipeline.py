@@ -13,6 +13,7 @@ same rig from the same session.  As a library::
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -40,6 +41,11 @@ class RigResult:
     segmentation : Segmentation or None
     skeleton : Skeleton or None
         After the session's joint edits, when it has any.
+    built : Skeleton or None
+        The skeleton of the bone strokes, before the joint edits and the
+        animator's naming (what a joint edit starts from: ``rig(base=...)``).
+    params : Params or None
+        The parameters it was built with.
     edits : tuple of skeletor_core.skeleton.EditOutcome
         What each joint edit of the session did, in session order.
     weights : SkinWeights or None
@@ -58,6 +64,8 @@ class RigResult:
     analysis: object = None
     segmentation: Segmentation | None = None
     skeleton: Skeleton | None = None
+    built: Skeleton | None = None
+    params: Params | None = None
     edits: tuple = ()
     weights: SkinWeights | None = None
     metrics: dict = field(default_factory=dict)
@@ -125,7 +133,7 @@ def _no_bone_message(strokes) -> str:
 
 def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         progress=None, analysis=None, orientation: Orientation | None = None,
-        plane=None) -> RigResult:
+        plane=None, base: RigResult | None = None) -> RigResult:
     """Run the pipeline on a mesh and a sketch session.
 
     Parameters
@@ -154,6 +162,12 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
     plane : SymmetryPlane, optional
         The mesh's left-right symmetry plane, which pairs ``.L`` / ``.R`` names;
         found from the mesh when omitted (:func:`skeletor_core.symmetry.find_symmetry_plane`).
+    base : RigResult, optional
+        A rig built from the same bone strokes, parameters and mirror mode
+        (the joint edits may differ, :func:`same_bones`): its sketch analysis,
+        segmentation and skeleton of the bone strokes (:attr:`RigResult.built`)
+        are reused, so only the edits, the skinning and the naming run: a
+        joint edit costs far less than a build.
 
     Raises
     ------
@@ -187,7 +201,8 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
     params = params or Params()
     check_params(params)  # every range once, before any stage runs
     orientation = orientation or session.orientation or Orientation()
-    result = RigResult(mesh=mesh, session=session, source=source, orientation=orientation)
+    result = RigResult(mesh=mesh, session=session, source=source, orientation=orientation,
+                       params=params)
     last = STAGES.index(until)
 
     def step(i: int, name: str, fn):
@@ -198,43 +213,60 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         result.timings_s[name] = time.perf_counter() - t0
         return out
 
-    strokes = session.strokes
-    if session.mirror:
-        from .mirror import MirrorMode
+    if base is not None:
+        if not same_bones(base, session, params):
+            raise ValueError("base must be a rig of the same bone strokes, parameters and "
+                             "mirror mode")
+        if last < 2:
+            raise ValueError("a rig from a base runs at least to the skeleton stage")
+        # the stages of the bone strokes are the base's: the edits start from its skeleton
+        result.analysis, result.segmentation = base.analysis, base.segmentation
+        result.mirror, result.built = base.mirror, base.built
+        result.skeleton = result.built
+    else:
+        strokes = session.strokes
+        if session.mirror:
+            from .mirror import MirrorMode
 
-        # the drawn strokes and their mirror images (skeletor_core.mirror); each stage's
-        # result below goes through it to be made symmetric.  A given analysis lends its
-        # sketched bones of the drawn strokes; it is used whole when it is of the drawn
-        # and mirrored strokes (the app's), else the sketch stage runs on them all
-        mode = result.mirror = step(0, "mirror", lambda: MirrorMode(
-            mesh, strokes, params, analysis=analysis))
-        strokes = mode.strokes
-        if analysis is not None and len(analysis.hit) != len(strokes):
-            analysis = None
-    result.analysis = step(0, "sketch", lambda: analysis if analysis is not None
-                           else analyse_sketch(mesh, strokes, params))
-    if result.mirror is not None:
-        result.mirror.set_reference_bones(result.analysis.reference_bones)
-    if last >= 1:
-        if not result.analysis.reference_bones:
-            raise RigError(_no_bone_message(session.strokes))
-        from .segmentation import segment
+            # the drawn strokes and their mirror images (skeletor_core.mirror); each stage's
+            # result below goes through it to be made symmetric.  A given analysis lends its
+            # sketched bones of the drawn strokes; it is used whole when it is of the drawn
+            # and mirrored strokes (the app's), else the sketch stage runs on them all
+            mode = result.mirror = step(0, "mirror", lambda: MirrorMode(
+                mesh, strokes, params, analysis=analysis))
+            strokes = mode.strokes
+            if analysis is not None and len(analysis.hit) != len(strokes):
+                analysis = None
+        result.analysis = step(0, "sketch", lambda: analysis if analysis is not None
+                               else analyse_sketch(mesh, strokes, params))
+        if result.mirror is not None:
+            result.mirror.set_reference_bones(result.analysis.reference_bones)
+        if last >= 1:
+            if not result.analysis.reference_bones:
+                raise RigError(_no_bone_message(session.strokes))
+            from .segmentation import segment
 
-        result.segmentation = step(1, "segmentation", lambda: _mirrored(
-            result, "segmentation", segment(mesh, result.analysis.reference_bones, params)))
-    if last >= 2:
-        from .skeleton import extract_skeleton
+            result.segmentation = step(1, "segmentation", lambda: _mirrored(
+                result, "segmentation", segment(mesh, result.analysis.reference_bones, params)))
+        if last >= 2:
+            from .skeleton import extract_skeleton
 
-        result.skeleton = step(2, "skeleton", lambda: _mirrored(
-            result, "skeleton", extract_skeleton(mesh, result.segmentation,
-                                                 result.analysis.reference_bones, params,
-                                                 strokes=strokes)))
-        if session.edits:
-            from .skeleton import apply_edits
+            result.skeleton = result.built = step(2, "skeleton", lambda: _mirrored(
+                result, "skeleton", extract_skeleton(mesh, result.segmentation,
+                                                     result.analysis.reference_bones, params,
+                                                     strokes=strokes)))
+    if last >= 2 and session.edits:
+        from .skeleton import apply_edits
 
-            # the joint edits, in session order, on the skeleton of the bone strokes
-            result.skeleton, result.edits = step(2, "edits", lambda: apply_edits(
-                mesh, result.skeleton, session.edits, params))
+        # the joint edits, in session order, on the skeleton of the bone strokes
+        result.skeleton, result.edits = step(2, "edits", lambda: apply_edits(
+            mesh, result.built, session.edits, params))
+        if result.mirror is not None:
+            # mirror mode pairs the edited skeleton's joints anew (a base's own pairing
+            # stays with the base)
+            result.mirror = copy.copy(result.mirror)
+            result.mirror.notes = list(result.mirror.notes)
+            result.skeleton = _mirrored(result, "skeleton", result.skeleton)
     if last == 2:
         result.skeleton, _, result.biped = _animator(result, None, plane, params)
     if last >= 3:
@@ -252,6 +284,21 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
     if progress is not None:
         progress("done", 1.0)
     return result
+
+
+def same_bones(result: RigResult, session: SketchSession, params: Params | None = None) -> bool:
+    """Whether ``result`` was built from ``session``'s bone strokes (the same objects, in
+    order), its mirror mode and ``params``: then ``rig(..., base=result)`` redoes only
+    the joint edits, the skinning and the naming."""
+    if result is None or result.built is None or result.segmentation is None:
+        return False
+    params = params or Params()
+    built_from = result.session
+    if bool(built_from.mirror) != bool(session.mirror) or result.params != params:
+        return False
+    mine = [s for s in built_from.strokes if not s.is_edit]
+    theirs = [s for s in session.strokes if not s.is_edit]
+    return len(mine) == len(theirs) and all(a is b for a, b in zip(mine, theirs))
 
 
 def _mirrored(result: RigResult, stage: str, value):

@@ -72,6 +72,9 @@ DEFORMATIONS = ("lbs", "laplacian")
 #: Parameter groups that change a stroke's sketched bones (the rest act later).
 _PROJECTION_GROUPS = ("projection", "smoothing", "topology")
 
+#: The undo label of a joint edit, by stroke kind.
+_EDIT_LABELS = {"joint": "Tap a joint", "move": "Move a joint", "remove": "Remove a joint"}
+
 #: How many edits the undo history keeps.
 HISTORY_LIMIT = 500
 #: How many built rigs are kept for undo (each holds a segmentation and weights).
@@ -362,13 +365,16 @@ class Session:
         list of SketchedBone
             The sketched bones of the new stroke; empty when every ray missed
             the mesh (the stroke is kept: missing is a normal user action and
-            undo removes it like any other).
+            undo removes it like any other), and for a joint edit (a stroke of
+            kind ``joint``, ``move`` or ``remove``), which changes the rig, not
+            the bones: :meth:`edit_base` then gives what it applies to.
         """
         self._check_stroke(stroke)
         sid = next(self._ids)
         bones = self._project(sid, stroke)
         strokes = self._state.strokes + ((sid, stroke),)
-        self._push(strokes, f"Add stroke {len(strokes)}")
+        label = _EDIT_LABELS.get(stroke.kind) or f"Add stroke {len(strokes)}"
+        self._push(strokes, label)
         self.analysis  # noqa: B018 (cluster now: strokes_changed comes with the bones ready)
         return self._indexed(bones, len(strokes) - 1)
 
@@ -575,6 +581,24 @@ class Session:
             else:
                 rel = os.path.abspath(mesh_path)
         return SketchSession(strokes=self.strokes, mesh=rel, mirror=self._mirror)
+
+    def edit_base(self):
+        """A rig built from the current bone strokes, parameters and mirror mode, or None.
+
+        The strokes may differ from it in their joint edits only (taps, moves,
+        removals): :func:`skeletor_core.pipeline.rig` with ``base=`` this rig
+        then makes the current rig at the cost of the edits and the skinning,
+        with no new segmentation (:func:`skeletor_core.pipeline.same_bones`).
+        """
+        if not self._state.strokes:
+            return None
+        from .pipeline import same_bones
+
+        sketch = self.sketch_session()
+        for result in reversed(self._rigs.values()):
+            if same_bones(result, sketch, self._params):
+                return result
+        return None
 
     def _check_rig(self, rig) -> None:
         for name in ("skeleton", "weights"):

@@ -49,6 +49,8 @@ skinned rigidly: weight 1 on the nearest joint of the nearest part.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -443,11 +445,11 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
             # the child parts' total share is the strongest boundary's falloff (1 on
             # any loop), split among the boundaries by inverse distance, so that it
             # is exactly 1 toward the child at each loop even where loops meet
-            pm = part_mesh(mesh, np.flatnonzero(segmentation.face_labels == p))
+            pm = _part_geodesics(mesh, segmentation, p)
             local = pm.local(verts)
             falloff, inv = [], []
             for loop, tj, zn in boundary[p]:
-                d = geodesic_distance(pm, pm.local(loop))
+                d = pm.distance_from(loop)
                 dv = np.where(local >= 0, d[np.maximum(local, 0)], np.inf)
                 dv = np.where(np.isfinite(dv), dv, zn)
                 f = 1.0 - _smoothstep(dv / zn)
@@ -478,6 +480,39 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
 
     _rigid_leftovers(mesh, skeleton, vpart, vcomp, regular, joints, weights, nearest)
     return _finish(joints, weights, nearest, max_inf)
+
+
+class _PartGeodesics:
+    """A part's mesh and the geodesic distances from its boundary loops, kept with the
+    segmentation: the skin of an edited skeleton (a joint edit) measures the same ones."""
+
+    def __init__(self, mesh, faces):
+        self.pm = part_mesh(mesh, faces)
+        self._from = {}
+
+    def local(self, vertices):
+        return self.pm.local(vertices)
+
+    def distance_from(self, loop) -> np.ndarray:
+        key = np.asarray(loop, dtype=np.int64).tobytes()
+        d = self._from.get(key)
+        if d is None:
+            d = self._from[key] = geodesic_distance(self.pm, self.pm.local(loop))
+        return d
+
+
+_GEODESICS = weakref.WeakKeyDictionary()
+
+
+def _part_geodesics(mesh, segmentation, p: int) -> _PartGeodesics:
+    """The :class:`_PartGeodesics` of part ``p``, made once per mesh and segmentation."""
+    per_mesh = _GEODESICS.setdefault(segmentation, {})
+    key = (id(mesh), int(p))
+    entry = per_mesh.get(key)
+    if entry is None or entry[0]() is not mesh:
+        entry = per_mesh[key] = (weakref.ref(mesh), _PartGeodesics(
+            mesh, np.flatnonzero(segmentation.face_labels == p)))
+    return entry[1]
 
 
 def _rigid_leftovers(mesh, skeleton, vpart, vcomp, regular, joints, weights, nearest):
