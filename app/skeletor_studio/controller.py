@@ -170,6 +170,8 @@ class Controller(QtCore.QObject):
         self.auto_update_chosen = False
         self.last_build_s: float | None = None
         self.last_stroke_s: float | None = None
+        #: Seconds the last joint edit took to apply (its edits and the skinning).
+        self.last_edit_s: float | None = None
         self._worker: RigWorker | None = None
         self._pending = False
         self._warmups = []
@@ -563,6 +565,58 @@ class Controller(QtCore.QObject):
             self._auto_build()         # a missed stroke changes no bone: no rebuild
         return bones
 
+    def add_edit(self, kind: str, points, camera) -> bool:
+        """A joint edit: a tap (``joint``), a handle dragged (``move``) or removed.
+
+        It is recorded like a stroke (undo removes it, the session file keeps
+        it) and applied at once to the rig of the bone strokes (no new
+        segmentation); the status bar says what it did.
+        """
+        def edit():
+            session = self._require_session()
+            if session.rig is None:
+                raise SkeletorError("there is no rig to edit yet: draw strokes along the "
+                                    "limbs, then Build (Ctrl+B)")
+            stroke = Stroke(camera=camera, points=np.asarray(points, dtype=np.float64),
+                            kind=kind)
+            session.add_stroke(stroke)
+            if not self._edit_now():
+                self._request_build(auto=True)
+            return True
+
+        return bool(self._guard("edit the joints", edit, dialog=False))
+
+    def _edit_now(self) -> bool:
+        """Make the current rig from a rig of the same bone strokes: only the joint edits
+        and the skinning run, here and now.  False when there is no such rig."""
+        session = self.session
+        if session is None or session.rig_is_current:
+            return session is not None
+        base = session.edit_base()
+        if base is None:
+            return False
+        from skeletor_core.pipeline import rig
+
+        t0 = time.perf_counter()
+        result = rig(session.mesh, session.sketch_session(None, self.mesh_path),
+                     session.params, base=base)
+        session.set_rig(result, session.rig_key())
+        self.last_edit_s = time.perf_counter() - t0
+        if result.edits:
+            last = result.edits[-1]
+            what = {"joint": "Tapped a joint", "move": "Moved joint",
+                    "remove": "Removed joint"}[last.kind]
+            if last.applied:
+                text = f"{what} {last.joint}" if last.kind != "joint" else \
+                    f"Tapped: joint {last.joint} added"
+                level = "info"
+                if last.note:
+                    text += f" ({last.note})"
+            else:
+                text, level = f"{what.split(' ')[0]}: nothing changed ({last.note})", "warning"
+            self.message.emit(f"{text}; Ctrl+Z undoes it", level)
+        return True
+
     def delete_stroke(self, index: int) -> None:
         def delete():
             self._require_session().delete_stroke(index)
@@ -634,8 +688,12 @@ class Controller(QtCore.QObject):
         self._guard("switch mirror mode", change, dialog=False)
 
     def _auto_build(self):
-        """After an edit: rebuild the rig when it is out of date and updates are automatic."""
+        """After an edit: rebuild the rig when it is out of date and updates are automatic
+        (joint edits alone always apply at once: no segmentation runs for them)."""
         session = self.session
+        if session.n_strokes and not session.rig_is_current and session.edit_base() is not None:
+            self._guard("edit the joints", self._edit_now, dialog=False)
+            return
         if self.auto_update and session.n_strokes and any(session.hit):
             self._request_build(auto=True)
 
@@ -692,6 +750,8 @@ class Controller(QtCore.QObject):
             if not auto:
                 self.message.emit("The rig is up to date", "info")
             return
+        if session.edit_base() is not None and self._edit_now():
+            return  # only joint edits changed: applied at once
         if self._worker is not None:
             self._pending = True
             return

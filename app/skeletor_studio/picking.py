@@ -91,6 +91,22 @@ def bone_chain(skeleton: Skeleton, tip: int) -> list[int]:
     return chain
 
 
+def pick_joint(camera: Camera, skeleton: Skeleton, pixel, tolerance: float) -> int | None:
+    """The articulation joint (kind other than ``node``) drawn nearest the mouse, within
+    ``tolerance`` pixels, the one nearest the eye on a tie; or None."""
+    art = np.array([j for j in range(skeleton.n_joints) if skeleton.kinds[j] != "node"],
+                   dtype=np.int64)
+    if len(art) == 0:
+        return None
+    px, depth = camera.project(skeleton.positions[art])
+    d = np.linalg.norm(px - np.asarray(pixel, dtype=np.float64), axis=1)
+    ok = d <= tolerance
+    if not ok.any():
+        return None
+    cand = np.flatnonzero(ok)
+    return int(art[cand[np.lexsort((depth[cand], np.round(d[cand], 1)))[0]]])
+
+
 def drag_target(camera: Camera, anchor, pixel) -> np.ndarray:
     """The 3D point under the mouse on the plane through ``anchor`` parallel to the screen.
 

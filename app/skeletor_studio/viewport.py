@@ -12,10 +12,15 @@ Mouse modes (:class:`Mode`):
   wheel zoom).
 * Sketch: a left drag draws a stroke (a 2D overlay while drawing; on release
   :attr:`Viewport.stroke_finished` carries its points and the camera it was
-  drawn under); right drag turns the model, middle drag pans, wheel zooms.
+  drawn under); a left click without a drag is a tap (:attr:`Viewport.tapped`,
+  a joint edit); right drag turns the model, middle drag pans, wheel zooms.
 * Pose: hovering and a left drag go to :attr:`Viewport.pose_handler`; a left
   drag that does not start on a bone turns the model; right, middle and wheel
   as in Sketch mode.
+* Edit joints: hovering, a left drag and a right click go to
+  :attr:`Viewport.edit_handler` (the joints' handles: drag to move, right
+  click to remove); a left drag that does not start on a handle, or a right
+  drag, turns the model.
 
 Stroke points are in render-window pixels, origin top-left, y down, and the
 recorded camera's ``window_size`` is the render window's size in the same
@@ -63,6 +68,7 @@ class Mode(str, enum.Enum):
     NAVIGATE = "navigate"
     SKETCH = "sketch"
     POSE = "pose"
+    EDIT = "edit"
 
 
 def camera_from_vtk(vtk_camera, window_size) -> Camera:
@@ -175,8 +181,9 @@ class Viewport(QtCore.QObject):
 
     #: Emitted on the release of a stroke: ``(points (N, 2) pixels, Camera)``.
     stroke_finished = QtCore.Signal(object, object)
-    #: Emitted when a left click in Sketch mode drew no stroke.
-    stroke_too_short = QtCore.Signal()
+    #: Emitted when a left click in Sketch mode drew no stroke (a tap): ``(pixel (2,),
+    #: Camera)``.
+    tapped = QtCore.Signal(object, object)
     #: Emitted when the mode changes (its value).
     mode_changed = QtCore.Signal(str)
 
@@ -222,6 +229,10 @@ class Viewport(QtCore.QObject):
         self.frames = 0
         self.last_frame_s = 0.0
         self.pose_handler = None
+        #: Edit joints mode's handles: an object with ``hover``, ``press``, ``move``,
+        #: ``release`` and ``remove`` taking a pixel (``press`` and ``remove`` say whether
+        #: a handle was hit)
+        self.edit_handler = None
         self._frame_hooks = []
         self._visible = {name: True for name in LAYERS}
         self._visible["wireframe"] = False
@@ -234,6 +245,7 @@ class Viewport(QtCore.QObject):
         #: the stroke (:func:`skeletor_core.mirror.mirrored_hits`); None: no mirror image
         self.mirror_hits = None
         self._posing = False        # a left drag on a bone is in progress
+        self._editing = False       # a left drag on a joint's handle is in progress
         self._forwarded_left = False
 
         r0, r1 = self.renderer, self.overlay
@@ -371,7 +383,7 @@ class Viewport(QtCore.QObject):
         self._cancel_sketch()
         self._mode = mode
         cursor = {Mode.NAVIGATE: Qt.OpenHandCursor, Mode.SKETCH: Qt.CrossCursor,
-                  Mode.POSE: Qt.PointingHandCursor}[mode]
+                  Mode.POSE: Qt.PointingHandCursor, Mode.EDIT: Qt.SizeAllCursor}[mode]
         self.widget.setCursor(cursor)
         self.mode_changed.emit(mode.value)
 
@@ -765,6 +777,8 @@ class Viewport(QtCore.QObject):
             if button == Qt.LeftButton:
                 return self._left_press(px, ev)
             if button == Qt.RightButton:
+                if self._mode == Mode.EDIT and self._call_edit("remove", px):
+                    return True  # a right click on a handle removes its joint
                 # in Sketch and Pose the left button is taken: right drag turns the model
                 self._forward_as_left(ev)
                 return True
@@ -776,8 +790,13 @@ class Viewport(QtCore.QObject):
             if self._posing:
                 self._call_pose("move", px)
                 return True
+            if self._editing:
+                self._call_edit("move", px)
+                return True
             if self._mode == Mode.POSE and not ev.buttons():
                 self._call_pose("hover", px)
+            if self._mode == Mode.EDIT and not ev.buttons():
+                self._call_edit("hover", px)
             return False
         if t == QEvent.MouseButtonRelease:
             if button == Qt.LeftButton:
@@ -787,6 +806,10 @@ class Viewport(QtCore.QObject):
                 if self._posing:
                     self._posing = False
                     self._call_pose("release", px)
+                    return True
+                if self._editing:
+                    self._editing = False
+                    self._call_edit("release", px)
                     return True
             return False
         return False
@@ -806,10 +829,21 @@ class Viewport(QtCore.QObject):
                 self._posing = True
                 return True
             return False  # not on a bone: VTK turns the camera
+        if self._mode == Mode.EDIT:
+            if self._call_edit("press", px):
+                self._editing = True
+                return True
+            return False  # not on a handle: VTK turns the camera
         return False
 
     def _call_pose(self, what: str, px):
         handler = self.pose_handler
+        if handler is None:
+            return False
+        return getattr(handler, what)(px)
+
+    def _call_edit(self, what: str, px):
+        handler = self.edit_handler
         if handler is None:
             return False
         return getattr(handler, what)(px)
@@ -829,7 +863,7 @@ class Viewport(QtCore.QObject):
         points = np.array(pts, dtype=np.float64)
         if len(points) < 2 or np.ptp(points, axis=0).max() < 2.0:
             self._set_live(None)
-            self.stroke_too_short.emit()
+            self.tapped.emit(points[0], s["camera"])
             return
         # the live line stays up until the stroke's bone is drawn
         self.stroke_finished.emit(points, s["camera"])

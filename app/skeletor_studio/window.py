@@ -19,7 +19,7 @@ from skeletor_core.io import MESH_EXTENSIONS
 from . import colors, scene
 from .controller import Controller
 from .panels import DisplayPanel, ParamsPanel, StrokePanel
-from .picking import bone_chain, drag_target, pick_segment
+from .picking import bone_chain, drag_target, pick_joint, pick_segment
 from .settings import Settings
 from .viewport import Mode, Viewport
 
@@ -38,17 +38,24 @@ Turn the model with the right button, pan with the middle one, zoom with the whe
 a stroke drawn again from another side merges with the first.</li>
 <li><b>Build</b> (Ctrl+B, or automatically after each stroke): the model is split into
 coloured parts, and bones and joints appear.</li>
+<li><b>Fix the joints</b>: in Sketch mode a click on a bone puts a joint there (the elbow
+of an arm stroked in one go); in <b>Edit joints</b> (E) drag a joint to move it, right
+click it or press Delete to remove it. No new segmentation: the rig follows at once.</li>
 <li><b>Pose</b> (P): point at a bone (it lights up) and drag it; the mesh follows.</li>
 <li><b>Export</b> (Ctrl+E): a rigged glTF for Blender, three.js or a game engine.</li>
 </ol>
 <p><b>Mirror</b> (M): on a symmetric model, draw one side only; every stroke also
 applies mirrored across the model's own symmetry plane, and the rig is symmetric.</p>
-<p>Ctrl+Z undoes a stroke or a drag; your strokes are autosaved while you work.</p>"""
+<p>Ctrl+Z undoes a stroke, a joint edit or a drag; your strokes are autosaved while you
+work.</p>"""
 
 MODE_HINTS = {
     Mode.NAVIGATE: "Navigate: left drag turns, middle drag pans, wheel zooms",
-    Mode.SKETCH: "Sketch: drag the left button along a limb; right drag turns the model",
+    Mode.SKETCH: "Sketch: drag the left button along a limb, click to put a joint on a bone; "
+                 "right drag turns the model",
     Mode.POSE: "Pose: point at a bone and drag it; right drag turns the model",
+    Mode.EDIT: "Edit joints: drag a joint to move it; right click or Delete removes it; "
+               "right drag turns the model",
 }
 
 
@@ -136,6 +143,86 @@ class PoseTool:
         return self.hover_tip, False
 
 
+class EditTool:
+    """Edit joints mode's handles: the rig's articulation joints, as drawn.
+
+    Hovering marks the joint under the mouse (:attr:`hover_joint`, the one
+    Delete removes); a left drag moves it, shown live on the plane through it
+    parallel to the screen, and its release records a ``move`` edit from the
+    handle's pixel to the release's; a right click on a handle records a
+    ``remove`` edit (``spec/sketch-format.md``, stroke kinds).
+    """
+
+    TOLERANCE_PX = 12.0
+
+    def __init__(self, window: MainWindow):
+        self.window = window
+        self.hover_joint: int | None = None
+        self.active: dict | None = None
+
+    def _pick(self, px) -> int | None:
+        rig = self.window.controller.rig
+        if rig is None or self.window.controller.session.imported:
+            return None
+        vp = self.window.viewport
+        return pick_joint(vp.camera(), rig.skeleton, px,
+                          self.TOLERANCE_PX * vp.device_pixel_ratio)
+
+    def _handle_pixel(self, j: int) -> np.ndarray:
+        sk = self.window.controller.rig.skeleton
+        return self.window.viewport.camera().project(sk.positions[j][None])[0][0]
+
+    def hover(self, px) -> bool:
+        self.hover_joint = self._pick(px)
+        return False
+
+    def press(self, px) -> bool:
+        j = self._pick(px)
+        self.hover_joint = j
+        if j is None:
+            return False
+        vp = self.window.viewport
+        sk = self.window.controller.rig.skeleton
+        self.active = {"joint": j, "camera": vp.camera(), "from": self._handle_pixel(j),
+                       "press": np.array(px, dtype=np.float64),
+                       "positions": np.array(sk.positions, dtype=np.float64)}
+        return True
+
+    def move(self, px) -> bool:
+        a = self.active
+        if a is None:
+            return False
+        shown = a["positions"].copy()
+        shown[a["joint"]] = drag_target(a["camera"], shown[a["joint"]], px)
+        self.window.viewport.move_skeleton(shown, render=True)
+        return True
+
+    def release(self, px) -> bool:
+        a, self.active = self.active, None
+        if a is None:
+            return False
+        if np.hypot(*(np.asarray(px, float) - a["press"])) < 2.0:
+            self.window.viewport.move_skeleton(a["positions"], render=True)
+            return True  # a click on a handle: it is the one Delete removes
+        offset = np.asarray(px, dtype=np.float64) - a["press"]
+        self.window.controller.add_edit("move", np.vstack([a["from"], a["from"] + offset]),
+                                        a["camera"])
+        self.window._show_pose()
+        return True
+
+    def remove(self, px) -> bool:
+        j = self._pick(px)
+        if j is None:
+            return False
+        self.remove_joint(j)
+        return True
+
+    def remove_joint(self, j: int) -> None:
+        self.hover_joint = None
+        self.window.controller.add_edit("remove", self._handle_pixel(j)[None],
+                                        self.window.viewport.camera())
+
+
 class MainWindow(QtWidgets.QMainWindow):
     """Skeletor Studio's window.
 
@@ -151,6 +238,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.controller = Controller(autosave_dir=self.settings.autosave_dir, parent=self)
         self.viewport = Viewport(self)
         self.viewport.pose_handler = PoseTool(self)
+        self.viewport.edit_handler = EditTool(self)
         self.viewport.add_frame_hook(self.viewport.pose_handler.apply_pending)
         self.setCentralWidget(self.viewport.widget)
         self.setAcceptDrops(True)
@@ -231,7 +319,9 @@ class MainWindow(QtWidgets.QMainWindow):
         for mode, text, key, tip in (
                 (Mode.NAVIGATE, "&Navigate", "N", "Turn, pan and zoom the view"),
                 (Mode.SKETCH, "&Sketch", "S", "Draw strokes along the limbs"),
-                (Mode.POSE, "&Pose", "P", "Drag bones to pose the model")):
+                (Mode.POSE, "&Pose", "P", "Drag bones to pose the model"),
+                (Mode.EDIT, "&Edit joints", "E", "Drag the rig's joints to move them; "
+                 "right click or Delete removes one")):
             act = a(text, None, key, tip, checkable=True)
             act.triggered.connect(lambda _=False, m=mode: self.set_mode(m))
             self.mode_group.addAction(act)
@@ -377,8 +467,7 @@ class MainWindow(QtWidgets.QMainWindow):
         c.params_changed.connect(lambda: self.params_panel.set_params(c.params))
         c.file_used.connect(self._on_file_used)
         self.viewport.stroke_finished.connect(self._on_stroke)
-        self.viewport.stroke_too_short.connect(
-            lambda: self.show_message("Drag to draw a stroke along a limb", "info"))
+        self.viewport.tapped.connect(self._on_tap)
         self.stroke_panel.selection_changed.connect(self._on_stroke_selection)
         self.stroke_panel.delete_requested.connect(c.delete_stroke)
         self.stroke_panel.clear_requested.connect(c.clear_strokes)
@@ -758,6 +847,9 @@ class MainWindow(QtWidgets.QMainWindow):
             tool = self.viewport.pose_handler
             tool.hover_tip = None
             tool.active = None
+            edit = self.viewport.edit_handler
+            edit.hover_joint = None
+            edit.active = None
         self._show_pose()
         self.colour_bones()
         self._on_state_changed()
@@ -768,7 +860,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if c.mesh is None:
             return
         rig = c.rig
-        rest = self.viewport.mode == Mode.SKETCH or rig is None
+        rest = self.viewport.mode in (Mode.SKETCH, Mode.EDIT) or rig is None
         vertices = None if rest else c.posed_vertices()
         self.viewport.set_vertices(c.mesh.vertices if vertices is None else vertices,
                                    render=False)
@@ -813,7 +905,19 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_stroke(self, points, camera):
         self.controller.add_stroke(points, camera)
 
+    def _on_tap(self, pixel, camera):
+        """A click in Sketch mode: a joint on the bone under it (a ``joint`` edit)."""
+        if self.controller.rig is None:
+            self.show_message("Drag to draw a stroke along a limb; a click puts a joint on a "
+                              "bone once there is a rig", "info")
+            return
+        self.controller.add_edit("joint", np.asarray(pixel, dtype=np.float64)[None], camera)
+
     def delete_selected_strokes(self):
+        tool = self.viewport.edit_handler
+        if self.mode == Mode.EDIT and tool is not None and tool.hover_joint is not None:
+            tool.remove_joint(tool.hover_joint)
+            return
         rows = self.stroke_panel.selected()
         if not rows:
             self.show_message("Select strokes in the Strokes panel to delete them", "info")
