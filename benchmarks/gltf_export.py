@@ -1,27 +1,27 @@
-"""Evidence for the rigged glTF export (issue 6) on the shared RigNet models.
+"""Evidence for the rigged glTF export (issue 11): the model whole, an animator's skeleton.
 
-For each model: rig it from its careful sketch session, export four variants
-(all joints; all joints + animation + part colours; articulation only;
-articulation only + animation + part colours), run the Khronos validator on
-all of them in one go, and print errors, warnings, file sizes, export and
-import times (medians of several runs) and round-trip errors.
+Two tables, and the names of a biped and a quadruped:
 
-    python benchmarks/gltf_export.py [--runs 3] [--keep DIR] [--blender] [ID ...]
+1. **looks**: the textured Fox (shared data), a textured OBJ+MTL+PNG with two
+   materials and a two-material glTF (both generated from the mannequin, as the
+   tests make them), each rigged from a few strokes: vertex, material and image
+   counts of the source and of the export, whether the image bytes are the
+   source's, whether every primitive has TEXCOORD_0, and the validator;
+2. **skeletons**: every shared model with a careful session (the mannequin,
+   RigNet, the libigl rigs): the joints of the default (articulation-only)
+   export against ``keep_nodes``, whether the skeleton is a biped, the
+   deepest chain, export time (median of runs), file size, validator.
 
-With ``--blender`` (Blender on the PATH, a manual check) the first model's
-animated all-joints export is also imported headless in Blender
-(``tools/blender_check.py``): the bone and vertex-group counts are printed and
-Blender's evaluated mesh at the last frame is compared with linear blend
-skinning of the pose.
+    python benchmarks/gltf_export.py [--runs 3] [--keep DIR]
 
-Needs the rig stages (sketch, segmentation, skeleton, skinning) and the
-validator (``npm ci`` in tools/gltf-validator).
+Blender and three.js read the same files in ``benchmarks/gltf_consumers.py``.
+Needs the validator (``npm ci`` in tools/gltf-validator) and ../shared/data.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
+import base64
 import statistics
 import sys
 import tempfile
@@ -33,146 +33,162 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from skeletor_core.io import load_mesh, read_sketch  # noqa: E402
-from skeletor_core.io.gltf import articulation_rig, export_glb, import_glb  # noqa: E402
-from skeletor_core.pipeline import rig  # noqa: E402
-from skeletor_core.types import Pose  # noqa: E402
+import skeletor_core  # noqa: E402
+from skeletor_core.io import load_mesh, load_mesh_detailed  # noqa: E402
+from skeletor_core.io.gltf_file import read_gltf  # noqa: E402
+from skeletor_core.skeleton.armature import build_armature  # noqa: E402
+from skeletor_core.types import SketchSession  # noqa: E402
+from tests import shapes  # noqa: E402
 from tests.conftest import RIGNET_IDS, SHARED_DATA  # noqa: E402
 from tests.gltf_validator import validate  # noqa: E402
 
-VARIANTS = {
-    "all": dict(),
-    "all+anim+colours": dict(animate=True, part_colours=True),
-    "articulation": dict(articulation_only=True),
-    "articulation+anim+colours": dict(articulation_only=True, animate=True, part_colours=True),
-}
+
+def strokes_along(mesh, polylines, view=(0.0, 0.0, -1.0)) -> SketchSession:
+    centre = mesh.bounds.mean(axis=0)
+    cam = shapes.camera_looking_at(centre, direction=view, parallel_scale=0.7 * mesh.scale,
+                                   distance=3 * mesh.scale)
+    return SketchSession(tuple(shapes.stroke_along(cam, p) for p in polylines))
 
 
-def bone_pose(skeleton, degrees: float = 30.0) -> Pose:
-    """Turn every bone rigidly about its root by ``degrees`` (a pose drags can make)."""
-    from scipy.spatial.transform import Rotation
+def looks(out: Path) -> list:
+    """(name, source path, sketch) of the textured models."""
+    cases = []
+    fox = SHARED_DATA / "textured" / "Fox.gltf"
+    if fox.exists():
+        lo, hi = load_mesh(fox).bounds
+        y = lo[1] + 0.6 * (hi[1] - lo[1])
+        spine = [[0.0, y, lo[2] + 0.25 * (hi[2] - lo[2])], [0.0, y, lo[2] + 0.75 * (hi[2] - lo[2])]]
+        cases.append(("Fox.gltf", fox, strokes_along(load_mesh(fox), [spine], (-1.0, 0.0, 0.0))))
+    else:
+        print(f"(no {fox}: the Fox is skipped)")
+    mannequin = load_mesh(ROOT / "resources" / "mannequin.obj")
+    sketch = skeletor_core.io.read_sketch(ROOT / "resources" / "mannequin.sketch.json")
+    obj = shapes.write_textured_obj(mannequin, out, "mannequin-textured")
+    cases.append(("mannequin OBJ+MTL+PNG", obj, sketch))
+    two = shapes.write_two_material_gltf(mannequin, out / "mannequin-two.glb")
+    cases.append(("mannequin 2-material glTF", two, sketch))
+    return cases
 
-    _, _, kept, _ = articulation_rig(skeleton)
-    keep = np.zeros(skeleton.n_joints, bool)
-    keep[kept] = True
-    rot = np.tile(np.eye(3), (skeleton.n_joints, 1, 1))
-    for j in range(skeleton.n_joints):
-        p = skeleton.parents[j]
-        if p < 0 or not keep[p]:
-            continue
-        d = skeleton.positions[j] - skeleton.positions[p]
-        axis = np.cross(d, [0.0, 0.0, 1.0])
-        if np.linalg.norm(axis) < 1e-9:
-            axis = np.array([1.0, 0.0, 0.0])
-        rot[j] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * np.radians(degrees)).as_matrix()
-    return Pose(rot)
+
+def source_images(path: Path, loaded) -> list:
+    """The image bytes as the source file holds them (read independently of the loader)."""
+    if path.suffix.lower() in (".gltf", ".glb"):
+        doc = read_gltf(path)
+        out = []
+        for im in doc.list("images"):
+            uri = im.get("uri", "")
+            if uri.startswith("data:"):
+                out.append(base64.b64decode(uri.split(",", 1)[1]))
+            elif uri:
+                out.append((path.parent / uri).read_bytes())
+            else:
+                out.append(doc.view_bytes(im["bufferView"]))
+        return out
+    return [(path.parent / f"{path.stem}.png").read_bytes()] if loaded.scene.images else []
 
 
-def blender_check(path, mesh, skel, weights, pose) -> None:
-    """Import ``path`` in Blender, print its counts and its deformation error against LBS."""
-    import json
-    import subprocess
+def exported_images(path: Path) -> tuple:
+    doc = read_gltf(path)
+    images = [doc.view_bytes(im["bufferView"]) for im in doc.list("images")]
+    prims = doc.list("meshes")[0]["primitives"]
+    n_vertices = sum(doc.item("accessors", p["attributes"]["POSITION"])["count"] for p in prims)
+    uv = all("TEXCOORD_0" in p["attributes"] for p in prims)
+    return images, len(doc.list("materials")), n_vertices, uv
 
-    from skeletor_core.deform.lbs import linear_blend_skinning
 
-    npy = path.with_suffix(".blender.npy")
-    # Blender embeds the system Python; keep this interpreter's folder off its PATH or it
-    # picks up this Python's standard library (and no numpy)
-    here = os.path.dirname(sys.executable)
-    env = dict(os.environ, PATH=os.pathsep.join(
-        p for p in os.environ.get("PATH", "").split(os.pathsep) if p and p != here))
-    proc = subprocess.run(["blender", "-b", "--factory-startup", "--python",
-                           str(ROOT / "tools" / "blender_check.py"), "--", str(path), str(npy)],
-                          capture_output=True, text=True, timeout=600, env=env)
-    line = [x for x in proc.stdout.splitlines() if x.startswith("BLENDER_CHECK ")]
-    if not line:
-        print("blender check failed:", proc.stdout[-2000:], proc.stderr[-2000:])
-        return
-    info = json.loads(line[0].split(" ", 1)[1])
-    print(f"\nBlender {info['blender']} on {path.name}: {info['armatures']} armature, bones "
-          f"{info['bones']}, vertex groups {info['vertex_groups']}, vertices {info['vertices']}, "
-          f"actions {info['actions']}, colour attributes {info['colour_attributes']}")
-    b = np.load(npy)
-    if b.shape != mesh.vertices.shape:
-        print(f"Blender's mesh has {len(b)} vertices, ours {mesh.n_vertices}")
-        return
-    y_up = np.c_[b[:, 0], b[:, 2], -b[:, 1]]  # Blender is Z up
-    want = linear_blend_skinning(mesh.vertices, skel, weights, pose)
-    err = np.abs(y_up - want).max()
-    print(f"Blender's posed mesh at frame {info.get('evaluated_frame')} vs LBS of the pose: "
-          f"max |diff| {err:.2e} (mesh size {mesh.scale:.3f}), same vertex order")
+def skeleton_cases() -> list:
+    cases = [("mannequin", ROOT / "resources" / "mannequin.obj",
+              ROOT / "resources" / "mannequin.sketch.json")]
+    for model in RIGNET_IDS:
+        cases.append((model, SHARED_DATA / "rignet" / f"{model}_remesh.obj",
+                      SHARED_DATA / "rignet" / "sketches" / f"{model}.careful.sketch.json"))
+    for name in ("hand", "elephant", "wolf"):
+        cases.append((name, SHARED_DATA / "rigged" / f"{name}.obj",
+                      SHARED_DATA / "rigged" / "sketches" / f"{name}.careful.sketch.json"))
+    return [c for c in cases if c[1].exists() and c[2].exists()]
+
+
+def depth(parents) -> int:
+    d = np.zeros(len(parents), dtype=np.int64)
+    for j, p in enumerate(parents):
+        d[j] = d[p] + 1 if p >= 0 else 0
+    return int(d.max()) + 1 if len(d) else 0
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("ids", nargs="*", default=list(RIGNET_IDS))
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--keep", help="write the exports here instead of a temporary folder")
-    ap.add_argument("--blender", action="store_true",
-                    help="also import one export in Blender and compare its deformation")
     args = ap.parse_args(argv)
-    out_dir = Path(args.keep or tempfile.mkdtemp(prefix="gltf_bench_"))
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out = Path(args.keep or tempfile.mkdtemp(prefix="gltf_bench_"))
+    out.mkdir(parents=True, exist_ok=True)
+    bad = 0
 
+    print("1. The model as it came (source -> export)\n")
     rows = []
-    blender_case = None
-    for model in args.ids:
-        mesh = load_mesh(SHARED_DATA / "rignet" / f"{model}_remesh.obj")
-        session = read_sketch(SHARED_DATA / "rignet" / "sketches" / f"{model}.careful.sketch.json")
-        result = rig(mesh, session)
-        skel, weights, seg = result.skeleton, result.weights, result.segmentation
-        pose = bone_pose(skel)
-        n_art = articulation_rig(skel)[0].n_joints
-        if blender_case is None:
-            blender_case = (out_dir / f"{model}.all+anim+colours.glb", mesh, skel, weights, pose)
-        for name, kw in VARIANTS.items():
-            path = out_dir / f"{model}.{name}.glb"
-            times = []
-            for _ in range(args.runs):
-                t0 = time.perf_counter()
-                export_glb(path, mesh, skel, weights, segmentation=seg,
-                           pose=pose if kw.get("animate") else None, **kw)
-                times.append(time.perf_counter() - t0)
-            t_import = []
-            for _ in range(args.runs):
-                t0 = time.perf_counter()
-                back = import_glb(path)
-                t_import.append(time.perf_counter() - t0)
-            pos_err = float(np.abs(back.mesh.vertices - mesh.vertices).max())
-            if kw.get("articulation_only"):
-                w_ref = articulation_rig(skel, weights)[1].dense(n_art)
-                w_err = float(np.abs(back.weights.dense(n_art) - w_ref).max())
-            else:
-                w_err = float(np.abs(back.weights.dense(skel.n_joints)
-                                     - weights.dense(skel.n_joints)).max())
-            rows.append(dict(model=model, variant=name, path=path, V=mesh.n_vertices,
-                             J=skel.n_joints if not kw.get("articulation_only") else n_art,
-                             bytes=os.path.getsize(path), export_ms=1e3 * statistics.median(times),
-                             import_ms=1e3 * statistics.median(t_import), pos_err=pos_err,
-                             w_err=w_err))
-    summaries = {s["file"]: s for s in validate(*[r["path"] for r in rows])}
-
-    head = (f"{'model':>6} {'variant':<26} {'V':>5} {'J':>4} {'KiB':>7} {'err':>4} {'warn':>4} "
-            f"{'info':>4} {'hint':>4} {'export ms':>9} {'import ms':>9} {'pos err':>8} {'w err':>8}")
+    for name, path, sketch in looks(out):
+        loaded = load_mesh_detailed(path)
+        result = skeletor_core.rig(loaded, sketch)
+        dest = out / f"{Path(path).stem}-rigged.glb"
+        result.export(dest)
+        images, n_mat, n_v, uv = exported_images(dest)
+        src_images = source_images(Path(path), loaded)
+        rows.append((name, loaded, dest, images, n_mat, n_v, uv, src_images))
+    summaries = {s["file"]: s for s in validate(*[r[2] for r in rows])}
+    head = (f"{'model':<27} {'vertices':>15} {'materials':>9} {'images':>7} {'same bytes':>10} "
+            f"{'UV':>3} {'err':>3} {'warn':>4}")
     print(head)
     print("-" * len(head))
-    bad = 0
+    for name, loaded, dest, images, n_mat, n_v, uv, src_images in rows:
+        s = summaries[str(dest)]
+        bad += s.get("errors", 1) + s.get("warnings", 0)
+        print(f"{name:<27} {loaded.scene.n_vertices:>7}->{n_v:<7} "
+              f"{len(loaded.scene.materials):>4}->{n_mat:<4} {len(src_images):>3}->{len(images):<3} "
+              f"{str(images == src_images):>10} {'yes' if uv else 'no':>3} "
+              f"{s.get('errors', '?'):>3} {s.get('warnings', '?'):>4}")
+
+    print("\n2. The skeleton (careful sessions)\n")
+    rows = []
+    named = {}
+    for name, mesh_path, sketch_path in skeleton_cases():
+        result = skeletor_core.rig(mesh_path, sketch_path)
+        sk = result.skeleton
+        art = build_armature(sk, result.orientation)
+        times = []
+        for _ in range(args.runs):
+            t0 = time.perf_counter()
+            result.export(out / f"{name}.glb")
+            times.append(time.perf_counter() - t0)
+        result.export(out / f"{name}.nodes.glb", keep_nodes=True)
+        rows.append(dict(name=name, internal=sk.n_joints, default=art.n_joints,
+                         nodes=len(read_gltf(out / f"{name}.nodes.glb").list("skins")[0]
+                                   ["joints"]),
+                         depth_default=depth(art.parents), depth_nodes=depth(sk.parents),
+                         biped=result.biped is not None,
+                         pairs=sum(n.endswith(".L") or n.startswith("left") for n in art.names),
+                         ms=1e3 * statistics.median(times),
+                         kib=(out / f"{name}.glb").stat().st_size / 1024,
+                         path=out / f"{name}.glb", nodes_path=out / f"{name}.nodes.glb"))
+        named[name] = art.names
+    summaries = {s["file"]: s for s in validate(*[p for r in rows for p in (r["path"],
+                                                                             r["nodes_path"])])}
+    head = (f"{'model':<10} {'joints':>6} {'nodes kept':>10} {'depth':>9} {'biped':>5} "
+            f"{'left':>4} {'export ms':>9} {'KiB':>7} {'err':>3} {'warn':>4}")
+    print(head)
+    print("-" * len(head))
     for r in rows:
-        s = summaries[str(r["path"])]
-        if "failure" in s:
-            print(f"{r['model']:>6} {r['variant']:<26} validator failure: {s['failure']}")
-            bad += 1
-            continue
-        bad += s["errors"] + s["warnings"]
-        print(f"{r['model']:>6} {r['variant']:<26} {r['V']:>5} {r['J']:>4} "
-              f"{r['bytes'] / 1024:>7.1f} {s['errors']:>4} {s['warnings']:>4} {s['infos']:>4} "
-              f"{s['hints']:>4} {r['export_ms']:>9.1f} {r['import_ms']:>9.1f} "
-              f"{r['pos_err']:>8.1e} {r['w_err']:>8.1e}")
-        for m in s["messages"]:
-            print(f"{'':>8}{m['severity']} {m['code']} {m['pointer']}: {m['message']}")
-    print(f"\n{len(rows)} files, {bad} errors+warnings in total; files in {out_dir}")
-    if args.blender and blender_case is not None:
-        blender_check(*blender_case)
+        s, sn = summaries[str(r["path"])], summaries[str(r["nodes_path"])]
+        issues = s.get("errors", 1) + s.get("warnings", 0) + sn.get("errors", 1) + \
+            sn.get("warnings", 0)
+        bad += issues
+        print(f"{r['name']:<10} {r['default']:>6} {r['nodes']:>10} "
+              f"{r['depth_default']:>4}/{r['depth_nodes']:<4} {str(r['biped']):>5} "
+              f"{r['pairs']:>4} {r['ms']:>9.1f} {r['kib']:>7.1f} "
+              f"{s.get('errors', '?'):>3} {s.get('warnings', '?'):>4}")
+    for name in ("mannequin", "wolf"):
+        if name in named:
+            print(f"\nnames of the {name} rig: {', '.join(named[name])}")
+    print(f"\n{bad} validator errors+warnings in total; files in {out}")
     return 1 if bad else 0
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -74,6 +74,7 @@ class RigResult:
     source: object = None
     orientation: Orientation = field(default_factory=Orientation)
     biped: object = None
+    auto_names: tuple | None = None
 
     def pose(self, drags) -> Pose:
         """The pose of drags ``[(joint index or name, target), ...]`` (``spec/pose-format.md``)."""
@@ -315,11 +316,16 @@ def _animator(result: RigResult, weights, plane, params: Params):
         from .symmetry import find_symmetry_plane
 
         plane = find_symmetry_plane(result.mesh, params)
-    try:
-        skeleton, weights, biped, order = animator_skeleton(
-            result.skeleton, weights, result.orientation, plane, renames=renames, params=params)
-    except ValueError as exc:  # a rename that repeats a name
-        raise RigError(f"joint names: {exc}") from None
+    skeleton, weights, biped, order = animator_skeleton(
+        result.skeleton, weights, result.orientation, plane, params=params)
+    result.auto_names = skeleton.names
+    if renames:
+        from .skeleton.names import apply_renames
+
+        try:
+            skeleton = replace(skeleton, names=apply_renames(skeleton.names, renames))
+        except ValueError as exc:  # a rename that repeats a name
+            raise RigError(f"joint names: {exc}") from None
     if result.mirror is not None:
         result.mirror.reindex_joints(order)
     if result.edits:

@@ -13,6 +13,10 @@ What it keeps
 * the mesh and the parameters (:class:`~skeletor_core.params.Params`);
 * the strokes, in drawing order, each with the sketched bones its projection
   gave (thesis 4.2-4.3, computed once per stroke, when it is added);
+* the model's own look (:attr:`Session.source`: the file's vertices, UVs and
+  materials) for the export, the character's :attr:`Session.orientation` and
+  the user's joint renames (:attr:`Session.joint_names`), all saved in the
+  session file;
 * whether the user draws one side only (:attr:`Session.mirror`, the session
   file's ``"mirror": true``): every stroke then also applies mirrored across
   the mesh's own symmetry plane (:mod:`skeletor_core.mirror`), and the mirror
@@ -47,7 +51,7 @@ import numpy as np
 from .errors import SkeletorError
 from .events import EmitterGroup
 from .params import DeformParams, Params
-from .types import Mesh, Pose, SketchSession, Stroke
+from .types import Mesh, Orientation, Pose, SketchSession, Stroke
 
 __all__ = ["DEFORMATIONS", "EVENTS", "HistoryEntry", "ImportedRig", "Session"]
 
@@ -150,6 +154,12 @@ class Session:
         How the pose moves the mesh, one of :data:`DEFORMATIONS`.
     mirror : bool
         Start in mirror mode (an opened session that says ``"mirror": true``).
+    source : LoadedMesh, optional
+        The file the mesh came from, with its look (what the export writes).
+    orientation : Orientation, optional
+        The character's up and front (glTF's by default).
+    joint_names : dict or sequence of (str, str), optional
+        The user's renames, automatic name to new name.
 
     Attributes
     ----------
@@ -167,10 +177,20 @@ class Session:
 
     def __init__(self, mesh: Mesh, params: Params | None = None, strokes=(), rig=None,
                  pose: Pose | None = None, deformation: str = "laplacian",
-                 mirror: bool = False):
+                 mirror: bool = False, source=None, orientation: Orientation | None = None,
+                 joint_names=()):
         if not isinstance(mesh, Mesh):
             raise TypeError(f"mesh must be a skeletor_core.types.Mesh, got {type(mesh).__name__}")
+        if source is not None and getattr(source, "mesh", None) is not mesh:
+            raise ValueError("source must be the LoadedMesh the mesh came from")
         self.mesh = mesh
+        self.source = source
+        self._orientation = orientation or Orientation()
+        if not isinstance(self._orientation, Orientation):
+            raise TypeError(f"orientation must be an Orientation, got "
+                            f"{type(orientation).__name__}")
+        self._names = dict(SketchSession(joint_names=joint_names).joint_names)
+        self._saved_extras = (self._orientation, tuple(self._names.items()))
         self._params = params if params is not None else Params()
         if not isinstance(self._params, Params):
             raise TypeError(f"params must be a Params, got {type(self._params).__name__}")
@@ -205,6 +225,7 @@ class Session:
         if rig is not None:
             self._check_rig(rig)
             self._rig = rig
+            self._apply_names(rig)
 
     # ------------------------------------------------------------------ events
     @contextmanager
@@ -240,7 +261,8 @@ class Session:
             "params_changed": (self._params,),
             "strokes_changed": self.rig_key(),
             "history_changed": (self._state, self.redo_label, self.modified),
-            "rig_changed": (rig, self.rig_is_current),
+            "rig_changed": (rig, self.rig_is_current,
+                            None if rig is None else rig.skeleton.names),
             "deformation_changed": (self._deformation,),
             "pose_changed": (rig, pose, self._deformation, self._params.deform)
                         if pose is not None and not pose.is_identity else (rig, None),
@@ -271,15 +293,88 @@ class Session:
 
     @property
     def modified(self) -> bool:
-        """True when the strokes (or mirror mode) differ from the last opened or saved ones."""
+        """True when the strokes (or mirror mode, the orientation, the joint names) differ
+        from the last opened or saved ones."""
         return (not _same_strokes(self._state.strokes, self._saved)
-                or self._mirror != self._saved_mirror)
+                or self._mirror != self._saved_mirror
+                or (self._orientation, tuple(self._names.items())) != self._saved_extras)
 
     @_edit
     def mark_saved(self) -> None:
         """Record the current strokes as saved (after writing the session file)."""
         self._saved = self._state.strokes
         self._saved_mirror = self._mirror
+        self._saved_extras = (self._orientation, tuple(self._names.items()))
+
+    # --------------------------------------------------------------- the character
+    @property
+    def orientation(self) -> Orientation:
+        """Which ways the character's up and front point in the mesh's coordinates."""
+        return self._orientation
+
+    @_edit
+    def set_orientation(self, orientation: Orientation) -> None:
+        """Declare the character's up and front (a setting of the session, saved in its
+        file): left and right, the biped's hips and the export follow; the rig goes out of
+        date."""
+        if not isinstance(orientation, Orientation):
+            raise TypeError(f"orientation must be an Orientation, got "
+                            f"{type(orientation).__name__}")
+        if orientation != self._orientation:
+            self._orientation = orientation
+            self._sync_rig()
+
+    @property
+    def joint_names(self) -> dict:
+        """The user's renames: automatic name -> the name given."""
+        return dict(self._names)
+
+    @_edit
+    def rename_joint(self, joint: int, name: str) -> None:
+        """Give joint ``joint`` of the current rig a name of the user's (not an undo step).
+
+        The rename is kept by the joint's automatic name, so it survives a
+        rebuild of the same strokes; a name already taken is refused.
+
+        Raises
+        ------
+        ValueError
+            ``name`` is empty or another joint's name.
+        """
+        rig = self._require_rig()
+        sk = rig.skeleton
+        j = _check_index(joint, sk.n_joints, "joint")
+        name = str(name).strip()
+        if not name:
+            raise ValueError("a joint name cannot be empty")
+        if name != sk.names[j] and name in sk.names:
+            raise ValueError(f"the name {name!r} is taken by another joint")
+        auto = getattr(rig, "auto_names", None) or sk.names
+        if name == auto[j]:
+            self._names.pop(auto[j], None)
+        else:
+            self._names[auto[j]] = name
+        self._apply_names(rig)
+
+    def _apply_names(self, rig) -> None:
+        """Show the user's renames on ``rig`` (its automatic names are kept beside them)."""
+        if rig is None:
+            return
+        from dataclasses import replace as copy_with
+
+        from .skeleton.names import apply_renames
+
+        sk = rig.skeleton
+        auto = getattr(rig, "auto_names", None)
+        if auto is None:
+            auto = sk.names
+            try:
+                rig.auto_names = auto
+            except AttributeError:
+                return
+        names = apply_renames(tuple(auto), self._names)
+        if names != sk.names:
+            rig.skeleton = copy_with(sk, names=names)
 
     # --------------------------------------------------------------- mirror
     @property
@@ -556,7 +651,8 @@ class Session:
 
         Posing parameters (``params.deform``) are left out: they do not change the rig.
         """
-        return (self.stroke_ids, replace(self._params, deform=DeformParams()), self._mirror)
+        return (self.stroke_ids, replace(self._params, deform=DeformParams()), self._mirror,
+                self._orientation)
 
     def sketch_session(self, session_path=None, mesh_path=None) -> SketchSession:
         """The strokes as a :class:`SketchSession` (the shared file format).
@@ -580,7 +676,9 @@ class Session:
                     rel = os.path.abspath(mesh_path)
             else:
                 rel = os.path.abspath(mesh_path)
-        return SketchSession(strokes=self.strokes, mesh=rel, mirror=self._mirror)
+        return SketchSession(strokes=self.strokes, mesh=rel, mirror=self._mirror,
+                             orientation=self._orientation,
+                             joint_names=tuple(self._names.items()))
 
     def edit_base(self):
         """A rig built from the current bone strokes, parameters and mirror mode, or None.
@@ -657,6 +755,7 @@ class Session:
             return
         if rig is not None:
             self._rig = rig
+            self._apply_names(rig)
 
     @property
     def rig(self):

@@ -218,6 +218,11 @@ class Controller(QtCore.QObject):
         return self.session.mesh if self.session is not None else None
 
     @property
+    def source(self):
+        """The open file with its look (:class:`skeletor_core.io.LoadedMesh`), or None."""
+        return self.session.source if self.session is not None else None
+
+    @property
     def strokes(self) -> tuple:
         """The strokes in drawing order."""
         return self.session.strokes if self.session is not None else ()
@@ -248,6 +253,12 @@ class Controller(QtCore.QObject):
     def deformation(self) -> str:
         """How the pose deforms the mesh (:data:`skeletor_core.session.DEFORMATIONS`)."""
         return self.session.deformation if self.session is not None else "laplacian"
+
+    @property
+    def is_posed(self) -> bool:
+        """True when the rig is in a pose other than its rest pose."""
+        return self.session is not None and self.session.rig is not None and \
+            self.session.is_posed
 
     def posed_vertices(self):
         """(V, 3) of the mesh as posed, or None in the rest pose (or when posing fails)."""
@@ -282,14 +293,17 @@ class Controller(QtCore.QObject):
         """Open a mesh file (no strokes). False, with a message, when it fails."""
         return bool(self._guard(f"open {os.path.basename(path)}", self._open_mesh, path))
 
-    def _open_mesh(self, path, strokes=(), session_path=None, rig=None, mirror=None):
+    def _open_mesh(self, path, strokes=(), session_path=None, rig=None, mirror=None,
+                   sketch=None):
         from skeletor_core.io import load_mesh_detailed
 
         loaded = load_mesh_detailed(path)
         # mirror mode carries over to a mesh opened alone; a session file says its own
         mirror = self.mirror if mirror is None else mirror
-        self._replace(Session(loaded.mesh, strokes=strokes, rig=rig, mirror=mirror), path,
-                      session_path)
+        extras = {} if sketch is None else {"orientation": sketch.orientation,
+                                            "joint_names": sketch.joint_names}
+        self._replace(Session(loaded.mesh, strokes=strokes, rig=rig, mirror=mirror,
+                              source=loaded, **extras), path, session_path)
         notes = "; ".join(loaded.notes)
         msg = f"Opened {os.path.basename(path)}: {loaded.mesh.n_vertices} vertices, " \
               f"{loaded.mesh.n_faces} faces"
@@ -336,10 +350,12 @@ class Controller(QtCore.QObject):
         mesh_path = resolve_mesh_path(sketch, path)
         if on_current_mesh and self.session is not None:
             mesh_path = None
-            sketch = SketchSession(sketch.strokes, mesh=None, mirror=sketch.mirror)
+            sketch = SketchSession(sketch.strokes, mesh=None, mirror=sketch.mirror,
+                                   orientation=sketch.orientation,
+                                   joint_names=sketch.joint_names)
         if mesh_path and os.path.isfile(mesh_path):
             return self._open_mesh(mesh_path, strokes=sketch.strokes, session_path=path,
-                                   mirror=sketch.mirror)
+                                   mirror=sketch.mirror, sketch=sketch)
         if self.session is None:
             raise SkeletorError(
                 f"{os.path.basename(path)} names the mesh {sketch.mesh!r}, which does not "
@@ -348,8 +364,9 @@ class Controller(QtCore.QObject):
                 f"shown on {os.path.basename(self.mesh_path or 'the current mesh')}"
                 if sketch.mesh else None)
         self._replace(Session(self.session.mesh, params=self.session.params,
-                              strokes=sketch.strokes, mirror=sketch.mirror), self.mesh_path,
-                      path)
+                              strokes=sketch.strokes, mirror=sketch.mirror,
+                              source=self.session.source, orientation=sketch.orientation,
+                              joint_names=sketch.joint_names), self.mesh_path, path)
         self.message.emit(f"Opened {os.path.basename(path)}: {len(sketch.strokes)} strokes"
                           + (f" ({warn})" if warn else ""), "warning" if warn else "info")
         self.file_used.emit(os.path.abspath(path))
@@ -389,7 +406,8 @@ class Controller(QtCore.QObject):
         rig = ImportedRig(mesh=mesh, skeleton=rigged.skeleton, weights=rigged.weights,
                           segmentation=rigged.segmentation)
         # a file with an animation opens in the pose it ends in
-        self._replace(Session(mesh, rig=rig, pose=getattr(rigged, "pose", None)), path, None)
+        self._replace(Session(mesh, rig=rig, pose=getattr(rigged, "pose", None),
+                              source=rigged.loaded), path, None)
         self.message.emit(f"Opened the rig in {os.path.basename(path)}: "
                           f"{rigged.skeleton.n_joints} joints; switch to Pose mode (P) to "
                           "pose it", "info")
@@ -415,33 +433,80 @@ class Controller(QtCore.QObject):
         except GltfError:  # the mesh loader then says what is wrong
             return False
 
-    def export_glb(self, path: str, animate: bool = False) -> bool:
-        """Export the rig as binary glTF, with the pose as an animation if asked."""
-        return bool(self._guard(f"export {os.path.basename(path)}", self._export_glb, path,
-                                animate))
+    def export_glb(self, path: str, animate: bool = False, keep_nodes: bool = False,
+                   part_colours: bool = False) -> bool:
+        """Export the rigged model as glTF (``.glb``, or ``.gltf`` with its ``.bin``).
 
-    def _export_glb(self, path, animate):
-        from skeletor_core.io.gltf_export import export_glb
+        The model keeps its look (the file's vertices, UVs, materials and
+        textures); the skeleton is the articulation joints (``keep_nodes``:
+        every bone node too), turned to glTF's +Y up and +Z front from the
+        session's :attr:`orientation`.  The pose is baked in as shown, or with
+        ``animate`` written as an animation from rest.
+        """
+        return bool(self._guard(f"export {os.path.basename(path)}", self._export_glb, path,
+                                animate, keep_nodes, part_colours))
+
+    def _export_glb(self, path, animate, keep_nodes=False, part_colours=False):
+        from skeletor_core.io.gltf_export import export_rig
 
         rig = self._require_rig()
-        pose = self.session.pose if self.session.is_posed else None
+        session = self.session
+        pose = session.pose if session.is_posed else None
         if animate and pose is None:
             raise SkeletorError("the rig is in its rest pose: pose it first (Pose mode) to "
                                 "export an animation")
+        if not session.rig_is_current and not session.imported:
+            raise SkeletorError("the rig is out of date: build it (Ctrl+B) before exporting")
         # without the animation, a pose is baked in as shown (with the Laplacian
         # correction when it is on); with it, the rest pose and a clip to the pose
-        baked = None if (animate or pose is None) else self.session.posed_vertices()
-        export_glb(path, self.session.mesh, rig.skeleton, rig.weights,
-                   segmentation=rig.segmentation, pose=pose, animate=animate,
-                   posed_vertices=baked)
+        baked = None if (animate or pose is None) else session.posed_vertices()
+        summary = export_rig(path, session.source if session.source is not None else
+                             session.mesh, rig.skeleton, rig.weights,
+                             orientation=session.orientation, segmentation=rig.segmentation,
+                             pose=pose, animate=animate, posed_vertices=baked,
+                             keep_nodes=keep_nodes, part_colours=part_colours)
         if animate:
             extra = " with an animation from rest to the pose"
         elif pose is not None:
             extra = " in the current pose"
         else:
             extra = ""
-        self.message.emit(f"Exported the rig to {os.path.basename(path)}{extra}", "info")
+        look = (f", {summary.materials} materials, {summary.images} textures"
+                if summary.materials or summary.images else "")
+        self.message.emit(f"Exported the rig to {os.path.basename(path)}{extra}: "
+                          f"{summary.joints} joints{look}", "info")
         return True
+
+    # ------------------------------------------------------------------ the character
+    @property
+    def orientation(self):
+        """The character's up and front (:class:`skeletor_core.types.Orientation`)."""
+        from skeletor_core.types import Orientation
+
+        return self.session.orientation if self.session is not None else Orientation()
+
+    def set_orientation(self, up: str, front: str) -> bool:
+        """Declare which ways the character's up and front point; the rig is rebuilt."""
+        from skeletor_core.types import Orientation
+
+        def apply():
+            self._require_session().set_orientation(Orientation(up, front))
+            self._auto_build()
+            return True
+
+        return bool(self._guard("set the orientation", apply))
+
+    def rename_joint(self, joint: int, name: str) -> bool:
+        """Give a joint of the rig a name of the user's (saved in the session file)."""
+        return bool(self._guard("rename the joint", lambda: self._require_session()
+                                .rename_joint(joint, name) or True, dialog=False))
+
+    def build_now(self, timeout_ms: int = 120000) -> bool:
+        """Build the rig for the current strokes and wait for it (before an export)."""
+        if self.session is None or self.session.rig_is_current:
+            return self.session is not None
+        self.build()
+        return self.wait_for_build(timeout_ms) and self.session.rig_is_current
 
     def _require_session(self):
         if self.session is None:

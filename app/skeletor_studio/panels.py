@@ -1,8 +1,10 @@
-"""The side panels: strokes, display toggles, thesis parameters."""
+"""The side panels (strokes, display toggles, thesis parameters, joints) and the export
+dialog."""
 
 from __future__ import annotations
 
 from PySide6 import QtCore, QtGui, QtWidgets
+from PySide6.QtCore import Qt
 
 from skeletor_core.params import Params, describe
 
@@ -242,3 +244,153 @@ class ParamsPanel(QtWidgets.QWidget):
             else:
                 editor.setValue(value)
             editor.blockSignals(False)
+
+
+class JointsPanel(QtWidgets.QWidget):
+    """The rig's articulation joints by name (the names the export carries); double-click a
+    name to rename it (the rename is saved in the session and survives a rebuild)."""
+
+    #: A joint was renamed: ``(joint index, new name)``.
+    renamed = QtCore.Signal(int, str)
+    #: A joint was selected in the list (its index, or -1).
+    selected = QtCore.Signal(int)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(4, 4, 4, 4)
+        self.list = QtWidgets.QTreeWidget()
+        self.list.setColumnCount(2)
+        self.list.setHeaderLabels(["Joint", "Kind"])
+        self.list.setRootIsDecorated(True)
+        self.list.setEditTriggers(QtWidgets.QAbstractItemView.DoubleClicked |
+                                  QtWidgets.QAbstractItemView.EditKeyPressed)
+        self.list.itemChanged.connect(self._changed)
+        self.list.currentItemChanged.connect(
+            lambda item, _: self.selected.emit(-1 if item is None else item.data(0, Qt.UserRole)))
+        lay.addWidget(self.list)
+        self.hint = QtWidgets.QLabel("Build the rig to see its joints")
+        self.hint.setWordWrap(True)
+        lay.addWidget(self.hint)
+        self._filling = False
+
+    def set_skeleton(self, skeleton) -> None:
+        """List the articulation joints as a tree (nodes are not joints of the export)."""
+        self._filling = True
+        self.list.clear()
+        if skeleton is None:
+            self.hint.setText("Build the rig to see its joints")
+            self._filling = False
+            return
+        items = {}
+        for j in range(skeleton.n_joints):
+            if skeleton.kinds[j] == "node" and skeleton.parents[j] >= 0:
+                continue
+            p = int(skeleton.parents[j])
+            while p >= 0 and skeleton.kinds[p] == "node":
+                p = int(skeleton.parents[p])
+            item = QtWidgets.QTreeWidgetItem([skeleton.names[j], skeleton.kinds[j]])
+            item.setData(0, Qt.UserRole, j)
+            item.setFlags(item.flags() | Qt.ItemIsEditable)
+            item.setIcon(0, _swatch(colors.JOINT_COLOURS.get(skeleton.kinds[j], (1, 1, 1))))
+            if p in items:
+                items[p].addChild(item)
+            else:
+                self.list.addTopLevelItem(item)
+            items[j] = item
+        self.list.expandAll()
+        self.list.resizeColumnToContents(0)
+        self.hint.setText(f"{len(items)} joints; double-click a name to rename it")
+        self._filling = False
+
+    def names(self) -> list:
+        """The names listed, top to bottom."""
+        out = []
+        it = QtWidgets.QTreeWidgetItemIterator(self.list)
+        while it.value() is not None:
+            out.append(it.value().text(0))
+            it += 1
+        return out
+
+    def item_of(self, joint: int):
+        it = QtWidgets.QTreeWidgetItemIterator(self.list)
+        while it.value() is not None:
+            if it.value().data(0, Qt.UserRole) == joint:
+                return it.value()
+            it += 1
+        return None
+
+    def _changed(self, item, column: int) -> None:
+        if self._filling or column != 0:
+            return
+        self.renamed.emit(int(item.data(0, Qt.UserRole)), item.text(0))
+
+
+class ExportDialog(QtWidgets.QDialog):
+    """What to export: the file, the pose as an animation, bone nodes, part colours, and the
+    character's up and front (glTF's +Y up and +Z front in the file)."""
+
+    def __init__(self, path: str, posed: bool, orientation, parent=None):
+        from skeletor_core.types import AXES
+
+        super().__init__(parent)
+        self.setWindowTitle("Export rigged glTF")
+        form = QtWidgets.QFormLayout(self)
+        row = QtWidgets.QHBoxLayout()
+        self.path = QtWidgets.QLineEdit(path)
+        browse = QtWidgets.QPushButton("Browse…")
+        browse.clicked.connect(self._browse)
+        row.addWidget(self.path, 1)
+        row.addWidget(browse)
+        form.addRow("File", row)
+        self.animate = QtWidgets.QCheckBox("the pose as an animation from rest "
+                                           "(else baked in as shown)")
+        self.animate.setEnabled(posed)
+        form.addRow("Pose", self.animate)
+        self.keep_nodes = QtWidgets.QCheckBox("every bone node as a joint (default: the "
+                                              "articulation joints)")
+        form.addRow("Joints", self.keep_nodes)
+        self.part_colours = QtWidgets.QCheckBox("vertex colours by part (instead of the "
+                                                "model's own)")
+        form.addRow("Colours", self.part_colours)
+        self.up = QtWidgets.QComboBox()
+        self.front = QtWidgets.QComboBox()
+        for box, value in ((self.up, orientation.up), (self.front, orientation.front)):
+            box.addItems(list(AXES))
+            box.setCurrentText(value)
+        form.addRow("Up in the file", self.up)
+        form.addRow("Front in the file", self.front)
+        note = QtWidgets.QLabel("Left and right joint names follow up and front; the file "
+                                "is written +Y up, facing +Z, as glTF wants.")
+        note.setWordWrap(True)
+        form.addRow(note)
+        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.Save |
+                                             QtWidgets.QDialogButtonBox.Cancel)
+        buttons.accepted.connect(self._accept)
+        buttons.rejected.connect(self.reject)
+        form.addRow(buttons)
+        self.error = QtWidgets.QLabel()
+        self.error.setStyleSheet("color: #c0392b;")
+        form.addRow(self.error)
+
+    def _browse(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Export rigged glTF", self.path.text(),
+            "Binary glTF (*.glb);;glTF with its buffer (*.gltf)")
+        if path:
+            self.path.setText(path)
+
+    def _accept(self) -> None:
+        if not self.path.text().lower().endswith((".glb", ".gltf")):
+            self.error.setText("The file name must end in .glb or .gltf")
+            return
+        if self.up.currentText()[1] == self.front.currentText()[1]:
+            self.error.setText("Up and front must be different axes")
+            return
+        self.accept()
+
+    def options(self) -> dict:
+        return {"path": self.path.text(), "animate": self.animate.isChecked(),
+                "keep_nodes": self.keep_nodes.isChecked(),
+                "part_colours": self.part_colours.isChecked(),
+                "up": self.up.currentText(), "front": self.front.currentText()}

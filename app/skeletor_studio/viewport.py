@@ -55,12 +55,12 @@ from . import colors
 from .vtkview import make_view
 
 #: What the display toggles switch, in panel order.
-LAYERS = ("mesh", "wireframe", "parts", "bones", "joints", "strokes", "sketched_bones",
-          "reference_bones")
+LAYERS = ("mesh", "wireframe", "parts", "bones", "joints", "nodes", "strokes",
+          "sketched_bones", "reference_bones")
 LAYER_LABELS = {
     "mesh": "Mesh", "wireframe": "Wireframe", "parts": "Parts", "bones": "Bones",
-    "joints": "Joints", "strokes": "Strokes", "sketched_bones": "Sketched bones",
-    "reference_bones": "Reference bones",
+    "joints": "Joints", "nodes": "Bone nodes", "strokes": "Strokes",
+    "sketched_bones": "Sketched bones", "reference_bones": "Reference bones",
 }
 
 
@@ -170,6 +170,121 @@ class _Layer:
         return self.actor.GetProperty()
 
 
+def decode_image(data: bytes) -> np.ndarray | None:
+    """(H, W, 4) uint8 RGBA of encoded image bytes (PNG, JPEG...), top row first; None if Qt
+    cannot read them."""
+    from PySide6.QtGui import QImage
+
+    img = QImage.fromData(bytes(data))
+    if img.isNull():
+        return None
+    img = img.convertToFormat(QImage.Format_RGBA8888)
+    h, w = img.height(), img.width()
+    buf = np.frombuffer(img.constBits(), dtype=np.uint8, count=img.sizeInBytes())
+    return buf.reshape(h, img.bytesPerLine())[:, :4 * w].reshape(h, w, 4).copy()
+
+
+def _linear_to_srgb(c) -> np.ndarray:
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+
+
+class _Look:
+    """The model's own look: one textured actor per primitive of its file (the Mesh layer).
+
+    Each primitive keeps the file's vertices (split along UV and normal
+    seams); when the welded mesh is posed, each file vertex follows the
+    welded vertex it became (``rows``), and its own normal turns with the
+    welded normal there, so hard edges stay hard.
+    """
+
+    def __init__(self, renderer, scene, vertex_map, welded_normals):
+        self.renderer = renderer
+        self.layers = []
+        offsets = scene.offsets
+        textures = {}
+        for k, prim in enumerate(scene.primitives):
+            rows = np.asarray(vertex_map[offsets[k]:offsets[k + 1]], dtype=np.int64)
+            poly = pv.PolyData.from_regular_faces(prim.positions.astype(np.float32),
+                                                  np.asarray(prim.faces))
+            rest_n = (np.asarray(prim.normals, dtype=np.float64) if prim.normals is not None
+                      else welded_normals[rows])
+            arr = numpy_to_vtk(rest_n.astype(np.float32), deep=True)
+            arr.SetName("Normals")
+            poly.GetPointData().SetNormals(arr)
+            layer = _Layer(renderer)
+            layer.mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(1.0, 1.0)
+            prop = layer.prop
+            prop.SetInterpolationToGouraud()
+            prop.SetAmbient(0.18)
+            prop.SetDiffuse(0.82)
+            prop.SetSpecular(0.0)
+            material = scene.materials[prim.material] if prim.material is not None and \
+                prim.material < len(scene.materials) else {}
+            pbr = material.get("pbrMetallicRoughness", {}) if isinstance(material, dict) else {}
+            factor = pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])
+            texture = None
+            ref = pbr.get("baseColorTexture")
+            if isinstance(ref, dict) and prim.uvs:
+                texture = self._texture(scene, ref, textures)
+            if texture is not None:
+                uv = np.asarray(prim.uvs[min(int(ref.get("texCoord", 0)), len(prim.uvs) - 1)])
+                # glTF's UV origin is the image's top-left, VTK's its bottom-left
+                poly.active_texture_coordinates = np.stack([uv[:, 0], 1.0 - uv[:, 1]],
+                                                           axis=1).astype(np.float32)
+                layer.actor.SetTexture(texture)
+                prop.SetColor(*_linear_to_srgb(factor[:3]))
+            elif prim.colours is not None:
+                rgb = _linear_to_srgb(prim.colours[:, :3] * np.asarray(factor[:3]))
+                poly.point_data["rgb"] = (rgb * 255).round().astype(np.uint8)
+            else:
+                prop.SetColor(*(_linear_to_srgb(factor[:3]) if material else colors.MESH_COLOUR))
+            layer.set_data(poly, "rgb" if "rgb" in poly.point_data else None, point_rgb=True)
+            if material.get("doubleSided") is False and texture is not None:
+                prop.SetBackfaceCulling(False)
+            self.layers.append((layer, rows, rest_n, poly, arr))
+
+    @staticmethod
+    def _texture(scene, ref, cache):
+        index = ref.get("index")
+        if not isinstance(index, int) or not 0 <= index < len(scene.textures):
+            return None
+        source = scene.textures[index].get("source")
+        if not isinstance(source, int) or not 0 <= source < len(scene.images):
+            return None
+        if source not in cache:
+            rgba = decode_image(scene.images[source].data)
+            tex = None
+            if rgba is not None:
+                tex = pv.Texture(rgba)  # top row first: pyvista turns it into VTK's order
+                tex.SetRepeat(True)
+                tex.SetInterpolate(True)
+                if hasattr(tex, "SetUseSRGBColorSpace"):
+                    tex.SetUseSRGBColorSpace(True)
+            cache[source] = tex
+        return cache[source]
+
+    def move(self, welded: np.ndarray, turn_normals) -> None:
+        """Follow the welded mesh: positions, and normals turned by ``turn_normals(rows, n)``."""
+        for layer, rows, rest_n, poly, arr in self.layers:
+            view = vtk_to_numpy(poly.GetPoints().GetData())
+            view[:] = welded[rows]
+            vtk_to_numpy(arr)[:] = turn_normals(rows, rest_n)
+            poly.GetPoints().GetData().Modified()
+            poly.GetPoints().Modified()
+            arr.Modified()
+            poly.Modified()
+
+    def set_visible(self, on: bool) -> None:
+        for layer, *_ in self.layers:
+            layer.actor.SetVisibility(on)
+
+    def remove(self) -> None:
+        for layer, *_ in self.layers:
+            self.renderer.RemoveActor(layer.actor)
+        self.layers = []
+
+
 class Viewport(QtCore.QObject):
     """The scene and the mouse modes over one VTK view (:func:`app.vtkview.make_view`).
 
@@ -236,9 +351,13 @@ class Viewport(QtCore.QObject):
         self._frame_hooks = []
         self._visible = {name: True for name in LAYERS}
         self._visible["wireframe"] = False
+        # the skeleton shown is the animator's: its articulation joints (the export's)
+        self._visible["nodes"] = False
         self._mesh: Mesh | None = None
         self._joint_split = None
         self._has_parts = False
+        self._look = None           # the model's own look (_Look), when its file has one
+        self._rest_normals = None
         self._sketching = None      # dict while a stroke is drawn
         #: In mirror mode, ``mirror_hits(pixels (N, 2), camera) -> (N, 3)``: the mirror
         #: image of each pixel's surface point (NaN where it misses), drawn live beside
@@ -456,6 +575,10 @@ class Viewport(QtCore.QObject):
                                                   signed_volume(mesh) > 0))
         self._build_surface(None, 0)
         self._has_parts = False
+        self._rest_normals = self._normals.copy()
+        if self._look is not None:
+            self._look.remove()
+            self._look = None
         for layer in (self.strokes, self.sketched, self.reference, self.bones, self.joints,
                       self.nodes):
             layer.set_data(pv.PolyData())
@@ -465,6 +588,41 @@ class Viewport(QtCore.QObject):
             self.reset_view()
         else:
             self.render()
+
+    def set_look(self, scene, vertex_map) -> None:
+        """Show the model's own look (textures, materials, colours) as the Mesh layer.
+
+        ``scene`` is the file's :class:`~skeletor_core.io.scene.Scene` and
+        ``vertex_map`` its vertices' welded vertices (``LoadedMesh``); a file
+        without textures, materials or colours keeps the plain surface.
+        """
+        if self._look is not None:
+            self._look.remove()
+            self._look = None
+        has_look = scene is not None and vertex_map is not None and (
+            scene.images or scene.materials or any(p.colours is not None
+                                                   for p in scene.primitives))
+        if has_look and self._mesh is not None:
+            self._look = _Look(self.renderer, scene, vertex_map, self._rest_normals)
+            self._look.move(self._shown, lambda rows, n: n)
+        self._apply_visibility()
+        self.render()
+
+    @property
+    def has_look(self) -> bool:
+        return self._look is not None
+
+    def _turn_normals(self, rows: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        """``rest`` normals of file vertices turned as their welded vertices' normals turned."""
+        a = self._rest_normals[rows]
+        b = self._normals[rows]
+        axis = np.cross(a, b)
+        s = np.linalg.norm(axis, axis=1, keepdims=True)
+        c = np.sum(a * b, axis=1, keepdims=True)
+        k = np.divide(axis, s, out=np.zeros_like(axis), where=s > 1e-12)
+        # Rodrigues: n c + (k x n) s + k (k . n)(1 - c)
+        return (rest * c + np.cross(k, rest) * s +
+                k * np.sum(k * rest, axis=1, keepdims=True) * (1.0 - c)).astype(np.float32)
 
     def _build_surface(self, face_labels, count: int) -> None:
         """The surface's polydata, split along part boundaries when parts are coloured.
@@ -563,6 +721,8 @@ class Viewport(QtCore.QObject):
         self._points_vtk.Modified()
         self._normals_vtk.Modified()
         self._poly.Modified()
+        if self._look is not None:
+            self._look.move(self._shown, self._turn_normals)
         if render:
             self.render()
 
@@ -672,8 +832,12 @@ class Viewport(QtCore.QObject):
     def _apply_visibility(self):
         v = self._visible
         sketch = getattr(self, "_sketch_layers_shown", True)
-        self.surface.actor.SetVisibility(v["mesh"])
         parts = v["parts"] and self._has_parts
+        # the model's own look is the Mesh layer; part colours (the Parts layer) cover it
+        look = self._look is not None and v["mesh"] and not parts
+        self.surface.actor.SetVisibility((v["mesh"] and self._look is None) or parts)
+        if self._look is not None:
+            self._look.set_visible(look)
         if parts:
             self.surface.mapper.SetScalarVisibility(True)
             self.surface.mapper.SetColorModeToDirectScalars()
@@ -687,7 +851,7 @@ class Viewport(QtCore.QObject):
         self.reference.actor.SetVisibility(v["reference_bones"] and sketch)
         self.bones.actor.SetVisibility(v["bones"])
         self.joints.actor.SetVisibility(v["joints"])
-        self.nodes.actor.SetVisibility(v["joints"])
+        self.nodes.actor.SetVisibility(v["nodes"])
         # once a skeleton is shown, the sketch's bones step back (thin) so it stays readable
         rig = self.bones.data.n_cells > 0
         dpr = self.device_pixel_ratio

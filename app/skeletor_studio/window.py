@@ -18,15 +18,15 @@ from skeletor_core.io import MESH_EXTENSIONS
 
 from . import colors, scene
 from .controller import Controller
-from .panels import DisplayPanel, ParamsPanel, StrokePanel
+from .panels import DisplayPanel, ExportDialog, JointsPanel, ParamsPanel, StrokePanel
 from .picking import bone_chain, drag_target, pick_joint, pick_segment
 from .settings import Settings
-from .viewport import Mode, Viewport
+from .viewport import LAYERS, Mode, Viewport
 
 APP_NAME = "Skeletor Studio"
 MESH_FILTER = "Meshes (" + " ".join(f"*{e}" for e in MESH_EXTENSIONS) + ")"
 SKETCH_FILTER = "Sketch sessions (*.sketch.json *.json)"
-GLB_FILTER = "Rigged glTF (*.glb)"
+GLB_FILTER = "Rigged glTF (*.glb *.gltf)"
 ANY_FILTER = ("Meshes, sketch sessions and rigged glTF ("
               + " ".join(f"*{e}" for e in MESH_EXTENSIONS) + " *.json)")
 
@@ -95,6 +95,12 @@ class PoseTool:
         if tip != self.hover_tip:
             self.hover_tip = tip
             self.window.colour_bones()
+            if tip is not None:
+                sk = self.window.controller.rig.skeleton
+                root = sk.bone_root(tip)
+                head = sk.names[root] if root >= 0 else sk.names[tip]
+                self.window.show_message(f"Bone {head} (to {sk.names[tip]}): drag to turn it",
+                                         "info")
         return False
 
     def press(self, px) -> bool:
@@ -249,6 +255,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._painted: dict = {}       # id(stroke) -> (stroke, polylines)
         self._selected_strokes: list = []
         self._shown_rig = None
+        self._shown_names = None
         self._make_actions()
         self._make_menus()
         self._make_toolbar()
@@ -296,7 +303,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_save_as = a("Save sketch session &as…", lambda: self.save_sketch(ask=True),
                              "Ctrl+Shift+S", "Save the strokes under a new name")
         self.act_export = a("&Export rigged glTF…", lambda: self.export_glb(animate=False),
-                            "Ctrl+E", "Export the mesh, skeleton and skin weights as .glb")
+                            "Ctrl+E", "Export the model with its look, skeleton and skin "
+                            "weights as .glb or .gltf")
         self.act_export_anim = a("Export rigged glTF with the pose as an &animation…",
                                  lambda: self.export_glb(animate=True), "Ctrl+Shift+E",
                                  "Export the rig with an animation from rest to the pose")
@@ -422,9 +430,7 @@ class MainWindow(QtWidgets.QMainWindow):
         dock.setObjectName("strokes_dock")
         dock.setWidget(self.stroke_panel)
         self.addDockWidget(Qt.LeftDockWidgetArea, dock)
-        self.display_panel = DisplayPanel({n: self.viewport.visible(n) for n in
-                                           ("mesh", "wireframe", "parts", "bones", "joints",
-                                            "strokes", "sketched_bones", "reference_bones")})
+        self.display_panel = DisplayPanel({n: self.viewport.visible(n) for n in LAYERS})
         dock2 = QtWidgets.QDockWidget("Display", self)
         dock2.setObjectName("display_dock")
         dock2.setWidget(self.display_panel)
@@ -434,8 +440,13 @@ class MainWindow(QtWidgets.QMainWindow):
         dock3.setObjectName("params_dock")
         dock3.setWidget(self.params_panel)
         self.addDockWidget(Qt.RightDockWidgetArea, dock3)
+        self.joints_panel = JointsPanel()
+        dock4 = QtWidgets.QDockWidget("Joints", self)
+        dock4.setObjectName("joints_dock")
+        dock4.setWidget(self.joints_panel)
+        self.addDockWidget(Qt.LeftDockWidgetArea, dock4)
         self.view_menu.addSeparator()
-        for d in (dock, dock2, dock3):
+        for d in (dock, dock2, dock3, dock4):
             self.view_menu.addAction(d.toggleViewAction())
 
     def _make_status(self):
@@ -473,6 +484,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.stroke_panel.clear_requested.connect(c.clear_strokes)
         self.display_panel.toggled.connect(self.viewport.set_visible)
         self.params_panel.edited.connect(c.set_param)
+        self.joints_panel.renamed.connect(self._rename_joint)
         self.params_panel.reset_requested.connect(c.reset_params)
 
     # ================================================================== modes
@@ -617,7 +629,10 @@ class MainWindow(QtWidgets.QMainWindow):
                 return False
         return c.save_sketch(path)
 
-    def export_glb(self, path: str | None = None, animate: bool = False) -> bool:
+    def export_glb(self, path: str | None = None, animate: bool = False,
+                   keep_nodes: bool = False, part_colours: bool = False) -> bool:
+        """Export the rigged model; without ``path`` the export dialog asks for the file and
+        the options (the pose as an animation, bone nodes, part colours, up and front)."""
         c = self.controller
         if c.rig is None:
             self.show_message("There is no rig to export yet: draw strokes and Build first",
@@ -625,10 +640,25 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         if path is None:
             stem = os.path.splitext(os.path.basename(c.mesh_path or "rig"))[0]
-            path = self.get_save_path("Export rigged glTF", GLB_FILTER, f"{stem}.glb")
-            if not path:
+            folder = os.path.dirname(c.mesh_path or "") or os.getcwd()
+            dialog = ExportDialog(os.path.join(folder, f"{stem}-rigged.glb"), c.is_posed,
+                                  c.orientation, self)
+            dialog.animate.setChecked(animate and c.is_posed)
+            if dialog.exec() != QtWidgets.QDialog.Accepted:
                 return False
-        return c.export_glb(path, animate=animate)
+            opts = dialog.options()
+            path, animate = opts["path"], opts["animate"]
+            keep_nodes, part_colours = opts["keep_nodes"], opts["part_colours"]
+            if (opts["up"], opts["front"]) != (c.orientation.up, c.orientation.front):
+                # left and right follow the new orientation: rebuild before writing
+                if not c.set_orientation(opts["up"], opts["front"]) or not c.build_now():
+                    return False
+        return c.export_glb(path, animate=animate, keep_nodes=keep_nodes,
+                            part_colours=part_colours)
+
+    def _rename_joint(self, joint: int, name: str) -> None:
+        if not self.controller.rename_joint(joint, name):
+            self._on_rig_changed(force=True)  # put the refused name back in the list
 
     def save_screenshot(self, path: str | None = None) -> bool:
         if path is None:
@@ -722,7 +752,10 @@ class MainWindow(QtWidgets.QMainWindow):
         c = self.controller
         self._painted.clear()
         self._shown_rig = None
+        self._shown_names = None
         self.viewport.set_mesh(c.mesh)
+        source = c.source
+        self.viewport.set_look(getattr(source, "scene", None), getattr(source, "vertex_map", None))
         self.params_panel.set_params(c.params)
         self._on_deformation_changed()
         self._on_strokes_changed()
@@ -827,11 +860,15 @@ class MainWindow(QtWidgets.QMainWindow):
         self._selected_strokes = list(rows)
         self._on_strokes_changed()
 
-    def _on_rig_changed(self):
+    def _on_rig_changed(self, force: bool = False):
         c = self.controller
         if c.mesh is None:
             return
         rig = c.rig
+        names = None if rig is None else rig.skeleton.names
+        if force or names != self._shown_names:
+            self._shown_names = names
+            self.joints_panel.set_skeleton(None if rig is None else rig.skeleton)
         if rig is not self._shown_rig:
             self._shown_rig = rig
             seg = getattr(rig, "segmentation", None) if rig is not None else None
