@@ -363,7 +363,11 @@ def drag(skeleton: Skeleton, pose: Pose | None, joint: int, target) -> Pose:
     pivot = P[sel.root]
     u = P[sel.tip] - pivot
     v = tgt - pivot
-    eps = 1e-12 * max(1.0, float(np.abs(skeleton.positions).max(initial=0.0)))
+    # "on the pivot" relative to the skeleton's own size: a model in microns poses as one in
+    # metres does
+    extent = float(np.ptp(skeleton.positions, axis=0).max(initial=0.0)) if skeleton.n_joints \
+        else 0.0
+    eps = 1e-12 * (extent or float(np.abs(skeleton.positions).max(initial=0.0)))
     if np.linalg.norm(v) <= eps:
         raise ValueError(f"target lies on the pivot joint {sel.root}: no direction to turn to")
     if np.linalg.norm(u) <= eps:

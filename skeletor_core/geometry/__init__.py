@@ -4,6 +4,7 @@
   the 4.2.3 smoothing and the 4.3 Douglas-Peucker split.
 * :mod:`.geodesics`: a part's edge graph and multi-source Dijkstra distances.
 * :mod:`.surface`: inside tests, depth (local radius), first ray hits.
+* :mod:`.rays`: the mesh's ray engine, in normalised coordinates (any unit).
 
 No stage is imported from here: every stage may import this package.
 """

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .rays import ray_engine
+
 __all__ = [
     "depth",
     "first_hit",
@@ -82,10 +84,9 @@ def points_inside(mesh, points) -> np.ndarray:
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
         return np.zeros(n, dtype=bool)
-    tm = mesh.trimesh()
     origins = np.repeat(pts, len(_DIRECTIONS), axis=0)
     dirs = np.tile(_DIRECTIONS, (n, 1))
-    _, ray = tm.ray.intersects_id(origins, dirs, multiple_hits=True)[:2]
+    _, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
     counts = np.bincount(np.asarray(ray, dtype=np.int64), minlength=len(origins))
     votes = (counts % 2 == 1).reshape(n, len(_DIRECTIONS)).sum(axis=1)
     return votes >= 2
@@ -139,7 +140,7 @@ def move_inside(mesh, points, toward=None, inside=None) -> np.ndarray:
     nrm = mesh.vertex_normals[vid]
     eps = 1e-6 * mesh.scale
     origins = mesh.vertices[vid] - eps * nrm
-    locs, ray, _ = mesh.trimesh().ray.intersects_location(origins, -nrm, multiple_hits=False)
+    locs, ray, _ = ray_engine(mesh).intersects_location(origins, -nrm, multiple_hits=False)
     hit = np.full((len(todo), 3), np.nan)
     if len(ray):
         hit[np.asarray(ray)] = locs
@@ -158,7 +159,7 @@ def first_hit(mesh, origin, direction):
     """
     o = np.asarray(origin, dtype=np.float64)
     d = np.asarray(direction, dtype=np.float64)
-    tri, _ = mesh.trimesh().ray.intersects_id(o[None], d[None], multiple_hits=False)[:2]
+    tri, _ = ray_engine(mesh).intersects_id(o[None], d[None], multiple_hits=False)[:2]
     if len(tri) == 0:
         return None
     a, b, c = mesh.vertices[mesh.faces[int(tri[0])]]
@@ -179,7 +180,8 @@ def surface_hits(mesh, origins, directions, engine=None):
     origins, directions : (N, 3) float64
         Rays; directions need not be unit length.
     engine : trimesh ray intersector, optional
-        Defaults to ``mesh.trimesh().ray`` (Embree when ``embreex`` is
+        Defaults to :func:`~skeletor_core.geometry.rays.ray_engine` (in normalised
+        coordinates, so that any unit works; Embree when ``embreex`` is
         installed, built once per mesh and cached).
 
     Returns
@@ -201,7 +203,7 @@ def surface_hits(mesh, origins, directions, engine=None):
         return empty
     directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
     if engine is None:
-        engine = mesh.trimesh().ray
+        engine = ray_engine(mesh)
     face, ray, loc = engine.intersects_id(origins, directions, multiple_hits=True,
                                           return_locations=True)
     if len(ray) == 0:
@@ -260,7 +262,7 @@ def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int 
     ang = np.arange(half) * np.pi / half
     u = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
     start = pts.copy()
-    engine = mesh.trimesh().ray
+    engine = ray_engine(mesh)
     for _ in range(iterations):
         dirs = np.concatenate([u, -u], axis=1).reshape(-1, 3)  # (n * 2 half, 3)
         origins = np.repeat(pts, 2 * half, axis=0)

@@ -151,6 +151,26 @@ def _check_obj_indices(path: str, name: str) -> None:
                             "numbers vertices from 1")
 
 
+#: Largest coordinate the rigger computes with: beyond it squared lengths and areas overflow
+#: double precision, and glTF's 32-bit floats (at most 3.4e38) cannot hold the export.
+MAX_COORDINATE = 1e30
+#: Smallest bounding-box diagonal: below it products of lengths underflow.
+MIN_EXTENT = 1e-30
+
+
+def _check_size(used: np.ndarray, name: str) -> None:
+    """Refuse coordinates too large or a model too small to compute with, saying so."""
+    big = float(np.abs(used).max())
+    if big > MAX_COORDINATE:
+        raise MeshLoadError(f"{name}: coordinates reach {big:.3g}, beyond the {MAX_COORDINATE:g} "
+                            "the rigger computes with (lengths and areas overflow, and glTF "
+                            "stores 32-bit floats); scale the model down")
+    extent = float(np.linalg.norm(used.max(axis=0) - used.min(axis=0)))
+    if 0 < extent < MIN_EXTENT:
+        raise MeshLoadError(f"{name}: the model is only {extent:.3g} across, below the "
+                            f"{MIN_EXTENT:g} the rigger computes with; scale the model up")
+
+
 def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     """Clean raw arrays into a :class:`Mesh` the pipeline can use.
 
@@ -180,10 +200,12 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
             f"(first: vertex {first})"
         )
     if faces.min() < 0 or faces.max() >= len(vertices):
+        worst = int(faces.min()) if faces.min() < 0 else int(faces.max())
         raise MeshLoadError(
-            f"{name}: faces refer to vertex {int(faces.max())} but there are only "
+            f"{name}: faces refer to vertex {worst} but there are only "
             f"{len(vertices)} vertices"
         )
+    _check_size(vertices[np.unique(faces)], name)
     notes = []
 
     # merge exact duplicates, keeping the order of first occurrence
@@ -203,7 +225,8 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     # degenerate faces: repeated index or (numerically) zero area
     tri = merged_vertices[faces]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    diag = float(np.linalg.norm(np.ptp(merged_vertices, axis=0))) or 1.0
+    used = merged_vertices[np.unique(faces)]  # an unused far vertex sets no scale
+    diag = float(np.linalg.norm(np.ptp(used, axis=0))) or 1.0
     repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
     degenerate = repeated | (area2 <= 1e-14 * diag * diag)
     if degenerate.any():

@@ -71,7 +71,9 @@ def prepare_mesh(mesh: Mesh) -> None:
     from .clustering import _mesh_cache
 
     check_mesh(mesh)
-    engine = mesh.trimesh().ray
+    from ..geometry.rays import ray_engine
+
+    engine = ray_engine(mesh)
     c = mesh.face_centroids[:1]
     engine.intersects_id(c + 1.0, -np.ones_like(c), multiple_hits=False)
     mesh.face_neighbors  # noqa: B018 - cached property

@@ -187,7 +187,7 @@ class _Chains:
 
 
 def _end_blends(skeleton: Skeleton, chains: _Chains, part_of_chain: np.ndarray,
-                radius: np.ndarray, blend_radii: float):
+                radius: np.ndarray, blend_radii: float, tiny: float = 1e-12):
     """How each chain blends into the next bone of its own part at its two ends.
 
     At an articulation inside a part (a Douglas-Peucker joint) the two bones
@@ -235,7 +235,7 @@ def _end_blends(skeleton: Skeleton, chains: _Chains, part_of_chain: np.ndarray,
                 normal[c, side] = n / ln
             factor[c, side] = 0.5
             target[c, side] = wj
-            zone[c, side] = max(min(blend_radii * radius[a], 0.5 * chains.length[c]), 1e-12)
+            zone[c, side] = max(min(blend_radii * radius[a], 0.5 * chains.length[c]), tiny)
     return factor, target, zone, normal
 
 
@@ -269,13 +269,13 @@ def _boundary_blends(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
             if not cand:
                 continue
             b = min(cand, key=lambda b: np.linalg.norm(b.centre - pos[a]))
-            zone = max(blend_radii * b.perimeter / (2 * np.pi), 1e-12)
+            zone = max(blend_radii * b.perimeter / (2 * np.pi), 1e-12 * mesh.scale)
             out.setdefault(host, []).append((b.loop, int(c), zone))
     return out
 
 
 def _node_weights(skeleton: Skeleton, chains: _Chains, part: int, nodes: np.ndarray,
-                  k: np.ndarray, x: np.ndarray):
+                  k: np.ndarray, x: np.ndarray, tiny: float = 1e-12):
     """Eq. 6.2.2 among the segments at each vertex's node, within its own bone.
 
     Parameters
@@ -322,7 +322,7 @@ def _node_weights(skeleton: Skeleton, chains: _Chains, part: int, nodes: np.ndar
         d = pos[other] - pos[nodes]
         ln = np.linalg.norm(d, axis=1)
         dn = np.divide(d, ln[:, None], out=np.zeros_like(d), where=ln[:, None] > 0)
-        return wj, other, dn, np.maximum(0.5 * ln, 1e-12)
+        return wj, other, dn, np.maximum(0.5 * ln, tiny)
 
     # one segment: weight 1; the vertex lies along that segment's bone
     for ncount in (1, 2):
@@ -417,8 +417,9 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
                              dtype=np.int64)
     # local radius at each joint: its distance to the surface
     radius = depth(mesh, pos)
+    tiny = 1e-12 * mesh.scale  # a length floor in the mesh's own unit (any unit rigs alike)
     factor, target, zone, normal = _end_blends(skeleton, chains, part_of_chain, radius,
-                                               params.skinning.blend_radii)
+                                               params.skinning.blend_radii, tiny)
     boundary = _boundary_blends(mesh, segmentation, skeleton, params.skinning.blend_radii)
     for p, nodes in nodes_of.items():
         verts = np.flatnonzero(regular & (vpart == p))
@@ -428,7 +429,7 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
         _, k = tree.query(mesh.vertices[verts])
         k = np.asarray(k, dtype=np.int64)
         x = mesh.vertices[verts] - pos[nodes[k]]
-        jn, wn, ch = _node_weights(skeleton, chains, p, nodes, k, x)
+        jn, wn, ch = _node_weights(skeleton, chains, p, nodes, k, x, tiny)
         betas, targets = [], []
         # articulations inside the part at the two ends of the vertex's bone
         ok = ch >= 0

@@ -179,7 +179,7 @@ def test_prepare_mesh_builds_the_caches(cylinder):
 
     mesh = Mesh(cylinder.vertices, cylinder.faces)
     prepare_mesh(mesh)
-    assert "face_neighbors" in mesh.__dict__ and "_trimesh" in mesh.__dict__
+    assert "face_neighbors" in mesh.__dict__ and "_normalised_rays" in mesh.__dict__
     s = shapes.stroke_along(front(), [(0, -0.8, 0), (0, 0.8, 0)])
     assert len(project_stroke(mesh, s)) == 1
     with pytest.raises(TypeError, match="mesh"):
