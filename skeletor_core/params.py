@@ -60,6 +60,13 @@ class ProjectionParams:
         "stroke points are resampled so that consecutive points are at most this many "
         "pixels apart before projection",
         thesis=None, range=(0, 100), open="lo")
+    max_stroke_rays: int = _p(
+        20000, "4.2.1",
+        "at most this many rays per stroke: a stroke whose resampling would give more (a huge "
+        "or far-flung one, or tens of thousands of points) is sampled only where it passes "
+        "over the mesh, and evenly at a longer step if still too long (this project's own "
+        "bound on time and memory; normal strokes give a few hundred)",
+        thesis=None, range=(100, 1000000))
     min_points: int = _p(
         2, "4.2.1",
         "a run of consecutive hitting rays shorter than this is dropped (a stroke is split "
@@ -173,6 +180,18 @@ class ClusteringParams:
         "locality is tested at this many points evenly spread along the overlap (1: its "
         "middle, as in the thesis; 3: also its quarter points, so that strokes fanning out "
         "from a shared root do not merge) and must hold at every one", thesis=1, range=(1, 64))
+    max_group_pair_tests: int = _p(
+        8, "4.4",
+        "two groups stop being compared once this many pairs of their members (nearest "
+        "first) failed the tests: exact single linkage while no two groups have more pairs, "
+        "and a bound on the work of a session with hundreds of strokes over one limb "
+        "(this project's own)", thesis=None, range=(1, 1000000))
+    merge_candidates: int = _p(
+        8, "4.5",
+        "each merge step of a group rescores at most this many of the members left (those "
+        "that overlapped the merged bone most the step before): exact for groups of up to "
+        "this many members, linear in the size of larger ones (this project's own)",
+        thesis=None, range=(1, 1000000))
 
 
 @dataclass(frozen=True)

@@ -588,13 +588,6 @@ def group_bones(mesh: Mesh, polylines, params=None, thicknesses=None) -> list:
         thick = [np.ascontiguousarray(t, dtype=np.float64) for t in thicknesses]
         if len(thick) != n or any(t.shape != (len(p),) for t, p in zip(thick, polys)):
             raise ValueError("thicknesses must hold one (N_i,) array per polyline")
-    chords = np.array([p[-1] - p[0] for p in polys])
-    lengths = np.linalg.norm(chords, axis=1)
-    unit = np.divide(chords, lengths[:, None], out=np.zeros_like(chords),
-                     where=lengths[:, None] > 0)
-    cos = np.abs(unit @ unit.T)
-    candidate = (cos >= np.cos(np.radians(params.max_angle_deg)) - 1e-12)
-    candidate &= (lengths[:, None] > 0) & (lengths[None, :] > 0)
     memo = _mesh_cache(mesh)["pairs"]
     if len(memo) > 200_000:
         memo.clear()
@@ -602,29 +595,85 @@ def group_bones(mesh: Mesh, polylines, params=None, thicknesses=None) -> list:
     keys = [hashlib.blake2b(p.tobytes() + (b"" if t is None else b"|" + t.tobytes()),
                             digest_size=16).digest() + bytes(str(p.shape), "ascii")
             for p, t in zip(polys, thick)]
-    parent = list(range(n))
 
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, j in zip(*np.nonzero(np.triu(candidate, 1))):
-        i, j = int(i), int(j)
-        if find(i) == find(j):
-            continue
+    def verdict(i: int, j: int) -> bool:
         key = (keys[i], keys[j], pkey)
-        verdict = memo.get(key)
-        if verdict is None:
-            verdict = memo[key] = same_group(mesh, polys[i], polys[j], params, None,
-                                             thick[i], thick[j])
-        if verdict:
-            parent[find(j)] = find(i)
+        v = memo.get(key)
+        if v is None:
+            v = memo[key] = same_group(mesh, polys[i], polys[j], params, None,
+                                       thick[i], thick[j])
+        return v
+
+    label = np.arange(n)
+    members = {i: [i] for i in range(n)}
+    failed: dict = {}
+    for i, js in _candidate_rows(polys, thick, params):
+        js = js[label[js] != label[i]]
+        for c in dict.fromkeys(label[js].tolist()):  # each other group once, nearest first
+            a = int(label[i])
+            if a == c:
+                continue
+            pair = (min(a, c), max(a, c))
+            for j in js[label[js] == c]:
+                if failed.get(pair, 0) >= params.max_group_pair_tests:
+                    break
+                if verdict(i, int(j)):
+                    keep, gone = (a, c) if len(members[a]) >= len(members[c]) else (c, a)
+                    label[members[gone]] = keep
+                    members[keep].extend(members.pop(gone))
+                    break
+                failed[pair] = failed.get(pair, 0) + 1
     groups: dict = {}
     for i in range(n):
-        groups.setdefault(find(i), []).append(i)
+        groups.setdefault(int(label[i]), []).append(i)
     return sorted(groups.values(), key=lambda g: g[0])
+
+
+def _candidate_rows(polys, thick, params, chunk: int = 256):
+    """``(i, js)`` for each bone: the later bones ``j > i`` that may be in its group.
+
+    The necessary conditions of :func:`same_group` that need no mesh, made
+    for a block of rows at a time (memory ``chunk * n``, not ``n * n``):
+    the orientation test, and with :func:`same_limb` on, that the bones'
+    bounding boxes come within ``same_limb_factor`` thicknesses of each
+    other (the quantile of their node distances is at least the distance
+    between the boxes).  ``js`` is ordered nearest first (by the bones' ends).
+    """
+    n = len(polys)
+    chords = np.array([p[-1] - p[0] for p in polys])
+    lengths = np.linalg.norm(chords, axis=1)
+    unit = np.divide(chords, lengths[:, None], out=np.zeros_like(chords),
+                     where=lengths[:, None] > 0)
+    lo = np.array([p.min(axis=0) for p in polys])
+    hi = np.array([p.max(axis=0) for p in polys])
+    ends = np.array([p[[0, -1]] for p in polys])
+    limb = params.same_limb_factor > 0 and thick[0] is not None
+    reach = (params.same_limb_factor * np.array([t.max() if len(t) else 0.0 for t in thick])
+             if limb else None)
+    cos_min = np.cos(np.radians(params.max_angle_deg)) - 1e-12
+    for start in range(0, n, chunk):
+        stop = min(n, start + chunk)
+        rows = np.arange(start, stop)
+        ok = np.abs(unit[rows] @ unit.T) >= cos_min
+        ok &= (lengths[rows, None] > 0) & (lengths[None, :] > 0)
+        ok &= np.arange(n)[None, :] > rows[:, None]
+        gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo[None] - hi[rows, None],
+                                                        lo[rows, None] - hi[None])), axis=2)
+        if limb:
+            # 1e-9 of slack: the test itself compares the same lengths computed otherwise
+            ok &= gap <= np.maximum(reach[rows, None], reach[None, :]) * (1 + 1e-9) + 1e-300
+        # nearest first: the summed distance of the two bones' ends (either way round), so
+        # that a redrawn bone is tried first against the copies it most resembles
+        a, b = ends[rows, 0], ends[rows, 1]
+        apart = np.minimum(
+            np.linalg.norm(a[:, None] - ends[None, :, 0], axis=2)
+            + np.linalg.norm(b[:, None] - ends[None, :, 1], axis=2),
+            np.linalg.norm(a[:, None] - ends[None, :, 1], axis=2)
+            + np.linalg.norm(b[:, None] - ends[None, :, 0], axis=2))
+        for r, i in enumerate(rows):
+            js = np.flatnonzero(ok[r])
+            if len(js):
+                yield int(i), js[np.argsort(apart[r, js], kind="stable")]
 
 
 # --------------------------------------------------------------------------- merging
@@ -673,20 +722,29 @@ def merge_two(p, q, weight_p: float = 1.0, weight_q: float = 1.0) -> np.ndarray:
     return out[keep]
 
 
-def merge_group(polylines, weights=None) -> np.ndarray:
+def merge_group(polylines, weights=None, candidates: int | None = None) -> np.ndarray:
     """Merge a group of bones into one polyline, two at a time (4.5).
 
     Starts from the first bone and merges in, each time, the remaining bone
     that overlaps the merged one most (so that a group linked through a
-    chain of duplicates still merges neighbour by neighbour).
+    chain of duplicates still merges neighbour by neighbour).  With
+    ``candidates``, each step rescores only that many of the remaining
+    bones, those that scored highest the step before (exact while no more
+    remain; linear rather than quadratic in a large group's size).
     """
     polys = [np.asarray(p, dtype=np.float64) for p in polylines]
     weights = [1.0] * len(polys) if weights is None else [float(w) for w in weights]
     merged, wm = polys[0], weights[0]
-    rest = list(range(1, len(polys)))
-    while rest:
-        scores = [max(overlap_lengths(merged, polys[k])) for k in rest]
-        k = rest.pop(int(np.argmax(scores)))
+    rest = np.arange(1, len(polys))
+    last = np.full(len(polys), np.inf)  # every bone is scored on the first step
+    while len(rest):
+        top = rest
+        if candidates is not None and len(rest) > candidates:
+            top = np.sort(rest[np.argpartition(-last[rest], candidates - 1)[:candidates]])
+        for k in top:
+            last[k] = max(overlap_lengths(merged, polys[k]))
+        k = int(top[np.argmax(last[top])])  # the first of the best, as before
+        rest = rest[rest != k]
         merged = merge_two(merged, polys[k], wm, weights[k])
         wm += weights[k]
     return merged
@@ -724,7 +782,8 @@ def cluster_bones(mesh: Mesh, sketched_bones, params=None) -> list:
     for group in group_bones(mesh, [b.points for b in bones], params.clustering,
                              [b.layer_distance for b in bones]):
         members = [bones[i] for i in group]
-        pts = members[0].points if len(members) == 1 else merge_group([m.points for m in members])
+        pts = members[0].points if len(members) == 1 else merge_group(
+            [m.points for m in members], candidates=params.clustering.merge_candidates)
         seeds = np.unique(np.concatenate([m.seed_faces for m in members]))
         out.append(ReferenceBone(
             points=pts, seed_faces=seeds,

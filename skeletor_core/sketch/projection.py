@@ -47,6 +47,8 @@ from ..types import Camera, Mesh
 
 __all__ = [
     "ProjectedRun",
+    "screen_samples",
+    "mesh_screen_box",
     "surface_layers",
     "first_two_layers",
     "behind_occluders",
@@ -97,6 +99,99 @@ class ProjectedRun:
         """(K,) int64: sorted unique first-two-layer faces of points ``start:stop``."""
         f = np.concatenate([self.front_faces[start:stop], self.back_faces[start:stop]])
         return np.unique(f[f >= 0])
+
+
+def mesh_screen_box(mesh: Mesh, camera: Camera, margin: float = 2.0):
+    """``(lo, hi)`` (2,) pixel bounds outside which no ray of ``camera`` meets ``mesh``.
+
+    The screen rectangle around the projected corners of the mesh's bounding
+    box, ``margin`` pixels wider: the projection of the box (a convex set) is
+    inside it, and so is the mesh's.  ``None`` when a corner lies behind a
+    perspective camera (the projection is then unbounded).
+    """
+    b = mesh.bounds
+    corners = np.array([[b[i, 0], b[j, 1], b[k, 2]] for i in (0, 1) for j in (0, 1)
+                        for k in (0, 1)])
+    pix, depth = camera.project(corners)
+    if not camera.parallel_projection and not np.all(depth > 0):
+        return None
+    if not np.all(np.isfinite(pix)):
+        return None
+    return pix.min(axis=0) - margin, pix.max(axis=0) + margin
+
+
+def screen_samples(points, max_step: float, max_rays: int = 20000, box=None):
+    """The screen points whose rays are cast, and how many the stroke counts as.
+
+    Normally :func:`~skeletor_core.geometry.polylines.resample`: the stroke's
+    points with points inserted so that none are more than ``max_step``
+    pixels apart (4.2.1).  A stroke that would give more than ``max_rays``
+    points (a two-point stroke a million pixels long, a stroke of tens of
+    thousands of points) is instead sampled evenly along its length, only
+    where it lies inside ``box`` (:func:`mesh_screen_box`: elsewhere every
+    ray misses), at ``max_step`` or the longer step that keeps it under
+    ``max_rays``; each stretch outside the box keeps its two ends (misses,
+    which split the stroke there).  Time and memory then follow the stroke's
+    own number of points, whatever its coordinates.
+
+    Returns
+    -------
+    screen : (M, 2) float64
+    count : int
+        How many points the whole stroke has at the step used, the ones
+        outside the box included (the denominator of ``min_run_fraction``).
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _screen_samples(np.asarray(points, dtype=np.float64).reshape(-1, 2),
+                               max_step, max_rays, box)
+
+
+def _screen_samples(p, max_step, max_rays, box):
+    if len(p) > 1:
+        p = p[np.concatenate([[True], np.any(np.diff(p, axis=0) != 0, axis=1)])]
+    if len(p) < 2:
+        return p.copy(), len(p)
+    d = np.diff(p, axis=0)
+    seg = np.linalg.norm(d, axis=1)
+    plain = np.ceil(seg / max_step - 1e-9)
+    if np.all(np.isfinite(seg)) and float(np.maximum(1, plain).sum()) + 1 <= max_rays:
+        screen = resample(p, max_step)
+        return screen, len(screen)
+    # the stretch of each segment inside the box (Liang-Barsky), as parameters t0 < t1
+    t0, t1 = np.zeros(len(d)), np.ones(len(d))
+    if box is not None:
+        for k in range(2):
+            lo, hi = box[0][k], box[1][k]
+            ta, tb = (lo - p[:-1, k]) / d[:, k], (hi - p[:-1, k]) / d[:, k]
+            flat = d[:, k] == 0
+            out = flat & ((p[:-1, k] < lo) | (p[:-1, k] > hi))
+            t0 = np.where(flat, t0, np.maximum(t0, np.minimum(ta, tb)))
+            t1 = np.where(flat, t1, np.minimum(t1, np.maximum(ta, tb)))
+            t1 = np.where(out, -1.0, t1)
+    inside = (t1 > t0) & np.isfinite(seg)  # a segment of overflowing length is no stroke
+    length_in = float(np.sum((t1 - t0)[inside] * seg[inside]))
+    length_all = float(np.sum(seg))
+    step = max(float(max_step), length_in / max(1, max_rays // 2))
+    # consecutive inside pieces that meet inside the box form one stretch
+    idx = np.flatnonzero(inside)
+    joined = (t1[idx[:-1]] >= 1.0) & (t0[idx[1:]] <= 0.0) & (np.diff(idx) == 1)
+    starts = np.concatenate([[0], np.flatnonzero(~joined) + 1]) if len(idx) else []
+    stops = np.concatenate([starts[1:], [len(idx)]]) if len(idx) else []
+    out, n_in = [], 0
+    for a, b in zip(starts, stops):
+        ks = idx[a:b]
+        verts = np.vstack([p[ks[0]] + t0[ks[0]] * d[ks[0]],
+                           p[ks] + t1[ks, None] * d[ks]])
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(verts, axis=0),
+                                                              axis=1))])
+        m = max(2, int(np.ceil(arc[-1] / step - 1e-9)) + 1)
+        s = np.linspace(0.0, arc[-1], m)
+        out.append(np.stack([np.interp(s, arc, verts[:, k]) for k in range(2)], axis=1))
+        n_in += m
+    screen = np.vstack(out) if out else p[[0, -1]]
+    outside = max(0.0, length_all - length_in) if np.isfinite(length_all) else np.inf
+    count = n_in + (outside / step if np.isfinite(outside) else float(2 ** 62))
+    return screen, int(min(count, 2 ** 62))
 
 
 def surface_layers(n_rays: int, ray, distance, face, tolerance: float, count: int = 2):
@@ -271,10 +366,41 @@ def suitable_distance(ds, tolerance: float, at_most_mean: bool = True) -> float:
     ds = np.asarray(ds, dtype=np.float64).ravel()
     if len(ds) == 0:
         return float("nan")
-    ref = (np.abs(ds[None, :] - ds[:, None]) < tolerance * ds[:, None]).sum(axis=1)
+    ref = _similar_counts(ds, tolerance * ds)
     if at_most_mean:
         ref = np.where(ds <= ds.mean() * (1 + 1e-12), ref, -1)
     return float(ds[int(np.argmax(ref))])
+
+
+def _similar_counts(ds: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """(n,) int64: how many ``ds[j]`` have ``|ds[j] - ds[i]| < radius[i]``, for each ``i``.
+
+    In O(n log n) time and O(n) memory (the direct count is an n-by-n
+    matrix: 27 GiB for a 60,000-point stroke).  Over the sorted distances the
+    ``j`` that count for ``i`` are one contiguous stretch, also in floating
+    point (``|x - a|`` is rounded monotonically on each side of ``a``), so
+    both its ends are found by a vectorised bisection on the very same
+    comparison: the counts equal the direct ones exactly.
+    """
+    s = np.sort(ds)
+    n = len(s)
+    a, r = ds, radius
+
+    def first(pred) -> np.ndarray:
+        lo, hi = np.zeros(n, dtype=np.int64), np.full(n, n, dtype=np.int64)
+        while np.any(lo < hi):
+            mid = (lo + hi) // 2
+            ok = pred(s[np.minimum(mid, n - 1)]) & (mid < n)
+            hi = np.where(ok & (lo < hi), mid, hi)
+            lo = np.where(~ok & (lo < hi), mid + 1, lo)
+        return lo
+
+    def near(x):
+        return np.abs(x - a) < r
+
+    start = first(lambda x: (x >= a) | near(x))
+    stop = first(lambda x: (x > a) & ~near(x))
+    return np.where(r > 0, stop - start, 0)
 
 
 def gradual_from_suitable(ds, d_s: float, tolerance: float) -> np.ndarray:
@@ -498,11 +624,20 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     from ..params import ProjectionParams
 
     params = params or ProjectionParams()
-    screen = resample(points, params.max_screen_step)
-    if len(screen) < max(2, params.min_points):
+    box = mesh_screen_box(mesh, camera)
+    screen, n_screen = screen_samples(points, params.max_screen_step, params.max_stroke_rays,
+                                      box)
+    if n_screen < max(2, params.min_points) or len(screen) < 2:
         return []
-    origins, directions = camera.rays(screen)
-    ray, dist, face = surface_hits(mesh, origins, directions, engine=engine)
+    cast = (np.ones(len(screen), dtype=bool) if box is None
+            else np.all((screen >= box[0]) & (screen <= box[1]), axis=1))
+    # rays off the mesh's screen box miss it: they are not cast (nor computed from
+    # coordinates that may overflow)
+    origins, directions = np.zeros((len(screen), 3)), np.zeros((len(screen), 3))
+    origins[cast], directions[cast] = camera.rays(screen[cast])
+    directions[~cast] = camera.basis()[0]
+    ray, dist, face = surface_hits(mesh, origins[cast], directions[cast], engine=engine)
+    ray = np.flatnonzero(cast)[np.asarray(ray, dtype=np.int64)]
     t_all, f_all = surface_layers(len(screen), ray, dist, face,
                                   params.coincident_hits * mesh.scale, 8)
     pair = behind_occluders(t_all, params.min_points)
@@ -510,7 +645,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     t = np.stack([t_all[rows, 2 * pair], t_all[rows, 2 * pair + 1]], axis=1)
     f = np.stack([f_all[rows, 2 * pair], f_all[rows, 2 * pair + 1]], axis=1)
     runs = []
-    min_run = max(2, params.min_points, int(np.ceil(params.min_run_fraction * len(screen))))
+    min_run = max(2, params.min_points, int(np.ceil(params.min_run_fraction * n_screen)))
     hit = ~np.isnan(t[:, 0])
     front = origins + np.where(hit, t[:, 0], 0.0)[:, None] * directions
     if params.surface_jumps == "drop":
@@ -547,5 +682,5 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         pts = origins[idx] + t_mid[:, None] * directions[idx]
         runs.append(ProjectedRun(points=pts, layer_distance=d, front_faces=f1, back_faces=f2,
                                  replaced=replaced, suitable_distance=d_s, screen_index=idx,
-                                 stroke_points=len(screen)))
+                                 stroke_points=n_screen))
     return runs
