@@ -1,0 +1,58 @@
+"""Real data (issue 12): a user who taps the inner joints gets them.
+
+The shared ``taps`` sessions are quick strokes (one per limb chain) plus a tap
+where a careful user would have started a new stroke.  Recall as the
+benchmark counts it (``benchmarks/rig_quality.py``: predicted and artist
+joints matched one to one, a pair counting when closer than the artist
+joint's local radius) must reach 0.8 on every model.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from tests.conftest import RIGGED_NAMES, RIGNET_IDS, ROOT, shared_data
+
+_spec = importlib.util.spec_from_file_location("rig_quality",
+                                               ROOT / "benchmarks" / "rig_quality.py")
+rq = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(rq)
+
+# below 0.8 today (issue 12's report gives the figures and why): the projection of
+# the fish's fin strokes drawn over its body (11814), artist joints off the mesh and
+# stroke ends short of the tips (9000), a head whose boundaries loop round it (15930), and
+# taps next to joints already there, matched to other artist joints (elephant)
+SHORT = {"11814", "9000", "15930", "elephant"}
+
+
+@pytest.mark.shared_data
+@pytest.mark.parametrize("name", [pytest.param(
+    n, marks=pytest.mark.xfail(n in SHORT, strict=True, reason="issue 12: recall below 0.8"))
+    for n in RIGNET_IDS + RIGGED_NAMES])
+def test_every_taps_session_finds_its_inner_joints(name):
+    from skeletor_core.io import load_mesh, read_sketch
+    from skeletor_core.pipeline import rig
+
+    if name in RIGNET_IDS:
+        mesh_path = shared_data("rignet", f"{name}_remesh.obj")
+        joints, bones = rq.load_rignet_rig(shared_data("rignet", f"{name}_ori_rig.txt"))
+        sketch = shared_data("rignet", "sketches", f"{name}.taps.sketch.json")
+    else:
+        mesh_path = shared_data("rigged", f"{name}.obj")
+        joints, bones = rq.load_tgf(shared_data("rigged", f"{name}.tgf"))
+        sketch = shared_data("rigged", "sketches", f"{name}.taps.sketch.json")
+    mesh = load_mesh(mesh_path)
+    session = read_sketch(sketch)
+    assert any(s.kind == "joint" for s in session.strokes)
+    result = rig(mesh, session, until="skeleton")
+    assert len(result.edits) == len(session.edits)
+    sk = result.skeleton
+    art = np.array([j for j in range(sk.n_joints) if sk.kinds[j] != "node"])
+    child = np.flatnonzero(sk.parents >= 0)
+    side = float(np.max(mesh.bounds[1] - mesh.bounds[0]))
+    m = rq.compare(sk.positions[art], np.stack([sk.parents[child], child], 1), sk.positions,
+                   joints, bones, rq.local_radius(mesh, joints, bones), side)
+    assert m["recall"] >= 0.8, m
