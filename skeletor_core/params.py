@@ -512,23 +512,23 @@ class SymmetryParams:
     samples: int = _p(
         4000, "issue 16",
         "area-uniform surface samples the plane is matched on (more: a finer residual, "
-        "slower)", thesis=None, range=(200, 200000))
+        "slower)", thesis=None, range=(200, 20000))
     fit_samples: int = _p(
         1000, "issue 16",
         "of those, how many are reflected at each refinement step", thesis=None,
-        range=(50, 200000))
+        range=(50, 20000))
     coarse_samples: int = _p(
         250, "issue 16",
         "of those, how many score each candidate direction of the coarse search",
-        thesis=None, range=(20, 200000))
+        thesis=None, range=(20, 5000))
     directions: int = _p(
         300, "issue 16",
         "candidate plane normals spread over a hemisphere for the coarse search (the "
-        "principal axes and the file's axes are added)", thesis=None, range=(0, 5000))
+        "principal axes and the file's axes are added)", thesis=None, range=(0, 1000))
     refine: int = _p(
         4, "issue 16",
         "the best this many distinct candidates are refined (reflective ICP)", thesis=None,
-        range=(1, 50))
+        range=(1, 10))
     distinct_deg: float = _p(
         15.0, "issue 16",
         "refined candidates differ by at least this angle", thesis=None, range=(0.0, 90.0))
@@ -537,11 +537,11 @@ class SymmetryParams:
         "refinement steps over which the matching distance shrinks from "
         "coarse_tolerance_factor tolerances to one (each candidate gets these on the coarse "
         "samples, the best one then up to 'iterations' on the fit samples)", thesis=None,
-        range=(1, 100))
+        range=(1, 20))
     iterations: int = _p(
         20, "issue 16",
         "refinement steps of the best candidate at most (it stops once the plane holds "
-        "still)", thesis=None, range=(1, 1000))
+        "still)", thesis=None, range=(1, 100))
     tolerance: float = _p(
         0.01, "issue 16",
         "a surface sample mirrors onto the surface when its mirror image lies within this "

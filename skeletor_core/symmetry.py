@@ -235,7 +235,8 @@ class _Occupancy:
     def __init__(self, points: np.ndarray, reach: float):
         from scipy.ndimage import binary_dilation
 
-        self.cell = 0.5 * reach
+        # at most ~200 cells along the longest side, whatever the reach: memory stays bounded
+        self.cell = max(0.5 * reach, float(np.ptp(points, axis=0).max()) / 200.0, 1e-300)
         self.lo = points.min(axis=0) - 2 * self.cell
         cells = np.floor((points - self.lo) / self.cell).astype(np.int64)
         self.shape = cells.max(axis=0) + 3
@@ -280,9 +281,13 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     cands = np.vstack([_sphere_directions(sp.directions), axes.T, np.eye(3)])
     coarse, _ = subset(sp.coarse_samples)
     rel = coarse - centroid
-    along = rel @ cands.T  # (S, C)
-    reflected = coarse[None] - 2.0 * along.T[..., None] * cands[:, None, :]  # (C, S, 3)
-    scores = _Occupancy(pts, wide).contains(reflected).mean(axis=1)
+    occupied = _Occupancy(pts, wide)
+    scores = np.empty(len(cands))
+    block = max(1, 500_000 // len(coarse))  # directions per batch: memory stays bounded
+    for i in range(0, len(cands), block):
+        c = cands[i:i + block]
+        reflected = coarse[None] - 2.0 * (c @ rel.T)[..., None] * c[:, None, :]  # (B, S, 3)
+        scores[i:i + block] = occupied.contains(reflected).mean(axis=1)
     starts = []
     cos_distinct = np.cos(np.radians(sp.distinct_deg))
     for i in np.argsort(-scores, kind="stable"):
