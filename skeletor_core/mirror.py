@@ -18,6 +18,9 @@ lies on the plane (a spine, a tail).  Not from the thesis; the steps:
    :func:`symmetrize_weights`): a mesh is symmetric only up to its
    triangles, so the two halves of a run differ a little.  The side the user
    drew is the one kept.
+3. Joint edits (taps, moves, removals) apply each followed by its mirror
+   image, except one that acted on a joint on the plane
+   (:meth:`MirrorMode.edits`); the joints are then paired again.
 
 A mesh without a plane is a normal case: the strokes apply as drawn, and
 :attr:`MirrorPlan.note` says so.
@@ -25,7 +28,7 @@ A mesh without a plane is a normal case: the strokes apply as drawn, and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -36,7 +39,7 @@ from .symmetry import SymmetryPlane, find_symmetry_plane
 from .types import Camera, Mesh, Segmentation, Skeleton, SkinWeights, Stroke
 
 __all__ = ["MirrorPlan", "MirrorMode", "mirror_camera", "mirror_stroke", "mirrored_hits",
-           "plan_mirror", "pair_parts", "drawn_parts", "symmetrize_segmentation",
+           "plan_mirror", "pair_parts", "drawn_parts", "pair_joints", "symmetrize_segmentation",
            "symmetrize_skeleton", "symmetrize_weights", "mirror_error"]
 
 NO_PLANE = "the mesh has no mirror-symmetry plane: the strokes apply as drawn"
@@ -697,6 +700,37 @@ def mirror_error(plane: SymmetryPlane, skeleton: Skeleton) -> np.ndarray:
     return cKDTree(p).query(plane.reflect(p))[0]
 
 
+def pair_joints(plane: SymmetryPlane, positions, tolerance: float, groups=None) -> np.ndarray:
+    """(J,) int64: each joint's mirror image, the joint of its group (articulation joints,
+    nodes) nearest to its reflection when the two choose each other within ``tolerance``;
+    itself on the plane; -1 where none."""
+    p = np.asarray(positions, dtype=np.float64)
+    out = np.full(len(p), -1, dtype=np.int64)
+    groups = np.zeros(len(p), np.int64) if groups is None else np.asarray(groups)
+    for g in np.unique(groups):
+        idx = np.flatnonzero(groups == g)
+        dist, near = cKDTree(p[idx]).query(plane.reflect(p[idx]))
+        ok = (dist <= tolerance) & (near[near] == np.arange(len(idx)))
+        out[idx[ok]] = idx[near[ok]]
+    return out
+
+
+def _agree(plane: SymmetryPlane, skeleton: Skeleton, positions, side: int, tolerance: float):
+    """The skeleton at ``positions`` with each joint paired (:func:`pair_joints`) and the far
+    one of each pair at the reflection of the drawn one; a joint on its own on the plane."""
+    pos = np.array(positions, dtype=np.float64)
+    partner = pair_joints(plane, pos, tolerance,
+                          [skeleton.is_articulation(j) for j in range(skeleton.n_joints)])
+    lean = side * plane.signed_distance(pos) if len(pos) else np.zeros(0)
+    for j, k in enumerate(partner):
+        if k == j:
+            pos[j] = pos[j] - plane.signed_distance(pos[j])[0] * plane.normal
+        elif k >= 0 and (lean[j], -j) > (lean[k], -k):
+            pos[k] = plane.reflect(pos[j])[0]
+    out = Skeleton(pos, skeleton.parents, skeleton.kinds, skeleton.parts, skeleton.names)
+    return out, partner
+
+
 class MirrorMode:
     """Mirror mode through one run of the pipeline: each stage's result made symmetric.
 
@@ -727,7 +761,21 @@ class MirrorMode:
         self.source_parts = set()
         self.joint_partner = np.zeros(0, np.int64)
         self.unpaired_joints = 0
+        self.edit_outcomes = ()
+        self.built_partner = self.joint_partner  # of the skeleton of the bone strokes
         self.notes = [self.plan.note] if self.plan.note else []
+
+    def for_built(self) -> "MirrorMode":
+        """A copy for a rig that starts again from this one's skeleton of the bone strokes
+        (``pipeline.rig(..., base=...)``): its joint partners are that skeleton's, before
+        any edit or reordering; this one is left as it is."""
+        import copy
+
+        out = copy.copy(self)
+        out.joint_partner = self.built_partner
+        out.edit_outcomes = ()
+        out.notes = list(self.notes)
+        return out
 
     @property
     def plane(self) -> SymmetryPlane | None:
@@ -740,7 +788,71 @@ class MirrorMode:
         order = np.asarray(order, dtype=np.int64)
         rank = np.empty_like(order)
         rank[order] = np.arange(len(order))
-        self.joint_partner = rank[self.joint_partner[order]]
+        old = self.joint_partner[order]
+        self.joint_partner = np.where(old >= 0, rank[np.maximum(old, 0)], -1)
+        self.edit_outcomes = tuple(e if e.joint is None else replace(e, joint=int(rank[e.joint]))
+                                   for e in self.edit_outcomes)
+
+    def edits(self, mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = None):
+        """Apply the session's joint edits and their mirror images, and keep the rig symmetric.
+
+        Each drawn edit is followed by its mirror image (``plan.strokes``), except
+        where the edit acted on a joint that is its own mirror image (one on the
+        plane, whose mirror image is within its local radius): moving or removing
+        it again from the mirrored side would move it back or take another joint.
+        A joint on the plane that was moved is kept on the plane.  Afterwards the
+        joints are paired with their mirror images again (:func:`pair_joints`)
+        and the far side set to the reflection of the drawn side.
+
+        Returns ``(skeleton, outcomes)`` as :func:`skeletor_core.skeleton.apply_edits`,
+        the outcomes of the drawn edits only; the mirrored ones go to
+        :attr:`edit_outcomes`.
+        """
+        from .geometry.surface import depth
+        from .skeleton import apply_edits
+
+        edits = list(edits)
+        plane = self.plane
+        if plane is None or not edits:
+            out = apply_edits(mesh, skeleton, edits, params)
+            self.edit_outcomes = ()
+            return out
+        image_of = {m: k for k, m in enumerate(self.plan.mirror_of) if m >= 0}
+        # pass 1, one edit at a time: which mirror images to apply
+        order, on_plane_moves, sk = [], [], skeleton
+        for index, stroke in edits:
+            before = sk
+            sk, (outcome,) = apply_edits(mesh, sk, [(index, stroke)], params)
+            order.append((index, stroke))
+            k = image_of.get(index)
+            if k is None:
+                continue
+            if outcome.applied and stroke.kind in ("move", "remove"):
+                j = outcome.joint
+                p = before.positions[j] if stroke.kind == "move" and j < before.n_joints \
+                    else sk.positions[j]
+                reach = float(depth(mesh, p[None])[0])
+                if 2.0 * abs(float(plane.signed_distance(p)[0])) <= reach:
+                    if stroke.kind == "move":
+                        on_plane_moves.append(len(order) - 1)
+                    continue
+            if not outcome.applied and stroke.kind != "joint":
+                continue  # it reached nothing: nor would its mirror image
+            pair = [(k, self.plan.strokes[k])]
+            sk, _ = apply_edits(mesh, sk, pair, params)
+            order.append(pair[0])
+        # pass 2: all at once, so that each outcome names a joint of the final skeleton
+        edited, outcomes = apply_edits(mesh, skeleton, order, params)
+        pos = np.array(edited.positions)
+        for i in on_plane_moves:
+            j = outcomes[i].joint
+            if j is not None:
+                pos[j] = pos[j] - plane.signed_distance(pos[j])[0] * plane.normal
+        edited, self.joint_partner = _agree(plane, edited, pos, self.plan.side,
+                                            self.params.symmetry.part_match * mesh.scale)
+        drawn = {i for i, _ in edits}
+        self.edit_outcomes = tuple(o for o in outcomes if o.stroke not in drawn)
+        return edited, tuple(o for o in outcomes if o.stroke in drawn)
 
     @property
     def strokes(self) -> tuple:
@@ -769,6 +881,7 @@ class MirrorMode:
         skeleton, self.joint_partner, self.unpaired_joints = symmetrize_skeleton(
             self.plane, skeleton, self.part_partner, self.source_parts, self.plan.side,
             self.params.symmetry.joint_on_plane * self.mesh.scale)
+        self.built_partner = self.joint_partner
         if self.unpaired_joints:
             self.notes.append(f"{self.unpaired_joints} joint(s) without a mirror image are "
                               "left as built")
@@ -786,4 +899,6 @@ class MirrorMode:
         out["note"] = "; ".join(self.notes)
         out["parts"] = [int(p) for p in self.part_partner]
         out["unpaired_joints"] = int(self.unpaired_joints)
+        out["edits"] = [dict(e.to_dict(), mirror_of=int(self.plan.mirror_of[e.stroke]))
+                        for e in self.edit_outcomes]
         return out

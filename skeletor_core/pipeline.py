@@ -13,7 +13,6 @@ same rig from the same session.  As a library::
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import time
 from dataclasses import dataclass, field, replace
@@ -222,7 +221,9 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
             raise ValueError("a rig from a base runs at least to the skeleton stage")
         # the stages of the bone strokes are the base's: the edits start from its skeleton
         result.analysis, result.segmentation = base.analysis, base.segmentation
-        result.mirror, result.built = base.mirror, base.built
+        result.built = base.built
+        # a base's own mirror state stays with the base: the edits pair the joints anew
+        result.mirror = None if base.mirror is None else base.mirror.for_built()
         result.skeleton = result.built
     else:
         strokes = session.strokes
@@ -259,15 +260,11 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
     if last >= 2 and session.edits:
         from .skeleton import apply_edits
 
-        # the joint edits, in session order, on the skeleton of the bone strokes
-        result.skeleton, result.edits = step(2, "edits", lambda: apply_edits(
+        # the joint edits, in session order, on the skeleton of the bone strokes (in mirror
+        # mode each with its mirror image, the rig kept symmetric)
+        edit = apply_edits if result.mirror is None else result.mirror.edits
+        result.skeleton, result.edits = step(2, "edits", lambda: edit(
             mesh, result.built, session.edits, params))
-        if result.mirror is not None:
-            # mirror mode pairs the edited skeleton's joints anew (a base's own pairing
-            # stays with the base)
-            result.mirror = copy.copy(result.mirror)
-            result.mirror.notes = list(result.mirror.notes)
-            result.skeleton = _mirrored(result, "skeleton", result.skeleton)
     if last == 2:
         result.skeleton, _, result.biped = _animator(result, None, plane, params)
     if last >= 3:

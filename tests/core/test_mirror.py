@@ -234,3 +234,48 @@ def test_session_mirror_mode(figure):
     with pytest.raises(TypeError, match="mirror"):
         s.set_mirror("yes")
     assert Session(figure, strokes=strokes, mirror=True).modified is False
+
+
+def test_joint_edits_are_mirrored(figure, mirrored_rig):
+    """A tap on the left arm puts a joint on both arms; a move of the joint on the plane
+    between the spine and the head is done once and keeps it on the plane; the rig stays
+    symmetric and the report lists the mirrored tap."""
+    from skeletor_core.io.report import build_report
+    from skeletor_core.types import Stroke
+
+    cam = _front()
+    elbow = np.array([0.2, 1.36, 0.0]) + 0.3 * np.array([np.sin(np.pi / 4),
+                                                        -np.cos(np.pi / 4), 0.0])
+    tap = Stroke(cam, cam.project(elbow[None])[0], kind="joint")
+    sk0 = mirrored_rig.skeleton
+    plane = mirrored_rig.mirror.plane
+    neck = [j for j in range(sk0.n_joints) if sk0.is_articulation(j)
+            and abs(plane.signed_distance(sk0.positions[j])[0]) < 1e-6
+            and 1.4 < sk0.positions[j, 1] < 1.5]
+    assert neck
+    at = sk0.positions[neck[0]]
+    press = cam.project(at[None])[0][0]
+    move = Stroke(cam, [press, press + [12.0, -15.0]], kind="move")  # up and to one side
+    session = SketchSession(strokes=_left_side_strokes(cam) + (tap, move), mirror=True)
+    r = rig(figure, session)
+    sk = r.skeleton
+    def elbows(skeleton):
+        return [j for j in range(skeleton.n_joints) if skeleton.kinds[j] == "joint"
+                and abs(abs(skeleton.positions[j, 0]) - 0.41) < 0.05
+                and abs(skeleton.positions[j, 1] - 1.15) < 0.05]
+
+    assert elbows(sk0) == []
+    taps = elbows(sk)
+    assert len(taps) == 2 and np.sign(sk.positions[taps, 0]).sum() == 0  # both elbows
+    assert np.allclose(plane.reflect(sk.positions[taps[0]]), sk.positions[taps[1]], atol=1e-9)
+    assert [e.kind for e in r.edits] == ["joint", "move"] and all(e.applied for e in r.edits)
+    moved = sk.positions[r.edits[1].joint]
+    assert moved[1] > at[1] + 0.02                          # it went up
+    assert abs(plane.signed_distance(moved)[0]) < 1e-9      # and stayed on the plane
+    assert mirror_error(plane, sk).max() < 1e-6
+    m = build_report(r)["mirror"]
+    assert [(e["kind"], e["applied"], e["mirror_of"]) for e in m["edits"]] == [("joint", True, 4)]
+    # the skin follows the edited, symmetric skeleton
+    assert r.weights.joints.max() < sk.n_joints
+    jp = r.mirror.joint_partner
+    assert len(jp) == sk.n_joints and np.all(jp[jp[jp >= 0]] == np.flatnonzero(jp >= 0))
