@@ -765,17 +765,50 @@ class MirrorMode:
         self.built_partner = self.joint_partner  # of the skeleton of the bone strokes
         self.notes = [self.plan.note] if self.plan.note else []
 
-    def for_built(self) -> "MirrorMode":
+    def for_session(self, strokes, analysis) -> tuple:
         """A copy for a rig that starts again from this one's skeleton of the bone strokes
-        (``pipeline.rig(..., base=...)``): its joint partners are that skeleton's, before
-        any edit or reordering; this one is left as it is."""
+        with other joint edits (``pipeline.rig(..., base=...)``), and that rig's analysis.
+
+        The copy's plan is of ``strokes`` (the same bone strokes, other edits), so the
+        new edits get their mirror images; its joint partners are those of the skeleton
+        of the bone strokes, before any edit or reordering.  ``analysis`` (the base's)
+        comes back with its strokes numbered as in the new plan.  This one is left as it
+        is.
+        """
         import copy
+
+        from .sketch import SketchAnalysis
 
         out = copy.copy(self)
         out.joint_partner = self.built_partner
         out.edit_outcomes = ()
         out.notes = list(self.notes)
-        return out
+        bones = [[] for _ in strokes]
+        index = {id(st): i for i, st in enumerate(strokes)}
+        for b in analysis.sketched_bones:
+            if b.stroke < self.plan.n_drawn:
+                bones[index[id(self.plan.strokes[b.stroke])]].append(b)
+        out.plan = plan_mirror(self.mesh, strokes, self.params, bones=bones)
+        # old stroke number -> new: a drawn stroke by identity, an image by its stroke's
+        image = {m: k for k, m in enumerate(out.plan.mirror_of) if m >= 0}
+        old = self.plan
+        new_of = {}
+        for i, m in enumerate(old.mirror_of):
+            drawn = index.get(id(old.strokes[i if m < 0 else m]))
+            if drawn is not None:
+                new_of[i] = drawn if m < 0 else image.get(drawn, -1)
+        hit = [False] * len(out.plan.strokes)
+        for i, h in enumerate(analysis.hit):
+            if new_of.get(i, -1) >= 0:
+                hit[new_of[i]] = h
+        renumbered = SketchAnalysis(
+            sketched_bones=tuple(replace(b, stroke=new_of[b.stroke])
+                                 for b in analysis.sketched_bones),
+            reference_bones=tuple(replace(r, strokes=tuple(sorted(new_of[x] for x in r.strokes)),
+                                          members=tuple((new_of[a], p) for a, p in r.members))
+                                  for r in analysis.reference_bones),
+            hit=tuple(hit))
+        return out, renumbered
 
     @property
     def plane(self) -> SymmetryPlane | None:

@@ -222,8 +222,11 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         # the stages of the bone strokes are the base's: the edits start from its skeleton
         result.analysis, result.segmentation = base.analysis, base.segmentation
         result.built = base.built
-        # a base's own mirror state stays with the base: the edits pair the joints anew
-        result.mirror = None if base.mirror is None else base.mirror.for_built()
+        if base.mirror is not None:
+            # a base's own mirror state stays with the base: the new edits get their mirror
+            # images and the joints are paired anew
+            result.mirror, result.analysis = base.mirror.for_session(session.strokes,
+                                                                     base.analysis)
         result.skeleton = result.built
     else:
         strokes = session.strokes

@@ -128,3 +128,49 @@ def test_mirrored_session_saved_by_the_app_replays_with_skeletor_rig(make_studio
     np.testing.assert_allclose([j["position"] for j in joints], sk.positions, atol=2e-6)
     assert [j["parent"] if j["parent"] is not None else -1 for j in joints] == sk.parents.tolist()
     assert r["mirror"]["plane"] is not None and r["strokes"]["count"] == 6
+
+
+def test_a_tap_in_mirror_mode_puts_a_joint_on_both_arms(make_studio, qtbot):
+    from skeletor_core.mirror import mirror_error
+
+    w = make_studio()
+    c, vp = w.controller, w.viewport
+    c.set_auto_update(False)
+    _press_m(w, qtbot)
+    for name in ("spine", "head", "upper_arm_l", "forearm_l", "thigh_l", "shin_l"):
+        a, b = MANNEQUIN_BONES[name]
+        draw_stroke(qtbot, w, limb_pixels(w, a, b))
+    c.build()
+    assert c.wait_for_build(120000)
+    settle(qtbot)
+    plane = c.mirror_plane
+
+    a, b = MANNEQUIN_BONES["forearm_l"]
+    mid = 0.5 * (a + b)
+
+    def taps():
+        """Tapped joints at the middle of either forearm."""
+        sk = c.rig.skeleton
+        return [j for j in range(sk.n_joints) if sk.kinds[j] == "joint"
+                and min(np.linalg.norm(sk.positions[j] - mid),
+                        np.linalg.norm(sk.positions[j] - plane.reflect(mid)[0])) < 0.06]
+
+    assert taps() == []
+    px = vp.camera().project(mid[None])[0][0]
+    QTest.mouseClick(vp.widget, Qt.LeftButton, Qt.NoModifier,
+                     QPoint(*np.round(to_widget(w, px)).astype(int)))
+    settle(qtbot)
+    assert c.session.rig_is_current and not c.is_building
+    sk = c.rig.skeleton
+    both = taps()
+    assert len(both) == 2
+    assert np.allclose(plane.reflect(sk.positions[both[0]]), sk.positions[both[1]], atol=1e-9)
+    assert mirror_error(plane, sk).max() < 1e-6
+    # the other forearm's joint is on screen too
+    img = vp.screenshot()
+    for j in both:
+        at = vp.camera().project(sk.positions[j][None])[0][0]
+        assert colour_near(img, at, colors.JOINT_COLOURS["joint"], radius=3)
+    QTest.keyClick(vp.widget, Qt.Key_Z, Qt.ControlModifier)   # one undo: both go
+    settle(qtbot)
+    assert taps() == []

@@ -279,3 +279,25 @@ def test_joint_edits_are_mirrored(figure, mirrored_rig):
     assert r.weights.joints.max() < sk.n_joints
     jp = r.mirror.joint_partner
     assert len(jp) == sk.n_joints and np.all(jp[jp[jp >= 0]] == np.flatnonzero(jp >= 0))
+
+
+def test_edit_from_a_base_rig_is_the_full_build(figure, mirrored_rig):
+    """The app applies an edit on the rig of the same bone strokes (rig(..., base=)): in
+    mirror mode the edit gets its mirror image there too, as a full build gives it."""
+    from skeletor_core.types import Stroke
+
+    cam = _front()
+    elbow = np.array([0.2, 1.36, 0.0]) + 0.3 * np.array([np.sin(np.pi / 4),
+                                                        -np.cos(np.pi / 4), 0.0])
+    tap = Stroke(cam, cam.project(elbow[None])[0], kind="joint")
+    session = SketchSession(strokes=mirrored_rig.session.strokes + (tap,), mirror=True)
+    quick = rig(figure, session, base=mirrored_rig)
+    full = rig(figure, session)
+    assert np.allclose(quick.skeleton.positions, full.skeleton.positions)
+    assert quick.skeleton.kinds == full.skeleton.kinds
+    assert [e.to_dict() for e in quick.mirror.edit_outcomes] == [
+        e.to_dict() for e in full.mirror.edit_outcomes]
+    assert quick.report()["reference_bones"] == full.report()["reference_bones"]
+    # the base keeps its own mirror state
+    assert mirrored_rig.mirror.edit_outcomes == ()
+    assert len(mirrored_rig.mirror.joint_partner) == mirrored_rig.skeleton.n_joints
