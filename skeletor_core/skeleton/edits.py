@@ -35,6 +35,7 @@ from ..geometry.surface import depth, move_inside, points_inside, surface_hits
 from ..params import Params
 from ..types import Mesh, Skeleton, Stroke
 from .assembly import named_skeleton
+from .rooting import reroot
 
 __all__ = ["EditOutcome", "apply_edits"]
 
@@ -128,37 +129,14 @@ class _Rig:
         return k
 
     def reroot(self, root: int) -> None:
-        """Make ``root`` the root of its tree, numbering breadth-first (parents first)."""
-        n = len(self.kinds)
-        adj = [[] for _ in range(n)]
-        for v in range(n):
-            u = int(self.parents[v])
-            if u >= 0:
-                adj[u].append((v, int(self.parts[v])))
-                adj[v].append((u, int(self.parts[v])))
-        old_root = int(root)
-        while self.parents[old_root] >= 0:
-            old_root = int(self.parents[old_root])
-        order, parent, part = [], {}, {}
-        for r in [int(x) for x in np.flatnonzero(self.parents < 0)]:
-            start = int(root) if r == old_root else r
-            parent[start], part[start] = -1, int(self.parts[start])
-            queue, seen, head = [start], {start}, 0
-            while head < len(queue):
-                u = queue[head]
-                head += 1
-                for v, p in adj[u]:
-                    if v not in seen:
-                        seen.add(v)
-                        parent[v], part[v] = u, p
-                        queue.append(v)
-            order.extend(queue)
-        new = {old: i for i, old in enumerate(order)}
-        self.pos = self.pos[order]
-        self.parents = np.array([-1 if parent[o] < 0 else new[parent[o]] for o in order],
-                                dtype=np.int64)
-        self.kinds = [self.kinds[o] for o in order]
-        self.parts = np.array([part[o] for o in order], dtype=np.int64)
+        """Make ``root`` the root of its tree, numbered parents first
+        (:func:`.rooting.reroot`: each segment keeps its part)."""
+        sk = Skeleton(self.pos, self.parents, tuple(self.kinds), self.parts)
+        sk, _, order = reroot(sk, None, int(root))
+        self.pos = np.array(sk.positions)
+        self.parents = np.array(sk.parents)
+        self.kinds = list(sk.kinds)
+        self.parts = np.array(sk.parts)
         self.ids = [self.ids[o] for o in order]
 
 

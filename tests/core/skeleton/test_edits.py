@@ -184,3 +184,17 @@ def test_the_reader_checks_kinds_and_point_counts(tmp_path):
                                     "strokes": [dict(stroke, camera=cam)]}))
         with pytest.raises(SketchFormatError, match=message):
             read_sketch(path)
+
+
+def test_removing_a_root_between_two_bones_rehangs_the_tree(tube):
+    from skeletor_core.types import Skeleton
+
+    cam = front()
+    pos = np.array([[0, 0, 0], [0, 0.4, 0], [0, 0.9, 0], [0, -0.4, 0], [0, -0.9, 0]], float)
+    sk = Skeleton(pos, [-1, 0, 1, 0, 3], ("boundary", "node", "end", "node", "end"),
+                  [0, 0, 0, 1, 1])
+    out_sk, (out,) = apply_edits(tube, sk, [(1, Stroke(cam, pixel(cam, [0, 0, 0]), "remove"))])
+    assert out.applied and np.allclose(out_sk.positions[out.joint], [0, 0, 0])
+    assert out_sk.kinds[out.joint] == "node" and len(out_sk.bones()) == 1
+    assert np.all(out_sk.parents < np.arange(out_sk.n_joints))
+    assert out_sk.kinds[int(out_sk.roots[0])] == "end"
