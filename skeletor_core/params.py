@@ -619,6 +619,24 @@ class NamingParams:
 
 
 @dataclass(frozen=True)
+class ProxyParams:
+    """High-poly models: the method runs on a simplified copy, the rig is delivered at full
+    resolution (issue 14; this project's own, not the thesis')."""
+
+    max_faces: int = _p(
+        50000, "issue 14",
+        "a mesh with more faces than this is rigged on a quadric-simplified copy (the proxy) "
+        "of this many faces; the weights and the parts are carried back to every vertex and "
+        "face of the mesh as loaded, and posing runs its correction on the proxy",
+        thesis=None, range=(1000, 10000000))
+    candidates: int = _p(
+        4, "issue 14",
+        "each full-resolution vertex is tied to the nearest point of the proxy faces whose "
+        "centroids lie nearest to it, this many (more: fewer misplaced ties on thin, folded "
+        "parts, slower)", thesis=None, range=(1, 64))
+
+
+@dataclass(frozen=True)
 class Params:
     """All parameters of the pipeline, grouped by stage."""
 
@@ -632,6 +650,7 @@ class Params:
     deform: DeformParams = field(default_factory=DeformParams)
     symmetry: SymmetryParams = field(default_factory=SymmetryParams)
     naming: NamingParams = field(default_factory=NamingParams)
+    proxy: ProxyParams = field(default_factory=ProxyParams)
 
 
 def describe(params: Params | None = None) -> list[dict]:

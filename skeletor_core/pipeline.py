@@ -56,6 +56,12 @@ class RigResult:
     mirror : skeletor_core.mirror.MirrorMode or None
         For a session drawn on one side (``"mirror": true``): the plane, the
         mirrored strokes, each part's and joint's mirror image.
+    proxy : skeletor_core.proxy.ProxyRig or None
+        For a mesh of more than ``params.proxy.max_faces`` faces: the
+        simplified copy the method ran on, with its parts and weights
+        (:mod:`skeletor_core.proxy`).  ``mesh``, ``segmentation`` and
+        ``weights`` are always those of the full mesh; ``analysis``,
+        ``metrics`` and the edits' work are the proxy's.
     """
 
     mesh: Mesh
@@ -74,6 +80,7 @@ class RigResult:
     orientation: Orientation = field(default_factory=Orientation)
     biped: object = None
     auto_names: tuple | None = None
+    proxy: object = None
 
     def pose(self, drags) -> Pose:
         """The pose of drags ``[(joint index or name, target), ...]`` (``spec/pose-format.md``)."""
@@ -83,11 +90,11 @@ class RigResult:
 
     def deform(self, pose, method: str = "laplacian", params: Params | None = None):
         """(V, 3): the mesh posed by ``pose`` (a Pose or drags) with ``method``."""
-        from .deform import deform_mesh
+        from .deform.proxy import deform_rig
 
         pose = pose if isinstance(pose, Pose) else self.pose(pose)
-        return deform_mesh(self.mesh, self._require("skeleton"), self._require("weights"), pose,
-                           method=method, params=params)
+        self._require("skeleton"), self._require("weights")
+        return deform_rig(self.mesh, self, pose, method=method, params=params)
 
     def export(self, path, pose=None, animate: bool = False, deform: str = "laplacian",
                keep_nodes: bool = False, part_colours: bool = False, params: Params | None = None):
@@ -154,8 +161,9 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         :attr:`~skeletor_core.session.Session.analysis`, computed stroke by
         stroke as they were drawn): the stage is then not run again.  In mirror
         mode it may also be of the drawn strokes and then their mirror images
-        (:attr:`skeletor_core.mirror.MirrorPlan.strokes`).
-
+        (:attr:`skeletor_core.mirror.MirrorPlan.strokes`).  It must be of the
+        mesh the method runs on, :func:`skeletor_core.proxy.work_mesh` (the
+        proxy of a big mesh).
     orientation : Orientation, optional
         The character's up and front, for joint names and the export; the
         session's, else glTF's (+Y up, front +Z).
@@ -204,6 +212,17 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
     result = RigResult(mesh=mesh, session=session, source=source, orientation=orientation,
                        params=params)
     last = STAGES.index(until)
+    full = mesh
+    if progress is not None and mesh.n_faces > params.proxy.max_faces:
+        progress("proxy", 0.0)
+    t0 = time.perf_counter()
+    from .proxy import proxy_of
+
+    proxy = proxy_of(full, params)
+    if proxy is not None:
+        # a big mesh: the method runs on its simplified copy (skeletor_core.proxy)
+        result.timings_s["proxy"] = time.perf_counter() - t0
+        mesh = proxy.mesh
 
     def step(i: int, name: str, fn):
         if progress is not None:
@@ -221,6 +240,8 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
             raise ValueError("a rig from a base runs at least to the skeleton stage")
         # the stages of the bone strokes are the base's: the edits start from its skeleton
         result.analysis, result.segmentation = base.analysis, base.segmentation
+        if base.proxy is not None:
+            result.segmentation = base.proxy.segmentation  # the stages run on the proxy
         result.built = base.built
         if base.mirror is not None:
             # a base's own mirror state stays with the base: the new edits get their mirror
@@ -269,7 +290,7 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         result.skeleton, result.edits = step(2, "edits", lambda: edit(
             mesh, result.built, session.edits, params))
     if last == 2:
-        result.skeleton, _, result.biped = _animator(result, None, plane, params)
+        result.skeleton, _, result.biped = _animator(result, mesh, None, plane, params)
     if last >= 3:
         from .skeleton.metrics import skin_mapping_error, smoothness_error
         from .skinning import skin
@@ -280,11 +301,27 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         result.metrics["skin_mapping_error"] = float(
             skin_mapping_error(mesh, result.skeleton, result.weights)[1])
         # the metrics are the thesis' skeleton's; the animator's is the same geometry
-        result.skeleton, result.weights, result.biped = _animator(result, result.weights, plane,
-                                                                  params)
+        result.skeleton, result.weights, result.biped = _animator(result, mesh, result.weights,
+                                                                  plane, params)
+    if proxy is not None:
+        _deliver(result, proxy, full, params)
     if progress is not None:
         progress("done", 1.0)
     return result
+
+
+def _deliver(result: RigResult, proxy, full: Mesh, params: Params) -> None:
+    """The rig of the proxy carried to the full mesh: parts per face, weights per vertex."""
+    from .proxy import ProxyRig, carry_segmentation, carry_weights
+
+    t0 = time.perf_counter()
+    result.proxy = ProxyRig(proxy, result.segmentation, result.weights)
+    if result.segmentation is not None:
+        result.segmentation = carry_segmentation(proxy, result.segmentation, full)
+    if result.weights is not None:
+        result.weights = carry_weights(proxy, result.weights, params.skinning.max_influences)
+    result.mesh = full
+    result.timings_s["carry"] = time.perf_counter() - t0
 
 
 def same_bones(result: RigResult, session: SketchSession, params: Params | None = None) -> bool:
@@ -307,7 +344,7 @@ def _mirrored(result: RigResult, stage: str, value):
     return value if result.mirror is None else getattr(result.mirror, stage)(value)
 
 
-def _animator(result: RigResult, weights, plane, params: Params):
+def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
     """One tree rooted at a biped's hips, a joint at every part entry, names (and renames)."""
     from .skeleton.names import animator_skeleton
 
@@ -315,7 +352,7 @@ def _animator(result: RigResult, weights, plane, params: Params):
     if plane is None:
         from .symmetry import find_symmetry_plane
 
-        plane = find_symmetry_plane(result.mesh, params)
+        plane = find_symmetry_plane(mesh, params)
     skeleton, weights, biped, order = animator_skeleton(
         result.skeleton, weights, result.orientation, plane, params=params)
     result.auto_names = skeleton.names

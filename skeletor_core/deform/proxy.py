@@ -1,0 +1,265 @@
+"""Posing a high-poly mesh through its proxy (issue 14).
+
+A rig built on a proxy (:mod:`skeletor_core.proxy`) poses the full mesh:
+linear blend skinning moves every full-resolution vertex (Eq. 2.6.1), and the
+Laplacian correction (2.6.2, 7.1) is solved on the proxy, whose region of
+interest is small, and carried over: the correction of a full vertex is the
+barycentric blend of the corrections of its proxy face's vertices.
+
+During a drag only one rigid motion changes (7.1: the dynamic joints turn as
+one body about the bone's root), so LBS need not blend every vertex's
+transforms again each frame: with ``G`` the drag's motion since the bone was
+selected, a vertex moves to ``X_s + (G - I) Q`` where ``X_s`` is its LBS
+position when the drag started and ``Q = sum_dynamic w_k T_k(s) p`` its
+weighted position on the dynamic joints, both made once per selection; a
+vertex with no dynamic weight does not move at all.  That keeps a frame at
+1M vertices within a few tens of milliseconds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..checks import check_mesh, check_pose, check_skeleton, check_weights
+from ..params import Params
+from ..types import Mesh, Pose, Skeleton, SkinWeights
+from .laplacian import LaplacianDeformer
+from .lbs import apply_blended, blend_transforms, weight_matrix
+from .pose import BoneSelection, joint_transforms
+
+__all__ = ["ProxyDeformer", "deform_rig", "make_deformer"]
+
+#: rotation entries, and translations relative to the mesh scale, within this are equal
+_SAME = 1e-9
+
+
+class ProxyDeformer:
+    """LBS over every full-resolution vertex, the Laplacian correction solved on the proxy.
+
+    The interface of :class:`~skeletor_core.deform.LaplacianDeformer`
+    (``select``, ``prepare``, ``lbs``, ``deform``), for a rig whose
+    :attr:`~skeletor_core.pipeline.RigResult.proxy` is set.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The full mesh.
+    skeleton : Skeleton
+    weights : SkinWeights
+        One row per full-resolution vertex.
+    proxy_rig : skeletor_core.proxy.ProxyRig
+        The proxy and its weights (one row per proxy vertex).
+    params : Params, optional
+        ``params.deform`` as for LaplacianDeformer, except that the proxy is
+        always solved with the uniform Laplacian (see :func:`_proxy_params`).
+    solver : str, optional
+        Overrides ``params.deform.solver``.
+
+    Attributes
+    ----------
+    inner : LaplacianDeformer
+        The deformer of the proxy.
+    corrected : (K,) int64
+        The full vertices that received a correction in the last frame.
+    """
+
+    def __init__(self, mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, proxy_rig,
+                 params: Params | None = None, solver: str | None = None):
+        check_mesh(mesh)
+        check_skeleton(skeleton)
+        check_weights(weights, mesh.n_vertices, skeleton.n_joints)
+        proxy = proxy_rig.proxy
+        if proxy.n_vertices != mesh.n_vertices:
+            raise ValueError(f"the proxy was made for a mesh of {proxy.n_vertices} vertices, "
+                             f"got {mesh.n_vertices}")
+        self.mesh = mesh
+        self.skeleton = skeleton
+        self.weights = weights
+        self.proxy = proxy
+        self.inner = LaplacianDeformer(proxy.mesh, skeleton, proxy_rig.weights,
+                                       _proxy_params(params), solver)
+        self._W = weight_matrix(weights, skeleton.n_joints)
+        self._scale = mesh.scale if mesh.scale > 0 else 1.0
+        self._last = None     # (transforms, LBS positions) of the last frame
+        self._drag = None     # what a drag's frames reuse (see _start_drag)
+        self._carry = None    # (support of the proxy's correction, full vertices it reaches)
+        self.corrected = np.zeros(0, dtype=np.int64)
+
+    # -- the inner deformer's state --------------------------------------------
+    @property
+    def selection(self) -> BoneSelection | None:
+        return self.inner.selection
+
+    @property
+    def n_factorizations(self) -> int:
+        return self.inner.n_factorizations
+
+    @property
+    def backend(self):
+        return self.inner.backend
+
+    # -- factoring ---------------------------------------------------------------
+    def select(self, joint: int, pose: Pose | None = None) -> BoneSelection:
+        """Select the bone ending at ``joint``: factor on the proxy, set up the drag's LBS."""
+        sel = self.inner.select(joint, pose)
+        pose = check_pose(pose, self.skeleton.n_joints)
+        self._start_drag(joint_transforms(self.skeleton, pose), sel.dynamic)
+        return sel
+
+    def prepare(self, pose: Pose) -> None:
+        """Factor for the joints ``pose`` turns apart, with no bone selected."""
+        self.inner.prepare(pose)
+        self._drag = None
+
+    def _start_drag(self, T: np.ndarray, dynamic: np.ndarray) -> None:
+        """The drag's base: LBS at its start, and each vertex's part on the dynamic joints."""
+        mask = np.zeros(self.skeleton.n_joints)
+        mask[dynamic] = 1.0
+        share = np.asarray(self._W @ mask).ravel()            # weight on dynamic joints
+        rows = np.flatnonzero(share > 0)
+        base = self._full_lbs(T)
+        Wd = self._W[rows] @ _diag(mask)                      # dynamic columns only
+        p = self.mesh.vertices[rows]
+        # sum_dynamic w_k T_k p = s p + sum_dynamic w_k (T_k - [I|0]) p
+        Q = apply_blended(p, blend_transforms(Wd, T))
+        Q -= p * (1.0 - share[rows])[:, None]
+        if len(rows) > self.mesh.n_vertices // 2:
+            # most of the mesh moves: whole arrays beat indexed ones
+            full_q = np.zeros_like(self.mesh.vertices)
+            full_q[rows] = Q
+            full_s = np.zeros(self.mesh.n_vertices)
+            full_s[rows] = share[rows]
+            rows, Q, s = None, full_q, full_s
+        else:
+            s = share[rows]
+        self._drag = {"T": T, "dynamic": np.asarray(dynamic), "fixed": mask == 0,
+                      "base": base, "rows": rows, "Q": Q, "s": s}
+
+    # -- per frame ---------------------------------------------------------------
+    def _full_lbs(self, T: np.ndarray) -> np.ndarray:
+        """Plain LBS of every full vertex: the drag's shortcut when it applies."""
+        last = self._last
+        if last is not None and np.array_equal(last[0], T):
+            return last[1].copy()
+        x = self._drag_lbs(T)
+        if x is None:
+            x = apply_blended(self.mesh.vertices, blend_transforms(self._W, T))
+        self._last = (T.copy(), x)
+        return x.copy()
+
+    def _drag_lbs(self, T: np.ndarray):
+        """LBS under ``T`` from the drag's base, or None when ``T`` is no drag of it."""
+        d = self._drag
+        if d is None:
+            return None
+        T0, fixed = d["T"], d["fixed"]
+        if not _close(T[fixed], T0[fixed], self._scale):
+            return None
+        # the dynamic joints' common motion G = T_j o T0_j^-1, checked on all of them
+        dyn = d["dynamic"]
+        A0, t0 = T0[dyn[0], :, :3], T0[dyn[0], :, 3]
+        A = T[dyn[0], :, :3] @ A0.T
+        g = T[dyn[0], :, 3] - A @ t0
+        pred = np.empty_like(T[dyn])
+        pred[:, :, :3] = A @ T0[dyn, :, :3]
+        pred[:, :, 3] = (A @ T0[dyn, :, 3].T).T + g
+        if not _close(T[dyn], pred, self._scale):
+            return None
+        x = d["base"].copy()
+        step = d["Q"] @ (A - np.eye(3)).T + d["s"][:, None] * g
+        if d["rows"] is None:
+            x += step
+        else:
+            x[d["rows"]] += step
+        return x
+
+    def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
+        """Plain LBS of the whole full mesh, (V, 3) float64."""
+        if transforms is None:
+            transforms = joint_transforms(self.skeleton, check_pose(pose, self.skeleton.n_joints))
+        return self._full_lbs(np.asarray(transforms, dtype=np.float64))
+
+    def deform(self, pose: Pose | None, **kwargs) -> np.ndarray:
+        """The posed full mesh: LBS, plus the proxy's Laplacian correction carried over.
+
+        Keyword arguments go to the proxy's :meth:`LaplacianDeformer.deform`.
+
+        Returns
+        -------
+        vertices : (V, 3) float64
+            In the full mesh's vertex order.
+        """
+        pose = check_pose(pose, self.skeleton.n_joints)
+        T = joint_transforms(self.skeleton, pose)
+        x = self._full_lbs(T)
+        corrected = self.inner.deform(pose, **kwargs)
+        correction = corrected - self.inner.lbs(transforms=T)
+        moved = np.flatnonzero(np.any(correction != 0, axis=1))
+        if len(moved) == 0:
+            self.corrected = np.zeros(0, dtype=np.int64)
+            return x
+        reach = self._reach(moved)
+        x[reach] += self.proxy.carry(correction, reach)
+        self.corrected = reach
+        return x
+
+    def _reach(self, moved: np.ndarray) -> np.ndarray:
+        """The full vertices tied to a proxy face with a vertex in ``moved`` (kept per set)."""
+        cached = self._carry
+        if cached is not None and np.isin(moved, cached[0]).all():
+            return cached[1]
+        support = np.union1d(np.union1d(self.inner.roi, self.inner.anchors), moved)
+        flag = np.zeros(self.proxy.mesh.n_vertices, dtype=bool)
+        flag[support] = True
+        reach = np.flatnonzero(flag[self.proxy.vertex_corners].any(axis=1))
+        self._carry = (support, reach)
+        return reach
+
+
+def _proxy_params(params: Params | None) -> Params:
+    """``params`` with the uniform Laplacian (Eq. 2.6.5): the simplifier leaves slivers on
+    flat stretches, where cotangent weights grow without bound and the system stops being
+    positive definite in floating point; uniform weights depend on the connectivity only."""
+    from dataclasses import replace
+
+    params = params or Params()
+    return replace(params, deform=replace(params.deform, laplacian="uniform"))
+
+
+def _diag(values):
+    from scipy import sparse
+
+    return sparse.diags(values)
+
+
+def _close(a: np.ndarray, b: np.ndarray, scale: float) -> bool:
+    """Whether transforms are equal: rotations within ``_SAME``, translations within ``_SAME * scale``."""
+    return bool(np.abs(a[..., :3] - b[..., :3]).max(initial=0.0) <= _SAME
+                and np.abs(a[..., 3] - b[..., 3]).max(initial=0.0) <= _SAME * scale)
+
+
+def make_deformer(mesh: Mesh, rig, params: Params | None = None):
+    """The posing solver of ``rig``: a :class:`ProxyDeformer` for a rig built on a proxy,
+    else a :class:`~skeletor_core.deform.LaplacianDeformer`."""
+    proxy_rig = getattr(rig, "proxy", None)
+    if proxy_rig is not None and proxy_rig.weights is not None:
+        return ProxyDeformer(mesh, rig.skeleton, rig.weights, proxy_rig, params)
+    return LaplacianDeformer(mesh, rig.skeleton, rig.weights, params)
+
+
+def deform_rig(mesh: Mesh, rig, pose: Pose | None, method: str = "laplacian",
+               params: Params | None = None) -> np.ndarray:
+    """Pose ``rig``'s mesh once (:func:`~skeletor_core.deform.deform_mesh`), through the
+    proxy when the rig has one.
+
+    Returns
+    -------
+    vertices : (V, 3) float64
+        In the full mesh's vertex order.
+    """
+    proxy_rig = getattr(rig, "proxy", None)
+    if proxy_rig is None or proxy_rig.weights is None or method != "laplacian":
+        from .laplacian import deform_mesh
+
+        return deform_mesh(mesh, rig.skeleton, rig.weights, pose, method=method, params=params)
+    return ProxyDeformer(mesh, rig.skeleton, rig.weights, proxy_rig, params).deform(pose)

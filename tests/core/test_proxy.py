@@ -1,0 +1,228 @@
+"""High-poly models rig on a proxy and are delivered at full resolution (issue 14)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skeletor_core.deform import drag, linear_blend_skinning
+from skeletor_core.deform.proxy import ProxyDeformer, make_deformer
+from skeletor_core.params import Params, with_value
+from skeletor_core.pipeline import rig
+from skeletor_core.proxy import (
+    Proxy,
+    carry_segmentation,
+    carry_weights,
+    make_proxy,
+    nearest_surface_points,
+    proxy_of,
+    work_mesh,
+)
+from skeletor_core.session import Session
+from skeletor_core.types import Mesh, Segmentation, SketchSession, SkinWeights
+from tests.shapes import camera_looking_at, stroke_along, t_shape
+
+#: a proxy small enough for a quick test (the default is 50k faces)
+PROXY_FACES = 20000
+
+
+def _subdivided(mesh: Mesh, faces: int) -> Mesh:
+    import trimesh
+
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    while len(f) < faces:
+        v, f = trimesh.remesh.subdivide(v, f)
+    return Mesh(v, f)
+
+
+@pytest.fixture(scope="module")
+def big_t():
+    """A T of three tubes, subdivided to about 280k faces (the shape unchanged)."""
+    return _subdivided(t_shape(resolution=0.15 / 7), 250000)
+
+
+@pytest.fixture(scope="module")
+def t_strokes():
+    cam = camera_looking_at((0, -0.2, 0), parallel_scale=1.4)
+    return (stroke_along(cam, [(-0.95, 0, 0), (-0.1, 0, 0)]),
+            stroke_along(cam, [(0.1, 0, 0), (0.95, 0, 0)]),
+            stroke_along(cam, [(0, -0.1, 0), (0, -0.95, 0)]))
+
+
+@pytest.fixture(scope="module")
+def params():
+    return with_value(Params(), "proxy", "max_faces", PROXY_FACES)
+
+
+@pytest.fixture(scope="module")
+def big_rig(big_t, t_strokes, params):
+    return rig(big_t, SketchSession(t_strokes), params)
+
+
+def test_the_high_poly_shape_rigs_through_the_proxy(big_t, big_rig):
+    assert big_t.n_faces > 250000
+    r = big_rig
+    assert r.proxy is not None
+    small = r.proxy.proxy.mesh
+    assert PROXY_FACES * 0.9 <= small.n_faces <= PROXY_FACES
+    # delivered at full resolution: the mesh as given, a part per face, weights per vertex
+    assert r.mesh is big_t
+    assert r.segmentation.face_labels.shape == (big_t.n_faces,)
+    assert r.weights.joints.shape == (big_t.n_vertices, 4)
+    assert r.segmentation.count == 3
+    # each arm's part holds that arm's tip region
+    tips = {(-0.95, 0, 0), (0.95, 0, 0), (0, -0.95, 0)}
+    parts = {int(r.segmentation.face_labels[np.argmin(np.linalg.norm(
+        big_t.face_centroids - np.array(tip), axis=1))]) for tip in tips}
+    assert parts == {0, 1, 2}
+    # the proxy's own rig is kept for posing, a row per proxy vertex
+    assert r.proxy.weights.joints.shape == (small.n_vertices, 4)
+    assert r.proxy.segmentation.face_labels.shape == (small.n_faces,)
+    # the boundaries are traced on the full mesh: their loops index its vertices
+    for b in r.segmentation.boundaries:
+        assert b.loop.max() < big_t.n_vertices
+
+
+def test_carried_weights_sum_to_one_with_at_most_four_influences(big_rig):
+    w = big_rig.weights
+    assert np.all(w.weights >= 0)
+    np.testing.assert_allclose(w.weights.sum(axis=1), 1.0, atol=1e-12)
+    assert np.all((w.weights > 0).sum(axis=1) <= 4)
+    assert w.joints.min() >= 0 and w.joints.max() < big_rig.skeleton.n_joints
+    # unused slots hold joint 0 with weight 0, as SkinWeights says
+    assert np.all(w.joints[w.weights == 0] == 0)
+
+
+def test_the_pose_moves_the_full_mesh_as_the_proxys_rig_says(big_t, big_rig):
+    r = big_rig
+    sk, small = r.skeleton, r.proxy.proxy
+    tip = int(np.argmin(np.linalg.norm(sk.positions - [0.95, 0, 0], axis=1)))
+    pose = drag(sk, None, tip, sk.positions[tip] + [0.0, 0.6, 0.2])
+    full = r.deform(pose, method="lbs")
+    coarse = linear_blend_skinning(small.mesh.vertices, sk, r.proxy.weights, pose)
+    # every full vertex moves as the proxy surface point it is tied to
+    carried = small.carry(coarse - small.mesh.vertices)
+    err = np.linalg.norm((full - big_t.vertices) - carried, axis=1) / big_t.scale
+    assert err.mean() < 1e-3 and err.max() < 0.02
+    # the arm really moved, and the other arm stayed
+    moved = np.linalg.norm(full - big_t.vertices, axis=1)
+    assert moved[big_t.vertices[:, 0] > 0.8].min() > 0.1
+    assert moved[big_t.vertices[:, 0] < -0.5].max() == 0.0
+
+
+def test_the_correction_is_solved_on_the_proxy_and_carried(big_t, big_rig, params):
+    r = big_rig
+    sk = r.skeleton
+    d = make_deformer(big_t, r, params)
+    assert isinstance(d, ProxyDeformer)
+    tip = int(np.argmin(np.linalg.norm(sk.positions - [0.95, 0, 0], axis=1)))
+    d.select(tip)
+    pose = drag(sk, None, tip, sk.positions[tip] + [0.0, 0.6, 0.2])
+    lbs = d.lbs(pose)
+    x = d.deform(pose)
+    assert x.shape == big_t.vertices.shape
+    changed = np.flatnonzero(np.any(x != lbs, axis=1))
+    assert len(changed) > 0 and set(changed) <= set(d.corrected)
+    # the correction is the proxy's, carried: its size matches the proxy's own
+    inner = d.inner.deform(pose) - d.inner.lbs(pose)
+    big = np.linalg.norm(x - lbs, axis=1).max()
+    assert big == pytest.approx(np.linalg.norm(inner, axis=1).max(), rel=0.2)
+    # the far arm is not touched, the rest pose is the rest mesh
+    assert np.all(x[big_t.vertices[:, 0] < -0.5] == big_t.vertices[big_t.vertices[:, 0] < -0.5])
+    np.testing.assert_array_equal(d.deform(None), big_t.vertices)
+
+
+def test_the_drag_shortcut_is_linear_blend_skinning(big_t, big_rig, params):
+    r = big_rig
+    sk = r.skeleton
+    d = ProxyDeformer(big_t, sk, r.weights, r.proxy, params)
+    tip = int(np.argmin(np.linalg.norm(sk.positions - [0, -0.95, 0], axis=1)))
+    start = drag(sk, None, int(np.argmin(np.linalg.norm(sk.positions - [0.95, 0, 0], axis=1))),
+                 [0.7, 0.5, 0.0])
+    d.select(tip, start)
+    for target in ([0.3, -0.8, 0.1], [-0.4, -0.7, 0.3]):
+        pose = drag(sk, start, tip, target)
+        got = d.lbs(pose)
+        assert d._drag is not None  # the shortcut applied
+        want = linear_blend_skinning(big_t.vertices, sk, r.weights, pose)
+        np.testing.assert_allclose(got, want, atol=1e-9 * big_t.scale)
+
+
+def test_a_small_mesh_has_no_proxy(cylinder, params):
+    assert make_proxy(cylinder, params) is None
+    assert work_mesh(cylinder, params) is cylinder
+
+
+def test_proxy_is_made_once_per_mesh_and_parameters(big_t, params):
+    assert proxy_of(big_t, params) is proxy_of(big_t, params)
+    assert work_mesh(big_t, params) is proxy_of(big_t, params).mesh
+
+
+def test_the_session_projects_strokes_on_the_proxy(big_t, big_rig, t_strokes, params):
+    s = Session(big_t, params)
+    assert s.work_mesh is proxy_of(big_t, params).mesh
+    for stroke in t_strokes:
+        assert s.add_stroke(stroke)
+    # the app's analysis is the one the command line builds the rig from
+    ref = big_rig.analysis.reference_bones
+    got = s.analysis.reference_bones
+    assert len(got) == len(ref)
+    for a, b in zip(got, ref):
+        np.testing.assert_array_equal(a.seed_faces, b.seed_faces)
+    built = rig(big_t, s.sketch_session(), params, analysis=s.analysis)
+    assert s.set_rig(built, s.rig_key())
+    assert isinstance(s.deformer(), ProxyDeformer)
+    tip = int(np.argmin(np.linalg.norm(built.skeleton.positions - [0.95, 0, 0], axis=1)))
+    s.begin_drag(tip)
+    s.drag_to(built.skeleton.positions[tip] + [0.0, 0.5, 0.0])
+    posed = s.posed_vertices()
+    assert posed.shape == big_t.vertices.shape
+    assert np.linalg.norm(posed - big_t.vertices, axis=1).max() > 0.1
+
+
+# --------------------------------------------------------------------------- the ties
+
+
+def test_nearest_surface_points_of_known_points():
+    tri = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 5, 0], [6, 5, 0], [5, 6, 0]],
+               [[0, 1, 2], [3, 4, 5]])
+    pts = [[0.2, 0.2, 1.0],     # above the first face's inside
+           [0.5, -1.0, 0.0],    # beside its edge 0-1
+           [-1.0, -1.0, 0.5],   # beyond its vertex 0
+           [5.1, 5.1, -0.3]]    # below the second face
+    face, bary = nearest_surface_points(tri, pts, candidates=2)
+    np.testing.assert_array_equal(face, [0, 0, 0, 1])
+    np.testing.assert_allclose(bary, [[0.6, 0.2, 0.2], [0.5, 0.5, 0.0], [1, 0, 0],
+                                      [0.8, 0.1, 0.1]], atol=1e-12)
+
+
+def test_carry_weights_blends_renormalises_and_keeps_the_heaviest_four():
+    # a proxy of one triangle, each corner on two joints of its own (six joints in all)
+    small = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    weights = SkinWeights(joints=[[0, 1, 0, 0], [2, 3, 0, 0], [4, 5, 0, 0]],
+                          weights=[[0.7, 0.3, 0, 0], [0.6, 0.4, 0, 0], [0.9, 0.1, 0, 0]],
+                          nearest=[0, 2, 4])
+    bary = np.array([[1.0, 0, 0], [0.5, 0.5, 0], [0.2, 0.3, 0.5]])
+    proxy = Proxy(mesh=small, vertex_face=np.zeros(3, np.int64), vertex_bary=bary, n_faces=1)
+    out = carry_weights(proxy, weights)
+    dense = out.dense(6)
+    np.testing.assert_allclose(dense[0], [0.7, 0.3, 0, 0, 0, 0])
+    np.testing.assert_allclose(dense[1], [0.35, 0.15, 0.3, 0.2, 0, 0])
+    # six influences 0.14 .06 .18 .12 .45 .05: the heaviest four, renormalised
+    keep = np.array([0.14, 0, 0.18, 0.12, 0.45, 0])
+    np.testing.assert_allclose(dense[2], keep / keep.sum())
+    np.testing.assert_array_equal(out.nearest, [0, 0, 4])
+    one = carry_weights(proxy, weights, max_influences=1)
+    np.testing.assert_array_equal(one.dense(6)[2], [0, 0, 0, 0, 1, 0])
+
+
+def test_carry_segmentation_takes_the_part_of_most_vertices():
+    small = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    full = Mesh([[0.1, 0.1, 0], [0.4, 0.1, 0], [0.1, 0.4, 0], [0.9, 0.9, 0]],
+                [[0, 1, 2], [1, 3, 2]])
+    face, bary = nearest_surface_points(small, full.vertices)
+    proxy = Proxy(small, face, bary, full.n_faces)
+    seg = carry_segmentation(proxy, Segmentation([0, 1], 2), full)
+    # face 0: three vertices on part 0; face 1: two of its three on part 0
+    np.testing.assert_array_equal(face, [0, 0, 0, 1])
+    np.testing.assert_array_equal(seg.face_labels, [0, 0])
