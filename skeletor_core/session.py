@@ -73,8 +73,9 @@ EVENTS = ("params_changed", "strokes_changed", "history_changed", "rig_changed",
 #: Laplacian correction (thesis 2.6, 6.2.4; :mod:`skeletor_core.deform`).
 DEFORMATIONS = ("lbs", "laplacian")
 
-#: Parameter groups that change a stroke's sketched bones (the rest act later).
-_PROJECTION_GROUPS = ("projection", "smoothing", "topology")
+#: Parameter groups that change a stroke's sketched bones (the rest act later); the
+#: proxy's change the mesh the strokes are projected on.
+_PROJECTION_GROUPS = ("projection", "smoothing", "topology", "proxy")
 
 #: The undo label of a joint edit, by stroke kind.
 _EDIT_LABELS = {"joint": "Tap a joint", "move": "Move a joint", "remove": "Remove a joint"}
@@ -203,7 +204,7 @@ class Session:
         self._mirror_bones: dict = {}          # (stroke id, mirror plane) -> its image's bones
         self._plans: dict = {}                 # rig key -> MirrorPlan
         self._analyses: dict = {}              # rig key -> SketchAnalysis
-        self._deformer = None                  # (rig, DeformParams, LaplacianDeformer)
+        self._deformer = None                  # (rig, DeformParams, its deformer)
         self._posed = None                     # (pose key, posed vertices)
         self._joints = None                    # ((rig, pose), posed joint positions)
         self._rigs: OrderedDict = OrderedDict()  # rig key -> RigResult
@@ -269,6 +270,18 @@ class Session:
         }
 
     # ------------------------------------------------------------------ state
+    @property
+    def work_mesh(self) -> Mesh:
+        """The mesh the method runs on: :attr:`mesh`, or its proxy when it is big
+        (:func:`skeletor_core.proxy.work_mesh`, simplified once, on first use).
+
+        Strokes are projected on it, so the analysis is the one
+        :func:`skeletor_core.pipeline.rig` builds the rig from.
+        """
+        from .proxy import work_mesh
+
+        return work_mesh(self.mesh, self._params)
+
     @property
     def _state(self) -> HistoryEntry:
         return self._history[self._index]
@@ -398,7 +411,7 @@ class Session:
         ``None`` when it has none; found once per mesh and parameters."""
         from .symmetry import find_symmetry_plane
 
-        return find_symmetry_plane(self.mesh, self._params)
+        return find_symmetry_plane(self.work_mesh, self._params)
 
     @property
     def mirror_plan(self):
@@ -412,7 +425,7 @@ class Session:
             from .mirror import plan_mirror
 
             bones = [self.stroke_bones(i) for i in range(self.n_strokes)]
-            plan = plan_mirror(self.mesh, self.strokes, self._params, bones=bones)
+            plan = plan_mirror(self.work_mesh, self.strokes, self._params, bones=bones)
             if len(self._plans) > 64:
                 self._plans.clear()
             self._plans[key] = plan
@@ -434,7 +447,7 @@ class Session:
         if bones is None:
             from .sketch import project_stroke
 
-            bones = list(project_stroke(self.mesh, plan.strokes[k], self._params,
+            bones = list(project_stroke(self.work_mesh, plan.strokes[k], self._params,
                                         stroke_index=0))
             self._mirror_bones[key] = bones
         return self._indexed(bones, k)
@@ -550,7 +563,7 @@ class Session:
         if bones is None:
             from .sketch import project_stroke
 
-            bones = list(project_stroke(self.mesh, stroke, self._params, stroke_index=0))
+            bones = list(project_stroke(self.work_mesh, stroke, self._params, stroke_index=0))
             self._bones[sid] = bones
         return bones
 
@@ -605,7 +618,7 @@ class Session:
                     bones = self._mirror_image_bones(plan, k)
                     hit.append(bool(bones))
                     sketched.extend(bones)
-            reference = cluster_bones(self.mesh, sketched, self._params) if sketched else []
+            reference = cluster_bones(self.work_mesh, sketched, self._params) if sketched else []
             analysis = SketchAnalysis(sketched_bones=tuple(sketched),
                                       reference_bones=tuple(reference), hit=tuple(hit))
             if len(self._analyses) > 64:
@@ -826,10 +839,9 @@ class Session:
         rig = self._require_rig()
         cached = self._deformer
         if cached is None or cached[0] is not rig or cached[1] != self._params.deform:
-            from .deform import LaplacianDeformer
+            from .deform.proxy import make_deformer
 
-            cached = (rig, self._params.deform,
-                      LaplacianDeformer(self.mesh, rig.skeleton, rig.weights, self._params))
+            cached = (rig, self._params.deform, make_deformer(self.mesh, rig, self._params))
             self._deformer = cached
         return cached[2]
 

@@ -97,20 +97,21 @@ class RigWorker(QtCore.QThread):
         """The posing solver of the new rig, made here so the first drag does not wait
         (the session keeps it: :meth:`Session.set_rig`)."""
         try:
-            from skeletor_core.deform import LaplacianDeformer
+            from skeletor_core.deform.proxy import make_deformer
 
-            return LaplacianDeformer(self.mesh, result.skeleton, result.weights, self.params)
+            return make_deformer(self.mesh, result, self.params)
         except Exception:  # noqa: BLE001 (posing reports its own errors when used)
             return None
 
 
 class WarmUp(QtCore.QThread):
-    """Builds a new mesh's ray engine and caches off the GUI thread, so the first
-    stroke is as quick as the next ones (:func:`skeletor_core.sketch.prepare_mesh`)."""
+    """Builds a new mesh's proxy (a big mesh's simplified copy), ray engine and caches
+    off the GUI thread, so the first stroke is as quick as the next ones
+    (:attr:`Session.work_mesh`, :func:`skeletor_core.sketch.prepare_mesh`)."""
 
-    def __init__(self, mesh, parent=None):
+    def __init__(self, session, parent=None):
         super().__init__(parent)
-        self.mesh = mesh
+        self.session = session
 
     def run(self):
         try:
@@ -118,7 +119,7 @@ class WarmUp(QtCore.QThread):
         except ImportError:
             return
         try:
-            prepare_mesh(self.mesh)
+            prepare_mesh(self.session.work_mesh)
         except Exception:  # noqa: BLE001 (only a warm-up: the first stroke builds it)
             traceback.print_exc()
 
@@ -326,7 +327,7 @@ class Controller(QtCore.QObject):
         self.mesh_path = os.path.abspath(mesh_path) if mesh_path else None
         self.session_path = os.path.abspath(session_path) if session_path else None
         self._pending = False
-        warm = WarmUp(session.mesh, self)
+        warm = WarmUp(session, self)
         warm.finished.connect(lambda w=warm: self._warmups.remove(w) if w in self._warmups
                               else None)
         self._warmups.append(warm)
