@@ -82,9 +82,31 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
     return report
 
 
+#: Stands for ``segments.face_labels`` while the rest is indented (see :func:`report_text`).
+_LABELS = "@face_labels@"
+
+
+def report_text(report: dict) -> str:
+    """The report as JSON text, indented, with the face labels on one line.
+
+    Indented output goes through Python's pure-Python encoder, which takes
+    seconds over the million labels of a scan; the labels are written by the
+    C encoder instead, on one line.
+    """
+    labels = report.get("segments", {}).get("face_labels")
+    if labels is None:
+        return json.dumps(report, indent=1)
+    shown = dict(report, segments=dict(report["segments"], face_labels=_LABELS))
+    text = json.dumps(shown, indent=1)
+    marker = json.dumps(_LABELS)
+    if text.count(marker) != 1:  # a name in the report is the marker itself
+        return json.dumps(report, indent=1)
+    return text.replace(marker, json.dumps(labels), 1)
+
+
 def write_report(path, report: dict) -> None:
     """Write a report as JSON (atomically: a failed write leaves no file)."""
-    text = json.dumps(report, indent=1)
+    text = report_text(report)
     with atomic_write(path) as fh:
         fh.write(text)
         fh.write("\n")
