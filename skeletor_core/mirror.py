@@ -503,8 +503,15 @@ def symmetrize_skeleton(plane: SymmetryPlane, skeleton: Skeleton, part_partner, 
             agree[j] = k
     edges = [e if e[4] != "keep" else e[:4] + (None,) for e in edges]
     root = int(sk.roots[0]) if len(sk.roots) else 0
-    if not any(root in (e[0], e[1]) for e in edges):
+    used = {j for e in edges for j in e[:2]}
+    if root not in used:
         root = image.get(root, root)
+    # rooted on the plane, the tree runs the same way down both sides (what later steps
+    # read from the hierarchy, such as where a part begins, then mirrors too)
+    centre = [j for j in used if joint_side.get(j, 1) == 0]
+    if joint_side.get(root, 1) != 0 and centre:
+        root = min(centre, key=lambda j: (kind[j] != "junction",
+                                          float(np.linalg.norm(pos[j] - sk.positions[root]))))
     out, joint_index, node_index = _assemble(root, pos, kind, edges, sk.n_joints)
     # mirror images of the new skeleton's joints and nodes
     result = np.full(out.n_joints, -1, dtype=np.int64)
@@ -528,17 +535,21 @@ def symmetrize_skeleton(plane: SymmetryPlane, skeleton: Skeleton, part_partner, 
     return out, result, int(sum(1 for j in art if result[j] < 0))
 
 
-def _match_sides(chains, cpart, kinds_of, joint_side, partner) -> tuple:
-    """Keep as built the limbs whose two sides were built differently.
+def _match_sides(chains, cpart, kinds_of, joint_side, partner) -> list:
+    """Which far-side limbs give way to the reflection of their drawn-side twins.
 
     The bones off the plane form limbs (connected through joints off the
     plane).  A far-side limb is dropped, and its drawn-side twin reflected in
-    its place, only where the twin has the same bones of the mirrored parts
-    (as many, of the mirror images of its parts).  A bone of a part on the
-    plane that the skeleton stage hung from one side only (a neck from one
-    shoulder) is kept as a *bridge* and re-hung from the reflected limb.
-    Limbs without a twin stay as built: a reflection would drop bones or
-    double them.
+    its place, where the twin has bones of the mirror images of its parts and
+    hangs from every joint on the plane the far limb hangs from; the limbs
+    left over are then matched all together the same way (one side may build
+    its parts in other pieces than the other: a part hung from a leg on one
+    side, from the body on the other).  A bone of a part on the plane that the
+    skeleton stage hung from one side only (a neck from one shoulder) is kept
+    as a *bridge* and re-hung from the reflected limb.  Limbs without a twin
+    stay as built: a reflection would drop bones or double them.  A piece that
+    comes loose is a tree of its own (the pipeline's animator step hangs it
+    from the nearest joint).
 
     Returns each chain's fate: ``drawn``, ``far``, ``keep`` or ``bridge``.
     """
@@ -570,6 +581,16 @@ def _match_sides(chains, cpart, kinds_of, joint_side, partner) -> tuple:
         parts = sorted({int(partner[cpart[i]]) if far else cpart[i] for i in group if limb(i)})
         return ("far" if far else "drawn", tuple(parts))
 
+    def hangs_from(group, parts=None):
+        """Joints on the plane the limb's bones end at (of parts ``parts`` on the plane
+        only, when given: the other bones there are bridges, re-hung)."""
+        ends = {int(e) for i in group for e in (chains[i][0], chains[i][-1])
+                if parts is None or limb(i) or cpart[i] in parts}
+        return {e for e in ends if joint_side.get(e, 0) == 0}
+
+    def self_parts(group):
+        return {cpart[i] for i in group if not limb(i)}
+
     drawn = {}
     for g, group in groups.items():
         sig = signature(group)
@@ -579,12 +600,29 @@ def _match_sides(chains, cpart, kinds_of, joint_side, partner) -> tuple:
     matched, bridges = set(), []
     for g, group in groups.items():
         sig = signature(group)
-        if sig is None or sig[0] != "far" or not drawn.get(sig[1]):
+        if sig is None or sig[0] != "far":
             continue
-        twin = drawn[sig[1]].pop()
+        # the twin must hang from every joint on the plane this limb hangs from, or what
+        # hangs from the limb there would come loose
+        twins = [t for t in drawn.get(sig[1], [])
+                 if hangs_from(group, self_parts(groups[t])) <= hangs_from(groups[t])]
+        if not twins:
+            continue
+        twin = twins[0]
+        drawn[sig[1]].remove(twin)
         matched.update((g, twin))
-        twin_parts = {cpart[i] for i in groups[twin] if not limb(i)}
+        twin_parts = self_parts(groups[twin])
         bridges += [i for i in group if not limb(i) and cpart[i] not in twin_parts]
+    # the limbs left over, taken together: one side built from its parts in other pieces
+    # than the other (a part hung from a leg on one side, from the body on the other)
+    far_left = [i for g, group in groups.items() if g not in matched
+                and (signature(group) or ("",))[0] == "far" for i in group]
+    drawn_left = [i for g, group in groups.items() if g not in matched
+                  and (signature(group) or ("",))[0] == "drawn" for i in group]
+    if far_left and drawn_left and signature(far_left)[1] == signature(drawn_left)[1]:
+        matched.update(g for g, group in groups.items() if group[0] in set(far_left + drawn_left))
+        twin_parts = self_parts(drawn_left)
+        bridges += [i for i in far_left if not limb(i) and cpart[i] not in twin_parts]
     for g, group in groups.items():
         if g not in matched:
             for i in group:
@@ -825,6 +863,26 @@ class MirrorMode:
         self.joint_partner = np.where(old >= 0, rank[np.maximum(old, 0)], -1)
         self.edit_outcomes = tuple(e if e.joint is None else replace(e, joint=int(rank[e.joint]))
                                    for e in self.edit_outcomes)
+
+    def match_kinds(self, skeleton: Skeleton) -> Skeleton:
+        """The skeleton with each joint's mirror image of the same kind.
+
+        Steps after the mirroring read the hierarchy (where a part begins, a
+        branch's first node) and may make a node an articulation joint on one
+        side only, where the tree meets the plane on one side; its mirror image
+        is made one too (the positions are already mirror images).
+        """
+        partner = self.joint_partner
+        if self.plane is None or len(partner) != skeleton.n_joints:
+            return skeleton
+        kinds = list(skeleton.kinds)
+        for j, k in enumerate(partner):
+            if k >= 0 and kinds[j] != "node" and kinds[k] == "node":
+                kinds[k] = kinds[j]
+        if kinds == list(skeleton.kinds):
+            return skeleton
+        return Skeleton(skeleton.positions, skeleton.parents, tuple(kinds), skeleton.parts,
+                        skeleton.names)
 
     def edits(self, mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = None):
         """Apply the session's joint edits and their mirror images, and keep the rig symmetric.

@@ -365,6 +365,7 @@ def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
             raise RigError(f"joint names: {exc}") from None
     if result.mirror is not None:
         result.mirror.reindex_joints(order)
+        skeleton = result.mirror.match_kinds(skeleton)
     if result.edits:
         rank = np.empty(len(order), dtype=np.int64)
         rank[np.asarray(order, dtype=np.int64)] = np.arange(len(order))
