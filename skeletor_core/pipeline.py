@@ -138,6 +138,15 @@ def _no_bone_message(strokes) -> str:
             "strokes drawn on another model, or at another scale?)")
 
 
+def _no_skeleton_message(mesh, reference_bones) -> str:
+    """Why the parts gave no joint, and what the user can do, in words."""
+    longest = max(float(np.linalg.norm(np.diff(b.points, axis=0), axis=1).sum())
+                  for b in reference_bones)
+    return (f"no bone could be built from the {len(reference_bones)} drawn bone(s): the "
+            f"longest is {longest / mesh.scale:.0%} of the model's size, too short for the "
+            "part it seeds; draw a stroke along each limb, from one end of it to the other")
+
+
 def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         progress=None, analysis=None, orientation: Orientation | None = None,
         plane=None, base: RigResult | None = None) -> RigResult:
@@ -281,6 +290,8 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
                 result, "skeleton", extract_skeleton(mesh, result.segmentation,
                                                      result.analysis.reference_bones, params,
                                                      strokes=strokes)))
+            if result.built.n_joints == 0:
+                raise RigError(_no_skeleton_message(mesh, result.analysis.reference_bones))
     if last >= 2 and session.edits:
         from .skeleton import apply_edits
 

@@ -86,6 +86,7 @@ def whole_component_bone(mesh: Mesh, pm: PartMesh, p: int, ref_bone, state: Stat
     da = geodesic_distance(pm, [a])
     line, length = lsd_chain(pm, da, [a], area, sp)
     if len(line) < 2:
+        drawn_bone(ref_bone, p, state)
         return
     radius = area / (2 * np.pi * max(length, 1e-300))
     far = int(np.argmax(np.where(np.isfinite(da), da, -1)))
@@ -102,6 +103,8 @@ def whole_component_bone(mesh: Mesh, pm: PartMesh, p: int, ref_bone, state: Stat
         ref = ref[::-1]
     line = cut_at(cut_at(line, ref[-1])[::-1], ref[0])[::-1]
     if len(line) < 2:
+        # the stroke covers too little of the component for a level-set bone to remain
+        drawn_bone(ref_bone, p, state)
         return
     if well_inside(mesh, ref[0], line[0], sp):
         line = np.vstack([ref[0][None], line])
@@ -110,6 +113,21 @@ def whole_component_bone(mesh: Mesh, pm: PartMesh, p: int, ref_bone, state: Stat
     h = state.add_joint(line[0], "end", p)
     t = state.add_joint(line[-1], "end", p)
     state.bones.append(Bone(p, h, t, line[1:-1]))
+
+
+def drawn_bone(ref_bone, p: int, state: State) -> None:
+    """The reference bone itself as part ``p``'s bone: what the user drew, end to end.
+
+    The fallback where a part's level sets give no bone (a short stroke over
+    a whole component): the sketched points lie inside the mesh (4.2.1), so
+    the rig follows the stroke rather than having no joint at all.
+    """
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    if len(ref) < 2 or not np.any(ref[-1] != ref[0]):
+        return
+    h = state.add_joint(ref[0], "end", p)
+    t = state.add_joint(ref[-1], "end", p)
+    state.bones.append(Bone(p, h, t, ref[1:-1]))
 
 
 def one_end_bone(mesh: Mesh, pm: PartMesh, p: int, loop, joint: int, centre, ref_bone,
