@@ -35,8 +35,15 @@ from .errors import PoseFormatError, SkeletorError
 DEBUG_ENV = "SKELETOR_DEBUG"
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one line for a bad command line, as for any other bad input."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message} ({self.prog} --help lists the options)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="skeletor-rig",
         description="Rig a mesh from a sketch session (Zheng 2011) without opening the app.")
     p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
