@@ -456,8 +456,18 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
     materials, textures, images, by_name = [], [], [], {}
     primitives = []
     for geom, transform in parts:
-        v = np.asarray(geom.vertices, dtype=np.float64).reshape(-1, 3)
-        f = np.asarray(geom.faces, dtype=np.int64).reshape(-1, 3)
+        try:
+            v = np.asarray(geom.vertices, dtype=np.float64)
+            f = np.asarray(geom.faces, dtype=np.int64)
+        except (TypeError, ValueError):
+            v = f = np.zeros(0)
+        if v.ndim != 2 or v.shape[1:] != (3,) or (f.size and (f.ndim != 2 or f.shape[1:] != (3,))):
+            # a vertex line with two numbers, a face of one corner: trimesh's arrays come
+            # out ragged or flat
+            fmt = ext[1:].upper()
+            raise MeshLoadError(f"{name}: cannot read the file as {fmt}: it is damaged (a vertex "
+                                "without three coordinates, or a face without three corners)")
+        f = f.reshape(-1, 3)
         if not np.allclose(transform, np.eye(4)):
             v = v @ transform[:3, :3].T + transform[:3, 3]
         normals = None

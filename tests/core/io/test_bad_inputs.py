@@ -129,3 +129,11 @@ def test_saved_formats_keep_the_vertices(tmp_path):
         back = load_mesh(tmp_path / f"m{ext}")
         np.testing.assert_allclose(back.bounds, [moved.min(axis=0), moved.max(axis=0)],
                                    atol=1e-5)
+
+
+def test_obj_vertex_without_three_coordinates_is_damaged(tmp_path):
+    # found by the fuzzer: trimesh returns a flat array, which used to reach a reshape
+    (tmp_path / "short.obj").write_text(TRIANGLES_OBJ.replace("v 0 0 1", "v  0.5 0.1"))
+    with pytest.raises(MeshLoadError, match="short.obj: .*damaged") as err:
+        load_mesh(tmp_path / "short.obj")
+    plain(str(err.value))
