@@ -281,3 +281,52 @@ def test_a_fifo_as_the_sketch_does_not_block(case):
                          text=True, timeout=60)
     assert out.returncode == 2
     assert_one_line(out.stderr, "s.fifo.json", "not a regular file")
+
+
+# --------------------------------------------------------------------------- a valid mesh
+
+
+def test_one_stroke_over_a_whole_component_rigs_what_it_drew(tmp_path, capsys):
+    """A stroke along one leg of a T (one component, no part boundary) used to leave the
+    part without a bone: 'skeleton must have at least one joint to skin to'.  With a
+    second, unstroked component beside it, every vertex is still skinned."""
+    from skeletor_core.types import Mesh
+
+    t = shapes.t_shape(arm=1.0, radius=0.15)
+    other = shapes.cylinder(length=1.0, radius=0.1, centre=(2.0, 0.0, 0.0))
+    mesh = Mesh(np.concatenate([t.vertices, other.vertices]),
+                np.concatenate([t.faces, other.faces + t.n_vertices]))
+    cam = shapes.camera_looking_at((0.5, -0.3, 0), parallel_scale=1.6)
+    save_mesh(tmp_path / "two.obj", mesh)
+    write_sketch(tmp_path / "s.json", SketchSession(
+        (shapes.stroke_along(cam, [(0, -0.3, 0), (0, -0.9, 0)]),)))
+    code, err = run(capsys, tmp_path / "two.obj", "--sketch", tmp_path / "s.json", "--report",
+                    tmp_path / "r.json")
+    assert code == 0, err
+    report = json.loads((tmp_path / "r.json").read_text())
+    ends = np.array([j["position"] for j in report["joints"] if j["kind"] == "end"])
+    for end in ([0, -0.3, 0], [0, -0.9, 0]):  # the bone runs where the stroke was drawn
+        assert np.linalg.norm(ends - end, axis=1).min() < 0.1
+
+
+def test_a_rig_without_joints_says_what_to_do(case, capsys, monkeypatch):
+    from skeletor_core import skeleton
+    from skeletor_core.types import Skeleton
+
+    def nothing(mesh, *args, **kwargs):
+        return Skeleton(positions=np.zeros((0, 3)), parents=np.zeros(0, np.int64), kinds=(),
+                        parts=np.zeros(0, np.int64))
+
+    monkeypatch.setattr(skeleton, "extract_skeleton", nothing)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json")
+    assert code == 2
+    assert_one_line(err, "no bone could be built", "draw a stroke along each limb")
+
+
+def test_a_bad_command_line_is_one_line(case, capsys):
+    for argv in ([case / "tube.obj"], [case / "tube.obj", "--sketch", "s", "--until", "x"],
+                 [case / "tube.obj", "--sketch", "s", "--no-such-option"]):
+        with pytest.raises(SystemExit) as exit_:
+            cli.main([str(a) for a in argv])
+        assert exit_.value.code == 2
+        assert_one_line(capsys.readouterr().err, "--help")
