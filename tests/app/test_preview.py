@@ -66,3 +66,35 @@ def test_preview_draws_each_joint_kind_in_the_window_colour(tmp_path):
         for other, rgb in colors.JOINT_COLOURS.items():
             if other not in (kind, "node"):
                 assert not colour_near(img, px[j], rgb, radius=2), (j, kind, other)
+
+
+def test_headless_preview_prints_nothing(tmp_path):
+    """Without an X display the preview renders off-screen (EGL) with an empty stderr: VTK
+    used to print its coloured 'bad X server connection' warning first."""
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("pyvista")
+    from skeletor_core.io import save_mesh, write_sketch
+    from tests.conftest import ROOT
+
+    mesh = shapes.cylinder(length=2.0, radius=0.2)
+    cam = shapes.camera_looking_at((0, 0, 0), parallel_scale=1.2, window_size=(320, 240))
+    save_mesh(tmp_path / "tube.obj", mesh)
+    write_sketch(tmp_path / "s.json", SketchSession(
+        (shapes.stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)]),)))
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), str(ROOT / "app")])
+    out = subprocess.run([sys.executable, "-m", "skeletor_studio.rig_cli",
+                          str(tmp_path / "tube.obj"),
+                          "--sketch", str(tmp_path / "s.json"), "--until", "sketch", "--preview",
+                          str(tmp_path / "p.png")], env=env, capture_output=True, text=True,
+                         timeout=300, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stderr == ""
+    from PIL import Image
+
+    img = np.asarray(Image.open(tmp_path / "p.png").convert("RGB")).astype(int)
+    assert img.shape == (240, 320, 3) and (img != 255).any()
