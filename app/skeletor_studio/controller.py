@@ -321,6 +321,10 @@ class Controller(QtCore.QObject):
             # the settings carry over to the next model (before listening: no events)
             session.set_params(old.params)
             session.set_deformation(old.deformation)
+        # what can still fail (projecting the strokes) happens before the switch: a file
+        # that fails to open leaves the window as it was, its title, strokes and mesh
+        session.hit  # noqa: B018 - the projections, kept by the session
+        if old is not None:
             old.events.disconnect(self._on_session_event)
         session.events.connect(self._on_session_event)
         self.session = session
