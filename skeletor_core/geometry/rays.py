@@ -1,13 +1,16 @@
-"""Ray casting that works at any unit: the mesh is cast against in normalised coordinates.
+"""Ray casting that works at any unit: the mesh is cast against at a unit size.
 
 trimesh's ray engines (Embree through ``embreex``, or its own) mix the
 mesh's units with absolute tolerances: a triangle whose cross product is
 below 1e-12 has no normal and every hit on it is dropped, so a model in
 metres scaled to microns (bounding box 2e-6) gets no hit at all, while the
 same model in millimetres does.  :func:`ray_engine` casts against a copy of
-the mesh centred on its bounding box and scaled to a unit diagonal, maps the
-ray origins the same way and the hit locations back; directions and the
-order of hits along a ray do not change, distances scale by the diagonal.
+the mesh scaled by the power of two that brings its bounding-box diagonal
+near 1, maps the ray origins the same way and the hit locations back.  A
+power of two scales floating-point numbers exactly, and trimesh moves and
+scales every mesh to the same box before Embree's float32 anyway, so the
+engine sees the very numbers it saw at the mesh's own unit: a model rigs
+bit for bit as before at the units that worked, and alike at the others.
 """
 
 from __future__ import annotations
@@ -28,18 +31,18 @@ class NormalisedRays:
     def __init__(self, mesh):
         import trimesh
 
-        lo, hi = mesh.bounds
-        self.centre = 0.5 * (lo + hi)
-        self.size = float(mesh.scale) if mesh.scale > 0 else 1.0
-        unit = trimesh.Trimesh(vertices=(mesh.vertices - self.centre) / self.size,
+        scale = float(mesh.scale)
+        #: the power of two the mesh is scaled by (exact: no rounding anywhere)
+        self.factor = 2.0 ** -round(np.log2(scale)) if np.isfinite(scale) and scale > 0 else 1.0
+        unit = trimesh.Trimesh(vertices=mesh.vertices * self.factor,
                                faces=np.array(mesh.faces), process=False)
         self.engine = unit.ray
 
     def _in(self, origins):
-        return (np.asarray(origins, dtype=np.float64).reshape(-1, 3) - self.centre) / self.size
+        return np.asarray(origins, dtype=np.float64).reshape(-1, 3) * self.factor
 
     def _out(self, locations):
-        return np.asarray(locations, dtype=np.float64).reshape(-1, 3) * self.size + self.centre
+        return np.asarray(locations, dtype=np.float64).reshape(-1, 3) / self.factor
 
     def intersects_id(self, ray_origins, ray_directions, multiple_hits: bool = True,
                       max_hits: int = 100, return_locations: bool = False):

@@ -24,10 +24,8 @@ _spec.loader.exec_module(rq)
 # below 0.8 today (issue 12's report gives the figures and why): the projection of
 # the fish's fin strokes drawn over its body (11814), artist joints off the mesh and
 # stroke ends short of the tips (9000), a head whose boundaries loop round it (15930),
-# taps next to joints already there, matched to other artist joints (elephant), and
-# a robot whose legs' strokes split where their depth jumps (1347: 0.80 with the
-# clustering before its pairs were tested nearest ends first, 0.73 since)
-SHORT = {"11814", "9000", "15930", "elephant", "1347"}
+# and taps next to joints already there, matched to other artist joints (elephant)
+SHORT = {"11814", "9000", "15930", "elephant"}
 
 
 @pytest.mark.shared_data
