@@ -89,8 +89,10 @@ def mirrored_hits(mesh: Mesh, plane: SymmetryPlane, camera: Camera, points) -> n
     out = np.full((len(origins), 3), np.nan)
     if not len(origins):
         return out
-    locations, ray, _ = mesh.trimesh().ray.intersects_location(origins, directions,
-                                                               multiple_hits=False)
+    from .geometry.rays import ray_engine
+
+    locations, ray, _ = ray_engine(mesh).intersects_location(origins, directions,
+                                                             multiple_hits=False)
     if len(ray):
         depth = np.einsum("ij,ij->i", locations - origins[ray], directions[ray])
         order = np.lexsort((depth, ray))

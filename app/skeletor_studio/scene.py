@@ -33,9 +33,11 @@ def painted_stroke(mesh: Mesh, stroke: Stroke, lift: float | None = None) -> lis
     if lift is None:
         lift = 0.002 * mesh.scale
     origins, directions = stroke.camera.rays(stroke.points)
-    tm = mesh.trimesh()
-    locations, index_ray, _ = tm.ray.intersects_location(origins, directions,
-                                                         multiple_hits=False)
+    from skeletor_core.geometry.rays import ray_engine
+
+    # the core's engine: any unit works (trimesh's own misses every hit on a model in microns)
+    locations, index_ray, _ = ray_engine(mesh).intersects_location(origins, directions,
+                                                                   multiple_hits=False)
     n = len(origins)
     hit = np.zeros(n, bool)
     first = np.zeros((n, 3))
