@@ -330,3 +330,16 @@ def test_a_bad_command_line_is_one_line(case, capsys):
             cli.main([str(a) for a in argv])
         assert exit_.value.code == 2
         assert_one_line(capsys.readouterr().err, "--help")
+
+
+def test_huge_coordinates_are_one_line_that_says_so(tmp_path, capsys):
+    """A coordinate of 1e308: numpy's overflow warnings made stderr several lines long, and
+    the message blamed degenerate faces."""
+    (tmp_path / "huge.obj").write_text("v 0 0 0\nv 1e308 0 0\nv 0 1e308 0\nv 0 0 1e308\n"
+                                       "f 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    cam = shapes.camera_looking_at((0, 0, 0))
+    write_sketch(tmp_path / "s.json", SketchSession(
+        (shapes.stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)]),)))
+    code, err = run(capsys, tmp_path / "huge.obj", "--sketch", tmp_path / "s.json")
+    assert code == 2
+    assert_one_line(err, "huge.obj", "coordinates reach 1e+308", "scale the model down")
