@@ -415,6 +415,13 @@ class SkinningParams:
         1.5, "6.2.4",
         "length of the blend zone at an articulation, in local radii (the joint's distance "
         "to the surface); on the parent side only at a part boundary", thesis=None, range=(0, 100))
+    confine_radii: float = _p(
+        1.0, "6.2.4",
+        "how far behind a joint, in its local radii, a vertex of the parts above it may still "
+        "follow the bones at and below it (their weight fades to the bone into the joint "
+        "there), so that turning a joint moves nothing farther behind it; this project's own "
+        "(an exported rig binds each bone to its head joint); 0 turns it off", thesis=None,
+        range=(0, 100))
 
 
 @dataclass(frozen=True)

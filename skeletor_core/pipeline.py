@@ -308,12 +308,16 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
 
         result.weights = step(3, "skinning", lambda: _mirrored(result, "weights", skin(
             mesh, result.segmentation, result.skeleton, params)))
+        result.skeleton, result.weights, result.biped = _animator(result, mesh, result.weights,
+                                                                  plane, params)
+        # nothing far behind a joint turns with it (the animator's joints, their reach)
+        from .skinning.confine import confine_to_joints
+
+        result.weights = _mirrored(result, "weights", confine_to_joints(
+            mesh, result.skeleton, result.weights, params))
         result.metrics["smoothness_error"] = float(smoothness_error(result.skeleton)[1])
         result.metrics["skin_mapping_error"] = float(
             skin_mapping_error(mesh, result.skeleton, result.weights)[1])
-        # the metrics are the thesis' skeleton's; the animator's is the same geometry
-        result.skeleton, result.weights, result.biped = _animator(result, mesh, result.weights,
-                                                                  plane, params)
     if proxy is not None:
         _deliver(result, proxy, full, params)
     if progress is not None:
@@ -365,7 +369,8 @@ def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
 
         plane = find_symmetry_plane(mesh, params)
     skeleton, weights, biped, order = animator_skeleton(
-        result.skeleton, weights, result.orientation, plane, params=params)
+        result.skeleton, weights, result.orientation, plane, params=params,
+        segmentation=result.segmentation)
     result.auto_names = skeleton.names
     if renames:
         from .skeleton.names import apply_renames

@@ -508,7 +508,8 @@ def _unique(names: list) -> tuple:
 
 def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
                       orientation: Orientation | None = None, plane=None,
-                      renames: dict | None = None, params: Params | None = None):
+                      renames: dict | None = None, params: Params | None = None,
+                      segmentation=None):
     """One tree, a joint at every part entry, rooted at a biped's hips, named.
 
     Parameters
@@ -522,6 +523,8 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
         The mesh's left-right symmetry plane, which pairs ``.L`` and ``.R``.
     renames : dict, optional
         ``{automatic name: user's name}``, applied last; the names must stay unique.
+    segmentation : Segmentation, optional
+        Its boundaries place the joint of a limb that starts at a junction.
 
     Returns
     -------
@@ -533,7 +536,7 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
         ``order[k]`` is the index in ``skeleton`` (the input) of joint ``k``.
     """
     skeleton, weights, order = join_roots(skeleton, weights)
-    skeleton = promote_part_entries(skeleton)
+    skeleton = promote_part_entries(skeleton, segmentation)
     biped = find_biped(skeleton, orientation, plane, params)
     if biped is not None and skeleton.parents[biped.hips] >= 0:
         skeleton, weights, turned = reroot(skeleton, weights, biped.hips)

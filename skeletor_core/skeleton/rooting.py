@@ -143,11 +143,61 @@ def join_roots(skeleton: Skeleton, weights: SkinWeights | None):
         order_total = order_total[order]
         rank = np.empty_like(order)
         rank[order] = np.arange(len(order))
+        joined, anchor = int(rank[outside[a]]), int(rank[inside[b]])
         parents = skeleton.parents.copy()
-        parents[rank[outside[a]]] = rank[inside[b]]
+        parents[joined] = anchor
+        extent = float(np.ptp(skeleton.positions, axis=0).max()) or 1.0
+        if d[a, b] <= _COINCIDENT * extent:
+            # the two trees touch at one point: one joint there, not a bone of no length
+            skeleton, weights, kept = _merge_into(skeleton, weights, parents, joined, anchor)
+            order_total = order_total[kept]
+            continue
         skeleton, weights, order = restructure(skeleton, weights, parents)
         order_total = order_total[order]
     return skeleton, weights, order_total
+
+
+#: Joints of two trees closer than this (a fraction of the skeleton's extent) are one.
+_COINCIDENT = 1e-6
+
+
+def _merge_into(skeleton: Skeleton, weights: SkinWeights | None, parents: np.ndarray,
+                joint: int, into: int):
+    """Drop ``joint`` (at the place of ``into``): its children hang from ``into``.
+
+    Its own segment has no length; a weight on it goes to ``into``'s.  Returns
+    ``(skeleton, weights, kept)``, ``kept[k]`` the old index of joint ``k``.
+    """
+    parents = np.asarray(parents, dtype=np.int64).copy()
+    parents[parents == joint] = into
+    n = skeleton.n_joints
+    children = [[] for _ in range(n)]
+    for j, p in enumerate(parents):
+        if p >= 0 and j != joint:
+            children[p].append(j)
+    order = []
+    for r in np.flatnonzero(parents < 0):
+        if r == joint:
+            continue
+        stack = [int(r)]
+        while stack:
+            u = stack.pop()
+            order.append(u)
+            stack.extend(reversed(children[u]))
+    order = np.asarray(order, dtype=np.int64)
+    rank = np.full(n, -1, dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    rank[joint] = rank[into]
+    out = Skeleton(skeleton.positions[order],
+                   np.where(parents[order] >= 0, rank[np.maximum(parents[order], 0)], -1),
+                   tuple(skeleton.kinds[k] for k in order), skeleton.parts[order],
+                   tuple(skeleton.names[k] for k in order))
+    if weights is None:
+        return out, None, order
+    from .armature import merge_influences
+
+    j4, w4 = merge_influences(rank[weights.joints], weights.weights)
+    return out, SkinWeights(j4, w4, rank[weights.nearest]), order
 
 
 def _tree_of(skeleton: Skeleton) -> np.ndarray:
@@ -159,20 +209,25 @@ def _tree_of(skeleton: Skeleton) -> np.ndarray:
     return tree
 
 
-def promote_part_entries(skeleton: Skeleton) -> Skeleton:
+def promote_part_entries(skeleton: Skeleton, segmentation=None) -> Skeleton:
     """Make an articulation joint of every node where a chain enters another part.
 
     ``parts[j]`` is the part of the segment ``parent(j) -> j``.  Where it
     changes from a node's incoming segment to its outgoing one, the node sits
     on the part boundary: it becomes a ``boundary`` joint.  Where a part
     begins right at an articulation joint that other parts meet too (a
-    junction on the boundary), the first node of the entering chain becomes
-    the boundary joint, so the entering limb gets a joint of its own to turn
-    about instead of being carried rigidly by the junction.
+    junction on the boundary), a node of the entering chain becomes the
+    boundary joint, so the entering limb gets a joint of its own to turn
+    about instead of being carried rigidly by the junction: the node nearest
+    the centre of the two parts' boundary (``segmentation``), else the first.
     """
     kinds = list(skeleton.kinds)
     parts = skeleton.parts
     parents = skeleton.parents
+    centres = {}
+    for b in getattr(segmentation, "boundaries", ()) or ():
+        if b.kind == "segment":
+            centres.setdefault(tuple(sorted(b.parts)), []).append(b.centre)
     changed = False
     for j in range(skeleton.n_joints):
         p = int(parents[j])
@@ -182,7 +237,18 @@ def promote_part_entries(skeleton: Skeleton) -> Skeleton:
             kinds[p] = "boundary"
             changed = True
         elif kinds[j] == "node" and len(skeleton.children[p]) > 1:
-            kinds[j] = "boundary"
+            chain = [j]  # the entering chain's nodes, up to its next articulation
+            while kinds[chain[-1]] == "node" and len(skeleton.children[chain[-1]]) == 1 and \
+                    parts[skeleton.children[chain[-1]][0]] == parts[j]:
+                chain.append(int(skeleton.children[chain[-1]][0]))
+            nodes = [c for c in chain if kinds[c] == "node" and len(skeleton.children[c])]
+            cut = centres.get(tuple(sorted((int(parts[p]), int(parts[j])))))
+            pick = j
+            if cut and nodes:
+                d = np.min(np.linalg.norm(skeleton.positions[nodes][:, None] -
+                                          np.asarray(cut)[None], axis=2), axis=1)
+                pick = int(nodes[int(np.argmin(d))])
+            kinds[pick] = "boundary"
             changed = True
     if not changed:
         return skeleton

@@ -281,6 +281,36 @@ def test_rotating_a_joint_moves_only_its_bone_and_what_hangs_below(t_rig, tmp_pa
         assert np.median(moved[ahead]) > 0.05
 
 
+def test_turning_any_limb_joint_of_a_built_rig_moves_nothing_a_radius_behind(tmp_path):
+    """The bundled mannequin rigged from its session, read back from the file: a 45-degree
+    turn of each joint with one child bone moves no vertex more than the joint's local radius
+    behind it along its bone (a hip's flank, an elbow's upper arm stay)."""
+    from scipy.spatial import cKDTree
+
+    import skeletor_core
+
+    result = skeletor_core.rig(RESOURCES / "mannequin.obj", RESOURCES / "mannequin.sketch.json")
+    path = tmp_path / "mannequin.glb"
+    result.export(path)
+    v = Viewer(path)
+    rest = v.skinned()
+    world = v.world()
+    tree = cKDTree(rest)
+    checked = 0
+    for j in v.g.skins[0].joints:
+        kids = v.g.nodes[j].children or []
+        if len(kids) != 1:
+            continue
+        head, y = world[j][:3, 3], world[j][:3, 1]
+        radius = tree.query(head)[0]
+        turn = Rotation.from_rotvec(np.radians(45) * world[j][:3, 0]).as_matrix()
+        moved = np.linalg.norm(v.skinned(turn={j: turn}) - rest, axis=1)
+        far = (rest - head) @ y < -radius
+        assert moved[far].max(initial=0.0) < 1e-5, (v.g.nodes[j].name, moved[far].max())
+        checked += 1
+    assert checked >= 12
+
+
 def test_animation_is_rotations_and_shows_the_pose(t_rig, tmp_path):
     from skeletor_core.deform.lbs import linear_blend_skinning
 

@@ -75,8 +75,16 @@ def test_mannequin_one_end_parts_turn_rigidly(mannequin, mannequin_rig):
         posed = lbs(mannequin.vertices, sk, w, rot)
         verts = np.unique(mannequin.faces[labels == p])
         c = sk.positions[pivot]
-        expect = (mannequin.vertices[verts] - c) @ rot[child].T + c
-        assert np.abs(posed[verts] - expect).max() < 1e-6 * mannequin.scale
+        # the part turns rigidly in front of its joint; what of it reaches more than the
+        # joint's local radius behind it stays with the part above (skinning.confine)
+        tip = child  # along the bone: toward the next articulation joint
+        while sk.kinds[tip] == "node" and len(sk.children[tip]) == 1:
+            tip = int(sk.children[tip][0])
+        axis = sk.positions[tip] - c
+        ahead = verts[(mannequin.vertices[verts] - c) @ axis >= 0]
+        expect = (mannequin.vertices[ahead] - c) @ rot[child].T + c
+        assert np.abs(posed[ahead] - expect).max() < 1e-6 * mannequin.scale
+        assert len(ahead) > 0.6 * len(verts)  # most of the part: its joint is near its boundary
         checked += 1
     assert checked >= 3
 

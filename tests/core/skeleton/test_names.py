@@ -143,6 +143,22 @@ def test_join_roots_hangs_every_tree_from_the_nearest_joint_of_the_main_one():
     assert len(moved) < len(weights.joints) // 10  # only the prop's own segment changed key
 
 
+def test_trees_that_touch_become_one_joint_not_a_bone_of_no_length():
+    sk = biped_skeleton()
+    head_tip = int(np.flatnonzero(np.all(np.isclose(sk.positions, (0, 1.75, 0)), axis=1))[0])
+    extra = Skeleton(np.vstack([sk.positions, [[0, 1.75, 0], [0.1, 1.9, 0]]]),
+                     np.concatenate([sk.parents, [-1, sk.n_joints]]),
+                     sk.kinds + ("end", "end"), np.concatenate([sk.parts, [12, 12]]))
+    _, weights = _segment_weights(extra)
+    joined, new_w, order = join_roots(extra, weights)
+    assert joined.n_joints == extra.n_joints - 1 and len(joined.roots) == 1
+    seg = np.linalg.norm(joined.positions[1:] - joined.positions[joined.parents[1:]], axis=1)
+    assert seg.min() > 0
+    hat = int(np.flatnonzero(order == sk.n_joints + 1)[0])
+    assert order[joined.parents[hat]] == head_tip  # the prop hangs from the head's tip
+    assert np.allclose(new_w.weights.sum(axis=1), 1.0) and new_w.joints.max() < joined.n_joints
+
+
 def test_every_part_entry_and_every_branch_start_is_an_articulation():
     b = _Builder()
     root = b.joint((0, 0, 0), -1, "junction", 0)
