@@ -584,6 +584,10 @@ class NamingParams:
     """Which joint is which, for humanoid and structural names (this project's own, not the
     thesis'; lengths are fractions of the skeleton's largest extent)."""
 
+    spine_joint_fraction: float = _p(
+        0.2, "names", "a chain between two junctions (a spine) gets a joint of its own this "
+        "far along it (a fraction of its length), so that bending it leaves the first "
+        "junction's other branches still", thesis=None, range=(0.0, 1.0))
     foot_height_band: float = _p(
         0.15, "names", "a tip at most this much above the lowest tip can be the other foot; "
         "tips this low are legs in structural names", thesis=None, range=(0.0, 1.0))

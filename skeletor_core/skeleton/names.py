@@ -541,7 +541,7 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
     if biped is not None and skeleton.parents[biped.hips] >= 0:
         skeleton, weights, turned = reroot(skeleton, weights, biped.hips)
         order = order[turned]
-    skeleton = promote_branch_starts(skeleton)
+    skeleton = promote_branch_starts(skeleton, (params or Params()).naming.spine_joint_fraction)
     biped = find_biped(skeleton, orientation, plane, params)
     names = name_joints(skeleton, orientation, plane, biped, params)
     if renames:

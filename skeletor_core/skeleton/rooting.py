@@ -12,9 +12,9 @@ change only the tree's bookkeeping, never the geometry:
   main one;
 * :func:`promote_part_entries` makes the node where a chain enters another
   part an articulation joint;
-* :func:`promote_branch_starts` gives each branch of a junction a joint of
-  its own one node out, so that a limb turns about its own joint while the
-  junction (the pelvis, the chest) keeps only the stubs that meet in it.
+* :func:`promote_branch_starts` gives a chain between two junctions (a
+  spine) a joint of its own near its start, so that bending it does not turn
+  the first junction's other branches.
 
 A skin weight on joint ``j`` means "follows the segment ``parent(j) -> j``"
 (:class:`~skeletor_core.types.SkinWeights`).  Turning a segment around
@@ -255,27 +255,38 @@ def promote_part_entries(skeleton: Skeleton, segmentation=None) -> Skeleton:
     return Skeleton(skeleton.positions, parents, tuple(kinds), parts, skeleton.names)
 
 
-def promote_branch_starts(skeleton: Skeleton) -> Skeleton:
-    """Make the first node of every branch of a junction an articulation (kind ``joint``).
+def promote_branch_starts(skeleton: Skeleton, fraction: float) -> Skeleton:
+    """A joint of its own on every chain between two junctions (a spine), near its start.
 
-    In an exported rig a bone belongs to the joint at its head, and a pose
-    from drags turns each bone about its own root joint.  A junction with
-    several branches would own every branch's first stretch and could turn
-    them only together; with a joint one node out on each branch, a junction
-    keeps the short stubs that meet in it, and every drag of a limb is a
-    rotation of one joint (``spec/pose-format.md``: the pivot is the nearest
-    articulation above the dragged joint).
+    In an exported rig a bone belongs to the joint at its head, and a drag
+    turns a bone about its nearest articulation above it
+    (``spec/pose-format.md``).  A chain from a junction to the next junction
+    (the spine from the hips to the chest) would belong to the first
+    junction, and bending it would turn the junction's other branches (the
+    legs) too: its node nearest ``fraction`` of the way gets kind ``joint``.
+    A limb has its own first joint already where it leaves its parent part
+    (:func:`promote_part_entries`).
     """
     kinds = list(skeleton.kinds)
+    children = skeleton.children
+    pos = skeleton.positions
     changed = False
     for j in range(skeleton.n_joints):
-        kids = skeleton.children[j]
-        if kinds[j] == "node" or len(kids) < 2:
+        if kinds[j] == "node" or len(children[j]) < 2:
             continue
-        for c in kids:
-            if kinds[c] == "node":
-                kinds[c] = "joint"
-                changed = True
+        for c in children[j]:
+            chain = [int(c)]
+            while kinds[chain[-1]] == "node" and len(children[chain[-1]]) == 1:
+                chain.append(int(children[chain[-1]][0]))
+            end = chain[-1]
+            nodes = chain[:-1] if kinds[end] != "node" else []
+            if not nodes or len(children[end]) < 2:
+                continue  # a limb, or no node to turn
+            steps = np.linalg.norm(np.diff(pos[[j] + chain], axis=0), axis=1)
+            along = np.cumsum(steps)[:-1]
+            pick = nodes[int(np.argmin(np.abs(along - fraction * steps.sum())))]
+            kinds[pick] = "joint"
+            changed = True
     if not changed:
         return skeleton
     return Skeleton(skeleton.positions, skeleton.parents, tuple(kinds), skeleton.parts,

@@ -39,7 +39,9 @@ def _t_skeleton() -> Skeleton:
         (0, -0.5, 0), (0, -1.0, 0),                           # 8 node, 9 end
     ]
     parents = [-1, 0, 1, 2, 0, 4, 5, 6, 0, 8]
-    kinds = ("junction", "node", "node", "end", "node", "boundary", "node", "end", "node", "end")
+    # each limb with a joint of its own one node out of the junction, as the pipeline has it
+    kinds = ("junction", "boundary", "node", "end", "boundary", "boundary", "node", "end",
+             "boundary", "end")
     parts = [0, 1, 1, 1, 2, 2, 3, 3, 4, 4]
     names = ("hub", "arm.L.n1", "arm.L.n2", "arm_end.L", "arm.R.n1", "elbow.R", "arm.R.n2",
              "arm_end.R", "leg.n1", "leg_end")
@@ -70,9 +72,7 @@ def _segment_weights(vertices: np.ndarray, skel: Skeleton) -> SkinWeights:
 
 @pytest.fixture(scope="module")
 def t_rig(t_shape):
-    from skeletor_core.skeleton.rooting import promote_branch_starts
-
-    skel = promote_branch_starts(_t_skeleton())  # as the pipeline hands it over
+    skel = _t_skeleton()
     weights = _segment_weights(t_shape.vertices, skel)
     labels = np.max(skel.parts[weights.nearest][t_shape.faces], axis=1)
     return t_shape, skel, weights, Segmentation(labels, int(skel.parts.max()) + 1)

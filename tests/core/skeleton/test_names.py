@@ -171,8 +171,15 @@ def test_every_part_entry_and_every_branch_start_is_an_articulation():
     first_in_part1 = int(np.flatnonzero((sk.parents == root) & (sk.parts == 1))[0])
     assert promoted.kinds[first_in_part1] == "boundary"
     assert promoted.kinds[sk.parents[mid]] == "boundary"
-    branches = promote_branch_starts(sk)
-    assert all(branches.kinds[c] != "node" for c in branches.children[root])
+    assert promote_branch_starts(sk, 0.2) is sk  # limbs only: nothing to add
+    spine = biped_skeleton()  # the chest and the hips, a spine between them
+    hips = int(np.flatnonzero(np.all(np.isclose(spine.positions, (0, 0.95, 0)), axis=1))[0])
+    turned, _, _ = reroot(spine, None, hips)
+    out = promote_branch_starts(turned, 0.2)
+    added = [j for j in range(out.n_joints) if out.kinds[j] != turned.kinds[j]]
+    assert len(added) == 1 and out.kinds[added[0]] == "joint"
+    y = out.positions[added[0]][1]
+    assert 0.95 < y < 0.95 + 0.35 * (1.40 - 0.95)  # near the start of the spine
 
 
 # --------------------------------------------------------------------------- names
