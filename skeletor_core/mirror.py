@@ -854,17 +854,20 @@ class MirrorMode:
     def plane(self) -> SymmetryPlane | None:
         return self.plan.plane
 
-    def reindex_joints(self, order) -> None:
-        """Follow a reordering of the skeleton's joints (``order[k]``: old index of joint ``k``)."""
+    def reindex_joints(self, index_of) -> None:
+        """Follow a renumbering of the skeleton's joints (``index_of[j]``: the new index of
+        old joint ``j``; joints merged into one share it)."""
         if not len(self.joint_partner):
             return
-        order = np.asarray(order, dtype=np.int64)
-        rank = np.empty_like(order)
-        rank[order] = np.arange(len(order))
-        old = self.joint_partner[order]
-        self.joint_partner = np.where(old >= 0, rank[np.maximum(old, 0)], -1)
-        self.edit_outcomes = tuple(e if e.joint is None else replace(e, joint=int(rank[e.joint]))
-                                   for e in self.edit_outcomes)
+        index_of = np.asarray(index_of, dtype=np.int64)
+        old = self.joint_partner
+        partner = np.full(int(index_of.max()) + 1, -1, dtype=np.int64)
+        paired = old >= 0
+        partner[index_of[paired]] = index_of[old[paired]]
+        self.joint_partner = partner
+        self.edit_outcomes = tuple(
+            e if e.joint is None else replace(e, joint=int(index_of[e.joint]))
+            for e in self.edit_outcomes)
 
     def match_kinds(self, skeleton: Skeleton) -> Skeleton:
         """The skeleton with each joint's mirror image of the same kind.

@@ -368,7 +368,7 @@ def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
         from .symmetry import find_symmetry_plane
 
         plane = find_symmetry_plane(mesh, params)
-    skeleton, weights, biped, order = animator_skeleton(
+    skeleton, weights, biped, index_of = animator_skeleton(
         result.skeleton, weights, result.orientation, plane, params=params,
         segmentation=result.segmentation)
     result.auto_names = skeleton.names
@@ -380,11 +380,9 @@ def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
         except ValueError as exc:  # a rename that repeats a name
             raise RigError(f"joint names: {exc}") from None
     if result.mirror is not None:
-        result.mirror.reindex_joints(order)
+        result.mirror.reindex_joints(index_of)
         skeleton = result.mirror.match_kinds(skeleton)
     if result.edits:
-        rank = np.empty(len(order), dtype=np.int64)
-        rank[np.asarray(order, dtype=np.int64)] = np.arange(len(order))
         result.edits = tuple(e if e.joint is None else dataclasses.replace(
-            e, joint=int(rank[e.joint])) for e in result.edits)
+            e, joint=int(index_of[e.joint])) for e in result.edits)
     return skeleton, weights, biped

@@ -176,11 +176,13 @@ def export_rig(path, source, skeleton: Skeleton, weights: SkinWeights, *,
         raise ValueError("source.vertex_map must map each file vertex to a mesh vertex")
     orientation = orientation or Orientation()
     if len(skeleton.roots) != 1:
+        if pose is not None:
+            # joining the trees re-roots some of them, which changes what each rotation turns
+            raise ValueError("a pose needs a skeleton of one tree: rig through the pipeline "
+                             "(skeletor_core.rig), which joins the trees first")
         from ..skeleton.rooting import join_roots
 
-        skeleton, weights, order = join_roots(skeleton, weights)
-        if pose is not None:
-            pose = Pose(pose.rotations[order])
+        skeleton, weights, _ = join_roots(skeleton, weights)
     armature = build_armature(skeleton, orientation, keep_nodes=keep_nodes)
     to_gltf = orientation.to_gltf()
 

@@ -532,15 +532,18 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
     weights : SkinWeights or None
     biped : Biped or None
         Indices into the returned skeleton.
-    order : (J,) int64
-        ``order[k]`` is the index in ``skeleton`` (the input) of joint ``k``.
+    index_of : (J,) int64
+        For each joint of the input, its index in the returned skeleton (two
+        joints of touching trees become one).
     """
-    skeleton, weights, order = join_roots(skeleton, weights)
+    skeleton, weights, index_of = join_roots(skeleton, weights)
     skeleton = promote_part_entries(skeleton, segmentation)
     biped = find_biped(skeleton, orientation, plane, params)
     if biped is not None and skeleton.parents[biped.hips] >= 0:
         skeleton, weights, turned = reroot(skeleton, weights, biped.hips)
-        order = order[turned]
+        rank = np.empty(len(turned), dtype=np.int64)
+        rank[turned] = np.arange(len(turned))
+        index_of = rank[index_of]
     skeleton = promote_branch_starts(skeleton, (params or Params()).naming.spine_joint_fraction)
     biped = find_biped(skeleton, orientation, plane, params)
     names = name_joints(skeleton, orientation, plane, biped, params)
@@ -548,7 +551,7 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
         names = apply_renames(names, renames)
     skeleton = Skeleton(skeleton.positions, skeleton.parents, skeleton.kinds, skeleton.parts,
                         names)
-    return skeleton, weights, biped, order
+    return skeleton, weights, biped, index_of
 
 
 def apply_renames(names: tuple, renames: dict) -> tuple:

@@ -122,9 +122,17 @@ def join_roots(skeleton: Skeleton, weights: SkinWeights | None):
     The main tree carries the most skin weight (the most joints without
     weights).  Each other tree is re-rooted at its joint nearest to the main
     tree and parented to that nearest main-tree joint, so a prop follows the
-    body part it sits on.  Returns ``(skeleton, weights, order)``.
+    body part it sits on; where the two touch, the two joints become one.
+
+    Returns
+    -------
+    skeleton : Skeleton
+    weights : SkinWeights or None
+    index_of : (J,) int64
+        For each joint of the input, its index in the output (a joint merged
+        into another: that one's).
     """
-    order_total = np.arange(skeleton.n_joints)
+    index_of = np.arange(skeleton.n_joints)
     while len(skeleton.roots) > 1:
         tree = _tree_of(skeleton)
         if weights is not None:
@@ -140,21 +148,27 @@ def join_roots(skeleton: Skeleton, weights: SkinWeights | None):
                            skeleton.positions[inside][None], axis=2)
         a, b = np.unravel_index(np.argmin(d), d.shape)
         skeleton, weights, order = reroot(skeleton, weights, int(outside[a]))
-        order_total = order_total[order]
-        rank = np.empty_like(order)
-        rank[order] = np.arange(len(order))
+        rank = _rank(order, len(order))
+        index_of = rank[index_of]
         joined, anchor = int(rank[outside[a]]), int(rank[inside[b]])
         parents = skeleton.parents.copy()
         parents[joined] = anchor
         extent = float(np.ptp(skeleton.positions, axis=0).max()) or 1.0
         if d[a, b] <= _COINCIDENT * extent:
             # the two trees touch at one point: one joint there, not a bone of no length
-            skeleton, weights, kept = _merge_into(skeleton, weights, parents, joined, anchor)
-            order_total = order_total[kept]
+            skeleton, weights, rank = _merge_into(skeleton, weights, parents, joined, anchor)
+            index_of = rank[index_of]
             continue
         skeleton, weights, order = restructure(skeleton, weights, parents)
-        order_total = order_total[order]
-    return skeleton, weights, order_total
+        index_of = _rank(order, len(order))[index_of]
+    return skeleton, weights, index_of
+
+
+def _rank(order: np.ndarray, n: int) -> np.ndarray:
+    """The inverse of a permutation ``order`` (new index -> old) of ``n`` joints."""
+    rank = np.empty(n, dtype=np.int64)
+    rank[np.asarray(order, dtype=np.int64)] = np.arange(len(order))
+    return rank
 
 
 #: Joints of two trees closer than this (a fraction of the skeleton's extent) are one.
@@ -166,7 +180,8 @@ def _merge_into(skeleton: Skeleton, weights: SkinWeights | None, parents: np.nda
     """Drop ``joint`` (at the place of ``into``): its children hang from ``into``.
 
     Its own segment has no length; a weight on it goes to ``into``'s.  Returns
-    ``(skeleton, weights, kept)``, ``kept[k]`` the old index of joint ``k``.
+    ``(skeleton, weights, rank)``, ``rank[j]`` the new index of old joint ``j``
+    (``joint``: that of ``into``).
     """
     parents = np.asarray(parents, dtype=np.int64).copy()
     parents[parents == joint] = into
@@ -193,11 +208,11 @@ def _merge_into(skeleton: Skeleton, weights: SkinWeights | None, parents: np.nda
                    tuple(skeleton.kinds[k] for k in order), skeleton.parts[order],
                    tuple(skeleton.names[k] for k in order))
     if weights is None:
-        return out, None, order
+        return out, None, rank
     from .armature import merge_influences
 
     j4, w4 = merge_influences(rank[weights.joints], weights.weights)
-    return out, SkinWeights(j4, w4, rank[weights.nearest]), order
+    return out, SkinWeights(j4, w4, rank[weights.nearest]), rank
 
 
 def _tree_of(skeleton: Skeleton) -> np.ndarray:

@@ -134,9 +134,9 @@ def test_join_roots_hangs_every_tree_from_the_nearest_joint_of_the_main_one():
                      np.concatenate([sk.parents, [-1, sk.n_joints]]),
                      sk.kinds + ("end", "end"), np.concatenate([sk.parts, [12, 12]]))
     _, weights = _segment_weights(extra)
-    joined, new_w, order = join_roots(extra, weights)
+    joined, new_w, index_of = join_roots(extra, weights)
     assert len(joined.roots) == 1
-    hat = int(np.flatnonzero(order == sk.n_joints)[0])  # the prop's joint nearest the body
+    hat = int(index_of[sk.n_joints])  # the prop's joint nearest the body
     assert np.allclose(joined.positions[joined.parents[hat]], (0, 1.75, 0))  # the head's tip
     moved = [s for s, t in zip(_segments_of(joined, new_w), _segments_of(extra, weights))
              if s != t]
@@ -150,12 +150,13 @@ def test_trees_that_touch_become_one_joint_not_a_bone_of_no_length():
                      np.concatenate([sk.parents, [-1, sk.n_joints]]),
                      sk.kinds + ("end", "end"), np.concatenate([sk.parts, [12, 12]]))
     _, weights = _segment_weights(extra)
-    joined, new_w, order = join_roots(extra, weights)
+    joined, new_w, index_of = join_roots(extra, weights)
     assert joined.n_joints == extra.n_joints - 1 and len(joined.roots) == 1
     seg = np.linalg.norm(joined.positions[1:] - joined.positions[joined.parents[1:]], axis=1)
     assert seg.min() > 0
-    hat = int(np.flatnonzero(order == sk.n_joints + 1)[0])
-    assert order[joined.parents[hat]] == head_tip  # the prop hangs from the head's tip
+    hat = int(index_of[sk.n_joints + 1])
+    assert joined.parents[hat] == index_of[head_tip]  # the prop hangs from the head's tip
+    assert index_of[sk.n_joints] == index_of[head_tip]  # the touching joint is the tip
     assert np.allclose(new_w.weights.sum(axis=1), 1.0) and new_w.joints.max() < joined.n_joints
 
 
