@@ -235,8 +235,12 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     if len(faces) == 0:
         raise MeshLoadError(f"{name}: every face is degenerate (zero area); nothing to rig")
 
-    # duplicated faces (same three vertices in any order), keep the first
-    _, keep = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
+    # duplicated faces (same three vertices in any order), keep the first (a stable
+    # lexsort of the sorted triples: np.unique over rows takes seconds on a scan)
+    triples = np.sort(faces, axis=1)
+    order = np.lexsort((triples[:, 2], triples[:, 1], triples[:, 0]))
+    ranked = triples[order]
+    keep = order[np.r_[True, np.any(ranked[1:] != ranked[:-1], axis=1)]]
     if len(keep) < len(faces):
         notes.append(f"dropped {len(faces) - len(keep)} duplicate faces")
         faces = faces[np.sort(keep)]
