@@ -645,6 +645,19 @@ class ProxyParams:
         "each full-resolution vertex is tied to the nearest point of the proxy faces whose "
         "centroids lie nearest to it, this many (more: fewer misplaced ties on thin, folded "
         "parts, slower)", thesis=None, range=(1, 64))
+    jitter: float = _p(
+        0.001, "issue 14",
+        "before simplifying, every vertex is moved by up to this fraction of the median edge "
+        "length (a fixed pseudo-random pattern, so the proxy is the same every time): on "
+        "exactly flat or straight stretches (a subdivided low-poly model) the simplifier "
+        "refuses almost every collapse and stops far above its target",
+        thesis=None, range=(0, 0.1))
+    flip_angle_deg: float = _p(
+        10.0, "issue 14",
+        "the proxy's triangles are made Delaunay by edge flips where two faces meet at most "
+        "this far from flat (the simplifier leaves slivers on flat stretches, which break the "
+        "cotangent weights and the intersection checks); 0: no flips", thesis=None,
+        range=(0, 60))
 
 
 @dataclass(frozen=True)

@@ -130,7 +130,8 @@ class ProxyRig:
 _SIMPLIFY_LOCK = threading.Lock()
 
 
-def simplify(mesh: Mesh, target_faces: int) -> Mesh:
+def simplify(mesh: Mesh, target_faces: int, flip_angle_deg: float = 10.0,
+             jitter: float = 0.001) -> Mesh:
     """The mesh simplified by quadric edge collapse to about ``target_faces`` faces.
 
     fast-simplification (Garland & Heckbert's quadric error metric, the
@@ -138,17 +139,25 @@ def simplify(mesh: Mesh, target_faces: int) -> Mesh:
     or another face, and unused vertices, are dropped.  Flat triangles are
     kept: on flat stretches (a subdivided low-poly model) the simplifier
     leaves slivers with a vertex on the opposite edge, and dropping them as
-    the loader does would open holes in a closed surface.
+    the loader does would open holes in a closed surface; edge flips
+    (:func:`delaunay_flips`) turn most of them into well-shaped triangles.
+    On exactly flat stretches it also refuses almost every collapse (each
+    would leave three vertices in a line): the vertices are first moved by
+    ``jitter`` median edge lengths at most, in a fixed pattern.
     """
     import fast_simplification
 
     target = int(target_faces)
     if target >= mesh.n_faces:
         return mesh
+    points = np.array(mesh.vertices)  # writable: the binding refuses read-only arrays
+    if jitter > 0:
+        e = mesh.vertices[mesh.faces[:, 0]] - mesh.vertices[mesh.faces[:, 1]]
+        step = float(np.median(np.linalg.norm(e, axis=1))) * jitter
+        points += np.random.default_rng(0).uniform(-step, step, points.shape)
     with _SIMPLIFY_LOCK:
-        # writable copies: the binding refuses read-only arrays
         points, faces = fast_simplification.simplify(
-            np.array(mesh.vertices), mesh.faces.astype(np.int32), target_count=target)
+            points, mesh.faces.astype(np.int32), target_count=target)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     repeated = ((faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
                 | (faces[:, 0] == faces[:, 2]))
@@ -158,7 +167,102 @@ def simplify(mesh: Mesh, target_faces: int) -> Mesh:
     used = np.zeros(len(points), dtype=bool)
     used[faces.ravel()] = True
     remap = np.cumsum(used) - 1
-    return Mesh(np.asarray(points)[used], remap[faces], path=mesh.path)
+    points, faces = np.asarray(points, dtype=np.float64)[used], remap[faces]
+    if flip_angle_deg > 0:
+        faces = delaunay_flips(points, faces, flip_angle_deg)
+    return Mesh(points, faces, path=mesh.path)
+
+
+def _cross(v, tri):
+    return np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])
+
+
+def _cot(v, p, a, b):
+    """cot of the angle at ``p`` of the triangles ``(p, a, b)``; -inf for a degenerate one."""
+    e1, e2 = v[a] - v[p], v[b] - v[p]
+    cross = np.linalg.norm(np.cross(e1, e2), axis=1)
+    dot = np.einsum("ij,ij->i", e1, e2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(cross > 0, dot / cross, -np.inf)
+
+
+def delaunay_flips(vertices, faces, max_angle_deg: float = 10.0,
+                   max_rounds: int = 100) -> np.ndarray:
+    """The faces with edges flipped until the triangulation is Delaunay where it is flat.
+
+    An edge shared by two faces is flipped to the quad's other diagonal when
+    the two angles facing it sum to more than 180 degrees (Lawson's flip),
+    provided that the faces meet at most ``max_angle_deg`` from flat, that
+    the quad is convex (both new faces turn the way the old pair did) and
+    that the new edge is not an edge already.  Each round flips a set of
+    edges with no face in common, the worst first, until none is left.
+    Vertices do not move.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+    max_angle_deg : float
+    max_rounds : int
+
+    Returns
+    -------
+    (F, 3) int64
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.array(faces, dtype=np.int64)
+    n = len(v)
+    cos_limit = np.cos(np.radians(max_angle_deg))
+    for _ in range(int(max_rounds)):
+        nb = Mesh(v, f).face_neighbors
+        i = np.repeat(np.arange(len(f)), 3)
+        k = np.tile(np.arange(3), len(f))
+        j = nb.ravel()
+        keep = j > i
+        i, k, j = i[keep], k[keep], j[keep]
+        a, b, c = f[i, k], f[i, (k + 1) % 3], f[i, (k + 2) % 3]
+        # the face across runs the edge b -> a, and its third vertex d follows a
+        fj = f[j]
+        rows = np.arange(len(j))
+        at_b = np.argmax(fj == b[:, None], axis=1)
+        d = fj[rows, (at_b + 2) % 3]
+        ok = (fj[rows, at_b] == b) & (fj[rows, (at_b + 1) % 3] == a) & (d != c)
+        i, j, a, b, c, d = i[ok], j[ok], a[ok], b[ok], c[ok], d[ok]
+        score = _cot(v, c, a, b) + _cot(v, d, b, a)     # < 0: the angles sum past 180
+        n_i, n_j = _cross(v, f[i]), _cross(v, f[j])
+        len_i, len_j = np.linalg.norm(n_i, axis=1), np.linalg.norm(n_j, axis=1)
+        # a cap (no area) has no normal of its own: it is flat with its neighbour
+        flat = ((np.einsum("ij,ij->i", n_i, n_j) >= cos_limit * len_i * len_j)
+                | (len_i == 0) | (len_j == 0))
+        sel = np.flatnonzero((score < -1e-9) & flat)
+        if len(sel) == 0:
+            break
+        i, j, a, b, c, d, score = i[sel], j[sel], a[sel], b[sel], c[sel], d[sel], score[sel]
+        ref = n_i[sel] + n_j[sel]
+        new1, new2 = np.stack([c, a, d], 1), np.stack([d, b, c], 1)
+        edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        cd = np.minimum(c, d) * n + np.maximum(c, d)
+        good = ((np.einsum("ij,ij->i", _cross(v, new1), ref) > 0)
+                & (np.einsum("ij,ij->i", _cross(v, new2), ref) > 0)
+                & ~np.isin(cd, edges[:, 0] * n + edges[:, 1]))
+        sel = np.flatnonzero(good)
+        if len(sel) == 0:
+            break
+        # worst first; a face takes part in one flip per round, a new edge is made once
+        sel = sel[np.argsort(score[sel], kind="stable")]
+        used = np.zeros(len(f), dtype=bool)
+        made = set()
+        take = []
+        for s in sel.tolist():
+            if used[i[s]] or used[j[s]] or cd[s] in made:
+                continue
+            used[i[s]] = used[j[s]] = True
+            made.add(int(cd[s]))
+            take.append(s)
+        take = np.asarray(take, dtype=np.int64)
+        f[i[take]] = new1[take]
+        f[j[take]] = new2[take]
+    return f
 
 
 # --------------------------------------------------------------------------- ties
@@ -277,7 +381,7 @@ def make_proxy(mesh: Mesh, params: Params | None = None) -> Proxy | None:
     p = (params or Params()).proxy
     if mesh.n_faces <= p.max_faces:
         return None
-    small = simplify(mesh, p.max_faces)
+    small = simplify(mesh, p.max_faces, p.flip_angle_deg, p.jitter)
     face, bary = nearest_surface_points(small, mesh.vertices, p.candidates)
     for arr in (face, bary):
         arr.setflags(write=False)

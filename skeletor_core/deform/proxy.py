@@ -127,25 +127,26 @@ class ProxyDeformer:
             # most of the mesh moves: whole arrays beat indexed ones
             full_q = np.zeros_like(self.mesh.vertices)
             full_q[rows] = Q
-            full_s = np.zeros(self.mesh.n_vertices)
-            full_s[rows] = share[rows]
-            rows, Q, s = None, full_q, full_s
+            Q, rows = full_q, None
+            s = share
         else:
             s = share[rows]
+        # [Q^T; s] as rows, so that a frame is one small matrix product: (G - I) [Q; 1]
+        # (a tall (R, 3) operand meets a slow BLAS path; a wide (4, R) one does not)
+        Qs = np.ascontiguousarray(np.vstack([Q.T, s[None, :]]))
         self._drag = {"T": T, "dynamic": np.asarray(dynamic), "fixed": mask == 0,
-                      "base": base, "rows": rows, "Q": Q, "s": s}
+                      "base": base, "rows": rows, "Qs": Qs}
 
     # -- per frame ---------------------------------------------------------------
     def _full_lbs(self, T: np.ndarray) -> np.ndarray:
-        """Plain LBS of every full vertex: the drag's shortcut when it applies."""
+        """Plain LBS of every full vertex, a new array: the drag's shortcut when it applies."""
         last = self._last
         if last is not None and np.array_equal(last[0], T):
             return last[1].copy()
         x = self._drag_lbs(T)
         if x is None:
             x = apply_blended(self.mesh.vertices, blend_transforms(self._W, T))
-        self._last = (T.copy(), x)
-        return x.copy()
+        return x
 
     def _drag_lbs(self, T: np.ndarray):
         """LBS under ``T`` from the drag's base, or None when ``T`` is no drag of it."""
@@ -166,18 +167,21 @@ class ProxyDeformer:
         if not _close(T[dyn], pred, self._scale):
             return None
         x = d["base"].copy()
-        step = d["Q"] @ (A - np.eye(3)).T + d["s"][:, None] * g
+        step = np.hstack([A - np.eye(3), g[:, None]]) @ d["Qs"]     # (3, R)
         if d["rows"] is None:
-            x += step
+            x += step.T
         else:
-            x[d["rows"]] += step
+            x[d["rows"]] += step.T
         return x
 
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
         """Plain LBS of the whole full mesh, (V, 3) float64."""
         if transforms is None:
             transforms = joint_transforms(self.skeleton, check_pose(pose, self.skeleton.n_joints))
-        return self._full_lbs(np.asarray(transforms, dtype=np.float64))
+        T = np.array(transforms, dtype=np.float64)
+        x = self._full_lbs(T)
+        self._last = (T, x)  # never written to here: the next drag may start from it
+        return x
 
     def deform(self, pose: Pose | None, **kwargs) -> np.ndarray:
         """The posed full mesh: LBS, plus the proxy's Laplacian correction carried over.

@@ -13,9 +13,11 @@ from skeletor_core.proxy import (
     Proxy,
     carry_segmentation,
     carry_weights,
+    delaunay_flips,
     make_proxy,
     nearest_surface_points,
     proxy_of,
+    simplify,
     work_mesh,
 )
 from skeletor_core.session import Session
@@ -65,6 +67,7 @@ def test_the_high_poly_shape_rigs_through_the_proxy(big_t, big_rig):
     assert r.proxy is not None
     small = r.proxy.proxy.mesh
     assert PROXY_FACES * 0.9 <= small.n_faces <= PROXY_FACES
+    assert small.is_watertight and small.n_components == 1  # closed as the T is
     # delivered at full resolution: the mesh as given, a part per face, weights per vertex
     assert r.mesh is big_t
     assert r.segmentation.face_labels.shape == (big_t.n_faces,)
@@ -226,3 +229,27 @@ def test_carry_segmentation_takes_the_part_of_most_vertices():
     # face 0: three vertices on part 0; face 1: two of its three on part 0
     np.testing.assert_array_equal(face, [0, 0, 0, 1])
     np.testing.assert_array_equal(seg.face_labels, [0, 0])
+
+
+def test_a_flat_sliver_is_flipped_and_a_fold_is_not():
+    # a cap: c lies just above the edge a-b, d well below it; the angles facing a-b
+    # sum past 180 degrees, so a-b becomes c-d
+    v = np.array([[0, 0, 0], [2, 0, 0], [1, 0.1, 0], [1, -1, 0]], float)
+    faces = np.array([[0, 1, 2], [1, 0, 3]])
+    flipped = delaunay_flips(v, faces)
+    assert {tuple(sorted(f)) for f in flipped} == {(0, 2, 3), (1, 2, 3)}
+    # the same pair folded 60 degrees out of flat keeps its edge (the shape would change)
+    v[3] = [1, -0.5, 0.87]
+    np.testing.assert_array_equal(delaunay_flips(v, faces), faces)
+
+
+def test_a_subdivided_flat_mesh_simplifies_to_its_target():
+    import trimesh
+
+    # a low-poly ball with every triangle split in four, four times: flat everywhere, and
+    # without the jitter the simplifier stops above 60k faces
+    ball = trimesh.creation.icosphere(1)
+    mesh = _subdivided(Mesh(ball.vertices, ball.faces), 250000)
+    small = simplify(mesh, 5000)
+    assert 4500 <= small.n_faces <= 5000
+    assert small.is_watertight
