@@ -175,12 +175,17 @@ class ProxyDeformer:
         return x
 
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
-        """Plain LBS of the whole full mesh, (V, 3) float64."""
+        """Plain LBS of the whole full mesh, (V, 3) float64, read-only.
+
+        Kept as the start of the next drag (no copy per frame): read-only, so
+        that a caller cannot change what that drag starts from.
+        """
         if transforms is None:
             transforms = joint_transforms(self.skeleton, check_pose(pose, self.skeleton.n_joints))
         T = np.array(transforms, dtype=np.float64)
         x = self._full_lbs(T)
-        self._last = (T, x)  # never written to here: the next drag may start from it
+        x.flags.writeable = False
+        self._last = (T, x)
         return x
 
     def deform(self, pose: Pose | None, **kwargs) -> np.ndarray:
