@@ -600,7 +600,7 @@ def run(args) -> dict:
             if "pose" in med:
                 print_pose(med["pose"], label)
     if args.baseline and "pose" in args.sections:
-        (bl, b), (nl, n) = list(figures.items())
+        (_, b), (_, n) = list(figures.items())
         print("working tree / baseline (CPU ms a frame; lower is better):")
         for key in ("laplacian", "lbs", "laplacian_stream", "lbs_stream"):
             print(f"  {key:17s} {n['pose'][key]['cpu_ms'] / b['pose'][key]['cpu_ms']:.2f}  "

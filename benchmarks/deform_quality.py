@@ -178,7 +178,7 @@ def pipeline_rigs(models):
         except (ImportError, NotImplementedError, AttributeError) as exc:
             print(f"skip pipeline rigs: the rig stages are not available ({exc})")
             return
-        except Exception as exc:  # a stage failing on one model should not stop the table
+        except Exception as exc:  # noqa: BLE001 (one model failing must not stop the table)
             print(f"skip {name}: rig failed ({type(exc).__name__}: {exc})")
             continue
         yield name, "pipeline", mesh, result.skeleton, result.weights
@@ -307,7 +307,7 @@ class Bend:
         disp = np.linalg.norm(rigid - rest, axis=1).mean()
         miss = float(np.linalg.norm(x[self.limb] - rigid, axis=1).mean() / disp) \
             if disp > 0 else 0.0
-        turned = np.any(T != joint_transforms(self.sk, None), axis=(1, 2)).astype(np.float64)
+        turned = np.any(joint_transforms(self.sk, None) != T, axis=(1, 2)).astype(np.float64)
         free = np.asarray(self.W @ turned).ravel() == 0
         far = 100.0 * float(np.linalg.norm(x[free] - mesh.vertices[free], axis=1)
                             .max(initial=0.0)) / mesh.scale

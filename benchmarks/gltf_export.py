@@ -144,7 +144,7 @@ def main(argv=None) -> int:
         bad += s.get("errors", 1) + s.get("warnings", 0)
         print(f"{name:<27} {loaded.scene.n_vertices:>7}->{n_v:<7} "
               f"{len(loaded.scene.materials):>4}->{n_mat:<4} {len(src_images):>3}->{len(images):<3} "
-              f"{str(images == src_images):>10} {'yes' if uv else 'no':>3} "
+              f"{images == src_images!s:>10} {'yes' if uv else 'no':>3} "
               f"{s.get('errors', '?'):>3} {s.get('warnings', '?'):>4}")
 
     print("\n2. The skeleton (careful sessions)\n")
@@ -182,7 +182,7 @@ def main(argv=None) -> int:
             sn.get("warnings", 0)
         bad += issues
         print(f"{r['name']:<10} {r['default']:>6} {r['nodes']:>10} "
-              f"{r['depth_default']:>4}/{r['depth_nodes']:<4} {str(r['biped']):>5} "
+              f"{r['depth_default']:>4}/{r['depth_nodes']:<4} {r['biped']!s:>5} "
               f"{r['pairs']:>4} {r['ms']:>9.1f} {r['kib']:>7.1f} "
               f"{s.get('errors', '?'):>3} {s.get('warnings', '?'):>4}")
     for name in ("mannequin", "wolf"):

@@ -328,7 +328,7 @@ def main(argv=None):
             try:
                 pj, pb, pa = contraction_method(mesh)
                 m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
-            except Exception as exc:  # the package fails on some meshes: report it
+            except Exception as exc:  # noqa: BLE001 (the package fails on some meshes)
                 print(f"{name}: contraction failed: {exc}")
                 m = dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=np.nan, recall=np.nan)
             m.update(model=name, style="-", method="contraction", seconds=time.perf_counter() - t)
@@ -348,7 +348,7 @@ def main(argv=None):
                 pj, pb, pa, result, extra = skeletor_method(mesh, session)
                 m = compare(pj, pb, pa, gt_j, gt_b, radius, side)
                 m.update(extra)
-            except Exception as exc:
+            except Exception as exc:  # noqa: BLE001 (a failure is a row of the table)
                 print(f"{name} {style}: skeletor failed: {type(exc).__name__}: {exc}")
                 m = dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=0.0, recall=0.0)
             m.update(model=name, style=style, method="skeletor", seconds=time.perf_counter() - t,
@@ -452,7 +452,7 @@ def mirror_report(rows):
         strokes = h["strokes_drawn"] / c["strokes_drawn"]
         (sym if h.get("mirror_session") else flat).append((h, c, ratio, strokes))
         err = f"{h.get('mirror', np.nan):5.2f}/{h.get('mirror_max', np.nan):5.2f}"
-        print(f"{model:>9} {str(bool(h.get('mirror_session'))):>6} | "
+        print(f"{model:>9} {bool(h.get('mirror_session'))!s:>6} | "
               + " ".join(f"{h[k]:5.2f} {ratio[k]:5.2f}" for k in ("j2j", "j2b", "b2b"))
               + f" | {h['recall']:5.2f} {h['recall'] - c['recall']:+5.2f} | {err:>11} "
               f"{c.get('mirror', np.nan):7.2f} | {h['strokes_drawn']:3d} {strokes:5.2f}")

@@ -24,12 +24,17 @@ that fails leaves no new file behind.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import time
 import warnings
+from typing import TYPE_CHECKING
 
 from .errors import PoseFormatError, SkeletorError
+
+if TYPE_CHECKING:
+    from .params import Params
 
 #: Environment variable that, set to 1, makes an internal error show its traceback.
 DEBUG_ENV = "SKELETOR_DEBUG"
@@ -125,7 +130,7 @@ def _version() -> str:
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 
 
-def parse_settings(settings) -> "Params":
+def parse_settings(settings) -> Params:
     """:class:`~skeletor_core.params.Params` with each ``GROUP.NAME=VALUE`` applied."""
     from dataclasses import fields
 
@@ -176,7 +181,7 @@ def main(argv=None, render_preview=None) -> int:
     the app's renderer in and the core never imports it.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    if "--set=list" in argv or any(a == "--set" and b == "list" for a, b in zip(argv, argv[1:])):
+    if "--set=list" in argv or any(a == "--set" and b == "list" for a, b in itertools.pairwise(argv)):
         _print_params()
         return 0
     argv = _join_axis_values(argv)

@@ -522,7 +522,7 @@ def symmetrize_skeleton(plane: SymmetryPlane, skeleton: Skeleton, part_partner, 
         if j in joint_index and k in joint_index:
             result[joint_index[j]] = joint_index[k]
             result[joint_index[k]] = joint_index[j]
-    for e, (_, _, _, nodes, tag) in enumerate(edges):
+    for e, (_, _, _, _, tag) in enumerate(edges):
         if tag is None or e not in node_index:
             continue
         how, other = tag

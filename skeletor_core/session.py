@@ -994,8 +994,8 @@ _VALUES = (str, int, float, bool, type(None), Params, DeformParams)
 def _same(a: tuple, b: tuple) -> bool:
     """Whether two tuples hold the same things: the same objects, or equal plain values."""
     return len(a) == len(b) and all(
-        x is y or (type(x) is type(y) and (isinstance(x, _VALUES) and x == y
-                                           or isinstance(x, tuple) and _same(x, y)))
+        x is y or (type(x) is type(y) and ((isinstance(x, _VALUES) and x == y)
+                                           or (isinstance(x, tuple) and _same(x, y))))
         for x, y in zip(a, b))
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -53,17 +53,15 @@ def _frozen_array(value, dtype, name: str, shape: tuple | None = None) -> np.nda
     try:
         arr = np.array(value, dtype=dtype, copy=True)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be convertible to a {np.dtype(dtype).name} array: {exc}")
-    if shape is not None:
-        if arr.ndim != len(shape) or any(
-            want is not None and got != want for got, want in zip(arr.shape, shape)
-        ):
-            want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-            # an empty list gives shape (0,): accept it as (0, k) for 2-D shapes
-            if arr.size == 0 and len(shape) >= 1:
-                arr = arr.reshape(tuple(0 if s is None else s for s in shape))
-            else:
-                raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+        raise ValueError(f"{name} must be convertible to a {np.dtype(dtype).name} array: {exc}") from None
+    if shape is not None and (arr.ndim != len(shape) or any(
+            want is not None and got != want for got, want in zip(arr.shape, shape))):
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        # an empty list gives shape (0,): accept it as (0, k) for 2-D shapes
+        if arr.size == 0 and len(shape) >= 1:
+            arr = arr.reshape(tuple(0 if s is None else s for s in shape))
+        else:
+            raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
     arr = np.ascontiguousarray(arr)
     arr.setflags(write=False)
     return arr
@@ -255,7 +253,7 @@ class Mesh:
             self.__dict__["_trimesh"] = tm
         return tm
 
-    def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> "Mesh":
+    def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> Mesh:
         """The mesh with every vertex mapped to ``scale * v + translation``."""
         return Mesh(self.vertices * scale + np.asarray(translation, float), self.faces, self.path)
 
@@ -391,7 +389,7 @@ class Camera:
         y = (1.0 - ny) * h / 2.0
         return np.stack([x, y], axis=1), depth
 
-    def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> "Camera":
+    def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> Camera:
         """The camera that sees ``scale * v + translation`` as this one sees ``v``."""
         t = np.asarray(translation, float)
         return Camera(
@@ -457,7 +455,7 @@ class Stroke:
         """Whether the stroke edits the joints (any kind but ``"bone"``)."""
         return self.kind != "bone"
 
-    def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> "Stroke":
+    def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> Stroke:
         """The same screen points under the transformed camera."""
         return Stroke(self.camera.transformed(scale, translation), self.points, self.kind)
 
@@ -486,7 +484,7 @@ class SketchSession:
     strokes: tuple = ()
     mesh: str | None = None
     mirror: bool = False
-    orientation: "Orientation | None" = None
+    orientation: Orientation | None = None
     joint_names: tuple = ()
 
     def __post_init__(self):
@@ -823,7 +821,7 @@ class Pose:
                                               (None, 3, 3)))
 
     @classmethod
-    def identity(cls, n_joints: int) -> "Pose":
+    def identity(cls, n_joints: int) -> Pose:
         return cls(np.broadcast_to(np.eye(3), (n_joints, 3, 3)))
 
     @property

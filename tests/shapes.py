@@ -15,7 +15,7 @@ Both return :class:`~skeletor_core.types.Mesh`.
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

@@ -34,8 +34,8 @@ with warnings.catch_warnings():
     if not hasattr(numpy, "bool"):
         numpy.bool = bool  # shim for Debian's Blender glTF importer
 
-import bpy  # noqa: E402
-from mathutils import Quaternion  # noqa: E402
+import bpy
+from mathutils import Quaternion
 
 USAGE = ("usage: blender -b --factory-startup --python tools/blender_check.py -- FILE.glb "
          "OUT.npz [--turn BONE ...] [--all-bones] [--end]")

@@ -64,9 +64,9 @@ def bones():
     out = [("spine", [(0.0, 0.90, 0.0), (0.0, 1.40, 0.0)]),
            ("head", [(0.0, 1.46, 0.0), (0.0, 1.74, 0.0)])]
     for side, tag in ((1.0, "l"), (-1.0, "r")):
-        sh, elbow, wrist, tip = _arm(side)
+        sh, elbow, _, tip = _arm(side)
         out += [(f"upper_arm_{tag}", [sh, elbow]), (f"forearm_{tag}", [elbow, tip])]
-        hip, knee, ankle, toe = _leg(side)
+        hip, knee, ankle, _ = _leg(side)
         out += [(f"thigh_{tag}", [hip, knee]), (f"shin_{tag}", [knee, ankle])]
     return out
 

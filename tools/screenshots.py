@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "app"))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from xdisplay import ensure_display, stop_display
+from xdisplay import ensure_display, stop_display  # noqa: E402 (after the path setup)
 
 STROKES = ("spine", "head", "upper_arm_l", "forearm_l", "upper_arm_r", "forearm_r",
            "thigh_l", "shin_l", "thigh_r", "shin_r")

@@ -266,7 +266,7 @@ class _Look:
 
     def move(self, welded: np.ndarray, turn_normals) -> None:
         """Follow the welded mesh: positions, and normals turned by ``turn_normals(rows, n)``."""
-        for layer, rows, rest_n, poly, arr in self.layers:
+        for _layer, rows, rest_n, poly, arr in self.layers:
             view = vtk_to_numpy(poly.GetPoints().GetData())
             view[:] = welded[rows]
             vtk_to_numpy(arr)[:] = turn_normals(rows, rest_n)
@@ -349,7 +349,7 @@ class Viewport(QtCore.QObject):
         #: a handle was hit)
         self.edit_handler = None
         self._frame_hooks = []
-        self._visible = {name: True for name in LAYERS}
+        self._visible = dict.fromkeys(LAYERS, True)
         self._visible["wireframe"] = False
         # the skeleton shown is the animator's: its articulation joints (the export's)
         self._visible["nodes"] = False

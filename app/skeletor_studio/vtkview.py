@@ -155,7 +155,7 @@ def _native_widget_class():
             self._ready = False
             self._closed = False
 
-        def _getPixelRatio(self):  # noqa: N802 (VTK's name): this widget's, not the cursor's screen's
+        def _getPixelRatio(self):  # VTK's name: this widget's, not the cursor's screen's
             return float(self.devicePixelRatioF())
 
         def showEvent(self, ev):

@@ -649,10 +649,10 @@ class MainWindow(QtWidgets.QMainWindow):
             opts = dialog.options()
             path, animate = opts["path"], opts["animate"]
             keep_nodes, part_colours = opts["keep_nodes"], opts["part_colours"]
-            if (opts["up"], opts["front"]) != (c.orientation.up, c.orientation.front):
-                # left and right follow the new orientation: rebuild before writing
-                if not c.set_orientation(opts["up"], opts["front"]) or not c.build_now():
-                    return False
+            # left and right follow a new orientation: rebuild before writing
+            if ((opts["up"], opts["front"]) != (c.orientation.up, c.orientation.front)
+                    and not (c.set_orientation(opts["up"], opts["front"]) and c.build_now())):
+                return False
         return c.export_glb(path, animate=animate, keep_nodes=keep_nodes,
                             part_colours=part_colours)
 

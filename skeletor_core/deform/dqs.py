@@ -48,7 +48,7 @@ def dual_quaternions(transforms) -> tuple[np.ndarray, np.ndarray]:
     T = np.asarray(transforms, dtype=np.float64)
     R = T[:, :, :3]
     real = Rotation.from_matrix(R).as_quat() if len(T) else np.zeros((0, 4))
-    real[np.all(R == np.eye(3), axis=(1, 2))] = (0.0, 0.0, 0.0, 1.0)
+    real[np.all(np.eye(3) == R, axis=(1, 2))] = (0.0, 0.0, 0.0, 1.0)
     t = np.concatenate([T[:, :, 3], np.zeros((len(T), 1))], axis=1)
     return real, 0.5 * _qmul(t, real)
 

@@ -384,7 +384,7 @@ def occupied_volume(vertices, faces, resolution: int = 256) -> float:
         return 0.0
     # column centres, shifted by an irrational fraction so no ray meets an edge exactly
     origin = lo - 0.5 * h + h * np.array([0.3819660113, 0.2360679775])
-    nx, ny = (np.ceil((hi - origin) / h).astype(np.int64) + 1)
+    _, ny = (np.ceil((hi - origin) / h).astype(np.int64) + 1)
     tri = v[f]
     xy = tri[:, :, :2]
     area2 = (xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1]) - \

@@ -447,7 +447,7 @@ def reset_bone(skeleton: Skeleton, pose: Pose, joint: int) -> Pose:
     chain = [sel.first]
     while skeleton.kinds[chain[-1]] == "node" and len(skeleton.children[chain[-1]]) == 1:
         chain.append(int(skeleton.children[chain[-1]][0]))
-    chain = set(chain) | set(int(k) for k in sel.path)
+    chain = set(chain) | {int(k) for k in sel.path}
     rotations = np.array(pose.rotations)
     rotations[sorted(chain)] = np.eye(3)
     return Pose(rotations)

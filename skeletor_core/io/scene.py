@@ -430,7 +430,7 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
         loaded = trimesh.load(path, process=False, force=None, **kwargs)
     except OSError as exc:
         raise MeshLoadError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
-    except Exception:  # trimesh raises many kinds for bad files, with internal messages
+    except Exception:  # noqa: BLE001 (trimesh raises many kinds for bad files)
         fmt = ext[1:].upper()
         raise MeshLoadError(f"{name}: cannot read the file as {fmt}: it is damaged or not "
                             f"a valid {fmt} file") from None

@@ -118,9 +118,9 @@ def find_boundaries(mesh: Mesh, face_labels) -> tuple:
     lab = np.asarray(face_labels)
     if lab.shape != (mesh.n_faces,):
         raise ValueError(f"face_labels must have shape ({mesh.n_faces},), got {lab.shape}")
-    if lab.size and not np.issubdtype(lab.dtype, np.integer):
-        if not np.all(np.mod(lab, 1) == 0):
-            raise ValueError("face_labels must be integers")
+    if (lab.size and not np.issubdtype(lab.dtype, np.integer)
+            and not np.all(np.mod(lab, 1) == 0)):
+        raise ValueError("face_labels must be integers")
     lab = lab.astype(np.int64)
     if lab.size and lab.min() < 0:
         raise ValueError(f"face_labels must be >= 0, found {int(lab.min())}")
@@ -159,7 +159,7 @@ def find_boundaries(mesh: Mesh, face_labels) -> tuple:
         partner[(b, x)] = a
     many = starts[counts > 2]
     if len(many):
-        _pair_at_corners(mesh, lab, is_b, bf, bk, many, counts, starts, order, end_edge,
+        _pair_at_corners(mesh, lab, is_b, bf, bk, many, order, end_edge,
                          end_vert, end_part, partner)
 
     u_l, v_l, part_l, oth_l = u.tolist(), v.tolist(), part.tolist(), oth.tolist()
@@ -257,7 +257,7 @@ def _split_chain(mesh: Mesh, p: int, verts: list, others: list) -> list:
     return out
 
 
-def _pair_at_corners(mesh, lab, is_b, bf, bk, many, counts, starts, order, end_edge,
+def _pair_at_corners(mesh, lab, is_b, bf, bk, many, order, end_edge,
                      end_vert, end_part, partner) -> None:
     """Pair boundary edges at vertices where a part's boundary passes more than once.
 
@@ -273,8 +273,7 @@ def _pair_at_corners(mesh, lab, is_b, bf, bk, many, counts, starts, order, end_e
     # faces around each vertex
     vf_order = np.argsort(faces.ravel(), kind="stable")
     vf_sorted = faces.ravel()[vf_order]
-    cnt = counts[np.searchsorted(starts, many)]
-    for s, c in zip(many.tolist(), cnt.tolist()):
+    for s in many.tolist():
         x = int(end_vert[order[s]])
         p = int(end_part[order[s]])
         lo, hi = np.searchsorted(vf_sorted, [x, x + 1])
@@ -282,7 +281,7 @@ def _pair_at_corners(mesh, lab, is_b, bf, bk, many, counts, starts, order, end_e
         around = [int(f) for f in around if lab[f] == p]
         parent = {f: f for f in around}
 
-        def find(f):
+        def find(f, parent=parent):
             while parent[f] != f:
                 parent[f] = parent[parent[f]]
                 f = parent[f]

@@ -296,9 +296,7 @@ def _humanoid_names(tree: _Tree, biped: Biped, names: list, sp) -> None:
         _give(names, torso[-2], "chest")
         _give(names, torso[-1], "upperChest")
     neck = spine[c + 1:]
-    if len(neck) == 1:
-        _give(names, neck[0], "head")
-    elif len(neck) == 2:
+    if len(neck) == 1 or len(neck) == 2:
         _give(names, neck[0], "head")
     elif len(neck) >= 3:
         _give(names, neck[0], "neck")
@@ -373,7 +371,7 @@ def _structural_names(tree: _Tree, orientation: Orientation, plane, names: list,
         if side != "L" or (base, "R") not in groups:
             continue
         right = list(groups[(base, "R")])
-        for start, chain, todo in items:
+        for _start, chain, _todo in items:
             if not right:
                 break
             mirrored = pos[chain[-1]] - 2.0 * lat[chain[-1]] * orientation.left_vector
@@ -386,7 +384,7 @@ def _structural_names(tree: _Tree, orientation: Orientation, plane, names: list,
     for (base, side), items in sorted(groups.items()):
         items = sorted(items, key=lambda it: (-(pos[it[1][-1]] @ front), -h[it[1][-1]],
                                               it[1][0]))
-        for start, chain, todo in items:
+        for _start, chain, _todo in items:
             paired = chain[0] in pairs
             if side == "R" and chain[0] in pairs.values():
                 continue  # named with its left partner

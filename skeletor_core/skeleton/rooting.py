@@ -24,6 +24,8 @@ piece of bone before and after.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ..types import Skeleton, SkinWeights
@@ -104,13 +106,13 @@ def reroot(skeleton: Skeleton, weights: SkinWeights | None, root: int):
     while parents[path[-1]] >= 0:
         path.append(int(parents[path[-1]]))
     # path: root, its parent, ..., old root; each (child c, parent p) turns into p under c
-    for c, p in zip(path[:-1], path[1:]):
+    for c, p in itertools.pairwise(path):
         key_map[c] = p
     new_parts = parts.copy()
-    for c, p in zip(path[:-1], path[1:]):
+    for c, p in itertools.pairwise(path):
         new_parts[p] = parts[c]
     new_parts[root] = parts[root]
-    for c, p in zip(path[:-1], path[1:]):
+    for c, p in itertools.pairwise(path):
         parents[p] = c
     parents[root] = -1
     return restructure(skeleton, weights, parents, key_map, parts=new_parts)

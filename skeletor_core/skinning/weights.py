@@ -329,13 +329,13 @@ def _node_weights(skeleton: Skeleton, chains: _Chains, part: int, nodes: np.ndar
         rows = np.flatnonzero(cnt == ncount)
         if len(rows) == 0:
             continue
-        w0, o0, d0, h0 = (a[k[rows]] for a in seg_arrays(0))
+        w0, _, d0, h0 = (a[k[rows]] for a in seg_arrays(0))
         if ncount == 1:
             joints[rows, 0] = w0
             weights[rows, 0] = 1.0
             chain[rows] = chains.chain_of[w0]
             continue
-        w1, o1, d1, h1 = (a[k[rows]] for a in seg_arrays(1))
+        w1, _, d1, h1 = (a[k[rows]] for a in seg_arrays(1))
         d = d1 - d0
         ln = np.linalg.norm(d, axis=1, keepdims=True)
         d = np.divide(d, ln, out=np.zeros_like(d), where=ln > 0)

@@ -64,7 +64,7 @@ def test_mirror_one_arm_shows_both_and_undo_removes_both(studio, qtbot):
     assert s.n_strokes == 1 and len(c.mirror_strokes()) == 1
     sketched = s.analysis.sketched_bones
     assert len(sketched) == 2 and vp.sketched.data.n_cells == 2
-    right = [bone for bone in sketched if bone.stroke == 1][0]
+    right = next(bone for bone in sketched if bone.stroke == 1)
     assert np.linalg.norm(right.points - 0.5 * (ra + rb), axis=1).min() < 0.05
     assert "mirror image" in studio.status_text()
     # both arms' sketched bones are on screen, each in its cluster's colour

@@ -33,8 +33,8 @@ def test_importing_every_module_loads_no_gui():
         "import sys, pkgutil, importlib, skeletor_core\n"
         "for m in pkgutil.walk_packages(skeletor_core.__path__, 'skeletor_core.'):\n"
         "    importlib.import_module(m.name)\n"
-        "bad = [m for m in sys.modules if m.split('.')[0] in %r]\n"
-        "print(','.join(bad))\n" % (BANNED,)
+        f"bad = [m for m in sys.modules if m.split('.')[0] in {BANNED!r}]\n"
+        "print(','.join(bad))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=CORE.parent, check=True)

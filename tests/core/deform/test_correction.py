@@ -22,7 +22,7 @@ from .conftest import bend_target, chain_weights
 def _still(weights, T):
     """Vertices whose weights involve no joint with a transform other than the rest one."""
     rest = joint_transforms_rest(len(T))
-    moved = np.any(T != rest, axis=(1, 2))
+    moved = np.any(rest != T, axis=(1, 2))
     return ~np.any(moved[weights.joints] & (weights.weights > 0), axis=1)
 
 
@@ -126,7 +126,7 @@ def test_the_guard_shows_lbs_instead_of_a_correction_that_leaves_the_skeleton(ar
     assert d.last_result == "correction"
     lbs = d.lbs(pose)
     T = joint_transforms(sk, pose)
-    turned = np.any(T != joint_transforms_rest(len(T)), axis=(1, 2))
+    turned = np.any(joint_transforms_rest(len(T)) != T, axis=(1, 2))
     # a correction that swings the region away, or that crosses itself, is not shown
     away = x.copy()
     away[d.roi] += 0.5

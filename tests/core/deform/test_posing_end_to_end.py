@@ -30,7 +30,9 @@ def mannequin_rig(mannequin, mannequin_session):
 def read_obj(path):
     """Vertices and faces of an OBJ written by ``save_mesh``, in file order."""
     v, f = [], []
-    for line in open(path, encoding="ascii"):
+    with open(path, encoding="ascii") as fh:
+        lines = fh.readlines()
+    for line in lines:
         if line.startswith("v "):
             v.append([float(x) for x in line.split()[1:4]])
         elif line.startswith("f "):
@@ -106,7 +108,7 @@ def test_skeletor_rig_writes_the_posed_mesh(mannequin_rig, tmp_path):
         done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stderr
         outs[method] = read_obj(out)
-    for method, (v, f) in outs.items():
+    for v, f in outs.values():
         assert v.shape == r.mesh.vertices.shape
         assert np.array_equal(f, r.mesh.faces)
     pose = drag(sk, None, tip, bend_target(sk, root, tip, 90))

@@ -1,5 +1,7 @@
 """Topology check by recursive Douglas-Peucker splitting (thesis 4.3)."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,7 @@ from skeletor_core.geometry.polylines import douglas_peucker_split, split_polyli
 
 def polyline(*corners, n=20):
     pts = [np.asarray(corners[0], float)]
-    for a, b in zip(corners[:-1], corners[1:]):
+    for a, b in itertools.pairwise(corners):
         t = np.linspace(0, 1, n)[1:, None]
         pts.extend(np.asarray(a, float) + t * (np.asarray(b, float) - np.asarray(a, float)))
     return np.array(pts)

@@ -175,22 +175,20 @@ def test_a_complete_write_replaces_the_target(tmp_path):
 
 def test_an_interrupted_write_leaves_nothing(tmp_path):
     target = tmp_path / "out.bin"
-    with pytest.raises(RuntimeError):
-        with atomic_write(target, "wb") as fh:
-            fh.write(b"half")
-            raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError), atomic_write(target, "wb") as fh:
+        fh.write(b"half")
+        raise RuntimeError("interrupted")
     assert os.listdir(tmp_path) == []
     target.write_bytes(b"kept")
-    with pytest.raises(KeyboardInterrupt):
-        with atomic_write(target, "wb") as fh:
-            fh.write(b"half")
-            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt), atomic_write(target, "wb") as fh:
+        fh.write(b"half")
+        raise KeyboardInterrupt
     assert target.read_bytes() == b"kept" and os.listdir(tmp_path) == ["out.bin"]
 
 
 def test_a_missing_folder_fails_before_anything_is_written(tmp_path):
     # an input error of the user's (exit 2), naming the target
-    with pytest.raises(OutputError, match="nodir/out.txt: cannot write"):
-        with atomic_write(tmp_path / "nodir" / "out.txt") as fh:
-            fh.write("x")
+    with (pytest.raises(OutputError, match="nodir/out.txt: cannot write"),
+          atomic_write(tmp_path / "nodir" / "out.txt") as fh):
+        fh.write("x")
     assert os.listdir(tmp_path) == []

@@ -22,7 +22,7 @@ from skeletor_core.io import load_mesh_detailed, read_sketch
 from skeletor_core.io.gltf_export import export_rig
 from skeletor_core.io.gltf_import import dominant_joints, import_glb
 from skeletor_core.skeleton.armature import build_armature
-from skeletor_core.types import Orientation, Pose, Segmentation, Skeleton, SkinWeights
+from skeletor_core.types import Pose, Segmentation, Skeleton, SkinWeights
 from tests import shapes
 from tests.conftest import RESOURCES, ROOT, shared_data
 from tests.gltf_validator import problems, require_validator, validate

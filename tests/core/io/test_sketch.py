@@ -33,7 +33,7 @@ def test_spec_example_reads(tmp_path):
 
 
 def test_round_trip(tmp_path):
-    cam = Camera(**{k: v for k, v in CAMERA.items()})
+    cam = Camera(**CAMERA)
     persp = Camera(position=[1, 2, 3], focal_point=[0, 0, 0], view_up=[0, 0, 1],
                    parallel_projection=False, view_angle=40.0, window_size=(640, 480))
     s = SketchSession(strokes=(Stroke(cam, [[1.5, 2.5]]), Stroke(persp, [[3, 4], [5, 6]])),

@@ -158,7 +158,7 @@ def test_a_bone_drawn_into_the_body_claims_less_of_it_without_its_ends(torso_and
         bones = [stroke_bone(mesh, (0, -0.7, 0), (0, 0.7, 0)),
                  stroke_bone(mesh, (start, 0.3, 0), (1.25, 0.3, 0))]
 
-        def claimed(params):
+        def claimed(params, bones=bones):
             lab = segment(mesh, bones, params).face_labels
             return mesh.face_areas[on_torso & (lab == 1)].sum()
 

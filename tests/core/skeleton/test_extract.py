@@ -95,7 +95,7 @@ def test_l_tube_split_at_the_bend_gives_a_joint_there(l_case):
     art = _articulations(sk)
     kinds = sorted(sk.kinds[j] for j in art)
     assert kinds == ["boundary", "end", "end"]
-    bend = sk.positions[[j for j in art if sk.kinds[j] == "boundary"][0]]
+    bend = sk.positions[next(j for j in art if sk.kinds[j] == "boundary")]
     # the bend's cross-section centre: the arc's middle, (R(1 - 1/sqrt 2), -R(1 - 1/sqrt 2))
     r_bend = 1.5 * 0.15
     expect = np.array([r_bend * (1 - 2 ** -0.5), -r_bend * (1 - 2 ** -0.5), 0.0])

@@ -46,7 +46,7 @@ class _Builder:
         return Skeleton(np.array(self.pos), self.par, tuple(self.kinds), self.parts)
 
 
-def biped_skeleton(turn=np.eye(3)) -> Skeleton:
+def biped_skeleton(turn=None) -> Skeleton:
     """A clean biped (Y up, facing +Z), rooted at the chest as the level sets root it."""
     b = _Builder()
     chest = b.joint((0, 1.40, 0), -1, "junction", 0)
@@ -62,7 +62,8 @@ def biped_skeleton(turn=np.eye(3)) -> Skeleton:
         ankle = b.joint((0.12 * s, 0.1, 0), knee, "boundary", shin)
         b.joint((0.12 * s, 0.02, 0.15), ankle, "end", shin)
     sk = b.build()
-    return Skeleton(sk.positions @ np.asarray(turn).T, sk.parents, sk.kinds, sk.parts)
+    turn = np.eye(3) if turn is None else np.asarray(turn)
+    return Skeleton(sk.positions @ turn.T, sk.parents, sk.kinds, sk.parts)
 
 
 def quadruped_skeleton() -> Skeleton:

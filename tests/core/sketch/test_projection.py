@@ -88,7 +88,7 @@ def test_stroke_is_split_where_its_rays_miss(two_fingers):
     bones = project_stroke(mesh, stroke)
     assert len(bones) == 2
     assert [b.piece for b in bones] == [0, 1]
-    for bone, (a, b) in zip(bones, fingers):
+    for bone, (a, _) in zip(bones, fingers):
         assert np.all(np.abs(bone.points[:, 0] - a[0]) < 0.09)
 
 
@@ -155,7 +155,7 @@ def test_surface_hits_are_sorted_along_each_ray(two_fingers):
     y = fingers[0][0][1] + 0.4
     o = np.array([[-2.0, y, 0.0], [-2.0, y, 0.01], [-2.0, 5.0, 0.0]])
     d = np.tile([1.0, 0.0, 0.0], (3, 1))
-    ray, dist, face = surface_hits(mesh, o, d)
+    ray, dist, _ = surface_hits(mesh, o, d)
     assert set(ray.tolist()) == {0, 1}
     for r in (0, 1):
         assert np.all(np.diff(dist[ray == r]) >= 0)

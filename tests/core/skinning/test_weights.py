@@ -28,7 +28,7 @@ def rigs(cylinder_case, l_case, t_case, mannequin_case):
 
 @pytest.mark.parametrize("name", ["cylinder", "l", "t", "mannequin"])
 def test_weights_are_a_partition_of_unity_with_four_influences(rigs, name):
-    mesh, seg, sk, w = rigs[name]
+    mesh, _, sk, w = rigs[name]
     assert w.joints.shape == (mesh.n_vertices, 4) and w.weights.shape == (mesh.n_vertices, 4)
     assert np.all(np.isfinite(w.weights))
     assert np.all(w.weights >= 0)
@@ -71,7 +71,7 @@ def _shares(w, sk, key):
 
 
 def test_weights_follow_the_bone(rigs):
-    mesh, seg, sk, w = rigs["cylinder"]
+    mesh, _, sk, w = rigs["cylinder"]
     # along the tube, a vertex's main influence is a segment next to it
     y = mesh.vertices[:, 1]
     main = w.joints[:, 0]
@@ -105,7 +105,7 @@ def test_weights_change_smoothly_across_part_boundaries(rigs, name):
         if len(link) != 1:
             continue
         host = int(sk.parts[link[0]])
-        child = [q for q in b.parts if q != host][0]
+        child = next(q for q in b.parts if q != host)
         pair = (1 << host) | (1 << child)
         # edges at the loop whose vertices touch only these two parts
         at = (np.isin(e[:, 0], b.loop) | np.isin(e[:, 1], b.loop))
@@ -166,7 +166,7 @@ def test_rotating_a_one_end_part_about_its_boundary_joint_is_rigid(rigs, name):
 
 
 def test_identity_pose_returns_the_rest_mesh(rigs):
-    mesh, seg, sk, w = rigs["mannequin"]
+    mesh, _, sk, w = rigs["mannequin"]
     rot = np.broadcast_to(np.eye(3), (sk.n_joints, 3, 3))
     assert np.allclose(lbs(mesh.vertices, sk, w, rot), mesh.vertices, atol=1e-12)
 
