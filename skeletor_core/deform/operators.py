@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
+from ..geometry.laplacian import cotangent_laplacian
 from ..types import Mesh
 
 #: weight of the virtual edges that keep touching components together (against 1
@@ -19,12 +20,12 @@ from ..types import Mesh
 GLUE = 3.0
 
 __all__ = [
-    "vertex_adjacency",
-    "uniform_laplacian",
-    "cotangent_laplacian",
-    "laplacian_matrix",
-    "edge_graph",
     "ComponentGlue",
+    "cotangent_laplacian",
+    "edge_graph",
+    "laplacian_matrix",
+    "uniform_laplacian",
+    "vertex_adjacency",
 ]
 
 
@@ -66,44 +67,6 @@ def uniform_laplacian(n_vertices: int, faces) -> sparse.csr_matrix:
     inv = np.divide(1.0, deg, out=np.zeros_like(deg), where=deg > 0)
     eye = sparse.diags((deg > 0).astype(np.float64))
     return (eye - sparse.diags(inv) @ a).tocsr()
-
-
-def cotangent_laplacian(vertices, faces) -> sparse.csr_matrix:
-    """The cotangent Laplacian: ``L_ij = -(cot a_ij + cot b_ij) / 2``, rows summing to 0.
-
-    Parameters
-    ----------
-    vertices : (V, 3) float64
-    faces : (F, 3) int64
-
-    Returns
-    -------
-    L : (V, V) scipy.sparse.csr_matrix
-        Symmetric; ``(L x)_i`` approximates ``area_i * H_i n_i`` (twice the
-        area-weighted mean curvature normal).  Degenerate triangles add no
-        weight.
-    """
-    v = np.asarray(vertices, dtype=np.float64)
-    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    n = len(v)
-    rows, cols, vals = [], [], []
-    for k in range(3):
-        i, j, o = f[:, (k + 1) % 3], f[:, (k + 2) % 3], f[:, k]  # edge i-j opposite o
-        e1 = v[i] - v[o]
-        e2 = v[j] - v[o]
-        cross = np.linalg.norm(np.cross(e1, e2), axis=1)
-        dot = np.einsum("ij,ij->i", e1, e2)
-        cot = np.divide(dot, cross, out=np.zeros_like(dot), where=cross > 1e-300)
-        w = 0.5 * cot
-        rows += [i, j]
-        cols += [j, i]
-        vals += [-w, -w]
-    rows = np.concatenate(rows)
-    cols = np.concatenate(cols)
-    vals = np.concatenate(vals)
-    off = sparse.csr_matrix((vals, (rows, cols)), shape=(n, n))
-    diag = -np.asarray(off.sum(axis=1)).ravel()
-    return (off + sparse.diags(diag)).tocsr()
 
 
 def laplacian_matrix(mesh: Mesh, kind: str = "cotangent") -> sparse.csr_matrix:

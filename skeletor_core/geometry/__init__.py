@@ -5,6 +5,7 @@
 * :mod:`.geodesics`: a part's edge graph and multi-source Dijkstra distances.
 * :mod:`.surface`: inside tests, depth (local radius), first ray hits.
 * :mod:`.rays`: the mesh's ray engine, in normalised coordinates (any unit).
+* :mod:`.laplacian`: the cotangent Laplacian and lumped vertex areas.
 
 No stage is imported from here: every stage may import this package.
 """
