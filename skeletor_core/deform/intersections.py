@@ -137,15 +137,20 @@ def _box_pairs(lo, hi, among=None) -> np.ndarray:
         sel = np.asarray(among, dtype=bool)[ids]
         keep = sel[a] | sel[b]
         a, b, k = a[keep], b[keep], k[keep]
-    keep = np.all((lo_k[a] <= hi_k[b]) & (lo_k[b] <= hi_k[a]), axis=1)
-    a, b, k = a[keep], b[keep], k[keep]
+    # the exact box test one axis at a time, on contiguous columns, dropping as it goes;
     # each overlapping pair is met in every cell both boxes enter: keep it in the one
     # cell holding the corner max(lo_a, lo_b) of their overlap, which both enter
-    c = np.floor((np.maximum(lo_k[a], lo_k[b]) - origin) / cell).astype(np.int64)
-    once = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2] == k
+    corner = np.zeros(len(a), dtype=np.int64)
+    for d in range(3):
+        lo_d, hi_d = np.ascontiguousarray(lo_k[:, d]), np.ascontiguousarray(hi_k[:, d])
+        la, lb = lo_d[a], lo_d[b]
+        keep = (la <= hi_d[b]) & (lb <= hi_d[a])
+        a, b, k, corner = a[keep], b[keep], k[keep], corner[keep]
+        c = np.floor((np.maximum(la[keep], lb[keep]) - origin[d]) / cell).astype(np.int64)
+        corner = corner * (dims[d] if d else 1) + c
+    once = corner == k
     a, b = np.minimum(a[once], b[once]), np.maximum(a[once], b[once])
-    overlap = np.ones(len(a), dtype=bool)
-    return np.stack([ids[a[overlap]], ids[b[overlap]]], axis=1)
+    return np.stack([ids[a], ids[b]], axis=1)
 
 
 def _signs_zeroed(d: np.ndarray, eps: np.ndarray) -> np.ndarray:
