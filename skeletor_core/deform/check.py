@@ -196,13 +196,18 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                     pose = drag(skeleton, None, t, target)
                     T = joint_transforms(skeleton, pose)
                     if method == "laplacian":
-                        x = deformer.deform(pose)
-                    elif method == "dqs":
-                        x = dual_quaternion_skinning(mesh.vertices, skeleton, weights,
-                                                     transforms=T)
+                        # one count of each posed mesh serves the guard and the check
+                        counted = _Pairs(faces, near_faces | deformer.guard_faces)
+                        x = deformer.deform(pose, pairs=counted)
+                        pairs = counted(x)
+                        pairs = pairs[near_faces[pairs[:, 0]] | near_faces[pairs[:, 1]]]
                     else:
-                        x = apply_blended(mesh.vertices, blend_transforms(W, T))
-                    pairs = self_intersecting_pairs(x, faces, among=near_faces)
+                        if method == "dqs":
+                            x = dual_quaternion_skinning(mesh.vertices, skeleton, weights,
+                                                         transforms=T)
+                        else:
+                            x = apply_blended(mesh.vertices, blend_transforms(W, T))
+                        pairs = self_intersecting_pairs(x, faces, among=near_faces)
                     new = len(set(map(tuple, pairs.tolist())) - rest_pairs)
                     dv = (_signed_volume(x, faces[closed]) - v0) / local_volume \
                         if len(closed) else 0.0
@@ -224,6 +229,23 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         out.append(JointCheck(j, tuple(bends), pairs, dv, stretch, float(badness),
                               np.flatnonzero(near)))
     return out
+
+
+class _Pairs:
+    """The self-intersecting pairs among some faces of posed meshes, each counted once."""
+
+    def __init__(self, faces, among):
+        self.faces = faces
+        self.among = among
+        self._seen = []
+
+    def __call__(self, vertices) -> np.ndarray:
+        for v, pairs in self._seen:
+            if v is vertices:
+                return pairs
+        pairs = self_intersecting_pairs(vertices, self.faces, among=self.among)
+        self._seen.append((vertices, pairs))
+        return pairs
 
 
 def _first_after(skeleton: Skeleton, root: int, tip: int) -> int:

@@ -250,7 +250,15 @@ class LaplacianDeformer:
             transforms = joint_transforms(self.skeleton, check_pose(pose, self.skeleton.n_joints))
         return apply_blended(self.mesh.vertices, blend_transforms(self._W, transforms))
 
-    def deform(self, pose: Pose | None, guard: bool | None = None) -> np.ndarray:
+    @property
+    def guard_faces(self) -> np.ndarray:
+        """(F,) bool: the faces the current factor can move, whose pairs the guard counts."""
+        faces = getattr(self, "_guard_faces", None)
+        return np.zeros(self.mesh.n_faces, dtype=bool) if faces is None or not len(
+            self._cols) else faces
+
+    def deform(self, pose: Pose | None, guard: bool | None = None,
+               pairs=None) -> np.ndarray:
         """The posed mesh: LBS, then the Laplacian correction of the ROI.
 
         Only solves with the current factor; factors again (and counts it)
@@ -269,6 +277,10 @@ class LaplacianDeformer:
             self-intersecting triangle pairs near the region than LBS, is
             replaced by LBS; a volume restoration that adds pairs to the
             plain correction is dropped.  :attr:`last_result` tells which.
+        pairs : callable, optional
+            ``pairs(vertices) -> (P, 2)``: the guard's self-intersecting pairs
+            of a posed mesh, at least those with a face in :attr:`guard_faces`
+            (the deformation check counts them once for its own figures too).
 
         Returns
         -------
@@ -319,24 +331,43 @@ class LaplacianDeformer:
                 x[self._cols[still]] = lbs[still]
         self.last_result = "correction"
         if guard:
-            x = self._guarded(x, plain, lbs_all, turned)
+            x = self._guarded(x, plain, lbs_all, turned, pairs)
         return x
 
-    def _guarded(self, x, plain, lbs, turned):
+    def follows(self, x, lbs, turned) -> bool:
+        """Whether ``x`` follows the skeleton as LBS ``lbs`` does (the guard's first test).
+
+        The limb is the vertices with at least half their weight on the turned
+        joints (the limb of the quality benchmark's ``miss``); ``x`` follows
+        when it moves them away from LBS by at most ``guard_follow`` of the
+        distance LBS moves them, on average.  (Before, the whole region's
+        move from LBS was compared, fixed side included, and the guard showed
+        LBS in most bends of the shared rigs.)
+        """
+        rest = self.mesh.vertices
+        limb = np.asarray(self._W @ turned.astype(np.float64)).ravel() >= 0.5
+        travel = float(np.linalg.norm(lbs[limb] - rest[limb], axis=1).sum())
+        off = float(np.linalg.norm(x[limb] - lbs[limb], axis=1).sum())
+        return travel > 0 and off <= self.guard_follow * travel
+
+    def _guarded(self, x, plain, lbs, turned, pairs=None):
         """``x``, or what the guard of :meth:`deform` shows instead."""
         self.last_result = "correction"
-        rest = self.mesh.vertices
-        moving = np.asarray(self._W @ turned.astype(np.float64)).ravel() >= 0.5
-        travel = float(np.linalg.norm(lbs[moving] - rest[moving], axis=1).sum())
-        off = float(np.linalg.norm(x[self._cols] - lbs[self._cols], axis=1).sum())
-        if travel <= 0 or off > self.guard_follow * travel:
+        if not self.follows(x, lbs, turned):
             self.last_result = "lbs"
             return lbs
         faces, among = self.mesh.faces, self._guard_faces
-        n_lbs = len(self_intersecting_pairs(lbs, faces, among=among))
-        n_x = len(self_intersecting_pairs(x, faces, among=among))
+
+        def count(v):
+            if pairs is None:
+                return len(self_intersecting_pairs(v, faces, among=among))
+            p = pairs(v)
+            return int(np.count_nonzero(among[p[:, 0]] | among[p[:, 1]]))
+
+        n_lbs = count(lbs)
+        n_x = count(x)
         if plain is not None and n_x > 0:
-            n_plain = len(self_intersecting_pairs(plain, faces, among=among))
+            n_plain = count(plain)
             if n_plain < n_x:
                 x, n_x = plain, n_plain
                 self.last_result = "plain"

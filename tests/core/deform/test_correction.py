@@ -138,6 +138,18 @@ def test_the_guard_shows_lbs_instead_of_a_correction_that_leaves_the_skeleton(ar
     assert np.array_equal(d._guarded(folded, None, lbs, turned), lbs)
     assert np.array_equal(d._guarded(x, None, lbs, turned), x)
     assert d.last_result == "correction"
+    # the pairs counted by the caller (the deformation check, once per posed mesh) lead
+    # the guard to the same choice
+    from skeletor_core.deform import self_intersecting_pairs
+
+    seen = []
+
+    def pairs(v):
+        seen.append(v)
+        return self_intersecting_pairs(v, m.faces)
+
+    assert np.array_equal(d.deform(pose, pairs=pairs), x)
+    assert d.last_result == "correction" and len(seen) >= 2
     # deform_mesh shows what the guard lets through
     assert np.array_equal(deform_mesh(m, sk, arm.weights, pose), x)
     assert np.array_equal(deform_mesh(m, sk, arm.weights, Pose.identity(sk.n_joints)),
