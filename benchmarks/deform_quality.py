@@ -156,7 +156,7 @@ def artist_rigs(models):
         yield f"rignet {mid}", "artist", loaded.mesh, sk, w
 
 
-def pipeline_rigs(models):
+def pipeline_rigs(models, params=None):
     from skeletor_core.io import load_mesh, read_sketch
     from skeletor_core.pipeline import rig
 
@@ -174,7 +174,7 @@ def pipeline_rigs(models):
             continue
         mesh = load_mesh(obj)
         try:
-            result = rig(mesh, read_sketch(sketch))
+            result = rig(mesh, read_sketch(sketch), params)
         except (ImportError, NotImplementedError, AttributeError) as exc:
             print(f"skip pipeline rigs: the rig stages are not available ({exc})")
             return
@@ -389,7 +389,7 @@ def main(argv=None):
     if "artist" in args.rigs:
         sources.append(artist_rigs(models))
     if "pipeline" in args.rigs:
-        sources.append(pipeline_rigs(models))
+        sources.append(pipeline_rigs(models, params))
     rows = []
     header = (f"{'model':<12} {'rig':<8} {'joint':<14} {'deg':>4} | {'LBS':>5} {'dV%':>6} "
               f"{'edge%':>6} {'miss':>5} | {'DQS':>5} {'dV%':>6} {'edge%':>6} {'miss':>5} | "

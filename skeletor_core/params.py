@@ -422,6 +422,24 @@ class SkinningParams:
         "there), so that turning a joint moves nothing farther behind it; this project's own "
         "(an exported rig binds each bone to its head joint); 0 turns it off", thesis=None,
         range=(0, 100))
+    smoothing: str = _p(
+        "none", "6.2.4",
+        "'none': the thesis' nearest-node weights as they are, which jump from bone to bone "
+        "along the seams where one part's bones meet; 'heat': the weights diffuse across "
+        "those seams (bone heat, Baran & Popovic 2007, attached to each vertex's bone under "
+        "the thesis' weights; skeletor_core.skinning.heat). An option, off by default: "
+        "benchmarks/deform_quality.py decides. This project's own, not the thesis'",
+        thesis="none", choices=("none", "heat"))
+    heat_strength: float = _p(
+        1.0, "6.2.4",
+        "Baran & Popovic's c: how strongly each vertex keeps its own bone, H = c / d^2 with d "
+        "its distance to the nearest bone; smaller blends over a wider band. This project's "
+        "own", thesis=None, range=(0.01, 100.0))
+    heat_drop: float = _p(
+        0.05, "6.2.4",
+        "bone weights under this are cut (continuously: every weight loses it) so that a "
+        "vertex has no far-away influences. This project's own", thesis=None,
+        range=(0.0, 0.2))
 
 
 @dataclass(frozen=True)

@@ -7,4 +7,4 @@ Contract used by the pipeline and the app:
 
 from .weights import part_nodes, segment_joint, skin
 
-__all__ = ["skin", "part_nodes", "segment_joint"]
+__all__ = ["part_nodes", "segment_joint", "skin"]

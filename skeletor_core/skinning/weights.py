@@ -378,7 +378,9 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     skeleton : Skeleton
         As built by :func:`skeletor_core.skeleton.extract_skeleton`.
     params : Params, optional
-        ``params.skinning.max_influences`` (at most 4) caps the influences.
+        ``params.skinning.max_influences`` (at most 4) caps the influences;
+        ``params.skinning.smoothing`` ``"heat"`` diffuses them across the
+        seams between bones (:func:`skeletor_core.skinning.heat.bone_heat`).
 
     Returns
     -------
@@ -480,7 +482,12 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
         nearest[verts] = nodes[k]
 
     _rigid_leftovers(mesh, skeleton, vpart, vcomp, regular, joints, weights, nearest)
-    return _finish(joints, weights, nearest, max_inf)
+    out = _finish(joints, weights, nearest, max_inf)
+    if params.skinning.smoothing == "heat":
+        from .heat import bone_heat
+
+        out = bone_heat(mesh, skeleton, out, params)
+    return out
 
 
 class _PartGeodesics:

@@ -1,4 +1,8 @@
-"""Skin mapping and blend weights (thesis 6.2.4, Eq. 6.2.2)."""
+"""Skin mapping and blend weights (thesis 6.2.4, Eq. 6.2.2).
+
+These are the thesis' own weights (``params.skinning.smoothing="none"``); the
+bone heat step on top of them is tested in ``test_heat.py``.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,17 @@ import time
 import numpy as np
 import pytest
 
+from skeletor_core.params import Params, with_value
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.skinning import part_nodes, skin
 from skeletor_core.types import Mesh, ReferenceBone, Segmentation
 
 from tests.core.skeleton.lbs import lbs, rotation
 from tests.core.skeleton.synthetic import boundaries_from_labels
+
+
+#: the thesis' weights, without the bone heat step
+THESIS = with_value(Params(), "skinning", "smoothing", "none")
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +31,7 @@ def rigs(cylinder_case, l_case, t_case, mannequin_case):
                        ("mannequin", mannequin_case)):
         mesh, seg, bones = case[:3]
         sk = extract_skeleton(mesh, seg, bones)
-        out[name] = (mesh, seg, sk, skin(mesh, seg, sk))
+        out[name] = (mesh, seg, sk, skin(mesh, seg, sk, THESIS))
     return out
 
 
@@ -174,7 +183,7 @@ def test_identity_pose_returns_the_rest_mesh(rigs):
 def test_skinning_takes_milliseconds(rigs):
     mesh, seg, sk, _ = rigs["mannequin"]
     t = time.perf_counter()
-    skin(mesh, seg, sk)
+    skin(mesh, seg, sk, THESIS)
     assert time.perf_counter() - t < 1.0  # the thesis needed 196 s at this size
 
 
@@ -191,7 +200,7 @@ def test_a_component_without_a_bone_is_skinned_rigidly(t_case, cylinder):
     # the prop gets no joints of its own
     base = extract_skeleton(mesh, seg, bones)
     assert sk.n_joints == base.n_joints
-    w = skin(both, seg2, sk)
+    w = skin(both, seg2, sk, THESIS)
     pv = np.arange(mesh.n_vertices, both.n_vertices)
     assert np.all(w.weights[pv, 0] == 1.0)
     assert len(np.unique(w.joints[pv, 0])) == 1
