@@ -69,9 +69,10 @@ __all__ = ["DEFORMATIONS", "EVENTS", "HistoryEntry", "ImportedRig", "Session"]
 EVENTS = ("params_changed", "strokes_changed", "history_changed", "rig_changed",
           "deformation_changed", "pose_changed")
 
-#: How a posed rig moves the mesh: plain linear blend skinning, or LBS with the
-#: Laplacian correction (thesis 2.6, 6.2.4; :mod:`skeletor_core.deform`).
-DEFORMATIONS = ("lbs", "laplacian")
+#: How a posed rig moves the mesh: plain linear blend skinning, LBS with the
+#: Laplacian correction (thesis 2.6, 6.2.4; :mod:`skeletor_core.deform`), or dual
+#: quaternion skinning (Kavan et al. 2007, :mod:`skeletor_core.deform.dqs`).
+DEFORMATIONS = ("lbs", "laplacian", "dqs")
 
 #: Parameter groups that change a stroke's sketched bones (the rest act later); the
 #: proxy's change the mesh the strokes are projected on.
@@ -265,7 +266,9 @@ class Session:
             "rig_changed": (rig, self.rig_is_current,
                             None if rig is None else rig.skeleton.names),
             "deformation_changed": (self._deformation,),
-            "pose_changed": (rig, pose, self._deformation, self._params.deform)
+            # the end of a drag changes the posed mesh too (the guard checks it then)
+            "pose_changed": (rig, pose, self._deformation, self._params.deform,
+                             self._unguarded())
                         if pose is not None and not pose.is_identity else (rig, None),
         }
 
@@ -845,28 +848,45 @@ class Session:
             self._deformer = cached
         return cached[2]
 
+    def _unguarded(self) -> bool:
+        """Whether the posed mesh is the correction as solved, not yet checked by its guard.
+
+        The guard (``params.deform.guard``) costs two self-intersection counts
+        of the region, too much for every frame of a drag at 20k vertices; it
+        checks the correction when the drag ends, so what stays on screen has
+        passed it.
+        """
+        return (self._drag is not None and self._deformation == "laplacian"
+                and bool(self._params.deform.guard))
+
     def posed_vertices(self) -> np.ndarray | None:
         """(V, 3) float64, read-only: the mesh under the pose, or None in the rest pose.
 
         Deformed with :attr:`deformation` once per pose (kept until the pose,
-        the rig, the deformation or ``params.deform`` changes).
+        the rig, the deformation or ``params.deform`` changes, or a drag ends:
+        while dragging, the Laplacian correction is shown as solved, and its
+        guard (``params.deform.guard``) checks it when the drag ends).
         """
         rig, pose = self._rig, self._shown_pose()
         if rig is None or pose is None or pose.is_identity:
             return None
-        key = (rig, pose, self._deformation, self._params.deform)
+        unguarded = self._unguarded()
+        key = (rig, pose, self._deformation, self._params.deform, unguarded)
         if self._posed is not None and _same(self._posed[0], key):
             return self._posed[1]
-        deformer = self.deformer()
         if self._deformation == "laplacian":
-            vertices = deformer.deform(pose)
+            vertices = self.deformer().deform(pose, guard=False if unguarded else None)
         else:
             # the joint transforms once, for the mesh and the joints shown
-            from .deform import joint_transforms, posed_joints
+            from .deform import dual_quaternion_skinning, joint_transforms, posed_joints
 
             transforms = joint_transforms(rig.skeleton, pose)
             self._joints = ((rig, pose), posed_joints(rig.skeleton, transforms=transforms))
-            vertices = deformer.lbs(transforms=transforms)
+            if self._deformation == "dqs":
+                vertices = dual_quaternion_skinning(self.mesh.vertices, rig.skeleton,
+                                                    rig.weights, transforms=transforms)
+            else:
+                vertices = self.deformer().lbs(transforms=transforms)
         vertices.flags.writeable = False
         self._posed = (key, vertices)
         return vertices

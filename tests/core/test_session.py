@@ -270,7 +270,8 @@ def test_a_build_and_a_drag_emit_rig_and_pose(cylinder, tube_rig):
     assert log == ["pose_changed", "pose_changed"]
     log.clear()
     assert s.end_drag()
-    assert log == ["history_changed"]      # the pose shown stays: it is now an undo step
+    # the pose shown stays (it is now an undo step); the guard checks its correction
+    assert log == ["history_changed", "pose_changed"]
     log.clear()
     s.set_deformation("lbs")
     assert log == ["deformation_changed", "pose_changed"]
@@ -362,3 +363,26 @@ def test_the_pipeline_goes_on_from_the_session_analysis(mannequin, mannequin_ses
         pipeline.rig(mannequin, SketchSession(s.strokes[:3]), analysis=analysis)
     with pytest.raises(TypeError, match="analysis must be a SketchAnalysis"):
         pipeline.rig(mannequin, s.sketch_session(), analysis=ref.reference_bones)
+
+
+def test_dqs_poses_the_mesh_and_the_guard_waits_for_the_end_of_a_drag(cylinder, tube_rig):
+    from skeletor_core.deform import dual_quaternion_skinning
+
+    s = Session(cylinder, strokes=[tube_stroke()])
+    assert s.set_rig(tube_rig, s.rig_key())
+    s.set_deformation("dqs")
+    s.begin_drag(2)
+    s.drag_to([0.8, 0.6, 0.0])
+    pose = s.pose
+    x = s.posed_vertices()
+    np.testing.assert_array_equal(x, dual_quaternion_skinning(cylinder.vertices,
+                                                              tube_rig.skeleton,
+                                                              tube_rig.weights, pose))
+    assert np.abs(x - cylinder.vertices).max() > 0.1
+    s.set_deformation("laplacian")
+    # while dragging: the correction as solved; after the drag: what its guard shows
+    np.testing.assert_array_equal(s.posed_vertices(), s.deformer().deform(pose, guard=False))
+    assert s.end_drag()
+    np.testing.assert_array_equal(s.posed_vertices(), s.deformer().deform(pose))
+    with pytest.raises(ValueError, match="deformation must be one of"):
+        s.set_deformation("spline")
