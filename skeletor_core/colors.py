@@ -15,7 +15,7 @@ import colorsys
 
 import numpy as np
 
-__all__ = ["JOINT_COLOURS", "part_palette"]
+__all__ = ["CHECK_COLOURS", "JOINT_COLOURS", "badness_colours", "part_palette"]
 
 #: Joint colour by kind (the ``skeletor-report/1`` kinds).
 JOINT_COLOURS = {
@@ -55,3 +55,28 @@ def part_palette(n: int) -> np.ndarray:
         v = 0.95 if (i // 2) % 2 == 0 else 0.80
         out[i] = colorsys.hsv_to_rgb(h, s, v)
     return out
+
+
+#: The deformation check's colours (:mod:`skeletor_core.deform.check`): a joint that bends
+#: well, one at its threshold (badness 1), and one at twice it or worse.
+CHECK_COLOURS = ((0.20, 0.72, 0.30), (1.00, 0.80, 0.10), (0.90, 0.12, 0.10))
+
+
+def badness_colours(badness) -> np.ndarray:
+    """The check's colour of each badness: green at 0, yellow at 1 (flagged above), red at 2+.
+
+    Parameters
+    ----------
+    badness : (N,) float
+        :attr:`skeletor_core.deform.check.JointCheck.badness`, >= 0.
+
+    Returns
+    -------
+    (N, 3) float64
+        sRGB in [0, 1], linear between the three :data:`CHECK_COLOURS`.
+    """
+    b = np.clip(np.nan_to_num(np.asarray(badness, dtype=np.float64), nan=2.0), 0.0, 2.0)
+    good, limit, bad = (np.array(c) for c in CHECK_COLOURS)
+    lo = np.minimum(b, 1.0)[:, None]
+    hi = np.maximum(b - 1.0, 0.0)[:, None]
+    return np.where(b[:, None] <= 1.0, good + lo * (limit - good), limit + hi * (bad - limit))

@@ -26,7 +26,8 @@ from .intersections import self_intersecting_pairs
 from .lbs import apply_blended, blend_transforms, weight_matrix
 from .pose import drag, joint_transforms
 
-__all__ = ["BendCheck", "JointCheck", "bend_axes", "check_deformation", "check_report"]
+__all__ = ["BendCheck", "JointCheck", "bend_axes", "check_deformation", "check_report",
+           "vertex_badness"]
 
 #: the joint's neighbourhood, in local radii (the median distance to the joint of
 #: the vertices that blend across it): where its pairs and stretch are counted
@@ -229,6 +230,40 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         out.append(JointCheck(j, tuple(bends), pairs, dv, stretch, float(badness),
                               np.flatnonzero(near)))
     return out
+
+
+def vertex_badness(checks, vertices, positions) -> np.ndarray:
+    """Each vertex's badness: that of the nearest bent joint whose neighbourhood holds it.
+
+    For colouring the mesh by the check: a torso vertex in the neighbourhoods of
+    the chest and of the head takes the nearer joint's figure, so each joint's
+    colour shows around that joint.
+
+    Parameters
+    ----------
+    checks : list of JointCheck
+        As :func:`check_deformation` returns them.
+    vertices : (V, 3) float64
+        The rest mesh the check bent.
+    positions : (J, 3) float64
+        The skeleton's joint positions.
+
+    Returns
+    -------
+    (V,) float64
+        NaN where no bent joint's neighbourhood holds the vertex.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    bad = np.full(len(v), np.nan)
+    best = np.full(len(v), np.inf)
+    for c in checks:
+        if not c.bends:
+            continue
+        d = np.linalg.norm(v[c.near] - positions[c.joint], axis=1)
+        closer = d < best[c.near]
+        bad[c.near[closer]] = c.badness
+        best[c.near[closer]] = d[closer]
+    return bad
 
 
 class _Pairs:

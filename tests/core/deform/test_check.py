@@ -88,3 +88,17 @@ def test_check_validates(mannequin_rig):
     r = mannequin_rig
     with pytest.raises(ValueError, match="method"):
         check_deformation(r.mesh, r.skeleton, r.weights, "fancy")
+
+
+def test_each_vertex_takes_the_badness_of_the_nearest_joint_that_holds_it():
+    from skeletor_core.deform.check import JointCheck, vertex_badness
+
+    positions = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
+    vertices = np.array([[0.1, 0, 0], [0.6, 0, 0], [0.9, 0, 0], [1.9, 0, 0], [5.0, 0, 0]])
+    bend = ("a bend",)
+    checks = [JointCheck(0, bend, 0, 0.0, 0.0, 0.3, np.array([0, 1, 2])),
+              JointCheck(1, bend, 0, 0.0, 0.0, 2.5, np.array([1, 2])),
+              JointCheck(2, (), 0, 0.0, 0.0, 0.0, np.array([2, 3]))]   # an end: not bent
+    out = vertex_badness(checks, vertices, positions)
+    assert np.array_equal(out[:3], [0.3, 2.5, 2.5])
+    assert np.isnan(out[3]) and np.isnan(out[4])
