@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from skeletor_core.colors import JOINT_COLOURS, part_palette
+from skeletor_core.colors import CHECK_COLOURS, JOINT_COLOURS, badness_colours, part_palette
 
 __all__ = [
     "BACKGROUND_BOTTOM", "BACKGROUND_TOP", "BONE_COLOUR", "BONE_DRAG_COLOUR",
-    "BONE_HOVER_COLOUR", "JOINT_COLOURS", "LIVE_STROKE_COLOUR", "MESH_COLOUR",
+    "BONE_HOVER_COLOUR", "CHECK_COLOURS", "JOINT_COLOURS", "LIVE_STROKE_COLOUR", "MESH_COLOUR",
     "MISSED_COLOUR", "PREVIEW_BACKGROUND", "PREVIEW_BONE_COLOUR", "PREVIEW_MESH_COLOUR",
-    "STROKE_COLOUR", "STROKE_SELECTED_COLOUR", "WIREFRAME_COLOUR", "darker", "part_palette",
+    "STROKE_COLOUR", "STROKE_SELECTED_COLOUR", "WIREFRAME_COLOUR", "badness_colours", "darker",
+    "part_palette",
     "to_uint8",
 ]
 

@@ -104,6 +104,71 @@ class RigWorker(QtCore.QThread):
             return None
 
 
+class CheckWorker(QtCore.QThread):
+    """Runs the deformation check (:func:`skeletor_core.deform.check.check_deformation`)
+    on a snapshot of the rig, off the GUI thread: it bends every articulation joint."""
+
+    succeeded = QtCore.Signal(object, float)   # the JointChecks, seconds
+    failed = QtCore.Signal(str)
+
+    def __init__(self, mesh, skeleton, weights, method: str, params: Params, parent=None):
+        super().__init__(parent)
+        self.mesh = mesh
+        self.skeleton = skeleton
+        self.weights = weights
+        self.method = method
+        self.params = params
+
+    def run(self):
+        from skeletor_core.deform.check import check_deformation
+
+        t0 = time.perf_counter()
+        try:
+            checks = check_deformation(self.mesh, self.skeleton, self.weights, self.method,
+                                       self.params)
+        except (SkeletorError, ValueError) as exc:
+            self.failed.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 (a bug: say so, keep the window)
+            traceback.print_exc()
+            self.failed.emit(f"unexpected error ({type(exc).__name__}: {exc})")
+        else:
+            self.succeeded.emit(checks, time.perf_counter() - t0)
+
+
+class DeformationCheck:
+    """The result of the last deformation check, for the rig it was made on.
+
+    Attributes
+    ----------
+    rig : RigResult or ImportedRig
+    method : str
+        The deformation it bent the joints with.
+    checks : list of skeletor_core.deform.check.JointCheck
+    seconds : float
+    vertex_badness : (V,) float64
+        Per vertex of the mesh shown: the badness of the nearest joint whose
+        neighbourhood (:attr:`JointCheck.near`) holds it, NaN where none does
+        (a torso vertex near the chest and the head takes the nearer one's).
+    """
+
+    def __init__(self, rig, method, checks, seconds, vertices, vertex_map=None):
+        self.rig = rig
+        self.method = method
+        self.checks = checks
+        self.seconds = seconds
+        from skeletor_core.deform.check import vertex_badness
+
+        bad = vertex_badness(checks, vertices, rig.skeleton.positions)
+        self.vertex_badness = bad if vertex_map is None else bad[vertex_map]
+
+    @property
+    def flagged(self) -> list:
+        """The names of the joints that deform badly, worst first."""
+        names = self.rig.skeleton.names
+        return [names[c.joint] for c in sorted(self.checks, key=lambda c: -c.badness)
+                if c.flagged]
+
+
 class WarmUp(QtCore.QThread):
     """Builds a new mesh's proxy (a big mesh's simplified copy), ray engine and caches
     off the GUI thread, so the first stroke is as quick as the next ones
@@ -158,6 +223,10 @@ class Controller(QtCore.QObject):
     params_changed = QtCore.Signal()
     #: A file was opened or saved (its path), for the recent-files list.
     file_used = QtCore.Signal(str)
+    #: A deformation check started (True) or ended (False); :attr:`Controller.check`.
+    checking = QtCore.Signal(bool)
+    #: :attr:`Controller.check` changed: a new check, or the old one is gone with its rig.
+    check_changed = QtCore.Signal()
     #: A session event (session, event type), from any thread; handled on the GUI thread.
     _session_event = QtCore.Signal(object, str)
 
@@ -174,6 +243,8 @@ class Controller(QtCore.QObject):
         #: Seconds the last joint edit took to apply (its edits and the skinning).
         self.last_edit_s: float | None = None
         self._worker: RigWorker | None = None
+        self._check_worker: CheckWorker | None = None
+        self._check: DeformationCheck | None = None
         self._pending = False
         self._warmups = []
         self._strokes_announced = None  # perf_counter() of the last strokes_changed
@@ -288,6 +359,8 @@ class Controller(QtCore.QObject):
             self._strokes_announced = time.perf_counter()
             self._autosave()
         getattr(self, QT_SIGNAL_OF[kind]).emit()
+        if kind == "rig_changed" and self._check is not None and self.check is None:
+            self.clear_check()          # the check was of the rig before
 
     # ------------------------------------------------------------------ files
     def open_mesh(self, path: str) -> bool:
@@ -331,6 +404,7 @@ class Controller(QtCore.QObject):
         self.mesh_path = os.path.abspath(mesh_path) if mesh_path else None
         self.session_path = os.path.abspath(session_path) if session_path else None
         self._pending = False
+        self._check = None
         warm = WarmUp(session, self)
         warm.finished.connect(lambda w=warm: self._warmups.remove(w) if w in self._warmups
                               else None)
@@ -895,11 +969,102 @@ class Controller(QtCore.QObject):
     def shutdown(self):
         """Stop taking work and wait for the running build (the window is closing)."""
         self._pending = False
-        worker = self._worker
-        if worker is not None:
-            worker.wait(30000)
+        for worker in (self._worker, self._check_worker):
+            if worker is not None:
+                worker.wait(30000)
         for warm in list(self._warmups):
             warm.wait(30000)
+
+    # ------------------------------------------------------------------ deformation check
+    @property
+    def check(self) -> DeformationCheck | None:
+        """The last deformation check, while its rig is the one shown; else None."""
+        c = self._check
+        if c is None or self.session is None or c.rig is not self.session.rig:
+            return None
+        return c
+
+    @property
+    def is_checking(self) -> bool:
+        return self._check_worker is not None
+
+    def check_deformation(self) -> None:
+        """Bend every articulation joint of the rig (in a worker thread) and keep the result
+        (:attr:`check`): how badly each joint and the mesh near it deform."""
+        self._guard("check the deformation", self._start_check, dialog=False)
+
+    def _start_check(self):
+        session = self._require_session()
+        rig = session.rig
+        if rig is None:
+            raise SkeletorError("there is no rig yet: draw strokes and build it first")
+        if self._check_worker is not None:
+            self.message.emit("A deformation check is already running", "info")
+            return
+        mesh, weights, vertex_map = session.mesh, rig.weights, None
+        proxy = getattr(rig, "proxy", None)
+        if proxy is not None and proxy.weights is not None:
+            # a big mesh: bend its proxy, which the method ran on, and colour the full
+            # mesh by each full vertex's nearest proxy vertex
+            from scipy.spatial import cKDTree
+
+            mesh, weights = proxy.proxy.mesh, proxy.weights
+            vertex_map = cKDTree(mesh.vertices).query(session.mesh.vertices)[1]
+        worker = CheckWorker(mesh, rig.skeleton, weights, session.deformation, session.params,
+                             self)
+        worker.rig = rig
+        worker.vertex_map = vertex_map
+        worker.succeeded.connect(self._checked)
+        worker.failed.connect(lambda text: self.message.emit(
+            f"Could not check the deformation: {text}", "error"))
+        worker.finished.connect(self._check_done)
+        self._check_worker = worker
+        n = sum(1 for j in range(rig.skeleton.n_joints) if rig.skeleton.is_articulation(j))
+        self.message.emit(f"Checking the deformation: bending {n} joints "
+                          f"({session.deformation})…", "info")
+        self.checking.emit(True)
+        worker.start()
+
+    def _checked(self, checks, seconds):
+        worker = self.sender()
+        if self.session is None or worker.rig is not self.session.rig:
+            return  # the rig changed meanwhile: the check is of another one
+        self._check = DeformationCheck(worker.rig, worker.method, checks, seconds,
+                                       worker.mesh.vertices, worker.vertex_map)
+        flagged = self._check.flagged
+        bent = sum(1 for c in checks if c.bends)
+        if flagged:
+            text = (f"Deformation check ({worker.method}, {seconds:.1f} s): {len(flagged)} of "
+                    f"{bent} joints deform badly: {', '.join(flagged)} (red). A stroke or a "
+                    "joint edit there helps")
+        else:
+            text = (f"Deformation check ({worker.method}, {seconds:.1f} s): all {bent} joints "
+                    "bend well")
+        self.message.emit(text, "warning" if flagged else "info")
+        self.check_changed.emit()
+
+    def _check_done(self):
+        worker = self.sender()
+        if worker is self._check_worker:
+            self._check_worker = None
+            worker.deleteLater()
+            self.checking.emit(False)
+
+    def clear_check(self) -> None:
+        """Forget the deformation check (its colours go)."""
+        if self._check is not None:
+            self._check = None
+            self.check_changed.emit()
+
+    def wait_for_check(self, timeout_ms: int = 120000) -> bool:
+        """Block until no deformation check runs (tests, scripts)."""
+        deadline = time.perf_counter() + timeout_ms / 1000.0
+        while self._check_worker is not None:
+            if time.perf_counter() > deadline:
+                return False
+            self._check_worker.wait(50)
+            QtCore.QCoreApplication.processEvents()
+        return True
 
     # ------------------------------------------------------------------ pose
     def set_deformation(self, method: str) -> None:

@@ -356,6 +356,8 @@ class Viewport(QtCore.QObject):
         self._mesh: Mesh | None = None
         self._joint_split = None
         self._has_parts = False
+        self._check_rgb = None      # (V, 3) uint8: the deformation check's mesh colours
+        self._check_joint_rgb = None  # (J, 3) uint8: and its joint colours
         self._look = None           # the model's own look (_Look), when its file has one
         self._rest_normals = None
         self._sketching = None      # dict while a stroke is drawn
@@ -654,6 +656,8 @@ class Viewport(QtCore.QObject):
         poly.GetPointData().SetNormals(arr)
         if rgb is not None:
             poly.point_data["parts"] = rgb
+        if self._check_rgb is not None and len(self._check_rgb) == mesh.n_vertices:
+            poly.point_data["check"] = self._check_rgb[index]
         self._poly = poly
         # views of the VTK arrays, written in place when vertices move
         self._points_vtk = poly.GetPoints()
@@ -737,6 +741,48 @@ class Viewport(QtCore.QObject):
         self._apply_visibility()
         self.render()
 
+    def _poly_arrays(self):
+        poly = getattr(self, "_poly", None)
+        return () if poly is None else poly.point_data.keys()
+
+    def set_check(self, vertex_rgb=None, joint_rgb=None) -> None:
+        """Colour the mesh and the joints by the deformation check (``None``: clear).
+
+        Parameters
+        ----------
+        vertex_rgb : (V, 3) float, optional
+            sRGB in 0..1 per mesh vertex.
+        joint_rgb : (J, 3) float, optional
+            sRGB in 0..1 per joint of the skeleton shown.
+        """
+        self._check_rgb = None if vertex_rgb is None else colors.to_uint8(vertex_rgb)
+        self._check_joint_rgb = None if joint_rgb is None else colors.to_uint8(joint_rgb)
+        if self._mesh is not None:
+            poly = self._poly
+            if self._check_rgb is not None and len(self._check_rgb) == self._mesh.n_vertices:
+                poly.point_data["check"] = self._check_rgb[self._index]
+            elif "check" in poly.point_data:
+                poly.point_data.remove("check")
+        self._colour_joints()
+        self._apply_visibility()
+        self.render()
+
+    def _colour_joints(self) -> None:
+        """The joints layer's colours: the check's when it is shown, else by kind."""
+        split = self._joint_split
+        if split is None or not len(split[0]):
+            return
+        data = self.joints.data
+        if "rgb" not in data.point_data or data.n_points != len(split[0]):
+            return
+        rgb = self._check_joint_rgb
+        if rgb is not None and len(rgb) > split[0].max():
+            data.point_data["rgb"][:] = rgb[split[0]]
+        else:
+            data.point_data["rgb"][:] = colors.to_uint8(
+                [colors.JOINT_COLOURS[self._joint_kinds[i]] for i in split[0]])
+        data.Modified()
+
     def set_strokes(self, polylines, selected=()) -> None:
         """The strokes painted on the surface: one (N, 3) polyline per run of hits."""
         rgb = [colors.STROKE_SELECTED_COLOUR if k in selected else colors.STROKE_COLOUR
@@ -777,6 +823,7 @@ class Viewport(QtCore.QObject):
             self.bones.set_data(pv.PolyData())
         is_node = np.array([k == "node" for k in kinds], dtype=bool)
         self._joint_split = (np.flatnonzero(~is_node), np.flatnonzero(is_node))
+        self._joint_kinds = tuple(kinds)
         for layer, idx in zip((self.joints, self.nodes), self._joint_split):
             if len(idx) == 0:
                 layer.set_data(pv.PolyData())
@@ -785,6 +832,7 @@ class Viewport(QtCore.QObject):
             pts.point_data["rgb"] = colors.to_uint8([colors.JOINT_COLOURS[kinds[i]]
                                                      for i in idx])
             layer.set_data(pts, "rgb", point_rgb=True)
+        self._colour_joints()
         self._apply_visibility()
         if render:
             self.render()
@@ -832,17 +880,19 @@ class Viewport(QtCore.QObject):
     def _apply_visibility(self):
         v = self._visible
         sketch = getattr(self, "_sketch_layers_shown", True)
-        parts = v["parts"] and self._has_parts
+        # the deformation check's colours cover the parts' and the model's look
+        check = self._check_rgb is not None and "check" in self._poly_arrays()
+        parts = v["parts"] and self._has_parts and not check
         # the model's own look is the Mesh layer; part colours (the Parts layer) cover it
-        look = self._look is not None and v["mesh"] and not parts
-        self.surface.actor.SetVisibility((v["mesh"] and self._look is None) or parts)
+        look = self._look is not None and v["mesh"] and not parts and not check
+        self.surface.actor.SetVisibility((v["mesh"] and self._look is None) or parts or check)
         if self._look is not None:
             self._look.set_visible(look)
-        if parts:
+        if parts or check:
             self.surface.mapper.SetScalarVisibility(True)
             self.surface.mapper.SetColorModeToDirectScalars()
             self.surface.mapper.SetScalarModeToUsePointFieldData()
-            self.surface.mapper.SelectColorArray("parts")
+            self.surface.mapper.SelectColorArray("check" if check else "parts")
         else:
             self.surface.mapper.SetScalarVisibility(False)
         self.wireframe.actor.SetVisibility(v["wireframe"])

@@ -349,6 +349,31 @@ class MainWindow(QtWidgets.QMainWindow):
                                "Pose with LBS plus the Laplacian correction (off: plain LBS)",
                                checkable=True,
                                checked=self.controller.deformation == "laplacian")
+        # the Deformation menu: three exclusive choices (L above toggles the correction)
+        self.deform_group = QtGui.QActionGroup(self)
+        self.deform_group.setExclusive(True)
+        self.act_deform = {}
+        for method, text, tip in (
+                ("lbs", "Plain &LBS", ("Linear blend skinning: the fastest; joints fold and "
+                                       "thin at sharp bends")),
+                ("laplacian", "LBS with the &Laplacian correction",
+                 ("Rebuild the skin near the bent joints from its rest shape (thesis 2.6, "
+                  "7.1); L toggles it with plain LBS")),
+                ("dqs", "&Dual quaternion skinning",
+                 ("Blend the joints' rotations, not their matrices (Kavan et al. 2007, as "
+                  "Blender and Maya offer): keeps the volume at bends and twists"))):
+            act = a(text, None, None, tip, checkable=True,
+                    checked=self.controller.deformation == method)
+            act.triggered.connect(lambda _=False, m=method: self.controller.set_deformation(m))
+            self.deform_group.addAction(act)
+            self.act_deform[method] = act
+        self.act_check = a("Check &deformation", self.controller.check_deformation, "Ctrl+D",
+                           "Bend every joint ±90° with the chosen deformation and colour the "
+                           "joints and the mesh near them by how badly they deform (green: "
+                           "well, yellow: at the limit, red: a stroke or joint edit is needed)")
+        self.act_clear_check = a("Clear the deformation c&heck", self.controller.clear_check,
+                                 None, "Back to the mesh's own colours")
+        self.act_clear_check.setEnabled(False)
         self.act_reset_bone = a("Reset &bone", self.reset_bone, "Ctrl+R",
                                 "Put the highlighted bone back in its rest orientation")
         self.act_reset_pose = a("Reset &pose", self.controller.reset_pose, "Ctrl+Shift+R",
@@ -392,6 +417,14 @@ class MainWindow(QtWidgets.QMainWindow):
         m.addAction(self.act_laplacian)
         m.addAction(self.act_reset_bone)
         m.addAction(self.act_reset_pose)
+        m.addSeparator()
+        m.addAction(self.act_check)
+        m.addAction(self.act_clear_check)
+        self.rig_menu = m
+        m = mb.addMenu("&Deformation")
+        for act in self.act_deform.values():
+            m.addAction(act)
+        self.deformation_menu = m
         m = mb.addMenu("&Help")
         m.addAction(self.act_howto)
 
@@ -460,6 +493,16 @@ class MainWindow(QtWidgets.QMainWindow):
         self.progress_bar.setFormat("Building: %p%")
         self.progress_bar.hide()
         sb.addPermanentWidget(self.progress_bar)
+        # the deformation check's legend, while its colours are shown
+        good, limit, bad = ("#{:02x}{:02x}{:02x}".format(*colors.to_uint8(c))
+                            for c in colors.CHECK_COLOURS)
+        self.check_legend = QtWidgets.QLabel(
+            f"Check: <b style='color:{good}'>&#9679;</b> bends well "
+            f"<b style='color:{limit}'>&#9679;</b> at the limit "
+            f"<b style='color:{bad}'>&#9679;</b> deforms badly")
+        self.check_legend.setToolTip("Colours of the last deformation check (Rig menu)")
+        self.check_legend.hide()
+        sb.addPermanentWidget(self.check_legend)
         self.mode_label = QtWidgets.QLabel()
         sb.addPermanentWidget(self.mode_label)
 
@@ -470,6 +513,8 @@ class MainWindow(QtWidgets.QMainWindow):
         c.rig_changed.connect(self._on_rig_changed)
         c.pose_changed.connect(self._on_pose_changed)
         c.deformation_changed.connect(self._on_deformation_changed)
+        c.check_changed.connect(self._on_check_changed)
+        c.checking.connect(lambda on: self.act_check.setEnabled(not on))
         c.state_changed.connect(self._on_state_changed)
         c.building.connect(self._on_building)
         c.progress.connect(self._on_progress)
@@ -910,9 +955,35 @@ class MainWindow(QtWidgets.QMainWindow):
         self._show_pose()
 
     def _on_deformation_changed(self):
-        self.act_laplacian.blockSignals(True)
-        self.act_laplacian.setChecked(self.controller.deformation == "laplacian")
-        self.act_laplacian.blockSignals(False)
+        method = self.controller.deformation
+        for act, on in [(self.act_laplacian, method == "laplacian")] + [
+                (act, m == method) for m, act in self.act_deform.items()]:
+            act.blockSignals(True)
+            act.setChecked(on)
+            act.blockSignals(False)
+
+    def _on_check_changed(self):
+        """Colour the joints and the mesh near them by the deformation check, or clear."""
+        check = self.controller.check
+        self.act_clear_check.setEnabled(check is not None)
+        self.check_legend.setVisible(check is not None)
+        if check is None:
+            self.viewport.set_check(None, None)
+            return
+        sk = check.rig.skeleton
+        badness = np.zeros(sk.n_joints)
+        for c in check.checks:
+            badness[c.joint] = c.badness
+        joint_rgb = colors.badness_colours(badness)
+        # joints with nothing to bend (ends, nodes) keep a neutral colour
+        bent = np.zeros(sk.n_joints, dtype=bool)
+        bent[[c.joint for c in check.checks if c.bends]] = True
+        joint_rgb[~bent] = colors.MESH_COLOUR
+        vb = check.vertex_badness
+        vertex_rgb = np.tile(np.asarray(colors.MESH_COLOUR, dtype=np.float64), (len(vb), 1))
+        near = np.isfinite(vb)
+        vertex_rgb[near] = colors.badness_colours(vb[near])
+        self.viewport.set_check(vertex_rgb, joint_rgb)
 
     def _set_laplacian(self, on: bool):
         self.controller.set_deformation("laplacian" if on else "lbs")
