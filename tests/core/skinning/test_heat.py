@@ -10,10 +10,9 @@ from skeletor_core.params import Params, with_value
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.skinning import skin
 from skeletor_core.skinning.heat import bone_of_joints, continuous_top
-from skeletor_core.types import Mesh, ReferenceBone, Segmentation, Skeleton
-
+from skeletor_core.types import Skeleton
 from tests import shapes
-from tests.core.skeleton.synthetic import boundaries_from_labels, segmentation_from_labels
+from tests.core.skeleton.synthetic import segmentation_from_labels
 
 THESIS = with_value(Params(), "skinning", "smoothing", "none")
 #: bone heat on (an option, off by default)
@@ -90,7 +89,7 @@ def heat_rigs(torso, t_case, mannequin_case):
 
 @pytest.mark.parametrize("name", ["torso", "t", "mannequin"])
 def test_heat_weights_are_a_partition_of_unity_with_four_influences(heat_rigs, name):
-    mesh, seg, sk, w = heat_rigs[name]
+    mesh, _, sk, w = heat_rigs[name]
     assert w.joints.shape == (mesh.n_vertices, 4) and w.weights.shape == (mesh.n_vertices, 4)
     assert np.all(np.isfinite(w.weights)) and np.all(w.weights >= 0)
     assert np.allclose(w.weights.sum(axis=1), 1.0, atol=1e-12)
@@ -135,21 +134,6 @@ def test_max_influences_caps_the_heat_weights(torso):
     w = skin(mesh, seg, sk, with_value(HEAT, "skinning", "max_influences", 2))
     assert np.all(w.weights[:, 2:] == 0)
     assert np.allclose(w.weights.sum(axis=1), 1.0)
-
-
-def test_a_component_without_a_bone_stays_rigid_under_heat(t_case, cylinder):
-    mesh, seg, bones = t_case[:3]
-    prop = cylinder.transformed(0.1, (1.3, 0.0, 0.0))
-    both = Mesh(np.vstack([mesh.vertices, prop.vertices]),
-                np.vstack([mesh.faces, prop.faces + mesh.n_vertices]))
-    labels = np.concatenate([seg.face_labels, np.full(prop.n_faces, 2)])
-    seg2 = Segmentation(labels, seg.count, boundaries_from_labels(both, labels))
-    bones2 = [ReferenceBone(b.points, b.seed_faces, b.strokes, b.members) for b in bones]
-    sk = extract_skeleton(both, seg2, bones2)
-    w = skin(both, seg2, sk, HEAT)
-    pv = np.arange(mesh.n_vertices, both.n_vertices)
-    assert np.all(w.weights[pv, 0] == 1.0)
-    assert len(np.unique(w.joints[pv, 0])) == 1
 
 
 def test_continuous_top_keeps_k_without_a_jump():

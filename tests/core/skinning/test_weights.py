@@ -15,10 +15,8 @@ from skeletor_core.params import Params, with_value
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.skinning import part_nodes, skin
 from skeletor_core.types import Mesh, ReferenceBone, Segmentation
-
 from tests.core.skeleton.lbs import lbs, rotation
 from tests.core.skeleton.synthetic import boundaries_from_labels
-
 
 #: the thesis' weights, without the bone heat step
 THESIS = with_value(Params(), "skinning", "smoothing", "none")
@@ -187,7 +185,8 @@ def test_skinning_takes_milliseconds(rigs):
     assert time.perf_counter() - t < 1.0  # the thesis needed 196 s at this size
 
 
-def test_a_component_without_a_bone_is_skinned_rigidly(t_case, cylinder):
+@pytest.mark.parametrize("smoothing", ["none", "heat"])
+def test_a_component_without_a_bone_is_skinned_rigidly(t_case, cylinder, smoothing):
     mesh, seg, bones = t_case[:3]
     # add a loose prop next to the right arm's tip: a small tube with no bone on it
     prop = cylinder.transformed(0.1, (1.3, 0.0, 0.0))
@@ -200,7 +199,7 @@ def test_a_component_without_a_bone_is_skinned_rigidly(t_case, cylinder):
     # the prop gets no joints of its own
     base = extract_skeleton(mesh, seg, bones)
     assert sk.n_joints == base.n_joints
-    w = skin(both, seg2, sk, THESIS)
+    w = skin(both, seg2, sk, with_value(THESIS, "skinning", "smoothing", smoothing))
     pv = np.arange(mesh.n_vertices, both.n_vertices)
     assert np.all(w.weights[pv, 0] == 1.0)
     assert len(np.unique(w.joints[pv, 0])) == 1
