@@ -194,3 +194,21 @@ def chroma_distance(pixels, rgb) -> np.ndarray:
     n = np.linalg.norm(p, axis=1, keepdims=True)
     pn = np.divide(p, n, out=np.zeros_like(p), where=n > 20.0)  # too dark: no hue
     return np.linalg.norm(pn - c / np.linalg.norm(c), axis=1) + (n[:, 0] <= 20.0) * 10.0
+
+
+@pytest.fixture
+def built(make_studio, qtbot):
+    """The mannequin with its 10-stroke session, rig built in the worker thread."""
+    w = make_studio(sketch=str(MANNEQUIN_SESSION))
+    assert w.controller.wait_for_build(120000)
+    settle(qtbot)
+    assert w.controller.session.rig_is_current, w.status_text()
+    return w
+
+
+def forearm_tip(window) -> int:
+    """The articulation joint nearest the left hand: the tip of the left forearm bone."""
+    sk = window.controller.session.rig.skeleton
+    wrist = MANNEQUIN_BONES["forearm_l"][1]
+    art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node" and sk.parents[j] >= 0]
+    return min(art, key=lambda j: np.linalg.norm(sk.positions[j] - wrist))

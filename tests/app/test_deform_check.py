@@ -12,30 +12,20 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtTest import QTest
+
+from skeletor_core.types import SkinWeights
 from skeletor_studio import colors
 from skeletor_studio.viewport import Mode
 from skeletor_studio.window import bone_screen_point
-
-from skeletor_core.types import SkinWeights
 from tests.app.conftest import (
     MANNEQUIN_BONES,
-    MANNEQUIN_SESSION,
     chroma_distance,
+    forearm_tip,
     settle,
     to_widget,
 )
 
 pytestmark = pytest.mark.gui
-
-
-@pytest.fixture
-def built(make_studio, qtbot):
-    """The mannequin with its 10-stroke session, rig built in the worker thread."""
-    w = make_studio(sketch=str(MANNEQUIN_SESSION))
-    assert w.controller.wait_for_build(120000)
-    settle(qtbot)
-    assert w.controller.session.rig_is_current, w.status_text()
-    return w
 
 
 def click_menu(qtbot, window, menu, action):
@@ -48,13 +38,6 @@ def click_menu(qtbot, window, menu, action):
     QTest.mouseClick(menu, Qt.LeftButton, Qt.NoModifier, menu.actionGeometry(action).center())
     qtbot.waitUntil(lambda: not menu.isVisible(), timeout=3000)
     settle(qtbot)
-
-
-def forearm_tip(window) -> int:
-    sk = window.controller.session.rig.skeleton
-    wrist = MANNEQUIN_BONES["forearm_l"][1]
-    art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node" and sk.parents[j] >= 0]
-    return min(art, key=lambda j: np.linalg.norm(sk.positions[j] - wrist))
 
 
 def test_dqs_chosen_in_the_menu_poses_the_dragged_limb(built, qtbot):

@@ -20,23 +20,13 @@ from tests.app.conftest import (
     MANNEQUIN_SESSION,
     chroma_distance,
     colour_near,
+    forearm_tip,
     settle,
     to_widget,
 )
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.gui
-
-
-
-@pytest.fixture
-def built(make_studio, qtbot):
-    """The mannequin with its 10-stroke session, rig built in the worker thread."""
-    w = make_studio(sketch=str(MANNEQUIN_SESSION))
-    assert w.controller.wait_for_build(120000)
-    settle(qtbot)
-    assert w.controller.session.rig_is_current, w.status_text()
-    return w
 
 
 def part_colours_seen(img, count: int, min_pixels: int = 150) -> int:
@@ -101,14 +91,6 @@ def test_build_runs_in_a_worker_and_shows_parts_bones_and_joints(make_studio, qt
     # the parts toggle brings back the plain mesh colour
     w.display_panel.boxes["parts"].setChecked(False)
     assert part_colours_seen(vp.screenshot(), seg.count) == 0
-
-
-def forearm_tip(window) -> int:
-    """The articulation joint nearest the left hand: the tip of the left forearm bone."""
-    sk = window.controller.session.rig.skeleton
-    wrist = MANNEQUIN_BONES["forearm_l"][1]
-    art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node" and sk.parents[j] >= 0]
-    return min(art, key=lambda j: np.linalg.norm(sk.positions[j] - wrist))
 
 
 def test_pose_drag_moves_that_limb_only_and_reset_restores(built, qtbot):
