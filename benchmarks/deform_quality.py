@@ -367,6 +367,25 @@ def summary(rows, kind):
           f"{same['dqs']}, Laplacian {same['laplacian']}")
 
 
+def per_model(rows, kind):
+    """Each model's figures, to judge a change by its worst model too."""
+    rows = [r for r in rows if r["kind"] == kind]
+    print(f"{kind}: per model: bends | new pairs LBS, DQS/LBS, Lap/LBS, worst Lap-LBS in one "
+          "bend | failed LBS/DQS/Lap | mean |dV| % LBS/DQS/Lap | max edge % LBS")
+    for model in dict.fromkeys(r["model"] for r in rows):
+        mr = [r for r in rows if r["model"] == model]
+        tot = {m: sum(r[m]["pairs"] for r in mr) for m in METHODS}
+        worst = max(r["laplacian"]["pairs"] - r["lbs"]["pairs"] for r in mr)
+        failed = "/".join(str(sum(r[m]["miss"] > FOLLOW for r in mr)) for m in METHODS)
+        dv = [r for r in mr if r["lbs"]["dv"] != "-"]
+        dvs = "/".join(f"{np.mean([abs(r[m]['dv']) for r in dv]):.2f}" for m in METHODS) \
+            if dv else "-"
+        edge = max(r["lbs"]["edge"] for r in mr)
+        print(f"{kind}: {model[:16]:<16} {len(mr):>4} | {tot['lbs']:>6} "
+              f"{tot['dqs'] / max(tot['lbs'], 1):5.2f} {tot['laplacian'] / max(tot['lbs'], 1):5.2f}"
+              f" {worst:>5} | {failed} | {dvs} | {edge:.0f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rigs", default="artist,pipeline")
@@ -420,7 +439,7 @@ def main(argv=None):
                     lbs = deformer.lbs(transforms=T)
                     out = {"lbs": lbs, "laplacian": deformer.deform(pose),
                            "dqs": dual_quaternion_skinning(mesh.vertices, sk, w, transforms=T)}
-                    row = {"kind": kind, "shown": deformer.last_result}
+                    row = {"kind": kind, "model": name, "shown": deformer.last_result}
                     for m in METHODS:
                         row[m] = bend.measure(out[m], lbs, T)
                     rows.append(row)
@@ -435,6 +454,8 @@ def main(argv=None):
                               f"{b['far']:6.3f} {row['shown']}", flush=True)
     for kind in sorted({r["kind"] for r in rows}):
         summary(rows, kind)
+    for kind in sorted({r["kind"] for r in rows}):
+        per_model(rows, kind)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,63 @@
+"""Time of the deformation check (``--check-deform``) on the mannequin at about 20k vertices.
+
+Issue 13's goal: under 10 s at 20k vertices.  The bundled mannequin is
+contoured finer (as ``bench_app.py`` does for its pose drag), rigged from its
+careful session, and :func:`skeletor_core.deform.check.check_deformation` is
+timed for each deformer; each figure is the median of ``--runs`` runs (the
+rig is built once, outside the timing).
+
+Run: ``python benchmarks/bench_check.py [--vertices 20000] [--runs 3]
+[--methods lbs,dqs,laplacian]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vertices", type=int, default=20000)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--methods", default="lbs,dqs,laplacian")
+    args = ap.parse_args(argv)
+    from bench_app import make_pose_files
+
+    from skeletor_core.deform.check import check_deformation
+    from skeletor_core.io import load_mesh, read_sketch
+    from skeletor_core.pipeline import rig
+
+    work = Path(tempfile.mkdtemp(prefix="bench-check-"))
+    session = make_pose_files(args.vertices, work)
+    mesh = load_mesh(work / "mannequin-fine.obj")
+    result = rig(mesh, read_sketch(session))
+    sk = result.skeleton
+    n_art = sum(1 for j in range(sk.n_joints) if sk.kinds[j] != "node")
+    print(f"mannequin: {mesh.n_vertices} vertices, {mesh.n_faces} faces, {n_art} "
+          f"articulation joints")
+    for method in args.methods.split(","):
+        times, flagged = [], None
+        for _ in range(args.runs):
+            t = time.perf_counter()
+            checks = check_deformation(mesh, sk, result.weights, method)
+            times.append(time.perf_counter() - t)
+            flagged = [sk.names[c.joint] for c in checks if c.flagged]
+        print(f"{method:>9}: median {np.median(times):6.2f} s over {args.runs} runs "
+              f"(min {min(times):.2f}, max {max(times):.2f}); "
+              f"bends {sum(len(c.bends) for c in checks)}; flagged {len(flagged)}: "
+              f"{', '.join(flagged)}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
