@@ -10,6 +10,7 @@ replay it), the CPU and wall time and the slowest cases.
 
 Run from the project root:
     python benchmarks/fuzz_inputs.py [--cases 2000] [--seed 1] [--time-bound 120]
+    python benchmarks/fuzz_inputs.py --isolate 3   # each case in its own process, <= 3 GB
 CI runs 300 cases of seed 14 (tests/core/test_fuzz.py).
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import resource
 import sys
 import tempfile
 import time
@@ -29,6 +31,49 @@ from tests import fuzzing  # noqa: E402
 from tests.conftest import SHARED_DATA  # noqa: E402
 
 
+def isolated(case, folder: Path, time_bound: float, gigabytes: float):
+    """:func:`fuzzing.run_case` in a child process under a memory limit; its outcome.
+
+    The child loads ``tests/fuzzing.py`` by its path and ``skeletor_core`` from
+    ``PYTHONPATH``, so the same cases can be run against another checkout's code.
+    """
+    import json
+    import pickle
+    import subprocess
+
+    folder.mkdir(parents=True, exist_ok=True)
+    spec = folder.parent / f"{folder.name}.case"
+    spec.write_bytes(pickle.dumps(vars(case)))
+    script = (
+        "import importlib.util, json, pickle, resource, sys\n"
+        f"limit = int({gigabytes} * 2 ** 30)\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (limit, limit))\n"
+        "s = importlib.util.spec_from_file_location('fuzzing', sys.argv[4])\n"
+        "fuzzing = importlib.util.module_from_spec(s)\n"
+        "sys.modules['fuzzing'] = fuzzing\n"
+        "s.loader.exec_module(fuzzing)\n"
+        "case = fuzzing.Case(**pickle.loads(open(sys.argv[1], 'rb').read()))\n"
+        "o = fuzzing.run_case(case, __import__('pathlib').Path(sys.argv[2]), float(sys.argv[3]))\n"
+        "print(json.dumps({'code': o.code, 'stderr': o.stderr, 'new': o.new_files,\n"
+        "                  'seconds': o.seconds, 'problems': o.problems}))\n")
+    t = time.perf_counter()
+    try:
+        proc = subprocess.run([sys.executable, "-c", script, str(spec), str(folder),
+                               str(time_bound), str(ROOT / "tests" / "fuzzing.py")],
+                              capture_output=True, text=True, timeout=time_bound + 60,
+                              cwd=folder, check=False)
+    except subprocess.TimeoutExpired:
+        return fuzzing.Outcome(case, None, "", [], time.perf_counter() - t,
+                               [f"hang: killed after {time_bound + 60:g} s"])
+    try:
+        d = json.loads(proc.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        return fuzzing.Outcome(case, proc.returncode, proc.stderr, [], time.perf_counter() - t,
+                               [(f"the process died (status {proc.returncode}): "
+                                 f"{proc.stderr.strip()[-200:]!r}")])
+    return fuzzing.Outcome(case, d["code"], d["stderr"], d["new"], d["seconds"], d["problems"])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=2000)
@@ -39,6 +84,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-memo", action="store_true",
                     help="load and rig every case from scratch (slower; for code older than "
                          "the fuzzer, whose pipeline the memo does not know)")
+    ap.add_argument("--isolate", type=float, metavar="GB", default=None,
+                    help="run each case in its own process with at most this much memory "
+                         "(an address-space limit): a case that needs more, or is killed, "
+                         "counts as breaking the contract")
     args = ap.parse_args(argv)
     if not (SHARED_DATA / "rignet" / "sketches").exists():
         print(f"shared data not found at {SHARED_DATA} (set SKELETOR_SHARED_DATA)")
@@ -53,7 +102,9 @@ def main(argv=None) -> int:
     memo = contextlib.nullcontext() if args.no_memo else fuzzing.Memo().installed()
     with tempfile.TemporaryDirectory() as tmp, memo:
         for case in cases:
-            out = fuzzing.run_case(case, Path(tmp) / f"case{case.index}", args.time_bound)
+            folder = Path(tmp) / f"case{case.index}"
+            out = (isolated(case, folder, args.time_bound, args.isolate) if args.isolate
+                   else fuzzing.run_case(case, folder, args.time_bound))
             counts[case.kind, out.code] += 1
             times.append((out.seconds, case.index, case.what))
             if out.problems:
@@ -61,7 +112,9 @@ def main(argv=None) -> int:
                 print(f"BROKEN seed {args.seed} case {case.index} ({case.kind}: {case.what}): "
                       f"{'; '.join(out.problems)}; stderr {out.stderr.strip()[:300]!r}",
                       flush=True)
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall = time.perf_counter() - wall
+    cpu = time.process_time() - cpu + children.ru_utime + children.ru_stime
     print(f"{len(cases)} cases (seed {args.seed}): {len(broken)} break the contract")
     for kind in ("sketch", "pose", "mesh"):
         row = {code: n for (k, code), n in counts.items() if k == kind}
