@@ -11,9 +11,6 @@ from __future__ import annotations
 import os
 import sys
 
-from skeletor_core.cli import main as core_main
-from skeletor_core.errors import SkeletorError
-
 
 def render_preview(path, result) -> None:
     """:func:`skeletor_studio.preview.render_preview`, imported only when asked for.
@@ -25,6 +22,8 @@ def render_preview(path, result) -> None:
     if (sys.platform.startswith("linux") and not os.environ.get("DISPLAY")
             and not os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    from skeletor_core.errors import SkeletorError
+
     try:
         from .preview import render_preview as render
     except ImportError as exc:
@@ -34,6 +33,13 @@ def render_preview(path, result) -> None:
 
 
 def main(argv=None) -> int:
+    try:
+        # the core (numpy, scipy, trimesh) takes a second to import: a Ctrl-C in
+        # that second is an interruption like any later one, not a traceback
+        from skeletor_core.cli import main as core_main
+    except KeyboardInterrupt:
+        print("skeletor-rig: interrupted; no output was written", file=sys.stderr)
+        return 130
     return core_main(argv, render_preview=render_preview)
 
 

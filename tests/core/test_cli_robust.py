@@ -122,6 +122,30 @@ def test_ctrl_c_of_a_real_process(case):
     assert files(case) == before
 
 
+def test_ctrl_c_while_the_command_starts(case):
+    """A real SIGINT while the installed command still imports numpy (its first second):
+    one line and status 130, not a KeyboardInterrupt traceback out of the imports."""
+    script = (
+        "import os, signal, sys\n"
+        "class CtrlC:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'numpy':\n"
+        "            sys.meta_path.remove(self)\n"
+        "            os.kill(os.getpid(), signal.SIGINT)\n"
+        "        return None\n"
+        "sys.meta_path.insert(0, CtrlC())\n"
+        "from skeletor_studio.rig_cli import main\n"   # what the installed script runs
+        "sys.exit(main(sys.argv[1:]))\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    before = files(case)
+    out = subprocess.run([sys.executable, "-c", script, str(case / "tube.obj"), "--sketch",
+                          str(case / "s.sketch.json"), "--report", str(case / "r.json")],
+                         cwd=case, env=env, capture_output=True, text=True, timeout=120, check=False)
+    assert out.returncode == 130, out.stderr
+    assert_one_line(out.stderr, "interrupted")
+    assert files(case) == before
+
+
 def test_internal_error_is_one_line_unless_debug(case, capsys, monkeypatch):
     from skeletor_core import pipeline
 
