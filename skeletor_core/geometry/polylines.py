@@ -70,6 +70,18 @@ def unit(vectors) -> np.ndarray:
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
+#: Elements of one (queries, segments) temporary at most: a polyline of tens of
+#: thousands of points (a stroke that long) against as many queries is worked through in
+#: blocks of queries, in bounded memory (this project's own bound, issue 14).
+_BLOCK_ELEMENTS = 1 << 18
+
+
+def _query_blocks(n_queries: int, n_segments: int):
+    """Slices of the queries, each small enough for :data:`_BLOCK_ELEMENTS`."""
+    step = max(1, _BLOCK_ELEMENTS // max(1, n_segments))
+    return [slice(i, i + step) for i in range(0, max(n_queries, 1), step)]
+
+
 def _feet(poly: np.ndarray, q: np.ndarray):
     """Foot of every query on every segment: ``(foot (Q, S, D), t (Q, S), dist (Q, S))``."""
     a = poly[:-1]
@@ -128,12 +140,15 @@ def closest_points(poly, queries):
     if len(poly) == 1:
         d = np.linalg.norm(q - poly[0], axis=1)
         return np.repeat(poly, len(q), axis=0), np.zeros(len(q)), d
-    foot, t, d = _feet(poly, q)
-    j = np.argmin(d, axis=1)
-    rows = np.arange(len(q))
     seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
-    return foot[rows, j], s[j] + t[rows, j] * seg[j], d[rows, j]
+    points, arc, dist = np.empty_like(q), np.empty(len(q)), np.empty(len(q))
+    for b in _query_blocks(len(q), len(seg)):
+        foot, t, d = _feet(poly, q[b])
+        j = np.argmin(d, axis=1)
+        rows = np.arange(len(j))
+        points[b], arc[b], dist[b] = foot[rows, j], s[j] + t[rows, j] * seg[j], d[rows, j]
+    return points, arc, dist
 
 
 def polyline_distances(poly, queries) -> np.ndarray:
@@ -142,7 +157,10 @@ def polyline_distances(poly, queries) -> np.ndarray:
     q = np.asarray(queries, dtype=np.float64).reshape(-1, poly.shape[1])
     if len(poly) == 1:
         return np.linalg.norm(q - poly[0], axis=1)
-    return _feet(poly, q)[2].min(axis=1)
+    out = np.empty(len(q))
+    for b in _query_blocks(len(q), len(poly) - 1):
+        out[b] = _feet(poly, q[b])[2].min(axis=1)
+    return out
 
 
 def arc_position(poly, point) -> float:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.polylines import closest_points
 from ..params import Params, SegmentationParams
 from ..types import Mesh, ReferenceBone, Segmentation
 from . import metric
@@ -70,20 +71,6 @@ def _check_bones(mesh: Mesh, reference_bones) -> list:
     return bones
 
 
-def _arc_positions(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
-    """Arc-length position along ``points`` (N, 3) of the closest point to each query (Q, 3)."""
-    a, ab = points[:-1], np.diff(points, axis=0)
-    l2 = np.einsum("ij,ij->i", ab, ab)
-    rel = queries[:, None, :] - a[None]
-    t = np.clip(np.divide(np.einsum("qsd,sd->qs", rel, ab), l2, out=np.zeros((len(queries), len(a))),
-                          where=l2 > 0), 0.0, 1.0)
-    foot = a[None] + t[..., None] * ab[None]
-    d2 = np.einsum("qsd,qsd->qs", queries[:, None] - foot, queries[:, None] - foot)
-    j = np.argmin(d2, axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(np.sqrt(l2))])
-    return arc[j] + t[np.arange(len(queries)), j] * np.sqrt(l2[j])
-
-
 def trim_bone_ends(mesh: Mesh, reference_bones, margin: float) -> list:
     """The reference bones without the last ``margin`` of their length at each end.
 
@@ -135,7 +122,7 @@ def trim_bone_ends(mesh: Mesh, reference_bones, margin: float) -> list:
         trimmed = np.vstack([ends[:1], inner, ends[1:]])
         seeds = np.asarray(b.seed_faces, dtype=np.int64)
         if len(seeds):
-            s = _arc_positions(pts, mesh.face_centroids[seeds])
+            _, s, _ = closest_points(pts, mesh.face_centroids[seeds])
             keep = (s >= s0) & (s <= s1)
             if keep.any():
                 seeds = seeds[keep]

@@ -68,3 +68,17 @@ def test_resample():
     assert len(resample([[5, 5]], 3.0)) == 1
     with pytest.raises(ValueError, match="max_step"):
         resample([[0, 0], [1, 1]], 0.0)
+
+
+def test_closest_points_in_blocks_equal_one_block(monkeypatch):
+    """A long polyline against many queries is worked through in blocks of queries (bounded
+    memory); the answers are those of one block, bit for bit."""
+    from skeletor_core.geometry import polylines
+
+    rng = np.random.default_rng(5)
+    poly, q = rng.normal(size=(700, 3)), rng.normal(size=(900, 3))
+    whole = polylines.closest_points(poly, q), polylines.polyline_distances(poly, q)
+    monkeypatch.setattr(polylines, "_BLOCK_ELEMENTS", 5000)
+    blocks = polylines.closest_points(poly, q), polylines.polyline_distances(poly, q)
+    for a, b in zip([*whole[0], whole[1]], [*blocks[0], blocks[1]]):
+        assert np.array_equal(a, b)

@@ -194,3 +194,40 @@ def test_merging_a_large_group_rescores_a_bounded_number(monkeypatch):
     monkeypatch.setattr(clustering, "overlap_lengths", counting)
     merge_group(polys, candidates=8)
     assert len(scored) <= 120 + 8 * 120
+
+
+# --------------------------------------------------------------------------- long bones downstream
+
+
+def _long_bone(n, seed=0, offset=0.0):
+    """A bone of ``n`` points swaying across a limb, as a shading stroke's would."""
+    t = np.linspace(0.0, 1.0, n)
+    rng = np.random.default_rng(seed)
+    return np.stack([0.1 * np.sin(t * 50) + offset, 2 * t - 1, rng.normal(0, 1e-3, n)], axis=1)
+
+
+def test_two_long_bones_merge_in_bounded_memory():
+    """merge_two's closest points of one overlap to the other asked for (N, N, 3) arrays:
+    4 GB for two bones of 6,000 points (the two strokes' rays; up to 20,000 each)."""
+    p, q = _long_bone(3000), _long_bone(3000, seed=1, offset=0.002)
+    merged, mb = peak_mb(clustering.merge_two, p, q)
+    assert mb < 100, mb  # it was about 1 GB
+    from skeletor_core.geometry.polylines import polyline_distances
+
+    assert polyline_distances(p, merged).max() < 0.01  # along the two, as before
+
+
+def test_trimming_a_long_bone_with_many_seeds_in_bounded_memory():
+    """Segmentation placed every seed face on its bone with a (seeds, points, 3) array: a
+    19,000-point stroke swaying over a 50k-face mesh took 5.9 GB and 40 s there."""
+    from skeletor_core.segmentation.segment import trim_bone_ends
+    from skeletor_core.types import ReferenceBone
+
+    mesh = shapes.cylinder(length=2.0, radius=0.2)
+    bone = ReferenceBone(_long_bone(3000), np.arange(mesh.n_faces))
+    (trimmed,), mb = peak_mb(trim_bone_ends, mesh, [bone], 0.1)
+    assert mb < 100, mb  # it was about 1 GB
+    # the seeds kept are those placed within the bone's middle 80 %
+    y = mesh.face_centroids[np.asarray(trimmed.seed_faces), 1]
+    assert 0 < len(trimmed.seed_faces) < len(bone.seed_faces)
+    assert y.min() > -0.85 and y.max() < 0.85
