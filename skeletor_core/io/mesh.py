@@ -306,6 +306,13 @@ def save_mesh(path, mesh: Mesh, vertices=None) -> None:
             np.savetxt(fh, verts, fmt="v %.9g %.9g %.9g")
             np.savetxt(fh, mesh.faces + 1, fmt="f %d %d %d")
         return
+    if ext == ".off":
+        # by hand too: trimesh writes ten decimals, which rounds a model a micron across
+        with atomic_write(path, encoding="ascii") as fh:
+            fh.write(f"OFF\n{len(verts)} {len(mesh.faces)} 0\n")
+            np.savetxt(fh, verts, fmt="%.9g %.9g %.9g")
+            np.savetxt(fh, mesh.faces, fmt="3 %d %d %d")
+        return
     import trimesh
 
     data = trimesh.Trimesh(vertices=verts, faces=mesh.faces, process=False).export(

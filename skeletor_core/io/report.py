@@ -15,6 +15,18 @@ def _round(values, digits: int = 6):
     return np.round(np.asarray(values, dtype=np.float64), digits).tolist()
 
 
+def length_digits(scale: float) -> int:
+    """Decimals that keep a length to a millionth of a model of size ``scale``.
+
+    Six for a model a metre across or larger, more for a smaller one: a model
+    in metres of something a micron across rigs like any other, and its
+    report must not round its joints onto one another.
+    """
+    if not (np.isfinite(scale) and scale > 0):
+        return 6
+    return int(min(max(6, 6 - np.floor(np.log10(scale))), 340))
+
+
 def build_report(result, mesh_path: str | None = None, extra_timings: dict | None = None,
                  notes=()) -> dict:
     """The report of a :class:`~skeletor_core.pipeline.RigResult` as a JSON-ready dict.
@@ -23,6 +35,7 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
     ``strokes`` and ``reference_bones`` first; later stages add theirs).
     """
     mesh = result.mesh
+    digits = length_digits(mesh.scale)
     report = {
         "format": FORMAT,
         "mesh": {"path": mesh_path if mesh_path is not None else (mesh.path or ""),
@@ -40,11 +53,11 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
             # not doubled, and a note where there is no plane
             report["mirror"] = result.mirror.to_dict()
         report["sketched_bones"] = [
-            {"points": _round(b.points), "stroke": b.stroke, "piece": b.piece}
+            {"points": _round(b.points, digits), "stroke": b.stroke, "piece": b.piece}
             for b in analysis.sketched_bones
         ]
         report["reference_bones"] = [
-            {"points": _round(b.points), "strokes": list(b.strokes),
+            {"points": _round(b.points, digits), "strokes": list(b.strokes),
              "seed_faces": int(len(b.seed_faces))}
             for b in analysis.reference_bones
         ]
@@ -54,15 +67,15 @@ def build_report(result, mesh_path: str | None = None, extra_timings: dict | Non
             "count": int(seg.count),
             "face_labels": seg.face_labels.tolist(),
             "boundaries": [
-                {"kind": b.kind, "parts": list(b.parts), "centre": _round(b.centre),
-                 "perimeter": round(float(b.perimeter), 6), "vertices": int(len(b.loop))}
+                {"kind": b.kind, "parts": list(b.parts), "centre": _round(b.centre, digits),
+                 "perimeter": round(float(b.perimeter), digits), "vertices": int(len(b.loop))}
                 for b in seg.boundaries
             ],
         }
     sk = result.skeleton
     if sk is not None:
         report["joints"] = [
-            {"position": _round(sk.positions[j]),
+            {"position": _round(sk.positions[j], digits),
              "parent": None if sk.parents[j] < 0 else int(sk.parents[j]),
              "kind": sk.kinds[j], "name": sk.names[j], "part": int(sk.parts[j])}
             for j in range(sk.n_joints)

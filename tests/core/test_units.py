@@ -83,3 +83,27 @@ def test_coordinates_too_large_are_named_not_called_degenerate(tmp_path):
     # an unused far vertex is no reason to refuse the mesh
     (tmp_path / "junk.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1e308 0 0\nf 1 2 3\n")
     assert load_mesh(tmp_path / "junk.obj").n_vertices == 3
+
+
+@pytest.mark.parametrize("k", [1e-6, 1e6])
+def test_the_outputs_of_a_scaled_model_keep_its_shape(original, k, tmp_path):
+    """The report rounded every length to six decimals (a micron-sized model's joints all
+    fell onto a few values) and the OFF writer to ten (5e-5 of a micron model's size
+    off); both keep a millionth of the model's size now, whatever its unit."""
+    from skeletor_core.io import save_mesh
+    from skeletor_core.io.report import build_report
+
+    mesh, session, ref = original
+    mk, sk = scaled(mesh, session, k)
+    report = build_report(rig(mk, sk))
+    joints = (np.array([j["position"] for j in report["joints"]]) - OFFSET * k) / k
+    np.testing.assert_allclose(joints, ref.skeleton.positions, atol=1e-6 * mesh.scale)
+    bone = (np.array(report["reference_bones"][0]["points"]) - OFFSET * k) / k
+    np.testing.assert_allclose(bone, ref.analysis.reference_bones[0].points,
+                               atol=1e-6 * mesh.scale)
+    for ext in (".obj", ".off", ".ply"):
+        save_mesh(tmp_path / f"m{ext}", mk)
+        back = load_mesh(tmp_path / f"m{ext}")
+        assert back.n_vertices == mk.n_vertices, ext
+        np.testing.assert_allclose(back.vertices, mk.vertices, atol=1e-6 * mk.scale,
+                                   err_msg=ext)
