@@ -68,8 +68,10 @@ def test_preview_draws_each_joint_kind_in_the_window_colour(tmp_path):
                 assert not colour_near(img, px[j], rgb, radius=2), (j, kind, other)
 
 
-def test_headless_preview_prints_nothing(tmp_path):
-    """Without an X display the preview renders off-screen (EGL) with an empty stderr: VTK
+@pytest.mark.parametrize("display", [None, "dead"])
+def test_headless_preview_prints_nothing(tmp_path, display):
+    """Without an X display, or with a DISPLAY no server answers at (an ssh session
+    without X forwarding), the preview renders off-screen (EGL) with an empty stderr: VTK
     used to print its coloured 'bad X server connection' warning first."""
     import os
     import subprocess
@@ -87,6 +89,9 @@ def test_headless_preview_prints_nothing(tmp_path):
     env = {k: v for k, v in os.environ.items()
            if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), str(ROOT / "app")])
+    if display == "dead":
+        n = next(n for n in range(977, 1100) if not os.path.exists(f"/tmp/.X11-unix/X{n}"))
+        env["DISPLAY"] = f":{n}"
     out = subprocess.run([sys.executable, "-m", "skeletor_studio.rig_cli",
                           str(tmp_path / "tube.obj"),
                           "--sketch", str(tmp_path / "s.json"), "--until", "sketch", "--preview",
