@@ -47,8 +47,8 @@ def check_input(path, error, what: str = "file") -> int:
         raise error(f"{name}: is a folder, not a {what}")
     if not stat.S_ISREG(st.st_mode):
         raise error(f"{path}: is not a regular file (a pipe, a FIFO or a device, as a "
-                    f"process substitution gives); save the {what} in a file and give its "
-                    "path")
+                    f"process substitution gives); copy it to a file and give that "
+                    "file's path")
     return int(st.st_size)
 
 
