@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .types import Mesh, Pose, Skeleton, SkinWeights
+from .types import Mesh, Pose, Segmentation, Skeleton, SkinWeights
 
 __all__ = [
     "check_mesh",
+    "check_segmentation",
     "check_skeleton",
     "check_vertices",
     "check_weights",
     "check_pose",
     "check_joint",
+    "check_transforms",
 ]
 
 #: a rotation matrix whose ``R R^T`` is farther than this from the identity is not one
@@ -31,6 +33,17 @@ def check_mesh(mesh, name: str = "mesh") -> Mesh:
     if not isinstance(mesh, Mesh):
         raise TypeError(f"{name} must be a Mesh, got {type(mesh).__name__}")
     return mesh
+
+
+def check_segmentation(segmentation, mesh: Mesh) -> Segmentation:
+    """``segmentation`` itself when it is a Segmentation with one label per face of ``mesh``."""
+    if not isinstance(segmentation, Segmentation):
+        raise TypeError(f"segmentation must be a Segmentation, got {type(segmentation).__name__}")
+    if len(segmentation.face_labels) != mesh.n_faces:
+        raise ValueError(
+            f"segmentation.face_labels must have shape ({mesh.n_faces},) (one label per face), "
+            f"got {segmentation.face_labels.shape}")
+    return segmentation
 
 
 def check_skeleton(skeleton, name: str = "skeleton") -> Skeleton:
@@ -138,3 +151,11 @@ def check_joint(joint, n_joints: int, name: str = "joint") -> int:
     if not 0 <= j < n_joints:
         raise ValueError(f"{name} must be a joint index in 0..{n_joints - 1}, got {j}")
     return j
+
+
+def check_transforms(transforms, n_joints: int) -> np.ndarray:
+    """``transforms`` as a (J, 3, 4) float64 array of joint transforms (rotation | translation)."""
+    t = np.asarray(transforms, dtype=np.float64)
+    if t.shape != (n_joints, 3, 4):
+        raise ValueError(f"transforms must have shape ({n_joints}, 3, 4), got {t.shape}")
+    return t

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..checks import check_skeleton, check_vertices, check_weights
+from ..checks import check_skeleton, check_transforms, check_vertices, check_weights
 from ..types import Pose, Skeleton, SkinWeights
 from .pose import joint_transforms
 
@@ -85,9 +85,8 @@ def dual_quaternion_skinning(vertices, skeleton: Skeleton, weights: SkinWeights,
     check_weights(weights, len(v), skeleton.n_joints)
     if transforms is None:
         transforms = joint_transforms(skeleton, pose)
-    elif np.shape(transforms) != (skeleton.n_joints, 3, 4):
-        raise ValueError(f"transforms must have shape ({skeleton.n_joints}, 3, 4), "
-                         f"got {np.shape(transforms)}")
+    else:
+        transforms = check_transforms(transforms, skeleton.n_joints)
     real, dual = dual_quaternions(transforms)
     j, w = weights.joints, weights.weights
     qr, qd = real[j], dual[j]                                       # (V, K, 4)

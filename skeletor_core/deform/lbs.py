@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
-from ..checks import check_skeleton, check_vertices, check_weights
+from ..checks import check_skeleton, check_transforms, check_vertices, check_weights
 from ..types import Pose, Skeleton, SkinWeights
 from .pose import joint_transforms
 
@@ -103,8 +103,7 @@ def linear_blend_skinning(vertices, skeleton: Skeleton, weights: SkinWeights,
     check_weights(weights, len(v), skeleton.n_joints)
     if transforms is None:
         transforms = joint_transforms(skeleton, pose)
-    elif np.shape(transforms) != (skeleton.n_joints, 3, 4):
-        raise ValueError(f"transforms must have shape ({skeleton.n_joints}, 3, 4), "
-                         f"got {np.shape(transforms)}")
+    else:
+        transforms = check_transforms(transforms, skeleton.n_joints)
     W = weight_matrix(weights, skeleton.n_joints)
     return apply_blended(v, blend_transforms(W, transforms))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import check_mesh, check_segmentation
 from ..geometry.geodesics import part_mesh
 from ..geometry.surface import vertex_components
 from ..params import Params
@@ -119,14 +120,7 @@ def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones, sta
 
 def _validate(mesh, segmentation, reference_bones, strokes):
     """Check the inputs of :func:`extract_skeleton`; the strokes as a list (or None)."""
-    if not isinstance(mesh, Mesh):
-        raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
-    if not isinstance(segmentation, Segmentation):
-        raise TypeError(f"segmentation must be a Segmentation, got {type(segmentation).__name__}")
-    if len(segmentation.face_labels) != mesh.n_faces:
-        raise ValueError(
-            f"segmentation.face_labels must have shape ({mesh.n_faces},) (one label per face), "
-            f"got {segmentation.face_labels.shape}")
+    check_segmentation(segmentation, check_mesh(mesh))
     if len(reference_bones) != segmentation.count:
         raise ValueError(
             f"reference_bones must hold one bone per part ({segmentation.count}), "

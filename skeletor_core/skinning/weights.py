@@ -54,6 +54,7 @@ import weakref
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..checks import check_mesh, check_segmentation, check_skeleton
 from ..geometry.geodesics import geodesic_distance, part_mesh
 from ..geometry.surface import depth, vertex_components, vertex_tree
 from ..params import Params
@@ -68,16 +69,8 @@ def _smoothstep(x):
 
 
 def _validate(mesh, segmentation, skeleton):
-    if not isinstance(mesh, Mesh):
-        raise TypeError(f"mesh must be a Mesh, got {type(mesh).__name__}")
-    if not isinstance(segmentation, Segmentation):
-        raise TypeError(f"segmentation must be a Segmentation, got {type(segmentation).__name__}")
-    if not isinstance(skeleton, Skeleton):
-        raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
-    if len(segmentation.face_labels) != mesh.n_faces:
-        raise ValueError(
-            f"segmentation.face_labels must have shape ({mesh.n_faces},), "
-            f"got {segmentation.face_labels.shape}")
+    check_segmentation(segmentation, check_mesh(mesh))
+    check_skeleton(skeleton)
     if skeleton.n_joints == 0:
         raise ValueError("skeleton must have at least one joint to skin to")
 

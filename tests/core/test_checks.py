@@ -7,11 +7,13 @@ from skeletor_core.checks import (
     check_joint,
     check_mesh,
     check_pose,
+    check_segmentation,
     check_skeleton,
+    check_transforms,
     check_vertices,
     check_weights,
 )
-from skeletor_core.types import Pose, SkinWeights
+from skeletor_core.types import Mesh, Pose, Segmentation, SkinWeights
 
 
 def weights(n, joints=0):
@@ -73,3 +75,17 @@ def test_check_joint_mesh_skeleton_vertices():
         check_skeleton("x")
     with pytest.raises(ValueError, match=r"vertices must have shape \(V, 3\), got \(4, 2\)"):
         check_vertices(np.zeros((4, 2)))
+
+
+def test_check_segmentation_and_transforms():
+    mesh = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2], [0, 3, 1]])
+    seg = Segmentation([0, 1], 2)
+    assert check_segmentation(seg, mesh) is seg
+    with pytest.raises(TypeError, match="segmentation must be a Segmentation, got list"):
+        check_segmentation([0, 1], mesh)
+    with pytest.raises(ValueError, match=r"face_labels must have shape \(2,\) .*got \(3,\)"):
+        check_segmentation(Segmentation([0, 1, 1], 2), mesh)
+    t = np.zeros((3, 3, 4))
+    assert check_transforms(t, 3).shape == (3, 3, 4)
+    with pytest.raises(ValueError, match=r"transforms must have shape \(2, 3, 4\), got \(3, 3, 4\)"):
+        check_transforms(t, 2)
