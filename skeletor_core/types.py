@@ -180,17 +180,17 @@ class Mesh:
         f = self.faces
         nf = len(f)
         n = self.n_vertices
-        he = np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2)  # (3F, 2)
-        lo, hi = np.minimum(he[:, 0], he[:, 1]), np.maximum(he[:, 0], he[:, 1])
+        tail, head = _half_edges(f)  # half-edge 3 i + k runs tail -> head
+        key = np.minimum(tail, head) * n + np.maximum(tail, head)
         # half-edges grouped by their undirected edge (one sort: a million-face scan is
         # matched in a fraction of a second); the two of a manifold edge face each other,
         # whichever way they run (faces wound inconsistently share a direction)
-        order = np.argsort(lo * n + hi, kind="stable")
-        ukey = (lo * n + hi)[order]
+        order = np.argsort(key, kind="stable")
+        ukey = key[order]
         start = np.flatnonzero(np.r_[True, ukey[1:] != ukey[:-1]])
         size = np.diff(np.r_[start, len(ukey)])
         nb = np.full(3 * nf, -1, dtype=np.int64)
-        loop = lo[order[start]] == hi[order[start]]
+        loop = (tail == head)[order[start]]
         pair = start[(size == 2) & ~loop]
         a, b = order[pair], order[pair + 1]
         nb[a] = b // 3
@@ -200,7 +200,7 @@ class Mesh:
         for g in np.flatnonzero((size > 2) | loop):
             members = order[start[g]:start[g] + size[g]]
             for m in members:
-                rev = members[(he[members, 0] == he[m, 1]) & (he[members, 1] == he[m, 0])]
+                rev = members[(tail[members] == head[m]) & (head[members] == tail[m])]
                 other = rev if len(rev) else members[members != m]
                 if len(other):
                     nb[m] = other[0] // 3
@@ -230,9 +230,9 @@ class Mesh:
     @cached_property
     def boundary_edges(self) -> np.ndarray:
         """(B, 2) int64: directed edges that border one face only (holes)."""
-        f = self.faces
-        he = np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2)
-        return _readonly(he[self.face_neighbors.ravel() < 0])
+        tail, head = _half_edges(self.faces)
+        open_ = self.face_neighbors.ravel() < 0
+        return _readonly(np.stack([tail[open_], head[open_]], axis=1))
 
     @property
     def is_watertight(self) -> bool:
@@ -256,6 +256,12 @@ class Mesh:
     def transformed(self, scale: float = 1.0, translation=(0.0, 0.0, 0.0)) -> Mesh:
         """The mesh with every vertex mapped to ``scale * v + translation``."""
         return Mesh(self.vertices * scale + np.asarray(translation, float), self.faces, self.path)
+
+
+def _half_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(3F,) tails and heads of the half-edges, 3 i + k running from corner k of face i to
+    corner k + 1 (two flat gathers: stacking (3F, 2) pairs is slower on a scan)."""
+    return faces.ravel(), faces[:, [1, 2, 0]].ravel()
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:

@@ -171,6 +171,14 @@ def _check_size(used: np.ndarray, name: str) -> None:
                             f"{MIN_EXTENT:g} the rigger computes with; scale the model up")
 
 
+def _referenced(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """The vertices some face refers to, ascending: ``np.unique(faces)``, by a mask (np.unique
+    hashes or sorts every corner, over a second on a million-face scan)."""
+    used = np.zeros(n_vertices, dtype=bool)
+    used[faces.ravel()] = True
+    return np.flatnonzero(used)
+
+
 def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     """Clean raw arrays into a :class:`Mesh` the pipeline can use.
 
@@ -205,7 +213,7 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
             f"{name}: faces refer to vertex {worst} but there are only "
             f"{len(vertices)} vertices"
         )
-    _check_size(vertices[np.unique(faces)], name)
+    _check_size(vertices[_referenced(faces, len(vertices))], name)
     notes = []
 
     # merge exact duplicates, keeping the order of first occurrence
@@ -225,7 +233,8 @@ def clean_mesh(vertices, faces, path: str | None = None) -> LoadedMesh:
     # degenerate faces: repeated index or (numerically) zero area
     tri = merged_vertices[faces]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    used = merged_vertices[np.unique(faces)]  # an unused far vertex sets no scale
+    # an unused far vertex sets no scale
+    used = merged_vertices[_referenced(faces, len(merged_vertices))]
     diag = float(np.linalg.norm(np.ptp(used, axis=0))) or 1.0
     repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
     degenerate = repeated | (area2 <= 1e-14 * diag * diag)
