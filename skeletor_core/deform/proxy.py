@@ -166,12 +166,12 @@ class ProxyDeformer:
         pred[:, :, 3] = (A @ T0[dyn, :, 3].T).T + g
         if not _close(T[dyn], pred, self._scale):
             return None
-        x = d["base"].copy()
         step = np.hstack([A - np.eye(3), g[:, None]]) @ d["Qs"]     # (3, R)
         if d["rows"] is None:
-            x += step.T
-        else:
-            x[d["rows"]] += step.T
+            # base + step in one pass (a copy, then an add, reads the mesh twice)
+            return np.add(d["base"], step.T, out=np.empty_like(d["base"]))
+        x = d["base"].copy()
+        x[d["rows"]] += step.T
         return x
 
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:

@@ -151,6 +151,32 @@ def test_the_drag_shortcut_is_linear_blend_skinning(big_t, big_rig, params):
         np.testing.assert_allclose(got, want, atol=1e-9 * big_t.scale)
 
 
+def test_the_drag_shortcut_when_most_of_the_mesh_moves(cylinder, tube_rig):
+    # the tube's two-bone rig on a proxy of a quarter of its faces: turning the lower bone
+    # moves every vertex (the whole-array path of the shortcut), the upper bone half of them
+    from skeletor_core.proxy import ProxyRig
+
+    params = with_value(Params(), "proxy", "max_faces", cylinder.n_faces // 4)
+    proxy = make_proxy(cylinder, params)
+    upper = proxy.mesh.vertices[:, 1] >= 0
+    j = np.where(upper, 2, 1)
+    on_proxy = SkinWeights(np.column_stack([j, np.zeros((len(j), 3), int)]),
+                           np.column_stack([np.ones(len(j)), np.zeros((len(j), 3))]), j)
+    sk, w = tube_rig.skeleton, tube_rig.weights
+    d = ProxyDeformer(cylinder, sk, w, ProxyRig(proxy, None, on_proxy), params)
+    for joint, targets in ((1, ([0.5, -0.2, 0.0], [0.3, -0.1, 0.6])),
+                           (2, ([0.7, 0.4, 0.0], [-0.2, 0.5, 0.6]))):
+        d.select(joint)
+        assert (d._drag["rows"] is None) == (joint == 1)
+        for target in targets:
+            pose = drag(sk, None, joint, target)
+            got = d.lbs(pose)
+            assert d._drag is not None and not got.flags.writeable
+            want = linear_blend_skinning(cylinder.vertices, sk, w, pose)
+            np.testing.assert_allclose(got, want, atol=1e-9 * cylinder.scale)
+            assert np.linalg.norm(got - cylinder.vertices, axis=1).max() > 0.1
+
+
 def test_a_small_mesh_has_no_proxy(cylinder, params):
     assert make_proxy(cylinder, params) is None
     assert work_mesh(cylinder, params) is cylinder
