@@ -493,15 +493,16 @@ class DeformParams:
         "real characters the swelling adds self-intersections", thesis=None)
     guard: bool = _p(
         True, "7.1",
-        "show LBS instead of a correction that does not follow the skeleton (it moves the "
-        "region farther from LBS than guard_follow of the distance the limb travels) or "
+        "show LBS instead of a correction that does not follow the skeleton (its limb misses "
+        "the rigid turn of its joints by more than guard_follow, and by more than LBS) or "
         "that has more self-intersecting triangle pairs near the joint than LBS, and drop a "
         "volume restoration that adds pairs; not from the thesis", thesis=None)
     guard_follow: float = _p(
         0.1, "7.1",
-        "the guard's limit on how far the correction moves the region from LBS, as a "
-        "fraction of the summed distance the vertices that follow the moved joints travel; "
-        "this project's own", thesis=None, range=(1e-3, 1.0))
+        "the guard's limit on how far the limb (the vertices with at least half their weight "
+        "on the turned joints) may miss the rigid turn of its joints, as a fraction of the "
+        "distance that turn moves it (issue 13's failed bend); this project's own",
+        thesis=None, range=(1e-3, 1.0))
     check_angle_deg: float = _p(
         90.0, "7.1",
         "the deformation check bends each articulation joint this far both ways about two "

@@ -331,29 +331,50 @@ class LaplacianDeformer:
                 x[self._cols[still]] = lbs[still]
         self.last_result = "correction"
         if guard:
-            x = self._guarded(x, plain, lbs_all, turned, pairs)
+            x = self._guarded(x, plain, lbs_all, turned, T, pairs)
         return x
 
-    def follows(self, x, lbs, turned) -> bool:
-        """Whether ``x`` follows the skeleton as LBS ``lbs`` does (the guard's first test).
+    def follows(self, x, lbs, turned, transforms) -> bool:
+        """Whether ``x`` follows the skeleton (the guard's first test).
 
         The limb is the vertices with at least half their weight on the turned
-        joints (the limb of the quality benchmark's ``miss``); ``x`` follows
-        when it moves them away from LBS by at most ``guard_follow`` of the
-        distance LBS moves them, on average.  (Before, the whole region's
-        move from LBS was compared, fixed side included, and the guard showed
-        LBS in most bends of the shared rigs.)
+        joints (the quality benchmark's limb); each should turn rigidly with
+        its heaviest turned joint.  ``x`` follows when the limb's mean distance
+        from that rigid turn, over the mean distance the turn moves it (the
+        benchmark's ``miss``), is at most ``guard_follow``, or at most LBS's
+        own where LBS misses by more.  (Comparing with LBS instead of the
+        rigid turn let a correction through that missed by LBS's miss plus
+        ``guard_follow``.)
+
+        Parameters
+        ----------
+        x, lbs : (V, 3) float64
+            The correction and LBS in this pose.
+        turned : (J,) bool
+            The joints whose transform is not the identity.
+        transforms : (J, 3, 4) float64
         """
         rest = self.mesh.vertices
-        limb = np.asarray(self._W @ turned.astype(np.float64)).ravel() >= 0.5
-        travel = float(np.linalg.norm(lbs[limb] - rest[limb], axis=1).sum())
-        off = float(np.linalg.norm(x[limb] - lbs[limb], axis=1).sum())
-        return travel > 0 and off <= self.guard_follow * travel
+        wj, ww = self.weights.joints, self.weights.weights
+        on = np.where(turned[wj], ww, 0.0)          # (V, K) weight on turned joints
+        limb = np.flatnonzero(on.sum(axis=1) >= 0.5)
+        if len(limb) == 0:
+            return False
+        heaviest = wj[limb, np.argmax(on[limb], axis=1)]
+        T = np.asarray(transforms)[heaviest]
+        r = rest[limb]
+        rigid = np.einsum("nij,nj->ni", T[:, :, :3], r) + T[:, :, 3]
+        travel = float(np.linalg.norm(rigid - r, axis=1).sum())
+        if travel <= 0:
+            return False
+        miss = float(np.linalg.norm(x[limb] - rigid, axis=1).sum()) / travel
+        miss_lbs = float(np.linalg.norm(lbs[limb] - rigid, axis=1).sum()) / travel
+        return miss <= max(self.guard_follow, miss_lbs)
 
-    def _guarded(self, x, plain, lbs, turned, pairs=None):
+    def _guarded(self, x, plain, lbs, turned, transforms, pairs=None):
         """``x``, or what the guard of :meth:`deform` shows instead."""
         self.last_result = "correction"
-        if not self.follows(x, lbs, turned):
+        if not self.follows(x, lbs, turned, transforms):
             self.last_result = "lbs"
             return lbs
         faces, among = self.mesh.faces, self._guard_faces

@@ -14,6 +14,7 @@ from skeletor_core.deform import (
     linear_blend_skinning,
     reset_bone,
 )
+from skeletor_core.deform.lbs import weight_matrix
 from skeletor_core.types import Pose, Skeleton
 
 from .conftest import bend_target, chain_weights
@@ -130,13 +131,13 @@ def test_the_guard_shows_lbs_instead_of_a_correction_that_leaves_the_skeleton(ar
     # a correction that swings the region away, or that crosses itself, is not shown
     away = x.copy()
     away[d.roi] += 0.5
-    assert np.array_equal(d._guarded(away, None, lbs, turned), lbs)
+    assert np.array_equal(d._guarded(away, None, lbs, turned, T), lbs)
     assert d.last_result == "lbs"
     folded = lbs.copy()
     folded[d.roi] = lbs[d.roi][::-1]
     assert count_self_intersections(folded, m.faces) > count_self_intersections(lbs, m.faces)
-    assert np.array_equal(d._guarded(folded, None, lbs, turned), lbs)
-    assert np.array_equal(d._guarded(x, None, lbs, turned), x)
+    assert np.array_equal(d._guarded(folded, None, lbs, turned, T), lbs)
+    assert np.array_equal(d._guarded(x, None, lbs, turned, T), x)
     assert d.last_result == "correction"
     # the pairs counted by the caller (the deformation check, once per posed mesh) lead
     # the guard to the same choice
@@ -154,3 +155,37 @@ def test_the_guard_shows_lbs_instead_of_a_correction_that_leaves_the_skeleton(ar
     assert np.array_equal(deform_mesh(m, sk, arm.weights, pose), x)
     assert np.array_equal(deform_mesh(m, sk, arm.weights, Pose.identity(sk.n_joints)),
                           m.vertices)
+
+
+def test_the_guard_judges_the_limb_against_its_rigid_turn(arm):
+    """A correction within guard_follow of LBS can still miss the bone's rigid turn by
+    more than that (by LBS's own miss on top): the guard showed it, and the benchmark
+    counted a failed bend.  It now measures the limb against the rigid turn."""
+    m, sk = arm.mesh, arm.skeleton
+    d = LaplacianDeformer(m, sk, arm.weights)
+    d.select(arm.tip)
+    pose = drag(sk, None, arm.tip, bend_target(arm, 90))
+    T = joint_transforms(sk, pose)
+    turned = np.any(joint_transforms_rest(len(T)) != T, axis=(1, 2))
+    lbs = d.lbs(pose)
+    W = weight_matrix(arm.weights, sk.n_joints)
+    limb = np.asarray(W[:, np.flatnonzero(turned)].sum(axis=1)).ravel() >= 0.5
+    rest = m.vertices[limb]
+    rigid = rest @ T[arm.tip, :, :3].T + T[arm.tip, :, 3]
+    travel = np.linalg.norm(rigid - rest, axis=1).mean()
+
+    def miss(v):
+        return np.linalg.norm(v[limb] - rigid, axis=1).mean() / travel
+
+    m_lbs = miss(lbs)
+    assert 0.0 < m_lbs < 0.05
+    # LBS's error on the limb, grown by just under 0.1 of the travel: within 0.1 of LBS,
+    # farther than 0.1 from the rigid turn
+    bad = lbs.copy()
+    bad[limb] = rigid + (1.0 + (0.1 - m_lbs / 2) / m_lbs) * (lbs[limb] - rigid)
+    assert np.linalg.norm(bad - lbs, axis=1).sum() <= 0.1 * travel * limb.sum()
+    assert miss(bad) > 0.1
+    assert not d.follows(bad, lbs, turned, T)
+    assert np.array_equal(d._guarded(bad, None, lbs, turned, T), lbs)
+    # the correction as solved follows
+    assert d.follows(d.deform(pose, guard=False), lbs, turned, T)
