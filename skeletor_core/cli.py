@@ -16,7 +16,7 @@
 Exit status 0 on success, 2 with a one-line message on bad input, 1 with a
 one-line message on an unexpected internal error (``--debug`` or
 ``SKELETOR_DEBUG=1`` prints its traceback and every warning), 130 when
-interrupted (Ctrl-C).  Output paths are checked before any work starts, and
+interrupted (Ctrl-C), 143 when terminated (``kill``, SIGTERM).  Output paths are checked before any work starts, and
 the outputs are written all together at the end, each atomically: a run
 that fails leaves no new file behind.
 """
@@ -24,9 +24,12 @@ that fails leaves no new file behind.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import os
+import signal
 import sys
+import threading
 import time
 import warnings
 from typing import TYPE_CHECKING
@@ -38,6 +41,28 @@ if TYPE_CHECKING:
 
 #: Environment variable that, set to 1, makes an internal error show its traceback.
 DEBUG_ENV = "SKELETOR_DEBUG"
+
+
+class _Terminated(BaseException):
+    """SIGTERM (``kill``, ``timeout``, a job scheduler) raised where the command is, so that
+    the outputs being written are removed on the way out as for Ctrl-C."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated
+
+
+@contextlib.contextmanager
+def _terminable():
+    """SIGTERM raises :class:`_Terminated` inside the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -188,7 +213,7 @@ def main(argv=None, render_preview=None) -> int:
     args = build_parser().parse_args(argv)
     debug = args.debug or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     try:
-        with warnings.catch_warnings():
+        with _terminable(), warnings.catch_warnings():
             if not debug:
                 # numerical warnings of the libraries are no message for a user: the
                 # errors that matter are raised as SkeletorError with a plain sentence
@@ -200,6 +225,9 @@ def main(argv=None, render_preview=None) -> int:
     except KeyboardInterrupt:
         print("skeletor-rig: interrupted; no output was written", file=sys.stderr)
         return 130
+    except _Terminated:
+        print("skeletor-rig: terminated; no output was written", file=sys.stderr)
+        return 143
     except MemoryError:
         if debug:
             raise

@@ -122,6 +122,44 @@ def test_ctrl_c_of_a_real_process(case):
     assert files(case) == before
 
 
+def test_kill_while_an_output_is_written_leaves_no_file(case):
+    """SIGTERM (kill, timeout, a scheduler) while the posed mesh is half written: it used to
+    end the process on the spot, leaving the hidden temporary file; now one line, status
+    143, and no file at all."""
+    import signal
+
+    # the process says when the posed mesh's temporary file is half written, then waits
+    script = (
+        "import sys, time\n"
+        "from skeletor_core import cli\n"
+        "from skeletor_core.io import mesh\n"
+        "real = mesh.np.savetxt\n"
+        "def slow(fh, *args, **kwargs):\n"
+        "    real(fh, *args, **kwargs)\n"
+        "    fh.flush()\n"
+        "    print('writing', flush=True)\n"
+        "    time.sleep(60)\n"
+        "mesh.np.savetxt = slow\n"
+        "sys.exit(cli.main(sys.argv[1:]))\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    before = files(case)
+    proc = subprocess.Popen([sys.executable, "-c", script, str(case / "tube.obj"), "--sketch",
+                             str(case / "s.sketch.json"), "--pose", str(case / "p.pose.json"),
+                             "--posed", str(case / "posed.obj"), "--report", str(case / "r.json")],
+                            cwd=case, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        assert any(".tmp" in name for name in files(case) - before)  # half written
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 143, err
+    assert_one_line(err, "terminated")
+    assert files(case) == before
+
+
 def test_ctrl_c_while_the_command_starts(case):
     """A real SIGINT while the installed command still imports numpy (its first second):
     one line and status 130, not a KeyboardInterrupt traceback out of the imports."""
