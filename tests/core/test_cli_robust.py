@@ -92,6 +92,22 @@ def test_ctrl_c_prints_one_line_and_leaves_no_file(case, capsys, monkeypatch):
     assert files(case) == before
 
 
+def signalled(case, script, argv, says, signum, meanwhile=lambda: None):
+    """Run ``script`` (a ``python -c`` program) on ``argv`` in ``case``; once it prints
+    ``says``, call ``meanwhile()`` and send it ``signum``; its status and stderr."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    proc = subprocess.Popen([sys.executable, "-c", script, *map(str, argv)], cwd=case, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == says
+        meanwhile()
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    return proc.returncode, err
+
+
 def test_ctrl_c_of_a_real_process(case):
     """A real SIGINT while the rig is built: one line, status 130, no file."""
     import signal
@@ -105,19 +121,10 @@ def test_ctrl_c_of_a_real_process(case):
         "    time.sleep(60)\n"
         "pipeline.rig = slow\n"
         "sys.exit(cli.main(sys.argv[1:]))\n")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
     before = files(case)
-    proc = subprocess.Popen([sys.executable, "-c", script, str(case / "tube.obj"), "--sketch",
-                             str(case / "s.sketch.json"), "--report", str(case / "r.json")],
-                            cwd=case, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        assert proc.stdout.readline().strip() == "rigging"
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
+    code, err = signalled(case, script, [case / "tube.obj", "--sketch", case / "s.sketch.json",
+                                         "--report", case / "r.json"], "rigging", signal.SIGINT)
+    assert code == 130, err
     assert_one_line(err, "interrupted")
     assert files(case) == before
 
@@ -141,21 +148,16 @@ def test_kill_while_an_output_is_written_leaves_no_file(case):
         "    time.sleep(60)\n"
         "mesh.np.savetxt = slow\n"
         "sys.exit(cli.main(sys.argv[1:]))\n")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
     before = files(case)
-    proc = subprocess.Popen([sys.executable, "-c", script, str(case / "tube.obj"), "--sketch",
-                             str(case / "s.sketch.json"), "--pose", str(case / "p.pose.json"),
-                             "--posed", str(case / "posed.obj"), "--report", str(case / "r.json")],
-                            cwd=case, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        assert proc.stdout.readline().strip() == "writing"
-        assert any(".tmp" in name for name in files(case) - before)  # half written
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-    assert proc.returncode == 143, err
+
+    def half_written():
+        assert any(".tmp" in name for name in files(case) - before)
+
+    code, err = signalled(case, script, [case / "tube.obj", "--sketch", case / "s.sketch.json",
+                                         "--pose", case / "p.pose.json", "--posed",
+                                         case / "posed.obj", "--report", case / "r.json"],
+                          "writing", signal.SIGTERM, half_written)
+    assert code == 143, err
     assert_one_line(err, "terminated")
     assert files(case) == before
 
