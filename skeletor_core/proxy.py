@@ -79,6 +79,29 @@ class Proxy:
         """(V, 3) int64: the proxy vertices of each full vertex's face."""
         return self.mesh.faces[self.vertex_face]
 
+    def carry_matrix(self, vertices=None):
+        """The (K, P) sparse matrix of :meth:`carry`: ``carry(values, vertices)`` is
+        ``carry_matrix(vertices) @ values``, bit for bit (three entries a row, summed in
+        the same order), and made once it is the cheaper of the two per frame.
+
+        Parameters
+        ----------
+        vertices : (K,) int64, optional
+            Only these full vertices (all by default).
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix
+        """
+        from scipy import sparse
+
+        face, bary = self.vertex_face, self.vertex_bary
+        if vertices is not None:
+            face, bary = face[vertices], bary[vertices]
+        k = len(face)
+        return sparse.csr_matrix((bary.ravel(), self.mesh.faces[face].ravel(),
+                                  np.arange(0, 3 * k + 1, 3)), shape=(k, self.mesh.n_vertices))
+
     def carry(self, values, vertices=None) -> np.ndarray:
         """Values at the proxy's vertices interpolated at full-resolution vertices.
 

@@ -82,7 +82,7 @@ class ProxyDeformer:
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
         self._last = None     # (transforms, LBS positions) of the last frame
         self._drag = None     # what a drag's frames reuse (see _start_drag)
-        self._carry = None    # (support of the proxy's correction, full vertices it reaches)
+        self._carry = None    # (support of the correction, full vertices it reaches, matrix)
         self.corrected = np.zeros(0, dtype=np.int64)
 
     # -- the inner deformer's state --------------------------------------------
@@ -207,22 +207,24 @@ class ProxyDeformer:
         if len(moved) == 0:
             self.corrected = np.zeros(0, dtype=np.int64)
             return x
-        reach = self._reach(moved)
-        x[reach] += self.proxy.carry(correction, reach)
+        reach, carry = self._reach(moved)
+        x[reach] += carry @ correction
         self.corrected = reach
         return x
 
-    def _reach(self, moved: np.ndarray) -> np.ndarray:
-        """The full vertices tied to a proxy face with a vertex in ``moved`` (kept per set)."""
+    def _reach(self, moved: np.ndarray):
+        """The full vertices tied to a proxy face with a vertex in ``moved``, and the matrix
+        that carries the proxy's correction to them (:meth:`Proxy.carry_matrix`), kept per
+        set: a drag's frames reuse them."""
         cached = self._carry
         if cached is not None and np.isin(moved, cached[0]).all():
-            return cached[1]
+            return cached[1], cached[2]
         support = np.union1d(np.union1d(self.inner.roi, self.inner.anchors), moved)
         flag = np.zeros(self.proxy.mesh.n_vertices, dtype=bool)
         flag[support] = True
         reach = np.flatnonzero(flag[self.proxy.vertex_corners].any(axis=1))
-        self._carry = (support, reach)
-        return reach
+        self._carry = (support, reach, self.proxy.carry_matrix(reach))
+        return reach, self._carry[2]
 
 
 def _proxy_params(params: Params | None) -> Params:

@@ -212,6 +212,14 @@ def test_the_session_projects_strokes_on_the_proxy(big_t, big_rig, t_strokes, pa
 # --------------------------------------------------------------------------- the ties
 
 
+def test_the_carry_matrix_is_carry_bit_for_bit(big_rig):
+    proxy = big_rig.proxy.proxy
+    values = np.random.default_rng(0).normal(size=(proxy.mesh.n_vertices, 3))
+    some = np.arange(0, proxy.n_vertices, 7)
+    np.testing.assert_array_equal(proxy.carry_matrix(some) @ values, proxy.carry(values, some))
+    np.testing.assert_array_equal(proxy.carry_matrix() @ values[:, 0], proxy.carry(values[:, 0]))
+
+
 def test_nearest_surface_points_of_known_points():
     tri = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 5, 0], [6, 5, 0], [5, 6, 0]],
                [[0, 1, 2], [3, 4, 5]])
