@@ -15,7 +15,9 @@ Four parts, each with its goal at about 1.3M faces:
   subdivided to about 1.4M faces.  Goals: <= 0.3 s and <= 5 s.
 * ``pose``: a drag of a bone, frame by frame (deformation only, no
   rendering): LBS and LBS with the Laplacian correction of the proxy,
-  median and worst frame, at about 0.7M and 1.3M vertices.  Goal: <= 33 ms.
+  median and worst frame, at about 0.7M and 1.3M vertices, as the app's
+  drag runs them (the correction unchecked; the guard checks the pose once
+  at the drag's end, timed beside).  Goal: <= 33 ms.
 * ``quality``: the skeleton on every shared RigNet and rigged model against
   the artist's (``rig_quality.py``'s CD-J2J and CD-B2B), at the original
   resolution and subdivided to about 1M faces (every triangle into four, the
@@ -245,9 +247,11 @@ def _drag_frames(deformer, skeleton, joint, frames: int, method: str):
         if method == "lbs":
             deformer.lbs(transforms=joint_transforms(skeleton, pose))
         else:
-            deformer.deform(pose)
+            # a frame of the app's drag: the correction unchecked (the session's guard
+            # checks the pose once, when the drag ends)
+            deformer.deform(pose, guard=False)
         out.append(time.perf_counter() - t0)
-    return out
+    return out, pose
 
 
 def part_pose(args):
@@ -259,8 +263,8 @@ def part_pose(args):
 
     print("\n## Pose drag, deformation only, per frame (ms)\n")
     print("| mesh | vertices | joint | LBS median (max) | LBS + correction median (max) | "
-          "whole-mesh LBS today | corrected vertices |")
-    print("|---|---|---|---|---|---|---|")
+          "whole-mesh LBS today | corrected vertices | release: guarded frame (shown) |")
+    print("|---|---|---|---|---|---|---|---|")
     cases = []
     mesh_path = SHARED / "rignet" / "2982_remesh.obj"
     if mesh_path.exists():
@@ -274,8 +278,12 @@ def part_pose(args):
         # the deepest tip of the largest subtree below a joint: a drag moves much of the mesh
         tips = [j for j in range(sk.n_joints) if len(sk.children[j]) == 0]
         joint = max(tips, key=lambda j: len(sk.subtree(sk.bone_root(j))))
-        lbs = _drag_frames(d, sk, joint, args.frames, "lbs")
-        lap = _drag_frames(d, sk, joint, args.frames, "laplacian")
+        lbs, _ = _drag_frames(d, sk, joint, args.frames, "lbs")
+        lap, last = _drag_frames(d, sk, joint, args.frames, "laplacian")
+        corrected = len(d.corrected)
+        t0 = time.perf_counter()
+        d.deform(last)                        # the drag's end: the guard checks the pose
+        release = time.perf_counter() - t0
         W = weight_matrix(result.weights, sk.n_joints)
         T = joint_transforms(sk, None)
         T[:, :3, 3] += 1e-3  # any pose: today's LBS blends every vertex every frame
@@ -287,7 +295,8 @@ def part_pose(args):
         print(f"| {name} | {mesh.n_vertices:,} | {sk.names[joint]} | "
               f"{1000 * statistics.median(lbs):.1f} ({1000 * max(lbs):.1f}) | "
               f"{1000 * statistics.median(lap):.1f} ({1000 * max(lap):.1f}) | "
-              f"{1000 * statistics.median(before):.0f} | {len(d.corrected):,} |", flush=True)
+              f"{1000 * statistics.median(before):.0f} | {corrected:,} | "
+              f"{1000 * release:.0f} ({d.inner.last_result}) |", flush=True)
 
 
 # --------------------------------------------------------------------------- quality
