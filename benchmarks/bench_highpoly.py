@@ -12,7 +12,9 @@ Four parts, each with its goal at about 1.3M faces:
   (:meth:`Session.add_stroke`, projection and clustering, median over the
   strokes) and the build (:func:`rig` from the session's analysis, and the
   posing solver, as the app's worker thread does), on a shared model
-  subdivided to about 1.4M faces.  Goals: <= 0.3 s and <= 5 s.
+  subdivided to about 1.4M faces; beside them, what projecting the strokes
+  on the full mesh instead would cost (its ray engine and caches, and the
+  projection alone).  Goals: <= 0.3 s and <= 5 s.
 * ``pose``: a drag of a bone, frame by frame (deformation only, no
   rendering): LBS and LBS with the Laplacian correction of the proxy,
   median and worst frame, at about 0.7M and 1.3M vertices, as the app's
@@ -192,12 +194,13 @@ def part_app(args):
     from skeletor_core.pipeline import rig
     from skeletor_core.proxy import proxy_of
     from skeletor_core.session import Session
-    from skeletor_core.sketch import prepare_mesh
+    from skeletor_core.sketch import prepare_mesh, project_stroke
 
     print("\n## The app's session on a shared model subdivided to ~1.4M faces\n")
     print("| model | faces | open: proxy s (CPU) | warm-up s (CPU) | stroke -> bone s median"
-          " (max) | build s (CPU) | parts | joints |")
-    print("|---|---|---|---|---|---|---|---|")
+          " (max) | build s (CPU) | parts | joints | full mesh instead: warm-up s (CPU), "
+          "projection s median |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for mid in args.app_models:
         mesh_path = SHARED / "rignet" / f"{mid}_remesh.obj"
         if not mesh_path.exists():
@@ -221,10 +224,21 @@ def part_app(args):
         result = rig(mesh, session.sketch_session(), session.params, analysis=session.analysis)
         make_deformer(mesh, result, session.params)
         build_wall, build_cpu = time.perf_counter() - t0, cpu() - c0
+        # the other choice: strokes projected on the full mesh (its own ray engine)
+        c0, t0 = cpu(), time.perf_counter()
+        prepare_mesh(mesh)
+        full_wall, full_cpu = time.perf_counter() - t0, cpu() - c0
+        per_full = []
+        for i, stroke in enumerate(sketch.strokes):
+            t0 = time.perf_counter()
+            project_stroke(mesh, stroke, session.params, i)
+            per_full.append(time.perf_counter() - t0)
         print(f"| {mid} | {mesh.n_faces:,} | {proxy_wall:.2f} ({proxy_cpu:.2f}) | "
               f"{warm_wall:.2f} ({warm_cpu:.2f}) | {statistics.median(per_stroke):.3f} "
               f"({max(per_stroke):.3f}) | {build_wall:.2f} ({build_cpu:.2f}) | "
-              f"{result.segmentation.count} | {result.skeleton.n_joints} |", flush=True)
+              f"{result.segmentation.count} | {result.skeleton.n_joints} | "
+              f"{full_wall:.2f} ({full_cpu:.2f}), {statistics.median(per_full):.3f} |",
+              flush=True)
 
 
 # --------------------------------------------------------------------------- pose
