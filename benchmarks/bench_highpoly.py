@@ -24,7 +24,9 @@ Four parts, each with its goal at about 1.3M faces:
   the artist's (``rig_quality.py``'s CD-J2J and CD-B2B), at the original
   resolution and subdivided to about 1M faces (every triangle into four, the
   shape unchanged), strokes projected on the proxy (what the rigger does)
-  and, for comparison, on the full mesh.  Goal: within 5 % of the original.
+  and, for comparison, on the full mesh; beside them the model subdivided
+  only to about the proxy's size and rigged whole (resolution alone, no
+  proxy).  Goal: within 5 % of the original.
 
 The machine is shared: CPU seconds are what a quiet machine's wall time
 would be for this (single-threaded) work, and are printed beside the wall
@@ -316,10 +318,10 @@ def part_pose(args):
 # --------------------------------------------------------------------------- quality
 
 
-def _skeleton(mesh, session, analysis=None):
+def _skeleton(mesh, session, analysis=None, params=None):
     from skeletor_core.pipeline import rig
 
-    result = rig(mesh, session, until="skeleton", analysis=analysis)
+    result = rig(mesh, session, params, until="skeleton", analysis=analysis)
     sk = result.skeleton
     art = np.array([j for j in range(sk.n_joints) if sk.kinds[j] != "node"], dtype=np.int64)
     child = np.flatnonzero(sk.parents >= 0)
@@ -351,9 +353,14 @@ def part_quality(args):
     from skeletor_core.io import load_mesh, read_sketch
 
     print(f"\n## Skeleton quality at ~1M faces against the original ({args.style} sessions)\n")
+    from skeletor_core.params import Params, with_value
+
+    # the method itself at about the proxy's size, no proxy: tells a change that the
+    # resolution makes from one that the proxy makes
+    whole = with_value(Params(), "proxy", "max_faces", 10_000_000)
     print("| model | faces | J2J orig | J2J 1M | B2B orig | B2B 1M | J2J 1M full-mesh strokes | "
-          "B2B 1M full-mesh strokes | rig s 1M (CPU) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "B2B 1M full-mesh strokes | rig s 1M (CPU) | faces mid | J2J mid | B2B mid |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for name, mesh_path, gj, gb, pattern in rq.models():
         if args.models and name not in args.models:
@@ -372,19 +379,26 @@ def part_quality(args):
         rig_cpu = cpu() - c0
         full = rq.compare(*_skeleton(big, session, _full_mesh_analysis(big, session)), gj, gb,
                           radius, side)
-        rows.append((orig, high, full))
+        mid_mesh = subdivided(mesh, Params().proxy.max_faces)
+        mid = rq.compare(*_skeleton(mid_mesh, session, params=whole), gj, gb, radius, side)
+        rows.append((orig, high, full, mid))
         print(f"| {name} | {big.n_faces:,} | {orig['j2j']:.2f} | {high['j2j']:.2f} | "
               f"{orig['b2b']:.2f} | {high['b2b']:.2f} | {full['j2j']:.2f} | {full['b2b']:.2f} | "
-              f"{rig_cpu:.1f} |", flush=True)
+              f"{rig_cpu:.1f} | {mid_mesh.n_faces:,} | {mid['j2j']:.2f} | {mid['b2b']:.2f} |",
+              flush=True)
     if rows:
         for key in ("j2j", "b2b"):
             o = np.mean([r[0][key] for r in rows])
             h = np.mean([r[1][key] for r in rows])
             f = np.mean([r[2][key] for r in rows])
+            m = np.mean([r[3][key] for r in rows])
             worst = max(r[1][key] / r[0][key] for r in rows)
+            worst_mid = max(r[1][key] / r[3][key] for r in rows)
             print(f"\nmean {key.upper()}: original {o:.3f}, 1M via proxy {h:.3f} "
                   f"({100 * (h / o - 1):+.1f} %), 1M full-mesh strokes {f:.3f} "
-                  f"({100 * (f / o - 1):+.1f} %); worst model ratio {worst:.2f}")
+                  f"({100 * (f / o - 1):+.1f} %), whole mesh at the proxy's size {m:.3f} "
+                  f"({100 * (m / o - 1):+.1f} %); worst model ratio {worst:.2f} "
+                  f"(1M via proxy against the proxy's size: {worst_mid:.2f})")
 
 
 def main(argv=None):
