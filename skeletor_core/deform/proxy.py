@@ -208,7 +208,10 @@ class ProxyDeformer:
             self.corrected = np.zeros(0, dtype=np.int64)
             return x
         reach, carry = self._reach(moved)
-        x[reach] += carry @ correction
+        if carry.shape[0] == len(x):
+            x += carry @ correction        # most of the mesh: whole arrays beat indexed ones
+        else:
+            x[reach] += carry @ correction
         self.corrected = reach
         return x
 
@@ -223,7 +226,11 @@ class ProxyDeformer:
         flag = np.zeros(self.proxy.mesh.n_vertices, dtype=bool)
         flag[support] = True
         reach = np.flatnonzero(flag[self.proxy.vertex_corners].any(axis=1))
-        self._carry = (support, reach, self.proxy.carry_matrix(reach))
+        # a full vertex outside the reach has no corner in the support: every row of the
+        # whole matrix there sums zeros, so when the reach is most of the mesh that matrix
+        # carries the same correction, without gathering and scattering the reached rows
+        whole = len(reach) > self.mesh.n_vertices // 2
+        self._carry = (support, reach, self.proxy.carry_matrix(None if whole else reach))
         return reach, self._carry[2]
 
 

@@ -130,6 +130,12 @@ def test_the_correction_is_solved_on_the_proxy_and_carried(big_t, big_rig, param
     inner = d.inner.deform(pose) - d.inner.lbs(pose)
     big = np.linalg.norm(x - lbs, axis=1).max()
     assert big == pytest.approx(np.linalg.norm(inner, axis=1).max(), rel=0.2)
+    # carried by the whole mesh's matrix (what a reach of most of the mesh uses), the
+    # same numbers as by the reached rows' one
+    assert d._carry[2].shape[0] < big_t.n_vertices
+    support, reach, _ = d._carry
+    d._carry = (support, reach, r.proxy.proxy.carry_matrix())
+    np.testing.assert_array_equal(d.deform(pose), x)
     # the far arm is not touched, the rest pose is the rest mesh
     assert np.all(x[big_t.vertices[:, 0] < -0.5] == big_t.vertices[big_t.vertices[:, 0] < -0.5])
     np.testing.assert_array_equal(d.deform(None), big_t.vertices)
