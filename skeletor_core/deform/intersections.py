@@ -60,9 +60,10 @@ def candidate_pairs(vertices, faces, pad: float = 0.0, among=None) -> np.ndarray
             raise ValueError(f"among must have shape ({len(f)},), got {among.shape}")
     if len(f) < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    tri = v[f]
-    lo = tri.min(axis=1) - pad
-    hi = tri.max(axis=1) + pad
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    # two elementwise minima are several times faster than a reduction over the short axis
+    lo = np.minimum(np.minimum(a, b), c) - pad
+    hi = np.maximum(np.maximum(a, b), c) + pad
     pairs = _box_pairs(lo, hi, among)
     if len(pairs) == 0:
         return pairs
