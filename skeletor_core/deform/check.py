@@ -22,7 +22,7 @@ from ..checks import check_mesh, check_skeleton, check_weights
 from ..params import Params
 from ..types import Mesh, Skeleton, SkinWeights
 from .dqs import dual_quaternion_skinning
-from .intersections import self_intersecting_pairs
+from .intersections import PosedPairs, self_intersecting_pairs
 from .lbs import apply_blended, blend_transforms, weight_matrix
 from .pose import drag, joint_transforms
 
@@ -197,8 +197,9 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                     pose = drag(skeleton, None, t, target)
                     T = joint_transforms(skeleton, pose)
                     if method == "laplacian":
-                        # one count of each posed mesh serves the guard and the check
-                        counted = _Pairs(faces, near_faces | deformer.guard_faces)
+                        # one count of each posed mesh serves the guard and the check; the
+                        # correction's only where it moved a face from LBS (counted first)
+                        counted = PosedPairs(faces, near_faces | deformer.guard_faces)
                         x = deformer.deform(pose, pairs=counted)
                         pairs = counted(x)
                         pairs = pairs[near_faces[pairs[:, 0]] | near_faces[pairs[:, 1]]]
@@ -264,23 +265,6 @@ def vertex_badness(checks, vertices, positions) -> np.ndarray:
         bad[c.near[closer]] = c.badness
         best[c.near[closer]] = d[closer]
     return bad
-
-
-class _Pairs:
-    """The self-intersecting pairs among some faces of posed meshes, each counted once."""
-
-    def __init__(self, faces, among):
-        self.faces = faces
-        self.among = among
-        self._seen = []
-
-    def __call__(self, vertices) -> np.ndarray:
-        for v, pairs in self._seen:
-            if v is vertices:
-                return pairs
-        pairs = self_intersecting_pairs(vertices, self.faces, among=self.among)
-        self._seen.append((vertices, pairs))
-        return pairs
 
 
 def _first_after(skeleton: Skeleton, root: int, tip: int) -> int:

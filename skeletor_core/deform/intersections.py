@@ -16,6 +16,7 @@ __all__ = [
     "candidate_pairs",
     "triangles_intersect",
     "self_intersecting_pairs",
+    "PosedPairs",
     "count_self_intersections",
     "enclosed_volume",
     "occupied_volume",
@@ -296,6 +297,66 @@ def self_intersecting_pairs(vertices, faces, among=None) -> np.ndarray:
         p = pairs[s:s + chunk]
         out.append(p[triangles_intersect(v[f[p[:, 0]]], v[f[p[:, 1]]])])
     return np.concatenate(out)
+
+
+class PosedPairs:
+    """The self-intersecting pairs of several poses of one mesh, each pose counted once.
+
+    The first pose given is counted in full (among ``among``); a later pose
+    only where it moved a face from the first: a pair of faces that neither
+    moved keeps the first pose's answer, and the pairs with a moved face are
+    tested again.  The result is the pair set :func:`self_intersecting_pairs`
+    gives, at a fraction of the cost when the poses differ in a small region
+    (LBS and its Laplacian correction of a joint's neighbourhood).
+
+    Parameters
+    ----------
+    faces : (F, 3) int64
+    among : (F,) bool, optional
+        Only pairs with at least one triangle in ``among``.
+
+    Examples
+    --------
+    >>> count = PosedPairs(faces, among)                    # doctest: +SKIP
+    >>> lbs_pairs, x_pairs = count(lbs), count(x)           # x: only its moved faces
+    """
+
+    def __init__(self, faces, among=None):
+        self.faces = np.asarray(faces, dtype=np.int64)
+        self.among = None if among is None else np.asarray(among, dtype=bool)
+        self._base = None
+        self._seen = []
+
+    def __call__(self, vertices) -> np.ndarray:
+        """(P, 2) int64: the pairs of ``vertices`` (V, 3), ``i < j``, sorted.
+
+        The same array object given again is not counted again: do not
+        change an array in place after it was counted.
+        """
+        for v, pairs in self._seen:
+            if v is vertices:
+                return pairs
+        v = np.asarray(vertices, dtype=np.float64)
+        if self._base is None:
+            pairs = self_intersecting_pairs(v, self.faces, among=self.among)
+            self._base = (v.copy(), pairs)
+        else:
+            base, base_pairs = self._base
+            if v.shape != base.shape:
+                raise ValueError(f"vertices must have shape {base.shape}, got {v.shape}")
+            moved_v = np.any(v != base, axis=1)
+            moved = moved_v[self.faces].any(axis=1)
+            kept = base_pairs[~(moved[base_pairs[:, 0]] | moved[base_pairs[:, 1]])]
+            if moved.any():
+                fresh = self_intersecting_pairs(v, self.faces, among=moved)
+                if self.among is not None:
+                    fresh = fresh[self.among[fresh[:, 0]] | self.among[fresh[:, 1]]]
+                pairs = np.concatenate([kept, fresh])
+                pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+            else:
+                pairs = kept
+        self._seen.append((vertices, pairs))
+        return pairs
 
 
 def count_self_intersections(vertices, faces) -> int:

@@ -33,7 +33,7 @@ from .operators import ComponentGlue, edge_graph, laplacian_matrix, vertex_adjac
 from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
 from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_labels
 from .rotations import blended_rotations, rotate_vectors, smooth_rotation_weights
-from .intersections import self_intersecting_pairs
+from .intersections import PosedPairs
 from .solvers import factorize
 from .volume import volume_restoration
 
@@ -377,11 +377,12 @@ class LaplacianDeformer:
         if not self.follows(x, lbs, turned, transforms):
             self.last_result = "lbs"
             return lbs
-        faces, among = self.mesh.faces, self._guard_faces
+        among = self._guard_faces
+        if pairs is None:
+            # LBS is counted first; the correction then only where it moved a face
+            pairs = PosedPairs(self.mesh.faces, among)
 
         def count(v):
-            if pairs is None:
-                return len(self_intersecting_pairs(v, faces, among=among))
             p = pairs(v)
             return int(np.count_nonzero(among[p[:, 0]] | among[p[:, 1]]))
 

@@ -84,6 +84,34 @@ def test_the_check_flags_a_joint_whose_weights_were_broken(mannequin_rig):
     assert set(checks) == set(healthy)
 
 
+def test_the_laplacian_check_has_the_figures_of_full_counts(mannequin_rig, monkeypatch):
+    """The check counts the correction's pairs only where it moved a face from LBS: every
+    figure and flag is the one a full count of each posed mesh gives."""
+    from skeletor_core.deform import check
+    from skeletor_core.deform.intersections import self_intersecting_pairs
+
+    r = mannequin_rig
+
+    def figures():
+        return [(c.joint, c.new_pairs, c.volume_change, c.edge_stretch, c.badness, c.flagged,
+                 c.near.tolist(), c.bends)
+                for c in check_deformation(r.mesh, r.skeleton, r.weights, "laplacian")]
+
+    fast = figures()
+
+    class FullCounts:
+        def __init__(self, faces, among):
+            self.faces, self.among = faces, among
+
+        def __call__(self, vertices):
+            return self_intersecting_pairs(vertices, self.faces, among=self.among)
+
+    monkeypatch.setattr(check, "PosedPairs", FullCounts)
+    assert figures() == fast
+    assert any(b.new_pairs for f in fast for b in f[-1])
+    assert any(f[5] for f in fast) and not all(f[5] for f in fast)
+
+
 def test_check_validates(mannequin_rig):
     r = mannequin_rig
     with pytest.raises(ValueError, match="method"):

@@ -12,6 +12,7 @@ from skeletor_core.deform import (
     self_intersecting_pairs,
 )
 from skeletor_core.deform.intersections import (
+    PosedPairs,
     candidate_pairs,
     occupied_volume,
     triangles_intersect,
@@ -138,3 +139,44 @@ def test_broad_phase_finds_every_overlapping_box_pair(rng):
     among = rng.random(n) < 0.1
     sub = candidate_pairs(v, f, among=among)
     np.testing.assert_array_equal(sub, ref[among[ref[:, 0]] | among[ref[:, 1]]])
+
+
+def test_posed_pairs_retest_only_the_moved_faces_and_agree_with_a_full_count(rng, monkeypatch):
+    """LBS of a tube bent 90 deg intersects itself at the elbow and the correction does
+    not; counted after each other, either way round, each pose gets its full count's pairs,
+    and the second one re-tests only the faces it moved."""
+    from scipy.spatial.transform import Rotation
+
+    from skeletor_core.deform import LaplacianDeformer, drag
+    from skeletor_core.deform import intersections
+
+    from .conftest import tube_rig
+
+    r = tube_rig()
+    d = LaplacianDeformer(r.mesh, r.skeleton, r.weights)
+    d.select(r.tip)
+    pos = r.skeleton.positions
+    turn = Rotation.from_rotvec(np.radians(90.0) * np.array([1.0, 0, 0]))
+    pose = drag(r.skeleton, None, r.tip, pos[r.elbow] + turn.apply(pos[r.tip] - pos[r.elbow]))
+    lbs, x = d.lbs(pose), d.deform(pose, guard=False)
+    f = r.mesh.faces
+    moved = (x != lbs).any(axis=1)[f].any(axis=1)
+    assert 0 < moved.sum() < len(f) // 2
+    full = {k: self_intersecting_pairs(v, f) for k, v in (("lbs", lbs), ("x", x))}
+    assert len(full["lbs"]) > 20 and len(full["x"]) < len(full["lbs"])
+    tested = []
+    real = intersections.self_intersecting_pairs
+    monkeypatch.setattr(intersections, "self_intersecting_pairs",
+                        lambda v, f, among=None: tested.append(among) or real(v, f, among))
+    for first, second in (("lbs", "x"), ("x", "lbs")):
+        tested.clear()
+        count = PosedPairs(f)
+        v1, v2 = (lbs, x) if first == "lbs" else (x, lbs)
+        np.testing.assert_array_equal(count(v1), full[first])
+        np.testing.assert_array_equal(count(v2), full[second])
+        assert count(v2) is count(v2)                     # the same array: not counted again
+        assert tested[0] is None and np.array_equal(tested[1], moved) and len(tested) == 2
+    among = rng.random(len(f)) < 0.2
+    count = PosedPairs(f, among)
+    for v in (lbs, x):
+        np.testing.assert_array_equal(count(v), real(v, f, among=among))
