@@ -19,6 +19,12 @@ vertex with no dynamic weight does not move at all.  That keeps a frame at
 from __future__ import annotations
 
 import numpy as np
+from scipy import sparse
+
+try:  # y += A @ X for CSR A, without a temporary (see _add_product)
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:  # pragma: no cover - a scipy without it takes the public product
+    _csr_matvecs = None
 
 from ..checks import check_mesh, check_pose, check_skeleton, check_weights
 from ..params import Params
@@ -31,6 +37,10 @@ __all__ = ["ProxyDeformer", "deform_rig", "make_deformer"]
 
 #: rotation entries, and translations relative to the mesh scale, within this are equal
 _SAME = 1e-9
+
+#: rows of a drag frame's product per BLAS call: 16384 x 7 x 3 stays below OpenBLAS's
+#: threading threshold (one block of 65536 rows already went to two threads)
+_BLOCK = 16384
 
 
 class ProxyDeformer:
@@ -127,15 +137,15 @@ class ProxyDeformer:
             # most of the mesh moves: whole arrays beat indexed ones
             full_q = np.zeros_like(self.mesh.vertices)
             full_q[rows] = Q
-            Q, rows = full_q, None
-            s = share
+            Q, rows, s, at = full_q, None, share, base
         else:
-            s = share[rows]
-        # [Q^T; s] as rows, so that a frame is one small matrix product: (G - I) [Q; 1]
-        # (a tall (R, 3) operand meets a slow BLAS path; a wide (4, R) one does not)
-        Qs = np.ascontiguousarray(np.vstack([Q.T, s[None, :]]))
+            s, at = share[rows], base[rows]
+        # [Q, s, X_s] as columns, so that a frame is one small matrix product that also
+        # adds the base: X_s + (G - I) [Q; 1] = [Q, s, X_s] [G - I | I]^T (one pass over
+        # the rows instead of a product, then an add through a transposed operand)
+        D = np.ascontiguousarray(np.hstack([Q, s[:, None], at]))
         self._drag = {"T": T, "dynamic": np.asarray(dynamic), "fixed": mask == 0,
-                      "base": base, "rows": rows, "Qs": Qs}
+                      "base": None if rows is None else base, "rows": rows, "D": D}
 
     # -- per frame ---------------------------------------------------------------
     def _full_lbs(self, T: np.ndarray) -> np.ndarray:
@@ -166,12 +176,11 @@ class ProxyDeformer:
         pred[:, :, 3] = (A @ T0[dyn, :, 3].T).T + g
         if not _close(T[dyn], pred, self._scale):
             return None
-        step = np.hstack([A - np.eye(3), g[:, None]]) @ d["Qs"]     # (3, R)
+        M = np.hstack([A - np.eye(3), g[:, None], np.eye(3)])      # (3, 7)
         if d["rows"] is None:
-            # base + step in one pass (a copy, then an add, reads the mesh twice)
-            return np.add(d["base"], step.T, out=np.empty_like(d["base"]))
+            return _by_rows(d["D"], M)
         x = d["base"].copy()
-        x[d["rows"]] += step.T
+        x[d["rows"]] = _by_rows(d["D"], M)
         return x
 
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
@@ -208,10 +217,7 @@ class ProxyDeformer:
             self.corrected = np.zeros(0, dtype=np.int64)
             return x
         reach, carry = self._reach(moved)
-        if carry.shape[0] == len(x):
-            x += carry @ correction        # most of the mesh: whole arrays beat indexed ones
-        else:
-            x[reach] += carry @ correction
+        _add_product(x, carry, correction)
         self.corrected = reach
         return x
 
@@ -226,12 +232,17 @@ class ProxyDeformer:
         flag = np.zeros(self.proxy.mesh.n_vertices, dtype=bool)
         flag[support] = True
         reach = np.flatnonzero(flag[self.proxy.vertex_corners].any(axis=1))
-        # a full vertex outside the reach has no corner in the support: every row of the
-        # whole matrix there sums zeros, so when the reach is most of the mesh that matrix
-        # carries the same correction, without gathering and scattering the reached rows
-        whole = len(reach) > self.mesh.n_vertices // 2
-        self._carry = (support, reach, self.proxy.carry_matrix(None if whole else reach))
-        return reach, self._carry[2]
+        # the rows of the reach in a matrix of every full vertex, empty elsewhere (a full
+        # vertex outside the reach has no corner in the support, its row would sum zeros):
+        # the product adds into the whole LBS array, no gather, scatter or per-frame copy
+        sub = self.proxy.carry_matrix(reach)
+        indptr = np.zeros(self.mesh.n_vertices + 1, dtype=sub.indptr.dtype)
+        indptr[reach + 1] = np.diff(sub.indptr)
+        np.cumsum(indptr, out=indptr)
+        carry = sparse.csr_matrix((sub.data, sub.indices, indptr),
+                                  shape=(self.mesh.n_vertices, sub.shape[1]))
+        self._carry = (support, reach, carry)
+        return reach, carry
 
 
 def _proxy_params(params: Params | None) -> Params:
@@ -245,9 +256,36 @@ def _proxy_params(params: Params | None) -> Params:
 
 
 def _diag(values):
-    from scipy import sparse
-
     return sparse.diags(values)
+
+
+def _by_rows(D: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``D @ M.T`` for a tall ``D`` (R, k) and a small ``M`` (3, k), in blocks of rows.
+
+    Each block is below OpenBLAS's threading threshold, so the product runs in one
+    thread: split over both cores, a tall product waits for the busier one, and on a
+    machine where the other core is busy (the app renders while posing) that made it
+    10-30 times slower (about 500 ms instead of 15 at 1.3M rows), in blocks it was not.
+    """
+    out = np.empty((len(D), M.shape[0]))
+    Mt = M.T
+    for i in range(0, len(D), _BLOCK):
+        np.matmul(D[i:i + _BLOCK], Mt, out=out[i:i + _BLOCK])
+    return out
+
+
+def _add_product(x: np.ndarray, matrix, values: np.ndarray) -> None:
+    """``x += matrix @ values`` in place, for a CSR ``matrix`` and C-contiguous (N, 3)
+    float64 ``x`` and ``values``: scipy's own kernel accumulates into ``x``, with no
+    (N, 3) temporary to allocate, fill and add (about a tenth of a frame at 1M vertices);
+    the public product where that kernel is missing."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    if (_csr_matvecs is not None and x.flags.c_contiguous and x.dtype == np.float64
+            and matrix.data.dtype == np.float64):
+        _csr_matvecs(matrix.shape[0], matrix.shape[1], values.shape[1], matrix.indptr,
+                     matrix.indices, matrix.data, values.ravel(), x.ravel())
+    else:
+        x += matrix @ values
 
 
 def _close(a: np.ndarray, b: np.ndarray, scale: float) -> bool:

@@ -130,10 +130,12 @@ def test_the_correction_is_solved_on_the_proxy_and_carried(big_t, big_rig, param
     inner = d.inner.deform(pose) - d.inner.lbs(pose)
     big = np.linalg.norm(x - lbs, axis=1).max()
     assert big == pytest.approx(np.linalg.norm(inner, axis=1).max(), rel=0.2)
-    # carried by the whole mesh's matrix (what a reach of most of the mesh uses), the
-    # same numbers as by the reached rows' one
-    assert d._carry[2].shape[0] < big_t.n_vertices
-    support, reach, _ = d._carry
+    # the carry's matrix has a row per full vertex, empty outside the reach; the whole
+    # carry matrix (every row filled) gives the same numbers
+    support, reach, carry = d._carry
+    assert carry.shape == (big_t.n_vertices, r.proxy.proxy.mesh.n_vertices)
+    np.testing.assert_array_equal(np.flatnonzero(np.diff(carry.indptr)), reach)
+    assert len(reach) < big_t.n_vertices
     d._carry = (support, reach, r.proxy.proxy.carry_matrix())
     np.testing.assert_array_equal(d.deform(pose), x)
     # the far arm is not touched, the rest pose is the rest mesh
@@ -181,6 +183,45 @@ def test_the_drag_shortcut_when_most_of_the_mesh_moves(cylinder, tube_rig):
             want = linear_blend_skinning(cylinder.vertices, sk, w, pose)
             np.testing.assert_allclose(got, want, atol=1e-9 * cylinder.scale)
             assert np.linalg.norm(got - cylinder.vertices, axis=1).max() > 0.1
+
+
+def _reference_frame(d, mesh, sk, weights, pose):
+    """A frame by the definitions, no shortcut: LBS blended afresh at every full vertex,
+    plus the proxy's correction carried by :meth:`Proxy.carry`."""
+    lbs = linear_blend_skinning(mesh.vertices, sk, weights, pose)
+    return lbs + d.proxy.carry(d.inner.deform(pose, guard=False) - d.inner.lbs(pose))
+
+
+def test_drag_frames_equal_the_definitions_within_float64_rounding(
+        big_t, big_rig, params, monkeypatch):
+    # a frame of a drag (the shortcut's one product per vertex, the correction added into
+    # it in place) is the plain blend plus the carried correction, to within 1e-12 of the
+    # model's size: far below the float32 rounding of the points the viewport draws
+    # (about 1e-8 of the size). Both paths of the shortcut (the arm's tip moves part of
+    # the T, the stem's first bone most of it), and the public product.
+    from skeletor_core.deform import proxy as proxy_deform
+
+    sk = big_rig.skeleton
+    d = make_deformer(big_t, big_rig, params)
+    arm = int(np.argmin(np.linalg.norm(sk.positions - [0.95, 0, 0], axis=1)))
+    stem = int(np.flatnonzero(sk.parents == 0)[0])
+    paths = []
+    for kernel in (proxy_deform._csr_matvecs, None):
+        monkeypatch.setattr(proxy_deform, "_csr_matvecs", kernel)
+        for joint in (arm, stem):
+            d.select(joint)
+            paths.append(d._drag["rows"] is None)
+            pivot = sk.positions[sk.bone_root(joint)]
+            for a in (0.4, 0.8):
+                turn = np.array([[np.cos(a), np.sin(a), 0], [-np.sin(a), np.cos(a), 0],
+                                 [0, 0, 1.0]])
+                pose = drag(sk, None, joint, pivot + (sk.positions[joint] - pivot) @ turn)
+                got = d.deform(pose, guard=False)
+                assert d._drag is not None and len(d.corrected) > 0
+                want = _reference_frame(d, big_t, sk, big_rig.weights, pose)
+                assert np.abs(got - want).max() <= 1e-12 * big_t.scale
+                assert np.abs(got - d.lbs(pose)).max() > 1e-4 * big_t.scale
+    assert paths == [False, True, False, True]
 
 
 def test_a_small_mesh_has_no_proxy(cylinder, params):
