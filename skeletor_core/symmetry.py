@@ -192,30 +192,17 @@ def _matches(tree, target_normals, points, normals, normal, offset, reach, max_a
     on the surface crosswise).  The lines, not the directions: the faces of a
     single-sided sheet (a wing, a cloak) may be wound either way, and a
     two-sided one has both layers in one place.
-
-    ``normal`` (3,) and ``offset`` give one plane, (C, 3) and (C,) several at
-    once (one query for all: the coarse candidates are refined side by side);
-    the results are then (C, N).
     """
-    many = np.ndim(normal) == 2
-    nn = np.atleast_2d(normal)
-    dd = np.atleast_1d(offset)
-    along = points @ nn.T - dd  # (N, C)
-    q = points[None] - 2.0 * along.T[..., None] * nn[:, None, :]  # (C, N, 3)
-    rn = normals[None] - 2.0 * (normals @ nn.T).T[..., None] * nn[:, None, :]
-    q, rn = q.reshape(-1, 3), rn.reshape(-1, 3)
+    q = _reflect(points, normal, offset)
     dist, idx = tree.query(q, distance_upper_bound=reach)
     ok = np.isfinite(dist)
+    rn = normals[ok] - 2.0 * np.outer(normals[ok] @ normal, normal)
     tn = target_normals[idx[ok]]
-    ok[ok] = np.abs(np.einsum("ij,ij->i", rn[ok], tn)) >= max_angle_cos
+    ok[ok] = np.abs(np.einsum("ij,ij->i", rn, tn)) >= max_angle_cos
     plane = np.full(len(q), np.inf)
     plane[ok] = np.abs(np.einsum("ij,ij->i", q[ok] - tree.data[idx[ok]],
                                  target_normals[idx[ok]]))
-    idx = np.where(ok, idx, -1)
-    shape = (len(nn), len(points))
-    if many:
-        return plane.reshape(shape), idx.reshape(shape)
-    return plane, idx
+    return plane, np.where(ok, idx, -1)
 
 
 def _fit_plane(p: np.ndarray, m: np.ndarray, previous: np.ndarray):
@@ -312,8 +299,8 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     # 2. refine each start briefly on the coarse samples, then the best one on more
     tree = cKDTree(pts)
 
-    def refine(n, d0, samples, normals, iterations, first=0):
-        for it in range(first, first + iterations):
+    def refine(n, d0, samples, normals, iterations):
+        for it in range(iterations):
             shrink = max(0.0, 1.0 - it / sp.shrink_steps)
             limit = tol * (1.0 + (sp.coarse_tolerance_factor - 1.0) * shrink)
             plane, idx = _matches(tree, nrm, samples, normals, n, d0, limit + spacing, cos_max)
@@ -324,8 +311,7 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
             moved = float(np.arccos(np.clip(n_new @ n, -1.0, 1.0)))
             shift = abs(d_new - d0)
             n, d0 = n_new, d_new
-            # still within 0.03 degrees and 0.005 % of the size: far below what matters
-            if shrink == 0.0 and moved < 5e-4 and shift < 5e-5 * diag:
+            if shrink == 0.0 and moved < 1e-4 and shift < 1e-5 * diag:
                 break
         return n, d0
 
@@ -333,24 +319,14 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
         plane = _matches(tree, nrm, samples, normals, n, d0, reach, cos_max)[0]
         return np.where(plane <= tol, plane, np.inf)
 
-    # the starts side by side on the coarse samples, one query per step for all of them
     quick_pts, quick_n = subset(sp.coarse_samples)
-    ns = cands[starts].copy()
-    ds = ns @ centroid
-    for it in range(sp.shrink_steps + 1):
-        limit = tol * (1.0 + (sp.coarse_tolerance_factor - 1.0) * max(
-            0.0, 1.0 - it / sp.shrink_steps))
-        plane, idx = _matches(tree, nrm, quick_pts, quick_n, ns, ds, limit + spacing, cos_max)
-        for c in range(len(ns)):
-            ok = plane[c] <= limit
-            if ok.sum() >= 8:
-                ns[c], ds[c] = _fit_plane(quick_pts[ok], pts[idx[c, ok]], ns[c])
-    plane, _ = _matches(tree, nrm, quick_pts, quick_n, ns, ds, reach, cos_max)
     rough = []
-    for c in range(len(ns)):
-        hit = plane[c] <= tol
-        spread = float(np.mean(hit * np.abs(quick_pts @ ns[c] - ds[c])))
-        rough.append((float(hit.mean()), spread, ns[c], float(ds[c])))
+    for i in starts:
+        n, d0 = refine(cands[i].copy(), float(cands[i] @ centroid), quick_pts, quick_n,
+                       sp.shrink_steps + 1)
+        hit = np.isfinite(matched(n, d0, quick_pts, quick_n))
+        spread = float(np.mean(hit * np.abs(quick_pts @ n - d0)))
+        rough.append((float(hit.mean()), spread, n, d0))
     # of the confident planes, the one across which the most surface mirrors farthest: a
     # standing figure is also nearly symmetric front to back (more so with an arm raised
     # sideways), but its limbs lie in that plane and mirroring across it doubles nothing
@@ -358,8 +334,7 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     eligible = [r for r in rough if r[0] >= min(top, sp.min_confidence)]
     _, _, n, d0 = max(eligible, key=lambda r: r[1])
     fit_pts, fit_n = subset(sp.fit_samples)
-    # the coarse steps shrank the matching distance already: the tolerance from the start
-    n, d0 = refine(n, d0, fit_pts, fit_n, sp.iterations, first=sp.shrink_steps)
+    n, d0 = refine(n, d0, fit_pts, fit_n, sp.iterations)
 
     # 3. the confidence: the share of the surface (of all samples) that mirrors onto it
     dist = matched(n, d0, pts, nrm)
