@@ -18,8 +18,8 @@ carried back through those ties:
 
 The skeleton needs no carrying: it lives in the mesh's coordinates.  The
 strokes are projected against the proxy (:func:`work_mesh`), in the app as in
-``skeletor-rig``: against the full mesh the ray engine alone costs seconds to
-build, and the quality at 1M faces is the same (``benchmarks/bench_highpoly.py``).
+``skeletor-rig``: the full mesh's ray engine costs far more to build, and the
+quality at 1M faces is the same (figures: ``benchmarks/bench_highpoly.py``).
 """
 
 from __future__ import annotations

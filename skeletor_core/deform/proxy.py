@@ -12,8 +12,8 @@ transforms again each frame: with ``G`` the drag's motion since the bone was
 selected, a vertex moves to ``X_s + (G - I) Q`` where ``X_s`` is its LBS
 position when the drag started and ``Q = sum_dynamic w_k T_k(s) p`` its
 weighted position on the dynamic joints, both made once per selection; a
-vertex with no dynamic weight does not move at all.  That keeps a frame at
-1M vertices within a few tens of milliseconds.
+vertex with no dynamic weight does not move at all.  A frame is then one
+product over the moving vertices (figures: ``benchmarks/bench_highpoly.py``).
 """
 
 from __future__ import annotations

@@ -158,8 +158,8 @@ def fit_rotations(A, initial, squarings: int = POLAR_SQUARINGS) -> np.ndarray:
     eigenvalues, so ``M`` is positive semi-definite), started from
     ``initial`` (the blended LBS rotation or the previous fit, so near the
     answer): ``M`` is squared ``squarings`` times and applied once, i.e.
-    ``2**squarings`` power steps for a few batched 4x4 products.  NumPy's
-    batched SVD takes about 2-3 ms per thousand matrices, ten times more.
+    ``2**squarings`` power steps for a few batched 4x4 products, an order of
+    magnitude cheaper than a batched SVD.
     A symmetric ``A`` (a one-ring that has not turned) with the identity as
     start gives the identity (``M`` has exact zeros between the real and the
     vector part).
