@@ -13,9 +13,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..checks import check_skeleton, check_transforms, check_vertices, check_weights
 from ..types import Pose, Skeleton, SkinWeights
-from .pose import joint_transforms
+from .lbs import skinning_inputs
 
 __all__ = ["dual_quaternions", "dual_quaternion_skinning"]
 
@@ -80,13 +79,7 @@ def dual_quaternion_skinning(vertices, skeleton: Skeleton, weights: SkinWeights,
         A vertex whose joints all keep their rest transform stays exactly
         where it is (the rest pose returns the rest positions bit for bit).
     """
-    v = check_vertices(vertices)
-    check_skeleton(skeleton)
-    check_weights(weights, len(v), skeleton.n_joints)
-    if transforms is None:
-        transforms = joint_transforms(skeleton, pose)
-    else:
-        transforms = check_transforms(transforms, skeleton.n_joints)
+    v, transforms = skinning_inputs(vertices, skeleton, weights, pose, transforms)
     real, dual = dual_quaternions(transforms)
     j, w = weights.joints, weights.weights
     qr, qd = real[j], dual[j]                                       # (V, K, 4)

@@ -19,6 +19,21 @@ from .pose import joint_transforms
 __all__ = ["weight_matrix", "linear_blend_skinning", "blend_transforms", "apply_blended"]
 
 
+def skinning_inputs(vertices, skeleton: Skeleton, weights: SkinWeights, pose: Pose | None,
+                    transforms) -> tuple[np.ndarray, np.ndarray]:
+    """The checked inputs of a skinning method: (V, 3) vertices and (J, 3, 4) transforms.
+
+    ``transforms`` wins over ``pose`` when given; otherwise they are the
+    :func:`~skeletor_core.deform.pose.joint_transforms` of ``pose``.
+    """
+    v = check_vertices(vertices)
+    check_skeleton(skeleton)
+    check_weights(weights, len(v), skeleton.n_joints)
+    if transforms is None:
+        return v, joint_transforms(skeleton, pose)
+    return v, check_transforms(transforms, skeleton.n_joints)
+
+
 def weight_matrix(weights: SkinWeights, n_joints: int) -> sparse.csr_matrix:
     """The skin weights as a sparse matrix.
 
@@ -98,12 +113,6 @@ def linear_blend_skinning(vertices, skeleton: Skeleton, weights: SkinWeights,
     posed : (V, 3) float64
         The rest positions themselves (bit for bit) under the rest pose.
     """
-    v = check_vertices(vertices)
-    check_skeleton(skeleton)
-    check_weights(weights, len(v), skeleton.n_joints)
-    if transforms is None:
-        transforms = joint_transforms(skeleton, pose)
-    else:
-        transforms = check_transforms(transforms, skeleton.n_joints)
+    v, transforms = skinning_inputs(vertices, skeleton, weights, pose, transforms)
     W = weight_matrix(weights, skeleton.n_joints)
     return apply_blended(v, blend_transforms(W, transforms))
