@@ -36,6 +36,10 @@ from .types import Mesh, _frozen_array, _set, as_points
 
 __all__ = ["SymmetryPlane", "find_symmetry_plane", "reflection_matrix"]
 
+# reflected points the coarse search looks up per batch: their (3, 8192) float64
+# coordinates stay in the cache
+_FEW_POINTS = 8192
+
 
 @dataclass(frozen=True, eq=False)
 class SymmetryPlane:
@@ -166,7 +170,13 @@ def _surface_samples(mesh: Mesh, n: int) -> tuple[np.ndarray, np.ndarray]:
     u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
     tri = mesh.vertices[mesh.faces[faces]]
     pts = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
-    return pts, mesh.face_normals[faces]
+    if "face_normals" in mesh.__dict__:
+        return pts, mesh.face_normals[faces]
+    # the normals of the sampled faces only, computed as Mesh.face_normals does (the same
+    # numbers): a fresh mesh does not pay for all of them
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(cross, axis=1, keepdims=True)
+    return pts, np.divide(cross, length, out=np.zeros_like(cross), where=length > 0)
 
 
 def _sphere_directions(n: int) -> np.ndarray:
@@ -182,27 +192,41 @@ def _reflect(points, normal, offset):
     return points - 2.0 * np.outer(points @ normal - offset, normal)
 
 
-def _matches(tree, target_normals, points, normals, normal, offset, reach, max_angle_cos):
+def _matches(tree, target_normals, points, normals, planes, reach, max_angle_cos, order):
     """Pair each reflected point with the nearest target sample within ``reach``.
 
-    Returns the distance of each reflected point to its sample's tangent plane
-    (a point-to-surface distance that does not grow with the sample spacing)
-    and the sample's index; ``inf`` and ``-1`` where there is none, or where
-    the reflected normal and the sample's lines disagree (a point that lands
-    on the surface crosswise).  The lines, not the directions: the faces of a
+    ``planes`` is a sequence of ``(normal, offset)``: the points are reflected
+    across each and all the images are looked up in one query (the coarse
+    search's starts are refined side by side; each plane's numbers are the
+    same as alone).  ``order`` (N,) is the order the points are looked up in:
+    the tree's own order, so that neighbours follow each other (faster, and
+    no answer changes).  Returns, per plane and point (C, N), the distance of
+    the reflected point to its sample's tangent plane (a point-to-surface
+    distance that does not grow with the sample spacing) and the sample's
+    index; ``inf`` and ``-1`` where there is none, or where the reflected
+    normal and the sample's lines disagree (a point that lands on the
+    surface crosswise).  The lines, not the directions: the faces of a
     single-sided sheet (a wing, a cloak) may be wound either way, and a
     two-sided one has both layers in one place.
     """
-    q = _reflect(points, normal, offset)
+    ordered = points[order]
+    q = np.concatenate([_reflect(ordered, n, d) for n, d in planes])
     dist, idx = tree.query(q, distance_upper_bound=reach)
+    # back to the points' own order, plane by plane
+    back = np.empty(len(order), np.intp)
+    back[order] = np.arange(len(order))
+    back = (back + len(order) * np.arange(len(planes))[:, None]).ravel()
+    q, dist, idx = q[back], dist[back], idx[back]
     ok = np.isfinite(dist)
-    rn = normals[ok] - 2.0 * np.outer(normals[ok] @ normal, normal)
-    tn = target_normals[idx[ok]]
-    ok[ok] = np.abs(np.einsum("ij,ij->i", rn, tn)) >= max_angle_cos
+    rn = np.concatenate([normals - 2.0 * np.outer(normals @ n, n) for n, _ in planes])
+    hit = idx[ok]
+    tn = target_normals[hit]
+    same = np.abs(np.einsum("ij,ij->i", rn[ok], tn)) >= max_angle_cos
+    ok[ok] = same
     plane = np.full(len(q), np.inf)
-    plane[ok] = np.abs(np.einsum("ij,ij->i", q[ok] - tree.data[idx[ok]],
-                                 target_normals[idx[ok]]))
-    return plane, np.where(ok, idx, -1)
+    plane[ok] = np.abs(np.einsum("ij,ij->i", q[ok] - tree.data[hit[same]], tn[same]))
+    shape = (len(planes), len(points))
+    return plane.reshape(shape), np.where(ok, idx, -1).reshape(shape)
 
 
 def _fit_plane(p: np.ndarray, m: np.ndarray, previous: np.ndarray):
@@ -233,24 +257,51 @@ class _Occupancy:
     """
 
     def __init__(self, points: np.ndarray, reach: float):
-        from scipy.ndimage import binary_dilation
-
+        lo, hi = points.min(axis=0), points.max(axis=0)
         # at most ~200 cells along the longest side, whatever the reach: memory stays bounded
-        self.cell = max(0.5 * reach, float(np.ptp(points, axis=0).max()) / 200.0, 1e-300)
-        self.lo = points.min(axis=0) - 2 * self.cell
+        self.cell = max(0.5 * reach, float((hi - lo).max()) / 200.0, 1e-300)
+        self.lo = lo - 2 * self.cell
         cells = np.floor((points - self.lo) / self.cell).astype(np.int64)
-        self.shape = cells.max(axis=0) + 3
-        grid = np.zeros(self.shape, bool)
+        shape = cells.max(axis=0) + 3
+        grid = np.zeros(shape, bool)
         grid[tuple(cells.T)] = True
-        # one cell around each occupied one: every point within one cell of a sample is in
-        self.grid = binary_dilation(grid, structure=np.ones((3, 3, 3), bool))
+        # one cell around each occupied one (a 3x3x3 box, one axis at a time): every point
+        # within one cell of a sample is in
+        for axis in range(3):
+            near = grid.copy()
+            lower = [slice(None)] * 3
+            upper = [slice(None)] * 3
+            lower[axis], upper[axis] = slice(None, -1), slice(1, None)
+            near[tuple(upper)] |= grid[tuple(lower)]
+            near[tuple(lower)] |= grid[tuple(upper)]
+            grid = near
+        # and an empty layer around the grid, where every point outside it is looked up
+        padded = np.zeros(shape + 2, bool)
+        padded[1:-1, 1:-1, 1:-1] = grid
+        self.flat = padded.ravel()
+        self.strides = np.array([(shape[1] + 2) * (shape[2] + 2), shape[2] + 2, 1], np.float64)
+        self.top = shape.astype(np.float64)
 
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        cells = np.floor((points - self.lo) / self.cell).astype(np.int64)
-        inside = np.all((cells >= 0) & (cells < self.shape), axis=-1)
-        out = np.zeros(points.shape[:-1], bool)
-        out[inside] = self.grid[tuple(cells[inside].T)]
-        return out
+    def contains(self, coords: np.ndarray) -> np.ndarray:
+        """Whether each point lies in an occupied cell.
+
+        ``coords`` (3, ...) holds the points' x, y and z (each a contiguous array, so
+        that every step below runs on whole arrays and a number); it is overwritten.
+        """
+        flat = None
+        for axis, cells in enumerate(coords):
+            cells -= self.lo[axis]
+            cells /= self.cell
+            np.floor(cells, out=cells)
+            # a cell outside the grid goes to its empty layer (-1 or shape, +1 below): the
+            # answer of a bounds test, without one
+            np.maximum(cells, -1.0, out=cells)
+            np.minimum(cells, self.top[axis], out=cells)
+            cells += 1.0
+            # whole numbers below 2**53: the flat index is exact in floating point
+            cells *= self.strides[axis]
+            flat = cells if flat is None else np.add(flat, cells, out=flat)
+        return self.flat[flat.astype(np.intp)]
 
 
 def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
@@ -271,23 +322,27 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     spacing = float(np.sqrt(mesh.face_areas.sum() / len(pts)))
     reach = tol + spacing
 
-    def subset(k):
-        step = max(1, len(pts) // k)
-        return pts[::step], nrm[::step]
-
     # 1. coarse: every candidate direction as the normal of a plane through the centroid,
     #    scored by the fraction of reflected samples that land near the surface
     _, axes = np.linalg.eigh(np.cov((pts - centroid).T))
     cands = np.vstack([_sphere_directions(sp.directions), axes.T, np.eye(3)])
-    coarse, _ = subset(sp.coarse_samples)
+    coarse = pts[::max(1, len(pts) // sp.coarse_samples)]  # every k-th: the same as below
     rel = coarse - centroid
+    coarse_xyz = np.ascontiguousarray(coarse.T)[:, None, :]  # (3, 1, S)
     occupied = _Occupancy(pts, wide)
     scores = np.empty(len(cands))
     block = max(1, 500_000 // len(coarse))  # directions per batch: memory stays bounded
+    # the reflections of a few directions at a time: arrays that stay in the cache
+    few = max(1, _FEW_POINTS // len(coarse))
     for i in range(0, len(cands), block):
         c = cands[i:i + block]
-        reflected = coarse[None] - 2.0 * (c @ rel.T)[..., None] * c[:, None, :]  # (B, S, 3)
-        scores[i:i + block] = occupied.contains(reflected).mean(axis=1)
+        along = 2.0 * (c @ rel.T)
+        for j in range(0, len(c), few):
+            # the reflected samples' x, y, z (3, few, S): coarse - along * c, as one product
+            reflected = along[None, j:j + few, :] * c.T[:, j:j + few, None]
+            np.subtract(coarse_xyz, reflected, out=reflected)
+            inside = occupied.contains(reflected)
+            scores[i + j:i + j + few] = np.count_nonzero(inside, axis=1) / len(coarse)
     starts = []
     cos_distinct = np.cos(np.radians(sp.distinct_deg))
     for i in np.argsort(-scores, kind="stable"):
@@ -298,33 +353,63 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
 
     # 2. refine each start briefly on the coarse samples, then the best one on more
     tree = cKDTree(pts)
+    rank = np.empty(len(pts), np.intp)
+    rank[tree.indices] = np.arange(len(pts))
 
-    def refine(n, d0, samples, normals, iterations):
+    def samples(k):
+        """Every k-th sample, its normal, and the order to look them up in (the tree's)."""
+        step = max(1, len(pts) // k)
+        return pts[::step], nrm[::step], np.argsort(rank[::step], kind="stable")
+
+    def limit_at(it):
+        shrink = max(0.0, 1.0 - it / sp.shrink_steps)
+        return tol * (1.0 + (sp.coarse_tolerance_factor - 1.0) * shrink)
+
+    def refine(n, d0, subset, iterations):
+        points = subset[0]
         for it in range(iterations):
-            shrink = max(0.0, 1.0 - it / sp.shrink_steps)
-            limit = tol * (1.0 + (sp.coarse_tolerance_factor - 1.0) * shrink)
-            plane, idx = _matches(tree, nrm, samples, normals, n, d0, limit + spacing, cos_max)
-            ok = plane <= limit
+            limit = limit_at(it)
+            plane, idx = _matches(tree, nrm, *subset[:2], [(n, d0)], limit + spacing, cos_max,
+                                  subset[2])
+            ok = plane[0] <= limit
             if ok.sum() < 8:
                 break
-            n_new, d_new = _fit_plane(samples[ok], pts[idx[ok]], n)
+            n_new, d_new = _fit_plane(points[ok], pts[idx[0, ok]], n)
             moved = float(np.arccos(np.clip(n_new @ n, -1.0, 1.0)))
             shift = abs(d_new - d0)
             n, d0 = n_new, d_new
-            if shrink == 0.0 and moved < 1e-4 and shift < 1e-5 * diag:
+            if it >= sp.shrink_steps and moved < 1e-4 and shift < 1e-5 * diag:
                 break
         return n, d0
 
-    def matched(n, d0, samples, normals):
-        plane = _matches(tree, nrm, samples, normals, n, d0, reach, cos_max)[0]
+    def matched(planes, subset):
+        plane = _matches(tree, nrm, *subset[:2], planes, reach, cos_max, subset[2])[0]
         return np.where(plane <= tol, plane, np.inf)
 
-    quick_pts, quick_n = subset(sp.coarse_samples)
+    # the starts side by side, one query a step for all of them: each start takes the
+    # same steps as alone (all shrink_steps + 1 of them, or until fewer than 8 samples
+    # match), on the coarse samples
+    quick = samples(sp.coarse_samples)
+    quick_pts = quick[0]
+    planes = [(cands[i].copy(), float(cands[i] @ centroid)) for i in starts]
+    active = list(range(len(planes)))
+    for it in range(sp.shrink_steps + 1):
+        if not active:
+            break
+        limit = limit_at(it)
+        plane, idx = _matches(tree, nrm, *quick[:2], [planes[c] for c in active],
+                              limit + spacing, cos_max, quick[2])
+        still = []
+        for row, c in enumerate(active):
+            ok = plane[row] <= limit
+            if ok.sum() < 8:
+                continue
+            planes[c] = _fit_plane(quick_pts[ok], pts[idx[row, ok]], planes[c][0])
+            still.append(c)
+        active = still
+    hits = np.isfinite(matched(planes, quick))
     rough = []
-    for i in starts:
-        n, d0 = refine(cands[i].copy(), float(cands[i] @ centroid), quick_pts, quick_n,
-                       sp.shrink_steps + 1)
-        hit = np.isfinite(matched(n, d0, quick_pts, quick_n))
+    for (n, d0), hit in zip(planes, hits):
         spread = float(np.mean(hit * np.abs(quick_pts @ n - d0)))
         rough.append((float(hit.mean()), spread, n, d0))
     # of the confident planes, the one across which the most surface mirrors farthest: a
@@ -333,11 +418,10 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     top = max(r[0] for r in rough)
     eligible = [r for r in rough if r[0] >= min(top, sp.min_confidence)]
     _, _, n, d0 = max(eligible, key=lambda r: r[1])
-    fit_pts, fit_n = subset(sp.fit_samples)
-    n, d0 = refine(n, d0, fit_pts, fit_n, sp.iterations)
+    n, d0 = refine(n, d0, samples(sp.fit_samples), sp.iterations)
 
     # 3. the confidence: the share of the surface (of all samples) that mirrors onto it
-    dist = matched(n, d0, pts, nrm)
+    dist = matched([(n, d0)], (pts, nrm, tree.indices))[0]
     hit = np.isfinite(dist)
     conf = float(hit.mean())
     resid = float(np.median(dist[hit])) / diag if hit.any() else 1.0
