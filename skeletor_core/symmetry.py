@@ -189,44 +189,58 @@ def _sphere_directions(n: int) -> np.ndarray:
 
 
 def _reflect(points, normal, offset):
-    return points - 2.0 * np.outer(points @ normal - offset, normal)
+    # the same numbers as ``points - 2 * np.outer(points @ normal - offset, normal)``
+    return points - 2.0 * ((points @ normal - offset)[:, None] * normal)
 
 
-def _matches(tree, target_normals, points, normals, planes, reach, max_angle_cos, order):
-    """Pair each reflected point with the nearest target sample within ``reach``.
+class _Samples:
+    """Surface samples to reflect, with their normals, kept in the order a k-d tree holds them.
 
-    ``planes`` is a sequence of ``(normal, offset)``: the points are reflected
+    Reflected neighbours looked up one after the other are faster to find; the
+    answers are put back in the samples' own order (``points``, ``normals``),
+    which the plane fit sums in.
+    """
+
+    def __init__(self, points: np.ndarray, normals: np.ndarray, rank: np.ndarray):
+        self.points, self.normals = points, normals
+        order = np.argsort(rank, kind="stable")
+        self.ordered = np.ascontiguousarray(points[order])
+        self.ordered_normals = np.ascontiguousarray(normals[order])
+        self.back = np.empty(len(order), np.intp)
+        self.back[order] = np.arange(len(order))
+
+    def __len__(self):
+        return len(self.points)
+
+
+def _matches(tree, target_normals, samples: _Samples, planes, reach, max_angle_cos):
+    """Pair each reflected sample with the nearest target sample within ``reach``.
+
+    ``planes`` is a sequence of ``(normal, offset)``: the samples are reflected
     across each and all the images are looked up in one query (the coarse
     search's starts are refined side by side; each plane's numbers are the
-    same as alone).  ``order`` (N,) is the order the points are looked up in:
-    the tree's own order, so that neighbours follow each other (faster, and
-    no answer changes).  Returns, per plane and point (C, N), the distance of
-    the reflected point to its sample's tangent plane (a point-to-surface
-    distance that does not grow with the sample spacing) and the sample's
+    same as alone).  Returns, per plane and sample (C, N), the distance of
+    the reflected sample to its match's tangent plane (a point-to-surface
+    distance that does not grow with the sample spacing) and the match's
     index; ``inf`` and ``-1`` where there is none, or where the reflected
-    normal and the sample's lines disagree (a point that lands on the
+    normal and the match's lines disagree (a point that lands on the
     surface crosswise).  The lines, not the directions: the faces of a
     single-sided sheet (a wing, a cloak) may be wound either way, and a
     two-sided one has both layers in one place.
     """
-    ordered = points[order]
-    q = np.concatenate([_reflect(ordered, n, d) for n, d in planes])
+    q = np.concatenate([_reflect(samples.ordered, n, d) for n, d in planes])
     dist, idx = tree.query(q, distance_upper_bound=reach)
-    # back to the points' own order, plane by plane
-    back = np.empty(len(order), np.intp)
-    back[order] = np.arange(len(order))
-    back = (back + len(order) * np.arange(len(planes))[:, None]).ravel()
-    q, dist, idx = q[back], dist[back], idx[back]
     ok = np.isfinite(dist)
-    rn = np.concatenate([normals - 2.0 * np.outer(normals @ n, n) for n, _ in planes])
-    hit = idx[ok]
-    tn = target_normals[hit]
-    same = np.abs(np.einsum("ij,ij->i", rn[ok], tn)) >= max_angle_cos
-    ok[ok] = same
-    plane = np.full(len(q), np.inf)
-    plane[ok] = np.abs(np.einsum("ij,ij->i", q[ok] - tree.data[hit[same]], tn[same]))
-    shape = (len(planes), len(points))
-    return plane.reshape(shape), np.where(ok, idx, -1).reshape(shape)
+    idx = np.where(ok, idx, 0)
+    # every row computed, the rows without a match masked: the same numbers row by row
+    rn = np.concatenate([_reflect(samples.ordered_normals, n, 0.0) for n, _ in planes])
+    tn = target_normals.take(idx, axis=0)
+    ok &= np.abs(np.einsum("ij,ij->i", rn, tn)) >= max_angle_cos
+    gap = np.abs(np.einsum("ij,ij->i", q - tree.data.take(idx, axis=0), tn))
+    back = (samples.back + len(samples) * np.arange(len(planes))[:, None]).ravel()
+    shape = (len(planes), len(samples))
+    plane = np.where(ok, gap, np.inf)[back].reshape(shape)
+    return plane, np.where(ok, idx, -1)[back].reshape(shape)
 
 
 def _fit_plane(p: np.ndarray, m: np.ndarray, previous: np.ndarray):
@@ -357,24 +371,22 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     rank[tree.indices] = np.arange(len(pts))
 
     def samples(k):
-        """Every k-th sample, its normal, and the order to look them up in (the tree's)."""
+        """Every k-th sample."""
         step = max(1, len(pts) // k)
-        return pts[::step], nrm[::step], np.argsort(rank[::step], kind="stable")
+        return _Samples(pts[::step], nrm[::step], rank[::step])
 
     def limit_at(it):
         shrink = max(0.0, 1.0 - it / sp.shrink_steps)
         return tol * (1.0 + (sp.coarse_tolerance_factor - 1.0) * shrink)
 
     def refine(n, d0, subset, iterations):
-        points = subset[0]
         for it in range(iterations):
             limit = limit_at(it)
-            plane, idx = _matches(tree, nrm, *subset[:2], [(n, d0)], limit + spacing, cos_max,
-                                  subset[2])
+            plane, idx = _matches(tree, nrm, subset, [(n, d0)], limit + spacing, cos_max)
             ok = plane[0] <= limit
             if ok.sum() < 8:
                 break
-            n_new, d_new = _fit_plane(points[ok], pts[idx[0, ok]], n)
+            n_new, d_new = _fit_plane(subset.points[ok], pts.take(idx[0, ok], axis=0), n)
             moved = float(np.arccos(np.clip(n_new @ n, -1.0, 1.0)))
             shift = abs(d_new - d0)
             n, d0 = n_new, d_new
@@ -383,28 +395,28 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
         return n, d0
 
     def matched(planes, subset):
-        plane = _matches(tree, nrm, *subset[:2], planes, reach, cos_max, subset[2])[0]
+        plane = _matches(tree, nrm, subset, planes, reach, cos_max)[0]
         return np.where(plane <= tol, plane, np.inf)
 
     # the starts side by side, one query a step for all of them: each start takes the
     # same steps as alone (all shrink_steps + 1 of them, or until fewer than 8 samples
     # match), on the coarse samples
     quick = samples(sp.coarse_samples)
-    quick_pts = quick[0]
+    quick_pts = quick.points
     planes = [(cands[i].copy(), float(cands[i] @ centroid)) for i in starts]
     active = list(range(len(planes)))
     for it in range(sp.shrink_steps + 1):
         if not active:
             break
         limit = limit_at(it)
-        plane, idx = _matches(tree, nrm, *quick[:2], [planes[c] for c in active],
-                              limit + spacing, cos_max, quick[2])
+        plane, idx = _matches(tree, nrm, quick, [planes[c] for c in active], limit + spacing,
+                              cos_max)
         still = []
         for row, c in enumerate(active):
             ok = plane[row] <= limit
             if ok.sum() < 8:
                 continue
-            planes[c] = _fit_plane(quick_pts[ok], pts[idx[row, ok]], planes[c][0])
+            planes[c] = _fit_plane(quick_pts[ok], pts.take(idx[row, ok], axis=0), planes[c][0])
             still.append(c)
         active = still
     hits = np.isfinite(matched(planes, quick))
@@ -421,7 +433,7 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     n, d0 = refine(n, d0, samples(sp.fit_samples), sp.iterations)
 
     # 3. the confidence: the share of the surface (of all samples) that mirrors onto it
-    dist = matched([(n, d0)], (pts, nrm, tree.indices))[0]
+    dist = matched([(n, d0)], _Samples(pts, nrm, rank))[0]
     hit = np.isfinite(dist)
     conf = float(hit.mean())
     resid = float(np.median(dist[hit])) / diag if hit.any() else 1.0
