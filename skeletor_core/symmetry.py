@@ -299,22 +299,21 @@ class _Occupancy:
     def contains(self, coords: np.ndarray) -> np.ndarray:
         """Whether each point lies in an occupied cell.
 
-        ``coords`` (3, ...) holds the points' x, y and z (each a contiguous array, so
-        that every step below runs on whole arrays and a number); it is overwritten.
+        ``coords`` (3, B, S) holds the points' x, y and z (each a contiguous array, so
+        that every step below runs on whole rows); it is overwritten.
         """
-        flat = None
-        for axis, cells in enumerate(coords):
-            cells -= self.lo[axis]
-            cells /= self.cell
-            np.floor(cells, out=cells)
-            # a cell outside the grid goes to its empty layer (-1 or shape, +1 below): the
-            # answer of a bounds test, without one
-            np.maximum(cells, -1.0, out=cells)
-            np.minimum(cells, self.top[axis], out=cells)
-            cells += 1.0
-            # whole numbers below 2**53: the flat index is exact in floating point
-            cells *= self.strides[axis]
-            flat = cells if flat is None else np.add(flat, cells, out=flat)
+        cells = coords
+        cells -= self.lo[:, None, None]
+        cells /= self.cell
+        np.floor(cells, out=cells)
+        # a cell outside the grid goes to its empty layer (-1 or shape, +1 below): the
+        # answer of a bounds test, without one
+        np.maximum(cells, -1.0, out=cells)
+        np.minimum(cells, self.top[:, None, None], out=cells)
+        cells += 1.0
+        # whole numbers below 2**53: the flat index is exact in floating point
+        cells *= self.strides[:, None, None]
+        flat = cells[0] + cells[1] + cells[2]
         return self.flat[flat.astype(np.intp)]
 
 
