@@ -15,7 +15,11 @@ artist joint reflected, its distance to the nearest artist joint, the mean and
 the largest in percent of the bounding-box diagonal (a left-right symmetric
 skeleton gives under 2 %).
 
-    python benchmarks/bench_symmetry.py [--runs 9] [--no-models] [--no-psb]
+Profile (``--profile``): where the time of one plane goes on the mannequin, the
+k-d tree queries (their share of the CPU time and how many points) and cProfile's
+top functions by own time, over the runs.
+
+    python benchmarks/bench_symmetry.py [--runs 9] [--no-models] [--no-psb] [--profile]
 """
 
 from __future__ import annotations
@@ -73,6 +77,46 @@ def timing(runs: int) -> None:
               f"{1e3 * statistics.median(cpu):7.1f} {1e3 * min(wall):7.1f}  {load:.1f}")
 
 
+def profile(runs: int) -> None:
+    import cProfile
+    import pstats
+
+    from skeletor_core import symmetry
+
+    mesh = load_mesh(ROOT / "resources" / "mannequin.obj")
+    queries = []  # (points, cpu seconds) of every k-d query
+
+    class Timed(cKDTree):
+        def query(self, x, *args, **kwargs):
+            c0 = time.process_time()
+            out = super().query(x, *args, **kwargs)
+            queries.append((len(x), time.process_time() - c0))
+            return out
+
+    plain, symmetry.cKDTree = symmetry.cKDTree, Timed
+    try:
+        find_symmetry_plane(Mesh(mesh.vertices, mesh.faces))
+        cpu, kd, points = [], [], []
+        prof = cProfile.Profile()
+        for _ in range(runs):
+            queries.clear()
+            fresh = Mesh(mesh.vertices, mesh.faces)
+            c0 = time.process_time()
+            prof.enable()
+            find_symmetry_plane(fresh)
+            prof.disable()
+            cpu.append(time.process_time() - c0)
+            kd.append(sum(t for _, t in queries))
+            points.append(sum(n for n, _ in queries))
+    finally:
+        symmetry.cKDTree = plain
+    print(f"\nprofile, mannequin {mesh.n_faces} faces, median of {runs} (cProfile on): CPU "
+          f"{1e3 * statistics.median(cpu):.1f} ms, of which k-d queries "
+          f"{1e3 * statistics.median(kd):.1f} ms ({len(queries)} queries, "
+          f"{statistics.median(points):.0f} points)")
+    pstats.Stats(prof).sort_stats("tottime").print_stats(12)
+
+
 def artist_skeleton(name: str):
     rig = SHARED / "rignet" / f"{name}_ori_rig.txt"
     if rig.exists():
@@ -126,8 +170,12 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=9)
     ap.add_argument("--no-models", action="store_true", help="timing only")
     ap.add_argument("--no-psb", action="store_true", help="leave out the 35 PSB meshes")
+    ap.add_argument("--profile", action="store_true",
+                    help="also where the time goes (k-d queries, cProfile's top functions)")
     args = ap.parse_args(argv)
     timing(args.runs)
+    if args.profile:
+        profile(args.runs)
     if not args.no_models:
         planes(not args.no_psb)
 
