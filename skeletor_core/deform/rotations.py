@@ -51,11 +51,28 @@ def blended_rotations(joints, weights, rotations) -> np.ndarray:
     # exact identity for exact identity rotations
     ident = np.all(np.asarray(rotations) == np.eye(3), axis=(1, 2))
     q[ident] = (0.0, 0.0, 0.0, 1.0)
-    qj = q[np.asarray(joints)]  # (N, K, 4)
+    joints = np.asarray(joints)
     w = np.asarray(weights, dtype=np.float64)
+    if len(w) and joints.strides[0] == 0:
+        # the same K joints on every row (the smooth weights' broadcast view): the hemisphere
+        # test is a K x K table of dot products, and the blend K passes over (4, N), summed
+        # in the order of the general case below, instead of gathering (N, K, 4) quaternions
+        qk = q[joints[0]]
+        heaviest = np.argmax(w, axis=1)
+        sign = np.where(np.einsum("kc,lc->kl", qk, qk)[heaviest] < 0, -1.0, 1.0)
+        ws = (w * sign).T.copy()
+        out = qk[0][:, None] * ws[0]
+        for k in range(1, len(qk)):
+            out += qk[k][:, None] * ws[k]
+        return _normalised(out.T, qk[heaviest])
+    qj = q[joints]  # (N, K, 4)
     ref = qj[np.arange(len(w)), np.argmax(w, axis=1)]  # (N, 4)
     sign = np.where(np.einsum("nkc,nc->nk", qj, ref) < 0, -1.0, 1.0)
-    out = np.einsum("nk,nkc->nc", w * sign, qj)
+    return _normalised(np.einsum("nk,nkc->nc", w * sign, qj), ref)
+
+
+def _normalised(out: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Rows of ``out`` at unit length; ``ref``'s where a row has (almost) none."""
     norm = np.linalg.norm(out, axis=1, keepdims=True)
     bad = norm[:, 0] <= 1e-12
     out = np.divide(out, norm, out=np.zeros_like(out), where=norm > 1e-12)
@@ -78,8 +95,17 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     q = np.asarray(quaternions, dtype=np.float64)
     v = np.asarray(vectors, dtype=np.float64)
     u = q[:, :3]
-    t = 2.0 * np.cross(u, v)
-    return v + q[:, 3:4] * t + np.cross(u, t)
+    t = 2.0 * _cross3(u, v)
+    return v + q[:, 3:4] * t + _cross3(u, t)
+
+
+def _cross3(a, b):
+    """Row-wise cross product of (N, 3) arrays (faster than ``np.cross`` for small rows)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def smooth_rotation_weights(W, idx, solved, L_S, L_SS_T, factor):

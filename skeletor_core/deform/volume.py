@@ -18,7 +18,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from ..types import Mesh, Skeleton, SkinWeights
-from .rotations import rotate_vectors
+from .rotations import _cross3, rotate_vectors
 
 #: ring-averaging passes over the squeeze ratio of the volume restoration
 SQUEEZE_SMOOTHING = 10
@@ -199,15 +199,6 @@ class VolumeRestoration:
             tri = x[fs]
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)
-
-
-def _cross3(a, b):
-    """Row-wise cross product of (N, 3) arrays (faster than ``np.cross`` for small rows)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
 
 
 def _det3(a, b, c):
