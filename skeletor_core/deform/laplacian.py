@@ -287,6 +287,15 @@ class LaplacianDeformer:
         vertices : (V, 3) float64
             In the mesh's vertex order.
         """
+        return self._deform(pose, guard, pairs, keep_lbs=False)[0]
+
+    def deform_and_lbs(self, pose: Pose | None, guard: bool | None = None,
+                       pairs=None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`deform` and the plain LBS it started from, both (V, 3) float64 (new
+        arrays): the correction is their difference, with no second blend."""
+        return self._deform(pose, guard, pairs, keep_lbs=True)
+
+    def _deform(self, pose, guard, pairs, keep_lbs: bool):
         pose = check_pose(pose, self.skeleton.n_joints)
         guard = self.guard if guard is None else bool(guard)
         T = joint_transforms(self.skeleton, pose)
@@ -299,8 +308,8 @@ class LaplacianDeformer:
         x = self.lbs(transforms=T)
         self.last_result = "lbs"
         if len(self._cols) == 0:
-            return x
-        lbs_all = x.copy() if guard else None
+            return x, (x.copy() if keep_lbs else None)
+        lbs_all = x.copy() if guard or keep_lbs else None
         delta = self._delta
         q = None
         if self.rotate or self._volume is not None:
@@ -332,7 +341,9 @@ class LaplacianDeformer:
         self.last_result = "correction"
         if guard:
             x = self._guarded(x, plain, lbs_all, turned, T, pairs)
-        return x
+            if x is lbs_all and keep_lbs:
+                x = lbs_all.copy()
+        return x, lbs_all
 
     def follows(self, x, lbs, turned, transforms) -> bool:
         """Whether ``x`` follows the skeleton (the guard's first test).

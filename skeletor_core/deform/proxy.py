@@ -92,7 +92,8 @@ class ProxyDeformer:
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
         self._last = None     # (transforms, LBS positions) of the last frame
         self._drag = None     # what a drag's frames reuse (see _start_drag)
-        self._carry = None    # (support of the correction, full vertices it reaches, matrix)
+        self._carry = None    # (proxy vertices it carries, full vertices it reaches, matrix)
+        self._carry_factor = 0  # the proxy's factor they were made for
         self.corrected = np.zeros(0, dtype=np.int64)
 
     # -- the inner deformer's state --------------------------------------------
@@ -210,8 +211,8 @@ class ProxyDeformer:
         pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
         x = self._full_lbs(T)
-        corrected = self.inner.deform(pose, **kwargs)
-        correction = corrected - self.inner.lbs(transforms=T)
+        corrected, lbs = self.inner.deform_and_lbs(pose, **kwargs)
+        correction = np.subtract(corrected, lbs, out=corrected)
         moved = np.flatnonzero(np.any(correction != 0, axis=1))
         if len(moved) == 0:
             self.corrected = np.zeros(0, dtype=np.int64)
@@ -225,10 +226,13 @@ class ProxyDeformer:
         """The full vertices tied to a proxy face with a vertex in ``moved``, and the matrix
         that carries the proxy's correction to them (:meth:`Proxy.carry_matrix`), kept per
         set: a drag's frames reuse them."""
-        cached = self._carry
+        cached, factor = self._carry, self.inner.n_factorizations
         if cached is not None and np.isin(moved, cached[0]).all():
             return cached[1], cached[2]
-        support = np.union1d(np.union1d(self.inner.roi, self.inner.anchors), moved)
+        # only the proxy vertices that moved (the held anchors keep a zero correction), and
+        # those of the earlier frames with this factor: a drag builds the matrix once
+        support = moved if cached is None or self._carry_factor != factor else \
+            np.union1d(cached[0], moved)
         flag = np.zeros(self.proxy.mesh.n_vertices, dtype=bool)
         flag[support] = True
         reach = np.flatnonzero(flag[self.proxy.vertex_corners].any(axis=1))
@@ -241,7 +245,7 @@ class ProxyDeformer:
         np.cumsum(indptr, out=indptr)
         carry = sparse.csr_matrix((sub.data, sub.indices, indptr),
                                   shape=(self.mesh.n_vertices, sub.shape[1]))
-        self._carry = (support, reach, carry)
+        self._carry, self._carry_factor = (support, reach, carry), factor
         return reach, carry
 
 

@@ -235,6 +235,35 @@ def test_dragging_through_20_angles_factors_once(arm):
     assert np.allclose(d2.deform(pose), d.deform(pose), atol=1e-9 * arm.mesh.scale)
 
 
+def test_blended_rotations_of_shared_joints_equal_the_general_blend():
+    # the smooth rotation weights give every row the same joints (a broadcast view): that
+    # path must give the general path's quaternions bit for bit, hemisphere flips included
+    from skeletor_core.deform.rotations import blended_rotations
+
+    rng = np.random.default_rng(3)
+    R = Rotation.random(6, random_state=4).as_matrix()
+    R[2] = np.eye(3)
+    joints = np.broadcast_to(np.array([4, 0, 2, 5, 1]), (500, 5))
+    w = rng.random((500, 5)) * (rng.random((500, 5)) < 0.7)
+    w[7] = 0.0  # a row with nothing: its heaviest joint's quaternion
+    w /= np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
+    got = blended_rotations(joints, w, R)
+    want = blended_rotations(joints.copy(), w, R)
+    np.testing.assert_array_equal(got, want)
+    assert np.allclose(np.linalg.norm(got, axis=1), 1.0)
+
+
+def test_deform_and_lbs_are_the_correction_and_its_lbs(arm):
+    sk = arm.skeleton
+    d = LaplacianDeformer(arm.mesh, sk, arm.weights)
+    d.select(arm.tip)
+    pose = drag(sk, None, arm.tip, bend_target(arm, 90.0))
+    x, lbs = d.deform_and_lbs(pose)
+    np.testing.assert_array_equal(x, d.deform(pose))
+    np.testing.assert_array_equal(lbs, d.lbs(pose))
+    assert not np.shares_memory(x, lbs) and np.abs(x - lbs).max() > 1e-3
+
+
 def test_a_pose_beyond_the_factored_region_factors_again(arm):
     sk = arm.skeleton
     d = LaplacianDeformer(arm.mesh, sk, arm.weights)
