@@ -28,7 +28,7 @@ from ..checks import check_mesh, check_pose, check_skeleton, check_weights
 from ..params import Params
 from ..types import Mesh, Pose, Skeleton, SkinWeights
 from .arap import RotationRefinement
-from .lbs import apply_blended, blend_transforms, weight_matrix
+from .lbs import apply_blended, blend_transforms, drag_columns, drag_motion, weight_matrix
 from .operators import ComponentGlue, edge_graph, laplacian_matrix, vertex_adjacency
 from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
 from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_labels
@@ -135,6 +135,7 @@ class LaplacianDeformer:
         self.selection: BoneSelection | None = None
         self.backend = None
         self._labels = None
+        self._drag_start = None  # (transforms, dynamic joints) when the selection was made
         self._set_empty()
 
     # -- factoring -------------------------------------------------------------
@@ -146,6 +147,7 @@ class LaplacianDeformer:
         self._factor = None
         self._volume = None
         self._rigidity = None
+        self._drag_rhs = None
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -180,6 +182,7 @@ class LaplacianDeformer:
         M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * cmask)).tocsc()
         self._factor = factorize(M, self.solver)
         self.n_factorizations += 1
+        self._drag_rhs = None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -234,12 +237,14 @@ class LaplacianDeformer:
         dynamic[sel.dynamic] = 1
         self._factorize(refine_labels(labels, dynamic), (dynamic > 0) | _turned(T))
         self.selection = sel
+        self._drag_start = (T, np.asarray(sel.dynamic))
         return sel
 
     def prepare(self, pose: Pose) -> None:
         """Factor for the joints ``pose`` turns apart, with no bone selected."""
         pose = check_pose(pose, self.skeleton.n_joints)
         self.selection = None
+        self._drag_start = None
         T = joint_transforms(self.skeleton, pose)
         self._factorize(self._classes(T), _turned(T))
 
@@ -344,6 +349,65 @@ class LaplacianDeformer:
             if x is lbs_all and keep_lbs:
                 x = lbs_all.copy()
         return x, lbs_all
+
+    def drag_correction(self, pose: Pose | None, transforms: np.ndarray | None = None):
+        """The unguarded correction of a frame of the selected bone's drag, on the solved
+        vertices only, or None when the frame is no drag of the selection (or needs more
+        than the solve: volume restoration, rotation iterations).
+
+        A drag's LBS is one small product per vertex
+        (:func:`~skeletor_core.deform.lbs.drag_columns`), so the LBS part of the
+        right-hand side, ``L_SS^T L_S x``, is one (U, 7) @ (7, 3) product, its (U, 7)
+        factor made once per drag: the frame blends no LBS and makes no sparse product
+        with it.
+
+        Parameters
+        ----------
+        pose : Pose or None
+        transforms : (J, 3, 4) float64, optional
+            :func:`~skeletor_core.deform.pose.joint_transforms` of ``pose``, when known.
+
+        Returns
+        -------
+        rows : (U,) int64
+            The solved vertices (sorted).
+        values : (U, 3) float64
+            ``deform(pose, guard=False) - lbs(pose)`` at ``rows`` (to rounding; zero
+            everywhere else).
+        """
+        if self._drag_start is None or self._volume is not None or self._rigidity is not None:
+            return None
+        T = transforms if transforms is not None else joint_transforms(
+            self.skeleton, check_pose(pose, self.skeleton.n_joints))
+        T0, dynamic = self._drag_start
+        M = drag_motion(T, T0, dynamic, self._scale)
+        if M is None or not is_coarser_or_equal(self._classes(T), self._labels):
+            return None
+        self.last_result = "lbs"
+        if len(self._cols) == 0:
+            return self._cols, np.zeros((0, 3))
+        if self._drag_rhs is None:
+            self._drag_rhs = self._drag_lbs_rhs(T0, dynamic)
+        delta = self._delta
+        if self.rotate:
+            q = blended_rotations(self._wj, self._ww, T[:, :, :3])
+            delta = rotate_vectors(q[self._rot_index], delta)
+        values = self._factor.solve(self._L_SS_T @ delta - self._drag_rhs @ M.T)
+        # as deform: what follows only joints at rest in this pose keeps its LBS
+        values[np.asarray(self._W_cols @ _turned(T).astype(np.float64)).ravel() <= 0] = 0.0
+        self.last_result = "correction"
+        return self._cols, values
+
+    def _drag_lbs_rhs(self, T0, dynamic) -> np.ndarray:
+        """(U, 7): ``L_SS^T L_S D`` for the drag's ``D`` on the vertices the rows touch."""
+        touched = np.unique(self._L_S.indices)
+        v, W = self.mesh.vertices[touched], self._W[touched]
+        base = apply_blended(v, blend_transforms(W, T0))
+        rows, D = drag_columns(v, W, T0, dynamic, base)
+        full = np.zeros((len(touched), 7))
+        full[:, 4:] = base
+        full[rows] = D
+        return np.ascontiguousarray(self._L_SS_T @ (self._L_S[:, touched] @ full))
 
     def follows(self, x, lbs, turned, transforms) -> bool:
         """Whether ``x`` follows the skeleton (the guard's first test).

@@ -116,3 +116,94 @@ def linear_blend_skinning(vertices, skeleton: Skeleton, weights: SkinWeights,
     v, transforms = skinning_inputs(vertices, skeleton, weights, pose, transforms)
     W = weight_matrix(weights, skeleton.n_joints)
     return apply_blended(v, blend_transforms(W, transforms))
+
+
+# -- a drag: one rigid motion changes ---------------------------------------------------
+
+#: rotation entries, and translations relative to the mesh scale, within this are equal
+SAME_MOTION = 1e-9
+
+
+def drag_columns(vertices: np.ndarray, W: sparse.spmatrix, transforms: np.ndarray,
+                 dynamic: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each vertex's part of a drag's LBS: ``[Q, s, X_s]``, for the rows that move.
+
+    During a drag only one rigid motion changes (7.1: the dynamic joints turn
+    as one body about the bone's root): with ``G`` the motion since the drag
+    started, a vertex moves to ``X_s + (G - I) [Q; s]``, where ``X_s`` is its
+    LBS position at the start, ``s`` its weight on the dynamic joints and
+    ``Q = sum_dynamic w_k T_k(s) p``; so a frame is ``D @ M.T`` with the
+    ``M`` of :func:`drag_motion`, one small product per vertex.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+        Rest positions.
+    W : (V, J) sparse matrix
+        :func:`weight_matrix`.
+    transforms : (J, 3, 4) float64
+        The joint transforms when the drag starts.
+    dynamic : (D,) int64
+        The joints the drag turns.
+    base : (V, 3) float64
+        LBS under ``transforms``.
+
+    Returns
+    -------
+    rows : (R,) int64
+        The vertices with weight on the dynamic joints (the others do not move).
+    D : (R, 7) float64
+        ``[Q, s, X_s]`` of those rows.
+    """
+    mask = np.zeros(W.shape[1])
+    mask[dynamic] = 1.0
+    share = np.asarray(W @ mask).ravel()                  # weight on dynamic joints
+    rows = np.flatnonzero(share > 0)
+    Wd = W[rows] @ sparse.diags(mask)                     # dynamic columns only
+    p = vertices[rows]
+    # sum_dynamic w_k T_k p = s p + sum_dynamic w_k (T_k - [I|0]) p
+    Q = apply_blended(p, blend_transforms(Wd, transforms))
+    Q -= p * (1.0 - share[rows])[:, None]
+    # [Q, s, X_s] as columns, so that a frame is one small matrix product that also adds
+    # the base: X_s + (G - I) [Q; s] = [Q, s, X_s] [G - I | I]^T (one pass over the rows
+    # instead of a product, then an add through a transposed operand)
+    return rows, np.ascontiguousarray(np.hstack([Q, share[rows, None], base[rows]]))
+
+
+def drag_motion(transforms: np.ndarray, start: np.ndarray, dynamic: np.ndarray,
+                scale: float) -> np.ndarray | None:
+    """``M = [A - I | g | I]`` (3, 7) of a drag frame, or None when ``transforms`` is no
+    drag of ``start``: the fixed joints must keep their transforms and the dynamic ones
+    all move by one rigid motion ``G = (A, g)``, within :data:`SAME_MOTION`.
+
+    Parameters
+    ----------
+    transforms, start : (J, 3, 4) float64
+        This frame's joint transforms, and the drag's first.
+    dynamic : (D,) int64
+    scale : float
+        The mesh's size (the translations' tolerance is relative to it).
+    """
+    T, T0 = transforms, start
+    fixed = np.ones(len(T), dtype=bool)
+    fixed[dynamic] = False
+    if not _close(T[fixed], T0[fixed], scale):
+        return None
+    # the dynamic joints' common motion G = T_j o T0_j^-1, checked on all of them
+    dyn = np.asarray(dynamic)
+    A0, t0 = T0[dyn[0], :, :3], T0[dyn[0], :, 3]
+    A = T[dyn[0], :, :3] @ A0.T
+    g = T[dyn[0], :, 3] - A @ t0
+    pred = np.empty_like(T[dyn])
+    pred[:, :, :3] = A @ T0[dyn, :, :3]
+    pred[:, :, 3] = (A @ T0[dyn, :, 3].T).T + g
+    if not _close(T[dyn], pred, scale):
+        return None
+    return np.hstack([A - np.eye(3), g[:, None], np.eye(3)])
+
+
+def _close(a: np.ndarray, b: np.ndarray, scale: float) -> bool:
+    """Whether transforms are equal: rotations within ``SAME_MOTION``, translations within
+    ``SAME_MOTION * scale``."""
+    return bool(np.abs(a[..., :3] - b[..., :3]).max(initial=0.0) <= SAME_MOTION
+                and np.abs(a[..., 3] - b[..., 3]).max(initial=0.0) <= SAME_MOTION * scale)

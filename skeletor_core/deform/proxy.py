@@ -30,13 +30,10 @@ from ..checks import check_mesh, check_pose, check_skeleton, check_weights
 from ..params import Params
 from ..types import Mesh, Pose, Skeleton, SkinWeights
 from .laplacian import LaplacianDeformer
-from .lbs import apply_blended, blend_transforms, weight_matrix
+from .lbs import apply_blended, blend_transforms, drag_columns, drag_motion, weight_matrix
 from .pose import BoneSelection, joint_transforms
 
 __all__ = ["ProxyDeformer", "deform_rig", "make_deformer"]
-
-#: rotation entries, and translations relative to the mesh scale, within this are equal
-_SAME = 1e-9
 
 #: rows of a drag frame's product per BLAS call: 16384 x 7 x 3 stays below OpenBLAS's
 #: threading threshold (one block of 65536 rows already went to two threads)
@@ -123,29 +120,17 @@ class ProxyDeformer:
         self._drag = None
 
     def _start_drag(self, T: np.ndarray, dynamic: np.ndarray) -> None:
-        """The drag's base: LBS at its start, and each vertex's part on the dynamic joints."""
-        mask = np.zeros(self.skeleton.n_joints)
-        mask[dynamic] = 1.0
-        share = np.asarray(self._W @ mask).ravel()            # weight on dynamic joints
-        rows = np.flatnonzero(share > 0)
+        """The drag's base: LBS at its start, and each vertex's part on the dynamic joints
+        (:func:`~skeletor_core.deform.lbs.drag_columns`)."""
         base = self._full_lbs(T)
-        Wd = self._W[rows] @ _diag(mask)                      # dynamic columns only
-        p = self.mesh.vertices[rows]
-        # sum_dynamic w_k T_k p = s p + sum_dynamic w_k (T_k - [I|0]) p
-        Q = apply_blended(p, blend_transforms(Wd, T))
-        Q -= p * (1.0 - share[rows])[:, None]
+        rows, D = drag_columns(self.mesh.vertices, self._W, T, dynamic, base)
         if len(rows) > self.mesh.n_vertices // 2:
             # most of the mesh moves: whole arrays beat indexed ones
-            full_q = np.zeros_like(self.mesh.vertices)
-            full_q[rows] = Q
-            Q, rows, s, at = full_q, None, share, base
-        else:
-            s, at = share[rows], base[rows]
-        # [Q, s, X_s] as columns, so that a frame is one small matrix product that also
-        # adds the base: X_s + (G - I) [Q; 1] = [Q, s, X_s] [G - I | I]^T (one pass over
-        # the rows instead of a product, then an add through a transposed operand)
-        D = np.ascontiguousarray(np.hstack([Q, s[:, None], at]))
-        self._drag = {"T": T, "dynamic": np.asarray(dynamic), "fixed": mask == 0,
+            full = np.zeros((self.mesh.n_vertices, 7))
+            full[:, 4:] = base
+            full[rows] = D
+            D, rows = full, None
+        self._drag = {"T": T, "dynamic": np.asarray(dynamic),
                       "base": None if rows is None else base, "rows": rows, "D": D}
 
     # -- per frame ---------------------------------------------------------------
@@ -162,22 +147,9 @@ class ProxyDeformer:
     def _drag_lbs(self, T: np.ndarray):
         """LBS under ``T`` from the drag's base, or None when ``T`` is no drag of it."""
         d = self._drag
-        if d is None:
+        M = None if d is None else drag_motion(T, d["T"], d["dynamic"], self._scale)
+        if M is None:
             return None
-        T0, fixed = d["T"], d["fixed"]
-        if not _close(T[fixed], T0[fixed], self._scale):
-            return None
-        # the dynamic joints' common motion G = T_j o T0_j^-1, checked on all of them
-        dyn = d["dynamic"]
-        A0, t0 = T0[dyn[0], :, :3], T0[dyn[0], :, 3]
-        A = T[dyn[0], :, :3] @ A0.T
-        g = T[dyn[0], :, 3] - A @ t0
-        pred = np.empty_like(T[dyn])
-        pred[:, :, :3] = A @ T0[dyn, :, :3]
-        pred[:, :, 3] = (A @ T0[dyn, :, 3].T).T + g
-        if not _close(T[dyn], pred, self._scale):
-            return None
-        M = np.hstack([A - np.eye(3), g[:, None], np.eye(3)])      # (3, 7)
         if d["rows"] is None:
             return _by_rows(d["D"], M)
         x = d["base"].copy()
@@ -211,9 +183,7 @@ class ProxyDeformer:
         pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
         x = self._full_lbs(T)
-        corrected, lbs = self.inner.deform_and_lbs(pose, **kwargs)
-        correction = np.subtract(corrected, lbs, out=corrected)
-        moved = np.flatnonzero(np.any(correction != 0, axis=1))
+        correction, moved = self._correction(pose, T, kwargs)
         if len(moved) == 0:
             self.corrected = np.zeros(0, dtype=np.int64)
             return x
@@ -221,6 +191,21 @@ class ProxyDeformer:
         _add_product(x, carry, correction)
         self.corrected = reach
         return x
+
+    def _correction(self, pose: Pose, T: np.ndarray, kwargs):
+        """The proxy's correction (P, 3) and its non-zero rows: from the inner drag's solve
+        alone (:meth:`LaplacianDeformer.drag_correction`) when the frame is unguarded."""
+        guard = kwargs.get("guard")
+        if not (self.inner.guard if guard is None else guard):
+            fast = self.inner.drag_correction(pose, T)
+            if fast is not None:
+                rows, values = fast
+                correction = np.zeros((self.proxy.mesh.n_vertices, 3))
+                correction[rows] = values
+                return correction, rows[np.any(values != 0, axis=1)]
+        corrected, lbs = self.inner.deform_and_lbs(pose, **kwargs)
+        correction = np.subtract(corrected, lbs, out=corrected)
+        return correction, np.flatnonzero(np.any(correction != 0, axis=1))
 
     def _reach(self, moved: np.ndarray):
         """The full vertices tied to a proxy face with a vertex in ``moved``, and the matrix
@@ -259,10 +244,6 @@ def _proxy_params(params: Params | None) -> Params:
     return replace(params, deform=replace(params.deform, laplacian="uniform"))
 
 
-def _diag(values):
-    return sparse.diags(values)
-
-
 def _by_rows(D: np.ndarray, M: np.ndarray) -> np.ndarray:
     """``D @ M.T`` for a tall ``D`` (R, k) and a small ``M`` (3, k), in blocks of rows.
 
@@ -291,11 +272,6 @@ def _add_product(x: np.ndarray, matrix, values: np.ndarray) -> None:
     else:
         x += matrix @ values
 
-
-def _close(a: np.ndarray, b: np.ndarray, scale: float) -> bool:
-    """Whether transforms are equal: rotations within ``_SAME``, translations within ``_SAME * scale``."""
-    return bool(np.abs(a[..., :3] - b[..., :3]).max(initial=0.0) <= _SAME
-                and np.abs(a[..., 3] - b[..., 3]).max(initial=0.0) <= _SAME * scale)
 
 
 def make_deformer(mesh: Mesh, rig, params: Params | None = None):

@@ -51,19 +51,24 @@ def test_vertices_that_follow_no_moved_joint_do_not_move_at_all(arm, angle):
     assert np.abs(x[~still] - lbs[~still]).max() > 0.01
 
 
-def test_a_joint_back_at_rest_keeps_its_vertices_exactly_still(branching_skeleton):
-    """Two bones factored together; one goes back to rest: its side is exactly at rest."""
-    sk = branching_skeleton
+def _two_bone_tube():
+    """A tube along x: the left half (x < 0) follows joints 1, 2 of the branching skeleton,
+    the right half joints 3..5 (the same chain shape)."""
+    from skeletor_core.types import SkinWeights
+
     mesh = shapes.tube([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.12, sections=24, ring_step=0.03)
     x_axis = mesh.vertices[:, 0]
     w = chain_weights(np.abs(x_axis), np.array([0.0, 0.5, 1.0]), 0.1)
-    # left half (x < 0) follows joints 1, 2; right half joints 3..5 (same chain shape)
     joints = w.joints.copy()
     right = x_axis > 0
     joints[right] = np.where(joints[right] == 1, 3, np.where(joints[right] == 2, 4, joints[right]))
-    from skeletor_core.types import SkinWeights
+    return mesh, SkinWeights(joints, w.weights, joints[:, 0])
 
-    w = SkinWeights(joints, w.weights, joints[:, 0])
+
+def test_a_joint_back_at_rest_keeps_its_vertices_exactly_still(branching_skeleton):
+    """Two bones factored together; one goes back to rest: its side is exactly at rest."""
+    sk = branching_skeleton
+    mesh, w = _two_bone_tube()
     d = LaplacianDeformer(mesh, sk, w)
     pose = drag(sk, None, 2, [-0.5, 0.5, 0.0])
     pose = drag(sk, pose, 5, [0.75, 0.25, 0.0])
@@ -73,6 +78,26 @@ def test_a_joint_back_at_rest_keeps_its_vertices_exactly_still(branching_skeleto
     still = _still(w, joint_transforms(sk, back))
     assert still.sum() > 0.3 * mesh.n_vertices
     assert np.array_equal(x[still], mesh.vertices[still])
+
+
+def test_a_drag_back_to_rest_gives_its_vertices_no_correction(branching_skeleton):
+    """The same in a drag's own solve (drag_correction): the left bone, selected with the
+    right one turned, dragged back to rest."""
+    sk = branching_skeleton
+    mesh, w = _two_bone_tube()
+    d = LaplacianDeformer(mesh, sk, w)
+    pose = drag(sk, None, 2, [-0.5, 0.5, 0.0])
+    pose = drag(sk, pose, 5, [0.75, 0.25, 0.0])
+    d.select(2, pose)
+    back = reset_bone(sk, pose, 2)
+    rows, values = d.drag_correction(back)
+    got = np.zeros_like(mesh.vertices)
+    got[rows] = values
+    still = _still(w, joint_transforms(sk, back))
+    assert still[rows].sum() > 0.2 * len(rows)
+    assert np.all(got[still] == 0)
+    want = d.deform(back, guard=False) - d.lbs(back)
+    assert np.abs(got - want).max() <= 1e-12 * mesh.scale
 
 
 @pytest.mark.parametrize("caps", ["flat", "none"])

@@ -264,6 +264,34 @@ def test_deform_and_lbs_are_the_correction_and_its_lbs(arm):
     assert not np.shares_memory(x, lbs) and np.abs(x - lbs).max() > 1e-3
 
 
+def test_a_drag_frame_solves_the_correction_alone(arm):
+    # drag_correction (the LBS part of the right-hand side made once per drag) is what
+    # deform returns minus LBS, to rounding; None for a frame that is no drag of the
+    # selection, and where the volume restoration needs the whole mesh
+    sk = arm.skeleton
+    d = LaplacianDeformer(arm.mesh, sk, arm.weights)
+    start = drag(sk, None, 1, [0.3, -0.9, 0.2])
+    d.select(arm.tip, start)
+    for angle in (0.0, 45.0, 130.0):
+        pose = drag(sk, start, arm.tip, bend_target(arm, angle))
+        rows, values = d.drag_correction(pose)
+        got = np.zeros_like(arm.mesh.vertices)
+        got[rows] = values
+        want = d.deform(pose, guard=False) - d.lbs(pose)
+        assert np.abs(want).max() > 1e-3
+        assert np.abs(got - want).max() <= 1e-12 * arm.mesh.scale
+    assert d.n_factorizations == 1
+    assert d.drag_correction(drag(sk, pose, 1, [0.2, -0.9, -0.3])) is None
+    # dragged back to rest: exactly no correction, as deform keeps the rest mesh
+    d.select(arm.tip)
+    d.drag_correction(drag(sk, None, arm.tip, bend_target(arm, 60.0)))
+    rows, values = d.drag_correction(drag(sk, None, arm.tip, sk.positions[arm.tip]))
+    assert len(rows) and np.all(values == 0)
+    dv = LaplacianDeformer(arm.mesh, sk, arm.weights, params_with(preserve_volume=True))
+    dv.select(arm.tip)
+    assert dv.drag_correction(pose) is None
+
+
 def test_a_pose_beyond_the_factored_region_factors_again(arm):
     sk = arm.skeleton
     d = LaplacianDeformer(arm.mesh, sk, arm.weights)
