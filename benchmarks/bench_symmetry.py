@@ -19,7 +19,14 @@ Profile (``--profile``): where the time of one plane goes on the mannequin, the
 k-d tree queries (their share of the CPU time and how many points) and cProfile's
 top functions by own time, over the runs.
 
+Baseline (``--baseline FILE``, another version of ``skeletor_core/symmetry.py``,
+e.g. ``git show main:skeletor_core/symmetry.py > /tmp/old.py``): timed in the same
+runs, one after the other, with the ratio of the CPU times; and for every mesh
+whether it finds the same plane, or the angle between the normals and the
+offset difference (percent of the diagonal).
+
     python benchmarks/bench_symmetry.py [--runs 9] [--no-models] [--no-psb] [--profile]
+                                        [--baseline FILE]
 """
 
 from __future__ import annotations
@@ -55,26 +62,64 @@ def subdivide(mesh: Mesh) -> Mesh:
     return Mesh(v, f)
 
 
-def timing(runs: int) -> None:
+def load_baseline(path: Path):
+    """The module in ``path`` (a version of symmetry.py), importable beside the current one."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("skeletor_core._symmetry_baseline", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def same_plane(a, b, scale: float) -> str:
+    """'same' when both are the same plane bit for bit, else how far apart they are."""
+    if a is None or b is None:
+        return "same" if a is b else f"DIFFERS: {a} against {b}"
+    fields = ("normal", "point", "confidence", "residual")
+    if all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields):
+        return "same"
+    dot = float(a.normal @ b.normal)
+    angle = np.degrees(np.arccos(min(1.0, abs(dot))))
+    shift = abs(a.offset - np.sign(dot) * b.offset) / scale * 100
+    return (f"DIFFERS: {angle:.4f} deg, offset {shift:.4f} % of the diagonal, confidence "
+            f"{a.confidence:.4f} against {b.confidence:.4f}")
+
+
+def timing(runs: int, baseline=None) -> None:
     meshes = [("mannequin", load_mesh(ROOT / "resources" / "mannequin.obj"))]
     base = SHARED / "rignet" / "2982_remesh.obj"
     if base.exists():
         m = load_mesh(base)
         once = subdivide(m)
         meshes += [("2982 x4", once), ("2982 x16", subdivide(once))]
-    print(f"{'mesh':12s} {'faces':>7s} {'wall ms':>8s} {'cpu ms':>7s} {'min ms':>7s}  load")
+    versions = [("", find_symmetry_plane)]
+    if baseline is not None:
+        versions.append(("baseline", baseline.find_symmetry_plane))
+    width = 21 if baseline is not None else 12
+    print(f"{'mesh':{width}s} {'faces':>7s} {'wall ms':>8s} {'cpu ms':>7s} {'min ms':>7s}  load")
     for name, mesh in meshes:
-        find_symmetry_plane(Mesh(mesh.vertices, mesh.faces))  # warm imports
-        wall, cpu = [], []
+        found = [find(Mesh(mesh.vertices, mesh.faces)) for _, find in versions]  # warm imports
+        wall = {tag: [] for tag, _ in versions}
+        cpu = {tag: [] for tag, _ in versions}
         for _ in range(runs):
-            fresh = Mesh(mesh.vertices, mesh.faces)
-            t0, c0 = time.perf_counter(), time.process_time()
-            find_symmetry_plane(fresh)
-            wall.append(time.perf_counter() - t0)
-            cpu.append(time.process_time() - c0)
+            for tag, find in versions:
+                fresh = Mesh(mesh.vertices, mesh.faces)
+                t0, c0 = time.perf_counter(), time.process_time()
+                find(fresh)
+                wall[tag].append(time.perf_counter() - t0)
+                cpu[tag].append(time.process_time() - c0)
         load = os.getloadavg()[0]
-        print(f"{name:12s} {mesh.n_faces:7d} {1e3 * statistics.median(wall):8.1f} "
-              f"{1e3 * statistics.median(cpu):7.1f} {1e3 * min(wall):7.1f}  {load:.1f}")
+        for tag, _ in versions:
+            label = f"{name} {tag}".strip()
+            print(f"{label:{width}s} {mesh.n_faces:7d} {1e3 * statistics.median(wall[tag]):8.1f} "
+                  f"{1e3 * statistics.median(cpu[tag]):7.1f} {1e3 * min(wall[tag]):7.1f}  "
+                  f"{load:.1f}")
+        if baseline is not None:
+            ratio = statistics.median(cpu[""]) / statistics.median(cpu["baseline"])
+            print(f"{'':{width}s} cpu / baseline's {ratio:.2f}; plane: "
+                  f"{same_plane(*found, mesh.scale)}")
 
 
 def profile(runs: int) -> None:
@@ -139,12 +184,13 @@ def shared_models(psb: bool):
     return [(n, p) for n, p in out if p.exists()]
 
 
-def planes(psb: bool) -> None:
+def planes(psb: bool, baseline=None) -> None:
     p = Params()
     loose = dataclasses.replace(p, symmetry=dataclasses.replace(p.symmetry, min_confidence=0.0))
     print(f"\n{'model':12s} {'faces':>6s}  {'plane normal':24s} {'conf':>5s} {'resid %':>7s}"
           f"  {'skeleton mirror % (mean / max)'}")
     found = 0
+    differs = []
     for name, path in shared_models(psb):
         mesh = load_mesh(path)
         plane = find_symmetry_plane(mesh)
@@ -162,7 +208,19 @@ def planes(psb: bool) -> None:
         else:
             print(f"{name:12s} {mesh.n_faces:6d}  {'none (best ' + f'{best.confidence:.3f})':24s}"
                   f" {'':5s} {'':7s}  {sk}")
+        if baseline is not None:
+            # a mesh of its own: the planes are cached on the mesh
+            fresh = Mesh(mesh.vertices, mesh.faces)
+            ours, theirs = plane, baseline.find_symmetry_plane(fresh)
+            if ours is None and theirs is None:  # neither accepts one: their best ones
+                ours, theirs = best, baseline.find_symmetry_plane(fresh, loose)
+            change = same_plane(ours, theirs, mesh.scale)
+            if change != "same":
+                differs.append(name)
+            print(f"{'':12s} baseline: {change}")
     print(f"\nplane found on {found} models; min_confidence = {p.symmetry.min_confidence}")
+    if baseline is not None:
+        print(f"baseline: {len(differs)} models find another plane {differs}")
 
 
 def main(argv=None):
@@ -172,12 +230,15 @@ def main(argv=None):
     ap.add_argument("--no-psb", action="store_true", help="leave out the 35 PSB meshes")
     ap.add_argument("--profile", action="store_true",
                     help="also where the time goes (k-d queries, cProfile's top functions)")
+    ap.add_argument("--baseline", type=Path, metavar="FILE",
+                    help="another symmetry.py to time and compare planes against")
     args = ap.parse_args(argv)
-    timing(args.runs)
+    baseline = load_baseline(args.baseline) if args.baseline else None
+    timing(args.runs, baseline)
     if args.profile:
         profile(args.runs)
     if not args.no_models:
-        planes(not args.no_psb)
+        planes(not args.no_psb, baseline)
 
 
 if __name__ == "__main__":
