@@ -32,7 +32,7 @@ from .lbs import apply_blended, blend_transforms, drag_columns, drag_motion, wei
 from .operators import ComponentGlue, edge_graph, laplacian_matrix, vertex_adjacency
 from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
 from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_labels
-from .rotations import blended_rotations, rotate_vectors, smooth_rotation_weights
+from .rotations import DragRotations, blended_rotations, rotate_vectors, smooth_rotation_weights
 from .intersections import PosedPairs
 from .solvers import factorize
 from .volume import volume_restoration
@@ -147,7 +147,7 @@ class LaplacianDeformer:
         self._factor = None
         self._volume = None
         self._rigidity = None
-        self._drag_rhs = None
+        self._drag_solve = None
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -182,7 +182,7 @@ class LaplacianDeformer:
         M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * cmask)).tocsc()
         self._factor = factorize(M, self.solver)
         self.n_factorizations += 1
-        self._drag_rhs = None
+        self._drag_solve = None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -359,7 +359,8 @@ class LaplacianDeformer:
         (:func:`~skeletor_core.deform.lbs.drag_columns`), so the LBS part of the
         right-hand side, ``L_SS^T L_S x``, is one (U, 7) @ (7, 3) product, its (U, 7)
         factor made once per drag: the frame blends no LBS and makes no sparse product
-        with it.
+        with it; the rotations of the coordinates are blended as the drag turns them
+        (:class:`~skeletor_core.deform.rotations.DragRotations`).
 
         Parameters
         ----------
@@ -386,13 +387,16 @@ class LaplacianDeformer:
         self.last_result = "lbs"
         if len(self._cols) == 0:
             return self._cols, np.zeros((0, 3))
-        if self._drag_rhs is None:
-            self._drag_rhs = self._drag_lbs_rhs(T0, dynamic)
+        if self._drag_solve is None:
+            self._drag_solve = (self._drag_lbs_rhs(T0, dynamic),
+                                DragRotations(self._wj, self._ww, T0[:, :, :3], dynamic))
+        lbs_rhs, rotations = self._drag_solve
         delta = self._delta
         if self.rotate:
-            q = blended_rotations(self._wj, self._ww, T[:, :, :3])
+            turn = T[dynamic[0], :, :3] @ T0[dynamic[0], :, :3].T
+            q = rotations(T[:, :, :3], turn)
             delta = rotate_vectors(q[self._rot_index], delta)
-        values = self._factor.solve(self._L_SS_T @ delta - self._drag_rhs @ M.T)
+        values = self._factor.solve(self._L_SS_T @ delta - lbs_rhs @ M.T)
         # as deform: what follows only joints at rest in this pose keeps its LBS
         values[np.asarray(self._W_cols @ _turned(T).astype(np.float64)).ravel() <= 0] = 0.0
         self.last_result = "correction"

@@ -23,6 +23,7 @@ POLAR_SQUARINGS = 5
 
 __all__ = [
     "blended_rotations",
+    "DragRotations",
     "smooth_rotation_weights",
     "rotate_vectors",
     "fit_rotations",
@@ -47,10 +48,7 @@ def blended_rotations(joints, weights, rotations) -> np.ndarray:
     quaternions : (N, 4) float64
         ``(x, y, z, w)``, unit length.
     """
-    q = Rotation.from_matrix(np.asarray(rotations, dtype=np.float64)).as_quat()
-    # exact identity for exact identity rotations
-    ident = np.all(np.asarray(rotations) == np.eye(3), axis=(1, 2))
-    q[ident] = (0.0, 0.0, 0.0, 1.0)
+    q = _quaternions(np.asarray(rotations, dtype=np.float64))
     joints = np.asarray(joints)
     w = np.asarray(weights, dtype=np.float64)
     if len(w) and joints.strides[0] == 0:
@@ -69,6 +67,85 @@ def blended_rotations(joints, weights, rotations) -> np.ndarray:
     ref = qj[np.arange(len(w)), np.argmax(w, axis=1)]  # (N, 4)
     sign = np.where(np.einsum("nkc,nc->nk", qj, ref) < 0, -1.0, 1.0)
     return _normalised(np.einsum("nk,nkc->nc", w * sign, qj), ref)
+
+
+class DragRotations:
+    """:func:`blended_rotations` through the frames of a drag.
+
+    During a drag the dynamic joints turn by one rotation ``A`` (7.1), so with
+    the K joints every row shares (the smooth weights) the blend is
+    ``F + q_A (x) D``: ``F`` sums the fixed joints' quaternions and ``D`` the
+    dynamic ones' at the drag's start, each with its weight and hemisphere
+    sign; both are made again only when a sign changes (a joint turns past
+    180 degrees from another).  A frame is then one quaternion product per
+    row instead of a blend over K joints.  Rows with their own joints take
+    :func:`blended_rotations` each frame.  The quaternions equal
+    :func:`blended_rotations`' to rounding, up to sign (the same rotation).
+
+    Parameters
+    ----------
+    joints : (N, K) int64
+    weights : (N, K) float64
+    start : (J, 3, 3) float64
+        The joints' rotations when the drag starts.
+    dynamic : (D,) int64
+        The joints the drag turns.
+    """
+
+    def __init__(self, joints, weights, start, dynamic):
+        self.joints = np.asarray(joints)
+        self.weights = np.asarray(weights, dtype=np.float64)
+        self.start = np.asarray(start, dtype=np.float64)
+        self.shared = len(self.weights) > 0 and self.joints.strides[0] == 0
+        if not self.shared:
+            return
+        k = self.joints[0]
+        self._dyn = np.isin(k, dynamic)
+        self._q0 = _quaternions(self.start)[k]
+        self._heaviest = np.argmax(self.weights, axis=1)
+        self._signs = None
+
+    def __call__(self, rotations: np.ndarray, turn: np.ndarray) -> np.ndarray:
+        """(N, 4) unit quaternions under ``rotations`` (J, 3, 3), where the dynamic joints
+        have turned by ``turn`` (3, 3) since the start."""
+        if not self.shared:
+            return blended_rotations(self.joints, self.weights, rotations)
+        qa = _quaternions(np.asarray(turn, dtype=np.float64)[None])[0]
+        qk = self._q0.copy()
+        qk[self._dyn] = _product(qa, self._q0[self._dyn].T).T
+        flip = np.einsum("kc,lc->kl", qk, qk) < 0
+        if self._signs is None or not np.array_equal(flip, self._signs):
+            ws = self.weights * np.where(flip[self._heaviest], -1.0, 1.0)
+            # (4, N): each component a contiguous row, for the per-frame arithmetic
+            self._fixed = np.ascontiguousarray((ws[:, ~self._dyn] @ self._q0[~self._dyn]).T)
+            self._moving = np.ascontiguousarray((ws[:, self._dyn] @ self._q0[self._dyn]).T)
+            self._signs = flip
+        out = self._fixed + _product(qa, self._moving)
+        norm = np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3])
+        bad = norm <= 1e-12
+        out /= np.where(bad, 1.0, norm)
+        out = np.ascontiguousarray(out.T)
+        if bad.any():
+            out[bad] = qk[self._heaviest[bad]]
+        return out
+
+
+def _quaternions(rotations: np.ndarray) -> np.ndarray:
+    """(J, 4) ``(x, y, z, w)`` of rotation matrices, the exact identity for the identity."""
+    q = Rotation.from_matrix(rotations).as_quat()
+    q[np.all(rotations == np.eye(3), axis=(1, 2))] = (0.0, 0.0, 0.0, 1.0)
+    return q
+
+
+def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products ``a (x) b`` of one quaternion ``a`` (4,) with ``b`` (4, N) or
+    (4,) ``(x, y, z, w)``: the rotation ``b``, then ``a``."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.stack([aw * bx + bw * ax + (ay * bz - az * by),
+                     aw * by + bw * ay + (az * bx - ax * bz),
+                     aw * bz + bw * az + (ax * by - ay * bx),
+                     aw * bw - (ax * bx + ay * by + az * bz)])
 
 
 def _normalised(out: np.ndarray, ref: np.ndarray) -> np.ndarray:

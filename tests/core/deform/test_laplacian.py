@@ -253,6 +253,30 @@ def test_blended_rotations_of_shared_joints_equal_the_general_blend():
     assert np.allclose(np.linalg.norm(got, axis=1), 1.0)
 
 
+def test_drag_rotations_are_the_blended_rotations_of_each_frame():
+    # a drag turns joints 1 and 4 by one rotation, through a full turn (the hemisphere
+    # signs change on the way); the blend per frame is blended_rotations', up to sign
+    from skeletor_core.deform.rotations import DragRotations, blended_rotations
+
+    rng = np.random.default_rng(5)
+    start = Rotation.random(5, random_state=6).as_matrix()
+    start[0] = np.eye(3)
+    dynamic = np.array([1, 4])
+    w = rng.random((300, 4))
+    w /= w.sum(axis=1, keepdims=True)
+    for joints in (np.broadcast_to(np.array([0, 1, 3, 4]), (300, 4)),
+                   rng.integers(0, 5, size=(300, 4))):
+        blend = DragRotations(joints, w, start, dynamic)
+        assert blend.shared == (joints.strides[0] == 0)
+        for angle in np.linspace(0.0, 2 * np.pi, 13):
+            turn = Rotation.from_rotvec(angle * np.array([0.6, 0.0, 0.8])).as_matrix()
+            R = start.copy()
+            R[dynamic] = turn @ start[dynamic]
+            got, want = blend(R, turn), blended_rotations(joints, w, R)
+            same = np.sign(np.einsum("nc,nc->n", got, want))[:, None]
+            np.testing.assert_allclose(same * got, want, atol=1e-14)
+
+
 def test_deform_and_lbs_are_the_correction_and_its_lbs(arm):
     sk = arm.skeleton
     d = LaplacianDeformer(arm.mesh, sk, arm.weights)
