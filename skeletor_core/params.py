@@ -384,6 +384,42 @@ class SkeletonParams:
         1.0, "6.2.3",
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
         "ray passes within this many local radii of it", thesis=None, range=(0, 100))
+    inner_min_length_radii: float = _p(
+        6.0, "6.2.3",
+        "a limb bone stroked in one go gets inner joints from the mesh (inner_narrowing, "
+        "inner_step, inner_bend_deg) only when it is at least this many times as long as "
+        "its section radius (the lower quartile along it): a shorter part is one bone "
+        "(this project's own)", thesis=None, range=(0, 1000))
+    inner_window_radii: float = _p(
+        2.0, "6.2.3",
+        "the narrowing, the step and the bend of a limb bone are measured over this many "
+        "section radii (the lower quartile of the bone's) on each side of a point (this "
+        "project's own)",
+        thesis=None, range=(0, 100), open="lo")
+    inner_clearance_radii: float = _p(
+        1.0, "6.2.3",
+        "an inner joint from the mesh lies at least this many section radii along its bone "
+        "from the bone's ends and its other joints (the user's and Douglas-Peucker's come "
+        "first); nearer, it is the same articulation (this project's own)", thesis=None,
+        range=(0, 100))
+    inner_narrowing: float = _p(
+        0.26, "6.2.3",
+        "a point of a long limb bone whose section radius is the least within "
+        "inner_window_radii and at least this fraction below the largest on each side of it "
+        "there (the waist of an elbow or a knee) becomes a joint; 0: none (this project's "
+        "own)", thesis=None, range=(0, 1))
+    inner_step: float = _p(
+        0.5, "6.2.3",
+        "a point of a long limb bone where its section radius grows by more than this "
+        "fraction within inner_window_radii on one side and stays within a third of it on "
+        "the other (a palm giving way to a finger) becomes a joint; 0: none (this project's "
+        "own)", thesis=None, range=(0, 100))
+    inner_bend_deg: float = _p(
+        0.0, "6.2.3",
+        "a point of a long limb bone where its direction turns by more than this over "
+        "inner_window_radii on each side (the most within that reach) becomes a joint, a "
+        "gentler bend than dp_split_angle_deg sees; 0: none (this project's own)",
+        thesis=None, range=(0, 180))
     limb_root_radii: float = _p(
         0.5, "6.2.3",
         "a limb that leaves a junction of another part gets its own first joint where its "

@@ -17,6 +17,7 @@ __all__ = [
     "first_hit",
     "move_inside",
     "points_inside",
+    "section_radii",
     "surface_hits",
     "vertex_components",
     "vertex_tree",
@@ -215,6 +216,64 @@ def surface_hits(mesh, origins, directions, engine=None):
     return ray[order], dist[order], face[order]
 
 
+def _section_basis(directions):
+    """``(ok, e1, e2)``: which directions are non-zero, and two unit vectors spanning
+    the plane normal to each (``(N, 3)`` each)."""
+    t = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    tn = np.linalg.norm(t, axis=1, keepdims=True)
+    ok = tn[:, 0] > 0
+    t = np.divide(t, tn, out=np.zeros_like(t), where=tn > 0)
+    helper = np.where(np.abs(t[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = np.cross(t, helper)
+    e1 /= np.maximum(np.linalg.norm(e1, axis=1, keepdims=True), 1e-300)
+    return ok, e1, np.cross(t, e1)
+
+
+def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
+    """The radius of the mesh's cross-section through each point, normal to a direction.
+
+    The median distance to the first hit of ``rays`` rays spread evenly in the
+    plane normal to the direction (a bone's local thickness across it, which
+    :func:`depth`, the nearest vertex, measures only as finely as the mesh is
+    tessellated).  The median ignores a few rays that leak into a
+    neighbouring limb or out of a hole.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    points : (N, 3) float64
+        Inside the mesh.
+    directions : (N, 3) float64
+        The bone's direction at each point.
+    rays : int
+        At least 3.
+
+    Returns
+    -------
+    (N,) float64
+        NaN where fewer than half the rays hit (or the direction is zero).
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n = len(pts)
+    if n == 0 or mesh.n_faces == 0:
+        return np.full(n, np.nan)
+    ok, e1, e2 = _section_basis(directions)
+    ang = np.arange(rays) * (2.0 * np.pi / rays)
+    dirs = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
+    origins = np.repeat(pts, rays, axis=0)
+    locs, ray, _ = ray_engine(mesh).intersects_location(origins, dirs.reshape(-1, 3),
+                                                        multiple_hits=False)
+    dist = np.full(len(origins), np.nan)
+    if len(ray):
+        dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
+    dist = dist.reshape(n, rays)
+    enough = ok & (np.isfinite(dist).sum(axis=1) * 2 >= rays)
+    out = np.full(n, np.nan)
+    if enough.any():
+        out[enough] = np.nanmedian(dist[enough], axis=1)
+    return out
+
+
 def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int = 2,
                        max_shift=None) -> np.ndarray:
     """Move points to the centre of the mesh's cross-section normal to a direction.
@@ -250,14 +309,7 @@ def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int 
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
         return pts
-    t = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
-    tn = np.linalg.norm(t, axis=1, keepdims=True)
-    ok = tn[:, 0] > 0
-    t = np.divide(t, tn, out=np.zeros_like(t), where=tn > 0)
-    helper = np.where(np.abs(t[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = np.cross(t, helper)
-    e1 /= np.maximum(np.linalg.norm(e1, axis=1, keepdims=True), 1e-300)
-    e2 = np.cross(t, e1)
+    ok, e1, e2 = _section_basis(directions)
     half = rays // 2
     ang = np.arange(half) * np.pi / half
     u = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]

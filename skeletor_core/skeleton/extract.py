@@ -11,7 +11,8 @@ Per connected mesh component that holds a reference bone:
 3. **Smoothing** (6.2.3, :mod:`.smoothing`): the 4.2.3 operator on every
    bone, kept inside the mesh.
 4. **Splitting** (4.3 as used in 6.2.3, :mod:`.splitting`): joints where a
-   bone or its stroke bends, folds dropped, short bones collapsed.
+   bone or its stroke bends, or a long limb's section narrows, folds
+   dropped, short bones collapsed.
 5. **Assembly** (6.2.3, :mod:`.assembly`): every limb's own first joint
    where it leaves a junction, then one forest, parents before children.
 """
@@ -35,7 +36,13 @@ from .smoothing import (
     smooth_bones,
     trim_to_joints,
 )
-from .splitting import collapse_short_bones, drop_folds, split_bones, stroke_bends
+from .splitting import (
+    collapse_short_bones,
+    drop_folds,
+    inner_joints,
+    split_bones,
+    stroke_bends,
+)
 from .state import State
 
 
@@ -80,7 +87,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         smooth_bones(mesh, state, params)
     drop_crowded_nodes(state, sp.crowded_node_fraction)
 
-    split_bones(mesh, state, params, stroke_bends(mesh, reference_bones, strokes, params))
+    split_bones(mesh, state, params, stroke_bends(mesh, reference_bones, strokes, params),
+                inner_joints(mesh, state, params, strokes))
     drop_folds(state, sp.dp_split_angle_deg)
     collapse_short_bones(mesh, state, sp.min_bone_radii)
     articulate_limb_roots(mesh, segmentation, state, sp)

@@ -4,7 +4,9 @@ Douglas-Peucker (4.3 as used in 6.2.3) on the bones of 1-end and 2-end
 parts: where a bone bends by more than ``dp_split_angle_deg`` a node becomes
 a joint (the ankle of Figure 4-8), and so does the bone's point nearest a
 bend of the part's stroke on the screen sharper than ``dp_stroke_angle_deg``
-(the elbow of an arm stroked in one go, :func:`stroke_bends`), unless a piece
+(the elbow of an arm stroked in one go, :func:`stroke_bends`), and so do the
+waists and steps of a long limb's section radius (:func:`inner_joints`: the
+elbow of a straight arm stroked in one go), unless a piece
 would be shorter than ``dp_min_piece_radii`` local radii or the bone folds
 back on itself (:func:`split_bones`).  Nodes where a bone still kinks sharper
 than the DP angle within one node are dropped (:func:`drop_folds`), and a
@@ -25,15 +27,18 @@ from ..geometry.polylines import (
     arc_lengths,
     douglas_peucker_split,
     insert_nearest,
+    point_at_arc_length,
     polyline_length,
     ray_closest,
 )
-from ..geometry.surface import depth
+from ..geometry.surface import depth, points_inside, section_radii
 from ..params import Params
 from ..types import Mesh
 from .state import Bone, State
 
 _KIND_RANK = {"junction": 3, "boundary": 2, "joint": 2, "end": 1}
+# the most samples of one bone's section-radius profile (bounds the rays cast per bone)
+_MAX_SAMPLES = 400
 
 
 def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
@@ -92,7 +97,163 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
     return out
 
 
-def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
+def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict:
+    """Where the mesh says a long limb bone articulates: its waists, steps and bends.
+
+    A limb stroked in one go (shoulder to hand) is one part with one bone,
+    and neither the 100 degrees of 4.3 nor a straight stroke puts its elbow
+    on it.  The mesh may, along the profile of the section radius across the
+    bone (:func:`~skeletor_core.geometry.surface.section_radii`), measured
+    over ``inner_window_radii`` radii (the profile's lower quartile, the
+    limb's own thickness) on each side of a point: where it narrows (least
+    there and ``inner_narrowing`` below the largest on each side: an elbow's
+    or a knee's waist), where a thick part ends (``inner_step``: a palm
+    giving way to a finger, the thick side never toward a free end), or
+    where the bone turns by more than ``inner_bend_deg``.  Only the bones of
+    1-end and 2-end parts at least ``inner_min_length_radii`` times as long
+    as they are thick are looked at, and none the user tapped (a
+    ``joint`` stroke among ``strokes`` whose ray passes within
+    ``edit_reach_radii`` local radii of it): the taps say where its joints
+    are.  :func:`split_bones` keeps a point only ``inner_clearance_radii``
+    radii from the bone's ends and other joints.
+
+    Returns
+    -------
+    dict
+        Index into ``state.bones`` -> ``(points, clearance)``: (K, 3) float64 points on
+        that bone, and how far along it (``inner_clearance_radii`` radii) each must lie
+        from the bone's ends and its other joints.
+    """
+    sp = params.skeleton
+    if sp.inner_narrowing <= 0 and sp.inner_bend_deg <= 0 and sp.inner_step <= 0:
+        return {}
+    taps = [st.camera.rays(st.points) for st in strokes or () if st.kind == "joint"]
+    out = {}
+    for i, b in enumerate(state.bones):
+        if state.part_kind.get(b.part, 0) > 2:
+            continue
+        line = state.line(b)
+        if any(_reaches(mesh, line, o[0], d[0], sp.edit_reach_radii) for o, d in taps):
+            continue
+        arc = arc_lengths(line)
+        total = float(arc[-1])
+        if total <= 0:
+            continue
+        # a first look at the thickness, then samples a quarter radius apart
+        coarse = point_at_arc_length(line, np.linspace(0.0, total, 9))
+        r0 = section_radii(mesh, coarse, np.gradient(coarse, axis=0))
+        r0 = float(np.nanmin(r0)) if np.isfinite(r0).any() else np.nan
+        if not np.isfinite(r0) or r0 <= 0 or total < sp.inner_min_length_radii * r0:
+            continue
+        n = int(np.clip(np.ceil(total / (0.25 * r0)), 8, _MAX_SAMPLES))
+        s = np.linspace(0.0, total, n + 1)
+        pts = point_at_arc_length(line, s)
+        tangent = point_at_arc_length(line, s + 0.5 * r0) - point_at_arc_length(line, s - 0.5 * r0)
+        radius = section_radii(mesh, pts, tangent)
+        rm = float(np.nanpercentile(radius, 25)) if np.isfinite(radius).any() else np.nan
+        if not np.isfinite(rm) or rm <= 0 or total < sp.inner_min_length_radii * rm:
+            continue
+        reach = sp.inner_window_radii * rm
+        found = []
+        if sp.inner_narrowing > 0:
+            found += _waists(s, radius, reach, sp.inner_narrowing)
+        if sp.inner_bend_deg > 0:
+            found += _bends(line, s, reach, sp.inner_bend_deg)
+        if sp.inner_step > 0:
+            # a limb thins away from the body: the thick side is the one not at a free end
+            # (either, on a bone free at both ends)
+            free = (state.joints[b.head].kind == "end", state.joints[b.tail].kind == "end")
+            if all(free):
+                free = (False, False)
+            found += _steps(s, radius, reach, sp.inner_step, free)
+        found = sorted(set(found))
+        if found:
+            # a waist outside the mesh is the bone leaving a thin shell, not a limb's
+            found = [k for k, ok in zip(found, points_inside(mesh, pts[found])) if ok]
+        if found:
+            out[i] = (pts[found], sp.inner_clearance_radii * rm)
+    return out
+
+
+def _reaches(mesh: Mesh, line, origin, direction, radii: float) -> bool:
+    """Whether a ray passes within ``radii`` local radii of a bone."""
+    q, dist = ray_closest(line, origin, direction)
+    return dist <= radii * float(depth(mesh, q))
+
+
+def _waists(s, radius, reach, narrowing) -> list:
+    """Sample indices where ``radius`` is least within ``reach`` and ``narrowing`` below
+    the largest on each side within it (interior points only, one per waist)."""
+    out = []
+    r = np.where(np.isfinite(radius), radius, np.nan)
+    for k in range(1, len(s) - 1):
+        if not np.isfinite(r[k]) or s[k] < 0.5 * reach or s[-1] - s[k] < 0.5 * reach:
+            continue
+        left = r[(s >= s[k] - reach) & (s < s[k])]
+        right = r[(s > s[k]) & (s <= s[k] + reach)]
+        if not (np.isfinite(left).any() and np.isfinite(right).any()):
+            continue
+        if r[k] > np.nanmin(left) or r[k] > np.nanmin(right):
+            continue
+        if (r[k] <= (1.0 - narrowing) * min(np.nanmax(left), np.nanmax(right))
+                and (not out or s[k] - s[out[-1]] > reach)):
+            out.append(k)
+    return out
+
+
+def _steps(s, radius, reach, step, free=(False, False)) -> list:
+    """Sample indices where the section grows by more than ``step`` (a fraction)
+    within ``reach`` on one side and stays within a third of that on the other: where
+    a thick part gives way to a thinner limb (a palm to a finger).  ``free`` says
+    which ends (start, end of ``s``) are free ends: the thick side is never toward
+    one (a hand widening from the wrist into the palm is no joint)."""
+    r = radius
+    score = np.zeros(len(s))
+    for k in range(1, len(s) - 1):
+        if not np.isfinite(r[k]) or s[k] < 0.5 * reach or s[-1] - s[k] < 0.5 * reach:
+            continue
+        left = r[(s >= s[k] - reach) & (s < s[k])]
+        right = r[(s > s[k]) & (s <= s[k] + reach)]
+        if not (np.isfinite(left).any() and np.isfinite(right).any()):
+            continue
+        for grow, flat, toward_free in ((left, right, free[0]), (right, left, free[1])):
+            if toward_free:
+                continue
+            g = np.nanmax(grow) / r[k] - 1.0
+            f = max(np.nanmax(flat) / r[k] - 1.0, 1.0 - np.nanmin(flat) / r[k])
+            if g > step and f <= step / 3.0:
+                score[k] = max(score[k], g)
+    out = []
+    for k in np.argsort(-score):
+        if score[k] <= 0:
+            break
+        if all(abs(s[k] - s[j]) > reach for j in out):
+            out.append(int(k))
+    return out
+
+
+def _bends(line, s, reach, angle_deg) -> list:
+    """Sample indices where the polyline turns by more than ``angle_deg`` between the
+    chords ``reach`` before and after, the sharpest within ``reach``."""
+    inner = (s >= reach) & (s <= s[-1] - reach)
+    if not inner.any():
+        return []
+    p = point_at_arc_length(line, s)
+    a = p - point_at_arc_length(line, s - reach)
+    b = point_at_arc_length(line, s + reach) - p
+    den = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+    cos = np.einsum("ij,ij->i", a, b) / np.where(den > 0, den, 1.0)
+    turn = np.where(inner & (den > 0), np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))), 0.0)
+    out = []
+    for k in np.argsort(-turn):
+        if turn[k] <= angle_deg:
+            break
+        if all(abs(s[k] - s[j]) > reach for j in out):
+            out.append(int(k))
+    return out
+
+
+def split_bones(mesh: Mesh, state: State, params: Params, bends=None, inner=None) -> None:
     """Douglas-Peucker split of bones at large bends: nodes there become joints.
 
     The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
@@ -111,22 +272,26 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
     frac = params.topology.min_piece_fraction
     min_radii = sp.dp_min_piece_radii
     bends = bends or {}
+    inner = inner or {}
     out = []
-    for b in state.bones:
+    for i, b in enumerate(state.bones):
         if state.part_kind.get(b.part, 0) > 2:
             # the bones of a multiple-end part bend where they were cut at the
             # junction; that is no articulation
             out.append(b)
             continue
         line = state.line(b)
-        marks = []
-        for q in bends.get(b.part, ()):
+        marks, waists = [], []  # the strokes' bends, the mesh's (inner_joints)
+        points, clearance = inner.get(i, ((), 0.0))
+        for q, mine in itertools.chain(((q, marks) for q in bends.get(b.part, ())),
+                                       ((q, waists) for q in points)):
             before = len(line)
             line, k = insert_nearest(line, q)
             if len(line) > before:
-                marks = [m + (m >= k) for m in marks]
-            if 0 < k < len(line) - 1 and k not in marks:
-                marks.append(k)
+                for lst in (marks, waists):
+                    lst[:] = [m + (m >= k) for m in lst]
+            if 0 < k < len(line) - 1 and k not in mine:
+                mine.append(k)
         splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
         splits = sorted(set(splits) | set(marks))
         # a bone folding back on itself (between two boundaries side by side) is no
@@ -143,6 +308,7 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
                     kept.append(k)
                     last = arc[k]
             splits = kept
+        splits = _add_inner(line, splits, waists, clearance, sp.dp_min_angle_deg)
         if not splits:
             out.append(b)
             continue
@@ -153,6 +319,27 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
         for s, e in itertools.pairwise(cuts):
             out.append(Bone(b.part, ids[s], ids[e], line[s + 1:e].copy()))
     state.bones = out
+
+
+def _add_inner(line, splits, waists, clearance, min_angle_deg) -> list:
+    """``splits`` with the :func:`inner_joints` points (indices ``waists`` of ``line``)
+    that lie at least ``clearance`` along the bone from its ends and from every other
+    joint, and where it does not fold back; sorted."""
+    if not waists:
+        return splits
+    arc = arc_lengths(line)
+    taken = [arc[k] for k in splits]
+    out = list(splits)
+    for k in sorted(set(waists) - set(splits)):
+        if arc[k] < clearance or arc[-1] - arc[k] < clearance:
+            continue
+        if any(abs(arc[k] - t) < clearance for t in taken):
+            continue
+        if angle_at(line, k) < min_angle_deg:
+            continue
+        out.append(k)
+        taken.append(arc[k])
+    return sorted(out)
 
 
 def drop_folds(state: State, min_angle_deg: float) -> None:

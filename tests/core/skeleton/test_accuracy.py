@@ -43,3 +43,36 @@ def test_every_limb_has_its_own_first_joint_where_it_leaves_a_junction(mannequin
         assert leaving == {int(sk.parts[j])}, (j, head, leaving)
         checked += 1
     assert checked >= 8
+
+
+def _one_stroke_rig(mesh, length):
+    cam = shapes.camera_looking_at([0, 0, 0])
+    half = 0.5 * length + 0.05
+    stroke = shapes.stroke_along(cam, [[0, -half, 0], [0, half, 0]], n=60, jitter=0.3, seed=4)
+    sk = rig(mesh, SketchSession((stroke,)), until="skeleton").skeleton
+    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+
+
+def test_a_limb_stroked_in_one_go_gets_its_joint_where_it_narrows():
+    # an elbow's waist at the middle of a straight tube, stroked end to end in one go
+    tube = shapes.grooved_tube(2.0, 0.2, groove_at=0.5, depth=0.4, width=0.1)
+    sk, inner = _one_stroke_rig(tube, 2.0)
+    assert len(inner) == 1
+    assert np.linalg.norm(sk.positions[inner[0]]) < 0.25 * 0.2
+
+
+def test_a_limb_stroked_in_one_go_gets_its_joint_where_a_thick_part_ends():
+    # a palm giving way to a finger: thick for y < 0, thin beyond, stroked in one go
+    def radius(s):
+        return 0.15 + 0.15 / (1 + np.exp((s - 1.0) / 0.04))
+
+    tube = shapes.tube([[0, -1.0, 0], [0, 1.0, 0]], radius, ring_step=0.02)
+    sk, inner = _one_stroke_rig(tube, 2.0)
+    assert len(inner) == 1
+    # where the narrowing ends (y = 0.12: the radius within 5 % of the thin part's)
+    assert abs(sk.positions[inner[0]][1] - 0.12) < 0.5 * 0.15
+
+
+def test_a_straight_uniform_limb_stroked_in_one_go_gets_no_inner_joint():
+    _, inner = _one_stroke_rig(shapes.cylinder(2.0, 0.2), 2.0)
+    assert inner == []
