@@ -399,8 +399,9 @@ class SkeletonParams:
     inner_clearance_radii: float = _p(
         1.0, "6.2.3",
         "an inner joint from the mesh lies at least this many section radii along its bone "
-        "from the bone's ends and its other joints (the user's and Douglas-Peucker's come "
-        "first); nearer, it is the same articulation (this project's own)", thesis=None,
+        "from the joints the bone already has (the user's, Douglas-Peucker's, a limb's "
+        "root) and from the other inner joints; nearer, it is the same articulation (this "
+        "project's own)", thesis=None,
         range=(0, 100))
     inner_narrowing: float = _p(
         0.26, "6.2.3",

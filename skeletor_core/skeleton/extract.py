@@ -11,10 +11,11 @@ Per connected mesh component that holds a reference bone:
 3. **Smoothing** (6.2.3, :mod:`.smoothing`): the 4.2.3 operator on every
    bone, kept inside the mesh.
 4. **Splitting** (4.3 as used in 6.2.3, :mod:`.splitting`): joints where a
-   bone or its stroke bends, or a long limb's section narrows, folds
-   dropped, short bones collapsed.
+   bone or its stroke bends, folds dropped, short bones collapsed.
 5. **Assembly** (6.2.3, :mod:`.assembly`): every limb's own first joint
-   where it leaves a junction, then one forest, parents before children.
+   where it leaves a junction; then the inner joints of long limbs where
+   their section narrows (:func:`.splitting.split_at_inner_joints`); one
+   forest, parents before children.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from .smoothing import (
 from .splitting import (
     collapse_short_bones,
     drop_folds,
-    inner_joints,
+    split_at_inner_joints,
     split_bones,
     stroke_bends,
 )
@@ -87,11 +88,11 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         smooth_bones(mesh, state, params)
     drop_crowded_nodes(state, sp.crowded_node_fraction)
 
-    split_bones(mesh, state, params, stroke_bends(mesh, reference_bones, strokes, params),
-                inner_joints(mesh, state, params, strokes))
+    split_bones(mesh, state, params, stroke_bends(mesh, reference_bones, strokes, params))
     drop_folds(state, sp.dp_split_angle_deg)
     collapse_short_bones(mesh, state, sp.min_bone_radii)
     articulate_limb_roots(mesh, segmentation, state, sp)
+    split_at_inner_joints(mesh, state, params, strokes)
     return assemble(state)
 
 

@@ -4,16 +4,17 @@ Douglas-Peucker (4.3 as used in 6.2.3) on the bones of 1-end and 2-end
 parts: where a bone bends by more than ``dp_split_angle_deg`` a node becomes
 a joint (the ankle of Figure 4-8), and so does the bone's point nearest a
 bend of the part's stroke on the screen sharper than ``dp_stroke_angle_deg``
-(the elbow of an arm stroked in one go, :func:`stroke_bends`), and so do the
-waists and steps of a long limb's section radius (:func:`inner_joints`: the
-elbow of a straight arm stroked in one go), unless a piece
+(the elbow of an arm stroked in one go, :func:`stroke_bends`), unless a piece
 would be shorter than ``dp_min_piece_radii`` local radii or the bone folds
 back on itself (:func:`split_bones`).  Nodes where a bone still kinks sharper
 than the DP angle within one node are dropped (:func:`drop_folds`), and a
 bone between two articulations shorter than ``min_bone_radii`` local radii is
 collapsed into one joint (:func:`collapse_short_bones`).  A Douglas-Peucker
 joint is an articulation inside a part's bone: its kind is ``joint``, as a
-tapped joint's (``skeletor-report/1``).
+tapped joint's (``skeletor-report/1``).  So is an inner joint of a long limb
+where its section narrows or a thick part ends (:func:`inner_joints`: the
+elbow of a straight arm stroked in one go), added once every limb has its
+own root joint (:func:`split_at_inner_joints`).
 """
 
 from __future__ import annotations
@@ -114,8 +115,7 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     as they are thick are looked at, and none the user tapped (a
     ``joint`` stroke among ``strokes`` whose ray passes within
     ``edit_reach_radii`` local radii of it): the taps say where its joints
-    are.  :func:`split_bones` keeps a point only ``inner_clearance_radii``
-    radii from the bone's ends and other joints.
+    are.  :func:`split_at_inner_joints` makes the joints.
 
     Returns
     -------
@@ -253,7 +253,7 @@ def _bends(line, s, reach, angle_deg) -> list:
     return out
 
 
-def split_bones(mesh: Mesh, state: State, params: Params, bends=None, inner=None) -> None:
+def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
     """Douglas-Peucker split of bones at large bends: nodes there become joints.
 
     The bones of 1-end and 2-end parts (limbs, the ankle of Figure 4-8) are
@@ -272,26 +272,15 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None, inner=None
     frac = params.topology.min_piece_fraction
     min_radii = sp.dp_min_piece_radii
     bends = bends or {}
-    inner = inner or {}
     out = []
-    for i, b in enumerate(state.bones):
+    for b in state.bones:
         if state.part_kind.get(b.part, 0) > 2:
             # the bones of a multiple-end part bend where they were cut at the
             # junction; that is no articulation
             out.append(b)
             continue
         line = state.line(b)
-        marks, waists = [], []  # the strokes' bends, the mesh's (inner_joints)
-        points, clearance = inner.get(i, ((), 0.0))
-        for q, mine in itertools.chain(((q, marks) for q in bends.get(b.part, ())),
-                                       ((q, waists) for q in points)):
-            before = len(line)
-            line, k = insert_nearest(line, q)
-            if len(line) > before:
-                for lst in (marks, waists):
-                    lst[:] = [m + (m >= k) for m in lst]
-            if 0 < k < len(line) - 1 and k not in mine:
-                mine.append(k)
+        line, marks = _insert_marks(line, bends.get(b.part, ()))
         splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
         splits = sorted(set(splits) | set(marks))
         # a bone folding back on itself (between two boundaries side by side) is no
@@ -308,38 +297,65 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None, inner=None
                     kept.append(k)
                     last = arc[k]
             splits = kept
-        splits = _add_inner(line, splits, waists, clearance, sp.dp_min_angle_deg)
-        if not splits:
-            out.append(b)
-            continue
-        cuts = [0] + splits + [len(line) - 1]
-        ids = {0: b.head, len(line) - 1: b.tail}
-        for k in splits:
-            ids[k] = state.add_joint(line[k], "joint", b.part)
-        for s, e in itertools.pairwise(cuts):
-            out.append(Bone(b.part, ids[s], ids[e], line[s + 1:e].copy()))
+        out.extend(_cut(state, b, line, splits))
     state.bones = out
 
 
-def _add_inner(line, splits, waists, clearance, min_angle_deg) -> list:
-    """``splits`` with the :func:`inner_joints` points (indices ``waists`` of ``line``)
-    that lie at least ``clearance`` along the bone from its ends and from every other
-    joint, and where it does not fold back; sorted."""
-    if not waists:
-        return splits
-    arc = arc_lengths(line)
-    taken = [arc[k] for k in splits]
-    out = list(splits)
-    for k in sorted(set(waists) - set(splits)):
-        if arc[k] < clearance or arc[-1] - arc[k] < clearance:
+def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> None:
+    """Joints where the mesh says a long limb bone articulates (:func:`inner_joints`).
+
+    Run once every limb has its own first joint (:func:`.assembly.articulate_limb_roots`),
+    so that a point is kept only ``inner_clearance_radii`` section radii along
+    the bone from all of the joints it already has (a thick part's end at a
+    limb's root is that root's joint), and only where the bone does not fold
+    back there (``dp_min_angle_deg``).
+    """
+    inner = inner_joints(mesh, state, params, strokes)
+    if not inner:
+        return
+    out = []
+    for i, b in enumerate(state.bones):
+        if i not in inner:
+            out.append(b)
             continue
-        if any(abs(arc[k] - t) < clearance for t in taken):
-            continue
-        if angle_at(line, k) < min_angle_deg:
-            continue
-        out.append(k)
-        taken.append(arc[k])
-    return sorted(out)
+        points, clearance = inner[i]
+        line, marks = _insert_marks(state.line(b), points)
+        arc = arc_lengths(line)
+        splits = []
+        for k in sorted(marks):
+            if (clearance <= arc[k] <= arc[-1] - clearance
+                    and all(arc[k] - arc[j] >= clearance for j in splits)
+                    and angle_at(line, k) >= params.skeleton.dp_min_angle_deg):
+                splits.append(k)
+        out.extend(_cut(state, b, line, splits))
+    state.bones = out
+
+
+def _insert_marks(line, points) -> tuple:
+    """``line`` with each point inserted at its nearest place, and the indices of the
+    inserted points that lie strictly inside it."""
+    marks = []
+    for q in points:
+        before = len(line)
+        line, k = insert_nearest(line, q)
+        if len(line) > before:
+            marks = [m + (m >= k) for m in marks]
+        if 0 < k < len(line) - 1 and k not in marks:
+            marks.append(k)
+    return line, marks
+
+
+def _cut(state: State, b: Bone, line, splits) -> list:
+    """The bones of ``b`` (as ``line``) cut at the node indices ``splits``, each a new
+    ``joint``; ``[b]`` without splits."""
+    if not splits:
+        return [b]
+    cuts = [0] + list(splits) + [len(line) - 1]
+    ids = {0: b.head, len(line) - 1: b.tail}
+    for k in splits:
+        ids[k] = state.add_joint(line[k], "joint", b.part)
+    return [Bone(b.part, ids[s], ids[e], line[s + 1:e].copy())
+            for s, e in itertools.pairwise(cuts)]
 
 
 def drop_folds(state: State, min_angle_deg: float) -> None:
