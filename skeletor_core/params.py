@@ -397,7 +397,7 @@ class SkeletonParams:
         "project's own)",
         thesis=None, range=(0, 100), open="lo")
     inner_clearance_radii: float = _p(
-        1.0, "6.2.3",
+        2.5, "6.2.3",
         "an inner joint from the mesh lies at least this many section radii along its bone "
         "from the joints the bone already has (the user's, Douglas-Peucker's, a limb's "
         "root) and from the other inner joints; nearer, it is the same articulation (this "
