@@ -385,7 +385,7 @@ class SkeletonParams:
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
         "ray passes within this many local radii of it", thesis=None, range=(0, 100))
     inner_min_length_radii: float = _p(
-        6.0, "6.2.3",
+        4.0, "6.2.3",
         "a limb bone stroked in one go gets inner joints from the mesh (inner_narrowing, "
         "inner_step, inner_bend_deg) only when it is at least this many times as long as "
         "its section radius (the lower quartile along it): a shorter part is one bone "
@@ -397,11 +397,16 @@ class SkeletonParams:
         "project's own)",
         thesis=None, range=(0, 100), open="lo")
     inner_clearance_radii: float = _p(
-        2.5, "6.2.3",
+        1.0, "6.2.3",
         "an inner joint from the mesh lies at least this many section radii along its bone "
         "from the joints the bone already has (the user's, Douglas-Peucker's, a limb's "
         "root) and from the other inner joints; nearer, it is the same articulation (this "
         "project's own)", thesis=None,
+        range=(0, 100))
+    inner_step_clearance_radii: float = _p(
+        2.5, "6.2.3",
+        "... and an inner_step joint this many: a hip's or a shoulder's widening ends a few "
+        "radii into the limb, by its root's joint (this project's own)", thesis=None,
         range=(0, 100))
     inner_narrowing: float = _p(
         0.26, "6.2.3",

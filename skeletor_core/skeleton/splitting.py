@@ -121,8 +121,8 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     -------
     dict
         Index into ``state.bones`` -> ``(points, clearance)``: (K, 3) float64 points on
-        that bone, and how far along it (``inner_clearance_radii`` radii) each must lie
-        from the bone's ends and its other joints.
+        that bone, and (K,) how far along it each must lie from the bone's ends and
+        its other joints.
     """
     sp = params.skeleton
     if sp.inner_narrowing <= 0 and sp.inner_bend_deg <= 0 and sp.inner_step <= 0:
@@ -154,24 +154,27 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
         if not np.isfinite(rm) or rm <= 0 or total < sp.inner_min_length_radii * rm:
             continue
         reach = sp.inner_window_radii * rm
-        found = []
+        clear = {}  # sample -> how far it must lie from the bone's joints
         if sp.inner_narrowing > 0:
-            found += _waists(s, radius, reach, sp.inner_narrowing)
+            clear.update(dict.fromkeys(_waists(s, radius, reach, sp.inner_narrowing),
+                                       sp.inner_clearance_radii * rm))
         if sp.inner_bend_deg > 0:
-            found += _bends(line, s, reach, sp.inner_bend_deg)
+            clear.update(dict.fromkeys(_bends(line, s, reach, sp.inner_bend_deg),
+                                       sp.inner_clearance_radii * rm))
         if sp.inner_step > 0:
             # a limb thins away from the body: the thick side is the one not at a free end
             # (either, on a bone free at both ends)
             free = (state.joints[b.head].kind == "end", state.joints[b.tail].kind == "end")
             if all(free):
                 free = (False, False)
-            found += _steps(s, radius, reach, sp.inner_step, free)
-        found = sorted(set(found))
+            for k in _steps(s, radius, reach, sp.inner_step, free):
+                clear.setdefault(k, sp.inner_step_clearance_radii * rm)
+        found = sorted(clear)
         if found:
             # a waist outside the mesh is the bone leaving a thin shell, not a limb's
             found = [k for k, ok in zip(found, points_inside(mesh, pts[found])) if ok]
         if found:
-            out[i] = (pts[found], sp.inner_clearance_radii * rm)
+            out[i] = (pts[found], np.array([clear[k] for k in found]))
     return out
 
 
@@ -306,9 +309,10 @@ def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None
 
     Run once every limb has its own first joint (:func:`.assembly.articulate_limb_roots`),
     so that a point is kept only ``inner_clearance_radii`` section radii along
-    the bone from all of the joints it already has (a thick part's end at a
-    limb's root is that root's joint), and only where the bone does not fold
-    back there (``dp_min_angle_deg``).
+    the bone from all of the joints it already has and from the inner joints
+    before it (``inner_step_clearance_radii`` for a step: a thick part's end
+    near a limb's root is that root's joint), and only where the bone does
+    not fold back there (``dp_min_angle_deg``).
     """
     inner = inner_joints(mesh, state, params, strokes)
     if not inner:
@@ -322,9 +326,9 @@ def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None
         line, marks = _insert_marks(state.line(b), points)
         arc = arc_lengths(line)
         splits = []
-        for k in sorted(marks):
-            if (clearance <= arc[k] <= arc[-1] - clearance
-                    and all(arc[k] - arc[j] >= clearance for j in splits)
+        for k, which in sorted(marks.items()):
+            c = clearance[which]
+            if (c <= arc[k] <= arc[-1] - c and all(arc[k] - arc[m] >= c for m in splits)
                     and angle_at(line, k) >= params.skeleton.dp_min_angle_deg):
                 splits.append(k)
         out.extend(_cut(state, b, line, splits))
@@ -332,16 +336,16 @@ def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None
 
 
 def _insert_marks(line, points) -> tuple:
-    """``line`` with each point inserted at its nearest place, and the indices of the
-    inserted points that lie strictly inside it."""
-    marks = []
-    for q in points:
+    """``line`` with each point inserted at its nearest place, and ``{index in the new
+    line: index in points}`` of the inserted points that lie strictly inside it."""
+    marks = {}
+    for j, q in enumerate(points):
         before = len(line)
         line, k = insert_nearest(line, q)
         if len(line) > before:
-            marks = [m + (m >= k) for m in marks]
+            marks = {m + (m >= k): i for m, i in marks.items()}
         if 0 < k < len(line) - 1 and k not in marks:
-            marks.append(k)
+            marks[k] = j
     return line, marks
 
 
