@@ -184,18 +184,25 @@ def _reaches(mesh: Mesh, line, origin, direction, radii: float) -> bool:
     return dist <= radii * float(depth(mesh, q))
 
 
+def _windows(s, radius, reach):
+    """Per sample ``k`` of a radius profile at arc lengths ``s``, at least half ``reach``
+    from both ends and with a finite radius: ``(k, left, right)``, the radii within
+    ``reach`` before and after it (each with a finite value)."""
+    for k in range(1, len(s) - 1):
+        if not np.isfinite(radius[k]) or s[k] < 0.5 * reach or s[-1] - s[k] < 0.5 * reach:
+            continue
+        left = radius[(s >= s[k] - reach) & (s < s[k])]
+        right = radius[(s > s[k]) & (s <= s[k] + reach)]
+        if np.isfinite(left).any() and np.isfinite(right).any():
+            yield k, left, right
+
+
 def _waists(s, radius, reach, narrowing) -> list:
     """Sample indices where ``radius`` is least within ``reach`` and ``narrowing`` below
     the largest on each side within it (interior points only, one per waist)."""
     out = []
-    r = np.where(np.isfinite(radius), radius, np.nan)
-    for k in range(1, len(s) - 1):
-        if not np.isfinite(r[k]) or s[k] < 0.5 * reach or s[-1] - s[k] < 0.5 * reach:
-            continue
-        left = r[(s >= s[k] - reach) & (s < s[k])]
-        right = r[(s > s[k]) & (s <= s[k] + reach)]
-        if not (np.isfinite(left).any() and np.isfinite(right).any()):
-            continue
+    r = radius
+    for k, left, right in _windows(s, radius, reach):
         if r[k] > np.nanmin(left) or r[k] > np.nanmin(right):
             continue
         if (r[k] <= (1.0 - narrowing) * min(np.nanmax(left), np.nanmax(right))
@@ -212,13 +219,7 @@ def _steps(s, radius, reach, step, free=(False, False)) -> list:
     one (a hand widening from the wrist into the palm is no joint)."""
     r = radius
     score = np.zeros(len(s))
-    for k in range(1, len(s) - 1):
-        if not np.isfinite(r[k]) or s[k] < 0.5 * reach or s[-1] - s[k] < 0.5 * reach:
-            continue
-        left = r[(s >= s[k] - reach) & (s < s[k])]
-        right = r[(s > s[k]) & (s <= s[k] + reach)]
-        if not (np.isfinite(left).any() and np.isfinite(right).any()):
-            continue
+    for k, left, right in _windows(s, radius, reach):
         for grow, flat, toward_free in ((left, right, free[0]), (right, left, free[1])):
             if toward_free:
                 continue
