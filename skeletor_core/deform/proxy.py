@@ -130,30 +130,36 @@ class ProxyDeformer:
             full[:, 4:] = base
             full[rows] = D
             D, rows = full, None
+        # the columns once more in float32, for the frames shown while dragging (deform's
+        # guard=False): half the memory a frame reads, rounding within 1e-7 of the size,
+        # as the viewport's float32 points do; every other frame reads the float64 ones
         self._drag = {"T": T, "dynamic": np.asarray(dynamic),
-                      "base": None if rows is None else base, "rows": rows, "D": D}
+                      "base": None if rows is None else base, "rows": rows, "D": D,
+                      "D32": D.astype(np.float32)}
 
     # -- per frame ---------------------------------------------------------------
-    def _full_lbs(self, T: np.ndarray) -> np.ndarray:
-        """Plain LBS of every full vertex, a new array: the drag's shortcut when it applies."""
+    def _full_lbs(self, T: np.ndarray, shown: bool = False) -> np.ndarray:
+        """Plain LBS of every full vertex, a new array: the drag's shortcut when it applies
+        (from its float32 columns for a frame ``shown`` only, see :meth:`deform`)."""
         last = self._last
         if last is not None and np.array_equal(last[0], T):
             return last[1].copy()
-        x = self._drag_lbs(T)
+        x = self._drag_lbs(T, shown)
         if x is None:
             x = apply_blended(self.mesh.vertices, blend_transforms(self._W, T))
         return x
 
-    def _drag_lbs(self, T: np.ndarray):
+    def _drag_lbs(self, T: np.ndarray, shown: bool = False):
         """LBS under ``T`` from the drag's base, or None when ``T`` is no drag of it."""
         d = self._drag
         M = None if d is None else drag_motion(T, d["T"], d["dynamic"], self._scale)
         if M is None:
             return None
+        D = d["D32"] if shown else d["D"]
         if d["rows"] is None:
-            return _by_rows(d["D"], M)
+            return _by_rows(D, M)
         x = d["base"].copy()
-        x[d["rows"]] = _by_rows(d["D"], M)
+        x[d["rows"]] = _by_rows(D, M)
         return x
 
     def lbs(self, pose: Pose | None = None, transforms: np.ndarray | None = None) -> np.ndarray:
@@ -174,6 +180,11 @@ class ProxyDeformer:
         """The posed full mesh: LBS, plus the proxy's Laplacian correction carried over.
 
         Keyword arguments go to the proxy's :meth:`LaplacianDeformer.deform`.
+        ``guard=False`` asks for a frame shown while dragging, which the guarded
+        frame at the drag's end replaces (:meth:`Session.posed_vertices`): its
+        LBS comes from the drag's float32 columns, half the memory to read,
+        within about 1e-7 of the model's size of the float64 frame, as the
+        viewport's float32 points round.  Every other frame is float64 throughout.
 
         Returns
         -------
@@ -182,7 +193,7 @@ class ProxyDeformer:
         """
         pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
-        x = self._full_lbs(T)
+        x = self._full_lbs(T, shown=kwargs.get("guard") is False)
         correction, moved = self._correction(pose, T, kwargs)
         if len(moved) == 0:
             self.corrected = np.zeros(0, dtype=np.int64)
@@ -254,8 +265,18 @@ def _by_rows(D: np.ndarray, M: np.ndarray) -> np.ndarray:
     """
     out = np.empty((len(D), M.shape[0]))
     Mt = M.T
+    if D.dtype == np.float64:
+        for i in range(0, len(D), _BLOCK):
+            np.matmul(D[i:i + _BLOCK], Mt, out=out[i:i + _BLOCK])
+        return out
+    # float32 columns: each block's product in float32, widened while it is in cache
+    # (a float64 product of float32 operands would convert them first, and cost more)
+    Mt = Mt.astype(D.dtype)
+    block = np.empty((min(_BLOCK, len(D)), M.shape[0]), dtype=D.dtype)
     for i in range(0, len(D), _BLOCK):
-        np.matmul(D[i:i + _BLOCK], Mt, out=out[i:i + _BLOCK])
+        part = block[:len(D) - i] if len(D) - i < _BLOCK else block
+        np.matmul(D[i:i + _BLOCK], Mt, out=part)
+        out[i:i + _BLOCK] = part
     return out
 
 

@@ -185,26 +185,30 @@ def test_the_drag_shortcut_when_most_of_the_mesh_moves(cylinder, tube_rig):
             assert np.linalg.norm(got - cylinder.vertices, axis=1).max() > 0.1
 
 
-def _reference_frame(d, mesh, sk, weights, pose):
-    """A frame by the definitions, no shortcut: LBS blended afresh at every full vertex,
-    plus the proxy's correction carried by :meth:`Proxy.carry`."""
+def _reference_frame(d, mesh, sk, weights, pose, guard=False):
+    """A frame by the definitions, no shortcut, in float64: LBS blended afresh at every
+    full vertex, plus the proxy's correction (``guard`` as for ``deform``) carried by
+    :meth:`Proxy.carry`."""
     lbs = linear_blend_skinning(mesh.vertices, sk, weights, pose)
-    return lbs + d.proxy.carry(d.inner.deform(pose, guard=False) - d.inner.lbs(pose))
+    return lbs + d.proxy.carry(d.inner.deform(pose, guard=guard) - d.inner.lbs(pose))
 
 
-def test_drag_frames_equal_the_definitions_within_float64_rounding(
+def test_drag_frames_equal_the_definitions_within_float32_rounding(
         big_t, big_rig, params, monkeypatch):
-    # a frame of a drag (the shortcut's one product per vertex, the correction added into
-    # it in place) is the plain blend plus the carried correction, to within 1e-12 of the
-    # model's size: far below the float32 rounding of the points the viewport draws
-    # (about 1e-8 of the size). Both paths of the shortcut (the arm's tip moves part of
-    # the T, the stem's first bone most of it), and the public product.
+    # a frame shown during a drag (guard=False: the shortcut's one product per vertex from
+    # float32 columns, the correction added into it in place) is the plain blend plus the
+    # carried correction to within a few float32 roundings of the model's size, which is
+    # what the viewport's float32 points round to (an error of 1e-4 of the size fails it);
+    # the drag's guarded frames, the end of a drag, read the float64 columns and are the
+    # definitions to within 1e-12 of the size. Both paths of the shortcut (the arm's tip
+    # moves part of the T, the stem's first bone most of it), and the public product.
     from skeletor_core.deform import proxy as proxy_deform
 
     sk = big_rig.skeleton
     d = make_deformer(big_t, big_rig, params)
     arm = int(np.argmin(np.linalg.norm(sk.positions - [0.95, 0, 0], axis=1)))
     stem = int(np.flatnonzero(sk.parents == 0)[0])
+    shown_tol = 8 * float(np.finfo(np.float32).eps) * big_t.scale  # 1e-6 of the size
     paths = []
     for kernel in (proxy_deform._csr_matvecs, None):
         monkeypatch.setattr(proxy_deform, "_csr_matvecs", kernel)
@@ -217,9 +221,15 @@ def test_drag_frames_equal_the_definitions_within_float64_rounding(
                                  [0, 0, 1.0]])
                 pose = drag(sk, None, joint, pivot + (sk.positions[joint] - pivot) @ turn)
                 got = d.deform(pose, guard=False)
+                assert got.dtype == np.float64
                 assert d._drag is not None and len(d.corrected) > 0
                 want = _reference_frame(d, big_t, sk, big_rig.weights, pose)
-                assert np.abs(got - want).max() <= 1e-12 * big_t.scale
+                assert np.abs(got - want).max() <= shown_tol
+                for guard in (True, None):   # before lbs(), whose positions deform reuses
+                    exact = d.deform(pose, guard=guard)
+                    assert d._drag is not None
+                    want = _reference_frame(d, big_t, sk, big_rig.weights, pose, guard)
+                    assert np.abs(exact - want).max() <= 1e-12 * big_t.scale
                 assert np.abs(got - d.lbs(pose)).max() > 1e-4 * big_t.scale
     assert paths == [False, True, False, True]
 
