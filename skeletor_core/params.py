@@ -533,6 +533,13 @@ class DeformParams:
         "blending vertices, nothing at the anchors) so that each closed component keeps its "
         "rest volume, which Laplacian deformation alone loses (2.6.3); off by default: on "
         "real characters the swelling adds self-intersections", thesis=None)
+    limb_hold: float = _p(
+        0.95, "7.1",
+        "when the correction's limb misses its rigid turn by more than guard_follow (a short "
+        "limb the region of interest covers lags behind), the guard solves again with the "
+        "region's vertices that have at least this much weight on the moving joints drawn "
+        "to their LBS positions, before it falls back to LBS; 0: never; this project's own",
+        thesis=None, range=(0.0, 1.0))
     guard: bool = _p(
         True, "7.1",
         "show LBS instead of a correction that does not follow the skeleton (its limb misses "

@@ -118,8 +118,12 @@ class LaplacianDeformer:
         if not 0 < p.guard_follow <= 1:
             raise ValueError(f"params.deform.guard_follow must be in (0, 1], got {p.guard_follow}")
         self.guard_follow = float(p.guard_follow)
-        #: what the last :meth:`deform` showed: "correction", "lbs" (the guard fell back to
-        #: LBS) or "plain" (the guard dropped the volume restoration)
+        if not 0 <= p.limb_hold <= 1:
+            raise ValueError(f"params.deform.limb_hold must be in [0, 1], got {p.limb_hold}")
+        self.limb_hold = float(p.limb_hold)
+        #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
+        #: with the limb held, see ``params.deform.limb_hold``), "lbs" (the guard fell back
+        #: to LBS) or "plain" (the guard dropped the volume restoration)
         self.last_result = "lbs"
         self.solver = solver or p.solver
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
@@ -148,6 +152,7 @@ class LaplacianDeformer:
         self._volume = None
         self._rigidity = None
         self._drag_solve = None
+        self._held = None
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -183,6 +188,10 @@ class LaplacianDeformer:
         self._factor = factorize(M, self.solver)
         self.n_factorizations += 1
         self._drag_solve = None
+        # the held system (made when first needed): the limb's near-rigid vertices of the
+        # region are anchors too
+        on = np.asarray(self._W[cols] @ self._moving.astype(np.float64)).ravel()
+        self._held = (L_SS, cmask, on) if self.limb_hold > 0 else None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -281,7 +290,10 @@ class LaplacianDeformer:
             travel (the limb would not follow the skeleton), or that has more
             self-intersecting triangle pairs near the region than LBS, is
             replaced by LBS; a volume restoration that adds pairs to the
-            plain correction is dropped.  :attr:`last_result` tells which.
+            plain correction is dropped.  A correction whose limb lags is
+            first solved again with the limb's near-rigid vertices held
+            (``params.deform.limb_hold``), and judged the same way.
+            :attr:`last_result` tells which.
         pairs : callable, optional
             ``pairs(vertices) -> (P, 2)``: the guard's self-intersecting pairs
             of a posed mesh, at least those with a face in :attr:`guard_faces`
@@ -323,7 +335,25 @@ class LaplacianDeformer:
             delta = rotate_vectors(q[self._rot_index], delta)
         base = self._L_S @ x
         lbs = x[self._cols]
-        x[self._cols] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
+        still = np.asarray(self._W_cols @ turned.astype(np.float64)).ravel() <= 0
+        x, plain = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
+        self.last_result = "correction"
+        if guard and self._held is not None and turned.any() and not self.follows(
+                x, lbs_all, turned, T):
+            # the limb lags its rigid turn: hold its near-rigid part and solve again
+            x, plain = self._solve(self._held_factor(), lbs_all.copy(), lbs, base, delta, q,
+                                   T, still, guard)
+            self.last_result = "held"
+        if guard:
+            x = self._guarded(x, plain, lbs_all, turned, T, pairs, self.last_result)
+            if x is lbs_all and keep_lbs:
+                x = lbs_all.copy()
+        return x, lbs_all
+
+    def _solve(self, factor, x, lbs, base, delta, q, T, still, guard):
+        """``x`` (LBS in, overwritten) with the correction of ``factor`` on the solved
+        vertices, and the plain correction the guard may fall back to (or None)."""
+        x[self._cols] = lbs + factor.solve(self._L_SS_T @ (delta - base))
         if self._rigidity is not None:
             # local-global (ARAP) refinement: fit each support vertex's rotation to its
             # one-ring in the solution, rebuild the targets with it, solve again with
@@ -331,11 +361,10 @@ class LaplacianDeformer:
             qk = q if self.rotate else np.tile([0.0, 0.0, 0.0, 1.0], (len(self._idx), 1))
             for _ in range(self.rotation_iterations):
                 qk = self._rigidity.local_rotations(x, qk)
-                delta = self._rigidity.targets(qk, self._rot_index, self._delta)
-                x[self._cols] = lbs + self._factor.solve(self._L_SS_T @ (delta - base))
+                targets = self._rigidity.targets(qk, self._rot_index, self._delta)
+                x[self._cols] = lbs + factor.solve(self._L_SS_T @ (targets - base))
         # a vertex that follows only joints at rest in this pose stays exactly at rest,
         # also where the factor let it move (a joint that was moving is back at rest)
-        still = np.asarray(self._W_cols @ turned.astype(np.float64)).ravel() <= 0
         if still.any():
             x[self._cols[still]] = lbs[still]
         plain = x.copy() if guard and self._volume is not None else None
@@ -343,12 +372,19 @@ class LaplacianDeformer:
             self._volume.restore(x, q, T)
             if still.any():
                 x[self._cols[still]] = lbs[still]
-        self.last_result = "correction"
-        if guard:
-            x = self._guarded(x, plain, lbs_all, turned, T, pairs)
-            if x is lbs_all and keep_lbs:
-                x = lbs_all.copy()
-        return x, lbs_all
+        return x, plain
+
+    def _held_factor(self):
+        """The factor with the region's vertices of at least ``limb_hold`` weight on the
+        moving joints held as anchors (made once per region, when first needed)."""
+        if not isinstance(self._held, tuple):
+            return self._held
+        L_SS, cmask, on = self._held
+        held = np.maximum(cmask, (on >= self.limb_hold - 1e-12).astype(np.float64))
+        M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * held)).tocsc()
+        self._held = factorize(M, self.solver)
+        self.n_factorizations += 1
+        return self._held
 
     def drag_correction(self, pose: Pose | None, transforms: np.ndarray | None = None):
         """The unguarded correction of a frame of the selected bone's drag, on the solved
@@ -450,9 +486,10 @@ class LaplacianDeformer:
         miss_lbs = float(np.linalg.norm(lbs[limb] - rigid, axis=1).sum()) / travel
         return miss <= max(self.guard_follow, miss_lbs)
 
-    def _guarded(self, x, plain, lbs, turned, transforms, pairs=None):
-        """``x``, or what the guard of :meth:`deform` shows instead."""
-        self.last_result = "correction"
+    def _guarded(self, x, plain, lbs, turned, transforms, pairs=None, shown="correction"):
+        """``x`` (what :attr:`last_result` calls ``shown``), or what the guard of
+        :meth:`deform` shows instead."""
+        self.last_result = shown
         if not self.follows(x, lbs, turned, transforms):
             self.last_result = "lbs"
             return lbs

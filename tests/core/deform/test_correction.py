@@ -214,3 +214,55 @@ def test_the_guard_judges_the_limb_against_its_rigid_turn(arm):
     assert np.array_equal(d._guarded(bad, None, lbs, turned, T), lbs)
     # the correction as solved follows
     assert d.follows(d.deform(pose, guard=False), lbs, turned, T)
+
+
+@pytest.mark.parametrize("angle", [90.0, 135.0])
+def test_a_short_thick_limb_is_held_to_its_rigid_turn_not_left_to_lbs(angle):
+    """A limb about as long as it is thick lies mostly inside the region of interest; the
+    solve spreads the bend over it, so the whole limb lags its rigid turn (0.13 of its
+    travel, inside and outside of the bend alike) and the guard showed LBS (on the shared
+    pipeline rigs, 254 of 604 bends, half of the correction's pairs gain).  The guard now
+    solves again with the limb's near-rigid vertices held: that follows, and still has
+    fewer pairs than LBS."""
+    import dataclasses
+
+    from skeletor_core.params import Params
+
+    from .conftest import tube_rig
+
+    rig = tube_rig(length=0.8, radius=0.3, blend=0.05,
+                   mesh=shapes.cylinder(0.8, 0.3, sections=32))
+    m, sk = rig.mesh, rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, angle))
+    T = joint_transforms(sk, pose)
+    turned = np.any(joint_transforms_rest(len(T)) != T, axis=(1, 2))
+    W = weight_matrix(rig.weights, sk.n_joints)
+    limb = np.asarray(W[:, np.flatnonzero(turned)].sum(axis=1)).ravel() >= 0.5
+    rigid = m.vertices[limb] @ T[rig.tip, :, :3].T + T[rig.tip, :, 3]
+    travel = np.linalg.norm(rigid - m.vertices[limb], axis=1).mean()
+
+    def miss(v):
+        return np.linalg.norm(v[limb] - rigid, axis=1).mean() / travel
+
+    lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
+    assert miss(lbs) < 0.05
+    # without the held solve the guard can only show LBS
+    p = Params()
+    never = dataclasses.replace(p, deform=dataclasses.replace(p.deform, limb_hold=0.0))
+    d = LaplacianDeformer(m, sk, rig.weights, never)
+    d.select(rig.tip)
+    assert np.array_equal(d.deform(pose), lbs) and d.last_result == "lbs"
+    d = LaplacianDeformer(m, sk, rig.weights)
+    d.select(rig.tip)
+    free = d.deform(pose, guard=False)
+    assert miss(free) > 0.12 and not d.follows(free, lbs, turned, T)
+    x = d.deform(pose)
+    assert d.last_result == "held"
+    assert miss(x) < 0.05 and d.follows(x, lbs, turned, T)
+    assert count_self_intersections(x, m.faces) < count_self_intersections(lbs, m.faces)
+    still = _still(rig.weights, T)
+    assert still.sum() > 0.3 * m.n_vertices and np.array_equal(x[still], m.vertices[still])
+    # the held factor is made once for the selection, not per frame
+    n = d.n_factorizations
+    d.deform(pose)
+    assert d.n_factorizations == n == 2
