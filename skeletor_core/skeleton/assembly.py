@@ -191,7 +191,12 @@ def named_skeleton(positions, parents, kinds, parts) -> Skeleton:
 
 
 def _choose_root(members, kinds, parts, adj, pos, state) -> int:
-    """Junction of the largest part, or the centre-most articulation joint."""
+    """Junction of the largest part, or the centre-most articulation joint.
+
+    Without a junction the root is an end or a boundary of a part where there
+    is one: an inner joint (kind ``"joint"``) is where a limb bends, and a
+    rig rooted there would hang the body from that limb's elbow.
+    """
     junctions = [m for m in members if kinds[m] == "junction"]
     if junctions:
         return int(max(junctions, key=lambda m: (state.part_area.get(parts[m], 0.0), -m)))
@@ -205,6 +210,9 @@ def _choose_root(members, kinds, parts, adj, pos, state) -> int:
             state.part_kind.get(p, 0) <= 1 for p in ps)
 
     cand = [m for m in art if not both_one_end(m)] or art
+    # an inner joint of a part (a tap, a bend, a waist: kind "joint") articulates a
+    # limb; where a part's end or boundary can be the root, it is not one
+    cand = [m for m in cand if kinds[m] != "joint"] or cand
     # eccentricity along the tree, by Euclidean segment lengths
     idx = {int(m): k for k, m in enumerate(members)}
     rows, cols, w = [], [], []

@@ -61,6 +61,17 @@ def test_a_limb_stroked_in_one_go_gets_its_joint_where_it_narrows():
     assert np.linalg.norm(sk.positions[inner[0]]) < 0.25 * 0.2
 
 
+def test_a_limb_stroked_in_one_go_hangs_from_an_end_not_from_its_elbow():
+    # without a junction the root is the centre-most articulation joint; the waist's
+    # joint is the most central, but a rig rooted at an elbow moves the body with it
+    tube = shapes.grooved_tube(2.0, 0.2, groove_at=0.5, depth=0.4, width=0.1)
+    sk, inner = _one_stroke_rig(tube, 2.0)
+    assert len(inner) == 1
+    (root,) = sk.roots
+    assert root != inner[0]
+    assert sk.kinds[root] == "end"
+
+
 def test_a_limb_stroked_in_one_go_gets_its_joint_where_a_thick_part_ends():
     # a palm giving way to a finger: thick for y < 0, thin beyond, stroked in one go
     def radius(s):
