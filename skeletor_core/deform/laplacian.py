@@ -152,7 +152,8 @@ class LaplacianDeformer:
         self._volume = None
         self._rigidity = None
         self._drag_solve = None
-        self._held = None
+        self._held_system = None  # (L_SS, anchor mask, weight on the moving joints)
+        self._held = None         # its factor, made when first needed
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -191,7 +192,8 @@ class LaplacianDeformer:
         # the held system (made when first needed): the limb's near-rigid vertices of the
         # region are anchors too
         on = np.asarray(self._W[cols] @ self._moving.astype(np.float64)).ravel()
-        self._held = (L_SS, cmask, on) if self.limb_hold > 0 else None
+        self._held_system = (L_SS, cmask, on) if self.limb_hold > 0 else None
+        self._held = None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -335,10 +337,10 @@ class LaplacianDeformer:
             delta = rotate_vectors(q[self._rot_index], delta)
         base = self._L_S @ x
         lbs = x[self._cols]
-        still = np.asarray(self._W_cols @ turned.astype(np.float64)).ravel() <= 0
+        still = self._still(turned)
         x, plain = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
         self.last_result = "correction"
-        if guard and self._held is not None and turned.any() and not self.follows(
+        if guard and self._held_system is not None and turned.any() and not self.follows(
                 x, lbs_all, turned, T):
             # the limb lags its rigid turn: hold its near-rigid part and solve again
             x, plain = self._solve(self._held_factor(), lbs_all.copy(), lbs, base, delta, q,
@@ -374,12 +376,16 @@ class LaplacianDeformer:
                 x[self._cols[still]] = lbs[still]
         return x, plain
 
+    def _still(self, turned: np.ndarray) -> np.ndarray:
+        """(U,) bool: the solved vertices that follow only joints at rest (not ``turned``)."""
+        return np.asarray(self._W_cols @ turned.astype(np.float64)).ravel() <= 0
+
     def _held_factor(self):
         """The factor with the region's vertices of at least ``limb_hold`` weight on the
         moving joints held as anchors (made once per region, when first needed)."""
-        if not isinstance(self._held, tuple):
+        if self._held is not None:
             return self._held
-        L_SS, cmask, on = self._held
+        L_SS, cmask, on = self._held_system
         held = np.maximum(cmask, (on >= self.limb_hold - 1e-12).astype(np.float64))
         M = (L_SS.T @ L_SS + sparse.diags(self.omega ** 2 * held)).tocsc()
         self._held = factorize(M, self.solver)
@@ -434,7 +440,7 @@ class LaplacianDeformer:
             delta = rotate_vectors(q[self._rot_index], delta)
         values = self._factor.solve(self._L_SS_T @ delta - lbs_rhs @ M.T)
         # as deform: what follows only joints at rest in this pose keeps its LBS
-        values[np.asarray(self._W_cols @ _turned(T).astype(np.float64)).ravel() <= 0] = 0.0
+        values[self._still(_turned(T))] = 0.0
         self.last_result = "correction"
         return self._cols, values
 
