@@ -206,7 +206,9 @@ def build_case(name, folder) -> Case:
     skel, orientation = result.skeleton, result.orientation
     arm = build_armature(skel, orientation)
     names = list(arm.names)
-    turn = next((n for n in prefer if n in names), None)
+    # a preferred joint to turn, if the rig has it with a child below it
+    turn = next((n for n in prefer if n in names and len(arm.children(names.index(n)))),
+                None)
     if turn is None:  # a joint in a limb, deepest first: a parent and one child
         level = np.zeros(arm.n_joints, int)
         for k in range(1, arm.n_joints):
