@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .geometry.polylines import unit
 from .params import Params, SymmetryParams
 from .types import Mesh, _frozen_array, _set, as_points
 
@@ -174,9 +175,7 @@ def _surface_samples(mesh: Mesh, n: int) -> tuple[np.ndarray, np.ndarray]:
         return pts, mesh.face_normals[faces]
     # the normals of the sampled faces only, computed as Mesh.face_normals does (the same
     # numbers): a fresh mesh does not pay for all of them
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    length = np.linalg.norm(cross, axis=1, keepdims=True)
-    return pts, np.divide(cross, length, out=np.zeros_like(cross), where=length > 0)
+    return pts, unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
 
 
 def _sphere_directions(n: int) -> np.ndarray:
@@ -378,46 +377,44 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
         shrink = max(0.0, 1.0 - it / sp.shrink_steps)
         return tol * (1.0 + (sp.coarse_tolerance_factor - 1.0) * shrink)
 
-    def refine(n, d0, subset, iterations):
+    def refine(planes, subset, iterations):
+        """Reflective ICP of several planes side by side, one k-d query a step for all.
+
+        Each plane takes the steps it would take alone: it stops when fewer than 8
+        samples match, or once the tolerance has shrunk and it no longer moves.
+        """
+        planes = list(planes)
+        active = list(range(len(planes)))
         for it in range(iterations):
+            if not active:
+                break
             limit = limit_at(it)
-            plane, idx = _matches(tree, nrm, subset, [(n, d0)], limit + spacing, cos_max)
-            ok = plane[0] <= limit
-            if ok.sum() < 8:
-                break
-            n_new, d_new = _fit_plane(subset.points[ok], pts.take(idx[0, ok], axis=0), n)
-            moved = float(np.arccos(np.clip(n_new @ n, -1.0, 1.0)))
-            shift = abs(d_new - d0)
-            n, d0 = n_new, d_new
-            if it >= sp.shrink_steps and moved < 1e-4 and shift < 1e-5 * diag:
-                break
-        return n, d0
+            plane, idx = _matches(tree, nrm, subset, [planes[c] for c in active],
+                                  limit + spacing, cos_max)
+            still = []
+            for row, c in enumerate(active):
+                ok = plane[row] <= limit
+                if ok.sum() < 8:
+                    continue
+                n, d0 = planes[c]
+                n_new, d_new = _fit_plane(subset.points[ok], pts.take(idx[row, ok], axis=0), n)
+                moved = float(np.arccos(np.clip(n_new @ n, -1.0, 1.0)))
+                shift = abs(d_new - d0)
+                planes[c] = (n_new, d_new)
+                if not (it >= sp.shrink_steps and moved < 1e-4 and shift < 1e-5 * diag):
+                    still.append(c)
+            active = still
+        return planes
 
     def matched(planes, subset):
         plane = _matches(tree, nrm, subset, planes, reach, cos_max)[0]
         return np.where(plane <= tol, plane, np.inf)
 
-    # the starts side by side, one query a step for all of them: each start takes the
-    # same steps as alone (all shrink_steps + 1 of them, or until fewer than 8 samples
-    # match), on the coarse samples
+    # the starts briefly on the coarse samples (the tolerance's shrink and one step more)
     quick = samples(sp.coarse_samples)
     quick_pts = quick.points
-    planes = [(cands[i].copy(), float(cands[i] @ centroid)) for i in starts]
-    active = list(range(len(planes)))
-    for it in range(sp.shrink_steps + 1):
-        if not active:
-            break
-        limit = limit_at(it)
-        plane, idx = _matches(tree, nrm, quick, [planes[c] for c in active], limit + spacing,
-                              cos_max)
-        still = []
-        for row, c in enumerate(active):
-            ok = plane[row] <= limit
-            if ok.sum() < 8:
-                continue
-            planes[c] = _fit_plane(quick_pts[ok], pts.take(idx[row, ok], axis=0), planes[c][0])
-            still.append(c)
-        active = still
+    planes = refine([(cands[i].copy(), float(cands[i] @ centroid)) for i in starts], quick,
+                    sp.shrink_steps + 1)
     hits = np.isfinite(matched(planes, quick))
     rough = []
     for (n, d0), hit in zip(planes, hits):
@@ -429,7 +426,7 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     top = max(r[0] for r in rough)
     eligible = [r for r in rough if r[0] >= min(top, sp.min_confidence)]
     _, _, n, d0 = max(eligible, key=lambda r: r[1])
-    n, d0 = refine(n, d0, samples(sp.fit_samples), sp.iterations)
+    (n, d0), = refine([(n, d0)], samples(sp.fit_samples), sp.iterations)
 
     # 3. the confidence: the share of the surface (of all samples) that mirrors onto it
     dist = matched([(n, d0)], _Samples(pts, nrm, rank))[0]
