@@ -20,6 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .geometry.polylines import unit
+
 __all__ = [
     "Mesh",
     "Camera",
@@ -147,9 +149,7 @@ class Mesh:
     @cached_property
     def face_normals(self) -> np.ndarray:
         """(F, 3) float64: unit normals (zero for degenerate faces)."""
-        n = self._face_cross
-        length = np.linalg.norm(n, axis=1, keepdims=True)
-        return _readonly(np.divide(n, length, out=np.zeros_like(n), where=length > 0))
+        return _readonly(unit(self._face_cross))
 
     @cached_property
     def vertex_normals(self) -> np.ndarray:
@@ -160,8 +160,7 @@ class Mesh:
         cross = self._face_cross
         acc = np.stack([np.bincount(corners, weights=np.tile(cross[:, a], 3),
                                     minlength=self.n_vertices) for a in range(3)], axis=1)
-        length = np.linalg.norm(acc, axis=1, keepdims=True)
-        return _readonly(np.divide(acc, length, out=np.zeros_like(acc), where=length > 0))
+        return _readonly(unit(acc))
 
     # -- connectivity ---------------------------------------------------------
     @cached_property

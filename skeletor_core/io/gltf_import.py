@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import GltfError, MeshLoadError
+from ..geometry.polylines import unit
 from ..skeleton.armature import merge_influences
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
 from .gltf_file import read_gltf
@@ -141,7 +142,7 @@ def import_glb(path) -> RiggedMesh:
     jg, wg = jg[first], wg[first]
 
     # -- the core's skeleton: each joint's vertices keyed by its main child, or a new tip
-    y_axis = _unit_rows(rest[:, :3, 1])
+    y_axis = unit(rest[:, :3, 1])
     children = [np.flatnonzero(parents == k) for k in range(n)]
     bound = np.zeros(n, bool)
     bound[jg[wg > 0]] = True
@@ -261,11 +262,6 @@ def _rigid_joint(prim, node_parent, index, heads) -> int:
         p = int(node_parent[p])
     centre = prim.positions.mean(axis=0)
     return int(np.argmin(np.linalg.norm(heads - centre, axis=1)))
-
-
-def _unit_rows(v: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(v, axis=1, keepdims=True)
-    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
 
 
 def _orthonormal(m: np.ndarray) -> np.ndarray:

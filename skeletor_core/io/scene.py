@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import GltfError, MeshLoadError
+from ..geometry.polylines import unit
 
 __all__ = ["Primitive", "SourceImage", "Scene", "read_scene", "DEFAULT_MATERIAL",
            "srgb_to_linear"]
@@ -372,9 +373,9 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
                 m = np.broadcast_to(world[ni], (n, 4, 4))
             positions = np.einsum("nab,nb->na", m[:, :3, :3], v) + m[:, :3, 3]
             if normals is not None:
-                normals = _unit(np.einsum("nba,nb->na", np.linalg.inv(m[:, :3, :3]), normals))
+                normals = unit(np.einsum("nba,nb->na", np.linalg.inv(m[:, :3, :3]), normals))
             if tangents is not None:
-                xyz = _unit(np.einsum("nab,nb->na", m[:, :3, :3], tangents[:, :3]))
+                xyz = unit(np.einsum("nab,nb->na", m[:, :3, :3], tangents[:, :3]))
                 tangents = np.concatenate([xyz, tangents[:, 3:4] if tangents.shape[1] > 3
                                            else np.ones((n, 1))], axis=1)
             if np.linalg.det(m[0, :3, :3]) < 0:  # a mirroring transform flips the winding
@@ -407,11 +408,6 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
     return Scene(primitives=tuple(primitives), materials=tuple(doc.list("materials")),
                  textures=tuple(doc.list("textures")), samplers=tuple(doc.list("samplers")),
                  images=tuple(images), extensions_used=kept), notes
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(v, axis=1, keepdims=True)
-    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
 
 
 # --------------------------------------------------------------------------- OBJ, PLY, STL, OFF
@@ -473,7 +469,7 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
         normals = None
         cached = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
         if cached is not None and np.shape(cached) == v.shape:
-            normals = _unit(np.asarray(cached, dtype=np.float64) @
+            normals = unit(np.asarray(cached, dtype=np.float64) @
                             np.linalg.inv(transform[:3, :3]))
         visual = geom.visual
         uvs, colours, material = (), None, None
