@@ -358,6 +358,11 @@ class SkeletonParams:
         "(and free_end_radii local radii) from every boundary centre", thesis=None, range=(0, 1))
     free_end_radii: float = _p(
         2.0, "6.2.2", "... and farther than this many local radii", thesis=None, range=(0, 100))
+    free_end_arc_gap: float = _p(
+        0.2, "6.2.2",
+        "... and when no boundary centre faces the last this fraction of the drawn bone "
+        "before that end (a part with boundaries at both ends of its bone has no free end, "
+        "wherever the stroke starts)", thesis=None, range=(0, 1))
     junction_iterations: int = _p(
         50, "6.2.2",
         "Weiszfeld iterations for the junction point, the least summed distance to the "

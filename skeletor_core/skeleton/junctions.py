@@ -33,28 +33,32 @@ from .state import State
 def free_end(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams):
     """The end of the part's reference bone that no boundary of the part covers, or None.
 
-    A part whose boundaries all lie at one end of its bone (a leg touching the
-    pelvis and the other leg at the hip, a head touching the chest and a
-    front leg) still has a free far end: when every boundary centre faces the
-    same half of the reference bone, the bone's other end is free, provided it
-    lies farther than ``free_end_fraction`` of the bone's length, and
-    ``free_end_radii`` local radii (its distance to the surface), from every
-    boundary centre.
+    A part whose boundaries all lie toward one end of its bone (a leg touching
+    the pelvis and the other leg at the hip, a head stroked from the chest,
+    touching both arms) still has a free far end: the end of the bone farther
+    from every boundary centre is free when it lies farther than
+    ``free_end_fraction`` of the bone's length, and ``free_end_radii`` local
+    radii (its distance to the surface), from each of them, and no boundary
+    faces the last ``free_end_arc_gap`` of the bone before it.  (A neighbour
+    that grew a little past the bone's middle leaves the tip just as free; a
+    part with boundaries at both ends of its bone has none, even where the
+    stroke starts off its boundary's centre.)
     """
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     length = polyline_length(ref)
     if not boundaries or length <= 0:
         return None
     centres = np.array([b.centre for b in boundaries])
-    # where the boundaries sit along the bone: all in one half leaves the other end free
+    # the end of the bone farther from every boundary centre, and how much of the bone
+    # before it no boundary faces
+    d = [float(np.linalg.norm(centres - e, axis=1).min()) for e in (ref[0], ref[-1])]
     pos = np.array([arc_position(ref, c) for c in centres])
-    if pos.max() < 0.5 * length:
-        best = ref[-1]
-    elif pos.min() > 0.5 * length:
-        best = ref[0]
+    if d[1] >= d[0]:
+        best, best_d, gap = ref[-1], d[1], length - pos.max()
     else:
+        best, best_d, gap = ref[0], d[0], pos.min()
+    if gap < sp.free_end_arc_gap * length:
         return None
-    best_d = float(np.linalg.norm(centres - best, axis=1).min())
     if best_d > max(sp.free_end_fraction * length, sp.free_end_radii * depth(mesh, best)):
         return best
     return None

@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from skeletor_core.pipeline import rig
+from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.types import SketchSession
 from tests import shapes
+
+from .synthetic import label_by_nearest_polyline, reference_bones_for, segmentation_from_labels
 
 RADIUS = 0.15
 
@@ -87,3 +90,21 @@ def test_a_limb_stroked_in_one_go_gets_its_joint_where_a_thick_part_ends():
 def test_a_straight_uniform_limb_stroked_in_one_go_gets_no_inner_joint():
     _, inner = _one_stroke_rig(shapes.cylinder(2.0, 0.2), 2.0)
     assert inner == []
+
+
+def test_a_part_stroked_past_where_its_neighbours_attach_keeps_its_tip():
+    # a body stroked from the waist up to the head, with an arm attached just past the
+    # stroke's middle and one below it (15930's head part): the head's tip is free
+    caps = [((0, -1, 0), (0, 1, 0), RADIUS), ((0, 0.45, 0), (-1, 0.45, 0), 0.1),
+            ((0, 0.1, 0), (1, 0.1, 0), 0.1)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
+                                   [[-1.3, -1.3, -0.3], [1.3, 1.3, 0.3]], 0.025)
+    lines = [[[0, -0.95, 0], [0, -0.2, 0]], [[0, -0.2, 0], [0, 0.95, 0]],
+             [[-0.05, 0.45, 0], [-0.95, 0.45, 0]], [[0.05, 0.1, 0], [0.95, 0.1, 0]]]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines))
+    body_ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end" and sk.parts[j] == 1]
+    assert len(body_ends) == 1
+    assert np.linalg.norm(sk.positions[body_ends[0]] - [0, 0.95, 0]) < 0.1 * RADIUS
+    assert len(sk.children[body_ends[0]]) == 0
