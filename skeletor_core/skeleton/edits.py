@@ -190,7 +190,13 @@ def apply_edits(mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = N
 
 
 def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
-    """A joint where the skeleton passes nearest the tap's ray."""
+    """A joint where the skeleton passes nearest the tap's ray.
+
+    Of the bones the ray reaches, the one it means passes nearest the middle of the
+    ray's first stretch inside the mesh (a tap on an arm in front of the body means
+    the arm, a tap on the chest of a body with its arms held forward the spine); a
+    ray that misses the mesh means the bone nearest the eye.
+    """
     o, d = (x[0] for x in stroke.camera.rays(stroke.points))
     child = np.flatnonzero(rig.parents >= 0)
     if len(child) == 0:
@@ -207,7 +213,13 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     reached = [k for k in best.values() if dist[k] <= sp.edit_reach_radii * radius[k]]
     if not reached:
         return False, None, "the tap's ray passes nowhere near the skeleton"
-    k = min(reached, key=lambda i: float((q[i] - o) @ d))
+    tapped = _inside_on_ray(mesh, o, d, 0.0)
+    if tapped is None:
+        k = min(reached, key=lambda i: float((q[i] - o) @ d))
+    else:
+        # the ray's first inside stretch is what the user tapped, as a stroke's point
+        # lies midway between its first two hits (4.2.1): the bone passing nearest it
+        k = min(reached, key=lambda i: float(np.linalg.norm(q[i] - tapped)))
     point, r, c = q[k], float(radius[k]), int(child[k])
     art = rig.articulations()
     gap = np.linalg.norm(rig.pos[art] - point, axis=1)

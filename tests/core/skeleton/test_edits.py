@@ -198,3 +198,22 @@ def test_removing_a_root_between_two_bones_rehangs_the_tree(tube):
     assert out_sk.kinds[out.joint] == "node" and len(out_sk.bones()) == 1
     assert np.all(out_sk.parents < np.arange(out_sk.n_joints))
     assert out_sk.kinds[int(out_sk.roots[0])] == "end"
+
+
+def test_a_tap_means_the_limb_its_ray_enters_not_one_it_passes_in_front():
+    # an arm held forward and down in front of a thick body: the tap's ray passes just
+    # beside the arm (within reach of its bone, nearer the eye) and enters the body
+    torso, arm = 0.25, 0.08
+    caps = [((0, -1, 0), (0, 1, 0), torso), ((0.3, 0.5, 0), (0.3, 0.0, 0.9), arm)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
+                                   [[-0.5, -1.4, -0.4], [0.6, 1.4, 1.1]], 0.03)
+    cam = front()
+    side = shapes.camera_looking_at([0.3, 0.25, 0.45], direction=(-1, 0, 0))
+    strokes = (shapes.stroke_along(cam, [[0, -1.1, 0], [0, 1.1, 0]], n=50),
+               shapes.stroke_along(side, [[0.3, 0.5, 0.0], [0.3, 0.0, 0.95]], n=30))
+    tap = Stroke(cam, pixel(cam, [0.2, 0.1, 0.3]), "joint")
+    result = rig(mesh, SketchSession(strokes + (tap,)), until="skeleton")
+    (edit,) = result.edits
+    assert edit.applied
+    joint = result.skeleton.positions[edit.joint]
+    assert np.linalg.norm(joint[[0, 2]]) < 0.5 * torso and abs(joint[1] - 0.1) < 0.5 * torso
