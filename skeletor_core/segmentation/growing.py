@@ -137,14 +137,18 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
         raise ValueError(f"pair_cost must have shape {indices.shape}, got {pair_cost.shape}")
 
     use_f2 = f2_weight != 0.0
-    # plain Python lists: scalar indexing of them is several times faster than
-    # of numpy arrays inside the loop
+    # Scalar reads inside the loop go through plain lists (the labels, mutated
+    # most) and memoryviews of the numpy arrays (which read and write Python
+    # floats and ints as fast, without converting whole arrays up front: the
+    # (F, R) costs would be most of the time of a short regrowth).  A heap
+    # entry is (metric, q * R + r): the same order as (metric, q, r) since
+    # 0 <= r < R, in one tuple of two.
     L = lab.tolist()
     L.append(-2)  # sentinel: index -1 (no neighbour) reads -2, never a region
-    ptr = indptr.tolist()
-    nbr = indices.tolist()
-    pc = pair_cost.tolist()
-    fc = face_cost.ravel().tolist()
+    ptr = memoryview(np.ascontiguousarray(indptr, dtype=np.int64))
+    nbr = memoryview(np.ascontiguousarray(indices, dtype=np.int64))
+    pc = memoryview(np.ascontiguousarray(pair_cost, dtype=np.float64))
+    fc = memoryview(np.ascontiguousarray(face_cost, dtype=np.float64).reshape(-1))
     heap = []
     push = heapq.heappush
     pop = heapq.heappop
@@ -157,30 +161,32 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
             for e in range(ptr[p], ptr[p + 1]):
                 q = nbr[e]
                 if L[q] < 0:
-                    push(heap, (pc[e] + fc[q * R + r], q, r))
+                    qr = q * R + r
+                    push(heap, (pc[e] + fc[qr], qr))
         while heap:
-            _, p, r = pop(heap)
+            p, r = divmod(pop(heap)[1], R)
             if L[p] >= 0:
                 continue
             L[p] = r
             for e in range(ptr[p], ptr[p + 1]):
                 q = nbr[e]
                 if L[q] < 0:
-                    push(heap, (pc[e] + fc[q * R + r], q, r))
+                    qr = q * R + r
+                    push(heap, (pc[e] + fc[qr], qr))
         L.pop()
         return np.array(L, dtype=np.int64)
 
     ang = corner_angles(mesh)
     total = vertex_angle_sums(mesh, ang)
-    inv_tot = np.divide(1.0, total, out=np.zeros_like(total), where=total > 0).tolist()
-    fv = mesh.faces.ravel().tolist()
-    fa = ang.ravel().tolist()
-    fn = mesh.face_neighbors.ravel().tolist()
-    # angle of region r's faces at vertex v, at index v * R + r
+    inv_tot = memoryview(np.divide(1.0, total, out=np.zeros_like(total), where=total > 0))
+    fv = memoryview(np.ascontiguousarray(mesh.faces, dtype=np.int64).reshape(-1))
+    fa = memoryview(ang.reshape(-1))
+    fn = memoryview(np.ascontiguousarray(mesh.face_neighbors, dtype=np.int64).reshape(-1))
+    # angle of region r's faces at vertex v, at index v * R + r (written in the loop)
     seeded = lab >= 0
     key = mesh.faces[seeded] * R + lab[seeded][:, None]
-    covered = np.bincount(key.ravel(), weights=ang[seeded].ravel(),
-                          minlength=mesh.n_vertices * R).tolist()
+    covered = memoryview(np.bincount(key.ravel(), weights=ang[seeded].ravel(),
+                                     minlength=mesh.n_vertices * R))
     w2 = float(f2_weight)
     cos, exp, pi = math.cos, math.exp, math.pi
     e_min = w2 * math.exp(-1.0)
@@ -214,9 +220,10 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
         for e in range(ptr[p], ptr[p + 1]):
             q = nbr[e]
             if L[q] < 0:
-                push(heap, (pc[e] + fc[q * R + r] + f2(q, r), q, r))
+                qr = q * R + r
+                push(heap, (pc[e] + fc[qr] + f2(q, r), qr))
     while heap:
-        _, p, r = pop(heap)
+        p, r = divmod(pop(heap)[1], R)
         if L[p] >= 0:
             continue
         L[p] = r
@@ -233,17 +240,18 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
                 s1 = L[fn[b + 1]] == r
                 s2 = L[fn[b + 2]] == r
                 k = s0 + s1 + s2
+                qr = q * R + r
                 if k == 1:
                     b += 2 if s0 else (0 if s1 else 1)
                 elif k == 2:
                     b += 2 if not s0 else (0 if not s1 else 1)
                 else:
-                    push(heap, (pc[e] + fc[q * R + r] + f2(q, r), q, r))
+                    push(heap, (pc[e] + fc[qr] + f2(q, r), qr))
                     continue
                 v = fv[b]
                 phi = (covered[v * R + r] + fa[b]) * inv_tot[v]
                 if phi > 1.0:
                     phi = 1.0
-                push(heap, (pc[e] + fc[q * R + r] + w2 * exp(cos(pi * phi)), q, r))
+                push(heap, (pc[e] + fc[qr] + w2 * exp(cos(pi * phi)), qr))
     L.pop()
     return np.array(L, dtype=np.int64)
