@@ -80,6 +80,20 @@ def boundary_angle_cost(covered_fraction) -> np.ndarray:
     return np.exp(np.cos(np.pi * phi))
 
 
+def _angles(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The corner angles and one over each vertex's angle sum (0 where it has none), cached
+    on the mesh: a session grows regions over the same mesh after every stroke."""
+    cached = mesh.__dict__.get("_growing_angles")
+    if cached is None:
+        ang = corner_angles(mesh)
+        total = vertex_angle_sums(mesh, ang)
+        inv_tot = np.divide(1.0, total, out=np.zeros_like(total), where=total > 0)
+        ang.setflags(write=False)
+        inv_tot.setflags(write=False)
+        cached = mesh.__dict__["_growing_angles"] = (ang, inv_tot)
+    return cached
+
+
 def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
                  pair_cost: np.ndarray, face_cost: np.ndarray, f2_weight: float = 0.0,
                  sources=None) -> np.ndarray:
@@ -176,9 +190,8 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
         L.pop()
         return np.array(L, dtype=np.int64)
 
-    ang = corner_angles(mesh)
-    total = vertex_angle_sums(mesh, ang)
-    inv_tot = memoryview(np.divide(1.0, total, out=np.zeros_like(total), where=total > 0))
+    ang, inv_tot = _angles(mesh)
+    inv_tot = memoryview(inv_tot)
     fv = memoryview(np.ascontiguousarray(mesh.faces, dtype=np.int64).reshape(-1))
     fa = memoryview(ang.reshape(-1))
     fn = memoryview(np.ascontiguousarray(mesh.face_neighbors, dtype=np.int64).reshape(-1))

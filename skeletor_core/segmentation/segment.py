@@ -38,6 +38,24 @@ class SegmentationInputs:
         self.cos_theta1 = cos_theta1
 
 
+def _mesh_terms(mesh: Mesh) -> dict:
+    """The terms of the metric that depend on the mesh alone, cached on it.
+
+    The face adjacency and the curvature change ``C`` (Eq. 5.4.3) have no bone
+    in them: a session re-segments the same mesh after every stroke, so they
+    are computed once per mesh (read-only arrays).
+    """
+    terms = mesh.__dict__.get("_segmentation_terms")
+    if terms is None:
+        ip, ix = metric.face_adjacency(mesh)
+        C = metric.curvature_change(mesh, ip, ix)
+        for a in (ip, ix, C):
+            a.setflags(write=False)
+        terms = mesh.__dict__["_segmentation_terms"] = {"indptr": ip, "indices": ix,
+                                                        "curvature": C}
+    return terms
+
+
 def _seg_params(params) -> SegmentationParams:
     if params is None:
         return SegmentationParams()
@@ -145,7 +163,8 @@ def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
     """
     sp = _seg_params(params)
     bones = _check_bones(mesh, reference_bones)
-    indptr, indices = metric.face_adjacency(mesh)
+    terms = _mesh_terms(mesh)
+    indptr, indices = terms["indptr"], terms["indices"]
     length = metric.metric_length(mesh, sp.distance_unit)
     dist, near = metric.bone_distances(mesh.face_centroids, [b.points for b in bones],
                                        tolerance=sp.bone_tolerance * mesh.scale)
@@ -219,7 +238,11 @@ def metric_costs(mesh: Mesh, inputs: SegmentationInputs, params=None
     """
     sp = _seg_params(params)
     ip, ix = inputs.indptr, inputs.indices
-    C = metric.curvature_change(mesh, ip, ix)
+    terms = _mesh_terms(mesh)
+    if ip is terms["indptr"] and ix is terms["indices"]:
+        C = terms["curvature"]
+    else:  # inputs of another adjacency
+        C = metric.curvature_change(mesh, ip, ix)
     if sp.metric == "5.4.6":
         w1, w2, w3, w4 = (float(w) for w in sp.weights_546)
         pair = w1 * metric.augment(C)
