@@ -6,6 +6,7 @@
 * :mod:`.surface`: inside tests, depth (local radius), first ray hits.
 * :mod:`.rays`: the mesh's ray engine, in normalised coordinates (any unit).
 * :mod:`.laplacian`: the cotangent Laplacian and lumped vertex areas.
+* :mod:`.arrays`: small array helpers (``np.unique`` by one sort).
 
 No stage is imported from here: every stage may import this package.
 """

@@ -15,6 +15,8 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from .arrays import sorted_unique
+
 __all__ = ["PartMesh", "edge_graph", "geodesic_distance", "part_mesh"]
 
 
@@ -34,10 +36,11 @@ def edge_graph(vertices: np.ndarray, faces: np.ndarray, n_vertices: int) -> csr_
     """
     e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     lo, hi = e.min(axis=1), e.max(axis=1)
-    key = np.unique(lo * np.int64(n_vertices) + hi)  # 1-D keys: much faster than axis=0
+    key = sorted_unique(lo * np.int64(n_vertices) + hi)  # 1-D keys: much faster than axis=0
     e = np.stack([key // n_vertices, key % n_vertices], axis=1)
     e = e[e[:, 0] != e[:, 1]]
-    w = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1)
+    w = np.linalg.norm(np.take(vertices, e[:, 0], axis=0) - np.take(vertices, e[:, 1], axis=0),
+                       axis=1)
     # a zero-length edge would read as "no edge" in a sparse matrix
     w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, 1e-300))
     g = coo_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
@@ -93,14 +96,15 @@ class PartMesh:
 def part_mesh(mesh, faces: np.ndarray) -> PartMesh:
     """Build the :class:`PartMesh` of the given global faces of ``mesh``."""
     faces = np.asarray(faces, dtype=np.int64)
-    fv = mesh.faces[faces]
-    verts, inv = np.unique(fv.ravel(), return_inverse=True)
+    # rows gathered with np.take: several times faster than fancy indexing of 2-D arrays
+    fv = np.take(mesh.faces, faces, axis=0)
+    verts, inv = sorted_unique(fv.ravel(), return_inverse=True)
     local_faces = inv.reshape(-1, 3)
-    pos = mesh.vertices[verts]
+    pos = np.take(mesh.vertices, verts, axis=0)
     # face adjacency inside the part, from the mesh's global neighbours
     glob_to_local = np.full(mesh.n_faces, -1, dtype=np.int64)
     glob_to_local[faces] = np.arange(len(faces))
-    nb = mesh.face_neighbors[faces]  # (F, 3), across edge k = (v_k, v_k+1)
+    nb = np.take(mesh.face_neighbors, faces, axis=0)  # (F, 3), across edge k = (v_k, v_k+1)
     nb_local = np.where(nb >= 0, glob_to_local[np.maximum(nb, 0)], -1)
     rows = np.repeat(np.arange(len(faces)), 3)
     cols = nb_local.ravel()

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 
+from ..geometry.arrays import sorted_unique
 from ..geometry.geodesics import PartMesh, geodesic_distance
 from ..params import SkeletonParams
 
@@ -153,8 +154,10 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     frac = np.maximum(frac, 1e-9)
     w = part.areas[node_face] * frac
     # position: the face's vertices weighted by closeness to the band's middle
-    cpos = part.positions[lf[node_face]]  # (nodes, 3, 3)
-    fvals = fv[node_face]  # (nodes, 3)
+    # rows gathered with np.take: several times faster than fancy indexing of 2-D arrays
+    node_lf = np.take(lf, node_face, axis=0)
+    cpos = np.take(part.positions, node_lf, axis=0)  # (nodes, 3, 3)
+    fvals = np.take(fv, node_face, axis=0)  # (nodes, 3)
     mid = b0 + 0.5 * width
     closeness = 1.0 / (1.0 + np.abs(fvals - mid[:, None]) / width)
     closeness /= closeness.sum(axis=1, keepdims=True)
@@ -180,7 +183,7 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
         step = np.arange(int(o2[-1])) - o2[np.repeat(np.arange(len(multi)), c - 1)]
         n1 = offset[rep2] + step
         pa, pb = node_piece[n1], node_piece[n1 + 1]
-        key = np.unique(np.minimum(pa, pb) * np.int64(n_pieces) + np.maximum(pa, pb))
+        key = sorted_unique(np.minimum(pa, pb) * np.int64(n_pieces) + np.maximum(pa, pb))
         pairs = np.stack([key // n_pieces, key % n_pieces], axis=1)
         pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     else:
