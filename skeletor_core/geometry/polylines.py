@@ -17,6 +17,7 @@ __all__ = [
     "arc_position",
     "check_polyline",
     "closest_point",
+    "closest_point_each",
     "closest_points",
     "cut_at",
     "douglas_peucker_split",
@@ -117,6 +118,43 @@ def closest_point(poly, q):
     foot, t, d = _feet(poly, q[None])
     i = int(np.argmin(d[0]))
     return foot[0, i], i, float(t[0, i]), float(d[0, i])
+
+
+def closest_point_each(polylines, q) -> list:
+    """:func:`closest_point` of one point ``q`` on each of several polylines, at once.
+
+    The same answers as ``[closest_point(p, q) for p in polylines]``, value for
+    value, from one pass over all their segments (an iteration that asks it of
+    a few short polylines many times is spared most of numpy's per-call cost).
+
+    Parameters
+    ----------
+    polylines : sequence of (N_i, D) float64, N_i >= 1
+    q : (D,) float64
+
+    Returns
+    -------
+    list of (point (D,), segment int, t float, distance float)
+    """
+    polys = [np.asarray(p, dtype=np.float64) for p in polylines]
+    q = np.asarray(q, dtype=np.float64)
+    many = [p for p in polys if len(p) > 1]
+    if many:
+        # _feet on the segments of all of them end to end; the joins between two (from
+        # one's last point to the next one's first) are never read
+        cat = np.concatenate(many)
+        foot, t, d = _feet(cat, q[None])
+        foot, t, d = foot[0], t[0], d[0]
+    out, start = [], 0
+    for p in polys:
+        if len(p) == 1:
+            out.append(closest_point(p, q))
+            continue
+        n = len(p) - 1
+        i = int(np.argmin(d[start:start + n]))
+        out.append((foot[start + i], i, float(t[start + i]), float(d[start + i])))
+        start += n + 1
+    return out
 
 
 def closest_points(poly, queries):

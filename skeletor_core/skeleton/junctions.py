@@ -20,6 +20,7 @@ import numpy as np
 from ..geometry.polylines import (
     arc_position,
     closest_point,
+    closest_point_each,
     point_at_arc_length,
     polyline_distances,
     polyline_length,
@@ -221,8 +222,7 @@ def junction_point(polylines: list, iterations: int) -> np.ndarray:
     for _ in range(iterations):
         closest = []
         dist = []
-        for pl in polylines:
-            c, _, _, d = closest_point(pl, x)
+        for c, _, _, d in closest_point_each(polylines, x):
             closest.append(c)
             dist.append(max(d, 1e-9 * scale))
         w = 1.0 / np.array(dist)

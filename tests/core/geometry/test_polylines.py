@@ -6,6 +6,7 @@ import pytest
 from skeletor_core.geometry.polylines import (
     arc_position,
     closest_point,
+    closest_point_each,
     closest_points,
     cut_at,
     insert_nearest,
@@ -34,6 +35,24 @@ def test_closest_points_agree_with_the_single_query_and_the_distances():
     assert np.allclose(c, [0.5, 0, 0]) and seg == 0 and t == pytest.approx(0.5)
     assert dist == pytest.approx(1.0)
     assert arc_position(p, [1.5, -2, 0]) == pytest.approx(1.5)
+
+
+def test_closest_point_each_is_closest_point_on_each():
+    # an L, a single point and a segment; the L's nearest point to q is its corner
+    polys = [np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0]], float), np.array([[5.0, 5, 5]]),
+             line((0, 3, 0), (0, 4, 0), n=2)]
+    q = np.array([2.0, -1, 0])
+    got = closest_point_each(polys, q)
+    assert np.allclose(got[0][0], [1, 0, 0]) and got[0][1] == 0 and got[0][2] == 1.0
+    assert got[0][3] == pytest.approx(np.sqrt(2))
+    assert np.allclose(got[1][0], [5, 5, 5]) and got[1][3] == pytest.approx(np.sqrt(9 + 36 + 25))
+    assert np.allclose(got[2][0], [0, 3, 0]) and got[2][2] == 0.0
+    rng = np.random.default_rng(0)
+    for _ in range(50):  # value for value the single-polyline answers
+        polys = [np.cumsum(rng.normal(size=(rng.integers(1, 12), 3)), axis=0) for _ in range(4)]
+        q = rng.normal(size=3)
+        for g, w in zip(closest_point_each(polys, q), (closest_point(p, q) for p in polys)):
+            assert np.array_equal(g[0], w[0]) and g[1:] == w[1:]
 
 
 def test_point_at_arc_length_and_sub_polyline():
