@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry.surface import vertex_tree
 from ..params import Params
 from ..skeleton.armature import merge_influences
 from ..types import Mesh, Skeleton, SkinWeights
@@ -61,7 +62,7 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     joints = np.array(weights.joints)
     w = np.array(weights.weights)
     x = mesh.vertices
-    radius = cKDTree(x).query(skeleton.positions)[0]
+    radius = vertex_tree(mesh).query(skeleton.positions)[0]  # the mesh's own, cached
     # the joint or node nearest each vertex (the nodes lie a level band apart along the bones)
     closest = cKDTree(skeleton.positions).query(x)[1]
     kinds = skeleton.kinds
