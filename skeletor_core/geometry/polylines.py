@@ -384,7 +384,7 @@ def angle_at(poly, k: int) -> float:
 
 def smooth_polyline(points, angle_deg: float = 160.0, step: float = 0.5,
                     distance: float = 0.0, max_iterations: int = 400,
-                    fixed=None, constrain=None) -> np.ndarray:
+                    fixed=None, constrain=None, pieces=None) -> np.ndarray:
     """Smooth a polyline the way 4.2.3 smooths a sketched bone (Figure 4-6).
 
     Every interior point ``v[i]`` whose angle ``a = angle v[i-1] v[i] v[i+1]``
@@ -420,6 +420,11 @@ def smooth_polyline(points, angle_deg: float = 160.0, step: float = 0.5,
         the points about to move, their current positions and their indices;
         it returns the positions to use (e.g. ``previous`` for a candidate
         outside the mesh, or the candidate pulled back inside).
+    pieces : sequence of int, optional
+        Sizes of consecutive polylines ``points`` holds end to end (summing to
+        N): each is smoothed on its own, with its own two ends fixed, exactly
+        as one call per piece would (a piece that has stopped moving stays as
+        it is while the others go on), in one pass over all of them.
 
     Returns
     -------
@@ -434,10 +439,18 @@ def smooth_polyline(points, angle_deg: float = 160.0, step: float = 0.5,
     if int(max_iterations) != max_iterations or max_iterations < 0:
         raise ValueError(f"max_iterations must be a non-negative integer, got {max_iterations}")
     n = len(p)
+    if pieces is None:
+        sizes = np.array([n], dtype=np.int64)
+    else:
+        sizes = np.asarray(pieces, dtype=np.int64).ravel()
+        if (sizes.size and sizes.min() < 1) or sizes.sum() != n:
+            raise ValueError(f"pieces must be positive sizes summing to {n}, got {sizes}")
     if n < 3 or max_iterations == 0:
         return p
-    movable = np.ones(n, dtype=bool)
-    movable[[0, -1]] = False
+    # each point's index within its piece; a piece's two ends never move
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    local = np.arange(n) - np.repeat(start, sizes)
+    movable = (local > 0) & (local < np.repeat(sizes, sizes) - 1)
     if fixed is not None:
         fx = np.asarray(fixed)
         if fx.dtype == bool:
@@ -450,8 +463,9 @@ def smooth_polyline(points, angle_deg: float = 160.0, step: float = 0.5,
                 raise ValueError(f"fixed indices must lie in 0..{n - 1}")
             movable[fx] = False
     cos_theta = np.cos(np.radians(angle_deg))
-    parities = [np.arange(1, n - 1, 2), np.arange(2, n - 1, 2)]
-    parities = [idx[movable[idx]] for idx in parities]
+    # the odd interior points of every piece, then the even ones
+    parities = [np.flatnonzero(movable & (local % 2 == 1)),
+                np.flatnonzero(movable & (local % 2 == 0))]
 
     for it in range(int(max_iterations)):
         moved_any = False

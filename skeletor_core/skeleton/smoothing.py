@@ -185,13 +185,9 @@ def smooth_bones(mesh: Mesh, state: State, params: Params) -> None:
     eps = sm.distance * mesh.scale
     free = movable.copy()
     for _round in range(params.skeleton.inside_rounds):
-        cur = pts.copy()
-        for s0, m in zip(start, sizes):
-            if m < 3 or not free[s0:s0 + m].any():
-                continue
-            cur[s0:s0 + m] = smooth_polyline(
-                pts[s0:s0 + m], angle_deg=sm.angle_deg, step=sm.step, distance=eps,
-                max_iterations=sm.max_iterations, fixed=~free[s0:s0 + m])
+        # every bone on its own, all in one pass (pieces)
+        cur = smooth_polyline(pts, angle_deg=sm.angle_deg, step=sm.step, distance=eps,
+                              max_iterations=sm.max_iterations, fixed=~free, pieces=sizes)
         check = np.flatnonzero(free & np.any(cur != pts, axis=1))
         if len(check) == 0:
             pts = cur

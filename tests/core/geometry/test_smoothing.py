@@ -96,3 +96,27 @@ def test_bad_points():
         smooth_polyline(np.zeros(5))
     with pytest.raises(ValueError, match="finite"):
         smooth_polyline([[0, 0], [np.nan, 1], [2, 2]])
+
+
+def test_pieces_smooth_each_polyline_on_its_own():
+    # two zigzags end to end: as pieces, the join moves in neither (each piece's ends are
+    # fixed) and each comes out as it does alone
+    a = np.array([[0, 0, 0], [1, 1, 0], [2, 0, 0], [3, 1, 0], [4, 0, 0]], float)
+    b = a + [10, 0, 0]
+    both = smooth_polyline(np.vstack([a, b]), pieces=[5, 5])
+    assert np.array_equal(both[:5], smooth_polyline(a))
+    assert np.array_equal(both[5:], smooth_polyline(b))
+    assert np.array_equal(both[[0, 4, 5, 9]], np.vstack([a, b])[[0, 4, 5, 9]])
+    rng = np.random.default_rng(3)
+    for _ in range(30):  # value for value one call per piece, with fixed points
+        sizes = rng.integers(1, 20, size=4)
+        pts = rng.normal(size=(sizes.sum(), 3)).cumsum(axis=0)
+        fixed = rng.random(len(pts)) < 0.2
+        want, s0 = [], 0
+        for m in sizes:
+            want.append(smooth_polyline(pts[s0:s0 + m], distance=0.01, fixed=fixed[s0:s0 + m]))
+            s0 += m
+        got = smooth_polyline(pts, distance=0.01, fixed=fixed, pieces=sizes)
+        assert np.array_equal(got, np.vstack(want))
+    with pytest.raises(ValueError, match="pieces"):
+        smooth_polyline(np.vstack([a, b]), pieces=[5, 4])
