@@ -89,6 +89,21 @@ class ProjectionParams:
         "behind: 'drop' (only the run's main surface is kept: an overshooting end or an "
         "occluder crossed is not the bone drawn) or 'split' (each piece its own run)",
         thesis=None, choices=("drop", "split"))
+    layer_pairs: str = _p(
+        "continuous", "4.2.1",
+        "which two layers a ray's point lies between: 'continuous' (the pair chosen for the "
+        "whole stroke at once: the front pair where it continues its neighbours, one behind it "
+        "where that spares a jump in depth: an occluder crossed, a flap split off a body's "
+        "front) or 'behind_occluders' (the front pair, and the one behind an occluder crossed "
+        "in front of the stroke's longest stretch)",
+        thesis=None, choices=("continuous", "behind_occluders"))
+    depth_break_cost: float = _p(
+        0.15, "4.2.1",
+        "with layer_pairs 'continuous': one jump in depth between neighbouring rays costs as "
+        "much as this fraction of the stroke's rays lying behind the surface under the pen "
+        "(this project's own: a flap or occluder over less of the stroke than this, per jump "
+        "it spares, is looked behind; a part drawn over for longer is the one drawn)",
+        thesis=None, range=(0, 10), open="lo")
     coincident_hits: float = _p(
         1e-6, "footnote 4",
         "hits along one ray closer than this (fraction of the mesh scale) are one surface "

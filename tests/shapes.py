@@ -276,6 +276,29 @@ def t_shape(arm: float = 1.0, radius: float = 0.15, blend: float = 0.03,
                                                         [m, radius + 0.1, radius + 0.1]], res)
 
 
+def bar_with_flap(length: float = 1.0, radius: float = 0.1, ridge_to: float = 0.45,
+                  flap_to: float = 0.65, flap_rise: float = 0.5, flap_radius: float = 0.025,
+                  resolution: float = 0.01) -> Mesh:
+    """A bar along ``+x`` whose top grows a flap that splits off it, like a dress's front.
+
+    A ridge of radius ``flap_radius`` runs along the top (``+z``) of a capsule
+    of radius ``radius`` from ``x = 0`` to ``ridge_to``, merged with it; from
+    there it rises away from the bar (``flap_rise`` in ``z`` per unit of
+    ``x``) and ends at ``x = flap_to``, free of the bar past about
+    ``ridge_to + flap_radius / flap_rise``.  Seen from ``+z``, the bar's axis
+    lies under the flap there: the first two surface layers are the flap's,
+    and the bar goes on behind it past the flap's end.
+    """
+    top = (0.0, 0.0, radius)
+    bend = (ridge_to, 0.0, radius)
+    tip = (flap_to, 0.0, radius + flap_rise * (flap_to - ridge_to))
+    sdf = capsules_sdf([((0.0, 0.0, 0.0), (length, 0.0, 0.0), radius),
+                        (top, bend, flap_radius), (bend, tip, flap_radius)])
+    m = 1.5 * radius
+    return implicit_surface(sdf, [[-m, -m, -m], [length + m, m, tip[2] + m]], resolution,
+                            smooth_iterations=0)
+
+
 def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_radius: float = 0.08,
                       gap: float = 0.05, palm_radius: float = 0.25, blend: float = 0.02,
                       resolution: float | None = None) -> tuple[Mesh, list]:

@@ -19,8 +19,14 @@ toward the body keeps its back layer (:func:`gradual_from_suitable`).
 
 Where a part crosses in front of the one the stroke follows (a wing over a
 tail, an ear over a neck), the rays there take the two layers behind the
-occluder that continue the rest of the stroke (:func:`behind_occluders`),
-so the stroke stays on its part.
+occluder that continue the rest of the stroke, so the stroke stays on its
+part.  The pair of layers of every ray is chosen for the whole stroke at once
+(:func:`continuing_pairs`): the front pair wherever it continues its
+neighbours, a pair behind it where that spares the stroke a jump in depth.
+This also keeps a stroke on a body whose surface splits off a flap in front
+(a collar, a dress's front over the torso): the first two layers there are
+the flap's, and the body continues behind it past the flap's edge.
+(:func:`behind_occluders` is the earlier, local rule.)
 
 Rays that miss the mesh are dropped and the stroke is split where they do;
 each run of consecutive hitting rays becomes its own sketched bone.  Within
@@ -52,6 +58,7 @@ __all__ = [
     "surface_layers",
     "first_two_layers",
     "behind_occluders",
+    "continuing_pairs",
     "suitable_distance",
     "gradual_from_suitable",
     "depth_breaks",
@@ -319,6 +326,85 @@ def behind_occluders(layers, min_points: int = 2) -> np.ndarray:
         if len(walked) < min_points:
             # a stretch shorter than a run is no occluder crossing: left as it was
             choice[walked] = 0
+    return choice
+
+
+def continuing_pairs(layers, break_cost: float, min_points: int = 2) -> np.ndarray:
+    """Which pair of layers each ray's point takes: the stroke's most continuous path.
+
+    Each ray's layers pair up into the spans the ray runs inside the mesh
+    (layers 0-1, 2-3, ...; footnote 4's first two layers are pair 0).  Over
+    the whole stroke, one pair per ray is chosen by dynamic programming
+    (Viterbi) to minimise
+
+    * 1 for every ray whose pair is not its first (the point is hidden
+      behind the surface the user sees under the pen), plus
+    * ``break_cost`` for every pair of neighbouring rays whose chosen spans
+      do not overlap (a jump in depth, :func:`depth_breaks`).
+
+    The front pair is taken wherever it continues its neighbours; a pair
+    behind it is taken where that spares the stroke a jump, for a stretch
+    shorter than ``break_cost`` rays per jump spared:
+
+    * an occluder crossed in front of the part drawn (a wing over a tail:
+      two jumps spared), as :func:`behind_occluders` does;
+    * a flap that splits off the front of a body and ends while the stroke
+      goes on (a collar, the front of a hollow dress over a torso): past the
+      split the first two layers are the flap's, and the body behind it
+      continues the stroke past the flap's edge (one jump spared).
+
+    A stroke drawn over a thin part in front of a thick one (a finger over a
+    palm) keeps the thin part: taking the part behind for the whole stroke
+    would cost more than its one jump at an overshooting end.
+
+    Parameters
+    ----------
+    layers : (N, 2K) float64
+        Layer distances along each ray (:func:`surface_layers`, K pairs),
+        NaN where missing.
+    break_cost : float
+        Cost of one jump, in rays (``params.projection.depth_break_cost``
+        times the stroke's number of rays).
+    min_points : int
+        A stretch of fewer rays taken behind their front pair is put back on
+        it (one ray grazing an inner sheet is no occluder).
+
+    Returns
+    -------
+    (N,) int64
+        The pair (0 for the first two layers) of each ray.
+    """
+    layers = np.asarray(layers, dtype=np.float64)
+    n = len(layers)
+    choice = np.zeros(n, dtype=np.int64)
+    if n < 2 or layers.shape[1] < 4:
+        return choice
+    pairs = layers.reshape(n, -1, 2)
+    m = pairs.shape[1]
+    lo = pairs[:, :, 0]
+    hi = np.where(np.isnan(pairs[:, :, 1]), np.inf, pairs[:, :, 1])
+    valid = ~np.isnan(lo)
+    # hidden rays cost 1; the tiny term prefers the nearer of two hidden pairs on a tie
+    node = np.where(valid, (np.arange(m) > 0) + 1e-9 * np.arange(m), np.inf)
+    node[~valid[:, 0], 0] = 0.0  # a ray that misses: its (empty) pair 0
+    cost = node[0].copy()
+    back = np.zeros((n, m), dtype=np.int64)
+    with np.errstate(invalid="ignore"):
+        for i in range(1, n):
+            if not (valid[i - 1, 0] and valid[i, 0]):  # the stroke is split at a miss
+                back[i] = int(np.argmin(cost))
+                cost = cost[back[i, 0]] + node[i]
+                continue
+            disjoint = (lo[i][None, :] > hi[i - 1][:, None]) | (lo[i - 1][:, None] > hi[i][None, :])
+            step = cost[:, None] + np.where(disjoint, break_cost, 0.0)
+            back[i] = np.argmin(step, axis=0)
+            cost = step[back[i], np.arange(m)] + node[i]
+    choice[-1] = int(np.argmin(cost))
+    for i in range(n - 1, 0, -1):
+        choice[i - 1] = back[i, choice[i]]
+    for a, b in hit_runs(choice > 0, 1):
+        if b - a < min_points:
+            choice[a:b] = 0
     return choice
 
 
@@ -640,7 +726,13 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     ray = np.flatnonzero(cast)[np.asarray(ray, dtype=np.int64)]
     t_all, f_all = surface_layers(len(screen), ray, dist, face,
                                   params.coincident_hits * mesh.scale, 8)
-    pair = behind_occluders(t_all, params.min_points)
+    if params.layer_pairs == "continuous":
+        pair = continuing_pairs(t_all, params.depth_break_cost * len(screen), params.min_points)
+    elif params.layer_pairs == "behind_occluders":
+        pair = behind_occluders(t_all, params.min_points)
+    else:
+        raise ValueError(f"params.projection.layer_pairs must be 'continuous' or "
+                         f"'behind_occluders', got {params.layer_pairs!r}")
     rows = np.arange(len(screen))
     t = np.stack([t_all[rows, 2 * pair], t_all[rows, 2 * pair + 1]], axis=1)
     f = np.stack([f_all[rows, 2 * pair], f_all[rows, 2 * pair + 1]], axis=1)

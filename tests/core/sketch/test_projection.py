@@ -8,6 +8,7 @@ from skeletor_core.geometry.surface import surface_hits
 from skeletor_core.params import Params, ProjectionParams
 from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (
+    continuing_pairs,
     depth_breaks,
     first_two_layers,
     gradual_from_suitable,
@@ -211,6 +212,46 @@ def test_stroke_stays_on_its_part_behind_an_occluder():
     behind = layers.copy()
     behind[2:4, :2] = [3.0, 4.0]
     assert behind_occluders(behind).tolist() == [0] * 7
+
+
+def test_stroke_along_a_body_is_not_drawn_up_a_flap_split_off_its_front():
+    """8184's dress: the body's front splits off a flap that ends while the stroke goes on.
+
+    Where the flap is free, the first two layers are the flap's; the bar's axis
+    lies behind it and goes on past the flap's end.  The front-layer rule put
+    the stroke's end on the flap (0.2 off the axis); the stroke now stays on
+    the bar and reaches its drawn end.
+    """
+    mesh = shapes.bar_with_flap(flap_to=0.55, flap_rise=1.0)
+    cam = shapes.camera_looking_at((0.5, 0.0, 0.0), parallel_scale=0.6)  # looks along -z
+    stroke = shapes.stroke_along(cam, [(0.02, 0.0, 0.0), (0.98, 0.0, 0.0)], n=40)
+    for layer_pairs, ok in (("behind_occluders", False), ("continuous", True)):
+        runs = project_screen_points(mesh, cam, stroke.points,
+                                     ProjectionParams(layer_pairs=layer_pairs))
+        pts = np.vstack([r.points for r in runs])
+        on_bar = np.linalg.norm(pts[:, 1:], axis=1).max() < 0.02
+        assert (on_bar and pts[:, 0].max() > 0.95) == ok, layer_pairs
+
+
+def test_continuing_pairs_looks_behind_occluders_and_flaps_only():
+    nan = np.nan
+    body, front = [1.0, 2.0, nan, nan], [0.2, 0.4, 1.0, 2.0]
+    # an occluder in front of the middle rays: two jumps spared
+    layers = np.array([body] * 3 + [front] * 2 + [body] * 5)
+    assert continuing_pairs(layers, 3.0).tolist() == [0, 0, 0, 1, 1, 0, 0, 0, 0, 0]
+    # a flap split off the front of a merged span and ending: one jump spared
+    merged, flap = [0.2, 2.0, nan, nan], [0.2, 0.5, 1.0, 2.0]
+    layers = np.array([merged] * 6 + [flap] * 2 + [body] * 2)
+    assert continuing_pairs(layers, 3.0).tolist() == [0] * 6 + [1, 1] + [0] * 2
+    # the same part in front drawn over for longer than a jump's cost is the part drawn
+    layers = np.array([merged] * 2 + [flap] * 6 + [body] * 2)
+    assert continuing_pairs(layers, 3.0).tolist() == [0] * 10
+    # a single ray grazing an inner sheet stays on its front pair
+    layers = np.array([body] * 4 + [[1.0, 1.01, 1.02, 2.0]] + [[1.03, 2.0, nan, nan]] * 4)
+    assert continuing_pairs(layers, 3.0).tolist() == [0] * 9
+    # misses split the stroke: each side is chosen on its own
+    layers = np.array([front] * 3 + [[nan] * 4] + [body] * 3)
+    assert continuing_pairs(layers, 3.0).tolist() == [0] * 7
 
 
 @pytest.fixture(scope="module")
