@@ -260,6 +260,12 @@ def first_two_layers(n_rays: int, ray, distance, face, tolerance: float):
     return surface_layers(n_rays, ray, distance, face, tolerance, 2)
 
 
+def _front_pairs(layers):
+    """``layers`` as float64 and the choice of pair 0 for every ray ((N,) int64)."""
+    layers = np.asarray(layers, dtype=np.float64)
+    return layers, np.zeros(len(layers), dtype=np.int64)
+
+
 def behind_occluders(layers, min_points: int = 2) -> np.ndarray:
     """Which pair of layers each ray's point takes, so that a stroke drawn along
     one part stays on it where another part crosses in front of it.
@@ -289,9 +295,8 @@ def behind_occluders(layers, min_points: int = 2) -> np.ndarray:
     (N,) int64
         The pair (0 for the first two layers) of each ray.
     """
-    layers = np.asarray(layers, dtype=np.float64)
+    layers, choice = _front_pairs(layers)
     n = len(layers)
-    choice = np.zeros(n, dtype=np.int64)
     if n < 2 or layers.shape[1] < 4:
         return choice
     t0 = layers[:, :2]
@@ -374,9 +379,8 @@ def continuing_pairs(layers, break_cost: float, min_points: int = 2) -> np.ndarr
     (N,) int64
         The pair (0 for the first two layers) of each ray.
     """
-    layers = np.asarray(layers, dtype=np.float64)
+    layers, choice = _front_pairs(layers)
     n = len(layers)
-    choice = np.zeros(n, dtype=np.int64)
     if n < 2 or layers.shape[1] < 4:
         return choice
     pairs = layers.reshape(n, -1, 2)
