@@ -564,7 +564,8 @@ class DeformParams:
         True, "7.1",
         "show LBS instead of a correction that does not follow the skeleton (its limb misses "
         "the rigid turn of its joints by more than guard_follow, and by more than LBS) or "
-        "that has more self-intersecting triangle pairs near the joint than LBS, and drop a "
+        "that has more new self-intersecting triangle pairs (not the rest mesh's own) near "
+        "the joint than LBS, and drop a "
         "volume restoration that adds pairs; not from the thesis", thesis=None)
     guard_follow: float = _p(
         0.1, "7.1",

@@ -33,7 +33,7 @@ from .operators import ComponentGlue, edge_graph, laplacian_matrix, vertex_adjac
 from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
 from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_labels
 from .rotations import DragRotations, blended_rotations, rotate_vectors, smooth_rotation_weights
-from .intersections import PosedPairs
+from .intersections import PosedPairs, self_intersecting_pairs
 from .solvers import factorize
 from .volume import volume_restoration
 
@@ -154,6 +154,7 @@ class LaplacianDeformer:
         self._drag_solve = None
         self._held_system = None  # (L_SS, anchor mask, weight on the moving joints)
         self._held = None         # its factor, made when first needed
+        self._rest_keys = None    # the rest mesh's own pairs the guard leaves out
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -194,6 +195,7 @@ class LaplacianDeformer:
         on = np.asarray(self._W[cols] @ self._moving.astype(np.float64)).ravel()
         self._held_system = (L_SS, cmask, on) if self.limb_hold > 0 else None
         self._held = None
+        self._rest_keys = None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -290,9 +292,10 @@ class LaplacianDeformer:
             ``params.deform.guard``): one that moves the region farther from
             LBS than ``guard_follow`` of the distance the moving vertices
             travel (the limb would not follow the skeleton), or that has more
-            self-intersecting triangle pairs near the region than LBS, is
-            replaced by LBS; a volume restoration that adds pairs to the
-            plain correction is dropped.  A correction whose limb lags is
+            new self-intersecting triangle pairs near the region than LBS
+            (pairs the rest mesh has are not counted), is replaced by LBS; a
+            volume restoration that adds pairs to the plain correction is
+            dropped.  A correction whose limb lags is
             first solved again with the limb's near-rigid vertices held
             (``params.deform.limb_hold``), and judged the same way.
             :attr:`last_result` tells which.
@@ -379,6 +382,15 @@ class LaplacianDeformer:
     def _still(self, turned: np.ndarray) -> np.ndarray:
         """(U,) bool: the solved vertices that follow only joints at rest (not ``turned``)."""
         return np.asarray(self._W_cols @ turned.astype(np.float64)).ravel() <= 0
+
+    def _rest_pairs(self) -> np.ndarray:
+        """Keys (i * F + j) of the rest mesh's own self-intersecting pairs with a face in
+        :attr:`guard_faces` (counted once per region, when the guard first needs them)."""
+        if self._rest_keys is None:
+            p = self_intersecting_pairs(self.mesh.vertices, self.mesh.faces,
+                                        among=self._guard_faces)
+            self._rest_keys = _pair_keys(p, self.mesh.n_faces)
+        return self._rest_keys
 
     def _held_factor(self):
         """The factor with the region's vertices of at least ``limb_hold`` weight on the
@@ -504,9 +516,14 @@ class LaplacianDeformer:
             # LBS is counted first; the correction then only where it moved a face
             pairs = PosedPairs(self.mesh.faces, among)
 
+        rest = self._rest_pairs()
+
         def count(v):
             p = pairs(v)
-            return int(np.count_nonzero(among[p[:, 0]] | among[p[:, 1]]))
+            p = p[among[p[:, 0]] | among[p[:, 1]]]
+            # only the pairs the bend made: a correction that parts the model's own
+            # (clothes, eyes) may not make as many new ones
+            return int(np.count_nonzero(~np.isin(_pair_keys(p, len(among)), rest)))
 
         n_lbs = count(lbs)
         n_x = count(x)
@@ -519,6 +536,10 @@ class LaplacianDeformer:
             self.last_result = "lbs"
             return lbs
         return x
+
+
+def _pair_keys(pairs, n_faces) -> np.ndarray:
+    return pairs[:, 0] * n_faces + pairs[:, 1]
 
 
 def _turned(transforms) -> np.ndarray:

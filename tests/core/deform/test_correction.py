@@ -266,3 +266,40 @@ def test_a_short_thick_limb_is_held_to_its_rigid_turn_not_left_to_lbs(angle):
     n = d.n_factorizations
     d.deform(pose)
     assert d.n_factorizations == n == 2
+
+
+def test_the_guard_counts_only_the_pairs_a_bend_makes():
+    """A model's own intersections (a button through the sleeve) are no credit: a
+    correction that parts them and makes as many new ones elsewhere has more new pairs
+    than LBS (on the shared artist rigs the blend did this once, 663 new pairs against
+    LBS's 647 while parting 32 of the model's own), and the guard shows LBS."""
+    from skeletor_core.types import Mesh
+
+    from .conftest import tube_rig
+
+    tube = shapes.cylinder(2.0, 0.15, sections=32)
+    # a small closed box through the tube's wall, on the moving side near the elbow
+    box = shapes.cylinder(0.06, 0.05, axis=(1.0, 0.0, 0.0), centre=(0.15, 0.3, 0.0),
+                          sections=8, caps="flat")
+    n = tube.n_vertices
+    mesh = Mesh(np.vstack([tube.vertices, box.vertices]),
+                np.vstack([tube.faces, box.faces + n]))
+    rig = tube_rig(mesh=mesh)
+    sk = rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, 20.0))
+    T = joint_transforms(sk, pose)
+    turned = np.any(joint_transforms_rest(len(T)) != T, axis=(1, 2))
+    d = LaplacianDeformer(mesh, sk, rig.weights)
+    d.select(rig.tip)
+    lbs = d.lbs(pose)
+    # the same pose with the box pushed through the tube's opposite wall
+    x = lbs.copy()
+    axis = T[rig.tip, :, :3] @ np.array([1.0, 0.0, 0.0])
+    x[n:] -= 0.31 * axis
+    own = count_self_intersections(mesh.vertices, mesh.faces)
+    n_lbs, n_x = (count_self_intersections(v, mesh.faces) for v in (lbs, x))
+    assert own > 10 and n_lbs == own           # LBS keeps the box where it was
+    assert 0 < n_x <= n_lbs                    # no more pairs in all ...
+    assert d.follows(x, lbs, turned, T)
+    assert np.array_equal(d._guarded(x, None, lbs, turned, T), lbs)   # ... but all new
+    assert d.last_result == "lbs"
