@@ -420,17 +420,19 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
         verts = np.flatnonzero(regular & (vpart == p))
         if len(verts) == 0:
             continue
+        # the part's vertices gathered once, with np.take (faster than fancy indexing)
+        xv = np.take(mesh.vertices, verts, axis=0)
         tree = cKDTree(pos[nodes])
-        _, k = tree.query(mesh.vertices[verts])
+        _, k = tree.query(xv)
         k = np.asarray(k, dtype=np.int64)
-        x = mesh.vertices[verts] - pos[nodes[k]]
+        x = xv - np.take(pos, nodes[k], axis=0)
         jn, wn, ch = _node_weights(skeleton, chains, p, nodes, k, x, tiny)
         betas, targets = [], []
         # articulations inside the part at the two ends of the vertex's bone
         ok = ch >= 0
         if len(chains.length) and ok.any():
             c = np.where(ok, ch, 0)
-            rel = mesh.vertices[verts][:, None, :] - pos[chains.ends[c]]
+            rel = xv[:, None, :] - pos[chains.ends[c]]
             dist = np.maximum(np.einsum("nsd,nsd->ns", rel, normal[c]), 0.0)
             beta = factor[c] * (1.0 - _smoothstep(dist / zone[c]))
             beta = np.where(ok[:, None], beta, 0.0)
