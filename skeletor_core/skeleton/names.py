@@ -122,8 +122,8 @@ def find_biped(skeleton: Skeleton, orientation: Orientation | None = None, plane
                params: Params | None = None) -> Biped | None:
     """The biped structure of a skeleton, or ``None`` when it has none.
 
-    Feet: the lowest tip (along up) and the other low tip farthest sideways
-    from it.  Hips: the joint on the path between the feet where most other
+    Feet: of the low tips (near the lowest, along up), the two farthest apart
+    sideways.  Hips: the joint on the path between the feet where most other
     tips hang.  Head: among those, the tip highest and nearest the midline.
     Arms: on each side, the longest chain that hangs from the spine above the
     hips.  Every part must be where a standing biped has it: feet well below
@@ -142,11 +142,13 @@ def find_biped(skeleton: Skeleton, orientation: Orientation | None = None, plane
     if extent <= 0:
         return None
     by_height = sorted(leaves, key=lambda j: (h[j], j))
-    f1 = by_height[0]
-    low = [j for j in by_height[1:] if h[j] <= h[f1] + sp.foot_height_band * extent]
-    if not low:
+    low = [j for j in by_height if h[j] <= h[by_height[0]] + sp.foot_height_band * extent]
+    if len(low) < 2:
         return None
-    f2 = max(low, key=lambda j: (abs((pos[j] - pos[f1]) @ left), -j))
+    # of the low tips, the two farthest apart sideways (a tip at the crotch, between the
+    # feet and as low, is no foot)
+    side = pos[low] @ left
+    f1, f2 = (low[int(np.argmin(side))], low[int(np.argmax(side))])
     if abs((pos[f2] - pos[f1]) @ left) < sp.min_lateral * extent:
         return None
     lat = _lateral(pos, orientation, plane, 0.5 * (pos[f1] + pos[f2]))

@@ -46,8 +46,12 @@ class _Builder:
         return Skeleton(np.array(self.pos), self.par, tuple(self.kinds), self.parts)
 
 
-def biped_skeleton(turn=None) -> Skeleton:
-    """A clean biped (Y up, facing +Z), rooted at the chest as the level sets root it."""
+def biped_skeleton(turn=None, crotch_tip=False) -> Skeleton:
+    """A clean biped (Y up, facing +Z), rooted at the chest as the level sets root it.
+
+    ``crotch_tip`` hangs a tip from the hips between the feet, a little lower than them
+    (a loincloth, or a body stroked down to its crotch).
+    """
     b = _Builder()
     chest = b.joint((0, 1.40, 0), -1, "junction", 0)
     b.joint((0, 1.75, 0), b.joint((0, 1.50, 0), chest, "boundary", 1), "end", 1)  # neck, head
@@ -61,6 +65,8 @@ def biped_skeleton(turn=None) -> Skeleton:
         knee = b.joint((0.11 * s, 0.5, 0.01), hip, "boundary", leg)
         ankle = b.joint((0.12 * s, 0.1, 0), knee, "boundary", shin)
         b.joint((0.12 * s, 0.02, 0.15), ankle, "end", shin)
+    if crotch_tip:
+        b.joint((0.0, 0.0, 0.05), hips, "end", 12)
     sk = b.build()
     turn = np.eye(3) if turn is None else np.asarray(turn)
     return Skeleton(sk.positions @ turn.T, sk.parents, sk.kinds, sk.parts)
@@ -208,6 +214,14 @@ def test_a_biped_gets_the_humanoid_names_and_is_rooted_at_its_hips():
                for n, k in zip(sk.names, sk.kinds) if k != "node")
     nodes = [n for n, k in zip(sk.names, sk.kinds) if k == "node"]
     assert nodes and all(".node" in n for n in nodes)
+
+
+def test_a_tip_between_the_feet_and_lower_is_no_foot():
+    sk, biped = _names(biped_skeleton(crotch_tip=True))
+    assert biped is not None
+    at = dict(zip(sk.names, sk.positions))
+    np.testing.assert_allclose(at["leftFoot"], (0.12, 0.1, 0))
+    np.testing.assert_allclose(at["rightFoot"], (-0.12, 0.1, 0))
 
 
 def test_left_is_the_characters_left_for_the_declared_front():
