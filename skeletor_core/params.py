@@ -684,7 +684,8 @@ class NamingParams:
         0.03, "names", "the two feet are at least this far apart sideways", thesis=None,
         range=(0.0, 1.0))
     min_leg_height: float = _p(
-        0.2, "names", "the hips are at least this far above the feet", thesis=None,
+        0.1, "names", "the hips are at least this far above the feet (a chibi figure's legs "
+        "are an eighth of its height)", thesis=None,
         range=(0.0, 1.0))
     max_spine_tilt_deg: float = _p(
         45.0, "names", "a biped's spine, hips to head, leans at most this far from up (degrees; "
