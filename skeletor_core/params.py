@@ -77,6 +77,13 @@ class ProjectionParams:
         "a run holding less than this fraction of the stroke's (resampled) points is dropped: "
         "a stroke that grazes a silhouette or crosses an occluder for a moment makes no bone",
         thesis=None, range=(0, 1), open="hi")
+    max_bridged_miss: float = _p(
+        0.2, "4.2.1",
+        "two runs of a stroke split by rays that miss the mesh stay one bone when at most this "
+        "fraction of the stroke's (resampled) points miss between them and the runs meet "
+        "without a jump in depth (max_depth_slope): a limb modelled as a separate piece beside "
+        "the body.  0: every miss splits the stroke, as in the thesis (this project's own)",
+        thesis=None, range=(0, 1), open="hi")
     max_depth_slope: float = _p(
         10.0, "4.2.1",
         "the front layer jumps (the stroke left the surface it was drawn on) where two "

@@ -29,7 +29,10 @@ the flap's, and the body continues behind it past the flap's edge.
 (:func:`behind_occluders` is the earlier, local rule.)
 
 Rays that miss the mesh are dropped and the stroke is split where they do;
-each run of consecutive hitting rays becomes its own sketched bone.  Within
+each run of consecutive hitting rays becomes its own sketched bone, unless
+the miss is short and the runs on either side meet without a jump in depth
+(:func:`bridge_misses`: a limb modelled as a separate card beside the body,
+9000's thighs): the stroke is then one bone across the gap.  Within
 a run, the pieces of the stroke beyond a jump onto another part lying
 wholly in front of or behind the surface it was drawn along (the spans
 between the first two layers of neighbouring rays do not overlap,
@@ -64,6 +67,7 @@ __all__ = [
     "depth_breaks",
     "slope_breaks",
     "hit_runs",
+    "bridge_misses",
     "main_surface",
     "project_screen_points",
 ]
@@ -671,6 +675,61 @@ def main_surface(t, front, directions, max_slope: float) -> np.ndarray:
     return keep
 
 
+def _joined(a: ProjectedRun, b: ProjectedRun) -> ProjectedRun:
+    """The runs ``a`` and ``b`` (in stroke order) as one; ``a``'s suitable distance."""
+    return ProjectedRun(
+        points=np.vstack([a.points, b.points]),
+        layer_distance=np.concatenate([a.layer_distance, b.layer_distance]),
+        front_faces=np.concatenate([a.front_faces, b.front_faces]),
+        back_faces=np.concatenate([a.back_faces, b.back_faces]),
+        replaced=np.concatenate([a.replaced, b.replaced]),
+        suitable_distance=a.suitable_distance,
+        screen_index=np.concatenate([a.screen_index, b.screen_index]),
+        stroke_points=a.stroke_points)
+
+
+def bridge_misses(runs, directions, max_miss: int, max_slope: float) -> list:
+    """Runs of one stroke joined across the short misses between them.
+
+    A stroke drawn from a body onto a limb modelled as a separate piece (a
+    flat card beside the body, 9000's thighs and arms) misses the mesh for a
+    few rays between the two.  Split there, the piece on the body becomes a
+    stub bone with an end joint at the gap, and the limb starts with one.
+    Two consecutive runs are one bone when at most ``max_miss`` rays miss
+    between them and the step from the last point of the first to the first
+    point of the second does not jump in depth (:func:`slope_breaks`'
+    ``max_slope``): the limb continues the body across the gap.  Each run
+    keeps the points, layer distances and seed faces of its own projection.
+
+    Parameters
+    ----------
+    runs : list of ProjectedRun
+        In stroke order.
+    directions : (M, 3) float64
+        Unit ray direction of every screen point of the stroke.
+    max_miss : int
+        Most rays that may miss between two runs joined.
+    max_slope : float
+
+    Returns
+    -------
+    list of ProjectedRun
+    """
+    out = list(runs[:1])
+    for run in runs[1:]:
+        prev = out[-1]
+        miss = int(run.screen_index[0] - prev.screen_index[-1] - 1)
+        step = run.points[0] - prev.points[-1]
+        d = np.asarray(directions[run.screen_index[0]], dtype=np.float64)
+        along = abs(float(step @ d))
+        across = float(np.linalg.norm(step - (step @ d) * d))
+        if 0 < miss <= max_miss and along <= max_slope * across:
+            out[-1] = _joined(prev, run)
+        else:
+            out.append(run)
+    return out
+
+
 def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                           engine=None) -> list:
     """Project one stroke's screen points into the mesh (4.2.1-4.2.2).
@@ -693,7 +752,9 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
 
     Notes
     -----
-    The stroke is split where its rays miss the mesh.  Within each run of
+    The stroke is split where its rays miss the mesh, except across a short
+    miss between runs that meet without a jump in depth
+    (:func:`bridge_misses`, ``params.max_bridged_miss``).  Within each run of
     hits, only the rays on the run's main surface are kept
     (:func:`main_surface`, ``params.surface_jumps = "drop"``): the pieces
     of the stroke that jumped onto another part in front or behind are
@@ -779,4 +840,5 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         runs.append(ProjectedRun(points=pts, layer_distance=d, front_faces=f1, back_faces=f2,
                                  replaced=replaced, suitable_distance=d_s, screen_index=idx,
                                  stroke_points=n_screen))
-    return runs
+    max_miss = int(np.floor(params.max_bridged_miss * n_screen))
+    return bridge_misses(runs, directions, max_miss, params.max_depth_slope) if max_miss else runs

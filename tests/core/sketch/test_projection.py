@@ -86,11 +86,39 @@ def test_stroke_is_split_where_its_rays_miss(two_fingers):
     cam = shapes.camera_looking_at((0, 0.5, 0), parallel_scale=1.0)
     y = fingers[0][0][1] + 0.5
     stroke = shapes.stroke_along(cam, [(-0.3, y, 0.0), (0.3, y, 0.0)], n=60)
-    bones = project_stroke(mesh, stroke)
+    # the thesis' split: no miss bridged (the 0.05 gap is short enough to be)
+    bones = project_stroke(mesh, stroke, Params(projection=ProjectionParams(max_bridged_miss=0)))
     assert len(bones) == 2
     assert [b.piece for b in bones] == [0, 1]
     for bone, (a, _) in zip(bones, fingers):
         assert np.all(np.abs(bone.points[:, 0] - a[0]) < 0.09)
+
+
+def test_stroke_onto_a_separate_limb_is_one_bone_across_a_short_miss():
+    """9000's thighs: a limb modelled as its own piece a little behind the body.
+
+    The stroke from the body onto the limb misses the mesh for a few rays
+    between them; it stays one bone there, and is split across a long miss.
+    """
+    from skeletor_core.types import Mesh
+
+    def two_pieces(gap):
+        # round ends: the body ends at x = 0, the limb starts at x = gap
+        body = shapes.tube([[-0.8, 0.0, 0.0], [-0.15, 0.0, 0.0]], 0.15)
+        limb = shapes.tube([[gap + 0.08, 0.0, -0.05], [gap + 0.8, 0.0, -0.05]], 0.08)
+        return Mesh(np.vstack([body.vertices, limb.vertices]),
+                    np.vstack([body.faces, limb.faces + body.n_vertices]))
+
+    cam = shapes.camera_looking_at((0.2, 0.0, 0.0), parallel_scale=1.2)  # looks along -z
+    for gap, pieces in ((0.06, 1), (0.6, 2)):
+        stroke = shapes.stroke_along(cam, [(-0.6, 0.0, 0.0), (gap + 0.6, 0.0, 0.0)], n=60)
+        bones = project_stroke(two_pieces(gap), stroke)
+        assert len(bones) == pieces, gap
+        pts = np.vstack([b.points for b in bones])
+        assert pts[:, 0].min() < -0.5 and pts[:, 0].max() > gap + 0.5
+    thesis = Params(projection=ProjectionParams(max_bridged_miss=0))
+    stroke = shapes.stroke_along(cam, [(-0.6, 0.0, 0.0), (0.66, 0.0, 0.0)], n=60)
+    assert len(project_stroke(two_pieces(0.06), stroke, thesis)) == 2
 
 
 def test_one_point_stroke_gives_no_bone(cylinder):
