@@ -80,9 +80,10 @@ class ProjectionParams:
     max_bridged_miss: float = _p(
         0.2, "4.2.1",
         "two runs of a stroke split by rays that miss the mesh stay one bone when at most this "
-        "fraction of the stroke's (resampled) points miss between them and the runs meet "
-        "without a jump in depth (max_depth_slope): a limb modelled as a separate piece beside "
-        "the body.  0: every miss splits the stroke, as in the thesis (this project's own)",
+        "fraction of the stroke's (resampled) points miss between them and the runs lie on "
+        "different pieces of the mesh and meet without a jump in depth (max_depth_slope): a "
+        "limb modelled as a separate piece beside the body.  0: every miss splits the stroke, "
+        "as in the thesis (this project's own)",
         thesis=None, range=(0, 1), open="hi")
     max_depth_slope: float = _p(
         10.0, "4.2.1",

@@ -30,9 +30,10 @@ the flap's, and the body continues behind it past the flap's edge.
 
 Rays that miss the mesh are dropped and the stroke is split where they do;
 each run of consecutive hitting rays becomes its own sketched bone, unless
-the miss is short and the runs on either side meet without a jump in depth
-(:func:`bridge_misses`: a limb modelled as a separate card beside the body,
-9000's thighs): the stroke is then one bone across the gap.  Within
+the miss is short and the runs on either side lie on different pieces of
+the mesh and meet without a jump in depth (:func:`bridge_misses`: a limb
+modelled as a separate card beside the body, 9000's thighs): the stroke is
+then one bone across the gap.  Within
 a run, the pieces of the stroke beyond a jump onto another part lying
 wholly in front of or behind the surface it was drawn along (the spans
 between the first two layers of neighbouring rays do not overlap,
@@ -688,7 +689,8 @@ def _joined(a: ProjectedRun, b: ProjectedRun) -> ProjectedRun:
         stroke_points=a.stroke_points)
 
 
-def bridge_misses(runs, directions, max_miss: int, max_slope: float) -> list:
+def bridge_misses(runs, directions, max_miss: int, max_slope: float,
+                  face_components) -> list:
     """Runs of one stroke joined across the short misses between them.
 
     A stroke drawn from a body onto a limb modelled as a separate piece (a
@@ -696,9 +698,12 @@ def bridge_misses(runs, directions, max_miss: int, max_slope: float) -> list:
     few rays between the two.  Split there, the piece on the body becomes a
     stub bone with an end joint at the gap, and the limb starts with one.
     Two consecutive runs are one bone when at most ``max_miss`` rays miss
-    between them and the step from the last point of the first to the first
+    between them, the step from the last point of the first to the first
     point of the second does not jump in depth (:func:`slope_breaks`'
-    ``max_slope``): the limb continues the body across the gap.  Each run
+    ``max_slope``) and the two lie on different pieces of the mesh: the limb
+    continues the body across the gap.  A stroke that leaves one piece's
+    outline and comes back onto it (across the gap between two fingers, off
+    a heel and back onto the foot) stays split, as in the thesis.  Each run
     keeps the points, layer distances and seed faces of its own projection.
 
     Parameters
@@ -710,6 +715,9 @@ def bridge_misses(runs, directions, max_miss: int, max_slope: float) -> list:
     max_miss : int
         Most rays that may miss between two runs joined.
     max_slope : float
+    face_components : (F,) int64
+        The mesh's connected component of each face
+        (:attr:`~skeletor_core.types.Mesh.face_components`).
 
     Returns
     -------
@@ -723,7 +731,8 @@ def bridge_misses(runs, directions, max_miss: int, max_slope: float) -> list:
         d = np.asarray(directions[run.screen_index[0]], dtype=np.float64)
         along = abs(float(step @ d))
         across = float(np.linalg.norm(step - (step @ d) * d))
-        if 0 < miss <= max_miss and along <= max_slope * across:
+        pieces = face_components[[prev.front_faces[-1], run.front_faces[0]]]
+        if 0 < miss <= max_miss and along <= max_slope * across and pieces[0] != pieces[1]:
             out[-1] = _joined(prev, run)
         else:
             out.append(run)
@@ -753,7 +762,8 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     Notes
     -----
     The stroke is split where its rays miss the mesh, except across a short
-    miss between runs that meet without a jump in depth
+    miss between runs on different pieces of the mesh that meet without a
+    jump in depth
     (:func:`bridge_misses`, ``params.max_bridged_miss``).  Within each run of
     hits, only the rays on the run's main surface are kept
     (:func:`main_surface`, ``params.surface_jumps = "drop"``): the pieces
@@ -841,4 +851,5 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                                  replaced=replaced, suitable_distance=d_s, screen_index=idx,
                                  stroke_points=n_screen))
     max_miss = int(np.floor(params.max_bridged_miss * n_screen))
-    return bridge_misses(runs, directions, max_miss, params.max_depth_slope) if max_miss else runs
+    return (bridge_misses(runs, directions, max_miss, params.max_depth_slope, mesh.face_components)
+            if max_miss and len(runs) > 1 else runs)

@@ -86,8 +86,7 @@ def test_stroke_is_split_where_its_rays_miss(two_fingers):
     cam = shapes.camera_looking_at((0, 0.5, 0), parallel_scale=1.0)
     y = fingers[0][0][1] + 0.5
     stroke = shapes.stroke_along(cam, [(-0.3, y, 0.0), (0.3, y, 0.0)], n=60)
-    # the thesis' split: no miss bridged (the 0.05 gap is short enough to be)
-    bones = project_stroke(mesh, stroke, Params(projection=ProjectionParams(max_bridged_miss=0)))
+    bones = project_stroke(mesh, stroke)  # one piece of mesh: the short miss is not bridged
     assert len(bones) == 2
     assert [b.piece for b in bones] == [0, 1]
     for bone, (a, _) in zip(bones, fingers):
