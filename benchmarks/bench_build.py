@@ -8,7 +8,8 @@ as a session does after every stroke (``--fresh``: a new one each time, so the
 mesh's own caches are built again).  Each build runs in a worker
 process; with ``--baseline REV`` a second worker runs the same builds with the
 code of git revision ``REV`` (``git archive``, into a temporary folder), the
-two taking turns build by build, so both see the same load of the machine.
+two taking turns build by build, so both see the same load of the machine
+(``--baseline FOLDER``: the code of another checkout).
 Printed per model and style, and over all builds: the median wall and CPU
 seconds (``time.process_time``) of each version and each stage's median wall
 seconds; and the ratio of the medians, new over baseline.  Run with
@@ -97,7 +98,8 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--models", nargs="+", default=["2982", "1347", "8184"])
     ap.add_argument("--styles", nargs="+", default=["careful", "taps"])
-    ap.add_argument("--baseline", metavar="REV", help="a git revision to time beside")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="a git revision to time beside, or a folder holding another checkout")
     ap.add_argument("--fresh", action="store_true",
                     help="a new Mesh per build (no cached adjacency, ray engine, symmetry "
                          "plane); by default every build reuses one, as a session does")
@@ -115,7 +117,9 @@ def main(argv=None):
                 sys.exit(f"shared data not found: {p}")
     with tempfile.TemporaryDirectory() as tmp:
         versions = {"new": Worker(ROOT, args.fresh)}
-        if args.baseline:
+        if args.baseline and Path(args.baseline).is_dir():
+            versions["baseline"] = Worker(Path(args.baseline).resolve(), args.fresh)
+        elif args.baseline:
             tree = Path(tmp) / "baseline"
             tree.mkdir()
             archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline],
