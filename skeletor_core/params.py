@@ -412,6 +412,14 @@ class SkeletonParams:
         1.0, "6.2.3",
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
         "ray passes within this many local radii of it", thesis=None, range=(0, 100))
+    chain_meet_radii: float = _p(
+        2.5, "6.2.3",
+        "where the drawn bones of two strokes meet end to end, their ends closer than this "
+        "many local radii (the ends' depth) and no third bone's end that near, the user "
+        "started a new stroke at a joint and draws a stroke per bone: the bends inside those "
+        "two parts' strokes are no joints (dp_stroke_angle_deg); 0: every stroke bend is one "
+        "(this project's own)",
+        thesis=None, range=(0, 100))
     inner_min_length_radii: float = _p(
         4.0, "6.2.3",
         "a limb bone stroked in one go gets inner joints from the mesh (inner_narrowing, "

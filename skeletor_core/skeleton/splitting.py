@@ -55,7 +55,9 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
     rounding of the 4.2.3 smoothing and the 4.5 merging; a bend's ray is
     then taken to the nearest point of the part's reference bone, kept when
     the ray passes within ``stroke_bend_radii`` local radii of it.  Without
-    strokes the reference bone's own bends are used.
+    strokes the reference bone's own bends are used.  A part whose drawn
+    bone continues another stroke's end to end (:func:`chained_parts`) has
+    none: that user starts a new stroke at each joint.
 
     Returns
     -------
@@ -67,10 +69,11 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
     if angle <= sp.dp_split_angle_deg:
         return {}
     frac = params.topology.min_piece_fraction
+    chained = chained_parts(mesh, reference_bones, sp.chain_meet_radii)
     out = {}
     for p, rb in enumerate(reference_bones):
         ref = np.asarray(rb.points, dtype=np.float64)
-        if len(ref) < 2:
+        if len(ref) < 2 or p in chained:
             continue
         found = []
         if strokes is None:
@@ -95,6 +98,52 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
                         found.append(q)
         if found:
             out[p] = np.array(found)
+    return out
+
+
+def chained_parts(mesh: Mesh, reference_bones, radii: float) -> set:
+    """The parts whose drawn bone continues another stroke's end to end.
+
+    Where the drawn bones of exactly two strokes meet end to end (their ends
+    closer than ``radii`` local radii, the ends' depth, and no third bone's
+    end that near: a knee, not a pelvis where a torso and two legs start),
+    the user started a new stroke at a joint (4.2's bones drawn one by one,
+    Figure 4-9a's adjacent bones): such a user draws a stroke per bone, and
+    a bend inside either stroke is the wobble of the hand, not a joint.  Two
+    bones meeting at both ends are one limb drawn twice, and the pieces of
+    one stroke (split by the projection or Douglas-Peucker) no new stroke.
+
+    Returns
+    -------
+    set of int
+        Part indices (into ``reference_bones``).
+    """
+    if radii <= 0:
+        return set()
+    ends, owner = [], []
+    for p, rb in enumerate(reference_bones):
+        ref = np.asarray(rb.points, dtype=np.float64)
+        if len(ref) >= 2:
+            ends += [ref[0], ref[-1]]
+            owner += [p, p]
+    if len(ends) < 4:
+        return set()
+    ends = np.array(ends)
+    owner = np.array(owner)
+    reach = radii * depth(mesh, ends)
+    gap = np.linalg.norm(ends[:, None] - ends[None], axis=2)
+    near = (gap <= np.maximum(reach[:, None], reach[None])) & (owner[:, None] != owner[None])
+    out = set()
+    for i in range(len(ends)):
+        mates = np.flatnonzero(near[i])
+        if len(mates) != 1 or np.count_nonzero(near[mates[0]]) != 1:
+            continue
+        a, b = owner[i], owner[mates[0]]
+        if np.count_nonzero(near[(owner == a)][:, owner == b]) > 1:
+            continue
+        if set(reference_bones[a].strokes) & set(reference_bones[b].strokes):
+            continue
+        out.add(int(a))
     return out
 
 

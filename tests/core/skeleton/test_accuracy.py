@@ -108,3 +108,41 @@ def test_a_part_stroked_past_where_its_neighbours_attach_keeps_its_tip():
     assert len(body_ends) == 1
     assert np.linalg.norm(sk.positions[body_ends[0]] - [0, 0.95, 0]) < 0.1 * RADIUS
     assert len(sk.children[body_ends[0]]) == 0
+
+
+def _kinked_tube_rig(two_strokes: bool, chain_meet_radii: float | None = None):
+    """A straight tube (r 0.15, y from -1 to 1) stroked with an 18-degree kink of the hand
+    at y = 0.5: as two strokes meeting end to end at y = 0 (a stroke per bone), or in one."""
+    from skeletor_core.params import Params, with_value
+
+    tube = shapes.cylinder(2.0, RADIUS)
+    cam = shapes.camera_looking_at([0, 0, 0])
+    kinked = [[0, 0, 0], [0.08, 0.5, 0], [0, 1.05, 0]]
+    if two_strokes:
+        strokes = (shapes.stroke_along(cam, [[0, -1.05, 0], [0, 0, 0]], n=30, seed=5),
+                   shapes.stroke_along(cam, kinked, n=30, seed=6))
+    else:
+        strokes = (shapes.stroke_along(cam, [[0, -1.05, 0]] + kinked, n=60, seed=5),)
+    params = Params()
+    if chain_meet_radii is not None:
+        params = with_value(params, "skeleton", "chain_meet_radii", chain_meet_radii)
+    sk = rig(tube, SketchSession(strokes), params, until="skeleton").skeleton
+    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+
+
+def test_a_stroke_per_bone_puts_no_joint_at_a_kink_of_the_hand():
+    # strokes meeting end to end: the user starts a new stroke at each joint, so the
+    # kink inside the second stroke is no joint; the one joint is where they meet
+    sk, inner = _kinked_tube_rig(two_strokes=True)
+    assert len(inner) == 1
+    assert abs(sk.positions[inner[0], 1]) < RADIUS
+    # the rule is what removes it: without it the kink is a joint as well
+    _, before = _kinked_tube_rig(two_strokes=True, chain_meet_radii=0.0)
+    assert len(before) == 2
+
+
+def test_a_limb_chain_stroked_in_one_go_keeps_the_joint_at_its_bend():
+    # the same kink in one stroke along the whole limb is where the chain bends
+    sk, inner = _kinked_tube_rig(two_strokes=False)
+    assert len(inner) == 1
+    assert abs(sk.positions[inner[0], 1] - 0.5) < RADIUS
