@@ -386,6 +386,20 @@ class SkeletonParams:
         "... and when no boundary centre faces the last this fraction of the drawn bone "
         "before that end (a part with boundaries at both ends of its bone has no free end, "
         "wherever the stroke starts)", thesis=None, range=(0, 1))
+    junction_stroke_end_radii: float = _p(
+        4.0, "6.2.2",
+        "a junction of a part that touches a part drawn a stroke per bone (chain_meet_radii) "
+        "moves to the end of its part's drawn bone where the limbs attach (within a loop "
+        "radius and its depth of one of the junction's boundaries) when that end lies within "
+        "this many local radii (the junction's depth inside the mesh): the least-distance "
+        "point of the bones slides along where they run together; 0: never (this project's "
+        "own)",
+        thesis=None, range=(0, 100))
+    junction_crowd_radii: float = _p(
+        0.25, "6.2.2",
+        "... but not when two or more of the junction's boundary joints, apart by more than "
+        "half this, lie closer than this many local radii to that end: the bones from it to "
+        "them would have no length (this project's own)", thesis=None, range=(0, 100))
     junction_iterations: int = _p(
         50, "6.2.2",
         "Weiszfeld iterations for the junction point, the least summed distance to the "

@@ -322,6 +322,17 @@ def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_rad
     return mesh, [(np.array(a), np.array(b)) for a, b, _ in fingers]
 
 
+
+def star(tips=((1.4, 0.0, 0.0), (-0.5, 0.8, 0.0), (-0.5, -0.8, 0.0)), radius: float = 0.15,
+         blend: float = 0.03, resolution: float | None = None) -> Mesh:
+    """Tubes from the origin to each of ``tips`` (in the ``z = 0`` plane), meeting there."""
+    tips = np.asarray(tips, dtype=np.float64)
+    caps = [((0.0, 0.0, 0.0), tuple(t), radius) for t in tips]
+    pad = radius + 0.1
+    lo = np.minimum(tips.min(axis=0), 0.0) - pad
+    hi = np.maximum(tips.max(axis=0), 0.0) + pad
+    return implicit_surface(capsules_sdf(caps, blend), [lo, hi], resolution or radius / 6)
+
 # --------------------------------------------------------------------------- strokes
 
 

@@ -38,6 +38,7 @@ from .smoothing import (
     trim_to_joints,
 )
 from .splitting import (
+    chained_parts,
     collapse_short_bones,
     drop_folds,
     split_at_inner_joints,
@@ -76,7 +77,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     params = params or Params()
     strokes = _validate(mesh, segmentation, reference_bones, strokes)
     sp = params.skeleton
-    state = State()
+    state = State(chained=chained_parts(mesh, reference_bones, sp.chain_meet_radii))
     _bones_of_parts(mesh, segmentation, reference_bones, state, sp)
 
     fix_tips_inside(mesh, state)

@@ -8,7 +8,9 @@ far apart along the drawn bone (the legs and the arms of a torso stroked from
 pelvis to neck) get a junction per group, linked along the drawn bone.  A
 junction within a local radius of the one boundary joint at an end of the
 drawn bone is that joint.  When every boundary sits at one end of the drawn
-bone, its other end is a free end with a bone of its own.
+bone, its other end is a free end with a bone of its own.  A user who draws a
+stroke per bone says where the limbs attach: the junction goes to the drawn
+bone's end there when it lies within a few local radii.
 """
 
 from __future__ import annotations
@@ -127,7 +129,7 @@ def attachment_groups(polylines: list, ref: np.ndarray, area: float,
 
 
 def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref: np.ndarray,
-                   only_group: bool, p: int, sp: SkeletonParams) -> tuple:
+                   only_group: bool, p: int, sp: SkeletonParams, boundaries=()) -> tuple:
     """The junction joint of one group of a part's ends, added to ``state``.
 
     With one group, the least-distance point of the part's bones and the one
@@ -136,7 +138,10 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
     group meet the others' far from the group: its junction is the drawn
     bone's point facing the group's ends.  The junction of bones that meet at
     one of the part's boundary joints (the chest's bones at the neck's joint,
-    where the arms attach) is that joint (:func:`coinciding_joint`).
+    where the arms attach) is that joint (:func:`coinciding_joint`).  Where a
+    part of the group's ``boundaries`` was drawn a stroke per bone
+    (``state.chained``, :func:`.splitting.chained_parts`), the drawn bone's
+    attached end near the junction is its place (:func:`stroke_end_near`).
 
     Returns
     -------
@@ -152,6 +157,17 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         jpos = point_at_arc_length(ref, arc)
         if not points_inside(mesh, jpos[None])[0]:
             jpos = junction_position(mesh, polylines, ref, sp)
+    if any(q in state.chained for b in boundaries for q in b.parts):
+        moved = stroke_end_near(mesh, ref, jpos, boundaries, sp.junction_stroke_end_radii,
+                                sp.stroke_end_depth)
+        # two joints apart on that end would hang from it by bones of no length (a glTF
+        # bone of a few millimetres): the junction stays; one joint, or two at one place
+        # (the strokes' meeting, one articulation), is where it goes
+        crowd = sp.junction_crowd_radii * depth(mesh, moved)
+        near = np.array([state.joints[j].position for j in joints
+                         if np.linalg.norm(state.joints[j].position - moved) < crowd])
+        if len(near) < 2 or np.ptp(near, axis=0).max() <= 0.5 * crowd:
+            jpos = moved
     jj = coinciding_joint(mesh, state, joints, jpos, ref, sp.junction_merge_radii)
     if jj is None:
         jj = state.add_joint(jpos, "junction", p)
@@ -159,6 +175,39 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         jpos = state.joints[jj].position
         state.joints[jj].kind = "junction"
     return jj, jpos, arc_position(ref, jpos)
+
+
+def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float,
+                    min_depth: float = 0.0) -> np.ndarray:
+    """The attached end of the drawn bone ``ref`` within ``radii`` local radii of a
+    junction ``point`` (its depth inside the mesh), or ``point``.
+
+    An attached end lies within a loop radius plus its own depth of the
+    centre of one of the junction's ``boundaries``: the limbs' strokes meet it
+    there.  The least-distance point of a part's bones slides along where
+    they run together (down a tail or a trunk, into a palm); the stroke's end
+    where the others meet it is the user's statement of where the limbs
+    attach (4.2's bones meet end to end, Figure 4-9a).  An end outside the
+    mesh, or less than ``min_depth`` as deep inside it as the junction (a
+    stroke ending by the surface, where a limb's own first joint would leave
+    the mesh), is not taken.
+    """
+    point = np.asarray(point, dtype=np.float64)
+    ref = np.asarray(ref, dtype=np.float64)
+    if radii <= 0 or len(ref) < 2 or not boundaries:
+        return point
+    ends = np.array([ref[0], ref[-1]])
+    centres = np.array([b.centre for b in boundaries])
+    reach = np.array([b.perimeter / (2 * np.pi) for b in boundaries])
+    to_loop = np.linalg.norm(ends[:, None] - centres[None], axis=2)
+    attached = (to_loop <= reach[None] + depth(mesh, ends)[:, None]).any(axis=1)
+    gap = np.where(attached, np.linalg.norm(ends - point, axis=1), np.inf)
+    k = int(np.argmin(gap))
+    r = float(depth(mesh, point))
+    if (gap[k] > radii * r or not points_inside(mesh, ends[k:k + 1])[0]
+            or float(depth(mesh, ends[k])) < min_depth * r):
+        return point
+    return ends[k].copy()
 
 
 def coinciding_joint(mesh: Mesh, state: State, candidates: list, point, ref, radii: float):

@@ -226,7 +226,8 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
             continue
         jj, jpos, arc = junctions.group_junction(mesh, state, [polylines[k] for k in members],
                                                  [joints[k] for k in members], ref,
-                                                 len(groups) == 1, p, sp)
+                                                 len(groups) == 1, p, sp,
+                                                 [boundaries[k] for k in members])
         found.append((jj, jpos, arc))
         for k in members:
             if joints[k] != jj:

@@ -41,6 +41,7 @@ class State:
     bones: list = field(default_factory=list)
     part_kind: dict = field(default_factory=dict)  # part -> number of ends
     part_area: dict = field(default_factory=dict)
+    chained: set = field(default_factory=set)  # parts drawn a stroke per bone
 
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))

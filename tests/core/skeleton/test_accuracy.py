@@ -146,3 +146,36 @@ def test_a_limb_chain_stroked_in_one_go_keeps_the_joint_at_its_bend():
     sk, inner = _kinked_tube_rig(two_strokes=False)
     assert len(inner) == 1
     assert abs(sk.positions[inner[0], 1] - 0.5) < RADIUS
+
+
+def _star_rig(junction_stroke_end_radii: float | None = None):
+    """A star of three tubes meeting at the origin (r 0.15), each stroked out from there:
+    the long one (to x = 1.4) as two strokes meeting end to end at x = 0.7 (a stroke per
+    bone), the two short ones (0.7 long) in one each."""
+    from skeletor_core.params import Params, with_value
+
+    out = np.array([[-0.5, 0.8, 0.0], [-0.5, -0.8, 0.0]])
+    out /= np.linalg.norm(out, axis=1)[:, None]
+    mesh = shapes.star(np.vstack([[1.4, 0.0, 0.0], 0.7 * out]), radius=RADIUS)
+    cam = shapes.camera_looking_at([0.3, 0, 0])
+    strokes = (shapes.stroke_along(cam, [[0, 0, 0], [0.7, 0, 0]], n=30, jitter=0.3, seed=0),
+               shapes.stroke_along(cam, [[0.7, 0, 0], [1.5, 0, 0]], n=30, jitter=0.3, seed=1),
+               shapes.stroke_along(cam, [[0, 0, 0], 0.77 * out[0]], n=30, jitter=0.3, seed=2),
+               shapes.stroke_along(cam, [[0, 0, 0], 0.77 * out[1]], n=30, jitter=0.3, seed=3))
+    params = Params()
+    if junction_stroke_end_radii is not None:
+        params = with_value(params, "skeleton", "junction_stroke_end_radii",
+                            junction_stroke_end_radii)
+    sk = rig(mesh, SketchSession(strokes), params, until="skeleton").skeleton
+    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] == "junction"]
+
+
+def test_a_junction_goes_where_strokes_drawn_bone_by_bone_meet():
+    # the bones of the short part's two boundaries run on together down it, so their
+    # least-distance point slides toward its tip; the strokes start where the limbs meet
+    sk, junctions = _star_rig()
+    assert len(junctions) == 1
+    assert np.linalg.norm(sk.positions[junctions[0]]) < 0.5 * RADIUS
+    # the rule is what moves it: without it the junction lies down the short part
+    sk, junctions = _star_rig(junction_stroke_end_radii=0.0)
+    assert np.linalg.norm(sk.positions[junctions[0]]) > RADIUS
