@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..geometry.polylines import cross_rows
+
 #: squarings of the shifted Horn matrix in the rotation fit: 2**5 = 32 power steps
 #: from the previous rotation (within 1e-10 of the SVD's in the median on random
 #: stretched rotations started 0.3 rad away, 1e-5 at the 95th percentile)
@@ -172,17 +174,8 @@ def rotate_vectors(quaternions, vectors) -> np.ndarray:
     q = np.asarray(quaternions, dtype=np.float64)
     v = np.asarray(vectors, dtype=np.float64)
     u = q[:, :3]
-    t = 2.0 * _cross3(u, v)
-    return v + q[:, 3:4] * t + _cross3(u, t)
-
-
-def _cross3(a, b):
-    """Row-wise cross product of (N, 3) arrays (faster than ``np.cross`` for small rows)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
+    t = 2.0 * cross_rows(u, v)
+    return v + q[:, 3:4] * t + cross_rows(u, t)
 
 
 def smooth_rotation_weights(W, idx, solved, L_S, L_SS_T, factor):

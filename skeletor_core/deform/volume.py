@@ -17,8 +17,9 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
+from ..geometry.polylines import cross_rows
 from ..types import Mesh, Skeleton, SkinWeights
-from .rotations import _cross3, rotate_vectors
+from .rotations import rotate_vectors
 
 #: ring-averaging passes over the squeeze ratio of the volume restoration
 SQUEEZE_SMOOTHING = 10
@@ -123,14 +124,14 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
         "group_joint": groups % skeleton.n_joints,
         "group_det": np.bincount(inverse, _det3(a, b, c), minlength=len(groups)),
         "group_n": np.stack([np.bincount(inverse, w, minlength=len(groups)) for w in
-                             (_cross3(a, b) + _cross3(b, c) + _cross3(c, a)).T], axis=1),
+                             (cross_rows(a, b) + cross_rows(b, c) + cross_rows(c, a)).T], axis=1),
     }
     rest_T = np.zeros((skeleton.n_joints, 3, 4))
     rest_T[:, :, :3] = np.eye(3)
     tri = mesh.vertices[mesh.faces[faces_s]]
     setup["target"] = _rigid_volumes(rest_T, setup) + np.bincount(
         setup["faces_s_comp"], _det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=len(comps))
-    acc = incidence @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    acc = incidence @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     g = np.linalg.norm(acc, axis=1)
     setup["g_rest"] = g
     ring = adjacency[idx][:, idx] + sparse.identity(len(idx), format="csr")
@@ -174,7 +175,7 @@ class VolumeRestoration:
         if not np.any(setup["target"] - vol):
             return
         direction = rotate_vectors(q, setup["normals"])
-        acc = setup["incidence"] @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        acc = setup["incidence"] @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         # where the surface got squeezed (the inside of a bend) there is no room to grow
         ratio = np.divide(np.linalg.norm(acc, axis=1), setup["g_rest"],
                           out=np.zeros(len(acc)), where=setup["g_rest"] > 0)
@@ -185,7 +186,7 @@ class VolumeRestoration:
         total = np.zeros(len(phi))
         for step in range(2):
             if step:
-                acc = setup["incidence"] @ _cross3(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+                acc = setup["incidence"] @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
             # d(6 V)/dh = sum phi (acc . direction): acc / 6 is dV/dx at each vertex
             rate = np.bincount(setup["vcomp"], phi * np.einsum("ij,ij->i", acc, direction),
                                minlength=n)

@@ -19,6 +19,7 @@ __all__ = [
     "closest_point",
     "closest_point_each",
     "closest_points",
+    "cross_rows",
     "cut_at",
     "douglas_peucker_split",
     "insert_nearest",
@@ -69,6 +70,15 @@ def unit(vectors) -> np.ndarray:
     v = np.asarray(vectors, dtype=np.float64)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays (faster than ``np.cross`` for small rows)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 #: Elements of one (queries, segments) temporary at most: a polyline of tens of
