@@ -76,7 +76,8 @@ __all__ = [
 
 @dataclass(frozen=True, eq=False)
 class ProjectedRun:
-    """One run of consecutive hitting rays of a stroke, placed inside the mesh.
+    """One run of consecutive hitting rays (or two joined across a short miss,
+    :func:`bridge_misses`) of a stroke, placed inside the mesh.
 
     Attributes
     ----------
@@ -690,7 +691,7 @@ def _joined(a: ProjectedRun, b: ProjectedRun) -> ProjectedRun:
 
 
 def bridge_misses(runs, directions, max_miss: int, max_slope: float,
-                  face_components) -> list:
+                  face_components, missed=None) -> list:
     """Runs of one stroke joined across the short misses between them.
 
     A stroke drawn from a body onto a limb modelled as a separate piece (a
@@ -718,6 +719,10 @@ def bridge_misses(runs, directions, max_miss: int, max_slope: float,
     face_components : (F,) int64
         The mesh's connected component of each face
         (:attr:`~skeletor_core.types.Mesh.face_components`).
+    missed : (M,) bool, optional
+        Which screen points' rays hit nothing; when given, a gap is bridged
+        only if every ray in it missed (a gap of hits dropped as another
+        surface is no miss).
 
     Returns
     -------
@@ -732,7 +737,10 @@ def bridge_misses(runs, directions, max_miss: int, max_slope: float,
         along = abs(float(step @ d))
         across = float(np.linalg.norm(step - (step @ d) * d))
         pieces = face_components[[prev.front_faces[-1], run.front_faces[0]]]
-        if 0 < miss <= max_miss and along <= max_slope * across and pieces[0] != pieces[1]:
+        gap = slice(prev.screen_index[-1] + 1, run.screen_index[0])
+        missing = missed is None or bool(np.all(missed[gap]))
+        if (0 < miss <= max_miss and missing and along <= max_slope * across
+                and pieces[0] != pieces[1]):
             out[-1] = _joined(prev, run)
         else:
             out.append(run)
@@ -851,5 +859,9 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                                  replaced=replaced, suitable_distance=d_s, screen_index=idx,
                                  stroke_points=n_screen))
     max_miss = int(np.floor(params.max_bridged_miss * n_screen))
-    return (bridge_misses(runs, directions, max_miss, params.max_depth_slope, mesh.face_components)
-            if max_miss and len(runs) > 1 else runs)
+    # a stroke sampled only inside the mesh's screen box (one longer than max_stroke_rays)
+    # has gaps that do not count its rays: it is not bridged
+    if not max_miss or len(runs) < 2 or len(screen) != n_screen:
+        return runs
+    return bridge_misses(runs, directions, max_miss, params.max_depth_slope,
+                         mesh.face_components, missed=~hit)

@@ -344,3 +344,26 @@ def test_only_points_past_a_jump_of_the_layer_distance_are_replaced():
     ok = gradual_from_suitable(jump, suitable_distance(jump, 0.2), 0.2)
     assert ok.tolist() == [False] * 10 + [True] * 18
     assert not gradual_from_suitable([0.1, np.nan, 0.1], 0.1, 0.2)[1]
+
+
+def test_a_long_stroke_sampled_inside_the_screen_box_is_not_bridged_off_the_mesh():
+    # down one cylinder, far off the mesh and back down another: with few rays the
+    # stroke is sampled only inside the mesh's screen box, and the trip off the mesh
+    # between the two runs must not read as a short miss
+    import dataclasses
+
+    from skeletor_core.types import Mesh
+
+    a = shapes.cylinder(2.0, 0.2, centre=(-0.6, 0, 0))
+    b = shapes.cylinder(2.0, 0.2, centre=(0.6, 0, 0))
+    mesh = Mesh(np.vstack([a.vertices, b.vertices]),
+                np.vstack([a.faces, b.faces + a.n_vertices]))
+    cam = shapes.camera_looking_at((0, 0, 0), parallel_scale=3.0)
+    path = np.array([[-0.6, -0.8, 0], [-0.6, 0.8, 0], [-0.6, 15, 0], [0.6, 15, 0],
+                     [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    screen = cam.project(path)[0]
+    for rays in (20000, 40):
+        params = dataclasses.replace(ProjectionParams(), max_stroke_rays=rays,
+                                     min_run_fraction=0.01)
+        runs = project_screen_points(mesh, cam, screen, params)
+        assert len(runs) == 2, rays
