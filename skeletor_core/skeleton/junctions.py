@@ -157,7 +157,7 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         jpos = point_at_arc_length(ref, arc)
         if not points_inside(mesh, jpos[None])[0]:
             jpos = junction_position(mesh, polylines, ref, sp)
-    if any(q in state.chained for b in boundaries for q in b.parts):
+    if any(q in state.chained for b in boundaries for q in b.parts if q != p):
         moved = stroke_end_near(mesh, ref, jpos, boundaries, sp.junction_stroke_end_radii,
                                 sp.stroke_end_depth)
         # two joints apart on that end would hang from it by bones of no length (a glTF
