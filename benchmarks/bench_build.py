@@ -9,7 +9,8 @@ mesh's own caches are built again).  Each build runs in a worker
 process; with ``--baseline REV`` a second worker runs the same builds with the
 code of git revision ``REV`` (``git archive``, into a temporary folder), the
 two taking turns build by build, so both see the same load of the machine
-(``--baseline FOLDER``: the code of another checkout).
+(``--baseline FOLDER``: the code of another checkout, for a value that is no git
+revision).
 Printed per model and style, and over all builds: the median wall and CPU
 seconds (``time.process_time``) of each version and each stage's median wall
 seconds; and the ratio of the medians, new over baseline.  Run with
@@ -117,7 +118,11 @@ def main(argv=None):
                 sys.exit(f"shared data not found: {p}")
     with tempfile.TemporaryDirectory() as tmp:
         versions = {"new": Worker(ROOT, args.fresh)}
-        if args.baseline and Path(args.baseline).is_dir():
+        # a git revision first: "main" must not pick a folder of that name in the cwd
+        is_rev = args.baseline and subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet",
+             f"{args.baseline}^{{commit}}"], capture_output=True).returncode == 0
+        if args.baseline and not is_rev and Path(args.baseline).is_dir():
             versions["baseline"] = Worker(Path(args.baseline).resolve(), args.fresh)
         elif args.baseline:
             tree = Path(tmp) / "baseline"
