@@ -89,7 +89,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         smooth_bones(mesh, state, params)
     drop_crowded_nodes(state, sp.crowded_node_fraction)
 
-    split_bones(mesh, state, params, stroke_bends(mesh, reference_bones, strokes, params))
+    split_bones(mesh, state, params,
+                stroke_bends(mesh, reference_bones, strokes, params, state.chained))
     drop_folds(state, sp.dp_split_angle_deg)
     collapse_short_bones(mesh, state, sp.min_bone_radii)
     articulate_limb_roots(mesh, segmentation, state, sp)

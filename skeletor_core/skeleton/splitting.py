@@ -42,7 +42,8 @@ _KIND_RANK = {"junction": 3, "boundary": 2, "joint": 2, "end": 1}
 _MAX_SAMPLES = 400
 
 
-def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
+def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
+                 chained=None) -> dict:
     """Where the user's strokes bend, per part: the joints a stroke along a
     limb chain asks for inside one part.
 
@@ -57,7 +58,8 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
     the ray passes within ``stroke_bend_radii`` local radii of it.  Without
     strokes the reference bone's own bends are used.  A part whose drawn
     bone continues another stroke's end to end (:func:`chained_parts`) has
-    none: that user starts a new stroke at each joint.
+    none: that user starts a new stroke at each joint.  ``chained`` gives those
+    parts where the caller has them already.
 
     Returns
     -------
@@ -69,7 +71,8 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params) -> dict:
     if angle <= sp.dp_split_angle_deg:
         return {}
     frac = params.topology.min_piece_fraction
-    chained = chained_parts(mesh, reference_bones, sp.chain_meet_radii)
+    if chained is None:
+        chained = chained_parts(mesh, reference_bones, sp.chain_meet_radii)
     out = {}
     for p, rb in enumerate(reference_bones):
         ref = np.asarray(rb.points, dtype=np.float64)
