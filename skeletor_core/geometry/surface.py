@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .arrays import row_nanmedian
 from .rays import ray_engine
 
 __all__ = [
@@ -270,7 +271,7 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     enough = ok & (np.isfinite(dist).sum(axis=1) * 2 >= rays)
     out = np.full(n, np.nan)
     if enough.any():
-        out[enough] = np.nanmedian(dist[enough], axis=1)
+        out[enough] = row_nanmedian(dist[enough])
     return out
 
 
