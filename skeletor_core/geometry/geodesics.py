@@ -5,11 +5,16 @@ the length-weighted edge graph) and answers many distance queries: the
 level-set diagrams of the skeleton stage (6.2.2) and the blend zones of the
 skinning (6.2.4) both measure geodesic distance from a boundary loop this way
 (multi-source Dijkstra, as the thesis does on the mesh's edges).
+
+Both stages ask for the same parts of a segmentation and the same loops, so
+:func:`part_mesh` keeps the part meshes of an owner (the segmentation) and
+each part keeps the distances it has answered.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
@@ -79,6 +84,7 @@ class PartMesh:
     adjacency_edge: np.ndarray
     graph: object
     areas: np.ndarray
+    _distances: dict = field(default_factory=dict, init=False, repr=False)
 
     @property
     def area(self) -> float:
@@ -93,9 +99,31 @@ class PartMesh:
         return np.where(ok, pos, -1)
 
 
-def part_mesh(mesh, faces: np.ndarray) -> PartMesh:
+#: distances kept per part mesh (its boundary loops and tips)
+_KEPT_DISTANCES = 32
+_KEPT_PARTS = weakref.WeakKeyDictionary()
+
+
+def part_mesh(mesh, faces: np.ndarray, owner=None) -> PartMesh:
+    """The :class:`PartMesh` of the given global faces of ``mesh`` (in that order).
+
+    With ``owner`` (any object that takes a weak reference, e.g. the
+    segmentation the faces are a part of), the part mesh is made once per
+    mesh, faces and owner, and kept (read-only) as long as the owner lives.
+    """
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    if owner is None:
+        return _part_mesh(mesh, faces)
+    kept = _KEPT_PARTS.setdefault(owner, {})
+    key = (id(mesh), faces.tobytes())
+    entry = kept.get(key)
+    if entry is None or entry[0]() is not mesh:
+        entry = kept[key] = (weakref.ref(mesh), _part_mesh(mesh, faces))
+    return entry[1]
+
+
+def _part_mesh(mesh, faces: np.ndarray) -> PartMesh:
     """Build the :class:`PartMesh` of the given global faces of ``mesh``."""
-    faces = np.asarray(faces, dtype=np.int64)
     # rows gathered with np.take: several times faster than fancy indexing of 2-D arrays
     fv = np.take(mesh.faces, faces, axis=0)
     verts, inv = sorted_unique(fv.ravel(), return_inverse=True)
@@ -113,13 +141,18 @@ def part_mesh(mesh, faces: np.ndarray) -> PartMesh:
     rows, cols, kk = rows[keep], cols[keep], kk[keep]
     ea = local_faces[rows, kk]
     eb = local_faces[rows, (kk + 1) % 3]
-    return PartMesh(
-        faces=faces, vertices=verts, local_faces=local_faces, positions=pos,
+    out = PartMesh(
+        faces=faces.copy(), vertices=verts, local_faces=local_faces, positions=pos,
         face_adjacency=np.stack([rows, cols], axis=1),
         adjacency_edge=np.stack([ea, eb], axis=1),
         graph=edge_graph(pos, local_faces, len(verts)),
         areas=np.asarray(mesh.face_areas)[faces],
     )
+    for a in (out.faces, out.vertices, out.local_faces, out.positions, out.face_adjacency,
+              out.adjacency_edge, out.areas, out.graph.data, out.graph.indices,
+              out.graph.indptr):
+        a.setflags(write=False)
+    return out
 
 
 def geodesic_distance(part: PartMesh, sources) -> np.ndarray:
@@ -133,10 +166,19 @@ def geodesic_distance(part: PartMesh, sources) -> np.ndarray:
     Returns
     -------
     (n,) float64
-        ``inf`` for vertices not connected to any source inside the part.
+        ``inf`` for vertices not connected to any source inside the part.  A
+        new array; the part keeps its own copy for the next query of the same
+        sources.
     """
     src = np.unique(np.asarray(sources, dtype=np.int64))
     src = src[src >= 0]
     if len(src) == 0:
         return np.full(len(part.vertices), np.inf)
-    return dijkstra(part.graph, directed=False, indices=src, min_only=True)
+    kept = part._distances
+    key = src.tobytes()
+    d = kept.get(key)
+    if d is None:
+        if len(kept) >= _KEPT_DISTANCES:
+            kept.pop(next(iter(kept)))
+        d = kept[key] = dijkstra(part.graph, directed=False, indices=src, min_only=True)
+    return d.copy()

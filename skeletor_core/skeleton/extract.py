@@ -122,7 +122,7 @@ def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones, sta
             faces = np.flatnonzero((labels == p) & (comp == c))
             if len(faces) == 0:
                 continue
-            pm = part_mesh(mesh, faces)
+            pm = part_mesh(mesh, faces, owner=segmentation)  # the skinning's too
             state.part_area[p] = pm.area
             state.part_kind[p] = len(ends[p])
             part_bones(mesh, pm, p, [segmentation.boundaries[bi] for bi in ends[p]],

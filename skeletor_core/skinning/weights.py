@@ -489,8 +489,8 @@ class _PartGeodesics:
     """A part's mesh and the geodesic distances from its boundary loops, kept with the
     segmentation: the skin of an edited skeleton (a joint edit) measures the same ones."""
 
-    def __init__(self, mesh, faces):
-        self.pm = part_mesh(mesh, faces)
+    def __init__(self, mesh, faces, segmentation):
+        self.pm = part_mesh(mesh, faces, owner=segmentation)  # the skeleton stage's too
         self._from = {}
 
     def local(self, vertices):
@@ -514,7 +514,7 @@ def _part_geodesics(mesh, segmentation, p: int) -> _PartGeodesics:
     entry = per_mesh.get(key)
     if entry is None or entry[0]() is not mesh:
         entry = per_mesh[key] = (weakref.ref(mesh), _PartGeodesics(
-            mesh, np.flatnonzero(segmentation.face_labels == p)))
+            mesh, np.flatnonzero(segmentation.face_labels == p), segmentation))
     return entry[1]
 
 
