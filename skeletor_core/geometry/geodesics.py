@@ -14,7 +14,8 @@ each part keeps the distances it has answered.
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
@@ -84,11 +85,22 @@ class PartMesh:
     adjacency_edge: np.ndarray
     graph: object
     areas: np.ndarray
-    _distances: dict = field(default_factory=dict, init=False, repr=False)
 
     @property
     def area(self) -> float:
         return float(self.areas.sum())
+
+    @cached_property
+    def corners(self) -> np.ndarray:
+        """(F, 3, 3) float64: the positions of each face's corners (read-only)."""
+        out = np.take(self.positions, self.local_faces, axis=0)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def _distances(self) -> dict:
+        """The distances :func:`geodesic_distance` has answered, by their sources."""
+        return {}
 
     def local(self, global_vertices) -> np.ndarray:
         """Local indices of global vertices (-1 where not in the part)."""

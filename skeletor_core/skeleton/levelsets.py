@@ -25,7 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from ..geometry.arrays import sorted_unique
@@ -108,11 +108,14 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     k = np.full(len(f), -1, dtype=np.int64)
     k[finite] = np.clip(np.floor(f[finite] / width), 0, n_bands - 1).astype(np.int64)
 
+    # per-face minima and maxima over the three corners by columns: a reduction
+    # along a short axis is several times slower, and the values are the same
     lf = part.local_faces
-    face_ok = np.all(finite[lf], axis=1)
-    fk = k[lf]
-    kmin = np.where(face_ok, fk.min(axis=1), 0)
-    kmax = np.where(face_ok, fk.max(axis=1), -1)
+    c0, c1, c2 = lf[:, 0], lf[:, 1], lf[:, 2]
+    face_ok = finite[c0] & finite[c1] & finite[c2]
+    k0, k1, k2 = k[c0], k[c1], k[c2]
+    kmin = np.where(face_ok, np.minimum(np.minimum(k0, k1), k2), 0)
+    kmax = np.where(face_ok, np.maximum(np.maximum(k0, k1), k2), -1)
     count = np.maximum(kmax - kmin + 1, 0)
     offset = np.concatenate([[0], np.cumsum(count)])
     n_nodes = int(offset[-1])
@@ -132,7 +135,13 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     kk = elo[rep] + (np.arange(int(eoff[-1])) - eoff[rep])
     na = offset[fa[rep]] + kk - kmin[fa[rep]]
     nb = offset[fb[rep]] + kk - kmin[fb[rep]]
-    g = coo_matrix((np.ones(len(na), dtype=np.int8), (na, nb)), shape=(n_nodes, n_nodes))
+    # the links as the rows of a CSR matrix in the types scipy's traversal takes
+    # (float64 entries, int32 indices): no conversion, sorting or transposed copy
+    # on the way in.  The labels (numbered by their lowest node) are the same.
+    row_start = np.zeros(n_nodes + 1, dtype=np.int32)
+    np.cumsum(np.bincount(na, minlength=n_nodes), out=row_start[1:])
+    g = csr_matrix((np.ones(len(na)), nb[np.argsort(na, kind="stable")].astype(np.int32),
+                    row_start), shape=(n_nodes, n_nodes))
     n_pieces, node_piece = connected_components(g, directed=False)
     node_piece = node_piece.astype(np.int64)
 
@@ -140,9 +149,10 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     band[node_piece] = node_band
 
     # area of each face's share of a band, at the face centroid
-    fv = np.where(face_ok[:, None], f[lf], 0.0)
-    lo = fv.min(axis=1)
-    hi = fv.max(axis=1)
+    fv = np.where(face_ok[:, None], np.take(f, lf), 0.0)
+    v0, v1, v2 = fv[:, 0], fv[:, 1], fv[:, 2]
+    lo = np.minimum(np.minimum(v0, v1), v2)
+    hi = np.maximum(np.maximum(v0, v1), v2)
     b0 = node_band * width
     b1 = b0 + width
     nlo, nhi = lo[node_face], hi[node_face]
@@ -155,8 +165,7 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     w = part.areas[node_face] * frac
     # position: the face's vertices weighted by closeness to the band's middle
     # rows gathered with np.take: several times faster than fancy indexing of 2-D arrays
-    node_lf = np.take(lf, node_face, axis=0)
-    cpos = np.take(part.positions, node_lf, axis=0)  # (nodes, 3, 3)
+    cpos = np.take(part.corners, node_face, axis=0)  # (nodes, 3, 3)
     fvals = np.take(fv, node_face, axis=0)  # (nodes, 3)
     mid = b0 + 0.5 * width
     closeness = 1.0 / (1.0 + np.abs(fvals - mid[:, None]) / width)
@@ -169,10 +178,10 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
 
     # vertex -> piece (every face around a vertex of band k shares its band-k piece)
     vp = np.full(len(f), -1, dtype=np.int64)
-    rows = np.repeat(np.arange(len(lf)), 3)[np.repeat(face_ok, 3)]
-    verts = lf[face_ok].ravel()
-    nodes = offset[rows] + k[verts] - kmin[rows]
-    vp[verts] = node_piece[nodes]
+    nodes = (offset[:-1] - kmin)[:, None] + np.take(k, lf)
+    if not face_ok.all():
+        lf, nodes = lf[face_ok], nodes[face_ok]
+    vp[lf.ravel()] = node_piece[nodes.ravel()]
 
     # Reeb edges: consecutive bands of one face
     multi = np.flatnonzero(count > 1)
@@ -189,10 +198,15 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     else:
         pairs = np.zeros((0, 2), dtype=np.int64)
     dist = np.linalg.norm(cent[pairs[:, 0]] - cent[pairs[:, 1]], axis=1) + 1e-12 * fmax
-    pg = coo_matrix((np.concatenate([dist, dist]),
-                     (np.concatenate([pairs[:, 0], pairs[:, 1]]),
-                      np.concatenate([pairs[:, 1], pairs[:, 0]]))),
-                    shape=(n_pieces, n_pieces)).tocsr()
+    # both directions of each pair, in CSR order (by row, then column), built directly
+    both = np.concatenate([pairs[:, 0] * np.int64(n_pieces) + pairs[:, 1],
+                           pairs[:, 1] * np.int64(n_pieces) + pairs[:, 0]])
+    order = np.argsort(both)
+    both = both[order]
+    row_start = np.zeros(n_pieces + 1, dtype=np.int32)
+    np.cumsum(np.bincount(both // n_pieces, minlength=n_pieces), out=row_start[1:])
+    pg = csr_matrix((np.concatenate([dist, dist])[order], (both % n_pieces).astype(np.int32),
+                     row_start), shape=(n_pieces, n_pieces))
     return LevelSets(n_bands=n_bands, width=width, band=band, centroid=cent, weight=weight,
                      vertex_piece=vp, graph=pg)
 
