@@ -22,7 +22,7 @@ whose source is near (:func:`two_source_chain`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -62,16 +62,24 @@ class LevelSets:
     weight: np.ndarray
     vertex_piece: np.ndarray
     graph: object
+    _searched: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n_pieces(self) -> int:
         return len(self.band)
 
+    def _search(self, source: int) -> tuple[np.ndarray, np.ndarray]:
+        """Graph distances and predecessors from ``source``: one Dijkstra run per source."""
+        out = self._searched.get(source)
+        if out is None:
+            dist, pred = shortest_path(self.graph, directed=False, indices=[source],
+                                       return_predecessors=True)
+            out = self._searched[source] = (dist[0], pred[0])
+        return out
+
     def path(self, source: int, target: int) -> list:
         """Pieces on the shortest Reeb-graph path from ``source`` to ``target``."""
-        _, pred = shortest_path(self.graph, directed=False, indices=[source],
-                                return_predecessors=True)
-        pred = pred[0]
+        pred = self._search(source)[1]
         if target != source and pred[target] < 0:
             return [source]
         out = [target]
@@ -81,7 +89,7 @@ class LevelSets:
 
     def reachable(self, source: int) -> np.ndarray:
         """(P,) float64 graph distance of every piece from ``source`` (inf if none)."""
-        return shortest_path(self.graph, directed=False, indices=[source])[0]
+        return self._search(source)[0].copy()
 
 
 def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
