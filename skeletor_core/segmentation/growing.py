@@ -235,18 +235,26 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
             if L[q] < 0:
                 qr = q * R + r
                 push(heap, (pc[e] + fc[qr] + f2(q, r), qr))
-    while heap:
-        p, r = divmod(pop(heap)[1], R)
+    # the last push of a step and the next step's pop are one heappushpop (the
+    # cheapest of the heap and that entry, as the push then the pop would give)
+    pushpop = heapq.heappushpop
+    item = pop(heap) if heap else None
+    while item is not None:
+        p, r = divmod(item[1], R)
         if L[p] >= 0:
+            item = pop(heap) if heap else None
             continue
         L[p] = r
         b = 3 * p
         covered[fv[b] * R + r] += fa[b]
         covered[fv[b + 1] * R + r] += fa[b + 1]
         covered[fv[b + 2] * R + r] += fa[b + 2]
+        last = None
         for e in range(ptr[p], ptr[p + 1]):
             q = nbr[e]
             if L[q] < 0:
+                if last is not None:
+                    push(heap, last)
                 # f2 inlined: this is the hot loop
                 b = 3 * q
                 s0 = L[fn[b]] == r
@@ -259,12 +267,16 @@ def grow_regions(mesh: Mesh, labels, indptr: np.ndarray, indices: np.ndarray,
                 elif k == 2:
                     b += 2 if not s0 else (0 if not s1 else 1)
                 else:
-                    push(heap, (pc[e] + fc[qr] + f2(q, r), qr))
+                    last = (pc[e] + fc[qr] + f2(q, r), qr)
                     continue
                 v = fv[b]
                 phi = (covered[v * R + r] + fa[b]) * inv_tot[v]
                 if phi > 1.0:
                     phi = 1.0
-                push(heap, (pc[e] + fc[qr] + w2 * exp(cos(pi * phi)), qr))
+                last = (pc[e] + fc[qr] + w2 * exp(cos(pi * phi)), qr)
+        if last is not None:
+            item = pushpop(heap, last)
+        else:
+            item = pop(heap) if heap else None
     L.pop()
     return np.array(L, dtype=np.int64)
