@@ -204,22 +204,30 @@ def point_polyline_distance(points, polyline) -> tuple[np.ndarray, np.ndarray]:
     distance : (P,) float64
     nearest : (P, 3) float64
     """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    nearest = np.empty((len(pts), 3))
+    columns = tuple(np.ascontiguousarray(pts[:, i]) for i in range(3))
+    return _polyline_distance(columns, polyline, nearest), nearest
+
+
+def _polyline_distance(columns, polyline, nearest: np.ndarray) -> np.ndarray:
+    """:func:`point_polyline_distance` of points given as their three coordinate
+    columns, the nearest points written into ``nearest`` (a (P, 3) view)."""
     line = np.asarray(polyline, dtype=np.float64)
     origin = line[0].copy()
     # work relative to the bone's first point: the expanded squared distances
     # below lose precision far from the origin
-    pts = np.asarray(points, dtype=np.float64) - origin
+    px, py, pz = (columns[i] - origin[i] for i in range(3))
     line = line - origin
     if len(line) == 1:
-        diff = pts - line[0]
-        return np.linalg.norm(diff, axis=1), np.broadcast_to(line[0] + origin, pts.shape).copy()
+        nearest[:] = line[0] + origin
+        return np.linalg.norm(np.stack([px, py, pz], axis=1) - line[0], axis=1)
     # one pass per segment over coordinate columns, keeping the best segment
     # and parameter per point (bones have few segments after simplification;
     # this beats (P, S) temporaries with an argmin by a factor of several)
-    best = np.full(len(pts), np.inf)
-    best_t = np.zeros(len(pts))
-    best_k = np.zeros(len(pts), dtype=np.int64)
-    px, py, pz = (np.ascontiguousarray(pts[:, i]) for i in range(3))
+    best = np.full(len(px), np.inf)
+    best_t = np.zeros(len(px))
+    best_k = np.zeros(len(px), dtype=np.int64)
     seg = np.diff(line, axis=0)
     for k in range(len(seg)):
         a, ab = line[k], seg[k]
@@ -232,14 +240,17 @@ def point_polyline_distance(points, polyline) -> tuple[np.ndarray, np.ndarray]:
             dy -= t * ab[1]
             dz -= t * ab[2]
         else:
-            t = np.zeros(len(pts))
+            t = np.zeros(len(px))
         d2 = dx * dx + dy * dy + dz * dz
         closer = d2 < best
         np.copyto(best, d2, where=closer)
         np.copyto(best_t, t, where=closer)
         np.copyto(best_k, k, where=closer)
-    nearest = line[:-1][best_k] + best_t[:, None] * seg[best_k] + origin
-    return np.sqrt(best), nearest
+    # by coordinate, gathered with np.take: far faster than fancy row indexing
+    for i in range(3):
+        nearest[:, i] = (np.take(line[:-1, i], best_k) + best_t * np.take(seg[:, i], best_k)
+                         + origin[i])
+    return np.sqrt(best)
 
 
 def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -261,11 +272,12 @@ def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, n
     R = len(bones)
     dist = np.empty((len(pts), R))
     near = np.empty((len(pts), R, 3))
+    columns = tuple(np.ascontiguousarray(pts[:, i]) for i in range(3))
     for r, line in enumerate(bones):
         line = np.asarray(line, dtype=np.float64).reshape(-1, 3)
         if tolerance > 0:
             line = simplify_polyline(line, tolerance)
-        dist[:, r], near[:, r] = point_polyline_distance(pts, line)
+        dist[:, r] = _polyline_distance(columns, line, near[:, r])
     return dist, near
 
 
