@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from .arrays import sorted_unique
@@ -41,18 +41,24 @@ def edge_graph(vertices: np.ndarray, faces: np.ndarray, n_vertices: int) -> csr_
     (n_vertices, n_vertices) csr_matrix
     """
     e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    lo, hi = e.min(axis=1), e.max(axis=1)
-    key = sorted_unique(lo * np.int64(n_vertices) + hi)  # 1-D keys: much faster than axis=0
-    e = np.stack([key // n_vertices, key % n_vertices], axis=1)
-    e = e[e[:, 0] != e[:, 1]]
-    w = np.linalg.norm(np.take(vertices, e[:, 0], axis=0) - np.take(vertices, e[:, 1], axis=0),
-                       axis=1)
+    a, b = e[:, 0], e[:, 1]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    n = np.int64(n_vertices)
+    key = sorted_unique(lo * n + hi)  # 1-D keys: much faster than axis=0
+    lo, hi = key // n, key % n
+    keep = lo != hi
+    lo, hi = lo[keep], hi[keep]
+    w = np.linalg.norm(np.take(vertices, lo, axis=0) - np.take(vertices, hi, axis=0), axis=1)
     # a zero-length edge would read as "no edge" in a sparse matrix
     w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, 1e-300))
-    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
-                                              np.concatenate([e[:, 1], e[:, 0]]))),
-                   shape=(n_vertices, n_vertices))
-    return g.tocsr()
+    # both directions of each edge in CSR order (by row, then column), built directly
+    both = np.concatenate([lo * n + hi, hi * n + lo])
+    order = np.argsort(both)
+    both = both[order]
+    row_start = np.zeros(n_vertices + 1, dtype=np.int32)
+    np.cumsum(np.bincount(both // n, minlength=n_vertices), out=row_start[1:])
+    return csr_matrix((np.concatenate([w, w])[order], (both % n).astype(np.int32), row_start),
+                      shape=(n_vertices, n_vertices))
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,8 +144,14 @@ def _part_mesh(mesh, faces: np.ndarray) -> PartMesh:
     """Build the :class:`PartMesh` of the given global faces of ``mesh``."""
     # rows gathered with np.take: several times faster than fancy indexing of 2-D arrays
     fv = np.take(mesh.faces, faces, axis=0)
-    verts, inv = sorted_unique(fv.ravel(), return_inverse=True)
-    local_faces = inv.reshape(-1, 3)
+    # the part's vertices (sorted) and local numbers through a table over the mesh's
+    # vertices: linear, where a sort and a search of the corners are not
+    used = np.zeros(mesh.n_vertices, dtype=bool)
+    used[fv] = True
+    verts = np.flatnonzero(used)
+    to_local = np.zeros(mesh.n_vertices, dtype=np.int64)
+    to_local[verts] = np.arange(len(verts))
+    local_faces = np.take(to_local, fv)
     pos = np.take(mesh.vertices, verts, axis=0)
     # face adjacency inside the part, from the mesh's global neighbours
     glob_to_local = np.full(mesh.n_faces, -1, dtype=np.int64)
