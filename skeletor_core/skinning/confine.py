@@ -110,7 +110,11 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         # hangs below the spine's joint); the rest is held back behind ``a``
         deeper = below.copy()
         deeper[own_bone(a)] = False
-        rows = np.flatnonzero(in_sub.any(axis=1) & ~deeper[closest])
+        # any influence in the subtree, by columns: a reduction along the short axis of
+        # (V, 4) is several times slower
+        rows = ~deeper[closest]
+        rows &= np.logical_or.reduce([in_sub[:, c] for c in range(in_sub.shape[1])])
+        rows = np.flatnonzero(rows)
         if len(rows) == 0:
             continue
         s = (x[rows] - skeleton.positions[a]) @ (axis / length)
