@@ -177,7 +177,7 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     fvals = np.take(fv, node_face, axis=0)  # (nodes, 3)
     mid = b0 + 0.5 * width
     closeness = 1.0 / (1.0 + np.abs(fvals - mid[:, None]) / width)
-    closeness /= closeness.sum(axis=1, keepdims=True)
+    closeness /= ((closeness[:, 0] + closeness[:, 1]) + closeness[:, 2])[:, None]  # = .sum(1)
     npos = np.einsum("nk,nkd->nd", closeness, cpos)
     weight = np.bincount(node_piece, weights=w, minlength=n_pieces)
     cent = np.stack([np.bincount(node_piece, weights=w * npos[:, d], minlength=n_pieces)
