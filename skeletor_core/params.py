@@ -55,6 +55,23 @@ class ProjectionParams:
         "('great change in some position') are re-placed; a limb thickening gradually toward "
         "the body keeps its back layer.  False: every point farther than the tolerance is",
         thesis=None)
+    mirror_midline_tolerance: float = _p(
+        0.2, "4.2.2",
+        "a point whose back layer lies within this fraction of its layer distance of its front "
+        "layer's mirror image across the mesh's symmetry plane is on a part lying across the "
+        "plane (a torso or a tail seen from the side) and keeps its midpoint: it is not "
+        "re-placed from the front layer, in a run drawn along such points "
+        "(mirror_midline_fraction).  0: off, as in the thesis (this project's own)",
+        thesis=None, range=(0, 1))
+    mirror_midline_fraction: float = _p(
+        0.7, "4.2.2",
+        "with mirror_midline_tolerance: the fewest of a run's rays whose layers mirror each "
+        "other for the run to count as drawn along a part lying across the mirror plane.  "
+        "Below it the mirrored rays are a near limb, the body and the far limb merged, and are "
+        "re-placed onto the near limb (Figure 4-4).  Measured on the shared sessions: runs "
+        "along a fish or a wolf's spine 0.77-1, down a leg or an arm seen from the side up to "
+        "0.63 (this project's own)",
+        thesis=None, range=(0, 1), open="lo")
     max_screen_step: float = _p(
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "

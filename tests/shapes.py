@@ -299,6 +299,28 @@ def bar_with_flap(length: float = 1.0, radius: float = 0.1, ridge_to: float = 0.
                             smooth_iterations=0)
 
 
+def forked_bar(length: float = 1.0, radius: float = 0.1, fork_at: float = 0.55,
+               prong_radius: float = 0.035, prong_offset: float = 0.06,
+               resolution: float = 0.015) -> Mesh:
+    """A bar along ``+x`` that forks into two thin prongs at ``z = +-prong_offset``, like jaws.
+
+    The bar (a capsule of ``radius`` from ``x = 0`` to ``fork_at + 0.05``) and
+    the prongs (``fork_at`` to ``length``) are mirror images across ``z = 0``;
+    a fin on top (``+y``, near ``x = 0.2``) leaves ``z = 0`` the only mirror
+    plane.  Seen along ``z``, the rays past the bar's end meet one prong's two
+    layers, a gap, and the other prong's: a thin minority of the stroke's
+    layer distances, on a part lying across the plane.
+    """
+    z = prong_offset
+    caps = [((0.0, 0.0, 0.0), (fork_at + 0.05, 0.0, 0.0), radius),
+            ((fork_at, 0.0, z), (length, 0.0, z), prong_radius),
+            ((fork_at, 0.0, -z), (length, 0.0, -z), prong_radius),
+            ((0.1, 0.05, 0.0), (0.3, 0.18, 0.0), 0.03)]
+    m = 1.5 * radius
+    return implicit_surface(capsules_sdf(caps, 0.0), [[-m, -m, -m], [length + m, 0.25, m]],
+                            resolution, smooth_iterations=0)
+
+
 def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_radius: float = 0.08,
                       gap: float = 0.05, palm_radius: float = 0.25, blend: float = 0.02,
                       resolution: float | None = None) -> tuple[Mesh, list]:

@@ -115,8 +115,13 @@ def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
     if stroke.is_edit:
         return []
     sm, tp, pr = params.smoothing, params.topology, params.projection
+    plane = None
+    if pr.mirror_midline_tolerance > 0:
+        from ..symmetry import find_symmetry_plane
+
+        plane = find_symmetry_plane(mesh, params)  # cached on the mesh
     bones = []
-    for run in project_screen_points(mesh, stroke.camera, stroke.points, pr):
+    for run in project_screen_points(mesh, stroke.camera, stroke.points, pr, plane=plane):
         pts = smooth_polyline(run.points, sm.angle_deg, sm.step, sm.distance * mesh.scale,
                               sm.max_iterations)
         # a piece is held to the same minimum size as a run of the stroke

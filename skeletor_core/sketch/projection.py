@@ -15,7 +15,10 @@ the mean are the suspect ones).  A point whose ``d`` is clearly larger than
 it, reached through a jump of ``d`` (the ray left the limb and went on
 through the body behind, Figure 4-3), loses its second layer and is
 re-placed from its front layer (Figure 4-4); a limb that thickens gradually
-toward the body keeps its back layer (:func:`gradual_from_suitable`).
+toward the body keeps its back layer (:func:`gradual_from_suitable`), and so
+does a point whose two layers mirror each other across the mesh's symmetry
+plane, in a run drawn mostly along such points: a part lying across the plane
+(:func:`mirror_midline`).
 
 Where a part crosses in front of the one the stroke follows (a wing over a
 tail, an ear over a neck), the rays there take the two layers behind the
@@ -65,6 +68,7 @@ __all__ = [
     "continuing_pairs",
     "suitable_distance",
     "gradual_from_suitable",
+    "mirror_midline",
     "depth_breaks",
     "slope_breaks",
     "hit_runs",
@@ -536,6 +540,49 @@ def gradual_from_suitable(ds, d_s: float, tolerance: float) -> np.ndarray:
     return np.isin(stretch, stretch[close]) & np.isfinite(ds)
 
 
+def mirror_midline(front, back, plane, tolerance: float) -> np.ndarray:
+    """Which rays cross a part lying across the mesh's mirror plane, seen along its normal.
+
+    A midline part (a torso, a head, a tail seen from the side) is its own
+    mirror image: a ray along the plane's normal enters it at a point and
+    leaves it at that point's mirror image, and the middle of the two layers
+    is on the plane, where the part's bone is.  The re-placement of 4.2.2
+    (Figure 4-4) assumes the thin minority of a stroke's layer distances is
+    a limb lying in front of a merged body; on a midline part the thin
+    minority is something else (the two walls of a fish's mouth, the thin
+    end of a tapering tail), and re-placing from the front layer would take
+    the bone off the midline onto one side of the body.  In a run drawn along
+    the midline (at least ``params.projection.mirror_midline_fraction`` of its
+    rays mirrored) such a ray keeps its midpoint.  A ray through a near limb,
+    the body and the far limb, all merged, is mirrored too: a stroke down a
+    leg seen from the side has such rays where the thigh meets the body, a
+    minority of its rays, and they are re-placed onto the near leg as in
+    Figure 4-4.  This project's own rule; the thesis does not use symmetry.
+
+    Parameters
+    ----------
+    front, back : (N, 3) float64
+        The first and second layer hit of each ray (NaN where missing).
+    plane : SymmetryPlane
+    tolerance : float
+        The back hit lies within this fraction of the layer distance of the
+        front hit's mirror image.
+
+    Returns
+    -------
+    (N,) bool
+        False where a layer is missing.
+    """
+    front = np.asarray(front, dtype=np.float64)
+    back = np.asarray(back, dtype=np.float64)
+    n = np.asarray(plane.normal, dtype=np.float64)
+    side = (front - np.asarray(plane.point, dtype=np.float64)) @ n
+    mirrored = front - 2.0 * side[:, None] * n
+    with np.errstate(invalid="ignore"):
+        return (np.linalg.norm(mirrored - back, axis=1)
+                <= tolerance * np.linalg.norm(back - front, axis=1))
+
+
 def depth_breaks(t) -> np.ndarray:
     """Where a stroke jumps from one solid to another between neighbouring rays.
 
@@ -748,7 +795,7 @@ def bridge_misses(runs, directions, max_miss: int, max_slope: float,
 
 
 def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
-                          engine=None) -> list:
+                          engine=None, plane=None) -> list:
     """Project one stroke's screen points into the mesh (4.2.1-4.2.2).
 
     Parameters
@@ -760,6 +807,10 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     params : ProjectionParams, optional
     engine : trimesh ray intersector, optional
         See :func:`surface_hits`.
+    plane : SymmetryPlane, optional
+        The mesh's mirror plane (:func:`~skeletor_core.symmetry.find_symmetry_plane`);
+        a point whose two layers mirror each other across it is not re-placed
+        (:func:`mirror_midline`).
 
     Returns
     -------
@@ -783,7 +834,9 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     (``d > (1 + delta) d_s``) is re-placed at ``front + d_s / 2`` along its
     ray: its second layer is taken to belong to another part (Figure 4-4).
     Distances within the tolerance count as "the same" in the vote, so they
-    are not treated as errors.  A ray that meets only one surface (an open
+    are not treated as errors.  Nor is a point whose two layers are mirror
+    images of each other across ``plane``, in a run most of whose points are
+    (:func:`mirror_midline`).  A ray that meets only one surface (an open
     mesh) is treated the same way.  A run in which no ray meets two layers
     has no suitable distance and is dropped.  The re-placed points make the
     bone continuous where the second layer jumps (the thesis keeps one bone
@@ -851,6 +904,12 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         replaced = ~finite | (np.where(finite, ds, 0.0) > (1.0 + params.distance_tolerance) * d_s)
         if params.replace_after_jumps:
             replaced &= ~finite | ~gradual_from_suitable(ds, d_s, params.distance_tolerance)
+        if plane is not None and params.mirror_midline_tolerance > 0:
+            mid = mirror_midline(origins[idx] + t1[:, None] * directions[idx],
+                                 origins[idx] + t2[:, None] * directions[idx], plane,
+                                 params.mirror_midline_tolerance)
+            if mid.mean() >= params.mirror_midline_fraction:
+                replaced &= ~mid
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
         d = np.where(replaced, d_s, ds)
         f2[replaced] = -1

@@ -14,10 +14,12 @@ from skeletor_core.sketch.projection import (
     gradual_from_suitable,
     hit_runs,
     main_surface,
+    mirror_midline,
     project_screen_points,
     slope_breaks,
     suitable_distance,
 )
+from skeletor_core.symmetry import find_symmetry_plane
 from skeletor_core.types import Camera, Stroke
 from tests import shapes
 
@@ -258,6 +260,36 @@ def test_stroke_along_a_body_is_not_drawn_up_a_flap_split_off_its_front():
         pts = np.vstack([r.points for r in runs])
         on_bar = np.linalg.norm(pts[:, 1:], axis=1).max() < 0.02
         assert (on_bar and pts[:, 0].max() > 0.95) == ok, layer_pairs
+
+
+def test_stroke_along_a_midline_part_seen_from_the_side_stays_on_its_mirror_plane():
+    """11814's fish seen from the side: the jaws are a thin minority of the stroke's rays.
+
+    The at-most-mean vote lets the two prongs' thin layer distance win, and
+    4.2.2 then re-placed every ray through the bar from its front layer, onto
+    one side of the bar (z = 0.06).  Those rays' two layers mirror each other
+    across the mesh's plane z = 0, and they are most of the stroke's: they
+    keep their midpoints, on the plane.
+    """
+    mesh = shapes.forked_bar(fork_at=0.7)
+    cam = shapes.camera_looking_at((0.5, 0.0, 0.0), parallel_scale=0.6)  # looks along -z
+    stroke = shapes.stroke_along(cam, [(0.02, 0.0, 0.0), (0.97, 0.0, 0.0)], n=40)
+    # off; on; on, but asking for every ray mirrored (the prongs' are not): a run
+    # mostly off the midline, as a leg's seen from the side, is re-placed as before
+    for tol, fraction, on_plane in ((0.0, 0.7, False), (0.2, 0.7, True), (0.2, 1.0, False)):
+        params = Params(projection=ProjectionParams(mirror_midline_tolerance=tol,
+                                                    mirror_midline_fraction=fraction))
+        pts = np.vstack([b.points for b in project_stroke(mesh, stroke, params)])
+        bar = pts[pts[:, 0] < 0.6]
+        assert len(bar) > 10
+        assert (np.abs(bar[:, 2]).max() < 0.01) == on_plane, (tol, fraction)
+        if not on_plane:
+            assert np.all(bar[:, 2] > 0.04)  # the old answer: on the near side
+    # the rule itself: a span and its mirror image; a span on one side of the plane
+    plane = find_symmetry_plane(mesh)
+    front = np.array([[0.3, 0.0, 0.1], [0.8, 0.0, 0.095], [0.3, 0.0, np.nan]])
+    back = np.array([[0.3, 0.0, -0.1], [0.8, 0.0, 0.025], [0.3, 0.0, -0.1]])
+    assert mirror_midline(front, back, plane, 0.2).tolist() == [True, False, False]
 
 
 def test_continuing_pairs_looks_behind_occluders_and_flaps_only():
