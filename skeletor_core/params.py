@@ -72,6 +72,21 @@ class ProjectionParams:
         "along a fish or a wolf's spine 0.77-1, down a leg or an arm seen from the side up to "
         "0.63 (this project's own)",
         thesis=None, range=(0, 1), open="lo")
+    end_on_tip_depth: float = _p(
+        2.0, "4.2.2",
+        "a run ending in a thin stretch past a jump in d (a fin seen along a fish, free of the "
+        "body only at its tip) whose middle lies at least this many of its thicknesses behind "
+        "the other rays' front layer was drawn through the body onto a part inside it: the "
+        "other rays take the tip's depth, clamped into their spans.  A limb in front of a "
+        "merged body (Figure 4-4) lies 0.5 behind; the shared fins 3.4-6.6, the other tips "
+        "at most 1.5.  0: off, as in the thesis (this project's own)",
+        thesis=None, range=(0, 1000))
+    end_on_tip_inside: float = _p(
+        0.5, "4.2.2",
+        "with end_on_tip_depth: the fewest of the other rays whose span holds the tip's depth "
+        "(a thin sheet grazed at a limb's end lies behind the limb, not inside it) (this "
+        "project's own)",
+        thesis=None, range=(0, 1))
     max_screen_step: float = _p(
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "

@@ -321,6 +321,29 @@ def forked_bar(length: float = 1.0, radius: float = 0.1, fork_at: float = 0.55,
                             resolution, smooth_iterations=0)
 
 
+def wedge_with_fin(fin_depth: float = 0.1, fin_to: float = 0.4, fin_radius: float = 0.03,
+                   resolution: float = 0.015) -> Mesh:
+    """A body seen along its length (``+z``) with a fin inside it that comes out at one side.
+
+    The body is a slab, ``x`` in [-0.3, 0.3], ``|y| <= 0.15``, from its back face
+    ``z = 0.2`` to a slanted front face: its length along ``z`` falls from 0.7
+    at ``x = -0.3`` to 0.15 at ``x = 0.3`` (a fish tapering toward its head,
+    seen from its tail).  A thin fin along ``x`` at ``z = fin_depth`` runs
+    from ``x = 0`` out of the body to ``x = fin_to``: seen along ``z``, only
+    its tip past ``x = 0.3`` is free of the body.
+    """
+
+    def sdf(p):
+        x, y, z = p[:, 0], p[:, 1], p[:, 2]
+        front = 0.05 - (0.3 - x) * (0.55 / 0.6)
+        body = np.max(np.stack([np.abs(y) - 0.15, x - 0.3, -0.3 - x, z - 0.2, front - z]), axis=0)
+        fin = capsule_sdf(p, (0.0, 0.0, fin_depth), (fin_to, 0.0, fin_depth), fin_radius)
+        return np.minimum(body, fin)
+
+    return implicit_surface(sdf, [[-0.4, -0.25, -0.6], [fin_to + 0.1, 0.25, 0.3]], resolution,
+                            smooth_iterations=0)
+
+
 def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_radius: float = 0.08,
                       gap: float = 0.05, palm_radius: float = 0.25, blend: float = 0.02,
                       resolution: float | None = None) -> tuple[Mesh, list]:

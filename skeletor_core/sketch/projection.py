@@ -18,7 +18,9 @@ re-placed from its front layer (Figure 4-4); a limb that thickens gradually
 toward the body keeps its back layer (:func:`gradual_from_suitable`), and so
 does a point whose two layers mirror each other across the mesh's symmetry
 plane, in a run drawn mostly along such points: a part lying across the plane
-(:func:`mirror_midline`).
+(:func:`mirror_midline`).  A run drawn through a body onto a part seen end-on
+(a fin seen along a fish, free of the body only at its tip) takes the tip's
+depth (:func:`end_on_tip`).
 
 Where a part crosses in front of the one the stroke follows (a wing over a
 tail, an ear over a neck), the rays there take the two layers behind the
@@ -69,6 +71,7 @@ __all__ = [
     "suitable_distance",
     "gradual_from_suitable",
     "mirror_midline",
+    "end_on_tip",
     "depth_breaks",
     "slope_breaks",
     "hit_runs",
@@ -533,11 +536,93 @@ def gradual_from_suitable(ds, d_s: float, tolerance: float) -> np.ndarray:
     ds = np.asarray(ds, dtype=np.float64)
     if len(ds) == 0:
         return np.zeros(0, dtype=bool)
+    stretch = _stretches(ds, tolerance)
     with np.errstate(invalid="ignore"):
-        jump = ~(np.abs(np.diff(ds)) <= tolerance * np.minimum(ds[1:], ds[:-1]))
-        stretch = np.concatenate([[0], np.cumsum(jump)])
         close = np.abs(ds - d_s) <= tolerance * d_s
     return np.isin(stretch, stretch[close]) & np.isfinite(ds)
+
+
+def _stretches(ds: np.ndarray, tolerance: float) -> np.ndarray:
+    """(N,) int64: the stretch of each ray, a new one after every jump of ``d`` (4.2.2).
+
+    A jump is a change between neighbouring rays of more than ``tolerance``
+    times the smaller of the two distances (or to or from a NaN).
+    """
+    with np.errstate(invalid="ignore"):
+        jump = ~(np.abs(np.diff(ds)) <= tolerance * np.minimum(ds[1:], ds[:-1]))
+    return np.concatenate([[0], np.cumsum(jump)])
+
+
+def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
+               min_depth: float, min_inside: float) -> np.ndarray:
+    """Depths for a run drawn through a body onto a part seen end-on (a fish's fin from behind).
+
+    Seen along a body's length, the rays of a stroke drawn from the body out
+    to a fin run through the body from one end to the other: their first two
+    layers are far apart and their middles say nothing of where the fin is.
+    Only past the body's outline, where the fin is free, do they meet the
+    fin alone: a thin stretch at the end of the run, past a jump in ``d``.
+    When that tip's middle lies deep inside the other rays' spans (at least
+    ``min_depth`` of its thicknesses behind their front layer, and inside
+    the span for at least ``min_inside`` of them), it is no limb lying in
+    front of a merged body (Figure 4-4, whose middle is half its thickness
+    behind the front) but a part inside the body: the other rays take the
+    tip's depth, clamped into their spans.  This project's own rule; the
+    thesis' re-placement would put them at the front.
+
+    Parameters
+    ----------
+    ds, t1, t2 : (N,) float64
+        Layer distance, first and second layer distance of each ray, in
+        stroke order (NaN where a layer is missing).
+    d_s : float
+        The run's suitable distance (:func:`suitable_distance`).
+    fixed : (N,) bool
+        Rays already placed otherwise (re-placed, on the midline): left alone.
+    tolerance : float
+        delta: the tip is thinner than ``d_s / (1 + delta)``, and a ray
+        thicker than ``(1 + delta)`` times the tip takes its depth.
+    min_points : int
+        Fewest rays of a tip.
+    min_depth, min_inside : float
+        ``params.projection.end_on_tip_depth`` and ``end_on_tip_inside``.
+
+    Returns
+    -------
+    (N,) float64
+        The new distance along the ray of each point, NaN where unchanged
+        (everywhere when the run has no such tip, or one at both ends).
+    """
+    ds = np.asarray(ds, dtype=np.float64)
+    n = len(ds)
+    out = np.full(n, np.nan)
+    if n < 3:
+        return out
+    stretch = _stretches(ds, tolerance)
+    tips = []
+    for inward, sid in ((-1, stretch[0]), (0, stretch[-1])):
+        tip = np.flatnonzero(stretch == sid)
+        with np.errstate(invalid="ignore"):
+            thin = np.all(ds[tip] * (1.0 + tolerance) < d_s)
+        if max(2, min_points) <= len(tip) < n and thin:
+            tips.append(tip[inward])  # the tip's ray nearest the rest of the run
+    if len(tips) != 1:
+        return out
+    inner = tips[0]
+    d_tip = ds[inner]
+    depth = 0.5 * (t1[inner] + t2[inner])
+    with np.errstate(invalid="ignore"):
+        rest = np.flatnonzero((stretch != stretch[inner]) & ~np.asarray(fixed, dtype=bool)
+                              & (ds > (1.0 + tolerance) * d_tip))
+    if len(rest) == 0 or not d_tip > 0:
+        return out
+    lo = t1[rest] + 0.5 * d_tip
+    hi = np.maximum(lo, t2[rest] - 0.5 * d_tip)
+    deep = float(np.median((depth - t1[rest]) / d_tip))
+    inside = float(np.mean((depth >= lo) & (depth <= hi)))
+    if deep >= min_depth and inside >= min_inside:
+        out[rest] = np.clip(depth, lo, hi)
+    return out
 
 
 def mirror_midline(front, back, plane, tolerance: float) -> np.ndarray:
@@ -904,13 +989,20 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         replaced = ~finite | (np.where(finite, ds, 0.0) > (1.0 + params.distance_tolerance) * d_s)
         if params.replace_after_jumps:
             replaced &= ~finite | ~gradual_from_suitable(ds, d_s, params.distance_tolerance)
+        on_midline = np.zeros(len(idx), dtype=bool)
         if plane is not None and params.mirror_midline_tolerance > 0:
             mid = mirror_midline(origins[idx] + t1[:, None] * directions[idx],
                                  origins[idx] + t2[:, None] * directions[idx], plane,
                                  params.mirror_midline_tolerance)
             if mid.mean() >= params.mirror_midline_fraction:
+                on_midline = mid
                 replaced &= ~mid
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
+        if params.end_on_tip_depth > 0:
+            t_tip = end_on_tip(ds, t1, t2, d_s, replaced | on_midline, params.distance_tolerance,
+                               params.min_points, params.end_on_tip_depth,
+                               params.end_on_tip_inside)
+            t_mid = np.where(np.isnan(t_tip), t_mid, t_tip)
         d = np.where(replaced, d_s, ds)
         f2[replaced] = -1
         pts = origins[idx] + t_mid[:, None] * directions[idx]

@@ -10,6 +10,7 @@ from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (
     continuing_pairs,
     depth_breaks,
+    end_on_tip,
     first_two_layers,
     gradual_from_suitable,
     hit_runs,
@@ -290,6 +291,38 @@ def test_stroke_along_a_midline_part_seen_from_the_side_stays_on_its_mirror_plan
     front = np.array([[0.3, 0.0, 0.1], [0.8, 0.0, 0.095], [0.3, 0.0, np.nan]])
     back = np.array([[0.3, 0.0, -0.1], [0.8, 0.0, 0.025], [0.3, 0.0, -0.1]])
     assert mirror_midline(front, back, plane, 0.2).tolist() == [True, False, False]
+
+
+def test_stroke_through_a_body_onto_a_fin_seen_end_on_takes_the_fins_depth():
+    """11814's pectoral fins drawn seen from the tail: the rays run along the fish.
+
+    Only the fin's tip is free of the body; the other rays' middles lay
+    anywhere along the body's length (z from -0.14 to 0.12 here, the fin at
+    0.1).  They now take the tip's depth, clamped into their spans.
+    """
+    mesh = shapes.wedge_with_fin(fin_depth=0.1, resolution=0.02)
+    cam = shapes.camera_looking_at((0.0, 0.0, 0.0), direction=(0, 0, 1), parallel_scale=0.6)
+    stroke = shapes.stroke_along(cam, [(-0.28, 0.0, 0.0), (0.38, 0.0, 0.0)], n=40)
+    for depth, on_fin in ((0.0, False), (2.0, True)):
+        runs = project_screen_points(mesh, cam, stroke.points,
+                                     ProjectionParams(end_on_tip_depth=depth))
+        pts = np.vstack([r.points for r in runs])
+        assert pts[:, 0].min() < -0.25 and pts[:, 0].max() > 0.35
+        assert (np.abs(pts[:, 2] - 0.1).max() < 0.01) == on_fin, depth
+    # the rule on its own: a thin tip after a jump, its middle 4 of its thicknesses
+    # behind the others' front layer, inside their spans
+    ds = np.array([0.6, 0.58, 0.56, 0.54, 0.52, 0.5, 0.1, 0.1, 0.1])
+    t1 = np.array([1.0] * 6 + [1.35] * 3)
+    t = end_on_tip(ds, t1, t1 + ds, 0.5, np.zeros(9, bool), 0.2, 2, 2.0, 0.5)
+    assert np.allclose(t[:6], 1.4) and np.isnan(t[6:]).all()
+    # a limb in front of a merged body (Figure 4-4): its middle half its thickness
+    # behind the front, as re-placement would put the others: left alone
+    t1[6:] = 1.0
+    assert np.isnan(end_on_tip(ds, t1, t1 + ds, 0.5, np.zeros(9, bool), 0.2, 2, 2.0, 0.5)).all()
+    # a thin sheet grazed behind a limb's end: its depth is outside the others' spans
+    ds[:6], t1[6:] = 0.2, 1.3
+    assert np.isnan(end_on_tip(ds, t1, t1 + ds, 0.25, np.zeros(9, bool), 0.2, 2, 2.0,
+                               0.5)).all()
 
 
 def test_continuing_pairs_looks_behind_occluders_and_flaps_only():
