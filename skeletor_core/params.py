@@ -508,6 +508,19 @@ class SkeletonParams:
         "inner_window_radii on each side (the most within that reach) becomes a joint, a "
         "gentler bend than dp_split_angle_deg sees; 0: none (this project's own)",
         thesis=None, range=(0, 180))
+    inner_limb_max_radii: float = _p(
+        8.0, "6.2.3",
+        "a limb bone on a multiple-end part (a torso), from the limb's root joint to its free "
+        "end, at most this many section radii long (and at least inner_min_length_radii: an "
+        "arm or a leg; a longer, thinner part is a tail, a trunk or a finger), that the mesh "
+        "gives no inner joint within naming.limb_fraction_tolerance of inner_limb_fraction, "
+        "gets one there (its elbow or knee); not for a part drawn a stroke per bone "
+        "(chain_meet_radii); 0: none (this project's own)", thesis=None, range=(0, 1000))
+    inner_limb_fraction: float = _p(
+        0.5, "6.2.3",
+        "where that joint lies along the limb bone, from its root joint toward its free end "
+        "(the elbow's and the knee's place in the proportions of a limb; this project's own)",
+        thesis=None, range=(0, 1))
     limb_root_radii: float = _p(
         0.5, "6.2.3",
         "a limb that leaves a junction of another part gets its own first joint where its "

@@ -14,7 +14,8 @@ joint is an articulation inside a part's bone: its kind is ``joint``, as a
 tapped joint's (``skeletor-report/1``).  So is an inner joint of a long limb
 where its section narrows or a thick part ends (:func:`inner_joints`: the
 elbow of a straight arm stroked in one go), added once every limb has its
-own root joint (:func:`split_at_inner_joints`).
+own root joint (:func:`split_at_inner_joints`), and, where the mesh says
+nothing, an arm's or a leg's joint halfway along it (its proportions).
 """
 
 from __future__ import annotations
@@ -162,7 +163,14 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     there and ``inner_narrowing`` below the largest on each side: an elbow's
     or a knee's waist), where a thick part ends (``inner_step``: a palm
     giving way to a finger, the thick side never toward a free end), or
-    where the bone turns by more than ``inner_bend_deg``.  Only the bones of
+    where the bone turns by more than ``inner_bend_deg``.  Where the mesh
+    says nothing, a limb's proportions do (Pinocchio's prior, Baran and
+    Popovic 2007): the bone from a limb's root joint on a torso (a part with
+    three or more ends) to its free end, at most ``inner_limb_max_radii``
+    radii long (an arm or a leg, not a tail or a finger), gets a joint at
+    ``inner_limb_fraction`` of it (its elbow or knee) unless one lies near
+    there already (``naming.limb_fraction_tolerance``); not where the user
+    drew a stroke per bone (:func:`chained_parts`).  Only the bones of
     1-end and 2-end parts at least ``inner_min_length_radii`` times as long
     as they are thick are looked at, and none the user tapped (a
     ``joint`` stroke among ``strokes`` whose ray passes within
@@ -177,9 +185,11 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
         its other joints.
     """
     sp = params.skeleton
-    if sp.inner_narrowing <= 0 and sp.inner_bend_deg <= 0 and sp.inner_step <= 0:
+    if (sp.inner_narrowing <= 0 and sp.inner_bend_deg <= 0 and sp.inner_step <= 0
+            and sp.inner_limb_max_radii <= 0):
         return {}
     taps = [st.camera.rays(st.points) for st in strokes or () if st.kind == "joint"]
+    limbs = _limbs_on_body(state) - state.chained if sp.inner_limb_max_radii > 0 else set()
     out = {}
     for i, b in enumerate(state.bones):
         if state.part_kind.get(b.part, 0) > 2:
@@ -222,12 +232,48 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
             for k in _steps(s, radius, reach, sp.inner_step, free):
                 clear.setdefault(k, sp.inner_step_clearance_radii * rm)
         found = sorted(clear)
-        if found:
+        points, gaps = pts[found], [clear[k] for k in found]
+        if b.part in limbs:
+            at = _limb_joint(state, b, s[found], sp.inner_limb_fraction,
+                             params.naming.limb_fraction_tolerance, total, rm,
+                             sp.inner_limb_max_radii)
+            if at is not None:
+                points = np.vstack([points, point_at_arc_length(line, np.array([at]))])
+                gaps.append(sp.inner_clearance_radii * rm)
+        if len(points):
             # a waist outside the mesh is the bone leaving a thin shell, not a limb's
-            found = [k for k, ok in zip(found, points_inside(mesh, pts[found])) if ok]
-        if found:
-            out[i] = (pts[found], np.array([clear[k] for k in found]))
+            ok = points_inside(mesh, points)
+            if ok.any():
+                out[i] = (points[ok], np.array(gaps)[ok])
     return out
+
+
+def _limbs_on_body(state: State) -> set:
+    """The 1-end and 2-end parts that meet a multiple-end part (a torso) at a joint."""
+    parts_at = {}
+    for b in state.bones:
+        for j in (b.head, b.tail):
+            parts_at.setdefault(j, set()).add(b.part)
+    out = set()
+    for ps in parts_at.values():
+        if any(state.part_kind.get(q, 0) > 2 for q in ps):
+            out |= {q for q in ps if state.part_kind.get(q, 0) <= 2}
+    return out
+
+
+def _limb_joint(state: State, b: Bone, found, fraction: float, tolerance: float,
+                total: float, radius: float, max_radii: float):
+    """The arc length along a limb bone where its elbow or knee goes: ``fraction`` of
+    it from its root joint toward its one free end, where the bone is at most
+    ``max_radii`` times ``radius`` long and none of the arc lengths ``found`` lies
+    within ``tolerance`` (a fraction of the bone) of that place; else None."""
+    free = [state.joints[j].kind == "end" for j in (b.head, b.tail)]
+    if sum(free) != 1 or total > max_radii * radius:
+        return None
+    at = fraction * total if free[1] else (1.0 - fraction) * total
+    if any(abs(f - at) <= tolerance * total for f in found):
+        return None
+    return at
 
 
 def _reaches(mesh: Mesh, line, origin, direction, radii: float) -> bool:

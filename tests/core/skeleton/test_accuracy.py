@@ -92,6 +92,47 @@ def test_a_straight_uniform_limb_stroked_in_one_go_gets_no_inner_joint():
     assert inner == []
 
 
+def _torso_with_arms_rig(arm_to: float, arm_radius: float, params=None):
+    """A torso (r 0.2, y from -1 to 0.6) with a head on top and two straight arms of
+    uniform radius along +-x at y = 0.3, each stroked in one go from the torso's side."""
+    caps = [((0, -1, 0), (0, 0.6, 0), 0.2), ((0, 0.6, 0), (0, 1.1, 0), 0.14),
+            ((0, 0.3, 0), (arm_to, 0.3, 0), arm_radius),
+            ((0, 0.3, 0), (-arm_to, 0.3, 0), arm_radius)]
+    m = arm_to + arm_radius + 0.1
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
+                                   [[-m, -1.4, -0.4], [m, 1.4, 0.4]], 0.025)
+    tip = arm_to + 0.5 * arm_radius
+    lines = [[[0, -1.15, 0], [0, 0.7, 0]], [[0, 0.7, 0], [0, 1.2, 0]],
+             [[0.25, 0.3, 0], [tip, 0.3, 0]], [[-0.25, 0.3, 0], [-tip, 0.3, 0]]]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines), params)
+    arm_joints = [[j for j in range(sk.n_joints) if sk.kinds[j] == "joint" and sk.parts[j] == p]
+                  for p in (2, 3)]
+    return sk, arm_joints, tip
+
+
+def test_an_arm_stroked_in_one_go_without_a_waist_gets_its_elbow_halfway():
+    # a uniform arm 6 radii long on a torso: no waist, no step, no bend; an arm or a
+    # leg that long bends near its middle (17364's and 8330's tapering limbs)
+    from skeletor_core.params import Params, with_value
+
+    sk, arm_joints, tip = _torso_with_arms_rig(0.8, 0.13)
+    for side, joints in zip((1, -1), arm_joints):
+        assert len(joints) == 1
+        # halfway from the arm's root joint (x = 0.25) to its tip, within a radius
+        assert abs(sk.positions[joints[0], 0] - side * 0.5 * (0.25 + tip)) < 0.13
+        assert abs(sk.positions[joints[0], 1] - 0.3) < 0.1 * 0.13
+    off = with_value(Params(), "skeleton", "inner_limb_max_radii", 0.0)
+    assert _torso_with_arms_rig(0.8, 0.13, off)[1] == [[], []]
+
+
+def test_a_long_thin_limb_gets_no_elbow_from_proportions():
+    # 12 radii long: a tail, a trunk or a finger, not an arm; no joint where nothing says so
+    _, arm_joints, _ = _torso_with_arms_rig(1.2, 0.08)
+    assert arm_joints == [[], []]
+
+
 def test_a_part_stroked_past_where_its_neighbours_attach_keeps_its_tip():
     # a body stroked from the waist up to the head, with an arm attached just past the
     # stroke's middle and one below it (15930's head part): the head's tip is free

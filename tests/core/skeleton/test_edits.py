@@ -103,8 +103,13 @@ def test_a_move_puts_the_joint_on_the_target_ray_inside_the_mesh(tube):
 def test_removing_a_joint_merges_its_bones_and_a_junction_is_refused(t_case):
     from skeletor_core.skeleton import extract_skeleton
 
+    from skeletor_core.params import Params, with_value
+
     t, seg, bones = t_case
-    sk = extract_skeleton(t, seg, bones)
+    # the T's arms are as long as an arm (5.7 radii): without the elbows their proportions
+    # give them (inner_limb_max_radii), so that the tap below makes a joint
+    sk = extract_skeleton(t, seg, bones, with_value(Params(), "skeleton",
+                                                    "inner_limb_max_radii", 0.0))
     cam = shapes.camera_looking_at([0, -0.3, 0], parallel_scale=1.2)
     junctions = [j for j in articulations(sk) if sk.kinds[j] == "junction"]
     assert len(junctions) == 1
