@@ -527,6 +527,12 @@ class SkeletonParams:
         "bone crosses the plane of the two parts' boundary loop, or else this many local "
         "radii from the junction along it (at most a quarter of the bone)", thesis=None,
         range=(0, 100), open="lo")
+    meeting_limb_root_radii: float = _p(
+        0.2, "6.2.3",
+        "... but a limb that leaves a junction placed where the strokes meet "
+        "(junction_stroke_end_radii) gets it at most this many local radii from the "
+        "junction along its bone, nearer where the loop's plane crosses it: its stroke "
+        "starts there (this project's own)", thesis=None, range=(0, 100), open="lo")
     edit_reach_radii: float = _p(
         1.5, "6.2.3",
         "a joint edit (a tap, a move or a removal, sketch-format 'Stroke kinds') reaches the "

@@ -39,7 +39,10 @@ def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
     loop between the two parts (the least-squares plane of the loop), or,
     without a crossing in its first half, ``limb_root_radii`` local radii
     from the junction along it (at most a quarter of the bone); the short
-    bone before it belongs to the junction's part.
+    bone before it belongs to the junction's part.  From a junction placed
+    where the strokes meet (``state.meeting_junctions``) it is at most
+    ``meeting_limb_root_radii`` local radii along: the limb's stroke starts
+    at the junction, wherever the segmentation's loop lies.
     """
     degree = np.zeros(len(state.joints), dtype=np.int64)
     for b in state.bones:
@@ -57,7 +60,8 @@ def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
             line = line[::-1]
         jj = ends[0]
         parent = state.joints[jj].part
-        k, point = _limb_root(mesh, segmentation, line, parent, b.part, sp)
+        k, point = _limb_root(mesh, segmentation, line, parent, b.part, sp,
+                              jj in state.meeting_junctions)
         h = state.add_joint(point, "boundary", b.part)
         first = Bone(parent, jj, h, line[1:k].copy())
         rest = line[k:-1].copy()
@@ -71,7 +75,7 @@ def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
 
 
 def _limb_root(mesh: Mesh, segmentation: Segmentation, line: np.ndarray, parent: int,
-               part: int, sp: SkeletonParams) -> tuple:
+               part: int, sp: SkeletonParams, at_meeting: bool = False) -> tuple:
     """Where a limb's own first joint goes on its bone ``line`` (from the junction):
     ``(k, point)``, the point lying between ``line[k - 1]`` and ``line[k]``."""
     arc = arc_lengths(line)
@@ -93,6 +97,10 @@ def _limb_root(mesh: Mesh, segmentation: Segmentation, line: np.ndarray, parent:
             if 0.0 < x <= 0.5 * total:
                 s = float(x)
                 break
+    if at_meeting:
+        # the junction is where the user's strokes meet: the limb's stroke starts there,
+        # so its bone does too (not farther, where the segmentation's loop happens to lie)
+        s = min(s, sp.meeting_limb_root_radii * r)
     s = min(max(s, 1e-6 * total), total * (1 - 1e-6))
     k = int(np.searchsorted(arc, s, side="right"))
     k = min(max(k, 1), len(line) - 1)

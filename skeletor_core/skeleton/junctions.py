@@ -141,7 +141,9 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
     where the arms attach) is that joint (:func:`coinciding_joint`).  Where a
     part of the group's ``boundaries`` was drawn a stroke per bone
     (``state.chained``, :func:`.splitting.chained_parts`), the drawn bone's
-    attached end near the junction is its place (:func:`stroke_end_near`).
+    attached end near the junction is its place (:func:`stroke_end_near`);
+    such a junction is noted in ``state.meeting_junctions``: its limbs start
+    there.
 
     Returns
     -------
@@ -157,6 +159,7 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         jpos = point_at_arc_length(ref, arc)
         if not points_inside(mesh, jpos[None])[0]:
             jpos = junction_position(mesh, polylines, ref, sp)
+    at_meeting = False
     if any(q in state.chained for b in boundaries for q in b.parts if q != p):
         moved = stroke_end_near(mesh, ref, jpos, boundaries, sp.junction_stroke_end_radii,
                                 sp.stroke_end_depth)
@@ -167,6 +170,7 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         near = np.array([state.joints[j].position for j in joints
                          if np.linalg.norm(state.joints[j].position - moved) < crowd])
         if len(near) < 2 or np.ptp(near, axis=0).max() <= 0.5 * crowd:
+            at_meeting = bool(np.any(moved != jpos))
             jpos = moved
     jj = coinciding_joint(mesh, state, joints, jpos, ref, sp.junction_merge_radii)
     if jj is None:
@@ -174,6 +178,8 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
     else:
         jpos = state.joints[jj].position
         state.joints[jj].kind = "junction"
+    if at_meeting:
+        state.meeting_junctions.add(jj)
     return jj, jpos, arc_position(ref, jpos)
 
 

@@ -42,6 +42,7 @@ class State:
     part_kind: dict = field(default_factory=dict)  # part -> number of ends
     part_area: dict = field(default_factory=dict)
     chained: set = field(default_factory=set)  # parts drawn a stroke per bone
+    meeting_junctions: set = field(default_factory=set)  # junctions where strokes meet
 
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))

@@ -189,34 +189,66 @@ def test_a_limb_chain_stroked_in_one_go_keeps_the_joint_at_its_bend():
     assert abs(sk.positions[inner[0], 1] - 0.5) < RADIUS
 
 
-def _star_rig(junction_stroke_end_radii: float | None = None):
+def _star_rig(long_tip: float = 1.4, **values):
     """A star of three tubes meeting at the origin (r 0.15), each stroked out from there:
-    the long one (to x = 1.4) as two strokes meeting end to end at x = 0.7 (a stroke per
-    bone), the two short ones (0.7 long) in one each."""
+    the long one (to x = ``long_tip``) as two strokes meeting end to end at x = 0.7 (a
+    stroke per bone), the two short ones (0.7 long) in one each.  ``values`` are
+    skeleton parameters."""
     from skeletor_core.params import Params, with_value
 
     out = np.array([[-0.5, 0.8, 0.0], [-0.5, -0.8, 0.0]])
     out /= np.linalg.norm(out, axis=1)[:, None]
-    mesh = shapes.star(np.vstack([[1.4, 0.0, 0.0], 0.7 * out]), radius=RADIUS)
+    mesh = shapes.star(np.vstack([[long_tip, 0.0, 0.0], 0.7 * out]), radius=RADIUS)
     cam = shapes.camera_looking_at([0.3, 0, 0])
     strokes = (shapes.stroke_along(cam, [[0, 0, 0], [0.7, 0, 0]], n=30, jitter=0.3, seed=0),
-               shapes.stroke_along(cam, [[0.7, 0, 0], [1.5, 0, 0]], n=30, jitter=0.3, seed=1),
+               shapes.stroke_along(cam, [[0.7, 0, 0], [long_tip + 0.1, 0, 0]], n=30,
+                                   jitter=0.3, seed=1),
                shapes.stroke_along(cam, [[0, 0, 0], 0.77 * out[0]], n=30, jitter=0.3, seed=2),
                shapes.stroke_along(cam, [[0, 0, 0], 0.77 * out[1]], n=30, jitter=0.3, seed=3))
     params = Params()
-    if junction_stroke_end_radii is not None:
-        params = with_value(params, "skeleton", "junction_stroke_end_radii",
-                            junction_stroke_end_radii)
+    for name, value in values.items():
+        params = with_value(params, "skeleton", name, value)
     sk = rig(mesh, SketchSession(strokes), params, until="skeleton").skeleton
-    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] == "junction"]
+    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] == "junction"], mesh
 
 
 def test_a_junction_goes_where_strokes_drawn_bone_by_bone_meet():
     # the bones of the short part's two boundaries run on together down it, so their
     # least-distance point slides toward its tip; the strokes start where the limbs meet
-    sk, junctions = _star_rig()
+    sk, junctions, _ = _star_rig()
     assert len(junctions) == 1
     assert np.linalg.norm(sk.positions[junctions[0]]) < 0.5 * RADIUS
     # the rule is what moves it: without it the junction lies down the short part
-    sk, junctions = _star_rig(junction_stroke_end_radii=0.0)
+    sk, junctions, _ = _star_rig(junction_stroke_end_radii=0.0)
     assert np.linalg.norm(sk.positions[junctions[0]]) > RADIUS
+
+
+def test_limbs_leaving_a_junction_where_strokes_meet_start_there():
+    # each limb gets its own first joint (it turns on its own), a fifth of a radius
+    # along it: its stroke starts at the junction, not where the segmentation's loop lies
+    from skeletor_core.geometry.surface import depth
+
+    sk, junctions, mesh = _star_rig()
+    jpos = sk.positions[junctions[0]]
+    r = float(depth(mesh, jpos))
+    roots = [j for j in range(sk.n_joints)
+             if sk.kinds[j] == "boundary" and _articulation_parent(sk, j) == junctions[0]
+             and np.linalg.norm(sk.positions[j] - jpos) < 2 * r]
+    assert len(roots) == 2
+    assert all(np.linalg.norm(sk.positions[j] - jpos) < 0.25 * r for j in roots)
+    # the loop's plane puts them farther along
+    sk, junctions, _ = _star_rig(meeting_limb_root_radii=100.0)
+    jpos = sk.positions[junctions[0]]
+    roots = [j for j in range(sk.n_joints)
+             if sk.kinds[j] == "boundary" and _articulation_parent(sk, j) == junctions[0]
+             and np.linalg.norm(sk.positions[j] - jpos) < 2 * r]
+    assert len(roots) == 2
+    assert all(np.linalg.norm(sk.positions[j] - jpos) > 0.25 * r for j in roots)
+
+
+def _articulation_parent(sk, j: int) -> int:
+    """The nearest ancestor of joint ``j`` that is not a bone node (-1 at the root)."""
+    p = sk.parents[j]
+    while p >= 0 and sk.kinds[p] == "node":
+        p = sk.parents[p]
+    return int(p)
