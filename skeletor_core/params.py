@@ -420,13 +420,25 @@ class SkeletonParams:
         "wherever the stroke starts)", thesis=None, range=(0, 1))
     junction_stroke_end_radii: float = _p(
         4.0, "6.2.2",
-        "a junction of a part that touches a part drawn a stroke per bone (chain_meet_radii) "
+        "a junction of a part that touches a part drawn a stroke per bone (junction_meet_ratio) "
         "moves to the end of its part's drawn bone where the limbs attach (within a loop "
         "radius and its depth of one of the junction's boundaries) when that end lies within "
         "this many local radii (the junction's depth inside the mesh): the least-distance "
         "point of the bones slides along where they run together; 0: never (this project's "
         "own)",
         thesis=None, range=(0, 100))
+    junction_meet_ratio: float = _p(
+        3.0, "6.2.2",
+        "... where a neighbouring part's drawn bone meets another stroke's end to end: the "
+        "two ends each other's nearest, within chain_meet_radii, and every third bone's end "
+        "at least this many times as far from them as they are apart (a knee; a thick "
+        "limb's short bones put the third end within a few radii); 0: no third end within "
+        "chain_meet_radii (this project's own)", thesis=None, range=(0, 1000))
+    junction_meet_radii: float = _p(
+        1.0, "6.2.2",
+        "... and only where a neighbouring part's drawn bone ends within this many local "
+        "radii (the junction's depth) of that end: the strokes meet there; 0: wherever "
+        "(this project's own)", thesis=None, range=(0, 100))
     junction_crowd_radii: float = _p(
         0.25, "6.2.2",
         "... but not when two or more of the junction's boundary joints, apart by more than "

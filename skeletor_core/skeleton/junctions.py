@@ -10,7 +10,8 @@ junction within a local radius of the one boundary joint at an end of the
 drawn bone is that joint.  When every boundary sits at one end of the drawn
 bone, its other end is a free end with a bone of its own.  A user who draws a
 stroke per bone says where the limbs attach: the junction goes to the drawn
-bone's end there when it lies within a few local radii.
+bone's end there when it lies within a few local radii and the limbs' strokes
+end there too.
 """
 
 from __future__ import annotations
@@ -139,11 +140,12 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
     bone's point facing the group's ends.  The junction of bones that meet at
     one of the part's boundary joints (the chest's bones at the neck's joint,
     where the arms attach) is that joint (:func:`coinciding_joint`).  Where a
-    part of the group's ``boundaries`` was drawn a stroke per bone
-    (``state.chained``, :func:`.splitting.chained_parts`), the drawn bone's
-    attached end near the junction is its place (:func:`stroke_end_near`);
-    such a junction is noted in ``state.meeting_junctions``: its limbs start
-    there.
+    part of the group's ``boundaries`` was drawn a stroke per bone (its
+    stroke meets another's end to end, ``state.end_to_end``,
+    :func:`.splitting.chained_parts` at ``junction_meet_ratio``), the drawn
+    bone's attached end near the junction is its place when a neighbour's
+    stroke ends there too (:func:`stroke_end_near`); such a junction is noted
+    in ``state.meeting_junctions``: its limbs start there.
 
     Returns
     -------
@@ -160,9 +162,12 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         if not points_inside(mesh, jpos[None])[0]:
             jpos = junction_position(mesh, polylines, ref, sp)
     at_meeting = False
-    if any(q in state.chained for b in boundaries for q in b.parts if q != p):
+    neighbours = {q for b in boundaries for q in b.parts if q != p}
+    if neighbours & state.end_to_end:
+        others = [state.drawn_ends[q] for q in sorted(neighbours) if q in state.drawn_ends]
         moved = stroke_end_near(mesh, ref, jpos, boundaries, sp.junction_stroke_end_radii,
-                                sp.stroke_end_depth)
+                                sp.stroke_end_depth,
+                                np.vstack(others) if others else None, sp.junction_meet_radii)
         # two joints apart on that end would hang from it by bones of no length (a glTF
         # bone of a few millimetres): the junction stays; one joint, or two at one place
         # (the strokes' meeting, one articulation), is where it goes
@@ -184,7 +189,7 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
 
 
 def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float,
-                    min_depth: float = 0.0) -> np.ndarray:
+                    min_depth: float = 0.0, others=None, meet_radii: float = 0.0) -> np.ndarray:
     """The attached end of the drawn bone ``ref`` within ``radii`` local radii of a
     junction ``point`` (its depth inside the mesh), or ``point``.
 
@@ -196,7 +201,9 @@ def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float
     attach (4.2's bones meet end to end, Figure 4-9a).  An end outside the
     mesh, or less than ``min_depth`` as deep inside it as the junction (a
     stroke ending by the surface, where a limb's own first joint would leave
-    the mesh), is not taken.
+    the mesh), is not taken; nor, with ``meet_radii``, one farther than that
+    many local radii from every point of ``others`` (the ends of the
+    neighbouring parts' drawn bones): no limb's stroke meets it there.
     """
     point = np.asarray(point, dtype=np.float64)
     ref = np.asarray(ref, dtype=np.float64)
@@ -212,6 +219,9 @@ def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float
     r = float(depth(mesh, point))
     if (gap[k] > radii * r or not points_inside(mesh, ends[k:k + 1])[0]
             or float(depth(mesh, ends[k])) < min_depth * r):
+        return point
+    if (meet_radii > 0 and others is not None and len(others)
+            and np.linalg.norm(others - ends[k], axis=1).min() > meet_radii * r):
         return point
     return ends[k].copy()
 

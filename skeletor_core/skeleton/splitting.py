@@ -105,17 +105,21 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
     return out
 
 
-def chained_parts(mesh: Mesh, reference_bones, radii: float) -> set:
+def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0) -> set:
     """The parts whose drawn bone continues another stroke's end to end.
 
-    Where the drawn bones of exactly two strokes meet end to end (their ends
-    closer than ``radii`` local radii, the ends' depth, and no third bone's
-    end that near: a knee, not a pelvis where a torso and two legs start),
-    the user started a new stroke at a joint (4.2's bones drawn one by one,
-    Figure 4-9a's adjacent bones): such a user draws a stroke per bone, and
-    a bend inside either stroke is the wobble of the hand, not a joint.  Two
-    bones meeting at both ends are one limb drawn twice, and the pieces of
-    one stroke (split by the projection or Douglas-Peucker) no new stroke.
+    Where the drawn bones of two strokes meet end to end (their ends closer
+    than ``radii`` local radii, the ends' depth, and no third bone's end that
+    near: a knee, not a pelvis where a torso and two legs start), the user
+    started a new stroke at a joint (4.2's bones drawn one by one, Figure
+    4-9a's adjacent bones): such a user draws a stroke per bone, and a bend
+    inside either stroke is the wobble of the hand, not a joint.  With a
+    ``ratio``, the two ends need only be each other's nearest, with every
+    third bone's end at least ``ratio`` times as far from them as they are
+    apart: a thick limb's short bones put a knee's third end within a few
+    radii.  Two bones meeting at both ends are one limb drawn twice, and the
+    pieces of one stroke (split by the projection or Douglas-Peucker) no new
+    stroke.
 
     Returns
     -------
@@ -134,16 +138,28 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float) -> set:
         return set()
     ends = np.array(ends)
     owner = np.array(owner)
+    first = np.arange(len(ends)) % 2 == 0  # the end where the stroke starts
     reach = radii * depth(mesh, ends)
     gap = np.linalg.norm(ends[:, None] - ends[None], axis=2)
-    near = (gap <= np.maximum(reach[:, None], reach[None])) & (owner[:, None] != owner[None])
+    gap[owner[:, None] == owner[None]] = np.inf
+    near = gap <= np.maximum(reach[:, None], reach[None])
+    mate = np.argmin(gap, axis=1)
     out = set()
     for i in range(len(ends)):
-        mates = np.flatnonzero(near[i])
-        if len(mates) != 1 or np.count_nonzero(near[mates[0]]) != 1:
+        j = int(mate[i])
+        a, b = owner[i], owner[j]
+        if ratio > 0:
+            third = np.minimum(gap[i], gap[j])[(owner != a) & (owner != b)]
+            if (mate[j] != i or not near[i, j] or first[i] == first[j]
+                    or (third.size and third.min() < ratio * gap[i, j])):
+                continue
+        elif np.count_nonzero(near[i]) != 1 or np.count_nonzero(near[j]) != 1:
             continue
-        a, b = owner[i], owner[mates[0]]
-        if np.count_nonzero(near[(owner == a)][:, owner == b]) > 1:
+        # a limb drawn twice meets at both ends (with a ratio: its other ends as close,
+        # to within the ratio; a thick limb's far end lies within a few radii)
+        both = (gap[owner == a][:, owner == b] <= ratio * gap[i, j] if ratio > 0
+                else near[owner == a][:, owner == b])
+        if np.count_nonzero(both) > 1:
             continue
         if set(reference_bones[a].strokes) & set(reference_bones[b].strokes):
             continue

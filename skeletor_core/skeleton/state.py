@@ -42,7 +42,9 @@ class State:
     part_kind: dict = field(default_factory=dict)  # part -> number of ends
     part_area: dict = field(default_factory=dict)
     chained: set = field(default_factory=set)  # parts drawn a stroke per bone
+    end_to_end: set = field(default_factory=set)  # parts whose stroke meets another's
     meeting_junctions: set = field(default_factory=set)  # junctions where strokes meet
+    drawn_ends: dict = field(default_factory=dict)  # part -> (2, 3) its drawn bone's ends
 
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))

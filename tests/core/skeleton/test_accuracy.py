@@ -223,6 +223,41 @@ def test_a_junction_goes_where_strokes_drawn_bone_by_bone_meet():
     assert np.linalg.norm(sk.positions[junctions[0]]) > RADIUS
 
 
+def test_a_junction_goes_where_strokes_meet_past_a_thick_limbs_short_bone():
+    # the long arm's second bone is short (2.3 radii), so its own far end lies within
+    # chain_meet_radii of the knee: the strokes still meet end to end there, each
+    # other's nearest, every other stroke's end far off; the junction goes to the centre
+    sk, junctions, _ = _star_rig(long_tip=0.95)
+    assert len(junctions) == 1
+    assert np.linalg.norm(sk.positions[junctions[0]]) < 0.5 * RADIUS
+    # "no third end within chain_meet_radii" (junction_meet_ratio 0) sees no such
+    # meeting, and the junction stays down a short part
+    sk, junctions, _ = _star_rig(long_tip=0.95, junction_meet_ratio=0.0)
+    assert np.linalg.norm(sk.positions[junctions[0]]) > RADIUS
+
+
+def test_a_junction_stays_where_no_other_stroke_ends_at_its_strokes_end():
+    # a drawn bone from the star's centre along its long arm, its junction part-way down:
+    # it goes to the bone's start only when a neighbour's stroke ends there too (the
+    # strokes meet); where the others end halfway out, nothing says the limbs attach there
+    from skeletor_core.skeleton.junctions import stroke_end_near
+
+    ref = np.array([[0.0, 0.0, 0.0], [0.35, 0.0, 0.0], [0.7, 0.0, 0.0]])
+    mesh = _star_rig()[2]
+
+    class _Loop:  # a boundary loop round the drawn bone's start
+        centre = np.zeros(3)
+        perimeter = 2 * np.pi * RADIUS
+
+    point = np.array([0.3, 0.0, 0.0])
+    far = np.array([[0.5, 0.4, 0.0], [0.5, -0.4, 0.0]])
+    near = np.array([[0.02, 0.01, 0.0]])
+    assert np.allclose(stroke_end_near(mesh, ref, point, [_Loop], 4.0, 0.0, near, 1.0), 0)
+    assert np.allclose(stroke_end_near(mesh, ref, point, [_Loop], 4.0, 0.0, far, 1.0), point)
+    # without the meeting test the end is taken wherever the others end
+    assert np.allclose(stroke_end_near(mesh, ref, point, [_Loop], 4.0, 0.0, far, 0.0), 0)
+
+
 def test_limbs_leaving_a_junction_where_strokes_meet_start_there():
     # each limb gets its own first joint (it turns on its own), a fifth of a radius
     # along it: its stroke starts at the junction, not where the segmentation's loop lies
