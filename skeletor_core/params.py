@@ -123,6 +123,14 @@ class ProjectionParams:
         "neighbouring front hits lie farther apart along the ray than this many times their "
         "distance across it",
         thesis=None, range=(0, 1000000.0), open="lo")
+    end_in_front_fraction: float = _p(
+        0.3, "4.2.1",
+        "with surface_jumps 'drop': a stroke whose last piece lies nearer the eye than its "
+        "largest, over more of the mesh behind it, and holds at least this fraction as many "
+        "rays keeps the last piece instead (drawn from a part onto a short one lying over it, "
+        "as an ear card over a head).  0.15-0.3 give the same shared figures.  0: the largest "
+        "piece always (this project's own)",
+        thesis=None, range=(0, 1))
     surface_jumps: str = _p(
         "drop", "4.2.1",
         "what becomes of the pieces of a stroke beyond a jump onto another part in front or "

@@ -747,7 +747,8 @@ def hit_runs(hit, min_points: int = 2, breaks=None) -> list:
     return out
 
 
-def main_surface(t, front, directions, max_slope: float) -> np.ndarray:
+def main_surface(t, front, directions, max_slope: float, end_in_front: float = 0.0,
+                 min_size: int = 1, over=None) -> np.ndarray:
     """The rays of one unbroken stretch of hits that lie on the stretch's main surface.
 
     Between neighbouring rays the stroke leaves the surface it was drawn on
@@ -763,6 +764,16 @@ def main_surface(t, front, directions, max_slope: float) -> np.ndarray:
     behind, or the part crossed in front of it: they are not the bone the
     user drew and are dropped, seeds and all.
 
+    A stroke drawn from a part onto a short one lying over it (from the head
+    onto an ear card in front of it, 9000's ears) ends on a piece nearer the
+    eye than the main one, and the piece on the head, where the stroke
+    started, holds more rays: when the stroke's last piece lies in front of
+    the main piece, over more of the mesh (``over``: most of its rays meet
+    layers behind their pair), and holds at least ``end_in_front`` as many
+    rays (and ``min_size``), it is the bone drawn instead.  An overshoot
+    slips past a silhouette onto a part behind, or runs on past the part's
+    end onto one sticking out in front of it (nothing behind): it is dropped.
+
     Parameters
     ----------
     t : (N, 2) float64
@@ -773,6 +784,13 @@ def main_surface(t, front, directions, max_slope: float) -> np.ndarray:
         Unit ray directions.
     max_slope : float
         See :func:`slope_breaks`.
+    end_in_front : float
+        ``params.projection.end_in_front_fraction``; 0 keeps the largest piece.
+    min_size : int
+        Fewest rays of a last piece taken instead of the largest.
+    over : (N,) bool, optional
+        Which rays meet more layers behind their pair; without it, any last
+        piece in front may be taken.
 
     Returns
     -------
@@ -787,6 +805,11 @@ def main_surface(t, front, directions, max_slope: float) -> np.ndarray:
     pieces = hit_runs(np.ones(n, bool), 1, breaks=brk)
     sizes = [b - a for a, b in pieces]
     m = int(np.argmax(sizes))
+    last = len(pieces) - 1
+    if (end_in_front > 0 and m < last and sizes[last] >= max(min_size, end_in_front * sizes[m])
+            and (front[pieces[last][0]] - front[pieces[m][1] - 1]) @ directions[pieces[last][0]]
+            < 0 and (over is None or np.mean(over[pieces[last][0]:pieces[last][1]]) >= 0.5)):
+        m = last  # the stroke ends on a part in front of the one it started on
     a, b = pieces[m]
     keep[a:b] = True
 
@@ -961,11 +984,15 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     min_run = max(2, params.min_points, int(np.ceil(params.min_run_fraction * n_screen)))
     hit = ~np.isnan(t[:, 0])
     front = origins + np.where(hit, t[:, 0], 0.0)[:, None] * directions
+    # rays whose chosen pair of layers lies over more of the mesh behind it
+    over = ~np.isnan(t_all[rows, np.minimum(2 * pair + 2, t_all.shape[1] - 1)]) & (
+        2 * pair + 2 < t_all.shape[1])
     if params.surface_jumps == "drop":
         groups = []
         for start, stop in hit_runs(hit, 2):
             keep = main_surface(t[start:stop], front[start:stop], directions[start:stop],
-                                params.max_depth_slope)
+                                params.max_depth_slope, params.end_in_front_fraction, min_run,
+                                over[start:stop])
             groups.append(start + np.flatnonzero(keep))
     elif params.surface_jumps == "split":
         brk = depth_breaks(t)

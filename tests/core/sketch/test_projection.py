@@ -375,6 +375,52 @@ def test_stroke_overshooting_onto_a_part_behind_keeps_only_its_own_part(arm_befo
     assert len(bones) == 2 and np.all(np.abs(bones[1].points[:, 2]) < 0.05)
 
 
+def test_stroke_from_a_head_onto_an_ear_card_in_front_keeps_the_ear():
+    """9000's ears: cards in front of the head, the stroke drawn from the head onto one.
+
+    The head piece of the stroke holds more rays, so the largest-piece rule
+    kept it and dropped the ear the user drew.  The last piece lies nearer
+    the eye, over the head, and holds over 0.3 as many rays: it is the bone now.
+    """
+    caps = [((0.0, 0.0, 0.0), (0.9, 0.0, 0.0), 0.1),  # the head
+            ((0.55, 0.0, 0.25), (0.85, 0.0, 0.25), 0.03),  # the ear, in front of it
+            ((0.55, 0.0, 0.05), (0.55, 0.0, 0.25), 0.03)]  # its root
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.0),
+                                   [[-0.15, -0.15, -0.15], [1.05, 0.15, 0.35]], 0.02,
+                                   smooth_iterations=0)
+    cam = shapes.camera_looking_at((0.45, 0.0, 0.0), parallel_scale=0.6)  # looks along -z
+    stroke = shapes.stroke_along(cam, [(0.05, 0.0, 0.0), (0.83, 0.0, 0.0)], n=40)
+    for fraction, on_ear in ((0.0, False), (0.3, True)):
+        runs = project_screen_points(mesh, cam, stroke.points,
+                                     ProjectionParams(end_in_front_fraction=fraction))
+        pts = np.vstack([r.points for r in runs])
+        if on_ear:
+            assert pts[:, 0].min() > 0.5 and pts[:, 0].max() > 0.8
+            assert np.all(np.abs(pts[pts[:, 0] > 0.6, 2] - 0.25) < 0.01)
+        else:
+            assert pts[:, 0].max() < 0.55 and np.all(np.abs(pts[:, 2]) < 0.01)
+    # an overshoot onto a part behind is still dropped (see the test below, and
+    # test_stroke_overshooting_onto_a_part_behind_keeps_only_its_own_part)
+    n = 20
+    t = np.column_stack([np.full(n, 5.0), np.full(n, 6.0)])
+    t[14:] = [9.0, 9.5]
+    directions = np.tile([0.0, 0.0, -1.0], (n, 1))
+    front = np.column_stack([np.arange(n) * 0.01, np.zeros(n), -t[:, 0]])
+    over = np.zeros(n, dtype=bool)
+    head, ear = [True] * 14 + [False] * 6, [False] * 14 + [True] * 6
+    assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == head
+    # an end piece in front of the main one, lying over more of the mesh: kept
+    t[14:] = [1.0, 1.5]
+    front = np.column_stack([np.arange(n) * 0.01, np.zeros(n), -t[:, 0]])
+    over[14:] = True
+    assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == ear
+    assert main_surface(t, front, directions, 10.0, 0.0, 1, over).tolist() == head
+    # ... but not one that sticks out past the main part's end (an overshoot onto a
+    # part in front: the armadillo's head stroke run on onto its ear)
+    over[14:] = False
+    assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == head
+
+
 def test_main_surface_keeps_a_stroke_crossing_behind_an_occluder():
     # rays 0-9 and 14-19 on one surface (depth 5), rays 10-13 on an occluder in front
     n = 20
