@@ -585,6 +585,12 @@ class SkinningParams:
         "there), so that turning a joint moves nothing farther behind it; this project's own "
         "(an exported rig binds each bone to its head joint); 0 turns it off", thesis=None,
         range=(0, 100))
+    branch_blends: bool = _p(
+        True, "6.2.4",
+        "a part boundary's blend on the parent side leaves out the parent part's vertices "
+        "along a bone that ends inside the part (a short branch beside a sibling's loop at "
+        "a junction), so that such a branch bends with its own bone; False: every vertex "
+        "within the zone. This project's own", thesis=None)
     smoothing: str = _p(
         "none", "6.2.4",
         "'none': the thesis' nearest-node weights as they are, which jump from bone to bone "

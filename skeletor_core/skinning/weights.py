@@ -34,7 +34,10 @@ radii:
   segments, and the parent part's vertices blend toward the child's first
   segment by their geodesic distance over the parent part from the boundary
   loop, fully at the loop (where several loops of one part meet, the share
-  is the strongest loop's falloff split among them by inverse distance).  So
+  is the strongest loop's falloff split among them by inverse distance).  The
+  blend does not reach the vertices along a bone that ends inside the part
+  (``params.skinning.branch_blends``): a short branch beside a sibling's loop
+  at a junction bends with its own bone.  So
   turning a 1-end part (a hand, the head) about its boundary joint moves all
   its vertices rigidly, and the weights still change smoothly across the
   boundary;
@@ -416,6 +419,7 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     factor, target, zone, normal = _end_blends(skeleton, chains, part_of_chain, radius,
                                                params.skinning.blend_radii, tiny)
     boundary = _boundary_blends(mesh, segmentation, skeleton, params.skinning.blend_radii)
+    inner = _inner_branches(skeleton, chains)
     for p, nodes in nodes_of.items():
         verts = np.flatnonzero(regular & (vpart == p))
         if len(verts) == 0:
@@ -451,6 +455,8 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
                 dv = np.where(local >= 0, d[np.maximum(local, 0)], np.inf)
                 dv = np.where(np.isfinite(dv), dv, zn)
                 f = 1.0 - _smoothstep(dv / zn)
+                if params.skinning.branch_blends:
+                    f = np.where(inner[ch], 0.0, f)
                 falloff.append(f)
                 inv.append(f / np.maximum(dv, 1e-12 * zn))
                 targets.append(np.full(len(verts), tj, dtype=np.int64))
@@ -483,6 +489,21 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
 
         out = bone_heat(mesh, skeleton, out, params)
     return out
+
+
+def _inner_branches(skeleton: Skeleton, chains: _Chains) -> np.ndarray:
+    """(C + 1,) bool: the bones that end inside their own part, and False for ``ch == -1``.
+
+    A bone whose subtree never leaves its part (a short branch that ends in the
+    part beside a sibling leaving it, or the bones up to such an end) is a limb
+    of its own: no boundary loop of the part blends its vertices toward the
+    other parts.
+    """
+    inner = np.zeros(len(chains.length) + 1, dtype=bool)
+    for c, e in enumerate(chains.ends[:, 1]):
+        part = skeleton.parts[e]
+        inner[c] = bool(np.all(skeleton.parts[skeleton.subtree(int(e))] == part))
+    return inner
 
 
 class _PartGeodesics:

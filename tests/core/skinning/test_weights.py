@@ -215,3 +215,52 @@ def test_bad_input_is_rejected(rigs):
         skin(mesh, Segmentation(np.zeros(2, dtype=np.int64), 1), sk)
     with pytest.raises(TypeError, match="skeleton"):
         skin(mesh, seg, None)
+
+
+def test_a_boundary_blend_does_not_reach_another_branch_of_its_part():
+    """A short branch at a junction bends with its bone, not half with its sibling's part.
+
+    The three tubes of ``shapes.star`` meet in one part, with a junction joint
+    there; the long branch leaves the part through a boundary loop close to the
+    junction, and a short branch (1.2 radii) ends inside the part.  The loop's
+    blend used to reach the short branch's vertices by geodesic distance, so
+    they followed the long branch's part: bending the short branch 90 degrees
+    about the junction, its limb (the vertices with at least half their weight
+    on it, as in ``benchmarks/deform_quality.py``) missed the rigid turn by
+    0.30 of its travel, over the issue's 0.1 (issue 13's failed bends of
+    elephant and 8184 at their junctions).
+    """
+    from skeletor_core.types import Skeleton
+    from tests import shapes
+    from tests.core.skeleton.synthetic import segmentation_from_labels
+
+    stub = np.array([-0.5, 0.8, 0.0]) / np.linalg.norm([-0.5, 0.8, 0.0]) * 0.18
+    cut = 0.05
+    mesh = shapes.star(tips=((1.4, 0.0, 0.0), tuple(stub), (-0.5, -0.8, 0.0)),
+                       resolution=0.15 / 4)
+    c = mesh.face_centroids
+    labels = ((c[:, 0] > cut) & (np.abs(c[:, 1]) < 0.3)).astype(np.int64)
+    seg = segmentation_from_labels(mesh, labels)
+    pos = np.array([[-0.5, -0.8, 0.0], [0.0, 0.0, 0.0], stub, [cut, 0.0, 0.0], [1.4, 0.0, 0.0]])
+    sk = Skeleton(pos, np.array([-1, 0, 1, 1, 3]),
+                  ("end", "junction", "end", "boundary", "end"), np.array([0, 0, 0, 0, 1]),
+                  ("c", "hub", "stub", "cut", "a"))
+    w = skin(mesh, seg, sk, THESIS)
+    rot = np.broadcast_to(np.eye(3), (sk.n_joints, 3, 3)).copy()
+    r = rotation([0.0, 0.0, 1.0], 90.0)
+    rot[2] = r
+    posed = lbs(mesh.vertices, sk, w, rot)
+    on_stub = np.where(w.joints == 2, w.weights, 0.0).sum(axis=1)
+    limb = on_stub >= 0.5
+    rest = mesh.vertices[limb]
+    rigid = rest @ r.T            # about the junction at the origin
+    miss = np.linalg.norm(posed[limb] - rigid, axis=1).sum() / np.linalg.norm(
+        rigid - rest, axis=1).sum()
+    assert miss < 0.05, miss
+    # the branch's own vertices (nearest to its bone) take nothing from the long branch's part
+    own = w.nearest == 2
+    assert not np.any(np.where(w.joints[own] == 4, w.weights[own], 0.0) > 0)
+    # the loop's blend still reaches the long branch's side of the part
+    host_near_loop = (c[:, 0] > cut - 0.1) & (c[:, 0] < cut) & (np.abs(c[:, 1]) < 0.1)
+    v = np.unique(mesh.faces[host_near_loop & (labels == 0)])
+    assert np.where(w.joints[v] == 4, w.weights[v], 0.0).sum(axis=1).mean() > 0.5
