@@ -656,10 +656,10 @@ class DeformParams:
         "20k vertices; more let low-poly limb ends swing away from LBS", thesis=None, range=(0, 20))
     preserve_volume: bool = _p(
         False, "2.6.3",
-        "after the solve, move the region of interest away from the skeleton (most at the "
-        "blending vertices, nothing at the anchors) so that each closed component keeps its "
-        "rest volume, which Laplacian deformation alone loses (2.6.3); off by default: on "
-        "real characters the swelling adds self-intersections", thesis=None)
+        "keep each closed component's rest volume, which Laplacian deformation alone loses "
+        "(2.6.3), as a constraint of the solve: the least-squares solution of that volume "
+        "(a Lagrange multiplier per component with the same factor, the squeezed inside of a "
+        "bend swelling least; deform/volume.py)", thesis=None)
     limb_hold: float = _p(
         0.95, "7.1",
         "when the correction's limb misses its rigid turn by more than guard_follow (a short "

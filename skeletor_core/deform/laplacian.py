@@ -214,8 +214,8 @@ class LaplacianDeformer:
             self._wj, self._ww = smooth_rotation_weights(self._W, idx, solved, self._L_S,
                                                          self._L_SS_T, self._factor)
         self._volume = volume_restoration(
-            self.mesh, self.skeleton, self.weights, labels, self._adj, self._edge_graph, idx,
-            region.mixed, region.constrained | region.fixed) if self.keep_volume else None
+            self.mesh, self.skeleton, self.weights, labels, self._adj, idx,
+            solved) if self.keep_volume else None
         self._rigidity = RotationRefinement(self._L, self.mesh.vertices, idx) \
             if self.rotation_iterations else None
 
@@ -334,7 +334,7 @@ class LaplacianDeformer:
         lbs_all = x.copy() if guard or keep_lbs else None
         delta = self._delta
         q = None
-        if self.rotate or self._volume is not None:
+        if self.rotate:
             q = blended_rotations(self._wj, self._ww, T[:, :, :3])
         if self.rotate:
             delta = rotate_vectors(q[self._rot_index], delta)
@@ -374,7 +374,7 @@ class LaplacianDeformer:
             x[self._cols[still]] = lbs[still]
         plain = x.copy() if guard and self._volume is not None else None
         if self._volume is not None:
-            self._volume.restore(x, q, T)
+            self._volume.restore(x, self._cols, factor, T)
             if still.any():
                 x[self._cols[still]] = lbs[still]
         return x, plain

@@ -1,48 +1,41 @@
-"""Volume restoration after the Laplacian correction (thesis 2.6.3; an option).
+"""The volume kept inside the Laplacian solve (thesis 2.6.3; an option).
 
 The thesis notes (2.6.3) that Laplacian deformation does not keep volume:
 rebuilding a bend from its differential coordinates with the rigid limbs
-fixed rounds the corner and shortens the limb's axis.  After the solve the
-region of each closed component moves away from the skeleton, most at the
-blending vertices, least where the bend squeezed the surface and not at all
-at the anchors, by the amount that gives the component its rest volume back
-(two Newton steps, a few vector operations per frame; no vertex moves more
-than ``VOLUME_CAP`` of its distance to the skeleton).  Open components are
-left as solved.  ``params.deform.preserve_volume`` turns it on.
+fixed rounds the corner and thins the region.  Here each closed component's
+volume is a constraint of the least-squares problem itself: the solution is
+the one of smallest Laplacian energy whose volume is the rest one, found
+with the solve's own factor ``A`` (one Lagrange multiplier per component, the
+volume linearised, two Newton steps).  Its change ``A^-1 g lambda`` is the
+smooth swelling the energy prefers, zero at the anchors; ``g``, the volume's
+gradient, is weighted by how much of its rest area the surface kept there
+(``SQUEEZE_POWER``), so the squeezed inside of a bend, where there is no
+room, swells least.  Open components are left as solved.
+``params.deform.preserve_volume`` turns it on.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse.csgraph import dijkstra
 
 from ..geometry.polylines import cross_rows
 from ..types import Mesh, Skeleton, SkinWeights
-from .rotations import rotate_vectors
 
-#: ring-averaging passes over the squeeze ratio of the volume restoration
+#: ring-averaging passes over the squeeze ratio (area kept) of the volume's gradient
 SQUEEZE_SMOOTHING = 10
-#: the volume offset is scaled by (smoothed area ratio, at most 1) to this power,
+#: the volume's gradient is scaled by (smoothed area ratio, at most 1) to this power,
 #: so that the squeezed inside of a bend, where there is no room, grows least
 SQUEEZE_POWER = 4
-#: no vertex moves farther than this fraction of its distance to the skeleton
-VOLUME_CAP = 0.5
+#: Newton steps on the linearised volume constraint
+VOLUME_STEPS = 2
 
 __all__ = ["VolumeRestoration", "volume_restoration"]
 
 
 def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, labels,
-                       adjacency, graph, idx, mixed, constrained):
-    """What the per-frame volume restoration needs, or None when nothing is closed.
-
-    The closed components the ROI touches keep their rest volume: after the
-    solve the ROI vertices move straight away from the skeleton (the rest
-    direction, turned by the vertex's blended rotation) by ``h * phi``, with
-    ``phi`` 1 on the blending vertices, 0 on the anchors and smooth in
-    between (lowered per frame where the bend squeezes the surface), and
-    ``h`` per component chosen so the signed volume is the rest one (two
-    Newton steps).
+                       adjacency, idx, solved):
+    """What the per-frame volume constraint needs, or None when nothing solved is closed.
 
     Parameters
     ----------
@@ -51,12 +44,12 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     weights : SkinWeights
     labels : (J,) int64
         The joints' transform classes (canonical) of the factor.
-    adjacency, graph : (V, V) sparse matrices
-        Vertex adjacency and edge-length graph.
+    adjacency : (V, V) sparse matrix
+        Vertex adjacency.
     idx : (S,) int64
         The support.
-    mixed, constrained : (V,) bool
-        The region's seeds and anchors.
+    solved : (S,) bool
+        The support's solved vertices (the factor's unknowns, in order).
 
     Returns
     -------
@@ -69,7 +62,7 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     closed[fcomp[open_faces]] = False
     vcomp = np.full(mesh.n_vertices, -1, dtype=np.int64)
     vcomp[mesh.faces.ravel()] = np.repeat(fcomp, 3)
-    comps = np.unique(vcomp[idx])
+    comps = np.unique(vcomp[idx[solved]])
     comps = comps[(comps >= 0) & closed[comps]] if len(comps) else comps
     if len(comps) == 0:
         return None
@@ -87,24 +80,6 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     ok = rows >= 0
     incidence = sparse.csr_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])),
                                   shape=(len(idx), len(faces_s)))
-    # profile: 1 on blending vertices, 0 on anchors, smooth by geodesic distance
-    sub = graph[idx][:, idx]
-    free_s = ~constrained[idx]
-    anchors_s = np.flatnonzero(constrained[idx])
-    mixed_s = np.flatnonzero(mixed[idx] & free_s)
-    phi = np.zeros(len(idx))
-    if len(anchors_s) and len(mixed_s):
-        da = dijkstra(sub, indices=anchors_s, min_only=True)
-        dm = dijkstra(sub, indices=mixed_s, min_only=True)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.where(np.isfinite(da) & np.isfinite(dm), da / (da + dm), 0.0)
-        t = np.clip(np.nan_to_num(t), 0.0, 1.0)
-        phi = t * t * (3.0 - 2.0 * t)
-    phi[~free_s] = 0.0
-    vol_comp = local[vcomp[idx]]
-    phi[vol_comp < 0] = 0.0
-    if not phi.any():
-        return None
     # faces off the support move rigidly with one transform class each: their
     # volume under (R, t) is det(a,b,c) + t . R (a x b + b x c + c x a), summed
     # per (component, class) once here
@@ -116,9 +91,10 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     groups, inverse = np.unique(key, return_inverse=True)
     tri = mesh.vertices[fo]
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    comp_of = local[vcomp[idx[solved]]]
     setup = {
         "faces_s": faces_s, "faces_s_comp": local[fcomp[faces_s]],
-        "incidence": incidence, "phi": phi, "vcomp": np.maximum(vol_comp, 0),
+        "incidence": incidence, "solved": solved, "comp_of": comp_of,
         "n": len(comps),
         "group_comp": groups // skeleton.n_joints,
         "group_joint": groups % skeleton.n_joints,
@@ -132,14 +108,9 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     setup["target"] = _rigid_volumes(rest_T, setup) + np.bincount(
         setup["faces_s_comp"], _det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=len(comps))
     acc = incidence @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    g = np.linalg.norm(acc, axis=1)
-    setup["g_rest"] = g
+    setup["g_rest"] = np.linalg.norm(acc, axis=1)
     ring = adjacency[idx][:, idx] + sparse.identity(len(idx), format="csr")
     setup["smooth"] = sparse.diags(1.0 / np.asarray(ring.sum(axis=1)).ravel()) @ ring
-    # the offset goes straight away from the skeleton, not along the normals
-    # of the surface's small detail (offsets along ridge flanks fold them)
-    setup["normals"], setup["depth"] = _away_from_skeleton(mesh.vertices[idx],
-                                                           skeleton, acc)
     return VolumeRestoration(mesh, idx, setup)
 
 
@@ -152,54 +123,54 @@ def _rigid_volumes(T, setup):
 
 
 class VolumeRestoration:
-    """The per-frame volume restoration of one factor (made by :func:`volume_restoration`)."""
+    """The per-frame volume constraint of one region (made by :func:`volume_restoration`)."""
 
     def __init__(self, mesh: Mesh, idx, setup: dict):
         self.mesh = mesh
         self._idx = idx
         self._setup = setup
 
-    def restore(self, x, q, T) -> None:
-        """Move the ROI away from the skeleton until each closed component has its
-        rest volume again (two Newton steps on the offset ``h``).
+    def restore(self, x, cols, factor, T) -> None:
+        """Give each closed component its rest volume back inside the solve.
 
+        ``x`` (V, 3) holds the solution; its rows ``cols`` (the factor's
+        unknowns) move by ``A^-1 g_k lambda_k`` per component ``k``, ``A`` the
+        normal matrix ``factor`` solves, ``g_k`` the weighted volume gradient,
+        ``lambda_k`` from the linearised deficit (``VOLUME_STEPS`` Newton steps).
         Volumes are kept as six times the signed volume throughout.
         """
         setup = self._setup
         n = setup["n"]
         fs = self.mesh.faces[setup["faces_s"]]
         fcomp = setup["faces_s_comp"]
+        solved, comp_of = setup["solved"], setup["comp_of"]
         rigid = _rigid_volumes(T, setup)
-        tri = x[fs]
-        vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=n)
-        if not np.any(setup["target"] - vol):
-            return
-        direction = rotate_vectors(q, setup["normals"])
-        acc = setup["incidence"] @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        # where the surface got squeezed (the inside of a bend) there is no room to grow
-        ratio = np.divide(np.linalg.norm(acc, axis=1), setup["g_rest"],
-                          out=np.zeros(len(acc)), where=setup["g_rest"] > 0)
-        ratio = np.clip(ratio, 0.0, 1.0)
-        for _ in range(SQUEEZE_SMOOTHING):
-            ratio = setup["smooth"] @ ratio
-        phi = setup["phi"] * ratio ** SQUEEZE_POWER
-        total = np.zeros(len(phi))
-        for step in range(2):
-            if step:
-                acc = setup["incidence"] @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            # d(6 V)/dh = sum phi (acc . direction): acc / 6 is dV/dx at each vertex
-            rate = np.bincount(setup["vcomp"], phi * np.einsum("ij,ij->i", acc, direction),
-                               minlength=n)
-            deficit = setup["target"] - vol
-            h = np.divide(deficit, rate, out=np.zeros_like(deficit), where=rate > 0)
-            step_len = h[setup["vcomp"]] * phi
-            cap = VOLUME_CAP * setup["depth"] - total
-            step_len = np.clip(step_len, -np.maximum(cap, 0), np.maximum(cap, 0))
-            total += np.abs(step_len)
-            x[self._idx] += step_len[:, None] * direction
+        for _ in range(VOLUME_STEPS):
             tri = x[fs]
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)
+            deficit = setup["target"] - vol
+            if not np.any(deficit):
+                return
+            # d(6 V)/dx at each support vertex
+            acc = setup["incidence"] @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            # where the surface got squeezed (the inside of a bend) there is no room to grow
+            ratio = np.divide(np.linalg.norm(acc, axis=1), setup["g_rest"],
+                              out=np.zeros(len(acc)), where=setup["g_rest"] > 0)
+            ratio = np.clip(ratio, 0.0, 1.0)
+            for _ in range(SQUEEZE_SMOOTHING):
+                ratio = setup["smooth"] @ ratio
+            g = acc[solved]
+            gw = g * (ratio[solved] ** SQUEEZE_POWER)[:, None]
+            for k in range(n):
+                mine = (comp_of == k)[:, None]
+                gk = np.where(mine, gw, 0.0)
+                if not gk.any():
+                    continue
+                y = factor.solve(gk)
+                rate = float(np.einsum("ij,ij->", np.where(mine, g, 0.0), y))
+                if rate > 0:
+                    x[cols] += (deficit[k] / rate) * y
 
 
 def _det3(a, b, c):
@@ -207,50 +178,3 @@ def _det3(a, b, c):
     return (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
             + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
             + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
-
-
-def _away_from_skeleton(points, skeleton: Skeleton, fallback):
-    """Unit directions from the nearest point of the skeleton's segments to each point.
-
-    Parameters
-    ----------
-    points : (N, 3) float64
-    skeleton : Skeleton
-    fallback : (N, 3) float64
-        Used (normalised) where a point lies on the skeleton.
-
-    Returns
-    -------
-    directions : (N, 3) float64
-    distances : (N,) float64
-        Each point's distance to the skeleton.
-    """
-    pos = skeleton.positions
-    child = np.flatnonzero(skeleton.parents >= 0)
-    if len(child):
-        a = pos[skeleton.parents[child]]
-        b = pos[child]
-    else:
-        a = b = pos[:1]
-    best = np.full(len(points), np.inf)
-    out = np.zeros_like(points)
-    chunk = max(1, 2_000_000 // max(len(a), 1))
-    ab = b - a
-    ab2 = np.einsum("ij,ij->i", ab, ab)
-    for s in range(0, len(points), chunk):
-        p = points[s:s + chunk]
-        t = np.einsum("pij,ij->pi", p[:, None, :] - a[None], ab)
-        t = np.clip(np.divide(t, ab2, out=np.zeros_like(t), where=ab2 > 0), 0.0, 1.0)
-        near = a[None] + t[:, :, None] * ab[None]
-        d = np.linalg.norm(p[:, None, :] - near, axis=2)
-        k = np.argmin(d, axis=1)
-        r = np.arange(len(p))
-        out[s:s + chunk] = p - near[r, k]
-        best[s:s + chunk] = d[r, k]
-    length = np.linalg.norm(out, axis=1, keepdims=True)
-    fb = np.asarray(fallback, dtype=np.float64)
-    fbl = np.linalg.norm(fb, axis=1, keepdims=True)
-    fb = np.divide(fb, fbl, out=np.zeros_like(fb), where=fbl > 0)
-    direction = np.where(length > 1e-12 * max(1.0, float(best.max(initial=0.0))),
-                         out / np.where(length > 0, length, 1.0), fb)
-    return direction, best

@@ -180,6 +180,39 @@ def test_bent_tube_keeps_its_volume_with_the_volume_option(arm, angle):
     assert err_plain > err_lbs
 
 
+@pytest.mark.parametrize("angle", [90.0, 135.0])
+def test_the_volume_is_kept_inside_the_solve_without_adding_intersections(angle):
+    """A short thick limb (``cylinder(0.8, 0.3)``), unguarded: the volume option keeps the
+    rest volume as a constraint of the solve, so it swells where the energy lets it.
+
+    The old restoration afterwards pushed the region away from the skeleton: at 90
+    degrees it overshot to +1.7 %, and at 135 degrees it still lost 13 % and had 175
+    intersecting pairs, more than LBS's 130.
+    """
+    from skeletor_core.deform import LaplacianDeformer, drag
+    from tests import shapes
+
+    from .conftest import tube_rig
+
+    rig = tube_rig(mesh=shapes.cylinder(0.8, 0.3), length=0.8, radius=0.3)
+    m = rig.mesh
+    pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, angle))
+    d = LaplacianDeformer(m, rig.skeleton, rig.weights, params_with(preserve_volume=True))
+    d.select(rig.tip)
+    lbs = d.lbs(pose)
+    x = d.deform(pose, guard=False)
+    v0 = occupied_volume(m.vertices, m.faces)
+    err_lbs = abs(occupied_volume(lbs, m.faces) / v0 - 1)
+    err = abs(occupied_volume(x, m.faces) / v0 - 1)
+    n_lbs = count_self_intersections(lbs, m.faces)
+    n = count_self_intersections(x, m.faces)
+    assert n <= n_lbs
+    if angle == 90.0:
+        assert err < 0.005 and n == 0
+    else:
+        assert err < 0.4 * err_lbs
+
+
 def _detail_error(mesh, x, roi):
     """Relative error of the normal part of each ROI vertex's uniform Laplacian coordinate."""
     L = uniform_laplacian(mesh.n_vertices, mesh.faces)
