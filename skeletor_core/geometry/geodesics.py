@@ -79,7 +79,8 @@ class PartMesh:
     adjacency_edge : (A, 2) int64
         The shared edge of each pair, as local vertex indices.
     graph : csr_matrix
-        The edge graph over local vertices, weighted by length.
+        The edge graph over local vertices, weighted by length; symmetric
+        (:func:`edge_graph`).
     areas : (F,) float64
     """
 
@@ -204,5 +205,7 @@ def geodesic_distance(part: PartMesh, sources) -> np.ndarray:
     if d is None:
         if len(kept) >= _KEPT_DISTANCES:
             kept.pop(next(iter(kept)))
-        d = kept[key] = dijkstra(part.graph, directed=False, indices=src, min_only=True)
+        # the edge graph holds both directions of every edge: searched as directed, it
+        # gives the same distances without scipy's transposed copy of it
+        d = kept[key] = dijkstra(part.graph, directed=True, indices=src, min_only=True)
     return d.copy()

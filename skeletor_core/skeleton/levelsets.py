@@ -52,7 +52,7 @@ class LevelSets:
         The piece of each local vertex (-1 where the field is not finite).
     graph : csr_matrix
         Piece adjacency between neighbouring bands, weighted by centroid
-        distance.
+        distance; symmetric (both directions of each link).
     """
 
     n_bands: int
@@ -72,7 +72,10 @@ class LevelSets:
         """Graph distances and predecessors from ``source``: one Dijkstra run per source."""
         out = self._searched.get(source)
         if out is None:
-            dist, pred = shortest_path(self.graph, directed=False, indices=[source],
+            # the graph holds both directions of every link: a directed search scans
+            # the same edges in the same order (an undirected one scans them twice,
+            # the second time to no effect), without a transposed copy of the graph
+            dist, pred = shortest_path(self.graph, directed=True, indices=[source],
                                        return_predecessors=True)
             out = self._searched[source] = (dist[0], pred[0])
         return out
