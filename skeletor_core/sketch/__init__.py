@@ -112,6 +112,11 @@ def project_stroke(mesh: Mesh, stroke: Stroke, params: Params | None = None,
     check_params(params)
     if isinstance(stroke_index, bool) or int(stroke_index) != stroke_index or stroke_index < 0:
         raise ValueError(f"stroke_index must be a non-negative integer, got {stroke_index!r}")
+    return _project_stroke(mesh, stroke, params, stroke_index)
+
+
+def _project_stroke(mesh: Mesh, stroke: Stroke, params: Params, stroke_index: int) -> list:
+    """:func:`project_stroke` of checked inputs."""
     if stroke.is_edit:
         return []
     sm, tp, pr = params.smoothing, params.topology, params.projection
@@ -158,7 +163,7 @@ def analyse_sketch(mesh: Mesh, strokes, params: Params | None = None) -> SketchA
         check_stroke(s, f"strokes[{i}]")
     sketched, hit = [], []
     for i, s in enumerate(strokes):
-        bones = project_stroke(mesh, s, params, stroke_index=i)
+        bones = _project_stroke(mesh, s, params, i)  # checked above, once
         hit.append(bool(bones))
         sketched.extend(bones)
     reference = cluster_bones(mesh, sketched, params) if sketched else []
