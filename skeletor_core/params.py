@@ -541,6 +541,18 @@ class SkeletonParams:
         "where that joint lies along the limb bone, from its root joint toward its free end "
         "(the elbow's and the knee's place in the proportions of a limb; this project's own)",
         thesis=None, range=(0, 1))
+    inner_limb_narrowing: float = _p(
+        0.2, "6.2.3",
+        "a waist shallower than inner_narrowing but at least this fraction below the "
+        "largest radius on each side is a joint too where it lies within "
+        "inner_limb_tolerance of inner_limb_fraction along its bone (from the root joint; "
+        "from either end on a bone with no free end): a limb's proportions expect an elbow "
+        "or a knee there, and a tapering limb narrows little at it; 0: none (this "
+        "project's own)", thesis=None, range=(0, 1))
+    inner_limb_tolerance: float = _p(
+        0.15, "6.2.3",
+        "how near inner_limb_fraction (a fraction of the bone) a shallow waist must lie "
+        "(inner_limb_narrowing) (this project's own)", thesis=None, range=(0, 0.5))
     limb_root_radii: float = _p(
         0.5, "6.2.3",
         "a limb that leaves a junction of another part gets its own first joint where its "

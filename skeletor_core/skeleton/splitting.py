@@ -177,7 +177,10 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     over ``inner_window_radii`` radii (the profile's lower quartile, the
     limb's own thickness) on each side of a point: where it narrows (least
     there and ``inner_narrowing`` below the largest on each side: an elbow's
-    or a knee's waist), where a thick part ends (``inner_step``: a palm
+    or a knee's waist; one only ``inner_limb_narrowing`` below them where
+    the limb's proportions expect an elbow or a knee, within
+    ``inner_limb_tolerance`` of ``inner_limb_fraction`` along it: a tapering
+    limb narrows little there), where a thick part ends (``inner_step``: a palm
     giving way to a finger, the thick side never toward a free end), or
     where the bone turns by more than ``inner_bend_deg``.  Where the mesh
     says nothing, a limb's proportions do (Pinocchio's prior, Baran and
@@ -236,6 +239,13 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
         if sp.inner_narrowing > 0:
             clear.update(dict.fromkeys(_waists(s, radius, reach, sp.inner_narrowing),
                                        sp.inner_clearance_radii * rm))
+        if 0 < sp.inner_limb_narrowing < sp.inner_narrowing:
+            free = (state.joints[b.head].kind == "end", state.joints[b.tail].kind == "end")
+            for k in _waists(s, radius, reach, sp.inner_limb_narrowing):
+                if (_near_limb_fraction(s[k] / total, free, sp.inner_limb_fraction,
+                                        sp.inner_limb_tolerance)
+                        and all(abs(s[k] - s[j]) > reach for j in clear)):
+                    clear[k] = sp.inner_clearance_radii * rm
         if sp.inner_bend_deg > 0:
             clear.update(dict.fromkeys(_bends(line, s, reach, sp.inner_bend_deg),
                                        sp.inner_clearance_radii * rm))
@@ -290,6 +300,17 @@ def _limb_joint(state: State, b: Bone, found, fraction: float, tolerance: float,
     if any(abs(f - at) <= tolerance * total for f in found):
         return None
     return at
+
+
+def _near_limb_fraction(t: float, free, fraction: float, tolerance: float) -> bool:
+    """Whether ``t`` (a fraction of a bone from its head) lies within ``tolerance`` of
+    ``fraction`` measured from the bone's root end: the end that is not free (``free``:
+    head, tail), either end where neither or both are."""
+    if free[1] and not free[0]:
+        return abs(t - fraction) <= tolerance
+    if free[0] and not free[1]:
+        return abs(1.0 - t - fraction) <= tolerance
+    return min(abs(t - fraction), abs(1.0 - t - fraction)) <= tolerance
 
 
 def _reaches(mesh: Mesh, line, origin, direction, radii: float) -> bool:

@@ -64,6 +64,19 @@ def test_a_limb_stroked_in_one_go_gets_its_joint_where_it_narrows():
     assert np.linalg.norm(sk.positions[inner[0]]) < 0.25 * 0.2
 
 
+def test_a_shallow_waist_is_a_joint_only_where_a_limb_bends():
+    # a 23 % waist (inner_narrowing asks 26 %) halfway along a limb stroked in one go is
+    # its elbow (17364's and 15930's tapering arms narrow that little there); the same
+    # waist at 0.8 of the limb, where no elbow or knee is, is none (2982's hocks)
+    tube = shapes.grooved_tube(2.0, 0.2, groove_at=0.5, depth=0.23, width=0.1)
+    sk, inner = _one_stroke_rig(tube, 2.0)
+    assert len(inner) == 1
+    assert np.linalg.norm(sk.positions[inner[0]]) < 0.25 * 0.2
+    _, inner = _one_stroke_rig(shapes.grooved_tube(2.0, 0.2, groove_at=0.8, depth=0.23,
+                                                   width=0.1), 2.0)
+    assert inner == []
+
+
 def test_a_limb_stroked_in_one_go_hangs_from_an_end_not_from_its_elbow():
     # without a junction the root is the centre-most articulation joint; the waist's
     # joint is the most central, but a rig rooted at an elbow moves the body with it
