@@ -533,7 +533,7 @@ class SkeletonParams:
         "a limb bone on a multiple-end part (a torso), from the limb's root joint to its free "
         "end, at most this many section radii long (and at least inner_min_length_radii: an "
         "arm or a leg; a longer, thinner part is a tail, a trunk or a finger), that the mesh "
-        "gives no inner joint within naming.limb_fraction_tolerance of inner_limb_fraction, "
+        "gives no inner joint within inner_limb_tolerance of inner_limb_fraction, "
         "gets one there (its elbow or knee); not for a part drawn a stroke per bone "
         "(chain_meet_radii); 0: none (this project's own)", thesis=None, range=(0, 1000))
     inner_limb_fraction: float = _p(
@@ -552,7 +552,9 @@ class SkeletonParams:
     inner_limb_tolerance: float = _p(
         0.15, "6.2.3",
         "how near inner_limb_fraction (a fraction of the bone) a shallow waist must lie "
-        "(inner_limb_narrowing) (this project's own)", thesis=None, range=(0, 0.5))
+        "(inner_limb_narrowing), and a joint from the mesh must lie to stand in for the "
+        "elbow or knee of inner_limb_max_radii (this project's own)", thesis=None,
+        range=(0, 0.5))
     limb_root_radii: float = _p(
         0.5, "6.2.3",
         "a limb that leaves a junction of another part gets its own first joint where its "

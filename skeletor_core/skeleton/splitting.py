@@ -188,7 +188,7 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     three or more ends) to its free end, at most ``inner_limb_max_radii``
     radii long (an arm or a leg, not a tail or a finger), gets a joint at
     ``inner_limb_fraction`` of it (its elbow or knee) unless one lies near
-    there already (``naming.limb_fraction_tolerance``); not where the user
+    there already (``inner_limb_tolerance``); not where the user
     drew a stroke per bone (:func:`chained_parts`).  Only the bones of
     1-end and 2-end parts at least ``inner_min_length_radii`` times as long
     as they are thick are looked at, and none the user tapped (a
@@ -261,7 +261,7 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
         points, gaps = pts[found], [clear[k] for k in found]
         if b.part in limbs:
             at = _limb_joint(state, b, s[found], sp.inner_limb_fraction,
-                             params.naming.limb_fraction_tolerance, total, rm,
+                             sp.inner_limb_tolerance, total, rm,
                              sp.inner_limb_max_radii)
             if at is not None:
                 points = np.vstack([points, point_at_arc_length(line, np.array([at]))])

@@ -105,12 +105,15 @@ def test_a_straight_uniform_limb_stroked_in_one_go_gets_no_inner_joint():
     assert inner == []
 
 
-def _torso_with_arms_rig(arm_to: float, arm_radius: float, params=None):
+def _torso_with_arms_rig(arm_to: float, arm_radius: float, params=None, shoulder=None):
     """A torso (r 0.2, y from -1 to 0.6) with a head on top and two straight arms of
-    uniform radius along +-x at y = 0.3, each stroked in one go from the torso's side."""
-    caps = [((0, -1, 0), (0, 0.6, 0), 0.2), ((0, 0.6, 0), (0, 1.1, 0), 0.14),
-            ((0, 0.3, 0), (arm_to, 0.3, 0), arm_radius),
-            ((0, 0.3, 0), (-arm_to, 0.3, 0), arm_radius)]
+    uniform radius along +-x at y = 0.3, each stroked in one go from the torso's side;
+    ``shoulder`` (x, r): each arm thicker, radius r, up to x."""
+    caps = [((0, -1, 0), (0, 0.6, 0), 0.2), ((0, 0.6, 0), (0, 1.1, 0), 0.14)]
+    for side in (1, -1):
+        caps.append(((0, 0.3, 0), (side * arm_to, 0.3, 0), arm_radius))
+        if shoulder is not None:
+            caps.append(((0, 0.3, 0), (side * shoulder[0], 0.3, 0), shoulder[1]))
     m = arm_to + arm_radius + 0.1
     mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
                                    [[-m, -1.4, -0.4], [m, 1.4, 0.4]], 0.025)
@@ -138,6 +141,16 @@ def test_an_arm_stroked_in_one_go_without_a_waist_gets_its_elbow_halfway():
         assert abs(sk.positions[joints[0], 1] - 0.3) < 0.1 * 0.13
     off = with_value(Params(), "skeleton", "inner_limb_max_radii", 0.0)
     assert _torso_with_arms_rig(0.8, 0.13, off)[1] == [[], []]
+
+
+def test_a_thick_shoulder_near_the_root_does_not_stand_in_for_the_elbow():
+    # a shoulder thicker than the arm (r 0.16 to x = 0.3, the arm r 0.1 to 0.95): the
+    # mesh's step where it ends lies about a third of the way along the arm and is then
+    # dropped as the root's own joint; it does not count as a joint near the middle
+    sk, arm_joints, tip = _torso_with_arms_rig(0.95, 0.1, shoulder=(0.3, 0.16))
+    for side, joints in zip((1, -1), arm_joints):
+        assert len(joints) == 1
+        assert abs(sk.positions[joints[0], 0] - side * 0.5 * (0.25 + tip)) < 0.1
 
 
 def test_a_long_thin_limb_gets_no_elbow_from_proportions():
