@@ -23,7 +23,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from .arrays import sorted_unique
 
-__all__ = ["PartMesh", "edge_graph", "geodesic_distance", "part_mesh"]
+__all__ = ["PartMesh", "edge_graph", "geodesic_distance", "part_mesh", "symmetric_graph"]
 
 
 def edge_graph(vertices: np.ndarray, faces: np.ndarray, n_vertices: int) -> csr_matrix:
@@ -51,14 +51,24 @@ def edge_graph(vertices: np.ndarray, faces: np.ndarray, n_vertices: int) -> csr_
     w = np.linalg.norm(np.take(vertices, lo, axis=0) - np.take(vertices, hi, axis=0), axis=1)
     # a zero-length edge would read as "no edge" in a sparse matrix
     w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, 1e-300))
-    # both directions of each edge in CSR order (by row, then column), built directly
-    both = np.concatenate([lo * n + hi, hi * n + lo])
+    return symmetric_graph(lo, hi, w, n_vertices)
+
+
+def symmetric_graph(a: np.ndarray, b: np.ndarray, weights: np.ndarray, n: int) -> csr_matrix:
+    """The (n, n) graph with ``weights`` on both directions of each pair ``(a, b)``.
+
+    The pairs are distinct, with ``a != b``.  Built directly in the order
+    ``coo_matrix(...).tocsr()`` gives (by row, then column; int32 indices),
+    without its sort and duplicate sum.
+    """
+    n64 = np.int64(n)
+    both = np.concatenate([a * n64 + b, b * n64 + a])
     order = np.argsort(both)
     both = both[order]
-    row_start = np.zeros(n_vertices + 1, dtype=np.int32)
-    np.cumsum(np.bincount(both // n, minlength=n_vertices), out=row_start[1:])
-    return csr_matrix((np.concatenate([w, w])[order], (both % n).astype(np.int32), row_start),
-                      shape=(n_vertices, n_vertices))
+    row_start = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(both // n64, minlength=n), out=row_start[1:])
+    return csr_matrix((np.concatenate([weights, weights])[order],
+                       (both % n64).astype(np.int32), row_start), shape=(n, n))
 
 
 @dataclass(frozen=True, eq=False)

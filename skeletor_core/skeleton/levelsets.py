@@ -29,7 +29,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from ..geometry.arrays import sorted_unique
-from ..geometry.geodesics import PartMesh, geodesic_distance
+from ..geometry.geodesics import PartMesh, geodesic_distance, symmetric_graph
 from ..params import SkeletonParams
 
 
@@ -209,15 +209,7 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     else:
         pairs = np.zeros((0, 2), dtype=np.int64)
     dist = np.linalg.norm(cent[pairs[:, 0]] - cent[pairs[:, 1]], axis=1) + 1e-12 * fmax
-    # both directions of each pair, in CSR order (by row, then column), built directly
-    both = np.concatenate([pairs[:, 0] * np.int64(n_pieces) + pairs[:, 1],
-                           pairs[:, 1] * np.int64(n_pieces) + pairs[:, 0]])
-    order = np.argsort(both)
-    both = both[order]
-    row_start = np.zeros(n_pieces + 1, dtype=np.int32)
-    np.cumsum(np.bincount(both // n_pieces, minlength=n_pieces), out=row_start[1:])
-    pg = csr_matrix((np.concatenate([dist, dist])[order], (both % n_pieces).astype(np.int32),
-                     row_start), shape=(n_pieces, n_pieces))
+    pg = symmetric_graph(pairs[:, 0], pairs[:, 1], dist, n_pieces)
     return LevelSets(n_bands=n_bands, width=width, band=band, centroid=cent, weight=weight,
                      vertex_piece=vp, graph=pg)
 
