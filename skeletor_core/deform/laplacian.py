@@ -152,6 +152,7 @@ class LaplacianDeformer:
         self._volume = None
         self._rigidity = None
         self._drag_solve = None
+        self._drag_volume_rows = None
         self._held_system = None  # (L_SS, anchor mask, weight on the moving joints)
         self._held = None         # its factor, made when first needed
         self._rest_keys = None    # the rest mesh's own pairs the guard leaves out
@@ -407,14 +408,16 @@ class LaplacianDeformer:
     def drag_correction(self, pose: Pose | None, transforms: np.ndarray | None = None):
         """The unguarded correction of a frame of the selected bone's drag, on the solved
         vertices only, or None when the frame is no drag of the selection (or needs more
-        than the solve: volume restoration, rotation iterations).
+        than the solve: rotation iterations).
 
         A drag's LBS is one small product per vertex
         (:func:`~skeletor_core.deform.lbs.drag_columns`), so the LBS part of the
         right-hand side, ``L_SS^T L_S x``, is one (U, 7) @ (7, 3) product, its (U, 7)
         factor made once per drag: the frame blends no LBS and makes no sparse product
         with it; the rotations of the coordinates are blended as the drag turns them
-        (:class:`~skeletor_core.deform.rotations.DragRotations`).
+        (:class:`~skeletor_core.deform.rotations.DragRotations`).  With
+        ``preserve_volume`` the volume constraint is applied as :meth:`deform` does,
+        on the LBS of only the vertices it reads.
 
         Parameters
         ----------
@@ -430,7 +433,7 @@ class LaplacianDeformer:
             ``deform(pose, guard=False) - lbs(pose)`` at ``rows`` (to rounding; zero
             everywhere else).
         """
-        if self._drag_start is None or self._volume is not None or self._rigidity is not None:
+        if self._drag_start is None or self._rigidity is not None:
             return None
         T = transforms if transforms is not None else joint_transforms(
             self.skeleton, check_pose(pose, self.skeleton.n_joints))
@@ -452,9 +455,28 @@ class LaplacianDeformer:
             delta = rotate_vectors(q[self._rot_index], delta)
         values = self._factor.solve(self._L_SS_T @ delta - lbs_rhs @ M.T)
         # as deform: what follows only joints at rest in this pose keeps its LBS
-        values[self._still(_turned(T))] = 0.0
+        still = self._still(_turned(T))
+        values[still] = 0.0
+        if self._volume is not None:
+            values = self._drag_volume(values, T, still)
         self.last_result = "correction"
         return self._cols, values
+
+    def _drag_volume(self, values, T, still) -> np.ndarray:
+        """``values`` with the volume constraint of :meth:`_solve`: LBS is blended only
+        on the vertices the constraint reads (the solved ones and those of its faces)."""
+        if self._drag_volume_rows is None or self._drag_volume_rows[0] is not self._factor:
+            rows = np.union1d(self._volume.vertices, self._cols)
+            self._drag_volume_rows = (self._factor, rows, self._W[rows],
+                                      np.zeros((self.mesh.n_vertices, 3)))
+        _, rows, W, x = self._drag_volume_rows
+        x[rows] = apply_blended(self.mesh.vertices[rows], blend_transforms(W, T))
+        lbs = x[self._cols]
+        x[self._cols] = lbs + values
+        self._volume.restore(x, self._cols, self._factor, T)
+        values = x[self._cols] - lbs
+        values[still] = 0.0
+        return values
 
     def _drag_lbs_rhs(self, T0, dynamic) -> np.ndarray:
         """(U, 7): ``L_SS^T L_S D`` for the drag's ``D`` on the vertices the rows touch."""

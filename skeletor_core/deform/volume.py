@@ -130,6 +130,14 @@ class VolumeRestoration:
         self._idx = idx
         self._setup = setup
 
+    @property
+    def vertices(self) -> np.ndarray:
+        """(N,) int64: the vertices :meth:`restore` reads (those of the support's faces of
+        the closed components), sorted."""
+        if "vertices" not in self._setup:
+            self._setup["vertices"] = np.unique(self.mesh.faces[self._setup["faces_s"]])
+        return self._setup["vertices"]
+
     def restore(self, x, cols, factor, T) -> None:
         """Give each closed component its rest volume back inside the solve.
 

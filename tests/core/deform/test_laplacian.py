@@ -321,12 +321,14 @@ def test_deform_and_lbs_are_the_correction_and_its_lbs(arm):
     assert not np.shares_memory(x, lbs) and np.abs(x - lbs).max() > 1e-3
 
 
-def test_a_drag_frame_solves_the_correction_alone(arm):
+@pytest.mark.parametrize("preserve_volume", [False, True])
+def test_a_drag_frame_solves_the_correction_alone(arm, preserve_volume):
     # drag_correction (the LBS part of the right-hand side made once per drag) is what
-    # deform returns minus LBS, to rounding; None for a frame that is no drag of the
-    # selection, and where the volume restoration needs the whole mesh
+    # deform returns minus LBS, to rounding, with the volume constraint too; None for a
+    # frame that is no drag of the selection
     sk = arm.skeleton
-    d = LaplacianDeformer(arm.mesh, sk, arm.weights)
+    d = LaplacianDeformer(arm.mesh, sk, arm.weights,
+                          params_with(preserve_volume=preserve_volume))
     start = drag(sk, None, 1, [0.3, -0.9, 0.2])
     d.select(arm.tip, start)
     for angle in (0.0, 45.0, 130.0):
@@ -344,9 +346,25 @@ def test_a_drag_frame_solves_the_correction_alone(arm):
     d.drag_correction(drag(sk, None, arm.tip, bend_target(arm, 60.0)))
     rows, values = d.drag_correction(drag(sk, None, arm.tip, sk.positions[arm.tip]))
     assert len(rows) and np.all(values == 0)
+
+
+def test_a_drag_frame_keeps_the_volume_as_deform_does(arm):
+    # the volume constraint changes the correction, and drag_correction applies it too
+    sk = arm.skeleton
     dv = LaplacianDeformer(arm.mesh, sk, arm.weights, params_with(preserve_volume=True))
+    d = LaplacianDeformer(arm.mesh, sk, arm.weights, params_with(preserve_volume=False))
     dv.select(arm.tip)
-    assert dv.drag_correction(pose) is None
+    d.select(arm.tip)
+    for angle in (60.0, 120.0):
+        pose = drag(sk, None, arm.tip, bend_target(arm, angle))
+        got = dv.drag_correction(pose)
+        assert got is not None
+        want = dv.deform(pose, guard=False) - dv.lbs(pose)
+        np.testing.assert_array_equal(want[np.setdiff1d(np.arange(len(want)), got[0])], 0)
+        assert np.abs(want[got[0]] - got[1]).max() <= 1e-12 * arm.mesh.scale
+        plain = d.drag_correction(pose)[1]
+        assert np.abs(plain - got[1]).max() > 1e-3 * arm.mesh.scale
+    assert dv.n_factorizations == 1
 
 
 def test_a_pose_beyond_the_factored_region_factors_again(arm):
