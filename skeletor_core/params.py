@@ -669,11 +669,12 @@ class DeformParams:
         "more bends of the shared models, but each iteration adds about 10 ms per frame at "
         "20k vertices; more let low-poly limb ends swing away from LBS", thesis=None, range=(0, 20))
     preserve_volume: bool = _p(
-        False, "2.6.3",
+        True, "2.6.3",
         "keep each closed component's rest volume, which Laplacian deformation alone loses "
         "(2.6.3), as a constraint of the solve: the least-squares solution of that volume "
         "(a Lagrange multiplier per component with the same factor, the squeezed inside of a "
-        "bend swelling least; deform/volume.py)", thesis=None)
+        "bend swelling least; deform/volume.py); on by default: two more solves a frame, "
+        "about 3 ms at 20k vertices in the app's drag", thesis=None)
     limb_hold: float = _p(
         0.95, "7.1",
         "when the correction's limb misses its rigid turn by more than guard_follow (a short "

@@ -537,7 +537,9 @@ def test_rotation_iterations_keep_the_bent_tube_more_rigid(arm, angle):
     v0 = enclosed_volume(m.vertices, m.faces)
     out = {}
     for k in (0, 2):
-        d = LaplacianDeformer(m, sk, arm.weights, params_with(rotation_iterations=k))
+        # the volume constraint off: it is the refinement's own volume that is compared
+        d = LaplacianDeformer(m, sk, arm.weights,
+                              params_with(rotation_iterations=k, preserve_volume=False))
         d.select(arm.tip)
         x = d.deform(pose)
         assert d.n_factorizations == 1
