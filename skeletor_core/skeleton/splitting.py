@@ -146,15 +146,20 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0)
     mate = np.argmin(gap, axis=1)
     out = set()
     for i in range(len(ends)):
-        j = int(mate[i])
-        a, b = owner[i], owner[j]
         if ratio > 0:
+            j = int(mate[i])
+            a, b = owner[i], owner[j]
             third = np.minimum(gap[i], gap[j])[(owner != a) & (owner != b)]
             if (mate[j] != i or not near[i, j] or first[i] == first[j]
                     or (third.size and third.min() < ratio * gap[i, j])):
                 continue
-        elif np.count_nonzero(near[i]) != 1 or np.count_nonzero(near[j]) != 1:
-            continue
+        else:
+            # the one end near it (not its nearest: the reach is the larger end's depth)
+            mates = np.flatnonzero(near[i])
+            if len(mates) != 1 or np.count_nonzero(near[mates[0]]) != 1:
+                continue
+            j = int(mates[0])
+            a, b = owner[i], owner[j]
         # a limb drawn twice meets at both ends (with a ratio: its other ends as close,
         # to within the ratio; a thick limb's far end lies within a few radii)
         both = (gap[owner == a][:, owner == b] <= ratio * gap[i, j] if ratio > 0

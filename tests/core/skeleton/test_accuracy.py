@@ -313,3 +313,20 @@ def _articulation_parent(sk, j: int) -> int:
     while p >= 0 and sk.kinds[p] == "node":
         p = sk.parents[p]
     return int(p)
+
+
+def test_both_parts_of_a_stroke_meeting_are_chained(monkeypatch):
+    # without a ratio, ends meet when they are within the deeper end's reach: here a
+    # thin end A (depth 0.05) and a thick one C (0.5) 0.45 apart, while a third end B
+    # lies nearer A (0.3) but out of either's reach; both A's and C's parts are chained
+    import skeletor_core.skeleton.splitting as splitting
+
+    class _Bone:
+        def __init__(self, points, stroke):
+            self.points, self.strokes = np.array(points, dtype=np.float64), (stroke,)
+
+    bones = [_Bone([[5, 5, 5], [0, 0, 0]], 0), _Bone([[0.3, 0, 0], [5, -5, 5]], 1),
+             _Bone([[0, 0.45, 0], [-5, 5, -5]], 2)]
+    monkeypatch.setattr(splitting, "depth",
+                        lambda mesh, points: np.array([0.05, 0.05, 0.1, 0.1, 0.5, 0.5]))
+    assert splitting.chained_parts(None, bones, 1.0) == {0, 2}
