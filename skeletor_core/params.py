@@ -530,8 +530,8 @@ class SkeletonParams:
         thesis=None, range=(0, 180))
     inner_limb_max_radii: float = _p(
         8.0, "6.2.3",
-        "a limb bone on a multiple-end part (a torso), from the limb's root joint to its free "
-        "end, at most this many section radii long (and at least inner_min_length_radii: an "
+        "the bone ending at the free end of a limb on a multiple-end part (a torso), from the "
+        "limb's root joint or a joint already on the limb, at most this many section radii long (and at least inner_min_length_radii: an "
         "arm or a leg; a longer, thinner part is a tail, a trunk or a finger), that the mesh "
         "gives no inner joint within inner_limb_tolerance of inner_limb_fraction, "
         "gets one there (its elbow or knee); not for a part drawn a stroke per bone "

@@ -189,11 +189,14 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     giving way to a finger, the thick side never toward a free end), or
     where the bone turns by more than ``inner_bend_deg``.  Where the mesh
     says nothing, a limb's proportions do (Pinocchio's prior, Baran and
-    Popovic 2007): the bone from a limb's root joint on a torso (a part with
-    three or more ends) to its free end, at most ``inner_limb_max_radii``
-    radii long (an arm or a leg, not a tail or a finger), gets a joint at
-    ``inner_limb_fraction`` of it (its elbow or knee) unless one lies near
-    there already (``inner_limb_tolerance``); not where the user
+    Popovic 2007): the bone that ends at the free end of a limb on a torso
+    (a part with three or more ends), at most ``inner_limb_max_radii`` radii
+    long (an arm or a leg, not a tail or a finger), gets a joint at
+    ``inner_limb_fraction`` of it unless one lies near there already
+    (``inner_limb_tolerance``).  The bone starts at the limb's root joint
+    (the joint is its elbow or knee) or, where a stroke bend or a waist
+    already split the limb, at that joint (the new joint then often marks a
+    wrist or an ankle); not where the user
     drew a stroke per bone (:func:`chained_parts`).  Only the bones of
     1-end and 2-end parts at least ``inner_min_length_radii`` times as long
     as they are thick are looked at, and none the user tapped (a
