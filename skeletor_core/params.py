@@ -68,9 +68,7 @@ class ProjectionParams:
         "with mirror_midline_tolerance: the fewest of a run's rays whose layers mirror each "
         "other for the run to count as drawn along a part lying across the mirror plane.  "
         "Below it the mirrored rays are a near limb, the body and the far limb merged, and are "
-        "re-placed onto the near limb (Figure 4-4).  Measured on the shared sessions: runs "
-        "along a fish or a wolf's spine 0.77-1, down a leg or an arm seen from the side up to "
-        "0.63 (this project's own)",
+        "re-placed onto the near limb (Figure 4-4) (this project's own)",
         thesis=None, range=(0, 1), open="lo")
     end_on_tip_depth: float = _p(
         2.0, "4.2.2",
@@ -78,8 +76,8 @@ class ProjectionParams:
         "body only at its tip) whose middle lies at least this many of its thicknesses behind "
         "the other rays' front layer was drawn through the body onto a part inside it: the "
         "other rays take the tip's depth, clamped into their spans.  A limb in front of a "
-        "merged body (Figure 4-4) lies 0.5 behind; the shared fins 3.4-6.6, the other tips "
-        "at most 1.5.  0: off, as in the thesis (this project's own)",
+        "merged body (Figure 4-4) lies about 0.5 behind.  0: off, as in the thesis (this "
+        "project's own)",
         thesis=None, range=(0, 1000))
     end_on_tip_inside: float = _p(
         0.5, "4.2.2",
@@ -128,8 +126,7 @@ class ProjectionParams:
         "with surface_jumps 'drop': a stroke whose last piece lies nearer the eye than its "
         "largest, over more of the mesh behind it, and holds at least this fraction as many "
         "rays keeps the last piece instead (drawn from a part onto a short one lying over it, "
-        "as an ear card over a head).  0.15-0.3 give the same shared figures.  0: the largest "
-        "piece always (this project's own)",
+        "as an ear card over a head).  0: the largest piece always (this project's own)",
         thesis=None, range=(0, 1))
     surface_jumps: str = _p(
         "drop", "4.2.1",
@@ -673,8 +670,8 @@ class DeformParams:
         "keep each closed component's rest volume, which Laplacian deformation alone loses "
         "(2.6.3), as a constraint of the solve: the least-squares solution of that volume "
         "(a Lagrange multiplier per component with the same factor, the squeezed inside of a "
-        "bend swelling least; deform/volume.py); on by default: two more solves a frame, "
-        "about 3 ms at 20k vertices in the app's drag", thesis=None)
+        "bend swelling least; deform/volume.py); two more solves a frame, in the drag too "
+        "(docs/deform.md gives the cost)", thesis=None)
     limb_hold: float = _p(
         0.95, "7.1",
         "when the correction's limb misses its rigid turn by more than guard_follow (a short "
