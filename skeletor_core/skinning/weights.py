@@ -512,17 +512,13 @@ class _PartGeodesics:
 
     def __init__(self, mesh, faces, segmentation):
         self.pm = part_mesh(mesh, faces, owner=segmentation)  # the skeleton stage's too
-        self._from = {}
 
     def local(self, vertices):
         return self.pm.local(vertices)
 
     def distance_from(self, loop) -> np.ndarray:
-        key = np.asarray(loop, dtype=np.int64).tobytes()
-        d = self._from.get(key)
-        if d is None:
-            d = self._from[key] = geodesic_distance(self.pm, self.pm.local(loop))
-        return d
+        # the part mesh keeps the distances it has answered (geodesic_distance)
+        return geodesic_distance(self.pm, self.pm.local(loop))
 
 
 _GEODESICS = weakref.WeakKeyDictionary()
