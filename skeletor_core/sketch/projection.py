@@ -806,10 +806,12 @@ def main_surface(t, front, directions, max_slope: float, end_in_front: float = 0
     sizes = [b - a for a, b in pieces]
     m = int(np.argmax(sizes))
     last = len(pieces) - 1
-    if (end_in_front > 0 and m < last and sizes[last] >= max(min_size, end_in_front * sizes[m])
-            and (front[pieces[last][0]] - front[pieces[m][1] - 1]) @ directions[pieces[last][0]]
-            < 0 and (over is None or np.mean(over[pieces[last][0]:pieces[last][1]]) >= 0.5)):
-        m = last  # the stroke ends on a part in front of the one it started on
+    if end_in_front > 0 and m < last:
+        (a, b), main_end = pieces[last], pieces[m][1] - 1
+        in_front = (front[a] - front[main_end]) @ directions[a] < 0
+        large = sizes[last] >= max(min_size, end_in_front * sizes[m])
+        if in_front and large and (over is None or np.mean(over[a:b]) >= 0.5):
+            m = last  # the stroke ends on a part in front of the one it started on
     a, b = pieces[m]
     keep[a:b] = True
 
