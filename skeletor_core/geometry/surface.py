@@ -254,10 +254,45 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     (N,) float64
         NaN where fewer than half the rays hit (or the direction is zero).
     """
+    ok, dist = _section_hits(mesh, points, directions, rays)
+    enough = ok & (np.isfinite(dist).sum(axis=1) * 2 >= rays)
+    out = np.full(len(dist), np.nan)
+    if enough.any():
+        out[enough] = row_nanmedian(dist[enough])
+    return out
+
+
+def section_flatness(mesh, points, directions, rays: int = 16) -> np.ndarray:
+    """How flat the mesh's cross-section through each point is, normal to a direction.
+
+    The longest chord through the point over the shortest, of ``rays / 2``
+    chords spread evenly in the section's plane (each from the first hit of a
+    ray to the first hit of the opposite one): about 1 for a round limb, the
+    width over the thickness for a flat part (a palm, 2 and more).  The
+    parameters are :func:`section_radii`'s, ``rays`` even and at least 4.
+
+    Returns
+    -------
+    (N,) float64
+        NaN where a ray misses (or the direction is zero).
+    """
+    ok, dist = _section_hits(mesh, points, directions, rays)
+    chords = dist[:, :rays // 2] + dist[:, rays // 2:2 * (rays // 2)]
+    out = np.full(len(dist), np.nan)
+    full = ok & np.isfinite(chords).all(axis=1)
+    if full.any():
+        out[full] = chords[full].max(axis=1) / np.maximum(chords[full].min(axis=1), 1e-300)
+    return out
+
+
+def _section_hits(mesh, points, directions, rays: int) -> tuple:
+    """``(ok, dist)``: which directions are non-zero, and the (N, rays) distances from
+    each point to the first hit of ``rays`` rays spread evenly in the plane normal to
+    its direction (NaN for a miss), ray ``k + rays / 2`` opposite ray ``k``."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
-        return np.full(n, np.nan)
+        return np.zeros(n, dtype=bool), np.full((n, rays), np.nan)
     ok, e1, e2 = _section_basis(directions)
     ang = np.arange(rays) * (2.0 * np.pi / rays)
     dirs = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
@@ -267,12 +302,7 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     dist = np.full(len(origins), np.nan)
     if len(ray):
         dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
-    dist = dist.reshape(n, rays)
-    enough = ok & (np.isfinite(dist).sum(axis=1) * 2 >= rays)
-    out = np.full(n, np.nan)
-    if enough.any():
-        out[enough] = row_nanmedian(dist[enough])
-    return out
+    return ok, dist.reshape(n, rays)
 
 
 def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int = 2,
