@@ -552,6 +552,27 @@ class SkeletonParams:
         "(inner_limb_narrowing), and a joint from the mesh must lie to stand in for the "
         "elbow or knee of inner_limb_max_radii (this project's own)", thesis=None,
         range=(0, 0.5))
+    inner_digit_min_radii: float = _p(
+        8.0, "6.2.3",
+        "the rest of a limb bone beyond a step (inner_step: a palm giving way to a finger), "
+        "toward its free end, at least this many of its own section radii long and no "
+        "longer than inner_digit_max_radii, that the mesh gives no inner joint, gets joints "
+        "at inner_digit_near and inner_digit_far of it (a finger's two inner joints); 0: "
+        "none (this project's own)", thesis=None, range=(0, 1000))
+    inner_digit_max_radii: float = _p(
+        30.0, "6.2.3", "see inner_digit_min_radii (this project's own)", thesis=None,
+        range=(0, 1000))
+    inner_digit_flatness: float = _p(
+        2.0, "6.2.3", "see inner_digit_min_radii: the section inner_window_radii before the "
+        "step, on its thick side, is at least this many times as wide as it is thick (a "
+        "palm; a thigh before a shin is round, about 1.5 at most; this project's own)",
+        thesis=None, range=(1, 100))
+    inner_digit_near: float = _p(
+        0.4, "6.2.3", "see inner_digit_min_radii: the first inner joint of a digit, a "
+        "fraction of it from the step (this project's own)", thesis=None, range=(0, 1))
+    inner_digit_far: float = _p(
+        0.75, "6.2.3", "see inner_digit_min_radii: the second (this project's own)",
+        thesis=None, range=(0, 1))
     limb_root_radii: float = _p(
         0.5, "6.2.3",
         "a limb that leaves a junction of another part gets its own first joint where its "

@@ -14,8 +14,9 @@ joint is an articulation inside a part's bone: its kind is ``joint``, as a
 tapped joint's (``skeletor-report/1``).  So is an inner joint of a long limb
 where its section narrows or a thick part ends (:func:`inner_joints`: the
 elbow of a straight arm stroked in one go), added once every limb has its
-own root joint (:func:`split_at_inner_joints`), and, where the mesh says
-nothing, an arm's or a leg's joint halfway along it (its proportions).
+own root joint (:func:`split_at_inner_joints`), a finger's knuckles past a flat
+palm, and, where the mesh says nothing, an arm's or a leg's joint halfway along
+it (its proportions).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from ..geometry.polylines import (
     polyline_length,
     ray_closest,
 )
-from ..geometry.surface import depth, points_inside, section_radii
+from ..geometry.surface import depth, points_inside, section_flatness, section_radii
 from ..params import Params
 from ..types import Mesh
 from .state import Bone, State
@@ -187,7 +188,9 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     ``inner_limb_tolerance`` of ``inner_limb_fraction`` along it: a tapering
     limb narrows little there), where a thick part ends (``inner_step``: a palm
     giving way to a finger, the thick side never toward a free end), or
-    where the bone turns by more than ``inner_bend_deg``.  Where the mesh
+    where the bone turns by more than ``inner_bend_deg``.  A long thin digit
+    beyond a step out of a flat part (a finger past the palm) gets its two
+    knuckles (:func:`_digit_joints`).  Where the mesh
     says nothing, a limb's proportions do (Pinocchio's prior, Baran and
     Popovic 2007): the bone that ends at the free end of a limb on a torso
     (a part with three or more ends), at most ``inner_limb_max_radii`` radii
@@ -263,12 +266,20 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
             free = (state.joints[b.head].kind == "end", state.joints[b.tail].kind == "end")
             if all(free):
                 free = (False, False)
-            for k in _steps(s, radius, reach, sp.inner_step, free):
+            steps = _steps(s, radius, reach, sp.inner_step, free)
+            for k in steps:
                 clear.setdefault(k, sp.inner_step_clearance_radii * rm)
+        else:
+            steps = []
         found = sorted(clear)
         points, gaps = pts[found], [clear[k] for k in found]
+        digits = (_digit_joints(mesh, state, b, line, s, radius, steps, found, rm, sp)
+                  if sp.inner_digit_min_radii > 0 and steps else [])
+        if digits:
+            points = np.vstack([points, point_at_arc_length(line, np.asarray(digits))])
+            gaps += [sp.inner_clearance_radii * rm] * len(digits)
         if b.part in limbs:
-            at = _limb_joint(state, b, s[found], sp.inner_limb_fraction,
+            at = _limb_joint(state, b, list(s[found]) + digits, sp.inner_limb_fraction,
                              sp.inner_limb_tolerance, total, rm,
                              sp.inner_limb_max_radii)
             if at is not None:
@@ -280,6 +291,51 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
             if ok.any():
                 out[i] = (points[ok], np.array(gaps)[ok])
     return out
+
+
+def _digit_joints(mesh: Mesh, state: State, b: Bone, line, s, radius, steps, found, rm,
+                  sp) -> list:
+    """Arc lengths along bone ``b`` (``line``, sampled at ``s`` with section radii
+    ``radius``; ``rm`` their lower quartile) of a digit's inner joints.
+
+    A finger leaves a flat palm at a step of the section (:func:`_steps` at the
+    sample indices ``steps``) and runs on long and thin, with no waist at its
+    knuckles: the rest of the bone beyond the step, toward its one free end,
+    ``inner_digit_min_radii`` to ``inner_digit_max_radii`` of its own section
+    radii long, gets joints at ``inner_digit_near`` and ``inner_digit_far`` of
+    it, where the section ``inner_window_radii`` before the step is at least
+    ``inner_digit_flatness`` times as wide as thick (a palm, not a thigh before
+    a shin) and the mesh (``found``) gives the rest no joint of its own.
+    """
+    free = [state.joints[j].kind == "end" for j in (b.head, b.tail)]
+    if sum(free) != 1:
+        return []
+    total = float(s[-1])
+    # the step nearest the free end: where the digit starts
+    k = max(steps, key=lambda k: s[k]) if free[1] else min(steps, key=lambda k: s[k])
+    start = float(s[k])
+    rest = (s > start) if free[1] else (s < start)
+    length = total - start if free[1] else start
+    r = radius[rest]
+    if not np.isfinite(r).any() or length <= 0:
+        return []
+    rd = float(np.nanpercentile(r, 25))
+    if not (sp.inner_digit_min_radii * rd <= length <= sp.inner_digit_max_radii * rd):
+        return []
+    # the mesh says where the digit's joints are
+    if any((s[j] > start + sp.inner_clearance_radii * rd) if free[1]
+           else (s[j] < start - sp.inner_clearance_radii * rd) for j in found):
+        return []
+    sign = 1.0 if free[1] else -1.0
+    # the part the digit leaves is flat (a palm)
+    back = np.array([start - sign * sp.inner_window_radii * rm])
+    back = np.clip(back, 0.0, total)
+    tangent = (point_at_arc_length(line, back + 0.5 * rm)
+               - point_at_arc_length(line, back - 0.5 * rm))
+    flat = section_flatness(mesh, point_at_arc_length(line, back), tangent)
+    if not flat[0] >= sp.inner_digit_flatness:
+        return []
+    return [start + sign * f * length for f in (sp.inner_digit_near, sp.inner_digit_far)]
 
 
 def _limbs_on_body(state: State) -> set:

@@ -330,3 +330,47 @@ def test_both_parts_of_a_stroke_meeting_are_chained(monkeypatch):
     monkeypatch.setattr(splitting, "depth",
                         lambda mesh, points: np.array([0.05, 0.05, 0.1, 0.1, 0.5, 0.5]))
     assert splitting.chained_parts(None, bones, 1.0) == {0, 2}
+
+
+def _hand_rig(flat_palm: bool, params=None):
+    """A forearm (r 0.1, y -1.2 to -0.4), a palm (y -0.4 to 0: a flat slab 0.5 wide and
+    0.14 thick, or a round capsule of radius 0.14) and one straight finger (r 0.05, y 0
+    to 0.8, 16 radii long), the hand stroked in one go from the wrist to the fingertip;
+    its inner joints (kind ``joint``, on the hand's part) by height."""
+    if flat_palm:
+        palm = [((x, -0.35, 0), (x, -0.05, 0), 0.07) for x in np.linspace(-0.18, 0.18, 7)]
+    else:
+        palm = [((0, -0.35, 0), (0, -0.05, 0), 0.14)]
+    caps = [((0, -1.2, 0), (0, -0.4, 0), 0.1), ((0, -0.4, 0), (0, 0.8, 0), 0.05)] + palm
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.02),
+                                   [[-0.4, -1.4, -0.3], [0.4, 1.0, 0.3]], 0.02)
+    lines = [[[0, -1.3, 0], [0, -0.42, 0]], [[0, -0.38, 0], [0, 0.84, 0]]]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines), params)
+    inner = [j for j in range(sk.n_joints) if sk.kinds[j] == "joint" and sk.parts[j] == 1]
+    return sk, sorted(inner, key=lambda j: sk.positions[j, 1])
+
+
+def test_a_finger_stroked_in_one_go_past_a_flat_palm_gets_its_two_knuckles():
+    # the hand's fingers: a long thin digit leaving a flat palm, no waist at its knuckles;
+    # the step where the palm ends is a joint, and the rest gets two more, at
+    # inner_digit_near (0.4) and inner_digit_far (0.75) of it from the step
+    from skeletor_core.params import Params, with_value
+
+    sk, inner = _hand_rig(flat_palm=True)
+    assert len(inner) == 3
+    step, near, far = sk.positions[inner, 1]
+    assert -0.1 < step < 0.15
+    tip = max(sk.positions[j, 1] for j in range(sk.n_joints) if sk.kinds[j] == "end")
+    for y, f in ((near, 0.4), (far, 0.75)):
+        assert abs(y - (step + f * (tip - step))) < 0.05
+    assert np.abs(sk.positions[inner, 0]).max() < 0.1 * 0.05
+    off = with_value(Params(), "skeleton", "inner_digit_min_radii", 0.0)
+    assert len(_hand_rig(flat_palm=True, params=off)[1]) == 1
+
+
+def test_a_thin_limb_past_a_round_thick_part_gets_no_knuckles():
+    # a shin below a round thigh: the step is its knee, and nothing says more joints
+    _, inner = _hand_rig(flat_palm=False)
+    assert len(inner) == 1
