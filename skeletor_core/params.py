@@ -85,6 +85,15 @@ class ProjectionParams:
         "(a thin sheet grazed at a limb's end lies behind the limb, not inside it) (this "
         "project's own)",
         thesis=None, range=(0, 1))
+    flap_ends: bool = _p(
+        True, "4.2.2",
+        "a run whose end rays are thinner than the voted distance, meet a layer behind a gap "
+        "that continues the back of the rest of the run, and close toward the end (an "
+        "overhang's edge, a chin over the neck) takes the span from their front layer to that "
+        "one: the overhang and the part behind it are one.  A limb leaving a body keeps its "
+        "thickness and its pair.  False: the first two layers, as in the thesis (this "
+        "project's own)",
+        thesis=None)
     max_screen_step: float = _p(
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "

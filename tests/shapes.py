@@ -299,6 +299,27 @@ def bar_with_flap(length: float = 1.0, radius: float = 0.1, ridge_to: float = 0.
                             smooth_iterations=0)
 
 
+def head_over_neck(head_radius: float = 0.25, neck_radius: float = 0.06,
+                   neck_back: float = 0.2, resolution: float = 0.01) -> Mesh:
+    """A round head whose chin overhangs a thin neck set back under it, seen along ``z``.
+
+    The head is a ball of ``head_radius`` around ``(0, 0.5, 0)``; the neck, a
+    capsule of ``neck_radius`` from ``y = 0`` up into the head, lies
+    ``neck_back`` behind it (``z = -neck_back``).  Between the head's bottom
+    (``y = 0.5 - head_radius``) and the height where the head's section
+    reaches back to the neck's front, a ray along ``-z`` at ``x = 0`` meets the
+    chin's thin edge, a gap and then the neck: the first two layers are the
+    chin's, and the head-and-neck the rest of a stroke up the head runs
+    through goes on behind them.
+    """
+    sdf = capsules_sdf([((0.0, 0.49, 0.0), (0.0, 0.51, 0.0), head_radius),
+                        ((0.0, 0.0, -neck_back), (0.0, 0.45, -neck_back), neck_radius)])
+    m = 0.05
+    return implicit_surface(sdf, [[-head_radius - m, -neck_radius - m, -neck_back - neck_radius - m],
+                                  [head_radius + m, 0.5 + head_radius + m, head_radius + m]],
+                            resolution, smooth_iterations=0)
+
+
 def forked_bar(length: float = 1.0, radius: float = 0.1, fork_at: float = 0.55,
                prong_radius: float = 0.035, prong_offset: float = 0.06,
                resolution: float = 0.015) -> Mesh:

@@ -20,7 +20,11 @@ does a point whose two layers mirror each other across the mesh's symmetry
 plane, in a run drawn mostly along such points: a part lying across the plane
 (:func:`mirror_midline`).  A run drawn through a body onto a part seen end-on
 (a fin seen along a fish, free of the body only at its tip) takes the tip's
-depth (:func:`end_on_tip`).
+depth (:func:`end_on_tip`).  A run that starts or ends under an overhang of
+the part it follows (a chin over the neck: the end rays' first two layers are
+the chin's edge, the neck goes on behind it) takes the span from the edge's
+front to the layer behind that continues the rest of the run
+(:func:`flap_ends`).
 
 Where a part crosses in front of the one the stroke follows (a wing over a
 tail, an ear over a neck), the rays there take the two layers behind the
@@ -46,8 +50,8 @@ between the first two layers of neighbouring rays do not overlap,
 :func:`slope_breaks`) are dropped (:func:`main_surface`): an overshooting
 end drawn on past the part over a neighbour, or a part crossed in front of
 it.  The seed triangles of a run (footnote 4) are the faces its rays hit in
-the first two layers (only the front one for a re-placed point, whose
-second layer was removed).
+the first two layers (or the two closing its span, :func:`flap_ends`; only
+the front one for a re-placed point, whose second layer was removed).
 """
 
 from __future__ import annotations
@@ -72,6 +76,7 @@ __all__ = [
     "gradual_from_suitable",
     "mirror_midline",
     "end_on_tip",
+    "flap_ends",
     "depth_breaks",
     "slope_breaks",
     "hit_runs",
@@ -94,8 +99,9 @@ class ProjectedRun:
         ``d`` after the correction of 4.2.2 (the suitable distance for a
         re-placed point).
     front_faces, back_faces : (N,) int64
-        The face of the first and second layer of each ray; ``-1`` where the
-        second layer was removed or is missing.
+        The face of the first and second layer of each ray (or of the layer
+        closing its span, :func:`flap_ends`); ``-1`` where the second layer
+        was removed or is missing.
     replaced : (N,) bool
         True where the point was re-placed from its front layer.
     suitable_distance : float
@@ -625,6 +631,88 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
     return out
 
 
+def flap_ends(layers, pair, d_s: float, tolerance: float, max_rays: float = np.inf) -> np.ndarray:
+    """Which layer closes each ray's span, where a run ends under an overhang of its part.
+
+    A head overhangs its neck (8184's chin): where a stroke starts or ends
+    under such an overhang, the first two layers of its end rays are the
+    overhang's edge, and the part the rest of the stroke runs through goes on
+    behind it, past a gap.  Their middles lie inside the edge, off the path
+    of the rest of the stroke, and the bone's end joint goes there.
+
+    The end stretch of rays thinner than the suitable distance (``d < d_s /
+    (1 + delta)``: not the part the vote found) is walked from the run's
+    inside out.  A ray whose front layer and a later layer continue both ends
+    of its inner neighbour's span (each within ``delta`` of that span's
+    length) holds the edge and the part behind it in that one span.  The
+    walked rays take it when
+
+    * there are two or more, and the edge closes toward its end: the
+      outermost one's pair is thinner than the innermost one's by more than
+      ``delta`` (an overhang's underside meets its front at the edge; a limb
+      that leaves a body it lay on, a fin seen from the side, keeps its
+      thickness as the gap behind it opens);
+    * there are fewer than ``max_rays``: the trade of :func:`continuing_pairs`,
+      where a jump in depth (here the back layer's, from the body's back onto
+      the edge's underside) is worth that many rays whose span is not their
+      first pair.  A thin part over more of the stroke is the part drawn: a
+      tapering limb lying in front of a body (Figure 4-4).
+
+    This project's own rule; the thesis' point is the middle of the first two
+    layers.
+
+    Parameters
+    ----------
+    layers : (N, 2K) float64
+        Layer distances of the run's rays (:func:`surface_layers`), NaN where
+        missing.
+    pair : (N,) int64
+        The pair of layers each ray takes (:func:`continuing_pairs`).
+    d_s : float
+        The run's suitable distance (:func:`suitable_distance`).
+    tolerance : float
+        delta.
+    max_rays : float
+        ``params.projection.depth_break_cost`` times the stroke's rays.
+
+    Returns
+    -------
+    (N,) int64
+        The layer closing each ray's span: ``2 * pair + 1``, or a later one.
+    """
+    layers = np.asarray(layers, dtype=np.float64)
+    pair = np.asarray(pair, dtype=np.int64)
+    n = len(layers)
+    rows = np.arange(n)
+    back = 2 * pair + 1
+    if n < 3 or layers.shape[1] < 4 or not d_s > 0:
+        return back
+    lo = layers[rows, 2 * pair]
+    d = layers[rows, back] - lo
+    with np.errstate(invalid="ignore"):
+        thin = d * (1.0 + tolerance) < d_s
+    for order in (rows, rows[::-1]):  # the run's start, then its end, from the inside out
+        k = int(np.argmin(thin[order]))  # the first ray that is not thin
+        if k == 0:
+            continue
+        walked = []
+        for i, j in zip(order[k - 1::-1], order[k:0:-1]):  # a ray and its inner neighbour
+            a = lo[j]
+            b = layers[j, walked[-1][1] if walked else back[j]]
+            reach = tolerance * (b - a)
+            later = layers[i, 2 * pair[i] + 3::2]  # the back layer of each pair behind
+            with np.errstate(invalid="ignore"):
+                ok = (abs(lo[i] - a) <= reach) & (np.abs(later - b) <= reach)
+            if not np.any(ok):
+                break
+            walked.append((i, 2 * pair[i] + 3 + 2 * int(np.argmax(ok))))
+        closes = len(walked) >= 2 and d[walked[-1][0]] * (1.0 + tolerance) < d[walked[0][0]]
+        if closes and len(walked) < max_rays:
+            for i, layer in walked:
+                back[i] = layer
+    return back
+
+
 def mirror_midline(front, back, plane, tolerance: float) -> np.ndarray:
     """Which rays cross a part lying across the mesh's mirror plane, seen along its normal.
 
@@ -1015,6 +1103,14 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                                 params.suitable_at_most_mean)
         if not np.isfinite(d_s):
             continue
+        if params.flap_ends:
+            back = flap_ends(t_all[idx], pair[idx], d_s, params.distance_tolerance,
+                             params.depth_break_cost * len(screen))
+            if np.any(back != 2 * pair[idx] + 1):
+                t2, f2 = t_all[idx, back], f_all[idx, back]
+                ds = t2 - t1
+                d_s = suitable_distance(ds[finite], params.distance_tolerance,
+                                        params.suitable_at_most_mean)
         replaced = ~finite | (np.where(finite, ds, 0.0) > (1.0 + params.distance_tolerance) * d_s)
         if params.replace_after_jumps:
             replaced &= ~finite | ~gradual_from_suitable(ds, d_s, params.distance_tolerance)

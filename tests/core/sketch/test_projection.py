@@ -12,6 +12,7 @@ from skeletor_core.sketch.projection import (
     depth_breaks,
     end_on_tip,
     first_two_layers,
+    flap_ends,
     gradual_from_suitable,
     hit_runs,
     main_surface,
@@ -261,6 +262,51 @@ def test_stroke_along_a_body_is_not_drawn_up_a_flap_split_off_its_front():
         pts = np.vstack([r.points for r in runs])
         on_bar = np.linalg.norm(pts[:, 1:], axis=1).max() < 0.02
         assert (on_bar and pts[:, 0].max() > 0.95) == ok, layer_pairs
+
+
+def test_stroke_up_a_head_from_under_its_chin_starts_on_its_path_not_in_the_chin():
+    """8184's head stroke starts under the chin, which overhangs the neck.
+
+    The first rays' two layers are the chin's thin edge; the neck the rest of
+    the stroke runs through goes on behind it, past a gap.  The middle of the
+    chin's layers put the stroke's start 0.06 in front of its next point (and
+    the head bone's end joint there: 8184 careful J2J 1.94 against a floor of
+    1.24).  Those rays now take the span from the chin's front to the neck's
+    back, and the stroke runs on without a step in depth.
+    """
+    mesh = shapes.head_over_neck(resolution=0.015)
+    cam = shapes.camera_looking_at((0.0, 0.45, 0.0), parallel_scale=0.6)  # looks along -z
+    stroke = shapes.stroke_along(cam, [(0.0, 0.255, 0.0), (0.0, 0.68, 0.0)], n=40)
+    for on in (False, True):
+        runs = project_screen_points(mesh, cam, stroke.points, ProjectionParams(flap_ends=on))
+        assert len(runs) == 1
+        z = runs[0].points[:, 2]
+        assert (np.abs(np.diff(z)).max() < 0.015) == on
+        assert (z[0] < -0.07) == on  # behind the chin's middle (z = 0), toward the neck
+        if not on:
+            assert abs(z[0]) < 0.01
+
+
+def test_flap_ends_takes_an_overhang_that_closes_toward_the_end_only():
+    body = [[0.0, 1.0, np.nan, np.nan]] * 5
+    pair = np.zeros(7, dtype=np.int64)
+    # the overhang's edge thins outward (0.3, 0.2) in front of the body's back (1.0)
+    chin = np.array(body + [[0.0, 0.3, 0.5, 1.0], [0.0, 0.2, 0.6, 1.0]])
+    assert flap_ends(chin, pair, 1.0, 0.2).tolist() == [1] * 5 + [3, 3]
+    assert flap_ends(chin[::-1], pair, 1.0, 0.2).tolist() == [3, 3] + [1] * 5
+    # a limb leaving the body it lay on keeps its thickness: it keeps its pair
+    fin = np.array(body + [[0.0, 0.3, 0.35, 1.0], [0.0, 0.3, 0.5, 1.0]])
+    assert flap_ends(fin, pair, 1.0, 0.2).tolist() == [1] * 7
+    # one ray is no edge; nor a layer behind that does not continue the body's back
+    assert flap_ends(chin[1:6], pair[:5], 1.0, 0.2).tolist() == [1] * 5
+    off = chin.copy()
+    off[5:, 3] = 0.7
+    assert flap_ends(off, pair, 1.0, 0.2).tolist() == [1] * 7
+    # the vote's own distance is no end stretch, and a thin part over as many rays as a
+    # jump in depth is worth is the part drawn
+    assert flap_ends(chin, pair, 0.3, 0.2).tolist() == [1] * 7
+    assert flap_ends(chin, pair, 1.0, 0.2, 3.0).tolist() == [1] * 5 + [3, 3]
+    assert flap_ends(chin, pair, 1.0, 0.2, 2.0).tolist() == [1] * 7
 
 
 def test_stroke_along_a_midline_part_seen_from_the_side_stays_on_its_mirror_plane():
