@@ -23,7 +23,7 @@ from ..geometry.polylines import arc_lengths, point_at_arc_length
 from ..geometry.surface import depth
 from ..params import SkeletonParams
 from ..types import Mesh, Segmentation, Skeleton
-from .state import Bone, State
+from .state import Bone, BuiltSkeleton, State
 
 
 def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
@@ -107,8 +107,9 @@ def _limb_root(mesh: Mesh, segmentation: Segmentation, line: np.ndarray, parent:
     return k, point_at_arc_length(line, s)
 
 
-def assemble(state: State) -> Skeleton:
-    """The skeleton of ``state``: one tree per connected group of bones."""
+def assemble(state: State) -> BuiltSkeleton:
+    """The skeleton of ``state``: one tree per connected group of bones (with
+    ``state.inner``, renumbered, as its ``inner``)."""
     joints = state.joints
     pos = [j.position for j in joints]
     kinds = [j.kind for j in joints]
@@ -181,7 +182,9 @@ def assemble(state: State) -> Skeleton:
             k = "end" if deg == 1 else "junction"
         kinds_out.append(k)
     parts_out = np.array([seg_part[o] for o in order], dtype=np.int64)
-    return named_skeleton(positions, parents, kinds_out, parts_out)
+    sk = named_skeleton(positions, parents, kinds_out, parts_out)
+    inner = tuple((new_index[j], line) for j, line in state.inner if j in new_index)
+    return BuiltSkeleton(sk.positions, sk.parents, sk.kinds, sk.parts, sk.names, inner)
 
 
 def named_skeleton(positions, parents, kinds, parts) -> Skeleton:

@@ -22,6 +22,11 @@ so it costs a few ray tests, far less than a build.
 A ray reaches the skeleton where it passes within ``edit_reach_radii`` local
 radii (the depth inside the mesh) of a bone or a joint; an edit that reaches
 nothing is a normal user action, reported as such.
+
+Joints the mesh alone put on a limb bone (its proportions, a waist; listed
+in :attr:`.state.BuiltSkeleton.inner`) are guesses where the user said
+nothing: on a bone the ray of any of the session's taps reaches, they are
+nodes again before the first edit, and the taps say where its joints are.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ from ..params import Params
 from ..types import Mesh, Skeleton, Stroke
 from .assembly import named_skeleton
 from .rooting import reroot
+from .splitting import tapped_inner_joints
 
 __all__ = ["EditOutcome", "apply_edits"]
 
@@ -174,6 +180,11 @@ def apply_edits(mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = N
         return skeleton, ()
     sp = (params or Params()).skeleton
     rig = _Rig(skeleton)
+    taps = [tuple(x[0] for x in st.camera.rays(st.points)) for _, st in edits
+            if st.kind == "joint"]
+    for j in sorted(tapped_inner_joints(mesh, getattr(skeleton, "inner", ()), taps,
+                                        sp.edit_reach_radii)):
+        _make_node(rig, rig.ids.index(j))
     done = []  # (stroke, kind, applied, joint id or None, note)
     for index, stroke in edits:
         if rig.pos.shape[0] == 0:
@@ -325,6 +336,12 @@ def _remove(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
         return False, None, (f"joint {j} is a free end: only a joint between two bones can be "
                              "removed")
     jid = rig.ids[j]
+    _make_node(rig, j)
+    return True, rig.ids.index(jid), ""
+
+
+def _make_node(rig: _Rig, j: int) -> None:
+    """Joint ``j`` (between two bones) becomes a node: its two bones are one."""
     rig.kinds[j] = "node"
     if rig.parents[j] < 0:
         # a root that is no articulation: the tree hangs from the far end of the longer of
@@ -332,4 +349,3 @@ def _remove(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
         ends = [c[-1] for c in rig.chains_at(j)]
         ends.sort(key=lambda e: (rig.degree(e) <= 1, -np.linalg.norm(rig.pos[e] - rig.pos[j])))
         rig.reroot(ends[0])
-    return True, rig.ids.index(jid), ""

@@ -98,7 +98,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     drop_folds(state, sp.dp_split_angle_deg)
     collapse_short_bones(mesh, state, sp.min_bone_radii)
     articulate_limb_roots(mesh, segmentation, state, sp)
-    split_at_inner_joints(mesh, state, params, strokes)
+    split_at_inner_joints(mesh, state, params)
     return assemble(state)
 
 

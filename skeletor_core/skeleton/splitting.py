@@ -173,7 +173,7 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0)
     return out
 
 
-def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict:
+def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
     """Where the mesh says a long limb bone articulates: its waists, steps and bends.
 
     A limb stroked in one go (shoulder to hand) is one part with one bone,
@@ -202,10 +202,9 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     wrist or an ankle); not where the user
     drew a stroke per bone (:func:`chained_parts`).  Only the bones of
     1-end and 2-end parts at least ``inner_min_length_radii`` times as long
-    as they are thick are looked at, and none the user tapped (a
-    ``joint`` stroke among ``strokes`` whose ray passes within
-    ``edit_reach_radii`` local radii of it): the taps say where its joints
-    are.  :func:`split_at_inner_joints` makes the joints.
+    as they are thick are looked at.  :func:`split_at_inner_joints` makes
+    the joints; where the user taps such a bone, the taps say where its
+    joints are instead (:func:`tapped_inner_joints`).
 
     Returns
     -------
@@ -218,15 +217,12 @@ def inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> dict
     if (sp.inner_narrowing <= 0 and sp.inner_bend_deg <= 0 and sp.inner_step <= 0
             and sp.inner_limb_max_radii <= 0):
         return {}
-    taps = [st.camera.rays(st.points) for st in strokes or () if st.kind == "joint"]
     limbs = _limbs_on_body(state) - state.chained if sp.inner_limb_max_radii > 0 else set()
     out = {}
     for i, b in enumerate(state.bones):
         if state.part_kind.get(b.part, 0) > 2:
             continue
         line = state.line(b)
-        if any(_reaches(mesh, line, o[0], d[0], sp.edit_reach_radii) for o, d in taps):
-            continue
         arc = arc_lengths(line)
         total = float(arc[-1])
         if total <= 0:
@@ -383,6 +379,14 @@ def _reaches(mesh: Mesh, line, origin, direction, radii: float) -> bool:
     return dist <= radii * float(depth(mesh, q))
 
 
+def tapped_inner_joints(mesh: Mesh, inner, taps, radii: float) -> set:
+    """The inner joints (``(joint, line)`` pairs, :attr:`.state.BuiltSkeleton.inner`)
+    on a bone that one of the taps' rays (``(origin, direction)`` pairs) passes
+    within ``radii`` local radii of: the taps say where that bone's joints are."""
+    return {int(j) for j, line in inner
+            if any(_reaches(mesh, line, o, d, radii) for o, d in taps)}
+
+
 def _windows(s, radius, reach):
     """Per sample ``k`` of a radius profile at arc lengths ``s``, at least half ``reach``
     from both ends and with a finite radius: ``(k, left, right)``, the radii within
@@ -504,7 +508,7 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
     state.bones = out
 
 
-def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None) -> None:
+def split_at_inner_joints(mesh: Mesh, state: State, params: Params) -> None:
     """Joints where the mesh says a long limb bone articulates (:func:`inner_joints`).
 
     Run once every limb has its own first joint (:func:`.assembly.articulate_limb_roots`),
@@ -512,9 +516,10 @@ def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None
     the bone from all of the joints it already has and from the inner joints
     before it (``inner_step_clearance_radii`` for a step: a thick part's end
     near a limb's root is that root's joint), and only where the bone does
-    not fold back there (``dp_min_angle_deg``).
+    not fold back there (``dp_min_angle_deg``).  Each new joint is listed in
+    ``state.inner`` with the bone it was found on.
     """
-    inner = inner_joints(mesh, state, params, strokes)
+    inner = inner_joints(mesh, state, params)
     if not inner:
         return
     out = []
@@ -531,7 +536,10 @@ def split_at_inner_joints(mesh: Mesh, state: State, params: Params, strokes=None
             if (c <= arc[k] <= arc[-1] - c and all(arc[k] - arc[m] >= c for m in splits)
                     and angle_at(line, k) >= params.skeleton.dp_min_angle_deg):
                 splits.append(k)
+        before = len(state.joints)
         out.extend(_cut(state, b, line, splits))
+        whole = state.line(b)
+        state.inner.extend((j, whole) for j in range(before, len(state.joints)))
     state.bones = out
 
 

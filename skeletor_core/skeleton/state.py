@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..types import Skeleton
+
 
 @dataclass
 class Joint:
@@ -45,6 +47,7 @@ class State:
     end_to_end: set = field(default_factory=set)  # parts whose stroke meets another's
     meeting_junctions: set = field(default_factory=set)  # junctions where strokes meet
     drawn_ends: dict = field(default_factory=dict)  # part -> (2, 3) its drawn bone's ends
+    inner: list = field(default_factory=list)  # (joint, (m, 3) bone it was found on)
 
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))
@@ -54,3 +57,19 @@ class State:
         """(m + 2, 3): the bone as a polyline, head joint, nodes, tail joint."""
         return np.vstack([self.joints[bone.head].position[None], bone.nodes,
                           self.joints[bone.tail].position[None]])
+
+
+@dataclass(frozen=True, eq=False)
+class BuiltSkeleton(Skeleton):
+    """The skeleton of the bone strokes, with where the mesh alone placed joints.
+
+    ``inner`` holds ``(joint, line)`` per joint the mesh's proportions, waists,
+    steps or bends put on a limb bone (:func:`.splitting.inner_joints`):
+    its index and the (m, 3) bone it was found on.  A tap whose ray reaches
+    that bone says where the bone's joints are, so the joint edits turn
+    those joints back into nodes first (:func:`.edits.apply_edits`): the rig
+    of a session is the same whether its taps come with the strokes (a
+    replay) or after the build (the app).
+    """
+
+    inner: tuple = ()

@@ -222,3 +222,30 @@ def test_a_tap_means_the_limb_its_ray_enters_not_one_it_passes_in_front():
     assert edit.applied
     joint = result.skeleton.positions[edit.joint]
     assert np.linalg.norm(joint[[0, 2]]) < 0.5 * torso and abs(joint[1] - 0.1) < 0.5 * torso
+
+
+def test_a_tap_on_a_limb_replaces_the_joints_its_proportions_gave_it(t_case):
+    from skeletor_core.skeleton import extract_skeleton
+
+    # the T's arms are as long as an arm: the mesh alone puts an elbow halfway along each
+    # (inner_limb_max_radii).  A tap on the +x arm says where its joint is instead, in
+    # the app (the tap after the build) as in a replay (the tap in the session)
+    t, seg, bones = t_case
+    sk = extract_skeleton(t, seg, bones)
+    elbows = [j for j in articulations(sk) if sk.kinds[j] == "joint"
+              and sk.positions[j][0] > 0.3]
+    assert len(elbows) == 1 and abs(sk.positions[elbows[0]][0] - 0.69) < 0.05
+    cam = shapes.camera_looking_at([0, -0.3, 0], parallel_scale=1.2)
+    tap = Stroke(cam, pixel(cam, [0.45, 0, 0]), "joint")
+    tapped, (made,) = apply_edits(t, sk, [(4, tap)])
+    assert made.applied
+    on_arm = [j for j in articulations(tapped) if tapped.kinds[j] == "joint"
+              and tapped.positions[j][0] > 0.3]
+    assert on_arm == [made.joint]
+    assert np.linalg.norm(tapped.positions[made.joint] - [0.45, 0, 0]) < 0.1 * 0.15
+    # the other arms keep theirs, and the removed elbow is a node of the arm's bone
+    assert sum(tapped.kinds[j] == "joint" for j in articulations(tapped)) == \
+        sum(sk.kinds[j] == "joint" for j in articulations(sk))
+    gone = np.flatnonzero(np.linalg.norm(tapped.positions - sk.positions[elbows[0]], axis=1)
+                          < 1e-9)
+    assert len(gone) == 1 and tapped.kinds[gone[0]] == "node"

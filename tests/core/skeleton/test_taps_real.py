@@ -21,10 +21,13 @@ _spec = importlib.util.spec_from_file_location("rig_quality",
 rq = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(rq)
 
-# below 0.8 today (issue 12's report gives the figures and why): the projection of
-# the fish's fin strokes drawn over its body (11814), artist joints off the mesh and
-# stroke ends short of the tips (9000), a head whose boundaries loop round it (15930),
-# and taps next to joints already there, matched to other artist joints (elephant)
+# below 0.8 today (issue 12's report gives the figures and why).  What the taps ask
+# for is there; the misses are elsewhere: quick strokes that end 1.0-1.9 artist radii
+# from the artist's end joints (a head stroke hooking sideways, tails and wing tips
+# over- or undershot: 11814, 15930), two artist knees on the mesh's surface, whose
+# local radius of 0 no joint can match, besides such stroke ends (9000), and taps
+# within one local radius of a joint already there in a thick body, or below the feet
+# where their rays miss the mesh (elephant)
 SHORT = {"11814", "9000", "15930", "elephant"}
 
 
@@ -33,19 +36,9 @@ SHORT = {"11814", "9000", "15930", "elephant"}
     n, marks=pytest.mark.xfail(n in SHORT, strict=True, reason="issue 12: recall below 0.8"))
     for n in RIGNET_IDS + RIGGED_NAMES])
 def test_every_taps_session_finds_its_inner_joints(name):
-    from skeletor_core.io import load_mesh, read_sketch
     from skeletor_core.pipeline import rig
 
-    if name in RIGNET_IDS:
-        mesh_path = shared_data("rignet", f"{name}_remesh.obj")
-        joints, bones = rq.load_rignet_rig(shared_data("rignet", f"{name}_ori_rig.txt"))
-        sketch = shared_data("rignet", "sketches", f"{name}.taps.sketch.json")
-    else:
-        mesh_path = shared_data("rigged", f"{name}.obj")
-        joints, bones = rq.load_tgf(shared_data("rigged", f"{name}.tgf"))
-        sketch = shared_data("rigged", "sketches", f"{name}.taps.sketch.json")
-    mesh = load_mesh(mesh_path)
-    session = read_sketch(sketch)
+    mesh, session, joints, bones = _taps_case(name)
     assert any(s.kind == "joint" for s in session.strokes)
     result = rig(mesh, session, until="skeleton")
     assert len(result.edits) == len(session.edits)
@@ -56,3 +49,36 @@ def test_every_taps_session_finds_its_inner_joints(name):
     m = rq.compare(sk.positions[art], np.stack([sk.parents[child], child], 1), sk.positions,
                    joints, bones, rq.local_radius(mesh, joints, bones), side)
     assert m["recall"] >= 0.8, m
+
+
+@pytest.mark.shared_data
+def test_taps_made_after_the_build_give_the_rig_of_the_replay():
+    # the app taps a built rig (rig(base=...)); skeletor-rig replays the saved session.
+    # The wolf's limbs get joints from their proportions where its taps are
+    import dataclasses
+
+    from skeletor_core.pipeline import rig
+
+    mesh, session, _, _ = _taps_case("wolf")
+    drawn = dataclasses.replace(session, strokes=tuple(s for s in session.strokes
+                                                       if not s.is_edit))
+    app = rig(mesh, session, until="skeleton", base=rig(mesh, drawn, until="skeleton"))
+    replay = rig(mesh, session, until="skeleton")
+    assert app.skeleton.kinds == replay.skeleton.kinds
+    assert np.array_equal(app.skeleton.parents, replay.skeleton.parents)
+    assert np.allclose(app.skeleton.positions, replay.skeleton.positions)
+
+
+def _taps_case(name):
+    """The mesh, taps session and artist rig (joints, bones) of a shared model."""
+    from skeletor_core.io import load_mesh, read_sketch
+
+    if name in RIGNET_IDS:
+        mesh_path = shared_data("rignet", f"{name}_remesh.obj")
+        joints, bones = rq.load_rignet_rig(shared_data("rignet", f"{name}_ori_rig.txt"))
+        sketch = shared_data("rignet", "sketches", f"{name}.taps.sketch.json")
+    else:
+        mesh_path = shared_data("rigged", f"{name}.obj")
+        joints, bones = rq.load_tgf(shared_data("rigged", f"{name}.tgf"))
+        sketch = shared_data("rigged", "sketches", f"{name}.taps.sketch.json")
+    return load_mesh(mesh_path), read_sketch(sketch), joints, bones
