@@ -369,6 +369,18 @@ class SkeletonParams:
         "mesh's section across the bisector of the two bones when that centre lies farther "
         "than this many local radii from the strokes' point (the strokes cut the inside "
         "corner of a bend); nearer, the strokes' point stands", thesis=None, range=(0, 100))
+    meeting_centre_max_shift: float = _p(
+        1.0, "6.2.2",
+        "with meeting_centre_radii: the joint moves no farther than this many local radii to "
+        "the section's centre unless that centre lies meeting_centre_depth_gain times as deep "
+        "(a limb leaving a torso at an angle: the section across the bisector is the torso's) "
+        "(this project's own)", thesis=None, range=(0, 1000), open="lo")
+    meeting_centre_depth_gain: float = _p(
+        2.0, "6.2.2",
+        "with meeting_centre_max_shift: a centre at least this many times as deep inside the "
+        "mesh (its distance to the nearest vertex) as the strokes' point is reached however "
+        "far: the strokes ran near the surface (this project's own)", thesis=None,
+        range=(0, 1000))
     surface_loop_depth: float = _p(
         0.3, "6.2.2",
         "a segment boundary whose cut centre is less than this fraction as deep inside the "

@@ -320,6 +320,23 @@ def head_over_neck(head_radius: float = 0.25, neck_radius: float = 0.06,
                             resolution, smooth_iterations=0)
 
 
+def torso_with_arm(torso_radius: float = 0.3, arm_radius: float = 0.1, shoulder: float = 0.95,
+                   arm_to: float = 1.2, resolution: float = 0.03) -> Mesh:
+    """A torso (a capsule up ``y`` from 0 to 1) with an arm leaving its side along ``+x``.
+
+    The arm is a capsule of ``arm_radius`` at height ``shoulder``, near the
+    torso's top, out to ``x = arm_to``, blended into the torso.  Strokes up the
+    chest to the shoulder and out along the arm meet at an angle at the
+    torso's side: the section across their bisector is the torso's, whose
+    centre lies up in its top, not on the arm.
+    """
+    sdf = capsules_sdf([((0.0, 0.0, 0.0), (0.0, 1.0, 0.0), torso_radius),
+                        ((0.0, shoulder, 0.0), (arm_to, shoulder, 0.0), arm_radius)], blend=0.03)
+    m = torso_radius + 0.15
+    return implicit_surface(sdf, [[-m, -m, -m], [arm_to + arm_radius + 0.15, 1.0 + m, m]],
+                            resolution)
+
+
 def forked_bar(length: float = 1.0, radius: float = 0.1, fork_at: float = 0.55,
                prong_radius: float = 0.035, prong_offset: float = 0.06,
                resolution: float = 0.015) -> Mesh:

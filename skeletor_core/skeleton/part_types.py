@@ -242,7 +242,14 @@ def _centred_meeting(mesh: Mesh, point, arriving, leaving, sp: SkeletonParams) -
     is normal to the bisector of their directions there (over a local radius
     or two of each), as a bent limb's cross-section at its joint is.  The
     point moves only when the centre lies farther than ``meeting_centre_radii``
-    local radii from it.
+    local radii from it, and no farther than ``meeting_centre_max_shift``
+    unless the centre lies at least ``meeting_centre_depth_gain`` times as
+    deep: strokes that cut a bend's inside corner run near the surface, and
+    their centre is deep inside.  Where a limb leaves a torso at an angle (up
+    the chest to the shoulder and out along the arm, the elephant's; up a
+    dress from the pelvis to both shoulders, 8184's), the section across the
+    bisector is the torso's, and its centre, well away from a point already
+    inside, is no joint.
     """
     r = max(float(depth(mesh, point)), 1e-12 * mesh.scale)
     d_in = arriving[-1] - _point_back(arriving[::-1], 2.0 * r)
@@ -254,8 +261,12 @@ def _centred_meeting(mesh: Mesh, point, arriving, leaving, sp: SkeletonParams) -
     # within the noise of the drawing (the ray middles are centred in depth already),
     # the strokes' point stands; a point well off the centre (strokes cut the inside
     # corner of a bend) moves to it
-    if np.linalg.norm(centred - point) <= sp.meeting_centre_radii * r:
+    shift = float(np.linalg.norm(centred - point))
+    if shift <= sp.meeting_centre_radii * r:
         return point
+    if shift > sp.meeting_centre_max_shift * r and (
+            float(depth(mesh, centred)) < sp.meeting_centre_depth_gain * r):
+        return point  # the centre of a torso's section, not of the bend
     return centred
 
 

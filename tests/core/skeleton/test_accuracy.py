@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skeletor_core.params import Params, with_value
 from skeletor_core.pipeline import rig
 from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.types import SketchSession
@@ -28,6 +29,30 @@ def test_an_l_tube_stroked_in_two_has_its_joint_on_the_bend_axis():
     bend = 1.5 * RADIUS * (1 - np.sqrt(0.5))
     axis_point = np.array([bend, -bend, 0.0])
     assert np.linalg.norm(sk.positions[inner[0]] - axis_point) < 0.1 * RADIUS
+
+
+def test_an_arm_leaving_a_torso_at_an_angle_keeps_its_shoulder_on_the_arm():
+    """Strokes up the chest to the shoulder and out along the arm meet at an angle.
+
+    The section across their bisector is the torso's, and its centre lies up
+    in the torso's top: the shoulder joint went there, 0.13 off the arm's
+    axis (the arm's radius is 0.1; the elephant's shoulders went 10 units down
+    into its chest, 8184's pelvis to the back of its dress).  A meeting point
+    already inside moves at most a local radius, unless the centre is much
+    deeper: it stays on the arm, at the torso's side.
+    """
+    mesh = shapes.torso_with_arm()
+    cam = shapes.camera_looking_at((0.5, 0.5, 0.0), parallel_scale=1.0)
+    strokes = (shapes.stroke_along(cam, [(0.0, 0.1, 0.0), (0.3, 0.95, 0.0)], n=30),
+               shapes.stroke_along(cam, [(0.3, 0.95, 0.0), (1.2, 0.95, 0.0)], n=30))
+    for shift, on_arm in ((1000.0, False), (1.0, True)):
+        params = with_value(Params(), "skeleton", "meeting_centre_max_shift", shift)
+        sk = rig(mesh, SketchSession(strokes), params, until="skeleton").skeleton
+        inner = [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")
+                 and sk.positions[j, 0] < 0.5]
+        assert len(inner) == 1
+        p = sk.positions[inner[0]]
+        assert (np.hypot(p[1] - 0.95, p[2]) < 0.03 and abs(p[0] - 0.3) < 0.05) == on_arm, p
 
 
 def test_every_limb_has_its_own_first_joint_where_it_leaves_a_junction(mannequin,
