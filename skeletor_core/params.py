@@ -594,6 +594,16 @@ class SkeletonParams:
     inner_digit_far: float = _p(
         0.75, "6.2.3", "see inner_digit_min_radii: the second (this project's own)",
         thesis=None, range=(0, 1))
+    end_cap_radii: float = _p(
+        0.5, "6.2.3",
+        "an end joint whose bone leaves the mesh less than this many section radii "
+        "beyond it (a stroke run past the tip) moves back along its bone to lie that far "
+        "inside: a limb's last joint sits inside the cap of its tip, not on its skin; 0: "
+        "the end stays (this project's own)", thesis=None, range=(0, 10))
+    end_cap_min_bone_radii: float = _p(
+        5.0, "6.2.3",
+        "... only on a bone at least this many section radii long: a short end bone "
+        "(a toe, an ear) keeps its end (this project's own)", thesis=None, range=(0, 1000))
     limb_root_radii: float = _p(
         0.5, "6.2.3",
         "a limb that leaves a junction of another part gets its own first joint where its "

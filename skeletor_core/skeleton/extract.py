@@ -14,8 +14,10 @@ Per connected mesh component that holds a reference bone:
    bone or its stroke bends, folds dropped, short bones collapsed.
 5. **Assembly** (6.2.3, :mod:`.assembly`): every limb's own first joint
    where it leaves a junction; then the inner joints of long limbs where
-   their section narrows (:func:`.splitting.split_at_inner_joints`); one
-   forest, parents before children.
+   their section narrows (:func:`.splitting.split_at_inner_joints`); end
+   joints left on the skin moved inside their tips
+   (:func:`.smoothing.pull_ends_inside`); one forest, parents before
+   children.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from .smoothing import (
     drop_crowded_nodes,
     fix_tips_inside,
     follow_drawn_bone,
+    pull_ends_inside,
     smooth_bones,
     trim_to_joints,
 )
@@ -99,6 +102,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     collapse_short_bones(mesh, state, sp.min_bone_radii)
     articulate_limb_roots(mesh, segmentation, state, sp)
     split_at_inner_joints(mesh, state, params)
+    pull_ends_inside(mesh, state, sp.end_cap_radii, sp.end_cap_min_bone_radii)
     return assemble(state)
 
 

@@ -16,13 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.polylines import (
+    arc_lengths,
     arc_position,
     closest_point,
     point_at_arc_length,
     polyline_distances,
     smooth_polyline,
 )
-from ..geometry.surface import depth, move_inside, points_inside
+from ..geometry.surface import depth, first_hit, move_inside, points_inside, section_radii
 from ..params import Params
 from ..types import Mesh
 from .state import State
@@ -52,6 +53,67 @@ def fix_tips_inside(mesh: Mesh, state: State) -> None:
     new = move_inside(mesh, pos, toward=toward, inside=inside.copy())
     for j, q in zip(state.joints, new):
         j.position = q
+
+
+def pull_ends_inside(mesh: Mesh, state: State, cap_radii: float, min_bone_radii: float) -> None:
+    """Move a limb's end joint that lies on the skin to the centre of the limb's tip.
+
+    A stroke drawn past the end of a limb (a quick stroke, run off a paw or a
+    head) leaves the end joint where the bone leaves the mesh, on the
+    surface; a limb's last joint sits inside its tip, at the centre of the
+    cap the skin rounds over it.  An ``end`` joint whose bone, at least
+    ``min_bone_radii`` section radii long (the median of its sections), leaves
+    the mesh less than ``cap_radii`` section radii beyond it (along the bone's
+    direction over its last two radii) moves back along its bone until it
+    lies that far inside, by at most half the bone.  The bone's nodes beyond
+    its new place are dropped.
+    """
+    if cap_radii <= 0:
+        return
+    degree = np.zeros(len(state.joints), dtype=np.int64)
+    for b in state.bones:
+        degree[b.head] += 1
+        degree[b.tail] += 1
+    for b in state.bones:
+        for at_head in (True, False):
+            j = b.head if at_head else b.tail
+            if state.joints[j].kind != "end" or degree[j] != 1:
+                continue
+            line = state.line(b)
+            if not at_head:
+                line = line[::-1]
+            moved = _pulled_end(mesh, line, cap_radii, min_bone_radii)
+            if moved is None:
+                continue
+            state.joints[j].position = moved[0]
+            nodes = moved[1:-1]
+            b.nodes = nodes if at_head else nodes[::-1].copy()
+
+
+def _pulled_end(mesh: Mesh, line: np.ndarray, cap_radii: float, min_bone_radii: float):
+    """``line`` (from its end joint) with the end moved to ``cap_radii`` section radii
+    inside the tip, or None where it lies that deep already (or the bone is short)."""
+    arc = arc_lengths(line)
+    total = float(arc[-1])
+    if total <= 0:
+        return None
+    pts = point_at_arc_length(line, np.linspace(0.0, total, 6))
+    radius = section_radii(mesh, pts, np.gradient(pts, axis=0))
+    if not np.isfinite(radius).any():
+        return None
+    rs = float(np.nanmedian(radius))
+    if total < min_bone_radii * rs:
+        return None
+    u = line[0] - point_at_arc_length(line, min(2.0 * rs, total))
+    norm = float(np.linalg.norm(u))
+    if norm <= 0:
+        return None
+    hit = first_hit(mesh, line[0], u / norm)
+    gap = np.inf if hit is None else float(np.linalg.norm(hit - line[0]))
+    if gap >= cap_radii * rs:
+        return None
+    shift = min(cap_radii * rs - gap, 0.5 * total)
+    return np.vstack([point_at_arc_length(line, shift)[None], line[arc > shift]])
 
 
 def trim_to_joints(state: State) -> None:

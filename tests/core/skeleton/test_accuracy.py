@@ -399,3 +399,24 @@ def test_a_thin_limb_past_a_round_thick_part_gets_no_knuckles():
     # a shin below a round thigh: the step is its knee, and nothing says more joints
     _, inner = _hand_rig(flat_palm=False)
     assert len(inner) == 1
+
+
+def test_a_limb_stroked_past_its_tip_ends_inside_the_tip_not_on_its_skin():
+    # a quick stroke runs off both ends of a tube (r 0.2, its round caps reaching
+    # y = +-1.2): the end joints sit half a section radius inside the tips
+    # (end_cap_radii), not by the skin where the stroke left the mesh
+    from skeletor_core.params import Params, with_value
+
+    cam = shapes.camera_looking_at([0, 0, 0])
+    stroke = shapes.stroke_along(cam, [[0, -1.3, 0], [0, 1.3, 0]], n=60, jitter=0.3, seed=4)
+    session = SketchSession((stroke,))
+
+    def ends(params=None):
+        sk = rig(shapes.cylinder(2.0, 0.2), session, params, until="skeleton").skeleton
+        return sorted(abs(sk.positions[j, 1]) for j in range(sk.n_joints)
+                      if sk.kinds[j] == "end")
+
+    for y in ends():
+        assert abs(y - (1.2 - 0.5 * 0.2)) < 0.1 * 0.2
+    off = with_value(Params(), "skeleton", "end_cap_radii", 0.0)
+    assert min(ends(off)) > 1.2 - 0.25 * 0.2

@@ -40,8 +40,9 @@ def test_straight_tube_gives_one_bone_tip_to_tip(cylinder_skeleton):
     assert sorted(sk.kinds[j] for j in art) == ["end", "end"]
     assert len(sk.bones()) == 1
     tips = sk.positions[art]
-    # the tube runs from y = -1.2 to 1.2 (caps included), radius 0.2
-    assert np.allclose(np.sort(tips[:, 1]), [-1.2, 1.2], atol=0.06)
+    # the tube runs from y = -1.2 to 1.2 (caps included), radius 0.2; its end joints lie
+    # half a radius inside the tips (end_cap_radii)
+    assert np.allclose(np.sort(tips[:, 1]), [-1.1, 1.1], atol=0.06)
     assert np.all(np.linalg.norm(tips[:, [0, 2]], axis=1) < 0.01)
 
 
@@ -62,12 +63,13 @@ def test_straight_tube_is_smooth(cylinder_skeleton):
 
 
 def test_bone_stops_where_the_user_stopped_the_stroke(cylinder, l_tube):
-    # a tube stroked over its lower half only: the bone ends where the stroke does
+    # a tube stroked over its lower half only: the bone ends where the stroke does (and
+    # half a radius inside the tip where the stroke starts on its skin, end_cap_radii)
     labels = np.zeros(cylinder.n_faces, dtype=np.int64)
     sk = extract_skeleton(cylinder, segmentation_from_labels(cylinder, labels),
                           reference_bones_for(cylinder, labels, [[[0, -1.2, 0], [0, 0.1, 0]]]))
     ends = sk.positions[[j for j in range(sk.n_joints) if sk.kinds[j] == "end"]]
-    assert np.allclose(np.sort(ends[:, 1]), [-1.2, 0.1], atol=0.06)
+    assert np.allclose(np.sort(ends[:, 1]), [-1.1, 0.1], atol=0.06)
     # a 1-end part whose stroke stops short of the tip
     c = l_tube.face_centroids
     labels = (c[:, 0] + c[:, 1] > 0).astype(np.int64)
