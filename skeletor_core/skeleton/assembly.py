@@ -184,7 +184,8 @@ def assemble(state: State) -> BuiltSkeleton:
     parts_out = np.array([seg_part[o] for o in order], dtype=np.int64)
     sk = named_skeleton(positions, parents, kinds_out, parts_out)
     inner = tuple((new_index[j], line) for j, line in state.inner if j in new_index)
-    return BuiltSkeleton(sk.positions, sk.parents, sk.kinds, sk.parts, sk.names, inner)
+    bends = tuple(new_index[j] for j in state.bends if j in new_index)
+    return BuiltSkeleton(sk.positions, sk.parents, sk.kinds, sk.parts, sk.names, inner, bends)
 
 
 def named_skeleton(positions, parents, kinds, parts) -> Skeleton:

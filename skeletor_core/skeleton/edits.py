@@ -10,7 +10,9 @@ so it costs a few ray tests, far less than a build.
 * ``joint`` (a tap): an articulation joint (kind ``joint``) where the
   skeleton passes nearest the pixel's ray, splitting the bone there; a tap
   within ``tap_merge_radii`` local radii of an articulation joint leaves the
-  rig as it is.
+  rig as it is.  A joint a bend placed (:attr:`.state.BuiltSkeleton.bends`)
+  at an end of the tapped bone, within ``tap_bend_radii`` of the new joint,
+  becomes a node: the bend and the tap mark one articulation.
 * ``move``: the articulation joint nearest the first pixel's ray moves to
   the second pixel's ray, at its depth along the view direction, kept inside
   the mesh; the nodes of its bones follow, less and less toward their other
@@ -87,6 +89,7 @@ class _Rig:
         self.parts = np.array(sk.parts, dtype=np.int64)
         self.ids = list(range(sk.n_joints))
         self.next_id = sk.n_joints
+        self.bends = set(getattr(sk, "bends", ()))  # ids of the joints bends placed
 
     def skeleton(self) -> Skeleton:
         return named_skeleton(self.pos, self.parents, self.kinds, self.parts)
@@ -238,12 +241,30 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     if gap[near] <= sp.tap_merge_radii * r:
         return False, None, (f"joint {int(art[near])} is already there (within "
                              f"{sp.tap_merge_radii:g} local radius)")
+    # a bend's joint at an end of the tapped bone, this near, is the articulation the tap
+    # places: one elbow, not two joints a radius or so apart
+    for x in _bone_ends(rig, c):
+        if (rig.ids[x] in rig.bends and rig.kinds[x] == "joint" and rig.degree(x) == 2
+                and np.linalg.norm(rig.pos[x] - point) <= sp.tap_bend_radii * r):
+            _make_node(rig, x)
     for x in (int(rig.parents[c]), c):
         if rig.kinds[x] == "node" and np.linalg.norm(rig.pos[x] - point) <= sp.tap_snap_radii * r:
             rig.kinds[x] = "joint"
             rig.pos[x] = point
             return True, x, ""
     return True, rig.insert(c, point), ""
+
+
+def _bone_ends(rig: _Rig, c: int) -> list:
+    """The two articulation joints (or a root, a leaf) at the ends of the bone that holds
+    the segment ``parent(c) -> c``."""
+    up = int(rig.parents[c])
+    while rig.kinds[up] == "node" and rig.parents[up] >= 0:
+        up = int(rig.parents[up])
+    down = c
+    while rig.kinds[down] == "node" and len(rig.children(down)) == 1:
+        down = int(rig.children(down)[0])
+    return [up, down]
 
 
 def _bone_of(rig: _Rig, j: int) -> int:

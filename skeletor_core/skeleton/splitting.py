@@ -473,6 +473,8 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
     ``dp_min_piece_radii`` local radii long (the split point's distance to
     the surface): a bend over less than the limb's thickness is the wobble
     of the level-set centroids where a part is thick, not an articulation.
+    The new joints are listed in ``state.bends`` (a tap beside one replaces
+    it, :func:`.edits.apply_edits`).
     """
     sp = params.skeleton
     angle = sp.dp_split_angle_deg
@@ -504,7 +506,9 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
                     kept.append(k)
                     last = arc[k]
             splits = kept
+        before = len(state.joints)
         out.extend(_cut(state, b, line, splits))
+        state.bends.extend(range(before, len(state.joints)))
     state.bones = out
 
 

@@ -48,6 +48,7 @@ class State:
     meeting_junctions: set = field(default_factory=set)  # junctions where strokes meet
     drawn_ends: dict = field(default_factory=dict)  # part -> (2, 3) its drawn bone's ends
     inner: list = field(default_factory=list)  # (joint, (m, 3) bone it was found on)
+    bends: list = field(default_factory=list)  # joints a bend placed (split_bones)
 
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))
@@ -69,7 +70,10 @@ class BuiltSkeleton(Skeleton):
     that bone says where the bone's joints are, so the joint edits turn
     those joints back into nodes first (:func:`.edits.apply_edits`): the rig
     of a session is the same whether its taps come with the strokes (a
-    replay) or after the build (the app).
+    replay) or after the build (the app).  ``bends`` holds the joints the
+    bone's or the stroke's bends placed (:func:`.splitting.split_bones`): a
+    tap next to one replaces it (:func:`.edits.apply_edits`).
     """
 
     inner: tuple = ()
+    bends: tuple = ()

@@ -249,3 +249,33 @@ def test_a_tap_on_a_limb_replaces_the_joints_its_proportions_gave_it(t_case):
     gone = np.flatnonzero(np.linalg.norm(tapped.positions - sk.positions[elbows[0]], axis=1)
                           < 1e-9)
     assert len(gone) == 1 and tapped.kinds[gone[0]] == "node"
+
+
+def test_a_tap_beside_a_bends_joint_replaces_it():
+    # a limb bent by 40 degrees and stroked once gets its elbow from the stroke's bend; a
+    # tap 1.5 radii up the arm from it marks the same elbow: one joint, the tap's
+    from skeletor_core.params import Params, with_value
+    from skeletor_core.skeleton import extract_skeleton
+    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
+
+    radius = 0.15
+    mesh = shapes.bent_tube(1.0, 1.0, 40.0, radius=radius)
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
+    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
+                        np.linspace([0, 0, 0], 1.1 * d2, 12)[1:]])
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, [stroke]))
+    (elbow,) = [j for j in articulations(sk) if sk.kinds[j] == "joint"]
+    assert np.linalg.norm(sk.positions[elbow]) < radius
+    cam = front()
+    tap = Stroke(cam, pixel(cam, [0, -1.5 * radius, 0]), "joint")
+    edited, (made,) = apply_edits(mesh, sk, [(1, tap)])
+    assert made.applied
+    assert [j for j in articulations(edited) if edited.kinds[j] == "joint"] == [made.joint]
+    assert np.linalg.norm(edited.positions[made.joint] - [0, -1.5 * radius, 0]) < 0.1 * radius
+    assert len(edited.bones()) == 2
+    # with the replacement off, the bend's joint stays beside the tap's
+    kept, _ = apply_edits(mesh, sk, [(1, tap)], with_value(Params(), "skeleton",
+                                                          "tap_bend_radii", 0.0))
+    assert sum(kept.kinds[j] == "joint" for j in articulations(kept)) == 2
