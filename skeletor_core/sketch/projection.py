@@ -855,12 +855,17 @@ def main_surface(t, front, directions, max_slope: float, end_in_front: float = 0
     A stroke drawn from a part onto a short one lying over it (from the head
     onto an ear card in front of it, 9000's ears) ends on a piece nearer the
     eye than the main one, and the piece on the head, where the stroke
-    started, holds more rays: when the stroke's last piece lies in front of
-    the main piece, over more of the mesh (``over``: most of its rays meet
-    layers behind their pair), and holds at least ``end_in_front`` as many
-    rays (and ``min_size``), it is the bone drawn instead.  An overshoot
-    slips past a silhouette onto a part behind, or runs on past the part's
-    end onto one sticking out in front of it (nothing behind): it is dropped.
+    started, holds more rays: when the stroke's last piece (or its first,
+    drawn from the ear's tip onto the head) lies in front of the main piece,
+    is thinner (its median layer distance), over more of the mesh (``over``:
+    most of its rays meet layers behind their pair), and holds at least
+    ``end_in_front`` as many rays (and ``min_size``), it is the bone drawn
+    instead (the larger, if both are).  Seen from behind, the head lies over
+    the ear, but is the thicker: a stroke from the head onto that ear keeps
+    the ear.
+    An overshoot slips past a silhouette onto a part behind, or runs on past
+    the part's end onto one sticking out in front of it (nothing behind): it
+    is dropped.
 
     Parameters
     ----------
@@ -893,13 +898,23 @@ def main_surface(t, front, directions, max_slope: float, end_in_front: float = 0
     pieces = hit_runs(np.ones(n, bool), 1, breaks=brk)
     sizes = [b - a for a, b in pieces]
     m = int(np.argmax(sizes))
-    last = len(pieces) - 1
-    if end_in_front > 0 and m < last:
-        (a, b), main_end = pieces[last], pieces[m][1] - 1
-        in_front = (front[a] - front[main_end]) @ directions[a] < 0
-        large = sizes[last] >= max(min_size, end_in_front * sizes[m])
-        if in_front and large and (over is None or np.mean(over[a:b]) >= 0.5):
-            m = last  # the stroke ends on a part in front of the one it started on
+
+    def end_instead(e):
+        """Whether end piece ``e`` is a card lying over the main piece, and large enough."""
+        (a, b), (ma, mb) = pieces[e], pieces[m]
+        near, main_near = (a, mb - 1) if e > m else (b - 1, ma)  # the rays either side
+        in_front = (front[near] - front[main_near]) @ directions[near] < 0
+        thinner = np.median(t[a:b, 1] - t[a:b, 0]) < np.median(t[ma:mb, 1] - t[ma:mb, 0])
+        large = sizes[e] >= max(min_size, end_in_front * sizes[m])
+        return (in_front and thinner and large
+                and (over is None or np.mean(over[a:b]) >= 0.5))
+
+    if end_in_front > 0:
+        # the stroke starts or ends on a part in front of the one it was mostly drawn on,
+        # the same test for either end, so the direction of drawing does not matter
+        ends = [e for e in {0, len(pieces) - 1} - {m} if end_instead(e)]
+        if ends:
+            m = max(ends, key=lambda e: (sizes[e], e))
     a, b = pieces[m]
     keep[a:b] = True
 

@@ -435,16 +435,19 @@ def test_stroke_from_a_head_onto_an_ear_card_in_front_keeps_the_ear():
                                    [[-0.15, -0.15, -0.15], [1.05, 0.15, 0.35]], 0.02,
                                    smooth_iterations=0)
     cam = shapes.camera_looking_at((0.45, 0.0, 0.0), parallel_scale=0.6)  # looks along -z
-    stroke = shapes.stroke_along(cam, [(0.05, 0.0, 0.0), (0.83, 0.0, 0.0)], n=40)
-    for fraction, on_ear in ((0.0, False), (0.3, True)):
-        runs = project_screen_points(mesh, cam, stroke.points,
-                                     ProjectionParams(end_in_front_fraction=fraction))
-        pts = np.vstack([r.points for r in runs])
-        if on_ear:
-            assert pts[:, 0].min() > 0.5 and pts[:, 0].max() > 0.8
-            assert np.all(np.abs(pts[pts[:, 0] > 0.6, 2] - 0.25) < 0.01)
-        else:
-            assert pts[:, 0].max() < 0.55 and np.all(np.abs(pts[:, 2]) < 0.01)
+    path = [(0.05, 0.0, 0.0), (0.83, 0.0, 0.0)]
+    # drawn from the head onto the ear, and from the ear's tip onto the head
+    for drawn in (path, path[::-1]):
+        stroke = shapes.stroke_along(cam, drawn, n=40)
+        for fraction, on_ear in ((0.0, False), (0.3, True)):
+            runs = project_screen_points(mesh, cam, stroke.points,
+                                         ProjectionParams(end_in_front_fraction=fraction))
+            pts = np.vstack([r.points for r in runs])
+            if on_ear:
+                assert pts[:, 0].min() > 0.5 and pts[:, 0].max() > 0.8
+                assert np.all(np.abs(pts[pts[:, 0] > 0.6, 2] - 0.25) < 0.01)
+            else:
+                assert pts[:, 0].max() < 0.55 and np.all(np.abs(pts[:, 2]) < 0.01)
     # an overshoot onto a part behind is still dropped (see the test below, and
     # test_stroke_overshooting_onto_a_part_behind_keeps_only_its_own_part)
     n = 20
@@ -465,6 +468,25 @@ def test_stroke_from_a_head_onto_an_ear_card_in_front_keeps_the_ear():
     # part in front: the armadillo's head stroke run on onto its ear)
     over[14:] = False
     assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == head
+    # the same rays in the other order: the first piece is judged the same way
+    over[14:] = True
+    rev = slice(None, None, -1)
+    assert main_surface(t[rev], front[rev], directions, 10.0, 0.3, 1,
+                        over[rev]).tolist() == ear[::-1]
+    over[14:] = False
+    assert main_surface(t[rev], front[rev], directions, 10.0, 0.3, 1,
+                        over[rev]).tolist() == head[::-1]
+    # seen from behind, the stroke from the head (in front, over the ear) onto the ear:
+    # the head is no card on the ear (it is the thicker), the ear is kept
+    t[:6], t[6:] = [1.0, 2.0], [5.0, 5.1]
+    front = np.column_stack([np.arange(n) * 0.01, np.zeros(n), -t[:, 0]])
+    over[:] = False
+    over[:6] = True
+    assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == (
+        [False] * 6 + [True] * 14)
+    t[:6] = [1.0, 1.05]  # a card it would be
+    assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == (
+        [True] * 6 + [False] * 14)
 
 
 def test_main_surface_keeps_a_stroke_crossing_behind_an_occluder():
