@@ -573,8 +573,11 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
     the span for at least ``min_inside`` of them), it is no limb lying in
     front of a merged body (Figure 4-4, whose middle is half its thickness
     behind the front) but a part inside the body: the other rays take the
-    tip's depth, clamped into their spans.  This project's own rule; the
-    thesis' re-placement would put them at the front.
+    tip's depth, clamped into their spans, and its thickness, as re-placed
+    rays take the suitable distance (4.2.2): their own layers are the body's
+    two ends, not the part's.  Their faces still seed the part (dropping
+    them moves 11814's fin roots off the body).  This project's own rule;
+    the thesis' re-placement would put them at the front.
 
     Parameters
     ----------
@@ -595,15 +598,17 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
 
     Returns
     -------
-    (N,) float64
+    depth : (N,) float64
         The new distance along the ray of each point, NaN where unchanged
         (everywhere when the run has no such tip, or one at both ends).
+    thickness : float
+        The tip's layer distance, the ``d`` of the rays moved (NaN if none).
     """
     ds = np.asarray(ds, dtype=np.float64)
     n = len(ds)
     out = np.full(n, np.nan)
     if n < 3:
-        return out
+        return out, np.nan
     stretch = _stretches(ds, tolerance)
     tips = []
     for inward, sid in ((-1, stretch[0]), (0, stretch[-1])):
@@ -613,7 +618,7 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
         if max(2, min_points) <= len(tip) < n and thin:
             tips.append(tip[inward])  # the tip's ray nearest the rest of the run
     if len(tips) != 1:
-        return out
+        return out, np.nan
     inner = tips[0]
     d_tip = ds[inner]
     depth = 0.5 * (t1[inner] + t2[inner])
@@ -621,14 +626,15 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
         rest = np.flatnonzero((stretch != stretch[inner]) & ~np.asarray(fixed, dtype=bool)
                               & (ds > (1.0 + tolerance) * d_tip))
     if len(rest) == 0 or not d_tip > 0:
-        return out
+        return out, np.nan
     lo = t1[rest] + 0.5 * d_tip
     hi = np.maximum(lo, t2[rest] - 0.5 * d_tip)
     deep = float(np.median((depth - t1[rest]) / d_tip))
     inside = float(np.mean((depth >= lo) & (depth <= hi)))
     if deep >= min_depth and inside >= min_inside:
         out[rest] = np.clip(depth, lo, hi)
-    return out
+        return out, float(d_tip)
+    return out, np.nan
 
 
 def flap_ends(layers, pair, d_s: float, tolerance: float, max_rays: float = np.inf) -> np.ndarray:
@@ -1138,13 +1144,15 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                 on_midline = mid
                 replaced &= ~mid
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
-        if params.end_on_tip_depth > 0:
-            t_tip = end_on_tip(ds, t1, t2, d_s, replaced | on_midline, params.distance_tolerance,
-                               params.min_points, params.end_on_tip_depth,
-                               params.end_on_tip_inside)
-            t_mid = np.where(np.isnan(t_tip), t_mid, t_tip)
         d = np.where(replaced, d_s, ds)
         f2[replaced] = -1
+        if params.end_on_tip_depth > 0:
+            t_tip, d_tip = end_on_tip(ds, t1, t2, d_s, replaced | on_midline,
+                                      params.distance_tolerance, params.min_points,
+                                      params.end_on_tip_depth, params.end_on_tip_inside)
+            moved = ~np.isnan(t_tip)
+            t_mid = np.where(moved, t_tip, t_mid)
+            d[moved] = d_tip
         pts = origins[idx] + t_mid[:, None] * directions[idx]
         runs.append(ProjectedRun(points=pts, layer_distance=d, front_faces=f1, back_faces=f2,
                                  replaced=replaced, suitable_distance=d_s, screen_index=idx,

@@ -355,20 +355,25 @@ def test_stroke_through_a_body_onto_a_fin_seen_end_on_takes_the_fins_depth():
         pts = np.vstack([r.points for r in runs])
         assert pts[:, 0].min() < -0.25 and pts[:, 0].max() > 0.35
         assert (np.abs(pts[:, 2] - 0.1).max() < 0.01) == on_fin, depth
+    # the rays moved to the fin's depth take its thickness (0.06), not the body's
+    # length, for the clustering's "inside the same limb" (4.4)
+    for r in runs:
+        assert r.layer_distance.max() < 0.08
     # the rule on its own: a thin tip after a jump, its middle 4 of its thicknesses
     # behind the others' front layer, inside their spans
     ds = np.array([0.6, 0.58, 0.56, 0.54, 0.52, 0.5, 0.1, 0.1, 0.1])
     t1 = np.array([1.0] * 6 + [1.35] * 3)
-    t = end_on_tip(ds, t1, t1 + ds, 0.5, np.zeros(9, bool), 0.2, 2, 2.0, 0.5)
-    assert np.allclose(t[:6], 1.4) and np.isnan(t[6:]).all()
+    t, d = end_on_tip(ds, t1, t1 + ds, 0.5, np.zeros(9, bool), 0.2, 2, 2.0, 0.5)
+    assert np.allclose(t[:6], 1.4) and np.isnan(t[6:]).all() and d == 0.1
     # a limb in front of a merged body (Figure 4-4): its middle half its thickness
     # behind the front, as re-placement would put the others: left alone
     t1[6:] = 1.0
-    assert np.isnan(end_on_tip(ds, t1, t1 + ds, 0.5, np.zeros(9, bool), 0.2, 2, 2.0, 0.5)).all()
+    assert np.isnan(end_on_tip(ds, t1, t1 + ds, 0.5, np.zeros(9, bool), 0.2, 2, 2.0,
+                               0.5)[0]).all()
     # a thin sheet grazed behind a limb's end: its depth is outside the others' spans
     ds[:6], t1[6:] = 0.2, 1.3
     assert np.isnan(end_on_tip(ds, t1, t1 + ds, 0.25, np.zeros(9, bool), 0.2, 2, 2.0,
-                               0.5)).all()
+                               0.5)[0]).all()
 
 
 def test_continuing_pairs_looks_behind_occluders_and_flaps_only():
