@@ -460,6 +460,12 @@ class SkeletonParams:
         "at least this many times as far from them as they are apart (a knee; a thick "
         "limb's short bones put the third end within a few radii); 0: no third end within "
         "chain_meet_radii (this project's own)", thesis=None, range=(0, 1000))
+    junction_twice_ratio: float = _p(
+        3.0, "6.2.2",
+        "... but two such bones with another pair of ends within this many times the gap "
+        "between the meeting ends are one limb drawn twice (a second stroke drawn back the "
+        "other way puts its far ends about twice the gap apart); 0: only where those ends "
+        "coincide (this project's own)", thesis=None, range=(0, 1000))
     junction_meet_radii: float = _p(
         1.0, "6.2.2",
         "... and only where a neighbouring part's drawn bone ends within this many local "

@@ -106,7 +106,8 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
     return out
 
 
-def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0) -> set:
+def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,
+                  twice: float = 0.0) -> set:
     """The parts whose drawn bone continues another stroke's end to end.
 
     Where the drawn bones of two strokes meet end to end (their ends closer
@@ -118,9 +119,21 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0)
     ``ratio``, the two ends need only be each other's nearest, with every
     third bone's end at least ``ratio`` times as far from them as they are
     apart: a thick limb's short bones put a knee's third end within a few
-    radii.  Two bones meeting at both ends are one limb drawn twice, and the
-    pieces of one stroke (split by the projection or Douglas-Peucker) no new
-    stroke.
+    radii.  Two bones meeting at both ends are one limb drawn twice (without
+    a ratio: both within reach; with one: another pair of their ends within
+    ``twice`` times the gap, as a second stroke drawn back the other way
+    puts its far ends), and the pieces of one stroke (split by the
+    projection or Douglas-Peucker) no new stroke.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    reference_bones : sequence of ReferenceBone
+    radii : float
+        ``params.skeleton.chain_meet_radii``; 0: none is chained.
+    ratio, twice : float
+        ``junction_meet_ratio`` and ``junction_twice_ratio``; a ratio of 0 is
+        the test without one.
 
     Returns
     -------
@@ -150,9 +163,15 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0)
         if ratio > 0:
             j = int(mate[i])
             a, b = owner[i], owner[j]
+            apart = gap[i, j]
             third = np.minimum(gap[i], gap[j])[(owner != a) & (owner != b)]
             if (mate[j] != i or not near[i, j] or first[i] == first[j]
-                    or (third.size and third.min() < ratio * gap[i, j])):
+                    or (third.size and third.min() < ratio * apart)):
+                continue
+            # a limb drawn twice meets at both ends: another pair of its ends as close, to
+            # within ``twice`` (not reach: a thick limb's far end lies within a few radii)
+            # (i ^ 1: the other end of i's bone, the ends come in pairs)
+            if np.any(gap[[i, i ^ 1, i ^ 1], [j ^ 1, j, j ^ 1]] <= twice * apart):
                 continue
         else:
             # the one end near it (not its nearest: the reach is the larger end's depth)
@@ -161,12 +180,8 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0)
                 continue
             j = int(mates[0])
             a, b = owner[i], owner[j]
-        # a limb drawn twice meets at both ends (with a ratio: its other ends as close,
-        # to within the ratio; a thick limb's far end lies within a few radii)
-        both = (gap[owner == a][:, owner == b] <= ratio * gap[i, j] if ratio > 0
-                else near[owner == a][:, owner == b])
-        if np.count_nonzero(both) > 1:
-            continue
+            if np.count_nonzero(near[owner == a][:, owner == b]) > 1:
+                continue  # a limb drawn twice meets at both ends
         if set(reference_bones[a].strokes) & set(reference_bones[b].strokes):
             continue
         out.add(int(a))

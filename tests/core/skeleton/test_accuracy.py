@@ -420,3 +420,31 @@ def test_a_limb_stroked_past_its_tip_ends_inside_the_tip_not_on_its_skin():
         assert abs(y - (1.2 - 0.5 * 0.2)) < 0.1 * 0.2
     off = with_value(Params(), "skeleton", "end_cap_radii", 0.0)
     assert min(ends(off)) > 1.2 - 0.25 * 0.2
+
+
+class _DrawnBone:
+    """The two things :func:`chained_parts` reads of a reference bone."""
+
+    def __init__(self, points, stroke):
+        self.points, self.strokes = np.array(points, dtype=np.float64), (stroke,)
+
+
+def test_a_limb_drawn_twice_back_the_other_way_is_never_chained():
+    # one tube stroked twice, the second stroke back from where the first ended: the
+    # two meet end to start 0.02 apart and their far ends lie 0.04 apart; whatever the
+    # third-end ratio, that is one limb drawn twice, not a knee
+    from skeletor_core.params import SkeletonParams
+    from skeletor_core.skeleton import splitting
+
+    sp = SkeletonParams()
+    mesh = shapes.cylinder(length=2.0, radius=0.2, axis=(1.0, 0.0, 0.0))
+    bones = [_DrawnBone([[-0.8, 0, 0], [0.8, 0, 0]], 0),
+             _DrawnBone([[0.82, 0, 0], [-0.76, 0, 0]], 1)]
+    for ratio in (0.5, 1.0, 3.0, 100.0):
+        assert splitting.chained_parts(mesh, bones, 2.5, ratio,
+                                       sp.junction_twice_ratio) == set(), ratio
+    # a knee: the far ends apart by the two bones' lengths
+    bones[1] = _DrawnBone([[0.82, 0, 0], [0.82, 0.9, 0]], 1)
+    for ratio in (0.5, 1.0, 3.0):
+        assert splitting.chained_parts(mesh, bones, 2.5, ratio,
+                                       sp.junction_twice_ratio) == {0, 1}, ratio
