@@ -466,6 +466,12 @@ class SkeletonParams:
         "between the meeting ends are one limb drawn twice (a second stroke drawn back the "
         "other way puts its far ends about twice the gap apart); 0: only where those ends "
         "coincide (this project's own)", thesis=None, range=(0, 1000))
+    junction_meet_floor_radii: float = _p(
+        0.02, "6.2.2",
+        "... and in both tests the gap counts as at least this many local radii (the depth "
+        "of the meeting ends): ends that coincide are one point, and a third end beside "
+        "them makes a pelvis, not a knee; 0: the gap as it is (this project's own)",
+        thesis=None, range=(0, 100))
     junction_meet_radii: float = _p(
         1.0, "6.2.2",
         "... and only where a neighbouring part's drawn bone ends within this many local "

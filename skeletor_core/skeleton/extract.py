@@ -82,7 +82,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     sp = params.skeleton
     state = State(chained=chained_parts(mesh, reference_bones, sp.chain_meet_radii),
                   end_to_end=chained_parts(mesh, reference_bones, sp.chain_meet_radii,
-                                           sp.junction_meet_ratio, sp.junction_twice_ratio),
+                                           sp.junction_meet_ratio, sp.junction_twice_ratio,
+                                           sp.junction_meet_floor_radii),
                   drawn_ends={p: np.asarray(rb.points, dtype=np.float64)[[0, -1]]
                               for p, rb in enumerate(reference_bones) if len(rb.points) >= 2})
     _bones_of_parts(mesh, segmentation, reference_bones, state, sp)

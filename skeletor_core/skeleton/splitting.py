@@ -107,7 +107,7 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
 
 
 def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,
-                  twice: float = 0.0) -> set:
+                  twice: float = 0.0, floor: float = 0.0) -> set:
     """The parts whose drawn bone continues another stroke's end to end.
 
     Where the drawn bones of two strokes meet end to end (their ends closer
@@ -123,7 +123,9 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,
     a ratio: both within reach; with one: another pair of their ends within
     ``twice`` times the gap, as a second stroke drawn back the other way
     puts its far ends), and the pieces of one stroke (split by the
-    projection or Douglas-Peucker) no new stroke.
+    projection or Douglas-Peucker) no new stroke.  With a ratio the gap
+    counts as at least ``floor`` local radii: ends that coincide are one
+    point, and a third end beside them makes it a pelvis.
 
     Parameters
     ----------
@@ -131,9 +133,9 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,
     reference_bones : sequence of ReferenceBone
     radii : float
         ``params.skeleton.chain_meet_radii``; 0: none is chained.
-    ratio, twice : float
-        ``junction_meet_ratio`` and ``junction_twice_ratio``; a ratio of 0 is
-        the test without one.
+    ratio, twice, floor : float
+        ``junction_meet_ratio``, ``junction_twice_ratio`` and
+        ``junction_meet_floor_radii``; a ratio of 0 is the test without one.
 
     Returns
     -------
@@ -153,7 +155,8 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,
     ends = np.array(ends)
     owner = np.array(owner)
     first = np.arange(len(ends)) % 2 == 0  # the end where the stroke starts
-    reach = radii * depth(mesh, ends)
+    radius = depth(mesh, ends)
+    reach = radii * radius
     gap = np.linalg.norm(ends[:, None] - ends[None], axis=2)
     gap[owner[:, None] == owner[None]] = np.inf
     near = gap <= np.maximum(reach[:, None], reach[None])
@@ -163,7 +166,7 @@ def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,
         if ratio > 0:
             j = int(mate[i])
             a, b = owner[i], owner[j]
-            apart = gap[i, j]
+            apart = max(gap[i, j], floor * max(radius[i], radius[j]))
             third = np.minimum(gap[i], gap[j])[(owner != a) & (owner != b)]
             if (mate[j] != i or not near[i, j] or first[i] == first[j]
                     or (third.size and third.min() < ratio * apart)):

@@ -441,10 +441,31 @@ def test_a_limb_drawn_twice_back_the_other_way_is_never_chained():
     bones = [_DrawnBone([[-0.8, 0, 0], [0.8, 0, 0]], 0),
              _DrawnBone([[0.82, 0, 0], [-0.76, 0, 0]], 1)]
     for ratio in (0.5, 1.0, 3.0, 100.0):
-        assert splitting.chained_parts(mesh, bones, 2.5, ratio,
-                                       sp.junction_twice_ratio) == set(), ratio
+        assert splitting.chained_parts(mesh, bones, 2.5, ratio, sp.junction_twice_ratio,
+                                       sp.junction_meet_floor_radii) == set(), ratio
     # a knee: the far ends apart by the two bones' lengths
     bones[1] = _DrawnBone([[0.82, 0, 0], [0.82, 0.9, 0]], 1)
     for ratio in (0.5, 1.0, 3.0):
-        assert splitting.chained_parts(mesh, bones, 2.5, ratio,
-                                       sp.junction_twice_ratio) == {0, 1}, ratio
+        assert splitting.chained_parts(mesh, bones, 2.5, ratio, sp.junction_twice_ratio,
+                                       sp.junction_meet_floor_radii) == {0, 1}, ratio
+
+
+def test_a_torso_ending_exactly_at_one_legs_start_beside_the_other_is_a_pelvis():
+    # the torso's stroke ends exactly where one leg's starts, the other leg's start
+    # 1e-4 away: three ends at one point, not two strokes meeting end to end (the
+    # third end's distance against a meeting gap of 0 can never be too near)
+    from skeletor_core.params import SkeletonParams
+    from skeletor_core.skeleton import splitting
+
+    sp = SkeletonParams()
+    mesh = shapes.star(resolution=0.03)
+    torso = _DrawnBone([[1.3, 0, 0], [0, 0, 0]], 0)
+    legs = [_DrawnBone([[0, 0, 0], [-0.45, 0.7, 0]], 1),
+            _DrawnBone([[1e-4, 0, 0], [-0.45, -0.7, 0]], 2)]
+    for ratio in (1.0, 3.0):
+        assert splitting.chained_parts(mesh, [torso, *legs], 2.5, ratio, sp.junction_twice_ratio,
+                                       sp.junction_meet_floor_radii) == set(), ratio
+    # the other leg's start 0.5 away (3 radii): the torso and the first leg meet
+    legs[1] = _DrawnBone([[0, -0.5, 0], [-0.45, -0.7, 0]], 2)
+    assert splitting.chained_parts(mesh, [torso, *legs], 2.5, 3.0, sp.junction_twice_ratio,
+                                   sp.junction_meet_floor_radii) == {0, 1}
