@@ -634,7 +634,9 @@ def collapse_short_bones(mesh: Mesh, state: State, radii: float) -> None:
     boundary joint), at its own place; two of one kind meet halfway.  End
     joints stay: they are where the user ended a stroke (a toe's short
     bone), and so does the last bone of a part (its skin maps to its own
-    joints, 6.2.4).  Bones left between the same two joints are kept once.
+    joints, 6.2.4).  Bones left between the same two joints are kept once,
+    and a junction where the strokes meet that merges into another makes
+    that one the meeting (``state.meeting_junctions``).
     """
     if radii <= 0 or not state.bones:
         return
@@ -692,3 +694,5 @@ def collapse_short_bones(mesh: Mesh, state: State, radii: float) -> None:
         seen[key] = len(bones)
         bones.append(b)
     state.bones = bones
+    # a junction where the strokes meet merged into another: that one is where they meet
+    state.meeting_junctions = {find(j) for j in state.meeting_junctions}

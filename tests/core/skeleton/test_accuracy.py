@@ -469,3 +469,25 @@ def test_a_torso_ending_exactly_at_one_legs_start_beside_the_other_is_a_pelvis()
     legs[1] = _DrawnBone([[0, -0.5, 0], [-0.45, -0.7, 0]], 2)
     assert splitting.chained_parts(mesh, [torso, *legs], 2.5, 3.0, sp.junction_twice_ratio,
                                    sp.junction_meet_floor_radii) == {0, 1}
+
+
+def test_a_junction_where_strokes_meet_stays_one_when_merged_with_another():
+    # two junctions 0.03 apart on a star's hub (radius 0.15): the bone between them is
+    # collapsed and one joint is kept; if the dropped one was where the strokes meet,
+    # the kept one is now, so its limbs still start there
+    from skeletor_core.skeleton.splitting import collapse_short_bones
+    from skeletor_core.skeleton.state import Bone, State
+
+    mesh = shapes.star(resolution=0.03)
+    state = State()
+    hub = state.add_joint([0.0, 0.0, 0.0], "junction", 0)
+    meet = state.add_joint([0.03, 0.0, 0.0], "junction", 0)
+    tips = [state.add_joint(t, "end", p) for p, t in
+            enumerate([[1.3, 0, 0], [-0.45, 0.7, 0], [-0.45, -0.7, 0]])]
+    none = np.zeros((0, 3))
+    state.bones = [Bone(0, hub, meet, none), Bone(0, meet, tips[0], none),
+                   Bone(1, hub, tips[1], none), Bone(2, meet, tips[2], none)]
+    state.meeting_junctions = {meet}
+    collapse_short_bones(mesh, state, 0.5)
+    used = {j for b in state.bones for j in (b.head, b.tail)}
+    assert len(state.bones) == 3 and state.meeting_junctions == {hub} and hub in used
