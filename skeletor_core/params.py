@@ -577,8 +577,10 @@ class SkeletonParams:
         "largest radius on each side is a joint too where it lies within "
         "inner_limb_tolerance of inner_limb_fraction along its bone (from the root joint; "
         "from either end on a bone with no free end): a limb's proportions expect an elbow "
-        "or a knee there, and a tapering limb narrows little at it; 0: none (this "
-        "project's own)", thesis=None, range=(0, 1))
+        "or a knee there, and a tapering limb narrows little at it.  On every bone "
+        "inner_joints looks at, not only inner_limb_max_radii's limbs on a torso: the "
+        "waist is the mesh's evidence, the proportions only say where a shallow one counts; "
+        "0: none (this project's own)", thesis=None, range=(0, 1))
     inner_limb_tolerance: float = _p(
         0.15, "6.2.3",
         "how near inner_limb_fraction (a fraction of the bone) a shallow waist must lie "

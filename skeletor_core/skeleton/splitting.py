@@ -204,7 +204,9 @@ def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
     or a knee's waist; one only ``inner_limb_narrowing`` below them where
     the limb's proportions expect an elbow or a knee, within
     ``inner_limb_tolerance`` of ``inner_limb_fraction`` along it: a tapering
-    limb narrows little there), where a thick part ends (``inner_step``: a palm
+    limb narrows little there; on any bone looked at, unlike the proportions
+    joint below, since the waist is the mesh's own evidence and the
+    proportions only say where a shallow one counts), where a thick part ends (``inner_step``: a palm
     giving way to a finger, the thick side never toward a free end), or
     where the bone turns by more than ``inner_bend_deg``.  A long thin digit
     beyond a step out of a flat part (a finger past the palm) gets its two

@@ -92,7 +92,9 @@ def test_a_limb_stroked_in_one_go_gets_its_joint_where_it_narrows():
 def test_a_shallow_waist_is_a_joint_only_where_a_limb_bends():
     # a 23 % waist (inner_narrowing asks 26 %) halfway along a limb stroked in one go is
     # its elbow (17364's and 15930's tapering arms narrow that little there); the same
-    # waist at 0.8 of the limb, where no elbow or knee is, is none (2982's hocks)
+    # waist at 0.8 of the limb, where no elbow or knee is, is none (2982's hocks).  The
+    # tube is on no torso and 10 radii long (over inner_limb_max_radii): unlike the
+    # proportions joint, the shallow waist counts on any bone inner_joints looks at
     tube = shapes.grooved_tube(2.0, 0.2, groove_at=0.5, depth=0.23, width=0.1)
     sk, inner = _one_stroke_rig(tube, 2.0)
     assert len(inner) == 1
