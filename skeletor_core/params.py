@@ -674,6 +674,12 @@ class SkinningParams:
         "along a bone that ends inside the part (a short branch beside a sibling's loop at "
         "a junction), so that such a branch bends with its own bone; False: every vertex "
         "within the zone. This project's own", thesis=None)
+    branch_blend_reach: float = _p(
+        3.0, "6.2.4",
+        "branch_blends leaves out only a branch that stays within this many local radii (at "
+        "its first joint) of where it starts: a longer one ending inside the part is the "
+        "part's own body (a torso rooted at its junction), which the loop blends as "
+        "before; this project's own", thesis=None, range=(0.0, 100.0))
     smoothing: str = _p(
         "none", "6.2.4",
         "'none': the thesis' nearest-node weights as they are, which jump from bone to bone "

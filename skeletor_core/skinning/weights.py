@@ -419,7 +419,7 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     factor, target, zone, normal = _end_blends(skeleton, chains, part_of_chain, radius,
                                                params.skinning.blend_radii, tiny)
     boundary = _boundary_blends(mesh, segmentation, skeleton, params.skinning.blend_radii)
-    inner = _inner_branches(skeleton, chains)
+    inner = _inner_branches(skeleton, chains, radius, params.skinning.branch_blend_reach)
     for p, nodes in nodes_of.items():
         verts = np.flatnonzero(regular & (vpart == p))
         if len(verts) == 0:
@@ -491,18 +491,26 @@ def skin(mesh: Mesh, segmentation: Segmentation, skeleton: Skeleton,
     return out
 
 
-def _inner_branches(skeleton: Skeleton, chains: _Chains) -> np.ndarray:
-    """(C + 1,) bool: the bones that end inside their own part, and False for ``ch == -1``.
+def _inner_branches(skeleton: Skeleton, chains: _Chains, radius, reach: float) -> np.ndarray:
+    """(C + 1,) bool: the short bones that end inside their own part, and False for
+    ``ch == -1``.
 
-    A bone whose subtree never leaves its part (a short branch that ends in the
-    part beside a sibling leaving it, or the bones up to such an end) is a limb
-    of its own: no boundary loop of the part blends its vertices toward the
-    other parts.
+    A bone whose subtree never leaves its part and stays within ``reach`` local
+    radii (``radius`` at the bone's first joint) of its first joint (a short
+    branch that ends in the part beside a sibling leaving it, or the bones up to
+    such an end) is a limb of its own: no boundary loop of the part blends its
+    vertices toward the other parts.  A long one is the part's own body (a torso
+    rooted at its junction, with a free end inside it), which the loop blends.
     """
     inner = np.zeros(len(chains.length) + 1, dtype=bool)
-    for c, e in enumerate(chains.ends[:, 1]):
+    pos = skeleton.positions
+    for c, (a, e) in enumerate(chains.ends):
         part = skeleton.parts[e]
-        inner[c] = bool(np.all(skeleton.parts[skeleton.subtree(int(e))] == part))
+        sub = skeleton.subtree(int(e))
+        if not np.all(skeleton.parts[sub] == part):
+            continue
+        far = float(np.linalg.norm(pos[sub] - pos[a], axis=1).max())
+        inner[c] = far <= reach * float(radius[a])
     return inner
 
 

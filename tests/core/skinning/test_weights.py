@@ -264,3 +264,37 @@ def test_a_boundary_blend_does_not_reach_another_branch_of_its_part():
     host_near_loop = (c[:, 0] > cut - 0.1) & (c[:, 0] < cut) & (np.abs(c[:, 1]) < 0.1)
     v = np.unique(mesh.faces[host_near_loop & (labels == 0)])
     assert np.where(w.joints[v] == 4, w.weights[v], 0.0).sum(axis=1).mean() > 0.5
+
+
+def test_a_torso_rooted_at_its_junction_keeps_its_loop_blend():
+    """A long branch ending inside its part is the part's own body, not a short branch.
+
+    ``shapes.star`` with one limb leaving the hub's part through a loop near the
+    junction, the rig rooted at the hub, and the two other tubes (6 radii long)
+    ending inside the part, as a torso does with no head or tail drawn.  The
+    rule of ``branch_blends`` (a branch that never leaves its part takes no share
+    of the part's loop blends) took the loop's blend off the torso's vertices
+    beside the loop: the largest step of the limb's weight across one edge grew
+    from 0.18 to 0.30, a crease beside the loop (review of 50fa999).
+    """
+    from skeletor_core.types import Skeleton
+    from tests import shapes
+    from tests.core.skeleton.synthetic import segmentation_from_labels
+
+    cut = 0.05
+    mesh = shapes.star(tips=((1.4, 0.0, 0.0), (-0.5, 0.8, 0.0), (-0.5, -0.8, 0.0)),
+                       resolution=0.15 / 4)
+    c = mesh.face_centroids
+    labels = ((c[:, 0] > cut) & (np.abs(c[:, 1]) < 0.3)).astype(np.int64)
+    seg = segmentation_from_labels(mesh, labels)
+    pos = np.array([[0.0, 0.0, 0.0], [-0.5, -0.8, 0.0], [-0.5, 0.8, 0.0], [cut, 0.0, 0.0],
+                    [1.4, 0.0, 0.0]])
+    sk = Skeleton(pos, np.array([-1, 0, 0, 0, 3]), ("junction", "end", "end", "boundary", "end"),
+                  np.array([0, 0, 0, 0, 1]), ("hub", "lo", "up", "cut", "a"))
+    e = mesh.edges
+    step = {}
+    for on in (False, True):
+        w = skin(mesh, seg, sk, with_value(THESIS, "skinning", "branch_blends", on))
+        limb = np.where(np.isin(w.joints, [3, 4]), w.weights, 0.0).sum(axis=1)
+        step[on] = np.abs(limb[e[:, 0]] - limb[e[:, 1]]).max()
+    assert step[True] <= step[False] + 1e-9, step
