@@ -750,6 +750,13 @@ class DeformParams:
         "(a Lagrange multiplier per component with the same factor, the squeezed inside of a "
         "bend swelling least; deform/volume.py); two more solves a frame, in the drag too "
         "(docs/deform.md gives the cost)", thesis=None)
+    volume_step_cap: float = _p(
+        5.0, "2.6.3",
+        "a safeguard of preserve_volume: each Newton step of the volume constraint is "
+        "shortened so that no solved vertex moves farther than this many times the region's "
+        "median rest distance of its solved vertices to the nearest joint (a tiny rate of "
+        "volume change against the deficit would throw vertices); this project's own",
+        thesis=None, range=(0.0, 100.0), open="lo")
     limb_hold: float = _p(
         0.95, "7.1",
         "when the correction's limb misses its rigid turn by more than guard_follow (a short "

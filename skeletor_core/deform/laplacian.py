@@ -121,6 +121,10 @@ class LaplacianDeformer:
         if not 0 <= p.limb_hold <= 1:
             raise ValueError(f"params.deform.limb_hold must be in [0, 1], got {p.limb_hold}")
         self.limb_hold = float(p.limb_hold)
+        if not 0 < p.volume_step_cap <= 100:
+            raise ValueError(f"params.deform.volume_step_cap must be in (0, 100], "
+                             f"got {p.volume_step_cap}")
+        self.volume_step_cap = float(p.volume_step_cap)
         #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
         #: with the limb held, see ``params.deform.limb_hold``), "lbs" (the guard fell back
         #: to LBS) or "plain" (the guard dropped the volume restoration)
@@ -216,7 +220,7 @@ class LaplacianDeformer:
                                                          self._L_SS_T, self._factor)
         self._volume = volume_restoration(
             self.mesh, self.skeleton, self.weights, labels, self._adj, idx,
-            solved) if self.keep_volume else None
+            solved, self.volume_step_cap) if self.keep_volume else None
         self._rigidity = RotationRefinement(self._L, self.mesh.vertices, idx) \
             if self.rotation_iterations else None
 

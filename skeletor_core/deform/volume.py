@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import sparse
+from scipy.spatial import cKDTree
 
 from ..geometry.polylines import cross_rows
 from ..types import Mesh, Skeleton, SkinWeights
@@ -34,7 +35,7 @@ __all__ = ["VolumeRestoration", "volume_restoration"]
 
 
 def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, labels,
-                       adjacency, idx, solved):
+                       adjacency, idx, solved, step_cap: float = 5.0):
     """What the per-frame volume constraint needs, or None when nothing solved is closed.
 
     Parameters
@@ -50,6 +51,10 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
         The support.
     solved : (S,) bool
         The support's solved vertices (the factor's unknowns, in order).
+    step_cap : float
+        ``params.deform.volume_step_cap``: a Newton step moves no solved vertex
+        farther than this many times the solved vertices' median rest distance
+        to the nearest joint.
 
     Returns
     -------
@@ -111,6 +116,9 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     setup["g_rest"] = np.linalg.norm(acc, axis=1)
     ring = adjacency[idx][:, idx] + sparse.identity(len(idx), format="csr")
     setup["smooth"] = sparse.diags(1.0 / np.asarray(ring.sum(axis=1)).ravel()) @ ring
+    # the bound of a step: a multiple of the region's median distance to the joints
+    reach = cKDTree(skeleton.positions).query(mesh.vertices[idx[solved]])[0]
+    setup["bound"] = step_cap * max(float(np.median(reach)), 1e-12 * mesh.scale)
     return VolumeRestoration(mesh, idx, setup)
 
 
@@ -129,6 +137,8 @@ class VolumeRestoration:
         self.mesh = mesh
         self._idx = idx
         self._setup = setup
+        #: how many Newton steps of the last :meth:`restore` were shortened by the bound
+        self.n_capped = 0
 
     @property
     def vertices(self) -> np.ndarray:
@@ -153,6 +163,7 @@ class VolumeRestoration:
         fcomp = setup["faces_s_comp"]
         solved, comp_of = setup["solved"], setup["comp_of"]
         rigid = _rigid_volumes(T, setup)
+        self.n_capped = 0
         for _ in range(VOLUME_STEPS):
             tri = x[fs]
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
@@ -178,7 +189,14 @@ class VolumeRestoration:
                 y = factor.solve(gk)
                 rate = float(np.einsum("ij,ij->", np.where(mine, g, 0.0), y))
                 if rate > 0:
-                    x[cols] += (deficit[k] / rate) * y
+                    step = (deficit[k] / rate) * y
+                    # a safeguard (a tiny rate against the deficit would throw vertices):
+                    # the step is shortened so that no vertex moves past its bound
+                    move = float(np.linalg.norm(step, axis=1).max())
+                    if move > setup["bound"]:
+                        step *= setup["bound"] / move
+                        self.n_capped += 1
+                    x[cols] += step
 
 
 def _det3(a, b, c):

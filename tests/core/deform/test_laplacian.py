@@ -578,3 +578,37 @@ def test_rotation_iterations_on_a_tube_with_obtuse_triangles():
                   abs(occupied_volume(x, mesh.faces) / v0 - 1))
     assert out[1][0] <= out[0][0]
     assert out[1][1] < 0.8 * out[0][1]
+
+
+def test_a_volume_step_moves_no_vertex_past_its_bound():
+    """The volume constraint's Newton step ``A^-1 g lambda`` has no bound of its own: a
+    region whose shape is far off (here the solved vertices of a bent short limb drawn to a
+    tenth of their size about their centre) was swelled by up to 2.9 in one restore, ten
+    times the limb's radius (0.3).  Each step now moves no solved vertex farther than
+    ``volume_step_cap`` (5) times the region's median distance to the nearest joint (1.5
+    here; on the shared artist rigs the largest step is 3.5 times that distance), and the
+    volume still grows."""
+    from skeletor_core.deform import LaplacianDeformer, drag, joint_transforms
+    from tests import shapes
+
+    from .conftest import tube_rig
+
+    rig = tube_rig(mesh=shapes.cylinder(0.8, 0.3), length=0.8, radius=0.3)
+    m = rig.mesh
+    pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, 90.0))
+    d = LaplacianDeformer(m, rig.skeleton, rig.weights, params_with(preserve_volume=True))
+    d.select(rig.tip)
+    x = d.deform(pose, guard=False)
+    cols = d._cols
+    centre = x[cols].mean(axis=0)
+    x[cols] = centre + 0.1 * (x[cols] - centre)
+    before = x.copy()
+    d._volume.restore(x, cols, d._factor, joint_transforms(rig.skeleton, pose))
+    move = np.linalg.norm(x[cols] - before[cols], axis=1)
+    reach = np.linalg.norm(m.vertices[cols][:, None] - rig.skeleton.positions[None],
+                           axis=2).min(axis=1)
+    bound = 5.0 * np.median(reach)
+    assert d._volume.n_capped > 0
+    assert move.max() <= 2 * bound + 1e-12  # two Newton steps
+    assert move.max() < 2.0
+    assert occupied_volume(x, m.faces) > occupied_volume(before, m.faces)
