@@ -358,7 +358,8 @@ def summary(rows, kind):
               f"Laplacian {mean['laplacian']:.2f} (over {len(dv)} bends with closed parts)")
     shown = [r["shown"] for r in rows]
     print(f"{kind}: the guard showed LBS in {shown.count('lbs')}/{n} bends, held the limb in "
-          f"{shown.count('held')} and dropped the volume restoration in {shown.count('plain')}")
+          f"{shown.count('held')}, blended in {shown.count('blend')} and dropped the volume "
+          f"constraint in {shown.count('plain')}")
     mv = np.array([r["laplacian"]["move"] for r in rows])
     print(f"{kind}: Laplacian's largest move from LBS: median {np.median(mv):.1f}, "
           f"max {mv.max():.1f} local radii")

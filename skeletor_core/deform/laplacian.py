@@ -126,8 +126,9 @@ class LaplacianDeformer:
                              f"got {p.volume_step_cap}")
         self.volume_step_cap = float(p.volume_step_cap)
         #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
-        #: with the limb held, see ``params.deform.limb_hold``), "lbs" (the guard fell back
-        #: to LBS) or "plain" (the guard dropped the volume restoration)
+        #: with the limb held, see ``params.deform.limb_hold``), "blend" (of the held solve
+        #: with the free one, or of LBS with the held one), "lbs" (the guard fell back to
+        #: LBS) or "plain" (the guard dropped the volume constraint)
         self.last_result = "lbs"
         self.solver = solver or p.solver
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
@@ -299,10 +300,13 @@ class LaplacianDeformer:
             travel (the limb would not follow the skeleton), or that has more
             new self-intersecting triangle pairs near the region than LBS
             (pairs the rest mesh has are not counted), is replaced by LBS; a
-            volume restoration that adds pairs to the plain correction is
-            dropped.  A correction whose limb lags is
+            volume constraint that adds pairs to the plain correction is
+            dropped, if the plain one follows.  A correction whose limb lags is
             first solved again with the limb's near-rigid vertices held
-            (``params.deform.limb_hold``), and judged the same way.
+            (``params.deform.limb_hold``), and the blend of the two at the
+            largest share of the free solve that follows is judged the same
+            way, then the held solve alone (or, when that lags too, LBS plus
+            the largest share of the held correction that follows).
             :attr:`last_result` tells which.
         pairs : callable, optional
             ``pairs(vertices) -> (P, 2)``: the guard's self-intersecting pairs
@@ -346,23 +350,73 @@ class LaplacianDeformer:
         base = self._L_S @ x
         lbs = x[self._cols]
         still = self._still(turned)
-        x, plain = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
+        x, alts = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
         self.last_result = "correction"
-        if guard and self._held_system is not None and turned.any() and not self.follows(
-                x, lbs_all, turned, T):
-            # the limb lags its rigid turn: hold its near-rigid part and solve again
-            x, plain = self._solve(self._held_factor(), lbs_all.copy(), lbs, base, delta, q,
-                                   T, still, guard)
-            self.last_result = "held"
-        if guard:
-            x = self._guarded(x, plain, lbs_all, turned, T, pairs, self.last_result)
-            if x is lbs_all and keep_lbs:
-                x = lbs_all.copy()
+        if not guard:
+            return x, lbs_all
+        if self._held_system is None or not turned.any():
+            x = self._guarded(x, alts, lbs_all, turned, T, pairs)
+        else:
+            x = self._guarded_blend(x, alts, lbs_all, lbs, base, delta, q, T, still, turned,
+                                    pairs)
+        if x is lbs_all and keep_lbs:
+            x = lbs_all.copy()
         return x, lbs_all
+
+    def _guarded_blend(self, free, alts, lbs_all, lbs, base, delta, q, T, still, turned,
+                       pairs):
+        """The guard with the held solve: the free correction if it passes, else the
+        blend ``held + s (free - held)`` at the largest ``s`` that follows (``lbs + s
+        (held - lbs)`` when the held solve does not follow either), else the held solve,
+        else LBS (:attr:`last_result` "correction", "blend", "held", "lbs")."""
+        test = self._follow_test(lbs_all, turned, T)
+        if pairs is None:
+            pairs = PosedPairs(self.mesh.faces, self._guard_faces)
+        free_ok = test(free)
+        if free_ok:
+            x = self._guarded(free, alts, lbs_all, turned, T, pairs, test=test)
+            if x is not lbs_all:
+                return x
+        held, held_alts = self._solve(self._held_factor(), lbs_all.copy(), lbs, base, delta,
+                                      q, T, still, True)
+        tried = []
+        if test(held):
+            if not free_ok:
+                tried.append(self._blend(held, free, held_alts, alts, test))
+            tried.append((held, held_alts, "held"))
+        else:
+            tried.append(self._blend(lbs_all, held, [], held_alts, test))
+        for x, x_alts, shown in tried:
+            if x is None:
+                continue
+            x = self._guarded(x, x_alts, lbs_all, turned, T, pairs, shown, test=test)
+            if x is not lbs_all:
+                return x
+        self.last_result = "lbs"
+        return lbs_all
+
+    def _blend(self, start, towards, start_alts, towards_alts, test):
+        """(x, alts, "blend") at the largest ``s`` < 1 for which ``x = start + s (towards -
+        start)`` passes ``test`` (the alternatives of the same name blended alike, from
+        ``start`` where it has none), or (None, None, None) when only ``start`` passes."""
+        s = _largest_following(start, towards, test, self._cols)
+        if not 0 < s < 1:
+            return None, None, None
+        cols = self._cols
+
+        def mix(a, b):
+            out = a.copy()
+            out[cols] += s * (b[cols] - a[cols])
+            return out
+
+        mine = {name: a for a, name in start_alts}
+        alts = [(mix(mine.get(name, start), b), name) for b, name in towards_alts]
+        return mix(start, towards), alts, "blend"
 
     def _solve(self, factor, x, lbs, base, delta, q, T, still, guard):
         """``x`` (LBS in, overwritten) with the correction of ``factor`` on the solved
-        vertices, and the plain correction the guard may fall back to (or None)."""
+        vertices, and what the guard may show instead: ``[(x, name)]``, the correction
+        without the volume constraint ("plain"), when it has one."""
         x[self._cols] = lbs + factor.solve(self._L_SS_T @ (delta - base))
         if self._rigidity is not None:
             # local-global (ARAP) refinement: fit each support vertex's rotation to its
@@ -377,12 +431,14 @@ class LaplacianDeformer:
         # also where the factor let it move (a joint that was moving is back at rest)
         if still.any():
             x[self._cols[still]] = lbs[still]
-        plain = x.copy() if guard and self._volume is not None else None
+        alts = []
+        if guard and self._volume is not None:
+            alts.append((x.copy(), "plain"))
         if self._volume is not None:
             self._volume.restore(x, self._cols, factor, T)
             if still.any():
                 x[self._cols[still]] = lbs[still]
-        return x, plain
+        return x, alts
 
     def _still(self, turned: np.ndarray) -> np.ndarray:
         """(U,) bool: the solved vertices that follow only joints at rest (not ``turned``)."""
@@ -513,28 +569,39 @@ class LaplacianDeformer:
             The joints whose transform is not the identity.
         transforms : (J, 3, 4) float64
         """
+        return self._follow_test(lbs, turned, transforms)(x)
+
+    def _follow_test(self, lbs, turned, transforms):
+        """``test(x) -> bool``: :meth:`follows` for this pose, its limb found once."""
         rest = self.mesh.vertices
         wj, ww = self.weights.joints, self.weights.weights
         on = np.where(turned[wj], ww, 0.0)          # (V, K) weight on turned joints
         limb = np.flatnonzero(on.sum(axis=1) >= 0.5)
         if len(limb) == 0:
-            return False
+            return lambda x: False
         heaviest = wj[limb, np.argmax(on[limb], axis=1)]
         T = np.asarray(transforms)[heaviest]
         r = rest[limb]
         rigid = np.einsum("nij,nj->ni", T[:, :, :3], r) + T[:, :, 3]
         travel = float(np.linalg.norm(rigid - r, axis=1).sum())
         if travel <= 0:
-            return False
-        miss = float(np.linalg.norm(x[limb] - rigid, axis=1).sum()) / travel
+            return lambda x: False
         miss_lbs = float(np.linalg.norm(lbs[limb] - rigid, axis=1).sum()) / travel
-        return miss <= max(self.guard_follow, miss_lbs)
+        limit = max(self.guard_follow, miss_lbs)
 
-    def _guarded(self, x, plain, lbs, turned, transforms, pairs=None, shown="correction"):
+        def test(x):
+            return float(np.linalg.norm(x[limb] - rigid, axis=1).sum()) / travel <= limit
+
+        return test
+
+    def _guarded(self, x, alts, lbs, turned, transforms, pairs=None, shown="correction",
+                 test=None):
         """``x`` (what :attr:`last_result` calls ``shown``), or what the guard of
         :meth:`deform` shows instead."""
         self.last_result = shown
-        if not self.follows(x, lbs, turned, transforms):
+        if test is None:
+            test = self._follow_test(lbs, turned, transforms)
+        if not test(x):
             self.last_result = "lbs"
             return lbs
         among = self._guard_faces
@@ -553,11 +620,15 @@ class LaplacianDeformer:
 
         n_lbs = count(lbs)
         n_x = count(x)
-        if plain is not None and n_x > 0:
-            n_plain = count(plain)
-            if n_plain < n_x:
-                x, n_x = plain, n_plain
-                self.last_result = "plain"
+        for alt, name in alts or ():
+            if n_x == 0:
+                break
+            if not test(alt):
+                continue
+            n_alt = count(alt)
+            if n_alt < n_x:
+                x, n_x = alt, n_alt
+                self.last_result = name
         if n_x > n_lbs:
             self.last_result = "lbs"
             return lbs
@@ -566,6 +637,31 @@ class LaplacianDeformer:
 
 def _pair_keys(pairs, n_faces) -> np.ndarray:
     return pairs[:, 0] * n_faces + pairs[:, 1]
+
+
+def _largest_following(start, towards, test, cols, steps: int = 10) -> float:
+    """The largest ``s`` in [0, 1] (to ``2**-steps``) for which ``start + s (towards -
+    start)``, changed on ``cols`` only, passes ``test``; 0 when only ``start`` does.
+
+    The limb's miss is a sum of distances, convex in ``s``, so the passing ``s`` form
+    one interval from 0 and bisection finds its end.
+    """
+    x = start.copy()
+
+    def at(s):
+        x[cols] = start[cols] + s * (towards[cols] - start[cols])
+        return test(x)
+
+    if at(1.0):
+        return 1.0
+    lo, hi = 0.0, 1.0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if at(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def _turned(transforms) -> np.ndarray:

@@ -216,34 +216,42 @@ def test_the_guard_judges_the_limb_against_its_rigid_turn(arm):
     assert d.follows(d.deform(pose, guard=False), lbs, turned, T)
 
 
+def _short_thick_limb():
+    """A limb about as long as it is thick, bent at its middle (weights blending +-0.05)."""
+    from .conftest import tube_rig
+
+    return tube_rig(length=0.8, radius=0.3, blend=0.05,
+                    mesh=shapes.cylinder(0.8, 0.3, sections=32))
+
+
+def _limb_miss(rig, T):
+    """The limb's miss of the rigid turn of the tip's bone (the guard's and benchmark's)."""
+    turned = np.any(joint_transforms_rest(len(T)) != T, axis=(1, 2))
+    W = weight_matrix(rig.weights, rig.skeleton.n_joints)
+    limb = np.asarray(W[:, np.flatnonzero(turned)].sum(axis=1)).ravel() >= 0.5
+    rest = rig.mesh.vertices[limb]
+    rigid = rest @ T[rig.tip, :, :3].T + T[rig.tip, :, 3]
+    travel = np.linalg.norm(rigid - rest, axis=1).mean()
+    return turned, lambda v: np.linalg.norm(v[limb] - rigid, axis=1).mean() / travel
+
+
 @pytest.mark.parametrize("angle", [90.0, 135.0])
 def test_a_short_thick_limb_is_held_to_its_rigid_turn_not_left_to_lbs(angle):
     """A limb about as long as it is thick lies mostly inside the region of interest; the
     solve spreads the bend over it, so the whole limb lags its rigid turn (0.13 of its
     travel, inside and outside of the bend alike) and the guard showed LBS (on the shared
     pipeline rigs, 254 of 604 bends, half of the correction's pairs gain).  The guard now
-    solves again with the limb's near-rigid vertices held: that follows, and still has
-    fewer pairs than LBS."""
+    solves again with the limb's near-rigid vertices held and shows that, or a blend of it
+    with the free solve: it follows, and still has fewer pairs than LBS."""
     import dataclasses
 
     from skeletor_core.params import Params
 
-    from .conftest import tube_rig
-
-    rig = tube_rig(length=0.8, radius=0.3, blend=0.05,
-                   mesh=shapes.cylinder(0.8, 0.3, sections=32))
+    rig = _short_thick_limb()
     m, sk = rig.mesh, rig.skeleton
     pose = drag(sk, None, rig.tip, bend_target(rig, angle))
     T = joint_transforms(sk, pose)
-    turned = np.any(joint_transforms_rest(len(T)) != T, axis=(1, 2))
-    W = weight_matrix(rig.weights, sk.n_joints)
-    limb = np.asarray(W[:, np.flatnonzero(turned)].sum(axis=1)).ravel() >= 0.5
-    rigid = m.vertices[limb] @ T[rig.tip, :, :3].T + T[rig.tip, :, 3]
-    travel = np.linalg.norm(rigid - m.vertices[limb], axis=1).mean()
-
-    def miss(v):
-        return np.linalg.norm(v[limb] - rigid, axis=1).mean() / travel
-
+    turned, miss = _limb_miss(rig, T)
     lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
     assert miss(lbs) < 0.05
     # without the held solve the guard can only show LBS
@@ -257,8 +265,8 @@ def test_a_short_thick_limb_is_held_to_its_rigid_turn_not_left_to_lbs(angle):
     free = d.deform(pose, guard=False)
     assert miss(free) > 0.12 and not d.follows(free, lbs, turned, T)
     x = d.deform(pose)
-    assert d.last_result == "held"
-    assert miss(x) < 0.05 and d.follows(x, lbs, turned, T)
+    assert d.last_result in ("held", "blend")
+    assert miss(x) <= 0.1 and d.follows(x, lbs, turned, T)
     assert count_self_intersections(x, m.faces) < count_self_intersections(lbs, m.faces)
     still = _still(rig.weights, T)
     assert still.sum() > 0.3 * m.n_vertices and np.array_equal(x[still], m.vertices[still])
@@ -266,6 +274,30 @@ def test_a_short_thick_limb_is_held_to_its_rigid_turn_not_left_to_lbs(angle):
     n = d.n_factorizations
     d.deform(pose)
     assert d.n_factorizations == n == 2
+
+
+def test_the_guard_blends_the_free_and_held_solves_as_far_as_the_limb_follows():
+    """Holding the whole near-rigid limb is stiffer than following needs: at 90 degrees the
+    held solve of the short thick limb keeps 0.8 of LBS's pairs (75 of 96), where the free
+    solve, which lags by 0.14, has none.  Between them, ``held + s (free - held)`` at the
+    largest ``s`` that still follows keeps the limb within the guard's 0.1 and has 0.6 of
+    LBS's pairs (58); on the shared pipeline rigs the blend takes the correction's pairs
+    from 0.71 to 0.59 of LBS's."""
+    rig = _short_thick_limb()
+    m, sk = rig.mesh, rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, 90.0))
+    T = joint_transforms(sk, pose)
+    _, miss = _limb_miss(rig, T)
+    lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
+    d = LaplacianDeformer(m, sk, rig.weights)
+    d.select(rig.tip)
+    x = d.deform(pose)
+    assert d.last_result == "blend"
+    # as far toward the free solve as the guard allows (bisection to 1/1024 of the way)
+    assert 0.09 < miss(x) <= 0.1
+    assert count_self_intersections(x, m.faces) <= 0.7 * count_self_intersections(lbs, m.faces)
+    still = _still(rig.weights, T)
+    assert np.array_equal(x[still], m.vertices[still])
 
 
 def test_the_guard_counts_only_the_pairs_a_bend_makes():
