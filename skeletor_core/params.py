@@ -482,6 +482,17 @@ class SkeletonParams:
         "... but not when two or more of the junction's boundary joints, apart by more than "
         "half this, lie closer than this many local radii to that end: the bones from it to "
         "them would have no length (this project's own)", thesis=None, range=(0, 100))
+    junction_fan_strokes: int = _p(
+        3, "6.2.2",
+        "... and a one-junction part whose reference bone merges at least this many strokes, "
+        "each drawn from one end of it (a palm stroked from the wrist to every knuckle), "
+        "has its junction at that end, however far: the limbs fan out where the user "
+        "started them; 0: never (this project's own)", thesis=None, range=(0, 1000))
+    junction_fan_radii: float = _p(
+        1.0, "6.2.2",
+        "... a stroke is drawn from an end of the reference bone when the ray of its first "
+        "or last point passes within this many local radii (the end's depth) of it "
+        "(this project's own)", thesis=None, range=(0, 100), open="lo")
     junction_iterations: int = _p(
         50, "6.2.2",
         "Weiszfeld iterations for the junction point, the least summed distance to the "

@@ -30,6 +30,7 @@ from ..geometry.surface import vertex_components
 from ..params import Params
 from ..types import Mesh, Segmentation, Skeleton, Stroke
 from .assembly import articulate_limb_roots, assemble
+from .junctions import fan_end
 from .part_bones import part_bones
 from .part_types import boundary_centre, part_homes, select_boundaries
 from .smoothing import (
@@ -86,6 +87,10 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
                                            sp.junction_meet_floor_radii),
                   drawn_ends={p: np.asarray(rb.points, dtype=np.float64)[[0, -1]]
                               for p, rb in enumerate(reference_bones) if len(rb.points) >= 2})
+    for p, rb in enumerate(reference_bones):
+        end = fan_end(mesh, rb, strokes, sp)
+        if end is not None:
+            state.fan_ends[p] = end
     _bones_of_parts(mesh, segmentation, reference_bones, state, sp)
 
     fix_tips_inside(mesh, state)

@@ -68,6 +68,40 @@ def free_end(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams):
     return None
 
 
+def fan_end(mesh: Mesh, ref_bone, strokes, sp: SkeletonParams):
+    """The end of ``ref_bone`` that at least ``junction_fan_strokes`` of its strokes are
+    drawn from, or None.
+
+    A reference bone merged from several strokes (4.4) that all start (or all
+    stop) at one of its ends is a fan: a palm stroked from the wrist to each
+    knuckle, the user's statement that the limbs beyond it start there (the
+    metacarpals of Figure 4-9a's hand).  A stroke is drawn from an end when
+    the ray of its first or last screen point passes within
+    ``junction_fan_radii`` local radii (the end's depth inside the mesh) of
+    it; the other end must gather fewer strokes (a limb drawn twice, end to
+    end, is no fan).
+    """
+    need = sp.junction_fan_strokes
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    if need <= 0 or strokes is None or len(ref_bone.strokes) < need or len(ref) < 2:
+        return None
+    ends = ref[[0, -1]]
+    reach = sp.junction_fan_radii * depth(mesh, ends)
+    count = np.zeros(2, dtype=np.int64)
+    for s in ref_bone.strokes:
+        if not 0 <= s < len(strokes):
+            continue
+        st = strokes[s]
+        origins, dirs = st.camera.rays(st.points[[0, -1]])
+        v = ends[:, None] - origins[None]  # (end, stroke end, 3)
+        off = v - (v * dirs[None]).sum(axis=2)[..., None] * dirs[None]
+        count += (np.linalg.norm(off, axis=2).min(axis=1) <= reach).astype(np.int64)
+    k = int(np.argmax(count))
+    if count[k] >= need and count[k] > count[1 - k]:
+        return ends[k].copy()
+    return None
+
+
 def attachment_groups(polylines: list, ref: np.ndarray, area: float,
                       sp: SkeletonParams) -> list:
     """Group the ends of a multiple-end part by where they sit along its drawn bone.
@@ -161,13 +195,15 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         jpos = point_at_arc_length(ref, arc)
         if not points_inside(mesh, jpos[None])[0]:
             jpos = junction_position(mesh, polylines, ref, sp)
-    at_meeting = False
+    at_meeting = at_fan = False
     neighbours = {q for b in boundaries for q in b.parts if q != p}
     if neighbours & state.end_to_end:
         others = [state.drawn_ends[q] for q in sorted(neighbours) if q in state.drawn_ends]
+        fan = state.fan_ends.get(p) if only_group else None
         moved = stroke_end_near(mesh, ref, jpos, boundaries, sp.junction_stroke_end_radii,
                                 sp.stroke_end_depth,
-                                np.vstack(others) if others else None, sp.junction_meet_radii)
+                                np.vstack(others) if others else None, sp.junction_meet_radii,
+                                fan)
         # two joints apart on that end would hang from it by bones of no length (a glTF
         # bone of a few millimetres): the junction stays; one joint, or two at one place
         # (the strokes' meeting, one articulation), is where it goes
@@ -176,6 +212,7 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
                          if np.linalg.norm(state.joints[j].position - moved) < crowd])
         if len(near) < 2 or np.ptp(near, axis=0).max() <= 0.5 * crowd:
             at_meeting = bool(np.any(moved != jpos))
+            at_fan = fan is not None and bool(np.all(moved == fan))
             jpos = moved
     jj = coinciding_joint(mesh, state, joints, jpos, ref, sp.junction_merge_radii)
     if jj is None:
@@ -185,11 +222,16 @@ def group_junction(mesh: Mesh, state: State, polylines: list, joints: list, ref:
         state.joints[jj].kind = "junction"
     if at_meeting:
         state.meeting_junctions.add(jj)
+    if at_fan:
+        # the fan's bones start at this joint: it is the fan part's, and the limb it
+        # coincides with (the forearm below a palm) enters from it
+        state.joints[jj].part = p
     return jj, jpos, arc_position(ref, jpos)
 
 
 def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float,
-                    min_depth: float = 0.0, others=None, meet_radii: float = 0.0) -> np.ndarray:
+                    min_depth: float = 0.0, others=None, meet_radii: float = 0.0,
+                    fan=None) -> np.ndarray:
     """The attached end of the drawn bone ``ref`` within ``radii`` local radii of a
     junction ``point`` (its depth inside the mesh), or ``point``.
 
@@ -203,7 +245,9 @@ def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float
     stroke ending by the surface, where a limb's own first joint would leave
     the mesh), is not taken; nor, with ``meet_radii``, one farther than that
     many local radii from every point of ``others`` (the ends of the
-    neighbouring parts' drawn bones): no limb's stroke meets it there.
+    neighbouring parts' drawn bones): no limb's stroke meets it there.  A
+    ``fan`` end (:func:`fan_end`) is the end taken when attached, however far
+    from ``point``: the part's strokes start there.
     """
     point = np.asarray(point, dtype=np.float64)
     ref = np.asarray(ref, dtype=np.float64)
@@ -217,6 +261,11 @@ def stroke_end_near(mesh: Mesh, ref: np.ndarray, point, boundaries, radii: float
     gap = np.where(attached, np.linalg.norm(ends - point, axis=1), np.inf)
     k = int(np.argmin(gap))
     r = float(depth(mesh, point))
+    if fan is not None:
+        at_fan = np.linalg.norm(ends - np.asarray(fan, dtype=np.float64), axis=1) == 0
+        if (at_fan & attached).any():
+            k = int(np.argmax(at_fan))
+            gap[k] = 0.0
     if (gap[k] > radii * r or not points_inside(mesh, ends[k:k + 1])[0]
             or float(depth(mesh, ends[k])) < min_depth * r):
         return point

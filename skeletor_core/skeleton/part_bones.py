@@ -198,9 +198,10 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
     bone (:func:`.junctions.attachment_groups`); each group meets at a
     junction (:func:`.junctions.group_junction`), each of its bones is cut at
     its point nearest the junction (:func:`.junctions.trim_at`) and the
-    junctions are linked along the drawn bone.  A free end of the drawn bone
-    (:func:`.junctions.free_end`) gets a bone of its own from the nearest
-    junction, along the diagram of the end farthest from it.
+    junctions are linked along the drawn bone; a part whose strokes fan out
+    from one end (:func:`.junctions.fan_end`) is one group.  A free end of
+    the drawn bone (:func:`.junctions.free_end`) gets a bone of its own from
+    the nearest junction, along the diagram of the end farthest from it.
     """
     area = pm.area
     polylines = []
@@ -218,6 +219,9 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
                 free_chain = chain(ls, src, leaf_toward(ls, src, free))
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     groups, terminal = junctions.attachment_groups(polylines, ref, area, sp)
+    if p in state.fan_ends:
+        # the part's strokes fan out from one end of it: every end's bone starts there
+        groups, terminal = [list(range(len(polylines)))], [False]
     found = []  # (joint index, position, arc position on the reference bone)
     for members, end in zip(groups, terminal):
         if end:

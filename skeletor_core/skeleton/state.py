@@ -47,6 +47,7 @@ class State:
     end_to_end: set = field(default_factory=set)  # parts whose stroke meets another's
     meeting_junctions: set = field(default_factory=set)  # junctions where strokes meet
     drawn_ends: dict = field(default_factory=dict)  # part -> (2, 3) its drawn bone's ends
+    fan_ends: dict = field(default_factory=dict)  # part -> (3,) end its strokes fan from
     inner: list = field(default_factory=list)  # (joint, (m, 3) bone it was found on)
     bends: list = field(default_factory=list)  # joints a bend placed (split_bones)
 

@@ -55,6 +55,63 @@ def test_an_arm_leaving_a_torso_at_an_angle_keeps_its_shoulder_on_the_arm():
         assert (np.hypot(p[1] - 0.95, p[2]) < 0.03 and abs(p[0] - 0.3) < 0.05) == on_arm, p
 
 
+def _palm_session(palm_lines):
+    cam = shapes.camera_looking_at((0.0, -0.15, 0.0), parallel_scale=1.2)
+    knuckles = [(x, 0.18, 0.0) for x in (-0.15, 0.0, 0.15)]
+    lines = ([[(0, -0.95, 0), (0, -0.43, 0)]] + palm_lines
+             + [[k, (k[0], 0.7, 0.0)] for k in knuckles])
+    return SketchSession(tuple(shapes.stroke_along(cam, ln, n=30) for ln in lines))
+
+
+def test_a_palm_stroked_from_the_wrist_to_each_knuckle_has_its_junction_at_the_wrist():
+    """Three palm strokes start at the wrist, one to each knuckle, and merge into one
+    reference bone: the user drew the metacarpals from the wrist.
+
+    Without the fan rule the palm's junction went to the first knuckle
+    (-0.15, 0.18), the drawn bone's end nearest the knuckles' junction, and
+    the other fingers' bones ran across the knuckles to it (the shared hand's
+    junction sat mid-palm, 21 % of the model from any artist joint).
+    """
+    mesh = shapes.palm_on_forearm()
+    session = _palm_session([[(0, -0.43, 0), (x, 0.18, 0)] for x in (-0.15, 0.0, 0.15)])
+    for fan, at_wrist in ((0, False), (3, True)):
+        params = with_value(Params(), "skeleton", "junction_fan_strokes", fan)
+        res = rig(mesh, session, params, until="skeleton")
+        assert [len(rb.strokes) for rb in res.analysis.reference_bones].count(3) == 1
+        sk = res.skeleton
+        junctions = [j for j in range(sk.n_joints) if sk.kinds[j] == "junction"]
+        assert len(junctions) == 1
+        p = sk.positions[junctions[0]]
+        assert (np.linalg.norm(p - (0.0, -0.43, 0.0)) < 0.04) == at_wrist, p
+        if at_wrist:
+            # each knuckle's joint hangs from the junction by a bone of its own
+            for x in (-0.15, 0.0, 0.15):
+                k = int(np.argmin(np.linalg.norm(sk.positions - (x, 0.18, 0.0), axis=1)))
+                assert sk.kinds[k] == "boundary"
+                assert np.linalg.norm(sk.positions[k] - (x, 0.18, 0.0)) < 0.02
+                assert sk.bone_root(k) == junctions[0]
+
+
+def test_a_fan_needs_its_strokes_to_start_together_at_one_end_only():
+    """Three strokes over one line (a bone drawn three times) gather at both ends of
+    their reference bone: no fan; too few strokes, or the rule off: none either."""
+    from skeletor_core.skeleton.junctions import fan_end
+    from skeletor_core.types import ReferenceBone
+
+    mesh = shapes.palm_on_forearm()
+    sp = Params().skeleton
+    ref = np.array([(0.0, -0.43, 0.0), (0.0, -0.1, 0.0), (0.0, 0.18, 0.0)])
+    rb = ReferenceBone(ref, np.zeros(1, np.int64), strokes=(1, 2, 3))
+    fan = _palm_session([[(0, -0.43, 0), (x, 0.18, 0)] for x in (-0.15, 0.0, 0.15)]).strokes
+    same = _palm_session([[(0, -0.43, 0), (0.0, 0.18, 0)]] * 3).strokes
+    assert np.allclose(fan_end(mesh, rb, fan, sp), ref[0])
+    assert fan_end(mesh, rb, same, sp) is None
+    assert fan_end(mesh, ReferenceBone(ref, np.zeros(1, np.int64), strokes=(1, 2)), fan,
+                   sp) is None
+    off = with_value(Params(), "skeleton", "junction_fan_strokes", 0).skeleton
+    assert fan_end(mesh, rb, fan, off) is None
+
+
 def test_every_limb_has_its_own_first_joint_where_it_leaves_a_junction(mannequin,
                                                                          mannequin_session):
     sk = rig(mannequin, mannequin_session, until="skeleton").skeleton
