@@ -841,6 +841,14 @@ def hit_runs(hit, min_points: int = 2, breaks=None) -> list:
     return out
 
 
+def _median_thickness(t: np.ndarray) -> float:
+    """Median distance between the first two layers of rays ``t`` (N, 2), over the
+    rays that met both: a grazing ray with one layer is no evidence (NaN if none)."""
+    d = t[:, 1] - t[:, 0]
+    d = d[np.isfinite(d)]
+    return float(np.median(d)) if len(d) else np.nan
+
+
 def main_surface(t, front, directions, max_slope: float, end_in_front: float = 0.0,
                  min_size: int = 1, over=None) -> np.ndarray:
     """The rays of one unbroken stretch of hits that lie on the stretch's main surface.
@@ -910,7 +918,7 @@ def main_surface(t, front, directions, max_slope: float, end_in_front: float = 0
         (a, b), (ma, mb) = pieces[e], pieces[m]
         near, main_near = (a, mb - 1) if e > m else (b - 1, ma)  # the rays either side
         in_front = (front[near] - front[main_near]) @ directions[near] < 0
-        thinner = np.median(t[a:b, 1] - t[a:b, 0]) < np.median(t[ma:mb, 1] - t[ma:mb, 0])
+        thinner = _median_thickness(t[a:b]) < _median_thickness(t[ma:mb])
         large = sizes[e] >= max(min_size, end_in_front * sizes[m])
         return (in_front and thinner and large
                 and (over is None or np.mean(over[a:b]) >= 0.5))

@@ -492,6 +492,13 @@ def test_stroke_from_a_head_onto_an_ear_card_in_front_keeps_the_ear():
     t[:6] = [1.0, 1.05]  # a card it would be
     assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == (
         [True] * 6 + [False] * 14)
+    # a grazing ray of the main piece with no second layer is no evidence: the card
+    # is still judged thinner, drawn either way
+    t[10, 1] = np.nan
+    assert main_surface(t, front, directions, 10.0, 0.3, 1, over).tolist() == (
+        [True] * 6 + [False] * 14)
+    assert main_surface(t[rev], front[rev], directions, 10.0, 0.3, 1,
+                        over[rev]).tolist() == ([True] * 6 + [False] * 14)[::-1]
 
 
 def test_main_surface_keeps_a_stroke_crossing_behind_an_occluder():
