@@ -182,9 +182,10 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     closeness = 1.0 / (1.0 + np.abs(fvals - mid[:, None]) / width)
     closeness /= ((closeness[:, 0] + closeness[:, 1]) + closeness[:, 2])[:, None]  # = .sum(1)
     npos = np.einsum("nk,nkd->nd", closeness, cpos)
-    weight = np.bincount(node_piece, weights=w, minlength=n_pieces)
+    # float64 even with no nodes (numpy's bincount of an empty array is int64)
+    weight = np.bincount(node_piece, weights=w, minlength=n_pieces).astype(np.float64)
     cent = np.stack([np.bincount(node_piece, weights=w * npos[:, d], minlength=n_pieces)
-                     for d in range(3)], axis=1)
+                     for d in range(3)], axis=1).astype(np.float64)
     cent /= np.maximum(weight, 1e-300)[:, None]
 
     # vertex -> piece (every face around a vertex of band k shares its band-k piece)

@@ -209,6 +209,11 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
     far_from_free = -1.0
     for loop, b in zip(loops, boundaries):
         ls, _ = distance_diagram(pm, geodesic_distance(pm, loop), area, sp)
+        if ls.n_pieces == 0:
+            # no vertex of the part is reached from this end (a loop outside it on a
+            # broken mesh): its bone is the boundary centre alone, collapsed later
+            polylines.append(np.vstack([b.centre, b.centre]))
+            continue
         src = source_piece(ls, loop)
         polylines.append(np.vstack([b.centre[None], chain(ls, src, farthest_piece(ls, src))]))
         if free is not None:

@@ -52,3 +52,13 @@ def test_the_cases_cover_every_kind_and_whole_rigs(seeds):
     assert kinds == {"sketch", "pose", "mesh"}
     assert len({c.what for c in cases}) > 0.8 * len(cases)
     assert sum("--until" not in c.argv for c in cases) > 0.2 * len(cases)  # whole rigs too
+
+
+def test_a_part_no_end_of_it_reaches_keeps_the_contract(seeds, memo, tmp_path):
+    """Found by ``fuzz_inputs.py --seed 22``: a model whose one polygon of 40 random
+    corners becomes a part that one of its ends reaches no vertex of.  Its level sets
+    were empty (an integer cast, then an empty argmin): exit 1, "internal error"."""
+    case = fuzzing.generate(seeds, 25, seed=22)[24]
+    with memo.installed():
+        outcome = fuzzing.run_case(case, tmp_path / "case", time_bound=300)
+    assert not outcome.problems, outcome.stderr

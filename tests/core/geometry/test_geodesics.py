@@ -64,3 +64,15 @@ def test_repeated_distances_are_equal_copies(mesh):
     assert d1 is not d2 and np.array_equal(d1, d2)
     d1[:] = -1.0  # the caller may write into its copy
     assert np.array_equal(geodesic_distance(pm, [0, 3]), d2)
+
+
+def test_level_sets_of_a_field_finite_nowhere_are_empty(mesh):
+    """No finite vertex, no band node: an empty diagram, not a casting error (the
+    centroids of no pieces are float64 like any others)."""
+    from skeletor_core.skeleton.levelsets import level_sets
+
+    pm = part_mesh(mesh, np.arange(mesh.n_faces))
+    ls = level_sets(pm, np.full(len(pm.positions), np.inf), 4)
+    assert ls.n_pieces == 0
+    assert ls.centroid.shape == (0, 3) and ls.centroid.dtype == np.float64
+    assert np.all(ls.vertex_piece == -1)
