@@ -765,8 +765,9 @@ class DeformParams:
         5.0, "2.6.3",
         "a safeguard of preserve_volume: each Newton step of the volume constraint is "
         "shortened so that no solved vertex moves farther than this many times the region's "
-        "median rest distance of its solved vertices to the nearest joint (a tiny rate of "
-        "volume change against the deficit would throw vertices); this project's own",
+        "median rest distance of its solved vertices to the nearest skeleton point, joint or "
+        "bone node (a tiny rate of volume change against the deficit would throw "
+        "vertices); this project's own",
         thesis=None, range=(0.0, 100.0), open="lo")
     limb_hold: float = _p(
         0.95, "7.1",

@@ -54,7 +54,7 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     step_cap : float
         ``params.deform.volume_step_cap``: a Newton step moves no solved vertex
         farther than this many times the solved vertices' median rest distance
-        to the nearest joint.
+        to the nearest skeleton point (a joint or a bone's node).
 
     Returns
     -------

@@ -650,8 +650,9 @@ def flap_ends(layers, pair, d_s: float, tolerance: float, max_rays: float = np.i
     (1 + delta)``: not the part the vote found) is walked from the run's
     inside out.  A ray whose front layer and a later layer continue both ends
     of its inner neighbour's span (each within ``delta`` of that span's
-    length) holds the edge and the part behind it in that one span.  The
-    walked rays take it when
+    length) holds the edge and the part behind it in that one span.  The walk
+    stops at the first ray that has no such layer; the rays walked up to there
+    (a part of the stretch, or all of it) take it when
 
     * there are two or more, and the edge closes toward its end: the
       outermost one's pair is thinner than the innermost one's by more than
