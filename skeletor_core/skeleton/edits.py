@@ -27,8 +27,12 @@ nothing is a normal user action, reported as such.
 
 Joints the mesh alone put on a limb bone (its proportions, a waist; listed
 in :attr:`.state.BuiltSkeleton.inner`) are guesses where the user said
-nothing: on a bone the ray of any of the session's taps reaches, they are
-nodes again before the first edit, and the taps say where its joints are.
+nothing: when a tap is applied, those still untouched on the bone it chose
+(or within ``tap_bend_radii`` of it) become nodes first, and the taps say
+where its joints are.  A guess, or a
+bend's joint, that a move or a removal acted on is the user's from then on:
+a later tap leaves it alone.  Everything runs in session order from the
+built skeleton, so the app (edits after the build) and a replay agree.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ from ..params import Params
 from ..types import Mesh, Skeleton, Stroke
 from .assembly import named_skeleton
 from .rooting import reroot
-from .splitting import tapped_inner_joints
+from .state import BuiltSkeleton
 
 __all__ = ["EditOutcome", "apply_edits"]
 
@@ -89,10 +93,28 @@ class _Rig:
         self.parts = np.array(sk.parts, dtype=np.int64)
         self.ids = list(range(sk.n_joints))
         self.next_id = sk.n_joints
-        self.bends = set(getattr(sk, "bends", ()))  # ids of the joints bends placed
+        # the joints the method guessed, untouched by the user: id -> (origin, line), the
+        # origin "inner" (the mesh's proportions, waists: a tap on the bone replaces them)
+        # or "bend" (a tap beside one replaces it); line: the bone an inner one was found on
+        self.guessed = {int(j): ("inner", line) for j, line in getattr(sk, "inner", ())}
+        self.guessed.update((int(j), ("bend", None)) for j in getattr(sk, "bends", ()))
+
+    def guess(self, j: int, origin: str) -> bool:
+        """Whether joint ``j`` is an untouched guess of ``origin``, still an articulation."""
+        g = self.guessed.get(self.ids[j])
+        return g is not None and g[0] == origin and self.kinds[j] == "joint"
 
     def skeleton(self) -> Skeleton:
-        return named_skeleton(self.pos, self.parents, self.kinds, self.parts)
+        """The edited skeleton, with the guesses left (so one-edit-at-a-time calls go on)."""
+        sk = named_skeleton(self.pos, self.parents, self.kinds, self.parts)
+        index_of = {i: k for k, i in enumerate(self.ids)}
+        left = [(index_of[i], g) for i, g in self.guessed.items()
+                if i in index_of and self.kinds[index_of[i]] == "joint"]
+        if not left:
+            return sk
+        return BuiltSkeleton(sk.positions, sk.parents, sk.kinds, sk.parts, sk.names,
+                             tuple((k, line) for k, (o, line) in sorted(left) if o == "inner"),
+                             tuple(k for k, (o, _) in sorted(left) if o == "bend"))
 
     def children(self, j: int) -> np.ndarray:
         return np.flatnonzero(self.parents == j)
@@ -183,11 +205,6 @@ def apply_edits(mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = N
         return skeleton, ()
     sp = (params or Params()).skeleton
     rig = _Rig(skeleton)
-    taps = [tuple(x[0] for x in st.camera.rays(st.points)) for _, st in edits
-            if st.kind == "joint"]
-    for j in sorted(tapped_inner_joints(mesh, getattr(skeleton, "inner", ()), taps,
-                                        sp.edit_reach_radii)):
-        _make_node(rig, rig.ids.index(j))
     done = []  # (stroke, kind, applied, joint id or None, note)
     for index, stroke in edits:
         if rig.pos.shape[0] == 0:
@@ -195,6 +212,8 @@ def apply_edits(mesh: Mesh, skeleton: Skeleton, edits, params: Params | None = N
             continue
         apply = {"joint": _tap, "move": _move, "remove": _remove}[stroke.kind]
         applied, joint, note = apply(mesh, rig, stroke, sp)
+        if applied and joint is not None and stroke.kind != "joint":
+            rig.guessed.pop(rig.ids[joint], None)  # the user's joint from now on
         done.append((int(index), stroke.kind, applied,
                      None if joint is None else rig.ids[joint], note))
     index_of = {i: k for k, i in enumerate(rig.ids)}
@@ -209,12 +228,75 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     Of the bones the ray reaches, the one it means passes nearest the middle of the
     ray's first stretch inside the mesh (a tap on an arm in front of the body means
     the arm, a tap on the chest of a body with its arms held forward the spine); a
-    ray that misses the mesh means the bone nearest the eye.
+    ray that misses the mesh means the bone nearest the eye.  The untouched inner
+    joints the mesh guessed on that bone, and any within ``tap_bend_radii`` local
+    radii of the tap's point, become nodes first, and the bone is chosen again
+    without them.
     """
     o, d = (x[0] for x in stroke.camera.rays(stroke.points))
-    child = np.flatnonzero(rig.parents >= 0)
-    if len(child) == 0:
+    if not np.any(rig.parents >= 0):
         return False, None, "the rig has no bone to put a joint on"
+    chosen = _tapped_segment(mesh, rig, o, d, sp)
+    if chosen is None:
+        return False, None, "the tap's ray passes nowhere near the skeleton"
+    # the untouched inner guesses of that bone, and those this near the tap on another
+    # bone (a limb built twice side by side): the tap places that articulation, as it
+    # does a bend's joint beside it (below)
+    point, r, _ = chosen
+    guesses = set(_inner_guesses(rig, chosen[2])) | {
+        rig.ids[x] for x in rig.articulations()
+        if rig.guess(int(x), "inner") and rig.degree(int(x)) == 2
+        and np.linalg.norm(rig.pos[x] - point) <= sp.tap_bend_radii * r}
+    if guesses:
+        for jid in sorted(guesses):
+            rig.guessed.pop(jid, None)
+            _make_node(rig, rig.ids.index(jid))
+        chosen = _tapped_segment(mesh, rig, o, d, sp)
+    point, r, c = chosen
+    art = rig.articulations()
+    gap = np.linalg.norm(rig.pos[art] - point, axis=1)
+    near = int(np.argmin(gap))
+    if gap[near] <= sp.tap_merge_radii * r:
+        return False, None, (f"joint {int(art[near])} is already there (within "
+                             f"{sp.tap_merge_radii:g} local radius)")
+    # a bend's joint at an end of the tapped bone, this near, is the articulation the tap
+    # places: one elbow, not two joints a radius or so apart
+    for x in _bone_ends(rig, c):
+        if (rig.guess(x, "bend") and rig.degree(x) == 2
+                and np.linalg.norm(rig.pos[x] - point) <= sp.tap_bend_radii * r):
+            rig.guessed.pop(rig.ids[x], None)
+            _make_node(rig, x)
+    for x in (int(rig.parents[c]), c):
+        if rig.kinds[x] == "node" and np.linalg.norm(rig.pos[x] - point) <= sp.tap_snap_radii * r:
+            rig.kinds[x] = "joint"
+            rig.pos[x] = point
+            return True, x, ""
+    return True, rig.insert(c, point), ""
+
+
+def _inner_guesses(rig: _Rig, c: int) -> list:
+    """Ids of the untouched inner guesses on the limb bone of segment ``parent(c) -> c``:
+    the bone as built, walked both ways through nodes and such guesses."""
+    out = []
+    up = int(rig.parents[c])
+    while rig.parents[up] >= 0 and (rig.kinds[up] == "node" or (
+            rig.guess(up, "inner") and rig.degree(up) == 2)):
+        if rig.kinds[up] != "node":
+            out.append(rig.ids[up])
+        up = int(rig.parents[up])
+    down = c
+    while len(rig.children(down)) == 1 and (rig.kinds[down] == "node" or (
+            rig.guess(down, "inner") and rig.degree(down) == 2)):
+        if rig.kinds[down] != "node":
+            out.append(rig.ids[down])
+        down = int(rig.children(down)[0])
+    return out
+
+
+def _tapped_segment(mesh: Mesh, rig: _Rig, o, d, sp):
+    """``(point, local radius, child)``: where the tap's ray meets the bone it means, on
+    the segment ``parent(child) -> child``; or None when it reaches no bone."""
+    child = np.flatnonzero(rig.parents >= 0)
     q, _, dist = segments_ray_closest(rig.pos[rig.parents[child]], rig.pos[child], o, d)
     radius = np.maximum(depth(mesh, q), 1e-12 * mesh.scale)
     # per bone, the segment nearest the ray; of the bones the ray reaches, the nearest
@@ -226,7 +308,7 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
             best[bone] = k
     reached = [k for k in best.values() if dist[k] <= sp.edit_reach_radii * radius[k]]
     if not reached:
-        return False, None, "the tap's ray passes nowhere near the skeleton"
+        return None
     tapped = _inside_on_ray(mesh, o, d, 0.0)
     if tapped is None:
         k = min(reached, key=lambda i: float((q[i] - o) @ d))
@@ -234,25 +316,7 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
         # the ray's first inside stretch is what the user tapped, as a stroke's point
         # lies midway between its first two hits (4.2.1): the bone passing nearest it
         k = min(reached, key=lambda i: float(np.linalg.norm(q[i] - tapped)))
-    point, r, c = q[k], float(radius[k]), int(child[k])
-    art = rig.articulations()
-    gap = np.linalg.norm(rig.pos[art] - point, axis=1)
-    near = int(np.argmin(gap))
-    if gap[near] <= sp.tap_merge_radii * r:
-        return False, None, (f"joint {int(art[near])} is already there (within "
-                             f"{sp.tap_merge_radii:g} local radius)")
-    # a bend's joint at an end of the tapped bone, this near, is the articulation the tap
-    # places: one elbow, not two joints a radius or so apart
-    for x in _bone_ends(rig, c):
-        if (rig.ids[x] in rig.bends and rig.kinds[x] == "joint" and rig.degree(x) == 2
-                and np.linalg.norm(rig.pos[x] - point) <= sp.tap_bend_radii * r):
-            _make_node(rig, x)
-    for x in (int(rig.parents[c]), c):
-        if rig.kinds[x] == "node" and np.linalg.norm(rig.pos[x] - point) <= sp.tap_snap_radii * r:
-            rig.kinds[x] = "joint"
-            rig.pos[x] = point
-            return True, x, ""
-    return True, rig.insert(c, point), ""
+    return q[k], float(radius[k]), int(child[k])
 
 
 def _bone_ends(rig: _Rig, c: int) -> list:

@@ -67,13 +67,16 @@ class BuiltSkeleton(Skeleton):
 
     ``inner`` holds ``(joint, line)`` per joint the mesh's proportions, waists,
     steps or bends put on a limb bone (:func:`.splitting.inner_joints`):
-    its index and the (m, 3) bone it was found on.  A tap whose ray reaches
-    that bone says where the bone's joints are, so the joint edits turn
-    those joints back into nodes first (:func:`.edits.apply_edits`): the rig
-    of a session is the same whether its taps come with the strokes (a
-    replay) or after the build (the app).  ``bends`` holds the joints the
-    bone's or the stroke's bends placed (:func:`.splitting.split_bones`): a
-    tap next to one replaces it (:func:`.edits.apply_edits`).
+    its index and the (m, 3) bone it was found on.  A tap on that bone says
+    where the bone's joints are, so when it is applied the joint edits turn
+    those joints back into nodes first (:func:`.edits.apply_edits`), in
+    session order: the rig of a session is the same whether its taps come
+    with the strokes (a replay) or after the build (the app).  ``bends``
+    holds the joints the bone's or the stroke's bends placed
+    (:func:`.splitting.split_bones`): a tap next to one replaces it.  A joint
+    a move or a removal acted on is no longer a guess.  The joint edits keep
+    the guesses left on the skeleton they return, and mirror mode carries
+    them, with their mirror images, through :func:`skeletor_core.mirror.symmetrize_skeleton`.
     """
 
     inner: tuple = ()

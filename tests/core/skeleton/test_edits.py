@@ -279,3 +279,60 @@ def test_a_tap_beside_a_bends_joint_replaces_it():
     kept, _ = apply_edits(mesh, sk, [(1, tap)], with_value(Params(), "skeleton",
                                                           "tap_bend_radii", 0.0))
     assert sum(kept.kinds[j] == "joint" for j in articulations(kept)) == 2
+
+
+def _arm_joints(sk):
+    """The +x arm's articulation joints of the T, by x."""
+    return sorted(round(float(sk.positions[j, 0]), 2) for j in articulations(sk)
+                  if sk.positions[j, 0] > 0.25 and abs(sk.positions[j, 1]) < 0.2)
+
+
+@pytest.mark.parametrize("first", ["move", "remove"])
+def test_a_later_tap_keeps_a_guessed_joint_the_user_moved_or_removed(t_case, first):
+    from skeletor_core.skeleton import extract_skeleton
+
+    # the +x arm's elbow at 0.69 is the mesh's guess; once the user moved (or removed) it,
+    # it is theirs: a tap on the same arm afterwards adds a joint and undoes nothing
+    t, seg, bones = t_case
+    sk = extract_skeleton(t, seg, bones)
+    assert _arm_joints(sk) == [0.26, 0.69, 1.13]
+    cam = shapes.camera_looking_at([0, -0.3, 0], parallel_scale=1.2)
+    edit = (Stroke(cam, np.vstack([pixel(cam, [0.69, 0, 0]), pixel(cam, [0.85, 0, 0])]), "move")
+            if first == "move" else Stroke(cam, pixel(cam, [0.69, 0, 0]), "remove"))
+    tap = Stroke(cam, pixel(cam, [0.45, 0, 0]), "joint")
+    edited, outcomes = apply_edits(t, sk, [(4, edit), (5, tap)])
+    assert [o.applied for o in outcomes] == [True, True]
+    assert _arm_joints(edited) == ([0.26, 0.45, 0.85, 1.13] if first == "move"
+                                   else [0.26, 0.45, 1.13])
+    # one edit at a time (as mirror mode applies them) gives the same rig
+    once, _ = apply_edits(t, sk, [(4, edit)])
+    twice, _ = apply_edits(t, once, [(5, tap)])
+    assert np.allclose(twice.positions, edited.positions) and twice.kinds == edited.kinds
+
+
+def test_a_tap_leaves_a_bends_joint_the_user_moved():
+    # the 40-degree tube's elbow comes from the stroke's bend; dragged half a radius up the
+    # forearm it is the user's: a tap on the upper arm 1.3 radii away adds a joint beside it
+    from skeletor_core.skeleton import extract_skeleton
+    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
+
+    radius = 0.15
+    mesh = shapes.bent_tube(1.0, 1.0, 40.0, radius=radius)
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
+    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
+                        np.linspace([0, 0, 0], 1.1 * d2, 12)[1:]])
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, [stroke]))
+    (elbow,) = [j for j in articulations(sk) if sk.kinds[j] == "joint"]
+    e = sk.positions[elbow]
+    cam = front()
+    move = Stroke(cam, np.vstack([pixel(cam, e), pixel(cam, e + 0.5 * radius * d2)]), "move")
+    tap = Stroke(cam, pixel(cam, [0, -0.9 * radius, 0]), "joint")
+    moved, _ = apply_edits(mesh, sk, [(1, move)])
+    edited, outcomes = apply_edits(mesh, sk, [(1, move), (2, tap)])
+    assert [o.applied for o in outcomes] == [True, True]
+    joints = [j for j in articulations(edited) if edited.kinds[j] == "joint"]
+    assert len(joints) == 2
+    (kept,) = [j for j in articulations(moved) if moved.kinds[j] == "joint"]
+    assert np.min(np.linalg.norm(edited.positions[joints] - moved.positions[kept], axis=1)) < 1e-9
