@@ -533,8 +533,34 @@ def symmetrize_skeleton(plane: SymmetryPlane, skeleton: Skeleton, part_partner, 
         if how == "reversed":
             theirs = theirs[::-1]
         result[mine] = theirs
+    out = _with_guesses(out, sk, plane, joint_index, image)
     art = [j for j in range(out.n_joints) if out.is_articulation(j)]
     return out, result, int(sum(1 for j in art if result[j] < 0))
+
+
+def _with_guesses(out: Skeleton, sk: Skeleton, plane: SymmetryPlane, joint_index: dict,
+                  image: dict) -> Skeleton:
+    """``out`` with the joints the method guessed on ``sk`` (its ``inner`` and ``bends``,
+    :class:`.skeleton.state.BuiltSkeleton`) where they went, and their mirror images
+    (the inner ones with their lines reflected): a tap, or its mirror image, replaces
+    them as it would without the mirror (:func:`.skeleton.apply_edits`)."""
+    from .skeleton.state import BuiltSkeleton
+
+    inner, bends = {}, set()
+    for j, line in getattr(sk, "inner", ()):
+        if j in joint_index:
+            inner.setdefault(joint_index[j], line)
+        k = image.get(j)
+        if k is not None and k != j and k in joint_index:
+            inner.setdefault(joint_index[k], plane.reflect(np.asarray(line)))
+    for j in getattr(sk, "bends", ()):
+        for k in (j, image.get(j)):
+            if k is not None and k in joint_index:
+                bends.add(joint_index[k])
+    if not inner and not bends:
+        return out
+    return BuiltSkeleton(out.positions, out.parents, out.kinds, out.parts, out.names,
+                         tuple(sorted(inner.items(), key=lambda x: x[0])), tuple(sorted(bends)))
 
 
 def _match_sides(chains, cpart, kinds_of, joint_side, partner) -> list:

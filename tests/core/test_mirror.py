@@ -301,3 +301,46 @@ def test_edit_from_a_base_rig_is_the_full_build(figure, mirrored_rig):
     # the base keeps its own mirror state
     assert mirrored_rig.mirror.edit_outcomes == ()
     assert len(mirrored_rig.mirror.joint_partner) == mirrored_rig.skeleton.n_joints
+
+
+def test_a_tap_replaces_the_guessed_elbows_of_both_arms_in_replay_and_app():
+    # arms 7.7 radii long: the mesh's proportions put an elbow halfway along each.  One tap
+    # on the drawn arm says where its joint is, and its mirror image where the other's
+    # is: one joint per arm, the same in a replay and in the app (edits after the build)
+    from skeletor_core.types import Stroke
+
+    cam = shapes.camera_looking_at((0.0, 0.9, 0.0), direction=(0, 0, -1), distance=5.0,
+                                   parallel_scale=1.1, window_size=(800, 600))
+    down = np.array([np.sin(np.pi / 4), -np.cos(np.pi / 4), 0.0])
+    caps = [((0.0, 0.95, 0.0), (0.0, 1.35, 0.0), 0.15), ((0.0, 1.58, 0.0), (0.0, 1.66, 0.0), 0.11),
+            ((0.0, 1.60, 0.09), (0.0, 1.60, 0.14), 0.025)]
+    for s in (-1.0, 1.0):
+        shoulder = np.array([0.2 * s, 1.36, 0.0])
+        hip, ankle = np.array([0.09 * s, 0.9, 0.0]), np.array([0.11 * s, 0.08, 0.0])
+        caps += [(shoulder, shoulder + 0.62 * down * [s, 1, 1], 0.075), (hip, ankle, 0.07),
+                 (ankle, ankle + np.array([0.0, -0.02, 0.16]), 0.045)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.02),
+                                   [[-1.0, -0.1, -0.3], [1.0, 1.9, 0.35]], 0.03)
+    lines = [[(0.0, 0.9, 0.0), (0.0, 1.42, 0.0)], [(0.0, 1.48, 0.0), (0.0, 1.74, 0.0)],
+             [(0.22, 1.34, 0.0), tuple(np.array([0.2, 1.36, 0]) + 0.6 * down)],
+             [(0.09, 0.86, 0.0), (0.11, 0.06, 0.0)]]
+    strokes = tuple(shapes.stroke_along(cam, line, n=30, jitter=0.7, seed=k)
+                    for k, line in enumerate(lines))
+    tap = Stroke(cam, cam.project((np.array([0.2, 1.36, 0.0]) + 0.2 * down)[None])[0],
+                 kind="joint")
+
+    def arm(sk, s):
+        return sorted(round(float(np.linalg.norm(sk.positions[j] - [0.2 * s, 1.36, 0]) / 0.62), 2)
+                      for j in range(sk.n_joints) if sk.kinds[j] == "joint"
+                      and s * sk.positions[j, 0] > 0.2 and sk.positions[j, 1] > 0.8)
+
+    built = rig(mesh, SketchSession(strokes=strokes, mirror=True), until="skeleton")
+    assert len(arm(built.skeleton, 1)) == 1 and abs(arm(built.skeleton, 1)[0] - 0.5) < 0.05
+    session = SketchSession(strokes=strokes + (tap,), mirror=True)
+    replay = rig(mesh, session, until="skeleton")
+    app = rig(mesh, session, until="skeleton", base=built)
+    for r in (replay, app):
+        assert [len(arm(r.skeleton, s)) for s in (1, -1)] == [1, 1]
+        assert abs(arm(r.skeleton, 1)[0] - 0.32) < 0.03
+        assert abs(arm(r.skeleton, -1)[0] - 0.32) < 0.03
+    assert np.allclose(replay.skeleton.positions, app.skeleton.positions)
