@@ -493,6 +493,12 @@ class SkeletonParams:
         "... a stroke is drawn from an end of the reference bone when the ray of its first "
         "or last point passes within this many local radii (the end's depth) of it "
         "(this project's own)", thesis=None, range=(0, 100), open="lo")
+    junction_fan_spread_radii: float = _p(
+        2.0, "6.2.2",
+        "... and the strokes' other ends must lie farther apart than this many local radii "
+        "(the depth at the reference bone's far end), measured across the bone: a fan ends "
+        "apart (knuckles across a palm), a bone drawn over several times ends along it "
+        "(this project's own)", thesis=None, range=(0, 1000))
     junction_iterations: int = _p(
         50, "6.2.2",
         "Weiszfeld iterations for the junction point, the least summed distance to the "

@@ -97,9 +97,45 @@ def fan_end(mesh: Mesh, ref_bone, strokes, sp: SkeletonParams):
         off = v - (v * dirs[None]).sum(axis=2)[..., None] * dirs[None]
         count += (np.linalg.norm(off, axis=2).min(axis=1) <= reach).astype(np.int64)
     k = int(np.argmax(count))
-    if count[k] >= need and count[k] > count[1 - k]:
-        return ends[k].copy()
-    return None
+    if count[k] < need or count[k] <= count[1 - k]:
+        return None
+    # a fan's strokes end apart (the knuckles across a palm); a bone drawn over several
+    # times, however unevenly, ends along it, in one place or short of it
+    axis = ends[1 - k] - ends[k]
+    length = float(np.linalg.norm(axis))
+    if length <= 0:
+        return None
+    axis /= length
+    far = []
+    for s in ref_bone.strokes:
+        if not 0 <= s < len(strokes):
+            continue
+        st = strokes[s]
+        origins, dirs = st.camera.rays(st.points[[0, -1]])
+        v = ends[k] - origins
+        off = v - (v * dirs).sum(axis=1)[:, None] * dirs
+        if np.linalg.norm(off, axis=1).min() > reach[k]:
+            continue  # not drawn from the fan's end
+        i = int(np.argmax(np.linalg.norm(off, axis=1)))  # the stroke's other end
+        far.append(_across(origins[i], dirs[i], ends[k], axis))
+    if len(far) < need:
+        return None
+    far = np.array(far)
+    spread = float(np.linalg.norm(far[:, None] - far[None], axis=2).max())
+    if spread <= sp.junction_fan_spread_radii * float(depth(mesh, ends[1 - k])):
+        return None
+    return ends[k].copy()
+
+
+def _across(origin, direction, base, axis) -> np.ndarray:
+    """Where the ray ``origin + t direction`` passes the line ``base + s axis``, as its
+    offset from that line across ``axis`` (the ray's own offset when it runs along it)."""
+    w = origin - base
+    b = float(direction @ axis)
+    denom = 1.0 - b * b
+    t = (b * float(w @ axis) - float(w @ direction)) / denom if denom > 1e-9 else 0.0
+    q = w + t * direction
+    return q - float(q @ axis) * axis
 
 
 def attachment_groups(polylines: list, ref: np.ndarray, area: float,

@@ -106,10 +106,38 @@ def test_a_fan_needs_its_strokes_to_start_together_at_one_end_only():
     same = _palm_session([[(0, -0.43, 0), (0.0, 0.18, 0)]] * 3).strokes
     assert np.allclose(fan_end(mesh, rb, fan, sp), ref[0])
     assert fan_end(mesh, rb, same, sp) is None
+    # drawn from the wrist three times, one stopping short: no fan either
+    short = _palm_session([[(0, -0.43, 0), (0.0, y, 0)] for y in (0.18, 0.18, -0.1)]).strokes
+    assert fan_end(mesh, rb, short, sp) is None
     assert fan_end(mesh, ReferenceBone(ref, np.zeros(1, np.int64), strokes=(1, 2)), fan,
                    sp) is None
     off = with_value(Params(), "skeleton", "junction_fan_strokes", 0).skeleton
     assert fan_end(mesh, rb, fan, off) is None
+
+
+def test_a_torso_stroked_three_times_one_stopping_short_is_no_fan():
+    """Three torso strokes start at the pelvis, one stops at the chest: a bone drawn
+    over several times ends along it, not apart like a palm's knuckles.
+
+    Taken for a fan, the torso was one group with its junction at the pelvis:
+    the spine was gone and the neck and both shoulders hung from the pelvis.
+    """
+    cam = shapes.camera_looking_at((0.0, 0.9, 0.0), direction=(0, 0, -1), distance=5.0,
+                                   parallel_scale=1.1, window_size=(800, 600))
+    d = np.array([np.sin(np.pi / 4), -np.cos(np.pi / 4), 0.0])
+    lines = [[(0.0, 0.9, 0.0), (0.0, top, 0.0)] for top in (1.42, 1.42, 1.2)]
+    lines += [[(0.0, 1.48, 0.0), (0.0, 1.74, 0.0)]]
+    for s in (1, -1):
+        lines += [[(0.22 * s, 1.34, 0.0), tuple(np.array([0.2 * s, 1.36, 0]) + 0.6 * d * [s, 1, 1])],
+                  [(0.09 * s, 0.86, 0.0), (0.11 * s, 0.06, 0.0)]]
+    session = SketchSession(tuple(shapes.stroke_along(cam, ln, n=30, jitter=0.7, seed=k)
+                                  for k, ln in enumerate(lines)))
+    res = rig(shapes.figure(), session, until="skeleton")
+    assert max(len(rb.strokes) for rb in res.analysis.reference_bones) == 3
+    sk = res.skeleton
+    heights = sorted(round(float(sk.positions[j, 1]), 2) for j in range(sk.n_joints)
+                     if sk.kinds[j] == "junction")
+    assert len(heights) == 2 and abs(heights[0] - 0.9) < 0.05 and abs(heights[1] - 1.45) < 0.05
 
 
 def test_every_limb_has_its_own_first_joint_where_it_leaves_a_junction(mannequin,
