@@ -321,12 +321,22 @@ def _digit_joints(mesh: Mesh, state: State, b: Bone, line, s, radius, steps, fou
     radii long, gets joints at ``inner_digit_near`` and ``inner_digit_far`` of
     it, where the section ``inner_window_radii`` before the step is at least
     ``inner_digit_flatness`` times as wide as thick (a palm, not a thigh before
-    a shin) and the mesh (``found``) gives the rest no joint of its own.
+    a shin) and the mesh (``found``) gives the rest no joint of its own.  Steps
+    within ``inner_step_clearance_radii`` of the bone's root are the body the
+    limb leaves (a flat torso by an arm's shoulder), not a palm.
     """
     free = [state.joints[j].kind == "end" for j in (b.head, b.tail)]
     if sum(free) != 1:
         return []
     total = float(s[-1])
+    # a step by the bone's root is the body the limb leaves (a flat torso's side where an
+    # arm stroked from just inside it starts), no palm of its own: as far from the root
+    # as a step joint must lie
+    root = 0.0 if free[1] else total
+    reach = sp.inner_step_clearance_radii * rm
+    steps = [k for k in steps if abs(s[k] - root) > reach]
+    if not steps:
+        return []
     # the step nearest the free end: where the digit starts
     k = max(steps, key=lambda k: s[k]) if free[1] else min(steps, key=lambda k: s[k])
     start = float(s[k])

@@ -578,3 +578,21 @@ def test_a_junction_where_strokes_meet_stays_one_when_merged_with_another():
     collapse_short_bones(mesh, state, 0.5)
     used = {j for b in state.bones for j in (b.head, b.tail)}
     assert len(state.bones) == 3 and state.meeting_junctions == {hub} and hub in used
+
+
+def test_an_arm_stroked_from_just_inside_a_flat_torso_gets_no_knuckles():
+    """A flat torso (0.32 x 0.12, 0.72 tall) and an arm of radius 0.045, 19 radii long,
+    stroked from just inside the torso's side: the torso's step by the arm's root is
+    the body it leaves, not a palm, and the arm gets no digit joints (it got two at 0.4
+    and 0.75 of it)."""
+    caps = [((x, -0.3, 0), (x, 0.3, 0), 0.06) for x in (-0.1, 0.0, 0.1)]
+    caps += [((0.1, 0.2, 0), (0.95, 0.2, 0), 0.045)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.02),
+                                   [[-0.4, -0.5, -0.3], [1.1, 0.5, 0.3]], 0.02)
+    cam = shapes.camera_looking_at((0.3, 0.0, 0.0), parallel_scale=0.8)
+    lines = [[(0, -0.4, 0), (0, 0.4, 0)], [(0.1, 0.2, 0), (0.99, 0.2, 0)]]
+    session = SketchSession(tuple(shapes.stroke_along(cam, ln, n=30) for ln in lines))
+    sk = rig(mesh, session, until="skeleton").skeleton
+    on_arm = [j for j in range(sk.n_joints) if sk.kinds[j] == "joint"
+              and abs(sk.positions[j, 1] - 0.2) < 0.05 and sk.positions[j, 0] > 0.25]
+    assert on_arm == [], sk.positions[on_arm]
