@@ -275,7 +275,17 @@ def section_flatness(mesh, points, directions, rays: int = 16) -> np.ndarray:
     -------
     (N,) float64
         NaN where a ray misses (or the direction is zero).
+
+    Raises
+    ------
+    ValueError
+        If ``rays`` is not an even integer of at least 4 (an odd count pairs rays
+        that are not opposite).
     """
+    if (isinstance(rays, bool) or not isinstance(rays, (int, np.integer)) or rays < 4
+            or rays % 2):
+        raise ValueError(f"section_flatness: rays must be an even integer of at least 4, "
+                         f"got {rays!r}")
     ok, dist = _section_hits(mesh, points, directions, rays)
     chords = dist[:, :rays // 2] + dist[:, rays // 2:2 * (rays // 2)]
     out = np.full(len(dist), np.nan)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 
 from skeletor_core.geometry.surface import section_flatness, section_radii
@@ -28,3 +29,13 @@ def test_a_section_with_a_missing_ray_has_no_flatness():
     outside = np.array([[1.0, 0.0, 0.0]])
     assert np.isnan(section_flatness(tube, outside, np.array([[0.0, 1.0, 0.0]]))[0])
     assert np.isnan(section_flatness(tube, np.zeros((1, 3)), np.zeros((1, 3)))[0])
+
+
+@pytest.mark.parametrize("rays", [0, 1, 2, 5, 7, 8.0, True])
+def test_section_flatness_refuses_a_ray_count_that_is_not_even_and_at_least_4(rays):
+    # 0 divided by zero, 1 failed in the ray casting, 5 paired rays that are not opposite
+    tube = shapes.cylinder(2.0, 0.2)
+    with pytest.raises(ValueError, match="rays"):
+        section_flatness(tube, np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]), rays=rays)
+    assert np.isfinite(section_flatness(tube, np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]),
+                                        rays=4)[0])
