@@ -224,7 +224,8 @@ def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
     1-end and 2-end parts at least ``inner_min_length_radii`` times as long
     as they are thick are looked at.  :func:`split_at_inner_joints` makes
     the joints; where the user taps such a bone, the taps say where its
-    joints are instead (:func:`tapped_inner_joints`).
+    joints are instead (the edits make these guesses nodes,
+    :mod:`.edits`).
 
     Returns
     -------
@@ -401,20 +402,6 @@ def _near_limb_fraction(t: float, free, fraction: float, tolerance: float) -> bo
     if free[0] and not free[1]:
         return abs(1.0 - t - fraction) <= tolerance
     return min(abs(t - fraction), abs(1.0 - t - fraction)) <= tolerance
-
-
-def _reaches(mesh: Mesh, line, origin, direction, radii: float) -> bool:
-    """Whether a ray passes within ``radii`` local radii of a bone."""
-    q, dist = ray_closest(line, origin, direction)
-    return dist <= radii * float(depth(mesh, q))
-
-
-def tapped_inner_joints(mesh: Mesh, inner, taps, radii: float) -> set:
-    """The inner joints (``(joint, line)`` pairs, :attr:`.state.BuiltSkeleton.inner`)
-    on a bone that one of the taps' rays (``(origin, direction)`` pairs) passes
-    within ``radii`` local radii of: the taps say where that bone's joints are."""
-    return {int(j) for j, line in inner
-            if any(_reaches(mesh, line, o, d, radii) for o, d in taps)}
 
 
 def _windows(s, radius, reach):
