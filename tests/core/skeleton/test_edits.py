@@ -251,10 +251,9 @@ def test_a_tap_on_a_limb_replaces_the_joints_its_proportions_gave_it(t_case):
     assert len(gone) == 1 and tapped.kinds[gone[0]] == "node"
 
 
-def test_a_tap_beside_a_bends_joint_replaces_it():
-    # a limb bent by 40 degrees and stroked once gets its elbow from the stroke's bend; a
-    # tap 1.5 radii up the arm from it marks the same elbow: one joint, the tap's
-    from skeletor_core.params import Params, with_value
+def _bent_arm():
+    """A limb bent by 40 degrees and stroked once: (mesh, skeleton, its elbow from the
+    stroke's bend, the forearm's direction, the tube's radius)."""
     from skeletor_core.skeleton import extract_skeleton
     from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
 
@@ -267,6 +266,15 @@ def test_a_tap_beside_a_bends_joint_replaces_it():
     sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
                           reference_bones_for(mesh, labels, [stroke]))
     (elbow,) = [j for j in articulations(sk) if sk.kinds[j] == "joint"]
+    return mesh, sk, elbow, d2, radius
+
+
+def test_a_tap_beside_a_bends_joint_replaces_it():
+    # a limb bent by 40 degrees and stroked once gets its elbow from the stroke's bend; a
+    # tap 1.5 radii up the arm from it marks the same elbow: one joint, the tap's
+    from skeletor_core.params import Params, with_value
+
+    mesh, sk, elbow, _, radius = _bent_arm()
     assert np.linalg.norm(sk.positions[elbow]) < radius
     cam = front()
     tap = Stroke(cam, pixel(cam, [0, -1.5 * radius, 0]), "joint")
@@ -313,18 +321,7 @@ def test_a_later_tap_keeps_a_guessed_joint_the_user_moved_or_removed(t_case, fir
 def test_a_tap_leaves_a_bends_joint_the_user_moved():
     # the 40-degree tube's elbow comes from the stroke's bend; dragged half a radius up the
     # forearm it is the user's: a tap on the upper arm 1.3 radii away adds a joint beside it
-    from skeletor_core.skeleton import extract_skeleton
-    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
-
-    radius = 0.15
-    mesh = shapes.bent_tube(1.0, 1.0, 40.0, radius=radius)
-    labels = np.zeros(mesh.n_faces, dtype=np.int64)
-    d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
-    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
-                        np.linspace([0, 0, 0], 1.1 * d2, 12)[1:]])
-    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, [stroke]))
-    (elbow,) = [j for j in articulations(sk) if sk.kinds[j] == "joint"]
+    mesh, sk, elbow, d2, radius = _bent_arm()
     e = sk.positions[elbow]
     cam = front()
     move = Stroke(cam, np.vstack([pixel(cam, e), pixel(cam, e + 0.5 * radius * d2)]), "move")
