@@ -87,15 +87,18 @@ def fan_end(mesh: Mesh, ref_bone, strokes, sp: SkeletonParams):
         return None
     ends = ref[[0, -1]]
     reach = sp.junction_fan_radii * depth(mesh, ends)
-    count = np.zeros(2, dtype=np.int64)
+    # per stroke: the rays of its first and last points, and how far each passes
+    # from each end of the bone, (end, stroke end)
+    rays = []
     for s in ref_bone.strokes:
-        if not 0 <= s < len(strokes):
-            continue
-        st = strokes[s]
-        origins, dirs = st.camera.rays(st.points[[0, -1]])
-        v = ends[:, None] - origins[None]  # (end, stroke end, 3)
-        off = v - (v * dirs[None]).sum(axis=2)[..., None] * dirs[None]
-        count += (np.linalg.norm(off, axis=2).min(axis=1) <= reach).astype(np.int64)
+        if 0 <= s < len(strokes):
+            st = strokes[s]
+            origins, dirs = st.camera.rays(st.points[[0, -1]])
+            v = ends[:, None] - origins[None]
+            off = v - (v * dirs[None]).sum(axis=2)[..., None] * dirs[None]
+            rays.append((origins, dirs, np.linalg.norm(off, axis=2)))
+    count = sum(((gap.min(axis=1) <= reach).astype(np.int64) for _, _, gap in rays),
+                np.zeros(2, dtype=np.int64))
     k = int(np.argmax(count))
     if count[k] < need or count[k] <= count[1 - k]:
         return None
@@ -106,18 +109,9 @@ def fan_end(mesh: Mesh, ref_bone, strokes, sp: SkeletonParams):
     if length <= 0:
         return None
     axis /= length
-    far = []
-    for s in ref_bone.strokes:
-        if not 0 <= s < len(strokes):
-            continue
-        st = strokes[s]
-        origins, dirs = st.camera.rays(st.points[[0, -1]])
-        v = ends[k] - origins
-        off = v - (v * dirs).sum(axis=1)[:, None] * dirs
-        if np.linalg.norm(off, axis=1).min() > reach[k]:
-            continue  # not drawn from the fan's end
-        i = int(np.argmax(np.linalg.norm(off, axis=1)))  # the stroke's other end
-        far.append(_across(origins[i], dirs[i], ends[k], axis))
+    far = [_across(origins[i], dirs[i], ends[k], axis)
+           for origins, dirs, gap in rays if gap[k].min() <= reach[k]  # drawn from it
+           for i in [int(np.argmax(gap[k]))]]  # the stroke's other end
     if len(far) < need:
         return None
     far = np.array(far)
