@@ -44,10 +44,7 @@ def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
     ``meeting_limb_root_radii`` local radii along: the limb's stroke starts
     at the junction, wherever the segmentation's loop lies.
     """
-    degree = np.zeros(len(state.joints), dtype=np.int64)
-    for b in state.bones:
-        degree[b.head] += 1
-        degree[b.tail] += 1
+    degree = state.degrees()
     out = []
     for b in state.bones:
         ends = [j for j in (b.head, b.tail) if degree[j] >= 3 and state.joints[j].part != b.part]

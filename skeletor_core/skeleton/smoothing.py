@@ -70,10 +70,7 @@ def pull_ends_inside(mesh: Mesh, state: State, cap_radii: float, min_bone_radii:
     """
     if cap_radii <= 0:
         return
-    degree = np.zeros(len(state.joints), dtype=np.int64)
-    for b in state.bones:
-        degree[b.head] += 1
-        degree[b.tail] += 1
+    degree = state.degrees()
     for b in state.bones:
         for at_head in (True, False):
             j = b.head if at_head else b.tail

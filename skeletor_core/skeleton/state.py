@@ -55,6 +55,14 @@ class State:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))
         return len(self.joints) - 1
 
+    def degrees(self) -> np.ndarray:
+        """(J,) int64: the number of bones at each joint."""
+        degree = np.zeros(len(self.joints), dtype=np.int64)
+        for b in self.bones:
+            degree[b.head] += 1
+            degree[b.tail] += 1
+        return degree
+
     def line(self, bone: Bone) -> np.ndarray:
         """(m + 2, 3): the bone as a polyline, head joint, nodes, tail joint."""
         return np.vstack([self.joints[bone.head].position[None], bone.nodes,
