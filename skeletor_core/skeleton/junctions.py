@@ -34,38 +34,43 @@ from ..types import Mesh
 from .state import State
 
 
-def free_end(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams):
-    """The end of the part's reference bone that no boundary of the part covers, or None.
+def free_ends(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams) -> list:
+    """The ends of the part's reference bone that no boundary of the part covers, the
+    one farther from the boundaries first (at most two).
 
     A part whose boundaries all lie toward one end of its bone (a leg touching
     the pelvis and the other leg at the hip, a head stroked from the chest,
-    touching both arms) still has a free far end: the end of the bone farther
-    from every boundary centre is free when it lies farther than
-    ``free_end_fraction`` of the bone's length, and ``free_end_radii`` local
-    radii (its distance to the surface), from each of them, and no boundary
-    faces the last ``free_end_arc_gap`` of the bone before it.  (A neighbour
-    that grew a little past the bone's middle leaves the tip just as free; a
-    part with boundaries at both ends of its bone has none, even where the
-    stroke starts off its boundary's centre.)
+    touching both arms) still has a free far end: an end of the bone is free
+    when it lies farther than ``free_end_fraction`` of the bone's length, and
+    ``free_end_radii`` local radii (its distance to the surface), from every
+    boundary centre, and no boundary faces the last ``free_end_arc_gap`` of
+    the bone before it.  (A neighbour that grew a little past the bone's
+    middle leaves the tip just as free; a part with boundaries at both ends of
+    its bone has none, even where the stroke starts off its boundary's
+    centre.)  The nearer end is tested only when the farther is free: a torso
+    stroked in one go from the pelvis to the head, with both arms leaving it
+    between, has two free ends.
     """
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     length = polyline_length(ref)
     if not boundaries or length <= 0:
-        return None
+        return []
     centres = np.array([b.centre for b in boundaries])
-    # the end of the bone farther from every boundary centre, and how much of the bone
-    # before it no boundary faces
-    d = [float(np.linalg.norm(centres - e, axis=1).min()) for e in (ref[0], ref[-1])]
+    # each end of the bone, its distance to the nearest boundary centre, and how much of
+    # the bone before it no boundary faces
     pos = np.array([arc_position(ref, c) for c in centres])
-    if d[1] >= d[0]:
-        best, best_d, gap = ref[-1], d[1], length - pos.max()
-    else:
-        best, best_d, gap = ref[0], d[0], pos.min()
-    if gap < sp.free_end_arc_gap * length:
-        return None
-    if best_d > max(sp.free_end_fraction * length, sp.free_end_radii * depth(mesh, best)):
-        return best
-    return None
+    cands = [(ref[0], float(np.linalg.norm(centres - ref[0], axis=1).min()), pos.min()),
+             (ref[-1], float(np.linalg.norm(centres - ref[-1], axis=1).min()),
+              length - pos.max())]
+    if cands[1][1] >= cands[0][1]:
+        cands = cands[::-1]
+    out = []
+    for end, d, gap in cands:
+        if gap < sp.free_end_arc_gap * length or d <= max(
+                sp.free_end_fraction * length, sp.free_end_radii * depth(mesh, end)):
+            break  # the nearer end is free only when the farther is
+        out.append(end)
+    return out
 
 
 def fan_end(mesh: Mesh, ref_bone, strokes, sp: SkeletonParams):

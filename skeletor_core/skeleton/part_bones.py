@@ -63,8 +63,8 @@ def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list,
         one_end_bone(mesh, pm, p, loops[0], joints[0], boundaries[0].centre, ref_bone,
                      state, sp)
         return
-    free = junctions.free_end(mesh, boundaries, ref_bone, sp)
-    if n_ends == 2 and free is None:
+    free = junctions.free_ends(mesh, boundaries, ref_bone, sp)
+    if n_ends == 2 and not free:
         two_end_bone(mesh, pm, p, loops, joints, boundaries, ref_bone, state, sp)
         return
     multiple_end_bones(mesh, pm, p, loops, joints, boundaries, ref_bone, free, state, sp)
@@ -189,7 +189,7 @@ def two_end_bone(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
 
 
 def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
-                       boundaries: list, ref_bone, free, state: State,
+                       boundaries: list, ref_bone, free: list, state: State,
                        sp: SkeletonParams) -> None:
     """Bones of a multiple-end part: a bone from every end, junction joints where they meet.
 
@@ -199,14 +199,14 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
     junction (:func:`.junctions.group_junction`), each of its bones is cut at
     its point nearest the junction (:func:`.junctions.trim_at`) and the
     junctions are linked along the drawn bone; a part whose strokes fan out
-    from one end (:func:`.junctions.fan_end`) is one group.  A free end of
-    the drawn bone (:func:`.junctions.free_end`) gets a bone of its own from
+    from one end (:func:`.junctions.fan_end`) is one group.  Each free end of
+    the drawn bone (:func:`.junctions.free_ends`) gets a bone of its own from
     the nearest junction, along the diagram of the end farthest from it.
     """
     area = pm.area
     polylines = []
-    free_chain = None
-    far_from_free = -1.0
+    free_chains = [None] * len(free)
+    far_from_free = [-1.0] * len(free)
     for loop, b in zip(loops, boundaries):
         ls, _ = distance_diagram(pm, geodesic_distance(pm, loop), area, sp)
         if ls.n_pieces == 0:
@@ -216,12 +216,12 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
             continue
         src = source_piece(ls, loop)
         polylines.append(np.vstack([b.centre[None], chain(ls, src, farthest_piece(ls, src))]))
-        if free is not None:
-            # the free end's bone follows the diagram of the end farthest from it
-            dist = float(np.linalg.norm(b.centre - free))
-            if dist > far_from_free:
-                far_from_free = dist
-                free_chain = chain(ls, src, leaf_toward(ls, src, free))
+        for i, f in enumerate(free):
+            # a free end's bone follows the diagram of the end farthest from it
+            dist = float(np.linalg.norm(b.centre - f))
+            if dist > far_from_free[i]:
+                far_from_free[i] = dist
+                free_chains[i] = chain(ls, src, leaf_toward(ls, src, f))
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     groups, terminal = junctions.attachment_groups(polylines, ref, area, sp)
     if p in state.fan_ends:
@@ -246,8 +246,9 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
     found.sort(key=lambda x: x[2])
     for (ja, _, sa), (jb, _, sb) in itertools.pairwise(found):
         state.bones.append(Bone(p, ja, jb, points_between(ref, sa, sb)))
-    if free_chain is not None and len(free_chain) >= 1:
-        _free_end_bone(mesh, p, free_chain, free, found, state, sp)
+    for f, free_chain in zip(free, free_chains):
+        if free_chain is not None and len(free_chain) >= 1:
+            _free_end_bone(mesh, p, free_chain, f, found, state, sp)
 
 
 def _free_end_bone(mesh: Mesh, p: int, free_chain, free, found: list, state: State,

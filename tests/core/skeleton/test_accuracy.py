@@ -289,6 +289,26 @@ def test_a_part_stroked_past_where_its_neighbours_attach_keeps_its_tip():
     assert len(sk.children[body_ends[0]]) == 0
 
 
+def test_a_body_stroked_from_end_to_end_past_both_arms_keeps_both_its_tips():
+    # a body stroked in one go from the pelvis to the head, both arms leaving it between
+    # (8184's quick torso): neither boundary covers an end of the stroke, so both ends
+    # are free; before, only the one farther from the arms was, and the head was lost
+    caps = [((0, -1, 0), (0, 1, 0), RADIUS), ((0, 0.2, 0), (-1, 0.2, 0), 0.1),
+            ((0, 0.2, 0), (1, 0.2, 0), 0.1)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
+                                   [[-1.3, -1.3, -0.3], [1.3, 1.3, 0.3]], 0.025)
+    lines = [[[0, -0.95, 0], [0, 0.95, 0]], [[-0.05, 0.2, 0], [-0.95, 0.2, 0]],
+             [[0.05, 0.2, 0], [0.95, 0.2, 0]]]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines))
+    body_ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end" and sk.parts[j] == 0]
+    assert len(body_ends) == 2
+    tips = sorted(sk.positions[body_ends].tolist(), key=lambda q: q[1])
+    for tip, y in zip(tips, (-0.95, 0.95)):
+        assert np.linalg.norm(np.array(tip) - [0, y, 0]) < 0.1 * RADIUS, tip
+
+
 def _kinked_tube_rig(two_strokes: bool, chain_meet_radii: float | None = None):
     """A straight tube (r 0.15, y from -1 to 1) stroked with an 18-degree kink of the hand
     at y = 0.5: as two strokes meeting end to end at y = 0 (a stroke per bone), or in one."""
