@@ -72,6 +72,9 @@ STYLES = ("careful", "quick", "messy", "taps")
 GOALS = {"careful": (1.5, 0.90), "taps": (1.6, 0.90), "quick": (3.0, 0.70),
          "messy": (3.0, 0.70)}
 MIN_PRECISION = 0.65
+# a ray hit nearer than this fraction of the longest side to its joint is the face the
+# joint lies on (local_radius)
+SELF_HIT = 1e-4
 
 
 # --------------------------------------------------------------------------- ground truth
@@ -168,7 +171,12 @@ def point_to_bones(points, joints, bones):
 
 
 def local_radius(mesh, joints, bones, n_rays=8):
-    """Mean distance from each joint to the surface along rays perpendicular to its bone."""
+    """Mean distance from each joint to the surface along rays perpendicular to its bone.
+
+    Hits nearer than ``SELF_HIT`` of the longest side are the faces the joint
+    itself lies on (an artist joint on the skin, as 9000's knees): they are
+    skipped, so such a joint's radius is the limb's, not zero.
+    """
     parent = {int(b): int(a) for a, b in bones}
     child = {}
     for a, b in bones:
@@ -188,11 +196,14 @@ def local_radius(mesh, joints, bones, n_rays=8):
     rays = (np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None])
     origins = np.repeat(joints, n_rays, axis=0)
     locs, ray, _ = mesh.trimesh().ray.intersects_location(origins, rays.reshape(-1, 3),
-                                                          multiple_hits=False)
-    dist = np.full(len(origins), np.nan)
-    dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
-    dist = dist.reshape(len(joints), n_rays)
-    radius = np.nanmean(np.where(np.isfinite(dist), dist, np.nan), axis=1)
+                                                          multiple_hits=True)
+    hit = np.linalg.norm(locs - origins[ray], axis=1)
+    side = float(np.max(mesh.bounds[1] - mesh.bounds[0]))
+    keep = hit > SELF_HIT * side
+    dist = np.full(len(origins), np.inf)
+    np.minimum.at(dist, ray[keep], hit[keep])
+    dist = np.where(np.isfinite(dist), dist, np.nan).reshape(len(joints), n_rays)
+    radius = np.nanmean(dist, axis=1)
     fallback = cKDTree(mesh.vertices).query(joints)[0]
     return np.where(np.isfinite(radius), radius, fallback)
 

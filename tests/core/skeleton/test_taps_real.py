@@ -24,8 +24,7 @@ _spec.loader.exec_module(rq)
 # below 0.8 today (issue 12's report gives the figures and why).  What the taps ask
 # for is there; the misses are elsewhere: quick strokes that end 1.0-1.9 artist radii
 # from the artist's end joints (a head stroke hooking sideways, tails and wing tips
-# over- or undershot: 11814, 15930), two artist knees on the mesh's surface, whose
-# local radius of 0 no joint can match, besides such stroke ends (9000), and taps
+# over- or undershot: 11814, 15930; 9000, whose arms are card-thin), and taps
 # within one local radius of a joint already there in a thick body, or below the feet
 # where their rays miss the mesh (elephant)
 SHORT = {"11814", "9000", "15930", "elephant"}
@@ -49,6 +48,21 @@ def test_every_taps_session_finds_its_inner_joints(name):
     m = rq.compare(sk.positions[art], np.stack([sk.parents[child], child], 1), sk.positions,
                    joints, bones, rq.local_radius(mesh, joints, bones), side)
     assert m["recall"] >= 0.8, m
+
+
+def test_an_artist_joint_on_the_skin_is_matched_within_its_limbs_radius():
+    # 9000's two knees lie on the mesh's surface: each ray's first hit was the face under
+    # the joint, so their local radius was 4e-5 of the side and no joint could match them
+    from tests import shapes
+
+    tube = shapes.cylinder(2.0, 0.2)
+    joints = np.array([[0.0, 0.0, 0.0], [0.0, 0.5, 0.0], [0.2, 0.5, 0.0]])
+    joints[2] *= 0.2 / np.linalg.norm(tube.vertices[:, [0, 2]], axis=1).max()
+    bones = np.array([[0, 1], [0, 2]])
+    radius = rq.local_radius(tube, joints, bones)
+    assert abs(radius[1] - 0.2) < 0.01
+    # the rays that enter the tube cross it: the limb's size, not the skin's zero
+    assert 0.1 < radius[2] < 0.4, radius
 
 
 @pytest.mark.shared_data
