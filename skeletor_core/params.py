@@ -525,6 +525,12 @@ class SkeletonParams:
         1.0, "6.2.3",
         "a bend of the screen stroke places a joint on the part's drawn bone when the bend's "
         "ray passes within this many local radii of it", thesis=None, range=(0, 100))
+    stroke_bend_merge_radii: float = _p(
+        1.0, "6.2.3",
+        "bends of two strokes of one part (a limb drawn over twice) that lie within this "
+        "many local radii of each other along its drawn bone are one bend, placed between "
+        "them; 0: each stroke's bend is kept as found (this project's own)",
+        thesis=None, range=(0, 100))
     chain_meet_radii: float = _p(
         2.5, "6.2.3",
         "where the drawn bones of two strokes meet end to end, their ends closer than this "

@@ -28,6 +28,7 @@ import numpy as np
 from ..geometry.polylines import (
     angle_at,
     arc_lengths,
+    arc_position,
     douglas_peucker_split,
     insert_nearest,
     point_at_arc_length,
@@ -85,6 +86,7 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
             if len(ref) >= 3:
                 found = [ref[a] for a, _ in douglas_peucker_split(ref, angle, frac)[1:]]
         else:
+            drawn = []  # (bend point on the drawn bone, stroke)
             for si in rb.strokes:
                 if not 0 <= si < len(strokes):
                     continue
@@ -100,10 +102,50 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
                 for o, d in zip(origins, dirs):
                     q, dist = ray_closest(ref, o, d)
                     if dist <= sp.stroke_bend_radii * depth(mesh, q):
-                        found.append(q)
+                        drawn.append((q, si))
+            found = one_bend_per_place(mesh, ref, drawn, sp.stroke_bend_merge_radii)
         if found:
             out[p] = np.array(found)
     return out
+
+
+def one_bend_per_place(mesh: Mesh, ref: np.ndarray, bends: list, radii: float) -> list:
+    """The bends of a part's strokes, those of different strokes at one place made one.
+
+    A limb drawn over twice (the strokes merged into one reference bone, 4.4)
+    bends twice at its elbow, once in each stroke, a little apart: one
+    articulation seen twice, best placed between the two marks.  Bends of
+    different strokes (``bends``: (point on the drawn bone ``ref``, stroke)
+    pairs) that lie within ``radii`` local radii (the first one's depth) of
+    each other along ``ref`` are one bend, at their mean arc position; a
+    stroke's own bends, and bends farther apart, stay as they are.
+
+    Returns
+    -------
+    list of (3,) float64
+    """
+    if radii <= 0 or len({s for _, s in bends}) < 2:
+        return [q for q, _ in bends]
+    arc = [arc_position(ref, q) for q, _ in bends]
+    order = np.argsort(arc, kind="stable")
+    out, group, strokes, reach = [], [], set(), 0.0
+    for k in order:
+        q, s = bends[k]
+        if group and s not in strokes and arc[k] - arc[group[0]] <= reach:
+            group.append(k)
+            strokes.add(s)
+            continue
+        if group:
+            out.append(_mean_bend(ref, bends, arc, group))
+        group, strokes, reach = [k], {s}, radii * float(depth(mesh, q))
+    out.append(_mean_bend(ref, bends, arc, group))
+    return out
+
+
+def _mean_bend(ref, bends, arc, group):
+    if len(group) == 1:
+        return bends[group[0]][0]
+    return point_at_arc_length(ref, float(np.mean([arc[k] for k in group])))
 
 
 def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,

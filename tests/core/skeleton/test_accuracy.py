@@ -347,6 +347,36 @@ def test_a_limb_chain_stroked_in_one_go_keeps_the_joint_at_its_bend():
     assert abs(sk.positions[inner[0], 1] - 0.5) < RADIUS
 
 
+def _drawn_twice_rig(shifts, merge_radii: float | None = None):
+    """A tube bent by 40 degrees at the origin (r 0.15), drawn over twice in one go, each
+    stroke bending ``shifts[i]`` along +y from the bend's corner."""
+    angle = 40.0
+    tube = shapes.bent_tube(1.0, 1.0, angle, radius=RADIUS)
+    cam = shapes.camera_looking_at([0, 0, 0])
+    out = np.array([np.sin(np.radians(angle)), np.cos(np.radians(angle)), 0.0])
+    strokes = tuple(shapes.stroke_along(cam, [[0, -1.05, 0], [0, s, 0], [0, s, 0] + (1.05 - s) * out],
+                                        n=60, seed=5 + i) for i, s in enumerate(shifts))
+    params = Params()
+    if merge_radii is not None:
+        params = with_value(params, "skeleton", "stroke_bend_merge_radii", merge_radii)
+    sk = rig(tube, SketchSession(strokes), params, until="skeleton").skeleton
+    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+
+
+def test_a_limb_drawn_over_twice_gets_one_elbow_between_its_two_bends():
+    # the two strokes bend a third of a radius before and after the corner: one elbow,
+    # between them, where a single stroke bending at the corner puts it
+    sk, inner = _drawn_twice_rig((0.05, -0.05))
+    assert len(inner) == 1
+    assert abs(sk.positions[inner[0], 1]) < 0.15 * RADIUS
+    one, [j] = _drawn_twice_rig((0.0,))
+    assert np.linalg.norm(sk.positions[inner[0]] - one.positions[j]) < 0.15 * RADIUS
+    # the rule is what moves it: without it the elbow is the first bend along the bone
+    sk, inner = _drawn_twice_rig((0.05, -0.05), merge_radii=0.0)
+    assert len(inner) == 1
+    assert abs(sk.positions[inner[0], 1]) > 0.3 * RADIUS
+
+
 def _star_rig(long_tip: float = 1.4, **values):
     """A star of three tubes meeting at the origin (r 0.15), each stroked out from there:
     the long one (to x = ``long_tip``) as two strokes meeting end to end at x = 0.7 (a
