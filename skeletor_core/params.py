@@ -94,6 +94,16 @@ class ProjectionParams:
         "thickness and its pair.  False: the first two layers, as in the thesis (this "
         "project's own)",
         thesis=None)
+    sheet_flatness: float = _p(
+        5.0, "4.2.2",
+        "a run whose end rays cross a body standing in front of the part the rest of the run "
+        "follows (their front layers lie farther before that part than their back layers lie "
+        "behind it) keeps those rays' middles, instead of re-placing them from the front "
+        "layer, when that part's section is at least this many times as wide as it is thick: "
+        "a sheet such as a wing behind a chest.  The shared wings measure 13-150, the limbs "
+        "whose roots hide behind a chest or a hip 1.2-2.9.  0: off, as in the thesis (this "
+        "project's own)",
+        thesis=None, range=(0, 1000))
     max_screen_step: float = _p(
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "

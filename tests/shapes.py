@@ -406,6 +406,36 @@ def wedge_with_fin(fin_depth: float = 0.1, fin_to: float = 0.4, fin_radius: floa
                             smooth_iterations=0)
 
 
+def body_before_sheet(depth: float = 0.3, slope: float = 2.0, sheet_half: float = 0.015,
+                      sheet_width: float = 0.3, round_limb: bool = False,
+                      resolution: float = 0.01) -> Mesh:
+    """A body along ``y`` with a part along ``+x`` behind it, on its back (9000's wings).
+
+    The body is a ridge ``depth`` deep: its back is the plane ``z = 0``, its
+    front falls from ``z = depth`` at ``x = 0`` toward the back with ``slope``
+    (depth per unit of ``x``), so a stroke along ``x`` slides off it onto the
+    part without a jump.  The part lies behind the back, from ``x = 0`` to
+    ``0.7``: a sheet ``2 sheet_half`` thick and ``sheet_width`` tall (a wing),
+    or with ``round_limb`` a capsule of radius ``sheet_half`` (a limb whose
+    root hides behind the body).
+    """
+    z = -sheet_half
+
+    def sdf(p):
+        x, y = p[:, 0], p[:, 1]
+        body = np.max(np.stack([np.abs(y) - 0.25, -p[:, 2], p[:, 2] - depth + slope * np.abs(x)]),
+                      axis=0)
+        if round_limb:
+            part = capsule_sdf(p, (0.0, 0.0, z), (0.7, 0.0, z), sheet_half)
+        else:
+            part = np.max(np.stack([np.abs(y) - 0.5 * sheet_width, -x, x - 0.7,
+                                    np.abs(p[:, 2] - z) - sheet_half]), axis=0)
+        return np.minimum(body, part)
+
+    return implicit_surface(sdf, [[-0.25, -0.35, -0.1], [0.8, 0.35, depth + 0.1]], resolution,
+                            smooth_iterations=0)
+
+
 def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_radius: float = 0.08,
                       gap: float = 0.05, palm_radius: float = 0.25, blend: float = 0.02,
                       resolution: float | None = None) -> tuple[Mesh, list]:

@@ -720,6 +720,89 @@ def flap_ends(layers, pair, d_s: float, tolerance: float, max_rays: float = np.i
     return back
 
 
+def body_before_sheet(t1, t2, replaced, max_lead: int = 2) -> np.ndarray:
+    """Which re-placed rays at a run's end cross a body lying in front of the part after them.
+
+    A butterfly's wings are sheets behind its chest.  A stroke drawn from the
+    chest out along a wing (seen from the front or at an angle) crosses the
+    chest first: those rays' two layers are the chest's, far thicker than
+    the wing's voted distance, so 4.2.2 re-places them from their front layer
+    (Figure 4-4: the limb is in front and the body behind is another part's).
+    Here it is the other way round: the chest's back layer sits on the wing
+    and its front stands far before it, and the stroke was started on the
+    chest, so the re-placed points run along the chest's front skin, and the
+    bone's end joint lies in the skin.
+
+    The block of re-placed rays at each end of the run (at most ``max_lead``
+    rays from the end, and less than half the run: the part is what the
+    stroke follows) is compared with the first ray after it: when its front
+    layers lie farther in front of that ray's than its back layers lie behind
+    it (medians over the block), the block is a body before the part, not a
+    part merged into a body behind it.  (A stroke from the thorax onto a
+    hind wing whose first rays meet a sliver of skin has the wing as its
+    block, most of the run: re-placing it there changes little, keeping its
+    back faces as seeds grew the wing's part past the body's.)  Whether the part is a sheet is
+    the caller's test (:func:`~skeletor_core.geometry.surface.section_flatness`):
+    a round limb whose root is hidden behind a chest (a far leg seen at an
+    angle, 2982's) has the same layers, and its re-placement stays.
+
+    Parameters
+    ----------
+    t1, t2 : (N,) float64
+        Distances along each ray to its front and back layer, in stroke order
+        (NaN where missing).
+    replaced : (N,) bool
+        The rays 4.2.2 re-places.
+    max_lead : int
+        Most rays not re-placed between a block and its end of the run.
+
+    Returns
+    -------
+    (N,) bool
+        The rays of such blocks that have both layers: they keep their middle.
+    """
+    t1, t2 = np.asarray(t1, dtype=np.float64), np.asarray(t2, dtype=np.float64)
+    replaced = np.asarray(replaced, dtype=bool)
+    n = len(replaced)
+    out = np.zeros(n, dtype=bool)
+    for order in (np.arange(n), np.arange(n)[::-1]):
+        r = replaced[order]
+        if not r.any() or np.argmax(r) > max_lead:
+            continue
+        a = int(np.argmax(r))
+        b = a + int(np.argmin(r[a:])) if not r[a:].all() else n
+        if b >= n:
+            continue  # the whole run is re-placed: no part after it to compare with
+        blk, k = order[a:b], order[b]
+        with np.errstate(invalid="ignore"):
+            front = t1[k] - t1[blk]
+            back = t2[blk] - t2[k]
+        ok = np.isfinite(front) & np.isfinite(back)
+        if 2 * len(blk) < n and ok.any() and np.median(front[ok]) > np.median(back[ok]):
+            out[blk[ok]] = True
+    return out
+
+
+def _body_before_sheet(mesh, origins, directions, t1, t2, replaced, params) -> np.ndarray:
+    """:func:`body_before_sheet`, kept only where the rest of the run lies on a sheet.
+
+    The sheet test measures the section across the run
+    (:func:`~skeletor_core.geometry.surface.section_flatness`) at the middle of
+    every ray not re-placed; the median must reach ``params.sheet_flatness``.
+    """
+    keep = body_before_sheet(t1, t2, replaced, params.min_points)
+    rest = np.flatnonzero(~replaced & np.isfinite(t2))
+    if not keep.any() or len(rest) < 2:
+        return np.zeros(len(t1), dtype=bool)
+    from ..geometry.surface import section_flatness
+
+    mids = origins[rest] + (0.5 * (t1[rest] + t2[rest]))[:, None] * directions[rest]
+    flat = section_flatness(mesh, mids, np.gradient(mids, axis=0))
+    if not (np.isfinite(flat).any() and np.nanmedian(flat) >= params.sheet_flatness):
+        return np.zeros(len(t1), dtype=bool)
+    return keep
+
+
 def mirror_midline(front, back, plane, tolerance: float) -> np.ndarray:
     """Which rays cross a part lying across the mesh's mirror plane, seen along its normal.
 
@@ -1144,6 +1227,9 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         replaced = ~finite | (np.where(finite, ds, 0.0) > (1.0 + params.distance_tolerance) * d_s)
         if params.replace_after_jumps:
             replaced &= ~finite | ~gradual_from_suitable(ds, d_s, params.distance_tolerance)
+        if params.sheet_flatness > 0 and replaced.any():
+            replaced &= ~_body_before_sheet(mesh, origins[idx], directions[idx], t1, t2,
+                                            replaced, params)
         on_midline = np.zeros(len(idx), dtype=bool)
         if plane is not None and params.mirror_midline_tolerance > 0:
             mid = mirror_midline(origins[idx] + t1[:, None] * directions[idx],

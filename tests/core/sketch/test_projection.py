@@ -8,6 +8,7 @@ from skeletor_core.geometry.surface import surface_hits
 from skeletor_core.params import Params, ProjectionParams
 from skeletor_core.sketch import project_stroke
 from skeletor_core.sketch.projection import (
+    body_before_sheet,
     continuing_pairs,
     depth_breaks,
     end_on_tip,
@@ -374,6 +375,52 @@ def test_stroke_through_a_body_onto_a_fin_seen_end_on_takes_the_fins_depth():
     ds[:6], t1[6:] = 0.2, 1.3
     assert np.isnan(end_on_tip(ds, t1, t1 + ds, 0.25, np.zeros(9, bool), 0.2, 2, 2.0,
                                0.5)[0]).all()
+
+
+def test_stroke_from_a_chest_onto_a_wing_behind_it_starts_inside_the_chest():
+    """9000's wings drawn from the chest: the chest's rays keep their middles.
+
+    The wing is a sheet behind the body; the vote picks its thickness (0.03),
+    and 4.2.2 re-placed the chest's rays from their front layer, into the
+    chest's front skin (z 0.285 at the stroke's start here, the middle being
+    0.135): the stroke's first piece dived from there onto the wing.  A round
+    limb behind the body (a far leg whose root hides behind a chest) keeps
+    the re-placement.
+    """
+    cam = side_camera(parallel_scale=0.6)
+    stroke = shapes.stroke_along(cam, [(0.0, 0.0, 0.5), (0.65, 0.0, 0.5)], n=40)
+    for round_limb in (False, True):
+        mesh = shapes.body_before_sheet(round_limb=round_limb)
+        for flat, inside in ((0.0, False), (5.0, not round_limb)):
+            runs = project_screen_points(mesh, cam, stroke.points,
+                                         ProjectionParams(sheet_flatness=flat))
+            assert len(runs) == 1
+            pts, rep = runs[0].points, runs[0].replaced
+            chest = pts[:, 0] < 0.08
+            assert chest.sum() >= 8 and pts[0, 0] < 0.01
+            # the middle between the chest's front (0.3 - 2 x) and the part's back
+            middle = 0.5 * (0.3 - 2.0 * pts[chest, 0] - 0.03)
+            assert (np.abs(pts[chest, 2] - middle).max() < 0.02) == inside, (round_limb, flat)
+            assert rep[chest].all() != inside
+            assert np.abs(pts[pts[:, 0] > 0.25, 2] + 0.015).max() < 0.01
+    # the rule on its own: the end block's fronts lie before the rest, their backs not
+    # behind it (a body in front of the part), or the other way (Figure 4-4: a limb in
+    # front of a merged body)
+    t1 = np.array([0.0, 0.01, 0.02, 0.3, 0.3, 0.3, 0.3])
+    t2 = np.array([0.33, 0.33, 0.33, 0.33, 0.33, 0.33, 0.33])
+    rep = np.array([True] * 3 + [False] * 4)
+    assert (body_before_sheet(t1, t2, rep) == rep).all()
+    # the block must be the smaller share of the run: the part is what the stroke follows
+    assert not body_before_sheet(t1, t2, np.array([True] * 4 + [False] * 3)).any()
+    t1[:] = 0.0
+    t2[:4] = 0.6
+    assert not body_before_sheet(t1, np.where(rep, 0.6, 0.03), rep).any()
+    # a block that starts further in than max_lead, or a wholly re-placed run
+    rep2 = np.array([False] * 3 + [True] * 2 + [False] * 3)
+    t1, t2 = np.where(rep2, 0.0, 0.3), np.full(8, 0.33)
+    assert not body_before_sheet(t1, t2, rep2, max_lead=2).any()
+    assert body_before_sheet(t1, t2, rep2, max_lead=3)[rep2].all()
+    assert not body_before_sheet(t1, t2, np.ones(8, bool)).any()
 
 
 def test_continuing_pairs_looks_behind_occluders_and_flaps_only():
