@@ -541,6 +541,15 @@ class SkeletonParams:
         "many local radii of each other along its drawn bone are one bend, placed between "
         "them; 0: each stroke's bend is kept as found (this project's own)",
         thesis=None, range=(0, 100))
+    stroke_bend_min_jitter: float = _p(
+        1.0, "6.2.3",
+        "a bend of the screen stroke (dp_stroke_angle_deg) is a joint only when it lies "
+        "farther from the chord of the bends beside it than this many times the stroke's "
+        "wobble (the median length of its second differences, in pixels): a shaky careful "
+        "stroke's zigzag is no elbow (15930's head stroke: bends 0.2-0.6 of its 2-pixel "
+        "wobble).  The shared sessions change for the better from 0.75 to 1.0; 1.5 and 2 "
+        "cost elephant and 8330 messy.  0: every bend (this project's own)",
+        thesis=None, range=(0, 100))
     chain_meet_radii: float = _p(
         2.5, "6.2.3",
         "where the drawn bones of two strokes meet end to end, their ends closer than this "

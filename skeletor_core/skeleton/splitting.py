@@ -58,7 +58,11 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
     drawing is free there of the depth noise of the projection and of the
     rounding of the 4.2.3 smoothing and the 4.5 merging; a bend's ray is
     then taken to the nearest point of the part's reference bone, kept when
-    the ray passes within ``stroke_bend_radii`` local radii of it.  Without
+    the ray passes within ``stroke_bend_radii`` local radii of it.  A bend
+    that lies no farther from the chord of its neighbours than
+    ``stroke_bend_min_jitter`` times the stroke's own zigzag
+    (:func:`bend_offsets`, :func:`stroke_jitter`) is the wobble of the hand,
+    not a joint.  Without
     strokes the reference bone's own bends are used.  A part whose drawn
     bone continues another stroke's end to end (:func:`chained_parts`) has
     none: that user starts a new stroke at each joint.  ``chained`` gives those
@@ -96,6 +100,8 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
                     continue
                 flat = np.column_stack([pts, np.zeros(len(pts))])
                 idx = [a for a, _ in douglas_peucker_split(flat, angle, frac)[1:]]
+                idx = [a for a, dev in zip(idx, bend_offsets(pts, idx))
+                       if dev > sp.stroke_bend_min_jitter * stroke_jitter(pts)]
                 if not idx:
                     continue
                 origins, dirs = st.camera.rays(pts[idx])
@@ -146,6 +152,42 @@ def _mean_bend(ref, bends, arc, group):
     if len(group) == 1:
         return bends[group[0]][0]
     return point_at_arc_length(ref, float(np.mean([arc[k] for k in group])))
+
+
+def bend_offsets(points, cuts) -> np.ndarray:
+    """How far each cut of a polyline lies from the chord of the cuts beside it.
+
+    ``cuts`` are inner point indices in order (Douglas-Peucker's split
+    points); the chord of cut ``k`` runs from the cut before it (or the first
+    point) to the one after it (or the last point).
+
+    Returns
+    -------
+    (K,) float64
+        In the units of ``points``.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    ends = [0, *cuts, len(p) - 1]
+    out = np.zeros(len(cuts))
+    for k in range(1, len(ends) - 1):
+        a, m, b = p[ends[k - 1]], p[ends[k]], p[ends[k + 1]]
+        ab = b - a
+        t = float(np.clip((m - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0))
+        out[k - 1] = np.linalg.norm(m - a - t * ab)
+    return out
+
+
+def stroke_jitter(points) -> float:
+    """The wobble of a drawn polyline: the median length of its second differences.
+
+    A steady hand's stroke, smooth at its sampling, gives about 0 (a pixel at
+    most, from rounding); a careful but shaky one gives the size of its
+    zigzag (15930's head stroke: 2 pixels).  0 for fewer than 3 points.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if len(p) < 3:
+        return 0.0
+    return float(np.median(np.linalg.norm(np.diff(p, 2, axis=0), axis=1)))
 
 
 def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,

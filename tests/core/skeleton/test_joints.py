@@ -145,13 +145,14 @@ def test_a_bone_shorter_than_the_limb_is_thick_is_collapsed(cylinder):
     assert len(state.bones) == 2
 
 
-def _stroked_once(mesh, path, jitter=0.0):
+def _stroked_once(mesh, path, jitter=0.0, n=60, seed=1, parallel_scale=1.5):
     """One part, one stroke drawn over ``path`` from the front (-z view)."""
     from skeletor_core.types import ReferenceBone
 
     labels = np.zeros(mesh.n_faces, dtype=np.int64)
-    cam = shapes.camera_looking_at([0, 0, 0], direction=(0, 0, -1))
-    stroke = shapes.stroke_along(cam, path, n=60, jitter=jitter, seed=1)
+    cam = shapes.camera_looking_at([0, 0, 0], direction=(0, 0, -1),
+                                   parallel_scale=parallel_scale)
+    stroke = shapes.stroke_along(cam, path, n=n, jitter=jitter, seed=seed)
     # the reference bone: the stroke's rays through the tube's axis (z = 0)
     o, d = cam.rays(stroke.points)
     pts = o + ((0.0 - o[:, 2]) / d[:, 2])[:, None] * d
@@ -177,6 +178,40 @@ def test_a_straight_screen_stroke_gives_no_inner_joint(cylinder):
     sk = extract_skeleton(cylinder, seg, bones, strokes=strokes)
     assert sorted(sk.kinds[j] for j in range(sk.n_joints) if sk.kinds[j] != "node") == [
         "end", "end"]
+
+
+def test_the_wobble_of_a_short_shaky_stroke_gives_no_inner_joint(cylinder):
+    """15930's head stroke: 14 points over 50 pixels, zigzagging by 2.
+
+    Douglas-Peucker at 170 degrees found three "bends" in it, each a fraction
+    of the stroke's own zigzag off its chord, and one became a joint 4 % off.
+    A 20-degree elbow drawn as short but steadier keeps its joint.
+    """
+    from skeletor_core.params import Params, with_value
+    from skeletor_core.skeleton.splitting import bend_offsets, stroke_jitter
+
+    every = with_value(Params(), "skeleton", "stroke_bend_min_jitter", 0.0)
+
+    def inner(mesh, path, jitter, seed, params=None):
+        seg, bones, strokes = _stroked_once(mesh, path, jitter, n=14, seed=seed,
+                                            parallel_scale=8.0)
+        sk = extract_skeleton(mesh, seg, bones, params, strokes=strokes)
+        return [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+
+    straight = [[0, -1.15, 0], [0, 1.15, 0]]
+    for seed in (2, 5):
+        assert len(inner(cylinder, straight, 2.0, seed, every)) >= 2
+        assert inner(cylinder, straight, 2.0, seed) == []
+    mesh = shapes.bent_tube(1.0, 1.0, 20.0, radius=0.15)
+    d2 = np.array([np.sin(np.radians(20)), np.cos(np.radians(20)), 0.0])
+    for seed in (0, 1, 2):
+        assert len(inner(mesh, np.vstack([[0, -1.1, 0], [0, 0, 0], 1.1 * d2]), 0.5, seed)) == 1
+    # the measures: a cut's distance from its neighbours' chord, and the zigzag
+    line = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0], [4.0, 0.0]])
+    assert np.allclose(bend_offsets(line, [1, 2]), [1.0, np.sqrt(0.4)])
+    assert np.isclose(stroke_jitter(line), 2.0)
+    assert stroke_jitter(np.linspace([0, 0], [5, 5], 9)) < 1e-12
+    assert stroke_jitter(line[:2]) == 0.0
 
 
 def test_a_part_grown_beside_its_stroke_gets_the_drawn_bone(cylinder):
