@@ -436,6 +436,36 @@ def body_before_sheet(depth: float = 0.3, slope: float = 2.0, sheet_half: float 
                             smooth_iterations=0)
 
 
+def ridge_with_seam(seam_to: float = 0.009, seam: float = 0.006) -> Mesh:
+    """:func:`body_before_sheet` made of exact planes, with a sliver of skin on the ridge.
+
+    Three convex pieces: a prism (its back on ``z = 0`` from ``x = -0.15`` to
+    ``0.15``, its ridge at ``z = 0.3``), a sheet behind it (``z`` from -0.03
+    to 0, ``x`` from 0 to 0.7) and a plate ``seam`` thick lying on the
+    prism's ``+x`` face from the ridge to ``x = seam_to`` (9000's chest seam:
+    a ray there meets the plate's two layers, then the prism's, the prism's
+    back and the sheet's front coinciding).
+    """
+    import trimesh
+
+    def hull(points):
+        h = trimesh.convex.convex_hull(np.asarray(points, dtype=np.float64))
+        return np.asarray(h.vertices), np.asarray(h.faces)
+
+    ys = (-0.25, 0.25)
+    prism = [(x, y, z) for y in ys for x, z in ((-0.15, 0.0), (0.15, 0.0), (0.0, 0.3))]
+    sheet = [(x, y, z) for x in (0.0, 0.7) for y in (-0.15, 0.15) for z in (-0.03, 0.0)]
+    plate = [(x, y, 0.3 - 2.0 * x + dz) for x in (0.0, seam_to) for y in (-0.05, 0.05)
+             for dz in (0.0, seam)]
+    vs, fs, n = [], [], 0
+    for pts in (prism, sheet, plate):
+        v, f = hull(pts)
+        vs.append(v)
+        fs.append(f + n)
+        n += len(v)
+    return _outward(Mesh(np.vstack(vs), np.vstack(fs)))
+
+
 def hand_with_fingers(n_fingers: int = 2, finger_length: float = 0.8, finger_radius: float = 0.08,
                       gap: float = 0.05, palm_radius: float = 0.25, blend: float = 0.02,
                       resolution: float | None = None) -> tuple[Mesh, list]:

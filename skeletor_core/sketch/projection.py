@@ -24,7 +24,10 @@ depth (:func:`end_on_tip`).  A run that starts or ends under an overhang of
 the part it follows (a chin over the neck: the end rays' first two layers are
 the chin's edge, the neck goes on behind it) takes the span from the edge's
 front to the layer behind that continues the rest of the run
-(:func:`flap_ends`).
+(:func:`flap_ends`).  A run drawn from a body onto a sheet lying behind it
+(a butterfly's chest onto a wing) keeps the middles of the body's rays,
+which Figure 4-4's re-placement would put in the body's front skin
+(:func:`body_before_sheet`).
 
 Where a part crosses in front of the one the stroke follows (a wing over a
 tail, an ear over a neck), the rays there take the two layers behind the
@@ -783,24 +786,51 @@ def body_before_sheet(t1, t2, replaced, max_lead: int = 2) -> np.ndarray:
     return out
 
 
-def _body_before_sheet(mesh, origins, directions, t1, t2, replaced, params) -> np.ndarray:
+def _body_before_sheet(mesh, origins, directions, layers, t1, t2, replaced, params):
     """:func:`body_before_sheet`, kept only where the rest of the run lies on a sheet.
 
     The sheet test measures the section across the run
     (:func:`~skeletor_core.geometry.surface.section_flatness`) at the middle of
     every ray not re-placed; the median must reach ``params.sheet_flatness``.
+    The few rays between such a block and its end of the run (at most
+    ``min_points``) join it when a layer of theirs continues the block's back
+    (within ``distance_tolerance`` of its span): their first two layers are a
+    sliver on the body's front (9000's chest seam), and their span is taken
+    from their front to that layer.
+
+    Returns
+    -------
+    keep : (N,) bool
+        The rays that keep their middles.
+    back : (N,) int64
+        The layer (column of ``layers``) that closes each joined ray's span,
+        -1 for the others.
     """
+    n = len(t1)
+    back = np.full(n, -1, dtype=np.int64)
     keep = body_before_sheet(t1, t2, replaced, params.min_points)
     rest = np.flatnonzero(~replaced & np.isfinite(t2))
     if not keep.any() or len(rest) < 2:
-        return np.zeros(len(t1), dtype=bool)
+        return np.zeros(n, dtype=bool), back
     from ..geometry.surface import section_flatness
 
     mids = origins[rest] + (0.5 * (t1[rest] + t2[rest]))[:, None] * directions[rest]
     flat = section_flatness(mesh, mids, np.gradient(mids, axis=0))
     if not (np.isfinite(flat).any() and np.nanmedian(flat) >= params.sheet_flatness):
-        return np.zeros(len(t1), dtype=bool)
-    return keep
+        return np.zeros(n, dtype=bool), back
+    k = np.flatnonzero(keep)
+    for first, lead in ((k[0], np.arange(k[0])), (k[-1], np.arange(k[-1] + 1, n))):
+        if not 0 < len(lead) <= params.min_points:
+            continue
+        reach = params.distance_tolerance * (t2[first] - t1[first])
+        for i in lead:
+            with np.errstate(invalid="ignore"):
+                gap = np.abs(layers[i] - t2[first])
+            if np.isfinite(gap).any():
+                j = int(np.nanargmin(gap))
+                if gap[j] <= reach and layers[i, j] > t1[i]:
+                    back[i], keep[i] = j, True
+    return keep, back
 
 
 def mirror_midline(front, back, plane, tolerance: float) -> np.ndarray:
@@ -1228,8 +1258,15 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         if params.replace_after_jumps:
             replaced &= ~finite | ~gradual_from_suitable(ds, d_s, params.distance_tolerance)
         if params.sheet_flatness > 0 and replaced.any():
-            replaced &= ~_body_before_sheet(mesh, origins[idx], directions[idx], t1, t2,
-                                            replaced, params)
+            keep, back = _body_before_sheet(mesh, origins[idx], directions[idx], t_all[idx],
+                                            t1, t2, replaced, params)
+            joined = back >= 0
+            if joined.any():
+                t2[joined] = t_all[idx[joined], back[joined]]
+                f2[joined] = f_all[idx[joined], back[joined]]
+                ds = t2 - t1
+                finite = ~np.isnan(ds)
+            replaced &= ~keep
         on_midline = np.zeros(len(idx), dtype=bool)
         if plane is not None and params.mirror_midline_tolerance > 0:
             mid = mirror_midline(origins[idx] + t1[:, None] * directions[idx],

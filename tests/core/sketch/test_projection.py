@@ -403,6 +403,21 @@ def test_stroke_from_a_chest_onto_a_wing_behind_it_starts_inside_the_chest():
             assert (np.abs(pts[chest, 2] - middle).max() < 0.02) == inside, (round_limb, flat)
             assert rep[chest].all() != inside
             assert np.abs(pts[pts[:, 0] > 0.25, 2] + 0.015).max() < 0.01
+    # 9000's chest seam: the stroke's first ray meets a sliver of skin over the body's
+    # front first (its two layers 0.006 apart); it joins the body's rays, its span
+    # closed by the layer that continues theirs, instead of starting the stroke 0.15
+    # before them
+    mesh = shapes.ridge_with_seam(seam_to=0.003)
+    for flat in (0.0, 5.0):
+        runs = project_screen_points(mesh, cam, stroke.points,
+                                     ProjectionParams(sheet_flatness=flat))
+        pts = np.vstack([r.points for r in runs])
+        assert pts[0, 0] < 0.002 and runs[0].layer_distance[0] > 0 and len(runs) == 1
+        if flat:
+            assert abs(pts[0, 2] - 0.153) < 0.01 and runs[0].layer_distance[0] > 0.3
+            assert np.abs(np.diff(pts[:, 2])).max() < 0.025
+        else:
+            assert pts[0, 2] > 0.3
     # the rule on its own: the end block's fronts lie before the rest, their backs not
     # behind it (a body in front of the part), or the other way (Figure 4-4: a limb in
     # front of a merged body)
