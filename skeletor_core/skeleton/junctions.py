@@ -34,7 +34,8 @@ from ..types import Mesh
 from .state import State
 
 
-def free_ends(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams) -> list:
+def free_ends(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams,
+              joints=None) -> list:
     """The ends of the part's reference bone that no boundary of the part covers, the
     one farther from the boundaries first (at most two).
 
@@ -50,17 +51,36 @@ def free_ends(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams) -> lis
     centre.)  The nearer end is tested only when the farther is free: a torso
     stroked in one go from the pelvis to the head, with both arms leaving it
     between, has two free ends.
+
+    When no end is free of the loops' centres, the same test is made with the
+    boundaries' joints (``joints``, (k, 3), where the part's bones start:
+    :func:`.part_types.boundary_centre`) in their place, each placed along the
+    chord of the drawn bone (a joint may lie off the bone).  The loops of a
+    head whose neighbours' regions grew up the chest to its neck lie near its
+    top, while its stroke and the arms' meet at the chest: its top is free
+    all the same.
     """
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     length = polyline_length(ref)
     if not boundaries or length <= 0:
         return []
     centres = np.array([b.centre for b in boundaries])
-    # each end of the bone, its distance to the nearest boundary centre, and how much of
-    # the bone before it no boundary faces
-    pos = np.array([arc_position(ref, c) for c in centres])
-    cands = [(ref[0], float(np.linalg.norm(centres - ref[0], axis=1).min()), pos.min()),
-             (ref[-1], float(np.linalg.norm(centres - ref[-1], axis=1).min()),
+    free = _free_ends_from(mesh, ref, length, centres,
+                           np.array([arc_position(ref, c) for c in centres]), sp)
+    if not free and joints is not None and len(joints):
+        joints = np.asarray(joints, dtype=np.float64).reshape(-1, 3)
+        chord = ref[-1] - ref[0]
+        along = (joints - ref[0]) @ chord / max(float(chord @ chord), 1e-300) * length
+        free = _free_ends_from(mesh, ref, length, joints, along, sp)
+    return free
+
+
+def _free_ends_from(mesh: Mesh, ref, length: float, points, pos, sp: SkeletonParams) -> list:
+    """:func:`free_ends`' test against ``points`` (k, 3) at arc positions ``pos`` (k,)."""
+    # each end of the bone, its distance to the nearest point, and how much of the bone
+    # before it no point faces
+    cands = [(ref[0], float(np.linalg.norm(points - ref[0], axis=1).min()), pos.min()),
+             (ref[-1], float(np.linalg.norm(points - ref[-1], axis=1).min()),
               length - pos.max())]
     if cands[1][1] >= cands[0][1]:
         cands = cands[::-1]

@@ -63,7 +63,8 @@ def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list,
         one_end_bone(mesh, pm, p, loops[0], joints[0], boundaries[0].centre, ref_bone,
                      state, sp)
         return
-    free = junctions.free_ends(mesh, boundaries, ref_bone, sp)
+    free = junctions.free_ends(mesh, boundaries, ref_bone, sp,
+                               [state.joints[j].position for j in joints])
     if n_ends == 2 and not free:
         two_end_bone(mesh, pm, p, loops, joints, boundaries, ref_bone, state, sp)
         return

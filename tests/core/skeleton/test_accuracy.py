@@ -646,3 +646,32 @@ def test_an_arm_stroked_from_just_inside_a_flat_torso_gets_no_knuckles():
     on_arm = [j for j in range(sk.n_joints) if sk.kinds[j] == "joint"
               and abs(sk.positions[j, 1] - 0.2) < 0.05 and sk.positions[j, 0] > 0.25]
     assert on_arm == [], sk.positions[on_arm]
+
+
+def test_a_head_whose_loops_lie_at_its_neck_has_a_free_top_where_its_joints_are_low():
+    """A head stroked from deep in the chest, its neighbours' loops up at its neck.
+
+    Measured from the loops' centres, the top is too near and the chest end too
+    shallow a way off for either end to be free: the part was taken for a
+    2-end part, its bone ran from one arm's joint to the other's and the head
+    had none (8330 careful).  Measured from the boundaries' joints, which sit
+    down at the chest where the strokes meet, the top is free.  With a joint at
+    each end of the drawn bone there is none.
+    """
+    from types import SimpleNamespace
+
+    from skeletor_core.skeleton.junctions import free_ends
+    from skeletor_core.types import ReferenceBone
+
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(
+        [((0.0, 0.0, 0.0), (0.0, 0.5, 0.0), 0.3), ((0.0, 0.5, 0.0), (0.0, 1.1, 0.0), 0.1)],
+        blend=0.03), [[-0.45, -0.45, -0.45], [0.45, 1.35, 0.45]], 0.03)
+    sp = Params().skeleton
+    ref = np.array([(0.0, y, 0.0) for y in np.linspace(0.3, 1.05, 16)])
+    rb = ReferenceBone(ref, np.zeros(1, np.int64), strokes=(0,))
+    loops = [SimpleNamespace(centre=np.array([x, 0.85, 0.0])) for x in (-0.12, 0.12)]
+    assert free_ends(mesh, loops, rb, sp) == []
+    low = [(-0.03, 0.32, 0.0), (0.03, 0.32, 0.0)]
+    free = free_ends(mesh, loops, rb, sp, low)
+    assert len(free) == 1 and np.allclose(free[0], ref[-1])
+    assert free_ends(mesh, loops, rb, sp, [(0.0, 0.28, 0.0), (0.0, 1.08, 0.0)]) == []
