@@ -363,6 +363,14 @@ class SkeletonParams:
         "part's bone that far from the line between its joints becomes straight, where "
         "inside (0: never)",
         thesis=None, range=(0, 100))
+    path_follow_radii: float = _p(
+        0.75, "6.2.3",
+        "after the joints are placed, a node of a 1-end or 2-end part's bone lying farther "
+        "than this many local radii (its depth inside the mesh) from the part's reference "
+        "bone moves to the reference bone's nearest point, where that is inside the mesh and "
+        "one of the bone's two joints lies within as many radii of the reference bone: the "
+        "bone follows the path the user drew where the level sets cut its corners (0: never)",
+        thesis=None, range=(0, 100))
     min_bone_radii: float = _p(
         0.5, "6.2.3",
         "a bone shorter than this many local radii (the depth of its joints inside the mesh) "

@@ -16,7 +16,9 @@ Per connected mesh component that holds a reference bone:
    where it leaves a junction; then the inner joints of long limbs where
    their section narrows (:func:`.splitting.split_at_inner_joints`); end
    joints left on the skin moved inside their tips
-   (:func:`.smoothing.pull_ends_inside`); one forest, parents before
+   (:func:`.smoothing.pull_ends_inside`); the nodes of bones that cut the
+   corners of their drawn bones moved onto them
+   (:func:`.smoothing.nodes_on_drawn_path`); one forest, parents before
    children.
 """
 
@@ -37,6 +39,7 @@ from .smoothing import (
     drop_crowded_nodes,
     fix_tips_inside,
     follow_drawn_bone,
+    nodes_on_drawn_path,
     pull_ends_inside,
     smooth_bones,
     trim_to_joints,
@@ -109,6 +112,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     articulate_limb_roots(mesh, segmentation, state, sp)
     split_at_inner_joints(mesh, state, params)
     pull_ends_inside(mesh, state, sp.end_cap_radii, sp.end_cap_min_bone_radii)
+    nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii)
     return assemble(state)
 
 

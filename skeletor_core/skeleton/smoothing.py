@@ -19,6 +19,7 @@ from ..geometry.polylines import (
     arc_lengths,
     arc_position,
     closest_point,
+    closest_points,
     point_at_arc_length,
     polyline_distances,
     smooth_polyline,
@@ -190,6 +191,44 @@ def follow_drawn_bone(mesh: Mesh, state: State, reference_bones, radii: float) -
         sb = arc_position(ref, state.joints[b.tail].position)
         # as many nodes as the level sets gave, evenly along the drawn bone
         b.nodes = point_at_arc_length(ref, np.linspace(sa, sb, len(b.nodes) + 2)[1:-1])
+
+
+def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float) -> None:
+    """Move the nodes of a bone that stray from its part's drawn bone onto it; joints stay.
+
+    The level sets of a part (6.2.2) are centred in its mass, not on the path
+    the user drew: where a part bends under a heavy end (a neck under a head
+    with ears), their centroids cut the corner the stroke follows, by a
+    local radius or more.  The reference bone is the stroke placed between
+    the surface layers (4.2.1), inside the limb.  So once the joints are
+    placed, each node of a 1-end or 2-end part's bone lying farther than
+    ``radii`` local radii (its depth inside the mesh) from the reference bone
+    moves to the reference bone's nearest point, where that is inside the
+    mesh.  Only a bone one of whose joints lies on the reference bone (within
+    as many radii) follows it: a bone whose both joints the strokes did not
+    place there (a short stroke drawn on a dress's front, between the
+    boundaries of a torso) keeps its level-set nodes.  The joints, and so the
+    articulations the rig has, do not change.
+    """
+    if radii <= 0:
+        return
+    for b in state.bones:
+        if len(b.nodes) == 0 or state.part_kind.get(b.part, 0) > 2:
+            continue
+        ref = np.asarray(reference_bones[b.part].points, dtype=np.float64)
+        if len(ref) < 2:
+            continue
+        far = polyline_distances(ref, b.nodes) > radii * depth(mesh, b.nodes)
+        if not far.any():
+            continue
+        ends = np.array([state.joints[b.head].position, state.joints[b.tail].position])
+        if not np.any(polyline_distances(ref, ends) <= radii * depth(mesh, ends)):
+            continue
+        near = closest_points(ref, b.nodes[far])[0]
+        inside = points_inside(mesh, near)
+        nodes = b.nodes.copy()
+        nodes[np.flatnonzero(far)[inside]] = near[inside]
+        b.nodes = nodes
 
 
 def drop_crowded_nodes(state: State, fraction: float) -> None:
