@@ -812,6 +812,20 @@ class DeformParams:
         "bone node (a tiny rate of volume change against the deficit would throw "
         "vertices); this project's own",
         thesis=None, range=(0.0, 100.0), open="lo")
+    volume_steps: int = _p(
+        2, "2.6.3",
+        "Newton steps of preserve_volume's linearised volume constraint, each one solve of "
+        "three right-hand sides per closed component (in the drag too); this project's own",
+        thesis=None, range=(1, 20))
+    squeeze_smoothing: int = _p(
+        10, "2.6.3",
+        "ring-averaging passes over the squeeze ratio (the rest area the surface kept) that "
+        "weights preserve_volume's gradient; this project's own", thesis=None, range=(0, 100))
+    squeeze_power: float = _p(
+        4.0, "2.6.3",
+        "preserve_volume's gradient is scaled by the smoothed squeeze ratio (at most 1) to "
+        "this power, so that the squeezed inside of a bend, where there is no room, swells "
+        "least; 0: evenly. This project's own", thesis=None, range=(0.0, 16.0))
     limb_hold: float = _p(
         0.95, "7.1",
         "when the correction's limb misses its rigid turn by more than guard_follow (a short "

@@ -21,11 +21,13 @@ measurements behind the defaults: ``docs/deform.md``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy import sparse
 
 from ..checks import check_mesh, check_pose, check_skeleton, check_weights
-from ..params import Params
+from ..params import Params, check_value
 from ..types import Mesh, Pose, Skeleton, SkinWeights
 from .arap import RotationRefinement
 from .lbs import apply_blended, blend_transforms, drag_columns, drag_motion, weight_matrix
@@ -125,6 +127,10 @@ class LaplacianDeformer:
             raise ValueError(f"params.deform.volume_step_cap must be in (0, 100], "
                              f"got {p.volume_step_cap}")
         self.volume_step_cap = float(p.volume_step_cap)
+        specs = {f.name: f for f in dataclasses.fields(p)}
+        # the volume constraint's steps, squeeze smoothing and power, checked in their ranges
+        self._volume_shape = tuple(check_value("deform", specs[n], getattr(p, n)) for n in
+                                   ("volume_steps", "squeeze_smoothing", "squeeze_power"))
         #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
         #: with the limb held, see ``params.deform.limb_hold``), "blend" (of the held solve
         #: with the free one, or of LBS with the held one), "lbs" (the guard fell back to
@@ -221,7 +227,7 @@ class LaplacianDeformer:
                                                          self._L_SS_T, self._factor)
         self._volume = volume_restoration(
             self.mesh, self.skeleton, self.weights, labels, self._adj, idx,
-            solved, self.volume_step_cap) if self.keep_volume else None
+            solved, self.volume_step_cap, *self._volume_shape) if self.keep_volume else None
         self._rigidity = RotationRefinement(self._L, self.mesh.vertices, idx) \
             if self.rotation_iterations else None
 

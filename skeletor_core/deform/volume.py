@@ -9,7 +9,7 @@ with the solve's own factor ``A`` (one Lagrange multiplier per component, the
 volume linearised, two Newton steps).  Its change ``A^-1 g lambda`` is the
 smooth swelling the energy prefers, zero at the anchors; ``g``, the volume's
 gradient, is weighted by how much of its rest area the surface kept there
-(``SQUEEZE_POWER``), so the squeezed inside of a bend, where there is no
+(``params.deform.squeeze_power``), so the squeezed inside of a bend, where there is no
 room, swells least.  Open components are left as solved.
 ``params.deform.preserve_volume`` turns it on.
 """
@@ -23,19 +23,12 @@ from scipy.spatial import cKDTree
 from ..geometry.polylines import cross_rows
 from ..types import Mesh, Skeleton, SkinWeights
 
-#: ring-averaging passes over the squeeze ratio (area kept) of the volume's gradient
-SQUEEZE_SMOOTHING = 10
-#: the volume's gradient is scaled by (smoothed area ratio, at most 1) to this power,
-#: so that the squeezed inside of a bend, where there is no room, grows least
-SQUEEZE_POWER = 4
-#: Newton steps on the linearised volume constraint
-VOLUME_STEPS = 2
-
 __all__ = ["VolumeRestoration", "volume_restoration"]
 
 
 def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, labels,
-                       adjacency, idx, solved, step_cap: float = 5.0):
+                       adjacency, idx, solved, step_cap: float = 5.0, steps: int = 2,
+                       squeeze_smoothing: int = 10, squeeze_power: float = 4.0):
     """What the per-frame volume constraint needs, or None when nothing solved is closed.
 
     Parameters
@@ -55,6 +48,10 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
         ``params.deform.volume_step_cap``: a Newton step moves no solved vertex
         farther than this many times the solved vertices' median rest distance
         to the nearest skeleton point (a joint or a bone's node).
+    steps, squeeze_smoothing, squeeze_power
+        ``params.deform.volume_steps``, ``squeeze_smoothing`` and ``squeeze_power``:
+        the Newton steps, and the smoothing passes over the squeeze ratio and its
+        power that weight the volume's gradient.
 
     Returns
     -------
@@ -100,7 +97,8 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     setup = {
         "faces_s": faces_s, "faces_s_comp": local[fcomp[faces_s]],
         "incidence": incidence, "solved": solved, "comp_of": comp_of,
-        "n": len(comps),
+        "n": len(comps), "steps": int(steps), "squeeze_smoothing": int(squeeze_smoothing),
+        "squeeze_power": float(squeeze_power),
         "group_comp": groups // skeleton.n_joints,
         "group_joint": groups % skeleton.n_joints,
         "group_det": np.bincount(inverse, _det3(a, b, c), minlength=len(groups)),
@@ -154,7 +152,7 @@ class VolumeRestoration:
         ``x`` (V, 3) holds the solution; its rows ``cols`` (the factor's
         unknowns) move by ``A^-1 g_k lambda_k`` per component ``k``, ``A`` the
         normal matrix ``factor`` solves, ``g_k`` the weighted volume gradient,
-        ``lambda_k`` from the linearised deficit (``VOLUME_STEPS`` Newton steps).
+        ``lambda_k`` from the linearised deficit (``params.deform.volume_steps`` Newton steps).
         Volumes are kept as six times the signed volume throughout.
         """
         setup = self._setup
@@ -164,7 +162,7 @@ class VolumeRestoration:
         solved, comp_of = setup["solved"], setup["comp_of"]
         rigid = _rigid_volumes(T, setup)
         self.n_capped = 0
-        for _ in range(VOLUME_STEPS):
+        for _ in range(setup["steps"]):
             tri = x[fs]
             vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)
@@ -177,10 +175,10 @@ class VolumeRestoration:
             ratio = np.divide(np.linalg.norm(acc, axis=1), setup["g_rest"],
                               out=np.zeros(len(acc)), where=setup["g_rest"] > 0)
             ratio = np.clip(ratio, 0.0, 1.0)
-            for _ in range(SQUEEZE_SMOOTHING):
+            for _ in range(setup["squeeze_smoothing"]):
                 ratio = setup["smooth"] @ ratio
             g = acc[solved]
-            gw = g * (ratio[solved] ** SQUEEZE_POWER)[:, None]
+            gw = g * (ratio[solved] ** setup["squeeze_power"])[:, None]
             for k in range(n):
                 mine = (comp_of == k)[:, None]
                 gk = np.where(mine, gw, 0.0)
