@@ -441,6 +441,11 @@ class SkeletonParams:
         "a stroke end lying inside the mesh becomes a part's end joint when it is at least "
         "this fraction as deep as the bone's node nearby (a stroke end on the surface does "
         "not)", thesis=None, range=(0, 100))
+    stroke_end_beyond_radii: float = _p(
+        1.5, "6.2.2",
+        "... or, however shallow, when it lies this many of that node's local radii beyond "
+        "it: the chain stopped short of where the user drew (a foot turning at the heel)",
+        thesis=None, range=(0, 100))
     attachment_gap_fraction: float = _p(
         0.25, "6.2.2",
         "the ends of a multiple-end part get a junction per group when the groups sit "

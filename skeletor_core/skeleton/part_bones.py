@@ -336,7 +336,9 @@ def well_inside(mesh: Mesh, point, axis_point, sp: SkeletonParams) -> bool:
     where the user ended the bone, the stroke's end is.
     """
     point = np.asarray(point, dtype=np.float64)
-    if depth(mesh, point) < sp.stroke_end_depth * depth(mesh, axis_point):
+    axis_depth = depth(mesh, axis_point)
+    if (depth(mesh, point) < sp.stroke_end_depth * axis_depth and np.linalg.norm(
+            point - axis_point) < sp.stroke_end_beyond_radii * axis_depth):
         return False
     return bool(points_inside(mesh, point[None])[0])
 

@@ -309,6 +309,29 @@ def test_a_body_stroked_from_end_to_end_past_both_arms_keeps_both_its_tips():
         assert np.linalg.norm(np.array(tip) - [0, y, 0]) < 0.1 * RADIUS, tip
 
 
+def test_a_leg_stroked_on_along_its_foot_ends_where_the_stroke_ends():
+    # a leg hanging on a flat foot, stroked down the leg and on along the sole (the
+    # elephant's feet): the stroke's end lies inside the foot but near its sole, so it is
+    # shallow; the leg's level-set chain stops at the ankle, 1.5 of its radii away.  Where
+    # the stroke goes on that far beyond the chain, the user drew the foot: its end joint
+    caps = [((0, 1.4, 0), (0, 1.6, 0), 0.35), ((0, 1.2, 0), (0, 0.1, 0), RADIUS),
+            ((-0.05, 0.0, -0.05), (0.05, 0.0, 0.25), 0.08)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.05),
+                                   [[-0.6, -0.3, -0.6], [0.6, 2.1, 0.6]], 0.02)
+    lines = [[[0, 1.3, 0], [0, 1.7, 0]],
+             [[0, 1.15, 0], [0, 0.1, 0], [0, -0.03, 0.1], [0, -0.04, 0.26]]]
+    labels = label_by_nearest_polyline(mesh, lines)
+    seg = segmentation_from_labels(mesh, labels)
+    bones = reference_bones_for(mesh, labels, lines)
+    for beyond, on_foot in ((1.5, True), (100.0, False)):
+        params = with_value(Params(), "skeleton", "stroke_end_beyond_radii", beyond)
+        sk = extract_skeleton(mesh, seg, bones, params)
+        ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end" and sk.parts[j] == 1]
+        assert len(ends) == 1
+        gap = np.linalg.norm(sk.positions[ends[0]] - lines[1][-1])
+        assert (gap < 0.05) == on_foot, sk.positions[ends[0]]
+
+
 def _kinked_tube_rig(two_strokes: bool, chain_meet_radii: float | None = None):
     """A straight tube (r 0.15, y from -1 to 1) stroked with an 18-degree kink of the hand
     at y = 0.5: as two strokes meeting end to end at y = 0 (a stroke per bone), or in one."""
