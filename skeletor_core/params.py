@@ -325,6 +325,15 @@ class SkeletonParams:
         "end within the loop's radius plus the local radius of its centre): the bone "
         "structure is the reference bone's; False: every large enough hole does (Figure 6-3)",
         thesis=False)
+    open_end_min_depth: float = _p(
+        0.25, "6.2.2",
+        "an open end's joint goes where the part's drawn bone ends at the hole (on the "
+        "loop's axis at the drawn end's depth, or the drawn end itself where that axis "
+        "point lies outside): when the end lies inside the mesh within the loop's radius "
+        "plus its depth of the loop's centre; the drawn end itself only when at least this "
+        "fraction of the loop's radius deep (nearer the skin it is a stroke run past the "
+        "tip); the thesis: the loop's centre (this project's own)",
+        thesis=None, range=(0, 10))
     band_width: float = _p(
         0.5, "6.2.2",
         "width of a level band as a fraction of the part's mean radius: the number of bands "

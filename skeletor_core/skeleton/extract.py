@@ -34,7 +34,7 @@ from ..types import Mesh, Segmentation, Skeleton, Stroke
 from .assembly import articulate_limb_roots, assemble
 from .junctions import fan_end
 from .part_bones import part_bones
-from .part_types import boundary_centre, part_homes, select_boundaries
+from .part_types import boundary_centre, open_end_joint, part_homes, select_boundaries
 from .smoothing import (
     drop_crowded_nodes,
     fix_tips_inside,
@@ -135,7 +135,9 @@ def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones, sta
                                          sp)
                 boundary_joint[bi] = state.add_joint(centre, "boundary", b.parts[0])
             else:
-                boundary_joint[bi] = state.add_joint(b.centre, "end", b.parts[0])
+                boundary_joint[bi] = state.add_joint(
+                    open_end_joint(mesh, segmentation, bi, ends[b.parts[0]],
+                                   reference_bones[b.parts[0]].points, sp), "end", b.parts[0])
         for p in parts_here:
             faces = np.flatnonzero((labels == p) & (comp == c))
             if len(faces) == 0:

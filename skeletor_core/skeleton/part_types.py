@@ -10,7 +10,8 @@ loops, or the parts of a component form a cycle, only the loops of a
 spanning tree of the parts count, those that sit best where the two reference
 bones meet (:func:`select_boundaries`), so the skeleton is a tree.  The joint
 of a segment boundary is where the two parts' bones meet at it
-(:func:`boundary_centre`).
+(:func:`boundary_centre`); that of an open end is the loop's centre, or
+where the user's drawn bone ends at the hole (:func:`open_end_joint`).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from ..geometry.polylines import closest_point, point_at_arc_length, polyline_distances, unit
-from ..geometry.surface import centre_in_sections, depth
+from ..geometry.surface import centre_in_sections, depth, points_inside
 from ..params import SkeletonParams
 from ..types import Mesh, Segmentation
 
@@ -145,6 +146,65 @@ def _bone_reaches(mesh: Mesh, boundary, bone, taken=()) -> bool:
         nearest = np.linalg.norm(ends[:, None] - np.asarray(taken)[None], axis=2).min(axis=1)
         reach &= nearest >= d
     return bool(np.any(reach))
+
+
+def open_end_joint(mesh: Mesh, segmentation: Segmentation, bi: int, ends: list, bone,
+                   sp: SkeletonParams) -> np.ndarray:
+    """The joint of open-end boundary ``bi``: where the part's drawn bone ends at the hole.
+
+    The thesis puts it at the loop's centre (6.2.2, Figure 6-3), on the plane
+    of the hole, where the limb's skin stops (a cut-off tail, a wrist without
+    a hand); the user who ends the limb's stroke inside, short of the hole,
+    says where its last joint is.  A drawn end counts when it lies inside the
+    mesh within the loop's radius plus its own depth of the centre, and this
+    loop is the nearest of the part's ``ends`` to it (the other end of the
+    bone, at a neighbour's boundary, is not the hole's).  The joint is the
+    point of the loop's axis (its plane's normal through the centre) at the
+    drawn end's depth along it: centred in the limb, where the user stopped.
+    Where that point falls outside (a loop cut aslant through a thin limb)
+    the drawn end itself is, if at least ``open_end_min_depth`` of the loop's
+    radius inside the skin (not a stroke run along the skin past the tip).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    segmentation : Segmentation
+    bi : int
+        An open-end boundary of ``segmentation``.
+    ends : list of int
+        The boundaries that are ends of its part (:func:`select_boundaries`).
+    bone : (M, 3) float64
+        The part's reference bone.
+    sp : SkeletonParams
+
+    Returns
+    -------
+    (3,) float64
+    """
+    b = segmentation.boundaries[bi]
+    centre = np.asarray(b.centre, dtype=np.float64)
+    bone = np.asarray(bone, dtype=np.float64).reshape(-1, 3)
+    if len(bone) < 2 or len(b.loop) < 3:
+        return centre
+    radius = b.perimeter / (2 * np.pi)
+    tips = bone[[0, -1]]
+    centres = np.array([segmentation.boundaries[k].centre for k in ends])
+    for tip in tips[np.argsort(np.linalg.norm(tips - centre, axis=1))]:
+        gaps = np.linalg.norm(centres - tip, axis=1)
+        if ends[int(np.argmin(gaps))] != bi:
+            continue
+        tip_depth = float(depth(mesh, tip[None])[0])
+        if (np.linalg.norm(tip - centre) > radius + tip_depth
+                or not points_inside(mesh, tip[None])[0]):
+            continue
+        loop = mesh.vertices[b.loop]
+        normal = np.linalg.svd(loop - loop.mean(axis=0), full_matrices=False)[2][2]
+        on_axis = centre + float((tip - centre) @ normal) * normal
+        if points_inside(mesh, on_axis[None])[0]:
+            return on_axis
+        if tip_depth >= sp.open_end_min_depth * radius:
+            return tip.copy()
+    return centre
 
 
 def _contact_score(centre, bone_p, bone_q) -> float:

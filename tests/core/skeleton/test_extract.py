@@ -240,6 +240,34 @@ def test_small_open_end_boundaries_are_ignored_and_large_ones_start_bones(cylind
         assert abs(top[1] - 1.1) < 0.1
 
 
+def test_a_limb_stroked_short_of_its_cut_end_ends_where_the_stroke_does(cylinder):
+    # the tube cut open at y = 1.1 (a hole of the tube's radius); the user's stroke
+    # stops inside, at y = 0.9, a little off the axis: the end joint is the stroke's
+    # end centred on the hole's axis, not the hole's centre (the thesis' 6.2.2 joint)
+    from skeletor_core.types import Mesh
+
+    c = cylinder.face_centroids
+    cut = Mesh(cylinder.vertices, cylinder.faces[c[:, 1] <= 1.1])
+    labels = np.zeros(cut.n_faces, dtype=np.int64)
+    seg = segmentation_from_labels(cut, labels)
+    hole = [b for b in seg.boundaries if b.kind == "open"]
+    assert len(hole) == 1 and abs(hole[0].centre[1] - 1.1) < 0.05
+
+    def end_joint(tip):
+        bones = reference_bones_for(cut, labels, [[[0, -1.2, 0], tip]])
+        sk = extract_skeleton(cut, seg, bones)
+        art = _articulations(sk)
+        assert sorted(sk.kinds[j] for j in art) == ["end", "end"]
+        return sk.positions[art][np.argmax(sk.positions[art][:, 1])]
+
+    top = end_joint([0.05, 0.9, 0.0])
+    assert abs(top[1] - 0.9) < 0.03 and np.linalg.norm(top[[0, 2]]) < 0.01
+    # a stroke run out through the hole says nothing of where inside it ends: the
+    # hole's centre
+    top = end_joint([0.0, 1.3, 0.0])
+    assert abs(top[1] - 1.1) < 0.05
+
+
 def test_bad_input_is_rejected(cylinder_case):
     mesh, seg, bones = cylinder_case
     with pytest.raises(ValueError, match="reference_bones"):
