@@ -100,8 +100,9 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
                     continue
                 flat = np.column_stack([pts, np.zeros(len(pts))])
                 idx = [a for a, _ in douglas_peucker_split(flat, angle, frac)[1:]]
+                wobble = stroke_jitter(pts, idx)
                 idx = [a for a, dev in zip(idx, bend_offsets(pts, idx))
-                       if dev > sp.stroke_bend_min_jitter * stroke_jitter(pts)]
+                       if dev > sp.stroke_bend_min_jitter * wobble]
                 if not idx:
                     continue
                 origins, dirs = st.camera.rays(pts[idx])
@@ -177,17 +178,27 @@ def bend_offsets(points, cuts) -> np.ndarray:
     return out
 
 
-def stroke_jitter(points) -> float:
+def stroke_jitter(points, cuts=()) -> float:
     """The wobble of a drawn polyline: the median length of its second differences.
 
     A steady hand's stroke, smooth at its sampling, gives about 0 (a pixel at
     most, from rounding); a careful but shaky one gives the size of its
-    zigzag (15930's head stroke: 2 pixels).  0 for fewer than 3 points.
+    zigzag (15930's head stroke: 2 pixels).  The second differences at the
+    ``cuts`` (inner point indices: the bends being judged) are left out:
+    they hold the bend's own turn, and a sparse stroke (3 points: its one
+    second difference is twice its elbow's offset) would otherwise never
+    keep its bend.  0 when no second difference is left.
     """
     p = np.asarray(points, dtype=np.float64)
     if len(p) < 3:
         return 0.0
-    return float(np.median(np.linalg.norm(np.diff(p, 2, axis=0), axis=1)))
+    second = np.linalg.norm(np.diff(p, 2, axis=0), axis=1)
+    keep = np.ones(len(second), dtype=bool)
+    cut = np.asarray(cuts, dtype=np.int64) - 1  # second difference k is centred on point k + 1
+    keep[cut[(cut >= 0) & (cut < len(second))]] = False
+    if not keep.any():
+        return 0.0
+    return float(np.median(second[keep]))
 
 
 def chained_parts(mesh: Mesh, reference_bones, radii: float, ratio: float = 0.0,

@@ -214,6 +214,40 @@ def test_the_wobble_of_a_short_shaky_stroke_gives_no_inner_joint(cylinder):
     assert stroke_jitter(line[:2]) == 0.0
 
 
+def test_a_sparse_noiseless_stroke_keeps_its_bends():
+    """A fast flick records a few points: the wobble leaves out the bends' own turns.
+
+    With the turn counted, a 3-point L's one second difference is twice its
+    elbow's offset, and 4-5 point strokes lose bends too.
+    """
+    from skeletor_core.pipeline import rig
+    from skeletor_core.skeleton.splitting import stroke_jitter
+    from skeletor_core.types import SketchSession
+
+    mesh = shapes.bent_tube(1.0, 1.0, 20.0, radius=0.15)
+    d2 = np.array([np.sin(np.radians(20)), np.cos(np.radians(20)), 0.0])
+    seg, bones, strokes = _stroked_once(mesh, np.vstack([[0, -1.1, 0], [0, 0, 0], 1.1 * d2]),
+                                        jitter=0.0, n=3)
+    sk = extract_skeleton(mesh, seg, bones, strokes=strokes)
+    inner = [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+    assert len(inner) == 1 and np.linalg.norm(sk.positions[inner[0]]) < 0.15
+    # a straight tube stroked with a kink: bends at y 0 and y 0.5
+    tube = shapes.cylinder(2.0, 0.15)
+    cam = shapes.camera_looking_at([0, 0, 0])
+    for n in (4, 5):
+        st = shapes.stroke_along(cam, [[0, -1.05, 0], [0, 0, 0], [0.2, 0.5, 0], [0, 1.05, 0]],
+                                 n=n, seed=5)
+        sk = rig(tube, SketchSession((st,)), until="skeleton").skeleton
+        inner = [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+        assert len(inner) == 2, n
+    # the measure: an L's one turn is its bend, no wobble
+    for k in (1, 2, 3):  # an L of two 100-pixel arms, k segments each
+        a = np.linspace(0, 100, k + 1)
+        ell = np.vstack([np.column_stack([np.zeros(k), a[:-1]]),
+                         np.column_stack([a, np.full(k + 1, 100.0)])])
+        assert stroke_jitter(ell, [k]) < 1e-9
+
+
 def test_a_part_grown_beside_its_stroke_gets_the_drawn_bone(cylinder):
     # the upper half of the tube's +x side is a part of its own (a patch, not a tube
     # around its stroke), stroked along the tube's axis: its level sets trace the patch
