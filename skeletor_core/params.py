@@ -104,6 +104,13 @@ class ProjectionParams:
         "whose roots hide behind a chest or a hip 1.2-2.9.  0: off, as in the thesis (this "
         "project's own)",
         thesis=None, range=(0, 1000))
+    sheet_lead_rays: int = _p(
+        2, "4.2.2",
+        "the body-before-a-sheet block (sheet_flatness) may start at most this many rays from "
+        "its end of the run, and those few rays join the block when a layer of theirs "
+        "continues the block's back (a sliver of skin on the body's front); 0: only a block "
+        "at the run's very end, and no rays join it (this project's own)",
+        thesis=None, range=(0, 10))
     max_screen_step: float = _p(
         3.0, "4.2.1",
         "stroke points are resampled so that consecutive points are at most this many "

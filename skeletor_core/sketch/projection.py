@@ -793,7 +793,7 @@ def _body_before_sheet(mesh, origins, directions, layers, t1, t2, replaced, para
     (:func:`~skeletor_core.geometry.surface.section_flatness`) at the middle of
     every ray not re-placed; the median must reach ``params.sheet_flatness``.
     The few rays between such a block and its end of the run (at most
-    ``min_points``) join it when a layer of theirs continues the block's back
+    ``sheet_lead_rays``) join it when a layer of theirs continues the block's back
     (within ``distance_tolerance`` of its span): their first two layers are a
     sliver on the body's front (9000's chest seam), and their span is taken
     from their front to that layer.
@@ -808,7 +808,7 @@ def _body_before_sheet(mesh, origins, directions, layers, t1, t2, replaced, para
     """
     n = len(t1)
     back = np.full(n, -1, dtype=np.int64)
-    keep = body_before_sheet(t1, t2, replaced, params.min_points)
+    keep = body_before_sheet(t1, t2, replaced, params.sheet_lead_rays)
     rest = np.flatnonzero(~replaced & np.isfinite(t2))
     if not keep.any() or len(rest) < 2:
         return np.zeros(n, dtype=bool), back
@@ -820,7 +820,7 @@ def _body_before_sheet(mesh, origins, directions, layers, t1, t2, replaced, para
         return np.zeros(n, dtype=bool), back
     k = np.flatnonzero(keep)
     for first, lead in ((k[0], np.arange(k[0])), (k[-1], np.arange(k[-1] + 1, n))):
-        if not 0 < len(lead) <= params.min_points:
+        if not 0 < len(lead) <= params.sheet_lead_rays:
             continue
         reach = params.distance_tolerance * (t2[first] - t1[first])
         for i in lead:

@@ -418,6 +418,12 @@ def test_stroke_from_a_chest_onto_a_wing_behind_it_starts_inside_the_chest():
             assert np.abs(np.diff(pts[:, 2])).max() < 0.025
         else:
             assert pts[0, 2] > 0.3
+    # the lead is its own parameter: 0 lets no ray join (nor a block start past the
+    # seam), and min_points (the shortest run kept) does not widen it
+    for kw, joined in ((dict(sheet_lead_rays=0), False), (dict(min_points=10), True)):
+        runs = project_screen_points(mesh, cam, stroke.points,
+                                     ProjectionParams(sheet_flatness=5.0, **kw))
+        assert (abs(runs[0].points[0, 2] - 0.153) < 0.01) == joined, kw
     # the rule on its own: the end block's fronts lie before the rest, their backs not
     # behind it (a body in front of the part), or the other way (Figure 4-4: a limb in
     # front of a merged body)
