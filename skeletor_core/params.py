@@ -100,9 +100,9 @@ class ProjectionParams:
         "follows (their front layers lie farther before that part than their back layers lie "
         "behind it) keeps those rays' middles, instead of re-placing them from the front "
         "layer, when that part's section is at least this many times as wide as it is thick: "
-        "a sheet such as a wing behind a chest.  The shared wings measure 13-150, the limbs "
-        "whose roots hide behind a chest or a hip 1.2-2.9.  0: off, as in the thesis (this "
-        "project's own)",
+        "a sheet such as a wing behind a chest, not a round limb whose root hides behind a "
+        "chest or a hip (docs/sketch-skeleton.md has the measurements).  0: off, as in the "
+        "thesis (this project's own)",
         thesis=None, range=(0, 1000))
     sheet_lead_rays: int = _p(
         2, "4.2.2",
@@ -574,10 +574,9 @@ class SkeletonParams:
         1.0, "6.2.3",
         "a bend of the screen stroke (dp_stroke_angle_deg) is a joint only when it lies "
         "farther from the chord of the bends beside it than this many times the stroke's "
-        "wobble (the median length of its second differences, in pixels): a shaky careful "
-        "stroke's zigzag is no elbow (15930's head stroke: bends 0.2-0.6 of its 2-pixel "
-        "wobble).  The shared sessions change for the better from 0.75 to 1.0; 1.5 and 2 "
-        "cost elephant and 8330 messy.  0: every bend (this project's own)",
+        "wobble (the median length of its second differences, in pixels, those at the bends "
+        "left out): a shaky careful stroke's zigzag is no elbow (docs/sketch-skeleton.md has "
+        "the measurements).  0: every bend (this project's own)",
         thesis=None, range=(0, 100))
     chain_meet_radii: float = _p(
         2.5, "6.2.3",
