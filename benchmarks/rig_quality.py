@@ -57,6 +57,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
+import trimesh
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -72,8 +73,8 @@ STYLES = ("careful", "quick", "messy", "taps")
 GOALS = {"careful": (1.5, 0.90), "taps": (1.6, 0.90), "quick": (3.0, 0.70),
          "messy": (3.0, 0.70)}
 MIN_PRECISION = 0.65
-# a ray hit nearer than this fraction of the longest side to its joint is the face the
-# joint lies on (local_radius)
+# a joint nearer than this fraction of the longest side to the surface is on the skin, and
+# the faces that near it are the skin it lies on (local_radius)
 SELF_HIT = 1e-4
 
 
@@ -173,9 +174,15 @@ def point_to_bones(points, joints, bones):
 def local_radius(mesh, joints, bones, n_rays=8):
     """Mean distance from each joint to the surface along rays perpendicular to its bone.
 
-    Hits nearer than ``SELF_HIT`` of the longest side are the faces the joint
-    itself lies on (an artist joint on the skin, as 9000's knees): they are
-    skipped, so such a joint's radius is the limb's, not zero.
+    A joint within ``SELF_HIT`` of the longest side from the surface is on the
+    skin (an artist joint such as 9000's knees): the faces that near it are the
+    skin it sits on, and their hits are dropped (a point-to-triangle distance,
+    not the ray's length, so an oblique ray grazing that skin does not count).
+    Its radius is then half the chord across the limb through it, the first
+    remaining hit along ``+v`` plus that along ``-v`` (0 where the ray leaves
+    the mesh), over the ray pairs with a hit: the limb's radius, not zero.
+    A joint inside keeps the mean of its rays' first hits (for it the same
+    half chord where both rays of a pair hit).
     """
     parent = {int(b): int(a) for a, b in bones}
     child = {}
@@ -192,18 +199,33 @@ def local_radius(mesh, joints, bones, n_rays=8):
     e1 = np.cross(dirs, helper)
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
     e2 = np.cross(dirs, e1)
+    n_rays += n_rays % 2  # opposite rays pair up into chords
     ang = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
     rays = (np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None])
     origins = np.repeat(joints, n_rays, axis=0)
-    locs, ray, _ = mesh.trimesh().ray.intersects_location(origins, rays.reshape(-1, 3),
-                                                          multiple_hits=True)
+    tm = mesh.trimesh()
+    locs, ray, tri = tm.ray.intersects_location(origins, rays.reshape(-1, 3), multiple_hits=True)
     hit = np.linalg.norm(locs - origins[ray], axis=1)
     side = float(np.max(mesh.bounds[1] - mesh.bounds[0]))
-    keep = hit > SELF_HIT * side
+    near = SELF_HIT * side
+    skin = np.abs(trimesh.proximity.closest_point(tm, joints)[1]) < near
+    owner = ray // n_rays
+    keep = np.ones(len(hit), dtype=bool)
+    on = skin[owner]
+    if on.any():
+        faces = tm.triangles[tri[on]]
+        closest = trimesh.triangles.closest_point(faces, joints[owner[on]])
+        keep[on] = np.linalg.norm(closest - joints[owner[on]], axis=1) > near
     dist = np.full(len(origins), np.inf)
     np.minimum.at(dist, ray[keep], hit[keep])
     dist = np.where(np.isfinite(dist), dist, np.nan).reshape(len(joints), n_rays)
     radius = np.nanmean(dist, axis=1)
+    if skin.any():
+        half = n_rays // 2
+        pair = np.stack([dist[skin, :half], dist[skin, half:]], axis=2)
+        chord = np.where(np.isnan(pair).all(axis=2), np.nan, np.nansum(pair, axis=2))
+        with np.errstate(invalid="ignore"):
+            radius[skin] = 0.5 * np.nanmean(chord, axis=1)
     fallback = cKDTree(mesh.vertices).query(joints)[0]
     return np.where(np.isfinite(radius), radius, fallback)
 

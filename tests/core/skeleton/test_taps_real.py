@@ -65,6 +65,39 @@ def test_an_artist_joint_on_the_skin_is_matched_within_its_limbs_radius():
     assert 0.1 < radius[2] < 0.4, radius
 
 
+def test_the_radius_of_a_joint_on_the_skin_does_not_hang_on_a_ray_grazing_it():
+    # a joint just under a face of the tube (half the SELF_HIT distance), its bone along
+    # the tube: an oblique ray meets that face a little past SELF_HIT, and counting that
+    # hit, or not, moved the joint's radius with SELF_HIT.  On the skin is the joint's
+    # property: the faces that near it are dropped, the radius is half the chords
+    from tests import shapes
+
+    tube = shapes.cylinder(2.0, 0.2)
+    side = float(np.max(tube.bounds[1] - tube.bounds[0]))
+    tri = tube.vertices[tube.faces]
+    centre = tri.mean(axis=1)
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    normal *= np.sign(np.einsum("ij,ij->i", normal, centre * [1, 0, 1]))[:, None]
+    angle = np.degrees(np.arctan2(normal[:, 2], normal[:, 0]))
+    # a side face at y 0.5 whose normal lies between two of the rays (45 degrees apart)
+    side_face = (np.abs(normal[:, 1]) < 1e-6) & (np.abs(centre[:, 1] - 0.5) < 0.1)
+    f = np.flatnonzero(side_face)[np.argmin(np.abs((angle[side_face] % 45.0) - 22.5))]
+    skin = centre[f] - 0.5 * rq.SELF_HIT * side * normal[f]
+    joints = np.array([skin - [0.0, 0.5, 0.0], skin])
+    bones = np.array([[0, 1]])
+    radii = []
+    for self_hit in (1e-4, 3e-4, 1e-3):
+        saved, rq.SELF_HIT = rq.SELF_HIT, self_hit
+        try:
+            radii.append(rq.local_radius(tube, joints, bones)[1])
+        finally:
+            rq.SELF_HIT = saved
+    assert np.allclose(radii, radii[0]), radii
+    # half the chords through a point on the skin of a tube of radius 0.2
+    assert 0.1 < radii[0] < 0.2, radii
+
+
 @pytest.mark.shared_data
 def test_taps_made_after_the_build_give_the_rig_of_the_replay():
     # the app taps a built rig (rig(base=...)); skeletor-rig replays the saved session.
