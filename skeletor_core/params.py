@@ -381,12 +381,19 @@ class SkeletonParams:
         thesis=None, range=(0, 100))
     path_follow_radii: float = _p(
         0.75, "6.2.3",
-        "after the joints are placed, a node of a 1-end or 2-end part's bone lying farther "
-        "than this many local radii (its depth inside the mesh) from the part's reference "
-        "bone moves to the reference bone's nearest point, where that is inside the mesh and "
-        "one of the bone's two joints lies within as many radii of the reference bone: the "
-        "bone follows the path the user drew where the level sets cut its corners (0: never)",
+        "after the joints are placed, a run of a 1-end or 2-end part's bone's nodes lying "
+        "farther than this many local radii (their depth inside the mesh) from the part's "
+        "reference bone is replaced by the reference bone between the run's neighbours, "
+        "where inside the mesh, when one of the bone's two joints lies within as many radii "
+        "of the reference bone: the bone follows the path the user drew where the level sets "
+        "cut its corners (0: never)",
         thesis=None, range=(0, 100))
+    path_follow_tolerance_radii: float = _p(
+        0.1, "6.2.3",
+        "where path_follow_radii moves a bone onto its reference bone, the bone keeps the "
+        "reference bone's points needed to stay within this many local radii of it "
+        "(Ramer-Douglas-Peucker): its corners and curves, not every point of a straight run",
+        thesis=None, range=(0.001, 10))
     min_bone_radii: float = _p(
         0.5, "6.2.3",
         "a bone shorter than this many local radii (the depth of its joints inside the mesh) "

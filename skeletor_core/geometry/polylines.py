@@ -31,6 +31,7 @@ __all__ = [
     "ray_closest",
     "resample",
     "segments_ray_closest",
+    "simplify_polyline",
     "smooth_polyline",
     "split_polyline",
     "sub_polyline",
@@ -597,6 +598,35 @@ def _split_point(p, s, a, b, min_len, cos_limit):
         return None
     # angle < ang  <=>  cos(angle) > cos(ang)
     return k if (u @ w) / (nu * nw) > cos_limit else None
+
+
+def simplify_polyline(points, tolerance) -> np.ndarray:
+    """Indices of the points Ramer-Douglas-Peucker keeps within ``tolerance``.
+
+    The first and last points are kept; a piece between two kept points
+    keeps its point farthest from their segment while that lies farther
+    than ``tolerance`` (a scalar, or one value per point), so the kept
+    points trace the polyline's corners and curves and drop its straight
+    runs.  Returns ``(K,)`` int64 indices, increasing.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    n = len(p)
+    if n < 3:
+        return np.arange(n, dtype=np.int64)
+    tol = np.broadcast_to(np.asarray(tolerance, dtype=np.float64), (n,))
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        d = polyline_distances(p[[a, b]], p[a + 1:b])
+        k = int(np.argmax(d - tol[a + 1:b]))
+        if d[k] > tol[a + 1 + k]:
+            keep[a + 1 + k] = True
+            stack += [(a, a + 1 + k), (a + 1 + k, b)]
+    return np.flatnonzero(keep)
 
 
 def split_polyline(points, angle_deg: float = 100.0, min_piece_fraction: float = 0.0) -> list:

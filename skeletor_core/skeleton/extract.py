@@ -112,7 +112,8 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     articulate_limb_roots(mesh, segmentation, state, sp)
     split_at_inner_joints(mesh, state, params)
     pull_ends_inside(mesh, state, sp.end_cap_radii, sp.end_cap_min_bone_radii)
-    nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii)
+    nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii,
+                        sp.path_follow_tolerance_radii)
     return assemble(state)
 
 

@@ -19,10 +19,11 @@ from ..geometry.polylines import (
     arc_lengths,
     arc_position,
     closest_point,
-    closest_points,
     point_at_arc_length,
     polyline_distances,
+    simplify_polyline,
     smooth_polyline,
+    sub_polyline,
 )
 from ..geometry.surface import depth, first_hit, move_inside, points_inside, section_radii
 from ..params import Params
@@ -193,22 +194,24 @@ def follow_drawn_bone(mesh: Mesh, state: State, reference_bones, radii: float) -
         b.nodes = point_at_arc_length(ref, np.linspace(sa, sb, len(b.nodes) + 2)[1:-1])
 
 
-def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float) -> None:
-    """Move the nodes of a bone that stray from its part's drawn bone onto it; joints stay.
+def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float,
+                        tolerance: float) -> None:
+    """Let a bone that strays from its part's drawn bone run along it; joints stay.
 
     The level sets of a part (6.2.2) are centred in its mass, not on the path
     the user drew: where a part bends under a heavy end (a neck under a head
     with ears), their centroids cut the corner the stroke follows, by a
     local radius or more.  The reference bone is the stroke placed between
     the surface layers (4.2.1), inside the limb.  So once the joints are
-    placed, each node of a 1-end or 2-end part's bone lying farther than
-    ``radii`` local radii (its depth inside the mesh) from the reference bone
-    moves to the reference bone's nearest point, where that is inside the
-    mesh.  Only a bone one of whose joints lies on the reference bone (within
-    as many radii) follows it: a bone whose both joints the strokes did not
-    place there (a short stroke drawn on a dress's front, between the
-    boundaries of a torso) keeps its level-set nodes.  The joints, and so the
-    articulations the rig has, do not change.
+    placed, each run of a 1-end or 2-end part's bone's nodes lying farther
+    than ``radii`` local radii (their depth inside the mesh) from the
+    reference bone is replaced by the reference bone between the arc
+    positions of the run's two neighbours (a near node or a joint), see
+    :func:`_along_drawn_bone`.  Only a bone one of whose joints lies on the
+    reference bone (within as many radii) follows it: a bone whose both
+    joints the strokes did not place there (a short stroke drawn on a
+    dress's front, between the boundaries of a torso) keeps its level-set
+    nodes.  The joints, and so the articulations the rig has, do not change.
     """
     if radii <= 0:
         return
@@ -224,11 +227,44 @@ def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float)
         ends = np.array([state.joints[b.head].position, state.joints[b.tail].position])
         if not np.any(polyline_distances(ref, ends) <= radii * depth(mesh, ends)):
             continue
-        near = closest_points(ref, b.nodes[far])[0]
-        inside = points_inside(mesh, near)
-        nodes = b.nodes.copy()
-        nodes[np.flatnonzero(far)[inside]] = near[inside]
-        b.nodes = nodes
+        b.nodes = _along_drawn_bone(mesh, ref, ends, b.nodes, far, tolerance)
+
+
+def _along_drawn_bone(mesh: Mesh, ref: np.ndarray, ends: np.ndarray, nodes: np.ndarray,
+                      far: np.ndarray, tolerance: float) -> np.ndarray:
+    """(M, 3): ``nodes`` (N, 3) with each run of ``far`` (N,) ones replaced by ``ref``'s path.
+
+    A run of far nodes lies between two kept points: a near node, or a joint
+    (``ends``: the head and the tail).  It becomes the points of the reference
+    bone ``ref`` between the arc positions of those two, in the bone's order:
+    as many evenly spread as the run had, and the points of ``ref`` that keep
+    the bone within ``tolerance`` local radii of it (Ramer-Douglas-Peucker), so
+    every corner and curve the user drew stays on the bone.  (Moving each
+    node to its nearest point instead piles the nodes on the two runs of a
+    bend and leaves one segment across its inside.)  A new point outside the
+    mesh is left out.
+    """
+    pts = np.vstack([ends[:1], nodes, ends[1:]])
+    kept = np.concatenate([[True], ~far, [True]])
+    out = []
+    k = 0
+    while k < len(pts) - 1:
+        j = k + 1
+        while not kept[j]:
+            j += 1
+        if j > k + 1:
+            s0, s1 = arc_position(ref, pts[k]), arc_position(ref, pts[j])
+            lo, hi = min(s0, s1), max(s0, s1)
+            path = sub_polyline(ref, lo, hi)
+            corners = simplify_polyline(path, tolerance * depth(mesh, path))[1:-1]
+            s = np.concatenate([np.linspace(s0, s1, j - k + 1)[1:-1],
+                                lo + arc_lengths(path)[corners]])
+            new = point_at_arc_length(ref, np.sort(s) if s1 >= s0 else -np.sort(-s))
+            out.extend(new[points_inside(mesh, new)])
+        if j < len(pts) - 1:
+            out.append(pts[j])
+        k = j
+    return np.array(out, dtype=np.float64).reshape(-1, 3)
 
 
 def drop_crowded_nodes(state: State, fraction: float) -> None:

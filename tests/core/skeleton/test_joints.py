@@ -304,25 +304,28 @@ def test_a_patch_loop_on_a_side_puts_its_joint_at_the_stroke_end_not_the_surface
     assert np.allclose(joint, [0, 1.0, 0])
 
 
-def test_nodes_that_cut_a_corner_of_the_drawn_bone_move_onto_it():
-    """An L tube, its drawn bone on the axis: a bone whose nodes cut the bend by more
-    than a radius follows the drawn bone, its joints where they were; a bone none of
-    whose joints the drawn bone passes keeps its nodes; so does every bone with the
-    rule off."""
-    from skeletor_core.geometry.polylines import polyline_distances
+def test_a_bone_that_cuts_a_corner_of_the_drawn_bone_runs_along_it():
+    """An L tube, its drawn bone on the axis as a smooth arc or with a hand's sharp
+    corner: a bone whose nodes cut the bend by more than a radius follows the drawn
+    bone, densely sampled segments and all (nodes moved each to its nearest point
+    pile up on the two runs and leave one segment across the corner), its joints where
+    they were; a bone none of whose joints the drawn bone passes keeps its nodes; so
+    does every bone with the rule off."""
+    from skeletor_core.geometry.polylines import polyline_distances, resample
     from skeletor_core.params import Params
     from skeletor_core.skeleton.smoothing import nodes_on_drawn_path
     from skeletor_core.skeleton.state import Bone, State
     from skeletor_core.types import ReferenceBone
 
     r = 0.15
+    sp = Params().skeleton
+    follow = (sp.path_follow_radii, sp.path_follow_tolerance_radii)
     tube = shapes.bent_tube(1.0, 1.0, 90.0, radius=r)
-    axis = shapes.bent_path(1.0, 1.0, 90.0, 1.5 * r)
-    ref = [ReferenceBone(axis, np.zeros(1, np.int64), strokes=(0,))]
+    arc = shapes.bent_path(1.0, 1.0, 90.0, 1.5 * r)
+    corner = np.array([[0, -1.0, 0], [0, -0.5, 0], [0.02, 0.0, 0], [0.5, 0.02, 0], [1.0, 0, 0]])
     # a chord across the bend's inside, between points of the axis on either run
     a, b = np.array([0.0, -0.6, 0.0]), np.array([0.6, 0.0, 0.0])
     cut = a + np.linspace(0, 1, 9)[1:-1, None] * (b - a)
-    assert polyline_distances(axis, cut).max() > r
 
     def state(head, tail):
         s = State()
@@ -331,15 +334,22 @@ def test_nodes_that_cut_a_corner_of_the_drawn_bone_move_onto_it():
         s.bones = [Bone(0, h, t, cut.copy())]
         return s
 
-    s = state(a, b)
-    nodes_on_drawn_path(tube, s, ref, Params().skeleton.path_follow_radii)
-    assert polyline_distances(axis, s.bones[0].nodes).max() < 0.1 * r
-    assert np.allclose(s.joints[0].position, a) and np.allclose(s.joints[1].position, b)
-    # neither joint on the drawn bone: the strokes did not place this bone there
-    off = np.array([0.08, 0.0, 0.0])
-    s = state(a + off, b + off[[1, 0, 2]])
-    nodes_on_drawn_path(tube, s, ref, Params().skeleton.path_follow_radii)
-    assert np.array_equal(s.bones[0].nodes, cut)
-    s = state(a, b)
-    nodes_on_drawn_path(tube, s, ref, 0.0)
-    assert np.array_equal(s.bones[0].nodes, cut)
+    def bone_off(axis, s):
+        bone = np.vstack([s.joints[0].position, s.bones[0].nodes, s.joints[1].position])
+        return polyline_distances(axis, resample(bone, 0.01 * r)).max()
+
+    for axis in (arc, corner):
+        ref = [ReferenceBone(axis, np.zeros(1, np.int64), strokes=(0,))]
+        assert bone_off(axis, state(a, b)) > 1.5 * r
+        s = state(a, b)
+        nodes_on_drawn_path(tube, s, ref, *follow)
+        assert bone_off(axis, s) < 0.15 * r
+        assert np.allclose(s.joints[0].position, a) and np.allclose(s.joints[1].position, b)
+        # neither joint on the drawn bone: the strokes did not place this bone there
+        off = np.array([0.08, 0.0, 0.0])
+        s = state(a + off, b + off[[1, 0, 2]])
+        nodes_on_drawn_path(tube, s, ref, *follow)
+        assert np.array_equal(s.bones[0].nodes, cut)
+        s = state(a, b)
+        nodes_on_drawn_path(tube, s, ref, 0.0, follow[1])
+        assert np.array_equal(s.bones[0].nodes, cut)
