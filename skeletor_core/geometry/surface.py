@@ -16,6 +16,7 @@ from .rays import ray_engine
 __all__ = [
     "depth",
     "first_hit",
+    "mesh_frame",
     "move_inside",
     "points_inside",
     "section_radii",
@@ -24,15 +25,18 @@ __all__ = [
     "vertex_tree",
 ]
 
-# Three fixed, generic ray directions for the parity vote (no axis-aligned
-# direction, so that rays rarely graze the edges of axis-aligned meshes).
-_DIRECTIONS = np.array([
-    [0.5773502691896258, 0.5773502691896258, 0.5773502691896258],
-    [-0.2672612419124244, 0.5345224838248488, -0.8017837257372732],
-    [0.8164965809277261, -0.4082482904638631, -0.4082482904638631],
-])
+# Seven generic ray directions for the parity vote, spread evenly over the sphere
+# (a Fibonacci lattice, tilted off its poles), taken in the mesh's own frame
+# (:func:`mesh_frame`) so that they turn with the model.  None lies along a frame
+# axis, so rays rarely graze the edges of a mesh built along its own axes; seven
+# votes, not three, settle the points where a ray or two leaves through a hole.
+_Z = 1.0 - 2.0 * (np.arange(7) + 0.5) / 7
+_TURN = np.pi * (1.0 + 5 ** 0.5) * (np.arange(7) + 0.5)
+_DIRECTIONS = np.stack([np.sqrt(1.0 - _Z ** 2) * np.cos(_TURN),
+                        np.sqrt(1.0 - _Z ** 2) * np.sin(_TURN), _Z], axis=1)
 _DIRECTIONS = _DIRECTIONS + np.array([0.0123, -0.0217, 0.0311])
 _DIRECTIONS /= np.linalg.norm(_DIRECTIONS, axis=1, keepdims=True)
+del _Z, _TURN
 
 # fractions of the way to a target tried, in order, when sliding a point inside
 _SLIDE = (0.1, 0.25, 0.5, 0.75, 1.0)
@@ -47,6 +51,42 @@ def vertex_tree(mesh):
         tree = cKDTree(mesh.vertices)
         mesh.__dict__["_vertex_tree"] = tree
     return tree
+
+
+def mesh_frame(mesh) -> np.ndarray:
+    """(3, 3) float64: the mesh's own right-handed frame, one unit axis a row.
+
+    The principal axes of its surface (area-weighted face centroids), the
+    longest first.  Each axis points to the side where the surface's third
+    moment along it is positive (the head's side of a body, not its feet'); the
+    axis of the weakest third moment (a mirror-symmetric model's side to side,
+    where that moment is zero up to rounding) takes the sign that makes the frame
+    right-handed.  Turning, moving or scaling the mesh turns its frame with it,
+    so ray directions taken in this frame give the same answers on a turned
+    model.  Computed once per mesh and cached on it.
+    """
+    frame = mesh.__dict__.get("_mesh_frame")
+    if frame is not None:
+        return frame
+    frame = np.eye(3)
+    if mesh.n_faces:
+        w = np.asarray(mesh.face_areas, dtype=np.float64)
+        c = np.asarray(mesh.face_centroids, dtype=np.float64)
+        if w.sum() <= 0:
+            w = np.ones(len(c))
+        w = w / w.sum()
+        x = c - w @ c
+        cov = (x * w[:, None]).T @ x
+        _, vec = np.linalg.eigh(cov)
+        axes = vec[:, ::-1].T.copy()  # longest axis first
+        third = ((x @ axes.T) ** 3 * w[:, None]).sum(axis=0)
+        axes[third < 0] *= -1.0
+        if np.linalg.det(axes) < 0:
+            axes[int(np.argmin(np.abs(third)))] *= -1.0
+        frame = axes
+    frame.setflags(write=False)
+    mesh.__dict__["_mesh_frame"] = frame
+    return frame
 
 
 def depth(mesh, points):
@@ -67,11 +107,12 @@ def vertex_components(mesh) -> np.ndarray:
 def points_inside(mesh, points) -> np.ndarray:
     """Which points lie inside the mesh: majority vote of ray-crossing parity.
 
-    Each point casts three rays in fixed generic directions and counts the
-    surface crossings (every layer, with the mesh's ray engine, Embree when
-    available); an odd count means inside.  Two votes of three decide, which
-    keeps the answer right on meshes with small holes (RigNet models) where a
-    single ray may leak through a gap.
+    Each point casts seven rays in generic directions of the mesh's own frame
+    (:func:`mesh_frame`: the answer does not change when the model turns or
+    scales) and counts the surface crossings (every layer, with the mesh's ray
+    engine, Embree when available); an odd count means inside.  Four votes of
+    seven decide, which keeps the answer right on meshes with holes (RigNet
+    models, scans) where a ray or two may leak through a gap.
 
     Parameters
     ----------
@@ -87,11 +128,11 @@ def points_inside(mesh, points) -> np.ndarray:
     if n == 0 or mesh.n_faces == 0:
         return np.zeros(n, dtype=bool)
     origins = np.repeat(pts, len(_DIRECTIONS), axis=0)
-    dirs = np.tile(_DIRECTIONS, (n, 1))
+    dirs = np.tile(_DIRECTIONS @ mesh_frame(mesh), (n, 1))
     _, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
     counts = np.bincount(np.asarray(ray, dtype=np.int64), minlength=len(origins))
     votes = (counts % 2 == 1).reshape(n, len(_DIRECTIONS)).sum(axis=1)
-    return votes >= 2
+    return 2 * votes > len(_DIRECTIONS)
 
 
 def move_inside(mesh, points, toward=None, inside=None) -> np.ndarray:

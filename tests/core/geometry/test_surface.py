@@ -1,12 +1,15 @@
-"""Cross-sections of a mesh (skeletor_core.geometry.surface)."""
+"""Cross-sections and inside tests of a mesh (skeletor_core.geometry.surface)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
-from skeletor_core.geometry.surface import section_flatness, section_radii
+from skeletor_core.geometry.surface import (mesh_frame, points_inside, section_flatness,
+                                            section_radii)
 from skeletor_core.types import Mesh
 from tests import shapes
 
@@ -39,3 +42,27 @@ def test_section_flatness_refuses_a_ray_count_that_is_not_even_and_at_least_4(ra
         section_flatness(tube, np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]), rays=rays)
     assert np.isfinite(section_flatness(tube, np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]),
                                         rays=4)[0])
+
+
+def test_the_inside_test_of_a_mesh_with_holes_turns_with_it():
+    """On a mesh with holes a ray may leave through one, so the parity vote depends on
+    its rays' directions: taken in the mesh's own frame, the answer for every point is
+    the same after turning (and scaling) the mesh and the points together.  With rays
+    fixed in the world, dozens of these 4000 points changed their answer."""
+    figure = shapes.figure()
+    holes = np.array([(0.0, 1.15, 0.15), (0.15, 1.0, -0.1), (-0.1, 0.5, 0.07),
+                      (0.3, 1.2, 0.0), (-0.35, 1.0, -0.04), (0.0, 1.7, 0.1)])
+    leaky = Mesh(figure.vertices,
+                 figure.faces[cKDTree(holes).query(figure.face_centroids)[0] > 0.08])
+    points = np.random.default_rng(0).uniform(leaky.bounds[0], leaky.bounds[1], (4000, 3))
+    inside = points_inside(leaky, points)
+    assert 200 < inside.sum() < 1000
+    for seed, scale in ((1, 1.0), (4, 30.0)):
+        turn = Rotation.random(random_state=seed).as_matrix()
+        turned = Mesh(scale * leaky.vertices @ turn.T + 5.0, leaky.faces)
+        assert np.allclose(mesh_frame(turned), mesh_frame(leaky) @ turn.T, atol=1e-9)
+        assert np.array_equal(points_inside(turned, scale * points @ turn.T + 5.0), inside)
+    # a watertight mesh: the vote is the mesh's inside
+    tube = shapes.cylinder(2.0, 0.2)
+    assert points_inside(tube, np.array([[0.0, 0.5, 0.1], [0.0, 0.5, 0.3]])).tolist() == [
+        True, False]
