@@ -337,17 +337,18 @@ def torso_with_arm(torso_radius: float = 0.3, arm_radius: float = 0.1, shoulder:
                             resolution)
 
 
-def palm_on_forearm(n_fingers: int = 3, pitch: float = 0.15, resolution: float = 0.015) -> Mesh:
+def palm_on_forearm(n_fingers: int = 3, pitch: float = 0.15, resolution: float = 0.015,
+                    forearm_from: float = -1.0) -> Mesh:
     """A forearm up ``y`` to a flat palm (a slab in ``z = 0``) with straight fingers on top.
 
-    The forearm is a capsule of radius 0.08 from ``y = -1`` to the wrist at
-    ``y = -0.45``; the palm a rounded box over ``|x| <= 0.22 + 0.04``,
+    The forearm is a capsule of radius 0.08 from ``y = forearm_from`` (-1) to the
+    wrist at ``y = -0.45`` (a stump, as scanned hands are cut, when it is short); the palm a rounded box over ``|x| <= 0.22 + 0.04``,
     ``y`` from -0.44 to 0.24, 0.12 thick; the fingers capsules of radius 0.05
     from ``(x, 0.15)`` up to ``(x, 0.7)``, ``pitch`` apart.  Its metacarpals
     fan out from the wrist to the knuckles.
     """
     xs = (np.arange(n_fingers) - (n_fingers - 1) / 2) * pitch
-    caps = [((0.0, -1.0, 0.0), (0.0, -0.45, 0.0), 0.08)]
+    caps = [((0.0, forearm_from, 0.0), (0.0, -0.45, 0.0), 0.08)]
     caps += [((x, 0.15, 0.0), (x, 0.7, 0.0), 0.05) for x in xs]
     centre, half, round_ = np.array([0.0, -0.1, 0.0]), np.array([0.22, 0.3, 0.02]), 0.04
 
@@ -358,7 +359,8 @@ def palm_on_forearm(n_fingers: int = 3, pitch: float = 0.15, resolution: float =
         return smooth_union(np.stack([box] + [capsule_sdf(points, a, b, r)
                                               for a, b, r in caps]), 0.01)
 
-    return implicit_surface(sdf, [[-0.4, -1.2, -0.2], [0.4, 0.85, 0.2]], resolution)
+    return implicit_surface(sdf, [[-0.4, min(forearm_from, -0.45) - 0.2, -0.2], [0.4, 0.85, 0.2]],
+                            resolution)
 
 
 def forked_bar(length: float = 1.0, radius: float = 0.1, fork_at: float = 0.55,
