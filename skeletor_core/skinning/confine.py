@@ -20,8 +20,13 @@ joint's own bone (toward its one articulation child; at a junction, whose
 branches go every way, along the bone into it).  The root has no bone into
 it: each of its branches is held back behind it along the branch's first
 bone, onto the root's own frame (``skinning.confine_root``), so a hand rooted
-at its wrist stays still when the forearm turns.  The local radius is the
-joint's distance to the surface.
+at its wrist stays still when the forearm turns.  All but one: in an exported
+rig the root joint's bone runs along its main branch
+(:func:`~skeletor_core.skeleton.armature.build_armature`), so the root's frame
+turns with that branch there, and weight held back onto it would turn in
+Blender while it stays still here; the main branch (a one-branch root's only
+one) is left as it is.  The local radius is the joint's distance to the
+surface.
 """
 
 from __future__ import annotations
@@ -31,14 +36,15 @@ from scipy.spatial import cKDTree
 
 from ..geometry.surface import vertex_tree
 from ..params import Params
-from ..skeleton.armature import merge_influences
-from ..types import Mesh, Skeleton, SkinWeights
+from ..skeleton.armature import build_armature, merge_influences
+from ..types import Mesh, Orientation, Skeleton, SkinWeights
 
 __all__ = ["confine_to_joints"]
 
 
 def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
-                      params: Params | None = None) -> SkinWeights:
+                      params: Params | None = None,
+                      orientation: Orientation | None = None) -> SkinWeights:
     """The weights with no influence of a joint's bones beyond its reach behind it.
 
     Parameters
@@ -52,6 +58,9 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     params : Params, optional
         ``params.skinning.confine_radii``: the reach behind a joint in local
         radii (0 turns the step off).
+    orientation : Orientation, optional
+        The character's up and front (glTF's by default), which pick the root's
+        main branch as the exported armature does.
 
     Returns
     -------
@@ -125,6 +134,14 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
             np.concatenate([w[rows], moved.sum(axis=1, keepdims=True)], axis=1))
         joints[rows], w[rows] = merged_j[:, :4], merged_w[:, :4]
 
+    # the branch the exported root joint's bone follows (its first segment's joint): the
+    # root's frame turns with it there, so that branch cannot be held back onto it; a
+    # skeleton of several trees is re-rooted on export, so its roots are left out
+    root_branches &= len(skeleton.roots) == 1
+    main_branch = -1
+    if root_branches:
+        armature = build_armature(skeleton, orientation)
+        main_branch = int(armature.key[np.flatnonzero(armature.parents < 0)[0]])
     for a in range(n - 1, -1, -1):  # the deepest first: moved weight climbs to the ancestors
         h = int(up[a])
         if kinds[a] == "node":
@@ -137,6 +154,8 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                 # radius is the larger of the root's and the branch's first joint's (a
                 # root on the surface has none)
                 for c in children[a]:
+                    if int(c) == main_branch:
+                        continue
                     first = int(c)
                     while kinds[first] == "node" and len(children[first]) == 1:
                         first = int(children[first][0])

@@ -9,8 +9,9 @@ from skeletor_core.deform.lbs import apply_blended, blend_transforms, weight_mat
 from skeletor_core.deform.pose import select_bone
 from skeletor_core.params import Params, with_value
 from skeletor_core.pipeline import rig
+from skeletor_core.skeleton.armature import armature_matrices, armature_weights, build_armature
 from skeletor_core.skinning.confine import confine_to_joints
-from skeletor_core.types import SketchSession
+from skeletor_core.types import Orientation, SketchSession
 from tests import shapes
 
 
@@ -86,3 +87,53 @@ def test_turning_the_forearm_leaves_a_hand_rooted_at_the_wrist_still():
     old_miss, old_moved = bend(with_value(Params(), "skinning", "confine_root", False))
     assert old_miss > 1.5 * miss, (old_miss, miss)
     assert old_moved[behind].max() > radius, old_moved[behind].max()
+
+
+def _exported(x, sk, w, pose, orientation):
+    """The vertices as an exported rig skins them: each armature joint's matrix."""
+    arm = build_armature(sk, orientation)
+    aw = armature_weights(arm, w)
+    m = armature_matrices(arm, sk, pose) @ np.linalg.inv(arm.rest_matrices)
+    xh = np.c_[x, np.ones(len(x))]
+    return sum(aw.weights[:, c:c + 1] * np.einsum("vij,vj->vi", m[aw.joints[:, c], :3], xh)
+               for c in range(aw.joints.shape[1]))
+
+
+def test_the_root_holds_back_only_what_an_exported_rig_keeps_still_too():
+    """Weight held back behind the root goes to the root's frame, which in an exported
+    rig is the root joint, whose bone runs along the root's main branch (the one most
+    along up): a branch whose turn that joint follows is not held back onto it.
+
+    Rooted at the wrist with up along the fingers, the forearm is a side branch: held
+    back, the palm stays still when it bends, here and exported alike.  With up along
+    the forearm (a raised arm) the root joint's bone is the forearm's; holding the palm
+    back onto the root (the first version of the root's confinement) kept it still
+    here but turned it with the forearm in Blender and three.js (0.14 off here, 544
+    vertices; the shared Fox, rooted at a one-branch end, 0.14 of its size off).  So no
+    vertex may be shown by the export farther from our skinning than without the
+    root's confinement.
+    """
+    mesh, sk, raw = _stump_hand()
+    root = int(np.flatnonzero(sk.parents < 0)[0])
+    radius = float(np.min(np.linalg.norm(mesh.vertices - sk.positions[root], axis=1)))
+    tip = next(j for j in range(sk.n_joints) if sk.kinds[j] != "node"
+               and sk.parents[j] >= 0 and sk.bone_root(j) == root
+               and sk.positions[j, 1] < sk.positions[root, 1])
+    d = sk.positions[tip] - sk.positions[root]
+    pose = drag(sk, None, tip, sk.positions[root] + np.array([d[0], -d[2], d[1]]))
+    T = joint_transforms(sk, pose)
+    off = with_value(Params(), "skinning", "confine_root", False)
+    for orientation, forearm_main in ((Orientation(), False), (Orientation(up="-Y"), True)):
+        arm = build_armature(sk, orientation)
+        main = int(arm.key[np.flatnonzero(arm.parents < 0)[0]])
+        assert (sk.subtree(main) == tip).any() == forearm_main
+        gap = {}
+        for label, params in (("on", Params()), ("off", off)):
+            w = confine_to_joints(mesh, sk, raw, params, orientation)
+            ours = apply_blended(mesh.vertices,
+                                 blend_transforms(weight_matrix(w, sk.n_joints), T))
+            gap[label] = np.linalg.norm(_exported(mesh.vertices, sk, w, pose, orientation)
+                                        - ours, axis=1)
+        growth = gap["on"] - gap["off"]
+        assert growth.max() < 0.1 * radius, (orientation, growth.max(), radius)
+        assert gap["on"].mean() <= gap["off"].mean() + 1e-9, (orientation, gap)
