@@ -332,11 +332,20 @@ def test_a_leg_stroked_on_along_its_foot_ends_where_the_stroke_ends():
         assert (gap < 0.05) == on_foot, sk.positions[ends[0]]
 
 
+def _inner_joints(mesh, strokes, **skeleton_values):
+    """The skeleton of ``strokes`` on ``mesh`` and its joints that are neither nodes nor
+    ends, with the given ``skeleton`` parameters set (a value of None keeps the default)."""
+    params = Params()
+    for name, value in skeleton_values.items():
+        if value is not None:
+            params = with_value(params, "skeleton", name, value)
+    sk = rig(mesh, SketchSession(strokes), params, until="skeleton").skeleton
+    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+
+
 def _kinked_tube_rig(two_strokes: bool, chain_meet_radii: float | None = None):
     """A straight tube (r 0.15, y from -1 to 1) stroked with an 18-degree kink of the hand
     at y = 0.5: as two strokes meeting end to end at y = 0 (a stroke per bone), or in one."""
-    from skeletor_core.params import Params, with_value
-
     tube = shapes.cylinder(2.0, RADIUS)
     cam = shapes.camera_looking_at([0, 0, 0])
     kinked = [[0, 0, 0], [0.08, 0.5, 0], [0, 1.05, 0]]
@@ -345,11 +354,7 @@ def _kinked_tube_rig(two_strokes: bool, chain_meet_radii: float | None = None):
                    shapes.stroke_along(cam, kinked, n=30, seed=6))
     else:
         strokes = (shapes.stroke_along(cam, [[0, -1.05, 0]] + kinked, n=60, seed=5),)
-    params = Params()
-    if chain_meet_radii is not None:
-        params = with_value(params, "skeleton", "chain_meet_radii", chain_meet_radii)
-    sk = rig(tube, SketchSession(strokes), params, until="skeleton").skeleton
-    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+    return _inner_joints(tube, strokes, chain_meet_radii=chain_meet_radii)
 
 
 def test_a_stroke_per_bone_puts_no_joint_at_a_kink_of_the_hand():
@@ -379,11 +384,7 @@ def _drawn_twice_rig(shifts, merge_radii: float | None = None):
     out = np.array([np.sin(np.radians(angle)), np.cos(np.radians(angle)), 0.0])
     strokes = tuple(shapes.stroke_along(cam, [[0, -1.05, 0], [0, s, 0], [0, s, 0] + (1.05 - s) * out],
                                         n=60, seed=5 + i) for i, s in enumerate(shifts))
-    params = Params()
-    if merge_radii is not None:
-        params = with_value(params, "skeleton", "stroke_bend_merge_radii", merge_radii)
-    sk = rig(tube, SketchSession(strokes), params, until="skeleton").skeleton
-    return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
+    return _inner_joints(tube, strokes, stroke_bend_merge_radii=merge_radii)
 
 
 def test_a_limb_drawn_over_twice_gets_one_elbow_between_its_two_bends():
