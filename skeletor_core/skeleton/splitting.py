@@ -32,6 +32,7 @@ from ..geometry.polylines import (
     douglas_peucker_split,
     insert_nearest,
     point_at_arc_length,
+    polyline_distances,
     polyline_length,
     ray_closest,
 )
@@ -169,13 +170,8 @@ def bend_offsets(points, cuts) -> np.ndarray:
     """
     p = np.asarray(points, dtype=np.float64)
     ends = [0, *cuts, len(p) - 1]
-    out = np.zeros(len(cuts))
-    for k in range(1, len(ends) - 1):
-        a, m, b = p[ends[k - 1]], p[ends[k]], p[ends[k + 1]]
-        ab = b - a
-        t = float(np.clip((m - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0))
-        out[k - 1] = np.linalg.norm(m - a - t * ab)
-    return out
+    return np.array([polyline_distances(p[[ends[k - 1], ends[k + 1]]], p[ends[k]])[0]
+                     for k in range(1, len(ends) - 1)], dtype=np.float64)
 
 
 def stroke_jitter(points, cuts=()) -> float:
