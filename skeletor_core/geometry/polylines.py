@@ -23,6 +23,7 @@ __all__ = [
     "cut_at",
     "douglas_peucker_split",
     "insert_nearest",
+    "plane_normal",
     "point_at_arc_length",
     "points_between",
     "polyline_angles",
@@ -71,6 +72,16 @@ def unit(vectors) -> np.ndarray:
     v = np.asarray(vectors, dtype=np.float64)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def plane_normal(points) -> np.ndarray:
+    """(3,) unit normal of the least-squares plane through ``points`` (N, 3), N >= 3.
+
+    The direction of least spread about the centroid (a boundary loop's plane:
+    the axis of the limb it cuts); its sign is arbitrary.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    return np.linalg.svd(p - p.mean(axis=0), full_matrices=False)[2][2]
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:

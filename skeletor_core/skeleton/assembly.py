@@ -19,7 +19,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..geometry.polylines import arc_lengths, point_at_arc_length
+from ..geometry.polylines import arc_lengths, plane_normal, point_at_arc_length
 from ..geometry.surface import depth
 from ..params import SkeletonParams
 from ..types import Mesh, Segmentation, Skeleton
@@ -86,7 +86,7 @@ def _limb_root(mesh: Mesh, segmentation: Segmentation, line: np.ndarray, parent:
         b = min(loops, key=lambda b: float(np.linalg.norm(b.centre - line[0])))
         pts = mesh.vertices[b.loop]
         centre = pts.mean(axis=0)
-        normal = np.linalg.svd(pts - centre, full_matrices=False)[2][2]
+        normal = plane_normal(pts)
         sd = (line - centre) @ normal
         cross = np.flatnonzero((sd[:-1] * sd[1:] <= 0) & (sd[:-1] != sd[1:]))
         for i in cross:

@@ -20,7 +20,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from ..geometry.polylines import closest_point, point_at_arc_length, polyline_distances, unit
+from ..geometry.polylines import (
+    closest_point,
+    plane_normal,
+    point_at_arc_length,
+    polyline_distances,
+    unit,
+)
 from ..geometry.surface import centre_in_sections, depth, points_inside
 from ..params import SkeletonParams
 from ..types import Mesh, Segmentation
@@ -197,8 +203,7 @@ def open_end_joint(mesh: Mesh, segmentation: Segmentation, bi: int, ends: list, 
         if (np.linalg.norm(tip - centre) > radius + tip_depth
                 or not points_inside(mesh, tip[None])[0]):
             continue
-        loop = mesh.vertices[b.loop]
-        normal = np.linalg.svd(loop - loop.mean(axis=0), full_matrices=False)[2][2]
+        normal = plane_normal(mesh.vertices[b.loop])
         on_axis = centre + float((tip - centre) @ normal) * normal
         if points_inside(mesh, on_axis[None])[0]:
             return on_axis
@@ -340,8 +345,7 @@ def _cut_centre(centre, pts, bones, radius) -> np.ndarray:
     radius), or the centroid."""
     if len(pts) < 3:
         return centre
-    _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
-    normal = vt[2]
+    normal = plane_normal(pts)
     best, best_d = None, radius
     for bone in bones:
         sd = (bone - centre) @ normal
