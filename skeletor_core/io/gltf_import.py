@@ -7,7 +7,11 @@ its end instead (a weight on ``j`` follows the segment ``parent(j) -> j``,
 turned about ``parent(j)``).  So a vertex bound to node ``k`` is keyed here by
 ``k``'s main child (the one its +Y points to), and a bound tip node gets a
 child of its own along its +Y; the pose of an animation becomes, for each
-joint ``j``, the turn of ``parent(j)`` relative to its own parent.  The mesh
+joint ``j``, the turn of ``parent(j)`` relative to its own parent.  A file
+this project wrote has a joint per branch of the root, at the root
+(:data:`~skeletor_core.skeleton.armature.BRANCH_KIND`): those are folded
+back, the root's own vertices keyed by the root (its own frame), so the
+skeleton comes back with the report's joints.  The mesh
 is the welded one the pipeline uses (:mod:`skeletor_core.io.mesh`), placed as
 a viewer shows it, with the file's look in :attr:`RiggedMesh.loaded`.
 """
@@ -21,7 +25,7 @@ import numpy as np
 
 from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
-from ..skeleton.armature import merge_influences
+from ..skeleton.armature import BRANCH_KIND, merge_influences
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
 from .gltf_file import read_gltf
 from .scene import node_world_matrices, skin_attributes, trs_matrix
@@ -157,9 +161,16 @@ def import_glb(path) -> RiggedMesh:
         part = extras[k].get("part")
         parts.append(int(part) if isinstance(part, int) and not isinstance(part, bool) else -1)
         names.append(str(doc.list("nodes")[joint_nodes[k]].get("name") or f"joint_{k}"))
+    # the exporter's branch joints (each at the root, one child): folded back into the root
+    folded = np.array([extras[k].get("kind") == BRANCH_KIND and parents[k] >= 0
+                       and parents[parents[k]] < 0 and len(children[k]) == 1
+                       for k in range(n)], dtype=bool)
+    still_roots = {int(parents[k]) for k in np.flatnonzero(folded)}
     tips = {}
     for k in range(n):
-        if len(children[k]):
+        if k in still_roots:
+            key[k] = k  # the root's own frame
+        elif len(children[k]):
             d = heads[children[k]] - heads[k]
             length = np.linalg.norm(d, axis=1)
             score = np.where(length > 0, (d @ y_axis[k]) / np.where(length > 0, length, 1), -2)
@@ -176,15 +187,25 @@ def import_glb(path) -> RiggedMesh:
             names.append(f"{names[k]}_tip")
         else:
             key[k] = k
-    total = len(positions)
-    positions = np.array(positions)
-    par = np.array(par, dtype=np.int64)
+    total_all = len(positions)
+    par_all = np.array(par, dtype=np.int64)
+    kept = np.flatnonzero(~np.concatenate([folded, np.zeros(total_all - n, bool)]))
+    renumber = np.full(total_all, -1, dtype=np.int64)
+    renumber[kept] = np.arange(len(kept))
+    lifted = np.array([par_all[p] if p >= 0 and p < n and folded[p] else p for p in par_all])
+    positions = np.array(positions)[kept]
+    par = np.where(lifted[kept] >= 0, renumber[np.maximum(lifted[kept], 0)], -1)
+    kinds = [kinds[i] for i in kept]
+    parts = [parts[i] for i in kept]
+    names = [names[i] for i in kept]
+    key = renumber[key]
+    total = len(kept)
     bone_part = _bone_labels(par, kinds)
     parts = np.array([p if p >= 0 else bone_part[i] for i, p in enumerate(parts)], np.int64)
     kinds = list(kinds)
     for k in tips:  # a bound tip turns its bone: it is an articulation now
-        if kinds[k] == "node":
-            kinds[k] = "boundary"
+        if kinds[renumber[k]] == "node":
+            kinds[renumber[k]] = "boundary"
     skeleton_raw = Skeleton(positions=positions, parents=par, kinds=tuple(kinds), parts=parts,
                             names=tuple(names)) if _parents_first(par) else None
     order = np.arange(total) if skeleton_raw is not None else _order_parents_first(par)
@@ -205,14 +226,16 @@ def import_glb(path) -> RiggedMesh:
         end_world = _animated_world(doc, world, node_parent)[joint_nodes]
         motion = end_world @ np.linalg.inv(rest)
         rot = _orthonormal(motion[:, :3, :3])
-        rotations = np.tile(np.eye(3), (total, 1, 1))
-        for j in range(total):
-            p = int(par[j])
+        rotations = np.tile(np.eye(3), (total_all, 1, 1))
+        for j in range(total_all):
+            p = int(par_all[j])
             if p < 0:
+                if j in still_roots:  # no branch turns it: its own turn
+                    rotations[j] = rot[j]
                 continue
-            pp = int(par[p])
+            pp = int(par_all[p])
             rotations[j] = rot[p] if pp < 0 else rot[pp].T @ rot[p]
-        pose = Pose(rotations[order])
+        pose = Pose(rotations[kept][order])
         if pose.is_identity:
             pose = None
 

@@ -14,7 +14,14 @@ glTF viewers expect it, is different:
 * each joint carries a rest frame whose +Y runs along its bone, with a roll
   fixed by the character's front (+Z of the frame toward the front where the
   bone allows it), so that mirrored bones get mirrored frames;
-* there is one root.
+* there is one root, and no branch turns it.  A drag turns one branch of the
+  skeleton's root about the root (``spec/pose-format.md``), and the root's
+  own frame (a weight on the root) stays still, so the root's armature joint
+  (the root's name: ``hips`` for a biped, whose turn moves the whole body)
+  owns no segment, and each branch of the root gets a joint of its own at the
+  root's position, kind :data:`BRANCH_KIND`, whose bone is that branch's
+  first segments (``hips-spine``, ``hips-leftUpperLeg``: see
+  :func:`~skeletor_core.skeleton.names.branch_joint_name`).
 
 :func:`build_armature` derives it, :func:`armature_weights` re-keys skin
 weights to it, and :func:`armature_matrices` gives each joint's world matrix
@@ -28,9 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..types import Orientation, Pose, Skeleton, SkinWeights, _frozen_array
+from .names import branch_joint_name
 
-__all__ = ["Armature", "build_armature", "armature_weights", "armature_matrices",
-           "merge_influences", "rest_frames"]
+__all__ = ["Armature", "BRANCH_KIND", "build_armature", "armature_weights",
+           "armature_matrices", "merge_influences", "rest_frames"]
+
+#: The kind of an armature joint that carries one branch of the skeleton's root.
+BRANCH_KIND = "branch"
 
 #: Above this |cos| between a bone and the front, the roll is taken from up instead.
 _ROLL_FROM_UP = 0.95
@@ -43,9 +54,10 @@ class Armature:
     Parameters
     ----------
     joints : (K,) int64
-        The skeleton joint each armature joint is.
+        The skeleton joint each armature joint is (a branch joint: the root).
     parents : (K,) int64
         Parent armature joint, ``-1`` for the one root (joint 0); parents first.
+        The root's children are its branch joints (joints 1 .. B).
     heads : (K, 3) float64
         Rest positions.
     tails : (K, 3) float64
@@ -55,11 +67,13 @@ class Armature:
         Rest rotations; column 1 (+Y) runs from head to tail.
     owner : (J,) int64
         For each skeleton joint ``j``, the armature joint whose bone holds the
-        segment ``parent(j) -> j`` (for a root, the root).
+        segment ``parent(j) -> j`` (for the root, the root: its own frame).
     key : (K,) int64
         A skeleton joint whose segment lies on each armature joint's bone (the
-        first segment toward its tail); a tip's own incoming segment.
+        first segment toward its tail); a tip's own incoming segment; for the
+        root, the root itself (its own frame, which no drag turns).
     names, kinds : tuple of str
+        A branch joint's kind is :data:`BRANCH_KIND`.
     """
 
     joints: np.ndarray
@@ -96,6 +110,11 @@ class Armature:
 
     def children(self, k: int) -> np.ndarray:
         return np.flatnonzero(self.parents == k)
+
+    @property
+    def is_branch(self) -> np.ndarray:
+        """(K,) bool: the root's branch joints."""
+        return np.array([k == BRANCH_KIND for k in self.kinds], dtype=bool)
 
 
 def rest_frames(heads: np.ndarray, tails: np.ndarray, orientation: Orientation) -> np.ndarray:
@@ -198,10 +217,53 @@ def build_armature(skeleton: Skeleton, orientation: Orientation | None = None,
             reach = norm_in if parents[k] >= 0 else skeleton_extent(skeleton)
             tails[k] = heads[k] + d_in * max(0.5 * reach, 1e-9)
             key[k] = j
+    names = [skeleton.names[j] for j in joints]
+    kinds = [skeleton.kinds[j] for j in joints]
+    # the root's branches: a joint each at the root, between the root and the branch's first
+    # kept joint, owning the segments from the root to it (the root keeps its own frame)
+    root = int(joints[0])
+    branch_of = np.full(n, -1, dtype=np.int64)  # the root's child each joint hangs from
+    for j in range(n):
+        p = int(skeleton.parents[j])
+        if p >= 0:
+            branch_of[j] = j if p == root else branch_of[p]
+    starts = [int(c) for c in skeleton.children[root]]
+    nb = len(starts)
+    shift = np.arange(len(joints)) + nb
+    shift[0] = 0
+    new_parents = np.concatenate([[-1], np.zeros(nb, dtype=np.int64),
+                                  np.where(parents[1:] >= 0, shift[parents[1:]], -1)])
+    new_owner = shift[owner]
+    b_heads, b_tails, b_key, b_names = [], [], [], []
+    taken = set(names)
+    for b, c in enumerate(starts):
+        below = c
+        while not keep[below] and len(skeleton.children[below]):
+            below = int(skeleton.children[below][0])
+        in_branch = branch_of == c
+        new_owner[in_branch & (owner == 0)] = 1 + b
+        hangs = np.flatnonzero((parents == 0) & in_branch[joints])
+        new_parents[shift[hangs]] = 1 + b
+        b_heads.append(heads[0])
+        b_tails.append(skeleton.positions[below])
+        b_key.append(c)
+        name = branch_joint_name(names[0], skeleton.names[below], taken)
+        taken.add(name)
+        b_names.append(name)
+    if nb:
+        joints = np.concatenate([[root], np.full(nb, root), joints[1:]])
+        heads = np.concatenate([heads[:1], np.array(b_heads), heads[1:]])
+        tails = np.concatenate([tails[:1], np.array(b_tails), tails[1:]])
+        key = np.concatenate([[root], b_key, key[1:]])
+        names = names[:1] + b_names + names[1:]
+        kinds = kinds[:1] + [BRANCH_KIND] * nb + kinds[1:]
+    else:
+        key = key.copy()
+        key[0] = root
     frames = rest_frames(heads, tails, orientation)
-    return Armature(joints=joints, parents=parents, heads=heads, tails=tails, frames=frames,
-                    owner=owner, key=key, names=tuple(skeleton.names[j] for j in joints),
-                    kinds=tuple(skeleton.kinds[j] for j in joints))
+    return Armature(joints=joints, parents=new_parents, heads=heads, tails=tails,
+                    frames=frames, owner=new_owner, key=key, names=tuple(names),
+                    kinds=tuple(kinds))
 
 
 def skeleton_extent(skeleton: Skeleton) -> float:

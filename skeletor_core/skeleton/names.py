@@ -10,6 +10,13 @@ mirror tools expect.  Left is the character's left for the declared
 :class:`~skeletor_core.types.Orientation` (``up x front``).  Bone nodes are
 named after the joint at the head of their bone (``spine.node1``).
 
+The exported armature adds a joint per branch of the root, at the root
+(:mod:`skeletor_core.skeleton.armature`); it is named after the root and the
+branch's first joint, joined by ``-``, which no name here holds
+(``hips-spine``, ``hips-leftUpperLeg``, ``root-arm.L``): a humanoid name stays
+on the joint a retargeting tool expects, and the branch joints are the
+intermediates VRM allows between ``hips`` and ``spine`` or an upper leg.
+
 The names depend only on the skeleton, the orientation and the plane, so a
 rebuild of the same session gives the same names.  Detection and naming work
 on the articulation joints (every kind but ``node``); lengths are measured
@@ -26,7 +33,8 @@ from ..params import Params
 from ..types import Orientation, Skeleton, SkinWeights
 from .rooting import join_roots, promote_branch_starts, promote_part_entries, reroot
 
-__all__ = ["Biped", "find_biped", "name_joints", "animator_skeleton", "HUMANOID_BONES"]
+__all__ = ["Biped", "find_biped", "name_joints", "animator_skeleton", "branch_joint_name",
+           "HUMANOID_BONES"]
 
 #: The VRM 1.0 humanoid bones this module assigns (the required ones and the usual extras).
 HUMANOID_BONES = (
@@ -484,6 +492,20 @@ def _extra_names(tree: _Tree, orientation: Orientation, plane, names: list, sp) 
                     name = _split_side(name)[0] + "_end"
                 names[j] = name + branch_side
                 taken.add(names[j])
+
+
+def branch_joint_name(root: str, first: str, taken) -> str:
+    """The name of the armature joint that turns the root's branch toward joint ``first``.
+
+    ``root-first`` keeps ``first``'s side suffix at the end (Blender's mirror
+    tools read it there); a name in ``taken`` (a user's rename) gets a number.
+    """
+    stem, side = _split_side(first)
+    name, k = f"{root}-{stem}{side}", 1
+    while name in taken:
+        name = f"{root}-{stem}.{k:03d}{side}"
+        k += 1
+    return name
 
 
 def _split_side(name: str) -> tuple:

@@ -141,7 +141,10 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     main_branch = -1
     if root_branches:
         armature = build_armature(skeleton, orientation)
-        main_branch = int(armature.key[np.flatnonzero(armature.parents < 0)[0]])
+        kids = armature.children(0)
+        if len(kids):
+            along = np.linalg.norm(armature.tails[kids] - armature.tails[0], axis=1)
+            main_branch = int(armature.key[kids[int(np.argmin(along))]])
     for a in range(n - 1, -1, -1):  # the deepest first: moved weight climbs to the ancestors
         h = int(up[a])
         if kinds[a] == "node":

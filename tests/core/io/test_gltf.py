@@ -235,14 +235,20 @@ def test_default_skeleton_is_the_articulations_with_one_root_and_bones_along_y(t
     v = Viewer(path)
     skin = v.g.skins[0]
     names = [v.g.nodes[j].name for j in skin.joints]
-    assert names == ["hub", "arm.L.n1", "arm_end.L", "arm.R.n1", "elbow.R", "arm_end.R",
-                     "leg.n1", "leg_end"]
+    # the root, a joint per branch of the root (at the root), then the articulations
+    assert names == ["hub", "hub-arm.L.n1", "hub-arm.R.n1", "hub-leg.n1", "arm.L.n1",
+                     "arm_end.L", "arm.R.n1", "elbow.R", "arm_end.R", "leg.n1", "leg_end"]
     roots = [j for j in skin.joints if not any(j in (n.children or []) for n in v.g.nodes)]
     assert roots == [skin.skeleton] and skin.skeleton in skin.joints
     world = v.world()
     assert np.abs(world[skin.joints] @ v.ibm() - np.eye(4)).max() < 1e-5  # full bind matrices
+    branches = v.g.nodes[skin.skeleton].children
+    assert [v.g.nodes[b].name for b in branches] == names[1:4]
+    assert np.abs(world[branches, :3, 3] - world[skin.skeleton, :3, 3]).max() < 1e-6
     for k, j in enumerate(skin.joints):
         kids = v.g.nodes[j].children or []
+        if j == skin.skeleton:  # the still root points along its main branch
+            kids = [c for b in kids for c in v.g.nodes[b].children]
         if not kids:
             continue
         y = world[j][:3, 1]
@@ -251,7 +257,7 @@ def test_default_skeleton_is_the_articulations_with_one_root_and_bones_along_y(t
         assert np.degrees(np.arccos(min(best, 1.0))) < 1.0, names[k]
     kept = tmp_path / "nodes.glb"
     export_rig(kept, mesh, skel, weights, keep_nodes=True)
-    assert len(Viewer(kept).g.skins[0].joints) == skel.n_joints
+    assert len(Viewer(kept).g.skins[0].joints) == skel.n_joints + len(branches)
 
 
 def test_rotating_a_joint_moves_only_its_bone_and_what_hangs_below(t_rig, tmp_path):
@@ -361,7 +367,11 @@ def test_round_trip_gives_the_mesh_skeleton_and_deformation_back(t_rig, tmp_path
     np.testing.assert_allclose(back.mesh.vertices, mesh.vertices, atol=1e-6)
     np.testing.assert_array_equal(back.mesh.faces, mesh.faces)
     art = build_armature(skel)
-    np.testing.assert_allclose(back.skeleton.positions[:art.n_joints], art.heads, atol=1e-6)
+    # the branch joints are folded back into the root: the report's joints come back
+    assert back.skeleton.names[:art.n_joints - 3] == tuple(
+        n for n, b in zip(art.names, art.is_branch) if not b)
+    np.testing.assert_allclose(back.skeleton.positions[:art.n_joints - 3],
+                               art.heads[~art.is_branch], atol=1e-6)
     want = linear_blend_skinning(mesh.vertices, skel, weights, pose)
     got = linear_blend_skinning(back.mesh.vertices, back.skeleton, back.weights, back.pose)
     assert np.abs(got - want).max() < 1e-4

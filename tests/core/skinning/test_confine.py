@@ -15,11 +15,11 @@ from skeletor_core.types import Orientation, SketchSession
 from tests import shapes
 
 
-def _stump_hand():
+def _stump_hand(params=None, orientation=None, raw=True):
     """``shapes.palm_on_forearm`` cut 0.07 below the wrist (a scanned hand's stump),
     stroked as the shared hand's careful session is: the forearm, the metacarpals
     fanning out from the wrist (so the root junction sits at the wrist) and the
-    fingers."""
+    fingers.  With ``raw`` the weights before the confinement step."""
     mesh = shapes.palm_on_forearm(forearm_from=-0.52, resolution=0.02)
     cam = shapes.camera_looking_at((0.0, -0.15, 0.0), parallel_scale=1.2)
     knuckles = [(x, 0.18, 0.0) for x in (-0.15, 0.0, 0.15)]
@@ -28,7 +28,10 @@ def _stump_hand():
              + [[k, (k[0], 0.7, 0.0)] for k in knuckles])
     session = SketchSession(tuple(shapes.stroke_along(cam, ln, n=30) for ln in lines))
     # the weights before the confinement step, to confine them both ways below
-    res = rig(mesh, session, with_value(Params(), "skinning", "confine_radii", 0.0))
+    params = params or Params()
+    if raw:
+        params = with_value(params, "skinning", "confine_radii", 0.0)
+    res = rig(mesh, session, params, orientation=orientation)
     return mesh, res.skeleton, res.weights
 
 
@@ -125,7 +128,9 @@ def test_the_root_holds_back_only_what_an_exported_rig_keeps_still_too():
     off = with_value(Params(), "skinning", "confine_root", False)
     for orientation, forearm_main in ((Orientation(), False), (Orientation(up="-Y"), True)):
         arm = build_armature(sk, orientation)
-        main = int(arm.key[np.flatnonzero(arm.parents < 0)[0]])
+        kids = arm.children(0)  # the branch joint along the root's own frame's +Y
+        main = int(arm.key[kids[np.argmin(np.linalg.norm(arm.tails[kids] - arm.tails[0],
+                                                         axis=1))]])
         assert (sk.subtree(main) == tip).any() == forearm_main
         gap = {}
         for label, params in (("on", Params()), ("off", off)):
