@@ -14,7 +14,12 @@ with two materials (``tests/shapes.py``); the shared RigNet biped 9000 and
 the rigged wolf, from their careful sketch sessions.  Each model is rigged
 and exported through the public API (``skeletor_core.rig(...).export``)
 twice: at rest, and with an animation of two drags named by joint (a limb
-joint turned 30 degrees about its pivot, then its child 45 degrees).
+joint turned 30 degrees about its pivot, then its child 45 degrees); and
+with two animations of the skeleton's root's branches, each turned 30
+degrees about the root: its main branch (the one the root's own frame points
+along) and, in the other file, every other branch.  A drag turns one branch
+about the root and leaves the root's own frame still, so an export whose
+root joint followed one branch shows the others' first bones wrong.
 
 Each consumer then loads the files as a user would:
 
@@ -41,7 +46,8 @@ along its bone, and more than its local radius behind; the consumer against
 the rig's own skinning of the same turn), with ``--all-bones`` the worst limb
 bone of every bone turned in turn, and the animated file's last frame
 against the rig's own linear blend skinning of the pose
-(:func:`skeletor_core.deform.lbs.linear_blend_skinning`).  Sizes are
+(:func:`skeletor_core.deform.lbs.linear_blend_skinning`), and so the two
+root-branch animations.  Sizes are
 fractions of the model's bounding-box diagonal.
 
 Under each table: what the importers logged, and what fails.  EXPORT FAILS
@@ -109,6 +115,7 @@ class Case:
     result: object
     rest: np.ndarray          # (F, 3) the file's vertices in glTF's frame
     posed: np.ndarray         # (F, 3) LBS of the animation's pose, glTF's frame
+    root_anims: dict          # "main" / "side" -> (path, (F, 3) LBS of its pose, drags)
     joints: dict              # name -> (3,) head, glTF's frame
     tails: dict               # name -> (3,) tail
     radius: dict              # name -> the local radius of the bone
@@ -116,6 +123,7 @@ class Case:
     skin: tuple               # (F, 4) armature joints and weights of each file vertex
     subtree: dict             # name -> (K,) bool, the bone and those below it
     children: dict            # name -> how many child joints
+    branch_joints: set        # the root's branch joints, at its head by design
     size: float
     source: dict = field(default_factory=dict)
 
@@ -240,6 +248,13 @@ def build_case(name, folder) -> Case:
     vmap = src.vertex_map
     file_rest = np.concatenate([p.positions for p in src.scene.primitives]) @ g.T
     posed = linear_blend_skinning(result.mesh.vertices, skel, result.weights, pose)[vmap] @ g.T
+    root_anims = {}
+    for label, branch_drags in root_branch_drags(skel, arm, orientation).items():
+        path = folder / f"{name}.root_{label}.glb"
+        result.export(path, pose=branch_drags, animate=True)
+        lbs = linear_blend_skinning(result.mesh.vertices, skel, result.weights,
+                                    result.pose(branch_drags))
+        root_anims[label] = (path, lbs[vmap] @ g.T, branch_drags)
     heads, tails = arm.heads @ g.T, arm.tails @ g.T
     skin = armature_weights(arm, result.weights)
     dist = segment_distances(file_rest, heads, tails)
@@ -254,15 +269,43 @@ def build_case(name, folder) -> Case:
         subtree[names[b]] = below
     n_uv = [len(p.uvs) for p in src.scene.primitives]
     return Case(name=name, rest_path=rest_path, anim_path=anim_path, turn=turn, result=result,
-                rest=file_rest, posed=posed, joints=dict(zip(names, heads)),
+                rest=file_rest, posed=posed, root_anims=root_anims,
+                joints=dict(zip(names, heads)),
                 tails=dict(zip(names, tails)), radius=radius,
                 nearest=np.argmin(dist, axis=1), skin=(skin.joints[vmap], skin.weights[vmap]),
                 subtree=subtree, children={n: len(arm.children(k)) for k, n in enumerate(names)},
+                branch_joints={n for n, k in zip(names, arm.kinds) if k == "branch"},
                 size=float(result.mesh.scale),
                 source={"vertices": int(src.scene.n_vertices),
                         "materials": len(src.scene.materials), "images": len(src.scene.images),
                         "uv_layers": max(n_uv, default=0), "joints": len(names),
                         "exported_materials": summary.materials, "drags": drags})
+
+
+def root_branch_drags(skel, arm, orientation) -> dict:
+    """``{"main": drags, "side": drags}``: each branch of the skeleton's root turned 30
+    degrees about the root, by a drag of its first articulation joint; "main" is the
+    branch the root's own frame points along, "side" all the others (none for a root
+    with one branch)."""
+    root = int(skel.roots[0])
+    main_tip = arm.tails[0]
+    out = {"main": [], "side": []}
+    tips = []
+    for c in skel.children[root]:
+        tip = int(c)
+        while skel.kinds[tip] == "node" and len(skel.children[tip]) == 1:
+            tip = int(skel.children[tip][0])
+        tips.append(tip)
+    if not tips:
+        return {}
+    main = min(tips, key=lambda t: np.linalg.norm(skel.positions[t] - main_tip))
+    pivot = skel.positions[root]
+    for tip in tips:
+        d = skel.positions[tip] - pivot
+        out["main" if tip == main else "side"].append(
+            (skel.names[tip], _turned(skel.positions[tip], pivot, _swing_axis(d, orientation),
+                                      30.0)))
+    return {k: v for k, v in out.items() if v}
 
 
 # --------------------------------------------------------------------------- measures
@@ -475,6 +518,14 @@ def check_blender(case: Case, exe: str, all_bones: bool) -> dict:
                                 ) / case.size
         out["end_frame"] = info_a.get("end_frame")
         out["actions"] = info_a["actions"]
+    for label, (path, lbs, _) in case.root_anims.items():
+        _, arr_r, said_r = _run_blender(exe, path, path.with_suffix(".blend.npz"),
+                                        ["--end"])
+        out["said"] += said_r
+        if "end" in arr_r:
+            idx_r, _ = match(to_gltf(arr_r["rest"]), case.rest)
+            out[f"root_{label}_err"] = float(np.abs(to_gltf(arr_r["end"]) - lbs[idx_r]).max()
+                                             ) / case.size
     return out
 
 
@@ -549,6 +600,11 @@ def check_three(case: Case, three_dir, all_bones: bool) -> dict:
     if "end" in arr_a and arr_a["end"].shape == case.posed.shape:
         out["anim_err"] = float(np.abs(arr_a["end"] - case.posed).max()) / case.size
         out["tracks"] = info_a["animations"][0]["tracks"] if info_a["animations"] else 0
+    for label, (path, lbs, _) in case.root_anims.items():
+        info_r, arr_r = _run_three(three_dir, path, path.with_suffix(".three"), ["--end"])
+        out["said"] += info_r["logged"]
+        if "end" in arr_r and arr_r["end"].shape == lbs.shape:
+            out[f"root_{label}_err"] = float(np.abs(arr_r["end"] - lbs).max()) / case.size
     return out
 
 
@@ -599,8 +655,19 @@ ROWS = [
     ("  max shift > radius / size", lambda c, r: (r.get("worst") or {}).get("far_max")),
     ("  all bones vs the rig / size", lambda c, r: (r.get("worst") or {}).get("rig_err_all")),
     ("anim last frame vs LBS / size", lambda c, r: r.get("anim_err")),
+    ("root's main branch dragged", lambda c, r: ",".join(
+        j for j, _ in c.root_anims.get("main", (0, 0, []))[2]) or "-"),
+    ("  last frame vs LBS / size", lambda c, r: r.get("root_main_err")),
+    ("root's side branches dragged", lambda c, r: len(c.root_anims.get("side", (0, 0, []))[2])),
+    ("  last frame vs LBS / size", lambda c, r: r.get("root_side_err")),
     ("warnings + errors", lambda c, r: len(r.get("said", []))),
 ]
+
+
+def real_short(case: Case, r: dict) -> list:
+    """The short bones of ``r`` but the root's branch joints (at the root by design)."""
+    exempt = case.branch_joints | {three_name(n) for n in case.branch_joints}
+    return [x for x in r.get("short", []) if x.split("->", 1)[1].split(" (")[0] not in exempt]
 
 
 def failures(case: Case, r: dict) -> tuple[list, list]:
@@ -616,7 +683,8 @@ def failures(case: Case, r: dict) -> tuple[list, list]:
         export.append("names collide as loaded")
     if r.get("angle_max", 0) > ANGLE_TOL_DEG:
         export.append(f"a bone {r['angle_max']:.1f} deg off its limb")
-    for key in ("joint_err", "mesh_err", "rest_err", "anim_err", "position_err"):
+    for key in ("joint_err", "mesh_err", "rest_err", "anim_err", "position_err",
+                "root_main_err", "root_side_err"):
         if key in r and not r[key] <= SIZE_TOL:
             export.append(f"{key} {r[key]:.2e}")
     for t in (r.get("turn"), r.get("worst")):
@@ -626,8 +694,8 @@ def failures(case: Case, r: dict) -> tuple[list, list]:
         export.append("a texture does not show")
     if r.get("said"):
         export.append(f"{len(r['said'])} warnings/errors")
-    if r.get("short"):
-        rig_side.append(f"bones too short to point: {', '.join(r['short'])}")
+    if real_short(case, r):
+        rig_side.append(f"bones too short to point: {', '.join(real_short(case, r))}")
     worst = r.get("worst")
     if worst and worst["bone"] == case.turn:
         worst = None
@@ -660,6 +728,9 @@ def print_table(consumer: str, cases, results) -> tuple[int, int]:
             print(f"  {c.name}: {line}")
         if r.get("short"):
             print(f"  {c.name}: short bones: " + ", ".join(r["short"]))
+        if len(r.get("short", [])) > len(real_short(c, r)):
+            print(f"  {c.name}: (the root's branch joints sit at its head by design: the "
+                  "root's own frame stays still when a branch turns)")
         export, rig_side = failures(c, r)
         n_export += bool(export)
         n_rig += bool(rig_side)
@@ -724,6 +795,9 @@ def main(argv=None) -> int:
     for c in cases:
         print(f"{c.name} drags: " + "; ".join(f"{j} -> ({t[0]:.3g}, {t[1]:.3g}, {t[2]:.3g})"
                                               for j, t in c.source["drags"]))
+        for label, (_, _, drags) in c.root_anims.items():
+            print(f"{c.name} root's {label} branch drags: " + "; ".join(
+                f"{j} -> ({t[0]:.3g}, {t[1]:.3g}, {t[2]:.3g})" for j, t in drags))
     print(f"files in {out_dir}")
     return 1 if n_export or (n_rig and args.strict) else 0
 
