@@ -299,14 +299,20 @@ def _tapped_segment(mesh: Mesh, rig: _Rig, o, d, sp):
     child = np.flatnonzero(rig.parents >= 0)
     q, _, dist = segments_ray_closest(rig.pos[rig.parents[child]], rig.pos[child], o, d)
     radius = np.maximum(depth(mesh, q), 1e-12 * mesh.scale)
-    # per bone, the segment nearest the ray; of the bones the ray reaches, the nearest
-    # to the eye (a tap on an arm in front of the body means the arm)
+    # a bone is reached where any of its segments passes within reach of the ray (its
+    # nearest segment may lie where the limb is thin, at a tip or a neck, another
+    # within reach where it is thick); per bone, the nearest segment of those; of the
+    # bones the ray reaches, the nearest to the eye (a tap on an arm in front of the
+    # body means the arm)
     best = {}
+    within = dist <= sp.edit_reach_radii * radius
     for k, c in enumerate(child):
+        if not within[k]:
+            continue
         bone = _bone_of(rig, int(c))
         if bone not in best or dist[k] < dist[best[bone]]:
             best[bone] = k
-    reached = [k for k in best.values() if dist[k] <= sp.edit_reach_radii * radius[k]]
+    reached = list(best.values())
     if not reached:
         return None
     tapped = _inside_on_ray(mesh, o, d, 0.0)

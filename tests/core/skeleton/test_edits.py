@@ -68,6 +68,36 @@ def test_a_tap_nowhere_near_the_skeleton_is_reported_not_an_error(tube):
     assert len(result.skeleton.bones()) == 1
 
 
+def test_a_tap_reaches_a_bone_where_any_stretch_of_it_is_within_reach():
+    # a thin neck on a thick body's dome, one bone up both.  The tap, just above the dome
+    # beside the neck, misses the mesh: its ray passes nearest the bone beside the neck,
+    # 1.7 of the thin neck's radii away, but within reach of it lower down, inside the
+    # dome.  Only the bone's nearest segment was asked, so it was "nowhere near"
+    from dataclasses import replace
+
+    from skeletor_core.params import Params
+    from skeletor_core.types import Skeleton
+
+    caps = [((0, -1, 0), (0, 0, 0), 0.3), ((0, 0, 0), (0, 1, 0), 0.05)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
+                                   [[-0.4, -1.4, -0.4], [0.4, 1.15, 0.4]], 0.04)
+    ys = np.linspace(-1.0, 0.95, 40)
+    pos = np.stack([np.zeros(40), ys, np.zeros(40)], axis=1)
+    sk = Skeleton(pos, np.arange(-1, 39), ("end",) + ("node",) * 38 + ("end",), np.zeros(40))
+    cam = front()
+    tap = [(1, Stroke(cam, pixel(cam, [0.12, 0.3, 0]), "joint"))]
+    out_sk, (out,) = apply_edits(mesh, sk, tap)
+    assert out.applied, out.note
+    joint = out_sk.positions[out.joint]
+    assert out_sk.kinds[out.joint] == "joint" and np.allclose(joint[[0, 2]], 0.0)
+    assert 0.1 < joint[1] < 0.3
+    # the reach still decides: nowhere within one radius of the bone, nothing
+    p = Params()
+    near = replace(p, skeleton=replace(p.skeleton, edit_reach_radii=1.0))
+    _, (out,) = apply_edits(mesh, sk, tap, near)
+    assert not out.applied and "nowhere near" in out.note
+
+
 def test_a_move_puts_the_joint_on_the_target_ray_inside_the_mesh(tube):
     cam = front()
     built = rig(tube, SketchSession((stroked_once(tube),
