@@ -85,6 +85,17 @@ class ProjectionParams:
         "(a thin sheet grazed at a limb's end lies behind the limb, not inside it) (this "
         "project's own)",
         thesis=None, range=(0, 1))
+    merged_tip_behind: float = _p(
+        2.0, "4.2.2",
+        "a run ending in a thin stretch past a jump in d, whose rays there meet, behind a gap, "
+        "a part at least this many of the stretch's thicknesses thick, where the ray next to "
+        "the stretch spans from the stretch's front to that part's back (a limb in front of a "
+        "part it merges with further in: a fish's two fins joined at their root, seen at a "
+        "slant), was drawn along the limb: the other rays take the depth along the line from "
+        "the run's other end to the tip's middle, clamped into their spans.  A fold of skin, "
+        "or a sleeve over the limb the stroke follows, is thinner than that.  0: off, as in "
+        "the thesis (this project's own)",
+        thesis=None, range=(0, 1000))
     flap_ends: bool = _p(
         True, "4.2.2",
         "a run whose end rays are thinner than the voted distance, meet a layer behind a gap "

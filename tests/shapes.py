@@ -438,6 +438,31 @@ def body_before_sheet(depth: float = 0.3, slope: float = 2.0, sheet_half: float 
                             smooth_iterations=0)
 
 
+def limbs_merged_at_root(tip=(0.9, -0.7, 0.0), far_back: float = 0.35, radius: float = 0.08,
+                         far_radius: float = 0.2, root_radius: float = 0.25,
+                         resolution: float = 0.015) -> Mesh:
+    """Two limbs leaving a ball at the origin, one behind the other (11814's fins at a slant).
+
+    The near limb is a capsule of ``radius`` from the origin to ``tip``; the
+    far one, of ``far_radius``, runs to ``tip`` moved ``far_back`` along
+    ``-z``.  Seen along ``-z`` they cover each other: near the ball the two
+    are merged (one span from the near limb's front to the far one's back),
+    and only past ``(radius + far_radius) / far_back`` of their length do
+    they part, the near limb in front of the far one behind a gap.
+    """
+    tip = np.asarray(tip, dtype=np.float64)
+    far = tip + (0.0, 0.0, -far_back)
+
+    def sdf(p):
+        return np.minimum(np.linalg.norm(p, axis=1) - root_radius,
+                          np.minimum(capsule_sdf(p, (0, 0, 0), tip, radius),
+                                     capsule_sdf(p, (0, 0, 0), far, far_radius)))
+
+    lo = np.minimum(np.minimum(tip, far) - far_radius, -root_radius) - 0.1
+    hi = np.maximum(np.maximum(tip, far) + far_radius, root_radius) + 0.1
+    return implicit_surface(sdf, [lo, hi], resolution, smooth_iterations=0)
+
+
 def ridge_with_seam(seam_to: float = 0.009, seam: float = 0.006) -> Mesh:
     """:func:`body_before_sheet` made of exact planes, with a sliver of skin on the ridge.
 

@@ -20,7 +20,13 @@ does a point whose two layers mirror each other across the mesh's symmetry
 plane, in a run drawn mostly along such points: a part lying across the plane
 (:func:`mirror_midline`).  A run drawn through a body onto a part seen end-on
 (a fin seen along a fish, free of the body only at its tip) takes the tip's
-depth (:func:`end_on_tip`).  A run that starts or ends under an overhang of
+depth (:func:`end_on_tip`).  A run drawn from a body along a limb lying in front
+of a part it merges with further in (a fish's two fins joined at their root,
+seen at a slant) has its limb free, thin, only at its tip, so the vote elects
+the merged depth and Figure 4-4 re-places nothing; the tip's rays show the
+merge (the limb, a gap, the part behind, and the ray next to them spanning
+both), and the other rays take the depth along the line from the run's
+other end to the tip (:func:`merged_tip`).  A run that starts or ends under an overhang of
 the part it follows (a chin over the neck: the end rays' first two layers are
 the chin's edge, the neck goes on behind it) takes the span from the edge's
 front to the layer behind that continues the rest of the run
@@ -79,6 +85,7 @@ __all__ = [
     "gradual_from_suitable",
     "mirror_midline",
     "end_on_tip",
+    "merged_tip",
     "flap_ends",
     "depth_breaks",
     "slope_breaks",
@@ -638,6 +645,97 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
         out[rest] = np.clip(depth, lo, hi)
         return out, float(d_tip)
     return out, np.nan
+
+
+def merged_tip(ds, t1, t2, t_mid, layers, pair, d_s: float, fixed, tolerance: float,
+               min_points: int, min_behind: float):
+    """Depths for a run drawn along a limb in front of a part it merges with further in.
+
+    Figure 4-4's limb lies in front of a body it merges with, and most of its
+    rays meet the limb alone, so the vote of 4.2.2 elects the limb's
+    thickness and re-places the merged rays from their front layer.  Where the
+    limb is free only at the run's tip (11814's fins, joined at their root
+    and seen at a slant: each ray through the root runs through both), the
+    merged rays are the majority and the vote elects their depth; nothing is
+    re-placed and their middles lie between the two parts.  The tip shows the
+    merge: its ray next to the rest meets the limb, then behind a gap a part
+    at least ``min_behind`` of the tip's thicknesses thick, and the span of
+    its neighbour in the rest runs from the limb's front to that part's back
+    (each within ``tolerance`` of the span).  The rays between the run's
+    other end, where the stroke started in the body, and the tip then take
+    the depth on the line from that end's point to the tip's middle (the
+    stroke's own straight path on the screen, given the depth of its two
+    known ends), clamped to half the tip's thickness inside their spans.
+    This project's own rule; the thesis' re-placement would put the root's
+    rays in the body's front skin.
+
+    Parameters
+    ----------
+    ds, t1, t2 : (N,) float64
+        Layer distance, first and second layer distance of each ray, in
+        stroke order (NaN where a layer is missing).
+    t_mid : (N,) float64
+        The depth each ray's point has so far (the run's other end keeps it).
+    layers : (N, L) float64
+        Every layer distance of each ray (:func:`surface_layers`).
+    pair : (N,) int64
+        The pair of layers each ray uses (:func:`continuing_pairs`).
+    d_s : float
+        The run's suitable distance (:func:`suitable_distance`).
+    fixed : (N,) bool
+        Rays placed on the mirror plane (:func:`mirror_midline`): left alone.
+    tolerance : float
+        delta: the tip is thinner than ``d_s / (1 + delta)`` and a ray thicker
+        than ``(1 + delta)`` times the tip is moved.
+    min_points : int
+        Fewest rays of a tip.
+    min_behind : float
+        ``params.projection.merged_tip_behind``; 0: off.
+
+    Returns
+    -------
+    depth : (N,) float64
+        The new distance along the ray of each point, NaN where unchanged.
+    thickness : float
+        The tip's layer distance, the ``d`` of the rays moved (NaN if none).
+    """
+    ds = np.asarray(ds, dtype=np.float64)
+    n = len(ds)
+    out = np.full(n, np.nan)
+    if n < 3 or not min_behind > 0:
+        return out, np.nan
+    stretch = _stretches(ds, tolerance)
+    tips = []
+    for inner, step, sid in ((-1, 1, stretch[0]), (0, -1, stretch[-1])):
+        tip = np.flatnonzero(stretch == sid)
+        with np.errstate(invalid="ignore"):
+            thin = np.all(ds[tip] * (1.0 + tolerance) < d_s)
+        if max(2, min_points) <= len(tip) < n and thin:
+            tips.append((tip[inner], tip[inner] + step))
+    if len(tips) != 1:
+        return out, np.nan
+    k, j = tips[0]
+    c = 2 * int(pair[k])
+    if c + 3 >= layers.shape[1]:
+        return out, np.nan
+    front, back, part_front, part_back = layers[k, c:c + 4]
+    span = t2[j] - t1[j]
+    with np.errstate(invalid="ignore"):
+        merged = (abs(front - t1[j]) <= tolerance * span
+                  and abs(part_back - t2[j]) <= tolerance * span
+                  and part_back - part_front >= min_behind * ds[k])
+        rest = np.flatnonzero((stretch != stretch[k]) & ~np.asarray(fixed, dtype=bool)
+                              & (ds > (1.0 + tolerance) * ds[k]))
+    end = n - 1 if j > k else 0  # the run's other end, where the stroke came from
+    rest = rest[rest != end]
+    if not merged or len(rest) == 0:
+        return out, np.nan
+    d_tip = float(ds[k])
+    w = (rest - end) / float(k - end)
+    depth = (1.0 - w) * t_mid[end] + w * 0.5 * (front + back)
+    lo = t1[rest] + 0.5 * d_tip
+    out[rest] = np.clip(depth, lo, np.maximum(lo, t2[rest] - 0.5 * d_tip))
+    return out, d_tip
 
 
 def flap_ends(layers, pair, d_s: float, tolerance: float, max_rays: float = np.inf) -> np.ndarray:
@@ -1278,6 +1376,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
         d = np.where(replaced, d_s, ds)
         f2[replaced] = -1
+        moved = np.zeros(len(idx), dtype=bool)
         if params.end_on_tip_depth > 0:
             t_tip, d_tip = end_on_tip(ds, t1, t2, d_s, replaced | on_midline,
                                       params.distance_tolerance, params.min_points,
@@ -1285,6 +1384,14 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
             moved = ~np.isnan(t_tip)
             t_mid = np.where(moved, t_tip, t_mid)
             d[moved] = d_tip
+        if params.merged_tip_behind > 0 and not moved.any():
+            t_tip, d_tip = merged_tip(ds, t1, t2, t_mid, t_all[idx], pair[idx], d_s, on_midline,
+                                      params.distance_tolerance, params.min_points,
+                                      params.merged_tip_behind)
+            moved = ~np.isnan(t_tip)
+            t_mid = np.where(moved, t_tip, t_mid)
+            d[moved] = d_tip
+            f2[moved] = -1  # their back layer is the other part's
         pts = origins[idx] + t_mid[:, None] * directions[idx]
         runs.append(ProjectedRun(points=pts, layer_distance=d, front_faces=f1, back_faces=f2,
                                  replaced=replaced, suitable_distance=d_s, screen_index=idx,

@@ -17,6 +17,7 @@ from skeletor_core.sketch.projection import (
     gradual_from_suitable,
     hit_runs,
     main_surface,
+    merged_tip,
     mirror_midline,
     project_screen_points,
     slope_breaks,
@@ -286,6 +287,62 @@ def test_stroke_up_a_head_from_under_its_chin_starts_on_its_path_not_in_the_chin
         assert (z[0] < -0.07) == on  # behind the chin's middle (z = 0), toward the neck
         if not on:
             assert abs(z[0]) < 0.01
+
+
+def test_a_limb_merged_with_a_part_behind_it_up_to_its_tip_keeps_its_own_depth():
+    """11814's fins seen at a slant: each ray through their root runs through both.
+
+    The near limb is free, and thin, only at the stroke's tip; the vote of
+    4.2.2 elected the merged rays' depth, so their middles drifted back past
+    the near limb's skin (up to 0.2 behind its axis here), and the fin's
+    reference bone ran between the two fins.  They now lie on the line from
+    the stroke's start in the ball to the tip's middle, and take the tip's
+    thickness; drawn either way round.
+    """
+    mesh = shapes.limbs_merged_at_root(resolution=0.02)
+    tip = np.array([0.9, -0.7, 0.0])
+    cam = shapes.camera_looking_at((0.3, -0.3, 0.0), parallel_scale=0.8)
+    for path in ([(0.0, 0.0, 0.0), tip], [tip, (0.0, 0.0, 0.0)]):
+        stroke = shapes.stroke_along(cam, path, n=40)
+        for behind, on_limb in ((0.0, False), (2.0, True)):
+            runs = project_screen_points(mesh, cam, stroke.points,
+                                         ProjectionParams(merged_tip_behind=behind))
+            assert len(runs) == 1
+            pts, d = runs[0].points, runs[0].layer_distance
+            along = pts[:, :2] @ tip[:2] / (tip[:2] @ tip[:2])
+            merged = (along > 0.3) & (along < 0.75)
+            assert merged.sum() >= 10
+            assert (np.abs(pts[merged, 2]).max() < 0.02) == on_limb, (path[0], behind)
+            assert (d[merged].max() < 0.18) == on_limb
+            # the ball's middle, where the stroke starts or ends, stays
+            assert np.abs(pts[np.argmin(along), 2]) < 0.01
+    # the rule on its own: the tip meets the limb (0.1), a gap and a part 0.3 thick,
+    # and the merged ray beside it spans both
+    ds = np.array([0.6, 0.55, 0.5, 0.45, 0.42, 0.42, 0.1, 0.1, 0.1])
+    t1 = np.ones(9)
+    t2 = t1 + ds
+    layers = np.full((9, 4), np.nan)
+    layers[:, 0], layers[:, 1] = t1, t2
+    layers[6:, 2:] = [1.12, 1.42]
+    t_mid = 0.5 * (t1 + t2)
+    depth, d_tip = merged_tip(ds, t1, t2, t_mid, layers, np.zeros(9, np.int64), 0.45,
+                              np.zeros(9, bool), 0.2, 2, 2.0)
+    assert d_tip == 0.1 and np.isnan(depth[[0, 6, 7, 8]]).all()
+    # the line from the first ray's middle (1.3) to the tip's (1.05), clamped into
+    # the spans
+    assert np.allclose(depth[1:6], 1.3 - 0.25 * np.arange(1, 6) / 6)
+    for change in ("sliver", "sleeve", "no merge", "off"):
+        lay, behind = layers.copy(), 2.0
+        if change == "sliver":  # a fold of skin behind the tip, thinner than it
+            lay[6:, 2:] = [1.38, 1.42]
+        elif change == "sleeve":  # a sleeve (the tip) over the limb the stroke follows
+            lay[6:, 2:] = [1.27, 1.42]
+        elif change == "no merge":  # the merged ray's back is not the part's
+            lay[6:, 2:] = [1.2, 1.6]
+        else:
+            behind = 0.0
+        assert np.isnan(merged_tip(ds, t1, t2, t_mid, lay, np.zeros(9, np.int64), 0.45,
+                                   np.zeros(9, bool), 0.2, 2, behind)[0]).all(), change
 
 
 def test_flap_ends_takes_an_overhang_that_closes_toward_the_end_only():
