@@ -405,6 +405,14 @@ class SkeletonParams:
         "reference bone's points needed to stay within this many local radii of it "
         "(Ramer-Douglas-Peucker): its corners and curves, not every point of a straight run",
         thesis=None, range=(0.001, 10))
+    centre_across_radii: float = _p(
+        1.0, "6.2.3",
+        "after the joints are placed, a joint a bend of the user's stroke placed moves to the "
+        "centre of the mesh's section at the drawn bend's arc position along the reference "
+        "bone, when that centre lies within this many of its local radii (its depth) of the "
+        "drawn bend: the stroke says where along the limb, the mesh where across it "
+        "(0: never)",
+        thesis=None, range=(0, 100))
     min_bone_radii: float = _p(
         0.5, "6.2.3",
         "a bone shorter than this many local radii (the depth of its joints inside the mesh) "

@@ -18,8 +18,9 @@ Per connected mesh component that holds a reference bone:
    joints left on the skin moved inside their tips
    (:func:`.smoothing.pull_ends_inside`); the nodes of bones that cut the
    corners of their drawn bones moved onto them
-   (:func:`.smoothing.nodes_on_drawn_path`); one forest, parents before
-   children.
+   (:func:`.smoothing.nodes_on_drawn_path`); the joints at the strokes'
+   bends centred across the limb (:func:`.smoothing.joints_at_drawn_bends`);
+   one forest, parents before children.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from .smoothing import (
     drop_crowded_nodes,
     fix_tips_inside,
     follow_drawn_bone,
+    joints_at_drawn_bends,
     nodes_on_drawn_path,
     pull_ends_inside,
     smooth_bones,
@@ -114,6 +116,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     pull_ends_inside(mesh, state, sp.end_cap_radii, sp.end_cap_min_bone_radii)
     nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii,
                         sp.path_follow_tolerance_radii)
+    joints_at_drawn_bends(mesh, state, reference_bones, sp.centre_across_radii)
     return assemble(state)
 
 

@@ -25,7 +25,14 @@ from ..geometry.polylines import (
     smooth_polyline,
     sub_polyline,
 )
-from ..geometry.surface import depth, first_hit, move_inside, points_inside, section_radii
+from ..geometry.surface import (
+    centre_in_sections,
+    depth,
+    first_hit,
+    move_inside,
+    points_inside,
+    section_radii,
+)
 from ..params import Params
 from ..types import Mesh
 from .state import State
@@ -194,6 +201,49 @@ def follow_drawn_bone(mesh: Mesh, state: State, reference_bones, radii: float) -
         b.nodes = point_at_arc_length(ref, np.linspace(sa, sb, len(b.nodes) + 2)[1:-1])
 
 
+def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: float) -> None:
+    """Move each joint a bend of the user's stroke placed to the centre of the limb there.
+
+    :func:`.splitting.split_bones` cuts a bone at its point nearest the drawn
+    bend (a point of the part's reference bone), which is where the level
+    sets run: where they cut the corner the stroke follows (a neck bending
+    under a heavy head) that point lies inside the corner, and along the
+    limb as much before or after the bend.  Once every joint is placed and
+    the bones follow their drawn bones (the inner joints of long limbs keep
+    their clearance from the joints as they were found, and a bone whose
+    joint now lies on its drawn bone does not start following a stroke drawn
+    over another part's front), each such joint still a ``joint`` moves to
+    the centre of the mesh's section at the drawn bend's arc position along
+    the reference bone (:func:`centred_across`): the stroke says where along
+    the limb, the mesh where across it.  A centre farther from the drawn
+    bend than ``radii`` times its own depth (its section's radius) is not
+    the centre of a round limb around the drawn point (a section along a
+    torso, across a head and its ears): that joint stays, and so does one
+    whose section has no centre.  Where one bend cut two bones of its part,
+    only the joint nearest that centre moves.
+    """
+    if radii <= 0:
+        return
+    used = {j for b in state.bones for j in (b.head, b.tail)}
+    best = {}  # (part, bend) -> (distance, joint, centre)
+    for j, (k, q) in state.drawn_bends.items():
+        joint = state.joints[j]
+        if joint.kind != "joint" or j not in used:
+            continue
+        ref = np.asarray(reference_bones[joint.part].points, dtype=np.float64)
+        if len(ref) < 2:
+            continue
+        centre, found = centred_across(mesh, ref, [arc_position(ref, q)])
+        c = centre[0]
+        if not found[0] or np.linalg.norm(c - q) > radii * depth(mesh, c):
+            continue
+        d = float(np.linalg.norm(c - joint.position))
+        if (joint.part, k) not in best or d < best[joint.part, k][0]:
+            best[joint.part, k] = (d, j, c)
+    for _, j, c in best.values():
+        state.joints[j].position = c
+
+
 def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float,
                         tolerance: float) -> None:
     """Let a bone that strays from its part's drawn bone run along it; joints stay.
@@ -265,6 +315,46 @@ def _along_drawn_bone(mesh: Mesh, ref: np.ndarray, ends: np.ndarray, nodes: np.n
             out.append(pts[j])
         k = j
     return np.array(out, dtype=np.float64).reshape(-1, 3)
+
+
+def centred_across(mesh: Mesh, line: np.ndarray, s) -> tuple:
+    """The centre of the mesh's cross-section through ``line``'s point at each arc
+    length ``s`` (K,), normal to ``line`` there.
+
+    A stroke says *where along* a limb a joint or a bend is, not where across
+    it: the reference bone (4.2.1) is centred in depth only, and across the
+    screen it lies where the hand drew it, a radius or so off the limb's axis.
+    The section through the drawn point, normal to the drawn bone (its chord
+    over the point's depth on each side, the bisector at a bend), keeps the
+    arc position; its centre (:func:`~skeletor_core.geometry.surface.centre_in_sections`)
+    is where the mesh puts the limb across.
+
+    Returns
+    -------
+    centre : (K, 3) float64
+        The drawn point itself where ``found`` is False.
+    found : (K,) bool
+        Whether the drawn point lies inside and its section has a centre inside
+        (every ray of the section hits the surface).
+    """
+    line = np.asarray(line, dtype=np.float64)
+    s = np.atleast_1d(np.asarray(s, dtype=np.float64))
+    p = point_at_arc_length(line, s)
+    found = np.zeros(len(p), dtype=bool)
+    if len(p) == 0 or len(line) < 2:
+        return p, found
+    reach = depth(mesh, p)
+    tangent = point_at_arc_length(line, s + reach) - point_at_arc_length(line, s - reach)
+    ok = points_inside(mesh, p)
+    if not ok.any():
+        return p, found
+    centre = p.copy()
+    centre[ok] = centre_in_sections(mesh, p[ok], tangent[ok])
+    moved = ok & np.any(centre != p, axis=1)
+    if moved.any():
+        found[np.flatnonzero(moved)[points_inside(mesh, centre[moved])]] = True
+    centre[~found] = p[~found]
+    return centre, found
 
 
 def drop_crowded_nodes(state: State, fraction: float) -> None:

@@ -597,7 +597,8 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
             out.append(b)
             continue
         line = state.line(b)
-        line, marks = _insert_marks(line, bends.get(b.part, ()))
+        drawn = bends.get(b.part, ())
+        line, marks = _insert_marks(line, drawn)
         splits = [a for a, _ in douglas_peucker_split(line, angle, frac)[1:]]
         splits = sorted(set(splits) | set(marks))
         # a bone folding back on itself (between two boundaries side by side) is no
@@ -617,6 +618,9 @@ def split_bones(mesh: Mesh, state: State, params: Params, bends=None) -> None:
         before = len(state.joints)
         out.extend(_cut(state, b, line, splits))
         state.bends.extend(range(before, len(state.joints)))
+        for j, k in zip(range(before, len(state.joints)), splits):
+            if k in marks:
+                state.drawn_bends[j] = (marks[k], np.asarray(drawn[marks[k]], dtype=np.float64))
     state.bones = out
 
 

@@ -50,6 +50,7 @@ class State:
     fan_ends: dict = field(default_factory=dict)  # part -> (3,) end its strokes fan from
     inner: list = field(default_factory=list)  # (joint, (m, 3) bone it was found on)
     bends: list = field(default_factory=list)  # joints a bend placed (split_bones)
+    drawn_bends: dict = field(default_factory=dict)  # joint -> (bend, (3,) drawn bend point)
 
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skeletor_core.geometry.polylines import arc_position, polyline_distances
 from skeletor_core.params import Params, with_value
 from skeletor_core.pipeline import rig
 from skeletor_core.skeleton import extract_skeleton
@@ -373,6 +374,43 @@ def test_a_limb_chain_stroked_in_one_go_keeps_the_joint_at_its_bend():
     sk, inner = _kinked_tube_rig(two_strokes=False)
     assert len(inner) == 1
     assert abs(sk.positions[inner[0], 1] - 0.5) < RADIUS
+
+
+def _off_axis_bend_rig(offset: float, centre_radii: float | None = None):
+    """A tube bent by 70 degrees (r 0.15, bend radius r: the level sets cut its corner)
+    stroked once, the stroke's two straight runs ``offset`` to the side of the axis
+    (positive: toward the inside of the bend); its inner joints, the axis, and the
+    axis' arc position of the stroke's corner."""
+    angle = np.radians(70.0)
+    tube = shapes.bent_tube(1.0, 1.0, 70.0, radius=RADIUS, bend_radius=RADIUS)
+    axis = shapes.bent_path(1.0, 1.0, 70.0, RADIUS)
+    cam = shapes.camera_looking_at([0, 0, 0])
+    side_a = np.array([1.0, 0.0, 0.0])
+    side_b = np.array([np.cos(angle), -np.sin(angle), 0.0])
+    corner = offset * (side_a + side_b) / (1.0 + side_a @ side_b)  # on both runs' offsets
+    drawn = [[0.0, -1.0, 0.0] + offset * side_a, corner,
+             np.array([np.sin(angle), np.cos(angle), 0.0]) + offset * side_b]
+    # 61 points: the corner is one of them
+    stroke = shapes.stroke_along(cam, drawn, n=61, seed=5)
+    sk, inner = _inner_joints(tube, (stroke,), centre_across_radii=centre_radii)
+    return sk, inner, axis, arc_position(axis, corner)
+
+
+def test_a_bend_stroked_off_the_axis_puts_its_joint_there_along_centred_across():
+    # the stroke says where along the limb it bends, the mesh where across it: the
+    # joint is at the corner's arc position and on the tube's axis, whichever side of
+    # the axis the hand drew, 0.4 r off it
+    for offset in (0.4 * RADIUS, -0.4 * RADIUS):
+        sk, inner, axis, at = _off_axis_bend_rig(offset)
+        assert len(inner) == 1
+        q = sk.positions[inner[0]]
+        assert abs(arc_position(axis, q) - at) < 0.1 * RADIUS, (offset, q)
+        assert polyline_distances(axis, q[None])[0] < 0.1 * RADIUS, (offset, q)
+    # the rule is what centres it: the level-set bone's point nearest the drawn bend
+    # lies inside the corner
+    sk, inner, axis, _ = _off_axis_bend_rig(0.4 * RADIUS, centre_radii=0.0)
+    assert len(inner) == 1
+    assert polyline_distances(axis, sk.positions[inner][:1])[0] > 0.2 * RADIUS
 
 
 def _drawn_twice_rig(shifts, merge_radii: float | None = None):
