@@ -410,8 +410,9 @@ class SkeletonParams:
         "after the joints are placed, a joint a bend of the user's stroke placed moves to the "
         "centre of the mesh's section at the drawn bend's arc position along the reference "
         "bone, when that centre lies within this many of its local radii (its depth) of the "
-        "drawn bend: the stroke says where along the limb, the mesh where across it "
-        "(0: never)",
+        "drawn bend: the stroke says where along the limb, the mesh where across it; an "
+        "inner joint of a long limb (a waist, its proportions) moves the same way to the "
+        "centre of the section through it (0: never)",
         thesis=None, range=(0, 100))
     min_bone_radii: float = _p(
         0.5, "6.2.3",

@@ -19,8 +19,10 @@ Per connected mesh component that holds a reference bone:
    (:func:`.smoothing.pull_ends_inside`); the nodes of bones that cut the
    corners of their drawn bones moved onto them
    (:func:`.smoothing.nodes_on_drawn_path`); the joints at the strokes'
-   bends centred across the limb (:func:`.smoothing.joints_at_drawn_bends`);
-   one forest, parents before children.
+   bends and the inner joints centred across the limb
+   (:func:`.smoothing.joints_at_drawn_bends`,
+   :func:`.smoothing.inner_joints_centred`); one forest, parents before
+   children.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from .smoothing import (
     drop_crowded_nodes,
     fix_tips_inside,
     follow_drawn_bone,
+    inner_joints_centred,
     joints_at_drawn_bends,
     nodes_on_drawn_path,
     pull_ends_inside,
@@ -117,6 +120,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii,
                         sp.path_follow_tolerance_radii)
     joints_at_drawn_bends(mesh, state, reference_bones, sp.centre_across_radii)
+    inner_joints_centred(mesh, state, sp.centre_across_radii)
     return assemble(state)
 
 

@@ -244,6 +244,32 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
         state.joints[j].position = c
 
 
+def inner_joints_centred(mesh: Mesh, state: State, radii: float) -> None:
+    """Move each inner joint of a long limb to the centre of the limb's section there.
+
+    :func:`.splitting.split_at_inner_joints` places a limb's elbow or knee
+    (a waist, a step, a bend, its proportions) on the bone as it ran then:
+    where that bone follows the drawn bone (:func:`follow_drawn_bone`), the
+    joint lies where the hand drew, off the limb's axis.  The mesh says
+    where across the limb its joint is: each such joint still a ``joint``
+    moves to the centre of the section through it normal to that bone
+    (:func:`centred_across`), under :func:`joints_at_drawn_bends`' rule (a
+    centre within ``radii`` times its own depth of the joint, a section
+    with a centre); its place along the limb stays.
+    """
+    if radii <= 0:
+        return
+    used = {j for b in state.bones for j in (b.head, b.tail)}
+    for j, line in state.inner:
+        joint = state.joints[j]
+        if joint.kind != "joint" or j not in used:
+            continue
+        centre, found = centred_across(mesh, line, [arc_position(line, joint.position)])
+        if found[0] and np.linalg.norm(centre[0] - joint.position) <= radii * depth(mesh,
+                                                                                    centre[0]):
+            joint.position = centre[0]
+
+
 def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float,
                         tolerance: float) -> None:
     """Let a bone that strays from its part's drawn bone run along it; joints stay.

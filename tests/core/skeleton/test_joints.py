@@ -353,3 +353,38 @@ def test_a_bone_that_cuts_a_corner_of_the_drawn_bone_runs_along_it():
         s = state(a, b)
         nodes_on_drawn_path(tube, s, ref, 0.0, follow[1])
         assert np.array_equal(s.bones[0].nodes, cut)
+
+
+def test_an_inner_joint_found_on_a_bone_off_the_limbs_axis_moves_onto_it():
+    """A straight tube (r 0.15) whose bone runs 0.4 r beside its axis (a bone that
+    followed its stroke): an elbow found on it moves across to the axis, at the same
+    height along the limb; a joint that is no inner joint stays, and so does the elbow
+    with the rule off."""
+    from skeletor_core.params import Params
+    from skeletor_core.skeleton.smoothing import inner_joints_centred
+    from skeletor_core.skeleton.state import Bone, State
+
+    r = 0.15
+    tube = shapes.cylinder(2.0, r)
+    side = np.array([0.4 * r, 0.0, 0.0])
+    line = np.array([[0.0, -0.9, 0.0], [0.0, 0.9, 0.0]]) + side
+    radii = Params().skeleton.centre_across_radii
+
+    def state():
+        s = State()
+        a, k, t = (s.add_joint(line[0], "end", 0), s.add_joint(side + [0, 0.3, 0], "joint", 0),
+                   s.add_joint(line[1], "end", 0))
+        s.part_kind[0] = 1
+        s.bones = [Bone(0, a, k, np.zeros((0, 3))), Bone(0, k, t, np.zeros((0, 3)))]
+        s.inner = [(k, line)]
+        return s
+
+    s = state()
+    inner_joints_centred(tube, s, radii)
+    elbow = s.joints[1].position
+    assert np.linalg.norm(elbow[[0, 2]]) < 0.1 * r
+    assert abs(elbow[1] - 0.3) < 0.1 * r
+    assert np.allclose(s.joints[0].position, line[0])
+    s = state()
+    inner_joints_centred(tube, s, 0.0)
+    assert np.allclose(s.joints[1].position, side + [0, 0.3, 0])
