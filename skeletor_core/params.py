@@ -774,9 +774,8 @@ class SkinningParams:
         "confine_radii also holds back each branch of the skeleton's root: a vertex more "
         "than that far behind the root along where a branch goes keeps none of the "
         "branch's weight (it goes to the root's own frame), so a hand rooted at its wrist "
-        "does not turn with the forearm; all but the root's main branch, the one the "
-        "exported root joint's bone follows (a one-branch root's only one); False: the "
-        "root is left out, as before. This project's own", thesis=None)
+        "does not turn with the forearm; False: the root is left out, as before. This "
+        "project's own", thesis=None)
     branch_blends: bool = _p(
         True, "6.2.4",
         "a part boundary's blend on the parent side leaves out the parent part's vertices "

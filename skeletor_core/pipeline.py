@@ -314,7 +314,7 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
         from .skinning.confine import confine_to_joints
 
         result.weights = _mirrored(result, "weights", confine_to_joints(
-            mesh, result.skeleton, result.weights, params, result.orientation))
+            mesh, result.skeleton, result.weights, params))
         result.metrics["smoothness_error"] = float(smoothness_error(result.skeleton)[1])
         result.metrics["skin_mapping_error"] = float(
             skin_mapping_error(mesh, result.skeleton, result.weights)[1])

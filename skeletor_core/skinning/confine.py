@@ -20,13 +20,11 @@ joint's own bone (toward its one articulation child; at a junction, whose
 branches go every way, along the bone into it).  The root has no bone into
 it: each of its branches is held back behind it along the branch's first
 bone, onto the root's own frame (``skinning.confine_root``), so a hand rooted
-at its wrist stays still when the forearm turns.  All but one: in an exported
-rig the root joint's bone runs along its main branch
-(:func:`~skeletor_core.skeleton.armature.build_armature`), so the root's frame
-turns with that branch there, and weight held back onto it would turn in
-Blender while it stays still here; the main branch (a one-branch root's only
-one) is left as it is.  The local radius is the joint's distance to the
-surface.
+at its wrist stays still when the forearm turns.  The exported rig keeps the
+root's own frame still too, whichever branch turns: its root joint owns no
+segment, each branch of the root has a joint of its own
+(:func:`~skeletor_core.skeleton.armature.build_armature`).  The local radius
+is the joint's distance to the surface.
 """
 
 from __future__ import annotations
@@ -36,15 +34,14 @@ from scipy.spatial import cKDTree
 
 from ..geometry.surface import vertex_tree
 from ..params import Params
-from ..skeleton.armature import build_armature, merge_influences
-from ..types import Mesh, Orientation, Skeleton, SkinWeights
+from ..skeleton.armature import merge_influences
+from ..types import Mesh, Skeleton, SkinWeights
 
 __all__ = ["confine_to_joints"]
 
 
 def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
-                      params: Params | None = None,
-                      orientation: Orientation | None = None) -> SkinWeights:
+                      params: Params | None = None) -> SkinWeights:
     """The weights with no influence of a joint's bones beyond its reach behind it.
 
     Parameters
@@ -58,9 +55,6 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     params : Params, optional
         ``params.skinning.confine_radii``: the reach behind a joint in local
         radii (0 turns the step off).
-    orientation : Orientation, optional
-        The character's up and front (glTF's by default), which pick the root's
-        main branch as the exported armature does.
 
     Returns
     -------
@@ -134,17 +128,8 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
             np.concatenate([w[rows], moved.sum(axis=1, keepdims=True)], axis=1))
         joints[rows], w[rows] = merged_j[:, :4], merged_w[:, :4]
 
-    # the branch the exported root joint's bone follows (its first segment's joint): the
-    # root's frame turns with it there, so that branch cannot be held back onto it; a
-    # skeleton of several trees is re-rooted on export, so its roots are left out
+    # a skeleton of several trees is re-rooted on export, so its roots are left out
     root_branches &= len(skeleton.roots) == 1
-    main_branch = -1
-    if root_branches:
-        armature = build_armature(skeleton, orientation)
-        kids = armature.children(0)
-        if len(kids):
-            along = np.linalg.norm(armature.tails[kids] - armature.tails[0], axis=1)
-            main_branch = int(armature.key[kids[int(np.argmin(along))]])
     for a in range(n - 1, -1, -1):  # the deepest first: moved weight climbs to the ancestors
         h = int(up[a])
         if kinds[a] == "node":
@@ -157,8 +142,6 @@ def confine_to_joints(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                 # radius is the larger of the root's and the branch's first joint's (a
                 # root on the surface has none)
                 for c in children[a]:
-                    if int(c) == main_branch:
-                        continue
                     first = int(c)
                     while kinds[first] == "node" and len(children[first]) == 1:
                         first = int(children[first][0])

@@ -102,43 +102,34 @@ def _exported(x, sk, w, pose, orientation):
                for c in range(aw.joints.shape[1]))
 
 
-def test_the_root_holds_back_only_what_an_exported_rig_keeps_still_too():
-    """Weight held back behind the root goes to the root's frame, which in an exported
-    rig is the root joint, whose bone runs along the root's main branch (the one most
-    along up): a branch whose turn that joint follows is not held back onto it.
+def test_a_hand_held_up_along_its_forearm_stays_still_when_the_forearm_bends():
+    """Every branch of the root is held back, the root's main branch too, and the export
+    shows it as our skinning does: its root joint stays still whichever branch turns.
 
-    Rooted at the wrist with up along the fingers, the forearm is a side branch: held
-    back, the palm stays still when it bends, here and exported alike.  With up along
-    the forearm (a raised arm) the root joint's bone is the forearm's; holding the palm
-    back onto the root (the first version of the root's confinement) kept it still
-    here but turned it with the forearm in Blender and three.js (0.14 off here, 544
-    vertices; the shared Fox, rooted at a one-branch end, 0.14 of its size off).  So no
-    vertex may be shown by the export farther from our skinning than without the
-    root's confinement.
+    With up along the forearm (a raised arm) the forearm is the root's main branch (the
+    one the root's own frame points along).  The exported root joint used to follow it,
+    so the confinement left it out, and the palm turned with the forearm: rigged
+    through the pipeline with up = -Y, the palm's vertices more than a local radius
+    behind the wrist moved by up to 0.14 at a 90-degree bend.  Now they stay exactly
+    still, with either up, and the exported armature's skinning agrees with ours.
     """
-    mesh, sk, raw = _stump_hand()
-    root = int(np.flatnonzero(sk.parents < 0)[0])
-    radius = float(np.min(np.linalg.norm(mesh.vertices - sk.positions[root], axis=1)))
-    tip = next(j for j in range(sk.n_joints) if sk.kinds[j] != "node"
-               and sk.parents[j] >= 0 and sk.bone_root(j) == root
-               and sk.positions[j, 1] < sk.positions[root, 1])
-    d = sk.positions[tip] - sk.positions[root]
-    pose = drag(sk, None, tip, sk.positions[root] + np.array([d[0], -d[2], d[1]]))
-    T = joint_transforms(sk, pose)
-    off = with_value(Params(), "skinning", "confine_root", False)
-    for orientation, forearm_main in ((Orientation(), False), (Orientation(up="-Y"), True)):
-        arm = build_armature(sk, orientation)
-        kids = arm.children(0)  # the branch joint along the root's own frame's +Y
-        main = int(arm.key[kids[np.argmin(np.linalg.norm(arm.tails[kids] - arm.tails[0],
-                                                         axis=1))]])
-        assert (sk.subtree(main) == tip).any() == forearm_main
-        gap = {}
-        for label, params in (("on", Params()), ("off", off)):
-            w = confine_to_joints(mesh, sk, raw, params, orientation)
-            ours = apply_blended(mesh.vertices,
-                                 blend_transforms(weight_matrix(w, sk.n_joints), T))
-            gap[label] = np.linalg.norm(_exported(mesh.vertices, sk, w, pose, orientation)
-                                        - ours, axis=1)
-        growth = gap["on"] - gap["off"]
-        assert growth.max() < 0.1 * radius, (orientation, growth.max(), radius)
-        assert gap["on"].mean() <= gap["off"].mean() + 1e-9, (orientation, gap)
+    for orientation in (Orientation(), Orientation(up="-Y")):
+        mesh, sk, w = _stump_hand(orientation=orientation, raw=False)
+        root = int(sk.roots[0])
+        tip = next(j for j in range(sk.n_joints) if sk.kinds[j] != "node"
+                   and sk.parents[j] >= 0 and sk.bone_root(j) == root
+                   and sk.positions[j, 1] < sk.positions[root, 1])
+        d = sk.positions[tip] - sk.positions[root]
+        axis = d / np.linalg.norm(d)
+        radius = float(np.min(np.linalg.norm(mesh.vertices - sk.positions[root], axis=1)))
+        behind = (mesh.vertices - sk.positions[root]) @ axis < -1.25 * radius
+        assert behind.sum() > 0.5 * mesh.n_vertices
+        pose = drag(sk, None, tip, sk.positions[root] + np.array([d[0], -d[2], d[1]]))
+        ours = apply_blended(mesh.vertices, blend_transforms(weight_matrix(w, sk.n_joints),
+                                                             joint_transforms(sk, pose)))
+        moved = np.linalg.norm(ours - mesh.vertices, axis=1)
+        assert moved[behind].max() == 0.0, (orientation, moved[behind].max())
+        assert moved[~behind].max() > radius  # the forearm turned
+        gap = np.linalg.norm(_exported(mesh.vertices, sk, w, pose, orientation) - ours,
+                             axis=1)
+        assert gap.max() < 1e-9, (orientation, gap.max())
