@@ -625,7 +625,9 @@ ROWS = [
     ("names kept as written", lambda c, r: f"{r.get('names_kept')}/{c.source['joints']}"),
     ("names unique as loaded", lambda c, r: r.get("names_unique", len(set(r.get("names", [])))
                                                   == len(r.get("names", [])))),
-    ("short bones (Blender < 4 mm, three 0)", lambda c, r: len(r.get("short", []))),
+    ("short bones (Blender < 4 mm, three 0)", lambda c, r: len(real_short(c, r))),
+    ("  root's branch joints (at its head)", lambda c, r: len(r.get("short", []))
+     - len(real_short(c, r))),
     ("chain bones (1 child)", lambda c, r: r.get("n_chain")),
     ("  bone vs child, max deg", lambda c, r: r.get("angle_max")),
     ("  bone vs child, median deg", lambda c, r: r.get("angle_median")),
@@ -726,8 +728,8 @@ def print_table(consumer: str, cases, results) -> tuple[int, int]:
             continue
         for line in r.get("said", []):
             print(f"  {c.name}: {line}")
-        if r.get("short"):
-            print(f"  {c.name}: short bones: " + ", ".join(r["short"]))
+        if real_short(c, r):
+            print(f"  {c.name}: short bones: " + ", ".join(real_short(c, r)))
         if len(r.get("short", [])) > len(real_short(c, r)):
             print(f"  {c.name}: (the root's branch joints sit at its head by design: the "
                   "root's own frame stays still when a branch turns)")
