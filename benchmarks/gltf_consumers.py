@@ -37,7 +37,8 @@ written (three.js strips ``.`` from node names), bones too short to point
 (Blender ignores a child nearer than 4 mm), the angle between each bone and
 the direction to its child joint (Blender: its head -> tail; three.js: the
 joint's +Y) over chain bones (one child) and over branching bones (where
-Blender points at the children's centroid), the bones' distance from the
+Blender points at the children's centroid), the root's bone as Blender draws
+it (off its rest +Y, and its length against its farthest child's distance), the bones' distance from the
 rig's joints, the mesh at rest against the model in glTF's frame (+Y up:
 Blender's +Z after its importer's conversion), vertex, material (textured),
 image (decoded) and UV layer counts, a 45-degree turn of one limb joint about
@@ -52,7 +53,8 @@ fractions of the model's bounding-box diagonal.
 
 Under each table: what the importers logged, and what fails.  EXPORT FAILS
 when a consumer shows something else than the rig or breaks a convention
-(not one root, a chain bone more than 1 degree off its limb, a mesh, joint,
+(not one root, a chain bone more than 1 degree off its limb, Blender's root bone
+more than 1 degree off its rest +Y or longer than its farthest child, a mesh, joint,
 turn or pose more than 1e-4 of the model's size away, a texture that does
 not show, names that collide, an importer warning or error): exit code 1.
 "rig fails" when the consumer shows the rig faithfully and the rig itself
@@ -424,6 +426,22 @@ def match(points, reference):
     return idx, dist
 
 
+def root_bone(case: Case, names, parents, heads, tails) -> dict:
+    """How Blender draws the root's bone: degrees off the root's rest +Y (its main
+    branch), and its length over the farthest child's distance."""
+    root = next(iter(case.joints))
+    if root not in names:
+        return {}
+    i = names.index(root)
+    d = tails[i] - heads[i]
+    rest = case.tails[root] - case.joints[root]
+    cos = d @ rest / max(np.linalg.norm(d) * np.linalg.norm(rest), 1e-300)
+    far = max((np.linalg.norm(heads[k] - heads[i]) for k, p in enumerate(parents)
+               if p == root), default=0.0)
+    return {"root_deg": float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))),
+            "root_length": float(np.linalg.norm(d) / far) if far > 0 else float("inf")}
+
+
 def _angle_stats(chain, branch) -> dict:
     return {"angle_max": float(chain.max(initial=0.0)),
             "angle_median": float(np.median(chain)) if len(chain) else 0.0,
@@ -500,6 +518,7 @@ def check_blender(case: Case, exe: str, all_bones: bool) -> dict:
         images_decoded=sum(s["size"][0] > 0 for s in info["images"]),
         uv_layers=max(info["uv_layers"], default=0),
         vertex_groups=max(info["vertex_groups"], default=0))
+    out.update(root_bone(case, names, parents, heads, tails))
     axes = dict(zip(names, to_gltf(arr["x_axes"])))
     key = "turn:" + case.turn
     if key in arr:
@@ -633,6 +652,8 @@ ROWS = [
     ("  bone vs child, median deg", lambda c, r: r.get("angle_median")),
     ("branching bones", lambda c, r: r.get("n_branch")),
     ("  bone vs nearest child, max deg", lambda c, r: r.get("branch_max")),
+    ("root bone vs its rest +Y, deg (B)", lambda c, r: r.get("root_deg")),
+    ("  its length / farthest child's (B)", lambda c, r: r.get("root_length")),
     ("joint position err / size", lambda c, r: r.get("joint_err")),
     ("rest mesh vs model (B) / POSITION (3)", lambda c, r: r.get("mesh_err", r.get("rest_err"))),
     ("height (Blender Z) / model's", lambda c, r: r.get("height_ratio")),
@@ -685,6 +706,9 @@ def failures(case: Case, r: dict) -> tuple[list, list]:
         export.append("names collide as loaded")
     if r.get("angle_max", 0) > ANGLE_TOL_DEG:
         export.append(f"a bone {r['angle_max']:.1f} deg off its limb")
+    if r.get("root_deg", 0) > ANGLE_TOL_DEG or r.get("root_length", 0) > 1.0 + 1e-6:
+        export.append(f"the root's bone is drawn {r['root_deg']:.1f} deg off its rest +Y, "
+                      f"{r['root_length']:.2g} x its farthest child")
     for key in ("joint_err", "mesh_err", "rest_err", "anim_err", "position_err",
                 "root_main_err", "root_side_err"):
         if key in r and not r[key] <= SIZE_TOL:

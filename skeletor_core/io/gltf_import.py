@@ -9,9 +9,9 @@ turned about ``parent(j)``).  So a vertex bound to node ``k`` is keyed here by
 child of its own along its +Y; the pose of an animation becomes, for each
 joint ``j``, the turn of ``parent(j)`` relative to its own parent.  A file
 this project wrote has a joint per branch of the root, at the root
-(:data:`~skeletor_core.skeleton.armature.BRANCH_KIND`): those are folded
-back, the root's own vertices keyed by the root (its own frame), so the
-skeleton comes back with the report's joints.  The mesh
+(:data:`~skeletor_core.skeleton.armature.BRANCH_KIND`) and an unweighted tip
+of the root: those are folded back, the root's own vertices keyed by the
+root (its own frame), so the skeleton comes back with the report's joints.  The mesh
 is the welded one the pipeline uses (:mod:`skeletor_core.io.mesh`), placed as
 a viewer shows it, with the file's look in :attr:`RiggedMesh.loaded`.
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
-from ..skeleton.armature import BRANCH_KIND, merge_influences
+from ..skeleton.armature import BRANCH_KIND, ROOT_TIP_KIND, merge_influences
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
 from .gltf_file import read_gltf
 from .scene import node_world_matrices, skin_attributes, trs_matrix
@@ -166,6 +166,9 @@ def import_glb(path) -> RiggedMesh:
                        and parents[parents[k]] < 0 and len(children[k]) == 1
                        for k in range(n)], dtype=bool)
     still_roots = {int(parents[k]) for k in np.flatnonzero(folded)}
+    folded |= np.array([extras[k].get("kind") == ROOT_TIP_KIND and int(parents[k]) in still_roots
+                        and len(children[k]) == 0 and not bound[k] for k in range(n)],
+                       dtype=bool)
     tips = {}
     for k in range(n):
         if k in still_roots:

@@ -21,7 +21,10 @@ glTF viewers expect it, is different:
   owns no segment, and each branch of the root gets a joint of its own at the
   root's position, kind :data:`BRANCH_KIND`, whose bone is that branch's
   first segments (``hips-spine``, ``hips-leftUpperLeg``: see
-  :func:`~skeletor_core.skeleton.names.branch_joint_name`).
+  :func:`~skeletor_core.skeleton.names.branch_joint_name`).  An unweighted
+  leaf, kind :data:`ROOT_TIP_KIND`, at the end of the root's rest +Y (its
+  main branch's first joint) gives the root a child to point at: Blender's
+  importer ignores children nearer than 4 mm when it points a bone.
 
 :func:`build_armature` derives it, :func:`armature_weights` re-keys skin
 weights to it, and :func:`armature_matrices` gives each joint's world matrix
@@ -37,11 +40,13 @@ import numpy as np
 from ..types import Orientation, Pose, Skeleton, SkinWeights, _frozen_array
 from .names import branch_joint_name
 
-__all__ = ["Armature", "BRANCH_KIND", "build_armature", "armature_weights",
+__all__ = ["Armature", "BRANCH_KIND", "ROOT_TIP_KIND", "build_armature", "armature_weights",
            "armature_matrices", "merge_influences", "rest_frames"]
 
 #: The kind of an armature joint that carries one branch of the skeleton's root.
 BRANCH_KIND = "branch"
+#: The kind of the root's unweighted leaf along its rest +Y (its bone's tail).
+ROOT_TIP_KIND = "root_tip"
 
 #: Above this |cos| between a bone and the front, the roll is taken from up instead.
 _ROLL_FROM_UP = 0.95
@@ -57,7 +62,8 @@ class Armature:
         The skeleton joint each armature joint is (a branch joint: the root).
     parents : (K,) int64
         Parent armature joint, ``-1`` for the one root (joint 0); parents first.
-        The root's children are its branch joints (joints 1 .. B).
+        The root's children are its branch joints (joints 1 .. B) and its tip
+        (joint B + 1).
     heads : (K, 3) float64
         Rest positions.
     tails : (K, 3) float64
@@ -73,7 +79,8 @@ class Armature:
         first segment toward its tail); a tip's own incoming segment; for the
         root, the root itself (its own frame, which no drag turns).
     names, kinds : tuple of str
-        A branch joint's kind is :data:`BRANCH_KIND`.
+        A branch joint's kind is :data:`BRANCH_KIND`, the root's tip's
+        :data:`ROOT_TIP_KIND`.
     """
 
     joints: np.ndarray
@@ -115,6 +122,11 @@ class Armature:
     def is_branch(self) -> np.ndarray:
         """(K,) bool: the root's branch joints."""
         return np.array([k == BRANCH_KIND for k in self.kinds], dtype=bool)
+
+    @property
+    def is_added(self) -> np.ndarray:
+        """(K,) bool: the joints the armature adds to the skeleton's (branches, root tip)."""
+        return np.array([k in (BRANCH_KIND, ROOT_TIP_KIND) for k in self.kinds], dtype=bool)
 
 
 def rest_frames(heads: np.ndarray, tails: np.ndarray, orientation: Orientation) -> np.ndarray:
@@ -229,9 +241,10 @@ def build_armature(skeleton: Skeleton, orientation: Orientation | None = None,
             branch_of[j] = j if p == root else branch_of[p]
     starts = [int(c) for c in skeleton.children[root]]
     nb = len(starts)
-    shift = np.arange(len(joints)) + nb
+    added = nb + 1 if nb else 0  # the branch joints and the root's tip
+    shift = np.arange(len(joints)) + added
     shift[0] = 0
-    new_parents = np.concatenate([[-1], np.zeros(nb, dtype=np.int64),
+    new_parents = np.concatenate([[-1], np.zeros(added, dtype=np.int64),
                                   np.where(parents[1:] >= 0, shift[parents[1:]], -1)])
     new_owner = shift[owner]
     b_heads, b_tails, b_key, b_names = [], [], [], []
@@ -251,12 +264,16 @@ def build_armature(skeleton: Skeleton, orientation: Orientation | None = None,
         taken.add(name)
         b_names.append(name)
     if nb:
-        joints = np.concatenate([[root], np.full(nb, root), joints[1:]])
-        heads = np.concatenate([heads[:1], np.array(b_heads), heads[1:]])
-        tails = np.concatenate([tails[:1], np.array(b_tails), tails[1:]])
-        key = np.concatenate([[root], b_key, key[1:]])
-        names = names[:1] + b_names + names[1:]
-        kinds = kinds[:1] + [BRANCH_KIND] * nb + kinds[1:]
+        # the root's tip: where its rest +Y ends, still with the root, half as long again
+        tip_head = tails[0]
+        tip_tail = tails[0] + 0.5 * (tails[0] - heads[0])
+        tip_name = _free_name(f"{names[0]}_end", taken)
+        joints = np.concatenate([[root], np.full(added, root), joints[1:]])
+        heads = np.concatenate([heads[:1], np.array(b_heads), [tip_head], heads[1:]])
+        tails = np.concatenate([tails[:1], np.array(b_tails), [tip_tail], tails[1:]])
+        key = np.concatenate([[root], b_key, [root], key[1:]])
+        names = names[:1] + b_names + [tip_name] + names[1:]
+        kinds = kinds[:1] + [BRANCH_KIND] * nb + [ROOT_TIP_KIND] + kinds[1:]
     else:
         key = key.copy()
         key[0] = root
@@ -264,6 +281,14 @@ def build_armature(skeleton: Skeleton, orientation: Orientation | None = None,
     return Armature(joints=joints, parents=new_parents, heads=heads, tails=tails,
                     frames=frames, owner=new_owner, key=key, names=tuple(names),
                     kinds=tuple(kinds))
+
+
+def _free_name(name: str, taken) -> str:
+    out, k = name, 1
+    while out in taken:
+        out = f"{name}.{k:03d}"
+        k += 1
+    return out
 
 
 def skeleton_extent(skeleton: Skeleton) -> float:

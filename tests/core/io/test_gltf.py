@@ -235,20 +235,22 @@ def test_default_skeleton_is_the_articulations_with_one_root_and_bones_along_y(t
     v = Viewer(path)
     skin = v.g.skins[0]
     names = [v.g.nodes[j].name for j in skin.joints]
-    # the root, a joint per branch of the root (at the root), then the articulations
-    assert names == ["hub", "hub-arm.L.n1", "hub-arm.R.n1", "hub-leg.n1", "arm.L.n1",
-                     "arm_end.L", "arm.R.n1", "elbow.R", "arm_end.R", "leg.n1", "leg_end"]
+    # the root, a joint per branch of the root (at the root), the root's tip (where its
+    # +Y ends, for Blender to point it at), then the articulations
+    assert names == ["hub", "hub-arm.L.n1", "hub-arm.R.n1", "hub-leg.n1", "hub_end",
+                     "arm.L.n1", "arm_end.L", "arm.R.n1", "elbow.R", "arm_end.R", "leg.n1",
+                     "leg_end"]
     roots = [j for j in skin.joints if not any(j in (n.children or []) for n in v.g.nodes)]
     assert roots == [skin.skeleton] and skin.skeleton in skin.joints
     world = v.world()
     assert np.abs(world[skin.joints] @ v.ibm() - np.eye(4)).max() < 1e-5  # full bind matrices
     branches = v.g.nodes[skin.skeleton].children
-    assert [v.g.nodes[b].name for b in branches] == names[1:4]
-    assert np.abs(world[branches, :3, 3] - world[skin.skeleton, :3, 3]).max() < 1e-6
+    assert [v.g.nodes[b].name for b in branches] == names[1:5]
+    assert np.abs(world[branches[:3], :3, 3] - world[skin.skeleton, :3, 3]).max() < 1e-6
     for k, j in enumerate(skin.joints):
         kids = v.g.nodes[j].children or []
-        if j == skin.skeleton:  # the still root points along its main branch
-            kids = [c for b in kids for c in v.g.nodes[b].children]
+        if j == skin.skeleton:  # the still root points at its tip
+            kids = kids[3:]
         if not kids:
             continue
         y = world[j][:3, 1]
@@ -367,11 +369,11 @@ def test_round_trip_gives_the_mesh_skeleton_and_deformation_back(t_rig, tmp_path
     np.testing.assert_allclose(back.mesh.vertices, mesh.vertices, atol=1e-6)
     np.testing.assert_array_equal(back.mesh.faces, mesh.faces)
     art = build_armature(skel)
-    # the branch joints are folded back into the root: the report's joints come back
-    assert back.skeleton.names[:art.n_joints - 3] == tuple(
-        n for n, b in zip(art.names, art.is_branch) if not b)
-    np.testing.assert_allclose(back.skeleton.positions[:art.n_joints - 3],
-                               art.heads[~art.is_branch], atol=1e-6)
+    # the branch joints and the root's tip are folded back: the report's joints come back
+    ours = ~art.is_added
+    assert back.skeleton.names[:ours.sum()] == tuple(np.array(art.names)[ours])
+    np.testing.assert_allclose(back.skeleton.positions[:ours.sum()], art.heads[ours],
+                               atol=1e-6)
     want = linear_blend_skinning(mesh.vertices, skel, weights, pose)
     got = linear_blend_skinning(back.mesh.vertices, back.skeleton, back.weights, back.pose)
     assert np.abs(got - want).max() < 1e-4

@@ -7,8 +7,8 @@ from scipy.spatial.transform import Rotation
 
 from skeletor_core.deform import drag
 from skeletor_core.deform.lbs import linear_blend_skinning
-from skeletor_core.skeleton.armature import (BRANCH_KIND, armature_matrices, armature_weights,
-                                             build_armature)
+from skeletor_core.skeleton.armature import (BRANCH_KIND, ROOT_TIP_KIND, armature_matrices,
+                                             armature_weights, build_armature)
 from skeletor_core.types import Orientation
 from tests.core.skinning.test_confine import _exported, _stump_hand
 
@@ -30,9 +30,11 @@ def test_dragging_any_branch_of_the_root_skins_the_export_as_our_lbs():
         arm = build_armature(sk, orientation)
         # one still root, then a joint per branch of the root, at the root
         assert arm.parents[0] == -1 and (arm.parents[1:] >= 0).all()
-        branches = arm.children(0)
+        branches = np.flatnonzero(arm.is_branch)
+        assert (arm.parents[branches] == 0).all()
         assert len(branches) == len(sk.children[root])
-        assert all(arm.kinds[b] == BRANCH_KIND for b in branches)
+        assert [arm.kinds[k] for k in arm.children(0)] == [BRANCH_KIND] * len(branches) + [
+            ROOT_TIP_KIND]
         assert np.abs(arm.heads[branches] - sk.positions[root]).max() == 0.0
         assert len(set(arm.names)) == arm.n_joints and not set(arm.names[1:len(branches) + 1]
                                                                ) & set(sk.names)
