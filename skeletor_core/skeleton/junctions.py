@@ -27,6 +27,7 @@ from ..geometry.polylines import (
     point_at_arc_length,
     polyline_distances,
     polyline_length,
+    simplify_polyline,
 )
 from ..geometry.surface import depth, points_inside
 from ..params import SkeletonParams
@@ -54,11 +55,12 @@ def free_ends(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams,
 
     When no end is free of the loops' centres, the same test is made with the
     boundaries' joints (``joints``, (k, 3), where the part's bones start:
-    :func:`.part_types.boundary_centre`) in their place, each placed along the
-    chord of the drawn bone (a joint may lie off the bone).  The loops of a
-    head whose neighbours' regions grew up the chest to its neck lie near its
-    top, while its stroke and the arms' meet at the chest: its top is free
-    all the same.
+    :func:`.part_types.boundary_centre`) in their place, each at the arc
+    position it faces along the drawn bone (:func:`_arc_seen_from`: a joint
+    may lie off the bone, and the bone may curl, as a hooked tail's does).
+    The loops of a head whose neighbours' regions grew up the chest to its
+    neck lie near its top, while its stroke and the arms' meet at the chest:
+    its top is free all the same.
     """
     ref = np.asarray(ref_bone.points, dtype=np.float64)
     length = polyline_length(ref)
@@ -69,10 +71,24 @@ def free_ends(mesh: Mesh, boundaries: list, ref_bone, sp: SkeletonParams,
                            np.array([arc_position(ref, c) for c in centres]), sp)
     if not free and joints is not None and len(joints):
         joints = np.asarray(joints, dtype=np.float64).reshape(-1, 3)
-        chord = ref[-1] - ref[0]
-        along = (joints - ref[0]) @ chord / max(float(chord @ chord), 1e-300) * length
-        free = _free_ends_from(mesh, ref, length, joints, along, sp)
+        free = _free_ends_from(mesh, ref, length, joints,
+                               np.array([_arc_seen_from(ref, length, j) for j in joints]), sp)
     return free
+
+
+def _arc_seen_from(ref: np.ndarray, length: float, point) -> float:
+    """The arc position along ``ref`` (of ``length``) that ``point`` faces.
+
+    Read on ``ref`` simplified (Ramer-Douglas-Peucker) at the point's own
+    distance from it, as a fraction of its length: bends of the bone smaller
+    than that distance do not say which part of it a point so far off faces
+    (a drawn bone that wanders in depth on a dress's front, behind which the
+    part's joints lie), while a point on a bone that curls (a hooked tail)
+    faces its nearest point.
+    """
+    point = np.asarray(point, dtype=np.float64)
+    line = ref[simplify_polyline(ref, float(polyline_distances(ref, point[None])[0]))]
+    return arc_position(line, point) / max(polyline_length(line), 1e-300) * length
 
 
 def _free_ends_from(mesh: Mesh, ref, length: float, points, pos, sp: SkeletonParams) -> list:

@@ -737,3 +737,31 @@ def test_a_head_whose_loops_lie_at_its_neck_has_a_free_top_where_its_joints_are_
     free = free_ends(mesh, loops, rb, sp, low)
     assert len(free) == 1 and np.allclose(free[0], ref[-1])
     assert free_ends(mesh, loops, rb, sp, [(0.0, 0.28, 0.0), (0.0, 1.08, 0.0)]) == []
+
+
+def test_a_hooked_part_reads_its_joints_along_its_drawn_bone():
+    """A hook (an upturned U, 1.0 tall, 0.3 wide) stroked end to end in one go.
+
+    Its neighbours' loops lie down both its legs, so from the loops' centres
+    neither end is free; its one boundary joint sits at the top of its first
+    leg.  The chord of the drawn bone runs across the hook's opening, and along
+    it that joint read as at the very start: the start was never free.  Along
+    the drawn bone it lies 1.0 from the start, and both ends are free.
+    """
+    from types import SimpleNamespace
+
+    from skeletor_core.skeleton.junctions import free_ends
+    from skeletor_core.types import ReferenceBone
+
+    up = np.linspace(0.0, 1.0, 21)[:, None] * [0.0, 1.0, 0.0]
+    turn = np.linspace(np.pi, 0.0, 24)[1:-1, None]
+    over = np.hstack([0.15 + 0.15 * np.cos(turn), 1.0 + 0.15 * np.sin(turn), 0 * turn])
+    path = np.vstack([up, over, up[::-1] + [0.3, 0.0, 0.0]])
+    mesh = shapes.tube(path, 0.05)
+    sp = Params().skeleton
+    rb = ReferenceBone(path, np.zeros(1, np.int64), strokes=(0,))
+    loops = [SimpleNamespace(centre=np.array(c)) for c in ((0.0, 0.1, 0.0), (0.3, 0.1, 0.0))]
+    assert free_ends(mesh, loops, rb, sp) == []
+    free = free_ends(mesh, loops, rb, sp, [(0.0, 1.0, 0.0)])
+    assert len(free) == 2
+    assert {tuple(np.round(f, 6)) for f in free} == {tuple(path[0]), tuple(path[-1])}
