@@ -3,12 +3,14 @@
 Neighbouring parts share the joint at the centre of their common boundary
 (:func:`.part_types.boundary_centre`); every bone's node chain was cut to
 start and end at its joints, and a limb that leaves a junction of another
-part gets a first joint of its own (:func:`articulate_limb_roots`).  The root of each tree is the junction of its
-largest part (by area) that has one, or else the centre-most articulation
-joint (least eccentricity along the tree); a boundary joint between two 1-end
-parts is not chosen, so that each 1-end part hangs below its boundary joint
-and can turn rigidly about it.  Joints are numbered breadth-first from the
-root, so parents come before their children.
+part gets a first joint of its own (:func:`articulate_limb_roots`).  The
+root of each tree is the junction of its largest part (by area) that has
+one, or else the centre-most articulation joint (least eccentricity along
+the tree); a boundary joint between two 1-end parts is not chosen, so that
+each 1-end part hangs below its boundary joint and can turn rigidly about
+it, nor, where another junction is, one at a tip of its part (``state.tips``).
+Joints are numbered breadth-first from the root, so parents come before
+their children.
 """
 
 from __future__ import annotations
@@ -202,11 +204,18 @@ def named_skeleton(positions, parents, kinds, parts) -> Skeleton:
 def _choose_root(members, kinds, parts, adj, pos, state) -> int:
     """Junction of the largest part, or the centre-most articulation joint.
 
-    Without a junction the root is an end or a boundary of a part where there
-    is one: an inner joint (kind ``"joint"``) is where a limb bends, and a
-    rig rooted there would hang the body from that limb's elbow.
+    A junction by a part's free end, where its ends' bones ran side by side
+    down it (``state.tips``, :func:`.part_bones.multiple_end_bones`), is the
+    root only where every junction is one: the rig would hang from a wing's
+    or a finger's tip.  Without a junction the root is an end or a boundary
+    of a part where there is one: an inner joint (kind ``"joint"``) is where
+    a limb bends, and a rig rooted there would hang the body from that
+    limb's elbow.
     """
     junctions = [m for m in members if kinds[m] == "junction"]
+    # a junction by a part's free end (the tip of a wing whose ends' bones run side by
+    # side to it) would hang the rig from that tip
+    junctions = [m for m in junctions if m not in state.tips] or junctions
     if junctions:
         return int(max(junctions, key=lambda m: (state.part_area.get(parts[m], 0.0), -m)))
     art = [int(m) for m in members if kinds[m] != "node"]

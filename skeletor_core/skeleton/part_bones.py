@@ -202,7 +202,10 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
     junctions are linked along the drawn bone; a part whose strokes fan out
     from one end (:func:`.junctions.fan_end`) is one group.  Each free end of
     the drawn bone (:func:`.junctions.free_ends`) gets a bone of its own from
-    the nearest junction, along the diagram of the end farthest from it.
+    the nearest junction, along the diagram of the end farthest from it.  A
+    part's one junction that lies nearer a free end than its ends (their
+    bones ran side by side down it) is noted in ``state.tips``: no root
+    (:func:`.assembly.assemble`).
     """
     area = pm.area
     polylines = []
@@ -250,6 +253,12 @@ def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: li
     for f, free_chain in zip(free, free_chains):
         if free_chain is not None and len(free_chain) >= 1:
             _free_end_bone(mesh, p, free_chain, f, found, state, sp)
+    if len(found) == 1 and free:
+        # one junction nearer a free end than its ends (their bones side by side): a tip
+        jj, _, arc = found[0]
+        ends = float(np.mean([arc_position(ref, pl[0]) for pl in polylines]))
+        if min(abs(arc_position(ref, f) - arc) for f in free) < abs(arc - ends):
+            state.tips.add(jj)
 
 
 def _free_end_bone(mesh: Mesh, p: int, free_chain, free, found: list, state: State,

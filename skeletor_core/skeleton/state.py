@@ -48,6 +48,7 @@ class State:
     meeting_junctions: set = field(default_factory=set)  # junctions where strokes meet
     drawn_ends: dict = field(default_factory=dict)  # part -> (2, 3) its drawn bone's ends
     fan_ends: dict = field(default_factory=dict)  # part -> (3,) end its strokes fan from
+    tips: set = field(default_factory=set)  # junctions by a part's free end, not its ends
     inner: list = field(default_factory=list)  # (joint, (m, 3) bone it was found on)
     bends: list = field(default_factory=list)  # joints a bend placed (split_bones)
     drawn_bends: dict = field(default_factory=dict)  # joint -> (bend, (3,) drawn bend point)

@@ -439,6 +439,25 @@ def test_a_limb_drawn_over_twice_gets_one_elbow_between_its_two_bends():
     assert abs(sk.positions[inner[0], 1]) > 0.3 * RADIUS
 
 
+def test_a_limb_with_its_ends_side_by_side_at_its_root_does_not_root_the_rig_at_its_tip():
+    # the long arm (r 0.12), stroked from the centre, touches the two short arms at its
+    # root: a 2-end part whose ends' bones run side by side to a junction by its tip.  It
+    # is the largest part, but the rig hangs from the fork at the lower arm's end
+    r = 0.12
+    caps = [((0, 0, 0), (1.6, 0, 0), r), ((0, 0, 0), (0, 0.7, 0), r),
+            ((0, 0, 0), (0, -0.8, 0), r), ((0, -0.8, 0), (0.45, -1.2, 0), 0.8 * r),
+            ((0, -0.8, 0), (-0.45, -1.2, 0), 0.8 * r)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
+                                   [[-0.7, -1.5, -0.3], [1.9, 1.0, 0.3]], 0.03)
+    lines = [np.array(line, dtype=np.float64) for line in (
+        [[0, 0, 0], [1.6, 0, 0]], [[0, 0.35, 0], [0, 0.7, 0]], [[0, -0.3, 0], [0, -0.8, 0]],
+        [[0.1, -0.9, 0], [0.45, -1.2, 0]], [[-0.1, -0.9, 0], [-0.45, -1.2, 0]])]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines))
+    assert np.linalg.norm(sk.positions[sk.roots[0]] - [0, -0.8, 0]) < r
+
+
 def _star_rig(long_tip: float = 1.4, **values):
     """A star of three tubes meeting at the origin (r 0.15), each stroked out from there:
     the long one (to x = ``long_tip``) as two strokes meeting end to end at x = 0.7 (a
