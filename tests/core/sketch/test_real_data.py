@@ -62,22 +62,31 @@ def duplicate_pairs(quick, messy):
     return pairs
 
 
+# Duplicates known to stay apart, and why (not counted below).  11814:1 is a fin drawn at a
+# slant: its merged root rays once lay between both fins, where it merged with every fin
+# stroke and the body; on its fin (projection.merged_tip) it lies 0.026 from its original,
+# 0.51 of the fin blade's thickness, and same_limb asks at most 0.5 (the blade is several
+# times wider than it is thick).
+KNOWN_APART = {"11814:1"}
+
+
 def test_messy_duplicates_merge_with_their_originals():
-    merged, total, missed = 0, 0, []
+    merged, total, missed, apart = 0, 0, [], []
     for folder, name in MODELS:
         mesh_path, quick_path = paths(folder, name, "quick")
         _, messy_path = paths(folder, name, "messy")
         quick, messy = read_sketch(quick_path), read_sketch(messy_path)
         an = analyse_sketch(load_mesh(mesh_path), messy.strokes)
         for dup, orig in duplicate_pairs(quick, messy):
+            together = any(dup in r.strokes and orig in r.strokes for r in an.reference_bones)
+            if f"{name}:{dup}" in KNOWN_APART:
+                apart.append(together)
+                continue
             total += 1
-            if any(dup in r.strokes and orig in r.strokes for r in an.reference_bones):
+            if together:
                 merged += 1
             else:
                 missed.append(f"{name}:{dup}")
     assert total >= 20  # the sessions hold ~40% duplicates
-    # 3 of 29 stay apart: 9000:12, hand:4, and 11814:1, a fin drawn at a slant whose
-    # merged root rays (projection.merged_tip) once put it between both fins, where it
-    # merged with every fin stroke and the body; on its fin it lies 0.026 from its
-    # original, 0.51 of the fin's thickness (same_limb asks at most 0.5)
-    assert merged >= 0.89 * total, f"unmerged duplicates: {missed}"
+    assert merged >= 0.9 * total, f"unmerged duplicates: {missed}"
+    assert len(apart) == len(KNOWN_APART)  # each known case is still a duplicate pair
