@@ -258,17 +258,38 @@ def surface_hits(mesh, origins, directions, engine=None):
     return ray[order], dist[order], face[order]
 
 
-def _section_basis(directions):
+def _section_basis(directions, frame):
     """``(ok, e1, e2)``: which directions are non-zero, and two unit vectors spanning
-    the plane normal to each (``(N, 3)`` each)."""
+    the plane normal to each (``(N, 3)`` each).
+
+    ``e1`` is normal to the direction and to a helper axis taken from ``frame``
+    (:func:`mesh_frame`, rows): the mesh's longest axis, or its second where the
+    direction lies within about 25 degrees of the longest.  So the ray fan of a
+    section turns with the model, and a turned, moved or scaled model gets the
+    same sections (a flat limb's median radius changes with the fan's phase).
+    An axis's sign turns the fan by half a turn, which leaves an even fan (the
+    only kind the callers accept) the same set of rays.  Where the mesh's two
+    longest axes are nearly equal (a near-isotropic mesh) rounding sets them,
+    and so the fan's phase: then a turned copy may read its flat sections
+    differently, as with world-fixed axes, but no worse.
+    """
     t = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
     tn = np.linalg.norm(t, axis=1, keepdims=True)
     ok = tn[:, 0] > 0
     t = np.divide(t, tn, out=np.zeros_like(t), where=tn > 0)
-    helper = np.where(np.abs(t[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    frame = np.asarray(frame, dtype=np.float64)
+    helper = np.where(np.abs(t @ frame[0])[:, None] < 0.9, frame[0][None], frame[1][None])
     e1 = np.cross(t, helper)
     e1 /= np.maximum(np.linalg.norm(e1, axis=1, keepdims=True), 1e-300)
     return ok, e1, np.cross(t, e1)
+
+
+def _check_fan(name: str, rays) -> None:
+    """Raise unless ``rays`` is an even integer of at least 4: an even fan is the same
+    set of rays whichever sign its frame's axes take, and pairs opposite rays."""
+    if (isinstance(rays, bool) or not isinstance(rays, (int, np.integer)) or rays < 4
+            or rays % 2):
+        raise ValueError(f"{name}: rays must be an even integer of at least 4, got {rays!r}")
 
 
 def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
@@ -288,13 +309,19 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     directions : (N, 3) float64
         The bone's direction at each point.
     rays : int
-        At least 3.
+        Even, at least 4.
 
     Returns
     -------
     (N,) float64
         NaN where fewer than half the rays hit (or the direction is zero).
+
+    Raises
+    ------
+    ValueError
+        If ``rays`` is not an even integer of at least 4.
     """
+    _check_fan("section_radii", rays)
     ok, dist = _section_hits(mesh, points, directions, rays)
     enough = ok & (np.isfinite(dist).sum(axis=1) * 2 >= rays)
     out = np.full(len(dist), np.nan)
@@ -323,10 +350,7 @@ def section_flatness(mesh, points, directions, rays: int = 16) -> np.ndarray:
         If ``rays`` is not an even integer of at least 4 (an odd count pairs rays
         that are not opposite).
     """
-    if (isinstance(rays, bool) or not isinstance(rays, (int, np.integer)) or rays < 4
-            or rays % 2):
-        raise ValueError(f"section_flatness: rays must be an even integer of at least 4, "
-                         f"got {rays!r}")
+    _check_fan("section_flatness", rays)
     ok, dist = _section_hits(mesh, points, directions, rays)
     chords = dist[:, :rays // 2] + dist[:, rays // 2:2 * (rays // 2)]
     out = np.full(len(dist), np.nan)
@@ -344,7 +368,7 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
         return np.zeros(n, dtype=bool), np.full((n, rays), np.nan)
-    ok, e1, e2 = _section_basis(directions)
+    ok, e1, e2 = _section_basis(directions, mesh_frame(mesh))
     ang = np.arange(rays) * (2.0 * np.pi / rays)
     dirs = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
     origins = np.repeat(pts, rays, axis=0)
@@ -386,12 +410,18 @@ def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int 
     Returns
     -------
     (N, 3) float64
+
+    Raises
+    ------
+    ValueError
+        If ``rays`` is not an even integer of at least 4.
     """
+    _check_fan("centre_in_sections", rays)
     pts = np.array(points, dtype=np.float64).reshape(-1, 3)
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
         return pts
-    ok, e1, e2 = _section_basis(directions)
+    ok, e1, e2 = _section_basis(directions, mesh_frame(mesh))
     half = rays // 2
     ang = np.arange(half) * np.pi / half
     u = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]

@@ -8,11 +8,10 @@ import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from skeletor_core.geometry.surface import (mesh_frame, points_inside, section_flatness,
-                                            section_radii)
+from skeletor_core.geometry.surface import (centre_in_sections, mesh_frame, points_inside,
+                                            section_flatness, section_radii)
 from skeletor_core.types import Mesh
 from tests import shapes
-
 
 def test_a_round_section_is_not_flat_and_a_slab_is_as_flat_as_it_is_wide():
     tube = shapes.cylinder(2.0, 0.2)
@@ -66,3 +65,46 @@ def test_the_inside_test_of_a_mesh_with_holes_turns_with_it():
     tube = shapes.cylinder(2.0, 0.2)
     assert points_inside(tube, np.array([[0.0, 0.5, 0.1], [0.0, 0.5, 0.3]])).tolist() == [
         True, False]
+
+
+def test_the_section_fan_turns_with_the_mesh():
+    """An elliptical (2:1) tube with a bend, turned by a random rotation, scaled and
+    moved (and a Z-up copy), has the same section radii, flatness and centres along
+    its axis, to 1e-9 of its size.  The fan is even, so the signs of the mesh's
+    axes (set by rounding on this mirror-symmetric tube) do not matter; an odd
+    one is refused.
+
+    The fan of rays across a section took its phase from the world's x or y axis.
+    A round tube's sections read alike at any phase; a flat one's do not (its
+    median radius changes by up to 8 % with the phase), so turning a model moved
+    its joints by up to 6 % of its size.
+    """
+    tube = shapes.bent_tube(1.0, 1.0, 70.0, radius=0.15)
+    mesh = Mesh(tube.vertices * [1.0, 1.0, 0.5], tube.faces)
+    axis = shapes.bent_path(1.0, 1.0, 70.0, 0.225)
+    s = np.linspace(0.1, 1.9, 23)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(axis, axis=0), axis=1))])
+    pts = np.stack([np.interp(s, arc, axis[:, k]) for k in range(3)], axis=1)
+    dirs = np.gradient(pts, axis=0)
+    pts = pts + [0.03, 0.0, 0.02]  # off the axis: the centring has work to do
+    size = float(np.ptp(mesh.vertices, axis=0).max())
+
+    def read(m, p, d):
+        return (section_radii(m, p, d), section_flatness(m, p, d),
+                centre_in_sections(m, p, d))
+
+    radii, flat, centre = read(mesh, pts, dirs)
+    assert np.isfinite(radii).all() and np.isfinite(flat).all()
+    assert flat.min() > 1.5  # the sections are flat: the fan's phase matters
+    turns = [(Rotation.random(random_state=seed).as_matrix(), scale, shift)
+             for seed, scale, shift in ((1, 3.0, (4.0, -2.0, 7.0)), (2, 0.25, (0.0, 0.0, 0.0)))]
+    turns.append((Rotation.from_euler("x", 90, degrees=True).as_matrix(), 2.0, (0.0, 0.0, 0.0)))
+    for turn, scale, shift in turns:
+        m = Mesh(scale * mesh.vertices @ turn.T + shift, mesh.faces)
+        r, f, c = read(m, scale * pts @ turn.T + shift, dirs @ turn.T)
+        assert np.abs(r / scale - radii).max() <= 1e-9 * size
+        assert np.abs(f - flat).max() <= 1e-9
+        assert np.abs((c - shift) @ turn / scale - centre).max() <= 1e-9 * size
+    for fan in (section_radii, centre_in_sections):
+        with pytest.raises(ValueError, match="rays must be an even integer"):
+            fan(mesh, pts, dirs, rays=7)
