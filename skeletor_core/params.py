@@ -880,6 +880,38 @@ class DeformParams:
         "preserve_volume's gradient is scaled by the smoothed squeeze ratio (at most 1) to "
         "this power, so that the squeezed inside of a bend, where there is no room, swells "
         "least; 0: evenly. This project's own", thesis=None, range=(0.0, 16.0))
+    contact: bool = _p(
+        False, "7.1",
+        "after the solve, push the skin of the two sides of a bend apart where their "
+        "triangles cross: each solved vertex behind a crossing triangle moves out to "
+        "contact_offset in front of it, the skin around it with it (the smoothest "
+        "correction of the solve's own energy that does so; implicit skinning's contact, "
+        "Vaillant et al. 2013, simplified; deform/contact.py); in deform() only, not in the "
+        "drag's frames; not from the thesis", thesis=None)
+    contact_offset: float = _p(
+        0.1, "7.1",
+        "how far in front of the crossing triangle's plane the contact step puts a pushed "
+        "vertex, in median edge lengths of the region; this project's own", thesis=None,
+        range=(0.0, 10.0))
+    contact_depth: float = _p(
+        1.0, "7.1",
+        "the contact step leaves vertices deeper than this many local radii (the region's "
+        "median distance to the skeleton's joints) behind the crossing triangle; this "
+        "project's own", thesis=None, range=(0.0, 10.0), open="lo")
+    contact_over: float = _p(
+        1.5, "7.1",
+        "the contact step pushes a vertex only where it lies over the crossing triangle: "
+        "within this many of the triangle's radii of its centre, along its plane; this "
+        "project's own", thesis=None, range=(0.0, 100.0), open="lo")
+    contact_max_pushed: int = _p(
+        400, "7.1",
+        "the most vertices the contact step pushes in one round (the farthest behind "
+        "first), each one right-hand side of a solve; this project's own", thesis=None,
+        range=(1, 100000))
+    contact_rounds: int = _p(
+        3, "7.1",
+        "rounds of the contact step, each on the crossing pairs the last one left; this "
+        "project's own", thesis=None, range=(1, 20))
     limb_hold: float = _p(
         0.95, "7.1",
         "when the correction's limb misses its rigid turn by more than guard_follow (a short "

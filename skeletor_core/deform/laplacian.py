@@ -25,11 +25,13 @@ import dataclasses
 
 import numpy as np
 from scipy import sparse
+from scipy.spatial import cKDTree
 
 from ..checks import check_mesh, check_pose, check_skeleton, check_weights
 from ..params import Params, check_value
 from ..types import Mesh, Pose, Skeleton, SkinWeights
 from .arap import RotationRefinement
+from .contact import ContactResponse
 from .lbs import apply_blended, blend_transforms, drag_columns, drag_motion, weight_matrix
 from .operators import ComponentGlue, edge_graph, laplacian_matrix, vertex_adjacency
 from .pose import BoneSelection, joint_transforms, select_bone, transform_classes
@@ -131,10 +133,16 @@ class LaplacianDeformer:
         # the volume constraint's steps, squeeze smoothing and power, checked in their ranges
         self._volume_shape = tuple(check_value("deform", specs[n], getattr(p, n)) for n in
                                    ("volume_steps", "squeeze_smoothing", "squeeze_power"))
+        # the contact step: on, offset (edge lengths), depth (local radii), over, most
+        # pushed, rounds
+        self._contact_spec = tuple(check_value("deform", specs[n], getattr(p, n)) for n in
+                                   ("contact", "contact_offset", "contact_depth",
+                                    "contact_over", "contact_max_pushed", "contact_rounds"))
         #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
         #: with the limb held, see ``params.deform.limb_hold``), "blend" (of the held solve
         #: with the free one, or of LBS with the held one), "lbs" (the guard fell back to
-        #: LBS) or "plain" (the guard dropped the volume constraint)
+        #: LBS), "plain" (the guard dropped the volume constraint) or "uncontacted" (it
+        #: dropped the contact step, ``params.deform.contact``)
         self.last_result = "lbs"
         self.solver = solver or p.solver
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
@@ -167,6 +175,8 @@ class LaplacianDeformer:
         self._held_system = None  # (L_SS, anchor mask, weight on the moving joints)
         self._held = None         # its factor, made when first needed
         self._rest_keys = None    # the rest mesh's own pairs the guard leaves out
+        self._contact = None      # the contact step of this factor, made when first needed
+        self._still_now = None    # the solved vertices the last pose keeps still
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -208,6 +218,7 @@ class LaplacianDeformer:
         self._held_system = (L_SS, cmask, on) if self.limb_hold > 0 else None
         self._held = None
         self._rest_keys = None
+        self._contact = None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -356,6 +367,7 @@ class LaplacianDeformer:
         base = self._L_S @ x
         lbs = x[self._cols]
         still = self._still(turned)
+        self._still_now = still
         x, alts = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
         self.last_result = "correction"
         if not guard:
@@ -417,12 +429,21 @@ class LaplacianDeformer:
 
         mine = {name: a for a, name in start_alts}
         alts = [(mix(mine.get(name, start), b), name) for b, name in towards_alts]
-        return mix(start, towards), alts, "blend"
+        x = mix(start, towards)
+        contact = self._contact_step()
+        if contact is not None:
+            # a blend of two solves whose skin was pushed apart may cross again
+            before = x.copy()
+            if contact.apply(x, self._factor, self._still_now, self._rest_pairs()):
+                alts.append((before, "uncontacted"))
+        return x, alts, "blend"
 
     def _solve(self, factor, x, lbs, base, delta, q, T, still, guard):
         """``x`` (LBS in, overwritten) with the correction of ``factor`` on the solved
         vertices, and what the guard may show instead: ``[(x, name)]``, the correction
-        without the volume constraint ("plain"), when it has one."""
+        without the volume constraint ("plain"), when it has one, and without the last
+        contact step ("uncontacted", ``params.deform.contact``: the step runs before the
+        volume constraint, which makes up what the push took, and again after it)."""
         x[self._cols] = lbs + factor.solve(self._L_SS_T @ (delta - base))
         if self._rigidity is not None:
             # local-global (ARAP) refinement: fit each support vertex's rotation to its
@@ -440,11 +461,43 @@ class LaplacianDeformer:
         alts = []
         if guard and self._volume is not None:
             alts.append((x.copy(), "plain"))
+        contact = self._contact_step()
+        if contact is not None and self._volume is not None:
+            # pushed apart first, so that the volume constraint makes up what the push took
+            # (not the plain alternative: without the constraint after it, a push that
+            # squashes the bend would be shown for a pair or two fewer)
+            contact.apply(x, factor, still, self._rest_pairs())
         if self._volume is not None:
             self._volume.restore(x, self._cols, factor, T)
             if still.any():
                 x[self._cols[still]] = lbs[still]
+        if contact is not None:
+            before = x.copy() if guard else None
+            if contact.apply(x, factor, still, self._rest_pairs()) and guard:
+                alts.append((before, "uncontacted"))
         return x, alts
+
+    def _contact_step(self):
+        """The contact step of the current factor (``params.deform.contact``), or None."""
+        on, offset, depth, over, most, rounds = self._contact_spec
+        if not on or not len(self._cols):
+            return None
+        if self._contact is not None:
+            return self._contact
+        rest, cols = self.mesh.vertices, self._cols
+        # the local radius: the solved vertices' median distance to the skeleton's joints
+        radius = float(np.median(cKDTree(self.skeleton.positions).query(rest[cols])[0]))
+        e = self.mesh.edges
+        solved = np.zeros(len(rest), dtype=bool)
+        solved[cols] = True
+        e = e[solved[e[:, 0]] & solved[e[:, 1]]]
+        edge = float(np.median(np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1))) \
+            if len(e) else 0.0
+        self._contact = ContactResponse(self.mesh.faces, cols, self.mesh.n_vertices,
+                                        self._guard_faces, offset * edge,
+                                        depth * max(radius, 1e-12 * self._scale), over,
+                                        rounds, most)
+        return self._contact
 
     def _still(self, turned: np.ndarray) -> np.ndarray:
         """(U,) bool: the solved vertices that follow only joints at rest (not ``turned``)."""
@@ -608,8 +661,15 @@ class LaplacianDeformer:
         if test is None:
             test = self._follow_test(lbs, turned, transforms)
         if not test(x):
-            self.last_result = "lbs"
-            return lbs
+            # the contact step may push a limb at the edge of the test past it: then the
+            # same correction without it is judged instead
+            before = [a for a, name in alts or () if name == "uncontacted"]
+            if not before or not test(before[0]):
+                self.last_result = "lbs"
+                return lbs
+            x = before[0]
+            alts = [(a, name) for a, name in alts if name != "uncontacted"]
+            self.last_result = "uncontacted"
         among = self._guard_faces
         if pairs is None:
             # LBS is counted first; the correction then only where it moved a face

@@ -1,0 +1,77 @@
+"""The contact step (``params.deform.contact``): the two sides of a bend pushed apart where
+their skin crosses (issue 13's remaining pairs are contact at the inside of bends)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from skeletor_core.deform import (
+    LaplacianDeformer,
+    count_self_intersections,
+    drag,
+    joint_transforms,
+    linear_blend_skinning,
+)
+from skeletor_core.params import DeformParams, Params
+
+from .conftest import bend_target, tube_rig
+
+
+def _params(**kw):
+    return Params(deform=dataclasses.replace(DeformParams(), **kw))
+
+
+@pytest.fixture(scope="module")
+def thick_arm():
+    """A tube twice as thick as the test arm (radius 0.3 on a length of 2): at 135 degrees
+    the flesh of the inside of the elbow is pressed together."""
+    return tube_rig(radius=0.3, blend=0.2)
+
+
+def test_contact_pushes_the_inside_of_a_thick_elbow_apart(thick_arm):
+    """At 135 degrees LBS has 150 crossing pairs; the correction rounds the fold but keeps
+    86 of them (its volume constraint swells the inside of the bend into itself); with
+    the contact step none are left."""
+    rig = thick_arm
+    m, sk = rig.mesh, rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, 135))
+    n_lbs = count_self_intersections(linear_blend_skinning(m.vertices, sk, rig.weights, pose),
+                                     m.faces)
+    assert n_lbs >= 100
+    counts = {}
+    for contact in (False, True):
+        d = LaplacianDeformer(m, sk, rig.weights, _params(contact=contact))
+        d.select(rig.tip)
+        counts[contact] = count_self_intersections(d.deform(pose), m.faces)
+        assert d.n_factorizations == 1 or not contact
+    assert counts[False] > 0.2 * n_lbs       # what the step is for
+    assert counts[True] <= 0.2 * n_lbs
+
+
+def test_contact_never_adds_pairs_nor_moves_what_lbs_keeps_still(thick_arm):
+    """A 0-135 degree sweep: with the step, never more crossing pairs than without it or
+    than LBS; unguarded at 90 and 135 degrees, never more than without it, and the
+    vertices that follow no turned joint stay exactly at rest."""
+    rig = thick_arm
+    m, sk = rig.mesh, rig.skeleton
+    plain = LaplacianDeformer(m, sk, rig.weights)
+    plain.select(rig.tip)
+    d = LaplacianDeformer(m, sk, rig.weights, _params(contact=True))
+    d.select(rig.tip)
+    rest = joint_transforms(sk, None)
+    for angle in range(15, 136, 15):
+        pose = drag(sk, None, rig.tip, bend_target(rig, angle))
+        n = count_self_intersections(d.deform(pose), m.faces)
+        assert n <= count_self_intersections(plain.deform(pose), m.faces), angle
+        assert n <= count_self_intersections(
+            linear_blend_skinning(m.vertices, sk, rig.weights, pose), m.faces), angle
+        if angle not in (90, 135):
+            continue
+        x = d.deform(pose, guard=False)
+        assert count_self_intersections(x, m.faces) <= count_self_intersections(
+            plain.deform(pose, guard=False), m.faces), angle
+        moved = np.any(rest != joint_transforms(sk, pose), axis=(1, 2))
+        still = ~np.any(moved[rig.weights.joints] & (rig.weights.weights > 0), axis=1)
+        assert still.sum() > 0.3 * m.n_vertices
+        assert np.array_equal(x[still], m.vertices[still])
