@@ -409,10 +409,11 @@ class SkeletonParams:
         1.0, "6.2.3",
         "after the joints are placed, a joint a bend of the user's stroke placed moves to the "
         "centre of the mesh's section at the drawn bend's arc position along the reference "
-        "bone, when that centre lies within this many of its local radii (its depth) of the "
-        "drawn bend: the stroke says where along the limb, the mesh where across it; an "
-        "inner joint of a long limb (a waist, its proportions) moves the same way to the "
-        "centre of the section through it (0: never)",
+        "bone, and an inner joint of a long limb (a waist, its proportions) to the centre of "
+        "the section through it, when that centre lies no farther across than this many of "
+        "the joint's local radii (its depth) and, for a bend, within this many of its own of "
+        "the drawn bend: the stroke says where along the limb, the mesh where across it "
+        "(0: never) (this project's own)",
         thesis=None, range=(0, 100))
     min_bone_radii: float = _p(
         0.5, "6.2.3",

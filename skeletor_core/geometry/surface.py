@@ -14,6 +14,8 @@ from .arrays import row_nanmedian
 from .rays import ray_engine
 
 __all__ = [
+    "centre_in_sections",
+    "centred_in_section",
     "depth",
     "first_hit",
     "mesh_frame",
@@ -457,3 +459,39 @@ def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int 
         scale = np.where(ln > lim, lim / np.maximum(ln, 1e-300), 1.0)
         pts = start + shift * scale[:, None]
     return pts
+
+
+def centred_in_section(mesh, points, directions, max_shift: float,
+                       depth_gain: float = np.inf) -> tuple:
+    """The centre of the mesh's section through each point, where it is the point's limb's.
+
+    :func:`centre_in_sections`, guarded: a centre farther from its point than
+    ``max_shift`` times the point's depth (its local radius) is the centre of
+    a thicker part the section runs into (a torso beside a limb's joint, a
+    head beside its neck), not of the limb the point is in, unless it lies at
+    least ``depth_gain`` times as deep as the point (the point lay near the
+    surface of that limb: strokes that cut a bend's inside corner).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    points : (N, 3) float64
+        Inside the mesh.
+    directions : (N, 3) float64
+        The normal of each section (a bone's direction).
+    max_shift, depth_gain : float
+
+    Returns
+    -------
+    centre : (N, 3) float64
+        The point itself where ``found`` is False.
+    found : (N,) bool
+        Whether the section has a centre (every ray of it hits) within the guard.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    centre = centre_in_sections(mesh, pts, directions)
+    shift = np.linalg.norm(centre - pts, axis=1)
+    r = depth(mesh, pts)
+    found = (shift > 0) & ((shift <= max_shift * r) | (depth(mesh, centre) >= depth_gain * r))
+    centre[~found] = pts[~found]
+    return centre, found

@@ -119,8 +119,9 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     pull_ends_inside(mesh, state, sp.end_cap_radii, sp.end_cap_min_bone_radii)
     nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii,
                         sp.path_follow_tolerance_radii)
-    joints_at_drawn_bends(mesh, state, reference_bones, sp.centre_across_radii)
-    inner_joints_centred(mesh, state, sp.centre_across_radii)
+    joints_at_drawn_bends(mesh, state, reference_bones, sp.centre_across_radii,
+                          sp.dp_split_angle_deg)
+    inner_joints_centred(mesh, state, sp.centre_across_radii, sp.dp_split_angle_deg)
     return assemble(state)
 
 

@@ -27,7 +27,7 @@ from ..geometry.polylines import (
     polyline_distances,
     unit,
 )
-from ..geometry.surface import centre_in_sections, depth, points_inside
+from ..geometry.surface import centred_in_section, depth, points_inside
 from ..params import SkeletonParams
 from ..types import Mesh, Segmentation
 
@@ -322,17 +322,16 @@ def _centred_meeting(mesh: Mesh, point, arriving, leaving, sp: SkeletonParams) -
     normal = unit(d_in) + unit(d_out)
     if np.linalg.norm(normal) <= 1e-9:
         return point
-    centred = centre_in_sections(mesh, point[None], normal[None])[0]
+    # a centre far off and no deeper is a torso's section's, not the bend's
+    centred, found = centred_in_section(mesh, point[None], normal[None],
+                                        sp.meeting_centre_max_shift,
+                                        sp.meeting_centre_depth_gain)
     # within the noise of the drawing (the ray middles are centred in depth already),
     # the strokes' point stands; a point well off the centre (strokes cut the inside
     # corner of a bend) moves to it
-    shift = float(np.linalg.norm(centred - point))
-    if shift <= sp.meeting_centre_radii * r:
+    if not found[0] or float(np.linalg.norm(centred[0] - point)) <= sp.meeting_centre_radii * r:
         return point
-    if shift > sp.meeting_centre_max_shift * r and (
-            float(depth(mesh, centred)) < sp.meeting_centre_depth_gain * r):
-        return point  # the centre of a torso's section, not of the bend
-    return centred
+    return centred[0]
 
 
 def _point_back(line: np.ndarray, s: float) -> np.ndarray:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.polylines import (
+    angle_at,
     arc_lengths,
     arc_position,
     closest_point,
@@ -26,7 +27,7 @@ from ..geometry.polylines import (
     sub_polyline,
 )
 from ..geometry.surface import (
-    centre_in_sections,
+    centred_in_section,
     depth,
     first_hit,
     move_inside,
@@ -201,7 +202,8 @@ def follow_drawn_bone(mesh: Mesh, state: State, reference_bones, radii: float) -
         b.nodes = point_at_arc_length(ref, np.linspace(sa, sb, len(b.nodes) + 2)[1:-1])
 
 
-def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: float) -> None:
+def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: float,
+                          fold_deg: float) -> None:
     """Move each joint a bend of the user's stroke placed to the centre of the limb there.
 
     :func:`.splitting.split_bones` cuts a bone at its point nearest the drawn
@@ -214,13 +216,15 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
     joint now lies on its drawn bone does not start following a stroke drawn
     over another part's front), each such joint still a ``joint`` moves to
     the centre of the mesh's section at the drawn bend's arc position along
-    the reference bone (:func:`centred_across`): the stroke says where along
-    the limb, the mesh where across it.  A centre farther from the drawn
-    bend than ``radii`` times its own depth (its section's radius) is not
-    the centre of a round limb around the drawn point (a section along a
-    torso, across a head and its ears): that joint stays, and so does one
-    whose section has no centre.  Where one bend cut two bones of its part,
-    only the joint nearest that centre moves.
+    the reference bone (:func:`centred_across`, sought from the joint): the
+    stroke says where along the limb, the mesh where across it.  A centre
+    farther across than ``radii`` times the joint's depth is a thick
+    neighbour's (a torso the section runs into), and one farther from the
+    drawn bend than ``radii`` times its own depth (its section's radius) is
+    no round limb's around the drawn point (a section across a head and its
+    ears): that joint stays, and so does one whose section has no centre.
+    Where one bend cut two bones of its part, only the joint nearest that
+    centre moves.  The bones' nodes move with the joint (:func:`_move_joint`).
     """
     if radii <= 0:
         return
@@ -233,7 +237,8 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
         ref = np.asarray(reference_bones[joint.part].points, dtype=np.float64)
         if len(ref) < 2:
             continue
-        centre, found = centred_across(mesh, ref, [arc_position(ref, q)])
+        centre, found = centred_across(mesh, ref, [arc_position(ref, q)],
+                                       joint.position[None], radii)
         c = centre[0]
         if not found[0] or np.linalg.norm(c - q) > radii * depth(mesh, c):
             continue
@@ -241,10 +246,10 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
         if (joint.part, k) not in best or d < best[joint.part, k][0]:
             best[joint.part, k] = (d, j, c)
     for _, j, c in best.values():
-        state.joints[j].position = c
+        _move_joint(mesh, state, j, c, fold_deg)
 
 
-def inner_joints_centred(mesh: Mesh, state: State, radii: float) -> None:
+def inner_joints_centred(mesh: Mesh, state: State, radii: float, fold_deg: float) -> None:
     """Move each inner joint of a long limb to the centre of the limb's section there.
 
     :func:`.splitting.split_at_inner_joints` places a limb's elbow or knee
@@ -253,9 +258,8 @@ def inner_joints_centred(mesh: Mesh, state: State, radii: float) -> None:
     joint lies where the hand drew, off the limb's axis.  The mesh says
     where across the limb its joint is: each such joint still a ``joint``
     moves to the centre of the section through it normal to that bone
-    (:func:`centred_across`), under :func:`joints_at_drawn_bends`' rule (a
-    centre within ``radii`` times its own depth of the joint, a section
-    with a centre); its place along the limb stays.
+    (:func:`centred_across`: no farther than ``radii`` times its depth), its
+    nodes with it (:func:`_move_joint`); its place along the limb stays.
     """
     if radii <= 0:
         return
@@ -264,10 +268,10 @@ def inner_joints_centred(mesh: Mesh, state: State, radii: float) -> None:
         joint = state.joints[j]
         if joint.kind != "joint" or j not in used:
             continue
-        centre, found = centred_across(mesh, line, [arc_position(line, joint.position)])
-        if found[0] and np.linalg.norm(centre[0] - joint.position) <= radii * depth(mesh,
-                                                                                    centre[0]):
-            joint.position = centre[0]
+        centre, found = centred_across(mesh, line, [arc_position(line, joint.position)],
+                                       joint.position[None], radii)
+        if found[0]:
+            _move_joint(mesh, state, j, centre[0], fold_deg)
 
 
 def nodes_on_drawn_path(mesh: Mesh, state: State, reference_bones, radii: float,
@@ -343,44 +347,86 @@ def _along_drawn_bone(mesh: Mesh, ref: np.ndarray, ends: np.ndarray, nodes: np.n
     return np.array(out, dtype=np.float64).reshape(-1, 3)
 
 
-def centred_across(mesh: Mesh, line: np.ndarray, s) -> tuple:
-    """The centre of the mesh's cross-section through ``line``'s point at each arc
-    length ``s`` (K,), normal to ``line`` there.
+def centred_across(mesh: Mesh, line: np.ndarray, s, starts, max_shift: float) -> tuple:
+    """The centre of the mesh's cross-section at each arc length ``s`` (K,) of ``line``,
+    normal to ``line`` there, found from ``starts`` (K, 3).
 
     A stroke says *where along* a limb a joint or a bend is, not where across
     it: the reference bone (4.2.1) is centred in depth only, and across the
     screen it lies where the hand drew it, a radius or so off the limb's axis.
-    The section through the drawn point, normal to the drawn bone (its chord
-    over the point's depth on each side, the bisector at a bend), keeps the
-    arc position; its centre (:func:`~skeletor_core.geometry.surface.centre_in_sections`)
-    is where the mesh puts the limb across.
+    The section through ``line``'s point, normal to ``line`` (its chord over
+    the point's depth on each side, the bisector at a bend), keeps the arc
+    position.  Its centre is sought from each start moved into that section
+    (a joint where the level sets placed it, inside the limb), under
+    :func:`~skeletor_core.geometry.surface.centred_in_section`'s guard: no
+    farther than ``max_shift`` times the start's depth, so that a section
+    running into a thick neighbour cannot pull a joint out of a thin limb.
 
     Returns
     -------
     centre : (K, 3) float64
-        The drawn point itself where ``found`` is False.
+        The start itself where ``found`` is False.
     found : (K,) bool
-        Whether the drawn point lies inside and its section has a centre inside
-        (every ray of the section hits the surface).
+        Whether the start lies inside and its section has a centre, within
+        the guard and inside.
     """
     line = np.asarray(line, dtype=np.float64)
     s = np.atleast_1d(np.asarray(s, dtype=np.float64))
+    start = np.array(starts, dtype=np.float64).reshape(-1, 3)
+    found = np.zeros(len(start), dtype=bool)
+    if len(start) == 0 or len(line) < 2:
+        return start, found
     p = point_at_arc_length(line, s)
-    found = np.zeros(len(p), dtype=bool)
-    if len(p) == 0 or len(line) < 2:
-        return p, found
     reach = depth(mesh, p)
     tangent = point_at_arc_length(line, s + reach) - point_at_arc_length(line, s - reach)
-    ok = points_inside(mesh, p)
-    if not ok.any():
-        return p, found
-    centre = p.copy()
-    centre[ok] = centre_in_sections(mesh, p[ok], tangent[ok])
-    moved = ok & np.any(centre != p, axis=1)
-    if moved.any():
-        found[np.flatnonzero(moved)[points_inside(mesh, centre[moved])]] = True
-    centre[~found] = p[~found]
+    t = tangent / np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-300)
+    start = start - np.einsum("ij,ij->i", start - p, t)[:, None] * t  # into the section
+    ok = points_inside(mesh, start)
+    centre = start.copy()
+    if ok.any():
+        centre[ok], found[ok] = centred_in_section(mesh, start[ok], tangent[ok], max_shift)
+    if found.any():
+        found[np.flatnonzero(found)[~points_inside(mesh, centre[found])]] = False
+    centre[~found] = start[~found]
     return centre, found
+
+
+def _carry_nodes(state: State, j: int, delta: np.ndarray, reach: float) -> None:
+    """The nodes of the bones at joint ``j`` follow its move ``delta`` (already made),
+    fully beside it and less with their arc length from it, not at all beyond
+    ``reach``: a bone keeps its shape, without a spike at the moved joint."""
+    if reach <= 0:
+        return
+    old = state.joints[j].position - delta
+    for b in state.bones:
+        if len(b.nodes) == 0 or j not in (b.head, b.tail):
+            continue
+        nodes = b.nodes if b.head == j else b.nodes[::-1]
+        s = arc_lengths(np.vstack([old[None], nodes]))[1:]
+        moved = nodes + np.clip(1.0 - s / reach, 0.0, 1.0)[:, None] * delta[None]
+        b.nodes = moved if b.head == j else moved[::-1].copy()
+
+
+def _move_joint(mesh: Mesh, state: State, j: int, target: np.ndarray,
+                fold_deg: float) -> None:
+    """Move joint ``j`` to ``target`` and carry its bones' nodes along
+    (:func:`_carry_nodes`) over twice its depth there or twice the move; then
+    drop the nodes beside it that fold back past it (their angle between the
+    joint and the next point below ``fold_deg``: a corner of the drawn path
+    the bone followed, beside a joint that moved across the limb)."""
+    delta = target - state.joints[j].position
+    state.joints[j].position = np.asarray(target, dtype=np.float64).copy()
+    _carry_nodes(state, j, delta, 2.0 * max(float(depth(mesh, target)),
+                                            float(np.linalg.norm(delta))))
+    for b in state.bones:
+        if len(b.nodes) == 0 or j not in (b.head, b.tail):
+            continue
+        line = state.line(b) if b.head == j else state.line(b)[::-1]
+        k = 1
+        while k < len(line) - 1 and angle_at(line[[0, k, k + 1]], 1) < fold_deg:
+            k += 1
+        nodes = line[k:-1]
+        b.nodes = nodes.copy() if b.head == j else nodes[::-1].copy()
 
 
 def drop_crowded_nodes(state: State, fraction: float) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skeletor_core.geometry.polylines import arc_position, polyline_distances
+from skeletor_core.geometry.polylines import arc_position, point_at_arc_length, polyline_distances
 from skeletor_core.params import Params, with_value
 from skeletor_core.pipeline import rig
 from skeletor_core.skeleton import extract_skeleton
@@ -396,6 +396,13 @@ def _off_axis_bend_rig(offset: float, centre_radii: float | None = None):
     return sk, inner, axis, arc_position(axis, corner)
 
 
+def _turn(a, b, c) -> float:
+    """The turn of the polyline a, b, c at b, in degrees."""
+    u, w = b - a, c - b
+    return float(np.degrees(np.arccos(np.clip(u @ w / (np.linalg.norm(u) * np.linalg.norm(w)),
+                                              -1.0, 1.0))))
+
+
 def test_a_bend_stroked_off_the_axis_puts_its_joint_there_along_centred_across():
     # the stroke says where along the limb it bends, the mesh where across it: the
     # joint is at the corner's arc position and on the tube's axis, whichever side of
@@ -406,6 +413,16 @@ def test_a_bend_stroked_off_the_axis_puts_its_joint_there_along_centred_across()
         q = sk.positions[inner[0]]
         assert abs(arc_position(axis, q) - at) < 0.1 * RADIUS, (offset, q)
         assert polyline_distances(axis, q[None])[0] < 0.1 * RADIUS, (offset, q)
+        # and its bone moves with it: the points beside it lie before and after it
+        # along the limb, and the bone turns there no more than the axis does between
+        # them (no spike where the joint left its nodes, none folding back past it)
+        before = sk.positions[sk.parents[inner[0]]]
+        after = sk.positions[np.flatnonzero(sk.parents == inner[0])[0]]
+        s0, s1 = arc_position(axis, before), arc_position(axis, after)
+        assert min(s0, s1) < arc_position(axis, q) < max(s0, s1), (offset, s0, s1)
+        a0, a1 = point_at_arc_length(axis, [s0, s1])
+        axis_turn = _turn(a0, point_at_arc_length(axis, arc_position(axis, q)), a1)
+        assert _turn(before, q, after) < axis_turn + 15.0, (offset, _turn(before, q, after))
     # the rule is what centres it: the level-set bone's point nearest the drawn bend
     # lies inside the corner
     sk, inner, axis, _ = _off_axis_bend_rig(0.4 * RADIUS, centre_radii=0.0)

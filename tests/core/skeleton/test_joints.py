@@ -368,7 +368,7 @@ def test_an_inner_joint_found_on_a_bone_off_the_limbs_axis_moves_onto_it():
     tube = shapes.cylinder(2.0, r)
     side = np.array([0.4 * r, 0.0, 0.0])
     line = np.array([[0.0, -0.9, 0.0], [0.0, 0.9, 0.0]]) + side
-    radii = Params().skeleton.centre_across_radii
+    radii, fold = Params().skeleton.centre_across_radii, Params().skeleton.dp_split_angle_deg
 
     def state():
         s = State()
@@ -380,11 +380,11 @@ def test_an_inner_joint_found_on_a_bone_off_the_limbs_axis_moves_onto_it():
         return s
 
     s = state()
-    inner_joints_centred(tube, s, radii)
+    inner_joints_centred(tube, s, radii, fold)
     elbow = s.joints[1].position
     assert np.linalg.norm(elbow[[0, 2]]) < 0.1 * r
     assert abs(elbow[1] - 0.3) < 0.1 * r
     assert np.allclose(s.joints[0].position, line[0])
     s = state()
-    inner_joints_centred(tube, s, 0.0)
+    inner_joints_centred(tube, s, 0.0, fold)
     assert np.allclose(s.joints[1].position, side + [0, 0.3, 0])
