@@ -96,6 +96,22 @@ class ProjectionParams:
         "or a sleeve over the limb the stroke follows, is thinner than that.  0: off, as in "
         "the thesis (this project's own)",
         thesis=None, range=(0, 1000))
+    middle_end_balance: float = _p(
+        0.6, "4.2.2",
+        "a block of re-placed rays at a run's end keeps its middles when, at its edge, the "
+        "next ray's span sits inside the block's with the front and the back stepping in "
+        "alike (the smaller step at least this fraction of the larger): a stroke drawn from "
+        "inside a body out along a limb leaving the body's side in the middle of its depth "
+        "(an arm stroked from the hips).  Figure 4-4's limb in front of a merged body steps "
+        "in at the back only, a far limb behind one at the front only.  0: off, as in the "
+        "thesis (this project's own)",
+        thesis=None, range=(0, 1))
+    middle_end_thickness: float = _p(
+        2.5, "4.2.2",
+        "such a block keeps its middles only when its median span is at least this many "
+        "times the span of the next ray: it crosses a body far thicker than the limb, not "
+        "the thick end of a part that tapers along the stroke (this project's own)",
+        thesis=None, range=(1, 100))
     flap_ends: bool = _p(
         True, "4.2.2",
         "a run whose end rays are thinner than the voted distance, meet a layer behind a gap "

@@ -337,6 +337,29 @@ def torso_with_arm(torso_radius: float = 0.3, arm_radius: float = 0.1, shoulder:
                             resolution)
 
 
+def torso_with_thin_arm(arm_z: float = 0.0, arm_radius: float = 0.06, shoulder: float = 0.95,
+                        arm_to: float = 1.2, resolution: float = 0.02) -> Mesh:
+    """A torso with walls at ``x = +-0.25`` and a thin arm leaving its side along ``+x``.
+
+    The torso spans ``0 <= y <= 1``; its front and back (``z = +-(0.3 - 3.6
+    x**2)``) curve in toward its sides, where it is 0.15 deep.  The arm is a
+    capsule of ``arm_radius`` at height ``shoulder`` and depth ``arm_z``: 0
+    leaves the side at the middle of the torso's depth (a shoulder); 0.015
+    lies flush with its front (Figure 4-4's limb in front of a merged body).
+    Seen from the front the layer distance jumps at the side, from the
+    torso's depth to the arm's.
+    """
+    def sdf(p):
+        x, y, z = p[:, 0], p[:, 1], p[:, 2]
+        torso = np.max(np.stack([np.abs(x) - 0.25, np.abs(y - 0.5) - 0.5,
+                                 np.abs(z) - (0.3 - 3.6 * x ** 2)]), axis=0)
+        return np.minimum(torso, capsule_sdf(p, (0.0, shoulder, arm_z),
+                                             (arm_to, shoulder, arm_z), arm_radius))
+
+    return implicit_surface(sdf, [[-0.35, -0.1, -0.4], [arm_to + arm_radius + 0.1, 1.1, 0.4]],
+                            resolution, smooth_iterations=0)
+
+
 def palm_on_forearm(n_fingers: int = 3, pitch: float = 0.15, resolution: float = 0.015,
                     forearm_from: float = -1.0) -> Mesh:
     """A forearm up ``y`` to a flat palm (a slab in ``z = 0``) with straight fingers on top.

@@ -33,7 +33,10 @@ front to the layer behind that continues the rest of the run
 (:func:`flap_ends`).  A run drawn from a body onto a sheet lying behind it
 (a butterfly's chest onto a wing) keeps the middles of the body's rays,
 which Figure 4-4's re-placement would put in the body's front skin
-(:func:`body_before_sheet`).
+(:func:`body_before_sheet`).  So does a run drawn from inside a body out
+along a limb that leaves the body's side in the middle of its depth (an arm
+stroked from the hips, 8184's): the limb's span sits inside the body's, its
+front and its back stepping in alike (:func:`middle_ends`).
 
 Where a part crosses in front of the one the stroke follows (a wing over a
 tail, an ear over a neck), the rays there take the two layers behind the
@@ -85,6 +88,7 @@ __all__ = [
     "gradual_from_suitable",
     "mirror_midline",
     "end_on_tip",
+    "middle_ends",
     "merged_tip",
     "flap_ends",
     "depth_breaks",
@@ -645,6 +649,74 @@ def end_on_tip(ds, t1, t2, d_s: float, fixed, tolerance: float, min_points: int,
         out[rest] = np.clip(depth, lo, hi)
         return out, float(d_tip)
     return out, np.nan
+
+
+def middle_ends(t1, t2, replaced, balance: float, thickness: float = 0.0) -> np.ndarray:
+    """Which re-placed rays at a run's ends cross a body the limb leaves from its middle.
+
+    Figure 4-4 re-places the rays of a limb lying in front of a merged body:
+    past the limb, the ray's front layer is still the limb's and only its
+    back layer steps back, onto the body.  A limb lying behind one (a far
+    leg whose root hides behind the near hip) keeps its back layer instead.
+    A stroke drawn from inside a body out along a limb that leaves the
+    body's side in the middle of its depth (an arm stroked from the hips up
+    across the chest, 8184's messy and quick sessions) meets neither: where
+    the body ends, its front steps in toward the limb by about as much as
+    its back, and over the body the user drew the body, whose middle is the
+    stroke's place; Figure 4-4 put those rays in the body's front skin.
+
+    Each end of the run that starts with a block of re-placed rays (less
+    than half the run: the limb is what the stroke follows) is tested at the
+    block's edge: the block's last ray ``a`` and the first one after it
+    ``b``; the front step ``t1[b] - t1[a]`` and the back step
+    ``t2[a] - t2[b]`` must both be positive and the smaller at least
+    ``balance`` times the larger, and the block's median span at least
+    ``thickness`` times ``b``'s: the block crosses a body, far thicker than
+    the limb (8184's torso: 3.5 to 5 times the arm).  A part that tapers
+    toward one end has both steps small and alike at every ray (9000's upper
+    leg stroked out from the crotch, its span growing from 0.001 to 0.014;
+    8184's upper arms in its careful session): the vote elects its thin end
+    and re-places the rest, which is no body crossed on the way to a limb.
+    It is most of the run, or under twice ``b``'s span.  This project's own
+    rule.
+
+    Parameters
+    ----------
+    t1, t2 : (N,) float64
+        First and second layer distance of each ray (NaN where missing).
+    replaced : (N,) bool
+        Rays re-placed from their front layer (4.2.2).
+    balance : float
+        ``params.projection.middle_end_balance``, in (0, 1]; 0: off.
+    thickness : float
+        ``params.projection.middle_end_thickness``.
+
+    Returns
+    -------
+    (N,) bool
+        True for the rays of such end blocks.
+    """
+    replaced = np.asarray(replaced, dtype=bool)
+    n = len(replaced)
+    out = np.zeros(n, dtype=bool)
+    if not balance > 0 or n < 2:
+        return out
+    for step, first in ((1, 0), (-1, n - 1)):
+        if not replaced[first]:
+            continue
+        run = replaced[::step]
+        a = int(np.argmin(run)) - 1 if not run.all() else n - 1
+        if 2 * (a + 1) >= n:
+            continue  # the block is most of the run: the stroke follows it (a taper)
+        a_i, b_i = (a, a + 1) if step == 1 else (n - 1 - a, n - 2 - a)
+        blk = np.arange(a + 1) if step == 1 else n - 1 - np.arange(a + 1)
+        front, back = t1[b_i] - t1[a_i], t2[a_i] - t2[b_i]
+        with np.errstate(invalid="ignore"):
+            thick = np.nanmedian(t2[blk] - t1[blk]) >= thickness * (t2[b_i] - t1[b_i])
+            if (min(front, back) > 0 and min(front, back) >= balance * max(front, back)
+                    and thick):
+                out[blk] = True
+    return out
 
 
 def merged_tip(ds, t1, t2, t_mid, layers, pair, d_s: float, fixed, tolerance: float,
@@ -1365,6 +1437,11 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                 ds = t2 - t1
                 finite = ~np.isnan(ds)
             replaced &= ~keep
+        middle = np.zeros(len(idx), dtype=bool)
+        if params.middle_end_balance > 0 and replaced.any():
+            middle = middle_ends(t1, t2, replaced & finite, params.middle_end_balance,
+                                 params.middle_end_thickness)
+            replaced &= ~middle
         on_midline = np.zeros(len(idx), dtype=bool)
         if plane is not None and params.mirror_midline_tolerance > 0:
             mid = mirror_midline(origins[idx] + t1[:, None] * directions[idx],
@@ -1375,7 +1452,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                 replaced &= ~mid
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
         d = np.where(replaced, d_s, ds)
-        f2[replaced] = -1
+        f2[replaced | middle] = -1  # a body's back seeds no limb
         moved = np.zeros(len(idx), dtype=bool)
         if params.end_on_tip_depth > 0:
             t_tip, d_tip = end_on_tip(ds, t1, t2, d_s, replaced | on_midline,

@@ -18,6 +18,7 @@ from skeletor_core.sketch.projection import (
     hit_runs,
     main_surface,
     merged_tip,
+    middle_ends,
     mirror_midline,
     project_screen_points,
     slope_breaks,
@@ -343,6 +344,63 @@ def test_a_limb_merged_with_a_part_behind_it_up_to_its_tip_keeps_its_own_depth()
             behind = 0.0
         assert np.isnan(merged_tip(ds, t1, t2, t_mid, lay, np.zeros(9, np.int64), 0.45,
                                    np.zeros(9, bool), 0.2, 2, behind)[0]).all(), change
+
+
+def test_a_stroke_from_inside_a_body_out_along_a_limb_keeps_the_bodys_middle():
+    """8184's arms stroked from the hips: the torso's rays lie in its middle.
+
+    The vote of 4.2.2 elects the arm's thickness and Figure 4-4 re-placed
+    the torso's rays from their front layer, into the torso's front skin
+    (z 0.24 here against a middle of 0): the arm's bone started in front of
+    the body.  The arm leaves the torso's side in the middle of its depth,
+    its span inside the torso's with the front and the back stepping in
+    alike, so the torso's rays keep their middles.  An arm flush with the
+    torso's front (Figure 4-4's limb in front of a merged body) is still
+    re-placed.
+    """
+    cam = shapes.camera_looking_at((0.5, 0.5, 0.0), parallel_scale=1.0)
+    for arm_z, kept in ((0.0, True), (0.015, False)):
+        mesh = shapes.torso_with_thin_arm(arm_z=arm_z)
+        stroke = shapes.stroke_along(cam, [(0.0, 0.3, arm_z), (0.15, 0.95, arm_z),
+                                           (1.15, 0.95, arm_z)], n=60)
+        for balance in (0.0, 0.6):
+            runs = project_screen_points(mesh, cam, stroke.points,
+                                         ProjectionParams(middle_end_balance=balance))
+            assert len(runs) == 1
+            pts, rep = runs[0].points, runs[0].replaced
+            torso = pts[:, 0] < 0.1
+            assert torso.sum() >= 20
+            middle = bool(balance) and kept
+            assert (np.abs(pts[torso, 2]).max() < 0.02) == middle, (arm_z, balance)
+            assert rep[torso].all() != middle
+            if not middle:  # the front skin, plus half the arm's thickness
+                assert pts[torso, 2].min() > 0.15
+            # the torso's back seeds nothing: only the arm's own rays do
+            assert (runs[0].back_faces[torso] == -1).all()
+            assert np.abs(pts[pts[:, 0] > 0.4, 2] - arm_z).max() < 0.01
+    # the rule on its own: at the block's edge the front steps in by 0.02 and the back
+    # by 0.03 (a limb from the body's middle), or by nothing and 0.05 (Figure 4-4)
+    t1 = np.array([1.0, 1.0, 1.0, 1.02, 1.02, 1.02, 1.02])
+    t2 = np.array([1.6, 1.6, 1.17, 1.14, 1.14, 1.14, 1.14])
+    rep = np.array([True, True, True, False, False, False, False])
+    thick = ProjectionParams().middle_end_thickness
+    assert (middle_ends(t1, t2, rep, 0.6, thick) == rep).all()
+    assert (middle_ends(t1[::-1], t2[::-1], rep[::-1], 0.6, thick) == rep[::-1]).all()
+    assert not middle_ends(t1, t2, rep, 0.0).any()
+    t1[3:] = 1.0
+    assert not middle_ends(t1, t2, rep, 0.6).any()
+    t1[3:], t2[3:] = 1.03, 1.17  # a far limb: its back continues the block's
+    assert not middle_ends(t1, t2, rep, 0.6).any()
+    assert not middle_ends(t1, t2, np.ones(7, bool), 0.6).any()  # no edge
+    # a part tapering toward one end (9000's upper leg from the crotch): its span grows
+    # by steps small and alike; the vote elects the thin end and re-places most of the
+    # run, which is the part the stroke follows, not a body before a limb
+    t1, t2 = 1.0 - 0.01 * np.arange(7.0), 1.02 + 0.01 * np.arange(7.0)
+    rep = np.arange(7) >= 3
+    assert not middle_ends(t1, t2, rep, 0.6).any()
+    assert (middle_ends(t1, t2, np.arange(7) >= 4, 0.6) == (np.arange(7) >= 4)).all()
+    # ... and its thick end is under twice its thin end: no body far thicker than the limb
+    assert not middle_ends(t1, t2, np.arange(7) >= 4, 0.6, thick).any()
 
 
 def test_flap_ends_takes_an_overhang_that_closes_toward_the_end_only():
