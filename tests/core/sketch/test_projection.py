@@ -403,6 +403,38 @@ def test_a_stroke_from_inside_a_body_out_along_a_limb_keeps_the_bodys_middle():
     assert not middle_ends(t1, t2, np.arange(7) >= 4, 0.6, thick).any()
 
 
+def test_an_arm_stroked_from_the_shoulder_lies_on_its_axis_with_middle_ends_on():
+    """The usual arm stroke, from the torso's edge out to the wrist, is left alone.
+
+    :func:`middle_ends` was made for arms stroked from the hips; a user
+    mostly starts at the shoulder, just inside the torso's side wall
+    (``x = 0.25``).  Over the arm every point lies within half the arm's
+    radius of its axis, with the rule on exactly as with it off.  The
+    torso's rim before the wall is re-placed by Figure 4-4 either way.  The
+    arm's front skin, where a point pushed out by a wrong depth would land,
+    lies a whole radius off the axis: the bound would catch it.
+    """
+    radius = 0.06
+    mesh = shapes.torso_with_thin_arm(arm_radius=radius)
+    cam = shapes.camera_looking_at((0.5, 0.5, 0.0), parallel_scale=1.0)
+    stroke = shapes.stroke_along(cam, [(0.22, 0.95, 0.0), (1.1, 0.95, 0.0)], n=40)
+
+    def radii(pts):  # distance from the arm's axis (y = 0.95, z = 0), in its radii
+        return np.hypot(pts[:, 1] - 0.95, pts[:, 2]) / radius
+
+    on, off = (project_screen_points(mesh, cam, stroke.points,
+                                     ProjectionParams(middle_end_balance=b))
+               for b in (ProjectionParams().middle_end_balance, 0.0))
+    assert len(on) == len(off) == 1
+    pts = on[0].points
+    np.testing.assert_array_equal(pts, off[0].points)
+    arm = pts[:, 0] >= 0.25
+    assert arm.sum() >= 100 and not on[0].replaced[arm].any()
+    assert radii(pts[arm]).max() < 0.5, radii(pts[arm]).max()
+    skin = pts[arm] + 0.5 * on[0].layer_distance[arm, None] * np.array([0.0, 0.0, 1.0])
+    assert radii(skin).min() > 0.9
+
+
 def test_flap_ends_takes_an_overhang_that_closes_toward_the_end_only():
     body = [[0.0, 1.0, np.nan, np.nan]] * 5
     pair = np.zeros(7, dtype=np.int64)
