@@ -391,42 +391,38 @@ def centred_across(mesh: Mesh, line: np.ndarray, s, starts, max_shift: float) ->
     return centre, found
 
 
-def _carry_nodes(state: State, j: int, delta: np.ndarray, reach: float) -> None:
-    """The nodes of the bones at joint ``j`` follow its move ``delta`` (already made),
-    fully beside it and less with their arc length from it, not at all beyond
-    ``reach``: a bone keeps its shape, without a spike at the moved joint."""
-    if reach <= 0:
-        return
-    old = state.joints[j].position - delta
-    for b in state.bones:
-        if len(b.nodes) == 0 or j not in (b.head, b.tail):
-            continue
-        nodes = b.nodes if b.head == j else b.nodes[::-1]
-        s = arc_lengths(np.vstack([old[None], nodes]))[1:]
-        moved = nodes + np.clip(1.0 - s / reach, 0.0, 1.0)[:, None] * delta[None]
-        b.nodes = moved if b.head == j else moved[::-1].copy()
-
-
 def _move_joint(mesh: Mesh, state: State, j: int, target: np.ndarray,
                 fold_deg: float) -> None:
-    """Move joint ``j`` to ``target`` and carry its bones' nodes along
-    (:func:`_carry_nodes`) over twice its depth there or twice the move; then
-    drop the nodes beside it that fold back past it (their angle between the
-    joint and the next point below ``fold_deg``: a corner of the drawn path
-    the bone followed, beside a joint that moved across the limb)."""
-    delta = target - state.joints[j].position
-    state.joints[j].position = np.asarray(target, dtype=np.float64).copy()
-    _carry_nodes(state, j, delta, 2.0 * max(float(depth(mesh, target)),
-                                            float(np.linalg.norm(delta))))
+    """Move joint ``j`` to ``target``, its bones' nodes with it, and drop the folds.
+
+    Each node of a bone at ``j`` follows the move fully beside the joint and
+    less with its arc length from it, not at all beyond twice the joint's
+    depth there or twice the move: a bone keeps its shape, without a spike at
+    the moved joint.  Then the nodes beside it that fold back past it go
+    (their angle between the joint and the next point below ``fold_deg``: a
+    corner of the drawn path the bone followed, beside a joint that moved
+    across the limb).
+    """
+    target = np.asarray(target, dtype=np.float64)
+    old = state.joints[j].position
+    delta = target - old
+    reach = 2.0 * max(float(depth(mesh, target)), float(np.linalg.norm(delta)))
+    state.joints[j].position = target.copy()
     for b in state.bones:
         if len(b.nodes) == 0 or j not in (b.head, b.tail):
             continue
-        line = state.line(b) if b.head == j else state.line(b)[::-1]
+        forward = b.head == j
+        nodes = b.nodes if forward else b.nodes[::-1]
+        if reach > 0:
+            s = arc_lengths(np.vstack([old[None], nodes]))[1:]
+            nodes = nodes + np.clip(1.0 - s / reach, 0.0, 1.0)[:, None] * delta[None]
+        other = state.joints[b.tail if forward else b.head].position
+        line = np.vstack([target[None], nodes, other[None]])
         k = 1
         while k < len(line) - 1 and angle_at(line[[0, k, k + 1]], 1) < fold_deg:
             k += 1
         nodes = line[k:-1]
-        b.nodes = nodes.copy() if b.head == j else nodes[::-1].copy()
+        b.nodes = nodes.copy() if forward else nodes[::-1].copy()
 
 
 def drop_crowded_nodes(state: State, fraction: float) -> None:
