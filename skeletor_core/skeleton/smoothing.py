@@ -73,10 +73,11 @@ def pull_ends_inside(mesh: Mesh, state: State, cap_radii: float, min_bone_radii:
     surface; a limb's last joint sits inside its tip, at the centre of the
     cap the skin rounds over it.  An ``end`` joint whose bone, at least
     ``min_bone_radii`` section radii long (the median of its sections), leaves
-    the mesh less than ``cap_radii`` section radii beyond it (along the bone's
-    direction over its last two radii) moves back along its bone until it
-    lies that far inside, by at most half the bone.  The bone's nodes beyond
-    its new place are dropped.
+    the mesh less than ``cap_radii`` radii of the tip's section (one median
+    radius in from the end: on a tapering tail the cap is the tail's tip, not
+    its root) beyond it (along the bone's direction over its last two radii)
+    moves back along its bone until it lies that far inside, by at most half
+    the bone.  The bone's nodes beyond its new place are dropped.
     """
     if cap_radii <= 0:
         return
@@ -115,11 +116,16 @@ def _pulled_end(mesh: Mesh, line: np.ndarray, cap_radii: float, min_bone_radii: 
     norm = float(np.linalg.norm(u))
     if norm <= 0:
         return None
-    hit = first_hit(mesh, line[0], u / norm)
+    u = u / norm
+    hit = first_hit(mesh, line[0], u)
     gap = np.inf if hit is None else float(np.linalg.norm(hit - line[0]))
-    if gap >= cap_radii * rs:
+    # the cap rounds over the tip's own section (one median radius in from the end),
+    # which on a tapering limb (a tail, a trunk) is far thinner than the median
+    tip = section_radii(mesh, point_at_arc_length(line, min(rs, 0.5 * total))[None], u[None])[0]
+    cap = cap_radii * (float(tip) if np.isfinite(tip) else rs)
+    if gap >= cap:
         return None
-    shift = min(cap_radii * rs - gap, 0.5 * total)
+    shift = min(cap - gap, 0.5 * total)
     return np.vstack([point_at_arc_length(line, shift)[None], line[arc > shift]])
 
 

@@ -657,6 +657,23 @@ def test_a_limb_stroked_past_its_tip_ends_inside_the_tip_not_on_its_skin():
     assert min(ends(off)) > 1.2 - 0.25 * 0.2
 
 
+def test_a_tapering_limb_stroked_past_its_ends_ends_half_its_tips_radius_inside():
+    # a cone-like tube, radius 0.3 at y = -1 down to 0.04 at y = +1, round caps, stroked
+    # past both ends: the thick end sits half the thick tip's section radius inside its
+    # cap (end_cap_radii), not half the bone's median section (0.17), which is the
+    # tip's only on a limb of one thickness
+    cam = shapes.camera_looking_at([0, 0, 0])
+    stroke = shapes.stroke_along(cam, [[0, -1.4, 0], [0, 1.2, 0]], n=60, jitter=0.3, seed=4)
+    mesh = shapes.tube([[0, -1, 0], [0, 1, 0]], lambda s: 0.3 - 0.13 * np.asarray(s))
+    sk = rig(mesh, SketchSession((stroke,)), until="skeleton").skeleton
+    ends = sorted(sk.positions[j, 1] for j in range(sk.n_joints) if sk.kinds[j] == "end")
+    assert len(ends) == 2
+    # the thick cap reaches y = -1.3; half a radius in, where the radius is about 0.29
+    assert abs(ends[0] - (-1.3 + 0.5 * 0.29)) < 0.1 * 0.3
+    # the thin end lies inside its tip (y = 1.04), at most two tip radii from it
+    assert 1.04 - 2 * 0.04 < ends[1] < 1.04
+
+
 class _DrawnBone:
     """The two things :func:`chained_parts` reads of a reference bone."""
 
