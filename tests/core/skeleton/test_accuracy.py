@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from skeletor_core.geometry.polylines import arc_position, point_at_arc_length, polyline_distances
 from skeletor_core.params import Params, with_value
@@ -456,10 +457,10 @@ def test_a_limb_drawn_over_twice_gets_one_elbow_between_its_two_bends():
     assert abs(sk.positions[inner[0], 1]) > 0.3 * RADIUS
 
 
-def test_a_limb_with_its_ends_side_by_side_at_its_root_does_not_root_the_rig_at_its_tip():
-    # the long arm (r 0.12), stroked from the centre, touches the two short arms at its
-    # root: a 2-end part whose ends' bones run side by side to a junction by its tip.  It
-    # is the largest part, but the rig hangs from the fork at the lower arm's end
+def _side_by_side_rig():
+    """A star (r 0.12) whose lower arm forks: the long arm to (1.6, 0, 0), stroked from
+    the centre, touches the two short arms at its root, a 2-end part whose ends' bones run
+    side by side to a junction by its tip.  Returns the skeleton and r."""
     r = 0.12
     caps = [((0, 0, 0), (1.6, 0, 0), r), ((0, 0, 0), (0, 0.7, 0), r),
             ((0, 0, 0), (0, -0.8, 0), r), ((0, -0.8, 0), (0.45, -1.2, 0), 0.8 * r),
@@ -470,9 +471,32 @@ def test_a_limb_with_its_ends_side_by_side_at_its_root_does_not_root_the_rig_at_
         [[0, 0, 0], [1.6, 0, 0]], [[0, 0.35, 0], [0, 0.7, 0]], [[0, -0.3, 0], [0, -0.8, 0]],
         [[0.1, -0.9, 0], [0.45, -1.2, 0]], [[-0.1, -0.9, 0], [-0.45, -1.2, 0]])]
     labels = label_by_nearest_polyline(mesh, lines)
-    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, lines))
+    return extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                            reference_bones_for(mesh, labels, lines)), r
+
+
+def test_a_limb_with_its_ends_side_by_side_at_its_root_does_not_root_the_rig_at_its_tip():
+    # the long arm is the largest part, but the rig hangs from the fork at the lower arm's
+    # end
+    sk, r = _side_by_side_rig()
     assert np.linalg.norm(sk.positions[sk.roots[0]] - [0, -0.8, 0]) < r
+
+
+@pytest.mark.xfail(strict=True, reason="issue 12, open: a neighbour at the root of a part "
+                   "whose ends' bones run side by side hangs from the junction by its tip; "
+                   "building such a part as a limb at its root cost quick J2J 2.75 -> 2.87")
+def test_a_neighbour_at_a_limbs_root_does_not_hang_from_its_tip():
+    # turning the long arm must not swing the upper short arm beside its root: no joint
+    # between the root and that arm's end lies out along the long arm
+    sk, r = _side_by_side_rig()
+    ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
+    up = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [0, 0.7, 0]))
+    a, b = sk.positions[int(sk.roots[0])], sk.positions[up]
+    path, j = [], int(sk.parents[up])
+    while j >= 0:
+        path.append(j)
+        j = int(sk.parents[j])
+    assert float(polyline_distances(np.array([a, b]), sk.positions[path]).max()) < 2 * r
 
 
 def _star_rig(long_tip: float = 1.4, **values):
