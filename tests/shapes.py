@@ -197,6 +197,39 @@ def grooved_tube(length: float = 2.0, radius: float = 0.2, groove_at: float = 0.
     return tube([[0, y0, 0], [0, y0 + length, 0]], rfun, sections, ring_step=step)
 
 
+def flat_tube(length: float = 2.0, width: float = 0.2, thickness: float = 0.05,
+              twist_deg: float = 90.0, scale: Callable[[np.ndarray], np.ndarray] | None = None,
+              rings: int = 161, sections: int = 48) -> Mesh:
+    """A straight flat limb along ``+y`` from ``y = -length/2``, twisting about its axis.
+
+    Its sections are ellipses with the semi-axes ``width`` (along ``x`` at the
+    start) and ``thickness`` (along ``z``), turned about ``y`` by ``twist_deg``
+    from end to end (a wing or a forearm turning its flat side) and scaled by
+    ``scale(t)`` (``t`` from 0 to 1 along it; default 1).  Flat caps close it.
+    """
+    t = np.linspace(0.0, 1.0, rings)
+    k = np.ones(rings) if scale is None else np.asarray(scale(t), dtype=np.float64)
+    phi = np.arange(sections) * (2.0 * np.pi / sections)
+    u = width * k[:, None] * np.cos(phi)[None]
+    w = thickness * k[:, None] * np.sin(phi)[None]
+    turn = np.radians(twist_deg) * t[:, None]
+    y = np.repeat((-0.5 * length + length * t)[:, None], sections, axis=1)
+    ring = np.stack([np.cos(turn) * u - np.sin(turn) * w, y,
+                     np.sin(turn) * u + np.cos(turn) * w], axis=2).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(rings - 1), np.arange(sections), indexing="ij")
+    a = (i * sections + j).ravel()
+    b = (i * sections + (j + 1) % sections).ravel()
+    side = np.concatenate([np.stack([a, a + sections, b], 1),
+                           np.stack([b, a + sections, b + sections], 1)])
+    n, last = len(ring), (rings - 1) * sections
+    j = np.arange(sections)
+    caps = np.concatenate([np.stack([np.full(sections, n), j, (j + 1) % sections], 1),
+                           np.stack([np.full(sections, n + 1), last + (j + 1) % sections,
+                                     last + j], 1)])
+    verts = np.vstack([ring, [[0.0, -0.5 * length, 0.0], [0.0, 0.5 * length, 0.0]]])
+    return Mesh(verts, np.concatenate([side, caps]))
+
+
 # --------------------------------------------------------------------------- implicit shapes
 
 

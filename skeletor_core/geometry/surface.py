@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .arrays import row_nanmedian
 from .rays import ray_engine
 
 __all__ = [
@@ -268,7 +267,9 @@ def _section_basis(directions, frame):
     (:func:`mesh_frame`, rows): the mesh's longest axis, or its second where the
     direction lies within about 25 degrees of the longest.  So the ray fan of a
     section turns with the model, and a turned, moved or scaled model gets the
-    same sections (a flat limb's median radius changes with the fan's phase).
+    same sections (a flat section's flatness, and its centre where it is not
+    symmetric, change with the fan's phase; its radius hardly,
+    :func:`section_radii`).
     An axis's sign turns the fan by half a turn, which leaves an even fan (the
     only kind the callers accept) the same set of rays.  Where the mesh's two
     longest axes are nearly equal (a near-isotropic mesh) rounding sets them,
@@ -297,11 +298,19 @@ def _check_fan(name: str, rays) -> None:
 def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     """The radius of the mesh's cross-section through each point, normal to a direction.
 
-    The median distance to the first hit of ``rays`` rays spread evenly in the
-    plane normal to the direction (a bone's local thickness across it, which
-    :func:`depth`, the nearest vertex, measures only as finely as the mesh is
-    tessellated).  The median ignores a few rays that leak into a
-    neighbouring limb or out of a hole.
+    A bone's local thickness across it (which :func:`depth`, the nearest vertex,
+    measures only as finely as the mesh is tessellated), from ``rays`` rays spread
+    evenly in the plane normal to the direction, in opposite pairs: the root mean
+    inverse square of the pairs' half chords, ``mean(h ** -2) ** -0.5`` (``h`` half
+    of first hit to first hit, or the one ray's hit where its opposite misses).  On
+    an elliptical section with semi-axes ``a`` and ``b`` that is
+    ``sqrt(2) a b / sqrt(a**2 + b**2)`` wherever the rays fall (``h ** -2`` holds only
+    the angle's harmonics 0 and 2, and two or more evenly spread chords average the
+    second out), a circle's radius on a round one.  So a flat limb (a wing, a palm)
+    reads one radius however its flat side faces the fan, which the mesh's frame
+    sets (:func:`_section_basis`): the median of the rays moved by a fifth to a
+    third on a 4:1 section with the fan's phase.  A ray that leaks into a
+    neighbouring limb or out of a hole makes a long chord, which weighs little.
 
     Parameters
     ----------
@@ -328,7 +337,14 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     enough = ok & (np.isfinite(dist).sum(axis=1) * 2 >= rays)
     out = np.full(len(dist), np.nan)
     if enough.any():
-        out[enough] = row_nanmedian(dist[enough])
+        there, back = dist[enough, :rays // 2], dist[enough, rays // 2:]
+        # half the chord where both rays of a pair hit, else the one that does
+        half = np.where(np.isfinite(there) & np.isfinite(back), 0.5 * (there + back),
+                        np.fmin(there, back))
+        hit = np.isfinite(half)
+        with np.errstate(divide="ignore"):
+            inverse = np.where(hit, 1.0 / np.where(hit, half, 1.0) ** 2, 0.0)
+            out[enough] = (inverse.sum(axis=1) / hit.sum(axis=1)) ** -0.5
     return out
 
 

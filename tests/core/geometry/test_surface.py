@@ -108,3 +108,32 @@ def test_the_section_fan_turns_with_the_mesh():
     for fan in (section_radii, centre_in_sections):
         with pytest.raises(ValueError, match="rays must be an even integer"):
             fan(mesh, pts, dirs, rays=7)
+
+
+@pytest.mark.parametrize("section", ["ellipse", "slab"])
+def test_a_flat_limb_has_one_section_radius_however_its_flat_side_turns(section):
+    """The rays of a section's fan fall where the mesh's frame puts them, not where the
+    limb's flat side faces: a flat limb twisting along its length (a wing, a forearm)
+    must read one radius all along, or its rules see waists and steps that are the
+    fan's phase.  The 8-ray median read this 4:1 limb 21 % (the slab 31 %) thicker where
+    its rays fell across the flat side's diagonal than where they fell along its axes."""
+    if section == "ellipse":
+        limb = shapes.flat_tube(2.0, 0.2, 0.05, twist_deg=90.0)
+        # the fan's answer on an ellipse: sqrt(2) a b / sqrt(a^2 + b^2)
+        expected = np.sqrt(2.0) * 0.2 * 0.05 / np.hypot(0.2, 0.05)
+    else:
+        box = trimesh.creation.box((0.4, 2.0, 0.1))
+        verts, faces = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, 0.03)
+        turn = np.radians(45.0) * (verts[:, 1] + 1.0)  # 0 to 90 degrees from end to end
+        verts = np.column_stack([np.cos(turn) * verts[:, 0] - np.sin(turn) * verts[:, 2],
+                                 verts[:, 1],
+                                 np.sin(turn) * verts[:, 0] + np.cos(turn) * verts[:, 2]])
+        limb, expected = Mesh(verts, np.asarray(faces)), None
+    y = np.linspace(-0.8, 0.8, 33)
+    pts = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])
+    along = np.tile([0.0, 1.0, 0.0], (len(y), 1))
+    radii = section_radii(limb, pts, along)
+    assert np.isfinite(radii).all()
+    assert radii.max() / radii.min() - 1.0 < (0.01 if expected else 0.04)
+    if expected:
+        assert np.abs(radii / expected - 1.0).max() < 0.01
