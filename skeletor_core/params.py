@@ -768,6 +768,18 @@ class SkeletonParams:
         0.25, "6.2.3",
         "a tap this close (local radii) to a bone node makes that node the joint, moved to "
         "the tap's point, instead of adding a joint beside it", thesis=None, range=(0, 100))
+    end_mirror_reach_radii: float = _p(
+        3.0, "6.2.2",
+        "on a mesh with a mirror plane, two free end joints on either side of it, each the "
+        "other's nearest after reflection and within this many of their local radii of the "
+        "other's image (a left and a right hand, each stroke over- or undershooting its tip), "
+        "both move to their mean: one joint seen twice; 0: each stays where its stroke "
+        "ended (this project's own)", thesis=None, range=(0, 100))
+    end_mirror_min_radii: float = _p(
+        0.1, "6.2.2",
+        "... but a pair that mirrors within this many local radii already stays: the plane, "
+        "fitted to the surface, is itself only about that sure (this project's own)",
+        thesis=None, range=(0, 100))
 
 
 @dataclass(frozen=True)

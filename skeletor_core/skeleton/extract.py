@@ -21,7 +21,9 @@ Per connected mesh component that holds a reference bone:
    (:func:`.smoothing.nodes_on_drawn_path`); the joints at the strokes'
    bends and the inner joints centred across the limb
    (:func:`.smoothing.joints_at_drawn_bends`,
-   :func:`.smoothing.inner_joints_centred`); one forest, parents before
+   :func:`.smoothing.inner_joints_centred`); the end joints of mirrored
+   limbs moved to the mean of the two sides
+   (:func:`.paired_ends.mirror_paired_ends`); one forest, parents before
    children.
 """
 
@@ -33,9 +35,11 @@ from ..checks import check_mesh, check_segmentation
 from ..geometry.geodesics import part_mesh
 from ..geometry.surface import vertex_components
 from ..params import Params
+from ..symmetry import find_symmetry_plane
 from ..types import Mesh, Segmentation, Skeleton, Stroke
 from .assembly import articulate_limb_roots, assemble
 from .junctions import fan_end
+from .paired_ends import mirror_paired_ends
 from .part_bones import part_bones
 from .part_types import boundary_centre, open_end_joint, part_homes, select_boundaries
 from .smoothing import (
@@ -122,6 +126,9 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     joints_at_drawn_bends(mesh, state, reference_bones, sp.centre_across_radii,
                           sp.dp_split_angle_deg)
     inner_joints_centred(mesh, state, sp.centre_across_radii, sp.dp_split_angle_deg)
+    if sp.end_mirror_reach_radii > 0:
+        mirror_paired_ends(mesh, state, find_symmetry_plane(mesh, params),
+                           sp.end_mirror_reach_radii, sp.end_mirror_min_radii)
     return assemble(state)
 
 
