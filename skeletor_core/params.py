@@ -747,6 +747,11 @@ class SkeletonParams:
         "(junction_stroke_end_radii) gets it at most this many local radii from the "
         "junction along its bone, nearer where the loop's plane crosses it: its stroke "
         "starts there (this project's own)", thesis=None, range=(0, 100), open="lo")
+    pivot_merge_radii: float = _p(
+        0.5, "6.2.3",
+        "an articulation joint whose one child joint lies closer than this many local radii "
+        "(the lesser depth of the two) is one pivot with it: both turn the same limb about "
+        "the same point; 0: keep both (this project's own)", thesis=None, range=(0, 100))
     edit_reach_radii: float = _p(
         1.5, "6.2.3",
         "a joint edit (a tap, a move or a removal, sketch-format 'Stroke kinds') reaches the "

@@ -370,7 +370,7 @@ def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
         plane = find_symmetry_plane(mesh, params)
     skeleton, weights, biped, index_of = animator_skeleton(
         result.skeleton, weights, result.orientation, plane, params=params,
-        segmentation=result.segmentation)
+        segmentation=result.segmentation, mesh=mesh)
     result.auto_names = skeleton.names
     if renames:
         from .skeleton.names import apply_renames

@@ -10,7 +10,9 @@ the tree); a boundary joint between two 1-end parts is not chosen, so that
 each 1-end part hangs below its boundary joint and can turn rigidly about
 it, nor, where another junction is, one at a tip of its part (``state.tips``).
 Joints are numbered breadth-first from the root, so parents come before
-their children.
+their children.  On the finished tree (rooted for the animator), a pivot
+that repeats another's place and motion is dropped
+(:func:`one_pivot_per_place`).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from scipy.sparse.csgraph import dijkstra
 from ..geometry.polylines import arc_lengths, plane_normal, point_at_arc_length
 from ..geometry.surface import depth
 from ..params import SkeletonParams
-from ..types import Mesh, Segmentation, Skeleton
+from ..types import Mesh, Segmentation, Skeleton, SkinWeights
 from .state import Bone, BuiltSkeleton, State
 
 
@@ -185,6 +187,125 @@ def assemble(state: State) -> BuiltSkeleton:
     inner = tuple((new_index[j], line) for j, line in state.inner if j in new_index)
     bends = tuple(new_index[j] for j in state.bends if j in new_index)
     return BuiltSkeleton(sk.positions, sk.parents, sk.kinds, sk.parts, sk.names, inner, bends)
+
+
+def one_pivot_per_place(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights | None,
+                        radii: float):
+    """The rig with every pivot that repeats another's place and motion dropped.
+
+    Two pivots (boundary or junction joints) closer than ``radii`` local
+    radii (the lesser depth of the two inside the mesh), the second a child
+    of the first along a bone, turn the same limb about the same point when
+
+    * the first has no other child: a limb's entry joint
+      (:func:`articulate_limb_roots`, :func:`.rooting.promote_part_entries`)
+      just above the junction of the part it enters; or
+    * the first is the root and the second branches: each branch of the
+      root turns on its own already (a drag turns one branch about the root,
+      and the exported armature gives every branch of the root a joint of
+      its own, :mod:`.armature`), so a split at the root's place just below
+      it (a spine's first joints by the hips, with a wing off them) adds
+      nothing.  A limb's one first joint by the root stays: it starts the
+      limb's first bone and names it (a humanoid's upper leg).
+
+    A posing tool shows the two as one handle, so they are one joint: the
+    root, else the junction where one is a junction (it takes the parent's
+    bone), else the parent, with the nodes between them dropped.  Any other
+    pivot with two or more children keeps all of them, however close (in the
+    exported rig a joint's bones turn together, so each limb leaving it needs
+    its own joint); end joints (where a stroke ended) and inner joints (taps,
+    bends) stay.  Run on the finished tree, whose root decides which joint is
+    whose child; parents still come before their children.
+
+    Returns
+    -------
+    skeleton : Skeleton
+    weights : SkinWeights or None
+        A dropped joint's weight goes to the joint it became.
+    index_of : (J,) int64
+        For each joint of the input, its index in the output.
+    """
+    n = skeleton.n_joints
+    index_of = np.arange(n)
+    if radii <= 0 or n == 0:
+        return skeleton, weights, index_of
+    parents = np.array(skeleton.parents)
+    kinds = list(skeleton.kinds)
+    parts = np.array(skeleton.parts)
+    into = np.arange(n)  # the joint each joint becomes
+    while True:
+        merges = _repeated_pivots(mesh, skeleton.positions, parents, kinds, into, radii)
+        if not merges:
+            break
+        for y, x, between in merges:
+            if parents[y] >= 0 and kinds[x] == "junction" and kinds[y] != "junction":
+                # the junction stays where its bones meet, on the parent's bone
+                parents[x], parts[x] = parents[y], parts[y]
+                into[[y, *between]] = x
+            else:
+                parents[parents == x] = y
+                into[[x, *between]] = y
+                if kinds[x] == "junction":
+                    kinds[y] = "junction"
+    into = _follow(into)
+    keep = np.flatnonzero(into == np.arange(n))
+    if len(keep) == n:
+        return skeleton, weights, index_of
+    rank = -np.ones(n, dtype=np.int64)
+    rank[keep] = np.arange(len(keep))
+    index_of = rank[into]
+    out = Skeleton(skeleton.positions[keep],
+                   np.where(parents[keep] >= 0, index_of[np.maximum(parents[keep], 0)], -1),
+                   tuple(kinds[k] for k in keep), parts[keep],
+                   tuple(skeleton.names[k] for k in keep) if skeleton.names else ())
+    if weights is None:
+        return out, None, index_of
+    from .armature import merge_influences
+
+    j4, w4 = merge_influences(index_of[weights.joints], weights.weights)
+    return out, SkinWeights(j4, w4, index_of[weights.nearest]), index_of
+
+
+_PIVOTS = ("boundary", "junction")
+
+
+def _follow(into: np.ndarray) -> np.ndarray:
+    """``into`` followed to its fixed points (a joint merged into one merged later)."""
+    while True:
+        nxt = into[into]
+        if np.array_equal(nxt, into):
+            return into
+        into = nxt
+
+
+def _repeated_pivots(mesh: Mesh, pos, parents, kinds, into, radii: float) -> list:
+    """``(parent, child, nodes between)`` per pivot and child pivot closer than ``radii``
+    local radii where the parent has no other child, or is the root and the child
+    branches; no two share a joint but the root."""
+    n = len(pos)
+    alive = into == np.arange(n)
+    children = [[] for _ in range(n)]
+    for j in np.flatnonzero(alive):
+        if parents[j] >= 0:
+            children[parents[j]].append(int(j))
+    out, used = [], set()
+    for y in np.flatnonzero(alive):
+        y = int(y)
+        root = parents[y] < 0
+        if kinds[y] not in _PIVOTS or y in used or not (root or len(children[y]) == 1):
+            continue
+        for c in children[y]:
+            x, between = c, []
+            while kinds[x] == "node" and len(children[x]) == 1:
+                between.append(x)
+                x = children[x][0]
+            if kinds[x] not in _PIVOTS or x in used or (root and len(children[x]) < 2):
+                continue
+            gap = float(np.linalg.norm(pos[x] - pos[y]))
+            if gap < radii * float(depth(mesh, pos[[x, y]]).min()):
+                out.append((y, x, between))
+                used.update((x, y))
+    return out
 
 
 def named_skeleton(positions, parents, kinds, parts) -> Skeleton:

@@ -531,7 +531,7 @@ def _unique(names: list) -> tuple:
 def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
                       orientation: Orientation | None = None, plane=None,
                       renames: dict | None = None, params: Params | None = None,
-                      segmentation=None):
+                      segmentation=None, mesh=None):
     """One tree, a joint at every part entry, rooted at a biped's hips, named.
 
     Parameters
@@ -547,6 +547,9 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
         ``{automatic name: user's name}``, applied last; the names must stay unique.
     segmentation : Segmentation, optional
         Its boundaries place the joint of a limb that starts at a junction.
+    mesh : Mesh, optional
+        Where given, a pivot that repeats its one child's place is dropped
+        (:func:`.assembly.one_pivot_per_place`, ``skeleton.pivot_merge_radii``).
 
     Returns
     -------
@@ -566,7 +569,14 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
         rank = np.empty(len(turned), dtype=np.int64)
         rank[turned] = np.arange(len(turned))
         index_of = rank[index_of]
-    skeleton = promote_branch_starts(skeleton, (params or Params()).naming.spine_joint_fraction)
+    params = params or Params()
+    skeleton = promote_branch_starts(skeleton, params.naming.spine_joint_fraction)
+    if mesh is not None:
+        from .assembly import one_pivot_per_place
+
+        skeleton, weights, merged = one_pivot_per_place(mesh, skeleton, weights,
+                                                        params.skeleton.pivot_merge_radii)
+        index_of = merged[index_of]
     biped = find_biped(skeleton, orientation, plane, params)
     names = name_joints(skeleton, orientation, plane, biped, params)
     if renames:
