@@ -785,6 +785,16 @@ class SkeletonParams:
         "... but a pair that mirrors within this many local radii already stays: the plane, "
         "fitted to the surface, is itself only about that sure (this project's own)",
         thesis=None, range=(0, 100))
+    piece_link_bone_fraction: float = _p(
+        0.5, "6.2.2",
+        "a part whose stroke meets, end to end (within chain_meet_radii), the stroke of a "
+        "part living on another piece of the mesh (a limb modelled as a separate piece) is "
+        "joined to the rig there: on its own piece, the spanning tree of the parts' loops "
+        "joins it through that meeting instead of through a loop whose contact score "
+        "(select_boundaries) exceeds this fraction of its drawn bone's length, and after "
+        "the parts' bones are built its free end there is welded to the other part's joint; "
+        "0: every part of a piece is joined to the others through its loops (this "
+        "project's own)", thesis=None, range=(0, 100))
 
 
 @dataclass(frozen=True)

@@ -643,6 +643,32 @@ def figure(arm_raise_deg: float = 0.0, accessory: bool = False,
                             [[-1.0, -0.1, -0.3], [1.0, 1.9, 0.35]], resolution)
 
 
+def body_over_legs_piece(resolution: float = 0.03) -> Mesh:
+    """A torso and, as a separate piece, both legs (a game asset's trousers).
+
+    Y up, mirror-symmetric across ``x = 0``.  The torso is a capsule along
+    ``y`` from 1.0 to 1.5 (radius 0.16); the legs are one piece of their own,
+    two capsules from the hips (``x = +-0.1, y = 0.95``) to the ankles
+    (``x = +-0.12, y = 0.12``) joined by a crotch bridge, slightly behind the
+    torso's axis (``z = -0.02``).  The two pieces overlap and share no vertex
+    (9000's leg sheets behind its body).
+    """
+    torso = implicit_surface(capsules_sdf([((0.0, 1.0, 0.0), (0.0, 1.5, 0.0), 0.16)]),
+                             [[-0.4, 0.6, -0.4], [0.4, 1.9, 0.4]], resolution)
+    caps = [((0.1 * s, 0.95, -0.02), (0.12 * s, 0.12, -0.02), 0.07) for s in (-1.0, 1.0)]
+    caps.append(((-0.1, 0.95, -0.02), (0.1, 0.95, -0.02), 0.07))
+    legs = implicit_surface(capsules_sdf(caps, blend=0.02),
+                            [[-0.4, -0.1, -0.3], [0.4, 1.2, 0.3]], resolution)
+    return _pieces([torso, legs])
+
+
+def _pieces(meshes) -> Mesh:
+    """One mesh of several pieces (connected components), no vertex shared."""
+    offsets = np.cumsum([0] + [len(m.vertices) for m in meshes])
+    return Mesh(np.vstack([m.vertices for m in meshes]),
+                np.vstack([m.faces + o for m, o in zip(meshes, offsets)]))
+
+
 def chiral_chain(resolution: float = 0.03) -> Mesh:
     """Four capsules of different lengths along x, y, z and back across: no plane maps it
     onto itself (its mirror image is the other-handed chain), and none holds more than two

@@ -7,7 +7,10 @@ Per connected mesh component that holds a reference bone:
 2. **Part bones** (6.2.2, :mod:`.part_bones`, :mod:`.levelsets`,
    :mod:`.junctions`): the bones of each part from level-set diagrams of the
    geodesic distance from its boundaries, following the reference bone the
-   user drew; junctions where the bones of a multiple-end part meet.
+   user drew; junctions where the bones of a multiple-end part meet.  Where
+   the strokes of parts on different pieces meet end to end (a limb modelled
+   as a piece of its own, :func:`piece_links`), the pieces' trees are
+   chained there (:func:`weld_at_meetings`).
 3. **Smoothing** (6.2.3, :mod:`.smoothing`): the 4.2.3 operator on every
    bone, kept inside the mesh.
 4. **Splitting** (4.3 as used in 6.2.3, :mod:`.splitting`): joints where a
@@ -30,10 +33,12 @@ Per connected mesh component that holds a reference bone:
 from __future__ import annotations
 
 import numpy as np
+from scipy.cluster.hierarchy import DisjointSet
 
 from ..checks import check_mesh, check_segmentation
 from ..geometry.geodesics import part_mesh
-from ..geometry.surface import vertex_components
+from ..geometry.polylines import arc_lengths
+from ..geometry.surface import depth, vertex_components
 from ..params import Params
 from ..symmetry import find_symmetry_plane
 from ..types import Mesh, Segmentation, Skeleton, Stroke
@@ -103,7 +108,11 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         end = fan_end(mesh, rb, strokes, sp)
         if end is not None:
             state.fan_ends[p] = end
-    _bones_of_parts(mesh, segmentation, reference_bones, state, sp)
+    homes = part_homes(mesh, segmentation, reference_bones)
+    links = piece_links(mesh, reference_bones, homes,
+                        sp.chain_meet_radii if sp.piece_link_bone_fraction > 0 else 0.0)
+    _bones_of_parts(mesh, segmentation, reference_bones, homes, state, sp, links)
+    weld_at_meetings(mesh, state, links, sp.chain_meet_radii)
 
     fix_tips_inside(mesh, state)
     trim_to_joints(state)
@@ -132,17 +141,29 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     return assemble(state)
 
 
-def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones, state: State,
-                    sp) -> None:
-    """Steps 1 and 2, per component: the parts' ends and boundary joints, then their bones."""
+def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones,
+                    homes: np.ndarray, state: State, sp, links=()) -> None:
+    """Steps 1 and 2, per component: the parts' ends and boundary joints, then their bones.
+
+    ``homes`` is each part's component (:func:`.part_types.part_homes`).  A
+    part of the component that ``links`` join to a part on another piece may
+    be joined to the rest through that meeting rather than through a
+    loop far from where its bone meets its neighbours' (``linked`` of
+    :func:`.part_types.select_boundaries`, ``piece_link_bone_fraction``).
+    """
     labels = segmentation.face_labels
     comp = mesh.face_components
     vcomp = vertex_components(mesh)
-    homes = part_homes(mesh, segmentation, reference_bones)
     for c in np.unique(homes[homes >= 0]):
         parts_here = [int(p) for p in np.flatnonzero(homes == c)]
+        linked = {}
+        for p, q, _ in links:
+            for a in (p, q):
+                if a in parts_here and a not in linked:
+                    length = arc_lengths(np.asarray(reference_bones[a].points))[-1]
+                    linked[a] = sp.piece_link_bone_fraction * float(length)
         ends = select_boundaries(mesh, segmentation, parts_here, vcomp, int(c),
-                                 reference_bones, sp)
+                                 reference_bones, sp, linked)
         boundary_joint = {}
         for bi in sorted({bi for p in parts_here for bi in ends[p]}):
             b = segmentation.boundaries[bi]
@@ -163,6 +184,106 @@ def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones, sta
             state.part_kind[p] = len(ends[p])
             part_bones(mesh, pm, p, [segmentation.boundaries[bi] for bi in ends[p]],
                        [boundary_joint[bi] for bi in ends[p]], reference_bones[p], state, sp)
+
+
+def piece_links(mesh: Mesh, reference_bones, homes: np.ndarray, radii: float) -> list:
+    """Where the strokes of parts living on different pieces of the mesh meet end to end.
+
+    A limb modelled as a separate piece (a game asset's arm, a leg sheet over
+    the body) is stroked like any other: the user starts the limb's stroke
+    where the body's ends, or a stroke per bone down the limb, the joint
+    where they meet (4.2's bones drawn one by one, Figure 4-9a's adjacent
+    bones).  Two drawn bones' ends on different pieces make a link where each
+    is the other's nearest among the ends on other pieces than its own, closer
+    than ``radii`` local radii (the smaller of the two ends' depths,
+    ``chain_meet_radii``: a limb's end beside a thick body is no meeting).
+
+    Returns
+    -------
+    list of (p, q, point)
+        Parts ``p < q`` with ``homes[p] != homes[q]`` (both on a piece), and the
+        (3,) midpoint of their meeting ends; nearest meetings first.
+    """
+    if radii <= 0:
+        return []
+    ends, owner = [], []
+    for p, rb in enumerate(reference_bones):
+        ref = np.asarray(rb.points, dtype=np.float64)
+        if len(ref) >= 2 and homes[p] >= 0:
+            ends += [ref[0], ref[-1]]
+            owner += [p, p]
+    if len(ends) < 4:
+        return []
+    ends, owner = np.array(ends), np.array(owner)
+    reach = radii * depth(mesh, ends)
+    gap = np.linalg.norm(ends[:, None] - ends[None], axis=2)
+    gap[homes[owner][:, None] == homes[owner][None]] = np.inf
+    mate = np.argmin(gap, axis=1)
+    k = np.arange(len(ends))
+    near = (gap <= np.minimum(reach[:, None], reach[None])) & \
+        (mate[:, None] == k[None]) & (mate[None] == k[:, None])
+    found = {}
+    for i, j in zip(*np.nonzero(np.triu(near))):
+        key = (int(min(owner[i], owner[j])), int(max(owner[i], owner[j])))
+        if key not in found or gap[i, j] < found[key][0]:
+            found[key] = (float(gap[i, j]), 0.5 * (ends[i] + ends[j]))
+    return [(p, q, m) for (p, q), (_, m) in sorted(found.items(), key=lambda kv: kv[1][0])]
+
+
+def weld_at_meetings(mesh: Mesh, state: State, links: list, radii: float) -> None:
+    """Join the trees of different pieces where the strokes of their parts meet.
+
+    Each piece of the mesh gets a tree of its own (:func:`_bones_of_parts`);
+    where a part's stroke meets a part's on another piece (``links``,
+    :func:`piece_links`), the free end (kind ``end``) of one part's bones
+    within ``radii`` local radii of the meeting becomes the other part's
+    joint there: the two are chained where the user's strokes meet (a lower
+    leg hangs from the end of its upper leg, a limb from the body's junction
+    where its stroke starts), not wherever the trees happen to come nearest
+    (:func:`.rooting.join_roots`, which joins what is left).  An end goes to a
+    junction or boundary joint first: a boundary between two parts of the other
+    piece becomes a junction of the arriving part (where the strokes meet,
+    ``state.meeting_junctions``), so that each of the two gets a first joint
+    of its own (:func:`.assembly.articulate_limb_roots`).  Two free ends
+    become one ``boundary`` joint at their midpoint.
+    """
+    if not links:
+        return
+    trees = DisjointSet(range(len(state.joints)))
+    for b in state.bones:
+        trees.merge(b.head, b.tail)
+    reach = radii * depth(mesh, np.array([m for _, _, m in links]))
+    for end_to_end in (False, True):
+        for (p, q, m), r in zip(links, reach):
+            at = {}
+            for b in state.bones:
+                for j in (b.head, b.tail):
+                    if b.part in (p, q) and np.linalg.norm(state.joints[j].position - m) <= r:
+                        at.setdefault(b.part, set()).add(j)
+            pairs = [(a, c) for a in at.get(p, ()) for c in at.get(q, ())
+                     if not trees.connected(a, c)]
+            pairs = [(a, c) if state.joints[c].kind == "end" else (c, a) for a, c in pairs]
+            # (keep, drop): ``drop`` is a free end
+            pairs = [(a, c) for a, c in pairs if state.joints[c].kind == "end" and
+                     (state.joints[a].kind == "end") == end_to_end]
+            if not pairs:
+                continue
+            keep, drop = min(pairs, key=lambda ac: float(
+                np.linalg.norm(state.joints[ac[0]].position - m) +
+                np.linalg.norm(state.joints[ac[1]].position - m)))
+            kj = state.joints[keep]
+            if end_to_end:
+                kj.position = 0.5 * (kj.position + state.joints[drop].position)
+                kj.kind = "boundary"
+            elif kj.kind == "boundary":
+                # a boundary between two parts of a piece that a third part's stroke meets:
+                # a junction of the arriving part, so that both get a first joint of their own
+                kj.kind, kj.part = "junction", state.joints[drop].part
+                state.meeting_junctions.add(keep)
+            for b in state.bones:
+                b.head = keep if b.head == drop else b.head
+                b.tail = keep if b.tail == drop else b.tail
+            trees.merge(drop, keep)
 
 
 def _validate(mesh, segmentation, reference_bones, strokes):

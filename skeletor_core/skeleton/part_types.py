@@ -65,7 +65,7 @@ def part_homes(mesh: Mesh, segmentation: Segmentation, reference_bones) -> np.nd
 
 def select_boundaries(mesh: Mesh, segmentation: Segmentation, parts_here: list,
                       vcomp: np.ndarray, c: int, reference_bones,
-                      sp: SkeletonParams) -> dict:
+                      sp: SkeletonParams, linked: dict | None = None) -> dict:
     """The ends of each part of component ``c``: boundary indices per part.
 
     Open-end loops shorter than ``open_boundary_min_perimeter`` are dropped,
@@ -78,7 +78,11 @@ def select_boundaries(mesh: Mesh, segmentation: Segmentation, parts_here: list,
     to end, or end to side for a T).  Its score is
     ``min(d_end(p) + d_line(q), d_line(p) + d_end(q))`` for the loop's centre,
     and the loops of a minimum-score spanning tree of the parts are used, so
-    the skeleton is a tree connecting every part.
+    the skeleton is a tree connecting every part.  ``linked`` maps a part
+    joined to the rest of the rig through another piece of the mesh (its
+    stroke meets another's there, :func:`.extract.piece_links`) to what that
+    way costs, in the scores' units: the tree may join the part through it
+    instead of through a loop scoring worse.
     """
     min_open = sp.open_boundary_min_perimeter * mesh.scale
     needs_bone = sp.open_end_needs_bone
@@ -107,11 +111,19 @@ def select_boundaries(mesh: Mesh, segmentation: Segmentation, parts_here: list,
         rows = [idx[a] for a, _ in keys]
         cols = [idx[b] for _, b in keys]
         sc = np.array([best[k][0] for k in keys])
+        n = len(parts_here)
+        out = [p for p in parts_here if p in (linked or {})]
+        if out:
+            # one more node, the rest of the rig, reached through the linked parts
+            sc = np.concatenate([sc, [float(linked[p]) for p in out]])
+            rows += [idx[p] for p in out]
+            cols += [n] * len(out)
+            n += 1
         w = sc / max(float(sc.max()), 1e-300) + 1e-6  # > 0: a zero reads as no edge
-        g = coo_matrix((w, (rows, cols)), shape=(len(parts_here),) * 2).tocsr()
+        g = coo_matrix((w, (rows, cols)), shape=(n, n)).tocsr()
         t = minimum_spanning_tree(g).tocoo()
         chosen = {(min(parts_here[a], parts_here[b]), max(parts_here[a], parts_here[b]))
-                  for a, b in zip(t.row, t.col)}
+                  for a, b in zip(t.row, t.col) if max(a, b) < len(parts_here)}
         for k in keys:
             if k in chosen:
                 i = best[k][1]
