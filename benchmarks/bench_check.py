@@ -7,7 +7,8 @@ timed for each deformer; each figure is the median of ``--runs`` runs (the
 rig is built once, outside the timing).
 
 Run: ``python benchmarks/bench_check.py [--vertices 20000] [--runs 3]
-[--methods lbs,dqs,laplacian]``
+[--methods lbs,dqs,laplacian] [--set contact=true]``; each row gives the CPU time
+(``time.process_time``) beside the wall time, as the machine is shared.
 """
 
 from __future__ import annotations
@@ -30,7 +31,13 @@ def main(argv=None) -> int:
     ap.add_argument("--vertices", type=int, default=20000)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--methods", default="lbs,dqs,laplacian")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="change a deform parameter, e.g. --set contact=true")
     args = ap.parse_args(argv)
+    from skeletor_core.cli import parse_settings
+
+    params = parse_settings([s if "." in s.split("=", 1)[0] else f"deform.{s}"
+                             for s in args.set])
     from bench_app import make_pose_files
 
     from skeletor_core.deform.check import check_deformation
@@ -46,14 +53,16 @@ def main(argv=None) -> int:
     print(f"mannequin: {mesh.n_vertices} vertices, {mesh.n_faces} faces, {n_art} "
           f"articulation joints")
     for method in args.methods.split(","):
-        times, flagged = [], None
+        times, cpu, flagged = [], [], None
         for _ in range(args.runs):
-            t = time.perf_counter()
-            checks = check_deformation(mesh, sk, result.weights, method)
+            t, c = time.perf_counter(), time.process_time()
+            checks = check_deformation(mesh, sk, result.weights, method, params)
             times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
             flagged = [sk.names[c.joint] for c in checks if c.flagged]
         print(f"{method:>9}: median {np.median(times):6.2f} s over {args.runs} runs "
-              f"(min {min(times):.2f}, max {max(times):.2f}); "
+              f"(min {min(times):.2f}, max {max(times):.2f}), CPU median "
+              f"{np.median(cpu):.2f} s (min {min(cpu):.2f}); "
               f"bends {sum(len(c.bends) for c in checks)}; flagged {len(flagged)}: "
               f"{', '.join(flagged)}", flush=True)
     return 0

@@ -197,8 +197,9 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                     pose = drag(skeleton, None, t, target)
                     T = joint_transforms(skeleton, pose)
                     if method == "laplacian":
-                        # one count of each posed mesh serves the guard and the check; the
-                        # correction's only where it moved a face from LBS (counted first)
+                        # one count of each posed mesh serves the guard, its contact step
+                        # and the check, each from the pose counted before it differs
+                        # from least (LBS from the rest pose, counted first)
                         counted = PosedPairs(faces, near_faces | deformer.guard_faces)
                         x = deformer.deform(pose, pairs=counted)
                         pairs = counted(x)

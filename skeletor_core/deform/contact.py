@@ -124,7 +124,7 @@ class ContactResponse:
             slots, normals, moves = slots[keep], normals[keep], moves[keep]
         return slots, normals, moves
 
-    def apply(self, x, factor, still, rest_keys=None) -> bool:
+    def apply(self, x, factor, still, rest_keys=None, counter=None) -> bool:
         """Push the crossing skin of ``x`` ((V, 3), in place) apart.
 
         Parameters
@@ -135,6 +135,10 @@ class ContactResponse:
             Solved vertices that must not move (they follow no turned joint).
         rest_keys : (P,) int64, optional
             Keys ``i * F + j`` of the rest mesh's own crossing pairs, left alone.
+        counter : PosedPairs, optional
+            The pair counter of this pose (the guard's, which then finds every pose
+            the step counted already counted); at least the pairs with a face in
+            ``among``.  A new one when omitted.
 
         Returns
         -------
@@ -148,10 +152,13 @@ class ContactResponse:
         n_faces = len(self.faces)
 
         # counted in full once, then only where a round moved a face
-        counter = PosedPairs(self.faces, self.among)
+        if counter is None:
+            counter = PosedPairs(self.faces, self.among)
+        among = self.among
 
         def crossing(v):
             p = counter(v.copy())
+            p = p[among[p[:, 0]] | among[p[:, 1]]]
             if rest_keys is not None and len(p):
                 p = p[~np.isin(p[:, 0] * n_faces + p[:, 1], rest_keys)]
             return p

@@ -85,74 +85,7 @@ def _box_pairs(lo, hi, among=None) -> np.ndarray:
     boundary share that cell (the same floor of the same value), so the
     result is every overlapping pair.
     """
-    ok = np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)
-    if among is not None:
-        # only boxes that reach the bounding box of the selected ones can pair with them
-        sel = np.asarray(among, dtype=bool) & ok
-        if not sel.any():
-            return np.zeros((0, 2), dtype=np.int64)
-        s_lo, s_hi = lo[sel].min(axis=0), hi[sel].max(axis=0)
-        ok &= np.all((lo <= s_hi) & (hi >= s_lo), axis=1)
-    ids = np.flatnonzero(ok)
-    if len(ids) < 2:
-        return np.zeros((0, 2), dtype=np.int64)
-    lo_k, hi_k = lo[ids], hi[ids]
-    origin = lo_k.min(axis=0)
-    span = float((hi_k.max(axis=0) - origin).max())
-    size = np.maximum(hi_k - lo_k, 0.0).max(axis=1)
-    cell = 2.0 * float(np.median(size))
-    if not cell > 0:
-        cell = span / max(1.0, len(ids) ** (1 / 3)) if span > 0 else 1.0
-    cell = max(cell, span / 2.0e5)  # cell indices stay small integers
-    while True:
-        i0 = np.floor((lo_k - origin) / cell).astype(np.int64)
-        i1 = np.floor((hi_k - origin) / cell).astype(np.int64)
-        width = i1 - i0 + 1
-        count = width.prod(axis=1)
-        if count.sum() <= 8 * len(ids) + 64:
-            break
-        cell *= 2.0
-    total = int(count.sum())
-    box = np.repeat(np.arange(len(ids)), count)
-    local = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
-    wy, wz = width[box, 1], width[box, 2]
-    cx = i0[box, 0] + local // (wy * wz)
-    cy = i0[box, 1] + (local // wz) % wy
-    cz = i0[box, 2] + local % wz
-    dims = i1.max(axis=0) + 1
-    key = (cx * dims[1] + cy) * dims[2] + cz
-    if among is not None:
-        sel = np.asarray(among, dtype=bool)[ids]
-        hot = np.unique(key[sel[box]])
-        keep = np.isin(key, hot)
-        key, box = key[keep], box[keep]
-    order = np.argsort(key, kind="stable")
-    key, box = key[order], box[order]
-    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    ends = np.r_[starts[1:], len(key)]
-    group_end = np.repeat(ends, ends - starts)
-    later = group_end - np.arange(len(key)) - 1
-    first = np.repeat(np.arange(len(key)), later)
-    offset = np.arange(len(first)) - np.repeat(np.cumsum(later) - later, later)
-    a, b, k = box[first], box[first + 1 + offset], key[first]
-    if among is not None:
-        sel = np.asarray(among, dtype=bool)[ids]
-        keep = sel[a] | sel[b]
-        a, b, k = a[keep], b[keep], k[keep]
-    # the exact box test one axis at a time, on contiguous columns, dropping as it goes;
-    # each overlapping pair is met in every cell both boxes enter: keep it in the one
-    # cell holding the corner max(lo_a, lo_b) of their overlap, which both enter
-    corner = np.zeros(len(a), dtype=np.int64)
-    for d in range(3):
-        lo_d, hi_d = np.ascontiguousarray(lo_k[:, d]), np.ascontiguousarray(hi_k[:, d])
-        la, lb = lo_d[a], lo_d[b]
-        keep = (la <= hi_d[b]) & (lb <= hi_d[a])
-        a, b, k, corner = a[keep], b[keep], k[keep], corner[keep]
-        c = np.floor((np.maximum(la[keep], lb[keep]) - origin[d]) / cell).astype(np.int64)
-        corner = corner * (dims[d] if d else 1) + c
-    once = corner == k
-    a, b = np.minimum(a[once], b[once]), np.maximum(a[once], b[once])
-    return np.stack([ids[a], ids[b]], axis=1)
+    return _BoxGrid(lo, hi, among).pairs(among)
 
 
 def _signs_zeroed(d: np.ndarray, eps: np.ndarray) -> np.ndarray:
@@ -288,7 +221,11 @@ def self_intersecting_pairs(vertices, faces, among=None) -> np.ndarray:
         Face indices, ``i < j``.
     """
     v, f = _check_mesh_arrays(vertices, faces)
-    pairs = candidate_pairs(v, f, among=among)
+    return _crossing(v, f, candidate_pairs(v, f, among=among))
+
+
+def _crossing(v, f, pairs) -> np.ndarray:
+    """The narrow phase: those of the candidate ``pairs`` (P, 2) whose triangles meet."""
     if len(pairs) == 0:
         return pairs
     out = []
@@ -299,15 +236,174 @@ def self_intersecting_pairs(vertices, faces, among=None) -> np.ndarray:
     return np.concatenate(out)
 
 
+def _face_boxes(v, f):
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+
+
+def _ordered(pairs, f) -> np.ndarray:
+    """``pairs`` as ``i < j``, those sharing a vertex dropped, sorted."""
+    if len(pairs) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    pairs = np.sort(pairs, axis=1)
+    fa, fb = f[pairs[:, 0]], f[pairs[:, 1]]
+    pairs = pairs[~(fa[:, :, None] == fb[:, None, :]).any(axis=(1, 2))]
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+class _BoxGrid:
+    """Boxes entered in a uniform grid: the pairs among them (:func:`_box_pairs`), and
+    the entered boxes that other boxes overlap (:meth:`query`).
+
+    With ``among``, only the boxes that reach the bounding box of the selected
+    ones, grown by ``margin`` on each side, are entered; :meth:`query` answers
+    for query boxes inside that box (:meth:`covers`).
+    """
+
+    def __init__(self, lo, hi, among=None, margin: float = 0.0):
+        self.lo, self.hi = lo, hi
+        ok = np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)
+        self.reach = None
+        if among is not None:
+            # only boxes that reach the bounding box of the selected ones can pair with them
+            sel = np.asarray(among, dtype=bool) & ok
+            if not sel.any():
+                ok[:] = False
+            else:
+                s_lo, s_hi = lo[sel].min(axis=0) - margin, hi[sel].max(axis=0) + margin
+                ok &= np.all((lo <= s_hi) & (hi >= s_lo), axis=1)
+                self.reach = (s_lo, s_hi)
+        ids = np.flatnonzero(ok)
+        self.ids = ids
+        if len(ids) < 2:
+            self.keys = self.boxes = np.zeros(0, dtype=np.int64)
+            return
+        lo_k, hi_k = lo[ids], hi[ids]
+        self.origin = lo_k.min(axis=0)
+        span = float((hi_k.max(axis=0) - self.origin).max())
+        size = np.maximum(hi_k - lo_k, 0.0).max(axis=1)
+        cell = 2.0 * float(np.median(size))
+        if not cell > 0:
+            cell = span / max(1.0, len(ids) ** (1 / 3)) if span > 0 else 1.0
+        cell = max(cell, span / 2.0e5)  # cell indices stay small integers
+        while True:
+            i0 = np.floor((lo_k - self.origin) / cell).astype(np.int64)
+            i1 = np.floor((hi_k - self.origin) / cell).astype(np.int64)
+            count = (i1 - i0 + 1).prod(axis=1)
+            if count.sum() <= 8 * len(ids) + 64:
+                break
+            cell *= 2.0
+        self.cell = cell
+        self.dims = i1.max(axis=0) + 1
+        box, key = self._cells(i0, i1)
+        order = np.argsort(key, kind="stable")
+        # the entered boxes (positions in ids) by cell key
+        self.keys, self.boxes = key[order], box[order]
+
+    def _cells(self, i0, i1):
+        """(box, key) of every cell each box ``i0..i1`` (inclusive, per axis) enters."""
+        width = np.maximum(i1 - i0 + 1, 0)
+        count = width.prod(axis=1)
+        total = int(count.sum())
+        box = np.repeat(np.arange(len(i0)), count)
+        local = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+        wy, wz = width[box, 1], width[box, 2]
+        cx = i0[box, 0] + local // (wy * wz)
+        cy = i0[box, 1] + (local // wz) % wy
+        cz = i0[box, 2] + local % wz
+        return box, (cx * self.dims[1] + cy) * self.dims[2] + cz
+
+    def pairs(self, among=None) -> np.ndarray:
+        """(P, 2) int64: the overlapping pairs ``i < j`` of the entered boxes (with at
+        least one in ``among``)."""
+        if len(self.keys) == 0:
+            return np.zeros((0, 2), dtype=np.int64)
+        key, box = self.keys, self.boxes
+        ids = self.ids
+        if among is not None:
+            sel = np.asarray(among, dtype=bool)[ids]
+            hot = np.unique(key[sel[box]])
+            keep = np.isin(key, hot)
+            key, box = key[keep], box[keep]
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        ends = np.r_[starts[1:], len(key)]
+        group_end = np.repeat(ends, ends - starts)
+        later = group_end - np.arange(len(key)) - 1
+        first = np.repeat(np.arange(len(key)), later)
+        offset = np.arange(len(first)) - np.repeat(np.cumsum(later) - later, later)
+        a, b, k = box[first], box[first + 1 + offset], key[first]
+        if among is not None:
+            keep = sel[a] | sel[b]
+            a, b, k = a[keep], b[keep], k[keep]
+        a, b = ids[a], ids[b]
+        # the exact box test one axis at a time, on contiguous columns, dropping as it goes
+        corner = np.zeros(len(a), dtype=np.int64)
+        for d in range(3):
+            lo_d, hi_d = np.ascontiguousarray(self.lo[:, d]), np.ascontiguousarray(self.hi[:, d])
+            la, lb = lo_d[a], lo_d[b]
+            keep = (la <= hi_d[b]) & (lb <= hi_d[a])
+            a, b, k, corner = a[keep], b[keep], k[keep], corner[keep]
+            c = np.floor((np.maximum(la[keep], lb[keep]) - self.origin[d]) /
+                         self.cell).astype(np.int64)
+            corner = corner * (self.dims[d] if d else 1) + c
+        once = corner == k
+        return np.stack([np.minimum(a[once], b[once]), np.maximum(a[once], b[once])], axis=1)
+
+    def covers(self, qlo, qhi) -> bool:
+        """Whether every entered box a query box ``qlo..qhi`` overlaps was entered."""
+        if self.reach is None:
+            return True
+        s_lo, s_hi = self.reach
+        return bool(np.all(qlo >= s_lo) and np.all(qhi <= s_hi))
+
+    def query(self, qlo, qhi, skip=None):
+        """(q, g): query box ``q`` and entered box ``g`` (an index of ``lo``, not in
+        ``skip``) whose closed boxes overlap, each overlapping couple once."""
+        empty = np.zeros(0, dtype=np.int64)
+        if len(self.keys) == 0 or len(qlo) == 0:
+            return empty, empty
+        ok = np.flatnonzero(np.all(np.isfinite(qlo) & np.isfinite(qhi), axis=1))
+        qlo, qhi = qlo[ok], qhi[ok]
+        top = self.dims - 1
+        i0 = np.clip(np.floor((qlo - self.origin) / self.cell), -1, top + 1).astype(np.int64)
+        i1 = np.clip(np.floor((qhi - self.origin) / self.cell), -1, top + 1).astype(np.int64)
+        q, key = self._cells(np.maximum(i0, 0), np.minimum(i1, top))
+        start = np.searchsorted(self.keys, key, side="left")
+        n = np.searchsorted(self.keys, key, side="right") - start
+        q, key = np.repeat(q, n), np.repeat(key, n)
+        g = self.ids[self.boxes[np.repeat(start - np.cumsum(n) + n, n) + np.arange(len(q))]]
+        if skip is not None:
+            keep = ~skip[g]
+            q, g, key = q[keep], g[keep], key[keep]
+        # the exact box test one axis at a time, each couple kept in the one cell that
+        # holds the corner max(lo_q, lo_g) of their overlap, which both enter
+        corner = np.zeros(len(q), dtype=np.int64)
+        for d in range(3):
+            la, ha = np.ascontiguousarray(qlo[:, d])[q], np.ascontiguousarray(qhi[:, d])[q]
+            lb = np.ascontiguousarray(self.lo[:, d])[g]
+            hb = np.ascontiguousarray(self.hi[:, d])[g]
+            keep = (la <= hb) & (lb <= ha)
+            q, g, key, corner = q[keep], g[keep], key[keep], corner[keep]
+            c = np.floor((np.maximum(la[keep], lb[keep]) - self.origin[d]) /
+                         self.cell).astype(np.int64)
+            corner = corner * (self.dims[d] if d else 1) + c
+        once = corner == key
+        return ok[q[once]], g[once]
+
+
 class PosedPairs:
     """The self-intersecting pairs of several poses of one mesh, each pose counted once.
 
-    The first pose given is counted in full (among ``among``); a later pose
-    only where it moved a face from the first: a pair of faces that neither
-    moved keeps the first pose's answer, and the pairs with a moved face are
-    tested again.  The result is the pair set :func:`self_intersecting_pairs`
-    gives, at a fraction of the cost when the poses differ in a small region
-    (LBS and its Laplacian correction of a joint's neighbourhood).
+    The first pose given is counted in full (among ``among``) and its face
+    boxes are entered in a grid; a later pose is counted from the pose
+    already counted that it differs from least: a pair of faces neither moved
+    keeps that pose's answer, and only the pairs with a moved face are tested
+    again, the moved faces' boxes looked up in the grid (those of the faces
+    the first pose does not share, among themselves).  The result is the pair
+    set :func:`self_intersecting_pairs` gives, at a fraction of the cost when
+    the poses differ in a small region: LBS and its Laplacian correction of a
+    joint's neighbourhood, and the contact step's rounds on it
+    (:mod:`.contact`), which share one counter with the guard.
 
     Parameters
     ----------
@@ -324,39 +420,110 @@ class PosedPairs:
     def __init__(self, faces, among=None):
         self.faces = np.asarray(faces, dtype=np.int64)
         self.among = None if among is None else np.asarray(among, dtype=bool)
-        self._base = None
+        self._base = None      # (vertices, grid)
+        # (rows moved from the base, their positions there, pairs, grid of the boxes of
+        # the faces away from the base or None, those faces)
         self._seen = []
+        self._incident = None  # (V + 1,) offsets and the faces of each vertex
+        self.n_tested = 0      # candidate pairs given to the narrow phase so far
 
     def __call__(self, vertices) -> np.ndarray:
-        """(P, 2) int64: the pairs of ``vertices`` (V, 3), ``i < j``, sorted.
-
-        The same array object given again is not counted again: do not
-        change an array in place after it was counted.
-        """
-        for v, pairs in self._seen:
-            if v is vertices:
-                return pairs
+        """(P, 2) int64: the pairs of ``vertices`` (V, 3), ``i < j``, sorted (a new array,
+        or the one returned before for the same positions: do not change it in place)."""
         v = np.asarray(vertices, dtype=np.float64)
+        f = self.faces
         if self._base is None:
-            pairs = self_intersecting_pairs(v, self.faces, among=self.among)
-            self._base = (v.copy(), pairs)
+            lo, hi = _face_boxes(v, f)
+            # the grid reaches a little past the selected faces, for the later poses'
+            # moved faces (and is entered again in full when one moves out of it)
+            margin = 0.0
+            if self.among is not None and self.among.any():
+                margin = 0.1 * float(np.ptp(np.r_[lo[self.among], hi[self.among]],
+                                            axis=0).max())
+            grid = _BoxGrid(lo, hi, self.among, margin)
+            pairs = self._test(v, _ordered(grid.pairs(self.among), f))
+            self._base = (v.copy(), grid)
+            self._seen.append((np.zeros(0, dtype=np.int64), np.zeros((0, 3)), pairs, None,
+                               np.zeros(0, dtype=np.int64)))
+            return pairs
+        base, grid = self._base
+        if v.shape != base.shape:
+            raise ValueError(f"vertices must have shape {base.shape}, got {v.shape}")
+        rows = np.flatnonzero(np.any(v != base, axis=1))
+        vals = v[rows]
+        # the counted pose this one differs from least, of those whose moved faces' boxes
+        # are in a grid (or the first, which moved none)
+        best, moved = None, None
+        for seen in self._seen:
+            diff = _moved_rows(rows, vals, seen[0], seen[1])
+            if not len(diff):
+                return seen[2]
+            if (seen[3] is not None or not len(seen[0])) and (
+                    moved is None or len(diff) < len(moved)):
+                best, moved = seen, diff
+        a_ids = self._faces_of(moved)
+        d_ids = np.union1d(self._faces_of(rows), a_ids)
+        A = np.zeros(len(f), dtype=bool)
+        A[a_ids] = True
+        D = np.zeros(len(f), dtype=bool)
+        D[d_ids] = True
+        ref_pairs = best[2]
+        kept = ref_pairs[~(A[ref_pairs[:, 0]] | A[ref_pairs[:, 1]])]
+        lo, hi = _face_boxes(v, f[a_ids])
+        if not grid.covers(lo, hi):
+            blo, bhi = _face_boxes(base, f)
+            grid = _BoxGrid(blo, bhi)
+            self._base = (base, grid)
+        # the moved faces against the faces at their first pose, by the first grid
+        qa, g = grid.query(lo, hi, skip=D)
+        found = [np.stack([a_ids[qa], g], axis=1)]
+        dgrid = None
+        if len(a_ids) == len(d_ids):
+            # every face away from the first pose moved: they pair among themselves, in
+            # a grid kept for the poses counted from this one
+            dgrid = _BoxGrid(lo, hi)
+            found.append(a_ids[dgrid.pairs()])
         else:
-            base, base_pairs = self._base
-            if v.shape != base.shape:
-                raise ValueError(f"vertices must have shape {base.shape}, got {v.shape}")
-            moved_v = np.any(v != base, axis=1)
-            moved = moved_v[self.faces].any(axis=1)
-            kept = base_pairs[~(moved[base_pairs[:, 0]] | moved[base_pairs[:, 1]])]
-            if moved.any():
-                fresh = self_intersecting_pairs(v, self.faces, among=moved)
-                if self.among is not None:
-                    fresh = fresh[self.among[fresh[:, 0]] | self.among[fresh[:, 1]]]
-                pairs = np.concatenate([kept, fresh])
-                pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
-            else:
-                pairs = kept
-        self._seen.append((vertices, pairs))
+            # against the others away from the first pose, in the grid of the pose counted
+            # from (they are where they were there), and among themselves
+            ref_grid, ref_ids = best[3], best[4]
+            qa, g = ref_grid.query(lo, hi, skip=A[ref_ids])
+            found.append(np.stack([a_ids[qa], ref_ids[g]], axis=1))
+            found.append(a_ids[_box_pairs(lo, hi)])
+        cand = _ordered(np.concatenate(found), f)
+        if self.among is not None and len(cand):
+            cand = cand[self.among[cand[:, 0]] | self.among[cand[:, 1]]]
+        pairs = np.concatenate([kept, self._test(v, cand)])
+        pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+        self._seen.append((rows, vals, pairs, dgrid, d_ids))
         return pairs
+
+    def _test(self, v, cand) -> np.ndarray:
+        self.n_tested += len(cand)
+        return _crossing(v, self.faces, cand)
+
+    def _faces_of(self, rows) -> np.ndarray:
+        """(K,) int64, ascending: the faces with a vertex in ``rows``."""
+        if self._incident is None:
+            flat = self.faces.ravel()
+            order = np.argsort(flat, kind="stable")
+            starts = np.searchsorted(flat[order], np.arange(len(self._base[0]) + 1))
+            self._incident = (starts, order // 3)
+        starts, faces = self._incident
+        n = starts[rows + 1] - starts[rows]
+        at = np.repeat(starts[rows] - np.cumsum(n) + n, n) + np.arange(int(n.sum()))
+        return np.unique(faces[at])
+
+
+def _moved_rows(rows, vals, seen_rows, seen_vals) -> np.ndarray:
+    """The vertices where two poses differ, each given by the rows it moved from a common
+    base (ascending) and their positions there."""
+    if len(rows) == len(seen_rows) and np.array_equal(rows, seen_rows):
+        return rows[np.any(vals != seen_vals, axis=1)]
+    both, i, j = np.intersect1d(rows, seen_rows, assume_unique=True, return_indices=True)
+    differ = both[np.any(vals[i] != seen_vals[j], axis=1)]
+    only = np.setxor1d(rows, seen_rows, assume_unique=True)
+    return np.union1d(differ, only)
 
 
 def count_self_intersections(vertices, faces) -> int:

@@ -177,6 +177,7 @@ class LaplacianDeformer:
         self._rest_keys = None    # the rest mesh's own pairs the guard leaves out
         self._contact = None      # the contact step of this factor, made when first needed
         self._still_now = None    # the solved vertices the last pose keeps still
+        self._pairs_now = None    # the pair counter of the last pose's guard
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -368,6 +369,13 @@ class LaplacianDeformer:
         lbs = x[self._cols]
         still = self._still(turned)
         self._still_now = still
+        if guard and pairs is None:
+            # one count of each posed mesh serves the guard and the contact step: LBS in
+            # full first, each later one from the counted pose it differs from least
+            pairs = PosedPairs(self.mesh.faces, self._guard_faces)
+        if guard:
+            pairs(lbs_all)
+        self._pairs_now = pairs
         x, alts = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
         self.last_result = "correction"
         if not guard:
@@ -434,7 +442,8 @@ class LaplacianDeformer:
         if contact is not None:
             # a blend of two solves whose skin was pushed apart may cross again
             before = x.copy()
-            if contact.apply(x, self._factor, self._still_now, self._rest_pairs()):
+            if contact.apply(x, self._factor, self._still_now, self._rest_pairs(),
+                             self._pairs_now):
                 alts.append((before, "uncontacted"))
         return x, alts, "blend"
 
@@ -466,14 +475,14 @@ class LaplacianDeformer:
             # pushed apart first, so that the volume constraint makes up what the push took
             # (not the plain alternative: without the constraint after it, a push that
             # squashes the bend would be shown for a pair or two fewer)
-            contact.apply(x, factor, still, self._rest_pairs())
+            contact.apply(x, factor, still, self._rest_pairs(), self._pairs_now)
         if self._volume is not None:
             self._volume.restore(x, self._cols, factor, T)
             if still.any():
                 x[self._cols[still]] = lbs[still]
         if contact is not None:
             before = x.copy() if guard else None
-            if contact.apply(x, factor, still, self._rest_pairs()) and guard:
+            if contact.apply(x, factor, still, self._rest_pairs(), self._pairs_now) and guard:
                 alts.append((before, "uncontacted"))
         return x, alts
 

@@ -75,3 +75,34 @@ def test_contact_never_adds_pairs_nor_moves_what_lbs_keeps_still(thick_arm):
         still = ~np.any(moved[rig.weights.joints] & (rig.weights.weights > 0), axis=1)
         assert still.sum() > 0.3 * m.n_vertices
         assert np.array_equal(x[still], m.vertices[still])
+
+
+def test_contact_step_counts_with_the_guards_counter(thick_arm, monkeypatch):
+    """The step's pair counts are the guard's: one counter per deform, each posed mesh
+    counted once (LBS first, each round from the correction it pushes), and the same
+    result as with a full count of every pose."""
+    from skeletor_core.deform import contact, intersections, laplacian
+
+    rig = thick_arm
+    m, sk = rig.mesh, rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, 135))
+    made = []
+
+    class Counted(intersections.PosedPairs):
+        def __init__(self, *args, **kwargs):
+            made.append(self)
+            super().__init__(*args, **kwargs)
+
+    class FullCounts:
+        def __call__(self, vertices):
+            return intersections.self_intersecting_pairs(vertices, m.faces)
+
+    monkeypatch.setattr(laplacian, "PosedPairs", Counted)
+    monkeypatch.setattr(contact, "PosedPairs", Counted)
+    d = LaplacianDeformer(m, sk, rig.weights, _params(contact=True))
+    d.select(rig.tip)
+    x = d.deform(pose)
+    assert len(made) == 1
+    shown = d.last_result
+    np.testing.assert_array_equal(d.deform(pose, pairs=FullCounts()), x)
+    assert d.last_result == shown and len(made) == 1

@@ -141,14 +141,10 @@ def test_broad_phase_finds_every_overlapping_box_pair(rng):
     np.testing.assert_array_equal(sub, ref[among[ref[:, 0]] | among[ref[:, 1]]])
 
 
-def test_posed_pairs_retest_only_the_moved_faces_and_agree_with_a_full_count(rng, monkeypatch):
-    """LBS of a tube bent 90 deg intersects itself at the elbow and the correction does
-    not; counted after each other, either way round, each pose gets its full count's pairs,
-    and the second one re-tests only the faces it moved."""
+def _bent_tube(angle=90.0):
     from scipy.spatial.transform import Rotation
 
     from skeletor_core.deform import LaplacianDeformer, drag
-    from skeletor_core.deform import intersections
 
     from .conftest import tube_rig
 
@@ -156,27 +152,80 @@ def test_posed_pairs_retest_only_the_moved_faces_and_agree_with_a_full_count(rng
     d = LaplacianDeformer(r.mesh, r.skeleton, r.weights)
     d.select(r.tip)
     pos = r.skeleton.positions
-    turn = Rotation.from_rotvec(np.radians(90.0) * np.array([1.0, 0, 0]))
+    turn = Rotation.from_rotvec(np.radians(angle) * np.array([1.0, 0, 0]))
     pose = drag(r.skeleton, None, r.tip, pos[r.elbow] + turn.apply(pos[r.tip] - pos[r.elbow]))
-    lbs, x = d.lbs(pose), d.deform(pose, guard=False)
+    return r, d, d.lbs(pose), d.deform(pose, guard=False)
+
+
+def _moved_faces(a, b, f):
+    return (a != b).any(axis=1)[f].any(axis=1)
+
+
+def test_posed_pairs_retest_only_the_moved_faces_and_agree_with_a_full_count(rng):
+    """LBS of a tube bent 90 deg intersects itself at the elbow and the correction does
+    not; counted after each other, either way round, each pose gets its full count's pairs,
+    and the second one re-tests only the pairs with a face it moved."""
+    r, _, lbs, x = _bent_tube()
     f = r.mesh.faces
-    moved = (x != lbs).any(axis=1)[f].any(axis=1)
+    moved = _moved_faces(x, lbs, f)
     assert 0 < moved.sum() < len(f) // 2
     full = {k: self_intersecting_pairs(v, f) for k, v in (("lbs", lbs), ("x", x))}
     assert len(full["lbs"]) > 20 and len(full["x"]) < len(full["lbs"])
-    tested = []
-    real = intersections.self_intersecting_pairs
-    monkeypatch.setattr(intersections, "self_intersecting_pairs",
-                        lambda v, f, among=None: tested.append(among) or real(v, f, among))
     for first, second in (("lbs", "x"), ("x", "lbs")):
-        tested.clear()
         count = PosedPairs(f)
         v1, v2 = (lbs, x) if first == "lbs" else (x, lbs)
         np.testing.assert_array_equal(count(v1), full[first])
+        assert count.n_tested == len(candidate_pairs(v1, f))
         np.testing.assert_array_equal(count(v2), full[second])
-        assert count(v2) is count(v2)                     # the same array: not counted again
-        assert tested[0] is None and np.array_equal(tested[1], moved) and len(tested) == 2
+        assert count.n_tested == len(candidate_pairs(v1, f)) + len(
+            candidate_pairs(v2, f, among=moved))
+        assert count(v2) is count(v2)                     # the same pose: not counted again
+        assert count(v2.copy()) is count(v2)              # nor the same positions again
     among = rng.random(len(f)) < 0.2
     count = PosedPairs(f, among)
     for v in (lbs, x):
-        np.testing.assert_array_equal(count(v), real(v, f, among=among))
+        np.testing.assert_array_equal(count(v), self_intersecting_pairs(v, f, among=among))
+
+
+def test_posed_pairs_count_each_pose_from_the_nearest_counted_one(rng):
+    """The contact step's rounds push a few vertices of the correction at a time: each
+    round is counted from the correction (not from LBS, counted first, which differs from
+    it in the whole region), re-testing only the pairs with a face the rounds moved, and
+    every count is the full count's, also when a moved face leaves the region the first
+    count looked at."""
+    r, d, lbs, x = _bent_tube(135.0)
+    f = r.mesh.faces
+    cols = d.roi
+    among = d.guard_faces
+    push = [x.copy()]
+    for _ in range(3):
+        y = push[-1].copy()
+        few = rng.choice(cols, size=6, replace=False)
+        y[few] += 0.02 * rng.standard_normal((6, 3))
+        push.append(y)
+    far = push[-1].copy()
+    far[cols[:3]] += 5.0                                  # out of the first count's reach
+    poses = [lbs, x, *push[1:], far, push[2].copy()]
+    count = PosedPairs(f, among)
+    counted = []
+    for k, v in enumerate(poses):
+        before = count.n_tested
+        np.testing.assert_array_equal(count(v), self_intersecting_pairs(v, f, among=among))
+        if 2 <= k <= 4:
+            # a round: counted from the correction, the pairs of the pushed faces only
+            moved = _moved_faces(x, v, f)
+            want = candidate_pairs(v, f, among=moved)
+            want = want[among[want[:, 0]] | among[want[:, 1]]]
+            assert count.n_tested - before == len(want)
+            assert moved.sum() < 0.2 * _moved_faces(lbs, v, f).sum()
+        if k == len(poses) - 1:
+            assert count.n_tested == before               # counted already
+        counted.append(v)
+
+
+def test_posed_pairs_validate_the_shape():
+    r, _, lbs, _ = _bent_tube()
+    count = PosedPairs(r.mesh.faces)
+    count(lbs)
+    with pytest.raises(ValueError, match="vertices"):
+        count(lbs[:-1])
