@@ -199,7 +199,7 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                     if method == "laplacian":
                         # one count of each posed mesh serves the guard, its contact step
                         # and the check, each from the pose counted before it differs
-                        # from least (LBS from the rest pose, counted first)
+                        # from least (LBS, counted first)
                         counted = PosedPairs(faces, near_faces | deformer.guard_faces)
                         x = deformer.deform(pose, pairs=counted)
                         pairs = counted(x)

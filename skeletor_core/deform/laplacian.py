@@ -379,12 +379,14 @@ class LaplacianDeformer:
         x, alts = self._solve(self._factor, x, lbs, base, delta, q, T, still, guard)
         self.last_result = "correction"
         if not guard:
+            self._pairs_now = None
             return x, lbs_all
         if self._held_system is None or not turned.any():
             x = self._guarded(x, alts, lbs_all, turned, T, pairs)
         else:
             x = self._guarded_blend(x, alts, lbs_all, lbs, base, delta, q, T, still, turned,
                                     pairs)
+        self._pairs_now = None    # its poses are this call's
         if x is lbs_all and keep_lbs:
             x = lbs_all.copy()
         return x, lbs_all
