@@ -4,11 +4,13 @@ A limb's end joint sits where its stroke ended (6.2.2), and a quick stroke
 over- or undershoots the tip by a local radius or two, on each side of the
 body independently.  Where the mesh has a mirror plane
 (:func:`skeletor_core.symmetry.find_symmetry_plane`), the end joint of a left
-limb and that of its right twin are one joint seen twice: each is moved to
-the mean of itself and its twin's mirror image, so that the pair is
-symmetric and each side's overshoot evens out the other's undershoot
-(this project's own; mirror mode, :mod:`skeletor_core.mirror`, makes the
-whole rig symmetric, this only its free ends).
+limb and that of its right twin are one joint seen twice: each is moved,
+along its own bone only, to the place nearest the mean of itself and its
+twin's mirror image, so that each side's overshoot evens out the other's
+undershoot (this project's own; mirror mode, :mod:`skeletor_core.mirror`,
+makes the whole rig symmetric, this only its free ends' reach).  Only along
+the bone: on a posed model (one arm raised a little) the twins' images do
+not meet, and their mean lies off both limbs.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from .state import State
 
 def mirror_paired_ends(mesh: Mesh, state: State, plane, reach_radii: float,
                        min_radii: float) -> None:
-    """Move each pair of mirrored ``end`` joints to the mean of one and the other's image.
+    """Move each pair of mirrored ``end`` joints along their bones toward the pair's mean.
 
     Two free ends pair when each is the other's nearest end after reflection
     across ``plane``, they lie on opposite sides of it (an end on the plane,
@@ -31,9 +33,11 @@ def mirror_paired_ends(mesh: Mesh, state: State, plane, reach_radii: float,
     ``reach_radii`` of the ends' local radii (their sections across their
     bones) of the other, but farther than ``min_radii`` of them (a pair
     mirrored that well already stays: the plane, fitted to the surface, is
-    itself only about that sure).  Each moves to the pair's mean; a bone node
-    that the move leaves beyond its end is dropped.  A pair whose mean falls
-    outside the mesh stays.
+    itself only about that sure).  Each moves to the point of its own bone, or
+    of the bone's straight extension past the end, nearest the pair's mean
+    (its mirror image for the other side); a bone node that the move leaves
+    beyond its end is dropped.  A pair whose new places are not both inside
+    the mesh stays.
 
     Parameters
     ----------
@@ -70,23 +74,64 @@ def mirror_paired_ends(mesh: Mesh, state: State, plane, reach_radii: float,
             continue  # mirrored already, as far as the plane (fitted to a surface) tells
         qa = 0.5 * (pos[a] + image[b])
         qb = qa - 2.0 * ((qa - plane.point) @ normal) * normal
-        if not points_inside(mesh, np.stack([qa, qb])).all():
+        ta, sa = _along_own_bone(state, ends[a], qa, radius[a])
+        tb, sb = _along_own_bone(state, ends[b], qb, radius[b])
+        if not points_inside(mesh, np.stack([ta, tb])).all():
             continue
-        _move_end(state, ends[a], qa)
-        _move_end(state, ends[b], qb)
+        _move_end(state, ends[a], ta, sa)
+        _move_end(state, ends[b], tb, sb)
 
 
-def _move_end(state: State, j: int, target: np.ndarray) -> None:
-    """Put end joint ``j`` at ``target``; its bone's nodes past that point are dropped."""
+def _end_line(state: State, j: int):
+    """End joint ``j``'s bone, whether ``j`` is its head, and its polyline from ``j`` inward."""
     bone = next(b for b in state.bones if j in (b.head, b.tail))
     at_head = bone.head == j
     line = state.line(bone)
-    if not at_head:
-        line = line[::-1]
+    return bone, at_head, (line if at_head else line[::-1])
+
+
+def _along_own_bone(state: State, j: int, goal: np.ndarray, radius: float):
+    """The point of end ``j``'s bone, or of its straight extension, nearest ``goal``.
+
+    The extension runs on past the end along the bone's last stretch (the
+    chord over one local ``radius`` of arc, or the whole bone if shorter; the
+    last segment where the radius is unknown), so an end moves only along its
+    own limb: a pose that breaks the mirror (one arm raised a little) cannot
+    push it sideways off that limb.
+
+    Returns
+    -------
+    point : (3,) float64
+    arc : float
+        Its arc length from the end along the bone, negative on the extension.
+    """
+    _, _, line = _end_line(state, j)
     arc = arc_lengths(line)
-    _, seg, t, _ = closest_point(line, target)
-    s = arc[seg] + t * (arc[seg + 1] - arc[seg]) if len(line) > 1 else 0.0
+    on_line, seg, t, d_line = closest_point(line, goal)
+    s = float(arc[seg] + t * (arc[seg + 1] - arc[seg]))
+    stretch = min(radius if radius > 0 else arc[1], arc[-1])
+    back = np.array([np.interp(stretch, arc, line[:, k]) for k in range(3)])
+    u = line[0] - back
+    norm = np.linalg.norm(u)
+    if norm > 0:
+        u = u / norm
+        out = float((goal - line[0]) @ u)
+        if out > 0 and np.linalg.norm(goal - line[0] - out * u) < d_line:
+            return line[0] + out * u, -out
+    return on_line, s
+
+
+def _move_end(state: State, j: int, target: np.ndarray, s: float) -> None:
+    """Put end joint ``j`` at ``target``, ``s`` along its bone from the end (< 0: beyond).
+
+    Nodes past ``target`` are dropped; an end moved out beyond the bone keeps
+    its old place as the bone's last node, so that the bone runs on straight.
+    """
+    bone, at_head, line = _end_line(state, j)
+    arc = arc_lengths(line)
     nodes = line[1:-1][arc[1:-1] > s]
+    if s < 0:
+        nodes = np.vstack([line[0][None], nodes])
     bone.nodes = nodes if at_head else nodes[::-1].copy()
     state.joints[j].position = np.asarray(target, dtype=np.float64)
 
