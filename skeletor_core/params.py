@@ -714,10 +714,9 @@ class SkeletonParams:
     inner_digit_flatness: float = _p(
         2.0, "6.2.3", "see inner_digit_min_radii: the section inner_window_radii before the "
         "step, on its thick side, is at least this many times as wide as it is thick (a "
-        "palm). Chosen between two shared models: it separates the shared hand's palm "
-        "(2.3-2.8) from 2982's thighs before the shins (1.3-1.7); the measure moves by "
-        "up to 0.8 as the model turns about the bone, and no second hand has been "
-        "measured (this project's own)",
+        "palm; section_flatness). Chosen between shared models: the shared hand's palm "
+        "reads 2.4-3.2, the other sections of the shared models that reach this test "
+        "1.2-1.3; no second hand has been measured (this project's own)",
         thesis=None, range=(1, 100))
     inner_digit_near: float = _p(
         0.4, "6.2.3", "see inner_digit_min_radii: the first inner joint of a digit, a "

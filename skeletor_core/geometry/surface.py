@@ -267,9 +267,9 @@ def _section_basis(directions, frame):
     (:func:`mesh_frame`, rows): the mesh's longest axis, or its second where the
     direction lies within about 25 degrees of the longest.  So the ray fan of a
     section turns with the model, and a turned, moved or scaled model gets the
-    same sections (a flat section's flatness, and its centre where it is not
-    symmetric, change with the fan's phase; its radius hardly,
-    :func:`section_radii`).
+    same sections (a flat section's centre, where it is not symmetric, changes
+    with the fan's phase; its radius and its flatness hardly,
+    :func:`section_radii`, :func:`section_flatness`).
     An axis's sign turns the fan by half a turn, which leaves an even fan (the
     only kind the callers accept) the same set of rays.  Where the mesh's two
     longest axes are nearly equal (a near-isotropic mesh) rounding sets them,
@@ -348,33 +348,52 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     return out
 
 
-def section_flatness(mesh, points, directions, rays: int = 16) -> np.ndarray:
+def section_flatness(mesh, points, directions, rays: int = 48) -> np.ndarray:
     """How flat the mesh's cross-section through each point is, normal to a direction.
 
-    The longest chord through the point over the shortest, of ``rays / 2``
-    chords spread evenly in the section's plane (each from the first hit of a
-    ray to the first hit of the opposite one): about 1 for a round limb, the
-    width over the thickness for a flat part (a palm, 2 and more).  The
-    parameters are :func:`section_radii`'s, ``rays`` even and at least 4.
+    The width over the thickness of the section's polygon (the first hits of
+    ``rays`` rays spread evenly in the section's plane): the square root of the
+    ratio of its area's principal second moments about its own centroid.  About 1
+    for a round limb, ``a / b`` for an ellipse with semi-axes ``a`` and ``b``, ``W / T``
+    for a ``W`` by ``T`` slab (a palm, 2 and more; a wing, 5 and more).  It reads the
+    whole outline, not the chords through the point, so it changes little with
+    where the rays fall (the fan's phase, which the mesh's frame sets:
+    :func:`_section_basis`) or with where the point lies in the section: the
+    longest chord over the shortest of 8 chords read a 4:1 ellipse anywhere from
+    3.1 to 4.0 as the fan turned.  With 48 rays a 4:1 ellipse reads 3.9 and a 4:1
+    slab 4.0 at any phase.  The parameters are :func:`section_radii`'s, ``rays``
+    even and at least 4.
 
     Returns
     -------
     (N,) float64
-        NaN where a ray misses (or the direction is zero).
+        NaN where a ray misses (or the direction is zero, or the point lies on
+        the surface).
 
     Raises
     ------
     ValueError
-        If ``rays`` is not an even integer of at least 4 (an odd count pairs rays
-        that are not opposite).
+        If ``rays`` is not an even integer of at least 4.
     """
     _check_fan("section_flatness", rays)
     ok, dist = _section_hits(mesh, points, directions, rays)
-    chords = dist[:, :rays // 2] + dist[:, rays // 2:2 * (rays // 2)]
     out = np.full(len(dist), np.nan)
-    full = ok & np.isfinite(chords).all(axis=1)
+    full = ok & np.isfinite(dist).all(axis=1)
     if full.any():
-        out[full] = chords[full].max(axis=1) / np.maximum(chords[full].min(axis=1), 1e-300)
+        ang = np.arange(rays) * (2.0 * np.pi / rays)
+        x, y = dist[full] * np.cos(ang), dist[full] * np.sin(ang)
+        x1, y1 = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+        cross = x * y1 - x1 * y  # twice each fan triangle's area (all positive)
+        area = np.maximum(0.5 * cross.sum(axis=1), 1e-300)  # 0: a point on the surface
+        cx = ((x + x1) * cross).sum(axis=1) / (6.0 * area)
+        cy = ((y + y1) * cross).sum(axis=1) / (6.0 * area)
+        sxx = ((x * x + x * x1 + x1 * x1) * cross).sum(axis=1) / 12.0 - area * cx * cx
+        syy = ((y * y + y * y1 + y1 * y1) * cross).sum(axis=1) / 12.0 - area * cy * cy
+        sxy = ((x * y1 + 2.0 * x * y + 2.0 * x1 * y1 + x1 * y) * cross).sum(axis=1) / 24.0 \
+            - area * cx * cy
+        mean, dev = 0.5 * (sxx + syy), np.hypot(0.5 * (sxx - syy), sxy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[full] = np.sqrt((mean + dev) / np.maximum(mean - dev, 1e-300 * mean))
     return out
 
 

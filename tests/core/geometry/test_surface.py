@@ -20,7 +20,7 @@ def test_a_round_section_is_not_flat_and_a_slab_is_as_flat_as_it_is_wide():
     box = trimesh.creation.box((0.6, 2.0, 0.15))
     slab = Mesh(np.asarray(box.vertices), np.asarray(box.faces))
     flat = section_flatness(slab, np.zeros((1, 3)), along)[0]
-    # the section is 0.6 wide and 0.15 thick (the 16 rays run along both axes)
+    # the section is 0.6 wide and 0.15 thick
     assert abs(flat - 0.6 / 0.15) < 0.05
     # the radius along the same rays: unchanged by the shared ray casting
     assert abs(section_radii(tube, np.zeros((1, 3)), along)[0] - 0.2) < 0.01
@@ -110,6 +110,25 @@ def test_the_section_fan_turns_with_the_mesh():
             fan(mesh, pts, dirs, rays=7)
 
 
+def _twisted_slab(width: float, thickness: float) -> Mesh:
+    """A 2 long slab along ``+y``, ``width`` by ``thickness``, its flat side turning 90
+    degrees from end to end."""
+    box = trimesh.creation.box((width, 2.0, thickness))
+    verts, faces = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, 0.03)
+    turn = np.radians(45.0) * (verts[:, 1] + 1.0)  # 0 to 90 degrees from end to end
+    verts = np.column_stack([np.cos(turn) * verts[:, 0] - np.sin(turn) * verts[:, 2],
+                             verts[:, 1],
+                             np.sin(turn) * verts[:, 0] + np.cos(turn) * verts[:, 2]])
+    return Mesh(verts, np.asarray(faces))
+
+
+def _along_the_axis():
+    """33 points on the ``y`` axis from -0.8 to 0.8, and their direction ``+y``."""
+    y = np.linspace(-0.8, 0.8, 33)
+    return (np.column_stack([np.zeros_like(y), y, np.zeros_like(y)]),
+            np.tile([0.0, 1.0, 0.0], (len(y), 1)))
+
+
 @pytest.mark.parametrize("section", ["ellipse", "slab"])
 def test_a_flat_limb_has_one_section_radius_however_its_flat_side_turns(section):
     """The rays of a section's fan fall where the mesh's frame puts them, not where the
@@ -122,18 +141,29 @@ def test_a_flat_limb_has_one_section_radius_however_its_flat_side_turns(section)
         # the fan's answer on an ellipse: sqrt(2) a b / sqrt(a^2 + b^2)
         expected = np.sqrt(2.0) * 0.2 * 0.05 / np.hypot(0.2, 0.05)
     else:
-        box = trimesh.creation.box((0.4, 2.0, 0.1))
-        verts, faces = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, 0.03)
-        turn = np.radians(45.0) * (verts[:, 1] + 1.0)  # 0 to 90 degrees from end to end
-        verts = np.column_stack([np.cos(turn) * verts[:, 0] - np.sin(turn) * verts[:, 2],
-                                 verts[:, 1],
-                                 np.sin(turn) * verts[:, 0] + np.cos(turn) * verts[:, 2]])
-        limb, expected = Mesh(verts, np.asarray(faces)), None
-    y = np.linspace(-0.8, 0.8, 33)
-    pts = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])
-    along = np.tile([0.0, 1.0, 0.0], (len(y), 1))
+        limb, expected = _twisted_slab(0.4, 0.1), None
+    pts, along = _along_the_axis()
     radii = section_radii(limb, pts, along)
     assert np.isfinite(radii).all()
     assert radii.max() / radii.min() - 1.0 < (0.01 if expected else 0.04)
     if expected:
         assert np.abs(radii / expected - 1.0).max() < 0.01
+
+
+@pytest.mark.parametrize("section, flatness", [("ellipse", 4.0), ("slab", 4.0), ("slab", 2.0)])
+def test_a_flat_limb_reads_one_flatness_however_its_flat_side_turns(section, flatness):
+    """A palm or a wing is told by its width over its thickness (the digit joints'
+    palm test, the sketch's sheet test): a twisting flat limb must read that one
+    value all along, not a draw of where the fan's rays fall on its outline.  The
+    longest chord over the shortest read this 4:1 ellipse 3.1 to 4.0 and a 2:1 slab
+    2.0 to 2.2 (the 4:1 slab within 2 %, its diagonal is never far from a chord)."""
+    if section == "ellipse":
+        limb = shapes.flat_tube(2.0, 0.2, 0.2 / flatness, twist_deg=90.0)
+    else:
+        limb = _twisted_slab(0.4, 0.4 / flatness)
+    pts, along = _along_the_axis()
+    flat = section_flatness(limb, pts, along)
+    assert np.isfinite(flat).all()
+    assert flat.max() / flat.min() - 1.0 < 0.02
+    # the width over the thickness (the 48-ray polygon cuts an ellipse's ends a little)
+    assert np.abs(flat / flatness - 1.0).max() < 0.03
