@@ -19,7 +19,9 @@ with two animations of the skeleton's root's branches, each turned 30
 degrees about the root: its main branch (the one the root's own frame points
 along) and, in the other file, every other branch.  A drag turns one branch
 about the root and leaves the root's own frame still, so an export whose
-root joint followed one branch shows the others' first bones wrong.
+root joint followed one branch shows the others' first bones wrong.  A
+third animation drags each child chain of each junction that is not the
+root, 30 degrees about the junction: each drag turns that chain alone.
 
 Each consumer then loads the files as a user would:
 
@@ -117,7 +119,8 @@ class Case:
     result: object
     rest: np.ndarray          # (F, 3) the file's vertices in glTF's frame
     posed: np.ndarray         # (F, 3) LBS of the animation's pose, glTF's frame
-    root_anims: dict          # "main" / "side" -> (path, (F, 3) LBS of its pose, drags)
+    root_anims: dict          # "root_main" / "root_side" / "junction" -> (path, (F, 3) LBS
+                              # of its pose, drags)
     joints: dict              # name -> (3,) head, glTF's frame
     tails: dict               # name -> (3,) tail
     radius: dict              # name -> the local radius of the bone
@@ -125,7 +128,7 @@ class Case:
     skin: tuple               # (F, 4) armature joints and weights of each file vertex
     subtree: dict             # name -> (K,) bool, the bone and those below it
     children: dict            # name -> how many child joints
-    branch_joints: set        # the root's branch joints, at its head by design
+    branch_joints: set        # the branch joints of the root and junctions, at their hub
     size: float
     source: dict = field(default_factory=dict)
 
@@ -229,7 +232,10 @@ def build_case(name, folder) -> Case:
             raise ValueError(f"{name}: the rig has no joint with a parent and a child to turn")
         turn = names[turn]
     k = names.index(turn)
-    child = names[int(arm.children(k)[0])]
+    c = int(arm.children(k)[0])
+    while arm.kinds[c] == "branch":  # a junction's branch joint: the joint it leads to
+        c = int(arm.children(c)[0])
+    child = names[c]
     j_turn, j_child = skel.names.index(turn), skel.names.index(child)
     pivot = skel.positions[drag_pivot(skel, j_turn)]
     elbow, hand = skel.positions[j_turn], skel.positions[j_child]
@@ -251,8 +257,12 @@ def build_case(name, folder) -> Case:
     file_rest = np.concatenate([p.positions for p in src.scene.primitives]) @ g.T
     posed = linear_blend_skinning(result.mesh.vertices, skel, result.weights, pose)[vmap] @ g.T
     root_anims = {}
-    for label, branch_drags in root_branch_drags(skel, arm, orientation).items():
-        path = folder / f"{name}.root_{label}.glb"
+    more = {f"root_{k}": v for k, v in root_branch_drags(skel, arm, orientation).items()}
+    junction = junction_child_drags(result)
+    if junction:
+        more["junction"] = junction
+    for label, branch_drags in more.items():
+        path = folder / f"{name}.{label}.glb"
         result.export(path, pose=branch_drags, animate=True)
         lbs = linear_blend_skinning(result.mesh.vertices, skel, result.weights,
                                     result.pose(branch_drags))
@@ -308,6 +318,31 @@ def root_branch_drags(skel, arm, orientation) -> dict:
             (skel.names[tip], _turned(skel.positions[tip], pivot, _swing_axis(d, orientation),
                                       30.0)))
     return {k: v for k, v in out.items() if v}
+
+
+def junction_child_drags(result) -> list:
+    """Drags of every child chain of every junction that is not the root, each turned 30
+    degrees about its junction (where the drags before it took it), by a drag of the
+    chain's first articulation joint: each turns that chain alone, so an export whose
+    junction joint owned the first bones of all its chains shows the others turned too."""
+    from skeletor_core.deform.pose import posed_joints
+
+    skel, orientation = result.skeleton, result.orientation
+    drags = []
+    for j in range(skel.n_joints):
+        if skel.parents[j] < 0 or skel.kinds[j] == "node" or len(skel.children[j]) < 2:
+            continue
+        for c in skel.children[j]:
+            tip = int(c)
+            while skel.kinds[tip] == "node" and len(skel.children[tip]) == 1:
+                tip = int(skel.children[tip][0])
+            now = posed_joints(skel, result.pose(drags)) if drags else skel.positions
+            d = now[tip] - now[j]
+            if np.linalg.norm(d) <= 1e-9 * result.mesh.scale:
+                continue
+            drags.append((skel.names[tip], _turned(now[tip], now[j],
+                                                   _swing_axis(d, orientation), 30.0)))
+    return drags
 
 
 # --------------------------------------------------------------------------- measures
@@ -543,8 +578,8 @@ def check_blender(case: Case, exe: str, all_bones: bool) -> dict:
         out["said"] += said_r
         if "end" in arr_r:
             idx_r, _ = match(to_gltf(arr_r["rest"]), case.rest)
-            out[f"root_{label}_err"] = float(np.abs(to_gltf(arr_r["end"]) - lbs[idx_r]).max()
-                                             ) / case.size
+            out[f"{label}_err"] = float(np.abs(to_gltf(arr_r["end"]) - lbs[idx_r]).max()
+                                        ) / case.size
     return out
 
 
@@ -623,7 +658,7 @@ def check_three(case: Case, three_dir, all_bones: bool) -> dict:
         info_r, arr_r = _run_three(three_dir, path, path.with_suffix(".three"), ["--end"])
         out["said"] += info_r["logged"]
         if "end" in arr_r and arr_r["end"].shape == lbs.shape:
-            out[f"root_{label}_err"] = float(np.abs(arr_r["end"] - lbs).max()) / case.size
+            out[f"{label}_err"] = float(np.abs(arr_r["end"] - lbs).max()) / case.size
     return out
 
 
@@ -645,7 +680,7 @@ ROWS = [
     ("names unique as loaded", lambda c, r: r.get("names_unique", len(set(r.get("names", [])))
                                                   == len(r.get("names", [])))),
     ("short bones (Blender < 4 mm, three 0)", lambda c, r: len(real_short(c, r))),
-    ("  root's branch joints (at its head)", lambda c, r: len(r.get("short", []))
+    ("  branch joints (at their hub's head)", lambda c, r: len(r.get("short", []))
      - len(real_short(c, r))),
     ("chain bones (1 child)", lambda c, r: r.get("n_chain")),
     ("  bone vs child, max deg", lambda c, r: r.get("angle_max")),
@@ -679,16 +714,20 @@ ROWS = [
     ("  all bones vs the rig / size", lambda c, r: (r.get("worst") or {}).get("rig_err_all")),
     ("anim last frame vs LBS / size", lambda c, r: r.get("anim_err")),
     ("root's main branch dragged", lambda c, r: ",".join(
-        j for j, _ in c.root_anims.get("main", (0, 0, []))[2]) or "-"),
+        j for j, _ in c.root_anims.get("root_main", (0, 0, []))[2]) or "-"),
     ("  last frame vs LBS / size", lambda c, r: r.get("root_main_err")),
-    ("root's side branches dragged", lambda c, r: len(c.root_anims.get("side", (0, 0, []))[2])),
+    ("root's side branches dragged", lambda c, r: len(c.root_anims.get("root_side",
+                                                                      (0, 0, []))[2])),
     ("  last frame vs LBS / size", lambda c, r: r.get("root_side_err")),
+    ("non-root junctions' chains dragged", lambda c, r: len(c.root_anims.get("junction",
+                                                                            (0, 0, []))[2])),
+    ("  last frame vs LBS / size", lambda c, r: r.get("junction_err")),
     ("warnings + errors", lambda c, r: len(r.get("said", []))),
 ]
 
 
 def real_short(case: Case, r: dict) -> list:
-    """The short bones of ``r`` but the root's branch joints (at the root by design)."""
+    """The short bones of ``r`` but the branch joints (at their hub by design)."""
     exempt = case.branch_joints | {three_name(n) for n in case.branch_joints}
     return [x for x in r.get("short", []) if x.split("->", 1)[1].split(" (")[0] not in exempt]
 
@@ -710,7 +749,7 @@ def failures(case: Case, r: dict) -> tuple[list, list]:
         export.append(f"the root's bone is drawn {r['root_deg']:.1f} deg off its rest +Y, "
                       f"{r['root_length']:.2g} x its farthest child")
     for key in ("joint_err", "mesh_err", "rest_err", "anim_err", "position_err",
-                "root_main_err", "root_side_err"):
+                "root_main_err", "root_side_err", "junction_err"):
         if key in r and not r[key] <= SIZE_TOL:
             export.append(f"{key} {r[key]:.2e}")
     for t in (r.get("turn"), r.get("worst")):
@@ -755,8 +794,8 @@ def print_table(consumer: str, cases, results) -> tuple[int, int]:
         if real_short(c, r):
             print(f"  {c.name}: short bones: " + ", ".join(real_short(c, r)))
         if len(r.get("short", [])) > len(real_short(c, r)):
-            print(f"  {c.name}: (the root's branch joints sit at its head by design: the "
-                  "root's own frame stays still when a branch turns)")
+            print(f"  {c.name}: (the branch joints of the root and of each junction sit at "
+                  "its head by design: a drag turns one branch about it)")
         export, rig_side = failures(c, r)
         n_export += bool(export)
         n_rig += bool(rig_side)
@@ -822,7 +861,7 @@ def main(argv=None) -> int:
         print(f"{c.name} drags: " + "; ".join(f"{j} -> ({t[0]:.3g}, {t[1]:.3g}, {t[2]:.3g})"
                                               for j, t in c.source["drags"]))
         for label, (_, _, drags) in c.root_anims.items():
-            print(f"{c.name} root's {label} branch drags: " + "; ".join(
+            print(f"{c.name} {label.replace('_', ' ')} drags: " + "; ".join(
                 f"{j} -> ({t[0]:.3g}, {t[1]:.3g}, {t[2]:.3g})" for j, t in drags))
     print(f"files in {out_dir}")
     return 1 if n_export or (n_rig and args.strict) else 0

@@ -14,7 +14,8 @@ three.js in the tests and benchmarks):
   articulation joints by default, each bone's vertices bound to the joint at
   its head, rest rotations with +Y along the bone, full inverse bind
   matrices, one root (``skin.skeleton``) that no branch turns, with a joint
-  per branch of the root at its head, names from the skeleton
+  per branch of the root and of each junction at its head, so that a drag
+  turns one branch alone, names from the skeleton
   (:mod:`skeletor_core.skeleton.names`);
 * **glTF's frame**: +Y up, the front facing +Z, whatever the source's
   :class:`~skeletor_core.types.Orientation`; the skinned mesh node has no

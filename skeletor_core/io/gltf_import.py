@@ -8,10 +8,10 @@ turned about ``parent(j)``).  So a vertex bound to node ``k`` is keyed here by
 ``k``'s main child (the one its +Y points to), and a bound tip node gets a
 child of its own along its +Y; the pose of an animation becomes, for each
 joint ``j``, the turn of ``parent(j)`` relative to its own parent.  A file
-this project wrote has a joint per branch of the root, at the root
-(:data:`~skeletor_core.skeleton.armature.BRANCH_KIND`) and an unweighted tip
-of the root: those are folded back, the root's own vertices keyed by the
-root (its own frame), so the skeleton comes back with the report's joints.  The mesh
+this project wrote has a joint per branch of the root and of each junction,
+at the hub (:data:`~skeletor_core.skeleton.armature.BRANCH_KIND`), and an
+unweighted tip of the root: those are folded back, a hub's own vertices keyed
+by the hub (its own frame), so the skeleton comes back with the report's joints.  The mesh
 is the welded one the pipeline uses (:mod:`skeletor_core.io.mesh`), placed as
 a viewer shows it, with the file's look in :attr:`RiggedMesh.loaded`.
 """
@@ -161,18 +161,19 @@ def import_glb(path) -> RiggedMesh:
         part = extras[k].get("part")
         parts.append(int(part) if isinstance(part, int) and not isinstance(part, bool) else -1)
         names.append(str(doc.list("nodes")[joint_nodes[k]].get("name") or f"joint_{k}"))
-    # the exporter's branch joints (each at the root, one child): folded back into the root
+    # the exporter's branch joints (each at its hub, the root or a junction, with one
+    # child): folded back into their hub
     folded = np.array([extras[k].get("kind") == BRANCH_KIND and parents[k] >= 0
-                       and parents[parents[k]] < 0 and len(children[k]) == 1
-                       for k in range(n)], dtype=bool)
-    still_roots = {int(parents[k]) for k in np.flatnonzero(folded)}
+                       and len(children[k]) == 1 for k in range(n)], dtype=bool)
+    hubs = {int(parents[k]) for k in np.flatnonzero(folded)}
+    still_roots = {k for k in hubs if parents[k] < 0}
     folded |= np.array([extras[k].get("kind") == ROOT_TIP_KIND and int(parents[k]) in still_roots
                         and len(children[k]) == 0 and not bound[k] for k in range(n)],
                        dtype=bool)
     tips = {}
     for k in range(n):
-        if k in still_roots:
-            key[k] = k  # the root's own frame
+        if k in hubs:
+            key[k] = k  # the hub's own frame, which moves with the bone leading to it
         elif len(children[k]):
             d = heads[children[k]] - heads[k]
             length = np.linalg.norm(d, axis=1)

@@ -24,7 +24,16 @@ glTF viewers expect it, is different:
   :func:`~skeletor_core.skeleton.names.branch_joint_name`).  An unweighted
   leaf, kind :data:`ROOT_TIP_KIND`, at the end of the root's rest +Y (its
   main branch's first joint) gives the root a child to point at: Blender's
-  importer ignores children nearer than 4 mm when it points a bone.
+  importer ignores children nearer than 4 mm when it points a bone;
+* every other junction (a joint with two or more child chains: a chest with
+  its neck and arms, an elbow with a stub) is a hub the same way.  A drag of
+  one of its children turns that chain alone about the junction, so each
+  chain has a branch joint at the junction, parented to it (``chest-neck``,
+  ``chest-leftShoulder``), owning its first segments, and the junction's
+  joint owns none: it follows the bone that leads to it, so turning it in an
+  animation tool turns all its chains, as a drag of the junction itself does.
+  It keeps its own rest frame (+Y toward its main chain) and needs no tip:
+  Blender points a bone with no child farther than 4 mm as its parent.
 
 :func:`build_armature` derives it, :func:`armature_weights` re-keys skin
 weights to it, and :func:`armature_matrices` gives each joint's world matrix
@@ -43,7 +52,7 @@ from .names import branch_joint_name
 __all__ = ["Armature", "BRANCH_KIND", "ROOT_TIP_KIND", "build_armature", "armature_weights",
            "armature_matrices", "merge_influences", "rest_frames"]
 
-#: The kind of an armature joint that carries one branch of the skeleton's root.
+#: The kind of an armature joint that carries one branch of the root or of a junction.
 BRANCH_KIND = "branch"
 #: The kind of the root's unweighted leaf along its rest +Y (its bone's tail).
 ROOT_TIP_KIND = "root_tip"
@@ -59,11 +68,12 @@ class Armature:
     Parameters
     ----------
     joints : (K,) int64
-        The skeleton joint each armature joint is (a branch joint: the root).
+        The skeleton joint each armature joint is (a branch joint: its hub's).
     parents : (K,) int64
         Parent armature joint, ``-1`` for the one root (joint 0); parents first.
         The root's children are its branch joints (joints 1 .. B) and its tip
-        (joint B + 1).
+        (joint B + 1); a junction's children are its branch joints, which
+        follow it.
     heads : (K, 3) float64
         Rest positions.
     tails : (K, 3) float64
@@ -77,7 +87,8 @@ class Armature:
     key : (K,) int64
         A skeleton joint whose segment lies on each armature joint's bone (the
         first segment toward its tail); a tip's own incoming segment; for the
-        root, the root itself (its own frame, which no drag turns).
+        root, the root itself (its own frame, which no drag turns); for a
+        junction, the junction itself (the bone that leads to it).
     names, kinds : tuple of str
         A branch joint's kind is :data:`BRANCH_KIND`, the root's tip's
         :data:`ROOT_TIP_KIND`.
@@ -120,7 +131,7 @@ class Armature:
 
     @property
     def is_branch(self) -> np.ndarray:
-        """(K,) bool: the root's branch joints."""
+        """(K,) bool: the branch joints of the root and of the junctions."""
         return np.array([k == BRANCH_KIND for k in self.kinds], dtype=bool)
 
     @property
@@ -231,52 +242,83 @@ def build_armature(skeleton: Skeleton, orientation: Orientation | None = None,
             key[k] = j
     names = [skeleton.names[j] for j in joints]
     kinds = [skeleton.kinds[j] for j in joints]
-    # the root's branches: a joint each at the root, between the root and the branch's first
-    # kept joint, owning the segments from the root to it (the root keeps its own frame)
-    root = int(joints[0])
-    branch_of = np.full(n, -1, dtype=np.int64)  # the root's child each joint hangs from
+    # the branches of the root and of every junction: a joint each at the hub, between the
+    # hub and the branch's first kept joint, owning the segments from the hub to it (the hub
+    # keeps its own frame, which moves with the bone leading to it)
+    start = np.full(n, -1, dtype=np.int64)  # the child of a segment's bone head toward it
     for j in range(n):
         p = int(skeleton.parents[j])
         if p >= 0:
-            branch_of[j] = j if p == root else branch_of[p]
-    starts = [int(c) for c in skeleton.children[root]]
-    nb = len(starts)
-    added = nb + 1 if nb else 0  # the branch joints and the root's tip
-    shift = np.arange(len(joints)) + added
-    shift[0] = 0
-    new_parents = np.concatenate([[-1], np.zeros(added, dtype=np.int64),
-                                  np.where(parents[1:] >= 0, shift[parents[1:]], -1)])
-    new_owner = shift[owner]
-    b_heads, b_tails, b_key, b_names = [], [], [], []
+            start[j] = j if keep[p] else start[p]
+    hubs = [k for k, j in enumerate(joints)
+            if len(skeleton.children[j]) >= (1 if k == 0 else 2)]
+    hub_set = set(hubs)
+    new_index = np.empty(len(joints), dtype=np.int64)
+    order = []  # ("joint", k) or ("branch", hub, first child) or ("tip", 0)
+    branch_index = {}
+    for k in range(len(joints)):
+        new_index[k] = len(order)
+        order.append(("joint", k))
+        if k in hub_set:
+            for c in skeleton.children[joints[k]]:
+                branch_index[(k, int(c))] = len(order)
+                order.append(("branch", k, int(c)))
+            if k == 0:
+                order.append(("tip", 0))
     taken = set(names)
-    for b, c in enumerate(starts):
-        below = c
-        while not keep[below] and len(skeleton.children[below]):
-            below = int(skeleton.children[below][0])
-        in_branch = branch_of == c
-        new_owner[in_branch & (owner == 0)] = 1 + b
-        hangs = np.flatnonzero((parents == 0) & in_branch[joints])
-        new_parents[shift[hangs]] = 1 + b
-        b_heads.append(heads[0])
-        b_tails.append(skeleton.positions[below])
-        b_key.append(c)
-        name = branch_joint_name(names[0], skeleton.names[below], taken)
-        taken.add(name)
-        b_names.append(name)
-    if nb:
-        # the root's tip: where its rest +Y ends, still with the root, half as long again
-        tip_head = tails[0]
-        tip_tail = tails[0] + 0.5 * (tails[0] - heads[0])
-        tip_name = _free_name(f"{names[0]}_end", taken)
-        joints = np.concatenate([[root], np.full(added, root), joints[1:]])
-        heads = np.concatenate([heads[:1], np.array(b_heads), [tip_head], heads[1:]])
-        tails = np.concatenate([tails[:1], np.array(b_tails), [tip_tail], tails[1:]])
-        key = np.concatenate([[root], b_key, [root], key[1:]])
-        names = names[:1] + b_names + [tip_name] + names[1:]
-        kinds = kinds[:1] + [BRANCH_KIND] * nb + [ROOT_TIP_KIND] + kinds[1:]
-    else:
-        key = key.copy()
-        key[0] = root
+    a_joints, a_parents, a_heads, a_tails, a_key, a_names, a_kinds = [], [], [], [], [], [], []
+    for entry in order:
+        if entry[0] == "joint":
+            k = entry[1]
+            j = int(joints[k])
+            h = int(parents[k])
+            if h < 0:
+                parent = -1
+            elif h in hub_set:
+                parent = branch_index[(h, int(start[j]))]
+            else:
+                parent = int(new_index[h])
+            a_joints.append(j)
+            a_parents.append(parent)
+            a_heads.append(heads[k])
+            a_tails.append(tails[k])
+            a_key.append(j if k in hub_set or k == 0 else int(key[k]))
+            a_names.append(names[k])
+            a_kinds.append(kinds[k])
+        elif entry[0] == "branch":
+            _, k, c = entry
+            below = c
+            while not keep[below] and len(skeleton.children[below]):
+                below = int(skeleton.children[below][0])
+            name = branch_joint_name(names[k], skeleton.names[below], taken)
+            taken.add(name)
+            a_joints.append(int(joints[k]))
+            a_parents.append(int(new_index[k]))
+            a_heads.append(heads[k])
+            a_tails.append(skeleton.positions[below])
+            a_key.append(c)
+            a_names.append(name)
+            a_kinds.append(BRANCH_KIND)
+        else:
+            # the root's tip: where its rest +Y ends, still with the root, half as long again
+            a_joints.append(int(joints[0]))
+            a_parents.append(0)
+            a_heads.append(tails[0])
+            a_tails.append(tails[0] + 0.5 * (tails[0] - heads[0]))
+            a_key.append(int(joints[0]))
+            a_names.append(_free_name(f"{names[0]}_end", taken))
+            taken.add(a_names[-1])
+            a_kinds.append(ROOT_TIP_KIND)
+    new_owner = new_index[owner]
+    for j in range(n):
+        h = int(owner[j])
+        if skeleton.parents[j] >= 0 and h in hub_set:
+            new_owner[j] = branch_index[(h, int(start[j]))]
+    joints = np.array(a_joints, dtype=np.int64)
+    new_parents = np.array(a_parents, dtype=np.int64)
+    heads, tails = np.array(a_heads), np.array(a_tails)
+    key = np.array(a_key, dtype=np.int64)
+    names, kinds = a_names, a_kinds
     frames = rest_frames(heads, tails, orientation)
     return Armature(joints=joints, parents=new_parents, heads=heads, tails=tails,
                     frames=frames, owner=new_owner, key=key, names=tuple(names),

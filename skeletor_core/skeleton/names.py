@@ -10,12 +10,13 @@ mirror tools expect.  Left is the character's left for the declared
 :class:`~skeletor_core.types.Orientation` (``up x front``).  Bone nodes are
 named after the joint at the head of their bone (``spine.node1``).
 
-The exported armature adds a joint per branch of the root, at the root
-(:mod:`skeletor_core.skeleton.armature`); it is named after the root and the
-branch's first joint, joined by ``-``, which no name here holds
-(``hips-spine``, ``hips-leftUpperLeg``, ``root-arm.L``): a humanoid name stays
-on the joint a retargeting tool expects, and the branch joints are the
-intermediates VRM allows between ``hips`` and ``spine`` or an upper leg.
+The exported armature adds a joint per branch of the root and of each
+junction, at its hub (:mod:`skeletor_core.skeleton.armature`); it is named
+after the hub and the branch's first joint, joined by ``-``, which no name
+here holds (``hips-spine``, ``hips-leftUpperLeg``, ``chest-leftShoulder``,
+``root-arm.L``): a humanoid name stays on the joint a retargeting tool
+expects, and the branch joints are the intermediates VRM allows between
+``hips`` and ``spine`` or ``chest`` and a shoulder.
 
 The names depend only on the skeleton, the orientation and the plane, so a
 rebuild of the same session gives the same names.  Detection and naming work
@@ -495,7 +496,9 @@ def _extra_names(tree: _Tree, orientation: Orientation, plane, names: list, sp) 
 
 
 def branch_joint_name(root: str, first: str, taken) -> str:
-    """The name of the armature joint that turns the root's branch toward joint ``first``.
+    """The name of the armature joint that turns a hub's branch toward joint ``first``.
+
+    The hub is the root or a junction, named ``root``.
 
     ``root-first`` keeps ``first``'s side suffix at the end (Blender's mirror
     tools read it there); a name in ``taken`` (a user's rename) gets a number.

@@ -112,8 +112,11 @@ def test_the_export_dialog_writes_what_it_offers(make_studio, qtbot, tmp_path, t
     assert w.export_glb()
     assert (tmp_path / "rig.bin").exists()
     doc = json.loads(out.read_text())
-    sk = c.rig.skeleton  # the nodes were kept; a joint per branch of the root, its tip
-    assert len(doc["skins"][0]["joints"]) == sk.n_joints + len(sk.children[int(sk.roots[0])]) + 1
+    # the nodes were kept; a joint per branch of the root and of each junction, the root's tip
+    sk = c.rig.skeleton
+    hubs = [j for j in range(sk.n_joints) if sk.parents[j] < 0 or len(sk.children[j]) >= 2]
+    assert len(doc["skins"][0]["joints"]) == sk.n_joints + sum(len(sk.children[j])
+                                                               for j in hubs) + 1
     assert len(doc["materials"]) == 2 and len(doc["images"]) == 1
     assert all("TEXCOORD_0" in p["attributes"] for p in doc["meshes"][0]["primitives"])
     require_validator()

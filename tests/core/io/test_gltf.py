@@ -380,6 +380,63 @@ def test_round_trip_gives_the_mesh_skeleton_and_deformation_back(t_rig, tmp_path
     assert np.mean(back.segmentation.face_labels == seg.face_labels) > 0.99
 
 
+def _y_skeleton() -> Skeleton:
+    """The T shape rooted at its leg's end: a junction at the origin that is not the root,
+    with two child chains (-x with an elbow, +x)."""
+    pos = [(0, -1.0, 0), (0, -0.5, 0), (0, 0, 0),                 # 0 end (root), 1 node, 2 hub
+           (-0.25, 0, 0), (-0.5, 0, 0), (-1.0, 0.01, 0),          # 3 node, 4 elbow, 5 end
+           (0.5, 0, 0), (1.0, 0, 0)]                              # 6 node, 7 end
+    kinds = ("end", "node", "junction", "node", "boundary", "end", "node", "end")
+    names = ("leg_end", "leg.n1", "hub", "arm.L.n1", "elbow.L", "arm_end.L", "arm.R.n1",
+             "arm_end.R")
+    return Skeleton(np.array(pos, float), [-1, 0, 1, 2, 3, 4, 2, 6], kinds,
+                    [0, 0, 0, 1, 1, 1, 2, 2], names)
+
+
+@pytest.mark.parametrize("dragged", [("arm_end.R",), ("elbow.L",), ("hub", "arm_end.R"),
+                                     ("arm_end.R", "elbow.L", "arm_end.L")])
+def test_dragging_a_child_of_a_junction_that_is_not_the_root_exports_exactly(
+        t_shape, tmp_path, dragged):
+    """A drag turns the bone ending at the dragged joint about its pivot, and what hangs
+    below it (spec/pose-format.md): about a junction, one of its child chains and not the
+    other.  The junction's joint used to own the first segments of both chains and to turn
+    them together, so the file showed the other arm bent too (0.5 to 1.2 off our LBS, a
+    fifth to two fifths of the shape's size, for turns of 20 to 40 degrees).  Each of the
+    junction's child chains now has a joint of its own at the junction, as the root's
+    branches do: the file's last frame is our LBS to float32 rounding, and our own import
+    gives the skeleton and the pose back."""
+    from skeletor_core.deform.lbs import linear_blend_skinning
+    from skeletor_core.deform.pose import drag_pivot, pose_from_drags, posed_joints
+
+    skel = _y_skeleton()
+    weights = _segment_weights(t_shape.vertices, skel)
+    drags = []
+    for k, name in enumerate(dragged):
+        j = skel.names.index(name)
+        now = posed_joints(skel, pose_from_drags(skel, drags))
+        pivot = now[drag_pivot(skel, j)]
+        axis = np.cross(now[j] - pivot, [0.3, 0.4, 1.0])
+        turn = Rotation.from_rotvec(np.radians(40.0 - 10 * k) * axis / np.linalg.norm(axis))
+        drags.append((name, pivot + turn.apply(now[j] - pivot)))
+    pose = pose_from_drags(skel, drags)
+    path = tmp_path / "junction.glb"
+    export_rig(path, t_shape, skel, weights, pose=pose, animate=True)
+    v = Viewer(path)
+    want = linear_blend_skinning(t_shape.vertices, skel, weights, pose)
+    assert np.abs(want - t_shape.vertices).max() > 0.3  # the pose is no small one
+    got = v.skinned(time=v.end_time())
+    assert np.abs(got - want).max() < 1e-6
+    names = [v.g.nodes[j].name for j in v.g.skins[0].joints]
+    assert "hub-elbow.L" in names and "hub-arm_end.R" in names
+    back = import_glb(path)
+    art = np.array([k != "node" for k in skel.kinds])
+    assert back.skeleton.names == tuple(np.array(skel.names)[art])
+    np.testing.assert_allclose(back.skeleton.positions, skel.positions[art], atol=1e-6)
+    assert back.skeleton.parents.tolist() == [-1, 0, 1, 2, 1]
+    again = linear_blend_skinning(back.mesh.vertices, back.skeleton, back.weights, back.pose)
+    assert np.abs(again - want).max() < 1e-5
+
+
 def test_import_rejects_files_that_are_not_rigged(tmp_path, cylinder):
     with pytest.raises(GltfError, match="no such file"):
         import_glb(tmp_path / "missing.glb")
