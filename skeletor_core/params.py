@@ -975,6 +975,12 @@ class DeformParams:
         "on the turned joints) may miss the rigid turn of its joints, as a fraction of the "
         "distance that turn moves it (issue 13's failed bend); this project's own",
         thesis=None, range=(1e-3, 1.0))
+    guard_volume: float = _p(
+        0.2, "7.1",
+        "the guard also does not show a correction that changes the volume of a closed piece "
+        "it moves by more than LBS does plus this fraction of the piece's rest volume (a "
+        "thin closed sheet or an eye the region reaches half-anchored swells); this "
+        "project's own", thesis=None, range=(1e-3, 10.0))
     check_angle_deg: float = _p(
         90.0, "7.1",
         "the deformation check bends each articulation joint this far both ways about two "

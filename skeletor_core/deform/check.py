@@ -25,6 +25,7 @@ from .dqs import dual_quaternion_skinning
 from .intersections import PosedPairs, self_intersecting_pairs
 from .lbs import apply_blended, blend_transforms, weight_matrix
 from .pose import drag, joint_transforms
+from .volume import closed_faces, piece_volumes
 
 __all__ = ["BendCheck", "JointCheck", "bend_axes", "check_deformation", "check_report",
            "vertex_badness"]
@@ -107,16 +108,6 @@ def _bones_at(skeleton: Skeleton):
     return out
 
 
-def _closed_faces(mesh: Mesh) -> np.ndarray:
-    fcomp = mesh.face_components
-    closed = np.ones(mesh.n_components, dtype=bool)
-    closed[fcomp[(mesh.face_neighbors < 0).any(axis=1)]] = False
-    return np.flatnonzero(closed[fcomp])
-
-
-def _signed_volume(x, faces) -> float:
-    t = x[faces]
-    return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
 
 
 def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
@@ -157,7 +148,7 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     if method == "laplacian" and deformer is None:
         deformer = LaplacianDeformer(mesh, skeleton, weights, params)
     rest_pairs = set(map(tuple, self_intersecting_pairs(mesh.vertices, mesh.faces).tolist()))
-    closed = _closed_faces(mesh)
+    closed = closed_faces(mesh)
     faces = mesh.faces
     e = mesh.edges
     rest_len = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
@@ -185,7 +176,7 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         near_faces = near[faces].any(axis=1)
         near_edges = near[e[:, 0]] & near[e[:, 1]]
         local_volume = np.pi * radius ** 2 * 2.0 * NEAR_RADII * radius
-        v0 = _signed_volume(mesh.vertices, faces[closed]) if len(closed) else 0.0
+        v0 = piece_volumes(mesh.vertices, faces[closed])[0] if len(closed) else 0.0
         for t in tips:
             if deformer is not None:
                 deformer.select(t)
@@ -212,7 +203,7 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                             x = apply_blended(mesh.vertices, blend_transforms(W, T))
                         pairs = self_intersecting_pairs(x, faces, among=near_faces)
                     new = len(set(map(tuple, pairs.tolist())) - rest_pairs)
-                    dv = (_signed_volume(x, faces[closed]) - v0) / local_volume \
+                    dv = (piece_volumes(x, faces[closed])[0] - v0) / local_volume \
                         if len(closed) else 0.0
                     ln = np.linalg.norm(x[e[near_edges, 0]] - x[e[near_edges, 1]], axis=1)
                     r = rest_len[near_edges]

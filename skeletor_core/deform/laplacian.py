@@ -39,7 +39,7 @@ from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_lab
 from .rotations import DragRotations, blended_rotations, rotate_vectors, smooth_rotation_weights
 from .intersections import PosedPairs, self_intersecting_pairs
 from .solvers import factorize
-from .volume import volume_restoration
+from .volume import closed_faces, piece_volumes, volume_restoration
 
 __all__ = ["METHODS", "LaplacianDeformer", "deform_mesh"]
 
@@ -122,6 +122,9 @@ class LaplacianDeformer:
         if not 0 < p.guard_follow <= 1:
             raise ValueError(f"params.deform.guard_follow must be in (0, 1], got {p.guard_follow}")
         self.guard_follow = float(p.guard_follow)
+        if not 0 < p.guard_volume <= 10:
+            raise ValueError(f"params.deform.guard_volume must be in (0, 10], got {p.guard_volume}")
+        self.guard_volume = float(p.guard_volume)
         if not 0 <= p.limb_hold <= 1:
             raise ValueError(f"params.deform.limb_hold must be in [0, 1], got {p.limb_hold}")
         self.limb_hold = float(p.limb_hold)
@@ -178,6 +181,7 @@ class LaplacianDeformer:
         self._contact = None      # the contact step of this factor, made when first needed
         self._still_now = None    # the solved vertices the last pose keeps still
         self._pairs_now = None    # the pair counter of the last pose's guard
+        self._pieces = None       # the closed pieces the solve moves, made when first needed
 
     def _classes(self, transforms) -> np.ndarray:
         return transform_classes(transforms, self._scale)
@@ -220,6 +224,7 @@ class LaplacianDeformer:
         self._held = None
         self._rest_keys = None
         self._contact = None
+        self._pieces = None
         self.backend = self._factor.backend
         self._idx = idx
         self._cols = cols
@@ -317,7 +322,9 @@ class LaplacianDeformer:
             LBS than ``guard_follow`` of the distance the moving vertices
             travel (the limb would not follow the skeleton), or that has more
             new self-intersecting triangle pairs near the region than LBS
-            (pairs the rest mesh has are not counted), is replaced by LBS; a
+            (pairs the rest mesh has are not counted), or that changes the
+            volume of a closed piece it moves by more than LBS does plus
+            ``guard_volume`` of the piece's rest volume, is replaced by LBS; a
             volume constraint that adds pairs to the plain correction is
             dropped, if the plain one follows.  A correction whose limb lags is
             first solved again with the limb's near-rigid vertices held
@@ -397,7 +404,7 @@ class LaplacianDeformer:
         blend ``held + s (free - held)`` at the largest ``s`` that follows (``lbs + s
         (held - lbs)`` when the held solve does not follow either), else the held solve,
         else LBS (:attr:`last_result` "correction", "blend", "held", "lbs")."""
-        test = self._follow_test(lbs_all, turned, T)
+        test = self._guard_test(lbs_all, turned, T)
         if pairs is None:
             pairs = PosedPairs(self.mesh.faces, self._guard_faces)
         free_ok = test(free)
@@ -664,13 +671,54 @@ class LaplacianDeformer:
 
         return test
 
+    def _guard_test(self, lbs, turned, transforms):
+        """``test(x) -> bool``: :meth:`follows` for this pose, and no closed piece the
+        solve moves changes its volume by more than LBS's change plus ``guard_volume``
+        of its rest volume (a closed sheet the region reaches but does not hold swells,
+        issue 13's volume goal: the correction must not show a worse volume than LBS)."""
+        follows = self._follow_test(lbs, turned, transforms)
+        pieces = self._closed_pieces()
+        if pieces is None:
+            return follows
+        faces, piece, v0 = pieces
+
+        def change(x):
+            return np.abs(piece_volumes(x, faces, piece, len(v0)) / v0 - 1.0)
+
+        limit = change(lbs) + self.guard_volume
+
+        def test(x):
+            return follows(x) and bool(np.all(change(x) <= limit))
+
+        return test
+
+    def _closed_pieces(self):
+        """(faces (F', 3), piece (F',), rest volume (P,)) of the closed pieces with a
+        solved vertex (made once per factor), or None when there is none."""
+        if self._pieces is None:
+            mesh = self.mesh
+            closed = closed_faces(mesh)
+            in_cols = np.zeros(mesh.n_vertices, dtype=bool)
+            in_cols[self._cols] = True
+            comp = mesh.face_components[closed]
+            touched = np.unique(comp[in_cols[mesh.faces[closed]].any(axis=1)])
+            keep = np.isin(comp, touched)
+            faces = mesh.faces[closed[keep]]
+            piece = np.searchsorted(touched, comp[keep])
+            v0 = piece_volumes(mesh.vertices, faces, piece, len(touched))
+            ok = np.abs(v0) > 0
+            keep = ok[piece]
+            self._pieces = (faces[keep], np.cumsum(ok)[piece[keep]] - 1, v0[ok]) \
+                if ok.any() else ()
+        return self._pieces or None
+
     def _guarded(self, x, alts, lbs, turned, transforms, pairs=None, shown="correction",
                  test=None):
         """``x`` (what :attr:`last_result` calls ``shown``), or what the guard of
         :meth:`deform` shows instead."""
         self.last_result = shown
         if test is None:
-            test = self._follow_test(lbs, turned, transforms)
+            test = self._guard_test(lbs, turned, transforms)
         if not test(x):
             # the contact step may push a limb at the edge of the test past it: then the
             # same correction without it is judged instead

@@ -202,3 +202,22 @@ def _det3(a, b, c):
     return (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
             + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
             + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
+
+
+def closed_faces(mesh: Mesh) -> np.ndarray:
+    """(F',) int64: the faces of the mesh's closed pieces (those with no boundary edge),
+    the only ones that enclose a volume."""
+    fcomp = mesh.face_components
+    closed = np.ones(mesh.n_components, dtype=bool)
+    closed[fcomp[(mesh.face_neighbors < 0).any(axis=1)]] = False
+    return np.flatnonzero(closed[fcomp])
+
+
+def piece_volumes(x, faces, piece=None, n_pieces: int = 1) -> np.ndarray:
+    """(n_pieces,) float64: the signed volume each piece (``piece`` (F,) int64 of the
+    (F, 3) ``faces``; None: one piece) encloses at the vertex positions ``x``."""
+    t = x[faces]
+    six = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2]))
+    if piece is None:
+        return np.array([six.sum() / 6.0])
+    return np.bincount(piece, weights=six, minlength=n_pieces) / 6.0

@@ -335,3 +335,57 @@ def test_the_guard_counts_only_the_pairs_a_bend_makes():
     assert d.follows(x, lbs, turned, T)
     assert np.array_equal(d._guarded(x, None, lbs, turned, T), lbs)   # ... but all new
     assert d.last_result == "lbs"
+
+
+def _pinned_slab_rig():
+    """The arm with a thin closed slab beside its forearm (a flat arm sheet, as on 9000),
+    all of it on the forearm's joint but one vertex on the upper arm's, as where a sheet
+    touches a piece that stays (9000's arm sheets share a vertex with its leg sheet)."""
+    from skeletor_core.types import Mesh, SkinWeights
+
+    from .conftest import tube_rig
+
+    arm = shapes.cylinder(2.0, 0.15, sections=32)
+    slab = shapes.flat_tube(length=0.8, width=0.1, thickness=0.01, twist_deg=0.0, rings=9,
+                            sections=8)
+    sv = slab.vertices + [0.3, 0.5, 0.0]
+    n = arm.n_vertices
+    mesh = Mesh(np.vstack([arm.vertices, sv]), np.vstack([arm.faces, slab.faces + n]))
+    rig = tube_rig(mesh=mesh)
+    joints, weights = rig.weights.joints.copy(), rig.weights.weights.copy()
+    forearm, upper = rig.elbow + 1, rig.elbow
+    joints[n:], weights[n:] = 0, 0.0
+    joints[n:, 0], weights[n:, 0] = forearm, 1.0
+    joints[n + int(np.argmin(sv[:, 1])), 0] = upper          # its lower cap's centre
+    rig.weights = SkinWeights(joints, weights, joints[:, 0].copy())
+    return rig, slab.faces + n
+
+
+@pytest.mark.parametrize("angle", [45.0, 90.0, 135.0])
+def test_the_guard_shows_no_correction_that_swells_or_squashes_a_closed_piece(angle):
+    # the solve without the volume constraint spreads the pinned vertex's pull over the
+    # coarse slab and squashes it flat (-34 %, -64 %, -82 % of its volume against LBS's
+    # -6 %, -11 %, -13 %): the guard keeps each closed piece within guard_volume of LBS
+    from skeletor_core.cli import parse_settings
+    from skeletor_core.deform.volume import piece_volumes
+
+    rig, slab = _pinned_slab_rig()
+    params = parse_settings(["deform.preserve_volume=false"])
+    d = LaplacianDeformer(rig.mesh, rig.skeleton, rig.weights, params)
+    d.select(rig.tip)
+    pose = drag(rig.skeleton, None, rig.tip, bend_target(rig, angle))
+    x = d.deform(pose)
+    shown = d.last_result
+    lbs, free = d.lbs(pose), d.deform(pose, guard=False)
+    v0 = piece_volumes(rig.mesh.vertices, slab)[0]
+
+    def change(v):
+        return abs(piece_volumes(v, slab)[0] / v0 - 1.0)
+
+    assert change(free) > change(lbs) + 0.2                 # the solve squashes the slab
+    assert change(x) <= change(lbs) + params.deform.guard_volume + 1e-9
+    assert shown in ("blend", "held", "lbs")
+    # what LBS keeps still stays exactly still
+    far = np.asarray(weight_matrix(rig.weights, rig.skeleton.n_joints)[:, rig.elbow + 1:]
+                     .sum(axis=1)).ravel() == 0
+    assert np.array_equal(x[far], rig.mesh.vertices[far])
