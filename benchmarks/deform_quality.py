@@ -59,6 +59,7 @@ from skeletor_core.deform import (  # noqa: E402
 )
 from skeletor_core.deform.intersections import occupied_volume  # noqa: E402
 from skeletor_core.deform.pose import select_bone  # noqa: E402
+from skeletor_core.deform.volume import closed_faces  # noqa: E402
 from skeletor_core.types import Skeleton, SkinWeights  # noqa: E402
 
 SHARED = Path(os.environ.get("SKELETOR_SHARED_DATA", ROOT.parent / "shared" / "data"))
@@ -258,13 +259,6 @@ def articulation_bones(sk: Skeleton):
 # --------------------------------------------------------------------------- measures
 
 
-def closed_components(mesh):
-    fcomp = mesh.face_components
-    closed = np.ones(mesh.n_components, dtype=bool)
-    closed[fcomp[(mesh.face_neighbors < 0).any(axis=1)]] = False
-    return np.flatnonzero(closed[fcomp])
-
-
 class Bend:
     """What one bend is measured against: the rest pairs, volume, the moved limb."""
 
@@ -421,16 +415,15 @@ def main(argv=None):
         for name, kind, mesh, sk, w in source:
             rest_pairs = set(map(tuple, self_intersecting_pairs(mesh.vertices,
                                                                  mesh.faces).tolist()))
-            closed_faces = closed_components(mesh)
-            v0 = occupied_volume(mesh.vertices, mesh.faces[closed_faces]) \
-                if len(closed_faces) else None
+            closed = closed_faces(mesh)
+            v0 = occupied_volume(mesh.vertices, mesh.faces[closed]) if len(closed) else None
             deformer = LaplacianDeformer(mesh, sk, w, params)
             W = weight_matrix(w, sk.n_joints)
             bones = limb_joints(sk) if args.joints == "limbs" else articulation_bones(sk)
             if args.max_joints:
                 bones = bones[:args.max_joints]
             for pivot, tip in bones:
-                bend = Bend(mesh, sk, W, rest_pairs, closed_faces, v0, pivot, tip, deformer)
+                bend = Bend(mesh, sk, W, rest_pairs, closed, v0, pivot, tip, deformer)
                 if not bend.ok:
                     continue
                 deformer.select(tip)

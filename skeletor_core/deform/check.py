@@ -108,8 +108,6 @@ def _bones_at(skeleton: Skeleton):
     return out
 
 
-
-
 def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                       method: str = "laplacian", params: Params | None = None,
                       deformer=None) -> list:

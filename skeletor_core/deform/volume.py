@@ -59,9 +59,7 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     """
     fcomp = mesh.face_components
     n_comp = mesh.n_components
-    closed = np.ones(n_comp, dtype=bool)
-    open_faces = np.flatnonzero((mesh.face_neighbors < 0).any(axis=1))
-    closed[fcomp[open_faces]] = False
+    closed = closed_pieces(mesh)
     vcomp = np.full(mesh.n_vertices, -1, dtype=np.int64)
     vcomp[mesh.faces.ravel()] = np.repeat(fcomp, 3)
     comps = np.unique(vcomp[idx[solved]])
@@ -204,20 +202,24 @@ def _det3(a, b, c):
             + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
 
 
-def closed_faces(mesh: Mesh) -> np.ndarray:
-    """(F',) int64: the faces of the mesh's closed pieces (those with no boundary edge),
-    the only ones that enclose a volume."""
-    fcomp = mesh.face_components
+def closed_pieces(mesh: Mesh) -> np.ndarray:
+    """(C,) bool: which connected pieces of the mesh are closed (no boundary edge), the
+    only ones that enclose a volume."""
     closed = np.ones(mesh.n_components, dtype=bool)
-    closed[fcomp[(mesh.face_neighbors < 0).any(axis=1)]] = False
-    return np.flatnonzero(closed[fcomp])
+    closed[mesh.face_components[(mesh.face_neighbors < 0).any(axis=1)]] = False
+    return closed
+
+
+def closed_faces(mesh: Mesh) -> np.ndarray:
+    """(F',) int64: the faces of the mesh's closed pieces (:func:`closed_pieces`)."""
+    return np.flatnonzero(closed_pieces(mesh)[mesh.face_components])
 
 
 def piece_volumes(x, faces, piece=None, n_pieces: int = 1) -> np.ndarray:
     """(n_pieces,) float64: the signed volume each piece (``piece`` (F,) int64 of the
     (F, 3) ``faces``; None: one piece) encloses at the vertex positions ``x``."""
     t = x[faces]
-    six = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2]))
+    six = _det3(t[:, 0], t[:, 1], t[:, 2])
     if piece is None:
         return np.array([six.sum() / 6.0])
     return np.bincount(piece, weights=six, minlength=n_pieces) / 6.0

@@ -145,10 +145,7 @@ def _end_radii(mesh: Mesh, state: State, ends: list) -> np.ndarray:
     pos = np.array([state.joints[j].position for j in ends])
     direction = np.zeros_like(pos)
     for k, j in enumerate(ends):
-        bone = next(b for b in state.bones if j in (b.head, b.tail))
-        line = state.line(bone)
-        if bone.tail == j:
-            line = line[::-1]
+        line = _end_line(state, j)[2]
         direction[k] = line[0] - line[1]
     radius = section_radii(mesh, pos, direction)
     return np.where(np.isfinite(radius), radius, 0.0)
