@@ -718,6 +718,13 @@ class SkeletonParams:
         "reads 2.4-3.2, the other sections of the shared models that reach this test "
         "1.2-1.3; no second hand has been measured (this project's own)",
         thesis=None, range=(1, 100))
+    flatness_min_hits: float = _p(
+        0.75, "6.2.3",
+        "inner_digit_flatness reads a section from the rays that hit (section_flatness) "
+        "when at least this fraction of them do: the rest leave through a hole in the "
+        "mesh (a scan, a game asset), and a straight edge across the gap stands in for "
+        "the outline there; fewer, and the section has no flatness (not a palm).  1: "
+        "every ray must hit (this project's own)", thesis=None, range=(0, 1), open="lo")
     inner_digit_near: float = _p(
         0.4, "6.2.3", "see inner_digit_min_radii: the first inner joint of a digit, a "
         "fraction of it from the step (this project's own)", thesis=None, range=(0, 1))

@@ -348,7 +348,8 @@ def section_radii(mesh, points, directions, rays: int = 8) -> np.ndarray:
     return out
 
 
-def section_flatness(mesh, points, directions, rays: int = 48) -> np.ndarray:
+def section_flatness(mesh, points, directions, rays: int = 48,
+                     min_hits: float = 1.0) -> np.ndarray:
     """How flat the mesh's cross-section through each point is, normal to a direction.
 
     The width over the thickness of the section's polygon (the first hits of
@@ -361,40 +362,69 @@ def section_flatness(mesh, points, directions, rays: int = 48) -> np.ndarray:
     :func:`_section_basis`) or with where the point lies in the section: the
     longest chord over the shortest of 8 chords read a 4:1 ellipse anywhere from
     3.1 to 4.0 as the fan turned.  With 48 rays a 4:1 ellipse reads 3.9 and a 4:1
-    slab 4.0 at any phase.  The parameters are :func:`section_radii`'s, ``rays``
-    even and at least 4.
+    slab 4.0 at any phase.  Where some rays miss (they leave through a hole in the
+    mesh: scans, game assets) and at least ``min_hits`` of them hit, the polygon is
+    that of the hits, a straight edge across each gap.  The other parameters are
+    :func:`section_radii`'s, ``rays`` even and at least 4.
+
+    Parameters
+    ----------
+    min_hits : float
+        The least fraction of the rays that must hit, in ``(0, 1]``
+        (``params.skeleton.flatness_min_hits`` where a rule reads it); 1: every ray.
 
     Returns
     -------
     (N,) float64
-        NaN where a ray misses (or the direction is zero, or the point lies on
-        the surface).
+        NaN where fewer than ``min_hits`` of the rays hit (or the direction is zero,
+        or the point lies on the surface).
 
     Raises
     ------
     ValueError
-        If ``rays`` is not an even integer of at least 4.
+        If ``rays`` is not an even integer of at least 4, or ``min_hits`` not in
+        ``(0, 1]``.
     """
     _check_fan("section_flatness", rays)
+    if not 0.0 < min_hits <= 1.0:
+        raise ValueError(f"section_flatness: min_hits must be in (0, 1], got {min_hits!r}")
     ok, dist = _section_hits(mesh, points, directions, rays)
     out = np.full(len(dist), np.nan)
-    full = ok & np.isfinite(dist).all(axis=1)
-    if full.any():
-        ang = np.arange(rays) * (2.0 * np.pi / rays)
-        x, y = dist[full] * np.cos(ang), dist[full] * np.sin(ang)
-        x1, y1 = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
-        cross = x * y1 - x1 * y  # twice each fan triangle's area (all positive)
-        area = np.maximum(0.5 * cross.sum(axis=1), 1e-300)  # 0: a point on the surface
-        cx = ((x + x1) * cross).sum(axis=1) / (6.0 * area)
-        cy = ((y + y1) * cross).sum(axis=1) / (6.0 * area)
-        sxx = ((x * x + x * x1 + x1 * x1) * cross).sum(axis=1) / 12.0 - area * cx * cx
-        syy = ((y * y + y * y1 + y1 * y1) * cross).sum(axis=1) / 12.0 - area * cy * cy
-        sxy = ((x * y1 + 2.0 * x * y + 2.0 * x1 * y1 + x1 * y) * cross).sum(axis=1) / 24.0 \
-            - area * cx * cy
-        mean, dev = 0.5 * (sxx + syy), np.hypot(0.5 * (sxx - syy), sxy)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out[full] = np.sqrt((mean + dev) / np.maximum(mean - dev, 1e-300 * mean))
+    hit = np.isfinite(dist)
+    # at least three vertices make a polygon
+    enough = ok & (hit.sum(axis=1) >= max(3.0, min_hits * rays - 1e-9))
+    if not enough.any():
+        return out
+    hit, dist = hit[enough], np.where(hit[enough], dist[enough], 0.0)
+    ang = np.arange(rays) * (2.0 * np.pi / rays)
+    x, y = dist * np.cos(ang), dist * np.sin(ang)
+    # each hit's edge runs to the next ray that hits (across a gap of misses)
+    nxt = _next_hit(hit)
+    x1, y1 = np.take_along_axis(x, nxt, axis=1), np.take_along_axis(y, nxt, axis=1)
+    cross = np.where(hit, x * y1 - x1 * y, 0.0)  # twice each fan triangle's area
+    area = np.maximum(0.5 * cross.sum(axis=1), 1e-300)  # 0: a point on the surface
+    cx = ((x + x1) * cross).sum(axis=1) / (6.0 * area)
+    cy = ((y + y1) * cross).sum(axis=1) / (6.0 * area)
+    sxx = ((x * x + x * x1 + x1 * x1) * cross).sum(axis=1) / 12.0 - area * cx * cx
+    syy = ((y * y + y * y1 + y1 * y1) * cross).sum(axis=1) / 12.0 - area * cy * cy
+    sxy = ((x * y1 + 2.0 * x * y + 2.0 * x1 * y1 + x1 * y) * cross).sum(axis=1) / 24.0 \
+        - area * cx * cy
+    mean, dev = 0.5 * (sxx + syy), np.hypot(0.5 * (sxx - syy), sxy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[enough] = np.sqrt((mean + dev) / np.maximum(mean - dev, 1e-300 * mean))
     return out
+
+
+def _next_hit(hit) -> np.ndarray:
+    """(N, K) int64: for each column of the (N, K) bool ``hit``, the next column after it
+    (cyclically) that is True in its row (rows with no True give their own column)."""
+    k = hit.shape[1]
+    col = np.arange(2 * k)
+    cand = np.where(np.tile(hit, 2), col, 2 * k)
+    # the first hitting column at or after each one, over two turns
+    first = np.minimum.accumulate(cand[:, ::-1], axis=1)[:, ::-1]
+    nxt = first[:, 1:k + 1]
+    return np.where(nxt < 2 * k, nxt % k, np.arange(k))
 
 
 def _section_hits(mesh, points, directions, rays: int) -> tuple:

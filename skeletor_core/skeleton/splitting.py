@@ -413,7 +413,9 @@ def _digit_joints(mesh: Mesh, state: State, b: Bone, line, s, radius, steps, fou
     radii long, gets joints at ``inner_digit_near`` and ``inner_digit_far`` of
     it, where the section ``inner_window_radii`` before the step is at least
     ``inner_digit_flatness`` times as wide as thick (a palm, not a thigh before
-    a shin) and the mesh (``found``) gives the rest no joint of its own.  Steps
+    a shin; read from the rays that hit where a few leave through a hole,
+    ``flatness_min_hits``) and the mesh (``found``) gives the rest no joint of its
+    own.  Steps
     within ``inner_step_clearance_radii`` of the bone's root are the body the
     limb leaves (a flat torso by an arm's shoulder), not a palm.
     """
@@ -450,7 +452,8 @@ def _digit_joints(mesh: Mesh, state: State, b: Bone, line, s, radius, steps, fou
     back = np.clip(back, 0.0, total)
     tangent = (point_at_arc_length(line, back + 0.5 * rm)
                - point_at_arc_length(line, back - 0.5 * rm))
-    flat = section_flatness(mesh, point_at_arc_length(line, back), tangent)
+    flat = section_flatness(mesh, point_at_arc_length(line, back), tangent,
+                            min_hits=sp.flatness_min_hits)
     if not flat[0] >= sp.inner_digit_flatness:
         return []
     return [start + sign * f * length for f in (sp.inner_digit_near, sp.inner_digit_far)]

@@ -33,6 +33,33 @@ def test_a_section_with_a_missing_ray_has_no_flatness():
     assert np.isnan(section_flatness(tube, np.zeros((1, 3)), np.zeros((1, 3)))[0])
 
 
+def test_a_slab_with_a_hole_in_its_flat_side_reads_its_flatness_from_the_rays_that_hit():
+    """A palm-like 4:1 slab with a hole in one flat face: the rays that leave through
+    it miss.  With most rays hitting, the section is the polygon of the hits (a
+    straight edge across the gap) and reads the slab's W / T; with every ray required,
+    or more rays missing than ``min_hits`` allows, it has none."""
+    box = trimesh.creation.box((0.6, 2.0, 0.15))
+    verts, faces = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, 0.02)
+    whole = Mesh(verts, np.asarray(faces))
+    centroids = whole.face_centroids
+    hole = np.linalg.norm(centroids - [0.05, 0.0, 0.075], axis=1) < 0.05
+    holed = Mesh(verts, np.asarray(faces)[~hole])
+    pts = np.array([[0.0, y, 0.0] for y in (-0.02, 0.0, 0.03)])
+    along = np.tile([0.0, 1.0, 0.0], (3, 1))
+    assert np.isnan(section_flatness(holed, pts, along)).all()  # every ray required
+    flat = section_flatness(holed, pts, along, min_hits=0.75)
+    assert np.abs(flat / (0.6 / 0.15) - 1.0).max() < 0.03
+    # both flat faces open there, only the narrow sides left: most rays miss, no flatness
+    big = Mesh(verts, np.asarray(faces)[(np.abs(centroids[:, 1]) > 0.1)
+                                        | (np.abs(centroids[:, 0]) > 0.29)])
+    assert np.isfinite(section_flatness(big, pts, along, min_hits=0.1)).sum() > 0
+    assert np.isnan(section_flatness(big, pts, along, min_hits=0.75)).all()
+    assert np.isfinite(section_flatness(whole, pts, along, min_hits=0.75)).all()
+    for bad in (0.0, -0.5, 1.5, np.nan):
+        with pytest.raises(ValueError, match="min_hits"):
+            section_flatness(whole, pts, along, min_hits=bad)
+
+
 @pytest.mark.parametrize("rays", [0, 1, 2, 5, 7, 8.0, True])
 def test_section_flatness_refuses_a_ray_count_that_is_not_even_and_at_least_4(rays):
     # 0 divided by zero, 1 failed in the ray casting, 5 paired rays that are not opposite

@@ -9,7 +9,7 @@ from skeletor_core.geometry.polylines import arc_position, point_at_arc_length, 
 from skeletor_core.params import Params, with_value
 from skeletor_core.pipeline import rig
 from skeletor_core.skeleton import extract_skeleton
-from skeletor_core.types import SketchSession
+from skeletor_core.types import Mesh, SketchSession
 from tests import shapes
 
 from .synthetic import label_by_nearest_polyline, reference_bones_for, segmentation_from_labels
@@ -616,11 +616,12 @@ def test_both_parts_of_a_stroke_meeting_are_chained(monkeypatch):
     assert splitting.chained_parts(None, bones, 1.0) == {0, 2}
 
 
-def _hand_rig(flat_palm: bool, params=None):
+def _hand_rig(flat_palm: bool, params=None, hole: float = 0.0):
     """A forearm (r 0.1, y -1.2 to -0.4), a palm (y -0.4 to 0: a flat slab 0.5 wide and
     0.14 thick, or a round capsule of radius 0.14) and one straight finger (r 0.05, y 0
     to 0.8, 16 radii long), the hand stroked in one go from the wrist to the fingertip;
-    its inner joints (kind ``joint``, on the hand's part) by height."""
+    its inner joints (kind ``joint``, on the hand's part) by height.  ``hole``: the
+    radius of a hole in the back of the palm, by the knuckle (faces that near removed)."""
     if flat_palm:
         palm = [((x, -0.35, 0), (x, -0.05, 0), 0.07) for x in np.linspace(-0.18, 0.18, 7)]
     else:
@@ -628,6 +629,10 @@ def _hand_rig(flat_palm: bool, params=None):
     caps = [((0, -1.2, 0), (0, -0.4, 0), 0.1), ((0, -0.4, 0), (0, 0.8, 0), 0.05)] + palm
     mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.02),
                                    [[-0.4, -1.4, -0.3], [0.4, 1.0, 0.3]], 0.02)
+    if hole > 0:
+        back = np.array([0.0, -0.05, mesh.vertices[:, 2].max()])
+        mesh = Mesh(mesh.vertices,
+                    mesh.faces[np.linalg.norm(mesh.face_centroids - back, axis=1) > hole])
     lines = [[[0, -1.3, 0], [0, -0.42, 0]], [[0, -0.38, 0], [0, 0.84, 0]]]
     labels = label_by_nearest_polyline(mesh, lines)
     sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
@@ -652,6 +657,20 @@ def test_a_finger_stroked_in_one_go_past_a_flat_palm_gets_its_two_knuckles():
     assert np.abs(sk.positions[inner, 0]).max() < 0.1 * 0.05
     off = with_value(Params(), "skeleton", "inner_digit_min_radii", 0.0)
     assert len(_hand_rig(flat_palm=True, params=off)[1]) == 1
+
+
+def test_a_finger_past_a_palm_with_a_hole_by_its_knuckle_still_gets_its_knuckles():
+    """A hole in the back of the palm (0.08 across, where the palm's section is read:
+    a scan's gap, a game asset's open seam) lets a few of the section's 48 rays out.
+    The palm is read from the rays that hit (flatness_min_hits); with every ray
+    required, its flatness was NaN, "not flat", and the finger got no knuckles."""
+    sk, inner = _hand_rig(flat_palm=True, hole=0.04)
+    assert len(inner) == 3
+    # where the whole palm puts them, to a tenth of the finger's radius
+    whole, joints = _hand_rig(flat_palm=True)
+    assert np.abs(sk.positions[inner] - whole.positions[joints]).max() < 0.1 * 0.05
+    off = with_value(Params(), "skeleton", "flatness_min_hits", 1.0)
+    assert len(_hand_rig(flat_palm=True, params=off, hole=0.04)[1]) == 1
 
 
 def test_a_thin_limb_past_a_round_thick_part_gets_no_knuckles():
