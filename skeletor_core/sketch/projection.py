@@ -18,7 +18,10 @@ re-placed from its front layer (Figure 4-4); a limb that thickens gradually
 toward the body keeps its back layer (:func:`gradual_from_suitable`), and so
 does a point whose two layers mirror each other across the mesh's symmetry
 plane, in a run drawn mostly along such points: a part lying across the plane
-(:func:`mirror_midline`).  A run drawn through a body onto a part seen end-on
+(:func:`mirror_midline`).  Where such a run passes over two mirror-image parts
+with a gap on the plane between them (a head splitting into two lobes), a ray's
+span runs across both, and the run ends where the midline part splits
+(:func:`mirror_straddle`).  A run drawn through a body onto a part seen end-on
 (a fin seen along a fish, free of the body only at its tip) takes the tip's
 depth (:func:`end_on_tip`).  A run drawn from a body along a limb lying in front
 of a part it merges with further in (a fish's two fins joined at their root,
@@ -87,6 +90,7 @@ __all__ = [
     "suitable_distance",
     "gradual_from_suitable",
     "mirror_midline",
+    "mirror_straddle",
     "end_on_tip",
     "middle_ends",
     "merged_tip",
@@ -1046,6 +1050,75 @@ def mirror_midline(front, back, plane, tolerance: float) -> np.ndarray:
                 <= tolerance * np.linalg.norm(back - front, axis=1))
 
 
+def mirror_straddle(layers, pair, origins, directions, plane, tolerance: float) -> np.ndarray:
+    """Which layer closes a ray's span across two mirror-image parts, one on each side.
+
+    A run drawn along the mirror plane, seen along its normal, may pass over
+    two parts that are each other's mirror images with a gap between them on
+    the plane (a fish's head splitting into two lobes, two ears on top of a
+    head, the walls of an open mouth): the ray's first two layers are then the
+    near part alone, and their middle would take the bone off the plane onto
+    one side.  The midline part's bone stays on the plane: its span runs from
+    the chosen pair's front layer to the exit behind it that is that layer's
+    mirror image (the far part's far side).  This project's own rule, with
+    :func:`mirror_midline`'s tolerance.
+
+    Parameters
+    ----------
+    layers : (N, L) float64
+        Surface layers of each ray (:func:`surface_layers`), NaN where missing.
+    pair : (N,) int64
+        The pair of layers chosen per ray (:func:`continuing_pairs`).
+    origins, directions : (N, 3) float64
+    plane : SymmetryPlane
+    tolerance : float
+        The exit lies within this fraction of the span of the front layer's
+        mirror image.
+
+    Returns
+    -------
+    (N,) int64
+        The index into ``layers`` of that exit, an odd index past the chosen
+        pair's second layer; -1 where there is none.
+    """
+    layers = np.asarray(layers, dtype=np.float64)
+    n, count = layers.shape
+    out = np.full(n, -1, dtype=np.int64)
+    normal = np.asarray(plane.normal, dtype=np.float64)
+    rows = np.arange(n)
+    t0 = layers[rows, 2 * pair]
+    front = origins + np.nan_to_num(t0)[:, None] * directions
+    side = (front - np.asarray(plane.point, dtype=np.float64)) @ normal
+    mirrored = front - 2.0 * side[:, None] * normal
+    for k in range(3, count, 2):
+        tk = layers[:, k]
+        ok = (out < 0) & (k > 2 * pair + 1) & np.isfinite(t0) & np.isfinite(tk)
+        if not ok.any():
+            continue
+        hit = origins + np.nan_to_num(tk)[:, None] * directions
+        gap = np.linalg.norm(hit - mirrored, axis=1)
+        out[ok & (gap <= tolerance * np.abs(tk - t0))] = k
+    return out
+
+
+def _midline_ends(idx, t, layers, pair, origins, directions, plane, tolerance, fraction):
+    """The rays of a run drawn along the mirror plane, less those at its ends that lie
+    over two mirrored parts only (:func:`mirror_straddle`): the midline part ends where
+    it splits in two, and its bone there."""
+    if len(idx) == 0:
+        return idx
+    o, d = origins[idx], directions[idx]
+    front = o + t[idx, 0, None] * d
+    mid = mirror_midline(front, o + t[idx, 1, None] * d, plane, tolerance)
+    if mid.mean() < fraction:
+        return idx
+    across = (mirror_straddle(layers[idx], pair[idx], o, d, plane, tolerance) >= 0) & ~mid
+    keep = np.flatnonzero(~across)
+    if len(keep) == 0:
+        return idx[:0]
+    return idx[keep[0]:keep[-1] + 1]
+
+
 def depth_breaks(t) -> np.ndarray:
     """Where a stroke jumps from one solid to another between neighbouring rays.
 
@@ -1406,6 +1479,9 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         raise ValueError(f"params.projection.surface_jumps must be 'drop' or 'split', got "
                          f"{params.surface_jumps!r}")
     for idx in groups:
+        if plane is not None and params.mirror_midline_tolerance > 0:
+            idx = _midline_ends(idx, t, t_all, pair, origins, directions, plane,
+                                params.mirror_midline_tolerance, params.mirror_midline_fraction)
         if len(idx) < min_run:
             continue
         t1, t2 = t[idx, 0], t[idx, 1]
@@ -1450,6 +1526,18 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
             if mid.mean() >= params.mirror_midline_fraction:
                 on_midline = mid
                 replaced &= ~mid
+                # the rays over two mirrored parts with a gap on the plane between them
+                # span both: the run stays on the plane (mirror_straddle)
+                close = mirror_straddle(t_all[idx], pair[idx], origins[idx], directions[idx],
+                                        plane, params.mirror_midline_tolerance)
+                across = (close >= 0) & ~mid
+                if across.any():
+                    t2[across] = t_all[idx[across], close[across]]
+                    f2[across] = f_all[idx[across], close[across]]
+                    ds = t2 - t1
+                    finite = ~np.isnan(ds)
+                    replaced &= ~across
+                    on_midline = mid | across
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
         d = np.where(replaced, d_s, ds)
         f2[replaced | middle] = -1  # a body's back seeds no limb

@@ -23,11 +23,12 @@ _spec.loader.exec_module(rq)
 
 # below 0.8 today (issue 12's report gives the figures and why).  What the taps ask
 # for is there; the misses are elsewhere: quick strokes that end 1.0-1.9 artist radii
-# from the artist's end joints (a head stroke hooking sideways onto a lobe, a tail
-# overshot: 11814; mirrored ends, paired_ends, even out the other sides' over- and
-# undershoots), and taps within one local radius of a joint already there in a thick
-# body, or below the feet where their rays miss the mesh (elephant)
-SHORT = {"11814", "elephant"}
+# from the artist's end joints (mirrored ends, paired_ends, even out the other sides'
+# over- and undershoots), and taps within one local radius of a joint already there in
+# a thick body, or below the feet where their rays miss the mesh (elephant).  11814's
+# head stroke no longer hooks onto one of the head's two lobes (projection's
+# mirror_straddle): it passes
+SHORT = {"elephant"}
 
 
 @pytest.mark.shared_data

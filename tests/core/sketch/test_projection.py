@@ -20,6 +20,7 @@ from skeletor_core.sketch.projection import (
     merged_tip,
     middle_ends,
     mirror_midline,
+    mirror_straddle,
     project_screen_points,
     slope_breaks,
     suitable_distance,
@@ -485,6 +486,36 @@ def test_stroke_along_a_midline_part_seen_from_the_side_stays_on_its_mirror_plan
     front = np.array([[0.3, 0.0, 0.1], [0.8, 0.0, 0.095], [0.3, 0.0, np.nan]])
     back = np.array([[0.3, 0.0, -0.1], [0.8, 0.0, 0.025], [0.3, 0.0, -0.1]])
     assert mirror_midline(front, back, plane, 0.2).tolist() == [True, False, False]
+
+
+
+def test_stroke_along_a_midline_part_past_where_it_forks_ends_on_its_mirror_plane():
+    """11814's head seen from the side splits into two lobes, one each side of the plane.
+
+    Past the bar's end the rays meet one prong's two layers, a gap on the plane
+    and the other prong's: the first two layers are the near prong alone, and
+    the stroke's end went onto it (z = 0.06), off the plane, so the head's end
+    joint sat in one lobe.  The run along the midline ends where the bar does,
+    on the plane.
+    """
+    mesh = shapes.forked_bar(fork_at=0.7)
+    cam = shapes.camera_looking_at((0.5, 0.0, 0.0), parallel_scale=0.6)  # looks along -z
+    for end in (0.97, 0.9):
+        stroke = shapes.stroke_along(cam, [(0.02, 0.0, 0.0), (end, 0.0, 0.0)], n=40)
+        pts = np.vstack([b.points for b in project_stroke(mesh, stroke)])
+        assert np.abs(pts[:, 2]).max() < 0.01, end
+        # the bar's cap ends at x = 0.85; the prongs go on to x = 1
+        assert 0.8 < pts[:, 0].max() < 0.86, end
+    # the rule itself: a front layer and the exit behind that is its mirror image
+    plane = find_symmetry_plane(mesh)
+    origins = np.array([[0.9, 0.0, 1.0]] * 3)
+    directions = np.array([[0.0, 0.0, -1.0]] * 3)
+    nan = np.nan
+    layers = 1.0 - np.array([[0.095, 0.025, -0.025, -0.095],      # two prongs: exit 3
+                             [0.095, 0.025, -0.025, -0.06],       # not mirrored
+                             [0.095, -0.095, nan, nan]])         # one body: none
+    pair = np.zeros(3, dtype=np.int64)
+    assert mirror_straddle(layers, pair, origins, directions, plane, 0.2).tolist() == [3, -1, -1]
 
 
 def test_stroke_through_a_body_onto_a_fin_seen_end_on_takes_the_fins_depth():
