@@ -1101,6 +1101,16 @@ def mirror_straddle(layers, pair, origins, directions, plane, tolerance: float) 
     return out
 
 
+def _closed_by(t1, t2, f2, layers, faces, idx, rays, layer):
+    """The rays ``rays`` of a run (``idx`` into the stroke's) close their span with
+    ``layer`` of ``layers``: ``t2`` and ``f2`` updated in place, and the run's new layer
+    distances and which of them are finite."""
+    t2[rays] = layers[idx[rays], layer[rays]]
+    f2[rays] = faces[idx[rays], layer[rays]]
+    ds = t2 - t1
+    return ds, ~np.isnan(ds)
+
+
 def _midline_ends(idx, t, layers, pair, origins, directions, plane, tolerance, fraction):
     """The rays of a run drawn along the mirror plane, less those at its ends that lie
     over two mirrored parts only (:func:`mirror_straddle`): the midline part ends where
@@ -1508,10 +1518,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                                             t1, t2, replaced, params)
             joined = back >= 0
             if joined.any():
-                t2[joined] = t_all[idx[joined], back[joined]]
-                f2[joined] = f_all[idx[joined], back[joined]]
-                ds = t2 - t1
-                finite = ~np.isnan(ds)
+                ds, finite = _closed_by(t1, t2, f2, t_all, f_all, idx, joined, back)
             replaced &= ~keep
         middle = np.zeros(len(idx), dtype=bool)
         if params.middle_end_balance > 0 and replaced.any():
@@ -1532,10 +1539,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                                         plane, params.mirror_midline_tolerance)
                 across = (close >= 0) & ~mid
                 if across.any():
-                    t2[across] = t_all[idx[across], close[across]]
-                    f2[across] = f_all[idx[across], close[across]]
-                    ds = t2 - t1
-                    finite = ~np.isnan(ds)
+                    ds, finite = _closed_by(t1, t2, f2, t_all, f_all, idx, across, close)
                     replaced &= ~across
                     on_midline = mid | across
         t_mid = np.where(replaced, t1 + 0.5 * d_s, 0.5 * (t1 + np.where(finite, t2, t1)))
