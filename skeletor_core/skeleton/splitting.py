@@ -387,7 +387,11 @@ def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
             points = np.vstack([points, point_at_arc_length(line, np.asarray(digits))])
             gaps += [sp.inner_clearance_radii * rm] * len(digits)
         if b.part in limbs:
-            at = _limb_joint(state, b, list(s[found]) + digits, sp.inner_limb_fraction,
+            # a point too near the bone's ends to become a joint there
+            # (split_at_inner_joints' clearance: a step by the limb's root) stands in for no
+            # elbow or knee
+            kept = [float(s[k]) for k in found if clear[k] <= s[k] <= total - clear[k]]
+            at = _limb_joint(state, b, kept + digits, sp.inner_limb_fraction,
                              sp.inner_limb_tolerance, total, rm,
                              sp.inner_limb_max_radii)
             if at is not None:

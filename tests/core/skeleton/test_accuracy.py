@@ -257,11 +257,16 @@ def test_an_arm_stroked_in_one_go_without_a_waist_gets_its_elbow_halfway():
     assert _torso_with_arms_rig(0.8, 0.13, off)[1] == [[], []]
 
 
-def test_a_thick_shoulder_near_the_root_does_not_stand_in_for_the_elbow():
+@pytest.mark.parametrize("arm_to, shoulder_to", [(0.95, 0.3), (0.8, 0.4)])
+def test_a_thick_shoulder_near_the_root_does_not_stand_in_for_the_elbow(arm_to, shoulder_to):
     # a shoulder thicker than the arm (r 0.16 to x = 0.3, the arm r 0.1 to 0.95): the
     # mesh's step where it ends lies about a third of the way along the arm and is then
-    # dropped as the root's own joint; it does not count as a joint near the middle
-    sk, arm_joints, tip = _torso_with_arms_rig(0.95, 0.1, shoulder=(0.3, 0.16))
+    # dropped as the root's own joint; it does not count as a joint near the middle.
+    # On a shorter arm (to 0.8, 6 radii long; the shoulder to 0.4) the step lies within
+    # inner_limb_tolerance of the middle, yet as near the root as inner_step_clearance_radii
+    # drops: it stood in for the elbow, then went, and the arm had no joint (17364's
+    # legs: a thigh's step by the hip, 0.43 of the leg down, and no knee)
+    sk, arm_joints, tip = _torso_with_arms_rig(arm_to, 0.1, shoulder=(shoulder_to, 0.16))
     for side, joints in zip((1, -1), arm_joints):
         assert len(joints) == 1
         assert abs(sk.positions[joints[0], 0] - side * 0.5 * (0.25 + tip)) < 0.1
