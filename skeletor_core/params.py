@@ -695,6 +695,13 @@ class SkeletonParams:
         "inner_joints looks at, not only inner_limb_max_radii's limbs on a torso: the "
         "waist is the mesh's evidence, the proportions only say where a shallow one counts; "
         "0: none (this project's own)", thesis=None, range=(0, 1))
+    inner_knee_narrowing: float = _p(
+        0.1, "6.2.3",
+        "a waist within inner_limb_tolerance of inner_limb_fraction that lies at least "
+        "inner_narrowing below the largest radius on one side (a thigh) and at least this "
+        "fraction below it on the other (a calf) is a joint too: a knee between a thick "
+        "thigh and a calf barely thicker than it; 0: none (this project's own)",
+        thesis=None, range=(0, 1))
     inner_limb_tolerance: float = _p(
         0.15, "6.2.3",
         "how near inner_limb_fraction (a fraction of the bone) a shallow waist must lie "

@@ -295,7 +295,9 @@ def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
     or a knee's waist; one only ``inner_limb_narrowing`` below them where
     the limb's proportions expect an elbow or a knee, within
     ``inner_limb_tolerance`` of ``inner_limb_fraction`` along it: a tapering
-    limb narrows little there; on any bone looked at, unlike the proportions
+    limb narrows little there; or there ``inner_narrowing`` below one side and
+    only ``inner_knee_narrowing`` below the other: a knee between a thick thigh
+    and a calf barely thicker than it; on any bone looked at, unlike the proportions
     joint below, since the waist is the mesh's own evidence and the
     proportions only say where a shallow one counts), where a thick part ends (``inner_step``: a palm
     giving way to a finger, the thick side never toward a free end), or
@@ -360,7 +362,13 @@ def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
                                        sp.inner_clearance_radii * rm))
         if 0 < sp.inner_limb_narrowing < sp.inner_narrowing:
             free = (state.joints[b.head].kind == "end", state.joints[b.tail].kind == "end")
-            for k in _waists(s, radius, reach, sp.inner_limb_narrowing):
+            shallow = _waists(s, radius, reach, sp.inner_limb_narrowing)
+            if 0 < sp.inner_knee_narrowing < sp.inner_limb_narrowing:
+                # a knee: a waist as deep as inner_narrowing below the thigh, and only
+                # inner_knee_narrowing below the calf
+                shallow += _waists(s, radius, reach, sp.inner_knee_narrowing,
+                                   sp.inner_narrowing)
+            for k in sorted(set(shallow)):
                 if (_near_limb_fraction(s[k] / total, free, sp.inner_limb_fraction,
                                         sp.inner_limb_tolerance)
                         and all(abs(s[k] - s[j]) > reach for j in clear)):
@@ -515,15 +523,17 @@ def _windows(s, radius, reach):
             yield k, left, right
 
 
-def _waists(s, radius, reach, narrowing) -> list:
+def _waists(s, radius, reach, narrowing, thick: float = 0.0) -> list:
     """Sample indices where ``radius`` is least within ``reach`` and ``narrowing`` below
-    the largest on each side within it (interior points only, one per waist)."""
+    the largest on each side within it, and ``thick`` below the largest on one side
+    (interior points only, one per waist)."""
     out = []
     r = radius
     for k, left, right in _windows(s, radius, reach):
         if r[k] > np.nanmin(left) or r[k] > np.nanmin(right):
             continue
-        if (r[k] <= (1.0 - narrowing) * min(np.nanmax(left), np.nanmax(right))
+        sides = (np.nanmax(left), np.nanmax(right))
+        if (r[k] <= (1.0 - narrowing) * min(sides) and r[k] <= (1.0 - thick) * max(sides)
                 and (not out or s[k] - s[out[-1]] > reach)):
             out.append(k)
     return out

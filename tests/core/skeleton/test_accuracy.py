@@ -160,11 +160,11 @@ def test_every_limb_has_its_own_first_joint_where_it_leaves_a_junction(mannequin
     assert checked >= 8
 
 
-def _one_stroke_rig(mesh, length):
+def _one_stroke_rig(mesh, length, params=None):
     cam = shapes.camera_looking_at([0, 0, 0])
     half = 0.5 * length + 0.05
     stroke = shapes.stroke_along(cam, [[0, -half, 0], [0, half, 0]], n=60, jitter=0.3, seed=4)
-    sk = rig(mesh, SketchSession((stroke,)), until="skeleton").skeleton
+    sk = rig(mesh, SketchSession((stroke,)), params, until="skeleton").skeleton
     return sk, [j for j in range(sk.n_joints) if sk.kinds[j] not in ("node", "end")]
 
 
@@ -189,6 +189,34 @@ def test_a_shallow_waist_is_a_joint_only_where_a_limb_bends():
     _, inner = _one_stroke_rig(shapes.grooved_tube(2.0, 0.2, groove_at=0.8, depth=0.23,
                                                    width=0.1), 2.0)
     assert inner == []
+
+
+def _thigh_knee_calf(knee_at: float = 1.0, calf: float = 0.027):
+    """A leg 2 long along ``+y``: a thigh (r 0.2) narrowing to a knee (r 0.138) ``knee_at``
+    along it, a calf ``calf`` thicker than the knee 0.35 past it, then the knee's radius
+    again."""
+    def radius(s):
+        x = np.clip((s - (knee_at - 0.25)) / 0.25, 0.0, 1.0)
+        return (0.138 + 0.062 * (1.0 - (3.0 * x ** 2 - 2.0 * x ** 3))
+                + calf * np.exp(-0.5 * ((s - knee_at - 0.35) / 0.15) ** 2))
+
+    return shapes.tube([[0, -1.0, 0], [0, 1.0, 0]], radius, ring_step=0.02)
+
+
+def test_a_knee_between_a_thick_thigh_and_a_slim_calf_is_a_joint():
+    """A knee's waist lies 30 % below the thigh but only about 16 % below the calf
+    (17364's legs: 33-35 % and 15-17 %), under inner_limb_narrowing's 20 % on both
+    sides.  Halfway along a limb stroked in one go it is the knee
+    (inner_knee_narrowing); the same waist at 0.8 of the limb is none, and so is a
+    thigh giving way to a calf no thicker than the knee (no waist: both sides must
+    rise)."""
+    sk, inner = _one_stroke_rig(_thigh_knee_calf(), 2.0)
+    assert len(inner) == 1
+    assert np.linalg.norm(sk.positions[inner[0]]) < 0.25 * 0.138
+    assert _one_stroke_rig(_thigh_knee_calf(knee_at=1.6), 2.0)[1] == []
+    assert _one_stroke_rig(_thigh_knee_calf(calf=0.0), 2.0)[1] == []
+    off = with_value(Params(), "skeleton", "inner_knee_narrowing", 0.0)
+    assert _one_stroke_rig(_thigh_knee_calf(), 2.0, off)[1] == []
 
 
 def test_a_limb_stroked_in_one_go_hangs_from_an_end_not_from_its_elbow():
