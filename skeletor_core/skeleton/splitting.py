@@ -365,9 +365,10 @@ def inner_joints(mesh: Mesh, state: State, params: Params) -> dict:
             shallow = _waists(s, radius, reach, sp.inner_limb_narrowing)
             if 0 < sp.inner_knee_narrowing < sp.inner_limb_narrowing:
                 # a knee: a waist as deep as inner_narrowing below the thigh, and only
-                # inner_knee_narrowing below the calf
+                # inner_knee_narrowing below the calf, which may be short (the ankle
+                # within reach, narrower than the knee)
                 shallow += _waists(s, radius, reach, sp.inner_knee_narrowing,
-                                   sp.inner_narrowing)
+                                   sp.inner_narrowing, prominent=True)
             for k in sorted(set(shallow)):
                 if (_near_limb_fraction(s[k] / total, free, sp.inner_limb_fraction,
                                         sp.inner_limb_tolerance)
@@ -523,14 +524,32 @@ def _windows(s, radius, reach):
             yield k, left, right
 
 
-def _waists(s, radius, reach, narrowing, thick: float = 0.0) -> list:
+def _up_to_below(side, value):
+    """The radii of ``side`` (nearest first) before the first one below ``value``."""
+    below = np.flatnonzero(side < value)
+    return side[:below[0]] if len(below) else side
+
+
+def _waists(s, radius, reach, narrowing, thick: float = 0.0, prominent: bool = False) -> list:
     """Sample indices where ``radius`` is least within ``reach`` and ``narrowing`` below
     the largest on each side within it, and ``thick`` below the largest on one side
-    (interior points only, one per waist)."""
+    (interior points only, one per waist).  ``prominent``: each side is read only up
+    to where the profile first falls below the point again, which must be at least
+    half the reach away (a short calf above an ankle narrower than the knee, within
+    the reach; not a one-sample spike)."""
     out = []
     r = radius
     for k, left, right in _windows(s, radius, reach):
-        if r[k] > np.nanmin(left) or r[k] > np.nanmin(right):
+        if prominent:
+            # each side up to where the profile first falls below the waist again
+            n_left, n_right = len(left), len(right)
+            left, right = _up_to_below(left[::-1], r[k]), _up_to_below(right, r[k])
+            # for at least half the reach on each side (a calf, not one spike)
+            if 2 * len(left) < n_left or 2 * len(right) < n_right:
+                continue
+            if not (np.isfinite(left).any() and np.isfinite(right).any()):
+                continue
+        elif r[k] > np.nanmin(left) or r[k] > np.nanmin(right):
             continue
         sides = (np.nanmax(left), np.nanmax(right))
         if (r[k] <= (1.0 - narrowing) * min(sides) and r[k] <= (1.0 - thick) * max(sides)

@@ -219,6 +219,27 @@ def test_a_knee_between_a_thick_thigh_and_a_slim_calf_is_a_joint():
     assert _one_stroke_rig(_thigh_knee_calf(), 2.0, off)[1] == []
 
 
+def test_a_knee_above_a_short_calf_is_a_joint():
+    """The same thigh and knee, with a short calf (its widest 0.1 below the knee) and
+    an ankle narrower than the knee (r 0.11) a window's reach below it (17364 messy's
+    left leg): the knee is not the least within the window, the ankle is.  Measured up
+    to where the profile first falls below it again, it still lies 30 % below the thigh
+    and 16 % below the calf, and is the knee; the ankle's step is a joint as well."""
+    def radius(s):
+        x = np.clip((s - 0.75) / 0.25, 0.0, 1.0)
+        y = np.clip((s - 1.16) / 0.14, 0.0, 1.0)
+        return (0.138 + 0.062 * (1.0 - (3.0 * x ** 2 - 2.0 * x ** 3))
+                + 0.03 * np.exp(-0.5 * ((s - 1.1) / 0.05) ** 2)
+                - 0.028 * (3.0 * y ** 2 - 2.0 * y ** 3))
+
+    leg = shapes.tube([[0, -1.0, 0], [0, 1.0, 0]], radius, ring_step=0.02)
+    sk, inner = _one_stroke_rig(leg, 2.0)
+    y = sorted(sk.positions[inner, 1])
+    assert len(y) == 2
+    assert abs(y[0]) < 0.25 * 0.138  # the knee
+    assert 0.2 < y[1] < 0.4  # the ankle's step
+
+
 def test_a_limb_stroked_in_one_go_hangs_from_an_end_not_from_its_elbow():
     # without a junction the root is the centre-most articulation joint; the waist's
     # joint is the most central, but a rig rooted at an elbow moves the body with it
