@@ -662,6 +662,21 @@ def body_over_legs_piece(resolution: float = 0.03) -> Mesh:
     return _pieces([torso, legs])
 
 
+def cylinder_with_inner_sheet(sheet_z: float = 0.15, sheet_to: float = -0.55) -> Mesh:
+    """:func:`cylinder` (along ``y``, radius 0.2, ``y`` from -1 to 1) with an open sheet
+    inside, just behind its front skin: a square in the plane ``z = sheet_z`` over ``x``
+    from -0.1 to 0.1 and ``y`` from -0.9 to ``sheet_to`` (a collar inside a body, 17364's
+    chest).  Seen along ``z``, a ray over it meets three layers: the skin, the sheet and
+    the back skin."""
+    xs, ys = np.linspace(-0.1, 0.1, 5), np.linspace(-0.9, sheet_to, 8)
+    x, y = np.meshgrid(xs, ys)
+    vertices = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, sheet_z)])
+    n = len(xs)
+    faces = [(a, a + 1, a + n) for a in range((len(ys) - 1) * n) if (a + 1) % n] + [
+        (a + 1, a + n + 1, a + n) for a in range((len(ys) - 1) * n) if (a + 1) % n]
+    return _pieces([cylinder(), Mesh(vertices, np.array(faces, dtype=np.int64))])
+
+
 def _pieces(meshes) -> Mesh:
     """One mesh of several pieces (connected components), no vertex shared."""
     offsets = np.cumsum([0] + [len(m.vertices) for m in meshes])

@@ -11,9 +11,13 @@ them is the point's layer distance ``d``.
 The layer distances of one sketched bone are then checked against a
 "suitable distance" found by the reference-count vote of 4.2.2, whose winner
 is at most the run's mean distance (the thesis' first rule: distances above
-the mean are the suspect ones).  A point whose ``d`` is clearly larger than
-it, reached through a jump of ``d`` (the ray left the limb and went on
-through the body behind, Figure 4-3), loses its second layer and is
+the mean are the suspect ones).  Only rays that cross every piece of the mesh
+an even number of times vote (:func:`_open_crossings`): a ray that crosses one
+an odd number of times crosses an open sheet (a collar inside a body), and its
+first two layers need not be one solid's two sides.  A point whose ``d`` is
+clearly larger than the suitable distance, reached through a jump of ``d`` (the
+ray left the limb and went on through the body behind, Figure 4-3), loses its
+second layer and is
 re-placed from its front layer (Figure 4-4); a limb that thickens gradually
 toward the body keeps its back layer (:func:`gradual_from_suitable`), and so
 does a point whose two layers mirror each other across the mesh's symmetry
@@ -1111,6 +1115,31 @@ def _closed_by(t1, t2, f2, layers, faces, idx, rays, layer):
     return ds, ~np.isnan(ds)
 
 
+def _open_crossings(n_rays: int, ray, distance, component, tolerance: float) -> np.ndarray:
+    """(n_rays,) bool: the rays that cross some piece of the mesh an odd number of times.
+
+    A ray crosses a closed piece an even number of times; hits of one piece closer than
+    ``tolerance`` along the ray are one crossing (a ray through an edge reports both
+    faces).  Per piece, so that two closed pieces touching (a body's back on a sheet's
+    front, one layer in :func:`surface_layers`) stay even.
+    """
+    out = np.zeros(n_rays, dtype=bool)
+    if len(ray) == 0:
+        return out
+    ray = np.asarray(ray, dtype=np.int64)
+    component = np.asarray(component, dtype=np.int64)
+    distance = np.asarray(distance, dtype=np.float64)
+    order = np.lexsort((distance, component, ray))
+    r, c, d = ray[order], component[order], distance[order]
+    key = np.concatenate([[True], (r[1:] != r[:-1]) | (c[1:] != c[:-1])])
+    new = key | np.concatenate([[True], np.diff(d) > tolerance])
+    group = np.cumsum(key) - 1
+    crossings = np.bincount(group, weights=new)
+    odd = (crossings.astype(np.int64) % 2) == 1
+    out[r[key][odd]] = True
+    return out
+
+
 def _midline_ends(idx, t, layers, pair, origins, directions, plane, tolerance, fraction):
     """The rays of a run drawn along the mirror plane, less those at its ends that lie
     over two mirrored parts only (:func:`mirror_straddle`): the midline part ends where
@@ -1456,6 +1485,8 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     ray = np.flatnonzero(cast)[np.asarray(ray, dtype=np.int64)]
     t_all, f_all = surface_layers(len(screen), ray, dist, face,
                                   params.coincident_hits * mesh.scale, 8)
+    open_rays = _open_crossings(len(screen), ray, dist, mesh.face_components[face],
+                                params.coincident_hits * mesh.scale)
     if params.layer_pairs == "continuous":
         pair = continuing_pairs(t_all, params.depth_break_cost * len(screen), params.min_points)
     elif params.layer_pairs == "behind_occluders":
@@ -1498,7 +1529,12 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
         f1, f2 = f[idx, 0], f[idx, 1].copy()
         ds = t2 - t1
         finite = ~np.isnan(ds)
-        d_s = suitable_distance(ds[finite], params.distance_tolerance,
+        # a ray that crosses a piece of the mesh an odd number of times crosses an open
+        # sheet (a collar inside a body, a scan's hole): its first two layers need not be
+        # one solid's two sides, and it does not vote while rays through closed ones do
+        closed = finite & ~open_rays[idx]
+        voters = closed if closed.any() else finite
+        d_s = suitable_distance(ds[voters], params.distance_tolerance,
                                 params.suitable_at_most_mean)
         if not np.isfinite(d_s):
             continue
@@ -1508,7 +1544,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
             if np.any(back != 2 * pair[idx] + 1):
                 t2, f2 = t_all[idx, back], f_all[idx, back]
                 ds = t2 - t1
-                d_s = suitable_distance(ds[finite], params.distance_tolerance,
+                d_s = suitable_distance(ds[voters], params.distance_tolerance,
                                         params.suitable_at_most_mean)
         replaced = ~finite | (np.where(finite, ds, 0.0) > (1.0 + params.distance_tolerance) * d_s)
         if params.replace_after_jumps:

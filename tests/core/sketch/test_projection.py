@@ -50,6 +50,27 @@ def test_straight_stroke_over_side_on_cylinder_lies_on_axis(cylinder):
     assert np.allclose(bone.layer_distance, 0.4, rtol=0.02)
 
 
+
+def test_rays_through_an_open_sheet_inside_the_body_do_not_vote():
+    """17364's chest stroked from the front: its first rays meet a collar behind the skin.
+
+    Those rays' first two layers are the skin and the sheet, a fifth of the stroke
+    and far thinner than the body.  The body's distances are all above the run's
+    mean, so the vote (at most the mean) elected the sheet's, and Figure 4-4
+    re-placed every ray of the body into its front skin (z = 0.175).  A ray that
+    crosses a piece an odd number of times crosses an open surface and does not
+    vote: the body's rays keep their middles, on the axis.  (Two closed pieces that
+    touch, one layer where they meet, stay even: the chest-onto-a-wing test below.)
+    """
+    mesh = shapes.cylinder_with_inner_sheet()
+    stroke = shapes.stroke_along(side_camera(), [(0, -0.9, 0), (0, 0.9, 0)], n=40)
+    pts = np.vstack([b.points for b in project_stroke(mesh, stroke)])
+    body = pts[pts[:, 1] > -0.5]
+    assert len(body) > 20
+    assert np.abs(body[:, 2]).max() < 0.02 * 0.2
+    assert pts[:, 1].max() == pytest.approx(0.9, abs=0.01)
+
+
 def test_seed_triangles_are_the_front_and_back_faces_hit(cylinder):
     stroke = shapes.stroke_along(side_camera(), [(0, -0.5, 0), (0, 0.5, 0)], n=20)
     bone = project_stroke(cylinder, stroke)[0]
