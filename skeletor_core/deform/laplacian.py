@@ -459,9 +459,9 @@ class LaplacianDeformer:
     def _solve(self, factor, x, lbs, base, delta, q, T, still, guard):
         """``x`` (LBS in, overwritten) with the correction of ``factor`` on the solved
         vertices, and what the guard may show instead: ``[(x, name)]``, the correction
-        without the volume constraint ("plain"), when it has one, and without the last
-        contact step ("uncontacted", ``params.deform.contact``: the step runs before the
-        volume constraint, which makes up what the push took, and again after it)."""
+        without the volume constraint ("plain"), when it has one, and without the
+        contact step ("uncontacted", ``params.deform.contact``, which runs once, after
+        the volume constraint)."""
         x[self._cols] = lbs + factor.solve(self._L_SS_T @ (delta - base))
         if self._rigidity is not None:
             # local-global (ARAP) refinement: fit each support vertex's rotation to its
@@ -479,17 +479,15 @@ class LaplacianDeformer:
         alts = []
         if guard and self._volume is not None:
             alts.append((x.copy(), "plain"))
-        contact = self._contact_step()
-        if contact is not None and self._volume is not None:
-            # pushed apart first, so that the volume constraint makes up what the push took
-            # (not the plain alternative: without the constraint after it, a push that
-            # squashes the bend would be shown for a pair or two fewer)
-            contact.apply(x, factor, still, self._rest_pairs(), self._pairs_now)
         if self._volume is not None:
             self._volume.restore(x, self._cols, factor, T)
             if still.any():
                 x[self._cols[still]] = lbs[still]
+        contact = self._contact_step()
         if contact is not None:
+            # once, after the volume constraint (each apply is a count of the region and
+            # its rounds' recounts: pushing before the constraint too cost 1.6 times the
+            # check without the step, against 1.3; docs/deform.md)
             before = x.copy() if guard else None
             if contact.apply(x, factor, still, self._rest_pairs(), self._pairs_now) and guard:
                 alts.append((before, "uncontacted"))

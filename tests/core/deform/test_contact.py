@@ -106,3 +106,43 @@ def test_contact_step_counts_with_the_guards_counter(thick_arm, monkeypatch):
     shown = d.last_result
     np.testing.assert_array_equal(d.deform(pose, pairs=FullCounts()), x)
     assert d.last_result == shown and len(made) == 1
+
+
+def test_contact_step_runs_once_per_solve(thick_arm, monkeypatch):
+    """Each solve pushes once, after its volume constraint: the step's cost is a count of
+    the region and its rounds' recounts, so a second push before the constraint made the
+    check 1.6 times as long as without the step (issue 13: under 10 s at 20k vertices).
+    Once, the step still leaves at most 1/5 of LBS's pairs at 135 degrees and never more
+    than without it."""
+    from skeletor_core.deform import contact, laplacian
+
+    rig = thick_arm
+    m, sk = rig.mesh, rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, 135))
+    applies, per_solve = [], []
+    apply, solve = contact.ContactResponse.apply, laplacian.LaplacianDeformer._solve
+
+    def counted_apply(self, *args, **kwargs):
+        applies.append(1)
+        return apply(self, *args, **kwargs)
+
+    def counted_solve(self, *args, **kwargs):
+        n = len(applies)
+        out = solve(self, *args, **kwargs)
+        per_solve.append(len(applies) - n)
+        return out
+
+    monkeypatch.setattr(contact.ContactResponse, "apply", counted_apply)
+    monkeypatch.setattr(laplacian.LaplacianDeformer, "_solve", counted_solve)
+    d = LaplacianDeformer(m, sk, rig.weights, _params(contact=True))
+    assert d.keep_volume
+    d.select(rig.tip)
+    x = d.deform(pose)
+    assert per_solve and all(n == 1 for n in per_solve), per_solve
+    n_lbs = count_self_intersections(linear_blend_skinning(m.vertices, sk, rig.weights, pose),
+                                     m.faces)
+    plain = LaplacianDeformer(m, sk, rig.weights)
+    plain.select(rig.tip)
+    n = count_self_intersections(x, m.faces)
+    assert n <= 0.2 * n_lbs
+    assert n <= count_self_intersections(plain.deform(pose), m.faces)
