@@ -430,7 +430,14 @@ def _next_hit(hit) -> np.ndarray:
 def _section_hits(mesh, points, directions, rays: int) -> tuple:
     """``(ok, dist)``: which directions are non-zero, and the (N, rays) distances from
     each point to the first hit of ``rays`` rays spread evenly in the plane normal to
-    its direction (NaN for a miss), ray ``k + rays / 2`` opposite ray ``k``."""
+    its direction (NaN for a miss), ray ``k + rays / 2`` opposite ray ``k``.
+
+    A hit is on the section's own surface: the mesh piece (connected component) most
+    of the point's rays hit first.  A ray whose first hit is on another piece that it
+    passes through before reaching that one (an eye in a head, a tooth, a ring sunk
+    into the skin) reads the own piece's hit behind it (up to
+    :data:`_SHELL_CROSSINGS` crossings); where it leaves through the other piece
+    instead (a seam between two pieces of one limb), its first hit stands."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
@@ -438,13 +445,58 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
     ok, e1, e2 = _section_basis(directions, mesh_frame(mesh))
     ang = np.arange(rays) * (2.0 * np.pi / rays)
     dirs = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
+    dirs = dirs.reshape(-1, 3)
     origins = np.repeat(pts, rays, axis=0)
-    locs, ray, _ = ray_engine(mesh).intersects_location(origins, dirs.reshape(-1, 3),
-                                                        multiple_hits=False)
+    engine = ray_engine(mesh)
+    locs, ray, tri = engine.intersects_location(origins, dirs, multiple_hits=False)
     dist = np.full(len(origins), np.nan)
+    piece = np.full(len(origins), -1, dtype=np.int64)
     if len(ray):
         dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
+        piece[ray] = mesh.face_components[np.asarray(tri, dtype=np.int64)]
+    if len(ray) and mesh.face_components.max() > 0:
+        _behind_other_pieces(engine, mesh, origins, dirs, dist, piece.reshape(n, rays))
     return ok, dist.reshape(n, rays)
+
+
+# the most pieces a section ray is followed through to reach its own piece's surface
+_SHELL_CROSSINGS = 4
+
+
+def _behind_other_pieces(engine, mesh, origins, dirs, dist, piece) -> None:
+    """Where a ray's first hit (``dist``, (N * rays,), changed in place) is on a piece
+    other than its row's most hit one (``piece``, (N, rays), -1 for a miss), the
+    distance to the first hit behind it on that one, if the ray reaches it."""
+    rays = piece.shape[1]
+    hit = piece >= 0
+    big = np.iinfo(np.int64).max
+    mixed = np.flatnonzero(np.where(hit, piece, big).min(axis=1) < piece.max(axis=1))
+    if len(mixed) == 0:
+        return
+    own = np.full(len(piece), -1, dtype=np.int64)
+    own[mixed] = [int(np.argmax(np.bincount(piece[i][hit[i]]))) for i in mixed]
+    todo = np.flatnonzero((hit & (piece != own[:, None])).ravel())
+    own_ray = np.repeat(own, rays)
+    eps = 1e-5 * mesh.scale  # past the hit, beyond float32 rounding (Embree)
+    at = dist[todo].copy()  # where each followed ray has got to
+    live = np.ones(len(todo), dtype=bool)
+    for _ in range(_SHELL_CROSSINGS):
+        idx = np.flatnonzero(live)
+        if len(idx) == 0:
+            break
+        r = todo[idx]
+        start = origins[r] + (at[idx] + eps)[:, None] * dirs[r]
+        locs, ray, tri = engine.intersects_location(start, dirs[r], multiple_hits=False)
+        live[idx] = False  # a ray that misses leaves through the other piece: keep its hit
+        if len(ray) == 0:
+            break
+        ray = np.asarray(ray, dtype=np.int64)
+        far = at[idx[ray]] + eps + np.linalg.norm(locs - start[ray], axis=1)
+        mine = mesh.face_components[np.asarray(tri, dtype=np.int64)] == own_ray[r[ray]]
+        dist[r[ray[mine]]] = far[mine]
+        on = idx[ray[~mine]]
+        at[on] = far[~mine]
+        live[on] = True
 
 
 def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int = 2,

@@ -60,6 +60,46 @@ def test_a_slab_with_a_hole_in_its_flat_side_reads_its_flatness_from_the_rays_th
             section_flatness(whole, pts, along, min_hits=bad)
 
 
+def _pieces(*meshes) -> Mesh:
+    """One mesh of several pieces (connected components)."""
+    verts, faces, base = [], [], 0
+    for m in meshes:
+        verts.append(np.asarray(m.vertices))
+        faces.append(np.asarray(m.faces) + base)
+        base += len(m.vertices)
+    return Mesh(np.vstack(verts), np.vstack(faces))
+
+
+def test_an_inner_shell_does_not_thin_a_section():
+    """A round tube (r 0.2) holding a small sphere off its axis (an eye in a head, a
+    tooth, an accessory sunk into the skin, a piece of its own): one ray of the fan
+    meets the sphere first.  The section reads the tube's radius and roundness, behind
+    the sphere; its half chord pulled the radius down 12-17 % (review25, finding 2).
+    A tube split lengthwise into two pieces (a seam along a limb) reads its radius too:
+    there a ray leaves through the piece it first hits."""
+    tube = trimesh.creation.cylinder(radius=0.2, height=2.0, sections=64)
+    tube.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    pts = np.array([[0.0, y, 0.0] for y in np.linspace(-0.3, 0.3, 7)])
+    along = np.tile([0.0, 1.0, 0.0], (len(pts), 1))
+    for off, rad in ((0.12, 0.05), (0.10, 0.06)):
+        for ang in (0.0, 22.5, 45.0):
+            eye = trimesh.creation.icosphere(3, rad)
+            eye.apply_translation([off * np.cos(np.radians(ang)), 0.0,
+                                   off * np.sin(np.radians(ang))])
+            mesh = _pieces(tube, eye)
+            assert np.abs(section_radii(mesh, pts, along) / 0.2 - 1.0).max() < 0.01
+            assert np.abs(section_flatness(mesh, pts, along) - 1.0).max() < 0.02
+    # a seam along the tube: the faces with x > 0 a piece of their own
+    right = tube.triangles_center[:, 0] > 0
+    halves = [trimesh.Trimesh(tube.vertices, tube.faces[side], process=False)
+              for side in (right, ~right)]
+    for h in halves:
+        h.remove_unreferenced_vertices()
+    seam = _pieces(*halves)
+    assert seam.face_components.max() == 1
+    assert np.abs(section_radii(seam, pts, along) / 0.2 - 1.0).max() < 0.01
+
+
 @pytest.mark.parametrize("rays", [0, 1, 2, 5, 7, 8.0, True])
 def test_section_flatness_refuses_a_ray_count_that_is_not_even_and_at_least_4(rays):
     # 0 divided by zero, 1 failed in the ray casting, 5 paired rays that are not opposite
