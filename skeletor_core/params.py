@@ -527,6 +527,17 @@ class SkeletonParams:
         "... and when no boundary centre faces the last this fraction of the drawn bone "
         "before that end (a part with boundaries at both ends of its bone has no free end, "
         "wherever the stroke starts)", thesis=None, range=(0, 1))
+    ends_at_one_place_radii: float = _p(
+        0.5, "6.2.2",
+        "a part with one free end whose boundary joints all lie within this many local "
+        "radii (the deepest one's depth) of one another, and whose multiple-end junction "
+        "would fall by that free end, is a limb from there: the joints are one, its "
+        "neighbours hang from it and one bone runs to the free end; 0: never (this "
+        "project's own)", thesis=None, range=(0, 100))
+    ends_at_one_place_reach_radii: float = _p(
+        4.0, "6.2.2",
+        "... when the free end lies at least this many of those radii from the joints' "
+        "mean (this project's own)", thesis=None, range=(0, 1000))
     junction_stroke_end_radii: float = _p(
         4.0, "6.2.2",
         "a junction of a part that touches a part drawn a stroke per bone (junction_meet_ratio) "

@@ -46,12 +46,20 @@ def articulate_limb_roots(mesh: Mesh, segmentation: Segmentation, state: State,
     bone before it belongs to the junction's part.  From a junction placed
     where the strokes meet (``state.meeting_junctions``) it is at most
     ``meeting_limb_root_radii`` local radii along: the limb's stroke starts
-    at the junction, wherever the segmentation's loop lies.
+    at the junction, wherever the segmentation's loop lies.  A joint that
+    several parts' boundary joints became (a limb touching its neighbours at
+    its root, :func:`.part_bones.limb_from_its_ends`) is no junction of
+    another part: every bone there starts at its own part's boundary, where the
+    user's strokes start, and the exported armature gives each chain leaving
+    it a joint of its own (:mod:`.armature`).
     """
     degree = state.degrees()
+    # where a limb's boundary joints were made one, the limbs there start at it
+    hubs = {state.joint_of(j) for j in state.merged.values()}
     out = []
     for b in state.bones:
-        ends = [j for j in (b.head, b.tail) if degree[j] >= 3 and state.joints[j].part != b.part]
+        ends = [j for j in (b.head, b.tail) if degree[j] >= 3 and state.joints[j].part != b.part
+                and j not in hubs]
         if not ends:
             out.append(b)
             continue

@@ -18,12 +18,16 @@ the end joint is put there.
   each half from the diagram of the nearer loop;
 * multiple-end part (:func:`multiple_end_bones`): a bone from every end
   toward the part's far side, meeting at junctions (:mod:`.junctions`);
+* a part whose ends all lie at one place, with a free end far beyond them
+  (:func:`limb_from_its_ends`): one joint there and a 1-end bone from it;
 * a part too small for a diagram (:func:`stub_bone`): a bone from its
   boundary to where its stroke ends.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import itertools
 
 import numpy as np
@@ -55,6 +59,7 @@ def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list,
     and ``joints`` their joints in ``state``.
     """
     n_ends = len(boundaries)
+    joints = [state.joint_of(j) for j in joints]
     if n_ends == 0:
         whole_component_bone(mesh, pm, p, ref_bone, state, sp)
         return
@@ -65,6 +70,12 @@ def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list,
         return
     free = junctions.free_ends(mesh, boundaries, ref_bone, sp,
                                [state.joints[j].position for j in joints])
+    if len(free) == 1 and ends_at_one_place(mesh, state, joints, free[0], sp):
+        if not _junction_by_its_tip(mesh, pm, p, loops, joints, boundaries, ref_bone, free,
+                                    state, sp):
+            return
+        limb_from_its_ends(mesh, pm, p, loops, joints, ref_bone, state, sp)
+        return
     if n_ends == 2 and not free:
         two_end_bone(mesh, pm, p, loops, joints, boundaries, ref_bone, state, sp)
         return
@@ -187,6 +198,70 @@ def two_end_bone(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
             one_end_bone(mesh, pm, p, loop, j, b.centre, ref_bone, state, sp)
         return
     state.bones.append(Bone(p, joints[0], joints[1], line))
+
+
+def ends_at_one_place(mesh: Mesh, state: State, joints: list, free,
+                      sp: SkeletonParams) -> bool:
+    """Whether a part's boundary ``joints`` all lie at one place, with its ``free`` end
+    far beyond them.
+
+    At one place: within ``ends_at_one_place_radii`` local radii (the deepest
+    joint's depth inside the mesh) of one another; far: the free end at least
+    ``ends_at_one_place_reach_radii`` of them from their mean.  A free end
+    nearer than that is the tip of a short part (a chest's front beyond the
+    legs' roots), whose junction there is where the artist's joint is.
+    """
+    radii = sp.ends_at_one_place_radii
+    if radii <= 0 or len(joints) < 2:
+        return False
+    pos = np.array([state.joints[j].position for j in joints])
+    r = float(depth(mesh, pos).max())
+    spread = float(np.linalg.norm(pos[:, None] - pos[None], axis=2).max())
+    reach = float(np.linalg.norm(pos.mean(axis=0) - np.asarray(free, dtype=np.float64)))
+    return spread <= radii * r and reach >= sp.ends_at_one_place_reach_radii * r
+
+
+def _junction_by_its_tip(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
+                         boundaries: list, ref_bone, free: list, state: State,
+                         sp: SkeletonParams) -> bool:
+    """Build part ``p`` as a multiple-end part (:func:`multiple_end_bones`), unless its
+    junction falls by its free end (``state.tips``): then ``state`` is left as it was
+    and True is returned.
+
+    Where the junction goes to the place the strokes meet
+    (:func:`.junctions.group_junction`), at the ends, the part is built so.  The
+    build is tried on a copy of the state, which replaces it when kept.
+    """
+    trial = copy.deepcopy(state)
+    multiple_end_bones(mesh, pm, p, loops, joints, boundaries, ref_bone, free, trial, sp)
+    if trial.tips != state.tips:
+        return True
+    for f in dataclasses.fields(state):
+        setattr(state, f.name, getattr(trial, f.name))
+    return False
+
+
+def limb_from_its_ends(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
+                       ref_bone, state: State, sp: SkeletonParams) -> None:
+    """Bone of a part whose boundary joints lie at one place and whose drawn bone runs on
+    far beyond them to a free end: a limb touching its neighbours at its root.
+
+    The user's strokes start there (an arm stroked from the chest's middle, whose
+    region grew over the neck; a finger from the wrist between its neighbours), so
+    the boundary joints are one joint, at their mean, its neighbours' bones meet
+    there (``state.merged``), and the part is a 1-end part from it
+    (:func:`one_end_bone`, from all its loops): its bone bends and gets inner
+    joints as a limb's.  Built as a multiple-end part, its ends' bones would run
+    side by side down it to a junction by its tip, and its neighbours would hang
+    from there (a head from an arm's hand).
+    """
+    pos = np.array([state.joints[j].position for j in joints])
+    # a junction among them keeps its kind: an earlier part's bones meet there already
+    joints = sorted(joints, key=lambda j: state.joints[j].kind != "junction")
+    joint = state.merge_joints(joints, pos.mean(axis=0))
+    state.part_kind[p] = 1
+    loop = np.unique(np.concatenate([np.asarray(lp) for lp in loops]))
+    one_end_bone(mesh, pm, p, loop, joint, state.joints[joint].position, ref_bone, state, sp)
 
 
 def multiple_end_bones(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,

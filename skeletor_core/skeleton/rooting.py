@@ -237,6 +237,9 @@ def promote_part_entries(skeleton: Skeleton, segmentation=None) -> Skeleton:
     boundary joint, so the entering limb gets a joint of its own to turn
     about instead of being carried rigidly by the junction: the node nearest
     the centre of the two parts' boundary (``segmentation``), else the first.
+    A boundary joint is the entering part's joint already, however many
+    parts share it (the one a limb touching its neighbours at its root begins
+    at, :func:`.part_bones.limb_from_its_ends`): the parts begin there.
     """
     kinds = list(skeleton.kinds)
     parts = skeleton.parts
@@ -253,7 +256,7 @@ def promote_part_entries(skeleton: Skeleton, segmentation=None) -> Skeleton:
         if kinds[p] == "node":
             kinds[p] = "boundary"
             changed = True
-        elif kinds[j] == "node" and len(skeleton.children[p]) > 1:
+        elif kinds[j] == "node" and kinds[p] != "boundary" and len(skeleton.children[p]) > 1:
             chain = [j]  # the entering chain's nodes, up to its next articulation
             while kinds[chain[-1]] == "node" and len(skeleton.children[chain[-1]]) == 1 and \
                     parts[skeleton.children[chain[-1]][0]] == parts[j]:

@@ -49,6 +49,7 @@ class State:
     drawn_ends: dict = field(default_factory=dict)  # part -> (2, 3) its drawn bone's ends
     fan_ends: dict = field(default_factory=dict)  # part -> (3,) end its strokes fan from
     tips: set = field(default_factory=set)  # junctions by a part's free end, not its ends
+    merged: dict = field(default_factory=dict)  # joint -> the joint it became
     inner: list = field(default_factory=list)  # (joint, (m, 3) bone it was found on)
     bends: list = field(default_factory=list)  # joints a bend placed (split_bones)
     drawn_bends: dict = field(default_factory=dict)  # joint -> (bend, (3,) drawn bend point)
@@ -56,6 +57,24 @@ class State:
     def add_joint(self, position, kind, part) -> int:
         self.joints.append(Joint(np.asarray(position, dtype=np.float64), kind, int(part)))
         return len(self.joints) - 1
+
+    def joint_of(self, joint: int) -> int:
+        """The joint ``joint`` became (itself unless merged, :attr:`merged`)."""
+        while joint in self.merged:
+            joint = self.merged[joint]
+        return joint
+
+    def merge_joints(self, joints, position) -> int:
+        """Make ``joints`` one joint at ``position``: the first, on every bone; its index."""
+        keep = self.joint_of(joints[0])
+        self.joints[keep].position = np.asarray(position, dtype=np.float64)
+        for j in joints[1:]:
+            j = self.joint_of(j)
+            if j != keep:
+                self.merged[j] = keep
+        for b in self.bones:
+            b.head, b.tail = self.joint_of(b.head), self.joint_of(b.tail)
+        return keep
 
     def degrees(self) -> np.ndarray:
         """(J,) int64: the number of bones at each joint."""

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from skeletor_core.geometry.polylines import arc_position, point_at_arc_length, polyline_distances
 from skeletor_core.params import Params, with_value
@@ -511,10 +514,12 @@ def test_a_limb_drawn_over_twice_gets_one_elbow_between_its_two_bends():
     assert abs(sk.positions[inner[0], 1]) > 0.3 * RADIUS
 
 
-def _side_by_side_rig():
+def _side_by_side_rig(params=None, turn=None, scale: float = 1.0):
     """A star (r 0.12) whose lower arm forks: the long arm to (1.6, 0, 0), stroked from
-    the centre, touches the two short arms at its root, a 2-end part whose ends' bones run
-    side by side to a junction by its tip.  Returns the skeleton and r."""
+    the centre, touches the two short arms at its root, a 2-end part whose ends' bones
+    (built as a multiple-end part's) run side by side to a junction by its tip.  With
+    ``turn`` (3, 3) and ``scale``, the model and its bones are turned and scaled, and the
+    skeleton's positions are brought back.  Returns the skeleton and r."""
     r = 0.12
     caps = [((0, 0, 0), (1.6, 0, 0), r), ((0, 0, 0), (0, 0.7, 0), r),
             ((0, 0, 0), (0, -0.8, 0), r), ((0, -0.8, 0), (0.45, -1.2, 0), 0.8 * r),
@@ -524,9 +529,13 @@ def _side_by_side_rig():
     lines = [np.array(line, dtype=np.float64) for line in (
         [[0, 0, 0], [1.6, 0, 0]], [[0, 0.35, 0], [0, 0.7, 0]], [[0, -0.3, 0], [0, -0.8, 0]],
         [[0.1, -0.9, 0], [0.45, -1.2, 0]], [[-0.1, -0.9, 0], [-0.45, -1.2, 0]])]
+    turn = np.eye(3) if turn is None else np.asarray(turn, dtype=np.float64)
+    mesh = Mesh(scale * mesh.vertices @ turn.T, mesh.faces)
+    lines = [scale * line @ turn.T for line in lines]
     labels = label_by_nearest_polyline(mesh, lines)
-    return extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                            reference_bones_for(mesh, labels, lines)), r
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines), params)
+    return dataclasses.replace(sk, positions=sk.positions @ turn / scale), r
 
 
 def test_a_limb_with_its_ends_side_by_side_at_its_root_does_not_root_the_rig_at_its_tip():
@@ -536,9 +545,6 @@ def test_a_limb_with_its_ends_side_by_side_at_its_root_does_not_root_the_rig_at_
     assert np.linalg.norm(sk.positions[sk.roots[0]] - [0, -0.8, 0]) < r
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12, open: a neighbour at the root of a part "
-                   "whose ends' bones run side by side hangs from the junction by its tip; "
-                   "building such a part as a limb at its root cost quick J2J 2.75 -> 2.87")
 def test_a_neighbour_at_a_limbs_root_does_not_hang_from_its_tip():
     # turning the long arm must not swing the upper short arm beside its root: no joint
     # between the root and that arm's end lies out along the long arm
@@ -551,6 +557,37 @@ def test_a_neighbour_at_a_limbs_root_does_not_hang_from_its_tip():
         path.append(j)
         j = int(sk.parents[j])
     assert float(polyline_distances(np.array([a, b]), sk.positions[path]).max()) < 2 * r
+
+
+def _above(sk, j: int) -> int:
+    """The articulation joint ``j`` hangs from (its nearest non-node ancestor)."""
+    j = int(sk.parents[j])
+    while j >= 0 and sk.kinds[j] == "node":
+        j = int(sk.parents[j])
+    return j
+
+
+@pytest.mark.parametrize("turned", [False, True])
+def test_a_limb_whose_ends_lie_at_its_root_is_one_joint_there(turned):
+    # the long arm's two boundary joints lie at the centre, where the three strokes
+    # start: they are one joint, with no other articulation there, and the long arm's
+    # one bone runs from it to its end; the same on the model turned and scaled
+    turn = Rotation.from_rotvec([0.9, -1.7, 0.4]).as_matrix() if turned else None
+    sk, r = _side_by_side_rig(turn=turn, scale=3.0 if turned else 1.0)
+    ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
+    tip = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.6, 0, 0]))
+    hub = _above(sk, tip)
+    assert np.linalg.norm(sk.positions[hub]) < 0.5 * r
+    art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node"]
+    assert [j for j in art if np.linalg.norm(sk.positions[j]) < 2 * r] == [hub]
+    if turned:
+        return
+    # the rule is what does it: built as a multiple-end part, the arm's end hangs from a
+    # junction by its tip
+    sk, r = _side_by_side_rig(with_value(Params(), "skeleton", "ends_at_one_place_radii", 0.0))
+    ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
+    tip = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.6, 0, 0]))
+    assert np.linalg.norm(sk.positions[_above(sk, tip)]) > 1.0
 
 
 def _star_rig(long_tip: float = 1.4, **values):
