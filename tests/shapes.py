@@ -677,6 +677,25 @@ def cylinder_with_inner_sheet(sheet_z: float = 0.15, sheet_to: float = -0.55) ->
     return _pieces([cylinder(), Mesh(vertices, np.array(faces, dtype=np.int64))])
 
 
+def head_with_eyes(eye_x: float = 0.7, eye_r: float = 0.035, eye_z: float = 0.05,
+                   resolution: float = 0.015) -> Mesh:
+    """A head: a capsule along ``x`` (radius 0.12, ``x`` from 0 to 0.8, a fin on top
+    near ``x = 0.2`` so that ``z = 0`` is its only mirror plane), with two eye spheres
+    inside it, pieces of their own, at ``x = eye_x``, ``z = +-eye_z``.  Seen along
+    ``z``, a ray over an eye meets the skin, the eye's two sides, the far eye's and the
+    far skin: its first two layers are the skin and the near eye."""
+    import trimesh
+
+    caps = [((0.0, 0.0, 0.0), (0.8, 0.0, 0.0), 0.12), ((0.1, 0.1, 0.0), (0.3, 0.22, 0.0), 0.03)]
+    head = implicit_surface(capsules_sdf(caps, 0.0), [[-0.2, -0.2, -0.2], [1.0, 0.3, 0.2]],
+                            resolution, smooth_iterations=0)
+    eyes = []
+    for z in (eye_z, -eye_z):
+        s = trimesh.creation.icosphere(3, eye_r)
+        eyes.append(Mesh(np.asarray(s.vertices) + [eye_x, 0.02, z], np.asarray(s.faces)))
+    return _pieces([head] + eyes)
+
+
 def _pieces(meshes) -> Mesh:
     """One mesh of several pieces (connected components), no vertex shared."""
     offsets = np.cumsum([0] + [len(m.vertices) for m in meshes])

@@ -80,7 +80,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.polylines import resample
-from ..geometry.surface import surface_hits
+from ..geometry.surface import points_inside, surface_hits
 from ..types import Camera, Mesh
 
 __all__ = [
@@ -1140,10 +1140,13 @@ def _open_crossings(n_rays: int, ray, distance, component, tolerance: float) -> 
     return out
 
 
-def _midline_ends(idx, t, layers, pair, origins, directions, plane, tolerance, fraction):
+def _midline_ends(mesh, idx, t, layers, pair, origins, directions, plane, tolerance,
+                  fraction):
     """The rays of a run drawn along the mirror plane, less those at its ends that lie
-    over two mirrored parts only (:func:`mirror_straddle`): the midline part ends where
-    it splits in two, and its bone there."""
+    over two mirrored parts only (:func:`mirror_straddle`), with the plane between them
+    outside the mesh: the midline part ends where it splits in two, and its bone there.
+    Where the plane between them is inside (a shell inside the part, an eye in a head),
+    the ray stays: its span runs across the shell."""
     if len(idx) == 0:
         return idx
     o, d = origins[idx], directions[idx]
@@ -1151,7 +1154,12 @@ def _midline_ends(idx, t, layers, pair, origins, directions, plane, tolerance, f
     mid = mirror_midline(front, o + t[idx, 1, None] * d, plane, tolerance)
     if mid.mean() < fraction:
         return idx
-    across = (mirror_straddle(layers[idx], pair[idx], o, d, plane, tolerance) >= 0) & ~mid
+    close = mirror_straddle(layers[idx], pair[idx], o, d, plane, tolerance)
+    across = (close >= 0) & ~mid
+    if across.any():
+        k = np.flatnonzero(across)
+        span = 0.5 * (layers[idx[k], 2 * pair[idx[k]]] + layers[idx[k], close[k]])
+        across[k] = ~points_inside(mesh, o[k] + span[:, None] * d[k])
     keep = np.flatnonzero(~across)
     if len(keep) == 0:
         return idx[:0]
@@ -1521,7 +1529,7 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
                          f"{params.surface_jumps!r}")
     for idx in groups:
         if plane is not None and params.mirror_midline_tolerance > 0:
-            idx = _midline_ends(idx, t, t_all, pair, origins, directions, plane,
+            idx = _midline_ends(mesh, idx, t, t_all, pair, origins, directions, plane,
                                 params.mirror_midline_tolerance, params.mirror_midline_fraction)
         if len(idx) < min_run:
             continue

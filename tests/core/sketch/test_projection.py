@@ -539,6 +539,24 @@ def test_stroke_along_a_midline_part_past_where_it_forks_ends_on_its_mirror_plan
     assert mirror_straddle(layers, pair, origins, directions, plane, 0.2).tolist() == [3, -1, -1]
 
 
+
+def test_stroke_along_a_midline_part_over_its_eyes_reaches_its_end():
+    """A shell inside the part is no fork: review26's eyes in a head.
+
+    Over the eyes the rays straddle (the skin's far side mirrors its front), as
+    past a fork; but the plane between them is inside the head, so the run's end
+    there is kept, on the plane, and the stroke reaches where the user stopped
+    (it was cut back to the eye's far edge, 0.671 and 0.789).
+    """
+    cam = shapes.camera_looking_at((0.45, 0.0, 0.0), parallel_scale=0.6)  # looks along -z
+    for eye_x in (0.7, 0.82):
+        mesh = shapes.head_with_eyes(eye_x=eye_x)
+        stroke = shapes.stroke_along(cam, [(0.02, 0.0, 0.0), (eye_x, 0.0, 0.0)], n=40)
+        pts = np.vstack([b.points for b in project_stroke(mesh, stroke)])
+        assert np.abs(pts[:, 2]).max() < 0.01, eye_x
+        assert pts[:, 0].max() == pytest.approx(eye_x, abs=0.01), eye_x
+
+
 def test_stroke_through_a_body_onto_a_fin_seen_end_on_takes_the_fins_depth():
     """11814's pectoral fins drawn seen from the tail: the rays run along the fish.
 
