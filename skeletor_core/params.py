@@ -343,6 +343,15 @@ class SegmentationParams:
         "a piece of a part cut off from the rest of it on the same connected component (its "
         "seeds split by another region) is given back to its neighbours by growing again",
         thesis=None)
+    tie_resolution: float = _p(
+        1e-6, "5.4.2.3",
+        "choices between candidates the thesis leaves equal (which piece of a part is its "
+        "main one, which bone a seed or a seedless component goes to) compare distances in "
+        "units of the metric length and areas as fractions of the mesh's area after "
+        "rounding to this step, then break ties by face and bone index: mirror-image "
+        "pieces of a symmetric model differ only by float noise, which a scale or a turn "
+        "of the model flips; 0: exact comparison",
+        thesis=None, range=(0, 0.01))
 
 
 @dataclass(frozen=True)

@@ -172,7 +172,16 @@ def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
     return SegmentationInputs(indptr, indices, length, dist / length, cos1)
 
 
-def resolve_seeds(mesh: Mesh, reference_bones, distance: np.ndarray) -> np.ndarray:
+def _tie_key(x: np.ndarray, resolution: float) -> np.ndarray:
+    """``x`` rounded to steps of ``resolution``: a key under which values closer than the
+    float noise of a scale or a turn of the model (mirror-image faces of a symmetric mesh)
+    are equal, so that an explicit index decides between them, not their last bits."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.round(x / resolution) if resolution > 0 else x
+
+
+def resolve_seeds(mesh: Mesh, reference_bones, distance: np.ndarray,
+                  tie_resolution: float = 0.0) -> np.ndarray:
     """Initial labels from the bones' seed triangles (5.4.2.3 step 1).
 
     A triangle claimed by several bones goes to the nearest of them (smallest
@@ -186,6 +195,9 @@ def resolve_seeds(mesh: Mesh, reference_bones, distance: np.ndarray) -> np.ndarr
     reference_bones : sequence of ReferenceBone
     distance : (F, R) float64
         ``D_B`` per face and bone.
+    tie_resolution : float
+        Distances closer than this are equal (:func:`_tie_key`); then the lower
+        bone index, or face index, wins.
 
     Returns
     -------
@@ -198,15 +210,16 @@ def resolve_seeds(mesh: Mesh, reference_bones, distance: np.ndarray) -> np.ndarr
     r_all = np.concatenate([np.full(len(f), r, np.int64) for r, f in enumerate(faces)])
     labels = np.full(mesh.n_faces, -1, np.int64)
     if len(f_all):
-        d = distance[f_all, r_all]
+        d = _tie_key(distance[f_all, r_all], tie_resolution)
         order = np.lexsort((r_all, d, f_all))  # by face, then nearest bone, then index
         f_s, r_s = f_all[order], r_all[order]
         first = np.r_[True, f_s[1:] != f_s[:-1]]
         labels[f_s[first]] = r_s[first]
     have = np.bincount(labels[labels >= 0], minlength=R)
     for r in np.flatnonzero(have == 0).tolist():
-        d = np.where(labels < 0, distance[:, r], np.inf)
-        f = int(np.argmin(d)) if np.isfinite(d).any() else int(np.argmin(distance[:, r]))
+        d = _tie_key(np.where(labels < 0, distance[:, r], np.inf), tie_resolution)
+        f = int(np.argmin(d)) if np.isfinite(d).any() else \
+            int(np.argmin(_tie_key(distance[:, r], tie_resolution)))
         labels[f] = r
     return labels
 
@@ -258,8 +271,10 @@ def metric_costs(mesh: Mesh, inputs: SegmentationInputs, params=None
     raise ValueError(f"params.segmentation.metric must be '5.4.6' or '5.4.2', got {sp.metric!r}")
 
 
-def _assign_seedless(mesh: Mesh, labels: np.ndarray, distance: np.ndarray) -> None:
-    """Give every still unlabelled component, whole, to the bone nearest to it (in place)."""
+def _assign_seedless(mesh: Mesh, labels: np.ndarray, distance: np.ndarray,
+                     tie_resolution: float = 0.0) -> None:
+    """Give every still unlabelled component, whole, to the bone nearest to it (in place;
+    bones equally near within ``tie_resolution`` go by index)."""
     todo = labels < 0
     if not todo.any():
         return
@@ -267,19 +282,24 @@ def _assign_seedless(mesh: Mesh, labels: np.ndarray, distance: np.ndarray) -> No
     ids = np.unique(comp[todo])
     for c in ids.tolist():
         members = np.flatnonzero(comp == c)
-        labels[members] = int(np.argmin(distance[members].min(axis=0)))
+        labels[members] = int(np.argmin(_tie_key(distance[members].min(axis=0),
+                                                 tie_resolution)))
 
 
-def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: SegmentationInputs
-             ) -> np.ndarray:
+def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: SegmentationInputs,
+             tie_resolution: float = 0.0) -> np.ndarray:
     """Faces of the pieces of each part that are cut off from its main piece.
 
     Per connected component of the mesh and per part, the main piece is the
     one holding most of the part's seeds: a stroke's rays hit the part it was
     drawn over all along it, while stray seeds (a ray's second layer beyond a
     crossing limb, the end of a stroke that overshoots) are few.  Ties go to
-    the piece holding the seed nearest to the bone, then to the larger area.
-    The others are returned.
+    the piece holding the seed nearest to the bone, then to the larger area,
+    both compared after rounding to ``tie_resolution`` (of the metric length, of
+    the mesh's area): the two mirror-image pieces of a symmetric model's part
+    differ there only by float noise, which a scale of the model by 1 + 1e-9
+    flips.  The last tie goes to the piece with the lowest face index.  The
+    others are returned.
     """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
@@ -301,7 +321,12 @@ def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: Segmenta
     np.minimum.at(p_near, piece[own], inputs.distance[own, labels[own]])
     p_seed = np.bincount(piece[own], minlength=n)
     p_area = np.bincount(piece, weights=mesh.face_areas, minlength=n)
-    order = np.lexsort((-p_area, p_near, -p_seed, p_part, p_comp))
+    total = float(p_area.sum())
+    p_first = np.full(n, mesh.n_faces, np.int64)
+    np.minimum.at(p_first, piece, np.arange(mesh.n_faces))
+    order = np.lexsort((p_first, -_tie_key(p_area / (total if total > 0 else 1.0),
+                                           tie_resolution),
+                        _tie_key(p_near, tie_resolution), -p_seed, p_part, p_comp))
     grp = p_comp[order] * (labels.max() + 1) + p_part[order]
     main = np.r_[True, grp[1:] != grp[:-1]]
     is_island = np.ones(n, bool)
@@ -358,12 +383,13 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
                          f"{sp.bone_end_margin!r}")
     bones = trim_bone_ends(mesh, _check_bones(mesh, reference_bones), sp.bone_end_margin)
     inputs = prepare(mesh, bones, sp)
-    seeds = resolve_seeds(mesh, bones, inputs.distance)
+    tie = sp.tie_resolution
+    seeds = resolve_seeds(mesh, bones, inputs.distance, tie)
     pair, face, w_f2 = metric_costs(mesh, inputs, sp)
     labels = grow_regions(mesh, seeds, inputs.indptr, inputs.indices, pair, face, w_f2)
-    _assign_seedless(mesh, labels, inputs.distance)
+    _assign_seedless(mesh, labels, inputs.distance, tie)
     if sp.connected_parts and len(bones) > 1:
-        isl = _islands(mesh, labels, seeds, inputs)
+        isl = _islands(mesh, labels, seeds, inputs, tie)
         if len(isl):
             labels[isl] = -1
             ip, ix = inputs.indptr, inputs.indices
@@ -371,5 +397,5 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
                 [ix[ip[f]:ip[f + 1]] for f in isl.tolist()]))
             labels = grow_regions(mesh, labels, ip, ix, pair, face, w_f2,
                                   sources=touching[labels[touching] >= 0])
-            _assign_seedless(mesh, labels, inputs.distance)
+            _assign_seedless(mesh, labels, inputs.distance, tie)
     return Segmentation(labels, len(bones), find_boundaries(mesh, labels))
