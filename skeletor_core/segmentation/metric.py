@@ -34,6 +34,7 @@ __all__ = [
     "point_polyline_distance",
     "bone_distances",
     "orientation_term",
+    "principal_diagonal",
     "metric_length",
     "augment",
 ]
@@ -317,6 +318,31 @@ def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
     return np.divide(dot, length, out=np.zeros_like(dot), where=length > 0)
 
 
+def principal_diagonal(mesh: Mesh) -> float:
+    """The diagonal of the mesh's box along its principal axes (cached on the mesh).
+
+    The length of :attr:`Mesh.scale` without its world axes: the box is aligned
+    with the eigenvectors of the vertices' covariance instead of x, y and z, so
+    a turned model gets the same length (the world-aligned diagonal of a square
+    plate turned by 45 degrees in its plane grows by 41 %, that of the shared
+    fish 11814 by 10 % in a random turn, and with it every distance term of the
+    metric shrinks against the others).  On a model that stands along the
+    world's axes the two agree (within 3 % on the shared models).
+    """
+    cached = mesh.__dict__.get("_principal_diagonal")
+    if cached is None:
+        v = mesh.vertices
+        if len(v) < 2:
+            cached = 0.0
+        else:
+            v = v - v.mean(axis=0)
+            _, axes = np.linalg.eigh(v.T @ v)
+            p = v @ axes
+            cached = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+        mesh.__dict__["_principal_diagonal"] = cached
+    return cached
+
+
 def metric_length(mesh: Mesh, unit: str = "scale") -> float:
     """The length every distance of the metric is divided by.
 
@@ -324,9 +350,10 @@ def metric_length(mesh: Mesh, unit: str = "scale") -> float:
     ----------
     mesh : Mesh
     unit : {"scale", "edge"}
-        ``scale``: the bounding-box diagonal (:attr:`Mesh.scale`), the
-        project's length for scale-free thresholds; ``edge``: the mean edge
-        length.
+        ``scale``: the diagonal of the box along the mesh's principal axes
+        (:func:`principal_diagonal`: :attr:`Mesh.scale`, the project's length
+        for scale-free thresholds, free of the world's axes); ``edge``: the
+        mean edge length.
 
     Returns
     -------
@@ -334,7 +361,7 @@ def metric_length(mesh: Mesh, unit: str = "scale") -> float:
         Positive (1.0 for a mesh of zero extent).
     """
     if unit == "scale":
-        L = mesh.scale
+        L = principal_diagonal(mesh)
     elif unit == "edge":
         e = mesh.edges
         L = float(np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1).mean()) \

@@ -167,7 +167,7 @@ def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
     indptr, indices = terms["indptr"], terms["indices"]
     length = metric.metric_length(mesh, sp.distance_unit)
     dist, near = metric.bone_distances(mesh.face_centroids, [b.points for b in bones],
-                                       tolerance=sp.bone_tolerance * mesh.scale)
+                                       tolerance=sp.bone_tolerance * metric.principal_diagonal(mesh))
     cos1 = metric.orientation_term(mesh, near)
     return SegmentationInputs(indptr, indices, length, dist / length, cos1)
 
