@@ -7,8 +7,6 @@ floats (which a scale of 1 + 1e-9 or a turn changes), nor to the world's axes.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -16,6 +14,7 @@ from scipy.spatial.transform import Rotation
 from skeletor_core.segmentation import segment
 from skeletor_core.types import Mesh, ReferenceBone
 from tests.conftest import shared_data
+from tests.core.skeleton.test_turned import _turned as turned_session
 
 from .helpers import stroke_bone
 
@@ -51,17 +50,6 @@ def test_a_turned_t_shape_keeps_every_label(t_shape):
         ("turn 6 x3", Rotation.random(random_state=6).as_matrix(), 3.0)])
 
 
-def _turned_session(session, turn: np.ndarray, scale: float):
-    """The session seen by cameras turned and scaled with the model (the same strokes)."""
-    strokes = []
-    for st in session.strokes:
-        c = st.camera
-        strokes.append(dataclasses.replace(st, camera=dataclasses.replace(
-            c, position=scale * (turn @ c.position), focal_point=scale * (turn @ c.focal_point),
-            view_up=turn @ c.view_up, parallel_scale=c.parallel_scale * scale)))
-    return dataclasses.replace(session, strokes=tuple(strokes))
-
-
 @pytest.mark.shared_data
 def test_11814_careful_keeps_every_label_scaled_or_turned():
     """11814 (a symmetric fish) segmented from its careful session's strokes.
@@ -84,6 +72,6 @@ def test_11814_careful_keeps_every_label_scaled_or_turned():
             ("turn 7", Rotation.random(random_state=7).as_matrix(), 1.0),
             ("z-up x3", Rotation.from_euler("x", 90, degrees=True).as_matrix(), 3.0)]:
         moved = Mesh(scale * mesh.vertices @ turn.T, mesh.faces)
-        got = rig(moved, _turned_session(session, turn, scale),
+        got = rig(moved, turned_session(session, turn, scale),
                   until="segmentation").segmentation.face_labels
         assert int((got != ref).sum()) == 0, (label, int((got != ref).sum()), len(ref))
