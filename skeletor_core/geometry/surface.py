@@ -3,7 +3,10 @@
 The skeleton stage keeps its joints and bone nodes inside the mesh (6.2.3)
 and measures lengths in *local radii*, a point's depth below the surface
 (its distance to the nearest vertex); the skinning and the joint edits use
-the same measures.
+the same measures.  A mesh of several pieces (a game asset's limbs, clothes
+and accessories modelled apart and sunk into each other) is the union of
+their solids: inside any piece is inside, and the surface of a piece within
+a closed other piece is no skin (:func:`skin_hits`, :func:`skin_vertices`).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from .rays import ray_engine
 
 __all__ = [
     "centre_in_sections",
+    "closed_pieces",
     "centred_in_section",
     "depth",
     "first_hit",
@@ -21,6 +25,8 @@ __all__ = [
     "move_inside",
     "points_inside",
     "section_radii",
+    "skin_hits",
+    "skin_vertices",
     "surface_hits",
     "vertex_components",
     "vertex_tree",
@@ -38,6 +44,10 @@ _DIRECTIONS = np.stack([np.sqrt(1.0 - _Z ** 2) * np.cos(_TURN),
 _DIRECTIONS = _DIRECTIONS + np.array([0.0123, -0.0217, 0.0311])
 _DIRECTIONS /= np.linalg.norm(_DIRECTIONS, axis=1, keepdims=True)
 del _Z, _TURN
+
+# surfaces of two pieces closer than this (a fraction of the mesh's size) along a ray
+# touch there: neither lies inside the other
+_TOUCH = 1e-4
 
 # fractions of the way to a target tried, in order, when sliding a point inside
 _SLIDE = (0.1, 0.25, 0.5, 0.75, 1.0)
@@ -91,11 +101,100 @@ def mesh_frame(mesh) -> np.ndarray:
 
 
 def depth(mesh, points):
-    """Distance of each point to the nearest mesh vertex: its local radius inside a limb.
+    """Distance of each point to the nearest skin vertex: its local radius inside a limb.
 
+    The skin vertices are those of the solid the mesh's pieces make
+    (:func:`skin_vertices`): the surface of a piece sunk into another (an arm
+    into a torso) is no skin, and a point beside it is no less deep.
     ``(N,)`` float64 for ``(N, 3)`` points, a float for one ``(3,)`` point.
     """
-    return vertex_tree(mesh).query(np.asarray(points, dtype=np.float64))[0]
+    tree = mesh.__dict__.get("_skin_tree")
+    if tree is None:
+        skin = skin_vertices(mesh)
+        if skin.all():
+            tree = vertex_tree(mesh)
+        else:
+            from scipy.spatial import cKDTree
+
+            tree = cKDTree(mesh.vertices[skin])
+        mesh.__dict__["_skin_tree"] = tree
+    return tree.query(np.asarray(points, dtype=np.float64))[0]
+
+
+def skin_vertices(mesh) -> np.ndarray:
+    """(V,) bool: the vertices on the skin of the solid that the mesh's pieces make.
+
+    A vertex inside a closed piece other than its own (by the parity vote of
+    :func:`points_inside`, counting that piece's crossings alone) lies under
+    the skin: a limb piece's end sunk into a torso, an eyeball in a head.
+    Only vertices within a closed piece's bounding box are tested.  Cached on
+    the mesh.
+    """
+    got = mesh.__dict__.get("_skin_vertices")
+    if got is not None:
+        return got
+    skin = np.ones(mesh.n_vertices, dtype=bool)
+    closed = closed_pieces(mesh) if mesh.n_components > 1 else np.zeros(1, dtype=bool)
+    if closed.any():
+        vc = vertex_components(mesh)
+        cand = _in_closed_boxes(mesh, closed, vc)
+        idx = np.flatnonzero(cand)
+        if len(idx):
+            inside = _inside_pieces(mesh, mesh.vertices[idx])
+            # (point, piece) pairs where the point lies inside a closed piece of another
+            p, c = inside
+            other = closed[c] & (c != vc[idx[p]])
+            skin[idx[p[other]]] = False
+    mesh.__dict__["_skin_vertices"] = skin
+    return skin
+
+
+def _in_closed_boxes(mesh, closed, vc) -> np.ndarray:
+    """(V,) bool: the vertices within the bounding box of a closed piece not their own.
+
+    Every piece's box in one pass over the faces sorted by piece, and the vertices
+    near each closed box from one ball query of the vertex tree (the box's
+    circumscribed ball), so the work grows with the mesh and the vertices found, not
+    with pieces times vertices."""
+    comp = mesh.face_components
+    order = np.argsort(comp, kind="stable")
+    corners = mesh.vertices[mesh.faces[order]]
+    starts = np.r_[0, np.flatnonzero(np.diff(comp[order])) + 1]
+    lo = np.minimum.reduceat(corners.min(axis=1), starts)
+    hi = np.maximum.reduceat(corners.max(axis=1), starts)
+    which = comp[order][starts]
+    keep = closed[which]
+    which, lo, hi = which[keep], lo[keep], hi[keep]
+    near = vertex_tree(mesh).query_ball_point(0.5 * (lo + hi),
+                                              0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9))
+    cand = np.zeros(mesh.n_vertices, dtype=bool)
+    for c, a, b, got in zip(which, lo, hi, near):
+        got = np.asarray(got, dtype=np.int64)
+        if len(got) == 0:
+            continue
+        x = mesh.vertices[got]
+        cand[got[(vc[got] != c) & np.all((x >= a) & (x <= b), axis=1)]] = True
+    return cand
+
+
+def _inside_pieces(mesh, points) -> tuple:
+    """``(point, piece)`` index arrays: each piece that a point lies inside, by the
+    majority parity vote of :func:`points_inside` over that piece's crossings alone."""
+    n, k = len(points), len(_DIRECTIONS)
+    origins = np.repeat(points, k, axis=0)
+    dirs = np.tile(_DIRECTIONS @ mesh_frame(mesh), (n, 1))
+    tri, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
+    ray = np.asarray(ray, dtype=np.int64)
+    nc = mesh.n_components
+    if len(ray) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    key, counts = np.unique(ray * nc + mesh.face_components[np.asarray(tri, dtype=np.int64)],
+                            return_counts=True)
+    odd = key[counts % 2 == 1]
+    # votes per (point, piece)
+    pk, votes = np.unique((odd // nc) // k * nc + odd % nc, return_counts=True)
+    pk = pk[2 * votes > k]
+    return pk // nc, pk % nc
 
 
 def vertex_components(mesh) -> np.ndarray:
@@ -111,7 +210,9 @@ def points_inside(mesh, points) -> np.ndarray:
     Each point casts seven rays in generic directions of the mesh's own frame
     (:func:`mesh_frame`: the answer does not change when the model turns or
     scales) and counts the surface crossings (every layer, with the mesh's ray
-    engine, Embree when available); an odd count means inside.  Four votes of
+    engine, Embree when available); an odd count means inside, and on a mesh
+    of several pieces an odd count of any one piece (their solids' union: an
+    arm sunk into a torso).  Four votes of
     seven decide, which keeps the answer right on meshes with holes (RigNet
     models, scans) where a ray or two may leak through a gap.
 
@@ -130,9 +231,19 @@ def points_inside(mesh, points) -> np.ndarray:
         return np.zeros(n, dtype=bool)
     origins = np.repeat(pts, len(_DIRECTIONS), axis=0)
     dirs = np.tile(_DIRECTIONS @ mesh_frame(mesh), (n, 1))
-    _, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
-    counts = np.bincount(np.asarray(ray, dtype=np.int64), minlength=len(origins))
-    votes = (counts % 2 == 1).reshape(n, len(_DIRECTIONS)).sum(axis=1)
+    tri, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
+    ray = np.asarray(ray, dtype=np.int64)
+    if mesh.n_components > 1 and len(ray):
+        # inside any piece is inside the solid they make (two overlapping pieces'
+        # crossings add up to an even count there)
+        key, counts = np.unique(ray * mesh.n_components +
+                                mesh.face_components[np.asarray(tri, dtype=np.int64)],
+                                return_counts=True)
+        odd = np.zeros(len(origins), dtype=bool)
+        odd[key[counts % 2 == 1] // mesh.n_components] = True
+    else:
+        odd = np.bincount(ray, minlength=len(origins)) % 2 == 1
+    votes = odd.reshape(n, len(_DIRECTIONS)).sum(axis=1)
     return 2 * votes > len(_DIRECTIONS)
 
 
@@ -432,12 +543,14 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
     each point to the first hit of ``rays`` rays spread evenly in the plane normal to
     its direction (NaN for a miss), ray ``k + rays / 2`` opposite ray ``k``.
 
-    A hit is on the section's own surface: the mesh piece (connected component) most
-    of the point's rays hit first.  A ray whose first hit is on another piece that it
-    passes through before reaching that one (an eye in a head, a tooth, a ring sunk
-    into the skin) reads the own piece's hit behind it (up to
-    :data:`_SHELL_CROSSINGS` crossings); where it leaves through the other piece
-    instead (a seam between two pieces of one limb), its first hit stands."""
+    On a mesh of several pieces a hit is on the section's own skin: not on a
+    piece's surface inside a closed other piece (:func:`skin_hits`: an arm's end
+    sunk into a torso, a cuff's inner side), and on the piece most of the point's
+    rays hit first.  A ray whose first hit is on another piece that it passes
+    through before reaching that one (an eye in an open head, a tooth) reads the
+    own piece's hit behind it (up to :data:`_SHELL_CROSSINGS` crossings); where it
+    leaves through the other piece instead (a seam between two pieces of one
+    limb), its first hit stands."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n = len(pts)
     if n == 0 or mesh.n_faces == 0:
@@ -447,15 +560,37 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
     dirs = np.cos(ang)[None, :, None] * e1[:, None] + np.sin(ang)[None, :, None] * e2[:, None]
     dirs = dirs.reshape(-1, 3)
     origins = np.repeat(pts, rays, axis=0)
-    engine = ray_engine(mesh)
-    locs, ray, tri = engine.intersects_location(origins, dirs, multiple_hits=False)
     dist = np.full(len(origins), np.nan)
-    piece = np.full(len(origins), -1, dtype=np.int64)
-    if len(ray):
-        dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
-        piece[ray] = mesh.face_components[np.asarray(tri, dtype=np.int64)]
-    if len(ray) and mesh.face_components.max() > 0:
-        _behind_other_pieces(engine, mesh, origins, dirs, dist, piece.reshape(n, rays))
+    if mesh.n_components == 1:
+        locs, ray, _ = ray_engine(mesh).intersects_location(origins, dirs, multiple_hits=False)
+        if len(ray):
+            dist[ray] = np.linalg.norm(locs - origins[ray], axis=1)
+        return ok, dist.reshape(n, rays)
+    ray, far, face = surface_hits(mesh, origins, dirs)
+    keep = skin_hits(mesh, ray, far, face)
+    ray, far, piece = ray[keep], far[keep], mesh.face_components[face[keep]]
+    if len(ray) == 0:
+        return ok, dist.reshape(n, rays)
+    start = np.r_[True, ray[1:] != ray[:-1]]
+    rank = np.arange(len(ray)) - np.maximum.accumulate(np.where(start, np.arange(len(ray)), 0))
+    dist[ray[start]] = far[start]
+    first = np.full(len(origins), -1, dtype=np.int64)
+    first[ray[start]] = piece[start]
+    first = first.reshape(n, rays)
+    # the piece most of each point's rays hit first: the section's own
+    hit = first >= 0
+    mixed = np.flatnonzero(np.where(hit, first, np.iinfo(np.int64).max).min(axis=1)
+                           < first.max(axis=1))
+    if len(mixed):
+        own = np.full(n, -1, dtype=np.int64)
+        own[mixed] = [int(np.argmax(np.bincount(first[i][hit[i]]))) for i in mixed]
+        own_ray = np.repeat(own, rays)
+        astray = (own_ray >= 0) & (first.ravel() != own_ray) & (first.ravel() >= 0)
+        later = (astray[ray] & (rank >= 1) & (rank <= _SHELL_CROSSINGS)
+                 & (piece == own_ray[ray]))
+        # the first of those per ray (hits are sorted by ray, then distance)
+        r, at = np.unique(ray[later], return_index=True)
+        dist[r] = far[np.flatnonzero(later)[at]]
     return ok, dist.reshape(n, rays)
 
 
@@ -463,40 +598,91 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
 _SHELL_CROSSINGS = 4
 
 
-def _behind_other_pieces(engine, mesh, origins, dirs, dist, piece) -> None:
-    """Where a ray's first hit (``dist``, (N * rays,), changed in place) is on a piece
-    other than its row's most hit one (``piece``, (N, rays), -1 for a miss), the
-    distance to the first hit behind it on that one, if the ray reaches it."""
-    rays = piece.shape[1]
-    hit = piece >= 0
-    big = np.iinfo(np.int64).max
-    mixed = np.flatnonzero(np.where(hit, piece, big).min(axis=1) < piece.max(axis=1))
-    if len(mixed) == 0:
-        return
-    own = np.full(len(piece), -1, dtype=np.int64)
-    own[mixed] = [int(np.argmax(np.bincount(piece[i][hit[i]]))) for i in mixed]
-    todo = np.flatnonzero((hit & (piece != own[:, None])).ravel())
-    own_ray = np.repeat(own, rays)
-    eps = 1e-5 * mesh.scale  # past the hit, beyond float32 rounding (Embree)
-    at = dist[todo].copy()  # where each followed ray has got to
-    live = np.ones(len(todo), dtype=bool)
-    for _ in range(_SHELL_CROSSINGS):
-        idx = np.flatnonzero(live)
-        if len(idx) == 0:
-            break
-        r = todo[idx]
-        start = origins[r] + (at[idx] + eps)[:, None] * dirs[r]
-        locs, ray, tri = engine.intersects_location(start, dirs[r], multiple_hits=False)
-        live[idx] = False  # a ray that misses leaves through the other piece: keep its hit
-        if len(ray) == 0:
-            break
-        ray = np.asarray(ray, dtype=np.int64)
-        far = at[idx[ray]] + eps + np.linalg.norm(locs - start[ray], axis=1)
-        mine = mesh.face_components[np.asarray(tri, dtype=np.int64)] == own_ray[r[ray]]
-        dist[r[ray[mine]]] = far[mine]
-        on = idx[ray[~mine]]
-        at[on] = far[~mine]
-        live[on] = True
+def closed_pieces(mesh) -> np.ndarray:
+    """(C,) bool: which connected components of the mesh are closed (no hole edge)."""
+    got = mesh.__dict__.get("_closed_pieces")
+    if got is None:
+        comp = mesh.face_components
+        got = np.ones(mesh.n_components, dtype=bool)
+        open_faces = np.flatnonzero((mesh.face_neighbors < 0).any(axis=1))
+        got[np.unique(comp[open_faces])] = False
+        mesh.__dict__["_closed_pieces"] = got
+    return got
+
+
+def skin_hits(mesh, ray, distance, face, from_outside: bool = False) -> np.ndarray:
+    """Which ray hits lie on the skin of the solid that all the mesh's pieces make.
+
+    A model built of pieces (a game asset's arm sunk into its torso, a cuff or
+    a bracelet round a wrist, eyes in a head) is the union of their solids:
+    the surface of one piece inside another is no skin.  A hit lies inside a
+    closed piece other than its own when that piece's crossings farther
+    along the same ray are odd in number (crossings of one piece within
+    ``1e-9`` of the mesh's size along the ray, a ray through an edge, count
+    once), and none of them lies within ``1e-4`` of the mesh's size of the
+    hit (two pieces that touch there, a plate lying on a face: both are
+    skin).  Open pieces (a sheet, a body with holes) hide nothing.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    ray, distance, face : (H,) arrays
+        Hits sorted by ray then distance (:func:`surface_hits`).
+    from_outside : bool
+        The rays start outside the mesh (a camera's): a hit lies inside another
+        piece only where that piece's crossings before it are odd in number too.
+
+    Returns
+    -------
+    (H,) bool
+    """
+    keep = np.ones(len(ray), dtype=bool)
+    closed = closed_pieces(mesh) if mesh.n_components > 1 else np.zeros(1, dtype=bool)
+    if len(ray) == 0 or closed.sum() == 0:
+        return keep
+    comp = mesh.face_components[face]
+    nc = mesh.n_components
+    key = np.asarray(ray, dtype=np.int64) * nc + comp
+    order = np.lexsort((distance, key))
+    k, d = key[order], np.asarray(distance)[order]
+    once = np.ones(len(k), dtype=bool)
+    once[1:] = (k[1:] != k[:-1]) | (d[1:] - d[:-1] > 1e-9 * mesh.scale)
+    # per closed piece seen by a ray, its crossings' distances (one per crossing)
+    cross_key, cross_d = k[once], d[once]
+    cross_key_closed = closed[cross_key % nc]
+    cross_key, cross_d = cross_key[cross_key_closed], cross_d[cross_key_closed]
+    if len(cross_key) == 0:
+        return keep
+    groups, start = np.unique(cross_key, return_index=True)
+    stop = np.r_[start[1:], len(cross_key)]
+    # every hit against every closed piece its ray crosses
+    ray = np.asarray(ray, dtype=np.int64)
+    g_ray = groups // nc
+    first = np.searchsorted(g_ray, ray, side="left")
+    count = np.searchsorted(g_ray, ray, side="right") - first
+    h = np.repeat(np.arange(len(ray)), count)
+    g = np.repeat(first, count) + (np.arange(len(h)) - np.repeat(np.cumsum(count) - count, count))
+    other = groups[g] % nc != comp[h]
+    h, g = h[other], g[other]
+    # its crossings farther along the ray than the hit: odd means the hit is inside it
+    scale = 2.0 * max(float(np.max(cross_d)), float(np.max(distance)), 1e-300)
+    sort_key = 2.0 * np.repeat(np.arange(len(groups)), stop - start) + cross_d / scale
+    dh = np.asarray(distance)[h]
+    at = np.searchsorted(sort_key, 2.0 * g + dh / scale, side="right")
+    beyond = stop[g] - at
+    # a crossing of the other piece where the hit is (pieces that touch, a plate
+    # lying on a face) leaves the hit on the skin
+    gap = np.full(len(h), np.inf)
+    for k in (at - 1, at):
+        ok = (k >= start[g]) & (k < stop[g])
+        gap[ok] = np.minimum(gap[ok], np.abs(cross_d[k[ok]] - dh[ok]))
+    hidden = (beyond % 2 == 1) & (gap > _TOUCH * mesh.scale)
+    if from_outside:
+        # and entered it before: an odd count on both sides (a face the ray engine
+        # reports once where two pieces' faces coincide leaves one side even)
+        hidden &= (at - start[g]) % 2 == 1
+    keep[h[hidden]] = False
+    return keep
 
 
 def centre_in_sections(mesh, points, directions, rays: int = 8, iterations: int = 2,

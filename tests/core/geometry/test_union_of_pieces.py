@@ -1,0 +1,79 @@
+"""A mesh of several pieces is the union of their solids (geometry/surface.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from skeletor_core.geometry.surface import (depth, points_inside, section_radii, skin_hits,
+                                            skin_vertices, surface_hits)
+from skeletor_core.types import Mesh
+from tests.shapes import _pieces
+
+
+def _box_with_sunk_rod():
+    """A 1 x 1 x 1 box (centred at 0) and a closed rod (radius 0.1) along x from
+    x = 0 to 1.5, half of it inside the box: two pieces, no shared vertex."""
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    rod = trimesh.creation.cylinder(radius=0.1, segment=[(0.0, 0.0, 0.0), (1.5, 0.0, 0.0)],
+                                    sections=32)
+    return _pieces([Mesh(np.asarray(m.vertices, float), np.asarray(m.faces)) for m in (box, rod)])
+
+
+def test_a_point_inside_two_overlapping_pieces_is_inside():
+    mesh = _box_with_sunk_rod()
+    assert mesh.n_components == 2
+    # in both (crossings of the two add up to an even count), in one, in none
+    pts = np.array([[0.3, 0.0, 0.0], [0.3, 0.3, 0.3], [1.2, 0.0, 0.0], [1.2, 0.3, 0.0]])
+    assert points_inside(mesh, pts).tolist() == [True, True, True, False]
+
+
+def test_the_surface_of_a_piece_inside_another_is_no_skin():
+    mesh = _box_with_sunk_rod()
+    skin = skin_vertices(mesh)
+    inner = mesh.vertices[~skin]
+    # the rod's vertices inside the box, and only those
+    assert len(inner) and np.all(inner[:, 0] < 0.5)
+    assert np.all(skin[(mesh.vertices[:, 0] > 0.5)])
+    # depth is the distance to the skin: beside the rod inside the box it is the box's
+    p = np.array([[0.2, 0.0, 0.15]])
+    corners = mesh.vertices[:8]  # the box's
+    assert np.isclose(depth(mesh, p)[0], np.linalg.norm(corners - p, axis=1).min())
+    ray, dist, face = surface_hits(mesh, np.array([[0.2, 0.0, 0.0]]), np.array([[0.0, 0.0, 1.0]]))
+    keep = skin_hits(mesh, ray, dist, face)
+    assert np.allclose(dist[keep], [0.5])  # the rod's surface at 0.1 is inside the box
+
+
+def test_a_section_inside_two_pieces_is_the_solids():
+    mesh = _box_with_sunk_rod()
+    # across the rod inside the box: the box's section, not the rod's
+    r_in = section_radii(mesh, np.array([[0.25, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))[0]
+    r_out = section_radii(mesh, np.array([[1.2, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))[0]
+    assert r_in > 0.45 and abs(r_out - 0.1) < 0.01
+
+
+def test_a_section_reads_the_skin_past_an_eye_or_a_cuff():
+    """A round tube (r 0.2) with a small sphere inside (an eye), closed and with its
+    ends cut open (as the RigNet meshes are), and a closed tube with a ring sunk into
+    it (a cuff, major radius 0.19, tube 0.03): the section reads the tube's skin,
+    past the eye; round the cuff, the solid's (the tube or the ring's outer side),
+    never the ring's inner side inside the tube (review26, shells.py)."""
+    tube = trimesh.creation.cylinder(radius=0.2, height=2.0, sections=64)
+    tube.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    up = np.abs(tube.face_normals[:, 1]) < 0.9
+    open_tube = trimesh.Trimesh(tube.vertices, tube.faces[up], process=False)
+    eye = trimesh.creation.icosphere(3, 0.05)
+    eye.apply_translation([0.12, 0.0, 0.0])
+    ring = trimesh.creation.torus(0.19, 0.03)
+    ring.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+
+    def mesh(*ms):
+        return _pieces([Mesh(np.asarray(m.vertices, float), np.asarray(m.faces)) for m in ms])
+
+    pts = np.array([[0.0, y, 0.0] for y in np.linspace(-0.03, 0.03, 7)])
+    along = np.tile([0.0, 1.0, 0.0], (7, 1))
+    for outer in (tube, open_tube):
+        r = section_radii(mesh(outer, eye), pts, along) / 0.2
+        assert np.abs(r - 1.0).max() < 0.01, r
+    r = section_radii(mesh(tube, ring), pts, along) / 0.2
+    assert r.min() >= 0.99 and r.max() <= 1.11, r
