@@ -80,7 +80,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.polylines import resample
-from ..geometry.surface import points_inside, surface_hits
+from ..geometry.surface import points_inside, skin_hits, surface_hits
 from ..types import Camera, Mesh
 
 __all__ = [
@@ -1490,6 +1490,9 @@ def project_screen_points(mesh: Mesh, camera: Camera, points, params=None,
     origins[cast], directions[cast] = camera.rays(screen[cast])
     directions[~cast] = camera.basis()[0]
     ray, dist, face = surface_hits(mesh, origins[cast], directions[cast], engine=engine)
+    # a piece's surface inside another's solid (an arm sunk into a torso) is no layer
+    keep = skin_hits(mesh, ray, dist, face, from_outside=True)
+    ray, dist, face = ray[keep], dist[keep], face[keep]
     ray = np.flatnonzero(cast)[np.asarray(ray, dtype=np.int64)]
     t_all, f_all = surface_layers(len(screen), ray, dist, face,
                                   params.coincident_hits * mesh.scale, 8)
