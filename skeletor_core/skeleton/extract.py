@@ -194,9 +194,12 @@ def piece_links(mesh: Mesh, reference_bones, homes: np.ndarray, radii: float) ->
     where the body's ends, or a stroke per bone down the limb, the joint
     where they meet (4.2's bones drawn one by one, Figure 4-9a's adjacent
     bones).  Two drawn bones' ends on different pieces make a link where each
-    is the other's nearest among the ends on other pieces than its own, closer
-    than ``radii`` local radii (the smaller of the two ends' depths,
+    is the other's nearest among the ends on the other's piece, closer than
+    ``radii`` local radii (the smaller of the two ends' depths,
     ``chain_meet_radii``: a limb's end beside a thick body is no meeting).
+    So the body's end where the strokes of two arms, each a piece of its own,
+    start meets both arms, as it would on one piece, not only the arm whose
+    end happens to lie nearer.
 
     Returns
     -------
@@ -215,13 +218,18 @@ def piece_links(mesh: Mesh, reference_bones, homes: np.ndarray, radii: float) ->
     if len(ends) < 4:
         return []
     ends, owner = np.array(ends), np.array(owner)
+    piece = homes[owner]
     reach = radii * depth(mesh, ends)
     gap = np.linalg.norm(ends[:, None] - ends[None], axis=2)
-    gap[homes[owner][:, None] == homes[owner][None]] = np.inf
-    mate = np.argmin(gap, axis=1)
-    k = np.arange(len(ends))
-    near = (gap <= np.minimum(reach[:, None], reach[None])) & \
-        (mate[:, None] == k[None]) & (mate[None] == k[:, None])
+    gap[piece[:, None] == piece[None]] = np.inf
+    # each end's nearest on every other piece: a body's end where two limb pieces'
+    # strokes start meets both of them
+    nearest = np.full(gap.shape, np.inf)
+    for c in np.unique(piece):
+        on = piece == c
+        nearest[:, on] = gap[:, on].min(axis=1, keepdims=True)
+    mate = gap <= nearest
+    near = (gap <= np.minimum(reach[:, None], reach[None])) & mate & mate.T
     found = {}
     for i, j in zip(*np.nonzero(np.triu(near))):
         key = (int(min(owner[i], owner[j])), int(max(owner[i], owner[j])))
@@ -245,7 +253,8 @@ def weld_at_meetings(mesh: Mesh, state: State, links: list, radii: float) -> Non
     piece becomes a junction of the arriving part (where the strokes meet,
     ``state.meeting_junctions``), so that each of the two gets a first joint
     of its own (:func:`.assembly.articulate_limb_roots`).  Two free ends
-    become one ``boundary`` joint at their midpoint.
+    become one ``boundary`` joint at their midpoint, and a third part's free
+    end at that meeting then makes it a junction.
     """
     if not links:
         return
@@ -253,7 +262,9 @@ def weld_at_meetings(mesh: Mesh, state: State, links: list, radii: float) -> Non
     for b in state.bones:
         trees.merge(b.head, b.tail)
     reach = radii * depth(mesh, np.array([m for _, _, m in links]))
-    for end_to_end in (False, True):
+    # a free end onto a joint first, then two free ends, then free ends onto the joints
+    # those made (three strokes on three pieces meeting at one place)
+    for end_to_end in (False, True, False):
         for (p, q, m), r in zip(links, reach):
             at = {}
             for b in state.bones:
