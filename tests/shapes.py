@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from skeletor_core.types import Camera, Mesh, Stroke
+from skeletor_core.types import Camera, Mesh, SketchSession, Stroke
 
 # --------------------------------------------------------------------------- swept tubes
 
@@ -694,6 +694,63 @@ def head_with_eyes(eye_x: float = 0.7, eye_r: float = 0.035, eye_z: float = 0.05
         s = trimesh.creation.icosphere(3, eye_r)
         eyes.append(Mesh(np.asarray(s.vertices) + [eye_x, 0.02, z], np.asarray(s.faces)))
     return _pieces([head] + eyes)
+
+
+ARM_ELBOW_X = 0.75
+
+
+def torso_with_arms(pieces: str = "one", ring_x: float | None = None,
+                    resolution: float = 0.025) -> Mesh:
+    """A torso with two straight arms, as one piece or as a game asset's pieces.
+
+    Y up, mirror-symmetric across ``x = 0``.  The torso is a capsule along
+    ``y`` from 0 to 1 (radius 0.3); each arm two capsules of radius 0.09 at
+    ``y = 0.85`` (upper arm ``|x|`` 0.2-0.7, forearm 0.8-1.3), a shallow elbow
+    waist at ``|x| = ARM_ELBOW_X``.  ``pieces``: ``"one"``, one surface;
+    ``"arms"``, each arm a piece of its own sunk into the torso (a sleeve
+    modelled apart); ``"segments"``, the upper arms and the forearms pieces of
+    their own (a robot's or a segmented game arm), overlapping at the elbow.  ``ring_x``: a thin ring (a cuff, a bracelet, an elbow
+    pad) sunk into each arm at ``|x| = ring_x``, a piece of its own.
+    """
+    torso = ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 0.3)
+
+    def arm(s):
+        return [((0.2 * s, 0.85, 0.0), (0.7 * s, 0.85, 0.0), 0.09),
+                ((0.8 * s, 0.85, 0.0), (1.3 * s, 0.85, 0.0), 0.09)]
+
+    if pieces == "one":
+        parts = [implicit_surface(capsules_sdf([torso] + arm(1.0) + arm(-1.0)),
+                                  [[-1.6, -0.5, -0.5], [1.6, 1.5, 0.5]], resolution)]
+    elif pieces in ("arms", "segments"):
+        parts = [implicit_surface(capsules_sdf([torso]), [[-0.5, -0.5, -0.5], [0.5, 1.5, 0.5]],
+                                  resolution)]
+        box = [[-1.6, 0.5, -0.4], [1.6, 1.2, 0.4]]
+        for s in (-1.0, 1.0):
+            if pieces == "arms":
+                parts.append(implicit_surface(capsules_sdf(arm(s)), box, resolution))
+            else:
+                parts += [implicit_surface(capsules_sdf([c]), box, resolution) for c in arm(s)]
+    else:
+        raise ValueError(f"pieces must be 'one', 'arms' or 'segments', got {pieces!r}")
+    if ring_x is not None:
+        import trimesh
+
+        for s in (-1.0, 1.0):
+            t = trimesh.creation.torus(major_radius=0.085, minor_radius=0.015,
+                                       major_sections=48, minor_sections=12)
+            t.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+            t.apply_translation([ring_x * s, 0.85, 0.0])
+            parts.append(Mesh(np.asarray(t.vertices, float), np.asarray(t.faces)))
+    return parts[0] if len(parts) == 1 else _pieces(parts)
+
+
+def torso_with_arms_session() -> tuple:
+    """``(camera, session)``: the torso stroked up to the shoulders, each arm in one
+    stroke from there to past the hand."""
+    cam = camera_looking_at((0.0, 0.5, 0.0), parallel_scale=1.6)
+    lines = [[(0.0, -0.2, 0.0), (0.0, 0.85, 0.0)]]
+    lines += [[(0.0, 0.85, 0.0), (1.38 * s, 0.85, 0.0)] for s in (-1.0, 1.0)]
+    return cam, SketchSession(tuple(stroke_along(cam, ln, n=40) for ln in lines))
 
 
 def _pieces(meshes) -> Mesh:

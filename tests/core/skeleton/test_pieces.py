@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from skeletor_core.pipeline import rig
@@ -115,3 +116,58 @@ def test_9000s_legs_each_hang_from_their_own_upper_leg():
         assert below and all(sk.positions[j, 1] < knee[1] - 0.05 for j in below)
         chains.append(chain)
     assert chains[0][-1] == chains[1][-1]
+
+
+def _arm_joints(mesh) -> dict:
+    """x of each arm's inner joints (kind ``joint``), per side, on the torso-with-arms."""
+    _, session = shapes.torso_with_arms_session()
+    sk = rig(mesh, session, until="skeleton").skeleton
+    out = {-1.0: [], 1.0: []}
+    for j in range(sk.n_joints):
+        x = float(sk.positions[j, 0])
+        if sk.kinds[j] == "joint" and abs(x) > 0.15:
+            out[float(np.sign(x))].append(x)
+    return {s: sorted(v, key=abs) for s, v in out.items()}
+
+
+@pytest.mark.parametrize("pieces", ["arms", "segments"])
+def test_an_arm_made_of_pieces_gets_the_joints_of_an_arm_of_one_piece(pieces):
+    """Each arm a piece of its own sunk into the torso (or upper arm and
+    forearm two pieces), stroked in one go from the torso's top to the hand.
+
+    The section profile along the arm's bone read the arm piece's own
+    surface inside the torso, where the solid is the torso's (no step where
+    the torso gives way to the arm); a point inside two overlapping pieces
+    read as outside (even crossings), so the segments' elbow went; the arm
+    strokes' ends lay between the torso's skin and the arm piece's surface
+    inside it; and the two arms' strokes, starting at one place, met each
+    other and not the torso.  An arm of its own piece got no inner joint at
+    all (review 25).  Taken as the union of the pieces' solids, the arm gets
+    the shoulder, elbow and wrist joints of the same shape made as one
+    surface.
+    """
+    one = _arm_joints(shapes.torso_with_arms("one"))
+    made = _arm_joints(shapes.torso_with_arms(pieces))
+    for s in (-1.0, 1.0):
+        assert len(one[s]) == 3
+        assert len(made[s]) == 3, made
+        # within half an arm radius of the one piece's joints
+        assert np.allclose(made[s], one[s], atol=0.045), (made, one)
+        elbow = min(made[s], key=lambda x: abs(abs(x) - shapes.ARM_ELBOW_X))
+        assert abs(abs(elbow) - shapes.ARM_ELBOW_X) < 0.045
+
+
+def test_a_ring_sunk_into_the_arm_costs_no_joint():
+    """A cuff, bracelet or elbow pad modelled as a thin ring round the arm.
+
+    The ring's inner side lies inside the arm, and the section rays stopped
+    on it: a false waist at the ring, which took the place of the elbow's or
+    the wrist's joint (review 25, finding 1).  Inside the arm the ring's
+    surface is no skin, and the arm keeps the joints it has without it.
+    """
+    bare = _arm_joints(shapes.torso_with_arms("one"))
+    for ring_x in (0.5, 0.75, 1.1):
+        ringed = _arm_joints(shapes.torso_with_arms("one", ring_x=ring_x))
+        for s in (-1.0, 1.0):
+            assert len(ringed[s]) == len(bare[s]), (ring_x, ringed)
+            assert np.allclose(ringed[s], bare[s], atol=0.03), (ring_x, ringed)
