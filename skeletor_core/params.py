@@ -758,6 +758,13 @@ class SkeletonParams:
     inner_digit_far: float = _p(
         0.75, "6.2.3", "see inner_digit_min_radii: the second (this project's own)",
         thesis=None, range=(0, 1))
+    tip_on_skin_radii: float = _p(
+        0.05, "6.2.3",
+        "a tip joint (a boundary centre, an end) that the crossing-parity vote calls outside "
+        "but that lies within this many local radii (its bone's first node's depth) of the "
+        "skin is on it and stays, in every orientation: rays from a point on the surface "
+        "cross it by rounding; 0: every such tip moves inside (this project's own)",
+        thesis=None, range=(0, 1))
     end_cap_radii: float = _p(
         0.5, "6.2.3",
         "an end joint whose bone leaves the mesh less than this many section radii "

@@ -114,7 +114,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     _bones_of_parts(mesh, segmentation, reference_bones, homes, state, sp, links)
     weld_at_meetings(mesh, state, links, sp.chain_meet_radii)
 
-    fix_tips_inside(mesh, state)
+    fix_tips_inside(mesh, state, sp.tip_on_skin_radii)
     trim_to_joints(state)
     follow_drawn_bone(mesh, state, reference_bones, sp.bone_follow_radii)
     # smoothing draws nodes together at sharp turns: thin them out and smooth again
