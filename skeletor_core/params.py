@@ -1216,6 +1216,34 @@ class Params:
     proxy: ProxyParams = field(default_factory=ProxyParams)
 
 
+@dataclass(frozen=True)
+class SurfaceParams:
+    """Meshes made of several pieces, the union of their solids (``geometry/surface.py``).
+
+    Not a group of :class:`Params`: the geometry reads them through :data:`SURFACE`,
+    and caches what they decide on the mesh (its skin vertices), once per mesh and
+    not per run, so they cannot be set for one rig.  Their defaults lie in their
+    ranges (``tests/core/test_params_ranges.py``).
+    """
+
+    touch_gap: float = _p(
+        1e-4, "6.2.3",
+        "surfaces of two pieces closer than this (fraction of the mesh scale) along a ray "
+        "touch there (a plate lying on a face, pieces that meet): neither lies inside the "
+        "other, and both are skin (this project's own)",
+        thesis=None, range=(0, 0.1))
+    shell_crossings: int = _p(
+        4, "6.2.3",
+        "a section ray whose first hit is on another piece than the section's own (an eye "
+        "in an open head, a tooth) is followed through at most this many crossings to reach "
+        "its own piece's surface behind (this project's own)",
+        thesis=None, range=(1, 64))
+
+
+#: The fixed values of :class:`SurfaceParams` that the geometry reads.
+SURFACE = SurfaceParams()
+
+
 def describe(params: Params | None = None) -> list[dict]:
     """Every parameter as a dict: ``group``, ``name``, ``value``, ``default``,
     ``thesis``, ``section``, ``doc``, and ``range`` (and ``open``) or ``choices``."""

@@ -11,8 +11,11 @@ a closed other piece is no skin (:func:`skin_hits`, :func:`skin_vertices`).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from ..params import SURFACE
 from .rays import ray_engine
 
 __all__ = [
@@ -23,6 +26,8 @@ __all__ = [
     "first_hit",
     "mesh_frame",
     "move_inside",
+    "PieceCrossings",
+    "piece_crossings",
     "points_inside",
     "section_radii",
     "skin_hits",
@@ -45,9 +50,11 @@ _DIRECTIONS = _DIRECTIONS + np.array([0.0123, -0.0217, 0.0311])
 _DIRECTIONS /= np.linalg.norm(_DIRECTIONS, axis=1, keepdims=True)
 del _Z, _TURN
 
-# surfaces of two pieces closer than this (a fraction of the mesh's size) along a ray
-# touch there: neither lies inside the other
-_TOUCH = 1e-4
+# hits of one piece along one ray closer than this (a fraction of the mesh's size) are
+# one crossing: a ray through an edge or a vertex, reported once per face there.  A
+# numerical constant, not a parameter: it tells apart distances that differ only by
+# rounding, not shapes (params.SurfaceParams.touch_gap says when two pieces touch)
+_SAME_CROSSING = 1e-9
 
 # fractions of the way to a target tried, in order, when sliding a point inside
 _SLIDE = (0.1, 0.25, 0.5, 0.75, 1.0)
@@ -184,15 +191,11 @@ def _inside_pieces(mesh, points) -> tuple:
     origins = np.repeat(points, k, axis=0)
     dirs = np.tile(_DIRECTIONS @ mesh_frame(mesh), (n, 1))
     tri, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
-    ray = np.asarray(ray, dtype=np.int64)
     nc = mesh.n_components
-    if len(ray) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    key, counts = np.unique(ray * nc + mesh.face_components[np.asarray(tri, dtype=np.int64)],
-                            return_counts=True)
-    odd = key[counts % 2 == 1]
+    cross = piece_crossings(ray, mesh.face_components[np.asarray(tri, dtype=np.int64)])
     # votes per (point, piece)
-    pk, votes = np.unique((odd // nc) // k * nc + odd % nc, return_counts=True)
+    pk, votes = np.unique(cross.ray[cross.odd] // k * nc + cross.piece[cross.odd],
+                          return_counts=True)
     pk = pk[2 * votes > k]
     return pk // nc, pk % nc
 
@@ -232,17 +235,11 @@ def points_inside(mesh, points) -> np.ndarray:
     origins = np.repeat(pts, len(_DIRECTIONS), axis=0)
     dirs = np.tile(_DIRECTIONS @ mesh_frame(mesh), (n, 1))
     tri, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
-    ray = np.asarray(ray, dtype=np.int64)
-    if mesh.n_components > 1 and len(ray):
-        # inside any piece is inside the solid they make (two overlapping pieces'
-        # crossings add up to an even count there)
-        key, counts = np.unique(ray * mesh.n_components +
-                                mesh.face_components[np.asarray(tri, dtype=np.int64)],
-                                return_counts=True)
-        odd = np.zeros(len(origins), dtype=bool)
-        odd[key[counts % 2 == 1] // mesh.n_components] = True
-    else:
-        odd = np.bincount(ray, minlength=len(origins)) % 2 == 1
+    # inside any piece is inside the solid they make (two overlapping pieces'
+    # crossings add up to an even count there)
+    cross = piece_crossings(ray, mesh.face_components[np.asarray(tri, dtype=np.int64)])
+    odd = np.zeros(len(origins), dtype=bool)
+    odd[cross.ray[cross.odd]] = True
     votes = odd.reshape(n, len(_DIRECTIONS)).sum(axis=1)
     return 2 * votes > len(_DIRECTIONS)
 
@@ -548,7 +545,7 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
     sunk into a torso, a cuff's inner side), and on the piece most of the point's
     rays hit first.  A ray whose first hit is on another piece that it passes
     through before reaching that one (an eye in an open head, a tooth) reads the
-    own piece's hit behind it (up to :data:`_SHELL_CROSSINGS` crossings); where it
+    own piece's hit behind it (up to ``params.SURFACE.shell_crossings`` crossings); where it
     leaves through the other piece instead (a seam between two pieces of one
     limb), its first hit stands."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -586,16 +583,12 @@ def _section_hits(mesh, points, directions, rays: int) -> tuple:
         own[mixed] = [int(np.argmax(np.bincount(first[i][hit[i]]))) for i in mixed]
         own_ray = np.repeat(own, rays)
         astray = (own_ray >= 0) & (first.ravel() != own_ray) & (first.ravel() >= 0)
-        later = (astray[ray] & (rank >= 1) & (rank <= _SHELL_CROSSINGS)
+        later = (astray[ray] & (rank >= 1) & (rank <= SURFACE.shell_crossings)
                  & (piece == own_ray[ray]))
         # the first of those per ray (hits are sorted by ray, then distance)
         r, at = np.unique(ray[later], return_index=True)
         dist[r] = far[np.flatnonzero(later)[at]]
     return ok, dist.reshape(n, rays)
-
-
-# the most pieces a section ray is followed through to reach its own piece's surface
-_SHELL_CROSSINGS = 4
 
 
 def closed_pieces(mesh) -> np.ndarray:
@@ -610,6 +603,86 @@ def closed_pieces(mesh) -> np.ndarray:
     return got
 
 
+@dataclass(frozen=True, eq=False)
+class PieceCrossings:
+    """The crossings of rays with each mesh piece they hit (:func:`piece_crossings`).
+
+    Attributes
+    ----------
+    ray, piece : (G,) int64
+        Each (ray, piece) pair with a hit, sorted by ray then piece.
+    count : (G,) int64
+        Its number of crossings.
+    distance : (X,) float64
+        The crossings' distances along their rays, pair by pair (``count`` of each,
+        in the order of the pairs), nearest first; empty when no distances were given.
+    """
+
+    ray: np.ndarray
+    piece: np.ndarray
+    count: np.ndarray
+    distance: np.ndarray
+
+    @property
+    def odd(self) -> np.ndarray:
+        """(G,) bool: the pairs crossed an odd number of times: the ray's origin lies
+        inside that piece, when it is closed."""
+        return self.count % 2 == 1
+
+
+def piece_crossings(ray, piece, distance=None, tolerance: float = 0.0) -> PieceCrossings:
+    """How many times each ray crosses each piece of the mesh, and where.
+
+    The parity of one piece's crossings says whether a ray's origin lies inside
+    that piece's solid (a closed piece is crossed an even number of times from
+    outside); it is counted per piece because a mesh of pieces is the union of
+    their solids (two overlapping pieces add up to an even count).  With
+    distances, hits of one piece along one ray closer than ``tolerance`` to the
+    previous one are one crossing (a ray through an edge or a vertex reports
+    every face there); without, every hit is a crossing.  Used by
+    :func:`points_inside`, :func:`skin_hits` and the projection's open-sheet test.
+
+    Parameters
+    ----------
+    ray : (H,) int
+        The ray of each hit.
+    piece : (H,) int
+        The piece (connected component, ``Mesh.face_components``) of each hit's face.
+    distance : (H,) float, optional
+        Each hit's distance along its ray.
+    tolerance : float
+        With ``distance``: the largest gap, in the distances' unit, within one crossing.
+
+    Returns
+    -------
+    PieceCrossings
+    """
+    ray = np.asarray(ray, dtype=np.int64).ravel()
+    piece = np.asarray(piece, dtype=np.int64).ravel()
+    pieces = int(piece.max()) + 1 if len(piece) else 1
+    key = ray * pieces + piece
+    if distance is None:
+        if len(key) and key.max() < 4 * len(key):
+            # keys dense enough to count in one pass (the common case: few pieces)
+            count = np.bincount(key)
+            pairs = np.flatnonzero(count)
+            count = count[pairs]
+        else:
+            pairs, count = np.unique(key, return_counts=True)
+        return PieceCrossings(pairs // pieces, pairs % pieces, count.astype(np.int64),
+                              np.zeros(0))
+    distance = np.asarray(distance, dtype=np.float64).ravel()
+    order = np.lexsort((distance, key))
+    k, d = key[order], distance[order]
+    first = np.ones(len(k), dtype=bool)
+    first[1:] = k[1:] != k[:-1]
+    new = first.copy()
+    new[1:] |= d[1:] - d[:-1] > tolerance
+    count = np.bincount(np.cumsum(first)[new] - 1, minlength=int(first.sum()))
+    pairs = k[first]
+    return PieceCrossings(pairs // pieces, pairs % pieces, count.astype(np.int64), d[new])
+
+
 def skin_hits(mesh, ray, distance, face, from_outside: bool = False) -> np.ndarray:
     """Which ray hits lie on the skin of the solid that all the mesh's pieces make.
 
@@ -617,10 +690,10 @@ def skin_hits(mesh, ray, distance, face, from_outside: bool = False) -> np.ndarr
     a bracelet round a wrist, eyes in a head) is the union of their solids:
     the surface of one piece inside another is no skin.  A hit lies inside a
     closed piece other than its own when that piece's crossings farther
-    along the same ray are odd in number (crossings of one piece within
-    ``1e-9`` of the mesh's size along the ray, a ray through an edge, count
-    once), and none of them lies within ``1e-4`` of the mesh's size of the
-    hit (two pieces that touch there, a plate lying on a face: both are
+    along the same ray are odd in number (:func:`piece_crossings`: hits of
+    one piece within ``1e-9`` of the mesh's size along the ray, a ray through
+    an edge, count once), and none of them lies within
+    ``params.SURFACE.touch_gap`` of the mesh's size of the hit (two pieces that touch there, a plate lying on a face: both are
     skin).  Open pieces (a sheet, a body with holes) hide nothing.
 
     Parameters
@@ -642,19 +715,15 @@ def skin_hits(mesh, ray, distance, face, from_outside: bool = False) -> np.ndarr
         return keep
     comp = mesh.face_components[face]
     nc = mesh.n_components
-    key = np.asarray(ray, dtype=np.int64) * nc + comp
-    order = np.lexsort((distance, key))
-    k, d = key[order], np.asarray(distance)[order]
-    once = np.ones(len(k), dtype=bool)
-    once[1:] = (k[1:] != k[:-1]) | (d[1:] - d[:-1] > 1e-9 * mesh.scale)
+    cross = piece_crossings(ray, comp, distance, _SAME_CROSSING * mesh.scale)
     # per closed piece seen by a ray, its crossings' distances (one per crossing)
-    cross_key, cross_d = k[once], d[once]
-    cross_key_closed = closed[cross_key % nc]
-    cross_key, cross_d = cross_key[cross_key_closed], cross_d[cross_key_closed]
-    if len(cross_key) == 0:
+    seen = closed[cross.piece]
+    if not seen.any():
         return keep
-    groups, start = np.unique(cross_key, return_index=True)
-    stop = np.r_[start[1:], len(cross_key)]
+    groups = cross.ray[seen] * nc + cross.piece[seen]
+    cross_d = cross.distance[np.repeat(seen, cross.count)]
+    stop = np.cumsum(cross.count[seen])
+    start = stop - cross.count[seen]
     # every hit against every closed piece its ray crosses
     ray = np.asarray(ray, dtype=np.int64)
     g_ray = groups // nc
@@ -676,7 +745,7 @@ def skin_hits(mesh, ray, distance, face, from_outside: bool = False) -> np.ndarr
     for k in (at - 1, at):
         ok = (k >= start[g]) & (k < stop[g])
         gap[ok] = np.minimum(gap[ok], np.abs(cross_d[k[ok]] - dh[ok]))
-    hidden = (beyond % 2 == 1) & (gap > _TOUCH * mesh.scale)
+    hidden = (beyond % 2 == 1) & (gap > SURFACE.touch_gap * mesh.scale)
     if from_outside:
         # and entered it before: an odd count on both sides (a face the ray engine
         # reports once where two pieces' faces coincide leaves one side even)

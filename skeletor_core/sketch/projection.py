@@ -80,7 +80,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.polylines import resample
-from ..geometry.surface import points_inside, skin_hits, surface_hits
+from ..geometry.surface import piece_crossings, points_inside, skin_hits, surface_hits
 from ..types import Camera, Mesh
 
 __all__ = [
@@ -1120,23 +1120,13 @@ def _open_crossings(n_rays: int, ray, distance, component, tolerance: float) -> 
 
     A ray crosses a closed piece an even number of times; hits of one piece closer than
     ``tolerance`` along the ray are one crossing (a ray through an edge reports both
-    faces).  Per piece, so that two closed pieces touching (a body's back on a sheet's
-    front, one layer in :func:`surface_layers`) stay even.
+    faces).  Per piece (:func:`~skeletor_core.geometry.surface.piece_crossings`), so
+    that two closed pieces touching (a body's back on a sheet's front, one layer in
+    :func:`surface_layers`) stay even.
     """
     out = np.zeros(n_rays, dtype=bool)
-    if len(ray) == 0:
-        return out
-    ray = np.asarray(ray, dtype=np.int64)
-    component = np.asarray(component, dtype=np.int64)
-    distance = np.asarray(distance, dtype=np.float64)
-    order = np.lexsort((distance, component, ray))
-    r, c, d = ray[order], component[order], distance[order]
-    key = np.concatenate([[True], (r[1:] != r[:-1]) | (c[1:] != c[:-1])])
-    new = key | np.concatenate([[True], np.diff(d) > tolerance])
-    group = np.cumsum(key) - 1
-    crossings = np.bincount(group, weights=new)
-    odd = (crossings.astype(np.int64) % 2) == 1
-    out[r[key][odd]] = True
+    cross = piece_crossings(ray, component, distance, tolerance)
+    out[cross.ray[cross.odd]] = True
     return out
 
 

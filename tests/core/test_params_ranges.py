@@ -9,7 +9,8 @@ import pytest
 
 from skeletor_core import cli
 from skeletor_core.io import save_mesh, write_sketch
-from skeletor_core.params import Params, check_params, describe, interval, with_value
+from skeletor_core.params import (SURFACE, Params, SurfaceParams, check_params, check_value,
+                                  describe, interval, with_value)
 from skeletor_core.pipeline import rig
 from skeletor_core.types import SketchSession
 from tests import shapes
@@ -40,6 +41,16 @@ def test_every_parameter_has_a_range_or_choices():
             assert np.isfinite([lo, hi]).all() and lo <= hi, key
             assert row.get("open", "") in ("", "lo", "hi", "both"), key
     check_params(Params())  # every default lies in its range
+
+
+def test_the_fixed_surface_thresholds_lie_in_their_ranges():
+    # not settable per rig (geometry/surface.py caches what they decide on the mesh),
+    # but declared like the others, each with its range
+    specs = dataclasses.fields(SurfaceParams)
+    assert specs
+    for spec in specs:
+        assert "range" in spec.metadata and "project's own" in spec.metadata["doc"], spec.name
+        check_value("surface", spec, getattr(SURFACE, spec.name))
 
 
 @pytest.mark.parametrize("setting", REFUSED)

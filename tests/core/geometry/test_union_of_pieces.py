@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from skeletor_core.geometry.surface import (depth, points_inside, section_radii, skin_hits,
-                                            skin_vertices, surface_hits)
+from skeletor_core.geometry.surface import (depth, piece_crossings, points_inside,
+                                            section_radii, skin_hits, skin_vertices,
+                                            surface_hits)
 from skeletor_core.types import Mesh
 from tests.shapes import _pieces
 
@@ -18,6 +19,23 @@ def _box_with_sunk_rod():
     rod = trimesh.creation.cylinder(radius=0.1, segment=[(0.0, 0.0, 0.0), (1.5, 0.0, 0.0)],
                                     sections=32)
     return _pieces([Mesh(np.asarray(m.vertices, float), np.asarray(m.faces)) for m in (box, rod)])
+
+
+def test_crossings_are_counted_per_piece_and_hits_at_one_place_once():
+    # ray 0: piece 2 at 0.5 and through an edge at 0.9 (two faces, 1e-12 apart), piece 0
+    # at 0.2 and 0.3; ray 3: piece 1 once.  Given out of order.
+    ray = [0, 3, 0, 0, 0, 0]
+    piece = [2, 1, 0, 2, 2, 0]
+    distance = [0.9, 0.4, 0.3, 0.5, 0.9 + 1e-12, 0.2]
+    got = piece_crossings(ray, piece, distance, 1e-9)
+    assert got.ray.tolist() == [0, 0, 3] and got.piece.tolist() == [0, 2, 1]
+    assert got.count.tolist() == [2, 2, 1] and got.odd.tolist() == [False, False, True]
+    assert np.allclose(got.distance, [0.2, 0.3, 0.5, 0.9, 0.4])
+    # without distances every hit is a crossing: the edge's two faces make piece 2 odd
+    got = piece_crossings(ray, piece)
+    assert got.count.tolist() == [2, 3, 1] and len(got.distance) == 0
+    empty = piece_crossings([], [], [], 1e-9)
+    assert len(empty.ray) == len(empty.count) == len(empty.distance) == 0
 
 
 def test_a_point_inside_two_overlapping_pieces_is_inside():
