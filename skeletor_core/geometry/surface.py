@@ -693,8 +693,9 @@ def skin_hits(mesh, ray, distance, face, from_outside: bool = False) -> np.ndarr
     along the same ray are odd in number (:func:`piece_crossings`: hits of
     one piece within ``1e-9`` of the mesh's size along the ray, a ray through
     an edge, count once), and none of them lies within
-    ``params.SURFACE.touch_gap`` of the mesh's size of the hit (two pieces that touch there, a plate lying on a face: both are
-    skin).  Open pieces (a sheet, a body with holes) hide nothing.
+    ``params.SURFACE.touch_gap`` of the mesh's size of the hit (two pieces
+    that touch there, a plate lying on a face: both are skin).  Open pieces
+    (a sheet, a body with holes) hide nothing.
 
     Parameters
     ----------

@@ -166,8 +166,9 @@ def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
     terms = _mesh_terms(mesh)
     indptr, indices = terms["indptr"], terms["indices"]
     length = metric.metric_length(mesh, sp.distance_unit)
+    tolerance = sp.bone_tolerance * metric.principal_diagonal(mesh)
     dist, near = metric.bone_distances(mesh.face_centroids, [b.points for b in bones],
-                                       tolerance=sp.bone_tolerance * metric.principal_diagonal(mesh))
+                                       tolerance=tolerance)
     cos1 = metric.orientation_term(mesh, near)
     return SegmentationInputs(indptr, indices, length, dist / length, cos1)
 
