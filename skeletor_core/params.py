@@ -965,7 +965,7 @@ class DeformParams:
         "this power, so that the squeezed inside of a bend, where there is no room, swells "
         "least; 0: evenly. This project's own", thesis=None, range=(0.0, 16.0))
     contact: bool = _p(
-        False, "7.1",
+        True, "7.1",
         "after the solve, push the skin of the two sides of a bend apart where their "
         "triangles cross: each solved vertex behind a crossing triangle moves out to "
         "contact_offset in front of it, the skin around it with it (the smoothest "

@@ -260,7 +260,10 @@ def test_a_short_thick_limb_is_held_to_its_rigid_turn_not_left_to_lbs(angle):
     d = LaplacianDeformer(m, sk, rig.weights, never)
     d.select(rig.tip)
     assert np.array_equal(d.deform(pose), lbs) and d.last_result == "lbs"
-    d = LaplacianDeformer(m, sk, rig.weights)
+    # the hold alone: the contact step (on by default, test_contact.py) would push the
+    # held limb at the guard's edge past it, and the guard would show it unpushed
+    no_contact = dataclasses.replace(p, deform=dataclasses.replace(p.deform, contact=False))
+    d = LaplacianDeformer(m, sk, rig.weights, no_contact)
     d.select(rig.tip)
     free = d.deform(pose, guard=False)
     assert miss(free) > 0.12 and not d.follows(free, lbs, turned, T)
@@ -289,7 +292,11 @@ def test_the_guard_blends_the_free_and_held_solves_as_far_as_the_limb_follows():
     T = joint_transforms(sk, pose)
     _, miss = _limb_miss(rig, T)
     lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
-    d = LaplacianDeformer(m, sk, rig.weights)
+    from skeletor_core.cli import parse_settings
+
+    # the blend alone: it stops at the guard's edge, past which the contact step (on by
+    # default, test_contact.py) would push it, and the guard would show it unpushed
+    d = LaplacianDeformer(m, sk, rig.weights, parse_settings(["deform.contact=false"]))
     d.select(rig.tip)
     x = d.deform(pose)
     assert d.last_result == "blend"
@@ -384,7 +391,8 @@ def test_the_guard_shows_no_correction_that_swells_or_squashes_a_closed_piece(an
 
     assert change(free) > change(lbs) + 0.2                 # the solve squashes the slab
     assert change(x) <= change(lbs) + params.deform.guard_volume + 1e-9
-    assert shown in ("blend", "held", "lbs")
+    # "uncontacted": a blend or held solve, shown without the contact step's push
+    assert shown in ("blend", "held", "lbs", "uncontacted")
     # what LBS keeps still stays exactly still
     far = np.asarray(weight_matrix(rig.weights, rig.skeleton.n_joints)[:, rig.elbow + 1:]
                      .sum(axis=1)).ravel() == 0
