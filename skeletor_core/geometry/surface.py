@@ -32,6 +32,7 @@ __all__ = [
     "section_radii",
     "skin_hits",
     "skin_vertices",
+    "surface_distance",
     "surface_hits",
     "vertex_components",
     "vertex_tree",
@@ -198,6 +199,32 @@ def _inside_pieces(mesh, points) -> tuple:
                           return_counts=True)
     pk = pk[2 * votes > k]
     return pk // nc, pk % nc
+
+
+def surface_distance(mesh, points, reach) -> np.ndarray:
+    """(N,) float64: each point's exact distance to the mesh's surface, or inf beyond
+    ``reach`` ((N,) float64, per point).
+
+    A face within ``reach`` of a point has every corner within ``reach`` plus its
+    longest edge of it, so only the faces at the vertices that near are measured.
+    """
+    from trimesh.triangles import closest_point as on_triangles
+
+    out = np.full(len(points), np.inf)
+    if mesh.n_faces == 0:
+        return out
+    tri = mesh.vertices[mesh.faces]
+    longest = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max())
+    tree = vertex_tree(mesh)
+    for i, (p, r) in enumerate(zip(points, reach)):
+        near = np.zeros(mesh.n_vertices, dtype=bool)
+        near[tree.query_ball_point(p, float(r) + longest)] = True
+        faces = np.flatnonzero(near[mesh.faces].any(axis=1))
+        if len(faces):
+            q = on_triangles(tri[faces], np.repeat(p[None], len(faces), axis=0))
+            d = float(np.linalg.norm(q - p, axis=1).min())
+            out[i] = d if d <= r else np.inf
+    return out
 
 
 def vertex_components(mesh) -> np.ndarray:

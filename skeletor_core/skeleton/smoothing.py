@@ -33,7 +33,7 @@ from ..geometry.surface import (
     move_inside,
     points_inside,
     section_radii,
-    vertex_tree,
+    surface_distance,
 )
 from ..params import Params
 from ..types import Mesh
@@ -72,35 +72,10 @@ def fix_tips_inside(mesh: Mesh, state: State, on_skin_radii: float = 0.0) -> Non
     out = np.flatnonzero(~inside & np.all(np.isfinite(toward), axis=1))
     if on_skin_radii > 0 and len(out):
         reach = on_skin_radii * depth(mesh, toward[out])
-        inside[out[_skin_distance(mesh, pos[out], reach) <= reach]] = True
+        inside[out[surface_distance(mesh, pos[out], reach) <= reach]] = True
     new = move_inside(mesh, pos, toward=toward, inside=inside.copy())
     for j, q in zip(state.joints, new):
         j.position = q
-
-
-def _skin_distance(mesh: Mesh, points: np.ndarray, reach: np.ndarray) -> np.ndarray:
-    """(N,) float64: each point's exact distance to the surface, or inf beyond ``reach``.
-
-    A face within ``reach`` of a point has every corner within ``reach`` plus its
-    longest edge of it, so only the faces at the vertices that near are measured.
-    """
-    from trimesh.triangles import closest_point as on_triangles
-
-    out = np.full(len(points), np.inf)
-    if mesh.n_faces == 0:
-        return out
-    tri = mesh.vertices[mesh.faces]
-    longest = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max())
-    tree = vertex_tree(mesh)
-    for i, (p, r) in enumerate(zip(points, reach)):
-        near = np.zeros(mesh.n_vertices, dtype=bool)
-        near[tree.query_ball_point(p, float(r) + longest)] = True
-        faces = np.flatnonzero(near[mesh.faces].any(axis=1))
-        if len(faces):
-            q = on_triangles(tri[faces], np.repeat(p[None], len(faces), axis=0))
-            d = float(np.linalg.norm(q - p, axis=1).min())
-            out[i] = d if d <= r else np.inf
-    return out
 
 
 def pull_ends_inside(mesh: Mesh, state: State, cap_radii: float, min_bone_radii: float) -> None:
