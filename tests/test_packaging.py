@@ -9,7 +9,6 @@ runs the installed commands from a folder outside the checkout.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shutil
 import subprocess
@@ -46,9 +45,14 @@ def installed(tmp_path_factory):
     subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
                    check=True, timeout=120)
     bindir = venv / "bin"
-    # this environment's setuptools builds it when there is one (no download)
-    isolation = [] if importlib.util.find_spec("setuptools") is None else [
-        "--no-build-isolation"]
+    # the venv's own setuptools builds it when it meets pyproject.toml's build requirements
+    # (no download); else pip fetches them (an old setuptools without ``wheel`` has no
+    # bdist_wheel)
+    meets = subprocess.run(
+        [str(bindir / "python"), "-c", "import setuptools, wheel; "
+         "raise SystemExit(int(setuptools.__version__.split('.')[0]) < 68)"],
+        capture_output=True, timeout=120).returncode == 0
+    isolation = ["--no-build-isolation"] if meets else []
     out = subprocess.run([str(bindir / "python"), "-m", "pip", "install", "-q", "--no-deps",
                           *isolation, str(src)],
                          capture_output=True, text=True, timeout=600, cwd=base)
