@@ -285,12 +285,14 @@ class Bend:
         self.first = sel.first
         self.W = W
 
-    def measure(self, x, lbs, T):
+    def measure(self, x, lbs, T, reach=None):
         mesh = self.mesh
         moved = np.any(x != mesh.vertices, axis=1)
         among = moved[mesh.faces].any(axis=1)
         pairs = self_intersecting_pairs(x, mesh.faces, among=among)
         new = set(map(tuple, pairs.tolist())) - self.rest_pairs
+        # pairs of two faces the correction cannot move (no solved vertex: LBS there)
+        out = -1 if reach is None else sum(1 for a, b in new if not (reach[a] or reach[b]))
         dv = "-"
         if len(self.closed_faces):
             dv = 100.0 * (occupied_volume(x, mesh.faces[self.closed_faces]) / self.v0 - 1.0)
@@ -308,7 +310,8 @@ class Bend:
         fc = mesh.face_components
         same = sum(1 for a, b in new if fc[a] == fc[b])
         return {"pairs": len(new), "dv": dv, "edge": edge, "miss": miss, "far": far,
-                "same": same, "move": float(np.linalg.norm(x - lbs, axis=1).max()) / self.radius}
+                "same": same, "out": out,
+                "move": float(np.linalg.norm(x - lbs, axis=1).max()) / self.radius}
 
     def pose(self, deformer, pivot, tip, angle):
         """Of the two senses, the one where the lower limb does not run into the rest
@@ -357,6 +360,10 @@ def summary(rows, kind):
     mv = np.array([r["laplacian"]["move"] for r in rows])
     print(f"{kind}: Laplacian's largest move from LBS: median {np.median(mv):.1f}, "
           f"max {mv.max():.1f} local radii")
+    out = sum(r["lbs"]["out"] for r in rows)
+    print(f"{kind}: LBS pairs out of the correction's reach (neither face has a vertex it "
+          f"solves, so LBS's and the correction's alike): {out} ({out / max(tot['lbs'], 1):.2f} "
+          "of LBS's: the lowest ratio the correction can reach)")
     same = {m: sum(r[m]["same"] for r in rows) for m in METHODS}
     print(f"{kind}: pairs within one connected component: LBS {same['lbs']}, DQS "
           f"{same['dqs']}, Laplacian {same['laplacian']}")
@@ -366,7 +373,8 @@ def per_model(rows, kind):
     """Each model's figures, to judge a change by its worst model too."""
     rows = [r for r in rows if r["kind"] == kind]
     print(f"{kind}: per model: bends | new pairs LBS, DQS/LBS, Lap/LBS, worst Lap-LBS in one "
-          "bend | failed LBS/DQS/Lap | mean |dV| % LBS/DQS/Lap | max edge % LBS")
+          "bend | failed LBS/DQS/Lap | mean |dV| % LBS/DQS/Lap | max edge % LBS | LBS's pairs "
+          "out of the correction's reach / LBS's")
     for model in dict.fromkeys(r["model"] for r in rows):
         mr = [r for r in rows if r["model"] == model]
         tot = {m: sum(r[m]["pairs"] for r in mr) for m in METHODS}
@@ -376,9 +384,10 @@ def per_model(rows, kind):
         dvs = "/".join(f"{np.mean([abs(r[m]['dv']) for r in dv]):.2f}" for m in METHODS) \
             if dv else "-"
         edge = max(r["lbs"]["edge"] for r in mr)
+        out = sum(r["lbs"]["out"] for r in mr) / max(tot["lbs"], 1)
         print(f"{kind}: {model[:16]:<16} {len(mr):>4} | {tot['lbs']:>6} "
               f"{tot['dqs'] / max(tot['lbs'], 1):5.2f} {tot['laplacian'] / max(tot['lbs'], 1):5.2f}"
-              f" {worst:>5} | {failed} | {dvs} | {edge:.0f}")
+              f" {worst:>5} | {failed} | {dvs} | {edge:.0f} | {out:.2f}")
 
 
 def main(argv=None):
@@ -435,7 +444,7 @@ def main(argv=None):
                            "dqs": dual_quaternion_skinning(mesh.vertices, sk, w, transforms=T)}
                     row = {"kind": kind, "model": name, "shown": deformer.last_result}
                     for m in METHODS:
-                        row[m] = bend.measure(out[m], lbs, T)
+                        row[m] = bend.measure(out[m], lbs, T, deformer.guard_faces)
                     rows.append(row)
                     if not args.quiet:
                         a, d, b = row["lbs"], row["dqs"], row["laplacian"]
