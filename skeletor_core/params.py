@@ -437,7 +437,9 @@ class SkeletonParams:
         "bone, and an inner joint of a long limb (a waist, its proportions) to the centre of "
         "the section through it, when that centre lies no farther across than this many of "
         "the joint's local radii (its depth) and, for a bend, within this many of its own of "
-        "the drawn bend: the stroke says where along the limb, the mesh where across it "
+        "the drawn bend: the stroke says where along the limb, the mesh where across it; a "
+        "bend's joint farther than this many radii off the limb the user drew (from the drawn "
+        "bend and from the centre sought from it) moves to that centre "
         "(0: never) (this project's own)",
         thesis=None, range=(0, 100))
     min_bone_radii: float = _p(

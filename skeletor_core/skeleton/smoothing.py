@@ -241,7 +241,12 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
     neighbour's (a torso the section runs into), and one farther from the
     drawn bend than ``radii`` times its own depth (its section's radius) is
     no round limb's around the drawn point (a section across a head and its
-    ears): that joint stays, and so does one whose section has no centre.
+    ears): that joint stays, and so does one whose section has no centre,
+    unless the joint lies off the limb the user drew: farther from the drawn
+    bend than ``radii`` times its depth there, and farther from the centre of
+    the section sought from the drawn bend itself (inside the limb, 4.2.1)
+    than ``radii`` times that centre's depth, where the smoothing cut the
+    corner of an arch (a tail rising from a rump): it moves to that centre.
     Where one bend cut two bones of its part, only the joint nearest that
     centre moves.  The bones' nodes move with the joint (:func:`_move_joint`).
     """
@@ -256,11 +261,22 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
         ref = np.asarray(reference_bones[joint.part].points, dtype=np.float64)
         if len(ref) < 2:
             continue
-        centre, found = centred_across(mesh, ref, [arc_position(ref, q)],
-                                       joint.position[None], radii)
+        s = [arc_position(ref, q)]
+        centre, found = centred_across(mesh, ref, s, joint.position[None], radii)
         c = centre[0]
         if not found[0] or np.linalg.norm(c - q) > radii * depth(mesh, c):
-            continue
+            # the drawn bend lies inside the limb the user drew: its section's centre there,
+            # when the joint lies off that limb, farther from the drawn bend and from that
+            # centre than the limb is deep there (the smoothing cut the corner of an arch,
+            # out of the limb or into a neighbour)
+            if np.linalg.norm(joint.position - q) <= radii * depth(mesh, q):
+                continue
+            centre, found = centred_across(mesh, ref, s, q[None], radii)
+            c = centre[0]
+            r = depth(mesh, c)
+            if (not found[0] or np.linalg.norm(c - q) > radii * r
+                    or np.linalg.norm(joint.position - c) <= radii * r):
+                continue
         d = float(np.linalg.norm(c - joint.position))
         if (joint.part, k) not in best or d < best[joint.part, k][0]:
             best[joint.part, k] = (d, j, c)

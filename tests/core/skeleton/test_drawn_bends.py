@@ -1,0 +1,64 @@
+"""The joint a bend of the user's stroke placed, centred on the limb the user drew."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests import shapes
+from skeletor_core.geometry.polylines import polyline_distances
+from skeletor_core.geometry.surface import points_inside
+from skeletor_core.params import Params
+from skeletor_core.skeleton.smoothing import joints_at_drawn_bends
+from skeletor_core.skeleton.state import Bone, State
+from skeletor_core.types import ReferenceBone
+
+
+def _l_tube_state(joint_at):
+    """An L tube (radius 0.15, its axis bending round a 1.5-radius arc), its drawn bone on
+    the axis, a one-end part's bone from the foot of one run to the tip of the other,
+    split at ``joint_at`` by the bend the stroke drew at the arc's apex."""
+    r = 0.15
+    tube = shapes.bent_tube(1.0, 1.0, 90.0, radius=r)
+    axis = shapes.bent_path(1.0, 1.0, 90.0, 1.5 * r)
+    apex = axis[len(axis) // 2]
+    s = State()
+    head = s.add_joint(axis[0], "boundary", 0)
+    mid = s.add_joint(joint_at, "joint", 0)
+    tail = s.add_joint(axis[-1], "end", 0)
+    s.part_kind[0] = 1
+    s.bones = [Bone(0, head, mid, np.zeros((0, 3))), Bone(0, mid, tail, np.zeros((0, 3)))]
+    s.drawn_bends[mid] = (0, apex.copy())
+    ref = [ReferenceBone(axis, np.zeros(1, np.int64), strokes=(0,))]
+    return tube, axis, apex, r, s, mid, ref
+
+
+def test_a_bend_joint_off_the_limb_moves_to_the_centre_at_the_drawn_bend():
+    """The smoothing cut the bend's corner: the joint lies 1.5 radii from the drawn bend,
+    on the inside of the corner and out of the tube, where no section of the limb has a
+    centre.  The drawn bend lies inside the limb: the joint moves to the centre of the
+    tube's section there, on the axis at the apex, inside."""
+    sp = Params().skeleton
+    centre = np.array([0.225, -0.225, 0.0])  # the bend arc's centre, 1.5 r off the axis
+    tube, axis, apex, r, s, j, ref = _l_tube_state(centre)
+    assert not points_inside(tube, centre[None])[0]
+    assert np.linalg.norm(centre - apex) > 1.4 * r
+    joints_at_drawn_bends(tube, s, ref, sp.centre_across_radii, sp.dp_split_angle_deg)
+    moved = s.joints[j].position
+    assert np.linalg.norm(moved - apex) < 0.1 * r
+    assert polyline_distances(axis, moved[None])[0] < 0.1 * r
+    assert points_inside(tube, moved[None])[0]
+
+
+def test_a_bend_joint_beside_the_drawn_bend_is_centred_from_where_it_is():
+    """A joint half a radius off the axis at the apex, inside the tube: its own section's
+    centre is the limb's, found from the joint as before; with the rule off it stays."""
+    sp = Params().skeleton
+    tube, axis, apex, r, s, j, ref = _l_tube_state(np.zeros(3))
+    off = apex + 0.5 * r * np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    s.joints[j].position = off.copy()
+    assert points_inside(tube, off[None])[0]
+    joints_at_drawn_bends(tube, s, ref, sp.centre_across_radii, sp.dp_split_angle_deg)
+    assert polyline_distances(axis, s.joints[j].position[None])[0] < 0.1 * r
+    tube, axis, apex, r, s, j, ref = _l_tube_state(np.array([0.225, -0.225, 0.0]))
+    joints_at_drawn_bends(tube, s, ref, 0.0, sp.dp_split_angle_deg)
+    assert np.allclose(s.joints[j].position, [0.225, -0.225, 0.0])
