@@ -25,7 +25,12 @@ Metrics:
 * precision / recall: predicted and artist joints matched one to one
   (Hungarian, on distance); a pair counts when closer than the artist
   joint's local radius (the mean length of 8 rays from the joint,
-  perpendicular to its bone, to the surface).
+  perpendicular to its bone, to the surface);
+* tree: over every two such matched pairs, the length of the path between
+  the two joints along the skeleton's bones against that between their
+  artist joints along the artist's, the mean absolute difference (pairs
+  joined in both trees).  Positions alone cannot see a wrong tree: a head
+  hanging from a hand makes the head-hand path short.
 
 Goals (issue 12, means over models): in every style CD-J2J, CD-J2B and
 CD-B2B at most the strokes floor's and precision >= 0.65; careful CD-J2J
@@ -234,7 +239,7 @@ def compare(pred_joints, pred_bones, pred_all, gt_joints, gt_bones, radius, side
     """CD-J2J, CD-J2B, CD-B2B (percent of ``side``), precision, recall."""
     if len(pred_joints) == 0:
         return dict(j2j=np.nan, j2b=np.nan, b2b=np.nan, precision=0.0, recall=0.0,
-                    n_pred=0, n_gt=len(gt_joints))
+                    tree=np.nan, n_pred=0, n_gt=len(gt_joints))
     d_pg = cKDTree(gt_joints).query(pred_joints)[0]
     d_gp = cKDTree(pred_joints).query(gt_joints)[0]
     j2j = 0.5 * (d_pg.mean() + d_gp.mean())
@@ -246,10 +251,43 @@ def compare(pred_joints, pred_bones, pred_all, gt_joints, gt_bones, radius, side
     b2b = 0.5 * (cKDTree(sg).query(sp)[0].mean() + cKDTree(sp).query(sg)[0].mean())
     cost = np.linalg.norm(pred_joints[:, None] - gt_joints[None], axis=2)
     r, c = linear_sum_assignment(cost)
-    hits = int((cost[r, c] < radius[c]).sum())
+    hit = cost[r, c] < radius[c]
+    hits = int(hit.sum())
+    tree = tree_error(pred_joints[r[hit]], pred_bones, pred_all, c[hit], gt_joints, gt_bones)
     return dict(j2j=100 * j2j / side, j2b=100 * j2b / side, b2b=100 * b2b / side,
                 precision=hits / len(pred_joints), recall=hits / len(gt_joints),
-                n_pred=len(pred_joints), n_gt=len(gt_joints))
+                tree=100 * tree / side, n_pred=len(pred_joints), n_gt=len(gt_joints))
+
+
+def tree_paths(points, bones, index):
+    """(k, k) length of the path along ``bones`` (over ``points``) between the points
+    ``index`` (inf where they are not joined)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    n = len(points)
+    if len(bones) == 0:
+        out = np.full((len(index), len(index)), np.inf)
+        np.fill_diagonal(out, 0.0)
+        return out
+    w = np.linalg.norm(points[bones[:, 0]] - points[bones[:, 1]], axis=1) + 1e-300
+    g = coo_matrix((w, (bones[:, 0], bones[:, 1])), shape=(n, n)).tocsr()
+    return dijkstra(g, directed=False, indices=np.asarray(index))[:, np.asarray(index)]
+
+
+def tree_error(pred_matched, pred_bones, pred_all, gt_index, gt_joints, gt_bones):
+    """Mean |path between two matched joints in the prediction - in the artist's rig|
+    over every two matched pairs joined in both trees (nan with fewer than two)."""
+    if len(gt_index) < 2:
+        return np.nan
+    # the matched joints are points of the prediction's bone graph
+    pred_index = cKDTree(pred_all).query(pred_matched)[1]
+    dp = tree_paths(pred_all, np.asarray(pred_bones, dtype=np.int64).reshape(-1, 2), pred_index)
+    dg = tree_paths(gt_joints, gt_bones, gt_index)
+    iu = np.triu_indices(len(gt_index), 1)
+    a, b = dp[iu], dg[iu]
+    ok = np.isfinite(a) & np.isfinite(b)
+    return float(np.abs(a[ok] - b[ok]).mean()) if ok.any() else np.nan
 
 
 # --------------------------------------------------------------------------- the three methods
@@ -407,8 +445,8 @@ def report(rows, styles):
     """The per-model table (tool and floor side by side) and the means with the goals."""
     keys = ("j2j", "j2b", "b2b", "precision", "recall")
     by = {(r["model"], r["style"], r["method"]): r for r in rows}
-    head = (f"{'model':>9} {'style':>8} | {'tool J2J':>8} {'J2B':>5} {'B2B':>5} {'P':>4} "
-            f"{'R':>4} | {'floor J2J':>9} {'J2B':>5} {'B2B':>5} {'P':>4} {'R':>4} | "
+    head = (f"{'model':>9} {'style':>8} | {'tool J2J':>8} {'tree':>5} {'J2B':>5} {'B2B':>5} "
+            f"{'P':>4} {'R':>4} | {'floor J2J':>9} {'J2B':>5} {'B2B':>5} {'P':>4} {'R':>4} | "
             f"{'pred':>4} {'gt':>3}")
     print(head)
     print("-" * len(head))
@@ -417,7 +455,8 @@ def report(rows, styles):
             continue
         f = by[(model, style, "strokes")]
         flag = "  CATASTROPHE" if r["j2j"] > 1.5 * f["j2j"] else ""
-        print(f"{model:>9} {style:>8} | {r['j2j']:8.2f} {r['j2b']:5.2f} {r['b2b']:5.2f} "
+        print(f"{model:>9} {style:>8} | {r['j2j']:8.2f} {r.get('tree', np.nan):5.2f} "
+              f"{r['j2b']:5.2f} {r['b2b']:5.2f} "
               f"{r['precision']:4.2f} {r['recall']:4.2f} | {f['j2j']:9.2f} {f['j2b']:5.2f} "
               f"{f['b2b']:5.2f} {f['precision']:4.2f} {f['recall']:4.2f} | "
               f"{r.get('n_pred', 0):>4} {r.get('n_gt', 0):>3}{flag}")
@@ -425,7 +464,7 @@ def report(rows, styles):
     print("means over models (goals of issue 12: J2J, J2B, B2B at most the floor's, P >= "
           f"{MIN_PRECISION}, and per style J2J / R below)")
     print(f"{'style':>8} {'method':>12} | {'J2J':>6} {'J2B':>6} {'B2B':>6} {'prec':>5} "
-          f"{'rec':>5} | goals")
+          f"{'rec':>5} {'tree':>5} | goals")
     for style in list(styles) + ["-"]:
         means = {}
         for method in ("skeletor", "strokes", "contraction"):
@@ -433,6 +472,8 @@ def report(rows, styles):
             if not sel:
                 continue
             mean = {k: float(np.nanmean([r[k] for r in sel])) for k in keys}
+            tree = [r.get("tree", np.nan) for r in sel]
+            mean["tree"] = float(np.nanmean(tree)) if np.isfinite(tree).any() else np.nan
             means[method] = mean
             g = ""
             if method == "skeletor" and "strokes" in {m for _, s_, m in by if s_ == style}:
@@ -452,7 +493,8 @@ def report(rows, styles):
                 ]
                 g = " ".join(f"{label}:{'met' if ok else 'NOT'}" for label, ok in checks)
             print(f"{style:>8} {method:>12} | {mean['j2j']:6.2f} {mean['j2b']:6.2f} "
-                  f"{mean['b2b']:6.2f} {mean['precision']:5.2f} {mean['recall']:5.2f} | {g}"
+                  f"{mean['b2b']:6.2f} {mean['precision']:5.2f} {mean['recall']:5.2f} "
+                  f"{mean['tree']:5.2f} | {g}"
                   f"  (n={len(sel)})")
 
 
