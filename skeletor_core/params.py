@@ -547,8 +547,9 @@ class SkeletonParams:
         "project's own)", thesis=None, range=(0, 100))
     ends_at_one_place_reach_radii: float = _p(
         4.0, "6.2.2",
-        "... when the free end lies at least this many of those radii from the joints' "
-        "mean (this project's own)", thesis=None, range=(0, 1000))
+        "... when the free end lies at least this many of the part's own radii (the depth "
+        "of its drawn bone's middle, not of the body its strokes start in) from the "
+        "joints' mean (this project's own)", thesis=None, range=(0, 1000))
     junction_stroke_end_radii: float = _p(
         4.0, "6.2.2",
         "a junction of a part that touches a part drawn a stroke per bone (junction_meet_ratio) "

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..geometry.geodesics import PartMesh, geodesic_distance
 from ..geometry.polylines import (arc_lengths, arc_position, closest_point, cut_at,
-                                  points_between)
+                                  point_at_arc_length, points_between)
 from ..geometry.surface import depth, first_hit, move_inside, points_inside
 from ..params import SkeletonParams
 from ..types import Mesh
@@ -70,7 +70,7 @@ def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list,
         return
     free = junctions.free_ends(mesh, boundaries, ref_bone, sp,
                                [state.joints[j].position for j in joints])
-    if len(free) == 1 and ends_at_one_place(mesh, state, joints, free[0], sp):
+    if len(free) == 1 and ends_at_one_place(mesh, state, joints, free[0], ref_bone, sp):
         if not _junction_by_its_tip(mesh, pm, p, loops, joints, boundaries, ref_bone, free,
                                     state, sp):
             return
@@ -200,16 +200,20 @@ def two_end_bone(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
     state.bones.append(Bone(p, joints[0], joints[1], line))
 
 
-def ends_at_one_place(mesh: Mesh, state: State, joints: list, free,
+def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
                       sp: SkeletonParams) -> bool:
     """Whether a part's boundary ``joints`` all lie at one place, with its ``free`` end
     far beyond them.
 
     At one place: within ``ends_at_one_place_radii`` local radii (the deepest
     joint's depth inside the mesh) of one another; far: the free end at least
-    ``ends_at_one_place_reach_radii`` of them from their mean.  A free end
-    nearer than that is the tip of a short part (a chest's front beyond the
-    legs' roots), whose junction there is where the artist's joint is.
+    ``ends_at_one_place_reach_radii`` of the part's own radii from their mean,
+    the depth of the middle of its drawn bone ``ref_bone`` (the limb's, not the
+    body's its strokes start in: an elephant's arm, stroked from the chest's
+    middle, reaches only twice the chest's depth but five of its own radii).
+    A free end nearer than that is the tip of a short part (a chest's front
+    beyond the legs' roots), whose junction there is where the artist's joint
+    is.
     """
     radii = sp.ends_at_one_place_radii
     if radii <= 0 or len(joints) < 2:
@@ -218,7 +222,11 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free,
     r = float(depth(mesh, pos).max())
     spread = float(np.linalg.norm(pos[:, None] - pos[None], axis=2).max())
     reach = float(np.linalg.norm(pos.mean(axis=0) - np.asarray(free, dtype=np.float64)))
-    return spread <= radii * r and reach >= sp.ends_at_one_place_reach_radii * r
+    ref = np.asarray(ref_bone.points, dtype=np.float64)
+    middle = point_at_arc_length(ref, 0.5 * float(arc_lengths(ref)[-1])) if len(ref) > 1 \
+        else ref[0]
+    own = float(depth(mesh, middle))
+    return spread <= radii * r and reach >= sp.ends_at_one_place_reach_radii * own
 
 
 def _junction_by_its_tip(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,

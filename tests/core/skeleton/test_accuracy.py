@@ -590,6 +590,51 @@ def test_a_limb_whose_ends_lie_at_its_root_is_one_joint_there(turned):
     assert np.linalg.norm(sk.positions[_above(sk, tip)]) > 1.0
 
 
+def _thick_body_rig(turn=None, scale: float = 1.0):
+    """An elephant's build: a thick body (r 0.4) and a stubby arm (r 0.15) to (1.3, 0, 0),
+    stroked from the body's centre, whose region touches the body's upper and lower
+    parts at its root, where their strokes start too.  The arm reaches three of the
+    body's radii from there, but eight of its own.  With ``turn`` and ``scale`` as for
+    :func:`_side_by_side_rig`.  Returns the skeleton and the body's radius."""
+    r, body = 0.15, 0.4
+    caps = [((0, 0, 0), (1.3, 0, 0), r), ((0, 0, 0), (0, 0.7, 0), body),
+            ((0, 0, 0), (0, -0.8, 0), body)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
+                                   [[-0.6, -1.4, -0.6], [1.6, 1.3, 0.6]], 0.04)
+    lines = [np.array(line, dtype=np.float64) for line in (
+        [[0, 0, 0], [1.3, 0, 0]], [[0, 0.1, 0], [0, 0.9, 0]], [[0, -0.1, 0], [0, -1.0, 0]])]
+    turn = np.eye(3) if turn is None else np.asarray(turn, dtype=np.float64)
+    mesh = Mesh(scale * mesh.vertices @ turn.T, mesh.faces)
+    lines = [scale * line @ turn.T for line in lines]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines))
+    return dataclasses.replace(sk, positions=sk.positions @ turn / scale), body
+
+
+@pytest.mark.parametrize("turned", [False, True])
+def test_a_thick_bodys_stubby_limb_does_not_carry_its_neighbours_at_its_tip(turned):
+    # the stubby arm touches the body's upper and lower parts at its root, where the
+    # strokes start: the upper part hangs from a joint in the body, not from a junction
+    # out by the arm's hand; the same on the model turned and scaled
+    turn = Rotation.from_rotvec([0.9, -1.7, 0.4]).as_matrix() if turned else None
+    sk, body = _thick_body_rig(turn=turn, scale=3.0 if turned else 1.0)
+    ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
+    up = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [0, 0.9, 0]))
+    hand = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.3, 0, 0]))
+    path, j = [], int(sk.parents[up])
+    while j >= 0:
+        path.append(j)
+        j = int(sk.parents[j])
+    # no joint the upper part hangs from lies out along the arm, past the body's side
+    assert max(float(sk.positions[k, 0]) for k in path) < body
+    # and the arm's end hangs from its root by one limb: a joint by the body's centre
+    hub = _above(sk, hand)
+    while sk.kinds[hub] == "joint":
+        hub = _above(sk, hub)
+    assert np.linalg.norm(sk.positions[hub]) < body
+
+
 def _star_rig(long_tip: float = 1.4, **values):
     """A star of three tubes meeting at the origin (r 0.15), each stroked out from there:
     the long one (to x = ``long_tip``) as two strokes meeting end to end at x = 0.7 (a
