@@ -11,6 +11,7 @@ a closed other piece is no skin (:func:`skin_hits`, :func:`skin_vertices`).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,12 @@ del _Z, _TURN
 # numerical constant, not a parameter: it tells apart distances that differ only by
 # rounding, not shapes (params.SurfaceParams.touch_gap says when two pieces touch)
 _SAME_CROSSING = 1e-9
+
+# the most pieces whose faces one ray engine of skin_vertices holds (_PieceGroups): a
+# ray crosses at most these besides the one it tests, and each engine's own cost (its
+# build, a call) is shared by as many.  A constant of the work, not of the shapes: the
+# answers do not depend on it
+_GROUP = 32
 
 # fractions of the way to a target tried, in order, when sliding a point inside
 _SLIDE = (0.1, 0.25, 0.5, 0.75, 1.0)
@@ -135,8 +142,11 @@ def skin_vertices(mesh) -> np.ndarray:
     A vertex inside a closed piece other than its own (by the parity vote of
     :func:`points_inside`, counting that piece's crossings alone) lies under
     the skin: a limb piece's end sunk into a torso, an eyeball in a head.
-    Only vertices within a closed piece's bounding box are tested.  Cached on
-    the mesh.
+    Only the closed pieces whose bounding box holds a vertex are tested, each
+    against that piece's own surface (:func:`_inside_own_pieces`), the likeliest
+    first, and a vertex found inside one is not tested again: the work grows
+    with the vertices and the boxes that hold them, not with every surface a ray
+    crosses on its way out of the mesh.  Cached on the mesh.
     """
     got = mesh.__dict__.get("_skin_vertices")
     if got is not None:
@@ -145,60 +155,177 @@ def skin_vertices(mesh) -> np.ndarray:
     closed = closed_pieces(mesh) if mesh.n_components > 1 else np.zeros(1, dtype=bool)
     if closed.any():
         vc = vertex_components(mesh)
-        cand = _in_closed_boxes(mesh, closed, vc)
-        idx = np.flatnonzero(cand)
-        if len(idx):
-            inside = _inside_pieces(mesh, mesh.vertices[idx])
-            # (point, piece) pairs where the point lies inside a closed piece of another
-            p, c = inside
-            other = closed[c] & (c != vc[idx[p]])
-            skin[idx[p[other]]] = False
+        point, piece = _in_closed_boxes(mesh, closed, vc)
+        if len(point):
+            skin[point[_inside_own_pieces(mesh, point, piece)]] = False
     mesh.__dict__["_skin_vertices"] = skin
     return skin
 
 
-def _in_closed_boxes(mesh, closed, vc) -> np.ndarray:
-    """(V,) bool: the vertices within the bounding box of a closed piece not their own.
-
-    Every piece's box in one pass over the faces sorted by piece, and the vertices
-    near each closed box from one ball query of the vertex tree (the box's
-    circumscribed ball), so the work grows with the mesh and the vertices found, not
-    with pieces times vertices."""
+def _piece_boxes(mesh) -> tuple:
+    """``(lo, hi)``: (C, 3) float64, every piece's bounding box, from one pass over
+    the faces sorted by piece."""
     comp = mesh.face_components
     order = np.argsort(comp, kind="stable")
     corners = mesh.vertices[mesh.faces[order]]
     starts = np.r_[0, np.flatnonzero(np.diff(comp[order])) + 1]
-    lo = np.minimum.reduceat(corners.min(axis=1), starts)
-    hi = np.maximum.reduceat(corners.max(axis=1), starts)
+    lo = np.full((mesh.n_components, 3), np.inf)
+    hi = np.full((mesh.n_components, 3), -np.inf)
     which = comp[order][starts]
-    keep = closed[which]
-    which, lo, hi = which[keep], lo[keep], hi[keep]
+    lo[which] = np.minimum.reduceat(corners.min(axis=1), starts)
+    hi[which] = np.maximum.reduceat(corners.max(axis=1), starts)
+    return lo, hi
+
+
+def _in_closed_boxes(mesh, closed, vc) -> tuple:
+    """``(point, piece)`` int64 index arrays: each vertex within the bounding box of a
+    closed piece not its own, with that piece, sorted by vertex.
+
+    The vertices near each closed box come from one ball query of the vertex tree
+    (the box's circumscribed ball), so the work grows with the mesh and the pairs
+    found, not with pieces times vertices."""
+    lo, hi = _piece_boxes(mesh)
+    which = np.flatnonzero(closed)
+    lo, hi = lo[which], hi[which]
     near = vertex_tree(mesh).query_ball_point(0.5 * (lo + hi),
                                               0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9))
-    cand = np.zeros(mesh.n_vertices, dtype=bool)
+    point, piece = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
     for c, a, b, got in zip(which, lo, hi, near):
         got = np.asarray(got, dtype=np.int64)
         if len(got) == 0:
             continue
         x = mesh.vertices[got]
-        cand[got[(vc[got] != c) & np.all((x >= a) & (x <= b), axis=1)]] = True
-    return cand
+        got = got[(vc[got] != c) & np.all((x >= a) & (x <= b), axis=1)]
+        point.append(got)
+        piece.append(np.full(len(got), c, dtype=np.int64))
+    point, piece = np.concatenate(point), np.concatenate(piece)
+    order = np.argsort(point, kind="stable")
+    return point[order], piece[order]
 
 
-def _inside_pieces(mesh, points) -> tuple:
-    """``(point, piece)`` index arrays: each piece that a point lies inside, by the
-    majority parity vote of :func:`points_inside` over that piece's crossings alone."""
-    n, k = len(points), len(_DIRECTIONS)
-    origins = np.repeat(points, k, axis=0)
-    dirs = np.tile(_DIRECTIONS @ mesh_frame(mesh), (n, 1))
-    tri, ray = ray_engine(mesh).intersects_id(origins, dirs, multiple_hits=True)[:2]
+def _inside_own_pieces(mesh, point, piece) -> np.ndarray:
+    """(P,) bool: for each (vertex, closed piece) pair, whether the vertex lies inside
+    that piece, by the parity vote of :func:`points_inside` over the piece's own
+    crossings, up to the first piece found to hold the vertex.
+
+    The rays are not cast through the whole mesh, whose every surface a ray from
+    deep in a heap of pieces crosses on its way out, but against groups of
+    pieces that hold none of each other's vertices in their boxes
+    (:class:`_PieceGroups`), one group at a time.  Each vertex first tests the
+    piece whose box's inscribed ellipsoid holds it most deeply (the likeliest to
+    hold it), then, if that one does not, all its others; a pair not tested (its
+    vertex lay inside a piece already) reads False."""
+    out = np.zeros(len(point), dtype=bool)
+    lo, hi = _piece_boxes(mesh)
+    half = np.maximum(0.5 * (hi - lo), 1e-300)
+    # below 1 inside the box's inscribed ellipsoid, 0 at its centre
+    ellipsoid = (((mesh.vertices[point] - 0.5 * (lo + hi)[piece]) / half[piece]) ** 2).sum(axis=1)
+    order = np.lexsort((ellipsoid, point))
+    first = np.ones(len(point), dtype=bool)
+    first[1:] = point[order][1:] != point[order][:-1]
+    best = order[first]
+    groups = _PieceGroups(mesh, vertex_components(mesh)[point], piece)
+    _test_pairs(mesh, groups, point, piece, best, out)
+    held = np.zeros(mesh.n_vertices, dtype=bool)
+    held[point[best[out[best]]]] = True
+    rest = order[~first]
+    _test_pairs(mesh, groups, point, piece, rest[~held[point[rest]]], out)
+    return out
+
+
+class _PieceGroups:
+    """The tested pieces in groups, each with one ray engine of its pieces' faces.
+
+    Two pieces share a group only if neither's box holds a vertex of the other
+    (a greedy colouring of the graph of the (own piece, tested piece) pairs), and
+    a group holds at most ``_GROUP`` pieces, near each other (runs of one colour
+    along a Morton curve of the boxes' centres).  So a ray from a vertex crosses,
+    besides the piece it tests, at most that many pieces apart from it, however
+    many the mesh has: a heap of n pieces that each overlap k others costs rays
+    in proportion to its vertices, not to the n pieces a ray crosses on its way
+    out of it."""
+
+    def __init__(self, mesh, own, piece):
+        nc = mesh.n_components
+        tested = np.unique(piece)
+        a, b = np.r_[own, piece], np.r_[piece, own]
+        keep = a != b
+        a, b = a[keep], b[keep]
+        edge = np.unique(a * nc + b)
+        a, b = edge // nc, edge % nc
+        starts = np.searchsorted(a, np.arange(nc + 1))
+        colour = np.full(nc, -1, dtype=np.int64)
+        for c in tested.tolist():
+            used = colour[b[starts[c]:starts[c + 1]]]
+            free = np.ones(len(used) + 2, dtype=bool)
+            free[used[(used >= 0) & (used < len(free))]] = False
+            colour[c] = int(np.argmax(free))
+        # runs of at most _GROUP pieces of one colour along a Morton curve
+        lo, hi = _piece_boxes(mesh)
+        centre = 0.5 * (lo + hi)[tested]
+        span = np.maximum(centre.max(axis=0) - centre.min(axis=0), 1e-300)
+        cell = np.minimum((centre - centre.min(axis=0)) / span * 1024, 1023).astype(np.int64)
+        code = np.zeros(len(tested), dtype=np.int64)
+        for bit in range(10):
+            for axis in range(3):
+                code |= ((cell[:, axis] >> bit) & 1) << (3 * bit + axis)
+        order = np.lexsort((code, colour[tested]))
+        run = np.ones(len(order), dtype=bool)
+        run[1:] = colour[tested][order][1:] != colour[tested][order][:-1]
+        at = np.arange(len(order))
+        rank = at - np.maximum.accumulate(np.where(run, at, 0))
+        group = np.full(nc, -1, dtype=np.int64)
+        group[tested[order]] = np.cumsum(run | (rank % _GROUP == 0)) - 1
+        #: (C,) int64: each piece's group, -1 for a piece not tested
+        self.group = group
+        self.mesh = mesh
+        face_group = group[mesh.face_components]
+        self._faces = np.argsort(face_group, kind="stable")
+        self._starts = np.searchsorted(face_group[self._faces], np.arange(group.max() + 2))
+        self._engines = {}
+
+    def engine(self, group: int):
+        """``(engine, piece)``: the group's ray engine (of a mesh of its pieces' faces
+        alone) and the piece of each of its faces, built on first use."""
+        got = self._engines.get(group)
+        if got is None:
+            from ..types import Mesh
+
+            mine = self._faces[self._starts[group]:self._starts[group + 1]]
+            used, local = np.unique(self.mesh.faces[mine], return_inverse=True)
+            got = (ray_engine(Mesh(self.mesh.vertices[used], local.reshape(-1, 3))),
+                   self.mesh.face_components[mine])
+            self._engines[group] = got
+        return got
+
+
+def _test_pairs(mesh, groups, point, piece, pairs, out) -> None:
+    """Set ``out[pairs]``: whether each pair's vertex lies inside its piece, by the
+    majority parity vote over that piece's crossings alone, one group's pieces at a
+    time: the seven rays of a vertex serve all its pairs with pieces of the group."""
+    if len(pairs) == 0:
+        return
+    k = len(_DIRECTIONS)
     nc = mesh.n_components
-    cross = piece_crossings(ray, mesh.face_components[np.asarray(tri, dtype=np.int64)])
-    # votes per (point, piece)
-    pk, votes = np.unique(cross.ray[cross.odd] // k * nc + cross.piece[cross.odd],
-                          return_counts=True)
-    pk = pk[2 * votes > k]
-    return pk // nc, pk % nc
+    dirs = _DIRECTIONS @ mesh_frame(mesh)
+    pairs = pairs[np.argsort(groups.group[piece[pairs]], kind="stable")]
+    group = groups.group[piece[pairs]]
+    starts = np.r_[0, np.flatnonzero(np.diff(group)) + 1, len(pairs)]
+    for a, b in itertools.pairwise(starts):
+        todo = pairs[a:b]
+        verts, at = np.unique(point[todo], return_inverse=True)
+        engine, face_piece = groups.engine(int(group[a]))
+        origins = np.repeat(mesh.vertices[verts], k, axis=0)
+        tri, ray = engine.intersects_id(origins, np.tile(dirs, (len(verts), 1)),
+                                        multiple_hits=True)[:2]
+        cross = piece_crossings(ray, face_piece[np.asarray(tri, dtype=np.int64)])
+        # votes per (vertex, piece)
+        key, votes = np.unique(cross.ray[cross.odd] // k * nc + cross.piece[cross.odd],
+                               return_counts=True)
+        held = key[2 * votes > k]
+        want = at * nc + piece[todo]
+        i = np.minimum(np.searchsorted(held, want), max(len(held) - 1, 0))
+        out[todo] = (held[i] == want) if len(held) else False
 
 
 def surface_distance(mesh, points, reach) -> np.ndarray:

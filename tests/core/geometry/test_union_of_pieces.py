@@ -95,3 +95,57 @@ def test_a_section_reads_the_skin_past_an_eye_or_a_cuff():
         assert np.abs(r - 1.0).max() < 0.01, r
     r = section_radii(mesh(tube, ring), pts, along) / 0.2
     assert r.min() >= 0.99 and r.max() <= 1.11, r
+
+
+def _heap(n: int, side: float, seed: int = 0) -> Mesh:
+    """n closed icosahedra (radius 0.07-0.13) at random in a cube of the given side:
+    a heap where each overlaps a few others."""
+    rng = np.random.default_rng(seed)
+    ico = trimesh.creation.icosahedron()
+    v, f = np.asarray(ico.vertices, float), np.asarray(ico.faces)
+    return _pieces([Mesh(v * 0.1 * (0.7 + 0.6 * rng.random()) + side * rng.random(3), f)
+                    for _ in range(n)])
+
+
+def _under_skin(mesh: Mesh) -> np.ndarray:
+    """(V,) bool: the vertices strictly inside a convex piece other than their own, by
+    its faces' planes (an exact test, no ray)."""
+    comp = mesh.face_components
+    own = np.zeros(mesh.n_vertices, dtype=np.int64)
+    own[mesh.faces.ravel()] = np.repeat(comp, 3)
+    out = np.zeros(mesh.n_vertices, dtype=bool)
+    for c in range(mesh.n_components):
+        f = comp == c
+        x0, nrm = mesh.vertices[mesh.faces[f, 0]], mesh.face_normals[f]
+        side = np.einsum("vk,fk->vf", mesh.vertices, nrm) - (x0 * nrm).sum(axis=1)
+        out |= (side.max(axis=1) < -1e-9) & (own != c)
+    return out
+
+
+def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
+    """skin_vertices on a heap of overlapping closed pieces: the ray engine's work
+    (every ray cast, once per hit and once more to miss: trimesh's multi-hit loop)
+    grows in proportion to the heap, 4 times the pieces (at the same density) at most
+    1.3 times 4 times the work.  Casting every vertex's rays through the whole mesh
+    (before) crossed every piece on a ray's way out: 6.9 times.  The answers are
+    the exact ones of the pieces' planes."""
+    from skeletor_core.geometry import rays
+
+    work = []
+    cast = rays.NormalisedRays.intersects_id
+
+    def counted(self, origins, directions, *args, **kwargs):
+        out = cast(self, origins, directions, *args, **kwargs)
+        work.append(len(origins) + len(out[0]))
+        return out
+
+    monkeypatch.setattr(rays.NormalisedRays, "intersects_id", counted)
+    cost = []
+    for n in (100, 400):
+        mesh = _heap(n, 0.5 * (n / 100) ** (1 / 3))
+        work.clear()
+        skin = skin_vertices(mesh)
+        cost.append(sum(work))
+        assert np.array_equal(skin, ~_under_skin(mesh))
+        assert 0.2 < skin.mean() < 0.8  # a heap: many vertices under the skin, many on it
+    assert cost[1] <= 1.3 * 4 * cost[0], cost
