@@ -143,10 +143,12 @@ def skin_vertices(mesh) -> np.ndarray:
     :func:`points_inside`, counting that piece's crossings alone) lies under
     the skin: a limb piece's end sunk into a torso, an eyeball in a head.
     Only the closed pieces whose bounding box holds a vertex are tested, each
-    against that piece's own surface (:func:`_inside_own_pieces`), the likeliest
-    first, and a vertex found inside one is not tested again: the work grows
-    with the vertices and the boxes that hold them, not with every surface a ray
-    crosses on its way out of the mesh.  Cached on the mesh.
+    against its own surface and a few pieces apart from it, not the whole mesh
+    (:class:`_PieceGroups`).  Each vertex tests first the likeliest of them
+    (:func:`_likeliest_pieces`), and the others only if that one does not hold
+    it, so the work grows with the vertices, and the boxes holding the vertices
+    on the skin, not with every surface a ray crosses on its way out of a heap
+    of pieces.  Cached on the mesh.
     """
     got = mesh.__dict__.get("_skin_vertices")
     if got is not None:
@@ -155,9 +157,21 @@ def skin_vertices(mesh) -> np.ndarray:
     closed = closed_pieces(mesh) if mesh.n_components > 1 else np.zeros(1, dtype=bool)
     if closed.any():
         vc = vertex_components(mesh)
-        point, piece = _in_closed_boxes(mesh, closed, vc)
+        lo, hi = _piece_boxes(mesh)
+        point, piece = _likeliest_pieces(mesh, closed, vc, lo, hi)
         if len(point):
-            skin[point[_inside_own_pieces(mesh, point, piece)]] = False
+            groups = _PieceGroups(mesh, closed, vc[point], piece, lo, hi)
+            skin[point[_inside(mesh, groups, point, piece)]] = False
+        # every other piece whose box holds a vertex not inside its likeliest
+        point2, piece2 = _in_closed_boxes(mesh, closed, vc, lo, hi, skin)
+        first = np.full(mesh.n_vertices, -1, dtype=np.int64)
+        first[point] = piece
+        again = first[point2] != piece2
+        point2, piece2 = point2[again], piece2[again]
+        if len(point2):
+            if not len(point):
+                groups = _PieceGroups(mesh, closed, vc[point2], piece2, lo, hi)
+            skin[point2[_inside(mesh, groups, point2, piece2)]] = False
     mesh.__dict__["_skin_vertices"] = skin
     return skin
 
@@ -177,67 +191,110 @@ def _piece_boxes(mesh) -> tuple:
     return lo, hi
 
 
-def _in_closed_boxes(mesh, closed, vc) -> tuple:
-    """``(point, piece)`` int64 index arrays: each vertex within the bounding box of a
-    closed piece not its own, with that piece, sorted by vertex.
+def _likeliest_pieces(mesh, closed, vc, lo, hi, near: int = 4) -> tuple:
+    """``(point, piece)`` int64 index arrays: for each vertex, of the ``near`` closed
+    pieces whose boxes' centres lie nearest to it, the one whose box's inscribed
+    ellipsoid holds it most deeply (not its own piece, and its box holding the
+    vertex); vertices with none are left out.  One k-d query per vertex, however
+    many boxes hold it."""
+    from scipy.spatial import cKDTree
 
-    The vertices near each closed box come from one ball query of the vertex tree
-    (the box's circumscribed ball), so the work grows with the mesh and the pairs
-    found, not with pieces times vertices."""
-    lo, hi = _piece_boxes(mesh)
+    which = np.flatnonzero(closed)
+    centre, half = 0.5 * (lo + hi)[which], np.maximum(0.5 * (hi - lo)[which], 1e-300)
+    k = min(near, len(which))
+    points, pieces = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+    tree = cKDTree(centre)
+    # no box farther than its half diagonal from its centre holds a vertex
+    reach = float(np.linalg.norm(half, axis=1).max()) * (1 + 1e-9)
+    # a missing neighbour (none that near) reads the sentinel box, which holds nothing
+    lo_, hi_ = np.vstack([lo[which], [np.inf] * 3]), np.vstack([hi[which], [-np.inf] * 3])
+    which_, centre_ = np.r_[which, -1], np.vstack([centre, [0.0] * 3])
+    half_ = np.vstack([half, [1.0] * 3])
+    step = 65536
+    for start in range(0, mesh.n_vertices, step):
+        x = mesh.vertices[start:start + step]
+        nb = tree.query(x, k, distance_upper_bound=reach)[1].reshape(len(x), k)
+        y = x[:, None, :]
+        holds = np.all((y >= lo_[nb]) & (y <= hi_[nb]), axis=2)
+        holds &= which_[nb] != vc[start:start + step, None]
+        # below 1 inside the box's inscribed ellipsoid, 0 at its centre
+        depth = (((y - centre_[nb]) / half_[nb]) ** 2).sum(axis=2)
+        depth[~holds] = np.inf
+        j = np.argmin(depth, axis=1)
+        got = np.flatnonzero(np.isfinite(depth[np.arange(len(x)), j]))
+        points.append(start + got)
+        pieces.append(which[nb[got, j[got]]])
+    return np.concatenate(points), np.concatenate(pieces)
+
+
+def _in_closed_boxes(mesh, closed, vc, lo, hi, among) -> tuple:
+    """``(point, piece)`` int64 index arrays: each vertex of ``among`` ((V,) bool)
+    within the bounding box of a closed piece not its own, with that piece.
+
+    The vertices near each closed box come from one ball query of a k-d tree of
+    those vertices (the box's circumscribed ball), so the work grows with the
+    mesh and the pairs found, not with pieces times vertices."""
+    ids = np.flatnonzero(among)
+    if len(ids) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if len(ids) == mesh.n_vertices:
+        tree = vertex_tree(mesh)
+    else:
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(mesh.vertices[ids])
     which = np.flatnonzero(closed)
     lo, hi = lo[which], hi[which]
-    near = vertex_tree(mesh).query_ball_point(0.5 * (lo + hi),
-                                              0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9))
+    near = tree.query_ball_point(0.5 * (lo + hi),
+                                 0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9))
     point, piece = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
     for c, a, b, got in zip(which, lo, hi, near):
-        got = np.asarray(got, dtype=np.int64)
         if len(got) == 0:
             continue
+        got = ids[np.asarray(got, dtype=np.int64)]
         x = mesh.vertices[got]
         got = got[(vc[got] != c) & np.all((x >= a) & (x <= b), axis=1)]
         point.append(got)
         piece.append(np.full(len(got), c, dtype=np.int64))
-    point, piece = np.concatenate(point), np.concatenate(piece)
-    order = np.argsort(point, kind="stable")
-    return point[order], piece[order]
+    return np.concatenate(point), np.concatenate(piece)
 
 
-def _inside_own_pieces(mesh, point, piece) -> np.ndarray:
-    """(P,) bool: for each (vertex, closed piece) pair, whether the vertex lies inside
-    that piece, by the parity vote of :func:`points_inside` over the piece's own
-    crossings, up to the first piece found to hold the vertex.
-
-    The rays are not cast through the whole mesh, whose every surface a ray from
-    deep in a heap of pieces crosses on its way out, but against groups of
-    pieces that hold none of each other's vertices in their boxes
-    (:class:`_PieceGroups`), one group at a time.  Each vertex first tests the
-    piece whose box's inscribed ellipsoid holds it most deeply (the likeliest to
-    hold it), then, if that one does not, all its others; a pair not tested (its
-    vertex lay inside a piece already) reads False."""
+def _inside(mesh, groups, point, piece) -> np.ndarray:
+    """(P,) bool: whether each pair's vertex lies inside its piece, by the majority
+    parity vote of :func:`points_inside` over that piece's crossings alone, one
+    group's pieces at a time (:class:`_PieceGroups`): the seven rays of a vertex
+    serve all its pairs with pieces of the group."""
     out = np.zeros(len(point), dtype=bool)
-    lo, hi = _piece_boxes(mesh)
-    half = np.maximum(0.5 * (hi - lo), 1e-300)
-    # below 1 inside the box's inscribed ellipsoid, 0 at its centre
-    ellipsoid = (((mesh.vertices[point] - 0.5 * (lo + hi)[piece]) / half[piece]) ** 2).sum(axis=1)
-    order = np.lexsort((ellipsoid, point))
-    first = np.ones(len(point), dtype=bool)
-    first[1:] = point[order][1:] != point[order][:-1]
-    best = order[first]
-    groups = _PieceGroups(mesh, vertex_components(mesh)[point], piece)
-    _test_pairs(mesh, groups, point, piece, best, out)
-    held = np.zeros(mesh.n_vertices, dtype=bool)
-    held[point[best[out[best]]]] = True
-    rest = order[~first]
-    _test_pairs(mesh, groups, point, piece, rest[~held[point[rest]]], out)
+    k = len(_DIRECTIONS)
+    nc = mesh.n_components
+    dirs = _DIRECTIONS @ mesh_frame(mesh)
+    pairs = np.argsort(groups.group[piece], kind="stable")
+    group = groups.group[piece[pairs]]
+    starts = np.r_[0, np.flatnonzero(np.diff(group)) + 1, len(pairs)]
+    for a, b in itertools.pairwise(starts):
+        todo = pairs[a:b]
+        verts, at = np.unique(point[todo], return_inverse=True)
+        engine, face_piece = groups.engine(int(group[a]))
+        origins = np.repeat(mesh.vertices[verts], k, axis=0)
+        tri, ray = engine.intersects_id(origins, np.tile(dirs, (len(verts), 1)),
+                                        multiple_hits=True)[:2]
+        cross = piece_crossings(ray, face_piece[np.asarray(tri, dtype=np.int64)])
+        # votes per (vertex, piece)
+        key, votes = np.unique(cross.ray[cross.odd] // k * nc + cross.piece[cross.odd],
+                               return_counts=True)
+        held = key[2 * votes > k]
+        want = at * nc + piece[todo]
+        i = np.minimum(np.searchsorted(held, want), max(len(held) - 1, 0))
+        out[todo] = (held[i] == want) if len(held) else False
     return out
 
 
 class _PieceGroups:
-    """The tested pieces in groups, each with one ray engine of its pieces' faces.
+    """The closed pieces in groups, each with one ray engine of its pieces' faces.
 
     Two pieces share a group only if neither's box holds a vertex of the other
-    (a greedy colouring of the graph of the (own piece, tested piece) pairs), and
+    that tests it first (a greedy colouring of the graph of the pairs of
+    :func:`_likeliest_pieces`), and
     a group holds at most ``_GROUP`` pieces, near each other (runs of one colour
     along a Morton curve of the boxes' centres).  So a ray from a vertex crosses,
     besides the piece it tests, at most that many pieces apart from it, however
@@ -245,9 +302,9 @@ class _PieceGroups:
     in proportion to its vertices, not to the n pieces a ray crosses on its way
     out of it."""
 
-    def __init__(self, mesh, own, piece):
+    def __init__(self, mesh, closed, own, piece, lo, hi):
         nc = mesh.n_components
-        tested = np.unique(piece)
+        tested = np.flatnonzero(closed)
         a, b = np.r_[own, piece], np.r_[piece, own]
         keep = a != b
         a, b = a[keep], b[keep]
@@ -261,7 +318,6 @@ class _PieceGroups:
             free[used[(used >= 0) & (used < len(free))]] = False
             colour[c] = int(np.argmax(free))
         # runs of at most _GROUP pieces of one colour along a Morton curve
-        lo, hi = _piece_boxes(mesh)
         centre = 0.5 * (lo + hi)[tested]
         span = np.maximum(centre.max(axis=0) - centre.min(axis=0), 1e-300)
         cell = np.minimum((centre - centre.min(axis=0)) / span * 1024, 1023).astype(np.int64)
@@ -276,7 +332,7 @@ class _PieceGroups:
         rank = at - np.maximum.accumulate(np.where(run, at, 0))
         group = np.full(nc, -1, dtype=np.int64)
         group[tested[order]] = np.cumsum(run | (rank % _GROUP == 0)) - 1
-        #: (C,) int64: each piece's group, -1 for a piece not tested
+        #: (C,) int64: each piece's group, -1 for a piece that is not closed
         self.group = group
         self.mesh = mesh
         face_group = group[mesh.face_components]
@@ -297,35 +353,6 @@ class _PieceGroups:
                    self.mesh.face_components[mine])
             self._engines[group] = got
         return got
-
-
-def _test_pairs(mesh, groups, point, piece, pairs, out) -> None:
-    """Set ``out[pairs]``: whether each pair's vertex lies inside its piece, by the
-    majority parity vote over that piece's crossings alone, one group's pieces at a
-    time: the seven rays of a vertex serve all its pairs with pieces of the group."""
-    if len(pairs) == 0:
-        return
-    k = len(_DIRECTIONS)
-    nc = mesh.n_components
-    dirs = _DIRECTIONS @ mesh_frame(mesh)
-    pairs = pairs[np.argsort(groups.group[piece[pairs]], kind="stable")]
-    group = groups.group[piece[pairs]]
-    starts = np.r_[0, np.flatnonzero(np.diff(group)) + 1, len(pairs)]
-    for a, b in itertools.pairwise(starts):
-        todo = pairs[a:b]
-        verts, at = np.unique(point[todo], return_inverse=True)
-        engine, face_piece = groups.engine(int(group[a]))
-        origins = np.repeat(mesh.vertices[verts], k, axis=0)
-        tri, ray = engine.intersects_id(origins, np.tile(dirs, (len(verts), 1)),
-                                        multiple_hits=True)[:2]
-        cross = piece_crossings(ray, face_piece[np.asarray(tri, dtype=np.int64)])
-        # votes per (vertex, piece)
-        key, votes = np.unique(cross.ray[cross.odd] // k * nc + cross.piece[cross.odd],
-                               return_counts=True)
-        held = key[2 * votes > k]
-        want = at * nc + piece[todo]
-        i = np.minimum(np.searchsorted(held, want), max(len(held) - 1, 0))
-        out[todo] = (held[i] == want) if len(held) else False
 
 
 def surface_distance(mesh, points, reach) -> np.ndarray:

@@ -126,9 +126,9 @@ def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
     """skin_vertices on a heap of overlapping closed pieces: the ray engine's work
     (every ray cast, once per hit and once more to miss: trimesh's multi-hit loop)
     grows in proportion to the heap, 4 times the pieces (at the same density) at most
-    1.3 times 4 times the work.  Casting every vertex's rays through the whole mesh
-    (before) crossed every piece on a ray's way out: 6.9 times.  The answers are
-    the exact ones of the pieces' planes."""
+    1.3 times 4 times the work (4.6 times).  Casting every vertex's rays through the
+    whole mesh (before) crossed every piece on a ray's way out: 6.9 times.  The
+    answers are the exact ones of the pieces' planes."""
     from skeletor_core.geometry import rays
 
     work = []
