@@ -18,8 +18,14 @@ seconds; and the ratio of the medians, new over baseline.  Run with
 
 Goal: the build under 0.5 s at 20k faces.
 
+``--pieces N ...`` adds to each model N small closed icospheres (80 faces, radius
+2-4 % of the model's diagonal) at random in its box, overlapping each other and
+the model (a heap of pieces, as a file may claim): each N a row (0: none), with
+``--fresh`` to count the pieces' first use (which of them lie under the skin is
+cached on the mesh).  Their build should grow with N in proportion, no faster.
+
     python benchmarks/bench_build.py [--runs 5] [--models 2982 1347 8184]
-        [--styles careful taps] [--baseline main]
+        [--styles careful taps] [--pieces 0 1000 3000] [--baseline main]
 """
 
 from __future__ import annotations
@@ -39,8 +45,27 @@ SHARED = Path(os.environ.get("SKELETOR_SHARED_DATA", ROOT.parent / "shared" / "d
 STAGES = ("sketch", "segmentation", "skeleton", "edits", "skinning")
 
 
+def with_pieces(mesh, n: int):
+    """The mesh and ``n`` overlapping closed icospheres at random in its box (seed 0)."""
+    import numpy as np
+    import trimesh
+
+    from skeletor_core.types import Mesh
+
+    if n == 0:
+        return mesh
+    rng = np.random.default_rng(0)
+    lo, hi = mesh.bounds
+    ico = trimesh.creation.icosphere(1, 1.0)
+    size = np.linalg.norm(hi - lo) * 0.03 * (0.7 + 0.6 * rng.random(n))
+    centre = lo + rng.random((n, 3)) * (hi - lo)
+    v = np.asarray(ico.vertices)[None] * size[:, None, None] + centre[:, None]
+    f = np.asarray(ico.faces)[None] + mesh.n_vertices + len(ico.vertices) * np.arange(n)[:, None, None]
+    return Mesh(np.vstack([mesh.vertices, v.reshape(-1, 3)]), np.vstack([mesh.faces, f.reshape(-1, 3)]))
+
+
 def worker(fresh: bool) -> None:
-    """Build on request: a line ``MODEL STYLE`` in, one JSON line of timings out."""
+    """Build on request: a line ``MODEL STYLE PIECES`` in, one JSON line of timings out."""
     import numpy as np
     import trimesh
 
@@ -50,14 +75,14 @@ def worker(fresh: bool) -> None:
 
     cache = {}
     for line in sys.stdin:
-        model, style = line.split()
-        if (model, style) not in cache:
+        model, style, pieces = line.split()
+        if (model, style, pieces) not in cache:
             m = load_mesh(SHARED / "rignet" / f"{model}_remesh.obj")
             v, f = trimesh.remesh.subdivide(np.asarray(m.vertices), np.asarray(m.faces))
             session = read_sketch(SHARED / "rignet" / "sketches" / f"{model}.{style}.sketch.json")
-            cache[model, style] = (Mesh(v, f), session)
-            rig(cache[model, style][0], session)  # warm the imports and the caches
-        mesh, session = cache[model, style]
+            cache[model, style, pieces] = (with_pieces(Mesh(v, f), int(pieces)), session)
+            rig(cache[model, style, pieces][0], session)  # warm the imports and the caches
+        mesh, session = cache[model, style, pieces]
         if fresh:  # no cache of the mesh's own: count the ray engine's build too
             mesh = Mesh(mesh.vertices, mesh.faces)
         t, c = time.perf_counter(), time.process_time()
@@ -75,8 +100,8 @@ class Worker:
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      env=env, cwd=tree)
 
-    def build(self, model: str, style: str) -> dict:
-        self.proc.stdin.write(f"{model} {style}\n")
+    def build(self, model: str, style: str, pieces: int = 0) -> dict:
+        self.proc.stdin.write(f"{model} {style} {pieces}\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         if not line:
@@ -99,6 +124,8 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--models", nargs="+", default=["2982", "1347", "8184"])
     ap.add_argument("--styles", nargs="+", default=["careful", "taps"])
+    ap.add_argument("--pieces", nargs="+", type=int, default=[0],
+                    help="rows with this many overlapping closed pieces added (0: none)")
     ap.add_argument("--baseline", metavar="REV",
                     help="a git revision to time beside, or a folder holding another checkout")
     ap.add_argument("--fresh", action="store_true",
@@ -110,8 +137,8 @@ def main(argv=None):
         return worker(args.fresh)
     if args.runs < 1:
         sys.exit("--runs must be at least 1")
-    jobs = [(m, s) for m in args.models for s in args.styles]
-    for m, s in jobs:
+    jobs = [(m, s, n) for m in args.models for s in args.styles for n in args.pieces]
+    for m, s, _ in jobs:
         for p in (SHARED / "rignet" / f"{m}_remesh.obj",
                   SHARED / "rignet" / "sketches" / f"{m}.{s}.sketch.json"):
             if not p.exists():
@@ -150,7 +177,11 @@ def main(argv=None):
     for j in jobs:
         for v in versions:
             faces = rows[v, j][0]["faces"]
-            print(_row(f"{j[0]} {j[1]} ({faces}) {v if args.baseline else ''}", rows[v, j]))
+            print(_row(f"{j[0]} {j[1]}{f' +{j[2]}' if j[2] else ''} ({faces}) "
+                       f"{v if args.baseline else ''}", rows[v, j]))
+        if args.baseline and len(args.pieces) > 1:
+            cpu = [statistics.median(r["cpu"] for r in rows[v, j]) for v in versions]
+            print(f"{'':<30s} | new / baseline cpu {cpu[0] / cpu[1]:.2f}")
     for v in versions:
         print(_row(f"all {v}", [r for j in jobs for r in rows[v, j]]))
     if args.baseline:
