@@ -285,14 +285,14 @@ class Bend:
         self.first = sel.first
         self.W = W
 
-    def measure(self, x, lbs, T, reach=None):
+    def measure(self, x, lbs, T, reach):
         mesh = self.mesh
         moved = np.any(x != mesh.vertices, axis=1)
         among = moved[mesh.faces].any(axis=1)
         pairs = self_intersecting_pairs(x, mesh.faces, among=among)
         new = set(map(tuple, pairs.tolist())) - self.rest_pairs
         # pairs of two faces the correction cannot move (no solved vertex: LBS there)
-        out = -1 if reach is None else sum(1 for a, b in new if not (reach[a] or reach[b]))
+        out = sum(1 for a, b in new if not (reach[a] or reach[b]))
         dv = "-"
         if len(self.closed_faces):
             dv = 100.0 * (occupied_volume(x, mesh.faces[self.closed_faces]) / self.v0 - 1.0)
