@@ -142,6 +142,11 @@ def _pulled_end(mesh: Mesh, line: np.ndarray, cap_radii: float, min_bone_radii: 
     return np.vstack([point_at_arc_length(line, shift)[None], line[arc > shift]])
 
 
+#: Where along a segment (0..1) a foot counts as at its end node
+#: (:func:`trim_to_joints`): a tolerance of rounding, not of the method (this project's own).
+_AT_NODE = 1e-9
+
+
 def trim_to_joints(state: State) -> None:
     """Start and end every bone's node chain at its joints.
 
@@ -163,16 +168,14 @@ def trim_to_joints(state: State) -> None:
             continue
         if len(nodes) < 2:
             continue
+        # a foot within _AT_NODE of a segment's end is at that node: a foot a rounding
+        # before it would drop the node in one frame and keep it in a turned or scaled one
         _, seg, t, _ = closest_point(nodes, state.joints[b.head].position)
-        start = seg + 1 if t > 0 else seg
-        if seg == 0 and t == 0:
-            start = 0
+        start = seg + 1 if t > _AT_NODE else seg
         nodes = nodes[start:]
         if len(nodes) >= 2:
             _, seg, t, _ = closest_point(nodes, state.joints[b.tail].position)
-            stop = seg + 1 if t < 1 else seg + 2
-            if seg == len(nodes) - 2 and t >= 1:
-                stop = len(nodes)
+            stop = seg + 1 if t < 1 - _AT_NODE else seg + 2
             nodes = nodes[:stop]
         b.nodes = nodes
 
