@@ -259,10 +259,17 @@ def sub_polyline(poly, s0: float, s1: float) -> np.ndarray:
 
 
 def points_between(poly, s0: float, s1: float) -> np.ndarray:
-    """The polyline's own points strictly between arc lengths ``s0 < s1``."""
+    """The polyline's own points strictly between arc lengths ``s0 < s1``.
+
+    A point within a rounding (``1e-9`` of the polyline's length) of ``s0`` or ``s1``
+    is at that end, not between: an end given as a point's arc position
+    (:func:`arc_position`) of the polyline's own vertex comes out a rounding either
+    side of the vertex's arc length, depending on how the model is turned or scaled.
+    """
     poly = np.asarray(poly, dtype=np.float64)
     arc = arc_lengths(poly)
-    return poly[(arc > s0) & (arc < s1)].copy()
+    tol = 1e-9 * arc[-1] if len(arc) else 0.0
+    return poly[(arc > s0 + tol) & (arc < s1 - tol)].copy()
 
 
 def cut_at(poly, point) -> np.ndarray:

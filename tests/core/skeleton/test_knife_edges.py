@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from skeletor_core.geometry.polylines import arc_position, points_between
 from skeletor_core.skeleton.smoothing import trim_to_joints
 from skeletor_core.skeleton.state import Bone, State
 
@@ -59,3 +60,16 @@ def test_a_joint_by_a_chains_end_node_trims_alike_moved_by_a_rounding():
         trim_to_joints(st)
         kept.add(len(st.bones[0].nodes))
     assert kept == {4}, kept
+
+
+def test_the_points_between_two_of_a_polylines_own_vertices_do_not_hang_on_a_rounding():
+    """A junction at a drawn bone's vertex: the vertices strictly between it and another
+    are the same in every frame (2.2 %, then 0.31 % of 11814's size under a turn)."""
+    rng = np.random.default_rng(3)
+    poly = np.cumsum(rng.normal(size=(12, 3)), axis=0)
+    got = set()
+    for turn, f in FRAMES:
+        p = f * poly @ turn.T
+        s0, s1 = arc_position(p, p[3]), arc_position(p, p[8])
+        got.add(len(points_between(p, s0, s1)))
+    assert got == {4}, got
