@@ -45,6 +45,10 @@ _KIND_RANK = {"junction": 3, "boundary": 2, "joint": 2, "end": 1}
 # the most samples of one bone's section-radius profile (bounds the rays cast per bone)
 _MAX_SAMPLES = 400
 
+#: Lengths closer than this (a fraction of Mesh.scale) are one length to
+#: :func:`collapse_short_bones`'s order: a tolerance of rounding (this project's own).
+_EQUAL_LENGTH = 1e-9
+
 
 def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
                  chained=None) -> dict:
@@ -778,8 +782,11 @@ def collapse_short_bones(mesh: Mesh, state: State, radii: float) -> None:
             j = alias[j]
         return j
 
-    order = sorted(range(len(state.bones)),
-                   key=lambda i: polyline_length(state.line(state.bones[i])))
+    # shortest first; bones of one length to rounding (two parts' bones between the same
+    # two joints) go in their own order, not in the order a turn or a scale rounds them to
+    tie = _EQUAL_LENGTH * mesh.scale
+    order = sorted(range(len(state.bones)), key=lambda i: (
+        round(polyline_length(state.line(state.bones[i])) / tie), i))
     # a part keeps at least one bone (its skin maps to its own joints, 6.2.4)
     per_part = {}
     for b in state.bones:

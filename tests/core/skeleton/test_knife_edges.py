@@ -10,12 +10,20 @@ checked whole.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from skeletor_core.geometry.polylines import arc_position, points_between
 from skeletor_core.skeleton.smoothing import trim_to_joints
+from skeletor_core.skeleton.splitting import collapse_short_bones
 from skeletor_core.skeleton.state import Bone, State
+from skeletor_core.types import Mesh
+from tests import shapes
+from tests.conftest import shared_data
 
 #: Turns and scales: 40 random turns, each with a scale of 0.37, 1 or 3.
 FRAMES = [(Rotation.random(random_state=s).as_matrix(), (0.37, 1.0, 3.0)[s % 3])
@@ -73,3 +81,66 @@ def test_the_points_between_two_of_a_polylines_own_vertices_do_not_hang_on_a_rou
         s0, s1 = arc_position(p, p[3]), arc_position(p, p[8])
         got.add(len(points_between(p, s0, s1)))
     assert got == {4}, got
+
+
+def test_two_bones_of_one_length_collapse_in_the_same_order_in_every_frame():
+    """Two parts' bones between the same two joints, of one length in exact arithmetic
+    (one straight, one through a node on the line): the shorter-first order they are
+    collapsed in, and so which part still has a bone to spare, is the same in every frame
+    (2982 careful: a part kept a short bone in one frame only, 0.39 % of its size)."""
+    mesh = shapes.cylinder(length=4.0, radius=1.0)
+    a, b, c, d = (np.array(p) for p in ([0, 0, 0], [0, 0.1, 0], [0, 0.25, 0], [0, 1.2, 0]))
+    outcomes = set()
+    for turn, f in FRAMES:
+        m = Mesh(f * mesh.vertices @ turn.T, mesh.faces)
+        st = State()
+        ja = st.add_joint(f * turn @ a, "boundary", 0)
+        jb = st.add_joint(f * turn @ b, "junction", 1)
+        jc = st.add_joint(f * turn @ c, "boundary", 0)
+        jd = st.add_joint(f * turn @ d, "end", 1)
+        mid = f * turn @ (0.37 * a + 0.63 * b)
+        st.bones += [Bone(0, ja, jb, mid[None]), Bone(1, ja, jb, np.zeros((0, 3))),
+                     Bone(0, jb, jc, np.zeros((0, 3))), Bone(1, jb, jd, np.zeros((0, 3)))]
+        collapse_short_bones(m, st, 0.5)
+        outcomes.add(tuple(sorted((bn.part, st.joints[bn.head].kind, st.joints[bn.tail].kind)
+                                  for bn in st.bones)))
+    assert len(outcomes) == 1, outcomes
+
+
+def _turned_session(session, turn, scale):
+    strokes = []
+    for st in session.strokes:
+        c = st.camera
+        strokes.append(dataclasses.replace(st, camera=dataclasses.replace(
+            c, position=scale * (turn @ c.position), focal_point=scale * (turn @ c.focal_point),
+            view_up=turn @ c.view_up, parallel_scale=c.parallel_scale * scale)))
+    return dataclasses.replace(session, strokes=tuple(strokes))
+
+
+@pytest.mark.shared_data
+@pytest.mark.parametrize("model, style", [("2982", "careful")])
+def test_a_shared_session_rigs_alike_scaled_and_turned(model, style):
+    """The skeleton of a shared session, scaled by 3 and turned (the cameras with the
+    model), is the untouched one's to 1e-6 of the model's size, joint for joint.
+
+    On the turn, Mesh.scale is pinned to the untouched model's (the world box diagonal
+    changes by a few % with a turn: a known cause of its own, issue 12)."""
+    from skeletor_core.io import load_mesh, read_sketch
+    from skeletor_core.pipeline import rig
+
+    folder = shared_data("rignet")
+    mesh = load_mesh(folder / f"{model}_remesh.obj")
+    session = read_sketch(folder / "sketches" / f"{model}.{style}.sketch.json")
+    size = mesh.scale
+    base = rig(mesh, session, until="skeleton").skeleton.positions
+    turn = Rotation.random(random_state=12).as_matrix()
+    for rot, f in ((np.eye(3), 3.0), (turn, 1.0)):
+        moved = Mesh(f * mesh.vertices @ rot.T, mesh.faces)
+        if f == 1.0:
+            moved.__dict__["scale"] = size
+        got = rig(moved, _turned_session(session, rot, f), until="skeleton").skeleton
+        pos = got.positions @ rot / f
+        assert len(pos) == len(base), (f, len(base), len(pos))
+        off = max(cKDTree(pos).query(base)[0].max(), cKDTree(base).query(pos)[0].max())
+        assert off <= 1e-6 * size, (f, off / size)
+
