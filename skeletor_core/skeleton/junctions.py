@@ -403,7 +403,9 @@ def junction_point(polylines: list, iterations: int) -> np.ndarray:
     pts = np.vstack(polylines)
     total = sum(polyline_distances(pl, pts) for pl in polylines)
     x = pts[int(np.argmin(total))].copy()
-    scale = np.ptp(pts, axis=0).max() + 1e-300
+    # their reach from their centroid, not their extent along the file's axes: the floor
+    # of a distance below (a point on a polyline) must not turn with the model
+    scale = float(np.linalg.norm(pts - pts.mean(axis=0), axis=1).max()) + 1e-300
     for _ in range(iterations):
         closest = []
         dist = []

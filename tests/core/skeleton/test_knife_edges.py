@@ -107,6 +107,23 @@ def test_two_bones_of_one_length_collapse_in_the_same_order_in_every_frame():
     assert len(outcomes) == 1, outcomes
 
 
+@pytest.mark.parametrize("seed", [8, 29])
+def test_the_least_distance_point_of_polylines_turns_with_them(seed):
+    """Weiszfeld's iteration stands on a polyline (a distance of zero, floored): the
+    floor was a fraction of the points' extent along the file's axes, so the point it
+    settled on moved with the turn (by 6e-4 and 9e-4 of a unit here; a junction of 9000
+    quick by 1.2e-5 of the model's size).  Now the points' reach from their centroid."""
+    from skeletor_core.skeleton.junctions import junction_point
+
+    rng = np.random.default_rng(seed)
+    pls = [np.cumsum(rng.normal(size=(rng.integers(3, 8), 3)) * 0.3, axis=0)
+           + rng.normal(size=3) * 0.2 for _ in range(3)]
+    x0 = junction_point(pls, 50)
+    for turn, f in FRAMES[:20]:
+        x = junction_point([f * p @ turn.T for p in pls], 50) @ turn / f
+        assert np.abs(x - x0).max() < 1e-7, (turn, f)
+
+
 def _turned_session(session, turn, scale):
     strokes = []
     for st in session.strokes:
