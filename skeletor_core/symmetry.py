@@ -9,9 +9,11 @@ approximate symmetry (a coarse search over plane directions, then a robust
 reflective ICP, as in Mitra, Guibas and Pauly 2006 and Combès et al. 2008):
 
 1. area-uniform samples of the surface, with their normals;
-2. every direction of a sphere grid, the principal axes and the file's axes
-   as the normal of a plane through the centroid, scored by how much of the
-   reflected sample lands on the surface;
+2. every direction of a sphere grid, the principal axes and the mesh's own
+   axes (:func:`~skeletor_core.geometry.surface.mesh_frame`; the search runs
+   in that frame, so a turned model gets its plane turned) as the normal of a
+   plane through the centroid, scored by how much of the reflected sample
+   lands on the surface;
 3. the best few refined by reflective ICP: reflect, pair each sample with the
    nearest surface sample facing the same way, and fit the plane to the pairs
    in closed form, pairs farther than a shrinking tolerance left out, so that
@@ -32,6 +34,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .geometry.polylines import unit
+from .geometry.surface import mesh_frame
 from .params import Params, SymmetryParams
 from .types import Mesh, _frozen_array, _set, as_points
 
@@ -324,6 +327,12 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     pts, nrm = pts[good], nrm[good]
     if len(pts) < 16:
         return None
+    # the search runs in the mesh's own frame (its principal axes about the samples'
+    # centroid): its grid of directions, its occupancy cells and its starts turn with the
+    # model, so a turned or moved model gets the same plane, turned with it
+    frame = mesh_frame(mesh)
+    origin = pts.mean(axis=0)
+    pts, nrm = (pts - origin) @ frame.T, nrm @ frame.T
     diag = mesh.scale
     tol = sp.tolerance * diag
     wide = sp.coarse_tolerance_factor * tol
@@ -435,7 +444,9 @@ def _search(mesh: Mesh, sp: SymmetryParams) -> SymmetryPlane | None:
     resid = float(np.median(dist[hit])) / diag if hit.any() else 1.0
     if conf < sp.min_confidence:
         return None
-    # a point on the plane near the mesh's middle: the centroid projected onto it
-    point = centroid - (centroid @ n - d0) * n
+    # a point on the plane near the mesh's middle: the centroid projected onto it; both
+    # back in the file's coordinates
+    point = (centroid - (centroid @ n - d0) * n) @ frame + origin
+    n = n @ frame
     return SymmetryPlane(normal=n, point=point, confidence=conf, residual=resid,
                          tolerance=sp.tolerance)

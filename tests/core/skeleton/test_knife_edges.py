@@ -21,6 +21,7 @@ from skeletor_core.geometry.polylines import arc_position, points_between
 from skeletor_core.skeleton.smoothing import trim_to_joints
 from skeletor_core.skeleton.splitting import collapse_short_bones
 from skeletor_core.skeleton.state import Bone, State
+from skeletor_core.symmetry import find_symmetry_plane
 from skeletor_core.types import Mesh
 from tests import shapes
 from tests.conftest import shared_data
@@ -124,6 +125,28 @@ def test_the_least_distance_point_of_polylines_turns_with_them(seed):
         assert np.abs(x - x0).max() < 1e-7, (turn, f)
 
 
+def test_the_symmetry_plane_of_a_turned_model_is_its_plane_turned():
+    """A figure with one arm raised (nearly, not exactly, symmetric): the plane found on
+    a turned and moved copy is the plane of the untouched one, turned and moved, to 1e-9.
+    The search's directions and occupancy grid were the file's: 9000 and 1347's planes
+    moved by up to 1 degree with the turn, and mirror_paired_ends moved their end joints
+    by 0.16 % of the size."""
+    mesh = shapes.figure(arm_raise_deg=25.0)
+    base = find_symmetry_plane(mesh)
+    assert base is not None
+    for turn, _ in FRAMES[:6]:
+        shift = np.array([0.3, -1.1, 2.0])
+        turned = Mesh(mesh.vertices @ turn.T + shift, mesh.faces)
+        # the world box diagonal, Mesh.scale, changes with a turn (a separate matter):
+        # the tolerances are the untouched model's here
+        turned.__dict__["scale"] = mesh.scale
+        plane = find_symmetry_plane(turned)
+        n = plane.normal @ turn
+        assert abs(abs(n @ base.normal) - 1.0) < 1e-9
+        offset = ((plane.point - shift) @ turn - base.point) @ base.normal
+        assert abs(offset) < 1e-9 * mesh.scale
+
+
 def _turned_session(session, turn, scale):
     strokes = []
     for st in session.strokes:
@@ -135,7 +158,8 @@ def _turned_session(session, turn, scale):
 
 
 @pytest.mark.shared_data
-@pytest.mark.parametrize("model, style", [("2982", "careful")])
+@pytest.mark.parametrize("model, style", [("11814", "careful"), ("2982", "careful"),
+                                          ("9000", "quick"), ("1347", "careful")])
 def test_a_shared_session_rigs_alike_scaled_and_turned(model, style):
     """The skeleton of a shared session, scaled by 3 and turned (the cameras with the
     model), is the untouched one's to 1e-6 of the model's size, joint for joint.
