@@ -26,11 +26,13 @@ Metrics:
   (Hungarian, on distance); a pair counts when closer than the artist
   joint's local radius (the mean length of 8 rays from the joint,
   perpendicular to its bone, to the surface);
-* tree: over every two such matched pairs, the length of the path between
-  the two joints along the skeleton's bones against that between their
-  artist joints along the artist's, the mean absolute difference (pairs
-  joined in both trees).  Positions alone cannot see a wrong tree: a head
-  hanging from a hand makes the head-hand path short.
+* tree: over every two such matched pairs joined in the artist's tree, the
+  length of the path between the two joints along the skeleton's bones
+  against that between their artist joints along the artist's, the mean
+  absolute difference; a pair the skeleton does not join at all (a forest:
+  a head cut off the body) counts the artist's whole path.  Positions alone
+  cannot see a wrong tree: a head hanging from a hand makes the head-hand
+  path short.
 
 Goals (issue 12, means over models): in every style CD-J2J, CD-J2B and
 CD-B2B at most the strokes floor's and precision >= 0.65; careful CD-J2J
@@ -277,7 +279,8 @@ def tree_paths(points, bones, index):
 
 def tree_error(pred_matched, pred_bones, pred_all, gt_index, gt_joints, gt_bones):
     """Mean |path between two matched joints in the prediction - in the artist's rig|
-    over every two matched pairs joined in both trees (nan with fewer than two)."""
+    over every two matched pairs joined in the artist's tree; a pair the prediction does
+    not join counts the artist's path (nan with fewer than two)."""
     if len(gt_index) < 2:
         return np.nan
     # the matched joints are points of the prediction's bone graph
@@ -286,8 +289,9 @@ def tree_error(pred_matched, pred_bones, pred_all, gt_index, gt_joints, gt_bones
     dg = tree_paths(gt_joints, gt_bones, gt_index)
     iu = np.triu_indices(len(gt_index), 1)
     a, b = dp[iu], dg[iu]
-    ok = np.isfinite(a) & np.isfinite(b)
-    return float(np.abs(a[ok] - b[ok]).mean()) if ok.any() else np.nan
+    ok = np.isfinite(b)
+    err = np.where(np.isfinite(a[ok]), np.abs(a[ok] - b[ok]), b[ok])
+    return float(err.mean()) if ok.any() else np.nan
 
 
 # --------------------------------------------------------------------------- the three methods

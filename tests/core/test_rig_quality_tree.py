@@ -31,9 +31,24 @@ def test_the_tree_score_sees_a_head_hanging_from_a_hand():
     assert right["tree"] == 0.0 and moved["tree"] > 25.0
 
 
-def test_pairs_not_joined_in_both_trees_are_left_out():
-    # two separate chains (a floor's strokes): only the pairs on one chain count
+def test_a_forest_pays_for_the_pairs_it_cuts_apart():
+    # two separate chains (a floor's strokes) where the artist has one: the pairs the
+    # prediction does not join count the artist's path, so cutting the tree is no gain
     pred = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.0, 0.0], [2.0, 1.0, 0.0]])
     bones = np.array([[0, 1], [2, 3]])
     gt_bones = np.array([[0, 1], [1, 2], [2, 3]])
-    assert tree_error(pred, bones, pred, np.arange(4), pred, gt_bones) == 0.0
+    joined = tree_error(pred, gt_bones, pred, np.arange(4), pred, gt_bones)
+    cut = tree_error(pred, bones, pred, np.arange(4), pred, gt_bones)
+    assert joined == 0.0
+    # joined pairs (0, 1) and (2, 3): 0; cut pairs: the artist's paths 1+sqrt5, 1+sqrt5+1,
+    # sqrt5, sqrt5+1 over the six pairs
+    r5 = np.sqrt(5.0)
+    assert np.isclose(cut, (4 * r5 + 4) / 6)
+
+
+def test_pairs_the_artist_does_not_join_are_left_out():
+    # an artist's rig of two roots: only the pairs on one of its trees count
+    pred = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.0, 0.0], [2.0, 1.0, 0.0]])
+    gt_bones = np.array([[0, 1], [2, 3]])
+    assert tree_error(pred, np.array([[0, 1], [1, 2], [2, 3]]), pred, np.arange(4), pred,
+                      gt_bones) == 0.0
