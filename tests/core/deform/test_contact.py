@@ -148,7 +148,6 @@ def test_contact_step_runs_once_per_solve(thick_arm, monkeypatch):
     assert n <= count_self_intersections(plain.deform(pose), m.faces)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: a crease the contact step does not reach")
 def test_a_thicker_elbow_at_135_degrees_keeps_at_most_a_fifth_of_lbs_pairs():
     """A tube of radius 0.4 on a length of 2 (the thick arm above is 0.3): at 135 degrees
     the inside of the elbow overlaps out to about r tan(67.5 deg) = 0.97 from the joint,
@@ -166,5 +165,9 @@ def test_a_thicker_elbow_at_135_degrees_keeps_at_most_a_fifth_of_lbs_pairs():
     d = LaplacianDeformer(m, sk, rig.weights)
     d.select(rig.tip)
     n = count_self_intersections(d.deform(pose), m.faces)
+    # the shape crosses and the correction adds none: plain assertions
     assert n <= n_lbs
-    assert n <= 0.2 * n_lbs
+    # the goal, missed today: an expected failure only here, so the lines above still fail
+    if n > 0.2 * n_lbs:
+        pytest.xfail(f"issue 13: a crease the contact step does not reach ({n} of LBS's "
+                     f"{n_lbs} pairs kept, goal at most a fifth)")
