@@ -546,10 +546,11 @@ class SkeletonParams:
         "neighbours hang from it and one bone runs to the free end; 0: never (this "
         "project's own)", thesis=None, range=(0, 100))
     ends_at_one_place_reach_radii: float = _p(
-        4.0, "6.2.2",
-        "... when the free end lies at least this many of the part's own radii (the depth "
-        "of its drawn bone's middle, not of the body its strokes start in) from the "
-        "joints' mean (this project's own)", thesis=None, range=(0, 1000))
+        1.0, "6.2.2",
+        "... when the free end leaves the body there: it lies at least this many of the "
+        "part's own radii (the depth of its drawn bone's middle) beyond the body's depth at "
+        "the joints, from the joints' mean (a limb reaches out of the body, a chest's front "
+        "or a palm ends at its surface; this project's own)", thesis=None, range=(0, 1000))
     junction_stroke_end_radii: float = _p(
         4.0, "6.2.2",
         "a junction of a part that touches a part drawn a stroke per bone (junction_meet_ratio) "

@@ -203,17 +203,20 @@ def two_end_bone(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
 def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
                       sp: SkeletonParams) -> bool:
     """Whether a part's boundary ``joints`` all lie at one place, with its ``free`` end
-    far beyond them.
+    far beyond them, out of the body there.
 
     At one place: within ``ends_at_one_place_radii`` local radii (the deepest
-    joint's depth inside the mesh) of one another; far: the free end at least
-    ``ends_at_one_place_reach_radii`` of the part's own radii from their mean,
-    the depth of the middle of its drawn bone ``ref_bone`` (the limb's, not the
-    body's its strokes start in: an elephant's arm, stroked from the chest's
-    middle, reaches only twice the chest's depth but five of its own radii).
-    A free end nearer than that is the tip of a short part (a chest's front
-    beyond the legs' roots), whose junction there is where the artist's joint
-    is.
+    joint's depth ``r`` inside the mesh) of one another.  Far: the free end
+    leaves the body round the joints, lying at least
+    ``ends_at_one_place_reach_radii`` of the part's own radii (the depth of the
+    middle of its drawn bone ``ref_bone``) beyond the body's depth ``r`` there
+    (reach - r).  A limb stroked from the body's middle reaches out of it (an
+    elephant's arm from the chest's middle: twice the chest's depth, 2.5 of
+    its own radii beyond it; a stubby hind leg from the pelvis' middle: 1.7
+    of the pelvis' depth, 1.4 of its own radii beyond it).  A free end about
+    the body's depth from the joints is the body's own surface: the tip of a
+    short part (a chest's front beyond the legs' roots, a palm), whose
+    junction there is where the artist's joint is.
     """
     radii = sp.ends_at_one_place_radii
     if radii <= 0 or len(joints) < 2:
@@ -226,7 +229,7 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
     middle = point_at_arc_length(ref, 0.5 * float(arc_lengths(ref)[-1])) if len(ref) > 1 \
         else ref[0]
     own = float(depth(mesh, middle))
-    return spread <= radii * r and reach >= sp.ends_at_one_place_reach_radii * own
+    return spread <= radii * r and reach - r >= sp.ends_at_one_place_reach_radii * own
 
 
 def _junction_by_its_tip(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,
