@@ -226,9 +226,10 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
     spread = float(np.linalg.norm(pos[:, None] - pos[None], axis=2).max())
     reach = float(np.linalg.norm(pos.mean(axis=0) - np.asarray(free, dtype=np.float64)))
     ref = np.asarray(ref_bone.points, dtype=np.float64)
-    middle = point_at_arc_length(ref, 0.5 * float(arc_lengths(ref)[-1])) if len(ref) > 1 \
-        else ref[0]
-    own = float(depth(mesh, middle))
+    inside = ref[points_inside(mesh, ref)]
+    own = float(np.median(depth(mesh, inside))) if len(inside) else float(
+        depth(mesh, point_at_arc_length(ref, 0.5 * float(arc_lengths(ref)[-1]))
+              if len(ref) > 1 else ref[0]))
     return spread <= radii * r and reach - r >= sp.ends_at_one_place_reach_radii * own
 
 
