@@ -64,6 +64,15 @@ _SAME_CROSSING = 1e-9
 # answers do not depend on it
 _GROUP = 32
 
+# about the most vertices near closed boxes that skin_vertices lists at once after its
+# first pass (:func:`_in_closed_boxes`, boxes largest first): a vertex found inside a
+# box stops testing the boxes of the next chunks.  A constant of the work (it bounds the
+# memory), not of the shapes: the answers do not depend on it, nor on _SPLIT
+_PAIRS = 1 << 20
+# a chunk whose vertices lie in more boxes than this each, on average, is tested in two
+# rounds: each vertex's likeliest box first, its others only if that one does not hold it
+_SPLIT = 4
+
 # fractions of the way to a target tried, in order, when sliding a point inside
 _SLIDE = (0.1, 0.25, 0.5, 0.75, 1.0)
 
@@ -159,19 +168,14 @@ def skin_vertices(mesh) -> np.ndarray:
         vc = vertex_components(mesh)
         lo, hi = _piece_boxes(mesh)
         point, piece = _likeliest_pieces(mesh, closed, vc, lo, hi)
+        groups = None
         if len(point):
-            groups = _PieceGroups(mesh, closed, vc[point], piece, lo, hi)
+            groups = _PieceGroups(mesh, vc[point], piece, lo, hi)
             skin[point[_inside(mesh, groups, point, piece)]] = False
         # every other piece whose box holds a vertex not inside its likeliest
-        point2, piece2 = _in_closed_boxes(mesh, closed, vc, lo, hi, skin)
         first = np.full(mesh.n_vertices, -1, dtype=np.int64)
         first[point] = piece
-        again = first[point2] != piece2
-        point2, piece2 = point2[again], piece2[again]
-        if len(point2):
-            if not len(point):
-                groups = _PieceGroups(mesh, closed, vc[point2], piece2, lo, hi)
-            skin[point2[_inside(mesh, groups, point2, piece2)]] = False
+        _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups)
     mesh.__dict__["_skin_vertices"] = skin
     return skin
 
@@ -227,36 +231,74 @@ def _likeliest_pieces(mesh, closed, vc, lo, hi, near: int = 4) -> tuple:
     return np.concatenate(points), np.concatenate(pieces)
 
 
-def _in_closed_boxes(mesh, closed, vc, lo, hi, among) -> tuple:
-    """``(point, piece)`` int64 index arrays: each vertex of ``among`` ((V,) bool)
-    within the bounding box of a closed piece not its own, with that piece.
+def _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups) -> None:
+    """Marks off ``skin`` ((V,) bool, in place) each of its vertices inside a closed
+    piece, not its own nor ``first`` ((V,) int64, the piece it tested already), whose
+    bounding box holds it.  A piece of ``groups`` (the first pass's, or None) is
+    tested in its group's engine, the others in groups of their own.
 
-    The vertices near each closed box come from one ball query of a k-d tree of
-    those vertices (the box's circumscribed ball), so the work grows with the
-    mesh and the pairs found, not with pieces times vertices."""
-    ids = np.flatnonzero(among)
-    if len(ids) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    if len(ids) == mesh.n_vertices:
-        tree = vertex_tree(mesh)
-    else:
-        from scipy.spatial import cKDTree
+    The boxes go largest first, in chunks that list about ``_PAIRS`` vertices near
+    them (a count of the k-d tree's balls first, no list); in each, a vertex tests first
+    the box whose inscribed ellipsoid holds it most deeply, the others only if that
+    one does not hold it, and a vertex found inside tests no more boxes: one inside
+    answer is all a vertex needs.  So a vertex of shell k of n nested shells tests
+    the outermost and stops, not the n - k around it.  The vertices near each box
+    come from a ball query of a k-d tree of the vertices still on the skin, built
+    again when half of them have gone under it; so the work grows with the vertices
+    and the boxes holding the skin's vertices, not with pieces times vertices."""
+    from scipy.spatial import cKDTree
 
-        tree = cKDTree(mesh.vertices[ids])
     which = np.flatnonzero(closed)
-    lo, hi = lo[which], hi[which]
-    near = tree.query_ball_point(0.5 * (lo + hi),
-                                 0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9))
-    point, piece = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
-    for c, a, b, got in zip(which, lo, hi, near):
-        if len(got) == 0:
+    which = which[np.argsort(-np.linalg.norm(hi - lo, axis=1)[which], kind="stable")]
+    centre, half = 0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 1e-300)
+    reach = 0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9)
+    known = np.full(mesh.n_components, -1) if groups is None else groups.group
+    ids, tree, start = np.zeros(0, dtype=np.int64), None, 0
+    while start < len(which):
+        alive = np.flatnonzero(skin) if tree is None else ids[skin[ids]]
+        if len(alive) == 0:
+            return
+        if tree is None or 2 * len(alive) < len(ids):
+            ids, tree = alive, (vertex_tree(mesh) if len(alive) == mesh.n_vertices
+                                else cKDTree(mesh.vertices[alive]))
+            rest = which[start:]
+            count = np.cumsum(tree.query_ball_point(centre[rest], reach[rest],
+                                                    return_length=True))
+            count, at = np.r_[0, count], start
+        # as many boxes as list at most about _PAIRS vertices, one at least
+        end = max(int(np.searchsorted(count, count[start - at] + _PAIRS, side="right")) - 1,
+                  start - at + 1) + at
+        boxes = which[start:end]
+        start = end
+        point, piece = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+        for c, got in zip(boxes, tree.query_ball_point(centre[boxes], reach[boxes])):
+            if len(got) == 0:
+                continue
+            got = ids[np.asarray(got, dtype=np.int64)]
+            x = mesh.vertices[got]
+            got = got[skin[got] & (vc[got] != c) & (first[got] != c)
+                      & np.all((x >= lo[c]) & (x <= hi[c]), axis=1)]
+            point.append(got)
+            piece.append(np.full(len(got), c, dtype=np.int64))
+        point, piece = np.concatenate(point), np.concatenate(piece)
+        if len(point) == 0:
             continue
-        got = ids[np.asarray(got, dtype=np.int64)]
-        x = mesh.vertices[got]
-        got = got[(vc[got] != c) & np.all((x >= a) & (x <= b), axis=1)]
-        point.append(got)
-        piece.append(np.full(len(got), c, dtype=np.int64))
-    return np.concatenate(point), np.concatenate(piece)
+        # below 1 inside the box's inscribed ellipsoid, 0 at its centre
+        deep = (((mesh.vertices[point] - centre[piece]) / half[piece]) ** 2).sum(axis=1)
+        order = np.lexsort((piece, deep, point))
+        point, piece = point[order], piece[order]
+        lead = np.r_[True, point[1:] != point[:-1]]
+        if len(point) <= _SPLIT * lead.sum():  # few boxes a vertex: all in one round
+            lead[:] = True
+        for take in (lead, ~lead):
+            take = take & skin[point]
+            if take.any():
+                old = take & (known[piece] >= 0)
+                for take, by in ((old, None), (take & ~old, _PieceGroups)):
+                    if take.any():
+                        p, q = point[take], piece[take]
+                        by = groups if by is None else by(mesh, vc[p], q, lo, hi)
+                        skin[p[_inside(mesh, by, p, q)]] = False
 
 
 def _inside(mesh, groups, point, piece) -> np.ndarray:
@@ -290,21 +332,23 @@ def _inside(mesh, groups, point, piece) -> np.ndarray:
 
 
 class _PieceGroups:
-    """The closed pieces in groups, each with one ray engine of its pieces' faces.
+    """The closed pieces that ``(own, piece)`` pairs test (a vertex's own piece, the
+    piece it tests) in groups, each with one ray engine of its pieces' faces.
 
-    Two pieces share a group only if neither's box holds a vertex of the other
-    that tests it first (a greedy colouring of the graph of the pairs of
-    :func:`_likeliest_pieces`), and
-    a group holds at most ``_GROUP`` pieces, near each other (runs of one colour
+    Only the pieces tested are grouped: a piece no vertex tests is in no engine,
+    so the shells around a vertex's tested shell are not crossed by its rays
+    unless they are tested too.  Two pieces share a group only if neither's box
+    holds a vertex of the other that tests it (a greedy colouring of the graph of
+    the pairs), and a group holds at most ``_GROUP`` pieces, near each other (runs of one colour
     along a Morton curve of the boxes' centres).  So a ray from a vertex crosses,
     besides the piece it tests, at most that many pieces apart from it, however
     many the mesh has: a heap of n pieces that each overlap k others costs rays
     in proportion to its vertices, not to the n pieces a ray crosses on its way
     out of it."""
 
-    def __init__(self, mesh, closed, own, piece, lo, hi):
+    def __init__(self, mesh, own, piece, lo, hi):
         nc = mesh.n_components
-        tested = np.flatnonzero(closed)
+        tested = np.unique(piece)
         a, b = np.r_[own, piece], np.r_[piece, own]
         keep = a != b
         a, b = a[keep], b[keep]

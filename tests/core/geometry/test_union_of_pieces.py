@@ -122,13 +122,25 @@ def _under_skin(mesh: Mesh) -> np.ndarray:
     return out
 
 
+def _shells(n: int) -> Mesh:
+    """n closed icosahedra all centred at 0, radii 0.1 to 1: nested shells (an onion),
+    every box holding the vertices of all the smaller ones."""
+    ico = trimesh.creation.icosahedron()
+    v, f = np.asarray(ico.vertices, float), np.asarray(ico.faces)
+    return _pieces([Mesh(v * (0.1 + 0.9 * i / n), f) for i in range(n)])
+
+
 def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
     """skin_vertices on a heap of overlapping closed pieces: the ray engine's work
     (every ray cast, once per hit and once more to miss: trimesh's multi-hit loop)
     grows in proportion to the heap, 4 times the pieces (at the same density) at most
     1.3 times 4 times the work (4.6 times).  Casting every vertex's rays through the
-    whole mesh (before) crossed every piece on a ray's way out: 6.9 times.  The
-    answers are the exact ones of the pieces' planes."""
+    whole mesh (before) crossed every piece on a ray's way out: 6.9 times.  So on
+    nested shells, where a vertex of shell k lies inside the n - k around it and
+    within the boxes of nearly all: one inside answer is enough (4.2 times), where
+    testing first an arbitrary shell (the boxes' centres all tie), then every other
+    box holding the vertex, through engines of up to 32 nested shells, cost 17
+    times.  The answers are the exact ones of the pieces' planes."""
     from skeletor_core.geometry import rays
 
     work = []
@@ -140,12 +152,16 @@ def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
         return out
 
     monkeypatch.setattr(rays.NormalisedRays, "intersects_id", counted)
-    cost = []
-    for n in (100, 400):
-        mesh = _heap(n, 0.5 * (n / 100) ** (1 / 3))
-        work.clear()
-        skin = skin_vertices(mesh)
-        cost.append(sum(work))
-        assert np.array_equal(skin, ~_under_skin(mesh))
-        assert 0.2 < skin.mean() < 0.8  # a heap: many vertices under the skin, many on it
-    assert cost[1] <= 1.3 * 4 * cost[0], cost
+    # many vertices under the skin, many on it / on the outermost shell alone
+    for scene, on_skin in ((lambda n: _heap(n, 0.5 * (n / 100) ** (1 / 3)),
+                            lambda skin: 0.2 < skin.mean() < 0.8),
+                           (lambda n: _shells(n // 5), lambda skin: skin.sum() == 12)):
+        cost = []
+        for n in (100, 400):
+            mesh = scene(n)
+            work.clear()
+            skin = skin_vertices(mesh)
+            cost.append(sum(work))
+            assert np.array_equal(skin, ~_under_skin(mesh))
+            assert on_skin(skin), skin.mean()
+        assert cost[1] <= 1.3 * 4 * cost[0], cost
