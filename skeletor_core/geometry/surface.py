@@ -251,8 +251,23 @@ def _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups) -> None:
     which = np.flatnonzero(closed)
     which = which[np.argsort(-np.linalg.norm(hi - lo, axis=1)[which], kind="stable")]
     centre, half = 0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 1e-300)
-    reach = 0.5 * np.linalg.norm(hi - lo, axis=1) * (1 + 1e-9)
     known = np.full(mesh.n_components, -1) if groups is None else groups.group
+    axes, low, high = _piece_frames(mesh, vc)
+    # balls covering each box in its piece's frame: a run of them along a long one
+    ext = (high - low)[which]
+    side = np.sort(ext, axis=1)
+    runs = np.clip(np.ceil(side[:, 2] / np.maximum(side[:, 1], 1e-300)), 1, 64).astype(np.int64)
+    owner = np.repeat(np.arange(len(which)), runs)
+    first_ball = np.r_[0, np.cumsum(runs)]
+    long = np.argmax(ext, axis=1)[owner]
+    local = 0.5 * (low + high)[which][owner]
+    step = ext[owner, long] / runs[owner]
+    nth = np.arange(len(owner)) - first_ball[owner]
+    local[np.arange(len(owner)), long] = low[which][owner, long] + (nth + 0.5) * step
+    ball = np.einsum("bji,bj->bi", axes[which][owner], local)
+    cut = ext[owner].copy()
+    cut[np.arange(len(owner)), long] = step
+    reach = 0.5 * np.linalg.norm(cut, axis=1) * (1 + 1e-9)
     ids, tree, start = np.zeros(0, dtype=np.int64), None, 0
     while start < len(which):
         alive = np.flatnonzero(skin) if tree is None else ids[skin[ids]]
@@ -261,23 +276,31 @@ def _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups) -> None:
         if tree is None or 2 * len(alive) < len(ids):
             ids, tree = alive, (vertex_tree(mesh) if len(alive) == mesh.n_vertices
                                 else cKDTree(mesh.vertices[alive]))
-            rest = which[start:]
-            count = np.cumsum(tree.query_ball_point(centre[rest], reach[rest],
-                                                    return_length=True))
-            count, at = np.r_[0, count], start
+            b = slice(first_ball[start], None)
+            count = np.add.reduceat(tree.query_ball_point(ball[b], reach[b],
+                                                          return_length=True),
+                                    first_ball[start:-1] - first_ball[start])
+            count, at = np.r_[0, np.cumsum(count)], start
         # as many boxes as list at most about _PAIRS vertices, one at least
         end = max(int(np.searchsorted(count, count[start - at] + _PAIRS, side="right")) - 1,
                   start - at + 1) + at
         boxes = which[start:end]
+        b = slice(first_ball[start], first_ball[end])
+        near = tree.query_ball_point(ball[b], reach[b])
+        cuts = first_ball[start:end + 1] - first_ball[start]
         start = end
         point, piece = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
-        for c, got in zip(boxes, tree.query_ball_point(centre[boxes], reach[boxes])):
+        for c, i, j in zip(boxes, cuts[:-1], cuts[1:]):
+            got = np.unique(np.concatenate([np.asarray(g, dtype=np.int64)
+                                            for g in near[i:j]]))
             if len(got) == 0:
                 continue
             got = ids[np.asarray(got, dtype=np.int64)]
             x = mesh.vertices[got]
             got = got[skin[got] & (vc[got] != c) & (first[got] != c)
                       & np.all((x >= lo[c]) & (x <= hi[c]), axis=1)]
+            y = mesh.vertices[got] @ axes[c].T
+            got = got[np.all((y >= low[c]) & (y <= high[c]), axis=1)]
             point.append(got)
             piece.append(np.full(len(got), c, dtype=np.int64))
         point, piece = np.concatenate(point), np.concatenate(piece)
@@ -299,6 +322,34 @@ def _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups) -> None:
                         p, q = point[take], piece[take]
                         by = groups if by is None else by(mesh, vc[p], q, lo, hi)
                         skin[p[_inside(mesh, by, p, q)]] = False
+
+
+def _piece_frames(mesh, vc) -> tuple:
+    """``(axes, low, high)``: (C, 3, 3) float64, each piece's principal axes (of its
+    vertices), and (C, 3) float64, the range of its vertices along them, widened by
+    1e-9 of its size: its box in its own frame.  A point inside a closed piece lies
+    in its convex hull, so within this box too; a long thin piece lying across the
+    axes (a tube on a diagonal) has a thin box of its own where its axis-aligned
+    box spans it all."""
+    nc = mesh.n_components
+    order = np.argsort(vc, kind="stable")
+    x = mesh.vertices[order]
+    starts = np.r_[0, np.flatnonzero(np.diff(vc[order])) + 1]
+    which = vc[order][starts]
+    count = np.diff(np.r_[starts, len(x)])
+    mean = np.zeros((nc, 3))
+    mean[which] = np.add.reduceat(x, starts) / count[:, None]
+    d = x - mean[vc[order]]
+    cov = np.zeros((nc, 3, 3))
+    cov[which] = np.add.reduceat(d[:, :, None] * d[:, None, :], starts)
+    axes = np.linalg.eigh(cov)[1].transpose(0, 2, 1)
+    y = np.einsum("vij,vj->vi", axes[vc[order]], x)
+    low = np.full((nc, 3), np.inf)
+    high = np.full((nc, 3), -np.inf)
+    low[which] = np.minimum.reduceat(y, starts)
+    high[which] = np.maximum.reduceat(y, starts)
+    pad = 1e-9 * np.linalg.norm(high - low, axis=1, keepdims=True)
+    return axes, low - pad, high + pad
 
 
 def _inside(mesh, groups, point, piece) -> np.ndarray:

@@ -130,6 +130,18 @@ def _shells(n: int) -> Mesh:
     return _pieces([Mesh(v * (0.1 + 0.9 * i / n), f) for i in range(n)])
 
 
+def _tubes(n: int, seed: int = 0) -> Mesh:
+    """n closed thin tubes (radius 0.01, length 1.6) through about one point, turned
+    at random: every box spans nearly the whole heap, the tubes themselves little."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    tube = trimesh.creation.cylinder(radius=0.01, height=1.6, sections=8)
+    v, f = np.asarray(tube.vertices, float), np.asarray(tube.faces)
+    return _pieces([Mesh(v @ Rotation.random(random_state=rng).as_matrix().T
+                         + rng.uniform(-0.05, 0.05, 3), f) for _ in range(n)])
+
+
 def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
     """skin_vertices on a heap of overlapping closed pieces: the ray engine's work
     (every ray cast, once per hit and once more to miss: trimesh's multi-hit loop)
@@ -140,7 +152,10 @@ def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
     within the boxes of nearly all: one inside answer is enough (4.2 times), where
     testing first an arbitrary shell (the boxes' centres all tie), then every other
     box holding the vertex, through engines of up to 32 nested shells, cost 17
-    times.  The answers are the exact ones of the pieces' planes."""
+    times.  And on thin tubes crossing at one point, whose axis-aligned boxes hold
+    nearly every vertex: each tested only where its box in its own frame holds the
+    vertex (4.3 times; 11 times before).  The answers are the exact ones of the
+    pieces' planes."""
     from skeletor_core.geometry import rays
 
     work = []
@@ -152,10 +167,11 @@ def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
         return out
 
     monkeypatch.setattr(rays.NormalisedRays, "intersects_id", counted)
-    # many vertices under the skin, many on it / on the outermost shell alone
+    # many vertices under the skin, many on it / the outermost shell / a few under it
     for scene, on_skin in ((lambda n: _heap(n, 0.5 * (n / 100) ** (1 / 3)),
                             lambda skin: 0.2 < skin.mean() < 0.8),
-                           (lambda n: _shells(n // 5), lambda skin: skin.sum() == 12)):
+                           (lambda n: _shells(n // 5), lambda skin: skin.sum() == 12),
+                           (lambda n: _tubes(n // 2), lambda skin: 0.9 < skin.mean() < 1)):
         cost = []
         for n in (100, 400):
             mesh = scene(n)
