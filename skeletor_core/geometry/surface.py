@@ -291,15 +291,16 @@ def _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups) -> None:
         start = end
         point, piece = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
         for c, i, j in zip(boxes, cuts[:-1], cuts[1:]):
-            got = np.unique(np.concatenate([np.asarray(g, dtype=np.int64)
-                                            for g in near[i:j]]))
+            got = (np.asarray(near[i], dtype=np.int64) if j == i + 1 else
+                   np.unique(np.concatenate([np.asarray(g, dtype=np.int64)
+                                             for g in near[i:j]])))
             if len(got) == 0:
                 continue
-            got = ids[np.asarray(got, dtype=np.int64)]
+            got = ids[got]
             x = mesh.vertices[got]
-            got = got[skin[got] & (vc[got] != c) & (first[got] != c)
-                      & np.all((x >= lo[c]) & (x <= hi[c]), axis=1)]
-            y = mesh.vertices[got] @ axes[c].T
+            keep = (skin[got] & (vc[got] != c) & (first[got] != c)
+                    & np.all((x >= lo[c]) & (x <= hi[c]), axis=1))
+            got, y = got[keep], x[keep] @ axes[c].T
             got = got[np.all((y >= low[c]) & (y <= high[c]), axis=1)]
             point.append(got)
             piece.append(np.full(len(got), c, dtype=np.int64))
