@@ -15,7 +15,8 @@ from skeletor_core.skeleton import extract_skeleton
 from skeletor_core.types import Mesh, SketchSession
 from tests import shapes
 
-from .synthetic import label_by_nearest_polyline, reference_bones_for, segmentation_from_labels
+from .synthetic import (above, label_by_nearest_polyline, reference_bones_for,
+                        segmentation_from_labels, stubby_limb_rig)
 
 RADIUS = 0.15
 
@@ -559,14 +560,6 @@ def test_a_neighbour_at_a_limbs_root_does_not_hang_from_its_tip():
     assert float(polyline_distances(np.array([a, b]), sk.positions[path]).max()) < 2 * r
 
 
-def _above(sk, j: int) -> int:
-    """The articulation joint ``j`` hangs from (its nearest non-node ancestor)."""
-    j = int(sk.parents[j])
-    while j >= 0 and sk.kinds[j] == "node":
-        j = int(sk.parents[j])
-    return j
-
-
 @pytest.mark.parametrize("turned", [False, True])
 def test_a_limb_whose_ends_lie_at_its_root_is_one_joint_there(turned):
     # the long arm's two boundary joints lie at the centre, where the three strokes
@@ -576,7 +569,7 @@ def test_a_limb_whose_ends_lie_at_its_root_is_one_joint_there(turned):
     sk, r = _side_by_side_rig(turn=turn, scale=3.0 if turned else 1.0)
     ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
     tip = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.6, 0, 0]))
-    hub = _above(sk, tip)
+    hub = above(sk, tip)
     assert np.linalg.norm(sk.positions[hub]) < 0.5 * r
     art = [j for j in range(sk.n_joints) if sk.kinds[j] != "node"]
     assert [j for j in art if np.linalg.norm(sk.positions[j]) < 2 * r] == [hub]
@@ -587,29 +580,7 @@ def test_a_limb_whose_ends_lie_at_its_root_is_one_joint_there(turned):
     sk, r = _side_by_side_rig(with_value(Params(), "skeleton", "ends_at_one_place_radii", 0.0))
     ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
     tip = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.6, 0, 0]))
-    assert np.linalg.norm(sk.positions[_above(sk, tip)]) > 1.0
-
-
-def _thick_body_rig(turn=None, scale: float = 1.0):
-    """An elephant's build: a thick body (r 0.4) and a stubby arm (r 0.15) to (1.3, 0, 0),
-    stroked from the body's centre, whose region touches the body's upper and lower
-    parts at its root, where their strokes start too.  The arm reaches three of the
-    body's radii from there, but eight of its own.  With ``turn`` and ``scale`` as for
-    :func:`_side_by_side_rig`.  Returns the skeleton and the body's radius."""
-    r, body = 0.15, 0.4
-    caps = [((0, 0, 0), (1.3, 0, 0), r), ((0, 0, 0), (0, 0.7, 0), body),
-            ((0, 0, 0), (0, -0.8, 0), body)]
-    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
-                                   [[-0.6, -1.4, -0.6], [1.6, 1.3, 0.6]], 0.04)
-    lines = [np.array(line, dtype=np.float64) for line in (
-        [[0, 0, 0], [1.3, 0, 0]], [[0, 0.1, 0], [0, 0.9, 0]], [[0, -0.1, 0], [0, -1.0, 0]])]
-    turn = np.eye(3) if turn is None else np.asarray(turn, dtype=np.float64)
-    mesh = Mesh(scale * mesh.vertices @ turn.T, mesh.faces)
-    lines = [scale * line @ turn.T for line in lines]
-    labels = label_by_nearest_polyline(mesh, lines)
-    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, lines))
-    return dataclasses.replace(sk, positions=sk.positions @ turn / scale), body
+    assert np.linalg.norm(sk.positions[above(sk, tip)]) > 1.0
 
 
 @pytest.mark.parametrize("turned", [False, True])
@@ -618,7 +589,10 @@ def test_a_thick_bodys_stubby_limb_does_not_carry_its_neighbours_at_its_tip(turn
     # strokes start: the upper part hangs from a joint in the body, not from a junction
     # out by the arm's hand; the same on the model turned and scaled
     turn = Rotation.from_rotvec([0.9, -1.7, 0.4]).as_matrix() if turned else None
-    sk, body = _thick_body_rig(turn=turn, scale=3.0 if turned else 1.0)
+    # an elephant's build: the arm (r 0.15) reaches three of the body's radii from its
+    # root, but eight of its own
+    sk, _ = stubby_limb_rig(0.15, 1.3, turn=turn, scale=3.0 if turned else 1.0)
+    body = 0.4
     ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
     up = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [0, 0.9, 0]))
     hand = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.3, 0, 0]))
@@ -629,9 +603,9 @@ def test_a_thick_bodys_stubby_limb_does_not_carry_its_neighbours_at_its_tip(turn
     # no joint the upper part hangs from lies out along the arm, past the body's side
     assert max(float(sk.positions[k, 0]) for k in path) < body
     # and the arm's end hangs from its root by one limb: a joint by the body's centre
-    hub = _above(sk, hand)
+    hub = above(sk, hand)
     while sk.kinds[hub] == "joint":
-        hub = _above(sk, hub)
+        hub = above(sk, hub)
     assert np.linalg.norm(sk.positions[hub]) < body
 
 

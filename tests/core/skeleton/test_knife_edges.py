@@ -10,7 +10,6 @@ checked whole.
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -25,6 +24,8 @@ from skeletor_core.symmetry import find_symmetry_plane
 from skeletor_core.types import Mesh
 from tests import shapes
 from tests.conftest import shared_data
+
+from .synthetic import turned_session
 
 #: Turns and scales: 40 random turns, each with a scale of 0.37, 1 or 3.
 FRAMES = [(Rotation.random(random_state=s).as_matrix(), (0.37, 1.0, 3.0)[s % 3])
@@ -147,16 +148,6 @@ def test_the_symmetry_plane_of_a_turned_model_is_its_plane_turned():
         assert abs(offset) < 1e-9 * mesh.scale
 
 
-def _turned_session(session, turn, scale):
-    strokes = []
-    for st in session.strokes:
-        c = st.camera
-        strokes.append(dataclasses.replace(st, camera=dataclasses.replace(
-            c, position=scale * (turn @ c.position), focal_point=scale * (turn @ c.focal_point),
-            view_up=turn @ c.view_up, parallel_scale=c.parallel_scale * scale)))
-    return dataclasses.replace(session, strokes=tuple(strokes))
-
-
 @pytest.mark.shared_data
 @pytest.mark.parametrize("model, style", [("11814", "careful"), ("2982", "careful"),
                                           ("9000", "quick"), ("1347", "careful")])
@@ -179,7 +170,7 @@ def test_a_shared_session_rigs_alike_scaled_and_turned(model, style):
         moved = Mesh(f * mesh.vertices @ rot.T, mesh.faces)
         if f == 1.0:
             moved.__dict__["scale"] = size
-        got = rig(moved, _turned_session(session, rot, f), until="skeleton").skeleton
+        got = rig(moved, turned_session(session, rot, f), until="skeleton").skeleton
         pos = got.positions @ rot / f
         assert len(pos) == len(base), (f, len(base), len(pos))
         off = max(cKDTree(pos).query(base)[0].max(), cKDTree(base).query(pos)[0].max())

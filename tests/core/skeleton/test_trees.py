@@ -2,51 +2,22 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from skeletor_core.geometry.surface import depth
-from skeletor_core.skeleton import extract_skeleton
-from skeletor_core.types import Mesh
-from tests import shapes
 
-from .synthetic import label_by_nearest_polyline, reference_bones_for, segmentation_from_labels
+from .synthetic import above, stubby_limb_rig
 
 BODY, LEG, TIP = 0.4, 0.25, 0.95
 
 
 def _stubby_leg_rig(turn=None, scale: float = 1.0):
-    """A stubby hind leg's build (1347's): a thick body (r 0.4) and a thick, short leg
-    (r 0.25) out to (0.95, 0, 0), stroked from the body's centre, whose region touches the
-    body's upper and lower parts at its root, where their strokes start too.  The leg
-    reaches fewer than four of its own radii from there, but leaves the body: its end
-    lies two of its radii beyond the body's depth.  The mesh, rays and strokes turned by
-    ``turn`` and scaled by ``scale``; the skeleton is returned in the unturned frame,
-    with the mesh (turned)."""
-    caps = [((0, 0, 0), (TIP, 0, 0), LEG), ((0, 0, 0), (0, 0.7, 0), BODY),
-            ((0, 0, 0), (0, -0.8, 0), BODY)]
-    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
-                                   [[-0.6, -1.4, -0.6], [1.4, 1.3, 0.6]], 0.04)
-    lines = [np.array(line, dtype=np.float64) for line in (
-        [[0, 0, 0], [TIP, 0, 0]], [[0, 0.1, 0], [0, 0.9, 0]], [[0, -0.1, 0], [0, -1.0, 0]])]
-    turn = np.eye(3) if turn is None else np.asarray(turn, dtype=np.float64)
-    mesh = Mesh(scale * mesh.vertices @ turn.T, mesh.faces)
-    lines = [scale * line @ turn.T for line in lines]
-    labels = label_by_nearest_polyline(mesh, lines)
-    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, lines))
-    return dataclasses.replace(sk, positions=sk.positions @ turn / scale), mesh
-
-
-def _above(sk, j: int) -> int:
-    """The articulation joint ``j`` hangs from (its nearest non-node ancestor)."""
-    j = int(sk.parents[j])
-    while j >= 0 and sk.kinds[j] == "node":
-        j = int(sk.parents[j])
-    return j
+    """A stubby hind leg's build (1347's): a thick, short leg (r 0.25) out to (0.95, 0, 0).
+    It reaches fewer than four of its own radii from the body's centre, but leaves the
+    body: its end lies two of its radii beyond the body's depth."""
+    return stubby_limb_rig(LEG, TIP, body=BODY, box_x=1.4, turn=turn, scale=scale)
 
 
 def test_the_stubby_leg_is_a_short_limb_in_its_own_radii():
@@ -75,7 +46,7 @@ def test_a_stubby_leg_does_not_carry_the_body_at_its_foot(turned):
         path.append(j)
         j = int(sk.parents[j])
     assert max(float(sk.positions[k, 0]) for k in path) < BODY
-    hub = _above(sk, foot)
+    hub = above(sk, foot)
     while sk.kinds[hub] == "joint":
-        hub = _above(sk, hub)
+        hub = above(sk, hub)
     assert np.linalg.norm(sk.positions[hub]) < BODY

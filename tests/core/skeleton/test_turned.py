@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -12,6 +11,8 @@ from skeletor_core.geometry.surface import depth
 from skeletor_core.pipeline import rig
 from skeletor_core.types import Mesh, Orientation, SketchSession
 from tests import shapes
+
+from .synthetic import turned_session
 
 
 def _leaky_figure() -> Mesh:
@@ -36,18 +37,6 @@ def _session() -> SketchSession:
                   [(0.09 * s, 0.86, 0.0), (0.11 * s, 0.06, 0.0)]]
     return SketchSession(tuple(shapes.stroke_along(cam, ln, n=30, jitter=0.7, seed=k)
                                for k, ln in enumerate(lines)))
-
-
-def _turned(session: SketchSession, turn: np.ndarray, scale: float) -> SketchSession:
-    """The same session seen by cameras turned and scaled with the model: the strokes
-    on the screen are the very same."""
-    strokes = []
-    for st in session.strokes:
-        c = st.camera
-        strokes.append(dataclasses.replace(st, camera=dataclasses.replace(
-            c, position=scale * (turn @ c.position), focal_point=scale * (turn @ c.focal_point),
-            view_up=turn @ c.view_up, parallel_scale=c.parallel_scale * scale)))
-    return dataclasses.replace(session, strokes=tuple(strokes))
 
 
 def _articulations(skeleton) -> np.ndarray:
@@ -76,12 +65,12 @@ def test_a_turned_and_scaled_model_gets_the_same_joints():
     radius = depth(mesh, built)
     turn = Rotation.random(random_state=1).as_matrix()
     moved = Mesh(3.0 * mesh.vertices @ turn.T, mesh.faces)
-    res = rig(moved, _turned(session, turn, 3.0), until="skeleton")
+    res = rig(moved, turned_session(session, turn, 3.0), until="skeleton")
     _same_joints(built, _articulations(res.built) @ turn / 3.0, radius, "turned")
     # a Z-up copy facing -Y, with its orientation: the animator's rig too
     turn = Rotation.from_euler("x", 90, degrees=True).as_matrix()
     moved = Mesh(2.0 * mesh.vertices @ turn.T, mesh.faces)
-    res = rig(moved, _turned(session, turn, 2.0), until="skeleton",
+    res = rig(moved, turned_session(session, turn, 2.0), until="skeleton",
               orientation=Orientation(up="+Z", front="-Y"))
     full = _articulations(base.skeleton)
     _same_joints(full, _articulations(res.skeleton) @ turn / 2.0, depth(mesh, full), "z-up")
