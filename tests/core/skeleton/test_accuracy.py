@@ -16,7 +16,7 @@ from skeletor_core.types import Mesh, SketchSession
 from tests import shapes
 
 from .synthetic import (above, label_by_nearest_polyline, reference_bones_for,
-                        segmentation_from_labels, stubby_limb_rig)
+                        segmentation_from_labels)
 
 RADIUS = 0.15
 
@@ -581,32 +581,6 @@ def test_a_limb_whose_ends_lie_at_its_root_is_one_joint_there(turned):
     ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
     tip = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.6, 0, 0]))
     assert np.linalg.norm(sk.positions[above(sk, tip)]) > 1.0
-
-
-@pytest.mark.parametrize("turned", [False, True])
-def test_a_thick_bodys_stubby_limb_does_not_carry_its_neighbours_at_its_tip(turned):
-    # the stubby arm touches the body's upper and lower parts at its root, where the
-    # strokes start: the upper part hangs from a joint in the body, not from a junction
-    # out by the arm's hand; the same on the model turned and scaled
-    turn = Rotation.from_rotvec([0.9, -1.7, 0.4]).as_matrix() if turned else None
-    # an elephant's build: the arm (r 0.15) reaches three of the body's radii from its
-    # root, but eight of its own
-    sk, _ = stubby_limb_rig(0.15, 1.3, turn=turn, scale=3.0 if turned else 1.0)
-    body = 0.4
-    ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
-    up = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [0, 0.9, 0]))
-    hand = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [1.3, 0, 0]))
-    path, j = [], int(sk.parents[up])
-    while j >= 0:
-        path.append(j)
-        j = int(sk.parents[j])
-    # no joint the upper part hangs from lies out along the arm, past the body's side
-    assert max(float(sk.positions[k, 0]) for k in path) < body
-    # and the arm's end hangs from its root by one limb: a joint by the body's centre
-    hub = above(sk, hand)
-    while sk.kinds[hub] == "joint":
-        hub = above(sk, hub)
-    assert np.linalg.norm(sk.positions[hub]) < body
 
 
 def _star_rig(long_tip: float = 1.4, **values):

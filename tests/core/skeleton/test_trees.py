@@ -30,23 +30,32 @@ def test_the_stubby_leg_is_a_short_limb_in_its_own_radii():
     assert TIP - centre > 1.0 * own
 
 
+# (limb radius, tip, grid's reach in x): an elephant's arm (r 0.15, eight of its own radii
+# but three of the body's from its root) and 1347's hind leg (under four of its own radii)
+LIMBS = {"elephant arm": (0.15, 1.3, 1.6), "stubby leg": (LEG, TIP, 1.4)}
+
+
+@pytest.mark.parametrize("limb", list(LIMBS))
 @pytest.mark.parametrize("turned", [False, True])
-def test_a_stubby_leg_does_not_carry_the_body_at_its_foot(turned):
-    # the leg touches the body's upper and lower parts at its root, where the strokes
+def test_a_stubby_limb_does_not_carry_the_body_at_its_tip(limb, turned):
+    # the limb touches the body's upper and lower parts at its root, where the strokes
     # start: the upper part hangs from a joint in the body, not from a junction out by
-    # the leg's foot, and the foot hangs from the leg's root; the same on the model
-    # turned and scaled
+    # the limb's tip, and the tip hangs from the limb's root by one limb; the same on the
+    # model turned and scaled
+    radius, tip_x, box_x = LIMBS[limb]
     turn = Rotation.from_rotvec([0.9, -1.7, 0.4]).as_matrix() if turned else None
-    sk, _ = _stubby_leg_rig(turn=turn, scale=3.0 if turned else 1.0)
+    sk, _ = stubby_limb_rig(radius, tip_x, body=BODY, box_x=box_x, turn=turn,
+                            scale=3.0 if turned else 1.0)
     ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
     up = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [0, 0.9, 0]))
-    foot = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [TIP, 0, 0]))
+    tip = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [tip_x, 0, 0]))
     path, j = [], int(sk.parents[up])
     while j >= 0:
         path.append(j)
         j = int(sk.parents[j])
+    # no joint the upper part hangs from lies out along the limb, past the body's side
     assert max(float(sk.positions[k, 0]) for k in path) < BODY
-    hub = above(sk, foot)
+    hub = above(sk, tip)
     while sk.kinds[hub] == "joint":
         hub = above(sk, hub)
     assert np.linalg.norm(sk.positions[hub]) < BODY
