@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from skeletor_core.segmentation import segment
 from skeletor_core.types import Mesh, ReferenceBone
 from tests.conftest import shared_data
-from tests.core.skeleton.test_turned import _turned as turned_session
+from tests.core.skeleton.synthetic import turned_session
 
 from .helpers import stroke_bone
 
