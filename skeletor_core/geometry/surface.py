@@ -314,11 +314,11 @@ def _in_closed_boxes(mesh, closed, vc, lo, hi, skin, first, groups) -> None:
         lead = np.r_[True, point[1:] != point[:-1]]
         if len(point) <= _SPLIT * lead.sum():  # few boxes a vertex: all in one round
             lead[:] = True
-        for first in (lead, ~lead):
-            first = first & skin[point]
-            if first.any():
-                old = first & (known[piece] >= 0)
-                for take, by in ((old, None), (first & ~old, _PieceGroups)):
+        for round_ in (lead, ~lead):
+            round_ = round_ & skin[point]
+            if round_.any():
+                old = round_ & (known[piece] >= 0)
+                for take, by in ((old, None), (round_ & ~old, _PieceGroups)):
                     if take.any():
                         p, q = point[take], piece[take]
                         by = groups if by is None else by(mesh, vc[p], q, lo, hi)

@@ -181,3 +181,14 @@ def test_the_work_on_a_heap_of_pieces_grows_with_the_heap(monkeypatch):
             assert np.array_equal(skin, ~_under_skin(mesh))
             assert on_skin(skin), skin.mean()
         assert cost[1] <= 1.3 * 4 * cost[0], cost
+
+
+def test_the_skin_of_a_heap_is_the_same_tested_in_many_chunks(monkeypatch):
+    """skin_vertices lists the vertices near closed boxes in chunks of about _PAIRS
+    (a bound of memory, not of the answer): with chunks of a few vertices each, the
+    heap, the onion and the thin tubes keep their exact skin (the pieces' planes)."""
+    from skeletor_core.geometry import surface
+
+    monkeypatch.setattr(surface, "_PAIRS", 16)
+    for mesh in (_heap(120, 0.5 * 1.2 ** (1 / 3)), _shells(24), _tubes(60)):
+        assert np.array_equal(skin_vertices(mesh), ~_under_skin(mesh))
