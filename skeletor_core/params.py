@@ -548,7 +548,7 @@ class SkeletonParams:
     ends_at_one_place_reach_radii: float = _p(
         1.0, "6.2.2",
         "... when the free end leaves the body there: it lies at least this many of the "
-        "part's own radii (the depth of its drawn bone's middle) beyond the body's depth at "
+        "part's own radii (the median depth of its drawn bone's points inside the mesh) beyond the body's depth at "
         "the joints, from the joints' mean (a limb reaches out of the body, a chest's front "
         "or a palm ends at its surface; this project's own)", thesis=None, range=(0, 1000))
     junction_stroke_end_radii: float = _p(

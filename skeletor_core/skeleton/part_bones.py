@@ -208,8 +208,9 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
     At one place: within ``ends_at_one_place_radii`` local radii (the deepest
     joint's depth ``r`` inside the mesh) of one another.  Far: the free end
     leaves the body round the joints, lying at least
-    ``ends_at_one_place_reach_radii`` of the part's own radii (the depth of the
-    middle of its drawn bone ``ref_bone``) beyond the body's depth ``r`` there
+    ``ends_at_one_place_reach_radii`` of the part's own radii (the median depth
+    of the points of its drawn bone ``ref_bone`` inside the mesh; of its middle
+    where none is) beyond the body's depth ``r`` there
     (reach - r).  A limb stroked from the body's middle reaches out of it (an
     elephant's arm from the chest's middle: twice the chest's depth, 2.5 of
     its own radii beyond it; a stubby hind leg from the pelvis' middle: 1.7
