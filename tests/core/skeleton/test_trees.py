@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -59,3 +61,40 @@ def test_a_stubby_limb_does_not_carry_the_body_at_its_tip(limb, turned):
     while sk.kinds[hub] == "joint":
         hub = above(sk, hub)
     assert np.linalg.norm(sk.positions[hub]) < BODY
+
+
+def test_a_limb_stroked_past_its_silhouette_keeps_its_own_radius():
+    # an elephant's arm (r 0.15) stroked from the body's centre, the stroke bowing out of the
+    # skin in its middle (drawn over the silhouette): the arm's own radius is that of the
+    # stroke's points inside it, not the depth at the stroke's middle (which lies outside,
+    # 0.83 from the skin), so its root's two boundary joints still read as one place with the
+    # arm reaching out of the body
+    from types import SimpleNamespace
+
+    from skeletor_core.geometry.polylines import arc_lengths, point_at_arc_length
+    from skeletor_core.geometry.surface import points_inside
+    from skeletor_core.params import SkeletonParams
+    from skeletor_core.skeleton.part_bones import ends_at_one_place
+    from skeletor_core.skeleton.state import State
+    from skeletor_core.types import Mesh
+    from tests import shapes
+
+    caps = [((0, 0, 0), (1.2, 0, 0), 0.15), ((0, 0, 0), (0, 0.7, 0), BODY),
+            ((0, 0, 0), (0, -0.8, 0), BODY)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
+                                   [[-0.6, -1.4, -0.6], [1.6, 1.3, 1.2]], 0.04)
+    mesh = Mesh(mesh.vertices, mesh.faces)
+    corners = [[0, 0, 0], [0.4, 0, 0], [0.6, 0, 1.1], [0.8, 0, 0], [1.2, 0, 0]]
+    stroke = np.vstack([np.linspace(a, b, 12, endpoint=False)
+                        for a, b in itertools.pairwise(corners)] + [corners[-1:]])
+    middle = point_at_arc_length(stroke, 0.5 * float(arc_lengths(stroke)[-1]))
+    assert not points_inside(mesh, middle[None])[0]
+    inside = stroke[points_inside(mesh, stroke)]
+    assert float(np.median(depth(mesh, inside))) == pytest.approx(0.15, abs=0.02)
+    state = State()
+    root = [state.add_joint(np.array([0.15, y, 0.0]), "boundary", 0) for y in (0.06, -0.06)]
+    # the body's depth at the root (0.29) plus one arm radius is well short of the tip,
+    # the depth at the stroke's middle is not
+    assert 0.29 + 0.15 < 1.05 < 0.29 + float(depth(mesh, middle))
+    assert ends_at_one_place(mesh, state, root, np.array([1.2, 0.0, 0.0]),
+                             SimpleNamespace(points=stroke), SkeletonParams())
