@@ -206,14 +206,16 @@ def point_polyline_distance(points, polyline) -> tuple[np.ndarray, np.ndarray]:
     nearest : (P, 3) float64
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    nearest = np.empty((len(pts), 3))
+    nearest = np.empty((3, len(pts)))
     columns = tuple(np.ascontiguousarray(pts[:, i]) for i in range(3))
-    return _polyline_distance(columns, polyline, nearest), nearest
+    return _polyline_distance(columns, polyline, nearest), np.ascontiguousarray(nearest.T)
 
 
 def _polyline_distance(columns, polyline, nearest: np.ndarray) -> np.ndarray:
     """:func:`point_polyline_distance` of points given as their three coordinate
-    columns, the nearest points written into ``nearest`` (a (P, 3) view)."""
+    columns, the nearest points written into ``nearest`` by coordinate (a (3, P) array
+    whose rows are contiguous: written by rows, not into the columns of a (P, 3) array,
+    whose stride makes every write miss the cache)."""
     line = np.asarray(polyline, dtype=np.float64)
     origin = line[0].copy()
     # work relative to the bone's first point: the expanded squared distances
@@ -221,37 +223,83 @@ def _polyline_distance(columns, polyline, nearest: np.ndarray) -> np.ndarray:
     px, py, pz = (columns[i] - origin[i] for i in range(3))
     line = line - origin
     if len(line) == 1:
-        nearest[:] = line[0] + origin
+        nearest[:] = (line[0] + origin)[:, None]
         return np.linalg.norm(np.stack([px, py, pz], axis=1) - line[0], axis=1)
-    # one pass per segment over coordinate columns, keeping the best segment
-    # and parameter per point (bones have few segments after simplification;
-    # this beats (P, S) temporaries with an argmin by a factor of several)
-    best = np.full(len(px), np.inf)
-    best_t = np.zeros(len(px))
-    best_k = np.zeros(len(px), dtype=np.int64)
+    # one pass per segment over coordinate columns, keeping the best segment per
+    # point (bones have few segments after simplification; this beats (P, S)
+    # temporaries with an argmin by a factor of several); the temporaries are
+    # written in place, and the parameter along the best segment is found again
+    # once at the end, by the same arithmetic
+    n = len(px)
+    best = np.full(n, np.inf)
+    best_k = np.zeros(n, dtype=np.int64)
     seg = np.diff(line, axis=0)
+    L2s = [float(ab @ ab) for ab in seg]
+    dx, dy, dz, t, tmp, d2 = (np.empty(n) for _ in range(6))
+    closer = np.empty(n, dtype=bool)
     for k in range(len(seg)):
-        a, ab = line[k], seg[k]
-        L2 = float(ab @ ab)
-        dx, dy, dz = px - a[0], py - a[1], pz - a[2]
+        a, ab, L2 = line[k], seg[k], L2s[k]
+        np.subtract(px, a[0], out=dx)
+        np.subtract(py, a[1], out=dy)
+        np.subtract(pz, a[2], out=dz)
         if L2 > 0:
-            t = (dx * ab[0] + dy * ab[1] + dz * ab[2]) / L2
-            np.clip(t, 0.0, 1.0, out=t)
-            dx -= t * ab[0]
-            dy -= t * ab[1]
-            dz -= t * ab[2]
-        else:
-            t = np.zeros(len(px))
-        d2 = dx * dx + dy * dy + dz * dz
-        closer = d2 < best
+            _segment_parameter(dx, dy, dz, ab, L2, t, tmp)
+            np.multiply(t, ab[0], out=tmp)
+            dx -= tmp
+            np.multiply(t, ab[1], out=tmp)
+            dy -= tmp
+            np.multiply(t, ab[2], out=tmp)
+            dz -= tmp
+        np.multiply(dx, dx, out=d2)
+        np.multiply(dy, dy, out=tmp)
+        d2 += tmp
+        np.multiply(dz, dz, out=tmp)
+        d2 += tmp
+        np.less(d2, best, out=closer)
         np.copyto(best, d2, where=closer)
-        np.copyto(best_t, t, where=closer)
         np.copyto(best_k, k, where=closer)
-    # by coordinate, gathered with np.take: far faster than fancy row indexing
+    # the parameter along each point's best segment, by the loop's arithmetic (the
+    # segments gathered per point: each product and sum is the same), and the nearest
+    # point there; gathered with np.take, far faster than fancy row indexing
+    a = [np.take(line[:-1, i], best_k) for i in range(3)]
+    ab = [np.take(seg[:, i], best_k) for i in range(3)]
+    L2 = np.take(np.array(L2s), best_k)
+    np.subtract(px, a[0], out=dx)
+    np.subtract(py, a[1], out=dy)
+    np.subtract(pz, a[2], out=dz)
+    _segment_parameter(dx, dy, dz, ab, np.where(L2 > 0, L2, 1.0), t, tmp)
+    t[L2 <= 0] = 0.0
     for i in range(3):
-        nearest[:, i] = (np.take(line[:-1, i], best_k) + best_t * np.take(seg[:, i], best_k)
-                         + origin[i])
+        nearest[i] = a[i] + t * ab[i] + origin[i]
     return np.sqrt(best)
+
+
+def _segment_parameter(dx, dy, dz, ab, L2, out: np.ndarray, tmp: np.ndarray) -> None:
+    """``out = clip((dx ab_x + dy ab_y + dz ab_z) / L2, 0, 1)``, in place (``tmp`` scratch);
+    ``ab`` and ``L2`` of one segment or per point."""
+    np.multiply(dx, ab[0], out=out)
+    np.multiply(dy, ab[1], out=tmp)
+    out += tmp
+    np.multiply(dz, ab[2], out=tmp)
+    out += tmp
+    out /= L2
+    np.clip(out, 0.0, 1.0, out=out)
+
+
+def _bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`bone_distances` by bone: (R, P) distances and (R, 3, P) nearest points,
+    each bone's rows contiguous."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    R = len(bones)
+    dist = np.empty((R, len(pts)))
+    near = np.empty((R, 3, len(pts)))
+    columns = tuple(np.ascontiguousarray(pts[:, i]) for i in range(3))
+    for r, line in enumerate(bones):
+        line = np.asarray(line, dtype=np.float64).reshape(-1, 3)
+        if tolerance > 0:
+            line = simplify_polyline(line, tolerance)
+        dist[r] = _polyline_distance(columns, line, near[r])
+    return dist, near
 
 
 def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -269,17 +317,8 @@ def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, n
     distance : (P, R) float64
     nearest : (P, R, 3) float64
     """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    R = len(bones)
-    dist = np.empty((len(pts), R))
-    near = np.empty((len(pts), R, 3))
-    columns = tuple(np.ascontiguousarray(pts[:, i]) for i in range(3))
-    for r, line in enumerate(bones):
-        line = np.asarray(line, dtype=np.float64).reshape(-1, 3)
-        if tolerance > 0:
-            line = simplify_polyline(line, tolerance)
-        dist[:, r] = _polyline_distance(columns, line, near[:, r])
-    return dist, near
+    dist, near = _bone_distances(points, bones, tolerance)
+    return np.ascontiguousarray(dist.T), np.ascontiguousarray(near.transpose(2, 0, 1))
 
 
 def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
@@ -304,7 +343,8 @@ def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
     ----------
     mesh : Mesh
     nearest : (F, R, 3) float64
-        Nearest point of each bone to each face centroid (from :func:`bone_distances`).
+        Nearest point of each bone to each face centroid (from :func:`bone_distances`;
+        any memory layout, e.g. a transposed view of :func:`_bone_distances`' (R, 3, F)).
 
     Returns
     -------
@@ -312,9 +352,13 @@ def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
         In [-1, 1].
     """
     c = mesh.face_centroids
-    line = nearest - c[:, None, :]
-    length = np.sqrt(np.einsum("frk,frk->fr", line, line))
-    dot = np.einsum("fk,frk->fr", mesh.face_normals, line)
+    n = mesh.face_normals
+    # by coordinate, over (F, R) planes: no (F, R, 3) temporaries.  The sums of three
+    # products are taken x, z, then y: the order numpy's einsum("frk,frk->fr") takes them
+    # in, which the segmentation's answers were measured with
+    lx, ly, lz = (nearest[..., k] - c[:, None, k] for k in range(3))
+    length = np.sqrt((lx * lx + lz * lz) + ly * ly)
+    dot = (n[:, None, 0] * lx + n[:, None, 2] * lz) + n[:, None, 1] * ly
     return np.divide(dot, length, out=np.zeros_like(dot), where=length > 0)
 
 

@@ -167,10 +167,12 @@ def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
     indptr, indices = terms["indptr"], terms["indices"]
     length = metric.metric_length(mesh, sp.distance_unit)
     tolerance = sp.bone_tolerance * metric.principal_diagonal(mesh)
-    dist, near = metric.bone_distances(mesh.face_centroids, [b.points for b in bones],
-                                       tolerance=tolerance)
-    cos1 = metric.orientation_term(mesh, near)
-    return SegmentationInputs(indptr, indices, length, dist / length, cos1)
+    # by bone (contiguous rows), turned to (F, R) once at the end
+    dist, near = metric._bone_distances(mesh.face_centroids, [b.points for b in bones],
+                                        tolerance=tolerance)
+    cos1 = np.ascontiguousarray(metric.orientation_term(mesh, near.transpose(2, 0, 1)))
+    return SegmentationInputs(indptr, indices, length, np.ascontiguousarray(dist.T) / length,
+                              cos1)
 
 
 def _tie_key(x: np.ndarray, resolution: float) -> np.ndarray:

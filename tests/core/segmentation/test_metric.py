@@ -56,6 +56,58 @@ def test_point_polyline_distance_matches_brute_force(rng):
     np.testing.assert_allclose(d1, np.linalg.norm(pts - line[0], axis=1))
 
 
+def _reference_bone_distances(pts, bones):
+    """The plain (P, S) form: every segment's closest point, the first nearest segment."""
+    dist, near = [], []
+    for line in bones:
+        line = np.asarray(line, float)
+        if len(line) == 1:
+            q = np.broadcast_to(line[0], pts.shape)
+        else:
+            a, ab = line[:-1], np.diff(line, axis=0)
+            L2 = np.einsum("sk,sk->s", ab, ab)
+            t = np.einsum("psk,sk->ps", pts[:, None] - a[None], ab) / np.where(L2 > 0, L2, 1)
+            t = np.where(L2 > 0, np.clip(t, 0, 1), 0)
+            cand = a[None] + t[..., None] * ab[None]  # (P, S, 3)
+            k = np.argmin(np.linalg.norm(pts[:, None] - cand, axis=2), axis=1)
+            q = cand[np.arange(len(pts)), k]
+        dist.append(np.linalg.norm(pts - q, axis=1))
+        near.append(q)
+    return np.stack(dist, axis=1), np.stack(near, axis=1)
+
+
+def test_bone_distances_match_the_plain_form(rng):
+    """Distances and nearest points to several bones, a repeated point (a segment of no
+    length) and a one-point bone among them, as the plain per-segment form gives them;
+    the by-bone layout the segmentation uses holds the same numbers."""
+    pts = rng.normal(size=(500, 3)) * 2 + 10
+    wavy = np.cumsum(rng.normal(size=(9, 3)), axis=0) + 10
+    repeated = np.vstack([wavy[:3], wavy[2:3], wavy[3:6] + 1])
+    bones = [wavy, repeated, wavy[4:5], wavy[[0, -1]]]
+    d, near = metric.bone_distances(pts, bones)
+    ref_d, ref_near = _reference_bone_distances(pts, bones)
+    assert d.shape == (500, 4) and near.shape == (500, 4, 3)
+    np.testing.assert_allclose(d, ref_d, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(near, ref_near, rtol=0, atol=1e-12)
+    by_bone_d, by_bone_near = metric._bone_distances(pts, bones)
+    np.testing.assert_array_equal(by_bone_d.T, d)
+    np.testing.assert_array_equal(by_bone_near.transpose(2, 0, 1), near)
+
+
+def test_orientation_term_is_the_same_in_any_layout(t_shape):
+    """cos(theta_1) from the by-bone layout (a transposed view) is the number from the
+    (F, R, 3) array, and the cosine of the normal and the line to the bone."""
+    bones = [[[0, -0.5, 0], [0, 0.5, 0]], [[-1, 0.6, 0], [1, 0.6, 0.1]]]
+    _, near = metric.bone_distances(t_shape.face_centroids, bones)
+    _, by_bone = metric._bone_distances(t_shape.face_centroids, bones)
+    cos1 = metric.orientation_term(t_shape, near)
+    np.testing.assert_array_equal(metric.orientation_term(t_shape, by_bone.transpose(2, 0, 1)),
+                                  cos1)
+    line = near - t_shape.face_centroids[:, None]
+    expect = np.einsum("fk,frk->fr", t_shape.face_normals, line) / np.linalg.norm(line, axis=2)
+    np.testing.assert_allclose(cos1, expect, rtol=0, atol=1e-12)
+
+
 def test_simplify_polyline_keeps_within_tolerance(rng):
     s = np.linspace(0, 1, 200)
     line = np.stack([s, 0.05 * np.sin(6 * s), 0.001 * rng.normal(size=200)], axis=1)
