@@ -112,40 +112,53 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     n_bands = max(int(n_bands), 1)
     f = np.asarray(field, dtype=np.float64)
     finite = np.isfinite(f)
+    all_finite = bool(finite.all())  # the usual case: no masking below
     if fmax is None:
-        fmax = float(f[finite].max()) if finite.any() else 1.0
+        fmax = float((f if all_finite else f[finite]).max()) if finite.any() else 1.0
     fmax = max(fmax, 1e-300)
     width = fmax / n_bands
-    k = np.full(len(f), -1, dtype=np.int64)
-    k[finite] = np.clip(np.floor(f[finite] / width), 0, n_bands - 1).astype(np.int64)
+    if all_finite:
+        k = np.clip(np.floor(f / width), 0, n_bands - 1).astype(np.int64)
+    else:
+        k = np.full(len(f), -1, dtype=np.int64)
+        k[finite] = np.clip(np.floor(f[finite] / width), 0, n_bands - 1).astype(np.int64)
 
     # per-face minima and maxima over the three corners by columns: a reduction
     # along a short axis is several times slower, and the values are the same
     lf = part.local_faces
     c0, c1, c2 = lf[:, 0], lf[:, 1], lf[:, 2]
-    face_ok = finite[c0] & finite[c1] & finite[c2]
     k0, k1, k2 = k[c0], k[c1], k[c2]
-    kmin = np.where(face_ok, np.minimum(np.minimum(k0, k1), k2), 0)
-    kmax = np.where(face_ok, np.maximum(np.maximum(k0, k1), k2), -1)
-    count = np.maximum(kmax - kmin + 1, 0)
+    kmin = np.minimum(np.minimum(k0, k1), k2)
+    kmax = np.maximum(np.maximum(k0, k1), k2)
+    if all_finite:
+        face_ok = None
+        count = kmax - kmin + 1
+    else:
+        face_ok = finite[c0] & finite[c1] & finite[c2]
+        kmin = np.where(face_ok, kmin, 0)
+        kmax = np.where(face_ok, kmax, -1)
+        count = np.maximum(kmax - kmin + 1, 0)
     offset = np.concatenate([[0], np.cumsum(count)])
     n_nodes = int(offset[-1])
+    # node of face q in band b: base[q] + b
+    base = offset[:-1] - kmin
     node_face = np.repeat(np.arange(len(lf)), count)
-    node_band = kmin[node_face] + (np.arange(n_nodes) - offset[node_face])
+    node_band = np.arange(n_nodes) - base[node_face]
 
     # same-band links between faces that share an edge whose range overlaps the band
     fa, fb = part.face_adjacency[:, 0], part.face_adjacency[:, 1]
     ea, eb = part.adjacency_edge[:, 0], part.adjacency_edge[:, 1]
-    ok = face_ok[fa] & face_ok[fb]
-    fa, fb, ea, eb = fa[ok], fb[ok], ea[ok], eb[ok]
-    elo = np.minimum(k[ea], k[eb])
-    ehi = np.maximum(k[ea], k[eb])
-    ecount = ehi - elo + 1
+    if face_ok is not None:
+        ok = face_ok[fa] & face_ok[fb]
+        fa, fb, ea, eb = fa[ok], fb[ok], ea[ok], eb[ok]
+    ka, kb = k[ea], k[eb]
+    elo = np.minimum(ka, kb)
+    ecount = np.maximum(ka, kb) - elo + 1
     rep = np.repeat(np.arange(len(fa)), ecount)
     eoff = np.concatenate([[0], np.cumsum(ecount)])
-    kk = elo[rep] + (np.arange(int(eoff[-1])) - eoff[rep])
-    na = offset[fa[rep]] + kk - kmin[fa[rep]]
-    nb = offset[fb[rep]] + kk - kmin[fb[rep]]
+    kk = np.arange(int(eoff[-1])) - (eoff[:-1] - elo)[rep]
+    na = base[fa][rep] + kk
+    nb = base[fb][rep] + kk
     # the links as the rows of a CSR matrix in the types scipy's traversal takes
     # (float64 entries, int32 indices): no conversion, sorting or transposed copy
     # on the way in.  The labels (numbered by their lowest node) are the same.
@@ -160,7 +173,7 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     band[node_piece] = node_band
 
     # area of each face's share of a band, at the face centroid
-    fv = np.where(face_ok[:, None], np.take(f, lf), 0.0)
+    fv = np.take(f, lf) if face_ok is None else np.where(face_ok[:, None], np.take(f, lf), 0.0)
     v0, v1, v2 = fv[:, 0], fv[:, 1], fv[:, 2]
     lo = np.minimum(np.minimum(v0, v1), v2)
     hi = np.maximum(np.maximum(v0, v1), v2)
@@ -170,9 +183,8 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
     span = nhi - nlo
     frac = np.where(span > 0, (np.minimum(nhi, b1) - np.maximum(nlo, b0)) / np.where(
         span > 0, span, 1.0), 1.0)
-    frac = np.clip(frac, 0.0, 1.0)
     # faces entirely below band 0 / above the top still count for their band
-    frac = np.maximum(frac, 1e-9)
+    frac = np.maximum(np.clip(frac, 0.0, 1.0), 1e-9)
     w = part.areas[node_face] * frac
     # position: the face's vertices weighted by closeness to the band's middle
     # rows gathered with np.take: several times faster than fancy indexing of 2-D arrays
@@ -190,8 +202,8 @@ def level_sets(part: PartMesh, field: np.ndarray, n_bands: int,
 
     # vertex -> piece (every face around a vertex of band k shares its band-k piece)
     vp = np.full(len(f), -1, dtype=np.int64)
-    nodes = (offset[:-1] - kmin)[:, None] + np.take(k, lf)
-    if not face_ok.all():
+    nodes = base[:, None] + np.take(k, lf)
+    if face_ok is not None and not face_ok.all():
         lf, nodes = lf[face_ok], nodes[face_ok]
     vp[lf.ravel()] = node_piece[nodes.ravel()]
 

@@ -76,3 +76,24 @@ def test_level_sets_of_a_field_finite_nowhere_are_empty(mesh):
     assert ls.n_pieces == 0
     assert ls.centroid.shape == (0, 3) and ls.centroid.dtype == np.float64
     assert np.all(ls.vertex_piece == -1)
+
+
+def test_level_sets_skip_what_is_not_finite_as_if_cut_off(mesh):
+    """A field infinite above a height: the diagram of its finite faces, piece for piece,
+    is the one of the part cut there (the faces with an infinite corner drop out)."""
+    from skeletor_core.skeleton.levelsets import level_sets
+
+    whole = part_mesh(mesh, np.arange(mesh.n_faces))
+    height = whole.positions[:, 1] - whole.positions[:, 1].min()
+    field = np.where(height <= 1.3, height, np.inf)
+    kept = np.flatnonzero(np.isfinite(field[whole.local_faces]).all(axis=1))
+    cut = part_mesh(mesh, whole.faces[kept])
+    a = level_sets(whole, field, 6, fmax=1.3)
+    b = level_sets(cut, field[whole.local(cut.vertices)], 6, fmax=1.3)
+    assert a.n_pieces == b.n_pieces >= 6
+    np.testing.assert_array_equal(a.band, b.band)
+    np.testing.assert_array_equal(a.centroid, b.centroid)
+    np.testing.assert_array_equal(a.weight, b.weight)
+    np.testing.assert_array_equal(a.vertex_piece[whole.local(cut.vertices)], b.vertex_piece)
+    assert np.all(a.vertex_piece[~np.isfinite(field)] == -1)
+    assert (a.graph != b.graph).nnz == 0
