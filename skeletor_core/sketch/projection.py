@@ -432,21 +432,40 @@ def continuing_pairs(layers, break_cost: float, min_points: int = 2) -> np.ndarr
     # hidden rays cost 1; the tiny term prefers the nearer of two hidden pairs on a tie
     node = np.where(valid, (np.arange(m) > 0) + 1e-9 * np.arange(m), np.inf)
     node[~valid[:, 0], 0] = 0.0  # a ray that misses: its (empty) pair 0
-    cost = node[0].copy()
-    back = np.zeros((n, m), dtype=np.int64)
-    with np.errstate(invalid="ignore"):
-        for i in range(1, n):
-            if not (valid[i - 1, 0] and valid[i, 0]):  # the stroke is split at a miss
-                back[i] = int(np.argmin(cost))
-                cost = cost[back[i, 0]] + node[i]
-                continue
-            disjoint = (lo[i][None, :] > hi[i - 1][:, None]) | (lo[i - 1][:, None] > hi[i][None, :])
-            step = cost[:, None] + np.where(disjoint, break_cost, 0.0)
-            back[i] = np.argmin(step, axis=0)
-            cost = step[back[i], np.arange(m)] + node[i]
-    choice[-1] = int(np.argmin(cost))
+    # the recursion ray by ray in Python floats: the same IEEE sums and comparisons as
+    # numpy's over these two to five pairs, without numpy's cost per call (4-5 times
+    # faster a stroke); a miss or a NaN layer compares False either way, and each
+    # minimum is the first of the least, as argmin's
+    LO, HI, NODE, V0 = lo.tolist(), hi.tolist(), node.tolist(), valid[:, 0].tolist()
+    bc = float(break_cost)
+    cols = range(m)
+    cost = NODE[0]
+    back = [None] * n
+    for i in range(1, n):
+        nd = NODE[i]
+        if not (V0[i - 1] and V0[i]):  # the stroke is split at a miss
+            j = min(cols, key=cost.__getitem__)
+            back[i] = [j] * m
+            cost = [cost[j] + x for x in nd]
+            continue
+        lo_i, hi_i, lo_p, hi_p = LO[i], HI[i], LO[i - 1], HI[i - 1]
+        bi, new = [], []
+        for k in cols:
+            lk, hk = lo_i[k], hi_i[k]
+            best_j, best = 0, None
+            for j in cols:
+                v = cost[j] + (bc if (lk > hi_p[j] or lo_p[j] > hk) else 0.0)
+                if best is None or v < best:
+                    best_j, best = j, v
+            bi.append(best_j)
+            new.append(best + nd[k])
+        back[i] = bi
+        cost = new
+    c = min(cols, key=cost.__getitem__)
+    choice[-1] = c
     for i in range(n - 1, 0, -1):
-        choice[i - 1] = back[i, choice[i]]
+        c = back[i][c]
+        choice[i - 1] = c
     for a, b in hit_runs(choice > 0, 1):
         if b - a < min_points:
             choice[a:b] = 0

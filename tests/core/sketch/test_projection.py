@@ -682,6 +682,39 @@ def test_continuing_pairs_looks_behind_occluders_and_flaps_only():
     assert continuing_pairs(layers, 3.0).tolist() == [0] * 7
 
 
+def _path_cost(path, lo, hi, valid, bc):
+    """What :func:`continuing_pairs` minimises over a path of pairs: 1 a hidden ray (its
+    pair not the first, and 1e-9 a pair further back), ``bc`` a jump between neighbours
+    whose spans do not overlap, nothing across a miss."""
+    total = 0.0
+    for i, c in enumerate(path):
+        if c == 0 and not valid[i, 0]:  # a miss: its (empty) first pair
+            continue
+        total += (c > 0) + 1e-9 * c if valid[i, c] else np.inf
+        if i and valid[i - 1, 0] and valid[i, 0]:
+            b = path[i - 1]
+            total += bc if (lo[i, c] > hi[i - 1, b] or lo[i - 1, b] > hi[i, c]) else 0.0
+    return total
+
+
+def test_continuing_pairs_is_the_cheapest_path(rng):
+    """On small random strokes the pairs chosen cost what the cheapest of all paths costs."""
+    import itertools
+
+    for _ in range(150):
+        n, m = int(rng.integers(2, 7)), int(rng.integers(2, 4))
+        layers = np.sort(rng.random((n, 2 * m)) * 3, axis=1)
+        layers[rng.random((n, 2 * m)) < 0.15] = np.nan
+        layers[:, 0] = np.where(rng.random(n) < 0.1, np.nan, layers[:, 0])
+        bc = float(rng.choice([0.5, 1.5, 4.0]))
+        lo, hi = layers[:, 0::2], np.where(np.isnan(layers[:, 1::2]), np.inf, layers[:, 1::2])
+        valid = ~np.isnan(lo)
+        best = min(_path_cost(p, lo, hi, valid, bc)
+                   for p in itertools.product(range(m), repeat=n))
+        got = continuing_pairs(layers, bc, min_points=1)
+        assert _path_cost(got.tolist(), lo, hi, valid, bc) == pytest.approx(best, abs=1e-12)
+
+
 @pytest.fixture(scope="module")
 def arm_before_body():
     """A thin arm (radius 0.08, along x, x in [0.1, 1]) in front of a body (radius 0.25).
