@@ -29,10 +29,10 @@ Joints the mesh alone put on a limb bone (its proportions, a waist; listed
 in :attr:`.state.BuiltSkeleton.inner`) are guesses where the user said
 nothing: when a tap is applied, those still untouched on the bone it chose
 (or within ``tap_bend_radii`` of it) become nodes first, and the taps say
-where its joints are.  A guess, or a
-bend's joint, that a move or a removal acted on is the user's from then on:
-a later tap leaves it alone.  Everything runs in session order from the
-built skeleton, so the app (edits after the build) and a replay agree.
+where its joints are.  A guess, or a bend's joint, that a move or a removal
+acted on, or that a tap found already there, is the user's from then on: a
+later tap leaves it alone.  Everything runs in session order from the built
+skeleton, so the app (edits after the build) and a replay agree.
 """
 
 from __future__ import annotations
@@ -257,6 +257,9 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     gap = np.linalg.norm(rig.pos[art] - point, axis=1)
     near = int(np.argmin(gap))
     if gap[near] <= sp.tap_merge_radii * r:
+        # the user tapped where a guess of the method put a joint: the user's joint from
+        # now on, which a later tap beside it leaves alone
+        rig.guessed.pop(rig.ids[int(art[near])], None)
         return False, None, (f"joint {int(art[near])} is already there (within "
                              f"{sp.tap_merge_radii:g} local radius)")
     # a bend's joint at an end of the tapped bone, this near, is the articulation the tap

@@ -363,3 +363,25 @@ def test_a_tap_leaves_a_bends_joint_the_user_moved():
     assert len(joints) == 2
     (kept,) = [j for j in articulations(moved) if moved.kinds[j] == "joint"]
     assert np.min(np.linalg.norm(edited.positions[joints] - moved.positions[kept], axis=1)) < 1e-9
+
+
+def test_a_tap_refused_at_a_bends_joint_makes_it_the_users():
+    # the 40-degree tube's elbow comes from the stroke's bend; a tap on it is refused
+    # (a joint is already there), and the user has said the elbow is there: a second tap
+    # 1.5 radii up the arm adds a joint beside it and does not take the elbow away
+    mesh, sk, elbow, _, radius = _bent_arm()
+    e = sk.positions[elbow]
+    cam = front()
+    on_it = Stroke(cam, pixel(cam, e), "joint")
+    beside = Stroke(cam, pixel(cam, [0, -1.5 * radius, 0]), "joint")
+    edited, outcomes = apply_edits(mesh, sk, [(1, on_it), (2, beside)])
+    assert [o.applied for o in outcomes] == [False, True]
+    assert "already there" in outcomes[0].note
+    joints = [j for j in articulations(edited) if edited.kinds[j] == "joint"]
+    assert len(joints) == 2
+    assert np.min(np.linalg.norm(edited.positions[joints] - e, axis=1)) < 1e-9
+    assert len(edited.bones()) == 3
+    # one edit at a time (as mirror mode applies them) gives the same rig
+    once, _ = apply_edits(mesh, sk, [(1, on_it)])
+    twice, _ = apply_edits(mesh, once, [(2, beside)])
+    assert np.allclose(twice.positions, edited.positions) and twice.kinds == edited.kinds
