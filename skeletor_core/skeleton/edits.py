@@ -259,9 +259,10 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     if gap[near] <= sp.tap_merge_radii * r:
         # the user tapped where a guess of the method put a joint: the user's joint from
         # now on, which a later tap beside it leaves alone
-        rig.guessed.pop(rig.ids[int(art[near])], None)
+        kept = rig.guessed.pop(rig.ids[int(art[near])], None) is not None
         return False, None, (f"joint {int(art[near])} is already there (within "
-                             f"{sp.tap_merge_radii:g} local radius)")
+                             f"{sp.tap_merge_radii:g} local radius)"
+                             + (": kept as yours, later taps leave it" if kept else ""))
     # a bend's joint at an end of the tapped bone, this near, is the articulation the tap
     # places: one elbow, not two joints a radius or so apart
     for x in _bone_ends(rig, c):

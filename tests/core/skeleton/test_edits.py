@@ -376,10 +376,15 @@ def test_a_tap_refused_at_a_bends_joint_makes_it_the_users():
     beside = Stroke(cam, pixel(cam, [0, -1.5 * radius, 0]), "joint")
     edited, outcomes = apply_edits(mesh, sk, [(1, on_it), (2, beside)])
     assert [o.applied for o in outcomes] == [False, True]
-    assert "already there" in outcomes[0].note
+    # the report says the tap kept the elbow as the user's, not only that it did nothing
+    assert "already there" in outcomes[0].note and "kept as yours" in outcomes[0].note
     joints = [j for j in articulations(edited) if edited.kinds[j] == "joint"]
     assert len(joints) == 2
     assert np.min(np.linalg.norm(edited.positions[joints] - e, axis=1)) < 1e-9
+    # a tap on a joint the user already has (the first tap's own) only says it is there
+    _, (_, _, third) = apply_edits(mesh, sk, [(1, on_it), (2, beside), (3, beside)])
+    assert not third.applied and "already there" in third.note
+    assert "kept" not in third.note
     assert len(edited.bones()) == 3
     # one edit at a time (as mirror mode applies them) gives the same rig
     once, _ = apply_edits(mesh, sk, [(1, on_it)])
