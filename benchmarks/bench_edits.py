@@ -5,7 +5,9 @@ triangle into four for about 20k and 90k faces), with the model's ``taps``
 session: the median over runs of a whole build (``skeletor_core.pipeline.rig``)
 and of one more tap applied to that built rig (``rig(..., base=built)``: the
 edits, the skinning and the naming, no new segmentation), its share to show
-(the edits alone, the skeleton the window draws) and the ratio edit / build.
+(the edits alone, the skeleton the window draws) and the ratio edit / build; and the CPU
+seconds (``time.process_time``) of the build and of the edit, which a loaded
+machine inflates less than the wall seconds.
 
 Goals: stroke to rig under 0.5 s at 20k faces; a joint edit under 0.1 s to
 show, far less than a build.
@@ -58,25 +60,30 @@ def main(argv=None):
     mesh = load_mesh(mesh_path)
     sizes = [mesh, subdivide(mesh)]
     sizes.append(subdivide(sizes[-1]))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"{args.model} taps session ({len(session.strokes) - len(edits)} strokes, "
-          f"{len(edits)} taps), median of {args.runs}")
+          f"{len(edits)} taps), median of {args.runs}; load {load:.1f}; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
     print(f"{'faces':>7} | {'build s':>7} | {'edit s':>6} {'show s':>6} {'skin s':>6} | "
-          f"{'edit/build':>10}")
+          f"{'edit/build':>10} | {'cpu build':>9} {'cpu edit':>8}")
     for m in sizes:
         built = rig(m, before)  # warms the caches too
-        builds, edit_s, show_s, skin_s = [], [], [], []
+        builds, edit_s, show_s, skin_s, cpu_b, cpu_e = [], [], [], [], [], []
         for _ in range(args.runs):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             built = rig(m, before)
             builds.append(time.perf_counter() - t)
-            t = time.perf_counter()
+            cpu_b.append(time.process_time() - c)
+            t, c = time.perf_counter(), time.process_time()
             edited = rig(m, session, base=built)
             edit_s.append(time.perf_counter() - t)
+            cpu_e.append(time.process_time() - c)
             show_s.append(edited.timings_s["edits"])
             skin_s.append(edited.timings_s["skinning"])
         b, e = statistics.median(builds), statistics.median(edit_s)
         print(f"{m.n_faces:>7} | {b:7.3f} | {e:6.3f} {statistics.median(show_s):6.3f} "
-              f"{statistics.median(skin_s):6.3f} | {e / b:10.3f}")
+              f"{statistics.median(skin_s):6.3f} | {e / b:10.3f} | "
+              f"{statistics.median(cpu_b):9.3f} {statistics.median(cpu_e):8.3f}")
 
 
 if __name__ == "__main__":
