@@ -33,6 +33,7 @@ __all__ = [
     "simplify_polyline",
     "point_polyline_distance",
     "bone_distances",
+    "bone_distances_by_bone",
     "orientation_term",
     "principal_diagonal",
     "metric_length",
@@ -286,9 +287,11 @@ def _segment_parameter(dx, dy, dz, ab, L2, out: np.ndarray, tmp: np.ndarray) -> 
     np.clip(out, 0.0, 1.0, out=out)
 
 
-def _bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def bone_distances_by_bone(points, bones, tolerance: float = 0.0
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`bone_distances` by bone: (R, P) distances and (R, 3, P) nearest points,
-    each bone's rows contiguous."""
+    each bone's rows contiguous (the layout the segmentation works in: the transposes of
+    :func:`bone_distances`' arrays, the same numbers)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     R = len(bones)
     dist = np.empty((R, len(pts)))
@@ -317,7 +320,7 @@ def bone_distances(points, bones, tolerance: float = 0.0) -> tuple[np.ndarray, n
     distance : (P, R) float64
     nearest : (P, R, 3) float64
     """
-    dist, near = _bone_distances(points, bones, tolerance)
+    dist, near = bone_distances_by_bone(points, bones, tolerance)
     return np.ascontiguousarray(dist.T), np.ascontiguousarray(near.transpose(2, 0, 1))
 
 
@@ -344,7 +347,8 @@ def orientation_term(mesh: Mesh, nearest: np.ndarray) -> np.ndarray:
     mesh : Mesh
     nearest : (F, R, 3) float64
         Nearest point of each bone to each face centroid (from :func:`bone_distances`;
-        any memory layout, e.g. a transposed view of :func:`_bone_distances`' (R, 3, F)).
+        any memory layout, e.g. a transposed view of :func:`bone_distances_by_bone`'
+        (R, 3, F)).
 
     Returns
     -------

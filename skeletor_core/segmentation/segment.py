@@ -168,8 +168,8 @@ def prepare(mesh: Mesh, reference_bones, params=None) -> SegmentationInputs:
     length = metric.metric_length(mesh, sp.distance_unit)
     tolerance = sp.bone_tolerance * metric.principal_diagonal(mesh)
     # by bone (contiguous rows), turned to (F, R) once at the end
-    dist, near = metric._bone_distances(mesh.face_centroids, [b.points for b in bones],
-                                        tolerance=tolerance)
+    dist, near = metric.bone_distances_by_bone(mesh.face_centroids,
+                                               [b.points for b in bones], tolerance=tolerance)
     cos1 = np.ascontiguousarray(metric.orientation_term(mesh, near.transpose(2, 0, 1)))
     return SegmentationInputs(indptr, indices, length, np.ascontiguousarray(dist.T) / length,
                               cos1)

@@ -89,7 +89,7 @@ def test_bone_distances_match_the_plain_form(rng):
     assert d.shape == (500, 4) and near.shape == (500, 4, 3)
     np.testing.assert_allclose(d, ref_d, rtol=0, atol=1e-12)
     np.testing.assert_allclose(near, ref_near, rtol=0, atol=1e-12)
-    by_bone_d, by_bone_near = metric._bone_distances(pts, bones)
+    by_bone_d, by_bone_near = metric.bone_distances_by_bone(pts, bones)
     np.testing.assert_array_equal(by_bone_d.T, d)
     np.testing.assert_array_equal(by_bone_near.transpose(2, 0, 1), near)
 
@@ -99,7 +99,7 @@ def test_orientation_term_is_the_same_in_any_layout(t_shape):
     (F, R, 3) array, and the cosine of the normal and the line to the bone."""
     bones = [[[0, -0.5, 0], [0, 0.5, 0]], [[-1, 0.6, 0], [1, 0.6, 0.1]]]
     _, near = metric.bone_distances(t_shape.face_centroids, bones)
-    _, by_bone = metric._bone_distances(t_shape.face_centroids, bones)
+    _, by_bone = metric.bone_distances_by_bone(t_shape.face_centroids, bones)
     cos1 = metric.orientation_term(t_shape, near)
     np.testing.assert_array_equal(metric.orientation_term(t_shape, by_bone.transpose(2, 0, 1)),
                                   cos1)
