@@ -470,6 +470,13 @@ class SkeletonParams:
         "mesh (its distance to the nearest vertex) as the strokes' point is reached however "
         "far: the strokes ran near the surface (this project's own)", thesis=None,
         range=(0, 1000))
+    side_root_radii: float = _p(
+        1.0, "6.2.2",
+        "a limb's stroke that starts on a torso's skin (the end facing a part of three or "
+        "more ends, beside its bone: the end's foot on that bone at least this many local "
+        "radii, the end's depth, from the bone's ends) puts the joint at the centre of the "
+        "limb's section there when that centre lies meeting_centre_depth_gain times as deep; "
+        "0: the stroke end stands (this project's own)", thesis=None, range=(0, 1000))
     surface_loop_depth: float = _p(
         0.3, "6.2.2",
         "a segment boundary whose cut centre is less than this fraction as deep inside the "

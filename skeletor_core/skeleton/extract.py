@@ -169,7 +169,7 @@ def _bones_of_parts(mesh: Mesh, segmentation: Segmentation, reference_bones,
             b = segmentation.boundaries[bi]
             if b.kind == "segment":
                 centre = boundary_centre(mesh, b, [reference_bones[q].points for q in b.parts],
-                                         sp)
+                                         sp, [len(ends[q]) >= 3 for q in b.parts])
                 boundary_joint[bi] = state.add_joint(centre, "boundary", b.parts[0])
             else:
                 boundary_joint[bi] = state.add_joint(

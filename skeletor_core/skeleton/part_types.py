@@ -21,6 +21,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from ..geometry.polylines import (
+    arc_lengths,
     closest_point,
     plane_normal,
     point_at_arc_length,
@@ -237,7 +238,8 @@ def _contact_score(centre, bone_p, bone_q) -> float:
     return min(d_end(bone_p) + d_line(bone_q), d_line(bone_p) + d_end(bone_q))
 
 
-def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = None) -> np.ndarray:
+def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = None,
+                    branching=(False, False)) -> np.ndarray:
     """The joint of a segment boundary: where the two parts' bones meet at it.
 
     The segmentation says which parts meet and roughly where; the joint is
@@ -255,7 +257,15 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
        section across the bisector of the two bones (:func:`_centred_meeting`);
     2. *End to side*: otherwise, the end of one bone nearest the other bone
        (a limb's root on the side of a torso), when it lies within a loop
-       radius plus a local radius of the loop;
+       radius plus a local radius of the loop.  Where the other part is a
+       torso (``branching``: three or more ends), the end lies beside its
+       bone (its foot on that bone at least ``side_root_radii`` local radii,
+       the end's depth, from the bone's ends: a T, not two bones meeting end
+       to end with a gap) and the end is near the skin (the centre of the
+       limb's section through it, across the limb's bone, at least
+       ``meeting_centre_depth_gain`` times as deep), the user started the
+       stroke on the torso's skin: the joint is that centre
+       (:func:`_centred_root`);
     3. otherwise the point where one of the two parts' bones crosses the
        loop's least-squares plane nearest the loop's centroid (within a
        loop radius of it), or the centroid itself; but when that point lies
@@ -271,6 +281,8 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
     bones : sequence of (N, 3) float64
         The reference bones of its two parts.
     sp : SkeletonParams, optional
+    branching : pair of bool
+        Whether each of the two parts has three or more ends (a torso).
 
     Returns
     -------
@@ -291,16 +303,21 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
         if gap[i, k] <= sp.joint_meet_radii * depth(mesh, mid):
             return _centred_meeting(mesh, mid, bones[0] if i == 1 else bones[0][::-1],
                                     bones[1] if k == 0 else bones[1][::-1], sp)
-        best, best_d = None, np.inf
-        for own, other in ((ea, bones[1]), (eb, bones[0])):
-            for e in own:
+        best, best_d, limb, torso = None, np.inf, None, None
+        for k, (own, other) in enumerate(((ea, bones[1]), (eb, bones[0]))):
+            for n, e in enumerate(own):
                 d = closest_point(other, e)[3]
                 if d < best_d:
                     best, best_d = e, d
+                    limb = bones[k] if n == 0 else bones[k][::-1]  # starts at the end
+                    torso = other if branching[1 - k] else None
         if best is not None and len(pts):
             to_loop = float(np.linalg.norm(pts - best, axis=1).min())
             best_depth = depth(mesh, best)
             if to_loop <= radius + best_depth:
+                if torso is not None and sp.side_root_radii > 0 and \
+                        _foot_inside(torso, best) >= sp.side_root_radii * best_depth:
+                    return _centred_root(mesh, best, limb, sp)
                 return best.copy()
             side_end = (best.copy(), best_depth)
     point = _cut_centre(centre, pts, bones, radius)
@@ -343,6 +360,39 @@ def _centred_meeting(mesh: Mesh, point, arriving, leaving, sp: SkeletonParams) -
     # corner of a bend) moves to it
     if not found[0] or float(np.linalg.norm(centred[0] - point)) <= sp.meeting_centre_radii * r:
         return point
+    return centred[0]
+
+
+def _foot_inside(bone: np.ndarray, point) -> float:
+    """How far the foot of ``point`` on ``bone`` lies from the nearer of the bone's ends
+    (along it)."""
+    if len(bone) < 2:
+        return 0.0
+    _, i, t, _ = closest_point(bone, point)
+    arc = arc_lengths(bone)
+    s = arc[i] + t * (arc[i + 1] - arc[i])
+    return float(min(s, arc[-1] - s))
+
+
+def _centred_root(mesh: Mesh, point, limb: np.ndarray, sp: SkeletonParams) -> np.ndarray:
+    """A limb's root stroked on a torso's skin, moved to the centre of the limb's section.
+
+    ``limb`` is the limb's drawn bone, starting at ``point``; the section is
+    normal to its direction over two local radii.  The point moves only when
+    that centre lies at least ``meeting_centre_depth_gain`` times as deep as
+    the point (the stroke ran near the skin) and farther than
+    ``meeting_centre_radii`` local radii from it, as at a meeting end to end
+    (:func:`_centred_meeting`).
+    """
+    r = max(float(depth(mesh, point)), 1e-12 * mesh.scale)
+    direction = _point_back(limb, 2.0 * r) - limb[0]
+    if np.linalg.norm(direction) <= 1e-9 * r:
+        return point.copy()
+    # max_shift 0: only a centre that deep is taken, however far
+    centred, found = centred_in_section(mesh, point[None], unit(direction)[None], 0.0,
+                                        sp.meeting_centre_depth_gain)
+    if not found[0] or float(np.linalg.norm(centred[0] - point)) <= sp.meeting_centre_radii * r:
+        return point.copy()
     return centred[0]
 
 

@@ -57,6 +57,36 @@ def test_a_limb_on_the_side_of_a_body_joins_it_at_the_limb_root(t_shape):
     assert np.allclose(joint, [0.16, 0, 0], atol=1e-9)
 
 
+def test_a_limb_stroked_from_the_torso_skin_gets_its_root_joint_inside():
+    # a torso (radius 0.3) with two arms (0.1) and a head: the right arm's stroke starts
+    # on the chest's front skin (z = 0.26), as a stroke whose first ray grazed the chest
+    # does (2982's and the wolf's legs); its root joint is inside the body, in the arm's
+    # section there, not on the skin where the stroke started
+    from skeletor_core.geometry.surface import depth
+
+    from .synthetic import label_by_nearest_polyline
+
+    caps = [((0, -0.6, 0), (0, 0.6, 0), 0.3), ((0, 0.3, 0), (1.2, 0.3, 0), 0.1),
+            ((0, 0.3, 0), (-1.2, 0.3, 0), 0.1), ((0, 0.6, 0), (0, 1.1, 0), 0.12)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
+                                   [[-1.4, -1.0, -0.45], [1.4, 1.35, 0.45]], 0.04)
+    lines = [np.array(line, dtype=np.float64) for line in (
+        [[0, -0.8, 0], [0, 0.7, 0]], [[0.12, 0.3, 0.26], [0.35, 0.3, 0.0], [1.25, 0.3, 0]],
+        [[-0.2, 0.3, 0], [-1.25, 0.3, 0]], [[0, 0.75, 0], [0, 1.2, 0]])]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines))
+    bnd = [j for j in range(sk.n_joints) if sk.kinds[j] == "boundary"]
+    # the right arm's root: the boundary joint nearest where its stroke starts
+    root = min(bnd, key=lambda j: np.linalg.norm(sk.positions[j] - lines[1][0]))
+    p = sk.positions[root]
+    assert depth(mesh, p[None])[0] > 0.1  # the stroke's start lies 0.02 deep
+    assert abs(p[0]) < 0.3 and abs(p[1] - 0.3) < 0.1  # still at the arm's root
+    # the left arm, stroked from inside, keeps its stroke's root
+    left = min(bnd, key=lambda j: np.linalg.norm(sk.positions[j] - lines[2][0]))
+    assert np.allclose(sk.positions[left], lines[2][0], atol=1e-9)
+
+
 
 def test_a_stroke_bent_at_an_elbow_gives_a_joint_there():
     # a limb bent by 40 degrees (140 between its halves), stroked once along its axis:
