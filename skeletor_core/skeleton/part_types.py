@@ -264,7 +264,8 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
        to end with a gap) and the end is near the skin (the centre of the
        limb's section through it, across the limb's bone, at least
        ``meeting_centre_depth_gain`` times as deep), the user started the
-       stroke on the torso's skin: the joint is that centre
+       stroke on the torso's skin: the joint is that centre, or the point
+       toward it as far from the end as the torso's bone is
        (:func:`_centred_root`);
     3. otherwise the point where one of the two parts' bones crosses the
        loop's least-squares plane nearest the loop's centroid (within a
@@ -317,7 +318,7 @@ def boundary_centre(mesh: Mesh, boundary, bones, sp: SkeletonParams | None = Non
             if to_loop <= radius + best_depth:
                 if torso is not None and sp.side_root_radii > 0 and \
                         _foot_inside(torso, best) >= sp.side_root_radii * best_depth:
-                    return _centred_root(mesh, best, limb, sp)
+                    return _centred_root(mesh, best, limb, sp, best_d)
                 return best.copy()
             side_end = (best.copy(), best_depth)
     point = _cut_centre(centre, pts, bones, radius)
@@ -374,7 +375,8 @@ def _foot_inside(bone: np.ndarray, point) -> float:
     return float(min(s, arc[-1] - s))
 
 
-def _centred_root(mesh: Mesh, point, limb: np.ndarray, sp: SkeletonParams) -> np.ndarray:
+def _centred_root(mesh: Mesh, point, limb: np.ndarray, sp: SkeletonParams,
+                  reach: float = np.inf) -> np.ndarray:
     """A limb's root stroked on a torso's skin, moved to the centre of the limb's section.
 
     ``limb`` is the limb's drawn bone, starting at ``point``; the section is
@@ -382,7 +384,10 @@ def _centred_root(mesh: Mesh, point, limb: np.ndarray, sp: SkeletonParams) -> np
     that centre lies at least ``meeting_centre_depth_gain`` times as deep as
     the point (the stroke ran near the skin) and farther than
     ``meeting_centre_radii`` local radii from it, as at a meeting end to end
-    (:func:`_centred_meeting`).
+    (:func:`_centred_meeting`); and it moves toward that centre no farther
+    than ``reach`` (the torso's bone's distance: a limb's root lies between
+    the skin and the body's bone, a hip not past the spine, where a slanted
+    section's centre can lie).
     """
     r = max(float(depth(mesh, point)), 1e-12 * mesh.scale)
     direction = _point_back(limb, 2.0 * r) - limb[0]
@@ -391,8 +396,11 @@ def _centred_root(mesh: Mesh, point, limb: np.ndarray, sp: SkeletonParams) -> np
     # max_shift 0: only a centre that deep is taken, however far
     centred, found = centred_in_section(mesh, point[None], unit(direction)[None], 0.0,
                                         sp.meeting_centre_depth_gain)
-    if not found[0] or float(np.linalg.norm(centred[0] - point)) <= sp.meeting_centre_radii * r:
+    shift = float(np.linalg.norm(centred[0] - point))
+    if not found[0] or shift <= sp.meeting_centre_radii * r:
         return point.copy()
+    if shift > reach:
+        return point + (centred[0] - point) * (reach / shift)
     return centred[0]
 
 

@@ -87,6 +87,34 @@ def test_a_limb_stroked_from_the_torso_skin_gets_its_root_joint_inside():
     assert np.allclose(sk.positions[left], lines[2][0], atol=1e-9)
 
 
+def test_a_limb_root_moved_in_from_the_skin_stops_at_the_body_bone():
+    # the same torso, its bone drawn in front of the section centres (z = 0.2), the arm
+    # stroked from the chest's skin near the middle (x = 0.05): the section across the
+    # arm there runs through the whole chest, its centre past the torso's bone, on the
+    # other arm's side; the root moves in from the skin no farther than the torso's bone
+    from skeletor_core.geometry.polylines import polyline_distances
+    from skeletor_core.geometry.surface import depth
+
+    from .synthetic import label_by_nearest_polyline
+
+    caps = [((0, -0.6, 0), (0, 0.6, 0), 0.3), ((0, 0.3, 0), (1.2, 0.3, 0), 0.1),
+            ((0, 0.3, 0), (-1.2, 0.3, 0), 0.1), ((0, 0.6, 0), (0, 1.1, 0), 0.12)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, blend=0.03),
+                                   [[-1.4, -1.0, -0.45], [1.4, 1.35, 0.45]], 0.04)
+    lines = [np.array(line, dtype=np.float64) for line in (
+        [[0, -0.8, 0.2], [0, 0.7, 0.2]], [[0.05, 0.3, 0.28], [0.35, 0.3, 0.0], [1.25, 0.3, 0]],
+        [[-0.2, 0.3, 0], [-1.25, 0.3, 0]], [[0, 0.75, 0], [0, 1.2, 0]])]
+    labels = label_by_nearest_polyline(mesh, lines)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, lines))
+    bnd = [j for j in range(sk.n_joints) if sk.kinds[j] == "boundary"]
+    start = lines[1][0]
+    p = sk.positions[min(bnd, key=lambda j: np.linalg.norm(sk.positions[j] - start))]
+    assert depth(mesh, p[None])[0] > 2 * depth(mesh, start[None])[0]  # in from the skin
+    reach = polyline_distances(lines[0], start[None])[0]  # 0.094
+    assert np.linalg.norm(p - start) <= reach + 1e-9  # the section's centre lies 0.137 off
+
+
 
 def test_a_stroke_bent_at_an_elbow_gives_a_joint_there():
     # a limb bent by 40 degrees (140 between its halves), stroked once along its axis:
