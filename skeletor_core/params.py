@@ -343,6 +343,13 @@ class SegmentationParams:
         "a piece of a part cut off from the rest of it on the same connected component (its "
         "seeds split by another region) is given back to its neighbours by growing again",
         thesis=None)
+    island_wrap: bool = _p(
+        True, "5.4.2.3",
+        "with connected_parts, the piece of a split part kept as its main one is first a "
+        "piece whose faces close around the part's bone (a limb's tube around its stroke, "
+        "not a patch of the body beside it that the stroke also ran over), then the one "
+        "with most seeds; this project's own; False: seeds only",
+        thesis=None)
     tie_resolution: float = _p(
         1e-6, "5.4.2.3",
         "choices between candidates the thesis leaves equal (which piece of a part is its "

@@ -289,12 +289,68 @@ def _assign_seedless(mesh: Mesh, labels: np.ndarray, distance: np.ndarray,
                                                  tie_resolution)))
 
 
+def _wrap(mesh: Mesh, faces: np.ndarray, points: np.ndarray) -> float:
+    """How much of a full turn around its bone a piece of a part covers, as seen from the
+    bone: 1 when its faces close around the bone (a limb's tube), less for a patch beside
+    it (the top of a head the stroke ran over).
+
+    Each face beside the bone (the foot of its centroid on the bone not at one of its ends)
+    covers the directions from the bone to its three corners, about the bone's end-to-end
+    axis; the result is the part of the turn their union covers.  Faces sharing an edge
+    share its corners' directions exactly, so a ring of faces around the bone covers the
+    turn with no gap at all, however coarse its tessellation and wherever the bone lies
+    inside it; and neither the frame, a turn nor a scale of the model changes it.
+    """
+    axis = points[-1] - points[0]
+    ln = float(np.linalg.norm(axis))
+    if ln <= 0 or len(faces) == 0:
+        return 0.0
+    axis = axis / ln
+    _, arc, _ = closest_points(points, mesh.face_centroids[faces])
+    # a foot at an end (the arc clamped there) is not beside the bone; the tolerance keeps
+    # the float noise of a turn or a scale of the model from deciding it
+    total = float(np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))[-1])
+    tol = 1e-9 * total
+    faces = faces[(arc > tol) & (arc < total - tol)]
+    if len(faces) == 0:
+        return 0.0
+    corners, tri = np.unique(mesh.faces[faces], return_inverse=True)
+    tri = tri.reshape(-1, 3)
+    x = mesh.vertices[corners]
+    foot, _, _ = closest_points(points, x)
+    e1 = np.cross(axis, np.eye(3)[int(np.argmin(np.abs(axis)))])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    ang = np.arctan2((x - foot) @ e2, (x - foot) @ e1)
+    # each face's directions: the shorter arc holding its three corners, from the corner
+    # after the widest gap between them to the one before it; an arc over -pi is cut in
+    # two there, so that every end is a corner's own angle (or +-pi), exactly
+    t = np.sort(ang[tri], axis=1)
+    gaps = np.column_stack([t[:, 1] - t[:, 0], t[:, 2] - t[:, 1], t[:, 0] + 2 * np.pi - t[:, 2]])
+    widest = np.argmax(gaps, axis=1)
+    rows = np.arange(len(t))
+    whole = widest == 2
+    cut = ~whole
+    lo = np.concatenate([t[whole, 0], t[rows[cut], widest[cut] + 1], np.full(cut.sum(), -np.pi)])
+    hi = np.concatenate([t[whole, 2], np.full(cut.sum(), np.pi), t[rows[cut], widest[cut]]])
+    order = np.argsort(lo, kind="stable")
+    lo, hi = lo[order], hi[order]
+    reach = np.maximum.accumulate(hi)
+    open_ = np.maximum(lo[1:] - reach[:-1], 0.0).sum() + (lo[0] + np.pi) + (np.pi - reach[-1])
+    return float(1.0 - open_ / (2 * np.pi))
+
+
 def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: SegmentationInputs,
-             tie_resolution: float = 0.0) -> np.ndarray:
+             tie_resolution: float = 0.0, bones=None, wrap: bool = False) -> np.ndarray:
     """Faces of the pieces of each part that are cut off from its main piece.
 
-    Per connected component of the mesh and per part, the main piece is the
-    one holding most of the part's seeds: a stroke's rays hit the part it was
+    Per connected component of the mesh and per part, the main piece is first
+    one that closes around its bone (:func:`_wrap` is 1, with seeds of its own;
+    ``bones`` the parts' reference bones, ``wrap`` on): a stroke drawn along a
+    limb and on over the body next to it (an ear's stroke starting at the
+    head's centre) seeds the body beside it as much as the limb, and the limb
+    is the piece around the bone.  Then the one holding most of the part's
+    seeds: a stroke's rays hit the part it was
     drawn over all along it, while stray seeds (a ray's second layer beyond a
     crossing limb, the end of a stroke that overshoots) are few.  Ties go to
     the piece holding the seed nearest to the bone, then to the larger area,
@@ -327,9 +383,19 @@ def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: Segmenta
     total = float(p_area.sum())
     p_first = np.full(n, mesh.n_faces, np.int64)
     np.minimum.at(p_first, piece, np.arange(mesh.n_faces))
+    # around its bone: only among the seeded pieces of a part split in several
+    around = np.zeros(n, bool)
+    if bones is not None and wrap:
+        group = p_comp * (labels.max() + 1) + p_part
+        split = np.bincount(group)[group] > 1
+        by_piece = np.argsort(piece, kind="stable")
+        starts = np.searchsorted(piece[by_piece], np.arange(n + 1))
+        for q in np.flatnonzero(split & (p_seed > 0)).tolist():
+            faces = by_piece[starts[q]:starts[q + 1]]
+            around[q] = _wrap(mesh, faces, bones[p_part[q]].points) >= 1.0
     order = np.lexsort((p_first, -_tie_key(p_area / (total if total > 0 else 1.0),
                                            tie_resolution),
-                        _tie_key(p_near, tie_resolution), -p_seed, p_part, p_comp))
+                        _tie_key(p_near, tie_resolution), -p_seed, ~around, p_part, p_comp))
     grp = p_comp[order] * (labels.max() + 1) + p_part[order]
     main = np.r_[True, grp[1:] != grp[:-1]]
     is_island = np.ones(n, bool)
@@ -357,7 +423,9 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
       part whose reference bone is nearest to them;
     * with ``params.segmentation.connected_parts`` (default), a piece of a
       part cut off from its main piece on the same component (its seeds lay
-      on both sides of another region, e.g. a stroke's back-layer seeds) is
+      on both sides of another region, e.g. a stroke's back-layer seeds; the
+      main piece is one around the part's bone, else the one with most
+      seeds: :func:`_islands`) is
       emptied and grown again from its neighbours, so that on a
       single-component mesh every part is connected;
     * the boundaries are traced (:func:`.boundaries.find_boundaries`).
@@ -392,7 +460,7 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
     labels = grow_regions(mesh, seeds, inputs.indptr, inputs.indices, pair, face, w_f2)
     _assign_seedless(mesh, labels, inputs.distance, tie)
     if sp.connected_parts and len(bones) > 1:
-        isl = _islands(mesh, labels, seeds, inputs, tie)
+        isl = _islands(mesh, labels, seeds, inputs, tie, bones, sp.island_wrap)
         if len(isl):
             labels[isl] = -1
             ip, ix = inputs.indptr, inputs.indices

@@ -6,11 +6,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from tests import shapes
 from skeletor_core.params import Params, SegmentationParams
 from skeletor_core.segmentation import segment
-from skeletor_core.segmentation.segment import prepare, resolve_seeds, trim_bone_ends
+from skeletor_core.segmentation.segment import _wrap, prepare, resolve_seeds, trim_bone_ends
 from skeletor_core.types import Mesh, ReferenceBone, Segmentation
 
 from .helpers import cut_length, part_pieces, scaled_bone, stroke_bone
@@ -245,6 +246,64 @@ def test_split_seeds_give_a_connected_part(cylinder):
     assert np.all(seg.face_labels[far] == 1)
     off = dataclasses.replace(WHOLE, connected_parts=False)
     assert part_pieces(cylinder, segment(cylinder, bones, off).face_labels)[0] == 2
+
+
+def test_split_part_keeps_the_piece_around_its_bone(cylinder):
+    """A bone whose rays seed a patch away from it more than its own tube (9000's ear: the
+    stroke starts at the head's centre and runs over the head top before the ear) keeps the
+    tube, which goes around the bone, not the patch with more seeds; the patch goes to the
+    neighbour.  With the seed count alone the tube is thrown away and the neighbour's part
+    takes it."""
+    c = cylinder.face_centroids
+    a = stroke_bone(cylinder, (0, -0.9, 0), (0, -0.5, 0))
+    own = a.seed_faces[np.argsort(c[a.seed_faces, 1], kind="stable")][:4]
+    far = np.flatnonzero((c[:, 1] > 0.85) & (c[:, 2] > 0.1))[:12]
+    bones = [ReferenceBone(a.points, np.concatenate([own, far])),
+             stroke_bone(cylinder, (0, -0.3, 0), (0, 0.7, 0))]
+    lab = segment(cylinder, bones, WHOLE).face_labels
+    np.testing.assert_array_equal(part_pieces(cylinder, lab), 1)
+    assert np.all(lab[c[:, 1] < -0.6] == 0)
+    assert np.all(lab[far] == 1)
+    seeds_only = dataclasses.replace(WHOLE, island_wrap=False)
+    lab = segment(cylinder, bones, seeds_only).face_labels
+    assert np.all(lab[c[:, 1] < -0.6] == 1) and np.all(lab[far] == 0)
+
+
+@pytest.mark.parametrize("sections", [5, 6, 8, 12, 32])
+def test_a_tube_closes_around_its_bone_a_patch_does_not(sections):
+    """A tube's faces close around its bone exactly, however coarse the tube and wherever
+    the bone lies inside it; its front half covers half a turn; a turn of the model changes
+    neither."""
+    tube_mesh = shapes.cylinder(2.0, 0.15, sections=sections)
+    c = tube_mesh.face_centroids
+    tube = np.flatnonzero(np.abs(c[:, 1]) < 0.9)
+    front = tube[c[tube, 2] > 0]
+    turn = Rotation.from_rotvec([0.4, -1.1, 0.7]).as_matrix()
+    turned = Mesh(tube_mesh.vertices @ turn.T, tube_mesh.faces)
+    for off in (0.0, 0.05, 0.1):
+        bone = np.array([[off, -0.8, 0.0], [off, 0.0, 0.01], [off, 0.8, 0.0]])
+        assert _wrap(tube_mesh, tube, bone) == 1.0
+        assert _wrap(turned, tube, bone @ turn.T) == 1.0
+        half = _wrap(tube_mesh, front, bone)
+        assert 0.3 < half < 0.9
+        assert _wrap(turned, front, bone @ turn.T) == pytest.approx(half, abs=1e-9)
+
+
+def test_wrap_leaves_out_faces_beyond_the_bone_at_any_scale(cylinder):
+    """Faces whose nearest point on the bone is one of its ends are not beside it: a piece
+    mostly beyond its bone's end (a cap ring around the axis there) reads the same under a
+    scale of 1 + 1e-9, where the arc of those feet equals the bone's length or falls a
+    rounding short of it."""
+    c = cylinder.face_centroids
+    piece = np.flatnonzero((c[:, 1] > -0.3) | ((c[:, 1] > -0.5) & (c[:, 2] > 0)))
+    # a stroke's polyline: many uneven steps (their sum in another order is off by a rounding)
+    y = np.linspace(-0.9, -0.3, 25)
+    bone = np.column_stack([0.01 * np.sin(40 * y), y, 0.01 * np.cos(53 * y)])
+    w = _wrap(cylinder, piece, bone)
+    assert w < 0.75  # the front strip beside the bone; the ring beyond its end is left out
+    for f in (1 + 1e-9, 1 - 1e-9, 3.0):
+        scaled = Mesh(cylinder.vertices * f, cylinder.faces)
+        assert _wrap(scaled, piece, bone * f) == pytest.approx(w, abs=1e-9)
 
 
 # --------------------------------------------------------------------------- seeds and components
