@@ -875,7 +875,9 @@ class Session:
         if self._posed is not None and _same(self._posed[0], key):
             return self._posed[1]
         if self._deformation == "laplacian":
-            vertices = self.deformer().deform(pose, guard=False if unguarded else None)
+            # a drag's frame: the correction as solved, without its guard and contact step
+            deformer = self.deformer()
+            vertices = deformer.drag_frame(pose) if unguarded else deformer.deform(pose)
         else:
             # the joint transforms once, for the mesh and the joints shown
             from .deform import dual_quaternion_skinning, joint_transforms, posed_joints

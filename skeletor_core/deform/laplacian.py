@@ -565,8 +565,8 @@ class LaplacianDeformer:
         rows : (U,) int64
             The solved vertices (sorted).
         values : (U, 3) float64
-            ``deform(pose, guard=False) - lbs(pose)`` at ``rows`` (to rounding; zero
-            everywhere else).
+            ``deform(pose, guard=False) - lbs(pose)`` at ``rows`` without the contact
+            step (to rounding; zero everywhere else).
         """
         if self._drag_start is None or self._rigidity is not None:
             return None
@@ -596,6 +596,25 @@ class LaplacianDeformer:
             values = self._drag_volume(values, T, still)
         self.last_result = "correction"
         return self._cols, values
+
+    def drag_frame(self, pose: Pose | None) -> np.ndarray:
+        """A frame shown while the selected bone is dragged: LBS plus
+        :meth:`drag_correction`, (V, 3) float64 (a new array).
+
+        The correction as solved, with its volume constraint: no guard and no contact
+        step (``params.deform.contact``), which run where the correction is shown for
+        good (the guarded :meth:`deform` at the drag's end replaces the frame).  A pose
+        that is no drag of the selection takes ``deform(pose, guard=False)``.
+        """
+        pose = check_pose(pose, self.skeleton.n_joints)
+        T = joint_transforms(self.skeleton, pose)
+        fast = self.drag_correction(pose, T)
+        if fast is None:
+            return self.deform(pose, guard=False)
+        x = self.lbs(transforms=T)
+        rows, values = fast
+        x[rows] += values
+        return x
 
     def _drag_volume(self, values, T, still) -> np.ndarray:
         """``values`` with the volume constraint of :meth:`_solve`: LBS is blended only

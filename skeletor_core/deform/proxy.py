@@ -203,6 +203,11 @@ class ProxyDeformer:
         self.corrected = reach
         return x
 
+    def drag_frame(self, pose: Pose | None) -> np.ndarray:
+        """A frame shown while dragging: :meth:`deform` with ``guard=False`` (the proxy's
+        drag solve alone, see :meth:`LaplacianDeformer.drag_frame`)."""
+        return self.deform(pose, guard=False)
+
     def _correction(self, pose: Pose, T: np.ndarray, kwargs):
         """The proxy's correction (P, 3) and its non-zero rows: from the inner drag's solve
         alone (:meth:`LaplacianDeformer.drag_correction`) when the frame is unguarded."""

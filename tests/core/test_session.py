@@ -365,6 +365,32 @@ def test_the_pipeline_goes_on_from_the_session_analysis(mannequin, mannequin_ses
         pipeline.rig(mannequin, s.sketch_session(), analysis=ref.reference_bones)
 
 
+def test_a_drags_frames_show_the_solve_and_its_end_the_guarded_push():
+    # while dragging the correction is shown as solved (no guard, no contact step: the
+    # deformer's drag_frame); the drag's end shows deform's guarded, pushed mesh
+    from skeletor_core.types import Segmentation, SketchSession
+    from tests.core.deform.conftest import bend_target
+    from tests.core.deform.conftest import tube_rig as thick_tube
+
+    arm = thick_tube(radius=0.3, blend=0.2)
+    labels = (arm.mesh.face_centroids[:, 1] >= 0).astype(int)
+    rig = RigResult(mesh=arm.mesh, session=SketchSession(), segmentation=Segmentation(
+        labels, 2), skeleton=arm.skeleton, weights=arm.weights)
+    s = Session(arm.mesh, strokes=[tube_stroke()])
+    assert s.set_rig(rig, s.rig_key())
+    s.set_deformation("laplacian")
+    s.begin_drag(arm.tip)
+    s.drag_to(bend_target(arm, 135.0))
+    pose = s.pose
+    d = s.deformer()
+    shown = s.posed_vertices()
+    np.testing.assert_array_equal(shown, d.drag_frame(pose))
+    pushed = d.deform(pose, guard=False)
+    assert np.abs(shown - pushed).max() > 1e-2 * arm.mesh.scale
+    assert s.end_drag()
+    np.testing.assert_array_equal(s.posed_vertices(), d.deform(pose))
+
+
 def test_dqs_poses_the_mesh_and_the_guard_waits_for_the_end_of_a_drag(cylinder, tube_rig):
     from skeletor_core.deform import dual_quaternion_skinning
 

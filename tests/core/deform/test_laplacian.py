@@ -25,7 +25,7 @@ from skeletor_core.deform.solvers import available_backends, factorize
 from skeletor_core.params import Params
 from skeletor_core.types import Mesh, Pose
 
-from .conftest import bend_target
+from .conftest import bend_target, tube_rig
 
 
 def params_with(**deform):
@@ -365,6 +365,34 @@ def test_a_drag_frame_keeps_the_volume_as_deform_does(arm):
         plain = d.drag_correction(pose)[1]
         assert np.abs(plain - got[1]).max() > 1e-3 * arm.mesh.scale
     assert dv.n_factorizations == 1
+
+
+def test_a_drag_frame_shows_the_solve_without_the_contact_push():
+    # a frame of a drag is LBS plus drag_correction: the solve and its volume constraint,
+    # not the contact step, which deform runs (and the guarded deform at the drag's end);
+    # on a thick elbow at 135 degrees the push takes the crossing pairs away
+    rig = tube_rig(radius=0.3, blend=0.2)
+    m, sk = rig.mesh, rig.skeleton
+    d = LaplacianDeformer(m, sk, rig.weights)
+    d.select(rig.tip)
+    for angle in (60.0, 135.0):
+        pose = drag(sk, None, rig.tip, bend_target(rig, angle))
+        frame = d.drag_frame(pose)
+        rows, values = d.drag_correction(pose)
+        lbs = d.lbs(pose)
+        want = lbs.copy()
+        want[rows] += values
+        np.testing.assert_array_equal(frame, want)
+        pushed = d.deform(pose, guard=False)
+        if angle == 60.0:
+            assert np.abs(frame - pushed).max() <= 1e-12 * m.scale
+        else:
+            assert count_self_intersections(frame, m.faces) > 50
+            assert count_self_intersections(pushed, m.faces) == 0
+    assert d.n_factorizations == 1
+    # a pose that is no drag of the selection: deform's unguarded frame
+    other = drag(sk, pose, 1, [0.2, -0.9, -0.3])
+    np.testing.assert_array_equal(d.drag_frame(other), d.deform(other, guard=False))
 
 
 def test_a_pose_beyond_the_factored_region_factors_again(arm):
