@@ -85,7 +85,7 @@ def _box_pairs(lo, hi, among=None) -> np.ndarray:
     boundary share that cell (the same floor of the same value), so the
     result is every overlapping pair.
     """
-    return _BoxGrid(lo, hi, among).pairs(among)
+    return _BoxGrid(lo, hi, among).pairs()
 
 
 def _signs_zeroed(d: np.ndarray, eps: np.ndarray) -> np.ndarray:
@@ -148,6 +148,14 @@ def _coplanar_intersect(t1, t2, normal):
     return hit
 
 
+def _extent(t) -> np.ndarray:
+    """(N,) the largest side of each triangle's box, ``np.ptp(t, axis=1).max(axis=1)``
+    of (N, 3, 3) ``t`` by elementwise maxima and minima (no reduction over short axes)."""
+    a, b, c = t[:, 0], t[:, 1], t[:, 2]
+    side = np.maximum(np.maximum(a, b), c) - np.minimum(np.minimum(a, b), c)
+    return np.maximum(np.maximum(side[:, 0], side[:, 1]), side[:, 2])
+
+
 def triangles_intersect(t1, t2, eps: float = 1e-12) -> np.ndarray:
     """Exact-in-spirit triangle-triangle intersection test (Moller 1997), vectorised.
 
@@ -172,7 +180,7 @@ def triangles_intersect(t1, t2, eps: float = 1e-12) -> np.ndarray:
     hit = np.zeros(n, dtype=bool)
     if n == 0:
         return hit
-    size = np.maximum(np.ptp(t1, axis=1).max(axis=1), np.ptp(t2, axis=1).max(axis=1))
+    size = np.maximum(_extent(t1), _extent(t2))
     size = np.where(size > 0, size, 1.0)
     n2 = np.cross(t2[:, 1] - t2[:, 0], t2[:, 2] - t2[:, 0])
     n1 = np.cross(t1[:, 1] - t1[:, 0], t1[:, 2] - t1[:, 0])
@@ -245,10 +253,19 @@ def _ordered(pairs, f) -> np.ndarray:
     """``pairs`` as ``i < j``, those sharing a vertex dropped, sorted."""
     if len(pairs) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    pairs = np.sort(pairs, axis=1)
-    fa, fb = f[pairs[:, 0]], f[pairs[:, 1]]
-    pairs = pairs[~(fa[:, :, None] == fb[:, None, :]).any(axis=(1, 2))]
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    i = np.minimum(pairs[:, 0], pairs[:, 1])
+    j = np.maximum(pairs[:, 0], pairs[:, 1])
+    # most candidates are neighbours: drop them before sorting what is left (nine
+    # comparisons of columns, no reduction over the short axis)
+    fa = [f[i, k] for k in range(3)]
+    fb = [f[j, k] for k in range(3)]
+    share = np.zeros(len(i), dtype=bool)
+    for a in fa:
+        for b in fb:
+            share |= a == b
+    i, j = i[~share], j[~share]
+    order = np.lexsort((j, i))
+    return np.stack([i[order], j[order]], axis=1)
 
 
 class _BoxGrid:
@@ -296,9 +313,14 @@ class _BoxGrid:
         self.cell = cell
         self.dims = i1.max(axis=0) + 1
         box, key = self._cells(i0, i1)
-        order = np.argsort(key, kind="stable")
-        # the entered boxes (positions in ids) by cell key
+        self._among = None if among is None else np.asarray(among, dtype=bool)
+        # the entered boxes (positions in ids) by cell key, and in a cell by the rank of
+        # their low x (:meth:`pairs` sweeps along x)
+        self._x, self._x_rank = np.unique(lo_k[:, 0], return_inverse=True)
+        order = np.lexsort((self._x_rank[box], key))
         self.keys, self.boxes = key[order], box[order]
+        self._i0 = i0
+        self._entries = None   # per entry: its face, box corners and first cell, by axis
 
     def _cells(self, i0, i1):
         """(box, key) of every cell each box ``i0..i1`` (inclusive, per axis) enters."""
@@ -313,41 +335,57 @@ class _BoxGrid:
         cz = i0[box, 2] + local % wz
         return box, (cx * self.dims[1] + cy) * self.dims[2] + cz
 
-    def pairs(self, among=None) -> np.ndarray:
+    def pairs(self) -> np.ndarray:
         """(P, 2) int64: the overlapping pairs ``i < j`` of the entered boxes (with at
-        least one in ``among``)."""
+        least one in the ``among`` the grid was made with)."""
         if len(self.keys) == 0:
             return np.zeros((0, 2), dtype=np.int64)
         key, box = self.keys, self.boxes
-        ids = self.ids
-        if among is not None:
-            sel = np.asarray(among, dtype=bool)[ids]
-            hot = np.unique(key[sel[box]])
-            keep = np.isin(key, hot)
-            key, box = key[keep], box[keep]
-        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        ends = np.r_[starts[1:], len(key)]
-        group_end = np.repeat(ends, ends - starts)
-        later = group_end - np.arange(len(key)) - 1
-        first = np.repeat(np.arange(len(key)), later)
-        offset = np.arange(len(first)) - np.repeat(np.cumsum(later) - later, later)
-        a, b, k = box[first], box[first + 1 + offset], key[first]
-        if among is not None:
-            keep = sel[a] | sel[b]
-            a, b, k = a[keep], b[keep], k[keep]
-        a, b = ids[a], ids[b]
-        # the exact box test one axis at a time, on contiguous columns, dropping as it goes
-        corner = np.zeros(len(a), dtype=np.int64)
-        for d in range(3):
-            lo_d, hi_d = np.ascontiguousarray(self.lo[:, d]), np.ascontiguousarray(self.hi[:, d])
-            la, lb = lo_d[a], lo_d[b]
-            keep = (la <= hi_d[b]) & (lb <= hi_d[a])
-            a, b, k, corner = a[keep], b[keep], k[keep], corner[keep]
-            c = np.floor((np.maximum(la[keep], lb[keep]) - self.origin[d]) /
-                         self.cell).astype(np.int64)
-            corner = corner * (self.dims[d] if d else 1) + c
-        once = corner == k
-        return np.stack([np.minimum(a[once], b[once]), np.maximum(a[once], b[once])], axis=1)
+        n = len(key)
+        ent, elo, ehi, ei0 = self._per_entry()
+        # a sweep along x in each cell: the entries of a cell are in the order of their low
+        # x, so the later ones that overlap an entry in x are the next few, up to the last
+        # whose low x is at most its high x (ranks of the low x values keep this exact)
+        cell = np.cumsum(np.r_[True, key[1:] != key[:-1]]) - 1
+        m = len(self._x)
+        order = cell * m + self._x_rank[box]                     # ascending
+        reach = np.searchsorted(self._x, ehi[0], side="right") - 1
+        later = np.searchsorted(order, cell * m + reach, side="right") - np.arange(n) - 1
+        chosen = None
+        if self._among is not None:
+            chosen = self._among[ent]
+            hot = np.zeros(int(cell[-1]) + 1, dtype=bool)
+            hot[cell[chosen]] = True
+            later[~hot[cell]] = 0          # no selected box in the cell
+        first = np.repeat(np.arange(n), later)
+        second = first + 1 + (np.arange(len(first)) - np.repeat(np.cumsum(later) - later,
+                                                                  later))
+        if chosen is not None:
+            keep = chosen[first] | chosen[second]
+            first, second = first[keep], second[keep]
+        # the exact box test on y and z, dropping as it goes
+        for d in (1, 2):
+            lo_d, hi_d = elo[d], ehi[d]
+            keep = (lo_d[first] <= hi_d[second]) & (lo_d[second] <= hi_d[first])
+            first, second = first[keep], second[keep]
+        # each overlapping couple once: in the one cell that holds the corner max(lo_a,
+        # lo_b) of its overlap (the floor of a maximum is the maximum of the floors)
+        corner = np.maximum(ei0[0][first], ei0[0][second])
+        for d in (1, 2):
+            corner = corner * self.dims[d] + np.maximum(ei0[d][first], ei0[d][second])
+        once = corner == key[first]
+        fa, fb = ent[first[once]], ent[second[once]]
+        return np.stack([np.minimum(fa, fb), np.maximum(fa, fb)], axis=1)
+
+    def _per_entry(self):
+        """Each entry's face, box and lowest cell, one contiguous column per axis (made
+        once): the values a pair of entries reads lie close together."""
+        if self._entries is None:
+            ent, box = self.ids[self.boxes], self.boxes
+            self._entries = (ent, [np.ascontiguousarray(self.lo[ent, d]) for d in range(3)],
+                             [np.ascontiguousarray(self.hi[ent, d]) for d in range(3)],
+                             [np.ascontiguousarray(self._i0[box, d]) for d in range(3)])
+        return self._entries
 
     def covers(self, qlo, qhi) -> bool:
         """Whether every entered box a query box ``qlo..qhi`` overlaps was entered."""
@@ -371,24 +409,25 @@ class _BoxGrid:
         start = np.searchsorted(self.keys, key, side="left")
         n = np.searchsorted(self.keys, key, side="right") - start
         q, key = np.repeat(q, n), np.repeat(key, n)
-        g = self.ids[self.boxes[np.repeat(start - np.cumsum(n) + n, n) + np.arange(len(q))]]
+        e = np.repeat(start - np.cumsum(n) + n, n) + np.arange(len(q))   # the entries
+        ent, elo, ehi, ei0 = self._per_entry()
         if skip is not None:
-            keep = ~skip[g]
-            q, g, key = q[keep], g[keep], key[keep]
-        # the exact box test one axis at a time, each couple kept in the one cell that
-        # holds the corner max(lo_q, lo_g) of their overlap, which both enter
-        corner = np.zeros(len(q), dtype=np.int64)
+            keep = ~skip[ent[e]]
+            q, e, key = q[keep], e[keep], key[keep]
+        # the exact box test one axis at a time
         for d in range(3):
             la, ha = np.ascontiguousarray(qlo[:, d])[q], np.ascontiguousarray(qhi[:, d])[q]
-            lb = np.ascontiguousarray(self.lo[:, d])[g]
-            hb = np.ascontiguousarray(self.hi[:, d])[g]
-            keep = (la <= hb) & (lb <= ha)
-            q, g, key, corner = q[keep], g[keep], key[keep], corner[keep]
-            c = np.floor((np.maximum(la[keep], lb[keep]) - self.origin[d]) /
-                         self.cell).astype(np.int64)
-            corner = corner * (self.dims[d] if d else 1) + c
+            keep = (la <= ehi[d][e]) & (elo[d][e] <= ha)
+            q, e, key = q[keep], e[keep], key[keep]
+        # each couple kept in the one cell that holds the corner max(lo_q, lo_g) of their
+        # overlap, which both enter (the floor of a maximum is the maximum of the floors;
+        # a query box's floor clipped at -1 is below every entry's, and one that overlaps
+        # an entered box is not clipped above)
+        corner = np.maximum(i0[q, 0], ei0[0][e])
+        for d in (1, 2):
+            corner = corner * self.dims[d] + np.maximum(i0[q, d], ei0[d][e])
         once = corner == key
-        return ok[q[once]], g[once]
+        return ok[q[once]], ent[e[once]]
 
 
 class PosedPairs:
@@ -441,7 +480,7 @@ class PosedPairs:
                 margin = 0.1 * float(np.ptp(np.r_[lo[self.among], hi[self.among]],
                                             axis=0).max())
             grid = _BoxGrid(lo, hi, self.among, margin)
-            pairs = self._test(v, _ordered(grid.pairs(self.among), f))
+            pairs = self._test(v, _ordered(grid.pairs(), f))
             self._base = (v.copy(), grid)
             self._seen.append((np.zeros(0, dtype=np.int64), np.zeros((0, 3)), pairs, None,
                                np.zeros(0, dtype=np.int64)))

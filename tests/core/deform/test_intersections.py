@@ -139,6 +139,16 @@ def test_broad_phase_finds_every_overlapping_box_pair(rng):
     among = rng.random(n) < 0.1
     sub = candidate_pairs(v, f, among=among)
     np.testing.assert_array_equal(sub, ref[among[ref[:, 0]] | among[ref[:, 1]]])
+    # on a lattice: many boxes share their low x, and one's low x is another's high x
+    # (the broad phase sweeps along x in each cell)
+    q = np.round(v * 2.0) / 2.0
+    tri_ = q[f]
+    lo, hi = tri_.min(axis=1), tri_.max(axis=1)
+    over = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+    ref = np.argwhere(np.triu(over, k=1))
+    np.testing.assert_array_equal(candidate_pairs(q, f), ref)
+    np.testing.assert_array_equal(candidate_pairs(q, f, among=among),
+                                  ref[among[ref[:, 0]] | among[ref[:, 1]]])
 
 
 def _bent_tube(angle=90.0):
