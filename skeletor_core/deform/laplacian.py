@@ -162,6 +162,7 @@ class LaplacianDeformer:
         self.backend = None
         self._labels = None
         self._drag_start = None  # (transforms, dynamic joints) when the selection was made
+        self._drag_base = None   # (that drag start, its LBS, drag_columns' rows and D)
         self._set_empty()
 
     # -- factoring -------------------------------------------------------------
@@ -540,7 +541,8 @@ class LaplacianDeformer:
         self.n_factorizations += 1
         return self._held
 
-    def drag_correction(self, pose: Pose | None, transforms: np.ndarray | None = None):
+    def drag_correction(self, pose: Pose | None, transforms: np.ndarray | None = None,
+                        lbs: np.ndarray | None = None):
         """The unguarded correction of a frame of the selected bone's drag, on the solved
         vertices only, or None when the frame is no drag of the selection (or needs more
         than the solve: rotation iterations).
@@ -559,6 +561,8 @@ class LaplacianDeformer:
         pose : Pose or None
         transforms : (J, 3, 4) float64, optional
             :func:`~skeletor_core.deform.pose.joint_transforms` of ``pose``, when known.
+        lbs : (V, 3) float64, optional
+            LBS in this pose, when known (the volume constraint reads it).
 
         Returns
         -------
@@ -593,7 +597,7 @@ class LaplacianDeformer:
         still = self._still(_turned(T))
         values[still] = 0.0
         if self._volume is not None:
-            values = self._drag_volume(values, T, still)
+            values = self._drag_volume(values, T, still, lbs)
         self.last_result = "correction"
         return self._cols, values
 
@@ -608,23 +612,43 @@ class LaplacianDeformer:
         """
         pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
-        fast = self.drag_correction(pose, T)
+        x = self._drag_lbs(T)
+        fast = None if x is None else self.drag_correction(pose, T, x)
         if fast is None:
             return self.deform(pose, guard=False)
-        x = self.lbs(transforms=T)
         rows, values = fast
         x[rows] += values
         return x
 
-    def _drag_volume(self, values, T, still) -> np.ndarray:
-        """``values`` with the volume constraint of :meth:`_solve`: LBS is blended only
-        on the vertices the constraint reads (the solved ones and those of its faces)."""
+    def _drag_lbs(self, T) -> np.ndarray | None:
+        """LBS under ``T`` from the drag's start (a new array), or None when ``T`` is no
+        drag of the selection: only the vertices with weight on the dynamic joints move,
+        each by one small product (:func:`~skeletor_core.deform.lbs.drag_columns`); equal
+        to :meth:`lbs` to rounding."""
+        start = self._drag_start
+        M = None if start is None else drag_motion(T, start[0], start[1], self._scale)
+        if M is None:
+            return None
+        if self._drag_base is None or self._drag_base[0] is not start:
+            base = self.lbs(transforms=start[0])
+            rows, D = drag_columns(self.mesh.vertices, self._W, start[0], start[1], base)
+            self._drag_base = (start, base, rows, D)
+        _, base, rows, D = self._drag_base
+        x = base.copy()
+        x[rows] = D @ M.T
+        return x
+
+    def _drag_volume(self, values, T, still, lbs=None) -> np.ndarray:
+        """``values`` with the volume constraint of :meth:`_solve`: LBS (``lbs`` when
+        given) is blended only on the vertices the constraint reads (the solved ones and
+        those of its faces)."""
         if self._drag_volume_rows is None or self._drag_volume_rows[0] is not self._factor:
             rows = np.union1d(self._volume.vertices, self._cols)
             self._drag_volume_rows = (self._factor, rows, self._W[rows],
                                       np.zeros((self.mesh.n_vertices, 3)))
         _, rows, W, x = self._drag_volume_rows
-        x[rows] = apply_blended(self.mesh.vertices[rows], blend_transforms(W, T))
+        x[rows] = apply_blended(self.mesh.vertices[rows], blend_transforms(W, T)) \
+            if lbs is None else lbs[rows]
         lbs = x[self._cols]
         x[self._cols] = lbs + values
         self._volume.restore(x, self._cols, self._factor, T)

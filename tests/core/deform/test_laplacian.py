@@ -382,7 +382,11 @@ def test_a_drag_frame_shows_the_solve_without_the_contact_push():
         lbs = d.lbs(pose)
         want = lbs.copy()
         want[rows] += values
-        np.testing.assert_array_equal(frame, want)
+        assert np.abs(frame - want).max() <= 1e-12 * m.scale
+        # its LBS moves only what the dragged joints move: the rest stays exactly at rest
+        on = np.where(rig.weights.joints > rig.elbow, rig.weights.weights, 0.0).sum(axis=1)
+        assert (on == 0).sum() > 0.3 * m.n_vertices
+        np.testing.assert_array_equal(frame[on == 0], m.vertices[on == 0])
         pushed = d.deform(pose, guard=False)
         if angle == 60.0:
             assert np.abs(frame - pushed).max() <= 1e-12 * m.scale
