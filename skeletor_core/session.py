@@ -268,7 +268,7 @@ class Session:
             "deformation_changed": (self._deformation,),
             # the end of a drag changes the posed mesh too (the guard checks it then)
             "pose_changed": (rig, pose, self._deformation, self._params.deform,
-                             self._unguarded())
+                             self._unguarded(), self._settled())
                         if pose is not None and not pose.is_identity else (rig, None),
         }
 
@@ -859,25 +859,35 @@ class Session:
         return (self._drag is not None and self._deformation == "laplacian"
                 and bool(self._params.deform.guard))
 
+    def _settled(self) -> bool:
+        """Whether the drag has paused at its pose (:meth:`settle_drag`)."""
+        return self._drag is not None and bool(self._drag.get("settled"))
+
     def posed_vertices(self) -> np.ndarray | None:
         """(V, 3) float64, read-only: the mesh under the pose, or None in the rest pose.
 
         Deformed with :attr:`deformation` once per pose (kept until the pose,
         the rig, the deformation or ``params.deform`` changes, or a drag ends:
-        while dragging, the Laplacian correction is shown as solved, and its
-        guard (``params.deform.guard``) checks it when the drag ends).
+        while the mouse drags, the Laplacian correction is shown as solved
+        (``drag_frame``: no contact step); once the drag pauses
+        (:meth:`settle_drag`) as :meth:`deform` gives it unguarded, with the
+        contact step; its guard (``params.deform.guard``) checks it when the
+        drag ends).
         """
         rig, pose = self._rig, self._shown_pose()
         if rig is None or pose is None or pose.is_identity:
             return None
         unguarded = self._unguarded()
-        key = (rig, pose, self._deformation, self._params.deform, unguarded)
+        settled = unguarded and self._settled()
+        key = (rig, pose, self._deformation, self._params.deform, unguarded, settled)
         if self._posed is not None and _same(self._posed[0], key):
             return self._posed[1]
         if self._deformation == "laplacian":
             # a drag's frame: the correction as solved, without its guard and contact step
+            # while the mouse moves; with the contact step once the drag pauses
             deformer = self.deformer()
-            vertices = deformer.drag_frame(pose) if unguarded else deformer.deform(pose)
+            vertices = deformer.deform(pose) if not unguarded else deformer.deform(
+                pose, guard=False) if settled else deformer.drag_frame(pose)
         else:
             # the joint transforms once, for the mesh and the joints shown
             from .deform import dual_quaternion_skinning, joint_transforms, posed_joints
@@ -962,7 +972,24 @@ class Session:
         pose = drag(rig.skeleton, self._drag["start"], self._drag["joint"], target)
         self._drag["pose"] = pose
         self._drag["target"] = target
+        self._drag["settled"] = False
         return pose
+
+    @_edit
+    def settle_drag(self) -> bool:
+        """The drag has paused: show its pose with the whole unguarded correction.
+
+        While the mouse moves, a drag with the Laplacian correction shows each
+        frame as solved (the deformer's ``drag_frame``, fast enough for every
+        frame); a pause shows the same pose as ``deform(pose, guard=False)``,
+        with the contact step that pushes the crossing skin of a bend apart,
+        until the next move.  False when there is nothing to change: no drag
+        with the correction and its guard, no move yet, or already settled.
+        """
+        if not self._unguarded() or self._drag["target"] is None or self._settled():
+            return False
+        self._drag["settled"] = True
+        return True
 
     @_edit
     def end_drag(self) -> bool:

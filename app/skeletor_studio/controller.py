@@ -1083,6 +1083,11 @@ class Controller(QtCore.QObject):
         self._guard("drag the bone", lambda: self._require_session().drag_to(target),
                     dialog=False)
 
+    def settle_drag(self) -> None:
+        """The drag paused: show its pose with the contact step (Session.settle_drag)."""
+        self._guard("drag the bone", lambda: self._require_session().settle_drag(),
+                    dialog=False)
+
     def end_drag(self) -> None:
         if self.session is not None:
             self.session.end_drag()

@@ -69,16 +69,29 @@ class PoseTool:
     Mouse moves only record the latest position and ask for a frame; the
     mesh is deformed once per frame drawn (:meth:`apply_pending`, a frame
     hook of the viewport), for the latest position, however many moves came
-    in since the last frame.  The release deforms for its own position at
-    once, so the drag ends exactly where the mouse let go.
+    in since the last frame.  When no move has come for :attr:`SETTLE_MS`,
+    the drag is settled (:meth:`Session.settle_drag`): the pose is shown with
+    the correction's contact step, which the moving frames leave out.  The
+    release deforms for its own position at once, so the drag ends exactly
+    where the mouse let go.
     """
 
     TOLERANCE_PX = 10.0
+    #: a drag that has not moved for this long is shown settled (with the contact step)
+    SETTLE_MS = 150
 
     def __init__(self, window: MainWindow):
         self.window = window
         self.hover_tip: int | None = None
         self.active: dict | None = None
+        self._settle = QtCore.QTimer()
+        self._settle.setSingleShot(True)
+        self._settle.setInterval(self.SETTLE_MS)
+        self._settle.timeout.connect(self._settle_drag)
+
+    def _settle_drag(self) -> None:
+        if self.active is not None and self.active.get("pending") is None:
+            self.window.controller.settle_drag()
 
     def _pick(self, px) -> int | None:
         c = self.window.controller
@@ -131,12 +144,14 @@ class PoseTool:
         px, active["pending"] = active["pending"], None
         target = drag_target(active["camera"], active["anchor"], px)
         self.window.controller.drag_to(target)
+        self._settle.start()           # restarted by every move
 
     def release(self, px) -> bool:
         if self.active is None:
             return False
         self.active["pending"] = np.array(px, dtype=np.float64)
         self.apply_pending()
+        self._settle.stop()
         self.active = None
         self.window.controller.end_drag()
         self.window.colour_bones()

@@ -266,6 +266,37 @@ def test_a_rigged_glb_opened_again_shows_its_parts(built, make_studio, qtbot, tm
     assert part_colours_seen(w2.viewport.screenshot(), seg2.count) >= seen - 1 > 0
 
 
+def test_a_pose_drag_that_pauses_is_shown_settled_until_the_next_move(built, qtbot):
+    # the moving frames are the solve alone (drag_frame); a pause of SETTLE_MS shows the
+    # pose as deform(pose, guard=False), with the contact step, until the mouse moves
+    w = built
+    c = w.controller
+    vp = w.viewport
+    w.set_mode(Mode.POSE)
+    tip = forearm_tip(w)
+    widget = vp.widget
+    g = QPoint(*np.round(to_widget(w, bone_screen_point(w, tip, 0.7))).astype(int))
+    QTest.mouseMove(widget, g)
+    settle(qtbot)
+    QTest.mousePress(widget, Qt.LeftButton, Qt.NoModifier, g)
+    s = c.session
+    d = s.deformer()
+    for k in range(1, 4):
+        QTest.mouseMove(widget, QPoint(g.x() + 20 * k, g.y() - 25 * k))
+        settle(qtbot, 1)
+        if not s._settled():
+            np.testing.assert_array_equal(vp.mesh_vertices(), d.drag_frame(s.pose))
+    qtbot.waitUntil(s._settled, timeout=5000)
+    settle(qtbot)
+    np.testing.assert_array_equal(vp.mesh_vertices(), d.deform(s.pose, guard=False))
+    QTest.mouseMove(widget, QPoint(g.x() + 70, g.y() - 80))
+    qtbot.waitUntil(lambda: not s._settled(), timeout=5000)
+    QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, QPoint(g.x() + 70, g.y() - 80))
+    settle(qtbot)
+    assert s.dragging is None
+    np.testing.assert_array_equal(vp.mesh_vertices(), d.deform(s.pose))
+
+
 def test_export_posed_and_animated_glb_and_pose_it_again(built, qtbot, tmp_path):
     problems, validate = _validator()
     w = built

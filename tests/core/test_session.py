@@ -365,9 +365,10 @@ def test_the_pipeline_goes_on_from_the_session_analysis(mannequin, mannequin_ses
         pipeline.rig(mannequin, s.sketch_session(), analysis=ref.reference_bones)
 
 
-def test_a_drags_frames_show_the_solve_and_its_end_the_guarded_push():
-    # while dragging the correction is shown as solved (no guard, no contact step: the
-    # deformer's drag_frame); the drag's end shows deform's guarded, pushed mesh
+def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
+    # while the mouse drags, the correction is shown as solved (no guard, no contact step:
+    # the deformer's drag_frame); a pause shows deform's unguarded, pushed mesh until the
+    # next move; the drag's end shows the guarded deform
     from skeletor_core.types import Segmentation, SketchSession
     from tests.core.deform.conftest import bend_target
     from tests.core.deform.conftest import tube_rig as thick_tube
@@ -387,8 +388,20 @@ def test_a_drags_frames_show_the_solve_and_its_end_the_guarded_push():
     np.testing.assert_array_equal(shown, d.drag_frame(pose))
     pushed = d.deform(pose, guard=False)
     assert np.abs(shown - pushed).max() > 1e-2 * arm.mesh.scale
+    seen = []
+    s.events.pose_changed.connect(lambda event: seen.append(s.posed_vertices()))
+    assert s.settle_drag() and len(seen) == 1
+    np.testing.assert_array_equal(seen[0], pushed)
+    assert not s.settle_drag() and len(seen) == 1       # settled already
+    s.drag_to(bend_target(arm, 134.0))
+    np.testing.assert_array_equal(seen[-1], d.drag_frame(s.pose))
+    s.drag_to(bend_target(arm, 135.0))
+    pose = s.pose
+    assert s.settle_drag()
+    np.testing.assert_array_equal(s.posed_vertices(), pushed)
     assert s.end_drag()
     np.testing.assert_array_equal(s.posed_vertices(), d.deform(pose))
+    assert not s.settle_drag()                          # no drag
 
 
 def test_dqs_poses_the_mesh_and_the_guard_waits_for_the_end_of_a_drag(cylinder, tube_rig):
