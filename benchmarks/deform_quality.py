@@ -17,7 +17,8 @@ script reports per bend:
   weight on the dragged bone's joints) misses the rigid rotation of the
   bone, as its mean distance from the rigidly turned rest position over the
   mean distance that turn moves it (0: it follows the drag; a bend fails
-  above ``FOLLOW``);
+  above ``FOLLOW``; a bend with no limb, no vertex mostly on those joints,
+  is ``inf``: nothing follows the drag, a failed bend);
 * ``far``: the largest displacement, in percent of the model's size, of a
   vertex with no weight on the moved joints (LBS: exactly 0).
 
@@ -300,9 +301,10 @@ class Bend:
                              .max(initial=0.0))
         rest = mesh.vertices[self.limb]
         rigid = rest @ T[self.first, :, :3].T + T[self.first, :, 3]
-        disp = np.linalg.norm(rigid - rest, axis=1).mean()
+        # no vertex mostly on the dragged bone's joints: nothing follows the drag (failed)
+        disp = np.linalg.norm(rigid - rest, axis=1).mean() if len(rest) else 0.0
         miss = float(np.linalg.norm(x[self.limb] - rigid, axis=1).mean() / disp) \
-            if disp > 0 else 0.0
+            if disp > 0 else 0.0 if len(rest) else float("inf")
         turned = np.any(joint_transforms(self.sk, None) != T, axis=(1, 2)).astype(np.float64)
         free = np.asarray(self.W @ turned).ravel() == 0
         far = 100.0 * float(np.linalg.norm(x[free] - mesh.vertices[free], axis=1)
@@ -348,6 +350,9 @@ def summary(rows, kind):
         print(f"{kind}: {m}: more pairs than LBS in {worse}/{n} bends, at most 1/5 of LBS's in "
               f"{fifth}/{n}; failed bends (miss > {FOLLOW}) {len(failed)}/{n} (largest miss "
               f"{max(r[m]['miss'] for r in rows):.2f}); far vertices move up to {far:.3g} %")
+    empty = sum(1 for r in rows if r["lbs"]["miss"] == float("inf"))
+    if empty:
+        print(f"{kind}: {empty}/{n} bends move no vertex mostly (no limb): failed, miss inf")
     dv = [r for r in rows if r["lbs"]["dv"] != "-"]
     if dv:
         mean = {m: np.mean([abs(r[m]["dv"]) for r in dv]) for m in METHODS}
