@@ -449,6 +449,15 @@ class SkeletonParams:
         "bend and from the centre sought from it) moves to that centre "
         "(0: never) (this project's own)",
         thesis=None, range=(0, 100))
+    drawn_bend_radii: float = _p(
+        1.0, "4.2.1",
+        "before that centring, a joint a bend of the user's stroke placed moves to the drawn "
+        "bend itself (the reference bone's point there, centred in depth between the surface "
+        "layers) where that lies inside, within this many of its own local radii (its depth) "
+        "of the joint, and deeper inside than the joint and than the centre of the section "
+        "there: a section across a bend runs obliquely through both its limbs (a thick knee "
+        "whose level sets cut the inside of its corner); 0: never (this project's own)",
+        thesis=None, range=(0, 100))
     min_bone_radii: float = _p(
         0.5, "6.2.3",
         "a bone shorter than this many local radii (the depth of its joints inside the mesh) "

@@ -133,7 +133,7 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
     nodes_on_drawn_path(mesh, state, reference_bones, sp.path_follow_radii,
                         sp.path_follow_tolerance_radii)
     joints_at_drawn_bends(mesh, state, reference_bones, sp.centre_across_radii,
-                          sp.dp_split_angle_deg)
+                          sp.dp_split_angle_deg, sp.drawn_bend_radii)
     inner_joints_centred(mesh, state, sp.centre_across_radii, sp.dp_split_angle_deg)
     if sp.end_mirror_reach_radii > 0:
         mirror_paired_ends(mesh, state, find_symmetry_plane(mesh, params),

@@ -225,7 +225,7 @@ def follow_drawn_bone(mesh: Mesh, state: State, reference_bones, radii: float) -
 
 
 def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: float,
-                          fold_deg: float) -> None:
+                          fold_deg: float, drawn_radii: float = 0.0) -> None:
     """Move each joint a bend of the user's stroke placed to the centre of the limb there.
 
     :func:`.splitting.split_bones` cuts a bone at its point nearest the drawn
@@ -237,9 +237,15 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
     their clearance from the joints as they were found, and a bone whose
     joint now lies on its drawn bone does not start following a stroke drawn
     over another part's front), each such joint still a ``joint`` moves to
-    the centre of the mesh's section at the drawn bend's arc position along
-    the reference bone (:func:`centred_across`, sought from the joint): the
-    stroke says where along the limb, the mesh where across it.  A centre
+    the drawn bend itself where that lies inside, within ``drawn_radii``
+    times its own depth of the joint and deeper inside than the joint and
+    than the section's centre below: the
+    stroke's point is centred in depth (4.2.1), and a section across a bend
+    runs obliquely through both its limbs (a thick knee, whose level sets
+    cut the inside of its corner).  Otherwise it moves to the centre of the
+    mesh's section at the drawn bend's arc position along the reference bone
+    (:func:`centred_across`, sought from the joint): the stroke says where
+    along the limb, the mesh where across it.  A centre
     farther across than ``radii`` times the joint's depth is a thick
     neighbour's (a torso the section runs into), and one farther from the
     drawn bend than ``radii`` times its own depth (its section's radius) is
@@ -264,27 +270,54 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
         ref = np.asarray(reference_bones[joint.part].points, dtype=np.float64)
         if len(ref) < 2:
             continue
-        s = [arc_position(ref, q)]
-        centre, found = centred_across(mesh, ref, s, joint.position[None], radii)
-        c = centre[0]
-        if not found[0] or np.linalg.norm(c - q) > radii * depth(mesh, c):
-            # the drawn bend lies inside the limb the user drew: its section's centre there,
-            # when the joint lies off that limb, farther from the drawn bend and from that
-            # centre than the limb is deep there (the smoothing cut the corner of an arch,
-            # out of the limb or into a neighbour)
-            if np.linalg.norm(joint.position - q) <= radii * depth(mesh, q):
-                continue
-            centre, found = centred_across(mesh, ref, s, q[None], radii)
-            c = centre[0]
-            r = depth(mesh, c)
-            if (not found[0] or np.linalg.norm(c - q) > radii * r
-                    or np.linalg.norm(joint.position - c) <= radii * r):
-                continue
+        c = _bend_target(mesh, ref, q, joint.position, radii, drawn_radii)
+        if c is None:
+            continue
         d = float(np.linalg.norm(c - joint.position))
         if (joint.part, k) not in best or d < best[joint.part, k][0]:
             best[joint.part, k] = (d, j, c)
     for _, j, c in best.values():
         _move_joint(mesh, state, j, c, fold_deg)
+
+
+def _bend_target(mesh: Mesh, ref: np.ndarray, q: np.ndarray, joint: np.ndarray,
+                 radii: float, drawn_radii: float):
+    """Where the joint a drawn bend ``q`` placed at ``joint`` goes
+    (:func:`joints_at_drawn_bends`), or None where it stays.
+
+    The drawn bend itself where it lies inside, within ``drawn_radii`` of its
+    own depth of the joint and deeper inside than the joint and than the
+    section's centre (below): the stroke's
+    point lies between the surface layers (4.2.1), centred in depth, and the
+    user drew the bend there (4.3), where a section across a bend runs
+    obliquely through both its limbs.  Otherwise the centre of the section at
+    the bend's arc position, sought from the joint; failing that, the centre
+    sought from the drawn bend when the joint lies off the limb drawn there.
+    """
+    dq = float(depth(mesh, q))
+    drawn = (drawn_radii > 0 and points_inside(mesh, q[None])[0]
+             and np.linalg.norm(q - joint) <= drawn_radii * dq
+             and dq >= float(depth(mesh, joint)))
+    s = [arc_position(ref, q)]
+    centre, found = centred_across(mesh, ref, s, joint[None], radii)
+    c = centre[0]
+    if found[0] and np.linalg.norm(c - q) <= radii * depth(mesh, c):
+        return q.copy() if drawn and dq > float(depth(mesh, c)) else c
+    if drawn:
+        return q.copy()
+    # the drawn bend lies inside the limb the user drew: its section's centre there,
+    # when the joint lies off that limb, farther from the drawn bend and from that
+    # centre than the limb is deep there (the smoothing cut the corner of an arch,
+    # out of the limb or into a neighbour)
+    if np.linalg.norm(joint - q) <= radii * dq:
+        return None
+    centre, found = centred_across(mesh, ref, s, q[None], radii)
+    c = centre[0]
+    r = depth(mesh, c)
+    if (not found[0] or np.linalg.norm(c - q) > radii * r
+            or np.linalg.norm(joint - c) <= radii * r):
+        return None
+    return c
 
 
 def inner_joints_centred(mesh: Mesh, state: State, radii: float, fold_deg: float) -> None:

@@ -62,3 +62,46 @@ def test_a_bend_joint_beside_the_drawn_bend_is_centred_from_where_it_is():
     tube, axis, apex, r, s, j, ref = _l_tube_state(np.array([0.225, -0.225, 0.0]))
     joints_at_drawn_bends(tube, s, ref, 0.0, sp.dp_split_angle_deg)
     assert np.allclose(s.joints[j].position, [0.225, -0.225, 0.0])
+
+
+def _thick_elbow(turn=None, scale=1.0, params=None):
+    """A thick tube (radius 0.3) bent by 90 degrees round a tight arc (0.2 radius), stroked
+    once along its axis: the built skeleton's elbow joints and the tube's radius, in the
+    tube's own frame."""
+    from scipy.spatial.transform import Rotation
+
+    from skeletor_core.skeleton import extract_skeleton
+    from skeletor_core.types import Mesh
+    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
+
+    r = 0.3
+    mesh = shapes.bent_tube(1.0, 1.0, 90.0, radius=r, bend_radius=0.2 * r)
+    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
+                        np.linspace([0, 0, 0], [1.1, 0, 0], 12)[1:]])
+    rot = Rotation.from_rotvec(turn).as_matrix() if turn is not None else np.eye(3)
+    mesh = Mesh(scale * mesh.vertices @ rot.T, mesh.faces)
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, [scale * stroke @ rot.T]), params)
+    elbows = [sk.positions[j] @ rot / scale for j in range(sk.n_joints)
+              if sk.kinds[j] == "joint"]
+    return elbows, r
+
+
+def test_a_thick_limbs_bend_joint_is_where_the_stroke_bends():
+    """The level sets of a thick tube cut the inside of its corner, and the section at
+    the bend's arc position runs obliquely through both runs: centred across there, the
+    elbow lay half a radius inside the corner.  The stroke's bend lies on the axis, deeper in
+    the tube than the bone's point: the elbow is there, within a tenth of the radius of the
+    corner's axis point (at 0.025 from the corner), turned and scaled too."""
+    apex = 0.2 * 0.3 * (np.sqrt(2.0) - 1.0) * np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    for turn, scale in ((None, 1.0), ([0.3, -0.5, 0.2], 3.0)):
+        elbows, r = _thick_elbow(turn, scale)
+        assert len(elbows) == 1
+        assert np.linalg.norm(elbows[0] - apex) < 0.1 * r
+    # the rule is what puts it there: off, the elbow is centred across, inside the corner
+    from skeletor_core.params import with_value
+
+    elbows, r = _thick_elbow(params=with_value(Params(), "skeleton", "drawn_bend_radii", 0.0))
+    assert len(elbows) == 1
+    assert np.linalg.norm(elbows[0] - apex) > 0.3 * r
