@@ -851,10 +851,11 @@ class Session:
     def _unguarded(self) -> bool:
         """Whether the posed mesh is the correction as solved, not yet checked by its guard.
 
-        The guard (``params.deform.guard``) costs two self-intersection counts
-        of the region, too much for every frame of a drag at 20k vertices; it
-        checks the correction when the drag ends, so what stays on screen has
-        passed it.
+        The guard's pair count (``params.deform.guard``) costs two
+        self-intersection counts of the region, too much for every frame of a
+        drag at 20k vertices: a moving frame is the fast solve
+        (``drag_frame``), the whole guard checks the pose when the drag pauses
+        or ends, so what stays on screen has passed it.
         """
         return (self._drag is not None and self._deformation == "laplacian"
                 and bool(self._params.deform.guard))
@@ -868,26 +869,25 @@ class Session:
 
         Deformed with :attr:`deformation` once per pose (kept until the pose,
         the rig, the deformation or ``params.deform`` changes, or a drag ends:
-        while the mouse drags, the Laplacian correction is shown as solved
-        (``drag_frame``: no contact step); once the drag pauses
-        (:meth:`settle_drag`) as :meth:`deform` gives it unguarded, with the
-        contact step; its guard (``params.deform.guard``) checks it when the
-        drag ends).
+        while the mouse drags, the Laplacian correction is shown as the
+        deformer's ``drag_frame``, without the contact step and the guard's
+        pair count; once the drag pauses (:meth:`settle_drag`) as the guarded
+        :meth:`deform` shows it, which the drag's end keeps: a still drag
+        shows what its release will, and the release does not jump).
         """
         rig, pose = self._rig, self._shown_pose()
         if rig is None or pose is None or pose.is_identity:
             return None
-        unguarded = self._unguarded()
-        settled = unguarded and self._settled()
-        key = (rig, pose, self._deformation, self._params.deform, unguarded, settled)
+        moving = self._unguarded() and not self._settled()
+        # a paused drag's key is its release's: the end of the drag shows the same array
+        key = (rig, pose, self._deformation, self._params.deform, moving)
         if self._posed is not None and _same(self._posed[0], key):
             return self._posed[1]
         if self._deformation == "laplacian":
-            # a drag's frame: the correction as solved, without its guard and contact step
-            # while the mouse moves; with the contact step once the drag pauses
+            # a moving drag's frame: the fast solve (drag_frame); paused or released: the
+            # guarded deform, with the contact step
             deformer = self.deformer()
-            vertices = deformer.deform(pose) if not unguarded else deformer.deform(
-                pose, guard=False) if settled else deformer.drag_frame(pose)
+            vertices = deformer.drag_frame(pose) if moving else deformer.deform(pose)
         else:
             # the joint transforms once, for the mesh and the joints shown
             from .deform import dual_quaternion_skinning, joint_transforms, posed_joints
@@ -977,13 +977,14 @@ class Session:
 
     @_edit
     def settle_drag(self) -> bool:
-        """The drag has paused: show its pose with the whole unguarded correction.
+        """The drag has paused: show its pose as the drag's end will.
 
         While the mouse moves, a drag with the Laplacian correction shows each
-        frame as solved (the deformer's ``drag_frame``, fast enough for every
-        frame); a pause shows the same pose as ``deform(pose, guard=False)``,
-        with the contact step that pushes the crossing skin of a bend apart,
-        until the next move.  False when there is nothing to change: no drag
+        frame as the deformer's ``drag_frame`` (fast enough for every frame:
+        no contact step, no pair count); a pause shows the same pose as the
+        guarded ``deform(pose)``, with the contact step that pushes the
+        crossing skin of a bend apart, until the next move, and the drag's
+        end keeps it.  False when there is nothing to change: no drag
         with the correction and its guard, no move yet, or already settled.
         """
         if not self._unguarded() or self._drag["target"] is None or self._settled():

@@ -70,8 +70,9 @@ class PoseTool:
     mesh is deformed once per frame drawn (:meth:`apply_pending`, a frame
     hook of the viewport), for the latest position, however many moves came
     in since the last frame.  When no move has come for :attr:`SETTLE_MS`,
-    the drag is settled (:meth:`Session.settle_drag`): the pose is shown with
-    the correction's contact step, which the moving frames leave out.  The
+    the drag is settled (:meth:`Session.settle_drag`): the pose is shown as
+    the release will show it, with the correction's contact step and its
+    whole guard, which the moving frames leave out.  The
     release deforms for its own position at once, so the drag ends exactly
     where the mouse let go.
     """

@@ -267,8 +267,8 @@ def test_a_rigged_glb_opened_again_shows_its_parts(built, make_studio, qtbot, tm
 
 
 def test_a_pose_drag_that_pauses_is_shown_settled_until_the_next_move(built, qtbot):
-    # the moving frames are the solve alone (drag_frame); a pause of SETTLE_MS shows the
-    # pose as deform(pose, guard=False), with the contact step, until the mouse moves
+    # the moving frames are the deformer's drag_frame; a pause of SETTLE_MS shows the
+    # pose as the guarded deform(pose), with the contact step, until the mouse moves
     w = built
     c = w.controller
     vp = w.viewport
@@ -288,7 +288,7 @@ def test_a_pose_drag_that_pauses_is_shown_settled_until_the_next_move(built, qtb
             np.testing.assert_array_equal(vp.mesh_vertices(), d.drag_frame(s.pose))
     qtbot.waitUntil(s._settled, timeout=5000)
     settle(qtbot)
-    np.testing.assert_array_equal(vp.mesh_vertices(), d.deform(s.pose, guard=False))
+    np.testing.assert_array_equal(vp.mesh_vertices(), d.deform(s.pose))
     QTest.mouseMove(widget, QPoint(g.x() + 70, g.y() - 80))
     qtbot.waitUntil(lambda: not s._settled(), timeout=5000)
     QTest.mouseRelease(widget, Qt.LeftButton, Qt.NoModifier, QPoint(g.x() + 70, g.y() - 80))

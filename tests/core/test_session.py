@@ -366,9 +366,9 @@ def test_the_pipeline_goes_on_from_the_session_analysis(mannequin, mannequin_ses
 
 
 def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
-    # while the mouse drags, the correction is shown as solved (no guard, no contact step:
-    # the deformer's drag_frame); a pause shows deform's unguarded, pushed mesh until the
-    # next move; the drag's end shows the guarded deform
+    # while the mouse drags, the correction is shown as the deformer's drag_frame (no
+    # contact step, no pair count); a pause shows the guarded, pushed deform until the
+    # next move; the drag's end keeps it
     from skeletor_core.types import Segmentation, SketchSession
     from tests.core.deform.conftest import bend_target
     from tests.core.deform.conftest import tube_rig as thick_tube
@@ -386,7 +386,7 @@ def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
     d = s.deformer()
     shown = s.posed_vertices()
     np.testing.assert_array_equal(shown, d.drag_frame(pose))
-    pushed = d.deform(pose, guard=False)
+    pushed = d.deform(pose)
     assert np.abs(shown - pushed).max() > 1e-2 * arm.mesh.scale
     seen = []
     s.events.pose_changed.connect(lambda event: seen.append(s.posed_vertices()))
@@ -398,10 +398,44 @@ def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
     s.drag_to(bend_target(arm, 135.0))
     pose = s.pose
     assert s.settle_drag()
-    np.testing.assert_array_equal(s.posed_vertices(), pushed)
+    paused = s.posed_vertices()
+    np.testing.assert_array_equal(paused, pushed)
     assert s.end_drag()
-    np.testing.assert_array_equal(s.posed_vertices(), d.deform(pose))
+    assert s.posed_vertices() is paused                 # the release keeps the pause's
     assert not s.settle_drag()                          # no drag
+
+
+def test_a_paused_drag_shows_what_its_release_will():
+    # issue 13: the guard must stand between the user and a correction whose limb lags.
+    # A limb about as long as it is thick: the free solve lags its rigid turn by 0.13 of
+    # its travel (test_correction.py), the guard shows the held limb instead.  A pause
+    # showed the unguarded solve, and the release then jumped to the guarded pose; it now
+    # shows the guarded pose, and the release keeps it.
+    from skeletor_core.types import Segmentation, SketchSession
+    from tests import shapes
+    from tests.core.deform.conftest import bend_target
+    from tests.core.deform.conftest import tube_rig as thick_tube
+
+    arm = thick_tube(length=0.8, radius=0.3, blend=0.05,
+                     mesh=shapes.cylinder(0.8, 0.3, sections=32))
+    labels = (arm.mesh.face_centroids[:, 1] >= 0).astype(int)
+    rig = RigResult(mesh=arm.mesh, session=SketchSession(), segmentation=Segmentation(
+        labels, 2), skeleton=arm.skeleton, weights=arm.weights)
+    s = Session(arm.mesh, strokes=[tube_stroke()])
+    assert s.set_rig(rig, s.rig_key())
+    s.set_deformation("laplacian")
+    s.begin_drag(arm.tip)
+    s.drag_to(bend_target(arm, 90.0))
+    pose = s.pose
+    d = s.deformer()
+    guarded = d.deform(pose)
+    assert d.last_result != "correction"               # the guard stepped in
+    assert np.abs(d.deform(pose, guard=False) - guarded).max() > 1e-2 * arm.mesh.scale
+    assert s.settle_drag()
+    paused = s.posed_vertices()
+    np.testing.assert_array_equal(paused, guarded)
+    assert s.end_drag()
+    assert s.posed_vertices() is paused
 
 
 def test_dqs_poses_the_mesh_and_the_guard_waits_for_the_end_of_a_drag(cylinder, tube_rig):
