@@ -241,6 +241,49 @@ def _scene_nodes(doc) -> list:
     return out
 
 
+#: How many times over the scene may place the vertices the file stores (glTF instancing:
+#: every node that names a mesh copies it), beyond :data:`INSTANCED_FLOOR`. This project's
+#: own bound: a character placed a few times, or one buffer shared by a dozen materials'
+#: primitives, stays far below; a small file that places one mesh 10^4 times does not.
+INSTANCE_FACTOR = 16
+#: Vertices the scene may place whatever the file stores (a small prop copied many times).
+INSTANCED_FLOOR = 1_000_000
+
+
+def _check_instancing(doc, nodes: list) -> None:
+    """Refuse a scene that places more vertices than the file could justify, before any is
+    placed: the nodes copy their mesh each, so a file of a few megabytes can ask for
+    billions.  Malformed entries are skipped here (the reader names them)."""
+    meshes = doc.list("meshes")
+    accessors = doc.list("accessors")
+
+    def count(a):
+        if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a < len(accessors) \
+                or not isinstance(accessors[a], dict):
+            return 0
+        c = accessors[a].get("count")
+        return c if isinstance(c, int) and not isinstance(c, bool) and c > 0 else 0
+
+    placed, stored = 0, {}
+    for ni in nodes:
+        m = doc.list("nodes")[ni].get("mesh")
+        if isinstance(m, bool) or not isinstance(m, int) or not 0 <= m < len(meshes) \
+                or not isinstance(meshes[m], dict):
+            continue
+        for prim in meshes[m].get("primitives", []) or []:
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            a = attrs.get("POSITION") if isinstance(attrs, dict) else None
+            n = count(a)
+            placed += n
+            stored[a] = n
+    limit = max(INSTANCE_FACTOR * sum(stored.values()), INSTANCED_FLOOR)
+    if placed > limit:
+        raise GltfError(f"{doc.name}: its nodes place {placed} vertices from the "
+                        f"{sum(stored.values())} the file stores, more than the "
+                        f"{INSTANCE_FACTOR} copies (or {INSTANCED_FLOOR} vertices) the loader "
+                        "takes; export the character as one mesh")
+
+
 def _triangles(mode: int, indices: np.ndarray) -> np.ndarray | None:
     if mode == 4:
         return indices[: len(indices) // 3 * 3].reshape(-1, 3)
@@ -312,7 +355,9 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
     primitives = []
     skins_seen = set()
     morphs = False
-    for ni in _scene_nodes(doc):
+    nodes = _scene_nodes(doc)
+    _check_instancing(doc, nodes)
+    for ni in nodes:
         node = doc.list("nodes")[ni]
         if node.get("mesh") is None:
             continue
