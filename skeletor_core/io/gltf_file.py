@@ -98,6 +98,13 @@ class GltfDocument:
         if acc.get("sparse") is not None:
             raise GltfError(f"{self.name}: accessor {index} is sparse, which is not supported")
         if acc.get("bufferView") is None:
+            # all zeros (glTF: the sparse substitutes' base): the count is only a claim, so it
+            # is held to the data the file has, whose elements take at least a byte each
+            held = sum(len(b) for b in self.buffers)
+            if count > held:
+                raise GltfError(f"{self.name}: accessor {index} has no buffer view but claims "
+                                f"{count} elements, more than the file's {held} bytes of "
+                                "data hold")
             arr = np.zeros((count, width), dtype=dtype)
         else:
             view = self.item("bufferViews", acc["bufferView"], "buffer view")

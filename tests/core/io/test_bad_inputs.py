@@ -137,3 +137,62 @@ def test_obj_vertex_without_three_coordinates_is_damaged(tmp_path):
     with pytest.raises(MeshLoadError, match="short.obj: .*damaged") as err:
         load_mesh(tmp_path / "short.obj")
     plain(str(err.value))
+
+
+def _gltf_of(mesh, nodes: int = 1, extra_accessor: dict | None = None) -> dict:
+    """A glTF document (data URI) holding ``mesh`` once, placed by ``nodes`` nodes."""
+    import base64
+
+    pos = np.asarray(mesh.vertices, dtype="<f4").tobytes()
+    idx = np.asarray(mesh.faces, dtype="<u4").tobytes()
+    uri = "data:application/octet-stream;base64," + base64.b64encode(pos + idx).decode()
+    accessors = [{"bufferView": 0, "componentType": 5126, "count": mesh.n_vertices,
+                  "type": "VEC3"},
+                 {"bufferView": 1, "componentType": 5125, "count": 3 * mesh.n_faces,
+                  "type": "SCALAR"}]
+    attributes = {"POSITION": 0}
+    if extra_accessor is not None:
+        accessors.append(extra_accessor)
+        attributes["TEXCOORD_0"] = 2
+    return {"asset": {"version": "2.0"},
+            "buffers": [{"byteLength": len(pos) + len(idx), "uri": uri}],
+            "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": len(pos)},
+                            {"buffer": 0, "byteOffset": len(pos), "byteLength": len(idx)}],
+            "accessors": accessors,
+            "meshes": [{"primitives": [{"attributes": attributes, "indices": 1}]}],
+            "nodes": [{"children": list(range(1, nodes + 1))}]
+            + [{"mesh": 0, "translation": [3.0 * k, 0.0, 0.0]} for k in range(nodes)],
+            "scenes": [{"nodes": [0]}], "scene": 0}
+
+
+def test_a_scene_that_places_one_mesh_too_often_is_refused_before_placing_it(tmp_path):
+    """Found by fuzzing: every glTF node naming a mesh copies it, so a 2 MB GLB whose
+    20000 nodes place a 10k-vertex mesh asked for 2e8 vertices, 24 GB, and the kernel
+    killed the command (exit 137, no message).  The copies are now held to a multiple
+    of what the file stores."""
+    tube = shapes.cylinder(length=2.0, radius=0.2, sections=64)  # ~ 4k vertices
+    copies = 1_000_000 // tube.n_vertices + 20
+    (tmp_path / "many.gltf").write_text(json.dumps(_gltf_of(tube, nodes=copies)))
+    with pytest.raises(MeshLoadError, match=rf"many.gltf: its nodes place "
+                                            rf"{copies * tube.n_vertices} vertices") as err:
+        load_mesh(tmp_path / "many.gltf")
+    plain(str(err.value))
+    # a few copies (a character with both shoes from one mesh) still load, every one
+    (tmp_path / "few.gltf").write_text(json.dumps(_gltf_of(tube, nodes=4)))
+    assert load_mesh(tmp_path / "few.gltf").n_vertices == 4 * tube.n_vertices
+
+
+def test_an_accessor_without_data_cannot_claim_more_than_the_file_holds(tmp_path):
+    """Found by fuzzing: an accessor with no buffer view is zeros of the count it claims;
+    a count of 10^12 ended in "out of memory" (exit 1), 10^9 in gigabytes allocated."""
+    tube = shapes.cylinder()
+    claim = {"componentType": 5126, "count": 10 ** 12, "type": "VEC2"}
+    (tmp_path / "claims.gltf").write_text(json.dumps(_gltf_of(tube, extra_accessor=claim)))
+    with pytest.raises(MeshLoadError, match=r"claims.gltf: accessor 2 has no buffer view but "
+                                            r"claims 1000000000000 elements") as err:
+        load_mesh(tmp_path / "claims.gltf")
+    plain(str(err.value))
+    # zeros of the count the data justifies are glTF, and load
+    honest = dict(claim, count=tube.n_vertices)
+    (tmp_path / "zeros.gltf").write_text(json.dumps(_gltf_of(tube, extra_accessor=honest)))
+    assert load_mesh(tmp_path / "zeros.gltf").n_vertices == tube.n_vertices
