@@ -52,6 +52,15 @@ def check_input(path, error, what: str = "file") -> int:
     return int(st.st_size)
 
 
+def is_regular_file(path) -> bool:
+    """Whether ``path`` is an existing regular file (after links), without opening it: a
+    FIFO blocks an open, and a device (``/dev/zero``) never ends a read."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
+
+
 def read_json(path, error, what: str = "file"):
     """The parsed JSON of ``path``; every problem raised as ``error`` naming the file."""
     path = os.fspath(path)

@@ -173,6 +173,11 @@ def _read_uri(uri: str, base: str, name: str, what: str) -> tuple[bytes, str | N
     if "://" in uri:
         raise GltfError(f"{name}: {what} refers to {uri!r}, which is not a local file")
     path = os.path.join(base, urllib.parse.unquote(uri))
+    from .files import is_regular_file
+
+    if os.path.exists(path) and not is_regular_file(path):
+        raise GltfError(f"{name}: {what} refers to {uri!r}, which is not a regular file (a "
+                        "folder, a pipe or a device)")
     try:
         with open(path, "rb") as fh:
             return fh.read(), None

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
+from .files import is_regular_file
 
 __all__ = ["Primitive", "SourceImage", "Scene", "read_scene", "DEFAULT_MATERIAL",
            "srgb_to_linear"]
@@ -468,7 +469,8 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
         # OBJ: keep the file's vertex order where nothing splits it (no UVs); with UVs,
         # trimesh's ordered loader loses them, so vertices come split at the seams
         kwargs = {"maintain_order": not has_uv} if ext == ".obj" else {}
-        loaded = trimesh.load(path, process=False, force=None, **kwargs)
+        loaded = trimesh.load(path, process=False, force=None, resolver=_regular_files(path),
+                              **kwargs)
     except OSError as exc:
         raise MeshLoadError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
     except Exception:  # noqa: BLE001 (trimesh raises many kinds for bad files)
@@ -546,12 +548,33 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
                  if textures else (), images=tuple(images)), []
 
 
+def _regular_files(path: str):
+    """trimesh's resolver of the files a mesh names (an OBJ's MTL and textures), reading
+    only regular files: a FIFO named ``mtllib`` blocked the load for ever."""
+    from trimesh.resolvers import FilePathResolver
+
+    class Regular(FilePathResolver):
+        def get(self, name):
+            for candidate in (name.strip(), name.strip().lstrip("/"), os.path.split(name)[-1]):
+                try:
+                    where = self.absolute(candidate)
+                except ValueError:
+                    continue
+                if where.exists() and not is_regular_file(where):
+                    raise FileNotFoundError(name)
+            return super().get(name)
+
+    return Regular(path)
+
+
 def _obj_materials(path: str, head: bytes) -> dict:
     """The MTL libraries an OBJ names: ``{material name: {key: [values]}}``."""
     out = {}
     folder = os.path.dirname(os.path.abspath(path))
     for m in re.finditer(rb"^\s*mtllib\s+(.+?)\s*$", head, re.M):
         mtl_path = os.path.join(folder, m.group(1).decode("utf-8", "replace"))
+        if not is_regular_file(mtl_path):
+            continue  # missing, or a device or a pipe that a read would never finish
         try:
             with open(mtl_path, encoding="utf-8", errors="replace") as fh:
                 text = fh.read()
@@ -594,6 +617,8 @@ def _mtl_material(mat_name, spec, trimesh_material, obj_path, textures, images) 
         if spec is None or key not in spec:
             return None
         file_name = _texture_file(spec[key])
+        if not is_regular_file(os.path.join(spec["__dir__"], file_name)):
+            return None
         try:
             with open(os.path.join(spec["__dir__"], file_name), "rb") as fh:
                 data = fh.read()

@@ -196,3 +196,61 @@ def test_an_accessor_without_data_cannot_claim_more_than_the_file_holds(tmp_path
     honest = dict(claim, count=tube.n_vertices)
     (tmp_path / "zeros.gltf").write_text(json.dumps(_gltf_of(tube, extra_accessor=honest)))
     assert load_mesh(tmp_path / "zeros.gltf").n_vertices == tube.n_vertices
+
+
+_TRIANGLE = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n"
+
+
+def _write_named(folder, case: str) -> str:
+    """A model that names another file: a FIFO beside it or /dev/zero; its file name."""
+    os.mkfifo(folder / "fifo")
+    target = "fifo" if case.endswith("fifo") else "/dev/zero"
+    if case.startswith("gltf"):
+        doc = _gltf_of(shapes.cylinder())
+        doc["buffers"][0]["uri"] = target
+        (folder / "m.gltf").write_text(json.dumps(doc))
+        return "m.gltf"
+    if case.startswith("mtl"):
+        (folder / "m.obj").write_text(f"mtllib {target}\n" + _TRIANGLE)
+    else:  # a texture of an MTL
+        (folder / "a.mtl").write_text(f"newmtl a\nKd 1 0 0\nmap_Kd {target}\n")
+        (folder / "m.obj").write_text("mtllib a.mtl\nusemtl a\nvt 0 0\nvt 1 0\nvt 0 1\n"
+                                      + _TRIANGLE.replace("f 1 2 3", "f 1/1 2/2 3/3"))
+    return "m.obj"
+
+
+@pytest.mark.parametrize("case", ["gltf-zero", "gltf-fifo", "mtl-zero", "mtl-fifo",
+                                  "texture-zero", "texture-fifo"])
+def test_files_a_model_names_are_read_only_if_regular(tmp_path, case):
+    """Found by fuzzing: a glTF buffer or an OBJ's MTL or texture named /dev/zero was read
+    until memory ran out, and one named a FIFO blocked the load for ever.  A glTF buffer
+    must be a regular file (one line says so); an MTL or a texture that is not one is
+    skipped, as a missing one is.  Run in a child with a time and memory bound."""
+    import resource
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    name = _write_named(tmp_path, case)
+    script = ("import sys\nfrom skeletor_core.io import load_mesh\n"
+              "from skeletor_core.errors import MeshLoadError\n"
+              "try:\n    print('faces', load_mesh(sys.argv[1]).n_faces)\n"
+              "except MeshLoadError as exc:\n    print('error', exc)\n")
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    try:
+        out = subprocess.run([sys.executable, "-c", script, str(tmp_path / name)], env=env,
+                             capture_output=True, text=True, timeout=60, preexec_fn=limit)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"{case}: the load blocked")
+    assert out.returncode == 0, out.stderr[-300:]
+    if case.startswith("gltf"):
+        assert out.stdout.startswith("error m.gltf: buffer 0 refers to "), out.stdout
+        assert "not a regular file" in out.stdout
+        plain(out.stdout.strip())
+    else:
+        assert out.stdout.strip() == "faces 2", out.stdout
