@@ -269,22 +269,32 @@ def check_paths(args) -> None:
     from .io.mesh import SAVE_EXTENSIONS
 
     inputs = {"the mesh": args.mesh, "--sketch": args.sketch, "--pose": args.pose}
+    for what, p in inputs.items():
+        if p is not None and not p.strip():
+            raise SkeletorError(f"{what}: the file name is empty")
     seen = {os.path.realpath(p): what for what, p in inputs.items() if p}
     for attr, option, exts in _OUTPUTS:
         path = getattr(args, attr, None)
-        if not path:
+        if path is None:
             continue
+        if not path.strip():
+            raise SkeletorError(f"{option}: the file name is empty")
         exts = SAVE_EXTENSIONS if attr == "posed" else exts
         ext = os.path.splitext(path)[1].lower()
         if exts is not None and ext not in exts:
             raise SkeletorError(f"{option} {path}: the file name must end in "
                                 f"{' or '.join(exts)}")
-        real = os.path.realpath(path)
-        if real in seen:
-            raise SkeletorError(f"{option} {path}: the same file as {seen[real]}; give "
-                                "another name")
-        seen[real] = option
-        check_writable(path, option)
+        written = [(path, option)]
+        if attr == "out" and ext == ".gltf":
+            # the buffer the glTF writer puts beside it
+            written.append((os.path.splitext(path)[0] + ".bin", f"{option}'s buffer"))
+        for target, what in written:
+            real = os.path.realpath(target)
+            if real in seen:
+                raise SkeletorError(f"{what} {target}: the same file as {seen[real]}; give "
+                                    "another name")
+            seen[real] = what
+            check_writable(target, what)
 
 
 def run(args, render_preview=None) -> dict:

@@ -407,3 +407,38 @@ def test_huge_coordinates_are_one_line_that_says_so(tmp_path, capsys):
     code, err = run(capsys, tmp_path / "huge.obj", "--sketch", tmp_path / "s.json")
     assert code == 2
     assert_one_line(err, "huge.obj", "coordinates reach 1e+308", "scale the model down")
+
+
+def test_a_gltf_buffer_never_replaces_an_input_or_another_output(case, capsys):
+    """Found by fuzzing: ``--out R.gltf`` writes R.bin beside it, which no check saw:
+    ``--report R.bin`` overwrote the buffer (a broken glTF, exit 0), and a session saved
+    as R.bin was replaced by the buffer (the user's input gone)."""
+    (case / "out").mkdir()
+    session = (case / "s.sketch.json").read_bytes()
+    (case / "r.bin").write_bytes(session)
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "r.bin", "--out",
+                    case / "r.gltf")
+    assert code == 2
+    assert_one_line(err, "--out's buffer", "r.bin", "the same file as --sketch")
+    assert (case / "r.bin").read_bytes() == session and files(case) == before
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", "--out",
+                    case / "out" / "r.gltf", "--report", case / "out" / "r.bin")
+    assert code == 2
+    assert_one_line(err, "--out's buffer", "the same file as --report")
+    assert files(case / "out") == set()
+
+
+@pytest.mark.parametrize("option", ["--report", "--out", "--posed", "--pose", "--sketch"])
+def test_an_empty_file_name_is_refused_not_ignored(case, capsys, option):
+    """Found by fuzzing: ``--report ""`` (an unset shell variable) ran the whole rig and
+    wrote nothing, exit 0; ``--pose ""`` dropped the pose without a word."""
+    argv = {"--sketch": case / "s.sketch.json", "--report": case / "r.json"}
+    argv[option] = ""
+    if option == "--posed":
+        argv["--pose"] = case / "p.pose.json"
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", *[x for kv in argv.items() for x in kv])
+    assert code == 2
+    assert_one_line(err, option, "the file name is empty")
+    assert files(case) == before
