@@ -203,8 +203,22 @@ def main(argv=None, render_preview=None) -> int:
 
     ``render_preview(path, result)`` draws ``--preview``: rendering is a GUI
     concern, so the installed command (:mod:`skeletor_studio.rig_cli`) passes
-    the app's renderer in and the core never imports it.
+    the app's renderer in and the core never imports it.  When the reader of
+    the standard output goes away (``--set list | head``), the command stops
+    quietly with status 141, as a program killed by SIGPIPE does.
     """
+    try:
+        return _main(argv, render_preview)
+    except BrokenPipeError:
+        try:  # nothing more reaches the reader; the final flush must not complain either
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):
+            pass
+        return 141
+
+
+def _main(argv, render_preview) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if "--set=list" in argv or any(a == "--set" and b == "list" for a, b in itertools.pairwise(argv)):
         _print_params()

@@ -442,3 +442,19 @@ def test_an_empty_file_name_is_refused_not_ignored(case, capsys, option):
     assert code == 2
     assert_one_line(err, option, "the file name is empty")
     assert files(case) == before
+
+
+def test_a_reader_that_stops_early_gets_no_traceback():
+    """Found by fuzzing: ``skeletor-rig --set list | head`` ended in a BrokenPipeError
+    traceback once head had its lines.  Here the reader is gone before the command
+    writes (deterministic: every write fails as the one after head's exit does)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "app")]))
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        out = subprocess.run([sys.executable, "-m", "skeletor_core.cli", "--set", "list"],
+                             env=env, stdout=write, stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert "Traceback" not in out.stderr and "BrokenPipe" not in out.stderr, out.stderr
+    assert out.returncode == 141 and out.stderr == ""
