@@ -993,27 +993,21 @@ class DeformParams:
         "least; 0: evenly. This project's own", thesis=None, range=(0.0, 16.0))
     contact: bool = _p(
         True, "7.1",
-        "after the solve, part the skin of the two sides of a bend where their triangles "
-        "cross: push each solved vertex behind a crossing triangle out to contact_offset in "
-        "front of it, the skin around it with it (the smoothest correction of the solve's "
-        "own energy that does so), and where that leaves no fewer pairs lay the whole patch "
-        "sunk into the other side on its skin, a few rings around it following (implicit "
-        "skinning's contact, Vaillant et al. 2013, simplified; deform/contact.py); in "
-        "deform() only, not in the drag's frames; not from the thesis", thesis=None)
+        "after the solve, push the skin of the two sides of a bend apart where their "
+        "triangles cross: each solved vertex behind a crossing triangle moves out to "
+        "contact_offset in front of it, the skin around it with it (the smoothest "
+        "correction of the solve's own energy that does so; implicit skinning's contact, "
+        "Vaillant et al. 2013, simplified; deform/contact.py); in deform() only, not in the "
+        "drag's frames; not from the thesis", thesis=None)
     contact_offset: float = _p(
         0.1, "7.1",
-        "how far in front of the crossing triangle's plane the contact step's push puts a "
+        "how far in front of the crossing triangle's plane the contact step puts a pushed "
         "vertex, in median edge lengths of the region; this project's own", thesis=None,
         range=(0.0, 10.0))
-    contact_lay_offset: float = _p(
-        0.3, "7.1",
-        "how far in front of the other side's skin the contact step lays the vertices of an "
-        "overlapping patch, in median edge lengths of the region; this project's own",
-        thesis=None, range=(0.0, 10.0))
     contact_depth: float = _p(
         1.0, "7.1",
         "the contact step leaves vertices deeper than this many local radii (the region's "
-        "median distance to the skeleton's joints) behind the other side; this "
+        "median distance to the skeleton's joints) behind the crossing triangle; this "
         "project's own", thesis=None, range=(0.0, 10.0), open="lo")
     contact_over: float = _p(
         1.5, "7.1",
@@ -1025,26 +1019,9 @@ class DeformParams:
         "the most vertices the contact step pushes in one round (the farthest behind "
         "first), each one right-hand side of a solve; this project's own", thesis=None,
         range=(1, 100000))
-    contact_near: float = _p(
-        2.0, "7.1",
-        "the contact step lays a vertex only on another side's skin: a triangle whose "
-        "vertices were at least this many times as far from the vertex at rest as the "
-        "triangle is from it in the pose (its own skin, even across the limb, moved with "
-        "it); this project's own", thesis=None, range=(1.0, 100.0))
-    contact_reach: float = _p(
-        3.0, "7.1",
-        "the contact step may also move the limb beyond the region of interest, up to this "
-        "many local radii (geodesic) from the blending vertices: at a bend of angle a the "
-        "two sides overlap out to about r tan(a / 2) from the joint, 2.4 r at 135 degrees; "
-        "this project's own", thesis=None, range=(0.0, 100.0))
-    contact_rings: int = _p(
-        3, "7.1",
-        "edge rings around the contact step's laid patch that follow it smoothly (beyond "
-        "them nothing moves); this project's own", thesis=None, range=(0, 100))
     contact_rounds: int = _p(
-        4, "7.1",
-        "rounds of the contact step, each on the crossing pairs the last one left (a push, "
-        "or where it leaves no fewer a lay); this "
+        3, "7.1",
+        "rounds of the contact step, each on the crossing pairs the last one left; this "
         "project's own", thesis=None, range=(1, 20))
     limb_hold: float = _p(
         0.95, "7.1",

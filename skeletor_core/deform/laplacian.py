@@ -136,14 +136,11 @@ class LaplacianDeformer:
         # the volume constraint's steps, squeeze smoothing and power, checked in their ranges
         self._volume_shape = tuple(check_value("deform", specs[n], getattr(p, n)) for n in
                                    ("volume_steps", "squeeze_smoothing", "squeeze_power"))
-        # the contact step: on, push offset (edge lengths), depth (local radii), near (a
-        # ratio), reach (local radii), rings, rounds, lay offset (edge lengths), over, most
-        # pushed
+        # the contact step: on, offset (edge lengths), depth (local radii), over, most
+        # pushed, rounds
         self._contact_spec = tuple(check_value("deform", specs[n], getattr(p, n)) for n in
                                    ("contact", "contact_offset", "contact_depth",
-                                    "contact_near", "contact_reach", "contact_rings",
-                                    "contact_rounds", "contact_lay_offset", "contact_over",
-                                    "contact_max_pushed"))
+                                    "contact_over", "contact_max_pushed", "contact_rounds"))
         #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
         #: with the limb held, see ``params.deform.limb_hold``), "blend" (of the held solve
         #: with the free one, or of LBS with the held one), "lbs" (the guard fell back to
@@ -184,8 +181,6 @@ class LaplacianDeformer:
         self._rest_keys = None    # the rest mesh's own pairs the guard leaves out
         self._contact = None      # the contact step of this factor, made when first needed
         self._still_now = None    # the solved vertices the last pose keeps still
-        self._mobile_now = None   # the vertices the contact step may move in the last pose
-        self._movable = None      # the vertices the contact step may move (V,) bool
         self._pairs_now = None    # the pair counter of the last pose's guard
         self._pieces = None       # the closed pieces the solve moves, made when first needed
 
@@ -237,11 +232,6 @@ class LaplacianDeformer:
         self._W_cols = self._W[cols]
         in_cols = np.zeros(self.mesh.n_vertices, dtype=bool)
         in_cols[cols] = True
-        if self._contact_spec[0]:
-            # the contact step may also move the limb beyond the region, within its reach
-            # of the blend: the guard counts those faces' pairs too
-            in_cols |= self._regions.reach(region.mixed, self._contact_spec[4]) & ~fixed
-            self._movable = in_cols.copy()
         self._guard_faces = in_cols[self.mesh.faces].any(axis=1)
         self.roi = region.free
         self.anchors = region.anchors
@@ -387,7 +377,6 @@ class LaplacianDeformer:
         lbs = x[self._cols]
         still = self._still(turned)
         self._still_now = still
-        self._mobile_now = self._mobile(T) if self._contact_spec[0] else None
         if guard and pairs is None:
             # one count of each posed mesh serves the guard and the contact step: LBS in
             # full first, each later one from the counted pose it differs from least
@@ -420,9 +409,7 @@ class LaplacianDeformer:
         if pairs is None:
             pairs = PosedPairs(self.mesh.faces, self._guard_faces)
         free_ok = test(free)
-        # a free solve that lags only by its contact step keeps the share of it that follows
-        uncontacted = [a for a, name in alts or () if name == "uncontacted"]
-        if free_ok or (uncontacted and test(uncontacted[-1])):
+        if free_ok:
             x = self._guarded(free, alts, lbs_all, turned, T, pairs, test=test)
             if x is not lbs_all:
                 return x
@@ -465,8 +452,8 @@ class LaplacianDeformer:
         if contact is not None:
             # a blend of two solves whose skin was pushed apart may cross again
             before = x.copy()
-            if contact.apply(x, self._mobile_now, self._rest_pairs(), self._pairs_now,
-                             self._factor):
+            if contact.apply(x, self._factor, self._still_now, self._rest_pairs(),
+                             self._pairs_now):
                 alts.append((before, "uncontacted"))
         return x, alts, "blend"
 
@@ -503,41 +490,31 @@ class LaplacianDeformer:
             # its rounds' recounts: pushing before the constraint too cost 1.6 times the
             # check without the step, against 1.3; docs/deform.md)
             before = x.copy() if guard else None
-            if contact.apply(x, self._mobile_now if self._mobile_now is not None
-                             else self._mobile(T), self._rest_pairs(), self._pairs_now,
-                             factor) and guard:
+            if contact.apply(x, factor, still, self._rest_pairs(), self._pairs_now) and guard:
                 alts.append((before, "uncontacted"))
         return x, alts
 
     def _contact_step(self):
         """The contact step of the current factor (``params.deform.contact``), or None."""
-        on, offset, depth, near, _, rings, rounds, lay, over, most = self._contact_spec
+        on, offset, depth, over, most, rounds = self._contact_spec
         if not on or not len(self._cols):
             return None
         if self._contact is not None:
             return self._contact
         rest, cols = self.mesh.vertices, self._cols
         # the local radius: the solved vertices' median distance to the skeleton's joints
-        radius = max(float(np.median(cKDTree(self.skeleton.positions).query(rest[cols])[0])),
-                     1e-12 * self._scale)
+        radius = float(np.median(cKDTree(self.skeleton.positions).query(rest[cols])[0]))
         e = self.mesh.edges
         solved = np.zeros(len(rest), dtype=bool)
         solved[cols] = True
         e = e[solved[e[:, 0]] & solved[e[:, 1]]]
         edge = float(np.median(np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1))) \
             if len(e) else 0.0
-        self._contact = ContactResponse(rest, self.mesh.faces, self._L, self._adj,
-                                        self._movable, self._guard_faces, lay * edge,
-                                        depth * radius, near, rings, rounds, cols=cols,
-                                        push_offset=offset * edge, over=over,
-                                        max_pushed=most)
+        self._contact = ContactResponse(self.mesh.faces, cols, self.mesh.n_vertices,
+                                        self._guard_faces, offset * edge,
+                                        depth * max(radius, 1e-12 * self._scale), over,
+                                        rounds, most)
         return self._contact
-
-    def _mobile(self, transforms) -> np.ndarray:
-        """(V,) bool: the vertices the contact step may move in this pose (within its
-        reach, following a turned joint)."""
-        on = np.asarray(self._W @ _turned(transforms).astype(np.float64)).ravel() > 0
-        return on & self._movable
 
     def _still(self, turned: np.ndarray) -> np.ndarray:
         """(U,) bool: the solved vertices that follow only joints at rest (not ``turned``)."""
@@ -786,25 +763,13 @@ class LaplacianDeformer:
         if not test(x):
             # the contact step may push a limb at the edge of the test past it: then the
             # same correction without it is judged instead
-            # (the last step's input is the last such alternative: a blend's own comes
-            # after the blend of its two solves' ones)
-            before = [a for a, name in alts or () if name == "uncontacted"][::-1]
-            before = next((a for a in before if test(a)), None)
-            if before is None:
+            before = [a for a, name in alts or () if name == "uncontacted"]
+            if not before or not test(before[0]):
                 self.last_result = "lbs"
                 return lbs
-            # the largest share of the step that follows, the correction without it the
-            # alternative
-            moved = np.flatnonzero(np.any(x != before, axis=1))
-            s = _largest_following(before, x, test, moved) if len(moved) else 0.0
-            if s > 0:
-                part = before.copy()
-                part[moved] += s * (x[moved] - before[moved])
-                x = part
-            else:
-                x = before
-                alts = [(a, name) for a, name in alts if name != "uncontacted"]
-                self.last_result = "uncontacted"
+            x = before[0]
+            alts = [(a, name) for a, name in alts if name != "uncontacted"]
+            self.last_result = "uncontacted"
         among = self._guard_faces
         if pairs is None:
             # LBS is counted first; the correction then only where it moved a face

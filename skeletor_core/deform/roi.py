@@ -330,25 +330,14 @@ class RegionFinder:
             cand = rest & (vcomp == c) & (dominant == k)
             out[cand & (heaviest >= heaviest[cand].max() - 1e-9)] = True
 
-    def reach(self, mixed: np.ndarray, extent: float) -> np.ndarray:
-        """(V,) bool: ``mixed`` and every vertex within ``extent`` local radii of it
-        (geodesically), with no cap by the bones' lengths: how far the rigid pieces on
-        either side of a blend overlap at a large bend (about ``r tan(a / 2)`` from the
-        joint at a bend of angle ``a``), which the contact step reaches."""
-        return self._grow_geodesic(mixed, extent, capped=False)
-
-    def _grow_geodesic(self, mixed: np.ndarray, extent: float | None = None,
-                       capped: bool = True) -> np.ndarray:
-        """``mixed`` and every vertex within ``extent`` (default: the region's) local
-        radii of it (geodesically), no farther than half the shortest bone blended
-        there when ``capped``.
+    def _grow_geodesic(self, mixed: np.ndarray) -> np.ndarray:
+        """``mixed`` and every vertex within ``extent`` local radii of it (geodesically).
 
         The local radius of a connected piece of ``mixed`` is the median
         distance of its vertices to their nearest joint: about the limb's
         radius at the joint.
         """
-        extent = self.extent if extent is None else float(extent)
-        if extent <= 0 or not mixed.any():
+        if self.extent <= 0 or not mixed.any():
             return mixed
         from scipy.spatial import cKDTree
 
@@ -366,14 +355,13 @@ class RegionFinder:
                 continue
             # never past half of the shortest bone blended here, or the ROI of a
             # thick, short limb would swallow it whole and leave it unconstrained
-            limit = extent * radius
-            if capped:
-                sub_w = W[members]
-                joints = np.unique(sub_w.indices[sub_w.data >= 0.1])
-                lengths = bone[joints]
-                lengths = lengths[lengths > 0]
-                if len(lengths):
-                    limit = min(limit, 0.5 * float(lengths.min()))
+            sub_w = W[members]
+            joints = np.unique(sub_w.indices[sub_w.data >= 0.1])
+            lengths = bone[joints]
+            lengths = lengths[lengths > 0]
+            limit = self.extent * radius
+            if len(lengths):
+                limit = min(limit, 0.5 * float(lengths.min()))
             d = dijkstra(self.graph, indices=members, min_only=True, limit=limit)
             out |= np.isfinite(d)
         return out
