@@ -90,7 +90,7 @@ def face_adjacency(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
         key = rows * nf + cols
         order = np.lexsort((cols, rows))
         key = key[order]
-        keep = np.r_[True, key[1:] != key[:-1]]
+        keep = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, dtype=bool)
         src = rows[order][keep]
         dst = cols[order][keep]
     indptr = np.zeros(nf + 1, dtype=np.int64)

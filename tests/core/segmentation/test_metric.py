@@ -211,3 +211,13 @@ def test_face_adjacency_symmetric_on_a_non_manifold_edge():
     labels[0] = 0
     out = grow_regions(m, labels, ip, ix, np.zeros(len(ix)), np.zeros((m.n_faces, 1)))
     assert np.all(out == 0)
+
+
+def test_faces_that_share_no_edge_have_no_adjacency():
+    # a triangle soup (a scan's loose faces, a mesh exported unwelded with jittered
+    # corners) has no face pairs to grow regions over: empty, not an internal error
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [3, 0, 0], [4, 0, 0], [3, 1, 0]],
+                        dtype=np.float64)
+    indptr, indices = metric.face_adjacency(Mesh(vertices, np.array([[0, 1, 2], [3, 4, 5]])))
+    assert indptr.tolist() == [0, 0, 0]
+    assert len(indices) == 0
