@@ -39,7 +39,7 @@ from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_lab
 from .rotations import DragRotations, blended_rotations, rotate_vectors, smooth_rotation_weights
 from .intersections import PosedPairs, self_intersecting_pairs
 from .solvers import factorize
-from .volume import closed_faces, piece_volumes, volume_restoration
+from .volume import _det3, closed_faces, piece_volumes, volume_restoration
 
 __all__ = ["METHODS", "LaplacianDeformer", "deform_mesh"]
 
@@ -143,7 +143,8 @@ class LaplacianDeformer:
                                     "contact_over", "contact_max_pushed", "contact_rounds"))
         #: what the last :meth:`deform` showed: "correction", "held" (the guard solved again
         #: with the limb held, see ``params.deform.limb_hold``), "blend" (of the held solve
-        #: with the free one, or of LBS with the held one), "lbs" (the guard fell back to
+        #: with the free one, or of LBS with the held one, or in a drag's moving frame of
+        #: LBS with the free one, :meth:`drag_guard`), "lbs" (the guard fell back to
         #: LBS), "plain" (the guard dropped the volume constraint) or "uncontacted" (it
         #: dropped the contact step, ``params.deform.contact``)
         self.last_result = "lbs"
@@ -176,6 +177,7 @@ class LaplacianDeformer:
         self._rigidity = None
         self._drag_solve = None
         self._drag_volume_rows = None
+        self._drag_guard_cache = None  # what a drag's frames reuse for drag_guard
         self._held_system = None  # (L_SS, anchor mask, weight on the moving joints)
         self._held = None         # its factor, made when first needed
         self._rest_keys = None    # the rest mesh's own pairs the guard leaves out
@@ -605,20 +607,221 @@ class LaplacianDeformer:
         """A frame shown while the selected bone is dragged: LBS plus
         :meth:`drag_correction`, (V, 3) float64 (a new array).
 
-        The correction as solved, with its volume constraint: no guard and no contact
-        step (``params.deform.contact``), which run where the correction is shown for
-        good (the guarded :meth:`deform` at the drag's end replaces the frame).  A pose
-        that is no drag of the selection takes ``deform(pose, guard=False)``.
+        The correction as solved, with its volume constraint, and with the guard's
+        tests that count no pairs (``params.deform.guard``): a frame whose limb would
+        lag its rigid turn, or that would swell a closed piece, shows LBS plus the
+        largest share of the correction that passes (:meth:`drag_guard`).  No contact
+        step (``params.deform.contact``) and no pair count: they run where the
+        correction is shown for good (the guarded :meth:`deform` of a pause or of the
+        drag's end replaces the frame).  A pose that is no drag of the selection takes
+        ``deform(pose, guard=False)``, through the same tests.
         """
         pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
         x = self._drag_lbs(T)
         fast = None if x is None else self.drag_correction(pose, T, x)
         if fast is None:
-            return self.deform(pose, guard=False)
+            solved = self.deform(pose, guard=False)
+            if not self.guard or len(self._cols) == 0:
+                return solved
+            x = self.lbs(transforms=T)
+            fast = (self._cols, solved[self._cols] - x[self._cols])
+            values = self.drag_guard(fast[1], T, x)
+            if values is fast[1]:
+                return solved
+            x[self._cols] += values
+            return x
         rows, values = fast
+        if self.guard and len(rows):
+            values = self.drag_guard(values, T, x)
         x[rows] += values
         return x
+
+    def drag_guard(self, values, transforms, lbs) -> np.ndarray:
+        """The share of a moving frame's correction that passes the guard's cheap tests.
+
+        ``values`` (U, 3) is the correction on the solved vertices, ``lbs`` (V, 3) LBS
+        under ``transforms``.  The tests are those of :meth:`deform`'s guard that count
+        no pairs: the limb follows its rigid turn (:meth:`follows`) and no closed piece
+        the solve moves changes its volume by more than LBS does plus
+        ``guard_volume``.  A correction that fails is shown as ``s * values``, LBS plus
+        the largest share ``s`` (to ``2**-10``) that passes (the limb's miss is convex
+        in ``s`` and LBS passes); :attr:`last_result` is "correction" (``s = 1``),
+        "blend" or "lbs" (``s = 0``).
+
+        Each test is a sum over the vertices and faces that blend joints (made once
+        per drag): a limb vertex with all its weight on its heaviest joint is at its
+        rigid turn in LBS, and the faces of a piece whose vertices all follow one joint
+        alone add ``S + t . (R n)`` to its volume under that joint's rigid ``[R | t]``
+        (``S`` and ``n`` of their rest positions).
+        """
+        g = self._drag_guard_setup(_turned(transforms))
+        if g is None:
+            self.last_result = "lbs"
+            return np.zeros_like(values)
+        T = np.asarray(transforms)
+
+        def rigid_of(part):
+            # each part of the limb is sorted by heaviest joint: one small product a joint
+            rest, runs = g[part]
+            out = np.empty_like(rest)
+            for k, lo, hi in runs:
+                np.matmul(rest[lo:hi], T[k, :, :3].T, out=out[lo:hi])
+                out[lo:hi] += T[k, :, 3]
+            return out
+
+        def norms(v):
+            return np.sqrt((v * v).sum(axis=1))
+
+        a = lbs[g["limb"][g["in_cols"]]] - rigid_of("rest_in")
+        b = values[g["at_cols"]]
+        a_lbs = float(norms(a).sum())
+        # the limb's miss under LBS plus s * values is (rest + |a + s b|) / travel, at most
+        # LBS's own (a pass) when |a + s b| <= |a|; the rest and the travel are counted
+        # only for a frame that lags more than that
+        found = {}
+
+        def limit():
+            if "limit" not in found:
+                travel = float(norms(rigid_of("rest_all") - g["rest_all"][0]).sum())
+                rest = float(norms(lbs[g["limb"][g["blended"]]] - rigid_of("rest_out")).sum())
+                found["limit"] = (rest, -np.inf if travel <= 0 else max(
+                    self.guard_follow * travel, rest + a_lbs))
+            return found["limit"]
+
+        if g["v0"] is not None:
+            # six times each piece's volume change from LBS under s * values, a cubic in
+            # s, from the faces with a solved vertex
+            v6 = 6.0 * g["v0"]
+            p = lbs[g["c_faces"]]
+            q = np.zeros_like(p)
+            inside = g["c_at"] >= 0
+            q[inside] = values[g["c_at"][inside]]
+            p0, p1, p2, q0, q1, q2 = p[:, 0], p[:, 1], p[:, 2], q[:, 0], q[:, 1], q[:, 2]
+            c_piece = g["c_piece"]
+            coef = [np.bincount(c_piece, w, minlength=len(v6)) for w in (
+                _det3(q0, p1, p2) + _det3(p0, q1, p2) + _det3(p0, p1, q2),
+                _det3(p0, q1, q2) + _det3(q0, p1, q2) + _det3(q0, q1, p2),
+                _det3(q0, q1, q2))]
+
+        def v_lbs():
+            # six times each piece's LBS volume: the blended faces, the rigid groups and
+            # the rest part made once
+            if "v" not in found:
+                t = lbs[g["faces"]]
+                v = g["const"] + np.bincount(g["piece"], _det3(t[:, 0], t[:, 1], t[:, 2]),
+                                             minlength=len(v6))
+                gk = g["group_joint"]
+                if len(gk):
+                    turn = np.einsum("gij,gj->gi", T[gk, :, :3], g["group_n"])
+                    v = v + np.bincount(g["group_piece"], g["group_s"] + np.einsum(
+                        "gi,gi->g", T[gk, :, 3], turn), minlength=len(v6))
+                found["v"] = v
+            return found["v"]
+
+        def passes(s):
+            far = float(norms(a + s * b).sum())
+            if far > a_lbs:
+                rest, most = limit()
+                if rest + far > most:
+                    return False
+            if g["v0"] is None:
+                return True
+            c1, c2, c3 = coef
+            dv = s * (c1 + s * (c2 + s * c3))
+            # |V/v0 - 1| <= |V_lbs/v0 - 1| + guard_volume holds when the change is at most
+            # guard_volume of the rest volume; LBS's volume is counted only past that
+            if np.all(np.abs(dv) <= self.guard_volume * np.abs(v6)):
+                return True
+            v = v_lbs()
+            return bool(np.all(np.abs((v + dv) / v6 - 1.0)
+                               <= np.abs(v / v6 - 1.0) + self.guard_volume))
+
+        self.last_result = "correction"
+        if passes(1.0):
+            return values
+        lo, hi = 0.0, 1.0
+        for _ in range(10):
+            mid = 0.5 * (lo + hi)
+            if passes(mid):
+                lo = mid
+            else:
+                hi = mid
+        self.last_result = "blend" if lo > 0 else "lbs"
+        return lo * values
+
+    def _drag_guard_setup(self, turned):
+        """What :meth:`drag_guard` reuses while the factor and the turned joints stay the
+        same (a drag's frames), or None when no vertex has half its weight on turned
+        joints."""
+        key = (self._factor, turned.tobytes())
+        cached = self._drag_guard_cache
+        if cached is not None and cached[0][0] is key[0] and cached[0][1] == key[1]:
+            return cached[1]
+        rest = self.mesh.vertices
+        wj, ww = self.weights.joints, self.weights.weights
+        on = np.where(turned[wj], ww, 0.0)
+        limb = np.flatnonzero(on.sum(axis=1) >= 0.5)
+        setup = None
+        if len(limb):
+            heaviest = wj[limb, np.argmax(on[limb], axis=1)]
+            order = np.argsort(heaviest, kind="stable")
+            limb, heaviest = limb[order], heaviest[order]
+
+            def part(rows):
+                # the rest positions of a part of the limb and its runs of one joint
+                h = heaviest[rows]
+                cut = np.flatnonzero(np.diff(h)) + 1
+                lo = np.concatenate([[0], cut]).astype(np.int64)
+                hi = np.concatenate([cut, [len(h)]]).astype(np.int64)
+                return rest[limb[rows]], [(int(h[i]), int(i), int(j)) for i, j in
+                                          zip(lo, hi)] if len(h) else []
+
+            # a vertex that follows one joint alone: its LBS is that joint's rigid motion
+            alone = np.count_nonzero(ww > 0, axis=1) == 1
+            one = wj[np.arange(len(wj)), np.argmax(ww, axis=1)]
+            at = np.full(self.mesh.n_vertices, -1, dtype=np.int64)
+            at[self._cols] = np.arange(len(self._cols))
+            in_cols = at[limb] >= 0
+            inside = np.flatnonzero(in_cols)
+            blended = np.flatnonzero(~in_cols & ~alone[limb])
+            setup = {"limb": limb, "in_cols": inside, "at_cols": at[limb[in_cols]],
+                     "blended": blended, "rest_in": part(inside), "rest_out": part(blended),
+                     "rest_all": part(np.arange(len(limb))), "v0": None}
+            pieces = self._closed_pieces()
+            if pieces is not None:
+                faces, piece, v0 = pieces
+                # the faces with a vertex that can move (weight on a turned joint, or
+                # solved) that do not follow one joint alone, counted each frame; those
+                # that do, by joint and piece; the others keep their rest part
+                moves = np.asarray(self._W @ turned.astype(np.float64)).ravel() > 0
+                moves[self._cols] = True
+                var = moves[faces].any(axis=1)
+                fj = one[faces]
+                rigid = alone[faces].all(axis=1) & (fj[:, 0] == fj[:, 1]) & \
+                    (fj[:, 0] == fj[:, 2]) & var
+                t = rest[faces[~var]]
+                const = np.bincount(piece[~var], _det3(t[:, 0], t[:, 1], t[:, 2]),
+                                    minlength=len(v0))
+                t = rest[faces[rigid]]
+                group, inverse = np.unique(np.stack([fj[rigid, 0], piece[rigid]], axis=1),
+                                           axis=0, return_inverse=True)
+                inverse = inverse.ravel()
+                n = (np.cross(t[:, 0], t[:, 1]) + np.cross(t[:, 1], t[:, 2])
+                     + np.cross(t[:, 2], t[:, 0]))
+                touched = (at[faces] >= 0).any(axis=1)
+                blend = var & ~rigid
+                setup.update(
+                    v0=v0, const=const, faces=faces[blend], piece=piece[blend],
+                    group_joint=group[:, 0], group_piece=group[:, 1],
+                    group_s=np.bincount(inverse, _det3(t[:, 0], t[:, 1], t[:, 2]),
+                                        minlength=len(group)),
+                    group_n=np.stack([np.bincount(inverse, n[:, i], minlength=len(group))
+                                      for i in range(3)], axis=1),
+                    c_faces=faces[touched], c_at=at[faces[touched]],
+                    c_piece=piece[touched])
+        self._drag_guard_cache = (key, setup)
+        return setup
 
     def _drag_lbs(self, T) -> np.ndarray | None:
         """LBS under ``T`` from the drag's start (a new array), or None when ``T`` is no

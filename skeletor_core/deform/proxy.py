@@ -191,10 +191,13 @@ class ProxyDeformer:
         vertices : (V, 3) float64
             In the full mesh's vertex order.
         """
+        return self._deform(pose, kwargs)
+
+    def _deform(self, pose, kwargs, frame: bool = False) -> np.ndarray:
         pose = check_pose(pose, self.skeleton.n_joints)
         T = joint_transforms(self.skeleton, pose)
         x = self._full_lbs(T, shown=kwargs.get("guard") is False)
-        correction, moved = self._correction(pose, T, kwargs)
+        correction, moved = self._correction(pose, T, kwargs, frame)
         if len(moved) == 0:
             self.corrected = np.zeros(0, dtype=np.int64)
             return x
@@ -205,22 +208,30 @@ class ProxyDeformer:
 
     def drag_frame(self, pose: Pose | None) -> np.ndarray:
         """A frame shown while dragging: :meth:`deform` with ``guard=False`` (the proxy's
-        drag solve alone, see :meth:`LaplacianDeformer.drag_frame`)."""
-        return self.deform(pose, guard=False)
+        drag solve alone), whose correction passes the guard's cheap tests on the proxy
+        as :meth:`LaplacianDeformer.drag_frame`'s does (:meth:`~LaplacianDeformer.drag_guard`)."""
+        return self._deform(pose, {"guard": False}, frame=True)
 
-    def _correction(self, pose: Pose, T: np.ndarray, kwargs):
+    def _correction(self, pose: Pose, T: np.ndarray, kwargs, frame: bool = False):
         """The proxy's correction (P, 3) and its non-zero rows: from the inner drag's solve
-        alone (:meth:`LaplacianDeformer.drag_correction`) when the frame is unguarded."""
+        alone (:meth:`LaplacianDeformer.drag_correction`) when the frame is unguarded,
+        through the inner guard's cheap tests when it is a drag's ``frame``."""
         guard = kwargs.get("guard")
-        if not (self.inner.guard if guard is None else guard):
-            fast = self.inner.drag_correction(pose, T)
+        inner = self.inner
+        if not (inner.guard if guard is None else guard):
+            fast = inner.drag_correction(pose, T)
             if fast is not None:
                 rows, values = fast
+                if frame and inner.guard and len(rows):
+                    values = inner.drag_guard(values, T, inner._drag_lbs(T))
                 correction = np.zeros((self.proxy.mesh.n_vertices, 3))
                 correction[rows] = values
                 return correction, rows[np.any(values != 0, axis=1)]
-        corrected, lbs = self.inner.deform_and_lbs(pose, **kwargs)
+        corrected, lbs = inner.deform_and_lbs(pose, **kwargs)
         correction = np.subtract(corrected, lbs, out=corrected)
+        if frame and inner.guard and len(inner._cols):
+            cols = inner._cols
+            correction[cols] = inner.drag_guard(correction[cols], T, lbs)
         return correction, np.flatnonzero(np.any(correction != 0, axis=1))
 
     def _reach(self, moved: np.ndarray):

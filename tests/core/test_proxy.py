@@ -234,6 +234,33 @@ def test_drag_frames_equal_the_definitions_within_float32_rounding(
     assert paths == [False, True, False, True]
 
 
+def test_a_drag_frame_through_the_proxy_passes_the_inner_guards_cheap_tests(
+        big_t, big_rig, params):
+    # the proxy's moving frame carries the inner deformer's drag_guard'ed correction (a
+    # limb that lags shows LBS plus the share of the correction that follows); with the
+    # guard's follow limit at its least (1e-3 of the travel) the arm's correction is cut,
+    # where deform(guard=False) shows it whole
+    sk = big_rig.skeleton
+    tight = with_value(params, "deform", "guard_follow", 1e-3)
+    d = make_deformer(big_t, big_rig, tight)
+    arm = int(np.argmin(np.linalg.norm(sk.positions - [0.95, 0, 0], axis=1)))
+    d.select(arm)
+    pivot = sk.positions[sk.bone_root(arm)]
+    a = 0.8
+    turn = np.array([[np.cos(a), np.sin(a), 0], [-np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+    pose = drag(sk, None, arm, pivot + (sk.positions[arm] - pivot) @ turn)
+    inner = d.inner
+    cut = inner.drag_frame(pose) - inner.lbs(pose)
+    assert inner.last_result in ("blend", "lbs")
+    whole = inner.deform(pose, guard=False) - inner.lbs(pose)
+    assert np.abs(whole).max() > 2 * np.abs(cut).max() + 1e-4 * big_t.scale
+    got = d.drag_frame(pose)
+    want = linear_blend_skinning(big_t.vertices, sk, big_rig.weights, pose) + d.proxy.carry(cut)
+    tol = 8 * float(np.finfo(np.float32).eps) * big_t.scale
+    assert np.abs(got - want).max() <= tol
+    assert np.abs(got - d.deform(pose, guard=False)).max() > 1e-4 * big_t.scale
+
+
 def test_a_small_mesh_has_no_proxy(cylinder, params):
     assert make_proxy(cylinder, params) is None
     assert work_mesh(cylinder, params) is cylinder

@@ -397,3 +397,64 @@ def test_the_guard_shows_no_correction_that_swells_or_squashes_a_closed_piece(an
     far = np.asarray(weight_matrix(rig.weights, rig.skeleton.n_joints)[:, rig.elbow + 1:]
                      .sum(axis=1)).ravel() == 0
     assert np.array_equal(x[far], rig.mesh.vertices[far])
+
+
+def test_a_drags_moving_frames_pass_the_guards_cheap_tests():
+    """Issue 13 (review28's finding 12): the frames shown while the mouse moves had no
+    guard, and in half the benchmark's bends their limb lagged.  The short thick limb's
+    free solve lags its rigid turn by more than 0.1 of its travel at every angle of a
+    drag; each moving frame now shows LBS plus the largest share of that correction
+    whose limb follows (drag_guard), the guard's own follow test, without the pairs."""
+    rig = _short_thick_limb()
+    m, sk = rig.mesh, rig.skeleton
+    d = LaplacianDeformer(m, sk, rig.weights)
+    d.select(rig.tip)
+    still = None
+    for angle in (30.0, 60.0, 90.0, 135.0):
+        pose = drag(sk, None, rig.tip, bend_target(rig, angle))
+        T = joint_transforms(sk, pose)
+        turned, miss = _limb_miss(rig, T)
+        lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
+        rows, values = d.drag_correction(pose)
+        solved = lbs.copy()
+        solved[rows] += values
+        assert miss(solved) > 0.1 and not d.follows(solved, lbs, turned, T)
+        frame = d.drag_frame(pose)
+        assert d.last_result == "blend"
+        assert miss(frame) <= 0.1 and d.follows(frame, lbs, turned, T)
+        # a share of the solve: as far towards it as the test lets (to 1/1024)
+        share = (frame[rows] - lbs[rows]).ravel() @ values.ravel() / (values ** 2).sum()
+        assert 0.3 < share < 1
+        np.testing.assert_allclose(frame - lbs, share * (solved - lbs), atol=1e-12)
+        assert not d.follows(lbs + (share + 2.0 ** -9) * (solved - lbs), lbs, turned, T)
+        still = _still(rig.weights, T)
+        np.testing.assert_array_equal(frame[still], m.vertices[still])
+    assert still.sum() > 0.3 * m.n_vertices and d.n_factorizations == 1
+
+
+def test_a_drags_moving_frame_does_not_swell_a_closed_piece_more_than_the_guard_lets():
+    """The volume part of the guard, in the moving frame: with guard_volume at 1e-3 the
+    short thick limb's correction may change the tube's volume by at most LBS's change
+    plus a thousandth; the frame is cut to the share that keeps it (the volume a cubic
+    in the share, from the faces the correction moves), where the follow test alone
+    lets two thirds of it through."""
+    from skeletor_core.cli import parse_settings
+    from skeletor_core.deform.volume import piece_volumes
+
+    rig = _short_thick_limb()
+    m, sk = rig.mesh, rig.skeleton
+    tight = LaplacianDeformer(m, sk, rig.weights, parse_settings(["deform.guard_volume=0.001"]))
+    loose = LaplacianDeformer(m, sk, rig.weights)
+    tight.select(rig.tip)
+    loose.select(rig.tip)
+    pose = drag(sk, None, rig.tip, bend_target(rig, 90.0))
+    lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
+    v0 = piece_volumes(m.vertices, m.faces)[0]
+
+    def change(x):
+        return abs(piece_volumes(x, m.faces)[0] / v0 - 1.0)
+
+    frame, follows_only = tight.drag_frame(pose), loose.drag_frame(pose)
+    assert change(follows_only) > change(lbs) + 0.002
+    assert change(frame) <= change(lbs) + 0.001
+    assert tight.last_result == "blend" and np.abs(frame - lbs).max() > 1e-3 * m.scale
