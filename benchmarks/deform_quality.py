@@ -22,6 +22,9 @@ script reports per bend:
 * ``far``: the largest displacement, in percent of the model's size, of a
   vertex with no weight on the moved joints (LBS: exactly 0).
 
+The moving frame of a drag (``drag_frame``, what the app shows while the mouse
+moves) is measured too, in a summary line of its own ("while dragging").
+
 Goals (issue 13): no failed bend; ``far`` exactly 0; the correction's pairs
 at most 1/5 of LBS's over all bends, and in no bend more than LBS's; its
 mean |dV| at most LBS's.
@@ -353,6 +356,16 @@ def summary(rows, kind):
     empty = sum(1 for r in rows if r["lbs"]["miss"] == float("inf"))
     if empty:
         print(f"{kind}: {empty}/{n} bends move no vertex mostly (no limb): failed, miss inf")
+    worse = sum(1 for r in rows if r["frame"]["pairs"] > r["lbs"]["pairs"])
+    failed = sum(1 for r in rows if r["frame"]["miss"] > FOLLOW)
+    shown = [r["frame_shown"] for r in rows]
+    print(f"{kind}: while dragging (the moving frame, drag_frame): more pairs than LBS in "
+          f"{worse}/{n} bends; failed bends (miss > {FOLLOW}) {failed}/{n} (largest miss "
+          f"{max(r['frame']['miss'] for r in rows):.2f}); new pairs "
+          f"{sum(r['frame']['pairs'] for r in rows)} (ratio "
+          f"{sum(r['frame']['pairs'] for r in rows) / max(tot['lbs'], 1):.2f}); its guard "
+          f"cut the correction in {shown.count('blend')} and showed LBS in "
+          f"{shown.count('lbs')}")
     dv = [r for r in rows if r["lbs"]["dv"] != "-"]
     if dv:
         mean = {m: np.mean([abs(r[m]["dv"]) for r in dv]) for m in METHODS}
@@ -450,6 +463,10 @@ def main(argv=None):
                     row = {"kind": kind, "model": name, "shown": deformer.last_result}
                     for m in METHODS:
                         row[m] = bend.measure(out[m], lbs, T, deformer.guard_faces)
+                    # what the user sees while the mouse moves: the drag's moving frame
+                    row["frame"] = bend.measure(deformer.drag_frame(pose), lbs, T,
+                                                deformer.guard_faces)
+                    row["frame_shown"] = deformer.last_result
                     rows.append(row)
                     if not args.quiet:
                         a, d, b = row["lbs"], row["dqs"], row["laplacian"]
