@@ -265,6 +265,20 @@ def _check_instancing(doc, nodes: list) -> None:
         c = accessors[a].get("count")
         return c if isinstance(c, int) and not isinstance(c, bool) and c > 0 else 0
 
+    views = doc.list("bufferViews")
+
+    def held(a):
+        """The vertices accessor ``a``'s buffer view can hold (its view, None without one):
+        a position takes at least 4 bytes (KHR_mesh_quantization's aligned bytes), and
+        accessors sharing a view hold its vertices once."""
+        v = accessors[a].get("bufferView") if count(a) else None
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < len(views) \
+                or not isinstance(views[v], dict):
+            return None, 0
+        size = views[v].get("byteLength")
+        size = size if isinstance(size, int) and not isinstance(size, bool) and size > 0 else 0
+        return v, min(count(a), size // 4)
+
     placed, stored = 0, {}
     for ni in nodes:
         m = doc.list("nodes")[ni].get("mesh")
@@ -274,9 +288,10 @@ def _check_instancing(doc, nodes: list) -> None:
         for prim in meshes[m].get("primitives", []) or []:
             attrs = prim.get("attributes") if isinstance(prim, dict) else None
             a = attrs.get("POSITION") if isinstance(attrs, dict) else None
-            n = count(a)
-            placed += n
-            stored[a] = n
+            placed += count(a)
+            v, n = held(a)
+            if v is not None:  # zeros without a view store nothing
+                stored[v] = max(stored.get(v, 0), n)
     limit = max(INSTANCE_FACTOR * sum(stored.values()), INSTANCED_FLOOR)
     if placed > limit:
         raise GltfError(f"{doc.name}: its nodes place {placed} vertices from the "

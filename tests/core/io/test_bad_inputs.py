@@ -182,6 +182,26 @@ def test_a_scene_that_places_one_mesh_too_often_is_refused_before_placing_it(tmp
     assert load_mesh(tmp_path / "few.gltf").n_vertices == 4 * tube.n_vertices
 
 
+def test_accessors_sharing_one_view_store_its_vertices_once(tmp_path):
+    """Review 28 finding 13: the copies were held to a multiple of what the accessors
+    claim, so K accessors reading one buffer view counted its vertices K times, and a
+    663 KB glTF placing them K times ran out of memory (2.4 GB).  A view's vertices
+    count once, however many accessors read it."""
+    tube = shapes.cylinder(length=2.0, radius=0.2, sections=64)
+    k = 1_000_000 // tube.n_vertices + 20
+    doc = _gltf_of(tube)
+    doc["accessors"] = [dict(doc["accessors"][0]) for _ in range(k)] + [doc["accessors"][1]]
+    doc["meshes"] = [{"primitives": [{"attributes": {"POSITION": a}, "indices": k}]}
+                     for a in range(k)]
+    doc["nodes"] = [{"children": list(range(1, k + 1))}] + [{"mesh": a} for a in range(k)]
+    (tmp_path / "shared.gltf").write_text(json.dumps(doc))
+    with pytest.raises(MeshLoadError, match=rf"shared.gltf: its nodes place "
+                                            rf"{k * tube.n_vertices} vertices from the "
+                                            rf"{tube.n_vertices} the file stores") as err:
+        load_mesh(tmp_path / "shared.gltf")
+    plain(str(err.value))
+
+
 def test_an_accessor_without_data_cannot_claim_more_than_the_file_holds(tmp_path):
     """Found by fuzzing: an accessor with no buffer view is zeros of the count it claims;
     a count of 10^12 ended in "out of memory" (exit 1), 10^9 in gigabytes allocated."""
