@@ -286,8 +286,8 @@ def _bend_target(mesh: Mesh, ref: np.ndarray, q: np.ndarray, joint: np.ndarray,
     (:func:`joints_at_drawn_bends`), or None where it stays.
 
     The drawn bend itself where it lies inside, within ``drawn_radii`` of its
-    own depth of the joint and deeper inside than the joint and than the
-    section's centre (below): the stroke's
+    own depth of the joint and at least as deep inside as the joint, and,
+    where the section's centre (below) is found, deeper than it: the stroke's
     point lies between the surface layers (4.2.1), centred in depth, and the
     user drew the bend there (4.3), where a section across a bend runs
     obliquely through both its limbs.  Otherwise the centre of the section at

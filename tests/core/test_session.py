@@ -365,15 +365,11 @@ def test_the_pipeline_goes_on_from_the_session_analysis(mannequin, mannequin_ses
         pipeline.rig(mannequin, s.sketch_session(), analysis=ref.reference_bones)
 
 
-def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
-    # while the mouse drags, the correction is shown as the deformer's drag_frame (no
-    # contact step, no pair count); a pause shows the guarded, pushed deform until the
-    # next move; the drag's end keeps it
+def _tip_dragged(arm) -> Session:
+    """A session posing ``arm`` (a tube rig of tests/core/deform/conftest.py) with the
+    Laplacian correction, its tip grabbed for a drag."""
     from skeletor_core.types import Segmentation, SketchSession
-    from tests.core.deform.conftest import bend_target
-    from tests.core.deform.conftest import tube_rig as thick_tube
 
-    arm = thick_tube(radius=0.3, blend=0.2)
     labels = (arm.mesh.face_centroids[:, 1] >= 0).astype(int)
     rig = RigResult(mesh=arm.mesh, session=SketchSession(), segmentation=Segmentation(
         labels, 2), skeleton=arm.skeleton, weights=arm.weights)
@@ -381,6 +377,18 @@ def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
     assert s.set_rig(rig, s.rig_key())
     s.set_deformation("laplacian")
     s.begin_drag(arm.tip)
+    return s
+
+
+def test_a_drags_frames_show_the_solve_its_pauses_and_end_the_push():
+    # while the mouse drags, the correction is shown as the deformer's drag_frame (no
+    # contact step, no pair count); a pause shows the guarded, pushed deform until the
+    # next move; the drag's end keeps it
+    from tests.core.deform.conftest import bend_target
+    from tests.core.deform.conftest import tube_rig as thick_tube
+
+    arm = thick_tube(radius=0.3, blend=0.2)
+    s = _tip_dragged(arm)
     s.drag_to(bend_target(arm, 135.0))
     pose = s.pose
     d = s.deformer()
@@ -411,20 +419,13 @@ def test_a_paused_drag_shows_what_its_release_will():
     # its travel (test_correction.py), the guard shows the held limb instead.  A pause
     # showed the unguarded solve, and the release then jumped to the guarded pose; it now
     # shows the guarded pose, and the release keeps it.
-    from skeletor_core.types import Segmentation, SketchSession
     from tests import shapes
     from tests.core.deform.conftest import bend_target
     from tests.core.deform.conftest import tube_rig as thick_tube
 
     arm = thick_tube(length=0.8, radius=0.3, blend=0.05,
                      mesh=shapes.cylinder(0.8, 0.3, sections=32))
-    labels = (arm.mesh.face_centroids[:, 1] >= 0).astype(int)
-    rig = RigResult(mesh=arm.mesh, session=SketchSession(), segmentation=Segmentation(
-        labels, 2), skeleton=arm.skeleton, weights=arm.weights)
-    s = Session(arm.mesh, strokes=[tube_stroke()])
-    assert s.set_rig(rig, s.rig_key())
-    s.set_deformation("laplacian")
-    s.begin_drag(arm.tip)
+    s = _tip_dragged(arm)
     s.drag_to(bend_target(arm, 90.0))
     pose = s.pose
     d = s.deformer()
