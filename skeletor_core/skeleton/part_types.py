@@ -22,6 +22,7 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 
 from ..geometry.polylines import (
     arc_lengths,
+    arc_position,
     closest_point,
     plane_normal,
     point_at_arc_length,
@@ -369,10 +370,8 @@ def _foot_inside(bone: np.ndarray, point) -> float:
     (along it)."""
     if len(bone) < 2:
         return 0.0
-    _, i, t, _ = closest_point(bone, point)
-    arc = arc_lengths(bone)
-    s = arc[i] + t * (arc[i + 1] - arc[i])
-    return float(min(s, arc[-1] - s))
+    s = arc_position(bone, point)
+    return float(min(s, arc_lengths(bone)[-1] - s))
 
 
 def _centred_root(mesh: Mesh, point, limb: np.ndarray, sp: SkeletonParams,
