@@ -760,11 +760,9 @@ class LaplacianDeformer:
             return cached[1]
         rest = self.mesh.vertices
         wj, ww = self.weights.joints, self.weights.weights
-        on = np.where(turned[wj], ww, 0.0)
-        limb = np.flatnonzero(on.sum(axis=1) >= 0.5)
+        limb, heaviest = self._limb(turned)
         setup = None
         if len(limb):
-            heaviest = wj[limb, np.argmax(on[limb], axis=1)]
             order = np.argsort(heaviest, kind="stable")
             limb, heaviest = limb[order], heaviest[order]
 
@@ -892,15 +890,21 @@ class LaplacianDeformer:
         """
         return self._follow_test(lbs, turned, transforms)(x)
 
-    def _follow_test(self, lbs, turned, transforms):
-        """``test(x) -> bool``: :meth:`follows` for this pose, its limb found once."""
-        rest = self.mesh.vertices
+    def _limb(self, turned) -> tuple[np.ndarray, np.ndarray]:
+        """The guard's limb under the ``turned`` (J,) joints: the vertices with at least
+        half their weight on them (the quality benchmark's limb), (L,) int64, and the
+        heaviest turned joint of each, (L,) int64, whose rigid turn it should follow."""
         wj, ww = self.weights.joints, self.weights.weights
         on = np.where(turned[wj], ww, 0.0)          # (V, K) weight on turned joints
         limb = np.flatnonzero(on.sum(axis=1) >= 0.5)
+        return limb, wj[limb, np.argmax(on[limb], axis=1)]
+
+    def _follow_test(self, lbs, turned, transforms):
+        """``test(x) -> bool``: :meth:`follows` for this pose, its limb found once."""
+        rest = self.mesh.vertices
+        limb, heaviest = self._limb(turned)
         if len(limb) == 0:
             return lambda x: False
-        heaviest = wj[limb, np.argmax(on[limb], axis=1)]
         T = np.asarray(transforms)[heaviest]
         r = rest[limb]
         rigid = np.einsum("nij,nj->ni", T[:, :, :3], r) + T[:, :, 3]
