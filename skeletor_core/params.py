@@ -834,7 +834,8 @@ class SkeletonParams:
         "a tap that makes a joint this close (local radii) to a joint a bend placed at an "
         "end of the same bone (a quick stroke's elbow, tapped a little beside it), or to an "
         "inner joint the mesh guessed on any bone, replaces that joint: one articulation, "
-        "not two; 0: the bend's joint stays",
+        "not two, where the user tapped (within tap_merge_radii too: a guess is no joint "
+        "already there); 0: the bend's joint stays",
         thesis=None, range=(0, 100))
     tap_snap_radii: float = _p(
         0.25, "6.2.3",

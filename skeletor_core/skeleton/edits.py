@@ -11,8 +11,11 @@ so it costs a few ray tests, far less than a build.
   skeleton passes nearest the pixel's ray, splitting the bone there; a tap
   within ``tap_merge_radii`` local radii of an articulation joint leaves the
   rig as it is.  A joint a bend placed (:attr:`.state.BuiltSkeleton.bends`)
-  at an end of the tapped bone, within ``tap_bend_radii`` of the new joint,
-  becomes a node: the bend and the tap mark one articulation.
+  at an end of the tapped bone, within ``tap_bend_radii`` of the tap's point,
+  is the method's guess of the articulation the tap places, not a joint the
+  user has: it becomes a node first, so the tap's joint replaces it however
+  near (a tap within one radius of such a guess puts the joint where the user
+  tapped rather than being refused beside it).
 * ``move``: the articulation joint nearest the first pixel's ray moves to
   the second pixel's ray, at its depth along the view direction, kept inside
   the mesh; the nodes of its bones follow, less and less toward their other
@@ -231,7 +234,9 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     ray that misses the mesh means the bone nearest the eye.  The untouched inner
     joints the mesh guessed on that bone, and any within ``tap_bend_radii`` local
     radii of the tap's point, become nodes first, and the bone is chosen again
-    without them.
+    without them; then so do the untouched bends' joints at the ends of the chosen
+    bone within ``tap_bend_radii``, and only then is a joint within
+    ``tap_merge_radii`` "already there".
     """
     o, d = (x[0] for x in stroke.camera.rays(stroke.points))
     if not np.any(rig.parents >= 0):
@@ -253,23 +258,27 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
             _make_node(rig, rig.ids.index(jid))
         chosen = _tapped_segment(mesh, rig, o, d, sp)
     point, r, c = chosen
+    # a bend's joint at an end of the tapped bone, this near, is the method's guess of the
+    # articulation the tap places: one elbow, not two joints a radius or so apart, and
+    # the user's where they tapped, even on top of the guess (a guess is no joint the
+    # user has, so the tap is not one "already there")
+    bends = [x for x in _bone_ends(rig, c) if rig.guess(x, "bend") and rig.degree(x) == 2
+             and np.linalg.norm(rig.pos[x] - point) <= sp.tap_bend_radii * r]
+    if bends:
+        for jid in [rig.ids[x] for x in bends]:
+            rig.guessed.pop(jid, None)
+            _make_node(rig, rig.ids.index(jid))
+        point, r, c = _tapped_segment(mesh, rig, o, d, sp)
     art = rig.articulations()
     gap = np.linalg.norm(rig.pos[art] - point, axis=1)
     near = int(np.argmin(gap))
     if gap[near] <= sp.tap_merge_radii * r:
-        # the user tapped where a guess of the method put a joint: the user's joint from
-        # now on, which a later tap beside it leaves alone
+        # the user tapped where a guess of the method put a joint on another bone: the
+        # user's joint from now on, which a later tap beside it leaves alone
         kept = rig.guessed.pop(rig.ids[int(art[near])], None) is not None
         return False, None, (f"joint {int(art[near])} is already there (within "
                              f"{sp.tap_merge_radii:g} local radius)"
                              + (": kept as yours, later taps leave it" if kept else ""))
-    # a bend's joint at an end of the tapped bone, this near, is the articulation the tap
-    # places: one elbow, not two joints a radius or so apart
-    for x in _bone_ends(rig, c):
-        if (rig.guess(x, "bend") and rig.degree(x) == 2
-                and np.linalg.norm(rig.pos[x] - point) <= sp.tap_bend_radii * r):
-            rig.guessed.pop(rig.ids[x], None)
-            _make_node(rig, x)
     for x in (int(rig.parents[c]), c):
         if rig.kinds[x] == "node" and np.linalg.norm(rig.pos[x] - point) <= sp.tap_snap_radii * r:
             rig.kinds[x] = "joint"

@@ -365,22 +365,36 @@ def test_a_tap_leaves_a_bends_joint_the_user_moved():
     assert np.min(np.linalg.norm(edited.positions[joints] - moved.positions[kept], axis=1)) < 1e-9
 
 
-def test_a_tap_refused_at_a_bends_joint_makes_it_the_users():
-    # the 40-degree tube's elbow comes from the stroke's bend; a tap on it is refused
-    # (a joint is already there), and the user has said the elbow is there: a second tap
-    # 1.5 radii up the arm adds a joint beside it and does not take the elbow away
+def test_a_tap_within_a_radius_of_a_bends_joint_puts_the_elbow_where_tapped():
+    # the 40-degree tube's elbow comes from the stroke's bend, a guess of the method; a
+    # tap 0.6 radii up the arm from it says where the elbow is.  It was refused as "already
+    # there" and the guess stayed: the user's tap was lost.  The elbow is the tap's now
+    mesh, sk, elbow, _, radius = _bent_arm()
+    e = sk.positions[elbow]
+    cam = front()
+    at = np.array([0.0, -0.6 * radius, 0.0])
+    assert 0.4 * radius < np.linalg.norm(at - e) < 0.8 * radius
+    edited, (made,) = apply_edits(mesh, sk, [(1, Stroke(cam, pixel(cam, at), "joint"))])
+    assert made.applied and made.note == ""
+    assert [j for j in articulations(edited) if edited.kinds[j] == "joint"] == [made.joint]
+    assert np.linalg.norm(edited.positions[made.joint] - at) < 0.1 * radius
+    assert len(edited.bones()) == 2
+
+
+def test_a_tap_on_a_bends_joint_makes_it_the_users():
+    # the 40-degree tube's elbow comes from the stroke's bend; a tap on it places the
+    # elbow there, the user's: a second tap 1.5 radii up the arm adds a joint beside it
+    # and does not take the elbow away
     mesh, sk, elbow, _, radius = _bent_arm()
     e = sk.positions[elbow]
     cam = front()
     on_it = Stroke(cam, pixel(cam, e), "joint")
     beside = Stroke(cam, pixel(cam, [0, -1.5 * radius, 0]), "joint")
     edited, outcomes = apply_edits(mesh, sk, [(1, on_it), (2, beside)])
-    assert [o.applied for o in outcomes] == [False, True]
-    # the report says the tap kept the elbow as the user's, not only that it did nothing
-    assert "already there" in outcomes[0].note and "kept as yours" in outcomes[0].note
+    assert [o.applied for o in outcomes] == [True, True]
     joints = [j for j in articulations(edited) if edited.kinds[j] == "joint"]
     assert len(joints) == 2
-    assert np.min(np.linalg.norm(edited.positions[joints] - e, axis=1)) < 1e-9
+    assert np.min(np.linalg.norm(edited.positions[joints] - e, axis=1)) < 0.1 * radius
     # a tap on a joint the user already has (the first tap's own) only says it is there
     _, (_, _, third) = apply_edits(mesh, sk, [(1, on_it), (2, beside), (3, beside)])
     assert not third.applied and "already there" in third.note
@@ -390,3 +404,4 @@ def test_a_tap_refused_at_a_bends_joint_makes_it_the_users():
     once, _ = apply_edits(mesh, sk, [(1, on_it)])
     twice, _ = apply_edits(mesh, once, [(2, beside)])
     assert np.allclose(twice.positions, edited.positions) and twice.kinds == edited.kinds
+
