@@ -837,6 +837,13 @@ class SkeletonParams:
         "not two, where the user tapped (within tap_merge_radii too: a guess is no joint "
         "already there); 0: the bend's joint stays",
         thesis=None, range=(0, 100))
+    tap_miss_pixels: float = _p(
+        3.0, "6.2.3",
+        "a tap whose ray misses the mesh but passes within this many pixels of its "
+        "silhouette (a foot's sole tapped a pixel or two below it) means the limb the "
+        "nearest ray that hits shows, to choose the bone it puts a joint on; 0: the bone "
+        "nearest the eye, as for a tap in the void (this project's own)", thesis=None,
+        range=(0, 100))
     tap_snap_radii: float = _p(
         0.25, "6.2.3",
         "a tap this close (local radii) to a bone node makes that node the joint, moved to "

@@ -231,7 +231,9 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     Of the bones the ray reaches, the one it means passes nearest the middle of the
     ray's first stretch inside the mesh (a tap on an arm in front of the body means
     the arm, a tap on the chest of a body with its arms held forward the spine); a
-    ray that misses the mesh means the bone nearest the eye.  The untouched inner
+    ray that misses the mesh means what the nearest ray within ``tap_miss_pixels``
+    that hits shows (:func:`_tapped_point`), and one farther from it the bone nearest
+    the eye.  The untouched inner
     joints the mesh guessed on that bone, and any within ``tap_bend_radii`` local
     radii of the tap's point, become nodes first, and the bone is chosen again
     without them; then so do the untouched bends' joints at the ends of the chosen
@@ -241,7 +243,8 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     o, d = (x[0] for x in stroke.camera.rays(stroke.points))
     if not np.any(rig.parents >= 0):
         return False, None, "the rig has no bone to put a joint on"
-    chosen = _tapped_segment(mesh, rig, o, d, sp)
+    tapped = _tapped_point(mesh, stroke.camera, stroke.points[0], sp)
+    chosen = _tapped_segment(mesh, rig, o, d, tapped, sp)
     if chosen is None:
         return False, None, "the tap's ray passes nowhere near the skeleton"
     # the untouched inner guesses of that bone, and those this near the tap on another
@@ -256,7 +259,7 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
         for jid in sorted(guesses):
             rig.guessed.pop(jid, None)
             _make_node(rig, rig.ids.index(jid))
-        chosen = _tapped_segment(mesh, rig, o, d, sp)
+        chosen = _tapped_segment(mesh, rig, o, d, tapped, sp)
     point, r, c = chosen
     # a bend's joint at an end of the tapped bone, this near, is the method's guess of the
     # articulation the tap places: one elbow, not two joints a radius or so apart, and
@@ -268,7 +271,7 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
         for jid in [rig.ids[x] for x in bends]:
             rig.guessed.pop(jid, None)
             _make_node(rig, rig.ids.index(jid))
-        point, r, c = _tapped_segment(mesh, rig, o, d, sp)
+        point, r, c = _tapped_segment(mesh, rig, o, d, tapped, sp)
     art = rig.articulations()
     gap = np.linalg.norm(rig.pos[art] - point, axis=1)
     near = int(np.argmin(gap))
@@ -306,9 +309,39 @@ def _inner_guesses(rig: _Rig, c: int) -> list:
     return out
 
 
-def _tapped_segment(mesh: Mesh, rig: _Rig, o, d, sp):
+def _tapped_point(mesh: Mesh, camera, pixel, sp):
+    """The point a tap at ``pixel`` means: the middle of its ray's first stretch inside the
+    mesh, as a stroke's point lies midway between its first two hits (4.2.1); or None.
+
+    A ray that misses the mesh, but passes within ``tap_miss_pixels`` of its silhouette
+    (a foot's sole tapped a pixel below it), means what the nearest ray that hits shows.
+    """
+    o, d = (x[0] for x in camera.rays(np.asarray(pixel, dtype=np.float64)[None]))
+    point = _inside_on_ray(mesh, o, d, 0.0)
+    reach = float(sp.tap_miss_pixels)
+    if point is not None or reach <= 0:
+        return point
+    step = 0.5
+    n = int(np.floor(reach / step))
+    grid = step * np.arange(-n, n + 1, dtype=np.float64)
+    off = np.stack(np.meshgrid(grid, grid, indexing="ij"), axis=-1).reshape(-1, 2)
+    length = np.linalg.norm(off, axis=1)
+    keep = (length > 0) & (length <= reach)
+    off, length = off[keep], length[keep]
+    order = np.lexsort((off[:, 1], off[:, 0], length))  # nearest first, ties in a fixed order
+    origins, dirs = camera.rays(np.asarray(pixel, dtype=np.float64)[None] + off[order])
+    ray, _, _ = surface_hits(mesh, origins, dirs)
+    for k in np.unique(ray):  # ascending: the nearest rays that hit first
+        point = _inside_on_ray(mesh, origins[k], dirs[k], 0.0)
+        if point is not None:
+            return point
+    return None
+
+
+def _tapped_segment(mesh: Mesh, rig: _Rig, o, d, tapped, sp):
     """``(point, local radius, child)``: where the tap's ray meets the bone it means, on
-    the segment ``parent(child) -> child``; or None when it reaches no bone."""
+    the segment ``parent(child) -> child``; or None when it reaches no bone.  ``tapped``:
+    the point the tap means (:func:`_tapped_point`), None when it shows no mesh."""
     child = np.flatnonzero(rig.parents >= 0)
     q, _, dist = segments_ray_closest(rig.pos[rig.parents[child]], rig.pos[child], o, d)
     radius = np.maximum(depth(mesh, q), 1e-12 * mesh.scale)
@@ -328,7 +361,6 @@ def _tapped_segment(mesh: Mesh, rig: _Rig, o, d, sp):
     reached = list(best.values())
     if not reached:
         return None
-    tapped = _inside_on_ray(mesh, o, d, 0.0)
     if tapped is None:
         k = min(reached, key=lambda i: float((q[i] - o) @ d))
     else:

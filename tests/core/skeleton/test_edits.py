@@ -405,3 +405,52 @@ def test_a_tap_on_a_bends_joint_makes_it_the_users():
     twice, _ = apply_edits(mesh, once, [(2, beside)])
     assert np.allclose(twice.positions, edited.positions) and twice.kinds == edited.kinds
 
+
+def _two_legs():
+    """Two upright legs joined at the top, the right one half a unit nearer a front view
+    and 0.35 to the side, and a skeleton down both (one bone each, the bar between)."""
+    from skeletor_core.types import Skeleton
+
+    r = 0.15
+    a_top, b_top = np.array([0.0, 0.5, 0.0]), np.array([0.35, 0.5, 0.5])
+    caps = [((0, -1, 0), a_top, r), ((0.35, -1, 0.5), b_top, r), (a_top, b_top, r)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.0),
+                                   [[-0.3, -1.3, -0.3], [0.65, 0.8, 0.8]], 0.03)
+    path = np.vstack([np.linspace([0, -1, 0], a_top, 16), np.linspace(a_top, b_top, 6)[1:],
+                      np.linspace(b_top, [0.35, -1, 0.5], 16)[1:]])
+    kinds = ["node"] * len(path)
+    kinds[0] = kinds[-1] = "end"
+    kinds[15] = kinds[20] = "boundary"
+    sk = Skeleton(path, np.arange(-1, len(path) - 1), tuple(kinds), np.zeros(len(path)))
+    return mesh, sk, r
+
+
+def test_a_tap_a_pixel_off_a_limbs_silhouette_means_that_limb():
+    # seen from the front, the tap is a pixel or two right of the back leg's flank and
+    # misses the mesh; the front leg, 8 pixels farther right, is within reach of its ray
+    # too.  A miss meant "the bone nearest the eye", the front leg: the joint went there.
+    # The nearest ray that hits shows the back leg: the user meant it
+    from skeletor_core.geometry.surface import surface_hits
+
+    mesh, sk, r = _two_legs()
+    cam = front()
+    y = -0.4
+    xs = np.arange(0.1, 0.2, 0.001)
+    o, d = cam.rays(cam.project(np.stack([xs, np.full_like(xs, y), np.zeros_like(xs)], 1))[0])
+    hit = np.zeros(len(xs), bool)
+    hit[np.unique(surface_hits(mesh, o, d)[0])] = True
+    edge = xs[np.argmin(hit)]  # the back leg's silhouette
+    px = pixel(cam, [edge, y, 0.0]) + [1.5, 0.0]
+    tap = Stroke(cam, px, "joint")
+    assert len(surface_hits(mesh, *cam.rays(tap.points))[0]) == 0
+    edited, (made,) = apply_edits(mesh, sk, [(1, tap)])
+    assert made.applied, made.note
+    p = edited.positions[made.joint]
+    assert np.linalg.norm(p[[0, 2]]) < 1e-6 and abs(p[1] - y) < 0.2 * r  # on the back leg
+    # with no pixel of tolerance, the miss means the bone nearest the eye: the front leg
+    from skeletor_core.params import Params, with_value
+
+    off, (made,) = apply_edits(mesh, sk, [(1, tap)],
+                               with_value(Params(), "skeleton", "tap_miss_pixels", 0.0))
+    assert made.applied and edited.n_joints == off.n_joints
+    assert abs(off.positions[made.joint][0] - 0.35) < 1e-6
