@@ -669,6 +669,26 @@ class SkeletonParams:
         "left out): a shaky careful stroke's zigzag is no elbow (docs/sketch-skeleton.md has "
         "the measurements).  0: every bend (this project's own)",
         thesis=None, range=(0, 100))
+    stroke_bend_strong_jitter: float = _p(
+        3.0, "6.2.3",
+        "a bend of the screen stroke no farther from the chord of its neighbours than this "
+        "many times the stroke's wobble (stroke_bend_min_jitter's measure) is weak: a joint "
+        "only where the mesh agrees (stroke_bend_centre_turn_deg).  The shared messy "
+        "sessions' wobble bends over straight limbs stand 1.5-3.5 times their wobble; "
+        "the quick wolf's wrist, a real joint on a straight leg, 3.4 (this project's own)",
+        thesis=None, range=(0, 100))
+    stroke_bend_centre_turn_deg: float = _p(
+        8.0, "6.2.3",
+        "a weak stroke bend (stroke_bend_strong_jitter) is a joint only where the part's "
+        "skeleton bone, its level-set centreline, turns by at least this many degrees "
+        "between the chords one section radius before and after a point within half a "
+        "radius of its point nearest the bend (splitting.centreline_turn): a hand's wobble "
+        "over a straight limb leaves that centreline straight; where that radius does not "
+        "fit on the bone the bend is kept.  On the shared sessions the weak bends at artist "
+        "joints turn 9.9 degrees or more there, the wobble's it drops 6.7 or less; 10 drops "
+        "17364's messy elbow.  "
+        "0: every bend past stroke_bend_min_jitter (this project's own)",
+        thesis=None, range=(0, 180))
     chain_meet_radii: float = _p(
         2.5, "6.2.3",
         "where the drawn bones of two strokes meet end to end, their ends closer than this "

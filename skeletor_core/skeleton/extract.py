@@ -123,8 +123,12 @@ def extract_skeleton(mesh: Mesh, segmentation: Segmentation, reference_bones,
         smooth_bones(mesh, state, params)
     drop_crowded_nodes(state, sp.crowded_node_fraction)
 
+    lines = {}
+    for b in state.bones:
+        if state.part_kind.get(b.part, 0) <= 2:
+            lines.setdefault(b.part, []).append(state.line(b))
     split_bones(mesh, state, params,
-                stroke_bends(mesh, reference_bones, strokes, params, state.chained))
+                stroke_bends(mesh, reference_bones, strokes, params, state.chained, lines))
     drop_folds(state, sp.dp_split_angle_deg)
     collapse_short_bones(mesh, state, sp.min_bone_radii)
     articulate_limb_roots(mesh, segmentation, state, sp)

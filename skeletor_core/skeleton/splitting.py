@@ -48,10 +48,14 @@ _MAX_SAMPLES = 400
 #: Lengths closer than this (a fraction of Mesh.scale) are one length to
 #: :func:`collapse_short_bones`'s order: a tolerance of rounding (this project's own).
 _EQUAL_LENGTH = 1e-9
+#: Where :func:`centreline_turn` looks, in section radii along the bone from its point
+#: nearest a stroke bend: the hand's wobble moves a bend by up to half a radius on the
+#: shared sessions' limbs and on a bent tube stroked shakily (this project's own).
+_TURN_SHIFTS = (-0.5, -0.25, 0.0, 0.25, 0.5)
 
 
 def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
-                 chained=None) -> dict:
+                 chained=None, lines=None) -> dict:
     """Where the user's strokes bend, per part: the joints a stroke along a
     limb chain asks for inside one part.
 
@@ -67,7 +71,12 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
     that lies no farther from the chord of its neighbours than
     ``stroke_bend_min_jitter`` times the stroke's own zigzag
     (:func:`bend_offsets`, :func:`stroke_jitter`) is the wobble of the hand,
-    not a joint.  Without
+    not a joint.  A weak bend, no farther than ``stroke_bend_strong_jitter``
+    times that zigzag, is one only where the mesh agrees: where the part's
+    skeleton bone (``lines``: part -> the polylines of its bones, the level-set
+    centreline of 6.2.2) turns by at least ``stroke_bend_centre_turn_deg``
+    near its point nearest the bend (:func:`centreline_turn`); the wobble of
+    a hand over a straight limb leaves that centreline straight.  Without
     strokes the reference bone's own bends are used.  A part whose drawn
     bone continues another stroke's end to end (:func:`chained_parts`) has
     none: that user starts a new stroke at each joint.  ``chained`` gives those
@@ -106,19 +115,74 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
                 flat = np.column_stack([pts, np.zeros(len(pts))])
                 idx = [a for a, _ in douglas_peucker_split(flat, angle, frac)[1:]]
                 wobble = stroke_jitter(pts, idx)
-                idx = [a for a, dev in zip(idx, bend_offsets(pts, idx))
-                       if dev > sp.stroke_bend_min_jitter * wobble]
-                if not idx:
+                offsets = bend_offsets(pts, idx)
+                keep = [k for k, dev in enumerate(offsets)
+                        if dev > sp.stroke_bend_min_jitter * wobble]
+                if not keep:
                     continue
-                origins, dirs = st.camera.rays(pts[idx])
-                for o, d in zip(origins, dirs):
+                weak = [offsets[k] <= sp.stroke_bend_strong_jitter * wobble for k in keep]
+                origins, dirs = st.camera.rays(pts[[idx[k] for k in keep]])
+                for o, d, w in zip(origins, dirs, weak):
                     q, dist = ray_closest(ref, o, d)
-                    if dist <= sp.stroke_bend_radii * depth(mesh, q):
-                        drawn.append((q, si))
+                    if dist > sp.stroke_bend_radii * depth(mesh, q):
+                        continue
+                    if w and lines is not None and sp.stroke_bend_centre_turn_deg > 0:
+                        turn = centreline_turn(mesh, lines.get(p, ()), q)
+                        if turn is not None and turn < sp.stroke_bend_centre_turn_deg:
+                            continue
+                    drawn.append((q, si))
             found = one_bend_per_place(mesh, ref, drawn, sp.stroke_bend_merge_radii)
         if found:
             out[p] = np.array(found)
     return out
+
+
+def centreline_turn(mesh: Mesh, lines, q):
+    """How far the skeleton bone nearest ``q`` turns near there, in degrees.
+
+    Of the polylines ``lines`` (a part's bones) the one passing nearest the
+    point ``q``; at its point nearest ``q``, and at points a quarter and half
+    a section radius (:func:`~skeletor_core.geometry.surface.section_radii`
+    across the bone there, the depth where that has no value) before and
+    after it, the angle between the chords to the bone's points one radius
+    before and after (each cut short at the bone's ends): the largest.  A
+    stroke's bend lands up to half a radius from the limb's bend (the hand's
+    wobble moves it).  ``None`` (no evidence) when there is no bone, or every
+    such point lies within half a radius of an end.
+    """
+    best = None
+    for line in lines:
+        line = np.asarray(line, dtype=np.float64)
+        if len(line) < 2:
+            continue
+        d = float(polyline_distances(line, q[None])[0])
+        if best is None or d < best[0]:
+            best = (d, line)
+    if best is None:
+        return None
+    line = best[1]
+    total = polyline_length(line)
+    if total <= 0:
+        return None
+    s0 = arc_position(line, q)
+    eps = 1e-3 * total
+    at = point_at_arc_length(line, np.array([s0]))
+    tangent = (point_at_arc_length(line, np.array([min(total, s0 + eps)]))
+               - point_at_arc_length(line, np.array([max(0.0, s0 - eps)])))
+    r = float(section_radii(mesh, at, tangent)[0])
+    if not np.isfinite(r) or r <= 0:
+        r = float(depth(mesh, at)[0])
+    turns = []
+    for s in s0 + r * np.array(_TURN_SHIFTS):
+        a, b = max(0.0, s - r), min(total, s + r)
+        if not 0.0 <= s <= total or s - a < 0.5 * r or b - s < 0.5 * r:
+            continue
+        p = point_at_arc_length(line, np.array([a, s, b]))
+        u, v = p[1] - p[0], p[2] - p[1]
+        den = float(np.linalg.norm(u) * np.linalg.norm(v))
+        if den > 0:
+            turns.append(float(np.degrees(np.arccos(np.clip(float(u @ v) / den, -1.0, 1.0)))))
+    return max(turns) if turns else None
 
 
 def one_bend_per_place(mesh: Mesh, ref: np.ndarray, bends: list, radii: float) -> list:

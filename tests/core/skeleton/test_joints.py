@@ -248,7 +248,9 @@ def test_the_wobble_of_a_short_shaky_stroke_gives_no_inner_joint(cylinder):
     from skeletor_core.params import Params, with_value
     from skeletor_core.skeleton.splitting import bend_offsets, stroke_jitter
 
-    every = with_value(Params(), "skeleton", "stroke_bend_min_jitter", 0.0)
+    # the zigzag's rule off, and the mesh's (a weak bend over a straight centreline) too
+    no_min = with_value(Params(), "skeleton", "stroke_bend_min_jitter", 0.0)
+    every = with_value(no_min, "skeleton", "stroke_bend_centre_turn_deg", 0.0)
 
     def inner(mesh, path, jitter, seed, params=None):
         seg, bones, strokes = _stroked_once(mesh, path, jitter, n=14, seed=seed,
@@ -260,6 +262,7 @@ def test_the_wobble_of_a_short_shaky_stroke_gives_no_inner_joint(cylinder):
     for seed in (2, 5):
         assert len(inner(cylinder, straight, 2.0, seed, every)) >= 2
         assert inner(cylinder, straight, 2.0, seed) == []
+        assert inner(cylinder, straight, 2.0, seed, no_min) == []
     mesh = shapes.bent_tube(1.0, 1.0, 20.0, radius=0.15)
     d2 = np.array([np.sin(np.radians(20)), np.cos(np.radians(20)), 0.0])
     for seed in (0, 1, 2):
@@ -270,6 +273,73 @@ def test_the_wobble_of_a_short_shaky_stroke_gives_no_inner_joint(cylinder):
     assert np.isclose(stroke_jitter(line), 2.0)
     assert stroke_jitter(np.linspace([0, 0], [5, 5], 9)) < 1e-12
     assert stroke_jitter(line[:2]) == 0.0
+
+
+def _zigzag_stroked(mesh, path, zigzag, n=31):
+    """One part, one stroke over ``path`` from the front (100 pixels a unit), each
+    point pushed ``zigzag`` pixels to alternate sides of it: a shaky hand whose
+    wobble (:func:`stroke_jitter`) is four times that."""
+    from skeletor_core.geometry.polylines import arc_lengths, point_at_arc_length
+    from skeletor_core.types import ReferenceBone, Stroke
+
+    cam = shapes.camera_looking_at([0, 0, 0], direction=(0, 0, -1), parallel_scale=3.0)
+    path = np.asarray(path, dtype=np.float64)
+    pix, _ = cam.project(point_at_arc_length(path, np.linspace(0, arc_lengths(path)[-1], n)))
+    t = np.gradient(pix, axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    side = np.where(np.arange(n) % 2, 1.0, -1.0)[:, None]
+    stroke = Stroke(cam, pix + zigzag * side * np.column_stack([-t[:, 1], t[:, 0]]))
+    o, d = cam.rays(stroke.points)
+    pts = o + ((0.0 - o[:, 2]) / d[:, 2])[:, None] * d
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    return (segmentation_from_labels(mesh, labels),
+            [ReferenceBone(pts, np.arange(mesh.n_faces), (0,), ((0, 0),))], [stroke])
+
+
+def test_a_weak_stroke_bend_over_a_straight_limb_is_no_joint():
+    """A messy hand bows its stroke over a straight limb: a bend of 12-15 degrees,
+    only two or three times the stroke's own zigzag off its chord.  Only the
+    stroke bends there; the limb's level-set centreline runs straight, and no
+    joint comes of it.  A limb bent as much, stroked the same, keeps its joint
+    (its centreline turns there), and so does an L.  With the mesh's say off
+    (stroke_bend_centre_turn_deg 0) the straight limb gets the wobble's joint.
+    """
+    from skeletor_core.geometry.polylines import douglas_peucker_split
+    from skeletor_core.params import Params, with_value
+    from skeletor_core.skeleton.splitting import bend_offsets, stroke_jitter
+
+    r = 0.15
+    off = with_value(Params(), "skeleton", "stroke_bend_centre_turn_deg", 0.0)
+    sp = Params().skeleton
+
+    def inner(mesh, path, params=None):
+        seg, bones, strokes = _zigzag_stroked(mesh, path, 1.25)
+        pts = strokes[0].points
+        cuts = [a for a, _ in douglas_peucker_split(
+            np.column_stack([pts, np.zeros(len(pts))]), sp.dp_stroke_angle_deg,
+            Params().topology.min_piece_fraction)[1:]]
+        ratio = bend_offsets(pts, cuts) / stroke_jitter(pts, cuts)
+        sk = extract_skeleton(mesh, seg, bones, params, strokes=strokes)
+        return [sk.positions[j] for j in range(sk.n_joints)
+                if sk.kinds[j] not in ("node", "end")], ratio
+
+    for turn in (12.0, 15.0):
+        d = 0.55 * np.tan(np.radians(turn / 2))  # a V across the axis, within the limb
+        bow = [[d, -1.1, 0], [-d, 0, 0], [d, 1.1, 0]]
+        joints, ratio = inner(shapes.cylinder(2.3, r), bow)
+        # one weak bend: past stroke_bend_min_jitter, within stroke_bend_strong_jitter
+        assert len(ratio) == 1
+        assert sp.stroke_bend_min_jitter < ratio[0] <= sp.stroke_bend_strong_jitter
+        assert joints == [], turn
+        assert len(inner(shapes.cylinder(2.3, r), bow, off)[0]) == 1
+        th = np.radians(turn)
+        bent = np.vstack([[0, -1.1, 0], [0, 0, 0], 1.1 * np.array([np.sin(th), np.cos(th), 0])])
+        joints, ratio = inner(shapes.bent_tube(1.0, 1.0, turn, radius=r), bent)
+        assert len(ratio) == 1 and ratio[0] <= sp.stroke_bend_strong_jitter
+        assert len(joints) == 1 and np.linalg.norm(joints[0]) < r, turn
+    joints, _ = inner(shapes.bent_tube(1.0, 1.0, 90.0, radius=r),
+                      shapes.bent_path(1.1, 1.1, 90.0, 1.5 * r))
+    assert len(joints) == 1 and np.linalg.norm(joints[0]) < 1.5 * r
 
 
 def test_a_sparse_noiseless_stroke_keeps_its_bends():
