@@ -29,6 +29,11 @@ Goals (issue 13): no failed bend; ``far`` exactly 0; the correction's pairs
 at most 1/5 of LBS's over all bends, and in no bend more than LBS's; its
 mean |dV| at most LBS's.
 
+On the artist rigs a failed bend where LBS fails too is reported apart, with
+its bone: under LBS a vertex follows the drag by exactly its weight on the
+moved joints, so that miss is the artist's weights' (a blend wider than the
+bone), not this project's; the rest are the deformers' own.
+
 Rigs:
 
 * ``artist``: the RigNet models' own skeletons and skin weights
@@ -332,6 +337,14 @@ class Bend:
         return best[1]
 
 
+def weights_failures(rows) -> dict:
+    """Per deformer, the failed bends whose LBS misses too: under LBS a vertex follows
+    the drag by exactly its weight on the moved joints, so such a miss is the weights'
+    (on the artist rigs, the artist's, not this project's)."""
+    return {m: sum(1 for r in rows if r[m]["miss"] > FOLLOW and r["lbs"]["miss"] > FOLLOW)
+            for m in METHODS}
+
+
 def fmt(v):
     return f"{v:6.1f}" if isinstance(v, float) else f"{v:>6}"
 
@@ -353,6 +366,17 @@ def summary(rows, kind):
         print(f"{kind}: {m}: more pairs than LBS in {worse}/{n} bends, at most 1/5 of LBS's in "
               f"{fifth}/{n}; failed bends (miss > {FOLLOW}) {len(failed)}/{n} (largest miss "
               f"{max(r[m]['miss'] for r in rows):.2f}); far vertices move up to {far:.3g} %")
+    if kind == "artist":
+        weights = weights_failures(rows)
+        print(f"{kind}: failed bends in the artist's own weights (LBS misses too: under LBS a "
+              f"vertex follows the drag by its weight on the moved joints, so its miss is the "
+              f"weights'): LBS/DQS/Lap {'/'.join(str(weights[m]) for m in METHODS)}; the "
+              f"deformers' own (LBS follows): " + "/".join(
+                  str(sum(r[m]["miss"] > FOLLOW for r in rows) - weights[m]) for m in METHODS))
+        bends = [f"{r['model']} {r['joint']} {r['angle']:.0f}" for r in rows
+                 if r["lbs"]["miss"] > FOLLOW]
+        if bends:
+            print(f"{kind}: the bends the artist's weights fail: {', '.join(bends)}")
     empty = sum(1 for r in rows if r["lbs"]["miss"] == float("inf"))
     if empty:
         print(f"{kind}: {empty}/{n} bends move no vertex mostly (no limb): failed, miss inf")
@@ -391,13 +415,17 @@ def per_model(rows, kind):
     """Each model's figures, to judge a change by its worst model too."""
     rows = [r for r in rows if r["kind"] == kind]
     print(f"{kind}: per model: bends | new pairs LBS, DQS/LBS, Lap/LBS, worst Lap-LBS in one "
-          "bend | failed LBS/DQS/Lap | mean |dV| % LBS/DQS/Lap | max edge % LBS | LBS's pairs "
+          "bend | failed LBS/DQS/Lap (artist: of them in the artist's weights) | mean |dV| % "
+          "LBS/DQS/Lap | max edge % LBS | LBS's pairs "
           "out of the correction's reach / LBS's")
     for model in dict.fromkeys(r["model"] for r in rows):
         mr = [r for r in rows if r["model"] == model]
         tot = {m: sum(r[m]["pairs"] for r in mr) for m in METHODS}
         worst = max(r["laplacian"]["pairs"] - r["lbs"]["pairs"] for r in mr)
         failed = "/".join(str(sum(r[m]["miss"] > FOLLOW for r in mr)) for m in METHODS)
+        if kind == "artist" and any(r["lbs"]["miss"] > FOLLOW for r in mr):
+            weights = weights_failures(mr)
+            failed += f" (weights {'/'.join(str(weights[m]) for m in METHODS)})"
         dv = [r for r in mr if r["lbs"]["dv"] != "-"]
         dvs = "/".join(f"{np.mean([abs(r[m]['dv']) for r in dv]):.2f}" for m in METHODS) \
             if dv else "-"
@@ -460,7 +488,8 @@ def main(argv=None):
                     lbs = deformer.lbs(transforms=T)
                     out = {"lbs": lbs, "laplacian": deformer.deform(pose),
                            "dqs": dual_quaternion_skinning(mesh.vertices, sk, w, transforms=T)}
-                    row = {"kind": kind, "model": name, "shown": deformer.last_result}
+                    row = {"kind": kind, "model": name, "shown": deformer.last_result,
+                           "joint": sk.names[pivot], "angle": angle}
                     for m in METHODS:
                         row[m] = bend.measure(out[m], lbs, T, deformer.guard_faces)
                     # what the user sees while the mouse moves: the drag's moving frame
