@@ -18,7 +18,8 @@ script reports per bend:
   bone, as its mean distance from the rigidly turned rest position over the
   mean distance that turn moves it (0: it follows the drag; a bend fails
   above ``FOLLOW``; a bend with no limb, no vertex mostly on those joints,
-  is ``inf``: nothing follows the drag, a failed bend);
+  is ``inf``: nothing follows the drag, a failed bend, and so is one of a bone
+  that no vertex is weighted to at all, which moves nothing);
 * ``far``: the largest displacement, in percent of the model's size, of a
   vertex with no weight on the moved joints (LBS: exactly 0).
 
@@ -67,6 +68,7 @@ from skeletor_core.deform import (  # noqa: E402
     self_intersecting_pairs,
 )
 from skeletor_core.deform.intersections import occupied_volume  # noqa: E402
+from skeletor_core.deform.lbs import weight_matrix  # noqa: E402
 from skeletor_core.deform.pose import select_bone  # noqa: E402
 from skeletor_core.deform.volume import closed_faces  # noqa: E402
 from skeletor_core.types import Skeleton, SkinWeights  # noqa: E402
@@ -279,6 +281,10 @@ class Bend:
         labels[sel.dynamic] = 1
         blend = deformer.mixed(labels)
         self.ok = bool(blend.any())
+        dyn = np.zeros(sk.n_joints)
+        dyn[sel.dynamic] = 1.0
+        # no vertex has any weight on the dragged bone's joints: the bend moves nothing
+        self.moves_nothing = not bool((W @ dyn).any())
         if not self.ok:
             return
         self.radius = float(np.median(np.linalg.norm(
@@ -287,8 +293,6 @@ class Bend:
         e = mesh.edges
         self.near_edges = e[near[e[:, 0]] & near[e[:, 1]]]
         self.far_faces = ~near[mesh.faces].any(axis=1)
-        dyn = np.zeros(sk.n_joints)
-        dyn[sel.dynamic] = 1.0
         on_dynamic = np.asarray(W @ dyn).ravel()
         self.limb = on_dynamic >= 0.5     # the vertices that mostly follow the drag
         self.first = sel.first
@@ -337,6 +341,18 @@ class Bend:
         return best[1]
 
 
+def nothing_moved(kind, model, joint, angle) -> dict:
+    """The row of a bend whose bone no vertex is weighted to: nothing moves, so nothing
+    follows the drag (miss inf, failed); no pair, no volume change."""
+    still = {"pairs": 0, "dv": "-", "edge": 0.0, "miss": float("inf"), "far": 0.0,
+             "same": 0, "out": 0, "move": 0.0}
+    row = {"kind": kind, "model": model, "joint": joint, "angle": angle, "shown": "lbs",
+           "frame_shown": "lbs", "frame": dict(still), "nothing": True}
+    for m in METHODS:
+        row[m] = dict(still)
+    return row
+
+
 def weights_failures(rows) -> dict:
     """Per deformer, the failed bends whose LBS misses too: under LBS a vertex follows
     the drag by exactly its weight on the moved joints, so such a miss is the weights'
@@ -379,7 +395,9 @@ def summary(rows, kind):
             print(f"{kind}: the bends the artist's weights fail: {', '.join(bends)}")
     empty = sum(1 for r in rows if r["lbs"]["miss"] == float("inf"))
     if empty:
-        print(f"{kind}: {empty}/{n} bends move no vertex mostly (no limb): failed, miss inf")
+        nothing = sum(1 for r in rows if r.get("nothing"))
+        print(f"{kind}: {empty}/{n} bends move no vertex mostly (no limb): failed, miss inf; "
+              f"of them {nothing} move no vertex at all (no weight on the bone's joints)")
     worse = sum(1 for r in rows if r["frame"]["pairs"] > r["lbs"]["pairs"])
     failed = sum(1 for r in rows if r["frame"]["miss"] > FOLLOW)
     shown = [r["frame_shown"] for r in rows]
@@ -399,7 +417,7 @@ def summary(rows, kind):
     print(f"{kind}: the guard showed LBS in {shown.count('lbs')}/{n} bends, held the limb in "
           f"{shown.count('held')}, blended in {shown.count('blend')} and dropped the volume "
           f"constraint in {shown.count('plain')}")
-    mv = np.array([r["laplacian"]["move"] for r in rows])
+    mv = np.array([r["laplacian"]["move"] for r in rows if not r.get("nothing")])
     print(f"{kind}: Laplacian's largest move from LBS: median {np.median(mv):.1f}, "
           f"max {mv.max():.1f} local radii")
     out = sum(r["lbs"]["out"] for r in rows)
@@ -436,6 +454,58 @@ def per_model(rows, kind):
               f" {worst:>5} | {failed} | {dvs} | {edge:.0f} | {out:.2f}")
 
 
+def rig_bends(name, kind, mesh, sk, w, params=None, joints="all", max_joints=0,
+              quiet=True) -> list:
+    """The rows of every bend of one rig (each bone at each of ``ANGLES``), printed
+    unless ``quiet``."""
+    rows = []
+    rest_pairs = set(map(tuple, self_intersecting_pairs(mesh.vertices, mesh.faces).tolist()))
+    closed = closed_faces(mesh)
+    v0 = occupied_volume(mesh.vertices, mesh.faces[closed]) if len(closed) else None
+    deformer = LaplacianDeformer(mesh, sk, w, params)
+    W = weight_matrix(w, sk.n_joints)
+    bones = limb_joints(sk) if joints == "limbs" else articulation_bones(sk)
+    if max_joints:
+        bones = bones[:max_joints]
+    for pivot, tip in bones:
+        bend = Bend(mesh, sk, W, rest_pairs, closed, v0, pivot, tip, deformer)
+        if not bend.ok:
+            # a bone no vertex is weighted to: its bends move nothing (failed); one whose
+            # vertices follow it wholly, with no blend, turns them rigidly
+            if bend.moves_nothing:
+                for angle in ANGLES:
+                    rows.append(nothing_moved(kind, name, sk.names[pivot], angle))
+                    if not quiet:
+                        print(f"{name[:12]:<12} {kind:<8} {sk.names[pivot][:14]:<14} "
+                              f"{angle:>4.0f} | moves no vertex (no weight on its joints): "
+                              "failed, miss inf", flush=True)
+            continue
+        deformer.select(tip)
+        for angle in ANGLES:
+            pose = bend.pose(deformer, pivot, tip, angle)
+            T = joint_transforms(sk, pose)
+            lbs = deformer.lbs(transforms=T)
+            out = {"lbs": lbs, "laplacian": deformer.deform(pose),
+                   "dqs": dual_quaternion_skinning(mesh.vertices, sk, w, transforms=T)}
+            row = {"kind": kind, "model": name, "shown": deformer.last_result,
+                   "joint": sk.names[pivot], "angle": angle}
+            for m in METHODS:
+                row[m] = bend.measure(out[m], lbs, T, deformer.guard_faces)
+            # what the user sees while the mouse moves: the drag's moving frame
+            row["frame"] = bend.measure(deformer.drag_frame(pose), lbs, T, deformer.guard_faces)
+            row["frame_shown"] = deformer.last_result
+            rows.append(row)
+            if not quiet:
+                a, d, b = row["lbs"], row["dqs"], row["laplacian"]
+                print(f"{name[:12]:<12} {kind:<8} {sk.names[pivot][:14]:<14} "
+                      f"{angle:>4.0f} | {a['pairs']:>5} {fmt(a['dv'])} {a['edge']:6.1f}"
+                      f" {a['miss']:5.2f} | {d['pairs']:>5} {fmt(d['dv'])} {d['edge']:6.1f} "
+                      f"{d['miss']:5.2f} | {b['pairs']:>5} {fmt(b['dv'])} "
+                      f"{b['edge']:6.1f} {b['miss']:5.2f} {b['move']:5.1f} "
+                      f"{b['far']:6.3f} {row['shown']}", flush=True)
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rigs", default="artist,pipeline")
@@ -448,7 +518,6 @@ def main(argv=None):
     ap.add_argument("--quiet", action="store_true", help="print the totals only")
     args = ap.parse_args(argv)
     from skeletor_core.cli import parse_settings
-    from skeletor_core.deform.lbs import weight_matrix
 
     # NAME=VALUE of the deform group, parsed as skeletor-rig --set parses it
     params = parse_settings([s if "." in s.split("=", 1)[0] else f"deform.{s}"
@@ -468,44 +537,8 @@ def main(argv=None):
     print("-" * len(header))
     for source in sources:
         for name, kind, mesh, sk, w in source:
-            rest_pairs = set(map(tuple, self_intersecting_pairs(mesh.vertices,
-                                                                 mesh.faces).tolist()))
-            closed = closed_faces(mesh)
-            v0 = occupied_volume(mesh.vertices, mesh.faces[closed]) if len(closed) else None
-            deformer = LaplacianDeformer(mesh, sk, w, params)
-            W = weight_matrix(w, sk.n_joints)
-            bones = limb_joints(sk) if args.joints == "limbs" else articulation_bones(sk)
-            if args.max_joints:
-                bones = bones[:args.max_joints]
-            for pivot, tip in bones:
-                bend = Bend(mesh, sk, W, rest_pairs, closed, v0, pivot, tip, deformer)
-                if not bend.ok:
-                    continue
-                deformer.select(tip)
-                for angle in ANGLES:
-                    pose = bend.pose(deformer, pivot, tip, angle)
-                    T = joint_transforms(sk, pose)
-                    lbs = deformer.lbs(transforms=T)
-                    out = {"lbs": lbs, "laplacian": deformer.deform(pose),
-                           "dqs": dual_quaternion_skinning(mesh.vertices, sk, w, transforms=T)}
-                    row = {"kind": kind, "model": name, "shown": deformer.last_result,
-                           "joint": sk.names[pivot], "angle": angle}
-                    for m in METHODS:
-                        row[m] = bend.measure(out[m], lbs, T, deformer.guard_faces)
-                    # what the user sees while the mouse moves: the drag's moving frame
-                    row["frame"] = bend.measure(deformer.drag_frame(pose), lbs, T,
-                                                deformer.guard_faces)
-                    row["frame_shown"] = deformer.last_result
-                    rows.append(row)
-                    if not args.quiet:
-                        a, d, b = row["lbs"], row["dqs"], row["laplacian"]
-                        print(f"{name[:12]:<12} {kind:<8} {sk.names[pivot][:14]:<14} "
-                              f"{angle:>4.0f} | {a['pairs']:>5} {fmt(a['dv'])} {a['edge']:6.1f}"
-                              f" {a['miss']:5.2f} | {d['pairs']:>5} {fmt(d['dv'])} "
-                              f"{d['edge']:6.1f} "
-                              f"{d['miss']:5.2f} | {b['pairs']:>5} {fmt(b['dv'])} "
-                              f"{b['edge']:6.1f} {b['miss']:5.2f} {b['move']:5.1f} "
-                              f"{b['far']:6.3f} {row['shown']}", flush=True)
+            rows += rig_bends(name, kind, mesh, sk, w, params, args.joints, args.max_joints,
+                              args.quiet)
     for kind in sorted({r["kind"] for r in rows}):
         summary(rows, kind)
     for kind in sorted({r["kind"] for r in rows}):

@@ -4,7 +4,9 @@ and still counted in the totals."""
 
 from __future__ import annotations
 
-from benchmarks.deform_quality import FOLLOW, METHODS, summary
+import numpy as np
+
+from benchmarks.deform_quality import ANGLES, FOLLOW, METHODS, summary
 
 
 def _row(model, joint, angle, lbs, dqs, lap, kind="artist"):
@@ -42,3 +44,27 @@ def test_artist_weight_failures_are_reported_apart_and_still_counted(capsys):
     out = capsys.readouterr().out
     assert "failed bends (miss > 0.1) 1/1" in out
     assert "artist" not in out
+
+
+def test_a_bone_no_vertex_is_weighted_to_is_a_failed_bend_not_a_skipped_one(capsys):
+    from benchmarks.deform_quality import rig_bends
+    from skeletor_core.types import Skeleton
+    from tests.core.deform.conftest import tube_rig
+
+    rig = tube_rig(nodes=0)
+    sk = rig.skeleton
+    # a stub off the elbow, as 17364's head chain: a bone the skin gives no vertex
+    sk = Skeleton(np.vstack([sk.positions, [[0.1, 0.1, 0.0]]]),
+                  np.append(sk.parents, rig.elbow), ("end", "junction", "end", "end"),
+                  np.zeros(4, dtype=np.int64), ("shoulder", "elbow", "hand", "stub"))
+    rows = rig_bends("tube", "pipeline", rig.mesh, sk, rig.weights)
+    stub = [r for r in rows if r.get("nothing")]
+    assert [(r["joint"], r["angle"]) for r in stub] == [("elbow", a) for a in ANGLES]
+    assert all(r[m]["miss"] == float("inf") for r in stub for m in METHODS)
+    # the elbow's real bend is measured and follows
+    hand = [r for r in rows if r["joint"] == "elbow" and not r.get("nothing")]
+    assert len(hand) == len(ANGLES) and all(r["lbs"]["miss"] < FOLLOW for r in hand)
+    summary(rows, "pipeline")
+    out = capsys.readouterr().out
+    assert f"failed bends (miss > 0.1) {len(ANGLES)}/{len(rows)}" in out
+    assert f"of them {len(ANGLES)} move no vertex at all" in out
