@@ -19,6 +19,7 @@ __all__ = [
     "closest_point",
     "closest_point_each",
     "closest_points",
+    "closest_points_pruned",
     "cross_rows",
     "cut_at",
     "douglas_peucker_split",
@@ -209,6 +210,103 @@ def closest_points(poly, queries):
         rows = np.arange(len(j))
         points[b], arc[b], dist[b] = foot[rows, j], s[j] + t[rows, j] * seg[j], d[rows, j]
     return points, arc, dist
+
+
+#: Below this many (query, segment) pairs :func:`closest_points_pruned` does what
+#: :func:`closest_points` does, every pair: building its tree would cost more than it
+#: saves (this project's own bound, issue 12).
+_PRUNE_MIN_PAIRS = 1 << 12
+#: Balls each query of :func:`closest_points_pruned` asks its KD-tree for (this
+#: project's own; a query with more balls near it tries every segment).
+_PRUNE_NEIGHBOURS = 16
+
+
+def _pruning_samples(poly: np.ndarray):
+    """Points along each segment of ``poly`` and the radius of a ball about each that
+    holds its stretch of the segment: ``(points (M, D), radius (M,), segment (M,))``.
+
+    Each segment is cut into pieces no longer than the mean segment, so that one long
+    segment beside short ones does not make every ball large; a piece's point is its
+    middle and its radius half its length.
+    """
+    a = poly[:-1]
+    ab = poly[1:] - a
+    ln = np.linalg.norm(ab, axis=1)
+    step = float(ln.mean())
+    n = np.ones(len(ln), np.int64)
+    if step > 0:
+        n = np.maximum(np.ceil(ln / step), 1).astype(np.int64)
+    seg = np.repeat(np.arange(len(ln)), n)
+    first = np.cumsum(n) - n
+    frac = (np.arange(len(seg)) - first[seg] + 0.5) / n[seg]
+    return a[seg] + frac[:, None] * ab[seg], 0.5 * ln[seg] / n[seg], seg
+
+
+def closest_points_pruned(poly, queries):
+    """:func:`closest_points`, value for value, without trying every segment for every query.
+
+    The same ``(points, arc, distance)``, bit for bit, ties going to the lower segment as
+    there: only the segments that can hold a query's closest point are tried, with the
+    same arithmetic.  Each segment is covered by balls (:func:`_pruning_samples`); the
+    nearest ball centre to a query bounds its distance to the polyline from above,
+    ``d_up``, and a segment is tried only if one of its balls comes within ``d_up`` of the
+    query (its centre within ``d_up`` plus its radius), with a margin far above the
+    rounding of these distances.  A KD-tree of the centres gives each query its
+    :data:`_PRUNE_NEIGHBOURS` nearest; a query with still more balls that near (the centre
+    of a ring) tries every segment.  So the faces around a bone of ``S`` segments try a
+    few of them each, not ``S``.  For few pairs it is :func:`closest_points` itself, as
+    for non-finite input.
+
+    Parameters and returns: as :func:`closest_points`.
+    """
+    from scipy.spatial import cKDTree
+
+    poly = np.asarray(poly, dtype=np.float64)
+    q = np.asarray(queries, dtype=np.float64).reshape(-1, poly.shape[1])
+    n_seg = len(poly) - 1
+    if (n_seg < 1 or len(q) == 0 or len(q) * n_seg < _PRUNE_MIN_PAIRS
+            or not np.isfinite(poly).all() or not np.isfinite(q).all()):
+        return closest_points(poly, q)
+    # the same segment lengths, arc lengths and squared lengths as closest_points / _feet
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    a = poly[:-1]
+    ab = poly[1:] - a
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    denom = np.where(ab2 > 0, ab2, 1.0)
+    centre, radius, owner = _pruning_samples(poly)
+    # every distance here is rounded by a few ulps of the coordinates' magnitude: a
+    # margin of 1e-9 of it keeps every segment that can tie for the minimum
+    margin = 1e-9 * (float(np.abs(poly).max()) + float(np.abs(q).max()) + float(s[-1]))
+    k = min(_PRUNE_NEIGHBOURS, len(centre))
+    dist, idx = cKDTree(centre).query(q, k=k)
+    dist, idx = dist.reshape(len(q), k), idx.reshape(len(q), k)
+    d_up = dist[:, :1]
+    # a ball that can hold a closest point: its centre within d_up + its radius
+    try_ = dist - radius[idx] <= d_up + 2 * margin
+    # a query whose k-th centre is still that near may have more such balls: it tries
+    # every segment (closest_points itself, on those queries)
+    more = dist[:, -1] <= d_up[:, 0] + float(radius.max()) + 2 * margin
+    if k == len(centre):
+        more[:] = False
+    qi, col = np.nonzero(try_)  # by query, then by ball
+    j = owner[idx[qi, col]]
+    # _feet's arithmetic on these pairs alone
+    rel = q[qi] - a[j]
+    t = np.clip(np.einsum("pj,pj->p", rel, ab[j]) / denom[j], 0.0, 1.0)
+    foot = a[j] + t[:, None] * ab[j]
+    d = np.linalg.norm(foot - q[qi], axis=1)
+    # per query the least distance, at the lowest segment among equals (np.argmin's tie)
+    starts = np.flatnonzero(np.r_[True, qi[1:] != qi[:-1]])
+    low = np.minimum.reduceat(d, starts)
+    tie = d == low[qi]
+    jj = np.minimum.reduceat(np.where(tie, j, n_seg), starts)
+    pick = np.flatnonzero(tie & (j == jj[qi]))
+    pick = pick[np.r_[True, qi[pick][1:] != qi[pick][:-1]]]
+    points, arc, dist_ = foot[pick], s[j[pick]] + t[pick] * seg[j[pick]], d[pick]
+    if more.any():
+        points[more], arc[more], dist_[more] = closest_points(poly, q[more])
+    return points, arc, dist_
 
 
 def polyline_distances(poly, queries) -> np.ndarray:

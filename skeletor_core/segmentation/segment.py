@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.polylines import closest_points
+from ..geometry.polylines import closest_points, closest_points_pruned
 from ..params import Params, SegmentationParams
 from ..types import Mesh, ReferenceBone, Segmentation
 from . import metric
@@ -306,7 +306,7 @@ def _wrap(mesh: Mesh, faces: np.ndarray, points: np.ndarray) -> float:
     if ln <= 0 or len(faces) == 0:
         return 0.0
     axis = axis / ln
-    _, arc, _ = closest_points(points, mesh.face_centroids[faces])
+    _, arc, _ = closest_points_pruned(points, mesh.face_centroids[faces])
     # a foot at an end (the arc clamped there) is not beside the bone; the tolerance keeps
     # the float noise of a turn or a scale of the model from deciding it
     total = float(np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))[-1])
@@ -317,7 +317,7 @@ def _wrap(mesh: Mesh, faces: np.ndarray, points: np.ndarray) -> float:
     corners, tri = np.unique(mesh.faces[faces], return_inverse=True)
     tri = tri.reshape(-1, 3)
     x = mesh.vertices[corners]
-    foot, _, _ = closest_points(points, x)
+    foot, _, _ = closest_points_pruned(points, x)
     e1 = np.cross(axis, np.eye(3)[int(np.argmin(np.abs(axis)))])
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(axis, e1)
