@@ -215,10 +215,11 @@ def closest_points(poly, queries):
 #: Below this many (query, segment) pairs :func:`closest_points_pruned` does what
 #: :func:`closest_points` does, every pair: building its tree would cost more than it
 #: saves (this project's own bound, issue 12).
-_PRUNE_MIN_PAIRS = 1 << 12
-#: Balls each query of :func:`closest_points_pruned` asks its KD-tree for (this
-#: project's own; a query with more balls near it tries every segment).
-_PRUNE_NEIGHBOURS = 16
+_PRUNE_MIN_PAIRS = 1 << 14
+#: Balls each query of :func:`closest_points_pruned` asks its KD-tree for, then again
+#: if as many are near (this project's own; a query with more balls near it tries every
+#: segment).
+_PRUNE_NEIGHBOURS = (16, 64)
 
 
 def _pruning_samples(poly: np.ndarray):
@@ -251,11 +252,11 @@ def closest_points_pruned(poly, queries):
     nearest ball centre to a query bounds its distance to the polyline from above,
     ``d_up``, and a segment is tried only if one of its balls comes within ``d_up`` of the
     query (its centre within ``d_up`` plus its radius), with a margin far above the
-    rounding of these distances.  A KD-tree of the centres gives each query its
-    :data:`_PRUNE_NEIGHBOURS` nearest; a query with still more balls that near (the centre
-    of a ring) tries every segment.  So the faces around a bone of ``S`` segments try a
-    few of them each, not ``S``.  For few pairs it is :func:`closest_points` itself, as
-    for non-finite input.
+    rounding of these distances.  A KD-tree of the centres gives each query its 16 nearest
+    (:data:`_PRUNE_NEIGHBOURS`), then 64 if all 16 are that near; a query with still more
+    balls that near (the centre of a ring) tries every segment.  So the faces around a
+    bone of ``S`` segments try a few of them each, not ``S``.  For few pairs it is
+    :func:`closest_points` itself, as for non-finite input.
 
     Parameters and returns: as :func:`closest_points`.
     """
@@ -278,34 +279,46 @@ def closest_points_pruned(poly, queries):
     # every distance here is rounded by a few ulps of the coordinates' magnitude: a
     # margin of 1e-9 of it keeps every segment that can tie for the minimum
     margin = 1e-9 * (float(np.abs(poly).max()) + float(np.abs(q).max()) + float(s[-1]))
-    k = min(_PRUNE_NEIGHBOURS, len(centre))
-    dist, idx = cKDTree(centre).query(q, k=k)
-    dist, idx = dist.reshape(len(q), k), idx.reshape(len(q), k)
-    d_up = dist[:, :1]
-    # a ball that can hold a closest point: its centre within d_up + its radius
-    try_ = dist - radius[idx] <= d_up + 2 * margin
-    # a query whose k-th centre is still that near may have more such balls: it tries
-    # every segment (closest_points itself, on those queries)
-    more = dist[:, -1] <= d_up[:, 0] + float(radius.max()) + 2 * margin
-    if k == len(centre):
-        more[:] = False
-    qi, col = np.nonzero(try_)  # by query, then by ball
-    j = owner[idx[qi, col]]
+    tree = cKDTree(centre)
+    reach = float(radius.max()) + 2 * margin
+    qi, j, todo = [], [], np.arange(len(q))
+    for k in _PRUNE_NEIGHBOURS:
+        k = min(k, len(centre))
+        dist, idx = tree.query(q[todo], k=k)
+        dist, idx = dist.reshape(len(todo), k), idx.reshape(len(todo), k)
+        d_up = dist[:, :1]
+        # a query whose k-th centre is still near enough may have more balls to try: it
+        # asks for more of them, at last it tries every segment
+        more = (dist[:, -1] <= d_up[:, 0] + reach) & (k < len(centre))
+        # a ball that can hold a closest point: its centre within d_up + its radius
+        row, col = np.nonzero((dist - radius[idx] <= d_up + 2 * margin) & ~more[:, None])
+        qi.append(todo[row])
+        j.append(owner[idx[row, col]])
+        todo = todo[more]
+        if len(todo) == 0:
+            break
+    qi, j = np.concatenate(qi), np.concatenate(j)
+    order = np.argsort(qi, kind="stable")  # by query, then by ball
+    qi, j = qi[order], j[order]
     # _feet's arithmetic on these pairs alone
-    rel = q[qi] - a[j]
-    t = np.clip(np.einsum("pj,pj->p", rel, ab[j]) / denom[j], 0.0, 1.0)
-    foot = a[j] + t[:, None] * ab[j]
-    d = np.linalg.norm(foot - q[qi], axis=1)
+    qp, aj, abj = q[qi], a[j], ab[j]
+    t = np.clip(np.einsum("pj,pj->p", qp - aj, abj) / denom[j], 0.0, 1.0)
+    foot = aj + t[:, None] * abj
+    d = np.linalg.norm(foot - qp, axis=1)
     # per query the least distance, at the lowest segment among equals (np.argmin's tie)
-    starts = np.flatnonzero(np.r_[True, qi[1:] != qi[:-1]])
-    low = np.minimum.reduceat(d, starts)
-    tie = d == low[qi]
-    jj = np.minimum.reduceat(np.where(tie, j, n_seg), starts)
-    pick = np.flatnonzero(tie & (j == jj[qi]))
-    pick = pick[np.r_[True, qi[pick][1:] != qi[pick][:-1]]]
-    points, arc, dist_ = foot[pick], s[j[pick]] + t[pick] * seg[j[pick]], d[pick]
-    if more.any():
-        points[more], arc[more], dist_[more] = closest_points(poly, q[more])
+    points, arc, dist_ = np.empty_like(q), np.empty(len(q)), np.empty(len(q))
+    if len(qi):
+        first = np.r_[True, qi[1:] != qi[:-1]]
+        starts, group = np.flatnonzero(first), np.cumsum(first) - 1
+        tie = d == np.minimum.reduceat(d, starts)[group]
+        low_j = np.minimum.reduceat(np.where(tie, j, n_seg), starts)[group]
+        pick = np.flatnonzero(tie & (j == low_j))
+        pick = pick[np.r_[True, qi[pick][1:] != qi[pick][:-1]]]
+        done = qi[pick]
+        points[done], arc[done], dist_[done] = (foot[pick], s[j[pick]] + t[pick] * seg[j[pick]],
+                                                d[pick])
+    if len(todo):
+        points[todo], arc[todo], dist_[todo] = closest_points(poly, q[todo])
     return points, arc, dist_
 
 

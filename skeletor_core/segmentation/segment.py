@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.polylines import closest_points, closest_points_pruned
+from ..geometry.polylines import closest_points_pruned
 from ..params import Params, SegmentationParams
 from ..types import Mesh, ReferenceBone, Segmentation
 from . import metric
@@ -140,7 +140,7 @@ def trim_bone_ends(mesh: Mesh, reference_bones, margin: float) -> list:
         trimmed = np.vstack([ends[:1], inner, ends[1:]])
         seeds = np.asarray(b.seed_faces, dtype=np.int64)
         if len(seeds):
-            _, s, _ = closest_points(pts, mesh.face_centroids[seeds])
+            _, s, _ = closest_points_pruned(pts, mesh.face_centroids[seeds])
             keep = (s >= s0) & (s <= s1)
             if keep.any():
                 seeds = seeds[keep]
@@ -464,8 +464,10 @@ def segment(mesh: Mesh, reference_bones, params=None) -> Segmentation:
         if len(isl):
             labels[isl] = -1
             ip, ix = inputs.indptr, inputs.indices
-            touching = np.unique(np.concatenate(
-                [ix[ip[f]:ip[f + 1]] for f in isl.tolist()]))
+            # the islands' neighbours: their CSR rows, gathered at once
+            n = ip[isl + 1] - ip[isl]
+            rows = np.arange(int(n.sum())) + np.repeat(ip[isl] - (np.cumsum(n) - n), n)
+            touching = np.unique(ix[rows])
             labels = grow_regions(mesh, labels, ip, ix, pair, face, w_f2,
                                   sources=touching[labels[touching] >= 0])
             _assign_seedless(mesh, labels, inputs.distance, tie)

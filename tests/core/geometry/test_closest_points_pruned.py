@@ -92,15 +92,19 @@ def test_queries_near_a_long_polyline_try_few_segments(monkeypatch):
         assert np.array_equal(w, g)
 
 
-def test_queries_with_more_near_balls_than_they_ask_for(always_prune):
-    """Many short segments on a circle about the queries are all about as near as the
-    nearest ball, and the closest point lies on a long segment beyond them, whose balls are
-    a little farther: such a query tries every segment, and finds the long one."""
-    ang = np.linspace(0, 0.5, 40)
-    arc = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(40)])
-    poly = np.vstack([[[-0.98, 0, 5.25], [-0.98, 0, -4.75], [3, 0, -4.75], [3, 0, 0]], arc])
+# 39 balls near the queries: more than the first ask (16), fewer than the second (64);
+# 149: more than both
+@pytest.mark.parametrize("n_arc, far", [(40, 30.0), (150, 100.0)])
+def test_queries_with_more_near_balls_than_they_ask_for(always_prune, n_arc, far):
+    """Short segments on a circle about the queries are all about as near as the nearest
+    ball, and the closest point lies on a segment beyond them, whose two balls are farther
+    (at 1.1): such a query asks for more balls, at last it tries every segment, and finds
+    that segment (the detour to ``far`` makes the mean segment, the longest ball, over 1)."""
+    ang = np.linspace(0, 1.2, n_arc)
+    arc = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n_arc)])
+    poly = np.vstack([[[-0.98, 0, 1], [-0.98, 0, -1], [far, 0, -1], [far, 0, 0]], arc])
     rng = np.random.default_rng(2)
     q = rng.normal(size=(200, 3)) * 0.002
     assert_same(poly, q)
     _, arc_at, dist = closest_points_pruned(poly, q)
-    assert np.all(dist < 0.99) and np.all(arc_at < 10)  # on the long segment
+    assert np.all(dist < 0.99) and np.all(arc_at < 2)  # on the first segment
