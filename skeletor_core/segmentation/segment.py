@@ -383,19 +383,31 @@ def _islands(mesh: Mesh, labels: np.ndarray, seeds: np.ndarray, inputs: Segmenta
     total = float(p_area.sum())
     p_first = np.full(n, mesh.n_faces, np.int64)
     np.minimum.at(p_first, piece, np.arange(mesh.n_faces))
-    # around its bone: only among the seeded pieces of a part split in several
+    # the order after "around": seeds, nearest seed, area, first face
+    rest = (p_first, -_tie_key(p_area / (total if total > 0 else 1.0), tie_resolution),
+            _tie_key(p_near, tie_resolution), -p_seed)
+    # around its bone: only among the seeded pieces of a part split in several.  Only a
+    # part's main piece counts, so its seeded pieces are tried in the order of the rest:
+    # the first around its bone is the main one (none after it can come before it), and
+    # a part with a single seeded piece has it for its main one either way
     around = np.zeros(n, bool)
     if bones is not None and wrap:
         group = p_comp * (labels.max() + 1) + p_part
-        split = np.bincount(group)[group] > 1
+        seeded = p_seed > 0
+        n_seeded = np.bincount(group[seeded], minlength=int(group.max()) + 1)[group]
+        try_ = np.flatnonzero(seeded & (n_seeded > 1))
+        try_ = try_[np.lexsort(tuple(k[try_] for k in rest) + (group[try_],))]
         by_piece = np.argsort(piece, kind="stable")
         starts = np.searchsorted(piece[by_piece], np.arange(n + 1))
-        for q in np.flatnonzero(split & (p_seed > 0)).tolist():
+        found = set()
+        for q in try_.tolist():
+            if group[q] in found:
+                continue
             faces = by_piece[starts[q]:starts[q + 1]]
-            around[q] = _wrap(mesh, faces, bones[p_part[q]].points) >= 1.0
-    order = np.lexsort((p_first, -_tie_key(p_area / (total if total > 0 else 1.0),
-                                           tie_resolution),
-                        _tie_key(p_near, tie_resolution), -p_seed, ~around, p_part, p_comp))
+            if _wrap(mesh, faces, bones[p_part[q]].points) >= 1.0:
+                around[q] = True
+                found.add(group[q])
+    order = np.lexsort(rest + (~around, p_part, p_comp))
     grp = p_comp[order] * (labels.max() + 1) + p_part[order]
     main = np.r_[True, grp[1:] != grp[:-1]]
     is_island = np.ones(n, bool)

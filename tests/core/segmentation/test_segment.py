@@ -269,6 +269,34 @@ def test_split_part_keeps_the_piece_around_its_bone(cylinder):
     assert np.all(lab[c[:, 1] < -0.6] == 1) and np.all(lab[far] == 0)
 
 
+def test_only_the_pieces_that_can_be_the_main_one_are_measured(cylinder, monkeypatch):
+    """A split part's main piece is the first around its bone in the order of the seeds:
+    when the piece with most seeds closes around the bone, the others are not measured
+    (each measure is a closest point per face and corner: the build's time, issue 12),
+    and the answer is the same."""
+    import importlib
+
+    module = importlib.import_module("skeletor_core.segmentation.segment")
+    c = cylinder.face_centroids
+    a = stroke_bone(cylinder, (0, -0.9, 0), (0, -0.6, 0))
+    far = np.flatnonzero((c[:, 1] > 0.85) & (c[:, 2] > 0))[:10]
+    bones = [ReferenceBone(a.points, np.concatenate([a.seed_faces, far])),
+             stroke_bone(cylinder, (0, 0.0, 0), (0, 0.6, 0))]
+    measured = []
+    real = module._wrap
+
+    def wrap(mesh, faces, points):
+        measured.append(np.array(faces))
+        return real(mesh, faces, points)
+
+    monkeypatch.setattr(module, "_wrap", wrap)
+    lab = segment(cylinder, bones, WHOLE).face_labels
+    assert len(measured) == 1 and not np.isin(far, measured[0]).any()  # the tube alone
+    assert real(cylinder, measured[0], bones[0].points) == 1.0
+    np.testing.assert_array_equal(part_pieces(cylinder, lab), 1)
+    assert np.all(lab[far] == 1) and np.all(lab[c[:, 1] < -0.7] == 0)
+
+
 @pytest.mark.parametrize("sections", [5, 6, 8, 12, 32])
 def test_a_tube_closes_around_its_bone_a_patch_does_not(sections):
     """A tube's faces close around its bone exactly, however coarse the tube and wherever
