@@ -13,8 +13,9 @@ two taking turns build by build, so both see the same load of the machine
 revision).
 Printed per model and style, and over all builds: the median wall and CPU
 seconds (``time.process_time``) of each version and each stage's median wall
-seconds; and the ratio of the medians, new over baseline.  Run with
-``OPENBLAS_NUM_THREADS=1`` where timing is the point (the machine is shared).
+seconds; and the ratios of the medians, new over baseline, per model and style and over
+all.  Run with ``OPENBLAS_NUM_THREADS=1`` where timing is the point (the machine is
+shared).
 
 Goal: the build under 0.5 s at 20k faces.
 
@@ -179,9 +180,11 @@ def main(argv=None):
             faces = rows[v, j][0]["faces"]
             print(_row(f"{j[0]} {j[1]}{f' +{j[2]}' if j[2] else ''} ({faces}) "
                        f"{v if args.baseline else ''}", rows[v, j]))
-        if args.baseline and len(args.pieces) > 1:
-            cpu = [statistics.median(r["cpu"] for r in rows[v, j]) for v in versions]
-            print(f"{'':<30s} | new / baseline cpu {cpu[0] / cpu[1]:.2f}")
+        if args.baseline:
+            med = {k: [statistics.median(r[k] for r in rows[v, j]) for v in versions]
+                   for k in ("wall", "cpu")}
+            print(f"{'':<30s} | new / baseline wall {med['wall'][0] / med['wall'][1]:.2f}, "
+                  f"cpu {med['cpu'][0] / med['cpu'][1]:.2f}")
     for v in versions:
         print(_row(f"all {v}", [r for j in jobs for r in rows[v, j]]))
     if args.baseline:
