@@ -34,7 +34,7 @@ import time
 import warnings
 from typing import TYPE_CHECKING
 
-from .errors import PoseFormatError, SkeletorError
+from .errors import PoseFormatError, SkeletorError, SketchFormatError
 
 if TYPE_CHECKING:
     from .params import Params
@@ -350,7 +350,10 @@ def run(args, render_preview=None) -> dict:
     t0 = time.perf_counter()
     loaded = load_mesh_detailed(args.mesh)
     t_load = time.perf_counter() - t0
-    result = rig(loaded, session, params=params, until=args.until, orientation=orientation)
+    try:
+        result = rig(loaded, session, params=params, until=args.until, orientation=orientation)
+    except SketchFormatError as exc:  # a field of the session that does not fit this rig
+        raise SketchFormatError(f"{os.path.basename(args.sketch)}: {exc}") from None
     extra = {"load": t_load}
 
     pose = None

@@ -33,6 +33,16 @@ class RigError(SkeletorError):
     """
 
 
+class SessionRigError(RigError, SketchFormatError):
+    """A field of a well-formed session that does not fit the rig built from it.
+
+    For example ``joint_names`` renaming a joint to the name another joint
+    of this rig has: the file reads, and only the rig shows the clash.  The
+    message names the field; whoever knows the session's file (the
+    command-line rigger) puts its name in front.
+    """
+
+
 class GltfError(SkeletorError):
     """A glTF file cannot be read as a rigged mesh."""
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import RigError
+from .errors import RigError, SessionRigError
 from .params import Params, check_params
 from .types import Mesh, Orientation, Pose, Segmentation, SketchSession, Skeleton, SkinWeights
 
@@ -190,6 +190,9 @@ def rig(mesh, session, params: Params | None = None, until: str = "skinning",
     ------
     RigError
         A stage cannot go on, e.g. no stroke hit the mesh.
+    SessionRigError
+        The session's ``joint_names`` would give two joints of this rig one name
+        (a :class:`RigError` and a :class:`~skeletor_core.errors.SketchFormatError`).
     """
     if until not in STAGES:
         raise ValueError(f"until must be one of {STAGES}, got {until!r}")
@@ -359,6 +362,20 @@ def _mirrored(result: RigResult, stage: str, value):
     return value if result.mirror is None else getattr(result.mirror, stage)(value)
 
 
+def _rename_clash(names: tuple, renames: dict) -> str:
+    """Which joints the renames would give one name, in words ("" if none)."""
+    final = {}
+    for n in names:
+        final.setdefault(str(renames.get(n, n)).strip(), []).append(n)
+    said = []
+    for new, olds in final.items():
+        if len(olds) > 1:
+            both = "both" if len(olds) == 2 else "all"
+            said.append(f"joints {', '.join(map(repr, olds[:-1]))} and {olds[-1]!r} would "
+                        f"{both} be named {new!r}")
+    return "; ".join(said[:3]) + ("; a joint's name must be unique" if said else "")
+
+
 def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
     """One tree rooted at a biped's hips, a joint at every part entry, names (and renames)."""
     from .skeleton.names import animator_skeleton
@@ -377,8 +394,9 @@ def _animator(result: RigResult, mesh: Mesh, weights, plane, params: Params):
 
         try:
             skeleton = replace(skeleton, names=apply_renames(skeleton.names, renames))
-        except ValueError as exc:  # a rename that repeats a name
-            raise RigError(f"joint names: {exc}") from None
+        except ValueError as exc:  # a rename that repeats a name: the session's field
+            raise SessionRigError(f"field 'joint_names': "
+                                  f"{_rename_clash(skeleton.names, renames) or exc}") from None
     if result.mirror is not None:
         result.mirror.reindex_joints(index_of)
         skeleton = result.mirror.match_kinds(skeleton)

@@ -458,3 +458,24 @@ def test_a_reader_that_stops_early_gets_no_traceback():
         os.close(write)
     assert "Traceback" not in out.stderr and "BrokenPipe" not in out.stderr, out.stderr
     assert out.returncode == 141 and out.stderr == ""
+
+
+def test_a_joint_name_clash_names_the_session_and_its_field(case, capsys):
+    """Found by fuzzing: ``joint_names`` renaming a joint to another joint's name (or two
+    joints to one name) said only "joint names: joint names must be unique; 'x' repeats",
+    naming neither the session file nor its field."""
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json",
+                    "--until", "skeleton", "--report", case / "r.json")
+    assert code == 0, err
+    names = [j["name"] for j in json.loads((case / "r.json").read_text())["joints"]]
+    first, last = names[0], names[-1]
+    session = json.loads((case / "s.sketch.json").read_text())
+    for renames, words in (({first: last}, (repr(first), repr(last))),
+                           ({first: "x", last: "x"}, (repr(first), repr(last), "'x'"))):
+        (case / "clash.sketch.json").write_text(json.dumps(session | {"joint_names": renames}))
+        before = files(case)
+        code, err = run(capsys, case / "tube.obj", "--sketch", case / "clash.sketch.json",
+                        "--until", "skeleton", "--report", case / "r2.json")
+        assert code == 2
+        assert_one_line(err, "clash.sketch.json: field 'joint_names'", "unique", *words)
+        assert files(case) == before
