@@ -13,6 +13,7 @@ mapped to the welded vertex it became.  What the loader changed is recorded in
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,6 +136,34 @@ def _obj_zero_index_line(data: bytes, chunk: int = 1 << 24) -> int | None:
                     return int(np.count_nonzero(buf[:p] == 10)) + 1
         if len(newlines):
             last_newline = int(newlines[-1])
+    return None
+
+
+_OBJ_VERTEX = re.compile(rb"^[ \t]*v[ \t]", re.M)
+_OBJ_FACE = re.compile(rb"^[ \t]*f[ \t]([^\n#]*)", re.M)
+
+
+def obj_index_out_of_range(data: bytes) -> str | None:
+    """Where an OBJ face refers to a vertex the file does not have, in words, or None.
+
+    ``"line 6: a face refers to vertex 9, but the file has 4 vertices"``.  A
+    positive index counts from 1 over all the file's vertices, a negative one
+    back from the last (as the reader takes them).  A line-by-line scan, for
+    the message of a file the reader refused (not on the way of a good file).
+    """
+    n_vertices = len(_OBJ_VERTEX.findall(data))
+    line, at = 1, 0
+    for m in _OBJ_FACE.finditer(data):
+        for token in m.group(1).split():
+            head = token.split(b"/", 1)[0]
+            try:
+                k = int(head)
+            except ValueError:
+                continue
+            if k > n_vertices or -k > n_vertices:
+                line += data.count(b"\n", at, m.start())
+                return (f"line {line}: a face refers to vertex {k}, but the file has "
+                        f"{n_vertices} vertices")
     return None
 
 

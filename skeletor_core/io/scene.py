@@ -490,6 +490,12 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
         raise MeshLoadError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
     except Exception:  # noqa: BLE001 (trimesh raises many kinds for bad files)
         fmt = ext[1:].upper()
+        if ext == ".obj":
+            from .mesh import obj_index_out_of_range
+
+            where = obj_index_out_of_range(head)
+            if where is not None:
+                raise MeshLoadError(f"{name}: {where}") from None
         raise MeshLoadError(f"{name}: cannot read the file as {fmt}: it is damaged or not "
                             f"a valid {fmt} file") from None
     if isinstance(loaded, trimesh.PointCloud):

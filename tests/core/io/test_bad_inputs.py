@@ -44,6 +44,25 @@ def test_obj_zero_scan_ignores_coordinates_comments_and_other_numbers():
         assert _obj_zero_index_line(text + b"f 3 2 0\n", chunk=chunk) == 8
 
 
+@pytest.mark.parametrize("face, index", [("f 1 2 9", "9"), ("f 1 2 -5", "-5"),
+                                         ("f 1/1 2/1 1099511627776/1", "1099511627776"),
+                                         ("f 1//1 5//1 2//1 3//1", "5")])
+def test_obj_face_index_out_of_range_names_its_line(tmp_path, face, index):
+    """Found by fuzzing: a face past the file's vertices (trimesh raises an IndexError) was
+    "cannot read the file as OBJ: it is damaged", without the line."""
+    text = TRIANGLES_OBJ.replace("f 1 2 4", "# a comment\nf 1 2 4\n" + face)
+    (tmp_path / "far.obj").write_text(text)
+    with pytest.raises(MeshLoadError, match=rf"^far.obj: line 8: a face refers to vertex "
+                                            rf"{index}, but the file has 4 vertices$") as err:
+        load_mesh(tmp_path / "far.obj")
+    plain(str(err.value))
+
+
+def test_obj_negative_indices_in_range_still_load(tmp_path):
+    (tmp_path / "neg.obj").write_text(TRIANGLES_OBJ.replace("f 1 2 4", "f -4 -3 -1"))
+    assert load_mesh(tmp_path / "neg.obj").n_faces == 2
+
+
 def test_a_valid_obj_still_loads(tmp_path):
     (tmp_path / "ok.obj").write_text(TRIANGLES_OBJ)
     assert load_mesh(tmp_path / "ok.obj").n_faces == 2
