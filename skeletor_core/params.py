@@ -1299,6 +1299,45 @@ class SurfaceParams:
 SURFACE = SurfaceParams()
 
 
+@dataclass(frozen=True)
+class InputParams:
+    """Bounds the readers hold every input file to (``io/mesh.py``, ``io/scene.py``,
+    ``io/pose.py``; issue 14, robustness; this project's own, not the thesis').
+
+    Not a group of :class:`Params`: a file is read before any rig's parameters
+    apply, and the same file must load the same way whatever is set.  The
+    readers read them through :data:`INPUT`; their defaults lie in their ranges
+    (``tests/core/test_params_ranges.py``).
+    """
+
+    max_coordinate: float = _p(
+        1e30, "issue 14",
+        "largest coordinate of a mesh vertex a face uses, or of a pose file's target: beyond "
+        "it squared lengths and areas overflow double precision, and glTF's 32-bit floats "
+        "(at most 3.4e38) cannot hold the export; a larger one is refused, naming it (this "
+        "project's own)", thesis=None, range=(1.0, 1e38))
+    min_extent: float = _p(
+        1e-30, "issue 14",
+        "smallest bounding-box diagonal of the vertices the faces use: below it products of "
+        "lengths underflow double precision; a smaller model is refused, naming it (this "
+        "project's own)", thesis=None, range=(0.0, 1e-6))
+    instance_factor: int = _p(
+        16, "issue 14",
+        "a glTF scene may place at most this many times the vertices the file stores (every "
+        "node that names a mesh copies it), beyond instanced_floor: a character placed a few "
+        "times, or one buffer shared by a dozen materials' primitives, stays far below; a "
+        "small file that places one mesh 10^4 times (gigabytes of vertices) is refused "
+        "before any is placed (this project's own)", thesis=None, range=(1, 10000))
+    instanced_floor: int = _p(
+        1_000_000, "issue 14",
+        "vertices a glTF scene may place whatever the file stores (a small prop copied many "
+        "times) (this project's own)", thesis=None, range=(1, 100_000_000))
+
+
+#: The fixed values of :class:`InputParams` that the readers read.
+INPUT = InputParams()
+
+
 def describe(params: Params | None = None) -> list[dict]:
     """Every parameter as a dict: ``group``, ``name``, ``value``, ``default``,
     ``thesis``, ``section``, ``doc``, and ``range`` (and ``open``) or ``choices``."""

@@ -180,24 +180,21 @@ def _check_obj_indices(path: str, name: str) -> None:
                             "numbers vertices from 1")
 
 
-#: Largest coordinate the rigger computes with: beyond it squared lengths and areas overflow
-#: double precision, and glTF's 32-bit floats (at most 3.4e38) cannot hold the export.
-MAX_COORDINATE = 1e30
-#: Smallest bounding-box diagonal: below it products of lengths underflow.
-MIN_EXTENT = 1e-30
-
-
 def _check_size(used: np.ndarray, name: str) -> None:
-    """Refuse coordinates too large or a model too small to compute with, saying so."""
+    """Refuse coordinates too large or a model too small to compute with, saying so
+    (``params.InputParams.max_coordinate`` and ``min_extent``)."""
+    from ..params import INPUT
+
     big = float(np.abs(used).max())
-    if big > MAX_COORDINATE:
-        raise MeshLoadError(f"{name}: coordinates reach {big:.3g}, beyond the {MAX_COORDINATE:g} "
-                            "the rigger computes with (lengths and areas overflow, and glTF "
-                            "stores 32-bit floats); scale the model down")
+    if big > INPUT.max_coordinate:
+        raise MeshLoadError(f"{name}: coordinates reach {big:.3g}, beyond the "
+                            f"{INPUT.max_coordinate:g} the rigger computes with (lengths and "
+                            "areas overflow, and glTF stores 32-bit floats); scale the model "
+                            "down")
     extent = float(np.linalg.norm(used.max(axis=0) - used.min(axis=0)))
-    if 0 < extent < MIN_EXTENT:
+    if 0 < extent < INPUT.min_extent:
         raise MeshLoadError(f"{name}: the model is only {extent:.3g} across, below the "
-                            f"{MIN_EXTENT:g} the rigger computes with; scale the model up")
+                            f"{INPUT.min_extent:g} the rigger computes with; scale the model up")
 
 
 def _referenced(faces: np.ndarray, n_vertices: int) -> np.ndarray:

@@ -9,9 +9,9 @@ import os
 import numpy as np
 
 from ..errors import PoseFormatError
+from ..params import INPUT
 from .atomic import atomic_write
 from .files import read_json, short_repr
-from .mesh import MAX_COORDINATE
 
 FORMAT = "skeletor-pose/1"
 
@@ -59,10 +59,11 @@ def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
                 for x in t)):
             raise PoseFormatError(f"{source}: drag {i}: field 'target' must be 3 finite numbers")
-        if max(abs(x) for x in t) > MAX_COORDINATE:
+        if max(abs(x) for x in t) > INPUT.max_coordinate:
             raise PoseFormatError(f"{source}: drag {i}: field 'target' reaches "
-                                  f"{max(abs(x) for x in t):.3g}, beyond the {MAX_COORDINATE:g} "
-                                  "the rigger computes with (a mesh's own bound)")
+                                  f"{max(abs(x) for x in t):.3g}, beyond the "
+                                  f"{INPUT.max_coordinate:g} the rigger computes with (a "
+                                  "mesh's own bound)")
         out.append((j, np.array(t, dtype=np.float64)))
     return out
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
+from ..params import INPUT
 from .files import is_regular_file
 
 __all__ = ["Primitive", "SourceImage", "Scene", "read_scene", "DEFAULT_MATERIAL",
@@ -242,19 +243,11 @@ def _scene_nodes(doc) -> list:
     return out
 
 
-#: How many times over the scene may place the vertices the file stores (glTF instancing:
-#: every node that names a mesh copies it), beyond :data:`INSTANCED_FLOOR`. This project's
-#: own bound: a character placed a few times, or one buffer shared by a dozen materials'
-#: primitives, stays far below; a small file that places one mesh 10^4 times does not.
-INSTANCE_FACTOR = 16
-#: Vertices the scene may place whatever the file stores (a small prop copied many times).
-INSTANCED_FLOOR = 1_000_000
-
-
 def _check_instancing(doc, nodes: list) -> None:
     """Refuse a scene that places more vertices than the file could justify, before any is
     placed: the nodes copy their mesh each, so a file of a few megabytes can ask for
-    billions.  Malformed entries are skipped here (the reader names them)."""
+    billions (``params.InputParams.instance_factor`` and ``instanced_floor``).  Malformed
+    entries are skipped here (the reader names them)."""
     meshes = doc.list("meshes")
     accessors = doc.list("accessors")
 
@@ -292,11 +285,12 @@ def _check_instancing(doc, nodes: list) -> None:
             v, n = held(a)
             if v is not None:  # zeros without a view store nothing
                 stored[v] = max(stored.get(v, 0), n)
-    limit = max(INSTANCE_FACTOR * sum(stored.values()), INSTANCED_FLOOR)
+    factor, floor = INPUT.instance_factor, INPUT.instanced_floor
+    limit = max(factor * sum(stored.values()), floor)
     if placed > limit:
         raise GltfError(f"{doc.name}: its nodes place {placed} vertices from the "
                         f"{sum(stored.values())} the file stores, more than the "
-                        f"{INSTANCE_FACTOR} copies (or {INSTANCED_FLOOR} vertices) the loader "
+                        f"{factor} copies (or {floor} vertices) the loader "
                         "takes; export the character as one mesh")
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -51,6 +52,26 @@ def test_the_fixed_surface_thresholds_lie_in_their_ranges():
     for spec in specs:
         assert "range" in spec.metadata and "project's own" in spec.metadata["doc"], spec.name
         check_value("surface", spec, getattr(SURFACE, spec.name))
+
+
+def test_the_input_bounds_lie_in_their_ranges_and_are_the_readers():
+    # the readers' bounds (a file loads the same whatever a rig sets), declared like the
+    # others; the readers' messages quote them, so a change shows there
+    from skeletor_core.errors import MeshLoadError
+    from skeletor_core.io.mesh import clean_mesh
+    from skeletor_core.params import INPUT, InputParams
+
+    specs = dataclasses.fields(InputParams)
+    assert {s.name for s in specs} >= {"max_coordinate", "min_extent", "instance_factor",
+                                       "instanced_floor"}
+    for spec in specs:
+        assert "range" in spec.metadata and "project's own" in spec.metadata["doc"], spec.name
+        check_value("input", spec, getattr(INPUT, spec.name))
+    tri = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    with pytest.raises(MeshLoadError, match=re.escape(f"beyond the {INPUT.max_coordinate:g} ")):
+        clean_mesh(tri * INPUT.max_coordinate * 2, [[0, 1, 2]])
+    with pytest.raises(MeshLoadError, match=re.escape(f"below the {INPUT.min_extent:g} ")):
+        clean_mesh(tri * INPUT.min_extent / 10, [[0, 1, 2]])
 
 
 @pytest.mark.parametrize("setting", REFUSED)

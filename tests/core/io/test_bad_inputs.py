@@ -298,8 +298,8 @@ def test_files_a_model_names_are_read_only_if_regular(tmp_path, case):
 def test_a_pose_target_beyond_the_mesh_bound_is_named_in_plain_words(tmp_path):
     """Found by fuzzing: a target of 1e308 (finite) overflowed its direction from the pivot
     and the message was the internal "rotation_between needs two finite non-zero vectors".
-    Targets are held to the bound meshes are (MAX_COORDINATE), by the reader."""
-    from skeletor_core.io.mesh import MAX_COORDINATE
+    Targets are held to the bound meshes are (params.INPUT.max_coordinate), by the reader."""
+    from skeletor_core.params import INPUT
 
     doc = {"format": "skeletor-pose/1", "drags": [{"joint": 3, "target": [0.5, 1.0, 0.0]},
                                                   {"joint": 4, "target": [1e308, 0.0, -1e308]}]}
@@ -308,6 +308,6 @@ def test_a_pose_target_beyond_the_mesh_bound_is_named_in_plain_words(tmp_path):
                                               r"1e\+308, beyond the 1e\+30") as err:
         read_pose(tmp_path / "far.pose.json")
     plain(str(err.value))
-    doc["drags"][1]["target"] = [MAX_COORDINATE, 0.0, 0.0]  # the bound itself is a target
+    doc["drags"][1]["target"] = [INPUT.max_coordinate, 0.0, 0.0]  # the bound itself is a target
     (tmp_path / "edge.pose.json").write_text(json.dumps(doc))
     assert len(read_pose(tmp_path / "edge.pose.json")) == 2
