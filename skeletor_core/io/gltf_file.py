@@ -19,6 +19,7 @@ import urllib.parse
 import numpy as np
 
 from ..errors import GltfError
+from .files import is_regular_file, short_repr
 
 __all__ = ["GltfDocument", "read_gltf", "write_gltf", "BufferBuilder", "COMPONENT_DTYPE",
            "TYPE_SIZE"]
@@ -89,8 +90,9 @@ class GltfDocument:
         scaled to 0..1 (or -1..1), as glTF defines them.
         """
         acc = self.item("accessors", index, "accessor")
-        dtype = COMPONENT_DTYPE.get(acc.get("componentType"))
-        width = TYPE_SIZE.get(acc.get("type"))
+        component, kind = acc.get("componentType"), acc.get("type")
+        dtype = COMPONENT_DTYPE.get(component) if _int(component) is not None else None
+        width = TYPE_SIZE.get(kind) if isinstance(kind, str) else None
         count = _int(acc.get("count"))
         if dtype is None or width is None or count is None or count < 0:
             raise GltfError(f"{self.name}: accessor {index} has an unknown type or count")
@@ -170,20 +172,22 @@ def _read_uri(uri: str, base: str, name: str, what: str) -> tuple[bytes, str | N
             return base64.b64decode(payload, validate=False), head[5:].split(";")[0] or None
         except ValueError as exc:
             raise GltfError(f"{name}: {what} has a bad data URI ({exc})") from None
+    shown = short_repr(uri)
     if "://" in uri:
-        raise GltfError(f"{name}: {what} refers to {uri!r}, which is not a local file")
+        raise GltfError(f"{name}: {what} refers to {shown}, which is not a local file")
     path = os.path.join(base, urllib.parse.unquote(uri))
-    from .files import is_regular_file
-
     if os.path.exists(path) and not is_regular_file(path):
-        raise GltfError(f"{name}: {what} refers to {uri!r}, which is not a regular file (a "
+        raise GltfError(f"{name}: {what} refers to {shown}, which is not a regular file (a "
                         "folder, a pipe or a device)")
     try:
         with open(path, "rb") as fh:
             return fh.read(), None
     except OSError as exc:
-        raise GltfError(f"{name}: cannot read {what} from {uri!r} ({exc.strerror or exc})") \
+        raise GltfError(f"{name}: cannot read {what} from {shown} ({exc.strerror or exc})") \
             from None
+    except ValueError:  # a NUL in the name: no file has it
+        raise GltfError(f"{name}: {what} refers to {shown}, which is no file name (it holds "
+                        "a NUL character)") from None
 
 
 def read_gltf(path) -> GltfDocument:

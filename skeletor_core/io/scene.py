@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
 from ..params import INPUT
-from .files import is_regular_file
+from .files import is_regular_file, short_repr
 
 __all__ = ["Primitive", "SourceImage", "Scene", "read_scene", "DEFAULT_MATERIAL",
            "srgb_to_linear"]
@@ -187,6 +187,15 @@ def trs_matrix(t, q, s) -> np.ndarray:
     return m
 
 
+def _entries(value, name: str, where: str) -> list:
+    """A glTF array field that may be absent (``[]``), else it must be an array."""
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        raise GltfError(f"{name}: {where} must be an array, got {short_repr(value)}")
+    return value
+
+
 def node_world_matrices(doc) -> tuple[np.ndarray, np.ndarray]:
     """World matrix (N, 4, 4) and parent (N,) of every node at its default (rest) transform."""
     nodes = doc.list("nodes")
@@ -195,7 +204,7 @@ def node_world_matrices(doc) -> tuple[np.ndarray, np.ndarray]:
     for i, node in enumerate(nodes):
         if not isinstance(node, dict):
             raise GltfError(f"{doc.name}: node {i} is not an object")
-        for c in node.get("children", []) or []:
+        for c in _entries(node.get("children"), doc.name, f"node {i}'s 'children'"):
             if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < n or c == i \
                     or parent[c] >= 0:
                 raise GltfError(f"{doc.name}: node {i} has an invalid child {c!r}")
@@ -228,9 +237,13 @@ def _scene_nodes(doc) -> list:
     scenes = doc.list("scenes")
     index = doc.json.get("scene", 0 if scenes else None)
     if scenes and isinstance(index, int) and 0 <= index < len(scenes):
-        roots = scenes[index].get("nodes", []) or []
+        if not isinstance(scenes[index], dict):
+            raise GltfError(f"{doc.name}: scene {index} is not an object")
+        roots = _entries(scenes[index].get("nodes"), doc.name, f"scene {index}'s 'nodes'")
     else:
-        children = {c for n in nodes if isinstance(n, dict) for c in (n.get("children") or [])}
+        children = {c for n in nodes if isinstance(n, dict)
+                    for c in (n.get("children") if isinstance(n.get("children"), list) else [])
+                    if isinstance(c, int)}
         roots = [i for i in range(len(nodes)) if i not in children]
     out, stack, seen = [], list(reversed(roots)), set()
     while stack:
@@ -278,7 +291,8 @@ def _check_instancing(doc, nodes: list) -> None:
         if isinstance(m, bool) or not isinstance(m, int) or not 0 <= m < len(meshes) \
                 or not isinstance(meshes[m], dict):
             continue
-        for prim in meshes[m].get("primitives", []) or []:
+        prims = meshes[m].get("primitives")
+        for prim in prims if isinstance(prims, list) else []:
             attrs = prim.get("attributes") if isinstance(prim, dict) else None
             a = attrs.get("POSITION") if isinstance(attrs, dict) else None
             placed += count(a)
@@ -309,16 +323,34 @@ def _triangles(mode: int, indices: np.ndarray) -> np.ndarray | None:
     return None
 
 
+def _inverse(a: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) inverses; a singular matrix (a node scaled to 0 flattens its mesh) gives
+    the identity, so its normals stay as the file has them."""
+    det = np.linalg.det(a)
+    ok = np.flatnonzero(np.isfinite(det) & (det != 0))
+    out = np.broadcast_to(np.eye(3), a.shape).copy()
+    if len(ok):
+        with np.errstate(all="ignore"):
+            inv = np.linalg.inv(a[ok])
+        fine = np.isfinite(inv).all(axis=(1, 2))
+        out[ok[fine]] = inv[fine]
+    return out
+
+
 def skin_matrices(doc, skin_index: int, world: np.ndarray) -> np.ndarray:
     """(J, 4, 4): each joint's world matrix times its inverse bind matrix."""
     skin = doc.item("skins", skin_index, "skin")
-    joints = skin.get("joints") or []
+    joints = _entries(skin.get("joints"), doc.name, f"skin {skin_index}'s 'joints'")
     n_nodes = len(world)
     if not joints or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j < n_nodes
                          for j in joints):
         raise GltfError(f"{doc.name}: skin {skin_index} names a joint node that does not exist")
     if skin.get("inverseBindMatrices") is not None:
-        ibm = doc.accessor(skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1)
+        ibm = doc.accessor(skin["inverseBindMatrices"])
+        if ibm.shape[1] != 16:
+            raise GltfError(f"{doc.name}: skin {skin_index}'s inverse bind matrices must be "
+                            "MAT4")
+        ibm = ibm.reshape(-1, 4, 4).transpose(0, 2, 1)
         if len(ibm) != len(joints):
             raise GltfError(f"{doc.name}: skin {skin_index} has {len(joints)} joints but "
                             f"{len(ibm)} inverse bind matrices")
@@ -334,6 +366,9 @@ def skin_attributes(doc, attrs: dict, n: int, n_joints: int, where: str):
     while f"JOINTS_{k}" in attrs and f"WEIGHTS_{k}" in attrs:
         j = doc.accessor(attrs[f"JOINTS_{k}"])
         w = doc.accessor(attrs[f"WEIGHTS_{k}"])
+        if j.dtype.kind != "i":
+            raise GltfError(f"{doc.name}: {where}: JOINTS_{k} must hold unnormalised unsigned "
+                            "bytes or shorts (joint indices), not fractions")
         if j.shape != (n, 4) or w.shape != (n, 4):
             raise GltfError(f"{doc.name}: {where}: JOINTS_{k}/WEIGHTS_{k} must be VEC4 with one "
                             "element per vertex")
@@ -356,8 +391,8 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
 
     doc = read_gltf(path)
     notes = []
-    used = set(doc.list("extensionsUsed"))
-    required = set(doc.list("extensionsRequired"))
+    used = {e for e in doc.list("extensionsUsed") if isinstance(e, str)}
+    required = {e for e in doc.list("extensionsRequired") if isinstance(e, str)}
     for ext in sorted(required & {"KHR_draco_mesh_compression", "EXT_meshopt_compression"}):
         raise GltfError(f"{name}: the meshes are compressed with {ext}, which is not "
                         "supported; save the file without mesh compression")
@@ -377,7 +412,8 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
         if skin_index is not None:
             skinning = skin_matrices(doc, skin_index, world)
             skins_seen.add(skin_index)
-        for pi, prim in enumerate(mesh.get("primitives", []) or []):
+        for pi, prim in enumerate(_entries(mesh.get("primitives"), name,
+                                           f"mesh {node['mesh']}'s 'primitives'")):
             where = f"mesh {node['mesh']} primitive {pi}"
             if not isinstance(prim, dict) or not isinstance(prim.get("attributes"), dict):
                 raise GltfError(f"{name}: {where} is malformed")
@@ -410,11 +446,16 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
                 c = doc.accessor(attrs["COLOR_0"])
                 colours = np.concatenate([c, np.ones((len(c), 1))], axis=1) if c.shape[1] == 3 \
                     else c[:, :4]
-            for arr, what in ((normals, "NORMAL"), (tangents, "TANGENT"), (colours, "COLOR_0"),
-                              *((u, f"TEXCOORD_{i}") for i, u in enumerate(uvs))):
+            for arr, what, widths in ((normals, "NORMAL", (3,)), (tangents, "TANGENT", (3, 4)),
+                                      (colours, "COLOR_0", (4,)),
+                                      *((u, f"TEXCOORD_{i}", (2,)) for i, u in enumerate(uvs))):
                 if arr is not None and len(arr) != n:
                     raise GltfError(f"{name}: {where}: {what} has {len(arr)} elements, "
                                     f"POSITION {n}")
+                if arr is not None and arr.shape[1] not in widths:
+                    kinds = {"COLOR_0": "VEC3 or VEC4", "NORMAL": "VEC3", "TANGENT": "VEC4"}
+                    raise GltfError(f"{name}: {where}: {what} must be "
+                                    f"{kinds.get(what, 'VEC2')}")
             if skinning is not None:
                 j, w = skin_attributes(doc, attrs, n, len(skinning), where)
                 if j is None:
@@ -428,7 +469,7 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
                 m = np.broadcast_to(world[ni], (n, 4, 4))
             positions = np.einsum("nab,nb->na", m[:, :3, :3], v) + m[:, :3, 3]
             if normals is not None:
-                normals = unit(np.einsum("nba,nb->na", np.linalg.inv(m[:, :3, :3]), normals))
+                normals = unit(np.einsum("nba,nb->na", _inverse(m[:, :3, :3]), normals))
             if tangents is not None:
                 xyz = unit(np.einsum("nab,nb->na", m[:, :3, :3], tangents[:, :3]))
                 tangents = np.concatenate([xyz, tangents[:, 3:4] if tangents.shape[1] > 3
