@@ -350,7 +350,9 @@ class Session:
         """Give joint ``joint`` of the current rig a name of the user's (not an undo step).
 
         The rename is kept by the joint's automatic name, so it survives a
-        rebuild of the same strokes; a name already taken is refused.
+        rebuild of the same strokes; a name already taken is refused.  A name
+        the user gave a joint that the current strokes no longer make moves to
+        this one (kept on both, undo would bring back two joints of one name).
 
         Raises
         ------
@@ -366,6 +368,8 @@ class Session:
         if name != sk.names[j] and name in sk.names:
             raise ValueError(f"the name {name!r} is taken by another joint")
         auto = getattr(rig, "auto_names", None) or sk.names
+        for lapsed in [k for k, v in self._names.items() if v == name and k != auto[j]]:
+            del self._names[lapsed]
         if name == auto[j]:
             self._names.pop(auto[j], None)
         else:

@@ -460,3 +460,32 @@ def test_dqs_poses_the_mesh_and_the_guard_waits_for_the_end_of_a_drag(cylinder, 
     np.testing.assert_array_equal(s.posed_vertices(), s.deformer().deform(pose))
     with pytest.raises(ValueError, match="deformation must be one of"):
         s.set_deformation("spline")
+
+
+def test_a_name_given_again_after_its_joint_went_moves_and_undo_still_works(cylinder):
+    """Found by fuzzing: rename a joint "paw", change the strokes so that joint is gone,
+    give "paw" to another joint: both renames were kept, so undo raised "joint names must
+    be unique" from inside the session, and the saved session no longer built."""
+    from skeletor_core.pipeline import rig
+
+    cam = camera_looking_at((0, 0, 0), parallel_scale=1.2)
+    long = stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)])
+    short = stroke_along(cam, [(0, -0.9, 0), (0, 0.0, 0)])
+    s = Session(cylinder, strokes=(long,))
+
+    def build():
+        s.set_rig(rig(cylinder, s.sketch_session(), params=s.params), s.rig_key())
+        return s.rig.skeleton.names
+
+    before = build()
+    s.rename_joint(len(before) - 2, "paw")
+    s.replace_strokes((short,))
+    after = build()
+    gone = before[len(before) - 2]
+    assert gone not in after  # the renamed joint is not made by the short stroke
+    s.rename_joint(1, "paw")
+    assert s.joint_names == {after[1]: "paw"}
+    assert s.undo()
+    names = s.rig.skeleton.names  # the long stroke's rig: "paw" is on the joint named last
+    assert names.count("paw") == 1 and names[1] == "paw" and gone in names
+    build()  # and the session builds again, as the file the app saves would
