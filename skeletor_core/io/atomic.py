@@ -93,7 +93,10 @@ def check_writable(path, what: str = "output") -> None:
                           "broken link); give another name")
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
-        raise OutputError(f"{label}: the folder {os.path.dirname(path) or folder} does not exist")
+        shown = os.path.dirname(path) or folder
+        if os.path.exists(folder):
+            raise OutputError(f"{label}: {shown} is a file, not a folder")
+        raise OutputError(f"{label}: the folder {shown} does not exist")
     try:
         fd, tmp = tempfile.mkstemp(prefix=".skeletor-check.", dir=folder)
     except OSError as exc:

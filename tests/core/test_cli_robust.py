@@ -265,6 +265,8 @@ def test_posed_without_a_mesh_extension_is_refused_up_front(case, capsys, name):
     ("--report", ".", ["folder"]),
     ("--report", "s.sketch.json", ["same file as --sketch"]),
     ("--preview", "nodir/p.png", ["does not exist"]),
+    # found by fuzzing: a file where the folder should be was "the folder ... does not exist"
+    ("--report", "tube.obj/r.json", ["tube.obj is a file, not a folder"]),
 ])
 def test_output_paths_are_checked_before_the_mesh_is_loaded(case, capsys, monkeypatch,
                                                            option, name, words):
