@@ -140,6 +140,9 @@ def _orientation(args, session):
     from .types import Orientation
 
     base = session.orientation or Orientation()
+    for option, value in (("--up", args.up), ("--front", args.front)):
+        if value is not None and not value.strip():
+            raise SkeletorError(f"{option}: the axis is empty; give one of +X -X +Y -Y +Z -Z")
     try:
         return Orientation(up=args.up or base.up, front=args.front or base.front)
     except ValueError as exc:

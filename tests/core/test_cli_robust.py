@@ -431,6 +431,16 @@ def test_a_gltf_buffer_never_replaces_an_input_or_another_output(case, capsys):
     assert files(case / "out") == set()
 
 
+@pytest.mark.parametrize("option", ["--up", "--front"])
+def test_an_empty_axis_is_refused_not_ignored(case, capsys, option):
+    """Found by fuzzing: ``--up ""`` rigged with the session's axis, silently."""
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json", option, "",
+                    "--report", case / "r.json")
+    assert code == 2
+    assert_one_line(err, option, "the axis is empty")
+    assert not (case / "r.json").exists()
+
+
 @pytest.mark.parametrize("option", ["--report", "--out", "--posed", "--pose", "--sketch"])
 def test_an_empty_file_name_is_refused_not_ignored(case, capsys, option):
     """Found by fuzzing: ``--report ""`` (an unset shell variable) ran the whole rig and
