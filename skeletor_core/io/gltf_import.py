@@ -28,7 +28,7 @@ from ..geometry.polylines import unit
 from ..skeleton.armature import BRANCH_KIND, ROOT_TIP_KIND, merge_influences
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
 from .gltf_file import read_gltf
-from .scene import node_world_matrices, skin_attributes, trs_matrix
+from .scene import _node_matrix, node_world_matrices, skin_attributes, trs_matrix
 
 __all__ = ["RiggedMesh", "import_glb", "rig_segmentation", "dominant_joints"]
 
@@ -100,9 +100,13 @@ def import_glb(path) -> RiggedMesh:
         raise GltfError(str(exc)) from None
     world, node_parent = node_world_matrices(doc)
     skin = doc.item("skins", 0, "skin")
-    joint_nodes = [int(j) for j in (skin.get("joints") or [])]
-    if not joint_nodes or any(not 0 <= j < len(world) for j in joint_nodes):
+    joint_nodes = skin.get("joints")
+    if not isinstance(joint_nodes, list) or not joint_nodes or any(
+            isinstance(j, bool) or not isinstance(j, int) or not 0 <= j < len(world)
+            for j in joint_nodes):
         raise GltfError(f"{name}: skin 0 has no joints or names a node that does not exist")
+    if len(set(joint_nodes)) != len(joint_nodes):
+        raise GltfError(f"{name}: skin 0 names a joint node twice")
     n = len(joint_nodes)
     index = {node: k for k, node in enumerate(joint_nodes)}
     parents = np.full(n, -1, dtype=np.int64)
@@ -112,6 +116,10 @@ def import_glb(path) -> RiggedMesh:
             p = int(node_parent[p])
         parents[k] = index[p] if p >= 0 else -1
     rest = world[joint_nodes]
+    flat = np.flatnonzero(np.linalg.det(rest[:, :3, :3]) == 0)
+    if len(flat):
+        raise GltfError(f"{name}: skin 0's joint node {joint_nodes[int(flat[0])]} is scaled to "
+                        "0, so its bone has no direction to turn")
     heads = rest[:, :3, 3]
     extras = [_skeletor(doc.list("nodes")[node]) for node in joint_nodes]
 
@@ -333,22 +341,30 @@ def _bone_labels(par: np.ndarray, kinds) -> np.ndarray:
 def _animated_world(doc, world: np.ndarray, node_parent: np.ndarray) -> np.ndarray:
     """World matrices at the last keyframe of animation 0 (other nodes at rest)."""
     nodes = doc.list("nodes")
-    anim = doc.list("animations")[0]
+    anim = doc.item("animations", 0, "animation")
+    channels, samplers = anim.get("channels"), anim.get("samplers")
+    for field, value in (("channels", channels), ("samplers", samplers)):
+        if value is not None and not isinstance(value, list):
+            raise GltfError(f"{doc.name}: animation 0's '{field}' must be an array")
     trs = {}
-    for channel in anim.get("channels", []) or []:
-        target = channel.get("target") or {}
+    for c, channel in enumerate(channels or []):
+        target = channel.get("target") if isinstance(channel, dict) else None
+        if not isinstance(target, dict):
+            raise GltfError(f"{doc.name}: animation 0's channel {c} has no target object")
         node = target.get("node")
         path = target.get("path")
-        if not isinstance(node, int) or not 0 <= node < len(nodes) or path not in (
-                "translation", "rotation", "scale"):
+        if isinstance(node, bool) or not isinstance(node, int) or not 0 <= node < len(nodes) \
+                or not isinstance(path, str) or path not in ("translation", "rotation", "scale"):
             continue
-        samplers = anim.get("samplers", []) or []
         s = channel.get("sampler")
-        if not isinstance(s, int) or not 0 <= s < len(samplers):
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < len(samplers or []) \
+                or not isinstance(samplers[s], dict):
             raise GltfError(f"{doc.name}: animation 0 has a channel with an invalid sampler")
         out = doc.accessor(samplers[s].get("output"))
         width = 4 if path == "rotation" else 3
-        out = out.reshape(-1, width)
+        if out.shape[1] != width:
+            raise GltfError(f"{doc.name}: animation 0's sampler {s} must output "
+                            f"{'VEC4' if width == 4 else 'VEC3'} for {path}")
         if len(out) == 0:
             continue
         value = out[-2] if samplers[s].get("interpolation") == "CUBICSPLINE" and len(out) > 1 \
@@ -361,9 +377,9 @@ def _animated_world(doc, world: np.ndarray, node_parent: np.ndarray) -> np.ndarr
         trs[node][{"translation": 0, "rotation": 1, "scale": 2}[path]] = np.asarray(value, float)
     if not trs:
         return world
-    local = np.array(world)
-    has = node_parent >= 0
-    local[has] = np.linalg.inv(world[node_parent[has]]) @ world[has]
+    # each node's own transform, as the world matrices were made of (no inverse: a node
+    # scaled to 0 has none)
+    local = np.array([_node_matrix(n) for n in nodes]).reshape(len(nodes), 4, 4)
     for node, (t, r, s) in trs.items():
         local[node] = trs_matrix(t, r, s)
     out = np.empty_like(local)

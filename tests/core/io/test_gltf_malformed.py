@@ -12,23 +12,28 @@ import pytest
 
 from skeletor_core import cli
 from skeletor_core.errors import SkeletorError
-from skeletor_core.io import import_glb, load_mesh, save_mesh, write_sketch
+from skeletor_core.io import import_glb, load_mesh, save_mesh, write_pose, write_sketch
 from skeletor_core.types import SketchSession
 from tests import shapes
 
 
 @pytest.fixture(scope="module")
 def rigged(tmp_path_factory):
-    """A rigged tube exported as .gltf (JSON with its .bin beside it): the parsed JSON."""
+    """A rigged tube exported as .gltf (JSON with its .bin beside it), posed as an
+    animation: the folder and the parsed JSON."""
     folder = tmp_path_factory.mktemp("rigged")
     cam = shapes.camera_looking_at((0, 0, 0), parallel_scale=1.2)
     save_mesh(folder / "tube.obj", shapes.cylinder(length=2.0, radius=0.2))
     write_sketch(folder / "s.sketch.json",
                  SketchSession((shapes.stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)]),)))
+    write_pose(folder / "p.pose.json", [(3, np.array([1.0, 1.0, 0.0]))])
     code = cli.main([str(folder / "tube.obj"), "--sketch", str(folder / "s.sketch.json"),
+                     "--pose", str(folder / "p.pose.json"), "--animate",
                      "--out", str(folder / "rig.gltf")])
     assert code == 0
-    return folder, json.loads((folder / "rig.gltf").read_text())
+    doc = json.loads((folder / "rig.gltf").read_text())
+    assert doc["animations"] and doc["skins"]
+    return folder, doc
 
 
 def _first(doc, key):
@@ -78,6 +83,73 @@ MALFORMED = {
     "buffer name with NUL": (lambda d: _first(d, "buffers").update(uri="rig\u0000.bin"),
                              "NUL"),
 }
+
+
+def _animation(doc):
+    return doc["animations"][0]
+
+
+def _sampler_of(doc, path):
+    anim = _animation(doc)
+    channel = next(c for c in anim["channels"] if c["target"]["path"] == path)
+    return anim["samplers"][channel["sampler"]]
+
+
+def _unbound(doc):
+    for node in doc["nodes"]:
+        node.pop("skin", None)
+    return doc["skins"][0]
+
+
+def _scale_joint_to_zero(doc):
+    joint = doc["nodes"][doc["skins"][0]["joints"][-1]]
+    joint.pop("matrix", None)
+    joint["scale"] = [0.0, 0.0, 0.0]
+
+
+#: Malformed fields that only the import of a rigged file reads (skin 0, animation 0).
+MALFORMED_RIG = {
+    "animation": (lambda d: d.update(animations=[7]), "animation 0 does not exist"),
+    "channels": (lambda d: _animation(d).update(channels=3),
+                 "animation 0's 'channels' must be an array"),
+    "channel": (lambda d: _animation(d)["channels"].insert(0, "x"),
+                "channel 0 has no target object"),
+    "samplers": (lambda d: _animation(d).update(samplers={"0": 1}),
+                 "animation 0's 'samplers' must be an array"),
+    "sampler": (lambda d: _animation(d)["samplers"].__setitem__(0, 1),
+                "invalid sampler"),
+    "output": (lambda d: _sampler_of(d, "rotation").update(
+        output=_sampler_of(d, "rotation")["input"]), "must output VEC4 for rotation"),
+    # skin 0 bound to no mesh node: only the import reads its joints
+    "skin joints": (lambda d: _unbound(d).update(joints=["1"]),
+                    "skin 0 has no joints or names a node"),
+    "joint twice": (lambda d: _unbound(d)["joints"].append(d["skins"][0]["joints"][0]),
+                    "names a joint node twice"),
+    "joint scaled to 0": (_scale_joint_to_zero, "is scaled to 0"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED_RIG))
+def test_a_malformed_rig_field_is_one_plain_error_of_the_import(rigged, case):
+    """Found by fuzzing the import: AttributeError, TypeError, ValueError (a reshape),
+    numpy's LinAlgError (a joint scaled to 0)."""
+    folder, doc = rigged
+    doc = json.loads(json.dumps(doc))
+    change, words = MALFORMED_RIG[case]
+    change(doc)
+    path = folder / f"badrig-{case.replace(' ', '-')}.gltf"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(SkeletorError) as err:
+        import_glb(path)
+    message = str(err.value)
+    assert message.startswith(f"{path.name}: ") and words in message, message
+    assert "\n" not in message
+
+
+def test_the_animated_pose_is_read_as_before(rigged):
+    folder, _ = rigged
+    pose = import_glb(folder / "rig.gltf").pose
+    assert pose is not None and not pose.is_identity
 
 
 @pytest.mark.parametrize("case", sorted(MALFORMED))
