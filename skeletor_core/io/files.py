@@ -11,6 +11,7 @@ included).
 from __future__ import annotations
 
 import json
+import math
 import os
 import reprlib
 import stat
@@ -22,6 +23,17 @@ _SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict, _SHORT.maxstring, _SHORT.maxoth
 def short_repr(value) -> str:
     """``repr(value)`` cut to a few dozen characters, for a one-line message."""
     return _SHORT.repr(value)
+
+
+def finite_number(x) -> bool:
+    """Whether a parsed JSON value is a finite number a float holds (not a bool, not an
+    integer of hundreds of digits, which ``float()`` cannot take)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an int beyond the float range
+        return False
 
 
 def check_input(path, error, what: str = "file") -> int:

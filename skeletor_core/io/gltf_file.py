@@ -211,7 +211,7 @@ def read_gltf(path) -> GltfDocument:
         doc, blob = _split_glb(raw, name)
     else:
         try:
-            doc = json.loads(raw.decode("utf-8-sig"))
+            doc = _strict_json(raw.decode("utf-8-sig"), name)
         except (UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise GltfError(f"{name}: not a glTF file (neither GLB nor JSON: "
                             f"{type(exc).__name__})") from None
@@ -242,6 +242,15 @@ def read_gltf(path) -> GltfDocument:
     return GltfDocument(doc, buffers, name, base)
 
 
+def _strict_json(text: str, name: str):
+    """JSON as glTF has it: ``NaN`` and ``Infinity``, which Python's parser takes, are no
+    JSON, and a value of them carried into the export would make it unwritable."""
+    def refuse(token):
+        raise GltfError(f"{name}: the JSON holds {token}, which is not a JSON number")
+
+    return json.loads(text, parse_constant=refuse)
+
+
 def _split_glb(raw: bytes, name: str):
     if len(raw) < 20:
         raise GltfError(f"{name}: the GLB file is truncated")
@@ -258,7 +267,7 @@ def _split_glb(raw: bytes, name: str):
             raise GltfError(f"{name}: a GLB chunk runs past the end of the file")
         if kind == _JSON_CHUNK and doc is None:
             try:
-                doc = json.loads(chunk.decode("utf-8"))
+                doc = _strict_json(chunk.decode("utf-8"), name)
             except (UnicodeDecodeError, ValueError, RecursionError) as exc:
                 raise GltfError(f"{name}: the GLB's JSON chunk is not JSON "
                                 f"({type(exc).__name__})") from None

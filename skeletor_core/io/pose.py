@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 
 import numpy as np
@@ -11,7 +10,7 @@ import numpy as np
 from ..errors import PoseFormatError
 from ..params import INPUT
 from .atomic import atomic_write
-from .files import read_json, short_repr
+from .files import finite_number, read_json, short_repr
 
 FORMAT = "skeletor-pose/1"
 
@@ -51,13 +50,11 @@ def drags_from_dict(data, source: str = "pose") -> list[tuple[int, np.ndarray]]:
         if isinstance(j, str):
             if not j.strip():
                 raise PoseFormatError(f"{source}: drag {i}: field 'joint' is an empty name")
-        elif not isinstance(j, int) or isinstance(j, bool) or j < 0:
+        elif not isinstance(j, int) or isinstance(j, bool) or not 0 <= j < 2 ** 63:
             raise PoseFormatError(f"{source}: drag {i}: field 'joint' must be a joint index "
                                   ">= 0 or a joint name")
         t = d.get("target")
-        if not (isinstance(t, list) and len(t) == 3 and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                for x in t)):
+        if not (isinstance(t, list) and len(t) == 3 and all(finite_number(x) for x in t)):
             raise PoseFormatError(f"{source}: drag {i}: field 'target' must be 3 finite numbers")
         if max(abs(x) for x in t) > INPUT.max_coordinate:
             raise PoseFormatError(f"{source}: drag {i}: field 'target' reaches "

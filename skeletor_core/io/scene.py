@@ -16,6 +16,7 @@ colours are translated into one.  Images keep the bytes of the file.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -211,7 +212,7 @@ def node_world_matrices(doc) -> tuple[np.ndarray, np.ndarray]:
             parent[c] = i
     try:
         local = np.array([_node_matrix(node) for node in nodes]).reshape(n, 4, 4)
-    except (GltfError, ValueError, TypeError):
+    except (GltfError, ValueError, TypeError, OverflowError):
         raise GltfError(f"{doc.name}: a node has a malformed transform") from None
     if not np.all(np.isfinite(local)):
         raise GltfError(f"{doc.name}: a node transform holds NaN or infinite values")
@@ -663,10 +664,15 @@ def _mtl_material(mat_name, spec, trimesh_material, obj_path, textures, images) 
     """A glTF material for an OBJ material; textures and images appended to the lists."""
 
     def floats(key, n):
+        """The statement's first n numbers, each in [0, 1] as glTF's factors are; None if
+        absent, unreadable or not finite (``Kd nan 0 inf``: nothing a JSON file holds)."""
         try:
             vals = [float(x) for x in spec[key].split()[:n]]
         except (KeyError, ValueError, TypeError):
             return None
+        if not all(math.isfinite(v) for v in vals):
+            return None
+        vals = [min(max(v, 0.0), 1.0) for v in vals]
         return vals if len(vals) == n else (vals * n if len(vals) == 1 else None)
 
     def texture(key):

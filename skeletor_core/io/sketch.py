@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 
 import numpy as np
@@ -11,7 +10,7 @@ import numpy as np
 from ..errors import SketchFormatError
 from ..types import STROKE_KINDS, Camera, Orientation, SketchSession, Stroke
 from .atomic import atomic_write
-from .files import read_json, short_repr
+from .files import finite_number, read_json, short_repr
 
 FORMAT = "skeletor-sketch/1"
 
@@ -103,7 +102,7 @@ def _joint_names(value, source: str) -> tuple:
 
 
 def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return finite_number(x)
 
 
 def _vector(cam: dict, key: str, where: str, n: int) -> list:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -311,3 +312,89 @@ def test_a_pose_target_beyond_the_mesh_bound_is_named_in_plain_words(tmp_path):
     doc["drags"][1]["target"] = [INPUT.max_coordinate, 0.0, 0.0]  # the bound itself is a target
     (tmp_path / "edge.pose.json").write_text(json.dumps(doc))
     assert len(read_pose(tmp_path / "edge.pose.json")) == 2
+
+
+BIG = "1" + "0" * 400  # a JSON integer no float holds (Python parses it, float() cannot)
+
+
+def _session_text(tmp_path) -> str:
+    from skeletor_core.io import write_sketch
+    from skeletor_core.types import SketchSession
+
+    cam = shapes.camera_looking_at((0, 0, 0), parallel_scale=1.2)
+    write_sketch(tmp_path / "base.sketch.json",
+                 SketchSession((shapes.stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)]),)))
+    return (tmp_path / "base.sketch.json").read_text()
+
+
+@pytest.mark.parametrize("field, words", [
+    ("points", "points[0] must be two finite numbers"),
+    ("parallel_scale", "field 'camera.parallel_scale' must be a positive number"),
+    ("position", "field 'camera.position' must be 3 finite numbers"),
+])
+def test_an_integer_too_large_for_a_float_is_refused_by_its_field(tmp_path, field, words):
+    """Found by fuzzing: a number of 400 digits passed the readers' "finite number" test
+    (math.isfinite raised OverflowError on it): "internal error (OverflowError: int too
+    large to convert to float)", exit 1."""
+    doc = json.loads(_session_text(tmp_path))
+    cam = doc["strokes"][0]["camera"]
+    if field == "points":
+        doc["strokes"][0]["points"][0][0] = "@BIG@"
+    elif field == "position":
+        cam["position"][0] = "@BIG@"
+    else:
+        cam[field] = "@BIG@"
+    (tmp_path / "big.sketch.json").write_text(json.dumps(doc).replace('"@BIG@"', BIG))
+    with pytest.raises(SketchFormatError,
+                       match=rf"^big.sketch.json: stroke 0: .*{re.escape(words)}") as err:
+        read_sketch(tmp_path / "big.sketch.json")
+    plain(str(err.value))
+
+
+def test_a_pose_with_an_integer_too_large_for_a_float_names_its_field(tmp_path):
+    for field, words in (("target", "field 'target' must be 3 finite numbers"),
+                         ("joint", "field 'joint' must be a joint index")):
+        drag = {"joint": 3, "target": [1.0, 1.0, 0.0]}
+        if field == "target":
+            drag["target"][0] = "@BIG@"
+        else:
+            drag["joint"] = "@BIG@"
+        text = json.dumps({"format": "skeletor-pose/1", "drags": [drag]})
+        (tmp_path / "big.pose.json").write_text(text.replace('"@BIG@"', BIG))
+        with pytest.raises(PoseFormatError, match=rf"^big.pose.json: drag 0: {words}") as err:
+            read_pose(tmp_path / "big.pose.json")
+        plain(str(err.value))
+        assert len(str(err.value)) < 200
+
+
+def test_a_gltf_holding_nan_is_refused_as_not_json(tmp_path):
+    """Found by fuzzing: Python's JSON parser takes NaN and Infinity; a material factor of
+    NaN was carried to the export, whose strict writer then failed: "internal error
+    (ValueError: Out of range float values are not JSON compliant)", exit 1."""
+    doc = _gltf_of(shapes.cylinder())
+    doc["materials"] = [{"pbrMetallicRoughness": {"metallicFactor": "@NAN@"}}]
+    doc["meshes"][0]["primitives"][0]["material"] = 0
+    (tmp_path / "nan.gltf").write_text(json.dumps(doc).replace('"@NAN@"', "NaN"))
+    with pytest.raises(MeshLoadError, match="^nan.gltf: the JSON holds NaN, which is not a "
+                                            "JSON number$"):
+        load_mesh(tmp_path / "nan.gltf")
+
+
+def test_mtl_factors_that_are_not_finite_or_beyond_1_export_as_valid_gltf(tmp_path):
+    """Found by fuzzing: ``Kd nan 0.5 inf`` or ``d nan`` in an OBJ's MTL reached the glTF
+    export as NaN factors, and the export failed with an internal error (exit 1).
+    glTF's factors are numbers in [0, 1]: a non-finite one is ignored, others clamped."""
+    from skeletor_core.io import load_mesh_detailed
+
+    save_mesh(tmp_path / "m.obj", shapes.cylinder())
+    (tmp_path / "mtl.obj").write_text("mtllib m.mtl\nusemtl a\n" +
+                                      (tmp_path / "m.obj").read_text())
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 2.0 0.5 -1\nd nan\nPm inf\nPr 7\n")
+    (material,) = load_mesh_detailed(tmp_path / "mtl.obj").scene.materials
+    json.dumps(material, allow_nan=False)  # what the export writes, strictly
+    pbr = material["pbrMetallicRoughness"]
+    factors = [*pbr["baseColorFactor"], pbr["metallicFactor"], pbr["roughnessFactor"]]
+    assert all(0.0 <= f <= 1.0 for f in factors), factors
+    assert pbr["baseColorFactor"][0] == 1.0 and pbr["baseColorFactor"][2] == 0.0
+    assert pbr["baseColorFactor"][3] == 1.0 and pbr["metallicFactor"] == 0.0
+    assert pbr["roughnessFactor"] == 1.0
