@@ -137,7 +137,7 @@ class GltfDocument:
     def image_bytes(self, index) -> tuple[bytes, str]:
         """The encoded bytes of an image and its MIME type, exactly as the file holds them."""
         image = self.item("images", index, "image")
-        mime = image.get("mimeType")
+        mime = image.get("mimeType") if isinstance(image.get("mimeType"), str) else None
         if image.get("bufferView") is not None:
             data = self.view_bytes(image["bufferView"])
         elif isinstance(image.get("uri"), str):

@@ -502,6 +502,11 @@ def _read_gltf_scene(path: str, name: str) -> tuple[Scene, list]:
                      and e != "KHR_mesh_quantization")
     if dropped:
         notes.append(f"glTF extensions not carried over: {', '.join(dropped)}")
+    for key, what in (("materials", "material"), ("textures", "texture"),
+                      ("samplers", "sampler")):
+        for i, entry in enumerate(doc.list(key)):
+            if not isinstance(entry, dict):  # carried to the export as they are
+                raise GltfError(f"{name}: {what} {i} is not an object")
     return Scene(primitives=tuple(primitives), materials=tuple(doc.list("materials")),
                  textures=tuple(doc.list("textures")), samplers=tuple(doc.list("samplers")),
                  images=tuple(images), extensions_used=kept), notes

@@ -82,6 +82,10 @@ MALFORMED = {
     "normal vec4": (_normal_vec4, "NORMAL must be VEC3"),
     "buffer name with NUL": (lambda d: _first(d, "buffers").update(uri="rig\u0000.bin"),
                              "NUL"),
+    # carried to the export as they are (the export's dict() of them failed)
+    "material": (lambda d: d["materials"].append(2.5), "material 1 is not an object"),
+    "texture": (lambda d: d.update(textures=[[0]]), "texture 0 is not an object"),
+    "sampler": (lambda d: d.update(samplers=["linear"]), "sampler 0 is not an object"),
 }
 
 
@@ -198,3 +202,22 @@ def test_a_node_scaled_to_zero_keeps_the_others_and_their_normals(rigged):
     normals = one.scene.primitives[0].normals
     assert normals is not None and np.isfinite(normals).all()
     np.testing.assert_array_equal(both.scene.primitives[0].normals, normals)
+
+
+def test_an_image_whose_mime_type_is_no_string_is_sniffed(rigged):
+    """Found by fuzzing: a mimeType of 3 was carried to the export as it was (an invalid
+    glTF); the type is now read from the image's bytes, as for a missing one."""
+    import base64
+
+    folder, doc = rigged
+    doc = json.loads(json.dumps(doc))
+    png = b"\x89PNG\r\n\x1a\n" + bytes(32)
+    doc["images"] = [{"uri": "data:;base64," + base64.b64encode(png).decode(), "mimeType": 3}]
+    doc["textures"] = [{"source": 0}]
+    doc["materials"][0].setdefault("pbrMetallicRoughness", {})["baseColorTexture"] = \
+        {"index": 0}
+    (folder / "mime.gltf").write_text(json.dumps(doc))
+    from skeletor_core.io import load_mesh_detailed
+
+    (image,) = load_mesh_detailed(folder / "mime.gltf").scene.images
+    assert image.mime_type == "image/png" and image.data == png
