@@ -557,7 +557,8 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
     else:
         raise MeshLoadError(f"{name}: the file holds {type(loaded).__name__}, not a triangle mesh")
 
-    mtl = _obj_materials(path, head) if ext == ".obj" else {}
+    notes = []
+    mtl = _obj_materials(path, head, notes) if ext == ".obj" else {}
     materials, textures, images, by_name = [], [], [], {}
     primitives = []
     for geom, transform in parts:
@@ -593,7 +594,7 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
                 if mat_name not in by_name:
                     by_name[mat_name] = len(materials)
                     materials.append(_mtl_material(mat_name, mtl.get(mat_name), mat, path,
-                                                   textures, images))
+                                                   textures, images, notes))
                 material = by_name[mat_name]
         elif getattr(visual, "kind", None) == "vertex":
             vc = np.asarray(visual.vertex_colors, dtype=np.float64)
@@ -607,7 +608,7 @@ def _read_trimesh_scene(path: str, name: str, ext: str) -> tuple[Scene, list]:
         raise MeshLoadError(f"{name}: the file holds no mesh (empty or unreadable)")
     return Scene(primitives=tuple(primitives), materials=tuple(materials),
                  textures=tuple(textures), samplers=({"wrapS": 10497, "wrapT": 10497},)
-                 if textures else (), images=tuple(images)), []
+                 if textures else (), images=tuple(images)), notes
 
 
 def _regular_files(path: str):
@@ -629,14 +630,34 @@ def _regular_files(path: str):
     return Regular(path)
 
 
-def _obj_materials(path: str, head: bytes) -> dict:
-    """The MTL libraries an OBJ names: ``{material name: {key: [values]}}``."""
+def named_file(folder: str, name: str) -> str | None:
+    """The regular file an OBJ or MTL statement names, relative to ``folder``, or None.
+
+    As written first; then with Windows' ``\\`` as ``/`` (``map_Kd tex\\skin.png``);
+    then its base name in ``folder`` (an absolute path from another machine, with
+    the file copied beside the model), as Blender's and trimesh's resolvers do.
+    A device or a pipe is never a match (a read would never finish).
+    """
+    slashed = name.replace("\\", "/")
+    for candidate in (name, slashed, slashed.rsplit("/", 1)[-1]):
+        if candidate and is_regular_file(os.path.join(folder, candidate)):
+            return os.path.join(folder, candidate)
+    return None
+
+
+def _obj_materials(path: str, head: bytes, notes: list | None = None) -> dict:
+    """The MTL libraries an OBJ names: ``{material name: {key: [values]}}``; a library
+    that is not found is said in ``notes``."""
     out = {}
     folder = os.path.dirname(os.path.abspath(path))
     for m in re.finditer(rb"^\s*mtllib\s+(.+?)\s*$", head, re.M):
-        mtl_path = os.path.join(folder, m.group(1).decode("utf-8", "replace"))
-        if not is_regular_file(mtl_path):
-            continue  # missing, or a device or a pipe that a read would never finish
+        written = m.group(1).decode("utf-8", "replace")
+        mtl_path = named_file(folder, written)
+        if mtl_path is None:
+            if notes is not None:
+                notes.append(f"material library {written} not found: its materials are "
+                             "not exported")
+            continue
         try:
             with open(mtl_path, encoding="utf-8", errors="replace") as fh:
                 text = fh.read()
@@ -665,8 +686,10 @@ def _texture_file(value: str) -> str:
     return " ".join(words[i:])
 
 
-def _mtl_material(mat_name, spec, trimesh_material, obj_path, textures, images) -> dict:
-    """A glTF material for an OBJ material; textures and images appended to the lists."""
+def _mtl_material(mat_name, spec, trimesh_material, obj_path, textures, images,
+                  notes: list) -> dict:
+    """A glTF material for an OBJ material; textures and images appended to the lists, a
+    texture that is not found said in ``notes``."""
 
     def floats(key, n):
         """The statement's first n numbers, each in [0, 1] as glTF's factors are; None if
@@ -684,12 +707,17 @@ def _mtl_material(mat_name, spec, trimesh_material, obj_path, textures, images) 
         if spec is None or key not in spec:
             return None
         file_name = _texture_file(spec[key])
-        if not is_regular_file(os.path.join(spec["__dir__"], file_name)):
+        where = named_file(spec["__dir__"], file_name)
+        if where is None:
+            notes.append(f"texture {file_name} of material {mat_name} not found: exported "
+                         "without it")
             return None
         try:
-            with open(os.path.join(spec["__dir__"], file_name), "rb") as fh:
+            with open(where, "rb") as fh:
                 data = fh.read()
-        except OSError:
+        except OSError as exc:
+            notes.append(f"texture {file_name} of material {mat_name} cannot be read "
+                         f"({exc.strerror or exc}): exported without it")
             return None
         from .gltf_file import _sniff_mime
 

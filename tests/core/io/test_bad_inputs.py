@@ -398,3 +398,43 @@ def test_mtl_factors_that_are_not_finite_or_beyond_1_export_as_valid_gltf(tmp_pa
     assert pbr["baseColorFactor"][0] == 1.0 and pbr["baseColorFactor"][2] == 0.0
     assert pbr["baseColorFactor"][3] == 1.0 and pbr["metallicFactor"] == 0.0
     assert pbr["roughnessFactor"] == 1.0
+
+
+@pytest.mark.parametrize("written, where", [
+    ("tex\\textured.png", "tex"),                               # a Windows relative path
+    ("C:\\Users\\art\\model\\textured.png", "."),              # another machine's path
+    ("/home/art/model/textured.png", "."),
+])
+def test_an_mtl_texture_named_the_windows_way_or_elsewhere_is_found(tmp_path, written, where):
+    """Review 29 finding 1: ``map_Kd tex\\skin.png`` (the file at tex/skin.png), or an
+    absolute path from another machine with the file beside the MTL, was dropped without
+    a word: the export had no image.  Blender's OBJ import finds them."""
+    from skeletor_core.io import load_mesh_detailed
+
+    obj = shapes.write_textured_obj(shapes.cylinder(), tmp_path)
+    png = (tmp_path / "textured.png").read_bytes()
+    (tmp_path / "textured.png").unlink()
+    (tmp_path / where).mkdir(exist_ok=True)
+    (tmp_path / where / "textured.png").write_bytes(png)
+    mtl = tmp_path / "textured.mtl"
+    mtl.write_text(mtl.read_text().replace("map_Kd textured.png", f"map_Kd {written}"))
+    loaded = load_mesh_detailed(obj)
+    assert [im.data for im in loaded.scene.images] == [png]
+    assert not [n for n in loaded.notes if "not found" in n], loaded.notes
+
+
+def test_a_missing_texture_or_material_library_is_said_in_the_notes(tmp_path):
+    """... and a texture (or an MTL) found nowhere is said in the mesh's notes, which the
+    report and the app show, instead of nothing."""
+    from skeletor_core.io import load_mesh_detailed
+
+    obj = shapes.write_textured_obj(shapes.cylinder(), tmp_path)
+    (tmp_path / "textured.png").unlink()
+    loaded = load_mesh_detailed(obj)
+    assert not loaded.scene.images
+    assert "texture textured.png of material skin not found: exported without it" \
+        in loaded.notes
+    (tmp_path / "textured.mtl").unlink()
+    loaded = load_mesh_detailed(obj)
+    assert "material library textured.mtl not found: its materials are not exported" \
+        in loaded.notes
