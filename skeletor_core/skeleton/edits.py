@@ -102,6 +102,17 @@ class _Rig:
         self.guessed = {int(j): ("inner", line) for j, line in getattr(sk, "inner", ())}
         self.guessed.update((int(j), ("bend", None)) for j in getattr(sk, "bends", ()))
 
+    def state(self) -> tuple:
+        """A copy of everything an edit changes, for :meth:`restore`."""
+        return (self.pos.copy(), self.parents.copy(), list(self.kinds), self.parts.copy(),
+                list(self.ids), self.next_id, dict(self.guessed))
+
+    def restore(self, state: tuple) -> None:
+        """Back to a :meth:`state` (an edit that is refused leaves the rig as it was)."""
+        pos, parents, kinds, parts, ids, next_id, guessed = state
+        self.pos, self.parents, self.kinds, self.parts = pos, parents, kinds, parts
+        self.ids, self.next_id, self.guessed = ids, next_id, guessed
+
     def guess(self, j: int, origin: str) -> bool:
         """Whether joint ``j`` is an untouched guess of ``origin``, still an articulation."""
         g = self.guessed.get(self.ids[j])
@@ -238,7 +249,8 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     radii of the tap's point, become nodes first, and the bone is chosen again
     without them; then so do the untouched bends' joints at the ends of the chosen
     bone within ``tap_bend_radii``, and only then is a joint within
-    ``tap_merge_radii`` "already there".
+    ``tap_merge_radii`` "already there": such a refused tap puts those guesses back,
+    so it leaves the rig as it is.
     """
     o, d = (x[0] for x in stroke.camera.rays(stroke.points))
     if not np.any(rig.parents >= 0):
@@ -251,6 +263,7 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     # bone (a limb built twice side by side): the tap places that articulation, as it
     # does a bend's joint beside it (below)
     point, r, _ = chosen
+    before = rig.state()  # a refused tap leaves the rig as it is (sketch-format)
     guesses = set(_inner_guesses(rig, chosen[2])) | {
         rig.ids[x] for x in rig.articulations()
         if rig.guess(int(x), "inner") and rig.degree(int(x)) == 2
@@ -278,7 +291,9 @@ def _tap(mesh: Mesh, rig: _Rig, stroke: Stroke, sp):
     if gap[near] <= sp.tap_merge_radii * r:
         # the user tapped where a guess of the method put a joint on another bone: the
         # user's joint from now on, which a later tap beside it leaves alone
-        kept = rig.guessed.pop(rig.ids[int(art[near])], None) is not None
+        jid = rig.ids[int(art[near])]
+        rig.restore(before)  # the guesses made nodes above are joints again
+        kept = rig.guessed.pop(jid, None) is not None
         return False, None, (f"joint {int(art[near])} is already there (within "
                              f"{sp.tap_merge_radii:g} local radius)"
                              + (": kept as yours, later taps leave it" if kept else ""))

@@ -454,3 +454,27 @@ def test_a_tap_a_pixel_off_a_limbs_silhouette_means_that_limb():
                                with_value(Params(), "skeleton", "tap_miss_pixels", 0.0))
     assert made.applied and edited.n_joints == off.n_joints
     assert abs(off.positions[made.joint][0] - 0.35) < 1e-6
+
+
+def test_a_refused_tap_leaves_the_bends_joint():
+    # a short forearm (0.2 long, radius 0.15) bent by 40 degrees and stroked once: its elbow
+    # is the stroke bend's guess.  A tap on the forearm within one radius of the hand's end
+    # is refused ("already there"); it must leave the rig as it is, elbow included (it made
+    # the elbow a node before the refusal, so the rig lost a bone while saying it did nothing)
+    from skeletor_core.skeleton import extract_skeleton
+    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
+
+    radius = 0.15
+    mesh = shapes.bent_tube(1.0, 0.2, 40.0, radius=radius)
+    labels = np.zeros(mesh.n_faces, dtype=np.int64)
+    d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
+    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
+                        np.linspace([0, 0, 0], 0.3 * d2, 12)[1:]])
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, [stroke]))
+    assert [sk.kinds[j] for j in articulations(sk)].count("joint") == 1
+    cam = front()
+    edited, (made,) = apply_edits(mesh, sk, [(1, Stroke(cam, pixel(cam, 0.2 * d2), "joint"))])
+    assert not made.applied and "already there" in made.note
+    assert edited.kinds == sk.kinds
+    assert np.allclose(edited.positions, sk.positions)
