@@ -376,6 +376,13 @@ def _structural_names(tree: _Tree, orientation: Orientation, plane, names: list,
             base = "arm" if leaf else "limb"
         side = "" if central else ("L" if lat[end] > 0 else "R")
         groups.setdefault((base, side), []).append((start, chain, todo))
+    def mirror(p):
+        """(n, 3) points mirrored to the other side."""
+        if plane is not None:
+            return np.asarray(plane.reflect(p))
+        return p - 2.0 * ((p - pos[root]) @ orientation.left_vector)[:, None] * \
+            orientation.left_vector
+
     # pair left and right chains by the mirror image of their tips
     pairs = {}
     for (base, side), items in groups.items():
@@ -385,9 +392,7 @@ def _structural_names(tree: _Tree, orientation: Orientation, plane, names: list,
         for _start, chain, _todo in items:
             if not right:
                 break
-            mirrored = pos[chain[-1]] - 2.0 * lat[chain[-1]] * orientation.left_vector
-            if plane is not None:
-                mirrored = np.asarray(plane.reflect(pos[chain[-1]][None]))[0]
+            mirrored = mirror(pos[chain[-1]][None])[0]
             k = int(np.argmin([np.linalg.norm(pos[c[-1]] - mirrored) for _, c, _ in right]))
             if np.linalg.norm(pos[right[k][1][-1]] - mirrored) <= sp.mirror_tolerance * extent:
                 pairs[chain[0]] = right.pop(k)[1][0]
@@ -405,7 +410,53 @@ def _structural_names(tree: _Tree, orientation: Orientation, plane, names: list,
             _chain_names(names, chain, label, "L" if paired else "")
             if paired:
                 partner = next(c for _, c, _ in groups[(base, "R")] if c[0] == pairs[chain[0]])
-                _chain_names(names, partner, label, "R")
+                _partner_names(names, pos, chain, partner, mirror,
+                               sp.mirror_tolerance * extent)
+
+
+def _partner_names(names: list, pos: np.ndarray, left: list, right: list, mirror,
+                   gap: float) -> None:
+    """Name the right chain of a .L / .R pair after its left partner, joint by joint.
+
+    The joints are matched in order by the mirror images of the left ones (the
+    cheapest monotone alignment, a joint left out costing ``gap``), not by index: a
+    chain with one joint more (a hip stub) would pair a thigh with its partner's hip.
+    A right joint with no partner is named after the matched joint before it (or the
+    chain's first name), with ``.extra``.
+    """
+    left = [j for j in left if names[j] is not None and names[j].endswith(".L")]
+    right = [j for j in right if names[j] is None]
+    if not right:
+        return
+    cost = (np.linalg.norm(mirror(pos[left])[:, None] - pos[right][None], axis=2)
+            if left else np.zeros((0, len(right))))
+    m, n = cost.shape
+    best = np.zeros((m + 1, n + 1))
+    best[:, 0] = gap * np.arange(m + 1)
+    best[0, :] = gap * np.arange(n + 1)
+    for i in range(1, m + 1):
+        for k in range(1, n + 1):
+            best[i, k] = min(best[i - 1, k - 1] + cost[i - 1, k - 1],
+                             best[i - 1, k] + gap, best[i, k - 1] + gap)
+    partner = {}
+    i, k = m, n
+    while i > 0 and k > 0:
+        if best[i, k] == best[i - 1, k - 1] + cost[i - 1, k - 1]:
+            partner[right[k - 1]] = left[i - 1]
+            i, k = i - 1, k - 1
+        elif best[i, k] == best[i - 1, k] + gap:
+            i -= 1
+        else:
+            k -= 1
+    stem = names[left[0]][:-2] if left else "limb"
+    extras = 0
+    for j in right:
+        if j in partner:
+            names[j] = names[partner[j]][:-2] + ".R"
+            stem = names[partner[j]][:-2]
+        else:
+            extras += 1
+            names[j] = f"{stem}.extra{'' if extras == 1 else extras}.R"
 
 
 def _chain_names(names: list, chain: list, label: str, side: str) -> None:
