@@ -641,15 +641,22 @@ def animator_skeleton(skeleton: Skeleton, weights: SkinWeights | None,
 
 
 def apply_renames(names: tuple, renames: dict) -> tuple:
-    """``names`` with the user's renames applied; a rename that would repeat a name is refused.
+    """``names`` with the user's renames applied.
+
+    A user's name wins over an automatic one: a joint whose automatic name is one
+    the user gave another joint (the strokes changed, or an undo brought a joint
+    back) takes the first free ``name.001``, ``name.002``, ..., as Blender does, so
+    a session the app saved always replays.  Two joints the user gave one name
+    are refused.
 
     Raises
     ------
     ValueError
-        A new name is empty or already taken.
+        A new name is empty, or the user gave two joints the same name.
     """
     out = list(names)
     index = {n: k for k, n in enumerate(names)}
+    given = set()
     for old, new in renames.items():
         new = str(new).strip()
         if old not in index:
@@ -657,7 +664,17 @@ def apply_renames(names: tuple, renames: dict) -> tuple:
         if not new:
             raise ValueError(f"joint {old!r}: a name cannot be empty")
         out[index[old]] = new
-    if len(set(out)) != len(out):
-        dup = sorted({n for n in out if out.count(n) > 1})
+        given.add(index[old])
+    mine = [out[k] for k in sorted(given)]
+    if len(set(mine)) != len(mine):
+        dup = sorted({n for n in mine if mine.count(n) > 1})
         raise ValueError(f"joint names must be unique; {', '.join(map(repr, dup))} repeats")
+    taken = set(out)
+    for k, n in enumerate(out):
+        if k not in given and n in mine:
+            c = 1
+            while f"{n}.{c:03d}" in taken:
+                c += 1
+            out[k] = f"{n}.{c:03d}"
+            taken.add(out[k])
     return tuple(out)

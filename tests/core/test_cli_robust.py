@@ -482,8 +482,7 @@ def test_a_joint_name_clash_names_the_session_and_its_field(case, capsys):
     names = [j["name"] for j in json.loads((case / "r.json").read_text())["joints"]]
     first, last = names[0], names[-1]
     session = json.loads((case / "s.sketch.json").read_text())
-    for renames, words in (({first: last}, (repr(first), repr(last))),
-                           ({first: "x", last: "x"}, (repr(first), repr(last), "'x'"))):
+    for renames, words in (({first: "x", last: "x"}, (repr(first), repr(last), "'x'")),):
         (case / "clash.sketch.json").write_text(json.dumps(session | {"joint_names": renames}))
         before = files(case)
         code, err = run(capsys, case / "tube.obj", "--sketch", case / "clash.sketch.json",
@@ -491,3 +490,22 @@ def test_a_joint_name_clash_names_the_session_and_its_field(case, capsys):
         assert code == 2
         assert_one_line(err, "clash.sketch.json: field 'joint_names'", "unique", *words)
         assert files(case) == before
+
+
+def test_a_users_name_wins_over_an_automatic_one(case, capsys):
+    """A rename to a name the strokes give another joint (a session the app saved after
+    an undo brought that joint back) replays: the user's name wins, and the automatic
+    one takes ``.001`` as Blender does, so the app's saved session always rigs."""
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json",
+                    "--until", "skeleton", "--report", case / "r.json")
+    assert code == 0, err
+    names = [j["name"] for j in json.loads((case / "r.json").read_text())["joints"]]
+    first, last = names[0], names[-1]
+    session = json.loads((case / "s.sketch.json").read_text())
+    (case / "mine.sketch.json").write_text(json.dumps(session | {"joint_names": {first: last}}))
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "mine.sketch.json",
+                    "--until", "skeleton", "--report", case / "r2.json")
+    assert code == 0, err
+    renamed = [j["name"] for j in json.loads((case / "r2.json").read_text())["joints"]]
+    assert renamed[0] == last and renamed[-1] == f"{last}.001"
+    assert renamed[1:-1] == names[1:-1]

@@ -489,3 +489,31 @@ def test_a_name_given_again_after_its_joint_went_moves_and_undo_still_works(cyli
     names = s.rig.skeleton.names  # the long stroke's rig: "paw" is on the joint named last
     assert names.count("paw") == 1 and names[1] == "paw" and gone in names
     build()  # and the session builds again, as the file the app saves would
+
+
+def test_undo_back_to_a_joint_whose_automatic_name_the_user_gave_keeps_the_users(cylinder):
+    """Found by fuzzing: after a short stroke, rename a joint to an automatic name that only
+    the long stroke's rig has, then undo back to the long stroke: two joints had one name,
+    and ``Session`` raised from inside the undo.  The user's name wins; the automatic one
+    takes ``.001``."""
+    from skeletor_core.pipeline import rig
+
+    cam = camera_looking_at((0, 0, 0), parallel_scale=1.2)
+    long = stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)])
+    short = stroke_along(cam, [(0, -0.9, 0), (0, 0.0, 0)])
+    s = Session(cylinder, strokes=(long,))
+
+    def build():
+        s.set_rig(rig(cylinder, s.sketch_session(), params=s.params), s.rig_key())
+        return s.rig.skeleton.names
+
+    long_names = build()
+    s.replace_strokes((short,))
+    short_names = build()
+    only_long = next(n for n in long_names if n not in short_names)
+    s.rename_joint(1, only_long)
+    assert s.undo()
+    names = s.rig.skeleton.names
+    assert len(set(names)) == len(names)
+    assert only_long in names and f"{only_long}.001" in names
+    assert build().count(only_long) == 1  # and the session builds again
