@@ -367,7 +367,13 @@ def fmt(v):
 
 def summary(rows, kind):
     rows = [r for r in rows if r["kind"] == kind]
+    rigid = [r for r in rows if r.get("rigid")]
+    rows = [r for r in rows if not r.get("rigid")]
     n = len(rows)
+    if rigid:
+        print(f"{kind}: {len(rigid)} bones left out (not bent): their vertices follow them "
+              f"wholly, with no blend (a rigid piece, or a seam where LBS creases), so LBS "
+              f"turns them rigidly: " + ", ".join(f"{r['model']} {r['joint']}" for r in rigid))
     if not n:
         return
     tot = {m: sum(r[m]["pairs"] for r in rows) for m in METHODS}
@@ -431,7 +437,7 @@ def summary(rows, kind):
 
 def per_model(rows, kind):
     """Each model's figures, to judge a change by its worst model too."""
-    rows = [r for r in rows if r["kind"] == kind]
+    rows = [r for r in rows if r["kind"] == kind and not r.get("rigid")]
     print(f"{kind}: per model: bends | new pairs LBS, DQS/LBS, Lap/LBS, worst Lap-LBS in one "
           "bend | failed LBS/DQS/Lap (artist: of them in the artist's weights) | mean |dV| % "
           "LBS/DQS/Lap | max edge % LBS | LBS's pairs "
@@ -479,6 +485,13 @@ def rig_bends(name, kind, mesh, sk, w, params=None, joints="all", max_joints=0,
                         print(f"{name[:12]:<12} {kind:<8} {sk.names[pivot][:14]:<14} "
                               f"{angle:>4.0f} | moves no vertex (no weight on its joints): "
                               "failed, miss inf", flush=True)
+            else:
+                # left out, but counted: the summary says how many
+                rows.append({"kind": kind, "model": name, "joint": sk.names[pivot],
+                             "rigid": True})
+                if not quiet:
+                    print(f"{name[:12]:<12} {kind:<8} {sk.names[pivot][:14]:<14}      | "
+                          "left out: its vertices follow it wholly, no blend", flush=True)
             continue
         deformer.select(tip)
         for angle in ANGLES:

@@ -66,5 +66,16 @@ def test_a_bone_no_vertex_is_weighted_to_is_a_failed_bend_not_a_skipped_one(caps
     assert len(hand) == len(ANGLES) and all(r["lbs"]["miss"] < FOLLOW for r in hand)
     summary(rows, "pipeline")
     out = capsys.readouterr().out
-    assert f"failed bends (miss > 0.1) {len(ANGLES)}/{len(rows)}" in out
+    bent = [r for r in rows if not r.get("rigid")]
+    assert f"failed bends (miss > 0.1) {len(ANGLES)}/{len(bent)}" in out
     assert f"of them {len(ANGLES)} move no vertex at all" in out
+
+
+def test_bones_left_out_for_want_of_a_blend_are_counted_and_named(capsys):
+    rows = [_row("rignet 1", "joint_5", 90.0, 0.01, 0.02, 0.03),
+            {"kind": "artist", "model": "rignet 1", "joint": "jaw", "rigid": True}]
+    summary(rows, "artist")
+    out = capsys.readouterr().out
+    # the bent bones' figures leave the rigid one out, and a line says it is left out
+    assert "1 bends; new pairs" in out
+    assert "1 bones left out (not bent)" in out and "rignet 1 jaw" in out
