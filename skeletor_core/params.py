@@ -689,6 +689,21 @@ class SkeletonParams:
         "17364's messy elbow.  "
         "0: every bend past stroke_bend_min_jitter (this project's own)",
         thesis=None, range=(0, 180))
+    stroke_bend_turn_chord_radii: float = _p(
+        1.0, "6.2.3",
+        "stroke_bend_centre_turn_deg's turn is the angle between the bone's chords this many "
+        "section radii before and after a point (splitting.centreline_turn); the weak bends "
+        "at artist joints and the wobble separate best at 1 (ROC AUC .82 on the messy joints "
+        "made; 2 radii .79).  Where half of it does not fit on the bone the bend is kept "
+        "(this project's own)",
+        thesis=None, range=(0, 100), open="lo")
+    stroke_bend_turn_reach_radii: float = _p(
+        0.5, "6.2.3",
+        "... read at the bone's point nearest the bend and at points up to this many section "
+        "radii before and after it, the largest: a shaky stroke's bend lands up to half a "
+        "radius from the limb's corner (a tube bent 12 or 15 degrees lost its joint at 0) "
+        "(this project's own)",
+        thesis=None, range=(0, 100))
     chain_meet_radii: float = _p(
         2.5, "6.2.3",
         "where the drawn bones of two strokes meet end to end, their ends closer than this "

@@ -48,10 +48,9 @@ _MAX_SAMPLES = 400
 #: Lengths closer than this (a fraction of Mesh.scale) are one length to
 #: :func:`collapse_short_bones`'s order: a tolerance of rounding (this project's own).
 _EQUAL_LENGTH = 1e-9
-#: Where :func:`centreline_turn` looks, in section radii along the bone from its point
-#: nearest a stroke bend: the hand's wobble moves a bend by up to half a radius on the
-#: shared sessions' limbs and on a bent tube stroked shakily (this project's own).
-_TURN_SHIFTS = (-0.5, -0.25, 0.0, 0.25, 0.5)
+#: Where :func:`centreline_turn` looks, as fractions of its reach
+#: (``stroke_bend_turn_reach_radii``) before and after the bone's point nearest a bend.
+_TURN_STEPS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 
 
 def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
@@ -127,7 +126,9 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
                     if dist > sp.stroke_bend_radii * depth(mesh, q):
                         continue
                     if w and lines is not None and sp.stroke_bend_centre_turn_deg > 0:
-                        turn = centreline_turn(mesh, lines.get(p, ()), q)
+                        turn = centreline_turn(mesh, lines.get(p, ()), q,
+                                               sp.stroke_bend_turn_chord_radii,
+                                               sp.stroke_bend_turn_reach_radii)
                         if turn is not None and turn < sp.stroke_bend_centre_turn_deg:
                             continue
                     drawn.append((q, si))
@@ -137,18 +138,19 @@ def stroke_bends(mesh: Mesh, reference_bones, strokes, params: Params,
     return out
 
 
-def centreline_turn(mesh: Mesh, lines, q):
+def centreline_turn(mesh: Mesh, lines, q, chord: float = 1.0, reach: float = 0.5):
     """How far the skeleton bone nearest ``q`` turns near there, in degrees.
 
     Of the polylines ``lines`` (a part's bones) the one passing nearest the
-    point ``q``; at its point nearest ``q``, and at points a quarter and half
-    a section radius (:func:`~skeletor_core.geometry.surface.section_radii`
+    point ``q``; at its point nearest ``q``, and at points half and all of
+    ``reach`` section radii (:func:`~skeletor_core.geometry.surface.section_radii`
     across the bone there, the depth where that has no value) before and
-    after it, the angle between the chords to the bone's points one radius
-    before and after (each cut short at the bone's ends): the largest.  A
+    after it, the angle between the chords to the bone's points ``chord``
+    radii before and after (each cut short at the bone's ends): the largest
+    (``stroke_bend_turn_chord_radii``, ``stroke_bend_turn_reach_radii``).  A
     stroke's bend lands up to half a radius from the limb's bend (the hand's
     wobble moves it).  ``None`` (no evidence) when there is no bone, or every
-    such point lies within half a radius of an end.
+    such point lies within half a chord of an end.
     """
     best = None
     for line in lines:
@@ -173,9 +175,10 @@ def centreline_turn(mesh: Mesh, lines, q):
     if not np.isfinite(r) or r <= 0:
         r = float(depth(mesh, at)[0])
     turns = []
-    for s in s0 + r * np.array(_TURN_SHIFTS):
-        a, b = max(0.0, s - r), min(total, s + r)
-        if not 0.0 <= s <= total or s - a < 0.5 * r or b - s < 0.5 * r:
+    c = chord * r
+    for s in s0 + reach * r * np.array(_TURN_STEPS):
+        a, b = max(0.0, s - c), min(total, s + c)
+        if not 0.0 <= s <= total or s - a < 0.5 * c or b - s < 0.5 * c:
             continue
         p = point_at_arc_length(line, np.array([a, s, b]))
         u, v = p[1] - p[0], p[2] - p[1]

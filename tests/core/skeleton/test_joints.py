@@ -301,7 +301,8 @@ def test_a_weak_stroke_bend_over_a_straight_limb_is_no_joint():
     only two or three times the stroke's own zigzag off its chord.  Only the
     stroke bends there; the limb's level-set centreline runs straight, and no
     joint comes of it.  A limb bent as much, stroked the same, keeps its joint
-    (its centreline turns there), and so does an L.  With the mesh's say off
+    (its centreline turns there, within half a radius of the stroke's bend: read at
+    the bend's point alone it is lost), and so does an L.  With the mesh's say off
     (stroke_bend_centre_turn_deg 0) the straight limb gets the wobble's joint.
     """
     from skeletor_core.geometry.polylines import douglas_peucker_split
@@ -310,6 +311,7 @@ def test_a_weak_stroke_bend_over_a_straight_limb_is_no_joint():
 
     r = 0.15
     off = with_value(Params(), "skeleton", "stroke_bend_centre_turn_deg", 0.0)
+    at_point = with_value(Params(), "skeleton", "stroke_bend_turn_reach_radii", 0.0)
     sp = Params().skeleton
 
     def inner(mesh, path, params=None):
@@ -337,6 +339,9 @@ def test_a_weak_stroke_bend_over_a_straight_limb_is_no_joint():
         joints, ratio = inner(shapes.bent_tube(1.0, 1.0, turn, radius=r), bent)
         assert len(ratio) == 1 and ratio[0] <= sp.stroke_bend_strong_jitter
         assert len(joints) == 1 and np.linalg.norm(joints[0]) < r, turn
+        # read at the bend's point alone (stroke_bend_turn_reach_radii 0) the shaky
+        # stroke's bend lies off the tube's corner, where its centreline runs straight
+        assert inner(shapes.bent_tube(1.0, 1.0, turn, radius=r), bent, at_point)[0] == []
     joints, _ = inner(shapes.bent_tube(1.0, 1.0, 90.0, radius=r),
                       shapes.bent_path(1.1, 1.1, 90.0, 1.5 * r))
     assert len(joints) == 1 and np.linalg.norm(joints[0]) < 1.5 * r
