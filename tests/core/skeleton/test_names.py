@@ -272,8 +272,13 @@ def test_names_are_unique_and_stable_and_renames_apply():
     _, weights = _segment_weights(sk)
     renamed, _, _, _ = animator_skeleton(sk, weights, renames={"leftHand": "L_Hand"})
     assert "L_Hand" in renamed.names and "leftHand" not in renamed.names
+    # the user's name wins over an automatic one, which takes .001; two joints the user
+    # gave one name are refused
+    mine, _, _, _ = animator_skeleton(sk, weights, renames={"leftHand": "rightHand"})
+    assert mine.names[again.names.index("leftHand")] == "rightHand"
+    assert mine.names[again.names.index("rightHand")] == "rightHand.001"
     with pytest.raises(ValueError, match="unique"):
-        animator_skeleton(sk, weights, renames={"leftHand": "rightHand"})
+        animator_skeleton(sk, weights, renames={"leftHand": "x", "rightHand": "x"})
 
 
 # --------------------------------------------------------------------------- the pipeline
@@ -333,6 +338,11 @@ def test_a_pose_by_names_applies_unchanged_after_a_rebuild(mannequin, mannequin_
     np.testing.assert_allclose(a, b, atol=1e-12)
     with pytest.raises(ValueError, match="no joint named 'leftElbow'"):
         pose_from_drags(again.skeleton, [("leftElbow", (0, 0, 0))])
+    # the export's own joints (a hub's branch joint, the root's tip) say what to drag
+    with pytest.raises(ValueError, match="branch joint of the export: drag 'leftUpperArm'"):
+        pose_from_drags(again.skeleton, [("chest-leftUpperArm", (0, 0, 0))])
+    with pytest.raises(ValueError, match="root's tip in the export"):
+        pose_from_drags(again.skeleton, [("hips_end", (0, 0, 0))])
 
 
 def test_renames_in_the_session_survive_a_rebuild(mannequin, mannequin_session, tmp_path):
@@ -348,7 +358,7 @@ def test_renames_in_the_session_survive_a_rebuild(mannequin, mannequin_session, 
     assert back.joint_names == (("leftHand", "hand.L"),)
     assert back.orientation == Orientation()
     assert "hand.L" in rig(mannequin, back, until="skeleton").skeleton.names
-    clash = dataclasses.replace(back, joint_names=(("leftHand", "rightHand"),))
+    clash = dataclasses.replace(back, joint_names=(("leftHand", "x"), ("rightHand", "x")))
     with pytest.raises(RigError, match="unique"):
         rig(mannequin, clash, until="skeleton")
 
