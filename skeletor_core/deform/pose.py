@@ -418,8 +418,23 @@ def joint_index(skeleton: Skeleton, name: str, where: str = "joint") -> int:
         return skeleton.names.index(name)
     except ValueError:
         close = [n for n in skeleton.names if n.lower() == name.lower()]
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = f"; did you mean {close[0]!r}?" if close else _export_hint(skeleton, name)
         raise ValueError(f"{where}: the rig has no joint named {name!r}{hint}") from None
+
+
+def _export_hint(skeleton: Skeleton, name: str) -> str:
+    """What to drag instead, when ``name`` is a joint only the exported armature has: a
+    branch joint ``hub-first`` (it turns the hub's branch toward ``first``) or the root's
+    tip ``root_end`` (the pose format names the report's joints)."""
+    names = set(skeleton.names)
+    for i, c in enumerate(name):
+        if c == "-" and name[:i] in names and name[i + 1:] in names:
+            return (f"; {name!r} is a branch joint of the export: drag {name[i + 1:]!r}, "
+                    f"the joint it leads to")
+    roots = [skeleton.names[int(r)] for r in skeleton.roots]
+    if name in {f"{r}_end" for r in roots}:
+        return f"; {name!r} is the root's tip in the export: drag the root's children"
+    return ""
 
 
 def reset_bone(skeleton: Skeleton, pose: Pose, joint: int) -> Pose:
