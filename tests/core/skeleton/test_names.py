@@ -88,6 +88,26 @@ def quadruped_skeleton() -> Skeleton:
     return b.build()
 
 
+def quadruped_with_a_hip_stub() -> Skeleton:
+    """:func:`quadruped_skeleton` whose right hind leg has one joint more, a hip stub just
+    below its hub (the wolf's careful rig)."""
+    b = _Builder()
+    back = b.joint((0, 1.0, -0.5), -1, "junction", 0)
+    front = b.joint((0, 1.0, 0.5), back, "junction", 0, nodes=4)
+    b.joint((0, 1.4, 1.1), b.joint((0, 1.2, 0.8), front, "boundary", 1), "end", 1)
+    b.joint((0, 0.8, -1.4), b.joint((0, 1.0, -0.8), back, "boundary", 2), "end", 2)
+    for s in (1, -1):
+        for hub, part in ((front, 3 + (s > 0)), (back, 5 + (s > 0))):
+            z = np.asarray(b.pos[hub])[2]
+            top = hub
+            if s < 0 and hub == back:
+                top = b.joint((0.1 * s, 0.95, z), top, "boundary", 0)
+            top = b.joint((0.25 * s, 0.9, z), top, "boundary", 0)
+            knee = b.joint((0.25 * s, 0.5, z), top, "boundary", part)
+            b.joint((0.25 * s, 0.0, z + 0.05), knee, "end", part)
+    return b.build()
+
+
 def _segment_weights(sk: Skeleton, n: int = 400, seed: int = 1):
     """Points along the segments, each weighted to its segment and a little to the one before."""
     rng = np.random.default_rng(seed)
@@ -248,6 +268,22 @@ def test_a_quadruped_gets_structural_names_paired_left_and_right():
     assert any(n.startswith("tail") for n in names) and any(n.startswith("head") for n in names)
     at = dict(zip(sk.names, sk.positions))
     assert all(at[n][0] > 0 for n in lefts)
+
+
+def test_a_chain_with_a_joint_more_is_named_after_its_partner_joint_by_joint():
+    # the right hind leg has a hip stub its left partner lacks: numbered by index, the
+    # right chain's names were one joint off (hind_leg.L mirrored onto hind_leg.001.R), so a
+    # flipped paste or a retarget by name paired a thigh with a hip; the stub is .extra
+    sk, _ = _names(quadruped_with_a_hip_stub())
+    at = dict(zip(sk.names, sk.positions))
+    lefts = [n for n, k in zip(sk.names, sk.kinds) if n.endswith(".L") and k != "node"]
+    assert any(n.startswith("hind_leg") for n in lefts)
+    for n in lefts:
+        mirrored = at[n] * [-1, 1, 1]
+        assert np.linalg.norm(at[n[:-2] + ".R"] - mirrored) < 1e-9, n
+    stubs = [n for n, k in zip(sk.names, sk.kinds) if ".extra" in n and k != "node"]
+    assert len(stubs) == 1 and stubs[0].endswith(".R")
+    np.testing.assert_allclose(at[stubs[0]], (-0.1, 0.95, -0.5))
 
 
 def test_limbs_that_share_joints_are_not_a_biped():
