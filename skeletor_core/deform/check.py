@@ -22,10 +22,10 @@ from ..checks import check_mesh, check_skeleton, check_weights
 from ..params import Params
 from ..types import Mesh, Skeleton, SkinWeights
 from .dqs import dual_quaternion_skinning
-from .intersections import PosedPairs, self_intersecting_pairs
+from .intersections import PosedPairs, RestPairs
 from .lbs import apply_blended, blend_transforms, weight_matrix
 from .pose import drag, joint_transforms
-from .volume import closed_faces, piece_volumes
+from .volume import _det3, closed_faces
 
 __all__ = ["BendCheck", "JointCheck", "bend_axes", "check_deformation", "check_report",
            "vertex_badness"]
@@ -145,9 +145,12 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
     W = weight_matrix(weights, skeleton.n_joints)
     if method == "laplacian" and deformer is None:
         deformer = LaplacianDeformer(mesh, skeleton, weights, params)
-    rest_pairs = set(map(tuple, self_intersecting_pairs(mesh.vertices, mesh.faces).tolist()))
-    closed = closed_faces(mesh)
     faces = mesh.faces
+    # the rest mesh counted once: each bend's pairs are counted from it
+    rest = RestPairs(mesh.vertices, faces)
+    rest_pairs = set(map(tuple, rest.pairs.tolist()))
+    closed = closed_faces(mesh)
+    volume = _Volume(mesh.vertices, faces[closed])
     e = mesh.edges
     rest_len = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
     bones = _bones_at(skeleton)
@@ -174,7 +177,6 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
         near_faces = near[faces].any(axis=1)
         near_edges = near[e[:, 0]] & near[e[:, 1]]
         local_volume = np.pi * radius ** 2 * 2.0 * NEAR_RADII * radius
-        v0 = piece_volumes(mesh.vertices, faces[closed])[0] if len(closed) else 0.0
         for t in tips:
             if deformer is not None:
                 deformer.select(t)
@@ -188,8 +190,10 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                     if method == "laplacian":
                         # one count of each posed mesh serves the guard, its contact step
                         # and the check, each from the pose counted before it differs
-                        # from least (LBS, counted first)
-                        counted = PosedPairs(faces, near_faces | deformer.guard_faces)
+                        # from least (LBS, counted first, from the rest mesh, which the
+                        # bend's rigid motion carries beyond the joint)
+                        counted = PosedPairs(faces, near_faces | deformer.guard_faces,
+                                             rest=rest, motions=T)
                         x = deformer.deform(pose, pairs=counted)
                         pairs = counted(x)
                         pairs = pairs[near_faces[pairs[:, 0]] | near_faces[pairs[:, 1]]]
@@ -199,10 +203,9 @@ def check_deformation(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights,
                                                          transforms=T)
                         else:
                             x = apply_blended(mesh.vertices, blend_transforms(W, T))
-                        pairs = self_intersecting_pairs(x, faces, among=near_faces)
+                        pairs = PosedPairs(faces, near_faces, rest=rest, motions=T)(x)
                     new = len(set(map(tuple, pairs.tolist())) - rest_pairs)
-                    dv = (piece_volumes(x, faces[closed])[0] - v0) / local_volume \
-                        if len(closed) else 0.0
+                    dv = (volume(x) - volume.rest) / local_volume if len(closed) else 0.0
                     ln = np.linalg.norm(x[e[near_edges, 0]] - x[e[near_edges, 1]], axis=1)
                     r = rest_len[near_edges]
                     ok = r > 0
@@ -255,6 +258,28 @@ def vertex_badness(checks, vertices, positions) -> np.ndarray:
         bad[c.near[closer]] = c.badness
         best[c.near[closer]] = d[closer]
     return bad
+
+
+class _Volume:
+    """The enclosed volume of ``faces`` (volume.py's ``piece_volumes`` of one piece, the
+    same sum of the same terms), each face's term computed again only where a vertex
+    moved from ``rest``."""
+
+    def __init__(self, rest, faces):
+        self.vertices, self.faces = rest, faces
+        t = rest[faces]
+        self.six = _det3(t[:, 0], t[:, 1], t[:, 2])
+        self.rest = self.six.sum() / 6.0
+
+    def __call__(self, x) -> float:
+        f = self.faces
+        ne = x != self.vertices
+        rows = ne[:, 0] | ne[:, 1] | ne[:, 2]
+        moved = np.flatnonzero(rows[f[:, 0]] | rows[f[:, 1]] | rows[f[:, 2]])
+        six = self.six.copy()
+        t = x[f[moved]]
+        six[moved] = _det3(t[:, 0], t[:, 1], t[:, 2])
+        return six.sum() / 6.0
 
 
 def _first_after(skeleton: Skeleton, root: int, tip: int) -> int:

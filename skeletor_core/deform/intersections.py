@@ -17,6 +17,7 @@ __all__ = [
     "triangles_intersect",
     "self_intersecting_pairs",
     "PosedPairs",
+    "RestPairs",
     "count_self_intersections",
     "enclosed_volume",
     "occupied_volume",
@@ -430,15 +431,49 @@ class _BoxGrid:
         return ok[q[once]], ent[e[once]]
 
 
+class RestPairs:
+    """A mesh at rest, counted once for the counters of many of its poses (:class:`PosedPairs`
+    with ``rest=``): its self-intersecting pairs, its face boxes in a grid, and the pairs
+    of faces whose boxes, grown by a millionth of the mesh's size, overlap.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+        The rest positions.
+    faces : (F, 3) int64
+
+    Attributes
+    ----------
+    pairs : (P, 2) int64
+        :func:`self_intersecting_pairs` of the rest mesh.
+    """
+
+    def __init__(self, vertices, faces):
+        v, f = _check_mesh_arrays(vertices, faces)
+        self.vertices, self.faces = v.copy(), f
+        finite = v[np.all(np.isfinite(v), axis=1)]
+        #: the mesh's size, and a vertex nearer than ``tolerance`` to where a rigid motion
+        #: puts it moved with it (rounding); the near pairs' boxes are grown by ``pad``
+        self.size = float(np.ptp(finite, axis=0).max()) if len(finite) else 0.0
+        self.tolerance = 1e-9 * self.size
+        self.pad = 1e-6 * self.size
+        self.lo, self.hi = _face_boxes(v, f)
+        self.grid = _BoxGrid(self.lo, self.hi)
+        self.near = candidate_pairs(v, f, pad=self.pad) if len(f) else np.zeros((0, 2), int)
+        self.pairs = _crossing(v, f, _ordered(self.grid.pairs(), f))
+
+
 class PosedPairs:
     """The self-intersecting pairs of several poses of one mesh, each pose counted once.
 
-    The first pose given is counted in full (among ``among``) and its face
-    boxes are entered in a grid; a later pose is counted from the pose
-    already counted that it differs from least: a pair of faces neither moved
-    keeps that pose's answer, and only the pairs with a moved face are tested
-    again, the moved faces' boxes looked up in the grid (those of the faces
-    the first pose does not share, among themselves).  The result is the pair
+    The first pose given is counted in full (among ``among``); a later pose
+    is counted from the pose already counted that it differs from least: a
+    pair of faces neither moved keeps that pose's answer, and only the pairs
+    with a moved face are tested again.  The faces away from the first pose
+    (the region a correction or a contact step moves) are kept apart: the
+    moved faces are looked up in a grid of the other faces, entered once at
+    their first pose around that region, and paired among the faces away
+    from the first pose in a grid of those alone.  The result is the pair
     set :func:`self_intersecting_pairs` gives, at a fraction of the cost when
     the poses differ in a small region: LBS and its Laplacian correction of a
     joint's neighbourhood, and the contact step's rounds on it
@@ -456,14 +491,17 @@ class PosedPairs:
     >>> lbs_pairs, x_pairs = count(lbs), count(x)           # x: only its moved faces
     """
 
-    def __init__(self, faces, among=None):
+    def __init__(self, faces, among=None, rest=None, motions=None):
         self.faces = np.asarray(faces, dtype=np.int64)
         self.among = None if among is None else np.asarray(among, dtype=bool)
-        self._base = None      # (vertices, grid)
-        # (rows moved from the base, their positions there, pairs, grid of the boxes of
-        # the faces away from the base or None, those faces)
-        self._seen = []
-        self._incident = None  # (V + 1,) offsets and the faces of each vertex
+        self._rest = rest
+        self._motions = _distinct_motions(motions, rest.tolerance if rest else 0.0)
+        self._base = None      # the first pose's vertices
+        self._seen = []        # (vertices, pairs) of every pose counted
+        # the faces away from the first pose (F,) bool, and the grid of the other faces'
+        # boxes around them: (grid, its faces, the box it covers)
+        self._away = None
+        self._static = None
         self.n_tested = 0      # candidate pairs given to the narrow phase so far
 
     def __call__(self, vertices) -> np.ndarray:
@@ -472,97 +510,174 @@ class PosedPairs:
         v = np.asarray(vertices, dtype=np.float64)
         f = self.faces
         if self._base is None:
-            lo, hi = _face_boxes(v, f)
-            # the grid reaches a little past the selected faces, for the later poses'
-            # moved faces (and is entered again in full when one moves out of it)
-            margin = 0.0
-            if self.among is not None and self.among.any():
-                margin = 0.1 * float(np.ptp(np.r_[lo[self.among], hi[self.among]],
-                                            axis=0).max())
-            grid = _BoxGrid(lo, hi, self.among, margin)
-            pairs = self._test(v, _ordered(grid.pairs(), f))
-            self._base = (v.copy(), grid)
-            self._seen.append((np.zeros(0, dtype=np.int64), np.zeros((0, 3)), pairs, None,
-                               np.zeros(0, dtype=np.int64)))
+            if self._rest is not None:
+                if v.shape != self._rest.vertices.shape:
+                    raise ValueError(f"vertices must have shape {self._rest.vertices.shape}, "
+                                     f"got {v.shape}")
+                pairs = self._from_rest(v)
+            else:
+                lo, hi = _face_boxes(v, f)
+                pairs = self._test(v, _ordered(_BoxGrid(lo, hi, self.among).pairs(), f))
+                self._base_boxes = (lo, hi)
+            self._base = v.copy()
+            self._seen.append((self._base, pairs))
             return pairs
-        base, grid = self._base
+        base = self._base
         if v.shape != base.shape:
             raise ValueError(f"vertices must have shape {base.shape}, got {v.shape}")
-        rows = np.flatnonzero(np.any(v != base, axis=1))
-        vals = v[rows]
-        # the counted pose this one differs from least, of those whose moved faces' boxes
-        # are in a grid (or the first, which moved none)
-        best, moved = None, None
+        # the counted pose this one differs from least
+        best, moved, n_moved = None, None, 0
         for seen in self._seen:
-            diff = _moved_rows(rows, vals, seen[0], seen[1])
-            if not len(diff):
-                return seen[2]
-            if (seen[3] is not None or not len(seen[0])) and (
-                    moved is None or len(diff) < len(moved)):
-                best, moved = seen, diff
-        a_ids = self._faces_of(moved)
-        d_ids = np.union1d(self._faces_of(rows), a_ids)
-        A = np.zeros(len(f), dtype=bool)
-        A[a_ids] = True
-        D = np.zeros(len(f), dtype=bool)
-        D[d_ids] = True
-        ref_pairs = best[2]
-        kept = ref_pairs[~(A[ref_pairs[:, 0]] | A[ref_pairs[:, 1]])]
-        lo, hi = _face_boxes(v, f[a_ids])
-        if not grid.covers(lo, hi):
-            blo, bhi = _face_boxes(base, f)
-            grid = _BoxGrid(blo, bhi)
-            self._base = (base, grid)
-        # the moved faces against the faces at their first pose, by the first grid
-        qa, g = grid.query(lo, hi, skip=D)
-        found = [np.stack([a_ids[qa], g], axis=1)]
-        dgrid = None
-        if len(a_ids) == len(d_ids):
-            # every face away from the first pose moved: they pair among themselves, in
-            # a grid kept for the poses counted from this one
-            dgrid = _BoxGrid(lo, hi)
-            found.append(a_ids[dgrid.pairs()])
-        else:
-            # against the others away from the first pose, in the grid of the pose counted
-            # from (they are where they were there), and among themselves
-            ref_grid, ref_ids = best[3], best[4]
-            qa, g = ref_grid.query(lo, hi, skip=A[ref_ids])
-            found.append(np.stack([a_ids[qa], ref_ids[g]], axis=1))
-            found.append(a_ids[_box_pairs(lo, hi)])
-        cand = _ordered(np.concatenate(found), f)
+            diff = _rows_differ(v, seen[0])
+            n = int(np.count_nonzero(diff))
+            if n == 0:
+                return seen[1]
+            if best is None or n < n_moved:
+                best, moved, n_moved = seen, diff, n
+        A = _of_faces(moved, f)                        # the faces it moved
+        away = _of_faces(_rows_differ(v, base), f)
+        if self._away is None or np.any(away & ~self._away):
+            self._away = away if self._away is None else away | self._away
+            self._static = None
+        x_ids = np.flatnonzero(self._away)
+        xlo, xhi = _face_boxes(v, f[x_ids])
+        in_a = A[x_ids]
+        a_ids, lo, hi = x_ids[in_a], xlo[in_a], xhi[in_a]
+        if self._static is None or not _inside(lo, hi, self._static[2]):
+            self._static = self._static_grid(xlo, xhi)
+        grid, ids, _ = self._static
+        # the moved faces against the faces at their first pose, and against those away
+        # from it (where they are now), among which they are
+        qa, g = grid.query(lo, hi)
+        cand = np.concatenate([np.stack([a_ids[qa], ids[g]], axis=1),
+                               x_ids[_BoxGrid(xlo, xhi, in_a).pairs()]])
+        cand = _ordered(cand, f)
         if self.among is not None and len(cand):
             cand = cand[self.among[cand[:, 0]] | self.among[cand[:, 1]]]
+        ref = best[1]
+        kept = ref[~(A[ref[:, 0]] | A[ref[:, 1]])]
         pairs = np.concatenate([kept, self._test(v, cand)])
         pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
-        self._seen.append((rows, vals, pairs, dgrid, d_ids))
+        self._seen.append((v.copy(), pairs))
         return pairs
+
+    def _static_grid(self, xlo, xhi):
+        """(grid, faces, box): the faces not away from the first pose whose boxes there
+        reach the box of the faces away from it, at the first pose and now (``xlo..xhi``),
+        grown by a tenth of its size for later poses."""
+        slo, shi = self._base_boxes
+        box_lo = np.vstack([slo[self._away], xlo])
+        box_hi = np.vstack([shi[self._away], xhi])
+        ok = np.all(np.isfinite(box_lo) & np.isfinite(box_hi), axis=1)
+        if not ok.any():
+            box = (np.zeros(3), np.zeros(3))
+        else:
+            s_lo, s_hi = box_lo[ok].min(axis=0), box_hi[ok].max(axis=0)
+            margin = 0.1 * float((s_hi - s_lo).max())
+            box = (s_lo - margin, s_hi + margin)
+        reach = (slo <= box[1]) & (shi >= box[0])
+        ids = np.flatnonzero(~self._away & reach[:, 0] & reach[:, 1] & reach[:, 2])
+        return _BoxGrid(slo[ids], shi[ids]), ids, box
+
+    def _from_rest(self, v) -> np.ndarray:
+        """The first pose's pairs from the rest mesh's (:class:`RestPairs`): a pair of faces
+        at rest keeps its rest answer; a pair of faces that one of ``motions`` carries
+        rigidly (to rounding) is tested only where the rest boxes, grown by the rest's
+        ``pad``, overlap (an intersection is carried along with them); the others are
+        looked up in the rest grid (against the faces at rest) and in a grid of the
+        moved faces with a face that no single motion carries."""
+        rest, f, among = self._rest, self.faces, self.among
+        static = ~_rows_differ(v, rest.vertices)
+        # each moved vertex's motion: the first that carries it, -1 for none
+        motion = np.full(len(v), -1, dtype=np.int64)
+        for k, T in enumerate(self._motions):
+            carried = np.abs(rest.vertices @ T[:, :3].T + T[:, 3] - v).max(axis=1) <= \
+                rest.tolerance
+            motion[~static & carried & (motion < 0)] = k
+        motion[static] = len(self._motions)          # at rest: a motion of its own
+        m0, m1, m2 = motion[f[:, 0]], motion[f[:, 1]], motion[f[:, 2]]
+        face_motion = np.where((m0 == m1) & (m1 == m2), m0, -1)
+        still = face_motion == len(self._motions)
+        found = []
+        # carried faces among themselves: near at rest, and their boxes overlap now
+        near = rest.near
+        same = (face_motion[near[:, 0]] == face_motion[near[:, 1]]) & \
+            (face_motion[near[:, 0]] >= 0) & ~still[near[:, 0]]
+        cand = near[same]
+        lo, hi = _face_boxes(v, f)
+        over = np.all((lo[cand[:, 0]] <= hi[cand[:, 1]]) & (lo[cand[:, 1]] <= hi[cand[:, 0]]),
+                      axis=1)
+        found.append(cand[over])
+        moving = ~still
+        if among is not None:
+            # a moved face pairs with a face in among: it is in among, or it reaches the
+            # box of the faces in among at rest
+            reach = among.copy()
+            at_rest = still & among
+            if at_rest.any():
+                b_lo, b_hi = rest.lo[at_rest].min(axis=0), rest.hi[at_rest].max(axis=0)
+                reach |= np.all((lo <= b_hi) & (hi >= b_lo), axis=1)
+            query = moving & reach
+        else:
+            query = moving
+        # moved faces against the faces at rest
+        q_ids = np.flatnonzero(query)
+        qa, g = rest.grid.query(lo[q_ids], hi[q_ids], skip=moving)
+        found.append(np.stack([q_ids[qa], g], axis=1))
+        # moved faces of different motions (or of none) among themselves: each such pair
+        # has a face of no motion or of another motion than the most common one
+        m_ids = np.flatnonzero(moving)
+        fm = face_motion[m_ids]
+        counts = np.bincount(fm[fm >= 0], minlength=1)
+        other = (fm < 0) | (fm != int(np.argmax(counts)))
+        if other.any():
+            p = m_ids[_BoxGrid(lo[m_ids], hi[m_ids], other).pairs()]
+            keep = (face_motion[p[:, 0]] != face_motion[p[:, 1]]) | (face_motion[p[:, 0]] < 0)
+            found.append(p[keep])
+        cand = _ordered(np.concatenate(found), f)
+        kept = rest.pairs[still[rest.pairs[:, 0]] & still[rest.pairs[:, 1]]]
+        if among is not None:
+            cand = cand[among[cand[:, 0]] | among[cand[:, 1]]]
+            kept = kept[among[kept[:, 0]] | among[kept[:, 1]]]
+        pairs = np.concatenate([kept, self._test(v, cand)])
+        self._base_boxes = (lo, hi)
+        return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
     def _test(self, v, cand) -> np.ndarray:
         self.n_tested += len(cand)
         return _crossing(v, self.faces, cand)
 
-    def _faces_of(self, rows) -> np.ndarray:
-        """(K,) int64, ascending: the faces with a vertex in ``rows``."""
-        if self._incident is None:
-            flat = self.faces.ravel()
-            order = np.argsort(flat, kind="stable")
-            starts = np.searchsorted(flat[order], np.arange(len(self._base[0]) + 1))
-            self._incident = (starts, order // 3)
-        starts, faces = self._incident
-        n = starts[rows + 1] - starts[rows]
-        at = np.repeat(starts[rows] - np.cumsum(n) + n, n) + np.arange(int(n.sum()))
-        return np.unique(faces[at])
+
+def _distinct_motions(motions, tol: float) -> list:
+    """The rigid motions (K, 3, 4) given, each once (to ``tol``), without the identity."""
+    out = []
+    if motions is None:
+        return out
+    rest = np.zeros((3, 4))
+    rest[:, :3] = np.eye(3)
+    flat = np.unique(np.asarray(motions, dtype=np.float64).reshape(-1, 12), axis=0)
+    for T in flat.reshape(-1, 3, 4):
+        if np.all(np.isfinite(T)) and all(np.abs(T - u).max() > tol for u in [rest, *out]):
+            out.append(T)
+    return out
 
 
-def _moved_rows(rows, vals, seen_rows, seen_vals) -> np.ndarray:
-    """The vertices where two poses differ, each given by the rows it moved from a common
-    base (ascending) and their positions there."""
-    if len(rows) == len(seen_rows) and np.array_equal(rows, seen_rows):
-        return rows[np.any(vals != seen_vals, axis=1)]
-    both, i, j = np.intersect1d(rows, seen_rows, assume_unique=True, return_indices=True)
-    differ = both[np.any(vals[i] != seen_vals[j], axis=1)]
-    only = np.setxor1d(rows, seen_rows, assume_unique=True)
-    return np.union1d(differ, only)
+def _rows_differ(a, b) -> np.ndarray:
+    """(V,) bool: the rows where (V, 3) ``a`` and ``b`` differ (three columns compared,
+    no reduction over the short axis)."""
+    ne = a != b
+    return ne[:, 0] | ne[:, 1] | ne[:, 2]
+
+
+def _of_faces(rows, f) -> np.ndarray:
+    """(F,) bool: the faces with a vertex in the (V,) bool ``rows``."""
+    return rows[f[:, 0]] | rows[f[:, 1]] | rows[f[:, 2]]
+
+
+def _inside(lo, hi, box) -> bool:
+    """Whether every finite box ``lo..hi`` lies inside ``box`` (lo, hi)."""
+    ok = np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)
+    return bool(np.all(lo[ok] >= box[0]) and np.all(hi[ok] <= box[1]))
 
 
 def count_self_intersections(vertices, faces) -> int:

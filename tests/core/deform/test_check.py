@@ -100,7 +100,7 @@ def test_the_laplacian_check_has_the_figures_of_full_counts(mannequin_rig, monke
     fast = figures()
 
     class FullCounts:
-        def __init__(self, faces, among):
+        def __init__(self, faces, among, rest=None, motions=None):
             self.faces, self.among = faces, among
 
         def __call__(self, vertices):
@@ -130,3 +130,21 @@ def test_each_vertex_takes_the_badness_of_the_nearest_joint_that_holds_it():
     out = vertex_badness(checks, vertices, positions)
     assert np.array_equal(out[:3], [0.3, 2.5, 2.5])
     assert np.isnan(out[3]) and np.isnan(out[4])
+
+
+def test_the_checks_volume_is_the_sum_of_every_face_term():
+    """The check recomputes a face's volume term only where a vertex moved: the volume is
+    bit for bit the one of all faces' terms (volume.py's ``piece_volumes``)."""
+    from skeletor_core.deform.check import _Volume
+    from skeletor_core.deform.volume import piece_volumes
+
+    from .conftest import bend_target, tube_rig
+    from skeletor_core.deform import LaplacianDeformer, drag
+
+    r = tube_rig()
+    d = LaplacianDeformer(r.mesh, r.skeleton, r.weights)
+    volume = _Volume(r.mesh.vertices, r.mesh.faces)
+    assert volume.rest == piece_volumes(r.mesh.vertices, r.mesh.faces)[0]
+    for angle in (45.0, 90.0, 135.0):
+        x = d.deform(drag(r.skeleton, None, r.tip, bend_target(r, angle)))
+        assert volume(x) == piece_volumes(x, r.mesh.faces)[0] != volume.rest

@@ -13,6 +13,7 @@ from skeletor_core.deform import (
 )
 from skeletor_core.deform.intersections import (
     PosedPairs,
+    RestPairs,
     candidate_pairs,
     occupied_volume,
     triangles_intersect,
@@ -199,10 +200,10 @@ def test_posed_pairs_retest_only_the_moved_faces_and_agree_with_a_full_count(rng
 
 def test_posed_pairs_count_each_pose_from_the_nearest_counted_one(rng):
     """The contact step's rounds push a few vertices of the correction at a time: each
-    round is counted from the correction (not from LBS, counted first, which differs from
-    it in the whole region), re-testing only the pairs with a face the rounds moved, and
-    every count is the full count's, also when a moved face leaves the region the first
-    count looked at."""
+    round is counted from the round before it (the first from the correction; not from
+    LBS, counted first, which differs from it in the whole region), re-testing only the
+    pairs with a face that round moved, and every count is the full count's, also when a
+    moved face leaves the region the counts looked at before."""
     r, d, lbs, x = _bent_tube(135.0)
     f = r.mesh.faces
     cols = d.roi
@@ -222,8 +223,10 @@ def test_posed_pairs_count_each_pose_from_the_nearest_counted_one(rng):
         before = count.n_tested
         np.testing.assert_array_equal(count(v), self_intersecting_pairs(v, f, among=among))
         if 2 <= k <= 4:
-            # a round: counted from the correction, the pairs of the pushed faces only
-            moved = _moved_faces(x, v, f)
+            # a round: counted from the round before (the correction for the first), not
+            # from LBS, the pairs of the pushed faces only
+            moved = _moved_faces(counted[-1], v, f)
+            assert moved.sum() == min(_moved_faces(u, v, f).sum() for u in counted)
             want = candidate_pairs(v, f, among=moved)
             want = want[among[want[:, 0]] | among[want[:, 1]]]
             assert count.n_tested - before == len(want)
@@ -231,6 +234,77 @@ def test_posed_pairs_count_each_pose_from_the_nearest_counted_one(rng):
         if k == len(poses) - 1:
             assert count.n_tested == before               # counted already
         counted.append(v)
+
+
+def _pierced_tube_bends(angle):
+    """A tube whose wall three small triangles pierce at rest (one below the elbow, one
+    across the blend, one beyond, carried by the bend), bent by ``angle`` about the elbow:
+    (rig, deformer, the bend's joint transforms, LBS, the correction)."""
+    from scipy.spatial.transform import Rotation
+
+    from skeletor_core.deform import LaplacianDeformer, drag, joint_transforms
+    from skeletor_core.types import Mesh
+
+    from .conftest import tube_rig
+
+    tube = shapes.cylinder(2.0, 0.15, sections=32)
+    pins = [np.array([[0.1, y - 0.02, 0.011], [0.2, y + 0.003, 0.017], [0.1, y + 0.021, 0.02]])
+            for y in (-0.7, 0.0, 0.7)]                     # in no plane of the tube's
+    n = tube.n_vertices
+    mesh = Mesh(np.vstack([tube.vertices, *pins]),
+                np.vstack([tube.faces, n + np.arange(9).reshape(3, 3)]))
+    r = tube_rig(mesh=mesh)
+    d = LaplacianDeformer(r.mesh, r.skeleton, r.weights)
+    d.select(r.tip)
+    pos = r.skeleton.positions
+    turn = Rotation.from_rotvec(np.radians(angle) * np.array([1.0, 0, 0]))
+    pose = drag(r.skeleton, None, r.tip, pos[r.elbow] + turn.apply(pos[r.tip] - pos[r.elbow]))
+    return r, d, joint_transforms(r.skeleton, pose), d.lbs(pose), d.deform(pose, guard=False)
+
+
+def test_posed_pairs_from_the_rest_agree_with_a_full_count(rng):
+    """Counted from the rest mesh, a bend's LBS (the tube beyond the elbow carried by the
+    bend's rigid motion, the blend between) and its correction get their full count's
+    pairs: the pairs at rest of faces at rest are kept, those of carried faces are tested
+    where they were near at rest, the rest are looked up.  Also with a motion no vertex
+    follows, with none, and with vertices nudged off their motion by more than rounding."""
+    for angle in (90.0, 135.0):
+        r, d, T, lbs, x = _pierced_tube_bends(angle)
+        f = r.mesh.faces
+        rest = RestPairs(r.mesh.vertices, f)
+        np.testing.assert_array_equal(rest.pairs, self_intersecting_pairs(r.mesh.vertices, f))
+        assert len(rest.pairs) >= 6                        # each pin crosses the wall
+        nudged = lbs.copy()
+        nudged[rng.choice(len(lbs), 20, replace=False)] += 1e-4
+        wrong = T.copy()
+        wrong[:, :, 3] += 0.3
+        for v in (lbs, x, nudged):
+            for among in (None, rng.random(len(f)) < 0.2, d.guard_faces):
+                want = self_intersecting_pairs(v, f, among=among)
+                tested = []
+                for motions in (T, None, wrong[:1], np.concatenate([T, wrong[:1]])):
+                    count = PosedPairs(f, among, rest=rest, motions=motions)
+                    np.testing.assert_array_equal(count(v), want)
+                    tested.append(count.n_tested)
+                    # a later pose is counted from this one as before
+                    other = x if v is not x else lbs
+                    np.testing.assert_array_equal(
+                        count(other), self_intersecting_pairs(other, f, among=among))
+                # the faces at rest are not tested again; a motion nothing follows
+                # changes nothing
+                assert max(tested) <= len(candidate_pairs(v, f, among=among))
+                assert tested[0] == tested[3]
+                if among is None:
+                    assert max(tested) < len(candidate_pairs(v, f))
+                if v is lbs and among is None:
+                    # the pins below the elbow and beyond it (carried) cross the wall as
+                    # at rest, and the bend adds its own pairs at the elbow
+                    for pin in (len(f) - 3, len(f) - 1):
+                        np.testing.assert_array_equal(want[(want == pin).any(axis=1)],
+                                                      rest.pairs[(rest.pairs == pin).any(axis=1)])
+                    assert len(want) > 20 + len(rest.pairs)
+    with pytest.raises(ValueError, match="vertices"):
+        PosedPairs(f, rest=rest)(lbs[:-1])
 
 
 def test_posed_pairs_validate_the_shape():
