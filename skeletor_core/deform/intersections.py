@@ -183,24 +183,31 @@ def triangles_intersect(t1, t2, eps: float = 1e-12) -> np.ndarray:
         return hit
     size = np.maximum(_extent(t1), _extent(t2))
     size = np.where(size > 0, size, 1.0)
+    tol = eps * size
+    # distances of t1's vertices to t2's plane: most pairs are apart by it, and are dropped
+    # before the rest is computed (each figure of a pair is computed as for all pairs)
     n2 = np.cross(t2[:, 1] - t2[:, 0], t2[:, 2] - t2[:, 0])
+    len2 = np.linalg.norm(n2, axis=1)
+    du = np.einsum("nc,nkc->nk", n2, t1 - t2[:, :1]) / np.where(len2 > 0, len2, 1.0)[:, None]
+    du = _signs_zeroed(du, tol)
+    pos, neg = du > 0, du < 0
+    near = np.flatnonzero(~((pos[:, 0] & pos[:, 1] & pos[:, 2]) |
+                            (neg[:, 0] & neg[:, 1] & neg[:, 2])))
+    if not len(near):
+        return hit
+    t1, t2, n2, len2, du, tol = t1[near], t2[near], n2[near], len2[near], du[near], tol[near]
+    # and the other way round
     n1 = np.cross(t1[:, 1] - t1[:, 0], t1[:, 2] - t1[:, 0])
     len1 = np.linalg.norm(n1, axis=1)
-    len2 = np.linalg.norm(n2, axis=1)
-    # distances of t1's vertices to t2's plane, and the other way round
-    du = np.einsum("nc,nkc->nk", n2, t1 - t2[:, :1]) / np.where(len2 > 0, len2, 1.0)[:, None]
     dv = np.einsum("nc,nkc->nk", n1, t2 - t1[:, :1]) / np.where(len1 > 0, len1, 1.0)[:, None]
-    tol = eps * size
-    du = _signs_zeroed(du, tol)
     dv = _signs_zeroed(dv, tol)
     degenerate = (len1 <= 1e-300) | (len2 <= 1e-300)
-    sep_u = np.all(du > 0, axis=1) | np.all(du < 0, axis=1)
     sep_v = np.all(dv > 0, axis=1) | np.all(dv < 0, axis=1)
     coplanar = np.all(du == 0, axis=1) & ~degenerate
-    live = ~sep_u & ~sep_v & ~coplanar & ~degenerate
+    live = ~sep_v & ~coplanar & ~degenerate
     if coplanar.any():
         c = np.flatnonzero(coplanar)
-        hit[c] = _coplanar_intersect(t1[c], t2[c], n1[c])
+        hit[near[c]] = _coplanar_intersect(t1[c], t2[c], n1[c])
     if live.any():
         k = np.flatnonzero(live)
         direction = np.cross(n1[k], n2[k])
@@ -210,7 +217,7 @@ def triangles_intersect(t1, t2, eps: float = 1e-12) -> np.ndarray:
         p2 = t2[k][r[:, None], np.arange(3)[None, :], axis[:, None]]
         a0, a1 = _intervals(p1, du[k])
         b0, b1 = _intervals(p2, dv[k])
-        hit[k] = (a1 >= b0) & (b1 >= a0)
+        hit[near[k]] = (a1 >= b0) & (b1 >= a0)
     return hit
 
 
@@ -589,12 +596,14 @@ class PosedPairs:
         rest, f, among = self._rest, self.faces, self.among
         static = ~_rows_differ(v, rest.vertices)
         # each moved vertex's motion: the first that carries it, -1 for none
-        motion = np.full(len(v), -1, dtype=np.int64)
+        motion = np.full(len(v), len(self._motions), dtype=np.int64)   # at rest: its own
+        rows = np.flatnonzero(~static)
+        motion[rows] = -1
         for k, T in enumerate(self._motions):
-            carried = np.abs(rest.vertices @ T[:, :3].T + T[:, 3] - v).max(axis=1) <= \
+            off = np.abs(rest.vertices[rows] @ T[:, :3].T + T[:, 3] - v[rows]) <= \
                 rest.tolerance
-            motion[~static & carried & (motion < 0)] = k
-        motion[static] = len(self._motions)          # at rest: a motion of its own
+            carried = off[:, 0] & off[:, 1] & off[:, 2]
+            motion[rows[carried & (motion[rows] < 0)]] = k
         m0, m1, m2 = motion[f[:, 0]], motion[f[:, 1]], motion[f[:, 2]]
         face_motion = np.where((m0 == m1) & (m1 == m2), m0, -1)
         still = face_motion == len(self._motions)
@@ -604,11 +613,13 @@ class PosedPairs:
         same = (face_motion[near[:, 0]] == face_motion[near[:, 1]]) & \
             (face_motion[near[:, 0]] >= 0) & ~still[near[:, 0]]
         cand = near[same]
-        lo, hi = _face_boxes(v, f)
-        over = np.all((lo[cand[:, 0]] <= hi[cand[:, 1]]) & (lo[cand[:, 1]] <= hi[cand[:, 0]]),
-                      axis=1)
-        found.append(cand[over])
         moving = ~still
+        # the boxes now: those of the faces at rest are their rest boxes
+        m_ids = np.flatnonzero(moving)
+        lo, hi = rest.lo.copy(), rest.hi.copy()
+        lo[m_ids], hi[m_ids] = _face_boxes(v, f[m_ids])
+        over = (lo[cand[:, 0]] <= hi[cand[:, 1]]) & (lo[cand[:, 1]] <= hi[cand[:, 0]])
+        found.append(cand[over[:, 0] & over[:, 1] & over[:, 2]])
         if among is not None:
             # a moved face pairs with a face in among: it is in among, or it reaches the
             # box of the faces in among at rest
@@ -616,7 +627,8 @@ class PosedPairs:
             at_rest = still & among
             if at_rest.any():
                 b_lo, b_hi = rest.lo[at_rest].min(axis=0), rest.hi[at_rest].max(axis=0)
-                reach |= np.all((lo <= b_hi) & (hi >= b_lo), axis=1)
+                near_box = (lo <= b_hi) & (hi >= b_lo)
+                reach |= near_box[:, 0] & near_box[:, 1] & near_box[:, 2]
             query = moving & reach
         else:
             query = moving
@@ -626,7 +638,6 @@ class PosedPairs:
         found.append(np.stack([q_ids[qa], g], axis=1))
         # moved faces of different motions (or of none) among themselves: each such pair
         # has a face of no motion or of another motion than the most common one
-        m_ids = np.flatnonzero(moving)
         fm = face_motion[m_ids]
         counts = np.bincount(fm[fm >= 0], minlength=1)
         other = (fm < 0) | (fm != int(np.argmax(counts)))
