@@ -7,13 +7,16 @@ timed for each deformer; each figure is the median of ``--runs`` runs (the
 rig is built once, outside the timing).
 
 Run: ``python benchmarks/bench_check.py [--vertices 20000] [--runs 3]
-[--methods lbs,dqs,laplacian] [--set contact=true]``; each row gives the CPU time
-(``time.process_time``) beside the wall time, as the machine is shared.
+[--methods lbs,dqs,laplacian] [--set contact=true] [--records OUT.json]``; each row
+gives the CPU time (``time.process_time``) beside the wall time, as the machine is
+shared.  ``--records`` writes every joint's and bend's figures (floats exactly, as
+hex) of each method's last run, to compare two checkouts' answers with ``cmp``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -33,6 +36,8 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", default="lbs,dqs,laplacian")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="change a deform parameter, e.g. --set contact=true")
+    ap.add_argument("--records", type=Path, default=None,
+                    help="write each method's per-joint and per-bend figures here (JSON)")
     args = ap.parse_args(argv)
     from skeletor_core.cli import parse_settings
 
@@ -52,6 +57,7 @@ def main(argv=None) -> int:
     n_art = sum(1 for j in range(sk.n_joints) if sk.kinds[j] != "node")
     print(f"mannequin: {mesh.n_vertices} vertices, {mesh.n_faces} faces, {n_art} "
           f"articulation joints")
+    records = {}
     for method in args.methods.split(","):
         times, cpu, flagged = [], [], None
         for _ in range(args.runs):
@@ -65,7 +71,21 @@ def main(argv=None) -> int:
               f"{np.median(cpu):.2f} s (min {min(cpu):.2f}); "
               f"bends {sum(len(c.bends) for c in checks)}; flagged {len(flagged)}: "
               f"{', '.join(flagged)}", flush=True)
+        records[method] = [_record(c) for c in checks]
+    if args.records is not None:
+        args.records.write_text(json.dumps(records, indent=1))
     return 0
+
+
+def _record(check) -> dict:
+    """One joint's figures, floats exactly (hex), and its bends'."""
+    return {"joint": check.joint, "new_pairs": check.new_pairs,
+            "volume_change": float(check.volume_change).hex(),
+            "edge_stretch": float(check.edge_stretch).hex(),
+            "badness": float(check.badness).hex(), "near": check.near.tolist(),
+            "bends": [[b.tip, list(b.axis), b.angle_deg, b.new_pairs,
+                       float(b.volume_change).hex(), float(b.edge_stretch).hex()]
+                      for b in check.bends]}
 
 
 if __name__ == "__main__":
