@@ -217,7 +217,13 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
     of the pelvis' depth, 1.4 of its own radii beyond it).  A free end about
     the body's depth from the joints is the body's own surface: the tip of a
     short part (a chest's front beyond the legs' roots, a palm), whose
-    junction there is where the artist's joint is.
+    junction there is where the artist's joint is.  But a free end that lies
+    deep inside the mesh, at least ``ends_at_one_place_deep_fraction`` of
+    ``r`` from the skin, is no surface: the stroke ends inside a mass beyond
+    the joints, as a big head's stroke from the chest's middle to the head's
+    centre does (17364: 0.47 of the chest's depth from the skin, its reach
+    only 0.23 of its own radii beyond the chest's depth), and built as a
+    multiple-end part the chest would hang from the head's centre.
     """
     radii = sp.ends_at_one_place_radii
     if radii <= 0 or len(joints) < 2:
@@ -231,7 +237,14 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
     own = float(np.median(depth(mesh, inside))) if len(inside) else float(
         depth(mesh, point_at_arc_length(ref, 0.5 * float(arc_lengths(ref)[-1]))
               if len(ref) > 1 else ref[0]))
-    return spread <= radii * r and reach - r >= sp.ends_at_one_place_reach_radii * own
+    if spread > radii * r:
+        return False
+    if reach - r >= sp.ends_at_one_place_reach_radii * own:
+        return True
+    deep = sp.ends_at_one_place_deep_fraction
+    free = np.asarray(free, dtype=np.float64)
+    return deep > 0 and float(depth(mesh, free)) >= deep * r and bool(
+        points_inside(mesh, free[None])[0])
 
 
 def _junction_by_its_tip(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,

@@ -98,3 +98,28 @@ def test_a_limb_stroked_past_its_silhouette_keeps_its_own_radius():
     assert 0.29 + 0.15 < 1.05 < 0.29 + float(depth(mesh, middle))
     assert ends_at_one_place(mesh, state, root, np.array([1.2, 0.0, 0.0]),
                              SimpleNamespace(points=stroke), SkeletonParams())
+
+
+def test_a_big_head_stroked_to_its_centre_does_not_carry_the_body():
+    # a head as thick as the chest (r 0.3 on a body of r 0.4) stroked from the chest's
+    # middle, where the other strokes start, to the head's centre (0.6, 0, 0): its end
+    # lies within the chest's depth of its root (reach - r is half the head's radius, no
+    # limb by the reach rule) but deep inside the mesh, 0.7 of the chest's depth from the
+    # skin, not at a surface as a palm's end: the upper body hangs from a joint in the
+    # chest, not from a junction at the head's centre; the same turned and scaled
+    for turn, scale in ((None, 1.0), (Rotation.from_euler("xyz", [20, -35, 50],
+                                                          degrees=True).as_matrix(), 3.0)):
+        sk, mesh = stubby_limb_rig(0.3, 0.6, body=BODY, box_x=1.4, turn=turn, scale=scale)
+        if turn is None:
+            # the shape is the case: no limb by the reach, deep by its end
+            own = float(depth(mesh, np.array([0.3, 0.0, 0.0])))
+            centre = float(depth(mesh, np.zeros(3)))
+            assert 0.6 - centre < 1.0 * own
+            assert float(depth(mesh, np.array([0.6, 0.0, 0.0]))) > 0.5 * centre
+        ends = [j for j in range(sk.n_joints) if sk.kinds[j] == "end"]
+        up = min(ends, key=lambda j: np.linalg.norm(sk.positions[j] - [0, 0.9, 0]))
+        path, j = [], int(sk.parents[up])
+        while j >= 0:
+            path.append(j)
+            j = int(sk.parents[j])
+        assert max(float(sk.positions[k, 0]) for k in path) < BODY
