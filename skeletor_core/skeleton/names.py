@@ -645,8 +645,9 @@ def apply_renames(names: tuple, renames: dict) -> tuple:
 
     A user's name wins over an automatic one: a joint whose automatic name is one
     the user gave another joint (the strokes changed, or an undo brought a joint
-    back) takes the first free ``name.001``, ``name.002``, ..., as Blender does, so
-    a session the app saved always replays.  Two joints the user gave one name
+    back) takes ``name.auto`` (``.auto2``, ...; before a side suffix), no chain
+    position a retargeting tool would read, so a session the app saved always
+    replays.  Two joints the user gave one name
     are refused.
 
     Raises
@@ -672,9 +673,11 @@ def apply_renames(names: tuple, renames: dict) -> tuple:
     taken = set(out)
     for k, n in enumerate(out):
         if k not in given and n in mine:
-            c = 1
-            while f"{n}.{c:03d}" in taken:
+            stem, side = _split_side(n)
+            c, name = 1, f"{stem}.auto{side}"
+            while name in taken:
                 c += 1
-            out[k] = f"{n}.{c:03d}"
-            taken.add(out[k])
+                name = f"{stem}.auto{c}{side}"
+            out[k] = name
+            taken.add(name)
     return tuple(out)

@@ -495,7 +495,7 @@ def test_a_joint_name_clash_names_the_session_and_its_field(case, capsys):
 def test_a_users_name_wins_over_an_automatic_one(case, capsys):
     """A rename to a name the strokes give another joint (a session the app saved after
     an undo brought that joint back) replays: the user's name wins, and the automatic
-    one takes ``.001`` as Blender does, so the app's saved session always rigs."""
+    one takes ``.auto`` (no chain position), so the app's saved session always rigs."""
     code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json",
                     "--until", "skeleton", "--report", case / "r.json")
     assert code == 0, err
@@ -507,5 +507,6 @@ def test_a_users_name_wins_over_an_automatic_one(case, capsys):
                     "--until", "skeleton", "--report", case / "r2.json")
     assert code == 0, err
     renamed = [j["name"] for j in json.loads((case / "r2.json").read_text())["joints"]]
-    assert renamed[0] == last and renamed[-1] == f"{last}.001"
+    side = last[-2:] if last.endswith((".L", ".R")) else ""
+    assert renamed[0] == last and renamed[-1] == f"{last[:len(last) - len(side)]}.auto{side}"
     assert renamed[1:-1] == names[1:-1]

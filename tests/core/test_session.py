@@ -495,7 +495,7 @@ def test_undo_back_to_a_joint_whose_automatic_name_the_user_gave_keeps_the_users
     """Found by fuzzing: after a short stroke, rename a joint to an automatic name that only
     the long stroke's rig has, then undo back to the long stroke: two joints had one name,
     and ``Session`` raised from inside the undo.  The user's name wins; the automatic one
-    takes ``.001``."""
+    takes ``.auto``."""
     from skeletor_core.pipeline import rig
 
     cam = camera_looking_at((0, 0, 0), parallel_scale=1.2)
@@ -515,5 +515,7 @@ def test_undo_back_to_a_joint_whose_automatic_name_the_user_gave_keeps_the_users
     assert s.undo()
     names = s.rig.skeleton.names
     assert len(set(names)) == len(names)
-    assert only_long in names and f"{only_long}.001" in names
+    side = only_long[-2:] if only_long.endswith((".L", ".R")) else ""
+    auto = f"{only_long[:len(only_long) - len(side)]}.auto{side}"  # no chain position
+    assert only_long in names and auto in names
     assert build().count(only_long) == 1  # and the session builds again

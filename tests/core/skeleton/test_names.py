@@ -308,11 +308,11 @@ def test_names_are_unique_and_stable_and_renames_apply():
     _, weights = _segment_weights(sk)
     renamed, _, _, _ = animator_skeleton(sk, weights, renames={"leftHand": "L_Hand"})
     assert "L_Hand" in renamed.names and "leftHand" not in renamed.names
-    # the user's name wins over an automatic one, which takes .001; two joints the user
+    # the user's name wins over an automatic one, which takes .auto; two joints the user
     # gave one name are refused
     mine, _, _, _ = animator_skeleton(sk, weights, renames={"leftHand": "rightHand"})
     assert mine.names[again.names.index("leftHand")] == "rightHand"
-    assert mine.names[again.names.index("rightHand")] == "rightHand.001"
+    assert mine.names[again.names.index("rightHand")] == "rightHand.auto"
     with pytest.raises(ValueError, match="unique"):
         animator_skeleton(sk, weights, renames={"leftHand": "x", "rightHand": "x"})
 
