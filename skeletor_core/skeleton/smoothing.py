@@ -37,7 +37,7 @@ from ..geometry.surface import (
 )
 from ..params import Params
 from ..types import Mesh
-from .state import State
+from .state import Bone, State
 
 # the straight bone of a multiple-end part is checked inside at this many points
 _STRAIGHT_SAMPLES = 5
@@ -258,15 +258,24 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
     corner of an arch (a tail rising from a rump): it moves to that centre.
     Where one bend cut two bones of its part, only the joint nearest that
     centre moves.  The bones' nodes move with the joint (:func:`_move_joint`).
+    The other is no articulation: a limb that reaches the body through two
+    boundary loops (a leg touching the chest and the neck) has two bones side
+    by side down to where they meet (:func:`.part_bones.multiple_end_bones`),
+    and the one elbow the user drew cut both, two pivots a fraction of the
+    limb's thickness apart that turn the same skin.  It becomes a node of its
+    bone again (:func:`_joint_to_node`); where neither moves, the joint
+    nearest the drawn bend stays.
     """
     if radii <= 0:
         return
     used = {j for b in state.bones for j in (b.head, b.tail)}
     best = {}  # (part, bend) -> (distance, joint, centre)
+    cut = {}  # (part, bend) -> the joints it placed, still joints on a bone
     for j, (k, q) in state.drawn_bends.items():
         joint = state.joints[j]
         if joint.kind != "joint" or j not in used:
             continue
+        cut.setdefault((joint.part, k), []).append(j)
         ref = np.asarray(reference_bones[joint.part].points, dtype=np.float64)
         if len(ref) < 2:
             continue
@@ -278,6 +287,41 @@ def joints_at_drawn_bends(mesh: Mesh, state: State, reference_bones, radii: floa
             best[joint.part, k] = (d, j, c)
     for _, j, c in best.values():
         _move_joint(mesh, state, j, c, fold_deg)
+    for key, joints in cut.items():
+        if len(joints) < 2:
+            continue
+        if key in best:
+            keep = best[key][1]
+        else:
+            q = state.drawn_bends[joints[0]][1]
+            keep = min(joints, key=lambda j: float(np.linalg.norm(state.joints[j].position - q)))
+        for j in joints:
+            if j != keep:
+                _joint_to_node(state, j)
+
+
+def _joint_to_node(state: State, j: int) -> None:
+    """Make joint ``j`` a node of the one bone its two bones become (same part, its
+    place kept); it leaves ``state.bends`` and ``state.drawn_bends``.  A joint on
+    other than two bones of one part stays."""
+    at = [i for i, b in enumerate(state.bones) if j in (b.head, b.tail)]
+    if len(at) != 2:
+        return
+    first, second = (state.bones[i] for i in at)
+    if first.part != second.part or first.head == first.tail or second.head == second.tail:
+        return
+    a = first.nodes if first.tail == j else first.nodes[::-1]
+    start = first.head if first.tail == j else first.tail
+    c = second.nodes if second.head == j else second.nodes[::-1]
+    end = second.tail if second.head == j else second.head
+    if start == end:
+        return
+    merged = Bone(first.part, start, end,
+                  np.vstack([a.reshape(-1, 3), state.joints[j].position[None], c.reshape(-1, 3)]))
+    state.bones[at[0]] = merged
+    del state.bones[at[1]]
+    state.bends = [k for k in state.bends if k != j]
+    state.drawn_bends.pop(j, None)
 
 
 def _bend_target(mesh: Mesh, ref: np.ndarray, q: np.ndarray, joint: np.ndarray,

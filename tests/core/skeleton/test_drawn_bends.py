@@ -105,3 +105,49 @@ def test_a_thick_limbs_bend_joint_is_where_the_stroke_bends():
     elbows, r = _thick_elbow(params=with_value(Params(), "skeleton", "drawn_bend_radii", 0.0))
     assert len(elbows) == 1
     assert np.linalg.norm(elbows[0] - apex) > 0.3 * r
+
+
+def _leg_through_two_loops(turn=None, scale=1.0):
+    """A body (a capsule along x, radius 0.22) with a leg (radius 0.11) hanging from its
+    middle, bent at a knee 0.8 below; the leg's part takes the body's middle band too, so
+    it meets the body's two halves through two loops, one on each side, and a bone from
+    each runs down the leg side by side (:func:`.part_bones.multiple_end_bones`).  The
+    leg's stroke bends at the knee.  The skeleton's inner joints within half the leg's
+    radius of the knee, in the shape's own frame, and the number of trees."""
+    from scipy.spatial.transform import Rotation
+
+    from skeletor_core.skeleton import extract_skeleton
+    from skeletor_core.types import Mesh
+    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
+
+    knee, foot = np.array([0.0, -0.8, 0.0]), np.array([0.45, -1.45, 0.0])
+    caps = [((-1.0, 0, 0), (1.0, 0, 0), 0.22), ((0, 0, 0), tuple(knee), 0.11),
+            (tuple(knee), tuple(foot), 0.11)]
+    mesh = shapes.implicit_surface(shapes.capsules_sdf(caps, 0.03),
+                                   [[-1.35, -1.7, -0.35], [1.35, 0.35, 0.35]], 0.035)
+    c = mesh.face_centroids
+    labels = np.where((c[:, 1] < -0.15) | (np.abs(c[:, 0]) < 0.3), 2,
+                      np.where(c[:, 0] < 0, 0, 1))
+    leg = np.vstack([np.linspace([0, 0, 0], knee, 15), np.linspace(knee, foot, 12)[1:]])
+    bones = [np.linspace([-0.3, 0, 0], [-1.15, 0, 0], 10),
+             np.linspace([0.3, 0, 0], [1.15, 0, 0], 10), leg]
+    rot = Rotation.from_rotvec(turn).as_matrix() if turn is not None else np.eye(3)
+    mesh = Mesh(scale * mesh.vertices @ rot.T, mesh.faces)
+    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
+                          reference_bones_for(mesh, labels, [scale * b @ rot.T for b in bones]))
+    at_knee = [sk.positions[j] @ rot / scale for j in range(sk.n_joints)
+               if sk.kinds[j] == "joint"
+               and np.linalg.norm(sk.positions[j] @ rot / scale - knee) < 0.5 * 0.11]
+    return at_knee, int(np.sum(sk.parents < 0)), knee
+
+
+def test_one_drawn_bend_over_two_bones_side_by_side_is_one_joint():
+    """The knee the stroke drew lies on both side-by-side bones of the leg, and each was
+    cut there: two joints 0.02 apart (a fifth of the leg's radius), two pivots that turn
+    the same skin.  One stays, on the leg's axis at the knee; the other is a node of its
+    bone again, the tree still whole; turned and scaled alike."""
+    for turn, scale in ((None, 1.0), ([0.4, -0.3, 0.7], 2.5)):
+        at_knee, trees, knee = _leg_through_two_loops(turn, scale)
+        assert len(at_knee) == 1
+        assert np.linalg.norm(at_knee[0] - knee) < 0.1 * 0.11
+        assert trees == 1
