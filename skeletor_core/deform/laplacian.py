@@ -146,7 +146,8 @@ class LaplacianDeformer:
         #: with the free one, or of LBS with the held one, or in a drag's moving frame of
         #: LBS with the free one, :meth:`drag_guard`), "lbs" (the guard fell back to
         #: LBS), "plain" (the guard dropped the volume constraint) or "uncontacted" (it
-        #: dropped the contact step, ``params.deform.contact``)
+        #: dropped the contact step, ``params.deform.contact``; "blend" when it kept the
+        #: largest share of the step that follows)
         self.last_result = "lbs"
         self.solver = solver or p.solver
         self._scale = mesh.scale if mesh.scale > 0 else 1.0
@@ -967,6 +968,7 @@ class LaplacianDeformer:
         self.last_result = shown
         if test is None:
             test = self._guard_test(lbs, turned, transforms)
+        partial = None
         if not test(x):
             # the contact step may push a limb at the edge of the test past it: then the
             # same correction without it is judged instead
@@ -974,9 +976,15 @@ class LaplacianDeformer:
             if not before or not test(before[0]):
                 self.last_result = "lbs"
                 return lbs
-            x = before[0]
+            contacted, x = x, before[0]
             alts = [(a, name) for a, name in alts if name != "uncontacted"]
             self.last_result = "uncontacted"
+            # and the largest share of the step that still follows (the limb's miss is
+            # convex along it), a candidate below
+            share = _largest_following(x, contacted, test, self._cols)
+            if 0 < share < 1:
+                partial = x.copy()
+                partial[self._cols] += share * (contacted[self._cols] - x[self._cols])
         among = self._guard_faces
         if pairs is None:
             # LBS is counted first; the correction then only where it moved a face
@@ -1004,8 +1012,30 @@ class LaplacianDeformer:
                 self.last_result = name
         if n_x > n_lbs:
             self.last_result = "lbs"
-            return lbs
+            x, n_x = lbs, n_lbs
+        # the share of the contact step that follows ("blend"), shown only when it has
+        # fewer pairs than what the guard chose and no closed piece's volume further from
+        # rest than there and in LBS (issue 13: the volume no worse than LBS's; a share of
+        # the push can flatten a piece the volume constraint had filled)
+        if partial is not None and n_x > 0 and test(partial):
+            n_partial = count(partial)
+            if n_partial < n_x and self._volume_no_worse(partial, x, lbs):
+                x, n_x = partial, n_partial
+                self.last_result = "blend"
         return x
+
+    def _volume_no_worse(self, x, than, lbs) -> bool:
+        """Whether no closed piece the solve moves has its volume further from rest in
+        ``x`` than in both ``than`` and ``lbs``."""
+        pieces = self._closed_pieces()
+        if pieces is None:
+            return True
+        faces, piece, v0 = pieces
+
+        def change(v):
+            return np.abs(piece_volumes(v, faces, piece, len(v0)) / v0 - 1.0)
+
+        return bool(np.all(change(x) <= np.maximum(change(than), change(lbs))))
 
 
 def _pair_keys(pairs, n_faces) -> np.ndarray:

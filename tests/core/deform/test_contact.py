@@ -171,3 +171,34 @@ def test_a_thicker_elbow_at_135_degrees_keeps_at_most_a_fifth_of_lbs_pairs():
     if n > 0.2 * n_lbs:
         pytest.xfail(f"issue 13: a crease the contact step does not reach ({n} of LBS's "
                      f"{n_lbs} pairs kept, goal at most a fifth)")
+
+
+def test_a_thick_elbow_at_120_degrees_keeps_the_share_of_its_contact_that_follows():
+    """A tube of radius 0.5 on a length of 2 bent by 120 degrees: LBS has 122 crossing
+    pairs.  The contact step pushes them all apart, but the pushed limb then lags past
+    the guard's limit, so the guard dropped the whole step and showed the correction
+    without it: 81 pairs, and a volume 20 % from rest (LBS 2.8 %).  The largest share of
+    the step that still follows is judged too: no pair left, the limb follows, and the
+    volume is no further from rest than LBS's."""
+    from skeletor_core.deform.volume import closed_faces, piece_volumes
+
+    rig = tube_rig(radius=0.5, blend=0.1, nodes=1)
+    m, sk = rig.mesh, rig.skeleton
+    pose = drag(sk, None, rig.tip, bend_target(rig, 120))
+    T = joint_transforms(sk, pose)
+    lbs = linear_blend_skinning(m.vertices, sk, rig.weights, pose)
+    n_lbs = count_self_intersections(lbs, m.faces)
+    assert n_lbs >= 100
+    d = LaplacianDeformer(m, sk, rig.weights)
+    d.select(rig.tip)
+    x = d.deform(pose)
+    assert d.follows(x, lbs, np.any(joint_transforms(sk, None) != T, axis=(1, 2)), T)
+    assert count_self_intersections(x, m.faces) <= 0.2 * n_lbs
+    faces = m.faces[closed_faces(m)]
+    one = np.zeros(len(faces), dtype=np.int64)
+
+    def change(v):
+        return abs(piece_volumes(v, faces, one, 1)[0] / piece_volumes(m.vertices, faces, one,
+                                                                        1)[0] - 1.0)
+
+    assert change(x) <= change(lbs)
