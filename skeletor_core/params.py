@@ -577,10 +577,11 @@ class SkeletonParams:
     ends_at_one_place_deep_fraction: float = _p(
         0.4, "6.2.2",
         "... or when the drawn bone ends deep inside the mesh, at least this fraction of "
-        "the body's depth at the joints from the skin: the stroke ends inside a mass beyond "
-        "them (a big head stroked from the chest's middle to its centre), not at the "
-        "surface, where a chest's front or a palm ends (0.01-0.32 of it on every row); 0: "
-        "the reach alone (this project's own)", thesis=None, range=(0, 1))
+        "the deepest joint's distance from the skin (exact distances to the surface): the "
+        "stroke ends inside a mass beyond them (a big head stroked from the chest's middle "
+        "to its centre: 0.46-0.52), not at the surface, where a chest's front or a palm "
+        "ends (0.00-0.30 on every row); 0: the reach alone (this project's own)",
+        thesis=None, range=(0, 1))
     junction_stroke_end_radii: float = _p(
         4.0, "6.2.2",
         "a junction of a part that touches a part drawn a stroke per bone (junction_meet_ratio) "

@@ -35,7 +35,7 @@ import numpy as np
 from ..geometry.geodesics import PartMesh, geodesic_distance
 from ..geometry.polylines import (arc_lengths, arc_position, closest_point, cut_at,
                                   point_at_arc_length, points_between)
-from ..geometry.surface import depth, first_hit, move_inside, points_inside
+from ..geometry.surface import depth, first_hit, move_inside, points_inside, surface_distance
 from ..params import SkeletonParams
 from ..types import Mesh
 from . import junctions
@@ -218,10 +218,11 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
     the body's depth from the joints is the body's own surface: the tip of a
     short part (a chest's front beyond the legs' roots, a palm), whose
     junction there is where the artist's joint is.  But a free end that lies
-    deep inside the mesh, at least ``ends_at_one_place_deep_fraction`` of
-    ``r`` from the skin, is no surface: the stroke ends inside a mass beyond
+    deep inside the mesh, at least ``ends_at_one_place_deep_fraction`` as far
+    from the skin (exact distances to the surface) as the deepest joint, is no
+    surface: the stroke ends inside a mass beyond
     the joints, as a big head's stroke from the chest's middle to the head's
-    centre does (17364: 0.47 of the chest's depth from the skin, its reach
+    centre does (17364: 0.46-0.52 of the chest's depth from the skin, its reach
     only 0.23 of its own radii beyond the chest's depth), and built as a
     multiple-end part the chest would hang from the head's centre.
     """
@@ -243,8 +244,14 @@ def ends_at_one_place(mesh: Mesh, state: State, joints: list, free, ref_bone,
         return True
     deep = sp.ends_at_one_place_deep_fraction
     free = np.asarray(free, dtype=np.float64)
-    return deep > 0 and float(depth(mesh, free)) >= deep * r and bool(
-        points_inside(mesh, free[None])[0])
+    if deep <= 0 or not points_inside(mesh, free[None])[0]:
+        return False
+    # exact distances to the surface (the nearest vertex is as near as the mesh is fine):
+    # the nearest vertex's distance bounds each from above
+    points = np.vstack([free[None], pos])
+    near = depth(mesh, points) * (1 + 1e-9) + 1e-12 * mesh.scale
+    skin = surface_distance(mesh, points, near)
+    return float(skin[0]) >= deep * float(skin[1:].max())
 
 
 def _junction_by_its_tip(mesh: Mesh, pm: PartMesh, p: int, loops: list, joints: list,

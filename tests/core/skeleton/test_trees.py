@@ -123,3 +123,36 @@ def test_a_big_head_stroked_to_its_centre_does_not_carry_the_body():
             path.append(j)
             j = int(sk.parents[j])
         assert max(float(sk.positions[k, 0]) for k in path) < BODY
+
+
+def test_a_big_heads_stroke_reads_deep_on_any_tessellation(monkeypatch):
+    # 17364 messy's head (the real case of the rule above): its end's depth is measured to
+    # the surface, not to the nearest vertex, so a finer tessellation of the same surface
+    # (each face cut in four) reads the same and the head is a limb from its ends on both
+    # (by the nearest vertex it read 0.400 and 0.371, either side of 0.4)
+    import trimesh
+
+    from skeletor_core.io import load_mesh, read_sketch
+    from skeletor_core.pipeline import rig
+    from skeletor_core.skeleton import part_bones as pb
+    from skeletor_core.types import Mesh
+    from tests.conftest import shared_data
+
+    mesh = load_mesh(shared_data("rignet", "17364_remesh.obj"))
+    session = read_sketch(shared_data("rignet", "sketches", "17364.messy.sketch.json"))
+    head = np.array([0.011, 0.554, -0.02])
+    seen = []
+    plain = pb.ends_at_one_place
+
+    def record(mesh, state, joints, free, ref_bone, sp):
+        out = plain(mesh, state, joints, free, ref_bone, sp)
+        if np.linalg.norm(np.asarray(free) - head) < 0.02:
+            seen.append(out)
+        return out
+
+    monkeypatch.setattr(pb, "ends_at_one_place", record)
+    finer = Mesh(*trimesh.remesh.subdivide(mesh.vertices, mesh.faces))
+    for m in (mesh, finer):
+        seen.clear()
+        rig(m, session, until="skeleton")
+        assert seen == [True]
