@@ -508,8 +508,9 @@ class SkeletonParams:
         "every band has vertices to form its pieces from", thesis=None, range=(0, 100))
     min_part_faces: int = _p(
         8, "6.2.2",
-        "a 1-end part of fewer faces is too small for a level-set diagram: its bone runs "
-        "straight from its boundary joint to where its stroke ends", thesis=None,
+        "a 1-end or 2-end part of fewer faces is too small for a level-set diagram: its "
+        "bone runs straight from its boundary joint to where its stroke ends, or between "
+        "its two boundary joints", thesis=None,
         range=(1, 1000000))
     tip_direction_radii: float = _p(
         2.0, "6.2.2",

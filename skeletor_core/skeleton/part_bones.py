@@ -20,8 +20,9 @@ the end joint is put there.
   toward the part's far side, meeting at junctions (:mod:`.junctions`);
 * a part whose ends all lie at one place, with a free end far beyond them
   (:func:`limb_from_its_ends`): one joint there and a 1-end bone from it;
-* a part too small for a diagram (:func:`stub_bone`): a bone from its
-  boundary to where its stroke ends.
+* a part too small for a diagram: with one end (:func:`stub_bone`), a bone
+  from its boundary to where its stroke ends; with two, a bone straight
+  between its two boundary joints.
 """
 
 from __future__ import annotations
@@ -64,6 +65,13 @@ def part_bones(mesh: Mesh, pm: PartMesh, p: int, boundaries: list, joints: list,
         whole_component_bone(mesh, pm, p, ref_bone, state, sp)
         return
     loops = [pm.local(b.loop) for b in boundaries]
+    if n_ends == 2 and len(pm.faces) < sp.min_part_faces and joints[0] != joints[1]:
+        # too small for a level-set diagram (a forearm of a few big faces on a coarse
+        # mesh): straight from one neighbour to the other.  A junction at its stroke's
+        # start, or a bone to a free end of its stroke beyond its faces, would move no
+        # vertex of its own
+        state.bones.append(Bone(p, joints[0], joints[1], np.zeros((0, 3))))
+        return
     if n_ends == 1:
         one_end_bone(mesh, pm, p, loops[0], joints[0], boundaries[0].centre, ref_bone,
                      state, sp)
