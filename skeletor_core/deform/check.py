@@ -25,7 +25,7 @@ from .dqs import dual_quaternion_skinning
 from .intersections import PosedPairs, RestPairs
 from .lbs import apply_blended, blend_transforms, weight_matrix
 from .pose import drag, joint_transforms
-from .volume import _det3, closed_faces
+from .volume import det3, closed_faces
 
 __all__ = ["BendCheck", "JointCheck", "bend_axes", "check_deformation", "check_report",
            "vertex_badness"]
@@ -268,7 +268,7 @@ class _Volume:
     def __init__(self, rest, faces):
         self.vertices, self.faces = rest, faces
         t = rest[faces]
-        self.six = _det3(t[:, 0], t[:, 1], t[:, 2])
+        self.six = det3(t[:, 0], t[:, 1], t[:, 2])
         self.rest = self.six.sum() / 6.0
 
     def __call__(self, x) -> float:
@@ -278,7 +278,7 @@ class _Volume:
         moved = np.flatnonzero(rows[f[:, 0]] | rows[f[:, 1]] | rows[f[:, 2]])
         six = self.six.copy()
         t = x[f[moved]]
-        six[moved] = _det3(t[:, 0], t[:, 1], t[:, 2])
+        six[moved] = det3(t[:, 0], t[:, 1], t[:, 2])
         return six.sum() / 6.0
 
 

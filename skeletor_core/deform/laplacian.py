@@ -39,7 +39,7 @@ from .roi import RegionFinder, canonical_labels, is_coarser_or_equal, refine_lab
 from .rotations import DragRotations, blended_rotations, rotate_vectors, smooth_rotation_weights
 from .intersections import PosedPairs, self_intersecting_pairs
 from .solvers import factorize
-from .volume import _det3, closed_faces, piece_volumes, volume_restoration
+from .volume import det3, closed_faces, piece_volumes, volume_restoration
 
 __all__ = ["METHODS", "LaplacianDeformer", "deform_mesh"]
 
@@ -701,16 +701,16 @@ class LaplacianDeformer:
             p0, p1, p2, q0, q1, q2 = p[:, 0], p[:, 1], p[:, 2], q[:, 0], q[:, 1], q[:, 2]
             c_piece = g["c_piece"]
             coef = [np.bincount(c_piece, w, minlength=len(v6)) for w in (
-                _det3(q0, p1, p2) + _det3(p0, q1, p2) + _det3(p0, p1, q2),
-                _det3(p0, q1, q2) + _det3(q0, p1, q2) + _det3(q0, q1, p2),
-                _det3(q0, q1, q2))]
+                det3(q0, p1, p2) + det3(p0, q1, p2) + det3(p0, p1, q2),
+                det3(p0, q1, q2) + det3(q0, p1, q2) + det3(q0, q1, p2),
+                det3(q0, q1, q2))]
 
         def v_lbs():
             # six times each piece's LBS volume: the blended faces, the rigid groups and
             # the rest part made once
             if "v" not in found:
                 t = lbs[g["faces"]]
-                v = g["const"] + np.bincount(g["piece"], _det3(t[:, 0], t[:, 1], t[:, 2]),
+                v = g["const"] + np.bincount(g["piece"], det3(t[:, 0], t[:, 1], t[:, 2]),
                                              minlength=len(v6))
                 gk = g["group_joint"]
                 if len(gk):
@@ -800,7 +800,7 @@ class LaplacianDeformer:
                 rigid = alone[faces].all(axis=1) & (fj[:, 0] == fj[:, 1]) & \
                     (fj[:, 0] == fj[:, 2]) & var
                 t = rest[faces[~var]]
-                const = np.bincount(piece[~var], _det3(t[:, 0], t[:, 1], t[:, 2]),
+                const = np.bincount(piece[~var], det3(t[:, 0], t[:, 1], t[:, 2]),
                                     minlength=len(v0))
                 t = rest[faces[rigid]]
                 group, inverse = np.unique(np.stack([fj[rigid, 0], piece[rigid]], axis=1),
@@ -813,7 +813,7 @@ class LaplacianDeformer:
                 setup.update(
                     v0=v0, const=const, faces=faces[blend], piece=piece[blend],
                     group_joint=group[:, 0], group_piece=group[:, 1],
-                    group_s=np.bincount(inverse, _det3(t[:, 0], t[:, 1], t[:, 2]),
+                    group_s=np.bincount(inverse, det3(t[:, 0], t[:, 1], t[:, 2]),
                                         minlength=len(group)),
                     group_n=np.stack([np.bincount(inverse, n[:, i], minlength=len(group))
                                       for i in range(3)], axis=1),

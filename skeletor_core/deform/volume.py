@@ -99,7 +99,7 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
         "squeeze_power": float(squeeze_power),
         "group_comp": groups // skeleton.n_joints,
         "group_joint": groups % skeleton.n_joints,
-        "group_det": np.bincount(inverse, _det3(a, b, c), minlength=len(groups)),
+        "group_det": np.bincount(inverse, det3(a, b, c), minlength=len(groups)),
         "group_n": np.stack([np.bincount(inverse, w, minlength=len(groups)) for w in
                              (cross_rows(a, b) + cross_rows(b, c) + cross_rows(c, a)).T], axis=1),
     }
@@ -107,7 +107,7 @@ def volume_restoration(mesh: Mesh, skeleton: Skeleton, weights: SkinWeights, lab
     rest_T[:, :, :3] = np.eye(3)
     tri = mesh.vertices[mesh.faces[faces_s]]
     setup["target"] = _rigid_volumes(rest_T, setup) + np.bincount(
-        setup["faces_s_comp"], _det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=len(comps))
+        setup["faces_s_comp"], det3(tri[:, 0], tri[:, 1], tri[:, 2]), minlength=len(comps))
     acc = incidence @ cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     setup["g_rest"] = np.linalg.norm(acc, axis=1)
     ring = adjacency[idx][:, idx] + sparse.identity(len(idx), format="csr")
@@ -162,7 +162,7 @@ class VolumeRestoration:
         self.n_capped = 0
         for _ in range(setup["steps"]):
             tri = x[fs]
-            vol = rigid + np.bincount(fcomp, _det3(tri[:, 0], tri[:, 1], tri[:, 2]),
+            vol = rigid + np.bincount(fcomp, det3(tri[:, 0], tri[:, 1], tri[:, 2]),
                                       minlength=n)
             deficit = setup["target"] - vol
             if not np.any(deficit):
@@ -195,7 +195,7 @@ class VolumeRestoration:
                     x[cols] += step
 
 
-def _det3(a, b, c):
+def det3(a, b, c):
     """Row-wise ``a . (b x c)`` of (N, 3) arrays: six times a tetrahedron's signed volume."""
     return (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
             + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
@@ -219,7 +219,7 @@ def piece_volumes(x, faces, piece=None, n_pieces: int = 1) -> np.ndarray:
     """(n_pieces,) float64: the signed volume each piece (``piece`` (F,) int64 of the
     (F, 3) ``faces``; None: one piece) encloses at the vertex positions ``x``."""
     t = x[faces]
-    six = _det3(t[:, 0], t[:, 1], t[:, 2])
+    six = det3(t[:, 0], t[:, 1], t[:, 2])
     if piece is None:
         return np.array([six.sum() / 6.0])
     return np.bincount(piece, weights=six, minlength=n_pieces) / 6.0
