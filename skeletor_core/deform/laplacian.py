@@ -926,14 +926,9 @@ class LaplacianDeformer:
         of its rest volume (a closed sheet the region reaches but does not hold swells,
         issue 13's volume goal: the correction must not show a worse volume than LBS)."""
         follows = self._follow_test(lbs, turned, transforms)
-        pieces = self._closed_pieces()
-        if pieces is None:
+        if self._closed_pieces() is None:
             return follows
-        faces, piece, v0 = pieces
-
-        def change(x):
-            return np.abs(piece_volumes(x, faces, piece, len(v0)) / v0 - 1.0)
-
+        change = self._volume_change
         limit = change(lbs) + self.guard_volume
 
         def test(x):
@@ -1027,15 +1022,15 @@ class LaplacianDeformer:
     def _volume_no_worse(self, x, than, lbs) -> bool:
         """Whether no closed piece the solve moves has its volume further from rest in
         ``x`` than in both ``than`` and ``lbs``."""
-        pieces = self._closed_pieces()
-        if pieces is None:
+        if self._closed_pieces() is None:
             return True
-        faces, piece, v0 = pieces
-
-        def change(v):
-            return np.abs(piece_volumes(v, faces, piece, len(v0)) / v0 - 1.0)
-
+        change = self._volume_change
         return bool(np.all(change(x) <= np.maximum(change(than), change(lbs))))
+
+    def _volume_change(self, x) -> np.ndarray:
+        """(P,) |V / V_rest - 1| of each closed piece of :meth:`_closed_pieces` in ``x``."""
+        faces, piece, v0 = self._closed_pieces()
+        return np.abs(piece_volumes(x, faces, piece, len(v0)) / v0 - 1.0)
 
 
 def _pair_keys(pairs, n_faces) -> np.ndarray:

@@ -473,28 +473,10 @@ def test_a_reader_that_stops_early_gets_no_traceback():
 
 
 def test_a_joint_name_clash_names_the_session_and_its_field(case, capsys):
-    """Found by fuzzing: ``joint_names`` renaming a joint to another joint's name (or two
-    joints to one name) said only "joint names: joint names must be unique; 'x' repeats",
-    naming neither the session file nor its field."""
-    code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json",
-                    "--until", "skeleton", "--report", case / "r.json")
-    assert code == 0, err
-    names = [j["name"] for j in json.loads((case / "r.json").read_text())["joints"]]
-    first, last = names[0], names[-1]
-    session = json.loads((case / "s.sketch.json").read_text())
-    for renames, words in (({first: "x", last: "x"}, (repr(first), repr(last), "'x'")),):
-        (case / "clash.sketch.json").write_text(json.dumps(session | {"joint_names": renames}))
-        before = files(case)
-        code, err = run(capsys, case / "tube.obj", "--sketch", case / "clash.sketch.json",
-                        "--until", "skeleton", "--report", case / "r2.json")
-        assert code == 2
-        assert_one_line(err, "clash.sketch.json: field 'joint_names'", "unique", *words)
-        assert files(case) == before
-
-
-def test_a_users_name_wins_over_an_automatic_one(case, capsys):
-    """A rename to a name the strokes give another joint (a session the app saved after
-    an undo brought that joint back) replays: the user's name wins, and the automatic
+    """Found by fuzzing: ``joint_names`` giving two joints one name said only "joint
+    names: joint names must be unique; 'x' repeats", naming neither the session file nor
+    its field.  A rename to a name the strokes give another joint (a session the app saved
+    after an undo brought that joint back) replays: the user's name wins, and the automatic
     one takes ``.auto`` (no chain position), so the app's saved session always rigs."""
     code, err = run(capsys, case / "tube.obj", "--sketch", case / "s.sketch.json",
                     "--until", "skeleton", "--report", case / "r.json")
@@ -502,6 +484,15 @@ def test_a_users_name_wins_over_an_automatic_one(case, capsys):
     names = [j["name"] for j in json.loads((case / "r.json").read_text())["joints"]]
     first, last = names[0], names[-1]
     session = json.loads((case / "s.sketch.json").read_text())
+    (case / "clash.sketch.json").write_text(
+        json.dumps(session | {"joint_names": {first: "x", last: "x"}}))
+    before = files(case)
+    code, err = run(capsys, case / "tube.obj", "--sketch", case / "clash.sketch.json",
+                    "--until", "skeleton", "--report", case / "r2.json")
+    assert code == 2
+    assert_one_line(err, "clash.sketch.json: field 'joint_names'", "unique", repr(first),
+                    repr(last), "'x'")
+    assert files(case) == before
     (case / "mine.sketch.json").write_text(json.dumps(session | {"joint_names": {first: last}}))
     code, err = run(capsys, case / "tube.obj", "--sketch", case / "mine.sketch.json",
                     "--until", "skeleton", "--report", case / "r2.json")

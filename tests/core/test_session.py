@@ -462,10 +462,9 @@ def test_dqs_poses_the_mesh_and_the_guard_waits_for_the_end_of_a_drag(cylinder, 
         s.set_deformation("spline")
 
 
-def test_a_name_given_again_after_its_joint_went_moves_and_undo_still_works(cylinder):
-    """Found by fuzzing: rename a joint "paw", change the strokes so that joint is gone,
-    give "paw" to another joint: both renames were kept, so undo raised "joint names must
-    be unique" from inside the session, and the saved session no longer built."""
+def _long_and_short(cylinder):
+    """A session with a long stroke up the cylinder, a short stroke, and ``build()`` that
+    rigs the session's strokes (as the app does) and returns the joint names."""
     from skeletor_core.pipeline import rig
 
     cam = camera_looking_at((0, 0, 0), parallel_scale=1.2)
@@ -476,6 +475,15 @@ def test_a_name_given_again_after_its_joint_went_moves_and_undo_still_works(cyli
     def build():
         s.set_rig(rig(cylinder, s.sketch_session(), params=s.params), s.rig_key())
         return s.rig.skeleton.names
+
+    return s, short, build
+
+
+def test_a_name_given_again_after_its_joint_went_moves_and_undo_still_works(cylinder):
+    """Found by fuzzing: rename a joint "paw", change the strokes so that joint is gone,
+    give "paw" to another joint: both renames were kept, so undo raised "joint names must
+    be unique" from inside the session, and the saved session no longer built."""
+    s, short, build = _long_and_short(cylinder)
 
     before = build()
     s.rename_joint(len(before) - 2, "paw")
@@ -496,16 +504,7 @@ def test_undo_back_to_a_joint_whose_automatic_name_the_user_gave_keeps_the_users
     the long stroke's rig has, then undo back to the long stroke: two joints had one name,
     and ``Session`` raised from inside the undo.  The user's name wins; the automatic one
     takes ``.auto``."""
-    from skeletor_core.pipeline import rig
-
-    cam = camera_looking_at((0, 0, 0), parallel_scale=1.2)
-    long = stroke_along(cam, [(0, -0.9, 0), (0, 0.9, 0)])
-    short = stroke_along(cam, [(0, -0.9, 0), (0, 0.0, 0)])
-    s = Session(cylinder, strokes=(long,))
-
-    def build():
-        s.set_rig(rig(cylinder, s.sketch_session(), params=s.params), s.rig_key())
-        return s.rig.skeleton.names
+    s, short, build = _long_and_short(cylinder)
 
     long_names = build()
     s.replace_strokes((short,))

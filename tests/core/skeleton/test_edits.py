@@ -281,18 +281,18 @@ def test_a_tap_on_a_limb_replaces_the_joints_its_proportions_gave_it(t_case):
     assert len(gone) == 1 and tapped.kinds[gone[0]] == "node"
 
 
-def _bent_arm():
+def _bent_arm(forearm: float = 1.0):
     """A limb bent by 40 degrees and stroked once: (mesh, skeleton, its elbow from the
     stroke's bend, the forearm's direction, the tube's radius)."""
     from skeletor_core.skeleton import extract_skeleton
     from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
 
     radius = 0.15
-    mesh = shapes.bent_tube(1.0, 1.0, 40.0, radius=radius)
+    mesh = shapes.bent_tube(1.0, forearm, 40.0, radius=radius)
     labels = np.zeros(mesh.n_faces, dtype=np.int64)
     d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
     stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
-                        np.linspace([0, 0, 0], 1.1 * d2, 12)[1:]])
+                        np.linspace([0, 0, 0], (forearm + 0.1) * d2, 12)[1:]])
     sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
                           reference_bones_for(mesh, labels, [stroke]))
     (elbow,) = [j for j in articulations(sk) if sk.kinds[j] == "joint"]
@@ -461,18 +461,7 @@ def test_a_refused_tap_leaves_the_bends_joint():
     # is the stroke bend's guess.  A tap on the forearm within one radius of the hand's end
     # is refused ("already there"); it must leave the rig as it is, elbow included (it made
     # the elbow a node before the refusal, so the rig lost a bone while saying it did nothing)
-    from skeletor_core.skeleton import extract_skeleton
-    from tests.core.skeleton.synthetic import reference_bones_for, segmentation_from_labels
-
-    radius = 0.15
-    mesh = shapes.bent_tube(1.0, 0.2, 40.0, radius=radius)
-    labels = np.zeros(mesh.n_faces, dtype=np.int64)
-    d2 = np.array([np.sin(np.radians(40)), np.cos(np.radians(40)), 0.0])
-    stroke = np.vstack([np.linspace([0, -1.1, 0], [0, 0, 0], 12),
-                        np.linspace([0, 0, 0], 0.3 * d2, 12)[1:]])
-    sk = extract_skeleton(mesh, segmentation_from_labels(mesh, labels),
-                          reference_bones_for(mesh, labels, [stroke]))
-    assert [sk.kinds[j] for j in articulations(sk)].count("joint") == 1
+    mesh, sk, _, d2, _ = _bent_arm(forearm=0.2)
     cam = front()
     edited, (made,) = apply_edits(mesh, sk, [(1, Stroke(cam, pixel(cam, 0.2 * d2), "joint"))])
     assert not made.applied and "already there" in made.note

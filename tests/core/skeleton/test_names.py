@@ -72,25 +72,9 @@ def biped_skeleton(turn=None, crotch_tip=False) -> Skeleton:
     return Skeleton(sk.positions @ turn.T, sk.parents, sk.kinds, sk.parts)
 
 
-def quadruped_skeleton() -> Skeleton:
-    """Four legs, a neck and head forward (+Z), a tail behind; Y up."""
-    b = _Builder()
-    back = b.joint((0, 1.0, -0.5), -1, "junction", 0)
-    front = b.joint((0, 1.0, 0.5), back, "junction", 0, nodes=4)
-    b.joint((0, 1.4, 1.1), b.joint((0, 1.2, 0.8), front, "boundary", 1), "end", 1)
-    b.joint((0, 0.8, -1.4), b.joint((0, 1.0, -0.8), back, "boundary", 2), "end", 2)
-    for s in (1, -1):
-        for hub, part in ((front, 3 + (s > 0)), (back, 5 + (s > 0))):
-            z = np.asarray(b.pos[hub])[2]
-            top = b.joint((0.25 * s, 0.9, z), hub, "boundary", 0)
-            knee = b.joint((0.25 * s, 0.5, z), top, "boundary", part)
-            b.joint((0.25 * s, 0.0, z + 0.05), knee, "end", part)
-    return b.build()
-
-
-def quadruped_with_a_hip_stub() -> Skeleton:
-    """:func:`quadruped_skeleton` whose right hind leg has one joint more, a hip stub just
-    below its hub (the wolf's careful rig)."""
+def quadruped_skeleton(hip_stub: bool = False) -> Skeleton:
+    """Four legs, a neck and head forward (+Z), a tail behind; Y up.  With ``hip_stub``,
+    the right hind leg has one joint more, a stub just below its hub (the wolf's rig)."""
     b = _Builder()
     back = b.joint((0, 1.0, -0.5), -1, "junction", 0)
     front = b.joint((0, 1.0, 0.5), back, "junction", 0, nodes=4)
@@ -100,7 +84,7 @@ def quadruped_with_a_hip_stub() -> Skeleton:
         for hub, part in ((front, 3 + (s > 0)), (back, 5 + (s > 0))):
             z = np.asarray(b.pos[hub])[2]
             top = hub
-            if s < 0 and hub == back:
+            if hip_stub and s < 0 and hub == back:
                 top = b.joint((0.1 * s, 0.95, z), top, "boundary", 0)
             top = b.joint((0.25 * s, 0.9, z), top, "boundary", 0)
             knee = b.joint((0.25 * s, 0.5, z), top, "boundary", part)
@@ -274,7 +258,7 @@ def test_a_chain_with_a_joint_more_is_named_after_its_partner_joint_by_joint():
     # the right hind leg has a hip stub its left partner lacks: numbered by index, the
     # right chain's names were one joint off (hind_leg.L mirrored onto hind_leg.001.R), so a
     # flipped paste or a retarget by name paired a thigh with a hip; the stub is .extra
-    sk, _ = _names(quadruped_with_a_hip_stub())
+    sk, _ = _names(quadruped_skeleton(hip_stub=True))
     at = dict(zip(sk.names, sk.positions))
     lefts = [n for n, k in zip(sk.names, sk.kinds) if n.endswith(".L") and k != "node"]
     assert any(n.startswith("hind_leg") for n in lefts)
