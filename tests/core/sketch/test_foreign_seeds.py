@@ -60,7 +60,7 @@ def test_seeds_far_from_their_bone_and_near_another_are_dropped():
 
 def test_a_bone_whose_seeds_are_all_foreign_keeps_them_and_scale_does_not_matter():
     mesh = l_body()
-    a, b, own, cap, behind = bones(mesh)
+    a, b, _own, cap, _behind = bones(mesh)
     lone = SketchedBone(a.points, np.full(30, 2 * R), cap, stroke=0)
     ref = cluster_bones(mesh, [lone, b])
     assert np.array_equal(ref[0].seed_faces, cap)
