@@ -841,15 +841,20 @@ def foreign_seeds(mesh: Mesh, reference_bones, depths: float, ratio: float) -> l
     from ..geometry.surface import depth
 
     bones = list(reference_bones)
-    out = []
-    for r, b in enumerate(bones):
-        seeds = np.asarray(b.seed_faces, dtype=np.int64)
-        if not len(seeds) or len(bones) < 2:
-            out.append(np.zeros(len(seeds), dtype=bool))
-            continue
-        c = mesh.face_centroids[seeds]
-        own, q = _to_polyline(b.points, c)
-        other = np.min([_to_polyline(o.points, c)[0] for k, o in enumerate(bones) if k != r],
-                       axis=0)
-        out.append((own > depths * np.asarray(depth(mesh, q))) & (own > ratio * other))
-    return out
+    seeds = [np.asarray(b.seed_faces, dtype=np.int64) for b in bones]
+    if len(bones) < 2 or not sum(len(x) for x in seeds):
+        return [np.zeros(len(x), dtype=bool) for x in seeds]
+    # every seed's distance to every bone, one query per bone (each bone's segments
+    # indexed once, not once per other bone)
+    c = mesh.face_centroids[np.concatenate(seeds)]
+    owner = np.repeat(np.arange(len(bones)), [len(x) for x in seeds])
+    dist = np.empty((len(bones), len(c)))
+    near = np.empty((len(c), 3))
+    for k, b in enumerate(bones):
+        dist[k], q = _to_polyline(b.points, c)
+        near[owner == k] = q[owner == k]
+    rows = np.arange(len(c))
+    own = dist[owner, rows]
+    dist[owner, rows] = np.inf
+    far = (own > depths * np.asarray(depth(mesh, near))) & (own > ratio * dist.min(axis=0))
+    return np.split(far, np.cumsum([len(x) for x in seeds])[:-1])
