@@ -133,21 +133,28 @@ MALFORMED_RIG = {
 }
 
 
+def _assert_refused(rigged, cases, case, stem, readers):
+    """The rigged glTF changed by ``cases[case]`` is one plain line naming the file and
+    the case's words, from each of ``readers``."""
+    folder, doc = rigged
+    doc = json.loads(json.dumps(doc))
+    change, words = cases[case]
+    change(doc)
+    path = folder / f"{stem}-{case.replace(' ', '-')}.gltf"
+    path.write_text(json.dumps(doc))
+    for reader in readers:
+        with pytest.raises(SkeletorError) as err:
+            reader(path)
+        message = str(err.value)
+        assert message.startswith(f"{path.name}: ") and words in message, message
+        assert "\n" not in message
+
+
 @pytest.mark.parametrize("case", sorted(MALFORMED_RIG))
 def test_a_malformed_rig_field_is_one_plain_error_of_the_import(rigged, case):
     """Found by fuzzing the import: AttributeError, TypeError, ValueError (a reshape),
     numpy's LinAlgError (a joint scaled to 0)."""
-    folder, doc = rigged
-    doc = json.loads(json.dumps(doc))
-    change, words = MALFORMED_RIG[case]
-    change(doc)
-    path = folder / f"badrig-{case.replace(' ', '-')}.gltf"
-    path.write_text(json.dumps(doc))
-    with pytest.raises(SkeletorError) as err:
-        import_glb(path)
-    message = str(err.value)
-    assert message.startswith(f"{path.name}: ") and words in message, message
-    assert "\n" not in message
+    _assert_refused(rigged, MALFORMED_RIG, case, "badrig", (import_glb,))
 
 
 def test_the_animated_pose_is_read_as_before(rigged):
@@ -158,18 +165,7 @@ def test_the_animated_pose_is_read_as_before(rigged):
 
 @pytest.mark.parametrize("case", sorted(MALFORMED))
 def test_a_malformed_gltf_field_is_one_plain_error(rigged, case):
-    folder, doc = rigged
-    doc = json.loads(json.dumps(doc))
-    change, words = MALFORMED[case]
-    change(doc)
-    path = folder / f"bad-{case.replace(' ', '-')}.gltf"
-    path.write_text(json.dumps(doc))
-    for reader in (load_mesh, import_glb):
-        with pytest.raises(SkeletorError) as err:
-            reader(path)
-        message = str(err.value)
-        assert message.startswith(f"{path.name}: ") and words in message, message
-        assert "\n" not in message
+    _assert_refused(rigged, MALFORMED, case, "bad", (load_mesh, import_glb))
 
 
 def test_extensions_listed_as_non_strings_are_ignored(rigged):
