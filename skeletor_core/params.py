@@ -299,21 +299,6 @@ class ClusteringParams:
         "first) failed the tests: exact single linkage while no two groups have more pairs, "
         "and a bound on the work of a session with hundreds of strokes over one limb "
         "(this project's own)", thesis=None, range=(1, 1000000))
-    foreign_seed_depths: float = _p(
-        2.5, "4.4",
-        "a reference bone's seed face (footnote 4) is another part's when its centroid lies "
-        "more than this many local depths (geometry.surface.depth at the bone's nearest point) "
-        "from the bone and more than foreign_seed_ratio times as far from it as from another "
-        "reference bone (sketch.clustering.foreign_seeds); such faces are dropped unless they "
-        "are all of its seeds; 0: off.  This project's own: over the 44 shared sessions the "
-        "seeds more than 3 times nearer another bone split 154 below 2.5 depths (faces at a "
-        "joint) / 2 in 2.5-3 / 149 above 3", thesis=None, range=(0, 1000))
-    foreign_seed_ratio: float = _p(
-        3.0, "4.4",
-        "see foreign_seed_depths.  This project's own: among the seeds more than 2.5 depths "
-        "off their bone the ratio own / nearest other bone thins out between 3 and 4 (20, 12, "
-        "7 seeds per half unit from 2.5 to 4, then 27 in 4-5 and 105 beyond)", thesis=None,
-        range=(1, 1000))
     merge_candidates: int = _p(
         8, "4.5",
         "each merge step of a group rescores at most this many of the members left (those "

@@ -64,7 +64,6 @@ __all__ = [
     "merge_two",
     "merge_group",
     "cluster_bones",
-    "foreign_seeds",
     "clear_pair_memo",
 ]
 
@@ -766,10 +765,7 @@ def cluster_bones(mesh: Mesh, sketched_bones, params=None) -> list:
         One per group, ordered by each group's first member (so the reference
         bones of earlier strokes keep their index as strokes are added).  A
         reference bone carries the union of its members' seed triangles, its
-        strokes and its members' ``(stroke, piece)``.  A bone's seed faces that lie on
-        another bone's part (:func:`foreign_seeds`) are left out, unless all of its
-        seeds do (then none is dropped: with no seed of its own the bone would grow
-        from the one face nearest to it, a part rebuilt wholesale).
+        strokes and its members' ``(stroke, piece)``.
     """
     from ..params import Params
     from ._validate import check_mesh, check_params
@@ -793,68 +789,4 @@ def cluster_bones(mesh: Mesh, sketched_bones, params=None) -> list:
             points=pts, seed_faces=seeds,
             strokes=tuple(sorted({m.stroke for m in members})),
             members=tuple((m.stroke, m.piece) for m in members)))
-    cp = params.clustering
-    if cp.foreign_seed_depths > 0 and len(out) > 1:
-        out = [b if not far.any() or far.all() else ReferenceBone(
-                   b.points, b.seed_faces[~far], strokes=b.strokes, members=b.members)
-               for b, far in zip(out, foreign_seeds(mesh, out, cp.foreign_seed_depths,
-                                                    cp.foreign_seed_ratio))]
     return out
-
-
-def _to_polyline(poly, queries):
-    """(distance, closest point) of each query to a polyline (a single point too)."""
-    poly = np.asarray(poly, dtype=np.float64)
-    if len(poly) == 1:
-        return np.linalg.norm(queries - poly[0], axis=1), np.repeat(poly[:1], len(queries), 0)
-    from ..geometry.polylines import closest_points_pruned
-
-    q, _, d = closest_points_pruned(poly, queries)
-    return d, q
-
-
-def foreign_seeds(mesh: Mesh, reference_bones, depths: float, ratio: float) -> list:
-    """Per reference bone, (K,) bool: which of its seed faces lie on another bone's part.
-
-    A seed triangle is a face a stroke's ray hit (footnote 4), so it lies on
-    the stroke in the view it was drawn in, but not always near the stroke's
-    3D path: a ray that runs along a limb in a connected surface (a neck
-    stroked in side view over T-posed arms: each ray enters one hand's cap,
-    runs the arms' span and leaves by the other hand) has its path in the
-    middle and its two layers at the hands, 44 units off a path 10-16 deep
-    (the elephant), and a fish stroked along its length seeds its head's
-    front (0.4-0.5 of the size off).  Such a seed grows the bone's part on
-    another part's surface.  A seed is foreign when its centroid lies more
-    than ``depths`` local depths from its own bone (the depth,
-    :func:`~skeletor_core.geometry.surface.depth`, at the bone's point
-    nearest to it) **and** more than ``ratio`` times as far from it as from
-    the nearest other reference bone: far from what the user drew, near
-    what another stroke drew.  Neither test alone: seeds of a flat part seen
-    edge-on (an ear, a fin) or of a tip lie many of their small depths off
-    their bone, and seeds at a joint lie nearer the neighbour's bone end.
-
-    Returns
-    -------
-    list of (K,) bool
-        In the order of ``reference_bones`` and of each bone's ``seed_faces``.
-    """
-    from ..geometry.surface import depth
-
-    bones = list(reference_bones)
-    seeds = [np.asarray(b.seed_faces, dtype=np.int64) for b in bones]
-    if len(bones) < 2 or not sum(len(x) for x in seeds):
-        return [np.zeros(len(x), dtype=bool) for x in seeds]
-    # every seed's distance to every bone, one query per bone (each bone's segments
-    # indexed once, not once per other bone)
-    c = mesh.face_centroids[np.concatenate(seeds)]
-    owner = np.repeat(np.arange(len(bones)), [len(x) for x in seeds])
-    dist = np.empty((len(bones), len(c)))
-    near = np.empty((len(c), 3))
-    for k, b in enumerate(bones):
-        dist[k], q = _to_polyline(b.points, c)
-        near[owner == k] = q[owner == k]
-    rows = np.arange(len(c))
-    own = dist[owner, rows]
-    dist[owner, rows] = np.inf
-    far = (own > depths * np.asarray(depth(mesh, near))) & (own > ratio * dist.min(axis=0))
-    return np.split(far, np.cumsum([len(x) for x in seeds])[:-1])
