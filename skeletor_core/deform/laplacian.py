@@ -738,18 +738,12 @@ class LaplacianDeformer:
             return bool(np.all(np.abs((v + dv) / v6 - 1.0)
                                <= np.abs(v / v6 - 1.0) + self.guard_volume))
 
-        self.last_result = "correction"
-        if passes(1.0):
+        share = _largest_passing(passes)
+        if share == 1.0:
+            self.last_result = "correction"
             return values
-        lo, hi = 0.0, 1.0
-        for _ in range(10):
-            mid = 0.5 * (lo + hi)
-            if passes(mid):
-                lo = mid
-            else:
-                hi = mid
-        self.last_result = "blend" if lo > 0 else "lbs"
-        return lo * values
+        self.last_result = "blend" if share > 0 else "lbs"
+        return share * values
 
     def _drag_guard_setup(self, turned):
         """What :meth:`drag_guard` reuses while the factor and the turned joints stay the
@@ -1050,12 +1044,19 @@ def _largest_following(start, towards, test, cols, steps: int = 10) -> float:
         x[cols] = start[cols] + s * (towards[cols] - start[cols])
         return test(x)
 
-    if at(1.0):
+    return _largest_passing(at, steps)
+
+
+def _largest_passing(passes, steps: int = 10) -> float:
+    """The largest ``s`` in [0, 1] (to ``2**-steps``) with ``passes(s)``, for a test whose
+    passing ``s`` form one interval from 0: 1.0 exactly when ``passes(1.0)``, else by
+    bisection (0.0 when no tried ``s`` passes)."""
+    if passes(1.0):
         return 1.0
     lo, hi = 0.0, 1.0
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
-        if at(mid):
+        if passes(mid):
             lo = mid
         else:
             hi = mid
