@@ -25,6 +25,12 @@ def short_repr(value) -> str:
     return _SHORT.repr(value)
 
 
+def is_index(x, n: int) -> bool:
+    """Whether ``x`` is an int (not a bool) indexing a list of ``n`` entries: what a
+    glTF index field must be before it is used."""
+    return not isinstance(x, bool) and isinstance(x, int) and 0 <= x < n
+
+
 def finite_number(x) -> bool:
     """Whether a parsed JSON value is a finite number a float holds (not a bool, not an
     integer of hundreds of digits, which ``float()`` cannot take)."""

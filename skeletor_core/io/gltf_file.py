@@ -19,7 +19,7 @@ import urllib.parse
 import numpy as np
 
 from ..errors import GltfError
-from .files import is_regular_file, short_repr
+from .files import is_index, is_regular_file, short_repr
 
 __all__ = ["GltfDocument", "read_gltf", "write_gltf", "BufferBuilder", "COMPONENT_DTYPE",
            "TYPE_SIZE"]
@@ -65,7 +65,7 @@ class GltfDocument:
     def item(self, key: str, index, what: str | None = None) -> dict:
         """``json[key][index]``, checked."""
         items = self.list(key)
-        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(items) \
+        if not is_index(index, len(items)) \
                 or not isinstance(items[index], dict):
             raise GltfError(f"{self.name}: {what or key} {index!r} does not exist")
         return items[index]
@@ -74,7 +74,7 @@ class GltfDocument:
         """The bytes of a buffer view."""
         view = self.item("bufferViews", index, "buffer view")
         buf = view.get("buffer")
-        if isinstance(buf, bool) or not isinstance(buf, int) or not 0 <= buf < len(self.buffers):
+        if not is_index(buf, len(self.buffers)):
             raise GltfError(f"{self.name}: buffer view {index} refers to missing buffer {buf!r}")
         data = self.buffers[buf]
         start, length = _int(view.get("byteOffset", 0)), _int(view.get("byteLength"))

@@ -27,6 +27,7 @@ from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
 from ..skeleton.armature import BRANCH_KIND, ROOT_TIP_KIND, merge_influences
 from ..types import JOINT_KINDS, Mesh, Pose, Segmentation, Skeleton, SkinWeights
+from .files import is_index
 from .gltf_file import read_gltf
 from .scene import _node_matrix, node_world_matrices, skin_attributes, trs_matrix
 
@@ -102,7 +103,7 @@ def import_glb(path) -> RiggedMesh:
     skin = doc.item("skins", 0, "skin")
     joint_nodes = skin.get("joints")
     if not isinstance(joint_nodes, list) or not joint_nodes or any(
-            isinstance(j, bool) or not isinstance(j, int) or not 0 <= j < len(world)
+            not is_index(j, len(world))
             for j in joint_nodes):
         raise GltfError(f"{name}: skin 0 has no joints or names a node that does not exist")
     if len(set(joint_nodes)) != len(joint_nodes):
@@ -353,11 +354,11 @@ def _animated_world(doc, world: np.ndarray, node_parent: np.ndarray) -> np.ndarr
             raise GltfError(f"{doc.name}: animation 0's channel {c} has no target object")
         node = target.get("node")
         path = target.get("path")
-        if isinstance(node, bool) or not isinstance(node, int) or not 0 <= node < len(nodes) \
+        if not is_index(node, len(nodes)) \
                 or not isinstance(path, str) or path not in ("translation", "rotation", "scale"):
             continue
         s = channel.get("sampler")
-        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < len(samplers or []) \
+        if not is_index(s, len(samplers or [])) \
                 or not isinstance(samplers[s], dict):
             raise GltfError(f"{doc.name}: animation 0 has a channel with an invalid sampler")
         out = doc.accessor(samplers[s].get("output"))

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import GltfError, MeshLoadError
 from ..geometry.polylines import unit
 from ..params import INPUT
-from .files import is_regular_file, short_repr
+from .files import is_index, is_regular_file, short_repr
 
 __all__ = ["Primitive", "SourceImage", "Scene", "read_scene", "DEFAULT_MATERIAL",
            "srgb_to_linear"]
@@ -206,7 +206,7 @@ def node_world_matrices(doc) -> tuple[np.ndarray, np.ndarray]:
         if not isinstance(node, dict):
             raise GltfError(f"{doc.name}: node {i} is not an object")
         for c in _entries(node.get("children"), doc.name, f"node {i}'s 'children'"):
-            if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < n or c == i \
+            if not is_index(c, n) or c == i \
                     or parent[c] >= 0:
                 raise GltfError(f"{doc.name}: node {i} has an invalid child {c!r}")
             parent[c] = i
@@ -249,7 +249,7 @@ def _scene_nodes(doc) -> list:
     out, stack, seen = [], list(reversed(roots)), set()
     while stack:
         i = stack.pop()
-        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < len(nodes) or i in seen:
+        if not is_index(i, len(nodes)) or i in seen:
             continue
         seen.add(i)
         out.append(i)
@@ -266,7 +266,7 @@ def _check_instancing(doc, nodes: list) -> None:
     accessors = doc.list("accessors")
 
     def count(a):
-        if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a < len(accessors) \
+        if not is_index(a, len(accessors)) \
                 or not isinstance(accessors[a], dict):
             return 0
         c = accessors[a].get("count")
@@ -279,7 +279,7 @@ def _check_instancing(doc, nodes: list) -> None:
         a position takes at least 4 bytes (KHR_mesh_quantization's aligned bytes), and
         accessors sharing a view hold its vertices once."""
         v = accessors[a].get("bufferView") if count(a) else None
-        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < len(views) \
+        if not is_index(v, len(views)) \
                 or not isinstance(views[v], dict):
             return None, 0
         size = views[v].get("byteLength")
@@ -289,7 +289,7 @@ def _check_instancing(doc, nodes: list) -> None:
     placed, stored = 0, {}
     for ni in nodes:
         m = doc.list("nodes")[ni].get("mesh")
-        if isinstance(m, bool) or not isinstance(m, int) or not 0 <= m < len(meshes) \
+        if not is_index(m, len(meshes)) \
                 or not isinstance(meshes[m], dict):
             continue
         prims = meshes[m].get("primitives")
@@ -343,7 +343,7 @@ def skin_matrices(doc, skin_index: int, world: np.ndarray) -> np.ndarray:
     skin = doc.item("skins", skin_index, "skin")
     joints = _entries(skin.get("joints"), doc.name, f"skin {skin_index}'s 'joints'")
     n_nodes = len(world)
-    if not joints or any(isinstance(j, bool) or not isinstance(j, int) or not 0 <= j < n_nodes
+    if not joints or any(not is_index(j, n_nodes)
                          for j in joints):
         raise GltfError(f"{doc.name}: skin {skin_index} names a joint node that does not exist")
     if skin.get("inverseBindMatrices") is not None:
